@@ -1,0 +1,127 @@
+"""Command line: ``casshell solve``, ``casshell scenes``.
+
+Every user mistake (unknown parameter, bad value, constriction, ...) prints one line
+``casshell: error: ...`` and exits with status 2; ``--debug`` shows the traceback.
+A solve that did not converge exits with status 1.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+from .errors import CasshellError, InputError
+
+__all__ = ["main"]
+
+
+def _parse_set(items: list[str]) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip() or not value.strip():
+            raise InputError(f"--set expects NAME=VALUE, not {item!r}")
+        out[key.strip()] = value.strip()
+    return out
+
+
+def _fmt(x: float, err: float | None = None) -> str:
+    if err is None or not math.isfinite(err):
+        return f"{x:.10g}"
+    return f"{x:.10g}  (± {err:.1e})"
+
+
+def _print_solution(sol) -> None:
+    s = sol.summary()
+    err = s["error_estimate"]
+    print(f"scene {s['scene']}  model {s['model']}  n = {s['n']} ({s['mesh']} mesh)")
+    print("params  " + "  ".join(f"{k}={v:g}" for k, v in s["params"].items()))
+    print(f"  converged      {s['converged']}  ({s['status']}, {s['iterations']} iterations)")
+    print(f"  energy E       {_fmt(s['energy'], err.get('energy'))}")
+    for part in ("stretch", "couple", "bend"):
+        print(f"    {part:<12} {s['energy_split'][part]:.10g}")
+    print(f"  displacement d {_fmt(s['d'], err.get('d'))}")
+    print(f"  max |eta|      {s['max_abs_eta']:.6g}")
+    print(f"  solve time     {s['solve_seconds'] * 1e3:.1f} ms")
+    if s["message"]:
+        print(f"  note: {s['message']}")
+
+
+def _cmd_solve(args) -> int:
+    from .solve import solve
+
+    params = _parse_set(args.set)
+    sol = solve(args.scene, model=args.model, n=args.n, params=params,
+                error_estimate=not args.no_error_estimate)
+    if args.out:
+        sol.save(args.out)
+    if args.json:
+        print(json.dumps(sol.summary(), allow_nan=True))
+    else:
+        _print_solution(sol)
+        if args.out:
+            print(f"  saved to {args.out}")
+    return 0 if sol.converged else 1
+
+
+def _cmd_scenes(args) -> int:
+    from .scenes import SCENES
+
+    for sc in SCENES.values():
+        print(f"{sc.name}: {sc.description}  (ends: {sc.ends[0]}, {sc.ends[1]}; L = {sc.length:.6g})")
+        for p in sc.params:
+            default = "derived" if p.default is None else f"{p.default:g}"
+            print(f"    {p.name:<6} = {default:<8} {p.doc}")
+        for alias, (target, factor) in sc.aliases.items():
+            print(f"    {alias:<6}   alias: {target} = {factor:g} * {alias}")
+    return 0
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # argparse's own usage errors: one line, status 2
+        raise InputError(message)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from .solve import DEFAULT_N
+
+    parser = _Parser(prog="casshell", description=__doc__.splitlines()[0])
+    parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("solve", help="one equilibrium with its error estimate and run time")
+    p.add_argument("scene", help="scene name (see 'casshell scenes')")
+    p.add_argument("--model", default="large-bending", help="classical | large-bending")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="set a scene parameter (repeatable)")
+    p.add_argument("--n", type=int, default=DEFAULT_N, help="mesh intervals (even)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", help="save the whole solution as JSON to this file")
+    p.add_argument("--no-error-estimate", action="store_true",
+                   help="skip the coarse-mesh solve that gives the error estimate")
+    p.set_defaults(func=_cmd_solve)
+
+    p = sub.add_parser("scenes", help="list the built-in scenes and their parameters")
+    p.set_defaults(func=_cmd_scenes)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    debug = "--debug" in argv
+    try:
+        args = build_parser().parse_args(argv)
+        return args.func(args)
+    except CasshellError as exc:
+        if debug:
+            raise
+        print(f"casshell: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("casshell: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

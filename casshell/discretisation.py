@@ -1,0 +1,189 @@
+"""Discretisation of the energy minimisation into a CasADi NLP (a box scheme).
+
+Unknowns on nodes ``s_0 < ... < s_n``: the deformed radius ``rt_i`` and tangent angle
+``psit_i`` at the nodes and the meridional stretch ``fs`` at the interval midpoints.
+``fs`` enters the energy and the compatibility relation algebraically, never
+differentiated, so it belongs with the first differences of ``rt`` and ``psit`` at the
+midpoints: on each interval ``[s_i, s_{i+1}]`` (length ``h_i``, midpoint ``m_i``)
+
+* compatibility (eq:drz): ``(rt_{i+1} - rt_i)/h_i = fs_i cos(psit_m)``;
+* strains at ``m_i`` (eq:EsEphi, eq:KsKphi): ``es = fs_i/f0s - 1``,
+  ``ephi = rt_m/(r(m_i) f0phi) - 1``, ``Ks = ((psit_{i+1}-psit_i)/h_i - f0s k0s)/(f0s^2 f0phi)``,
+  ``Kphi = (sin(psit_m)/r(m_i) - f0phi k0phi)/(f0s f0phi^2)`` with ``x_m`` the average
+  of the two nodal values;
+* energy (eq:E2): ``E = 2 pi sum_i h_i r(m_i) e2d(m_i)`` (midpoint quadrature).
+
+The scheme is centred and second order, has no spurious modes, and never evaluates
+``1/r`` at a pole: the pole is a node where ``rt = 0`` and ``psit`` are imposed
+(MODEL.md section 1), and quadrature points are interval midpoints.  A free edge has no
+condition (the natural boundary conditions follow from the minimisation).
+
+The NLP is built once per (scene, model, n) and cached for the life of the process.
+The nodes and the scene's parameters are CasADi parameters: a new mesh, thickness or
+bend curvature is a new parameter vector, never a rebuild.  The objective is scaled by
+``1/(2 pi t)`` and the compatibility residual by ``1/h_i``, so both are O(1) per unit
+length whatever the thickness and the spacing.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from .models import EnergyModel
+from .scene import POLE, Scene
+
+__all__ = ["Discretisation", "get_discretisation", "DEFAULT_IPOPT"]
+
+DEFAULT_IPOPT = {
+    "tol": 1e-12,
+    "max_iter": 500,
+    "print_level": 0,
+    "sb": "yes",
+    "linear_solver": "mumps",
+}
+
+
+def _cell_functions(scene: Scene, model: EnergyModel):
+    """SX functions of one interval: (energy, residual) and the post-processing data."""
+    R0, R1, P0, P1, F, sa, sb = (ca.SX.sym(n) for n in ("R0", "R1", "P0", "P1", "F", "sa", "sb"))
+    pv = ca.SX.sym("p", len(scene.params))
+    p = {n: pv[i] for i, n in enumerate(scene.names)}
+    h = sb - sa
+    m = 0.5 * (sa + sb)
+    r, _, _ = scene.midline(m)
+    f0s, f0phi, k0s, k0phi = scene.intrinsic(m, p)
+    t = p["t"]
+    eta = k0s * t / (2 * f0s * f0phi)
+    Pm = 0.5 * (P0 + P1)
+    es = F / f0s - 1
+    ephi = 0.5 * (R0 + R1) / (r * f0phi) - 1
+    Ks = ((P1 - P0) / h - f0s * k0s) / (f0s**2 * f0phi)
+    Kphi = (ca.sin(Pm) / r - f0phi * k0phi) / (f0s * f0phi**2)
+    parts = model.parts(es, ephi, Ks, Kphi, t, eta if model.uses_eta else None)
+    weight = h * r
+    energy = weight * (parts[0] + parts[1] + parts[2])
+    residual = (R1 - R0) / h - F * ca.cos(Pm)
+    args = [R0, R1, P0, P1, F, sa, sb, pv]
+    core = ca.Function("cell", args, [energy / t, residual])
+    post = ca.Function("cell_post", args,
+                       [ca.vertcat(m, r, es, ephi, Ks, Kphi, eta, f0s, f0phi, k0s, k0phi,
+                                   weight * parts[0], weight * parts[1], weight * parts[2])])
+    return core, post
+
+
+POST_KEYS = ("sm", "r", "es", "ephi", "Ks", "Kphi", "eta", "f0s", "f0phi", "k0s", "k0phi",
+             "w_stretch", "w_couple", "w_bend")
+
+
+@dataclass(eq=False)
+class Discretisation:
+    """The NLP of one (scene, model, n): unknowns ``x = [rt (n+1), psit (n+1), fs (n)]``,
+    parameters ``[nodes (n+1), scene parameters]``."""
+
+    scene: Scene
+    model: EnergyModel
+    n: int
+    build_seconds: float = 0.0
+    solver: ca.Function = field(init=False, repr=False)
+    post: ca.Function = field(init=False, repr=False)
+
+    def __post_init__(self):
+        t0 = time.perf_counter()
+        n = self.n
+        core, post = _cell_functions(self.scene, self.model)
+        x = ca.MX.sym("x", 3 * n + 2)
+        pp = ca.MX.sym("p", n + 1 + len(self.scene.params))
+        R, P, F = x[: n + 1], x[n + 1: 2 * n + 2], x[2 * n + 2:]
+        nodes, pv = pp[: n + 1], pp[n + 1:]
+        cells = core.map(n)
+        e, g = cells(R[:-1].T, R[1:].T, P[:-1].T, P[1:].T, F.T, nodes[:-1].T, nodes[1:].T, pv)
+        nlp = {"x": x, "p": pp, "f": ca.sum2(e), "g": g.T}
+        opts = {"ipopt": dict(DEFAULT_IPOPT), "print_time": False, "error_on_fail": False}
+        self.solver = ca.nlpsol("casshell_" + self.scene.name, "ipopt", nlp, opts)
+        self.post = post.map(n)
+        self.build_seconds = time.perf_counter() - t0
+
+    # ---------------------------------------------------------------- layout
+    @property
+    def nx(self) -> int:
+        return 3 * self.n + 2
+
+    def split(self, x):
+        n = self.n
+        x = np.asarray(x, dtype=float).ravel()
+        return x[: n + 1], x[n + 1: 2 * n + 2], x[2 * n + 2:]
+
+    def parameters(self, nodes: np.ndarray, pvec: np.ndarray) -> np.ndarray:
+        return np.concatenate([nodes, pvec])
+
+    def bounds(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Variable bounds: the pole conditions rt = 0, psit = psi(pole), nothing else.
+
+        No inequality is imposed (rt >= 0 would turn IPOPT's Newton steps into a
+        barrier path); a solution through the axis is flagged after the solve.
+        """
+        n = self.n
+        lbx = np.full(self.nx, -np.inf)
+        ubx = np.full(self.nx, np.inf)
+        for i, end in enumerate(self.scene.ends):
+            if end == POLE:
+                j = 0 if i == 0 else n
+                psi = float(self.scene.midline(float(nodes[j]))[2])
+                lbx[j] = ubx[j] = 0.0
+                lbx[n + 1 + j] = ubx[n + 1 + j] = psi
+        return lbx, ubx
+
+    def initial_guess(self, nodes: np.ndarray) -> np.ndarray:
+        """The undeformed shape: compatible up to O(h^2)."""
+        r, _, psi = self.scene.midline(nodes)
+        r = np.asarray(r, dtype=float).ravel()
+        psi = np.asarray(psi, dtype=float).ravel()
+        F = np.ones(self.n)
+        return np.concatenate([r, psi, F])
+
+    def solve(self, nodes, pvec, x0=None, lam_x0=None, lam_g0=None, ipopt=None):
+        """Run IPOPT; returns (x, lam_x, lam_g, stats, seconds)."""
+        solver = self.solver if not ipopt else self._solver_with(tuple(sorted(ipopt.items())))
+        lbx, ubx = self.bounds(nodes)
+        args = dict(x0=self.initial_guess(nodes) if x0 is None else x0,
+                    p=self.parameters(nodes, pvec), lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
+        if lam_x0 is not None:
+            args["lam_x0"] = lam_x0
+        if lam_g0 is not None:
+            args["lam_g0"] = lam_g0
+        t0 = time.perf_counter()
+        res = solver(**args)
+        seconds = time.perf_counter() - t0
+        return (np.asarray(res["x"]).ravel(), np.asarray(res["lam_x"]).ravel(),
+                np.asarray(res["lam_g"]).ravel(), solver.stats(), seconds)
+
+    @lru_cache(maxsize=8)
+    def _solver_with(self, ipopt_items):
+        opts = dict(DEFAULT_IPOPT)
+        opts.update(dict(ipopt_items))
+        return ca.nlpsol("casshell_" + self.scene.name, "ipopt", self._nlp_copy(),
+                         {"ipopt": opts, "print_time": False, "error_on_fail": False})
+
+    def _nlp_copy(self):
+        f = self.solver.oracle()
+        x, p = f.mx_in(0), f.mx_in(1)
+        out = f(x, p)
+        return {"x": x, "p": p, "f": out[0], "g": out[1]}
+
+    def postprocess(self, nodes, pvec, x) -> dict[str, np.ndarray]:
+        """Midpoint data of a solution: strains, eta, intrinsic geometry, energy per cell."""
+        R, P, F = self.split(x)
+        out = np.asarray(self.post(R[:-1][None], R[1:][None], P[:-1][None], P[1:][None],
+                                   F[None], nodes[:-1][None], nodes[1:][None], pvec))
+        return {k: out[i] for i, k in enumerate(POST_KEYS)}
+
+
+@lru_cache(maxsize=64)
+def get_discretisation(scene: Scene, model: EnergyModel, n: int) -> Discretisation:
+    """The cached NLP for (scene, model, n): built on first use only."""
+    return Discretisation(scene, model, n)

@@ -1,0 +1,25 @@
+"""Errors raised by casshell.
+
+Every error a user can provoke is a :class:`CasshellError`, so that callers (and the
+command line) can catch one type and show one clear line instead of a traceback from
+inside CasADi or IPOPT.
+"""
+from __future__ import annotations
+
+__all__ = ["CasshellError", "InputError", "ConstrictionError", "SolverError"]
+
+
+class CasshellError(Exception):
+    """Base class of every error casshell raises on purpose."""
+
+
+class InputError(CasshellError, ValueError):
+    """A parameter, mesh or option that casshell cannot accept (caught before solving)."""
+
+
+class ConstrictionError(InputError):
+    """A large-bending scene reaches the cell-constriction limit |eta| >= 1 (eq:eta)."""
+
+
+class SolverError(CasshellError, RuntimeError):
+    """The numerical solver did not converge (raised only when the caller asked to throw)."""

@@ -1,0 +1,274 @@
+"""Scenes: the undeformed midline, the intrinsic geometry and the named parameters.
+
+A scene is a problem set-up (MODEL.md sections 1-2): an undeformed axisymmetric
+midline ``(r, z, psi)(s)`` on ``[0, L]``, the intrinsic stretches and curvatures
+``f0s, f0phi, k0s, k0phi`` as functions of ``s`` and of named numeric parameters
+(one of them the thickness ``t``), and what happens at each end (a closed ``"pole"``
+where ``r = 0``, or a ``"free"`` edge).
+
+The midline and intrinsic functions are written with CasADi operations
+(``casadi.tanh``, ``casadi.sin`` ...), which accept both floats and CasADi symbols,
+so that one definition serves the NLP (where parameters are symbols and changing
+them never rebuilds anything) and the numeric post-processing.
+"""
+from __future__ import annotations
+
+import difflib
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Callable, Mapping
+
+import casadi as ca
+import numpy as np
+
+from .errors import ConstrictionError, InputError
+
+__all__ = ["Param", "Scene", "POLE", "FREE"]
+
+POLE = "pole"
+FREE = "free"
+
+
+@dataclass(frozen=True)
+class Param:
+    """A named numeric parameter of a scene, with its default and allowed range.
+
+    ``lower``/``upper`` are exclusive bounds unless ``*_closed`` is set; ``None``
+    means unbounded.  A ``default`` of ``None`` means "derived from the other
+    parameters" (the scene's ``derive`` function fills it in).
+    """
+
+    name: str
+    default: float | None
+    doc: str
+    lower: float | None = None
+    upper: float | None = None
+    lower_closed: bool = False
+    upper_closed: bool = False
+
+    def allowed(self) -> str:
+        lo = "" if self.lower is None else f"{self.lower:g} {'<=' if self.lower_closed else '<'} "
+        hi = "" if self.upper is None else f" {'<=' if self.upper_closed else '<'} {self.upper:g}"
+        return f"{lo}{self.name}{hi}" if (lo or hi) else "any finite value"
+
+    def check(self, value: float) -> None:
+        ok = True
+        if self.lower is not None:
+            ok &= value >= self.lower if self.lower_closed else value > self.lower
+        if self.upper is not None:
+            ok &= value <= self.upper if self.upper_closed else value < self.upper
+        if not ok:
+            raise InputError(f"parameter {self.name}={value:g} is out of range: need {self.allowed()}")
+
+
+Midline = Callable[[object], tuple]
+Intrinsic = Callable[[object, Mapping[str, object]], tuple]
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """An axisymmetric morphoelastic shell problem (see module docstring).
+
+    Parameters
+    ----------
+    name
+        Short identifier (``"volvox"``); the NLP cache is keyed on it.
+    length
+        Arclength ``L`` of the undeformed midline (lengths scaled by R).
+    midline
+        ``s -> (r, z, psi)`` of the undeformed midline, CasADi-compatible.
+    intrinsic
+        ``(s, p) -> (f0s, f0phi, k0s, k0phi)``; ``p`` maps parameter names to values.
+    params
+        The scene's parameters; ``t`` (thickness) is required.
+    ends
+        ``("pole" | "free", "pole" | "free")`` at ``s = 0`` and ``s = L``.
+    aliases
+        Other accepted names: ``alias -> (name, factor)`` meaning ``name = factor * alias``.
+    derive
+        Fills in parameters whose default is ``None`` from the others.
+    check
+        Extra consistency checks on the resolved parameters (raise :class:`InputError`).
+    features
+        ``p -> [(position, width), ...]`` of sharp intrinsic features (smoothed steps),
+        used to concentrate mesh nodes and to check that a mesh resolves them.
+    """
+
+    name: str
+    length: float
+    midline: Midline
+    intrinsic: Intrinsic
+    params: tuple[Param, ...]
+    ends: tuple[str, str] = (POLE, POLE)
+    aliases: Mapping[str, tuple[str, float]] = field(default_factory=dict)
+    derive: Callable[[dict], dict] | None = None
+    check: Callable[[dict], None] | None = None
+    features: Callable[[Mapping[str, float]], list[tuple[float, float]]] | None = None
+    description: str = ""
+
+    def __post_init__(self):
+        names = [p.name for p in self.params]
+        if "t" not in names:
+            raise InputError(f"scene {self.name!r} has no thickness parameter 't'")
+        if len(set(names)) != len(names):
+            raise InputError(f"scene {self.name!r} has repeated parameter names")
+        for end in self.ends:
+            if end not in (POLE, FREE):
+                raise InputError(f"scene end must be 'pole' or 'free', not {end!r}")
+        if not (math.isfinite(self.length) and self.length > 0):
+            raise InputError(f"scene length must be positive and finite, not {self.length!r}")
+        for i, end in enumerate(self.ends):
+            if end == POLE:
+                r_end = float(self.midline(float(i * self.length))[0])
+                if abs(r_end) > 1e-12:
+                    raise InputError(
+                        f"scene {self.name!r}: end {i} is a pole but r = {r_end:g} there, not 0")
+
+    # ------------------------------------------------------------------ parameters
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.params)
+
+    def defaults(self) -> dict[str, float | None]:
+        return {p.name: p.default for p in self.params}
+
+    def resolve(self, values: Mapping[str, object] | None = None, **kw) -> dict[str, float]:
+        """Full, validated parameter dict from defaults and the given values.
+
+        Unknown names, non-numbers, non-finite or out-of-range values and
+        inconsistent combinations raise :class:`InputError` naming the parameter.
+        """
+        given = dict(values or {})
+        given.update(kw)
+        out = self.defaults()
+        spec = {p.name: p for p in self.params}
+        set_by: dict[str, str] = {}
+        for key, raw in given.items():
+            if key in spec:
+                target, factor = key, 1.0
+            elif key in self.aliases:
+                target, factor = self.aliases[key]
+            else:
+                raise InputError(self._unknown(key))
+            try:
+                value = float(raw)
+            except (TypeError, ValueError):
+                raise InputError(f"parameter {key}={raw!r} is not a number") from None
+            if not math.isfinite(value):
+                raise InputError(f"parameter {key}={raw!r} is not finite")
+            value = factor * value
+            if target in set_by and out[target] != value:
+                raise InputError(
+                    f"parameters {set_by[target]} and {key} both set {target} and disagree")
+            set_by[target] = key
+            out[target] = value
+        if self.derive is not None:
+            out.update({k: v for k, v in self.derive(dict(out)).items() if out.get(k) is None})
+        for p in self.params:
+            if out[p.name] is None:
+                raise InputError(f"parameter {p.name} has no value")
+            p.check(out[p.name])
+        if self.check is not None:
+            self.check(out)
+        return {k: float(v) for k, v in out.items()}
+
+    def _unknown(self, key: str) -> str:
+        known = list(self.names) + list(self.aliases)
+        close = difflib.get_close_matches(key, known, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        return (f"unknown parameter {key!r} for scene {self.name!r}{hint} "
+                f"(known: {', '.join(known)})")
+
+    def vector(self, p: Mapping[str, float]) -> np.ndarray:
+        """Parameter values in the scene's order (the NLP's parameter layout)."""
+        return np.array([p[n] for n in self.names], dtype=float)
+
+    # ------------------------------------------------------------------ numerics
+    @cached_property
+    def _numeric(self) -> ca.Function:
+        s = ca.SX.sym("s")
+        pv = ca.SX.sym("p", len(self.params))
+        p = {n: pv[i] for i, n in enumerate(self.names)}
+        r, z, psi = self.midline(s)
+        f0s, f0phi, k0s, k0phi = self.intrinsic(s, p)
+        eta = k0s * p["t"] / (2 * f0s * f0phi)
+        return ca.Function("scene_" + self.name, [s, pv],
+                           [r, z, psi, f0s, f0phi, k0s, k0phi, eta])
+
+    def evaluate(self, s, p: Mapping[str, float]) -> dict[str, np.ndarray]:
+        """Midline and intrinsic geometry at arclengths ``s`` (numeric arrays)."""
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        f = self._numeric.map(s.size)
+        vals = f(s[None, :], self.vector(p))
+        keys = ("r", "z", "psi", "f0s", "f0phi", "k0s", "k0phi", "eta")
+        return {k: np.asarray(v).ravel() for k, v in zip(keys, vals)}
+
+    def eta(self, s, p: Mapping[str, float]) -> np.ndarray:
+        """The large-bending parameter eta = k0s t / (2 f0s f0phi) (eq:eta)."""
+        return self.evaluate(s, p)["eta"]
+
+    def feature_list(self, p: Mapping[str, float]) -> list[tuple[float, float]]:
+        return list(self.features(p)) if self.features is not None else []
+
+    def sample(self, p: Mapping[str, float], n: int = 4001) -> np.ndarray:
+        """A fine sampling of [0, L] that also resolves every sharp feature."""
+        s = [np.linspace(0.0, self.length, n)]
+        for pos, width in self.feature_list(p):
+            s.append(np.clip(pos + width * np.linspace(-12, 12, 241), 0.0, self.length))
+        return np.unique(np.concatenate(s))
+
+    def check_intrinsic(self, p: Mapping[str, float]) -> None:
+        """Refuse intrinsic geometry that no shell can have (non-positive stretches)."""
+        s = self.sample(p)
+        g = self.evaluate(s, p)
+        for key in ("f0s", "f0phi"):
+            bad = ~(g[key] > 0)
+            if bad.any():
+                i = int(np.argmax(bad))
+                raise InputError(f"intrinsic stretch {key} = {g[key][i]:g} <= 0 at s = {s[i]:.4g}")
+        for key in ("f0s", "f0phi", "k0s", "k0phi"):
+            if not np.all(np.isfinite(g[key])):
+                raise InputError(f"intrinsic {key} is not finite on [0, L]")
+
+    def check_constriction(self, p: Mapping[str, float]) -> None:
+        """Refuse |eta| >= 1 anywhere (cell constriction, eq:eta), saying where and when.
+
+        The message gives the position of the largest |eta| and the parameter values at
+        which |eta| = 1 would be reached: the thickness (eta is linear in t), and for
+        each other parameter that differs from its default, the root of max|eta| = 1
+        between the default and the requested value.
+        """
+        s = self.sample(p)
+        eta = self.eta(s, p)
+        i = int(np.argmax(np.abs(eta)))
+        if abs(eta[i]) < 1.0:
+            return
+        parts = [f"t = {p['t'] / abs(eta[i]):.6g}"]
+        defaults = self.defaults()
+        for name, value in p.items():
+            d = defaults.get(name)
+            if name == "t" or d is None or d == value:
+                continue
+            root = self._constriction_value(name, p, d, value, s)
+            if root is not None:
+                parts.append(f"{name} = {root:.6g}")
+        raise ConstrictionError(
+            f"large-bending scene {self.name!r} reaches the constriction limit: "
+            f"|eta| = {abs(eta[i]):.6g} >= 1 at s = {s[i]:.4g}; |eta| = 1 at "
+            + ", ".join(parts))
+
+    def _constriction_value(self, name, p, lo, hi, s):
+        """Value of parameter ``name`` between ``lo`` and ``hi`` where max|eta| = 1."""
+
+        def excess(x):
+            return float(np.max(np.abs(self.eta(s, {**p, name: x})))) - 1.0
+
+        if excess(lo) >= 0 or excess(hi) < 0:
+            return None
+        for _ in range(200):  # bisection: max|eta| is continuous, not always smooth
+            mid = 0.5 * (lo + hi)
+            if mid in (lo, hi):
+                break
+            lo, hi = (lo, mid) if excess(mid) >= 0 else (mid, hi)
+        return 0.5 * (lo + hi)

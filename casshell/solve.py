@@ -1,0 +1,158 @@
+"""One equilibrium solve: validate, mesh, minimise, post-process, estimate the error.
+
+The error estimate comes from the same solve on the nested coarse mesh (every other
+node): the box scheme is second order, so with ``X_n`` the result on ``n`` intervals
+the error of ``X_n`` is estimated as ``|X_n - X_{n/2}| / (2**2 - 1)`` (Richardson).
+"""
+from __future__ import annotations
+
+import math
+import time
+from typing import Mapping, NamedTuple
+
+import numpy as np
+
+from .discretisation import get_discretisation
+from .errors import InputError, SolverError
+from .mesh import MeshSpec, check_resolution, coarsen, make_mesh
+from .models import EnergyModel, get_model
+from .scene import Scene
+from .scenes import get_scene
+from .solution import Solution, versions
+
+__all__ = ["solve", "DEFAULT_N", "ORDER"]
+
+DEFAULT_N = 400
+ORDER = 2  # formal order of the box scheme
+
+
+def _check_n(n) -> int:
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
+        raise InputError(f"mesh size n={n!r} must be an integer")
+    n = int(n)
+    if n < 16 or n % 2:
+        raise InputError(f"mesh size n={n} must be an even integer >= 16")
+    return n
+
+
+def _guess_on(disc, nodes, guess):
+    """Initial point on ``nodes`` from a previous Solution (interpolated) or the undeformed shape."""
+    if guess is None:
+        return disc.initial_guess(nodes)
+    sm = 0.5 * (nodes[1:] + nodes[:-1])
+    return np.concatenate([np.interp(nodes, guess.s, guess.rt),
+                           np.interp(nodes, guess.s, guess.psit),
+                           np.interp(sm, guess.sm, guess.fs)])
+
+
+def _run(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: np.ndarray,
+         x0, ipopt):
+    disc = get_discretisation(scene, model, len(nodes) - 1)
+    pvec = scene.vector(p)
+    x, lam_x, lam_g, stats, seconds = disc.solve(nodes, pvec, x0=x0, ipopt=ipopt)
+    status = str(stats.get("return_status", "unknown"))
+    ok = bool(stats.get("success", False)) and status == "Solve_Succeeded" and np.all(np.isfinite(x))
+    data = disc.postprocess(nodes, pvec, x)
+    R, P, F = disc.split(x)
+    h = np.diff(nodes)
+    dz = h * F * np.sin(0.5 * (P[1:] + P[:-1]))
+    z_end = float(scene.midline(float(nodes[-1]))[1])
+    zt = z_end - np.concatenate([np.cumsum(dz[::-1])[::-1], [0.0]])
+    z0 = float(scene.midline(float(nodes[0]))[1])
+    split = {k: 2 * math.pi * float(np.sum(data["w_" + k])) for k in ("stretch", "couple", "bend")}
+    return dict(x=x, R=R, P=P, F=F, zt=zt, d=float(zt[0] - z0), data=data, split=split,
+                energy=sum(split.values()), ok=ok, status=status,
+                iterations=int(stats.get("iter_count", -1)), seconds=seconds,
+                build_seconds=disc.build_seconds)
+
+
+def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bending",
+          n: int = DEFAULT_N, *, params: Mapping[str, float] | None = None,
+          mesh: MeshSpec = MeshSpec(), error_estimate: bool = True,
+          guess: Solution | None = None, ipopt: Mapping | None = None,
+          throw: bool = False, **kw) -> Solution:
+    """Equilibrium of ``scene`` under ``model`` on ``n`` intervals.
+
+    Scene parameters are given as keywords (``k=8.5, w=0.5``) or as ``params``.
+    Input is validated before any solve: unknown names, bad values, meshes too coarse
+    for the steps and, for the large-bending model, ``|eta| >= 1`` anywhere raise
+    :class:`InputError`.  A solve that IPOPT did not converge is returned with
+    ``converged=False`` and the reason in ``status``/``message``, or raises
+    :class:`SolverError` when ``throw=True``.
+
+    Returns a :class:`Solution` with the energy (eq:E2) and its split, ``d``, the
+    shape and strains, the error estimate of energy and ``d`` (from the nested coarse
+    mesh, see module docstring) and the wall time.
+    """
+    sc = get_scene(scene)
+    md = get_model(model)
+    p = sc.resolve(params, **kw)
+    n = _check_n(n)
+    if not isinstance(mesh, MeshSpec):
+        raise InputError("mesh must be a casshell.MeshSpec")
+    sc.check_intrinsic(p)
+    if md.uses_eta:
+        sc.check_constriction(p)
+    nodes = make_mesh(sc, p, n, mesh)
+    coarse = coarsen(nodes) if error_estimate else None
+    check_resolution(sc, p, coarse if coarse is not None else nodes)
+
+    disc = get_discretisation(sc, md, n)
+    disc_c = get_discretisation(sc, md, n // 2) if coarse is not None else None
+    t0 = time.perf_counter()
+    runs = []
+    if coarse is not None:
+        rc = _run(sc, md, p, coarse, _guess_on(disc_c, coarse, guess), ipopt)
+        runs.append(rc)
+        start = _guess_on(disc, nodes, _as_guess(coarse, rc)) if rc["ok"] else None
+    else:
+        start = None
+    if start is None:
+        start = _guess_on(disc, nodes, guess)
+    rf = _run(sc, md, p, nodes, start, ipopt)
+    runs.insert(0, rf)
+    total = time.perf_counter() - t0
+
+    converged = rf["ok"]
+    message = "" if converged else f"IPOPT stopped with {rf['status']} on n={n}"
+    err = {"method": "richardson-nested", "order": ORDER}
+    if coarse is not None:
+        rc = runs[1]
+        factor = 2**ORDER - 1
+        if rc["ok"]:
+            err.update(energy=abs(rf["energy"] - rc["energy"]) / factor,
+                       d=abs(rf["d"] - rc["d"]) / factor,
+                       coarse_energy=rc["energy"], coarse_d=rc["d"])
+        else:
+            err.update(energy=math.nan, d=math.nan)
+            message = (message + "; " if message else "") + \
+                f"coarse solve (n={n // 2}) for the error estimate stopped with {rc['status']}"
+    if converged and np.any(rf["R"][1:-1] < 0):
+        message = (message + "; " if message else "") + "the midline crosses the axis (rt < 0)"
+    data = rf["data"]
+    sol = Solution(
+        scene=sc.name, model=md.name, params=p, n=n, s=nodes, rt=rf["R"], zt=rf["zt"],
+        psit=rf["P"], sm=data["sm"], fs=rf["F"], es=data["es"], ephi=data["ephi"],
+        Ks=data["Ks"], Kphi=data["Kphi"], eta=data["eta"], energy=rf["energy"],
+        energy_split=rf["split"], d=rf["d"], converged=converged, status=rf["status"],
+        iterations=rf["iterations"], solve_seconds=total, error_estimate=err,
+        mesh=mesh.kind, options={"ipopt": dict(ipopt or {}), "mesh": vars(mesh).copy(),
+                                 "error_estimate": error_estimate},
+        versions=versions(), message=message)
+    if throw and not converged:
+        raise SolverError(f"{sc.name}/{md.name}: {message}")
+    return sol
+
+
+class _Shape(NamedTuple):
+    """The unknowns of a solve on its mesh: what a warm start interpolates from."""
+
+    s: np.ndarray
+    rt: np.ndarray
+    psit: np.ndarray
+    sm: np.ndarray
+    fs: np.ndarray
+
+
+def _as_guess(nodes, run) -> _Shape:
+    return _Shape(nodes, run["R"], run["P"], 0.5 * (nodes[1:] + nodes[:-1]), run["F"])
