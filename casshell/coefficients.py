@@ -213,7 +213,7 @@ def _rational(eta):
         "a_phiphi": 3 + 1 / d,                          # (3eta^4-6eta^2+4)/(1-eta^2)^2
         "beta_ss": -e * (1 + om) / (2 * d),             # -eta(2-eta^2)/(2(1-eta^2)^2)
         "bbar_sphi": -e * (1 + om) / (3 * d),           # -eta(2-eta^2)/(3(1-eta^2)^2)
-        "b_phiphi": e * lo * hi * (e * e - _U1) / (2 * d),
+        "b_phiphi": e * (lo * hi) * (e * e - _U1) / (2 * d),  # lo*hi: exactly odd
         "g_phiphi": (1 + om * (1 + 10 * om)) / (36 * d),  # (10eta^4-21eta^2+12)/(36(..)^2)
     }
 
@@ -310,9 +310,32 @@ def _evaluate(eta, names) -> Dict[str, np.ndarray]:
         )
     if flat.size == 0:
         return {n: np.empty(shape) for n in names}
-    res = _numeric_function().call([ca.DM(flat).T])
+    res = _call_blocks(flat)
     idx = {n: i for i, n in enumerate(_ALL_NAMES)}
-    return {n: np.array(res[idx[n]], dtype=np.float64).reshape(shape) for n in names}
+    return {n: res[idx[n]].reshape(shape) for n in names}
+
+
+_BLOCK = 1024
+
+
+@functools.lru_cache(maxsize=16)
+def _mapped_function(size: int) -> ca.Function:
+    return _numeric_function().map(size)
+
+
+def _call_blocks(flat: np.ndarray):
+    """Evaluate the cached Function on a 1-D array, in mapped blocks (padded with zeros)."""
+    n = flat.size
+    size = _BLOCK if n >= _BLOCK else 1 << max(0, (n - 1).bit_length())
+    nblk = -(-n // size)
+    padded = np.zeros(nblk * size)
+    padded[:n] = flat
+    fm = _mapped_function(size)
+    outs = [fm.call([ca.DM(blk).T]) for blk in padded.reshape(nblk, size)]
+    return [
+        np.concatenate([np.array(o[i], dtype=np.float64).ravel() for o in outs])[:n]
+        for i in range(len(_ALL_NAMES))
+    ]
 
 
 def coefficients(eta) -> Dict[str, np.ndarray]:

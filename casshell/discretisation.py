@@ -34,13 +34,14 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from .models import EnergyModel
+from .models import MODULI, EnergyModel
 from .scene import POLE, Scene
 
 __all__ = ["Discretisation", "get_discretisation", "DEFAULT_IPOPT"]
 
 DEFAULT_IPOPT = {
-    "tol": 1e-12,
+    "tol": 1e-10,
+    "constr_viol_tol": 1e-10,
     "max_iter": 500,
     "print_level": 0,
     "sb": "yes",
@@ -48,36 +49,59 @@ DEFAULT_IPOPT = {
 }
 
 
-def _cell_functions(scene: Scene, model: EnergyModel):
-    """SX functions of one interval: (energy, residual) and the post-processing data."""
-    R0, R1, P0, P1, F, sa, sb = (ca.SX.sym(n) for n in ("R0", "R1", "P0", "P1", "F", "sa", "sb"))
+GEOMETRY_KEYS = ("sm", "h", "r", "t", "eta", "f0s", "f0phi", "k0s", "k0phi")
+
+
+def _geometry_function(scene: Scene, model: EnergyModel) -> ca.Function:
+    """SX function of one interval's ends and the scene parameters: everything the
+    energy needs that does not depend on the unknowns (midpoint data and moduli).
+
+    It is evaluated once per solve, outside the NLP's iterations, and its outputs are
+    the NLP's parameters; continuation composes it symbolically when it needs
+    derivatives with respect to a scene parameter.
+    """
+    sa, sb = ca.SX.sym("sa"), ca.SX.sym("sb")
     pv = ca.SX.sym("p", len(scene.params))
     p = {n: pv[i] for i, n in enumerate(scene.names)}
-    h = sb - sa
     m = 0.5 * (sa + sb)
     r, _, _ = scene.midline(m)
     f0s, f0phi, k0s, k0phi = scene.intrinsic(m, p)
     t = p["t"]
     eta = k0s * t / (2 * f0s * f0phi)
+    geo = [m, sb - sa, r, t, eta, f0s, f0phi, k0s, k0phi]
+    if model.uses_eta:
+        coeffs = model.coefficients(eta)
+        geo += [coeffs[k] for k in MODULI]
+    return ca.Function("geometry", [sa, sb, pv], [ca.vertcat(*geo)])
+
+
+def _cell_functions(model: EnergyModel):
+    """SX functions of one interval: (scaled energy, residual) and post-processing data."""
+    R0, R1, P0, P1, F = (ca.SX.sym(n) for n in ("R0", "R1", "P0", "P1", "F"))
+    ng = len(GEOMETRY_KEYS) + (len(MODULI) if model.uses_eta else 0)
+    geo = ca.SX.sym("geo", ng)
+    g = dict(zip(GEOMETRY_KEYS, ca.vertsplit(geo[: len(GEOMETRY_KEYS)])))
+    moduli = dict(zip(MODULI, ca.vertsplit(geo[len(GEOMETRY_KEYS):]))) if model.uses_eta else None
+    h, r, t = g["h"], g["r"], g["t"]
+    f0s, f0phi, k0s, k0phi = g["f0s"], g["f0phi"], g["k0s"], g["k0phi"]
     Pm = 0.5 * (P0 + P1)
     es = F / f0s - 1
     ephi = 0.5 * (R0 + R1) / (r * f0phi) - 1
     Ks = ((P1 - P0) / h - f0s * k0s) / (f0s**2 * f0phi)
     Kphi = (ca.sin(Pm) / r - f0phi * k0phi) / (f0s * f0phi**2)
-    parts = model.parts(es, ephi, Ks, Kphi, t, eta if model.uses_eta else None)
+    parts = model.parts(es, ephi, Ks, Kphi, t, moduli=moduli)
     weight = h * r
     energy = weight * (parts[0] + parts[1] + parts[2])
     residual = (R1 - R0) / h - F * ca.cos(Pm)
-    args = [R0, R1, P0, P1, F, sa, sb, pv]
+    args = [R0, R1, P0, P1, F, geo]
     core = ca.Function("cell", args, [energy / t, residual])
     post = ca.Function("cell_post", args,
-                       [ca.vertcat(m, r, es, ephi, Ks, Kphi, eta, f0s, f0phi, k0s, k0phi,
+                       [ca.vertcat(es, ephi, Ks, Kphi,
                                    weight * parts[0], weight * parts[1], weight * parts[2])])
     return core, post
 
 
-POST_KEYS = ("sm", "r", "es", "ephi", "Ks", "Kphi", "eta", "f0s", "f0phi", "k0s", "k0phi",
-             "w_stretch", "w_couple", "w_bend")
+POST_KEYS = ("es", "ephi", "Ks", "Kphi", "w_stretch", "w_couple", "w_bend")
 
 
 @dataclass(eq=False)
@@ -88,6 +112,7 @@ class Discretisation:
     scene: Scene
     model: EnergyModel
     n: int
+    expand: bool = True
     build_seconds: float = 0.0
     solver: ca.Function = field(init=False, repr=False)
     post: ca.Function = field(init=False, repr=False)
@@ -95,16 +120,16 @@ class Discretisation:
     def __post_init__(self):
         t0 = time.perf_counter()
         n = self.n
-        core, post = _cell_functions(self.scene, self.model)
+        self.geometry = _geometry_function(self.scene, self.model).map(n)
+        core, post = _cell_functions(self.model)
+        self.ngeo = core.size1_in(5)
         x = ca.MX.sym("x", 3 * n + 2)
-        pp = ca.MX.sym("p", n + 1 + len(self.scene.params))
+        geo = ca.MX.sym("geo", self.ngeo, n)
         R, P, F = x[: n + 1], x[n + 1: 2 * n + 2], x[2 * n + 2:]
-        nodes, pv = pp[: n + 1], pp[n + 1:]
-        cells = core.map(n)
-        e, g = cells(R[:-1].T, R[1:].T, P[:-1].T, P[1:].T, F.T, nodes[:-1].T, nodes[1:].T, pv)
-        nlp = {"x": x, "p": pp, "f": ca.sum2(e), "g": g.T}
-        opts = {"ipopt": dict(DEFAULT_IPOPT), "print_time": False, "error_on_fail": False}
-        self.solver = ca.nlpsol("casshell_" + self.scene.name, "ipopt", nlp, opts)
+        e, g = core.map(n)(R[:-1].T, R[1:].T, P[:-1].T, P[1:].T, F.T, geo)
+        scale = n / self.scene.length  # per unit length: gradients O(1), not O(h)
+        self._nlp = {"x": x, "p": ca.vec(geo), "f": scale * ca.sum2(e), "g": g.T}
+        self.solver = self._solver_with(())
         self.post = post.map(n)
         self.build_seconds = time.perf_counter() - t0
 
@@ -118,8 +143,9 @@ class Discretisation:
         x = np.asarray(x, dtype=float).ravel()
         return x[: n + 1], x[n + 1: 2 * n + 2], x[2 * n + 2:]
 
-    def parameters(self, nodes: np.ndarray, pvec: np.ndarray) -> np.ndarray:
-        return np.concatenate([nodes, pvec])
+    def geometry_data(self, nodes: np.ndarray, pvec: np.ndarray) -> np.ndarray:
+        """Per-interval data (rows GEOMETRY_KEYS, then the moduli), shape (ngeo, n)."""
+        return np.asarray(self.geometry(nodes[:-1][None], nodes[1:][None], pvec))
 
     def bounds(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Variable bounds: the pole conditions rt = 0, psit = psi(pole), nothing else.
@@ -150,8 +176,9 @@ class Discretisation:
         """Run IPOPT; returns (x, lam_x, lam_g, stats, seconds)."""
         solver = self.solver if not ipopt else self._solver_with(tuple(sorted(ipopt.items())))
         lbx, ubx = self.bounds(nodes)
+        geo = self.geometry_data(nodes, pvec)
         args = dict(x0=self.initial_guess(nodes) if x0 is None else x0,
-                    p=self.parameters(nodes, pvec), lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
+                    p=geo.ravel(order="F"), lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
         if lam_x0 is not None:
             args["lam_x0"] = lam_x0
         if lam_g0 is not None:
@@ -163,24 +190,23 @@ class Discretisation:
                 np.asarray(res["lam_g"]).ravel(), solver.stats(), seconds)
 
     @lru_cache(maxsize=8)
-    def _solver_with(self, ipopt_items):
+    def _solver_with(self, ipopt_items: tuple) -> ca.Function:
+        """IPOPT on this NLP with DEFAULT_IPOPT updated by ``ipopt_items`` (cached)."""
         opts = dict(DEFAULT_IPOPT)
         opts.update(dict(ipopt_items))
-        return ca.nlpsol("casshell_" + self.scene.name, "ipopt", self._nlp_copy(),
-                         {"ipopt": opts, "print_time": False, "error_on_fail": False})
-
-    def _nlp_copy(self):
-        f = self.solver.oracle()
-        x, p = f.mx_in(0), f.mx_in(1)
-        out = f(x, p)
-        return {"x": x, "p": p, "f": out[0], "g": out[1]}
+        return ca.nlpsol("casshell_" + self.scene.name, "ipopt", self._nlp,
+                         {"ipopt": opts, "print_time": False, "error_on_fail": False,
+                          "expand": self.expand})
 
     def postprocess(self, nodes, pvec, x) -> dict[str, np.ndarray]:
-        """Midpoint data of a solution: strains, eta, intrinsic geometry, energy per cell."""
+        """Midpoint data of a solution: geometry, strains, weighted energy parts per cell."""
         R, P, F = self.split(x)
+        geo = self.geometry_data(nodes, pvec)
         out = np.asarray(self.post(R[:-1][None], R[1:][None], P[:-1][None], P[1:][None],
-                                   F[None], nodes[:-1][None], nodes[1:][None], pvec))
-        return {k: out[i] for i, k in enumerate(POST_KEYS)}
+                                   F[None], geo))
+        data = {k: geo[i] for i, k in enumerate(GEOMETRY_KEYS)}
+        data.update({k: out[i] for i, k in enumerate(POST_KEYS)})
+        return data
 
 
 @lru_cache(maxsize=64)

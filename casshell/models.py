@@ -21,7 +21,11 @@ import numpy as np
 
 from .errors import InputError
 
-__all__ = ["EnergyModel", "MODELS", "get_model"]
+__all__ = ["EnergyModel", "MODELS", "MODULI", "get_model"]
+
+#: names of the moduli of eq:edensk, in the order the NLP carries them
+MODULI = ("abar_ss", "abar_sphi", "a_phiphi", "bbar_ss", "bbar_sphi", "b_phis", "b_phiphi",
+          "g_ss", "g_sphi", "g_phiphi")
 
 
 @dataclass(frozen=True, eq=False)
@@ -40,9 +44,12 @@ class EnergyModel:
             return co.coefficients_sx(eta)
         return co.classical_coefficients()
 
-    def parts(self, es, ephi, Ks, Kphi, t, eta=None):
-        """(stretch, couple, bend) energy densities per unit undeformed area."""
-        c = self.coefficients(eta)
+    def parts(self, es, ephi, Ks, Kphi, t, eta=None, moduli=None):
+        """(stretch, couple, bend) energy densities per unit undeformed area.
+
+        The moduli are those of eta (eq:coeffs, eq:coeffs2) unless given precomputed.
+        """
+        c = moduli if moduli is not None else self.coefficients(eta)
         stretch = 0.5 * t * (c["abar_ss"] * es**2 + 2 * c["abar_sphi"] * es * ephi
                              + c["a_phiphi"] * ephi**2)
         bend = 0.5 * t**3 * (c["g_ss"] * Ks**2 + 2 * c["g_sphi"] * Ks * Kphi
