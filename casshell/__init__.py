@@ -14,7 +14,7 @@ from .models import MODELS, EnergyModel, get_model
 from .scene import FREE, POLE, Param, Scene
 from .scenes import SCENES, get_scene
 from .solution import Solution
-from .solve import DEFAULT_N, solve
+from .solving import DEFAULT_N, solve
 
 __all__ = [
     "__version__", "solve", "Solution", "Scene", "Param", "POLE", "FREE", "SCENES",

@@ -49,7 +49,7 @@ def _print_solution(sol) -> None:
 
 
 def _cmd_solve(args) -> int:
-    from .solve import solve
+    from .solving import solve
 
     params = _parse_set(args.set)
     sol = solve(args.scene, model=args.model, n=args.n, params=params,
@@ -84,7 +84,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .solve import DEFAULT_N
+    from .solving import DEFAULT_N
 
     parser = _Parser(prog="casshell", description=__doc__.splitlines()[0])
     parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")

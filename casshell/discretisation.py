@@ -42,10 +42,16 @@ __all__ = ["Discretisation", "get_discretisation", "DEFAULT_IPOPT"]
 DEFAULT_IPOPT = {
     "tol": 1e-10,
     "constr_viol_tol": 1e-10,
+    # stiff scenes (|eta| -> 1, fine meshes) have a rounding floor above tol: stop there
+    # after four acceptable iterations; casshell's own KKT check then decides convergence
+    "acceptable_tol": 1e-8,
+    "acceptable_iter": 4,
+    "acceptable_constr_viol_tol": 1e-10,
     "max_iter": 500,
     "print_level": 0,
     "sb": "yes",
     "linear_solver": "mumps",
+    "nlp_scaling_method": "none",  # casshell scales the NLP itself, independent of x0
 }
 
 
@@ -125,11 +131,25 @@ class Discretisation:
         self.ngeo = core.size1_in(5)
         x = ca.MX.sym("x", 3 * n + 2)
         geo = ca.MX.sym("geo", self.ngeo, n)
+        stiffness = ca.MX.sym("stiffness")  # largest modulus: objective O(1) at any eta
         R, P, F = x[: n + 1], x[n + 1: 2 * n + 2], x[2 * n + 2:]
         e, g = core.map(n)(R[:-1].T, R[1:].T, P[:-1].T, P[1:].T, F.T, geo)
         scale = n / self.scene.length  # per unit length: gradients O(1), not O(h)
-        self._nlp = {"x": x, "p": ca.vec(geo), "f": scale * ca.sum2(e), "g": g.T}
+        self._nlp = {"x": x, "p": ca.vertcat(ca.vec(geo), stiffness),
+                     "f": scale / stiffness * ca.sum2(e), "g": g.T}
         self.solver = self._solver_with(())
+        # KKT check: Lagrangian gradient and the magnitudes of the terms that cancel in it
+        lam = ca.MX.sym("lam", n)
+        xs = [R[:-1].T, R[1:].T, P[:-1].T, P[1:].T, F.T]
+        local = ca.vertcat(*[ca.SX.sym(f"v{i}") for i in range(5)])
+        gsym = ca.SX.sym("geo", self.ngeo)
+        ce, cg = core(*ca.vertsplit(local), gsym)
+        cell_grads = ca.Function("cell_grads", [local, gsym],
+                                 [ca.gradient(ce, local), ca.gradient(cg, local)]).map(n)
+        ge, gg = cell_grads(ca.vertcat(*xs), geo)
+        self._kkt = ca.Function("kkt", [x, ca.vec(geo), stiffness, lam],
+                                [scale / stiffness * ge, gg * ca.repmat(lam.T, 5, 1), g.T])
+        self.scale = scale
         self.post = post.map(n)
         self.build_seconds = time.perf_counter() - t0
 
@@ -142,6 +162,13 @@ class Discretisation:
         n = self.n
         x = np.asarray(x, dtype=float).ravel()
         return x[: n + 1], x[n + 1: 2 * n + 2], x[2 * n + 2:]
+
+    def stiffness(self, geo: np.ndarray) -> float:
+        """Largest stretching modulus over the mesh, relative to its classical value 4:
+        divides the objective so that its gradients stay O(1) as |eta| -> 1."""
+        if not self.model.uses_eta:
+            return 1.0
+        return float(np.max(geo[len(GEOMETRY_KEYS)]) / 4.0)  # abar_ss = 4/(1-eta^2)^2
 
     def geometry_data(self, nodes: np.ndarray, pvec: np.ndarray) -> np.ndarray:
         """Per-interval data (rows GEOMETRY_KEYS, then the moduli), shape (ngeo, n)."""
@@ -178,7 +205,8 @@ class Discretisation:
         lbx, ubx = self.bounds(nodes)
         geo = self.geometry_data(nodes, pvec)
         args = dict(x0=self.initial_guess(nodes) if x0 is None else x0,
-                    p=geo.ravel(order="F"), lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
+                    p=np.append(geo.ravel(order="F"), self.stiffness(geo)),
+                    lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
         if lam_x0 is not None:
             args["lam_x0"] = lam_x0
         if lam_g0 is not None:
@@ -197,6 +225,31 @@ class Discretisation:
         return ca.nlpsol("casshell_" + self.scene.name, "ipopt", self._nlp,
                          {"ipopt": opts, "print_time": False, "error_on_fail": False,
                           "expand": self.expand})
+
+    def stationarity(self, nodes, pvec, x, lam_g) -> tuple[float, float]:
+        """Independent KKT check of a solution: (relative stationarity, max residual).
+
+        The gradient of the Lagrangian is assembled cell by cell; its largest entry on
+        the free unknowns is divided by the largest sum of the absolute values of the
+        cell contributions that cancel in it, so the measure is scale-free and its floor
+        is the rounding of those terms (about 1e-15), whatever the thickness, mesh or
+        stiffness.  The residual is that of the compatibility relation per unit length.
+        """
+        n = self.n
+        geo = self.geometry_data(nodes, pvec)
+        ge, gg, res = (np.asarray(a) for a in self._kkt(x, geo.ravel(order="F"),
+                                                         self.stiffness(geo), lam_g))
+        terms = ge + gg
+        grad = np.zeros(self.nx)
+        mag = np.zeros(self.nx)
+        for block, (off, shift) in enumerate(((0, 0), (0, 1), (n + 1, 0), (n + 1, 1), (2 * n + 2, 0))):
+            idx = off + shift + np.arange(n)
+            np.add.at(grad, idx, terms[block])
+            np.add.at(mag, idx, np.abs(ge[block]) + np.abs(gg[block]))
+        lbx, ubx = self.bounds(nodes)
+        free = lbx != ubx
+        rel = float(np.max(np.abs(grad[free])) / max(np.max(mag[free]), np.finfo(float).tiny))
+        return rel, float(np.max(np.abs(res)))
 
     def postprocess(self, nodes, pvec, x) -> dict[str, np.ndarray]:
         """Midpoint data of a solution: geometry, strains, weighted energy parts per cell."""

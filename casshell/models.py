@@ -19,13 +19,13 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
+from .coefficients import ENERGY_COEFFS
 from .errors import InputError
 
 __all__ = ["EnergyModel", "MODELS", "MODULI", "get_model"]
 
 #: names of the moduli of eq:edensk, in the order the NLP carries them
-MODULI = ("abar_ss", "abar_sphi", "a_phiphi", "bbar_ss", "bbar_sphi", "b_phis", "b_phiphi",
-          "g_ss", "g_sphi", "g_phiphi")
+MODULI = ENERGY_COEFFS
 
 
 @dataclass(frozen=True, eq=False)

@@ -52,7 +52,8 @@ class Solution:
     the ``s = 0`` end with the ``s = L`` end held (MODEL.md section 4).
     ``error_estimate`` gives the estimated absolute error of ``energy`` and ``d``
     (``method`` says how), ``converged``/``status``/``iterations`` the solver outcome
-    and ``solve_seconds`` the wall time of all solves that produced this result.
+    and ``solve_seconds`` the wall time of all solves that produced this result;
+    ``stationarity`` is casshell's own relative KKT residual of the discrete problem.
     """
 
     scene: str
@@ -82,6 +83,7 @@ class Solution:
     options: dict = field(default_factory=dict)
     versions: dict = field(default_factory=dict)
     message: str = ""
+    stationarity: float = float("nan")
 
     # -------------------------------------------------------------- summaries
     def summary(self) -> dict:
@@ -94,6 +96,7 @@ class Solution:
             "iterations": self.iterations, "solve_seconds": self.solve_seconds,
             "error_estimate": dict(self.error_estimate),
             "max_abs_eta": float(np.max(np.abs(self.eta))) if len(self.eta) else 0.0,
+            "stationarity": self.stationarity,
             "message": self.message, "options": dict(self.options),
             "versions": dict(self.versions),
         }

@@ -3,6 +3,8 @@
 The error estimate comes from the same solve on the nested coarse mesh (every other
 node): the box scheme is second order, so with ``X_n`` the result on ``n`` intervals
 the error of ``X_n`` is estimated as ``|X_n - X_{n/2}| / (2**2 - 1)`` (Richardson).
+The Richardson-extrapolated values ``X_n + (X_n - X_{n/2})/3`` (error O(h^4) for a
+smooth solution) are reported beside them as ``extrapolated_energy``/``extrapolated_d``.
 """
 from __future__ import annotations
 
@@ -20,10 +22,13 @@ from .scene import Scene
 from .scenes import get_scene
 from .solution import Solution, versions
 
-__all__ = ["solve", "DEFAULT_N", "ORDER"]
+__all__ = ["solve", "DEFAULT_N", "ORDER", "STATIONARITY_TOL", "RESIDUAL_TOL"]
 
 DEFAULT_N = 400
 ORDER = 2  # formal order of the box scheme
+STATIONARITY_TOL = 1e-8  # relative KKT residual (Discretisation.stationarity)
+RESIDUAL_TOL = 1e-10  # compatibility residual per unit length
+_IPOPT_DONE = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
 def _check_n(n) -> int:
@@ -51,7 +56,10 @@ def _run(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: np.nda
     pvec = scene.vector(p)
     x, lam_x, lam_g, stats, seconds = disc.solve(nodes, pvec, x0=x0, ipopt=ipopt)
     status = str(stats.get("return_status", "unknown"))
-    ok = bool(stats.get("success", False)) and status == "Solve_Succeeded" and np.all(np.isfinite(x))
+    finite = bool(np.all(np.isfinite(x)) and np.all(np.isfinite(lam_g)))
+    kkt, residual = disc.stationarity(nodes, pvec, x, lam_g) if finite else (np.inf, np.inf)
+    ok = (bool(stats.get("success", False)) and status in _IPOPT_DONE and finite
+          and kkt <= STATIONARITY_TOL and residual <= RESIDUAL_TOL)
     data = disc.postprocess(nodes, pvec, x)
     R, P, F = disc.split(x)
     h = np.diff(nodes)
@@ -60,7 +68,7 @@ def _run(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: np.nda
     zt = z_end - np.concatenate([np.cumsum(dz[::-1])[::-1], [0.0]])
     z0 = float(scene.midline(float(nodes[0]))[1])
     split = {k: 2 * math.pi * float(np.sum(data["w_" + k])) for k in ("stretch", "couple", "bend")}
-    return dict(x=x, R=R, P=P, F=F, zt=zt, d=float(zt[0] - z0), data=data, split=split,
+    return dict(x=x, R=R, P=P, F=F, zt=zt, kkt=kkt, residual=residual, d=float(zt[0] - z0), data=data, split=split,
                 energy=sum(split.values()), ok=ok, status=status,
                 iterations=int(stats.get("iter_count", -1)), seconds=seconds,
                 build_seconds=disc.build_seconds)
@@ -114,7 +122,10 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
     total = time.perf_counter() - t0
 
     converged = rf["ok"]
-    message = "" if converged else f"IPOPT stopped with {rf['status']} on n={n}"
+    message = "" if converged else (
+        f"not converged on n={n}: IPOPT {rf['status']}, relative KKT residual "
+        f"{rf['kkt']:.1e} (need <= {STATIONARITY_TOL:g}), compatibility residual "
+        f"{rf['residual']:.1e} (need <= {RESIDUAL_TOL:g})")
     err = {"method": "richardson-nested", "order": ORDER}
     if coarse is not None:
         rc = runs[1]
@@ -122,7 +133,9 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
         if rc["ok"]:
             err.update(energy=abs(rf["energy"] - rc["energy"]) / factor,
                        d=abs(rf["d"] - rc["d"]) / factor,
-                       coarse_energy=rc["energy"], coarse_d=rc["d"])
+                       coarse_energy=rc["energy"], coarse_d=rc["d"],
+                       extrapolated_energy=rf["energy"] + (rf["energy"] - rc["energy"]) / factor,
+                       extrapolated_d=rf["d"] + (rf["d"] - rc["d"]) / factor)
         else:
             err.update(energy=math.nan, d=math.nan)
             message = (message + "; " if message else "") + \
@@ -138,7 +151,7 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
         iterations=rf["iterations"], solve_seconds=total, error_estimate=err,
         mesh=mesh.kind, options={"ipopt": dict(ipopt or {}), "mesh": vars(mesh).copy(),
                                  "error_estimate": error_estimate},
-        versions=versions(), message=message)
+        versions=versions(), message=message, stationarity=rf["kkt"])
     if throw and not converged:
         raise SolverError(f"{sc.name}/{md.name}: {message}")
     return sol

@@ -1,0 +1,839 @@
+"""Euler-Lagrange equations of the shell energy, solved with scipy's ``solve_bvp``.
+
+This is the paper's own solution route (Haas & Goldstein 2021, Appendix B), written
+independently of casshell's direct minimiser so that the two can check each other.
+Only the energy density (:mod:`casshell.models`, :mod:`casshell.coefficients`) and the
+scene (:mod:`casshell.scene`) are shared.
+
+Formulation
+-----------
+Scaled variables of MODEL.md (C = 1): ``E = 2 pi int_0^L e2d(es, ephi, Ks, Kphi) r ds``
+with ``es = fs/f0s - 1``, ``ephi = rt/(r f0phi) - 1``,
+``Ks = (psit' - f0s k0s)/(f0s^2 f0phi)``, ``Kphi = (sin psit / r - f0phi k0phi)/(f0s f0phi^2)``.
+``e2d = X.C.X/2`` is a quadratic form in ``X = (es, ephi, Ks, Kphi)`` (:func:`stiffness_matrix`),
+so ``n = dE2d/dX = C X``: ``n_s, n_phi, m_s, m_phi`` (:func:`resultants`).
+
+Vary ``L = e2d r + H (rt' - fs cos psit) + V (zt' - fs sin psit)`` over ``rt, zt, psit, fs``.
+``zt`` enters only the constraint, so ``V' = 0``; the free end (or the regularity at a
+pole) gives ``V = 0``: the axial force vanishes.  With ``V = 0`` the rest is
+
+* ``d/dfs``:   ``r n_s / f0s = H cos psit``
+* ``d/drt``:   ``H' = n_phi / f0phi``
+* ``d/dpsit``: ``Q' = m_phi cos psit / (f0s f0phi^2) + H fs sin psit``,
+  ``Q := r m_s / (f0s^2 f0phi)``
+* ``rt' = fs cos psit``,  ``psit' = f0s k0s + f0s^2 f0phi Ks``
+
+``H`` is the horizontal (radial) force per radian, ``Q`` the meridional moment per radian.
+In the paper's notation (eq:NMB) ``rt N_s = H cos psit``, ``rt T = -H sin psit``,
+``rt M_s = Q``, ``fs N_phi = n_phi/f0phi``, ``fs M_phi = m_phi/(f0s f0phi^2)``; the equations
+above are eq:dNTB/eq:drB with the first integral ``rt (N_s sin psit + T cos psit) = V = 0``
+used to eliminate ``T`` (this form has no ``sec psit`` and no redundant unknown).
+At each ``s``, ``es`` and ``Ks`` follow from ``(rt, psit, H, Q)`` by solving the 2x2 linear
+system ``(n_s, m_s) = (f0s H cos psit / r, f0s^2 f0phi Q / r)``
+(the paper's "Numerical solution" remark).  The ODE system solved has 8 components
+``(rt, psit, H, Q, I_stretch, I_couple, I_bend, zt)``, ``I_k' = r e_k``, so that the
+energies and ``zt`` are integrated by the collocation itself.
+
+Poles
+-----
+At a pole the equations are singular (``1/r``).  Near ``s = 0`` (``r ~ s``, intrinsic data
+constant) the system is, to leading order, the Euler system ``s y' = A y + b s`` for
+``y = (rt, psit, H, Q)``; its local solutions are ``y = s g_p + sum_i a_i xi_i s^lam_i``
+with ``(I - A) g_p = b`` and ``(lam_i, xi_i)`` the eigenpairs of ``A``: the *indicial
+exponents*, which come in pairs ``+-lam``.  Finite energy needs ``Re lam > 0``: a
+two-parameter admissible family.  Classical model: ``lam = +-1`` (double), the regular
+solution.  Large-bending model with ``eta != 0`` at the pole: ``lam = +-lam1, +-lam2`` with
+``lam1 < 1 < lam2`` (Volvox: 0.908/1.093 posterior, 0.941/1.059 anterior), so the strains
+behave like ``s^(lam1-1)`` and the paper's regular pole limits do not hold.
+
+Two pole treatments (``pole_method``), both at an offset ``sigma`` from the pole:
+
+* ``"series"`` (default): impose at ``s = sigma`` that ``y - sigma g_p`` lies in the
+  admissible invariant subspace of ``A`` (2 linear conditions per pole); the cap
+  ``[0, sigma]`` is added from the local solution, integrated exactly.  Error O(sigma^4).
+* ``"regular"``: impose the paper's regularity conditions ``fs = fphi``, ``ks = kphi`` at
+  ``s = sigma`` and add the cap as if the strains were constant.  Exact in the limit
+  ``sigma -> 0`` only; for the large-bending model the error goes like
+  ``sigma^(lam_i + lam_j)``, so results must be extrapolated (:func:`extrapolate_regular`).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Mapping, Sequence
+
+import numpy as np
+from scipy.integrate import solve_bvp
+from scipy.linalg import schur
+
+from ..errors import InputError, SolverError
+from ..models import EnergyModel, get_model
+from ..scene import FREE, POLE, Scene
+
+__all__ = ["ELResult", "PoleAnalysis", "solve_el", "continue_el", "extrapolate_regular",
+           "pole_analysis", "stiffness_matrix", "resultants", "shell_resultants"]
+
+PARTS = ("stretch", "couple", "bend")
+POLE_METHODS = ("series", "regular")
+DEFAULT_OFFSET = {"series": 2e-3, "regular": 1e-4}
+NY = 8  # rt, psit, H, Q, I_stretch, I_couple, I_bend, zt
+
+
+# ---------------------------------------------------------------------------- energy
+def _coeffs(model: EnergyModel, eta):
+    from .. import coefficients as co
+
+    eta = np.asarray(eta, dtype=float)
+    if model.uses_eta:
+        if np.any(~(np.abs(eta) < 1)):
+            raise InputError("large-bending energy needs |eta| < 1 everywhere")
+        return co.coefficients(eta)
+    return {k: np.full(eta.shape, v) for k, v in co.classical_coefficients().items()}
+
+
+def stiffness_matrix(model, t, eta) -> np.ndarray:
+    """Hessian ``C`` of e2d in ``X = (es, ephi, Ks, Kphi)``: ``e2d = X.C.X / 2``.
+
+    Shape ``(4, 4) + shape(eta)``.  Built from the coefficients of eq:edensk / eq:edens2
+    (for the classical model the eta = 0 values)."""
+    model = get_model(model)
+    eta = np.asarray(eta, dtype=float)
+    c = _coeffs(model, eta)
+    t = np.asarray(t, dtype=float)
+    t1, t2, t3 = t, t**2, t**3
+    a = [[t1 * c["abar_ss"], t1 * c["abar_sphi"], t2 * c["bbar_ss"], t2 * c["bbar_sphi"]],
+         [t1 * c["abar_sphi"], t1 * c["a_phiphi"], t2 * c["b_phis"], t2 * c["b_phiphi"]],
+         [t2 * c["bbar_ss"], t2 * c["b_phis"], t3 * c["g_ss"], t3 * c["g_sphi"]],
+         [t2 * c["bbar_sphi"], t2 * c["b_phiphi"], t3 * c["g_sphi"], t3 * c["g_phiphi"]]]
+    return np.array([[np.broadcast_to(v, eta.shape) for v in row] for row in a])
+
+
+def _part_masks():
+    st = np.zeros((4, 4)); st[:2, :2] = 1
+    be = np.zeros((4, 4)); be[2:, 2:] = 1
+    co = 1 - st - be
+    return {"stretch": st, "couple": co, "bend": be}
+
+
+_MASKS = _part_masks()
+
+
+def resultants(model, es, ephi, Ks, Kphi, t, eta=0.0) -> dict[str, np.ndarray]:
+    """``n_s, n_phi, m_s, m_phi`` = derivatives of e2d w.r.t. ``es, ephi, Ks, Kphi``
+    (eq:NsB-eq:MphiB in casshell's scaled variables: ``n = C X``), and the densities
+    ``stretch, couple, bend, total``."""
+    X = np.array(np.broadcast_arrays(*(np.asarray(v, float) for v in (es, ephi, Ks, Kphi))))
+    C = stiffness_matrix(model, t, np.broadcast_to(np.asarray(eta, float), X.shape[1:]))
+    n = np.einsum("ij...,j...->i...", C, X)
+    out = dict(zip(("n_s", "n_phi", "m_s", "m_phi"), n))
+    for k, m in _MASKS.items():
+        out[k] = 0.5 * np.einsum("i...,ij...,j...->...", X, C * m.reshape(4, 4, *[1] * (X.ndim - 1)), X)
+    out["total"] = out["stretch"] + out["couple"] + out["bend"]
+    return out
+
+
+def shell_resultants(model, *, es, ephi, Ks, Kphi, t, eta, f0s, f0phi, psit) -> dict:
+    """The paper's resultants eq:NMB (``N_s, N_phi, M_s, M_phi``) and the transverse shear
+    tension ``T = -N_s tan psit``, from the strains, in casshell's scaled variables."""
+    n = resultants(model, es, ephi, Ks, Kphi, t, eta)
+    fs = f0s * (1 + np.asarray(es, float))
+    fphi = f0phi * (1 + np.asarray(ephi, float))
+    Ns = n["n_s"] / (fphi * f0s)
+    return {"N_s": Ns, "N_phi": n["n_phi"] / (fs * f0phi),
+            "M_s": n["m_s"] / (fphi * f0s**2 * f0phi),
+            "M_phi": n["m_phi"] / (fs * f0s * f0phi**2), "T": -Ns * np.tan(psit)}
+
+
+# ---------------------------------------------------------------------------- poles
+@dataclass
+class PoleAnalysis:
+    """Local (Frobenius) analysis of the Euler-Lagrange equations at a pole.
+
+    Local variables ``y = (rt, psi_loc, H_loc, Q)`` with ``psi_loc = psit - psi(0)``,
+    ``H_loc = H`` at ``s = 0`` and ``psi_loc = psi(L) - psit``, ``H_loc = -H`` at ``s = L``
+    (the reflection ``s -> L - s`` maps the end pole onto a start pole; the energy is
+    invariant).  ``exponents`` are the eigenvalues of ``A``, sorted."""
+
+    end: int
+    s_pole: float
+    psi_pole: float
+    t: float
+    eta: float
+    f0s: float
+    f0phi: float
+    k0s: float
+    k0phi: float
+    C: np.ndarray
+    A: np.ndarray
+    b: np.ndarray
+    g_p: np.ndarray
+    exponents: np.ndarray
+    adm_exponents: np.ndarray
+    adm_vectors: np.ndarray      # 4 x 2 eigenvectors of the admissible exponents
+    W: np.ndarray                # 4 x 2 (scaled variables): y - s g_p admissible <=> W.T (.)=0
+    scale: np.ndarray
+    resonant: bool
+
+    def strains_of_g(self, g):
+        """Strains ``X`` (4, ...) and ``fs`` from ``g = y/s`` (leading-order local maps)."""
+        return _local_strains(g, self.C, self.f0s, self.f0phi, self.k0phi)
+
+
+def _local_strains(g, C, f0s, f0p, k0p):
+    g = np.asarray(g)
+    c1, c2 = f0s**2 * f0p, f0s * f0p**2
+    ephi = g[0] / f0p - 1
+    Kphi = (g[1] - f0p * k0p) / c2
+    r1 = f0s * g[2] - C[0, 1] * ephi - C[0, 3] * Kphi
+    r2 = c1 * g[3] - C[2, 1] * ephi - C[2, 3] * Kphi
+    det = C[0, 0] * C[2, 2] - C[0, 2] * C[2, 0]
+    es = (C[2, 2] * r1 - C[0, 2] * r2) / det
+    Ks = (-C[2, 0] * r1 + C[0, 0] * r2) / det
+    return np.array([es, ephi, Ks, Kphi])
+
+
+def _local_rhs(g, C, f0s, f0p, k0s, k0p):
+    X = _local_strains(g, C, f0s, f0p, k0p)
+    n = np.einsum("ij,j...->i...", C, X)
+    c1, c2 = f0s**2 * f0p, f0s * f0p**2
+    return np.array([f0s * (1 + X[0]), f0s * k0s + c1 * X[2], n[1] / f0p, n[3] / c2])
+
+
+def pole_analysis(scene: Scene, model, p: Mapping[str, float], end: int,
+                  scale=None) -> PoleAnalysis:
+    """Indicial exponents and admissible local solutions at the pole ``end`` (0 or 1)."""
+    model = get_model(model)
+    L = scene.length
+    s_pole = 0.0 if end == 0 else L
+    g = scene.evaluate(np.array([s_pole]), p)
+    vals = {k: float(v[0]) for k, v in g.items()}
+    t = float(p["t"])
+    eta = vals["eta"] if model.uses_eta else 0.0
+    C = stiffness_matrix(model, t, eta)
+    f0s, f0p, k0s, k0p = vals["f0s"], vals["f0phi"], vals["k0s"], vals["k0phi"]
+    b = _local_rhs(np.zeros(4), C, f0s, f0p, k0s, k0p)
+    A = np.column_stack([_local_rhs(e, C, f0s, f0p, k0s, k0p) - b for e in np.eye(4)])
+    lam, V = np.linalg.eig(A)
+    order = np.argsort(lam.real)
+    lam, V = lam[order], V[:, order]
+    if np.sum(lam.real > 0) != 2 or np.any(np.abs(lam.real) < 1e-9):
+        raise SolverError(f"pole at s = {s_pole:g}: indicial exponents {lam} do not split "
+                          f"2 + 2 about Re = 0; no admissible local solution family")
+    adm = lam.real > 0
+    # particular solution (I - A) g_p = b; singular (resonant) when lam = 1 is an exponent
+    M = np.eye(4) - A
+    g_p, *_ = np.linalg.lstsq(M, b, rcond=1e-10)
+    resonant = bool(np.min(np.abs(lam - 1)) < 1e-8)
+    if np.linalg.norm(M @ g_p - b) > 1e-9 * (1 + np.linalg.norm(b)):
+        raise SolverError(f"pole at s = {s_pole:g}: resonant pole with logarithmic local "
+                          f"solutions (not supported)")
+    sc = np.ones(4) if scale is None else np.asarray(scale, float)[:4]
+    As = A * sc[None, :] / sc[:, None]
+    T, Z, sdim = schur(As, sort="rhp")
+    if sdim != 2:
+        raise SolverError(f"pole at s = {s_pole:g}: Schur ordering failed (sdim={sdim})")
+    W = Z[:, 2:]
+    psi_pole = float(g["psi"][0])
+    return PoleAnalysis(end=end, s_pole=s_pole, psi_pole=psi_pole, t=t, eta=eta, f0s=f0s,
+                        f0phi=f0p, k0s=k0s, k0phi=k0p, C=C, A=A, b=b, g_p=g_p,
+                        exponents=lam.real if np.all(np.abs(lam.imag) < 1e-12) else lam,
+                        adm_exponents=lam[adm], adm_vectors=V[:, adm], W=W, scale=sc,
+                        resonant=resonant)
+
+
+def _to_local(pa: PoleAnalysis, Y):
+    """Physical state (rows rt, psit, H, Q) -> local pole variables."""
+    Y = np.asarray(Y, float)
+    if pa.end == 0:
+        return np.array([Y[0], Y[1] - pa.psi_pole, Y[2], Y[3]])
+    return np.array([Y[0], pa.psi_pole - Y[1], -Y[2], Y[3]])
+
+
+def _from_local(pa: PoleAnalysis, Yl):
+    Yl = np.asarray(Yl)
+    if pa.end == 0:
+        return np.array([Yl[0], Yl[1] + pa.psi_pole, Yl[2], Yl[3]])
+    return np.array([Yl[0], pa.psi_pole - Yl[1], -Yl[2], Yl[3]])
+
+
+class _LocalSolution:
+    """``y(s) = s g_p + sum_i a_i xi_i (s/sigma)^lam_i`` on the cap ``0 < s <= sigma``
+    (``s`` the distance from the pole), fitted to the state at ``s = sigma``."""
+
+    def __init__(self, pa: PoleAnalysis, Yl_sigma, sigma):
+        self.pa, self.sigma = pa, sigma
+        Xi = pa.adm_vectors
+        self.a, *_ = np.linalg.lstsq(Xi, Yl_sigma - sigma * pa.g_p + 0j, rcond=None)
+        self.lam = pa.adm_exponents
+        # strains: X(s) = X_p + sum_i (s/sigma)^(lam_i - 1) Y_i
+        self.Xp = pa.strains_of_g(pa.g_p)
+        X0 = pa.strains_of_g(np.zeros(4))
+        self.Yi = [(pa.strains_of_g(Xi[:, i] * self.a[i] / sigma) - X0)
+                   for i in range(len(self.lam))]
+        self.Yi = [np.asarray(y, complex) for y in self.Yi]
+
+    def state(self, d):
+        d = np.asarray(d, float)
+        out = np.outer(self.pa.g_p, d).astype(complex)
+        for i, lam in enumerate(self.lam):
+            out += np.outer(self.a[i] * self.pa.adm_vectors[:, i], (d / self.sigma) ** lam)
+        return out.real
+
+    def strains(self, d):
+        d = np.asarray(d, float)
+        X = np.repeat(self.Xp[:, None], d.size, axis=1).astype(complex)
+        for i, lam in enumerate(self.lam):
+            with np.errstate(divide="ignore", invalid="ignore"):
+                X += np.outer(self.Yi[i], (d / self.sigma) ** (lam - 1))
+        return X.real
+
+    def cap(self) -> dict:
+        """Energies (per radian, without 2 pi) and z increment of the cap, exactly."""
+        pa, sig = self.pa, self.sigma
+        mu = self.lam - 1
+        out = {}
+        for k, m in _MASKS.items():
+            Ck = pa.C * m
+            val = 0.25 * self.Xp @ Ck @ self.Xp
+            for i in range(len(mu)):
+                val += (self.Xp @ Ck @ self.Yi[i]) / (mu[i] + 2)
+                for j in range(len(mu)):
+                    val += 0.5 * (self.Yi[i] @ Ck @ self.Yi[j]) / (mu[i] + mu[j] + 2)
+            out[k] = float(np.real(val)) * sig**2
+        # dz = int_0^sigma fs psi_loc ds, fs = f0s (1 + es)
+        gps = pa.g_p[1]
+        axi = [self.a[i] * pa.adm_vectors[1, i] for i in range(len(mu))]
+        val = (1 + self.Xp[0]) * (gps * sig**2 / 2 + sum(axi[i] * sig / (self.lam[i] + 1)
+                                                         for i in range(len(mu))))
+        for i in range(len(mu)):
+            val += self.Yi[i][0] * (gps * sig**2 / (mu[i] + 2)
+                                    + sum(axi[j] * sig / (mu[i] + self.lam[j] + 1)
+                                          for j in range(len(mu))))
+        out["dz"] = float(np.real(pa.f0s * val))
+        return out
+
+    def fs_limit(self):
+        """fs at the pole itself: finite only if no admissible strain mode is singular."""
+        es = self.Xp[0]
+        for i, lam in enumerate(self.lam):
+            mu = lam.real - 1
+            if abs(mu) < 1e-12:
+                es = es + self.Yi[i][0]
+            elif mu < 0 and abs(self.Yi[i][0]) > 1e-13:
+                return math.nan
+        return float(np.real(self.pa.f0s * (1 + es)))
+
+
+# ---------------------------------------------------------------------------- problem
+class _Problem:
+    def __init__(self, scene: Scene, model: EnergyModel, p: Mapping[str, float]):
+        self.scene, self.model, self.p = scene, model, dict(p)
+        self.t = float(p["t"])
+        t = self.t
+        self.scale = np.array([1.0, 1.0, t, t**3, t, t, t, 1.0])
+        self._cache: dict = {}
+
+    def geom(self, x):
+        key = (x.size, x.tobytes())
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        g = self.scene.evaluate(x, self.p)
+        eta = g["eta"] if self.model.uses_eta else np.zeros_like(x)
+        g["C"] = stiffness_matrix(self.model, self.t, eta)
+        g["c1"] = g["f0s"] ** 2 * g["f0phi"]
+        g["c2"] = g["f0s"] * g["f0phi"] ** 2
+        if len(self._cache) > 8:
+            self._cache.clear()
+        self._cache[key] = g
+        return g
+
+    # physical right-hand side and Jacobian ------------------------------------------
+    def eval(self, x, Y, jac=False):
+        g = self.geom(x)
+        C, r, f0s, f0p, k0s, k0p = g["C"], g["r"], g["f0s"], g["f0phi"], g["k0s"], g["k0phi"]
+        c1, c2 = g["c1"], g["c2"]
+        rt, psi, H, Q = Y[0], Y[1], Y[2], Y[3]
+        ir = 1.0 / r
+        cp, sp = np.cos(psi), np.sin(psi)
+        ephi = rt * ir / f0p - 1
+        Kphi = (sp * ir - f0p * k0p) / c2
+        nst = f0s * H * cp * ir
+        mst = c1 * Q * ir
+        r1 = nst - C[0, 1] * ephi - C[0, 3] * Kphi
+        r2 = mst - C[2, 1] * ephi - C[2, 3] * Kphi
+        det = C[0, 0] * C[2, 2] - C[0, 2] * C[2, 0]
+        es = (C[2, 2] * r1 - C[0, 2] * r2) / det
+        Ks = (-C[2, 0] * r1 + C[0, 0] * r2) / det
+        X = np.array([es, ephi, Ks, Kphi])
+        n = np.einsum("ijk,jk->ik", C, X)
+        fs = f0s * (1 + es)
+        F = np.empty((NY, x.size))
+        F[0] = fs * cp
+        F[1] = f0s * k0s + c1 * Ks
+        F[2] = n[1] / f0p
+        F[3] = n[3] * cp / c2 + H * fs * sp
+        CX = {}
+        for i, (k, m) in enumerate(_MASKS.items()):
+            CX[k] = np.einsum("ijk,jk->ik", C * m[:, :, None], X)
+            F[4 + i] = 0.5 * r * np.einsum("ik,ik->k", X, CX[k])
+        F[7] = fs * sp
+        out = {"F": F, "X": X, "fs": fs, "n": n, "dpsi": F[1]}
+        if not jac:
+            return out
+        m = x.size
+        z = np.zeros(m)
+        dephi = np.array([ir / f0p, z, z, z])
+        dKphi = np.array([z, cp * ir / c2, z, z])
+        dnst = np.array([z, -f0s * H * sp * ir, f0s * cp * ir, z])
+        dmst = np.array([z, z, z, c1 * ir])
+        dr1 = dnst - C[0, 1] * dephi - C[0, 3] * dKphi
+        dr2 = dmst - C[2, 1] * dephi - C[2, 3] * dKphi
+        des = (C[2, 2] * dr1 - C[0, 2] * dr2) / det
+        dKs = (-C[2, 0] * dr1 + C[0, 0] * dr2) / det
+        dX = np.array([des, dephi, dKs, dKphi])            # (4 strains, 4 states, m)
+        dn = np.einsum("ijk,jlk->ilk", C, dX)
+        dfs = f0s * des
+        J = np.zeros((NY, NY, m))
+        J[0, :4] = dfs * cp
+        J[0, 1] += -fs * sp
+        J[1, :4] = c1 * dKs
+        J[2, :4] = dn[1] / f0p
+        J[3, :4] = dn[3] * cp / c2 + H * sp * dfs
+        J[3, 1] += -n[3] * sp / c2 + H * fs * cp
+        J[3, 2] += fs * sp
+        for i, k in enumerate(PARTS):
+            J[4 + i, :4] = r * np.einsum("ik,ilk->lk", CX[k], dX)
+        J[7, :4] = dfs * sp
+        J[7, 1] += fs * cp
+        out["J"] = J
+        return out
+
+    # scaled interface for solve_bvp ---------------------------------------------------
+    def fun(self, x, y):
+        Y = y * self.scale[:, None]
+        return self.eval(x, Y)["F"] / self.scale[:, None]
+
+    def fun_jac(self, x, y):
+        Y = y * self.scale[:, None]
+        J = self.eval(x, Y, jac=True)["J"]
+        return J * self.scale[None, :, None] / self.scale[:, None, None]
+
+
+# ---------------------------------------------------------------------------- result
+@dataclass
+class ELResult:
+    """Solution of the Euler-Lagrange boundary-value problem.
+
+    Arrays on the output grid ``s`` (the scene's fine sampling, poles included):
+    ``rt, psit, fs, zt``.  ``fs`` at a pole is NaN where the local solution has a
+    (weakly) singular strain there (large-bending model).  ``energy`` is E of eq:E2
+    (C = 1), ``energy_split`` its stretch/couple/bend parts, ``d = zt(0) - z(0)`` with
+    ``zt(L) = z(L)``.  ``exponents`` maps each pole to its indicial exponents.
+    """
+
+    scene: str
+    model: str
+    params: dict
+    s: np.ndarray
+    rt: np.ndarray
+    psit: np.ndarray
+    fs: np.ndarray
+    zt: np.ndarray
+    energy: float
+    energy_split: dict
+    d: float
+    success: bool
+    message: str
+    nodes: int
+    seconds: float
+    settings: dict
+    exponents: dict = field(default_factory=dict)
+    caps: dict = field(default_factory=dict)
+    energy_quadrature: float = math.nan
+    sol: object = field(default=None, repr=False)
+    _problem: object = field(default=None, repr=False)
+    _local: dict = field(default_factory=dict, repr=False)
+
+    def at(self, s) -> dict[str, np.ndarray]:
+        """``rt, psit, fs, zt, H, Q`` and strains ``es, ephi, Ks, Kphi`` at arclengths ``s``
+        (solve_bvp's interpolant inside, the local pole solution in the caps)."""
+        s = np.atleast_1d(np.asarray(s, float))
+        a, b = self.sol.x[0], self.sol.x[-1]
+        out = {k: np.full(s.shape, np.nan) for k in
+               ("rt", "psit", "H", "Q", "fs", "zt", "es", "ephi", "Ks", "Kphi")}
+        inside = (s >= a) & (s <= b)
+        if inside.any():
+            si = s[inside]
+            Y = self.sol.sol(si) * self._problem.scale[:, None]
+            ev = self._problem.eval(si, Y)
+            for i, k in enumerate(("rt", "psit", "H", "Q")):
+                out[k][inside] = Y[i]
+            out["fs"][inside] = ev["fs"]
+            out["zt"][inside] = Y[7] + self._z0
+            for i, k in enumerate(("es", "ephi", "Ks", "Kphi")):
+                out[k][inside] = ev["X"][i]
+        for end, loc in self._local.items():
+            pa = loc.pa
+            mask = (s < a) if end == 0 else (s > b)
+            if not mask.any():
+                continue
+            dist = np.abs(s[mask] - pa.s_pole)
+            Y = _from_local(pa, loc.state(dist))
+            X = loc.strains(dist)
+            for i, k in enumerate(("rt", "psit", "H", "Q")):
+                out[k][mask] = Y[i]
+            for i, k in enumerate(("es", "ephi", "Ks", "Kphi")):
+                out[k][mask] = X[i]
+            out["fs"][mask] = pa.f0s * (1 + X[0])
+            # z in the cap: integrate fs sin(psit) from the pole (small; trapezoid on d)
+            zpole = self._zpole[end]
+            zz = np.empty(dist.size)
+            for j, dj in enumerate(dist):
+                q = np.linspace(0, dj, 201)
+                Yq = loc.state(q)
+                fq = pa.f0s * (1 + loc.strains(q)[0]) if q.size else q
+                fq[0] = fq[1] if not np.isfinite(fq[0]) else fq[0]
+                zz[j] = np.trapezoid(fq * np.sin(Yq[1]), q)
+            out["zt"][mask] = zpole + (zz if end == 0 else -zz)
+        return out
+
+    def guess(self) -> "ELResult":
+        return self
+
+    def summary(self) -> dict:
+        return {"scene": self.scene, "model": self.model, "energy": self.energy,
+                "energy_split": dict(self.energy_split), "d": self.d,
+                "success": self.success, "nodes": self.nodes, "seconds": self.seconds,
+                "pole_method": self.settings.get("pole_method"),
+                "pole_offset": self.settings.get("pole_offset"),
+                "exponents": {k: [float(np.real(v)) for v in e]
+                              for k, e in self.exponents.items()}}
+
+
+# ---------------------------------------------------------------------------- mesh, guess
+def _initial_mesh(scene: Scene, p, a: float, b: float, ends) -> np.ndarray:
+    L = scene.length
+    pts = [np.linspace(a, b, 201)]
+    for i, end in enumerate(ends):
+        if end != POLE:
+            continue
+        off = a if i == 0 else L - b
+        q = off * 1.25 ** np.arange(0, 80)
+        q = q[q < 0.3 * L]
+        pts.append(q if i == 0 else L - q)
+    for pos, width in scene.feature_list(p):
+        pts.append(pos + width * np.linspace(-10, 10, 101))
+    x = np.unique(np.concatenate(pts))
+    x = x[(x >= a) & (x <= b)]
+    x = np.unique(np.concatenate([[a], x, [b]]))
+    keep = np.concatenate([[True], np.diff(x) > 1e-12 * L])
+    return x[keep]
+
+
+def _guess_state(prob: _Problem, x, guess) -> np.ndarray:
+    """Initial state on mesh ``x``: from a previous ELResult (its interpolant), from a
+    shape (dict or object with s, rt, psit, fs[, sm]) or, if None, the undeformed shape."""
+    from scipy.interpolate import CubicSpline
+    from scipy.integrate import cumulative_trapezoid
+
+    if isinstance(guess, ELResult):
+        g = guess.at(x)
+        Y = np.zeros((NY, x.size))
+        Y[0], Y[1], Y[2], Y[3] = g["rt"], g["psit"], g["H"], g["Q"]
+        if not np.all(np.isfinite(Y[:4])):
+            raise InputError("guess ELResult gives non-finite state on the new mesh")
+    else:
+        geo = prob.geom(x)
+        if guess is None:
+            rt, psi, fs = geo["r"].copy(), geo["psi"].copy(), np.ones_like(x)
+        else:
+            get = (lambda k: guess[k]) if isinstance(guess, Mapping) else \
+                (lambda k: getattr(guess, k))
+            sg = np.asarray(get("s"), float)
+            rt = np.interp(x, sg, np.asarray(get("rt"), float))
+            psi = np.interp(x, sg, np.asarray(get("psit"), float))
+            try:
+                sm = np.asarray(get("sm"), float)
+            except (KeyError, AttributeError):
+                sm = sg
+            fsv = np.asarray(get("fs"), float)
+            ok = np.isfinite(fsv)
+            fs = np.interp(x, sm[ok], fsv[ok])
+        dpsi = CubicSpline(x, psi)(x, 1)
+        f0s, f0p, c1, c2 = geo["f0s"], geo["f0phi"], geo["c1"], geo["c2"]
+        X = np.array([fs / f0s - 1, rt / (geo["r"] * f0p) - 1,
+                      (dpsi - f0s * geo["k0s"]) / c1,
+                      (np.sin(psi) / geo["r"] - f0p * geo["k0phi"]) / c2])
+        n = np.einsum("ijk,jk->ik", geo["C"], X)
+        Y = np.zeros((NY, x.size))
+        Y[0], Y[1] = rt, psi
+        Y[3] = geo["r"] * n[2] / c1
+        H0 = geo["r"][0] * n[0][0] / (f0s[0] * np.cos(psi[0]))
+        Y[2] = H0 + cumulative_trapezoid(n[1] / f0p, x, initial=0.0)
+    ev = prob.eval(x, Y)
+    Y[4:7] = cumulative_trapezoid(ev["F"][4:7], x, initial=0.0)
+    Y[7] = cumulative_trapezoid(ev["F"][7], x, initial=0.0)
+    return Y / prob.scale[:, None]
+
+
+# ---------------------------------------------------------------------------- solver
+def solve_el(scene: Scene, model, params: Mapping[str, float] | None = None, *,
+             guess=None, tol: float = 1e-10, max_nodes: int = 200000,
+             pole_offset: float | Sequence[float] | None = None,
+             pole_method: str = "series", check: bool = True, verbose: int = 0,
+             **kw) -> ELResult:
+    """Solve the Euler-Lagrange equations of ``E = 2 pi int e2d r ds`` with ``solve_bvp``.
+
+    Parameters
+    ----------
+    scene, model
+        A :class:`~casshell.scene.Scene` (or name) and an energy model (or name).
+    params
+        Scene parameters (resolved with ``scene.resolve``); keywords in ``kw`` are merged.
+    guess
+        ``None`` (undeformed shape), a previous :class:`ELResult`, or a shape with
+        ``s, rt, psit, fs`` (dict or object, ``fs`` on ``sm`` if it has one).
+    tol, max_nodes, verbose
+        Passed to ``solve_bvp`` (``tol`` is its relative collocation residual; ``bc_tol``
+        is set to ``tol`` too).
+    pole_offset
+        Distance ``sigma`` of the computational ends from each pole (one number or a pair);
+        default 2e-3 for ``"series"``, 1e-4 for ``"regular"``.
+    pole_method
+        ``"series"`` (admissible local manifold, exact caps) or ``"regular"`` (the paper's
+        regularity conditions at the offset; needs extrapolation for large bending).
+    check
+        Raise :class:`SolverError` if solve_bvp fails (else return ``success=False``).
+    """
+    from ..scenes import get_scene
+
+    t0 = time.perf_counter()
+    scene = get_scene(scene)
+    model = get_model(model)
+    p = scene.resolve(dict(params or {}), **kw)
+    scene.check_intrinsic(p)
+    if model.uses_eta:
+        scene.check_constriction(p)
+    if pole_method not in POLE_METHODS:
+        raise InputError(f"pole_method must be one of {POLE_METHODS}, not {pole_method!r}")
+    L = scene.length
+    ends = scene.ends
+    if pole_offset is None:
+        pole_offset = DEFAULT_OFFSET[pole_method]
+    offs = np.broadcast_to(np.asarray(pole_offset, float), (2,)).copy()
+    for i, end in enumerate(ends):
+        if end == FREE:
+            offs[i] = 0.0
+        elif not (0 < offs[i] < 0.1 * L):
+            raise InputError(f"pole_offset {offs[i]!r} must be in (0, {0.1 * L:g})")
+    a, b = offs[0], L - offs[1]
+    prob = _Problem(scene, model, p)
+    poles = {i: pole_analysis(scene, model, p, i, prob.scale)
+             for i, end in enumerate(ends) if end == POLE}
+
+    def pole_bc(pa: PoleAnalysis, Ys, sig):
+        if pole_method == "series":
+            Yl = _to_local(pa, Ys)
+            return pa.W.T @ ((Yl - sig * pa.g_p) / pa.scale)
+        x = np.array([pa.s_pole + (sig if pa.end == 0 else -sig)])
+        ev = prob.eval(x, np.concatenate([Ys, np.zeros(4)])[:, None])
+        fs, dpsi = ev["fs"][0], ev["dpsi"][0]
+        r = float(prob.geom(x)["r"][0])
+        return np.array([fs - Ys[0] / r, dpsi / fs - np.sin(Ys[1]) / Ys[0]])
+
+    def free_bc(Ys):
+        return np.array([Ys[2] / prob.t, Ys[3] / prob.t**3])
+
+    def bc(ya, yb):
+        Ya, Yb = ya * prob.scale, yb * prob.scale
+        res = []
+        for i, Ys, sig in ((0, Ya, offs[0]), (1, Yb, offs[1])):
+            res.append(pole_bc(poles[i], Ys[:4], sig) if i in poles else free_bc(Ys))
+        res.append(ya[4:8])
+        return np.concatenate(res)
+
+    x = _initial_mesh(scene, p, a, b, ends)
+    y0 = _guess_state(prob, x, guess)
+    with np.errstate(all="ignore"):
+        sol = solve_bvp(prob.fun, bc, x, y0, fun_jac=prob.fun_jac, tol=tol,
+                        max_nodes=max_nodes, verbose=verbose, bc_tol=tol)
+    ok = bool(sol.success) and np.all(np.isfinite(sol.y))
+    msg = str(sol.message)
+    if ok:
+        ok, why = _sanity(prob, sol, poles, offs)
+        if not ok:
+            msg = f"{msg}; but {why}"
+    if not ok and check:
+        raise SolverError(
+            f"solve_bvp failed for scene {scene.name!r}, model {model.name!r} "
+            f"({pole_method}, sigma={tuple(offs)}): {msg} "
+            f"(status {sol.status}, {sol.x.size} nodes, max rms residual "
+            f"{np.max(sol.rms_residuals) if sol.rms_residuals is not None else math.nan:.3g})")
+    res = _postprocess(scene, model, p, prob, sol, poles, offs, pole_method, ok, msg)
+    res.seconds = time.perf_counter() - t0
+    res.settings.update(tol=tol, max_nodes=max_nodes, pole_method=pole_method,
+                        pole_offset=tuple(float(o) for o in offs), iterations=int(sol.niter))
+    return res
+
+
+def _sanity(prob, sol, poles, offs):
+    Y = sol.y * prob.scale[:, None]
+    if np.any(Y[0, 1:-1] <= 0):
+        return False, "the solution has rt <= 0 inside (not a valid shell)"
+    ev = prob.eval(sol.x, Y)
+    if np.any(ev["fs"] <= 0):
+        return False, "the solution has fs <= 0 (not a valid shell)"
+    return True, ""
+
+
+def _postprocess(scene, model, p, prob, sol, poles, offs, pole_method, ok, msg) -> ELResult:
+    L = scene.length
+    Yend = {0: sol.y[:, 0] * prob.scale, 1: sol.y[:, -1] * prob.scale}
+    caps, local = {}, {}
+    for i, pa in poles.items():
+        sig = offs[i]
+        Ys = Yend[i][:4]
+        Yl = _to_local(pa, Ys)
+        loc = _LocalSolution(pa, Yl, sig)
+        local[i] = loc
+        if pole_method == "series":
+            caps[i] = loc.cap()
+        else:
+            x = np.array([pa.s_pole + (sig if i == 0 else -sig)])
+            ev = prob.eval(x, np.concatenate([Ys, np.zeros(4)])[:, None])
+            X = ev["X"][:, 0]
+            c = {k: 0.5 * X @ (pa.C * m) @ X * sig**2 / 2 for k, m in _MASKS.items()}
+            c["dz"] = float(ev["fs"][0] * np.sin(Yl[1]) * sig / 2)
+            caps[i] = c
+    I = Yend[1][4:7]
+    split = {k: 2 * math.pi * (I[j] + sum(c[k] for c in caps.values()))
+             for j, k in enumerate(PARTS)}
+    energy = sum(split.values())
+    dz_total = Yend[1][7] + sum(c["dz"] for c in caps.values())
+    z_mid = scene.evaluate(np.array([0.0, L]), p)["z"]
+    z0_t = float(z_mid[1]) - dz_total            # zt(0) with zt(L) = z(L)
+    d = z0_t - float(z_mid[0])
+    # quadrature cross-check of the energy on the interpolant (Gauss-Legendre, 4/interval)
+    xg, wg = np.polynomial.legendre.leggauss(4)
+    xs = sol.x
+    h = np.diff(xs)
+    sq = (0.5 * (xs[1:] + xs[:-1])[:, None] + 0.5 * h[:, None] * xg[None, :]).ravel()
+    wq = (0.5 * h[:, None] * wg[None, :]).ravel()
+    Yq = sol.sol(sq) * prob.scale[:, None]
+    Fq = prob.eval(sq, Yq)["F"]
+    e_quad = 2 * math.pi * (float(np.sum(wq * Fq[4:7].sum(axis=0)))
+                            + sum(c[k] for c in caps.values() for k in PARTS))
+    res = ELResult(scene=scene.name, model=model.name, params=dict(p), s=np.empty(0),
+                   rt=np.empty(0), psit=np.empty(0), fs=np.empty(0), zt=np.empty(0),
+                   energy=float(energy), energy_split={k: float(v) for k, v in split.items()},
+                   d=float(d), success=bool(ok), message=msg, nodes=int(sol.x.size),
+                   seconds=0.0, settings={}, caps=caps, energy_quadrature=e_quad,
+                   exponents={("s=0" if i == 0 else "s=L"): pa.exponents
+                              for i, pa in poles.items()},
+                   sol=sol, _problem=prob, _local=local)
+    res._z0 = z0_t
+    res._zpole = {0: z0_t, 1: float(z_mid[1])}
+    # output grid
+    s = scene.sample(p)
+    s = s[(s > xs[0]) & (s < xs[-1])]
+    s = np.unique(np.concatenate([s, xs[[0, -1]]]))
+    g = res.at(s)
+    rt, psit, fs, zt = g["rt"], g["psit"], g["fs"], g["zt"]
+    if 0 in poles:
+        s = np.concatenate([[0.0], s]); rt = np.concatenate([[0.0], rt])
+        psit = np.concatenate([[poles[0].psi_pole], psit])
+        fs = np.concatenate([[local[0].fs_limit()], fs]); zt = np.concatenate([[z0_t], zt])
+    if 1 in poles:
+        s = np.concatenate([s, [L]]); rt = np.concatenate([rt, [0.0]])
+        psit = np.concatenate([psit, [poles[1].psi_pole]])
+        fs = np.concatenate([fs, [local[1].fs_limit()]])
+        zt = np.concatenate([zt, [float(z_mid[1])]])
+    res.s, res.rt, res.psit, res.fs, res.zt = s, rt, psit, fs, zt
+    return res
+
+
+# ---------------------------------------------------------------------------- helpers
+def continue_el(scene, model, params: Mapping[str, float] | None = None, *, name: str = "k",
+                start: float = 0.0, steps: int = 6, guess=None, min_step: float | None = None,
+                return_path: bool = False, **kw):
+    """Natural-parameter continuation in ``name`` from ``start`` to ``params[name]``.
+
+    Each solve uses the previous solution as its guess; a failed step is halved (down to
+    ``min_step``, default 1e-3 of the range).  Keywords go to :func:`solve_el`.
+    Returns the final :class:`ELResult` (and the list of all results if ``return_path``).
+    """
+    from ..scenes import get_scene
+
+    scene = get_scene(scene)
+    solve_kw = {k: kw.pop(k) for k in list(kw) if k in (
+        "tol", "max_nodes", "pole_offset", "pole_method", "verbose")}
+    p = scene.resolve(dict(params or {}), **kw)
+    target = p[name]
+    span = target - start
+    if min_step is None:
+        min_step = 1e-3 * max(abs(span), 1e-12)
+    step = span / max(int(steps), 1)
+    val, cur, path = start, guess, []
+    last_err = None
+    while True:
+        nxt = target if abs(target - val) <= abs(step) * (1 + 1e-12) else val + step
+        try:
+            cur = solve_el(scene, model, {**p, name: nxt}, guess=cur, **solve_kw)
+        except SolverError as err:
+            last_err = err
+            step /= 2
+            if abs(step) < min_step:
+                raise SolverError(f"continuation in {name} stalled at {name} = {val:g} "
+                                  f"(step {2 * step:g}): {last_err}") from None
+            continue
+        path.append(cur)
+        val = nxt
+        if val == target:
+            break
+        step *= 1.5
+    cur.settings["continuation"] = [r.params[name] for r in path]
+    cur.seconds = sum(r.seconds for r in path)
+    return (cur, path) if return_path else cur
+
+
+def extrapolate_regular(scene, model, params: Mapping[str, float] | None = None, *,
+                        sigmas: Sequence[float] = (4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4),
+                        guess=None, **kw) -> dict:
+    """``"regular"`` pole treatment at several offsets, extrapolated to ``sigma -> 0``.
+
+    The error of the regular conditions at offset sigma is a sum of powers
+    ``sigma^(lam_i + lam_j)`` (admissible exponents ``lam`` of the poles) and ``sigma^2``;
+    E(sigma) and d(sigma) are fitted by least squares with the smallest of these powers
+    (as many as the data allow, at most ``len(sigmas) - 2``).  Returns the extrapolated
+    values, the per-sigma results and the powers used.
+    """
+    from ..scenes import get_scene
+
+    scene = get_scene(scene)
+    solve_kw = {k: kw.pop(k) for k in list(kw) if k in ("tol", "max_nodes", "verbose")}
+    p = scene.resolve(dict(params or {}), **kw)
+    results = []
+    cur = guess
+    for sig in sigmas:
+        cur = solve_el(scene, model, p, guess=cur, pole_method="regular",
+                       pole_offset=sig, **solve_kw)
+        results.append(cur)
+    lams = [np.real(v[2:]) for v in results[-1].exponents.values()]
+    powers = sorted({round(float(a + b), 12) for lam in lams for a in lam for b in lam}
+                    | {2.0})
+    nfit = max(1, min(len(powers), len(sigmas) - 2))
+    powers = powers[:nfit]
+    sig = np.asarray(sigmas, float)
+    M = np.column_stack([np.ones_like(sig)] + [sig**q for q in powers])
+    out = {"sigmas": list(sig), "powers": powers, "results": results}
+    for key, vals in (("energy", [r.energy for r in results]), ("d", [r.d for r in results])):
+        v = np.asarray(vals)
+        coef, *_ = np.linalg.lstsq(M, v, rcond=None)
+        out[key] = float(coef[0])
+        out[key + "_raw"] = list(v)
+        out[key + "_fit"] = list(coef[1:])
+    out["seconds"] = sum(r.seconds for r in results)
+    out["nodes"] = max(r.nodes for r in results)
+    return out
