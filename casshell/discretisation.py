@@ -35,7 +35,7 @@ import casadi as ca
 import numpy as np
 
 from .models import MODULI, EnergyModel
-from .scene import POLE, Scene
+from .scene import POLE, Scene, casadi_name
 
 __all__ = ["Discretisation", "get_discretisation", "DEFAULT_IPOPT"]
 
@@ -222,7 +222,7 @@ class Discretisation:
         """IPOPT on this NLP with DEFAULT_IPOPT updated by ``ipopt_items`` (cached)."""
         opts = dict(DEFAULT_IPOPT)
         opts.update(dict(ipopt_items))
-        return ca.nlpsol("casshell_" + self.scene.name, "ipopt", self._nlp,
+        return ca.nlpsol("casshell_" + casadi_name(self.scene.name), "ipopt", self._nlp,
                          {"ipopt": opts, "print_time": False, "error_on_fail": False,
                           "expand": self.expand})
 
@@ -231,9 +231,9 @@ class Discretisation:
 
         The gradient of the Lagrangian is assembled cell by cell; its largest entry on
         the free unknowns is divided by the largest sum of the absolute values of the
-        cell contributions that cancel in it, so the measure is scale-free and its floor
-        is the rounding of those terms (about 1e-15), whatever the thickness, mesh or
-        stiffness.  The residual is that of the compatibility relation per unit length.
+        cell contributions that cancel in it (at least 1, the size of the terms for a
+        unit strain in the NLP's scaling), so the measure is scale-free: its floor is
+        the rounding of those terms, whatever the thickness, mesh or stiffness.  The residual is that of the compatibility relation per unit length.
         """
         n = self.n
         geo = self.geometry_data(nodes, pvec)
@@ -248,7 +248,9 @@ class Discretisation:
             np.add.at(mag, idx, np.abs(ge[block]) + np.abs(gg[block]))
         lbx, ubx = self.bounds(nodes)
         free = lbx != ubx
-        rel = float(np.max(np.abs(grad[free])) / max(np.max(mag[free]), np.finfo(float).tiny))
+        # the objective is scaled so that a unit strain has O(1) gradients: that is the
+        # floor of the denominator, for equilibria with (nearly) vanishing stresses
+        rel = float(np.max(np.abs(grad[free])) / max(np.max(mag[free]), 1.0))
         return rel, float(np.max(np.abs(res)))
 
     def postprocess(self, nodes, pvec, x) -> dict[str, np.ndarray]:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Callable, Mapping
@@ -24,10 +25,16 @@ import numpy as np
 
 from .errors import ConstrictionError, InputError
 
-__all__ = ["Param", "Scene", "POLE", "FREE"]
+__all__ = ["Param", "Scene", "POLE", "FREE", "casadi_name"]
 
 POLE = "pole"
 FREE = "free"
+
+
+def casadi_name(name: str) -> str:
+    """A valid CasADi function name made from a scene or model name."""
+    out = re.sub(r"[^A-Za-z0-9]+", "_", name).strip("_")
+    return out if out and out[0].isalpha() else "s_" + out
 
 
 @dataclass(frozen=True)
@@ -118,6 +125,13 @@ class Scene:
                 raise InputError(f"scene end must be 'pole' or 'free', not {end!r}")
         if not (math.isfinite(self.length) and self.length > 0):
             raise InputError(f"scene length must be positive and finite, not {self.length!r}")
+        try:
+            self._numeric
+        except Exception as exc:  # a user's function that CasADi cannot trace
+            raise InputError(
+                f"scene {self.name!r}: midline(s) must return (r, z, psi) and intrinsic(s, p) "
+                f"(f0s, f0phi, k0s, k0phi), written with CasADi operations "
+                f"(casadi.sin, casadi.tanh, ...): {exc}") from None
         for i, end in enumerate(self.ends):
             if end == POLE:
                 r_end = float(self.midline(float(i * self.length))[0])
@@ -193,7 +207,7 @@ class Scene:
         r, z, psi = self.midline(s)
         f0s, f0phi, k0s, k0phi = self.intrinsic(s, p)
         eta = k0s * p["t"] / (2 * f0s * f0phi)
-        return ca.Function("scene_" + self.name, [s, pv],
+        return ca.Function("scene_" + casadi_name(self.name), [s, pv],
                            [r, z, psi, f0s, f0phi, k0s, k0phi, eta])
 
     def evaluate(self, s, p: Mapping[str, float]) -> dict[str, np.ndarray]:
