@@ -189,7 +189,7 @@ class Scene:
 
     def _unknown(self, key: str) -> str:
         known = list(self.names) + list(self.aliases)
-        close = difflib.get_close_matches(key, known, n=1)
+        close = difflib.get_close_matches(key, known, n=1, cutoff=0.4)
         hint = f"; did you mean {close[0]!r}?" if close else ""
         return (f"unknown parameter {key!r} for scene {self.name!r}{hint} "
                 f"(known: {', '.join(known)})")
