@@ -1,0 +1,57 @@
+"""Command line: summaries, JSON, and one-line errors with exit status 2."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from casshell.cli import main
+
+
+def test_solve_json_has_the_documented_keys(capsys):
+    assert main(["solve", "volvox", "--model", "classical", "--set", "k=3", "--n", "200", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("scene", "model", "params", "n", "energy", "energy_split", "d", "converged",
+                "status", "iterations", "solve_seconds", "error_estimate"):
+        assert key in out
+    assert set(out["energy_split"]) == {"stretch", "couple", "bend"}
+    assert {"energy", "d"} <= set(out["error_estimate"])
+    assert out["params"]["k"] == 3.0 and out["n"] == 200 and out["converged"] is True
+
+
+def test_solve_summary_is_readable(capsys, tmp_path):
+    path = tmp_path / "s.json"
+    assert main(["solve", "volvox", "--set", "kb=-2", "--n", "200", "--out", str(path)]) == 0
+    text = capsys.readouterr().out
+    assert "energy E" in text and "displacement d" in text and "converged      True" in text
+    assert path.exists()
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["solve", "volvox", "--set", "wdth=0.3"], "unknown parameter 'wdth'"),
+    (["solve", "volvox", "--set", "w=-1"], "w=-1"),
+    (["solve", "volvox", "--set", "w=abc"], "not a number"),
+    (["solve", "volvox", "--set", "k=9", "--set", "w=0.5"], "constriction"),
+    (["solve", "volvox", "--model", "elastic"], "unknown model"),
+    (["solve", "torus"], "unknown scene"),
+    (["solve", "volvox", "--n", "7"], "mesh size"),
+    (["solve", "volvox", "--n", "x"], "invalid int"),
+    (["frobnicate"], "invalid choice"),
+])
+def test_errors_are_one_line_with_status_2(capsys, argv, words):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert words in err
+    assert err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_installed_entry_point_exit_status():
+    res = subprocess.run([sys.executable, "-m", "casshell.cli", "solve", "volvox", "--set", "t=0"],
+                         capture_output=True, text=True)
+    assert res.returncode == 2 and "t=0" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_scenes_lists_parameters(capsys):
+    assert main(["scenes"]) == 0
+    out = capsys.readouterr().out
+    assert "volvox" in out and "delta" in out and "kb" in out
