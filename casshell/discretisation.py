@@ -58,7 +58,7 @@ DEFAULT_IPOPT = {
 GEOMETRY_KEYS = ("sm", "h", "r", "t", "eta", "f0s", "f0phi", "k0s", "k0phi")
 
 
-def _geometry_function(scene: Scene, model: EnergyModel) -> ca.Function:
+def geometry_function(scene: Scene, model: EnergyModel) -> ca.Function:
     """SX function of one interval's ends and the scene parameters: everything the
     energy needs that does not depend on the unknowns (midpoint data and moduli).
 
@@ -81,7 +81,7 @@ def _geometry_function(scene: Scene, model: EnergyModel) -> ca.Function:
     return ca.Function("geometry", [sa, sb, pv], [ca.vertcat(*geo)])
 
 
-def _cell_functions(model: EnergyModel):
+def cell_functions(model: EnergyModel):
     """SX functions of one interval: (scaled energy, residual) and post-processing data."""
     R0, R1, P0, P1, F = (ca.SX.sym(n) for n in ("R0", "R1", "P0", "P1", "F"))
     ng = len(GEOMETRY_KEYS) + (len(MODULI) if model.uses_eta else 0)
@@ -126,8 +126,8 @@ class Discretisation:
     def __post_init__(self):
         t0 = time.perf_counter()
         n = self.n
-        self.geometry = _geometry_function(self.scene, self.model).map(n)
-        core, post = _cell_functions(self.model)
+        self.geometry = geometry_function(self.scene, self.model).map(n)
+        core, post = cell_functions(self.model)
         self.ngeo = core.size1_in(5)
         x = ca.MX.sym("x", 3 * n + 2)
         geo = ca.MX.sym("geo", self.ngeo, n)
@@ -137,6 +137,7 @@ class Discretisation:
         scale = n / self.scene.length  # per unit length: gradients O(1), not O(h)
         self._nlp = {"x": x, "p": ca.vertcat(ca.vec(geo), stiffness),
                      "f": scale / stiffness * ca.sum2(e), "g": g.T}
+        self.fg = ca.Function("fg", [x, self._nlp["p"]], [self._nlp["f"], self._nlp["g"]])
         self.solver = self._solver_with(())
         # KKT check: Lagrangian gradient and the magnitudes of the terms that cancel in it
         lam = ca.MX.sym("lam", n)
@@ -199,14 +200,17 @@ class Discretisation:
         F = np.ones(self.n)
         return np.concatenate([r, psi, F])
 
+    def nlp_parameters(self, geo: np.ndarray, stiffness: float | None = None) -> np.ndarray:
+        """The NLP's parameter vector from the per-interval data (and the scaling)."""
+        return np.append(geo.ravel(order="F"), self.stiffness(geo) if stiffness is None else stiffness)
+
     def solve(self, nodes, pvec, x0=None, lam_x0=None, lam_g0=None, ipopt=None):
         """Run IPOPT; returns (x, lam_x, lam_g, stats, seconds)."""
         solver = self.solver if not ipopt else self._solver_with(tuple(sorted(ipopt.items())))
         lbx, ubx = self.bounds(nodes)
         geo = self.geometry_data(nodes, pvec)
         args = dict(x0=self.initial_guess(nodes) if x0 is None else x0,
-                    p=np.append(geo.ravel(order="F"), self.stiffness(geo)),
-                    lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
+                    p=self.nlp_parameters(geo), lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
         if lam_x0 is not None:
             args["lam_x0"] = lam_x0
         if lam_g0 is not None:

@@ -22,7 +22,7 @@ from .scene import Scene
 from .scenes import get_scene
 from .solution import Solution, versions
 
-__all__ = ["solve", "DEFAULT_N", "ORDER", "STATIONARITY_TOL", "RESIDUAL_TOL"]
+__all__ = ["solve", "evaluate_state", "DEFAULT_N", "ORDER", "STATIONARITY_TOL", "RESIDUAL_TOL"]
 
 DEFAULT_N = 400
 ORDER = 2  # formal order of the box scheme
@@ -60,18 +60,24 @@ def _run(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: np.nda
     kkt, residual = disc.stationarity(nodes, pvec, x, lam_g) if finite else (np.inf, np.inf)
     ok = (bool(stats.get("success", False)) and status in _IPOPT_DONE and finite
           and kkt <= STATIONARITY_TOL and residual <= RESIDUAL_TOL)
+    out = evaluate_state(disc, nodes, pvec, x)
+    out.update(x=x, lam_g=lam_g, kkt=kkt, residual=residual, ok=ok, status=status,
+               iterations=int(stats.get("iter_count", -1)), seconds=seconds)
+    return out
+
+
+def evaluate_state(disc, nodes: np.ndarray, pvec: np.ndarray, x: np.ndarray) -> dict:
+    """Energy (eq:E2) and its split, zt, d and the midpoint data of the unknowns x."""
+    scene = disc.scene
     data = disc.postprocess(nodes, pvec, x)
     R, P, F = disc.split(x)
-    h = np.diff(nodes)
-    dz = h * F * np.sin(0.5 * (P[1:] + P[:-1]))
+    dz = np.diff(nodes) * F * np.sin(0.5 * (P[1:] + P[:-1]))
     z_end = float(scene.midline(float(nodes[-1]))[1])
     zt = z_end - np.concatenate([np.cumsum(dz[::-1])[::-1], [0.0]])
     z0 = float(scene.midline(float(nodes[0]))[1])
     split = {k: 2 * math.pi * float(np.sum(data["w_" + k])) for k in ("stretch", "couple", "bend")}
-    return dict(x=x, R=R, P=P, F=F, zt=zt, kkt=kkt, residual=residual, d=float(zt[0] - z0), data=data, split=split,
-                energy=sum(split.values()), ok=ok, status=status,
-                iterations=int(stats.get("iter_count", -1)), seconds=seconds,
-                build_seconds=disc.build_seconds)
+    return dict(R=R, P=P, F=F, zt=zt, d=float(zt[0] - z0), data=data, split=split,
+                energy=sum(split.values()))
 
 
 def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bending",

@@ -534,7 +534,8 @@ def _initial_mesh(scene: Scene, p, a: float, b: float, ends) -> np.ndarray:
 
 def _guess_state(prob: _Problem, x, guess) -> np.ndarray:
     """Initial state on mesh ``x``: from a previous ELResult (its interpolant), from a
-    shape (dict or object with s, rt, psit, fs[, sm]) or, if None, the undeformed shape."""
+    shape (dict or object with s, rt, psit, fs[, sm]) or, if None, the undeformed midline
+    with the intrinsic stretches (rt = f0phi r, psit = psi, fs = f0s)."""
     from scipy.interpolate import CubicSpline
     from scipy.integrate import cumulative_trapezoid
 
@@ -546,8 +547,8 @@ def _guess_state(prob: _Problem, x, guess) -> np.ndarray:
             raise InputError("guess ELResult gives non-finite state on the new mesh")
     else:
         geo = prob.geom(x)
-        if guess is None:
-            rt, psi, fs = geo["r"].copy(), geo["psi"].copy(), np.ones_like(x)
+        if guess is None:   # the undeformed midline, stretched to the intrinsic lengths
+            rt, psi, fs = geo["f0phi"] * geo["r"], geo["psi"].copy(), geo["f0s"].copy()
         else:
             get = (lambda k: guess[k]) if isinstance(guess, Mapping) else \
                 (lambda k: getattr(guess, k))
@@ -593,7 +594,7 @@ def solve_el(scene: Scene, model, params: Mapping[str, float] | None = None, *,
     params
         Scene parameters (resolved with ``scene.resolve``); keywords in ``kw`` are merged.
     guess
-        ``None`` (undeformed shape), a previous :class:`ELResult`, or a shape with
+        ``None`` (undeformed midline with the intrinsic stretches), a previous :class:`ELResult`, or a shape with
         ``s, rt, psit, fs`` (dict or object, ``fs`` on ``sm`` if it has one).
     tol, max_nodes, verbose
         Passed to ``solve_bvp`` (``tol`` is its relative collocation residual; ``bc_tol``
@@ -757,45 +758,50 @@ def _postprocess(scene, model, p, prob, sol, poles, offs, pole_method, ok, msg) 
 # ---------------------------------------------------------------------------- helpers
 def continue_el(scene, model, params: Mapping[str, float] | None = None, *, name: str = "k",
                 start: float = 0.0, steps: int = 6, guess=None, min_step: float | None = None,
+                step_tol: float = 1e-6, step_max_nodes: int = 40000,
                 return_path: bool = False, **kw):
     """Natural-parameter continuation in ``name`` from ``start`` to ``params[name]``.
 
-    Each solve uses the previous solution as its guess; a failed step is halved (down to
-    ``min_step``, default 1e-3 of the range).  Keywords go to :func:`solve_el`.
-    Returns the final :class:`ELResult` (and the list of all results if ``return_path``).
+    Solves at ``start`` (from ``guess``), then steps towards the target, each solve using
+    the previous solution as its guess, with the loose ``step_tol``/``step_max_nodes``; a
+    failed step is halved (down to ``min_step``, default 1e-3 of the range), a successful
+    one grows by 1.5.  The target is finally solved with the requested ``tol`` (and the
+    other keywords of :func:`solve_el`).  Returns the final :class:`ELResult` (and the list
+    of the intermediate results if ``return_path``).
     """
     from ..scenes import get_scene
 
     scene = get_scene(scene)
     solve_kw = {k: kw.pop(k) for k in list(kw) if k in (
         "tol", "max_nodes", "pole_offset", "pole_method", "verbose")}
+    step_kw = {**solve_kw, "tol": max(step_tol, solve_kw.get("tol", 1e-9)),
+               "max_nodes": min(step_max_nodes, solve_kw.get("max_nodes", 200000))}
     p = scene.resolve(dict(params or {}), **kw)
     target = p[name]
     span = target - start
     if min_step is None:
         min_step = 1e-3 * max(abs(span), 1e-12)
     step = span / max(int(steps), 1)
-    val, cur, path = start, guess, []
-    last_err = None
-    while True:
-        nxt = target if abs(target - val) <= abs(step) * (1 + 1e-12) else val + step
+    t0 = time.perf_counter()
+    cur = solve_el(scene, model, {**p, name: start}, guess=guess, **step_kw)
+    val, path = start, [cur]
+    while val != target:
+        nxt = target if abs(target - val) <= abs(step) * (1 + 1e-9) else val + step
         try:
-            cur = solve_el(scene, model, {**p, name: nxt}, guess=cur, **solve_kw)
+            cur = solve_el(scene, model, {**p, name: nxt}, guess=path[-1], **step_kw)
         except SolverError as err:
-            last_err = err
             step /= 2
             if abs(step) < min_step:
                 raise SolverError(f"continuation in {name} stalled at {name} = {val:g} "
-                                  f"(step {2 * step:g}): {last_err}") from None
+                                  f"(step {2 * step:g}): {err}") from None
             continue
         path.append(cur)
         val = nxt
-        if val == target:
-            break
         step *= 1.5
-    cur.settings["continuation"] = [r.params[name] for r in path]
-    cur.seconds = sum(r.seconds for r in path)
-    return (cur, path) if return_path else cur
+    final = solve_el(scene, model, p, guess=path[-1], **solve_kw)
+    final.settings["continuation"] = [r.params[name] for r in path]
+    final.seconds = time.perf_counter() - t0
+    return (final, path) if return_path else final
 
 
 def extrapolate_regular(scene, model, params: Mapping[str, float] | None = None, *,

@@ -1,0 +1,197 @@
+"""The first-order (KKT) equations of a discretised problem, for Newton's method.
+
+For a :class:`~casshell.discretisation.Discretisation` on fixed nodes, the unknowns
+are ``z = (x_free, lam)``: the unknowns not fixed by the pole conditions and the
+multipliers of the compatibility constraints.  The equations are
+
+    F(z; mu) = [ grad_x L(x, lam; mu) restricted to x_free ;  g(x) ] = 0,
+    L = c * sum_i e_i + sum_i lam_i g_i   (the NLP's scaled objective and constraints),
+
+with ``mu`` one scene parameter (``k``, ``w``, ...) as an extra unknown.  ``J = dF/dz``
+is the symmetric KKT matrix; its inertia gives the stability of an equilibrium: the
+number of negative eigenvalues of the Hessian of the Lagrangian reduced to the null
+space of the constraint Jacobian is ``neig(J) - m`` for ``m`` constraints (Gould's
+inertia theorem).  ``dF/dmu`` is exact: the intrinsic geometry and the moduli are
+differentiated with respect to the scene parameter by CasADi.
+
+Everything is evaluated cell by cell (one small SX function mapped over the intervals,
+never expanded into one large graph) and assembled into scipy sparse matrices, so that
+building costs milliseconds and an evaluation well under one.  Newton's method on F
+follows unstable equilibria as readily as stable ones, which is what continuation
+needs; IPOPT, a minimiser, finds the starting points.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+import scipy.sparse as sps
+import scipy.sparse.linalg as spla
+
+from .discretisation import Discretisation, cell_functions, geometry_function
+from .errors import InputError
+
+__all__ = ["KKTSystem", "get_kkt", "KKTPoint"]
+
+
+@dataclass
+class KKTPoint:
+    """F, J = dF/dz and dF/dmu at one (z, mu)."""
+
+    F: np.ndarray
+    J: sps.csc_matrix
+    Fmu: np.ndarray
+
+
+@dataclass(eq=False)
+class KKTSystem:
+    """KKT equations of ``disc`` with scene parameter ``param`` as continuation unknown;
+    ``fixed`` marks the unknowns fixed by boundary conditions (pole nodes)."""
+
+    disc: Discretisation
+    param: str
+    fixed: np.ndarray
+    cells: ca.Function = field(init=False, repr=False)
+
+    def __post_init__(self):
+        disc, n = self.disc, self.disc.n
+        names = disc.scene.names
+        if self.param not in names:
+            raise InputError(f"unknown continuation parameter {self.param!r}; "
+                             f"scene {disc.scene.name!r} has {', '.join(names)}")
+        self.index = names.index(self.param)
+        core, _ = cell_functions(disc.model)
+        u = ca.SX.sym("u", 5)
+        lam = ca.SX.sym("lam")
+        geo = ca.SX.sym("geo", disc.ngeo)
+        dgeo = ca.SX.sym("dgeo", disc.ngeo)
+        c = ca.SX.sym("c")
+        e, g = core(*ca.vertsplit(u), geo)
+        ell = c * e + lam * g
+        grad = ca.gradient(ell, u)
+        hess = ca.jacobian(grad, u)
+        dg = ca.gradient(g, u)
+        dgrad = ca.jtimes(grad, geo, dgeo)
+        self.cells = ca.Function("kkt_cells", [u, lam, geo, dgeo, c],
+                                 [grad, g, ca.vec(ca.densify(hess)), dg, dgrad]).map(n)
+        # derivative of the per-interval data along the continued parameter
+        sa, sb = ca.SX.sym("sa"), ca.SX.sym("sb")
+        pv = ca.SX.sym("p", len(names))
+        gf = geometry_function(disc.scene, disc.model)
+        out = gf(sa, sb, pv)
+        dout = ca.jacobian(out, pv)[:, self.index]
+        self.geometry = ca.Function("kkt_geometry", [sa, sb, pv], [out, dout]).map(n)
+        # index maps: cell-local unknown -> global x index -> z index (-1: fixed)
+        i = np.arange(n)
+        self.local = np.stack([i, i + 1, n + 1 + i, n + 2 + i, 2 * n + 2 + i])  # (5, n)
+        free = np.flatnonzero(~self.fixed)
+        self.free_idx, self.fix_idx = free, np.flatnonzero(self.fixed)
+        self.nf, self.m = len(free), n
+        zmap = -np.ones(disc.nx, dtype=int)
+        zmap[free] = np.arange(self.nf)
+        zl = zmap[self.local]  # (5, n)
+        self._zl = zl
+        # the cell Hessian is stored column-major: entry (a, b) at row b*5 + a
+        rows_h = np.stack([zl[a] for b in range(5) for a in range(5)])
+        cols_h = np.stack([zl[b] for b in range(5) for a in range(5)])
+        lam_idx = self.nf + i
+        self._pattern = (rows_h, cols_h, lam_idx)
+
+    # ----------------------------------------------------------- evaluation
+    def data(self, nodes, pvec):
+        """(geo, dgeo/dmu) on the nodes for the parameter vector pvec."""
+        geo, dgeo = self.geometry(nodes[:-1][None], nodes[1:][None], pvec)
+        return np.asarray(geo), np.asarray(dgeo)
+
+    def evaluate(self, z, geo, dgeo, scale: float, xfix) -> KKTPoint:
+        """F, J, dF/dmu at z for per-interval data geo (its mu-derivative dgeo)."""
+        x = self.x_from(z, xfix)
+        lam = z[self.nf:]
+        u = x[self.local]
+        grad, g, hess, dg, dgrad = (np.asarray(a) for a in self.cells(u, lam[None], geo, dgeo, scale))
+        zl = self._zl
+        N = self.nf + self.m
+        F = np.zeros(N)
+        Fmu = np.zeros(N)
+        keep = zl >= 0
+        np.add.at(F, zl[keep], grad[keep])
+        np.add.at(Fmu, zl[keep], dgrad[keep])
+        F[self.nf:] = g.ravel()
+        rows_h, cols_h, lam_idx = self._pattern
+        kh = (rows_h >= 0) & (cols_h >= 0)
+        lam_rows = np.broadcast_to(lam_idx, zl.shape)
+        rows = np.concatenate([rows_h[kh], zl[keep], lam_rows[keep]])
+        cols = np.concatenate([cols_h[kh], lam_rows[keep], zl[keep]])
+        vals = np.concatenate([hess[kh], dg[keep], dg[keep]])
+        J = sps.csc_matrix((vals, (rows, cols)), shape=(N, N))
+        return KKTPoint(F, J, Fmu)
+
+    # ----------------------------------------------------------- conversions
+    def z_from(self, x: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        return np.concatenate([np.asarray(x)[self.free_idx], np.asarray(lam)])
+
+    def x_from(self, z: np.ndarray, xfix: np.ndarray) -> np.ndarray:
+        x = np.empty(self.disc.nx)
+        x[self.free_idx] = z[: self.nf]
+        x[self.fix_idx] = xfix
+        return x
+
+    def weights(self) -> np.ndarray:
+        """Arclength metric on w = (z, mu): RMS of the shape unknowns and the parameter;
+        the multipliers do not count."""
+        w = np.zeros(self.nf + self.m + 1)
+        w[: self.nf] = 1.0 / self.nf
+        w[-1] = 1.0
+        return w
+
+    # ----------------------------------------------------------- stability
+    def inertia(self, J: sps.csc_matrix) -> int:
+        """Number of negative eigenvalues of the reduced Hessian (-1 if undetermined)."""
+        Jc = J.tocsc()
+        Jc.sort_indices()
+        sp = ca.Sparsity(Jc.shape[0], Jc.shape[1], Jc.indptr.tolist(), Jc.indices.tolist())
+        A = ca.DM(sp, Jc.data)
+        try:
+            ldl = ca.Linsol("kkt_ldl", "ldl", sp)
+            ldl.sfact(A)
+            ldl.nfact(A)
+            return int(ldl.neig(A)) - self.m
+        except RuntimeError:
+            return -1
+
+    def smallest_eigenvalue(self, J: sps.csc_matrix, iterations: int = 50,
+                            rtol: float = 1e-10) -> float:
+        """Eigenvalue of smallest magnitude of the reduced Hessian (Euclidean metric on
+        the free unknowns), by inverse iteration with KKT solves; 0 if J is singular."""
+        try:
+            lu = spla.splu(J.tocsc())
+        except RuntimeError:
+            return 0.0
+        H = J[: self.nf, : self.nf]
+        v = np.random.default_rng(0).standard_normal(self.nf)
+        lam_old, lam = np.inf, 0.0
+        rhs = np.zeros(self.nf + self.m)
+        for _ in range(iterations):
+            rhs[: self.nf] = v / np.linalg.norm(v)
+            v = lu.solve(rhs)[: self.nf]
+            if not np.all(np.isfinite(v)) or not np.any(v):
+                return 0.0
+            v /= np.linalg.norm(v)
+            lam = float(v @ (H @ v))
+            if abs(lam - lam_old) <= rtol * abs(lam):
+                break
+            lam_old = lam
+        return lam
+
+
+@lru_cache(maxsize=32)
+def _cached(disc: Discretisation, param: str, fixed_key: bytes) -> KKTSystem:
+    return KKTSystem(disc, param, np.frombuffer(fixed_key, dtype=bool).copy())
+
+
+def get_kkt(disc: Discretisation, param: str, nodes: np.ndarray) -> KKTSystem:
+    """The cached KKT system of ``disc`` for continuation in ``param``."""
+    lbx, ubx = disc.bounds(nodes)
+    return _cached(disc, param, (lbx == ubx).tobytes())
