@@ -36,14 +36,14 @@ import scipy.sparse.linalg as spla
 from .branch import Branch, BranchPoint, Fold
 from .discretisation import get_discretisation
 from .errors import InputError, SolverError
-from .kkt import KKTPoint, get_kkt
+from .kkt import KKTPoint, get_kkt, reduced_inertia, smallest_reduced_eigenvalue
 from .mesh import MeshSpec, check_resolution, make_mesh
 from .models import get_model
 from .progress import Progress
 from .scenes import get_scene
 from .solving import DEFAULT_N, _check_n, _run, evaluate_state
 
-__all__ = ["trace", "Tracer", "constriction_value"]
+__all__ = ["trace", "Continuer", "ShellSystem", "State", "constriction_value"]
 
 FTOL = 1e-8  # max |F| (scaled KKT residual) of an accepted corrector solution
 
@@ -70,62 +70,24 @@ def constriction_value(scene, p: Mapping[str, float], param: str, start: float,
 
 
 @dataclass
-class _State:
-    w: np.ndarray  # (z, mu)
+class State:
+    """A point of a solution curve: w = (z, mu), the KKT data there, and its cost."""
+
+    w: np.ndarray
     kkt: KKTPoint
     iterations: int
     seconds: float
 
 
-class Tracer:
-    """Newton machinery of one (scene, model, parameter, mesh): corrector, tangent,
-    stability and the quantities of a state.  The mesh is fixed for a trace (it is
-    built for the starting parameters and checked again at the end)."""
+class Continuer:
+    """Predictor-corrector machinery on any system with ``evaluate(w) -> KKTPoint``
+    (F, dF/dz, dF/dmu at w = (z, mu)), an arclength weight vector ``W`` and the
+    counts ``nf`` (unknowns with curvature) and ``m`` (constraints) of its KKT matrix."""
 
-    def __init__(self, scene, model, param: str, p: Mapping[str, float], n: int,
-                 mesh: MeshSpec = MeshSpec()):
-        self.scene, self.model, self.param = scene, model, param
-        self.p = dict(p)
-        self.disc = get_discretisation(scene, model, n)
-        self.nodes = make_mesh(scene, p, n, mesh)
-        check_resolution(scene, p, self.nodes)
-        self.kkt = get_kkt(self.disc, param, self.nodes)
-        lbx, _ = self.disc.bounds(self.nodes)
-        self.xfix = lbx[self.kkt.fix_idx]
-        self.pbase = scene.vector(p)
-        self.j = self.kkt.index
-        self.W = self.kkt.weights()
-        geo, _ = self.kkt.data(self.nodes, self.pbase)
-        self.stiffness = self.disc.stiffness(geo)
-        self.c = self.disc.scale / self.stiffness
-
-    # ------------------------------------------------------------ basics
-    def pvec(self, mu: float) -> np.ndarray:
-        pv = self.pbase.copy()
-        pv[self.j] = mu
-        return pv
-
-    def evaluate(self, w: np.ndarray) -> KKTPoint:
-        geo, dgeo = self.kkt.data(self.nodes, self.pvec(w[-1]))
-        return self.kkt.evaluate(w[:-1], geo, dgeo, self.c, self.xfix)
-
-    def start(self, mu: float, x0=None) -> _State:
-        """An equilibrium at mu from IPOPT (a minimum: the usual start of a branch)."""
-        t0 = time.perf_counter()
-        run = _run(self.scene, self.model, {**self.p, self.param: mu}, self.nodes, x0, None)
-        if not run["ok"]:
-            raise SolverError(f"no converged starting solution at {self.param}={mu:g}: "
-                              f"IPOPT {run['status']}")
-        # IPOPT's multipliers belong to its objective scaling at mu; rescale to ours
-        geo, _ = self.kkt.data(self.nodes, self.pvec(mu))
-        lam = run["lam_g"] * self.disc.stiffness(geo) / self.stiffness
-        w = np.append(self.kkt.z_from(run["x"], lam), mu)
-        st = self.correct(w, w, self.unit_mu(), 0.0)  # polish in this scaling
-        if st is None:
-            raise SolverError(f"Newton polish of the starting solution at {self.param}={mu:g} failed")
-        st.iterations += run["iterations"]
-        st.seconds = time.perf_counter() - t0
-        return st
+    def __init__(self, system, ftol: float = FTOL):
+        self.system = system
+        self.W = np.asarray(system.W, dtype=float)
+        self.ftol = ftol
 
     def unit_mu(self) -> np.ndarray:
         e = np.zeros_like(self.W)
@@ -133,18 +95,18 @@ class Tracer:
         return e
 
     def _bordered(self, P: KKTPoint, row: np.ndarray) -> sps.csc_matrix:
-        return sps.bmat([[P.J, sps.csc_matrix(P.Fmu[:, None])],
+        return sps.bmat([[sps.csc_matrix(P.J), sps.csc_matrix(P.Fmu[:, None])],
                          [sps.csr_matrix(row[None, :-1]), np.array([[row[-1]]])]], format="csc")
 
     def correct(self, w0: np.ndarray, wp: np.ndarray, tau: np.ndarray, ds: float,
-                max_iter: int = 10) -> _State | None:
+                max_iter: int = 10) -> State | None:
         """Newton on [F; <W tau, w - wp> - ds] from w0; None if it does not converge."""
         t0 = time.perf_counter()
         row = self.W * tau
-        w = w0.copy()
+        w = np.array(w0, dtype=float)
         last = np.inf
         for it in range(1, max_iter + 1):
-            P = self.evaluate(w)
+            P = self.system.evaluate(w)
             G = np.append(P.F, row @ (w - wp) - ds)
             res = float(np.max(np.abs(G)))
             if not np.isfinite(res) or res > 1e3 * max(last, 1e-3):
@@ -156,48 +118,35 @@ class Tracer:
                 return None
             w = w + dw
             if np.max(np.abs(dw)) <= 1e-11 * (1 + np.max(np.abs(w))):
-                P = self.evaluate(w)
-                if np.max(np.abs(P.F)) <= FTOL:
-                    return _State(w, P, it, time.perf_counter() - t0)
+                P = self.system.evaluate(w)
+                if np.max(np.abs(P.F)) <= self.ftol:
+                    return State(w, P, it, time.perf_counter() - t0)
                 return None
         return None
 
-    def tangent(self, st: _State, tau_prev: np.ndarray) -> np.ndarray:
+    def tangent(self, st: State, tau_prev: np.ndarray) -> np.ndarray:
         """Unit tangent (W-norm) at a state, oriented along tau_prev."""
         rhs = np.zeros(len(st.w))
         rhs[-1] = 1.0
         tau = spla.splu(self._bordered(st.kkt, self.W * tau_prev)).solve(rhs)
         return tau / math.sqrt(float(tau @ (self.W * tau)))
 
-    def fixed(self, st: _State, mu: float) -> _State | None:
+    def fixed(self, st: State, mu: float) -> State | None:
         """The equilibrium at parameter mu reached by Newton from state st."""
         guess = st.w.copy()
         guess[-1] = mu
         return self.correct(guess, st.w, self.unit_mu(), mu - st.w[-1])
 
-    def point(self, st: _State, tau: np.ndarray | None = None,
-              eigenvalues: bool = True) -> tuple[BranchPoint, tuple]:
-        x = self.kkt.x_from(st.w[:-1], self.xfix)
-        q = evaluate_state(self.disc, self.nodes, self.pvec(st.w[-1]), x)
-        nneg = self.kkt.inertia(st.kkt.J)
-        mineig = self.kkt.smallest_eigenvalue(st.kkt.J) if eigenvalues else math.nan
-        pt = BranchPoint(value=float(st.w[-1]), energy=q["energy"], energy_split=q["split"],
-                         d=q["d"], converged=True, iterations=st.iterations,
-                         seconds=st.seconds, n_negative=nneg, min_eig=mineig,
-                         dvalue=math.nan if tau is None else float(tau[-1]),
-                         residual=float(np.max(np.abs(st.kkt.F))))
-        return pt, (x, st.w[self.kkt.nf:-1].copy())
-
-    # ------------------------------------------------------------ folds
-    def locate_fold(self, st: _State, tau: np.ndarray, ds: float, tau_end: np.ndarray,
-                    tol: float = 1e-10) -> tuple[_State, np.ndarray] | None:
+    def locate_fold(self, st: State, tau: np.ndarray, ds: float, tau_end: np.ndarray,
+                    tol: float = 1e-12) -> tuple[State, np.ndarray] | None:
         """Fold between st (arclength 0) and the accepted point at ds: the zero of the
-        parameter component of the tangent, by the Illinois variant of regula falsi."""
+        parameter component of the tangent, by the Illinois variant of regula falsi.
+        The parameter is stationary there, so its error is quadratic in that of s."""
         a, fa = 0.0, float(tau[-1])
         b, fb = ds, float(tau_end[-1])
         best = None
         side = 0
-        for _ in range(60):
+        for _ in range(80):
             c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
             if not (min(a, b) < c < max(a, b)):
                 c = 0.5 * (a + b)
@@ -207,7 +156,7 @@ class Tracer:
             tc = self.tangent(sc, tau)
             fc = float(tc[-1])
             best = (sc, tc)
-            if fc == 0.0 or abs(b - a) * max(abs(tau[-1]), 1e-3) < tol:
+            if fc == 0.0 or abs(b - a) < tol * max(1.0, abs(ds)):
                 break
             if (fc > 0) == (fb > 0):
                 b, fb = c, fc
@@ -219,9 +168,133 @@ class Tracer:
                 if side == 1:
                     fb *= 0.5
                 side = 1
-            if abs(fc) < 1e-12:
-                break
         return best
+
+    def follow(self, st: State, direction: float, start: float, stop: float, *,
+               step: float, max_step: float, min_step: float, max_points: int,
+               max_angle: float, on_point=None):
+        """Pseudo-arclength continuation from st towards ``stop``.
+
+        Returns (states, tangents, folds, reason): folds are (index of the state just
+        after the fold, fold state, its tangent)."""
+        span = abs(stop - start)
+        cos_min = math.cos(math.radians(max_angle))
+        tau = self.tangent(st, direction * self.unit_mu())
+        states, tangents, folds = [st], [tau], []
+        ds = step
+        reason = ""
+        while True:
+            if len(states) >= max_points:
+                reason = f"stopped after max_points={max_points} points"
+                break
+            new = self.correct(st.w + ds * tau, st.w, tau, ds)
+            tau_new = self.tangent(new, tau) if new is not None else None
+            if new is None or float(tau_new @ (self.W * tau)) < cos_min:
+                ds *= 0.5
+                if ds < min_step:
+                    reason = (f"step size collapsed at parameter {st.w[-1]:.8g}: the Newton "
+                              f"corrector failed or the tangent turned by more than "
+                              f"{max_angle:g} degrees")
+                    break
+                continue
+            mu_new = float(new.w[-1])
+            if (mu_new - stop) * direction >= 0:  # past the end: finish exactly at stop
+                end = self.fixed(st, stop)
+                if end is not None:
+                    states.append(end)
+                    tangents.append(self.tangent(end, tau))
+                    reason = "reached"
+                    break
+                ds *= 0.5
+                if ds < min_step:
+                    reason = f"could not converge at the end value {stop:g}"
+                    break
+                continue
+            if tau[-1] != 0 and np.sign(tau_new[-1]) != np.sign(tau[-1]):
+                found = self.locate_fold(st, tau, ds, tau_new)
+                if found is not None:
+                    folds.append((len(states), found[0], found[1]))
+            states.append(new)
+            tangents.append(tau_new)
+            if on_point is not None:
+                on_point(new, len(states), len(folds))
+            if (mu_new - start) * direction < -0.05 * span:
+                reason = f"branch turned back and left the interval at parameter {mu_new:.6g}"
+                break
+            st, tau = new, tau_new
+            if new.iterations <= 3:
+                ds = min(ds * 1.5, max_step)
+            elif new.iterations >= 6:
+                ds *= 0.7
+        return states, tangents, folds, reason
+
+
+class ShellSystem:
+    """The KKT equations of one (scene, model, parameter, mesh) as a continuation
+    system, with IPOPT for starting points and the branch quantities of a state.  The
+    mesh is fixed for a trace (built for the starting parameters, checked at the end)."""
+
+    def __init__(self, scene, model, param: str, p: Mapping[str, float], n: int,
+                 mesh: MeshSpec = MeshSpec()):
+        self.scene, self.model, self.param = scene, model, param
+        self.p = dict(p)
+        self.disc = get_discretisation(scene, model, n)
+        self.nodes = make_mesh(scene, p, n, mesh)
+        check_resolution(scene, p, self.nodes)
+        self.kkt = get_kkt(self.disc, param, self.nodes)
+        self.nf, self.m = self.kkt.nf, self.kkt.m
+        lbx, _ = self.disc.bounds(self.nodes)
+        self.xfix = lbx[self.kkt.fix_idx]
+        self.pbase = scene.vector(p)
+        self.j = self.kkt.index
+        self.W = self.kkt.weights()
+        geo, _ = self.kkt.data(self.nodes, self.pbase)
+        self.stiffness = self.disc.stiffness(geo)
+        self.c = self.disc.scale / self.stiffness
+
+    def pvec(self, mu: float) -> np.ndarray:
+        pv = self.pbase.copy()
+        pv[self.j] = mu
+        return pv
+
+    def evaluate(self, w: np.ndarray) -> KKTPoint:
+        geo, dgeo = self.kkt.data(self.nodes, self.pvec(w[-1]))
+        return self.kkt.evaluate(w[:-1], geo, dgeo, self.c, self.xfix)
+
+    def state_from(self, x, lam_g, mu, iterations=0, seconds=0.0) -> State:
+        """A state from an IPOPT solution (its multipliers rescaled to this scaling)."""
+        geo, _ = self.kkt.data(self.nodes, self.pvec(mu))
+        lam = np.asarray(lam_g) * self.disc.stiffness(geo) / self.stiffness
+        w = np.append(self.kkt.z_from(x, lam), mu)
+        return State(w, self.evaluate(w), iterations, seconds)
+
+    def start(self, cont: Continuer, mu: float, x0=None) -> State:
+        """An equilibrium at mu from IPOPT (a minimum), polished by Newton."""
+        t0 = time.perf_counter()
+        run = _run(self.scene, self.model, {**self.p, self.param: mu}, self.nodes, x0, None)
+        if not run["ok"]:
+            raise SolverError(f"no converged starting solution at {self.param}={mu:g}: "
+                              f"IPOPT {run['status']}")
+        st = self.state_from(run["x"], run["lam_g"], mu)
+        polished = cont.fixed(st, mu)
+        if polished is None:
+            raise SolverError(f"Newton polish of the starting solution at {self.param}={mu:g} failed")
+        polished.iterations += run["iterations"]
+        polished.seconds = time.perf_counter() - t0
+        return polished
+
+    def point(self, st: State, tau: np.ndarray | None = None,
+              eigenvalues: bool = True) -> tuple[BranchPoint, tuple]:
+        x = self.kkt.x_from(st.w[:-1], self.xfix)
+        q = evaluate_state(self.disc, self.nodes, self.pvec(st.w[-1]), x)
+        nneg = reduced_inertia(st.kkt.J, self.m)
+        mineig = smallest_reduced_eigenvalue(st.kkt.J, self.nf) if eigenvalues else math.nan
+        pt = BranchPoint(value=float(st.w[-1]), energy=q["energy"], energy_split=q["split"],
+                         d=q["d"], converged=True, iterations=st.iterations,
+                         seconds=st.seconds, n_negative=nneg, min_eig=mineig,
+                         dvalue=math.nan if tau is None else float(tau[-1]),
+                         residual=float(np.max(np.abs(st.kkt.F))))
+        return pt, (x, st.w[self.nf:-1].copy())
 
 
 def trace(scene="volvox", model="large-bending", param: str = "k", start: float = 0.0,
@@ -282,74 +355,47 @@ def _trace_arclength(sc, md, param, p0, start, stop, n, step, min_step, max_step
     t_start = time.perf_counter()
     span = abs(stop - start)
     direction = 1.0 if stop > start else -1.0
-    tr = Tracer(sc, md, param, p0, n, mesh)
-    br = _new_branch(sc, md, param, p0, n, "arclength", tr)
-    st = tr.start(start)
-    tau = tr.tangent(st, direction * tr.unit_mu())
-    ds = step if step is not None else 0.02 * span
-    ds_max = max_step if max_step is not None else 0.1 * span
-    cos_min = math.cos(math.radians(max_angle))
-
-    def add(state, t):
-        pt, s = tr.point(state, t, eigenvalues)
-        br.points.append(pt)
-        if shapes:
-            br.states.append(s)
-        return pt
-
-    add(st, tau)
+    system = ShellSystem(sc, md, param, p0, n, mesh)
+    cont = Continuer(system)
+    br = _new_branch(sc, md, param, p0, n, "arclength", system)
+    st = system.start(cont, start)
     with Progress(f"trace {param}", start, stop, progress) as bar:
-        while True:
-            if len(br.points) >= max_points:
-                br.stopped = f"stopped after max_points={max_points} points"
-                break
-            new = tr.correct(st.w + ds * tau, st.w, tau, ds)
-            tau_new = tr.tangent(new, tau) if new is not None else None
-            if new is None or float(tau_new @ (tr.W * tau)) < cos_min:
-                ds *= 0.5
-                if ds < min_step:
-                    br.stopped = (f"step size collapsed at {param} = {st.w[-1]:.8g} (d = "
-                                  f"{br.points[-1].d:.6g}): Newton corrector failed or the "
-                                  f"tangent turned by more than {max_angle:g} degrees")
-                    break
-                continue
-            mu_new = float(new.w[-1])
-            if (mu_new - stop) * direction >= 0:  # past the end: finish exactly at stop
-                end = tr.fixed(st, stop)
-                if end is not None:
-                    add(end, tr.tangent(end, tau))
-                    br.stopped = limit_msg or f"reached {param} = {stop:g}"
-                    break
-                ds *= 0.5
-                continue
-            if (mu_new - start) * direction < -0.05 * span:
-                br.stopped = f"branch turned back and left the interval at {param} = {mu_new:.6g}"
-                add(new, tau_new)
-                break
-            if np.sign(tau_new[-1]) != np.sign(tau[-1]) and tau[-1] != 0:
-                found = tr.locate_fold(st, tau, ds, tau_new)
-                if found is not None:
-                    fs_, ft_ = found
-                    fp, _ = tr.point(fs_, ft_, eigenvalues=False)
-                    br.folds.append(Fold(value=fp.value, d=fp.d, energy=fp.energy,
-                                         after=len(br.points),
-                                         n_negative=(br.points[-1].n_negative, -1)))
-            pt = add(new, tau_new)
-            if br.folds and br.folds[-1].after == len(br.points) - 1:
-                f = br.folds[-1]
-                f.n_negative = (f.n_negative[0], pt.n_negative)
-            st, tau = new, tau_new
-            if new.iterations <= 3:
-                ds = min(ds * 1.5, ds_max)
-            elif new.iterations >= 6:
-                ds *= 0.7
-            bar.update(mu_new, f"{len(br.points)} points, {len(br.folds)} folds")
-    _check_final_mesh(sc, br, tr)
+        states, tangents, folds, reason = cont.follow(
+            st, direction, start, stop, step=step if step is not None else 0.02 * span,
+            max_step=max_step if max_step is not None else 0.1 * span, min_step=min_step,
+            max_points=max_points, max_angle=max_angle,
+            on_point=lambda s, k, f: bar.update(float(s.w[-1]), f"{k} points, {f} folds"))
+        for state, tau in zip(states, tangents):
+            pt, s = system.point(state, tau, eigenvalues)
+            br.points.append(pt)
+            if shapes:
+                br.states.append(s)
+        for after, fstate, ftau in folds:
+            fp, _ = system.point(fstate, ftau, eigenvalues=False)
+            br.folds.append(Fold(value=fp.value, d=fp.d, energy=fp.energy, after=after,
+                                 n_negative=(br.points[after - 1].n_negative,
+                                             br.points[after].n_negative)))
+    br.stopped = (limit_msg or f"reached {param} = {stop:g}") if reason == "reached" else reason
+    _check_final_mesh(sc, br, system)
     br.seconds = time.perf_counter() - t_start
     return br
 
 
-def _check_final_mesh(sc, br, tr):
+def _jumped(history, mu, shape, rel: float = 0.5, first: float = 0.05) -> bool:
+    """Whether a natural-continuation step left the branch: the new shape departs from
+    the secant extrapolation of the last two by more than ``rel`` times the last step
+    (an O(dmu^2) quantity on a smooth branch), or by ``first`` (RMS) on the first step."""
+    if not history:
+        return False
+    if len(history) == 1:
+        return float(np.sqrt(np.mean((shape - history[0][1]) ** 2))) > first
+    (m0, s0), (m1, s1) = history
+    pred = s1 + (s1 - s0) * (mu - m1) / (m1 - m0)
+    step = float(np.sqrt(np.mean((s1 - s0) ** 2))) * abs((mu - m1) / (m1 - m0))
+    return float(np.sqrt(np.mean((shape - pred) ** 2))) > rel * step + 1e-9
+
+
+def _check_final_mesh(sc, br, tr):  # tr: the ShellSystem of the trace
     """The mesh was built for the starting parameters: say so if it no longer resolves."""
     if not br.points:
         return
@@ -364,7 +410,7 @@ def _trace_natural(sc, md, param, p0, start, stop, n, step, min_step, max_step,
     t_start = time.perf_counter()
     span = abs(stop - start)
     direction = 1.0 if stop > start else -1.0
-    tr = Tracer(sc, md, param, p0, n, mesh)
+    tr = ShellSystem(sc, md, param, p0, n, mesh)
     br = _new_branch(sc, md, param, p0, n, "natural", tr)
     dmu = step if step is not None else 0.02 * span
     dmu_max = max_step if max_step is not None else 0.1 * span
@@ -372,7 +418,7 @@ def _trace_natural(sc, md, param, p0, start, stop, n, step, min_step, max_step,
             "warm_start_mult_bound_push": 1e-12}
     x, lam = None, None
     mu = start
-    prev_shape = None
+    history: list[tuple[float, np.ndarray]] = []  # last accepted (mu, shape)
     with Progress(f"trace {param}", start, stop, progress) as bar:
         while len(br.points) < max_points:
             p = {**p0, param: mu}
@@ -386,8 +432,7 @@ def _trace_natural(sc, md, param, p0, start, stop, n, step, min_step, max_step,
                 kkt, resid = disc.stationarity(tr.nodes, pv, x1, lam1)
                 ok = kkt <= 1e-8 and resid <= 1e-10
             shape = x1[: 2 * n + 2] if ok else None
-            jump = (ok and prev_shape is not None and
-                    np.sqrt(np.mean((shape - prev_shape) ** 2)) > 20 * abs(dmu) + 0.02)
+            jump = ok and _jumped(history, mu, shape)
             if not ok or jump:
                 if x is None:
                     raise SolverError(f"no converged starting solution at {param}={mu:g}")
@@ -400,16 +445,14 @@ def _trace_natural(sc, md, param, p0, start, stop, n, step, min_step, max_step,
                     break
                 mu += direction * dmu
                 continue
-            geo, _ = tr.kkt.data(tr.nodes, tr.pvec(mu))
-            lam_ours = lam1 * disc.stiffness(geo) / tr.stiffness
-            w = np.append(tr.kkt.z_from(x1, lam_ours), mu)
-            P = tr.evaluate(w)
-            state = _State(w, P, int(stats.get("iter_count", -1)), time.perf_counter() - t0)
+            state = tr.state_from(x1, lam1, mu, int(stats.get("iter_count", -1)),
+                                  time.perf_counter() - t0)
             pt, s = tr.point(state, None, eigenvalues)
             br.points.append(pt)
             if shapes:
                 br.states.append(s)
-            x, lam, prev_shape = x1, lam1, shape
+            x, lam = x1, lam1
+            history = (history + [(mu, shape)])[-2:]
             bar.update(mu, f"{len(br.points)} points")
             if (mu - stop) * direction >= -1e-14:
                 br.stopped = limit_msg or f"reached {param} = {stop:g}"

@@ -33,7 +33,7 @@ import scipy.sparse.linalg as spla
 from .discretisation import Discretisation, cell_functions, geometry_function
 from .errors import InputError
 
-__all__ = ["KKTSystem", "get_kkt", "KKTPoint"]
+__all__ = ["KKTSystem", "get_kkt", "KKTPoint", "reduced_inertia", "smallest_reduced_eigenvalue"]
 
 
 @dataclass
@@ -146,44 +146,54 @@ class KKTSystem:
         w[-1] = 1.0
         return w
 
-    # ----------------------------------------------------------- stability
     def inertia(self, J: sps.csc_matrix) -> int:
-        """Number of negative eigenvalues of the reduced Hessian (-1 if undetermined)."""
-        Jc = J.tocsc()
-        Jc.sort_indices()
-        sp = ca.Sparsity(Jc.shape[0], Jc.shape[1], Jc.indptr.tolist(), Jc.indices.tolist())
-        A = ca.DM(sp, Jc.data)
-        try:
-            ldl = ca.Linsol("kkt_ldl", "ldl", sp)
-            ldl.sfact(A)
-            ldl.nfact(A)
-            return int(ldl.neig(A)) - self.m
-        except RuntimeError:
-            return -1
+        return reduced_inertia(J, self.m)
 
-    def smallest_eigenvalue(self, J: sps.csc_matrix, iterations: int = 50,
-                            rtol: float = 1e-10) -> float:
-        """Eigenvalue of smallest magnitude of the reduced Hessian (Euclidean metric on
-        the free unknowns), by inverse iteration with KKT solves; 0 if J is singular."""
-        try:
-            lu = spla.splu(J.tocsc())
-        except RuntimeError:
+    def smallest_eigenvalue(self, J: sps.csc_matrix) -> float:
+        return smallest_reduced_eigenvalue(J, self.nf)
+
+
+def reduced_inertia(J: sps.spmatrix, m: int) -> int:
+    """Number of negative eigenvalues of the reduced Hessian, from the inertia of the
+    KKT matrix J = [[H, A^T], [A, 0]] (m constraints): neig(J) - m; -1 if undetermined."""
+    Jc = sps.csc_matrix(J)
+    Jc.sort_indices()
+    sp = ca.Sparsity(Jc.shape[0], Jc.shape[1], Jc.indptr.tolist(), Jc.indices.tolist())
+    A = ca.DM(sp, Jc.data)
+    try:
+        ldl = ca.Linsol("kkt_ldl", "ldl", sp)
+        ldl.sfact(A)
+        ldl.nfact(A)
+        return int(ldl.neig(A)) - m
+    except RuntimeError:
+        return -1
+
+
+def smallest_reduced_eigenvalue(J: sps.spmatrix, nf: int, iterations: int = 50,
+                                rtol: float = 1e-10) -> float:
+    """Eigenvalue of smallest magnitude of the reduced Hessian (Euclidean metric on the
+    first nf unknowns of J = [[H, A^T], [A, 0]]), by inverse iteration with KKT solves:
+    solving J [v; y] = [u; 0] gives v = Z (Z^T H Z)^-1 Z^T u for an orthonormal null-space
+    basis Z of A.  Returns 0 if J is singular."""
+    try:
+        lu = spla.splu(sps.csc_matrix(J))
+    except RuntimeError:
+        return 0.0
+    H = sps.csr_matrix(J)[:nf, :nf]
+    v = np.random.default_rng(0).standard_normal(nf)
+    lam_old, lam = np.inf, 0.0
+    rhs = np.zeros(J.shape[0])
+    for _ in range(iterations):
+        rhs[:nf] = v / np.linalg.norm(v)
+        v = lu.solve(rhs)[:nf]
+        if not np.all(np.isfinite(v)) or not np.any(v):
             return 0.0
-        H = J[: self.nf, : self.nf]
-        v = np.random.default_rng(0).standard_normal(self.nf)
-        lam_old, lam = np.inf, 0.0
-        rhs = np.zeros(self.nf + self.m)
-        for _ in range(iterations):
-            rhs[: self.nf] = v / np.linalg.norm(v)
-            v = lu.solve(rhs)[: self.nf]
-            if not np.all(np.isfinite(v)) or not np.any(v):
-                return 0.0
-            v /= np.linalg.norm(v)
-            lam = float(v @ (H @ v))
-            if abs(lam - lam_old) <= rtol * abs(lam):
-                break
-            lam_old = lam
-        return lam
+        v /= np.linalg.norm(v)
+        lam = float(v @ (H @ v))
+        if abs(lam - lam_old) <= rtol * abs(lam):
+            break
+        lam_old = lam
+    return lam
 
 
 @lru_cache(maxsize=32)

@@ -28,3 +28,37 @@ def sphere_radius(sol: casshell.Solution) -> float:
     i = len(sol.s) // 2
     assert math.isclose(sol.s[i], math.pi / 2, rel_tol=1e-12)
     return float(sol.rt[i])
+
+
+class ToySCurve:
+    """Two unknowns (a, b), one constraint a - b = 0, energy
+    E = (a^4 + b^4)/8 - (a^2 + b^2)/4 - mu (a + b)/2 - c (a - b)^2.
+
+    On the constraint a = b = x the equilibria solve x^3 - x - mu = 0: an S-curve with
+    folds at x = -+1/sqrt(3), mu = +-2/(3 sqrt 3); the reduced Hessian (orthonormal
+    basis (1, 1)/sqrt 2) is (3x^2 - 1)/2, while the full Hessian has the extra
+    eigenvalue (3x^2 - 1)/2 - 4c across the constraint (negative for large c), which
+    the reduction must ignore.  Unknowns w = (a, b, lam, mu)."""
+
+    nf, m = 2, 1
+    W = (0.5, 0.5, 0.0, 1.0)
+
+    def __init__(self, c: float = 2.0):
+        self.c = c
+
+    def evaluate(self, w):
+        import numpy as np
+        import scipy.sparse as sps
+
+        from casshell.kkt import KKTPoint
+
+        a, b, lam, mu = w
+        c = self.c
+        Ea = a**3 / 2 - a / 2 - mu / 2 - 2 * c * (a - b)
+        Eb = b**3 / 2 - b / 2 - mu / 2 + 2 * c * (a - b)
+        F = np.array([Ea + lam, Eb - lam, a - b])
+        J = np.array([[1.5 * a**2 - 0.5 - 2 * c, 2 * c, 1.0],
+                      [2 * c, 1.5 * b**2 - 0.5 - 2 * c, -1.0],
+                      [1.0, -1.0, 0.0]])
+        Fmu = np.array([-0.5, -0.5, 0.0])
+        return KKTPoint(F, sps.csc_matrix(J), Fmu)
