@@ -89,12 +89,7 @@ class Branch:
     def segments(self) -> list[tuple[int, int]]:
         """Index ranges [i, j] of the pieces between folds (monotone in the parameter)."""
         cuts = [0] + [f.after for f in self.folds] + [len(self.points)]
-        segs = []
-        for a, b in zip(cuts[:-1], cuts[1:]):
-            lo = max(a - 1, 0) if a else 0
-            if b - lo >= 2:
-                segs.append((lo, b - 1))
-        return segs
+        return [(a, b - 1) for a, b in zip(cuts[:-1], cuts[1:]) if b - 1 > a]
 
     def is_multivalued(self) -> bool:
         return len(self.folds) > 0
