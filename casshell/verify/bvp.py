@@ -30,7 +30,7 @@ above are eq:dNTB/eq:drB with the first integral ``rt (N_s sin psit + T cos psit
 used to eliminate ``T`` (this form has no ``sec psit`` and no redundant unknown).
 At each ``s``, ``es`` and ``Ks`` follow from ``(rt, psit, H, Q)`` by solving the 2x2 linear
 system ``(n_s, m_s) = (f0s H cos psit / r, f0s^2 f0phi Q / r)``
-(the paper's "Numerical solution" remark).  The ODE system solved has 8 components
+(the paper's "Numerical solution" remark).  The ODE system solved has 6 components
 ``(rt, psit, H, Q, I_stretch, I_couple, I_bend, zt)``, ``I_k' = r e_k``, so that the
 energies and ``zt`` are integrated by the collocation itself.
 
@@ -77,7 +77,7 @@ __all__ = ["ELResult", "PoleAnalysis", "solve_el", "continue_el", "extrapolate_r
 PARTS = ("stretch", "couple", "bend")
 POLE_METHODS = ("series", "regular")
 DEFAULT_OFFSET = {"series": 2e-3, "regular": 1e-4}
-NY = 8  # rt, psit, H, Q, I_stretch, I_couple, I_bend, zt
+NY = 6  # rt, psit - psi, H/t, Q/t^3, I/t (I' = r e2d), zt - z
 
 
 # ---------------------------------------------------------------------------- energy
@@ -269,9 +269,8 @@ class _LocalSolution:
         # strains: X(s) = X_p + sum_i (s/sigma)^(lam_i - 1) Y_i
         self.Xp = pa.strains_of_g(pa.g_p)
         X0 = pa.strains_of_g(np.zeros(4))
-        self.Yi = [(pa.strains_of_g(Xi[:, i] * self.a[i] / sigma) - X0)
+        self.Yi = [np.asarray(pa.strains_of_g(Xi[:, i] * self.a[i] / sigma) - X0, complex)
                    for i in range(len(self.lam))]
-        self.Yi = [np.asarray(y, complex) for y in self.Yi]
 
     def state(self, d):
         d = np.asarray(d, float)
@@ -288,29 +287,44 @@ class _LocalSolution:
                 X += np.outer(self.Yi[i], (d / self.sigma) ** (lam - 1))
         return X.real
 
-    def cap(self) -> dict:
-        """Energies (per radian, without 2 pi) and z increment of the cap, exactly."""
+    def energy(self, d=None) -> dict:
+        """Energies per radian (without 2 pi) of ``0 < s < d`` (default the cap), exactly
+        for the local solution (``r = s``)."""
         pa, sig = self.pa, self.sigma
+        d = sig if d is None else d
+        q = d / sig
         mu = self.lam - 1
         out = {}
         for k, m in _MASKS.items():
             Ck = pa.C * m
             val = 0.25 * self.Xp @ Ck @ self.Xp
             for i in range(len(mu)):
-                val += (self.Xp @ Ck @ self.Yi[i]) / (mu[i] + 2)
+                val += (self.Xp @ Ck @ self.Yi[i]) * q ** mu[i] / (mu[i] + 2)
                 for j in range(len(mu)):
-                    val += 0.5 * (self.Yi[i] @ Ck @ self.Yi[j]) / (mu[i] + mu[j] + 2)
-            out[k] = float(np.real(val)) * sig**2
-        # dz = int_0^sigma fs psi_loc ds, fs = f0s (1 + es)
+                    val += 0.5 * (self.Yi[i] @ Ck @ self.Yi[j]) * q ** (mu[i] + mu[j]) \
+                        / (mu[i] + mu[j] + 2)
+            out[k] = float(np.real(val)) * d**2
+        return out
+
+    def dz(self, d):
+        """``int_0^d fs sin(psi_loc) ds`` (``sin psi_loc ~ psi_loc``), exactly."""
+        pa, sig = self.pa, self.sigma
+        d = np.asarray(d, float)
+        q = d / sig
+        mu = self.lam - 1
         gps = pa.g_p[1]
         axi = [self.a[i] * pa.adm_vectors[1, i] for i in range(len(mu))]
-        val = (1 + self.Xp[0]) * (gps * sig**2 / 2 + sum(axi[i] * sig / (self.lam[i] + 1)
-                                                         for i in range(len(mu))))
+        val = (1 + self.Xp[0]) * (gps * d**2 / 2 + sum(
+            axi[i] * d * q ** self.lam[i] / (self.lam[i] + 1) for i in range(len(mu))))
         for i in range(len(mu)):
-            val += self.Yi[i][0] * (gps * sig**2 / (mu[i] + 2)
-                                    + sum(axi[j] * sig / (mu[i] + self.lam[j] + 1)
-                                          for j in range(len(mu))))
-        out["dz"] = float(np.real(pa.f0s * val))
+            val = val + self.Yi[i][0] * (gps * d**2 * q ** mu[i] / (mu[i] + 2) + sum(
+                axi[j] * d * q ** (mu[i] + self.lam[j]) / (mu[i] + self.lam[j] + 1)
+                for j in range(len(mu))))
+        return np.real(pa.f0s * val)
+
+    def cap(self) -> dict:
+        out = self.energy()
+        out["dz"] = float(self.dz(self.sigma))
         return out
 
     def fs_limit(self):
@@ -327,11 +341,19 @@ class _LocalSolution:
 
 # ---------------------------------------------------------------------------- problem
 class _Problem:
+    """The ODE system.  Solver unknowns ``y = (rt, psit - psi, H/t, Q/t^3, I/t, zt - z)``
+    with ``I' = r e2d`` (so ``E = 2 pi I``); angles and heights are stored relative to the
+    undeformed midline to keep them small near both poles (round-off)."""
+
     def __init__(self, scene: Scene, model: EnergyModel, p: Mapping[str, float]):
+        import casadi as ca
+
         self.scene, self.model, self.p = scene, model, dict(p)
-        self.t = float(p["t"])
-        t = self.t
-        self.scale = np.array([1.0, 1.0, t, t**3, t, t, t, 1.0])
+        self.t = t = float(p["t"])
+        self.scale = np.array([1.0, 1.0, t, t**3, t, 1.0])
+        sx = ca.SX.sym("s")
+        _, z, psi = scene.midline(sx)
+        self._mid = ca.Function("midline_d", [sx], [ca.jacobian(psi, sx), ca.jacobian(z, sx)])
         self._cache: dict = {}
 
     def geom(self, x):
@@ -344,13 +366,26 @@ class _Problem:
         g["C"] = stiffness_matrix(self.model, self.t, eta)
         g["c1"] = g["f0s"] ** 2 * g["f0phi"]
         g["c2"] = g["f0s"] * g["f0phi"] ** 2
+        dpsi, dz = self._mid.map(x.size)(x[None, :])
+        g["dpsi"], g["dz"] = np.asarray(dpsi).ravel(), np.asarray(dz).ravel()
         if len(self._cache) > 8:
             self._cache.clear()
         self._cache[key] = g
         return g
 
-    # physical right-hand side and Jacobian ------------------------------------------
-    def eval(self, x, Y, jac=False):
+    def phys(self, x, y):
+        """Physical state ``(rt, psit, H, Q, I, zt - z)`` from solver unknowns."""
+        Y = y * self.scale[:, None]
+        Y[1] = Y[1] + self.geom(x)["psi"]
+        return Y
+
+    def unphys(self, x, Y):
+        y = np.array(Y, float)
+        y[1] = y[1] - self.geom(x)["psi"]
+        return y / self.scale[:, None]
+
+    def eval(self, x, Y, jac=False, parts=False):
+        """Right-hand sides ``(rt', psit', H', Q', r e2d, fs sin psit)`` from the physical state."""
         g = self.geom(x)
         C, r, f0s, f0p, k0s, k0p = g["C"], g["r"], g["f0s"], g["f0phi"], g["k0s"], g["k0phi"]
         c1, c2 = g["c1"], g["c2"]
@@ -374,12 +409,12 @@ class _Problem:
         F[1] = f0s * k0s + c1 * Ks
         F[2] = n[1] / f0p
         F[3] = n[3] * cp / c2 + H * fs * sp
-        CX = {}
-        for i, (k, m) in enumerate(_MASKS.items()):
-            CX[k] = np.einsum("ijk,jk->ik", C * m[:, :, None], X)
-            F[4 + i] = 0.5 * r * np.einsum("ik,ik->k", X, CX[k])
-        F[7] = fs * sp
+        F[4] = 0.5 * r * np.einsum("ik,ik->k", X, n)
+        F[5] = fs * sp
         out = {"F": F, "X": X, "fs": fs, "n": n, "dpsi": F[1]}
+        if parts:
+            for k, m in _MASKS.items():
+                out[k] = 0.5 * r * np.einsum("ik,ijk,jk->k", X, C * m[:, :, None], X)
         if not jac:
             return out
         m = x.size
@@ -403,21 +438,22 @@ class _Problem:
         J[3, :4] = dn[3] * cp / c2 + H * sp * dfs
         J[3, 1] += -n[3] * sp / c2 + H * fs * cp
         J[3, 2] += fs * sp
-        for i, k in enumerate(PARTS):
-            J[4 + i, :4] = r * np.einsum("ik,ilk->lk", CX[k], dX)
-        J[7, :4] = dfs * sp
-        J[7, 1] += fs * cp
+        J[4, :4] = r * np.einsum("ik,ilk->lk", n, dX)
+        J[5, :4] = dfs * sp
+        J[5, 1] += fs * cp
         out["J"] = J
         return out
 
     # scaled interface for solve_bvp ---------------------------------------------------
     def fun(self, x, y):
-        Y = y * self.scale[:, None]
-        return self.eval(x, Y)["F"] / self.scale[:, None]
+        F = self.eval(x, self.phys(x, y))["F"]
+        g = self.geom(x)
+        F[1] -= g["dpsi"]
+        F[5] -= g["dz"]
+        return F / self.scale[:, None]
 
     def fun_jac(self, x, y):
-        Y = y * self.scale[:, None]
-        J = self.eval(x, Y, jac=True)["J"]
+        J = self.eval(x, self.phys(x, y), jac=True)["J"]
         return J * self.scale[None, :, None] / self.scale[:, None, None]
 
 
@@ -430,7 +466,11 @@ class ELResult:
     ``rt, psit, fs, zt``.  ``fs`` at a pole is NaN where the local solution has a
     (weakly) singular strain there (large-bending model).  ``energy`` is E of eq:E2
     (C = 1), ``energy_split`` its stretch/couple/bend parts, ``d = zt(0) - z(0)`` with
-    ``zt(L) = z(L)``.  ``exponents`` maps each pole to its indicial exponents.
+    ``zt(L) = z(L)``.  ``exponents`` maps each pole to its indicial exponents; ``caps``
+    gives the energies (per radian) and z increments of the pole caps ``[0, sigma]``.
+    ``energy_quadrature`` is the sum of the parts, each by Gauss-Legendre quadrature of
+    the interpolant (a cross-check of ``energy``, which is integrated as an ODE component).
+    Use :meth:`at` to evaluate the solution anywhere (caps included).
     """
 
     scene: str
@@ -455,23 +495,27 @@ class ELResult:
     sol: object = field(default=None, repr=False)
     _problem: object = field(default=None, repr=False)
     _local: dict = field(default_factory=dict, repr=False)
+    _zt_a: float = field(default=math.nan, repr=False)
+    _zpole: dict = field(default_factory=dict, repr=False)
 
     def at(self, s) -> dict[str, np.ndarray]:
         """``rt, psit, fs, zt, H, Q`` and strains ``es, ephi, Ks, Kphi`` at arclengths ``s``
         (solve_bvp's interpolant inside, the local pole solution in the caps)."""
         s = np.atleast_1d(np.asarray(s, float))
         a, b = self.sol.x[0], self.sol.x[-1]
+        prob = self._problem
         out = {k: np.full(s.shape, np.nan) for k in
                ("rt", "psit", "H", "Q", "fs", "zt", "es", "ephi", "Ks", "Kphi")}
         inside = (s >= a) & (s <= b)
         if inside.any():
             si = s[inside]
-            Y = self.sol.sol(si) * self._problem.scale[:, None]
-            ev = self._problem.eval(si, Y)
+            Y = prob.phys(si, self.sol.sol(si))
+            ev = prob.eval(si, Y)
             for i, k in enumerate(("rt", "psit", "H", "Q")):
                 out[k][inside] = Y[i]
             out["fs"][inside] = ev["fs"]
-            out["zt"][inside] = Y[7] + self._z0
+            za = float(prob.geom(np.array([a]))["z"][0])
+            out["zt"][inside] = self._zt_a + (prob.geom(si)["z"] - za) + Y[5]
             for i, k in enumerate(("es", "ephi", "Ks", "Kphi")):
                 out[k][inside] = ev["X"][i]
         for end, loc in self._local.items():
@@ -487,20 +531,9 @@ class ELResult:
             for i, k in enumerate(("es", "ephi", "Ks", "Kphi")):
                 out[k][mask] = X[i]
             out["fs"][mask] = pa.f0s * (1 + X[0])
-            # z in the cap: integrate fs sin(psit) from the pole (small; trapezoid on d)
-            zpole = self._zpole[end]
-            zz = np.empty(dist.size)
-            for j, dj in enumerate(dist):
-                q = np.linspace(0, dj, 201)
-                Yq = loc.state(q)
-                fq = pa.f0s * (1 + loc.strains(q)[0]) if q.size else q
-                fq[0] = fq[1] if not np.isfinite(fq[0]) else fq[0]
-                zz[j] = np.trapezoid(fq * np.sin(Yq[1]), q)
-            out["zt"][mask] = zpole + (zz if end == 0 else -zz)
+            dz = loc.dz(dist)
+            out["zt"][mask] = self._zpole[end] + (dz if end == 0 else -dz)
         return out
-
-    def guess(self) -> "ELResult":
-        return self
 
     def summary(self) -> dict:
         return {"scene": self.scene, "model": self.model, "energy": self.energy,
@@ -533,21 +566,22 @@ def _initial_mesh(scene: Scene, p, a: float, b: float, ends) -> np.ndarray:
 
 
 def _guess_state(prob: _Problem, x, guess) -> np.ndarray:
-    """Initial state on mesh ``x``: from a previous ELResult (its interpolant), from a
-    shape (dict or object with s, rt, psit, fs[, sm]) or, if None, the undeformed midline
-    with the intrinsic stretches (rt = f0phi r, psit = psi, fs = f0s)."""
-    from scipy.interpolate import CubicSpline
+    """Initial unknowns on mesh ``x``: from a previous ELResult (its interpolant and local
+    pole solutions), from a shape (dict or object with s, rt, psit, fs[, sm]) or, if None,
+    the undeformed midline with the intrinsic stretches (rt = f0phi r, psit = psi,
+    fs = f0s)."""
     from scipy.integrate import cumulative_trapezoid
+    from scipy.interpolate import CubicSpline
 
+    geo = prob.geom(x)
+    Y = np.zeros((NY, x.size))
     if isinstance(guess, ELResult):
         g = guess.at(x)
-        Y = np.zeros((NY, x.size))
         Y[0], Y[1], Y[2], Y[3] = g["rt"], g["psit"], g["H"], g["Q"]
         if not np.all(np.isfinite(Y[:4])):
             raise InputError("guess ELResult gives non-finite state on the new mesh")
     else:
-        geo = prob.geom(x)
-        if guess is None:   # the undeformed midline, stretched to the intrinsic lengths
+        if guess is None:
             rt, psi, fs = geo["f0phi"] * geo["r"], geo["psi"].copy(), geo["f0s"].copy()
         else:
             get = (lambda k: guess[k]) if isinstance(guess, Mapping) else \
@@ -568,20 +602,19 @@ def _guess_state(prob: _Problem, x, guess) -> np.ndarray:
                       (dpsi - f0s * geo["k0s"]) / c1,
                       (np.sin(psi) / geo["r"] - f0p * geo["k0phi"]) / c2])
         n = np.einsum("ijk,jk->ik", geo["C"], X)
-        Y = np.zeros((NY, x.size))
         Y[0], Y[1] = rt, psi
         Y[3] = geo["r"] * n[2] / c1
         H0 = geo["r"][0] * n[0][0] / (f0s[0] * np.cos(psi[0]))
         Y[2] = H0 + cumulative_trapezoid(n[1] / f0p, x, initial=0.0)
     ev = prob.eval(x, Y)
-    Y[4:7] = cumulative_trapezoid(ev["F"][4:7], x, initial=0.0)
-    Y[7] = cumulative_trapezoid(ev["F"][7], x, initial=0.0)
-    return Y / prob.scale[:, None]
+    Y[4] = cumulative_trapezoid(ev["F"][4], x, initial=0.0)
+    Y[5] = cumulative_trapezoid(ev["F"][5] - geo["dz"], x, initial=0.0)
+    return prob.unphys(x, Y)
 
 
 # ---------------------------------------------------------------------------- solver
 def solve_el(scene: Scene, model, params: Mapping[str, float] | None = None, *,
-             guess=None, tol: float = 1e-10, max_nodes: int = 200000,
+             guess=None, tol: float = 1e-9, max_nodes: int = 200000,
              pole_offset: float | Sequence[float] | None = None,
              pole_method: str = "series", check: bool = True, verbose: int = 0,
              **kw) -> ELResult:
@@ -594,19 +627,21 @@ def solve_el(scene: Scene, model, params: Mapping[str, float] | None = None, *,
     params
         Scene parameters (resolved with ``scene.resolve``); keywords in ``kw`` are merged.
     guess
-        ``None`` (undeformed midline with the intrinsic stretches), a previous :class:`ELResult`, or a shape with
-        ``s, rt, psit, fs`` (dict or object, ``fs`` on ``sm`` if it has one).
+        ``None`` (the undeformed midline with the intrinsic stretches), a previous
+        :class:`ELResult`, or a shape with ``s, rt, psit, fs`` (dict or object, e.g. a
+        :class:`casshell.Solution`; ``fs`` on ``sm`` if it has one).
     tol, max_nodes, verbose
-        Passed to ``solve_bvp`` (``tol`` is its relative collocation residual; ``bc_tol``
-        is set to ``tol`` too).
+        Passed to ``solve_bvp`` (``tol`` bounds its relative collocation residual;
+        ``bc_tol`` is set to ``tol`` too).
     pole_offset
-        Distance ``sigma`` of the computational ends from each pole (one number or a pair);
-        default 2e-3 for ``"series"``, 1e-4 for ``"regular"``.
+        Distance ``sigma`` of the computational ends from each pole (one number or a
+        pair); default 2e-3 for ``"series"``, 1e-4 for ``"regular"``.
     pole_method
         ``"series"`` (admissible local manifold, exact caps) or ``"regular"`` (the paper's
         regularity conditions at the offset; needs extrapolation for large bending).
     check
-        Raise :class:`SolverError` if solve_bvp fails (else return ``success=False``).
+        Raise :class:`~casshell.errors.SolverError` if solve_bvp fails (otherwise return
+        the result with ``success=False``).
     """
     from ..scenes import get_scene
 
@@ -629,17 +664,18 @@ def solve_el(scene: Scene, model, params: Mapping[str, float] | None = None, *,
             offs[i] = 0.0
         elif not (0 < offs[i] < 0.1 * L):
             raise InputError(f"pole_offset {offs[i]!r} must be in (0, {0.1 * L:g})")
-    a, b = offs[0], L - offs[1]
+    a, b = float(offs[0]), float(L - offs[1])
     prob = _Problem(scene, model, p)
     poles = {i: pole_analysis(scene, model, p, i, prob.scale)
              for i, end in enumerate(ends) if end == POLE}
+    xab = {0: np.array([a]), 1: np.array([b])}
 
     def pole_bc(pa: PoleAnalysis, Ys, sig):
         if pole_method == "series":
-            Yl = _to_local(pa, Ys)
+            Yl = _to_local(pa, Ys[:4])
             return pa.W.T @ ((Yl - sig * pa.g_p) / pa.scale)
-        x = np.array([pa.s_pole + (sig if pa.end == 0 else -sig)])
-        ev = prob.eval(x, np.concatenate([Ys, np.zeros(4)])[:, None])
+        x = xab[pa.end]
+        ev = prob.eval(x, Ys[:, None])
         fs, dpsi = ev["fs"][0], ev["dpsi"][0]
         r = float(prob.geom(x)["r"][0])
         return np.array([fs - Ys[0] / r, dpsi / fs - np.sin(Ys[1]) / Ys[0]])
@@ -648,11 +684,11 @@ def solve_el(scene: Scene, model, params: Mapping[str, float] | None = None, *,
         return np.array([Ys[2] / prob.t, Ys[3] / prob.t**3])
 
     def bc(ya, yb):
-        Ya, Yb = ya * prob.scale, yb * prob.scale
         res = []
-        for i, Ys, sig in ((0, Ya, offs[0]), (1, Yb, offs[1])):
-            res.append(pole_bc(poles[i], Ys[:4], sig) if i in poles else free_bc(Ys))
-        res.append(ya[4:8])
+        for i, yy in ((0, ya), (1, yb)):
+            Ys = prob.phys(xab[i], yy[:, None])[:, 0]
+            res.append(pole_bc(poles[i], Ys, offs[i]) if i in poles else free_bc(Ys))
+        res.append(ya[4:6])
         return np.concatenate(res)
 
     x = _initial_mesh(scene, p, a, b, ends)
@@ -660,18 +696,19 @@ def solve_el(scene: Scene, model, params: Mapping[str, float] | None = None, *,
     with np.errstate(all="ignore"):
         sol = solve_bvp(prob.fun, bc, x, y0, fun_jac=prob.fun_jac, tol=tol,
                         max_nodes=max_nodes, verbose=verbose, bc_tol=tol)
-    ok = bool(sol.success) and np.all(np.isfinite(sol.y))
+    ok = bool(sol.success) and bool(np.all(np.isfinite(sol.y)))
     msg = str(sol.message)
     if ok:
-        ok, why = _sanity(prob, sol, poles, offs)
+        ok, why = _sanity(prob, sol)
         if not ok:
             msg = f"{msg}; but {why}"
     if not ok and check:
+        rms = np.max(sol.rms_residuals) if sol.rms_residuals is not None else math.nan
         raise SolverError(
             f"solve_bvp failed for scene {scene.name!r}, model {model.name!r} "
-            f"({pole_method}, sigma={tuple(offs)}): {msg} "
-            f"(status {sol.status}, {sol.x.size} nodes, max rms residual "
-            f"{np.max(sol.rms_residuals) if sol.rms_residuals is not None else math.nan:.3g})")
+            f"(pole_method={pole_method!r}, pole_offset={tuple(float(o) for o in offs)}, "
+            f"tol={tol:g}): {msg} (status {sol.status}, {sol.x.size} nodes, "
+            f"max rms residual {rms:.3g})")
     res = _postprocess(scene, model, p, prob, sol, poles, offs, pole_method, ok, msg)
     res.seconds = time.perf_counter() - t0
     res.settings.update(tol=tol, max_nodes=max_nodes, pole_method=pole_method,
@@ -679,8 +716,8 @@ def solve_el(scene: Scene, model, params: Mapping[str, float] | None = None, *,
     return res
 
 
-def _sanity(prob, sol, poles, offs):
-    Y = sol.y * prob.scale[:, None]
+def _sanity(prob, sol):
+    Y = prob.phys(sol.x, sol.y)
     if np.any(Y[0, 1:-1] <= 0):
         return False, "the solution has rt <= 0 inside (not a valid shell)"
     ev = prob.eval(sol.x, Y)
@@ -691,66 +728,68 @@ def _sanity(prob, sol, poles, offs):
 
 def _postprocess(scene, model, p, prob, sol, poles, offs, pole_method, ok, msg) -> ELResult:
     L = scene.length
-    Yend = {0: sol.y[:, 0] * prob.scale, 1: sol.y[:, -1] * prob.scale}
+    xs = sol.x
+    a, b = xs[0], xs[-1]
+    Yend = {0: prob.phys(xs[:1], sol.y[:, :1])[:, 0], 1: prob.phys(xs[-1:], sol.y[:, -1:])[:, 0]}
     caps, local = {}, {}
     for i, pa in poles.items():
         sig = offs[i]
-        Ys = Yend[i][:4]
-        Yl = _to_local(pa, Ys)
+        Ys = Yend[i]
+        Yl = _to_local(pa, Ys[:4])
         loc = _LocalSolution(pa, Yl, sig)
         local[i] = loc
         if pole_method == "series":
             caps[i] = loc.cap()
-        else:
-            x = np.array([pa.s_pole + (sig if i == 0 else -sig)])
-            ev = prob.eval(x, np.concatenate([Ys, np.zeros(4)])[:, None])
+        else:   # regular: constant strains on the cap, psi_loc linear
+            x = np.array([a if i == 0 else b])
+            ev = prob.eval(x, Ys[:, None])
             X = ev["X"][:, 0]
             c = {k: 0.5 * X @ (pa.C * m) @ X * sig**2 / 2 for k, m in _MASKS.items()}
             c["dz"] = float(ev["fs"][0] * np.sin(Yl[1]) * sig / 2)
             caps[i] = c
-    I = Yend[1][4:7]
-    split = {k: 2 * math.pi * (I[j] + sum(c[k] for c in caps.values()))
-             for j, k in enumerate(PARTS)}
-    energy = sum(split.values())
-    dz_total = Yend[1][7] + sum(c["dz"] for c in caps.values())
-    z_mid = scene.evaluate(np.array([0.0, L]), p)["z"]
-    z0_t = float(z_mid[1]) - dz_total            # zt(0) with zt(L) = z(L)
-    d = z0_t - float(z_mid[0])
-    # quadrature cross-check of the energy on the interpolant (Gauss-Legendre, 4/interval)
+    cap_e = sum(sum(c[k] for k in PARTS) for c in caps.values())
+    energy = 2 * math.pi * (Yend[1][4] - Yend[0][4] + cap_e)
+    # parts by Gauss-Legendre quadrature (4 points per interval) of the interpolant
     xg, wg = np.polynomial.legendre.leggauss(4)
-    xs = sol.x
     h = np.diff(xs)
     sq = (0.5 * (xs[1:] + xs[:-1])[:, None] + 0.5 * h[:, None] * xg[None, :]).ravel()
     wq = (0.5 * h[:, None] * wg[None, :]).ravel()
-    Yq = sol.sol(sq) * prob.scale[:, None]
-    Fq = prob.eval(sq, Yq)["F"]
-    e_quad = 2 * math.pi * (float(np.sum(wq * Fq[4:7].sum(axis=0)))
-                            + sum(c[k] for c in caps.values() for k in PARTS))
+    evq = prob.eval(sq, prob.phys(sq, sol.sol(sq)), parts=True)
+    split = {k: 2 * math.pi * (float(np.sum(wq * evq[k])) + sum(c[k] for c in caps.values()))
+             for k in PARTS}
+    e_quad = sum(split.values())
+    # d: zt(0) - z(0) with zt(L) = z(L)
+    gz = prob.geom(np.array([0.0, a, b, L]))["z"]
+    dz_inner = (gz[2] - gz[1]) + (Yend[1][5] - Yend[0][5])      # int_a^b fs sin psit
+    dz_caps = {i: c["dz"] for i, c in caps.items()}
+    zt_b = gz[3] - dz_caps.get(1, 0.0)
+    zt_a = zt_b - dz_inner
+    zt_0 = zt_a - dz_caps.get(0, 0.0)
+    d = ((gz[3] - gz[2]) + (gz[1] - gz[0]) - (Yend[1][5] - Yend[0][5])
+         - sum(dz_caps.values()))
     res = ELResult(scene=scene.name, model=model.name, params=dict(p), s=np.empty(0),
                    rt=np.empty(0), psit=np.empty(0), fs=np.empty(0), zt=np.empty(0),
-                   energy=float(energy), energy_split={k: float(v) for k, v in split.items()},
-                   d=float(d), success=bool(ok), message=msg, nodes=int(sol.x.size),
-                   seconds=0.0, settings={}, caps=caps, energy_quadrature=e_quad,
+                   energy=float(energy), energy_split=split, d=float(d), success=bool(ok),
+                   message=msg, nodes=int(xs.size), seconds=0.0, settings={}, caps=caps,
+                   energy_quadrature=float(e_quad),
                    exponents={("s=0" if i == 0 else "s=L"): pa.exponents
                               for i, pa in poles.items()},
-                   sol=sol, _problem=prob, _local=local)
-    res._z0 = z0_t
-    res._zpole = {0: z0_t, 1: float(z_mid[1])}
+                   sol=sol, _problem=prob, _local=local, _zt_a=float(zt_a),
+                   _zpole={0: float(zt_0), 1: float(gz[3])})
     # output grid
     s = scene.sample(p)
-    s = s[(s > xs[0]) & (s < xs[-1])]
-    s = np.unique(np.concatenate([s, xs[[0, -1]]]))
+    s = np.unique(np.concatenate([s[(s > a) & (s < b)], [a, b]]))
     g = res.at(s)
     rt, psit, fs, zt = g["rt"], g["psit"], g["fs"], g["zt"]
     if 0 in poles:
         s = np.concatenate([[0.0], s]); rt = np.concatenate([[0.0], rt])
         psit = np.concatenate([[poles[0].psi_pole], psit])
-        fs = np.concatenate([[local[0].fs_limit()], fs]); zt = np.concatenate([[z0_t], zt])
+        fs = np.concatenate([[local[0].fs_limit()], fs]); zt = np.concatenate([[zt_0], zt])
     if 1 in poles:
         s = np.concatenate([s, [L]]); rt = np.concatenate([rt, [0.0]])
         psit = np.concatenate([psit, [poles[1].psi_pole]])
         fs = np.concatenate([fs, [local[1].fs_limit()]])
-        zt = np.concatenate([zt, [float(z_mid[1])]])
+        zt = np.concatenate([zt, [float(gz[3])]])
     res.s, res.rt, res.psit, res.fs, res.zt = s, rt, psit, fs, zt
     return res
 
