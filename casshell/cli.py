@@ -1,4 +1,4 @@
-"""Command line: ``casshell solve``, ``casshell scenes``.
+"""Command line: ``casshell solve``, ``trace``, ``critical-width``, ``scenes``.
 
 Every user mistake (unknown parameter, bad value, constriction, ...) prints one line
 ``casshell: error: ...`` and exits with status 2; ``--debug`` shows the traceback.
@@ -65,6 +65,77 @@ def _cmd_solve(args) -> int:
     return 0 if sol.converged else 1
 
 
+def _trace_json(br, maxwell, lowest) -> dict:
+    out = br.summary()
+    key = br.param
+    out["maxwell"] = [{key: m.value, "energy": m.energy, "d_from": m.d_from, "d_to": m.d_to}
+                      for m in maxwell]
+    out["lowest"] = [{key: q["value"], "d": q["d"], "energy": q["energy"]} for q in lowest]
+    return out
+
+
+def _cmd_trace(args) -> int:
+    from .analysis import lowest_path, maxwell_points
+    from .continuation import trace
+
+    params = _parse_set(args.set)
+    if args.param in params:
+        raise InputError(f"--set {args.param}=... conflicts with --param {args.param}")
+    br = trace(args.scene, args.model, args.param, args.start, args.stop, n=args.n,
+               params=params, method=args.method, progress=not args.json)
+    maxwell = maxwell_points(br) if br.folds else []
+    lowest = lowest_path(br)
+    data = _trace_json(br, maxwell, lowest)
+    if args.out:
+        from pathlib import Path
+
+        Path(args.out).write_text(json.dumps(data, allow_nan=True))
+    if args.plot:
+        from . import plots
+
+        plots.save(plots.bifurcation_diagram([br], maxwell=maxwell), args.plot)
+    if args.json:
+        print(json.dumps(data, allow_nan=True))
+        return 0
+    key = br.param
+    print(f"trace {br.scene} ({br.model}), {key} from {args.start:g} to {args.stop:g}, "
+          f"n = {br.n}, {len(br.points)} points in {br.seconds:.1f} s: {br.stopped}")
+    print(f"  {key:>10} {'d':>12} {'energy':>14}  stable  n_neg")
+    step = max(1, len(br.points) // 30)
+    for i, p in enumerate(br.points):
+        if i % step == 0 or i == len(br.points) - 1:
+            print(f"  {p.value:10.5f} {p.d:12.7f} {p.energy:14.8g}  {str(p.stable):>6}  {p.n_negative:5d}")
+    for f in br.folds:
+        print(f"  fold     {key} = {f.value:.8f}  d = {f.d:.7f}  E = {f.energy:.8g}")
+    for m in maxwell:
+        print(f"  maxwell  {key} = {m.value:.8f}  E = {m.energy:.8g}  d: {m.d_from:.5f} -> {m.d_to:.5f}")
+    if not br.folds:
+        print("  single-valued: no folds")
+    for target in (args.out, args.plot):
+        if target:
+            print(f"  wrote {target}")
+    return 0
+
+
+def _cmd_critical_width(args) -> int:
+    from .critical import critical_width
+
+    params = _parse_set(args.set)
+    lo, hi = args.bracket
+    cw = critical_width(args.scene, args.model, n=args.n, bracket=(lo, hi), params=params,
+                        progress=not args.json, error_estimate=not args.no_error_estimate)
+    data = cw.summary()
+    if args.json:
+        print(json.dumps({k: data[k] for k in ("model", "w", "k", "d", "n", "error_estimate",
+                                                "seconds")}, allow_nan=True))
+        return 0
+    e = cw.error_estimate
+    print(f"critical width ({cw.model}, n = {cw.n}): w = {_fmt(cw.w, e.get('w'))}")
+    print(f"  cusp at k = {_fmt(cw.k, e.get('k'))}, d = {_fmt(cw.d, e.get('d'))}")
+    print(f"  {len(cw.evaluations)} traces, {cw.seconds:.1f} s")
+    return 0
+
+
 def _cmd_scenes(args) -> int:
     from .scenes import SCENES
 
@@ -101,6 +172,31 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-error-estimate", action="store_true",
                    help="skip the coarse-mesh solve that gives the error estimate")
     p.set_defaults(func=_cmd_solve)
+
+    p = sub.add_parser("trace", help="follow equilibria in one parameter: folds, stability, Maxwell points")
+    p.add_argument("scene")
+    p.add_argument("--model", default="large-bending", help="classical | large-bending")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    p.add_argument("--param", default="k", help="continuation parameter (default k)")
+    p.add_argument("--start", type=float, default=0.0)
+    p.add_argument("--stop", type=float, default=12.0)
+    p.add_argument("--n", type=int, default=DEFAULT_N, help="mesh intervals (even)")
+    p.add_argument("--method", default="arclength", help="arclength | natural")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", help="write the JSON result to this file")
+    p.add_argument("--plot", help="write the (parameter, d) diagram to this image file")
+    p.set_defaults(func=_cmd_trace)
+
+    p = sub.add_parser("critical-width", help="bend width where the (k, d) curve becomes multivalued")
+    p.add_argument("scene")
+    p.add_argument("--model", default="large-bending", help="classical | large-bending")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    p.add_argument("--n", type=int, default=DEFAULT_N, help="mesh intervals (even)")
+    p.add_argument("--bracket", type=float, nargs=2, default=(0.4, 0.8), metavar=("LO", "HI"))
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--no-error-estimate", action="store_true",
+                   help="skip the coarse-mesh repetition that gives the error estimate")
+    p.set_defaults(func=_cmd_critical_width)
 
     p = sub.add_parser("scenes", help="list the built-in scenes and their parameters")
     p.set_defaults(func=_cmd_scenes)

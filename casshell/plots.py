@@ -70,7 +70,9 @@ def _styled_runs(verts) -> list[tuple[int, np.ndarray, np.ndarray]]:
     for (x0, y0, c0), (x1, y1, c1) in zip(verts[:-1], verts[1:]):
         if c0 is None or c1 is None or c0 == c1:
             c = c0 if c0 is not None else c1
-            add(-1 if c is None else c, x0, y0, x1, y1)
+            if c is None:  # two folds in a row: carry on in the current style
+                c = runs[-1][0] if runs else -1
+            add(c, x0, y0, x1, y1)
         else:
             xm, ym = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
             add(c0, x0, y0, xm, ym)
@@ -124,8 +126,8 @@ def _colours(branches, cmap="viridis") -> list:
     """One colour per width w (per branch when w is absent), from a colormap."""
     import matplotlib
 
-    keys = [_w(b) if _w(b) is not None else ("#", i) for i, b in enumerate(branches)]
-    uniq = sorted(set(keys), key=lambda k: (isinstance(k, tuple), k if not isinstance(k, tuple) else k[1]))
+    keys = [(0, float(_w(b))) if _w(b) is not None else (1, i) for i, b in enumerate(branches)]
+    uniq = sorted(set(keys))
     cm = matplotlib.colormaps[cmap]
     n = len(uniq)
     # stay away from viridis' pale yellow end, which is hard to see on white
@@ -152,11 +154,13 @@ def _param_label(param: str) -> str:
 
 
 def _axes(ax, figsize=(7.0, 4.6)):
+    """(figure, axes, created): a new figure unless ``ax`` is given."""
     import matplotlib.pyplot as plt
 
     if ax is None:
         fig, ax = plt.subplots(figsize=figsize)
-    return ax.figure, ax
+        return fig, ax, True
+    return ax.figure, ax, False
 
 
 def _refine(verts, grid: np.ndarray):
@@ -203,12 +207,19 @@ def _draw_branch(ax, branch, y, colour, lw, alpha, zorder, yshift=None, grid=Non
     return classes
 
 
-def _legend(ax, handles, title=None):
-    """Legend outside the axes on the right, so it never covers the data."""
-    if handles:
-        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0),
-                  borderaxespad=0.0, frameon=False, fontsize="small", title=title,
-                  title_fontsize="small", handlelength=2.6)
+def _legend(ax, handles, title=None, outside=True):
+    """Legend outside the axes on the right (figures made here), so it never covers the
+    data; inside at the least crowded place when drawing into the caller's Axes, whose
+    neighbours it would otherwise overlap."""
+    if not handles:
+        return
+    kw = dict(handles=handles, fontsize="small", title=title, title_fontsize="small",
+              handlelength=2.6)
+    if outside:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
+                  frameon=False, **kw)
+    else:
+        ax.legend(loc="best", framealpha=0.85, **kw)
 
 
 def _key_handles(classes, models, any_folds, any_maxwell, extra=()):
@@ -244,7 +255,9 @@ def _branch_handles(branches, colours, labels, highlighted):
         raise ValueError(f"labels must give one string per branch ({len(branches)}), "
                          f"not {labels!r}")
     seen, h = set(), []
-    for b, col, lab, hi in zip(branches, colours, labels, highlighted):
+    rows = list(zip(branches, colours, labels, highlighted))
+    rows.sort(key=lambda r: (_w(r[0]) is None, _w(r[0]) or 0.0))  # w ascending, stable
+    for b, col, lab, hi in rows:
         if lab is None or lab in seen:
             continue
         seen.add(lab)
@@ -290,7 +303,7 @@ def bifurcation_diagram(branches, ax=None, maxwell: Iterable | None = None,
     from matplotlib.lines import Line2D
 
     branches = _as_list(branches)
-    fig, ax = _axes(ax)
+    fig, ax, own = _axes(ax)
     colours = _colours(branches)
     hi = [_is_highlighted(b, highlight) for b in branches]
     classes = set()
@@ -324,7 +337,8 @@ def bifurcation_diagram(branches, ax=None, maxwell: Iterable | None = None,
     handles += _key_handles(classes, {b.model for b in branches},
                             any(b.folds for b in branches), bool(maxwell), extra)
     models = {b.model for b in branches}
-    _legend(ax, handles, title=models.pop() + " model" if len(models) == 1 else None)
+    _legend(ax, handles, title=models.pop() + " model" if len(models) == 1 else None,
+            outside=own)
     return fig
 
 
@@ -349,7 +363,7 @@ def energy_diagram(branches, ax=None, maxwell: Iterable | None = None,
     if relative_to not in (None, "lowest"):
         raise ValueError(f"relative_to must be None or 'lowest', not {relative_to!r}")
     branches = _as_list(branches)
-    fig, ax = _axes(ax)
+    fig, ax, own = _axes(ax)
     colours = _colours(branches)
     groups: dict = {}
     for b in branches:
@@ -404,7 +418,8 @@ def energy_diagram(branches, ax=None, maxwell: Iterable | None = None,
     handles += _key_handles(classes, {b.model for b in branches},
                             any(b.folds for b in branches), False, extra)
     models = {b.model for b in branches}
-    _legend(ax, handles, title=models.pop() + " model" if len(models) == 1 else None)
+    _legend(ax, handles, title=models.pop() + " model" if len(models) == 1 else None,
+            outside=own)
     return fig
 
 

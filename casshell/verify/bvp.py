@@ -217,6 +217,9 @@ def pole_analysis(scene: Scene, model, p: Mapping[str, float], end: int,
     lam, V = np.linalg.eig(A)
     order = np.argsort(lam.real)
     lam, V = lam[order], V[:, order]
+    # a double exponent (+-1 of the classical pole) is computed only to ~sqrt(eps)
+    for target in (1.0, -1.0):
+        lam = np.where(np.abs(lam - target) < 1e-6, target, lam)
     if np.sum(lam.real > 0) != 2 or np.any(np.abs(lam.real) < 1e-9):
         raise SolverError(f"pole at s = {s_pole:g}: indicial exponents {lam} do not split "
                           f"2 + 2 about Re = 0; no admissible local solution family")
@@ -310,7 +313,7 @@ class _LocalSolution:
         """``int_0^d fs sin(psi_loc) ds`` (``sin psi_loc ~ psi_loc``), exactly."""
         pa, sig = self.pa, self.sigma
         d = np.asarray(d, float)
-        q = d / sig
+        q = np.where(d > 0, d / sig, 1.0)
         mu = self.lam - 1
         gps = pa.g_p[1]
         axi = [self.a[i] * pa.adm_vectors[1, i] for i in range(len(mu))]
@@ -320,7 +323,7 @@ class _LocalSolution:
             val = val + self.Yi[i][0] * (gps * d**2 * q ** mu[i] / (mu[i] + 2) + sum(
                 axi[j] * d * q ** (mu[i] + self.lam[j]) / (mu[i] + self.lam[j] + 1)
                 for j in range(len(mu))))
-        return np.real(pa.f0s * val)
+        return np.where(d > 0, np.real(pa.f0s * val), 0.0)
 
     def cap(self) -> dict:
         out = self.energy()
