@@ -35,6 +35,9 @@ class BranchPoint:
     min_eig: float
     dvalue: float = math.nan
     residual: float = math.nan
+    self_intersects: bool = False
+    interpenetrates: bool = False
+    min_gap: float = math.nan
 
     @property
     def stable(self) -> bool:
@@ -100,6 +103,7 @@ class Branch:
         key = self.param
         pts = [{key: p.value, "d": p.d, "energy": p.energy, "energy_split": p.energy_split,
                 "stable": p.stable, "n_negative": p.n_negative, "min_eig": p.min_eig,
+                "self_intersects": p.self_intersects, "interpenetrates": p.interpenetrates,
                 "converged": p.converged, "iterations": p.iterations, "seconds": p.seconds}
                for p in self.points]
         folds = [{key: f.value, "d": f.d, "energy": f.energy, "n_negative": list(f.n_negative)}

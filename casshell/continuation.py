@@ -293,7 +293,10 @@ class ShellSystem:
                          d=q["d"], converged=True, iterations=st.iterations,
                          seconds=st.seconds, n_negative=nneg, min_eig=mineig,
                          dvalue=math.nan if tau is None else float(tau[-1]),
-                         residual=float(np.max(np.abs(st.kkt.F))))
+                         residual=float(np.max(np.abs(st.kkt.F))),
+                         self_intersects=q["contact"]["self_intersects"],
+                         interpenetrates=q["contact"]["interpenetrates"],
+                         min_gap=q["contact"]["min_gap"])
         return pt, (x, st.w[self.nf:-1].copy())
 
 

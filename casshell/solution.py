@@ -53,7 +53,9 @@ class Solution:
     ``error_estimate`` gives the estimated absolute error of ``energy`` and ``d``
     (``method`` says how), ``converged``/``status``/``iterations`` the solver outcome
     and ``solve_seconds`` the wall time of all solves that produced this result;
-    ``stationarity`` is casshell's own relative KKT residual of the discrete problem.
+    ``stationarity`` is casshell's own relative KKT residual of the discrete problem;
+    ``self_intersects``/``interpenetrates``/``min_gap`` the contact check of the shape
+    (:mod:`casshell.geometry`; the model has no contact, MODEL.md section 6).
     """
 
     scene: str
@@ -84,6 +86,9 @@ class Solution:
     versions: dict = field(default_factory=dict)
     message: str = ""
     stationarity: float = float("nan")
+    self_intersects: bool = False
+    interpenetrates: bool = False
+    min_gap: float = float("nan")
 
     # -------------------------------------------------------------- summaries
     def summary(self) -> dict:
@@ -97,6 +102,8 @@ class Solution:
             "error_estimate": dict(self.error_estimate),
             "max_abs_eta": float(np.max(np.abs(self.eta))) if len(self.eta) else 0.0,
             "stationarity": self.stationarity,
+            "self_intersects": self.self_intersects, "interpenetrates": self.interpenetrates,
+            "min_gap": self.min_gap,
             "message": self.message, "options": dict(self.options),
             "versions": dict(self.versions),
         }

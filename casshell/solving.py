@@ -18,7 +18,8 @@ from .discretisation import get_discretisation
 from .errors import InputError, SolverError
 from .mesh import MeshSpec, check_resolution, coarsen, make_mesh
 from .models import EnergyModel, get_model
-from .scene import Scene
+from .geometry import contact_check, deformed_thickness
+from .scene import POLE, Scene
 from .scenes import get_scene
 from .solution import Solution, versions
 
@@ -76,8 +77,12 @@ def evaluate_state(disc, nodes: np.ndarray, pvec: np.ndarray, x: np.ndarray) -> 
     zt = z_end - np.concatenate([np.cumsum(dz[::-1])[::-1], [0.0]])
     z0 = float(scene.midline(float(nodes[0]))[1])
     split = {k: 2 * math.pi * float(np.sum(data["w_" + k])) for k in ("stretch", "couple", "bend")}
+    p = dict(zip(scene.names, pvec))
+    g = scene.evaluate(nodes, p)
+    contact = contact_check(R, zt, deformed_thickness(p["t"], g["f0s"], g["f0phi"]),
+                            tuple(end == POLE for end in scene.ends))
     return dict(R=R, P=P, F=F, zt=zt, d=float(zt[0] - z0), data=data, split=split,
-                energy=sum(split.values()))
+                energy=sum(split.values()), contact=contact)
 
 
 def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bending",
@@ -146,8 +151,12 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
             err.update(energy=math.nan, d=math.nan)
             message = (message + "; " if message else "") + \
                 f"coarse solve (n={n // 2}) for the error estimate stopped with {rc['status']}"
-    if converged and np.any(rf["R"][1:-1] < 0):
-        message = (message + "; " if message else "") + "the midline crosses the axis (rt < 0)"
+    contact = rf["contact"]
+    if contact["self_intersects"] or contact["interpenetrates"]:
+        what = "self-intersects" if contact["self_intersects"] else "interpenetrates"
+        message = (message + "; " if message else "") + (
+            f"the shape {what} (min gap {contact['min_gap']:.3g}): the model has no contact, "
+            f"so this equilibrium is not physical")
     data = rf["data"]
     sol = Solution(
         scene=sc.name, model=md.name, params=p, n=n, s=nodes, rt=rf["R"], zt=rf["zt"],
@@ -157,7 +166,9 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
         iterations=rf["iterations"], solve_seconds=total, error_estimate=err,
         mesh=mesh.kind, options={"ipopt": dict(ipopt or {}), "mesh": vars(mesh).copy(),
                                  "error_estimate": error_estimate},
-        versions=versions(), message=message, stationarity=rf["kkt"])
+        versions=versions(), message=message, stationarity=rf["kkt"],
+        self_intersects=contact["self_intersects"],
+        interpenetrates=contact["interpenetrates"], min_gap=contact["min_gap"])
     if throw and not converged:
         raise SolverError(f"{sc.name}/{md.name}: {message}")
     return sol

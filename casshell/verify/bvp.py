@@ -76,7 +76,7 @@ __all__ = ["ELResult", "PoleAnalysis", "solve_el", "continue_el", "extrapolate_r
 
 PARTS = ("stretch", "couple", "bend")
 POLE_METHODS = ("series", "regular")
-DEFAULT_OFFSET = {"series": 2e-3, "regular": 1e-4}
+DEFAULT_OFFSET = {"series": 1e-3, "regular": 1e-4}
 NY = 6  # rt, psit - psi, H/t, Q/t^3, I/t (I' = r e2d), zt - z
 
 
@@ -638,7 +638,7 @@ def solve_el(scene: Scene, model, params: Mapping[str, float] | None = None, *,
         ``bc_tol`` is set to ``tol`` too).
     pole_offset
         Distance ``sigma`` of the computational ends from each pole (one number or a
-        pair); default 2e-3 for ``"series"``, 1e-4 for ``"regular"``.
+        pair); default 1e-3 for ``"series"``, 1e-4 for ``"regular"``.
     pole_method
         ``"series"`` (admissible local manifold, exact caps) or ``"regular"`` (the paper's
         regularity conditions at the offset; needs extrapolation for large bending).
@@ -847,15 +847,18 @@ def continue_el(scene, model, params: Mapping[str, float] | None = None, *, name
 
 
 def extrapolate_regular(scene, model, params: Mapping[str, float] | None = None, *,
-                        sigmas: Sequence[float] = (4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4),
-                        guess=None, **kw) -> dict:
+                        sigmas: Sequence[float] = (1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5),
+                        max_powers: int = 3, guess=None, **kw) -> dict:
     """``"regular"`` pole treatment at several offsets, extrapolated to ``sigma -> 0``.
 
-    The error of the regular conditions at offset sigma is a sum of powers
-    ``sigma^(lam_i + lam_j)`` (admissible exponents ``lam`` of the poles) and ``sigma^2``;
-    E(sigma) and d(sigma) are fitted by least squares with the smallest of these powers
-    (as many as the data allow, at most ``len(sigmas) - 2``).  Returns the extrapolated
-    values, the per-sigma results and the powers used.
+    Imposing the regular conditions at the offset sigma excites the inadmissible local
+    modes with amplitudes ~ sigma^(lam_i + lam_j) and misses ~ sigma^(lam_i + 1) of the
+    cap's z increment (``lam`` the admissible exponents of each pole); with the O(sigma^2)
+    of the classical case this gives the candidate powers
+    ``{lam_i + lam_j} | {lam_i + 1} | {2}``.  E(sigma) and d(sigma) are fitted by least
+    squares with ``E0 + sum_q c_q sigma^q`` over the smallest candidate powers (at most
+    ``max_powers`` and ``len(sigmas) - 2``).  Returns a dict with the extrapolated
+    ``energy`` and ``d``, the raw values, the powers used and the per-sigma results.
     """
     from ..scenes import get_scene
 
@@ -864,15 +867,21 @@ def extrapolate_regular(scene, model, params: Mapping[str, float] | None = None,
     p = scene.resolve(dict(params or {}), **kw)
     results = []
     cur = guess
+    t0 = time.perf_counter()
     for sig in sigmas:
         cur = solve_el(scene, model, p, guess=cur, pole_method="regular",
                        pole_offset=sig, **solve_kw)
         results.append(cur)
     lams = [np.real(v[2:]) for v in results[-1].exponents.values()]
-    powers = sorted({round(float(a + b), 12) for lam in lams for a in lam for b in lam}
-                    | {2.0})
-    nfit = max(1, min(len(powers), len(sigmas) - 2))
-    powers = powers[:nfit]
+    cand = {2.0}
+    for lam in lams:
+        cand |= {float(x + y) for x in lam for y in lam} | {float(x + 1) for x in lam}
+    cand = sorted(cand)
+    powers = [cand[0]]
+    for q in cand[1:]:          # drop (numerically) repeated powers
+        if q - powers[-1] > 1e-6:
+            powers.append(q)
+    powers = powers[:max(1, min(max_powers, len(sigmas) - 2))]
     sig = np.asarray(sigmas, float)
     M = np.column_stack([np.ones_like(sig)] + [sig**q for q in powers])
     out = {"sigmas": list(sig), "powers": powers, "results": results}
@@ -881,7 +890,7 @@ def extrapolate_regular(scene, model, params: Mapping[str, float] | None = None,
         coef, *_ = np.linalg.lstsq(M, v, rcond=None)
         out[key] = float(coef[0])
         out[key + "_raw"] = list(v)
-        out[key + "_fit"] = list(coef[1:])
-    out["seconds"] = sum(r.seconds for r in results)
+        out[key + "_coef"] = list(coef[1:])
+    out["seconds"] = time.perf_counter() - t0
     out["nodes"] = max(r.nodes for r in results)
     return out

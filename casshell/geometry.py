@@ -1,0 +1,71 @@
+"""Geometry of deformed shapes: thickness, self-intersection and interpenetration.
+
+Nothing in the energy stops the sheet from passing through itself (MODEL.md section
+6), so every reported shape is checked.  The deformed thickness is
+``h0 = t / (f0s f0phi)`` to leading order (the paper's section on other shell theories).
+The midline (a meridian in the half-plane r >= 0) self-intersects where two of its
+segments cross, or where it crosses the axis away from a pole; it interpenetrates where
+two parts that are far apart along the sheet come closer than the sum of their half
+thicknesses.  "Far apart" means more than ``pi`` times the local thickness along the
+deformed midline: nearer points are neighbours round a bend, never a contact.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["deformed_thickness", "contact_check"]
+
+
+def deformed_thickness(t: float, f0s: np.ndarray, f0phi: np.ndarray) -> np.ndarray:
+    """Leading-order deformed thickness h0 = t / (f0s f0phi)."""
+    return t / (np.asarray(f0s) * np.asarray(f0phi))
+
+
+def _segments_cross(p: np.ndarray, gap: int = 2) -> bool:
+    """Whether any two non-adjacent segments of the polyline through points p cross."""
+    a, d = p[:-1], np.diff(p, axis=0)
+    n = len(a)
+    if n < 3:
+        return False
+    i, j = np.triu_indices(n, k=gap)
+    r, s = d[i], d[j]
+    denom = r[:, 0] * s[:, 1] - r[:, 1] * s[:, 0]
+    qp = a[j] - a[i]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = (qp[:, 0] * s[:, 1] - qp[:, 1] * s[:, 0]) / denom
+        v = (qp[:, 0] * r[:, 1] - qp[:, 1] * r[:, 0]) / denom
+    return bool(np.any((denom != 0) & (u > 0) & (u < 1) & (v > 0) & (v < 1)))
+
+
+def contact_check(rt: np.ndarray, zt: np.ndarray, thickness: np.ndarray,
+                  pole_ends: tuple[bool, bool] = (True, True)) -> dict:
+    """Self-intersection and interpenetration of a deformed midline.
+
+    ``rt, zt`` at the nodes, ``thickness`` at the nodes.  Returns
+    ``{"self_intersects", "interpenetrates", "min_gap"}`` with ``min_gap`` the smallest
+    distance between far-apart parts minus their half thicknesses (negative: overlap).
+    """
+    rt, zt, h = (np.asarray(a, dtype=float) for a in (rt, zt, thickness))
+    pts = np.column_stack([rt, zt])
+    crosses = _segments_cross(pts)
+    inner = slice(1 if pole_ends[0] else 0, len(rt) - 1 if pole_ends[1] else len(rt))
+    through_axis = bool(np.any(rt[inner] < 0))
+    seg = np.hypot(np.diff(rt), np.diff(zt))
+    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    stride = max(1, len(rt) // 600)  # bound the O(N^2) distance matrix
+    idx = np.arange(0, len(rt), stride)
+    P, A, H = pts[idx], arc[idx], h[idx]
+    dist = np.hypot(P[:, None, 0] - P[None, :, 0], P[:, None, 1] - P[None, :, 1])
+    far = np.abs(A[:, None] - A[None, :]) > np.pi * np.maximum(H[:, None], H[None, :])
+    # the mirror image across the axis: a part nearer the axis than half its thickness
+    gap_pairs = np.where(far, dist - 0.5 * (H[:, None] + H[None, :]), np.inf)
+    min_gap = float(np.min(gap_pairs)) if np.isfinite(gap_pairs).any() else np.inf
+    keep = np.ones(len(idx), dtype=bool)
+    if pole_ends[0]:
+        keep &= A > np.pi * H
+    if pole_ends[1]:
+        keep &= A < A[-1] - np.pi * H
+    if keep.any():
+        min_gap = min(min_gap, float(np.min(np.abs(P[keep, 0]) - 0.5 * H[keep])))
+    return {"self_intersects": bool(crosses or through_axis),
+            "interpenetrates": bool(min_gap < 0), "min_gap": min_gap}
