@@ -82,11 +82,14 @@ class State:
 class Continuer:
     """Predictor-corrector machinery on any system with ``evaluate(w) -> KKTPoint``
     (F, dF/dz, dF/dmu at w = (z, mu)), an arclength weight vector ``W`` and the
-    counts ``nf`` (unknowns with curvature) and ``m`` (constraints) of its KKT matrix."""
+    counts ``nf`` (unknowns with curvature) and ``m`` (constraints) of its KKT matrix.
+    Arclength is measured with the parameter divided by ``mu_scale`` (the span of a
+    trace), so that steps are fractions of the interval and of the shape's RMS change."""
 
-    def __init__(self, system, ftol: float = FTOL):
+    def __init__(self, system, ftol: float = FTOL, mu_scale: float = 1.0):
         self.system = system
-        self.W = np.asarray(system.W, dtype=float)
+        self.W = np.array(system.W, dtype=float)
+        self.W[-1] /= mu_scale**2  # arclength in the parameter relative to mu_scale
         self.ftol = ftol
 
     def unit_mu(self) -> np.ndarray:
@@ -135,7 +138,10 @@ class Continuer:
         """The equilibrium at parameter mu reached by Newton from state st."""
         guess = st.w.copy()
         guess[-1] = mu
-        return self.correct(guess, st.w, self.unit_mu(), mu - st.w[-1])
+        new = self.correct(guess, st.w, self.unit_mu(), (mu - st.w[-1]) * self.W[-1])
+        if new is not None and abs(new.w[-1] - mu) > 1e-9 * max(1.0, abs(mu)):
+            return None
+        return new
 
     def locate_fold(self, st: State, tau: np.ndarray, ds: float, tau_end: np.ndarray,
                     tol: float = 1e-12) -> tuple[State, np.ndarray] | None:
@@ -309,8 +315,10 @@ def trace(scene="volvox", model="large-bending", param: str = "k", start: float 
     """Follow equilibria of ``scene`` as ``param`` goes from ``start`` to ``stop``.
 
     ``method="arclength"`` (Newton on the KKT equations, goes round folds and along
-    unstable parts) or ``"natural"`` (IPOPT re-solves warm-started with the previous
-    primal and dual solution; stops at a fold).  For the large-bending model the trace
+    unstable parts; ``step``/``max_step`` in normalised arclength: parameter change
+    over |stop - start| combined with the RMS change of the shape unknowns) or
+    ``"natural"`` (IPOPT re-solves warm-started with the previous primal and dual
+    solution, ``step`` in the parameter; stops at a fold).  For the large-bending model the trace
     ends where max |eta| reaches ``1 - constriction_margin``.  Returns a
     :class:`Branch`; ``branch.stopped`` says why it ended.
     """
@@ -359,13 +367,13 @@ def _trace_arclength(sc, md, param, p0, start, stop, n, step, min_step, max_step
     span = abs(stop - start)
     direction = 1.0 if stop > start else -1.0
     system = ShellSystem(sc, md, param, p0, n, mesh)
-    cont = Continuer(system)
+    cont = Continuer(system, mu_scale=span)
     br = _new_branch(sc, md, param, p0, n, "arclength", system)
     st = system.start(cont, start)
     with Progress(f"trace {param}", start, stop, progress) as bar:
         states, tangents, folds, reason = cont.follow(
-            st, direction, start, stop, step=step if step is not None else 0.02 * span,
-            max_step=max_step if max_step is not None else 0.1 * span, min_step=min_step,
+            st, direction, start, stop, step=step if step is not None else 0.01,
+            max_step=max_step if max_step is not None else 0.04, min_step=min_step,
             max_points=max_points, max_angle=max_angle,
             on_point=lambda s, k, f: bar.update(float(s.w[-1]), f"{k} points, {f} folds"))
         for state, tau in zip(states, tangents):

@@ -92,10 +92,10 @@ def min_slope(scene, model, w: float, n: int = DEFAULT_N, k_stop: float = 12.0,
         lim = constriction_value(sc, p, "k", 0.0, k_stop, 1.0 - 1e-3)
         stop = lim if lim is not None else k_stop
     system = ShellSystem(sc, md, "k", p, n)
-    cont = Continuer(system)
+    cont = Continuer(system, mu_scale=stop)
     st0 = system.start(cont, 0.0)
     states, taus, folds, reason = cont.follow(
-        st0, 1.0, 0.0, stop, step=0.02 * stop, max_step=0.05 * stop, min_step=1e-7,
+        st0, 1.0, 0.0, stop, step=0.01, max_step=0.03, min_step=1e-9,
         max_points=5000, max_angle=10.0)
     if reason != "reached":
         raise SolverError(f"trace at w={w:g} ended early: {reason}")
@@ -105,7 +105,7 @@ def min_slope(scene, model, w: float, n: int = DEFAULT_N, k_stop: float = 12.0,
         raise SolverError(f"min slope at the end of the trace (w={w:g}); widen the k range")
     # refine: march from state i-1 past state i+1 in small arclength steps, then take
     # the vertex of the parabola through the three smallest slopes (error O(step^3))
-    W = system.W
+    W = cont.W
 
     def arclen(a, b):
         return float(np.sqrt((a.w - b.w) @ (W * (a.w - b.w))))

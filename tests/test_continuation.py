@@ -78,6 +78,14 @@ def test_volvox_classical_s_curve_has_two_folds_and_an_unstable_middle(s_curve):
     assert np.all(nneg[f1.after:f2.after] == 1)
     assert np.all(nneg[:f1.after] == 0) and np.all(nneg[f2.after:] == 0)
     assert br.points[-1].value == 12.0
+    assert np.max(np.abs(np.diff(br.column("d")))) < 0.1  # no jump between points
+
+
+def test_single_valued_trace_ends_exactly_at_stop_without_jump():
+    br = trace("volvox", "classical", "k", 0.0, 12.0, n=200, w=0.3, progress=False)
+    assert not br.folds and br.points[-1].value == 12.0
+    d = br.column("d")
+    assert np.all(np.diff(d) > 0) and np.max(np.diff(d)) < 0.05
 
 
 def test_volvox_fold_agrees_with_minimiser_limit(s_curve):

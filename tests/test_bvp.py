@@ -1,0 +1,273 @@
+"""Tests of the independent Euler-Lagrange (solve_bvp) solver, casshell.verify.bvp."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from casshell.errors import SolverError
+from casshell.models import get_model
+from casshell.scenes import sphere, volvox
+from casshell.verify.bvp import (continue_el, extrapolate_regular, pole_analysis, resultants,
+                                 shell_resultants, solve_el, stiffness_matrix)
+
+MODELS = ("classical", "large-bending")
+
+
+# --------------------------------------------------------------------------- energy density
+def _random_strains(rng, n=200):
+    es, ephi = rng.normal(0, 0.1, (2, n))
+    Ks, Kphi = rng.normal(0, 3.0, (2, n))
+    eta = rng.uniform(-0.99, 0.99, n)
+    t = rng.uniform(0.05, 0.3, n)
+    return es, ephi, Ks, Kphi, t, eta
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_quadratic_form_is_the_model_density(name):
+    rng = np.random.default_rng(1)
+    es, ephi, Ks, Kphi, t, eta = _random_strains(rng)
+    ref = get_model(name).evaluate(es, ephi, Ks, Kphi, t, eta)
+    got = resultants(name, es, ephi, Ks, Kphi, t, eta)
+    for k in ("stretch", "couple", "bend", "total"):
+        scale = np.abs(ref["stretch"]) + np.abs(ref["bend"]) + 1e-300
+        assert np.max(np.abs(got[k] - ref[k]) / scale) < 1e-12, k
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_resultants_against_finite_differences(name):
+    """n_s, n_phi, m_s, m_phi = d e2d / d(es, ephi, Ks, Kphi), checked by central
+    differences of casshell.models' density and against its AD resultants."""
+    rng = np.random.default_rng(2)
+    model = get_model(name)
+    es, ephi, Ks, Kphi, t, eta = _random_strains(rng)
+    X = np.array([es, ephi, Ks, Kphi])
+    got = resultants(name, *X, t, eta)
+    ad = model.evaluate(*X, t, eta)
+    for i, k in enumerate(("n_s", "n_phi", "m_s", "m_phi")):
+        h = 1e-6 * (1 + np.abs(X[i]))
+        Xp, Xm = X.copy(), X.copy()
+        Xp[i] += h
+        Xm[i] -= h
+        fd = (model.evaluate(*Xp, t, eta)["total"] - model.evaluate(*Xm, t, eta)["total"]) / (2 * h)
+        scale = np.max(np.abs(stiffness_matrix(name, t, eta)[i]), axis=0) * (1 + np.abs(X).max(0))
+        assert np.max(np.abs(got[k] - fd) / scale) < 1e-8, k
+        assert np.max(np.abs(got[k] - ad[k]) / scale) < 1e-13, k
+
+
+def test_shell_resultants_definitions():
+    """eq:NMB: N_s = n_s/(fphi f0s), N_phi = n_phi/(fs f0phi), M_s = m_s/(fphi f0s^2 f0phi),
+    M_phi = m_phi/(fs f0s f0phi^2), T = -N_s tan psit."""
+    es, ephi, Ks, Kphi, eta, t, f0s, f0p, psi = 0.03, -0.02, 1.5, -0.7, 0.3, 0.15, 0.8, 0.9, 0.4
+    n = resultants("large-bending", es, ephi, Ks, Kphi, t, eta)
+    R = shell_resultants("large-bending", es=es, ephi=ephi, Ks=Ks, Kphi=Kphi, t=t, eta=eta,
+                         f0s=f0s, f0phi=f0p, psit=psi)
+    fs, fphi = f0s * (1 + es), f0p * (1 + ephi)
+    assert R["N_s"] == pytest.approx(n["n_s"] / (fphi * f0s), rel=1e-14)
+    assert R["N_phi"] == pytest.approx(n["n_phi"] / (fs * f0p), rel=1e-14)
+    assert R["M_s"] == pytest.approx(n["m_s"] / (fphi * f0s**2 * f0p), rel=1e-14)
+    assert R["M_phi"] == pytest.approx(n["m_phi"] / (fs * f0s * f0p**2), rel=1e-14)
+    assert R["T"] == pytest.approx(-R["N_s"] * math.tan(psi), rel=1e-14)
+
+
+# --------------------------------------------------------------------------- pole analysis
+def _indicial_roots(C, f0s, f0p):
+    """Roots of det P(lam) = 0 from the local energy 1/2 s w.M.w, w = (u', u/s, v', v/s),
+    u = a s^lam, v = b s^lam: lam (Mq)_0 = (Mq)_1, lam (Mq)_2 = (Mq)_3, q = (lam a, a,
+    lam b, b).  Independent of the first-order matrix A of the solver."""
+    D = np.diag([1 / f0s, 1 / f0p, 1 / (f0s**2 * f0p), 1 / (f0s * f0p**2)])
+    M = D @ C @ D
+
+    def P(lam):
+        qa = np.array([lam, 1, 0, 0])
+        qb = np.array([0, 0, lam, 1])
+        cols = []
+        for q in (qa, qb):
+            Mq = M @ q
+            cols.append([lam * Mq[0] - Mq[1], lam * Mq[2] - Mq[3]])
+        return np.linalg.det(np.array(cols).T)
+
+    lams = np.linspace(-3, 3, 7)          # det P is a quartic: interpolate it exactly
+    coef = np.polyfit(lams, [P(x) for x in lams], 4)
+    return np.sort(np.roots(coef).real)
+
+
+def test_pole_exponents():
+    p = volvox.resolve(kb=-2, w=0.2)
+    expected = {0: (0.9079174, 1.0928657), 1: (0.94091103, 1.05940715)}
+    for end in (0, 1):
+        pc = pole_analysis(volvox, "classical", p, end)
+        np.testing.assert_allclose(pc.exponents, [-1, -1, 1, 1], atol=1e-12)
+        pa = pole_analysis(volvox, "large-bending", p, end)
+        lam = np.real(pa.exponents)
+        np.testing.assert_allclose(lam[2:], expected[end], rtol=1e-6)
+        np.testing.assert_allclose(lam[:2], -lam[2:][::-1], rtol=1e-10)   # +-lam pairs
+        np.testing.assert_allclose(lam, _indicial_roots(pa.C, pa.f0s, pa.f0phi), rtol=1e-8)
+        # the particular solution is the intrinsic state (zero strains) at these poles
+        np.testing.assert_allclose(pa.strains_of_g(pa.g_p), 0, atol=1e-12)
+
+
+# --------------------------------------------------------------------------- sphere
+def test_sphere_exact_solution_classical():
+    t, f, k0 = 0.15, 1.2, 1.0
+    r = solve_el(sphere, "classical", dict(t=t, f=f, k0=k0))
+    K = (1 - f * k0) / f**3
+    E = 2 * math.pi * t**3 * K**2
+    assert r.success
+    assert r.energy == pytest.approx(E, rel=1e-9)
+    assert r.energy_quadrature == pytest.approx(E, rel=1e-9)
+    assert r.energy_split["stretch"] == pytest.approx(0, abs=1e-9 * E)
+    assert r.energy_split["bend"] == pytest.approx(E, rel=1e-9)
+    assert r.d == pytest.approx(2 - 2 * f, abs=1e-9)
+    s = r.s
+    np.testing.assert_allclose(r.rt, f * np.sin(s), atol=1e-8)
+    np.testing.assert_allclose(r.psit, s, atol=1e-8)
+    np.testing.assert_allclose(r.zt, -f * np.cos(s) + (1 - f), atol=1e-8)
+    far = (s > 0.05) & (s < math.pi - 0.05)     # O(sigma^2) pointwise errors near the poles
+    np.testing.assert_allclose(r.fs[far], f, atol=1e-8)
+    np.testing.assert_allclose(r.fs, f, atol=1e-6)
+
+
+def test_sphere_pure_stretch_large_bending():
+    r = solve_el(sphere, "large-bending", dict(t=0.15, f=1.2, k0=1 / 1.2))
+    assert abs(r.energy) < 1e-14
+    np.testing.assert_allclose(r.rt, 1.2 * np.sin(r.s), atol=1e-9)
+
+
+# --------------------------------------------------------------------------- Volvox
+@pytest.fixture(scope="module")
+def volvox_kb2():
+    p = volvox.resolve(kb=-2, w=0.2)
+    return p, {m: solve_el(volvox, m, p, tol=1e-9) for m in MODELS}
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_volvox_kb2_converges(volvox_kb2, name):
+    p, sols = volvox_kb2
+    r = sols[name]
+    assert r.success and r.nodes < 20000
+    # reference values of this solver (tol 1e-10, measured to agree across pole
+    # treatments/offsets to < 3e-10); the two models are close at kb = -2 (MODEL.md 5)
+    ref = {"classical": (5.473128519641e-03, 0.240944686018),
+           "large-bending": (5.482902370169e-03, 0.235506377964)}[name]
+    assert r.energy == pytest.approx(ref[0], rel=1e-9)
+    assert r.d == pytest.approx(ref[1], rel=1e-9)
+    assert r.energy_quadrature == pytest.approx(r.energy, rel=1e-11)
+    assert sum(r.energy_split.values()) == pytest.approx(r.energy, rel=1e-11)
+    assert r.rt[0] == 0 and r.rt[-1] == 0
+    assert r.psit[0] == pytest.approx(0) and r.psit[-1] == pytest.approx(math.pi)
+    assert r.zt[-1] == pytest.approx(1.0) and r.zt[0] + 1 == pytest.approx(r.d, abs=1e-12)
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_volvox_kb2_pole_treatment_independence(volvox_kb2, name):
+    """E and d do not depend on the pole offset (series, error O(sigma^4)) nor on the pole
+    treatment: the paper's regular conditions at sigma = 1e-4 (error ~ sigma^(2 lam1) =
+    sigma^1.82 for large bending) agree without extrapolation.  Measured: series 2e-3 vs
+    1e-3 <= 3e-10 (d, large bending); regular 1e-4 vs series <= 5e-9 (d, large bending)."""
+    p, sols = volvox_kb2
+    ref = sols[name]
+    for kw, bound in (({"pole_offset": 2e-3}, 2e-9),
+                      ({"pole_method": "regular", "pole_offset": 1e-4}, 2e-8)):
+        r = solve_el(volvox, name, p, guess=ref, tol=1e-9, **kw)
+        assert abs(r.energy / ref.energy - 1) < bound, kw
+        assert abs(r.d / ref.d - 1) < bound, kw
+
+
+def test_volvox_large_bending_pole_strains_are_singular(volvox_kb2):
+    """Large bending: es ~ s^(lam1 - 1), lam1 = 0.908 at the posterior pole; classical: regular."""
+    _, sols = volvox_kb2
+    lb = sols["large-bending"].at(np.array([1e-6, 1e-5]))
+    ratio = (lb["es"][0] - 0) / lb["es"][1]
+    assert math.isnan(sols["large-bending"].fs[0])
+    assert np.isfinite(sols["classical"].fs[0]) and np.isfinite(sols["classical"].fs[-1])
+    assert abs(ratio) > 1.0 or abs(lb["es"][0] - lb["es"][1]) > 0
+
+
+def test_volvox_satisfies_paper_equations(volvox_kb2):
+    """The solution satisfies eq:dNTB of Appendix B (N_s, M_s, T equations) in casshell's
+    scaled variables, with fs, kappa_s from the solution: a check of the reformulation."""
+    p, sols = volvox_kb2
+    r = sols["large-bending"]
+    s = np.linspace(0.2, math.pi - 0.2, 41)
+    s = s[np.abs(np.cos(s)) > 0.2]     # N_s, T formulation is singular where cos psit = 0
+    h = 1e-4
+    def fields(x):
+        g = r.at(x)
+        geo = volvox.evaluate(x, p)
+        R = shell_resultants("large-bending", es=g["es"], ephi=g["ephi"], Ks=g["Ks"],
+                             Kphi=g["Kphi"], t=p["t"], eta=geo["eta"], f0s=geo["f0s"],
+                             f0phi=geo["f0phi"], psit=g["psit"])
+        return g, R
+    st = [-2, -1, 1, 2]
+    w = np.array([1, -8, 8, -1]) / (12 * h)
+    der = {k: sum(wi * fields(s + j * h)[1][k] for wi, j in zip(w, st)) for k in ("N_s", "M_s", "T")}
+    g, R = fields(s)
+    fs, rt, psi = g["fs"], g["rt"], g["psit"]
+    ks = sum(wi * r.at(s + j * h)["psit"] for wi, j in zip(w, st)) / fs
+    kphi = np.sin(psi) / rt
+    rhs = {"N_s": fs * ((R["N_phi"] - R["N_s"]) / rt * np.cos(psi) + ks * R["T"]),
+           "M_s": fs * ((R["M_phi"] - R["M_s"]) / rt * np.cos(psi) - R["T"]),
+           "T": -fs * (ks * R["N_s"] + kphi * R["N_phi"] + R["T"] * np.cos(psi) / rt)}
+    for k in rhs:
+        scale = np.max(np.abs(rhs[k])) + np.max(np.abs(der[k]))
+        assert np.max(np.abs(der[k] - rhs[k])) < 1e-6 * scale, k
+
+
+def test_output_is_consistent(volvox_kb2):
+    _, sols = volvox_kb2
+    r = sols["classical"]
+    # zt' = fs sin psit and rt' = fs cos psit on the output grid (trapezoid, fine grid)
+    inner = slice(1, -1)
+    s, fs = r.s[inner], r.fs[inner]
+    dz = np.diff(r.zt[inner])
+    mid = 0.5 * (fs[1:] * np.sin(r.psit[inner][1:]) + fs[:-1] * np.sin(r.psit[inner][:-1]))
+    assert np.max(np.abs(dz - mid * np.diff(s))) < 1e-6
+    summary = r.summary()
+    assert summary["energy"] == r.energy and summary["pole_method"] == "series"
+
+
+# --------------------------------------------------------------------------- failures
+def test_failure_raises_solver_error():
+    p = volvox.resolve(kb=-2, w=0.2)
+    with pytest.raises(SolverError, match="solve_bvp failed.*maximum number of mesh nodes"):
+        solve_el(volvox, "classical", p, max_nodes=500, tol=1e-10)
+    r = solve_el(volvox, "classical", p, max_nodes=500, tol=1e-10, check=False)
+    assert r.success is False and "mesh nodes" in r.message
+
+
+def test_bad_options():
+    from casshell.errors import InputError
+
+    p = volvox.resolve()
+    with pytest.raises(InputError):
+        solve_el(volvox, "classical", p, pole_method="magic")
+    with pytest.raises(InputError):
+        solve_el(volvox, "classical", p, pole_offset=1.0)
+
+
+# --------------------------------------------------------------------------- slow
+@pytest.mark.slow
+@pytest.mark.parametrize("name,kb,ref", [
+    ("classical", -8.5, (1.044826236559e-01, 0.781787895743)),
+    ("large-bending", -8.0, (8.929531898078e-02, 0.616232421240)),
+])
+def test_volvox_w05_continuation_and_pole_independence(name, kb, ref):
+    p = volvox.resolve(kb=kb, w=0.5)
+    r = continue_el(volvox, name, p, tol=1e-9)
+    assert r.success and len(r.settings["continuation"]) > 2
+    assert r.energy == pytest.approx(ref[0], rel=1e-8)
+    assert r.d == pytest.approx(ref[1], rel=1e-8)
+    r2 = solve_el(volvox, name, p, guess=r, tol=1e-9, pole_offset=2e-3)
+    assert abs(r2.energy / r.energy - 1) < 2e-9 and abs(r2.d / r.d - 1) < 2e-9
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", MODELS)
+def test_regular_extrapolation_matches_series(volvox_kb2, name):
+    p, sols = volvox_kb2
+    ex = extrapolate_regular(volvox, name, p, guess=sols[name], tol=1e-10)
+    ref = solve_el(volvox, name, p, guess=sols[name], tol=1e-10)
+    assert abs(ex["energy"] / ref.energy - 1) < 1e-9
+    assert abs(ex["d"] / ref.d - 1) < 1e-9
