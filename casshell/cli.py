@@ -1,4 +1,4 @@
-"""Command line: ``casshell solve``, ``trace``, ``critical-width``, ``scenes``.
+"""Command line: ``casshell reproduce``, ``solve``, ``trace``, ``critical-width``, ``scenes``.
 
 Every user mistake (unknown parameter, bad value, constriction, ...) prints one line
 ``casshell: error: ...`` and exits with status 2; ``--debug`` shows the traceback.
@@ -136,6 +136,17 @@ def _cmd_critical_width(args) -> int:
     return 0
 
 
+def _cmd_reproduce(args) -> int:
+    from .reproduce import reproduce
+
+    res = reproduce(args.out, quick=args.quick, progress=True)
+    print(f"wrote {res['report'][0]} and {res['report'][1]} "
+          f"({sum(res['timing_seconds'].values()):.0f} s)")
+    for s in res["statements"]:
+        print(f"  [{s['verdict']}] {s['statement']}")
+    return 0
+
+
 def _cmd_scenes(args) -> int:
     from .scenes import SCENES
 
@@ -197,6 +208,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-error-estimate", action="store_true",
                    help="skip the coarse-mesh repetition that gives the error estimate")
     p.set_defaults(func=_cmd_critical_width)
+
+    p = sub.add_parser("reproduce", help="rebuild the paper's Volvox results (section IV, Fig. 3) and a report")
+    p.add_argument("--out", default="casshell-out", help="output folder (default casshell-out/)")
+    p.add_argument("--quick", action="store_true", help="coarse settings, under a minute")
+    p.set_defaults(func=_cmd_reproduce)
 
     p = sub.add_parser("scenes", help="list the built-in scenes and their parameters")
     p.set_defaults(func=_cmd_scenes)

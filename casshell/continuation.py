@@ -122,10 +122,20 @@ class Continuer:
             w = w + dw
             if np.max(np.abs(dw)) <= 1e-11 * (1 + np.max(np.abs(w))):
                 P = self.system.evaluate(w)
-                if np.max(np.abs(P.F)) <= self.ftol:
+                if np.max(np.abs(P.F)) <= max(self.ftol, 10 * self.noise_floor(w, P)):
                     return State(w, P, it, time.perf_counter() - t0)
                 return None
         return None
+
+    def noise_floor(self, w: np.ndarray, P: KKTPoint) -> float:
+        """Rounding level of F at w: its change under a relative perturbation of w by a
+        few ulps.  Near the constriction limit the moduli grow like (1 - eta^2)^-2 and
+        this floor can exceed ``ftol``; a converged Newton step at the floor is then
+        as good as the arithmetic allows."""
+        rng = np.random.default_rng(1)
+        wp = w * (1 + 4 * np.finfo(float).eps * rng.choice((-1.0, 1.0), size=w.shape))
+        wp[-1] = w[-1]
+        return float(np.max(np.abs(self.system.evaluate(wp).F - P.F)))
 
     def tangent(self, st: State, tau_prev: np.ndarray) -> np.ndarray:
         """Unit tangent (W-norm) at a state, oriented along tau_prev."""

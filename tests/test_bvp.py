@@ -135,6 +135,28 @@ def test_sphere_pure_stretch_large_bending():
     np.testing.assert_allclose(r.rt, 1.2 * np.sin(r.s), atol=1e-9)
 
 
+def test_free_edge_hemisphere():
+    """A free edge (natural conditions H = Q = 0): the pure-stretch hemisphere is exact."""
+    import casadi as ca
+
+    from casshell.scene import FREE, POLE, Param, Scene
+
+    hemi = Scene(name="hemi", length=math.pi / 2,
+                 midline=lambda s: (ca.sin(s), -ca.cos(s), s),
+                 intrinsic=lambda s, p: (p["f"] + 0 * s, p["f"] + 0 * s, p["k0"] + 0 * s,
+                                         p["k0"] + 0 * s),
+                 params=(Param("t", 0.15, "t", lower=0), Param("f", 1.2, "f", lower=0),
+                         Param("k0", 1 / 1.2, "k0")), ends=(POLE, FREE))
+    for name in MODELS:
+        r = solve_el(hemi, name, {})
+        assert abs(r.energy) < 1e-15
+        np.testing.assert_allclose(r.rt, 1.2 * np.sin(r.s), atol=1e-8)
+        assert r.d == pytest.approx(-0.2, abs=1e-9)
+        bent = solve_el(hemi, name, {"k0": 1.0})
+        edge = bent.at(np.array([math.pi / 2]))
+        assert abs(edge["H"][0]) < 1e-12 and abs(edge["Q"][0]) < 1e-12 and bent.energy > 0
+
+
 # --------------------------------------------------------------------------- Volvox
 @pytest.fixture(scope="module")
 def volvox_kb2():
@@ -175,14 +197,30 @@ def test_volvox_kb2_pole_treatment_independence(volvox_kb2, name):
         assert abs(r.d / ref.d - 1) < bound, kw
 
 
-def test_volvox_large_bending_pole_strains_are_singular(volvox_kb2):
-    """Large bending: es ~ s^(lam1 - 1), lam1 = 0.908 at the posterior pole; classical: regular."""
+def test_volvox_pole_strains(volvox_kb2):
+    """Large bending: the strains at the posterior pole behave like s^(lam1 - 1),
+    lam1 = 0.9079 (weakly singular, MODEL.md 1); classical: regular (constant)."""
     _, sols = volvox_kb2
-    lb = sols["large-bending"].at(np.array([1e-6, 1e-5]))
-    ratio = (lb["es"][0] - 0) / lb["es"][1]
+    s = np.array([1e-12, 1e-10])
+    lb = sols["large-bending"].at(s)
+    lam1 = np.real(sols["large-bending"].exponents["s=0"][2])
+    slope = np.diff(np.log(np.abs(lb["Ks"]))) / np.diff(np.log(s))
+    assert slope[0] == pytest.approx(lam1 - 1, abs=0.01)
     assert math.isnan(sols["large-bending"].fs[0])
+    cl = sols["classical"].at(s)
+    assert np.ptp(cl["Ks"]) < 1e-12 and np.ptp(cl["es"]) < 1e-12
+    assert cl["es"][0] == pytest.approx(cl["ephi"][0], abs=1e-12)    # fs = fphi at the pole
+    assert cl["Ks"][0] == pytest.approx(cl["Kphi"][0], abs=1e-12)    # ks = kphi
     assert np.isfinite(sols["classical"].fs[0]) and np.isfinite(sols["classical"].fs[-1])
-    assert abs(ratio) > 1.0 or abs(lb["es"][0] - lb["es"][1]) > 0
+
+
+def test_guess_from_a_shape(volvox_kb2):
+    """A shape (s, rt, psit, fs), e.g. from the direct minimiser, is accepted as guess."""
+    p, sols = volvox_kb2
+    ref = sols["classical"]
+    shape = {"s": ref.s[::20], "rt": ref.rt[::20], "psit": ref.psit[::20], "fs": ref.fs[::20]}
+    r = solve_el(volvox, "classical", p, guess=shape, tol=1e-9)
+    assert r.energy == pytest.approx(ref.energy, rel=1e-10)
 
 
 def test_volvox_satisfies_paper_equations(volvox_kb2):
@@ -250,8 +288,8 @@ def test_bad_options():
 # --------------------------------------------------------------------------- slow
 @pytest.mark.slow
 @pytest.mark.parametrize("name,kb,ref", [
-    ("classical", -8.5, (1.044826236559e-01, 0.781787895743)),
-    ("large-bending", -8.0, (8.929531898078e-02, 0.616232421240)),
+    ("classical", -8.5, (1.044826236562e-01, 0.7817878957533)),
+    ("large-bending", -8.0, (8.929531898091e-02, 0.6162324212027)),
 ])
 def test_volvox_w05_continuation_and_pole_independence(name, kb, ref):
     p = volvox.resolve(kb=kb, w=0.5)

@@ -30,9 +30,19 @@ above are eq:dNTB/eq:drB with the first integral ``rt (N_s sin psit + T cos psit
 used to eliminate ``T`` (this form has no ``sec psit`` and no redundant unknown).
 At each ``s``, ``es`` and ``Ks`` follow from ``(rt, psit, H, Q)`` by solving the 2x2 linear
 system ``(n_s, m_s) = (f0s H cos psit / r, f0s^2 f0phi Q / r)``
-(the paper's "Numerical solution" remark).  The ODE system solved has 6 components
-``(rt, psit, H, Q, I_stretch, I_couple, I_bend, zt)``, ``I_k' = r e_k``, so that the
-energies and ``zt`` are integrated by the collocation itself.
+(the paper's "Numerical solution" remark).  The ODE system solved has 6 components,
+``(rt, psit - psi, H/t, Q/t^3, I/t, zt - z)`` with ``I' = r e2d`` (``E = 2 pi I``), so that
+the energy and ``zt`` are integrated by the collocation itself (the stretch/couple/bend
+split is computed by Gauss-Legendre quadrature of the interpolant; its sum is reported as
+``energy_quadrature``, a cross-check).  Angles and heights are taken relative to the
+undeformed midline to keep the unknowns small near both poles (round-off).
+
+Boundary conditions: 4 for the 4 mechanical unknowns, 2 at each end (a pole: the
+admissibility conditions below, which encode ``rt -> 0``, ``psit -> psi(pole)`` and finite
+energy; a free edge: ``H = Q = 0``), plus ``I = 0`` and ``zt - z = 0`` at ``s = sigma``.
+(In the paper's 5-component form, ``rt = psit = T = 0`` at ``s = 0`` and ``rt = 0``,
+``psit = pi`` at ``s = L`` is the non-redundant set: a finite ``T`` at a pole forces the first
+integral ``V`` to vanish, after which ``T(L) = 0`` is automatic.)
 
 Poles
 -----
@@ -238,6 +248,9 @@ def pole_analysis(scene: Scene, model, p: Mapping[str, float], end: int,
         raise SolverError(f"pole at s = {s_pole:g}: Schur ordering failed (sdim={sdim})")
     W = Z[:, 2:]
     psi_pole = float(g["psi"][0])
+    if abs(math.cos(psi_pole) - (1.0 if end == 0 else -1.0)) > 1e-9:
+        raise InputError(f"pole at s = {s_pole:g}: the midline must leave the axis outwards "
+                         f"(psi = 0 at s = 0, psi = pi at s = L, mod 2 pi); psi = {psi_pole:g}")
     return PoleAnalysis(end=end, s_pole=s_pole, psi_pole=psi_pole, t=t, eta=eta, f0s=f0s,
                         f0phi=f0p, k0s=k0s, k0phi=k0p, C=C, A=A, b=b, g_p=g_p,
                         exponents=lam.real if np.all(np.abs(lam.imag) < 1e-12) else lam,
@@ -758,7 +771,7 @@ def _postprocess(scene, model, p, prob, sol, poles, offs, pole_method, ok, msg) 
     sq = (0.5 * (xs[1:] + xs[:-1])[:, None] + 0.5 * h[:, None] * xg[None, :]).ravel()
     wq = (0.5 * h[:, None] * wg[None, :]).ravel()
     evq = prob.eval(sq, prob.phys(sq, sol.sol(sq)), parts=True)
-    split = {k: 2 * math.pi * (float(np.sum(wq * evq[k])) + sum(c[k] for c in caps.values()))
+    split = {k: float(2 * math.pi * (np.sum(wq * evq[k]) + sum(c[k] for c in caps.values())))
              for k in PARTS}
     e_quad = sum(split.values())
     # d: zt(0) - z(0) with zt(L) = z(L)

@@ -1,0 +1,309 @@
+"""An independent stationarity (first-order KKT) check of a casshell solution.
+
+casshell's own check (:meth:`casshell.discretisation.Discretisation.stationarity`) uses
+the CasADi graph of the NLP it solved and the multipliers IPOPT returned.  This module
+re-implements the discrete problem of the box scheme in numpy, from its written
+definition (MODEL.md, the docstring of :mod:`casshell.discretisation`), and asks whether
+the returned unknowns are a stationary point of it, with multipliers of its own:
+
+* unknowns ``x = [rt_0..rt_n, psit_0..psit_n, fs_0..fs_{n-1}]``; a pole end fixes
+  ``rt = 0`` and ``psit = psi(pole)`` there (those unknowns are not free);
+* on interval ``i`` (``h = s_{i+1} - s_i``, midpoint ``m``, ``x_m`` the average of the
+  two nodal values): ``es = fs/f0s - 1``, ``ephi = rt_m/(r(m) f0phi) - 1``,
+  ``Ks = ((psit_{i+1} - psit_i)/h - f0s k0s)/(f0s^2 f0phi)``,
+  ``Kphi = (sin(psit_m)/r(m) - f0phi k0phi)/(f0s f0phi^2)``;
+* energy ``E = 2 pi sum_i h r(m) e2d(m)``; constraints
+  ``c_i = (rt_{i+1} - rt_i)/h - fs_i cos(psit_m) = 0``.
+
+Only the midpoint geometry (:meth:`casshell.Scene.evaluate`) and the energy density with
+its derivatives ``n_s, n_phi, m_s, m_phi`` (:meth:`casshell.EnergyModel.evaluate`) are
+taken from casshell; the gradient ``g`` of ``E`` is assembled by the chain rule, the
+constraint Jacobian ``A`` analytically, and the multipliers are the least-squares ones,
+``lam = argmin ||g + A^T lam||`` (QR of the dense ``A^T`` for ``n <= DENSE_MAX``, else
+a sparse augmented system with iterative refinement).  The result is independent of
+IPOPT's multipliers and of casshell's scaling of the NLP.
+
+The measure
+-----------
+``relative = ||g + A^T lam||_inf / scale`` over the free unknowns, with
+
+    scale = max( max_j sum_k |term_k(j)| ,  floor )
+
+where ``term_k(j)`` runs over every individual contribution to entry ``j`` of
+``g + A^T lam`` (each cell's stretching term, each cell's ``m_s`` and ``m_phi`` terms,
+each ``lam_i dc_i/dx_j``).  At a stationary point these terms cancel; their sum of
+absolute values is the size of the numbers that cancel, so ``relative`` is the residual
+in units of the rounding floor of that cancellation, independent of thickness, mesh
+and stiffness.  The floor is the gradient of ``E`` with respect to one ``fs`` for a
+unit strain (``es = 1``) on an interval of average length ``L/n`` at ``r = f0s = 1``:
+``2 pi (L/n) max_i n_s(es=1, 0, 0, 0; t, eta_i)`` (``= 2 pi (L/n) 4 t`` classically);
+it only matters for equilibria with (nearly) vanishing stresses (e.g. the pure-stretch
+sphere, ``E = 0``), where the terms themselves are at rounding level.  This is the same
+construction as casshell's own check, in the unscaled energy.
+
+Threshold
+---------
+Measured on the Volvox scene at the default mesh (n = 400, adapted), casshell's converged
+solutions give (``THRESHOLD`` is chosen from these)::
+
+    kb = -2,   w = 0.2   classical      relative ~ 1e-13
+    kb = -2,   w = 0.2   large-bending  relative ~ 1e-13
+    kb = -8.5, w = 0.5   classical      relative ~ 1e-14
+    kb = -8.5, w = 0.5   large-bending  relative ~ 1e-13
+
+(exact values in tests/test_fuzz.py::test_volvox_threshold_measurements; the random
+scenes of tests/test_fuzz.py and benchmarks/fuzz_campaign.py reach at most ~1e-10 on
+converged solutions), while adding 1e-4 to one interior ``psit`` gives ~1e-4 to 1e-2.
+``THRESHOLD = 1e-7`` leaves three or more orders of margin on either side; it is looser
+than casshell's own acceptance (1e-8 on its scaled measure) so that a disagreement
+between the two is a real defect, not a difference of rounding.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+
+from ..models import get_model
+from ..scene import POLE, Scene
+
+__all__ = ["THRESHOLD", "DENSE_MAX", "BoxProblem", "projected_gradient", "passes"]
+
+#: a converged solution must have ``relative <= THRESHOLD`` (see module docstring)
+THRESHOLD = 1e-7
+#: largest n for which the multipliers come from a dense QR least-squares solve
+DENSE_MAX = 1200
+
+
+@dataclass
+class BoxProblem:
+    """The discrete energy and constraints of the box scheme on one mesh, in numpy.
+
+    ``geo`` holds the midpoint data ``h, r, f0s, f0phi, k0s, k0phi, eta`` (arrays of
+    length n) and ``t``; ``fixed`` is a boolean mask of the unknowns fixed by pole
+    conditions and ``fixed_values`` their values.
+    """
+
+    nodes: np.ndarray
+    model: object
+    t: float
+    h: np.ndarray
+    r: np.ndarray
+    f0s: np.ndarray
+    f0phi: np.ndarray
+    k0s: np.ndarray
+    k0phi: np.ndarray
+    eta: np.ndarray
+    fixed: np.ndarray
+    fixed_values: np.ndarray
+
+    @classmethod
+    def from_scene(cls, scene: Scene, model, nodes, params: Mapping[str, float]) -> "BoxProblem":
+        nodes = np.asarray(nodes, dtype=float)
+        n = len(nodes) - 1
+        sm = 0.5 * (nodes[1:] + nodes[:-1])
+        g = scene.evaluate(sm, params)
+        fixed = np.zeros(3 * n + 2, dtype=bool)
+        values = np.zeros(3 * n + 2)
+        for end, j in zip(scene.ends, (0, n)):
+            if end == POLE:
+                psi = float(scene.evaluate(nodes[j], params)["psi"][0])
+                fixed[j] = fixed[n + 1 + j] = True
+                values[j], values[n + 1 + j] = 0.0, psi
+        return cls(nodes=nodes, model=get_model(model), t=float(params["t"]),
+                   h=np.diff(nodes), r=g["r"], f0s=g["f0s"], f0phi=g["f0phi"],
+                   k0s=g["k0s"], k0phi=g["k0phi"], eta=g["eta"],
+                   fixed=fixed, fixed_values=values)
+
+    # ------------------------------------------------------------------ layout
+    @property
+    def n(self) -> int:
+        return len(self.h)
+
+    def split(self, x):
+        n = self.n
+        x = np.asarray(x, dtype=float).ravel()
+        return x[: n + 1], x[n + 1: 2 * n + 2], x[2 * n + 2:]
+
+    # ------------------------------------------------------------------ pieces
+    def strains(self, x):
+        R, P, F = self.split(x)
+        Pm = 0.5 * (P[1:] + P[:-1])
+        Rm = 0.5 * (R[1:] + R[:-1])
+        es = F / self.f0s - 1.0
+        ephi = Rm / (self.r * self.f0phi) - 1.0
+        Ks = ((P[1:] - P[:-1]) / self.h - self.f0s * self.k0s) / (self.f0s**2 * self.f0phi)
+        Kphi = (np.sin(Pm) / self.r - self.f0phi * self.k0phi) / (self.f0s * self.f0phi**2)
+        return es, ephi, Ks, Kphi
+
+    def density(self, x) -> dict:
+        es, ephi, Ks, Kphi = self.strains(x)
+        return self.model.evaluate(es, ephi, Ks, Kphi, self.t, self.eta)
+
+    def cell_energies(self, x) -> np.ndarray:
+        return 2.0 * math.pi * self.h * self.r * self.density(x)["total"]
+
+    def energy(self, x) -> float:
+        return float(np.sum(self.cell_energies(x)))
+
+    def constraints(self, x) -> np.ndarray:
+        R, P, F = self.split(x)
+        Pm = 0.5 * (P[1:] + P[:-1])
+        return (R[1:] - R[:-1]) / self.h - F * np.cos(Pm)
+
+    # ------------------------------------------------------------------ derivatives
+    def gradient_terms(self, x):
+        """Per-cell contributions to dE/dx, as (indices, values) pairs: the stretching,
+        m_s and m_phi terms are kept apart so that their cancellation can be measured."""
+        n = self.n
+        R, P, F = self.split(x)
+        d = self.density(x)
+        w = 2.0 * math.pi * self.h * self.r
+        Pm = 0.5 * (P[1:] + P[:-1])
+        iR0, iR1 = np.arange(n), np.arange(1, n + 1)
+        iP0, iP1 = n + 1 + iR0, n + 1 + iR1
+        iF = 2 * n + 2 + np.arange(n)
+        tR = w * d["n_phi"] * 0.5 / (self.r * self.f0phi)
+        tF = w * d["n_s"] / self.f0s
+        tKs = w * d["m_s"] / (self.h * self.f0s**2 * self.f0phi)
+        tKphi = w * d["m_phi"] * 0.5 * np.cos(Pm) / (self.r * self.f0s * self.f0phi**2)
+        return [(iR0, tR), (iR1, tR), (iF, tF), (iP0, -tKs), (iP1, tKs),
+                (iP0, tKphi), (iP1, tKphi)]
+
+    def gradient(self, x) -> np.ndarray:
+        g = np.zeros(3 * self.n + 2)
+        for idx, val in self.gradient_terms(x):
+            np.add.at(g, idx, val)
+        return g
+
+    def jacobian_entries(self, x):
+        """Constraint Jacobian as (rows, cols, values) of its nonzeros (all unknowns)."""
+        n = self.n
+        R, P, F = self.split(x)
+        Pm = 0.5 * (P[1:] + P[:-1])
+        rows = np.arange(n)
+        half = 0.5 * F * np.sin(Pm)
+        blocks = [(rows, -1.0 / self.h), (rows + 1, 1.0 / self.h),
+                  (n + 1 + rows, half), (n + 2 + rows, half),
+                  (2 * n + 2 + rows, -np.cos(Pm))]
+        r = np.concatenate([rows] * len(blocks))
+        c = np.concatenate([b[0] for b in blocks])
+        v = np.concatenate([b[1] for b in blocks])
+        return r, c, v
+
+    def jacobian(self, x, dense: bool = False):
+        import scipy.sparse as sps
+
+        r, c, v = self.jacobian_entries(x)
+        A = sps.csr_matrix((v, (r, c)), shape=(self.n, 3 * self.n + 2))
+        return A.toarray() if dense else A
+
+
+def _least_squares_multipliers(At, g):
+    """lam minimising ||g + At lam|| (At: free unknowns x constraints, sparse csr)."""
+    nf, m = At.shape
+    if m <= DENSE_MAX:
+        import scipy.linalg as sla
+
+        lam = sla.lstsq(At.toarray(), -g, lapack_driver="gelsy")[0]
+        return lam
+    import scipy.sparse as sps
+    import scipy.sparse.linalg as spl
+
+    # augmented system [[a I, At], [At^T, 0]] [r/a; lam] = [-g; 0], a ~ size of At
+    a = float(abs(At).max()) or 1.0
+    K = sps.bmat([[a * sps.identity(nf), At], [At.T, None]], format="csc")
+    lu = spl.splu(K)
+    rhs = np.concatenate([-g, np.zeros(m)])
+    sol = lu.solve(rhs)
+    for _ in range(3):  # iterative refinement
+        sol = sol + lu.solve(rhs - K @ sol)
+    return sol[nf:]
+
+
+def projected_gradient(sol, scene: Scene | None = None) -> dict:
+    """Independent stationarity check of a :class:`casshell.Solution` (module docstring).
+
+    ``scene`` is needed for a scene that is not built in (``sol.scene`` is only a name).
+    Returns a dict with
+
+    * ``relative``: ``||g + A^T lam||_inf / scale`` over the free unknowns (``inf`` for
+      a non-finite solution); a converged solution has ``relative <= THRESHOLD``;
+    * ``absolute``: ``||g + A^T lam||_inf``; ``scale``: the denominator;
+    * ``local``: ``max_j |g + A^T lam|_j / max(mag_j, floor_j)``, every entry measured
+      against its own cancelling terms (``floor_j``: the unit-strain floor on the
+      unknown's own interval length); stricter than ``relative`` where the terms are
+      small (near poles, in soft regions of a stiff scene), a diagnostic only;
+    * ``constraint``: ``max |c(x)|`` (compatibility residual per unit length);
+    * ``boundary``: largest deviation of a pole-fixed unknown from its value;
+    * ``energy``: E of the numpy re-implementation (agrees with ``sol.energy``);
+      ``energy_magnitude``: the sum of |cell energies| (for relative comparisons);
+    * ``worst``: ``(block, index, s)`` of the largest residual entry, block one of
+      ``"rt", "psit", "fs"``; ``lam``: the multipliers.
+    """
+    from ..scenes import get_scene
+
+    sc = get_scene(sol.scene if scene is None else scene)
+    prob = BoxProblem.from_scene(sc, sol.model, sol.s, sol.params)
+    n = prob.n
+    x = np.concatenate([np.asarray(sol.rt, float), np.asarray(sol.psit, float),
+                        np.asarray(sol.fs, float)])
+    if x.size != 3 * n + 2:
+        raise ValueError(f"solution has {x.size} unknowns, expected {3 * n + 2} for n={n}")
+    out = {"relative": math.inf, "absolute": math.inf, "local": math.inf, "scale": math.nan,
+           "constraint": math.inf, "boundary": math.inf, "energy": math.nan,
+           "energy_magnitude": math.nan, "worst": None, "lam": None}
+    if not np.all(np.isfinite(x)):
+        return out
+    cells = prob.cell_energies(x)
+    out["energy"] = float(np.sum(cells))
+    out["energy_magnitude"] = float(np.sum(np.abs(cells)))
+    c = prob.constraints(x)
+    out["constraint"] = float(np.max(np.abs(c)))
+    out["boundary"] = float(np.max(np.abs(x - prob.fixed_values)[prob.fixed], initial=0.0))
+
+    free = ~prob.fixed
+    terms = prob.gradient_terms(x)
+    g = np.zeros(3 * n + 2)
+    mag = np.zeros(3 * n + 2)
+    for idx, val in terms:
+        np.add.at(g, idx, val)
+        np.add.at(mag, idx, np.abs(val))
+    A = prob.jacobian(x)
+    At = A.T.tocsr()[free]
+    lam = _least_squares_multipliers(At, g[free])
+    rows, cols, vals = prob.jacobian_entries(x)
+    res = g + A.T @ lam
+    np.add.at(mag, cols, np.abs(vals * lam[rows]))
+    # floor: dE/dfs for a unit strain on an average interval at r = f0s = 1, softest cell
+    unit = prob.model.evaluate(np.ones(n), np.zeros(n), np.zeros(n), np.zeros(n),
+                               prob.t, prob.eta)["n_s"]
+    floor = 2.0 * math.pi * (sc.length / n) * float(np.min(np.abs(unit)))
+    scale = max(float(np.max(mag[free])), floor)
+    r_free = np.abs(res[free])
+    if not np.all(np.isfinite(r_free)) or not math.isfinite(scale) or scale <= 0:
+        return out
+    # per-entry measure: each residual against its own cancelling terms, floored at the
+    # unit-strain gradient of the unknown's own interval(s)
+    hnode = np.zeros(n + 1)
+    hnode[:-1] += 0.5 * prob.h
+    hnode[1:] += 0.5 * prob.h
+    hx = np.concatenate([hnode, hnode, prob.h])
+    local_floor = 2.0 * math.pi * hx * float(np.min(np.abs(unit)))
+    local = r_free / np.maximum(mag[free], local_floor[free])
+    j = int(np.flatnonzero(free)[np.argmax(r_free)])
+    block, k = (("rt", j) if j <= n else ("psit", j - n - 1) if j <= 2 * n + 1
+                else ("fs", j - 2 * n - 2))
+    s_at = float(sol.s[k]) if block != "fs" else float(0.5 * (sol.s[k] + sol.s[k + 1]))
+    out.update(relative=float(np.max(r_free)) / scale, absolute=float(np.max(r_free)),
+               local=float(np.max(local)),
+               scale=scale, worst=(block, k, s_at), lam=lam)
+    return out
+
+
+def passes(check: dict, threshold: float = THRESHOLD, constraint_tol: float = 1e-9) -> bool:
+    """Whether a :func:`projected_gradient` result shows a stationary, feasible point."""
+    return (check["relative"] <= threshold and check["constraint"] <= constraint_tol
+            and check["boundary"] <= 1e-12)
