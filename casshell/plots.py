@@ -8,6 +8,9 @@ reduced Hessian, ``BranchPoint.n_negative``), folds as open circles, Maxwell poi
 energy models are shown, large-bending lines are in full colour and classical lines in
 the same hue, lighter and thinner.
 
+``coefficient_figure`` (the paper's Fig. 3), ``shape_figure``, ``profile_figure`` and
+``figure5`` (Fig. 5a-f) show single equilibria: shapes with their thickness, strain profiles.
+
 matplotlib is imported inside the functions only, so ``import casshell.plots`` is cheap
 and works without a display.  Every function uses the object-oriented API, draws into
 ``ax`` when given one, and returns the Figure.

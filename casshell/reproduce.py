@@ -107,7 +107,7 @@ def _fig5(out: Path, st: Settings, progress) -> dict:
             sols.append(sol)
             sol.save(out / f"solution_{model}_kb{kb:g}_w{w:g}.json")
             res[f"{model} kb={kb:g} w={w:g}"] = sol.summary()
-        rows.append((f"k_b = {kb:g}, w = {w:g}", sols))
+        rows.append((None, sols))  # figure5 writes the math-text label
     fig = plots.figure5(rows)
     path = plots.save(fig, out / "fig5_shapes_strains.png")
     return {"figure": str(path), "solutions": res, "_objects": rows}

@@ -286,12 +286,14 @@ def test_bad_options():
 
 
 # --------------------------------------------------------------------------- slow
-@pytest.mark.slow
 @pytest.mark.parametrize("name,kb,ref", [
     ("classical", -8.5, (1.044826236562e-01, 0.7817878957533)),
     ("large-bending", -8.0, (8.929531898091e-02, 0.6162324212027)),
 ])
 def test_volvox_w05_continuation_and_pole_independence(name, kb, ref):
+    """The paper's kb = -8.5 (classical) / -8 (large bending) stages at w = 0.5, reached by
+    continuation in k from the intrinsic guess; reference values: tol 1e-10, sigma = 1e-3,
+    agreeing with sigma = 2e-3, 5e-4 and the extrapolated regular treatment to < 2e-11."""
     p = volvox.resolve(kb=kb, w=0.5)
     r = continue_el(volvox, name, p, tol=1e-9)
     assert r.success and len(r.settings["continuation"]) > 2
@@ -309,3 +311,17 @@ def test_regular_extrapolation_matches_series(volvox_kb2, name):
     ref = solve_el(volvox, name, p, guess=sols[name], tol=1e-10)
     assert abs(ex["energy"] / ref.energy - 1) < 1e-9
     assert abs(ex["d"] / ref.d - 1) < 1e-9
+
+
+@pytest.mark.slow
+def test_volvox_near_constriction_large_bending():
+    """kb = -8.5, w = 0.5, large bending: eta = -0.996 in the bend region.  Converges for
+    tol >= 2e-8 (a round-off floor of the stiff coefficients, ~1/(1 - eta^2)^2 = 1.6e4, stops
+    solve_bvp below that); E, d agree across tol 1e-7..2e-8, sigma and pole treatment to
+    ~3e-11 / 2e-10."""
+    p = volvox.resolve(kb=-8.5, w=0.5)
+    r = continue_el(volvox, "large-bending", p, tol=2e-8)
+    assert r.energy == pytest.approx(9.5990989956e-02, rel=1e-9)
+    assert r.d == pytest.approx(6.581214087e-01, rel=1e-9)
+    # the parts are ~3400 times larger than E and cancel (MODEL.md 5)
+    assert r.energy_split["couple"] < -600 and r.energy_split["stretch"] > 300

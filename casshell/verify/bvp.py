@@ -186,7 +186,7 @@ class PoleAnalysis:
     resonant: bool
 
     def strains_of_g(self, g):
-        """Strains ``X`` (4, ...) and ``fs`` from ``g = y/s`` (leading-order local maps)."""
+        """Strains ``X = (es, ephi, Ks, Kphi)`` from ``g = y/s`` (leading-order local maps)."""
         return _local_strains(g, self.C, self.f0s, self.f0phi, self.k0phi)
 
 
@@ -648,7 +648,10 @@ def solve_el(scene: Scene, model, params: Mapping[str, float] | None = None, *,
         :class:`casshell.Solution`; ``fs`` on ``sm`` if it has one).
     tol, max_nodes, verbose
         Passed to ``solve_bvp`` (``tol`` bounds its relative collocation residual;
-        ``bc_tol`` is set to ``tol`` too).
+        ``bc_tol`` is set to ``tol`` too).  For the Volvox cases E and d change by
+        < 2e-11 (relative) between tol = 1e-9 and 1e-10.  Close to the constriction limit
+        (|eta| -> 1) round-off in the stiff coefficients sets a floor: at kb = -8.5,
+        w = 0.5 (eta = -0.996) use tol >= 2e-8.
     pole_offset
         Distance ``sigma`` of the computational ends from each pole (one number or a
         pair); default 1e-3 for ``"series"``, 1e-4 for ``"regular"``.
