@@ -11,8 +11,12 @@ Every case is classified (:func:`run_case`) as one of
 * ``not_converged``: ``converged=False`` with a non-empty message;
 * ``input_error``: :class:`casshell.InputError` with a non-empty message;
 * ``other_casshell_error``: another :class:`casshell.CasshellError` with a message;
-* ``crash``: any other exception (or an empty message, or bad input that was accepted:
-  see ``bad_input_accepted`` / ``empty_message`` in the details), with tracebacks.
+* ``crash``: any other exception (tracebacks of the first few are kept).
+
+Apart from the category, three anomalies are counted (each must be 0):
+``empty_message`` (an error or a non-convergence without a message),
+``bad_input_accepted`` (input known to be bad, :func:`expected_input_errors`, that did
+not raise InputError) and ``checker_exception`` (the independent check itself failed).
 
 The generator (:func:`make_case`) is written against a small ``draw`` interface so
 that the same code serves this script (:class:`NumpyDraw`, a seeded numpy RNG) and the
@@ -48,6 +52,7 @@ from casshell.verify.stationarity import THRESHOLD, projected_gradient
 FUNCS = ("f0s", "f0phi", "k0s", "k0phi")
 CATEGORIES = ("converged_ok", "converged_but_failed_check", "not_converged", "input_error",
               "other_casshell_error", "crash")
+ANOMALIES = ("empty_message", "bad_input_accepted", "checker_exception")
 GEOMETRIES = ("sphere", "cap", "cap_rev", "disc", "band")
 LENGTHS = {"sphere": (math.pi,), "cap": (1.0, 1.8, 2.6), "cap_rev": (1.2, 2.2),
            "disc": (0.8, 1.5), "band": (1.5, 2.3)}
@@ -144,6 +149,7 @@ class Case:
     params: dict
     error_estimate: bool = True
     bad: list = field(default_factory=list)  # why this input must raise InputError
+    template_key: tuple = ()  # (geometry, L, nsteps, nsines, lenient)
 
     def describe(self) -> dict:
         return {"scene": self.scene.name, "model": self.model, "n": repr(self.n),
@@ -187,7 +193,8 @@ def make_case(draw, n_range=(16, 800), bad_rate=0.3) -> Case:
     if draw.chance(0.7):
         n += n % 2  # mostly even meshes; odd ones are bad input
     error_estimate = draw.chance(0.8)
-    case = Case(sc, model, n, p, error_estimate)
+    case = Case(sc, model, n, p, error_estimate,
+                template_key=(geom, L, nsteps, nsines, lenient))
 
     if draw.chance(bad_rate):
         kind = draw.choice(BAD_KINDS)
@@ -286,23 +293,26 @@ def check_solution(sol, scene: Scene) -> tuple[bool, str, dict]:
 
 
 def run_case(case: Case) -> dict:
-    """Solve one case and classify the outcome (module docstring)."""
-    out = {"case": case.describe()}
+    """Solve one case and classify the outcome (module docstring).
+
+    ``category`` is one of CATEGORIES; ``anomalies`` lists what else is wrong with the
+    outcome: ``empty_message`` (an error or non-convergence without a message),
+    ``bad_input_accepted`` (input that :func:`expected_input_errors` knows to be bad
+    did not raise InputError), ``checker_exception`` (the independent check itself
+    failed: a bug of the checker, counted apart from casshell's crashes).
+    """
+    out = {"case": case.describe(), "anomalies": []}
     t0 = time.perf_counter()
     try:
         sol = casshell.solve(case.scene, case.model, n=case.n, params=case.params,
                              error_estimate=case.error_estimate)
     except InputError as exc:
-        out.update(category="input_error", message=str(exc))
-        if not str(exc).strip():
-            out.update(category="crash", problem="empty_message")
+        out.update(category="input_error", message=str(exc), error_type=type(exc).__name__)
     except CasshellError as exc:
         out.update(category="other_casshell_error", message=str(exc),
                    error_type=type(exc).__name__)
-        if not str(exc).strip():
-            out.update(category="crash", problem="empty_message")
     except Exception as exc:  # noqa: BLE001 - this is what the campaign hunts
-        out.update(category="crash", problem="exception", error_type=type(exc).__name__,
+        out.update(category="crash", error_type=type(exc).__name__,
                    message=str(exc), traceback=traceback.format_exc())
     else:
         out.update(converged=sol.converged, status=sol.status, message=sol.message,
@@ -311,8 +321,9 @@ def run_case(case: Case) -> dict:
             try:
                 ok, why, info = check_solution(sol, case.scene)
             except Exception as exc:  # noqa: BLE001 - a failure of the checker itself
-                out.update(category="crash", problem="checker_exception",
-                           error_type=type(exc).__name__, message=str(exc),
+                out["anomalies"].append("checker_exception")
+                out.update(category="converged_but_failed_check", problem="checker_exception",
+                           error_type=type(exc).__name__, check_error=str(exc),
                            traceback=traceback.format_exc())
             else:
                 out.update(check=info)
@@ -321,13 +332,11 @@ def run_case(case: Case) -> dict:
                     out["problem"] = why
         else:
             out["category"] = "not_converged"
-            if not sol.message.strip():
-                out.update(category="crash", problem="empty_message")
+    if out["category"] != "converged_ok" and not str(out.get("message", "")).strip():
+        out["anomalies"].append("empty_message")
     if case.bad and out["category"] != "input_error":
+        out["anomalies"].append("bad_input_accepted")
         out["bad_input_accepted"] = case.bad
-        if out["category"] != "crash":
-            out.update(category="crash", problem="bad_input_accepted",
-                       original=out["category"])
     out["seconds"] = time.perf_counter() - t0
     return out
 
@@ -338,8 +347,8 @@ def campaign(cases: int, seed: int, n_range=(50, 200), keep_tracebacks=5,
     rng = np.random.default_rng(seed)
     draw = NumpyDraw(rng)
     counts = {k: 0 for k in CATEGORIES}
-    times, crashes, failed, worst_rel, worst_local = [], [], [], [], []
-    by_problem: dict[str, int] = {}
+    anomalies = {k: 0 for k in ANOMALIES}
+    times, crashes, failed, accepted, rels, locs = [], [], [], [], [], []
     t_start = time.perf_counter()
     for i in range(cases):
         case = make_case(draw, n_range=n_range)
@@ -347,33 +356,35 @@ def campaign(cases: int, seed: int, n_range=(50, 200), keep_tracebacks=5,
         cat = res["category"]
         counts[cat] += 1
         times.append(res["seconds"])
-        if "problem" in res:
-            key = res["problem"] if cat == "crash" else "failed_check"
-            by_problem[key] = by_problem.get(key, 0) + 1
+        for a in res["anomalies"]:
+            anomalies[a] += 1
         if cat == "crash" and len(crashes) < keep_tracebacks:
             crashes.append({"index": i, **res})
         if cat == "converged_but_failed_check" and len(failed) < keep_tracebacks:
             failed.append({"index": i, **res})
+        if "bad_input_accepted" in res["anomalies"] and len(accepted) < keep_tracebacks:
+            accepted.append({"index": i, **res})
         if cat == "converged_ok":
-            worst_rel.append(res["check"]["relative"])
-            worst_local.append(res["check"]["local"])
+            rels.append(res["check"]["relative"])
+            locs.append(res["check"]["local"])
         if progress and (i + 1) % 50 == 0:
             el = time.perf_counter() - t_start
             print(f"  {i + 1}/{cases}  {el:.0f} s  " +
-                  " ".join(f"{k}={v}" for k, v in counts.items() if v), flush=True)
+                  " ".join(f"{k}={v}" for k, v in {**counts, **anomalies}.items() if v),
+                  flush=True)
     total = time.perf_counter() - t_start
-    rel = np.array(worst_rel) if worst_rel else np.array([np.nan])
-    loc = np.array(worst_local) if worst_local else np.array([np.nan])
+    rel = np.array(rels) if rels else np.array([np.nan])
+    loc = np.array(locs) if locs else np.array([np.nan])
     return {
         "cases": cases, "seed": seed, "n_range": list(n_range), "threshold": THRESHOLD,
-        "counts": counts, "problems": by_problem,
+        "counts": counts, "anomalies": anomalies,
         "total_seconds": total, "median_case_seconds": float(np.median(times)),
         "max_case_seconds": float(np.max(times)),
         "converged_relative_stationarity": {"max": float(np.max(rel)),
                                             "median": float(np.median(rel))},
         "converged_local_stationarity": {"max": float(np.max(loc)),
                                          "median": float(np.median(loc))},
-        "crashes": crashes, "failed_checks": failed,
+        "crashes": crashes, "failed_checks": failed, "bad_input_accepted": accepted,
         "versions": casshell.solution.versions(),
     }
 
@@ -405,20 +416,26 @@ def main(argv=None) -> int:
     print(f"{'outcome':<30}{'count':>8}")
     for k, v in res["counts"].items():
         print(f"{k:<30}{v:>8}")
-    for k, v in res["problems"].items():
-        print(f"  problem {k:<21}{v:>8}")
+    for k, v in res["anomalies"].items():
+        print(f"  anomaly {k:<21}{v:>8}")
     print(f"{'total time [s]':<30}{res['total_seconds']:>8.1f}")
     print(f"{'median case time [s]':<30}{res['median_case_seconds']:>8.3f}")
     r = res["converged_relative_stationarity"]
     print(f"{'max relative (converged ok)':<30}{r['max']:>8.1e}")
-    for c in res["crashes"]:
-        print(f"\n--- crash #{c['index']} ({c.get('problem')}): {c.get('error_type', '')} "
-              f"{c.get('message', '')[:300]}\n{c['case']}\n{c.get('traceback', '')}")
+    print(f"{'max local (converged ok)':<30}"
+          f"{res['converged_local_stationarity']['max']:>8.1e}")
+    for title, items in (("crash", res["crashes"]), ("failed check", res["failed_checks"]),
+                         ("bad input accepted", res["bad_input_accepted"])):
+        for c in items:
+            print(f"\n--- {title} #{c['index']}: {c.get('error_type', '')} "
+                  f"{c.get('problem', '')} {str(c.get('message', ''))[:300]}\n"
+                  f"{c['case']}\n{c.get('traceback', '')}")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(_jsonable(res), indent=1, allow_nan=True, default=repr))
     print(f"wrote {out}")
-    bad = res["counts"]["crash"] + res["counts"]["converged_but_failed_check"]
+    bad = (res["counts"]["crash"] + res["counts"]["converged_but_failed_check"]
+           + sum(res["anomalies"].values()))
     return 1 if bad else 0
 
 

@@ -61,10 +61,8 @@ def constriction_value(scene, p: Mapping[str, float], param: str, start: float,
     if excess(stop) < 0:
         return None
     lo, hi = start, stop
-    for _ in range(200):
+    for _ in range(48):  # bisection to ~1e-14 of the interval
         mid = 0.5 * (lo + hi)
-        if mid in (lo, hi):
-            break
         lo, hi = (lo, mid) if excess(mid) >= 0 else (mid, hi)
     return lo
 
@@ -98,6 +96,8 @@ class Continuer:
         return e
 
     def _bordered(self, P: KKTPoint, row: np.ndarray) -> sps.csc_matrix:
+        if P.vals is not None and hasattr(self.system, "bordered"):
+            return self.system.bordered(P, row)
         return sps.bmat([[sps.csc_matrix(P.J), sps.csc_matrix(P.Fmu[:, None])],
                          [sps.csr_matrix(row[None, :-1]), np.array([[row[-1]]])]], format="csc")
 
@@ -276,6 +276,9 @@ class ShellSystem:
     def evaluate(self, w: np.ndarray) -> KKTPoint:
         geo, dgeo = self.kkt.data(self.nodes, self.pvec(w[-1]))
         return self.kkt.evaluate(w[:-1], geo, dgeo, self.c, self.xfix)
+
+    def bordered(self, P: KKTPoint, row: np.ndarray):
+        return self.kkt.bordered(P, row)
 
     def state_from(self, x, lam_g, mu, iterations=0, seconds=0.0) -> State:
         """A state from an IPOPT solution (its multipliers rescaled to this scaling)."""

@@ -101,8 +101,9 @@ def min_slope(scene, model, w: float, n: int = DEFAULT_N, k_stop: float = 12.0,
         raise SolverError(f"trace at w={w:g} ended early: {reason}")
     slopes = np.array([_slope(system, s, t) for s, t in zip(states, taus)])
     i = int(np.argmin(slopes))
-    if i == 0 or i == len(states) - 1:
-        raise SolverError(f"min slope at the end of the trace (w={w:g}); widen the k range")
+    if i == 0 or i == len(states) - 1:  # monotone up to the end of the range: no cusp inside
+        pt, _ = system.point(states[i], None, eigenvalues=False)
+        return float(slopes[i]), pt.value, pt.d
     # refine: march from state i-1 past state i+1 in small arclength steps, then take
     # the vertex of the parabola through the three smallest slopes (error O(step^3))
     W = cont.W

@@ -32,6 +32,7 @@ import scipy.sparse.linalg as spla
 
 from .discretisation import Discretisation, cell_functions, geometry_function
 from .errors import InputError
+from .jit import compiled
 
 __all__ = ["KKTSystem", "get_kkt", "KKTPoint", "reduced_inertia", "smallest_reduced_eigenvalue"]
 
@@ -43,6 +44,7 @@ class KKTPoint:
     F: np.ndarray
     J: sps.csc_matrix
     Fmu: np.ndarray
+    vals: np.ndarray | None = None  # the triplet values J was assembled from
 
 
 @dataclass(eq=False)
@@ -74,15 +76,19 @@ class KKTSystem:
         hess = ca.jacobian(grad, u)
         dg = ca.gradient(g, u)
         dgrad = ca.jtimes(grad, geo, dgeo)
-        self.cells = ca.Function("kkt_cells", [u, lam, geo, dgeo, c],
-                                 [grad, g, ca.vec(ca.densify(hess)), dg, dgrad]).map(n)
+        # one stacked output (5 + 1 + 25 + 5 + 5 rows): one conversion to numpy per call
+        self.cells = compiled(ca.Function(
+            "kkt_cells", [u, lam, geo, dgeo, c],
+            [ca.vertcat(grad, g, ca.vec(ca.densify(hess)), dg, dgrad)])).map(n)
         # derivative of the per-interval data along the continued parameter
         sa, sb = ca.SX.sym("sa"), ca.SX.sym("sb")
         pv = ca.SX.sym("p", len(names))
         gf = geometry_function(disc.scene, disc.model)
         out = gf(sa, sb, pv)
         dout = ca.jacobian(out, pv)[:, self.index]
-        self.geometry = ca.Function("kkt_geometry", [sa, sb, pv], [out, dout]).map(n)
+        self.geometry = compiled(ca.Function("kkt_geometry", [sa, sb, pv],
+                                             [ca.vertcat(out, dout)])).map(n)
+        self._ngeo = out.numel()
         # index maps: cell-local unknown -> global x index -> z index (-1: fixed)
         i = np.arange(n)
         self.local = np.stack([i, i + 1, n + 1 + i, n + 2 + i, 2 * n + 2 + i])  # (5, n)
@@ -98,35 +104,65 @@ class KKTSystem:
         cols_h = np.stack([zl[b] for b in range(5) for a in range(5)])
         lam_idx = self.nf + i
         self._pattern = (rows_h, cols_h, lam_idx)
+        # fixed sparsity: assemble the values of J (duplicates summed) with one sparse
+        # product, and the same for the bordered matrix [[J, F_mu], [row]]
+        keep = zl >= 0
+        kh = (rows_h >= 0) & (cols_h >= 0)
+        lam_rows = np.broadcast_to(lam_idx, zl.shape)
+        rows = np.concatenate([rows_h[kh], zl[keep], lam_rows[keep]])
+        cols = np.concatenate([cols_h[kh], lam_rows[keep], zl[keep]])
+        self._keep, self._kh = keep, kh
+        N = self.nf + self.m
+        self._J_asm = self._assembly(rows, cols, N, N)
+        rb = np.concatenate([rows, np.arange(N), np.full(N + 1, N)])
+        cb = np.concatenate([cols, np.full(N, N), np.arange(N + 1)])
+        self._B_asm = self._assembly(rb, cb, N + 1, N + 1)
+
+    @staticmethod
+    def _assembly(rows, cols, nr, nc):
+        """(matrix mapping triplet values to CSC data, indices, indptr) of a pattern."""
+        M = sps.csc_matrix((np.arange(1, len(rows) + 1, dtype=float), (rows, cols)), shape=(nr, nc))
+        M.sum_duplicates()
+        # which triplets land in which stored entry: rebuild with 0/1 weights
+        key = cols.astype(np.int64) * nr + rows
+        order_keys = np.unique(key)
+        slot = np.searchsorted(order_keys, key)
+        A = sps.csr_matrix((np.ones(len(rows)), (slot, np.arange(len(rows)))),
+                           shape=(len(order_keys), len(rows)))
+        indices = (order_keys % nr).astype(np.int32)
+        cols_sorted = order_keys // nr
+        indptr = np.searchsorted(cols_sorted, np.arange(nc + 1)).astype(np.int32)
+        return A, indices, indptr, (nr, nc)
 
     # ----------------------------------------------------------- evaluation
     def data(self, nodes, pvec):
         """(geo, dgeo/dmu) on the nodes for the parameter vector pvec."""
-        geo, dgeo = self.geometry(nodes[:-1][None], nodes[1:][None], pvec)
-        return np.asarray(geo), np.asarray(dgeo)
+        out = np.asarray(self.geometry(nodes[:-1][None], nodes[1:][None], pvec))
+        return out[: self._ngeo], out[self._ngeo:]
 
     def evaluate(self, z, geo, dgeo, scale: float, xfix) -> KKTPoint:
         """F, J, dF/dmu at z for per-interval data geo (its mu-derivative dgeo)."""
         x = self.x_from(z, xfix)
         lam = z[self.nf:]
         u = x[self.local]
-        grad, g, hess, dg, dgrad = (np.asarray(a) for a in self.cells(u, lam[None], geo, dgeo, scale))
-        zl = self._zl
+        out = np.asarray(self.cells(u, lam[None], geo, dgeo, scale))
+        grad, g, hess, dg, dgrad = out[:5], out[5], out[6:31], out[31:36], out[36:41]
+        zl, keep, kh = self._zl, self._keep, self._kh
         N = self.nf + self.m
         F = np.zeros(N)
         Fmu = np.zeros(N)
-        keep = zl >= 0
         np.add.at(F, zl[keep], grad[keep])
         np.add.at(Fmu, zl[keep], dgrad[keep])
-        F[self.nf:] = g.ravel()
-        rows_h, cols_h, lam_idx = self._pattern
-        kh = (rows_h >= 0) & (cols_h >= 0)
-        lam_rows = np.broadcast_to(lam_idx, zl.shape)
-        rows = np.concatenate([rows_h[kh], zl[keep], lam_rows[keep]])
-        cols = np.concatenate([cols_h[kh], lam_rows[keep], zl[keep]])
+        F[self.nf:] = g
         vals = np.concatenate([hess[kh], dg[keep], dg[keep]])
-        J = sps.csc_matrix((vals, (rows, cols)), shape=(N, N))
-        return KKTPoint(F, J, Fmu)
+        A, ind, ptr, shape = self._J_asm
+        J = sps.csc_matrix((A @ vals, ind, ptr), shape=shape)
+        return KKTPoint(F, J, Fmu, vals)
+
+    def bordered(self, P: KKTPoint, row: np.ndarray) -> sps.csc_matrix:
+        """[[J, F_mu], [row]] of pseudo-arclength continuation, on a fixed pattern."""
+        A, ind, ptr, shape = self._B_asm
+        return sps.csc_matrix((A @ np.concatenate([P.vals, P.Fmu, row]), ind, ptr), shape=shape)
 
     # ----------------------------------------------------------- conversions
     def z_from(self, x: np.ndarray, lam: np.ndarray) -> np.ndarray:

@@ -253,6 +253,61 @@ def test_volvox_satisfies_paper_equations(volvox_kb2):
         assert np.max(np.abs(der[k] - rhs[k])) < 1e-6 * scale, k
 
 
+def _first_variation(r, p, model, mode, shift=0.0):
+    """(dE/deps)/scale along an admissible variation (psit + eps phi, fs + eps chi, rt from
+    rt' = fs cos psit, closed to first order), with E = 2 pi int e2d r ds evaluated by
+    casshell.models on a fine graded grid (independent of the solver's equations)."""
+    from scipy.integrate import cumulative_trapezoid, trapezoid
+
+    model = get_model(model)
+    u = np.linspace(0, 1, 20001)[1:-1]
+    s = math.pi * (u - np.sin(2 * math.pi * u) / (2 * math.pi))      # graded at the poles
+    s = np.unique(np.concatenate([s] + [c + 0.02 * np.linspace(-8, 8, 1001)
+                                        for c in (p["s0"] - p["w"], p["s0"])]))
+    g, geo = r.at(s), volvox.evaluate(s, p)
+    f0s, f0p, k0s, k0p, rr = geo["f0s"], geo["f0phi"], geo["k0s"], geo["k0phi"], geo["r"]
+    k = mode + 2
+    phi = np.sin(s) ** 2 * np.sin(k * s)
+    dphi = 2 * np.sin(s) * np.cos(s) * np.sin(k * s) + k * np.sin(s) ** 2 * np.cos(k * s)
+    fs, psi = g["fs"], g["psit"] + shift * phi
+    dpsi = f0s * k0s + f0s**2 * f0p * g["Ks"] + shift * dphi
+    rt = g["rt"] + np.concatenate([[0], cumulative_trapezoid(
+        fs * (np.cos(psi) - np.cos(g["psit"])), s)])
+    chi0 = np.cos(s) * (1 + 0.3 * mode * s)
+    chi = chi0 * trapezoid(fs * np.sin(psi) * phi, s) / trapezoid(chi0 * np.cos(psi), s)
+
+    def energy(eps):
+        fse, pse = fs + eps * chi, psi + eps * phi
+        rte = rt + np.concatenate([[0], cumulative_trapezoid(
+            fse * np.cos(pse) - fs * np.cos(psi), s)])
+        X = (fse / f0s - 1, rte / (rr * f0p) - 1,
+             (dpsi + eps * dphi - f0s * k0s) / (f0s**2 * f0p),
+             (np.sin(pse) / rr - f0p * k0p) / (f0s * f0p**2))
+        ev = model.evaluate(*X, p["t"], geo["eta"])
+        return 2 * math.pi * trapezoid(ev["total"] * rr, s), ev
+
+    eps = 1e-4
+    dE = (energy(eps)[0] - energy(-eps)[0]) / (2 * eps)
+    ev = energy(0.0)[1]
+    rt_d = np.concatenate([[0], cumulative_trapezoid(chi * np.cos(psi) - fs * np.sin(psi) * phi, s)])
+    terms = (ev["n_s"] * chi / f0s, ev["n_phi"] * rt_d / (rr * f0p),
+             ev["m_s"] * dphi / (f0s**2 * f0p), ev["m_phi"] * np.cos(psi) * phi / (rr * f0s * f0p**2))
+    return dE / (2 * math.pi * trapezoid(sum(np.abs(t) for t in terms) * rr, s))
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_solution_is_stationary_for_the_model_energy(volvox_kb2, name):
+    """The first variation of E (casshell.models' density, integrated on a fine grid) vanishes
+    at the solution along admissible variations: the ODEs are the Euler-Lagrange equations
+    of that energy.  Measured |ratio| <= 6e-8 (quadrature-limited); a shape displaced by
+    1e-3 in the variation's own direction gives ~1e-2."""
+    p, sols = volvox_kb2
+    for mode in (0, 1):
+        assert abs(_first_variation(sols[name], p, name, mode)) < 1e-6
+    if name == "large-bending":
+        assert abs(_first_variation(sols[name], p, name, 0, shift=1e-3)) > 1e-4
+
+
 def test_output_is_consistent(volvox_kb2):
     _, sols = volvox_kb2
     r = sols["classical"]

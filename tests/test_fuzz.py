@@ -1,0 +1,277 @@
+"""Reliability: an independent stationarity check and property-based fuzzing of solve().
+
+* :mod:`casshell.verify.stationarity` re-implements the discrete energy and constraints
+  of the box scheme in numpy; its gradient and Jacobian are checked here against
+  central finite differences, its energy against casshell's, and its measure against
+  converged and perturbed Volvox solutions (the threshold's measurements).
+* The property (hypothesis): on random smooth scenes and random, also bad, inputs,
+  ``casshell.solve`` either returns a converged solution that passes the independent
+  check, or returns ``converged=False`` with a message, or raises a CasshellError
+  (InputError for bad input) with a message; never another exception.  The generator
+  and the classification are those of ``benchmarks/fuzz_campaign.py`` (shared code).
+"""
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import math
+import sys
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import casshell
+from casshell.scenes import volvox
+from casshell.verify import stationarity
+from casshell.verify.stationarity import THRESHOLD, BoxProblem, projected_gradient
+
+_ROOT = Path(__file__).resolve().parents[1]
+_spec = importlib.util.spec_from_file_location("fuzz_campaign",
+                                               _ROOT / "benchmarks" / "fuzz_campaign.py")
+fc = importlib.util.module_from_spec(_spec)
+sys.modules["fuzz_campaign"] = fc
+_spec.loader.exec_module(fc)
+
+VOLVOX_CASES = [("classical", -2.0, 0.2), ("large-bending", -2.0, 0.2),
+                ("classical", -8.5, 0.5), ("large-bending", -8.5, 0.5)]
+
+
+@pytest.fixture(scope="module")
+def volvox_solutions():
+    return {(m, kb, w): casshell.solve("volvox", m, kb=kb, w=w) for m, kb, w in VOLVOX_CASES}
+
+
+# ------------------------------------------------------------------ the numpy problem
+def _test_problems():
+    """(scene, model, nodes, params) on which to check derivatives: Volvox and fuzz scenes
+    with every kind of end (pole/pole, pole/free, free/pole, free/free)."""
+    out = []
+    for model in ("classical", "large-bending"):
+        p = volvox.resolve(kb=-5, w=0.4)
+        out.append((volvox, model, np.linspace(0, math.pi, 25), p))
+    draw = fc.NumpyDraw(np.random.default_rng(7))
+    for geom in fc.GEOMETRIES:
+        sc = fc.template(geom, fc.LENGTHS[geom][0], 2, 1, False)
+        for model in ("classical", "large-bending"):
+            while True:
+                case = fc.make_case(draw, bad_rate=0.0)
+                case = _on_template(case, sc, model)
+                if not fc.expected_input_errors(case):
+                    break
+            nodes = np.sort(np.concatenate([[0, sc.length],
+                                            draw.rng.uniform(0, sc.length, 19)]))
+            out.append((sc, model, nodes, {**sc.defaults(), **case.params}))
+    return out
+
+
+def _on_template(case, sc, model):
+    """A valid parameter set of ``sc`` (structure 2 steps, 1 sine) from a random case."""
+    p = {k: v for k, v in case.params.items() if k in sc.names}
+    for name, default in sc.defaults().items():
+        p.setdefault(name, default)
+    p["t"] = min(p["t"], 0.2)
+    for k in range(2):
+        p[f"w{k}"] = max(p[f"w{k}"], 0.3)  # smooth on the coarse test mesh
+    return fc.Case(sc, model, 24, p)
+
+
+def _random_state(prob, rng):
+    n = prob.n
+    r = np.interp(prob.nodes, 0.5 * (prob.nodes[1:] + prob.nodes[:-1]), prob.r)
+    x = np.concatenate([r * (1 + 0.05 * rng.standard_normal(n + 1)),
+                        0.3 * rng.standard_normal(n + 1) + np.linspace(0, 1, n + 1),
+                        1 + 0.05 * rng.standard_normal(n)])
+    x[prob.fixed] = prob.fixed_values[prob.fixed]
+    return x
+
+
+@pytest.mark.parametrize("k", range(len(_test_problems())))
+def test_gradient_and_jacobian_match_central_differences(k):
+    sc, model, nodes, p = _test_problems()[k]
+    prob = BoxProblem.from_scene(sc, model, nodes, p)
+    rng = np.random.default_rng(k)
+    x = _random_state(prob, rng)
+    g = prob.gradient(x)
+    A = prob.jacobian(x, dense=True)
+    mag = np.zeros_like(g)
+    for idx, val in prob.gradient_terms(x):
+        np.add.at(mag, idx, np.abs(val))
+    fd_g = np.zeros_like(g)
+    fd_A = np.zeros_like(A)
+    for j in range(x.size):
+        d = 1e-6 * max(1.0, abs(x[j]))
+        xp, xm = x.copy(), x.copy()
+        xp[j] += d
+        xm[j] -= d
+        fd_g[j] = (prob.energy(xp) - prob.energy(xm)) / (2 * d)
+        fd_A[:, j] = (prob.constraints(xp) - prob.constraints(xm)) / (2 * d)
+    scale = np.max(mag)
+    np.testing.assert_allclose(fd_g, g, rtol=1e-6, atol=1e-7 * scale)
+    np.testing.assert_allclose(fd_A, A, rtol=1e-6, atol=1e-6)
+
+
+def test_dense_and_sparse_multipliers_agree(volvox_solutions, monkeypatch):
+    sol = volvox_solutions[("large-bending", -2.0, 0.2)]
+    dense = projected_gradient(sol)
+    monkeypatch.setattr(stationarity, "DENSE_MAX", 10)
+    sparse = projected_gradient(sol)
+    np.testing.assert_allclose(sparse["lam"], dense["lam"], rtol=1e-9,
+                               atol=1e-12 * np.max(np.abs(dense["lam"])))
+    assert sparse["relative"] < 10 * max(dense["relative"], 1e-14)
+
+
+# ------------------------------------------------------------------ threshold, Volvox
+@pytest.mark.parametrize("model, kb, w", VOLVOX_CASES)
+def test_volvox_threshold_measurements(volvox_solutions, model, kb, w):
+    """Converged Volvox solutions pass far below THRESHOLD (the docstring's numbers:
+    relative 1.3e-13, 1.3e-13, 1.4e-14, 6.2e-11 in the order of VOLVOX_CASES), and the
+    numpy energy is casshell's to 1e-12."""
+    sol = volvox_solutions[(model, kb, w)]
+    assert sol.converged
+    chk = projected_gradient(sol)
+    print(f"{model} kb={kb} w={w}: relative {chk['relative']:.2e} local {chk['local']:.2e} "
+          f"(casshell {sol.stationarity:.2e})")
+    assert chk["relative"] < 1e-3 * THRESHOLD
+    assert chk["local"] < 1e-2 * THRESHOLD
+    assert chk["constraint"] < 1e-10 and chk["boundary"] == 0.0
+    assert abs(chk["energy"] - sol.energy) <= 1e-12 * abs(sol.energy)
+    assert stationarity.passes(chk)
+
+
+@pytest.mark.parametrize("model, kb, w", VOLVOX_CASES)
+@pytest.mark.parametrize("where", [0.25, 0.5, 0.75])
+def test_perturbed_psit_fails(volvox_solutions, model, kb, w, where):
+    """1e-4 added to one interior psit: the check fails (relative >~ 4 THRESHOLD)."""
+    sol = volvox_solutions[(model, kb, w)]
+    j = int(where * sol.n)
+    psit = sol.psit.copy()
+    psit[j] += 1e-4
+    chk = projected_gradient(dataclasses.replace(sol, psit=psit))
+    assert chk["relative"] > THRESHOLD
+    assert chk["local"] > 1e3 * THRESHOLD
+    assert not stationarity.passes(chk)
+
+
+@pytest.mark.parametrize("model, kb, w", VOLVOX_CASES)
+@pytest.mark.parametrize("j", [1, -2])
+def test_perturbed_psit_next_to_pole_fails_the_local_measure(volvox_solutions, model, kb, w, j):
+    """Next to a pole the cancelling terms are small: the global measure can miss a
+    perturbation there in a stiff scene, the per-entry one cannot."""
+    sol = volvox_solutions[(model, kb, w)]
+    psit = sol.psit.copy()
+    psit[j] += 1e-4
+    chk = projected_gradient(dataclasses.replace(sol, psit=psit))
+    assert chk["local"] > 100 * THRESHOLD  # measured >= 3e-5
+    assert not stationarity.passes(chk)  # the constraint residual is also ~1e-6
+
+
+def test_non_finite_solution_fails(volvox_solutions):
+    sol = volvox_solutions[("classical", -2.0, 0.2)]
+    rt = sol.rt.copy()
+    rt[5] = np.nan
+    chk = projected_gradient(dataclasses.replace(sol, rt=rt))
+    assert chk["relative"] == math.inf and not stationarity.passes(chk)
+
+
+def test_custom_scene_needs_the_scene_object():
+    sc = fc.template("cap", 1.8, 0, 0, False)
+    sol = casshell.solve(sc, "classical", n=64, params={"t": 0.1, "k0s_c": 2.0,
+                                                        "k0phi_c": 2.0})
+    assert sol.converged
+    chk = projected_gradient(sol, sc)
+    assert stationarity.passes(chk)
+    with pytest.raises(casshell.InputError, match="unknown scene"):
+        projected_gradient(sol)
+
+
+# ------------------------------------------------------------------ property
+class HypothesisDraw:
+    """fuzz_campaign's draw interface on hypothesis data (shrinks towards good input)."""
+
+    def __init__(self, data):
+        self.data = data
+
+    def uniform(self, lo, hi):
+        return self.data.draw(st.floats(lo, hi, allow_nan=False, allow_infinity=False))
+
+    def loguniform(self, lo, hi):
+        u = self.data.draw(st.floats(math.log(lo), math.log(hi)))
+        return min(max(math.exp(u), lo), hi)
+
+    def integer(self, lo, hi):
+        return self.data.draw(st.integers(lo, hi))
+
+    def choice(self, seq):
+        return self.data.draw(st.sampled_from(list(seq)))
+
+    def chance(self, p):
+        return self.data.draw(st.floats(0.0, 1.0)) > 1.0 - p
+
+
+def known_bug(case) -> bool:
+    """Bug 1 of the report: a scene whose t has no lower bound accepts t <= 0."""
+    lenient = case.template_key and case.template_key[-1]
+    t = case.params.get("t", 1.0)
+    return bool(lenient) and isinstance(t, float) and math.isfinite(t) and t <= 0
+
+
+def check_property(case):
+    res = fc.run_case(case)
+    cat = res["category"]
+    info = {k: res.get(k) for k in ("category", "message", "problem", "error_type",
+                                    "check", "anomalies", "bad_input_accepted")}
+    assert cat not in ("crash", "converged_but_failed_check"), (info, res.get("traceback"))
+    assert not res["anomalies"], info
+    if cat == "converged_ok":
+        assert res["check"]["relative"] <= THRESHOLD
+    return res
+
+
+def _fuzz(data, n_range):
+    case = fc.make_case(HypothesisDraw(data), n_range=n_range)
+    if known_bug(case):  # test the same values on the strict variant of the template
+        case = dataclasses.replace(case, scene=fc.template(*case.template_key[:-1], False))
+        case.bad = fc.expected_input_errors(case)
+    check_property(case)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.data())
+def test_solve_outcomes_are_clean(data):
+    _fuzz(data, (16, 800))
+
+
+@pytest.mark.slow
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.data())
+def test_solve_outcomes_are_clean_many(data):
+    _fuzz(data, (16, 800))
+
+
+@pytest.mark.xfail(strict=True, reason="bug: casshell.solve accepts t <= 0 when the scene's "
+                   "Param t has no lower bound (t < 0 'converges' to a maximum of E; t = 0 "
+                   "ends in Invalid_Number_Detected), instead of raising InputError")
+@pytest.mark.parametrize("t", [-0.1, 0.0])
+def test_nonpositive_thickness_is_input_error_for_any_scene(t):
+    sc = casshell.Scene(
+        name="cap_unbounded_t", length=1.0, midline=lambda s: (ca.sin(s), -ca.cos(s), s),
+        intrinsic=lambda s, p: (1 + 0 * s, 1 + 0 * s, 2 + 0 * s, 2 + 0 * s),
+        params=(casshell.Param("t", 0.1, "thickness"),), ends=("pole", "free"))
+    with pytest.raises(casshell.InputError):
+        casshell.solve(sc, "classical", n=64, t=t)
+
+
+def test_campaign_script_smoke(tmp_path):
+    out = tmp_path / "fc.json"
+    code = fc.main(["--cases", "4", "--seed", "3", "--n-min", "40", "--n-max", "60",
+                    "--out", str(out)])
+    import json
+
+    res = json.loads(out.read_text())
+    assert sum(res["counts"].values()) == 4
+    assert code == (1 if res["counts"]["crash"] + res["counts"]["converged_but_failed_check"]
+                    + sum(res["anomalies"].values()) else 0)
