@@ -43,7 +43,8 @@ def compiled(f: ca.Function) -> ca.Function:
     compiler = "gcc" if shutil.which("gcc") else "cc"
     args = f.sx_in()
     opts = {"jit": True, "compiler": "shell", "jit_cleanup": False,  # removed with _DIR
-            "jit_options": {"flags": ["-O2"], "verbose": False, "directory": _directory(),
+            "jit_options": {"flags": ["-O2"], "verbose": False, "cleanup": False,
+                            "directory": _directory(),
                             "compiler": compiler}}
     try:
         return ca.Function(f.name(), args, f.call(args), f.name_in(), f.name_out(), opts)
