@@ -49,6 +49,7 @@ class Settings:
     critical_error: bool
     critical_xtol: float
     quick: bool
+    trace_max_step: float = 0.04
 
 
 FULL = Settings(n_solve=400, n_trace=400, n_critical=400,
@@ -56,7 +57,7 @@ FULL = Settings(n_solve=400, n_trace=400, n_critical=400,
                 critical_xtol=1e-5, quick=False)
 QUICK = Settings(n_solve=200, n_trace=100, n_critical=100,
                  widths=(0.3, 0.5, 0.6, 0.7, 0.8, 0.9), critical_error=False,
-                 critical_xtol=1e-3, quick=True)
+                 critical_xtol=1e-3, quick=True, trace_max_step=0.08)
 
 
 class _Stage:
@@ -85,13 +86,14 @@ def _fig3(out: Path) -> dict:
     c = coefficients(eta)
     om = (1 - eta) * (1 + eta)
     disc_s = (2 * c["abar_sphi"]) ** 2 - 4 * c["abar_ss"] * c["a_phiphi"]
+    scale_s = 4 * c["abar_ss"] * c["a_phiphi"]  # the cancelling terms' size
     disc_b = (2 * c["g_sphi"]) ** 2 - 4 * c["g_ss"] * c["g_phiphi"]
     kk = k_bend(eta)
     c0 = coefficients(np.array([1e-8]))
     cl = classical_coefficients()
     limit = max(abs(float(c0[key][0]) - cl[key]) for key in cl)
     return {"figure": str(path),
-            "stretch_discriminant_rel_err": float(np.max(np.abs(disc_s * om**2 / -48 - 1))),
+            "stretch_discriminant_rel_err": float(np.max(np.abs(disc_s + 48 / om**2) / scale_s)),
             "bend_discriminant_max": float(np.max(disc_b)),
             "k_min": float(kk.min()), "k_max": float(kk.max()),
             "k_at_0": float(k_bend(np.array([0.0]))[0]),
@@ -119,7 +121,8 @@ def _fig5g(out: Path, st: Settings, progress) -> dict:
     for model in MODELS:
         res[model] = {}
         for w in st.widths:
-            br = trace("volvox", model, "k", 0.0, 12.0, n=st.n_trace, w=w, progress=progress)
+            br = trace("volvox", model, "k", 0.0, 12.0, n=st.n_trace, w=w, progress=progress,
+                       max_step=st.trace_max_step)
             mx = analysis.maxwell_points(br) if br.folds else []
             checks = analysis.lowest_d_has_lowest_energy(br)
             fails = [c["value"] for c in checks if not c["holds"]]
@@ -217,10 +220,13 @@ def _statements(fig3, fig5, fig5g, crit) -> list[dict]:
                 "numbers": f"max |Ks| = {abs(lb_d.Ks[i]):.4g} at s = {lb_d.sm[i]:.4f} "
                            f"(bend region ends at s0 = {p['s0']:g}); in the bend region max |Ks| = "
                            f"{np.max(np.abs(lb_d.Ks[bend])):.4g}"})
-    out.append({"statement": "kb = -8.5, w = 0.5: es stays small",
-                "verdict": _ok(np.max(np.abs(lb_d.es)) < 0.1),
-                "numbers": f"max |es| = {np.max(np.abs(lb_d.es)):.4f} (large-bending), "
-                           f"{np.max(np.abs(cl_d.es)):.4f} (classical)"})
+    es_max, t = float(np.max(np.abs(lb_d.es))), p["t"]
+    tks = float(p["t"] * np.max(np.abs(lb_d.Ks)))
+    out.append({"statement": "kb = -8.5, w = 0.5: es stays small (es = eps E_s with E_s = O(1), "
+                             "while t Ks = O(1))",
+                "verdict": _ok(es_max <= 2 * t and es_max < 0.5 * tks),
+                "numbers": f"max |es| = {es_max:.4f} = {es_max / t:.2f} t (large-bending; "
+                           f"classical {np.max(np.abs(cl_d.es)):.4f}), against t max|Ks| = {tks:.3f}"})
     # branches
     br = fig5g["branches"]
     single = {m: [w for w, r in br[m].items() if r["single_valued"]] for m in br}
@@ -259,16 +265,32 @@ def _statements(fig3, fig5, fig5g, crit) -> list[dict]:
                                and fig3["bend_discriminant_max"] < 0
                                and 2.6 - 1e-12 <= fig3["k_min"] and fig3["k_max"] < 3),
                 "numbers": f"stretching discriminant = -48/(1-eta^2)^2 to "
-                           f"{fig3['stretch_discriminant_rel_err']:.1e}; bending discriminant "
+                           f"{fig3['stretch_discriminant_rel_err']:.1e} of its terms; bending discriminant "
                            f"<= {fig3['bend_discriminant_max']:.3g} < 0; k in "
                            f"[{fig3['k_min']:.12f}, {fig3['k_max']:.12f}], k(0) = {fig3['k_at_0']:.15g}"})
-    sph = solve("sphere", "large-bending", n=200, t=0.15, f=1.25, k0=0.8)
-    out.append({"statement": "sphere inflation: a pure stretch has Ks = Kphi = 0 (zero energy)",
-                "verdict": _ok(sph.converged and abs(sph.energy) < 1e-10
-                               and np.max(np.abs(sph.Ks)) < 1e-4),
-                "numbers": f"sphere f = 1.25, k0 = 1/f: E = {sph.energy:.2e}, max |Ks| = "
-                           f"{np.max(np.abs(sph.Ks)):.1e}, max |Kphi| = {np.max(np.abs(sph.Kphi)):.1e} "
-                           f"(discretisation error, O(h^2))"})
+    # eq:KsKphi through casshell's own strain code on the exact inflated sphere
+    # (f0 = 1, k0 = 1; rt = f sin s, psit = s, fs = f): Ks = Kphi = 0, es = ephi = f - 1
+    from .discretisation import get_discretisation
+    from .models import get_model
+    from .scenes import sphere as sphere_scene
+
+    f = 1.25
+    disc = get_discretisation(sphere_scene, get_model("large-bending"), 200)
+    nodes = np.linspace(0.0, np.pi, 201)
+    pv = sphere_scene.vector(sphere_scene.resolve(t=0.15, f=1.0, k0=1.0))
+    data = disc.postprocess(nodes, pv, np.concatenate([f * np.sin(nodes), nodes, np.full(200, f)]))
+    Ks_exact = float(np.max(np.abs(data["Ks"])))
+    Kphi_exact = float(np.max(np.abs(data["Kphi"])))
+    Ls = (1 / f - 1.0)  # the alternative strain L_s = ks - k0s (eq:Ls) does not vanish
+    sph = [solve("sphere", "large-bending", n=n, t=0.15, f=f, k0=1 / f) for n in (200, 400)]
+    ratio = np.max(np.abs(sph[0].Ks)) / np.max(np.abs(sph[1].Ks))
+    out.append({"statement": "sphere inflation: a pure stretch has Ks = Kphi = 0 (but Ls != 0)",
+                "verdict": _ok(Ks_exact < 1e-13 and Kphi_exact < 1e-13 and abs(Ls) > 0.1
+                               and all(s.converged for s in sph) and 3.5 < ratio < 4.5),
+                "numbers": f"exact sphere of radius f = 1.25: |Ks| = {Ks_exact:.1e}, |Kphi| = "
+                           f"{Kphi_exact:.1e}, Ls = {Ls:.3f}; minimiser (sphere scene, k0 = 1/f): "
+                           f"max|Ks| = {np.max(np.abs(sph[1].Ks)):.1e} at n = 400, falling "
+                           f"{ratio:.2f}x per halving of h (discretisation error), E = {sph[1].energy:.1e}"})
     return out
 
 

@@ -343,7 +343,8 @@ def test_bad_options():
 # --------------------------------------------------------------------------- slow
 @pytest.mark.parametrize("name,kb,ref", [
     ("classical", -8.5, (1.044826236562e-01, 0.7817878957533)),
-    ("large-bending", -8.0, (8.929531898091e-02, 0.6162324212027)),
+    pytest.param("large-bending", -8.0, (8.929531898091e-02, 0.6162324212027),
+                 marks=pytest.mark.slow),
 ])
 def test_volvox_w05_continuation_and_pole_independence(name, kb, ref):
     """The paper's kb = -8.5 (classical) / -8 (large bending) stages at w = 0.5, reached by

@@ -114,10 +114,10 @@ def test_gradient_and_jacobian_match_central_differences(k):
     np.testing.assert_allclose(fd_A, A, rtol=1e-6, atol=1e-6)
 
 
-def test_dense_and_sparse_multipliers_agree(volvox_solutions, monkeypatch):
-    sol = volvox_solutions[("large-bending", -2.0, 0.2)]
-    dense = projected_gradient(sol)
-    monkeypatch.setattr(stationarity, "DENSE_MAX", 10)
+@pytest.mark.parametrize("key", [VOLVOX_CASES[1], VOLVOX_CASES[3]])
+def test_dense_and_sparse_multipliers_agree(volvox_solutions, key):
+    sol = volvox_solutions[key]
+    dense = projected_gradient(sol, method="dense")
     sparse = projected_gradient(sol)
     np.testing.assert_allclose(sparse["lam"], dense["lam"], rtol=1e-9,
                                atol=1e-12 * np.max(np.abs(dense["lam"])))

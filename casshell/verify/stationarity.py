@@ -19,8 +19,9 @@ Only the midpoint geometry (:meth:`casshell.Scene.evaluate`) and the energy dens
 its derivatives ``n_s, n_phi, m_s, m_phi`` (:meth:`casshell.EnergyModel.evaluate`) are
 taken from casshell; the gradient ``g`` of ``E`` is assembled by the chain rule, the
 constraint Jacobian ``A`` analytically, and the multipliers are the least-squares ones,
-``lam = argmin ||g + A^T lam||`` (QR of the dense ``A^T`` for ``n <= DENSE_MAX``, else
-a sparse augmented system with iterative refinement).  The result is independent of
+``lam = argmin ||g + A^T lam||`` (by default from the sparse augmented system
+``[[a I, A^T], [A, 0]]`` with LU and iterative refinement, O(n); ``method="dense"`` uses
+a QR least-squares solve of the dense ``A^T`` instead, for cross-checking).  The result is independent of
 IPOPT's multipliers and of casshell's scaling of the NLP.
 
 The measure
@@ -69,12 +70,10 @@ import numpy as np
 from ..models import get_model
 from ..scene import POLE, Scene
 
-__all__ = ["THRESHOLD", "DENSE_MAX", "BoxProblem", "projected_gradient", "passes"]
+__all__ = ["THRESHOLD", "BoxProblem", "projected_gradient", "passes"]
 
 #: a converged solution must have ``relative <= THRESHOLD`` (see module docstring)
 THRESHOLD = 1e-7
-#: largest n for which the multipliers come from a dense QR least-squares solve
-DENSE_MAX = 1200
 
 
 @dataclass
@@ -172,6 +171,40 @@ class BoxProblem:
         return [(iR0, tR), (iR1, tR), (iF, tF), (iP0, -tKs), (iP1, tKs),
                 (iP0, tKphi), (iP1, tKphi)]
 
+    def stiffness_rows(self) -> np.ndarray:
+        """``c_k = sum_l |C_kl|`` per cell, shape (4, n): the largest ``|dE2d/dX_k|`` for
+        a unit strain (every ``|X_l| <= 1``), with ``C`` the Hessian of e2d in
+        ``X = (es, ephi, Ks, Kphi)`` (e2d is quadratic, so ``n = C X``)."""
+        n = self.n
+        cols = []
+        for l in range(4):
+            X = [np.zeros(n) for _ in range(4)]
+            X[l] = np.ones(n)
+            d = self.model.evaluate(*X, self.t, self.eta)
+            cols.append(np.vstack([d["n_s"], d["n_phi"], d["m_s"], d["m_phi"]]))
+        return sum(np.abs(c) for c in cols)
+
+    def unit_strain_floor(self, x) -> np.ndarray:
+        """Per unknown: ``sum_cells w |dX/dx_j| . c``, the gradient entry that a unit strain
+        in its cells could produce.  Strains are differences of O(1) numbers
+        (``es = fs/f0s - 1``), so their rounding error is absolute, ~eps, and
+        eps times this floor is the rounding floor of the gradient entry."""
+        n = self.n
+        R, P, F = self.split(x)
+        Pm = 0.5 * (P[1:] + P[:-1])
+        c = self.stiffness_rows()
+        w = 2.0 * math.pi * self.h * self.r
+        fR = w * c[1] * 0.5 / (self.r * self.f0phi)
+        fF = w * c[0] / self.f0s
+        fP = w * (c[2] / (self.h * self.f0s**2 * self.f0phi)
+                  + c[3] * 0.5 * np.abs(np.cos(Pm)) / (self.r * self.f0s * self.f0phi**2))
+        out = np.zeros(3 * n + 2)
+        for idx, val in ((np.arange(n), fR), (np.arange(1, n + 1), fR),
+                         (n + 1 + np.arange(n), fP), (n + 2 + np.arange(n), fP),
+                         (2 * n + 2 + np.arange(n), fF)):
+            np.add.at(out, idx, val)
+        return out
+
     def gradient(self, x) -> np.ndarray:
         g = np.zeros(3 * self.n + 2)
         for idx, val in self.gradient_terms(x):
@@ -201,10 +234,12 @@ class BoxProblem:
         return A.toarray() if dense else A
 
 
-def _least_squares_multipliers(At, g):
+def _least_squares_multipliers(At, g, method="sparse"):
     """lam minimising ||g + At lam|| (At: free unknowns x constraints, sparse csr)."""
     nf, m = At.shape
-    if m <= DENSE_MAX:
+    if method not in ("sparse", "dense"):
+        raise ValueError(f"method must be 'sparse' or 'dense', not {method!r}")
+    if method == "dense":
         import scipy.linalg as sla
 
         lam = sla.lstsq(At.toarray(), -g, lapack_driver="gelsy")[0]
@@ -223,10 +258,11 @@ def _least_squares_multipliers(At, g):
     return sol[nf:]
 
 
-def projected_gradient(sol, scene: Scene | None = None) -> dict:
+def projected_gradient(sol, scene: Scene | None = None, method: str = "sparse") -> dict:
     """Independent stationarity check of a :class:`casshell.Solution` (module docstring).
 
-    ``scene`` is needed for a scene that is not built in (``sol.scene`` is only a name).
+    ``scene`` is needed for a scene that is not built in (``sol.scene`` is only a name);
+    ``method`` (``"sparse"`` or ``"dense"``) how the least-squares multipliers are found.
     Returns a dict with
 
     * ``relative``: ``||g + A^T lam||_inf / scale`` over the free unknowns (``inf`` for
@@ -273,25 +309,16 @@ def projected_gradient(sol, scene: Scene | None = None) -> dict:
         np.add.at(mag, idx, np.abs(val))
     A = prob.jacobian(x)
     At = A.T.tocsr()[free]
-    lam = _least_squares_multipliers(At, g[free])
+    lam = _least_squares_multipliers(At, g[free], method)
     rows, cols, vals = prob.jacobian_entries(x)
     res = g + A.T @ lam
     np.add.at(mag, cols, np.abs(vals * lam[rows]))
-    # floor: dE/dfs for a unit strain on an average interval at r = f0s = 1, softest cell
-    unit = prob.model.evaluate(np.ones(n), np.zeros(n), np.zeros(n), np.zeros(n),
-                               prob.t, prob.eta)["n_s"]
-    floor = 2.0 * math.pi * (sc.length / n) * float(np.min(np.abs(unit)))
-    scale = max(float(np.max(mag[free])), floor)
+    floor = prob.unit_strain_floor(x)
+    scale = max(float(np.max(mag[free])), float(np.max(floor[free])))
     r_free = np.abs(res[free])
     if not np.all(np.isfinite(r_free)) or not math.isfinite(scale) or scale <= 0:
         return out
-    # per-entry measure: each residual against its own cancelling terms, floored at the
-    # unit-strain gradient of the unknown's own interval(s)
-    hnode = np.zeros(n + 1)
-    hnode[:-1] += 0.5 * prob.h
-    hnode[1:] += 0.5 * prob.h
-    hx = np.concatenate([hnode, hnode, prob.h])
-    local_floor = 2.0 * math.pi * hx * float(np.min(np.abs(unit)))
+    local_floor = floor
     local = r_free / np.maximum(mag[free], local_floor[free])
     j = int(np.flatnonzero(free)[np.argmax(r_free)])
     block, k = (("rt", j) if j <= n else ("psit", j - n - 1) if j <= 2 * n + 1
