@@ -349,6 +349,8 @@ def campaign(cases: int, seed: int, n_range=(50, 200), keep_tracebacks=5,
     counts = {k: 0 for k in CATEGORIES}
     anomalies = {k: 0 for k in ANOMALIES}
     times, crashes, failed, accepted, rels, locs = [], [], [], [], [], []
+    kinds: dict[str, int] = {}
+    records: list[dict] = []
     t_start = time.perf_counter()
     for i in range(cases):
         case = make_case(draw, n_range=n_range)
@@ -367,6 +369,15 @@ def campaign(cases: int, seed: int, n_range=(50, 200), keep_tracebacks=5,
         if cat == "converged_ok":
             rels.append(res["check"]["relative"])
             locs.append(res["check"]["local"])
+        if cat in ("input_error", "other_casshell_error", "not_converged"):
+            kind = f"{cat}: {_message_kind(res.get('message', ''))}"
+            kinds[kind] = kinds.get(kind, 0) + 1
+        records.append({"category": cat, "anomalies": res["anomalies"],
+                        "model": case.model, "scene": case.scene.name, "n": repr(case.n),
+                        "seconds": round(res["seconds"], 4),
+                        "relative": res.get("check", {}).get("relative"),
+                        "local": res.get("check", {}).get("local"),
+                        "message": str(res.get("message", ""))[:160]})
         if progress and (i + 1) % 50 == 0:
             el = time.perf_counter() - t_start
             print(f"  {i + 1}/{cases}  {el:.0f} s  " +
@@ -384,9 +395,20 @@ def campaign(cases: int, seed: int, n_range=(50, 200), keep_tracebacks=5,
                                             "median": float(np.median(rel))},
         "converged_local_stationarity": {"max": float(np.max(loc)),
                                          "median": float(np.median(loc))},
+        "message_kinds": dict(sorted(kinds.items(), key=lambda kv: -kv[1])),
         "crashes": crashes, "failed_checks": failed, "bad_input_accepted": accepted,
+        "records": records,
         "versions": casshell.solution.versions(),
     }
+
+
+def _message_kind(msg: str) -> str:
+    """A message with its numbers and quoted names blanked: what kind of outcome it is."""
+    import re
+
+    msg = re.sub(r"'[^']*'", "'*'", str(msg))
+    msg = re.sub(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?|nan|inf", "#", msg)
+    return msg[:70]
 
 
 def _jsonable(obj):
@@ -422,6 +444,9 @@ def main(argv=None) -> int:
     print(f"{'median case time [s]':<30}{res['median_case_seconds']:>8.3f}")
     r = res["converged_relative_stationarity"]
     print(f"{'max relative (converged ok)':<30}{r['max']:>8.1e}")
+    print("most frequent refusals / failures:")
+    for k, v in list(res["message_kinds"].items())[:12]:
+        print(f"  {v:>5}  {k}")
     print(f"{'max local (converged ok)':<30}"
           f"{res['converged_local_stationarity']['max']:>8.1e}")
     for title, items in (("crash", res["crashes"]), ("failed check", res["failed_checks"]),

@@ -881,13 +881,14 @@ def extrapolate_regular(scene, model, params: Mapping[str, float] | None = None,
     scene = get_scene(scene)
     solve_kw = {k: kw.pop(k) for k in list(kw) if k in ("tol", "max_nodes", "verbose")}
     p = scene.resolve(dict(params or {}), **kw)
-    results = []
-    cur = guess
     t0 = time.perf_counter()
-    for sig in sigmas:
-        cur = solve_el(scene, model, p, guess=cur, pole_method="regular",
-                       pole_offset=sig, **solve_kw)
-        results.append(cur)
+    # every offset starts from one series solution (its local pole solutions give a good
+    # guess in the caps; a regular solution would not)
+    base = guess if isinstance(guess, ELResult) and guess.settings.get("pole_method") == \
+        "series" else solve_el(scene, model, p, guess=guess, tol=1e-8,
+                               max_nodes=solve_kw.get("max_nodes", 200000))
+    results = [solve_el(scene, model, p, guess=base, pole_method="regular", pole_offset=sig,
+                        **solve_kw) for sig in sigmas]
     lams = [np.real(v[2:]) for v in results[-1].exponents.values()]
     cand = {2.0}
     for lam in lams:

@@ -288,7 +288,8 @@ def projected_gradient(sol, scene: Scene | None = None, method: str = "sparse") 
                         np.asarray(sol.fs, float)])
     if x.size != 3 * n + 2:
         raise ValueError(f"solution has {x.size} unknowns, expected {3 * n + 2} for n={n}")
-    out = {"relative": math.inf, "absolute": math.inf, "local": math.inf, "scale": math.nan,
+    out = {"relative": math.inf, "absolute": math.inf, "global_relative": math.inf,
+           "scale": math.nan, "worst_absolute": None,
            "constraint": math.inf, "boundary": math.inf, "energy": math.nan,
            "energy_magnitude": math.nan, "worst": None, "lam": None}
     if not np.all(np.isfinite(x)):
@@ -318,15 +319,19 @@ def projected_gradient(sol, scene: Scene | None = None, method: str = "sparse") 
     r_free = np.abs(res[free])
     if not np.all(np.isfinite(r_free)) or not math.isfinite(scale) or scale <= 0:
         return out
-    local_floor = floor
-    local = r_free / np.maximum(mag[free], local_floor[free])
-    j = int(np.flatnonzero(free)[np.argmax(r_free)])
-    block, k = (("rt", j) if j <= n else ("psit", j - n - 1) if j <= 2 * n + 1
-                else ("fs", j - 2 * n - 2))
-    s_at = float(sol.s[k]) if block != "fs" else float(0.5 * (sol.s[k] + sol.s[k + 1]))
-    out.update(relative=float(np.max(r_free)) / scale, absolute=float(np.max(r_free)),
-               local=float(np.max(local)),
-               scale=scale, worst=(block, k, s_at), lam=lam)
+    local = r_free / np.maximum(mag[free], floor[free])
+
+    def where(j):
+        block, k = (("rt", j) if j <= n else ("psit", j - n - 1) if j <= 2 * n + 1
+                    else ("fs", j - 2 * n - 2))
+        s_at = float(sol.s[k]) if block != "fs" else float(0.5 * (sol.s[k] + sol.s[k + 1]))
+        return block, k, s_at
+
+    idx = np.flatnonzero(free)
+    out.update(relative=float(np.max(local)), worst=where(int(idx[np.argmax(local)])),
+               absolute=float(np.max(r_free)), scale=scale,
+               global_relative=float(np.max(r_free)) / scale,
+               worst_absolute=where(int(idx[np.argmax(r_free)])), lam=lam)
     return out
 
 

@@ -1,0 +1,59 @@
+"""`casshell reproduce --quick` end to end: every file, finite numbers that agree with
+direct solves."""
+import json
+import math
+
+import pytest
+
+import casshell
+from casshell.cli import main
+
+
+@pytest.fixture(scope="module")
+def out(tmp_path_factory):
+    d = tmp_path_factory.mktemp("reproduce")
+    assert main(["reproduce", "--quick", "--out", str(d)]) == 0
+    return d
+
+
+def test_every_file_is_written(out):
+    for name in ("fig3_coefficients.png", "fig5_shapes_strains.png", "fig5g_bifurcation.png",
+                 "fig5g_energy.png", "report.md", "report.html", "results.json"):
+        assert (out / name).stat().st_size > 1000, name
+    assert len(list((out / "branches").glob("*.json"))) == 12
+    html = (out / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == 4
+    md = (out / "report.md").read_text()
+    for fig in ("fig3_coefficients.png", "fig5_shapes_strains.png", "fig5g_bifurcation.png"):
+        assert fig in md
+
+
+def _finite(obj):
+    if isinstance(obj, dict):
+        return all(_finite(v) for v in obj.values())
+    if isinstance(obj, list):
+        return all(_finite(v) for v in obj)
+    if isinstance(obj, float):
+        return math.isfinite(obj)
+    return True
+
+
+def test_numbers_finite_and_consistent_with_direct_solves(out):
+    res = json.loads((out / "results.json").read_text())
+    sols = res["fig5"]["solutions"]
+    assert len(sols) == 4
+    for key, s in sols.items():
+        assert _finite({k: s[k] for k in ("energy", "d", "energy_split", "error_estimate")})
+        assert s["converged"]
+        model, kb, w = key.split()
+        direct = casshell.solve("volvox", model, n=s["n"], kb=float(kb[3:]), w=float(w[2:]))
+        assert direct.energy == pytest.approx(s["energy"], rel=1e-12)
+        assert direct.d == pytest.approx(s["d"], rel=1e-12)
+    crit = res["critical_widths"]
+    assert crit["large-bending"]["w"] > crit["classical"]["w"]
+    assert _finite(crit)
+    assert len(res["statements"]) == 11
+    assert all(s["numbers"] for s in res["statements"])
+    for model in ("classical", "large-bending"):
+        for w, b in res["fig5g"]["branches"][model].items():
+            assert _finite(b["folds"]) and _finite(b["maxwell"])
