@@ -29,6 +29,7 @@ DEFAULT_N = 400
 ORDER = 2  # formal order of the box scheme
 STATIONARITY_TOL = 1e-8  # relative KKT residual (Discretisation.stationarity)
 RESIDUAL_TOL = 1e-10  # compatibility residual per unit length
+SAME_BRANCH_TOL = 0.05  # max tangent-angle difference (rad) of nested solves of one equilibrium
 _IPOPT_DONE = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
@@ -141,7 +142,16 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
     if coarse is not None:
         rc = runs[1]
         factor = 2**ORDER - 1
-        if rc["ok"]:
+        # the nested solves must be the same equilibrium: their tangent angles at the
+        # coarse nodes differ by O(h^2); a large difference means two branches
+        gap = float(np.max(np.abs(rf["P"][::2] - rc["P"]))) if rc["ok"] else math.nan
+        err["shape_gap"] = gap
+        if rc["ok"] and not gap <= SAME_BRANCH_TOL:
+            err.update(energy=math.nan, d=math.nan, reliable=False)
+            message = (message + "; " if message else "") + (
+                f"the coarse solve (n={n // 2}) found another equilibrium (tangent angles differ "
+                f"by up to {gap:.2g} rad): no error estimate; refine the mesh or start from a guess")
+        elif rc["ok"]:
             err.update(energy=abs(rf["energy"] - rc["energy"]) / factor,
                        d=abs(rf["d"] - rc["d"]) / factor,
                        coarse_energy=rc["energy"], coarse_d=rc["d"],

@@ -1,0 +1,83 @@
+"""Stiff and extreme cases: every case converges or fails with a clear message.
+
+Matrix: thickness t in {0.01, 0.05, 0.15, 0.3}; the large-bending model at k = 0.99 and
+0.999 of the constriction value k_c = 2 fp^2 / t (and the classical model at the same
+k); smoothing widths delta in {0.005, 0.02, 0.05}; meshes n in {400, 1600, 6400}.
+For each case: converged, status, IPOPT iterations, solve time, error estimates of E and
+d, the relative KKT residual, and the contact check.  A case that converges must pass
+casshell's stationarity check (that is part of `converged`); one that does not must say
+why in `message`.
+
+Run:  python benchmarks/extreme_cases.py [--quick] [--out benchmarks/results/extreme_cases.json]
+"""
+import argparse
+import itertools
+import json
+import time
+from pathlib import Path
+
+import casshell
+from casshell.errors import CasshellError
+
+
+def cases(quick: bool):
+    ts = (0.01, 0.05, 0.15, 0.3)
+    fracs = (0.99, 0.999)
+    deltas = (0.005, 0.02, 0.05)
+    ns = (400, 1600) if quick else (400, 1600, 6400)
+    for t, frac, delta, model in itertools.product(ts, fracs, deltas, ("large-bending", "classical")):
+        for n in ns:
+            if n == 6400 and not (delta == 0.02 and model == "large-bending"):
+                continue
+            if quick and n == 1600 and delta != 0.02:
+                continue
+            yield dict(model=model, n=n, t=t, k=frac * 2 * 0.8**2 / t, delta=delta, w=0.5,
+                       frac=frac)
+
+
+def run(case):
+    kw = {k: case[k] for k in ("t", "k", "delta", "w")}
+    t0 = time.perf_counter()
+    try:
+        sol = casshell.solve("volvox", case["model"], n=case["n"], **kw)
+    except CasshellError as exc:
+        return {**case, "outcome": type(exc).__name__, "message": str(exc),
+                "seconds": time.perf_counter() - t0}
+    s = sol.summary()
+    return {**case, "outcome": "converged" if sol.converged else "not converged",
+            "status": sol.status, "iterations": sol.iterations,
+            "solve_seconds": sol.solve_seconds, "energy": sol.energy, "d": sol.d,
+            "error_estimate": {k: s["error_estimate"].get(k) for k in ("energy", "d")},
+            "stationarity": sol.stationarity, "max_abs_eta": s["max_abs_eta"],
+            "self_intersects": sol.self_intersects, "interpenetrates": sol.interpenetrates,
+            "message": sol.message, "seconds": time.perf_counter() - t0}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--out", default="benchmarks/results/extreme_cases.json")
+    args = ap.parse_args()
+    rows = []
+    for case in cases(args.quick):
+        r = run(case)
+        rows.append(r)
+        err = r.get("error_estimate", {}) or {}
+        print(f"{r['model']:13s} n={r['n']:5d} t={r['t']:<5g} k={r['frac']:<6g}k_c delta={r['delta']:<6g} "
+              f"{r['outcome']:14s} it={r.get('iterations', '-')!s:>4} "
+              f"{1e3 * r.get('solve_seconds', r['seconds']):8.1f} ms  "
+              f"errE={err.get('energy', float('nan')) or float('nan'):.1e} "
+              f"errd={err.get('d', float('nan')) or float('nan'):.1e}  {r.get('message', '')[:70]}",
+              flush=True)
+    counts = {}
+    for r in rows:
+        counts[r["outcome"]] = counts.get(r["outcome"], 0) + 1
+    silent = [r for r in rows if r["outcome"] == "not converged" and not r["message"]]
+    print("counts:", counts, "| not converged without a message:", len(silent))
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps({"counts": counts, "cases": rows}, indent=1, default=str))
+    print("wrote", args.out)
+
+
+if __name__ == "__main__":
+    main()
