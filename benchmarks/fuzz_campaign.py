@@ -190,7 +190,7 @@ def make_case(draw, n_range=(16, 800), bad_rate=0.3) -> Case:
             amp = 0.1 if f.startswith("f") else 2.0
             p[f"{f}_b{j}"] = draw.uniform(-amp, amp) if draw.chance(0.5) else 0.0
     n = draw.integer(*n_range)
-    if draw.chance(0.7):
+    if draw.chance(0.9):
         n += n % 2  # mostly even meshes; odd ones are bad input
     error_estimate = draw.chance(0.8)
     case = Case(sc, model, n, p, error_estimate,
@@ -273,8 +273,8 @@ def _nsteps(sc: Scene) -> int:
 def check_solution(sol, scene: Scene) -> tuple[bool, str, dict]:
     """Whether a converged solution passes the independent checks (and why not)."""
     chk = projected_gradient(sol, scene)
-    info = {k: chk[k] for k in ("relative", "local", "absolute", "constraint", "boundary",
-                                "energy")}
+    info = {k: chk[k] for k in ("relative", "global_relative", "absolute", "constraint",
+                                "boundary", "energy")}
     info["worst"] = chk["worst"]
     info["casshell_stationarity"] = sol.stationarity
     problems = []
@@ -368,15 +368,15 @@ def campaign(cases: int, seed: int, n_range=(50, 200), keep_tracebacks=5,
             accepted.append({"index": i, **res})
         if cat == "converged_ok":
             rels.append(res["check"]["relative"])
-            locs.append(res["check"]["local"])
+            locs.append(res["check"]["global_relative"])
         if cat in ("input_error", "other_casshell_error", "not_converged"):
             kind = f"{cat}: {_message_kind(res.get('message', ''))}"
             kinds[kind] = kinds.get(kind, 0) + 1
         records.append({"category": cat, "anomalies": res["anomalies"],
                         "model": case.model, "scene": case.scene.name, "n": repr(case.n),
-                        "seconds": round(res["seconds"], 4),
+                        "seconds": round(res["seconds"], 4), "bad": case.bad,
                         "relative": res.get("check", {}).get("relative"),
-                        "local": res.get("check", {}).get("local"),
+                        "global_relative": res.get("check", {}).get("global_relative"),
                         "message": str(res.get("message", ""))[:160]})
         if progress and (i + 1) % 50 == 0:
             el = time.perf_counter() - t_start
@@ -393,7 +393,7 @@ def campaign(cases: int, seed: int, n_range=(50, 200), keep_tracebacks=5,
         "max_case_seconds": float(np.max(times)),
         "converged_relative_stationarity": {"max": float(np.max(rel)),
                                             "median": float(np.median(rel))},
-        "converged_local_stationarity": {"max": float(np.max(loc)),
+        "converged_global_relative": {"max": float(np.max(loc)),
                                          "median": float(np.median(loc))},
         "message_kinds": dict(sorted(kinds.items(), key=lambda kv: -kv[1])),
         "crashes": crashes, "failed_checks": failed, "bad_input_accepted": accepted,
@@ -447,8 +447,8 @@ def main(argv=None) -> int:
     print("most frequent refusals / failures:")
     for k, v in list(res["message_kinds"].items())[:12]:
         print(f"  {v:>5}  {k}")
-    print(f"{'max local (converged ok)':<30}"
-          f"{res['converged_local_stationarity']['max']:>8.1e}")
+    print(f"{'max global_relative (conv ok)':<30}"
+          f"{res['converged_global_relative']['max']:>8.1e}")
     for title, items in (("crash", res["crashes"]), ("failed check", res["failed_checks"]),
                          ("bad input accepted", res["bad_input_accepted"])):
         for c in items:

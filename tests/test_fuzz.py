@@ -21,7 +21,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 import casshell
@@ -127,46 +127,53 @@ def test_dense_and_sparse_multipliers_agree(volvox_solutions, key):
 # ------------------------------------------------------------------ threshold, Volvox
 @pytest.mark.parametrize("model, kb, w", VOLVOX_CASES)
 def test_volvox_threshold_measurements(volvox_solutions, model, kb, w):
-    """Converged Volvox solutions pass far below THRESHOLD (the docstring's numbers:
-    relative 1.3e-13, 1.3e-13, 1.4e-14, 6.2e-11 in the order of VOLVOX_CASES), and the
-    numpy energy is casshell's to 1e-12."""
+    """Converged Volvox solutions pass far below THRESHOLD (measured: relative 2.3e-13,
+    1.1e-13, 6.7e-14, 1.4e-10 in the order of VOLVOX_CASES), and the numpy energy is
+    casshell's to 1e-12."""
     sol = volvox_solutions[(model, kb, w)]
     assert sol.converged
     chk = projected_gradient(sol)
-    print(f"{model} kb={kb} w={w}: relative {chk['relative']:.2e} local {chk['local']:.2e} "
-          f"(casshell {sol.stationarity:.2e})")
-    assert chk["relative"] < 1e-3 * THRESHOLD
-    assert chk["local"] < 1e-2 * THRESHOLD
+    print(f"{model} kb={kb} w={w}: relative {chk['relative']:.2e} global "
+          f"{chk['global_relative']:.2e} (casshell {sol.stationarity:.2e})")
+    assert chk["relative"] < 1e-2 * THRESHOLD
+    assert chk["global_relative"] <= chk["relative"]
     assert chk["constraint"] < 1e-10 and chk["boundary"] == 0.0
     assert abs(chk["energy"] - sol.energy) <= 1e-12 * abs(sol.energy)
     assert stationarity.passes(chk)
 
 
 @pytest.mark.parametrize("model, kb, w", VOLVOX_CASES)
-@pytest.mark.parametrize("where", [0.25, 0.5, 0.75])
+@pytest.mark.parametrize("where", [1, 0.25, 0.5, 0.75, -2])
 def test_perturbed_psit_fails(volvox_solutions, model, kb, w, where):
-    """1e-4 added to one interior psit: the check fails (relative >~ 4 THRESHOLD)."""
+    """1e-4 added to one interior psit (next to a pole, or a quarter, half, three
+    quarters along): the check fails by four orders or more (measured >= 1.3e-3)."""
     sol = volvox_solutions[(model, kb, w)]
-    j = int(where * sol.n)
+    j = where if isinstance(where, int) else int(where * sol.n)
     psit = sol.psit.copy()
     psit[j] += 1e-4
     chk = projected_gradient(dataclasses.replace(sol, psit=psit))
-    assert chk["relative"] > THRESHOLD
-    assert chk["local"] > 1e3 * THRESHOLD
+    assert chk["relative"] > 1e3 * THRESHOLD
     assert not stationarity.passes(chk)
 
 
-@pytest.mark.parametrize("model, kb, w", VOLVOX_CASES)
-@pytest.mark.parametrize("j", [1, -2])
-def test_perturbed_psit_next_to_pole_fails_the_local_measure(volvox_solutions, model, kb, w, j):
-    """Next to a pole the cancelling terms are small: the global measure can miss a
-    perturbation there in a stiff scene, the per-entry one cannot."""
-    sol = volvox_solutions[(model, kb, w)]
+def test_one_global_scale_would_miss_a_perturbation_in_a_stiff_scene(volvox_solutions):
+    """Why the measure is per unknown: in the stiff large-bending kb=-8.5 scene the
+    largest term size is ~1e5 times that of the soft anterior, where a 1e-4 error in psit
+    hides below THRESHOLD in the global measure."""
+    sol = volvox_solutions[("large-bending", -8.5, 0.5)]
     psit = sol.psit.copy()
-    psit[j] += 1e-4
+    psit[int(0.75 * sol.n)] += 1e-4
     chk = projected_gradient(dataclasses.replace(sol, psit=psit))
-    assert chk["local"] > 100 * THRESHOLD  # measured >= 3e-5
-    assert not stationarity.passes(chk)  # the constraint residual is also ~1e-6
+    assert chk["global_relative"] < THRESHOLD < 1e3 * THRESHOLD < chk["relative"]
+
+
+@pytest.mark.xfail(strict=True, reason="casshell accepts (converged=True, its stationarity "
+                   "~1e-13) near-constriction solutions whose soft-region residual is 2e-4 in "
+                   "unit-strain terms: its KKT measure divides by the largest stiffness")
+def test_near_constriction_solution_is_stationary_everywhere():
+    sol = casshell.solve("volvox", "large-bending", n=1600, k=8.533, w=0.5)
+    chk = projected_gradient(sol)
+    assert not sol.converged or stationarity.passes(chk), (sol.stationarity, chk["relative"])
 
 
 def test_non_finite_solution_fails(volvox_solutions):
@@ -222,6 +229,9 @@ def known_bug(case) -> bool:
 def check_property(case):
     res = fc.run_case(case)
     cat = res["category"]
+    event(cat)
+    if cat != "converged_ok":
+        event(f"{cat}: {fc._message_kind(res.get('message', ''))[:40]}")
     info = {k: res.get(k) for k in ("category", "message", "problem", "error_type",
                                     "check", "anomalies", "bad_input_accepted")}
     assert cat not in ("crash", "converged_but_failed_check"), (info, res.get("traceback"))
@@ -263,6 +273,34 @@ def test_nonpositive_thickness_is_input_error_for_any_scene(t):
         params=(casshell.Param("t", 0.1, "thickness"),), ends=("pole", "free"))
     with pytest.raises(casshell.InputError):
         casshell.solve(sc, "classical", n=64, t=t)
+
+
+@pytest.mark.xfail(strict=True, reason="bug: a bad IPOPT option escapes from inside CasADi as "
+                   "RuntimeError ('No such IPOPT option', 'type mismatch'), not InputError")
+@pytest.mark.parametrize("ipopt", [{"nonsense": 1}, {"tol": "abc"}])
+def test_bad_ipopt_option_is_input_error(ipopt):
+    with pytest.raises(casshell.InputError):
+        casshell.solve("sphere", "classical", n=32, ipopt=ipopt)
+
+
+def _bad_features_scene():
+    return casshell.Scene(
+        name="cap_bad_features", length=1.0, midline=lambda s: (ca.sin(s), -ca.cos(s), s),
+        intrinsic=lambda s, p: (1 + 0 * s, 1 + 0 * s, 1 + 0 * s, 1 + 0 * s),
+        params=(casshell.Param("t", 0.1, "thickness", lower=0),), ends=("pole", "free"),
+        features=lambda p: [0.5])
+
+
+@pytest.mark.xfail(strict=True, reason="bug: wrong-typed arguments escape as TypeError/"
+                   "AttributeError (features not (position, width) pairs, params not a mapping, "
+                   "guess not a Solution), not InputError")
+@pytest.mark.parametrize("what", ["features", "params", "guess"])
+def test_wrong_typed_arguments_are_input_errors(what):
+    call = {"features": lambda: casshell.solve(_bad_features_scene(), "classical", n=32),
+            "params": lambda: casshell.solve("sphere", "classical", n=32, params=[1, 2]),
+            "guess": lambda: casshell.solve("sphere", "classical", n=32, guess=3)}[what]
+    with pytest.raises(casshell.InputError):
+        call()
 
 
 def test_campaign_script_smoke(tmp_path):

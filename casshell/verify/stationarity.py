@@ -21,43 +21,69 @@ taken from casshell; the gradient ``g`` of ``E`` is assembled by the chain rule,
 constraint Jacobian ``A`` analytically, and the multipliers are the least-squares ones,
 ``lam = argmin ||g + A^T lam||`` (by default from the sparse augmented system
 ``[[a I, A^T], [A, 0]]`` with LU and iterative refinement, O(n); ``method="dense"`` uses
-a QR least-squares solve of the dense ``A^T`` instead, for cross-checking).  The result is independent of
-IPOPT's multipliers and of casshell's scaling of the NLP.
+a QR least-squares solve of the dense ``A^T`` instead, for cross-checking).  The result
+is independent of IPOPT's multipliers and of casshell's scaling of the NLP.
 
 The measure
 -----------
-``relative = ||g + A^T lam||_inf / scale`` over the free unknowns, with
+With ``r = g + A^T lam`` on the free unknowns,
 
-    scale = max( max_j sum_k |term_k(j)| ,  floor )
+    relative = max_j |r_j| / D_j,     D_j = max( mag_j, floor_j ),
 
-where ``term_k(j)`` runs over every individual contribution to entry ``j`` of
-``g + A^T lam`` (each cell's stretching term, each cell's ``m_s`` and ``m_phi`` terms,
-each ``lam_i dc_i/dx_j``).  At a stationary point these terms cancel; their sum of
-absolute values is the size of the numbers that cancel, so ``relative`` is the residual
-in units of the rounding floor of that cancellation, independent of thickness, mesh
-and stiffness.  The floor is the gradient of ``E`` with respect to one ``fs`` for a
-unit strain (``es = 1``) on an interval of average length ``L/n`` at ``r = f0s = 1``:
-``2 pi (L/n) max_i n_s(es=1, 0, 0, 0; t, eta_i)`` (``= 2 pi (L/n) 4 t`` classically);
-it only matters for equilibria with (nearly) vanishing stresses (e.g. the pure-stretch
-sphere, ``E = 0``), where the terms themselves are at rounding level.  This is the same
-construction as casshell's own check, in the unscaled energy.
+i.e. ``||D^{-1}(g + A^T lam)||_inf``: the inf-norm of the residual, each entry in units
+of its own natural size ``D_j`` (a diagonal scaling: the "scale" is per unknown).
+
+* ``mag_j = sum_k |term_k(j)|`` runs over every individual contribution to entry ``j``
+  (each cell's ``n_phi`` or ``n_s`` term, each cell's ``m_s`` and ``m_phi`` terms, each
+  ``lam_i dc_i/dx_j``).  At a stationary point these terms cancel; ``mag_j`` is the size
+  of the numbers that cancel, hence ``eps mag_j`` the rounding floor of that sum.
+* ``floor_j = sum_cells w |dX/dx_j| . c + sum_i |dc_i/dx_j| Lam_i`` is the gradient
+  entry that a unit strain (every ``|es|, |ephi|, |Ks|, |Kphi| <= 1``) would produce in
+  the unknown's own cells, directly or through the multiplier it implies
+  (``Lam_i = w c_s / f0s``, from the fs row ``w n_s/f0s = lam cos psit_m``), with
+  ``c_k = sum_l |C_kl|`` from the moduli ``C`` of e2d and ``w = 2 pi h r``
+  (:meth:`BoxProblem.unit_strain_floor`).  Strains are differences of O(1) numbers
+  (``es = fs/f0s - 1``), so they carry absolute rounding errors ~eps and ``eps floor_j``
+  is a second rounding floor, the one that matters where the moduli are huge (large
+  bending, ``|eta| -> 1``), where the stresses vanish (the pure-stretch sphere,
+  ``E = 0``), and in the psit rows of very thin shells (bending terms ~t^3 are then
+  below the rounding of the stretching terms coupled in through the constraint).
+
+So ``relative`` reads "the residual is what a strain error of size ``relative`` would
+produce" (or "... ``relative`` of the cancelling terms"), independently of thickness,
+mesh spacing, position (``r -> 0`` at a pole) and stiffness: indeed 1e-4 added to one
+``rt`` or ``fs`` of a Volvox solution gives ``relative`` ~1e-5 to 1e-2.  (A caveat
+of measuring in strain units: for very thin shells, t <~ 1e-5, errors in the directions
+that only bending resists cost almost no strain and are hard to see.)
+
+Why per unknown and not one global scale (``global_relative = ||r||_inf / max_j D_j``,
+returned too, the form of casshell's own check): in a stiff scene ``max_j D_j`` comes
+from the stiff cells and is orders of magnitude above ``D_j`` elsewhere, so a single
+scale is blind where the shell is soft.  On Volvox, large bending, ``kb = -8.5,
+w = 0.5``, ``max D / min D ~ 2e8``: 1e-4 added to ``psit`` at node 300 of 400 gives
+``global_relative = 9e-10`` (it would pass) but ``relative = 2e-3``; and near the
+constriction limit (``k = 8.533``, ``|eta| = 0.99996``) casshell's solutions, accepted by
+its global measure at ~1e-13, have soft-region residuals up to ``relative = 2e-4``
+(``tests/test_fuzz.py::test_near_constriction_solution_is_stationary_everywhere``);
+re-solving them with a tighter IPOPT tolerance brings that down by 4 orders.
 
 Threshold
 ---------
-Measured on the Volvox scene at the default mesh (n = 400, adapted), casshell's converged
-solutions give (``THRESHOLD`` is chosen from these)::
+Measured on the Volvox scene at the default mesh (n = 400, adapted), casshell's
+converged solutions give::
 
-    kb = -2,   w = 0.2   classical      relative ~ 1e-13
-    kb = -2,   w = 0.2   large-bending  relative ~ 1e-13
-    kb = -8.5, w = 0.5   classical      relative ~ 1e-14
-    kb = -8.5, w = 0.5   large-bending  relative ~ 1e-13
+    kb = -2,   w = 0.2   classical      relative 2.0e-13
+    kb = -2,   w = 0.2   large-bending  relative 1.0e-13
+    kb = -8.5, w = 0.5   classical      relative 6.7e-14
+    kb = -8.5, w = 0.5   large-bending  relative 6.8e-11
 
-(exact values in tests/test_fuzz.py::test_volvox_threshold_measurements; the random
-scenes of tests/test_fuzz.py and benchmarks/fuzz_campaign.py reach at most ~1e-10 on
-converged solutions), while adding 1e-4 to one interior ``psit`` gives ~1e-4 to 1e-2.
-``THRESHOLD = 1e-7`` leaves three or more orders of margin on either side; it is looser
-than casshell's own acceptance (1e-8 on its scaled measure) so that a disagreement
-between the two is a real defect, not a difference of rounding.
+(``tests/test_fuzz.py::test_volvox_threshold_measurements``), and the random scenes of
+the fuzz campaign (``benchmarks/fuzz_campaign.py``, 1000 cases, seed 0) reach at most
+2.3e-10 on their 605 converged solutions (median 1e-14); adding 1e-4 to
+one interior ``psit`` gives ``relative >= 1e-3`` anywhere on the midline (next to a
+pole, a quarter, half, three quarters along).  ``THRESHOLD = 1e-7`` leaves two orders
+of margin above the worst converged value and four below the smallest perturbation; it
+is ten times casshell's own acceptance level (1e-8, on its global measure).
 """
 from __future__ import annotations
 
@@ -80,9 +106,10 @@ THRESHOLD = 1e-7
 class BoxProblem:
     """The discrete energy and constraints of the box scheme on one mesh, in numpy.
 
-    ``geo`` holds the midpoint data ``h, r, f0s, f0phi, k0s, k0phi, eta`` (arrays of
-    length n) and ``t``; ``fixed`` is a boolean mask of the unknowns fixed by pole
-    conditions and ``fixed_values`` their values.
+    ``h, r, f0s, f0phi, k0s, k0phi, eta`` are the per-interval data (interval lengths and
+    midpoint geometry, arrays of length n), ``t`` the thickness; ``fixed`` is a boolean
+    mask of the unknowns fixed by pole conditions and ``fixed_values`` their values.
+    Unknowns ``x = [rt (n+1), psit (n+1), fs (n)]`` as in casshell.
     """
 
     nodes: np.ndarray
@@ -185,10 +212,11 @@ class BoxProblem:
         return sum(np.abs(c) for c in cols)
 
     def unit_strain_floor(self, x) -> np.ndarray:
-        """Per unknown: ``sum_cells w |dX/dx_j| . c``, the gradient entry that a unit strain
-        in its cells could produce.  Strains are differences of O(1) numbers
-        (``es = fs/f0s - 1``), so their rounding error is absolute, ~eps, and
-        eps times this floor is the rounding floor of the gradient entry."""
+        """Per unknown: ``sum_cells w |dX/dx_j| . c + sum_i |dc_i/dx_j| Lam_i``, the gradient
+        entry that a unit strain in its cells could produce, directly or through the
+        multiplier it implies (``Lam_i = w c_s / f0s``, from the fs row).  Strains are
+        differences of O(1) numbers (``es = fs/f0s - 1``), so their rounding error is
+        absolute, ~eps, and eps times this floor is the rounding floor of the entry."""
         n = self.n
         R, P, F = self.split(x)
         Pm = 0.5 * (P[1:] + P[:-1])
@@ -203,6 +231,10 @@ class BoxProblem:
                          (n + 1 + np.arange(n), fP), (n + 2 + np.arange(n), fP),
                          (2 * n + 2 + np.arange(n), fF)):
             np.add.at(out, idx, val)
+        # the multiplier of a unit strain, lam_i ~ fF_i (the fs row: w n_s/f0s = lam cos):
+        # through the constraint it reaches the rt and psit rows too
+        rows, cols, vals = self.jacobian_entries(x)
+        np.add.at(out, cols, np.abs(vals) * fF[rows])
         return out
 
     def gradient(self, x) -> np.ndarray:
@@ -247,7 +279,8 @@ def _least_squares_multipliers(At, g, method="sparse"):
     import scipy.sparse as sps
     import scipy.sparse.linalg as spl
 
-    # augmented system [[a I, At], [At^T, 0]] [r/a; lam] = [-g; 0], a ~ size of At
+    # augmented system [[a I, At], [At^T, 0]] [y; lam] = [-g; 0]: y = -(g + At lam)/a and
+    # At^T (g + At lam) = 0, the normal equations, without forming them; a ~ size of At
     a = float(abs(At).max()) or 1.0
     K = sps.bmat([[a * sps.identity(nf), At], [At.T, None]], format="csc")
     lu = spl.splu(K)
@@ -265,19 +298,18 @@ def projected_gradient(sol, scene: Scene | None = None, method: str = "sparse") 
     ``method`` (``"sparse"`` or ``"dense"``) how the least-squares multipliers are found.
     Returns a dict with
 
-    * ``relative``: ``||g + A^T lam||_inf / scale`` over the free unknowns (``inf`` for
-      a non-finite solution); a converged solution has ``relative <= THRESHOLD``;
-    * ``absolute``: ``||g + A^T lam||_inf``; ``scale``: the denominator;
-    * ``local``: ``max_j |g + A^T lam|_j / max(mag_j, floor_j)``, every entry measured
-      against its own cancelling terms (``floor_j``: the unit-strain floor on the
-      unknown's own interval length); stricter than ``relative`` where the terms are
-      small (near poles, in soft regions of a stiff scene), a diagnostic only;
+    * ``relative``: ``max_j |g + A^T lam|_j / D_j`` over the free unknowns (module
+      docstring; ``inf`` for a non-finite solution); a converged solution has
+      ``relative <= THRESHOLD``; ``worst``: where it is attained;
+    * ``absolute``: ``||g + A^T lam||_inf``; ``scale``: ``max_j D_j``;
+      ``global_relative``: ``absolute / scale`` (a diagnostic: blind in soft regions
+      of stiff scenes); ``worst_absolute``: where ``absolute`` is attained;
     * ``constraint``: ``max |c(x)|`` (compatibility residual per unit length);
     * ``boundary``: largest deviation of a pole-fixed unknown from its value;
     * ``energy``: E of the numpy re-implementation (agrees with ``sol.energy``);
       ``energy_magnitude``: the sum of |cell energies| (for relative comparisons);
-    * ``worst``: ``(block, index, s)`` of the largest residual entry, block one of
-      ``"rt", "psit", "fs"``; ``lam``: the multipliers.
+    * ``lam``: the multipliers.  Locations are ``(block, index, s)`` with block one of
+      ``"rt", "psit", "fs"``.
     """
     from ..scenes import get_scene
 
