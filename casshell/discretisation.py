@@ -30,21 +30,23 @@ import math
 import time
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import Mapping
 
 import casadi as ca
 import numpy as np
 
+from .errors import InputError
 from .models import MODULI, EnergyModel
 from .scene import POLE, Scene, casadi_name
 
 __all__ = ["Discretisation", "get_discretisation", "DEFAULT_IPOPT"]
 
 DEFAULT_IPOPT = {
-    "tol": 1e-10,
+    "tol": 1e-12,
     "constr_viol_tol": 1e-10,
     # stiff scenes (|eta| -> 1, fine meshes) have a rounding floor above tol: stop there
     # after four acceptable iterations; casshell's own KKT check then decides convergence
-    "acceptable_tol": 1e-8,
+    "acceptable_tol": 1e-9,
     "acceptable_iter": 4,
     "acceptable_constr_viol_tol": 1e-10,
     "max_iter": 500,
@@ -206,7 +208,7 @@ class Discretisation:
 
     def solve(self, nodes, pvec, x0=None, lam_x0=None, lam_g0=None, ipopt=None):
         """Run IPOPT; returns (x, lam_x, lam_g, stats, seconds)."""
-        solver = self.solver if not ipopt else self._solver_with(tuple(sorted(ipopt.items())))
+        solver = self.solver if not ipopt else self.solver_with(ipopt)
         lbx, ubx = self.bounds(nodes)
         geo = self.geometry_data(nodes, pvec)
         args = dict(x0=self.initial_guess(nodes) if x0 is None else x0,
@@ -221,6 +223,16 @@ class Discretisation:
         return (np.asarray(res["x"]).ravel(), np.asarray(res["lam_x"]).ravel(),
                 np.asarray(res["lam_g"]).ravel(), solver.stats(), seconds)
 
+    def solver_with(self, ipopt: Mapping) -> ca.Function:
+        """IPOPT with extra options; a bad option is an InputError, not a CasADi error."""
+        if not isinstance(ipopt, Mapping):
+            raise InputError(f"ipopt options must be a mapping, not {type(ipopt).__name__}")
+        try:
+            return self._solver_with(tuple(sorted(ipopt.items())))
+        except (RuntimeError, TypeError, NotImplementedError) as exc:
+            msg = str(exc).strip().splitlines()[-1]
+            raise InputError(f"invalid IPOPT options {dict(ipopt)!r}: {msg}") from None
+
     @lru_cache(maxsize=8)
     def _solver_with(self, ipopt_items: tuple) -> ca.Function:
         """IPOPT on this NLP with DEFAULT_IPOPT updated by ``ipopt_items`` (cached)."""
@@ -234,10 +246,10 @@ class Discretisation:
         """Independent KKT check of a solution: (relative stationarity, max residual).
 
         The gradient of the Lagrangian is assembled cell by cell; its largest entry on
-        the free unknowns is divided by the largest sum of the absolute values of the
-        cell contributions that cancel in it (at least 1, the size of the terms for a
-        unit strain in the NLP's scaling), so the measure is scale-free: its floor is
-        the rounding of those terms, whatever the thickness, mesh or stiffness.  The residual is that of the compatibility relation per unit length.
+        the free unknowns is divided, entry by entry, by the sum of the absolute values
+        of the cell contributions that cancel in it, so the measure is scale-free and
+        holds each region to its own stiffness: its floor is the rounding of those
+        terms, whatever the thickness, mesh or stiffness.  The residual is that of the compatibility relation per unit length.
         """
         n = self.n
         geo = self.geometry_data(nodes, pvec)
@@ -252,9 +264,11 @@ class Discretisation:
             np.add.at(mag, idx, np.abs(ge[block]) + np.abs(gg[block]))
         lbx, ubx = self.bounds(nodes)
         free = lbx != ubx
-        # the objective is scaled so that a unit strain has O(1) gradients: that is the
-        # floor of the denominator, for equilibria with (nearly) vanishing stresses
-        rel = float(np.max(np.abs(grad[free])) / max(np.max(mag[free]), 1.0))
+        # per unknown: a soft region must balance its own forces, not only to the scale of
+        # the stiffest one; floors: 1e-8 of the largest terms, and 1e-8 of a unit strain's
+        # (O(1) in this scaling) for equilibria with (nearly) vanishing stresses
+        floor = max(1e-8 * float(np.max(mag[free])), 1e-8)
+        rel = float(np.max(np.abs(grad[free]) / np.maximum(mag[free], floor)))
         return rel, float(np.max(np.abs(res)))
 
     def postprocess(self, nodes, pvec, x) -> dict[str, np.ndarray]:

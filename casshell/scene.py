@@ -138,6 +138,32 @@ class Scene:
                 if abs(r_end) > 1e-12:
                     raise InputError(
                         f"scene {self.name!r}: end {i} is a pole but r = {r_end:g} there, not 0")
+        self._check_midline()
+
+    def _check_midline(self) -> None:
+        """The undeformed midline must be parametrised by arclength with tangent angle
+        psi (r' = cos psi, z' = sin psi, eq:drz for the undeformed shape) and have r > 0
+        away from its poles."""
+        s = np.linspace(0.0, self.length, 2001)
+        f = self._numeric.map(s.size)
+        r, z, psi = (np.asarray(v).ravel() for v in f(s[None, :], np.zeros(len(self.params)))[:3])
+        if not (np.all(np.isfinite(r)) and np.all(np.isfinite(z)) and np.all(np.isfinite(psi))):
+            raise InputError(f"scene {self.name!r}: the midline is not finite on [0, L]")
+        h = s[1] - s[0]
+        sm = 0.5 * (s[1:] + s[:-1])
+        dr, dz = np.diff(r) / h, np.diff(z) / h
+        pm = np.interp(sm, s, psi)
+        err = max(np.max(np.abs(dr - np.cos(pm))), np.max(np.abs(dz - np.sin(pm))))
+        if err > 1e-4:
+            raise InputError(
+                f"scene {self.name!r}: the midline is not parametrised by arclength with "
+                f"tangent angle psi (|r' - cos psi|, |z' - sin psi| up to {err:.2g})")
+        inner = r[1:-1] if self.ends == (POLE, POLE) else (r[1:] if self.ends[0] == POLE else
+                                                          (r[:-1] if self.ends[1] == POLE else r))
+        if np.any(inner <= 0):
+            i = int(np.argmax(inner <= 0))
+            raise InputError(f"scene {self.name!r}: the midline reaches the axis (r <= 0) "
+                             f"inside [0, L], near s = {s[i + (1 if self.ends[0] == POLE else 0)]:.4g}")
 
     # ------------------------------------------------------------------ parameters
     @property
@@ -153,6 +179,8 @@ class Scene:
         Unknown names, non-numbers, non-finite or out-of-range values and
         inconsistent combinations raise :class:`InputError` naming the parameter.
         """
+        if values is not None and not isinstance(values, Mapping):
+            raise InputError(f"params must be a mapping of names to values, not {type(values).__name__}")
         given = dict(values or {})
         given.update(kw)
         out = self.defaults()
@@ -183,6 +211,8 @@ class Scene:
             if out[p.name] is None:
                 raise InputError(f"parameter {p.name} has no value")
             p.check(out[p.name])
+        if not out["t"] > 0:
+            raise InputError(f"parameter t={out['t']:g} is out of range: the thickness must be > 0")
         if self.check is not None:
             self.check(out)
         return {k: float(v) for k, v in out.items()}
@@ -223,7 +253,14 @@ class Scene:
         return self.evaluate(s, p)["eta"]
 
     def feature_list(self, p: Mapping[str, float]) -> list[tuple[float, float]]:
-        return list(self.features(p)) if self.features is not None else []
+        if self.features is None:
+            return []
+        try:
+            out = [(float(a), float(b)) for a, b in self.features(p)]
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"scene {self.name!r}: features(p) must return (position, width) "
+                             f"pairs: {exc}") from None
+        return out
 
     def sample(self, p: Mapping[str, float], n: int = 4001) -> np.ndarray:
         """A fine sampling of [0, L] that also resolves every sharp feature."""

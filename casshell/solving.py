@@ -27,7 +27,7 @@ __all__ = ["solve", "evaluate_state", "DEFAULT_N", "ORDER", "STATIONARITY_TOL", 
 
 DEFAULT_N = 400
 ORDER = 2  # formal order of the box scheme
-STATIONARITY_TOL = 1e-8  # relative KKT residual (Discretisation.stationarity)
+STATIONARITY_TOL = 1e-6  # per-unknown relative KKT residual (Discretisation.stationarity)
 RESIDUAL_TOL = 1e-10  # compatibility residual per unit length
 SAME_BRANCH_TOL = 0.05  # max tangent-angle difference (rad) of nested solves of one equilibrium
 _IPOPT_DONE = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -110,6 +110,8 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
     n = _check_n(n)
     if not isinstance(mesh, MeshSpec):
         raise InputError("mesh must be a casshell.MeshSpec")
+    if guess is not None and not all(hasattr(guess, a) for a in ("s", "rt", "psit", "sm", "fs")):
+        raise InputError(f"guess must be a casshell.Solution, not {type(guess).__name__}")
     sc.check_intrinsic(p)
     if md.uses_eta:
         sc.check_constriction(p)

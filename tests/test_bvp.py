@@ -71,6 +71,27 @@ def test_shell_resultants_definitions():
     assert R["T"] == pytest.approx(-R["N_s"] * math.tan(psi), rel=1e-14)
 
 
+def test_analytic_jacobian():
+    """The solver's analytic Jacobian of the right-hand side against central differences."""
+    from casshell.verify.bvp import _Problem
+
+    p = volvox.resolve(kb=-8, w=0.5)
+    x = np.linspace(0.01, math.pi - 0.01, 60)
+    rng = np.random.default_rng(3)
+    Y = np.array([np.sin(x) * (1 + 0.1 * rng.random(60)), x + 0.1 * rng.random(60),
+                  0.01 * rng.random(60), 0.001 * rng.random(60)])
+    for name in MODELS:
+        prob = _Problem(volvox, get_model(name), p)
+        y = prob.unphys(x, Y)
+        J = prob.fun_jac(x, y)
+        Jn = np.zeros_like(J)
+        for j in range(y.shape[0]):
+            dy = np.zeros_like(y)
+            dy[j] = 1e-6
+            Jn[:, j] = (prob.fun(x, y + dy) - prob.fun(x, y - dy)) / 2e-6
+        assert np.max(np.abs(J - Jn)) < 1e-9 * np.max(np.abs(J))
+
+
 # --------------------------------------------------------------------------- pole analysis
 def _indicial_roots(C, f0s, f0p):
     """Roots of det P(lam) = 0 from the local energy 1/2 s w.M.w, w = (u', u/s, v', v/s),
@@ -371,13 +392,12 @@ def test_regular_extrapolation_matches_series(volvox_kb2, name):
 
 @pytest.mark.slow
 def test_volvox_near_constriction_large_bending():
-    """kb = -8.5, w = 0.5, large bending: eta = -0.996 in the bend region.  Converges for
-    tol >= 2e-8 (a round-off floor of the stiff coefficients, ~1/(1 - eta^2)^2 = 1.6e4, stops
-    solve_bvp below that); E, d agree across tol 1e-7..2e-8, sigma and pole treatment to
-    ~3e-11 / 2e-10."""
+    """kb = -8.5, w = 0.5, large bending: eta = -0.996 in the bend region, coefficients
+    ~1/(1 - eta^2)^2 = 1.6e4.  Reference: tol 1e-10, sigma = 1e-3; sigma = 5e-4 and the
+    extrapolated regular treatment agree to < 1e-11."""
     p = volvox.resolve(kb=-8.5, w=0.5)
-    r = continue_el(volvox, "large-bending", p, tol=2e-8)
-    assert r.energy == pytest.approx(9.5990989956e-02, rel=1e-9)
-    assert r.d == pytest.approx(6.581214087e-01, rel=1e-9)
+    r = continue_el(volvox, "large-bending", p, tol=1e-9)
+    assert r.energy == pytest.approx(9.599098995566e-02, rel=1e-9)
+    assert r.d == pytest.approx(6.581214087192e-01, rel=1e-9)
     # the parts are ~3400 times larger than E and cancel (MODEL.md 5)
     assert r.energy_split["couple"] < -600 and r.energy_split["stretch"] > 300

@@ -167,9 +167,6 @@ def test_one_global_scale_would_miss_a_perturbation_in_a_stiff_scene(volvox_solu
     assert chk["global_relative"] < THRESHOLD < 1e3 * THRESHOLD < chk["relative"]
 
 
-@pytest.mark.xfail(strict=True, reason="casshell accepts (converged=True, its stationarity "
-                   "~1e-13) near-constriction solutions whose soft-region residual is 2e-4 in "
-                   "unit-strain terms: its KKT measure divides by the largest stiffness")
 def test_near_constriction_solution_is_stationary_everywhere():
     sol = casshell.solve("volvox", "large-bending", n=1600, k=8.533, w=0.5)
     chk = projected_gradient(sol)
@@ -262,9 +259,6 @@ def test_solve_outcomes_are_clean_many(data):
     _fuzz(data, (16, 800))
 
 
-@pytest.mark.xfail(strict=True, reason="bug: casshell.solve accepts t <= 0 when the scene's "
-                   "Param t has no lower bound (t < 0 'converges' to a maximum of E; t = 0 "
-                   "ends in Invalid_Number_Detected), instead of raising InputError")
 @pytest.mark.parametrize("t", [-0.1, 0.0])
 def test_nonpositive_thickness_is_input_error_for_any_scene(t):
     sc = casshell.Scene(
@@ -275,8 +269,6 @@ def test_nonpositive_thickness_is_input_error_for_any_scene(t):
         casshell.solve(sc, "classical", n=64, t=t)
 
 
-@pytest.mark.xfail(strict=True, reason="bug: a bad IPOPT option escapes from inside CasADi as "
-                   "RuntimeError ('No such IPOPT option', 'type mismatch'), not InputError")
 @pytest.mark.parametrize("ipopt", [{"nonsense": 1}, {"tol": "abc"}])
 def test_bad_ipopt_option_is_input_error(ipopt):
     with pytest.raises(casshell.InputError):
@@ -291,9 +283,6 @@ def _bad_features_scene():
         features=lambda p: [0.5])
 
 
-@pytest.mark.xfail(strict=True, reason="bug: wrong-typed arguments escape as TypeError/"
-                   "AttributeError (features not (position, width) pairs, params not a mapping, "
-                   "guess not a Solution), not InputError")
 @pytest.mark.parametrize("what", ["features", "params", "guess"])
 def test_wrong_typed_arguments_are_input_errors(what):
     call = {"features": lambda: casshell.solve(_bad_features_scene(), "classical", n=32),

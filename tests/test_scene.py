@@ -112,3 +112,30 @@ def test_nonpositive_intrinsic_stretch_refused():
         params=(casshell.Param("t", 0.1, "thickness", lower=0),))
     with pytest.raises(InputError, match="f0s"):
         casshell.solve(sc, "classical", n=100)
+
+
+def test_midline_must_be_arclength_parametrised_with_its_tangent_angle():
+    import casadi as ca
+
+    with pytest.raises(InputError, match="arclength"):
+        casshell.Scene(name="bad-psi", length=1.0, midline=lambda s: (ca.sin(s), -ca.cos(s), 0 * s),
+                       intrinsic=lambda s, p: (1 + 0 * s, 1 + 0 * s, 1 + 0 * s, 1 + 0 * s),
+                       params=(casshell.Param("t", 0.1, "thickness", lower=0),),
+                       ends=(casshell.POLE, casshell.FREE))
+    with pytest.raises(InputError, match="axis"):
+        casshell.Scene(name="through-axis", length=4.0, midline=lambda s: (ca.sin(s), -ca.cos(s), s),
+                       intrinsic=lambda s, p: (1 + 0 * s, 1 + 0 * s, 1 + 0 * s, 1 + 0 * s),
+                       params=(casshell.Param("t", 0.1, "thickness", lower=0),),
+                       ends=(casshell.POLE, casshell.FREE))
+
+
+def test_thickness_must_be_positive_even_without_a_declared_bound():
+    import casadi as ca
+
+    sc = casshell.Scene(name="no-bound", length=1.0, midline=lambda s: (ca.sin(s), -ca.cos(s), s),
+                        intrinsic=lambda s, p: (1 + 0 * s, 1 + 0 * s, 2 + 0 * s, 2 + 0 * s),
+                        params=(casshell.Param("t", 0.1, "thickness"),),
+                        ends=(casshell.POLE, casshell.FREE))
+    for t in (-0.1, 0.0):
+        with pytest.raises(InputError, match="thickness must be > 0"):
+            casshell.solve(sc, "classical", n=64, t=t)

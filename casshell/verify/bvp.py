@@ -30,12 +30,14 @@ above are eq:dNTB/eq:drB with the first integral ``rt (N_s sin psit + T cos psit
 used to eliminate ``T`` (this form has no ``sec psit`` and no redundant unknown).
 At each ``s``, ``es`` and ``Ks`` follow from ``(rt, psit, H, Q)`` by solving the 2x2 linear
 system ``(n_s, m_s) = (f0s H cos psit / r, f0s^2 f0phi Q / r)``
-(the paper's "Numerical solution" remark).  The ODE system solved has 6 components,
-``(rt, psit - psi, H/t, Q/t^3, I/t, zt - z)`` with ``I' = r e2d`` (``E = 2 pi I``), so that
-the energy and ``zt`` are integrated by the collocation itself (the stretch/couple/bend
-split is computed by Gauss-Legendre quadrature of the interpolant; its sum is reported as
-``energy_quadrature``, a cross-check).  Angles and heights are taken relative to the
-undeformed midline to keep the unknowns small near both poles (round-off).
+(the paper's "Numerical solution" remark).  The unknowns of ``solve_bvp`` are
+``(rt, psit - psi, H/t, Q/t^3)`` (the angle relative to the undeformed midline, to keep it
+small near both poles).  ``E`` and ``zt`` are integrals of functions of the state: they are
+computed by 5-point Gauss-Legendre quadrature on every collocation interval of the
+``solve_bvp`` interpolant (``energy_quadrature``: the same with 3 points, a check).  Carrying
+them as extra ODE components gives the same numbers (measured: to ~1e-17), but their O(1)
+values near the far pole put a round-off floor (``eps |y| / h``) under ``solve_bvp``'s
+residual that stops tight tolerances at small pole offsets.
 
 Boundary conditions: 4 for the 4 mechanical unknowns, 2 at each end (a pole: the
 admissibility conditions below, which encode ``rt -> 0``, ``psit -> psi(pole)`` and finite
@@ -87,7 +89,7 @@ __all__ = ["ELResult", "PoleAnalysis", "solve_el", "continue_el", "extrapolate_r
 PARTS = ("stretch", "couple", "bend")
 POLE_METHODS = ("series", "regular")
 DEFAULT_OFFSET = {"series": 1e-3, "regular": 1e-4}
-NY = 6  # rt, psit - psi, H/t, Q/t^3, I/t (I' = r e2d), zt - z
+NY = 4  # rt, psit - psi, H/t, Q/t^3
 
 
 # ---------------------------------------------------------------------------- energy
@@ -259,7 +261,7 @@ def pole_analysis(scene: Scene, model, p: Mapping[str, float], end: int,
 
 
 def _to_local(pa: PoleAnalysis, Y):
-    """Physical state (rows rt, psit, H, Q) -> local pole variables."""
+    """Physical state (rt, psit, H, Q) -> local pole variables."""
     Y = np.asarray(Y, float)
     if pa.end == 0:
         return np.array([Y[0], Y[1] - pa.psi_pole, Y[2], Y[3]])
@@ -357,16 +359,15 @@ class _LocalSolution:
 
 # ---------------------------------------------------------------------------- problem
 class _Problem:
-    """The ODE system.  Solver unknowns ``y = (rt, psit - psi, H/t, Q/t^3, I/t, zt - z)``
-    with ``I' = r e2d`` (so ``E = 2 pi I``); angles and heights are stored relative to the
-    undeformed midline to keep them small near both poles (round-off)."""
+    """The ODE system.  Solver unknowns ``y = (rt, psit - psi, H/t, Q/t^3)``; the angle is
+    stored relative to the undeformed midline to keep it small near both poles (round-off)."""
 
     def __init__(self, scene: Scene, model: EnergyModel, p: Mapping[str, float]):
         import casadi as ca
 
         self.scene, self.model, self.p = scene, model, dict(p)
         self.t = t = float(p["t"])
-        self.scale = np.array([1.0, 1.0, t, t**3, t, 1.0])
+        self.scale = np.array([1.0, 1.0, t, t**3])
         sx = ca.SX.sym("s")
         _, z, psi = scene.midline(sx)
         self._mid = ca.Function("midline_d", [sx], [ca.jacobian(psi, sx), ca.jacobian(z, sx)])
@@ -382,6 +383,22 @@ class _Problem:
         g["C"] = stiffness_matrix(self.model, self.t, eta)
         g["c1"] = g["f0s"] ** 2 * g["f0phi"]
         g["c2"] = g["f0s"] * g["f0phi"] ** 2
+        # mixed form: (es, Ks) = Binv [(n_s, m_s) - Es (ephi, Kphi)] and
+        # (n_phi, m_phi) = S (ephi, Kphi) + T (n_s, m_s), with T = Ep Binv, S = Dp - T Es.
+        # Forming S, T once per node (state-independent) keeps the state-dependent
+        # arithmetic free of the large cancellations of the stiff coefficients near
+        # |eta| = 1 (round-off noise in H', Q' that otherwise floors solve_bvp's residual).
+        # The algebra is done in extended precision: at eta = -0.996, det B cancels by a
+        # factor ~1e4 and S by another ~5e3 (measured noise in S: 4e-9 in double, 3e-12 here).
+        C = g["C"].astype(np.longdouble)
+        det = C[0, 0] * C[2, 2] - C[0, 2] * C[2, 0]
+        Binv = np.array([[C[2, 2], -C[0, 2]], [-C[2, 0], C[0, 0]]]) / det
+        Es = C[np.ix_([0, 2], [1, 3])]
+        Ep = C[np.ix_([1, 3], [0, 2])]
+        Dp = C[np.ix_([1, 3], [1, 3])]
+        T = np.einsum("ijk,jlk->ilk", Ep, Binv)
+        S = Dp - np.einsum("ijk,jlk->ilk", T, Es)
+        g["Binv"], g["Es"], g["T"], g["S"] = (np.asarray(v, dtype=float) for v in (Binv, Es, T, S))
         dpsi, dz = self._mid.map(x.size)(x[None, :])
         g["dpsi"], g["dz"] = np.asarray(dpsi).ravel(), np.asarray(dz).ravel()
         if len(self._cache) > 8:
@@ -390,7 +407,7 @@ class _Problem:
         return g
 
     def phys(self, x, y):
-        """Physical state ``(rt, psit, H, Q, I, zt - z)`` from solver unknowns."""
+        """Physical state ``(rt, psit, H, Q)`` from solver unknowns."""
         Y = y * self.scale[:, None]
         Y[1] = Y[1] + self.geom(x)["psi"]
         return Y
@@ -401,7 +418,8 @@ class _Problem:
         return y / self.scale[:, None]
 
     def eval(self, x, Y, jac=False, parts=False):
-        """Right-hand sides ``(rt', psit', H', Q', r e2d, fs sin psit)`` from the physical state."""
+        """Right-hand sides ``F = (rt', psit', H', Q')`` from the physical state, and the
+        integrands ``e2d_r = r e2d`` and ``zdot = fs sin psit``."""
         g = self.geom(x)
         C, r, f0s, f0p, k0s, k0p = g["C"], g["r"], g["f0s"], g["f0phi"], g["k0s"], g["k0phi"]
         c1, c2 = g["c1"], g["c2"]
@@ -412,22 +430,23 @@ class _Problem:
         Kphi = (sp * ir - f0p * k0p) / c2
         nst = f0s * H * cp * ir
         mst = c1 * Q * ir
-        r1 = nst - C[0, 1] * ephi - C[0, 3] * Kphi
-        r2 = mst - C[2, 1] * ephi - C[2, 3] * Kphi
-        det = C[0, 0] * C[2, 2] - C[0, 2] * C[2, 0]
-        es = (C[2, 2] * r1 - C[0, 2] * r2) / det
-        Ks = (-C[2, 0] * r1 + C[0, 0] * r2) / det
+        Binv, Es, S, T = g["Binv"], g["Es"], g["S"], g["T"]
+        r1 = nst - Es[0, 0] * ephi - Es[0, 1] * Kphi
+        r2 = mst - Es[1, 0] * ephi - Es[1, 1] * Kphi
+        es = Binv[0, 0] * r1 + Binv[0, 1] * r2
+        Ks = Binv[1, 0] * r1 + Binv[1, 1] * r2
         X = np.array([es, ephi, Ks, Kphi])
-        n = np.einsum("ijk,jk->ik", C, X)
+        nphi = S[0, 0] * ephi + S[0, 1] * Kphi + T[0, 0] * nst + T[0, 1] * mst
+        mphi = S[1, 0] * ephi + S[1, 1] * Kphi + T[1, 0] * nst + T[1, 1] * mst
+        n = np.array([nst, nphi, mst, mphi])
         fs = f0s * (1 + es)
         F = np.empty((NY, x.size))
         F[0] = fs * cp
         F[1] = f0s * k0s + c1 * Ks
         F[2] = n[1] / f0p
         F[3] = n[3] * cp / c2 + H * fs * sp
-        F[4] = 0.5 * r * np.einsum("ik,ik->k", X, n)
-        F[5] = fs * sp
-        out = {"F": F, "X": X, "fs": fs, "n": n, "dpsi": F[1]}
+        out = {"F": F, "X": X, "fs": fs, "n": n, "dpsi": F[1],
+               "e2d_r": 0.5 * r * np.einsum("ik,ik->k", X, n), "zdot": fs * sp}
         if parts:
             for k, m in _MASKS.items():
                 out[k] = 0.5 * r * np.einsum("ik,ijk,jk->k", X, C * m[:, :, None], X)
@@ -439,12 +458,13 @@ class _Problem:
         dKphi = np.array([z, cp * ir / c2, z, z])
         dnst = np.array([z, -f0s * H * sp * ir, f0s * cp * ir, z])
         dmst = np.array([z, z, z, c1 * ir])
-        dr1 = dnst - C[0, 1] * dephi - C[0, 3] * dKphi
-        dr2 = dmst - C[2, 1] * dephi - C[2, 3] * dKphi
-        des = (C[2, 2] * dr1 - C[0, 2] * dr2) / det
-        dKs = (-C[2, 0] * dr1 + C[0, 0] * dr2) / det
+        dr1 = dnst - Es[0, 0] * dephi - Es[0, 1] * dKphi
+        dr2 = dmst - Es[1, 0] * dephi - Es[1, 1] * dKphi
+        des = Binv[0, 0] * dr1 + Binv[0, 1] * dr2
+        dKs = Binv[1, 0] * dr1 + Binv[1, 1] * dr2
         dX = np.array([des, dephi, dKs, dKphi])            # (4 strains, 4 states, m)
-        dn = np.einsum("ijk,jlk->ilk", C, dX)
+        dn = np.array([dnst, S[0, 0] * dephi + S[0, 1] * dKphi + T[0, 0] * dnst + T[0, 1] * dmst,
+                       dmst, S[1, 0] * dephi + S[1, 1] * dKphi + T[1, 0] * dnst + T[1, 1] * dmst])
         dfs = f0s * des
         J = np.zeros((NY, NY, m))
         J[0, :4] = dfs * cp
@@ -454,9 +474,6 @@ class _Problem:
         J[3, :4] = dn[3] * cp / c2 + H * sp * dfs
         J[3, 1] += -n[3] * sp / c2 + H * fs * cp
         J[3, 2] += fs * sp
-        J[4, :4] = r * np.einsum("ik,ilk->lk", n, dX)
-        J[5, :4] = dfs * sp
-        J[5, 1] += fs * cp
         out["J"] = J
         return out
 
@@ -465,7 +482,6 @@ class _Problem:
         F = self.eval(x, self.phys(x, y))["F"]
         g = self.geom(x)
         F[1] -= g["dpsi"]
-        F[5] -= g["dz"]
         return F / self.scale[:, None]
 
     def fun_jac(self, x, y):
@@ -484,8 +500,9 @@ class ELResult:
     (C = 1), ``energy_split`` its stretch/couple/bend parts, ``d = zt(0) - z(0)`` with
     ``zt(L) = z(L)``.  ``exponents`` maps each pole to its indicial exponents; ``caps``
     gives the energies (per radian) and z increments of the pole caps ``[0, sigma]``.
-    ``energy_quadrature`` is the sum of the parts, each by Gauss-Legendre quadrature of
-    the interpolant (a cross-check of ``energy``, which is integrated as an ODE component).
+    ``energy`` (and the parts) are 5-point Gauss-Legendre sums over the collocation
+    intervals of the interpolant plus the caps; ``energy_quadrature`` is the same with 3
+    points (a check of the quadrature error).
     Use :meth:`at` to evaluate the solution anywhere (caps included).
     """
 
@@ -511,7 +528,7 @@ class ELResult:
     sol: object = field(default=None, repr=False)
     _problem: object = field(default=None, repr=False)
     _local: dict = field(default_factory=dict, repr=False)
-    _zt_a: float = field(default=math.nan, repr=False)
+    _znodes: np.ndarray = field(default=None, repr=False)
     _zpole: dict = field(default_factory=dict, repr=False)
 
     def at(self, s) -> dict[str, np.ndarray]:
@@ -530,8 +547,10 @@ class ELResult:
             for i, k in enumerate(("rt", "psit", "H", "Q")):
                 out[k][inside] = Y[i]
             out["fs"][inside] = ev["fs"]
-            za = float(prob.geom(np.array([a]))["z"][0])
-            out["zt"][inside] = self._zt_a + (prob.geom(si)["z"] - za) + Y[5]
+            xs = self.sol.x
+            i = np.clip(np.searchsorted(xs, si, side="right") - 1, 0, xs.size - 2)
+            _, evz = _gauss(prob, self.sol, xs[i], si, 5)
+            out["zt"][inside] = self._znodes[i] + evz["zdot"]
             for i, k in enumerate(("es", "ephi", "Ks", "Kphi")):
                 out[k][inside] = ev["X"][i]
         for end, loc in self._local.items():
@@ -622,9 +641,6 @@ def _guess_state(prob: _Problem, x, guess) -> np.ndarray:
         Y[3] = geo["r"] * n[2] / c1
         H0 = geo["r"][0] * n[0][0] / (f0s[0] * np.cos(psi[0]))
         Y[2] = H0 + cumulative_trapezoid(n[1] / f0p, x, initial=0.0)
-    ev = prob.eval(x, Y)
-    Y[4] = cumulative_trapezoid(ev["F"][4], x, initial=0.0)
-    Y[5] = cumulative_trapezoid(ev["F"][5] - geo["dz"], x, initial=0.0)
     return prob.unphys(x, Y)
 
 
@@ -648,10 +664,9 @@ def solve_el(scene: Scene, model, params: Mapping[str, float] | None = None, *,
         :class:`casshell.Solution`; ``fs`` on ``sm`` if it has one).
     tol, max_nodes, verbose
         Passed to ``solve_bvp`` (``tol`` bounds its relative collocation residual;
-        ``bc_tol`` is set to ``tol`` too).  For the Volvox cases E and d change by
-        < 2e-11 (relative) between tol = 1e-9 and 1e-10.  Close to the constriction limit
-        (|eta| -> 1) round-off in the stiff coefficients sets a floor: at kb = -8.5,
-        w = 0.5 (eta = -0.996) use tol >= 2e-8.
+        ``bc_tol`` is set to ``tol`` too); the tolerance is tightened in stages
+        (1e-6, 1e-8, ``tol``), each from the previous mesh.  For the Volvox cases E and d
+        change by < 2e-11 (relative) between tol = 1e-9 and 1e-10.
     pole_offset
         Distance ``sigma`` of the computational ends from each pole (one number or a
         pair); default 1e-3 for ``"series"``, 1e-4 for ``"regular"``.
@@ -707,16 +722,26 @@ def solve_el(scene: Scene, model, params: Mapping[str, float] | None = None, *,
         for i, yy in ((0, ya), (1, yb)):
             Ys = prob.phys(xab[i], yy[:, None])[:, 0]
             res.append(pole_bc(poles[i], Ys, offs[i]) if i in poles else free_bc(Ys))
-        res.append(ya[4:6])
         return np.concatenate(res)
 
     x = _initial_mesh(scene, p, a, b, ends)
-    y0 = _guess_state(prob, x, guess)
-    with np.errstate(all="ignore"):
-        sol = solve_bvp(prob.fun, bc, x, y0, fun_jac=prob.fun_jac, tol=tol,
-                        max_nodes=max_nodes, verbose=verbose, bc_tol=tol)
+    y = _guess_state(prob, x, guess)
+    # tighten the tolerance in stages, each starting from the previous mesh and solution:
+    # a direct jump to a small tol from a coarse mesh can make solve_bvp refine without end
+    stages = [q for q in (1e-6, 1e-8) if q > 10 * tol] + [tol]
+    niter = 0
+    for stage_tol in stages:
+        with np.errstate(all="ignore"):
+            sol = solve_bvp(prob.fun, bc, x, y, fun_jac=prob.fun_jac, tol=stage_tol,
+                            max_nodes=max_nodes, verbose=verbose, bc_tol=stage_tol)
+        niter += int(sol.niter)
+        if not sol.success:
+            break
+        x, y = sol.x, sol.y
     ok = bool(sol.success) and bool(np.all(np.isfinite(sol.y)))
     msg = str(sol.message)
+    if not sol.success and stage_tol != tol:
+        msg = f"{msg} (at the intermediate tolerance {stage_tol:g})"
     if ok:
         ok, why = _sanity(prob, sol)
         if not ok:
@@ -731,7 +756,8 @@ def solve_el(scene: Scene, model, params: Mapping[str, float] | None = None, *,
     res = _postprocess(scene, model, p, prob, sol, poles, offs, pole_method, ok, msg)
     res.seconds = time.perf_counter() - t0
     res.settings.update(tol=tol, max_nodes=max_nodes, pole_method=pole_method,
-                        pole_offset=tuple(float(o) for o in offs), iterations=int(sol.niter))
+                        pole_offset=tuple(float(o) for o in offs), iterations=niter,
+                        tol_stages=tuple(stages))
     return res
 
 
@@ -743,6 +769,19 @@ def _sanity(prob, sol):
     if np.any(ev["fs"] <= 0):
         return False, "the solution has fs <= 0 (not a valid shell)"
     return True, ""
+
+
+def _gauss(prob, sol, lo, hi, npts, parts=False):
+    """Integrals over ``[lo_j, hi_j]`` of ``r e2d`` (and its parts) and ``fs sin psit`` on
+    the interpolant, by ``npts``-point Gauss-Legendre quadrature (one value per interval)."""
+    xg, wg = np.polynomial.legendre.leggauss(npts)
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    h = hi - lo
+    sq = (0.5 * (lo + hi)[:, None] + 0.5 * h[:, None] * xg[None, :]).ravel()
+    wq = 0.5 * h[:, None] * wg[None, :]
+    ev = prob.eval(sq, prob.phys(sq, sol.sol(sq)), parts=parts)
+    keys = ("e2d_r", "zdot") + (PARTS if parts else ())
+    return sq, {k: np.sum(wq * ev[k].reshape(h.size, npts), axis=1) for k in keys}
 
 
 def _postprocess(scene, model, p, prob, sol, poles, offs, pole_method, ok, msg) -> ELResult:
@@ -767,25 +806,22 @@ def _postprocess(scene, model, p, prob, sol, poles, offs, pole_method, ok, msg) 
             c["dz"] = float(ev["fs"][0] * np.sin(Yl[1]) * sig / 2)
             caps[i] = c
     cap_e = sum(sum(c[k] for k in PARTS) for c in caps.values())
-    energy = 2 * math.pi * (Yend[1][4] - Yend[0][4] + cap_e)
-    # parts by Gauss-Legendre quadrature (4 points per interval) of the interpolant
-    xg, wg = np.polynomial.legendre.leggauss(4)
-    h = np.diff(xs)
-    sq = (0.5 * (xs[1:] + xs[:-1])[:, None] + 0.5 * h[:, None] * xg[None, :]).ravel()
-    wq = (0.5 * h[:, None] * wg[None, :]).ravel()
-    evq = prob.eval(sq, prob.phys(sq, sol.sol(sq)), parts=True)
-    split = {k: float(2 * math.pi * (np.sum(wq * evq[k]) + sum(c[k] for c in caps.values())))
+    # Gauss-Legendre quadrature on every collocation interval of the interpolant
+    n5, ev5 = _gauss(prob, sol, xs[:-1], xs[1:], 5, parts=True)
+    energy = 2 * math.pi * (float(np.sum(ev5["e2d_r"])) + cap_e)
+    split = {k: float(2 * math.pi * (np.sum(ev5[k]) + sum(c[k] for c in caps.values())))
              for k in PARTS}
-    e_quad = sum(split.values())
-    # d: zt(0) - z(0) with zt(L) = z(L)
-    gz = prob.geom(np.array([0.0, a, b, L]))["z"]
-    dz_inner = (gz[2] - gz[1]) + (Yend[1][5] - Yend[0][5])      # int_a^b fs sin psit
+    _, ev3 = _gauss(prob, sol, xs[:-1], xs[1:], 3)
+    e_quad = 2 * math.pi * (float(np.sum(ev3["e2d_r"])) + cap_e)
+    # d: zt(0) - z(0) with zt(L) = z(L); zt at the nodes from the interval integrals
+    zint = ev5["zdot"]
+    gz = prob.geom(np.array([0.0, L]))["z"]
     dz_caps = {i: c["dz"] for i, c in caps.items()}
-    zt_b = gz[3] - dz_caps.get(1, 0.0)
-    zt_a = zt_b - dz_inner
+    zt_b = gz[1] - dz_caps.get(1, 0.0)
+    znodes = zt_b - np.concatenate([np.cumsum(zint[::-1])[::-1], [0.0]])
+    zt_a = znodes[0]
     zt_0 = zt_a - dz_caps.get(0, 0.0)
-    d = ((gz[3] - gz[2]) + (gz[1] - gz[0]) - (Yend[1][5] - Yend[0][5])
-         - sum(dz_caps.values()))
+    d = zt_0 - gz[0]
     res = ELResult(scene=scene.name, model=model.name, params=dict(p), s=np.empty(0),
                    rt=np.empty(0), psit=np.empty(0), fs=np.empty(0), zt=np.empty(0),
                    energy=float(energy), energy_split=split, d=float(d), success=bool(ok),
@@ -793,8 +829,8 @@ def _postprocess(scene, model, p, prob, sol, poles, offs, pole_method, ok, msg) 
                    energy_quadrature=float(e_quad),
                    exponents={("s=0" if i == 0 else "s=L"): pa.exponents
                               for i, pa in poles.items()},
-                   sol=sol, _problem=prob, _local=local, _zt_a=float(zt_a),
-                   _zpole={0: float(zt_0), 1: float(gz[3])})
+                   sol=sol, _problem=prob, _local=local, _znodes=znodes,
+                   _zpole={0: float(zt_0), 1: float(gz[1])})
     # output grid
     s = scene.sample(p)
     s = np.unique(np.concatenate([s[(s > a) & (s < b)], [a, b]]))
@@ -808,7 +844,7 @@ def _postprocess(scene, model, p, prob, sol, poles, offs, pole_method, ok, msg) 
         s = np.concatenate([s, [L]]); rt = np.concatenate([rt, [0.0]])
         psit = np.concatenate([psit, [poles[1].psi_pole]])
         fs = np.concatenate([fs, [local[1].fs_limit()]])
-        zt = np.concatenate([zt, [float(gz[3])]])
+        zt = np.concatenate([zt, [float(gz[1])]])
     res.s, res.rt, res.psit, res.fs, res.zt = s, rt, psit, fs, zt
     return res
 
