@@ -370,7 +370,7 @@ def test_bad_options():
 def test_volvox_w05_continuation_and_pole_independence(name, kb, ref):
     """The paper's kb = -8.5 (classical) / -8 (large bending) stages at w = 0.5, reached by
     continuation in k from the intrinsic guess; reference values: tol 1e-10, sigma = 1e-3,
-    agreeing with sigma = 2e-3, 5e-4 and the extrapolated regular treatment to < 2e-11."""
+    agreeing with sigma = 2e-3, 5e-4 and the extrapolated regular treatment to < 1e-10."""
     p = volvox.resolve(kb=kb, w=0.5)
     r = continue_el(volvox, name, p, tol=1e-9)
     assert r.success and len(r.settings["continuation"]) > 2
