@@ -81,6 +81,8 @@ class Branch:
     seconds: float = 0.0
     states: list = field(default_factory=list, repr=False)  # (x, lam) per point
     nodes: np.ndarray | None = field(default=None, repr=False)
+    versions: dict = field(default_factory=dict)
+    options: dict = field(default_factory=dict)
 
     # ------------------------------------------------------------- access
     def values(self) -> np.ndarray:
@@ -111,7 +113,8 @@ class Branch:
         return {"scene": self.scene, "model": self.model, "param": self.param,
                 "params": dict(self.params), "n": self.n, "method": self.method,
                 "points": pts, "folds": folds, "stopped": self.stopped,
-                "seconds": self.seconds}
+                "seconds": self.seconds, "versions": dict(self.versions),
+                "options": dict(self.options)}
 
     def save(self, path: str | Path, states: bool = False) -> Path:
         """Write the branch as JSON; with ``states`` also every point's unknowns."""
@@ -120,7 +123,7 @@ class Branch:
             "params": self.params, "n": self.n, "method": self.method,
             "points": [asdict(p) for p in self.points],
             "folds": [asdict(f) for f in self.folds], "stopped": self.stopped,
-            "seconds": self.seconds,
+            "seconds": self.seconds, "versions": self.versions, "options": self.options,
             "nodes": None if self.nodes is None else np.asarray(self.nodes).tolist(),
         }
         if states:

@@ -369,9 +369,12 @@ def trace(scene="volvox", model="large-bending", param: str = "k", start: float 
                             stopped_at_limit)
 
 
-def _new_branch(sc, md, param, p0, n, method, tr) -> Branch:
+def _new_branch(sc, md, param, p0, n, method, tr, **options) -> Branch:
+    from .solution import versions
+
     return Branch(scene=sc.name, model=md.name, param=param, params=dict(p0), n=n,
-                  method=method, nodes=tr.nodes)
+                  method=method, nodes=tr.nodes, versions=versions(),
+                  options={k: v for k, v in options.items() if v is not None})
 
 
 def _trace_arclength(sc, md, param, p0, start, stop, n, step, min_step, max_step,
@@ -381,7 +384,8 @@ def _trace_arclength(sc, md, param, p0, start, stop, n, step, min_step, max_step
     direction = 1.0 if stop > start else -1.0
     system = ShellSystem(sc, md, param, p0, n, mesh)
     cont = Continuer(system, mu_scale=span)
-    br = _new_branch(sc, md, param, p0, n, "arclength", system)
+    br = _new_branch(sc, md, param, p0, n, "arclength", system, step=step, max_step=max_step,
+                     min_step=min_step, max_angle=max_angle, ftol=FTOL)
     st = system.start(cont, start)
     with Progress(f"trace {param}", start, stop, progress) as bar:
         states, tangents, folds, reason = cont.follow(
@@ -435,7 +439,8 @@ def _trace_natural(sc, md, param, p0, start, stop, n, step, min_step, max_step,
     span = abs(stop - start)
     direction = 1.0 if stop > start else -1.0
     tr = ShellSystem(sc, md, param, p0, n, mesh)
-    br = _new_branch(sc, md, param, p0, n, "natural", tr)
+    br = _new_branch(sc, md, param, p0, n, "natural", tr, step=step, max_step=max_step,
+                     min_step=min_step)
     dmu = step if step is not None else 0.02 * span
     dmu_max = max_step if max_step is not None else 0.1 * span
     warm = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-12,

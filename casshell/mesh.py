@@ -93,7 +93,9 @@ def check_resolution(scene: Scene, p: Mapping[str, float], nodes: np.ndarray,
     for pos, wd in _merged_features(scene, p):
         i = int(np.clip(np.searchsorted(nodes, pos) - 1, 0, len(h) - 1))
         if h[i] > wd / per_width:
+            need = int(np.ceil(len(h) * h[i] / (wd / per_width) / 2.0)) * 2
             raise InputError(
                 f"mesh too coarse for the step at s = {pos:.4g} (smoothing width {wd:g}): "
                 f"spacing {h[i]:.3g} there, need <= {wd / per_width:.3g}; "
-                f"use more intervals (n) or a larger smoothing width")
+                f"use n >= {need} intervals here (this mesh has {len(h)}), or a larger "
+                f"smoothing width")
