@@ -403,10 +403,10 @@ def energy_diagram(branches, ax=None, maxwell: Iterable | None = None,
             # away from coexistence E - E_lowest is identically 0: show where it is not
             lo, hi = min(a for a, _ in overlap), max(b for _, b in overlap)
             x_all = [p.value for b in branches for p in b.points]
-            pad = max(0.5 * (hi - lo), 0.02 * (max(x_all) - min(x_all)))
+            pad = max(0.1 * (hi - lo), 0.02 * (max(x_all) - min(x_all)))
             ax.set_xlim(max(lo - pad, min(x_all)), min(hi + pad, max(x_all)))
-            ax.set_title(f"zoomed to where equilibria coexist "
-                         f"({lo:.4g} < {_param_name(branches)} < {hi:.4g})",
+            ax.set_title(f"equilibria coexist for "
+                         f"{lo:.4g} < {_param_name(branches)} < {hi:.4g} (zero elsewhere)",
                          fontsize="small", color="0.3")
         ax.set_ylabel(r"$E - E_\mathrm{lowest}$ (energy above the lowest equilibrium)")
     else:
