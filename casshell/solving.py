@@ -163,6 +163,13 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
             err.update(energy=math.nan, d=math.nan)
             message = (message + "; " if message else "") + \
                 f"coarse solve (n={n // 2}) for the error estimate stopped with {rc['status']}"
+    eta_max = float(np.max(np.abs(rf["data"]["eta"])))
+    if not md.uses_eta and eta_max >= 1.0:
+        i = int(np.argmax(np.abs(rf["data"]["eta"])))
+        message = (message + "; " if message else "") + (
+            f"max|eta| = {eta_max:.4g} >= 1 at s = {rf['data']['sm'][i]:.4g}: intrinsic volume "
+            f"conservation is impossible there (cells past constriction); the classical "
+            f"model does not see this")
     contact = rf["contact"]
     if contact["self_intersects"] or contact["interpenetrates"]:
         what = "self-intersects" if contact["self_intersects"] else "interpenetrates"

@@ -146,3 +146,9 @@ def test_bad_mesh_sizes(n):
 def test_mesh_too_coarse_for_steps():
     with pytest.raises(casshell.InputError, match="too coarse"):
         casshell.solve("volvox", "classical", n=16, delta=0.005)
+
+
+def test_classical_past_constriction_is_flagged_not_refused():
+    sol = casshell.solve("volvox", "classical", n=200, k=9, w=0.5)
+    assert sol.converged and "volume conservation is impossible" in sol.message
+    assert "volume" not in casshell.solve("volvox", "classical", n=200, k=3, w=0.5).message

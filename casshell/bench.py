@@ -1,0 +1,399 @@
+"""Accuracy-versus-time benchmark of casshell's two results: the plain second-order
+minimiser and its Richardson extrapolation.
+
+For every (point, model, n), two routes are timed, each after one untimed call that
+builds the NLP(s) (so the one-time build is excluded), as the median ``solve_seconds``
+of ``repeats`` cold solves (undeformed initial guess):
+
+* ``plain``: ``solve(..., n, error_estimate=False)``: one IPOPT solve on ``n``; its
+  ``energy``/``d`` are second order.
+* ``extrapolated``: ``solve(..., n, error_estimate=True)``: the nested solves on ``n/2``
+  and ``n`` (``solve_seconds`` covers both); its ``extrapolated_energy``/``_d``.
+
+Errors are taken against a reference: ``"bvp"`` (default) the Euler-Lagrange solution of
+:func:`casshell.verify.bvp.solve_el` at ``bvp_tol`` (recomputed in the same run;
+relative accuracy ~1e-11), or ``"minimiser"`` the extrapolated minimiser on the finest
+``n``.  Both are recorded, with their difference, and the errors against both are in the
+JSON.  Observed orders come from successive errors,
+``log(e_{i-1}/e_i) / log(n_i/n_{i-1})``.
+
+``python benchmarks/accuracy.py [--quick]`` runs it and writes
+``benchmarks/results/accuracy.json`` and one ``accuracy_<point>.png`` per point.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import statistics
+import time
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+__all__ = ["accuracy", "POINTS", "MODELS", "BVP_REFERENCE", "time_to_target", "json_clean"]
+
+POINTS: dict[str, dict[str, float]] = {
+    "kb-2_w0.2": {"k": 2.0, "w": 0.2},
+    "kb-8.5_w0.5": {"k": 8.5, "w": 0.5},
+}
+MODELS = ("classical", "large-bending")
+NS = (50, 100, 200, 400, 800, 1600, 3200)
+QUICK_NS = (50, 100, 200, 400, 800)
+
+# BVP values of the brief (series pole treatment, tol 1e-10): recomputed by the benchmark
+BVP_REFERENCE = {
+    ("kb-2_w0.2", "classical"): (5.473128519641e-03, 0.2409446860181),
+    ("kb-2_w0.2", "large-bending"): (5.482902370169e-03, 0.2355063779635),
+    ("kb-8.5_w0.5", "classical"): (1.044826236562e-01, 0.7817878957533),
+    ("kb-8.5_w0.5", "large-bending"): (9.599098995566e-02, 0.6581214087192),
+}
+ROUTES = ("plain", "extrapolated")
+
+
+def json_clean(obj):
+    """NaN/inf to None, numpy scalars to Python: strict JSON."""
+    if isinstance(obj, Mapping):
+        return {str(k): json_clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_clean(v) for v in obj]
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    if isinstance(obj, np.ndarray):
+        return json_clean(obj.tolist())
+    return obj
+
+
+def machine_info() -> dict:
+    import casadi
+    import scipy
+
+    return {"python": platform.python_version(), "platform": platform.platform(),
+            "cpus": os.cpu_count(), "casadi": casadi.__version__, "scipy": scipy.__version__,
+            "numpy": np.__version__, "loadavg": list(os.getloadavg())}
+
+
+def _bvp_reference(scene, model, params, tol):
+    """E, d of the Euler-Lagrange solution (direct, or by continuation in k from 0)."""
+    from .errors import SolverError
+    from .verify.bvp import continue_el, solve_el
+
+    t0 = time.perf_counter()
+    try:
+        r = solve_el(scene, model, params, tol=tol)
+        how = "direct"
+    except SolverError:
+        r = continue_el(scene, model, params, name="k", start=0.0, tol=tol)
+        how = "continuation in k from 0"
+    return {"energy": r.energy, "d": r.d, "nodes": r.nodes, "tol": tol,
+            "pole_method": r.settings.get("pole_method"), "route": how,
+            "seconds": time.perf_counter() - t0}
+
+
+def _time_route(scene, model, n, params, route, repeats):
+    """Build (untimed call), then ``repeats`` timed cold solves; None if the route is
+    not available at this n (InputError, e.g. the nested coarse mesh is too coarse)."""
+    from . import solve
+    from .discretisation import get_discretisation
+    from .errors import InputError
+    from .models import get_model
+    from .scenes import get_scene
+
+    ee = route == "extrapolated"
+    t0 = time.perf_counter()
+    try:
+        first = solve(scene, model, n=n, error_estimate=ee, **params)
+    except InputError as exc:
+        return {"available": False, "reason": str(exc)}
+    first_wall = time.perf_counter() - t0
+    sc, md = get_scene(scene), get_model(model)
+    build = get_discretisation(sc, md, n).build_seconds
+    if ee:
+        build += get_discretisation(sc, md, n // 2).build_seconds
+    sols, walls = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        sols.append(solve(scene, model, n=n, error_estimate=ee, **params))
+        walls.append(time.perf_counter() - t0)
+    s = sols[-1]
+    out = {"available": True, "converged": all(x.converged for x in sols),
+           "status": s.status, "iterations": s.iterations,
+           "solve_seconds": statistics.median(x.solve_seconds for x in sols),
+           "solve_seconds_all": [x.solve_seconds for x in sols],
+           "wall_seconds": statistics.median(walls),
+           "first_call_wall_seconds": first_wall, "build_seconds": build,
+           "fine_energy": s.energy, "fine_d": s.d}
+    if ee:
+        err = s.error_estimate
+        out.update(energy=err.get("extrapolated_energy", math.nan),
+                   d=err.get("extrapolated_d", math.nan),
+                   estimated_error_energy=err.get("energy", math.nan),
+                   estimated_error_d=err.get("d", math.nan),
+                   coarse_energy=err.get("coarse_energy", math.nan),
+                   coarse_d=err.get("coarse_d", math.nan))
+    else:
+        out.update(energy=s.energy, d=s.d)
+    return out
+
+
+def _orders(ns, errs):
+    out = [math.nan]
+    for i in range(1, len(ns)):
+        a, b = errs[i - 1], errs[i]
+        ok = a is not None and b is not None and a > 0 and b > 0 and \
+            math.isfinite(a) and math.isfinite(b)
+        out.append(math.log(a / b) / math.log(ns[i] / ns[i - 1]) if ok else math.nan)
+    return out
+
+
+def time_to_target(times, errs, target):
+    """(first measured time with err <= target, its index, log-log interpolated crossing
+    time) along a route, or (nan, None, nan) if never reached."""
+    pts = [(t, e) for t, e in zip(times, errs)
+           if t is not None and e is not None and math.isfinite(t) and math.isfinite(e)]
+    for i, (t, e) in enumerate(pts):
+        if e <= target:
+            cross = t
+            if i > 0 and e > 0:
+                t0, e0 = pts[i - 1]
+                if e0 > target:
+                    f = math.log(e0 / target) / math.log(e0 / e)
+                    cross = math.exp(math.log(t0) + f * (math.log(t) - math.log(t0)))
+            idx = times.index(t)
+            return t, idx, cross
+    return math.nan, None, math.nan
+
+
+def _projection(ns, times, errs, target):
+    """Where a route that has not reached ``target`` would, from its last two points:
+    n from the observed order of the error, time from the observed growth of the time
+    with n (a projection, not a measurement)."""
+    pts = [(n, t, e) for n, t, e in zip(ns, times, errs)
+           if e is not None and math.isfinite(e) and e > 0]
+    if len(pts) < 2 or pts[-1][2] <= target:
+        return {}
+    (n0, t0, e0), (n1, t1, e1) = pts[-2:]
+    if not (e1 < e0 and t1 > t0):
+        return {}
+    p = math.log(e0 / e1) / math.log(n1 / n0)
+    a = math.log(t1 / t0) / math.log(n1 / n0)
+    n_need = n1 * (e1 / target) ** (1 / p)
+    return {"projected_n": n_need, "projected_seconds": t1 * (n_need / n1) ** a,
+            "projection_order": p, "projection_time_exponent": a}
+
+
+def _plot(point, pres, models, path, reference, target):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+    colours = {"classical": "C0", "large-bending": "C3"}
+    styles = {"plain": ("o", "-"), "extrapolated": ("s", "--")}
+    for model in models:
+        mres = pres["models"][model]
+        for route in ROUTES:
+            rows = [r for r in mres["runs"] if r[route]["available"]]
+            t = [r[route]["solve_seconds"] for r in rows]
+            for ax, key in zip(axes, ("rel_error_energy", "error_d")):
+                e = [r[route]["vs_" + reference][key] for r in rows]
+                keep = [(a, b, r["n"]) for a, b, r in zip(t, e, rows) if b is not None and b > 0]
+                if not keep:
+                    continue
+                mk, ls = styles[route]
+                ax.loglog([k[0] for k in keep], [k[1] for k in keep], marker=mk, ls=ls,
+                          color=colours[model], label=f"{model}, {route}")
+                for a, b, n in keep:
+                    ax.annotate(str(n), (a, b), fontsize=6, xytext=(3, 2),
+                                textcoords="offset points", color=colours[model])
+    axes[0].set_ylabel("relative error in E")
+    axes[1].set_ylabel("error in d")
+    axes[1].axhline(target, color="k", lw=0.6, ls=":")
+    for ax in axes:
+        ax.set_xlabel("solve time [s] (median, NLP build excluded)")
+        ax.grid(True, which="both", lw=0.3)
+    axes[0].legend(fontsize=8)
+    k, w = pres["params"]["k"], pres["params"]["w"]
+    fig.suptitle(f"volvox kb={-k:g}, w={w:g}: error vs time (reference: {reference}; labels: n)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def accuracy(points: Mapping[str, Mapping[str, float]] | Sequence[str] = POINTS,
+             models: Sequence[str] = MODELS, ns: Sequence[int] | None = None,
+             out_dir: str | os.PathLike | None = "benchmarks/results", quick: bool = False,
+             repeats: int = 3, reference: str = "bvp", bvp_tol: float = 1e-10,
+             target_d: float = 1e-6, plot: bool = True, verbose: bool = True) -> dict:
+    """Run the accuracy benchmark; returns (and writes to ``out_dir/accuracy.json``) a dict.
+
+    ``points`` maps a label to scene parameters (or names keys of :data:`POINTS`);
+    ``quick`` uses ``ns`` up to 800 unless ``ns`` is given.  ``reference`` is ``"bvp"``
+    or ``"minimiser"`` (see the module docstring).  ``out_dir=None`` writes nothing.
+    """
+    if reference not in ("bvp", "minimiser"):
+        raise ValueError("reference must be 'bvp' or 'minimiser'")
+    if not isinstance(points, Mapping):
+        points = {p: POINTS[p] for p in points}
+    ns = tuple(sorted(ns if ns is not None else (QUICK_NS if quick else NS)))
+    say = print if verbose else (lambda *a, **k: None)
+    t_start = time.perf_counter()
+    result = {"benchmark": "accuracy", "scene": "volvox", "ns": list(ns), "repeats": repeats,
+              "reference": reference, "bvp_tol": bvp_tol, "target_d": target_d,
+              "quick": quick, "machine": machine_info(), "points": {}}
+    for label, params in points.items():
+        params = dict(params)
+        pres = {"params": params, "models": {}}
+        for model in models:
+            say(f"[accuracy] {label} {model}: BVP reference (tol {bvp_tol:g}) ...", flush=True)
+            bvp = _bvp_reference("volvox", model, params, bvp_tol)
+            given = BVP_REFERENCE.get((label, model))
+            if given is not None:
+                bvp["brief_energy"], bvp["brief_d"] = given
+                bvp["diff_from_brief_energy"] = bvp["energy"] - given[0]
+                bvp["diff_from_brief_d"] = bvp["d"] - given[1]
+            runs = []
+            for n in ns:
+                row = {"n": n}
+                for route in ROUTES:
+                    row[route] = _time_route("volvox", model, n, params, route, repeats)
+                runs.append(row)
+                ex, pl = row["extrapolated"], row["plain"]
+                say(f"  n={n:5d} plain {pl.get('solve_seconds', math.nan):7.3f}s "
+                    f"d={pl.get('d', math.nan):.12f} | extrap "
+                    f"{ex.get('solve_seconds', math.nan):7.3f}s d={ex.get('d', math.nan):.12f}",
+                    flush=True)
+            finest = [r for r in runs if r["extrapolated"]["available"]][-1]
+            mref = {"n": finest["n"], "energy": finest["extrapolated"]["energy"],
+                    "d": finest["extrapolated"]["d"]}
+            refs = {"bvp": bvp, "minimiser": mref}
+            for r in runs:
+                for route in ROUTES:
+                    rr = r[route]
+                    if not rr["available"]:
+                        continue
+                    for name, ref in refs.items():
+                        self_ref = name == "minimiser" and route == "extrapolated" \
+                            and r["n"] == mref["n"]
+                        eE = abs(rr["energy"] - ref["energy"])
+                        ed = abs(rr["d"] - ref["d"])
+                        rr["vs_" + name] = {
+                            "error_energy": math.nan if self_ref else eE,
+                            "rel_error_energy": math.nan if self_ref else eE / abs(ref["energy"]),
+                            "error_d": math.nan if self_ref else ed}
+            orders = {}
+            to_target = {}
+            for route in ROUTES:
+                rows = [r for r in runs if r[route]["available"]]
+                rn = [r["n"] for r in rows]
+                orders[route] = {"n": rn}
+                for name in refs:
+                    for key in ("error_energy", "error_d"):
+                        errs = [r[route]["vs_" + name][key] for r in rows]
+                        orders[route][f"{key}_vs_{name}"] = _orders(rn, errs)
+                    times = [r[route]["solve_seconds"] for r in rows]
+                    errs = [r[route]["vs_" + name]["error_d"] for r in rows]
+                    t, i, cross = time_to_target(times, errs, target_d)
+                    to_target.setdefault(route, {})[name] = {
+                        "first_n": rn[i] if i is not None else None, "first_seconds": t,
+                        "interpolated_seconds": cross, **_projection(rn, times, errs, target_d)}
+            best = {}
+            for name in refs:
+                cand = [(to_target[rt][name]["first_seconds"], rt) for rt in ROUTES
+                        if math.isfinite(to_target[rt][name]["first_seconds"])]
+                if cand:
+                    t, rt = min(cand)
+                    best[name] = {"route": rt, "n": to_target[rt][name]["first_n"], "seconds": t}
+                else:
+                    best[name] = {"route": None, "n": None, "seconds": math.nan}
+            pres["models"][model] = {
+                "bvp_reference": bvp, "minimiser_reference": mref,
+                "minimiser_minus_bvp": {"energy": mref["energy"] - bvp["energy"],
+                                        "rel_energy": (mref["energy"] - bvp["energy"]) / bvp["energy"],
+                                        "d": mref["d"] - bvp["d"]},
+                "runs": runs, "observed_orders": orders, "time_to_target_d": to_target,
+                "fastest_to_target_d": best}
+        result["points"][label] = pres
+    result["seconds"] = time.perf_counter() - t_start
+    result["machine"]["loadavg_end"] = list(os.getloadavg())
+    if out_dir is not None:
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        if plot:
+            result["plots"] = {}
+            for label, pres in result["points"].items():
+                png = out / f"accuracy_{label}.png"
+                _plot(label, pres, models, png, reference, target_d)
+                result["plots"][label] = str(png)
+        (out / "accuracy.json").write_text(json.dumps(json_clean(result), indent=1))
+        result["json"] = str(out / "accuracy.json")
+    return result
+
+
+def format_tables(result: dict) -> str:
+    """Plain-text tables of an :func:`accuracy` result."""
+    ref = result["reference"]
+    lines = []
+    for label, pres in result["points"].items():
+        for model, m in pres["models"].items():
+            b, mr, diff = m["bvp_reference"], m["minimiser_reference"], m["minimiser_minus_bvp"]
+            lines.append(f"\n== volvox {label}, {model} ==")
+            lines.append(f"BVP (tol {b['tol']:g}, {b['route']}, {b['seconds']:.1f}s): "
+                         f"E={b['energy']:.12e} d={b['d']:.13f}"
+                         + (f"  (minus brief: dE={b.get('diff_from_brief_energy', math.nan):.1e},"
+                            f" dd={b.get('diff_from_brief_d', math.nan):.1e})"
+                            if "brief_d" in b else ""))
+            lines.append(f"minimiser extrapolated n={mr['n']}: E={mr['energy']:.12e} "
+                         f"d={mr['d']:.13f}  minus BVP: rel dE={diff['rel_energy']:.1e} "
+                         f"dd={diff['d']:.1e}")
+            lines.append(f"errors vs {ref} reference; p = observed order")
+            lines.append(f"{'n':>5} | {'plain t[s]':>10} {'relerr E':>9} {'p':>5} {'err d':>9} "
+                         f"{'p':>5} | {'extrap t[s]':>11} {'relerr E':>9} {'p':>5} {'err d':>9} {'p':>5}")
+            ords = m["observed_orders"]
+            for r in m["runs"]:
+                cells = [f"{r['n']:5d}"]
+                for route in ROUTES:
+                    rr = r[route]
+                    w = 10 if route == "plain" else 11
+                    if not rr["available"]:
+                        cells.append(f"{'n/a':>{w}} {'':>9} {'':>5} {'':>9} {'':>5}")
+                        continue
+                    o = ords[route]
+                    i = o["n"].index(r["n"])
+                    pE = o[f"error_energy_vs_{ref}"][i]
+                    pd = o[f"error_d_vs_{ref}"][i]
+                    v = rr["vs_" + ref]
+                    cells.append(f"{rr['solve_seconds']:{w}.4f} {_e(v['rel_error_energy'])} "
+                                 f"{_f(pE)} {_e(v['error_d'])} {_f(pd)}")
+                lines.append(" | ".join(cells))
+            tt = m["time_to_target_d"]
+            for route in ROUTES:
+                q = tt[route][ref]
+                if q["first_n"] is not None:
+                    lines.append(f"d error <= {result['target_d']:g}, {route}: first at "
+                                 f"n={q['first_n']} in {q['first_seconds']:.4f}s (log-log "
+                                 f"crossing ~{q['interpolated_seconds']:.4f}s)")
+                elif "projected_n" in q:
+                    lines.append(f"d error <= {result['target_d']:g}, {route}: not reached; "
+                                 f"projected n~{q['projected_n']:.0f}, ~{q['projected_seconds']:.2f}s"
+                                 f" (order {q['projection_order']:.2f}, time ~ n^"
+                                 f"{q['projection_time_exponent']:.2f})")
+                else:
+                    lines.append(f"d error <= {result['target_d']:g}, {route}: not reached")
+            bst = m["fastest_to_target_d"][ref]
+            lines.append(f"fastest to d error <= {result['target_d']:g}: {bst['route']} "
+                         f"(n={bst['n']}, {bst['seconds']:.4f}s)")
+    return "\n".join(lines)
+
+
+def _e(x):
+    return f"{x:9.2e}" if x is not None and math.isfinite(x) else f"{'-':>9}"
+
+
+def _f(x):
+    return f"{x:5.2f}" if x is not None and math.isfinite(x) else f"{'-':>5}"
