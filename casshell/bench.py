@@ -121,12 +121,15 @@ def _time_route(scene, model, n, params, route, repeats):
         sols.append(solve(scene, model, n=n, error_estimate=ee, **params))
         walls.append(time.perf_counter() - t0)
     s = sols[-1]
+    contact = _contact_seconds(s, sc, ee)
     out = {"available": True, "converged": all(x.converged for x in sols),
            "status": s.status, "iterations": s.iterations,
            "solve_seconds": statistics.median(x.solve_seconds for x in sols),
            "solve_seconds_all": [x.solve_seconds for x in sols],
+           "solve_seconds_min": min(x.solve_seconds for x in sols),
            "wall_seconds": statistics.median(walls),
            "first_call_wall_seconds": first_wall, "build_seconds": build,
+           "contact_check_seconds": contact,
            "fine_energy": s.energy, "fine_d": s.d}
     if ee:
         err = s.error_estimate
@@ -139,6 +142,22 @@ def _time_route(scene, model, n, params, route, repeats):
     else:
         out.update(energy=s.energy, d=s.d)
     return out
+
+
+def _contact_seconds(sol, scene, nested):
+    """Time of the self-contact check that ``solve()`` runs on every solution (inside
+    ``solve_seconds``), re-run here on the result (and on its every other node for the
+    nested coarse solve)."""
+    from .geometry import contact_check, deformed_thickness
+
+    g = scene.evaluate(sol.s, sol.params)
+    h = deformed_thickness(sol.params["t"], g["f0s"], g["f0phi"])
+    total = 0.0
+    for step in ((1, 2) if nested else (1,)):
+        t0 = time.perf_counter()
+        contact_check(sol.rt[::step], sol.zt[::step], h[::step])
+        total += time.perf_counter() - t0
+    return total
 
 
 def _orders(ns, errs):
@@ -161,7 +180,7 @@ def time_to_target(times, errs, target):
             cross = t
             if i > 0 and e > 0:
                 t0, e0 = pts[i - 1]
-                if e0 > target:
+                if e0 > target and t0 < t:
                     f = math.log(e0 / target) / math.log(e0 / e)
                     cross = math.exp(math.log(t0) + f * (math.log(t) - math.log(t0)))
             idx = times.index(t)
@@ -371,6 +390,13 @@ def format_tables(result: dict) -> str:
                     cells.append(f"{rr['solve_seconds']:{w}.4f} {_e(v['rel_error_energy'])} "
                                  f"{_f(pE)} {_e(v['error_d'])} {_f(pd)}")
                 lines.append(" | ".join(cells))
+            last = m["runs"][-1]
+            lines.append("contact check inside solve_seconds at n=%d: plain %.3fs of %.3fs, "
+                         "extrapolated %.3fs of %.3fs" % (
+                             last["n"], last["plain"].get("contact_check_seconds", math.nan),
+                             last["plain"].get("solve_seconds", math.nan),
+                             last["extrapolated"].get("contact_check_seconds", math.nan),
+                             last["extrapolated"].get("solve_seconds", math.nan)))
             tt = m["time_to_target_d"]
             for route in ROUTES:
                 q = tt[route][ref]

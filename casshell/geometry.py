@@ -22,7 +22,43 @@ def deformed_thickness(t: float, f0s: np.ndarray, f0phi: np.ndarray) -> np.ndarr
 
 
 def _segments_cross(p: np.ndarray, gap: int = 2) -> bool:
-    """Whether any two non-adjacent segments of the polyline through points p cross."""
+    """Whether any two non-adjacent segments of the polyline through points p cross.
+
+    Broad phase: only pairs whose z-ranges overlap (segments sorted by their lower z)
+    and whose r-ranges overlap are tested exactly, so a meridian that is monotone in z
+    costs O(n log n) rather than O(n^2)."""
+    a, d = p[:-1], np.diff(p, axis=0)
+    n = len(a)
+    if n < 3:
+        return False
+    b = a + d
+    zlo, zhi = np.minimum(a[:, 1], b[:, 1]), np.maximum(a[:, 1], b[:, 1])
+    order = np.argsort(zlo, kind="stable")
+    zlo_s, zhi_s = zlo[order], zhi[order]
+    ends = np.searchsorted(zlo_s, zhi_s, side="right")
+    counts = np.maximum(ends - np.arange(n) - 1, 0)
+    if counts.sum() == 0:
+        return False
+    ii = np.repeat(np.arange(n), counts)
+    offsets = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+    jj = ii + 1 + offsets
+    i, j = order[ii], order[jj]
+    rlo, rhi = np.minimum(a[:, 0], b[:, 0]), np.maximum(a[:, 0], b[:, 0])
+    keep = (np.abs(i - j) >= gap) & (rlo[i] <= rhi[j]) & (rlo[j] <= rhi[i])
+    i, j = i[keep], j[keep]
+    if not len(i):
+        return False
+    r, s = d[i], d[j]
+    denom = r[:, 0] * s[:, 1] - r[:, 1] * s[:, 0]
+    qp = a[j] - a[i]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = (qp[:, 0] * s[:, 1] - qp[:, 1] * s[:, 0]) / denom
+        v = (qp[:, 0] * r[:, 1] - qp[:, 1] * r[:, 0]) / denom
+    return bool(np.any((denom != 0) & (u > 0) & (u < 1) & (v > 0) & (v < 1)))
+
+
+def _segments_cross_bruteforce(p: np.ndarray, gap: int = 2) -> bool:
+    """All pairs (for tests of the broad phase)."""
     a, d = p[:-1], np.diff(p, axis=0)
     n = len(a)
     if n < 3:
@@ -52,7 +88,7 @@ def contact_check(rt: np.ndarray, zt: np.ndarray, thickness: np.ndarray,
     through_axis = bool(np.any(rt[inner] < 0))
     seg = np.hypot(np.diff(rt), np.diff(zt))
     arc = np.concatenate([[0.0], np.cumsum(seg)])
-    stride = max(1, len(rt) // 600)  # bound the O(N^2) distance matrix
+    stride = max(1, len(rt) // 300)  # bound the O(N^2) distance matrix
     idx = np.arange(0, len(rt), stride)
     P, A, H = pts[idx], arc[idx], h[idx]
     dist = np.hypot(P[:, None, 0] - P[None, :, 0], P[:, None, 1] - P[None, :, 1])

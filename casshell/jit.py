@@ -15,8 +15,9 @@ import shutil
 import tempfile
 
 import casadi as ca
+import numpy as np
 
-__all__ = ["compiled", "jit_available"]
+__all__ = ["compiled", "jit_available", "BufferedFunction"]
 
 _DIR: str | None = None
 
@@ -50,3 +51,35 @@ def compiled(f: ca.Function) -> ca.Function:
         return ca.Function(f.name(), args, f.call(args), f.name_in(), f.name_out(), opts)
     except RuntimeError:  # the compiler failed: keep the interpreted function
         return f
+
+
+class BufferedFunction:
+    """Call a CasADi function on numpy arrays through preallocated buffers.
+
+    Converting numpy arrays to CasADi matrices and back costs about 100 ns per number,
+    which dominates the evaluation of the small mapped functions of continuation.  The
+    buffer interface reads and writes the arrays in place (CasADi stores matrices column
+    by column, i.e. as the C-ordered transpose).  Outputs are returned as fresh arrays.
+    """
+
+    def __init__(self, f: ca.Function):
+        for i in range(f.n_out()):  # the buffer holds nonzeros only: outputs must be dense
+            if not f.sparsity_out(i).is_dense():
+                raise ValueError(f"output {i} of {f.name()} is sparse; densify it")
+        self.f = f
+        self._buf, self._eval = f.buffer()
+        self._ins = [np.zeros((f.size2_in(i), f.size1_in(i))) for i in range(f.n_in())]
+        self._outs = [np.zeros((f.size2_out(i), f.size1_out(i))) for i in range(f.n_out())]
+        for i, a in enumerate(self._ins):
+            self._buf.set_arg(i, memoryview(a))
+        for i, a in enumerate(self._outs):
+            self._buf.set_res(i, memoryview(a))
+
+    def __call__(self, *args):
+        for dst, src in zip(self._ins, args):
+            cols, rows = dst.shape
+            a = np.asarray(src, dtype=float).reshape(rows, -1)  # a column broadcasts
+            dst[...] = np.broadcast_to(a, (rows, cols)).T
+        self._eval()
+        out = [a.T.copy() for a in self._outs]
+        return out[0] if len(out) == 1 else out

@@ -32,7 +32,7 @@ import scipy.sparse.linalg as spla
 
 from .discretisation import Discretisation, cell_functions, geometry_function
 from .errors import InputError
-from .jit import compiled
+from .jit import BufferedFunction, compiled
 
 __all__ = ["KKTSystem", "get_kkt", "KKTPoint", "reduced_inertia", "smallest_reduced_eigenvalue"]
 
@@ -77,17 +77,17 @@ class KKTSystem:
         dg = ca.gradient(g, u)
         dgrad = ca.jtimes(grad, geo, dgeo)
         # one stacked output (5 + 1 + 25 + 5 + 5 rows): one conversion to numpy per call
-        self.cells = compiled(ca.Function(
+        self.cells = BufferedFunction(compiled(ca.Function(
             "kkt_cells", [u, lam, geo, dgeo, c],
-            [ca.vertcat(grad, g, ca.vec(ca.densify(hess)), dg, dgrad)])).map(n)
+            [ca.densify(ca.vertcat(grad, g, ca.vec(ca.densify(hess)), dg, dgrad))])).map(n))
         # derivative of the per-interval data along the continued parameter
         sa, sb = ca.SX.sym("sa"), ca.SX.sym("sb")
         pv = ca.SX.sym("p", len(names))
         gf = geometry_function(disc.scene, disc.model)
         out = gf(sa, sb, pv)
         dout = ca.jacobian(out, pv)[:, self.index]
-        self.geometry = compiled(ca.Function("kkt_geometry", [sa, sb, pv],
-                                             [ca.vertcat(out, dout)])).map(n)
+        self.geometry = BufferedFunction(compiled(ca.Function(
+            "kkt_geometry", [sa, sb, pv], [ca.densify(ca.vertcat(out, dout))])).map(n))
         self._ngeo = out.numel()
         # index maps: cell-local unknown -> global x index -> z index (-1: fixed)
         i = np.arange(n)
@@ -137,7 +137,7 @@ class KKTSystem:
     # ----------------------------------------------------------- evaluation
     def data(self, nodes, pvec):
         """(geo, dgeo/dmu) on the nodes for the parameter vector pvec."""
-        out = np.asarray(self.geometry(nodes[:-1][None], nodes[1:][None], pvec))
+        out = self.geometry(nodes[:-1][None], nodes[1:][None], pvec)
         return out[: self._ngeo], out[self._ngeo:]
 
     def evaluate(self, z, geo, dgeo, scale: float, xfix) -> KKTPoint:
@@ -145,14 +145,13 @@ class KKTSystem:
         x = self.x_from(z, xfix)
         lam = z[self.nf:]
         u = x[self.local]
-        out = np.asarray(self.cells(u, lam[None], geo, dgeo, scale))
+        out = self.cells(u, lam[None], geo, dgeo, scale)
         grad, g, hess, dg, dgrad = out[:5], out[5], out[6:31], out[31:36], out[36:41]
         zl, keep, kh = self._zl, self._keep, self._kh
         N = self.nf + self.m
-        F = np.zeros(N)
-        Fmu = np.zeros(N)
-        np.add.at(F, zl[keep], grad[keep])
-        np.add.at(Fmu, zl[keep], dgrad[keep])
+        idx = zl[keep]
+        F = np.bincount(idx, weights=grad[keep], minlength=N)
+        Fmu = np.bincount(idx, weights=dgrad[keep], minlength=N)
         F[self.nf:] = g
         vals = np.concatenate([hess[kh], dg[keep], dg[keep]])
         A, ind, ptr, shape = self._J_asm
