@@ -233,14 +233,20 @@ class Discretisation:
             msg = str(exc).strip().splitlines()[-1]
             raise InputError(f"invalid IPOPT options {dict(ipopt)!r}: {msg}") from None
 
-    @lru_cache(maxsize=8)
     def _solver_with(self, ipopt_items: tuple) -> ca.Function:
-        """IPOPT on this NLP with DEFAULT_IPOPT updated by ``ipopt_items`` (cached)."""
-        opts = dict(DEFAULT_IPOPT)
-        opts.update(dict(ipopt_items))
-        return ca.nlpsol("casshell_" + casadi_name(self.scene.name), "ipopt", self._nlp,
-                         {"ipopt": opts, "print_time": False, "error_on_fail": False,
-                          "expand": self.expand})
+        """IPOPT on this NLP with DEFAULT_IPOPT updated by ``ipopt_items``, cached on the
+        instance (a cache on the method would keep every Discretisation alive)."""
+        cache = self.__dict__.setdefault("_solvers", {})
+        if ipopt_items not in cache:
+            if len(cache) >= 8:
+                cache.pop(next(iter(cache)))
+            opts = dict(DEFAULT_IPOPT)
+            opts.update(dict(ipopt_items))
+            cache[ipopt_items] = ca.nlpsol(
+                "casshell_" + casadi_name(self.scene.name), "ipopt", self._nlp,
+                {"ipopt": opts, "print_time": False, "error_on_fail": False,
+                 "expand": self.expand})
+        return cache[ipopt_items]
 
     def stationarity(self, nodes, pvec, x, lam_g) -> tuple[float, float]:
         """Independent KKT check of a solution: (relative stationarity, max residual).

@@ -3,8 +3,11 @@
 The error estimate comes from the same solve on the nested coarse mesh (every other
 node): the box scheme is second order, so with ``X_n`` the result on ``n`` intervals
 the error of ``X_n`` is estimated as ``|X_n - X_{n/2}| / (2**2 - 1)`` (Richardson).
-The Richardson-extrapolated values ``X_n + (X_n - X_{n/2})/3`` (error O(h^4) for a
-smooth solution) are reported beside them as ``extrapolated_energy``/``extrapolated_d``.
+The Richardson-extrapolated values ``X_n + (X_n - X_{n/2})/3`` are reported beside them
+as ``extrapolated_energy``/``extrapolated_d``: their error is O(h^4) in the classical
+model; in the large-bending model the weak singularity at the poles (rt ~ s^lambda,
+lambda = 0.908 at the posterior pole) leaves an O(h^(2 lambda)) ~ O(h^1.82) term, measured
+by benchmarks/accuracy.py.
 """
 from __future__ import annotations
 

@@ -1,0 +1,155 @@
+"""One-time NLP build cost against n, SX-expanded (expand=True, casshell's default) vs MX.
+
+For each n: build ``Discretisation(scene, model, n, expand=...)`` (uncached; the
+``build_seconds`` it records: the CasADi graph, the nlpsol with its derivative
+functions, the KKT check and post-processing functions), then the first IPOPT solve
+on it and the median of ``--repeats`` further solves (all cold, from the undeformed
+shape), plus the end-to-end ``casshell.solve()`` (n and the nested n/2, default
+expand=True) on an empty NLP cache against a repeated call.
+
+Run:  python benchmarks/setup_cost.py [--quick] [--model M] [--k K] [--w W]
+Writes benchmarks/results/setup_cost.json (--out to change).
+"""
+import argparse
+import gc
+import json
+import math
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import casshell  # noqa: E402
+from casshell.bench import json_clean, machine_info  # noqa: E402
+from casshell.discretisation import Discretisation, get_discretisation  # noqa: E402
+from casshell.mesh import make_mesh  # noqa: E402
+from casshell.models import get_model  # noqa: E402
+from casshell.scenes import get_scene  # noqa: E402
+
+RESULTS = Path(__file__).resolve().parent / "results"
+NS = (50, 100, 200, 400, 800, 1600, 3200, 6400)
+QUICK_NS = (50, 100, 200, 400, 800, 1600)
+
+
+def disc_case(sc, md, p, n, expand, repeats, max_solve_seconds):
+    disc = Discretisation(sc, md, n, expand=expand)
+    nodes = make_mesh(sc, p, n)
+    pvec = sc.vector(p)
+    t0 = time.perf_counter()
+    x, _, _, stats, sec = disc.solve(nodes, pvec)
+    first_wall = time.perf_counter() - t0
+    out = {"n": n, "expand": expand, "build_seconds": disc.build_seconds,
+           "first_solve_seconds": sec, "first_solve_wall": first_wall,
+           "status": stats.get("return_status"), "iterations": stats.get("iter_count")}
+    reps = []
+    if sec <= max_solve_seconds:
+        for _ in range(repeats):
+            reps.append(disc.solve(nodes, pvec)[4])
+    out["repeat_solve_seconds_all"] = reps
+    out["repeat_solve_seconds"] = statistics.median(reps) if reps else math.nan
+    out["first_over_repeat"] = sec / out["repeat_solve_seconds"] if reps else math.nan
+    del disc
+    _release()
+    return out
+
+
+def _release():
+    """Free the NLPs built so far.  ``Discretisation._solver_with`` is an lru_cache on a
+    method: its class-wide cache holds up to 8 Discretisations alive after they are
+    dropped (and after ``get_discretisation.cache_clear()``), so clear it too."""
+    Discretisation._solver_with.cache_clear()
+    gc.collect()
+
+
+def end_to_end(model, n, params, repeats):
+    get_discretisation.cache_clear()
+    _release()
+    t0 = time.perf_counter()
+    s1 = casshell.solve("volvox", model, n=n, **params)
+    first = time.perf_counter() - t0
+    walls, solves = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        s = casshell.solve("volvox", model, n=n, **params)
+        walls.append(time.perf_counter() - t0)
+        solves.append(s.solve_seconds)
+    sc, md = get_scene("volvox"), get_model(model)
+    build = get_discretisation(sc, md, n).build_seconds + get_discretisation(sc, md, n // 2).build_seconds
+    get_discretisation.cache_clear()
+    _release()
+    return {"n": n, "first_call_wall": first, "first_call_solve_seconds": s1.solve_seconds,
+            "build_seconds_n_and_half": build, "repeat_call_wall": statistics.median(walls),
+            "repeat_solve_seconds": statistics.median(solves), "converged": s1.converged}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="n up to 1600")
+    ap.add_argument("--ns", type=int, nargs="*", default=None)
+    ap.add_argument("--model", default="large-bending")
+    ap.add_argument("--k", type=float, default=8.5)
+    ap.add_argument("--w", type=float, default=0.5)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--max-solve-seconds", type=float, default=20.0,
+                    help="skip the repeats when the first solve takes longer than this")
+    ap.add_argument("--out", default=str(RESULTS / "setup_cost.json"))
+    args = ap.parse_args(argv)
+    ns = tuple(args.ns) if args.ns else (QUICK_NS if args.quick else NS)
+    sc, md = get_scene("volvox"), get_model(args.model)
+    params = {"k": args.k, "w": args.w}
+    p = sc.resolve(None, **params)
+    res = {"benchmark": "setup_cost", "scene": "volvox", "model": md.name, "params": params,
+           "ns": list(ns), "repeats": args.repeats, "machine": machine_info(),
+           "discretisation": [], "end_to_end": []}
+    t_all = time.perf_counter()
+    casshell.solve("volvox", args.model, n=100, **params)  # warm the imports/JIT-free paths
+    get_discretisation.cache_clear()
+    _release()
+    for n in ns:
+        for expand in (True, False):
+            row = disc_case(sc, md, p, n, expand, args.repeats, args.max_solve_seconds)
+            res["discretisation"].append(row)
+            print(f"  n={n:5d} {'SX' if expand else 'MX'} build {row['build_seconds']:7.3f}s "
+                  f"first {row['first_solve_seconds']:7.3f}s repeat {row['repeat_solve_seconds']:7.3f}s "
+                  f"({row['status']}, {row['iterations']} it)", flush=True)
+        if n >= 100:
+            e = end_to_end(args.model, n, params, args.repeats)
+            res["end_to_end"].append(e)
+    res["seconds"] = time.perf_counter() - t_all
+    res["machine"]["loadavg_end"] = list(__import__("os").getloadavg())
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(json_clean(res), indent=1))
+
+    by = {(r["n"], r["expand"]): r for r in res["discretisation"]}
+    print(f"\nvolvox {md.name}, kb={-args.k:g}, w={args.w:g}: Discretisation(n, expand) "
+          f"build and IPOPT solves (s; repeat = median of {args.repeats})")
+    hdr = (f"{'n':>5} | {'SX build':>8} {'SX first':>8} {'SX rep':>8} {'1st/rep':>7} | "
+           f"{'MX build':>8} {'MX first':>8} {'MX rep':>8} {'1st/rep':>7} | "
+           f"{'build MX/SX':>11} {'solve MX/SX':>11}")
+    print(hdr)
+    print("-" * len(hdr))
+    for n in ns:
+        a, b = by[(n, True)], by[(n, False)]
+        print(f"{n:5d} | {a['build_seconds']:8.3f} {a['first_solve_seconds']:8.3f} "
+              f"{a['repeat_solve_seconds']:8.3f} {a['first_over_repeat']:7.2f} | "
+              f"{b['build_seconds']:8.3f} {b['first_solve_seconds']:8.3f} "
+              f"{b['repeat_solve_seconds']:8.3f} {b['first_over_repeat']:7.2f} | "
+              f"{b['build_seconds'] / a['build_seconds']:11.2f} "
+              f"{b['first_solve_seconds'] / a['first_solve_seconds']:11.2f}")
+    print(f"\nend to end casshell.solve() (n and nested n/2, error estimate), empty NLP cache vs repeated")
+    hdr = (f"{'n':>5} | {'first call':>10} {'builds':>8} {'its solve':>9} | {'repeat call':>11} "
+           f"{'its solve':>9} | {'first/repeat':>12}")
+    print(hdr)
+    print("-" * len(hdr))
+    for e in res["end_to_end"]:
+        print(f"{e['n']:5d} | {e['first_call_wall']:10.3f} {e['build_seconds_n_and_half']:8.3f} "
+              f"{e['first_call_solve_seconds']:9.3f} | {e['repeat_call_wall']:11.3f} "
+              f"{e['repeat_solve_seconds']:9.3f} | {e['first_call_wall'] / e['repeat_call_wall']:12.2f}")
+    print(f"\ntotal {res['seconds']:.1f}s; wrote {out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,306 @@
+"""A branch traced two ways: casshell (Newton continuation) against solve_bvp (warm starts).
+
+Volvox w = 0.5, classical and large-bending models, k = 0, 0.1, ..., 8 (the same
+natural-parameter points for both routes), in one run:
+
+* casshell: :class:`casshell.continuation.ShellSystem` on the nested meshes n and n/2
+  (n = the smallest mesh whose Richardson-extrapolated d error is <= 1e-6 at kb=-8.5,
+  w=0.5 in benchmarks/results/accuracy.json, else 800), started at k = 0 by IPOPT and
+  stepped in k with ``Continuer.fixed`` (Newton on the KKT equations from the previous
+  state; a failed step is split, then re-solved by IPOPT).  d at each k is the
+  Richardson extrapolation ``d_n + (d_n - d_{n/2})/3``, as ``solve()`` reports it
+  (E and d as ``evaluate_state`` computes them, without its O(n^2) contact check,
+  which alone costs about as much as a Newton step at n = 800).
+* BVP: :func:`casshell.verify.bvp.solve_el` at ``--bvp-tol`` (default 1e-4), each point
+  warm-started from the previous ELResult (a failed step is split).
+
+At check values of k both are compared with a BVP solution at tol 1e-10 (warm-started
+from the trace's BVP solution there) to confirm that both reach d error <= 1e-6.
+Times are wall-clock (time.perf_counter); casshell's setup (the NLP and KKT builds on
+both meshes) is reported separately from its stepping.
+
+Run:  python benchmarks/trace_vs_bvp.py [--quick] [--n N] [--bvp-tol TOL]
+Writes benchmarks/results/trace_vs_bvp.json (--out to change).
+"""
+import argparse
+import json
+import math
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from casshell.bench import json_clean, machine_info  # noqa: E402
+from casshell.continuation import Continuer, ShellSystem  # noqa: E402
+from casshell.errors import SolverError  # noqa: E402
+from casshell.models import get_model  # noqa: E402
+from casshell.scenes import get_scene  # noqa: E402
+from casshell.solving import evaluate_state  # noqa: E402
+from casshell.verify.bvp import solve_el  # noqa: E402
+
+RESULTS = Path(__file__).resolve().parent / "results"
+MODELS = ("classical", "large-bending")
+TARGET = 1e-6
+
+
+def n_from_accuracy(path: Path, point="kb-8.5_w0.5", default=800):
+    """Smallest n whose extrapolated d error <= TARGET for every model at ``point``."""
+    try:
+        acc = json.loads(path.read_text())
+        ref = acc["reference"]
+        ok = None
+        for model, m in acc["points"][point]["models"].items():
+            ns = {r["n"] for r in m["runs"] if r["extrapolated"]["available"]
+                  and r["extrapolated"]["vs_" + ref]["error_d"] is not None
+                  and r["extrapolated"]["vs_" + ref]["error_d"] <= TARGET}
+            ok = ns if ok is None else ok & ns
+        if ok:
+            return min(ok), f"{path} ({point}, reference {ref})"
+    except (OSError, KeyError, ValueError):
+        pass
+    return default, "default (no usable accuracy.json)"
+
+
+# ------------------------------------------------------------------------ casshell
+class Track:
+    """One ShellSystem (one mesh) stepped in k."""
+
+    def __init__(self, sc, md, p, n, span):
+        self.sys = ShellSystem(sc, md, "k", p, n)
+        self.cont = Continuer(self.sys, mu_scale=span)
+        self.state = None
+
+    def start(self, k):
+        self.state = self.sys.start(self.cont, k)
+        return {"how": "ipopt+newton", "iterations": self.state.iterations}
+
+    def step(self, k):
+        st = self.state
+        new = self.cont.fixed(st, k)
+        if new is not None:
+            self.state = new
+            return {"how": "newton", "iterations": new.iterations}
+        k0 = float(st.w[-1])
+        for m in (2, 4, 8, 16):  # split the step
+            cur, its = st, 0
+            for j in range(1, m + 1):
+                cur = self.cont.fixed(cur, k0 + (k - k0) * j / m)
+                if cur is None:
+                    break
+                its += cur.iterations
+            if cur is not None:
+                self.state = cur
+                return {"how": f"newton x{m}", "iterations": its}
+        x = self.sys.kkt.x_from(st.w[:-1], self.sys.xfix)  # last resort: IPOPT
+        self.state = self.sys.start(self.cont, k, x0=x)
+        return {"how": "ipopt", "iterations": self.state.iterations}
+
+    def values(self, full=False):
+        """E and d of the current state: as ``solving.evaluate_state`` computes them, but
+        without its O(n^2) contact check (``full=True``: by evaluate_state itself)."""
+        st = self.state
+        sy = self.sys
+        x = sy.kkt.x_from(st.w[:-1], sy.xfix)
+        pv = sy.pvec(float(st.w[-1]))
+        if full:
+            q = evaluate_state(sy.disc, sy.nodes, pv, x)
+            return q["energy"], q["d"]
+        data = sy.disc.postprocess(sy.nodes, pv, x)
+        _, P, F = sy.disc.split(x)
+        dz = np.diff(sy.nodes) * F * np.sin(0.5 * (P[1:] + P[:-1]))
+        z_end = float(sy.scene.midline(float(sy.nodes[-1]))[1])
+        z0 = float(sy.scene.midline(float(sy.nodes[0]))[1])
+        d = z_end - float(np.sum(dz)) - z0
+        energy = 2 * math.pi * sum(float(np.sum(data["w_" + k])) for k in ("stretch", "couple", "bend"))
+        return energy, d
+
+
+def trace_casshell(model, ks, n, w):
+    sc, md = get_scene("volvox"), get_model(model)
+    p = sc.resolve(None, k=ks[0], w=w)
+    span = abs(ks[-1] - ks[0])
+    t0 = time.perf_counter()
+    fine = Track(sc, md, p, n, span)
+    coarse = Track(sc, md, p, n // 2, span)
+    setup = time.perf_counter() - t0
+    nested = float(np.max(np.abs(fine.sys.nodes[::2] - coarse.sys.nodes)))
+    pts = []
+    t_run = time.perf_counter()
+    t_contact = 0.0
+    for i, k in enumerate(ks):
+        t = time.perf_counter()
+        info_f = fine.start(k) if i == 0 else fine.step(k)
+        Ef, df = fine.values()
+        tf = time.perf_counter() - t
+        t = time.perf_counter()
+        info_c = coarse.start(k) if i == 0 else coarse.step(k)
+        Ec, dc = coarse.values()
+        tc = time.perf_counter() - t
+        if i == 0:  # the cheap E, d agree with evaluate_state's (timed apart, not counted)
+            t = time.perf_counter()
+            Ef2, df2 = fine.values(full=True)
+            t_contact = time.perf_counter() - t
+            assert abs(Ef2 - Ef) <= 1e-13 * abs(Ef) + 1e-16 and abs(df2 - df) <= 1e-13, (Ef, Ef2, df, df2)
+            t_run += t_contact
+        pts.append({"k": k, "d": df + (df - dc) / 3, "energy": Ef + (Ef - Ec) / 3,
+                    "d_fine": df, "d_coarse": dc, "energy_fine": Ef, "energy_coarse": Ec,
+                    "seconds": tf + tc, "seconds_fine": tf, "seconds_coarse": tc,
+                    "fine": info_f, "coarse": info_c})
+    run = time.perf_counter() - t_run
+    return {"n": n, "n_coarse": n // 2, "nested_mesh_mismatch": nested,
+            "setup_seconds": setup, "start_seconds": pts[0]["seconds"],
+            "stepping_seconds": run - pts[0]["seconds"], "run_seconds": run,
+            "total_seconds": setup + run,
+            "evaluate_state_seconds_fine_not_counted": t_contact,
+            "median_step_seconds": statistics.median(q["seconds"] for q in pts[1:]),
+            "steps_not_plain_newton": [(q["k"], q["fine"]["how"], q["coarse"]["how"])
+                                       for q in pts[1:] if q["fine"]["how"] != "newton"
+                                       or q["coarse"]["how"] != "newton"],
+            "points": pts}
+
+
+# ------------------------------------------------------------------------ BVP
+def trace_bvp(model, ks, w, tol, keep=()):
+    sc, md = get_scene("volvox"), get_model(model)
+    pts, kept = [], {}
+    g = None
+    t_run = time.perf_counter()
+    for i, k in enumerate(ks):
+        t = time.perf_counter()
+        how = "cold" if g is None else "warm"
+        try:
+            new = solve_el(sc, md, {"k": k, "w": w}, guess=g, tol=tol)
+        except SolverError:
+            if g is None:
+                raise
+            new = None
+            k0 = g.params["k"]
+            for m in (2, 4, 8):
+                cur = g
+                try:
+                    for j in range(1, m + 1):
+                        cur = solve_el(sc, md, {"k": k0 + (k - k0) * j / m, "w": w},
+                                       guess=cur, tol=tol)
+                except SolverError:
+                    continue
+                new, how = cur, f"warm x{m}"
+                break
+            if new is None:
+                raise
+        g = new
+        sec = time.perf_counter() - t
+        pts.append({"k": k, "d": g.d, "energy": g.energy, "seconds": sec, "nodes": g.nodes,
+                    "how": how})
+        if any(abs(k - c) < 1e-12 for c in keep):
+            kept[k] = g
+    run = time.perf_counter() - t_run
+    return {"tol": tol, "total_seconds": run, "start_seconds": pts[0]["seconds"],
+            "stepping_seconds": run - pts[0]["seconds"],
+            "median_step_seconds": statistics.median(q["seconds"] for q in pts[1:]),
+            "max_nodes": max(q["nodes"] for q in pts),
+            "steps_not_plain_warm": [(q["k"], q["how"]) for q in pts[1:] if q["how"] != "warm"],
+            "points": pts}, kept
+
+
+def check(model, w, kept, cas, bvp, tol=1e-10):
+    sc, md = get_scene("volvox"), get_model(model)
+    out = []
+    for k, g in sorted(kept.items()):
+        t = time.perf_counter()
+        r = solve_el(sc, md, {"k": k, "w": w}, guess=g, tol=tol)
+        cp = next(q for q in cas["points"] if abs(q["k"] - k) < 1e-12)
+        bp = next(q for q in bvp["points"] if abs(q["k"] - k) < 1e-12)
+        out.append({"k": k, "ref_tol": tol, "ref_d": r.d, "ref_energy": r.energy,
+                    "ref_nodes": r.nodes, "ref_seconds": time.perf_counter() - t,
+                    "casshell_extrapolated_error_d": abs(cp["d"] - r.d),
+                    "casshell_fine_error_d": abs(cp["d_fine"] - r.d),
+                    "bvp_trace_error_d": abs(bp["d"] - r.d),
+                    "casshell_extrapolated_rel_error_energy": abs(cp["energy"] - r.energy) / abs(r.energy),
+                    "bvp_trace_rel_error_energy": abs(bp["energy"] - r.energy) / abs(r.energy)})
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="k step 0.2, check at k = 8 only")
+    ap.add_argument("--n", type=int, default=None, help="casshell mesh (default: from accuracy.json)")
+    ap.add_argument("--bvp-tol", type=float, default=1e-4)
+    ap.add_argument("--w", type=float, default=0.5)
+    ap.add_argument("--stop", type=float, default=8.0)
+    ap.add_argument("--models", nargs="*", default=list(MODELS))
+    ap.add_argument("--out", default=str(RESULTS / "trace_vs_bvp.json"))
+    args = ap.parse_args(argv)
+    step = 0.2 if args.quick else 0.1
+    npts = int(round(args.stop / step))
+    ks = [round(i * step, 10) for i in range(npts + 1)]
+    checks = (args.stop,) if args.quick else tuple(c for c in (2.0, 4.0, 6.0, 8.0) if c <= args.stop)
+    if args.n is None:
+        n, n_source = n_from_accuracy(RESULTS / "accuracy.json")
+    else:
+        n, n_source = args.n, "--n"
+    res = {"benchmark": "trace_vs_bvp", "scene": "volvox", "w": args.w, "k": ks, "n": n,
+           "n_source": n_source, "bvp_tol": args.bvp_tol, "quick": args.quick,
+           "target_d": TARGET, "machine": machine_info(), "models": {}}
+    t_all = time.perf_counter()
+    for model in args.models:
+        print(f"[trace_vs_bvp] {model}: casshell n={n} (+{n // 2}) ...", flush=True)
+        cas = trace_casshell(model, ks, n, args.w)
+        print(f"[trace_vs_bvp] {model}: BVP tol {args.bvp_tol:g} ...", flush=True)
+        bvp, kept = trace_bvp(model, ks, args.w, args.bvp_tol, keep=checks)
+        dd = [abs(a["d"] - b["d"]) for a, b in zip(cas["points"], bvp["points"])]
+        dd_fine = [abs(a["d_fine"] - b["d"]) for a, b in zip(cas["points"], bvp["points"])]
+        print(f"[trace_vs_bvp] {model}: checks at k={checks} (BVP tol 1e-10) ...", flush=True)
+        chk = check(model, args.w, kept, cas, bvp)
+        res["models"][model] = {
+            "casshell": cas, "bvp": bvp, "checks": chk,
+            "max_abs_d_diff": max(dd), "argmax_k": ks[int(np.argmax(dd))],
+            "max_abs_d_diff_fine_vs_bvp": max(dd_fine),
+            "ratio_bvp_over_casshell_total": bvp["total_seconds"] / cas["total_seconds"],
+            "ratio_bvp_over_casshell_excluding_setup": bvp["total_seconds"] / cas["run_seconds"],
+            "ratio_median_step": bvp["median_step_seconds"] / cas["median_step_seconds"]}
+    res["seconds"] = time.perf_counter() - t_all
+    res["machine"]["loadavg_end"] = list(__import__("os").getloadavg())
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(json_clean(res), indent=1))
+
+    print(f"\nvolvox w={args.w:g}, k = 0..{args.stop:g} step {step:g} ({len(ks)} points); "
+          f"casshell n={n} and n/2, Richardson-extrapolated d (n from {n_source}); "
+          f"BVP tol {args.bvp_tol:g}, warm starts")
+    hdr = (f"{'model':>14} | {'cas setup':>9} {'cas run':>8} {'cas total':>9} {'cas step':>9} | "
+           f"{'bvp total':>9} {'bvp step':>9} | {'ratio tot':>9} {'ratio run':>9} {'ratio step':>10} | "
+           f"{'max|dd|':>8} {'at k':>5} {'max|dd| plain':>13}")
+    print(hdr)
+    print("-" * len(hdr))
+    for model, m in res["models"].items():
+        c, b = m["casshell"], m["bvp"]
+        print(f"{model:>14} | {c['setup_seconds']:9.2f} {c['run_seconds']:8.2f} "
+              f"{c['total_seconds']:9.2f} {c['median_step_seconds']:9.4f} | "
+              f"{b['total_seconds']:9.2f} {b['median_step_seconds']:9.4f} | "
+              f"{m['ratio_bvp_over_casshell_total']:9.2f} "
+              f"{m['ratio_bvp_over_casshell_excluding_setup']:9.2f} {m['ratio_median_step']:10.2f} | "
+              f"{m['max_abs_d_diff']:8.1e} {m['argmax_k']:5.1f} {m['max_abs_d_diff_fine_vs_bvp']:13.1e}")
+    print("(times in s; 'step' = median per-step time; ratios = BVP / casshell; "
+          "'run' excludes casshell's NLP/KKT build)")
+    print("\nchecks against BVP tol 1e-10:")
+    print(f"{'model':>14} {'k':>4} | {'cas extrap err d':>16} {'cas plain err d':>15} "
+          f"{'bvp-trace err d':>15} | {'cas rel err E':>13} {'bvp rel err E':>13}")
+    for model, m in res["models"].items():
+        for q in m["checks"]:
+            print(f"{model:>14} {q['k']:4.1f} | {q['casshell_extrapolated_error_d']:16.2e} "
+                  f"{q['casshell_fine_error_d']:15.2e} {q['bvp_trace_error_d']:15.2e} | "
+                  f"{q['casshell_extrapolated_rel_error_energy']:13.2e} "
+                  f"{q['bvp_trace_rel_error_energy']:13.2e}")
+        for what, lst in (("casshell", m["casshell"]["steps_not_plain_newton"]),
+                          ("bvp", m["bvp"]["steps_not_plain_warm"])):
+            if lst:
+                print(f"  {model} {what}: split/fallback steps: {lst}")
+    print(f"\ntotal {res['seconds']:.1f}s; wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
