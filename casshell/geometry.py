@@ -21,6 +21,17 @@ def deformed_thickness(t: float, f0s: np.ndarray, f0phi: np.ndarray) -> np.ndarr
     return t / (np.asarray(f0s) * np.asarray(f0phi))
 
 
+def _pairs_cross(a: np.ndarray, d: np.ndarray, i: np.ndarray, j: np.ndarray) -> bool:
+    """Whether any segment a[i] + u d[i] crosses a[j] + v d[j] strictly inside both."""
+    r, s = d[i], d[j]
+    denom = r[:, 0] * s[:, 1] - r[:, 1] * s[:, 0]
+    qp = a[j] - a[i]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = (qp[:, 0] * s[:, 1] - qp[:, 1] * s[:, 0]) / denom
+        v = (qp[:, 0] * r[:, 1] - qp[:, 1] * r[:, 0]) / denom
+    return bool(np.any((denom != 0) & (u > 0) & (u < 1) & (v > 0) & (v < 1)))
+
+
 def _segments_cross(p: np.ndarray, gap: int = 2) -> bool:
     """Whether any two non-adjacent segments of the polyline through points p cross.
 
@@ -48,13 +59,7 @@ def _segments_cross(p: np.ndarray, gap: int = 2) -> bool:
     i, j = i[keep], j[keep]
     if not len(i):
         return False
-    r, s = d[i], d[j]
-    denom = r[:, 0] * s[:, 1] - r[:, 1] * s[:, 0]
-    qp = a[j] - a[i]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        u = (qp[:, 0] * s[:, 1] - qp[:, 1] * s[:, 0]) / denom
-        v = (qp[:, 0] * r[:, 1] - qp[:, 1] * r[:, 0]) / denom
-    return bool(np.any((denom != 0) & (u > 0) & (u < 1) & (v > 0) & (v < 1)))
+    return _pairs_cross(a, d, i, j)
 
 
 def _segments_cross_bruteforce(p: np.ndarray, gap: int = 2) -> bool:
@@ -64,13 +69,7 @@ def _segments_cross_bruteforce(p: np.ndarray, gap: int = 2) -> bool:
     if n < 3:
         return False
     i, j = np.triu_indices(n, k=gap)
-    r, s = d[i], d[j]
-    denom = r[:, 0] * s[:, 1] - r[:, 1] * s[:, 0]
-    qp = a[j] - a[i]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        u = (qp[:, 0] * s[:, 1] - qp[:, 1] * s[:, 0]) / denom
-        v = (qp[:, 0] * r[:, 1] - qp[:, 1] * r[:, 0]) / denom
-    return bool(np.any((denom != 0) & (u > 0) & (u < 1) & (v > 0) & (v < 1)))
+    return _pairs_cross(a, d, i, j)
 
 
 def contact_check(rt: np.ndarray, zt: np.ndarray, thickness: np.ndarray,
