@@ -240,10 +240,20 @@ class Scene:
         return ca.Function("scene_" + casadi_name(self.name), [s, pv],
                            [r, z, psi, f0s, f0phi, k0s, k0phi, eta])
 
+    def _mapped(self, size: int) -> ca.Function:
+        """The numeric function mapped over ``size`` points (cached: building a map costs
+        milliseconds, more than evaluating it)."""
+        cache = self.__dict__.setdefault("_maps", {})
+        if size not in cache:
+            if len(cache) > 16:
+                cache.clear()
+            cache[size] = self._numeric.map(size)
+        return cache[size]
+
     def evaluate(self, s, p: Mapping[str, float]) -> dict[str, np.ndarray]:
         """Midline and intrinsic geometry at arclengths ``s`` (numeric arrays)."""
         s = np.atleast_1d(np.asarray(s, dtype=float))
-        f = self._numeric.map(s.size)
+        f = self._mapped(s.size)
         vals = f(s[None, :], self.vector(p))
         keys = ("r", "z", "psi", "f0s", "f0phi", "k0s", "k0phi", "eta")
         return {k: np.asarray(v).ravel() for k, v in zip(keys, vals)}

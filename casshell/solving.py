@@ -33,7 +33,7 @@ ORDER = 2  # formal order of the box scheme
 STATIONARITY_TOL = 1e-6  # per-unknown relative KKT residual (Discretisation.stationarity)
 RESIDUAL_TOL = 1e-10  # compatibility residual per unit length
 SAME_BRANCH_TOL = 0.05  # max tangent-angle difference (rad) of nested solves of one equilibrium
-_IPOPT_DONE = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+_IPOPT_DONE = ("Solve_Succeeded", "Solved_To_Acceptable_Level", "Newton_KKT_Converged")
 
 
 def _check_n(n) -> int:
@@ -55,11 +55,56 @@ def _guess_on(disc, nodes, guess):
                            np.interp(sm, guess.sm, guess.fs)])
 
 
+def _newton(disc, nodes: np.ndarray, pvec: np.ndarray, x0: np.ndarray, lam0: np.ndarray,
+            max_iter: int = 8):
+    """Newton on the KKT equations from a close starting point (the interpolated coarse
+    solution): a few sparse solves instead of an IPOPT run.  Returns (x, lam, iterations,
+    seconds) or None if it does not converge; the caller then runs IPOPT."""
+    import scipy.sparse.linalg as spla
+
+    from .kkt import get_kkt
+
+    t0 = time.perf_counter()
+    K = get_kkt(disc, disc.scene.names[0], nodes)
+    lbx, _ = disc.bounds(nodes)
+    xfix = lbx[K.fix_idx]
+    geo, dgeo = K.data(nodes, pvec)
+    c = disc.scale / disc.stiffness(geo)
+    z = K.z_from(x0, lam0)
+    for it in range(1, max_iter + 1):
+        P = K.evaluate(z, geo, dgeo, c, xfix)
+        if not np.all(np.isfinite(P.F)):
+            return None
+        try:
+            dz = spla.splu(P.J).solve(-P.F)
+        except RuntimeError:
+            return None
+        z = z + dz
+        if np.max(np.abs(dz)) <= 1e-12 * (1 + np.max(np.abs(z))):
+            return K.x_from(z, xfix), z[K.nf:], it, time.perf_counter() - t0
+    return None
+
+
+def _interp_lam(coarse_nodes, lam_c, nodes):
+    """Multipliers of the compatibility constraints, interpolated between nested meshes
+    (in this scaling they are O(1) per interval, independent of n)."""
+    mc = 0.5 * (coarse_nodes[1:] + coarse_nodes[:-1])
+    m = 0.5 * (nodes[1:] + nodes[:-1])
+    return np.interp(m, mc, lam_c)
+
+
 def _run(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: np.ndarray,
-         x0, ipopt):
+         x0, ipopt, lam0=None):
     disc = get_discretisation(scene, model, len(nodes) - 1)
     pvec = scene.vector(p)
-    x, lam_x, lam_g, stats, seconds = disc.solve(nodes, pvec, x0=x0, ipopt=ipopt)
+    refined = None
+    if lam0 is not None and x0 is not None and not ipopt:
+        refined = _newton(disc, nodes, pvec, x0, lam0)
+    if refined is not None:
+        x, lam_g, its, seconds = refined
+        stats = {"success": True, "return_status": "Newton_KKT_Converged", "iter_count": its}
+    else:
+        x, lam_x, lam_g, stats, seconds = disc.solve(nodes, pvec, x0=x0, ipopt=ipopt)
     status = str(stats.get("return_status", "unknown"))
     finite = bool(np.all(np.isfinite(x)) and np.all(np.isfinite(lam_g)))
     kkt, residual = disc.stationarity(nodes, pvec, x, lam_g) if finite else (np.inf, np.inf)
@@ -93,7 +138,7 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
           n: int = DEFAULT_N, *, params: Mapping[str, float] | None = None,
           mesh: MeshSpec = MeshSpec(), error_estimate: bool = True,
           guess: Solution | None = None, ipopt: Mapping | None = None,
-          throw: bool = False, **kw) -> Solution:
+          throw: bool = False, newton: bool = True, **kw) -> Solution:
     """Equilibrium of ``scene`` under ``model`` on ``n`` intervals.
 
     Scene parameters are given as keywords (``k=8.5, w=0.5``) or as ``params``.
@@ -102,6 +147,11 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
     :class:`InputError`.  A solve that IPOPT did not converge is returned with
     ``converged=False`` and the reason in ``status``/``message``, or raises
     :class:`SolverError` when ``throw=True``.
+
+    With the error estimate, the coarse mesh is solved by IPOPT and the fine one by
+    Newton's method on the KKT equations from the interpolated coarse solution
+    (``newton=False``: IPOPT on both); if Newton does not converge, IPOPT runs.  Either
+    way the fine solution must pass casshell's own stationarity check to be converged.
 
     Returns a :class:`Solution` with the energy (eq:E2) and its split, ``d``, the
     shape and strains, the error estimate of energy and ``d`` (from the nested coarse
@@ -126,15 +176,18 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
     disc_c = get_discretisation(sc, md, n // 2) if coarse is not None else None
     t0 = time.perf_counter()
     runs = []
+    lam0 = None
     if coarse is not None:
         rc = _run(sc, md, p, coarse, _guess_on(disc_c, coarse, guess), ipopt)
         runs.append(rc)
         start = _guess_on(disc, nodes, _as_guess(coarse, rc)) if rc["ok"] else None
+        if rc["ok"] and newton:
+            lam0 = _interp_lam(coarse, rc["lam_g"], nodes)
     else:
         start = None
     if start is None:
         start = _guess_on(disc, nodes, guess)
-    rf = _run(sc, md, p, nodes, start, ipopt)
+    rf = _run(sc, md, p, nodes, start, ipopt, lam0)
     runs.insert(0, rf)
     total = time.perf_counter() - t0
 
@@ -187,7 +240,7 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
         energy_split=rf["split"], d=rf["d"], converged=converged, status=rf["status"],
         iterations=rf["iterations"], solve_seconds=total, error_estimate=err,
         mesh=mesh.kind, options={"ipopt": dict(ipopt or {}), "mesh": vars(mesh).copy(),
-                                 "error_estimate": error_estimate},
+                                 "error_estimate": error_estimate, "newton": newton},
         versions=versions(), message=message, stationarity=rf["kkt"],
         self_intersects=contact["self_intersects"],
         interpenetrates=contact["interpenetrates"], min_gap=contact["min_gap"])

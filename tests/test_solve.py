@@ -152,3 +152,14 @@ def test_classical_past_constriction_is_flagged_not_refused():
     sol = casshell.solve("volvox", "classical", n=200, k=9, w=0.5)
     assert sol.converged and "volume conservation is impossible" in sol.message
     assert "volume" not in casshell.solve("volvox", "classical", n=200, k=3, w=0.5).message
+
+
+def test_newton_fine_solve_equals_ipopt_fine_solve():
+    """The fine solve by Newton on the KKT equations (default) and by IPOPT reach the
+    same equilibrium to the solver tolerance, and both pass the stationarity check."""
+    a = casshell.solve("volvox", "large-bending", n=200, kb=-8, w=0.5)
+    b = casshell.solve("volvox", "large-bending", n=200, kb=-8, w=0.5, newton=False)
+    assert a.status == "Newton_KKT_Converged" and b.status == "Solve_Succeeded"
+    assert a.converged and b.converged
+    assert abs(a.energy - b.energy) < 1e-10 * abs(b.energy)
+    assert abs(a.d - b.d) < 1e-9
