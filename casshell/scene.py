@@ -253,10 +253,16 @@ class Scene:
     def evaluate(self, s, p: Mapping[str, float]) -> dict[str, np.ndarray]:
         """Midline and intrinsic geometry at arclengths ``s`` (numeric arrays)."""
         s = np.atleast_1d(np.asarray(s, dtype=float))
-        f = self._mapped(s.size)
-        vals = f(s[None, :], self.vector(p))
+        pv = self.vector(p)
+        key = (s.size, hash(s.tobytes()), pv.tobytes())
+        last = self.__dict__.get("_last_evaluation")
+        if last is not None and last[0] == key:  # validation evaluates the same sample twice
+            return {k: v.copy() for k, v in last[1].items()}
+        vals = self._mapped(s.size)(s[None, :], pv)
         keys = ("r", "z", "psi", "f0s", "f0phi", "k0s", "k0phi", "eta")
-        return {k: np.asarray(v).ravel() for k, v in zip(keys, vals)}
+        out = {k: np.asarray(v).ravel() for k, v in zip(keys, vals)}
+        self.__dict__["_last_evaluation"] = (key, out)
+        return {k: v.copy() for k, v in out.items()}
 
     def eta(self, s, p: Mapping[str, float]) -> np.ndarray:
         """The large-bending parameter eta = k0s t / (2 f0s f0phi) (eq:eta)."""

@@ -85,6 +85,32 @@ def _newton(disc, nodes: np.ndarray, pvec: np.ndarray, x0: np.ndarray, lam0: np.
     return None
 
 
+def _solve_coarse(sc, md, p, coarse, disc_c, guess, ipopt, newton):
+    """The coarse solve of the error estimate.  With ``newton``, IPOPT runs on the mesh
+    of n/4 intervals (half the cost per iteration) and Newton refines to n/2, when that
+    mesh still resolves the steps; IPOPT on n/2 otherwise, or if anything fails."""
+    n2 = len(coarse) - 1
+    if newton and not ipopt and guess is None and n2 % 2 == 0 and n2 // 2 >= 16:
+        quarter = coarsen(coarse)
+        try:
+            check_resolution(sc, p, quarter)
+        except InputError:
+            quarter = None
+        if quarter is not None:
+            disc_q = get_discretisation(sc, md, n2 // 2)
+            rq = _run(sc, md, p, quarter, disc_q.initial_guess(quarter), None,
+                      quantities=False)  # only a starting point
+            if rq["ok"]:
+                R, P, F = disc_q.split(rq["x"])
+                x0 = _guess_on(disc_c, coarse, _as_guess(quarter, {"R": R, "P": P, "F": F}))
+                rc = _run(sc, md, p, coarse, x0, None, _interp_lam(quarter, rq["lam_g"], coarse))
+                rc["iterations"] += rq["iterations"]
+                rc["seconds"] += rq["seconds"]
+                if rc["ok"]:
+                    return rc
+    return _run(sc, md, p, coarse, _guess_on(disc_c, coarse, guess), ipopt)
+
+
 def _interp_lam(coarse_nodes, lam_c, nodes):
     """Multipliers of the compatibility constraints, interpolated between nested meshes
     (in this scaling they are O(1) per interval, independent of n)."""
@@ -94,7 +120,7 @@ def _interp_lam(coarse_nodes, lam_c, nodes):
 
 
 def _run(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: np.ndarray,
-         x0, ipopt, lam0=None):
+         x0, ipopt, lam0=None, quantities: bool = True):
     disc = get_discretisation(scene, model, len(nodes) - 1)
     pvec = scene.vector(p)
     refined = None
@@ -110,7 +136,7 @@ def _run(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: np.nda
     kkt, residual = disc.stationarity(nodes, pvec, x, lam_g) if finite else (np.inf, np.inf)
     ok = (bool(stats.get("success", False)) and status in _IPOPT_DONE and finite
           and kkt <= STATIONARITY_TOL and residual <= RESIDUAL_TOL)
-    out = evaluate_state(disc, nodes, pvec, x)
+    out = evaluate_state(disc, nodes, pvec, x) if quantities else {}
     out.update(x=x, lam_g=lam_g, kkt=kkt, residual=residual, ok=ok, status=status,
                iterations=int(stats.get("iter_count", -1)), seconds=seconds)
     return out
@@ -174,11 +200,13 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
 
     disc = get_discretisation(sc, md, n)
     disc_c = get_discretisation(sc, md, n // 2) if coarse is not None else None
+    if coarse is not None and newton and (n // 2) % 2 == 0 and n // 4 >= 16:
+        get_discretisation(sc, md, n // 4)  # built outside the timing, like the others
     t0 = time.perf_counter()
     runs = []
     lam0 = None
     if coarse is not None:
-        rc = _run(sc, md, p, coarse, _guess_on(disc_c, coarse, guess), ipopt)
+        rc = _solve_coarse(sc, md, p, coarse, disc_c, guess, ipopt, newton)
         runs.append(rc)
         start = _guess_on(disc, nodes, _as_guess(coarse, rc)) if rc["ok"] else None
         if rc["ok"] and newton:
