@@ -123,19 +123,27 @@ def _run(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: np.nda
          x0, ipopt, lam0=None, quantities: bool = True):
     disc = get_discretisation(scene, model, len(nodes) - 1)
     pvec = scene.vector(p)
+    def check(x, lam_g, stats):
+        status = str(stats.get("return_status", "unknown"))
+        finite = bool(np.all(np.isfinite(x)) and np.all(np.isfinite(lam_g)))
+        kkt, residual = disc.stationarity(nodes, pvec, x, lam_g) if finite else (np.inf, np.inf)
+        ok = (bool(stats.get("success", False)) and status in _IPOPT_DONE and finite
+              and kkt <= STATIONARITY_TOL and residual <= RESIDUAL_TOL)
+        return status, kkt, residual, ok
+
     refined = None
     if lam0 is not None and x0 is not None and not ipopt:
         refined = _newton(disc, nodes, pvec, x0, lam0)
+    ok = False
     if refined is not None:
         x, lam_g, its, seconds = refined
         stats = {"success": True, "return_status": "Newton_KKT_Converged", "iter_count": its}
-    else:
+        status, kkt, residual, ok = check(x, lam_g, stats)
+    if not ok:  # no Newton step, or its result fails the stationarity check: IPOPT
+        newton_seconds = refined[3] if refined is not None else 0.0
         x, lam_x, lam_g, stats, seconds = disc.solve(nodes, pvec, x0=x0, ipopt=ipopt)
-    status = str(stats.get("return_status", "unknown"))
-    finite = bool(np.all(np.isfinite(x)) and np.all(np.isfinite(lam_g)))
-    kkt, residual = disc.stationarity(nodes, pvec, x, lam_g) if finite else (np.inf, np.inf)
-    ok = (bool(stats.get("success", False)) and status in _IPOPT_DONE and finite
-          and kkt <= STATIONARITY_TOL and residual <= RESIDUAL_TOL)
+        seconds += newton_seconds
+        status, kkt, residual, ok = check(x, lam_g, stats)
     out = evaluate_state(disc, nodes, pvec, x) if quantities else {}
     out.update(x=x, lam_g=lam_g, kkt=kkt, residual=residual, ok=ok, status=status,
                iterations=int(stats.get("iter_count", -1)), seconds=seconds)
@@ -221,7 +229,7 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
 
     converged = rf["ok"]
     message = "" if converged else (
-        f"not converged on n={n}: IPOPT {rf['status']}, relative KKT residual "
+        f"not converged on n={n}: solver status {rf['status']}, relative KKT residual "
         f"{rf['kkt']:.1e} (need <= {STATIONARITY_TOL:g}), compatibility residual "
         f"{rf['residual']:.1e} (need <= {RESIDUAL_TOL:g})")
     err = {"method": "richardson-nested", "order": ORDER}
