@@ -50,21 +50,12 @@ FTOL = 1e-8  # max |F| (scaled KKT residual) of an accepted corrector solution
 
 def constriction_value(scene, p: Mapping[str, float], param: str, start: float,
                        stop: float, level: float = 1.0) -> float | None:
-    """Value of ``param`` between start and stop where max |eta| first reaches ``level``."""
+    """Value of ``param`` between start and stop where max |eta| first reaches ``level``
+    (``start`` itself if it is already there; None if it is never reached)."""
     s = scene.sample(p)
-
-    def excess(v):
-        return float(np.max(np.abs(scene.eta(s, {**p, param: v})))) - level
-
-    if excess(start) >= 0:
+    if float(np.max(np.abs(scene.eta(s, {**p, param: start})))) >= level:
         return start
-    if excess(stop) < 0:
-        return None
-    lo, hi = start, stop
-    for _ in range(48):  # bisection to ~1e-14 of the interval
-        mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if excess(mid) >= 0 else (mid, hi)
-    return lo
+    return scene.parameter_at_eta(param, p, start, stop, level, s=s)
 
 
 @dataclass

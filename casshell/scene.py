@@ -317,7 +317,7 @@ class Scene:
             d = defaults.get(name)
             if name == "t" or d is None or d == value:
                 continue
-            root = self._constriction_value(name, p, d, value, s)
+            root = self.parameter_at_eta(name, p, d, value, s=s)
             if root is not None:
                 parts.append(f"{name} = {root:.6g}")
         raise ConstrictionError(
@@ -325,17 +325,22 @@ class Scene:
             f"|eta| = {abs(eta[i]):.6g} >= 1 at s = {s[i]:.4g}; |eta| = 1 at "
             + ", ".join(parts))
 
-    def _constriction_value(self, name, p, lo, hi, s):
-        """Value of parameter ``name`` between ``lo`` and ``hi`` where max|eta| = 1."""
+    def parameter_at_eta(self, name: str, p: Mapping[str, float], lo: float, hi: float,
+                         level: float = 1.0, s: np.ndarray | None = None) -> float | None:
+        """Value of parameter ``name`` between ``lo`` and ``hi`` where max|eta| reaches
+        ``level``, by bisection (max|eta| is continuous, not always smooth), returned on
+        the side below the level; None if max|eta| < level does not hold at ``lo`` or
+        max|eta| >= level does not hold at ``hi``."""
+        s = self.sample(p) if s is None else s
 
         def excess(x):
-            return float(np.max(np.abs(self.eta(s, {**p, name: x})))) - 1.0
+            return float(np.max(np.abs(self.eta(s, {**p, name: x})))) - level
 
         if excess(lo) >= 0 or excess(hi) < 0:
             return None
-        for _ in range(200):  # bisection: max|eta| is continuous, not always smooth
+        for _ in range(200):
             mid = 0.5 * (lo + hi)
             if mid in (lo, hi):
                 break
             lo, hi = (lo, mid) if excess(mid) >= 0 else (mid, hi)
-        return 0.5 * (lo + hi)
+        return lo
