@@ -105,7 +105,7 @@ def main(argv=None):
         worker(args.worker, args.model, args.k, args.w, args.mode)
         return
     sys.path.insert(0, str(ROOT))
-    from casshell.bench import json_clean, machine_info
+    from casshell.bench import machine_info, write_results
 
     ns = tuple(args.ns) if args.ns else (QUICK_NS if args.quick else NS)
     modes = ("solve", "sx") if args.no_mx else ("solve", "sx", "mx")
@@ -120,11 +120,7 @@ def main(argv=None):
             res["rows"].append(r)
             print(f"  n={n:5d} {mode}: " + (r.get("error", "")[-200:] if "error" in r else
                   f"peak {r['solve_mib']:.0f} MiB ({r['process_seconds']:.1f}s)"), flush=True)
-    res["seconds"] = time.perf_counter() - t_all
-    res["machine"]["loadavg_end"] = list(os.getloadavg())
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(json_clean(res), indent=1))
+    out = write_results(res, args.out, t_all)
 
     print(f"\nvolvox {args.model}, kb={-args.k:g}, w={args.w:g}: peak RSS (MiB, ru_maxrss) in a fresh "
           f"process; 'solve' = casshell.solve (NLPs on n and n/2, SX, with post-processing and "

@@ -12,7 +12,6 @@ Writes benchmarks/results/setup_cost.json (--out to change).
 """
 import argparse
 import gc
-import json
 import math
 import statistics
 import sys
@@ -22,7 +21,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import casshell  # noqa: E402
-from casshell.bench import json_clean, machine_info  # noqa: E402
+from casshell.bench import machine_info, write_results  # noqa: E402
 from casshell.discretisation import Discretisation, get_discretisation  # noqa: E402
 from casshell.mesh import make_mesh  # noqa: E402
 from casshell.models import get_model  # noqa: E402
@@ -56,10 +55,7 @@ def disc_case(sc, md, p, n, expand, repeats, max_solve_seconds):
 
 
 def _release():
-    """Free the NLPs built so far.  ``Discretisation._solver_with`` is an lru_cache on a
-    method: its class-wide cache holds up to 8 Discretisations alive after they are
-    dropped (and after ``get_discretisation.cache_clear()``), so clear it too."""
-    Discretisation._solver_with.cache_clear()
+    """Free the NLPs built so far (their IPOPT solvers are cached on the instances)."""
     gc.collect()
 
 
@@ -117,11 +113,7 @@ def main(argv=None):
         if n >= 100:
             e = end_to_end(args.model, n, params, args.repeats)
             res["end_to_end"].append(e)
-    res["seconds"] = time.perf_counter() - t_all
-    res["machine"]["loadavg_end"] = list(__import__("os").getloadavg())
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(json_clean(res), indent=1))
+    out = write_results(res, args.out, t_all)
 
     by = {(r["n"], r["expand"]): r for r in res["discretisation"]}
     print(f"\nvolvox {md.name}, kb={-args.k:g}, w={args.w:g}: Discretisation(n, expand) "

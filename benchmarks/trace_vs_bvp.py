@@ -34,7 +34,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from casshell.bench import json_clean, machine_info  # noqa: E402
+from casshell.bench import machine_info, write_results  # noqa: E402
 from casshell.continuation import Continuer, ShellSystem  # noqa: E402
 from casshell.errors import SolverError  # noqa: E402
 from casshell.models import get_model  # noqa: E402
@@ -262,11 +262,7 @@ def main(argv=None):
             "ratio_bvp_over_casshell_total": bvp["total_seconds"] / cas["total_seconds"],
             "ratio_bvp_over_casshell_excluding_setup": bvp["total_seconds"] / cas["run_seconds"],
             "ratio_median_step": bvp["median_step_seconds"] / cas["median_step_seconds"]}
-    res["seconds"] = time.perf_counter() - t_all
-    res["machine"]["loadavg_end"] = list(__import__("os").getloadavg())
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(json_clean(res), indent=1))
+    out = write_results(res, args.out, t_all)
 
     print(f"\nvolvox w={args.w:g}, k = 0..{args.stop:g} step {step:g} ({len(ks)} points); "
           f"casshell n={n} and n/2, Richardson-extrapolated d (n from {n_source}); "

@@ -53,6 +53,17 @@ BVP_REFERENCE = {
 ROUTES = ("plain", "extrapolated")
 
 
+def write_results(result: dict, path, t_start: float) -> Path:
+    """Finish a benchmark's result (total seconds, load at the end) and write it as
+    strict JSON, creating the folder."""
+    result["seconds"] = time.perf_counter() - t_start
+    result["machine"]["loadavg_end"] = list(os.getloadavg())
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(json_clean(result), indent=1))
+    return path
+
+
 def json_clean(obj):
     """NaN/inf to None, numpy scalars to Python: strict JSON."""
     if isinstance(obj, Mapping):
@@ -338,8 +349,6 @@ def accuracy(points: Mapping[str, Mapping[str, float]] | Sequence[str] = POINTS,
                 "runs": runs, "observed_orders": orders, "time_to_target_d": to_target,
                 "fastest_to_target_d": best}
         result["points"][label] = pres
-    result["seconds"] = time.perf_counter() - t_start
-    result["machine"]["loadavg_end"] = list(os.getloadavg())
     if out_dir is not None:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -349,8 +358,9 @@ def accuracy(points: Mapping[str, Mapping[str, float]] | Sequence[str] = POINTS,
                 png = out / f"accuracy_{label}.png"
                 _plot(label, pres, models, png, reference, target_d)
                 result["plots"][label] = str(png)
-        (out / "accuracy.json").write_text(json.dumps(json_clean(result), indent=1))
-        result["json"] = str(out / "accuracy.json")
+        result["json"] = str(write_results(result, out / "accuracy.json", t_start))
+    else:
+        result["seconds"] = time.perf_counter() - t_start
     return result
 
 
