@@ -181,12 +181,6 @@ class KKTSystem:
         w[-1] = 1.0
         return w
 
-    def inertia(self, J: sps.csc_matrix) -> int:
-        return reduced_inertia(J, self.m)
-
-    def smallest_eigenvalue(self, J: sps.csc_matrix) -> float:
-        return smallest_reduced_eigenvalue(J, self.nf)
-
 
 def reduced_inertia(J: sps.spmatrix, m: int) -> int:
     """Number of negative eigenvalues of the reduced Hessian, from the inertia of the
