@@ -92,6 +92,22 @@ class Continuer:
         return sps.bmat([[sps.csc_matrix(P.J), sps.csc_matrix(P.Fmu[:, None])],
                          [sps.csr_matrix(row[None, :-1]), np.array([[row[-1]]])]], format="csc")
 
+    def _solve_bordered(self, P: KKTPoint, row: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        """[[J, F_mu], [row]]^-1 rhs: block elimination with the system's factorisation
+        of J when it has one, checked by the residual; SuperLU on the bordered matrix
+        otherwise (or if J itself is singular, exactly at a fold)."""
+        if hasattr(self.system, "factor"):
+            try:
+                w = self.system.factor(P).solve_bordered(P.Fmu, row, rhs)
+                r = np.append(P.J @ w[:-1] + P.Fmu * w[-1], row @ w) - rhs
+                scale = np.append(abs(P.J) @ abs(w[:-1]) + abs(P.Fmu) * abs(w[-1]),
+                                  abs(row) @ abs(w)) + abs(rhs)
+                if np.all(np.abs(r) <= 1e-10 * scale + 1e-300):
+                    return w
+            except np.linalg.LinAlgError:
+                pass
+        return spla.splu(self._bordered(P, row)).solve(rhs)
+
     def correct(self, w0: np.ndarray, wp: np.ndarray, tau: np.ndarray, ds: float,
                 max_iter: int = 10) -> State | None:
         """Newton on [F; <W tau, w - wp> - ds] from w0; None if it does not converge."""
@@ -107,8 +123,8 @@ class Continuer:
                 return None
             last = res
             try:
-                dw = spla.splu(self._bordered(P, row)).solve(-G)
-            except RuntimeError:  # exactly singular bordered matrix
+                dw = self._solve_bordered(P, row, -G)
+            except (RuntimeError, np.linalg.LinAlgError):  # exactly singular
                 return None
             w = w + dw
             if np.max(np.abs(dw)) <= 1e-11 * (1 + np.max(np.abs(w))):
@@ -132,7 +148,7 @@ class Continuer:
         """Unit tangent (W-norm) at a state, oriented along tau_prev."""
         rhs = np.zeros(len(st.w))
         rhs[-1] = 1.0
-        tau = spla.splu(self._bordered(st.kkt, self.W * tau_prev)).solve(rhs)
+        tau = self._solve_bordered(st.kkt, self.W * tau_prev, rhs)
         return tau / math.sqrt(float(tau @ (self.W * tau)))
 
     def fixed(self, st: State, mu: float) -> State | None:
@@ -270,6 +286,9 @@ class ShellSystem:
 
     def bordered(self, P: KKTPoint, row: np.ndarray):
         return self.kkt.bordered(P, row)
+
+    def factor(self, P: KKTPoint):
+        return self.kkt.factor(P)
 
     def state_from(self, x, lam_g, mu, iterations=0, seconds=0.0) -> State:
         """A state from an IPOPT solution (its multipliers rescaled to this scaling)."""

@@ -27,6 +27,7 @@ from functools import lru_cache
 
 import casadi as ca
 import numpy as np
+import scipy.linalg.lapack as lapack
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
@@ -34,7 +35,8 @@ from .discretisation import Discretisation, cell_functions, geometry_function
 from .errors import InputError
 from .jit import BufferedFunction, compiled
 
-__all__ = ["KKTSystem", "get_kkt", "KKTPoint", "reduced_inertia", "smallest_reduced_eigenvalue"]
+__all__ = ["KKTSystem", "get_kkt", "KKTPoint", "Factored", "reduced_inertia",
+           "smallest_reduced_eigenvalue"]
 
 
 @dataclass
@@ -114,9 +116,22 @@ class KKTSystem:
         self._keep, self._kh = keep, kh
         N = self.nf + self.m
         self._J_asm = self._assembly(rows, cols, N, N)
+        self._band = _BandLayout(self._J_asm, self._order_keys(), N)
         rb = np.concatenate([rows, np.arange(N), np.full(N + 1, N)])
         cb = np.concatenate([cols, np.full(N, N), np.arange(N + 1)])
         self._B_asm = self._assembly(rb, cb, N + 1, N + 1)
+
+    def _order_keys(self) -> np.ndarray:
+        """Position of each unknown of z along the midline: node i's rt and psit, then
+        interval i's fs and multiplier.  In this order J is banded (half-bandwidth 5)."""
+        n = self.disc.n
+        i = np.arange(n + 1)
+        kx = np.concatenate([4 * i, 4 * i + 1, 4 * i[:-1] + 2])
+        return np.concatenate([kx[self.free_idx], 4 * np.arange(n) + 3])
+
+    def factor(self, P: KKTPoint) -> "Factored":
+        """P.J ready to solve with (see :class:`Factored`)."""
+        return Factored(self, P)
 
     @staticmethod
     def _assembly(rows, cols, nr, nc):
@@ -179,6 +194,80 @@ class KKTSystem:
         w = np.zeros(self.nf + self.m + 1)
         w[: self.nf] = 1.0 / self.nf
         w[-1] = 1.0
+        return w
+
+
+class _BandLayout:
+    """Where each stored entry of J (fixed CSC pattern) goes in LAPACK band storage of
+    the matrix reordered along the midline."""
+
+    def __init__(self, asm, keys: np.ndarray, N: int):
+        _, indices, indptr, _ = asm
+        order = np.argsort(keys, kind="stable")  # new position -> z index
+        pos = np.empty(N, dtype=np.int64)
+        pos[order] = np.arange(N)
+        cols = np.repeat(np.arange(N), np.diff(indptr))
+        pr, pc = pos[indices], pos[cols]
+        self.kl = self.ku = int(np.max(np.abs(pr - pc)))
+        self.ldab = 2 * self.kl + self.ku + 1
+        # entry (i, j) of the reordered matrix at row kl + ku + i - j, column j
+        self.flat = (self.kl + self.ku + pr - pc) + self.ldab * pc
+        self.order, self.pos, self.N = order, pos, N
+
+    def factor(self, data: np.ndarray) -> "BandedLU":
+        ab = np.zeros((self.N, self.ldab))
+        ab.ravel()[self.flat] = data
+        lu, piv, info = lapack.dgbtrf(ab.T, self.kl, self.ku)
+        if info != 0 or not np.all(np.isfinite(lu)):
+            raise np.linalg.LinAlgError("singular KKT matrix")
+        return BandedLU(self, lu, piv)
+
+
+class BandedLU:
+    """LAPACK's banded LU (partial pivoting) of a reordered KKT matrix."""
+
+    def __init__(self, layout: _BandLayout, lu, piv):
+        self.layout, self.lu, self.piv = layout, lu, piv
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        L = self.layout
+        b = np.asarray(b, dtype=float)
+        x, _ = lapack.dgbtrs(self.lu, L.kl, L.ku, b[L.order].reshape(L.N, -1), self.piv)
+        out = np.empty_like(x)
+        out[L.order] = x
+        return out.reshape(b.shape)
+
+
+class Factored:
+    """J of one KKT point, factorised once for all its solves: LAPACK's banded LU with
+    partial pivoting in the midline ordering (half-bandwidth 5), about 0.3 ms at
+    n = 400 against 1.3 ms for SuperLU; backward error at rounding level (CasADi's
+    LDL^T and QR, faster or similar, were not: residuals 1e-3 and 1e-6)."""
+
+    def __init__(self, system: KKTSystem, P: KKTPoint):
+        self.J = P.J
+        self.lu = system._band.factor(P.J.data)
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """J^-1 b for b of shape (N,) or (N, k)."""
+        return self.lu.solve(b)
+
+    def solve_bordered(self, Fmu: np.ndarray, row: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        """Solve [[J, Fmu], [row]] w = rhs by block elimination and one step of iterative
+        refinement on the bordered residual (which repairs the elimination's loss of
+        accuracy as J becomes singular at a fold).  LinAlgError if singular."""
+        J = self.J
+
+        def eliminate(r):
+            y = self.solve(np.stack([r[:-1], Fmu], axis=1))
+            denom = row[-1] - row[:-1] @ y[:, 1]
+            if denom == 0 or not np.isfinite(denom):
+                raise np.linalg.LinAlgError("singular bordered matrix")
+            wm = (r[-1] - row[:-1] @ y[:, 0]) / denom
+            return np.append(y[:, 0] - y[:, 1] * wm, wm)
+
+        w = eliminate(rhs)
+        w = w + eliminate(rhs - np.append(J @ w[:-1] + Fmu * w[-1], row @ w))
         return w
 
 

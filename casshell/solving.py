@@ -60,8 +60,6 @@ def _newton(disc, nodes: np.ndarray, pvec: np.ndarray, x0: np.ndarray, lam0: np.
     """Newton on the KKT equations from a close starting point (the interpolated coarse
     solution): a few sparse solves instead of an IPOPT run.  Returns (x, lam, iterations,
     seconds) or None if it does not converge; the caller then runs IPOPT."""
-    import scipy.sparse.linalg as spla
-
     from .kkt import get_kkt
 
     t0 = time.perf_counter()
@@ -76,8 +74,8 @@ def _newton(disc, nodes: np.ndarray, pvec: np.ndarray, x0: np.ndarray, lam0: np.
         if not np.all(np.isfinite(P.F)):
             return None
         try:
-            dz = spla.splu(P.J).solve(-P.F)
-        except RuntimeError:
+            dz = K.factor(P).solve(-P.F)
+        except np.linalg.LinAlgError:
             return None
         z = z + dz
         if np.max(np.abs(dz)) <= 1e-12 * (1 + np.max(np.abs(z))):
