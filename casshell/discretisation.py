@@ -36,6 +36,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import InputError
+from .jit import BufferedFunction
 from .models import MODULI, EnergyModel
 from .scene import POLE, Scene, casadi_name
 
@@ -80,7 +81,7 @@ def geometry_function(scene: Scene, model: EnergyModel) -> ca.Function:
     if model.uses_eta:
         coeffs = model.coefficients(eta)
         geo += [coeffs[k] for k in MODULI]
-    return ca.Function("geometry", [sa, sb, pv], [ca.vertcat(*geo)])
+    return ca.Function("geometry", [sa, sb, pv], [ca.densify(ca.vertcat(*geo))])
 
 
 def cell_functions(model: EnergyModel):
@@ -104,8 +105,8 @@ def cell_functions(model: EnergyModel):
     args = [R0, R1, P0, P1, F, geo]
     core = ca.Function("cell", args, [energy / t, residual])
     post = ca.Function("cell_post", args,
-                       [ca.vertcat(es, ephi, Ks, Kphi,
-                                   weight * parts[0], weight * parts[1], weight * parts[2])])
+                       [ca.densify(ca.vertcat(es, ephi, Ks, Kphi, weight * parts[0],
+                                              weight * parts[1], weight * parts[2]))])
     return core, post
 
 
@@ -128,7 +129,7 @@ class Discretisation:
     def __post_init__(self):
         t0 = time.perf_counter()
         n = self.n
-        self.geometry = geometry_function(self.scene, self.model).map(n)
+        self.geometry = BufferedFunction(geometry_function(self.scene, self.model).map(n))
         core, post = cell_functions(self.model)
         self.ngeo = core.size1_in(5)
         x = ca.MX.sym("x", 3 * n + 2)
@@ -150,10 +151,12 @@ class Discretisation:
         cell_grads = ca.Function("cell_grads", [local, gsym],
                                  [ca.gradient(ce, local), ca.gradient(cg, local)]).map(n)
         ge, gg = cell_grads(ca.vertcat(*xs), geo)
-        self._kkt = ca.Function("kkt", [x, ca.vec(geo), stiffness, lam],
-                                [scale / stiffness * ge, gg * ca.repmat(lam.T, 5, 1), g.T])
+        self._kkt = BufferedFunction(ca.Function(
+            "kkt", [x, ca.vec(geo), stiffness, lam],
+            [ca.densify(scale / stiffness * ge), ca.densify(gg * ca.repmat(lam.T, 5, 1)),
+             ca.densify(g.T)]))
         self.scale = scale
-        self.post = post.map(n)
+        self.post = BufferedFunction(post.map(n))
         self.build_seconds = time.perf_counter() - t0
 
     # ---------------------------------------------------------------- layout
@@ -175,7 +178,7 @@ class Discretisation:
 
     def geometry_data(self, nodes: np.ndarray, pvec: np.ndarray) -> np.ndarray:
         """Per-interval data (rows GEOMETRY_KEYS, then the moduli), shape (ngeo, n)."""
-        return np.asarray(self.geometry(nodes[:-1][None], nodes[1:][None], pvec))
+        return self.geometry(nodes[:-1][None], nodes[1:][None], pvec)
 
     def bounds(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Variable bounds: the pole conditions rt = 0, psit = psi(pole), nothing else.
@@ -259,15 +262,11 @@ class Discretisation:
         """
         n = self.n
         geo = self.geometry_data(nodes, pvec)
-        ge, gg, res = (np.asarray(a) for a in self._kkt(x, geo.ravel(order="F"),
-                                                         self.stiffness(geo), lam_g))
-        terms = ge + gg
-        grad = np.zeros(self.nx)
-        mag = np.zeros(self.nx)
-        for block, (off, shift) in enumerate(((0, 0), (0, 1), (n + 1, 0), (n + 1, 1), (2 * n + 2, 0))):
-            idx = off + shift + np.arange(n)
-            np.add.at(grad, idx, terms[block])
-            np.add.at(mag, idx, np.abs(ge[block]) + np.abs(gg[block]))
+        ge, gg, res = self._kkt(x, geo.ravel(order="F"), self.stiffness(geo), lam_g)
+        idx = np.concatenate([off + shift + np.arange(n) for off, shift in
+                              ((0, 0), (0, 1), (n + 1, 0), (n + 1, 1), (2 * n + 2, 0))])
+        grad = np.bincount(idx, weights=(ge + gg).ravel(), minlength=self.nx)
+        mag = np.bincount(idx, weights=(np.abs(ge) + np.abs(gg)).ravel(), minlength=self.nx)
         lbx, ubx = self.bounds(nodes)
         free = lbx != ubx
         # per unknown: a soft region must balance its own forces, not only to the scale of
@@ -281,8 +280,7 @@ class Discretisation:
         """Midpoint data of a solution: geometry, strains, weighted energy parts per cell."""
         R, P, F = self.split(x)
         geo = self.geometry_data(nodes, pvec)
-        out = np.asarray(self.post(R[:-1][None], R[1:][None], P[:-1][None], P[1:][None],
-                                   F[None], geo))
+        out = self.post(R[:-1][None], R[1:][None], P[:-1][None], P[1:][None], F[None], geo)
         data = {k: geo[i] for i, k in enumerate(GEOMETRY_KEYS)}
         data.update({k: out[i] for i, k in enumerate(POST_KEYS)})
         return data

@@ -133,6 +133,25 @@ class KKTSystem:
         """P.J ready to solve with (see :class:`Factored`)."""
         return Factored(self, P)
 
+    def negative_curvature(self, P: KKTPoint) -> int:
+        """Number of negative eigenvalues of the reduced Hessian at P (see
+        :func:`reduced_inertia`), with the symbolic LDL^T factorisation of J's fixed
+        pattern done once; -1 if undetermined."""
+        ldl = self.__dict__.get("_inertia_ldl")
+        if ldl is None:
+            _, indices, indptr, shape = self._J_asm
+            sp = ca.Sparsity(shape[0], shape[1], indptr.tolist(), indices.tolist())
+            ldl = ca.Linsol("kkt_ldl", "ldl", sp)
+            ldl.sfact(ca.DM(sp, 1.0))
+            self.__dict__["_inertia_ldl"] = ldl = (ldl, sp)
+        solver, sp = ldl
+        try:
+            A = ca.DM(sp, P.J.data)
+            solver.nfact(A)
+            return int(solver.neig(A)) - self.m
+        except RuntimeError:
+            return -1
+
     @staticmethod
     def _assembly(rows, cols, nr, nc):
         """(matrix mapping triplet values to CSC data, indices, indptr) of a pattern."""

@@ -24,6 +24,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import ConstrictionError, InputError
+from .jit import BufferedFunction
 
 __all__ = ["Param", "Scene", "POLE", "FREE", "casadi_name"]
 
@@ -145,8 +146,7 @@ class Scene:
         psi (r' = cos psi, z' = sin psi, eq:drz for the undeformed shape) and have r > 0
         away from its poles."""
         s = np.linspace(0.0, self.length, 2001)
-        f = self._numeric.map(s.size)
-        r, z, psi = (np.asarray(v).ravel() for v in f(s[None, :], np.zeros(len(self.params)))[:3])
+        r, z, psi = self._mapped(s.size)(s[None, :], np.zeros(len(self.params)))[:3]
         if not (np.all(np.isfinite(r)) and np.all(np.isfinite(z)) and np.all(np.isfinite(psi))):
             raise InputError(f"scene {self.name!r}: the midline is not finite on [0, L]")
         h = s[1] - s[0]
@@ -238,16 +238,16 @@ class Scene:
         f0s, f0phi, k0s, k0phi = self.intrinsic(s, p)
         eta = k0s * p["t"] / (2 * f0s * f0phi)
         return ca.Function("scene_" + casadi_name(self.name), [s, pv],
-                           [r, z, psi, f0s, f0phi, k0s, k0phi, eta])
+                           [ca.densify(ca.vertcat(r, z, psi, f0s, f0phi, k0s, k0phi, eta))])
 
-    def _mapped(self, size: int) -> ca.Function:
-        """The numeric function mapped over ``size`` points (cached: building a map costs
-        milliseconds, more than evaluating it)."""
+    def _mapped(self, size: int) -> BufferedFunction:
+        """The numeric function mapped over ``size`` points, called through buffers
+        (cached: building a map costs milliseconds, more than evaluating it)."""
         cache = self.__dict__.setdefault("_maps", {})
         if size not in cache:
             if len(cache) > 16:
                 cache.clear()
-            cache[size] = self._numeric.map(size)
+            cache[size] = BufferedFunction(self._numeric.map(size))
         return cache[size]
 
     def evaluate(self, s, p: Mapping[str, float]) -> dict[str, np.ndarray]:
@@ -260,7 +260,7 @@ class Scene:
             return {k: v.copy() for k, v in last[1].items()}
         vals = self._mapped(s.size)(s[None, :], pv)
         keys = ("r", "z", "psi", "f0s", "f0phi", "k0s", "k0phi", "eta")
-        out = {k: np.asarray(v).ravel() for k, v in zip(keys, vals)}
+        out = dict(zip(keys, vals))
         self.__dict__["_last_evaluation"] = (key, out)
         return {k: v.copy() for k, v in out.items()}
 

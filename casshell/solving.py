@@ -83,6 +83,98 @@ def _newton(disc, nodes: np.ndarray, pvec: np.ndarray, x0: np.ndarray, lam0: np.
     return None
 
 
+def _newton_on(K, z, geo, dgeo, c, xfix, max_iter: int = 8, tol: float = 1e-12):
+    """Newton on K's equations for fixed per-interval data from z: (z, iterations) or None."""
+    for it in range(1, max_iter + 1):
+        P = K.evaluate(z, geo, dgeo, c, xfix)
+        if not np.all(np.isfinite(P.F)):
+            return None
+        try:
+            dz = K.factor(P).solve(-P.F)
+        except np.linalg.LinAlgError:
+            return None
+        z = z + dz
+        if not np.all(np.isfinite(z)):
+            return None
+        if np.max(np.abs(dz)) <= tol * (1 + np.max(np.abs(z))):
+            return z, it
+    return None
+
+
+def _rest_geometry(disc, nodes: np.ndarray, geo: np.ndarray) -> np.ndarray | None:
+    """Per-interval data of the scene with its intrinsic geometry replaced by the
+    undeformed one (f0 = 1, k0 = the discrete curvatures of the undeformed midline):
+    the undeformed shape is then the minimiser, E = 0.  None if |eta| >= 1 there."""
+    from .coefficients import coefficients
+    from .discretisation import GEOMETRY_KEYS
+    from .models import MODULI
+
+    row = {k: i for i, k in enumerate(GEOMETRY_KEYS)}
+    _, _, psi = disc.scene.midline(nodes)
+    psi = np.asarray(psi, dtype=float).ravel()
+    rest = geo.copy()
+    h, r, t = geo[row["h"]], geo[row["r"]], geo[row["t"]]
+    rest[row["f0s"]] = rest[row["f0phi"]] = 1.0
+    rest[row["k0s"]] = np.diff(psi) / h
+    rest[row["k0phi"]] = np.sin(0.5 * (psi[1:] + psi[:-1])) / r
+    rest[row["eta"]] = eta = rest[row["k0s"]] * t / 2
+    if disc.model.uses_eta:
+        if not np.max(np.abs(eta)) < 0.9:
+            return None
+        moduli = coefficients(eta)
+        for j, name in enumerate(MODULI):
+            rest[len(GEOMETRY_KEYS) + j] = moduli[name]
+    return rest
+
+
+def _homotopy(disc, nodes: np.ndarray, pvec: np.ndarray, min_step: float = 1 / 16):
+    """A minimiser from the undeformed shape by Newton's method, continued in the
+    intrinsic geometry when a direct Newton solve fails.
+
+    The per-interval data (intrinsic stretches, curvatures, moduli) are blended,
+    geo(a) = (1 - a) geo_rest + a geo, from a = 0, where the undeformed shape is the
+    minimiser (E = 0), to a = 1: first in one step (Newton from the undeformed shape),
+    then in halved steps with secant predictors, loosely converged on the way.  Blending
+    the moduli keeps the energy positive definite (a convex combination of positive
+    definite forms).  The end point must be a minimum (no negative curvature of the
+    reduced Hessian).  Returns (x, lam_g, Newton iterations, seconds) or None (a fold on
+    the way, no convergence, or a saddle); the caller then runs IPOPT.
+    """
+    from .kkt import get_kkt
+
+    t0 = time.perf_counter()
+    K = get_kkt(disc, disc.scene.names[0], nodes)
+    lbx, _ = disc.bounds(nodes)
+    xfix = lbx[K.fix_idx]
+    geo1, _ = K.data(nodes, pvec)
+    geo0 = _rest_geometry(disc, nodes, geo1)
+    if geo0 is None:
+        return None
+    c = disc.scale / disc.stiffness(geo1)
+    zero = np.zeros_like(geo1)
+    z = K.z_from(disc.initial_guess(nodes), np.zeros(disc.n))
+    a, step, its = 0.0, 1.0, 0
+    prev = None
+    while a < 1.0:
+        b = min(1.0, a + step)
+        pred = z if prev is None else z + (z - prev[1]) * (b - a) / (a - prev[0])
+        out = _newton_on(K, pred, (1 - b) * geo0 + b * geo1, zero, c, xfix,
+                         max_iter=8 if b == 1.0 else 4, tol=1e-12 if b == 1.0 else 1e-3)
+        if out is None:
+            step *= 0.5
+            if step < min_step:
+                return None
+            continue
+        prev, (z, k) = (a, z), out
+        a = b
+        its += k
+        if k <= 2:
+            step = min(2 * step, 1.0)
+    if K.negative_curvature(K.evaluate(z, geo1, zero, c, xfix)) != 0:
+        return None
+    return K.x_from(z, xfix), z[K.nf:], its, time.perf_counter() - t0
+
+
 def _solve_coarse(sc, md, p, coarse, disc_c, guess, ipopt, newton):
     """The coarse solve of the error estimate.  With ``newton``, IPOPT runs on the mesh
     of n/4 intervals (half the cost per iteration) and Newton refines to n/2, when that
@@ -96,8 +188,13 @@ def _solve_coarse(sc, md, p, coarse, disc_c, guess, ipopt, newton):
             quarter = None
         if quarter is not None:
             disc_q = get_discretisation(sc, md, n2 // 2)
-            rq = _run(sc, md, p, quarter, disc_q.initial_guess(quarter), None,
-                      quantities=False)  # only a starting point
+            hom = _homotopy(disc_q, quarter, sc.vector(p))
+            if hom is not None:  # only a starting point: no checks here
+                rq = {"ok": True, "x": hom[0], "lam_g": hom[1], "iterations": hom[2],
+                      "seconds": hom[3]}
+            else:
+                rq = _run(sc, md, p, quarter, disc_q.initial_guess(quarter), None,
+                          quantities=False)
             if rq["ok"]:
                 R, P, F = disc_q.split(rq["x"])
                 x0 = _guess_on(disc_c, coarse, _as_guess(quarter, {"R": R, "P": P, "F": F}))
