@@ -72,7 +72,7 @@ class Track:
     def __init__(self, sc, md, p, n, span):
         self.sys = ShellSystem(sc, md, "k", p, n)
         self.cont = Continuer(self.sys, mu_scale=span)
-        self.state = None
+        self.state = self.prev = None
 
     def start(self, k):
         self.state = self.sys.start(self.cont, k)
@@ -80,9 +80,9 @@ class Track:
 
     def step(self, k):
         st = self.state
-        new = self.cont.fixed(st, k)
+        new = self.cont.fixed(st, k, self.prev)
         if new is not None:
-            self.state = new
+            self.prev, self.state = st, new
             return {"how": "newton", "iterations": new.iterations}
         k0 = float(st.w[-1])
         for m in (2, 4, 8, 16):  # split the step
@@ -93,10 +93,10 @@ class Track:
                     break
                 its += cur.iterations
             if cur is not None:
-                self.state = cur
+                self.prev, self.state = None, cur
                 return {"how": f"newton x{m}", "iterations": its}
         x = self.sys.kkt.x_from(st.w[:-1], self.sys.xfix)  # last resort: IPOPT
-        self.state = self.sys.start(self.cont, k, x0=x)
+        self.prev, self.state = None, self.sys.start(self.cont, k, x0=x)
         return {"how": "ipopt", "iterations": self.state.iterations}
 
     def values(self, full=False):

@@ -36,7 +36,7 @@ import scipy.sparse.linalg as spla
 from .branch import Branch, BranchPoint, Fold
 from .discretisation import get_discretisation
 from .errors import InputError, SolverError
-from .kkt import KKTPoint, get_kkt, reduced_inertia, smallest_reduced_eigenvalue
+from .kkt import KKTPoint, converged_step, get_kkt, reduced_inertia, smallest_reduced_eigenvalue
 from .mesh import MeshSpec, check_resolution, make_mesh
 from .models import get_model
 from .progress import Progress
@@ -99,6 +99,8 @@ class Continuer:
         if hasattr(self.system, "factor"):
             try:
                 w = self.system.factor(P).solve_bordered(P.Fmu, row, rhs)
+                if not np.any(row[:-1]):  # fixed parameter: one backward-stable LU solve
+                    return w
                 r = np.append(P.J @ w[:-1] + P.Fmu * w[-1], row @ w) - rhs
                 scale = np.append(abs(P.J) @ abs(w[:-1]) + abs(P.Fmu) * abs(w[-1]),
                                   abs(row) @ abs(w)) + abs(rhs)
@@ -115,6 +117,7 @@ class Continuer:
         row = self.W * tau
         w = np.array(w0, dtype=float)
         last = np.inf
+        last_step = np.inf
         for it in range(1, max_iter + 1):
             P = self.system.evaluate(w)
             G = np.append(P.F, row @ (w - wp) - ds)
@@ -127,11 +130,13 @@ class Continuer:
             except (RuntimeError, np.linalg.LinAlgError):  # exactly singular
                 return None
             w = w + dw
-            if np.max(np.abs(dw)) <= 1e-11 * (1 + np.max(np.abs(w))):
+            if converged_step(dw, w, last_step):
                 P = self.system.evaluate(w)
-                if np.max(np.abs(P.F)) <= max(self.ftol, 10 * self.noise_floor(w, P)):
+                res = float(np.max(np.abs(P.F)))
+                if res <= self.ftol or res <= 10 * self.noise_floor(w, P):
                     return State(w, P, it, time.perf_counter() - t0)
                 return None
+            last_step = float(np.max(np.abs(dw)))
         return None
 
     def noise_floor(self, w: np.ndarray, P: KKTPoint) -> float:
@@ -151,9 +156,12 @@ class Continuer:
         tau = self._solve_bordered(st.kkt, self.W * tau_prev, rhs)
         return tau / math.sqrt(float(tau @ (self.W * tau)))
 
-    def fixed(self, st: State, mu: float) -> State | None:
-        """The equilibrium at parameter mu reached by Newton from state st."""
+    def fixed(self, st: State, mu: float, prev: State | None = None) -> State | None:
+        """The equilibrium at parameter mu reached by Newton from state st (from the
+        secant through ``prev`` and ``st`` when given)."""
         guess = st.w.copy()
+        if prev is not None and prev.w[-1] != st.w[-1]:
+            guess += (st.w - prev.w) * (mu - st.w[-1]) / (st.w[-1] - prev.w[-1])
         guess[-1] = mu
         new = self.correct(guess, st.w, self.unit_mu(), (mu - st.w[-1]) * self.W[-1])
         if new is not None and abs(new.w[-1] - mu) > 1e-9 * max(1.0, abs(mu)):
@@ -274,6 +282,7 @@ class ShellSystem:
         geo, _ = self.kkt.data(self.nodes, self.pbase)
         self.stiffness = self.disc.stiffness(geo)
         self.c = self.disc.scale / self.stiffness
+        self._data = None  # (mu, geo, dgeo) of the last evaluation
 
     def pvec(self, mu: float) -> np.ndarray:
         pv = self.pbase.copy()
@@ -281,7 +290,10 @@ class ShellSystem:
         return pv
 
     def evaluate(self, w: np.ndarray) -> KKTPoint:
-        geo, dgeo = self.kkt.data(self.nodes, self.pvec(w[-1]))
+        mu = float(w[-1])
+        if self._data is None or self._data[0] != mu:  # Newton steps at a fixed parameter
+            self._data = (mu, *self.kkt.data(self.nodes, self.pvec(mu)))
+        _, geo, dgeo = self._data
         return self.kkt.evaluate(w[:-1], geo, dgeo, self.c, self.xfix)
 
     def bordered(self, P: KKTPoint, row: np.ndarray):

@@ -35,7 +35,7 @@ from .discretisation import Discretisation, cell_functions, geometry_function
 from .errors import InputError
 from .jit import BufferedFunction, compiled
 
-__all__ = ["KKTSystem", "get_kkt", "KKTPoint", "Factored", "reduced_inertia",
+__all__ = ["KKTSystem", "get_kkt", "KKTPoint", "Factored", "converged_step", "reduced_inertia",
            "smallest_reduced_eigenvalue"]
 
 
@@ -276,6 +276,9 @@ class Factored:
         refinement on the bordered residual (which repairs the elimination's loss of
         accuracy as J becomes singular at a fold).  LinAlgError if singular."""
         J = self.J
+        if not np.any(row[:-1]) and row[-1] != 0:  # the parameter is fixed: one solve
+            wm = rhs[-1] / row[-1]
+            return np.append(self.solve(rhs[:-1] - Fmu * wm), wm)
 
         def eliminate(r):
             y = self.solve(np.stack([r[:-1], Fmu], axis=1))
@@ -288,6 +291,15 @@ class Factored:
         w = eliminate(rhs)
         w = w + eliminate(rhs - np.append(J @ w[:-1] + Fmu * w[-1], row @ w))
         return w
+
+
+def converged_step(dw: np.ndarray, w: np.ndarray, last_step: float) -> bool:
+    """Whether the Newton update dw (just applied to w) ends the iteration: it is at
+    rounding level, or it is small (1e-7) and at most 1e-2 of the previous update, so
+    that quadratic convergence leaves an error of order its square."""
+    step = float(np.max(np.abs(dw)))
+    size = 1 + float(np.max(np.abs(w)))
+    return step <= 1e-11 * size or (step <= 1e-7 * size and step <= 1e-2 * last_step)
 
 
 def reduced_inertia(J: sps.spmatrix, m: int) -> int:

@@ -68,23 +68,20 @@ def _newton(disc, nodes: np.ndarray, pvec: np.ndarray, x0: np.ndarray, lam0: np.
     xfix = lbx[K.fix_idx]
     geo, dgeo = K.data(nodes, pvec)
     c = disc.scale / disc.stiffness(geo)
-    z = K.z_from(x0, lam0)
-    for it in range(1, max_iter + 1):
-        P = K.evaluate(z, geo, dgeo, c, xfix)
-        if not np.all(np.isfinite(P.F)):
-            return None
-        try:
-            dz = K.factor(P).solve(-P.F)
-        except np.linalg.LinAlgError:
-            return None
-        z = z + dz
-        if np.max(np.abs(dz)) <= 1e-12 * (1 + np.max(np.abs(z))):
-            return K.x_from(z, xfix), z[K.nf:], it, time.perf_counter() - t0
-    return None
+    out = _newton_on(K, K.z_from(x0, lam0), geo, dgeo, c, xfix, max_iter)
+    if out is None:
+        return None
+    z, it = out
+    return K.x_from(z, xfix), z[K.nf:], it, time.perf_counter() - t0
 
 
-def _newton_on(K, z, geo, dgeo, c, xfix, max_iter: int = 8, tol: float = 1e-12):
-    """Newton on K's equations for fixed per-interval data from z: (z, iterations) or None."""
+def _newton_on(K, z, geo, dgeo, c, xfix, max_iter: int = 8, tol: float | None = None):
+    """Newton on K's equations for fixed per-interval data from z: (z, iterations) or
+    None.  Converged by :func:`casshell.continuation.converged_step`, or (``tol``) once
+    an update is below tol relative to z (a loose solve on the way)."""
+    from .kkt import converged_step
+
+    last = np.inf
     for it in range(1, max_iter + 1):
         P = K.evaluate(z, geo, dgeo, c, xfix)
         if not np.all(np.isfinite(P.F)):
@@ -96,8 +93,11 @@ def _newton_on(K, z, geo, dgeo, c, xfix, max_iter: int = 8, tol: float = 1e-12):
         z = z + dz
         if not np.all(np.isfinite(z)):
             return None
-        if np.max(np.abs(dz)) <= tol * (1 + np.max(np.abs(z))):
+        if tol is not None and np.max(np.abs(dz)) <= tol * (1 + np.max(np.abs(z))):
             return z, it
+        if tol is None and converged_step(dz, z, last):
+            return z, it
+        last = float(np.max(np.abs(dz)))
     return None
 
 
@@ -159,7 +159,7 @@ def _homotopy(disc, nodes: np.ndarray, pvec: np.ndarray, min_step: float = 1 / 1
         b = min(1.0, a + step)
         pred = z if prev is None else z + (z - prev[1]) * (b - a) / (a - prev[0])
         out = _newton_on(K, pred, (1 - b) * geo0 + b * geo1, zero, c, xfix,
-                         max_iter=8 if b == 1.0 else 4, tol=1e-12 if b == 1.0 else 1e-3)
+                         max_iter=8 if b == 1.0 else 4, tol=None if b == 1.0 else 1e-3)
         if out is None:
             step *= 0.5
             if step < min_step:
@@ -198,12 +198,13 @@ def _solve_coarse(sc, md, p, coarse, disc_c, guess, ipopt, newton):
             if rq["ok"]:
                 R, P, F = disc_q.split(rq["x"])
                 x0 = _guess_on(disc_c, coarse, _as_guess(quarter, {"R": R, "P": P, "F": F}))
-                rc = _run(sc, md, p, coarse, x0, None, _interp_lam(quarter, rq["lam_g"], coarse))
+                rc = _run(sc, md, p, coarse, x0, None, _interp_lam(quarter, rq["lam_g"], coarse),
+                          contact=False)
                 rc["iterations"] += rq["iterations"]
                 rc["seconds"] += rq["seconds"]
                 if rc["ok"]:
                     return rc
-    return _run(sc, md, p, coarse, _guess_on(disc_c, coarse, guess), ipopt)
+    return _run(sc, md, p, coarse, _guess_on(disc_c, coarse, guess), ipopt, contact=False)
 
 
 def _interp_lam(coarse_nodes, lam_c, nodes):
@@ -215,7 +216,7 @@ def _interp_lam(coarse_nodes, lam_c, nodes):
 
 
 def _run(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: np.ndarray,
-         x0, ipopt, lam0=None, quantities: bool = True):
+         x0, ipopt, lam0=None, quantities: bool = True, contact: bool = True):
     disc = get_discretisation(scene, model, len(nodes) - 1)
     pvec = scene.vector(p)
     def check(x, lam_g, stats):
@@ -239,14 +240,16 @@ def _run(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: np.nda
         x, lam_x, lam_g, stats, seconds = disc.solve(nodes, pvec, x0=x0, ipopt=ipopt)
         seconds += newton_seconds
         status, kkt, residual, ok = check(x, lam_g, stats)
-    out = evaluate_state(disc, nodes, pvec, x) if quantities else {}
+    out = evaluate_state(disc, nodes, pvec, x, contact) if quantities else {}
     out.update(x=x, lam_g=lam_g, kkt=kkt, residual=residual, ok=ok, status=status,
                iterations=int(stats.get("iter_count", -1)), seconds=seconds)
     return out
 
 
-def evaluate_state(disc, nodes: np.ndarray, pvec: np.ndarray, x: np.ndarray) -> dict:
-    """Energy (eq:E2) and its split, zt, d and the midpoint data of the unknowns x."""
+def evaluate_state(disc, nodes: np.ndarray, pvec: np.ndarray, x: np.ndarray,
+                   contact: bool = True) -> dict:
+    """Energy (eq:E2) and its split, zt, d and the midpoint data of the unknowns x, and
+    (``contact``) the self-intersection/interpenetration check of the shape."""
     scene = disc.scene
     data = disc.postprocess(nodes, pvec, x)
     R, P, F = disc.split(x)
@@ -255,10 +258,13 @@ def evaluate_state(disc, nodes: np.ndarray, pvec: np.ndarray, x: np.ndarray) -> 
     zt = z_end - np.concatenate([np.cumsum(dz[::-1])[::-1], [0.0]])
     z0 = float(scene.midline(float(nodes[0]))[1])
     split = {k: 2 * math.pi * float(np.sum(data["w_" + k])) for k in ("stretch", "couple", "bend")}
-    p = dict(zip(scene.names, pvec))
-    g = scene.evaluate(nodes, p)
-    contact = contact_check(R, zt, deformed_thickness(p["t"], g["f0s"], g["f0phi"]),
-                            tuple(end == POLE for end in scene.ends))
+    if contact:
+        p = dict(zip(scene.names, pvec))
+        g = scene.evaluate(nodes, p)
+        contact = contact_check(R, zt, deformed_thickness(p["t"], g["f0s"], g["f0phi"]),
+                                tuple(end == POLE for end in scene.ends))
+    else:
+        contact = None
     return dict(R=R, P=P, F=F, zt=zt, d=float(zt[0] - z0), data=data, split=split,
                 energy=sum(split.values()), contact=contact)
 
