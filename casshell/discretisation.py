@@ -122,8 +122,8 @@ class Discretisation:
     model: EnergyModel
     n: int
     expand: bool = True
-    build_seconds: float = 0.0
-    solver: ca.Function = field(init=False, repr=False)
+    build_seconds: float = 0.0  # the NLP's functions (IPOPT itself: ipopt_build_seconds)
+    ipopt_build_seconds: float = math.nan  # set when IPOPT is first built
     post: ca.Function = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -141,7 +141,6 @@ class Discretisation:
         self._nlp = {"x": x, "p": ca.vertcat(ca.vec(geo), stiffness),
                      "f": scale / stiffness * ca.sum2(e), "g": g.T}
         self.fg = ca.Function("fg", [x, self._nlp["p"]], [self._nlp["f"], self._nlp["g"]])
-        self.solver = self._solver_with(())
         # KKT check: Lagrangian gradient and the magnitudes of the terms that cancel in it
         lam = ca.MX.sym("lam", n)
         xs = [R[:-1].T, R[1:].T, P[:-1].T, P[1:].T, F.T]
@@ -211,7 +210,7 @@ class Discretisation:
 
     def solve(self, nodes, pvec, x0=None, lam_x0=None, lam_g0=None, ipopt=None):
         """Run IPOPT; returns (x, lam_x, lam_g, stats, seconds)."""
-        solver = self.solver if not ipopt else self.solver_with(ipopt)
+        solver = self._solver_with(()) if not ipopt else self.solver_with(ipopt)
         lbx, ubx = self.bounds(nodes)
         geo = self.geometry_data(nodes, pvec)
         args = dict(x0=self.initial_guess(nodes) if x0 is None else x0,
@@ -237,18 +236,21 @@ class Discretisation:
             raise InputError(f"invalid IPOPT options {dict(ipopt)!r}: {msg}") from None
 
     def _solver_with(self, ipopt_items: tuple) -> ca.Function:
-        """IPOPT on this NLP with DEFAULT_IPOPT updated by ``ipopt_items``, cached on the
-        instance (a cache on the method would keep every Discretisation alive)."""
+        """IPOPT on this NLP with DEFAULT_IPOPT updated by ``ipopt_items``, built on first
+        use (most solves never need IPOPT) and cached on the instance (a cache on the
+        method would keep every Discretisation alive)."""
         cache = self.__dict__.setdefault("_solvers", {})
         if ipopt_items not in cache:
             if len(cache) >= 8:
                 cache.pop(next(iter(cache)))
             opts = dict(DEFAULT_IPOPT)
             opts.update(dict(ipopt_items))
+            t0 = time.perf_counter()
             cache[ipopt_items] = ca.nlpsol(
                 "casshell_" + casadi_name(self.scene.name), "ipopt", self._nlp,
                 {"ipopt": opts, "print_time": False, "error_on_fail": False,
                  "expand": self.expand})
+            self.ipopt_build_seconds = time.perf_counter() - t0
         return cache[ipopt_items]
 
     def stationarity(self, nodes, pvec, x, lam_g) -> tuple[float, float]:

@@ -1,39 +1,60 @@
-"""Just-in-time compilation of the small per-interval CasADi functions.
+"""Compilation of the small per-interval CasADi functions, cached on disk.
 
-The continuation machinery evaluates a few small SX functions (one interval's KKT
-terms, one interval's geometry and moduli) mapped over the mesh, hundreds of times per
-trace; CasADi's SX virtual machine spends most of that time interpreting.  Compiling
-them to C with the system compiler (about a second per function, once per process)
-makes them several times faster.  Without a C compiler, or with ``CASSHELL_JIT=0`` in
-the environment, the functions run interpreted: same results, slower.
+The solvers evaluate a few small SX functions (one interval's KKT terms, one interval's
+geometry and moduli, the scene's intrinsic geometry) mapped over the mesh, many times
+per solve and hundreds of times per trace; CasADi's SX virtual machine spends most of
+that time interpreting.  Compiled to C with the system compiler they run several times
+faster.  A compiled function is stored under the hash of its generated C code in
+``$CASSHELL_CACHE`` (default ``~/.cache/casshell``; a temporary directory if that is not
+writable), so each function is compiled once per machine, not once per process.
+Without a C compiler, or with ``CASSHELL_JIT=0``, the functions run interpreted: same
+results, slower.
 """
 from __future__ import annotations
 
 import atexit
+import hashlib
 import os
 import shutil
+import subprocess
 import tempfile
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-__all__ = ["compiled", "jit_available", "BufferedFunction"]
+__all__ = ["compiled", "jit_available", "cache_directory", "BufferedFunction"]
 
-_DIR: str | None = None
+_DIR: Path | None = None
+FLAGS = ("-O2", "-fPIC", "-shared")
+
+
+def _compiler() -> str | None:
+    return shutil.which("gcc") or shutil.which("cc")
 
 
 def jit_available() -> bool:
     """Whether functions are compiled (a C compiler exists and CASSHELL_JIT != 0)."""
     if os.environ.get("CASSHELL_JIT", "1") == "0":
         return False
-    return shutil.which("gcc") is not None or shutil.which("cc") is not None
+    return _compiler() is not None
 
 
-def _directory() -> str:
+def cache_directory() -> Path:
+    """Where compiled functions are kept (created on first use)."""
     global _DIR
     if _DIR is None:
-        _DIR = tempfile.mkdtemp(prefix="casshell-jit-")
-        atexit.register(shutil.rmtree, _DIR, True)
+        base = os.environ.get("CASSHELL_CACHE") or os.path.join(
+            os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "casshell")
+        path = Path(base) / f"casadi-{ca.__version__}"
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+            probe = tempfile.NamedTemporaryFile(dir=path, delete=True)
+            probe.close()
+        except OSError:
+            path = Path(tempfile.mkdtemp(prefix="casshell-jit-"))
+            atexit.register(shutil.rmtree, path, True)
+        _DIR = path
     return _DIR
 
 
@@ -41,15 +62,24 @@ def compiled(f: ca.Function) -> ca.Function:
     """A compiled copy of the SX function ``f`` (or ``f`` itself without a compiler)."""
     if not jit_available():
         return f
-    compiler = "gcc" if shutil.which("gcc") else "cc"
-    args = f.sx_in()
-    opts = {"jit": True, "compiler": "shell", "jit_cleanup": False,  # removed with _DIR
-            "jit_options": {"flags": ["-O2"], "verbose": False, "cleanup": False,
-                            "directory": _directory(),
-                            "compiler": compiler}}
+    gen = ca.CodeGenerator(f.name(), {"with_header": False})
+    gen.add(f)
+    code = gen.dump()
+    key = hashlib.sha256((code + " ".join(FLAGS)).encode()).hexdigest()[:24]
+    lib = cache_directory() / f"{f.name()}-{key}.so"
+    if not lib.exists():
+        with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
+            c_file, so = Path(tmp) / "f.c", Path(tmp) / "f.so"
+            c_file.write_text(code)
+            try:
+                subprocess.run([_compiler(), *FLAGS, str(c_file), "-o", str(so), "-lm"],
+                               check=True, capture_output=True, timeout=600)
+            except (OSError, subprocess.SubprocessError):
+                return f  # the compiler failed: keep the interpreted function
+            os.replace(so, lib)  # atomic: concurrent processes may race, both correct
     try:
-        return ca.Function(f.name(), args, f.call(args), f.name_in(), f.name_out(), opts)
-    except RuntimeError:  # the compiler failed: keep the interpreted function
+        return ca.external(f.name(), str(lib))
+    except RuntimeError:
         return f
 
 
