@@ -318,9 +318,22 @@ def _evaluate(eta, names) -> Dict[str, np.ndarray]:
 _BLOCK = 1024
 
 
+@functools.lru_cache(maxsize=1)
+def _stacked_function() -> ca.Function:
+    """All coefficients as one dense column, compiled (see casshell.jit)."""
+    from .jit import compiled
+
+    eta = ca.SX.sym("eta")
+    allc = _all_sx(eta)
+    return compiled(ca.Function("casshell_coefficients_stacked", [eta],
+                                [ca.densify(ca.vertcat(*[allc[n] for n in _ALL_NAMES]))]))
+
+
 @functools.lru_cache(maxsize=16)
-def _mapped_function(size: int) -> ca.Function:
-    return _numeric_function().map(size)
+def _mapped_function(size: int):
+    from .jit import BufferedFunction
+
+    return BufferedFunction(_stacked_function().map(size))
 
 
 def _call_blocks(flat: np.ndarray):
@@ -331,11 +344,8 @@ def _call_blocks(flat: np.ndarray):
     padded = np.zeros(nblk * size)
     padded[:n] = flat
     fm = _mapped_function(size)
-    outs = [fm.call([ca.DM(blk).T]) for blk in padded.reshape(nblk, size)]
-    return [
-        np.concatenate([np.array(o[i], dtype=np.float64).ravel() for o in outs])[:n]
-        for i in range(len(_ALL_NAMES))
-    ]
+    out = np.concatenate([fm(blk[None, :]) for blk in padded.reshape(nblk, size)], axis=1)
+    return [out[i, :n] for i in range(len(_ALL_NAMES))]
 
 
 def coefficients(eta) -> Dict[str, np.ndarray]:

@@ -36,7 +36,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import InputError
-from .jit import BufferedFunction
+from .jit import BufferedFunction, compiled
 from .models import MODULI, EnergyModel
 from .scene import POLE, Scene, casadi_name
 
@@ -155,7 +155,7 @@ class Discretisation:
             [ca.densify(scale / stiffness * ge), ca.densify(gg * ca.repmat(lam.T, 5, 1)),
              ca.densify(g.T)]))
         self.scale = scale
-        self.post = BufferedFunction(post.map(n))
+        self.post = BufferedFunction(_compiled_post(self.model).map(n))
         self.build_seconds = time.perf_counter() - t0
 
     # ---------------------------------------------------------------- layout
@@ -176,8 +176,26 @@ class Discretisation:
         return float(np.max(geo[len(GEOMETRY_KEYS)]) / 4.0)  # abar_ss = 4/(1-eta^2)^2
 
     def geometry_data(self, nodes: np.ndarray, pvec: np.ndarray) -> np.ndarray:
-        """Per-interval data (rows GEOMETRY_KEYS, then the moduli), shape (ngeo, n)."""
-        return self.geometry(nodes[:-1][None], nodes[1:][None], pvec)
+        """Per-interval data (rows GEOMETRY_KEYS, then the moduli), shape (ngeo, n);
+        read-only (the last few are remembered: a solve asks for them several times)."""
+        key = (np.asarray(nodes, dtype=float).tobytes(), np.asarray(pvec, dtype=float).tobytes())
+        memo = self.__dict__.setdefault("_geometry_memo", {})
+        if key not in memo:
+            self._remember(memo, key, self.geometry(nodes[:-1][None], nodes[1:][None], pvec))
+        return memo[key]
+
+    def remember_geometry(self, nodes, pvec, geo: np.ndarray) -> None:
+        """Store per-interval data computed elsewhere (the KKT system's compiled copy)."""
+        key = (np.asarray(nodes, dtype=float).tobytes(), np.asarray(pvec, dtype=float).tobytes())
+        self._remember(self.__dict__.setdefault("_geometry_memo", {}), key, geo)
+
+    @staticmethod
+    def _remember(memo: dict, key, geo: np.ndarray) -> None:
+        if len(memo) >= 4:
+            memo.pop(next(iter(memo)))
+        geo = np.array(geo, dtype=float)
+        geo.setflags(write=False)
+        memo[key] = geo
 
     def bounds(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Variable bounds: the pole conditions rt = 0, psit = psi(pole), nothing else.
@@ -283,9 +301,16 @@ class Discretisation:
         R, P, F = self.split(x)
         geo = self.geometry_data(nodes, pvec)
         out = self.post(R[:-1][None], R[1:][None], P[:-1][None], P[1:][None], F[None], geo)
-        data = {k: geo[i] for i, k in enumerate(GEOMETRY_KEYS)}
+        data = {k: geo[i].copy() for i, k in enumerate(GEOMETRY_KEYS)}
         data.update({k: out[i] for i, k in enumerate(POST_KEYS)})
         return data
+
+
+@lru_cache(maxsize=4)
+def _compiled_post(model: EnergyModel) -> ca.Function:
+    """The post-processing cell function of a model, compiled (it depends on the model
+    only)."""
+    return compiled(cell_functions(model)[1])
 
 
 @lru_cache(maxsize=64)

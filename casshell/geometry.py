@@ -72,6 +72,44 @@ def _segments_cross_bruteforce(p: np.ndarray, gap: int = 2) -> bool:
     return _pairs_cross(a, d, i, j)
 
 
+def _gaps(P, A, H, i, j) -> np.ndarray:
+    """Gap (distance minus half thicknesses) of the pairs (i, j) far apart along the
+    sheet (|A_i - A_j| > pi max(H_i, H_j)); inf for the others."""
+    far = np.abs(A[i] - A[j]) > np.pi * np.maximum(H[i], H[j])
+    gap = np.hypot(P[i, 0] - P[j, 0], P[i, 1] - P[j, 1]) - 0.5 * (H[i] + H[j])
+    return np.where(far, gap, np.inf)
+
+
+def _min_far_gap(P: np.ndarray, A: np.ndarray, H: np.ndarray, sample: int = 200) -> float:
+    """min over pairs far apart along the sheet of their distance minus their half
+    thicknesses; inf if there is no such pair.
+
+    All pairs of a subsample of at most ``sample`` points, then every pair of points
+    within one subsample stride of each near-minimal subsample pair: exact when the
+    closest approach lies within a stride of a pair that is near-minimal in the
+    subsample, as it does for a smooth midline.  Cost O(sample^2), whatever the mesh."""
+    n = len(P)
+    stride = max(1, -(-n // sample))
+    idx = np.arange(0, n, stride)
+    if idx[-1] != n - 1:
+        idx = np.append(idx, n - 1)
+    I, J = np.meshgrid(idx, idx, indexing="ij")
+    G = _gaps(P, A, H, I.ravel(), J.ravel())
+    if not np.isfinite(G).any():
+        return np.inf
+    best = float(np.min(G))
+    if stride == 1:
+        return best
+    step = np.max(np.hypot(*np.diff(P[idx], axis=0).T))
+    cand = np.flatnonzero(G <= best + 2 * step)
+    cand = cand[np.argsort(G[cand])[:32]]
+    off = np.arange(-stride, stride + 1)
+    a = np.clip(I.ravel()[cand][:, None, None] + off[None, :, None], 0, n - 1)
+    b = np.clip(J.ravel()[cand][:, None, None] + off[None, None, :], 0, n - 1)
+    a, b = np.broadcast_arrays(a, b)
+    return min(best, float(np.min(_gaps(P, A, H, a.ravel(), b.ravel()))))
+
+
 def contact_check(rt: np.ndarray, zt: np.ndarray, thickness: np.ndarray,
                   pole_ends: tuple[bool, bool] = (True, True)) -> dict:
     """Self-intersection and interpenetration of a deformed midline.
@@ -86,21 +124,15 @@ def contact_check(rt: np.ndarray, zt: np.ndarray, thickness: np.ndarray,
     inner = slice(1 if pole_ends[0] else 0, len(rt) - 1 if pole_ends[1] else len(rt))
     through_axis = bool(np.any(rt[inner] < 0))
     seg = np.hypot(np.diff(rt), np.diff(zt))
-    arc = np.concatenate([[0.0], np.cumsum(seg)])
-    stride = max(1, len(rt) // 300)  # bound the O(N^2) distance matrix
-    idx = np.arange(0, len(rt), stride)
-    P, A, H = pts[idx], arc[idx], h[idx]
-    dist = np.hypot(P[:, None, 0] - P[None, :, 0], P[:, None, 1] - P[None, :, 1])
-    far = np.abs(A[:, None] - A[None, :]) > np.pi * np.maximum(H[:, None], H[None, :])
+    A = np.concatenate([[0.0], np.cumsum(seg)])
+    min_gap = _min_far_gap(pts, A, h)
     # the mirror image across the axis: a part nearer the axis than half its thickness
-    gap_pairs = np.where(far, dist - 0.5 * (H[:, None] + H[None, :]), np.inf)
-    min_gap = float(np.min(gap_pairs)) if np.isfinite(gap_pairs).any() else np.inf
-    keep = np.ones(len(idx), dtype=bool)
+    keep = np.ones(len(rt), dtype=bool)
     if pole_ends[0]:
-        keep &= A > np.pi * H
+        keep &= A > np.pi * h
     if pole_ends[1]:
-        keep &= A < A[-1] - np.pi * H
+        keep &= A < A[-1] - np.pi * h
     if keep.any():
-        min_gap = min(min_gap, float(np.min(np.abs(P[keep, 0]) - 0.5 * H[keep])))
+        min_gap = min(min_gap, float(np.min(np.abs(rt[keep]) - 0.5 * h[keep])))
     return {"self_intersects": bool(crosses or through_axis),
             "interpenetrates": bool(min_gap < 0), "min_gap": min_gap}

@@ -47,6 +47,7 @@ class KKTPoint:
     J: sps.csc_matrix
     Fmu: np.ndarray
     vals: np.ndarray | None = None  # the triplet values J was assembled from
+    cells: tuple | None = None  # per-interval (Lagrangian gradient, constraint gradient, lam)
 
 
 @dataclass(eq=False)
@@ -172,7 +173,9 @@ class KKTSystem:
     def data(self, nodes, pvec):
         """(geo, dgeo/dmu) on the nodes for the parameter vector pvec."""
         out = self.geometry(nodes[:-1][None], nodes[1:][None], pvec)
-        return out[: self._ngeo], out[self._ngeo:]
+        geo = out[: self._ngeo]
+        self.disc.remember_geometry(nodes, pvec, geo)
+        return geo, out[self._ngeo:]
 
     def evaluate(self, z, geo, dgeo, scale: float, xfix) -> KKTPoint:
         """F, J, dF/dmu at z for per-interval data geo (its mu-derivative dgeo)."""
@@ -190,7 +193,22 @@ class KKTSystem:
         vals = np.concatenate([hess[kh], dg[keep], dg[keep]])
         A, ind, ptr, shape = self._J_asm
         J = sps.csc_matrix((A @ vals, ind, ptr), shape=shape)
-        return KKTPoint(F, J, Fmu, vals)
+        return KKTPoint(F, J, Fmu, vals, (grad, dg, lam))
+
+    def stationarity(self, P: KKTPoint) -> tuple[float, float]:
+        """The KKT check of :meth:`Discretisation.stationarity` (per-unknown relative
+        stationarity, max compatibility residual) from the cell terms of P: each
+        entry of the Lagrangian gradient against the sum of the absolute values of the
+        energy and constraint terms that cancel in it."""
+        grad, dg, lam = P.cells
+        gg = dg * lam[None, :]
+        keep = self._keep
+        idx = self._zl[keep]
+        mag = np.bincount(idx, weights=(np.abs(grad - gg) + np.abs(gg))[keep],
+                          minlength=self.nf + self.m)[: self.nf]
+        floor = max(1e-8 * float(np.max(mag)), 1e-8)
+        rel = float(np.max(np.abs(P.F[: self.nf]) / np.maximum(mag, floor)))
+        return rel, float(np.max(np.abs(P.F[self.nf:])))
 
     def bordered(self, P: KKTPoint, row: np.ndarray) -> sps.csc_matrix:
         """[[J, F_mu], [row]] of pseudo-arclength continuation, on a fixed pattern."""

@@ -11,6 +11,7 @@ and Richardson extrapolation between nested meshes applies.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Mapping
 
 import numpy as np
@@ -58,8 +59,14 @@ def _merged_features(scene: Scene, p: Mapping[str, float]) -> list[tuple[float, 
 def make_mesh(scene: Scene, p: Mapping[str, float], n: int,
               spec: MeshSpec = MeshSpec()) -> np.ndarray:
     """``n + 1`` increasing nodes on ``[0, L]`` for the scene with parameters ``p``."""
-    L = scene.length
-    feats = _merged_features(scene, p) if spec.kind == "adapted" else []
+    feats = tuple(_merged_features(scene, p)) if spec.kind == "adapted" else ()
+    return _mesh(float(scene.length), feats, int(n), spec).copy()
+
+
+@lru_cache(maxsize=256)
+def _mesh(L: float, feats: tuple, n: int, spec: MeshSpec) -> np.ndarray:
+    """The mesh of make_mesh for a length and features (cached: a trace or a parameter
+    study meets the same few meshes again and again)."""
     if not feats or spec.feature_fraction == 0.0:
         return np.linspace(0.0, L, n + 1)
     # monitor M(s) = 1 + A sum sech^2((s - pos)/(c width)); A sets the feature fraction

@@ -24,7 +24,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import ConstrictionError, InputError
-from .jit import BufferedFunction
+from .jit import BufferedFunction, compiled
 
 __all__ = ["Param", "Scene", "POLE", "FREE", "casadi_name"]
 
@@ -240,14 +240,23 @@ class Scene:
         return ca.Function("scene_" + casadi_name(self.name), [s, pv],
                            [ca.densify(ca.vertcat(r, z, psi, f0s, f0phi, k0s, k0phi, eta))])
 
+    COMPILE_AFTER = 8  # evaluations in a process before the scene is compiled
+
     def _mapped(self, size: int) -> BufferedFunction:
         """The numeric function mapped over ``size`` points, called through buffers
-        (cached: building a map costs milliseconds, more than evaluating it)."""
-        cache = self.__dict__.setdefault("_maps", {})
+        (cached: building a map costs milliseconds, more than evaluating it).  A scene
+        in repeated use is compiled (casshell.jit, cached on disk); one evaluated only
+        a few times, like most in a fuzzing campaign, is not worth the compiler."""
+        d = self.__dict__
+        d["_uses"] = d.get("_uses", 0) + 1
+        if d["_uses"] == self.COMPILE_AFTER:
+            d["_compiled"] = compiled(self._numeric)
+            d.pop("_maps", None)
+        cache = d.setdefault("_maps", {})
         if size not in cache:
             if len(cache) > 16:
                 cache.clear()
-            cache[size] = BufferedFunction(self._numeric.map(size))
+            cache[size] = BufferedFunction(d.get("_compiled", self._numeric).map(size))
         return cache[size]
 
     def evaluate(self, s, p: Mapping[str, float]) -> dict[str, np.ndarray]:

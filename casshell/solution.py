@@ -6,6 +6,7 @@ loads from JSON losslessly (floats are written with ``repr`` precision), and its
 """
 from __future__ import annotations
 
+import functools
 import json
 import math
 from dataclasses import asdict, dataclass, field, fields
@@ -20,12 +21,17 @@ _ARRAYS = ("s", "rt", "zt", "psit", "sm", "fs", "es", "ephi", "Ks", "Kphi", "eta
 
 def versions() -> dict[str, str]:
     """Versions of casshell and of the numerical stack that produced a result."""
+    return dict(_versions())
+
+
+@functools.lru_cache(maxsize=1)
+def _versions() -> tuple:
     import casadi
 
     from . import __version__
 
-    return {"casshell": __version__, "casadi": casadi.__version__,
-            "ipopt": _ipopt_version(), "numpy": np.__version__}
+    return tuple({"casshell": __version__, "casadi": casadi.__version__,
+                  "ipopt": _ipopt_version(), "numpy": np.__version__}.items())
 
 
 def _ipopt_version() -> str:

@@ -72,7 +72,8 @@ def _newton(disc, nodes: np.ndarray, pvec: np.ndarray, x0: np.ndarray, lam0: np.
     if out is None:
         return None
     z, it = out
-    return K.x_from(z, xfix), z[K.nf:], it, time.perf_counter() - t0
+    kkt, residual = K.stationarity(K.evaluate(z, geo, dgeo, c, xfix))
+    return K.x_from(z, xfix), z[K.nf:], it, time.perf_counter() - t0, kkt, residual
 
 
 def _newton_on(K, z, geo, dgeo, c, xfix, max_iter: int = 8, tol: float | None = None):
@@ -219,10 +220,15 @@ def _run(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: np.nda
          x0, ipopt, lam0=None, quantities: bool = True, contact: bool = True):
     disc = get_discretisation(scene, model, len(nodes) - 1)
     pvec = scene.vector(p)
-    def check(x, lam_g, stats):
+    def check(x, lam_g, stats, measured=None):
         status = str(stats.get("return_status", "unknown"))
         finite = bool(np.all(np.isfinite(x)) and np.all(np.isfinite(lam_g)))
-        kkt, residual = disc.stationarity(nodes, pvec, x, lam_g) if finite else (np.inf, np.inf)
+        if not finite:
+            kkt, residual = np.inf, np.inf
+        elif measured is not None:  # Newton's own evaluation at its solution
+            kkt, residual = measured
+        else:
+            kkt, residual = disc.stationarity(nodes, pvec, x, lam_g)
         ok = (bool(stats.get("success", False)) and status in _IPOPT_DONE and finite
               and kkt <= STATIONARITY_TOL and residual <= RESIDUAL_TOL)
         return status, kkt, residual, ok
@@ -232,9 +238,9 @@ def _run(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: np.nda
         refined = _newton(disc, nodes, pvec, x0, lam0)
     ok = False
     if refined is not None:
-        x, lam_g, its, seconds = refined
+        x, lam_g, its, seconds = refined[:4]
         stats = {"success": True, "return_status": "Newton_KKT_Converged", "iter_count": its}
-        status, kkt, residual, ok = check(x, lam_g, stats)
+        status, kkt, residual, ok = check(x, lam_g, stats, refined[4:])
     if not ok:  # no Newton step, or its result fails the stationarity check: IPOPT
         newton_seconds = refined[3] if refined is not None else 0.0
         x, lam_x, lam_g, stats, seconds = disc.solve(nodes, pvec, x0=x0, ipopt=ipopt)
