@@ -27,12 +27,19 @@ class MeshSpec:
     """How to place nodes: ``kind`` is ``"adapted"`` (default) or ``"uniform"``.
 
     ``feature_fraction`` of the intervals are spent on the features, spread over
-    ``feature_spread`` smoothing widths on each side.
+    ``feature_spread`` smoothing widths on each side.  At a pole, ``pole_fraction``
+    of the intervals are graded like ``s ~ xi^pole_grading`` in the computational
+    coordinate xi (1: no grading): the large-bending solution is weakly singular there
+    (rt ~ s^0.91, MODEL.md section 1), which on an ungraded mesh leaves an O(h^1.8)
+    error term that spoils extrapolation; grading with q = 3 moves it beyond h^4
+    (benchmarks/accuracy.py measures the effect).
     """
 
     kind: str = "adapted"
     feature_fraction: float = 0.5
     feature_spread: float = 3.0
+    pole_grading: int = 3
+    pole_fraction: float = 0.1
 
     def __post_init__(self):
         if self.kind not in ("adapted", "uniform"):
@@ -41,6 +48,10 @@ class MeshSpec:
             raise InputError("feature_fraction must lie in [0, 0.95)")
         if not self.feature_spread > 0:
             raise InputError("feature_spread must be positive")
+        if not (isinstance(self.pole_grading, int) and 1 <= self.pole_grading <= 6):
+            raise InputError("pole_grading must be an integer from 1 (none) to 6")
+        if not 0.0 < self.pole_fraction < 0.4:
+            raise InputError("pole_fraction must lie in (0, 0.4)")
 
 
 def _merged_features(scene: Scene, p: Mapping[str, float]) -> list[tuple[float, float]]:
@@ -60,27 +71,44 @@ def make_mesh(scene: Scene, p: Mapping[str, float], n: int,
               spec: MeshSpec = MeshSpec()) -> np.ndarray:
     """``n + 1`` increasing nodes on ``[0, L]`` for the scene with parameters ``p``."""
     feats = tuple(_merged_features(scene, p)) if spec.kind == "adapted" else ()
-    return _mesh(float(scene.length), feats, int(n), spec).copy()
+    poles = tuple(end == "pole" for end in scene.ends) if spec.kind == "adapted" else (False, False)
+    return _mesh(float(scene.length), feats, poles, int(n), spec).copy()
 
 
 @lru_cache(maxsize=256)
-def _mesh(L: float, feats: tuple, n: int, spec: MeshSpec) -> np.ndarray:
-    """The mesh of make_mesh for a length and features (cached: a trace or a parameter
-    study meets the same few meshes again and again)."""
-    if not feats or spec.feature_fraction == 0.0:
+def _mesh(L: float, feats: tuple, poles: tuple, n: int, spec: MeshSpec) -> np.ndarray:
+    """The mesh of make_mesh for a length, features and pole ends (cached: a trace or a
+    parameter study meets the same few meshes again and again)."""
+    q = spec.pole_grading
+    graded = q > 1 and any(poles)
+    if (not feats or spec.feature_fraction == 0.0) and not graded:
         return np.linspace(0.0, L, n + 1)
     # monitor M(s) = 1 + A sum sech^2((s - pos)/(c width)); A sets the feature fraction
     c = spec.feature_spread
     mass = sum(2.0 * c * wd for _, wd in feats)  # integral of the sech^2 bumps
-    A = spec.feature_fraction / (1.0 - spec.feature_fraction) * L / mass
+    A = spec.feature_fraction / (1.0 - spec.feature_fraction) * L / mass if feats else 0.0
     grid = [np.linspace(0.0, L, 20001)]
     for pos, wd in feats:
         grid.append(np.clip(pos + c * wd * np.linspace(-10, 10, 2001), 0.0, L))
+    if graded:  # resolve the graded ends: geometric points down to 1e-14 L
+        tiny = L * np.logspace(-14, -3, 200)
+        grid += [tiny, L - tiny]
     s = np.unique(np.concatenate(grid))
     M = np.ones_like(s)
     for pos, wd in feats:
         M += A / np.cosh((s - pos) / (c * wd)) ** 2
     cum = np.concatenate([[0.0], np.cumsum(0.5 * (M[1:] + M[:-1]) * np.diff(s))])
+    if graded:
+        # pole grading: monitor terms C (s/L)^(1/q - 1) at each pole end, integrated
+        # exactly (C L q (s/L)^(1/q)); near a pole the nodes go like s ~ xi^q in the
+        # computational coordinate, with the map analytic in xi, so a weak singularity
+        # rt ~ s^lambda becomes xi^(q lambda) and its error term moves to higher order
+        npole = sum(poles)
+        C = spec.pole_fraction / (1.0 - npole * spec.pole_fraction) * cum[-1] / (L * q)
+        if poles[0]:
+            cum = cum + C * L * q * (s / L) ** (1.0 / q)
+        if poles[1]:
+            cum = cum + C * L * q * (1.0 - np.clip((L - s) / L, 0.0, None) ** (1.0 / q))
     nodes = np.interp(np.linspace(0.0, cum[-1], n + 1), cum, s)
     nodes[0], nodes[-1] = 0.0, L
     return nodes

@@ -138,8 +138,9 @@ def _homotopy(disc, nodes: np.ndarray, pvec: np.ndarray, min_step: float = 1 / 1
     then in halved steps with secant predictors, loosely converged on the way.  Blending
     the moduli keeps the energy positive definite (a convex combination of positive
     definite forms).  The end point must be a minimum (no negative curvature of the
-    reduced Hessian).  Returns (x, lam_g, Newton iterations, seconds) or None (a fold on
-    the way, no convergence, or a saddle); the caller then runs IPOPT.
+    reduced Hessian).  Returns (x, lam_g, Newton iterations, seconds, relative KKT
+    residual, compatibility residual) or None (a fold on the way, no convergence, or a
+    saddle); the caller then runs IPOPT.
     """
     from .kkt import get_kkt
 
@@ -171,15 +172,18 @@ def _homotopy(disc, nodes: np.ndarray, pvec: np.ndarray, min_step: float = 1 / 1
         its += k
         if k <= 2:
             step = min(2 * step, 1.0)
-    if K.negative_curvature(K.evaluate(z, geo1, zero, c, xfix)) != 0:
+    P = K.evaluate(z, geo1, zero, c, xfix)
+    if K.negative_curvature(P) != 0:
         return None
-    return K.x_from(z, xfix), z[K.nf:], its, time.perf_counter() - t0
+    return K.x_from(z, xfix), z[K.nf:], its, time.perf_counter() - t0, *K.stationarity(P)
 
 
 def _solve_coarse(sc, md, p, coarse, disc_c, guess, ipopt, newton):
-    """The coarse solve of the error estimate.  With ``newton``, IPOPT runs on the mesh
-    of n/4 intervals (half the cost per iteration) and Newton refines to n/2, when that
-    mesh still resolves the steps; IPOPT on n/2 otherwise, or if anything fails."""
+    """The coarse solve of the error estimate.  With ``newton`` and no guess, the mesh
+    of n/4 intervals is solved first (:func:`_homotopy`, IPOPT if that fails) and
+    Newton refines to n/2, when n/4 still resolves the steps; IPOPT on n/2 otherwise,
+    or if anything fails.  A converged n/4 solution is kept in the result ("quarter")
+    for the three-level extrapolation."""
     n2 = len(coarse) - 1
     if newton and not ipopt and guess is None and n2 % 2 == 0 and n2 // 2 >= 16:
         quarter = coarsen(coarse)
@@ -189,13 +193,17 @@ def _solve_coarse(sc, md, p, coarse, disc_c, guess, ipopt, newton):
             quarter = None
         if quarter is not None:
             disc_q = get_discretisation(sc, md, n2 // 2)
-            hom = _homotopy(disc_q, quarter, sc.vector(p))
-            if hom is not None:  # only a starting point: no checks here
-                rq = {"ok": True, "x": hom[0], "lam_g": hom[1], "iterations": hom[2],
-                      "seconds": hom[3]}
+            pvec = sc.vector(p)
+            hom = _homotopy(disc_q, quarter, pvec)
+            if hom is not None:
+                x, lam, its, secs, kkt, residual = hom
+                rq = evaluate_state(disc_q, quarter, pvec, x, contact=False)
+                rq.update(x=x, lam_g=lam, iterations=its, seconds=secs, kkt=kkt,
+                          residual=residual, status="Newton_KKT_Converged",
+                          ok=kkt <= STATIONARITY_TOL and residual <= RESIDUAL_TOL)
             else:
                 rq = _run(sc, md, p, quarter, disc_q.initial_guess(quarter), None,
-                          quantities=False)
+                          contact=False)
             if rq["ok"]:
                 R, P, F = disc_q.split(rq["x"])
                 x0 = _guess_on(disc_c, coarse, _as_guess(quarter, {"R": R, "P": P, "F": F}))
@@ -203,6 +211,7 @@ def _solve_coarse(sc, md, p, coarse, disc_c, guess, ipopt, newton):
                           contact=False)
                 rc["iterations"] += rq["iterations"]
                 rc["seconds"] += rq["seconds"]
+                rc["quarter"] = rq
                 if rc["ok"]:
                     return rc
     return _run(sc, md, p, coarse, _guess_on(disc_c, coarse, guess), ipopt, contact=False)
@@ -355,9 +364,8 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
         elif rc["ok"]:
             err.update(energy=abs(rf["energy"] - rc["energy"]) / factor,
                        d=abs(rf["d"] - rc["d"]) / factor,
-                       coarse_energy=rc["energy"], coarse_d=rc["d"],
-                       extrapolated_energy=rf["energy"] + (rf["energy"] - rc["energy"]) / factor,
-                       extrapolated_d=rf["d"] + (rf["d"] - rc["d"]) / factor)
+                       coarse_energy=rc["energy"], coarse_d=rc["d"])
+            err.update(_extrapolations(rf, rc, rc.get("quarter")))
         else:
             err.update(energy=math.nan, d=math.nan)
             message = (message + "; " if message else "") + \
@@ -390,6 +398,35 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
     if throw and not converged:
         raise SolverError(f"{sc.name}/{md.name}: {message}")
     return sol
+
+
+def _extrapolations(rf: dict, rc: dict, rq: dict | None) -> dict:
+    """Richardson extrapolation of energy and d from the nested solves on n and n/2,
+    and, when the n/4 solve converged on the same equilibrium, the three-level
+    (Romberg) extrapolation, which also removes the h^4 term.
+
+    ``extrapolated_*`` are the most accurate values available, with
+    ``extrapolated_error_*`` their estimated error: for three levels, the difference
+    between the three- and two-level values (the two-level value's error, an upper
+    estimate of the three-level one's); for two levels there is none (no key).
+    """
+    out = {}
+    for key in ("energy", "d"):
+        r2 = rf[key] + (rf[key] - rc[key]) / 3
+        out[f"richardson_{key}"] = out[f"extrapolated_{key}"] = r2
+    out["extrapolation"] = "richardson-2"
+    if rq is not None and rq.get("ok"):
+        gap = float(np.max(np.abs(rc["P"][::2] - rq["P"])))
+        out["quarter_shape_gap"] = gap
+        if gap <= SAME_BRANCH_TOL:
+            out["extrapolation"] = "romberg-3"
+            for key in ("energy", "d"):
+                r2 = out[f"richardson_{key}"]
+                r2c = rc[key] + (rc[key] - rq[key]) / 3
+                out[f"quarter_{key}"] = rq[key]
+                out[f"extrapolated_{key}"] = r2 + (r2 - r2c) / 15
+                out[f"extrapolated_error_{key}"] = abs(r2 - r2c) / 15
+    return out
 
 
 class _Shape(NamedTuple):

@@ -129,7 +129,9 @@ def test_dense_and_sparse_multipliers_agree(volvox_solutions, key):
 def test_volvox_threshold_measurements(volvox_solutions, model, kb, w):
     """Converged Volvox solutions pass far below THRESHOLD (measured: relative 2.3e-13,
     1.1e-13, 6.7e-14, 1.4e-10 in the order of VOLVOX_CASES), and the numpy energy is
-    casshell's to 1e-12."""
+    casshell's to 1e-12 of the magnitudes summed (the large-bending energy at kb=-8.5
+    is a cancellation, stretch 325 + couple -650 + bend 325 = 0.096, so rounding is
+    relative to the parts, not to E)."""
     sol = volvox_solutions[(model, kb, w)]
     assert sol.converged
     chk = projected_gradient(sol)
@@ -138,7 +140,8 @@ def test_volvox_threshold_measurements(volvox_solutions, model, kb, w):
     assert chk["relative"] < 1e-2 * THRESHOLD
     assert chk["global_relative"] <= chk["relative"]
     assert chk["constraint"] < 1e-10 and chk["boundary"] == 0.0
-    assert abs(chk["energy"] - sol.energy) <= 1e-12 * abs(sol.energy)
+    scale = sum(abs(v) for v in sol.energy_split.values())
+    assert abs(chk["energy"] - sol.energy) <= 1e-12 * scale
     assert stationarity.passes(chk)
 
 
