@@ -1,14 +1,19 @@
-"""Accuracy-versus-time benchmark of casshell's two results: the plain second-order
-minimiser and its Richardson extrapolation.
+"""Accuracy-versus-time benchmark of casshell's results: the plain second-order
+minimiser and its extrapolations.
 
-For every (point, model, n), two routes are timed, each after one untimed call that
-builds the NLP(s) (so the one-time build is excluded), as the median ``solve_seconds``
-of ``repeats`` cold solves (undeformed initial guess):
+For every (point, model, n), each route is timed after one untimed call that builds
+the NLP(s) and compiles what it needs (so one-time costs are excluded), as the median
+wall time of ``repeats`` cold solves (undeformed initial guess), each a whole
+``solve()`` call (validation, meshing, solves, post-processing, contact check):
 
-* ``plain``: ``solve(..., n, error_estimate=False)``: one IPOPT solve on ``n``; its
+* ``plain``: ``solve(..., n, error_estimate=False)``: one solve on ``n``; its
   ``energy``/``d`` are second order.
-* ``extrapolated``: ``solve(..., n, error_estimate=True)``: the nested solves on ``n/2``
-  and ``n`` (``solve_seconds`` covers both); its ``extrapolated_energy``/``_d``.
+* ``richardson``: ``solve(..., n)``: the nested solves on ``n/4``, ``n/2`` and ``n``;
+  its two-level ``richardson_energy``/``_d`` (fourth order in the classical model).
+* ``extrapolated`` (the default result): the same call's ``extrapolated_energy``/``_d``,
+  three levels (Romberg) on the default pole-graded mesh.
+* ``ungraded``: the same on a mesh without pole grading (``MeshSpec(pole_grading=1)``),
+  where the large-bending pole singularity limits the order.
 
 Errors are taken against a reference: ``"bvp"`` (default) the Euler-Lagrange solution of
 :func:`casshell.verify.bvp.solve_el` at ``bvp_tol`` (recomputed in the same run;
@@ -40,8 +45,8 @@ POINTS: dict[str, dict[str, float]] = {
     "kb-8.5_w0.5": {"k": 8.5, "w": 0.5},
 }
 MODELS = ("classical", "large-bending")
-NS = (50, 100, 200, 400, 800, 1600, 3200)
-QUICK_NS = (50, 100, 200, 400, 800)
+NS = (100, 200, 400, 800, 1600, 3200)
+QUICK_NS = (100, 200, 400, 800)
 
 # BVP values of the brief (series pole treatment, tol 1e-10): recomputed by the benchmark
 BVP_REFERENCE = {
@@ -50,7 +55,7 @@ BVP_REFERENCE = {
     ("kb-8.5_w0.5", "classical"): (1.044826236562e-01, 0.7817878957533),
     ("kb-8.5_w0.5", "large-bending"): (9.599098995566e-02, 0.6581214087192),
 }
-ROUTES = ("plain", "extrapolated")
+ROUTES = ("plain", "richardson", "extrapolated", "ungraded")
 
 
 def write_results(result: dict, path, t_start: float) -> Path:
@@ -112,13 +117,15 @@ def _time_route(scene, model, n, params, route, repeats):
     from . import solve
     from .discretisation import get_discretisation
     from .errors import InputError
+    from .mesh import MeshSpec
     from .models import get_model
     from .scenes import get_scene
 
-    ee = route == "extrapolated"
+    ee = route != "plain"
+    mesh = MeshSpec(pole_grading=1) if route == "ungraded" else MeshSpec()
     t0 = time.perf_counter()
     try:
-        first = solve(scene, model, n=n, error_estimate=ee, **params)
+        first = solve(scene, model, n=n, error_estimate=ee, mesh=mesh, **params)
     except InputError as exc:
         return {"available": False, "reason": str(exc)}
     first_wall = time.perf_counter() - t0
@@ -129,10 +136,10 @@ def _time_route(scene, model, n, params, route, repeats):
     sols, walls = [], []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        sols.append(solve(scene, model, n=n, error_estimate=ee, **params))
+        sols.append(solve(scene, model, n=n, error_estimate=ee, mesh=mesh, **params))
         walls.append(time.perf_counter() - t0)
     s = sols[-1]
-    contact = _contact_seconds(s, sc, ee)
+    contact = _contact_seconds(s, sc, False)  # coarse solves skip the contact check
     out = {"available": True, "converged": all(x.converged for x in sols),
            "status": s.status, "iterations": s.iterations,
            "solve_seconds": statistics.median(x.solve_seconds for x in sols),
@@ -144,10 +151,15 @@ def _time_route(scene, model, n, params, route, repeats):
            "fine_energy": s.energy, "fine_d": s.d}
     if ee:
         err = s.error_estimate
-        out.update(energy=err.get("extrapolated_energy", math.nan),
-                   d=err.get("extrapolated_d", math.nan),
-                   estimated_error_energy=err.get("energy", math.nan),
-                   estimated_error_d=err.get("d", math.nan),
+        kind = "richardson" if route == "richardson" else "extrapolated"
+        out.update(energy=err.get(f"{kind}_energy", math.nan),
+                   d=err.get(f"{kind}_d", math.nan),
+                   extrapolation=kind if kind == "richardson" else err.get("extrapolation"),
+                   estimated_error_energy=err.get("extrapolated_error_energy", math.nan)
+                   if kind == "extrapolated" else math.nan,
+                   estimated_error_d=err.get("extrapolated_error_d", math.nan)
+                   if kind == "extrapolated" else math.nan,
+                   estimated_error_fine_d=err.get("d", math.nan),
                    coarse_energy=err.get("coarse_energy", math.nan),
                    coarse_d=err.get("coarse_d", math.nan))
     else:
@@ -224,12 +236,13 @@ def _plot(point, pres, models, path, reference, target):
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     colours = {"classical": "C0", "large-bending": "C3"}
-    styles = {"plain": ("o", "-"), "extrapolated": ("s", "--")}
+    styles = {"plain": ("o", "-"), "richardson": ("^", ":"), "extrapolated": ("s", "--"),
+              "ungraded": ("x", "-.")}
     for model in models:
         mres = pres["models"][model]
         for route in ROUTES:
             rows = [r for r in mres["runs"] if r[route]["available"]]
-            t = [r[route]["solve_seconds"] for r in rows]
+            t = [r[route]["wall_seconds"] for r in rows]
             for ax, key in zip(axes, ("rel_error_energy", "error_d")):
                 e = [r[route]["vs_" + reference][key] for r in rows]
                 keep = [(a, b, r["n"]) for a, b, r in zip(t, e, rows) if b is not None and b > 0]
@@ -245,9 +258,9 @@ def _plot(point, pres, models, path, reference, target):
     axes[1].set_ylabel("error in d")
     axes[1].axhline(target, color="k", lw=0.6, ls=":")
     for ax in axes:
-        ax.set_xlabel("solve time [s] (median, NLP build excluded)")
+        ax.set_xlabel("wall time of a solve() call [s] (median; one-time build excluded)")
         ax.grid(True, which="both", lw=0.3)
-    axes[0].legend(fontsize=8)
+    axes[0].legend(fontsize=7, ncol=2)
     k, w = pres["params"]["k"], pres["params"]["w"]
     fig.suptitle(f"volvox kb={-k:g}, w={w:g}: error vs time (reference: {reference}; labels: n)")
     fig.tight_layout()
@@ -294,9 +307,9 @@ def accuracy(points: Mapping[str, Mapping[str, float]] | Sequence[str] = POINTS,
                     row[route] = _time_route("volvox", model, n, params, route, repeats)
                 runs.append(row)
                 ex, pl = row["extrapolated"], row["plain"]
-                say(f"  n={n:5d} plain {pl.get('solve_seconds', math.nan):7.3f}s "
+                say(f"  n={n:5d} plain {pl.get('wall_seconds', math.nan):7.4f}s "
                     f"d={pl.get('d', math.nan):.12f} | extrap "
-                    f"{ex.get('solve_seconds', math.nan):7.3f}s d={ex.get('d', math.nan):.12f}",
+                    f"{ex.get('wall_seconds', math.nan):7.4f}s d={ex.get('d', math.nan):.12f}",
                     flush=True)
             finest = [r for r in runs if r["extrapolated"]["available"]][-1]
             mref = {"n": finest["n"], "energy": finest["extrapolated"]["energy"],
@@ -326,7 +339,7 @@ def accuracy(points: Mapping[str, Mapping[str, float]] | Sequence[str] = POINTS,
                     for key in ("error_energy", "error_d"):
                         errs = [r[route]["vs_" + name][key] for r in rows]
                         orders[route][f"{key}_vs_{name}"] = _orders(rn, errs)
-                    times = [r[route]["solve_seconds"] for r in rows]
+                    times = [r[route]["wall_seconds"] for r in rows]
                     errs = [r[route]["vs_" + name]["error_d"] for r in rows]
                     t, i, cross = time_to_target(times, errs, target_d)
                     to_target.setdefault(route, {})[name] = {
@@ -381,14 +394,15 @@ def format_tables(result: dict) -> str:
                          f"d={mr['d']:.13f}  minus BVP: rel dE={diff['rel_energy']:.1e} "
                          f"dd={diff['d']:.1e}")
             lines.append(f"errors vs {ref} reference; p = observed order")
-            lines.append(f"{'n':>5} | {'plain t[s]':>10} {'relerr E':>9} {'p':>5} {'err d':>9} "
-                         f"{'p':>5} | {'extrap t[s]':>11} {'relerr E':>9} {'p':>5} {'err d':>9} {'p':>5}")
+            lines.append(f"{'n':>5} | " + " | ".join(
+                f"{route[:10] + ' t[s]':>15} {'relerr E':>9} {'p':>5} {'err d':>9} {'p':>5}"
+                for route in ROUTES))
             ords = m["observed_orders"]
             for r in m["runs"]:
                 cells = [f"{r['n']:5d}"]
                 for route in ROUTES:
                     rr = r[route]
-                    w = 10 if route == "plain" else 11
+                    w = 15
                     if not rr["available"]:
                         cells.append(f"{'n/a':>{w}} {'':>9} {'':>5} {'':>9} {'':>5}")
                         continue
@@ -397,16 +411,16 @@ def format_tables(result: dict) -> str:
                     pE = o[f"error_energy_vs_{ref}"][i]
                     pd = o[f"error_d_vs_{ref}"][i]
                     v = rr["vs_" + ref]
-                    cells.append(f"{rr['solve_seconds']:{w}.4f} {_e(v['rel_error_energy'])} "
+                    cells.append(f"{rr['wall_seconds']:{w}.4f} {_e(v['rel_error_energy'])} "
                                  f"{_f(pE)} {_e(v['error_d'])} {_f(pd)}")
                 lines.append(" | ".join(cells))
             last = m["runs"][-1]
-            lines.append("contact check inside solve_seconds at n=%d: plain %.3fs of %.3fs, "
-                         "extrapolated %.3fs of %.3fs" % (
+            lines.append("contact check inside the call at n=%d: plain %.4fs of %.4fs, "
+                         "extrapolated %.4fs of %.4fs" % (
                              last["n"], last["plain"].get("contact_check_seconds", math.nan),
-                             last["plain"].get("solve_seconds", math.nan),
+                             last["plain"].get("wall_seconds", math.nan),
                              last["extrapolated"].get("contact_check_seconds", math.nan),
-                             last["extrapolated"].get("solve_seconds", math.nan)))
+                             last["extrapolated"].get("wall_seconds", math.nan)))
             tt = m["time_to_target_d"]
             for route in ROUTES:
                 q = tt[route][ref]

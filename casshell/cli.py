@@ -1,4 +1,5 @@
-"""Command line: ``casshell reproduce``, ``solve``, ``trace``, ``critical-width``, ``scenes``.
+"""Command line: ``casshell reproduce``, ``solve``, ``trace``, ``critical-width``, ``bench``,
+``scenes``.
 
 Every user mistake (unknown parameter, bad value, constriction, ...) prints one line
 ``casshell: error: ...`` and exits with status 2; ``--debug`` shows the traceback.
@@ -147,6 +148,25 @@ def _cmd_reproduce(args) -> int:
     return 0
 
 
+def _cmd_bench(args) -> int:
+    from .bench import accuracy, format_tables
+
+    if args.repeats < 1:
+        raise InputError("--repeats must be >= 1")
+    if args.ns is not None and any(n < 16 or n % 2 for n in args.ns):
+        raise InputError("--ns takes even mesh sizes >= 16")
+    res = accuracy(ns=args.ns, out_dir=args.out, quick=args.quick, repeats=args.repeats,
+                   reference=args.reference, verbose=not args.json)
+    if args.json:
+        from .bench import json_clean
+        print(json.dumps(json_clean(res), allow_nan=False))
+    else:
+        print(format_tables(res))
+        print(f"\ntotal {res['seconds']:.1f}s; wrote {res['json']} and "
+              + ", ".join(res.get("plots", {}).values()))
+    return 0
+
+
 def _cmd_scenes(args) -> int:
     from .scenes import SCENES
 
@@ -213,6 +233,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="casshell-out", help="output folder (default casshell-out/)")
     p.add_argument("--quick", action="store_true", help="coarse settings, under a minute")
     p.set_defaults(func=_cmd_reproduce)
+
+    p = sub.add_parser("bench", help="benchmarks: 'accuracy' (error against run time)")
+    p.add_argument("which", choices=("accuracy",), help="which benchmark")
+    p.add_argument("--quick", action="store_true", help="n up to 800 only")
+    p.add_argument("--out", default="benchmarks/results", help="folder for JSON and plots")
+    p.add_argument("--reference", choices=("bvp", "minimiser"), default="bvp")
+    p.add_argument("--repeats", type=int, default=3, help="timed solves per point (median)")
+    p.add_argument("--ns", type=int, nargs="*", default=None, help="mesh sizes")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser("scenes", help="list the built-in scenes and their parameters")
     p.set_defaults(func=_cmd_scenes)

@@ -36,12 +36,13 @@ import scipy.sparse.linalg as spla
 from .branch import Branch, BranchPoint, Fold
 from .discretisation import get_discretisation
 from .errors import InputError, SolverError
-from .kkt import KKTPoint, converged_step, get_kkt, reduced_inertia, smallest_reduced_eigenvalue
+from .kkt import KKTPoint, converged_step, get_kkt, smallest_reduced_eigenvalue
 from .mesh import MeshSpec, check_resolution, make_mesh
 from .models import get_model
 from .progress import Progress
 from .scenes import get_scene
-from .solving import DEFAULT_N, _check_n, _run, evaluate_state
+from .solving import (DEFAULT_N, RESIDUAL_TOL, STATIONARITY_TOL, _check_n, _homotopy, _run,
+                      evaluate_state)
 
 __all__ = ["trace", "Continuer", "ShellSystem", "State", "constriction_value"]
 
@@ -310,9 +311,16 @@ class ShellSystem:
         return State(w, self.evaluate(w), iterations, seconds)
 
     def start(self, cont: Continuer, mu: float, x0=None) -> State:
-        """An equilibrium at mu from IPOPT (a minimum), polished by Newton."""
+        """An equilibrium at mu, a minimum: from the undeformed shape by Newton's method
+        (solving._homotopy) or, if that fails or x0 is given, IPOPT from x0; polished
+        by Newton."""
         t0 = time.perf_counter()
-        run = _run(self.scene, self.model, {**self.p, self.param: mu}, self.nodes, x0, None)
+        p = {**self.p, self.param: mu}
+        hom = _homotopy(self.disc, self.nodes, self.scene.vector(p)) if x0 is None else None
+        if hom is not None and hom[4] <= STATIONARITY_TOL and hom[5] <= RESIDUAL_TOL:
+            run = {"ok": True, "x": hom[0], "lam_g": hom[1], "iterations": hom[2]}
+        else:
+            run = _run(self.scene, self.model, p, self.nodes, x0, None)
         if not run["ok"]:
             raise SolverError(f"no converged starting solution at {self.param}={mu:g}: "
                               f"IPOPT {run['status']}")
@@ -328,8 +336,13 @@ class ShellSystem:
               eigenvalues: bool = True) -> tuple[BranchPoint, tuple]:
         x = self.kkt.x_from(st.w[:-1], self.xfix)
         q = evaluate_state(self.disc, self.nodes, self.pvec(st.w[-1]), x)
-        nneg = reduced_inertia(st.kkt.J, self.m)
-        mineig = smallest_reduced_eigenvalue(st.kkt.J, self.nf) if eigenvalues else math.nan
+        nneg = self.kkt.negative_curvature(st.kkt)
+        mineig = math.nan
+        if eigenvalues:
+            try:
+                mineig = smallest_reduced_eigenvalue(st.kkt.J, self.nf, self.kkt.factor(st.kkt))
+            except np.linalg.LinAlgError:  # J singular: exactly at a fold
+                mineig = 0.0
         pt = BranchPoint(value=float(st.w[-1]), energy=q["energy"], energy_split=q["split"],
                          d=q["d"], converged=True, iterations=st.iterations,
                          seconds=st.seconds, n_negative=nneg, min_eig=mineig,

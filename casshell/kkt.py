@@ -336,16 +336,18 @@ def reduced_inertia(J: sps.spmatrix, m: int) -> int:
         return -1
 
 
-def smallest_reduced_eigenvalue(J: sps.spmatrix, nf: int, iterations: int = 50,
+def smallest_reduced_eigenvalue(J: sps.spmatrix, nf: int, lu=None, iterations: int = 50,
                                 rtol: float = 1e-10) -> float:
     """Eigenvalue of smallest magnitude of the reduced Hessian (Euclidean metric on the
     first nf unknowns of J = [[H, A^T], [A, 0]]), by inverse iteration with KKT solves:
     solving J [v; y] = [u; 0] gives v = Z (Z^T H Z)^-1 Z^T u for an orthonormal null-space
-    basis Z of A.  Returns 0 if J is singular."""
-    try:
-        lu = spla.splu(sps.csc_matrix(J))
-    except RuntimeError:
-        return 0.0
+    basis Z of A.  ``lu``: a factorisation of J with ``solve`` (:meth:`KKTSystem.factor`),
+    else SuperLU's.  Returns 0 if J is singular."""
+    if lu is None:
+        try:
+            lu = spla.splu(sps.csc_matrix(J))
+        except RuntimeError:
+            return 0.0
     H = sps.csr_matrix(J)[:nf, :nf]
     v = np.random.default_rng(0).standard_normal(nf)
     lam_old, lam = np.inf, 0.0

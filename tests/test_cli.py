@@ -55,3 +55,30 @@ def test_scenes_lists_parameters(capsys):
     assert main(["scenes"]) == 0
     out = capsys.readouterr().out
     assert "volvox" in out and "delta" in out and "kb" in out
+
+
+def test_bench_accuracy_small(tmp_path):
+    """The accuracy benchmark's API on one point and model: every route timed, errors
+    against the BVP, the extrapolated d far more accurate than the plain one, JSON and
+    plot written."""
+    import json
+
+    from casshell.bench import ROUTES, accuracy
+
+    res = accuracy(points=["kb-2_w0.2"], models=["classical"], ns=[200, 400], repeats=1,
+                   out_dir=tmp_path, bvp_tol=1e-8, verbose=False)
+    data = json.loads((tmp_path / "accuracy.json").read_text())
+    runs = data["points"]["kb-2_w0.2"]["models"]["classical"]["runs"]
+    assert [r["n"] for r in runs] == [200, 400]
+    for r in runs:
+        assert all(r[route]["available"] for route in ROUTES)
+        assert r["extrapolated"]["vs_bvp"]["error_d"] < 1e-2 * r["plain"]["vs_bvp"]["error_d"]
+        assert r["extrapolated"]["wall_seconds"] > 0
+    assert (tmp_path / "accuracy_kb-2_w0.2.png").stat().st_size > 10_000
+    assert res["points"]["kb-2_w0.2"]["models"]["classical"]["fastest_to_target_d"]
+
+
+def test_bench_cli_rejects_bad_arguments(capsys):
+    assert main(["bench", "accuracy", "--repeats", "0"]) == 2
+    assert "repeats" in capsys.readouterr().err
+    assert main(["bench", "nonsense"]) == 2
