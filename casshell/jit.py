@@ -23,7 +23,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-__all__ = ["compiled", "jit_available", "cache_directory", "BufferedFunction"]
+__all__ = ["compiled", "shared_library", "jit_available", "cache_directory", "BufferedFunction"]
 
 _DIR: Path | None = None
 FLAGS = ("-O2", "-fPIC", "-shared")
@@ -58,15 +58,13 @@ def cache_directory() -> Path:
     return _DIR
 
 
-def compiled(f: ca.Function) -> ca.Function:
-    """A compiled copy of the SX function ``f`` (or ``f`` itself without a compiler)."""
+def shared_library(name: str, code: str) -> Path | None:
+    """The shared library compiled from the C source ``code``, from the disk cache or
+    compiled now; None without a compiler (or with CASSHELL_JIT=0) or if it fails."""
     if not jit_available():
-        return f
-    gen = ca.CodeGenerator(f.name(), {"with_header": False})
-    gen.add(f)
-    code = gen.dump()
+        return None
     key = hashlib.sha256((code + " ".join(FLAGS)).encode()).hexdigest()[:24]
-    lib = cache_directory() / f"{f.name()}-{key}.so"
+    lib = cache_directory() / f"{name}-{key}.so"
     if not lib.exists():
         with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
             c_file, so = Path(tmp) / "f.c", Path(tmp) / "f.so"
@@ -75,8 +73,18 @@ def compiled(f: ca.Function) -> ca.Function:
                 subprocess.run([_compiler(), *FLAGS, str(c_file), "-o", str(so), "-lm"],
                                check=True, capture_output=True, timeout=600)
             except (OSError, subprocess.SubprocessError):
-                return f  # the compiler failed: keep the interpreted function
+                return None
             os.replace(so, lib)  # atomic: concurrent processes may race, both correct
+    return lib
+
+
+def compiled(f: ca.Function) -> ca.Function:
+    """A compiled copy of the SX function ``f`` (or ``f`` itself without a compiler)."""
+    gen = ca.CodeGenerator(f.name(), {"with_header": False})
+    gen.add(f)
+    lib = shared_library(f.name(), gen.dump()) if jit_available() else None
+    if lib is None:
+        return f  # no compiler, or it failed: keep the interpreted function
     try:
         return ca.external(f.name(), str(lib))
     except RuntimeError:

@@ -27,10 +27,10 @@ from functools import lru_cache
 
 import casadi as ca
 import numpy as np
-import scipy.linalg.lapack as lapack
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
+from .banded import band_factor, band_index, band_solve
 from .discretisation import Discretisation, cell_functions, geometry_function
 from .errors import InputError
 from .jit import BufferedFunction, compiled
@@ -39,15 +39,30 @@ __all__ = ["KKTSystem", "get_kkt", "KKTPoint", "Factored", "converged_step", "re
            "smallest_reduced_eigenvalue"]
 
 
-@dataclass
 class KKTPoint:
-    """F, J = dF/dz and dF/dmu at one (z, mu)."""
+    """F, J = dF/dz and dF/dmu at one (z, mu).  J can be given as the nonzeros of the
+    system's fixed pattern (``data``, ``pattern``); the scipy matrix is then built only
+    if asked for (Newton's banded solves need the nonzeros alone)."""
 
-    F: np.ndarray
-    J: sps.csc_matrix
-    Fmu: np.ndarray
-    vals: np.ndarray | None = None  # the triplet values J was assembled from
-    cells: tuple | None = None  # per-interval (Lagrangian gradient, constraint gradient, lam)
+    def __init__(self, F: np.ndarray, J: sps.csc_matrix | None = None,
+                 Fmu: np.ndarray | None = None, vals: np.ndarray | None = None,
+                 cells: tuple | None = None, data: np.ndarray | None = None, pattern=None):
+        self.F, self.Fmu = F, Fmu
+        self.vals = vals  # the triplet values J was assembled from
+        self.cells = cells  # per-interval (Lagrangian gradient, constraint gradient, lam)
+        self._J, self._data, self._pattern = J, data, pattern
+
+    @property
+    def data(self) -> np.ndarray:
+        """J's nonzeros (CSC order of its pattern)."""
+        return self._data if self._data is not None else self._J.data
+
+    @property
+    def J(self) -> sps.csc_matrix:
+        if self._J is None:
+            ind, ptr, shape = self._pattern
+            self._J = sps.csc_matrix((self._data, ind, ptr), shape=shape)
+        return self._J
 
 
 @dataclass(eq=False)
@@ -147,7 +162,7 @@ class KKTSystem:
             self.__dict__["_inertia_ldl"] = ldl = (ldl, sp)
         solver, sp = ldl
         try:
-            A = ca.DM(sp, P.J.data)
+            A = ca.DM(sp, P.data)
             solver.nfact(A)
             return int(solver.neig(A)) - self.m
         except RuntimeError:
@@ -192,8 +207,8 @@ class KKTSystem:
         F[self.nf:] = g
         vals = np.concatenate([hess[kh], dg[keep], dg[keep]])
         A, ind, ptr, shape = self._J_asm
-        J = sps.csc_matrix((A @ vals, ind, ptr), shape=shape)
-        return KKTPoint(F, J, Fmu, vals, (grad, dg, lam))
+        return KKTPoint(F, None, Fmu, vals, (grad, dg, lam), data=A @ vals,
+                        pattern=(ind, ptr, shape))
 
     def stationarity(self, P: KKTPoint) -> tuple[float, float]:
         """The KKT check of :meth:`Discretisation.stationarity` (per-unknown relative
@@ -235,8 +250,8 @@ class KKTSystem:
 
 
 class _BandLayout:
-    """Where each stored entry of J (fixed CSC pattern) goes in LAPACK band storage of
-    the matrix reordered along the midline."""
+    """Where each stored entry of J (fixed CSC pattern) goes in the band storage of the
+    matrix reordered along the midline (casshell.banded)."""
 
     def __init__(self, asm, keys: np.ndarray, N: int):
         _, indices, indptr, _ = asm
@@ -246,22 +261,19 @@ class _BandLayout:
         cols = np.repeat(np.arange(N), np.diff(indptr))
         pr, pc = pos[indices], pos[cols]
         self.kl = self.ku = int(np.max(np.abs(pr - pc)))
-        self.ldab = 2 * self.kl + self.ku + 1
-        # entry (i, j) of the reordered matrix at row kl + ku + i - j, column j
-        self.flat = (self.kl + self.ku + pr - pc) + self.ldab * pc
+        self.width = 2 * self.kl + self.ku + 1
+        self.flat = band_index(pr, pc, N, self.kl, self.ku)
         self.order, self.pos, self.N = order, pos, N
 
     def factor(self, data: np.ndarray) -> "BandedLU":
-        ab = np.zeros((self.N, self.ldab))
+        ab = np.zeros((self.N, self.width))
         ab.ravel()[self.flat] = data
-        lu, piv, info = lapack.dgbtrf(ab.T, self.kl, self.ku)
-        if info != 0 or not np.all(np.isfinite(lu)):
-            raise np.linalg.LinAlgError("singular KKT matrix")
-        return BandedLU(self, lu, piv)
+        piv = band_factor(ab, self.N, self.kl, self.ku)
+        return BandedLU(self, ab, piv)
 
 
 class BandedLU:
-    """LAPACK's banded LU (partial pivoting) of a reordered KKT matrix."""
+    """A banded LU factorisation (partial pivoting) of a reordered KKT matrix."""
 
     def __init__(self, layout: _BandLayout, lu, piv):
         self.layout, self.lu, self.piv = layout, lu, piv
@@ -269,21 +281,21 @@ class BandedLU:
     def solve(self, b: np.ndarray) -> np.ndarray:
         L = self.layout
         b = np.asarray(b, dtype=float)
-        x, _ = lapack.dgbtrs(self.lu, L.kl, L.ku, b[L.order].reshape(L.N, -1), self.piv)
+        x = band_solve(self.lu, self.piv, L.N, L.kl, L.ku, b[L.order])
         out = np.empty_like(x)
         out[L.order] = x
-        return out.reshape(b.shape)
+        return out
 
 
 class Factored:
-    """J of one KKT point, factorised once for all its solves: LAPACK's banded LU with
-    partial pivoting in the midline ordering (half-bandwidth 5), about 0.3 ms at
-    n = 400 against 1.3 ms for SuperLU; backward error at rounding level (CasADi's
-    LDL^T and QR, faster or similar, were not: residuals 1e-3 and 1e-6)."""
+    """J of one KKT point, factorised once for all its solves: banded LU with partial
+    pivoting in the midline ordering (half-bandwidth 5; casshell.banded), backward
+    error at rounding level (CasADi's LDL^T and QR, tried, were not: residuals 1e-3
+    and 1e-6), a fraction of a millisecond at n = 400 against 1.3 ms for SuperLU."""
 
     def __init__(self, system: KKTSystem, P: KKTPoint):
-        self.J = P.J
-        self.lu = system._band.factor(P.J.data)
+        self.P = P
+        self.lu = system._band.factor(P.data)
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         """J^-1 b for b of shape (N,) or (N, k)."""
@@ -293,7 +305,7 @@ class Factored:
         """Solve [[J, Fmu], [row]] w = rhs by block elimination and one step of iterative
         refinement on the bordered residual (which repairs the elimination's loss of
         accuracy as J becomes singular at a fold).  LinAlgError if singular."""
-        J = self.J
+        J = self.P.J
         if not np.any(row[:-1]) and row[-1] != 0:  # the parameter is fixed: one solve
             wm = rhs[-1] / row[-1]
             return np.append(self.solve(rhs[:-1] - Fmu * wm), wm)
