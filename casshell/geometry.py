@@ -80,7 +80,7 @@ def _gaps(P, A, H, i, j) -> np.ndarray:
     return np.where(far, gap, np.inf)
 
 
-def _min_far_gap(P: np.ndarray, A: np.ndarray, H: np.ndarray, sample: int = 200) -> float:
+def _min_far_gap(P: np.ndarray, A: np.ndarray, H: np.ndarray, sample: int = 150) -> float:
     """min over pairs far apart along the sheet of their distance minus their half
     thicknesses; inf if there is no such pair.
 
@@ -93,19 +93,21 @@ def _min_far_gap(P: np.ndarray, A: np.ndarray, H: np.ndarray, sample: int = 200)
     idx = np.arange(0, n, stride)
     if idx[-1] != n - 1:
         idx = np.append(idx, n - 1)
-    I, J = np.meshgrid(idx, idx, indexing="ij")
-    G = _gaps(P, A, H, I.ravel(), J.ravel())
-    if not np.isfinite(G).any():
-        return np.inf
+    Ps, As, Hs = P[idx], A[idx], H[idx]
+    G = np.hypot(Ps[:, None, 0] - Ps[None, :, 0], Ps[:, None, 1] - Ps[None, :, 1])
+    G -= 0.5 * (Hs[:, None] + Hs[None, :])
+    G[np.abs(As[:, None] - As[None, :]) <= np.pi * np.maximum(Hs[:, None], Hs[None, :])] = np.inf
+    G = G.ravel()
     best = float(np.min(G))
-    if stride == 1:
+    if not np.isfinite(best) or stride == 1:
         return best
-    step = np.max(np.hypot(*np.diff(P[idx], axis=0).T))
+    step = np.max(np.hypot(*np.diff(Ps, axis=0).T))
     cand = np.flatnonzero(G <= best + 2 * step)
     cand = cand[np.argsort(G[cand])[:32]]
+    ci, cj = idx[cand // len(idx)], idx[cand % len(idx)]
     off = np.arange(-stride, stride + 1)
-    a = np.clip(I.ravel()[cand][:, None, None] + off[None, :, None], 0, n - 1)
-    b = np.clip(J.ravel()[cand][:, None, None] + off[None, None, :], 0, n - 1)
+    a = np.clip(ci[:, None, None] + off[None, :, None], 0, n - 1)
+    b = np.clip(cj[:, None, None] + off[None, None, :], 0, n - 1)
     a, b = np.broadcast_arrays(a, b)
     return min(best, float(np.min(_gaps(P, A, H, a.ravel(), b.ravel()))))
 

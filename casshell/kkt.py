@@ -98,6 +98,10 @@ class KKTSystem:
         self.cells = BufferedFunction(compiled(ca.Function(
             "kkt_cells", [u, lam, geo, dgeo, c],
             [ca.densify(ca.vertcat(grad, g, ca.vec(ca.densify(hess)), dg, dgrad))])).map(n))
+        # the same without dF/dmu, for Newton's method at a fixed parameter
+        self.cells_fixed = BufferedFunction(compiled(ca.Function(
+            "kkt_cells_fixed", [u, lam, geo, c],
+            [ca.densify(ca.vertcat(grad, g, ca.vec(ca.densify(hess)), dg))])).map(n))
         # derivative of the per-interval data along the continued parameter
         sa, sb = ca.SX.sym("sa"), ca.SX.sym("sb")
         pv = ca.SX.sym("p", len(names))
@@ -106,6 +110,8 @@ class KKTSystem:
         dout = ca.jacobian(out, pv)[:, self.index]
         self.geometry = BufferedFunction(compiled(ca.Function(
             "kkt_geometry", [sa, sb, pv], [ca.densify(ca.vertcat(out, dout))])).map(n))
+        self.geometry_fixed = BufferedFunction(compiled(ca.Function(
+            "kkt_geometry_fixed", [sa, sb, pv], [ca.densify(out)])).map(n))
         self._ngeo = out.numel()
         # index maps: cell-local unknown -> global x index -> z index (-1: fixed)
         i = np.arange(n)
@@ -185,25 +191,34 @@ class KKTSystem:
         return A, indices, indptr, (nr, nc)
 
     # ----------------------------------------------------------- evaluation
-    def data(self, nodes, pvec):
-        """(geo, dgeo/dmu) on the nodes for the parameter vector pvec."""
+    def data(self, nodes, pvec, derivative: bool = True):
+        """(geo, dgeo/dmu) on the nodes for the parameter vector pvec (dgeo None
+        without ``derivative``)."""
+        if not derivative:
+            geo = self.geometry_fixed(nodes[:-1][None], nodes[1:][None], pvec)
+            self.disc.remember_geometry(nodes, pvec, geo)
+            return geo, None
         out = self.geometry(nodes[:-1][None], nodes[1:][None], pvec)
         geo = out[: self._ngeo]
         self.disc.remember_geometry(nodes, pvec, geo)
         return geo, out[self._ngeo:]
 
     def evaluate(self, z, geo, dgeo, scale: float, xfix) -> KKTPoint:
-        """F, J, dF/dmu at z for per-interval data geo (its mu-derivative dgeo)."""
+        """F, J, dF/dmu at z for per-interval data geo (its mu-derivative dgeo; None:
+        a fixed parameter, and dF/dmu is not computed)."""
         x = self.x_from(z, xfix)
         lam = z[self.nf:]
         u = x[self.local]
-        out = self.cells(u, lam[None], geo, dgeo, scale)
-        grad, g, hess, dg, dgrad = out[:5], out[5], out[6:31], out[31:36], out[36:41]
+        if dgeo is None:
+            out = self.cells_fixed(u, lam[None], geo, scale)
+        else:
+            out = self.cells(u, lam[None], geo, dgeo, scale)
+        grad, g, hess, dg = out[:5], out[5], out[6:31], out[31:36]
         zl, keep, kh = self._zl, self._keep, self._kh
         N = self.nf + self.m
         idx = zl[keep]
         F = np.bincount(idx, weights=grad[keep], minlength=N)
-        Fmu = np.bincount(idx, weights=dgrad[keep], minlength=N)
+        Fmu = None if dgeo is None else np.bincount(idx, weights=out[36:41][keep], minlength=N)
         F[self.nf:] = g
         vals = np.concatenate([hess[kh], dg[keep], dg[keep]])
         A, ind, ptr, shape = self._J_asm

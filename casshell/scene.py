@@ -289,14 +289,23 @@ class Scene:
 
     def sample(self, p: Mapping[str, float], n: int = 4001) -> np.ndarray:
         """A fine sampling of [0, L] that also resolves every sharp feature."""
-        s = [np.linspace(0.0, self.length, n)]
-        for pos, width in self.feature_list(p):
-            s.append(np.clip(pos + width * np.linspace(-12, 12, 241), 0.0, self.length))
-        return np.unique(np.concatenate(s))
+        key = (n, tuple(self.feature_list(p)))
+        memo = self.__dict__.setdefault("_samples", {})
+        if key not in memo:
+            if len(memo) > 32:
+                memo.clear()
+            s = [np.linspace(0.0, self.length, n)]
+            for pos, width in key[1]:
+                s.append(np.clip(pos + width * np.linspace(-12, 12, 241), 0.0, self.length))
+            memo[key] = np.unique(np.concatenate(s))
+            memo[key].setflags(write=False)
+        return memo[key]
+
+    CHECK_SAMPLE = 1001  # uniform points of the input checks (plus 241 per feature)
 
     def check_intrinsic(self, p: Mapping[str, float]) -> None:
         """Refuse intrinsic geometry that no shell can have (non-positive stretches)."""
-        s = self.sample(p)
+        s = self.sample(p, self.CHECK_SAMPLE)
         g = self.evaluate(s, p)
         for key in ("f0s", "f0phi"):
             bad = ~(g[key] > 0)
@@ -315,7 +324,7 @@ class Scene:
         each other parameter that differs from its default, the root of max|eta| = 1
         between the default and the requested value.
         """
-        s = self.sample(p)
+        s = self.sample(p, self.CHECK_SAMPLE)
         eta = self.eta(s, p)
         i = int(np.argmax(np.abs(eta)))
         if abs(eta[i]) < 1.0:

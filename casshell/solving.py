@@ -66,7 +66,7 @@ def _newton(disc, nodes: np.ndarray, pvec: np.ndarray, x0: np.ndarray, lam0: np.
     K = get_kkt(disc, disc.scene.names[0], nodes)
     lbx, _ = disc.bounds(nodes)
     xfix = lbx[K.fix_idx]
-    geo, dgeo = K.data(nodes, pvec)
+    geo, dgeo = K.data(nodes, pvec, derivative=False)  # a fixed parameter: no dF/dmu
     c = disc.scale / disc.stiffness(geo)
     out = _newton_on(K, K.z_from(x0, lam0), geo, dgeo, c, xfix, max_iter)
     if out is None:
@@ -148,19 +148,18 @@ def _homotopy(disc, nodes: np.ndarray, pvec: np.ndarray, min_step: float = 1 / 1
     K = get_kkt(disc, disc.scene.names[0], nodes)
     lbx, _ = disc.bounds(nodes)
     xfix = lbx[K.fix_idx]
-    geo1, _ = K.data(nodes, pvec)
+    geo1, _ = K.data(nodes, pvec, derivative=False)
     geo0 = _rest_geometry(disc, nodes, geo1)
     if geo0 is None:
         return None
     c = disc.scale / disc.stiffness(geo1)
-    zero = np.zeros_like(geo1)
     z = K.z_from(disc.initial_guess(nodes), np.zeros(disc.n))
     a, step, its = 0.0, 1.0, 0
     prev = None
     while a < 1.0:
         b = min(1.0, a + step)
         pred = z if prev is None else z + (z - prev[1]) * (b - a) / (a - prev[0])
-        out = _newton_on(K, pred, (1 - b) * geo0 + b * geo1, zero, c, xfix,
+        out = _newton_on(K, pred, (1 - b) * geo0 + b * geo1, None, c, xfix,
                          max_iter=8 if b == 1.0 else 4, tol=None if b == 1.0 else 1e-3)
         if out is None:
             step *= 0.5
@@ -172,7 +171,7 @@ def _homotopy(disc, nodes: np.ndarray, pvec: np.ndarray, min_step: float = 1 / 1
         its += k
         if k <= 2:
             step = min(2 * step, 1.0)
-    P = K.evaluate(z, geo1, zero, c, xfix)
+    P = K.evaluate(z, geo1, None, c, xfix)
     if K.negative_curvature(P) != 0:
         return None
     return K.x_from(z, xfix), z[K.nf:], its, time.perf_counter() - t0, *K.stationarity(P)
