@@ -80,7 +80,7 @@ void casshell_band_solve(const double *ab, int n, int kl, int ku, const int *piv
 
 @lru_cache(maxsize=1)
 def _library():
-    path = shared_library("casshell_banded", _SOURCE)
+    path = shared_library("casshell_banded", _SOURCE, ("-O3", "-fPIC", "-shared"))
     if path is None:
         return None
     lib = ctypes.CDLL(str(path))

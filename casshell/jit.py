@@ -58,19 +58,19 @@ def cache_directory() -> Path:
     return _DIR
 
 
-def shared_library(name: str, code: str) -> Path | None:
+def shared_library(name: str, code: str, flags: tuple = FLAGS) -> Path | None:
     """The shared library compiled from the C source ``code``, from the disk cache or
     compiled now; None without a compiler (or with CASSHELL_JIT=0) or if it fails."""
     if not jit_available():
         return None
-    key = hashlib.sha256((code + " ".join(FLAGS)).encode()).hexdigest()[:24]
+    key = hashlib.sha256((code + " ".join(flags)).encode()).hexdigest()[:24]
     lib = cache_directory() / f"{name}-{key}.so"
     if not lib.exists():
         with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
             c_file, so = Path(tmp) / "f.c", Path(tmp) / "f.so"
             c_file.write_text(code)
             try:
-                subprocess.run([_compiler(), *FLAGS, str(c_file), "-o", str(so), "-lm"],
+                subprocess.run([_compiler(), *flags, str(c_file), "-o", str(so), "-lm"],
                                check=True, capture_output=True, timeout=600)
             except (OSError, subprocess.SubprocessError):
                 return None

@@ -142,6 +142,20 @@ class KKTSystem:
         rb = np.concatenate([rows, np.arange(N), np.full(N + 1, N)])
         cb = np.concatenate([cols, np.full(N, N), np.arange(N + 1)])
         self._B_asm = self._assembly(rb, cb, N + 1, N + 1)
+        # from the cell outputs (rows: grad 0-4, g 5, hess 6-30, dg 31-35, dgrad 36-40;
+        # flattened row by row) to F, the nonzeros of J and dF/dmu: sparse products
+        ar = np.arange(n)
+        flat = lambda first, count: (first + np.arange(count))[:, None] * n + ar[None, :]
+        self._vals_idx = np.concatenate([flat(6, 25)[kh], flat(31, 5)[keep], flat(31, 5)[keep]])
+        A = self._J_asm[0]
+        S = sps.csr_matrix((np.ones(len(self._vals_idx)), (np.arange(len(self._vals_idx)),
+                                                           self._vals_idx)), shape=(A.shape[1], 36 * n))
+        self._to_J = (A @ S).tocsr()
+        rows_f = np.concatenate([zl[keep], self.nf + ar])
+        cols_f = np.concatenate([flat(0, 5)[keep], 5 * n + ar])
+        self._to_F = sps.csr_matrix((np.ones(len(rows_f)), (rows_f, cols_f)), shape=(N, 36 * n))
+        self._to_Fmu = sps.csr_matrix((np.ones(keep.sum()), (zl[keep], flat(36, 5)[keep])),
+                                      shape=(N, 41 * n))
 
     def _order_keys(self) -> np.ndarray:
         """Position of each unknown of z along the midline: node i's rt and psit, then
@@ -213,16 +227,15 @@ class KKTSystem:
             out = self.cells_fixed(u, lam[None], geo, scale)
         else:
             out = self.cells(u, lam[None], geo, dgeo, scale)
-        grad, g, hess, dg = out[:5], out[5], out[6:31], out[31:36]
-        zl, keep, kh = self._zl, self._keep, self._kh
-        N = self.nf + self.m
-        idx = zl[keep]
-        F = np.bincount(idx, weights=grad[keep], minlength=N)
-        Fmu = None if dgeo is None else np.bincount(idx, weights=out[36:41][keep], minlength=N)
-        F[self.nf:] = g
-        vals = np.concatenate([hess[kh], dg[keep], dg[keep]])
-        A, ind, ptr, shape = self._J_asm
-        return KKTPoint(F, None, Fmu, vals, (grad, dg, lam), data=A @ vals,
+        flat = out.ravel()
+        head = flat[: 36 * self.disc.n]
+        F = self._to_F @ head
+        Fmu = vals = None
+        if dgeo is not None:  # continuation: dF/dmu, and the values for bordered matrices
+            Fmu = self._to_Fmu @ flat
+            vals = flat[self._vals_idx]
+        _, ind, ptr, shape = self._J_asm
+        return KKTPoint(F, None, Fmu, vals, (out[:5], out[31:36], lam), data=self._to_J @ head,
                         pattern=(ind, ptr, shape))
 
     def stationarity(self, P: KKTPoint) -> tuple[float, float]:
