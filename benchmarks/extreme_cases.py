@@ -3,10 +3,12 @@
 Matrix: thickness t in {0.01, 0.05, 0.15, 0.3}; the large-bending model at k = 0.99 and
 0.999 of the constriction value k_c = 2 fp^2 / t (and the classical model at the same
 k); smoothing widths delta in {0.005, 0.02, 0.05}; meshes n in {400, 1600, 6400}.
-For each case: converged, status, IPOPT iterations, solve time, error estimates of E and
-d, the relative KKT residual, and the contact check.  A case that converges must pass
-casshell's stationarity check (that is part of `converged`); one that does not must say
-why in `message`.
+For each case: converged, status, iterations, solve time, error estimates of E and d,
+the relative KKT residual, and the contact check.  A case that converges must pass
+casshell's stationarity check (that is part of `converged`) and, checked here, the
+independent numpy KKT check (casshell.verify.stationarity); one that does not must say
+why in `message`.  Where a case is solved on two meshes, the difference of the
+extrapolated d must lie within the error estimates (no silently wrong estimate).
 
 Run:  python benchmarks/extreme_cases.py [--quick] [--out benchmarks/results/extreme_cases.json]
 """
@@ -18,6 +20,8 @@ from pathlib import Path
 
 import casshell
 from casshell.errors import CasshellError
+from casshell.verify import stationarity
+from casshell.verify.stationarity import projected_gradient
 
 
 def cases(quick: bool):
@@ -44,13 +48,42 @@ def run(case):
         return {**case, "outcome": type(exc).__name__, "message": str(exc),
                 "seconds": time.perf_counter() - t0}
     s = sol.summary()
+    verified = None
+    if sol.converged:  # an independent numpy KKT check of every converged answer
+        t1 = time.perf_counter()
+        chk = projected_gradient(sol)
+        verified = {"passes": bool(stationarity.passes(chk)), "relative": chk["relative"],
+                    "constraint": chk["constraint"], "seconds": time.perf_counter() - t1}
     return {**case, "outcome": "converged" if sol.converged else "not converged",
+            "independent_check": verified,
             "status": sol.status, "iterations": sol.iterations,
             "solve_seconds": sol.solve_seconds, "energy": sol.energy, "d": sol.d,
-            "error_estimate": {k: s["error_estimate"].get(k) for k in ("energy", "d")},
+            "error_estimate": {k: s["error_estimate"].get(k) for k in
+                               ("energy", "d", "extrapolation", "extrapolated_d",
+                                "extrapolated_error_d", "extrapolated_energy")},
             "stationarity": sol.stationarity, "max_abs_eta": s["max_abs_eta"],
             "self_intersects": sol.self_intersects, "interpenetrates": sol.interpenetrates,
             "message": sol.message, "seconds": time.perf_counter() - t0}
+
+
+def _estimates_against_finer(rows):
+    """For the same case on n and on the next finer mesh, both converged on the same
+    equilibrium: is the difference of the extrapolated d within the error estimates?"""
+    key = lambda r: (r["model"], r["t"], r["frac"], r["delta"])
+    conv = [r for r in rows if r["outcome"] == "converged"
+            and (r["error_estimate"] or {}).get("extrapolated_d") is not None]
+    out = []
+    for r in conv:
+        finer = [q for q in conv if key(q) == key(r) and q["n"] > r["n"]]
+        if not finer:
+            continue
+        q = min(finer, key=lambda q: q["n"])
+        ea, eb = r["error_estimate"], q["error_estimate"]
+        est = (ea.get("extrapolated_error_d") or ea["d"]) + (eb.get("extrapolated_error_d") or eb["d"])
+        diff = abs(ea["extrapolated_d"] - eb["extrapolated_d"])
+        out.append({"case": key(r), "n": r["n"], "n_finer": q["n"], "difference": diff,
+                    "estimates": est, "within": bool(diff <= 3 * est + 1e-10)})
+    return out
 
 
 def main():
@@ -73,9 +106,21 @@ def main():
     for r in rows:
         counts[r["outcome"]] = counts.get(r["outcome"], 0) + 1
     silent = [r for r in rows if r["outcome"] == "not converged" and not r["message"]]
-    print("counts:", counts, "| not converged without a message:", len(silent))
+    wrong = [r for r in rows if r["outcome"] == "converged"
+             and not r["independent_check"]["passes"]]
+    honest = _estimates_against_finer(rows)
+    print("counts:", counts, "| not converged without a message:", len(silent),
+          "| converged but failing the independent check:", len(wrong))
+    bad = [h for h in honest if not h["within"]]
+    print(f"extrapolated d against the next finer mesh: {len(honest)} pairs, "
+          f"{len(bad)} with |difference| > 3 x (estimate of both) + 1e-10")
+    for h in bad:
+        print("  ", h)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps({"counts": counts, "cases": rows}, indent=1, default=str))
+    Path(args.out).write_text(json.dumps({"counts": counts, "silent": len(silent),
+                                          "converged_failing_check": len(wrong),
+                                          "estimates_vs_finer": honest, "cases": rows},
+                                         indent=1, default=str))
     print("wrote", args.out)
 
 

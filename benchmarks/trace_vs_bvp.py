@@ -3,26 +3,28 @@
 Volvox w = 0.5, classical and large-bending models, k = 0, 0.1, ..., 8 (the same
 natural-parameter points for both routes), in one run:
 
-* casshell: :class:`casshell.continuation.ShellSystem` on the nested meshes n and n/2
-  (n = the smallest mesh whose Richardson-extrapolated d error is <= 1e-6 at kb=-8.5,
-  w=0.5 in benchmarks/results/accuracy.json, else 800), started at k = 0 by IPOPT and
-  stepped in k with ``Continuer.fixed`` (Newton on the KKT equations from the previous
-  state; a failed step is split, then re-solved by IPOPT).  d at each k is the
-  Richardson extrapolation ``d_n + (d_n - d_{n/2})/3``, as ``solve()`` reports it
-  (E and d as ``evaluate_state`` computes them, without its O(n^2) contact check,
-  which alone costs about as much as a Newton step at n = 800).
+* casshell: :class:`casshell.continuation.ShellSystem` on the nested meshes n, n/2 and
+  n/4 (n = the smallest mesh whose extrapolated d error is <= 1e-6 at kb=-8.5, w=0.5
+  for both models in benchmarks/results/accuracy.json, else 800), started at k = 0 by
+  Newton from the undeformed shape and stepped in k with ``Continuer.fixed`` (Newton on
+  the KKT equations from the secant predictor through the last two states; a failed
+  step is split, then re-solved by IPOPT).  d at each k is the three-level (Romberg)
+  extrapolation from the three meshes, as ``solve()`` reports it (E and d as
+  ``evaluate_state`` computes them, without its contact check).
 * BVP: :func:`casshell.verify.bvp.solve_el` at ``--bvp-tol`` (default 1e-4), each point
   warm-started from the previous ELResult (a failed step is split).
 
 At check values of k both are compared with a BVP solution at tol 1e-10 (warm-started
 from the trace's BVP solution there) to confirm that both reach d error <= 1e-6.
-Times are wall-clock (time.perf_counter); casshell's setup (the NLP and KKT builds on
-both meshes) is reported separately from its stepping.
+Times are wall-clock (time.perf_counter); casshell's setup (the KKT builds on the
+three meshes, compiled code loaded from the disk cache) is reported separately from
+its stepping, and the per-step time per mesh is reported too.
 
 Run:  python benchmarks/trace_vs_bvp.py [--quick] [--n N] [--bvp-tol TOL]
 Writes benchmarks/results/trace_vs_bvp.json (--out to change).
 """
 import argparse
+import collections
 import json
 import math
 import statistics
@@ -80,7 +82,7 @@ class Track:
 
     def step(self, k):
         st = self.state
-        new = self.cont.fixed(st, k, self.prev)
+        new = self.cont.fixed(st, k, self.prev, derivative=False)
         if new is not None:
             self.prev, self.state = st, new
             return {"how": "newton", "iterations": new.iterations}
@@ -120,47 +122,66 @@ class Track:
 
 
 def trace_casshell(model, ks, n, w):
+    """Three nested tracks n, n/2, n/4 stepped together; d and E at each k are the
+    three-level (Romberg) extrapolation, as ``solve()`` reports it."""
     sc, md = get_scene("volvox"), get_model(model)
     p = sc.resolve(None, k=ks[0], w=w)
     span = abs(ks[-1] - ks[0])
     t0 = time.perf_counter()
-    fine = Track(sc, md, p, n, span)
-    coarse = Track(sc, md, p, n // 2, span)
+    tracks = [Track(sc, md, p, m, span) for m in (n, n // 2, n // 4)]
     setup = time.perf_counter() - t0
-    nested = float(np.max(np.abs(fine.sys.nodes[::2] - coarse.sys.nodes)))
+    nested = max(float(np.max(np.abs(a.sys.nodes[::2] - b.sys.nodes)))
+                 for a, b in zip(tracks, tracks[1:]))
     pts = []
     t_run = time.perf_counter()
     t_contact = 0.0
     for i, k in enumerate(ks):
-        t = time.perf_counter()
-        info_f = fine.start(k) if i == 0 else fine.step(k)
-        Ef, df = fine.values()
-        tf = time.perf_counter() - t
-        t = time.perf_counter()
-        info_c = coarse.start(k) if i == 0 else coarse.step(k)
-        Ec, dc = coarse.values()
-        tc = time.perf_counter() - t
+        vals, secs, infos = [], [], []
+        for tr in tracks:
+            t = time.perf_counter()
+            infos.append(tr.start(k) if i == 0 else tr.step(k))
+            vals.append(tr.values())
+            secs.append(time.perf_counter() - t)
         if i == 0:  # the cheap E, d agree with evaluate_state's (timed apart, not counted)
             t = time.perf_counter()
-            Ef2, df2 = fine.values(full=True)
+            Ef2, df2 = tracks[0].values(full=True)
             t_contact = time.perf_counter() - t
+            Ef, df = vals[0]
             assert abs(Ef2 - Ef) <= 1e-13 * abs(Ef) + 1e-16 and abs(df2 - df) <= 1e-13, (Ef, Ef2, df, df2)
             t_run += t_contact
-        pts.append({"k": k, "d": df + (df - dc) / 3, "energy": Ef + (Ef - Ec) / 3,
-                    "d_fine": df, "d_coarse": dc, "energy_fine": Ef, "energy_coarse": Ec,
-                    "seconds": tf + tc, "seconds_fine": tf, "seconds_coarse": tc,
-                    "fine": info_f, "coarse": info_c})
+        (Ef, df), (Ec, dc), (Eq, dq) = vals
+        pts.append({"k": k, "d": _romberg(df, dc, dq), "energy": _romberg(Ef, Ec, Eq),
+                    "d_richardson": df + (df - dc) / 3,
+                    "d_fine": df, "d_coarse": dc, "d_quarter": dq,
+                    "energy_fine": Ef, "energy_coarse": Ec, "energy_quarter": Eq,
+                    "seconds": sum(secs), "seconds_fine": secs[0], "seconds_coarse": secs[1],
+                    "seconds_quarter": secs[2],
+                    "fine": infos[0], "coarse": infos[1], "quarter": infos[2]})
     run = time.perf_counter() - t_run
-    return {"n": n, "n_coarse": n // 2, "nested_mesh_mismatch": nested,
+    steps = pts[1:]
+    return {"n": n, "n_coarse": n // 2, "n_quarter": n // 4, "nested_mesh_mismatch": nested,
             "setup_seconds": setup, "start_seconds": pts[0]["seconds"],
             "stepping_seconds": run - pts[0]["seconds"], "run_seconds": run,
             "total_seconds": setup + run,
             "evaluate_state_seconds_fine_not_counted": t_contact,
-            "median_step_seconds": statistics.median(q["seconds"] for q in pts[1:]),
-            "steps_not_plain_newton": [(q["k"], q["fine"]["how"], q["coarse"]["how"])
-                                       for q in pts[1:] if q["fine"]["how"] != "newton"
-                                       or q["coarse"]["how"] != "newton"],
+            "median_step_seconds": statistics.median(q["seconds"] for q in steps),
+            "median_step_seconds_by_mesh": {
+                str(n): statistics.median(q["seconds_fine"] for q in steps),
+                str(n // 2): statistics.median(q["seconds_coarse"] for q in steps),
+                str(n // 4): statistics.median(q["seconds_quarter"] for q in steps)},
+            "newton_iterations_by_mesh": {
+                str(m): dict(collections.Counter(q[key]["iterations"] for q in steps))
+                for m, key in ((n, "fine"), (n // 2, "coarse"), (n // 4, "quarter"))},
+            "steps_not_plain_newton": [(q["k"], q["fine"]["how"], q["coarse"]["how"],
+                                        q["quarter"]["how"]) for q in steps
+                                       if any(q[key]["how"] != "newton"
+                                              for key in ("fine", "coarse", "quarter"))],
             "points": pts}
+
+
+def _romberg(xf, xc, xq):
+    r2, r2c = xf + (xf - xc) / 3, xc + (xc - xq) / 3
+    return r2 + (r2 - r2c) / 15
 
 
 # ------------------------------------------------------------------------ BVP
@@ -247,7 +268,7 @@ def main(argv=None):
            "target_d": TARGET, "machine": machine_info(), "models": {}}
     t_all = time.perf_counter()
     for model in args.models:
-        print(f"[trace_vs_bvp] {model}: casshell n={n} (+{n // 2}) ...", flush=True)
+        print(f"[trace_vs_bvp] {model}: casshell n={n} (+{n // 2}, {n // 4}) ...", flush=True)
         cas = trace_casshell(model, ks, n, args.w)
         print(f"[trace_vs_bvp] {model}: BVP tol {args.bvp_tol:g} ...", flush=True)
         bvp, kept = trace_bvp(model, ks, args.w, args.bvp_tol, keep=checks)
@@ -265,7 +286,7 @@ def main(argv=None):
     out = write_results(res, args.out, t_all)
 
     print(f"\nvolvox w={args.w:g}, k = 0..{args.stop:g} step {step:g} ({len(ks)} points); "
-          f"casshell n={n} and n/2, Richardson-extrapolated d (n from {n_source}); "
+          f"casshell n={n}, n/2, n/4, three-level extrapolated d (n from {n_source}); "
           f"BVP tol {args.bvp_tol:g}, warm starts")
     hdr = (f"{'model':>14} | {'cas setup':>9} {'cas run':>8} {'cas total':>9} {'cas step':>9} | "
            f"{'bvp total':>9} {'bvp step':>9} | {'ratio tot':>9} {'ratio run':>9} {'ratio step':>10} | "
@@ -282,6 +303,11 @@ def main(argv=None):
               f"{m['max_abs_d_diff']:8.1e} {m['argmax_k']:5.1f} {m['max_abs_d_diff_fine_vs_bvp']:13.1e}")
     print("(times in s; 'step' = median per-step time; ratios = BVP / casshell; "
           "'run' excludes casshell's NLP/KKT build)")
+    for model, m in res["models"].items():
+        by = m["casshell"]["median_step_seconds_by_mesh"]
+        print(f"  {model}: median casshell step per mesh (ms): "
+              + ", ".join(f"n={k}: {v * 1e3:.2f}" for k, v in by.items())
+              + f"; Newton iterations {m['casshell']['newton_iterations_by_mesh']}")
     print("\nchecks against BVP tol 1e-10:")
     print(f"{'model':>14} {'k':>4} | {'cas extrap err d':>16} {'cas plain err d':>15} "
           f"{'bvp-trace err d':>15} | {'cas rel err E':>13} {'bvp rel err E':>13}")

@@ -112,7 +112,7 @@ class Continuer:
         return spla.splu(self._bordered(P, row)).solve(rhs)
 
     def correct(self, w0: np.ndarray, wp: np.ndarray, tau: np.ndarray, ds: float,
-                max_iter: int = 10) -> State | None:
+                max_iter: int = 10, derivative: bool = True) -> State | None:
         """Newton on [F; <W tau, w - wp> - ds] from w0; None if it does not converge."""
         t0 = time.perf_counter()
         row = self.W * tau
@@ -120,7 +120,7 @@ class Continuer:
         last = np.inf
         last_step = np.inf
         for it in range(1, max_iter + 1):
-            P = self.system.evaluate(w)
+            P = self._evaluate(w, derivative)
             G = np.append(P.F, row @ (w - wp) - ds)
             res = float(np.max(np.abs(G)))
             if not np.isfinite(res) or res > 1e3 * max(last, 1e-3):
@@ -132,7 +132,7 @@ class Continuer:
                 return None
             w = w + dw
             if converged_step(dw, w, last_step):
-                P = self.system.evaluate(w)
+                P = self._evaluate(w, derivative)
                 res = float(np.max(np.abs(P.F)))
                 if res <= self.ftol or res <= 10 * self.noise_floor(w, P):
                     return State(w, P, it, time.perf_counter() - t0)
@@ -157,14 +157,23 @@ class Continuer:
         tau = self._solve_bordered(st.kkt, self.W * tau_prev, rhs)
         return tau / math.sqrt(float(tau @ (self.W * tau)))
 
-    def fixed(self, st: State, mu: float, prev: State | None = None) -> State | None:
+    def _evaluate(self, w: np.ndarray, derivative: bool) -> KKTPoint:
+        if derivative:
+            return self.system.evaluate(w)
+        return self.system.evaluate(w, derivative=False)
+
+    def fixed(self, st: State, mu: float, prev: State | None = None,
+              derivative: bool = True) -> State | None:
         """The equilibrium at parameter mu reached by Newton from state st (from the
-        secant through ``prev`` and ``st`` when given)."""
+        secant through ``prev`` and ``st`` when given).  ``derivative=False`` (systems
+        that support it): dF/dmu is not computed, since a step at a fixed parameter
+        does not need it; the state then cannot give a tangent."""
         guess = st.w.copy()
         if prev is not None and prev.w[-1] != st.w[-1]:
             guess += (st.w - prev.w) * (mu - st.w[-1]) / (st.w[-1] - prev.w[-1])
         guess[-1] = mu
-        new = self.correct(guess, st.w, self.unit_mu(), (mu - st.w[-1]) * self.W[-1])
+        new = self.correct(guess, st.w, self.unit_mu(), (mu - st.w[-1]) * self.W[-1],
+                           derivative=derivative)
         if new is not None and abs(new.w[-1] - mu) > 1e-9 * max(1.0, abs(mu)):
             return None
         return new
@@ -290,12 +299,14 @@ class ShellSystem:
         pv[self.j] = mu
         return pv
 
-    def evaluate(self, w: np.ndarray) -> KKTPoint:
+    def evaluate(self, w: np.ndarray, derivative: bool = True) -> KKTPoint:
+        """F, J (and dF/dmu with ``derivative``) at w = (z, mu)."""
         mu = float(w[-1])
-        if self._data is None or self._data[0] != mu:  # Newton steps at a fixed parameter
-            self._data = (mu, *self.kkt.data(self.nodes, self.pvec(mu)))
+        # Newton steps at a fixed parameter reuse the per-interval data
+        if self._data is None or self._data[0] != mu or (derivative and self._data[2] is None):
+            self._data = (mu, *self.kkt.data(self.nodes, self.pvec(mu), derivative))
         _, geo, dgeo = self._data
-        return self.kkt.evaluate(w[:-1], geo, dgeo, self.c, self.xfix)
+        return self.kkt.evaluate(w[:-1], geo, dgeo if derivative else None, self.c, self.xfix)
 
     def bordered(self, P: KKTPoint, row: np.ndarray):
         return self.kkt.bordered(P, row)

@@ -82,37 +82,14 @@ class KKTSystem:
             raise InputError(f"unknown continuation parameter {self.param!r}; "
                              f"scene {disc.scene.name!r} has {', '.join(names)}")
         self.index = names.index(self.param)
-        core, _ = cell_functions(disc.model)
-        u = ca.SX.sym("u", 5)
-        lam = ca.SX.sym("lam")
-        geo = ca.SX.sym("geo", disc.ngeo)
-        dgeo = ca.SX.sym("dgeo", disc.ngeo)
-        c = ca.SX.sym("c")
-        e, g = core(*ca.vertsplit(u), geo)
-        ell = c * e + lam * g
-        grad = ca.gradient(ell, u)
-        hess = ca.jacobian(grad, u)
-        dg = ca.gradient(g, u)
-        dgrad = ca.jtimes(grad, geo, dgeo)
+        cells, cells_fixed = _cell_kernels(disc.model)
         # one stacked output (5 + 1 + 25 + 5 + 5 rows): one conversion to numpy per call
-        self.cells = BufferedFunction(compiled(ca.Function(
-            "kkt_cells", [u, lam, geo, dgeo, c],
-            [ca.densify(ca.vertcat(grad, g, ca.vec(ca.densify(hess)), dg, dgrad))])).map(n))
-        # the same without dF/dmu, for Newton's method at a fixed parameter
-        self.cells_fixed = BufferedFunction(compiled(ca.Function(
-            "kkt_cells_fixed", [u, lam, geo, c],
-            [ca.densify(ca.vertcat(grad, g, ca.vec(ca.densify(hess)), dg))])).map(n))
-        # derivative of the per-interval data along the continued parameter
-        sa, sb = ca.SX.sym("sa"), ca.SX.sym("sb")
-        pv = ca.SX.sym("p", len(names))
-        gf = geometry_function(disc.scene, disc.model)
-        out = gf(sa, sb, pv)
-        dout = ca.jacobian(out, pv)[:, self.index]
-        self.geometry = BufferedFunction(compiled(ca.Function(
-            "kkt_geometry", [sa, sb, pv], [ca.densify(ca.vertcat(out, dout))])).map(n))
-        self.geometry_fixed = BufferedFunction(compiled(ca.Function(
-            "kkt_geometry_fixed", [sa, sb, pv], [ca.densify(out)])).map(n))
-        self._ngeo = out.numel()
+        self.cells = BufferedFunction(cells.map(n))
+        self.cells_fixed = BufferedFunction(cells_fixed.map(n))  # without dF/dmu
+        geometry, geometry_fixed, self._ngeo = _geometry_kernels(disc.scene, disc.model,
+                                                                 self.index)
+        self.geometry = BufferedFunction(geometry.map(n))
+        self.geometry_fixed = BufferedFunction(geometry_fixed.map(n))
         # index maps: cell-local unknown -> global x index -> z index (-1: fixed)
         i = np.arange(n)
         self.local = np.stack([i, i + 1, n + 1 + i, n + 2 + i, 2 * n + 2 + i])  # (5, n)
@@ -336,6 +313,8 @@ class Factored:
         J = self.P.J
         if not np.any(row[:-1]) and row[-1] != 0:  # the parameter is fixed: one solve
             wm = rhs[-1] / row[-1]
+            if Fmu is None:  # not computed: a step at a fixed parameter (wm at rounding)
+                return np.append(self.solve(rhs[:-1]), wm)
             return np.append(self.solve(rhs[:-1] - Fmu * wm), wm)
 
         def eliminate(r):
@@ -403,6 +382,44 @@ def smallest_reduced_eigenvalue(J: sps.spmatrix, nf: int, lu=None, iterations: i
             break
         lam_old = lam
     return lam
+
+
+@lru_cache(maxsize=8)
+def _cell_kernels(model) -> tuple[ca.Function, ca.Function]:
+    """One interval's KKT terms, compiled (per model, once per process): gradient of the
+    Lagrangian, constraint, Hessian, constraint gradient, and (first function only)
+    the derivative of the gradient along the per-interval data (for dF/dmu)."""
+    core, _ = cell_functions(model)
+    ngeo = core.size1_in(5)
+    u = ca.SX.sym("u", 5)
+    lam = ca.SX.sym("lam")
+    geo = ca.SX.sym("geo", ngeo)
+    dgeo = ca.SX.sym("dgeo", ngeo)
+    c = ca.SX.sym("c")
+    e, g = core(*ca.vertsplit(u), geo)
+    ell = c * e + lam * g
+    grad = ca.gradient(ell, u)
+    hess = ca.jacobian(grad, u)
+    dg = ca.gradient(g, u)
+    dgrad = ca.jtimes(grad, geo, dgeo)
+    rows = [grad, g, ca.vec(ca.densify(hess)), dg]
+    return (compiled(ca.Function("kkt_cells", [u, lam, geo, dgeo, c],
+                                 [ca.densify(ca.vertcat(*rows, dgrad))])),
+            compiled(ca.Function("kkt_cells_fixed", [u, lam, geo, c],
+                                 [ca.densify(ca.vertcat(*rows))])))
+
+
+@lru_cache(maxsize=32)
+def _geometry_kernels(scene, model, index: int) -> tuple[ca.Function, ca.Function, int]:
+    """One interval's data and its derivative along scene parameter ``index``, and the
+    data alone, compiled (per scene, model and parameter, once per process)."""
+    sa, sb = ca.SX.sym("sa"), ca.SX.sym("sb")
+    pv = ca.SX.sym("p", len(scene.names))
+    out = geometry_function(scene, model)(sa, sb, pv)
+    dout = ca.jacobian(out, pv)[:, index]
+    return (compiled(ca.Function("kkt_geometry", [sa, sb, pv], [ca.densify(ca.vertcat(out, dout))])),
+            compiled(ca.Function("kkt_geometry_fixed", [sa, sb, pv], [ca.densify(out)])),
+            out.numel())
 
 
 @lru_cache(maxsize=32)
