@@ -74,7 +74,8 @@ class Track:
     def __init__(self, sc, md, p, n, span):
         self.sys = ShellSystem(sc, md, "k", p, n)
         self.cont = Continuer(self.sys, mu_scale=span)
-        self.state = self.prev = None
+        self.state = None
+        self.history = []  # earlier states, newest first, for the predictor
 
     def start(self, k):
         self.state = self.sys.start(self.cont, k)
@@ -82,9 +83,9 @@ class Track:
 
     def step(self, k):
         st = self.state
-        new = self.cont.fixed(st, k, self.prev, derivative=False)
+        new = self.cont.fixed(st, k, self.history, derivative=False)
         if new is not None:
-            self.prev, self.state = st, new
+            self.history, self.state = [st] + self.history[:1], new
             return {"how": "newton", "iterations": new.iterations}
         k0 = float(st.w[-1])
         for m in (2, 4, 8, 16):  # split the step
@@ -95,10 +96,10 @@ class Track:
                     break
                 its += cur.iterations
             if cur is not None:
-                self.prev, self.state = None, cur
+                self.history, self.state = [], cur
                 return {"how": f"newton x{m}", "iterations": its}
         x = self.sys.kkt.x_from(st.w[:-1], self.sys.xfix)  # last resort: IPOPT
-        self.prev, self.state = None, self.sys.start(self.cont, k, x0=x)
+        self.history, self.state = [], self.sys.start(self.cont, k, x0=x)
         return {"how": "ipopt", "iterations": self.state.iterations}
 
     def values(self, full=False):

@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Mapping
+from typing import Mapping, Sequence
 
 import numpy as np
 import scipy.sparse as sps
@@ -162,15 +162,14 @@ class Continuer:
             return self.system.evaluate(w)
         return self.system.evaluate(w, derivative=False)
 
-    def fixed(self, st: State, mu: float, prev: State | None = None,
+    def fixed(self, st: State, mu: float, prev: State | Sequence[State] | None = None,
               derivative: bool = True) -> State | None:
-        """The equilibrium at parameter mu reached by Newton from state st (from the
-        secant through ``prev`` and ``st`` when given).  ``derivative=False`` (systems
-        that support it): dF/dmu is not computed, since a step at a fixed parameter
-        does not need it; the state then cannot give a tangent."""
-        guess = st.w.copy()
-        if prev is not None and prev.w[-1] != st.w[-1]:
-            guess += (st.w - prev.w) * (mu - st.w[-1]) / (st.w[-1] - prev.w[-1])
+        """The equilibrium at parameter mu reached by Newton from state st, predicted by
+        the polynomial through st and the earlier states ``prev`` (one: the secant; two:
+        a parabola).  ``derivative=False`` (systems that support it): dF/dmu is not
+        computed, since a step at a fixed parameter does not need it; the state then
+        cannot give a tangent."""
+        guess = _extrapolate([st] + ([prev] if isinstance(prev, State) else list(prev or ())), mu)
         guess[-1] = mu
         new = self.correct(guess, st.w, self.unit_mu(), (mu - st.w[-1]) * self.W[-1],
                            derivative=derivative)
@@ -268,6 +267,22 @@ class Continuer:
             elif new.iterations >= 6:
                 ds *= 0.7
         return states, tangents, folds, reason
+
+
+def _extrapolate(states: list[State], mu: float) -> np.ndarray:
+    """Lagrange extrapolation of the states' w to parameter mu (distinct parameters)."""
+    pts = [states[0]]
+    for s in states[1:]:
+        if all(s.w[-1] != q.w[-1] for q in pts):
+            pts.append(s)
+    out = np.zeros_like(states[0].w)
+    for i, si in enumerate(pts):
+        c = 1.0
+        for j, sj in enumerate(pts):
+            if i != j:
+                c *= (mu - sj.w[-1]) / (si.w[-1] - sj.w[-1])
+        out += c * si.w
+    return out
 
 
 class ShellSystem:

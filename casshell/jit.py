@@ -116,8 +116,13 @@ class BufferedFunction:
     def __call__(self, *args):
         for dst, src in zip(self._ins, args):
             cols, rows = dst.shape
-            a = np.asarray(src, dtype=float).reshape(rows, -1)  # a column broadcasts
-            dst[...] = np.broadcast_to(a, (rows, cols)).T
+            a = np.asarray(src, dtype=float)
+            if a.shape == (rows, cols):
+                dst[...] = a.T
+            elif a.size == rows:  # one column for every column (or a scalar)
+                dst[...] = a.reshape(1, rows)
+            else:
+                dst[...] = np.broadcast_to(a.reshape(rows, -1), (rows, cols)).T
         self._eval()
         out = [a.T.copy() for a in self._outs]
         return out[0] if len(out) == 1 else out

@@ -310,12 +310,13 @@ class Factored:
         """Solve [[J, Fmu], [row]] w = rhs by block elimination and one step of iterative
         refinement on the bordered residual (which repairs the elimination's loss of
         accuracy as J becomes singular at a fold).  LinAlgError if singular."""
-        J = self.P.J
         if not np.any(row[:-1]) and row[-1] != 0:  # the parameter is fixed: one solve
             wm = rhs[-1] / row[-1]
             if Fmu is None:  # not computed: a step at a fixed parameter (wm at rounding)
                 return np.append(self.solve(rhs[:-1]), wm)
             return np.append(self.solve(rhs[:-1] - Fmu * wm), wm)
+
+        J = self.P.J
 
         def eliminate(r):
             y = self.solve(np.stack([r[:-1], Fmu], axis=1))
