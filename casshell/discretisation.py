@@ -61,13 +61,15 @@ DEFAULT_IPOPT = {
 GEOMETRY_KEYS = ("sm", "h", "r", "t", "eta", "f0s", "f0phi", "k0s", "k0phi")
 
 
+@lru_cache(maxsize=32)
 def geometry_function(scene: Scene, model: EnergyModel) -> ca.Function:
     """SX function of one interval's ends and the scene parameters: everything the
     energy needs that does not depend on the unknowns (midpoint data and moduli).
 
     It is evaluated once per solve, outside the NLP's iterations, and its outputs are
     the NLP's parameters; continuation composes it symbolically when it needs
-    derivatives with respect to a scene parameter.
+    derivatives with respect to a scene parameter.  Built once per (scene, model): the
+    large-bending moduli make a large expression.
     """
     sa, sb = ca.SX.sym("sa"), ca.SX.sym("sb")
     pv = ca.SX.sym("p", len(scene.params))
