@@ -36,3 +36,30 @@ def test_error_estimate_within_factor_three_of_error_against_bvp(case):
         true = abs(getattr(sol, key) - ref)
         est = sol.error_estimate[key]
         assert true / 3 <= est <= 3 * true, (key, est, true)
+
+
+def test_three_level_extrapolation_and_its_estimate(case):
+    """The default result's extrapolated values (three levels n/4, n/2, n on the
+    pole-graded mesh) at n = 800: within 1e-8 of the BVP in d (measured: <= 5e-9; the
+    BVP's own tolerance here is 1e-9) and within their estimated error."""
+    model, kb, w, el = case
+    sol = casshell.solve("volvox", model, n=800, kb=kb, w=w)
+    e = sol.error_estimate
+    assert e["extrapolation"] == "romberg-3"
+    true = abs(e["extrapolated_d"] - el.d)
+    assert true < 1e-8
+    assert true <= e["extrapolated_error_d"] + 2e-9  # + the BVP's own error
+    assert rel(e["extrapolated_energy"], el.energy) < 1e-8
+
+
+def test_pole_grading_restores_the_extrapolation_order():
+    """Large-bending at kb=-2: on the ungraded mesh the pole singularity (rt ~ s^0.91)
+    leaves an O(h^1.8) error after extrapolation (measured 1.5e-7 at n = 400); the
+    pole-graded default brings it below 1e-8."""
+    el = solve_el(volvox, "large-bending", {"w": 0.2, "k": 2.0}, tol=1e-10)
+    graded = casshell.solve("volvox", "large-bending", n=400, kb=-2, w=0.2)
+    plain = casshell.solve("volvox", "large-bending", n=400, kb=-2, w=0.2,
+                           mesh=casshell.MeshSpec(pole_grading=1))
+    err = lambda s: abs(s.error_estimate["extrapolated_d"] - el.d)
+    assert err(plain) > 5e-8
+    assert err(graded) < 1e-8
