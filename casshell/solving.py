@@ -1,13 +1,19 @@
 """One equilibrium solve: validate, mesh, minimise, post-process, estimate the error.
 
-The error estimate comes from the same solve on the nested coarse mesh (every other
-node): the box scheme is second order, so with ``X_n`` the result on ``n`` intervals
-the error of ``X_n`` is estimated as ``|X_n - X_{n/2}| / (2**2 - 1)`` (Richardson).
-The Richardson-extrapolated values ``X_n + (X_n - X_{n/2})/3`` are reported beside them
-as ``extrapolated_energy``/``extrapolated_d``: their error is O(h^4) in the classical
-model; in the large-bending model the weak singularity at the poles (rt ~ s^lambda,
-lambda = 0.908 at the posterior pole) leaves an O(h^(2 lambda)) ~ O(h^1.82) term, measured
-by benchmarks/accuracy.py.
+The solve runs on three nested meshes, n/4, n/2 and n intervals (every other node of
+the next): Newton's method on the KKT equations from the undeformed shape on n/4
+(:func:`_homotopy`; the result must be a minimum), then Newton on n/2 and on n from
+the interpolated coarser solution; IPOPT takes over wherever Newton does not converge.
+
+The error estimate of the values on n comes from the nested solve on n/2: the box
+scheme is second order, so with ``X_n`` the result on ``n`` intervals the error of
+``X_n`` is estimated as ``|X_n - X_{n/2}| / (2**2 - 1)`` (Richardson).  The
+extrapolated values ``extrapolated_energy``/``extrapolated_d`` use all three levels
+(Romberg: the h^2 and h^4 terms removed), with ``extrapolated_error_*`` the change from
+the two-level value, an upper estimate.  In the large-bending model the weak
+singularity at the poles (rt ~ s^lambda, lambda = 0.908 at the posterior pole) would
+leave an O(h^(2 lambda)) ~ O(h^1.82) term; the default mesh is graded at the poles
+(:class:`casshell.mesh.MeshSpec`) so that it does not (benchmarks/accuracy.py).
 """
 from __future__ import annotations
 
@@ -225,7 +231,11 @@ def _interp_lam(coarse_nodes, lam_c, nodes):
 
 
 def _run(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: np.ndarray,
-         x0, ipopt, lam0=None, quantities: bool = True, contact: bool = True):
+         x0, ipopt, lam0=None, quantities: bool = True, contact: bool = True,
+         cold_newton: bool = False):
+    """Solve on ``nodes``: Newton from (x0, lam0) when both are given, Newton from the
+    undeformed shape with ``cold_newton`` (and no x0), IPOPT otherwise or if Newton
+    fails; then the checks and (``quantities``) E, d, strains and the contact check."""
     disc = get_discretisation(scene, model, len(nodes) - 1)
     pvec = scene.vector(p)
     def check(x, lam_g, stats, measured=None):
@@ -244,6 +254,8 @@ def _run(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: np.nda
     refined = None
     if lam0 is not None and x0 is not None and not ipopt:
         refined = _newton(disc, nodes, pvec, x0, lam0)
+    elif cold_newton and x0 is None and not ipopt:
+        refined = _homotopy(disc, nodes, pvec)
     ok = False
     if refined is not None:
         x, lam_g, its, seconds = refined[:4]
@@ -297,10 +309,10 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
     ``converged=False`` and the reason in ``status``/``message``, or raises
     :class:`SolverError` when ``throw=True``.
 
-    With the error estimate, the coarse mesh is solved by IPOPT and the fine one by
-    Newton's method on the KKT equations from the interpolated coarse solution
-    (``newton=False``: IPOPT on both); if Newton does not converge, IPOPT runs.  Either
-    way the fine solution must pass casshell's own stationarity check to be converged.
+    With the error estimate, the meshes n/4, n/2 and n are solved by Newton's method on
+    the KKT equations (see the module docstring; ``newton=False``: IPOPT on n/2 and n);
+    if Newton does not converge, IPOPT runs.  Either way the fine solution must pass
+    casshell's own stationarity check to be converged.
 
     Returns a :class:`Solution` with the energy (eq:E2) and its split, ``d``, the
     shape and strains, the error estimate of energy and ``d`` (from the nested coarse
@@ -336,9 +348,10 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
             lam0 = _interp_lam(coarse, rc["lam_g"], nodes)
     else:
         start = None
-    if start is None:
+    cold = start is None and guess is None and newton
+    if start is None and not cold:
         start = _guess_on(disc, nodes, guess)
-    rf = _run(sc, md, p, nodes, start, ipopt, lam0)
+    rf = _run(sc, md, p, nodes, start, ipopt, lam0, cold_newton=cold)
     runs.insert(0, rf)
     total = time.perf_counter() - t0
 
