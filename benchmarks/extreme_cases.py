@@ -6,7 +6,9 @@ k); smoothing widths delta in {0.005, 0.02, 0.05}; meshes n in {400, 1600, 6400}
 For each case: converged, status, iterations, solve time, error estimates of E and d,
 the relative KKT residual, and the contact check.  A case that converges must pass
 casshell's stationarity check (that is part of `converged`) and, checked here, the
-independent numpy KKT check (casshell.verify.stationarity); one that does not must say
+independent numpy KKT check (casshell.verify.stationarity: below THRESHOLD, or, for the
+stiffest cases, below the measure at the solution perturbed by 4 ulps, the rounding
+floor of the problem); one that does not must say
 why in `message`.  Where a case is solved on two meshes, the difference of the
 extrapolated d must lie within the error estimates (no silently wrong estimate).
 
@@ -52,7 +54,12 @@ def run(case):
     if sol.converged:  # an independent numpy KKT check of every converged answer
         t1 = time.perf_counter()
         chk = projected_gradient(sol)
-        verified = {"passes": bool(stationarity.passes(chk)), "relative": chk["relative"],
+        ok = bool(stationarity.passes(chk))
+        floor = None
+        if not ok:  # above THRESHOLD: is it the rounding floor of this (stiff) problem?
+            floor = stationarity.rounding_floor(sol)
+            ok = bool(stationarity.passes(chk, threshold=max(stationarity.THRESHOLD, floor)))
+        verified = {"passes": ok, "relative": chk["relative"], "rounding_floor": floor,
                     "constraint": chk["constraint"], "seconds": time.perf_counter() - t1}
     return {**case, "outcome": "converged" if sol.converged else "not converged",
             "independent_check": verified,

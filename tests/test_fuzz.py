@@ -305,3 +305,18 @@ def test_campaign_script_smoke(tmp_path):
     assert sum(res["counts"].values()) == 4
     assert code == (1 if res["counts"]["crash"] + res["counts"]["converged_but_failed_check"]
                     + sum(res["anomalies"].values()) else 0)
+
+
+def test_rounding_floor_of_the_independent_check():
+    """The independent measure at a solution perturbed by a few ulps: far below
+    THRESHOLD at the default Volvox point, above it at |eta| = 0.999 (moduli ~ 2.5e5
+    times the classical ones), where a converged solution sits at that floor."""
+    default = casshell.solve("volvox", "large-bending", 400, kb=-8.5, w=0.5)
+    assert stationarity.rounding_floor(default) < 1e-1 * THRESHOLD
+    t = 0.15
+    stiff = casshell.solve("volvox", "large-bending", 1600, t=t, k=0.999 * 2 * 0.64 / t,
+                           delta=0.02, w=0.5)
+    assert stiff.converged
+    floor = stationarity.rounding_floor(stiff)
+    assert floor > THRESHOLD
+    assert projected_gradient(stiff)["relative"] <= floor

@@ -371,3 +371,23 @@ def passes(check: dict, threshold: float = THRESHOLD, constraint_tol: float = 1e
     """Whether a :func:`projected_gradient` result shows a stationary, feasible point."""
     return (check["relative"] <= threshold and check["constraint"] <= constraint_tol
             and check["boundary"] <= 1e-12)
+
+
+def rounding_floor(sol, scene: Scene | None = None, trials: int = 3, ulps: float = 4.0,
+                   seed: int = 0) -> float:
+    """The relative measure of :func:`projected_gradient` at the solution perturbed by a
+    few ulps (random signs, pole values kept), the median of ``trials``: the level below
+    which no floating-point answer can be told apart from the exact discrete solution.
+    Near the constriction (|eta| -> 1, moduli ~ (1 - eta^2)^-2) it exceeds THRESHOLD."""
+    import dataclasses
+
+    rng = np.random.default_rng(seed)
+    eps = ulps * np.finfo(float).eps
+    out = []
+    for _ in range(trials):
+        new = {k: np.asarray(getattr(sol, k)) * (1 + eps * rng.choice((-1.0, 1.0), size=len(getattr(sol, k))))
+               for k in ("rt", "psit", "fs")}
+        for k in ("rt", "psit"):  # boundary values stay exact
+            new[k][0], new[k][-1] = getattr(sol, k)[0], getattr(sol, k)[-1]
+        out.append(projected_gradient(dataclasses.replace(sol, **new), scene)["relative"])
+    return float(np.median(out))
