@@ -1,11 +1,15 @@
 """One-time NLP build cost against n, SX-expanded (expand=True, casshell's default) vs MX.
 
 For each n: build ``Discretisation(scene, model, n, expand=...)`` (uncached; the
-``build_seconds`` it records: the CasADi graph, the nlpsol with its derivative
-functions, the KKT check and post-processing functions), then the first IPOPT solve
-on it and the median of ``--repeats`` further solves (all cold, from the undeformed
-shape), plus the end-to-end ``casshell.solve()`` (n and the nested n/2, default
-expand=True) on an empty NLP cache against a repeated call.
+``build_seconds`` it records: the CasADi graph, the KKT check and post-processing
+functions; IPOPT is built on first use, ``ipopt_build_seconds``), then the first IPOPT
+solve on it and the median of ``--repeats`` further solves (all cold, from the
+undeformed shape), plus the end-to-end ``casshell.solve()`` (Newton on n/4, n/2, n, the
+default path) on empty NLP and KKT caches against a repeated call.  The compiled
+per-interval kernels are loaded once per process from the disk cache (casshell.jit),
+so a first call here does not include C compilation; ``compile_seconds`` at the top
+records what a first use on a new machine costs (the kernels compiled into an empty
+cache directory).
 
 Run:  python benchmarks/setup_cost.py [--quick] [--model M] [--k K] [--w W]
 Writes benchmarks/results/setup_cost.json (--out to change).
@@ -40,6 +44,7 @@ def disc_case(sc, md, p, n, expand, repeats, max_solve_seconds):
     x, _, _, stats, sec = disc.solve(nodes, pvec)
     first_wall = time.perf_counter() - t0
     out = {"n": n, "expand": expand, "build_seconds": disc.build_seconds,
+           "ipopt_build_seconds": disc.ipopt_build_seconds,
            "first_solve_seconds": sec, "first_solve_wall": first_wall,
            "status": stats.get("return_status"), "iterations": stats.get("iter_count")}
     reps = []
@@ -59,7 +64,30 @@ def _release():
     gc.collect()
 
 
+def _compile_seconds(model) -> float:
+    """Compiling the KKT kernels of a model into an empty cache directory (a new
+    machine's first use), in a fresh interpreter."""
+    import subprocess
+    import tempfile
+
+    code = ("import time, casshell\n"
+            "from casshell.kkt import _cell_kernels\n"
+            "from casshell.models import get_model\n"
+            "t = time.perf_counter(); _cell_kernels(get_model(%r)); print(time.perf_counter() - t)"
+            % model)
+    with tempfile.TemporaryDirectory() as tmp:
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             env={**__import__("os").environ, "CASSHELL_CACHE": tmp})
+    try:
+        return float(out.stdout.strip().splitlines()[-1])
+    except (ValueError, IndexError):
+        return math.nan
+
+
 def end_to_end(model, n, params, repeats):
+    from casshell import kkt
+
+    kkt._cached.cache_clear()
     get_discretisation.cache_clear()
     _release()
     t0 = time.perf_counter()
@@ -98,7 +126,10 @@ def main(argv=None):
     p = sc.resolve(None, **params)
     res = {"benchmark": "setup_cost", "scene": "volvox", "model": md.name, "params": params,
            "ns": list(ns), "repeats": args.repeats, "machine": machine_info(),
-           "discretisation": [], "end_to_end": []}
+           "discretisation": [], "end_to_end": [],
+           "compile_seconds": _compile_seconds(md.name)}
+    print(f"  compiling the KKT kernels into an empty cache: {res['compile_seconds']:.2f}s",
+          flush=True)
     t_all = time.perf_counter()
     casshell.solve("volvox", args.model, n=100, **params)  # warm the imports/JIT-free paths
     get_discretisation.cache_clear()
