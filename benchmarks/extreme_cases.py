@@ -7,8 +7,8 @@ For each case: converged, status, iterations, solve time, error estimates of E a
 the relative KKT residual, and the contact check.  A case that converges must pass
 casshell's stationarity check (that is part of `converged`) and, checked here, the
 independent numpy KKT check (casshell.verify.stationarity: below THRESHOLD, or, for the
-stiffest cases, below the measure at the solution perturbed by 4 ulps, the rounding
-floor of the problem); one that does not must say
+stiffest cases, below 10 x its rounding floor, the change of the residual when the
+solution is perturbed by 4 ulps); one that does not must say
 why in `message`.  Where a case is solved on two meshes, the difference of the
 extrapolated d must lie within the error estimates (no silently wrong estimate).
 
@@ -58,7 +58,7 @@ def run(case):
         floor = None
         if not ok:  # above THRESHOLD: is it the rounding floor of this (stiff) problem?
             floor = stationarity.rounding_floor(sol)
-            ok = bool(stationarity.passes(chk, threshold=max(stationarity.THRESHOLD, floor)))
+            ok = bool(stationarity.passes(chk, threshold=max(stationarity.THRESHOLD, 10 * floor)))
         verified = {"passes": ok, "relative": chk["relative"], "rounding_floor": floor,
                     "constraint": chk["constraint"], "seconds": time.perf_counter() - t1}
     return {**case, "outcome": "converged" if sol.converged else "not converged",

@@ -215,19 +215,38 @@ class KKTSystem:
         return KKTPoint(F, None, Fmu, vals, (out[:5], out[31:36], lam), data=self._to_J @ head,
                         pattern=(ind, ptr, shape))
 
+    def rounding_floor(self, z: np.ndarray, geo, c: float, xfix, trials: int = 3,
+                       ulps: float = 4.0) -> float:
+        """How much the stationarity residual moves, in the units of
+        :meth:`stationarity`, when z is perturbed by a few ulps (median of ``trials``):
+        the level below which a residual is rounding, not an unconverged solution."""
+        P0 = self.evaluate(z, geo, None, c, xfix)
+        units = self._units(P0)
+        rng = np.random.default_rng(0)
+        eps = ulps * np.finfo(float).eps
+        out = []
+        for _ in range(trials):
+            P = self.evaluate(z * (1 + eps * rng.choice((-1.0, 1.0), size=len(z))), geo,
+                              None, c, xfix)
+            out.append(float(np.max(np.abs(P.F[: self.nf] - P0.F[: self.nf]) / units)))
+        return float(np.median(out))
+
+    def _units(self, P: KKTPoint) -> np.ndarray:
+        """Per free unknown: the sum of the absolute values of the energy and constraint
+        terms that cancel in its entry of F, floored as in Discretisation.stationarity."""
+        grad, dg, lam = P.cells
+        gg = dg * lam[None, :]
+        keep = self._keep
+        mag = np.bincount(self._zl[keep], weights=(np.abs(grad - gg) + np.abs(gg))[keep],
+                          minlength=self.nf + self.m)[: self.nf]
+        return np.maximum(mag, max(1e-8 * float(np.max(mag)), 1e-8))
+
     def stationarity(self, P: KKTPoint) -> tuple[float, float]:
         """The KKT check of :meth:`Discretisation.stationarity` (per-unknown relative
         stationarity, max compatibility residual) from the cell terms of P: each
         entry of the Lagrangian gradient against the sum of the absolute values of the
         energy and constraint terms that cancel in it."""
-        grad, dg, lam = P.cells
-        gg = dg * lam[None, :]
-        keep = self._keep
-        idx = self._zl[keep]
-        mag = np.bincount(idx, weights=(np.abs(grad - gg) + np.abs(gg))[keep],
-                          minlength=self.nf + self.m)[: self.nf]
-        floor = max(1e-8 * float(np.max(mag)), 1e-8)
-        rel = float(np.max(np.abs(P.F[: self.nf]) / np.maximum(mag, floor)))
+        rel = float(np.max(np.abs(P.F[: self.nf]) / self._units(P)))
         return rel, float(np.max(np.abs(P.F[self.nf:])))
 
     def bordered(self, P: KKTPoint, row: np.ndarray) -> sps.csc_matrix:

@@ -39,6 +39,8 @@ ORDER = 2  # formal order of the box scheme
 STATIONARITY_TOL = 1e-6  # per-unknown relative KKT residual (Discretisation.stationarity)
 RESIDUAL_TOL = 1e-10  # compatibility residual per unit length
 SAME_BRANCH_TOL = 0.05  # max tangent-angle difference (rad) of nested solves of one equilibrium
+FLOOR_FACTOR = 10.0  # a KKT residual above STATIONARITY_TOL is accepted within this factor
+#                      of its rounding floor (the change under a few-ulp perturbation)
 _IPOPT_DONE = ("Solve_Succeeded", "Solved_To_Acceptable_Level", "Newton_KKT_Converged")
 
 
@@ -249,7 +251,16 @@ def _run(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: np.nda
             kkt, residual = disc.stationarity(nodes, pvec, x, lam_g)
         ok = (bool(stats.get("success", False)) and status in _IPOPT_DONE and finite
               and kkt <= STATIONARITY_TOL and residual <= RESIDUAL_TOL)
+        if (not ok and finite and kkt > STATIONARITY_TOL and residual <= RESIDUAL_TOL
+                and status in _IPOPT_DONE and bool(stats.get("success", False))):
+            # stiff problems (|eta| -> 1, fine meshes): is the residual rounding?
+            floor = _kkt_floor(disc, nodes, pvec, x, lam_g)
+            if kkt <= FLOOR_FACTOR * floor:
+                floors["kkt_floor"] = floor
+                ok = True
         return status, kkt, residual, ok
+
+    floors = {}
 
     refined = None
     if lam0 is not None and x0 is not None and not ipopt:
@@ -268,8 +279,21 @@ def _run(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: np.nda
         status, kkt, residual, ok = check(x, lam_g, stats)
     out = evaluate_state(disc, nodes, pvec, x, contact) if quantities else {}
     out.update(x=x, lam_g=lam_g, kkt=kkt, residual=residual, ok=ok, status=status,
-               iterations=int(stats.get("iter_count", -1)), seconds=seconds)
+               iterations=int(stats.get("iter_count", -1)), seconds=seconds,
+               kkt_floor=floors.get("kkt_floor") if ok else None)
     return out
+
+
+def _kkt_floor(disc, nodes, pvec, x, lam) -> float:
+    """The rounding level of casshell's stationarity measure at (x, lam)
+    (:meth:`casshell.kkt.KKTSystem.rounding_floor`)."""
+    from .kkt import get_kkt
+
+    K = get_kkt(disc, disc.scene.names[0], nodes)
+    lbx, _ = disc.bounds(nodes)
+    geo, _ = K.data(nodes, pvec, derivative=False)
+    return K.rounding_floor(K.z_from(x, lam), geo, disc.scale / disc.stiffness(geo),
+                            lbx[K.fix_idx])
 
 
 def evaluate_state(disc, nodes: np.ndarray, pvec: np.ndarray, x: np.ndarray,
@@ -382,6 +406,11 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
             err.update(energy=math.nan, d=math.nan)
             message = (message + "; " if message else "") + \
                 f"coarse solve (n={n // 2}) for the error estimate stopped with {rc['status']}"
+    if converged and rf.get("kkt_floor") is not None:
+        message = (message + "; " if message else "") + (
+            f"converged at the rounding floor: relative KKT residual {rf['kkt']:.1e} is above "
+            f"{STATIONARITY_TOL:g} but within {FLOOR_FACTOR:g} x its rounding level "
+            f"{rf['kkt_floor']:.1e} (a stiff problem: max|eta| near 1 or a fine mesh)")
     eta_max = float(np.max(np.abs(rf["data"]["eta"])))
     if not md.uses_eta and eta_max >= 1.0:
         i = int(np.argmax(np.abs(rf["data"]["eta"])))

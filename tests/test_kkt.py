@@ -106,3 +106,37 @@ def test_homotopy_declines_a_branch_with_a_fold():
     assert _homotopy(disc, nodes, sc.vector(p)) is None
     sol = casshell.solve("volvox", "classical", 400, k=8.0, w=0.7)
     assert sol.converged
+
+
+def test_stiff_fine_mesh_converges_at_the_rounding_floor():
+    """|eta| = 0.99 of the constriction on n = 6400: casshell's KKT residual (2.5e-6)
+    is above STATIONARITY_TOL but below its rounding floor (the change under a 4-ulp
+    perturbation, 3.8e-5): accepted, with a message; the independent check agrees."""
+    from casshell.solving import STATIONARITY_TOL
+    from casshell.verify import stationarity
+
+    t = 0.15
+    sol = casshell.solve("volvox", "large-bending", 6400, t=t, k=0.99 * 2 * 0.64 / t,
+                         delta=0.02, w=0.5)
+    assert sol.converged
+    assert sol.stationarity > STATIONARITY_TOL and "rounding floor" in sol.message
+    chk = stationarity.projected_gradient(sol)
+    assert stationarity.passes(chk, threshold=max(stationarity.THRESHOLD,
+                                                  10 * stationarity.rounding_floor(sol)))
+
+
+def test_rounding_floor_does_not_excuse_an_unconverged_point():
+    """The floor is the change of the residual under a perturbation, not the perturbed
+    residual: at a point far from the solution it stays far below the residual."""
+    sc, md = get_scene("volvox"), get_model("large-bending")
+    p = sc.resolve(None, k=8.5, w=0.5)
+    nodes = make_mesh(sc, p, 200)
+    disc = get_discretisation(sc, md, 200)
+    K = get_kkt(disc, "k", nodes)
+    lbx, _ = disc.bounds(nodes)
+    geo, _ = K.data(nodes, sc.vector(p), derivative=False)
+    c = disc.scale / disc.stiffness(geo)
+    z = K.z_from(disc.initial_guess(nodes), np.zeros(200))  # the undeformed shape
+    rel, _ = K.stationarity(K.evaluate(z, geo, None, c, lbx[K.fix_idx]))
+    assert rel > 1e-2
+    assert K.rounding_floor(z, geo, c, lbx[K.fix_idx]) < 1e-6 * rel

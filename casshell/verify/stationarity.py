@@ -360,6 +360,8 @@ def projected_gradient(sol, scene: Scene | None = None, method: str = "sparse") 
         return block, k, s_at
 
     idx = np.flatnonzero(free)
+    out["residual_free"] = res[free]  # signed, and its per-unknown units
+    out["units_free"] = np.maximum(mag[free], floor[free])
     out.update(relative=float(np.max(local)), worst=where(int(idx[np.argmax(local)])),
                absolute=float(np.max(r_free)), scale=scale,
                global_relative=float(np.max(r_free)) / scale,
@@ -375,12 +377,18 @@ def passes(check: dict, threshold: float = THRESHOLD, constraint_tol: float = 1e
 
 def rounding_floor(sol, scene: Scene | None = None, trials: int = 3, ulps: float = 4.0,
                    seed: int = 0) -> float:
-    """The relative measure of :func:`projected_gradient` at the solution perturbed by a
-    few ulps (random signs, pole values kept), the median of ``trials``: the level below
-    which no floating-point answer can be told apart from the exact discrete solution.
-    Near the constriction (|eta| -> 1, moduli ~ (1 - eta^2)^-2) it exceeds THRESHOLD."""
+    """How much the residual of :func:`projected_gradient` moves, in its per-unknown
+    units, when the solution is perturbed by a few ulps (random signs, boundary values
+    kept): max_j |r_j(x') - r_j(x)| / D_j, the median of ``trials``.  A residual below
+    this level cannot be told apart from that of the exact discrete solution in double
+    precision.  Near the constriction (|eta| -> 1, moduli ~ (1 - eta^2)^-2) and on
+    fine meshes it exceeds THRESHOLD.  (It is the change, not the perturbed residual
+    itself, so an unconverged point does not raise its own floor.)"""
     import dataclasses
 
+    base = projected_gradient(sol, scene)
+    if base.get("residual_free") is None:
+        return math.inf
     rng = np.random.default_rng(seed)
     eps = ulps * np.finfo(float).eps
     out = []
@@ -389,5 +397,9 @@ def rounding_floor(sol, scene: Scene | None = None, trials: int = 3, ulps: float
                for k in ("rt", "psit", "fs")}
         for k in ("rt", "psit"):  # boundary values stay exact
             new[k][0], new[k][-1] = getattr(sol, k)[0], getattr(sol, k)[-1]
-        out.append(projected_gradient(dataclasses.replace(sol, **new), scene)["relative"])
+        pert = projected_gradient(dataclasses.replace(sol, **new), scene)
+        if pert.get("residual_free") is None:
+            return math.inf
+        out.append(float(np.max(np.abs(pert["residual_free"] - base["residual_free"])
+                                / base["units_free"])))
     return float(np.median(out))
