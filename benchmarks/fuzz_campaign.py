@@ -5,7 +5,8 @@ Run:  python benchmarks/fuzz_campaign.py --cases 1000 --seed 0
 Every case is classified (:func:`run_case`) as one of
 
 * ``converged_ok``: ``converged=True``, finite energy and d, and the independent
-  stationarity check (:func:`casshell.verify.stationarity.projected_gradient`) passes;
+  stationarity check (:func:`casshell.verify.stationarity.projected_gradient`) passes
+  (below THRESHOLD, or within 10 x the rounding floor of a stiff case);
 * ``converged_but_failed_check``: ``converged=True`` but the check fails, the energy
   disagrees with the numpy re-implementation, or energy/d are not finite (must be 0);
 * ``not_converged``: ``converged=False`` with a non-empty message;
@@ -47,7 +48,7 @@ import numpy as np
 import casshell
 from casshell.errors import CasshellError, InputError
 from casshell.scene import FREE, POLE, Param, Scene
-from casshell.verify.stationarity import THRESHOLD, projected_gradient
+from casshell.verify.stationarity import THRESHOLD, projected_gradient, rounding_floor
 
 FUNCS = ("f0s", "f0phi", "k0s", "k0phi")
 CATEGORIES = ("converged_ok", "converged_but_failed_check", "not_converged", "input_error",
@@ -281,7 +282,12 @@ def check_solution(sol, scene: Scene) -> tuple[bool, str, dict]:
     if not (math.isfinite(sol.energy) and math.isfinite(sol.d)):
         problems.append(f"energy={sol.energy!r} d={sol.d!r}")
     if not chk["relative"] <= THRESHOLD:
-        problems.append(f"relative stationarity {chk['relative']:.3g} > {THRESHOLD:g}")
+        # a stiff case may sit at its rounding floor (casshell accepts within 10x of it)
+        floor = rounding_floor(sol, scene)
+        info["rounding_floor"] = floor
+        if not chk["relative"] <= 10 * floor:
+            problems.append(f"relative stationarity {chk['relative']:.3g} > {THRESHOLD:g} "
+                            f"and > 10 x its rounding floor {floor:.3g}")
     if not chk["constraint"] <= CONSTRAINT_TOL:
         problems.append(f"constraint {chk['constraint']:.3g} > {CONSTRAINT_TOL:g}")
     if not chk["boundary"] <= 1e-12:

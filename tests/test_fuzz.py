@@ -244,8 +244,9 @@ def check_property(case):
                                     "check", "anomalies", "bad_input_accepted")}
     assert cat not in ("crash", "converged_but_failed_check"), (info, res.get("traceback"))
     assert not res["anomalies"], info
-    if cat == "converged_ok":
-        assert res["check"]["relative"] <= THRESHOLD
+    if cat == "converged_ok":  # below THRESHOLD, or a stiff case at its rounding floor
+        assert (res["check"]["relative"] <= THRESHOLD
+                or res["check"]["relative"] <= 10 * res["check"]["rounding_floor"])
     return res
 
 
