@@ -39,6 +39,7 @@ eq:I2 has sign typos, eq:coeffs is consistent with eq:a1b1.
 from __future__ import annotations
 
 import functools
+import os
 from fractions import Fraction
 from typing import Dict, Mapping
 
@@ -225,8 +226,47 @@ def _as_casadi(eta):
 
 
 def _all_sx(eta) -> Dict[str, object]:
-    """All fifteen functions (ENERGY_COEFFS + RAW_COEFFS + 'k') as casadi expressions."""
+    """All fifteen functions (ENERGY_COEFFS + RAW_COEFFS + 'k') as casadi expressions.
+
+    For a scalar SX ``eta`` the expressions come from one SX Function of eta, built once
+    (and kept on disk, keyed by this module's source, see :func:`_scalar_function`):
+    building them operator by operator in Python costs tens of milliseconds, inlining
+    the Function microseconds, and the result is the same graph."""
     eta = _as_casadi(eta)
+    if isinstance(eta, ca.SX) and eta.is_scalar():
+        return dict(zip(_ALL_NAMES, _scalar_function()(eta)))
+    return _build_all_sx(eta)
+
+
+@functools.lru_cache(maxsize=1)
+def _scalar_function() -> ca.Function:
+    """The SX Function eta -> all coefficients; loaded from the cache directory of
+    casshell.jit when this module's source is unchanged, built and saved otherwise."""
+    import hashlib
+    from pathlib import Path
+
+    from .jit import cache_directory
+
+    key = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:24]
+    path = cache_directory() / f"coefficients-{key}.casadi"
+    if path.exists():
+        try:
+            return ca.Function.load(str(path))
+        except RuntimeError:
+            pass
+    eta = ca.SX.sym("eta")
+    allc = _build_all_sx(eta)
+    f = ca.Function("casshell_coefficients_all", [eta], [allc[n] for n in _ALL_NAMES])
+    try:
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        f.save(str(tmp))
+        os.replace(tmp, path)
+    except (OSError, RuntimeError):
+        pass
+    return f
+
+
+def _build_all_sx(eta) -> Dict[str, object]:
     thr = SERIES_THRESHOLD
     small = ca.fabs(eta) < thr
     # Guarded argument for the closed forms: never below the threshold in magnitude, so the
