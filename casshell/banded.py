@@ -84,11 +84,10 @@ def _library():
     if path is None:
         return None
     lib = ctypes.CDLL(str(path))
-    dp, ip = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
-    lib.casshell_band_factor.argtypes = [dp, ctypes.c_int, ctypes.c_int, ctypes.c_int, ip]
+    vp, ci = ctypes.c_void_p, ctypes.c_int  # arrays by address (C-contiguous, checked here)
+    lib.casshell_band_factor.argtypes = [vp, ci, ci, ci, vp]
     lib.casshell_band_factor.restype = ctypes.c_int
-    lib.casshell_band_solve.argtypes = [dp, ctypes.c_int, ctypes.c_int, ctypes.c_int, ip, dp,
-                                        ctypes.c_int]
+    lib.casshell_band_solve.argtypes = [vp, ci, ci, ci, vp, vp, ci]
     lib.casshell_band_solve.restype = None
     return lib
 
@@ -117,9 +116,10 @@ def band_factor(ab: np.ndarray, n: int, kl: int, ku: int):
             raise np.linalg.LinAlgError("singular matrix")
         ab.T[...] = lu
         return piv
+    if not (ab.flags.c_contiguous and ab.dtype == np.float64 and ab.shape == (n, 2 * kl + ku + 1)):
+        raise ValueError("band array must be C-contiguous float64 of shape (n, 2 kl + ku + 1)")
     piv = np.empty(n, dtype=np.intc)
-    info = lib.casshell_band_factor(ab.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), n, kl,
-                                    ku, piv.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))
+    info = lib.casshell_band_factor(ab.ctypes.data, n, kl, ku, piv.ctypes.data)
     if info != 0:
         raise np.linalg.LinAlgError("singular matrix")
     return piv
@@ -133,8 +133,7 @@ def band_solve(ab: np.ndarray, piv: np.ndarray, n: int, kl: int, ku: int,
     if lib is None:
         x, _ = lapack.dgbtrs(ab.T, kl, ku, B, piv)
         return x.reshape(np.shape(b))
-    X = np.array(B.T, order="C")  # one right-hand side per row
-    lib.casshell_band_solve(ab.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), n, kl, ku,
-                            piv.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
-                            X.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), X.shape[0])
+    X = np.array(B.T, order="C")  # one right-hand side per row (a copy: solved in place)
+    lib.casshell_band_solve(ab.ctypes.data, n, kl, ku, piv.ctypes.data, X.ctypes.data,
+                            X.shape[0])
     return X.T.reshape(np.shape(b))
