@@ -23,8 +23,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = Path(__file__).resolve().parent / "results"
-NS = (100, 200, 400, 800, 1600, 3200, 6400)
-QUICK_NS = (100, 400, 1600)
+NS = (200, 400, 800, 1600, 3200, 6400)
+QUICK_NS = (200, 400, 1600)
 
 
 def _maxrss_mib():

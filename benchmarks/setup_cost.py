@@ -32,8 +32,8 @@ from casshell.models import get_model  # noqa: E402
 from casshell.scenes import get_scene  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
-NS = (50, 100, 200, 400, 800, 1600, 3200, 6400)
-QUICK_NS = (50, 100, 200, 400, 800, 1600)
+NS = (100, 200, 400, 800, 1600, 3200, 6400)
+QUICK_NS = (100, 200, 400, 800, 1600)
 
 
 def disc_case(sc, md, p, n, expand, repeats, max_solve_seconds):
@@ -131,7 +131,7 @@ def main(argv=None):
     print(f"  compiling the KKT kernels into an empty cache: {res['compile_seconds']:.2f}s",
           flush=True)
     t_all = time.perf_counter()
-    casshell.solve("volvox", args.model, n=100, **params)  # warm the imports/JIT-free paths
+    casshell.solve("volvox", args.model, n=200, **params)  # warm the imports and kernels
     get_discretisation.cache_clear()
     _release()
     for n in ns:
@@ -141,7 +141,7 @@ def main(argv=None):
             print(f"  n={n:5d} {'SX' if expand else 'MX'} build {row['build_seconds']:7.3f}s "
                   f"first {row['first_solve_seconds']:7.3f}s repeat {row['repeat_solve_seconds']:7.3f}s "
                   f"({row['status']}, {row['iterations']} it)", flush=True)
-        if n >= 100:
+        if n >= 200:  # the nested n/2 must resolve the steps
             e = end_to_end(args.model, n, params, args.repeats)
             res["end_to_end"].append(e)
     out = write_results(res, args.out, t_all)
@@ -162,7 +162,7 @@ def main(argv=None):
               f"{b['repeat_solve_seconds']:8.3f} {b['first_over_repeat']:7.2f} | "
               f"{b['build_seconds'] / a['build_seconds']:11.2f} "
               f"{b['first_solve_seconds'] / a['first_solve_seconds']:11.2f}")
-    print(f"\nend to end casshell.solve() (n and nested n/2, error estimate), empty NLP cache vs repeated")
+    print(f"\nend to end casshell.solve() (n/4, n/2, n, error estimate), empty NLP and KKT caches vs repeated")
     hdr = (f"{'n':>5} | {'first call':>10} {'builds':>8} {'its solve':>9} | {'repeat call':>11} "
            f"{'its solve':>9} | {'first/repeat':>12}")
     print(hdr)

@@ -257,8 +257,13 @@ def _plot(point, pres, models, path, reference, target):
     axes[0].set_ylabel("relative error in E")
     axes[1].set_ylabel("error in d")
     axes[1].axhline(target, color="k", lw=0.6, ls=":")
-    for ax in axes:
-        ax.set_xlabel("wall time of a solve() call [s] (median; one-time build excluded)")
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    for ax in axes:  # times labelled at 1, 2, 5 x 10^k (all minor labels would collide)
+        ax.xaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v * 1e3:g} ms"))
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_xlabel("wall time of a solve() call (median; one-time build excluded)")
         ax.grid(True, which="both", lw=0.3)
     axes[0].legend(fontsize=7, ncol=2)
     k, w = pres["params"]["k"], pres["params"]["w"]
