@@ -11,6 +11,8 @@ deformed midline: nearer points are neighbours round a bend, never a contact.
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 __all__ = ["deformed_thickness", "contact_check"]
@@ -80,6 +82,55 @@ def _gaps(P, A, H, i, j) -> np.ndarray:
     return np.where(far, gap, np.inf)
 
 
+_GAPS_C = r"""
+#include <math.h>
+void casshell_far_gaps(const double *x, const double *z, const double *A, const double *H,
+                       int m, double *G) {
+  for (int i = 0; i < m; ++i)
+    for (int j = 0; j < m; ++j) {
+      double h = H[i] > H[j] ? H[i] : H[j], dx = x[i] - x[j], dz = z[i] - z[j];
+      G[i * m + j] = fabs(A[i] - A[j]) <= M_PI * h ? INFINITY
+                   : sqrt(dx * dx + dz * dz) - 0.5 * (H[i] + H[j]);
+    }
+}
+"""
+
+
+@lru_cache(maxsize=1)
+def _gaps_library():
+    """The compiled gap matrix (casshell.jit), or None without a compiler."""
+    import ctypes
+
+    from .jit import shared_library
+
+    path = shared_library("casshell_gaps", _GAPS_C, ("-O2", "-fPIC", "-shared"))
+    if path is None:
+        return None
+    lib = ctypes.CDLL(str(path))
+    vp = ctypes.c_void_p
+    lib.casshell_far_gaps.argtypes = [vp, vp, vp, vp, ctypes.c_int, vp]
+    lib.casshell_far_gaps.restype = None
+    return lib
+
+
+def _gap_matrix(P: np.ndarray, A: np.ndarray, H: np.ndarray) -> np.ndarray:
+    """Gaps of all pairs of the points (inf for pairs not far apart along the sheet),
+    in C when a compiler is available (numpy broadcasting otherwise)."""
+    lib = _gaps_library()
+    m = len(P)
+    if lib is None:
+        G = np.hypot(P[:, None, 0] - P[None, :, 0], P[:, None, 1] - P[None, :, 1])
+        G -= 0.5 * (H[:, None] + H[None, :])
+        G[np.abs(A[:, None] - A[None, :]) <= np.pi * np.maximum(H[:, None], H[None, :])] = np.inf
+        return G
+    x, z = np.ascontiguousarray(P[:, 0]), np.ascontiguousarray(P[:, 1])
+    A, H = np.ascontiguousarray(A, dtype=float), np.ascontiguousarray(H, dtype=float)
+    G = np.empty((m, m))
+    lib.casshell_far_gaps(x.ctypes.data, z.ctypes.data, A.ctypes.data, H.ctypes.data, m,
+                          G.ctypes.data)
+    return G
+
+
 def _min_far_gap(P: np.ndarray, A: np.ndarray, H: np.ndarray, sample: int = 150) -> float:
     """min over pairs far apart along the sheet of their distance minus their half
     thicknesses; inf if there is no such pair.
@@ -94,10 +145,7 @@ def _min_far_gap(P: np.ndarray, A: np.ndarray, H: np.ndarray, sample: int = 150)
     if idx[-1] != n - 1:
         idx = np.append(idx, n - 1)
     Ps, As, Hs = P[idx], A[idx], H[idx]
-    G = np.hypot(Ps[:, None, 0] - Ps[None, :, 0], Ps[:, None, 1] - Ps[None, :, 1])
-    G -= 0.5 * (Hs[:, None] + Hs[None, :])
-    G[np.abs(As[:, None] - As[None, :]) <= np.pi * np.maximum(Hs[:, None], Hs[None, :])] = np.inf
-    G = G.ravel()
+    G = _gap_matrix(Ps, As, Hs).ravel()
     best = float(np.min(G))
     if not np.isfinite(best) or stride == 1:
         return best
