@@ -87,7 +87,7 @@ def _compile_seconds(model) -> float:
 def end_to_end(model, n, params, repeats):
     from casshell import kkt
 
-    kkt._cached.cache_clear()
+    kkt.clear_caches()
     get_discretisation.cache_clear()
     _release()
     t0 = time.perf_counter()

@@ -116,9 +116,7 @@ class KKTSystem:
         N = self.nf + self.m
         self._J_asm = self._assembly(rows, cols, N, N)
         self._band = _BandLayout(self._J_asm, self._order_keys(), N)
-        rb = np.concatenate([rows, np.arange(N), np.full(N + 1, N)])
-        cb = np.concatenate([cols, np.full(N, N), np.arange(N + 1)])
-        self._B_asm = self._assembly(rb, cb, N + 1, N + 1)
+        self._triplets = (rows, cols)
         # from the cell outputs (rows: grad 0-4, g 5, hess 6-30, dg 31-35, dgrad 36-40;
         # flattened row by row) to F, the nonzeros of J and dF/dmu: sparse products
         ar = np.arange(n)
@@ -251,8 +249,19 @@ class KKTSystem:
 
     def bordered(self, P: KKTPoint, row: np.ndarray) -> sps.csc_matrix:
         """[[J, F_mu], [row]] of pseudo-arclength continuation, on a fixed pattern."""
-        A, ind, ptr, shape = self._B_asm
+        A, ind, ptr, shape = self._bordered_assembly()
         return sps.csc_matrix((A @ np.concatenate([P.vals, P.Fmu, row]), ind, ptr), shape=shape)
+
+    def _bordered_assembly(self):
+        """The fixed pattern of [[J, F_mu], [row]] (built on first use: only SuperLU's
+        fallback for bordered systems needs the matrix)."""
+        if "_B_asm" not in self.__dict__:
+            rows, cols = self._triplets
+            N = self.nf + self.m
+            rb = np.concatenate([rows, np.arange(N), np.full(N + 1, N)])
+            cb = np.concatenate([cols, np.full(N, N), np.arange(N + 1)])
+            self._B_asm = self._assembly(rb, cb, N + 1, N + 1)
+        return self._B_asm
 
     # ----------------------------------------------------------- conversions
     def z_from(self, x: np.ndarray, lam: np.ndarray) -> np.ndarray:
@@ -447,7 +456,28 @@ def _cached(disc: Discretisation, param: str, fixed_key: bytes) -> KKTSystem:
     return KKTSystem(disc, param, np.frombuffer(fixed_key, dtype=bool).copy())
 
 
-def get_kkt(disc: Discretisation, param: str, nodes: np.ndarray) -> KKTSystem:
-    """The cached KKT system of ``disc`` for continuation in ``param``."""
+_ANY_PARAMETER: dict = {}  # (disc, fixed pattern) -> a KKT system in some parameter
+
+
+def clear_caches() -> None:
+    """Forget every cached KKT system (benchmarks of first-call costs)."""
+    _cached.cache_clear()
+    _ANY_PARAMETER.clear()
+
+
+def get_kkt(disc: Discretisation, param: str | None, nodes: np.ndarray) -> KKTSystem:
+    """The cached KKT system of ``disc`` for continuation in ``param``; ``None``: for
+    Newton's method at fixed parameters, where the continued parameter does not matter
+    (any system already built for this mesh pattern serves)."""
     lbx, ubx = disc.bounds(nodes)
-    return _cached(disc, param, (lbx == ubx).tobytes())
+    key = (lbx == ubx).tobytes()
+    if param is None:
+        K = _ANY_PARAMETER.get((disc, key))
+        if K is not None:
+            return K
+        param = disc.scene.names[0]
+    K = _cached(disc, param, key)
+    if len(_ANY_PARAMETER) > 64:
+        _ANY_PARAMETER.clear()
+    _ANY_PARAMETER[(disc, key)] = K
+    return K

@@ -71,7 +71,7 @@ def _newton(disc, nodes: np.ndarray, pvec: np.ndarray, x0: np.ndarray, lam0: np.
     from .kkt import get_kkt
 
     t0 = time.perf_counter()
-    K = get_kkt(disc, disc.scene.names[0], nodes)
+    K = get_kkt(disc, None, nodes)
     lbx, _ = disc.bounds(nodes)
     xfix = lbx[K.fix_idx]
     geo, dgeo = K.data(nodes, pvec, derivative=False)  # a fixed parameter: no dF/dmu
@@ -153,7 +153,7 @@ def _homotopy(disc, nodes: np.ndarray, pvec: np.ndarray, min_step: float = 1 / 1
     from .kkt import get_kkt
 
     t0 = time.perf_counter()
-    K = get_kkt(disc, disc.scene.names[0], nodes)
+    K = get_kkt(disc, None, nodes)
     lbx, _ = disc.bounds(nodes)
     xfix = lbx[K.fix_idx]
     geo1, _ = K.data(nodes, pvec, derivative=False)
@@ -289,7 +289,7 @@ def _kkt_floor(disc, nodes, pvec, x, lam) -> float:
     (:meth:`casshell.kkt.KKTSystem.rounding_floor`)."""
     from .kkt import get_kkt
 
-    K = get_kkt(disc, disc.scene.names[0], nodes)
+    K = get_kkt(disc, None, nodes)
     lbx, _ = disc.bounds(nodes)
     geo, _ = K.data(nodes, pvec, derivative=False)
     return K.rounding_floor(K.z_from(x, lam), geo, disc.scale / disc.stiffness(geo),
