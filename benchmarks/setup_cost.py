@@ -40,6 +40,7 @@ def disc_case(sc, md, p, n, expand, repeats, max_solve_seconds):
     disc = Discretisation(sc, md, n, expand=expand)
     nodes = make_mesh(sc, p, n)
     pvec = sc.vector(p)
+    disc._graph  # the MX graph, built on first use, counted in build_seconds
     t0 = time.perf_counter()
     x, _, _, stats, sec = disc.solve(nodes, pvec)
     first_wall = time.perf_counter() - t0

@@ -76,6 +76,10 @@ class Track:
         self.cont = Continuer(self.sys, mu_scale=span)
         self.state = None
         self.history = []  # earlier states, newest first, for the predictor
+        sy = self.sys
+        self.z_span = float(sy.scene.midline(float(sy.nodes[-1]))[1]) - float(
+            sy.scene.midline(float(sy.nodes[0]))[1])
+        self.t_index = sy.scene.names.index("t")
 
     def start(self, k):
         self.state = self.sys.start(self.cont, k)
@@ -102,9 +106,11 @@ class Track:
         self.history, self.state = [], self.sys.start(self.cont, k, x0=x)
         return {"how": "ipopt", "iterations": self.state.iterations}
 
-    def values(self, full=False):
+    def values(self, full=False, cell_energies_off=False):
         """E and d of the current state: as ``solving.evaluate_state`` computes them, but
-        without its O(n^2) contact check (``full=True``: by evaluate_state itself)."""
+        without its contact check (``full=True``: by evaluate_state itself); E from the
+        cell energies of the step's final check when it has them (the same sum;
+        ``cell_energies_off``: by post-processing)."""
         st = self.state
         sy = self.sys
         x = sy.kkt.x_from(st.w[:-1], sy.xfix)
@@ -112,12 +118,13 @@ class Track:
         if full:
             q = evaluate_state(sy.disc, sy.nodes, pv, x)
             return q["energy"], q["d"]
-        data = sy.disc.postprocess(sy.nodes, pv, x)
         _, P, F = sy.disc.split(x)
         dz = np.diff(sy.nodes) * F * np.sin(0.5 * (P[1:] + P[:-1]))
-        z_end = float(sy.scene.midline(float(sy.nodes[-1]))[1])
-        z0 = float(sy.scene.midline(float(sy.nodes[0]))[1])
-        d = z_end - float(np.sum(dz)) - z0
+        d = self.z_span - float(np.sum(dz))
+        energies = getattr(st.kkt, "energies", None)
+        if energies is not None and not cell_energies_off:  # from the step's own check
+            return 2 * math.pi * pv[self.t_index] * float(np.sum(energies)), d
+        data = sy.disc.postprocess(sy.nodes, pv, x)
         energy = 2 * math.pi * sum(float(np.sum(data["w_" + k])) for k in ("stretch", "couple", "bend"))
         return energy, d
 
@@ -143,6 +150,12 @@ def trace_casshell(model, ks, n, w):
             infos.append(tr.start(k) if i == 0 else tr.step(k))
             vals.append(tr.values())
             secs.append(time.perf_counter() - t)
+        if i == 1:  # E from the check's cell energies equals the post-processed one
+            t = time.perf_counter()
+            for tr, (E, _) in zip(tracks, vals):
+                E2, _ = tr.values(cell_energies_off=True)
+                assert abs(E2 - E) <= 1e-12 * abs(E), (E, E2)
+            t_run += time.perf_counter() - t
         if i == 0:  # the cheap E, d agree with evaluate_state's (timed apart, not counted)
             t = time.perf_counter()
             Ef2, df2 = tracks[0].values(full=True)

@@ -132,7 +132,10 @@ class Continuer:
                 return None
             w = w + dw
             if converged_step(dw, w, last_step):
-                P = self._evaluate(w, derivative)
+                # the check: with derivative=False only F (a step at a fixed parameter
+                # needs nothing else from its end point)
+                P = (self._evaluate(w, True) if derivative or not hasattr(self.system, "residual")
+                     else self.system.residual(w))
                 res = float(np.max(np.abs(P.F)))
                 if res <= self.ftol or res <= 10 * self.noise_floor(w, P):
                     return State(w, P, it, time.perf_counter() - t0)
@@ -168,7 +171,7 @@ class Continuer:
         the polynomial through st and the earlier states ``prev`` (one: the secant; two:
         a parabola).  ``derivative=False`` (systems that support it): dF/dmu is not
         computed, since a step at a fixed parameter does not need it; the state then
-        cannot give a tangent."""
+        carries F alone (its check), not J, and cannot give a tangent or a stability."""
         guess = _extrapolate([st] + ([prev] if isinstance(prev, State) else list(prev or ())), mu)
         guess[-1] = mu
         new = self.correct(guess, st.w, self.unit_mu(), (mu - st.w[-1]) * self.W[-1],
@@ -325,6 +328,13 @@ class ShellSystem:
 
     def bordered(self, P: KKTPoint, row: np.ndarray):
         return self.kkt.bordered(P, row)
+
+    def residual(self, w: np.ndarray) -> KKTPoint:
+        """F alone at w (and the cell energies), for the check ending a fixed step."""
+        mu = float(w[-1])
+        if self._data is None or self._data[0] != mu:
+            self._data = (mu, *self.kkt.data(self.nodes, self.pvec(mu), False))
+        return self.kkt.residual(w[:-1], self._data[1], self.c, self.xfix)
 
     def factor(self, P: KKTPoint):
         return self.kkt.factor(P)

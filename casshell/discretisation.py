@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from typing import Mapping
 
 import casadi as ca
@@ -124,7 +124,7 @@ class Discretisation:
     model: EnergyModel
     n: int
     expand: bool = True
-    build_seconds: float = 0.0  # the NLP's functions (IPOPT itself: ipopt_build_seconds)
+    build_seconds: float = 0.0  # the functions built so far (IPOPT itself: ipopt_build_seconds)
     ipopt_build_seconds: float = math.nan  # set when IPOPT is first built
     post: ca.Function = field(init=False, repr=False)
 
@@ -132,17 +132,28 @@ class Discretisation:
         t0 = time.perf_counter()
         n = self.n
         self.geometry = BufferedFunction(geometry_function(self.scene, self.model).map(n))
-        core, post = cell_functions(self.model)
+        core, _ = cell_functions(self.model)
         self.ngeo = core.size1_in(5)
+        self.scale = n / self.scene.length  # per unit length: gradients O(1), not O(h)
+        self.post = BufferedFunction(_compiled_post(self.model).map(n))
+        self.build_seconds = time.perf_counter() - t0
+
+    @cached_property
+    def _graph(self) -> dict:
+        """The NLP as a CasADi MX graph (objective, constraints, the KKT-check function),
+        built on first use: only IPOPT and the check of IPOPT's results need it (its
+        build time is added to ``build_seconds``)."""
+        t0 = time.perf_counter()
+        n = self.n
+        core, _ = cell_functions(self.model)
         x = ca.MX.sym("x", 3 * n + 2)
         geo = ca.MX.sym("geo", self.ngeo, n)
         stiffness = ca.MX.sym("stiffness")  # largest modulus: objective O(1) at any eta
         R, P, F = x[: n + 1], x[n + 1: 2 * n + 2], x[2 * n + 2:]
         e, g = core.map(n)(R[:-1].T, R[1:].T, P[:-1].T, P[1:].T, F.T, geo)
-        scale = n / self.scene.length  # per unit length: gradients O(1), not O(h)
-        self._nlp = {"x": x, "p": ca.vertcat(ca.vec(geo), stiffness),
-                     "f": scale / stiffness * ca.sum2(e), "g": g.T}
-        self.fg = ca.Function("fg", [x, self._nlp["p"]], [self._nlp["f"], self._nlp["g"]])
+        scale = self.scale
+        nlp = {"x": x, "p": ca.vertcat(ca.vec(geo), stiffness),
+               "f": scale / stiffness * ca.sum2(e), "g": g.T}
         # KKT check: Lagrangian gradient and the magnitudes of the terms that cancel in it
         lam = ca.MX.sym("lam", n)
         xs = [R[:-1].T, R[1:].T, P[:-1].T, P[1:].T, F.T]
@@ -152,13 +163,12 @@ class Discretisation:
         cell_grads = ca.Function("cell_grads", [local, gsym],
                                  [ca.gradient(ce, local), ca.gradient(cg, local)]).map(n)
         ge, gg = cell_grads(ca.vertcat(*xs), geo)
-        self._kkt = BufferedFunction(ca.Function(
+        kkt = BufferedFunction(ca.Function(
             "kkt", [x, ca.vec(geo), stiffness, lam],
             [ca.densify(scale / stiffness * ge), ca.densify(gg * ca.repmat(lam.T, 5, 1)),
              ca.densify(g.T)]))
-        self.scale = scale
-        self.post = BufferedFunction(_compiled_post(self.model).map(n))
-        self.build_seconds = time.perf_counter() - t0
+        self.build_seconds += time.perf_counter() - t0
+        return {"nlp": nlp, "kkt": kkt}
 
     # ---------------------------------------------------------------- layout
     @property
@@ -267,7 +277,7 @@ class Discretisation:
             opts.update(dict(ipopt_items))
             t0 = time.perf_counter()
             cache[ipopt_items] = ca.nlpsol(
-                "casshell_" + casadi_name(self.scene.name), "ipopt", self._nlp,
+                "casshell_" + casadi_name(self.scene.name), "ipopt", self._graph["nlp"],
                 {"ipopt": opts, "print_time": False, "error_on_fail": False,
                  "expand": self.expand})
             self.ipopt_build_seconds = time.perf_counter() - t0
@@ -284,7 +294,7 @@ class Discretisation:
         """
         n = self.n
         geo = self.geometry_data(nodes, pvec)
-        ge, gg, res = self._kkt(x, geo.ravel(order="F"), self.stiffness(geo), lam_g)
+        ge, gg, res = self._graph["kkt"](x, geo.ravel(order="F"), self.stiffness(geo), lam_g)
         idx = np.concatenate([off + shift + np.arange(n) for off, shift in
                               ((0, 0), (0, 1), (n + 1, 0), (n + 1, 1), (2 * n + 2, 0))])
         grad = np.bincount(idx, weights=(ge + gg).ravel(), minlength=self.nx)

@@ -82,10 +82,11 @@ class KKTSystem:
             raise InputError(f"unknown continuation parameter {self.param!r}; "
                              f"scene {disc.scene.name!r} has {', '.join(names)}")
         self.index = names.index(self.param)
-        cells, cells_fixed = _cell_kernels(disc.model)
+        cells, cells_fixed, residual = _cell_kernels(disc.model)
         # one stacked output (5 + 1 + 25 + 5 + 5 rows): one conversion to numpy per call
         self.cells = BufferedFunction(cells.map(n))
         self.cells_fixed = BufferedFunction(cells_fixed.map(n))  # without dF/dmu
+        self.cells_residual = BufferedFunction(residual.map(n))  # F and cell energies
         geometry, geometry_fixed, self._ngeo = _geometry_kernels(disc.scene, disc.model,
                                                                  self.index)
         self.geometry = BufferedFunction(geometry.map(n))
@@ -129,6 +130,8 @@ class KKTSystem:
         rows_f = np.concatenate([zl[keep], self.nf + ar])
         cols_f = np.concatenate([flat(0, 5)[keep], 5 * n + ar])
         self._to_F = sps.csr_matrix((np.ones(len(rows_f)), (rows_f, cols_f)), shape=(N, 36 * n))
+        self._to_F_only = sps.csr_matrix((np.ones(len(rows_f)), (rows_f, cols_f)),
+                                         shape=(N, 7 * n))
         self._to_Fmu = sps.csr_matrix((np.ones(keep.sum()), (zl[keep], flat(36, 5)[keep])),
                                       shape=(N, 41 * n))
 
@@ -238,6 +241,15 @@ class KKTSystem:
         mag = np.bincount(self._zl[keep], weights=(np.abs(grad - gg) + np.abs(gg))[keep],
                           minlength=self.nf + self.m)[: self.nf]
         return np.maximum(mag, max(1e-8 * float(np.max(mag)), 1e-8))
+
+    def residual(self, z, geo, scale: float, xfix) -> KKTPoint:
+        """F alone at z (no Jacobian: a Newton iteration's final check), with the cell
+        energies (the NLP's cells before scaling, ``energies``)."""
+        x = self.x_from(z, xfix)
+        out = self.cells_residual(x[self.local], z[self.nf:][None], geo, scale)
+        P = KKTPoint(self._to_F_only @ out.ravel())
+        P.energies = out[6]
+        return P
 
     def stationarity(self, P: KKTPoint) -> tuple[float, float]:
         """The KKT check of :meth:`Discretisation.stationarity` (per-unknown relative
@@ -414,10 +426,11 @@ def smallest_reduced_eigenvalue(J: sps.spmatrix, nf: int, lu=None, iterations: i
 
 
 @lru_cache(maxsize=8)
-def _cell_kernels(model) -> tuple[ca.Function, ca.Function]:
+def _cell_kernels(model) -> tuple[ca.Function, ca.Function, ca.Function]:
     """One interval's KKT terms, compiled (per model, once per process): gradient of the
     Lagrangian, constraint, Hessian, constraint gradient, and (first function only)
-    the derivative of the gradient along the per-interval data (for dF/dmu)."""
+    the derivative of the gradient along the per-interval data (for dF/dmu); third,
+    the gradient, constraint and energy alone."""
     core, _ = cell_functions(model)
     ngeo = core.size1_in(5)
     u = ca.SX.sym("u", 5)
@@ -435,7 +448,10 @@ def _cell_kernels(model) -> tuple[ca.Function, ca.Function]:
     return (compiled(ca.Function("kkt_cells", [u, lam, geo, dgeo, c],
                                  [ca.densify(ca.vertcat(*rows, dgrad))])),
             compiled(ca.Function("kkt_cells_fixed", [u, lam, geo, c],
-                                 [ca.densify(ca.vertcat(*rows))])))
+                                 [ca.densify(ca.vertcat(*rows))])),
+            # F alone (and the cell energy): the check that ends a Newton iteration
+            compiled(ca.Function("kkt_residual", [u, lam, geo, c],
+                                 [ca.densify(ca.vertcat(grad, g, e))])))
 
 
 @lru_cache(maxsize=32)
