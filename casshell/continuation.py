@@ -160,6 +160,34 @@ class Continuer:
         tau = self._solve_bordered(st.kkt, self.W * tau_prev, rhs)
         return tau / math.sqrt(float(tau @ (self.W * tau)))
 
+    def _newton_fixed(self, w0: np.ndarray, max_iter: int = 10) -> State | None:
+        """Newton on F(z; mu) = 0 at the fixed parameter w0[-1], from w0: what
+        :meth:`correct` does with a parameter row, without the bordering (and without
+        dF/dmu); the same convergence test and final check."""
+        t0 = time.perf_counter()
+        w = np.array(w0, dtype=float)
+        z = w[:-1]  # a view: updated in place
+        last, last_step = np.inf, np.inf
+        for it in range(1, max_iter + 1):
+            P = self.system.evaluate(w, derivative=False)
+            res = float(np.max(np.abs(P.F)))
+            if not np.isfinite(res) or res > 1e3 * max(last, 1e-3):
+                return None
+            last = res
+            try:
+                dz = self.system.factor(P).solve(-P.F)
+            except np.linalg.LinAlgError:
+                return None
+            z += dz
+            if converged_step(dz, z, last_step):
+                P = self.system.residual(w)
+                res = float(np.max(np.abs(P.F)))
+                if res <= self.ftol or res <= 10 * self.noise_floor(w, P):
+                    return State(w, P, it, time.perf_counter() - t0)
+                return None
+            last_step = float(np.max(np.abs(dz)))
+        return None
+
     def _evaluate(self, w: np.ndarray, derivative: bool) -> KKTPoint:
         if derivative:
             return self.system.evaluate(w)
@@ -174,6 +202,8 @@ class Continuer:
         carries F alone (its check), not J, and cannot give a tangent or a stability."""
         guess = _extrapolate([st] + ([prev] if isinstance(prev, State) else list(prev or ())), mu)
         guess[-1] = mu
+        if not derivative and hasattr(self.system, "residual"):
+            return self._newton_fixed(guess)
         new = self.correct(guess, st.w, self.unit_mu(), (mu - st.w[-1]) * self.W[-1],
                            derivative=derivative)
         if new is not None and abs(new.w[-1] - mu) > 1e-9 * max(1.0, abs(mu)):

@@ -123,3 +123,30 @@ def test_large_bending_trace_stops_at_constriction():
     assert "constriction" in br.stopped
     k_c = 2 * 0.8**2 / 0.15
     assert abs(br.points[-1].value - k_c * (1 - 1e-3)) < 1e-6
+
+
+@pytest.mark.parametrize("model", ["classical", "large-bending"])
+def test_natural_steps_without_dF_dmu_reach_the_same_states(model):
+    """Continuer.fixed with derivative=False (Newton at the fixed parameter, F-only
+    final check) and with the bordered corrector give the same equilibria, and E from
+    the check's cell energies is the post-processed E."""
+    from casshell.continuation import ShellSystem
+    from casshell.scenes import get_scene
+    from casshell.models import get_model
+    from casshell.solving import evaluate_state
+
+    sc, md = get_scene("volvox"), get_model(model)
+    p = sc.resolve(None, k=0.0, w=0.5)
+    sy = ShellSystem(sc, md, "k", p, 200)
+    cont = Continuer(sy, mu_scale=4.0)
+    a = b = sy.start(cont, 0.0)
+    prev_a = prev_b = None
+    for k in (0.5, 1.0, 1.5, 2.0):
+        a, prev_a = cont.fixed(a, k, prev_a), a
+        b, prev_b = cont.fixed(b, k, prev_b, derivative=False), b
+        assert a is not None and b is not None
+        np.testing.assert_allclose(b.w, a.w, rtol=0, atol=1e-10)
+    x = sy.kkt.x_from(b.w[:-1], sy.xfix)
+    q = evaluate_state(sy.disc, sy.nodes, sy.pvec(2.0), x, contact=False)
+    E = 2 * math.pi * p["t"] * float(np.sum(b.kkt.energies))
+    assert abs(E - q["energy"]) <= 1e-12 * abs(q["energy"])
