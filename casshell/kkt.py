@@ -131,7 +131,7 @@ class KKTSystem:
         cols_f = np.concatenate([flat(0, 5)[keep], 5 * n + ar])
         self._to_F = sps.csr_matrix((np.ones(len(rows_f)), (rows_f, cols_f)), shape=(N, 36 * n))
         self._to_F_only = sps.csr_matrix((np.ones(len(rows_f)), (rows_f, cols_f)),
-                                         shape=(N, 7 * n))
+                                         shape=(N, 12 * n))
         self._to_Fmu = sps.csr_matrix((np.ones(keep.sum()), (zl[keep], flat(36, 5)[keep])),
                                       shape=(N, 41 * n))
 
@@ -213,8 +213,11 @@ class KKTSystem:
             Fmu = self._to_Fmu @ flat
             vals = flat[self._vals_idx]
         _, ind, ptr, shape = self._J_asm
-        return KKTPoint(F, None, Fmu, vals, (out[:5], out[31:36], lam), data=self._to_J @ head,
-                        pattern=(ind, ptr, shape))
+        P = KKTPoint(F, None, Fmu, vals, (out[:5], out[31:36], lam), data=self._to_J @ head,
+                     pattern=(ind, ptr, shape))
+        if dgeo is None:
+            P.energies = out[36]  # the cell energies (the NLP's cells before scaling)
+        return P
 
     def rounding_floor(self, z: np.ndarray, geo, c: float, xfix, trials: int = 3,
                        ulps: float = 4.0) -> float:
@@ -243,11 +246,13 @@ class KKTSystem:
         return np.maximum(mag, max(1e-8 * float(np.max(mag)), 1e-8))
 
     def residual(self, z, geo, scale: float, xfix) -> KKTPoint:
-        """F alone at z (no Jacobian: a Newton iteration's final check), with the cell
-        energies (the NLP's cells before scaling, ``energies``)."""
+        """F alone at z (no Jacobian: a Newton iteration's final check, enough for
+        :meth:`stationarity`), with the cell energies (the NLP's cells before
+        scaling, ``energies``)."""
         x = self.x_from(z, xfix)
-        out = self.cells_residual(x[self.local], z[self.nf:][None], geo, scale)
-        P = KKTPoint(self._to_F_only @ out.ravel())
+        lam = z[self.nf:]
+        out = self.cells_residual(x[self.local], lam[None], geo, scale)
+        P = KKTPoint(self._to_F_only @ out.ravel(), cells=(out[:5], out[7:12], lam))
         P.energies = out[6]
         return P
 
@@ -430,7 +435,7 @@ def _cell_kernels(model) -> tuple[ca.Function, ca.Function, ca.Function]:
     """One interval's KKT terms, compiled (per model, once per process): gradient of the
     Lagrangian, constraint, Hessian, constraint gradient, and (first function only)
     the derivative of the gradient along the per-interval data (for dF/dmu); third,
-    the gradient, constraint and energy alone."""
+    the gradient, constraint, energy and constraint gradient alone."""
     core, _ = cell_functions(model)
     ngeo = core.size1_in(5)
     u = ca.SX.sym("u", 5)
@@ -448,10 +453,10 @@ def _cell_kernels(model) -> tuple[ca.Function, ca.Function, ca.Function]:
     return (compiled(ca.Function("kkt_cells", [u, lam, geo, dgeo, c],
                                  [ca.densify(ca.vertcat(*rows, dgrad))])),
             compiled(ca.Function("kkt_cells_fixed", [u, lam, geo, c],
-                                 [ca.densify(ca.vertcat(*rows))])),
+                                 [ca.densify(ca.vertcat(*rows, e))])),  # + the cell energy
             # F alone (and the cell energy): the check that ends a Newton iteration
             compiled(ca.Function("kkt_residual", [u, lam, geo, c],
-                                 [ca.densify(ca.vertcat(grad, g, e))])))
+                                 [ca.densify(ca.vertcat(grad, g, e, dg))])))
 
 
 @lru_cache(maxsize=32)

@@ -80,8 +80,9 @@ def _newton(disc, nodes: np.ndarray, pvec: np.ndarray, x0: np.ndarray, lam0: np.
     if out is None:
         return None
     z, it = out
-    kkt, residual = K.stationarity(K.evaluate(z, geo, dgeo, c, xfix))
-    return K.x_from(z, xfix), z[K.nf:], it, time.perf_counter() - t0, kkt, residual
+    P = K.residual(z, geo, c, xfix)
+    kkt, residual = K.stationarity(P)
+    return K.x_from(z, xfix), z[K.nf:], it, time.perf_counter() - t0, kkt, residual, P.energies
 
 
 def _newton_on(K, z, geo, dgeo, c, xfix, max_iter: int = 8, tol: float | None = None):
@@ -182,7 +183,8 @@ def _homotopy(disc, nodes: np.ndarray, pvec: np.ndarray, min_step: float = 1 / 1
     P = K.evaluate(z, geo1, None, c, xfix)
     if K.negative_curvature(P) != 0:
         return None
-    return K.x_from(z, xfix), z[K.nf:], its, time.perf_counter() - t0, *K.stationarity(P)
+    return (K.x_from(z, xfix), z[K.nf:], its, time.perf_counter() - t0, *K.stationarity(P),
+            P.energies)
 
 
 def _solve_coarse(sc, md, p, coarse, disc_c, guess, ipopt, newton):
@@ -203,8 +205,8 @@ def _solve_coarse(sc, md, p, coarse, disc_c, guess, ipopt, newton):
             pvec = sc.vector(p)
             hom = _homotopy(disc_q, quarter, pvec)
             if hom is not None:
-                x, lam, its, secs, kkt, residual = hom
-                rq = evaluate_state(disc_q, quarter, pvec, x, contact=False)
+                x, lam, its, secs, kkt, residual, energies = hom
+                rq = _light_state(disc_q, quarter, pvec, x, energies)
                 rq.update(x=x, lam_g=lam, iterations=its, seconds=secs, kkt=kkt,
                           residual=residual, status="Newton_KKT_Converged",
                           ok=kkt <= STATIONARITY_TOL and residual <= RESIDUAL_TOL)
@@ -215,7 +217,7 @@ def _solve_coarse(sc, md, p, coarse, disc_c, guess, ipopt, newton):
                 R, P, F = disc_q.split(rq["x"])
                 x0 = _guess_on(disc_c, coarse, _as_guess(quarter, {"R": R, "P": P, "F": F}))
                 rc = _run(sc, md, p, coarse, x0, None, _interp_lam(quarter, rq["lam_g"], coarse),
-                          contact=False)
+                          quantities="light")
                 rc["iterations"] += rq["iterations"]
                 rc["seconds"] += rq["seconds"]
                 rc["quarter"] = rq
@@ -233,11 +235,13 @@ def _interp_lam(coarse_nodes, lam_c, nodes):
 
 
 def _run(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: np.ndarray,
-         x0, ipopt, lam0=None, quantities: bool = True, contact: bool = True,
+         x0, ipopt, lam0=None, quantities: bool | str = True, contact: bool = True,
          cold_newton: bool = False):
     """Solve on ``nodes``: Newton from (x0, lam0) when both are given, Newton from the
     undeformed shape with ``cold_newton`` (and no x0), IPOPT otherwise or if Newton
-    fails; then the checks and (``quantities``) E, d, strains and the contact check."""
+    fails; then the checks and (``quantities``) E, d, strains and the contact check
+    (``quantities="light"``: E and d alone, from Newton's cell energies, where Newton
+    converged)."""
     disc = get_discretisation(scene, model, len(nodes) - 1)
     pvec = scene.vector(p)
     def check(x, lam_g, stats, measured=None):
@@ -271,13 +275,16 @@ def _run(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: np.nda
     if refined is not None:
         x, lam_g, its, seconds = refined[:4]
         stats = {"success": True, "return_status": "Newton_KKT_Converged", "iter_count": its}
-        status, kkt, residual, ok = check(x, lam_g, stats, refined[4:])
+        status, kkt, residual, ok = check(x, lam_g, stats, refined[4:6])
     if not ok:  # no Newton step, or its result fails the stationarity check: IPOPT
         newton_seconds = refined[3] if refined is not None else 0.0
         x, lam_x, lam_g, stats, seconds = disc.solve(nodes, pvec, x0=x0, ipopt=ipopt)
         seconds += newton_seconds
         status, kkt, residual, ok = check(x, lam_g, stats)
-    out = evaluate_state(disc, nodes, pvec, x, contact) if quantities else {}
+    if quantities == "light" and refined is not None and ok and status == "Newton_KKT_Converged":
+        out = _light_state(disc, nodes, pvec, x, refined[6])
+    else:
+        out = evaluate_state(disc, nodes, pvec, x, contact) if quantities else {}
     out.update(x=x, lam_g=lam_g, kkt=kkt, residual=residual, ok=ok, status=status,
                iterations=int(stats.get("iter_count", -1)), seconds=seconds,
                kkt_floor=floors.get("kkt_floor") if ok else None)
@@ -294,6 +301,19 @@ def _kkt_floor(disc, nodes, pvec, x, lam) -> float:
     geo, _ = K.data(nodes, pvec, derivative=False)
     return K.rounding_floor(K.z_from(x, lam), geo, disc.scale / disc.stiffness(geo),
                             lbx[K.fix_idx])
+
+
+def _light_state(disc, nodes: np.ndarray, pvec: np.ndarray, x: np.ndarray,
+                 energies: np.ndarray) -> dict:
+    """E and d of a coarse level of the cascade, from the cell energies of Newton's last
+    evaluation (the same sum as evaluate_state's, without the post-processing)."""
+    scene = disc.scene
+    R, P, F = disc.split(x)
+    dz = np.diff(nodes) * F * np.sin(0.5 * (P[1:] + P[:-1]))
+    span = float(scene.midline(float(nodes[-1]))[1]) - float(scene.midline(float(nodes[0]))[1])
+    t = float(pvec[scene.names.index("t")])
+    return dict(R=R, P=P, F=F, d=span - float(np.sum(dz)),
+                energy=2 * math.pi * t * float(np.sum(energies)))
 
 
 def evaluate_state(disc, nodes: np.ndarray, pvec: np.ndarray, x: np.ndarray,
