@@ -189,41 +189,52 @@ def _homotopy(disc, nodes: np.ndarray, pvec: np.ndarray, min_step: float = 1 / 1
 
 def _solve_coarse(sc, md, p, coarse, disc_c, guess, ipopt, newton):
     """The coarse solve of the error estimate.  With ``newton`` and no guess, the mesh
-    of n/4 intervals is solved first (:func:`_homotopy`, IPOPT if that fails) and
-    Newton refines to n/2, when n/4 still resolves the steps; IPOPT on n/2 otherwise,
-    or if anything fails.  A converged n/4 solution is kept in the result ("quarter")
-    for the three-level extrapolation."""
+    of n/4 intervals is solved first (:func:`_homotopy`; IPOPT if that fails and n/4
+    resolves the steps) and Newton refines to n/2; IPOPT on n/2 if anything fails.  A
+    converged n/4 solution on a mesh that resolves the steps is kept in the result
+    ("quarter") for the three-level extrapolation; an unresolved one is only a start."""
     n2 = len(coarse) - 1
+    rc = None
     if newton and not ipopt and guess is None and n2 % 2 == 0 and n2 // 2 >= 16:
-        quarter = coarsen(coarse)
-        try:
-            check_resolution(sc, p, quarter)
-        except InputError:
-            quarter = None
-        if quarter is not None:
-            disc_q = get_discretisation(sc, md, n2 // 2)
-            pvec = sc.vector(p)
-            hom = _homotopy(disc_q, quarter, pvec)
-            if hom is not None:
-                x, lam, its, secs, kkt, residual, energies = hom
-                rq = _light_state(disc_q, quarter, pvec, x, energies)
-                rq.update(x=x, lam_g=lam, iterations=its, seconds=secs, kkt=kkt,
-                          residual=residual, status="Newton_KKT_Converged",
-                          ok=kkt <= STATIONARITY_TOL and residual <= RESIDUAL_TOL)
-            else:
-                rq = _run(sc, md, p, quarter, disc_q.initial_guess(quarter), None,
-                          contact=False)
-            if rq["ok"]:
-                R, P, F = disc_q.split(rq["x"])
-                x0 = _guess_on(disc_c, coarse, _as_guess(quarter, {"R": R, "P": P, "F": F}))
-                rc = _run(sc, md, p, coarse, x0, None, _interp_lam(quarter, rq["lam_g"], coarse),
-                          quantities="light")
-                rc["iterations"] += rq["iterations"]
-                rc["seconds"] += rq["seconds"]
-                rc["quarter"] = rq
-                if rc["ok"]:
-                    return rc
+        rc = _cascade_start(sc, md, p, coarse, n2 // 2)
+    if rc is not None and rc["ok"]:
+        return rc
     return _run(sc, md, p, coarse, _guess_on(disc_c, coarse, guess), ipopt, contact=False)
+
+
+def _cascade_start(sc, md, p, coarse, nq):
+    """n/4 (``nq`` intervals) from the undeformed shape, then Newton on n/2 from it;
+    None if the n/4 solve fails."""
+    quarter = coarsen(coarse)
+    try:  # an unresolved n/4 still gives a start, but no extrapolation level
+        check_resolution(sc, p, quarter)
+        resolved = True
+    except InputError:
+        resolved = False
+    disc_q = get_discretisation(sc, md, nq)
+    pvec = sc.vector(p)
+    hom = _homotopy(disc_q, quarter, pvec)
+    if hom is not None:
+        x, lam, its, secs, kkt, residual, energies = hom
+        rq = _light_state(disc_q, quarter, pvec, x, energies)
+        rq.update(x=x, lam_g=lam, iterations=its, seconds=secs, kkt=kkt,
+                  residual=residual, status="Newton_KKT_Converged",
+                  ok=kkt <= STATIONARITY_TOL and residual <= RESIDUAL_TOL)
+    elif resolved:
+        rq = _run(sc, md, p, quarter, disc_q.initial_guess(quarter), None, contact=False)
+    else:
+        return None
+    if not rq["ok"]:
+        return None
+    R, P, F = disc_q.split(rq["x"])
+    disc_c = get_discretisation(sc, md, len(coarse) - 1)
+    x0 = _guess_on(disc_c, coarse, _as_guess(quarter, {"R": R, "P": P, "F": F}))
+    rc = _run(sc, md, p, coarse, x0, None, _interp_lam(quarter, rq["lam_g"], coarse),
+              quantities="light")
+    rc["iterations"] += rq["iterations"]
+    rc["seconds"] += rq["seconds"]
+    rc["quarter"] = rq if resolved else None
+    return rc
 
 
 def _interp_lam(coarse_nodes, lam_c, nodes):
