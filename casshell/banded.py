@@ -15,7 +15,7 @@ from functools import lru_cache
 import numpy as np
 import scipy.linalg.lapack as lapack
 
-from .jit import shared_library
+from .jit import c_library
 
 __all__ = ["band_factor", "band_solve", "compiled_available"]
 
@@ -80,16 +80,11 @@ void casshell_band_solve(const double *ab, int n, int kl, int ku, const int *piv
 
 @lru_cache(maxsize=1)
 def _library():
-    path = shared_library("casshell_banded", _SOURCE, ("-O3", "-fPIC", "-shared"))
-    if path is None:
-        return None
-    lib = ctypes.CDLL(str(path))
     vp, ci = ctypes.c_void_p, ctypes.c_int  # arrays by address (C-contiguous, checked here)
-    lib.casshell_band_factor.argtypes = [vp, ci, ci, ci, vp]
-    lib.casshell_band_factor.restype = ctypes.c_int
-    lib.casshell_band_solve.argtypes = [vp, ci, ci, ci, vp, vp, ci]
-    lib.casshell_band_solve.restype = None
-    return lib
+    return c_library("casshell_banded", _SOURCE,
+                     {"casshell_band_factor": ([vp, ci, ci, ci, vp], ci),
+                      "casshell_band_solve": ([vp, ci, ci, ci, vp, vp, ci], None)},
+                     ("-O3", "-fPIC", "-shared"))
 
 
 def compiled_available() -> bool:

@@ -132,15 +132,15 @@ class Continuer:
                 return None
             w = w + dw
             if converged_step(dw, w, last_step):
-                # the check: with derivative=False only F (a step at a fixed parameter
-                # needs nothing else from its end point)
-                P = (self._evaluate(w, True) if derivative or not hasattr(self.system, "residual")
-                     else self.system.residual(w))
-                res = float(np.max(np.abs(P.F)))
-                if res <= self.ftol or res <= 10 * self.noise_floor(w, P):
-                    return State(w, P, it, time.perf_counter() - t0)
-                return None
+                return self._accepted(w, self._evaluate(w, derivative), it, t0)
             last_step = float(np.max(np.abs(dw)))
+        return None
+
+    def _accepted(self, w: np.ndarray, P: KKTPoint, iterations: int, t0: float) -> State | None:
+        """The state at w if its residual passes (ftol, or 10 x the noise floor)."""
+        res = float(np.max(np.abs(P.F)))
+        if res <= self.ftol or res <= 10 * self.noise_floor(w, P):
+            return State(w, P, iterations, time.perf_counter() - t0)
         return None
 
     def noise_floor(self, w: np.ndarray, P: KKTPoint) -> float:
@@ -179,12 +179,8 @@ class Continuer:
             except np.linalg.LinAlgError:
                 return None
             z += dz
-            if converged_step(dz, z, last_step):
-                P = self.system.residual(w)
-                res = float(np.max(np.abs(P.F)))
-                if res <= self.ftol or res <= 10 * self.noise_floor(w, P):
-                    return State(w, P, it, time.perf_counter() - t0)
-                return None
+            if converged_step(dz, z, last_step):  # the check needs F alone
+                return self._accepted(w, self.system.residual(w), it, t0)
             last_step = float(np.max(np.abs(dz)))
         return None
 

@@ -101,16 +101,11 @@ def _gaps_library():
     """The compiled gap matrix (casshell.jit), or None without a compiler."""
     import ctypes
 
-    from .jit import shared_library
+    from .jit import c_library
 
-    path = shared_library("casshell_gaps", _GAPS_C, ("-O2", "-fPIC", "-shared"))
-    if path is None:
-        return None
-    lib = ctypes.CDLL(str(path))
     vp = ctypes.c_void_p
-    lib.casshell_far_gaps.argtypes = [vp, vp, vp, vp, ctypes.c_int, vp]
-    lib.casshell_far_gaps.restype = None
-    return lib
+    return c_library("casshell_gaps", _GAPS_C,
+                     {"casshell_far_gaps": ([vp, vp, vp, vp, ctypes.c_int, vp], None)})
 
 
 def _gap_matrix(P: np.ndarray, A: np.ndarray, H: np.ndarray) -> np.ndarray:

@@ -23,7 +23,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-__all__ = ["compiled", "shared_library", "jit_available", "cache_directory", "BufferedFunction"]
+__all__ = ["compiled", "shared_library", "c_library", "jit_available", "cache_directory",
+           "BufferedFunction"]
 
 _DIR: Path | None = None
 FLAGS = ("-O2", "-fPIC", "-shared")
@@ -75,6 +76,22 @@ def shared_library(name: str, code: str, flags: tuple = FLAGS) -> Path | None:
             except (OSError, subprocess.SubprocessError):
                 return None
             os.replace(so, lib)  # atomic: concurrent processes may race, both correct
+    return lib
+
+
+def c_library(name: str, code: str, signatures: dict, flags: tuple = FLAGS):
+    """The C source ``code`` compiled (cached, :func:`shared_library`) and loaded with
+    ctypes, its functions typed by ``signatures`` {name: (argtypes, restype)}; None
+    without a compiler.  Arrays are passed by address (``a.ctypes.data``, c_void_p)."""
+    import ctypes
+
+    path = shared_library(name, code, flags)
+    if path is None:
+        return None
+    lib = ctypes.CDLL(str(path))
+    for fname, (argtypes, restype) in signatures.items():
+        getattr(lib, fname).argtypes = argtypes
+        getattr(lib, fname).restype = restype
     return lib
 
 
