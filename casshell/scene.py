@@ -240,23 +240,24 @@ class Scene:
         return ca.Function("scene_" + casadi_name(self.name), [s, pv],
                            [ca.densify(ca.vertcat(r, z, psi, f0s, f0phi, k0s, k0phi, eta))])
 
-    COMPILE_AFTER = 8  # evaluations in a process before the scene is compiled
+    COMPILE_AFTER = 8  # evaluations of one size in a process before it is compiled
 
     def _mapped(self, size: int) -> BufferedFunction:
         """The numeric function mapped over ``size`` points, called through buffers
-        (cached: building a map costs milliseconds, more than evaluating it).  A scene
-        in repeated use is compiled (casshell.jit, cached on disk); one evaluated only
+        (cached: building a map costs milliseconds, more than evaluating it).  A size in
+        repeated use (the input checks' sample, a solve's mesh) is compiled as one
+        mapped C function (casshell.jit, cached on disk: about 7x faster than the SX
+        virtual machine or a map over a compiled scalar function); one evaluated only
         a few times, like most in a fuzzing campaign, is not worth the compiler."""
         d = self.__dict__
-        d["_uses"] = d.get("_uses", 0) + 1
-        if d["_uses"] == self.COMPILE_AFTER:
-            d["_compiled"] = compiled(self._numeric)
-            d.pop("_maps", None)
+        uses = d.setdefault("_uses", {})
+        uses[size] = uses.get(size, 0) + 1
         cache = d.setdefault("_maps", {})
-        if size not in cache:
+        if size not in cache or uses[size] == self.COMPILE_AFTER:
             if len(cache) > 16:
                 cache.clear()
-            cache[size] = BufferedFunction(d.get("_compiled", self._numeric).map(size))
+            f = self._numeric.map(size)
+            cache[size] = BufferedFunction(compiled(f) if uses[size] >= self.COMPILE_AFTER else f)
         return cache[size]
 
     def evaluate(self, s, p: Mapping[str, float]) -> dict[str, np.ndarray]:
