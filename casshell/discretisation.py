@@ -36,7 +36,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import InputError
-from .jit import BufferedFunction, compiled
+from .jit import BufferedFunction, HotMap, compiled
 from .models import MODULI, EnergyModel
 from .scene import POLE, Scene, casadi_name
 
@@ -131,11 +131,11 @@ class Discretisation:
     def __post_init__(self):
         t0 = time.perf_counter()
         n = self.n
-        self.geometry = BufferedFunction(geometry_function(self.scene, self.model).map(n))
+        self.geometry = HotMap(geometry_function(self.scene, self.model), n)
         core, _ = cell_functions(self.model)
         self.ngeo = core.size1_in(5)
         self.scale = n / self.scene.length  # per unit length: gradients O(1), not O(h)
-        self.post = BufferedFunction(_compiled_post(self.model).map(n))
+        self.post = HotMap(cell_functions(self.model)[1], n, _compiled_post(self.model))
         self.build_seconds = time.perf_counter() - t0
 
     @cached_property

@@ -24,7 +24,7 @@ import casadi as ca
 import numpy as np
 
 __all__ = ["compiled", "shared_library", "c_library", "jit_available", "cache_directory",
-           "BufferedFunction"]
+           "BufferedFunction", "HotMap"]
 
 _DIR: Path | None = None
 FLAGS = ("-O2", "-fPIC", "-shared")
@@ -143,3 +143,26 @@ class BufferedFunction:
         self._eval()
         out = [a.T.copy() for a in self._outs]
         return out[0] if len(out) == 1 else out
+
+
+class HotMap:
+    """``kernel`` (an SX function of one interval) mapped over ``n`` intervals and called
+    through buffers, first as a map over ``scalar`` (the kernel compiled alone, or the
+    kernel itself), and after ``after`` calls as one compiled C function of the whole
+    map, the loop included: several times faster again, but compiled per ``n`` (once
+    per machine, cached on disk), so only for sizes in repeated use."""
+
+    AFTER = 8
+
+    def __init__(self, kernel: ca.Function, n: int, scalar: ca.Function | None = None,
+                 after: int | None = None):
+        self.kernel, self.n = kernel, n
+        self.after = self.AFTER if after is None else after
+        self.calls = 0
+        self._f = BufferedFunction((kernel if scalar is None else scalar).map(n))
+
+    def __call__(self, *args):
+        self.calls += 1
+        if self.calls == self.after and jit_available():
+            self._f = BufferedFunction(compiled(self.kernel.map(self.n)))
+        return self._f(*args)

@@ -33,7 +33,7 @@ import scipy.sparse.linalg as spla
 from .banded import band_factor, band_index, band_solve
 from .discretisation import Discretisation, cell_functions, geometry_function
 from .errors import InputError
-from .jit import BufferedFunction, compiled
+from .jit import BufferedFunction, HotMap, compiled
 
 __all__ = ["KKTSystem", "get_kkt", "KKTPoint", "Factored", "converged_step", "reduced_inertia",
            "smallest_reduced_eigenvalue"]
@@ -82,15 +82,15 @@ class KKTSystem:
             raise InputError(f"unknown continuation parameter {self.param!r}; "
                              f"scene {disc.scene.name!r} has {', '.join(names)}")
         self.index = names.index(self.param)
-        cells, cells_fixed, residual = _cell_kernels(disc.model)
+        kernels = _cell_kernels(disc.model)  # (SX, compiled) pairs
         # one stacked output (5 + 1 + 25 + 5 + 5 rows): one conversion to numpy per call
-        self.cells = BufferedFunction(cells.map(n))
-        self.cells_fixed = BufferedFunction(cells_fixed.map(n))  # without dF/dmu
-        self.cells_residual = BufferedFunction(residual.map(n))  # F and cell energies
+        self.cells = HotMap(kernels[0][0], n, kernels[0][1])
+        self.cells_fixed = HotMap(kernels[1][0], n, kernels[1][1])  # without dF/dmu
+        self.cells_residual = HotMap(kernels[2][0], n, kernels[2][1])  # F, cell energies
         geometry, geometry_fixed, self._ngeo = _geometry_kernels(disc.scene, disc.model,
                                                                  self.index)
-        self.geometry = BufferedFunction(geometry.map(n))
-        self.geometry_fixed = BufferedFunction(geometry_fixed.map(n))
+        self.geometry = HotMap(geometry[0], n, geometry[1])
+        self.geometry_fixed = HotMap(geometry_fixed[0], n, geometry_fixed[1])
         # index maps: cell-local unknown -> global x index -> z index (-1: fixed)
         i = np.arange(n)
         self.local = np.stack([i, i + 1, n + 1 + i, n + 2 + i, 2 * n + 2 + i])  # (5, n)
@@ -431,11 +431,12 @@ def smallest_reduced_eigenvalue(J: sps.spmatrix, nf: int, lu=None, iterations: i
 
 
 @lru_cache(maxsize=8)
-def _cell_kernels(model) -> tuple[ca.Function, ca.Function, ca.Function]:
+def _cell_kernels(model) -> tuple:
     """One interval's KKT terms, compiled (per model, once per process): gradient of the
     Lagrangian, constraint, Hessian, constraint gradient, and (first function only)
     the derivative of the gradient along the per-interval data (for dF/dmu); third,
-    the gradient, constraint, energy and constraint gradient alone."""
+    the gradient, constraint, energy and constraint gradient alone.  Each as a pair
+    (SX function, compiled copy)."""
     core, _ = cell_functions(model)
     ngeo = core.size1_in(5)
     u = ca.SX.sym("u", 5)
@@ -450,26 +451,26 @@ def _cell_kernels(model) -> tuple[ca.Function, ca.Function, ca.Function]:
     dg = ca.gradient(g, u)
     dgrad = ca.jtimes(grad, geo, dgeo)
     rows = [grad, g, ca.vec(ca.densify(hess)), dg]
-    return (compiled(ca.Function("kkt_cells", [u, lam, geo, dgeo, c],
-                                 [ca.densify(ca.vertcat(*rows, dgrad))])),
-            compiled(ca.Function("kkt_cells_fixed", [u, lam, geo, c],
-                                 [ca.densify(ca.vertcat(*rows, e))])),  # + the cell energy
-            # F alone (and the cell energy): the check that ends a Newton iteration
-            compiled(ca.Function("kkt_residual", [u, lam, geo, c],
-                                 [ca.densify(ca.vertcat(grad, g, e, dg))])))
+    sx = (ca.Function("kkt_cells", [u, lam, geo, dgeo, c], [ca.densify(ca.vertcat(*rows, dgrad))]),
+          ca.Function("kkt_cells_fixed", [u, lam, geo, c],
+                      [ca.densify(ca.vertcat(*rows, e))]),  # + the cell energy
+          # F alone (and the cell energy): the check that ends a Newton iteration
+          ca.Function("kkt_residual", [u, lam, geo, c], [ca.densify(ca.vertcat(grad, g, e, dg))]))
+    return tuple((f, compiled(f)) for f in sx)
 
 
 @lru_cache(maxsize=32)
-def _geometry_kernels(scene, model, index: int) -> tuple[ca.Function, ca.Function, int]:
+def _geometry_kernels(scene, model, index: int) -> tuple:
     """One interval's data and its derivative along scene parameter ``index``, and the
-    data alone, compiled (per scene, model and parameter, once per process)."""
+    data alone, as (SX function, compiled copy) pairs (per scene, model and parameter,
+    once per process), and the number of data rows."""
     sa, sb = ca.SX.sym("sa"), ca.SX.sym("sb")
     pv = ca.SX.sym("p", len(scene.names))
     out = geometry_function(scene, model)(sa, sb, pv)
     dout = ca.jacobian(out, pv)[:, index]
-    return (compiled(ca.Function("kkt_geometry", [sa, sb, pv], [ca.densify(ca.vertcat(out, dout))])),
-            compiled(ca.Function("kkt_geometry_fixed", [sa, sb, pv], [ca.densify(out)])),
-            out.numel())
+    f = ca.Function("kkt_geometry", [sa, sb, pv], [ca.densify(ca.vertcat(out, dout))])
+    f_fixed = ca.Function("kkt_geometry_fixed", [sa, sb, pv], [ca.densify(out)])
+    return (f, compiled(f)), (f_fixed, compiled(f_fixed)), out.numel()
 
 
 @lru_cache(maxsize=32)
