@@ -379,8 +379,8 @@ class ShellSystem:
         t0 = time.perf_counter()
         p = {**self.p, self.param: mu}
         hom = _homotopy(self.disc, self.nodes, self.scene.vector(p)) if x0 is None else None
-        if hom is not None and hom[4] <= STATIONARITY_TOL and hom[5] <= RESIDUAL_TOL:
-            run = {"ok": True, "x": hom[0], "lam_g": hom[1], "iterations": hom[2]}
+        if hom is not None and hom.kkt <= STATIONARITY_TOL and hom.residual <= RESIDUAL_TOL:
+            run = {"ok": True, "x": hom.x, "lam_g": hom.lam, "iterations": hom.iterations}
         else:
             run = _run(self.scene, self.model, p, self.nodes, x0, None)
         if not run["ok"]:

@@ -301,11 +301,7 @@ class Discretisation:
         mag = np.bincount(idx, weights=(np.abs(ge) + np.abs(gg)).ravel(), minlength=self.nx)
         lbx, ubx = self.bounds(nodes)
         free = lbx != ubx
-        # per unknown: a soft region must balance its own forces, not only to the scale of
-        # the stiffest one; floors: 1e-8 of the largest terms, and 1e-8 of a unit strain's
-        # (O(1) in this scaling) for equilibria with (nearly) vanishing stresses
-        floor = max(1e-8 * float(np.max(mag[free])), 1e-8)
-        rel = float(np.max(np.abs(grad[free]) / np.maximum(mag[free], floor)))
+        rel = float(np.max(np.abs(grad[free]) / stationarity_units(mag[free])))
         return rel, float(np.max(np.abs(res)))
 
     def postprocess(self, nodes, pvec, x) -> dict[str, np.ndarray]:
@@ -316,6 +312,15 @@ class Discretisation:
         data = {k: geo[i].copy() for i, k in enumerate(GEOMETRY_KEYS)}
         data.update({k: out[i] for i, k in enumerate(POST_KEYS)})
         return data
+
+
+def stationarity_units(mag: np.ndarray) -> np.ndarray:
+    """The unit of each free unknown's entry of the Lagrangian gradient in the relative
+    stationarity measure: ``mag``, the sum of the absolute values of the terms that
+    cancel in it (a soft region must balance its own forces, not only to the scale of
+    the stiffest one), floored at 1e-8 of the largest and at 1e-8 of a unit strain's
+    (O(1) in this scaling) for equilibria with (nearly) vanishing stresses."""
+    return np.maximum(mag, max(1e-8 * float(np.max(mag)), 1e-8))
 
 
 @lru_cache(maxsize=4)

@@ -31,7 +31,8 @@ import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
 from .banded import band_factor, band_index, band_solve
-from .discretisation import Discretisation, cell_functions, geometry_function
+from .discretisation import (Discretisation, cell_functions, geometry_function,
+                             stationarity_units)
 from .errors import InputError
 from .jit import BufferedFunction, HotMap, compiled
 
@@ -151,20 +152,11 @@ class KKTSystem:
         """Number of negative eigenvalues of the reduced Hessian at P (see
         :func:`reduced_inertia`), with the symbolic LDL^T factorisation of J's fixed
         pattern done once; -1 if undetermined."""
-        ldl = self.__dict__.get("_inertia_ldl")
-        if ldl is None:
+        if "_inertia" not in self.__dict__:
             _, indices, indptr, shape = self._J_asm
-            sp = ca.Sparsity(shape[0], shape[1], indptr.tolist(), indices.tolist())
-            ldl = ca.Linsol("kkt_ldl", "ldl", sp)
-            ldl.sfact(ca.DM(sp, 1.0))
-            self.__dict__["_inertia_ldl"] = ldl = (ldl, sp)
-        solver, sp = ldl
-        try:
-            A = ca.DM(sp, P.data)
-            solver.nfact(A)
-            return int(solver.neig(A)) - self.m
-        except RuntimeError:
-            return -1
+            self._inertia = _Inertia(ca.Sparsity(shape[0], shape[1], indptr.tolist(),
+                                                 indices.tolist()))
+        return self._inertia.negative(P.data, self.m)
 
     @staticmethod
     def _assembly(rows, cols, nr, nc):
@@ -236,14 +228,15 @@ class KKTSystem:
         return float(np.median(out))
 
     def _units(self, P: KKTPoint) -> np.ndarray:
-        """Per free unknown: the sum of the absolute values of the energy and constraint
-        terms that cancel in its entry of F, floored as in Discretisation.stationarity."""
+        """Per free unknown: the unit of its entry of F in the relative stationarity
+        measure (:func:`casshell.discretisation.stationarity_units`), from the energy
+        and constraint terms of the cells."""
         grad, dg, lam = P.cells
         gg = dg * lam[None, :]
         keep = self._keep
         mag = np.bincount(self._zl[keep], weights=(np.abs(grad - gg) + np.abs(gg))[keep],
                           minlength=self.nf + self.m)[: self.nf]
-        return np.maximum(mag, max(1e-8 * float(np.max(mag)), 1e-8))
+        return stationarity_units(mag)
 
     def residual(self, z, geo, scale: float, xfix) -> KKTPoint:
         """F alone at z (no Jacobian: a Newton iteration's final check, enough for
@@ -385,20 +378,37 @@ def converged_step(dw: np.ndarray, w: np.ndarray, last_step: float) -> bool:
     return step <= 1e-11 * size or (step <= 1e-7 * size and step <= 1e-2 * last_step)
 
 
+class _Inertia:
+    """CasADi's sparse LDL^T on a fixed pattern (symbolic factorisation done once): the
+    inertia of a KKT matrix J = [[H, A^T], [A, 0]] gives the number of negative
+    eigenvalues of the reduced Hessian, neig(J) - m for m constraints (Gould)."""
+
+    def __init__(self, sp: ca.Sparsity):
+        self.sp = sp
+        self.ldl = ca.Linsol("kkt_ldl", "ldl", sp)
+        self.ldl.sfact(ca.DM(sp, 1.0))
+
+    def negative(self, data: np.ndarray, m: int) -> int:
+        """neig(J) - m for J with nonzeros ``data`` (CSC order); -1 if undetermined."""
+        try:
+            A = ca.DM(self.sp, data)
+            self.ldl.nfact(A)
+            return int(self.ldl.neig(A)) - m
+        except RuntimeError:
+            return -1
+
+
 def reduced_inertia(J: sps.spmatrix, m: int) -> int:
     """Number of negative eigenvalues of the reduced Hessian, from the inertia of the
     KKT matrix J = [[H, A^T], [A, 0]] (m constraints): neig(J) - m; -1 if undetermined."""
     Jc = sps.csc_matrix(J)
     Jc.sort_indices()
     sp = ca.Sparsity(Jc.shape[0], Jc.shape[1], Jc.indptr.tolist(), Jc.indices.tolist())
-    A = ca.DM(sp, Jc.data)
     try:
-        ldl = ca.Linsol("kkt_ldl", "ldl", sp)
-        ldl.sfact(A)
-        ldl.nfact(A)
-        return int(ldl.neig(A)) - m
+        inertia = _Inertia(sp)
     except RuntimeError:
         return -1
+    return inertia.negative(Jc.data, m)
 
 
 def smallest_reduced_eigenvalue(J: sps.spmatrix, nf: int, lu=None, iterations: int = 50,

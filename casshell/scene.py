@@ -24,7 +24,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import ConstrictionError, InputError
-from .jit import BufferedFunction, compiled
+from .jit import HotMap
 
 __all__ = ["Param", "Scene", "POLE", "FREE", "casadi_name"]
 
@@ -240,24 +240,18 @@ class Scene:
         return ca.Function("scene_" + casadi_name(self.name), [s, pv],
                            [ca.densify(ca.vertcat(r, z, psi, f0s, f0phi, k0s, k0phi, eta))])
 
-    COMPILE_AFTER = 8  # evaluations of one size in a process before it is compiled
-
-    def _mapped(self, size: int) -> BufferedFunction:
+    def _mapped(self, size: int) -> HotMap:
         """The numeric function mapped over ``size`` points, called through buffers
         (cached: building a map costs milliseconds, more than evaluating it).  A size in
         repeated use (the input checks' sample, a solve's mesh) is compiled as one
-        mapped C function (casshell.jit, cached on disk: about 7x faster than the SX
-        virtual machine or a map over a compiled scalar function); one evaluated only
-        a few times, like most in a fuzzing campaign, is not worth the compiler."""
-        d = self.__dict__
-        uses = d.setdefault("_uses", {})
-        uses[size] = uses.get(size, 0) + 1
-        cache = d.setdefault("_maps", {})
-        if size not in cache or uses[size] == self.COMPILE_AFTER:
+        mapped C function (:class:`casshell.jit.HotMap`: about 7x faster than the SX
+        virtual machine); one evaluated only a few times, like most in a fuzzing
+        campaign, is not worth the compiler."""
+        cache = self.__dict__.setdefault("_maps", {})
+        if size not in cache:
             if len(cache) > 16:
                 cache.clear()
-            f = self._numeric.map(size)
-            cache[size] = BufferedFunction(compiled(f) if uses[size] >= self.COMPILE_AFTER else f)
+            cache[size] = HotMap(self._numeric, size)
         return cache[size]
 
     def evaluate(self, s, p: Mapping[str, float]) -> dict[str, np.ndarray]:

@@ -63,26 +63,44 @@ def _guess_on(disc, nodes, guess):
                            np.interp(sm, guess.sm, guess.fs)])
 
 
+class NewtonResult(NamedTuple):
+    """A converged Newton solve: unknowns, multipliers, cost, its own KKT check
+    (relative stationarity, compatibility residual) and the cell energies."""
+
+    x: np.ndarray
+    lam: np.ndarray
+    iterations: int
+    seconds: float
+    kkt: float
+    residual: float
+    energies: np.ndarray
+
+
+def _fixed_system(disc, nodes: np.ndarray, pvec: np.ndarray):
+    """What Newton's method at fixed scene parameters needs on ``nodes``: the KKT system,
+    the per-interval data, the objective's scale and the values of the fixed unknowns."""
+    from .kkt import get_kkt
+
+    K = get_kkt(disc, None, nodes)
+    lbx, _ = disc.bounds(nodes)
+    geo, _ = K.data(nodes, pvec, derivative=False)
+    return K, geo, disc.scale / disc.stiffness(geo), lbx[K.fix_idx]
+
+
 def _newton(disc, nodes: np.ndarray, pvec: np.ndarray, x0: np.ndarray, lam0: np.ndarray,
             max_iter: int = 8):
     """Newton on the KKT equations from a close starting point (the interpolated coarse
-    solution): a few sparse solves instead of an IPOPT run.  Returns (x, lam, iterations,
-    seconds) or None if it does not converge; the caller then runs IPOPT."""
-    from .kkt import get_kkt
-
+    solution): a few sparse solves instead of an IPOPT run.  Returns a NewtonResult or
+    None if it does not converge; the caller then runs IPOPT."""
     t0 = time.perf_counter()
-    K = get_kkt(disc, None, nodes)
-    lbx, _ = disc.bounds(nodes)
-    xfix = lbx[K.fix_idx]
-    geo, dgeo = K.data(nodes, pvec, derivative=False)  # a fixed parameter: no dF/dmu
-    c = disc.scale / disc.stiffness(geo)
-    out = _newton_on(K, K.z_from(x0, lam0), geo, dgeo, c, xfix, max_iter)
+    K, geo, c, xfix = _fixed_system(disc, nodes, pvec)
+    out = _newton_on(K, K.z_from(x0, lam0), geo, None, c, xfix, max_iter)
     if out is None:
         return None
     z, it = out
     P = K.residual(z, geo, c, xfix)
-    kkt, residual = K.stationarity(P)
-    return K.x_from(z, xfix), z[K.nf:], it, time.perf_counter() - t0, kkt, residual, P.energies
+    return NewtonResult(K.x_from(z, xfix), z[K.nf:], it, time.perf_counter() - t0,
+                        *K.stationarity(P), P.energies)
 
 
 def _newton_on(K, z, geo, dgeo, c, xfix, max_iter: int = 8, tol: float | None = None):
@@ -147,21 +165,14 @@ def _homotopy(disc, nodes: np.ndarray, pvec: np.ndarray, min_step: float = 1 / 1
     then in halved steps with secant predictors, loosely converged on the way.  Blending
     the moduli keeps the energy positive definite (a convex combination of positive
     definite forms).  The end point must be a minimum (no negative curvature of the
-    reduced Hessian).  Returns (x, lam_g, Newton iterations, seconds, relative KKT
-    residual, compatibility residual) or None (a fold on the way, no convergence, or a
-    saddle); the caller then runs IPOPT.
+    reduced Hessian).  Returns a NewtonResult or None (a fold on the way, no
+    convergence, or a saddle); the caller then runs IPOPT.
     """
-    from .kkt import get_kkt
-
     t0 = time.perf_counter()
-    K = get_kkt(disc, None, nodes)
-    lbx, _ = disc.bounds(nodes)
-    xfix = lbx[K.fix_idx]
-    geo1, _ = K.data(nodes, pvec, derivative=False)
+    K, geo1, c, xfix = _fixed_system(disc, nodes, pvec)
     geo0 = _rest_geometry(disc, nodes, geo1)
     if geo0 is None:
         return None
-    c = disc.scale / disc.stiffness(geo1)
     z = K.z_from(disc.initial_guess(nodes), np.zeros(disc.n))
     a, step, its = 0.0, 1.0, 0
     prev = None
@@ -183,8 +194,8 @@ def _homotopy(disc, nodes: np.ndarray, pvec: np.ndarray, min_step: float = 1 / 1
     P = K.evaluate(z, geo1, None, c, xfix)
     if K.negative_curvature(P) != 0:
         return None
-    return (K.x_from(z, xfix), z[K.nf:], its, time.perf_counter() - t0, *K.stationarity(P),
-            P.energies)
+    return NewtonResult(K.x_from(z, xfix), z[K.nf:], its, time.perf_counter() - t0,
+                        *K.stationarity(P), P.energies)
 
 
 def _solve_coarse(sc, md, p, coarse, disc_c, guess, ipopt, newton):
@@ -215,11 +226,10 @@ def _cascade_start(sc, md, p, coarse, nq):
     pvec = sc.vector(p)
     hom = _homotopy(disc_q, quarter, pvec)
     if hom is not None:
-        x, lam, its, secs, kkt, residual, energies = hom
-        rq = _light_state(disc_q, quarter, pvec, x, energies)
-        rq.update(x=x, lam_g=lam, iterations=its, seconds=secs, kkt=kkt,
-                  residual=residual, status="Newton_KKT_Converged",
-                  ok=kkt <= STATIONARITY_TOL and residual <= RESIDUAL_TOL)
+        rq = _light_state(disc_q, quarter, pvec, hom.x, hom.energies)
+        rq.update(x=hom.x, lam_g=hom.lam, iterations=hom.iterations, seconds=hom.seconds,
+                  kkt=hom.kkt, residual=hom.residual, status="Newton_KKT_Converged",
+                  ok=hom.kkt <= STATIONARITY_TOL and hom.residual <= RESIDUAL_TOL)
     elif resolved:
         rq = _run(sc, md, p, quarter, disc_q.initial_guess(quarter), None, contact=False)
     else:
@@ -284,16 +294,17 @@ def _run(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: np.nda
         refined = _homotopy(disc, nodes, pvec)
     ok = False
     if refined is not None:
-        x, lam_g, its, seconds = refined[:4]
-        stats = {"success": True, "return_status": "Newton_KKT_Converged", "iter_count": its}
-        status, kkt, residual, ok = check(x, lam_g, stats, refined[4:6])
+        x, lam_g, seconds = refined.x, refined.lam, refined.seconds
+        stats = {"success": True, "return_status": "Newton_KKT_Converged",
+                 "iter_count": refined.iterations}
+        status, kkt, residual, ok = check(x, lam_g, stats, (refined.kkt, refined.residual))
     if not ok:  # no Newton step, or its result fails the stationarity check: IPOPT
-        newton_seconds = refined[3] if refined is not None else 0.0
+        newton_seconds = refined.seconds if refined is not None else 0.0
         x, lam_x, lam_g, stats, seconds = disc.solve(nodes, pvec, x0=x0, ipopt=ipopt)
         seconds += newton_seconds
         status, kkt, residual, ok = check(x, lam_g, stats)
     if quantities == "light" and refined is not None and ok and status == "Newton_KKT_Converged":
-        out = _light_state(disc, nodes, pvec, x, refined[6])
+        out = _light_state(disc, nodes, pvec, x, refined.energies)
     else:
         out = evaluate_state(disc, nodes, pvec, x, contact) if quantities else {}
     out.update(x=x, lam_g=lam_g, kkt=kkt, residual=residual, ok=ok, status=status,
@@ -305,13 +316,8 @@ def _run(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: np.nda
 def _kkt_floor(disc, nodes, pvec, x, lam) -> float:
     """The rounding level of casshell's stationarity measure at (x, lam)
     (:meth:`casshell.kkt.KKTSystem.rounding_floor`)."""
-    from .kkt import get_kkt
-
-    K = get_kkt(disc, None, nodes)
-    lbx, _ = disc.bounds(nodes)
-    geo, _ = K.data(nodes, pvec, derivative=False)
-    return K.rounding_floor(K.z_from(x, lam), geo, disc.scale / disc.stiffness(geo),
-                            lbx[K.fix_idx])
+    K, geo, c, xfix = _fixed_system(disc, nodes, pvec)
+    return K.rounding_floor(K.z_from(x, lam), geo, c, xfix)
 
 
 def _light_state(disc, nodes: np.ndarray, pvec: np.ndarray, x: np.ndarray,
@@ -320,11 +326,19 @@ def _light_state(disc, nodes: np.ndarray, pvec: np.ndarray, x: np.ndarray,
     evaluation (the same sum as evaluate_state's, without the post-processing)."""
     scene = disc.scene
     R, P, F = disc.split(x)
-    dz = np.diff(nodes) * F * np.sin(0.5 * (P[1:] + P[:-1]))
-    span = float(scene.midline(float(nodes[-1]))[1]) - float(scene.midline(float(nodes[0]))[1])
+    zt, z0 = _deformed_z(scene, nodes, P, F)
     t = float(pvec[scene.names.index("t")])
-    return dict(R=R, P=P, F=F, d=span - float(np.sum(dz)),
+    return dict(R=R, P=P, F=F, d=float(zt[0] - z0),
                 energy=2 * math.pi * t * float(np.sum(energies)))
+
+
+def _deformed_z(scene: Scene, nodes: np.ndarray, P: np.ndarray, F: np.ndarray):
+    """zt at the nodes, the anterior end held at its undeformed place (MODEL.md: d),
+    and the undeformed z of the first node."""
+    dz = np.diff(nodes) * F * np.sin(0.5 * (P[1:] + P[:-1]))
+    z_end = float(scene.midline(float(nodes[-1]))[1])
+    zt = z_end - np.concatenate([np.cumsum(dz[::-1])[::-1], [0.0]])
+    return zt, float(scene.midline(float(nodes[0]))[1])
 
 
 def evaluate_state(disc, nodes: np.ndarray, pvec: np.ndarray, x: np.ndarray,
@@ -334,10 +348,7 @@ def evaluate_state(disc, nodes: np.ndarray, pvec: np.ndarray, x: np.ndarray,
     scene = disc.scene
     data = disc.postprocess(nodes, pvec, x)
     R, P, F = disc.split(x)
-    dz = np.diff(nodes) * F * np.sin(0.5 * (P[1:] + P[:-1]))
-    z_end = float(scene.midline(float(nodes[-1]))[1])
-    zt = z_end - np.concatenate([np.cumsum(dz[::-1])[::-1], [0.0]])
-    z0 = float(scene.midline(float(nodes[0]))[1])
+    zt, z0 = _deformed_z(scene, nodes, P, F)
     split = {k: 2 * math.pi * float(np.sum(data["w_" + k])) for k in ("stretch", "couple", "bend")}
     if contact:
         p = dict(zip(scene.names, pvec))
