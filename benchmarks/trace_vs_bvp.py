@@ -41,7 +41,7 @@ from casshell.continuation import Continuer, ShellSystem  # noqa: E402
 from casshell.errors import SolverError  # noqa: E402
 from casshell.models import get_model  # noqa: E402
 from casshell.scenes import get_scene  # noqa: E402
-from casshell.solving import evaluate_state  # noqa: E402
+from casshell.solving import evaluate_state, richardson, romberg  # noqa: E402
 from casshell.verify.bvp import solve_el  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -164,8 +164,8 @@ def trace_casshell(model, ks, n, w):
             assert abs(Ef2 - Ef) <= 1e-13 * abs(Ef) + 1e-16 and abs(df2 - df) <= 1e-13, (Ef, Ef2, df, df2)
             t_run += t_contact
         (Ef, df), (Ec, dc), (Eq, dq) = vals
-        pts.append({"k": k, "d": _romberg(df, dc, dq), "energy": _romberg(Ef, Ec, Eq),
-                    "d_richardson": df + (df - dc) / 3,
+        pts.append({"k": k, "d": romberg(df, dc, dq), "energy": romberg(Ef, Ec, Eq),
+                    "d_richardson": richardson(df, dc),
                     "d_fine": df, "d_coarse": dc, "d_quarter": dq,
                     "energy_fine": Ef, "energy_coarse": Ec, "energy_quarter": Eq,
                     "seconds": sum(secs), "seconds_fine": secs[0], "seconds_coarse": secs[1],
@@ -191,11 +191,6 @@ def trace_casshell(model, ks, n, w):
                                        if any(q[key]["how"] != "newton"
                                               for key in ("fine", "coarse", "quarter"))],
             "points": pts}
-
-
-def _romberg(xf, xc, xq):
-    r2, r2c = xf + (xf - xc) / 3, xc + (xc - xq) / 3
-    return r2 + (r2 - r2c) / 15
 
 
 # ------------------------------------------------------------------------ BVP

@@ -321,15 +321,6 @@ def k_bend_sx(eta):
     return _all_sx(eta)["k"]
 
 
-@functools.lru_cache(maxsize=1)
-def _numeric_function() -> ca.Function:
-    eta = ca.SX.sym("eta")
-    allc = _all_sx(eta)
-    return ca.Function(
-        "casshell_coefficients", [eta], [allc[n] for n in _ALL_NAMES], ["eta"], list(_ALL_NAMES)
-    )
-
-
 def _evaluate(eta, names) -> Dict[str, np.ndarray]:
     arr = np.asarray(eta)
     if np.iscomplexobj(arr):

@@ -483,6 +483,17 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
     return sol
 
 
+def richardson(fine: float, coarse: float) -> float:
+    """Two-level extrapolation of a second-order value from n and n/2 intervals."""
+    return fine + (fine - coarse) / 3
+
+
+def romberg(fine: float, coarse: float, quarter: float) -> float:
+    """Three-level extrapolation from n, n/2 and n/4 intervals (h^2 and h^4 removed)."""
+    r2, r2c = richardson(fine, coarse), richardson(coarse, quarter)
+    return r2 + (r2 - r2c) / 15
+
+
 def _extrapolations(rf: dict, rc: dict, rq: dict | None) -> dict:
     """Richardson extrapolation of energy and d from the nested solves on n and n/2,
     and, when the n/4 solve converged on the same equilibrium, the three-level
@@ -495,8 +506,7 @@ def _extrapolations(rf: dict, rc: dict, rq: dict | None) -> dict:
     """
     out = {}
     for key in ("energy", "d"):
-        r2 = rf[key] + (rf[key] - rc[key]) / 3
-        out[f"richardson_{key}"] = out[f"extrapolated_{key}"] = r2
+        out[f"richardson_{key}"] = out[f"extrapolated_{key}"] = richardson(rf[key], rc[key])
     out["extrapolation"] = "richardson-2"
     if rq is not None and rq.get("ok"):
         gap = float(np.max(np.abs(rc["P"][::2] - rq["P"])))
@@ -504,11 +514,10 @@ def _extrapolations(rf: dict, rc: dict, rq: dict | None) -> dict:
         if gap <= SAME_BRANCH_TOL:
             out["extrapolation"] = "romberg-3"
             for key in ("energy", "d"):
-                r2 = out[f"richardson_{key}"]
-                r2c = rc[key] + (rc[key] - rq[key]) / 3
                 out[f"quarter_{key}"] = rq[key]
-                out[f"extrapolated_{key}"] = r2 + (r2 - r2c) / 15
-                out[f"extrapolated_error_{key}"] = abs(r2 - r2c) / 15
+                out[f"extrapolated_{key}"] = romberg(rf[key], rc[key], rq[key])
+                out[f"extrapolated_error_{key}"] = abs(
+                    out[f"extrapolated_{key}"] - out[f"richardson_{key}"])
     return out
 
 
