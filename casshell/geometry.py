@@ -1,7 +1,7 @@
 """Geometry of deformed shapes: thickness, self-intersection and interpenetration.
 
-Nothing in the energy stops the sheet from passing through itself (MODEL.md section
-6), so every reported shape is checked.  The deformed thickness is
+Nothing in the energy stops the sheet from passing through itself (docs/model.md),
+so every reported shape is checked.  The deformed thickness is
 ``h0 = t / (f0s f0phi)`` to leading order (the paper's section on other shell theories).
 The midline (a meridian in the half-plane r >= 0) self-intersects where two of its
 segments cross, or where it crosses the axis away from a pole; it interpenetrates where

@@ -2,12 +2,12 @@
 
 This is the paper's own solution route (Haas & Goldstein 2021, Appendix B), written
 independently of casshell's direct minimiser so that the two can check each other.
-Only the energy density (:mod:`casshell.models`, :mod:`casshell.coefficients`) and the
-scene (:mod:`casshell.scene`) are shared.
+Only the energy density (:mod:`casshell.problem.models`) and the scene
+(:mod:`casshell.problem.scene`) are shared.
 
 Formulation
 -----------
-Scaled variables of MODEL.md (C = 1): ``E = 2 pi int_0^L e2d(es, ephi, Ks, Kphi) r ds``
+Scaled variables of docs/model.md (C = 1): ``E = 2 pi int_0^L e2d(es, ephi, Ks, Kphi) r ds``
 with ``es = fs/f0s - 1``, ``ephi = rt/(r f0phi) - 1``,
 ``Ks = (psit' - f0s k0s)/(f0s^2 f0phi)``, ``Kphi = (sin psit / r - f0phi k0phi)/(f0s f0phi^2)``.
 ``e2d = X.C.X/2`` is a quadratic form in ``X = (es, ephi, Ks, Kphi)`` (:func:`stiffness_matrix`),
@@ -80,8 +80,8 @@ from scipy.integrate import solve_bvp
 from scipy.linalg import schur
 
 from ..errors import InputError, SolverError
-from ..models import EnergyModel, get_model
-from ..scene import FREE, POLE, Scene
+from ..problem.models import EnergyModel, get_model
+from ..problem.scene import FREE, POLE, Scene
 
 __all__ = ["ELResult", "PoleAnalysis", "solve_el", "continue_el", "extrapolate_regular",
            "pole_analysis", "stiffness_matrix", "resultants", "shell_resultants"]
@@ -93,32 +93,11 @@ NY = 4  # rt, psit - psi, H/t, Q/t^3
 
 
 # ---------------------------------------------------------------------------- energy
-def _coeffs(model: EnergyModel, eta):
-    from .. import coefficients as co
-
-    eta = np.asarray(eta, dtype=float)
-    if model.uses_eta:
-        if np.any(~(np.abs(eta) < 1)):
-            raise InputError("large-bending energy needs |eta| < 1 everywhere")
-        return co.coefficients(eta)
-    return {k: np.full(eta.shape, v) for k, v in co.classical_coefficients().items()}
-
-
 def stiffness_matrix(model, t, eta) -> np.ndarray:
-    """Hessian ``C`` of e2d in ``X = (es, ephi, Ks, Kphi)``: ``e2d = X.C.X / 2``.
-
-    Shape ``(4, 4) + shape(eta)``.  Built from the coefficients of eq:edensk / eq:edens2
-    (for the classical model the eta = 0 values)."""
-    model = get_model(model)
-    eta = np.asarray(eta, dtype=float)
-    c = _coeffs(model, eta)
-    t = np.asarray(t, dtype=float)
-    t1, t2, t3 = t, t**2, t**3
-    a = [[t1 * c["abar_ss"], t1 * c["abar_sphi"], t2 * c["bbar_ss"], t2 * c["bbar_sphi"]],
-         [t1 * c["abar_sphi"], t1 * c["a_phiphi"], t2 * c["b_phis"], t2 * c["b_phiphi"]],
-         [t2 * c["bbar_ss"], t2 * c["b_phis"], t3 * c["g_ss"], t3 * c["g_sphi"]],
-         [t2 * c["bbar_sphi"], t2 * c["b_phiphi"], t3 * c["g_sphi"], t3 * c["g_phiphi"]]]
-    return np.array([[np.broadcast_to(v, eta.shape) for v in row] for row in a])
+    """Hessian ``C`` of e2d in ``X = (es, ephi, Ks, Kphi)``: ``e2d = X.C.X / 2`` for the
+    quadratic energy models (:meth:`EnergyModel.stiffness_matrix`, shape
+    ``(4, 4) + shape(eta)``)."""
+    return get_model(model).stiffness_matrix(t, eta)
 
 
 def _part_masks():
@@ -221,7 +200,7 @@ def pole_analysis(scene: Scene, model, p: Mapping[str, float], end: int,
     g = scene.evaluate(np.array([s_pole]), p)
     vals = {k: float(v[0]) for k, v in g.items()}
     t = float(p["t"])
-    eta = vals["eta"] if model.uses_eta else 0.0
+    eta = vals["eta"]
     C = stiffness_matrix(model, t, eta)
     f0s, f0p, k0s, k0p = vals["f0s"], vals["f0phi"], vals["k0s"], vals["k0phi"]
     b = _local_rhs(np.zeros(4), C, f0s, f0p, k0s, k0p)
@@ -379,8 +358,7 @@ class _Problem:
         if hit is not None:
             return hit
         g = self.scene.evaluate(x, self.p)
-        eta = g["eta"] if self.model.uses_eta else np.zeros_like(x)
-        g["C"] = stiffness_matrix(self.model, self.t, eta)
+        g["C"] = stiffness_matrix(self.model, self.t, g["eta"])
         g["c1"] = g["f0s"] ** 2 * g["f0phi"]
         g["c2"] = g["f0s"] * g["f0phi"] ** 2
         # mixed form: (es, Ks) = Binv [(n_s, m_s) - Es (ephi, Kphi)] and
@@ -677,15 +655,14 @@ def solve_el(scene: Scene, model, params: Mapping[str, float] | None = None, *,
         Raise :class:`~casshell.errors.SolverError` if solve_bvp fails (otherwise return
         the result with ``success=False``).
     """
-    from ..scenes import get_scene
+    from ..problem.scenes import get_scene
 
     t0 = time.perf_counter()
     scene = get_scene(scene)
     model = get_model(model)
     p = scene.resolve(dict(params or {}), **kw)
     scene.check_intrinsic(p)
-    if model.uses_eta:
-        scene.check_constriction(p)
+    model.check(scene, p)
     if pole_method not in POLE_METHODS:
         raise InputError(f"pole_method must be one of {POLE_METHODS}, not {pole_method!r}")
     L = scene.length
@@ -863,7 +840,7 @@ def continue_el(scene, model, params: Mapping[str, float] | None = None, *, name
     other keywords of :func:`solve_el`).  Returns the final :class:`ELResult` (and the list
     of the intermediate results if ``return_path``).
     """
-    from ..scenes import get_scene
+    from ..problem.scenes import get_scene
 
     scene = get_scene(scene)
     solve_kw = {k: kw.pop(k) for k in list(kw) if k in (
@@ -912,7 +889,7 @@ def extrapolate_regular(scene, model, params: Mapping[str, float] | None = None,
     ``max_powers`` and ``len(sigmas) - 2``).  Returns a dict with the extrapolated
     ``energy`` and ``d``, the raw values, the powers used and the per-sigma results.
     """
-    from ..scenes import get_scene
+    from ..problem.scenes import get_scene
 
     scene = get_scene(scene)
     solve_kw = {k: kw.pop(k) for k in list(kw) if k in ("tol", "max_nodes", "verbose")}

@@ -3,7 +3,7 @@
 casshell's own check (:meth:`casshell.discretisation.Discretisation.stationarity`) uses
 the CasADi graph of the NLP it solved and the multipliers IPOPT returned.  This module
 re-implements the discrete problem of the box scheme in numpy, from its written
-definition (MODEL.md, the docstring of :mod:`casshell.discretisation`), and asks whether
+definition (docs/model.md, the docstring of :mod:`casshell.discrete.boxscheme`), and asks whether
 the returned unknowns are a stationary point of it, with multipliers of its own:
 
 * unknowns ``x = [rt_0..rt_n, psit_0..psit_n, fs_0..fs_{n-1}]``; a pole end fixes
@@ -93,8 +93,8 @@ from typing import Mapping
 
 import numpy as np
 
-from ..models import get_model
-from ..scene import POLE, Scene
+from ..problem.models import get_model
+from ..problem.scene import POLE, Scene
 
 __all__ = ["THRESHOLD", "BoxProblem", "projected_gradient", "passes"]
 
@@ -311,7 +311,7 @@ def projected_gradient(sol, scene: Scene | None = None, method: str = "sparse") 
     * ``lam``: the multipliers.  Locations are ``(block, index, s)`` with block one of
       ``"rt", "psit", "fs"``.
     """
-    from ..scenes import get_scene
+    from ..problem.scenes import get_scene
 
     sc = get_scene(sol.scene if scene is None else scene)
     prob = BoxProblem.from_scene(sc, sol.model, sol.s, sol.params)

@@ -1,0 +1,312 @@
+"""Command line: ``casshell reproduce``, ``solve``, ``trace``, ``critical-width``, ``bench``,
+``scenes``.
+
+Every user mistake (unknown parameter, bad value, constriction, ...) prints one line
+``casshell: error: ...`` and exits with status 2; ``--debug`` shows the traceback.
+A solve that did not converge exits with status 1.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+from ..errors import CasshellError, InputError
+
+__all__ = ["main", "build_parser"]
+
+
+def _parse_set(items: list[str]) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip() or not value.strip():
+            raise InputError(f"--set expects NAME=VALUE, not {item!r}")
+        key = key.strip()
+        if key in out:
+            raise InputError(f"--set {key} is given twice ({out[key]} and {value.strip()})")
+        out[key] = value.strip()
+    return out
+
+
+def _fmt(x: float | None, err: float | None = None) -> str:
+    if x is None:
+        return "n/a"
+    if err is None or not math.isfinite(err):
+        return f"{x:.10g}"
+    return f"{x:.10g}  (± {err:.1e})"
+
+
+def _print_solution(sol) -> None:
+    s = sol.summary()
+    err = s["error"]
+    print(f"scene {s['scene']}  model {s['model']}  n = {s['n']}")
+    print("params  " + "  ".join(f"{k}={v:g}" for k, v in s["params"].items()))
+    print(f"  converged      {s['converged']}  ({sol.status}, {s['iterations']} iterations)")
+    print(f"  energy E       {_fmt(s['energy'], err['energy'])}   [{err['method']}]")
+    print(f"    on the mesh  {_fmt(s['energy_mesh'], err['energy_mesh'])}")
+    for part in ("stretch", "couple", "bend"):
+        print(f"    {part:<12} {s['energy_split_mesh'][part]:.10g}")
+    print(f"  displacement d {_fmt(s['d'], err['d'])}")
+    print(f"    on the mesh  {_fmt(s['d_mesh'], err['d_mesh'])}")
+    print(f"  max |eta|      {s['max_abs_eta']:.6g}")
+    print(f"  solve time     {s['seconds'] * 1e3:.1f} ms")
+    if s["message"]:
+        print(f"  note: {s['message']}")
+
+
+def _writable(path: str | None) -> None:
+    """Refuse, before computing, an output path that cannot be written."""
+    if not path:
+        return
+    p = Path(path)
+    if p.is_dir():
+        raise InputError(f"cannot write {path}: it is a directory")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(f"cannot write {path}: folder {parent} does not exist")
+    import os
+
+    if not os.access(parent, os.W_OK):
+        raise InputError(f"cannot write {path}: folder {parent} is not writable")
+
+
+def _cmd_solve(args) -> int:
+    from ..results import to_json
+    from ..solvers.cascade import solve
+
+    _writable(args.out)
+    sol = solve(args.scene, model=args.model, n=args.n, params=_parse_set(args.set),
+                error_estimate=not args.no_error_estimate, solver=args.solver)
+    if args.out:
+        sol.save(args.out)
+    if args.json:
+        print(to_json(sol.summary()))
+    else:
+        _print_solution(sol)
+        if args.out:
+            print(f"  saved to {args.out}")
+    return 0 if sol.converged else 1
+
+
+def _cmd_trace(args) -> int:
+    from ..continuation.analysis import lowest_path, maxwell_points
+    from ..continuation.trace import trace
+    from ..results import to_json
+
+    params = _parse_set(args.set)
+    if args.param in params:
+        raise InputError(f"--set {args.param}=... conflicts with --param {args.param}")
+    _writable(args.out)
+    _writable(args.plot)
+    if args.plot:
+        from ..viz.branches import check_image_path
+
+        check_image_path(args.plot)
+    br = trace(args.scene, args.model, args.param, args.start, args.stop, n=args.n,
+               params=params, method=args.method, progress=not args.json)
+    maxwell = maxwell_points(br) if br.folds else []
+    lowest = lowest_path(br)
+    key = br.param
+    extra = {"maxwell": [m.to_dict(key) for m in maxwell],
+             "lowest": [{key: q["value"], "d": q["d"], "energy": q["energy"]} for q in lowest]}
+    if args.out:
+        br.save(args.out, extra=extra)
+    if args.plot:
+        from ..viz import branches as plots
+
+        plots.save(plots.bifurcation_diagram([br], maxwell=maxwell), args.plot)
+    if args.json:
+        print(to_json({**br.summary(), **extra}))
+        return 0
+    print(f"trace {br.scene.name} ({br.model.name}), {key} from {args.start:g} to {args.stop:g}, "
+          f"n = {br.n}, {len(br.points)} points in {br.seconds:.1f} s: {br.stopped}")
+    print(f"  {key:>10} {'d':>12} {'energy':>14}  stable  n_neg")
+    step = max(1, len(br.points) // 30)
+    for i, p in enumerate(br.points):
+        if i % step == 0 or i == len(br.points) - 1:
+            print(f"  {p.value:10.5f} {p.d:12.7f} {p.energy:14.8g}  {str(p.stable):>6}  {p.n_negative:5d}")
+    for f in br.folds:
+        print(f"  fold     {key} = {f.value:.8f}  d = {f.d:.7f}  E = {f.energy:.8g}")
+    for m in maxwell:
+        print(f"  maxwell  {key} = {m.value:.8f}  E = {m.energy:.8g}  d: {m.d_from:.5f} -> {m.d_to:.5f}")
+    if not br.folds:
+        print("  single-valued: no folds")
+    for target in (args.out, args.plot):
+        if target:
+            print(f"  wrote {target}")
+    return 0
+
+
+def _cmd_critical_width(args) -> int:
+    from ..continuation.critical import critical_width
+    from ..results import to_json
+
+    params = _parse_set(args.set)
+    for name in ("w", "k"):
+        if name in params:
+            raise InputError(f"--set {name}=... conflicts with the critical-width search, which "
+                             f"varies {name}")
+    lo, hi = args.bracket
+    cw = critical_width(args.scene, args.model, n=args.n, bracket=(lo, hi), params=params,
+                        progress=not args.json, error_estimate=not args.no_error_estimate)
+    data = cw.summary()
+    if args.json:
+        print(to_json({k: data[k] for k in ("model", "w", "k", "d", "n", "error_estimate",
+                                             "seconds")}))
+        return 0
+    e = cw.error_estimate
+    print(f"critical width ({data['model']}, n = {cw.n}): w = {_fmt(cw.w, e.get('w'))}")
+    print(f"  cusp at k = {_fmt(cw.k, e.get('k'))}, d = {_fmt(cw.d, e.get('d'))}")
+    print(f"  {len(cw.evaluations)} traces, {cw.seconds:.1f} s")
+    return 0
+
+
+def _cmd_reproduce(args) -> int:
+    from .reproduce import reproduce
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {args.out} exists and is not a folder")
+    res = reproduce(args.out, quick=args.quick, progress=True)
+    print(f"wrote {res['report'][0]} and {res['report'][1]} "
+          f"({sum(res['timing_seconds'].values()):.0f} s)")
+    for s in res["statements"]:
+        print(f"  [{s['verdict']}] {s['statement']}")
+    return 0
+
+
+def benchmarks_folder() -> Path:
+    """The source checkout's benchmarks/ folder (the benchmarks are not installed)."""
+    root = Path(__file__).resolve().parents[2] / "benchmarks"
+    if not (root / "accuracy.py").is_file():
+        raise InputError("casshell bench runs the scripts of a source checkout's benchmarks/ "
+                         "folder, which this installation does not have")
+    return root
+
+
+def _cmd_bench(args) -> int:
+    import runpy
+
+    script = benchmarks_folder() / f"{args.which}.py"
+    old = sys.argv
+    sys.argv = [str(script), *args.rest]
+    try:
+        runpy.run_path(str(script), run_name="__main__")
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    finally:
+        sys.argv = old
+    return 0
+
+
+def _cmd_scenes(args) -> int:
+    from ..problem.scenes import SCENES
+
+    for sc in SCENES.values():
+        print(f"{sc.name}: {sc.description}  (ends: {sc.ends[0]}, {sc.ends[1]}; L = {sc.length:.6g})")
+        for p in sc.params:
+            default = "derived" if p.default is None else f"{p.default:g}"
+            print(f"    {p.name:<6} = {default:<8} {p.doc}")
+        for alias, (target, factor) in sc.aliases.items():
+            print(f"    {alias:<6}   alias: {target} = {factor:g} * {alias}")
+    return 0
+
+
+class _Parser(argparse.ArgumentParser):
+    def __init__(self, *a, **kw):
+        kw.setdefault("formatter_class", argparse.ArgumentDefaultsHelpFormatter)
+        super().__init__(*a, **kw)
+
+    def error(self, message):  # argparse's own usage errors: one line, status 2
+        raise InputError(message)
+
+
+def _common(p, models, scene_help="scene name (see 'casshell scenes')"):
+    from ..solvers.cascade import DEFAULT_N
+
+    p.add_argument("scene", help=scene_help)
+    p.add_argument("--model", default="large-bending", choices=models, help="energy model")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="set a scene parameter (repeatable; 'casshell scenes' lists them)")
+    p.add_argument("--n", type=int, default=DEFAULT_N, help="mesh intervals (even, >= 16)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from .. import __version__
+    from ..problem.models import MODELS
+
+    models = tuple(MODELS)
+    parser = _Parser(prog="casshell", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"casshell {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("solve", help="one equilibrium: extrapolated energy and d with error bars")
+    _common(p, models)
+    p.add_argument("--solver", default="newton", choices=("newton", "ipopt"),
+                   help="Newton on the KKT equations (IPOPT where it fails), or IPOPT alone")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", help="save the whole solution as JSON to this file")
+    p.add_argument("--no-error-estimate", action="store_true",
+                   help="one mesh only: plain second-order values, no error bars")
+    p.set_defaults(func=_cmd_solve)
+
+    p = sub.add_parser("trace", help="follow equilibria in one parameter: folds, stability, Maxwell points")
+    _common(p, models)
+    p.add_argument("--param", default="k", help="continuation parameter")
+    p.add_argument("--start", type=float, default=0.0, help="first value of the parameter")
+    p.add_argument("--stop", type=float, default=12.0, help="last value of the parameter")
+    p.add_argument("--method", default="arclength", choices=("arclength", "natural"),
+                   help="pseudo-arclength continuation (round folds) or IPOPT re-solves")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", help="write the branch (JSON, readable by Branch.load) to this file")
+    p.add_argument("--plot", help="write the (parameter, d) diagram to this image file (.png, .pdf, .svg)")
+    p.set_defaults(func=_cmd_trace)
+
+    p = sub.add_parser("critical-width", help="bend width where the (k, d) curve becomes multivalued")
+    _common(p, models)
+    p.add_argument("--bracket", type=float, nargs=2, default=(0.4, 0.8), metavar=("LO", "HI"),
+                   help="widths bracketing the critical one")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--no-error-estimate", action="store_true",
+                   help="skip the coarse-mesh repetition that gives the error estimate")
+    p.set_defaults(func=_cmd_critical_width)
+
+    p = sub.add_parser("reproduce", help="rebuild the paper's Volvox results (section IV, Fig. 3) and a report")
+    p.add_argument("--out", default="casshell-out", help="output folder")
+    p.add_argument("--quick", action="store_true", help="coarse settings, under a minute")
+    p.set_defaults(func=_cmd_reproduce)
+
+    p = sub.add_parser("bench", help="run a benchmark script of the source checkout (benchmarks/)")
+    p.add_argument("which", choices=("accuracy", "trace_vs_bvp", "extreme_cases", "setup_cost",
+                                     "memory", "fuzz_campaign", "el_agreement"),
+                   help="which benchmark")
+    p.add_argument("rest", nargs=argparse.REMAINDER,
+                   help="the benchmark's own options (see 'casshell bench NAME --help')")
+    p.set_defaults(func=_cmd_bench)
+
+    p = sub.add_parser("scenes", help="list the built-in scenes and their parameters")
+    p.set_defaults(func=_cmd_scenes)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    debug = "--debug" in argv
+    try:
+        args = build_parser().parse_args(argv)
+        return args.func(args)
+    except CasshellError as exc:
+        if debug:
+            raise
+        print(f"casshell: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("casshell: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

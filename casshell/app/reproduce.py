@@ -1,0 +1,380 @@
+"""``casshell reproduce``: rebuild section IV of the paper (and Fig. 3) with a report.
+
+Stages, each timed and shown with a progress line:
+
+1. Fig. 3, the coefficient functions of eta (eq:coeffs, eq:coeffs2);
+2. Fig. 5a-f: the two invagination stages (kb = -2, w = 0.2) and (kb = -8.5, w = 0.5),
+   both models, with energies, their split, d and error estimates;
+3. Fig. 5g: (k, d) branches for w = 0.3 ... 0.9, both models, with folds, stability
+   and Maxwell points;
+4. the critical widths w* (large-bending) and w0* (classical) with their cusps;
+5. checks of the paper's statements, each with the numbers behind it;
+6. ``report.md``, ``report.html`` (figures embedded) and ``results.json``.
+
+``quick`` uses coarse meshes and looser tolerances (for smoke tests and CI); the
+numbers are then rougher, and the report says so.
+"""
+from __future__ import annotations
+
+import json
+import math
+import platform
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..continuation import analysis
+from ..viz import branches as plots
+from ..problem.coefficients import classical_coefficients, coefficients, k_bend
+from ..continuation.critical import critical_width
+from ..continuation.trace import constriction_value, trace
+from ..problem.scenes import get_scene
+from ..results import _num, versions, write_json
+from ..solvers.cascade import solve
+from .report import Document
+
+__all__ = ["Settings", "FULL", "QUICK", "reproduce"]
+
+FIG5_POINTS = ((-2.0, 0.2), (-8.5, 0.5))
+MODELS = ("large-bending", "classical")
+
+
+@dataclass(frozen=True)
+class Settings:
+    n_solve: int
+    n_trace: int
+    n_critical: int
+    widths: tuple
+    critical_error: bool
+    critical_xtol: float
+    quick: bool
+    trace_max_step: float = 0.04
+
+
+FULL = Settings(n_solve=400, n_trace=400, n_critical=400,
+                widths=(0.3, 0.5, 0.6, 0.7, 0.8, 0.9), critical_error=True,
+                critical_xtol=1e-5, quick=False)
+QUICK = Settings(n_solve=200, n_trace=100, n_critical=100,
+                 widths=(0.3, 0.5, 0.6, 0.7, 0.8, 0.9), critical_error=False,
+                 critical_xtol=1e-3, quick=True, trace_max_step=0.08)
+
+
+class _Stage:
+    def __init__(self, name, log, progress):
+        self.name, self.log, self.progress = name, log, progress
+
+    def __enter__(self):
+        self.t0 = time.perf_counter()
+        if self.progress:
+            print(f"[casshell reproduce] {self.name} ...", file=sys.stderr, flush=True)
+        return self
+
+    def __exit__(self, *exc):
+        dt = time.perf_counter() - self.t0
+        self.log[self.name] = dt
+        if self.progress and exc[0] is None:
+            print(f"[casshell reproduce] {self.name}: {dt:.1f} s", file=sys.stderr, flush=True)
+        return False
+
+
+def _fig3(out: Path) -> dict:
+    fig = plots.coefficient_figure()
+    path = plots.save(fig, out / "fig3_coefficients.png")
+    eta = np.concatenate([-np.logspace(-8, np.log10(1 - 1e-6), 200)[::-1],
+                          np.logspace(-8, np.log10(1 - 1e-6), 200)])
+    c = coefficients(eta)
+    om = (1 - eta) * (1 + eta)
+    disc_s = (2 * c["abar_sphi"]) ** 2 - 4 * c["abar_ss"] * c["a_phiphi"]
+    scale_s = 4 * c["abar_ss"] * c["a_phiphi"]  # the cancelling terms' size
+    disc_b = (2 * c["g_sphi"]) ** 2 - 4 * c["g_ss"] * c["g_phiphi"]
+    kk = k_bend(eta)
+    c0 = coefficients(np.array([1e-8]))
+    cl = classical_coefficients()
+    limit = max(abs(float(c0[key][0]) - cl[key]) for key in cl)
+    return {"figure": str(path),
+            "stretch_discriminant_rel_err": float(np.max(np.abs(disc_s + 48 / om**2) / scale_s)),
+            "bend_discriminant_max": float(np.max(disc_b)),
+            "k_min": float(kk.min()), "k_max": float(kk.max()),
+            "k_at_0": float(k_bend(np.array([0.0]))[0]),
+            "eta_to_0_limit_max_abs_diff": limit}
+
+
+def _fig5(out: Path, st: Settings, progress) -> dict:
+    rows, res = [], {}
+    for kb, w in FIG5_POINTS:
+        sols = []
+        for model in MODELS:
+            sol = solve("volvox", model, n=st.n_solve, kb=kb, w=w)
+            sols.append(sol)
+            sol.save(out / f"solution_{model}_kb{kb:g}_w{w:g}.json")
+            res[f"{model} kb={kb:g} w={w:g}"] = sol.summary()
+        rows.append((None, sols))  # figure5 writes the math-text label
+    fig = plots.figure5(rows)
+    path = plots.save(fig, out / "fig5_shapes_strains.png")
+    return {"figure": str(path), "solutions": res, "_objects": rows}
+
+
+def _fig5g(out: Path, st: Settings, progress) -> dict:
+    branches, maxwell, res = [], [], {}
+    (out / "branches").mkdir(parents=True, exist_ok=True)
+    for model in MODELS:
+        res[model] = {}
+        for w in st.widths:
+            br = trace("volvox", model, "k", 0.0, 12.0, n=st.n_trace, w=w, progress=progress,
+                       max_step=st.trace_max_step)
+            mx = analysis.maxwell_points(br) if br.folds else []
+            checks = analysis.lowest_d_has_lowest_energy(br)
+            fails = [c["value"] for c in checks if not c["holds"]]
+            res[model][f"{w:g}"] = {
+                "single_valued": not br.folds,
+                "folds": [{"k": f.value, "d": f.d, "energy": f.energy} for f in br.folds],
+                "maxwell": [{"k": m.value, "energy": m.energy, "d_from": m.d_from,
+                             "d_to": m.d_to} for m in mx],
+                "lowest_path_switch_k": [m.value for m in mx],
+                "lowest_d_lowest_energy": {"coexisting_values": len(checks),
+                                           "holds": len(checks) - len(fails),
+                                           "fails_for_k_in": [min(fails), max(fails)] if fails else None},
+                "unphysical_points": int(sum(p.self_intersects or p.interpenetrates
+                                             for p in br.points)),
+                "points": len(br.points), "stopped": br.stopped, "seconds": br.seconds,
+            }
+            br.save(out / "branches" / f"branch_{model}_w{w:g}.json")
+            branches.append(br)
+            maxwell += mx
+    vol = get_scene("volvox")
+    k_c = constriction_value(vol, vol.resolve(w=0.6), "k", 0.0, 100.0, 1.0)
+    fig = plots.bifurcation_diagram(branches, maxwell=maxwell, constriction=k_c, highlight=0.6)
+    path = plots.save(fig, out / "fig5g_bifurcation.png")
+    coexisting = [b for b in branches if b.folds]
+    epath = None
+    if coexisting:
+        fig = plots.energy_diagram(coexisting, maxwell=maxwell, relative_to="lowest")
+        epath = plots.save(fig, out / "fig5g_energy.png")
+    return {"figure": str(path), "energy_figure": str(epath) if epath else None,
+            "branches": res, "constriction_k": k_c}
+
+
+def _critical(st: Settings, progress) -> dict:
+    out = {}
+    brackets = {"classical": (0.5, 0.65), "large-bending": (0.55, 0.7)}
+    for model in MODELS:
+        cw = critical_width("volvox", model, n=st.n_critical, bracket=brackets[model],
+                            xtol=st.critical_xtol, error_estimate=st.critical_error,
+                            progress=progress)
+        out[model] = {k: v for k, v in cw.summary().items() if k != "evaluations"}
+    return out
+
+
+def _ok(flag) -> str:
+    return "confirmed" if flag else "NOT confirmed"
+
+
+def _statements(fig3, fig5, fig5g, crit) -> list[dict]:
+    """The paper's statements, one by one, with the numbers."""
+    S = fig5["solutions"]
+    out = []
+
+    def get(model, kb, w):
+        return S[f"{model} kb={kb:g} w={w:g}"]
+
+    (row_a, sols_a), (row_d, sols_d) = fig5["_objects"]
+    lb_a, cl_a = sols_a
+    lb_d, cl_d = sols_d
+
+    def midline_gap(a, b):
+        return float(np.max(np.hypot(a.rt - np.interp(a.s, b.s, b.rt),
+                                     a.zt - np.interp(a.s, b.s, b.zt))))
+
+    gap_a = midline_gap(lb_a, cl_a)
+    out.append({"statement": "kb = -2, w = 0.2: the two models give very similar shapes",
+                "verdict": _ok(gap_a < 0.02 and abs(lb_a.d - cl_a.d) < 0.01),
+                "numbers": f"largest distance between the midlines {gap_a:.4f} R; "
+                           f"d = {lb_a.d:.5f} (large-bending), {cl_a.d:.5f} (classical)"})
+    gap_d = midline_gap(lb_d, cl_d)
+    out.append({"statement": "kb = -8.5, w = 0.5: shapes differ, the classical model is more invaginated",
+                "verdict": _ok(cl_d.d > lb_d.d and gap_d > 2 * gap_a),
+                "numbers": f"d = {lb_d.d:.5f} (large-bending), {cl_d.d:.5f} (classical); "
+                           f"largest midline distance {gap_d:.4f} R"})
+    p = lb_d.params
+    bend = (lb_d.sm > p["s0"] - p["w"]) & (lb_d.sm < p["s0"])
+    core = bend & (lb_d.sm > p["s0"] - p["w"] + 5 * p["delta"]) & (lb_d.sm < p["s0"] - 5 * p["delta"])
+    es_neg = float(np.mean(lb_d.es[core] < 0))
+    ks_pos = float(np.mean(lb_d.Ks[core] > 0))
+    out.append({"statement": "kb = -8.5, w = 0.5: in the bend region es < 0 and Ks > 0 (large-bending)",
+                "verdict": _ok(es_neg == 1.0 and ks_pos == 1.0),
+                "numbers": f"es < 0 at {100 * es_neg:.0f}% and Ks > 0 at {100 * ks_pos:.0f}% of the "
+                           f"bend region away from its smoothed edges; es in "
+                           f"[{lb_d.es[bend].min():.4f}, {lb_d.es[bend].max():.4f}]"})
+    sl, sc = lb_d.energy_split_mesh, cl_d.energy_split_mesh
+    big = sl["stretch"] > 10 * sc["stretch"] and sl["bend"] > 10 * sc["bend"]
+    bal = sl["couple"] < 0 and abs(sl["couple"]) > 0.9 * (sl["stretch"] + sl["bend"])
+    out.append({"statement": "kb = -8.5, w = 0.5: large-bending stretching and bending energies much larger "
+                             "than classical ones, balanced by a large negative coupling energy",
+                "verdict": _ok(big and bal),
+                "numbers": f"large-bending stretch {sl['stretch']:.5g}, couple {sl['couple']:.5g}, "
+                           f"bend {sl['bend']:.5g} (total {lb_d.energy:.5g}); classical stretch "
+                           f"{sc['stretch']:.5g}, bend {sc['bend']:.5g} (total {cl_d.energy:.5g})"})
+    i = int(np.argmax(np.abs(lb_d.Ks)))
+    out.append({"statement": "kb = -8.5, w = 0.5: the largest curvature strains are in the anterior fold",
+                "verdict": _ok(lb_d.sm[i] > p["s0"]),
+                "numbers": f"max |Ks| = {abs(lb_d.Ks[i]):.4g} at s = {lb_d.sm[i]:.4f} "
+                           f"(bend region ends at s0 = {p['s0']:g}); in the bend region max |Ks| = "
+                           f"{np.max(np.abs(lb_d.Ks[bend])):.4g}"})
+    es_max, t = float(np.max(np.abs(lb_d.es))), p["t"]
+    tks = float(p["t"] * np.max(np.abs(lb_d.Ks)))
+    out.append({"statement": "kb = -8.5, w = 0.5: es stays small (es = eps E_s with E_s = O(1), "
+                             "while t Ks = O(1))",
+                "verdict": _ok(es_max <= 2 * t and es_max < 0.5 * tks),
+                "numbers": f"max |es| = {es_max:.4f} = {es_max / t:.2f} t (large-bending; "
+                           f"classical {np.max(np.abs(cl_d.es)):.4f}), against t max|Ks| = {tks:.3f}"})
+    # branches
+    br = fig5g["branches"]
+    single = {m: [w for w, r in br[m].items() if r["single_valued"]] for m in br}
+    multi = {m: [w for w, r in br[m].items() if not r["single_valued"]] for m in br}
+    w_lb, w_cl = crit["large-bending"]["w"], crit["classical"]["w"]
+
+    def consistent(m, wc):
+        return all(float(w) < wc for w in single[m]) and all(float(w) > wc for w in multi[m])
+
+    out.append({"statement": "(k, d) curves single-valued below a critical width, multivalued above",
+                "verdict": _ok(consistent("large-bending", w_lb) and consistent("classical", w_cl)),
+                "numbers": f"single-valued: large-bending w = {', '.join(single['large-bending'])}, "
+                           f"classical w = {', '.join(single['classical']) or 'none'}; critical "
+                           f"widths w* = {w_lb:.5f}, w0* = {w_cl:.5f}"})
+    held = [(m, w, r["lowest_d_lowest_energy"]) for m in br for w, r in br[m].items()
+            if r["lowest_d_lowest_energy"]["coexisting_values"]]
+    all_hold = all(c["holds"] == c["coexisting_values"] for _, _, c in held)
+    detail = "; ".join(f"{m} w={w}: holds at {c['holds']}/{c['coexisting_values']} values"
+                       + (f", fails for k in [{c['fails_for_k_in'][0]:.4f}, {c['fails_for_k_in'][1]:.4f}]"
+                          if c["fails_for_k_in"] else "") for m, w, c in held)
+    out.append({"statement": "where several solutions coexist, the one with the lowest d has the lowest energy",
+                "verdict": _ok(all_hold) + ("" if all_hold else
+                                            " (it fails between each Maxwell point and the upper fold)"),
+                "numbers": detail or "no coexisting equilibria"})
+    cl6 = br["classical"].get("0.6")
+    lb6 = br["large-bending"].get("0.6")
+    out.append({"statement": "w* > w0*: at w = 0.6 the classical curve is multivalued, the large-bending one not",
+                "verdict": _ok(w_lb > w_cl and cl6 is not None and not cl6["single_valued"]
+                               and lb6 is not None and lb6["single_valued"]),
+                "numbers": f"w* = {w_lb:.5f} (cusp k = {crit['large-bending']['k']:.4f}, d = "
+                           f"{crit['large-bending']['d']:.4f}), w0* = {w_cl:.5f} (cusp k = "
+                           f"{crit['classical']['k']:.4f}, d = {crit['classical']['d']:.4f})"})
+    out.append({"statement": "coefficient identities eq:coeffs2, positivity of stretching and bending, "
+                             "13/5 = k(0) < k(eta) < k(+-1) = 3",
+                "verdict": _ok(fig3["stretch_discriminant_rel_err"] < 1e-9
+                               and fig3["bend_discriminant_max"] < 0
+                               and 2.6 - 1e-12 <= fig3["k_min"] and fig3["k_max"] < 3),
+                "numbers": f"stretching discriminant = -48/(1-eta^2)^2 to "
+                           f"{fig3['stretch_discriminant_rel_err']:.1e} of its terms; bending discriminant "
+                           f"<= {fig3['bend_discriminant_max']:.3g} < 0; k in "
+                           f"[{fig3['k_min']:.12f}, {fig3['k_max']:.12f}], k(0) = {fig3['k_at_0']:.15g}"})
+    # eq:KsKphi through casshell's own strain code on the exact inflated sphere
+    # (f0 = 1, k0 = 1; rt = f sin s, psit = s, fs = f): Ks = Kphi = 0, es = ephi = f - 1
+    from ..discrete.boxscheme import get_discretisation
+    from ..problem.models import get_model
+    from ..problem.scenes import sphere as sphere_scene
+
+    f = 1.25
+    disc = get_discretisation(sphere_scene, get_model("large-bending"), 200)
+    nodes = np.linspace(0.0, np.pi, 201)
+    pv = sphere_scene.vector(sphere_scene.resolve(t=0.15, f=1.0, k0=1.0))
+    data = disc.postprocess(nodes, pv, np.concatenate([f * np.sin(nodes), nodes, np.full(200, f)]))
+    Ks_exact = float(np.max(np.abs(data["Ks"])))
+    Kphi_exact = float(np.max(np.abs(data["Kphi"])))
+    Ls = (1 / f - 1.0)  # the alternative strain L_s = ks - k0s (eq:Ls) does not vanish
+    sph = [solve("sphere", "large-bending", n=n, t=0.15, f=f, k0=1 / f) for n in (200, 400)]
+    ratio = np.max(np.abs(sph[0].Ks)) / np.max(np.abs(sph[1].Ks))
+    out.append({"statement": "sphere inflation: a pure stretch has Ks = Kphi = 0 (but Ls != 0)",
+                "verdict": _ok(Ks_exact < 1e-13 and Kphi_exact < 1e-13 and abs(Ls) > 0.1
+                               and all(s.converged for s in sph) and 3.5 < ratio < 4.5),
+                "numbers": f"exact sphere of radius f = 1.25: |Ks| = {Ks_exact:.1e}, |Kphi| = "
+                           f"{Kphi_exact:.1e}, Ls = {Ls:.3f}; minimiser (sphere scene, k0 = 1/f): "
+                           f"max|Ks| = {np.max(np.abs(sph[1].Ks)):.1e} at n = 400, falling "
+                           f"{ratio:.2f}x per halving of h (discretisation error), E = {sph[1].energy_mesh:.1e} on the mesh"})
+    return out
+
+
+def _write_report(out: Path, st: Settings, fig3, fig5, fig5g, crit, statements, timing):
+    doc = Document("casshell: Volvox invagination (Haas & Goldstein 2021, section IV)")
+    doc.para(f"Generated by casshell {versions()['casshell']} (CasADi {versions()['casadi']}, "
+             f"IPOPT {versions()['ipopt']}) in {sum(timing.values()):.0f} s"
+             + (" with --quick settings: coarse meshes, rough numbers." if st.quick else "."))
+    doc.heading("Checks of the paper's statements ")
+    doc.table(["statement", "verdict", "numbers"],
+              [[s["statement"], s["verdict"], s["numbers"]] for s in statements])
+    doc.heading("Fig. 3: coefficient functions")
+    doc.figure(fig3["figure"], "Coefficients of eq:edensk (eq:coeffs, eq:coeffs2) scaled by "
+               "abar_ss, against eta: (a) stretching (inset: abar_ss unscaled, diverging as "
+               "|eta| -> 1), (b) coupling, (c) bending. Checks the identities eq:coeffs2 and the "
+               "positivity of the stretching and bending parts.")
+    doc.heading("Fig. 5a-f: two stages of invagination")
+    doc.figure(fig5["figure"], "Deformed midlines with the shell's transverse extent shaded "
+               "(deformed thickness t/(f0s f0phi)), undeformed sphere dotted; profiles of es and "
+               "Ks with the bend region shaded. Solid: large-bending, dashed: classical. Checks "
+               "that the models agree at kb = -2, w = 0.2 and differ at kb = -8.5, w = 0.5.")
+    rows = []
+    for key, s in fig5["solutions"].items():
+        e, sp = s["error"], s["energy_split_mesh"]
+        rows.append([key, f"{s['energy']:.9g} ± {_num(e['energy']):.1e}",
+                     f"{sp['stretch']:.6g}", f"{sp['couple']:.6g}", f"{sp['bend']:.6g}",
+                     f"{s['d']:.8f} ± {_num(e['d']):.1e}", f"{1e3 * s['seconds']:.0f}"])
+    doc.table(["case (n = %d, extrapolated)" % st.n_solve, "E", "stretch (mesh)",
+               "couple (mesh)", "bend (mesh)", "d", "ms"], rows)
+    doc.heading("Fig. 5g: (k, d) bifurcation diagrams")
+    doc.figure(fig5g["figure"], "Posterior displacement d against k = -kb for w = "
+               + ", ".join(f"{w:g}" for w in st.widths) + "; stable solid, unstable dashed, folds "
+               "circled, Maxwell points dotted, thick lines w = 0.6, vertical line |eta| = 1. Checks "
+               "single- versus multivalued curves and w* > w0*.")
+    if fig5g["energy_figure"]:
+        doc.figure(fig5g["energy_figure"], "Energy of coexisting equilibria relative to the "
+                   "lowest one: the lowest-energy equilibrium switches at the Maxwell points, "
+                   "between the folds. Checks the statement that the lowest d has the lowest energy.")
+    rows = []
+    for model, rs in fig5g["branches"].items():
+        for w, r in rs.items():
+            rows.append([model, w, "yes" if r["single_valued"] else "no",
+                         "; ".join(f"k={f['k']:.5f}, d={f['d']:.4f}" for f in r["folds"]) or "-",
+                         "; ".join(f"k={m['k']:.5f}" for m in r["maxwell"]) or "-",
+                         str(r["unphysical_points"])])
+    doc.table(["model", "w", "single-valued", "folds", "Maxwell points",
+               "self-intersecting points"], rows)
+    doc.heading("Critical widths")
+    rows = [[m, f"{c['w']:.6f} ± {_num(c['error_estimate'].get('w')):.1e}",
+             f"{c['k']:.5f}", f"{c['d']:.5f}", f"{c['seconds']:.0f}"] for m, c in crit.items()]
+    doc.table(["model", "critical width", "cusp k", "cusp d", "s"], rows)
+    doc.heading("Run time")
+    doc.table(["stage", "seconds"], [[k, f"{v:.1f}"] for k, v in timing.items()])
+    doc.para("Numbers: results.json beside this report; every solution and branch is saved as "
+             "JSON in this folder. Past the jumps in d, equilibria can self-intersect (the model "
+             "has no contact; docs/model.md); the table above counts them.")
+    return doc.write(out)
+
+
+def reproduce(out: str | Path = "casshell-out", quick: bool = False,
+              progress: bool = True) -> dict:
+    """Run every stage into ``out``; returns the results written to results.json."""
+    st = QUICK if quick else FULL
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    timing: dict[str, float] = {}
+    with _Stage("Fig. 3 coefficients", timing, progress):
+        fig3 = _fig3(out)
+    with _Stage("Fig. 5a-f solves", timing, progress):
+        fig5 = _fig5(out, st, progress)
+    with _Stage("Fig. 5g branches", timing, progress):
+        fig5g = _fig5g(out, st, progress)
+    with _Stage("critical widths", timing, progress):
+        crit = _critical(st, progress)
+    with _Stage("statements", timing, progress):
+        statements = _statements(fig3, fig5, fig5g, crit)
+    with _Stage("report", timing, progress):
+        md, ht = _write_report(out, st, fig3, fig5, fig5g, crit, statements, timing)
+    results = {"settings": asdict(st), "versions": versions(), "platform": platform.platform(),
+               "fig3": fig3, "fig5": {k: v for k, v in fig5.items() if k != "_objects"},
+               "fig5g": fig5g, "critical_widths": crit, "statements": statements,
+               "timing_seconds": timing, "report": [str(md), str(ht)]}
+    write_json(out / "results.json", results)
+    return results

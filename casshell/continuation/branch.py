@@ -1,0 +1,203 @@
+"""Solution branches: points, folds, Maxwell points, saved and reloaded.
+
+A :class:`Branch` is what a trace returns: every point of a solution curve in
+(parameter, state) space with its energy, ``d``, stability and cost, the folds located
+on it, and (in memory, and on disk when asked) the full states, so that equilibria
+between points can be computed exactly.  It keeps its scene, model, mesh and options:
+anything that analyses it needs nothing else.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..results import (FORMAT_VERSION, ErrorEstimate, Result, _clean, _model_of, _num,
+                       _scene_of, read_json, write_json)
+
+__all__ = ["BranchPoint", "Fold", "Branch", "Maxwell"]
+
+
+@dataclass(kw_only=True)
+class BranchPoint(Result):
+    """One equilibrium on a branch (see :class:`casshell.results.Result`).  ``value``
+    is the continued parameter; ``n_negative`` the number of negative eigenvalues of
+    the reduced Hessian (0: stable, -1: undetermined); ``min_eig`` its eigenvalue of
+    smallest magnitude (NaN: not computed); ``dvalue`` the parameter component of the
+    unit tangent (its sign changes at folds); ``residual`` the largest KKT residual."""
+
+    value: float
+    n_negative: int = -1
+    min_eig: float = math.nan
+    dvalue: float = math.nan
+    residual: float = math.nan
+
+    @property
+    def stable(self) -> bool:
+        return self.n_negative == 0
+
+    def to_dict(self, key: str) -> dict:
+        return {key: self.value, "d": self.d, "energy": self.energy,
+                "error": {"energy": self.error.energy, "d": self.error.d},
+                "d_mesh": self.d_mesh, "energy_mesh": self.energy_mesh,
+                "energy_split_mesh": dict(self.energy_split_mesh), "stable": self.stable,
+                "n_negative": self.n_negative, "min_eig": self.min_eig, "dvalue": self.dvalue,
+                "residual": self.residual, "stationarity": self.stationarity,
+                "self_intersects": self.self_intersects, "interpenetrates": self.interpenetrates,
+                "min_gap": self.min_gap, "converged": self.converged,
+                "iterations": self.iterations, "seconds": self.seconds}
+
+    @classmethod
+    def from_dict(cls, data: dict, key: str) -> "BranchPoint":
+        err = data.get("error") or {}
+        return cls(value=float(data[key]), d=_num(data["d"]), energy=_num(data["energy"]),
+                   error=ErrorEstimate(energy=_num(err.get("energy")), d=_num(err.get("d"))),
+                   d_mesh=_num(data.get("d_mesh", data["d"])),
+                   energy_mesh=_num(data.get("energy_mesh", data["energy"])),
+                   energy_split_mesh={k: _num(v) for k, v in data.get("energy_split_mesh", {}).items()},
+                   n_negative=int(data.get("n_negative", -1)), min_eig=_num(data.get("min_eig")),
+                   dvalue=_num(data.get("dvalue")), residual=_num(data.get("residual")),
+                   stationarity=_num(data.get("stationarity")),
+                   self_intersects=bool(data.get("self_intersects", False)),
+                   interpenetrates=bool(data.get("interpenetrates", False)),
+                   min_gap=_num(data.get("min_gap")), converged=bool(data.get("converged", True)),
+                   iterations=int(data.get("iterations", 0)), seconds=_num(data.get("seconds", 0.0)))
+
+
+@dataclass
+class Fold:
+    """A fold (limit point) located on a branch: the parameter turns back here.
+    ``after`` is the index of the branch point just after it; ``n_negative`` the
+    stability on either side."""
+
+    value: float
+    d: float
+    energy: float
+    after: int
+    n_negative: tuple = (-1, -1)
+
+    def to_dict(self, key: str) -> dict:
+        return {key: self.value, "d": self.d, "energy": self.energy, "after": self.after,
+                "n_negative": list(self.n_negative)}
+
+    @classmethod
+    def from_dict(cls, data: dict, key: str) -> "Fold":
+        return cls(float(data[key]), _num(data["d"]), _num(data["energy"]), int(data["after"]),
+                   tuple(int(v) for v in data.get("n_negative", (-1, -1))))
+
+
+@dataclass
+class Maxwell:
+    """Parameter value where the lowest-energy equilibrium switches between branches."""
+
+    value: float
+    energy: float
+    d_from: float
+    d_to: float
+
+    def to_dict(self, key: str) -> dict:
+        return {key: self.value, "energy": self.energy, "d_from": self.d_from, "d_to": self.d_to}
+
+
+@dataclass(repr=False)
+class Branch:
+    """A traced solution curve (see module docstring).  ``scene`` and ``model`` are the
+    objects traced, ``nodes`` the mesh, ``options`` the
+    :class:`~casshell.continuation.trace.TraceOptions`; ``states`` holds (x, lam) per
+    point when traced with shapes."""
+
+    scene: Any
+    model: Any
+    param: str
+    params: dict
+    n: int
+    method: str
+    points: list = field(default_factory=list)
+    folds: list = field(default_factory=list)
+    stopped: str = ""
+    seconds: float = 0.0
+    states: list = field(default_factory=list)
+    nodes: np.ndarray | None = None
+    versions: dict = field(default_factory=dict)
+    options: Any = None
+
+    # ------------------------------------------------------------- access
+    def values(self) -> np.ndarray:
+        return np.array([p.value for p in self.points])
+
+    def column(self, name: str) -> np.ndarray:
+        return np.array([getattr(p, name) for p in self.points], dtype=float)
+
+    def segments(self) -> list[tuple[int, int]]:
+        """Index ranges [i, j] of the pieces between folds (monotone in the parameter)."""
+        cuts = [0] + [f.after for f in self.folds] + [len(self.points)]
+        return [(a, b - 1) for a, b in zip(cuts[:-1], cuts[1:]) if b - 1 > a]
+
+    def is_multivalued(self) -> bool:
+        return len(self.folds) > 0
+
+    def __repr__(self) -> str:
+        v = self.values()
+        span = f"{v.min():.4g}..{v.max():.4g}" if len(v) else "no points"
+        return (f"Branch({self.scene.name}, {self.model.name}, {self.param} {span}, "
+                f"n={self.n}, {len(self.points)} points, {len(self.folds)} folds, "
+                f"{self.seconds:.2f} s: {self.stopped})")
+
+    # ------------------------------------------------------------- output
+    def summary(self) -> dict:
+        """JSON-ready dict: points and folds keyed by the parameter's name."""
+        key = self.param
+        opts = self.options.to_dict() if hasattr(self.options, "to_dict") else dict(self.options or {})
+        return _clean({
+            "format": "casshell.branch", "version": FORMAT_VERSION,
+            "scene": self.scene.name, "model": self.model.name, "param": key,
+            "params": dict(self.params), "n": self.n, "method": self.method,
+            "points": [p.to_dict(key) for p in self.points],
+            "folds": [f.to_dict(key) for f in self.folds], "stopped": self.stopped,
+            "seconds": self.seconds, "versions": dict(self.versions), "options": opts,
+            "nodes": None if self.nodes is None else np.asarray(self.nodes)})
+
+    def save(self, path: str | Path, states: bool = False, extra: dict | None = None) -> Path:
+        """Write the branch as strict JSON, atomically; with ``states`` also every
+        point's unknowns; ``extra``: more keys (ignored by :meth:`load`)."""
+        data = self.summary()
+        if states:
+            data["states"] = [[np.asarray(x), np.asarray(lam)] for x, lam in self.states]
+        data.update(extra or {})
+        return write_json(path, data)
+
+    @classmethod
+    def load(cls, path: str | Path, scene=None, model=None) -> "Branch":
+        """Read a saved branch (``scene`` needed for a custom scene)."""
+        from .trace import TraceOptions
+
+        data = read_json(path, "branch")
+        try:
+            key = data["param"]
+            n = int(data["n"])
+            nodes = data.get("nodes")
+            nodes = None if nodes is None else np.asarray(nodes, dtype=float)
+            if nodes is not None and nodes.shape != (n + 1,):
+                raise InputError(f"{path}: nodes has {nodes.size} values, the mesh n = {n} "
+                                 f"needs {n + 1}")
+            points = [BranchPoint.from_dict(p, key) for p in data["points"]]
+            states = [(np.asarray(x, dtype=float), np.asarray(lam, dtype=float))
+                      for x, lam in data.get("states", [])]
+            if states and len(states) != len(points):
+                raise InputError(f"{path}: {len(states)} states for {len(points)} points")
+            return cls(scene=_scene_of(data["scene"], scene), model=_model_of(data["model"], model),
+                       param=key, params={k: float(v) for k, v in data["params"].items()}, n=n,
+                       method=str(data.get("method", "arclength")), points=points,
+                       folds=[Fold.from_dict(f, key) for f in data.get("folds", [])],
+                       stopped=str(data.get("stopped", "")), seconds=_num(data.get("seconds", 0.0)),
+                       states=states, nodes=nodes, versions=dict(data.get("versions", {})),
+                       options=TraceOptions.from_dict(data.get("options") or {}))
+        except InputError:
+            raise
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InputError(f"{path}: not a valid casshell branch ({type(exc).__name__}: "
+                             f"{exc})") from None

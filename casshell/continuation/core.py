@@ -1,0 +1,332 @@
+"""The predictor-corrector core of continuation, for any system of the declared protocol.
+
+A continuation system (:class:`ContinuationSystem`) gives ``F(z; mu)``, its Jacobian
+``J = dF/dz`` and ``dF/dmu`` at ``w = (z, mu)`` (a :class:`~casshell.discrete.kkt.KKTPoint`),
+factorisations of J, the acceptance of a corrected point and an arclength metric ``W``.
+:class:`Continuer` knows nothing else.  Pseudo-arclength continuation solves
+
+    [ F(z, mu)                               ]
+    [ <W tau, (z, mu) - (z, mu)_prev> - ds   ] = 0
+
+by Newton's method (:func:`casshell.solvers.newton.newton`) on the bordered system,
+with a tangent predictor; it goes round folds and along unstable parts in either
+direction.  Steps grow after easy corrections and shrink on failure, slow convergence
+or a turn of the tangent by more than ``max_angle`` (the guard against jumping to
+another branch).  Folds are where the parameter component of the tangent changes sign;
+each is located by the Illinois variant of regula falsi on the arclength, with a
+corrector solve per trial, to ~1e-10 in mu.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Protocol, Sequence
+
+import numpy as np
+import scipy.sparse as sps
+
+from ..discrete.kkt import KKTPoint
+from ..solvers.newton import Acceptance, newton
+
+__all__ = ["Continuer", "State", "ContinuationSystem", "SmallSystem", "FoldState", "Followed"]
+
+
+@dataclass
+class State:
+    """A point of a solution curve: w = (z, mu), the KKT data there, and its cost."""
+
+    w: np.ndarray
+    kkt: KKTPoint
+    iterations: int
+    seconds: float
+
+
+class ContinuationSystem(Protocol):
+    """What :class:`Continuer` needs of a system of equations F(z; mu) = 0."""
+
+    W: np.ndarray  # arclength weights of w = (z, mu)
+
+    def evaluate(self, w: np.ndarray, derivative: bool = True) -> KKTPoint:
+        """F, J and (with ``derivative``) dF/dmu at w."""
+
+    def residual(self, w: np.ndarray) -> KKTPoint:
+        """F alone at w (the check that ends a step at a fixed parameter)."""
+
+    def factor(self, P: KKTPoint):
+        """A factorisation of P.J with ``solve(b)`` and ``solve_bordered(Fmu, row, rhs)``."""
+
+    def bordered(self, P: KKTPoint, row: np.ndarray) -> sps.spmatrix:
+        """The matrix [[J, F_mu], [row]] (for the sparse fallback solve)."""
+
+    def check(self, w: np.ndarray, P: KKTPoint) -> Acceptance:
+        """Whether the corrected point w (KKT data P) is accepted."""
+
+
+def bordered_matrix(P: KKTPoint, row: np.ndarray) -> sps.csc_matrix:
+    """[[J, F_mu], [row]] assembled from the parts."""
+    return sps.bmat([[sps.csc_matrix(P.J), sps.csc_matrix(P.Fmu[:, None])],
+                     [sps.csr_matrix(row[None, :-1]), np.array([[row[-1]]])]], format="csc")
+
+
+class _SparseFactor:
+    """SuperLU of J, with the bordered solve through the assembled bordered matrix."""
+
+    def __init__(self, P: KKTPoint):
+        import scipy.sparse.linalg as spla
+
+        self.P = P
+        self.lu = spla.splu(sps.csc_matrix(P.J))
+
+    def solve(self, b):
+        return self.lu.solve(b)
+
+    def solve_bordered(self, Fmu, row, rhs):
+        import scipy.sparse.linalg as spla
+
+        return spla.splu(bordered_matrix(self.P, row)).solve(rhs)
+
+
+class SmallSystem:
+    """Defaults of the protocol for small systems that provide ``evaluate`` alone: sparse
+    LU, the assembled bordered matrix, acceptance at ``max|F| <= tol``."""
+
+    tol = 1e-10
+
+    def residual(self, w):
+        return self.evaluate(w, derivative=False)
+
+    def factor(self, P):
+        return _SparseFactor(P)
+
+    def bordered(self, P, row):
+        return bordered_matrix(P, row)
+
+    def check(self, w, P):
+        res = float(np.max(np.abs(P.F)))
+        return Acceptance(res <= self.tol, res, 0.0)
+
+
+@dataclass
+class FoldState:
+    """A fold located between two points of a followed curve: the index of the state
+    just after it, its state and its tangent."""
+
+    after: int
+    state: State
+    tangent: np.ndarray
+
+
+@dataclass
+class Followed:
+    """The states of a followed curve, their tangents, the folds and why it ended
+    (``"reached"`` if at the stop value)."""
+
+    states: list = field(default_factory=list)
+    tangents: list = field(default_factory=list)
+    folds: list = field(default_factory=list)
+    reason: str = ""
+
+
+class Continuer:
+    """Predictor-corrector machinery on a :class:`ContinuationSystem`.  Arclength is
+    measured with the parameter divided by ``mu_scale`` (the span of a trace), so that
+    steps are fractions of the interval and of the shape's RMS change."""
+
+    def __init__(self, system: ContinuationSystem, mu_scale: float = 1.0):
+        self.system = system
+        self.W = np.array(system.W, dtype=float)
+        self.W[-1] /= mu_scale**2  # arclength in the parameter relative to mu_scale
+
+    def unit_mu(self) -> np.ndarray:
+        e = np.zeros_like(self.W)
+        e[-1] = 1.0
+        return e
+
+    def _solve_bordered(self, P: KKTPoint, row: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        """[[J, F_mu], [row]]^-1 rhs: block elimination with the system's factorisation
+        of J, checked by the residual; SuperLU on the bordered matrix otherwise (or if J
+        itself is singular, exactly at a fold)."""
+        import scipy.sparse.linalg as spla
+
+        try:
+            w = self.system.factor(P).solve_bordered(P.Fmu, row, rhs)
+            if not np.any(row[:-1]):  # fixed parameter: one backward-stable LU solve
+                return w
+            r = np.append(P.J @ w[:-1] + P.Fmu * w[-1], row @ w) - rhs
+            scale = np.append(abs(P.J) @ abs(w[:-1]) + abs(P.Fmu) * abs(w[-1]),
+                              abs(row) @ abs(w)) + abs(rhs)
+            if np.all(np.abs(r) <= 1e-10 * scale + 1e-300):
+                return w
+        except (np.linalg.LinAlgError, RuntimeError):
+            pass
+        return spla.splu(self.system.bordered(P, row)).solve(rhs)
+
+    def correct(self, w0: np.ndarray, wp: np.ndarray, tau: np.ndarray, ds: float,
+                max_iter: int = 10, derivative: bool = True) -> State | None:
+        """Newton on [F; <W tau, w - wp> - ds] from w0; None if it does not converge or
+        its end point is not accepted."""
+        t0 = time.perf_counter()
+        row = self.W * tau
+        system = self.system
+
+        def linearise(w):
+            P = system.evaluate(w, derivative)
+            G = np.append(P.F, row @ (w - wp) - ds)
+            return G, lambda rhs: self._solve_bordered(P, row, rhs)
+
+        out = newton(w0, linearise, max_iter)
+        if out is None:
+            return None
+        w, it = out
+        return self._accepted(w, system.evaluate(w, derivative), it, t0)
+
+    def _accepted(self, w: np.ndarray, P: KKTPoint, iterations: int, t0: float) -> State | None:
+        if self.system.check(w, P).ok:
+            return State(w, P, iterations, time.perf_counter() - t0)
+        return None
+
+    def tangent(self, st: State, tau_prev: np.ndarray) -> np.ndarray:
+        """Unit tangent (W-norm) at a state, oriented along tau_prev."""
+        rhs = np.zeros(len(st.w))
+        rhs[-1] = 1.0
+        tau = self._solve_bordered(st.kkt, self.W * tau_prev, rhs)
+        return tau / math.sqrt(float(tau @ (self.W * tau)))
+
+    def _newton_fixed(self, w0: np.ndarray, max_iter: int = 10) -> State | None:
+        """Newton on F(z; mu) = 0 at the fixed parameter w0[-1], from w0: what
+        :meth:`correct` does with a parameter row, without the bordering (and without
+        dF/dmu); the same loop and acceptance."""
+        t0 = time.perf_counter()
+        mu = float(w0[-1])
+        system = self.system
+
+        def linearise(z):
+            P = system.evaluate(np.append(z, mu), derivative=False)
+            return P.F, lambda rhs: system.factor(P).solve(rhs)
+
+        out = newton(w0[:-1], linearise, max_iter)
+        if out is None:
+            return None
+        w = np.append(out[0], mu)
+        return self._accepted(w, system.residual(w), out[1], t0)
+
+    def fixed(self, st: State, mu: float, prev: State | Sequence[State] | None = None,
+              derivative: bool = True) -> State | None:
+        """The equilibrium at parameter mu reached by Newton from state st, predicted by
+        the polynomial through st and the earlier states ``prev`` (one: the secant; two:
+        a parabola).  ``derivative=False``: dF/dmu is not computed, since a step at a
+        fixed parameter does not need it; the state then carries F alone (its check),
+        not J, and cannot give a tangent or a stability."""
+        guess = _extrapolate([st] + ([prev] if isinstance(prev, State) else list(prev or ())), mu)
+        guess[-1] = mu
+        if not derivative:
+            return self._newton_fixed(guess)
+        new = self.correct(guess, st.w, self.unit_mu(), (mu - st.w[-1]) * self.W[-1],
+                           derivative=derivative)
+        if new is not None and abs(new.w[-1] - mu) > 1e-9 * max(1.0, abs(mu)):
+            return None
+        return new
+
+    def locate_fold(self, st: State, tau: np.ndarray, ds: float, tau_end: np.ndarray,
+                    tol: float = 1e-12) -> tuple[State, np.ndarray] | None:
+        """Fold between st (arclength 0) and the accepted point at ds: the zero of the
+        parameter component of the tangent, by the Illinois variant of regula falsi.
+        The parameter is stationary there, so its error is quadratic in that of s."""
+        a, fa = 0.0, float(tau[-1])
+        b, fb = ds, float(tau_end[-1])
+        best = None
+        side = 0
+        for _ in range(80):
+            c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
+            if not (min(a, b) < c < max(a, b)):
+                c = 0.5 * (a + b)
+            sc = self.correct(st.w + c * tau, st.w, tau, c)
+            if sc is None:
+                return best
+            tc = self.tangent(sc, tau)
+            fc = float(tc[-1])
+            best = (sc, tc)
+            if fc == 0.0 or abs(b - a) < tol * max(1.0, abs(ds)):
+                break
+            if (fc > 0) == (fb > 0):
+                b, fb = c, fc
+                if side == -1:
+                    fa *= 0.5
+                side = -1
+            else:
+                a, fa = c, fc
+                if side == 1:
+                    fb *= 0.5
+                side = 1
+        return best
+
+    def follow(self, st: State, direction: float, start: float, stop: float, *,
+               step: float, max_step: float, min_step: float, max_points: int,
+               max_angle: float, on_point=None) -> Followed:
+        """Pseudo-arclength continuation from st towards ``stop``."""
+        span = abs(stop - start)
+        cos_min = math.cos(math.radians(max_angle))
+        tau = self.tangent(st, direction * self.unit_mu())
+        out = Followed([st], [tau])
+        ds = step
+        while True:
+            if len(out.states) >= max_points:
+                out.reason = f"stopped after max_points={max_points} points"
+                break
+            new = self.correct(st.w + ds * tau, st.w, tau, ds)
+            tau_new = self.tangent(new, tau) if new is not None else None
+            if new is None or float(tau_new @ (self.W * tau)) < cos_min:
+                ds *= 0.5
+                if ds < min_step:
+                    out.reason = (f"step size collapsed at parameter {st.w[-1]:.8g}: the Newton "
+                                  f"corrector failed or the tangent turned by more than "
+                                  f"{max_angle:g} degrees")
+                    break
+                continue
+            mu_new = float(new.w[-1])
+            if (mu_new - stop) * direction >= 0:  # past the end: finish exactly at stop
+                end = self.fixed(st, stop)
+                if end is not None:
+                    out.states.append(end)
+                    out.tangents.append(self.tangent(end, tau))
+                    out.reason = "reached"
+                    break
+                ds *= 0.5
+                if ds < min_step:
+                    out.reason = f"could not converge at the end value {stop:g}"
+                    break
+                continue
+            if tau[-1] != 0 and np.sign(tau_new[-1]) != np.sign(tau[-1]):
+                found = self.locate_fold(st, tau, ds, tau_new)
+                if found is not None:
+                    out.folds.append(FoldState(len(out.states), found[0], found[1]))
+            out.states.append(new)
+            out.tangents.append(tau_new)
+            if on_point is not None:
+                on_point(new, len(out.states), len(out.folds))
+            if (mu_new - start) * direction < -0.05 * span:
+                out.reason = f"branch turned back and left the interval at parameter {mu_new:.6g}"
+                break
+            st, tau = new, tau_new
+            if new.iterations <= 3:
+                ds = min(ds * 1.5, max_step)
+            elif new.iterations >= 6:
+                ds *= 0.7
+        return out
+
+
+def _extrapolate(states: list[State], mu: float) -> np.ndarray:
+    """Lagrange extrapolation of the states' w to parameter mu (distinct parameters)."""
+    pts = [states[0]]
+    for s in states[1:]:
+        if all(s.w[-1] != q.w[-1] for q in pts):
+            pts.append(s)
+    out = np.zeros_like(states[0].w)
+    for i, si in enumerate(pts):
+        c = 1.0
+        for j, sj in enumerate(pts):
+            if i != j:
+                c *= (mu - sj.w[-1]) / (si.w[-1] - sj.w[-1])
+        out += c * si.w
+    return out

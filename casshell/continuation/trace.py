@@ -1,0 +1,313 @@
+"""Traces: follow equilibria of a scene as one parameter varies.
+
+``trace(..., method="arclength")`` (default) is pseudo-arclength continuation of the KKT
+equations (:mod:`casshell.continuation.core` on :class:`~casshell.continuation.system.ShellSystem`):
+it goes round folds and along unstable parts.  ``method="natural"`` steps the parameter
+and re-solves the NLP with IPOPT warm-started from the previous primal and dual
+solution; it stops where the branch folds (a step that jumps in shape even at the
+smallest step) and reports the jump, since a minimiser cannot follow the unstable part.
+
+Every point carries its stability (the inertia of the KKT matrix: the number of
+negative eigenvalues of the reduced Hessian) and, if asked, its eigenvalue of smallest
+magnitude.  All options are one :class:`TraceOptions`, checked on construction.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, fields, replace
+from typing import Mapping
+
+import numpy as np
+
+from ..app.progress import Progress
+from ..discrete.mesh import MeshSpec, check_resolution
+from ..errors import InputError, SolverError
+from ..problem.models import get_model
+from ..problem.scenes import get_scene
+from ..results import versions
+from ..solvers.cascade import DEFAULT_N, check_n
+from ..solvers.newton import accept
+from .branch import Branch, Fold
+from .core import Continuer
+from .system import ShellSystem
+
+__all__ = ["trace", "TraceOptions", "constriction_value", "METHODS"]
+
+METHODS = ("arclength", "natural")
+
+
+@dataclass(frozen=True)
+class TraceOptions:
+    """How a trace runs (checked on construction).
+
+    Attributes
+    ----------
+    method : {"arclength", "natural"}
+        Pseudo-arclength continuation of the KKT equations (default), or IPOPT re-solves
+        stepping the parameter (stops at a fold).
+    step, max_step : float or None
+        First and largest step: normalised arclength for ``"arclength"`` (parameter
+        change over |stop - start| combined with the RMS change of the shape; defaults
+        0.01 and 0.04), the parameter for ``"natural"`` (defaults 2 % and 10 % of the
+        span).
+    min_step : float
+        The step below which a trace gives up.
+    max_points : int
+        Most points of a trace.
+    max_angle : float
+        Largest turn of the tangent per step, degrees (guards against branch jumping).
+    eigenvalues : bool
+        Compute each point's smallest eigenvalue of the reduced Hessian.
+    shapes : bool
+        Keep each point's unknowns (needed to analyse the branch).
+    progress : bool or None
+        Show a progress line (None: when stderr is a terminal).
+    constriction_margin : float
+        Large-bending traces stop where max|eta| reaches ``1 - constriction_margin``.
+    mesh : MeshSpec
+        Where the nodes go.
+    """
+
+    method: str = "arclength"
+    step: float | None = None
+    min_step: float = 1e-7
+    max_step: float | None = None
+    max_points: int = 5000
+    max_angle: float = 20.0
+    eigenvalues: bool = True
+    shapes: bool = True
+    progress: bool | None = None
+    constriction_margin: float = 1e-3
+    mesh: MeshSpec = MeshSpec()
+
+    def __post_init__(self):
+        if self.method not in METHODS:
+            raise InputError(f"method must be one of {', '.join(METHODS)}, not {self.method!r}")
+        for name in ("step", "max_step", "min_step"):
+            v = getattr(self, name)
+            if v is None and name != "min_step":
+                continue
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
+                raise InputError(f"trace option {name}={v!r} must be a positive finite number")
+        if self.step is not None and self.step < self.min_step:
+            raise InputError(f"step={self.step:g} is below min_step={self.min_step:g}")
+        if self.step is not None and self.max_step is not None and self.step > self.max_step:
+            raise InputError(f"step={self.step:g} exceeds max_step={self.max_step:g}")
+        if isinstance(self.max_points, bool) or not isinstance(self.max_points, int) or self.max_points < 2:
+            raise InputError(f"max_points={self.max_points!r} must be an integer >= 2")
+        if not (isinstance(self.max_angle, (int, float)) and 0 < self.max_angle < 90):
+            raise InputError(f"max_angle={self.max_angle!r} must lie in (0, 90) degrees")
+        if not (isinstance(self.constriction_margin, (int, float))
+                and 0 < self.constriction_margin < 0.5):
+            raise InputError("constriction_margin must lie in (0, 0.5)")
+        if not isinstance(self.mesh, MeshSpec):
+            raise InputError("mesh must be a casshell.MeshSpec")
+
+    def to_dict(self) -> dict:
+        out = asdict(self)
+        out["mesh"] = dict(vars(self.mesh))
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping) -> "TraceOptions":
+        known = {f.name for f in fields(cls)}
+        kw = {k: v for k, v in data.items() if k in known}
+        if isinstance(kw.get("mesh"), Mapping):
+            kw["mesh"] = MeshSpec(**kw["mesh"])
+        return cls(**kw)
+
+
+_OPTION_NAMES = {f.name for f in fields(TraceOptions)}
+
+
+def constriction_value(scene, p: Mapping[str, float], param: str, start: float,
+                       stop: float, level: float = 1.0) -> float | None:
+    """Value of ``param`` between start and stop where max |eta| first reaches ``level``
+    (``start`` itself if it is already there; None if it is never reached)."""
+    s = scene.sample(p)
+    if float(np.max(np.abs(scene.eta(s, {**p, param: start})))) >= level:
+        return start
+    return scene.parameter_at_eta(param, p, start, stop, level, s=s)
+
+
+def trace(scene="volvox", model="large-bending", param: str = "k", start: float = 0.0,
+          stop: float = 12.0, *, n: int = DEFAULT_N, params: Mapping | None = None,
+          options: TraceOptions | None = None, **kw) -> Branch:
+    """Follow equilibria of ``scene`` as ``param`` goes from ``start`` to ``stop``.
+
+    Parameters
+    ----------
+    scene, model
+        As for :func:`casshell.solve` (names or objects).
+    param : str
+        The continued scene parameter.
+    start, stop : float
+        Its range (either direction).
+    n : int
+        Mesh intervals.
+    params : mapping, optional
+        The other scene parameters (also accepted as keywords).
+    options : TraceOptions, optional
+        How to trace; any :class:`TraceOptions` field can also be given as a keyword
+        (``step=0.02``), overriding ``options``.
+
+    Returns
+    -------
+    Branch
+        Points, folds, why it stopped (``branch.stopped``), with its scene, model, mesh
+        and options.  For a model with an eta limit (large-bending) the trace ends where
+        max|eta| reaches ``eta_limit - constriction_margin``.
+    """
+    opt_kw = {k: kw.pop(k) for k in list(kw) if k in _OPTION_NAMES}
+    options = replace(options or TraceOptions(), **opt_kw) if opt_kw else (options or TraceOptions())
+    if not isinstance(options, TraceOptions):
+        raise InputError("options must be a casshell.TraceOptions")
+    sc = get_scene(scene)
+    md = get_model(model)
+    n = check_n(n)
+    if param not in sc.names:
+        key = sc.aliases.get(param)
+        hint = f" (use {key[0]!r}: {key[0]} = {key[1]:g} * {param})" if key else ""
+        raise InputError(f"cannot continue in {param!r}: not a parameter of scene "
+                         f"{sc.name!r}{hint}; parameters: {', '.join(sc.names)}")
+    for name, v in (("start", start), ("stop", stop)):
+        if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v)):
+            raise InputError(f"{name}={v!r} must be a finite number")
+    if start == stop:
+        raise InputError("start and stop must differ")
+    p0 = sc.resolve(params, **{**kw, param: start})
+    sc.resolve(params, **{**kw, param: stop})  # the end value must be valid too
+    sc.check_intrinsic(p0)
+    limit_msg = ""
+    md.check(sc, p0)
+    if md.eta_limit is not None:
+        level = md.eta_limit - options.constriction_margin
+        lim = constriction_value(sc, p0, param, start, stop, level)
+        if lim is not None:
+            stop = lim
+            limit_msg = f"stopped at the constriction limit: max|eta| = {level:g} at {param} = {lim:.6g}"
+    run = _trace_natural if options.method == "natural" else _trace_arclength
+    return run(sc, md, param, p0, float(start), float(stop), n, options, limit_msg)
+
+
+def _new_branch(sc, md, param, p0, n, options, system) -> Branch:
+    return Branch(scene=sc, model=md, param=param, params=dict(p0), n=n,
+                  method=options.method, nodes=system.nodes, versions=versions(),
+                  options=options)
+
+
+def _trace_arclength(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_msg):
+    t_start = time.perf_counter()
+    span = abs(stop - start)
+    direction = 1.0 if stop > start else -1.0
+    system = ShellSystem(sc, md, param, p0, n, o.mesh)
+    cont = Continuer(system, mu_scale=span)
+    br = _new_branch(sc, md, param, p0, n, o, system)
+    st = system.start(cont, start)
+    with Progress(f"trace {param}", start, stop, o.progress) as bar:
+        fol = cont.follow(
+            st, direction, start, stop, step=o.step if o.step is not None else 0.01,
+            max_step=o.max_step if o.max_step is not None else 0.04, min_step=o.min_step,
+            max_points=o.max_points, max_angle=o.max_angle,
+            on_point=lambda s, k, f: bar.update(float(s.w[-1]), f"{k} points, {f} folds"))
+        for state, tau in zip(fol.states, fol.tangents):
+            pt, s = system.point(state, tau, o.eigenvalues)
+            br.points.append(pt)
+            if o.shapes:
+                br.states.append(s)
+        for fs in fol.folds:
+            fp, _ = system.point(fs.state, fs.tangent, eigenvalues=False)
+            br.folds.append(Fold(value=fp.value, d=fp.d, energy=fp.energy, after=fs.after,
+                                 n_negative=(br.points[fs.after - 1].n_negative,
+                                             br.points[fs.after].n_negative)))
+    br.stopped = (limit_msg or f"reached {param} = {stop:g}") if fol.reason == "reached" else fol.reason
+    _check_final_mesh(sc, br, system)
+    br.seconds = time.perf_counter() - t_start
+    return br
+
+
+def _jumped(history, mu, shape, rel: float = 0.5, first: float = 0.05) -> bool:
+    """Whether a natural-continuation step left the branch: the new shape departs from
+    the secant extrapolation of the last two by more than ``rel`` times the last step
+    (an O(dmu^2) quantity on a smooth branch), or by ``first`` (RMS) on the first step."""
+    if not history:
+        return False
+    if len(history) == 1:
+        return float(np.sqrt(np.mean((shape - history[0][1]) ** 2))) > first
+    (m0, s0), (m1, s1) = history
+    pred = s1 + (s1 - s0) * (mu - m1) / (m1 - m0)
+    step = float(np.sqrt(np.mean((s1 - s0) ** 2))) * abs((mu - m1) / (m1 - m0))
+    return float(np.sqrt(np.mean((shape - pred) ** 2))) > rel * step + 1e-9
+
+
+def _check_final_mesh(sc, br, system):
+    """The mesh was built for the starting parameters: say so if it no longer resolves."""
+    if not br.points:
+        return
+    try:
+        check_resolution(sc, {**system.p, br.param: br.points[-1].value}, system.nodes)
+    except InputError as exc:
+        br.stopped += f"; warning: {exc}"
+
+
+_WARM = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-12,
+         "warm_start_mult_bound_push": 1e-12}
+
+
+def _trace_natural(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_msg):
+    t_start = time.perf_counter()
+    span = abs(stop - start)
+    direction = 1.0 if stop > start else -1.0
+    tr = ShellSystem(sc, md, param, p0, n, o.mesh)
+    br = _new_branch(sc, md, param, p0, n, o, tr)
+    dmu = o.step if o.step is not None else 0.02 * span
+    dmu_max = o.max_step if o.max_step is not None else 0.1 * span
+    x, lam = None, None
+    mu = start
+    disc = tr.disc
+    history: list[tuple[float, np.ndarray]] = []  # last accepted (mu, shape)
+    with Progress(f"trace {param}", start, stop, o.progress) as bar:
+        while len(br.points) < o.max_points:
+            t0 = time.perf_counter()
+            pv = sc.vector({**p0, param: mu})
+            x1, _, lam1, stats, _ = disc.nlp.solve(tr.nodes, pv, x0=x, lam_g0=lam,
+                                                   options=_WARM if x is not None else None)
+            ok = stats.get("return_status") in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+            if ok:
+                ok = accept(*disc.nlp.stationarity(tr.nodes, pv, x1, lam1)).ok
+            shape = x1[disc.layout.nodal] if ok else None
+            jump = ok and _jumped(history, mu, shape)
+            if not ok or jump:
+                if x is None:
+                    raise SolverError(f"no converged starting solution at {param}={mu:g}")
+                mu -= direction * dmu
+                dmu *= 0.5
+                if dmu < o.min_step:
+                    br.stopped = (f"{'jump in shape (fold)' if jump else 'IPOPT failed'} at "
+                                  f"{param} = {mu:.8g}: the branch folds; use "
+                                  f"method='arclength' to follow it")
+                    break
+                mu += direction * dmu
+                continue
+            state = tr.state_from(x1, lam1, mu, int(stats.get("iter_count", -1)),
+                                  time.perf_counter() - t0)
+            pt, s = tr.point(state, None, o.eigenvalues)
+            br.points.append(pt)
+            if o.shapes:
+                br.states.append(s)
+            x, lam = x1, lam1
+            history = (history + [(mu, shape)])[-2:]
+            bar.update(mu, f"{len(br.points)} points")
+            if (mu - stop) * direction >= -1e-14:
+                br.stopped = limit_msg or f"reached {param} = {stop:g}"
+                break
+            if pt.iterations <= 4:
+                dmu = min(1.5 * dmu, dmu_max)
+            mu = mu + direction * dmu
+            if (mu - stop) * direction > 0:
+                mu = stop
+        else:
+            br.stopped = f"stopped after max_points={o.max_points} points"
+    br.seconds = time.perf_counter() - t_start
+    return br

@@ -1,0 +1,136 @@
+"""Meshes of the undeformed arclength: where the discretisation puts its nodes.
+
+The nodes are NLP parameters (:mod:`casshell.discretisation`), so a mesh that follows
+the scene's parameters (a step that moves with ``w``) never rebuilds the NLP.  The
+default mesh equidistributes a smooth monitor function that is large near the scene's
+sharp features (smoothed steps, ``Scene.features``): a fixed fraction of the intervals
+lies within a few smoothing widths of them.  The map from a uniform computational
+coordinate to ``s`` is smooth, so errors keep an asymptotic expansion in the spacing
+and Richardson extrapolation between nested meshes applies.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Mapping
+
+import numpy as np
+
+from ..errors import InputError
+from ..problem.scene import Scene
+
+__all__ = ["MeshSpec", "make_mesh", "coarsen", "check_resolution"]
+
+
+@dataclass(frozen=True)
+class MeshSpec:
+    """How to place nodes: ``kind`` is ``"adapted"`` (default) or ``"uniform"``.
+
+    ``feature_fraction`` of the intervals are spent on the features, spread over
+    ``feature_spread`` smoothing widths on each side.  At a pole, ``pole_fraction``
+    of the intervals are graded like ``s ~ xi^pole_grading`` in the computational
+    coordinate xi (1: no grading): the large-bending solution is weakly singular there
+    (rt ~ s^0.91, docs/model.md), which on an ungraded mesh leaves an O(h^1.8)
+    error term that spoils extrapolation; grading with q = 3 moves it beyond h^4
+    (benchmarks/accuracy.py measures the effect).
+    """
+
+    kind: str = "adapted"
+    feature_fraction: float = 0.5
+    feature_spread: float = 3.0
+    pole_grading: int = 3
+    pole_fraction: float = 0.1
+
+    def __post_init__(self):
+        if self.kind not in ("adapted", "uniform"):
+            raise InputError(f"mesh kind must be 'adapted' or 'uniform', not {self.kind!r}")
+        if not 0.0 <= self.feature_fraction < 0.95:
+            raise InputError("feature_fraction must lie in [0, 0.95)")
+        if not self.feature_spread > 0:
+            raise InputError("feature_spread must be positive")
+        if not (isinstance(self.pole_grading, int) and 1 <= self.pole_grading <= 6):
+            raise InputError("pole_grading must be an integer from 1 (none) to 6")
+        if not 0.0 < self.pole_fraction < 0.4:
+            raise InputError("pole_fraction must lie in (0, 0.4)")
+
+
+def _merged_features(scene: Scene, p: Mapping[str, float]) -> list[tuple[float, float]]:
+    """Features inside the midline, coincident ones merged."""
+    out: list[tuple[float, float]] = []
+    for pos, width in sorted(scene.feature_list(p)):
+        if not (0.0 <= pos <= scene.length) or width <= 0:
+            continue
+        if out and abs(pos - out[-1][0]) < 1e-12:
+            out[-1] = (pos, min(width, out[-1][1]))
+        else:
+            out.append((pos, width))
+    return out
+
+
+def make_mesh(scene: Scene, p: Mapping[str, float], n: int,
+              spec: MeshSpec = MeshSpec()) -> np.ndarray:
+    """``n + 1`` increasing nodes on ``[0, L]`` for the scene with parameters ``p``."""
+    feats = tuple(_merged_features(scene, p)) if spec.kind == "adapted" else ()
+    poles = tuple(end == "pole" for end in scene.ends) if spec.kind == "adapted" else (False, False)
+    return _mesh(float(scene.length), feats, poles, int(n), spec).copy()
+
+
+@lru_cache(maxsize=256)
+def _mesh(L: float, feats: tuple, poles: tuple, n: int, spec: MeshSpec) -> np.ndarray:
+    """The mesh of make_mesh for a length, features and pole ends (cached: a trace or a
+    parameter study meets the same few meshes again and again)."""
+    q = spec.pole_grading
+    graded = q > 1 and any(poles)
+    if (not feats or spec.feature_fraction == 0.0) and not graded:
+        return np.linspace(0.0, L, n + 1)
+    # monitor M(s) = 1 + A sum sech^2((s - pos)/(c width)); A sets the feature fraction
+    c = spec.feature_spread
+    mass = sum(2.0 * c * wd for _, wd in feats)  # integral of the sech^2 bumps
+    A = spec.feature_fraction / (1.0 - spec.feature_fraction) * L / mass if feats else 0.0
+    grid = [np.linspace(0.0, L, 20001)]
+    for pos, wd in feats:
+        grid.append(np.clip(pos + c * wd * np.linspace(-10, 10, 2001), 0.0, L))
+    if graded:  # resolve the graded ends: geometric points down to 1e-14 L
+        tiny = L * np.logspace(-14, -3, 200)
+        grid += [tiny, L - tiny]
+    s = np.unique(np.concatenate(grid))
+    M = np.ones_like(s)
+    for pos, wd in feats:
+        M += A / np.cosh((s - pos) / (c * wd)) ** 2
+    cum = np.concatenate([[0.0], np.cumsum(0.5 * (M[1:] + M[:-1]) * np.diff(s))])
+    if graded:
+        # pole grading: monitor terms C (s/L)^(1/q - 1) at each pole end, integrated
+        # exactly (C L q (s/L)^(1/q)); near a pole the nodes go like s ~ xi^q in the
+        # computational coordinate, with the map analytic in xi, so a weak singularity
+        # rt ~ s^lambda becomes xi^(q lambda) and its error term moves to higher order
+        npole = sum(poles)
+        C = spec.pole_fraction / (1.0 - npole * spec.pole_fraction) * cum[-1] / (L * q)
+        if poles[0]:
+            cum = cum + C * L * q * (s / L) ** (1.0 / q)
+        if poles[1]:
+            cum = cum + C * L * q * (1.0 - np.clip((L - s) / L, 0.0, None) ** (1.0 / q))
+    nodes = np.interp(np.linspace(0.0, cum[-1], n + 1), cum, s)
+    nodes[0], nodes[-1] = 0.0, L
+    return nodes
+
+
+def coarsen(nodes: np.ndarray) -> np.ndarray:
+    """Every other node: the nested coarse mesh used for error estimates."""
+    if (len(nodes) - 1) % 2:
+        raise InputError("coarsening needs an even number of intervals")
+    return nodes[::2].copy()
+
+
+def check_resolution(scene: Scene, p: Mapping[str, float], nodes: np.ndarray,
+                     per_width: float = 2.0) -> None:
+    """Refuse a mesh whose spacing at a sharp feature exceeds width/per_width."""
+    h = np.diff(nodes)
+    for pos, wd in _merged_features(scene, p):
+        i = int(np.clip(np.searchsorted(nodes, pos) - 1, 0, len(h) - 1))
+        if h[i] > wd / per_width:
+            need = int(np.ceil(len(h) * h[i] / (wd / per_width) / 2.0)) * 2
+            raise InputError(
+                f"mesh too coarse for the step at s = {pos:.4g} (smoothing width {wd:g}): "
+                f"spacing {h[i]:.3g} there, need <= {wd / per_width:.3g}; "
+                f"use n >= {need} intervals here (this mesh has {len(h)}), or a larger "
+                f"smoothing width")

@@ -1,0 +1,1 @@
+"""casshell.linalg."""

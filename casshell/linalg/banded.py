@@ -1,0 +1,122 @@
+"""Banded LU factorisation with partial pivoting, for the KKT systems of Newton's method.
+
+In the midline ordering the KKT matrix is banded with half-bandwidth 5
+(:mod:`casshell.discrete.kkt`).
+LAPACK's ``dgbtrf`` handles it correctly but, for so narrow a band, spends most of its
+time in per-column BLAS calls (0.3 ms at n = 400); the same algorithm as one C loop
+takes a tenth of that.  The C source below is compiled once per machine (casshell.jit);
+without a compiler LAPACK is used.  Both store L unpermuted with the row interchanges
+applied in order (LAPACK's convention), so the two give the same factors.
+"""
+from __future__ import annotations
+
+import ctypes
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import scipy.linalg.lapack as lapack
+
+from ..jit import c_library
+
+__all__ = ["band_factor", "band_solve", "compiled_available", "BandLayout", "BandedLU"]
+
+# Row-major band storage: A[i][j] at ab[i*W + (j - i + kl)], W = 2 kl + ku + 1, so
+# that row i holds columns i - kl ... i + ku + kl (the extra kl for pivoting fill);
+# the C source is banded.c beside this file.
+_SOURCE = (Path(__file__).with_name("banded.c")).read_text()
+
+
+@lru_cache(maxsize=1)
+def _library():
+    vp, ci = ctypes.c_void_p, ctypes.c_int  # arrays by address (C-contiguous, checked here)
+    return c_library("casshell_banded", _SOURCE,
+                     {"casshell_band_factor": ([vp, ci, ci, ci, vp], ci),
+                      "casshell_band_solve": ([vp, ci, ci, ci, vp, vp, ci], None)},
+                     ("-O3", "-fPIC", "-shared"))
+
+
+def compiled_available() -> bool:
+    """Whether the compiled routine is used (else LAPACK)."""
+    return _library() is not None
+
+
+def band_index(rows: np.ndarray, cols: np.ndarray, n: int, kl: int, ku: int) -> np.ndarray:
+    """Flat positions of entries (rows, cols) in the band storage used here (the C
+    routine's row-major layout, or LAPACK's column layout without a compiler)."""
+    W = 2 * kl + ku + 1
+    if compiled_available():
+        return rows * W + (cols - rows + kl)
+    return (kl + ku + rows - cols) + W * cols  # LAPACK ab[kl + ku + i - j, j], stored (n, W)
+
+
+def band_factor(ab: np.ndarray, n: int, kl: int, ku: int):
+    """Factorise the band array ``ab`` (shape (n, W), filled through band_index) in
+    place; returns the pivot array.  Raises LinAlgError if the matrix is singular."""
+    lib = _library()
+    if lib is None:
+        lu, piv, info = lapack.dgbtrf(ab.T, kl, ku)
+        if info != 0 or not np.all(np.isfinite(lu)):
+            raise np.linalg.LinAlgError("singular matrix")
+        ab.T[...] = lu
+        return piv
+    if not (ab.flags.c_contiguous and ab.dtype == np.float64 and ab.shape == (n, 2 * kl + ku + 1)):
+        raise ValueError("band array must be C-contiguous float64 of shape (n, 2 kl + ku + 1)")
+    piv = np.empty(n, dtype=np.intc)
+    info = lib.casshell_band_factor(ab.ctypes.data, n, kl, ku, piv.ctypes.data)
+    if info != 0:
+        raise np.linalg.LinAlgError("singular matrix")
+    return piv
+
+
+def band_solve(ab: np.ndarray, piv: np.ndarray, n: int, kl: int, ku: int,
+               b: np.ndarray) -> np.ndarray:
+    """Solve with a factorisation from band_factor; b of shape (n,) or (n, k)."""
+    lib = _library()
+    B = np.asarray(b, dtype=float).reshape(n, -1)
+    if lib is None:
+        x, _ = lapack.dgbtrs(ab.T, kl, ku, B, piv)
+        return x.reshape(np.shape(b))
+    X = np.array(B.T, order="C")  # one right-hand side per row (a copy: solved in place)
+    lib.casshell_band_solve(ab.ctypes.data, n, kl, ku, piv.ctypes.data, X.ctypes.data,
+                            X.shape[0])
+    return X.T.reshape(np.shape(b))
+
+
+class BandLayout:
+    """Where each stored entry of a matrix with a fixed CSC pattern (``indices``,
+    ``indptr``) goes in the band storage of the matrix reordered by ``keys`` (the
+    position of each unknown along the midline)."""
+
+    def __init__(self, indices: np.ndarray, indptr: np.ndarray, keys: np.ndarray, N: int):
+        order = np.argsort(keys, kind="stable")  # new position -> old index
+        pos = np.empty(N, dtype=np.int64)
+        pos[order] = np.arange(N)
+        cols = np.repeat(np.arange(N), np.diff(indptr))
+        pr, pc = pos[indices], pos[cols]
+        self.kl = self.ku = int(np.max(np.abs(pr - pc)))
+        self.width = 2 * self.kl + self.ku + 1
+        self.flat = band_index(pr, pc, N, self.kl, self.ku)
+        self.order, self.pos, self.N = order, pos, N
+
+    def factor(self, data: np.ndarray) -> "BandedLU":
+        """LU of the matrix with nonzeros ``data`` (CSC order); LinAlgError if singular."""
+        ab = np.zeros((self.N, self.width))
+        ab.ravel()[self.flat] = data
+        piv = band_factor(ab, self.N, self.kl, self.ku)
+        return BandedLU(self, ab, piv)
+
+
+class BandedLU:
+    """A banded LU factorisation (partial pivoting) of a reordered matrix."""
+
+    def __init__(self, layout: BandLayout, lu, piv):
+        self.layout, self.lu, self.piv = layout, lu, piv
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        L = self.layout
+        b = np.asarray(b, dtype=float)
+        x = band_solve(self.lu, self.piv, L.N, L.kl, L.ku, b[L.order])
+        out = np.empty_like(x)
+        out[L.order] = x
+        return out

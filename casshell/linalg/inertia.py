@@ -1,0 +1,76 @@
+"""Inertia of KKT matrices and the smallest eigenvalue of the reduced Hessian.
+
+For a KKT matrix ``J = [[H, A^T], [A, 0]]`` with ``m`` independent constraints, the
+number of negative eigenvalues of the Hessian reduced to the null space of ``A`` is
+``neig(J) - m`` (Gould's inertia theorem): 0 at a stable equilibrium (a minimum), 1 at
+an index-1 saddle.  The inertia comes from a sparse LDL^T factorisation.
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import scipy.sparse as sps
+
+__all__ = ["Inertia", "reduced_inertia", "smallest_reduced_eigenvalue"]
+
+
+class Inertia:
+    """CasADi's sparse LDL^T on a fixed CSC pattern (symbolic factorisation done once)."""
+
+    def __init__(self, indices: np.ndarray, indptr: np.ndarray, shape: tuple[int, int]):
+        self.sp = ca.Sparsity(shape[0], shape[1], np.asarray(indptr).tolist(),
+                              np.asarray(indices).tolist())
+        self.ldl = ca.Linsol("kkt_ldl", "ldl", self.sp)
+        self.ldl.sfact(ca.DM(self.sp, 1.0))
+
+    def negative(self, data: np.ndarray, m: int) -> int:
+        """neig(J) - m for J with nonzeros ``data`` (CSC order); -1 if undetermined."""
+        try:
+            A = ca.DM(self.sp, data)
+            self.ldl.nfact(A)
+            return int(self.ldl.neig(A)) - m
+        except RuntimeError:
+            return -1
+
+
+def reduced_inertia(J: sps.spmatrix, m: int) -> int:
+    """Number of negative eigenvalues of the reduced Hessian of the KKT matrix J
+    (m constraints): neig(J) - m; -1 if undetermined."""
+    Jc = sps.csc_matrix(J)
+    Jc.sort_indices()
+    try:
+        inertia = Inertia(Jc.indices, Jc.indptr, Jc.shape)
+    except RuntimeError:
+        return -1
+    return inertia.negative(Jc.data, m)
+
+
+def smallest_reduced_eigenvalue(J: sps.spmatrix, nf: int, lu=None, iterations: int = 50,
+                                rtol: float = 1e-10) -> float:
+    """Eigenvalue of smallest magnitude of the reduced Hessian (Euclidean metric on the
+    first nf unknowns of J = [[H, A^T], [A, 0]]), by inverse iteration with KKT solves:
+    solving J [v; y] = [u; 0] gives v = Z (Z^T H Z)^-1 Z^T u for an orthonormal null-space
+    basis Z of A.  ``lu``: a factorisation of J with ``solve``, else SuperLU's.
+    Returns 0 if J is singular."""
+    if lu is None:
+        import scipy.sparse.linalg as spla
+
+        try:
+            lu = spla.splu(sps.csc_matrix(J))
+        except RuntimeError:
+            return 0.0
+    H = sps.csr_matrix(J)[:nf, :nf]
+    v = np.random.default_rng(0).standard_normal(nf)
+    lam_old, lam = np.inf, 0.0
+    rhs = np.zeros(J.shape[0])
+    for _ in range(iterations):
+        rhs[:nf] = v / np.linalg.norm(v)
+        v = lu.solve(rhs)[:nf]
+        if not np.all(np.isfinite(v)) or not np.any(v):
+            return 0.0
+        v /= np.linalg.norm(v)
+        lam = float(v @ (H @ v))
+        if abs(lam - lam_old) <= rtol * abs(lam):
+            break
+        lam_old = lam
+    return lam

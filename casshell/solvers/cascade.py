@@ -1,0 +1,336 @@
+"""One equilibrium solve: validate, mesh, minimise, post-process, extrapolate.
+
+The solve runs on three nested meshes, n/4, n/2 and n intervals (every other node of
+the next): Newton's method on the KKT equations from the undeformed shape on n/4
+(:func:`casshell.solvers.homotopy.homotopy`; the result must be a minimum), then Newton
+on n/2 and on n from the interpolated coarser solution; IPOPT takes over wherever
+Newton's result is not accepted (:func:`casshell.solvers.newton.accept`).
+
+The three levels give the reported values and their error bars
+(:mod:`casshell.solvers.extrapolation`): the three-level (Romberg) extrapolation of
+energy and d, with the plain second-order values on n kept as ``energy_mesh`` and
+``d_mesh``.  In the large-bending model the weak singularity at the poles (rt ~
+s^lambda, lambda = 0.908 at the posterior pole) would leave an O(h^(2 lambda)) ~
+O(h^1.82) term; the default mesh is graded at the poles
+(:class:`casshell.discrete.mesh.MeshSpec`) so that it does not (benchmarks/accuracy.py).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+
+from ..discrete.boxscheme import get_discretisation
+from ..discrete.mesh import MeshSpec, check_resolution, coarsen, make_mesh
+from ..discrete.quantities import State, evaluate_state, light_state
+from ..errors import InputError, SolverError
+from ..problem.models import EnergyModel, get_model
+from ..problem.scene import Scene
+from ..problem.scenes import get_scene
+from ..results import Reason, Solution, Solver, Status, versions
+from .extrapolation import Level, estimate
+from .homotopy import homotopy
+from .newton import (FLOOR_FACTOR, RESIDUAL_TOL, STATIONARITY_TOL, Acceptance, FixedProblem,
+                     accept)
+
+__all__ = ["solve", "DEFAULT_N", "SOLVERS", "check_n", "run_level", "Run"]
+
+DEFAULT_N = 400
+SOLVERS = ("newton", "ipopt")
+_IPOPT_DONE = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+def check_n(n) -> int:
+    """A valid mesh size (an even integer >= 16), else InputError."""
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
+        raise InputError(f"mesh size n={n!r} must be an integer")
+    n = int(n)
+    if n < 16 or n % 2:
+        raise InputError(f"mesh size n={n} must be an even integer >= 16")
+    return n
+
+
+def check_solver(solver: str) -> str:
+    if solver not in SOLVERS:
+        raise InputError(f"solver must be one of {', '.join(SOLVERS)}, not {solver!r}")
+    return solver
+
+
+@dataclass
+class Run:
+    """One solve on one mesh: the solution, its multipliers, the solver's outcome, the
+    acceptance of casshell's KKT check, the cost and the reported quantities."""
+
+    nodes: np.ndarray
+    x: np.ndarray
+    lam: np.ndarray
+    status: Status
+    acceptance: Acceptance
+    iterations: int
+    seconds: float
+    state: State | None
+    quarter: "Run | None" = None
+
+    @property
+    def ok(self) -> bool:
+        return self.acceptance.ok
+
+    def level(self, disc) -> Level:
+        return Level(len(self.nodes) - 1, self.state.energy, self.state.d, disc.split(self.x).psit)
+
+
+def _guess_on(disc, nodes, guess) -> np.ndarray:
+    """Initial point on ``nodes`` from a previous Solution (interpolated) or the undeformed shape."""
+    if guess is None:
+        return disc.initial_guess(nodes)
+    x = disc.layout.join(np.interp(nodes, guess.s, guess.rt), np.interp(nodes, guess.s, guess.psit),
+                         np.interp(0.5 * (nodes[1:] + nodes[:-1]), guess.sm, guess.fs))
+    return x
+
+
+def _reason(acc: Acceptance) -> Reason:
+    if not acc.ok:
+        return Reason.NOT_CONVERGED
+    return Reason.ROUNDING_FLOOR if acc.at_floor else Reason.CONVERGED
+
+
+def run_level(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: np.ndarray,
+              x0, lam0=None, *, solver: str = "newton", ipopt: Mapping | None = None,
+              quantities: bool | str = True, contact: bool = True,
+              cold_newton: bool = False) -> Run:
+    """Solve on ``nodes``: Newton from (x0, lam0) when both are given, Newton from the
+    undeformed shape with ``cold_newton`` (and no x0), IPOPT otherwise or if Newton's
+    result is not accepted; then (``quantities``) E, d, strains and the contact check
+    (``"light"``: E and d alone, from Newton's cell energies, where Newton converged)."""
+    disc = get_discretisation(scene, model, len(nodes) - 1)
+    pvec = scene.vector(p)
+    refined = None
+    if solver == "newton":
+        if lam0 is not None and x0 is not None:
+            refined = FixedProblem(disc, nodes, pvec).solve(x0, lam0)
+        elif cold_newton and x0 is None:
+            refined = homotopy(disc, nodes, pvec)
+    if refined is not None and refined.acceptance.ok:
+        x, lam, acc = refined.x, refined.lam, refined.acceptance
+        status = Status(Solver.NEWTON, _reason(acc))
+        iterations, seconds = refined.iterations, refined.seconds
+    else:  # no Newton step, or its result fails the stationarity check: IPOPT
+        x, _, lam, stats, seconds = disc.nlp.solve(nodes, pvec, x0=x0, options=ipopt)
+        if refined is not None:
+            seconds += refined.seconds
+        detail = str(stats.get("return_status", "unknown"))
+        iterations = int(stats.get("iter_count", -1))
+        finite = bool(np.all(np.isfinite(x)) and np.all(np.isfinite(lam)))
+        if not finite:
+            acc = Acceptance(False, np.inf, np.inf)
+        else:
+            done = bool(stats.get("success", False)) and detail in _IPOPT_DONE
+
+            def floor():
+                prob = FixedProblem(disc, nodes, pvec)
+                return prob.floor(prob.z_from(x, lam))
+
+            acc = accept(*disc.nlp.stationarity(nodes, pvec, x, lam), floor=floor if done else None)
+            if not done:
+                acc = Acceptance(False, acc.stationarity, acc.residual)
+        status = Status(Solver.IPOPT, _reason(acc), detail)
+    if quantities == "light" and refined is not None and acc.ok and status.solver is Solver.NEWTON:
+        state = light_state(disc, nodes, pvec, x, refined.energies)
+    else:
+        state = evaluate_state(disc, nodes, pvec, x, contact) if quantities else None
+    return Run(nodes, x, lam, status, acc, iterations, seconds, state)
+
+
+def _solve_coarse(sc, md, p, coarse, guess, solver, ipopt) -> Run:
+    """The coarse solve of the error estimate.  With Newton and no guess, the mesh of
+    n/4 intervals is solved first (:func:`homotopy`; IPOPT if that fails and n/4
+    resolves the steps) and Newton refines to n/2; IPOPT on n/2 if anything fails.  A
+    converged n/4 solution on a mesh that resolves the steps is kept (``quarter``) for
+    the three-level extrapolation; an unresolved one is only a start."""
+    n2 = len(coarse) - 1
+    if solver == "newton" and guess is None and n2 % 2 == 0 and n2 // 2 >= 16:
+        rc = _cascade_start(sc, md, p, coarse, ipopt)
+        if rc is not None and rc.ok:
+            return rc
+    disc_c = get_discretisation(sc, md, n2)
+    return run_level(sc, md, p, coarse, _guess_on(disc_c, coarse, guess), solver=solver,
+                     ipopt=ipopt, contact=False)
+
+
+def _cascade_start(sc, md, p, coarse, ipopt) -> Run | None:
+    """n/4 from the undeformed shape, then Newton on n/2 from it; None if n/4 fails."""
+    quarter = coarsen(coarse)
+    try:  # an unresolved n/4 still gives a start, but no extrapolation level
+        check_resolution(sc, p, quarter)
+        resolved = True
+    except InputError:
+        resolved = False
+    disc_q = get_discretisation(sc, md, len(quarter) - 1)
+    pvec = sc.vector(p)
+    hom = homotopy(disc_q, quarter, pvec)
+    if hom is not None:
+        rq = Run(quarter, hom.x, hom.lam, Status(Solver.NEWTON, _reason(hom.acceptance)),
+                 hom.acceptance, hom.iterations, hom.seconds,
+                 light_state(disc_q, quarter, pvec, hom.x, hom.energies))
+    elif resolved:
+        rq = run_level(sc, md, p, quarter, disc_q.initial_guess(quarter), solver="ipopt",
+                       ipopt=ipopt, contact=False)
+    else:
+        return None
+    if not rq.ok:
+        return None
+    disc_c = get_discretisation(sc, md, len(coarse) - 1)
+    x0 = disc_q.layout.resample(rq.x, quarter, disc_c.layout, coarse)
+    rc = run_level(sc, md, p, coarse, x0, disc_q.layout.resample_multipliers(rq.lam, quarter, coarse),
+                   ipopt=ipopt, quantities="light")
+    rc.iterations += rq.iterations
+    rc.seconds += rq.seconds
+    rc.quarter = rq if resolved else None
+    return rc
+
+
+def _join(*parts: str) -> str:
+    return "; ".join(p for p in parts if p)
+
+
+def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bending",
+          n: int = DEFAULT_N, *, params: Mapping[str, float] | None = None,
+          mesh: MeshSpec = MeshSpec(), error_estimate: bool = True,
+          guess: Solution | None = None, solver: str = "newton",
+          ipopt: Mapping | None = None, throw: bool = False, **kw) -> Solution:
+    """Equilibrium of ``scene`` under ``model`` on ``n`` intervals.
+
+    Parameters
+    ----------
+    scene : str or Scene
+        A built-in scene's name or a :class:`~casshell.problem.scene.Scene`.
+    model : str or EnergyModel
+        ``"classical"`` (eq:edens2), ``"large-bending"`` (eq:edensk) or another model.
+    n : int
+        Intervals of the finest mesh (even, >= 16; with the error estimate the nested
+        meshes n/2 and n/4 are solved too).
+    params : mapping, optional
+        Scene parameters; they can also be given as keywords (``k=8.5, w=0.5``).
+    mesh : MeshSpec
+        Where the nodes go (default: concentrated at the steps, graded at the poles).
+    error_estimate : bool
+        Solve the nested meshes and report the extrapolated values with error bars
+        (default); False: one mesh, the plain second-order values, no error bar.
+    guess : Solution, optional
+        Start from this solution (interpolated) instead of the undeformed shape.
+    solver : {"newton", "ipopt"}
+        ``"newton"`` (default): Newton's method on the KKT equations (from the undeformed
+        shape by a homotopy on the coarsest mesh, checked to be a minimum, then on the
+        finer meshes from the interpolated solutions), IPOPT wherever Newton's result is
+        not accepted; ``"ipopt"``: IPOPT on every mesh.
+    ipopt : mapping, optional
+        IPOPT options, used whenever IPOPT runs (they do not change the solver choice).
+    throw : bool
+        Raise :class:`~casshell.errors.SolverError` if the solve did not converge
+        (default: return it with ``converged=False`` and the reason in ``message``).
+
+    Returns
+    -------
+    Solution
+        ``energy`` (eq:E2) and ``d``: the best estimates (three-level extrapolation
+        where the nested solves agree) with error bars in ``error``; the plain values on
+        the n mesh in ``energy_mesh``, ``d_mesh``; shape and strains on the n mesh.
+
+    Input is validated before any solve: unknown names, bad values, meshes too coarse
+    for the steps and inputs outside the model's domain (``|eta| >= 1`` for the
+    large-bending model) raise :class:`~casshell.errors.InputError`.
+    """
+    sc = get_scene(scene)
+    md = get_model(model)
+    p = sc.resolve(params, **kw)
+    n = check_n(n)
+    check_solver(solver)
+    if not isinstance(mesh, MeshSpec):
+        raise InputError("mesh must be a casshell.MeshSpec")
+    if guess is not None and not all(hasattr(guess, a) for a in ("s", "rt", "psit", "sm", "fs")):
+        raise InputError(f"guess must be a casshell.Solution, not {type(guess).__name__}")
+    sc.check_intrinsic(p)
+    md.check(sc, p)
+    nodes = make_mesh(sc, p, n, mesh)
+    coarse = coarsen(nodes) if error_estimate else None
+    check_resolution(sc, p, coarse if coarse is not None else nodes)
+
+    disc = get_discretisation(sc, md, n)
+    if coarse is not None:  # built outside the timing, like the finest
+        get_discretisation(sc, md, n // 2)
+        if solver == "newton" and (n // 2) % 2 == 0 and n // 4 >= 16:
+            get_discretisation(sc, md, n // 4)
+    t0 = time.perf_counter()
+    start = lam0 = rc = None
+    if coarse is not None:
+        rc = _solve_coarse(sc, md, p, coarse, guess, solver, ipopt)
+        if rc.ok:
+            disc_c = get_discretisation(sc, md, n // 2)
+            start = disc_c.layout.resample(rc.x, coarse, disc.layout, nodes)
+            if solver == "newton":
+                lam0 = disc_c.layout.resample_multipliers(rc.lam, coarse, nodes)
+    cold = start is None and guess is None and solver == "newton"
+    if start is None and not cold:
+        start = _guess_on(disc, nodes, guess)
+    rf = run_level(sc, md, p, nodes, start, lam0, solver=solver, ipopt=ipopt, cold_newton=cold)
+    total = time.perf_counter() - t0
+    return _solution(sc, md, p, n, mesh, rf, rc, total, throw,
+                     {"solver": solver, "ipopt": dict(ipopt or {}),
+                      "error_estimate": error_estimate, "guess": guess is not None})
+
+
+def _solution(sc, md, p, n, mesh, rf: Run, rc: Run | None, total, throw, options) -> Solution:
+    """The Solution of the finest run ``rf`` (and the coarse run, for the estimate)."""
+    disc = get_discretisation(sc, md, n)
+    acc, state = rf.acceptance, rf.state
+    message = "" if acc.ok else (
+        f"not converged on n={n}: {rf.status}, relative KKT residual {acc.stationarity:.1e} "
+        f"(need <= {STATIONARITY_TOL:g}), compatibility residual {acc.residual:.1e} "
+        f"(need <= {RESIDUAL_TOL:g})")
+    fine = rf.level(disc)
+    if rc is None:
+        energy, d, err, note = estimate(fine)
+    elif rc.ok:
+        disc_c = get_discretisation(sc, md, n // 2)
+        quarter = (rc.quarter.level(get_discretisation(sc, md, n // 4))
+                   if rc.quarter is not None and rc.quarter.ok else None)
+        energy, d, err, note = estimate(fine, rc.level(disc_c), quarter)
+    else:
+        energy, d, err, _ = estimate(fine)
+        note = f"coarse solve (n={n // 2}) for the error estimate stopped: {rc.status}"
+    message = _join(message, note)
+    if acc.at_floor:
+        message = _join(message, (
+            f"converged at the rounding floor: relative KKT residual {acc.stationarity:.1e} is "
+            f"above {STATIONARITY_TOL:g} but within {FLOOR_FACTOR:g} x its rounding level "
+            f"{acc.floor:.1e} (a stiff problem: max|eta| near 1 or a fine mesh)"))
+    data = state.data
+    eta_max = float(np.max(np.abs(data["eta"])))
+    if md.eta_limit is None and eta_max >= 1.0:
+        i = int(np.argmax(np.abs(data["eta"])))
+        message = _join(message, (
+            f"max|eta| = {eta_max:.4g} >= 1 at s = {data['sm'][i]:.4g}: intrinsic volume "
+            f"conservation is impossible there (cells past constriction); the {md.name} "
+            f"model does not see this"))
+    contact = state.contact
+    if contact["self_intersects"] or contact["interpenetrates"]:
+        what = "self-intersects" if contact["self_intersects"] else "interpenetrates"
+        message = _join(message, (
+            f"the shape {what} (min gap {contact['min_gap']:.3g}): the model has no contact, "
+            f"so this equilibrium is not physical"))
+    u = disc.split(rf.x)
+    sol = Solution(
+        scene=sc, model=md, params=dict(p), n=n, s=rf.nodes, rt=u.rt.copy(), zt=state.zt,
+        psit=u.psit.copy(), sm=data["sm"], fs=u.fs.copy(), es=data["es"], ephi=data["ephi"],
+        Ks=data["Ks"], Kphi=data["Kphi"], eta=data["eta"],
+        energy=energy, d=d, error=err, energy_mesh=state.energy, d_mesh=state.d,
+        energy_split_mesh=state.split, converged=acc.ok, status=rf.status,
+        iterations=rf.iterations, seconds=total, mesh=mesh, options=options,
+        versions=versions(), message=message, stationarity=acc.stationarity,
+        self_intersects=contact["self_intersects"], interpenetrates=contact["interpenetrates"],
+        min_gap=contact["min_gap"])
+    if throw and not acc.ok:
+        raise SolverError(f"{sc.name}/{md.name}: {message}")
+    return sol

@@ -1,0 +1,189 @@
+"""Newton's method on the KKT equations: one loop, one rounding floor, one acceptance rule.
+
+Every Newton iteration in casshell (a solve at fixed parameters, the homotopy from the
+undeformed shape, continuation's corrector with or without the arclength row) is
+:func:`newton`, given a function that linearises the equations at the current point.
+The iteration stops when an update is at rounding level, or small and a hundredth of
+the previous one (:func:`converged_step`); it gives up when the residual is not finite
+or grows by more than ``GROWTH`` (the corrector left the basin).
+
+A converged point is *accepted* by one rule (:func:`accept`): relative stationarity
+(:meth:`casshell.discrete.kkt.KKTSystem.stationarity`) at most ``STATIONARITY_TOL`` and
+compatibility residual at most ``RESIDUAL_TOL``; or, for stiff problems whose rounding
+floor lies above the tolerance (|eta| -> 1, fine meshes), a stationarity within
+``FLOOR_FACTOR`` of that floor, measured by :func:`rounding_floor` (the change of the
+measure under a perturbation of a few ulps: an unconverged point cannot raise its own
+floor).  The independent check of :mod:`casshell.verify.stationarity` uses the same
+rule with its own arithmetic.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable, NamedTuple
+
+import numpy as np
+
+__all__ = ["newton", "converged_step", "accept", "Acceptance", "rounding_floor",
+           "FixedProblem", "NewtonResult", "STATIONARITY_TOL", "RESIDUAL_TOL", "FLOOR_FACTOR"]
+
+STATIONARITY_TOL = 1e-6  # per-unknown relative KKT residual
+RESIDUAL_TOL = 1e-10  # compatibility residual per unit length
+FLOOR_FACTOR = 10.0  # a stationarity above STATIONARITY_TOL is accepted within this
+#                      factor of its rounding floor
+GROWTH = 1e3  # a residual that grows by more than this (over max(last, 1e-3)) fails
+
+
+def converged_step(dw: np.ndarray, w: np.ndarray, last_step: float) -> bool:
+    """Whether the Newton update dw (just applied to w) ends the iteration: it is at
+    rounding level, or it is small (1e-7) and at most 1e-2 of the previous update, so
+    that quadratic convergence leaves an error of order its square."""
+    step = float(np.max(np.abs(dw)))
+    size = 1 + float(np.max(np.abs(w)))
+    return step <= 1e-11 * size or (step <= 1e-7 * size and step <= 1e-2 * last_step)
+
+
+def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
+           loose_tol: float | None = None) -> tuple[np.ndarray, int] | None:
+    """Newton's method from w0: ``(w, iterations)``, or None if it fails.
+
+    ``linearise(w)`` returns ``(G, solve)``: the residual at w and a function solving the
+    linearised equations, ``solve(-G)`` being the update (it may raise LinAlgError).
+    ``loose_tol``: stop as soon as an update is below ``loose_tol`` relative to w (a
+    loose solve on the way of a homotopy), instead of :func:`converged_step`."""
+    w = np.array(w0, dtype=float)
+    last_res, last_step = np.inf, np.inf
+    for it in range(1, max_iter + 1):
+        G, solve = linearise(w)
+        res = float(np.max(np.abs(G)))
+        if not np.isfinite(res) or res > GROWTH * max(last_res, 1e-3):
+            return None
+        last_res = res
+        try:
+            dw = solve(-G)
+        except (np.linalg.LinAlgError, RuntimeError):
+            return None
+        w = w + dw
+        if not np.all(np.isfinite(w)):
+            return None
+        if loose_tol is not None:
+            if np.max(np.abs(dw)) <= loose_tol * (1 + np.max(np.abs(w))):
+                return w, it
+        elif converged_step(dw, w, last_step):
+            return w, it
+        last_step = float(np.max(np.abs(dw)))
+    return None
+
+
+@dataclass(frozen=True)
+class Acceptance:
+    """The verdict of :func:`accept` on a converged point, with its numbers."""
+
+    ok: bool
+    stationarity: float
+    residual: float
+    floor: float | None = None  # the rounding floor, where it was needed and measured
+
+    @property
+    def at_floor(self) -> bool:
+        return self.ok and self.floor is not None
+
+
+def accept(stationarity: float, residual: float,
+           floor: Callable[[], float] | None = None) -> Acceptance:
+    """casshell's acceptance rule (module docstring); ``floor`` measures the rounding
+    floor of the stationarity measure, called only when the tolerance is not met."""
+    if stationarity <= STATIONARITY_TOL and residual <= RESIDUAL_TOL:
+        return Acceptance(True, stationarity, residual)
+    if floor is not None and np.isfinite(stationarity) and residual <= RESIDUAL_TOL:
+        f = float(floor())
+        return Acceptance(bool(stationarity <= FLOOR_FACTOR * f), stationarity, residual, f)
+    return Acceptance(False, stationarity, residual)
+
+
+def rounding_floor(change: Callable[[np.ndarray], float], z: np.ndarray, trials: int = 3,
+                   ulps: float = 4.0, keep: np.ndarray | None = None, seed: int = 0) -> float:
+    """The rounding level of a measure at z: the median over ``trials`` of
+    ``change(z')``, the measure's change when z is perturbed relatively by ``ulps`` ulps
+    with random signs (entries ``keep`` left exact)."""
+    rng = np.random.default_rng(seed)
+    eps = ulps * np.finfo(float).eps
+    out = []
+    for _ in range(trials):
+        zp = z * (1 + eps * rng.choice((-1.0, 1.0), size=len(z)))
+        if keep is not None:
+            zp[keep] = z[keep]
+        out.append(float(change(zp)))
+    return float(np.median(out))
+
+
+class NewtonResult(NamedTuple):
+    """A converged Newton solve: unknowns, multipliers, cost, the acceptance of its KKT
+    check and the cell energies."""
+
+    x: np.ndarray
+    lam: np.ndarray
+    iterations: int
+    seconds: float
+    acceptance: Acceptance
+    energies: np.ndarray
+
+
+class FixedProblem:
+    """The KKT equations of a discretisation at fixed scene parameters on given nodes:
+    what Newton's method at fixed parameters needs (system, per-interval data, the
+    objective's scale, the values of the fixed unknowns)."""
+
+    def __init__(self, disc, nodes: np.ndarray, pvec: np.ndarray):
+        from ..discrete.kkt import get_kkt
+
+        self.disc, self.nodes, self.pvec = disc, nodes, pvec
+        self.K = K = get_kkt(disc, None, nodes)
+        lbx, _ = disc.bounds(nodes)
+        self.geo, _ = K.data(nodes, pvec, derivative=False)
+        self.c = disc.objective_scale(self.geo)
+        self.xfix = lbx[K.fix_idx]
+
+    def z_from(self, x, lam) -> np.ndarray:
+        return self.K.z_from(x, lam)
+
+    def run(self, z0: np.ndarray, geo: np.ndarray | None = None, max_iter: int = 8,
+            loose_tol: float | None = None) -> tuple[np.ndarray, int] | None:
+        """:func:`newton` on these equations (per-interval data ``geo``, default the
+        problem's own)."""
+        K, c, xfix = self.K, self.c, self.xfix
+        geo = self.geo if geo is None else geo
+
+        def linearise(z):
+            P = K.evaluate(z, geo, None, c, xfix)
+            return P.F, lambda rhs: K.factor(P).solve(rhs)
+
+        return newton(z0, linearise, max_iter, loose_tol)
+
+    def floor(self, z: np.ndarray) -> float:
+        """The rounding floor of the stationarity measure at z (:func:`rounding_floor`)."""
+        K, geo, c, xfix = self.K, self.geo, self.c, self.xfix
+        P0 = K.evaluate(z, geo, None, c, xfix)
+        units = K._units(P0)
+        nf = K.nf
+        return rounding_floor(
+            lambda zp: np.max(np.abs(K.evaluate(zp, geo, None, c, xfix).F[:nf] - P0.F[:nf]) / units), z)
+
+    def check(self, z: np.ndarray, P=None) -> tuple[Acceptance, object]:
+        """The acceptance of z (from its residual evaluation P, computed if not given)."""
+        K = self.K
+        P = K.residual(z, self.geo, self.c, self.xfix) if P is None else P
+        return accept(*K.stationarity(P), floor=lambda: self.floor(z)), P
+
+    def result(self, z: np.ndarray, iterations: int, t0: float, P=None) -> NewtonResult:
+        acc, P = self.check(z, P)
+        return NewtonResult(self.K.x_from(z, self.xfix), self.K.z.multipliers(z), iterations,
+                            time.perf_counter() - t0, acc, P.energies)
+
+    def solve(self, x0: np.ndarray, lam0: np.ndarray, max_iter: int = 8) -> NewtonResult | None:
+        """Newton from a close starting point (an interpolated coarse solution)."""
+        t0 = time.perf_counter()
+        out = self.run(self.z_from(x0, lam0), max_iter=max_iter)
+        if out is None:
+            return None
+        return self.result(out[0], out[1], t0)
