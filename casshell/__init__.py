@@ -15,7 +15,7 @@ from .continuation.branch import Branch, BranchPoint, Fold, Maxwell
 from .continuation.critical import CriticalWidth, critical_width
 from .continuation.trace import TraceOptions, trace
 from .discrete.mesh import MeshSpec
-from .errors import CasshellError, ConstrictionError, InputError, SolverError
+from .errors import CasshellError, CasshellWarning, ConstrictionError, InputError, SolverError
 from .problem.models import MODELS, EnergyModel, get_model, register
 from .problem.scene import FREE, POLE, Param, Scene
 from .problem.scenes import SCENES, get_scene
@@ -34,5 +34,5 @@ __all__ = [
     "Status", "Solver", "Reason", "Branch", "BranchPoint", "Fold", "Maxwell", "Equilibrium",
     "CriticalWidth",
     # errors
-    "CasshellError", "InputError", "ConstrictionError", "SolverError",
+    "CasshellError", "CasshellWarning", "InputError", "ConstrictionError", "SolverError",
 ]

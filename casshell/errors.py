@@ -6,7 +6,7 @@ inside CasADi or IPOPT.
 """
 from __future__ import annotations
 
-__all__ = ["CasshellError", "InputError", "ConstrictionError", "SolverError"]
+__all__ = ["CasshellError", "InputError", "ConstrictionError", "SolverError", "CasshellWarning"]
 
 
 class CasshellError(Exception):
@@ -23,3 +23,9 @@ class ConstrictionError(InputError):
 
 class SolverError(CasshellError, RuntimeError):
     """The numerical solver did not converge (raised only when the caller asked to throw)."""
+
+
+class CasshellWarning(UserWarning):
+    """Something a user should know about a result that is still returned: a solve that
+    did not converge, a result without an error bar, a model used outside its domain, a
+    trace's mesh that no longer resolves the scene at the end."""

@@ -292,9 +292,27 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line_warnings() -> None:
+    """casshell's warnings on the command line: one line each, without source lines."""
+    import warnings
+
+    from ..errors import CasshellWarning
+
+    default = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, CasshellWarning):
+            print(f"casshell: warning: {message}", file=file or sys.stderr)
+        else:
+            default(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = show
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     debug = "--debug" in argv
+    _one_line_warnings()
     try:
         args = build_parser().parse_args(argv)
         return args.func(args)

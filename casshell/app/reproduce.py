@@ -16,8 +16,6 @@ numbers are then rougher, and the report says so.
 """
 from __future__ import annotations
 
-import json
-import math
 import platform
 import sys
 import time

@@ -11,7 +11,6 @@ higher-energy equilibrium is metastable (hysteresis).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np

@@ -38,10 +38,11 @@ __all__ = ["CriticalWidth", "critical_width", "min_slope"]
 
 @dataclass
 class CriticalWidth:
-    """The critical width ``w`` with the cusp's ``k`` and ``d`` and their errors."""
+    """The critical width ``w`` with the cusp's ``k`` and ``d`` and their errors
+    (``scene`` and ``model``: the objects searched)."""
 
-    scene: str
-    model: str
+    scene: object
+    model: object
     w: float
     k: float
     d: float
@@ -51,7 +52,7 @@ class CriticalWidth:
     seconds: float = 0.0
 
     def summary(self) -> dict:
-        return {"scene": self.scene, "model": self.model, "w": self.w, "k": self.k,
+        return {"scene": self.scene.name, "model": self.model.name, "w": self.w, "k": self.k,
                 "d": self.d, "n": self.n, "error_estimate": dict(self.error_estimate),
                 "evaluations": [list(e) for e in self.evaluations], "seconds": self.seconds}
 
@@ -169,6 +170,6 @@ def critical_width(scene="volvox", model="classical", *, n: int = DEFAULT_N,
             f = 2**ORDER - 1
             err.update(w=abs(w_star - wc) / f, k=abs(k - kc) / f, d=abs(d - dc) / f,
                        coarse={"w": wc, "k": kc, "d": dc})
-    return CriticalWidth(scene=sc.name, model=md.name, w=w_star, k=k, d=d, n=n,
+    return CriticalWidth(scene=sc, model=md, w=w_star, k=k, d=d, n=n,
                          error_estimate=err, evaluations=[tuple(e) for e in log],
                          seconds=time.perf_counter() - t0)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Mapping
 
@@ -22,7 +23,7 @@ import numpy as np
 
 from ..app.progress import Progress
 from ..discrete.mesh import MeshSpec, check_resolution
-from ..errors import InputError, SolverError
+from ..errors import CasshellWarning, InputError, SolverError
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
 from ..results import versions
@@ -242,13 +243,15 @@ def _jumped(history, mu, shape, rel: float = 0.5, first: float = 0.05) -> bool:
 
 
 def _check_final_mesh(sc, br, system):
-    """The mesh was built for the starting parameters: say so if it no longer resolves."""
+    """The mesh was built for the starting parameters: warn if it no longer resolves the
+    scene at the end of the branch."""
     if not br.points:
         return
     try:
         check_resolution(sc, {**system.p, br.param: br.points[-1].value}, system.nodes)
     except InputError as exc:
-        br.stopped += f"; warning: {exc}"
+        warnings.warn(f"trace of {br.param} ended at {br.points[-1].value:.6g} on a mesh that "
+                      f"no longer resolves the scene: {exc}", CasshellWarning, stacklevel=4)
 
 
 _WARM = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-12,

@@ -26,7 +26,6 @@ length whatever the thickness and the spacing.
 """
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache

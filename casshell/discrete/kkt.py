@@ -138,7 +138,7 @@ class KKTSystem:
         self._triplets = (rows, cols)
         # from the cell outputs (flattened row by row) to F, the nonzeros of J and
         # dF/dmu: fixed sparse products
-        full, res = CELL_ROWS["full"], CELL_ROWS["residual"]
+        full = CELL_ROWS["full"]
         self._vals_idx = np.concatenate([full.flat("hess", n)[kh], full.flat("dg", n)[keep],
                                          full.flat("dg", n)[keep]])
         A = self._J_asm[0]

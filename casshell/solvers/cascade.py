@@ -17,6 +17,7 @@ O(h^1.82) term; the default mesh is graded at the poles
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass
 from typing import Mapping
 
@@ -25,7 +26,7 @@ import numpy as np
 from ..discrete.boxscheme import get_discretisation
 from ..discrete.mesh import MeshSpec, check_resolution, coarsen, make_mesh
 from ..discrete.quantities import State, evaluate_state, light_state
-from ..errors import InputError, SolverError
+from ..errors import CasshellWarning, InputError, SolverError
 from ..problem.models import EnergyModel, get_model
 from ..problem.scene import Scene
 from ..problem.scenes import get_scene
@@ -301,6 +302,7 @@ def _solution(sc, md, p, n, mesh, rf: Run, rc: Run | None, total, throw, options
         energy, d, err, _ = estimate(fine)
         note = f"coarse solve (n={n // 2}) for the error estimate stopped: {rc.status}"
     message = _join(message, note)
+    warn = [m for m in (message,) if m]  # not converged, or no error bar
     if acc.at_floor:
         message = _join(message, (
             f"converged at the rounding floor: relative KKT residual {acc.stationarity:.1e} is "
@@ -310,10 +312,11 @@ def _solution(sc, md, p, n, mesh, rf: Run, rc: Run | None, total, throw, options
     eta_max = float(np.max(np.abs(data["eta"])))
     if md.eta_limit is None and eta_max >= 1.0:
         i = int(np.argmax(np.abs(data["eta"])))
-        message = _join(message, (
-            f"max|eta| = {eta_max:.4g} >= 1 at s = {data['sm'][i]:.4g}: intrinsic volume "
-            f"conservation is impossible there (cells past constriction); the {md.name} "
-            f"model does not see this"))
+        past = (f"max|eta| = {eta_max:.4g} >= 1 at s = {data['sm'][i]:.4g}: intrinsic volume "
+                f"conservation is impossible there (cells past constriction); the {md.name} "
+                f"model does not see this")
+        message = _join(message, past)
+        warn.append(past)
     contact = state.contact
     if contact["self_intersects"] or contact["interpenetrates"]:
         what = "self-intersects" if contact["self_intersects"] else "interpenetrates"
@@ -333,4 +336,6 @@ def _solution(sc, md, p, n, mesh, rf: Run, rc: Run | None, total, throw, options
         min_gap=contact["min_gap"])
     if throw and not acc.ok:
         raise SolverError(f"{sc.name}/{md.name}: {message}")
+    for text in warn:
+        warnings.warn(f"{sc.name}/{md.name}: {text}", CasshellWarning, stacklevel=3)
     return sol
