@@ -89,13 +89,14 @@ class Acceptance:
         return self.ok and self.floor is not None
 
 
-def accept(stationarity: float, residual: float,
-           floor: Callable[[], float] | None = None) -> Acceptance:
+def accept(stationarity: float, residual: float, floor: Callable[[], float] | None = None,
+           tol: float = STATIONARITY_TOL, residual_tol: float = RESIDUAL_TOL) -> Acceptance:
     """casshell's acceptance rule (module docstring); ``floor`` measures the rounding
-    floor of the stationarity measure, called only when the tolerance is not met."""
-    if stationarity <= STATIONARITY_TOL and residual <= RESIDUAL_TOL:
+    floor of the stationarity measure, called only when the tolerance is not met.
+    (The independent check applies the same rule with its own, tighter tolerances.)"""
+    if stationarity <= tol and residual <= residual_tol:
         return Acceptance(True, stationarity, residual)
-    if floor is not None and np.isfinite(stationarity) and residual <= RESIDUAL_TOL:
+    if floor is not None and np.isfinite(stationarity) and residual <= residual_tol:
         f = float(floor())
         return Acceptance(bool(stationarity <= FLOOR_FACTOR * f), stationarity, residual, f)
     return Acceptance(False, stationarity, residual)

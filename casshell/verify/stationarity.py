@@ -369,37 +369,49 @@ def projected_gradient(sol, scene: Scene | None = None, method: str = "sparse") 
     return out
 
 
-def passes(check: dict, threshold: float = THRESHOLD, constraint_tol: float = 1e-9) -> bool:
-    """Whether a :func:`projected_gradient` result shows a stationary, feasible point."""
-    return (check["relative"] <= threshold and check["constraint"] <= constraint_tol
-            and check["boundary"] <= 1e-12)
+def passes(check: dict, threshold: float = THRESHOLD, constraint_tol: float = 1e-9,
+           floor: float | None = None) -> bool:
+    """Whether a :func:`projected_gradient` result shows a stationary, feasible point, by
+    casshell's acceptance rule (:func:`casshell.solvers.newton.accept`) with this check's
+    own tolerances: relative residual at most ``threshold`` (or, given the measured
+    rounding ``floor``, within FLOOR_FACTOR of it), constraint at most ``constraint_tol``,
+    and the pole values exact."""
+    from ..solvers.newton import accept
+
+    return check["boundary"] <= 1e-12 and accept(
+        check["relative"], check["constraint"], None if floor is None else (lambda: floor),
+        tol=threshold, residual_tol=constraint_tol).ok
 
 
 def rounding_floor(sol, scene: Scene | None = None, trials: int = 3, ulps: float = 4.0,
                    seed: int = 0) -> float:
     """How much the residual of :func:`projected_gradient` moves, in its per-unknown
     units, when the solution is perturbed by a few ulps (random signs, boundary values
-    kept): max_j |r_j(x') - r_j(x)| / D_j, the median of ``trials``.  A residual below
-    this level cannot be told apart from that of the exact discrete solution in double
-    precision.  Near the constriction (|eta| -> 1, moduli ~ (1 - eta^2)^-2) and on
-    fine meshes it exceeds THRESHOLD.  (It is the change, not the perturbed residual
-    itself, so an unconverged point does not raise its own floor.)"""
+    kept): max_j |r_j(x') - r_j(x)| / D_j, the median of ``trials``
+    (:func:`casshell.solvers.newton.rounding_floor`, the rule casshell's own check
+    uses).  A residual below this level cannot be told apart from that of the exact
+    discrete solution in double precision.  Near the constriction (|eta| -> 1, moduli
+    ~ (1 - eta^2)^-2) and on fine meshes it exceeds THRESHOLD.  (It is the change, not
+    the perturbed residual itself, so an unconverged point does not raise its own
+    floor.)"""
     import dataclasses
+
+    from ..solvers.newton import rounding_floor as floor_rule
 
     base = projected_gradient(sol, scene)
     if base.get("residual_free") is None:
         return math.inf
-    rng = np.random.default_rng(seed)
-    eps = ulps * np.finfo(float).eps
-    out = []
-    for _ in range(trials):
-        new = {k: np.asarray(getattr(sol, k)) * (1 + eps * rng.choice((-1.0, 1.0), size=len(getattr(sol, k))))
-               for k in ("rt", "psit", "fs")}
-        for k in ("rt", "psit"):  # boundary values stay exact
-            new[k][0], new[k][-1] = getattr(sol, k)[0], getattr(sol, k)[-1]
-        pert = projected_gradient(dataclasses.replace(sol, **new), scene)
+    n = len(sol.fs)
+    x = np.concatenate([np.asarray(sol.rt, float), np.asarray(sol.psit, float),
+                        np.asarray(sol.fs, float)])
+    keep = np.array([0, n, n + 1, 2 * n + 1])  # the end values of rt and psit stay exact
+
+    def change(xp):
+        pert = projected_gradient(dataclasses.replace(
+            sol, rt=xp[: n + 1], psit=xp[n + 1: 2 * n + 2], fs=xp[2 * n + 2:]), scene)
         if pert.get("residual_free") is None:
             return math.inf
-        out.append(float(np.max(np.abs(pert["residual_free"] - base["residual_free"])
-                                / base["units_free"])))
-    return float(np.median(out))
+        return float(np.max(np.abs(pert["residual_free"] - base["residual_free"])
+                            / base["units_free"]))
+
+    return floor_rule(change, x, trials, ulps, keep=keep, seed=seed)
