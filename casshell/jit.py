@@ -4,30 +4,91 @@ The solvers evaluate a few small SX functions (one interval's KKT terms, one int
 geometry and moduli, the scene's intrinsic geometry) mapped over the mesh, many times
 per solve and hundreds of times per trace; CasADi's SX virtual machine spends most of
 that time interpreting.  Compiled to C with the system compiler they run several times
-faster.  A compiled function is stored under the hash of its generated C code in
-``$CASSHELL_CACHE`` (default ``~/.cache/casshell``; a temporary directory if that is not
-writable), so each function is compiled once per machine, not once per process.
-Without a C compiler, or with ``CASSHELL_JIT=0``, the functions run interpreted: same
-results, slower.
+faster.  Each function is compiled once per machine, not once per process: the shared
+libraries are kept in a disk cache.  Without a C compiler, or with ``CASSHELL_JIT=0``,
+the functions run interpreted (the banded solver uses LAPACK, the gap matrix numpy):
+same results, slower.
+
+The cache
+---------
+``$CASSHELL_CACHE`` (default ``$XDG_CACHE_HOME/casshell``, or ``~/.cache/casshell``) holds
+one directory per CasADi version, platform and CPU architecture,
+``casadi-<version>-<sys.platform>-<platform.machine()>``, so that a home directory shared
+by x86 and ARM nodes keeps their libraries apart.  A library is ``<function>-<key>.so``,
+the key a hash of its C source, the compiler flags, the platform, the architecture and
+the compiler's identity (its path and the first line of ``<compiler> --version``, asked
+once per process when the first library is needed); beside it
+``<function>-<key>.so.sha256`` holds its SHA-256 (``sha256sum -c`` format).
+
+* A library is compiled in a private temporary directory, loaded there once as a test,
+  and only then copied into the cache: first the library, then its checksum, each
+  written under a temporary name and renamed with ``os.replace``.  Concurrent processes
+  may compile the same function at once; each ends up with a complete library, and a
+  partly written file never has a library's name.
+* A cached library is used only if its checksum matches.  A damaged or empty one, or
+  one that does not load, is removed and rebuilt once; one without a checksum (an
+  older cache, or a copy still being written) is rebuilt and replaced.
+* If a library cannot be built or loaded, the caller falls back as without a compiler
+  (interpreted CasADi, LAPACK, numpy: same results), and one :class:`CompilationWarning`
+  (one line, ``warnings`` module) is issued per process; later problems of the same
+  process are not reported.
+* A cache directory that cannot be written (read-only, full disk, a file in its place)
+  is still read; what has to be compiled is kept in a private temporary directory for
+  the run (removed at exit), again with one warning.
+* Size bound: after a library is written, the least recently used entries (by access
+  or modification time, whichever is later; each use sets the access time) are deleted
+  while the directory holds more than ``$CASSHELL_CACHE_MAX_MB`` MiB (default 500;
+  0 or less: no bound).
+
+:func:`cache_info` describes the cache and :func:`cache_clear` empties it.
 """
 from __future__ import annotations
 
 import atexit
+import functools
 import hashlib
+import math
 import os
+import platform
+import re
+import secrets
 import shutil
 import subprocess
+import sys
 import tempfile
+import time
+import warnings
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
 __all__ = ["compiled", "shared_library", "c_library", "jit_available", "cache_directory",
-           "BufferedFunction", "HotMap"]
+           "cache_info", "cache_clear", "CompilationWarning", "BufferedFunction", "HotMap"]
 
-_DIR: Path | None = None
 FLAGS = ("-O2", "-fPIC", "-shared")
+MAX_MB = 500.0  # default of $CASSHELL_CACHE_MAX_MB
+
+# per-process state
+_DIR: Path | None = None  # where this process writes libraries (cache_directory())
+_DIR_PROBLEM: str | None = None  # why that is not the configured directory
+_STORE_PROBLEM: str | None = None  # why writing to the cache failed (then not tried again)
+_PRIVATE: Path | None = None  # this process's temporary directory
+_WARNED = False  # one CompilationWarning per process
+
+_ENTRY = re.compile(r"[A-Za-z0-9_.+-]+-[0-9a-f]{24}\.(so|casadi)")  # libraries, saved functions
+_CHECKSUM = re.compile(r"[A-Za-z0-9_.+-]+-[0-9a-f]{24}\.so\.sha256")
+_TEMPORARY = re.compile(r"\..+\.tmp|[A-Za-z0-9_.+-]+-[0-9a-f]{24}\.\d+\.tmp")
+_LOAD_ERRORS = (OSError, RuntimeError, AttributeError, ValueError)
+
+
+class CompilationWarning(RuntimeWarning):
+    """A function could not be compiled or cached; it runs interpreted (same results,
+    slower), or its library is kept in a temporary directory for the run."""
+
+
+class _BuildError(Exception):
+    pass
 
 
 def _compiler() -> str | None:
@@ -41,71 +102,443 @@ def jit_available() -> bool:
     return _compiler() is not None
 
 
+@functools.lru_cache(maxsize=None)
+def _compiler_identity(compiler: str) -> str:
+    """The compiler's path and the first line of its ``--version`` (asked once)."""
+    try:
+        out = subprocess.run([compiler, "--version"], capture_output=True, text=True,
+                             errors="replace", timeout=60)
+        lines = (out.stdout.strip() or out.stderr.strip()).splitlines()
+    except (OSError, subprocess.SubprocessError):
+        lines = []
+    return f"{compiler} {lines[0].strip() if lines else ''}"
+
+
+def _key(code: str, flags: tuple, compiler: str) -> str:
+    parts = (code, " ".join(flags), sys.platform, platform.machine(),
+             _compiler_identity(compiler))
+    return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:24]
+
+
+def _one_line(text) -> str:
+    return " ".join(str(text).split())[:300]
+
+
+def _reason(exc: BaseException) -> str:
+    return _one_line(exc.strerror if isinstance(exc, OSError) and exc.strerror else exc)
+
+
+def _warn(message: str) -> None:
+    global _WARNED
+    if _WARNED:
+        return
+    _WARNED = True
+    warnings.warn_explicit(" ".join(message.split()) + " (further problems are not reported)",
+                           CompilationWarning, "casshell.jit", 0, module="casshell.jit")
+
+
+# -- directories --------------------------------------------------------------------
+
+def _root() -> Path:
+    return Path(os.environ.get("CASSHELL_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "casshell"))
+
+
+def _configured_directory() -> Path:
+    tag = f"casadi-{ca.__version__}-{sys.platform}-{platform.machine() or 'unknown'}"
+    return _root() / re.sub(r"[^A-Za-z0-9_.+-]", "_", tag)
+
+
+def _private_directory() -> Path:
+    """This process's temporary directory (removed at exit); raises OSError."""
+    global _PRIVATE
+    if _PRIVATE is None or not _PRIVATE.is_dir():
+        _PRIVATE = Path(tempfile.mkdtemp(prefix="casshell-jit-"))
+        atexit.register(shutil.rmtree, _PRIVATE, True)
+    return _PRIVATE
+
+
 def cache_directory() -> Path:
-    """Where compiled functions are kept (created on first use)."""
-    global _DIR
+    """Where this process writes compiled functions: the cache directory (created on
+    first use), or a private temporary directory if that cannot be written."""
+    global _DIR, _DIR_PROBLEM
     if _DIR is None:
-        base = os.environ.get("CASSHELL_CACHE") or os.path.join(
-            os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "casshell")
-        path = Path(base) / f"casadi-{ca.__version__}"
+        path = _configured_directory()
         try:
             path.mkdir(parents=True, exist_ok=True)
-            probe = tempfile.NamedTemporaryFile(dir=path, delete=True)
-            probe.close()
-        except OSError:
-            path = Path(tempfile.mkdtemp(prefix="casshell-jit-"))
-            atexit.register(shutil.rmtree, path, True)
+            with tempfile.NamedTemporaryFile(dir=path, prefix=".probe-", suffix=".tmp"):
+                pass
+        except OSError as exc:
+            _DIR_PROBLEM = f"cannot write to the cache directory {path} ({_reason(exc)})"
+            try:
+                path = _private_directory()
+            except OSError:
+                pass  # nowhere to write: every write fails later, and is handled there
         _DIR = path
     return _DIR
 
 
-def shared_library(name: str, code: str, flags: tuple = FLAGS) -> Path | None:
-    """The shared library compiled from the C source ``code``, from the disk cache or
-    compiled now; None without a compiler (or with CASSHELL_JIT=0) or if it fails."""
-    if not jit_available():
-        return None
-    key = hashlib.sha256((code + " ".join(flags)).encode()).hexdigest()[:24]
-    lib = cache_directory() / f"{name}-{key}.so"
-    if not lib.exists():
-        with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
-            c_file, so = Path(tmp) / "f.c", Path(tmp) / "f.so"
-            c_file.write_text(code)
-            try:
-                subprocess.run([_compiler(), *flags, str(c_file), "-o", str(so), "-lm"],
-                               check=True, capture_output=True, timeout=600)
-            except (OSError, subprocess.SubprocessError):
-                return None
-            os.replace(so, lib)  # atomic: concurrent processes may race, both correct
+def _directories() -> list[Path]:
+    """Where libraries are looked up: the configured directory (even if read-only),
+    then this process's own if different."""
+    own = cache_directory()
+    configured = _configured_directory()
+    return [configured, own] if own != configured and configured.is_dir() else [own]
+
+
+# -- files ----------------------------------------------------------------------------
+
+def _checksum_file(lib: Path) -> Path:
+    return lib.with_name(lib.name + ".sha256")
+
+
+def _status(lib: Path) -> str:
+    """'ok' if the library is complete (its recorded checksum matches); 'missing';
+    'unverified' if it has no checksum (perhaps being written: it is rebuilt, not
+    removed); else 'damaged' (empty, unreadable, or the checksum does not match)."""
+    try:
+        data = lib.read_bytes()
+    except FileNotFoundError:
+        return "missing"
+    except OSError:
+        return "damaged"
+    if not data:
+        return "damaged"
+    try:
+        text = _checksum_file(lib).read_text()
+    except FileNotFoundError:
+        return "unverified"
+    except (OSError, UnicodeDecodeError):
+        return "damaged"
+    return "ok" if text.split()[:1] == [hashlib.sha256(data).hexdigest()] else "damaged"
+
+
+def _discard(lib: Path) -> None:
+    for path in (lib, _checksum_file(lib)):
+        try:
+            path.unlink()
+        except OSError:
+            pass  # gone already, or a read-only cache: it is rebuilt elsewhere
+
+
+def _touch(path: Path) -> None:
+    """Record a use (the access time) for the size bound."""
+    try:
+        os.utime(path, ns=(time.time_ns(), path.stat().st_mtime_ns))
+    except OSError:
+        pass
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    """Write ``data`` to a temporary file beside ``path`` and rename it (raises OSError)."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}-{secrets.token_hex(4)}.tmp")
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+        raise
+
+
+def _cached(fname: str) -> Path | None:
+    """A verified library ``fname`` from the cache; damaged ones are removed (those
+    without a checksum are left to be replaced: never loaded either way)."""
+    for directory in _directories():
+        lib = directory / fname
+        status = _status(lib)
+        if status == "ok":
+            _touch(lib)
+            return lib
+        if status == "damaged":
+            _discard(lib)
+    return None
+
+
+def _build(fname: str, code: str, flags: tuple, compiler: str) -> Path:
+    """Compile ``code`` in a new private temporary directory and test-load it; the
+    library's path.  Raises _BuildError."""
+    import ctypes
+
+    try:
+        work = Path(tempfile.mkdtemp(prefix="build-", dir=_private_directory()))
+        (work / "f.c").write_text(code)
+    except OSError as exc:
+        raise _BuildError(f"cannot write a temporary file ({_reason(exc)})") from None
+    so = work / fname
+    name = Path(compiler).name
+    try:  # relative names in the build directory: the same library in every build
+        subprocess.run([compiler, *flags, "f.c", "-o", fname, "-lm"], cwd=work,
+                       check=True, capture_output=True, timeout=600)
+    except subprocess.CalledProcessError as exc:
+        err = exc.stderr.decode(errors="replace").strip().splitlines()
+        raise _BuildError(f"{name} failed with status {exc.returncode}"
+                          + (f": {err[0]}" if err else "")) from None
+    except (OSError, subprocess.SubprocessError) as exc:
+        raise _BuildError(f"{name} could not run ({_reason(exc)})") from None
+    finally:
+        try:
+            (work / "f.c").unlink()
+        except OSError:
+            pass
+    try:
+        if so.stat().st_size == 0:
+            raise _BuildError(f"{name} wrote an empty library")
+        probe = ctypes.CDLL(str(so))
+    except OSError as exc:
+        raise _BuildError(f"{name} wrote no loadable library ({_reason(exc)})") from None
+    try:
+        import _ctypes
+        _ctypes.dlclose(probe._handle)  # the tested file is loaded again from the cache
+    except (ImportError, AttributeError, OSError):
+        pass
+    return so
+
+
+def _keep(built: Path, fname: str) -> Path:
+    """Copy the tested library into the cache (with its checksum), then apply the size
+    bound; the path to load it from (the built file if the cache cannot be written)."""
+    global _STORE_PROBLEM
+    directory = cache_directory()
+    if _DIR_PROBLEM:
+        _warn(f"{_DIR_PROBLEM}; compiled functions are kept in a temporary directory "
+              "for this run")
+    if _STORE_PROBLEM:
+        return built
+    lib = directory / fname
+    try:
+        data = built.read_bytes()
+        _write_atomic(lib, data)
+        _write_atomic(_checksum_file(lib),
+                      f"{hashlib.sha256(data).hexdigest()}  {fname}\n".encode())
+    except OSError as exc:
+        _STORE_PROBLEM = f"cannot write to the cache directory {directory} ({_reason(exc)})"
+        _warn(f"{_STORE_PROBLEM}; compiled functions are kept in a temporary directory "
+              "for this run")
+        return built
+    _apply_size_bound(directory, keep=fname)
     return lib
+
+
+def _obtain(name: str, code: str, flags: tuple, load):
+    """``load(path)`` of the library compiled from ``code``: a verified one from the
+    cache, else built now and cached.  None without a compiler or with CASSHELL_JIT=0,
+    and, with one warning per process, if it can be neither built nor loaded."""
+    compiler = _compiler()
+    if compiler is None or os.environ.get("CASSHELL_JIT", "1") == "0":
+        return None
+    fname = f"{name}-{_key(code, flags, compiler)}.so"
+    problem = None
+    lib = _cached(fname)
+    if lib is not None:
+        try:
+            return load(lib)
+        except _LOAD_ERRORS as exc:  # verified, yet it does not load: rebuild it once
+            problem = f"{fname} does not load: {_one_line(exc)}"
+            _discard(lib)
+    try:
+        built = _build(fname, code, flags, compiler)
+    except _BuildError as exc:
+        problem = str(exc)
+    else:
+        stored = _keep(built, fname)
+        # loaded from the cache, or from where it was built if this process failed to
+        # load the cached file (it may still hold it under that name) or the cached copy
+        # does not load (another process may have just found it damaged and removed it)
+        for path in dict.fromkeys([built] if problem else [stored, built]):
+            try:
+                return load(path)
+            except _LOAD_ERRORS as exc:
+                problem = f"{fname} does not load: {_one_line(exc)}"
+        _discard(stored)
+    _warn(f"the compiled {name} is unavailable ({problem}); using the slower fallback "
+          "(same results)")
+    return None
+
+
+# -- size bound and management ------------------------------------------------------
+
+def _max_bytes() -> int | None:
+    raw = os.environ.get("CASSHELL_CACHE_MAX_MB", "").strip()
+    try:
+        mb = float(raw) if raw else MAX_MB
+    except ValueError:
+        mb = MAX_MB
+    return int(mb * 2**20) if math.isfinite(mb) and mb > 0 else None
+
+
+def _entries(directory: Path) -> list[dict]:
+    """casshell's libraries and saved functions in ``directory``, with their sizes
+    (a library's checksum included) and last use."""
+    out = []
+    try:
+        names = os.listdir(directory)
+    except OSError:
+        return out
+    for fname in names:
+        if not _ENTRY.fullmatch(fname):
+            continue
+        path = directory / fname
+        try:
+            st = path.stat()
+        except OSError:
+            continue
+        size = st.st_size
+        if fname.endswith(".so"):
+            try:
+                size += _checksum_file(path).stat().st_size
+            except OSError:
+                pass
+        out.append({"name": fname, "path": path, "bytes": size,
+                    "last_used": max(st.st_atime, st.st_mtime)})
+    return out
+
+
+def _remove_entry(path: Path) -> bool:
+    try:
+        path.unlink()
+    except OSError:
+        return False
+    if path.suffix == ".so":
+        try:
+            _checksum_file(path).unlink()
+        except OSError:
+            pass
+    return True
+
+
+def _apply_size_bound(directory: Path, keep: str) -> None:
+    limit = _max_bytes()
+    if limit is None:
+        return
+    entries = _entries(directory)
+    total = sum(e["bytes"] for e in entries)
+    for e in sorted(entries, key=lambda e: e["last_used"]):
+        if total <= limit:
+            break
+        if e["name"] != keep and _remove_entry(e["path"]):
+            total -= e["bytes"]
+
+
+def _own_files(directory: Path) -> list[Path]:
+    try:
+        names = os.listdir(directory)
+    except OSError:
+        return []
+    return [directory / n for n in names
+            if _ENTRY.fullmatch(n) or _CHECKSUM.fullmatch(n) or _TEMPORARY.fullmatch(n)]
+
+
+def _other_directories() -> list[Path]:
+    here = _configured_directory()
+    try:
+        return sorted(p for p in here.parent.glob("casadi-*") if p.is_dir() and p != here)
+    except OSError:
+        return []
+
+
+def cache_info() -> dict:
+    """The cache directory of this CasADi version, platform and architecture:
+    ``{"directory", "files", "bytes", "max_bytes", "entries", "other_directories"}``;
+    ``files`` and ``bytes`` count all of casshell's files there (libraries, checksums,
+    saved functions, leftover temporaries), ``entries`` lists the libraries and saved
+    functions, most recently used first (name, bytes with the checksum, last_used as a
+    POSIX time, verified: whether a library's checksum matches, None for other kinds),
+    ``other_directories`` those of other versions or architectures (directory, files,
+    bytes)."""
+    directory = _configured_directory()
+
+    def sizes(d):
+        files = _own_files(d)
+        total = 0
+        for p in files:
+            try:
+                total += p.stat().st_size
+            except OSError:
+                pass
+        return len(files), total
+
+    files, total = sizes(directory)
+    entries = [{"name": e["name"], "bytes": e["bytes"], "last_used": e["last_used"],
+                "verified": (_status(e["path"]) == "ok") if e["name"].endswith(".so")
+                else None}
+               for e in sorted(_entries(directory), key=lambda e: -e["last_used"])]
+    others = []
+    for d in _other_directories():
+        n, b = sizes(d)
+        others.append({"directory": str(d), "files": n, "bytes": b})
+    return {"directory": str(directory), "files": files, "bytes": total,
+            "max_bytes": _max_bytes(), "entries": entries, "other_directories": others}
+
+
+def cache_clear(all_directories: bool = False) -> int:
+    """Remove casshell's libraries (with their checksums), saved functions and leftover
+    temporaries from the cache directory (and, with ``all_directories``, from those of
+    other CasADi versions and architectures under ``$CASSHELL_CACHE``); other files are
+    left alone.  Returns the number of libraries and saved functions removed.  Libraries
+    already loaded by running processes stay usable."""
+    dirs = [_configured_directory()] + (_other_directories() if all_directories else [])
+    removed = 0
+    for d in dirs:
+        for path in _own_files(d):
+            try:
+                path.unlink()
+            except OSError:
+                continue
+            removed += bool(_ENTRY.fullmatch(path.name))
+        if d != dirs[0]:
+            try:
+                d.rmdir()  # only if empty
+            except OSError:
+                pass
+    return removed
+
+
+# -- public compilation ---------------------------------------------------------------
+
+def _probe(path: Path) -> Path:
+    import ctypes
+
+    ctypes.CDLL(str(path))
+    return path
+
+
+def shared_library(name: str, code: str, flags: tuple = FLAGS) -> Path | None:
+    """A loadable shared library compiled from the C source ``code``: from the disk cache
+    if its checksum matches, else compiled now (and cached).  None without a compiler
+    (or with CASSHELL_JIT=0), or if it cannot be built (one CompilationWarning)."""
+    return _obtain(name, code, flags, _probe)
 
 
 def c_library(name: str, code: str, signatures: dict, flags: tuple = FLAGS):
     """The C source ``code`` compiled (cached, :func:`shared_library`) and loaded with
     ctypes, its functions typed by ``signatures`` {name: (argtypes, restype)}; None
-    without a compiler.  Arrays are passed by address (``a.ctypes.data``, c_void_p)."""
+    without a compiler, or if it cannot be built or loaded (one CompilationWarning).
+    Arrays are passed by address (``a.ctypes.data``, c_void_p)."""
     import ctypes
 
-    path = shared_library(name, code, flags)
-    if path is None:
-        return None
-    lib = ctypes.CDLL(str(path))
-    for fname, (argtypes, restype) in signatures.items():
-        getattr(lib, fname).argtypes = argtypes
-        getattr(lib, fname).restype = restype
-    return lib
+    def load(path):
+        lib = ctypes.CDLL(str(path))
+        for fname, (argtypes, restype) in signatures.items():
+            getattr(lib, fname).argtypes = argtypes
+            getattr(lib, fname).restype = restype
+        return lib
+
+    return _obtain(name, code, flags, load)
 
 
 def compiled(f: ca.Function) -> ca.Function:
-    """A compiled copy of the SX function ``f`` (or ``f`` itself without a compiler)."""
+    """A compiled copy of the SX function ``f`` (or ``f`` itself without a compiler, or
+    if it cannot be compiled: one CompilationWarning)."""
+    if not jit_available():
+        return f
     gen = ca.CodeGenerator(f.name(), {"with_header": False})
     gen.add(f)
-    lib = shared_library(f.name(), gen.dump()) if jit_available() else None
-    if lib is None:
-        return f  # no compiler, or it failed: keep the interpreted function
-    try:
-        return ca.external(f.name(), str(lib))
-    except RuntimeError:
-        return f
+    ext = _obtain(f.name(), gen.dump(), FLAGS, lambda path: ca.external(f.name(), str(path)))
+    return f if ext is None else ext
 
 
 class BufferedFunction:
