@@ -19,6 +19,7 @@ import shutil
 import subprocess
 import sys
 import time
+import tomllib
 import warnings
 from pathlib import Path
 
@@ -28,10 +29,12 @@ import pytest
 from casshell import jit
 
 REPO = Path(__file__).resolve().parents[1]
+# the command line's entry point (casshell.cli:main), wherever the project declares it
+CLI = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["scripts"]["casshell"]
 SOLVE = ["solve", "volvox", "--n", "200", "--json"]
-RUN = ("import sys, casshell\n"
+RUN = ("import importlib, sys, casshell\n"
        f"assert casshell.__file__.startswith({str(REPO)!r}), casshell.__file__\n"
-       "from casshell.cli import main\n"
+       f"main = getattr(importlib.import_module({CLI.split(':')[0]!r}), {CLI.split(':')[1]!r})\n"
        f"sys.exit(main({SOLVE!r}))\n")
 SRC = "int casshell_test_add(int a, int b) { return a + b + %d; }\n"
 SIGS = {"casshell_test_add": ([ctypes.c_int, ctypes.c_int], ctypes.c_int)}
