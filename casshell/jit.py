@@ -61,10 +61,9 @@ import warnings
 from pathlib import Path
 
 import casadi as ca
-import numpy as np
 
 __all__ = ["compiled", "shared_library", "c_library", "jit_available", "cache_directory",
-           "cache_info", "cache_clear", "CompilationWarning", "BufferedFunction", "HotMap"]
+           "cache_info", "cache_clear", "CompilationWarning"]
 
 FLAGS = ("-O2", "-fPIC", "-shared")
 MAX_MB = 500.0  # default of $CASSHELL_CACHE_MAX_MB
@@ -539,63 +538,3 @@ def compiled(f: ca.Function) -> ca.Function:
     gen.add(f)
     ext = _obtain(f.name(), gen.dump(), FLAGS, lambda path: ca.external(f.name(), str(path)))
     return f if ext is None else ext
-
-
-class BufferedFunction:
-    """Call a CasADi function on numpy arrays through preallocated buffers.
-
-    Converting numpy arrays to CasADi matrices and back costs about 100 ns per number,
-    which dominates the evaluation of the small mapped functions of continuation.  The
-    buffer interface reads and writes the arrays in place (CasADi stores matrices column
-    by column, i.e. as the C-ordered transpose).  Outputs are returned as fresh arrays.
-    """
-
-    def __init__(self, f: ca.Function):
-        for i in range(f.n_out()):  # the buffer holds nonzeros only: outputs must be dense
-            if not f.sparsity_out(i).is_dense():
-                raise ValueError(f"output {i} of {f.name()} is sparse; densify it")
-        self.f = f
-        self._buf, self._eval = f.buffer()
-        self._ins = [np.zeros((f.size2_in(i), f.size1_in(i))) for i in range(f.n_in())]
-        self._outs = [np.zeros((f.size2_out(i), f.size1_out(i))) for i in range(f.n_out())]
-        for i, a in enumerate(self._ins):
-            self._buf.set_arg(i, memoryview(a))
-        for i, a in enumerate(self._outs):
-            self._buf.set_res(i, memoryview(a))
-
-    def __call__(self, *args):
-        for dst, src in zip(self._ins, args):
-            cols, rows = dst.shape
-            a = np.asarray(src, dtype=float)
-            if a.shape == (rows, cols):
-                dst[...] = a.T
-            elif a.size == rows:  # one column for every column (or a scalar)
-                dst[...] = a.reshape(1, rows)
-            else:
-                dst[...] = np.broadcast_to(a.reshape(rows, -1), (rows, cols)).T
-        self._eval()
-        out = [a.T.copy() for a in self._outs]
-        return out[0] if len(out) == 1 else out
-
-
-class HotMap:
-    """``kernel`` (an SX function of one interval) mapped over ``n`` intervals and called
-    through buffers, first as a map over ``scalar`` (the kernel compiled alone, or the
-    kernel itself), and after ``after`` calls as one compiled C function of the whole
-    map, the loop included: several times faster again, but compiled per ``n`` (once
-    per machine, cached on disk), so only for sizes in repeated use."""
-
-    AFTER = 8
-
-    def __init__(self, kernel: ca.Function, n: int, scalar: ca.Function | None = None,
-                 after: int | None = None):
-        self.kernel, self.n = kernel, n
-        self.after = self.AFTER if after is None else after
-        self.calls = 0
-        self._f = BufferedFunction((kernel if scalar is None else scalar).map(n))
-
-    def __call__(self, *args):
-        self.calls += 1
-        if self.calls == self.after and jit_available():
-            self._f = BufferedFunction(compiled(self.kernel.map(self.n)))
-        return self._f(*args)

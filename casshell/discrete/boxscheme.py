@@ -33,7 +33,8 @@ from functools import cached_property, lru_cache
 import casadi as ca
 import numpy as np
 
-from ..jit import HotMap, compiled
+from ..jit import compiled
+from ..kernels import HotMap
 from ..problem.models import EnergyModel
 from ..problem.scene import POLE, Scene
 from .layout import LOCAL, Blocks, Layout

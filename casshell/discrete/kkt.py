@@ -30,7 +30,8 @@ import numpy as np
 import scipy.sparse as sps
 
 from ..errors import InputError
-from ..jit import HotMap, compiled
+from ..jit import compiled
+from ..kernels import HotMap
 from ..linalg.banded import BandLayout
 from ..linalg.inertia import Inertia
 from .boxscheme import Discretisation, cell_functions, geometry_function, stationarity_units

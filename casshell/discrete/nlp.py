@@ -20,7 +20,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import InputError
-from ..jit import BufferedFunction
+from ..kernels import BufferedFunction
 from ..problem.scene import casadi_name
 from .boxscheme import Discretisation, cell_functions, stationarity_units
 from .layout import LOCAL

@@ -362,7 +362,7 @@ def _stacked_function() -> ca.Function:
 
 @functools.lru_cache(maxsize=16)
 def _mapped_function(size: int):
-    from ..jit import BufferedFunction
+    from ..kernels import BufferedFunction
 
     return BufferedFunction(_stacked_function().map(size))
 

@@ -24,7 +24,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import ConstrictionError, InputError
-from ..jit import HotMap
+from ..kernels import HotMap
 
 __all__ = ["Param", "Scene", "POLE", "FREE", "casadi_name"]
 
