@@ -201,6 +201,25 @@ def _cmd_bench(args) -> int:
     return 0
 
 
+def _cmd_cache(args) -> int:
+    from .. import jit
+    from ..results import to_json
+
+    if args.action == "clear":
+        count = jit.cache_clear(all_directories=args.all)
+        print(f"removed {count} compiled libraries")
+        return 0
+    info = jit.cache_info()
+    if args.json:
+        print(to_json(info))
+        return 0
+    limit = info["max_bytes"]
+    limit = "none" if not limit else f"{limit / 2**20:.0f} MiB"
+    print(f"compiled-kernel cache {info['directory']}: {info['files']} files, "
+          f"{info['bytes'] / 2**20:.1f} MiB (limit {limit}), {len(info['entries'])} entries")
+    return 0
+
+
 def _cmd_scenes(args) -> int:
     from ..problem.scenes import SCENES
 
@@ -286,6 +305,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("rest", nargs=argparse.REMAINDER,
                    help="the benchmark's own options (see 'casshell bench NAME --help')")
     p.set_defaults(func=_cmd_bench)
+
+    p = sub.add_parser("cache", help="the disk cache of compiled kernels ($CASSHELL_CACHE)")
+    p.add_argument("action", choices=("info", "clear"), help="show the cache, or empty it")
+    p.add_argument("--all", action="store_true",
+                   help="with clear: also other CasADi versions' and architectures' folders")
+    p.add_argument("--json", action="store_true", help="with info: print one JSON object")
+    p.set_defaults(func=_cmd_cache)
 
     p = sub.add_parser("scenes", help="list the built-in scenes and their parameters")
     p.set_defaults(func=_cmd_scenes)
