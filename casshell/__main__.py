@@ -1,0 +1,6 @@
+"""``python -m casshell``: the command line (:mod:`casshell.app.cli`)."""
+import sys
+
+from .app.cli import main
+
+sys.exit(main())
