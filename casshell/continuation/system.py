@@ -25,7 +25,7 @@ from ..linalg.inertia import smallest_reduced_eigenvalue
 from ..results import ErrorEstimate
 from ..solvers.cascade import run_level
 from ..solvers.homotopy import homotopy
-from ..solvers.newton import Acceptance, accept, rounding_floor
+from ..solvers.newton import Acceptance, accept
 from .branch import BranchPoint
 from .core import Continuer, State
 
@@ -88,12 +88,8 @@ class ShellSystem:
 
     def floor(self, w: np.ndarray) -> float:
         """Rounding floor of the stationarity measure at w (parameter held)."""
-        K, z = self.kkt, w[:-1]
         geo, _ = self._geometry(float(w[-1]), False)
-        P0 = K.evaluate(z, geo, None, self.c, self.xfix)
-        units = K._units(P0)
-        return rounding_floor(lambda zp: np.max(np.abs(
-            K.evaluate(zp, geo, None, self.c, self.xfix).F[: K.nf] - P0.F[: K.nf]) / units), z)
+        return self.kkt.stationarity_floor(w[:-1], geo, self.c, self.xfix)
 
     def state_from(self, x, lam_g, mu, iterations=0, seconds=0.0) -> State:
         """A state from an IPOPT solution (its multipliers rescaled to this scaling)."""

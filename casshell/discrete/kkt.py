@@ -228,6 +228,16 @@ class KKTSystem:
                           minlength=self.z.N)[: self.nf]
         return stationarity_units(mag)
 
+    def stationarity_floor(self, z, geo, scale: float, xfix) -> float:
+        """The rounding floor of :meth:`stationarity` at z: how much the measure moves
+        when z is perturbed by a few ulps (:func:`casshell.solvers.newton.rounding_floor`)."""
+        from ..solvers.newton import rounding_floor
+
+        P0 = self.evaluate(z, geo, None, scale, xfix)
+        units, nf = self._units(P0), self.nf
+        return rounding_floor(lambda zp: np.max(np.abs(
+            self.evaluate(zp, geo, None, scale, xfix).F[:nf] - P0.F[:nf]) / units), z)
+
     def stationarity(self, P: KKTPoint) -> tuple[float, float]:
         """The KKT check of :meth:`IpoptNLP.stationarity` (per-unknown relative
         stationarity, max compatibility residual) from the cell terms of P: each

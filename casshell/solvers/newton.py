@@ -163,12 +163,7 @@ class FixedProblem:
 
     def floor(self, z: np.ndarray) -> float:
         """The rounding floor of the stationarity measure at z (:func:`rounding_floor`)."""
-        K, geo, c, xfix = self.K, self.geo, self.c, self.xfix
-        P0 = K.evaluate(z, geo, None, c, xfix)
-        units = K._units(P0)
-        nf = K.nf
-        return rounding_floor(
-            lambda zp: np.max(np.abs(K.evaluate(zp, geo, None, c, xfix).F[:nf] - P0.F[:nf]) / units), z)
+        return self.K.stationarity_floor(z, self.geo, self.c, self.xfix)
 
     def check(self, z: np.ndarray, P=None) -> tuple[Acceptance, object]:
         """The acceptance of z (from its residual evaluation P, computed if not given)."""
