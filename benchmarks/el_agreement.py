@@ -255,7 +255,7 @@ def main(argv=None) -> int:
           + "; ".join(sources))
 
     try:
-        from casshell.bench import machine_info
+        from accuracy import machine_info
         machine = machine_info()
     except Exception:  # noqa: BLE001 - only provenance
         machine = {"python": sys.version, "platform": platform.platform(),

@@ -4,11 +4,13 @@ Run:  python benchmarks/fuzz_campaign.py --cases 1000 --seed 0
 
 Every case is classified (:func:`run_case`) as one of
 
-* ``converged_ok``: ``converged=True``, finite energy and d, and the independent
-  stationarity check (:func:`casshell.verify.stationarity.projected_gradient`) passes
-  (below THRESHOLD, or within 10 x the rounding floor of a stiff case);
-* ``converged_but_failed_check``: ``converged=True`` but the check fails, the energy
-  disagrees with the numpy re-implementation, or energy/d are not finite (must be 0);
+* ``converged_ok``: ``converged=True``, finite energy and d (the reported values and
+  the plain ones on the mesh), and the independent stationarity check
+  (:func:`casshell.verify.stationarity.projected_gradient`) passes (below THRESHOLD, or
+  within 10 x the rounding floor of a stiff case);
+* ``converged_but_failed_check``: ``converged=True`` but the check fails, the mesh
+  energy (``energy_mesh``) disagrees with the numpy re-implementation, or energy/d are
+  not finite (must be 0);
 * ``not_converged``: ``converged=False`` with a non-empty message;
 * ``input_error``: :class:`casshell.InputError` with a non-empty message;
 * ``other_casshell_error``: another :class:`casshell.CasshellError` with a message;
@@ -39,17 +41,24 @@ import math
 import sys
 import time
 import traceback
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-import casshell
-from casshell.errors import CasshellError, InputError
-from casshell.scene import FREE, POLE, Param, Scene
-from casshell.verify.stationarity import THRESHOLD, projected_gradient, rounding_floor
+_ROOT = str(Path(__file__).resolve().parents[1])
+if _ROOT not in sys.path:  # run from a source checkout: use its casshell
+    sys.path.insert(0, _ROOT)
 
+import casshell  # noqa: E402
+from casshell.errors import CasshellError, InputError  # noqa: E402
+from casshell.problem.scene import FREE, POLE, Param, Scene  # noqa: E402
+from casshell.results import versions  # noqa: E402
+from casshell.verify.stationarity import THRESHOLD, projected_gradient, rounding_floor  # noqa: E402
+
+_WARNING = getattr(casshell, "CasshellWarning", UserWarning)  # solve()'s warnings
 FUNCS = ("f0s", "f0phi", "k0s", "k0phi")
 CATEGORIES = ("converged_ok", "converged_but_failed_check", "not_converged", "input_error",
               "other_casshell_error", "crash")
@@ -279,8 +288,10 @@ def check_solution(sol, scene: Scene) -> tuple[bool, str, dict]:
     info["worst"] = chk["worst"]
     info["casshell_stationarity"] = sol.stationarity
     problems = []
-    if not (math.isfinite(sol.energy) and math.isfinite(sol.d)):
-        problems.append(f"energy={sol.energy!r} d={sol.d!r}")
+    values = {"energy": sol.energy, "d": sol.d, "energy_mesh": sol.energy_mesh,
+              "d_mesh": sol.d_mesh}
+    if not all(math.isfinite(v) for v in values.values()):
+        problems.append(" ".join(f"{k}={v!r}" for k, v in values.items()))
     if not chk["relative"] <= THRESHOLD:
         # a stiff case may sit at its rounding floor (casshell accepts within 10x of it)
         floor = rounding_floor(sol, scene)
@@ -293,8 +304,8 @@ def check_solution(sol, scene: Scene) -> tuple[bool, str, dict]:
     if not chk["boundary"] <= 1e-12:
         problems.append(f"pole condition violated by {chk['boundary']:.3g}")
     tol = ENERGY_RTOL * max(chk["energy_magnitude"], 1e-300)
-    if not abs(chk["energy"] - sol.energy) <= tol:
-        problems.append(f"energy {sol.energy!r} vs numpy {chk['energy']!r}")
+    if not abs(chk["energy"] - sol.energy_mesh) <= tol:  # the plain value on the mesh
+        problems.append(f"energy_mesh {sol.energy_mesh!r} vs numpy {chk['energy']!r}")
     return not problems, "; ".join(problems), info
 
 
@@ -310,8 +321,10 @@ def run_case(case: Case) -> dict:
     out = {"case": case.describe(), "anomalies": []}
     t0 = time.perf_counter()
     try:
-        sol = casshell.solve(case.scene, case.model, n=case.n, params=case.params,
-                             error_estimate=case.error_estimate)
+        with warnings.catch_warnings():  # they repeat sol.message, which is recorded
+            warnings.simplefilter("ignore", _WARNING)
+            sol = casshell.solve(case.scene, case.model, n=case.n, params=case.params,
+                                 error_estimate=case.error_estimate)
     except InputError as exc:
         out.update(category="input_error", message=str(exc), error_type=type(exc).__name__)
     except CasshellError as exc:
@@ -321,7 +334,7 @@ def run_case(case: Case) -> dict:
         out.update(category="crash", error_type=type(exc).__name__,
                    message=str(exc), traceback=traceback.format_exc())
     else:
-        out.update(converged=sol.converged, status=sol.status, message=sol.message,
+        out.update(converged=sol.converged, status=str(sol.status), message=sol.message,
                    stationarity=sol.stationarity)
         if sol.converged:
             try:
@@ -404,7 +417,7 @@ def campaign(cases: int, seed: int, n_range=(50, 200), keep_tracebacks=5,
         "message_kinds": dict(sorted(kinds.items(), key=lambda kv: -kv[1])),
         "crashes": crashes, "failed_checks": failed, "bad_input_accepted": accepted,
         "records": records,
-        "versions": casshell.solution.versions(),
+        "versions": versions(),
     }
 
 

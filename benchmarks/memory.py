@@ -3,12 +3,12 @@
 tracemalloc sees only Python allocations, not CasADi's/IPOPT's/MUMPS's C++ ones, so
 each n runs in a new interpreter that reports ``resource.getrusage(RUSAGE_SELF).ru_maxrss``
 (the peak RSS, KiB on Linux) at stages: after ``import casshell`` (the baseline), after
-building the NLPs of n and n/2 (``get_discretisation``), and after ``casshell.solve()``
-(nested solves with the error estimate, the default path: it includes the
-post-processing and the self-contact check of both solutions).  Two more workers per n
-build and solve one NLP on n only, without any post-processing: ``sx``
-(``Discretisation(..., expand=True)``, casshell's default) and ``mx`` (``expand=False``)
-(``--no-mx`` skips the latter).
+building the discretisations of n, n/2 and n/4 (``get_discretisation``), and after
+``casshell.solve()`` (nested solves with the error estimate, the default path: Newton on
+n/4, n/2 and n, with the post-processing and the self-contact check of the finest
+solution).  Two more workers per n build and solve one IPOPT NLP on n only, without any
+post-processing: ``sx`` (``IpoptNLP(disc, expand=True)``, casshell's default) and
+``mx`` (``expand=False``) (``--no-mx`` skips the latter).
 
 Run:  python benchmarks/memory.py [--quick] [--model M] [--no-mx]
 Writes benchmarks/results/memory.json (--out to change).
@@ -45,27 +45,29 @@ def worker(n: int, model: str, k: float, w: float, mode: str):
     out = {"n": n, "model": model, "mode": mode, "start_mib": _maxrss_mib()}
     sys.path.insert(0, str(ROOT))
     import casshell
-    from casshell.discretisation import Discretisation, get_discretisation
-    from casshell.mesh import make_mesh
-    from casshell.models import get_model
-    from casshell.scenes import get_scene
+    from casshell.discrete.boxscheme import Discretisation, get_discretisation
+    from casshell.discrete.mesh import make_mesh
+    from casshell.discrete.nlp import IpoptNLP
+    from casshell.problem.models import get_model
+    from casshell.problem.scenes import get_scene
 
     out["import_mib"] = _maxrss_mib()
     sc, md = get_scene("volvox"), get_model(model)
     t0 = time.perf_counter()
-    if mode == "solve":
-        get_discretisation(sc, md, n)
-        get_discretisation(sc, md, n // 2)
+    if mode == "solve":  # the discretisations solve() builds (the nested n/2, n/4)
+        for m in [n, n // 2] + ([n // 4] if (n // 2) % 2 == 0 and n // 4 >= 16 else []):
+            get_discretisation(sc, md, m)
         out["build_seconds"] = time.perf_counter() - t0
         out["build_mib"] = _maxrss_mib()
         sol = casshell.solve("volvox", model, n=n, k=k, w=w)
         out.update(converged=sol.converged, solve_seconds=sol.solve_seconds, d=sol.d)
     else:
-        disc = Discretisation(sc, md, n, expand=(mode == "sx"))
+        nlp = IpoptNLP(Discretisation(sc, md, n), expand=(mode == "sx"))
+        nlp._graph  # the NLP's graph (IPOPT itself is built on the first solve)
         out["build_seconds"] = time.perf_counter() - t0
         out["build_mib"] = _maxrss_mib()
         p = sc.resolve(None, k=k, w=w)
-        _, _, _, stats, sec = disc.solve(make_mesh(sc, p, n), sc.vector(p))
+        _, _, _, stats, sec = nlp.solve(make_mesh(sc, p, n), sc.vector(p))
         out.update(converged=stats.get("return_status"), solve_seconds=sec)
     out["solve_mib"] = _maxrss_mib()
     out["current_after_solve_mib"] = _current_rss_mib()
@@ -105,7 +107,8 @@ def main(argv=None):
         worker(args.worker, args.model, args.k, args.w, args.mode)
         return
     sys.path.insert(0, str(ROOT))
-    from casshell.bench import machine_info, write_results
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from accuracy import machine_info, write_results
 
     ns = tuple(args.ns) if args.ns else (QUICK_NS if args.quick else NS)
     modes = ("solve", "sx") if args.no_mx else ("solve", "sx", "mx")
@@ -123,8 +126,8 @@ def main(argv=None):
     out = write_results(res, args.out, t_all)
 
     print(f"\nvolvox {args.model}, kb={-args.k:g}, w={args.w:g}: peak RSS (MiB, ru_maxrss) in a fresh "
-          f"process; 'solve' = casshell.solve (NLPs on n and n/2, SX, with post-processing and "
-          f"contact checks), 'sx'/'mx' = one NLP on n, IPOPT only")
+          f"process; 'solve' = casshell.solve (n, n/2, n/4, Newton, with post-processing and "
+          f"the contact check), 'sx'/'mx' = one IPOPT NLP on n, no post-processing")
     hdr = (f"{'n':>5} {'mode':>5} | {'import':>7} {'+build':>7} {'+solve':>7} | {'peak':>7} "
            f"{'build s':>7} {'solve s':>7}")
     print(hdr)

@@ -1,11 +1,12 @@
 """One-time NLP build cost against n, SX-expanded (expand=True, casshell's default) vs MX.
 
-For each n: build ``Discretisation(scene, model, n, expand=...)`` (uncached; the
-``build_seconds`` it records: the CasADi graph, the KKT check and post-processing
-functions; IPOPT is built on first use, ``ipopt_build_seconds``), then the first IPOPT
-solve on it and the median of ``--repeats`` further solves (all cold, from the
+For each n: build ``Discretisation(scene, model, n)`` and its IPOPT NLP
+``IpoptNLP(disc, expand=...)`` (uncached; ``build_seconds`` is what both record: the
+per-interval and post-processing functions, the CasADi graph of the NLP and the KKT
+check; IPOPT itself is built on first use, ``ipopt_build_seconds``), then the first
+IPOPT solve on it and the median of ``--repeats`` further solves (all cold, from the
 undeformed shape), plus the end-to-end ``casshell.solve()`` (Newton on n/4, n/2, n, the
-default path) on empty NLP and KKT caches against a repeated call.  The compiled
+default path) on empty discretisation and KKT caches against a repeated call.  The compiled
 per-interval kernels are loaded once per process from the disk cache (casshell.jit),
 so a first call here does not include C compilation; ``compile_seconds`` at the top
 records what a first use on a new machine costs (the kernels compiled into an empty
@@ -22,14 +23,18 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+for _p in (Path(__file__).resolve().parents[1], Path(__file__).resolve().parent):
+    if str(_p) not in sys.path:  # this checkout's casshell; accuracy.py's helpers
+        sys.path.insert(0, str(_p))
 
 import casshell  # noqa: E402
-from casshell.bench import machine_info, write_results  # noqa: E402
-from casshell.discretisation import Discretisation, get_discretisation  # noqa: E402
-from casshell.mesh import make_mesh  # noqa: E402
-from casshell.models import get_model  # noqa: E402
-from casshell.scenes import get_scene  # noqa: E402
+from accuracy import machine_info, write_results  # noqa: E402
+from casshell.discrete import kkt  # noqa: E402
+from casshell.discrete.boxscheme import Discretisation, get_discretisation  # noqa: E402
+from casshell.discrete.mesh import make_mesh  # noqa: E402
+from casshell.discrete.nlp import IpoptNLP  # noqa: E402
+from casshell.problem.models import get_model  # noqa: E402
+from casshell.problem.scenes import get_scene  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 NS = (100, 200, 400, 800, 1600, 3200, 6400)
@@ -37,25 +42,27 @@ QUICK_NS = (100, 200, 400, 800, 1600)
 
 
 def disc_case(sc, md, p, n, expand, repeats, max_solve_seconds):
-    disc = Discretisation(sc, md, n, expand=expand)
+    disc = Discretisation(sc, md, n)
+    nlp = IpoptNLP(disc, expand=expand)
     nodes = make_mesh(sc, p, n)
     pvec = sc.vector(p)
-    disc._graph  # the MX graph, built on first use, counted in build_seconds
+    nlp._graph  # the MX graph, built on first use, counted in its build_seconds
     t0 = time.perf_counter()
-    x, _, _, stats, sec = disc.solve(nodes, pvec)
+    x, _, _, stats, sec = nlp.solve(nodes, pvec)
     first_wall = time.perf_counter() - t0
-    out = {"n": n, "expand": expand, "build_seconds": disc.build_seconds,
-           "ipopt_build_seconds": disc.ipopt_build_seconds,
+    out = {"n": n, "expand": expand, "build_seconds": disc.build_seconds + nlp.build_seconds,
+           "functions_build_seconds": disc.build_seconds, "nlp_build_seconds": nlp.build_seconds,
+           "ipopt_build_seconds": nlp.ipopt_build_seconds,
            "first_solve_seconds": sec, "first_solve_wall": first_wall,
            "status": stats.get("return_status"), "iterations": stats.get("iter_count")}
     reps = []
     if sec <= max_solve_seconds:
         for _ in range(repeats):
-            reps.append(disc.solve(nodes, pvec)[4])
+            reps.append(nlp.solve(nodes, pvec)[4])
     out["repeat_solve_seconds_all"] = reps
     out["repeat_solve_seconds"] = statistics.median(reps) if reps else math.nan
     out["first_over_repeat"] = sec / out["repeat_solve_seconds"] if reps else math.nan
-    del disc
+    del disc, nlp
     _release()
     return out
 
@@ -72,8 +79,8 @@ def _compile_seconds(model) -> float:
     import tempfile
 
     code = ("import time, casshell\n"
-            "from casshell.kkt import _cell_kernels\n"
-            "from casshell.models import get_model\n"
+            "from casshell.discrete.kkt import _cell_kernels\n"
+            "from casshell.problem.models import get_model\n"
             "t = time.perf_counter(); _cell_kernels(get_model(%r)); print(time.perf_counter() - t)"
             % model)
     with tempfile.TemporaryDirectory() as tmp:
@@ -85,9 +92,19 @@ def _compile_seconds(model) -> float:
         return math.nan
 
 
-def end_to_end(model, n, params, repeats):
-    from casshell import kkt
+def _nested_build_seconds(sc, md, n) -> float:
+    """Build time of the discretisations solve() used on n, n/2 and (where the Newton
+    cascade starts there) n/4, IPOPT's NLP graph included where it was built."""
+    ns = [n, n // 2] + ([n // 4] if (n // 2) % 2 == 0 and n // 4 >= 16 else [])
+    total = 0.0
+    for m in ns:
+        disc = get_discretisation(sc, md, m)
+        nlp = disc.__dict__.get("nlp")  # built only if IPOPT was needed
+        total += disc.build_seconds + (nlp.build_seconds if nlp is not None else 0.0)
+    return total
 
+
+def end_to_end(model, n, params, repeats):
     kkt.clear_caches()
     get_discretisation.cache_clear()
     _release()
@@ -101,17 +118,17 @@ def end_to_end(model, n, params, repeats):
         walls.append(time.perf_counter() - t0)
         solves.append(s.solve_seconds)
     sc, md = get_scene("volvox"), get_model(model)
-    build = get_discretisation(sc, md, n).build_seconds + get_discretisation(sc, md, n // 2).build_seconds
+    build = _nested_build_seconds(sc, md, n)
     get_discretisation.cache_clear()
     _release()
     return {"n": n, "first_call_wall": first, "first_call_solve_seconds": s1.solve_seconds,
-            "build_seconds_n_and_half": build, "repeat_call_wall": statistics.median(walls),
+            "build_seconds_nested": build, "repeat_call_wall": statistics.median(walls),
             "repeat_solve_seconds": statistics.median(solves), "converged": s1.converged}
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="n up to 1600")
+    ap.add_argument("--quick", action="store_true", help=f"n in {QUICK_NS}")
     ap.add_argument("--ns", type=int, nargs="*", default=None)
     ap.add_argument("--model", default="large-bending")
     ap.add_argument("--k", type=float, default=8.5)
@@ -148,7 +165,7 @@ def main(argv=None):
     out = write_results(res, args.out, t_all)
 
     by = {(r["n"], r["expand"]): r for r in res["discretisation"]}
-    print(f"\nvolvox {md.name}, kb={-args.k:g}, w={args.w:g}: Discretisation(n, expand) "
+    print(f"\nvolvox {md.name}, kb={-args.k:g}, w={args.w:g}: IpoptNLP(Discretisation(n), expand) "
           f"build and IPOPT solves (s; repeat = median of {args.repeats})")
     hdr = (f"{'n':>5} | {'SX build':>8} {'SX first':>8} {'SX rep':>8} {'1st/rep':>7} | "
            f"{'MX build':>8} {'MX first':>8} {'MX rep':>8} {'1st/rep':>7} | "
@@ -163,13 +180,14 @@ def main(argv=None):
               f"{b['repeat_solve_seconds']:8.3f} {b['first_over_repeat']:7.2f} | "
               f"{b['build_seconds'] / a['build_seconds']:11.2f} "
               f"{b['first_solve_seconds'] / a['first_solve_seconds']:11.2f}")
-    print(f"\nend to end casshell.solve() (n/4, n/2, n, error estimate), empty NLP and KKT caches vs repeated")
+    print("\nend to end casshell.solve() (n/4, n/2, n, error estimate), empty discretisation "
+          "and KKT caches vs repeated ('builds': their build time)")
     hdr = (f"{'n':>5} | {'first call':>10} {'builds':>8} {'its solve':>9} | {'repeat call':>11} "
            f"{'its solve':>9} | {'first/repeat':>12}")
     print(hdr)
     print("-" * len(hdr))
     for e in res["end_to_end"]:
-        print(f"{e['n']:5d} | {e['first_call_wall']:10.3f} {e['build_seconds_n_and_half']:8.3f} "
+        print(f"{e['n']:5d} | {e['first_call_wall']:10.3f} {e['build_seconds_nested']:8.3f} "
               f"{e['first_call_solve_seconds']:9.3f} | {e['repeat_call_wall']:11.3f} "
               f"{e['repeat_solve_seconds']:9.3f} | {e['first_call_wall'] / e['repeat_call_wall']:12.2f}")
     print(f"\ntotal {res['seconds']:.1f}s; wrote {out}")

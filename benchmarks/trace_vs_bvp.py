@@ -3,14 +3,15 @@
 Volvox w = 0.5, classical and large-bending models, k = 0, 0.1, ..., 8 (the same
 natural-parameter points for both routes), in one run:
 
-* casshell: :class:`casshell.continuation.ShellSystem` on the nested meshes n, n/2 and
+* casshell: :class:`casshell.continuation.system.ShellSystem` on the nested meshes n, n/2 and
   n/4 (n = the smallest mesh whose extrapolated d error is <= 1e-6 at kb=-8.5, w=0.5
   for both models in benchmarks/results/accuracy.json, else 800), started at k = 0 by
   Newton from the undeformed shape and stepped in k with ``Continuer.fixed`` (Newton on
   the KKT equations from the secant predictor through the last two states; a failed
   step is split, then re-solved by IPOPT).  d at each k is the three-level (Romberg)
-  extrapolation from the three meshes, as ``solve()`` reports it (E and d as
-  ``evaluate_state`` computes them, without its contact check).
+  extrapolation from the three meshes, as ``solve()`` reports it
+  (:func:`casshell.solvers.extrapolation.estimate` of the three levels, E and d of each
+  as ``evaluate_state`` computes them, without its contact check).
 * BVP: :func:`casshell.verify.bvp.solve_el` at ``--bvp-tol`` (default 1e-4), each point
   warm-started from the previous ELResult (a failed step is split).
 
@@ -26,7 +27,6 @@ Writes benchmarks/results/trace_vs_bvp.json (--out to change).
 import argparse
 import collections
 import json
-import math
 import statistics
 import sys
 import time
@@ -34,14 +34,18 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+for _p in (Path(__file__).resolve().parents[1], Path(__file__).resolve().parent):
+    if str(_p) not in sys.path:  # this checkout's casshell; accuracy.py's helpers
+        sys.path.insert(0, str(_p))
 
-from casshell.bench import machine_info, write_results  # noqa: E402
-from casshell.continuation import Continuer, ShellSystem  # noqa: E402
+from accuracy import machine_info, write_results  # noqa: E402
+from casshell.continuation.core import Continuer  # noqa: E402
+from casshell.continuation.system import ShellSystem  # noqa: E402
+from casshell.discrete.quantities import evaluate_state, light_state  # noqa: E402
 from casshell.errors import SolverError  # noqa: E402
-from casshell.models import get_model  # noqa: E402
-from casshell.scenes import get_scene  # noqa: E402
-from casshell.solving import evaluate_state, richardson, romberg  # noqa: E402
+from casshell.problem.models import get_model  # noqa: E402
+from casshell.problem.scenes import get_scene  # noqa: E402
+from casshell.solvers.extrapolation import Level, estimate  # noqa: E402
 from casshell.verify.bvp import solve_el  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -76,10 +80,6 @@ class Track:
         self.cont = Continuer(self.sys, mu_scale=span)
         self.state = None
         self.history = []  # earlier states, newest first, for the predictor
-        sy = self.sys
-        self.z_span = float(sy.scene.midline(float(sy.nodes[-1]))[1]) - float(
-            sy.scene.midline(float(sy.nodes[0]))[1])
-        self.t_index = sy.scene.names.index("t")
 
     def start(self, k):
         self.state = self.sys.start(self.cont, k)
@@ -102,31 +102,34 @@ class Track:
             if cur is not None:
                 self.history, self.state = [], cur
                 return {"how": f"newton x{m}", "iterations": its}
-        x = self.sys.kkt.x_from(st.w[:-1], self.sys.xfix)  # last resort: IPOPT
+        x = self.sys.x_of(st)  # last resort: IPOPT
         self.history, self.state = [], self.sys.start(self.cont, k, x0=x)
         return {"how": "ipopt", "iterations": self.state.iterations}
 
+    def level(self, energy, d):
+        """The current state as one level of the nested extrapolation."""
+        sy = self.sys
+        return Level(sy.disc.n, energy, d, sy.disc.split(sy.x_of(self.state)).psit)
+
     def values(self, full=False, cell_energies_off=False):
-        """E and d of the current state: as ``solving.evaluate_state`` computes them, but
-        without its contact check (``full=True``: by evaluate_state itself); E from the
-        cell energies of the step's final check when it has them (the same sum;
-        ``cell_energies_off``: by post-processing)."""
+        """E and d of the current state: as ``evaluate_state`` computes them, but
+        without its contact check (``full=True``: by evaluate_state itself, with it);
+        from the cell energies of the step's final check when it has them
+        (``light_state``, the same sum as solve()'s Newton levels; ``cell_energies_off``:
+        by post-processing)."""
         st = self.state
         sy = self.sys
-        x = sy.kkt.x_from(st.w[:-1], sy.xfix)
+        x = sy.x_of(st)
         pv = sy.pvec(float(st.w[-1]))
         if full:
             q = evaluate_state(sy.disc, sy.nodes, pv, x)
-            return q["energy"], q["d"]
-        _, P, F = sy.disc.split(x)
-        dz = np.diff(sy.nodes) * F * np.sin(0.5 * (P[1:] + P[:-1]))
-        d = self.z_span - float(np.sum(dz))
+            return q.energy, q.d
         energies = getattr(st.kkt, "energies", None)
         if energies is not None and not cell_energies_off:  # from the step's own check
-            return 2 * math.pi * pv[self.t_index] * float(np.sum(energies)), d
-        data = sy.disc.postprocess(sy.nodes, pv, x)
-        energy = 2 * math.pi * sum(float(np.sum(data["w_" + k])) for k in ("stretch", "couple", "bend"))
-        return energy, d
+            q = light_state(sy.disc, sy.nodes, pv, x, energies)
+        else:
+            q = evaluate_state(sy.disc, sy.nodes, pv, x, contact=False)
+        return q.energy, q.d
 
 
 def trace_casshell(model, ks, n, w):
@@ -164,8 +167,10 @@ def trace_casshell(model, ks, n, w):
             assert abs(Ef2 - Ef) <= 1e-13 * abs(Ef) + 1e-16 and abs(df2 - df) <= 1e-13, (Ef, Ef2, df, df2)
             t_run += t_contact
         (Ef, df), (Ec, dc), (Eq, dq) = vals
-        pts.append({"k": k, "d": romberg(df, dc, dq), "energy": romberg(Ef, Ec, Eq),
-                    "d_richardson": richardson(df, dc),
+        E, d, err, _ = estimate(*(tr.level(Ei, di) for tr, (Ei, di) in zip(tracks, vals)))
+        pts.append({"k": k, "d": d, "energy": E, "extrapolation": err.method,
+                    "error_d": err.d, "error_energy": err.energy,
+                    "d_richardson": err.richardson_d,
                     "d_fine": df, "d_coarse": dc, "d_quarter": dq,
                     "energy_fine": Ef, "energy_coarse": Ec, "energy_quarter": Eq,
                     "seconds": sum(secs), "seconds_fine": secs[0], "seconds_coarse": secs[1],

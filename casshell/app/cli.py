@@ -195,7 +195,10 @@ def _cmd_bench(args) -> int:
     try:
         runpy.run_path(str(script), run_name="__main__")
     except SystemExit as exc:
-        return int(exc.code or 0)
+        if exc.code is None or isinstance(exc.code, int):
+            return int(exc.code or 0)
+        print(f"casshell: error: {exc.code}", file=sys.stderr)
+        return 1
     finally:
         sys.argv = old
     return 0

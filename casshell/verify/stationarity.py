@@ -294,7 +294,7 @@ def _least_squares_multipliers(At, g, method="sparse"):
 def projected_gradient(sol, scene: Scene | None = None, method: str = "sparse") -> dict:
     """Independent stationarity check of a :class:`casshell.Solution` (module docstring).
 
-    ``scene`` is needed for a scene that is not built in (``sol.scene`` is only a name);
+    ``scene``: the scene, if not ``sol.scene``;
     ``method`` (``"sparse"`` or ``"dense"``) how the least-squares multipliers are found.
     Returns a dict with
 
@@ -306,7 +306,7 @@ def projected_gradient(sol, scene: Scene | None = None, method: str = "sparse") 
       of stiff scenes); ``worst_absolute``: where ``absolute`` is attained;
     * ``constraint``: ``max |c(x)|`` (compatibility residual per unit length);
     * ``boundary``: largest deviation of a pole-fixed unknown from its value;
-    * ``energy``: E of the numpy re-implementation (agrees with ``sol.energy``);
+    * ``energy``: E of the numpy re-implementation (agrees with ``sol.energy_mesh``);
       ``energy_magnitude``: the sum of |cell energies| (for relative comparisons);
     * ``lam``: the multipliers.  Locations are ``(block, index, s)`` with block one of
       ``"rt", "psit", "fs"``.
