@@ -1,6 +1,7 @@
 """Write docs/api.md, the API reference, from the docstrings of casshell's public API
-(``casshell.__all__``).  Run: ``python docs/make_api.py``; tests/test_docs.py checks that
-the committed file is up to date."""
+(``casshell.__all__``).  Run: ``python docs/make_api.py``; ``--check`` exits 1 if the
+committed file is stale (tests/test_docs.py runs it in a fresh process, where only the
+built-in models are registered)."""
 from __future__ import annotations
 
 import inspect
@@ -63,5 +64,7 @@ def render() -> str:
 
 if __name__ == "__main__":
     sys.path.insert(0, str(HERE.parent))
+    if "--check" in sys.argv:  # exit 1 if the committed file is stale
+        sys.exit(0 if (HERE / "api.md").read_text() == render() else 1)
     (HERE / "api.md").write_text(render())
     print(f"wrote {HERE / 'api.md'}")

@@ -13,8 +13,9 @@ import json
 import time
 from pathlib import Path
 
-from casshell import analysis, plots
-from casshell.continuation import trace
+from casshell import trace
+from casshell import viz as plots
+from casshell.continuation import analysis
 
 WIDTHS = (0.3, 0.5, 0.6, 0.7, 0.8, 0.9)
 MODELS = ("classical", "large-bending")

@@ -9,7 +9,7 @@ Run:  python examples/compare_models.py [--kb -8.5] [--w 0.5] [--n 400] [--quick
 import argparse
 
 import casshell
-from casshell import plots
+from casshell import viz as plots
 
 
 def main(argv=None):
@@ -25,9 +25,9 @@ def main(argv=None):
             for m in ("large-bending", "classical")]
     print(f"{'':14s} {'E':>14s} {'stretch':>12s} {'couple':>12s} {'bend':>12s} {'d':>10s}")
     for s in sols:
-        sp, e = s.energy_split, s.error_estimate
-        print(f"{s.model:14s} {s.energy:14.8f} {sp['stretch']:12.6g} {sp['couple']:12.6g} "
-              f"{sp['bend']:12.6g} {s.d:10.6f}  (± {e['energy']:.1e}, ± {e['d']:.1e})")
+        sp, e = s.energy_split_mesh, s.error  # split on the mesh; E, d extrapolated
+        print(f"{s.model.name:14s} {s.energy:14.8f} {sp['stretch']:12.6g} {sp['couple']:12.6g} "
+              f"{sp['bend']:12.6g} {s.d:10.6f}  (± {e.energy:.1e}, ± {e.d:.1e})")
     fig = plots.figure5([(None, sols)])
     print("wrote", plots.save(fig, args.out))
     return sols

@@ -8,8 +8,9 @@ Run:  python examples/energy_landscape.py [--w 0.7] [--model classical] [--n 400
 """
 import argparse
 
-from casshell import analysis, plots
-from casshell.continuation import trace
+from casshell import trace
+from casshell import viz as plots
+from casshell.continuation import analysis
 
 
 def main(argv=None):

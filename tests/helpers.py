@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 
 import casshell
+from casshell.continuation.core import SmallSystem
 
 #: the Volvox points of the acceptance criteria: (model, kb, w)
 VOLVOX_POINTS = [
@@ -30,7 +31,7 @@ def sphere_radius(sol: casshell.Solution) -> float:
     return float(sol.rt[i])
 
 
-class ToySCurve:
+class ToySCurve(SmallSystem):
     """Two unknowns (a, b), one constraint a - b = 0, energy
     E = (a^4 + b^4)/8 - (a^2 + b^2)/4 - mu (a + b)/2 - c (a - b)^2.
 
@@ -38,19 +39,21 @@ class ToySCurve:
     folds at x = -+1/sqrt(3), mu = +-2/(3 sqrt 3); the reduced Hessian (orthonormal
     basis (1, 1)/sqrt 2) is (3x^2 - 1)/2, while the full Hessian has the extra
     eigenvalue (3x^2 - 1)/2 - 4c across the constraint (negative for large c), which
-    the reduction must ignore.  Unknowns w = (a, b, lam, mu)."""
+    the reduction must ignore.  Unknowns w = (a, b, lam, mu).  A point is accepted
+    at max|F| <= tol (SmallSystem's check)."""
 
     nf, m = 2, 1
     W = (0.5, 0.5, 0.0, 1.0)
+    tol = 1e-13
 
     def __init__(self, c: float = 2.0):
         self.c = c
 
-    def evaluate(self, w):
+    def evaluate(self, w, derivative=True):
         import numpy as np
         import scipy.sparse as sps
 
-        from casshell.kkt import KKTPoint
+        from casshell.discrete.kkt import KKTPoint
 
         a, b, lam, mu = w
         c = self.c
@@ -60,5 +63,5 @@ class ToySCurve:
         J = np.array([[1.5 * a**2 - 0.5 - 2 * c, 2 * c, 1.0],
                       [2 * c, 1.5 * b**2 - 0.5 - 2 * c, -1.0],
                       [1.0, -1.0, 0.0]])
-        Fmu = np.array([-0.5, -0.5, 0.0])
+        Fmu = np.array([-0.5, -0.5, 0.0]) if derivative else None
         return KKTPoint(F, sps.csc_matrix(J), Fmu)

@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from casshell import analysis
-from casshell.continuation import trace
-from casshell.critical import critical_width, min_slope
+from casshell.continuation import analysis
+from casshell.continuation.trace import trace
+from casshell.continuation.critical import critical_width, min_slope
 
 
 @pytest.fixture(scope="module")

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from casshell.errors import SolverError
-from casshell.models import get_model
-from casshell.scenes import sphere, volvox
+from casshell.problem.models import get_model
+from casshell.problem.scenes import sphere, volvox
 from casshell.verify.bvp import (continue_el, extrapolate_regular, pole_analysis, resultants,
                                  shell_resultants, solve_el, stiffness_matrix)
 
@@ -160,7 +160,7 @@ def test_free_edge_hemisphere():
     """A free edge (natural conditions H = Q = 0): the pure-stretch hemisphere is exact."""
     import casadi as ca
 
-    from casshell.scene import FREE, POLE, Param, Scene
+    from casshell.problem.scene import FREE, POLE, Param, Scene
 
     hemi = Scene(name="hemi", length=math.pi / 2,
                  midline=lambda s: (ca.sin(s), -ca.cos(s), s),

@@ -1,21 +1,24 @@
 """Command line: summaries, JSON, and one-line errors with exit status 2."""
+import importlib.util
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
-from casshell.cli import main
+from casshell.app.cli import main
 
 
 def test_solve_json_has_the_documented_keys(capsys):
     assert main(["solve", "volvox", "--model", "classical", "--set", "k=3", "--n", "200", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    for key in ("scene", "model", "params", "n", "energy", "energy_split", "d", "converged",
-                "status", "iterations", "solve_seconds", "error_estimate"):
+    for key in ("scene", "model", "params", "n", "energy", "energy_split_mesh", "d",
+                "energy_mesh", "d_mesh", "converged", "status", "iterations", "seconds",
+                "error"):
         assert key in out
-    assert set(out["energy_split"]) == {"stretch", "couple", "bend"}
-    assert {"energy", "d"} <= set(out["error_estimate"])
+    assert set(out["energy_split_mesh"]) == {"stretch", "couple", "bend"}
+    assert {"energy", "d"} <= set(out["error"])
     assert out["params"]["k"] == 3.0 and out["n"] == 200 and out["converged"] is True
 
 
@@ -32,7 +35,7 @@ def test_solve_summary_is_readable(capsys, tmp_path):
     (["solve", "volvox", "--set", "w=-1"], "w=-1"),
     (["solve", "volvox", "--set", "w=abc"], "not a number"),
     (["solve", "volvox", "--set", "k=9", "--set", "w=0.5"], "constriction"),
-    (["solve", "volvox", "--model", "elastic"], "unknown model"),
+    (["solve", "volvox", "--model", "elastic"], "argument --model: invalid choice: 'elastic'"),
     (["solve", "torus"], "unknown scene"),
     (["solve", "volvox", "--n", "7"], "mesh size"),
     (["solve", "volvox", "--n", "x"], "invalid int"),
@@ -46,7 +49,7 @@ def test_errors_are_one_line_with_status_2(capsys, argv, words):
 
 
 def test_installed_entry_point_exit_status():
-    res = subprocess.run([sys.executable, "-m", "casshell.cli", "solve", "volvox", "--set", "t=0"],
+    res = subprocess.run([sys.executable, "-m", "casshell.app.cli", "solve", "volvox", "--set", "t=0"],
                          capture_output=True, text=True)
     assert res.returncode == 2 and "t=0" in res.stderr and "Traceback" not in res.stderr
 
@@ -57,13 +60,23 @@ def test_scenes_lists_parameters(capsys):
     assert "volvox" in out and "delta" in out and "kb" in out
 
 
+def _benchmark(name):
+    """A script of the source checkout's benchmarks/ folder, imported as a module."""
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(f"benchmark_{name}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def test_bench_accuracy_small(tmp_path):
     """The accuracy benchmark's API on one point and model: every route timed, errors
     against the BVP, the extrapolated d far more accurate than the plain one, JSON and
     plot written."""
     import json
 
-    from casshell.bench import ROUTES, accuracy
+    bench = _benchmark("accuracy")
+    ROUTES, accuracy = bench.ROUTES, bench.accuracy
 
     res = accuracy(points=["kb-2_w0.2"], models=["classical"], ns=[200, 400], repeats=1,
                    out_dir=tmp_path, bvp_tol=1e-8, verbose=False)

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from casshell.coefficients import (
+from casshell.problem.coefficients import (
     ENERGY_COEFFS,
     RAW_COEFFS,
     SERIES_THRESHOLD,

@@ -5,9 +5,10 @@ import numpy as np
 import pytest
 
 import casshell
-from casshell.branch import Branch
-from casshell.continuation import Continuer, State, trace
-from casshell.kkt import reduced_inertia, smallest_reduced_eigenvalue
+from casshell.continuation.branch import Branch
+from casshell.continuation.core import Continuer, State
+from casshell.continuation.trace import trace
+from casshell.linalg.inertia import reduced_inertia, smallest_reduced_eigenvalue
 
 from helpers import ToySCurve
 
@@ -17,7 +18,7 @@ FOLD_X = 1 / math.sqrt(3)
 
 def _toy_trace():
     sys = ToySCurve(c=2.0)
-    cont = Continuer(sys, ftol=1e-13)
+    cont = Continuer(sys)  # accepts at max|F| <= ToySCurve.tol = 1e-13
     x0 = np.roots([1, 0, -1, 1.0])  # x^3 - x - mu = 0 at mu = -1
     x0 = float(np.real(x0[np.isreal(x0)][0]))
     w0 = np.array([x0, x0, 0.0, -1.0])
@@ -27,10 +28,11 @@ def _toy_trace():
 
 
 def test_toy_s_curve_folds_located_to_1e8():
-    sys, (states, taus, folds, reason) = _toy_trace()
-    assert reason == "reached"
+    sys, fol = _toy_trace()
+    states, folds = fol.states, fol.folds
+    assert fol.reason == "reached"
     assert len(folds) == 2
-    (i1, f1, _), (i2, f2, _) = folds
+    f1, f2 = folds[0].state, folds[1].state
     assert abs(f1.w[-1] - FOLD_MU) < 1e-8 and abs(f1.w[0] - (-FOLD_X)) < 1e-6
     assert abs(f2.w[-1] + FOLD_MU) < 1e-8 and abs(f2.w[0] - FOLD_X) < 1e-6
     # every state solves the analytic equilibrium equation
@@ -40,8 +42,9 @@ def test_toy_s_curve_folds_located_to_1e8():
 
 
 def test_toy_s_curve_stability_from_reduced_hessian():
-    sys, (states, taus, folds, reason) = _toy_trace()
-    (i1, _, _), (i2, _, _) = folds
+    sys, fol = _toy_trace()
+    states, folds = fol.states, fol.folds
+    i1, i2 = folds[0].after, folds[1].after
     for k, st in enumerate(states):
         x = st.w[0]
         J = st.kkt.J
@@ -56,10 +59,10 @@ def test_toy_s_curve_stability_from_reduced_hessian():
 
 
 def test_toy_tangent_parameter_component_changes_sign_at_folds():
-    sys, (states, taus, folds, reason) = _toy_trace()
-    signs = np.sign([t[-1] for t in taus])
+    sys, fol = _toy_trace()
+    signs = np.sign([t[-1] for t in fol.tangents])
     changes = np.flatnonzero(np.diff(signs) != 0) + 1
-    assert list(changes) == [folds[0][0], folds[1][0]]
+    assert list(changes) == [fol.folds[0].after, fol.folds[1].after]
 
 
 @pytest.fixture(scope="module")
@@ -95,7 +98,7 @@ def test_volvox_fold_agrees_with_minimiser_limit(s_curve):
     lower = [p for p in s_curve.points[: f1.after] if p.value <= f1.value]
     below = casshell.solve("volvox", "classical", n=200, w=0.7, k=f1.value - 1e-4,
                            error_estimate=False)
-    assert abs(below.d - f1.d) < 0.02
+    assert abs(below.d_mesh - f1.d) < 0.02
     nat = trace("volvox", "classical", "k", 5.0, 7.0, n=200, w=0.7, method="natural",
                 progress=False, step=0.05)
     assert "fold" in nat.stopped
@@ -130,10 +133,10 @@ def test_natural_steps_without_dF_dmu_reach_the_same_states(model):
     """Continuer.fixed with derivative=False (Newton at the fixed parameter, F-only
     final check) and with the bordered corrector give the same equilibria, and E from
     the check's cell energies is the post-processed E."""
-    from casshell.continuation import ShellSystem
-    from casshell.scenes import get_scene
-    from casshell.models import get_model
-    from casshell.solving import evaluate_state
+    from casshell.continuation.system import ShellSystem
+    from casshell.problem.scenes import get_scene
+    from casshell.problem.models import get_model
+    from casshell.discrete.quantities import evaluate_state
 
     sc, md = get_scene("volvox"), get_model(model)
     p = sc.resolve(None, k=0.0, w=0.5)
@@ -149,4 +152,4 @@ def test_natural_steps_without_dF_dmu_reach_the_same_states(model):
     x = sy.kkt.x_from(b.w[:-1], sy.xfix)
     q = evaluate_state(sy.disc, sy.nodes, sy.pvec(2.0), x, contact=False)
     E = 2 * math.pi * p["t"] * float(np.sum(b.kkt.energies))
-    assert abs(E - q["energy"]) <= 1e-12 * abs(q["energy"])
+    assert abs(E - q.energy) <= 1e-12 * abs(q.energy)

@@ -3,7 +3,7 @@ solved with scipy's solve_bvp (casshell.verify), for the acceptance points."""
 import pytest
 
 import casshell
-from casshell.scenes import volvox
+from casshell.problem.scenes import volvox
 from casshell.verify import continue_el, solve_el
 
 from helpers import VOLVOX_POINTS, rel
@@ -19,22 +19,22 @@ def case(request):
     return model, kb, w, el
 
 
+@pytest.mark.slow  # n = 1600
 def test_minimiser_agrees_with_bvp_after_refinement(case):
     model, kb, w, el = case
     assert el.success
     fine = casshell.solve("volvox", model, n=1600, kb=kb, w=w)
     assert fine.converged
-    e = fine.error_estimate
-    assert rel(e["extrapolated_energy"], el.energy) < 1e-6
-    assert rel(e["extrapolated_d"], el.d) < 1e-6
+    assert rel(fine.energy, el.energy) < 1e-6  # the extrapolated (best) values
+    assert rel(fine.d, el.d) < 1e-6
 
 
 def test_error_estimate_within_factor_three_of_error_against_bvp(case):
     model, kb, w, el = case
     sol = casshell.solve("volvox", model, kb=kb, w=w)  # default mesh
     for key, ref in (("energy", el.energy), ("d", el.d)):
-        true = abs(getattr(sol, key) - ref)
-        est = sol.error_estimate[key]
+        true = abs(getattr(sol, key + "_mesh") - ref)
+        est = getattr(sol.error, key + "_mesh")
         assert true / 3 <= est <= 3 * true, (key, est, true)
 
 
@@ -44,12 +44,12 @@ def test_three_level_extrapolation_and_its_estimate(case):
     BVP's own tolerance here is 1e-9) and within their estimated error."""
     model, kb, w, el = case
     sol = casshell.solve("volvox", model, n=800, kb=kb, w=w)
-    e = sol.error_estimate
-    assert e["extrapolation"] == "romberg-3"
-    true = abs(e["extrapolated_d"] - el.d)
+    e = sol.error
+    assert e.method == "romberg-3"
+    true = abs(sol.d - el.d)
     assert true < 1e-8
-    assert true <= e["extrapolated_error_d"] + 2e-9  # + the BVP's own error
-    assert rel(e["extrapolated_energy"], el.energy) < 1e-8
+    assert true <= e.d + 2e-9  # + the BVP's own error
+    assert rel(sol.energy, el.energy) < 1e-8
 
 
 def test_pole_grading_restores_the_extrapolation_order():
@@ -60,6 +60,6 @@ def test_pole_grading_restores_the_extrapolation_order():
     graded = casshell.solve("volvox", "large-bending", n=400, kb=-2, w=0.2)
     plain = casshell.solve("volvox", "large-bending", n=400, kb=-2, w=0.2,
                            mesh=casshell.MeshSpec(pole_grading=1))
-    err = lambda s: abs(s.error_estimate["extrapolated_d"] - el.d)
+    err = lambda s: abs(s.d - el.d)
     assert err(plain) > 5e-8
     assert err(graded) < 1e-8

@@ -1,6 +1,7 @@
 """The project's own documents say what the code does."""
-import importlib.util
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import casshell
@@ -9,11 +10,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_api_reference_is_up_to_date():
-    spec = importlib.util.spec_from_file_location("make_api", ROOT / "docs" / "make_api.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    assert (ROOT / "docs" / "api.md").read_text() == mod.render(), \
-        "docs/api.md is stale: run python docs/make_api.py"
+    r = subprocess.run([sys.executable, str(ROOT / "docs" / "make_api.py"), "--check"])
+    assert r.returncode == 0, "docs/api.md is stale: run python docs/make_api.py"
 
 
 def test_model_document_is_in_the_project_and_referenced():

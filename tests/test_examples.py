@@ -16,7 +16,8 @@ def _load(name):
 def test_custom_scene_example(capsys):
     runpy.run_path(str(EXAMPLES / "custom_scene.py"), run_name="__main__")
     out = capsys.readouterr().out
-    assert out.count("converged=True") == 2
+    # repr(Solution) shows the status, "<solver>: converged[ at the rounding floor]"
+    assert out.count(": converged") == 2 and "not converged" not in out
 
 
 def test_energy_landscape_example(tmp_path, capsys):
@@ -29,5 +30,5 @@ def test_energy_landscape_example(tmp_path, capsys):
 def test_compare_models_example(tmp_path, capsys):
     lb, cl = _load("compare_models").main(["--quick", "--out", str(tmp_path / "c.png")])
     assert lb.converged and cl.converged
-    assert cl.d > lb.d  # the classical model is more invaginated at kb = -8.5, w = 0.5
+    assert cl.d_mesh > lb.d_mesh  # the classical model is more invaginated at kb = -8.5, w = 0.5
     assert (tmp_path / "c.png").stat().st_size > 10000

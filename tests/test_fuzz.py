@@ -25,7 +25,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 import casshell
-from casshell.scenes import volvox
+from casshell.problem.scenes import volvox
 from casshell.verify import stationarity
 from casshell.verify.stationarity import THRESHOLD, BoxProblem, projected_gradient
 
@@ -140,8 +140,8 @@ def test_volvox_threshold_measurements(volvox_solutions, model, kb, w):
     assert chk["relative"] < 1e-2 * THRESHOLD
     assert chk["global_relative"] <= chk["relative"]
     assert chk["constraint"] < 1e-10 and chk["boundary"] == 0.0
-    scale = sum(abs(v) for v in sol.energy_split.values())
-    assert abs(chk["energy"] - sol.energy) <= 1e-12 * scale
+    scale = sum(abs(v) for v in sol.energy_split_mesh.values())
+    assert abs(chk["energy"] - sol.energy_mesh) <= 1e-12 * scale
     assert stationarity.passes(chk)
 
 
@@ -170,18 +170,20 @@ def test_one_global_scale_would_miss_a_perturbation_in_a_stiff_scene(volvox_solu
     assert chk["global_relative"] < THRESHOLD < 1e3 * THRESHOLD < chk["relative"]
 
 
+@pytest.mark.slow  # n = 1600, twice
 def test_near_constriction_solution_is_stationary_everywhere():
     """|eta| = 0.99996 (moduli ~ 4e7 times the classical ones), n = 1600: the answer is
     stationary to the rounding floor of the problem by the independent check (measured:
     relative 3e-5, floor 9e-4), and Newton and IPOPT agree on it."""
     sol = casshell.solve("volvox", "large-bending", n=1600, k=8.533, w=0.5)
+    assert sol.converged, sol.message  # the default solve must converge here
     chk = projected_gradient(sol)
     floor = stationarity.rounding_floor(sol)
-    assert not sol.converged or stationarity.passes(
+    assert stationarity.passes(
         chk, threshold=max(THRESHOLD, 10 * floor)), (sol.stationarity, chk["relative"], floor)
-    other = casshell.solve("volvox", "large-bending", n=1600, k=8.533, w=0.5, newton=False)
-    if sol.converged and other.converged:
-        assert abs(sol.d - other.d) < 1e-8
+    other = casshell.solve("volvox", "large-bending", n=1600, k=8.533, w=0.5, solver="ipopt")
+    assert other.converged, other.message  # measured: both converge (at the rounding floor)
+    assert abs(sol.d_mesh - other.d_mesh) < 1e-8
 
 
 def test_non_finite_solution_fails(volvox_solutions):
@@ -192,15 +194,23 @@ def test_non_finite_solution_fails(volvox_solutions):
     assert chk["relative"] == math.inf and not stationarity.passes(chk)
 
 
-def test_custom_scene_needs_the_scene_object():
+def test_custom_scene_needs_the_scene_object(tmp_path):
+    """A Solution keeps its Scene object, so the check needs no scene argument; a saved
+    custom-scene solution holds only the scene's name and needs the object to load."""
     sc = fc.template("cap", 1.8, 0, 0, False)
     sol = casshell.solve(sc, "classical", n=64, params={"t": 0.1, "k0s_c": 2.0,
                                                         "k0phi_c": 2.0})
     assert sol.converged
     chk = projected_gradient(sol, sc)
     assert stationarity.passes(chk)
+    assert projected_gradient(sol)["relative"] == chk["relative"]  # sol.scene is sc
     with pytest.raises(casshell.InputError, match="unknown scene"):
-        projected_gradient(sol)
+        projected_gradient(sol, sc.name)  # a name alone: not a built-in scene
+    path = sol.save(tmp_path / "custom.json")
+    with pytest.raises(casshell.InputError, match="custom scene"):
+        casshell.Solution.load(path)
+    back = casshell.Solution.load(path, scene=sc)
+    assert stationarity.passes(projected_gradient(back))
 
 
 # ------------------------------------------------------------------ property
@@ -316,6 +326,7 @@ def test_campaign_script_smoke(tmp_path):
                     + sum(res["anomalies"].values()) else 0)
 
 
+@pytest.mark.slow  # n = 1600
 def test_rounding_floor_of_the_independent_check():
     """The change of the independent residual under a few-ulp perturbation: far below
     THRESHOLD at the default Volvox point, within two decades of it at |eta| = 0.999

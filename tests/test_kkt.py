@@ -4,13 +4,14 @@ import numpy as np
 import pytest
 
 import casshell
-from casshell import banded
-from casshell.discretisation import get_discretisation
-from casshell.kkt import get_kkt
-from casshell.mesh import make_mesh
-from casshell.models import get_model
-from casshell.scenes import get_scene
-from casshell.solving import _homotopy
+from casshell.linalg import banded
+from casshell.discrete.boxscheme import get_discretisation
+from casshell.discrete.kkt import get_kkt
+from casshell.discrete.mesh import make_mesh
+from casshell.problem.models import get_model
+from casshell.problem.scenes import get_scene
+from casshell.solvers.homotopy import homotopy as _homotopy
+from casshell.solvers.newton import FixedProblem
 
 
 def _random_band(n, kl, ku, rng):
@@ -55,7 +56,7 @@ def test_newton_kkt_check_equals_the_discretisation_check(model):
     """The stationarity measured from Newton's last evaluation is the one of
     Discretisation.stationarity (same definition, independent assembly)."""
     sol = casshell.solve("volvox", model, 200, kb=-8.5, w=0.5)
-    assert sol.status == "Newton_KKT_Converged"
+    assert sol.status.solver is casshell.Solver.NEWTON and sol.converged
     sc, md = get_scene("volvox"), get_model(model)
     disc = get_discretisation(sc, md, 200)
     pvec = sc.vector(sol.params)
@@ -65,7 +66,7 @@ def test_newton_kkt_check_equals_the_discretisation_check(model):
     x = np.concatenate([sol.rt, sol.psit, sol.fs])
     hom = _homotopy(disc, sol.s, pvec)  # a Newton solution with its multipliers
     assert hom is not None
-    xh, lam = hom[0], hom[1]
+    xh, lam = hom.x, hom.lam
     np.testing.assert_allclose(xh, x, atol=1e-9)
     geo, _ = K.data(sol.s, pvec, derivative=False)
     c = disc.scale / disc.stiffness(geo)
@@ -77,7 +78,7 @@ def test_newton_kkt_check_equals_the_discretisation_check(model):
     xp[K.fix_idx] = xfix
     lp = lam * (1 + 1e-6 * rng.standard_normal(len(lam)))
     mine = K.stationarity(K.evaluate(K.z_from(xp, lp), geo, None, c, xfix))
-    theirs = disc.stationarity(sol.s, pvec, xp, lp)
+    theirs = disc.nlp.stationarity(sol.s, pvec, xp, lp)
     assert mine[0] > 1e-6
     assert mine[0] == pytest.approx(theirs[0], rel=1e-6)
     assert mine[1] == pytest.approx(theirs[1], rel=1e-6)
@@ -89,11 +90,12 @@ def test_newton_cascade_finds_the_ipopt_minimum(model, kb, w):
     """The default pipeline (Newton from the undeformed shape on n/4, then n/2, n) and
     IPOPT on every mesh reach the same minimum."""
     a = casshell.solve("volvox", model, 400, kb=kb, w=w)
-    b = casshell.solve("volvox", model, 400, kb=kb, w=w, newton=False)
+    b = casshell.solve("volvox", model, 400, kb=kb, w=w, solver="ipopt")
     assert a.converged and b.converged
-    assert a.status == "Newton_KKT_Converged" and b.status != "Newton_KKT_Converged"
-    assert abs(a.energy - b.energy) <= 1e-10 * sum(abs(v) for v in a.energy_split.values())
-    assert abs(a.d - b.d) < 1e-9
+    assert a.status.solver is casshell.Solver.NEWTON and b.status.solver is casshell.Solver.IPOPT
+    assert abs(a.energy_mesh - b.energy_mesh) <= 1e-10 * sum(
+        abs(v) for v in a.energy_split_mesh.values())
+    assert abs(a.d_mesh - b.d_mesh) < 1e-9
 
 
 def test_homotopy_declines_a_branch_with_a_fold():
@@ -108,11 +110,12 @@ def test_homotopy_declines_a_branch_with_a_fold():
     assert sol.converged
 
 
+@pytest.mark.slow  # n = 6400
 def test_stiff_fine_mesh_converges_at_the_rounding_floor():
     """|eta| = 0.99 of the constriction on n = 6400: casshell's KKT residual (2.5e-6)
     is above STATIONARITY_TOL but below its rounding floor (the change under a 4-ulp
     perturbation, 3.8e-5): accepted, with a message; the independent check agrees."""
-    from casshell.solving import STATIONARITY_TOL
+    from casshell.solvers.newton import STATIONARITY_TOL
     from casshell.verify import stationarity
 
     t = 0.15
@@ -139,4 +142,4 @@ def test_rounding_floor_does_not_excuse_an_unconverged_point():
     z = K.z_from(disc.initial_guess(nodes), np.zeros(200))  # the undeformed shape
     rel, _ = K.stationarity(K.evaluate(z, geo, None, c, lbx[K.fix_idx]))
     assert rel > 1e-2
-    assert K.rounding_floor(z, geo, c, lbx[K.fix_idx]) < 1e-6 * rel
+    assert FixedProblem(disc, nodes, sc.vector(p)).floor(z) < 1e-6 * rel

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from casshell.models import get_model
+from casshell.problem.models import get_model
 from casshell import InputError
 
 RNG = np.random.default_rng(7)
@@ -36,7 +36,7 @@ def test_stretch_and_bend_parts_match_eq_estretch_eq_ebend():
 
     As printed, eq:estretch/eq:ebend omit the prefactor C h eps^3 / 2 (t/2, t^3/2 here)
     that their left-hand sides carry; it follows from eq:coeffs2 and eq:edensk."""
-    from casshell.coefficients import k_bend
+    from casshell.problem.coefficients import k_bend
 
     eta = np.linspace(-0.95, 0.95, 41)
     es, ephi, Ks, Kphi = RNG.normal(size=(4, eta.size))

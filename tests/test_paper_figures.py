@@ -7,8 +7,8 @@ matplotlib.use("Agg")
 from matplotlib.patches import Polygon, Rectangle  # noqa: E402
 
 import casshell  # noqa: E402
-from casshell import plots  # noqa: E402
-from casshell.scenes import volvox  # noqa: E402
+from casshell import viz as plots  # noqa: E402
+from casshell.problem.scenes import volvox  # noqa: E402
 
 MODELS = ("large-bending", "classical")
 
@@ -109,7 +109,8 @@ def test_profile_figure_bend_region(late, quantity, tmp_path):
     np.testing.assert_array_equal(lb.get_xdata(), late[0].sm)
     np.testing.assert_array_equal(lb.get_ydata(), getattr(late[0], quantity))
     s0, w = late[0].params["s0"], late[0].params["w"]
-    spans = [p for p in ax.patches if p.get_gid() == "bend-region"]
+    region = r"bend region $s_0 - w < s < s_0$"  # the Volvox scene's region
+    spans = [p for p in ax.patches if p.get_gid() == f"region:{region}"]
     assert len(spans) == 1
     p = spans[0]
     if isinstance(p, Rectangle):

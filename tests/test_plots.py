@@ -9,9 +9,9 @@ matplotlib = pytest.importorskip("matplotlib")
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from casshell import plots  # noqa: E402
-from casshell.branch import Maxwell  # noqa: E402
-from casshell.continuation import trace  # noqa: E402
+from casshell.viz import branches as plots  # noqa: E402
+from casshell.continuation.branch import Maxwell  # noqa: E402
+from casshell.continuation.trace import trace  # noqa: E402
 
 CONSTRICTION = 2 * 0.8**2 / 0.15  # k where |eta| = 1 at the posterior end of the bend region
 
@@ -150,6 +150,6 @@ def test_mixed_models_highlight_and_given_axes(branches):
 
 def test_import_does_not_import_matplotlib():
     out = subprocess.run([sys.executable, "-c",
-                          "import casshell.plots, sys; print('matplotlib' in sys.modules)"],
+                          "import casshell.viz, sys; print('matplotlib' in sys.modules)"],
                          capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

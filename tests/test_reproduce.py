@@ -6,7 +6,7 @@ import math
 import pytest
 
 import casshell
-from casshell.cli import main
+from casshell.app.cli import main
 
 
 @pytest.fixture(scope="module")
@@ -29,6 +29,9 @@ def test_every_file_is_written(out):
 
 
 def _finite(obj):
+    """No NaN or infinity anywhere (strict JSON writes them as null)."""
+    if obj is None:
+        return False
     if isinstance(obj, dict):
         return all(_finite(v) for v in obj.values())
     if isinstance(obj, list):
@@ -43,10 +46,17 @@ def test_numbers_finite_and_consistent_with_direct_solves(out):
     sols = res["fig5"]["solutions"]
     assert len(sols) == 4
     for key, s in sols.items():
-        assert _finite({k: s[k] for k in ("energy", "d", "energy_split", "error_estimate")})
+        err = dict(s["error"])
+        assert err["method"] in ("romberg-3", "richardson-2")
+        if err["method"] == "richardson-2":  # no n/4 level: no quarter_shape_gap (null)
+            err.pop("quarter_shape_gap")
+        assert _finite({**{k: s[k] for k in ("energy", "d", "energy_mesh", "d_mesh",
+                                             "energy_split_mesh")}, "error": err})
         assert s["converged"]
         model, kb, w = key.split()
         direct = casshell.solve("volvox", model, n=s["n"], kb=float(kb[3:]), w=float(w[2:]))
+        assert direct.energy_mesh == pytest.approx(s["energy_mesh"], rel=1e-12)
+        assert direct.d_mesh == pytest.approx(s["d_mesh"], rel=1e-12)
         assert direct.energy == pytest.approx(s["energy"], rel=1e-12)
         assert direct.d == pytest.approx(s["d"], rel=1e-12)
     crit = res["critical_widths"]

@@ -6,7 +6,7 @@ import pytest
 
 import casshell
 from casshell import InputError, ConstrictionError
-from casshell.scenes import volvox, sphere
+from casshell.problem.scenes import volvox, sphere
 
 
 def test_volvox_defaults_follow_model_md():
@@ -91,7 +91,7 @@ def test_custom_scene_in_a_few_lines():
         params=(casshell.Param("t", 0.1, "thickness", lower=0), casshell.Param("k0", 1.5, "curvature")),
         ends=(casshell.POLE, casshell.FREE))
     sol = casshell.solve(cap, "classical", n=100)
-    assert sol.converged and sol.energy > 0
+    assert sol.converged and sol.energy_mesh > 0
 
 
 def test_scene_pole_must_have_zero_radius():

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 import casshell
-from casshell import discretisation
-from casshell.scenes import sphere_exact
+from casshell.discrete import boxscheme as discretisation
+from casshell.problem.scenes import sphere_exact
 
 from helpers import rel, richardson, sphere_radius
 
@@ -19,12 +19,13 @@ def test_classical_sphere_radius_and_energy(f, k0):
     sol = casshell.solve("sphere", "classical", n=800, t=t, f=f, k0=k0)
     coarse = casshell.solve("sphere", "classical", n=400, t=t, f=f, k0=k0)
     assert sol.converged and coarse.converged
-    e_ext = sol.error_estimate["extrapolated_energy"]
+    e_ext = sol.energy  # the extrapolated (best) value
     assert rel(e_ext, exact["energy"]) < 1e-8
     r_ext = richardson(sphere_radius(sol), sphere_radius(coarse))
     assert rel(r_ext, exact["radius"]) < 1e-8
     # second-order convergence of the unextrapolated values
-    assert 3.5 < abs(coarse.energy - exact["energy"]) / abs(sol.energy - exact["energy"]) < 4.5
+    assert 3.5 < (abs(coarse.energy_mesh - exact["energy"])
+                  / abs(sol.energy_mesh - exact["energy"])) < 4.5
 
 
 def test_large_bending_sphere_pure_stretch_has_zero_energy():
@@ -34,8 +35,8 @@ def test_large_bending_sphere_pure_stretch_has_zero_energy():
     coarse = casshell.solve("sphere", "large-bending", n=400, t=t, f=f, k0=1 / f)
     assert sol.converged and coarse.converged
     # the discrete energy is the square of an O(h^2) discretisation error: O(h^4)
-    assert 0 <= sol.energy < 1e-12 * 2 * math.pi * t
-    assert 12 < coarse.energy / sol.energy < 20
+    assert 0 <= sol.energy_mesh < 1e-12 * 2 * math.pi * t
+    assert 12 < coarse.energy_mesh / sol.energy_mesh < 20
     r_ext = richardson(sphere_radius(sol), sphere_radius(coarse))
     assert rel(r_ext, f) < 1e-8
     assert abs(sol.eta[0] - t / (2 * f**3)) < 1e-14  # eta != 0: a genuine large-bending case
@@ -54,6 +55,7 @@ def test_large_bending_sphere_is_not_spherical_when_curvature_is_mismatched():
     assert np.ptp(ratio_lb) > 1e-2
 
 
+@pytest.mark.slow  # a reference solve on n = 3200
 @pytest.mark.parametrize("model, kb, w", [("classical", -2, 0.2), ("large-bending", -2, 0.2),
                                           ("classical", -8.5, 0.5), ("large-bending", -8, 0.5)])
 def test_error_estimate_within_factor_three_at_default_mesh(model, kb, w):
@@ -61,10 +63,9 @@ def test_error_estimate_within_factor_three_at_default_mesh(model, kb, w):
     sol = casshell.solve("volvox", model, kb=kb, w=w)
     ref = casshell.solve("volvox", model, n=3200, kb=kb, w=w)
     assert sol.converged and ref.converged and sol.n == casshell.DEFAULT_N
-    for key, ref_value in (("energy", ref.error_estimate["extrapolated_energy"]),
-                           ("d", ref.error_estimate["extrapolated_d"])):
-        true = abs(getattr(sol, key) - ref_value)
-        est = sol.error_estimate[key]
+    for key, ref_value in (("energy", ref.energy), ("d", ref.d)):
+        true = abs(getattr(sol, key + "_mesh") - ref_value)
+        est = getattr(sol.error, key + "_mesh")
         assert true / 3 <= est <= 3 * true, (key, est, true)
 
 
@@ -72,20 +73,21 @@ def test_energy_split_sums_to_energy_and_classical_has_no_coupling():
     cl = casshell.solve("volvox", "classical", n=200)
     lb = casshell.solve("volvox", "large-bending", n=200)
     for sol in (cl, lb):
-        assert math.isclose(sum(sol.energy_split.values()), sol.energy, rel_tol=1e-12)
-    assert cl.energy_split["couple"] == 0.0
-    assert lb.energy_split["couple"] != 0.0
+        assert math.isclose(sum(sol.energy_split_mesh.values()), sol.energy_mesh,
+                            rel_tol=1e-12)
+    assert cl.energy_split_mesh["couple"] == 0.0
+    assert lb.energy_split_mesh["couple"] != 0.0
 
 
 def test_d_is_posterior_displacement():
     """d = zt(0) + 1 with the anterior pole held at z = 1 (MODEL.md section 4)."""
     sol = casshell.solve("volvox", "classical", n=200, k=2)
     assert sol.zt[-1] == 1.0
-    assert math.isclose(sol.d, sol.zt[0] + 1.0, rel_tol=1e-14)
+    assert math.isclose(sol.d_mesh, sol.zt[0] + 1.0, rel_tol=1e-14)
     h = np.diff(sol.s)
     pm = 0.5 * (sol.psit[1:] + sol.psit[:-1])
-    assert math.isclose(sol.d, 2 - np.sum(h * sol.fs * np.sin(pm)), rel_tol=1e-12)
-    assert 0 < sol.d < 2
+    assert math.isclose(sol.d_mesh, 2 - np.sum(h * sol.fs * np.sin(pm)), rel_tol=1e-12)
+    assert 0 < sol.d_mesh < 2
 
 
 def test_nlp_built_once_and_reused_across_parameters():
@@ -99,7 +101,7 @@ def test_nlp_built_once_and_reused_across_parameters():
 
 
 def test_classical_model_never_evaluates_large_bending_coefficients(monkeypatch):
-    from casshell import coefficients
+    from casshell.problem import coefficients
 
     def boom(*a, **k):
         raise AssertionError("large-bending coefficients evaluated for the classical model")
@@ -114,6 +116,7 @@ def test_solution_roundtrip(tmp_path):
     sol = casshell.solve("volvox", "large-bending", n=200, k=3)
     path = sol.save(tmp_path / "sol.json")
     back = casshell.Solution.load(path)
+    assert back.energy_mesh == sol.energy_mesh and back.d_mesh == sol.d_mesh
     assert back.energy == sol.energy and back.d == sol.d
     np.testing.assert_array_equal(back.rt, sol.rt)
     assert back.summary() == sol.summary()
@@ -121,18 +124,20 @@ def test_solution_roundtrip(tmp_path):
 
 
 def test_nonconverged_is_flagged_and_throw_raises():
-    sol = casshell.solve("volvox", "large-bending", n=200, k=8, w=0.5, ipopt={"max_iter": 2})
+    sol = casshell.solve("volvox", "large-bending", n=200, k=8, w=0.5, solver="ipopt",
+                         ipopt={"max_iter": 2})
     assert not sol.converged
-    assert "max_iter" in sol.status.lower() or "Maximum" in sol.status
+    assert "max_iter" in sol.status.detail.lower() or "Maximum" in sol.status.detail
     assert "not converged" in sol.message
     with pytest.raises(casshell.SolverError):
-        casshell.solve("volvox", "large-bending", n=200, k=8, w=0.5, ipopt={"max_iter": 2},
-                       throw=True)
+        casshell.solve("volvox", "large-bending", n=200, k=8, w=0.5, solver="ipopt",
+                       ipopt={"max_iter": 2}, throw=True)
 
 
 def test_repeat_solves_are_bitwise_identical():
     a = casshell.solve("volvox", "large-bending", n=200, k=4, w=0.3)
     b = casshell.solve("volvox", "large-bending", n=200, k=4, w=0.3)
+    assert a.energy_mesh == b.energy_mesh and a.d_mesh == b.d_mesh
     assert a.energy == b.energy and a.d == b.d
     np.testing.assert_array_equal(a.psit, b.psit)
 
@@ -158,8 +163,9 @@ def test_newton_fine_solve_equals_ipopt_fine_solve():
     """The fine solve by Newton on the KKT equations (default) and by IPOPT reach the
     same equilibrium to the solver tolerance, and both pass the stationarity check."""
     a = casshell.solve("volvox", "large-bending", n=200, kb=-8, w=0.5)
-    b = casshell.solve("volvox", "large-bending", n=200, kb=-8, w=0.5, newton=False)
-    assert a.status == "Newton_KKT_Converged" and b.status == "Solve_Succeeded"
+    b = casshell.solve("volvox", "large-bending", n=200, kb=-8, w=0.5, solver="ipopt")
+    assert a.status.solver is casshell.Solver.NEWTON
+    assert b.status.solver is casshell.Solver.IPOPT and b.status.detail == "Solve_Succeeded"
     assert a.converged and b.converged
-    assert abs(a.energy - b.energy) < 1e-10 * abs(b.energy)
-    assert abs(a.d - b.d) < 1e-9
+    assert abs(a.energy_mesh - b.energy_mesh) < 1e-10 * abs(b.energy_mesh)
+    assert abs(a.d_mesh - b.d_mesh) < 1e-9

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from ..continuation import analysis
-from ..viz import branches as plots
+from .. import viz as plots
 from ..problem.coefficients import classical_coefficients, coefficients, k_bend
 from ..continuation.critical import critical_width
 from ..continuation.trace import constriction_value, trace
