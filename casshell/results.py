@@ -183,7 +183,9 @@ class ErrorEstimate:
     the estimated errors of the plain second-order values on the finest mesh,
     ``|X_n - X_{n/2}| / 3``.  ``levels``: ``(n, energy, d)`` of each nested solve,
     finest first.  ``shape_gap``: the largest tangent-angle difference between the
-    nested solutions (small: one equilibrium)."""
+    nested solutions (small: one equilibrium).  For a point of a traced branch or a
+    fold, ``value`` is the error bar of the continued parameter's value where the
+    nested solves were parametrised by d (near folds) and the value was extrapolated."""
 
     method: str = "none"
     energy: float = math.nan
@@ -196,6 +198,8 @@ class ErrorEstimate:
     shape_gap: float = math.nan
     quarter_shape_gap: float = math.nan
     order: int = 2
+    value: float = math.nan  # error bar of a branch point's or fold's parameter value
+    best_value: float = math.nan  # its extrapolated value (where the levels vary it)
 
     def to_dict(self) -> dict:
         out = asdict(self)

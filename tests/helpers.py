@@ -65,3 +65,20 @@ class ToySCurve(SmallSystem):
                       [1.0, -1.0, 0.0]])
         Fmu = np.array([-0.5, -0.5, 0.0]) if derivative else None
         return KKTPoint(F, sps.csc_matrix(J), Fmu)
+
+
+def stable_gap(br, value, h=1e-3):
+    """At parameter ``value`` of a branch with two stable equilibria: (their energy
+    difference, its error bar, the difference of their slopes dE/dvalue)."""
+    from casshell import equilibria_at
+
+    def pair(v):
+        eq = sorted((e for e in equilibria_at(br, v) if e.stable), key=lambda e: e.d)
+        assert len(eq) == 2
+        return eq
+
+    a, b = pair(value)
+    am, bm = pair(value - h)
+    ap, bp = pair(value + h)
+    slope = ((ap.energy - bp.energy) - (am.energy - bm.energy)) / (2 * h)
+    return a.energy - b.energy, a.error.energy + b.error.energy, slope

@@ -2,14 +2,11 @@
 import numpy as np
 import pytest
 
+from helpers import stable_gap
+
 from casshell.continuation import analysis
 from casshell.continuation.trace import trace
 from casshell.continuation.critical import critical_width, min_slope
-
-
-@pytest.fixture(scope="module")
-def s_curve():
-    return trace("volvox", "classical", "k", 0.0, 12.0, n=200, w=0.7, progress=False)
 
 
 def test_three_equilibria_between_the_folds(s_curve):
@@ -25,15 +22,28 @@ def test_three_equilibria_between_the_folds(s_curve):
     assert len(analysis.equilibria_at(s_curve, f2.value - 0.5)) == 1
 
 
-def test_maxwell_point_equal_energies_between_folds(s_curve):
-    f1, f2 = s_curve.folds
-    (mx,) = analysis.maxwell_points(s_curve)
+def test_maxwell_point_equal_energies_between_folds(s_curve_plain):
+    """On one mesh the Maxwell point is located to ~1e-10: the two stable energies agree."""
+    f1, f2 = s_curve_plain.folds
+    (mx,) = analysis.maxwell_points(s_curve_plain)
     assert f2.value < mx.value < f1.value  # distinct from the folds: hysteresis
-    eq = analysis.equilibria_at(s_curve, mx.value)
+    eq = analysis.equilibria_at(s_curve_plain, mx.value)
     stable = sorted((e for e in eq if e.stable), key=lambda e: e.d)
     assert len(stable) == 2
     assert abs(stable[0].energy - stable[1].energy) < 1e-10 * abs(stable[0].energy)
     assert mx.d_from < mx.d_to
+
+
+def test_extrapolated_maxwell_point_equal_energies_within_error_bars(s_curve, s_curve_plain):
+    """On nested meshes the Maxwell point is extrapolated; at its value the extrapolated
+    energies of the two stable equilibria agree within their error bars and the
+    position's (and it moved from the one-mesh point by more than its own bar)."""
+    (mx,) = analysis.maxwell_points(s_curve)
+    (m1,) = analysis.maxwell_points(s_curve_plain)
+    assert mx.error.method == "richardson-2" and 0 < mx.error.value < 0.05
+    gap, bar, slope = stable_gap(s_curve, mx.value)
+    assert abs(gap) <= bar + abs(slope) * mx.error.value
+    assert abs(mx.value - m1.value) > mx.error.value / 10
 
 
 def test_lowest_path_switches_at_maxwell(s_curve):

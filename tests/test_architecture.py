@@ -13,6 +13,7 @@ from casshell import viz
 from casshell.app.cli import main
 from casshell.discrete.layout import Blocks, KKTLayout, Layout
 
+from helpers import stable_gap
 from poisson_model import POISSON, PoissonClassical
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -52,7 +53,7 @@ def test_poisson_model_solves_traces_and_analyses():
     """Registered by name: the API, the trace, the analysis and the CLI all take it; the
     branch's points are equilibria (a direct solve at a traced value agrees)."""
     assert casshell.get_model("classical-nu0.3") is POISSON
-    br = casshell.trace("volvox", "classical-nu0.3", "k", 0.0, 12.0, n=200, w=0.8)
+    br = casshell.trace("volvox", "classical-nu0.3", "k", 0.0, 12.0, n=200, w=0.8, levels=1)
     assert br.folds, "the nu = 0.3 S-curve has folds at w = 0.8"
     lo, hi = sorted(f.value for f in br.folds[:2])
     mid = 0.5 * (lo + hi)
@@ -120,9 +121,10 @@ def test_custom_scene_analysis_on_any_mesh(cap_branches, which):
     assert sum(e.lowest for e in eqs) == 1
     mx = casshell.maxwell_points(br)
     assert len(mx) == 1 and f1 < mx[0].value < f2
-    at = casshell.equilibria_at(br, mx[0].value)
-    stable = sorted(e.energy for e in at if e.stable)
-    assert abs(stable[1] - stable[0]) < 1e-9 * abs(stable[0])
+    # extrapolated: the stable energies agree within their error bars and the position's
+    gap, bar, slope = stable_gap(br, mx[0].value)
+    assert abs(gap) <= bar + abs(slope) * mx[0].error.value
+    assert mx[0].error.method in ("richardson-2", "romberg-3")
 
 
 def test_custom_scene_folds_agree_between_meshes(cap_branches):

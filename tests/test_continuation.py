@@ -65,11 +65,6 @@ def test_toy_tangent_parameter_component_changes_sign_at_folds():
     assert list(changes) == [fol.folds[0].after, fol.folds[1].after]
 
 
-@pytest.fixture(scope="module")
-def s_curve():
-    return trace("volvox", "classical", "k", 0.0, 12.0, n=200, w=0.7, progress=False)
-
-
 def test_volvox_classical_s_curve_has_two_folds_and_an_unstable_middle(s_curve):
     br = s_curve
     assert br.stopped == "reached k = 12"
@@ -92,17 +87,17 @@ def test_single_valued_trace_ends_exactly_at_stop_without_jump():
 
 
 def test_volvox_fold_agrees_with_minimiser_limit(s_curve):
-    """Just below the first fold the minimiser's stable branch exists; just above it,
-    IPOPT warm-started from the lower branch lands on the upper one (a jump in d)."""
+    """Just below the first fold (on the finest mesh) the minimiser's stable branch
+    exists; just above it, IPOPT warm-started from the lower branch lands on the upper
+    one (a jump in d)."""
     f1 = s_curve.folds[0]
-    lower = [p for p in s_curve.points[: f1.after] if p.value <= f1.value]
-    below = casshell.solve("volvox", "classical", n=200, w=0.7, k=f1.value - 1e-4,
+    below = casshell.solve("volvox", "classical", n=200, w=0.7, k=f1.value_mesh - 1e-4,
                            error_estimate=False)
-    assert abs(below.d_mesh - f1.d) < 0.02
+    assert abs(below.d_mesh - f1.d_mesh) < 0.02
     nat = trace("volvox", "classical", "k", 5.0, 7.0, n=200, w=0.7, method="natural",
                 progress=False, step=0.05)
     assert "fold" in nat.stopped
-    assert abs(nat.points[-1].value - f1.value) < 1e-4
+    assert abs(nat.points[-1].value - f1.value_mesh) < 1e-4
 
 
 def test_branch_save_load_roundtrip(s_curve, tmp_path):

@@ -17,10 +17,10 @@ CONSTRICTION = 2 * 0.8**2 / 0.15  # k where |eta| = 1 at the posterior end of th
 
 
 @pytest.fixture(scope="module")
-def branches():
+def branches(s_curve):
     kw = dict(n=200, progress=False)
     return {
-        "classical-0.7": trace("volvox", "classical", "k", 0.0, 12.0, w=0.7, **kw),
+        "classical-0.7": s_curve,
         "lb-0.5": trace("volvox", "large-bending", "k", 0.0, 12.0, w=0.5, **kw),
         "lb-0.3": trace("volvox", "large-bending", "k", 0.0, 12.0, w=0.3, **kw),
     }

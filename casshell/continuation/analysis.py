@@ -8,6 +8,10 @@ value, the equilibrium of least energy; where it switches segment is a Maxwell p
 located by the secant method on the energy difference to ~1e-10 in the parameter.
 Maxwell points are distinct from the folds: between a Maxwell point and a fold the
 higher-energy equilibrium is metastable (hysteresis).
+
+For an extrapolated branch (traced on nested meshes, ``Branch.levels``) every
+equilibrium and Maxwell point is computed on each mesh from that mesh's states and
+extrapolated, with error bars, as :func:`casshell.solve` does.
 """
 from __future__ import annotations
 
@@ -16,6 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..results import ErrorEstimate
+from ..solvers.extrapolation import Level, estimate, extrapolate
 from .branch import Branch, Maxwell
 from .core import Continuer, State
 from .system import ShellSystem
@@ -36,6 +42,9 @@ class Equilibrium:
     energy: float
     n_negative: int
     lowest: bool = False
+    error: ErrorEstimate = ErrorEstimate()  # error bars of d and energy
+    d_mesh: float = float("nan")  # the values on the finest mesh
+    energy_mesh: float = float("nan")
 
     @property
     def stable(self) -> bool:
@@ -51,13 +60,10 @@ class _Solver:
         if br.nodes is None:
             raise InputError("this analysis needs the branch's mesh (nodes)")
         self.br = br
-        mesh = getattr(br.options, "mesh", None)
-        self.system = ShellSystem(br.scene, br.model, br.param, br.params, br.n,
-                                  nodes=br.nodes) if mesh is None else \
-            ShellSystem(br.scene, br.model, br.param, br.params, br.n, mesh, nodes=br.nodes)
+        self.system = ShellSystem(br.scene, br.model, br.param, br.params, br.n, nodes=br.nodes)
         self.cont = Continuer(self.system)
         self.segments = br.segments()
-        self.values = br.values()
+        self.values = br.mesh_values()
 
     def state(self, i: int) -> State:
         x, lam = self.br.states[i]
@@ -77,21 +83,43 @@ class _Solver:
         st = self.cont.fixed(self.state(idx), mu)
         if st is None:
             return None
-        pt, _ = self.system.point(st, None, eigenvalues=False)
+        pt, (x, _) = self.system.point(st, None, eigenvalues=False)
+        pt.psit = self.system.disc.split(x).psit
         return pt
+
+
+def _solvers(br: Branch) -> list[_Solver]:
+    """One solver per mesh of the branch, finest first."""
+    return [_Solver(br)] + [_Solver(lv) for lv in br.levels]
+
+
+def _levels(solvers, seg: int, mu: float) -> list[Level]:
+    out = []
+    for s in solvers:
+        pt = s.solve(seg, mu)
+        if pt is None:
+            break
+        out.append((pt, Level(s.br.n, pt.energy, pt.d, pt.psit)))
+    return out
 
 
 def equilibria_at(branches: Branch | list[Branch], value: float) -> list[Equilibrium]:
     """Every equilibrium known on the branches at parameter ``value``, with energy and
-    stability; the one of least energy is flagged ``lowest``."""
+    stability (extrapolated, with error bars, for branches traced on nested meshes);
+    the one of least energy is flagged ``lowest``."""
     branches = [branches] if isinstance(branches, Branch) else list(branches)
     out = []
     for b, br in enumerate(branches):
-        solver = _Solver(br)
-        for seg in solver.spanning(value):
-            pt = solver.solve(seg, value)
-            if pt is not None:
-                out.append(Equilibrium(value, b, seg, pt.d, pt.energy, pt.n_negative))
+        solvers = _solvers(br)
+        for seg in solvers[0].spanning(value):
+            found = _levels(solvers, seg, value)
+            if not found:
+                continue
+            pt = found[0][0]
+            levels = [lv for _, lv in found]
+            energy, d, err, _ = estimate(*(levels + [None, None])[:3])
+            out.append(Equilibrium(value, b, seg, d, energy, pt.n_negative, error=err,
+                                   d_mesh=pt.d, energy_mesh=pt.energy))
     if out:
         min(out, key=lambda e: e.energy).lowest = True
     return out
@@ -125,7 +153,25 @@ def lowest_path(br: Branch, grid: np.ndarray | None = None) -> list[dict]:
 
 def maxwell_points(br: Branch, tol: float = 1e-10) -> list[Maxwell]:
     """Values where the lowest-energy equilibrium switches segment, located by the
-    secant method on the exact energy difference of the two equilibria."""
+    secant method on the exact energy difference of the two equilibria; for a branch
+    traced on nested meshes, located on each mesh and extrapolated (error bars of the
+    value and the energy in ``error``)."""
+    found = [_maxwell_on(b, tol) for b in [br] + list(br.levels)]
+    if len(found) == 1 or any(len(f) != len(found[0]) for f in found):
+        return found[0]
+    out = []
+    for pts in zip(*found):
+        value, ev, method = extrapolate([m.value for m in pts])
+        energy, ee, _ = extrapolate([m.energy for m in pts])
+        d_from = extrapolate([m.d_from for m in pts])[0]
+        d_to = extrapolate([m.d_to for m in pts])[0]
+        out.append(Maxwell(value, energy, d_from, d_to,
+                           error=ErrorEstimate(method=method, value=ev, energy=ee)))
+    return out
+
+
+def _maxwell_on(br: Branch, tol: float) -> list[Maxwell]:
+    """Maxwell points on the finest mesh of ``br`` alone."""
     path = lowest_path(br)
     if len(path) < 2:
         return []

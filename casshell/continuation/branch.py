@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from ..discrete.layout import Layout
 from ..errors import InputError
 from ..results import (FORMAT_VERSION, ErrorEstimate, Result, _clean, _model_of, _num,
                        _scene_of, read_json, write_json)
@@ -35,6 +36,7 @@ class BranchPoint(Result):
     min_eig: float = math.nan
     dvalue: float = math.nan
     residual: float = math.nan
+    value_mesh: float = math.nan  # the parameter value on the finest mesh
 
     @property
     def stable(self) -> bool:
@@ -42,8 +44,10 @@ class BranchPoint(Result):
 
     def to_dict(self, key: str) -> dict:
         return {key: self.value, "d": self.d, "energy": self.energy,
-                "error": {"energy": self.error.energy, "d": self.error.d},
-                "d_mesh": self.d_mesh, "energy_mesh": self.energy_mesh,
+                "error": {key: self.error.value, "d": self.error.d, "energy": self.error.energy,
+                          "method": self.error.method},
+                f"{key}_mesh": self.value_mesh, "d_mesh": self.d_mesh,
+                "energy_mesh": self.energy_mesh,
                 "energy_split_mesh": dict(self.energy_split_mesh), "stable": self.stable,
                 "n_negative": self.n_negative, "min_eig": self.min_eig, "dvalue": self.dvalue,
                 "residual": self.residual, "stationarity": self.stationarity,
@@ -55,7 +59,10 @@ class BranchPoint(Result):
     def from_dict(cls, data: dict, key: str) -> "BranchPoint":
         err = data.get("error") or {}
         return cls(value=float(data[key]), d=_num(data["d"]), energy=_num(data["energy"]),
-                   error=ErrorEstimate(energy=_num(err.get("energy")), d=_num(err.get("d"))),
+                   error=ErrorEstimate(method=str(err.get("method", "none")),
+                                       energy=_num(err.get("energy")), d=_num(err.get("d")),
+                                       value=_num(err.get(key))),
+                   value_mesh=_num(data.get(f"{key}_mesh", data[key])),
                    d_mesh=_num(data.get("d_mesh", data["d"])),
                    energy_mesh=_num(data.get("energy_mesh", data["energy"])),
                    energy_split_mesh={k: _num(v) for k, v in data.get("energy_split_mesh", {}).items()},
@@ -79,15 +86,33 @@ class Fold:
     energy: float
     after: int
     n_negative: tuple = (-1, -1)
+    error: ErrorEstimate = field(default_factory=ErrorEstimate)  # value, d, energy bars
+    value_mesh: float = math.nan  # the fold on the finest mesh
+    d_mesh: float = math.nan
+    energy_mesh: float = math.nan
+
+    def __post_init__(self):
+        for name, best in (("value_mesh", self.value), ("d_mesh", self.d),
+                           ("energy_mesh", self.energy)):
+            if math.isnan(getattr(self, name)):
+                setattr(self, name, best)
 
     def to_dict(self, key: str) -> dict:
         return {key: self.value, "d": self.d, "energy": self.energy, "after": self.after,
-                "n_negative": list(self.n_negative)}
+                "n_negative": list(self.n_negative), f"{key}_mesh": self.value_mesh,
+                "d_mesh": self.d_mesh, "energy_mesh": self.energy_mesh,
+                "error": {key: self.error.value, "d": self.error.d, "energy": self.error.energy,
+                          "method": self.error.method}}
 
     @classmethod
     def from_dict(cls, data: dict, key: str) -> "Fold":
+        err = data.get("error") or {}
         return cls(float(data[key]), _num(data["d"]), _num(data["energy"]), int(data["after"]),
-                   tuple(int(v) for v in data.get("n_negative", (-1, -1))))
+                   tuple(int(v) for v in data.get("n_negative", (-1, -1))),
+                   ErrorEstimate(method=str(err.get("method", "none")), value=_num(err.get(key)),
+                                 d=_num(err.get("d")), energy=_num(err.get("energy"))),
+                   _num(data.get(f"{key}_mesh")), _num(data.get("d_mesh")),
+                   _num(data.get("energy_mesh")))
 
 
 @dataclass
@@ -98,17 +123,23 @@ class Maxwell:
     energy: float
     d_from: float
     d_to: float
+    error: ErrorEstimate = field(default_factory=ErrorEstimate)  # value and energy bars
 
     def to_dict(self, key: str) -> dict:
-        return {key: self.value, "energy": self.energy, "d_from": self.d_from, "d_to": self.d_to}
+        return {key: self.value, "energy": self.energy, "d_from": self.d_from, "d_to": self.d_to,
+                "error": {key: self.error.value, "energy": self.error.energy,
+                          "method": self.error.method}}
 
 
 @dataclass(repr=False)
 class Branch:
     """A traced solution curve (see module docstring).  ``scene`` and ``model`` are the
-    objects traced, ``nodes`` the mesh, ``options`` the
+    objects traced, ``nodes`` the (finest) mesh, ``options`` the
     :class:`~casshell.continuation.trace.TraceOptions`; ``states`` holds (x, lam) per
-    point when traced with shapes."""
+    point when traced with shapes.  An extrapolated trace (``levels`` > 1) also holds
+    the same branch on the coarser nested meshes in ``levels`` (one-mesh branches with
+    their own nodes, states and folds), from which its points' and folds' values and
+    error bars come."""
 
     scene: Any
     model: Any
@@ -124,10 +155,16 @@ class Branch:
     nodes: np.ndarray | None = None
     versions: dict = field(default_factory=dict)
     options: Any = None
+    levels: list = field(default_factory=list)  # the same branch on the coarser meshes
 
     # ------------------------------------------------------------- access
     def values(self) -> np.ndarray:
         return np.array([p.value for p in self.points])
+
+    def mesh_values(self) -> np.ndarray:
+        """The parameter values of the points on the finest mesh (where its states are)."""
+        return np.array([p.value_mesh if math.isfinite(p.value_mesh) else p.value
+                         for p in self.points])
 
     def column(self, name: str) -> np.ndarray:
         return np.array([getattr(p, name) for p in self.points], dtype=float)
@@ -152,7 +189,7 @@ class Branch:
         """JSON-ready dict: points and folds keyed by the parameter's name."""
         key = self.param
         opts = self.options.to_dict() if hasattr(self.options, "to_dict") else dict(self.options or {})
-        return _clean({
+        return _clean({"levels_n": [self.n] + [lv.n for lv in self.levels],
             "format": "casshell.branch", "version": FORMAT_VERSION,
             "scene": self.scene.name, "model": self.model.name, "param": key,
             "params": dict(self.params), "n": self.n, "method": self.method,
@@ -161,43 +198,58 @@ class Branch:
             "seconds": self.seconds, "versions": dict(self.versions), "options": opts,
             "nodes": None if self.nodes is None else np.asarray(self.nodes)})
 
-    def save(self, path: str | Path, states: bool = False, extra: dict | None = None) -> Path:
-        """Write the branch as strict JSON, atomically; with ``states`` also every
-        point's unknowns; ``extra``: more keys (ignored by :meth:`load`)."""
+    def to_data(self, states: bool = False) -> dict:
+        """The JSON-ready content of :meth:`save` (levels included)."""
         data = self.summary()
         if states:
             data["states"] = [[np.asarray(x), np.asarray(lam)] for x, lam in self.states]
-        data.update(extra or {})
+        data["levels"] = [lv.to_data(states) for lv in self.levels]
+        return _clean(data)
+
+    def save(self, path: str | Path, states: bool = False, extra: dict | None = None) -> Path:
+        """Write the branch as strict JSON, atomically; with ``states`` also every
+        point's unknowns; ``extra``: more keys (ignored by :meth:`load`)."""
+        data = self.to_data(states)
+        data.update(_clean(extra or {}))
         return write_json(path, data)
 
     @classmethod
     def load(cls, path: str | Path, scene=None, model=None) -> "Branch":
         """Read a saved branch (``scene`` needed for a custom scene)."""
+        return cls.from_data(read_json(path, "branch"), scene, model, str(path))
+
+    @classmethod
+    def from_data(cls, data: dict, scene=None, model=None, source: str = "data") -> "Branch":
         from .trace import TraceOptions
 
-        data = read_json(path, "branch")
         try:
             key = data["param"]
             n = int(data["n"])
             nodes = data.get("nodes")
             nodes = None if nodes is None else np.asarray(nodes, dtype=float)
             if nodes is not None and nodes.shape != (n + 1,):
-                raise InputError(f"{path}: nodes has {nodes.size} values, the mesh n = {n} "
+                raise InputError(f"{source}: nodes has {nodes.size} values, the mesh n = {n} "
                                  f"needs {n + 1}")
             points = [BranchPoint.from_dict(p, key) for p in data["points"]]
             states = [(np.asarray(x, dtype=float), np.asarray(lam, dtype=float))
                       for x, lam in data.get("states", [])]
             if states and len(states) != len(points):
-                raise InputError(f"{path}: {len(states)} states for {len(points)} points")
-            return cls(scene=_scene_of(data["scene"], scene), model=_model_of(data["model"], model),
-                       param=key, params={k: float(v) for k, v in data["params"].items()}, n=n,
+                raise InputError(f"{source}: {len(states)} states for {len(points)} points")
+            lay = Layout(n)
+            for x, lam in states:
+                if x.shape != (lay.nx,) or lam.shape != (lay.m,):
+                    raise InputError(f"{source}: a state does not fit the mesh n = {n}")
+            sc, md = _scene_of(data["scene"], scene), _model_of(data["model"], model)
+            return cls(scene=sc, model=md, param=key,
+                       params={k: float(v) for k, v in data["params"].items()}, n=n,
                        method=str(data.get("method", "arclength")), points=points,
                        folds=[Fold.from_dict(f, key) for f in data.get("folds", [])],
                        stopped=str(data.get("stopped", "")), seconds=_num(data.get("seconds", 0.0)),
                        states=states, nodes=nodes, versions=dict(data.get("versions", {})),
-                       options=TraceOptions.from_dict(data.get("options") or {}))
+                       options=TraceOptions.from_dict(data.get("options") or {}),
+                       levels=[cls.from_data(lv, sc, md, source) for lv in data.get("levels", [])])
         except InputError:
             raise
         except (KeyError, TypeError, ValueError) as exc:
-            raise InputError(f"{path}: not a valid casshell branch ({type(exc).__name__}: "
+            raise InputError(f"{source}: not a valid casshell branch ({type(exc).__name__}: "
                              f"{exc})") from None

@@ -193,6 +193,28 @@ class Continuer:
         tau = self._solve_bordered(st.kkt, self.W * tau_prev, rhs)
         return tau / math.sqrt(float(tau @ (self.W * tau)))
 
+    def solve_constrained(self, w0: np.ndarray, constraint, max_iter: int = 10) -> State | None:
+        """Newton on [F(z; mu); c(w)] = 0 from w0, for a scalar constraint ``constraint(w)
+        -> (c, dc/dw)`` that replaces the arclength row (e.g. d(z) = d*, which
+        parametrises a branch by d where it folds in mu)."""
+        t0 = time.perf_counter()
+        system = self.system
+
+        def linearise(w):
+            P = system.evaluate(w, True)
+            c, row = constraint(w)
+            return np.append(P.F, c), lambda rhs: self._solve_bordered(P, row, rhs)
+
+        out = newton(w0, linearise, max_iter)
+        if out is None:
+            return None
+        w, it = out
+        return self._accepted(w, system.evaluate(w, True), it, t0)
+
+    def solve_at(self, w0: np.ndarray, max_iter: int = 10) -> State | None:
+        """Newton at the fixed parameter w0[-1] from w0 (no predictor)."""
+        return self._newton_fixed(np.asarray(w0, dtype=float), max_iter)
+
     def _newton_fixed(self, w0: np.ndarray, max_iter: int = 10) -> State | None:
         """Newton on F(z; mu) = 0 at the fixed parameter w0[-1], from w0: what
         :meth:`correct` does with a parameter row, without the bordering (and without

@@ -128,7 +128,11 @@ class ShellSystem:
         return polished
 
     def x_of(self, st: State) -> np.ndarray:
-        return self.kkt.x_from(st.w[:-1], self.xfix)
+        return self.x_of_w(st.w)
+
+    def x_of_w(self, w: np.ndarray) -> np.ndarray:
+        """The unknowns x of w = (z, mu) (the fixed ones filled in)."""
+        return self.kkt.x_from(w[:-1], self.xfix)
 
     def point(self, st: State, tau: np.ndarray | None = None,
               eigenvalues: bool = True) -> tuple[BranchPoint, tuple]:
@@ -144,7 +148,8 @@ class ShellSystem:
             except np.linalg.LinAlgError:  # J singular: exactly at a fold
                 mineig = 0.0
         stationarity = self.kkt.stationarity(st.kkt)[0] if st.kkt.cells is not None else math.nan
-        pt = BranchPoint(value=float(st.w[-1]), energy=q.energy, d=q.d, error=ErrorEstimate(),
+        pt = BranchPoint(value=float(st.w[-1]), value_mesh=float(st.w[-1]), energy=q.energy,
+                         d=q.d, error=ErrorEstimate(),
                          energy_mesh=q.energy, d_mesh=q.d, energy_split_mesh=q.split,
                          converged=True, iterations=st.iterations, seconds=st.seconds,
                          n_negative=nneg, min_eig=mineig,

@@ -31,6 +31,7 @@ from ..solvers.cascade import DEFAULT_N, check_n
 from ..solvers.newton import accept
 from .branch import Branch, Fold
 from .core import Continuer
+from .levels import extrapolate_branch, nested_systems
 from .system import ShellSystem
 
 __all__ = ["trace", "TraceOptions", "constriction_value", "METHODS"]
@@ -68,6 +69,11 @@ class TraceOptions:
         Large-bending traces stop where max|eta| reaches ``1 - constriction_margin``.
     mesh : MeshSpec
         Where the nodes go.
+    levels : int or None
+        Nested meshes n, n/2, n/4 (3, the default of ``"arclength"``): every point and
+        fold is re-solved on the coarser meshes and extrapolated, with error bars, as
+        :func:`casshell.solve` does (:mod:`casshell.continuation.levels`); 1: the plain
+        one-mesh trace (the only choice, and the default, for ``"natural"``).
     """
 
     method: str = "arclength"
@@ -81,6 +87,7 @@ class TraceOptions:
     progress: bool | None = None
     constriction_margin: float = 1e-3
     mesh: MeshSpec = MeshSpec()
+    levels: int | None = None
 
     def __post_init__(self):
         if self.method not in METHODS:
@@ -104,6 +111,17 @@ class TraceOptions:
             raise InputError("constriction_margin must lie in (0, 0.5)")
         if not isinstance(self.mesh, MeshSpec):
             raise InputError("mesh must be a casshell.MeshSpec")
+        if self.levels is not None and (isinstance(self.levels, bool) or self.levels not in (1, 2, 3)):
+            raise InputError(f"levels={self.levels!r} must be 1 (one mesh), 2 or 3 (nested meshes)")
+        if self.nested_levels > 1 and self.method != "arclength":
+            raise InputError("nested levels need method='arclength' (use levels=1 with 'natural')")
+
+    @property
+    def nested_levels(self) -> int:
+        """The number of nested meshes (``levels`` resolved)."""
+        if self.levels is None:
+            return 3 if self.method == "arclength" else 1
+        return self.levels
 
     def to_dict(self) -> dict:
         out = asdict(self)
@@ -215,13 +233,19 @@ def _trace_arclength(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_m
         for state, tau in zip(fol.states, fol.tangents):
             pt, s = system.point(state, tau, o.eigenvalues)
             br.points.append(pt)
-            if o.shapes:
-                br.states.append(s)
+            br.states.append(s)
         for fs in fol.folds:
             fp, _ = system.point(fs.state, fs.tangent, eigenvalues=False)
             br.folds.append(Fold(value=fp.value, d=fp.d, energy=fp.energy, after=fs.after,
                                  n_negative=(br.points[fs.after - 1].n_negative,
                                              br.points[fs.after].n_negative)))
+        if o.nested_levels > 1:
+            extrapolate_branch(br, nested_systems(system, o.nested_levels), fol.tangents,
+                               [(fs.state, fs.tangent) for fs in fol.folds], span)
+        if not o.shapes:
+            br.states = []
+            for lv in br.levels:
+                lv.states = []
     br.stopped = (limit_msg or f"reached {param} = {stop:g}") if fol.reason == "reached" else fol.reason
     _check_final_mesh(sc, br, system)
     br.seconds = time.perf_counter() - t_start

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..results import ErrorEstimate
 
-__all__ = ["richardson", "romberg", "Level", "estimate", "ORDER", "SAME_BRANCH_TOL"]
+__all__ = ["richardson", "romberg", "Level", "estimate", "best_value", "extrapolate", "ORDER", "SAME_BRANCH_TOL"]
 
 ORDER = 2  # formal order of the box scheme
 SAME_BRANCH_TOL = 0.05  # max tangent-angle difference (rad) of nested solves of one equilibrium
@@ -42,12 +42,14 @@ def romberg(fine: float, coarse: float, quarter: float) -> float:
 
 @dataclass(frozen=True)
 class Level:
-    """One nested solve: mesh size, energy, d and the nodal tangent angles."""
+    """One nested solve: mesh size, energy, d, the nodal tangent angles and, for a
+    point of a branch or a fold, the continued parameter's value (None: fixed)."""
 
     n: int
     energy: float
     d: float
     psit: np.ndarray
+    value: float | None = None
 
 
 def _gap(fine: Level, coarse: Level) -> float:
@@ -56,7 +58,8 @@ def _gap(fine: Level, coarse: Level) -> float:
 
 def estimate(fine: Level, coarse: Level | None = None,
              quarter: Level | None = None) -> tuple[float, float, ErrorEstimate, str]:
-    """(best energy, best d, error estimate, message) from the nested levels.
+    """(best energy, best d, error estimate, message) from the nested levels (the best
+    parameter value, for levels that carry one: :func:`best_value`).
 
     ``coarse`` None: one level (no error bar).  ``quarter`` None or on another
     equilibrium: two levels.  The message says why there is no error bar, if so."""
@@ -69,19 +72,40 @@ def estimate(fine: Level, coarse: Level | None = None,
                f"differ by up to {gap:.2g} rad): no error estimate; refine the mesh or start "
                f"from a guess")
         return fine.energy, fine.d, ErrorEstimate(levels=levels, shape_gap=gap), msg
+    keys = ("energy", "d") + (("value",) if fine.value is not None else ())
     factor = 2**ORDER - 1
-    r2 = {k: richardson(getattr(fine, k), getattr(coarse, k)) for k in ("energy", "d")}
-    mesh_err = {k: abs(getattr(fine, k) - getattr(coarse, k)) / factor for k in ("energy", "d")}
+    r2 = {k: richardson(getattr(fine, k), getattr(coarse, k)) for k in keys}
+    mesh_err = {k: abs(getattr(fine, k) - getattr(coarse, k)) / factor for k in keys}
     common = dict(energy_mesh=mesh_err["energy"], d_mesh=mesh_err["d"],
                   richardson_energy=r2["energy"], richardson_d=r2["d"], shape_gap=gap)
     qgap = _gap(coarse, quarter) if quarter is not None else math.nan
     if quarter is not None and qgap <= SAME_BRANCH_TOL:
         best = {k: romberg(getattr(fine, k), getattr(coarse, k), getattr(quarter, k))
-                for k in ("energy", "d")}
+                for k in keys}
         err = ErrorEstimate(method="romberg-3", energy=abs(best["energy"] - r2["energy"]),
                             d=abs(best["d"] - r2["d"]), quarter_shape_gap=qgap,
+                            value=abs(best["value"] - r2["value"]) if "value" in keys else math.nan,
+                            best_value=best.get("value", math.nan),
                             levels=levels + ((quarter.n, quarter.energy, quarter.d),), **common)
         return best["energy"], best["d"], err, ""
     err = ErrorEstimate(method="richardson-2", energy=mesh_err["energy"], d=mesh_err["d"],
+                        value=mesh_err.get("value", math.nan), best_value=r2.get("value", math.nan),
                         quarter_shape_gap=qgap, levels=levels, **common)
     return r2["energy"], r2["d"], err, ""
+
+
+def extrapolate(values) -> tuple[float, float, str]:
+    """(best, error bar, method) of one quantity from its values on nested meshes, finest
+    first (one, two or three levels; the error bars as in :func:`estimate`)."""
+    v = [float(x) for x in values]
+    if len(v) >= 3:
+        best, r2 = romberg(v[0], v[1], v[2]), richardson(v[0], v[1])
+        return best, abs(best - r2), "romberg-3"
+    if len(v) == 2:
+        return richardson(v[0], v[1]), abs(v[0] - v[1]) / (2**ORDER - 1), "richardson-2"
+    return v[0], math.nan, "none"
+
+
+def best_value(fine: Level, err: ErrorEstimate) -> float:
+    """The best estimate of the continued parameter of levels from :func:`estimate`."""
+    return err.best_value if math.isfinite(err.best_value) else fine.value

@@ -1,0 +1,213 @@
+"""Extrapolated traces: a branch traced on the finest mesh, re-solved on nested meshes.
+
+A trace with ``levels = 3`` (the default) follows the branch by pseudo-arclength
+continuation on the mesh of n intervals; every point and every fold is then solved
+again on the nested meshes n/2 and n/4 (every other node), by Newton's method from the
+restricted finest solution, and the three levels are extrapolated exactly as
+:func:`casshell.solve` extrapolates (:mod:`casshell.solvers.extrapolation`), with
+the same error bars and the same check that the levels are one equilibrium.
+
+How a point is matched across the meshes depends on where it lies:
+
+* away from folds the coarse solves are at the same parameter value, and d and the
+  energy are extrapolated;
+* near a fold the parameter is a poor coordinate (the coarse fold is displaced by
+  O(h^2) and the coarse branch may not reach the value at all), so the coarse solves
+  are at the same d (``d(z) = d*`` replaces the parameter equation), and the parameter
+  and the energy are extrapolated.
+
+A fold is located on each coarse mesh as the vertex of k(d) (the parameter as a
+function of d, from solves at fixed d refined twice around it) and extrapolated with
+its error bar.  The coarse levels are kept as one-mesh branches (``Branch.levels``),
+from which :mod:`casshell.continuation.analysis` extrapolates Maxwell points and
+coexisting equilibria.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from ..discrete.mesh import check_resolution, coarsen
+from ..discrete.quantities import evaluate_state, light_state
+from ..errors import InputError
+from ..results import ErrorEstimate
+from ..solvers.extrapolation import Level, best_value, estimate
+from .branch import Branch, BranchPoint, Fold
+from .core import Continuer, State
+from .system import ShellSystem
+
+__all__ = ["LevelSystem", "nested_systems", "extrapolate_branch", "D_PARAMETRISED"]
+
+D_PARAMETRISED = 0.3  # |sin| of the (value, d) tangent's angle below which d is the coordinate
+_FOLD_STEPS = (1e-3, 1e-4)  # half-widths in d of the vertex fits locating a coarse fold
+
+
+class LevelSystem:
+    """One mesh of a nested trace: its :class:`ShellSystem` and :class:`Continuer`,
+    and the restriction of the finest mesh's states to it."""
+
+    def __init__(self, system: ShellSystem, fine: ShellSystem | None = None):
+        self.system, self.fine = system, fine or system
+        self.cont = Continuer(system)
+        self.layout = system.disc.layout
+
+    @property
+    def n(self) -> int:
+        return self.system.disc.n
+
+    def restrict(self, x: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """w = (z, .) on this mesh from the finest mesh's unknowns (interpolated)."""
+        f, s = self.fine, self.system
+        xc = f.disc.layout.resample(x, f.nodes, self.layout, s.nodes)
+        lc = f.disc.layout.resample_multipliers(lam, f.nodes, s.nodes)
+        return np.append(s.kkt.z_from(xc, lc), 0.0)
+
+    def d_constraint(self, target: float):
+        """The constraint d(z) = target, as (value, gradient over w)."""
+        s = self.system
+        zero = np.zeros(s.m + 1)
+
+        def constraint(w):
+            x = s.x_of_w(w)
+            grad = s.disc.layout.d_gradient(s.nodes, x)[s.kkt.free_idx]
+            return s.disc.d(s.nodes, x) - target, np.concatenate([grad, zero])
+
+        return constraint
+
+    def at_value(self, w0: np.ndarray, mu: float) -> State | None:
+        w0 = w0.copy()
+        w0[-1] = mu
+        return self.cont.solve_at(w0)
+
+    def at_d(self, w0: np.ndarray, mu0: float, d: float) -> State | None:
+        w0 = w0.copy()
+        w0[-1] = mu0
+        return self.cont.solve_constrained(w0, self.d_constraint(d))
+
+    def level(self, st: State) -> Level:
+        """Energy, d, tangent angles and parameter value of a state on this mesh."""
+        s = self.system
+        x = s.x_of(st)
+        pv = s.pvec(float(st.w[-1]))
+        if st.kkt.energies is not None:
+            q = light_state(s.disc, s.nodes, pv, x, st.kkt.energies)
+        else:
+            q = evaluate_state(s.disc, s.nodes, pv, x, contact=False)
+        return Level(self.n, q.energy, q.d, self.layout.split(x).psit, float(st.w[-1]))
+
+    def fold(self, w0: np.ndarray, mu0: float, d0: float) -> tuple[State, Level] | None:
+        """The fold of this mesh near (mu0, d0): the vertex of mu(d), from solves at
+        fixed d, refined with the half-widths _FOLD_STEPS."""
+        w, d = w0, d0
+        for delta in _FOLD_STEPS:
+            sts = []
+            for dd in (d - delta, d, d + delta):
+                st = self.at_d(w, mu0, dd)
+                if st is None:
+                    return None
+                sts.append(st)
+            km, k0, kp = (float(st.w[-1]) for st in sts)
+            curv = km - 2 * k0 + kp
+            if curv == 0:
+                return None
+            d = d - delta * (kp - km) / (2 * curv)
+            if abs(d - d0) > 0.2:
+                return None
+            w, mu0 = sts[1].w, k0
+        st = self.at_d(w, mu0, d)
+        if st is None:
+            return None
+        return st, self.level(st)
+
+
+def nested_systems(fine: ShellSystem, levels: int) -> list[LevelSystem]:
+    """The level systems of the meshes n, n/2, ... (up to ``levels``), stopping at a mesh
+    that does not resolve the scene's steps (no extrapolation level there)."""
+    out = [LevelSystem(fine)]
+    nodes = fine.nodes
+    for _ in range(levels - 1):
+        if (len(nodes) - 1) % 2 or (len(nodes) - 1) // 2 < 16:
+            break
+        nodes = coarsen(nodes)
+        try:
+            check_resolution(fine.scene, fine.p, nodes)
+        except InputError:
+            break
+        sys_c = ShellSystem(fine.scene, fine.model, fine.param, fine.p, len(nodes) - 1,
+                            nodes=nodes)
+        out.append(LevelSystem(sys_c, fine))
+    return out
+
+
+def _angle_sine(system: ShellSystem, st: State, tau: np.ndarray, span: float) -> float:
+    """|sin| of the angle of the branch in the (value/span, d) plane at a state."""
+    x = system.x_of(st)
+    tx = system.kkt.x_from(tau[:-1], np.zeros(len(system.xfix)))
+    dd = float(system.disc.layout.d_gradient(system.nodes, x) @ tx)
+    dk = float(tau[-1]) / span
+    return abs(dk) / math.hypot(dk, dd) if (dk or dd) else 1.0
+
+
+def _match(lv: LevelSystem, x, lam, fine: Level, by_d: bool, prev: State | None):
+    """The equilibrium of a coarse level matching the finest level's point."""
+    w0 = lv.restrict(x, lam)
+    if not by_d:
+        st = lv.at_value(w0, fine.value)
+        if st is not None:
+            return st
+    return lv.at_d(w0, fine.value, fine.d)
+
+
+def extrapolate_branch(br: Branch, systems: list[LevelSystem], tangents: list,
+                       fold_states: list, span: float) -> Branch:
+    """Re-solve the finest branch's points and folds on the coarse levels, keep those as
+    one-mesh branches in ``br.levels``, and replace the branch's values by the
+    extrapolated ones (the finest mesh's in ``*_mesh``)."""
+    fine_sys = systems[0].system
+    coarse = systems[1:]
+    level_branches = [replace(br, n=lv.n, nodes=lv.system.nodes, points=[], folds=[], states=[],
+                              levels=[]) for lv in coarse]
+    points = []
+    for i, (pt, (x, lam)) in enumerate(zip(br.points, br.states)):
+        st_f = fine_sys.state_at(x, lam, pt.value)
+        fine = Level(br.n, pt.energy_mesh, pt.d_mesh, fine_sys.disc.split(x).psit, pt.value)
+        by_d = _angle_sine(fine_sys, st_f, tangents[i], span) < D_PARAMETRISED
+        lv_levels = []
+        for lv, lb in zip(coarse, level_branches):
+            st = _match(lv, x, lam, fine, by_d, None)
+            if st is None:
+                break
+            lev = lv.level(st)
+            lv_levels.append(lev)
+            lb.points.append(replace(pt, value=lev.value, energy=lev.energy, d=lev.d,
+                                     energy_mesh=lev.energy, d_mesh=lev.d, value_mesh=lev.value,
+                                     error=ErrorEstimate(), energy_split_mesh={}))
+            lb.states.append((lv.system.x_of(st), lv.system.kkt.z.multipliers(st.w[:-1]).copy()))
+        points.append(_extrapolated_point(pt, fine, lv_levels))
+    ok = all(len(lb.points) == len(br.points) for lb in level_branches)
+    folds = []
+    for f, (fst, _ftau) in zip(br.folds, fold_states):
+        x, lam = fine_sys.x_of(fst), fine_sys.kkt.z.multipliers(fst.w[:-1])
+        fine = Level(br.n, f.energy, f.d, fine_sys.disc.split(x).psit, f.value)
+        lv_levels = []
+        for lv, lb in zip(coarse, level_branches):
+            found = lv.fold(lv.restrict(x, lam), f.value, f.d)
+            if found is None:
+                break
+            lev = found[1]
+            lv_levels.append(lev)
+            lb.folds.append(Fold(lev.value, lev.d, lev.energy, f.after, f.n_negative))
+        energy, d, err, _ = estimate(fine, *(lv_levels + [None, None])[:2])
+        folds.append(Fold(best_value(fine, err), d, energy, f.after, f.n_negative, error=err,
+                          value_mesh=f.value, d_mesh=f.d, energy_mesh=f.energy))
+    br.points, br.folds = points, folds
+    br.levels = level_branches if ok and all(len(lb.folds) == len(br.folds) for lb in level_branches) else []
+    return br
+
+
+def _extrapolated_point(pt: BranchPoint, fine: Level, levels: list[Level]) -> BranchPoint:
+    energy, d, err, _ = estimate(fine, *(levels + [None, None])[:2])
+    return replace(pt, value=best_value(fine, err), energy=energy, d=d, error=err,
+                   value_mesh=fine.value)

@@ -1,0 +1,24 @@
+"""Shared test problems, traced once per session."""
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+@pytest.fixture(scope="session")
+def s_curve():
+    """The classical Volvox S-curve at w = 0.7, n = 200 (nested meshes 200 and 100:
+    n/4 = 50 does not resolve the steps, so two levels), k = 0 .. 12: two folds."""
+    from casshell import trace
+
+    return trace("volvox", "classical", "k", 0.0, 12.0, n=200, w=0.7, progress=False)
+
+
+@pytest.fixture(scope="session")
+def s_curve_plain():
+    """The same branch on one mesh (levels=1): the mesh values alone."""
+    from casshell import trace
+
+    return trace("volvox", "classical", "k", 0.0, 12.0, n=200, w=0.7, progress=False, levels=1)
