@@ -148,3 +148,107 @@ def test_natural_steps_without_dF_dmu_reach_the_same_states(model):
     q = evaluate_state(sy.disc, sy.nodes, sy.pvec(2.0), x, contact=False)
     E = 2 * math.pi * p["t"] * float(np.sum(b.kkt.energies))
     assert abs(E - q.energy) <= 1e-12 * abs(q.energy)
+
+
+# ------------------------------------------------------------------ traces: issue of start, stop, metric
+def test_trace_continued_from_its_own_point_reproduces_the_rest(tmp_path):
+    """From a point before the first fold (in memory and from the saved file) the trace
+    reproduces the rest of the branch: both folds and the end point to 1e-10."""
+    br = trace("volvox", "classical", "k", 0.0, 12.0, n=200, w=0.8, progress=False)
+    i = br.folds[0].after // 2
+    again = trace(start_from=br, index=i, param="k", stop=12.0, progress=False)
+    path = br.save(tmp_path / "b.json", states=True)
+    again_file = trace(start_from=path, index=i, param="k", stop=12.0, progress=False)
+    for other in (again, again_file):
+        assert other.points[0].value == br.points[i].value
+        assert len(other.folds) == 2
+        for a, b in zip(br.folds, other.folds):
+            assert abs(a.value - b.value) < 1e-10 and abs(a.d - b.d) < 1e-10
+        assert abs(br.points[-1].d - other.points[-1].d) < 1e-10
+        assert abs(br.points[-1].energy - other.points[-1].energy) < 1e-10 * br.points[-1].energy
+
+
+def test_backward_trace_and_another_parameter_from_a_solution():
+    """Either direction, any parameter: from a solve at (k=5, w=0.8) back to k = 0
+    and in the thickness down to t = 0.12 (where the direct solves agree: the trace runs
+    on the solution's meshes, which these parameters do not move)."""
+    sol = casshell.solve("volvox", "classical", n=200, k=5.0, w=0.8)
+    back = trace(start_from=sol, param="k", stop=0.0, progress=False)
+    assert back.complete and back.points[-1].value == 0.0 and back.points[0].value == 5.0
+    direct = casshell.solve("volvox", "classical", n=200, k=0.0, w=0.8)
+    assert back.points[-1].d == pytest.approx(direct.d, rel=1e-10)
+    in_t = trace(start_from=sol, param="t", stop=0.12, progress=False)
+    assert in_t.complete and in_t.param == "t" and in_t.points[-1].value == 0.12
+    direct = casshell.solve("volvox", "classical", n=200, k=5.0, w=0.8, t=0.12)
+    assert in_t.points[-1].d == pytest.approx(direct.d, rel=1e-10)
+
+
+def test_events_stop_a_trace_with_their_reason():
+    from casshell.continuation import events
+
+    kw = dict(n=200, w=0.8, progress=False, levels=1)
+    at_d = trace("volvox", "classical", "k", 0.0, 12.0, stop_when=[events.d_reaches(1.0)], **kw)
+    assert not at_d.complete and "d reached 1" in at_d.stopped
+    assert (at_d.points[-2].d - 1.0) * (at_d.points[-1].d - 1.0) <= 0
+    one = trace("volvox", "classical", "k", 0.0, 12.0, stop_when=[events.after_folds(1)], **kw)
+    assert len(one.folds) == 1 and not one.complete
+    touch = trace("volvox", "classical", "k", 0.0, 12.0, stop_when=[events.self_intersects()], **kw)
+    assert touch.points[-1].self_intersects or touch.points[-1].interpenetrates
+    assert not any(p.self_intersects or p.interpenetrates for p in touch.points[:-1])
+    eta = trace("volvox", "large-bending", "k", 0.0, 12.0, n=200, w=0.5, progress=False,
+                levels=1, stop_when=[events.eta_reaches(0.9)])
+    assert "max|eta|" in eta.stopped and not eta.complete
+    sc = eta.scene
+    last = {**eta.params, "k": eta.points[-1].value}
+    prev = {**eta.params, "k": eta.points[-2].value}
+    assert np.max(np.abs(sc.eta(sc.sample(last), last))) >= 0.9 > np.max(np.abs(sc.eta(sc.sample(prev), prev)))
+    full = trace("volvox", "classical", "k", 0.0, 2.0, n=200, progress=False, levels=1)
+    assert full.complete
+
+
+def test_trace_cli_exits_1_when_it_stops_early(tmp_path, capsys):
+    from casshell.app.cli import main
+
+    out = tmp_path / "t.json"
+    rc = main(["trace", "volvox", "--model", "classical", "--set", "w=0.8", "--n", "200",
+               "--stop-at-d", "1.0", "--out", str(out), "--json"])
+    assert rc == 1 and "stopped before k = 12" in capsys.readouterr().err
+    rc = main(["trace", "-", "--from", str(out), "--index", "3", "--stop", "0", "--json"])
+    assert rc == 0
+    rc = main(["trace", "volvox", "--model", "large-bending", "--set", "w=0.5", "--n", "200",
+               "--levels", "1", "--json"])
+    assert rc == 0  # ended at the constriction limit: complete
+
+
+def test_smallest_eigenvalue_converges_with_n_and_vanishes_at_folds():
+    """In the L2 metric of the surface the smallest eigenvalue of the reduced Hessian is
+    a property of the shell, not of the mesh: second-order convergence in n; it goes
+    to zero at the folds (computed beside them by default)."""
+    vals = []
+    for n in (100, 200, 400):
+        br = trace("volvox", "classical", "k", 0.0, 3.0, n=n, w=0.8, progress=False,
+                   levels=1, eigenvalues=True, step=0.05)
+        vals.append(br.points[-1].min_eig)
+    e1, e2 = abs(vals[0] - vals[1]), abs(vals[1] - vals[2])
+    assert 2.5 < e1 / e2 < 6 and abs(vals[2] - 0.3) < 0.1
+    br = trace("volvox", "classical", "k", 0.0, 12.0, n=200, w=0.8, progress=False, levels=1)
+    for f in br.folds:
+        near = [br.points[f.after - 1].min_eig, br.points[f.after].min_eig]
+        assert all(np.isfinite(near)) and max(abs(v) for v in near) < 0.1 * vals[1]
+        assert abs(f.min_eig) < 1e-4 * vals[1]  # at the fold itself
+    assert np.isnan(br.points[1].min_eig)  # not asked for away from the folds
+
+
+def test_toy_smallest_eigenvalue_tends_to_zero_at_the_analytic_fold():
+    """The toy S-curve's reduced Hessian is (3x^2 - 1)/2 (basis (1, 1)/sqrt 2): with the
+    mass diag(1/2, 1/2), the eigenvalue is 3x^2 - 1, zero at the folds x = -+1/sqrt 3."""
+    from casshell.linalg.inertia import smallest_reduced_eigenvalue
+
+    sys, fol = _toy_trace()
+    for st in fol.states:
+        a = st.w[0]
+        lam = smallest_reduced_eigenvalue(st.kkt.J, 2, mass=np.array([0.5, 0.5]))
+        assert lam == pytest.approx(3 * a * a - 1, abs=1e-8)
+    for f in fol.folds:
+        lam = smallest_reduced_eigenvalue(f.state.kkt.J, 2, mass=np.array([0.5, 0.5]))
+        assert abs(lam) < 1e-6

@@ -95,6 +95,8 @@ def _cmd_trace(args) -> int:
     from ..continuation.trace import trace
     from ..results import to_json
 
+    from ..continuation import events
+
     params = _parse_set(args.set)
     if args.param in params:
         raise InputError(f"--set {args.param}=... conflicts with --param {args.param}")
@@ -104,39 +106,64 @@ def _cmd_trace(args) -> int:
         from ..viz.branches import check_image_path
 
         check_image_path(args.plot)
-    br = trace(args.scene, args.model, args.param, args.start, args.stop, n=args.n,
-               params=params, method=args.method, progress=not args.json)
+    stop_when = []
+    if args.stop_at_d is not None:
+        stop_when.append(events.d_reaches(args.stop_at_d))
+    if args.max_folds is not None:
+        stop_when.append(events.after_folds(args.max_folds))
+    if args.stop_on_contact:
+        stop_when.append(events.self_intersects())
+    if args.stop_at_eta is not None:
+        stop_when.append(events.eta_reaches(args.stop_at_eta))
+    origin = {}
+    if args.start_from:
+        origin = dict(start_from=args.start_from, index=args.index)
+        scene = None if args.scene == "-" else args.scene
+        model = args.model  # None unless given: the file's
+    else:
+        if args.scene == "-":
+            raise InputError("give a scene name, or --from FILE")
+        scene, model = args.scene, args.model or "large-bending"
+    br = trace(scene, model, args.param, args.start, args.stop, n=args.n,
+               params=params or None, method=args.method, progress=not args.json,
+               levels=args.levels, stop_when=stop_when, **origin)
     maxwell = maxwell_points(br) if br.folds else []
     lowest = lowest_path(br)
     key = br.param
     extra = {"maxwell": [m.to_dict(key) for m in maxwell],
              "lowest": [{key: q["value"], "d": q["d"], "energy": q["energy"]} for q in lowest]}
     if args.out:
-        br.save(args.out, extra=extra)
+        br.save(args.out, states=True, extra=extra)
     if args.plot:
         from ..viz import branches as plots
 
         plots.save(plots.bifurcation_diagram([br], maxwell=maxwell), args.plot)
+    status = 0 if br.complete else 1
+    if not br.complete:
+        print(f"casshell: trace stopped before {key} = {args.stop:g}: {br.stopped}", file=sys.stderr)
     if args.json:
         print(to_json({**br.summary(), **extra}))
-        return 0
-    print(f"trace {br.scene.name} ({br.model.name}), {key} from {args.start:g} to {args.stop:g}, "
-          f"n = {br.n}, {len(br.points)} points in {br.seconds:.1f} s: {br.stopped}")
+        return status
+    print(f"trace {br.scene.name} ({br.model.name}), {key} from {br.points[0].value:g} to "
+          f"{args.stop:g}, n = {br.n} ({len(br.levels) + 1} nested meshes), {len(br.points)} "
+          f"points in {br.seconds:.1f} s: {br.stopped}")
     print(f"  {key:>10} {'d':>12} {'energy':>14}  stable  n_neg")
     step = max(1, len(br.points) // 30)
     for i, p in enumerate(br.points):
         if i % step == 0 or i == len(br.points) - 1:
             print(f"  {p.value:10.5f} {p.d:12.7f} {p.energy:14.8g}  {str(p.stable):>6}  {p.n_negative:5d}")
     for f in br.folds:
-        print(f"  fold     {key} = {f.value:.8f}  d = {f.d:.7f}  E = {f.energy:.8g}")
+        print(f"  fold     {key} = {_fmt(f.value, f.error.value)}  d = {_fmt(f.d, f.error.d)}"
+              f"  E = {f.energy:.8g}")
     for m in maxwell:
-        print(f"  maxwell  {key} = {m.value:.8f}  E = {m.energy:.8g}  d: {m.d_from:.5f} -> {m.d_to:.5f}")
+        print(f"  maxwell  {key} = {_fmt(m.value, m.error.value)}  E = {m.energy:.8g}  "
+              f"d: {m.d_from:.5f} -> {m.d_to:.5f}")
     if not br.folds:
         print("  single-valued: no folds")
     for target in (args.out, args.plot):
         if target:
             print(f"  wrote {target}")
-    return 0
+    return status
 
 
 def _cmd_critical_width(args) -> int:
@@ -276,9 +303,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_solve)
 
     p = sub.add_parser("trace", help="follow equilibria in one parameter: folds, stability, Maxwell points")
-    _common(p, models)
+    _common(p, models, scene_help="scene name (see 'casshell scenes'), or - with --from")
+    p.set_defaults(model=None, n=None)  # default: large-bending, 400, or those of --from
     p.add_argument("--param", default="k", help="continuation parameter")
-    p.add_argument("--start", type=float, default=0.0, help="first value of the parameter")
+    p.add_argument("--start", type=float, default=None,
+                   help="first value of the parameter (default 0, or that of --from)")
+    p.add_argument("--from", dest="start_from", metavar="FILE",
+                   help="start from a saved solution or branch (casshell solve/trace --out)")
+    p.add_argument("--index", type=int, default=-1, help="with a branch --from: which point")
+    p.add_argument("--levels", type=int, default=None, choices=(1, 2, 3),
+                   help="nested meshes n, n/2, n/4 extrapolated (default 3; 1: one mesh)")
+    p.add_argument("--stop-at-d", type=float, default=None, metavar="D",
+                   help="stop where d reaches D")
+    p.add_argument("--max-folds", type=int, default=None, metavar="N", help="stop after N folds")
+    p.add_argument("--stop-on-contact", action="store_true",
+                   help="stop at the first shape that passes through itself")
+    p.add_argument("--stop-at-eta", type=float, default=None, metavar="E",
+                   help="stop where max|eta| reaches E")
     p.add_argument("--stop", type=float, default=12.0, help="last value of the parameter")
     p.add_argument("--method", default="arclength", choices=("arclength", "natural"),
                    help="pseudo-arclength continuation (round folds) or IPOPT re-solves")

@@ -1,4 +1,11 @@
-"""A small progress line on stderr for long work (traces, studies, reproduce)."""
+"""Progress of long work (traces, studies, reproduce) in a terminal or a notebook.
+
+Drawn by tqdm (``tqdm.auto``: a text bar on a terminal, a widget in a Jupyter
+notebook).  The bar shows how far the continued parameter has got between start and
+stop; at a fold the parameter goes back, and the bar with it, while the note counts
+points and folds.  Shown when ``enabled`` (default: stderr is a terminal or the
+process is a notebook kernel); ``progress=False`` on the API turns it off.
+"""
 from __future__ import annotations
 
 import sys
@@ -6,43 +13,52 @@ import time
 
 __all__ = ["Progress"]
 
+_STEPS = 1000  # resolution of the bar
+
+
+def _interactive() -> bool:
+    return bool(getattr(sys.stderr, "isatty", lambda: False)()) or "ipykernel" in sys.modules
+
 
 class Progress:
-    """``with Progress("trace k", 0, 12) as bar: bar.update(value, note)``.
-
-    Shown when ``enabled`` (default: stderr is a terminal); redraws at most ten times a
-    second and ends with a newline and the elapsed time.
-    """
+    """``with Progress("trace k", 0, 12) as bar: bar.update(value, note)``."""
 
     def __init__(self, label: str, start: float, stop: float, enabled: bool | None = None,
                  stream=None):
         self.label, self.start, self.stop = label, float(start), float(stop)
-        self.stream = stream or sys.stderr
-        self.enabled = self.stream.isatty() if enabled is None else enabled
-        self._t0 = time.perf_counter()
-        self._last = 0.0
+        self.enabled = _interactive() if enabled is None else bool(enabled)
+        self.stream = stream
         self.note = ""
+        self._bar = None
+        self._t0 = time.perf_counter()
 
     def __enter__(self):
+        if self.enabled:
+            from tqdm.auto import tqdm
+
+            self._bar = tqdm(total=_STEPS, desc=self.label, file=self.stream or sys.stderr,
+                             bar_format="{desc} {bar} {postfix} [{elapsed}]", leave=True,
+                             mininterval=0.1)
         return self
 
     def update(self, value: float, note: str = "") -> None:
-        if not self.enabled:
+        if self._bar is None:
             return
-        now = time.perf_counter()
-        if now - self._last < 0.1:
-            return
-        self._last = now
         span = self.stop - self.start
         frac = 0.0 if span == 0 else min(max((value - self.start) / span, 0.0), 1.0)
-        bar = "#" * int(30 * frac)
         self.note = note
-        self.stream.write(f"\r{self.label} [{bar:<30}] {value:.4g}/{self.stop:.4g} {note}   ")
-        self.stream.flush()
+        self._bar.n = int(round(_STEPS * frac))
+        self._bar.set_postfix_str(f"{value:.6g} of {self.stop:.6g}; {note}", refresh=False)
+        if time.perf_counter() - self._bar.last_print_t > 0.1:
+            self._bar.refresh()
 
-    def __exit__(self, *exc):
-        if self.enabled:
-            self.stream.write(f"\r{self.label} done in {time.perf_counter() - self._t0:.1f} s "
-                              f"{self.note}" + " " * 30 + "\n")
-            self.stream.flush()
+    def __exit__(self, exc_type, *exc):
+        if self._bar is not None:
+            if exc_type is None:
+                self._bar.set_postfix_str(f"done; {self.note}" if self.note else "done",
+                                          refresh=False)
+            else:
+                self._bar.set_postfix_str("interrupted" if exc_type is KeyboardInterrupt
+                                          else f"stopped: {exc_type.__name__}", refresh=False)
+            self._bar.close()
         return False

@@ -90,6 +90,7 @@ class Fold:
     value_mesh: float = math.nan  # the fold on the finest mesh
     d_mesh: float = math.nan
     energy_mesh: float = math.nan
+    min_eig: float = math.nan  # smallest eigenvalue of the reduced Hessian there (~0)
 
     def __post_init__(self):
         for name, best in (("value_mesh", self.value), ("d_mesh", self.d),
@@ -100,7 +101,7 @@ class Fold:
     def to_dict(self, key: str) -> dict:
         return {key: self.value, "d": self.d, "energy": self.energy, "after": self.after,
                 "n_negative": list(self.n_negative), f"{key}_mesh": self.value_mesh,
-                "d_mesh": self.d_mesh, "energy_mesh": self.energy_mesh,
+                "d_mesh": self.d_mesh, "energy_mesh": self.energy_mesh, "min_eig": self.min_eig,
                 "error": {key: self.error.value, "d": self.error.d, "energy": self.error.energy,
                           "method": self.error.method}}
 
@@ -112,7 +113,7 @@ class Fold:
                    ErrorEstimate(method=str(err.get("method", "none")), value=_num(err.get(key)),
                                  d=_num(err.get("d")), energy=_num(err.get("energy"))),
                    _num(data.get(f"{key}_mesh")), _num(data.get("d_mesh")),
-                   _num(data.get("energy_mesh")))
+                   _num(data.get("energy_mesh")), _num(data.get("min_eig")))
 
 
 @dataclass
@@ -156,6 +157,7 @@ class Branch:
     versions: dict = field(default_factory=dict)
     options: Any = None
     levels: list = field(default_factory=list)  # the same branch on the coarser meshes
+    complete: bool = True  # reached its stop value (or the model's constriction limit)
 
     # ------------------------------------------------------------- access
     def values(self) -> np.ndarray:
@@ -193,7 +195,7 @@ class Branch:
             "format": "casshell.branch", "version": FORMAT_VERSION,
             "scene": self.scene.name, "model": self.model.name, "param": key,
             "params": dict(self.params), "n": self.n, "method": self.method,
-            "points": [p.to_dict(key) for p in self.points],
+            "complete": self.complete, "points": [p.to_dict(key) for p in self.points],
             "folds": [f.to_dict(key) for f in self.folds], "stopped": self.stopped,
             "seconds": self.seconds, "versions": dict(self.versions), "options": opts,
             "nodes": None if self.nodes is None else np.asarray(self.nodes)})
@@ -245,6 +247,7 @@ class Branch:
                        method=str(data.get("method", "arclength")), points=points,
                        folds=[Fold.from_dict(f, key) for f in data.get("folds", [])],
                        stopped=str(data.get("stopped", "")), seconds=_num(data.get("seconds", 0.0)),
+                       complete=bool(data.get("complete", True)),
                        states=states, nodes=nodes, versions=dict(data.get("versions", {})),
                        options=TraceOptions.from_dict(data.get("options") or {}),
                        levels=[cls.from_data(lv, sc, md, source) for lv in data.get("levels", [])])

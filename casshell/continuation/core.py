@@ -286,7 +286,9 @@ class Continuer:
     def follow(self, st: State, direction: float, start: float, stop: float, *,
                step: float, max_step: float, min_step: float, max_points: int,
                max_angle: float, on_point=None) -> Followed:
-        """Pseudo-arclength continuation from st towards ``stop``."""
+        """Pseudo-arclength continuation from st towards ``stop``.  ``on_point(state,
+        tangent, followed)`` is called at every accepted point (not the first, nor the
+        end point at ``stop``); a true return value (a reason) stops the curve there."""
         span = abs(stop - start)
         cos_min = math.cos(math.radians(max_angle))
         tau = self.tangent(st, direction * self.unit_mu())
@@ -326,7 +328,10 @@ class Continuer:
             out.states.append(new)
             out.tangents.append(tau_new)
             if on_point is not None:
-                on_point(new, len(out.states), len(out.folds))
+                reason = on_point(new, tau_new, out)
+                if reason:
+                    out.reason = reason
+                    break
             if (mu_new - start) * direction < -0.05 * span:
                 out.reason = f"branch turned back and left the interval at parameter {mu_new:.6g}"
                 break

@@ -201,7 +201,8 @@ def extrapolate_branch(br: Branch, systems: list[LevelSystem], tangents: list,
             lb.folds.append(Fold(lev.value, lev.d, lev.energy, f.after, f.n_negative))
         energy, d, err, _ = estimate(fine, *(lv_levels + [None, None])[:2])
         folds.append(Fold(best_value(fine, err), d, energy, f.after, f.n_negative, error=err,
-                          value_mesh=f.value, d_mesh=f.d, energy_mesh=f.energy))
+                          value_mesh=f.value, d_mesh=f.d, energy_mesh=f.energy,
+                          min_eig=f.min_eig))
     br.points, br.folds = points, folds
     br.levels = level_branches if ok and all(len(lb.folds) == len(br.folds) for lb in level_branches) else []
     return br

@@ -134,19 +134,39 @@ class ShellSystem:
         """The unknowns x of w = (z, mu) (the fixed ones filled in)."""
         return self.kkt.x_from(w[:-1], self.xfix)
 
+    def mass(self) -> np.ndarray:
+        """The discrete L2 mass of the free unknowns over the undeformed surface,
+        ``int r (du)^2 ds`` by the trapezoidal rule (nodal rt, psit: r times the
+        half-sums of the adjacent intervals; fs: r at the midpoint times its interval),
+        in the units of the scaled objective (the metric of the smallest eigenvalue:
+        the reduced Hessian's eigenvalues then approximate those of the energy's second
+        variation per unit area, independent of the mesh)."""
+        if "_mass" not in self.__dict__:
+            h = np.diff(self.nodes)
+            r = np.abs(np.asarray(self.scene.midline(self.nodes)[0], dtype=float)).ravel()
+            rm = np.abs(np.asarray(self.scene.midline(0.5 * (self.nodes[1:] + self.nodes[:-1]))[0],
+                                   dtype=float)).ravel()
+            nodal = r * np.concatenate([[0.5 * h[0]], 0.5 * (h[1:] + h[:-1]), [0.5 * h[-1]]])
+            m = self.c * self.disc.layout.join(nodal, nodal, rm * h)
+            self._mass = m[self.kkt.free_idx]
+        return self._mass
+
+    def min_eig(self, st: State) -> float:
+        """The smallest eigenvalue of the reduced Hessian at st, in the mass metric."""
+        try:
+            return smallest_reduced_eigenvalue(st.kkt.J, self.nf, self.kkt.factor(st.kkt),
+                                               mass=self.mass())
+        except np.linalg.LinAlgError:  # J singular: exactly at a fold
+            return 0.0
+
     def point(self, st: State, tau: np.ndarray | None = None,
-              eigenvalues: bool = True) -> tuple[BranchPoint, tuple]:
+              eigenvalues: bool = False) -> tuple[BranchPoint, tuple]:
         """The branch point of a state (one mesh: its values are the mesh values, with
         no error bar) and its (x, lam)."""
         x = self.x_of(st)
         q = evaluate_state(self.disc, self.nodes, self.pvec(st.w[-1]), x)
         nneg = self.kkt.negative_curvature(st.kkt)
-        mineig = math.nan
-        if eigenvalues:
-            try:
-                mineig = smallest_reduced_eigenvalue(st.kkt.J, self.nf, self.kkt.factor(st.kkt))
-            except np.linalg.LinAlgError:  # J singular: exactly at a fold
-                mineig = 0.0
+        mineig = self.min_eig(st) if eigenvalues else math.nan
         stationarity = self.kkt.stationarity(st.kkt)[0] if st.kkt.cells is not None else math.nan
         pt = BranchPoint(value=float(st.w[-1]), value_mesh=float(st.w[-1]), energy=q.energy,
                          d=q.d, error=ErrorEstimate(),

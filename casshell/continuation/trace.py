@@ -17,7 +17,8 @@ import math
 import time
 import warnings
 from dataclasses import asdict, dataclass, fields, replace
-from typing import Mapping
+from pathlib import Path
+from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -30,7 +31,7 @@ from ..results import versions
 from ..solvers.cascade import DEFAULT_N, check_n
 from ..solvers.newton import accept
 from .branch import Branch, Fold
-from .core import Continuer
+from .core import Continuer, Followed
 from .levels import extrapolate_branch, nested_systems
 from .system import ShellSystem
 
@@ -60,7 +61,10 @@ class TraceOptions:
     max_angle : float
         Largest turn of the tangent per step, degrees (guards against branch jumping).
     eigenvalues : bool
-        Compute each point's smallest eigenvalue of the reduced Hessian.
+        Compute every point's smallest eigenvalue of the reduced Hessian in the L2
+        metric of the surface (``min_eig``; it converges with the mesh and goes to zero
+        at folds).  By default it is computed only at the folds and the points beside
+        them; stability (``n_negative``, from the inertia) is computed everywhere.
     shapes : bool
         Keep each point's unknowns (needed to analyse the branch).
     progress : bool or None
@@ -82,7 +86,7 @@ class TraceOptions:
     max_step: float | None = None
     max_points: int = 5000
     max_angle: float = 20.0
-    eigenvalues: bool = True
+    eigenvalues: bool = False
     shapes: bool = True
     progress: bool | None = None
     constriction_margin: float = 1e-3
@@ -150,51 +154,80 @@ def constriction_value(scene, p: Mapping[str, float], param: str, start: float,
     return scene.parameter_at_eta(param, p, start, stop, level, s=s)
 
 
-def trace(scene="volvox", model="large-bending", param: str = "k", start: float = 0.0,
-          stop: float = 12.0, *, n: int = DEFAULT_N, params: Mapping | None = None,
-          options: TraceOptions | None = None, **kw) -> Branch:
+def trace(scene=None, model=None, param: str = "k", start: float | None = None,
+          stop: float = 12.0, *, n: int | None = None, params: Mapping | None = None,
+          options: TraceOptions | None = None, start_from=None, index: int = -1,
+          stop_when: Sequence = (), **kw) -> Branch:
     """Follow equilibria of ``scene`` as ``param`` goes from ``start`` to ``stop``.
 
     Parameters
     ----------
     scene, model
-        As for :func:`casshell.solve` (names or objects).
+        As for :func:`casshell.solve` (names or objects); default ``"volvox"`` and
+        ``"large-bending"``, or those of ``start_from``.
     param : str
         The continued scene parameter.
     start, stop : float
-        Its range (either direction).
+        Its range, in either direction (``start`` defaults to 0, or to the value of
+        ``param`` at ``start_from``).
     n : int
-        Mesh intervals.
+        Mesh intervals (default 400, or the mesh of ``start_from``).
     params : mapping, optional
-        The other scene parameters (also accepted as keywords).
+        The other scene parameters (also accepted as keywords); with ``start_from``
+        they default to its parameters.
     options : TraceOptions, optional
         How to trace; any :class:`TraceOptions` field can also be given as a keyword
         (``step=0.02``), overriding ``options``.
+    start_from : Solution, Branch or path, optional
+        Start from this equilibrium instead of the undeformed shape: a
+        :class:`~casshell.results.Solution`, a :class:`Branch` (its point ``index``,
+        default the last) or a saved file of either.  Any continuable parameter, either
+        direction; the start is polished by Newton on the trace's mesh.
+    stop_when : sequence of callables
+        Events (:mod:`casshell.continuation.events`): ``event(point, branch)``
+        returns a reason to stop, or None.
 
     Returns
     -------
     Branch
-        Points, folds, why it stopped (``branch.stopped``), with its scene, model, mesh
-        and options.  For a model with an eta limit (large-bending) the trace ends where
-        max|eta| reaches ``eta_limit - constriction_margin``.
+        Points and folds (extrapolated with error bars on nested meshes unless
+        ``levels=1``), why it stopped (``branch.stopped``; ``branch.complete`` is False
+        if it stopped before ``stop`` for any reason but the model's constriction
+        limit), with its scene, model, mesh and options.
     """
     opt_kw = {k: kw.pop(k) for k in list(kw) if k in _OPTION_NAMES}
     options = replace(options or TraceOptions(), **opt_kw) if opt_kw else (options or TraceOptions())
     if not isinstance(options, TraceOptions):
         raise InputError("options must be a casshell.TraceOptions")
-    sc = get_scene(scene)
-    md = get_model(model)
+    origin = _origin(start_from, index, scene, model) if start_from is not None else None
+    sc = get_scene(origin.scene if origin and scene is None else (scene or "volvox"))
+    md = get_model(origin.model if origin and model is None else (model or "large-bending"))
+    if n is None:
+        n = origin.n if origin else DEFAULT_N
     n = check_n(n)
     if param not in sc.names:
         key = sc.aliases.get(param)
         hint = f" (use {key[0]!r}: {key[0]} = {key[1]:g} * {param})" if key else ""
         raise InputError(f"cannot continue in {param!r}: not a parameter of scene "
                          f"{sc.name!r}{hint}; parameters: {', '.join(sc.names)}")
+    if origin is not None:
+        base = {k: v for k, v in origin.params.items() if k != param}
+        if params is None:
+            params = base
+        if start is None:
+            start = origin.params[param]
+        elif start != origin.params[param]:
+            raise InputError(f"start={start!r} differs from {param} = {origin.params[param]:g} "
+                             f"of the starting equilibrium")
+    start = 0.0 if start is None else start
     for name, v in (("start", start), ("stop", stop)):
         if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v)):
             raise InputError(f"{name}={v!r} must be a finite number")
     if start == stop:
         raise InputError("start and stop must differ")
+    for ev in stop_when:
+        if not callable(ev):
+            raise InputError(f"stop_when takes callables event(point, branch), not {ev!r}")
     p0 = sc.resolve(params, **{**kw, param: start})
     sc.resolve(params, **{**kw, param: stop})  # the end value must be valid too
     sc.check_intrinsic(p0)
@@ -206,8 +239,61 @@ def trace(scene="volvox", model="large-bending", param: str = "k", start: float 
         if lim is not None:
             stop = lim
             limit_msg = f"stopped at the constriction limit: max|eta| = {level:g} at {param} = {lim:.6g}"
-    run = _trace_natural if options.method == "natural" else _trace_arclength
-    return run(sc, md, param, p0, float(start), float(stop), n, options, limit_msg)
+    if options.method == "natural":
+        if origin is not None or stop_when:
+            raise InputError("start_from and stop_when need method='arclength'")
+        return _trace_natural(sc, md, param, p0, float(start), float(stop), n, options, limit_msg)
+    return _trace_arclength(sc, md, param, p0, float(start), float(stop), n, options,
+                            limit_msg, origin, tuple(stop_when))
+
+
+@dataclass
+class _Origin:
+    """The equilibrium a trace starts from: its problem, mesh and unknowns."""
+
+    scene: object
+    model: object
+    params: dict
+    n: int
+    nodes: np.ndarray
+    x: np.ndarray
+    lam: np.ndarray | None
+
+
+def _origin(obj, index: int, scene, model) -> _Origin:
+    """A starting equilibrium from a Solution, a Branch (point ``index``) or a file."""
+    from ..discrete.layout import Layout
+    from ..results import Solution, read_json
+
+    if isinstance(obj, (str, Path)):
+        data = read_json(obj, "branch") if _is_branch_file(obj) else read_json(obj, "solution")
+        scene_obj = scene if scene is not None and not isinstance(scene, str) else None
+        obj = (Branch.from_data(data, scene_obj, model, str(obj)) if data["format"] == "casshell.branch"
+               else Solution.from_dict(data, scene_obj, model, str(obj)))
+    if isinstance(obj, Solution):
+        x = Layout(obj.n).join(obj.rt, obj.psit, obj.fs)
+        return _Origin(obj.scene, obj.model, dict(obj.params), obj.n, np.asarray(obj.s), x, None)
+    if isinstance(obj, Branch):
+        if not obj.states:
+            raise InputError("the branch has no states to start from: trace it with shapes=True "
+                             "or save it with states=True")
+        try:
+            pt, (x, lam) = obj.points[index], obj.states[index]
+        except IndexError:
+            raise InputError(f"index {index} is outside the branch's {len(obj.points)} points") from None
+        params = {**obj.params, obj.param: float(pt.value_mesh if math.isfinite(pt.value_mesh)
+                                                 else pt.value)}
+        return _Origin(obj.scene, obj.model, params, obj.n, np.asarray(obj.nodes), x, lam)
+    raise InputError(f"start_from takes a Solution, a Branch or a file, not {type(obj).__name__}")
+
+
+def _is_branch_file(path) -> bool:
+    import json
+
+    try:
+        return json.loads(Path(path).read_text()).get("format") == "casshell.branch"
+    except (OSError, ValueError, AttributeError):
+        return False
 
 
 def _new_branch(sc, md, param, p0, n, options, system) -> Branch:
@@ -216,37 +302,86 @@ def _new_branch(sc, md, param, p0, n, options, system) -> Branch:
                   options=options)
 
 
-def _trace_arclength(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_msg):
+def _start_state(system: ShellSystem, cont: Continuer, origin: _Origin | None, start: float):
+    """The first state of a trace: from the undeformed shape, or from the origin
+    (interpolated to the trace's mesh if it has another, polished by Newton)."""
+    if origin is None:
+        return system.start(cont, start)
+    lay = system.disc.layout
+    same = len(origin.nodes) == len(system.nodes) and np.array_equal(origin.nodes, system.nodes)
+    if same:
+        x, lam = origin.x, origin.lam
+    else:
+        from ..discrete.layout import Layout
+
+        src = Layout(len(origin.nodes) - 1)
+        x = src.resample(origin.x, origin.nodes, lay, system.nodes)
+        lam = (None if origin.lam is None
+               else src.resample_multipliers(origin.lam, origin.nodes, system.nodes))
+    w0 = np.append(system.kkt.z_from(x, np.zeros(lay.m) if lam is None else lam), start)
+    st = cont.solve_at(w0)
+    if st is not None:
+        st = cont.fixed(st, start)  # with dF/dmu, for the tangent
+    if st is None:
+        return system.start(cont, start, x0=x)
+    return st
+
+
+def _trace_arclength(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_msg,
+                     origin=None, stop_when=()):
     t_start = time.perf_counter()
     span = abs(stop - start)
     direction = 1.0 if stop > start else -1.0
-    system = ShellSystem(sc, md, param, p0, n, o.mesh)
+    nodes = origin.nodes if origin is not None and len(origin.nodes) == n + 1 else None
+    system = ShellSystem(sc, md, param, p0, n, o.mesh, nodes=nodes)
     cont = Continuer(system, mu_scale=span)
     br = _new_branch(sc, md, param, p0, n, o, system)
-    st = system.start(cont, start)
+    st = _start_state(system, cont, origin, start)
+    near_fold = set()
+
+    def add_points(fol: Followed):
+        for i in range(len(br.points), len(fol.states)):
+            pt, s = system.point(fol.states[i], fol.tangents[i], o.eigenvalues)
+            br.points.append(pt)
+            br.states.append(s)
+        for fs in fol.folds[len(br.folds):]:
+            if fs.after >= len(br.points):
+                break
+            fp, _ = system.point(fs.state, fs.tangent, eigenvalues=True)
+            br.folds.append(Fold(value=fp.value, d=fp.d, energy=fp.energy, after=fs.after,
+                                 n_negative=(br.points[fs.after - 1].n_negative,
+                                             br.points[fs.after].n_negative),
+                                 min_eig=fp.min_eig))
+            near_fold.update((fs.after - 1, fs.after))
+
     with Progress(f"trace {param}", start, stop, o.progress) as bar:
+        def on_point(state, tau, fol):
+            add_points(fol)
+            bar.update(float(state.w[-1]), f"{len(br.points)} points, {len(br.folds)} folds")
+            for ev in stop_when:
+                reason = ev(br.points[-1], br)
+                if reason:
+                    return str(reason)
+            return None
+
         fol = cont.follow(
             st, direction, start, stop, step=o.step if o.step is not None else 0.01,
             max_step=o.max_step if o.max_step is not None else 0.04, min_step=o.min_step,
-            max_points=o.max_points, max_angle=o.max_angle,
-            on_point=lambda s, k, f: bar.update(float(s.w[-1]), f"{k} points, {f} folds"))
-        for state, tau in zip(fol.states, fol.tangents):
-            pt, s = system.point(state, tau, o.eigenvalues)
-            br.points.append(pt)
-            br.states.append(s)
-        for fs in fol.folds:
-            fp, _ = system.point(fs.state, fs.tangent, eigenvalues=False)
-            br.folds.append(Fold(value=fp.value, d=fp.d, energy=fp.energy, after=fs.after,
-                                 n_negative=(br.points[fs.after - 1].n_negative,
-                                             br.points[fs.after].n_negative)))
+            max_points=o.max_points, max_angle=o.max_angle, on_point=on_point)
+        add_points(fol)
+        if not o.eigenvalues:  # the smallest eigenvalue where it tells most: beside folds
+            for i in sorted(near_fold):
+                br.points[i].min_eig = system.min_eig(fol.states[i])
         if o.nested_levels > 1:
             extrapolate_branch(br, nested_systems(system, o.nested_levels), fol.tangents,
-                               [(fs.state, fs.tangent) for fs in fol.folds], span)
+                               [(fs.state, fs.tangent) for fs in fol.folds[:len(br.folds)]], span)
         if not o.shapes:
             br.states = []
             for lv in br.levels:
                 lv.states = []
-    br.stopped = (limit_msg or f"reached {param} = {stop:g}") if fol.reason == "reached" else fol.reason
+    reached = fol.reason == "reached"
+    br.stopped = (limit_msg or f"reached {param} = {stop:g}") if reached else fol.reason
+    br.complete = reached
     _check_final_mesh(sc, br, system)
     br.seconds = time.perf_counter() - t_start
     return br
@@ -336,5 +471,6 @@ def _trace_natural(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_msg
                 mu = stop
         else:
             br.stopped = f"stopped after max_points={o.max_points} points"
+    br.complete = br.stopped == (limit_msg or f"reached {param} = {stop:g}")
     br.seconds = time.perf_counter() - t_start
     return br

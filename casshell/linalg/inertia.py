@@ -46,12 +46,15 @@ def reduced_inertia(J: sps.spmatrix, m: int) -> int:
 
 
 def smallest_reduced_eigenvalue(J: sps.spmatrix, nf: int, lu=None, iterations: int = 50,
-                                rtol: float = 1e-10) -> float:
-    """Eigenvalue of smallest magnitude of the reduced Hessian (Euclidean metric on the
-    first nf unknowns of J = [[H, A^T], [A, 0]]), by inverse iteration with KKT solves:
-    solving J [v; y] = [u; 0] gives v = Z (Z^T H Z)^-1 Z^T u for an orthonormal null-space
-    basis Z of A.  ``lu``: a factorisation of J with ``solve``, else SuperLU's.
-    Returns 0 if J is singular."""
+                                rtol: float = 1e-10, mass: np.ndarray | None = None) -> float:
+    """Eigenvalue of smallest magnitude of the reduced Hessian in the metric ``mass``
+    (a positive diagonal over the first nf unknowns of J = [[H, A^T], [A, 0]]; None: the
+    Euclidean metric): the smallest |lambda| of Z^T H Z v = lambda Z^T M Z v, by inverse
+    iteration with KKT solves (solving J [v; y] = [M u; 0] gives
+    v = Z (Z^T H Z)^-1 Z^T M u for a null-space basis Z of A) and the Rayleigh quotient
+    v.H v / v.M v.  With M the discrete L2 mass of the unknowns the eigenvalue converges
+    as the mesh is refined and goes to zero at a fold.  ``lu``: a factorisation of J
+    with ``solve``, else SuperLU's.  Returns 0 if J is singular."""
     if lu is None:
         import scipy.sparse.linalg as spla
 
@@ -59,16 +62,17 @@ def smallest_reduced_eigenvalue(J: sps.spmatrix, nf: int, lu=None, iterations: i
             lu = spla.splu(sps.csc_matrix(J))
         except RuntimeError:
             return 0.0
+    M = np.ones(nf) if mass is None else np.asarray(mass, dtype=float)
     H = sps.csr_matrix(J)[:nf, :nf]
     v = np.random.default_rng(0).standard_normal(nf)
     lam_old, lam = np.inf, 0.0
     rhs = np.zeros(J.shape[0])
     for _ in range(iterations):
-        rhs[:nf] = v / np.linalg.norm(v)
+        rhs[:nf] = M * v / np.sqrt(v @ (M * v))
         v = lu.solve(rhs)[:nf]
         if not np.all(np.isfinite(v)) or not np.any(v):
             return 0.0
-        v /= np.linalg.norm(v)
+        v /= np.sqrt(v @ (M * v))
         lam = float(v @ (H @ v))
         if abs(lam - lam_old) <= rtol * abs(lam):
             break
