@@ -79,6 +79,14 @@ class KKTPoint:
             self._J = sps.csc_matrix((self._data, ind, ptr), shape=shape)
         return self._J
 
+    @property
+    def abs_J(self) -> sps.csc_matrix:
+        """|J| entrywise (for the backward-error check of a bordered solve)."""
+        if "_abs_J" not in self.__dict__:
+            J = self.J
+            self._abs_J = sps.csc_matrix((np.abs(J.data), J.indices, J.indptr), shape=J.shape)
+        return self._abs_J
+
 
 def _assembly(rows, cols, nr, nc):
     """(matrix mapping triplet values to CSC data, indices, indptr, shape) of a pattern."""
@@ -160,8 +168,12 @@ class KKTSystem:
 
     def negative_curvature(self, P: KKTPoint) -> int:
         """Number of negative eigenvalues of the reduced Hessian at P (inertia of J,
-        Gould's theorem), with the symbolic LDL^T factorisation of J's fixed pattern
-        done once; -1 if undetermined."""
+        Gould's theorem): by banded LDL^T in the midline ordering where its pivots are
+        clearly away from zero, else by a sparse LDL^T with the symbolic factorisation of
+        J's fixed pattern done once; -1 if undetermined."""
+        neg = self._band.negative_pivots(P.data)
+        if neg >= 0:
+            return neg - self.m
         if "_inertia" not in self.__dict__:
             _, indices, indptr, shape = self._J_asm
             self._inertia = Inertia(indices, indptr, shape)
@@ -287,17 +299,20 @@ class Factored:
         """J^-1 b for b of shape (N,) or (N, k)."""
         return self.lu.solve(b)
 
-    def solve_bordered(self, Fmu: np.ndarray, row: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-        """Solve [[J, Fmu], [row]] w = rhs by block elimination and one step of iterative
-        refinement on the bordered residual (which repairs the elimination's loss of
-        accuracy as J becomes singular at a fold).  LinAlgError if singular."""
+    def solve_bordered(self, Fmu: np.ndarray, row: np.ndarray, rhs: np.ndarray,
+                       refinements: int = 3) -> np.ndarray:
+        """Solve [[J, Fmu], [row]] w = rhs by block elimination with iterative refinement
+        on the bordered residual (which repairs the elimination's loss of accuracy as J
+        becomes singular at a fold), until the residual is at rounding level (at most
+        ``refinements`` steps).  LinAlgError if singular."""
         if not np.any(row[:-1]) and row[-1] != 0:  # the parameter is fixed: one solve
             wm = rhs[-1] / row[-1]
             if Fmu is None:  # not computed: a step at a fixed parameter (wm at rounding)
                 return np.append(self.solve(rhs[:-1]), wm)
             return np.append(self.solve(rhs[:-1] - Fmu * wm), wm)
 
-        J = self.P.J
+        P = self.P
+        J = P.J
 
         def eliminate(r):
             y = self.solve(np.stack([r[:-1], Fmu], axis=1))
@@ -308,7 +323,14 @@ class Factored:
             return np.append(y[:, 0] - y[:, 1] * wm, wm)
 
         w = eliminate(rhs)
-        w = w + eliminate(rhs - np.append(J @ w[:-1] + Fmu * w[-1], row @ w))
+        absJ, absF, absrow = P.abs_J, np.abs(Fmu), np.abs(row)
+        for _ in range(refinements):
+            r = rhs - np.append(J @ w[:-1] + Fmu * w[-1], row @ w)
+            scale = np.append(absJ @ np.abs(w[:-1]) + absF * abs(w[-1]), absrow @ np.abs(w)) \
+                + np.abs(rhs)
+            if np.all(np.abs(r) <= 1e-12 * scale + 1e-300):
+                break
+            w = w + eliminate(r)
         return w
 
 

@@ -54,3 +54,34 @@ void casshell_band_solve(const double *ab, int n, int kl, int ku, const int *piv
     }
   }
 }
+
+/* Inertia of a symmetric banded matrix (the lower band of the same storage) by LDL^T
+   without pivoting: the number of negative pivots, or -1 if a pivot is not clearly away
+   from zero (|d_k| <= tol * max|row k|), where the caller must use a pivoting method.
+   The band array is not modified (a work array of n * (kl + 1) doubles is given). */
+int casshell_band_inertia(const double *ab, int n, int kl, int ku, double tol, double *work) {
+  int W = 2 * kl + ku + 1, V = kl + 1, k, i, j, neg = 0;
+  /* work[i * V + (j - i + kl)] = A[i][j] for i - kl <= j <= i */
+  for (i = 0; i < n; ++i)
+    for (j = i - kl; j <= i; ++j)
+      work[i * V + (j - i + kl)] = j >= 0 ? ab[i * W + (j - i + kl)] : 0.0;
+  for (k = 0; k < n; ++k) {
+    double d = work[k * V + kl], big = 0.0;
+    int last = k + kl < n - 1 ? k + kl : n - 1;
+    for (j = k - kl; j <= k + ku; ++j) {
+      if (j < 0 || j >= n) continue;
+      double v = fabs(ab[k * W + (j - k + kl)]);
+      if (v > big) big = v;
+    }
+    if (!(fabs(d) > tol * big) || !isfinite(d)) return -1;
+    if (d < 0) ++neg;
+    for (i = k + 1; i <= last; ++i) {
+      double aik = work[i * V + (k - i + kl)];
+      if (aik == 0.0) continue;
+      double l = aik / d;
+      for (j = k + 1; j <= i; ++j)
+        work[i * V + (j - i + kl)] -= l * work[j * V + (k - j + kl)];
+    }
+  }
+  return neg;
+}

@@ -32,7 +32,8 @@ def _library():
     vp, ci = ctypes.c_void_p, ctypes.c_int  # arrays by address (C-contiguous, checked here)
     return c_library("casshell_banded", _SOURCE,
                      {"casshell_band_factor": ([vp, ci, ci, ci, vp], ci),
-                      "casshell_band_solve": ([vp, ci, ci, ci, vp, vp, ci], None)},
+                      "casshell_band_solve": ([vp, ci, ci, ci, vp, vp, ci], None),
+                      "casshell_band_inertia": ([vp, ci, ci, ci, ctypes.c_double, vp], ci)},
                      ("-O3", "-fPIC", "-shared"))
 
 
@@ -99,12 +100,30 @@ class BandLayout:
         self.flat = band_index(pr, pc, N, self.kl, self.ku)
         self.order, self.pos, self.N = order, pos, N
 
-    def factor(self, data: np.ndarray) -> "BandedLU":
-        """LU of the matrix with nonzeros ``data`` (CSC order); LinAlgError if singular."""
+    def band(self, data: np.ndarray) -> np.ndarray:
+        """The band array of the matrix with nonzeros ``data`` (CSC order)."""
         ab = np.zeros((self.N, self.width))
         ab.ravel()[self.flat] = data
+        return ab
+
+    def factor(self, data: np.ndarray) -> "BandedLU":
+        """LU of the matrix with nonzeros ``data`` (CSC order); LinAlgError if singular."""
+        ab = self.band(data)
         piv = band_factor(ab, self.N, self.kl, self.ku)
         return BandedLU(self, ab, piv)
+
+    def negative_pivots(self, data: np.ndarray, tol: float = 1e-9) -> int:
+        """Number of negative eigenvalues of the symmetric matrix with nonzeros ``data``,
+        by banded LDL^T without pivoting (Sylvester's law of inertia); -1 if a pivot is
+        within ``tol`` of zero relative to its row (then a pivoting factorisation must
+        decide) or without a compiler."""
+        lib = _library()
+        if lib is None:
+            return -1
+        ab = self.band(data)
+        work = np.empty(self.N * (self.kl + 1))
+        return int(lib.casshell_band_inertia(ab.ctypes.data, self.N, self.kl, self.ku, tol,
+                                             work.ctypes.data))
 
 
 class BandedLU:
