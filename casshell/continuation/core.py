@@ -32,16 +32,26 @@ from ..solvers.newton import Acceptance, newton
 __all__ = ["Continuer", "State", "ContinuationSystem", "SmallSystem", "FoldState", "Followed"]
 
 BORDERED_TOL = 1e-7  # componentwise backward error accepted of a bordered solve
+NATURAL_SHARE = 0.8  # a step whose tangent lies this much along the parameter is taken
+#                      at a fixed parameter value (secant tangents, no bordered solves)
 
 
 @dataclass
 class State:
-    """A point of a solution curve: w = (z, mu), the KKT data there, and its cost."""
+    """A point of a solution curve: w = (z, mu), the KKT data there, and its cost.
+    ``kkt`` is the evaluation at w (F alone after a step at a fixed parameter); ``jac``
+    the last Jacobian of the Newton iteration that reached w (its inertia is w's
+    unless w is exactly at a fold), where ``kkt`` has none."""
 
     w: np.ndarray
     kkt: KKTPoint
     iterations: int
     seconds: float
+    jac: KKTPoint | None = None
+
+    @property
+    def has_jacobian(self) -> bool:
+        return self.kkt.Fmu is not None
 
 
 class ContinuationSystem(Protocol):
@@ -83,7 +93,7 @@ class _SparseFactor:
     def solve(self, b):
         return self.lu.solve(b)
 
-    def solve_bordered(self, Fmu, row, rhs):
+    def solve_bordered(self, Fmu, row, rhs, refinements: int = 1):
         import scipy.sparse.linalg as spla
 
         return spla.splu(bordered_matrix(self.P, row)).solve(rhs)
@@ -156,14 +166,16 @@ class Continuer:
         import scipy.sparse.linalg as spla
 
         try:
-            w = self.system.factor(P).solve_bordered(P.Fmu, row, rhs)
-            if not np.any(row[:-1]):  # fixed parameter: one backward-stable LU solve
-                return w
-            r = np.append(P.J @ w[:-1] + P.Fmu * w[-1], row @ w) - rhs
-            scale = np.append(P.abs_J @ abs(w[:-1]) + abs(P.Fmu) * abs(w[-1]),
-                              abs(row) @ abs(w)) + abs(rhs)
-            if np.all(np.abs(r) <= BORDERED_TOL * scale + 1e-300):
-                return w
+            fac = self.system.factor(P)
+            for refinements in (1, 3):  # one refinement; three where a fold is near
+                w = fac.solve_bordered(P.Fmu, row, rhs, refinements)
+                if not np.any(row[:-1]):  # fixed parameter: one backward-stable LU solve
+                    return w
+                r = np.append(P.J @ w[:-1] + P.Fmu * w[-1], row @ w) - rhs
+                scale = np.append(P.abs_J @ abs(w[:-1]) + abs(P.Fmu) * abs(w[-1]),
+                                  abs(row) @ abs(w)) + abs(rhs)
+                if np.all(np.abs(r) <= BORDERED_TOL * scale + 1e-300):
+                    return w
         except (np.linalg.LinAlgError, RuntimeError):
             pass
         return spla.splu(self.system.bordered(P, row)).solve(rhs)
@@ -228,16 +240,28 @@ class Continuer:
         t0 = time.perf_counter()
         mu = float(w0[-1])
         system = self.system
+        last = []
 
         def linearise(z):
             P = system.evaluate(np.append(z, mu), derivative=False)
+            last[:] = [P]
             return P.F, lambda rhs: system.factor(P).solve(rhs)
 
         out = newton(w0[:-1], linearise, max_iter)
         if out is None:
             return None
         w = np.append(out[0], mu)
-        return self._accepted(w, system.residual(w), out[1], t0)
+        st = self._accepted(w, system.residual(w), out[1], t0)
+        if st is not None:
+            st.jac = last[0]
+        return st
+
+    def full(self, st: State) -> State:
+        """st with the full KKT data (J and dF/dmu) at its point, for a tangent."""
+        if not st.has_jacobian:
+            st.kkt = self.system.evaluate(st.w, True)
+            st.jac = None
+        return st
 
     def fixed(self, st: State, mu: float, prev: State | Sequence[State] | None = None,
               derivative: bool = True) -> State | None:
@@ -297,15 +321,31 @@ class Continuer:
         end point at ``stop``); a true return value (a reason) stops the curve there."""
         span = abs(stop - start)
         cos_min = math.cos(math.radians(max_angle))
-        tau = self.tangent(st, direction * self.unit_mu())
+        tau = self.tangent(self.full(st), direction * self.unit_mu())
         out = Followed([st], [tau])
         ds = step
+        root_w = math.sqrt(self.W[-1])
         while True:
             if len(out.states) >= max_points:
                 out.reason = f"stopped after max_points={max_points} points"
                 break
-            new = self.correct(st.w + ds * tau, st.w, tau, ds)
-            tau_new = self.tangent(new, tau) if new is not None else None
+            natural = abs(tau[-1]) * root_w > NATURAL_SHARE and len(out.states) >= 2
+            if natural:  # steep in the parameter: a step at the next value, no bordering
+                mu = float(st.w[-1] + ds * tau[-1])
+                if (mu - stop) * direction >= 0:
+                    natural = False
+                else:
+                    new = self.fixed(st, mu, out.states[-3:-1], derivative=False)
+                    tau_new = None
+                    if new is not None:
+                        dw = new.w - st.w
+                        tau_new = dw / math.sqrt(float(dw @ (self.W * dw)))
+                        if tau_new[-1] * tau[-1] <= 0:  # a fold passed: redo by arclength
+                            new, natural = None, False
+            if not natural:
+                self.full(st)
+                new = self.correct(st.w + ds * tau, st.w, tau, ds)
+                tau_new = self.tangent(new, tau) if new is not None else None
             if new is None or float(tau_new @ (self.W * tau)) < cos_min:
                 ds *= 0.5
                 if ds < min_step:

@@ -25,6 +25,7 @@ coexisting equilibria.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -150,9 +151,13 @@ def _angle_sine(system: ShellSystem, st: State, tau: np.ndarray, span: float) ->
     return abs(dk) / math.hypot(dk, dd) if (dk or dd) else 1.0
 
 
-def _match(lv: LevelSystem, x, lam, fine: Level, by_d: bool, prev: State | None):
-    """The equilibrium of a coarse level matching the finest level's point."""
+def _match(lv: LevelSystem, x, lam, fine: Level, by_d: bool, prev):
+    """The equilibrium of a coarse level matching the finest level's point, from the
+    restricted finest solution corrected by the previous point's coarse-fine difference
+    (``prev``: (restricted previous finest w, previous coarse w), or None)."""
     w0 = lv.restrict(x, lam)
+    if prev is not None:
+        w0 = w0 + (prev[1] - prev[0])
     if not by_d:
         st = lv.at_value(w0, fine.value)
         if st is not None:
@@ -170,15 +175,22 @@ def extrapolate_branch(br: Branch, systems: list[LevelSystem], tangents: list,
     level_branches = [replace(br, n=lv.n, nodes=lv.system.nodes, points=[], folds=[], states=[],
                               levels=[]) for lv in coarse]
     points = []
+    prev = [None] * len(coarse)
     for i, (pt, (x, lam)) in enumerate(zip(br.points, br.states)):
+        t0 = time.perf_counter()
         st_f = fine_sys.state_at(x, lam, pt.value)
         fine = Level(br.n, pt.energy_mesh, pt.d_mesh, fine_sys.disc.split(x).psit, pt.value)
         by_d = _angle_sine(fine_sys, st_f, tangents[i], span) < D_PARAMETRISED
         lv_levels = []
-        for lv, lb in zip(coarse, level_branches):
-            st = _match(lv, x, lam, fine, by_d, None)
+        for j, (lv, lb) in enumerate(zip(coarse, level_branches)):
+            st = _match(lv, x, lam, fine, by_d, prev[j])
+            if st is None and prev[j] is not None:
+                st = _match(lv, x, lam, fine, by_d, None)
             if st is None:
                 break
+            r = lv.restrict(x, lam)
+            r[-1] = st.w[-1]
+            prev[j] = (r, st.w.copy())
             lev = lv.level(st)
             lv_levels.append(lev)
             lb.points.append(replace(pt, value=lev.value, energy=lev.energy, d=lev.d,
@@ -186,6 +198,7 @@ def extrapolate_branch(br: Branch, systems: list[LevelSystem], tangents: list,
                                      error=ErrorEstimate(), energy_split_mesh={}))
             lb.states.append((lv.system.x_of(st), lv.system.kkt.z.multipliers(st.w[:-1]).copy()))
         points.append(_extrapolated_point(pt, fine, lv_levels))
+        points[-1].seconds += time.perf_counter() - t0  # the coarse levels' share
     ok = all(len(lb.points) == len(br.points) for lb in level_branches)
     folds = []
     for f, (fst, _ftau) in zip(br.folds, fold_states):

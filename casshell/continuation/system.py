@@ -151,10 +151,17 @@ class ShellSystem:
             self._mass = m[self.kkt.free_idx]
         return self._mass
 
+    @staticmethod
+    def jacobian_point(st: State):
+        """The KKT point of st that carries J (the last Newton Jacobian after a step at a
+        fixed parameter)."""
+        return st.jac if st.jac is not None else st.kkt
+
     def min_eig(self, st: State) -> float:
         """The smallest eigenvalue of the reduced Hessian at st, in the mass metric."""
+        P = self.jacobian_point(st)
         try:
-            return smallest_reduced_eigenvalue(st.kkt.J, self.nf, self.kkt.factor(st.kkt),
+            return smallest_reduced_eigenvalue(P.J, self.nf, self.kkt.factor(P),
                                                mass=self.mass())
         except np.linalg.LinAlgError:  # J singular: exactly at a fold
             return 0.0
@@ -165,7 +172,7 @@ class ShellSystem:
         no error bar) and its (x, lam)."""
         x = self.x_of(st)
         q = evaluate_state(self.disc, self.nodes, self.pvec(st.w[-1]), x)
-        nneg = self.kkt.negative_curvature(st.kkt)
+        nneg = self.kkt.negative_curvature(self.jacobian_point(st))
         mineig = self.min_eig(st) if eigenvalues else math.nan
         stationarity = self.kkt.stationarity(st.kkt)[0] if st.kkt.cells is not None else math.nan
         pt = BranchPoint(value=float(st.w[-1]), value_mesh=float(st.w[-1]), energy=q.energy,

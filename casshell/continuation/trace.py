@@ -337,11 +337,15 @@ def _trace_arclength(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_m
     cont = Continuer(system, mu_scale=span)
     br = _new_branch(sc, md, param, p0, n, o, system)
     st = _start_state(system, cont, origin, start)
+    start_seconds = time.perf_counter() - t_start
     near_fold = set()
+    clock = [time.perf_counter()]
 
     def add_points(fol: Followed):
         for i in range(len(br.points), len(fol.states)):
             pt, s = system.point(fol.states[i], fol.tangents[i], o.eigenvalues)
+            now = time.perf_counter()  # the point's cost: its step, fold location, quantities
+            pt.seconds, clock[0] = now - clock[0], now
             br.points.append(pt)
             br.states.append(s)
         for fs in fol.folds[len(br.folds):]:
@@ -379,6 +383,8 @@ def _trace_arclength(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_m
             br.states = []
             for lv in br.levels:
                 lv.states = []
+    if br.points:
+        br.points[0].seconds = start_seconds  # the first point: the start itself
     reached = fol.reason == "reached"
     br.stopped = (limit_msg or f"reached {param} = {stop:g}") if reached else fol.reason
     br.complete = reached
