@@ -32,7 +32,7 @@ from ..solvers.newton import Acceptance, newton
 __all__ = ["Continuer", "State", "ContinuationSystem", "SmallSystem", "FoldState", "Followed"]
 
 BORDERED_TOL = 1e-7  # componentwise backward error accepted of a bordered solve
-NATURAL_SHARE = 0.8  # a step whose tangent lies this much along the parameter is taken
+NATURAL_SHARE = 0.5  # a step whose tangent lies this much along the parameter is taken
 #                      at a fixed parameter value (secant tangents, no bordered solves)
 
 

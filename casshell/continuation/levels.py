@@ -142,9 +142,8 @@ def nested_systems(fine: ShellSystem, levels: int) -> list[LevelSystem]:
     return out
 
 
-def _angle_sine(system: ShellSystem, st: State, tau: np.ndarray, span: float) -> float:
-    """|sin| of the angle of the branch in the (value/span, d) plane at a state."""
-    x = system.x_of(st)
+def _angle_sine(system: ShellSystem, x: np.ndarray, tau: np.ndarray, span: float) -> float:
+    """|sin| of the angle of the branch in the (value/span, d) plane at unknowns x."""
     tx = system.kkt.x_from(tau[:-1], np.zeros(len(system.xfix)))
     dd = float(system.disc.layout.d_gradient(system.nodes, x) @ tx)
     dk = float(tau[-1]) / span
@@ -178,9 +177,8 @@ def extrapolate_branch(br: Branch, systems: list[LevelSystem], tangents: list,
     prev = [None] * len(coarse)
     for i, (pt, (x, lam)) in enumerate(zip(br.points, br.states)):
         t0 = time.perf_counter()
-        st_f = fine_sys.state_at(x, lam, pt.value)
         fine = Level(br.n, pt.energy_mesh, pt.d_mesh, fine_sys.disc.split(x).psit, pt.value)
-        by_d = _angle_sine(fine_sys, st_f, tangents[i], span) < D_PARAMETRISED
+        by_d = _angle_sine(fine_sys, x, tangents[i], span) < D_PARAMETRISED
         lv_levels = []
         for j, (lv, lb) in enumerate(zip(coarse, level_branches)):
             st = _match(lv, x, lam, fine, by_d, prev[j])

@@ -247,6 +247,78 @@ def _guess_state(prob: _Problem, x, guess) -> np.ndarray:
     return prob.unphys(x, Y)
 
 
+# ---------------------------------------------------------------------------- ends
+class _Ends:
+    """The computational ends ``a = sigma_0``, ``b = L - sigma_1``, the pole analyses and
+    the boundary conditions (shared by :func:`solve_el` and the continuation in ``d``)."""
+
+    def __init__(self, scene: Scene, model, p, prob: _Problem, pole_offset, pole_method):
+        if pole_method not in POLE_METHODS:
+            raise InputError(f"pole_method must be one of {POLE_METHODS}, not {pole_method!r}")
+        L = scene.length
+        if pole_offset is None:
+            pole_offset = DEFAULT_OFFSET[pole_method]
+        offs = np.broadcast_to(np.asarray(pole_offset, float), (2,)).copy()
+        for i, end in enumerate(scene.ends):
+            if end == FREE:
+                offs[i] = 0.0
+            elif not (0 < offs[i] < 0.1 * L):
+                raise InputError(f"pole_offset {offs[i]!r} must be in (0, {0.1 * L:g})")
+        self.scene, self.method, self.offs = scene, pole_method, offs
+        self.a, self.b = float(offs[0]), float(L - offs[1])
+        self.xab = {0: np.array([self.a]), 1: np.array([self.b])}
+        self.poles = {i: pole_analysis(scene, model, p, i, prob.scale)
+                      for i, end in enumerate(scene.ends) if end == POLE}
+
+    def _pole(self, prob, pa: PoleAnalysis, Ys):
+        sig = self.offs[pa.end]
+        if self.method == "series":
+            Yl = _to_local(pa, Ys[:4])
+            return pa.W.T @ ((Yl - sig * pa.g_p) / pa.scale)
+        x = self.xab[pa.end]
+        ev = prob.eval(x, Ys[:4, None])
+        fs, dpsi = ev["fs"][0], ev["dpsi"][0]
+        r = float(prob.geom(x)["r"][0])
+        return np.array([fs - Ys[0] / r, dpsi / fs - np.sin(Ys[1]) / Ys[0]])
+
+    def mech(self, prob, ya, yb):
+        """The 4 mechanical conditions (2 per end) on the solver unknowns at a and b."""
+        res = []
+        for i, yy in ((0, ya), (1, yb)):
+            Ys = prob.phys(self.xab[i], yy[:NY, None])[:, 0]
+            res.append(self._pole(prob, self.poles[i], Ys) if i in self.poles
+                       else np.array([Ys[2] / prob.t, Ys[3] / prob.t**3]))
+        return np.concatenate(res)
+
+    def mech_lin(self, prob, ya1, yb1):
+        """The same conditions linearised (exactly: they are affine in the state for the
+        series treatment and at a free edge) in the direction (ya1, yb1)."""
+        if self.method != "series":
+            raise InputError("the fold system needs pole_method='series' (its end "
+                             "conditions are affine in the state)")
+        res = []
+        for i, yy in ((0, ya1), (1, yb1)):
+            Y1 = yy[:NY] * prob.scale
+            if i in self.poles:
+                pa = self.poles[i]
+                Yl = Y1.copy() if i == 0 else np.array([Y1[0], -Y1[1], -Y1[2], Y1[3]])
+                res.append(pa.W.T @ (Yl / pa.scale))
+            else:
+                res.append(np.array([Y1[2] / prob.t, Y1[3] / prob.t**3]))
+        return np.concatenate(res)
+
+    def cap_dz(self, prob, i, Ys) -> float:
+        """z increment of the pole cap ``[0, sigma]`` at end i (as in _postprocess)."""
+        if i not in self.poles:
+            return 0.0
+        pa, sig = self.poles[i], self.offs[i]
+        Yl = _to_local(pa, Ys[:4])
+        if self.method == "series":
+            return float(_LocalSolution(pa, Yl, sig).dz(sig))
+        ev = prob.eval(self.xab[i], Ys[:4, None])
+        return float(ev["fs"][0] * np.sin(Yl[1]) * sig / 2)
+
+
 # ---------------------------------------------------------------------------- solver
 def solve_el(scene: Scene, model, params: Mapping[str, float] | None = None, *,
              guess=None, tol: float = 1e-9, max_nodes: int = 200000,
@@ -290,43 +362,14 @@ def solve_el(scene: Scene, model, params: Mapping[str, float] | None = None, *,
     model.check(scene, p)
     if pole_method not in POLE_METHODS:
         raise InputError(f"pole_method must be one of {POLE_METHODS}, not {pole_method!r}")
-    L = scene.length
-    ends = scene.ends
-    if pole_offset is None:
-        pole_offset = DEFAULT_OFFSET[pole_method]
-    offs = np.broadcast_to(np.asarray(pole_offset, float), (2,)).copy()
-    for i, end in enumerate(ends):
-        if end == FREE:
-            offs[i] = 0.0
-        elif not (0 < offs[i] < 0.1 * L):
-            raise InputError(f"pole_offset {offs[i]!r} must be in (0, {0.1 * L:g})")
-    a, b = float(offs[0]), float(L - offs[1])
     prob = _Problem(scene, model, p)
-    poles = {i: pole_analysis(scene, model, p, i, prob.scale)
-             for i, end in enumerate(ends) if end == POLE}
-    xab = {0: np.array([a]), 1: np.array([b])}
-
-    def pole_bc(pa: PoleAnalysis, Ys, sig):
-        if pole_method == "series":
-            Yl = _to_local(pa, Ys[:4])
-            return pa.W.T @ ((Yl - sig * pa.g_p) / pa.scale)
-        x = xab[pa.end]
-        ev = prob.eval(x, Ys[:, None])
-        fs, dpsi = ev["fs"][0], ev["dpsi"][0]
-        r = float(prob.geom(x)["r"][0])
-        return np.array([fs - Ys[0] / r, dpsi / fs - np.sin(Ys[1]) / Ys[0]])
-
-    def free_bc(Ys):
-        return np.array([Ys[2] / prob.t, Ys[3] / prob.t**3])
+    ends = _Ends(scene, model, p, prob, pole_offset, pole_method)
+    offs, a, b, poles = ends.offs, ends.a, ends.b, ends.poles
 
     def bc(ya, yb):
-        res = []
-        for i, yy in ((0, ya), (1, yb)):
-            Ys = prob.phys(xab[i], yy[:, None])[:, 0]
-            res.append(pole_bc(poles[i], Ys, offs[i]) if i in poles else free_bc(Ys))
-        return np.concatenate(res)
+        return ends.mech(prob, ya, yb)
 
-    x = _initial_mesh(scene, p, a, b, ends)
+    x = _initial_mesh(scene, p, a, b, scene.ends)
     y = _guess_state(prob, x, guess)
     # tighten the tolerance in stages, each starting from the previous mesh and solution:
     # a direct jump to a small tol from a coarse mesh can make solve_bvp refine without end
@@ -549,3 +592,223 @@ def extrapolate_regular(scene, model, params: Mapping[str, float] | None = None,
     out["seconds"] = time.perf_counter() - t0
     out["nodes"] = max(r.nodes for r in results)
     return out
+
+
+# ---------------------------------------------------------------------------- continuation in d
+class _SolView:
+    """The first ``n`` components of a solve_bvp solution (as _postprocess and ELResult.at
+    use it); ``full`` is the whole solution (with zeta, and the null vector of a fold)."""
+
+    def __init__(self, sol, n=NY):
+        self.full, self.n = sol, n
+        self.x, self.y, self.p = sol.x, sol.y[:n], getattr(sol, "p", None)
+        for k in ("status", "message", "success", "niter", "rms_residuals"):
+            setattr(self, k, getattr(sol, k, None))
+
+    def sol(self, s):
+        return self.full.sol(s)[:self.n]
+
+
+class _DContext:
+    """Everything fixed during a continuation in d: scene, model, parameters, the ends and
+    the parameter-as-unknown problem."""
+
+    def __init__(self, scene, model, p, name, pole_offset, pole_method, fold=False):
+        self.scene, self.model, self.p, self.name = scene, model, dict(p), name
+        if name not in p:
+            raise InputError(f"scene {scene.name!r} has no parameter {name!r}")
+        if name == "t":
+            raise InputError("continuation in d with the thickness t unknown is not supported")
+        self.base = _Problem(scene, model, p)
+        self.ends = _Ends(scene, model, p, self.base, pole_offset, pole_method)
+        self.pp = _ParamProblem(self.base, name, fold=fold)
+        # the pole analyses (local exponents, admissible subspaces) are computed once: they
+        # must not depend on the unknown parameter (Volvox: k enters at the poles only
+        # through tanh tails ~ e^-70, below round-off)
+        k0 = float(p[name])
+        for i, pa in self.ends.poles.items():
+            for kk in (k0 - 1.0, k0 + 1.0):
+                q = pole_analysis(scene, model, {**p, name: kk}, i, self.base.scale)
+                if not (np.allclose(q.A, pa.A, rtol=1e-13, atol=1e-13)
+                        and np.allclose(q.b, pa.b, rtol=1e-13, atol=1e-13)):
+                    raise InputError(f"the pole data at s = {pa.s_pole:g} depend on {name!r}: "
+                                     f"continuation in d with {name!r} unknown is not "
+                                     f"supported for this scene")
+        gz = self.base.geom(np.array([0.0, scene.length]))["z"]
+        self.z0, self.zL = float(gz[0]), float(gz[1])
+        zab = self.base.geom(np.array([self.ends.a, self.ends.b]))["z"]
+        self.za, self.zb = float(zab[0]), float(zab[1])
+
+    def set_lam(self, d):
+        """u = zeta - lam (z - z(a)) with zeta(b) ~ z(L) - z(0) - d: u(b) ~ 0."""
+        self.pp.lam = (self.zL - self.z0 - d) / (self.zb - self.za)
+
+    def zeta(self, x, u):
+        return u + self.pp.lam * (self.base.geom(x)["z"] - self.za)
+
+    def d_of(self, prob, ya, yb) -> float:
+        """d = zt(0) - z(0) with zt(L) = z(L), from the carried component and the caps."""
+        e = self.ends
+        Ya = prob.phys(e.xab[0], ya[:NY, None])[:, 0]
+        Yb = prob.phys(e.xab[1], yb[:NY, None])[:, 0]
+        zeta_b = yb[NY] + self.pp.lam * (self.zb - self.za)
+        return self.zL - e.cap_dz(prob, 1, Yb) - zeta_b - e.cap_dz(prob, 0, Ya) - self.z0
+
+    def bc_d(self, d_target):
+        def bc(ya, yb, p):
+            prob = self.pp.at(p[0])
+            return np.concatenate([self.ends.mech(prob, ya, yb), [ya[NY]],
+                                   [self.d_of(prob, ya, yb) - d_target]])
+        return bc
+
+    def bc_fold(self):
+        n5 = NY + 1
+
+        def bc(ya, yb, p):
+            prob = self.pp.at(p[0])
+            return np.concatenate([self.ends.mech(prob, ya, yb), [ya[NY]],
+                                   self.ends.mech_lin(prob, ya[n5:], yb[n5:]), [ya[n5 + NY]],
+                                   [yb[n5 + NY] + 1.0]])
+        return bc
+
+    def state_of(self, guess: ELResult):
+        """(x, y5, k) from an ELResult: its own mesh (if it has the same ends) with the
+        carried component from its zt; else the initial mesh of solve_el."""
+        e = self.ends
+        k = float(guess.params[self.name])
+        full = getattr(guess.sol, "full", guess.sol)
+        x = full.x
+        if x[0] != e.a or x[-1] != e.b:
+            x = _initial_mesh(self.scene, self.p, e.a, e.b, self.scene.ends)
+            y4 = _guess_state(self.base, x, guess)
+        else:
+            y4 = full.y[:NY]
+        zt = guess.at(x)["zt"]
+        zeta = zt - zt[0]
+        u = zeta - self.pp.lam * (self.base.geom(x)["z"] - self.za)
+        return x, np.vstack([y4, u[None, :]]), k
+
+
+def _run_stages(fun, jac, bc, x, y, k, tol, max_nodes, verbose, stages=None):
+    """solve_bvp with the tolerance tightened in stages (as solve_el); returns the last
+    solution and the list of (stage_tol, sol) that succeeded."""
+    if stages is None:
+        stages = [q for q in (1e-6, 1e-8) if q > 10 * tol] + [tol]
+    done, p = [], np.array([float(k)])
+    sol = None
+    for st in stages:
+        with np.errstate(all="ignore"):
+            sol = solve_bvp(fun, bc, x, y, p=p, fun_jac=jac, tol=st, max_nodes=max_nodes,
+                            verbose=verbose, bc_tol=st)
+        if not sol.success or not np.all(np.isfinite(sol.y)):
+            break
+        done.append((st, sol))
+        x, y, p = sol.x, sol.y, sol.p
+    return sol, done, stages
+
+
+def _finish(ctx: _DContext, sol, ok, msg, tol, max_nodes, stages, t0, extra=None) -> ELResult:
+    k = float(sol.p[0])
+    prob = ctx.pp.at(k)
+    view = _SolView(sol)
+    if ok:
+        ok, why = _sanity(prob, view)
+        if not ok:
+            msg = f"{msg}; but {why}"
+    pk = {**ctx.p, ctx.name: k}
+    res = _postprocess(ctx.scene, ctx.model, pk, prob, view, ctx.ends.poles, ctx.ends.offs,
+                       ctx.ends.method, ok, msg)
+    res._problem = prob
+    res.seconds = time.perf_counter() - t0
+    res.settings.update(tol=tol, max_nodes=max_nodes, pole_method=ctx.ends.method,
+                        pole_offset=tuple(float(o) for o in ctx.ends.offs),
+                        tol_stages=tuple(stages), unknown=ctx.name,
+                        d_carried=float(ctx.d_of(prob, sol.y[:, 0], sol.y[:, -1])),
+                        **(extra or {}))
+    return res
+
+
+def _solve_d(ctx: _DContext, d_target, x, y, k, tol, max_nodes, verbose=0, stages=None,
+             check=True) -> ELResult:
+    """One prescribed-d solve from the state (x, y5, k)."""
+    t0 = time.perf_counter()
+    lam_old = ctx.pp.lam
+    ctx.set_lam(d_target)
+    # re-express the carried component for the new lam (zeta is what is continued)
+    y = y.copy()
+    y[NY] += (lam_old - ctx.pp.lam) * (ctx.base.geom(x)["z"] - ctx.za)
+    ctx.pp.fold = False
+    ctx.pp.n = NY + 1
+    sol, done, stages = _run_stages(ctx.pp.fun, ctx.pp.fun_jac, ctx.bc_d(d_target), x,
+                                    y[:NY + 1], k, tol, max_nodes, verbose, stages)
+    ok = len(done) == len(stages)
+    msg = str(sol.message)
+    if not ok and done:
+        msg = f"{msg} (after the tolerance {done[-1][0]:g})"
+    if not ok and check:
+        raise SolverError(f"prescribed-d solve failed at d = {d_target:.10g} "
+                          f"({ctx.name} from {k:.10g}, tol={tol:g}): {msg} "
+                          f"(status {sol.status}, {sol.x.size} nodes)")
+    res = _finish(ctx, sol, ok, msg, tol, max_nodes, stages, t0,
+                  {"d_target": float(d_target), "lam": ctx.pp.lam})
+    return res
+
+
+def _carried(res: ELResult):
+    """(x, y5, k, lam) of a prescribed-d result (its own solve_bvp solution)."""
+    full = res.sol.full
+    return full.x, full.y[:NY + 1], float(full.p[0]), res.settings["lam"]
+
+
+def _relam(ctx, x, y, lam_from):
+    y = y.copy()
+    y[NY] += (lam_from - ctx.pp.lam) * (ctx.base.geom(x)["z"] - ctx.za)
+    return y
+
+
+def _march(ctx: _DContext, path: list, d_to: float, *, step, max_step, min_step, step_tol,
+           step_max_nodes, verbose=0):
+    """Natural continuation in d along ``path`` (a list of prescribed-d results at the loose
+    step tolerance, or a first result from a k solve), up to ``d_to``; secant predictor in
+    (state, k) on the last mesh.  Appends to path and returns the step size reached."""
+    d_cur = path[-1].d if "d_target" not in path[-1].settings else path[-1].settings["d_target"]
+    span = d_to - d_cur
+    if span == 0:
+        return step
+    step = math.copysign(min(abs(step), max_step), span)
+    while True:
+        d_cur = path[-1].settings.get("d_target", path[-1].d)
+        if d_cur == d_to:
+            return abs(step)
+        nxt = d_to if abs(d_to - d_cur) <= abs(step) * (1 + 1e-9) else d_cur + step
+        last = path[-1]
+        if "d_target" in last.settings:
+            x, y, k, lam = _carried(last)
+            if len(path) >= 2 and "d_target" in path[-2].settings:
+                prev = path[-2]
+                dp = prev.settings["d_target"]
+                yp = prev.sol.full.sol(x)[:NY + 1]
+                yp = _relam_from(ctx, x, yp, prev.settings["lam"], lam)
+                c = (nxt - d_cur) / (d_cur - dp)
+                y = y + c * (y - yp)
+                k = k + c * (k - float(prev.sol.full.p[0]))
+            ctx.pp.lam = lam
+        else:
+            ctx.set_lam(last.d)
+            x, y, k = ctx.state_of(last)
+        try:
+            res = _solve_d(ctx, nxt, x, y, k, step_tol, step_max_nodes, verbose)
+        except SolverError as err:
+            step /= 2
+            if abs(step) < min_step:
+                raise SolverError(f"continuation in d stalled at d = {d_cur:.10g} "
+                                  f"(step {2 * step:g}): {err}") from None
+            continue
+        path.append(res)
+        step = math.copysign(min(abs(step) * 1.5, max_step), step)
+
+
+def _relam_from(ctx, x, y, lam_from, lam_to):
+    y = y.copy()
+    y[NY] += (lam_from - lam_to) * (ctx.base.geom(x)["z"] - ctx.za)
+    return y

@@ -4,6 +4,7 @@ admissible local solutions) and the first-order ODE system (see bvp.py's docstri
 the formulation)."""
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 from typing import Mapping
@@ -280,6 +281,14 @@ class _Problem:
         self._mid = ca.Function("midline_d", [sx], [ca.jacobian(psi, sx), ca.jacobian(z, sx)])
         self._cache: dict = {}
 
+    def with_params(self, **values) -> "_Problem":
+        """The same problem with some scene parameters changed (shares the midline
+        function; a fresh geometry cache).  Derived parameters are not re-derived."""
+        new = copy.copy(self)
+        new.p = {**self.p, **{k: float(v) for k, v in values.items()}}
+        new._cache = {}
+        return new
+
     def geom(self, x):
         key = (x.size, x.tobytes())
         hit = self._cache.get(key)
@@ -381,6 +390,9 @@ class _Problem:
         J[3, 1] += -n[3] * sp / c2 + H * fs * cp
         J[3, 2] += fs * sp
         out["J"] = J
+        dzdot = dfs * sp
+        dzdot[1] += fs * cp
+        out["dzdot"] = dzdot                               # d(fs sin psit)/d(state)
         return out
 
     # scaled interface for solve_bvp ---------------------------------------------------
@@ -395,3 +407,89 @@ class _Problem:
         return J * self.scale[None, :, None] / self.scale[:, None, None]
 
 
+
+
+# ---------------------------------------------------------------------------- parameter as unknown
+class _ParamProblem:
+    """The ODE system with the scene parameter ``name`` (e.g. ``k``) as the unknown
+    parameter of ``solve_bvp`` and ``zeta = int_a^s fs sin psit`` carried as a fifth
+    component, for continuation in the posterior displacement ``d`` (see bvp.py,
+    "Continuation in d").  The fifth unknown is ``u = zeta - lam (z(s) - z(a))``
+    (``u' = fs sin psit - lam z'``) with a constant ``lam`` chosen per solve so that ``u``
+    is small where the mesh is finest (at both poles); ``lam = 0`` carries zeta itself.
+
+    ``fold=True`` appends the linearisation at fixed parameter, ``y1' = J(y) y1`` (five more
+    components): the extended system of a fold of the parameter along the branch.
+
+    The parameter enters through the intrinsic geometry only (``k0s``, and ``eta`` hence
+    ``C`` for large bending), in any way: ``d F / d k`` is a central difference (step
+    ``1e-6 (1 + |k|)``; exact for the classical model, where F is affine in ``k``).  It only
+    enters the Newton matrix, never the residual, so it does not affect the solution."""
+
+    FD_REL = 1e-6
+
+    def __init__(self, base: _Problem, name: str, fold: bool = False):
+        self.base, self.name, self.fold = base, name, fold
+        self.t = base.t
+        self.scale = np.append(base.scale, 1.0)          # zeta: unscaled
+        self.n = 2 * (NY + 1) if fold else NY + 1
+        self.lam = 0.0                # zeta = u + lam (z(s) - z(a)); u is carried
+        self._probs: dict = {}
+
+    def at(self, k) -> _Problem:
+        k = float(k)
+        hit = self._probs.get(k)
+        if hit is None:
+            hit = self.base.with_params(**{self.name: k})
+            if len(self._probs) >= 6:
+                self._probs.pop(next(iter(self._probs)))
+            self._probs[k] = hit
+        return hit
+
+    def _f5(self, x, y, k, jac=False):
+        prob = self.at(k)
+        ev = prob.eval(x, prob.phys(x, y[:NY]), jac=jac)
+        F = np.empty((NY + 1, x.size))
+        F[:NY] = ev["F"]
+        F[1] -= prob.geom(x)["dpsi"]
+        F[:NY] /= prob.scale[:, None]
+        F[NY] = ev["zdot"] - self.lam * prob.geom(x)["dz"]
+        if not jac:
+            return F, None
+        sc = self.scale[:NY + 1]
+        J = np.zeros((NY + 1, NY + 1, x.size))
+        J[:NY, :NY] = ev["J"]
+        J[NY, :NY] = ev["dzdot"]
+        J = J * sc[None, :, None] / sc[:, None, None]
+        return F, J
+
+    def fun(self, x, y, p):
+        k = p[0]
+        F, J = self._f5(x, y[:NY + 1], k, jac=self.fold)
+        if not self.fold:
+            return F
+        return np.concatenate([F, np.einsum("ijm,jm->im", J, y[NY + 1:])])
+
+    def fun_jac(self, x, y, p):
+        k = float(p[0])
+        m, n5 = x.size, NY + 1
+        h = self.FD_REL * (1 + abs(k))
+        fp = self.fun(x, y, [k + h])
+        fm = self.fun(x, y, [k - h])
+        dfdp = ((fp - fm) / (2 * h))[:, None, :]
+        _, J = self._f5(x, y[:n5], k, jac=True)
+        if not self.fold:
+            return J, dfdp
+        y1 = y[n5:]
+        Jx = np.zeros((self.n, self.n, m))
+        Jx[:n5, :n5] = J
+        Jx[n5:, n5:] = J
+        # d(J y1)/dy by central differences (zeta enters nothing: column NY stays zero)
+        for j in range(NY):
+            hj = 1e-6 * (1 + np.abs(y[j]))
+            yp = y[:n5].copy(); yp[j] += hj
+            ym = y[:n5].copy(); ym[j] -= hj
+            Jp = self._f5(x, yp, k, jac=True)[1]
+            Jm = self._f5(x, ym, k, jac=True)[1]
+            Jx[n5:, j] = np.einsum("ijm,jm->im", Jp - Jm, y1) / (2 * hj)
+        return Jx, dfdp

@@ -1,0 +1,204 @@
+"""Traces against their targets: cost per point, the Fig. 5g branches, the critical
+widths, the paper's route, a whole CLI solve, and accuracy against Euler-Lagrange.
+
+All in one process and one run (ratios are measured within it):
+
+1. cost per point at n = 400 (median of ``BranchPoint.seconds``: a point's step, fold
+   location, quantities, stability and, extrapolated, its coarse-level solves; the
+   start and the set-up excluded and reported apart), extrapolated (three meshes) and
+   one-mesh, Volvox w = 0.5 and w = 0.8, k = 0..8 / 0..12, both models;
+2. the 12 branches of Fig. 5g (w = 0.3, 0.5, 0.6, 0.7, 0.8, 0.9, both models, k = 0..12,
+   extrapolated, with stability);
+3. both critical widths (``casshell.critical_width`` at its defaults, n = 400);
+4. the branch w = 0.5, k = 0..8 by ``casshell.trace`` against the paper's route
+   (solve_bvp on the Appendix-B equations warm-started in k, benchmarks/trace_vs_bvp.py)
+   at a tolerance for which both reach d error <= 1e-6, both as calls in this process
+   and as whole processes (python -c ...);
+5. ``casshell solve volvox --json`` as a whole process (warm caches), median of 5;
+6. accuracy: the trace's extrapolated equilibria at k = 2, 4, 6, 8 (w = 0.5, both
+   models; ``casshell.equilibria_at``) against solve_bvp at tol 1e-10; and, where
+   casshell.verify has the d-continuation (``el_fold``, ``el_equilibria_at``), the
+   three classical equilibria at w = 0.8, k = 5 and the folds of w = 0.8 against it.
+
+Run:  python benchmarks/traces.py [--quick] [--out FILE]
+Writes benchmarks/results/traces.json.
+"""
+import argparse
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+for _p in (Path(__file__).resolve().parents[1], Path(__file__).resolve().parent):
+    if str(_p) not in sys.path:
+        sys.path.insert(0, str(_p))
+
+import casshell  # noqa: E402
+from accuracy import machine_info, write_results  # noqa: E402
+
+RESULTS = Path(__file__).resolve().parent / "results"
+MODELS = ("classical", "large-bending")
+WIDTHS = (0.3, 0.5, 0.6, 0.7, 0.8, 0.9)
+
+
+def per_point(model, w, stop, levels, n=400):
+    casshell.trace("volvox", model, "k", 0.0, stop, n=n, w=w, levels=levels, progress=False)
+    t = time.perf_counter()
+    br = casshell.trace("volvox", model, "k", 0.0, stop, n=n, w=w, levels=levels, progress=False)
+    total = time.perf_counter() - t
+    sec = [p.seconds for p in br.points]
+    return {"model": model, "w": w, "levels": levels, "points": len(br.points),
+            "folds": len(br.folds), "median_ms_per_point": 1e3 * statistics.median(sec[1:]),
+            "mean_ms_per_point": 1e3 * total / len(br.points), "start_ms": 1e3 * sec[0],
+            "total_seconds": total}
+
+
+def fig5g(n=400):
+    t = time.perf_counter()
+    out = []
+    for model in MODELS:
+        for w in WIDTHS:
+            br = casshell.trace("volvox", model, "k", 0.0, 12.0, n=n, w=w, progress=False)
+            out.append({"model": model, "w": w, "points": len(br.points), "folds": len(br.folds),
+                        "complete": br.complete, "stopped": br.stopped,
+                        "extrapolated": all(p.error.method != "none" for p in br.points),
+                        "stability_everywhere": all(p.n_negative >= 0 for p in br.points),
+                        "seconds": br.seconds})
+    return {"total_seconds": time.perf_counter() - t, "branches": out}
+
+
+def critical(n=400):
+    out = {}
+    for model in MODELS:
+        t = time.perf_counter()
+        cw = casshell.critical_width("volvox", model, n=n, progress=False,
+                                     bracket=(0.5, 0.65) if model == "classical" else (0.55, 0.7))
+        out[model] = {"w": cw.w, "error_w": cw.error_estimate.get("w"), "k": cw.k, "d": cw.d,
+                      "seconds": time.perf_counter() - t}
+    out["total_seconds"] = sum(v["seconds"] for v in out.values())
+    return out
+
+
+_TRACE_PROCESS = ("import casshell, time; t = time.perf_counter(); "
+                  "b = casshell.trace('volvox', {m!r}, 'k', 0.0, 8.0, n=400, w=0.5, progress=False); "
+                  "print(time.perf_counter() - t)")
+_BVP_PROCESS = ("import sys, time; sys.path.insert(0, {bench!r}); t = time.perf_counter(); "
+                "from trace_vs_bvp import trace_bvp; import numpy as np; "
+                "trace_bvp({m!r}, np.round(np.arange(0, 8.0001, {dk}), 10), 0.5, {tol}); "
+                "print(time.perf_counter() - t)")
+
+
+def _process(code):
+    t = time.perf_counter()
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return time.perf_counter() - t, float(r.stdout.strip().splitlines()[-1])
+
+
+def against_bvp(quick, tol=1e-4):
+    from trace_vs_bvp import trace_bvp
+
+    dk = 0.2 if quick else 0.1
+    ks = np.round(np.arange(0.0, 8.0 + 1e-9, dk), 10)
+    out = {}
+    bench = str(Path(__file__).resolve().parent)
+    for model in MODELS:
+        casshell.trace("volvox", model, "k", 0.0, 8.0, n=400, w=0.5, progress=False)
+        t = time.perf_counter()
+        br = casshell.trace("volvox", model, "k", 0.0, 8.0, n=400, w=0.5, progress=False)
+        cas = time.perf_counter() - t
+        bvp, _ = trace_bvp(model, ks, 0.5, tol)
+        cas_proc, cas_in = _process(_TRACE_PROCESS.format(m=model))
+        bvp_proc, bvp_in = _process(_BVP_PROCESS.format(bench=bench, m=model, dk=dk, tol=tol))
+        out[model] = {"casshell_seconds": cas, "casshell_points": len(br.points),
+                      "bvp_seconds": bvp["total_seconds"], "bvp_points": len(ks), "bvp_tol": tol,
+                      "ratio_calls": bvp["total_seconds"] / cas,
+                      "casshell_process_seconds": cas_proc, "bvp_process_seconds": bvp_proc,
+                      "ratio_processes": bvp_proc / cas_proc}
+    return out
+
+
+def cli_process(repeats=5):
+    cmd = [sys.executable, "-m", "casshell", "solve", "volvox", "--json"]
+    subprocess.run(cmd, capture_output=True, check=True)  # warm the caches
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        subprocess.run(cmd, capture_output=True, check=True)
+        times.append(time.perf_counter() - t)
+    return {"median_seconds": statistics.median(times), "times": times}
+
+
+def accuracy(quick):
+    from casshell.verify import continue_el
+
+    out = {"w0.5": []}
+    for model in MODELS:
+        br = casshell.trace("volvox", model, "k", 0.0, 8.0, n=400, w=0.5, progress=False)
+        for k in ((8.0,) if quick else (2.0, 4.0, 6.0, 8.0)):
+            (eq,) = casshell.equilibria_at(br, k)
+            ref = continue_el("volvox", model, {"k": k, "w": 0.5}, tol=1e-10)
+            out["w0.5"].append({"model": model, "k": k, "d": eq.d, "error_bar_d": eq.error.d,
+                                "d_el": ref.d, "error_d": abs(eq.d - ref.d),
+                                "within_1e-6": abs(eq.d - ref.d) <= 1e-6})
+    try:
+        from casshell.verify import el_equilibria_at, el_fold
+    except ImportError:
+        out["w0.8"] = "casshell.verify has no d-continuation here: not measured"
+        return out
+    br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=400, w=0.8, progress=False)
+    eqs = sorted(casshell.equilibria_at(br, 5.0), key=lambda e: e.d)
+    refs = el_equilibria_at("volvox", "classical", {"w": 0.8}, 5.0, [e.d for e in eqs])
+    out["w0.8_k5"] = [{"d": e.d, "error_bar_d": e.error.d, "d_el": r.d, "error_d": abs(e.d - r.d),
+                       "n_negative": e.n_negative, "within_1e-6": abs(e.d - r.d) <= 1e-6}
+                      for e, r in zip(eqs, refs)]
+    out["w0.8_folds"] = []
+    for f in br.folds:
+        ref = el_fold("volvox", "classical", {"w": 0.8}, d_guess=f.d)
+        out["w0.8_folds"].append({
+            "k": f.value, "error_bar_k": f.error.value, "k_el": ref["k"],
+            "d": f.d, "error_bar_d": f.error.d, "d_el": ref["d"],
+            "within_bars": abs(f.value - ref["k"]) <= f.error.value and abs(f.d - ref["d"]) <= f.error.d})
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer checks, k step 0.2 for the BVP")
+    ap.add_argument("--out", default=str(RESULTS / "traces.json"))
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    res = {"machine": machine_info(), "quick": args.quick}
+    res["per_point"] = [per_point(m, w, stop, lv) for m in MODELS
+                        for (w, stop) in ((0.5, 8.0), (0.8, 12.0)) for lv in (3, 1)]
+    for q in res["per_point"]:
+        print(f"per point  {q['model']:<14} w={q['w']} levels={q['levels']}: median "
+              f"{q['median_ms_per_point']:.2f} ms, mean {q['mean_ms_per_point']:.2f} ms, "
+              f"{q['points']} points, {q['folds']} folds, start {q['start_ms']:.1f} ms")
+    res["fig5g"] = fig5g()
+    print(f"Fig. 5g: 12 branches in {res['fig5g']['total_seconds']:.2f} s")
+    res["critical_widths"] = critical()
+    print(f"critical widths: {res['critical_widths']['total_seconds']:.1f} s "
+          + ", ".join(f"{m}: w = {res['critical_widths'][m]['w']:.6f}" for m in MODELS))
+    res["against_bvp"] = against_bvp(args.quick)
+    for m, q in res["against_bvp"].items():
+        print(f"vs BVP {m:<14}: calls {q['casshell_seconds']:.3f} s vs {q['bvp_seconds']:.2f} s "
+              f"({q['ratio_calls']:.1f}x); processes {q['casshell_process_seconds']:.2f} s vs "
+              f"{q['bvp_process_seconds']:.2f} s ({q['ratio_processes']:.1f}x)")
+    res["cli_solve_process"] = cli_process()
+    print(f"casshell solve volvox --json: {res['cli_solve_process']['median_seconds']:.3f} s (whole process)")
+    res["accuracy"] = accuracy(args.quick)
+    for q in res["accuracy"]["w0.5"]:
+        print(f"accuracy {q['model']:<14} k={q['k']}: d error {q['error_d']:.1e} (bar {q['error_bar_d']:.1e})")
+    for key in ("w0.8_k5", "w0.8_folds"):
+        for q in res["accuracy"].get(key, []):
+            print(f"accuracy {key}: {q}")
+    path = write_results(res, args.out, t0)
+    print(f"wrote {path}")
+    return res
+
+
+if __name__ == "__main__":
+    main()
