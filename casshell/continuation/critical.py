@@ -13,7 +13,8 @@ computed for each trial width, the minimum refined by a march in small arclength
 steps around it (vertex of a parabola), and w* is the root of g by Brent's method.
 The cusp's k and d are those of
 the minimum-slope point at w*.  The error estimate is Richardson's, from the same
-computation on the nested coarse mesh.
+computation on the nested coarse mesh, which runs first: its root narrows the fine
+mesh's bracket to +-NARROW (the whole bracket again if the fine root is not there).
 """
 from __future__ import annotations
 
@@ -34,6 +35,8 @@ from .system import ShellSystem
 from .trace import constriction_value
 
 __all__ = ["CriticalWidth", "critical_width", "min_slope"]
+
+NARROW = 5e-3  # half-width of the fine mesh's bracket around the coarse mesh's root
 
 
 @dataclass
@@ -163,13 +166,20 @@ def critical_width(scene="volvox", model="classical", *, n: int = DEFAULT_N,
     t0 = time.perf_counter()
     log: list = []
     with Progress(f"critical width ({md.name})", 0, 30, progress) as bar:
-        w_star, k, d = _root(sc, md, n, bracket, k_stop, params, xtol, log, bar)
         err = {"method": "richardson-nested", "order": ORDER}
         if error_estimate:
+            # the nested coarse mesh first (cheaper): its root narrows the fine search
             wc, kc, dc = _root(sc, md, n // 2, bracket, k_stop, params, xtol, [], bar)
+            near = (max(lo, wc - NARROW), min(hi, wc + NARROW))
+            try:
+                w_star, k, d = _root(sc, md, n, near, k_stop, params, xtol, log, bar)
+            except SolverError:  # the fine root is not that near: search the whole bracket
+                w_star, k, d = _root(sc, md, n, bracket, k_stop, params, xtol, log, bar)
             f = 2**ORDER - 1
             err.update(w=abs(w_star - wc) / f, k=abs(k - kc) / f, d=abs(d - dc) / f,
                        coarse={"w": wc, "k": kc, "d": dc})
+        else:
+            w_star, k, d = _root(sc, md, n, bracket, k_stop, params, xtol, log, bar)
     return CriticalWidth(scene=sc, model=md, w=w_star, k=k, d=d, n=n,
                          error_estimate=err, evaluations=[tuple(e) for e in log],
                          seconds=time.perf_counter() - t0)

@@ -81,7 +81,8 @@ from scipy.integrate import solve_bvp
 from ..errors import InputError, SolverError
 from ..problem.models import get_model
 from ..problem.scene import FREE, POLE, Scene
-from .el_system import (_MASKS, NY, PoleAnalysis, _LocalSolution, _Problem, _from_local, _to_local,
+from .el_system import (_MASKS, NY, PoleAnalysis, _LocalSolution, _ParamProblem, _Problem,
+                        _from_local, _to_local,
                         pole_analysis, resultants, shell_resultants, stiffness_matrix)
 
 __all__ = ["ELResult", "PoleAnalysis", "solve_el", "continue_el", "extrapolate_regular",
@@ -594,37 +595,53 @@ def extrapolate_regular(scene, model, params: Mapping[str, float] | None = None,
     return out
 
 
+
 # ---------------------------------------------------------------------------- continuation in d
 class _SolView:
-    """The first ``n`` components of a solve_bvp solution (as _postprocess and ELResult.at
-    use it); ``full`` is the whole solution (with zeta, and the null vector of a fold)."""
+    """The first ``n`` components of a solve_bvp solution, as _postprocess and ELResult.at
+    use it; ``full`` is the whole solution (with the carried z component, the null vector
+    of a fold system and the unknown parameter ``p``)."""
 
     def __init__(self, sol, n=NY):
         self.full, self.n = sol, n
-        self.x, self.y, self.p = sol.x, sol.y[:n], getattr(sol, "p", None)
-        for k in ("status", "message", "success", "niter", "rms_residuals"):
+        self.x, self.y = sol.x, sol.y[:n]
+        for k in ("p", "status", "message", "success", "niter", "rms_residuals"):
             setattr(self, k, getattr(sol, k, None))
 
     def sol(self, s):
         return self.full.sol(s)[:self.n]
 
 
-class _DContext:
-    """Everything fixed during a continuation in d: scene, model, parameters, the ends and
-    the parameter-as-unknown problem."""
+@dataclass
+class _State:
+    """Solver unknowns (rows: the 4 mechanical ones, u; for a fold also their linearised
+    copies) on mesh x, the parameter k, and the lam of the carried u."""
 
-    def __init__(self, scene, model, p, name, pole_offset, pole_method, fold=False):
+    x: np.ndarray
+    y: np.ndarray
+    k: float
+    lam: float
+
+
+class _DContext:
+    """What stays fixed along a continuation in d: scene, model, other parameters, the ends,
+    and the problems with the parameter ``name`` unknown (plain and fold-extended)."""
+
+    def __init__(self, scene, model, p, name, pole_offset, pole_method):
         self.scene, self.model, self.p, self.name = scene, model, dict(p), name
         if name not in p:
             raise InputError(f"scene {scene.name!r} has no parameter {name!r}")
         if name == "t":
             raise InputError("continuation in d with the thickness t unknown is not supported")
+        self.pole_offset, self.pole_method = pole_offset, pole_method
         self.base = _Problem(scene, model, p)
         self.ends = _Ends(scene, model, p, self.base, pole_offset, pole_method)
-        self.pp = _ParamProblem(self.base, name, fold=fold)
-        # the pole analyses (local exponents, admissible subspaces) are computed once: they
-        # must not depend on the unknown parameter (Volvox: k enters at the poles only
-        # through tanh tails ~ e^-70, below round-off)
+        self.pp = _ParamProblem(self.base, name)
+        self.ppf = _ParamProblem(self.base, name, fold=True)
+        self.ppf._probs = self.pp._probs                 # one geometry cache for both
+        # the pole analyses (exponents, admissible subspaces) are computed once: they must
+        # not depend on the unknown parameter (Volvox: k reaches the poles only through
+        # tanh tails ~ e^-70, below round-off)
         k0 = float(p[name])
         for i, pa in self.ends.poles.items():
             for kk in (k0 - 1.0, k0 + 1.0):
@@ -638,22 +655,40 @@ class _DContext:
         self.z0, self.zL = float(gz[0]), float(gz[1])
         zab = self.base.geom(np.array([self.ends.a, self.ends.b]))["z"]
         self.za, self.zb = float(zab[0]), float(zab[1])
+        self.lam = 0.0
 
-    def set_lam(self, d):
-        """u = zeta - lam (z - z(a)) with zeta(b) ~ z(L) - z(0) - d: u(b) ~ 0."""
-        self.pp.lam = (self.zL - self.z0 - d) / (self.zb - self.za)
+    def with_offset(self, pole_offset) -> "_DContext":
+        return _DContext(self.scene, self.model, self.p, self.name, pole_offset,
+                         self.pole_method)
 
-    def zeta(self, x, u):
-        return u + self.pp.lam * (self.base.geom(x)["z"] - self.za)
+    # the carried component -------------------------------------------------------------
+    @property
+    def lam(self):
+        return self.pp.lam
+
+    @lam.setter
+    def lam(self, value):
+        self.pp.lam = self.ppf.lam = float(value)
+
+    def lam_for(self, d) -> float:
+        """lam with u(b) ~ 0 at d: zeta(b) ~ z(L) - z(0) - d (the caps are O(sigma^2))."""
+        return (self.zL - self.z0 - d) / (self.zb - self.za)
+
+    def shifted(self, st: _State, lam: float) -> np.ndarray:
+        """st.y with its u re-expressed for lam (the linearised rows are unchanged)."""
+        y = np.array(st.y, float)
+        y[NY] += (st.lam - lam) * (self.base.geom(st.x)["z"] - self.za)
+        return y
 
     def d_of(self, prob, ya, yb) -> float:
         """d = zt(0) - z(0) with zt(L) = z(L), from the carried component and the caps."""
         e = self.ends
         Ya = prob.phys(e.xab[0], ya[:NY, None])[:, 0]
         Yb = prob.phys(e.xab[1], yb[:NY, None])[:, 0]
-        zeta_b = yb[NY] + self.pp.lam * (self.zb - self.za)
+        zeta_b = yb[NY] + self.lam * (self.zb - self.za)
         return self.zL - e.cap_dz(prob, 1, Yb) - zeta_b - e.cap_dz(prob, 0, Ya) - self.z0
 
+    # boundary conditions ----------------------------------------------------------------
     def bc_d(self, d_target):
         def bc(ya, yb, p):
             prob = self.pp.at(p[0])
@@ -661,41 +696,38 @@ class _DContext:
                                    [self.d_of(prob, ya, yb) - d_target]])
         return bc
 
-    def bc_fold(self):
+    def bc_fold(self, ya, yb, p):
         n5 = NY + 1
+        prob = self.pp.at(p[0])
+        return np.concatenate([self.ends.mech(prob, ya, yb), [ya[NY]],
+                               self.ends.mech_lin(prob, ya[n5:], yb[n5:]), [ya[n5 + NY]],
+                               [yb[n5 + NY] + 1.0]])
 
-        def bc(ya, yb, p):
-            prob = self.pp.at(p[0])
-            return np.concatenate([self.ends.mech(prob, ya, yb), [ya[NY]],
-                                   self.ends.mech_lin(prob, ya[n5:], yb[n5:]), [ya[n5 + NY]],
-                                   [yb[n5 + NY] + 1.0]])
-        return bc
-
-    def state_of(self, guess: ELResult):
-        """(x, y5, k) from an ELResult: its own mesh (if it has the same ends) with the
-        carried component from its zt; else the initial mesh of solve_el."""
+    # states ----------------------------------------------------------------------------
+    def state_of(self, res: ELResult) -> _State:
+        """The state of a result: a prescribed-d or fold result's own solution; for a
+        solve_el result its mesh (or solve_el's initial mesh if its ends differ) with u
+        (lam = 0) from its zt."""
+        full = getattr(res.sol, "full", None)
+        if full is not None and "lam" in res.settings and full.x[0] == self.ends.a \
+                and full.x[-1] == self.ends.b:
+            return _State(full.x, full.y[:NY + 1], float(full.p[0]), res.settings["lam"])
         e = self.ends
-        k = float(guess.params[self.name])
-        full = getattr(guess.sol, "full", guess.sol)
-        x = full.x
+        x = res.sol.x
         if x[0] != e.a or x[-1] != e.b:
             x = _initial_mesh(self.scene, self.p, e.a, e.b, self.scene.ends)
-            y4 = _guess_state(self.base, x, guess)
+            y4 = _guess_state(self.base, x, res)
         else:
-            y4 = full.y[:NY]
-        zt = guess.at(x)["zt"]
-        zeta = zt - zt[0]
-        u = zeta - self.pp.lam * (self.base.geom(x)["z"] - self.za)
-        return x, np.vstack([y4, u[None, :]]), k
+            y4 = res.sol.y[:NY]
+        zt = res.at(x)["zt"]
+        return _State(x, np.vstack([y4, (zt - zt[0])[None, :]]),
+                      float(res.params[self.name]), 0.0)
 
 
-def _run_stages(fun, jac, bc, x, y, k, tol, max_nodes, verbose, stages=None):
-    """solve_bvp with the tolerance tightened in stages (as solve_el); returns the last
-    solution and the list of (stage_tol, sol) that succeeded."""
-    if stages is None:
-        stages = [q for q in (1e-6, 1e-8) if q > 10 * tol] + [tol]
-    done, p = [], np.array([float(k)])
-    sol = None
+def _run_stages(fun, jac, bc, x, y, k, stages, max_nodes, verbose):
+    """solve_bvp with the tolerance tightened in stages, each from the previous mesh (as in
+    solve_el).  Returns the last solution and the list of (stage_tol, sol) that succeeded."""
+    done, p, sol = [], np.array([float(k)]), None
     for st in stages:
         with np.errstate(all="ignore"):
             sol = solve_bvp(fun, bc, x, y, p=p, fun_jac=jac, tol=st, max_nodes=max_nodes,
@@ -704,10 +736,14 @@ def _run_stages(fun, jac, bc, x, y, k, tol, max_nodes, verbose, stages=None):
             break
         done.append((st, sol))
         x, y, p = sol.x, sol.y, sol.p
-    return sol, done, stages
+    return sol, done
 
 
-def _finish(ctx: _DContext, sol, ok, msg, tol, max_nodes, stages, t0, extra=None) -> ELResult:
+def _stages(tol, extra=()):
+    return sorted({q for q in (1e-6, 1e-8) + tuple(extra) if q > tol} | {tol}, reverse=True)
+
+
+def _finish(ctx: _DContext, sol, ok, msg, settings, t0) -> ELResult:
     k = float(sol.p[0])
     prob = ctx.pp.at(k)
     view = _SolView(sol)
@@ -715,100 +751,126 @@ def _finish(ctx: _DContext, sol, ok, msg, tol, max_nodes, stages, t0, extra=None
         ok, why = _sanity(prob, view)
         if not ok:
             msg = f"{msg}; but {why}"
-    pk = {**ctx.p, ctx.name: k}
-    res = _postprocess(ctx.scene, ctx.model, pk, prob, view, ctx.ends.poles, ctx.ends.offs,
-                       ctx.ends.method, ok, msg)
-    res._problem = prob
+    res = _postprocess(ctx.scene, ctx.model, {**ctx.p, ctx.name: k}, prob, view,
+                       ctx.ends.poles, ctx.ends.offs, ctx.ends.method, ok, msg)
     res.seconds = time.perf_counter() - t0
-    res.settings.update(tol=tol, max_nodes=max_nodes, pole_method=ctx.ends.method,
-                        pole_offset=tuple(float(o) for o in ctx.ends.offs),
-                        tol_stages=tuple(stages), unknown=ctx.name,
-                        d_carried=float(ctx.d_of(prob, sol.y[:, 0], sol.y[:, -1])),
-                        **(extra or {}))
+    res.settings.update(pole_method=ctx.ends.method,
+                        pole_offset=tuple(float(o) for o in ctx.ends.offs), unknown=ctx.name,
+                        lam=ctx.lam, d_carried=float(ctx.d_of(prob, sol.y[:, 0], sol.y[:, -1])),
+                        **settings)
     return res
 
 
-def _solve_d(ctx: _DContext, d_target, x, y, k, tol, max_nodes, verbose=0, stages=None,
-             check=True) -> ELResult:
-    """One prescribed-d solve from the state (x, y5, k)."""
+def _solve_d(ctx: _DContext, d_target: float, st: _State, tol: float, max_nodes: int,
+             verbose: int = 0, stages=None, check: bool = True) -> ELResult:
+    """One solve at prescribed d (the parameter unknown) from the state st."""
     t0 = time.perf_counter()
-    lam_old = ctx.pp.lam
-    ctx.set_lam(d_target)
-    # re-express the carried component for the new lam (zeta is what is continued)
-    y = y.copy()
-    y[NY] += (lam_old - ctx.pp.lam) * (ctx.base.geom(x)["z"] - ctx.za)
-    ctx.pp.fold = False
-    ctx.pp.n = NY + 1
-    sol, done, stages = _run_stages(ctx.pp.fun, ctx.pp.fun_jac, ctx.bc_d(d_target), x,
-                                    y[:NY + 1], k, tol, max_nodes, verbose, stages)
+    lam = ctx.lam_for(d_target)
+    y = ctx.shifted(st, lam)[:NY + 1]
+    ctx.lam = lam
+    stages = _stages(tol) if stages is None else stages
+    sol, done = _run_stages(ctx.pp.fun, ctx.pp.fun_jac, ctx.bc_d(d_target), st.x, y, st.k,
+                            stages, max_nodes, verbose)
     ok = len(done) == len(stages)
     msg = str(sol.message)
     if not ok and done:
         msg = f"{msg} (after the tolerance {done[-1][0]:g})"
     if not ok and check:
-        raise SolverError(f"prescribed-d solve failed at d = {d_target:.10g} "
-                          f"({ctx.name} from {k:.10g}, tol={tol:g}): {msg} "
-                          f"(status {sol.status}, {sol.x.size} nodes)")
-    res = _finish(ctx, sol, ok, msg, tol, max_nodes, stages, t0,
-                  {"d_target": float(d_target), "lam": ctx.pp.lam})
-    return res
+        raise SolverError(f"prescribed-d solve failed at d = {d_target:.10g} ({ctx.name} "
+                          f"from {st.k:.10g}, tol={tol:g}): {msg} (status {sol.status}, "
+                          f"{sol.x.size} nodes)")
+    return _finish(ctx, sol, ok, msg, {"d_target": float(d_target), "tol": tol,
+                                       "max_nodes": max_nodes, "tol_stages": tuple(stages),
+                                       "iterations": sum(int(s.niter) for _, s in done)}, t0)
 
 
-def _carried(res: ELResult):
-    """(x, y5, k, lam) of a prescribed-d result (its own solve_bvp solution)."""
-    full = res.sol.full
-    return full.x, full.y[:NY + 1], float(full.p[0]), res.settings["lam"]
+def _march(ctx: _DContext, path: list, d_to: float, ctl: dict) -> None:
+    """Natural continuation in d (prescribed-d solves at the loose ``step_tol``) from
+    path[-1] to ``d_to``, appending each solution to path.  Predictor: secant in (state, k)
+    through the last two prescribed-d solutions, on the last mesh.  A failed step is halved
+    (down to ``min_step``), a successful one grows by 1.5 (up to ``max_step``)."""
+    def d_of(r):
+        return r.settings.get("d_target", r.d)
 
-
-def _relam(ctx, x, y, lam_from):
-    y = y.copy()
-    y[NY] += (lam_from - ctx.pp.lam) * (ctx.base.geom(x)["z"] - ctx.za)
-    return y
-
-
-def _march(ctx: _DContext, path: list, d_to: float, *, step, max_step, min_step, step_tol,
-           step_max_nodes, verbose=0):
-    """Natural continuation in d along ``path`` (a list of prescribed-d results at the loose
-    step tolerance, or a first result from a k solve), up to ``d_to``; secant predictor in
-    (state, k) on the last mesh.  Appends to path and returns the step size reached."""
-    d_cur = path[-1].d if "d_target" not in path[-1].settings else path[-1].settings["d_target"]
-    span = d_to - d_cur
-    if span == 0:
-        return step
-    step = math.copysign(min(abs(step), max_step), span)
-    while True:
-        d_cur = path[-1].settings.get("d_target", path[-1].d)
-        if d_cur == d_to:
-            return abs(step)
+    step = math.copysign(ctl["step"], d_to - d_of(path[-1]))
+    while d_of(path[-1]) != d_to:
+        d_cur = d_of(path[-1])
         nxt = d_to if abs(d_to - d_cur) <= abs(step) * (1 + 1e-9) else d_cur + step
-        last = path[-1]
-        if "d_target" in last.settings:
-            x, y, k, lam = _carried(last)
-            if len(path) >= 2 and "d_target" in path[-2].settings:
-                prev = path[-2]
-                dp = prev.settings["d_target"]
-                yp = prev.sol.full.sol(x)[:NY + 1]
-                yp = _relam_from(ctx, x, yp, prev.settings["lam"], lam)
-                c = (nxt - d_cur) / (d_cur - dp)
-                y = y + c * (y - yp)
-                k = k + c * (k - float(prev.sol.full.p[0]))
-            ctx.pp.lam = lam
-        else:
-            ctx.set_lam(last.d)
-            x, y, k = ctx.state_of(last)
+        st = ctx.state_of(path[-1])
+        if len(path) >= 2 and "d_target" in path[-2].settings and "d_target" in path[-1].settings:
+            prev = path[-2]
+            sp = ctx.state_of(prev)
+            yp = ctx.shifted(_State(st.x, prev.sol.full.sol(st.x)[:NY + 1], sp.k, sp.lam), st.lam)
+            c = (nxt - d_cur) / (d_cur - d_of(prev))
+            st = _State(st.x, st.y + c * (st.y - yp), st.k + c * (st.k - sp.k), st.lam)
         try:
-            res = _solve_d(ctx, nxt, x, y, k, step_tol, step_max_nodes, verbose)
+            res = _solve_d(ctx, nxt, st, ctl["step_tol"], ctl["step_max_nodes"], ctl["verbose"])
         except SolverError as err:
             step /= 2
-            if abs(step) < min_step:
+            if abs(step) < ctl["min_step"]:
                 raise SolverError(f"continuation in d stalled at d = {d_cur:.10g} "
                                   f"(step {2 * step:g}): {err}") from None
             continue
         path.append(res)
-        step = math.copysign(min(abs(step) * 1.5, max_step), step)
+        step = math.copysign(min(abs(step) * 1.5, ctl["max_step"]), step)
+    ctl["step"] = abs(step)
 
 
-def _relam_from(ctx, x, y, lam_from, lam_to):
-    y = y.copy()
-    y[NY] += (lam_from - lam_to) * (ctx.base.geom(x)["z"] - ctx.za)
-    return y
+def _d_setup(scene, model, params, name, k0, guess, pole_offset, pole_method, step_tol,
+             step_max_nodes, kw):
+    """Resolve the scene and parameters, build the context and the start of the path (a
+    solve_el result at k0, or the given ELResult)."""
+    from ..problem.scenes import get_scene
+
+    scene = get_scene(scene)
+    model = get_model(model)
+    p = scene.resolve(dict(params or {}), **kw)
+    if isinstance(guess, ELResult):
+        p[name] = float(guess.params[name])
+        start = guess
+    else:
+        if k0 is not None:
+            p[name] = float(k0)
+        start = None
+    scene.check_intrinsic(p)
+    model.check(scene, p)
+    ctx = _DContext(scene, model, p, name, pole_offset, pole_method)
+    if start is None:
+        start = solve_el(scene, model, p, guess=guess, tol=step_tol, max_nodes=step_max_nodes,
+                         pole_offset=pole_offset, pole_method=pole_method)
+    return ctx, start
+
+
+def continue_el_in_d(scene, model, params: Mapping[str, float] | None = None,
+                     d_values: Sequence[float] = (), *, name: str = "k", k0: float | None = None,
+                     guess=None, tol: float = 1e-10, max_nodes: int = 200000,
+                     pole_offset: float | Sequence[float] | None = None,
+                     pole_method: str = "series", step: float = 0.05, max_step: float = 0.1,
+                     min_step: float = 1e-4, step_tol: float = 1e-6, step_max_nodes: int = 40000,
+                     verbose: int = 0, return_path: bool = False, **kw):
+    """Euler-Lagrange solutions at prescribed posterior displacements ``d``, with the scene
+    parameter ``name`` (default ``k``) found: continuation in d, which goes round folds of
+    ``k(d)``.
+
+    Starts from ``guess`` if it is an :class:`ELResult` (any k), else from
+    :func:`solve_el` at ``k0`` (default ``params[name]``; ``guess`` then is solve_el's
+    guess); marches through ``d_values`` in the given order (natural continuation in d
+    with a secant predictor, at the loose ``step_tol``/``step_max_nodes``; steps from
+    ``step``, x1.5 on success up to ``max_step``, halved on failure down to ``min_step``)
+    and solves each ``d_values[i]`` with ``tol`` (staged 1e-6, 1e-8, tol as solve_el).
+
+    Returns the list of :class:`ELResult`, one per d value: ``params[name]`` is the
+    parameter found, ``d`` the displacement from the quadrature of the solution (as
+    solve_el), ``settings["d_target"]`` the prescribed one and ``settings["d_carried"]``
+    the one of the carried component (the two differ by the collocation error, ~tol).
+    With ``return_path`` also the loose-tolerance path (list of ELResult).
+    """
+    ctx, start = _d_setup(scene, model, params, name, k0, guess, pole_offset, pole_method,
+                          step_tol, step_max_nodes, kw)
+    ctl = dict(step=step, max_step=max_step, min_step=min_step, step_tol=step_tol,
+               step_max_nodes=step_max_nodes, verbose=verbose)
+    path, out = [start], []
+    for dv in d_values:
+        _march(ctx, path, float(dv), ctl)
+        out.append(_solve_d(ctx, float(dv), ctx.state_of(path[-1]), tol, max_nodes, verbose))
+    return (out, path) if return_path else out
