@@ -79,8 +79,9 @@ def write_json(path: str | Path, obj: Any) -> Path:
     return path
 
 
-def read_json(path: str | Path, kind: str) -> dict:
-    """A casshell JSON file of ``kind`` (``"solution"``, ``"branch"``), checked."""
+def read_json(path: str | Path, kind: str | tuple) -> dict:
+    """A casshell JSON file of ``kind`` (``"solution"``, ``"branch"``, or a tuple of
+    kinds accepted), checked."""
     path = Path(path)
     try:
         data = json.loads(path.read_text())
@@ -88,9 +89,11 @@ def read_json(path: str | Path, kind: str) -> dict:
         raise InputError(f"cannot read {path}: {exc.strerror or exc}") from None
     except (ValueError, UnicodeDecodeError) as exc:
         raise InputError(f"{path} is not a JSON file (or is truncated): {exc}") from None
-    if not isinstance(data, dict) or data.get("format") != f"casshell.{kind}":
-        raise InputError(f"{path} is not a casshell {kind} file (no \"format\": "
-                         f"\"casshell.{kind}\")")
+    kinds = (kind,) if isinstance(kind, str) else tuple(kind)
+    if not isinstance(data, dict) or data.get("format") not in [f"casshell.{k}" for k in kinds]:
+        raise InputError(f"{path} is not a casshell {' or '.join(kinds)} file (no \"format\": "
+                         f"\"casshell.{kinds[0]}\")")
+    kind = data["format"].split(".", 1)[1]
     version = data.get("version")
     if not isinstance(version, int) or not 1 <= version <= FORMAT_VERSION:
         raise InputError(f"{path}: unsupported {kind} file version {version!r} (this casshell "

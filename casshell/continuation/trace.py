@@ -266,7 +266,7 @@ def _origin(obj, index: int, scene, model) -> _Origin:
     from ..results import Solution, read_json
 
     if isinstance(obj, (str, Path)):
-        data = read_json(obj, "branch") if _is_branch_file(obj) else read_json(obj, "solution")
+        data = read_json(obj, ("branch", "solution"))
         scene_obj = scene if scene is not None and not isinstance(scene, str) else None
         obj = (Branch.from_data(data, scene_obj, model, str(obj)) if data["format"] == "casshell.branch"
                else Solution.from_dict(data, scene_obj, model, str(obj)))
@@ -285,15 +285,6 @@ def _origin(obj, index: int, scene, model) -> _Origin:
                                                  else pt.value)}
         return _Origin(obj.scene, obj.model, params, obj.n, np.asarray(obj.nodes), x, lam)
     raise InputError(f"start_from takes a Solution, a Branch or a file, not {type(obj).__name__}")
-
-
-def _is_branch_file(path) -> bool:
-    import json
-
-    try:
-        return json.loads(Path(path).read_text()).get("format") == "casshell.branch"
-    except (OSError, ValueError, AttributeError):
-        return False
 
 
 def _new_branch(sc, md, param, p0, n, options, system) -> Branch:

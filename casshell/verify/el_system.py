@@ -283,21 +283,23 @@ class _Problem:
 
     def with_params(self, **values) -> "_Problem":
         """The same problem with some scene parameters changed (shares the midline
-        function; a fresh geometry cache).  Derived parameters are not re-derived."""
+        function; a fresh geometry cache).  Derived parameters are not re-derived.
+        Siblings share the last geometry of each mesh: a sibling recomputes the
+        stiffness blocks only where ``eta`` differs (bitwise) from it, and not at all for
+        a model without eta-dependent moduli."""
+        if self._shared is None:
+            self._shared = {}
         new = copy.copy(self)
         new.p = {**self.p, **{k: float(v) for k, v in values.items()}}
         new._cache = {}
         return new
 
-    def geom(self, x):
-        key = (x.size, x.tobytes())
-        hit = self._cache.get(key)
-        if hit is not None:
-            return hit
-        g = self.scene.evaluate(x, self.p)
-        g["C"] = stiffness_matrix(self.model, self.t, g["eta"])
-        g["c1"] = g["f0s"] ** 2 * g["f0phi"]
-        g["c2"] = g["f0s"] * g["f0phi"] ** 2
+    _shared = None
+    _BLOCK = ("C", "Binv", "Es", "T", "S")
+
+    def _blocks(self, eta):
+        """The stiffness blocks, functions of eta alone (pointwise)."""
+        g = {"C": stiffness_matrix(self.model, self.t, eta)}
         # mixed form: (es, Ks) = Binv [(n_s, m_s) - Es (ephi, Kphi)] and
         # (n_phi, m_phi) = S (ephi, Kphi) + T (n_s, m_s), with T = Ep Binv, S = Dp - T Es.
         # Forming S, T once per node (state-independent) keeps the state-dependent
@@ -314,11 +316,39 @@ class _Problem:
         T = np.einsum("ijk,jlk->ilk", Ep, Binv)
         S = Dp - np.einsum("ijk,jlk->ilk", T, Es)
         g["Binv"], g["Es"], g["T"], g["S"] = (np.asarray(v, dtype=float) for v in (Binv, Es, T, S))
-        dpsi, dz = self._mid.map(x.size)(x[None, :])
-        g["dpsi"], g["dz"] = np.asarray(dpsi).ravel(), np.asarray(dz).ravel()
+        return g
+
+    def geom(self, x):
+        key = (x.size, x.tobytes())
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        g = self.scene.evaluate(x, self.p)
+        ref = self._shared.get(key) if self._shared is not None else None
+        if ref is None:
+            g.update(self._blocks(g["eta"]))
+            dpsi, dz = self._mid.map(x.size)(x[None, :])
+            g["dpsi"], g["dz"] = np.asarray(dpsi).ravel(), np.asarray(dz).ravel()
+        else:
+            ch = g["eta"] != ref["eta"]
+            if ch.any() and getattr(self.model, "moduli", True):   # (classical: no moduli)
+                sub = self._blocks(g["eta"][ch])
+                for k in self._BLOCK:
+                    v = ref[k].copy()
+                    v[..., ch] = sub[k]
+                    g[k] = v
+            else:
+                g.update({k: ref[k] for k in self._BLOCK})
+            g["dpsi"], g["dz"] = ref["dpsi"], ref["dz"]
+        g["c1"] = g["f0s"] ** 2 * g["f0phi"]
+        g["c2"] = g["f0s"] * g["f0phi"] ** 2
         if len(self._cache) > 8:
             self._cache.clear()
         self._cache[key] = g
+        if self._shared is not None:
+            if len(self._shared) > 8:
+                self._shared.clear()
+            self._shared[key] = g
         return g
 
     def phys(self, x, y):
