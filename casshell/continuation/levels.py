@@ -150,13 +150,11 @@ def _angle_sine(system: ShellSystem, x: np.ndarray, tau: np.ndarray, span: float
     return abs(dk) / math.hypot(dk, dd) if (dk or dd) else 1.0
 
 
-def _match(lv: LevelSystem, x, lam, fine: Level, by_d: bool, prev):
+def _match(lv: LevelSystem, restricted: np.ndarray, fine: Level, by_d: bool, prev):
     """The equilibrium of a coarse level matching the finest level's point, from the
     restricted finest solution corrected by the previous point's coarse-fine difference
     (``prev``: (restricted previous finest w, previous coarse w), or None)."""
-    w0 = lv.restrict(x, lam)
-    if prev is not None:
-        w0 = w0 + (prev[1] - prev[0])
+    w0 = restricted if prev is None else restricted + (prev[1] - prev[0])
     if not by_d:
         st = lv.at_value(w0, fine.value)
         if st is not None:
@@ -181,12 +179,12 @@ def extrapolate_branch(br: Branch, systems: list[LevelSystem], tangents: list,
         by_d = _angle_sine(fine_sys, x, tangents[i], span) < D_PARAMETRISED
         lv_levels = []
         for j, (lv, lb) in enumerate(zip(coarse, level_branches)):
-            st = _match(lv, x, lam, fine, by_d, prev[j])
+            r = lv.restrict(x, lam)
+            st = _match(lv, r, fine, by_d, prev[j])
             if st is None and prev[j] is not None:
-                st = _match(lv, x, lam, fine, by_d, None)
+                st = _match(lv, r, fine, by_d, None)
             if st is None:
                 break
-            r = lv.restrict(x, lam)
             r[-1] = st.w[-1]
             prev[j] = (r, st.w.copy())
             lev = lv.level(st)

@@ -927,14 +927,15 @@ def _fold_solve(ctx: _DContext, st: _State, tol, max_nodes, verbose, stages):
         raise SolverError(f"fold system failed at tol {stages[len(done)]:g} "
                           f"({ctx.name} from {st.k:.10g}): {msg} (status {sol.status}, "
                           f"{sol.x.size} nodes)")
+    # postprocess the last two stages only (the last one and the error estimate)
     return [_finish(ctx, s, True, str(s.message),
                     {"tol": q, "max_nodes": max_nodes, "fold": True,
-                     "iterations": int(s.niter)}, t0) for q, s in done]
+                     "iterations": int(s.niter)}, t0) for q, s in done[-2:]]
 
 
 def el_fold(scene, model, params: Mapping[str, float] | None = None,
             d_guess: float | Sequence[float] = 1.0, *, name: str = "k", k0: float | None = None,
-            guess=None, tol: float = 1e-10, method: str = "extended", h: float = 1e-2,
+            guess=None, tol: float = 1e-10, method: str = "extended", h: float | None = None,
             error: bool = True, max_nodes: int = 200000,
             pole_offset: float | Sequence[float] | None = None, pole_method: str = "series",
             step: float = 0.05, max_step: float = 0.1, step_tol: float = 1e-6,
@@ -964,6 +965,8 @@ def el_fold(scene, model, params: Mapping[str, float] | None = None,
     t0 = time.perf_counter()
     if method not in ("extended", "vertex"):
         raise InputError(f"method must be 'extended' or 'vertex', not {method!r}")
+    if h is None:
+        h = 1e-2 if method == "extended" else 2e-3
     bracket = None
     if np.ndim(d_guess) == 1:
         bracket = tuple(sorted(float(v) for v in d_guess))
@@ -1090,3 +1093,87 @@ def _vertex(ctx, path, d_c, h, tol, max_nodes, ctl, error) -> ELFold:
                   result=res, d_carried=res.settings["d_carried"], error_parts=parts,
                   settings={"tol": tol, "h": h, "k_at_vertex_solve": res.params[name],
                             "pole_method": ctx.ends.method})
+
+
+# ---------------------------------------------------------------------------- coexisting equilibria
+@dataclass
+class ELEquilibrium:
+    """An Euler-Lagrange equilibrium at a given parameter value on a multivalued branch.
+
+    ``value`` (k), ``d``, ``energy``: of ``result`` (a :func:`solve_el` result at that k);
+    ``dk_dd``: the slope of the branch there, from prescribed-d solves at ``d +- h``.  Where
+    the branch starts stable (the undeformed side) and has simple folds, the number of
+    unstable directions changes by one at each fold, so on an S-curve ``dk_dd > 0`` marks
+    the stable parts and ``dk_dd < 0`` the unstable middle (an inference from the branch,
+    not a second-variation computation).  ``error_d``, ``error_energy``: estimates (see
+    :func:`el_equilibria_at`), their parts in ``error_parts``."""
+
+    value: float
+    d: float
+    energy: float
+    dk_dd: float
+    error_d: float
+    error_energy: float
+    d_guess: float
+    result: ELResult = field(repr=False)
+    error_parts: dict = field(default_factory=dict)
+    seconds: float = 0.0
+
+
+def el_equilibria_at(scene, model, params: Mapping[str, float] | None = None,
+                     value: float = 5.0, d_guesses: Sequence[float] = (), *, name: str = "k",
+                     k0: float | None = None, guess=None, tol: float = 1e-10,
+                     error: bool = True, h: float = 1e-3, max_nodes: int = 200000,
+                     pole_offset: float | Sequence[float] | None = None,
+                     pole_method: str = "series", step: float = 0.05, max_step: float = 0.1,
+                     step_tol: float = 1e-6, step_max_nodes: int = 40000, verbose: int = 0,
+                     **kw) -> list[ELEquilibrium]:
+    """The equilibria at ``name = value`` (k) near each of ``d_guesses``, along one branch.
+
+    The branch is followed by continuation in d (:func:`continue_el_in_d`, from ``guess`` or
+    from solve_el at ``k0``; through the guesses in the given order); at each guess the
+    prescribed-d solution (whose k differs from ``value``) is the guess of
+    :func:`solve_el` at ``name = value`` (d released, k fixed).  A solution that lands
+    nearer another guess than its own raises :class:`SolverError`.
+
+    Error estimate (``error=True``): the larger of the change from ``10 tol`` to ``tol``
+    (two solve_el runs from the same guess, each refining from its initial mesh) and the
+    change when the pole offset is doubled.
+    """
+    ctx, start = _d_setup(scene, model, params, name, k0, guess, pole_offset, pole_method,
+                          step_tol, step_max_nodes, kw)
+    ctl = dict(step=step, max_step=max_step, min_step=1e-4, step_tol=step_tol,
+               step_max_nodes=step_max_nodes, verbose=verbose)
+    guesses = [float(v) for v in d_guesses]
+    pk = {**ctx.p, name: float(value)}
+    skw = dict(max_nodes=max_nodes, pole_offset=pole_offset, pole_method=pole_method,
+               verbose=verbose)
+    path, out = [start], []
+    for i, dg in enumerate(guesses):
+        t1 = time.perf_counter()
+        _march(ctx, path, dg, ctl)
+        rg = path[-1]
+        res = solve_el(ctx.scene, ctx.model, pk, guess=rg, tol=tol, **skw)
+        others = [abs(res.d - g) for j, g in enumerate(guesses) if j != i]
+        if others and abs(res.d - dg) >= min(others):
+            raise SolverError(f"the solve at {name} = {value:g} from d = {dg:g} converged to "
+                              f"d = {res.d:.10g}, nearer another guess")
+        st = ctx.state_of(res)
+        kp, km = (_solve_d(ctx, res.d + sgn * h, st, tol, max_nodes, verbose).params[name]
+                  for sgn in (1, -1))
+        parts = {}
+        if error:
+            loose = solve_el(ctx.scene, ctx.model, pk, guess=rg, tol=10 * tol, **skw)
+            parts["tol"] = {"d": abs(loose.d - res.d), "energy": abs(loose.energy - res.energy),
+                            "from_tol": 10 * tol}
+            offs2 = tuple(2 * o for o in ctx.ends.offs)
+            alt = solve_el(ctx.scene, ctx.model, pk, guess=res, tol=tol,
+                           **{**skw, "pole_offset": offs2})
+            parts["pole_offset"] = {"d": abs(alt.d - res.d), "energy": abs(alt.energy - res.energy),
+                                    "pole_offset": offs2}
+        out.append(ELEquilibrium(
+            value=float(value), d=res.d, energy=res.energy, dk_dd=float((kp - km) / (2 * h)),
+            error_d=max([q["d"] for q in parts.values()], default=math.nan),
+            error_energy=max([q["energy"] for q in parts.values()], default=math.nan),
+            d_guess=dg, result=res, error_parts=parts, seconds=time.perf_counter() - t1))
+    return out

@@ -298,7 +298,11 @@ class _Problem:
     _BLOCK = ("C", "Binv", "Es", "T", "S")
 
     def _blocks(self, eta):
-        """The stiffness blocks, functions of eta alone (pointwise)."""
+        """The stiffness blocks, functions of eta alone (pointwise; computed at one point
+        and repeated for a model without eta-dependent moduli, e.g. classical)."""
+        if not getattr(self.model, "moduli", True) and eta.size > 1:
+            one = self._blocks(eta[:1])
+            return {k: np.repeat(v, eta.size, axis=-1) for k, v in one.items()}
         g = {"C": stiffness_matrix(self.model, self.t, eta)}
         # mixed form: (es, Ks) = Binv [(n_s, m_s) - Es (ephi, Kphi)] and
         # (n_phi, m_phi) = S (ephi, Kphi) + T (n_s, m_s), with T = Ep Binv, S = Dp - T Es.
@@ -453,8 +457,10 @@ class _ParamProblem:
 
     The parameter enters through the intrinsic geometry only (``k0s``, and ``eta`` hence
     ``C`` for large bending), in any way: ``d F / d k`` is a central difference (step
-    ``1e-6 (1 + |k|)``; exact for the classical model, where F is affine in ``k``).  It only
-    enters the Newton matrix, never the residual, so it does not affect the solution."""
+    ``1e-6 (1 + |k|)``; exact for the classical model, where F is affine in ``k``); for the
+    fold system ``d F / d k`` and the second derivatives ``d (J y1) / d y`` are forward
+    differences.  They only enter the Newton matrix, never the residual, so they do not
+    affect the solution (only the rate of convergence)."""
 
     FD_REL = 1e-6
 
@@ -504,22 +510,22 @@ class _ParamProblem:
         k = float(p[0])
         m, n5 = x.size, NY + 1
         h = self.FD_REL * (1 + abs(k))
-        fp = self.fun(x, y, [k + h])
-        fm = self.fun(x, y, [k - h])
-        dfdp = ((fp - fm) / (2 * h))[:, None, :]
-        _, J = self._f5(x, y[:n5], k, jac=True)
         if not self.fold:
-            return J, dfdp
+            dfdp = ((self.fun(x, y, [k + h]) - self.fun(x, y, [k - h])) / (2 * h))[:, None, :]
+            return self._f5(x, y, k, jac=True)[1], dfdp
+        # fold system: forward differences (half the cost; the Newton matrix needs no more)
+        F, J = self._f5(x, y[:n5], k, jac=True)
         y1 = y[n5:]
+        f0 = np.concatenate([F, np.einsum("ijm,jm->im", J, y1)])
+        dfdp = ((self.fun(x, y, [k + h]) - f0) / h)[:, None, :]
         Jx = np.zeros((self.n, self.n, m))
         Jx[:n5, :n5] = J
         Jx[n5:, n5:] = J
-        # d(J y1)/dy by central differences (zeta enters nothing: column NY stays zero)
+        # d(J y1)/dy (zeta enters nothing: column NY stays zero)
         for j in range(NY):
-            hj = 1e-6 * (1 + np.abs(y[j]))
-            yp = y[:n5].copy(); yp[j] += hj
-            ym = y[:n5].copy(); ym[j] -= hj
+            hj = 1e-7 * (1 + np.abs(y[j]))
+            yp = y[:n5].copy()
+            yp[j] += hj
             Jp = self._f5(x, yp, k, jac=True)[1]
-            Jm = self._f5(x, ym, k, jac=True)[1]
-            Jx[n5:, j] = np.einsum("ijm,jm->im", Jp - Jm, y1) / (2 * hj)
+            Jx[n5:, j] = np.einsum("ijm,jm->im", Jp - J, y1) / hj
         return Jx, dfdp
