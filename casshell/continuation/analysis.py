@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..discrete.mesh import MeshSpec
 from ..errors import InputError
 from .branch import Branch, Maxwell
 from .core import Continuer, State
@@ -53,8 +54,8 @@ class _Solver:
         self.br = br
         mesh = getattr(br.options, "mesh", None)
         self.system = ShellSystem(br.scene, br.model, br.param, br.params, br.n,
-                                  nodes=br.nodes) if mesh is None else \
-            ShellSystem(br.scene, br.model, br.param, br.params, br.n, mesh, nodes=br.nodes)
+                                  mesh if mesh is not None else MeshSpec(), nodes=br.nodes,
+                                  derived=tuple(br.derived))
         self.cont = Continuer(self.system)
         self.segments = br.segments()
         self.values = br.values()

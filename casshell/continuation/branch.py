@@ -124,6 +124,7 @@ class Branch:
     nodes: np.ndarray | None = None
     versions: dict = field(default_factory=dict)
     options: Any = None
+    derived: tuple = ()  # parameters re-derived from param along the branch (Volvox: sf)
 
     # ------------------------------------------------------------- access
     def values(self) -> np.ndarray:
@@ -155,7 +156,8 @@ class Branch:
         return _clean({
             "format": "casshell.branch", "version": FORMAT_VERSION,
             "scene": self.scene.name, "model": self.model.name, "param": key,
-            "params": dict(self.params), "n": self.n, "method": self.method,
+            "params": dict(self.params), "derived": list(self.derived), "n": self.n,
+            "method": self.method,
             "points": [p.to_dict(key) for p in self.points],
             "folds": [f.to_dict(key) for f in self.folds], "stopped": self.stopped,
             "seconds": self.seconds, "versions": dict(self.versions), "options": opts,
@@ -195,7 +197,8 @@ class Branch:
                        folds=[Fold.from_dict(f, key) for f in data.get("folds", [])],
                        stopped=str(data.get("stopped", "")), seconds=_num(data.get("seconds", 0.0)),
                        states=states, nodes=nodes, versions=dict(data.get("versions", {})),
-                       options=TraceOptions.from_dict(data.get("options") or {}))
+                       options=TraceOptions.from_dict(data.get("options") or {}),
+                       derived=tuple(str(k) for k in data.get("derived", ())))
         except InputError:
             raise
         except (KeyError, TypeError, ValueError) as exc:

@@ -75,11 +75,12 @@ def min_slope(scene, model, w: float, n: int = DEFAULT_N, k_stop: float = 12.0,
     w (module docstring) and where it is attained."""
     sc, md = get_scene(scene), get_model(model)
     p = sc.resolve(params or {}, w=w, k=0.0)
+    derived = sc.derived([*(params or {}), "w", "k"])
     stop = k_stop
     if md.eta_limit is not None:
-        lim = constriction_value(sc, p, "k", 0.0, k_stop, md.eta_limit - 1e-3)
+        lim = constriction_value(sc, p, "k", 0.0, k_stop, md.eta_limit - 1e-3, derived)
         stop = lim if lim is not None else k_stop
-    system = ShellSystem(sc, md, "k", p, n)
+    system = ShellSystem(sc, md, "k", p, n, derived=derived)
     cont = Continuer(system, mu_scale=stop)
     st0 = system.start(cont, 0.0)
     fol = cont.follow(st0, 1.0, 0.0, stop, step=0.01, max_step=0.03, min_step=1e-9,

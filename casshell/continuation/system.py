@@ -37,9 +37,11 @@ class ShellSystem:
     the other parameters ``p``; ``nodes`` default to the mesh of ``p`` by ``mesh``."""
 
     def __init__(self, scene, model, param: str, p: Mapping[str, float], n: int,
-                 mesh: MeshSpec = MeshSpec(), nodes: np.ndarray | None = None):
+                 mesh: MeshSpec = MeshSpec(), nodes: np.ndarray | None = None,
+                 derived: tuple = ()):
         self.scene, self.model, self.param = scene, model, param
         self.p = dict(p)
+        self.path = scene.path(p, param, derived)  # derived parameters follow param
         self.disc = get_discretisation(scene, model, n)
         self.nodes = make_mesh(scene, p, n, mesh) if nodes is None else np.asarray(nodes, float)
         check_resolution(scene, p, self.nodes)
@@ -56,14 +58,13 @@ class ShellSystem:
         self._data = None  # (mu, geo, dgeo) of the last evaluation
 
     def pvec(self, mu: float) -> np.ndarray:
-        pv = self.pbase.copy()
-        pv[self.j] = mu
-        return pv
+        return self.path.vector(mu)
 
     def _geometry(self, mu: float, derivative: bool):
         # Newton steps at a fixed parameter reuse the per-interval data
         if self._data is None or self._data[0] != mu or (derivative and self._data[2] is None):
-            self._data = (mu, *self.kkt.data(self.nodes, self.pvec(mu), derivative))
+            self._data = (mu, *self.kkt.data(self.nodes, self.pvec(mu), derivative,
+                                             self.path.direction(mu)))
         return self._data[1], self._data[2]
 
     def evaluate(self, w: np.ndarray, derivative: bool = True) -> KKTPoint:
@@ -108,7 +109,7 @@ class ShellSystem:
         (:func:`casshell.solvers.homotopy.homotopy`) or, if that fails or x0 is given,
         IPOPT from x0; polished by Newton."""
         t0 = time.perf_counter()
-        p = {**self.p, self.param: mu}
+        p = self.path.values(mu)
         hom = homotopy(self.disc, self.nodes, self.scene.vector(p)) if x0 is None else None
         if hom is not None and hom.acceptance.ok:
             x, lam, its = hom.x, hom.lam, hom.iterations

@@ -123,13 +123,14 @@ _OPTION_NAMES = {f.name for f in fields(TraceOptions)}
 
 
 def constriction_value(scene, p: Mapping[str, float], param: str, start: float,
-                       stop: float, level: float = 1.0) -> float | None:
+                       stop: float, level: float = 1.0, derived=()) -> float | None:
     """Value of ``param`` between start and stop where max |eta| first reaches ``level``
-    (``start`` itself if it is already there; None if it is never reached)."""
+    (``start`` itself if it is already there; None if it is never reached); ``derived``:
+    parameters that follow ``param``."""
     s = scene.sample(p)
-    if float(np.max(np.abs(scene.eta(s, {**p, param: start})))) >= level:
+    if float(np.max(np.abs(scene.eta(s, scene.path(p, param, derived).values(start))))) >= level:
         return start
-    return scene.parameter_at_eta(param, p, start, stop, level, s=s)
+    return scene.parameter_at_eta(param, p, start, stop, level, s=s, derived=derived)
 
 
 def trace(scene="volvox", model="large-bending", param: str = "k", start: float = 0.0,
@@ -177,6 +178,11 @@ def trace(scene="volvox", model="large-bending", param: str = "k", start: float 
             raise InputError(f"{name}={v!r} must be a finite number")
     if start == stop:
         raise InputError("start and stop must differ")
+    given = {**(params if isinstance(params, Mapping) else {}), **kw}
+    if any(sc.aliases.get(k, (k,))[0] == param for k in given):
+        raise InputError(f"{param} is the continued parameter (from start to stop): do not "
+                         f"also give it in params")
+    derived = sc.derived([*given, param])  # re-derived at every value of param
     p0 = sc.resolve(params, **{**kw, param: start})
     sc.resolve(params, **{**kw, param: stop})  # the end value must be valid too
     sc.check_intrinsic(p0)
@@ -184,25 +190,25 @@ def trace(scene="volvox", model="large-bending", param: str = "k", start: float 
     md.check(sc, p0)
     if md.eta_limit is not None:
         level = md.eta_limit - options.constriction_margin
-        lim = constriction_value(sc, p0, param, start, stop, level)
+        lim = constriction_value(sc, p0, param, start, stop, level, derived)
         if lim is not None:
             stop = lim
             limit_msg = f"stopped at the constriction limit: max|eta| = {level:g} at {param} = {lim:.6g}"
     run = _trace_natural if options.method == "natural" else _trace_arclength
-    return run(sc, md, param, p0, float(start), float(stop), n, options, limit_msg)
+    return run(sc, md, param, p0, float(start), float(stop), n, options, limit_msg, derived)
 
 
 def _new_branch(sc, md, param, p0, n, options, system) -> Branch:
     return Branch(scene=sc, model=md, param=param, params=dict(p0), n=n,
                   method=options.method, nodes=system.nodes, versions=versions(),
-                  options=options)
+                  options=options, derived=system.path.derived)
 
 
-def _trace_arclength(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_msg):
+def _trace_arclength(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_msg, derived):
     t_start = time.perf_counter()
     span = abs(stop - start)
     direction = 1.0 if stop > start else -1.0
-    system = ShellSystem(sc, md, param, p0, n, o.mesh)
+    system = ShellSystem(sc, md, param, p0, n, o.mesh, derived=derived)
     cont = Continuer(system, mu_scale=span)
     br = _new_branch(sc, md, param, p0, n, o, system)
     st = system.start(cont, start)
@@ -248,7 +254,7 @@ def _check_final_mesh(sc, br, system):
     if not br.points:
         return
     try:
-        check_resolution(sc, {**system.p, br.param: br.points[-1].value}, system.nodes)
+        check_resolution(sc, system.path.values(br.points[-1].value), system.nodes)
     except InputError as exc:
         warnings.warn(f"trace of {br.param} ended at {br.points[-1].value:.6g} on a mesh that "
                       f"no longer resolves the scene: {exc}", CasshellWarning, stacklevel=4)
@@ -258,11 +264,11 @@ _WARM = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-12,
          "warm_start_mult_bound_push": 1e-12}
 
 
-def _trace_natural(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_msg):
+def _trace_natural(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_msg, derived):
     t_start = time.perf_counter()
     span = abs(stop - start)
     direction = 1.0 if stop > start else -1.0
-    tr = ShellSystem(sc, md, param, p0, n, o.mesh)
+    tr = ShellSystem(sc, md, param, p0, n, o.mesh, derived=derived)
     br = _new_branch(sc, md, param, p0, n, o, tr)
     dmu = o.step if o.step is not None else 0.02 * span
     dmu_max = o.max_step if o.max_step is not None else 0.1 * span
@@ -273,7 +279,7 @@ def _trace_natural(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_msg
     with Progress(f"trace {param}", start, stop, o.progress) as bar:
         while len(br.points) < o.max_points:
             t0 = time.perf_counter()
-            pv = sc.vector({**p0, param: mu})
+            pv = tr.pvec(mu)
             x1, _, lam1, stats, _ = disc.nlp.solve(tr.nodes, pv, x0=x, lam_g0=lam,
                                                    options=_WARM if x is not None else None)
             ok = stats.get("return_status") in ("Solve_Succeeded", "Solved_To_Acceptable_Level")

@@ -118,7 +118,8 @@ class KKTSystem:
         self.cells = HotMap(kernels["full"][0], n, kernels["full"][1])
         self.cells_fixed = HotMap(kernels["fixed"][0], n, kernels["fixed"][1])
         self.cells_residual = HotMap(kernels["residual"][0], n, kernels["residual"][1])
-        geometry, geometry_fixed = _geometry_kernels(disc.scene, disc.model, self.index)
+        geometry, geometry_fixed = _geometry_kernels(disc.scene, disc.model)
+        self._unit = np.eye(len(names))[self.index]  # default direction: param alone
         self.geometry = HotMap(geometry[0], n, geometry[1])
         self.geometry_fixed = HotMap(geometry_fixed[0], n, geometry_fixed[1])
         self.z = zl = KKTLayout(disc.layout, self.fixed)
@@ -168,14 +169,16 @@ class KKTSystem:
         return self._inertia.negative(P.data, self.m)
 
     # ----------------------------------------------------------- evaluation
-    def data(self, nodes, pvec, derivative: bool = True):
+    def data(self, nodes, pvec, derivative: bool = True, direction=None):
         """(geo, dgeo/dmu) on the nodes for the parameter vector pvec (dgeo None
-        without ``derivative``)."""
+        without ``derivative``); ``direction``: d pvec/d mu (default the unit vector of
+        the parameter; with derived parameters following it, theirs too)."""
         if not derivative:
             geo = self.geometry_fixed(nodes[:-1][None], nodes[1:][None], pvec)
             self.disc.remember_geometry(nodes, pvec, geo)
             return geo, None
-        out = self.geometry(nodes[:-1][None], nodes[1:][None], pvec)
+        out = self.geometry(nodes[:-1][None], nodes[1:][None], pvec,
+                            self._unit if direction is None else direction)
         ngeo = self.disc.ngeo
         geo = out[:ngeo]
         self.disc.remember_geometry(nodes, pvec, geo)
@@ -340,15 +343,16 @@ def _cell_kernels(model) -> dict:
 
 
 @lru_cache(maxsize=32)
-def _geometry_kernels(scene, model, index: int) -> tuple:
-    """One interval's data and its derivative along scene parameter ``index``, and the
-    data alone, as (SX function, compiled copy) pairs (per scene, model and parameter,
-    once per process)."""
+def _geometry_kernels(scene, model) -> tuple:
+    """One interval's data and its derivative along a direction ``dp`` in the scene
+    parameters (an input), and the data alone, as (SX function, compiled copy) pairs
+    (per scene and model, once per process)."""
     sa, sb = ca.SX.sym("sa"), ca.SX.sym("sb")
     pv = ca.SX.sym("p", len(scene.names))
+    dp = ca.SX.sym("dp", len(scene.names))
     out = geometry_function(scene, model)(sa, sb, pv)
-    dout = ca.jacobian(out, pv)[:, index]
-    f = ca.Function("kkt_geometry", [sa, sb, pv], [ca.densify(ca.vertcat(out, dout))])
+    dout = ca.jtimes(out, pv, dp)
+    f = ca.Function("kkt_geometry", [sa, sb, pv, dp], [ca.densify(ca.vertcat(out, dout))])
     f_fixed = ca.Function("kkt_geometry_fixed", [sa, sb, pv], [ca.densify(out)])
     return (f, compiled(f)), (f_fixed, compiled(f_fixed))
 

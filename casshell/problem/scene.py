@@ -26,7 +26,7 @@ import numpy as np
 from ..errors import ConstrictionError, InputError
 from ..kernels import HotMap
 
-__all__ = ["Param", "Scene", "POLE", "FREE", "casadi_name"]
+__all__ = ["Param", "Scene", "ParameterPath", "POLE", "FREE", "casadi_name"]
 
 POLE = "pole"
 FREE = "free"
@@ -225,6 +225,17 @@ class Scene:
             self.check(out)
         return {k: float(v) for k, v in out.items()}
 
+    def derived(self, given=()) -> tuple[str, ...]:
+        """The parameters with a derived default (``default`` None) that the names (or
+        aliases) in ``given`` do not set: those the scene's ``derive`` fills in."""
+        targets = {self.aliases[k][0] if k in self.aliases else k for k in given}
+        return tuple(p.name for p in self.params if p.default is None and p.name not in targets)
+
+    def path(self, p: Mapping[str, float], param: str, derived=()) -> "ParameterPath":
+        """The parameter vector as ``param`` varies from the resolved parameters ``p``,
+        the parameters ``derived`` following it (:class:`ParameterPath`)."""
+        return ParameterPath(self, p, param, tuple(d for d in derived if d != param))
+
     def _unknown(self, key: str) -> str:
         known = list(self.names) + list(self.aliases)
         close = difflib.get_close_matches(key, known, n=1, cutoff=0.4)
@@ -362,15 +373,18 @@ class Scene:
             + ", ".join(parts))
 
     def parameter_at_eta(self, name: str, p: Mapping[str, float], lo: float, hi: float,
-                         level: float = 1.0, s: np.ndarray | None = None) -> float | None:
+                         level: float = 1.0, s: np.ndarray | None = None,
+                         derived=()) -> float | None:
         """Value of parameter ``name`` between ``lo`` and ``hi`` where max|eta| reaches
         ``level``, by bisection (max|eta| is continuous, not always smooth), returned on
         the side below the level; None if max|eta| < level does not hold at ``lo`` or
-        max|eta| >= level does not hold at ``hi``."""
+        max|eta| >= level does not hold at ``hi``.  ``derived``: parameters that follow
+        ``name`` (:meth:`path`)."""
         s = self.sample(p) if s is None else s
+        path = self.path(p, name, derived)
 
         def excess(x):
-            return float(np.max(np.abs(self.eta(s, {**p, name: x})))) - level
+            return float(np.max(np.abs(self.eta(s, path.values(x))))) - level
 
         if excess(lo) >= 0 or excess(hi) < 0:
             return None
@@ -380,3 +394,63 @@ class Scene:
                 break
             lo, hi = (lo, mid) if excess(mid) >= 0 else (mid, hi)
         return lo
+
+
+class ParameterPath:
+    """The parameters of a scene as one of them, ``param``, varies with the others held,
+    except the ``derived`` ones, which the scene's ``derive`` recomputes at every value
+    (Volvox: ``sf = s0`` unless ``sf`` was given, so a trace in ``s0`` moves the
+    contraction with the bend).  ``vector(mu)`` is the parameter vector at ``param =
+    mu`` and ``direction(mu)`` its derivative with respect to mu: the unit vector of
+    ``param`` plus the derivatives of the derived parameters, exact (CasADi
+    differentiates ``derive``; a ``derive`` that CasADi cannot trace is differentiated by
+    central differences)."""
+
+    def __init__(self, scene: Scene, p: Mapping[str, float], param: str, derived=()):
+        if param not in scene.names:
+            raise InputError(f"{param!r} is not a parameter of scene {scene.name!r}")
+        self.scene, self.param, self.derived = scene, param, tuple(derived)
+        self.p = {k: float(v) for k, v in p.items()}
+        self.index = scene.names.index(param)
+        self._base = scene.vector(self.p)
+        self._unit = np.zeros(len(scene.names))
+        self._unit[self.index] = 1.0
+        self._slopes = None  # mu -> d(derived)/dmu, built on first use
+
+    def values(self, mu: float) -> dict[str, float]:
+        """The parameters at ``param = mu`` (not validated: a trace may step past a bound)."""
+        out = {**self.p, self.param: float(mu)}
+        if self.derived:
+            new = self.scene.derive(dict(out))
+            out.update({k: float(new[k]) for k in self.derived})
+        return out
+
+    def vector(self, mu: float) -> np.ndarray:
+        if not self.derived:
+            v = self._base.copy()
+            v[self.index] = mu
+            return v
+        return self.scene.vector(self.values(mu))
+
+    def direction(self, mu: float) -> np.ndarray:
+        if not self.derived:
+            return self._unit
+        out = self._unit.copy()
+        out[[self.scene.names.index(k) for k in self.derived]] = self._slope(float(mu))
+        return out
+
+    def _slope(self, mu: float) -> np.ndarray:
+        if self._slopes is None:
+            try:
+                x = ca.SX.sym("mu")
+                new = self.scene.derive({**self.p, self.param: x})
+                expr = ca.vertcat(*[ca.SX(new[k]) for k in self.derived])
+                f = ca.Function("derived_slope", [x], [ca.densify(ca.jacobian(expr, x))])
+                self._slopes = lambda m: np.asarray(f(m), dtype=float).ravel()
+            except Exception:  # a derive written for numbers only: central differences
+                def fd(m):
+                    h = 1e-6 * max(1.0, abs(m))
+                    hi, lo = self.values(m + h), self.values(m - h)
+                    return np.array([(hi[k] - lo[k]) / (2 * h) for k in self.derived])
+                self._slopes = fd
+        return self._slopes(mu)

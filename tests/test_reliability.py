@@ -1,0 +1,102 @@
+"""Reliability, round two (issue 11): each numbered item of the issue has its tests here.
+
+Bad or extreme inputs are refused with a clear InputError (exit 2 on the command line)
+before anything is computed or allocated; results that are not what they claim are not
+reported as converged; outputs are checked before computing and written atomically;
+loaders refuse damaged files with an error naming the file.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import casshell
+from casshell.app.cli import main
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _env(**extra):
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO), env.get("PYTHONPATH")) if p)
+    env.update(extra)
+    return env
+
+
+def _cli(*args, timeout=300, **env):
+    """``python -m casshell ARGS`` in a fresh process (this checkout's casshell)."""
+    return subprocess.run([sys.executable, "-m", "casshell", *args], capture_output=True,
+                          text=True, env=_env(**env), timeout=timeout)
+
+
+# ------------------------------------------------------------------ 3. derived parameters
+UNIFORM = casshell.MeshSpec(kind="uniform")  # the same nodes for every parameter value
+
+
+@pytest.mark.parametrize("method", ["arclength", "natural"])
+def test_trace_in_s0_moves_sf_with_it(method):
+    """sf defaults to s0: a trace in s0 must re-derive sf at every value, so its end is
+    ``solve --set s0=1.7`` (not ``--set s0=1.7 --set sf=1.5``) on the same mesh."""
+    br = casshell.trace("volvox", "classical", "s0", 1.5, 1.7, n=400, mesh=UNIFORM,
+                        method=method, progress=False)
+    end = br.points[-1]
+    assert end.value == 1.7 and br.derived == ("sf",)
+    sol = casshell.solve("volvox", "classical", n=400, s0=1.7, mesh=UNIFORM,
+                         error_estimate=False)
+    assert end.energy == pytest.approx(sol.energy, rel=1e-9)
+    assert end.d == pytest.approx(sol.d, rel=1e-9)
+    frozen = casshell.solve("volvox", "classical", n=400, s0=1.7, sf=1.5, mesh=UNIFORM,
+                            error_estimate=False)
+    assert abs(end.energy - frozen.energy) > 1e-3  # the old, frozen-sf answer
+
+
+def test_given_sf_stays_fixed_along_an_s0_trace():
+    br = casshell.trace("volvox", "classical", "s0", 1.5, 1.7, n=400, sf=1.5, mesh=UNIFORM,
+                        progress=False)
+    sol = casshell.solve("volvox", "classical", n=400, s0=1.7, sf=1.5, mesh=UNIFORM,
+                         error_estimate=False)
+    assert br.derived == () and br.points[-1].energy == pytest.approx(sol.energy, rel=1e-9)
+
+
+def test_derivative_along_s0_includes_sf():
+    """dF/dmu of the continuation system is the derivative along the path (s0 and the sf
+    that follows it): central differences of F agree."""
+    from casshell.continuation.system import ShellSystem
+
+    sc = casshell.get_scene("volvox")
+    p = sc.resolve(s0=1.6)
+    sy = ShellSystem(sc, casshell.get_model("classical"), "s0", p, 200,
+                     derived=sc.derived(["s0"]))
+    x = sy.disc.initial_guess(sy.nodes)
+    z = sy.kkt.z_from(x, np.full(sy.m, 0.1))
+    h = 1e-6
+    F = [sy.evaluate(np.append(z, 1.6 + e), derivative=False).F for e in (h, -h)]
+    fd = (F[0] - F[1]) / (2 * h)
+    Fmu = sy.evaluate(np.append(z, 1.6)).Fmu
+    assert np.max(np.abs(Fmu - fd)) <= 1e-6 * np.max(np.abs(fd))
+    assert np.max(np.abs(fd)) > 0
+
+
+def test_derived_parameters_follow_in_analysis_and_saved_branches(tmp_path):
+    br = casshell.trace("volvox", "classical", "s0", 1.5, 1.7, n=400, mesh=UNIFORM,
+                        progress=False)
+    back = casshell.Branch.load(br.save(tmp_path / "b.json", states=True))
+    assert back.derived == ("sf",)
+    eq = casshell.equilibria_at(back, 1.6)
+    sol = casshell.solve("volvox", "classical", n=400, s0=1.6, mesh=UNIFORM,
+                         error_estimate=False)
+    assert len(eq) == 1 and eq[0].energy == pytest.approx(sol.energy, rel=1e-9)
+
+
+def test_the_traced_parameter_is_not_also_in_params():
+    with pytest.raises(casshell.InputError, match="continued parameter"):
+        casshell.trace("volvox", "classical", "k", 0, 1, n=100, params={"k": 3})
+    with pytest.raises(casshell.InputError, match="continued parameter"):
+        casshell.trace("volvox", "classical", "k", 0, 1, n=100, kb=-3)
