@@ -100,3 +100,38 @@ def test_the_traced_parameter_is_not_also_in_params():
         casshell.trace("volvox", "classical", "k", 0, 1, n=100, params={"k": 3})
     with pytest.raises(casshell.InputError, match="continued parameter"):
         casshell.trace("volvox", "classical", "k", 0, 1, n=100, kb=-3)
+
+
+# ------------------------------------------------------------------ 11. conflicting values
+def test_a_value_given_twice_must_agree():
+    with pytest.raises(casshell.InputError, match="given twice"):
+        casshell.solve("volvox", "classical", n=100, params={"k": 3}, k=4)
+    with pytest.raises(casshell.InputError, match="given twice"):
+        casshell.get_scene("volvox").resolve({"w": 0.3}, w=0.4)
+    assert casshell.get_scene("volvox").resolve({"k": 3}, k=3.0)["k"] == 3.0  # the same value
+    with pytest.raises(casshell.InputError, match="disagree"):
+        casshell.get_scene("volvox").resolve(k=3, kb=-4)  # an alias and its target
+
+
+@pytest.mark.parametrize("value", [True, False, np.bool_(True)])
+def test_booleans_are_not_numbers(value):
+    with pytest.raises(casshell.InputError, match="not a number"):
+        casshell.solve("volvox", "classical", n=100, k=value)
+
+
+def test_cli_repeated_set_is_refused(capsys):
+    assert main(["solve", "volvox", "--set", "k=3", "--set", "k=5", "--n", "100"]) == 2
+    assert "given twice" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ 4. the thinnest shell
+@pytest.mark.parametrize("t", [1e-300, 1e-7, 5e-324])
+def test_too_thin_shells_are_refused(t):
+    with pytest.raises(casshell.InputError, match="thinnest shell"):
+        casshell.solve("volvox", n=100, t=t)
+
+
+def test_cli_too_thin_shell_exits_2():
+    out = _cli("solve", "volvox", "--set", "t=1e-300")
+    assert out.returncode == 2 and "thinnest shell" in out.stderr
+    assert "Traceback" not in out.stderr and out.stderr.count("\n") == 1

@@ -26,10 +26,15 @@ import numpy as np
 from ..errors import ConstrictionError, InputError
 from ..kernels import HotMap
 
-__all__ = ["Param", "Scene", "ParameterPath", "POLE", "FREE", "casadi_name"]
+__all__ = ["Param", "Scene", "ParameterPath", "POLE", "FREE", "T_MIN", "casadi_name"]
 
 POLE = "pole"
 FREE = "free"
+#: the thinnest shell casshell solves: below it the bending energy (of order t^3) lies
+#: within a few thousand rounding units of the stretching energy (of order t), so
+#: nothing fixes the tangent angles and the "equilibria" are rounding noise (thinner
+#: still, t = 1e-300, the bending energy underflows to zero)
+T_MIN = 1e-6
 
 
 def casadi_name(name: str) -> str:
@@ -190,7 +195,11 @@ class Scene:
         if values is not None and not isinstance(values, Mapping):
             raise InputError(f"params must be a mapping of names to values, not {type(values).__name__}")
         given = dict(values or {})
-        given.update(kw)
+        for key, raw in kw.items():
+            if key in given and not _same(given[key], raw):
+                raise InputError(f"parameter {key} is given twice: {given[key]!r} in params "
+                                 f"and {raw!r} as a keyword")
+            given[key] = raw
         out = self.defaults()
         spec = {p.name: p for p in self.params}
         set_by: dict[str, str] = {}
@@ -202,6 +211,8 @@ class Scene:
             else:
                 raise InputError(self._unknown(key))
             try:
+                if isinstance(raw, (bool, np.bool_)):  # float(True) would be 1.0
+                    raise TypeError
                 value = float(raw)
             except (TypeError, ValueError):
                 raise InputError(f"parameter {key}={raw!r} is not a number") from None
@@ -221,6 +232,11 @@ class Scene:
             p.check(out[p.name])
         if not out["t"] > 0:
             raise InputError(f"parameter t={out['t']:g} is out of range: the thickness must be > 0")
+        if out["t"] < T_MIN:
+            raise InputError(
+                f"parameter t={out['t']:g} is below the thinnest shell casshell solves, "
+                f"t >= {T_MIN:g}: the bending energy (of order t^3) would be lost in the "
+                f"rounding of the stretching energy (of order t)")
         if self.check is not None:
             self.check(out)
         return {k: float(v) for k, v in out.items()}
@@ -394,6 +410,14 @@ class Scene:
                 break
             lo, hi = (lo, mid) if excess(mid) >= 0 else (mid, hi)
         return lo
+
+
+def _same(a, b) -> bool:
+    """Whether two given values of one parameter agree (as numbers where they are)."""
+    try:
+        return a is b or float(a) == float(b)
+    except (TypeError, ValueError):
+        return False
 
 
 class ParameterPath:
