@@ -135,3 +135,65 @@ def test_cli_too_thin_shell_exits_2():
     out = _cli("solve", "volvox", "--set", "t=1e-300")
     assert out.returncode == 2 and "thinnest shell" in out.stderr
     assert "Traceback" not in out.stderr and out.stderr.count("\n") == 1
+
+
+# ------------------------------------------------------------------ 2. the largest mesh
+@pytest.mark.parametrize("n", [51202, 10**7, 10**12, 10**30, 10**400])
+def test_meshes_beyond_the_limit_are_refused_before_anything_is_allocated(n):
+    from casshell.discrete.mesh import MAX_N
+
+    with pytest.raises(casshell.InputError, match=f"n <= {MAX_N}"):
+        casshell.solve("volvox", n=n)
+    with pytest.raises(casshell.InputError, match="largest"):
+        casshell.trace("volvox", "classical", n=n)
+    with pytest.raises(casshell.InputError, match="largest"):
+        casshell.critical_width("volvox", n=n)
+
+
+@pytest.mark.parametrize("n", ["10000000", "1000000000000"])
+def test_cli_huge_mesh_exits_2_at_once(n):
+    out = _cli("solve", "volvox", "--n", n, timeout=60)
+    assert out.returncode == 2 and "largest" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_the_limit_is_stated_in_the_docs():
+    from casshell.discrete.mesh import MAX_N
+
+    text = (REPO / "docs" / "model.md").read_text()
+    assert "Limits" in text and f"{MAX_N}" in text and "GiB" in text
+
+
+# ------------------------------------------------------------------ 10. the advice on n
+def test_advice_names_the_n_to_ask_for(capsys):
+    """The resolution is checked on the n/2 mesh of the error estimate: the advice is
+    the n to ask for (n = 84 needs 112, not the 56 intervals of its n/2 mesh)."""
+    assert main(["solve", "volvox", "--n", "84"]) == 2
+    assert "use n >= 112" in capsys.readouterr().err
+    assert casshell.solve("volvox", n=112).converged
+
+
+@pytest.mark.parametrize("kw", [dict(n=84), dict(n=40, error_estimate=False),
+                                dict(n=100, w=0.5, delta=0.01),
+                                dict(n=40, delta=0.01, w=0.5, error_estimate=False),
+                                dict(n=200, mesh=UNIFORM),
+                                dict(n=100, mesh=UNIFORM, error_estimate=False)])
+def test_the_advised_n_is_enough(kw):
+    import re
+
+    with pytest.raises(casshell.InputError) as exc:
+        casshell.solve("volvox", "classical", **kw)
+    need = int(re.search(r"use n >= (\d+)", str(exc.value)).group(1))
+    sol = casshell.solve("volvox", "classical", **{**kw, "n": need})
+    assert sol.converged
+
+
+# ------------------------------------------------------------------ 13. small ones
+@pytest.mark.parametrize("delta", [1e-300, 5e-324, 1e-100])
+def test_tiny_smoothing_width_one_short_line_no_numpy_warning(delta):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(casshell.InputError, match="no mesh up to the largest") as exc:
+            casshell.solve("volvox", delta=delta)
+    assert len(str(exc.value)) < 300

@@ -10,6 +10,7 @@ and Richardson extrapolation between nested meshes applies.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Mapping
@@ -19,7 +20,12 @@ import numpy as np
 from ..errors import InputError
 from ..problem.scene import Scene
 
-__all__ = ["MeshSpec", "make_mesh", "coarsen", "check_resolution"]
+__all__ = ["MeshSpec", "make_mesh", "coarsen", "check_resolution", "MAX_N"]
+
+#: the largest mesh (intervals) casshell solves: a solve at MAX_N peaks at about
+#: 1.4 GiB resident and takes about 7 s (docs/model.md, "Limits"); a larger n is
+#: refused before anything is allocated
+MAX_N = 51200
 
 
 @dataclass(frozen=True)
@@ -83,7 +89,10 @@ def _mesh(L: float, feats: tuple, poles: tuple, n: int, spec: MeshSpec) -> np.nd
     graded = q > 1 and any(poles)
     if (not feats or spec.feature_fraction == 0.0) and not graded:
         return np.linspace(0.0, L, n + 1)
-    # monitor M(s) = 1 + A sum sech^2((s - pos)/(c width)); A sets the feature fraction
+    # monitor M(s) = 1 + A sum sech^2((s - pos)/(c width)); A sets the feature fraction.
+    # A feature narrower than 1e-12 L is meshed as one of that width: nothing finer is
+    # representable around it, and check_resolution (with its true width) refuses it
+    feats = tuple((pos, max(wd, 1e-12 * L)) for pos, wd in feats)
     c = spec.feature_spread
     mass = sum(2.0 * c * wd for _, wd in feats)  # integral of the sech^2 bumps
     A = spec.feature_fraction / (1.0 - spec.feature_fraction) * L / mass if feats else 0.0
@@ -96,7 +105,7 @@ def _mesh(L: float, feats: tuple, poles: tuple, n: int, spec: MeshSpec) -> np.nd
     s = np.unique(np.concatenate(grid))
     M = np.ones_like(s)
     for pos, wd in feats:
-        M += A / np.cosh((s - pos) / (c * wd)) ** 2
+        M += A * _sech2((s - pos) / (c * wd))
     cum = np.concatenate([[0.0], np.cumsum(0.5 * (M[1:] + M[:-1]) * np.diff(s))])
     if graded:
         # pole grading: monitor terms C (s/L)^(1/q - 1) at each pole end, integrated
@@ -114,6 +123,14 @@ def _mesh(L: float, feats: tuple, poles: tuple, n: int, spec: MeshSpec) -> np.nd
     return nodes
 
 
+def _sech2(x: np.ndarray) -> np.ndarray:
+    """sech(x)^2 = 4 e^(-2|x|) / (1 + e^(-2|x|))^2, without overflow for large |x| (a
+    tiny smoothing width)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        e = np.exp(-2.0 * np.abs(x))
+    return np.where(np.isfinite(x), 4.0 * e / (1.0 + e) ** 2, 0.0)
+
+
 def coarsen(nodes: np.ndarray) -> np.ndarray:
     """Every other node: the nested coarse mesh used for error estimates."""
     if (len(nodes) - 1) % 2:
@@ -122,15 +139,45 @@ def coarsen(nodes: np.ndarray) -> np.ndarray:
 
 
 def check_resolution(scene: Scene, p: Mapping[str, float], nodes: np.ndarray,
-                     per_width: float = 2.0) -> None:
-    """Refuse a mesh whose spacing at a sharp feature exceeds width/per_width."""
+                     per_width: float = 2.0, factor: int = 1, remesh=None) -> None:
+    """Refuse a mesh whose spacing at a sharp feature exceeds width/per_width.
+
+    ``nodes`` may be a nested coarse mesh of the one asked for, ``factor`` times
+    coarser (the n/2 mesh of an error estimate: factor 2); the advice then names the
+    ``n`` to ask for.  ``remesh(n)``, the checked mesh for a requested ``n``, lets the
+    advice be verified (the spacing at a step is nearly, not exactly, proportional to
+    1/n); an ``n`` beyond :data:`MAX_N` is not advised."""
     h = np.diff(nodes)
     for pos, wd in _merged_features(scene, p):
         i = int(np.clip(np.searchsorted(nodes, pos) - 1, 0, len(h) - 1))
         if h[i] > wd / per_width:
-            need = int(np.ceil(len(h) * h[i] / (wd / per_width) / 2.0)) * 2
+            with np.errstate(divide="ignore", over="ignore"):
+                excess = np.float64(h[i]) / (wd / per_width)
             raise InputError(
                 f"mesh too coarse for the step at s = {pos:.4g} (smoothing width {wd:g}): "
                 f"spacing {h[i]:.3g} there, need <= {wd / per_width:.3g}; "
-                f"use n >= {need} intervals here (this mesh has {len(h)}), or a larger "
-                f"smoothing width")
+                + _advice(scene, p, per_width, factor, remesh, len(h), excess))
+
+
+def _advice(scene, p, per_width, factor, remesh, intervals, excess) -> str:
+    """The smallest ``n`` (a multiple of ``2 factor``) that resolves every step, or why
+    there is none within MAX_N."""
+    asked = intervals * factor
+    step = 2 * factor
+    none = (f"no mesh up to the largest n = {MAX_N} resolves it (n = {asked} was asked); "
+            f"use a larger smoothing width")
+    estimate = asked * excess
+    if not estimate <= MAX_N:  # also inf and NaN
+        return none
+    n = max(int(math.ceil(estimate / step)) * step, asked + step)
+    for _ in range(64):  # verify the estimate, growing it a few per cent at a time
+        if n > MAX_N:
+            return none
+        if remesh is None:
+            break
+        try:
+            check_resolution(scene, p, remesh(n), per_width)
+            break
+        except InputError:
+            n = int(math.ceil(n * 1.02 / step)) * step
+    return f"use n >= {n} (not {asked}), or a larger smoothing width"

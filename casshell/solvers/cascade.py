@@ -24,7 +24,7 @@ from typing import Mapping
 import numpy as np
 
 from ..discrete.boxscheme import get_discretisation
-from ..discrete.mesh import MeshSpec, check_resolution, coarsen, make_mesh
+from ..discrete.mesh import MAX_N, MeshSpec, check_resolution, coarsen, make_mesh
 from ..discrete.quantities import State, evaluate_state, light_state
 from ..errors import CasshellWarning, InputError, SolverError
 from ..problem.models import EnergyModel, get_model
@@ -36,7 +36,7 @@ from .homotopy import homotopy
 from .newton import (FLOOR_FACTOR, RESIDUAL_TOL, STATIONARITY_TOL, Acceptance, FixedProblem,
                      accept)
 
-__all__ = ["solve", "DEFAULT_N", "SOLVERS", "check_n", "run_level", "Run"]
+__all__ = ["solve", "DEFAULT_N", "MAX_N", "SOLVERS", "check_n", "run_level", "Run"]
 
 DEFAULT_N = 400
 SOLVERS = ("newton", "ipopt")
@@ -44,10 +44,15 @@ _IPOPT_DONE = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
 def check_n(n) -> int:
-    """A valid mesh size (an even integer >= 16), else InputError."""
+    """A valid mesh size (an even integer, 16 <= n <= MAX_N), else InputError: checked
+    before anything is allocated (docs/model.md, "Limits")."""
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
         raise InputError(f"mesh size n={n!r} must be an integer")
     n = int(n)
+    if n > MAX_N:
+        digits = str(n) if n < 10**12 else f"{str(n)[0]}.{str(n)[1:3]}e+{len(str(n)) - 1}"
+        raise InputError(f"mesh size n={digits} is above the largest casshell solves, "
+                         f"n <= {MAX_N} (a solve there peaks at about 1.4 GiB)")
     if n < 16 or n % 2:
         raise InputError(f"mesh size n={n} must be an even integer >= 16")
     return n
@@ -256,7 +261,9 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
     md.check(sc, p)
     nodes = make_mesh(sc, p, n, mesh)
     coarse = coarsen(nodes) if error_estimate else None
-    check_resolution(sc, p, coarse if coarse is not None else nodes)
+    factor = 2 if error_estimate else 1  # the checked mesh is n/2 with the estimate
+    check_resolution(sc, p, coarse if coarse is not None else nodes, factor=factor,
+                     remesh=lambda m: make_mesh(sc, p, m, mesh)[::factor])
 
     disc = get_discretisation(sc, md, n)
     if coarse is not None:  # built outside the timing, like the finest
