@@ -197,3 +197,43 @@ def test_tiny_smoothing_width_one_short_line_no_numpy_warning(delta):
         with pytest.raises(casshell.InputError, match="no mesh up to the largest") as exc:
             casshell.solve("volvox", delta=delta)
     assert len(str(exc.value)) < 300
+
+
+# ------------------------------------------------------------------ 4. acceptance
+def test_acceptance_refuses_a_floor_without_digits_and_unresolved_turning():
+    from casshell.solvers.newton import MAX_FLOOR, accept
+
+    # the numbers of t = 1e-300: KKT residual 4.1e-3 "within 10 x" a floor of 8.3e-2
+    assert not accept(4.1e-3, 1e-12, floor=lambda: 8.3e-2).ok
+    assert accept(1.4e-5, 1e-12, floor=lambda: 2.2e-4).ok  # the stiffest real cases
+    assert not accept(5e-3, 1e-12, floor=lambda: 2 * MAX_FLOOR).ok
+    assert not accept(1e-9, 1e-12, turn=1.8e9).ok  # tangent angles of 1e9 rad
+    assert not accept(1e-9, 1e-12, turn=math.inf).ok
+    assert accept(1e-9, 1e-12, turn=0.3).ok and accept(1e-9, 1e-12).ok
+
+
+def test_ipopt_garbage_at_a_vanishing_thickness_is_not_converged():
+    """What IPOPT returns at t = 1e-300 (bypassing the input check): "acceptable level",
+    angles of 1e9 rad, a residual "within" a rounding floor measured on nonsense."""
+    from casshell.discrete.boxscheme import get_discretisation
+    from casshell.discrete.mesh import make_mesh
+    from casshell.solvers.cascade import run_level
+
+    sc, md = casshell.get_scene("volvox"), casshell.get_model("large-bending")
+    p = {**sc.resolve(), "t": 1e-300}
+    nodes = make_mesh(sc, p, 200)
+    x0 = get_discretisation(sc, md, 200).initial_guess(nodes)
+    run = run_level(sc, md, p, nodes, x0, solver="ipopt", quantities=False)
+    assert not run.ok and not run.status.converged
+
+
+def test_a_kinked_equilibrium_is_not_accepted():
+    """Classical, k = 12, w = 0.6: on n = 400 IPOPT found a state turning by 1.3 rad in the
+    last interval at the anterior pole (d = 0.883), a kink that is not on the traced branch
+    (d = 1.4695, single-valued at k = 12); now every mesh gives the same equilibrium."""
+    ds = []
+    for n in (400, 800):
+        sol = casshell.solve("volvox", "classical", n=n, k=12, w=0.6)
+        assert sol.converged and np.max(np.abs(np.diff(sol.psit))) < 1.0
+        ds.append(sol.d)
+    assert ds[0] == pytest.approx(1.46952, abs=1e-3) and ds[1] == pytest.approx(ds[0], abs=1e-4)

@@ -25,7 +25,7 @@ from ..linalg.inertia import smallest_reduced_eigenvalue
 from ..results import ErrorEstimate
 from ..solvers.cascade import run_level
 from ..solvers.homotopy import homotopy
-from ..solvers.newton import Acceptance, accept
+from ..solvers.newton import Acceptance, accept, turning
 from .branch import BranchPoint
 from .core import Continuer, State
 
@@ -85,7 +85,8 @@ class ShellSystem:
 
     def check(self, w: np.ndarray, P: KKTPoint) -> Acceptance:
         """casshell's acceptance rule at w (the rounding floor measured if needed)."""
-        return accept(*self.kkt.stationarity(P), floor=lambda: self.floor(w))
+        return accept(*self.kkt.stationarity(P), floor=lambda: self.floor(w),
+                      turn=turning(self.disc.split(self.kkt.x_from(w[:-1], self.xfix)).psit))
 
     def floor(self, w: np.ndarray) -> float:
         """Rounding floor of the stationarity measure at w (parameter held)."""

@@ -33,8 +33,8 @@ from ..problem.scenes import get_scene
 from ..results import Reason, Solution, Solver, Status, versions
 from .extrapolation import Level, estimate
 from .homotopy import homotopy
-from .newton import (FLOOR_FACTOR, RESIDUAL_TOL, STATIONARITY_TOL, Acceptance, FixedProblem,
-                     accept)
+from .newton import (FLOOR_FACTOR, MAX_TURN, RESIDUAL_TOL, STATIONARITY_TOL, Acceptance,
+                     FixedProblem, accept, turning)
 
 __all__ = ["solve", "DEFAULT_N", "MAX_N", "SOLVERS", "check_n", "run_level", "Run"]
 
@@ -138,9 +138,10 @@ def run_level(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: n
                 prob = FixedProblem(disc, nodes, pvec)
                 return prob.floor(prob.z_from(x, lam))
 
-            acc = accept(*disc.nlp.stationarity(nodes, pvec, x, lam), floor=floor if done else None)
+            acc = accept(*disc.nlp.stationarity(nodes, pvec, x, lam), floor=floor if done else None,
+                         turn=turning(disc.split(x).psit))
             if not done:
-                acc = Acceptance(False, acc.stationarity, acc.residual)
+                acc = Acceptance(False, acc.stationarity, acc.residual, turning=acc.turning)
         status = Status(Solver.IPOPT, _reason(acc), detail)
     if quantities == "light" and refined is not None and acc.ok and status.solver is Solver.NEWTON:
         state = light_state(disc, nodes, pvec, x, refined.energies)
@@ -195,6 +196,18 @@ def _cascade_start(sc, md, p, coarse, ipopt) -> Run | None:
     rc.seconds += rq.seconds
     rc.quarter = rq if resolved else None
     return rc
+
+
+def _unresolved(acc: Acceptance, run: Run, disc) -> str:
+    """Why a state that turns too fast was refused, and where."""
+    if not acc.unresolved:
+        return ""
+    psit = disc.split(run.x).psit
+    with np.errstate(invalid="ignore"):
+        i = int(np.nanargmax(np.abs(np.diff(psit)))) if np.any(np.isfinite(psit)) else 0
+    return (f"; the tangent angle turns by {acc.turning:.3g} rad within one interval (at "
+            f"s = {run.nodes[i]:.4g}; at most {MAX_TURN:g} rad): not a resolved midline "
+            f"(a kink, or rounding noise), so not accepted; refine the mesh")
 
 
 def _join(*parts: str) -> str:
@@ -296,7 +309,7 @@ def _solution(sc, md, p, n, mesh, rf: Run, rc: Run | None, total, throw, options
     message = "" if acc.ok else (
         f"not converged on n={n}: {rf.status}, relative KKT residual {acc.stationarity:.1e} "
         f"(need <= {STATIONARITY_TOL:g}), compatibility residual {acc.residual:.1e} "
-        f"(need <= {RESIDUAL_TOL:g})")
+        f"(need <= {RESIDUAL_TOL:g})" + _unresolved(acc, rf, disc))
     fine = rf.level(disc)
     if rc is None:
         energy, d, err, note = estimate(fine)

@@ -13,25 +13,36 @@ compatibility residual at most ``RESIDUAL_TOL``; or, for stiff problems whose ro
 floor lies above the tolerance (|eta| -> 1, fine meshes), a stationarity within
 ``FLOOR_FACTOR`` of that floor, measured by :func:`rounding_floor` (the change of the
 measure under a perturbation of a few ulps: an unconverged point cannot raise its own
-floor).  The independent check of :mod:`casshell.verify.stationarity` uses the same
-rule with its own arithmetic.
+floor), provided the floor itself is at most ``MAX_FLOOR`` (a larger floor means the
+measure has no significant digits left: nothing is verified).  A state whose tangent
+angle turns by more than ``MAX_TURN`` within one interval (:func:`turning`) is not a
+resolved midline (a kink of the discrete problem, or rounding noise: at t = 1e-300
+IPOPT returns angles of 1e9 rad) and is refused whatever its residuals.  The
+independent check of :mod:`casshell.verify.stationarity` uses the same rule with its
+own arithmetic.
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Callable, NamedTuple
 
 import numpy as np
 
-__all__ = ["newton", "converged_step", "accept", "Acceptance", "rounding_floor",
-           "FixedProblem", "NewtonResult", "STATIONARITY_TOL", "RESIDUAL_TOL", "FLOOR_FACTOR"]
+__all__ = ["newton", "converged_step", "accept", "Acceptance", "rounding_floor", "turning",
+           "FixedProblem", "NewtonResult", "STATIONARITY_TOL", "RESIDUAL_TOL", "FLOOR_FACTOR",
+           "MAX_FLOOR", "MAX_TURN"]
 
 STATIONARITY_TOL = 1e-6  # per-unknown relative KKT residual
 RESIDUAL_TOL = 1e-10  # compatibility residual per unit length
 FLOOR_FACTOR = 10.0  # a stationarity above STATIONARITY_TOL is accepted within this
 #                      factor of its rounding floor
 GROWTH = 1e3  # a residual that grows by more than this (over max(last, 1e-3)) fails
+MAX_FLOOR = 1e-3  # the largest rounding floor at which the floor rule applies (the
+#                   stiffest accepted cases of benchmarks/extreme_cases.py: 2.2e-4)
+MAX_TURN = 1.0  # rad: the largest turn of the tangent angle within one interval of an
+#                 accepted state (a smooth midline resolved by its mesh turns far less)
 
 
 def converged_step(dw: np.ndarray, w: np.ndarray, last_step: float) -> bool:
@@ -83,23 +94,44 @@ class Acceptance:
     stationarity: float
     residual: float
     floor: float | None = None  # the rounding floor, where it was needed and measured
+    turning: float = math.nan  # the largest turn of the tangent angle in one interval
 
     @property
     def at_floor(self) -> bool:
         return self.ok and self.floor is not None
 
+    @property
+    def unresolved(self) -> bool:
+        """Refused because the state turns by more than MAX_TURN in one interval."""
+        return not self.turning <= MAX_TURN and not math.isnan(self.turning)
+
+
+def turning(psit: np.ndarray) -> float:
+    """The largest change of the tangent angle over one interval (inf if not finite)."""
+    psit = np.asarray(psit, dtype=float)
+    if len(psit) < 2:
+        return 0.0
+    out = float(np.max(np.abs(np.diff(psit))))
+    return out if math.isfinite(out) else math.inf
+
 
 def accept(stationarity: float, residual: float, floor: Callable[[], float] | None = None,
-           tol: float = STATIONARITY_TOL, residual_tol: float = RESIDUAL_TOL) -> Acceptance:
+           tol: float = STATIONARITY_TOL, residual_tol: float = RESIDUAL_TOL,
+           turn: float | None = None) -> Acceptance:
     """casshell's acceptance rule (module docstring); ``floor`` measures the rounding
-    floor of the stationarity measure, called only when the tolerance is not met.
-    (The independent check applies the same rule with its own, tighter tolerances.)"""
+    floor of the stationarity measure, called only when the tolerance is not met;
+    ``turn`` is the state's :func:`turning` (None: not checked).  (The independent
+    check applies the same rule with its own, tighter tolerances.)"""
+    turn = math.nan if turn is None else float(turn)
+    if not (turn <= MAX_TURN or math.isnan(turn)):
+        return Acceptance(False, stationarity, residual, turning=turn)
     if stationarity <= tol and residual <= residual_tol:
-        return Acceptance(True, stationarity, residual)
+        return Acceptance(True, stationarity, residual, turning=turn)
     if floor is not None and np.isfinite(stationarity) and residual <= residual_tol:
         f = float(floor())
-        return Acceptance(bool(stationarity <= FLOOR_FACTOR * f), stationarity, residual, f)
-    return Acceptance(False, stationarity, residual)
+        ok = stationarity <= FLOOR_FACTOR * f and f <= MAX_FLOOR
+        return Acceptance(bool(ok), stationarity, residual, f, turning=turn)
+    return Acceptance(False, stationarity, residual, turning=turn)
 
 
 def rounding_floor(change: Callable[[np.ndarray], float], z: np.ndarray, trials: int = 3,
@@ -169,7 +201,8 @@ class FixedProblem:
         """The acceptance of z (from its residual evaluation P, computed if not given)."""
         K = self.K
         P = K.residual(z, self.geo, self.c, self.xfix) if P is None else P
-        return accept(*K.stationarity(P), floor=lambda: self.floor(z)), P
+        turn = turning(self.disc.split(K.x_from(z, self.xfix)).psit)
+        return accept(*K.stationarity(P), floor=lambda: self.floor(z), turn=turn), P
 
     def result(self, z: np.ndarray, iterations: int, t0: float, P=None) -> NewtonResult:
         acc, P = self.check(z, P)
