@@ -228,9 +228,11 @@ class Result:
     """What every equilibrium result reports (module docstring): best ``energy`` (E of
     eq:E2, C = 1) and ``d`` with ``error``; ``energy_mesh``, ``d_mesh`` and
     ``energy_split_mesh`` (stretch/couple/bend) on the finest mesh; ``stationarity``,
-    casshell's relative KKT residual; the contact check of the shape
-    (``self_intersects``, ``interpenetrates``, ``min_gap``: the model has no contact);
-    ``seconds``, the wall time that produced it."""
+    casshell's relative KKT residual; ``n_negative``, the number of negative
+    eigenvalues of the reduced Hessian at the returned point (0: a minimum, stable to
+    axisymmetric perturbations; -1: undetermined, or not converged); the contact check
+    of the shape (``self_intersects``, ``interpenetrates``, ``min_gap``: the model has no
+    contact); ``seconds``, the wall time that produced it."""
 
     energy: float
     d: float
@@ -245,6 +247,11 @@ class Result:
     self_intersects: bool = False
     interpenetrates: bool = False
     min_gap: float = math.nan
+    n_negative: int = -1
+
+    @property
+    def stable(self) -> bool:
+        return self.n_negative == 0
 
     def headline(self) -> dict:
         """The headline numbers: best values with their error bars."""
@@ -279,7 +286,10 @@ class Solution(Result):
     (eq:EsEphi, eq:KsKphi, eq:eta).  ``d`` is the displacement of the ``s = 0`` end
     with the ``s = L`` end held (docs/model.md).  ``scene`` and ``model`` are the
     objects solved; ``status`` the solver's outcome; ``message`` what a user should
-    know (warnings, why there is no error bar)."""
+    know (warnings, why there is no error bar, several equilibria).
+    ``other_equilibria``: equilibria the nested coarse solves found other than this one
+    (``{"n", "energy", "d", "lower_energy"}``, mesh values on their meshes); where
+    there are several, :func:`casshell.trace` finds them all."""
 
     scene: Any
     model: Any
@@ -301,6 +311,7 @@ class Solution(Result):
     options: dict = field(default_factory=dict)
     versions: dict = field(default_factory=dict)
     message: str = ""
+    other_equilibria: tuple = ()
 
     @property
     def scene_name(self) -> str:
@@ -321,7 +332,8 @@ class Solution(Result):
             "converged": self.converged, "status": self.status.to_dict(),
             "iterations": self.iterations, "seconds": self.seconds,
             "max_abs_eta": float(np.max(np.abs(self.eta))) if len(self.eta) else 0.0,
-            "stationarity": self.stationarity,
+            "stationarity": self.stationarity, "n_negative": self.n_negative,
+            "stable": self.stable, "other_equilibria": [dict(o) for o in self.other_equilibria],
             "self_intersects": self.self_intersects, "interpenetrates": self.interpenetrates,
             "min_gap": self.min_gap, "message": self.message, "options": dict(self.options),
             "versions": dict(self.versions),
@@ -363,7 +375,8 @@ class Solution(Result):
                 stationarity=_num(data.get("stationarity")),
                 self_intersects=bool(data.get("self_intersects", False)),
                 interpenetrates=bool(data.get("interpenetrates", False)),
-                min_gap=_num(data.get("min_gap")),
+                min_gap=_num(data.get("min_gap")), n_negative=int(data.get("n_negative", -1)),
+                other_equilibria=tuple(_other(o) for o in data.get("other_equilibria", ())),
                 mesh=MeshSpec(**mesh) if isinstance(mesh, dict) else MeshSpec(),
                 options=dict(data.get("options", {})), versions=dict(data.get("versions", {})),
                 message=str(data.get("message", "")))
@@ -387,6 +400,12 @@ class Solution(Result):
         return (f"Solution({self.scene.name}, {self.model.name}, n={self.n}, "
                 f"E={self.energy:.10g} ± {e.energy:.1e}, d={self.d:.10g} ± {e.d:.1e}, "
                 f"{self.status}, {self.seconds * 1e3:.1f} ms)")
+
+
+def _other(o: dict) -> dict:
+    """One entry of ``other_equilibria`` read back."""
+    return {"n": int(o["n"]), "energy": _num(o["energy"]), "d": _num(o["d"]),
+            "lower_energy": bool(o.get("lower_energy", False))}
 
 
 def _mesh_dict(mesh) -> dict | None:

@@ -237,3 +237,62 @@ def test_a_kinked_equilibrium_is_not_accepted():
         assert sol.converged and np.max(np.abs(np.diff(sol.psit))) < 1.0
         ds.append(sol.d)
     assert ds[0] == pytest.approx(1.46952, abs=1e-3) and ds[1] == pytest.approx(ds[0], abs=1e-4)
+
+
+# ------------------------------------------------------------------ 12. which equilibrium?
+def test_a_solve_reports_its_stability(tmp_path):
+    sol = casshell.solve("volvox", "classical", n=200, k=3)
+    assert sol.n_negative == 0 and sol.stable and sol.other_equilibria == ()
+    s = sol.summary()
+    assert s["n_negative"] == 0 and s["stable"] is True and s["other_equilibria"] == []
+    # files without the new keys (written before them) still load
+    data = sol.to_dict()
+    for key in ("n_negative", "stable", "other_equilibria"):
+        data.pop(key)
+    path = tmp_path / "old.json"
+    path.write_text(json.dumps(data))
+    old = casshell.Solution.load(path)
+    assert old.n_negative == -1 and old.other_equilibria == ()
+    back = casshell.Solution.load(sol.save(tmp_path / "new.json"))
+    assert back.n_negative == 0 and back.stable
+
+
+def test_cli_shows_stability(capsys):
+    assert main(["solve", "volvox", "--model", "classical", "--n", "200", "--set", "k=3"]) == 0
+    assert "stability      stable" in capsys.readouterr().out
+    assert main(["solve", "volvox", "--model", "classical", "--n", "200", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["n_negative"] == 0
+
+
+def test_nested_meshes_on_different_equilibria_say_so():
+    """Between the folds of the classical w = 0.6 curve (k = 7.29 .. 7.33) the n/4 mesh of
+    a cold solve finds another equilibrium: a warning and a message say that there are
+    several, which one this is (its stability) and what the other one was."""
+    with pytest.warns(casshell.CasshellWarning, match="several equilibria"):
+        sol = casshell.solve("volvox", "classical", n=400, k=7.325, w=0.6)
+    assert sol.converged and sol.n_negative == 0
+    assert "several equilibria" in sol.message and "trace()" in sol.message
+    assert len(sol.other_equilibria) == 1
+    other = sol.other_equilibria[0]
+    assert other["n"] == 100 and abs(other["d"] - sol.d) > 0.01
+    assert "lower_energy" in other
+
+
+def test_an_unstable_equilibrium_says_so():
+    """Started at the unstable middle of the S-curve, the solve returns that saddle: its
+    n_negative says so, with a warning."""
+    import types
+
+    from casshell.discrete.boxscheme import get_discretisation
+
+    br = casshell.trace("volvox", "classical", "k", 7.2, 7.4, n=400, w=0.6, progress=False)
+    middle = [i for i, p in enumerate(br.points) if p.n_negative == 1]
+    i = middle[len(middle) // 2]
+    u = get_discretisation(br.scene, br.model, br.n).split(br.states[i][0])
+    guess = types.SimpleNamespace(s=br.nodes, rt=u.rt, psit=u.psit, fs=u.fs,
+                                  sm=0.5 * (br.nodes[1:] + br.nodes[:-1]))
+    with pytest.warns(casshell.CasshellWarning, match="unstable"):
+        sol = casshell.solve("volvox", "classical", n=400, w=0.6, k=br.points[i].value,
+                             guess=guess, error_estimate=False)
+    assert sol.converged and sol.n_negative == 1 and not sol.stable
+    assert sol.d == pytest.approx(br.points[i].d, rel=1e-8)

@@ -50,6 +50,9 @@ def _print_solution(sol) -> None:
         print(f"    {part:<12} {s['energy_split_mesh'][part]:.10g}")
     print(f"  displacement d {_fmt(s['d'], err['d'])}")
     print(f"    on the mesh  {_fmt(s['d_mesh'], err['d_mesh'])}")
+    nneg = s["n_negative"]
+    print(f"  stability      " + ("stable (a minimum)" if nneg == 0 else "undetermined" if nneg < 0
+                                 else f"unstable ({nneg} negative eigenvalues of the reduced Hessian)"))
     print(f"  max |eta|      {s['max_abs_eta']:.6g}")
     print(f"  solve time     {s['seconds'] * 1e3:.1f} ms")
     if s["message"]:

@@ -31,14 +31,9 @@ class BranchPoint(Result):
     unit tangent (its sign changes at folds); ``residual`` the largest KKT residual."""
 
     value: float
-    n_negative: int = -1
     min_eig: float = math.nan
     dvalue: float = math.nan
     residual: float = math.nan
-
-    @property
-    def stable(self) -> bool:
-        return self.n_negative == 0
 
     def to_dict(self, key: str) -> dict:
         return {key: self.value, "d": self.d, "energy": self.energy,

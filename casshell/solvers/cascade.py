@@ -31,7 +31,7 @@ from ..problem.models import EnergyModel, get_model
 from ..problem.scene import Scene
 from ..problem.scenes import get_scene
 from ..results import Reason, Solution, Solver, Status, versions
-from .extrapolation import Level, estimate
+from .extrapolation import SAME_BRANCH_TOL, Level, estimate
 from .homotopy import homotopy
 from .newton import (FLOOR_FACTOR, MAX_TURN, RESIDUAL_TOL, STATIONARITY_TOL, Acceptance,
                      FixedProblem, accept, turning)
@@ -198,6 +198,34 @@ def _cascade_start(sc, md, p, coarse, ipopt) -> Run | None:
     return rc
 
 
+def _equilibria(sc, md, p, rf: Run, rc: Run | None, err, disc) -> tuple[int, tuple, str]:
+    """The stability of the finest solution (negative eigenvalues of its reduced
+    Hessian; -1 if not converged or undetermined), the other equilibria the nested
+    solves met (coarse levels on another equilibrium: their mesh values), and what to
+    tell the user when there are several (or the solution is not a minimum)."""
+    if not rf.ok:
+        return -1, (), ""
+    nneg = FixedProblem(disc, rf.nodes, sc.vector(p)).negative_curvature(rf.x, rf.lam)
+    others = []
+    for run, gap in ((rc, err.shape_gap), (rc.quarter if rc is not None else None,
+                                           err.quarter_shape_gap)):
+        if run is not None and run.ok and run.state is not None and gap > SAME_BRANCH_TOL:
+            others.append({"n": len(run.nodes) - 1, "energy": run.state.energy,
+                           "d": run.state.d, "lower_energy": run.state.energy < rf.state.energy})
+    if not others and nneg <= 0:
+        return nneg, (), ""
+    what = ("a minimum (stable)" if nneg == 0 else
+            f"unstable ({nneg} negative eigenvalue{'s' if nneg > 1 else ''} of the reduced "
+            f"Hessian)" if nneg > 0 else "of undetermined stability")
+    parts = [f"several equilibria exist here: this one (d = {rf.state.d:.6g}, E = "
+             f"{rf.state.energy:.6g} on n={len(rf.nodes) - 1}) is {what}"]
+    for o in others:
+        parts.append(f"the n={o['n']} mesh found another, d = {o['d']:.6g}, E = {o['energy']:.6g}"
+                     + (" (lower energy)" if o["lower_energy"] else ""))
+    parts.append("trace() finds the others and their stability")
+    return nneg, tuple(others), "; ".join(parts)
+
+
 def _unresolved(acc: Acceptance, run: Run, disc) -> str:
     """Why a state that turns too fast was refused, and where."""
     if not acc.unresolved:
@@ -322,7 +350,9 @@ def _solution(sc, md, p, n, mesh, rf: Run, rc: Run | None, total, throw, options
         energy, d, err, _ = estimate(fine)
         note = f"coarse solve (n={n // 2}) for the error estimate stopped: {rc.status}"
     message = _join(message, note)
-    warn = [m for m in (message,) if m]  # not converged, or no error bar
+    n_negative, others, several = _equilibria(sc, md, p, rf, rc, err, disc)
+    message = _join(message, several)
+    warn = [m for m in (message,) if m]  # not converged, no error bar, several equilibria
     if acc.at_floor:
         message = _join(message, (
             f"converged at the rounding floor: relative KKT residual {acc.stationarity:.1e} is "
@@ -353,7 +383,7 @@ def _solution(sc, md, p, n, mesh, rf: Run, rc: Run | None, total, throw, options
         iterations=rf.iterations, seconds=total, mesh=mesh, options=options,
         versions=versions(), message=message, stationarity=acc.stationarity,
         self_intersects=contact["self_intersects"], interpenetrates=contact["interpenetrates"],
-        min_gap=contact["min_gap"])
+        min_gap=contact["min_gap"], n_negative=n_negative, other_equilibria=others)
     if throw and not acc.ok:
         raise SolverError(f"{sc.name}/{md.name}: {message}")
     for text in warn:

@@ -197,6 +197,12 @@ class FixedProblem:
         """The rounding floor of the stationarity measure at z (:func:`rounding_floor`)."""
         return self.K.stationarity_floor(z, self.geo, self.c, self.xfix)
 
+    def negative_curvature(self, x: np.ndarray, lam: np.ndarray) -> int:
+        """The number of negative eigenvalues of the reduced Hessian at (x, lam): 0 at a
+        minimum (the inertia of the KKT matrix; -1 if undetermined)."""
+        P = self.K.evaluate(self.z_from(x, lam), self.geo, None, self.c, self.xfix)
+        return self.K.negative_curvature(P)
+
     def check(self, z: np.ndarray, P=None) -> tuple[Acceptance, object]:
         """The acceptance of z (from its residual evaluation P, computed if not given)."""
         K = self.K
