@@ -296,3 +296,17 @@ def test_an_unstable_equilibrium_says_so():
                              guess=guess, error_estimate=False)
     assert sol.converged and sol.n_negative == 1 and not sol.stable
     assert sol.d == pytest.approx(br.points[i].d, rel=1e-8)
+
+
+# ------------------------------------------------------------------ 5. huge ranges
+def test_a_huge_range_finds_the_folds_of_the_interval():
+    """k from 0 to 1e6: the branch turns back below k = 0 after its folds, as it does from
+    0 to 40; it may not wander back and forth for 5 % of 1e6 collecting folds (109 for
+    k < 40, against 9)."""
+    kw = dict(n=200, max_points=1500, eigenvalues=False, progress=False)
+    small = casshell.trace("volvox", "classical", "k", 0, 40, **kw)
+    huge = casshell.trace("volvox", "classical", "k", 0, 1e6, **kw)
+    folds = [f.value for f in small.folds]
+    assert len(folds) == 9 and "turned back" in small.stopped and "turned back" in huge.stopped
+    assert [f.value for f in huge.folds if f.value < 40] == pytest.approx(folds, abs=1e-6)
+    assert min(p.value for p in huge.points) > -0.06 * max(p.value for p in huge.points)

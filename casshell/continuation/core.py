@@ -270,6 +270,7 @@ class Continuer:
         tau = self.tangent(st, direction * self.unit_mu())
         out = Followed([st], [tau])
         ds = step
+        reach = 0.0  # the farthest the branch has got from start towards stop
         while True:
             if len(out.states) >= max_points:
                 out.reason = f"stopped after max_points={max_points} points"
@@ -305,7 +306,8 @@ class Continuer:
             out.tangents.append(tau_new)
             if on_point is not None:
                 on_point(new, len(out.states), len(out.folds))
-            if (mu_new - start) * direction < -0.05 * span:
+            reach = max(reach, (mu_new - start) * direction)  # a huge span must not let
+            if (mu_new - start) * direction < -0.05 * min(span, reach):  # it wander back
                 out.reason = f"branch turned back and left the interval at parameter {mu_new:.6g}"
                 break
             st, tau = new, tau_new
