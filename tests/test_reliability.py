@@ -310,3 +310,25 @@ def test_a_huge_range_finds_the_folds_of_the_interval():
     assert len(folds) == 9 and "turned back" in small.stopped and "turned back" in huge.stopped
     assert [f.value for f in huge.folds if f.value < 40] == pytest.approx(folds, abs=1e-6)
     assert min(p.value for p in huge.points) > -0.06 * max(p.value for p in huge.points)
+
+
+# ------------------------------------------------------------------ 6. trace options
+@pytest.mark.parametrize("method", ["arclength", "natural"])
+@pytest.mark.parametrize("option, value", [
+    ("step", float("nan")), ("step", 0), ("step", -1), ("step", math.inf), ("step", True),
+    ("max_step", float("nan")), ("max_step", 0), ("min_step", 0), ("min_step", -1e-9),
+    ("max_points", 0), ("max_points", 1.5), ("max_angle", float("nan")), ("max_angle", 90),
+    ("constriction_margin", 0), ("step", "0.1")])
+def test_bad_trace_options_are_refused(method, option, value):
+    with pytest.raises(casshell.InputError, match=option):
+        casshell.trace("volvox", "classical", "k", 0, 1, n=100, method=method,
+                       **{option: value})
+
+
+def test_trace_options_step_bounds():
+    with pytest.raises(casshell.InputError, match="below min_step"):
+        casshell.TraceOptions(step=1e-9, min_step=1e-7)
+    with pytest.raises(casshell.InputError, match="exceeds max_step"):
+        casshell.TraceOptions(step=0.5, max_step=0.1)
+    br = casshell.trace("volvox", "classical", "k", 0, 1, n=100, step=0.05, progress=False)
+    assert br.stopped.startswith("reached") and len(br.points) < 100
