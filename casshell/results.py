@@ -20,8 +20,6 @@ import enum
 import functools
 import json
 import math
-import os
-import tempfile
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -67,16 +65,9 @@ def to_json(obj: Any) -> str:
 
 def write_json(path: str | Path, obj: Any) -> Path:
     """Write strict JSON atomically (a temporary file in the same folder, then renamed)."""
-    path = Path(path)
-    text = to_json(obj)
-    try:
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
-    return path
+    from .files import atomic_write
+
+    return atomic_write(path, to_json(obj))
 
 
 def read_json(path: str | Path, kind: str) -> dict:

@@ -332,3 +332,82 @@ def test_trace_options_step_bounds():
         casshell.TraceOptions(step=0.5, max_step=0.1)
     br = casshell.trace("volvox", "classical", "k", 0, 1, n=100, step=0.05, progress=False)
     assert br.stopped.startswith("reached") and len(br.points) < 100
+
+
+# ------------------------------------------------------------------ 7. output paths
+def _never(*a, **k):
+    raise AssertionError("computed before the output path was checked")
+
+
+@pytest.fixture
+def no_computing(monkeypatch):
+    """The CLI's computations replaced by a failure: a refusal must come first."""
+    from casshell.app import reproduce
+    from casshell.continuation import critical, trace
+    from casshell.solvers import cascade
+
+    for module, name in ((cascade, "solve"), (trace, "trace"), (critical, "critical_width"),
+                         (reproduce, "_fig3")):
+        monkeypatch.setattr(module, name, _never)
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["solve", "volvox", "--out", "/proc/x.json"], "cannot write /proc/x.json"),
+    (["solve", "volvox", "--out", "{tmp}"], "is a directory"),
+    (["solve", "volvox", "--out", "{tmp}/missing/x.json"], "does not exist"),
+    (["solve", "volvox", "--out", "{file}/x.json"], "does not exist"),
+    (["trace", "volvox", "--out", "/proc/x.json"], "cannot write /proc/x.json"),
+    (["trace", "volvox", "--plot", "/proc/x.png"], "cannot write /proc/x.png"),
+    (["trace", "volvox", "--plot", "{tmp}/x.xyz"], ".png"),
+    (["trace", "volvox", "--plot", "{tmp}"], "is a directory"),
+    (["reproduce", "--out", "/proc/sub"], "/proc/sub"),
+    (["reproduce", "--out", "{file}"], "not a folder"),
+    (["reproduce", "--out", "{file}/sub"], "{file}"),
+])
+def test_output_paths_are_checked_before_computing(argv, words, tmp_path, capsys,
+                                                   no_computing):
+    file = tmp_path / "a-file"
+    file.write_text("x")
+    subst = {"{tmp}": str(tmp_path), "{file}": str(file)}
+    for key, value in subst.items():
+        argv = [a.replace(key, value) for a in argv]
+        words = words.replace(key, value)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert words in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_cli_unwritable_output_exits_2_in_a_fresh_process():
+    out = _cli("solve", "volvox", "--n", "200", "--out", "/proc/x.json", timeout=120)
+    assert out.returncode == 2 and "cannot write" in out.stderr and not out.stdout
+    assert "Traceback" not in out.stderr
+
+
+def test_writes_are_atomic(tmp_path, monkeypatch):
+    """A failed write leaves the previous file whole and no temporary files behind."""
+    from casshell import files, viz
+
+    target = tmp_path / "sol.json"
+    target.write_text("previous")
+    sol = casshell.solve("volvox", "classical", n=100, error_estimate=False)
+
+    def fail(src, dst):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(files.os, "replace", fail)
+    with pytest.raises(casshell.InputError, match="No space left"):
+        sol.save(target)
+    br = casshell.trace("volvox", "classical", "k", 0, 0.5, n=100, progress=False)
+    with pytest.raises(casshell.InputError, match="No space left"):
+        viz.save(viz.bifurcation_diagram([br]), tmp_path / "b.png")
+    from casshell.app.report import Document
+
+    with pytest.raises(casshell.InputError, match="No space left"):
+        Document("t").write(tmp_path)
+    assert target.read_text() == "previous"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sol.json"]
+    monkeypatch.undo()
+    sol.save(target)
+    viz.save(viz.bifurcation_diagram([br]), tmp_path / "b.png")
+    assert casshell.Solution.load(target).energy == sol.energy
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b.png", "sol.json"]

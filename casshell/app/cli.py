@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from ..errors import CasshellError, InputError
+from ..files import check_writable
 
 __all__ = ["main", "build_parser"]
 
@@ -59,27 +60,11 @@ def _print_solution(sol) -> None:
         print(f"  note: {s['message']}")
 
 
-def _writable(path: str | None) -> None:
-    """Refuse, before computing, an output path that cannot be written."""
-    if not path:
-        return
-    p = Path(path)
-    if p.is_dir():
-        raise InputError(f"cannot write {path}: it is a directory")
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise InputError(f"cannot write {path}: folder {parent} does not exist")
-    import os
-
-    if not os.access(parent, os.W_OK):
-        raise InputError(f"cannot write {path}: folder {parent} is not writable")
-
-
 def _cmd_solve(args) -> int:
     from ..results import to_json
     from ..solvers.cascade import solve
 
-    _writable(args.out)
+    check_writable(args.out)
     sol = solve(args.scene, model=args.model, n=args.n, params=_parse_set(args.set),
                 error_estimate=not args.no_error_estimate, solver=args.solver)
     if args.out:
@@ -101,8 +86,8 @@ def _cmd_trace(args) -> int:
     params = _parse_set(args.set)
     if args.param in params:
         raise InputError(f"--set {args.param}=... conflicts with --param {args.param}")
-    _writable(args.out)
-    _writable(args.plot)
+    check_writable(args.out)
+    check_writable(args.plot)
     if args.plot:
         from ..viz.branches import check_image_path
 
@@ -169,9 +154,6 @@ def _cmd_critical_width(args) -> int:
 def _cmd_reproduce(args) -> int:
     from .reproduce import reproduce
 
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"--out {args.out} exists and is not a folder")
     res = reproduce(args.out, quick=args.quick, progress=True)
     print(f"wrote {res['report'][0]} and {res['report'][1]} "
           f"({sum(res['timing_seconds'].values()):.0f} s)")

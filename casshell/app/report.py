@@ -12,6 +12,8 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..files import atomic_write
+
 __all__ = ["Document"]
 
 
@@ -86,6 +88,6 @@ class Document:
         directory = Path(directory)
         md = directory / f"{stem}.md"
         ht = directory / f"{stem}.html"
-        md.write_text(self.markdown(directory))
-        ht.write_text(self.html())
+        atomic_write(md, self.markdown(directory))
+        atomic_write(ht, self.html())
         return md, ht

@@ -29,6 +29,7 @@ from .. import viz as plots
 from ..problem.coefficients import classical_coefficients, coefficients, k_bend
 from ..continuation.critical import critical_width
 from ..continuation.trace import constriction_value, trace
+from ..files import check_folder
 from ..problem.scenes import get_scene
 from ..results import _num, versions, write_json
 from ..solvers.cascade import solve
@@ -117,7 +118,6 @@ def _fig5(out: Path, st: Settings, progress) -> dict:
 
 def _fig5g(out: Path, st: Settings, progress) -> dict:
     branches, maxwell, res = [], [], {}
-    (out / "branches").mkdir(parents=True, exist_ok=True)
     for model in MODELS:
         res[model] = {}
         for w in st.widths:
@@ -355,8 +355,8 @@ def reproduce(out: str | Path = "casshell-out", quick: bool = False,
               progress: bool = True) -> dict:
     """Run every stage into ``out``; returns the results written to results.json."""
     st = QUICK if quick else FULL
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_folder(out)  # before any computation: the folders exist and take files
+    check_folder(out / "branches")
     timing: dict[str, float] = {}
     with _Stage("Fig. 3 coefficients", timing, progress):
         fig3 = _fig3(out)

@@ -464,14 +464,24 @@ def check_image_path(path) -> Path:
 
 
 def save(fig, path) -> Path:
-    """Save ``fig`` (dpi 150, tight bounding box), creating parent directories, then close
-    it so that figures made in a loop do not accumulate.  Returns the path."""
+    """Save ``fig`` (dpi 150, tight bounding box) atomically, creating parent
+    directories, then close it so that figures made in a loop do not accumulate.
+    Returns the path; InputError if it cannot be written."""
     import matplotlib.pyplot as plt
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=150, bbox_inches="tight")
-    plt.close(fig)
+    from ..errors import InputError
+    from ..files import atomic_path
+
+    path = check_image_path(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=150, bbox_inches="tight", format=path.suffix.lstrip(".").lower())
+    finally:
+        plt.close(fig)
     return path
 
 
