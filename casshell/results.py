@@ -16,6 +16,7 @@ claims a newer version or whose arrays do not fit its mesh is refused with an
 """
 from __future__ import annotations
 
+import contextlib
 import enum
 import functools
 import json
@@ -83,14 +84,57 @@ def read_json(path: str | Path, kind: str) -> dict:
         raise InputError(f"{path} is not a casshell {kind} file (no \"format\": "
                          f"\"casshell.{kind}\")")
     version = data.get("version")
-    if not isinstance(version, int) or not 1 <= version <= FORMAT_VERSION:
+    if isinstance(version, bool) or not isinstance(version, int) or not 1 <= version <= FORMAT_VERSION:
         raise InputError(f"{path}: unsupported {kind} file version {version!r} (this casshell "
                          f"reads versions up to {FORMAT_VERSION})")
     return data
 
 
 def _num(x) -> float:
+    if isinstance(x, (bool, str)):  # float("1e3") and float(True) would pass
+        raise TypeError(f"{x!r} is not a number")
     return math.nan if x is None else float(x)
+
+
+def _int(x, name: str, low: int | None = None) -> int:
+    """A JSON integer (not a bool, not 1.5), at least ``low``."""
+    if isinstance(x, bool) or not isinstance(x, int) or (low is not None and x < low):
+        raise ValueError(f"{name} must be an integer{'' if low is None else f' >= {low}'}, "
+                         f"not {x!r}")
+    return x
+
+
+def _flag(x, name: str) -> bool:
+    if not isinstance(x, bool):
+        raise ValueError(f"{name} must be true or false, not {x!r}")
+    return x
+
+
+def _params(data, scene) -> dict:
+    """A file's parameter values: a number for every parameter of the scene, no others."""
+    if not isinstance(data, dict):
+        raise TypeError(f"params must be an object, not {type(data).__name__}")
+    names = set(scene.names)
+    if set(data) != names:
+        extra, missing = sorted(set(data) - names), sorted(names - set(data))
+        raise ValueError(f"params do not fit scene {scene.name!r}"
+                         + (f": unknown {', '.join(extra)}" if extra else "")
+                         + (f"; missing {', '.join(missing)}" if missing else ""))
+    return {k: _num(v) for k, v in data.items()}
+
+
+@contextlib.contextmanager
+def loading(source, kind: str):
+    """Errors met while reading a casshell file, as InputErrors naming the file."""
+    try:
+        yield
+    except InputError as exc:
+        if str(source) in str(exc):
+            raise
+        raise InputError(f"{source}: {exc}") from None
+    except (KeyError, TypeError, ValueError, AttributeError, IndexError, OverflowError) as exc:
+        what = f"missing key {exc}" if isinstance(exc, KeyError) else f"{type(exc).__name__}: {exc}"
+        raise InputError(f"{source}: not a valid casshell {kind} ({what})") from None
 
 
 # ---------------------------------------------------------------- versions
@@ -341,8 +385,10 @@ class Solution(Result):
     def from_dict(cls, data: dict, scene=None, model=None, source: str = "data") -> "Solution":
         from .discrete.mesh import MeshSpec
 
-        try:
-            n = int(data["n"])
+        with loading(source, "solution"):
+            if not isinstance(data, dict):
+                raise TypeError(f"a solution is an object, not {type(data).__name__}")
+            n = _int(data["n"], "n", 1)
             arrays = {k: np.asarray([_num(v) for v in data[k]], dtype=float)
                       for k in _NODAL + _MIDPOINT}
             for k in _NODAL:
@@ -354,28 +400,27 @@ class Solution(Result):
                     raise InputError(f"{source}: {k} has {arrays[k].size} values, the mesh "
                                      f"n = {n} needs {n}")
             mesh = data.get("mesh")
+            sc = _scene_of(data["scene"], scene)
             return cls(
-                scene=_scene_of(data["scene"], scene), model=_model_of(data["model"], model),
-                params={k: float(v) for k, v in data["params"].items()}, n=n, **arrays,
+                scene=sc, model=_model_of(data["model"], model),
+                params=_params(data["params"], sc), n=n, **arrays,
                 energy=_num(data["energy"]), d=_num(data["d"]),
                 error=ErrorEstimate.from_dict(data.get("error")),
                 energy_mesh=_num(data.get("energy_mesh")), d_mesh=_num(data.get("d_mesh")),
                 energy_split_mesh={k: _num(v) for k, v in data.get("energy_split_mesh", {}).items()},
-                converged=bool(data["converged"]), status=Status.from_dict(data["status"]),
-                iterations=int(data.get("iterations", 0)), seconds=_num(data.get("seconds", 0.0)),
+                converged=_flag(data["converged"], "converged"),
+                status=Status.from_dict(data["status"]),
+                iterations=_int(data.get("iterations", 0), "iterations"),
+                seconds=_num(data.get("seconds", 0.0)),
                 stationarity=_num(data.get("stationarity")),
                 self_intersects=bool(data.get("self_intersects", False)),
                 interpenetrates=bool(data.get("interpenetrates", False)),
-                min_gap=_num(data.get("min_gap")), n_negative=int(data.get("n_negative", -1)),
+                min_gap=_num(data.get("min_gap")),
+                n_negative=_int(data.get("n_negative", -1), "n_negative", -1),
                 other_equilibria=tuple(_other(o) for o in data.get("other_equilibria", ())),
                 mesh=MeshSpec(**mesh) if isinstance(mesh, dict) else MeshSpec(),
                 options=dict(data.get("options", {})), versions=dict(data.get("versions", {})),
                 message=str(data.get("message", "")))
-        except InputError:
-            raise
-        except (KeyError, TypeError, ValueError) as exc:
-            raise InputError(f"{source}: not a valid casshell solution ({type(exc).__name__}: "
-                             f"{exc})") from None
 
     def save(self, path: str | Path) -> Path:
         """Write the whole solution as strict JSON (full float precision), atomically."""

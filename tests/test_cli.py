@@ -1,13 +1,12 @@
 """Command line: summaries, JSON, and one-line errors with exit status 2."""
-import importlib.util
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
 from casshell.app.cli import main
+from helpers import benchmark
 
 
 def test_solve_json_has_the_documented_keys(capsys):
@@ -60,22 +59,13 @@ def test_scenes_lists_parameters(capsys):
     assert "volvox" in out and "delta" in out and "kb" in out
 
 
-def _benchmark(name):
-    """A script of the source checkout's benchmarks/ folder, imported as a module."""
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py"
-    spec = importlib.util.spec_from_file_location(f"benchmark_{name}", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_bench_accuracy_small(tmp_path):
     """The accuracy benchmark's API on one point and model: every route timed, errors
     against the BVP, the extrapolated d far more accurate than the plain one, JSON and
     plot written."""
     import json
 
-    bench = _benchmark("accuracy")
+    bench = benchmark("accuracy")
     ROUTES, accuracy = bench.ROUTES, bench.accuracy
 
     res = accuracy(points=["kb-2_w0.2"], models=["classical"], ns=[200, 400], repeats=1,

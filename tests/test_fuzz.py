@@ -13,10 +13,7 @@
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -28,13 +25,9 @@ import casshell
 from casshell.problem.scenes import volvox
 from casshell.verify import stationarity
 from casshell.verify.stationarity import THRESHOLD, BoxProblem, projected_gradient
+from helpers import benchmark
 
-_ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("fuzz_campaign",
-                                               _ROOT / "benchmarks" / "fuzz_campaign.py")
-fc = importlib.util.module_from_spec(_spec)
-sys.modules["fuzz_campaign"] = fc
-_spec.loader.exec_module(fc)
+fc = benchmark("fuzz_campaign")
 
 VOLVOX_CASES = [("classical", -2.0, 0.2), ("large-bending", -2.0, 0.2),
                 ("classical", -8.5, 0.5), ("large-bending", -8.5, 0.5)]

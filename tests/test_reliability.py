@@ -411,3 +411,76 @@ def test_writes_are_atomic(tmp_path, monkeypatch):
     viz.save(viz.bifurcation_diagram([br]), tmp_path / "b.png")
     assert casshell.Solution.load(target).energy == sol.energy
     assert sorted(p.name for p in tmp_path.iterdir()) == ["b.png", "sol.json"]
+
+
+# ------------------------------------------------------------------ 8. loaders
+@pytest.fixture(scope="module")
+def loader_files(tmp_path_factory):
+    from helpers import benchmark
+
+    fc = benchmark("fuzz_campaign")
+    folder = tmp_path_factory.mktemp("files")
+    return fc, folder, fc.loader_files(folder)
+
+
+def test_branch_load_reads_what_trace_out_writes(tmp_path):
+    out = tmp_path / "b.json"
+    assert main(["trace", "volvox", "--model", "classical", "--n", "100", "--stop", "1",
+                 "--out", str(out), "--json"]) == 0
+    br = casshell.Branch.load(out)
+    assert br.param == "k" and len(br.points) > 2 and br.points[-1].value == 1.0
+
+
+def _damaged(fc, folder, files, what, kind, seed=0):
+    draw = fc.NumpyDraw(np.random.default_rng(seed))
+    data, expect, _ = fc.mutate_file(draw, kind, files[what], what)
+    path = folder / f"{what}-{kind}-{seed}.json"
+    if kind == "directory":
+        path.mkdir()
+    elif data is not None:
+        path.write_bytes(data)
+    return path, expect
+
+
+def _every_case():
+    from helpers import benchmark
+
+    fc = benchmark("fuzz_campaign")
+    return ([("solution", k) for k in fc.LOADER_KINDS + fc.SOLUTION_KINDS]
+            + [("branch", k) for k in fc.LOADER_KINDS + fc.BRANCH_KINDS])
+
+
+@pytest.mark.parametrize("what, kind", _every_case())
+@pytest.mark.parametrize("seed", [0, 1])
+def test_damaged_files_are_refused_naming_the_file(loader_files, what, kind, seed):
+    fc, folder, files = loader_files
+    path, expect = _damaged(fc, folder, files, what, kind, seed)
+    load = casshell.Solution.load if what == "solution" else casshell.Branch.load
+    if expect == "load":
+        load(path)
+        return
+    try:
+        load(path)
+    except casshell.InputError as exc:
+        assert str(path) in str(exc) and "\n" not in str(exc)
+    else:
+        assert expect == "either", f"{kind} loaded"
+
+
+@pytest.mark.parametrize("change, words", [
+    (lambda d: d.update(version=99), "version 99"),
+    (lambda d: d.update(rt=d["rt"][:10]), "rt has 10 values"),
+    (lambda d: d.update(params=[1, 2]), "params must be an object"),
+    (lambda d: d.pop("energy"), "missing key 'energy'"),
+    (lambda d: d.update(n=32.5), "n must be an integer"),
+    (lambda d: d.update(scene="torus"), "custom scene 'torus'"),
+])
+def test_the_message_names_the_problem(loader_files, tmp_path, change, words):
+    _, _, files = loader_files
+    data = json.loads(json.dumps(files["solution"]))
+    change(data)
+    path = tmp_path / "x.json"
+    path.write_text(json.dumps(data))
+    with pytest.raises(casshell.InputError, match="x.json") as exc:
+        casshell.Solution.load(path)
+    assert words in str(exc.value)

@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..results import (FORMAT_VERSION, ErrorEstimate, Result, _clean, _model_of, _num,
-                       _scene_of, read_json, write_json)
+from ..results import (FORMAT_VERSION, ErrorEstimate, Result, _clean, _int, _model_of, _num,
+                       _params, _scene_of, loading, read_json, write_json)
 
 __all__ = ["BranchPoint", "Fold", "Branch", "Maxwell"]
 
@@ -49,18 +49,20 @@ class BranchPoint(Result):
     @classmethod
     def from_dict(cls, data: dict, key: str) -> "BranchPoint":
         err = data.get("error") or {}
-        return cls(value=float(data[key]), d=_num(data["d"]), energy=_num(data["energy"]),
+        return cls(value=_num(data[key]), d=_num(data["d"]), energy=_num(data["energy"]),
                    error=ErrorEstimate(energy=_num(err.get("energy")), d=_num(err.get("d"))),
                    d_mesh=_num(data.get("d_mesh", data["d"])),
                    energy_mesh=_num(data.get("energy_mesh", data["energy"])),
                    energy_split_mesh={k: _num(v) for k, v in data.get("energy_split_mesh", {}).items()},
-                   n_negative=int(data.get("n_negative", -1)), min_eig=_num(data.get("min_eig")),
+                   n_negative=_int(data.get("n_negative", -1), "n_negative", -1),
+                   min_eig=_num(data.get("min_eig")),
                    dvalue=_num(data.get("dvalue")), residual=_num(data.get("residual")),
                    stationarity=_num(data.get("stationarity")),
                    self_intersects=bool(data.get("self_intersects", False)),
                    interpenetrates=bool(data.get("interpenetrates", False)),
                    min_gap=_num(data.get("min_gap")), converged=bool(data.get("converged", True)),
-                   iterations=int(data.get("iterations", 0)), seconds=_num(data.get("seconds", 0.0)))
+                   iterations=_int(data.get("iterations", 0), "iterations"),
+                   seconds=_num(data.get("seconds", 0.0)))
 
 
 @dataclass
@@ -81,8 +83,9 @@ class Fold:
 
     @classmethod
     def from_dict(cls, data: dict, key: str) -> "Fold":
-        return cls(float(data[key]), _num(data["d"]), _num(data["energy"]), int(data["after"]),
-                   tuple(int(v) for v in data.get("n_negative", (-1, -1))))
+        return cls(_num(data[key]), _num(data["d"]), _num(data["energy"]),
+                   _int(data["after"], "after"),
+                   tuple(_int(v, "n_negative", -1) for v in data.get("n_negative", (-1, -1))))
 
 
 @dataclass
@@ -173,29 +176,47 @@ class Branch:
         from .trace import TraceOptions
 
         data = read_json(path, "branch")
-        try:
+        with loading(path, "branch"):
+            sc = _scene_of(data["scene"], scene)
             key = data["param"]
-            n = int(data["n"])
+            if key not in sc.names:
+                raise ValueError(f"param {key!r} is not a parameter of scene {sc.name!r}")
+            n = _int(data["n"], "n", 1)
             nodes = data.get("nodes")
-            nodes = None if nodes is None else np.asarray(nodes, dtype=float)
+            nodes = None if nodes is None else np.asarray([_num(v) for v in nodes], dtype=float)
             if nodes is not None and nodes.shape != (n + 1,):
                 raise InputError(f"{path}: nodes has {nodes.size} values, the mesh n = {n} "
                                  f"needs {n + 1}")
+            if nodes is not None and not np.all(np.diff(nodes) > 0):
+                raise InputError(f"{path}: the nodes do not increase")
+            if not isinstance(data["points"], list):
+                raise TypeError("points must be a list")
             points = [BranchPoint.from_dict(p, key) for p in data["points"]]
-            states = [(np.asarray(x, dtype=float), np.asarray(lam, dtype=float))
-                      for x, lam in data.get("states", [])]
+            states = [_state(st, n) for st in data.get("states", [])]
             if states and len(states) != len(points):
                 raise InputError(f"{path}: {len(states)} states for {len(points)} points")
-            return cls(scene=_scene_of(data["scene"], scene), model=_model_of(data["model"], model),
-                       param=key, params={k: float(v) for k, v in data["params"].items()}, n=n,
+            folds = [Fold.from_dict(f, key) for f in data.get("folds", [])]
+            if any(not 0 < f.after < len(points) for f in folds):
+                raise ValueError("a fold's 'after' is not the index of a point")
+            derived = tuple(data.get("derived", ()))
+            if any(k not in sc.names for k in derived):
+                raise ValueError(f"derived {list(derived)} are not parameters of {sc.name!r}")
+            return cls(scene=sc, model=_model_of(data["model"], model),
+                       param=key, params=_params(data["params"], sc), n=n,
                        method=str(data.get("method", "arclength")), points=points,
-                       folds=[Fold.from_dict(f, key) for f in data.get("folds", [])],
-                       stopped=str(data.get("stopped", "")), seconds=_num(data.get("seconds", 0.0)),
+                       folds=folds, stopped=str(data.get("stopped", "")),
+                       seconds=_num(data.get("seconds", 0.0)),
                        states=states, nodes=nodes, versions=dict(data.get("versions", {})),
                        options=TraceOptions.from_dict(data.get("options") or {}),
-                       derived=tuple(str(k) for k in data.get("derived", ())))
-        except InputError:
-            raise
-        except (KeyError, TypeError, ValueError) as exc:
-            raise InputError(f"{path}: not a valid casshell branch ({type(exc).__name__}: "
-                             f"{exc})") from None
+                       derived=derived)
+
+
+def _state(st, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """One saved state (x, lam) of a branch on n intervals, its sizes checked."""
+    x, lam = st
+    x = np.asarray([_num(v) for v in x], dtype=float)
+    lam = np.asarray([_num(v) for v in lam], dtype=float)
+    if x.shape != (3 * n + 2,) or lam.shape != (n,):
+        raise ValueError(f"a state has {x.size} unknowns and {lam.size} multipliers; the mesh "
+                         f"n = {n} needs {3 * n + 2} and {n}")
+    return x, lam
