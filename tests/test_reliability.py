@@ -484,3 +484,31 @@ def test_the_message_names_the_problem(loader_files, tmp_path, change, words):
     with pytest.raises(casshell.InputError, match="x.json") as exc:
         casshell.Solution.load(path)
     assert words in str(exc.value)
+
+
+# ------------------------------------------------------------------ 9. critical width
+@pytest.mark.parametrize("kw, words", [
+    (dict(n=100), "use n >= 112"), (dict(n=20), "n/2 = 10"),
+    (dict(params={"w": 0.5}), "conflicts"), (dict(params={"kb": -2}), "conflicts"),
+    (dict(params={"k": 1}), "conflicts"), (dict(bracket=(0.4, math.inf)), "bracket"),
+    (dict(n=100, bracket=(0.4, 1.2)), "use n >= 112")])
+def test_critical_width_refuses_before_searching(monkeypatch, kw, words):
+    from casshell.continuation import critical
+
+    monkeypatch.setattr(critical, "_root", _never)
+    with pytest.raises(casshell.InputError, match=words.replace("/", ".")):
+        casshell.critical_width("volvox", "classical", **kw)
+
+
+def test_critical_width_advice_is_enough(monkeypatch):
+    from casshell.continuation import critical
+
+    sc = casshell.get_scene("volvox")
+    critical._check_before_searching(sc, 112, (0.4, 0.8), None, True)
+    critical._check_before_searching(sc, 100, (0.4, 0.8), None, False)
+
+
+@pytest.mark.parametrize("name", ["w", "k", "kb"])
+def test_cli_critical_width_refuses_set_w_and_k(capsys, name):
+    assert main(["critical-width", "volvox", "--set", f"{name}=0.5"]) == 2
+    assert "conflicts" in capsys.readouterr().err

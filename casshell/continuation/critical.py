@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..app.progress import Progress
+from ..discrete.mesh import check_resolution, make_mesh
 from ..errors import InputError, SolverError
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
@@ -148,6 +149,28 @@ def _root(scene, model, n, bracket, k_stop, params, xtol, log, bar):
     return w_star, k, d
 
 
+def _check_before_searching(sc, n, bracket, params, error_estimate) -> None:
+    """Everything the search would refuse only after minutes of tracing: w and k given
+    (the search varies them), n/2 of the error estimate too small, a mesh (n, and n/2 of
+    the estimate) that does not resolve the steps at the bracket's widths."""
+    for key in params or {}:
+        if sc.aliases.get(key, (key,))[0] in ("w", "k"):
+            raise InputError(f"parameter {key} conflicts with the critical-width search, "
+                             f"which varies w and k")
+    if error_estimate:
+        try:
+            check_n(n // 2)
+        except InputError:
+            raise InputError(f"the error estimate repeats the search on n/2 = {n // 2} "
+                             f"intervals: use n >= 32, or no error estimate") from None
+    levels = ((n, 1),) + (((n // 2, 2),) if error_estimate else ())
+    for w in bracket:
+        p = sc.resolve(params, w=w, k=0.0)
+        for m, factor in levels:
+            check_resolution(sc, p, make_mesh(sc, p, m), factor=factor,
+                             remesh=lambda q, p=p, f=factor: make_mesh(sc, p, q // f))
+
+
 def critical_width(scene="volvox", model="classical", *, n: int = DEFAULT_N,
                    bracket: tuple[float, float] = (0.4, 0.8), k_stop: float = 12.0,
                    params: dict | None = None, xtol: float = 1e-5,
@@ -158,9 +181,13 @@ def critical_width(scene="volvox", model="classical", *, n: int = DEFAULT_N,
     sc, md = get_scene(scene), get_model(model)
     if "w" not in sc.names or "k" not in sc.names:
         raise InputError(f"scene {sc.name!r} has no bend width w and curvature k")
-    lo, hi = bracket
-    if not (0 < lo < hi):
+    try:
+        lo, hi = (float(b) for b in bracket)
+    except (TypeError, ValueError):
+        raise InputError(f"bracket must be two numbers (lo, hi), not {bracket!r}") from None
+    if not (0 < lo < hi < math.inf):
         raise InputError(f"bracket must satisfy 0 < lo < hi, not {bracket!r}")
+    _check_before_searching(sc, n, (lo, hi), params, error_estimate)
     t0 = time.perf_counter()
     log: list = []
     with Progress(f"critical width ({md.name})", 0, 30, progress) as bar:
