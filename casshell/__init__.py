@@ -10,17 +10,26 @@ from __future__ import annotations
 
 __version__ = "0.2.0"
 
-from .continuation.analysis import Equilibrium, equilibria_at, lowest_path, maxwell_points
-from .continuation.branch import Branch, BranchPoint, Fold, Maxwell
-from .continuation.critical import CriticalWidth, critical_width
-from .continuation.trace import TraceOptions, trace
-from .discrete.mesh import MeshSpec
+import importlib as _importlib
+
 from .errors import CasshellError, CasshellWarning, ConstrictionError, InputError, SolverError
-from .problem.models import MODELS, EnergyModel, get_model, register
-from .problem.scene import FREE, POLE, Param, Scene
-from .problem.scenes import SCENES, get_scene
-from .results import ErrorEstimate, Reason, Result, Solution, Solver, Status
-from .solvers.cascade import DEFAULT_N, solve
+
+# The rest of the public API is imported on first use (PEP 562): ``import casshell`` and
+# the command line's start do not load CasADi, SciPy and NumPy before they are needed
+# (and an interrupt while they load is the command line's to report, not a traceback).
+_LAZY = {
+    ".continuation.analysis": ("Equilibrium", "equilibria_at", "lowest_path", "maxwell_points"),
+    ".continuation.branch": ("Branch", "BranchPoint", "Fold", "Maxwell"),
+    ".continuation.critical": ("CriticalWidth", "critical_width"),
+    ".continuation.trace": ("TraceOptions", "trace"),
+    ".discrete.mesh": ("MeshSpec",),
+    ".problem.models": ("MODELS", "EnergyModel", "get_model", "register"),
+    ".problem.scene": ("FREE", "POLE", "Param", "Scene"),
+    ".problem.scenes": ("SCENES", "get_scene"),
+    ".results": ("ErrorEstimate", "Reason", "Result", "Solution", "Solver", "Status"),
+    ".solvers.cascade": ("DEFAULT_N", "solve"),
+}
+_WHERE = {name: module for module, names in _LAZY.items() for name in names}
 
 __all__ = [
     "__version__",
@@ -36,3 +45,21 @@ __all__ = [
     # errors
     "CasshellError", "CasshellWarning", "InputError", "ConstrictionError", "SolverError",
 ]
+
+
+def __getattr__(name: str):
+    module = _WHERE.get(name)
+    if module is not None:
+        value = getattr(_importlib.import_module(module, __name__), name)
+        globals()[name] = value
+        return value
+    try:  # a subpackage (casshell.viz, casshell.verify, ...)
+        return _importlib.import_module(f"{__name__}.{name}")
+    except ModuleNotFoundError as exc:
+        if exc.name != f"{__name__}.{name}":
+            raise
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

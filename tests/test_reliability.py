@@ -512,3 +512,75 @@ def test_critical_width_advice_is_enough(monkeypatch):
 def test_cli_critical_width_refuses_set_w_and_k(capsys, name):
     assert main(["critical-width", "volvox", "--set", f"{name}=0.5"]) == 2
     assert "conflicts" in capsys.readouterr().err
+
+
+def test_ascii_terminal_gets_plus_minus():
+    out = _cli("solve", "volvox", "--n", "200", PYTHONIOENCODING="ascii")
+    assert out.returncode == 0, out.stderr
+    assert "(+/- " in out.stdout and "Traceback" not in out.stderr
+
+
+def test_broken_pipe_is_quiet():
+    """``casshell ... | head``: the reader went away; no traceback, and not status 1 (a
+    solve that did not converge) but 141, as a process ended by SIGPIPE."""
+    for args in (["scenes"], ["solve", "volvox", "--n", "200", "--json"]):
+        proc = subprocess.Popen([sys.executable, "-m", "casshell", *args], env=_env(),
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        proc.stdout.close()  # before anything is written
+        err = proc.stderr.read().decode()
+        proc.stderr.close()
+        assert proc.wait(timeout=120) == 141, err
+        assert "Traceback" not in err and "BrokenPipe" not in err, err
+
+
+def test_interrupt_while_importing_is_one_line(tmp_path):
+    """Ctrl-C while CasADi is being imported (made certain here by a casadi that raises
+    KeyboardInterrupt on import): "casshell: interrupted", status 130, no traceback."""
+    fake = tmp_path / "casadi"
+    fake.mkdir()
+    (fake / "__init__.py").write_text("raise KeyboardInterrupt\n")
+    env = _env()
+    env["PYTHONPATH"] = os.pathsep.join((str(tmp_path), env["PYTHONPATH"]))
+    for args in (["solve", "volvox"], ["scenes"], ["--version"]):
+        out = subprocess.run([sys.executable, "-m", "casshell", *args], capture_output=True,
+                             text=True, env=env, timeout=60)
+        if args == ["--version"]:  # needs nothing heavy at all
+            assert out.returncode == 0 and out.stdout.startswith("casshell "), out.stderr
+            continue
+        assert out.returncode == 130 and out.stderr == "casshell: interrupted\n", out.stderr
+
+
+def test_import_casshell_is_light():
+    code = "import sys, casshell; print('casadi' in sys.modules); casshell.solve; print('casadi' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=_env(), timeout=120)
+    assert out.stdout.split() == ["False", "True"], out.stderr
+
+
+def test_progress_says_interrupted_not_done(capsys, monkeypatch):
+    import io
+
+    from casshell.app.progress import Progress
+    from casshell.continuation.core import Continuer
+
+    for exc, word in ((KeyboardInterrupt, "interrupted"), (RuntimeError, "stopped")):
+        stream = io.StringIO()
+        with pytest.raises(exc):
+            with Progress("trace k", 0, 1, enabled=True, stream=stream):
+                raise exc()
+        assert word in stream.getvalue() and "done" not in stream.getvalue()
+
+    calls = []
+
+    def correct(self, *a, **k):
+        calls.append(1)
+        if len(calls) > 3:
+            raise KeyboardInterrupt
+        return real(self, *a, **k)
+
+    real = Continuer.correct
+    monkeypatch.setattr(Continuer, "correct", correct)
+    assert main(["trace", "volvox", "--model", "classical", "--n", "100", "--stop", "5"]) == 130
+    err = capsys.readouterr().err
+    assert "interrupted after" in err and "done" not in err
+    assert err.rstrip().endswith("casshell: interrupted")

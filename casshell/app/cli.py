@@ -3,7 +3,8 @@
 
 Every user mistake (unknown parameter, bad value, constriction, ...) prints one line
 ``casshell: error: ...`` and exits with status 2; ``--debug`` shows the traceback.
-A solve that did not converge exits with status 1.
+A solve that did not converge exits with status 1; an interrupt (Ctrl-C) with 130, a
+closed output pipe (``casshell ... | head``) quietly with 141.
 """
 from __future__ import annotations
 
@@ -31,12 +32,21 @@ def _parse_set(items: list[str]) -> dict[str, str]:
     return out
 
 
+def _plus_minus() -> str:
+    """The sign for error bars: "±" where the output's encoding has it, else "+/-"."""
+    try:
+        "±".encode(getattr(sys.stdout, "encoding", None) or "ascii")
+        return "±"
+    except (LookupError, UnicodeEncodeError):
+        return "+/-"
+
+
 def _fmt(x: float | None, err: float | None = None) -> str:
     if x is None:
         return "n/a"
     if err is None or not math.isfinite(err):
         return f"{x:.10g}"
-    return f"{x:.10g}  (± {err:.1e})"
+    return f"{x:.10g}  ({_plus_minus()} {err:.1e})"
 
 
 def _print_solution(sol) -> None:
@@ -323,13 +333,44 @@ def _one_line_warnings() -> None:
     warnings.showwarning = show
 
 
+BROKEN_PIPE = 141  # the exit status of a process ended by SIGPIPE (128 + 13)
+
+
+def _tolerant_streams() -> None:
+    """Characters the terminal's encoding lacks are escaped, not a UnicodeEncodeError."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.reconfigure(errors="backslashreplace")
+        except (AttributeError, ValueError, OSError):
+            pass
+
+
+def _drop_stdout() -> None:
+    """After a broken pipe: point stdout at /dev/null, so that the flush at exit is
+    quiet too."""
+    import os
+
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     debug = "--debug" in argv
+    _tolerant_streams()
     _one_line_warnings()
     try:
+        if argv[:1] == ["--version"]:  # without building the parser (which loads CasADi)
+            from .. import __version__
+
+            print(f"casshell {__version__}")
+            return 0
         args = build_parser().parse_args(argv)
-        return args.func(args)
+        code = args.func(args)
+        sys.stdout.flush()  # a reader that went away shows here, not at exit
+        return code
     except CasshellError as exc:
         if debug:
             raise
@@ -338,6 +379,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("casshell: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # casshell ... | head: the reader has all it wanted
+        _drop_stdout()
+        return BROKEN_PIPE
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -11,7 +11,8 @@ class Progress:
     """``with Progress("trace k", 0, 12) as bar: bar.update(value, note)``.
 
     Shown when ``enabled`` (default: stderr is a terminal); redraws at most ten times a
-    second and ends with a newline and the elapsed time.
+    second and ends with a newline, the elapsed time and how it ended ("done",
+    "interrupted" by Ctrl-C, or "stopped" by an error).
     """
 
     def __init__(self, label: str, start: float, stop: float, enabled: bool | None = None,
@@ -40,9 +41,11 @@ class Progress:
         self.stream.write(f"\r{self.label} [{bar:<30}] {value:.4g}/{self.stop:.4g} {note}   ")
         self.stream.flush()
 
-    def __exit__(self, *exc):
+    def __exit__(self, exc_type, *exc):
         if self.enabled:
-            self.stream.write(f"\r{self.label} done in {time.perf_counter() - self._t0:.1f} s "
+            how = ("done in" if exc_type is None else "interrupted after"
+                   if issubclass(exc_type, KeyboardInterrupt) else "stopped after")
+            self.stream.write(f"\r{self.label} {how} {time.perf_counter() - self._t0:.1f} s "
                               f"{self.note}" + " " * 30 + "\n")
             self.stream.flush()
         return False
