@@ -1,6 +1,7 @@
 """Fuzz campaign: casshell.solve on random smooth scenes and random (also bad) inputs.
 
 Run:  python benchmarks/fuzz_campaign.py --cases 1000 --seed 0 [--loader-cases 500]
+      [--environment 24]
 
 Every case is classified (:func:`run_case`) as one of
 
@@ -29,6 +30,17 @@ the wrong length, parameters that do not fit the scene, ...): each must load if 
 naming the file.  Outcomes ``loaded``, ``refused``, ``refused_without_path``, ``crash``;
 anomalies (each must be 0) ``crash``, ``refused_without_path``, ``corrupt_loaded``,
 ``valid_refused``.
+
+Environment cases (``--environment``, :func:`environment_campaign`): ``casshell solve``
+in a fresh process under one fault of the compiled-kernel cache (:data:`ENV_FAULTS`:
+libraries truncated, half-written, garbage (also with a matching checksum), emptied or
+without their checksum; a compiler that writes empty files; no compiler; a read-only
+cache; a full disk; a file where the cache should be; ``CASSHELL_JIT=0``).  Each must
+exit 0 without a traceback and with at most a one-line warning, give the energy and d
+of a clean run to 1e-12, and leave the cache healthy (damaged libraries rebuilt and
+verified, no empty or half-written library, a read-only cache untouched).  Outcomes
+``ok`` and the failures ``failed``, ``traceback``, ``noisy``, ``wrong_numbers``,
+``cache_not_healthy`` (each must be 0).
 
 The generator (:func:`make_case`) is written against a small ``draw`` interface so
 that the same code serves this script (:class:`NumpyDraw`, a seeded numpy RNG) and the
@@ -599,6 +611,159 @@ def loader_campaign(cases: int, seed: int, keep: int = 5) -> dict:
             "kinds": dict(sorted(kinds.items())), "anomalous": bad}
 
 
+# ---------------------------------------------------------------------------- environment
+# Faults of the compiled-kernel cache's environment (benchmarks/env_faults.py): each case
+# runs ``casshell solve --json`` in a fresh process with one fault and must exit 0,
+# without a traceback, with at most one line on stderr (the one-line warning), the same
+# energy and d as a clean run (to 1e-12), and a cache left healthy (damaged libraries
+# rebuilt and verified, nothing half-written or poisoned).
+ENV_FAULTS = ("truncated", "half", "garbage", "empty", "garbage, checksum to match",
+              "missing checksum", "empty-writing compiler", "no compiler", "read-only cache",
+              "full disk", "cache path is a file", "CASSHELL_JIT=0")
+ENV_OUTCOMES = ("ok", "failed", "traceback", "noisy", "wrong_numbers", "cache_not_healthy")
+ENV_MODELS = ("classical", "large-bending")
+ENV_NS = (200, 400)
+ENV_REFERENCE = (1.0, 0.3)  # (k, w) of the runs that fill the caches to damage
+
+
+def _env_solve(cache: Path, argv: list[str], prelude: str = "", **extra):
+    import os
+    import subprocess
+
+    env = {k: v for k, v in os.environ.items() if k not in ("CASSHELL_JIT", "CASSHELL_CACHE_MAX_MB")}
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (_ROOT, env.get("PYTHONPATH")) if p)
+    env["CASSHELL_CACHE"] = str(cache)
+    env.update(extra)
+    code = prelude + ("import sys\nfrom casshell.app.cli import main\n"
+                      f"sys.exit(main({argv!r}))\n")
+    return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                          text=True, timeout=600)
+
+
+def _argv(model: str, n: int, k: float, w: float) -> list[str]:
+    return ["solve", "volvox", "--model", model, "--n", str(n), "--set", f"k={k!r}",
+            "--set", f"w={w!r}", "--json"]
+
+
+def environment_case(faults, draw, work: Path, references: dict, index: int,
+                     kind: str | None = None) -> dict:
+    """One environment fault (module comment above): run and classify.  A damaged
+    cache is a copy of the cache a clean run of the same solve filled (``references``,
+    by model and n), so that every library in it is one the run loads."""
+    import shutil
+
+    kind = kind or draw.choice(ENV_FAULTS)
+    model, n = draw.choice(ENV_MODELS), draw.choice(ENV_NS)
+    k, w = round(draw.uniform(0.0, 5.0), 6), round(draw.uniform(0.2, 0.4), 6)
+    reference_cache = references.get((model, n))
+    if kind in faults.DAMAGE or kind in ("missing checksum", "read-only cache"):
+        k, w = ENV_REFERENCE
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", _WARNING)
+        ref = casshell.solve("volvox", model, n=n, k=k, w=w)
+    cache = work / f"cache{index}"
+    extra, prelude, damaged = {}, "", []
+    if kind in faults.DAMAGE or kind == "missing checksum":
+        shutil.copytree(reference_cache, cache)
+        libs = faults.libraries(cache)
+        damaged = [lib for lib in libs if draw.chance(0.5)] or [draw.choice(libs)]
+        for lib in damaged:
+            if kind == "missing checksum":
+                lib.with_name(lib.name + ".sha256").unlink()
+            else:
+                faults.DAMAGE[kind](lib, lib.read_bytes())
+    elif kind == "empty-writing compiler":
+        extra["PATH"] = faults.install_compiler(work / f"bin{index}", faults.EMPTY_COMPILER)
+    elif kind == "no compiler":
+        (work / f"empty{index}").mkdir()
+        extra["PATH"] = str(work / f"empty{index}")
+    elif kind == "read-only cache":
+        shutil.copytree(reference_cache, cache)
+        for lib in faults.libraries(cache):  # some libraries missing: built privately
+            if draw.chance(0.5):
+                lib.unlink()
+                lib.with_name(lib.name + ".sha256").unlink()
+        prelude = faults.simulation_prelude(cache, "read-only")
+    elif kind == "full disk":
+        prelude = faults.simulation_prelude(cache, "full")
+    elif kind == "cache path is a file":
+        cache.write_text("not a directory")
+    elif kind == "CASSHELL_JIT=0":
+        extra["CASSHELL_JIT"] = "0"
+    before = {p: p.stat().st_mtime_ns for p in cache.rglob("*")} if kind == "read-only cache" else {}
+    out = _env_solve(cache, _argv(model, n, k, w), prelude, **extra)
+    res = {"fault": kind, "model": model, "n": n, "k": k, "w": w, "returncode": out.returncode,
+           "stderr": out.stderr[-2000:], "damaged": len(damaged)}
+    lines = [line for line in out.stderr.splitlines() if line.strip()]
+    if "Traceback" in out.stderr:
+        res["outcome"] = "traceback"
+    elif out.returncode != 0:
+        res["outcome"] = "failed"
+    elif len(lines) > 1:
+        res["outcome"] = "noisy"
+    else:
+        got = json.loads(out.stdout)
+        same = all(abs(got[key] - getattr(ref, key)) <= 1e-12 * abs(getattr(ref, key))
+                   for key in ("energy", "d"))
+        healthy = _cache_healthy(faults, kind, cache, damaged, before)
+        res["outcome"] = "ok" if same and healthy else ("wrong_numbers" if not same
+                                                        else "cache_not_healthy")
+    return res
+
+
+def _cache_healthy(faults, kind, cache: Path, damaged: list, before: dict) -> bool:
+    """What the cache must look like after the run with this fault."""
+    if kind in faults.DAMAGE or kind == "missing checksum":
+        return all(faults.verified(lib) for lib in damaged)  # rebuilt and checksummed
+    if kind in ("empty-writing compiler", "full disk"):  # no poison, nothing half-written
+        return not any(p.is_file() and p.stat().st_size == 0 for p in cache.rglob("*")) and \
+            all(faults.verified(lib) for lib in faults.libraries(cache))
+    if kind == "read-only cache":  # untouched
+        return {p: p.stat().st_mtime_ns for p in cache.rglob("*")} == before
+    return True
+
+
+def environment_campaign(cases: int, seed: int, keep: int = 5, progress: bool = True) -> dict:
+    """``cases`` environment faults (the kinds in turn, the rest drawn at random)."""
+    import tempfile
+
+    from casshell import jit
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import env_faults as faults
+
+    draw = NumpyDraw(np.random.default_rng(seed))
+    counts = {k: 0 for k in ENV_OUTCOMES}
+    by_fault: dict[str, dict[str, int]] = {}
+    bad = []
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        references = {}
+        if jit.jit_available():  # the caches of clean runs, to damage
+            for model in ENV_MODELS:
+                for n in ENV_NS:
+                    references[model, n] = work / f"reference-{model}-{n}"
+                    out = _env_solve(references[model, n], _argv(model, n, *ENV_REFERENCE))
+                    if out.returncode != 0:
+                        raise RuntimeError(f"the reference run failed: {out.stderr[-2000:]}")
+        for i in range(cases):
+            kind = ENV_FAULTS[i] if i < len(ENV_FAULTS) else None
+            if not jit.jit_available() and (kind or "") not in ("no compiler", "CASSHELL_JIT=0"):
+                kind = draw.choice(("no compiler", "CASSHELL_JIT=0"))
+            res = environment_case(faults, draw, work, references, i, kind)
+            counts[res["outcome"]] += 1
+            entry = by_fault.setdefault(res["fault"], {})
+            entry[res["outcome"]] = entry.get(res["outcome"], 0) + 1
+            if res["outcome"] != "ok" and len(bad) < keep:
+                bad.append(res)
+            if progress:
+                print(f"  environment {i + 1}/{cases}: {res['fault']}: {res['outcome']} "
+                      f"({time.perf_counter() - t0:.0f} s)", flush=True)
+    return {"cases": cases, "seed": seed, "counts": counts, "by_fault": by_fault,
+            "failures": bad, "seconds": time.perf_counter() - t0}
+
+
 # ---------------------------------------------------------------------------- campaign
 def campaign(cases: int, seed: int, n_range=(50, 200), keep_tracebacks=5,
              progress=True) -> dict:
@@ -689,11 +854,17 @@ def main(argv=None) -> int:
     ap.add_argument("--n-max", type=int, default=200)
     ap.add_argument("--loader-cases", type=int, default=500,
                     help="damaged solution and branch files to load (0: none)")
+    ap.add_argument("--environment", type=int, default=24,
+                    help="solves in fresh processes under faults of the compiled-kernel "
+                         "cache (damaged libraries, no or a broken compiler, read-only or "
+                         "full disk); the first ones take each fault in turn (0: none)")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "fuzz_campaign.json"))
     args = ap.parse_args(argv)
     res = campaign(args.cases, args.seed, n_range=(args.n_min, args.n_max))
     if args.loader_cases:
         res["loaders"] = loader_campaign(args.loader_cases, args.seed)
+    if args.environment:
+        res["environment"] = environment_campaign(args.environment, args.seed)
     print()
     print(f"fuzz campaign: {args.cases} cases, seed {args.seed}, n in "
           f"[{args.n_min}, {args.n_max}], threshold {THRESHOLD:g}")
@@ -725,13 +896,25 @@ def main(argv=None) -> int:
         for c in lo["anomalous"]:
             print(f"\n--- loader {c['file']} {c['kind']} {c['detail']}: {c['outcome']} "
                   f"{c.get('message', '')[:300]}\n{c.get('traceback', '')}")
+    if "environment" in res:
+        en = res["environment"]
+        print(f"\nenvironment faults: {en['cases']} solves in fresh processes, "
+              f"{en['seconds']:.0f} s")
+        for k, v in en["counts"].items():
+            print(f"  {k:<28}{v:>8}")
+        for fault, outcomes in en["by_fault"].items():
+            print(f"    {fault:<30}" + ", ".join(f"{o} {c}" for o, c in outcomes.items()))
+        for c in en["failures"]:
+            print(f"\n--- environment {c['fault']} ({c['model']}, n={c['n']}): {c['outcome']}, "
+                  f"exit {c['returncode']}\n{c['stderr'][-1000:]}")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(_jsonable(res), indent=1, allow_nan=True, default=repr))
     print(f"wrote {out}")
     bad = (res["counts"]["crash"] + res["counts"]["converged_but_failed_check"]
            + sum(res["anomalies"].values())
-           + sum(res.get("loaders", {}).get("anomalies", {}).values()))
+           + sum(res.get("loaders", {}).get("anomalies", {}).values())
+           + sum(v for k, v in res.get("environment", {}).get("counts", {}).items() if k != "ok"))
     return 1 if bad else 0
 
 

@@ -10,8 +10,6 @@ state; what needs fresh library handles runs in a subprocess.
 from __future__ import annotations
 
 import ctypes
-import hashlib
-import inspect
 import json
 import os
 import platform
@@ -27,6 +25,12 @@ import casadi as ca
 import pytest
 
 from casshell import jit
+from helpers import benchmark
+
+faults = benchmark("env_faults")
+DAMAGE = faults.DAMAGE
+_libraries, _verified = faults.libraries, faults.verified
+_simulate, _simulation_prelude = faults.simulate, faults.simulation_prelude
 
 REPO = Path(__file__).resolve().parents[1]
 # the command line's entry point (casshell.cli:main), wherever the project declares it
@@ -86,18 +90,6 @@ def _check(out, reference, max_lines=1):
     return lines
 
 
-def _libraries(root) -> list[Path]:
-    return sorted(Path(root).glob("*/*.so"))
-
-
-def _verified(lib: Path) -> bool:
-    """A complete library whose recorded checksum matches."""
-    data = lib.read_bytes()
-    sums = lib.with_name(lib.name + ".sha256")
-    return (data[:4] == b"\x7fELF" and sums.exists()
-            and sums.read_text().split()[:1] == [hashlib.sha256(data).hexdigest()])
-
-
 def _replace_bytes(path: Path, data: bytes):
     """New contents under the same name (a new file: this process may have the old one
     mapped, and must not see it change)."""
@@ -130,103 +122,6 @@ def _casadi_function(name):
     return ca.Function(name, [x], [ca.sin(x) * 2 + x**2])
 
 
-def _simulate(root, kind):
-    """Make changes below ``root`` fail as on a read-only file system ("read-only":
-    EROFS for every write, creation, removal, rename or time stamp) or a full one
-    ("full": files and directories can be made, but writing data gives ENOSPC).  Python-
-    level only (the compiler and CasADi's own file writes are not affected).  Returns the
-    function that undoes it.  Self-contained: subprocesses run its source."""
-    import builtins
-    import errno
-    import io
-    import os
-
-    root = os.path.abspath(os.fspath(root))
-    code = errno.EROFS if kind == "read-only" else errno.ENOSPC
-    saved = {}
-
-    def inside(path):
-        if isinstance(path, int):
-            try:
-                path = os.readlink(f"/proc/self/fd/{path}")
-            except OSError:
-                return False
-        try:
-            p = os.path.abspath(os.fsdecode(path))
-        except TypeError:
-            return False
-        return p == root or p.startswith(root + os.sep)
-
-    def error(path=None):
-        return OSError(code, os.strerror(code), *([os.fsdecode(path)] if path else []))
-
-    def patch(module, name, new):
-        saved[(module, name)] = getattr(module, name)
-        setattr(module, name, new)
-
-    class FullFile:
-        def __init__(self, fh):
-            self._fh = fh
-
-        def write(self, data):
-            if len(data):
-                raise error()
-            return 0
-
-        def __enter__(self):
-            return self
-
-        def __exit__(self, *exc):
-            self._fh.close()
-
-        def __getattr__(self, name):
-            return getattr(self._fh, name)
-
-    real_open = io.open
-
-    def fake_open(file, mode="r", *args, **kwargs):
-        if any(c in mode for c in "wax+") and inside(file):
-            if kind == "read-only":
-                raise error(file if not isinstance(file, int) else None)
-            return FullFile(real_open(file, mode, *args, **kwargs))
-        return real_open(file, mode, *args, **kwargs)
-
-    patch(io, "open", fake_open)
-    patch(builtins, "open", fake_open)
-    if kind == "read-only":
-        real_os_open = os.open
-        writing = os.O_WRONLY | os.O_RDWR | os.O_CREAT | os.O_TRUNC | os.O_APPEND
-
-        def fake_os_open(path, flags, mode=0o777, *, dir_fd=None):
-            if flags & writing and inside(path):
-                raise error(path)
-            return real_os_open(path, flags, mode, dir_fd=dir_fd)
-
-        patch(os, "open", fake_os_open)
-        for name in ("mkdir", "rmdir", "unlink", "remove", "utime", "chmod"):
-            def one(path, *a, _real=getattr(os, name), **k):
-                if inside(path):
-                    raise error(path)
-                return _real(path, *a, **k)
-            patch(os, name, one)
-        for name in ("replace", "rename"):
-            def two(src, dst, *a, _real=getattr(os, name), **k):
-                if inside(src) or inside(dst):
-                    raise error(dst)
-                return _real(src, dst, *a, **k)
-            patch(os, name, two)
-
-    def undo():
-        for (module, name), value in saved.items():
-            setattr(module, name, value)
-
-    return undo
-
-
-def _simulation_prelude(root, kind):
-    return inspect.getsource(_simulate) + f"_simulate({str(root)!r}, {kind!r})\n"
-
-
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     """A solve into an empty cache: its energy and displacement, and the filled cache."""
@@ -238,18 +133,6 @@ def reference(tmp_path_factory):
 
 
 # -- damaged libraries ----------------------------------------------------------------
-
-DAMAGE = {
-    "truncated": lambda lib, data: lib.write_bytes(data[:64]),  # "file too short"
-    "half": lambda lib, data: lib.write_bytes(data[: len(data) // 2]),  # SIGBUS if loaded
-    "garbage": lambda lib, data: lib.write_bytes(os.urandom(len(data))),  # invalid ELF
-    "empty": lambda lib, data: lib.write_bytes(b""),
-    # garbage with a matching checksum: caught only when it fails to load
-    "garbage, checksum to match": lambda lib, data: (
-        lib.write_bytes(g := os.urandom(len(data))),
-        lib.with_name(lib.name + ".sha256").write_text(hashlib.sha256(g).hexdigest() + "\n")),
-}
-
 
 @needs_compiler
 @pytest.mark.parametrize("damage", list(DAMAGE))
@@ -298,29 +181,17 @@ def test_unverified_library_is_rebuilt_not_used(damage, cache, monkeypatch):
 
 # -- broken, missing compiler ------------------------------------------------------
 
-STUB = """#!/bin/sh
-if [ "$1" = "--version" ]; then echo "gcc (casshell test) 1.0"; exit 0; fi
-"""
-
-
 @needs_compiler
 def test_compiler_writing_empty_files_leaves_no_poison(reference, cache, tmp_path):
     bindir = tmp_path / "bin"
     bindir.mkdir()
 
-    def install(body):
-        for name in ("gcc", "cc"):
-            (bindir / name).write_text(STUB + body)
-            (bindir / name).chmod(0o755)
-
-    path = f"{bindir}{os.pathsep}{os.environ.get('PATH', '')}"
-    install('out=""\n'
-            'while [ $# -gt 0 ]; do if [ "$1" = "-o" ]; then out="$2"; shift; fi; shift; done\n'
-            ': > "$out"\nexit 0\n')  # succeeds, writes an empty file
+    path = faults.install_compiler(bindir, faults.EMPTY_COMPILER)  # succeeds, writes nothing
     lines = _check(_solve(cache, PATH=path), reference)
     assert len(lines) == 1 and "CompilationWarning" in lines[0], lines
     assert _libraries(cache) == []
-    install(f'exec {COMPILER} "$@"\n')  # repaired in place: same path and version, same keys
+    # repaired in place: same path and version, same keys
+    faults.install_compiler(bindir, f'exec {COMPILER} "$@"\n')
     _check(_solve(cache, PATH=path), reference, max_lines=0)
     libs = _libraries(cache)
     assert len(libs) >= 5 and all(_verified(lib) for lib in libs)

@@ -310,11 +310,13 @@ def test_wrong_typed_arguments_are_input_errors(what):
 def test_campaign_script_smoke(tmp_path):
     out = tmp_path / "fc.json"
     code = fc.main(["--cases", "4", "--seed", "3", "--n-min", "40", "--n-max", "60",
-                    "--out", str(out)])
+                    "--loader-cases", "30", "--environment", "0", "--out", str(out)])
     import json
 
     res = json.loads(out.read_text())
     assert sum(res["counts"].values()) == 4
+    assert sum(res["loaders"]["counts"].values()) == 30 and "environment" not in res
+    assert not any(res["loaders"]["anomalies"].values())
     assert code == (1 if res["counts"]["crash"] + res["counts"]["converged_but_failed_check"]
                     + sum(res["anomalies"].values()) else 0)
 
@@ -334,3 +336,13 @@ def test_rounding_floor_of_the_independent_check():
     floor = stationarity.rounding_floor(stiff)
     assert floor > 1e-2 * THRESHOLD
     assert projected_gradient(stiff)["relative"] <= 10 * floor
+
+
+@pytest.mark.skipif(not casshell.jit.jit_available(), reason="no C compiler")
+def test_campaign_environment_cases():
+    """Two faults of the compiled-kernel cache in fresh processes (the campaign's first
+    kinds: truncated and half-written libraries): the same numbers, one line at most, a
+    healed cache."""
+    res = fc.environment_campaign(2, seed=5, progress=False)
+    assert res["counts"]["ok"] == 2, res["failures"]
+    assert set(res["by_fault"]) == set(fc.ENV_FAULTS[:2])
