@@ -28,7 +28,7 @@ from ..problem.models import get_model
 from ..problem.scenes import get_scene
 from ..results import versions
 from ..solvers.cascade import DEFAULT_N, check_n
-from ..solvers.newton import accept
+from ..solvers.newton import accept, turning
 from .branch import Branch, Fold
 from .core import Continuer
 from .system import ShellSystem
@@ -284,7 +284,8 @@ def _trace_natural(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_msg
                                                    options=_WARM if x is not None else None)
             ok = stats.get("return_status") in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
             if ok:
-                ok = accept(*disc.nlp.stationarity(tr.nodes, pv, x1, lam1)).ok
+                ok = accept(*disc.nlp.stationarity(tr.nodes, pv, x1, lam1),
+                            turn=turning(disc.split(x1).psit)).ok
             shape = x1[disc.layout.nodal] if ok else None
             jump = ok and _jumped(history, mu, shape)
             if not ok or jump:
