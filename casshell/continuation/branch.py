@@ -213,10 +213,13 @@ class Branch:
 
 def _state(st, n: int) -> tuple[np.ndarray, np.ndarray]:
     """One saved state (x, lam) of a branch on n intervals, its sizes checked."""
+    from ..discrete.layout import Layout
+
+    layout = Layout(n)
     x, lam = st
     x = np.asarray([_num(v) for v in x], dtype=float)
     lam = np.asarray([_num(v) for v in lam], dtype=float)
-    if x.shape != (3 * n + 2,) or lam.shape != (n,):
+    if x.shape != (layout.nx,) or lam.shape != (layout.m,):
         raise ValueError(f"a state has {x.size} unknowns and {lam.size} multipliers; the mesh "
-                         f"n = {n} needs {3 * n + 2} and {n}")
+                         f"n = {n} needs {layout.nx} and {layout.m}")
     return x, lam
