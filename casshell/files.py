@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import stat
 import tempfile
 from pathlib import Path
 
@@ -78,12 +79,24 @@ def atomic_path(path: str | Path):
         raise InputError(f"cannot write {path}: {_reason(exc)}") from None
     try:
         yield Path(tmp)
+        os.chmod(tmp, _mode(path))
         os.replace(tmp, path)
     except OSError as exc:
         raise InputError(f"cannot write {path}: {_reason(exc)}") from None
     finally:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
+
+
+def _mode(path: Path) -> int:
+    """The permissions the file gets: those of the file it replaces, else what the
+    umask gives a new file (a temporary file is private: 0600)."""
+    try:
+        return stat.S_IMODE(path.stat().st_mode)
+    except OSError:
+        mask = os.umask(0)
+        os.umask(mask)
+        return 0o666 & ~mask
 
 
 def atomic_write(path: str | Path, data: str | bytes) -> Path:

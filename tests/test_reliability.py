@@ -584,3 +584,15 @@ def test_progress_says_interrupted_not_done(capsys, monkeypatch):
     err = capsys.readouterr().err
     assert "interrupted after" in err and "done" not in err
     assert err.rstrip().endswith("casshell: interrupted")
+
+
+def test_atomic_writes_keep_ordinary_permissions(tmp_path):
+    from casshell.files import atomic_write
+
+    plain = tmp_path / "plain.txt"
+    plain.write_text("x")
+    atomic_write(tmp_path / "new.txt", "x")
+    assert (tmp_path / "new.txt").stat().st_mode == plain.stat().st_mode  # not 0600
+    plain.chmod(0o640)
+    atomic_write(plain, "y")
+    assert plain.stat().st_mode & 0o777 == 0o640 and plain.read_text() == "y"
