@@ -350,7 +350,9 @@ def _solution(sc, md, p, n, mesh, rf: Run, rc: Run | None, total, throw, options
         energy, d, err, _ = estimate(fine)
         note = f"coarse solve (n={n // 2}) for the error estimate stopped: {rc.status}"
     message = _join(message, note)
+    t0 = time.perf_counter()
     n_negative, others, several = _equilibria(sc, md, p, rf, rc, err, disc)
+    total += time.perf_counter() - t0  # the stability is part of the solve's cost
     message = _join(message, several)
     warn = [m for m in (message,) if m]  # not converged, no error bar, several equilibria
     if acc.at_floor:
