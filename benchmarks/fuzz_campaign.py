@@ -1,6 +1,7 @@
 """Fuzz campaign: casshell.solve on random smooth scenes and random (also bad) inputs.
 
-Run:  python benchmarks/fuzz_campaign.py --cases 1000 --seed 0
+Run:  python benchmarks/fuzz_campaign.py --cases 1000 --seed 0 [--loader-cases 500]
+      [--environment 24]
 
 Every case is classified (:func:`run_case`) as one of
 
@@ -20,6 +21,26 @@ Apart from the category, three anomalies are counted (each must be 0):
 ``empty_message`` (an error or a non-convergence without a message),
 ``bad_input_accepted`` (input known to be bad, :func:`expected_input_errors`, that did
 not raise InputError) and ``checker_exception`` (the independent check itself failed).
+
+Loader cases (``--loader-cases``, :func:`loader_campaign`): a saved solution and a
+branch (as ``casshell trace --out`` writes it) damaged at random, one of
+:data:`LOADER_KINDS` (truncated, not JSON, a newer version, a dropped key, an array of
+the wrong length, parameters that do not fit the scene, ...): each must load if intact
+(optional keys dropped, unknown keys added) and otherwise be refused with an InputError
+naming the file.  Outcomes ``loaded``, ``refused``, ``refused_without_path``, ``crash``;
+anomalies (each must be 0) ``crash``, ``refused_without_path``, ``corrupt_loaded``,
+``valid_refused``.
+
+Environment cases (``--environment``, :func:`environment_campaign`): ``casshell solve``
+in a fresh process under one fault of the compiled-kernel cache (:data:`ENV_FAULTS`:
+libraries truncated, half-written, garbage (also with a matching checksum), emptied or
+without their checksum; a compiler that writes empty files; no compiler; a read-only
+cache; a full disk; a file where the cache should be; ``CASSHELL_JIT=0``).  Each must
+exit 0 without a traceback and with at most a one-line warning, give the energy and d
+of a clean run to 1e-12, and leave the cache healthy (damaged libraries rebuilt and
+verified, no empty or half-written library, a read-only cache untouched).  Outcomes
+``ok`` and the failures ``failed``, ``traceback``, ``noisy``, ``wrong_numbers``,
+``cache_not_healthy`` (each must be 0).
 
 The generator (:func:`make_case`) is written against a small ``draw`` interface so
 that the same code serves this script (:class:`NumpyDraw`, a seeded numpy RNG) and the
@@ -360,6 +381,389 @@ def run_case(case: Case) -> dict:
     return out
 
 
+# ---------------------------------------------------------------------------- loaders
+# Damaged and mismatched casshell files: Solution.load and Branch.load must load what is
+# intact (optional keys dropped, unknown keys added) and refuse the rest with an
+# InputError naming the file; never another exception.
+SOLUTION_REQUIRED = ("format", "version", "n", "scene", "model", "params", "energy", "d",
+                     "converged", "status", "s", "rt", "zt", "psit", "sm", "fs", "es", "ephi",
+                     "Ks", "Kphi", "eta")
+SOLUTION_OPTIONAL = ("error", "energy_mesh", "d_mesh", "energy_split_mesh", "iterations",
+                     "seconds", "stationarity", "self_intersects", "interpenetrates",
+                     "min_gap", "mesh", "options", "versions", "message", "n_negative",
+                     "stable", "other_equilibria", "max_abs_eta")
+BRANCH_REQUIRED = ("format", "version", "scene", "model", "param", "params", "n", "points")
+BRANCH_OPTIONAL = ("method", "folds", "stopped", "seconds", "versions", "options", "nodes",
+                   "derived", "states", "maxwell", "lowest")
+ARRAYS = {"solution": ("s", "rt", "zt", "psit", "sm", "fs", "es", "ephi", "Ks", "Kphi", "eta"),
+          "branch": ("nodes",)}
+LOADER_KINDS = ("intact", "truncated", "empty", "not_json", "binary", "not_utf8",
+                "top_level_array", "wrong_format", "no_format", "future_version",
+                "version_zero", "version_string", "version_bool", "drop_required",
+                "drop_optional", "extra_key", "null_required", "wrong_type", "short_array",
+                "long_array", "string_in_array", "n_float", "n_negative", "unknown_scene",
+                "unknown_model", "params_not_object", "params_unknown_name",
+                "params_missing_name", "byte_flip", "directory", "missing_file")
+SOLUTION_KINDS = ("status_bad", "mesh_bad", "converged_string")
+BRANCH_KINDS = ("points_not_list", "point_missing_key", "point_value_string", "states_count",
+                "state_size", "nodes_order", "fold_after", "param_unknown", "derived_unknown",
+                "options_bad")
+LOADER_OUTCOMES = ("loaded", "refused", "refused_without_path", "crash")
+LOADER_ANOMALIES = ("crash", "refused_without_path", "corrupt_loaded", "valid_refused")
+
+
+def _wrong_type(value):
+    """A JSON value of another type."""
+    if isinstance(value, dict):
+        return [1, 2]
+    if isinstance(value, list):
+        return {"a": 1}
+    if isinstance(value, str):
+        return 5
+    if isinstance(value, bool):
+        return "yes"
+    return "x"
+
+
+def mutate_file(draw, kind: str, data: dict, what: str) -> tuple[bytes | None, str, str]:
+    """(file bytes, expectation, detail) for one damage of the file ``data`` (a
+    ``what`` = "solution" or "branch" file); bytes None: "directory" or "missing_file".
+    The expectation is "load", "refuse" or "either" (a flipped byte may leave valid
+    JSON, e.g. another digit)."""
+    d = json.loads(json.dumps(data))
+    required = SOLUTION_REQUIRED if what == "solution" else BRANCH_REQUIRED
+    optional = SOLUTION_OPTIONAL if what == "solution" else BRANCH_OPTIONAL
+    text = json.dumps(d).encode()
+    if kind == "intact":
+        return text, "load", ""
+    if kind == "truncated":
+        cut = draw.integer(0, len(text) - 1)
+        return text[:cut], "refuse", f"cut at {cut} of {len(text)}"
+    if kind == "empty":
+        return b"", "refuse", ""
+    if kind == "not_json":
+        return b"casshell solution, honest", "refuse", ""
+    if kind == "binary":
+        return bytes(draw.integer(0, 255) for _ in range(64)), "refuse", ""
+    if kind == "not_utf8":
+        return b'{"format": "\xff\xfe"}', "refuse", ""
+    if kind == "top_level_array":
+        return json.dumps([d]).encode(), "refuse", ""
+    if kind == "byte_flip":
+        i = draw.integer(0, len(text) - 1)
+        flipped = text[:i] + bytes([text[i] ^ (1 << draw.integer(0, 7))]) + text[i + 1:]
+        return flipped, "either", f"byte {i}"
+    if kind in ("directory", "missing_file"):
+        return None, "refuse", ""
+    detail = ""
+    if kind == "wrong_format":
+        d["format"] = "casshell.solution" if what == "branch" else "casshell.branch"
+    elif kind == "no_format":
+        del d["format"]
+    elif kind == "future_version":
+        d["version"] = 99
+    elif kind == "version_zero":
+        d["version"] = 0
+    elif kind == "version_string":
+        d["version"] = str(d["version"])
+    elif kind == "version_bool":
+        d["version"] = True
+    elif kind == "drop_required":
+        detail = draw.choice([k for k in required if k in d])
+        del d[detail]
+    elif kind == "drop_optional":
+        detail = draw.choice([k for k in optional if k in d])
+        del d[detail]
+        return json.dumps(d).encode(), "load", detail
+    elif kind == "extra_key":
+        d["from_the_future"] = {"x": [1, 2, 3]}
+        return json.dumps(d).encode(), "load", ""
+    elif kind == "null_required":  # null is NaN for a number: only the others
+        detail = draw.choice([k for k in required if k in d and k not in ("energy", "d")])
+        d[detail] = None
+    elif kind == "wrong_type":
+        detail = draw.choice([k for k in required if k in d])
+        d[detail] = _wrong_type(d[detail])
+    elif kind in ("short_array", "long_array", "string_in_array"):
+        detail = draw.choice(ARRAYS[what])
+        arr = d[detail]
+        if kind == "short_array":
+            d[detail] = arr[: draw.integer(0, len(arr) - 1)]
+        elif kind == "long_array":
+            d[detail] = arr + arr[: draw.integer(1, len(arr))]
+        else:
+            arr[draw.integer(0, len(arr) - 1)] = "x"
+    elif kind == "n_float":
+        d["n"] = d["n"] + 0.5
+    elif kind == "n_negative":
+        d["n"] = -draw.integer(1, 10)
+    elif kind == "unknown_scene":
+        d["scene"] = "torus"
+    elif kind == "unknown_model":
+        d["model"] = "elastic"
+    elif kind == "params_not_object":
+        d["params"] = list(d["params"].values())
+    elif kind == "params_unknown_name":
+        d["params"]["thickness"] = 0.1
+    elif kind == "params_missing_name":
+        detail = draw.choice(sorted(d["params"]))
+        del d["params"][detail]
+    elif kind == "status_bad":
+        d["status"] = {"solver": "magic", "reason": "converged"}
+    elif kind == "mesh_bad":
+        d["mesh"] = {**d["mesh"], "kind": "hexagonal"}
+    elif kind == "converged_string":
+        d["converged"] = "false"
+    elif kind == "points_not_list":
+        d["points"] = {"0": d["points"][0]}
+    elif kind == "point_missing_key":
+        i = draw.integer(0, len(d["points"]) - 1)
+        detail = draw.choice([d["param"], "d", "energy"])
+        del d["points"][i][detail]
+    elif kind == "point_value_string":
+        d["points"][draw.integer(0, len(d["points"]) - 1)]["energy"] = "0.1"
+    elif kind == "states_count":
+        d["states"] = d["states"][:-1]
+    elif kind == "state_size":
+        i = draw.integer(0, len(d["states"]) - 1)
+        j = draw.integer(0, 1)
+        d["states"][i][j] = d["states"][i][j][:-draw.integer(1, 5)]
+    elif kind == "nodes_order":
+        d["nodes"] = d["nodes"][::-1]
+    elif kind == "fold_after":
+        d["folds"] = [{d["param"]: 1.0, "d": 0.0, "energy": 0.0, "after": len(d["points"]) + 3}]
+    elif kind == "param_unknown":
+        d["param"] = "q"
+    elif kind == "derived_unknown":
+        d["derived"] = ["zz"]
+    elif kind == "options_bad":
+        d["options"] = {"max_angle": 400}
+    else:
+        raise ValueError(f"unknown loader case {kind!r}")
+    return json.dumps(d).encode(), "refuse", detail
+
+
+def loader_files(folder: Path) -> dict[str, dict]:
+    """Intact casshell files to damage: a solution, and a branch as ``casshell trace
+    --out`` writes it (with states and the extra keys of the command line)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", _WARNING)
+        sol = casshell.solve("sphere", "classical", n=32, k0=1.5)
+        br = casshell.trace("sphere", "classical", "k0", 1.0, 1.3, n=32, progress=False,
+                            max_step=0.2)
+    sol.save(folder / "solution.json")
+    br.save(folder / "branch.json", states=True,
+            extra={"maxwell": [], "lowest": [{"k0": 1.0, "d": 0.0, "energy": 0.0}]})
+    return {what: json.loads((folder / f"{what}.json").read_text())
+            for what in ("solution", "branch")}
+
+
+def run_loader_case(draw, folder: Path, files: dict, index: int) -> dict:
+    """Damage one file at random (:func:`mutate_file`), load it, classify the outcome."""
+    what = draw.choice(("solution", "branch"))
+    kind = draw.choice(LOADER_KINDS + (BRANCH_KINDS if what == "branch" else SOLUTION_KINDS))
+    data, expect, detail = mutate_file(draw, kind, files[what], what)
+    path = folder / f"case{index}.json"
+    if kind == "directory":
+        path.mkdir()
+    elif data is not None:
+        path.write_bytes(data)
+    load = casshell.Solution.load if what == "solution" else casshell.Branch.load
+    out = {"file": what, "kind": kind, "detail": detail, "expect": expect, "anomalies": []}
+    try:
+        load(path)
+        out["outcome"] = "loaded"
+    except InputError as exc:
+        out["message"] = str(exc)
+        out["outcome"] = "refused" if str(path) in str(exc) else "refused_without_path"
+    except Exception as exc:  # noqa: BLE001 - what the campaign hunts
+        out.update(outcome="crash", message=f"{type(exc).__name__}: {exc}",
+                   traceback=traceback.format_exc())
+    if out["outcome"] in ("crash", "refused_without_path"):
+        out["anomalies"].append(out["outcome"])
+    if expect == "refuse" and out["outcome"] == "loaded":
+        out["anomalies"].append("corrupt_loaded")
+    if expect == "load" and out["outcome"] != "loaded":
+        out["anomalies"].append("valid_refused")
+    return out
+
+
+def loader_campaign(cases: int, seed: int, keep: int = 5) -> dict:
+    import tempfile
+
+    draw = NumpyDraw(np.random.default_rng(seed))
+    counts = {k: 0 for k in LOADER_OUTCOMES}
+    anomalies = {k: 0 for k in LOADER_ANOMALIES}
+    kinds: dict[str, int] = {}
+    bad = []
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        files = loader_files(folder)
+        for i in range(cases):
+            res = run_loader_case(draw, folder, files, i)
+            counts[res["outcome"]] += 1
+            kinds[res["kind"]] = kinds.get(res["kind"], 0) + 1
+            for a in res["anomalies"]:
+                anomalies[a] += 1
+            if res["anomalies"] and len(bad) < keep:
+                bad.append(res)
+    return {"cases": cases, "seed": seed, "counts": counts, "anomalies": anomalies,
+            "kinds": dict(sorted(kinds.items())), "anomalous": bad}
+
+
+# ---------------------------------------------------------------------------- environment
+# Faults of the compiled-kernel cache's environment (benchmarks/env_faults.py): each case
+# runs ``casshell solve --json`` in a fresh process with one fault and must exit 0,
+# without a traceback, with at most one line on stderr (the one-line warning), the same
+# energy and d as a clean run (to 1e-12), and a cache left healthy (damaged libraries
+# rebuilt and verified, nothing half-written or poisoned).
+ENV_FAULTS = ("truncated", "half", "garbage", "empty", "garbage, checksum to match",
+              "missing checksum", "empty-writing compiler", "no compiler", "read-only cache",
+              "full disk", "cache path is a file", "CASSHELL_JIT=0")
+ENV_OUTCOMES = ("ok", "failed", "traceback", "noisy", "wrong_numbers", "cache_not_healthy")
+ENV_MODELS = ("classical", "large-bending")
+ENV_NS = (200, 400)
+ENV_REFERENCE = (1.0, 0.3)  # (k, w) of the runs that fill the caches to damage
+
+
+def _env_solve(cache: Path, argv: list[str], prelude: str = "", **extra):
+    import os
+    import subprocess
+
+    env = {k: v for k, v in os.environ.items() if k not in ("CASSHELL_JIT", "CASSHELL_CACHE_MAX_MB")}
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (_ROOT, env.get("PYTHONPATH")) if p)
+    env["CASSHELL_CACHE"] = str(cache)
+    env.update(extra)
+    code = prelude + ("import sys\nfrom casshell.app.cli import main\n"
+                      f"sys.exit(main({argv!r}))\n")
+    return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                          text=True, timeout=600)
+
+
+def _argv(model: str, n: int, k: float, w: float) -> list[str]:
+    return ["solve", "volvox", "--model", model, "--n", str(n), "--set", f"k={k!r}",
+            "--set", f"w={w!r}", "--json"]
+
+
+def environment_case(faults, draw, work: Path, references: dict, index: int,
+                     kind: str | None = None) -> dict:
+    """One environment fault (module comment above): run and classify.  A damaged
+    cache is a copy of the cache a clean run of the same solve filled (``references``,
+    by model and n), so that every library in it is one the run loads."""
+    import shutil
+
+    kind = kind or draw.choice(ENV_FAULTS)
+    model, n = draw.choice(ENV_MODELS), draw.choice(ENV_NS)
+    k, w = round(draw.uniform(0.0, 5.0), 6), round(draw.uniform(0.2, 0.4), 6)
+    reference_cache = references.get((model, n))
+    if kind in faults.DAMAGE or kind in ("missing checksum", "read-only cache"):
+        k, w = ENV_REFERENCE
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", _WARNING)
+        ref = casshell.solve("volvox", model, n=n, k=k, w=w)
+    cache = work / f"cache{index}"
+    extra, prelude, damaged = {}, "", []
+    if kind in faults.DAMAGE or kind == "missing checksum":
+        shutil.copytree(reference_cache, cache)
+        libs = faults.libraries(cache)
+        damaged = [lib for lib in libs if draw.chance(0.5)] or [draw.choice(libs)]
+        for lib in damaged:
+            if kind == "missing checksum":
+                lib.with_name(lib.name + ".sha256").unlink()
+            else:
+                faults.DAMAGE[kind](lib, lib.read_bytes())
+    elif kind == "empty-writing compiler":
+        extra["PATH"] = faults.install_compiler(work / f"bin{index}", faults.EMPTY_COMPILER)
+    elif kind == "no compiler":
+        (work / f"empty{index}").mkdir()
+        extra["PATH"] = str(work / f"empty{index}")
+    elif kind == "read-only cache":
+        shutil.copytree(reference_cache, cache)
+        for lib in faults.libraries(cache):  # some libraries missing: built privately
+            if draw.chance(0.5):
+                lib.unlink()
+                lib.with_name(lib.name + ".sha256").unlink()
+        prelude = faults.simulation_prelude(cache, "read-only")
+    elif kind == "full disk":
+        prelude = faults.simulation_prelude(cache, "full")
+    elif kind == "cache path is a file":
+        cache.write_text("not a directory")
+    elif kind == "CASSHELL_JIT=0":
+        extra["CASSHELL_JIT"] = "0"
+    before = {p: p.stat().st_mtime_ns for p in cache.rglob("*")} if kind == "read-only cache" else {}
+    out = _env_solve(cache, _argv(model, n, k, w), prelude, **extra)
+    res = {"fault": kind, "model": model, "n": n, "k": k, "w": w, "returncode": out.returncode,
+           "stderr": out.stderr[-2000:], "damaged": len(damaged)}
+    lines = [line for line in out.stderr.splitlines() if line.strip()]
+    if "Traceback" in out.stderr:
+        res["outcome"] = "traceback"
+    elif out.returncode != 0:
+        res["outcome"] = "failed"
+    elif len(lines) > 1:
+        res["outcome"] = "noisy"
+    else:
+        got = json.loads(out.stdout)
+        same = all(abs(got[key] - getattr(ref, key)) <= 1e-12 * abs(getattr(ref, key))
+                   for key in ("energy", "d"))
+        healthy = _cache_healthy(faults, kind, cache, damaged, before)
+        res["outcome"] = "ok" if same and healthy else ("wrong_numbers" if not same
+                                                        else "cache_not_healthy")
+    return res
+
+
+def _cache_healthy(faults, kind, cache: Path, damaged: list, before: dict) -> bool:
+    """What the cache must look like after the run with this fault."""
+    if kind in faults.DAMAGE or kind == "missing checksum":
+        return all(faults.verified(lib) for lib in damaged)  # rebuilt and checksummed
+    if kind in ("empty-writing compiler", "full disk"):  # no poison, nothing half-written
+        return not any(p.is_file() and p.stat().st_size == 0 for p in cache.rglob("*")) and \
+            all(faults.verified(lib) for lib in faults.libraries(cache))
+    if kind == "read-only cache":  # untouched
+        return {p: p.stat().st_mtime_ns for p in cache.rglob("*")} == before
+    return True
+
+
+def environment_campaign(cases: int, seed: int, keep: int = 5, progress: bool = True) -> dict:
+    """``cases`` environment faults (the kinds in turn, the rest drawn at random)."""
+    import tempfile
+
+    from casshell import jit
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import env_faults as faults
+
+    draw = NumpyDraw(np.random.default_rng(seed))
+    counts = {k: 0 for k in ENV_OUTCOMES}
+    by_fault: dict[str, dict[str, int]] = {}
+    bad = []
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        references = {}
+        if jit.jit_available():  # the caches of clean runs, to damage
+            for model in ENV_MODELS:
+                for n in ENV_NS:
+                    references[model, n] = work / f"reference-{model}-{n}"
+                    out = _env_solve(references[model, n], _argv(model, n, *ENV_REFERENCE))
+                    if out.returncode != 0:
+                        raise RuntimeError(f"the reference run failed: {out.stderr[-2000:]}")
+        for i in range(cases):
+            kind = ENV_FAULTS[i] if i < len(ENV_FAULTS) else None
+            if not jit.jit_available() and (kind or "") not in ("no compiler", "CASSHELL_JIT=0"):
+                kind = draw.choice(("no compiler", "CASSHELL_JIT=0"))
+            res = environment_case(faults, draw, work, references, i, kind)
+            counts[res["outcome"]] += 1
+            entry = by_fault.setdefault(res["fault"], {})
+            entry[res["outcome"]] = entry.get(res["outcome"], 0) + 1
+            if res["outcome"] != "ok" and len(bad) < keep:
+                bad.append(res)
+            if progress:
+                print(f"  environment {i + 1}/{cases}: {res['fault']}: {res['outcome']} "
+                      f"({time.perf_counter() - t0:.0f} s)", flush=True)
+    return {"cases": cases, "seed": seed, "counts": counts, "by_fault": by_fault,
+            "failures": bad, "seconds": time.perf_counter() - t0}
+
+
 # ---------------------------------------------------------------------------- campaign
 def campaign(cases: int, seed: int, n_range=(50, 200), keep_tracebacks=5,
              progress=True) -> dict:
@@ -448,9 +852,19 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--n-min", type=int, default=50)
     ap.add_argument("--n-max", type=int, default=200)
+    ap.add_argument("--loader-cases", type=int, default=500,
+                    help="damaged solution and branch files to load (0: none)")
+    ap.add_argument("--environment", type=int, default=24,
+                    help="solves in fresh processes under faults of the compiled-kernel "
+                         "cache (damaged libraries, no or a broken compiler, read-only or "
+                         "full disk); the first ones take each fault in turn (0: none)")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "fuzz_campaign.json"))
     args = ap.parse_args(argv)
     res = campaign(args.cases, args.seed, n_range=(args.n_min, args.n_max))
+    if args.loader_cases:
+        res["loaders"] = loader_campaign(args.loader_cases, args.seed)
+    if args.environment:
+        res["environment"] = environment_campaign(args.environment, args.seed)
     print()
     print(f"fuzz campaign: {args.cases} cases, seed {args.seed}, n in "
           f"[{args.n_min}, {args.n_max}], threshold {THRESHOLD:g}")
@@ -474,12 +888,33 @@ def main(argv=None) -> int:
             print(f"\n--- {title} #{c['index']}: {c.get('error_type', '')} "
                   f"{c.get('problem', '')} {str(c.get('message', ''))[:300]}\n"
                   f"{c['case']}\n{c.get('traceback', '')}")
+    if "loaders" in res:
+        lo = res["loaders"]
+        print(f"\nloader cases: {lo['cases']} damaged or intact files, {len(lo['kinds'])} kinds")
+        for k, v in {**lo["counts"], **{f"anomaly {a}": n for a, n in lo["anomalies"].items()}}.items():
+            print(f"  {k:<28}{v:>8}")
+        for c in lo["anomalous"]:
+            print(f"\n--- loader {c['file']} {c['kind']} {c['detail']}: {c['outcome']} "
+                  f"{c.get('message', '')[:300]}\n{c.get('traceback', '')}")
+    if "environment" in res:
+        en = res["environment"]
+        print(f"\nenvironment faults: {en['cases']} solves in fresh processes, "
+              f"{en['seconds']:.0f} s")
+        for k, v in en["counts"].items():
+            print(f"  {k:<28}{v:>8}")
+        for fault, outcomes in en["by_fault"].items():
+            print(f"    {fault:<30}" + ", ".join(f"{o} {c}" for o, c in outcomes.items()))
+        for c in en["failures"]:
+            print(f"\n--- environment {c['fault']} ({c['model']}, n={c['n']}): {c['outcome']}, "
+                  f"exit {c['returncode']}\n{c['stderr'][-1000:]}")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(_jsonable(res), indent=1, allow_nan=True, default=repr))
     print(f"wrote {out}")
     bad = (res["counts"]["crash"] + res["counts"]["converged_but_failed_check"]
-           + sum(res["anomalies"].values()))
+           + sum(res["anomalies"].values())
+           + sum(res.get("loaders", {}).get("anomalies", {}).values())
+           + sum(v for k, v in res.get("environment", {}).get("counts", {}).items() if k != "ok"))
     return 1 if bad else 0
 
 

@@ -16,12 +16,11 @@ claims a newer version or whose arrays do not fit its mesh is refused with an
 """
 from __future__ import annotations
 
+import contextlib
 import enum
 import functools
 import json
 import math
-import os
-import tempfile
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -67,16 +66,9 @@ def to_json(obj: Any) -> str:
 
 def write_json(path: str | Path, obj: Any) -> Path:
     """Write strict JSON atomically (a temporary file in the same folder, then renamed)."""
-    path = Path(path)
-    text = to_json(obj)
-    try:
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
-    return path
+    from .files import atomic_write
+
+    return atomic_write(path, to_json(obj))
 
 
 def read_json(path: str | Path, kind: str | tuple) -> dict:
@@ -95,14 +87,57 @@ def read_json(path: str | Path, kind: str | tuple) -> dict:
                          f"\"casshell.{kinds[0]}\")")
     kind = data["format"].split(".", 1)[1]
     version = data.get("version")
-    if not isinstance(version, int) or not 1 <= version <= FORMAT_VERSION:
+    if isinstance(version, bool) or not isinstance(version, int) or not 1 <= version <= FORMAT_VERSION:
         raise InputError(f"{path}: unsupported {kind} file version {version!r} (this casshell "
                          f"reads versions up to {FORMAT_VERSION})")
     return data
 
 
 def _num(x) -> float:
+    if isinstance(x, (bool, str)):  # float("1e3") and float(True) would pass
+        raise TypeError(f"{x!r} is not a number")
     return math.nan if x is None else float(x)
+
+
+def _int(x, name: str, low: int | None = None) -> int:
+    """A JSON integer (not a bool, not 1.5), at least ``low``."""
+    if isinstance(x, bool) or not isinstance(x, int) or (low is not None and x < low):
+        raise ValueError(f"{name} must be an integer{'' if low is None else f' >= {low}'}, "
+                         f"not {x!r}")
+    return x
+
+
+def _flag(x, name: str) -> bool:
+    if not isinstance(x, bool):
+        raise ValueError(f"{name} must be true or false, not {x!r}")
+    return x
+
+
+def _params(data, scene) -> dict:
+    """A file's parameter values: a number for every parameter of the scene, no others."""
+    if not isinstance(data, dict):
+        raise TypeError(f"params must be an object, not {type(data).__name__}")
+    names = set(scene.names)
+    if set(data) != names:
+        extra, missing = sorted(set(data) - names), sorted(names - set(data))
+        raise ValueError(f"params do not fit scene {scene.name!r}"
+                         + (f": unknown {', '.join(extra)}" if extra else "")
+                         + (f"; missing {', '.join(missing)}" if missing else ""))
+    return {k: _num(v) for k, v in data.items()}
+
+
+@contextlib.contextmanager
+def loading(source, kind: str):
+    """Errors met while reading a casshell file, as InputErrors naming the file."""
+    try:
+        yield
+    except InputError as exc:
+        if str(source) in str(exc):
+            raise
+        raise InputError(f"{source}: {exc}") from None
+    except (KeyError, TypeError, ValueError, AttributeError, IndexError, OverflowError) as exc:
+        what = f"missing key {exc}" if isinstance(exc, KeyError) else f"{type(exc).__name__}: {exc}"
+        raise InputError(f"{source}: not a valid casshell {kind} ({what})") from None
 
 
 # ---------------------------------------------------------------- versions
@@ -235,9 +270,11 @@ class Result:
     """What every equilibrium result reports (module docstring): best ``energy`` (E of
     eq:E2, C = 1) and ``d`` with ``error``; ``energy_mesh``, ``d_mesh`` and
     ``energy_split_mesh`` (stretch/couple/bend) on the finest mesh; ``stationarity``,
-    casshell's relative KKT residual; the contact check of the shape
-    (``self_intersects``, ``interpenetrates``, ``min_gap``: the model has no contact);
-    ``seconds``, the wall time that produced it."""
+    casshell's relative KKT residual; ``n_negative``, the number of negative
+    eigenvalues of the reduced Hessian at the returned point (0: a minimum, stable to
+    axisymmetric perturbations; -1: undetermined, or not converged); the contact check
+    of the shape (``self_intersects``, ``interpenetrates``, ``min_gap``: the model has no
+    contact); ``seconds``, the wall time that produced it."""
 
     energy: float
     d: float
@@ -252,6 +289,11 @@ class Result:
     self_intersects: bool = False
     interpenetrates: bool = False
     min_gap: float = math.nan
+    n_negative: int = -1
+
+    @property
+    def stable(self) -> bool:
+        return self.n_negative == 0
 
     def headline(self) -> dict:
         """The headline numbers: best values with their error bars."""
@@ -286,7 +328,10 @@ class Solution(Result):
     (eq:EsEphi, eq:KsKphi, eq:eta).  ``d`` is the displacement of the ``s = 0`` end
     with the ``s = L`` end held (docs/model.md).  ``scene`` and ``model`` are the
     objects solved; ``status`` the solver's outcome; ``message`` what a user should
-    know (warnings, why there is no error bar)."""
+    know (warnings, why there is no error bar, several equilibria).
+    ``other_equilibria``: equilibria the nested coarse solves found other than this one
+    (``{"n", "energy", "d", "lower_energy"}``, mesh values on their meshes); where
+    there are several, :func:`casshell.trace` finds them all."""
 
     scene: Any
     model: Any
@@ -308,6 +353,7 @@ class Solution(Result):
     options: dict = field(default_factory=dict)
     versions: dict = field(default_factory=dict)
     message: str = ""
+    other_equilibria: tuple = ()
 
     @property
     def scene_name(self) -> str:
@@ -328,7 +374,8 @@ class Solution(Result):
             "converged": self.converged, "status": self.status.to_dict(),
             "iterations": self.iterations, "seconds": self.seconds,
             "max_abs_eta": float(np.max(np.abs(self.eta))) if len(self.eta) else 0.0,
-            "stationarity": self.stationarity,
+            "stationarity": self.stationarity, "n_negative": self.n_negative,
+            "stable": self.stable, "other_equilibria": [dict(o) for o in self.other_equilibria],
             "self_intersects": self.self_intersects, "interpenetrates": self.interpenetrates,
             "min_gap": self.min_gap, "message": self.message, "options": dict(self.options),
             "versions": dict(self.versions),
@@ -345,8 +392,10 @@ class Solution(Result):
     def from_dict(cls, data: dict, scene=None, model=None, source: str = "data") -> "Solution":
         from .discrete.mesh import MeshSpec
 
-        try:
-            n = int(data["n"])
+        with loading(source, "solution"):
+            if not isinstance(data, dict):
+                raise TypeError(f"a solution is an object, not {type(data).__name__}")
+            n = _int(data["n"], "n", 1)
             arrays = {k: np.asarray([_num(v) for v in data[k]], dtype=float)
                       for k in _NODAL + _MIDPOINT}
             for k in _NODAL:
@@ -358,27 +407,27 @@ class Solution(Result):
                     raise InputError(f"{source}: {k} has {arrays[k].size} values, the mesh "
                                      f"n = {n} needs {n}")
             mesh = data.get("mesh")
+            sc = _scene_of(data["scene"], scene)
             return cls(
-                scene=_scene_of(data["scene"], scene), model=_model_of(data["model"], model),
-                params={k: float(v) for k, v in data["params"].items()}, n=n, **arrays,
+                scene=sc, model=_model_of(data["model"], model),
+                params=_params(data["params"], sc), n=n, **arrays,
                 energy=_num(data["energy"]), d=_num(data["d"]),
                 error=ErrorEstimate.from_dict(data.get("error")),
                 energy_mesh=_num(data.get("energy_mesh")), d_mesh=_num(data.get("d_mesh")),
                 energy_split_mesh={k: _num(v) for k, v in data.get("energy_split_mesh", {}).items()},
-                converged=bool(data["converged"]), status=Status.from_dict(data["status"]),
-                iterations=int(data.get("iterations", 0)), seconds=_num(data.get("seconds", 0.0)),
+                converged=_flag(data["converged"], "converged"),
+                status=Status.from_dict(data["status"]),
+                iterations=_int(data.get("iterations", 0), "iterations"),
+                seconds=_num(data.get("seconds", 0.0)),
                 stationarity=_num(data.get("stationarity")),
                 self_intersects=bool(data.get("self_intersects", False)),
                 interpenetrates=bool(data.get("interpenetrates", False)),
                 min_gap=_num(data.get("min_gap")),
+                n_negative=_int(data.get("n_negative", -1), "n_negative", -1),
+                other_equilibria=tuple(_other(o) for o in data.get("other_equilibria", ())),
                 mesh=MeshSpec(**mesh) if isinstance(mesh, dict) else MeshSpec(),
                 options=dict(data.get("options", {})), versions=dict(data.get("versions", {})),
                 message=str(data.get("message", "")))
-        except InputError:
-            raise
-        except (KeyError, TypeError, ValueError) as exc:
-            raise InputError(f"{source}: not a valid casshell solution ({type(exc).__name__}: "
-                             f"{exc})") from None
 
     def save(self, path: str | Path) -> Path:
         """Write the whole solution as strict JSON (full float precision), atomically."""
@@ -394,6 +443,12 @@ class Solution(Result):
         return (f"Solution({self.scene.name}, {self.model.name}, n={self.n}, "
                 f"E={self.energy:.10g} ± {e.energy:.1e}, d={self.d:.10g} ± {e.d:.1e}, "
                 f"{self.status}, {self.seconds * 1e3:.1f} ms)")
+
+
+def _other(o: dict) -> dict:
+    """One entry of ``other_equilibria`` read back."""
+    return {"n": int(o["n"]), "energy": _num(o["energy"]), "d": _num(o["d"]),
+            "lower_energy": bool(o.get("lower_energy", False))}
 
 
 def _mesh_dict(mesh) -> dict | None:

@@ -3,7 +3,8 @@
 
 Every user mistake (unknown parameter, bad value, constriction, ...) prints one line
 ``casshell: error: ...`` and exits with status 2; ``--debug`` shows the traceback.
-A solve that did not converge exits with status 1.
+A solve that did not converge exits with status 1; an interrupt (Ctrl-C) with 130, a
+closed output pipe (``casshell ... | head``) quietly with 141.
 """
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import sys
 from pathlib import Path
 
 from ..errors import CasshellError, InputError
+from ..files import check_writable
 
 __all__ = ["main", "build_parser"]
 
@@ -30,12 +32,21 @@ def _parse_set(items: list[str]) -> dict[str, str]:
     return out
 
 
+def _plus_minus() -> str:
+    """The sign for error bars: "±" where the output's encoding has it, else "+/-"."""
+    try:
+        "±".encode(getattr(sys.stdout, "encoding", None) or "ascii")
+        return "±"
+    except (LookupError, UnicodeEncodeError):
+        return "+/-"
+
+
 def _fmt(x: float | None, err: float | None = None) -> str:
     if x is None:
         return "n/a"
     if err is None or not math.isfinite(err):
         return f"{x:.10g}"
-    return f"{x:.10g}  (± {err:.1e})"
+    return f"{x:.10g}  ({_plus_minus()} {err:.1e})"
 
 
 def _print_solution(sol) -> None:
@@ -50,33 +61,20 @@ def _print_solution(sol) -> None:
         print(f"    {part:<12} {s['energy_split_mesh'][part]:.10g}")
     print(f"  displacement d {_fmt(s['d'], err['d'])}")
     print(f"    on the mesh  {_fmt(s['d_mesh'], err['d_mesh'])}")
+    nneg = s["n_negative"]
+    print("  stability      " + ("stable (a minimum)" if nneg == 0 else "undetermined" if nneg < 0
+                                 else f"unstable ({nneg} negative eigenvalues of the reduced Hessian)"))
     print(f"  max |eta|      {s['max_abs_eta']:.6g}")
     print(f"  solve time     {s['seconds'] * 1e3:.1f} ms")
     if s["message"]:
         print(f"  note: {s['message']}")
 
 
-def _writable(path: str | None) -> None:
-    """Refuse, before computing, an output path that cannot be written."""
-    if not path:
-        return
-    p = Path(path)
-    if p.is_dir():
-        raise InputError(f"cannot write {path}: it is a directory")
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise InputError(f"cannot write {path}: folder {parent} does not exist")
-    import os
-
-    if not os.access(parent, os.W_OK):
-        raise InputError(f"cannot write {path}: folder {parent} is not writable")
-
-
 def _cmd_solve(args) -> int:
     from ..results import to_json
     from ..solvers.cascade import solve
 
-    _writable(args.out)
+    check_writable(args.out)
     sol = solve(args.scene, model=args.model, n=args.n, params=_parse_set(args.set),
                 error_estimate=not args.no_error_estimate, solver=args.solver)
     if args.out:
@@ -100,8 +98,8 @@ def _cmd_trace(args) -> int:
     params = _parse_set(args.set)
     if args.param in params:
         raise InputError(f"--set {args.param}=... conflicts with --param {args.param}")
-    _writable(args.out)
-    _writable(args.plot)
+    check_writable(args.out)
+    check_writable(args.plot)
     if args.plot:
         from ..viz.branches import check_image_path
 
@@ -193,9 +191,6 @@ def _cmd_critical_width(args) -> int:
 def _cmd_reproduce(args) -> int:
     from .reproduce import reproduce
 
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"--out {args.out} exists and is not a folder")
     res = reproduce(args.out, quick=args.quick, progress=True)
     print(f"wrote {res['report'][0]} and {res['report'][1]} "
           f"({sum(res['timing_seconds'].values()):.0f} s)")
@@ -380,13 +375,44 @@ def _one_line_warnings() -> None:
     warnings.showwarning = show
 
 
+BROKEN_PIPE = 141  # the exit status of a process ended by SIGPIPE (128 + 13)
+
+
+def _tolerant_streams() -> None:
+    """Characters the terminal's encoding lacks are escaped, not a UnicodeEncodeError."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.reconfigure(errors="backslashreplace")
+        except (AttributeError, ValueError, OSError):
+            pass
+
+
+def _drop_stdout() -> None:
+    """After a broken pipe: point stdout at /dev/null, so that the flush at exit is
+    quiet too."""
+    import os
+
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     debug = "--debug" in argv
+    _tolerant_streams()
     _one_line_warnings()
     try:
+        if argv[:1] == ["--version"]:  # without building the parser (which loads CasADi)
+            from .. import __version__
+
+            print(f"casshell {__version__}")
+            return 0
         args = build_parser().parse_args(argv)
-        return args.func(args)
+        code = args.func(args)
+        sys.stdout.flush()  # a reader that went away shows here, not at exit
+        return code
     except CasshellError as exc:
         if debug:
             raise
@@ -395,6 +421,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("casshell: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # casshell ... | head: the reader has all it wanted
+        _drop_stdout()
+        return BROKEN_PIPE
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -21,7 +21,9 @@ def _interactive() -> bool:
 
 
 class Progress:
-    """``with Progress("trace k", 0, 12) as bar: bar.update(value, note)``."""
+    """``with Progress("trace k", 0, 12) as bar: bar.update(value, note)``; the bar
+    ends saying how its work ended ("done", "interrupted" by Ctrl-C, or "stopped" by an
+    error)."""
 
     def __init__(self, label: str, start: float, stop: float, enabled: bool | None = None,
                  stream=None):
@@ -54,11 +56,13 @@ class Progress:
 
     def __exit__(self, exc_type, *exc):
         if self._bar is not None:
+            elapsed = f"{time.perf_counter() - self._t0:.1f} s"
             if exc_type is None:
-                self._bar.set_postfix_str(f"done; {self.note}" if self.note else "done",
-                                          refresh=False)
+                self._bar.set_postfix_str(f"done in {elapsed}; {self.note}" if self.note
+                                          else f"done in {elapsed}", refresh=False)
             else:
-                self._bar.set_postfix_str("interrupted" if exc_type is KeyboardInterrupt
-                                          else f"stopped: {exc_type.__name__}", refresh=False)
+                how = ("interrupted after" if issubclass(exc_type, KeyboardInterrupt)
+                       else f"stopped ({exc_type.__name__}) after")
+                self._bar.set_postfix_str(f"{how} {elapsed}", refresh=False)
             self._bar.close()
         return False

@@ -60,7 +60,8 @@ class _Solver:
         if br.nodes is None:
             raise InputError("this analysis needs the branch's mesh (nodes)")
         self.br = br
-        self.system = ShellSystem(br.scene, br.model, br.param, br.params, br.n, nodes=br.nodes)
+        self.system = ShellSystem(br.scene, br.model, br.param, br.params, br.n, nodes=br.nodes,
+                                  derived=tuple(br.derived))
         self.cont = Continuer(self.system)
         self.segments = br.segments()
         self.values = br.mesh_values()

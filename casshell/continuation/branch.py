@@ -17,8 +17,8 @@ import numpy as np
 
 from ..discrete.layout import Layout
 from ..errors import InputError
-from ..results import (FORMAT_VERSION, ErrorEstimate, Result, _clean, _model_of, _num,
-                       _scene_of, read_json, write_json)
+from ..results import (FORMAT_VERSION, ErrorEstimate, Result, _clean, _int, _model_of, _num,
+                       _params, _scene_of, loading, read_json, write_json)
 
 __all__ = ["BranchPoint", "Fold", "Branch", "Maxwell"]
 
@@ -32,15 +32,10 @@ class BranchPoint(Result):
     unit tangent (its sign changes at folds); ``residual`` the largest KKT residual."""
 
     value: float
-    n_negative: int = -1
     min_eig: float = math.nan
     dvalue: float = math.nan
     residual: float = math.nan
     value_mesh: float = math.nan  # the parameter value on the finest mesh
-
-    @property
-    def stable(self) -> bool:
-        return self.n_negative == 0
 
     def to_dict(self, key: str) -> dict:
         return {key: self.value, "d": self.d, "energy": self.energy,
@@ -58,7 +53,7 @@ class BranchPoint(Result):
     @classmethod
     def from_dict(cls, data: dict, key: str) -> "BranchPoint":
         err = data.get("error") or {}
-        return cls(value=float(data[key]), d=_num(data["d"]), energy=_num(data["energy"]),
+        return cls(value=_num(data[key]), d=_num(data["d"]), energy=_num(data["energy"]),
                    error=ErrorEstimate(method=str(err.get("method", "none")),
                                        energy=_num(err.get("energy")), d=_num(err.get("d")),
                                        value=_num(err.get(key))),
@@ -66,13 +61,15 @@ class BranchPoint(Result):
                    d_mesh=_num(data.get("d_mesh", data["d"])),
                    energy_mesh=_num(data.get("energy_mesh", data["energy"])),
                    energy_split_mesh={k: _num(v) for k, v in data.get("energy_split_mesh", {}).items()},
-                   n_negative=int(data.get("n_negative", -1)), min_eig=_num(data.get("min_eig")),
+                   n_negative=_int(data.get("n_negative", -1), "n_negative", -1),
+                   min_eig=_num(data.get("min_eig")),
                    dvalue=_num(data.get("dvalue")), residual=_num(data.get("residual")),
                    stationarity=_num(data.get("stationarity")),
                    self_intersects=bool(data.get("self_intersects", False)),
                    interpenetrates=bool(data.get("interpenetrates", False)),
                    min_gap=_num(data.get("min_gap")), converged=bool(data.get("converged", True)),
-                   iterations=int(data.get("iterations", 0)), seconds=_num(data.get("seconds", 0.0)))
+                   iterations=_int(data.get("iterations", 0), "iterations"),
+                   seconds=_num(data.get("seconds", 0.0)))
 
 
 @dataclass
@@ -108,8 +105,9 @@ class Fold:
     @classmethod
     def from_dict(cls, data: dict, key: str) -> "Fold":
         err = data.get("error") or {}
-        return cls(float(data[key]), _num(data["d"]), _num(data["energy"]), int(data["after"]),
-                   tuple(int(v) for v in data.get("n_negative", (-1, -1))),
+        return cls(_num(data[key]), _num(data["d"]), _num(data["energy"]),
+                   _int(data["after"], "after"),
+                   tuple(_int(v, "n_negative", -1) for v in data.get("n_negative", (-1, -1))),
                    ErrorEstimate(method=str(err.get("method", "none")), value=_num(err.get(key)),
                                  d=_num(err.get("d")), energy=_num(err.get("energy"))),
                    _num(data.get(f"{key}_mesh")), _num(data.get("d_mesh")),
@@ -158,6 +156,7 @@ class Branch:
     options: Any = None
     levels: list = field(default_factory=list)  # the same branch on the coarser meshes
     complete: bool = True  # reached its stop value (or the model's constriction limit)
+    derived: tuple = ()  # parameters re-derived from param along the branch (Volvox: sf)
 
     # ------------------------------------------------------------- access
     def values(self) -> np.ndarray:
@@ -194,8 +193,9 @@ class Branch:
         return _clean({"levels_n": [self.n] + [lv.n for lv in self.levels],
             "format": "casshell.branch", "version": FORMAT_VERSION,
             "scene": self.scene.name, "model": self.model.name, "param": key,
-            "params": dict(self.params), "n": self.n, "method": self.method,
-            "complete": self.complete, "points": [p.to_dict(key) for p in self.points],
+            "params": dict(self.params), "derived": list(self.derived), "n": self.n,
+            "method": self.method, "complete": self.complete,
+            "points": [p.to_dict(key) for p in self.points],
             "folds": [f.to_dict(key) for f in self.folds], "stopped": self.stopped,
             "seconds": self.seconds, "versions": dict(self.versions), "options": opts,
             "nodes": None if self.nodes is None else np.asarray(self.nodes)})
@@ -224,35 +224,50 @@ class Branch:
     def from_data(cls, data: dict, scene=None, model=None, source: str = "data") -> "Branch":
         from .trace import TraceOptions
 
-        try:
+        with loading(source, "branch"):
+            sc = _scene_of(data["scene"], scene)
             key = data["param"]
-            n = int(data["n"])
+            if key not in sc.names:
+                raise ValueError(f"param {key!r} is not a parameter of scene {sc.name!r}")
+            n = _int(data["n"], "n", 1)
             nodes = data.get("nodes")
-            nodes = None if nodes is None else np.asarray(nodes, dtype=float)
+            nodes = None if nodes is None else np.asarray([_num(v) for v in nodes], dtype=float)
             if nodes is not None and nodes.shape != (n + 1,):
                 raise InputError(f"{source}: nodes has {nodes.size} values, the mesh n = {n} "
                                  f"needs {n + 1}")
+            if nodes is not None and not np.all(np.diff(nodes) > 0):
+                raise InputError(f"{source}: the nodes do not increase")
+            if not isinstance(data["points"], list):
+                raise TypeError("points must be a list")
             points = [BranchPoint.from_dict(p, key) for p in data["points"]]
-            states = [(np.asarray(x, dtype=float), np.asarray(lam, dtype=float))
-                      for x, lam in data.get("states", [])]
+            states = [_state(st, n) for st in data.get("states", [])]
             if states and len(states) != len(points):
                 raise InputError(f"{source}: {len(states)} states for {len(points)} points")
-            lay = Layout(n)
-            for x, lam in states:
-                if x.shape != (lay.nx,) or lam.shape != (lay.m,):
-                    raise InputError(f"{source}: a state does not fit the mesh n = {n}")
-            sc, md = _scene_of(data["scene"], scene), _model_of(data["model"], model)
-            return cls(scene=sc, model=md, param=key,
-                       params={k: float(v) for k, v in data["params"].items()}, n=n,
+            folds = [Fold.from_dict(f, key) for f in data.get("folds", [])]
+            if any(not 0 < f.after < len(points) for f in folds):
+                raise ValueError("a fold's 'after' is not the index of a point")
+            derived = tuple(data.get("derived", ()))
+            if any(k not in sc.names for k in derived):
+                raise ValueError(f"derived {list(derived)} are not parameters of {sc.name!r}")
+            md = _model_of(data["model"], model)
+            return cls(scene=sc, model=md, param=key, params=_params(data["params"], sc), n=n,
                        method=str(data.get("method", "arclength")), points=points,
-                       folds=[Fold.from_dict(f, key) for f in data.get("folds", [])],
-                       stopped=str(data.get("stopped", "")), seconds=_num(data.get("seconds", 0.0)),
+                       folds=folds, stopped=str(data.get("stopped", "")),
+                       seconds=_num(data.get("seconds", 0.0)),
                        complete=bool(data.get("complete", True)),
                        states=states, nodes=nodes, versions=dict(data.get("versions", {})),
                        options=TraceOptions.from_dict(data.get("options") or {}),
+                       derived=derived,
                        levels=[cls.from_data(lv, sc, md, source) for lv in data.get("levels", [])])
-        except InputError:
-            raise
-        except (KeyError, TypeError, ValueError) as exc:
-            raise InputError(f"{source}: not a valid casshell branch ({type(exc).__name__}: "
-                             f"{exc})") from None
+
+
+def _state(st, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """One saved state (x, lam) of a branch on n intervals, its sizes checked."""
+    layout = Layout(n)
+    x, lam = st
+    x = np.asarray([_num(v) for v in x], dtype=float)
+    lam = np.asarray([_num(v) for v in lam], dtype=float)
+    if x.shape != (layout.nx,) or lam.shape != (layout.m,):
+        raise ValueError(f"a state has {x.size} unknowns and {lam.size} multipliers; the mesh "
+                         f"n = {n} needs {layout.nx} and {layout.m}")
+    return x, lam

@@ -325,6 +325,7 @@ class Continuer:
         out = Followed([st], [tau])
         ds = step
         root_w = math.sqrt(self.W[-1])
+        reach = 0.0  # the farthest the branch has got from start towards stop
         while True:
             if len(out.states) >= max_points:
                 out.reason = f"stopped after max_points={max_points} points"
@@ -378,7 +379,8 @@ class Continuer:
                 if reason:
                     out.reason = reason
                     break
-            if (mu_new - start) * direction < -0.05 * span:
+            reach = max(reach, (mu_new - start) * direction)  # a huge span must not let
+            if (mu_new - start) * direction < -0.05 * min(span, reach):  # it wander back
                 out.reason = f"branch turned back and left the interval at parameter {mu_new:.6g}"
                 break
             st, tau = new, tau_new

@@ -137,7 +137,7 @@ def nested_systems(fine: ShellSystem, levels: int) -> list[LevelSystem]:
         except InputError:
             break
         sys_c = ShellSystem(fine.scene, fine.model, fine.param, fine.p, len(nodes) - 1,
-                            nodes=nodes)
+                            nodes=nodes, derived=fine.path.derived)
         out.append(LevelSystem(sys_c, fine))
     return out
 

@@ -29,7 +29,7 @@ from ..problem.models import get_model
 from ..problem.scenes import get_scene
 from ..results import versions
 from ..solvers.cascade import DEFAULT_N, check_n
-from ..solvers.newton import accept
+from ..solvers.newton import accept, turning
 from .branch import Branch, Fold
 from .core import Continuer, Followed
 from .levels import extrapolate_branch, nested_systems
@@ -145,13 +145,14 @@ _OPTION_NAMES = {f.name for f in fields(TraceOptions)}
 
 
 def constriction_value(scene, p: Mapping[str, float], param: str, start: float,
-                       stop: float, level: float = 1.0) -> float | None:
+                       stop: float, level: float = 1.0, derived=()) -> float | None:
     """Value of ``param`` between start and stop where max |eta| first reaches ``level``
-    (``start`` itself if it is already there; None if it is never reached)."""
+    (``start`` itself if it is already there; None if it is never reached); ``derived``:
+    parameters that follow ``param``."""
     s = scene.sample(p)
-    if float(np.max(np.abs(scene.eta(s, {**p, param: start})))) >= level:
+    if float(np.max(np.abs(scene.eta(s, scene.path(p, param, derived).values(start))))) >= level:
         return start
-    return scene.parameter_at_eta(param, p, start, stop, level, s=s)
+    return scene.parameter_at_eta(param, p, start, stop, level, s=s, derived=derived)
 
 
 def trace(scene=None, model=None, param: str = "k", start: float | None = None,
@@ -211,7 +212,7 @@ def trace(scene=None, model=None, param: str = "k", start: float | None = None,
         raise InputError(f"cannot continue in {param!r}: not a parameter of scene "
                          f"{sc.name!r}{hint}; parameters: {', '.join(sc.names)}")
     if origin is not None:
-        base = {k: v for k, v in origin.params.items() if k != param}
+        base = _given_of(sc, origin.params, param)
         if params is None:
             params = base
         if start is None:
@@ -228,6 +229,11 @@ def trace(scene=None, model=None, param: str = "k", start: float | None = None,
     for ev in stop_when:
         if not callable(ev):
             raise InputError(f"stop_when takes callables event(point, branch), not {ev!r}")
+    given = {**(params if isinstance(params, Mapping) else {}), **kw}
+    if any(sc.aliases.get(k, (k,))[0] == param for k in given):
+        raise InputError(f"{param} is the continued parameter (from start to stop): do not "
+                         f"also give it in params")
+    derived = sc.derived([*given, param])  # re-derived at every value of param
     p0 = sc.resolve(params, **{**kw, param: start})
     sc.resolve(params, **{**kw, param: stop})  # the end value must be valid too
     sc.check_intrinsic(p0)
@@ -235,16 +241,27 @@ def trace(scene=None, model=None, param: str = "k", start: float | None = None,
     md.check(sc, p0)
     if md.eta_limit is not None:
         level = md.eta_limit - options.constriction_margin
-        lim = constriction_value(sc, p0, param, start, stop, level)
+        lim = constriction_value(sc, p0, param, start, stop, level, derived)
         if lim is not None:
             stop = lim
             limit_msg = f"stopped at the constriction limit: max|eta| = {level:g} at {param} = {lim:.6g}"
     if options.method == "natural":
         if origin is not None or stop_when:
             raise InputError("start_from and stop_when need method='arclength'")
-        return _trace_natural(sc, md, param, p0, float(start), float(stop), n, options, limit_msg)
+        return _trace_natural(sc, md, param, p0, float(start), float(stop), n, options,
+                              limit_msg, derived)
     return _trace_arclength(sc, md, param, p0, float(start), float(stop), n, options,
-                            limit_msg, origin, tuple(stop_when))
+                            limit_msg, derived, origin, tuple(stop_when))
+
+
+def _given_of(sc, p: Mapping[str, float], param: str) -> dict:
+    """The parameters of a resolved set ``p`` to give a trace in ``param``: all but
+    ``param`` and the derived defaults that have their derived values (those follow
+    the traced parameter)."""
+    derivable = set(sc.derived(()))
+    base = {k: v for k, v in p.items() if k != param and k not in derivable}
+    again = sc.resolve({**base, param: p[param]})
+    return {**base, **{k: p[k] for k in derivable if k != param and again[k] != p[k]}}
 
 
 @dataclass
@@ -290,7 +307,7 @@ def _origin(obj, index: int, scene, model) -> _Origin:
 def _new_branch(sc, md, param, p0, n, options, system) -> Branch:
     return Branch(scene=sc, model=md, param=param, params=dict(p0), n=n,
                   method=options.method, nodes=system.nodes, versions=versions(),
-                  options=options)
+                  options=options, derived=system.path.derived)
 
 
 def _start_state(system: ShellSystem, cont: Continuer, origin: _Origin | None, start: float):
@@ -319,12 +336,12 @@ def _start_state(system: ShellSystem, cont: Continuer, origin: _Origin | None, s
 
 
 def _trace_arclength(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_msg,
-                     origin=None, stop_when=()):
+                     derived=(), origin=None, stop_when=()):
     t_start = time.perf_counter()
     span = abs(stop - start)
     direction = 1.0 if stop > start else -1.0
     nodes = origin.nodes if origin is not None and len(origin.nodes) == n + 1 else None
-    system = ShellSystem(sc, md, param, p0, n, o.mesh, nodes=nodes)
+    system = ShellSystem(sc, md, param, p0, n, o.mesh, nodes=nodes, derived=derived)
     cont = Continuer(system, mu_scale=span)
     br = _new_branch(sc, md, param, p0, n, o, system)
     st = _start_state(system, cont, origin, start)
@@ -404,7 +421,7 @@ def _check_final_mesh(sc, br, system):
     if not br.points:
         return
     try:
-        check_resolution(sc, {**system.p, br.param: br.points[-1].value}, system.nodes)
+        check_resolution(sc, system.path.values(br.points[-1].value), system.nodes)
     except InputError as exc:
         warnings.warn(f"trace of {br.param} ended at {br.points[-1].value:.6g} on a mesh that "
                       f"no longer resolves the scene: {exc}", CasshellWarning, stacklevel=4)
@@ -414,11 +431,11 @@ _WARM = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-12,
          "warm_start_mult_bound_push": 1e-12}
 
 
-def _trace_natural(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_msg):
+def _trace_natural(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_msg, derived):
     t_start = time.perf_counter()
     span = abs(stop - start)
     direction = 1.0 if stop > start else -1.0
-    tr = ShellSystem(sc, md, param, p0, n, o.mesh)
+    tr = ShellSystem(sc, md, param, p0, n, o.mesh, derived=derived)
     br = _new_branch(sc, md, param, p0, n, o, tr)
     dmu = o.step if o.step is not None else 0.02 * span
     dmu_max = o.max_step if o.max_step is not None else 0.1 * span
@@ -429,12 +446,13 @@ def _trace_natural(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_msg
     with Progress(f"trace {param}", start, stop, o.progress) as bar:
         while len(br.points) < o.max_points:
             t0 = time.perf_counter()
-            pv = sc.vector({**p0, param: mu})
+            pv = tr.pvec(mu)
             x1, _, lam1, stats, _ = disc.nlp.solve(tr.nodes, pv, x0=x, lam_g0=lam,
                                                    options=_WARM if x is not None else None)
             ok = stats.get("return_status") in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
             if ok:
-                ok = accept(*disc.nlp.stationarity(tr.nodes, pv, x1, lam1)).ok
+                ok = accept(*disc.nlp.stationarity(tr.nodes, pv, x1, lam1),
+                            turn=turning(disc.split(x1).psit)).ok
             shape = x1[disc.layout.nodal] if ok else None
             jump = ok and _jumped(history, mu, shape)
             if not ok or jump:

@@ -24,19 +24,19 @@ from typing import Mapping
 import numpy as np
 
 from ..discrete.boxscheme import get_discretisation
-from ..discrete.mesh import MeshSpec, check_resolution, coarsen, make_mesh
+from ..discrete.mesh import MAX_N, MeshSpec, check_resolution, coarsen, make_mesh
 from ..discrete.quantities import State, evaluate_state, light_state
 from ..errors import CasshellWarning, InputError, SolverError
 from ..problem.models import EnergyModel, get_model
 from ..problem.scene import Scene
 from ..problem.scenes import get_scene
 from ..results import Reason, Solution, Solver, Status, versions
-from .extrapolation import Level, estimate
+from .extrapolation import SAME_BRANCH_TOL, Level, estimate
 from .homotopy import homotopy
-from .newton import (FLOOR_FACTOR, RESIDUAL_TOL, STATIONARITY_TOL, Acceptance, FixedProblem,
-                     accept)
+from .newton import (FLOOR_FACTOR, MAX_TURN, RESIDUAL_TOL, STATIONARITY_TOL, Acceptance,
+                     FixedProblem, accept, turning)
 
-__all__ = ["solve", "DEFAULT_N", "SOLVERS", "check_n", "run_level", "Run"]
+__all__ = ["solve", "DEFAULT_N", "MAX_N", "SOLVERS", "check_n", "run_level", "Run"]
 
 DEFAULT_N = 400
 SOLVERS = ("newton", "ipopt")
@@ -44,10 +44,15 @@ _IPOPT_DONE = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
 def check_n(n) -> int:
-    """A valid mesh size (an even integer >= 16), else InputError."""
+    """A valid mesh size (an even integer, 16 <= n <= MAX_N), else InputError: checked
+    before anything is allocated (docs/model.md, "Limits")."""
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
         raise InputError(f"mesh size n={n!r} must be an integer")
     n = int(n)
+    if n > MAX_N:
+        digits = str(n) if n < 10**12 else f"{str(n)[0]}.{str(n)[1:3]}e+{len(str(n)) - 1}"
+        raise InputError(f"mesh size n={digits} is above the largest casshell solves, "
+                         f"n <= {MAX_N} (a solve there peaks at about 1.4 GiB)")
     if n < 16 or n % 2:
         raise InputError(f"mesh size n={n} must be an even integer >= 16")
     return n
@@ -133,9 +138,10 @@ def run_level(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: n
                 prob = FixedProblem(disc, nodes, pvec)
                 return prob.floor(prob.z_from(x, lam))
 
-            acc = accept(*disc.nlp.stationarity(nodes, pvec, x, lam), floor=floor if done else None)
+            acc = accept(*disc.nlp.stationarity(nodes, pvec, x, lam), floor=floor if done else None,
+                         turn=turning(disc.split(x).psit))
             if not done:
-                acc = Acceptance(False, acc.stationarity, acc.residual)
+                acc = Acceptance(False, acc.stationarity, acc.residual, turning=acc.turning)
         status = Status(Solver.IPOPT, _reason(acc), detail)
     if quantities == "light" and refined is not None and acc.ok and status.solver is Solver.NEWTON:
         state = light_state(disc, nodes, pvec, x, refined.energies)
@@ -190,6 +196,46 @@ def _cascade_start(sc, md, p, coarse, ipopt) -> Run | None:
     rc.seconds += rq.seconds
     rc.quarter = rq if resolved else None
     return rc
+
+
+def _equilibria(sc, md, p, rf: Run, rc: Run | None, err, disc) -> tuple[int, tuple, str]:
+    """The stability of the finest solution (negative eigenvalues of its reduced
+    Hessian; -1 if not converged or undetermined), the other equilibria the nested
+    solves met (coarse levels on another equilibrium: their mesh values), and what to
+    tell the user when there are several (or the solution is not a minimum)."""
+    if not rf.ok:
+        return -1, (), ""
+    nneg = FixedProblem(disc, rf.nodes, sc.vector(p)).negative_curvature(rf.x, rf.lam)
+    others = []
+    for run, gap in ((rc, err.shape_gap), (rc.quarter if rc is not None else None,
+                                           err.quarter_shape_gap)):
+        if run is not None and run.ok and run.state is not None and gap > SAME_BRANCH_TOL:
+            others.append({"n": len(run.nodes) - 1, "energy": run.state.energy,
+                           "d": run.state.d, "lower_energy": run.state.energy < rf.state.energy})
+    if not others and nneg <= 0:
+        return nneg, (), ""
+    what = ("a minimum (stable)" if nneg == 0 else
+            f"unstable ({nneg} negative eigenvalue{'s' if nneg > 1 else ''} of the reduced "
+            f"Hessian)" if nneg > 0 else "of undetermined stability")
+    parts = [f"several equilibria exist here: this one (d = {rf.state.d:.6g}, E = "
+             f"{rf.state.energy:.6g} on n={len(rf.nodes) - 1}) is {what}"]
+    for o in others:
+        parts.append(f"the n={o['n']} mesh found another, d = {o['d']:.6g}, E = {o['energy']:.6g}"
+                     + (" (lower energy)" if o["lower_energy"] else ""))
+    parts.append("trace() finds the others and their stability")
+    return nneg, tuple(others), "; ".join(parts)
+
+
+def _unresolved(acc: Acceptance, run: Run, disc) -> str:
+    """Why a state that turns too fast was refused, and where."""
+    if not acc.unresolved:
+        return ""
+    psit = disc.split(run.x).psit
+    with np.errstate(invalid="ignore"):
+        i = int(np.nanargmax(np.abs(np.diff(psit)))) if np.any(np.isfinite(psit)) else 0
+    return (f"; the tangent angle turns by {acc.turning:.3g} rad within one interval (at "
+            f"s = {run.nodes[i]:.4g}; at most {MAX_TURN:g} rad): not a resolved midline "
+            f"(a kink, or rounding noise), so not accepted; refine the mesh")
 
 
 def _join(*parts: str) -> str:
@@ -256,7 +302,9 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
     md.check(sc, p)
     nodes = make_mesh(sc, p, n, mesh)
     coarse = coarsen(nodes) if error_estimate else None
-    check_resolution(sc, p, coarse if coarse is not None else nodes)
+    factor = 2 if error_estimate else 1  # the checked mesh is n/2 with the estimate
+    check_resolution(sc, p, coarse if coarse is not None else nodes, factor=factor,
+                     remesh=lambda m: make_mesh(sc, p, m, mesh)[::factor])
 
     disc = get_discretisation(sc, md, n)
     if coarse is not None:  # built outside the timing, like the finest
@@ -289,7 +337,7 @@ def _solution(sc, md, p, n, mesh, rf: Run, rc: Run | None, total, throw, options
     message = "" if acc.ok else (
         f"not converged on n={n}: {rf.status}, relative KKT residual {acc.stationarity:.1e} "
         f"(need <= {STATIONARITY_TOL:g}), compatibility residual {acc.residual:.1e} "
-        f"(need <= {RESIDUAL_TOL:g})")
+        f"(need <= {RESIDUAL_TOL:g})" + _unresolved(acc, rf, disc))
     fine = rf.level(disc)
     if rc is None:
         energy, d, err, note = estimate(fine)
@@ -302,7 +350,11 @@ def _solution(sc, md, p, n, mesh, rf: Run, rc: Run | None, total, throw, options
         energy, d, err, _ = estimate(fine)
         note = f"coarse solve (n={n // 2}) for the error estimate stopped: {rc.status}"
     message = _join(message, note)
-    warn = [m for m in (message,) if m]  # not converged, or no error bar
+    t0 = time.perf_counter()
+    n_negative, others, several = _equilibria(sc, md, p, rf, rc, err, disc)
+    total += time.perf_counter() - t0  # the stability is part of the solve's cost
+    message = _join(message, several)
+    warn = [m for m in (message,) if m]  # not converged, no error bar, several equilibria
     if acc.at_floor:
         message = _join(message, (
             f"converged at the rounding floor: relative KKT residual {acc.stationarity:.1e} is "
@@ -333,7 +385,7 @@ def _solution(sc, md, p, n, mesh, rf: Run, rc: Run | None, total, throw, options
         iterations=rf.iterations, seconds=total, mesh=mesh, options=options,
         versions=versions(), message=message, stationarity=acc.stationarity,
         self_intersects=contact["self_intersects"], interpenetrates=contact["interpenetrates"],
-        min_gap=contact["min_gap"])
+        min_gap=contact["min_gap"], n_negative=n_negative, other_equilibria=others)
     if throw and not acc.ok:
         raise SolverError(f"{sc.name}/{md.name}: {message}")
     for text in warn:
