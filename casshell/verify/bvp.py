@@ -37,11 +37,14 @@ computed by 5-point Gauss-Legendre quadrature on every collocation interval of t
 ``solve_bvp`` interpolant (``energy_quadrature``: the same with 3 points, a check).  Carrying
 them as extra ODE components gives the same numbers (measured: to ~1e-17), but their O(1)
 values near the far pole put a round-off floor (``eps |y| / h``) under ``solve_bvp``'s
-residual that stops tight tolerances at small pole offsets.
+residual that stops tight tolerances at small pole offsets.  (The continuation in d below
+does carry zt; measured there, with the initial mesh free of near-coincident nodes, it
+reaches the same tolerances as solve_el: 1e-10 at pole offsets 1e-3 to 1e-5; both stop
+at 1e-11.)
 
 Boundary conditions: 4 for the 4 mechanical unknowns, 2 at each end (a pole: the
 admissibility conditions below, which encode ``rt -> 0``, ``psit -> psi(pole)`` and finite
-energy; a free edge: ``H = Q = 0``), plus ``I = 0`` and ``zt - z = 0`` at ``s = sigma``.
+energy; a free edge: ``H = Q = 0``).
 (In the paper's 5-component form, ``rt = psit = T = 0`` at ``s = 0`` and ``rt = 0``,
 ``psit = pi`` at ``s = L`` is the non-redundant set: a finite ``T`` at a pole forces the first
 integral ``V`` to vanish, after which ``T(L) = 0`` is automatic.)
@@ -67,6 +70,40 @@ Two pole treatments (``pole_method``), both at an offset ``sigma`` from the pole
   ``s = sigma`` and add the cap as if the strains were constant.  Exact in the limit
   ``sigma -> 0`` only; for the large-bending model the error goes like
   ``sigma^(lam_i + lam_j)``, so results must be extrapolated (:func:`extrapolate_regular`).
+
+Continuation in d (folds, coexisting equilibria)
+-----------------------------------------------
+A branch followed in k (:func:`continue_el`) cannot pass a fold of k(d).  In
+:func:`continue_el_in_d` the posterior displacement ``d`` is prescribed and ``k`` is an
+unknown parameter of ``solve_bvp`` (``p = [k]``, one more boundary condition).  ``d`` is
+an integral, ``d = z(L) - z(0) - int_0^L fs sin psit``, and solve_bvp takes only point
+conditions, so ``zeta = int_a^s fs sin psit`` is carried as a fifth component
+(``zeta' = fs sin psit``) with ``zeta(a) = 0`` and
+``z(L) - z(0) - zeta(b) - cap_0 - cap_1 = d`` (the caps' z increments from the local pole
+solutions): 6 conditions for 5 components and 1 parameter.  Alternatives: a root search on
+d(k) with the k solver fails at the folds themselves (d(k) has infinite slope there);
+imposing d through an axial force would solve a different (loaded) problem.  Carrying zeta
+costs nothing measurable: the prescribed-d and the k solutions agree to ~1e-15 in d and
+~3e-14 in k at the same point (tol 1e-10), and it reaches the same tolerances as solve_el
+(the round-off floor noted above did not appear; what had stopped tight tolerances,
+here and in solve_el, was a pair of initial nodes 1.1e-6 apart, now merged in
+:func:`_initial_mesh`).  ``dF/dk`` in the Newton matrix is a central difference (k enters
+through the intrinsic geometry only; :class:`~casshell.verify.el_system._ParamProblem`).
+The pole data must not depend on k (checked; for Volvox k reaches the poles only through
+tanh tails ~ e^-70).
+
+:func:`el_fold` solves the extended system of a fold directly: ``F(y; k) = 0`` with the
+linearisation at fixed k, ``F_y(y; k) y1 = 0``, ``y1`` normalised by ``zeta1(b) = -1``
+(10 components, k unknown, 11 conditions), started from two prescribed-d solutions about
+the guess (``y1`` their secant).  A quadratic fold is a regular solution of this system, so
+k and d come out to the collocation accuracy; an extremum search on samples of k(d) loses
+accuracy in d because k is flat there (a perturbation dk of the samples moves the vertex by
+~ dk / (|k''| h) for spacing h, and the quartic fit's truncation grows with h): the
+``"vertex"`` method is kept as a check.  Error estimates: the change between the last two
+tolerance stages (10 tol -> tol) and when the pole offset is doubled.
+:func:`el_equilibria_at` reaches each guessed d by continuation in d and then solves at the
+given k with :func:`solve_el` (d released), with the branch slope dk/dd from prescribed-d
+solves at ``d +- h``.
 """
 from __future__ import annotations
 
@@ -85,7 +122,8 @@ from .el_system import (_MASKS, NY, PoleAnalysis, _LocalSolution, _ParamProblem,
                         _from_local, _to_local,
                         pole_analysis, resultants, shell_resultants, stiffness_matrix)
 
-__all__ = ["ELResult", "PoleAnalysis", "solve_el", "continue_el", "extrapolate_regular",
+__all__ = ["ELResult", "ELFold", "ELEquilibrium", "PoleAnalysis", "solve_el", "continue_el",
+           "continue_el_in_d", "el_fold", "el_equilibria_at", "extrapolate_regular",
            "pole_analysis", "stiffness_matrix", "resultants", "shell_resultants"]
 
 PARTS = ("stretch", "couple", "bend")
@@ -629,13 +667,12 @@ class _SolView:
 
 @dataclass
 class _State:
-    """Solver unknowns (rows: the 4 mechanical ones, u; for a fold also their linearised
-    copies) on mesh x, the parameter k, and the lam of the carried u."""
+    """Solver unknowns (rows: the 4 mechanical ones and zeta; for a fold also their
+    linearised copies) on mesh x, and the parameter k."""
 
     x: np.ndarray
     y: np.ndarray
     k: float
-    lam: float
 
 
 class _DContext:
@@ -668,40 +705,17 @@ class _DContext:
                                      f"supported for this scene")
         gz = self.base.geom(np.array([0.0, scene.length]))["z"]
         self.z0, self.zL = float(gz[0]), float(gz[1])
-        zab = self.base.geom(np.array([self.ends.a, self.ends.b]))["z"]
-        self.za, self.zb = float(zab[0]), float(zab[1])
-        self.lam = 0.0
 
     def with_offset(self, pole_offset) -> "_DContext":
         return _DContext(self.scene, self.model, self.p, self.name, pole_offset,
                          self.pole_method)
-
-    # the carried component -------------------------------------------------------------
-    @property
-    def lam(self):
-        return self.pp.lam
-
-    @lam.setter
-    def lam(self, value):
-        self.pp.lam = self.ppf.lam = float(value)
-
-    def lam_for(self, d) -> float:
-        """lam with u(b) ~ 0 at d: zeta(b) ~ z(L) - z(0) - d (the caps are O(sigma^2))."""
-        return (self.zL - self.z0 - d) / (self.zb - self.za)
-
-    def shifted(self, st: _State, lam: float) -> np.ndarray:
-        """st.y with its u re-expressed for lam (the linearised rows are unchanged)."""
-        y = np.array(st.y, float)
-        y[NY] += (st.lam - lam) * (self.base.geom(st.x)["z"] - self.za)
-        return y
 
     def d_of(self, prob, ya, yb) -> float:
         """d = zt(0) - z(0) with zt(L) = z(L), from the carried component and the caps."""
         e = self.ends
         Ya = prob.phys(e.xab[0], ya[:NY, None])[:, 0]
         Yb = prob.phys(e.xab[1], yb[:NY, None])[:, 0]
-        zeta_b = yb[NY] + self.lam * (self.zb - self.za)
-        return self.zL - e.cap_dz(prob, 1, Yb) - zeta_b - e.cap_dz(prob, 0, Ya) - self.z0
+        return self.zL - e.cap_dz(prob, 1, Yb) - yb[NY] - e.cap_dz(prob, 0, Ya) - self.z0
 
     # boundary conditions ----------------------------------------------------------------
     def bc_d(self, d_target):
@@ -721,12 +735,12 @@ class _DContext:
     # states ----------------------------------------------------------------------------
     def state_of(self, res: ELResult) -> _State:
         """The state of a result: a prescribed-d or fold result's own solution; for a
-        solve_el result its mesh (or solve_el's initial mesh if its ends differ) with u
-        (lam = 0) from its zt."""
+        solve_el result its mesh (or solve_el's initial mesh if its ends differ) with zeta
+        from its zt."""
         full = getattr(res.sol, "full", None)
-        if full is not None and "lam" in res.settings and full.x[0] == self.ends.a \
+        if full is not None and "d_carried" in res.settings and full.x[0] == self.ends.a \
                 and full.x[-1] == self.ends.b:
-            return _State(full.x, full.y[:NY + 1], float(full.p[0]), res.settings["lam"])
+            return _State(full.x, full.y[:NY + 1], float(full.p[0]))
         e = self.ends
         x = res.sol.x
         if x[0] != e.a or x[-1] != e.b:
@@ -735,8 +749,7 @@ class _DContext:
         else:
             y4 = res.sol.y[:NY]
         zt = res.at(x)["zt"]
-        return _State(x, np.vstack([y4, (zt - zt[0])[None, :]]),
-                      float(res.params[self.name]), 0.0)
+        return _State(x, np.vstack([y4, (zt - zt[0])[None, :]]), float(res.params[self.name]))
 
 
 def _run_stages(fun, jac, bc, x, y, k, stages, max_nodes, verbose):
@@ -771,7 +784,7 @@ def _finish(ctx: _DContext, sol, ok, msg, settings, t0) -> ELResult:
     res.seconds = time.perf_counter() - t0
     res.settings.update(pole_method=ctx.ends.method,
                         pole_offset=tuple(float(o) for o in ctx.ends.offs), unknown=ctx.name,
-                        lam=ctx.lam, d_carried=float(ctx.d_of(prob, sol.y[:, 0], sol.y[:, -1])),
+                        d_carried=float(ctx.d_of(prob, sol.y[:, 0], sol.y[:, -1])),
                         **settings)
     return res
 
@@ -780,9 +793,7 @@ def _solve_d(ctx: _DContext, d_target: float, st: _State, tol: float, max_nodes:
              verbose: int = 0, stages=None, check: bool = True) -> ELResult:
     """One solve at prescribed d (the parameter unknown) from the state st."""
     t0 = time.perf_counter()
-    lam = ctx.lam_for(d_target)
-    y = ctx.shifted(st, lam)[:NY + 1]
-    ctx.lam = lam
+    y = st.y[:NY + 1]
     stages = _stages(tol) if stages is None else stages
     sol, done = _run_stages(ctx.pp.fun, ctx.pp.fun_jac, ctx.bc_d(d_target), st.x, y, st.k,
                             stages, max_nodes, verbose)
@@ -815,9 +826,9 @@ def _march(ctx: _DContext, path: list, d_to: float, ctl: dict) -> None:
         if len(path) >= 2 and "d_target" in path[-2].settings and "d_target" in path[-1].settings:
             prev = path[-2]
             sp = ctx.state_of(prev)
-            yp = ctx.shifted(_State(st.x, prev.sol.full.sol(st.x)[:NY + 1], sp.k, sp.lam), st.lam)
+            yp = prev.sol.full.sol(st.x)[:NY + 1]
             c = (nxt - d_cur) / (d_cur - d_of(prev))
-            st = _State(st.x, st.y + c * (st.y - yp), st.k + c * (st.k - sp.k), st.lam)
+            st = _State(st.x, st.y + c * (st.y - yp), st.k + c * (st.k - sp.k))
         try:
             res = _solve_d(ctx, nxt, st, ctl["step_tol"], ctl["step_max_nodes"], ctl["verbose"])
         except SolverError as err:
@@ -919,7 +930,6 @@ def _fold_solve(ctx: _DContext, st: _State, tol, max_nodes, verbose, stages):
     """The extended (fold) system from state st (10 rows: y, y1), k unknown.  Returns the
     ELResult of each successful stage."""
     t0 = time.perf_counter()
-    ctx.lam = st.lam
     sol, done = _run_stages(ctx.ppf.fun, ctx.ppf.fun_jac, ctx.bc_fold, st.x, st.y, st.k, stages,
                             max_nodes, verbose)
     if len(done) != len(stages):
@@ -952,15 +962,19 @@ def el_fold(scene, model, params: Mapping[str, float] | None = None,
       unknown; the initial null vector is the secant ``(y(d + h) - y(d - h)) / 2h`` of two
       prescribed-d solutions.  At a quadratic fold this system is nonsingular, so k and d
       are obtained to the collocation accuracy (~tol), with no loss from the flatness of
-      k(d) (an extremum search on k(d) samples locates d only to ~sqrt(dk/|k''|)).
+      k(d) (an extremum search on samples of k(d) with errors dk locates d only to
+      ~sqrt(dk/|k''|) by golden section, ~dk/(|k''| h) plus the fit's truncation by a
+      fitted vertex at spacing h).
     * ``"vertex"``: the extremum of k(d) from prescribed-d solves (5 points, spacing h,
       quartic interpolant), re-centred and repeated with spacing h/2: a check with no
       null vector.
 
-    Error estimate (``error=True``): ``extended``: the larger of the change between the
-    last two tolerance stages (10 tol -> tol, each from the previous mesh) and the change
-    when the pole offset is doubled (series treatment, error O(sigma^4)); ``vertex``: the
-    change between the two spacings.  The parts are in ``error_parts``.
+    Error estimate: ``extended``: the larger of the change between the last two tolerance
+    stages (10 tol -> tol, each from the previous mesh; always) and, with ``error=True``,
+    the change when the pole offset is doubled (a second fold solve); ``vertex``: the change
+    between the two spacings.  The parts are in ``error_parts``.  Measured for the Volvox
+    S-curves at tol 1e-10: tolerance part <= 5e-13, pole-offset part <= 4e-10 (k) and
+    3e-10 (d); tol 1e-8 gives the same folds to 3e-12.
     """
     t0 = time.perf_counter()
     if method not in ("extended", "vertex"):
@@ -981,7 +995,7 @@ def el_fold(scene, model, params: Mapping[str, float] | None = None,
                step_max_nodes=step_max_nodes, verbose=verbose)
     path = [start]
     if method == "vertex":
-        fold = _vertex(ctx, path, d_c, h, tol, max_nodes, ctl, error)
+        fold = _vertex(ctx, path, d_c, h, tol, max_nodes, ctl)
     else:
         # secant null vector from two loose prescribed-d solutions about d_c
         d_lo, d_hi = d_c - h, d_c + h
@@ -993,12 +1007,11 @@ def el_fold(scene, model, params: Mapping[str, float] | None = None,
         _march(ctx, path, second, ctl)
         r2 = path[-1]
         sc = ctx.state_of(rc)
-        y1s = [ctx.shifted(_State(sc.x, r.sol.full.sol(sc.x)[:NY + 1], 0.0,
-                                  r.settings["lam"]), sc.lam) for r in (r1, r2)]
+        y1s = [r.sol.full.sol(sc.x)[:NY + 1] for r in (r1, r2)]
         dd = r2.settings["d_target"] - r1.settings["d_target"]
         y1 = (y1s[1] - y1s[0]) / dd
         y1 = y1 / -y1[NY, -1]
-        st = _State(sc.x, np.vstack([sc.y, y1]), sc.k, sc.lam)
+        st = _State(sc.x, np.vstack([sc.y, y1]), sc.k)
         stages = _stages(tol, (10 * tol,))
         res = _fold_solve(ctx, st, tol, max_nodes, verbose, stages)
         best = res[-1]
@@ -1045,19 +1058,15 @@ def _inner_state(ctx2: _DContext, res: ELResult) -> _State:
     x = full.x[(full.x - a > 1e-9) & (b - full.x > 1e-9)]
     x = np.concatenate([[a], x, [b]])
     y = full.sol(x)
-    lam = res.settings["lam"]
-    z = ctx2.base.geom(x)["z"]
-    z_old_a = float(ctx2.base.geom(full.x[:1])["z"][0])
-    zeta = y[NY] + lam * (z - z_old_a)          # zeta of the old interval
-    y[NY] = (zeta - zeta[0]) - lam * (z - ctx2.za)
+    y[NY] = y[NY] - y[NY][0]
     if y.shape[0] > NY + 1:
         j = NY + 1 + NY
         y[j] = y[j] - y[j][0]
         y[NY + 1:] = y[NY + 1:] / -y[j][-1]
-    return _State(x, y, float(full.p[0]), lam)
+    return _State(x, y, float(full.p[0]))
 
 
-def _vertex(ctx, path, d_c, h, tol, max_nodes, ctl, error) -> ELFold:
+def _vertex(ctx, path, d_c, h, tol, max_nodes, ctl) -> ELFold:
     """Extremum of k(d): quartic through 5 prescribed-d solves at d_c + h (-2..2), vertex,
     then again about the vertex with h/2."""
     name = ctx.name

@@ -441,16 +441,12 @@ class _Problem:
         return J * self.scale[None, :, None] / self.scale[:, None, None]
 
 
-
-
 # ---------------------------------------------------------------------------- parameter as unknown
 class _ParamProblem:
     """The ODE system with the scene parameter ``name`` (e.g. ``k``) as the unknown
     parameter of ``solve_bvp`` and ``zeta = int_a^s fs sin psit`` carried as a fifth
     component, for continuation in the posterior displacement ``d`` (see bvp.py,
-    "Continuation in d").  The fifth unknown is ``u = zeta - lam (z(s) - z(a))``
-    (``u' = fs sin psit - lam z'``) with a constant ``lam`` chosen per solve so that ``u``
-    is small where the mesh is finest (at both poles); ``lam = 0`` carries zeta itself.
+    "Continuation in d").
 
     ``fold=True`` appends the linearisation at fixed parameter, ``y1' = J(y) y1`` (five more
     components): the extended system of a fold of the parameter along the branch.
@@ -469,7 +465,6 @@ class _ParamProblem:
         self.t = base.t
         self.scale = np.append(base.scale, 1.0)          # zeta: unscaled
         self.n = 2 * (NY + 1) if fold else NY + 1
-        self.lam = 0.0                # zeta = u + lam (z(s) - z(a)); u is carried
         self._probs: dict = {}
 
     def at(self, k) -> _Problem:
@@ -489,7 +484,7 @@ class _ParamProblem:
         F[:NY] = ev["F"]
         F[1] -= prob.geom(x)["dpsi"]
         F[:NY] /= prob.scale[:, None]
-        F[NY] = ev["zdot"] - self.lam * prob.geom(x)["dz"]
+        F[NY] = ev["zdot"]
         if not jac:
             return F, None
         sc = self.scale[:NY + 1]
