@@ -83,13 +83,7 @@ def test_bad_options():
 
 
 # --------------------------------------------------------------------------- classical folds
-@pytest.mark.parametrize("index,quantity", [
-    (0, "value"), (0, "d"), (1, "value"),
-    pytest.param(1, "d", marks=pytest.mark.xfail(strict=True, reason=(
-        "casshell's n=400 bar on the upper fold's d (romberg-3 over n = 400, 200, 100) is "
-        "9.6e-8; the EL difference is 7.9e-7. At n = 800 the trace agrees within its bar "
-        "(test_classical_folds_agree_with_the_n800_trace)"))),
-])
+@pytest.mark.parametrize("index,quantity", [(0, "value"), (0, "d"), (1, "value"), (1, "d")])
 def test_classical_folds_agree_with_the_trace(trace400, el_folds_classical, index, quantity):
     assert len(trace400.folds) == 2
     _check_fold(trace400.folds[index], el_folds_classical[index], quantity,
@@ -141,14 +135,8 @@ def el_folds_large_bending():
             for br in BRACKETS["large-bending"]]
 
 
-_N400_LOWER_D = pytest.mark.xfail(strict=True, reason=(
-    "casshell's n=400 bar on the lower fold's d is 1.8e-9; the EL difference is 1.4e-8 "
-    "(the n = 200 and n = 800 traces agree within their bars)"))
-
-
 @pytest.mark.parametrize("n,index,quantity", [
-    (n, i, q) if (n, i, q) != (400, 0, "d") else pytest.param(n, i, q, marks=_N400_LOWER_D)
-    for n in (200, 400, 800) for i in (0, 1) for q in ("value", "d")])
+    (n, i, q) for n in (200, 400, 800) for i in (0, 1) for q in ("value", "d")])
 def test_large_bending_folds_agree_with_the_traces(el_folds_large_bending, n, index, quantity):
     """n = 200 (two levels, richardson-2: bars 1e-3..5e-3, measured differences 4e-8..1e-4),
     n = 400 and n = 800 (romberg-3; n = 800: measured 1.4e-9, 6.5e-9 in k; 4.4e-10, 2.1e-8

@@ -16,9 +16,11 @@ How a point is matched across the meshes depends on where it lies:
   are at the same d (``d(z) = d*`` replaces the parameter equation), and the parameter
   and the energy are extrapolated.
 
-A fold is located on each coarse mesh as the vertex of k(d) (the parameter as a
-function of d, from solves at fixed d refined twice around it) and extrapolated with
-its error bar.  The coarse levels are kept as one-mesh branches (``Branch.levels``),
+A fold is located on each coarse mesh as on the finest one, as the zero of the
+tangent's parameter component (regula falsi on the arclength), in a narrow bracket of
+solves at fixed d around the vertex of k(d), and extrapolated with its error bar.  (The
+vertex alone put the fold's d off by up to 1e-7 on a coarse mesh, k(d) being flat
+there: an error that does not shrink with h and spoilt the extrapolation.)  The coarse levels are kept as one-mesh branches (``Branch.levels``),
 from which :mod:`casshell.continuation.analysis` extrapolates Maxwell points and
 coexisting equilibria.
 """
@@ -42,7 +44,8 @@ from .system import ShellSystem
 __all__ = ["LevelSystem", "nested_systems", "extrapolate_branch", "D_PARAMETRISED"]
 
 D_PARAMETRISED = 0.3  # |sin| of the (value, d) tangent's angle below which d is the coordinate
-_FOLD_STEPS = (1e-3, 1e-4)  # half-widths in d of the vertex fits locating a coarse fold
+_VERTEX_STEPS = (1e-3, 1e-4)  # half-widths in d of the vertex fits near a coarse fold
+_BRACKET = 2e-4  # half-width in d of the bracket of its exact location
 
 
 class LevelSystem:
@@ -99,16 +102,16 @@ class LevelSystem:
         return Level(self.n, q.energy, q.d, self.layout.split(x).psit, float(st.w[-1]))
 
     def fold(self, w0: np.ndarray, mu0: float, d0: float) -> tuple[State, Level] | None:
-        """The fold of this mesh near (mu0, d0): the vertex of mu(d), from solves at
-        fixed d, refined with the half-widths _FOLD_STEPS."""
-        w, d = w0, d0
-        for delta in _FOLD_STEPS:
-            sts = []
-            for dd in (d - delta, d, d + delta):
-                st = self.at_d(w, mu0, dd)
-                if st is None:
-                    return None
-                sts.append(st)
+        """The fold of this mesh near (mu0, d0): first near it, as the vertex of mu(d)
+        from solves at fixed d (refined once), then exactly, as on the finest mesh: the
+        zero of the tangent's parameter component (:meth:`Continuer.locate_fold`)
+        between two solves at fixed d either side of the vertex."""
+        cont = self.cont
+        w, d, mu = w0, d0, mu0
+        for delta in _VERTEX_STEPS:
+            sts = [self.at_d(w, mu, dd) for dd in (d - delta, d, d + delta)]
+            if any(st is None for st in sts):
+                return None
             km, k0, kp = (float(st.w[-1]) for st in sts)
             curv = km - 2 * k0 + kp
             if curv == 0:
@@ -116,11 +119,19 @@ class LevelSystem:
             d = d - delta * (kp - km) / (2 * curv)
             if abs(d - d0) > 0.2:
                 return None
-            w, mu0 = sts[1].w, k0
-        st = self.at_d(w, mu0, d)
-        if st is None:
+            w, mu = sts[1].w, k0
+        delta = _BRACKET
+        a, b = self.at_d(w, mu, d - delta), self.at_d(w, mu, d + delta)
+        if a is None or b is None:
             return None
-        return st, self.level(st)
+        chord = b.w - a.w
+        ta, tb = cont.tangent(a, chord), cont.tangent(b, chord)
+        if not ta[-1] * tb[-1] < 0:
+            return None
+        found = cont.locate_fold(a, ta, math.sqrt(float(chord @ (cont.W * chord))), tb)
+        if found is None:
+            return None
+        return found[0], self.level(found[0])
 
 
 def nested_systems(fine: ShellSystem, levels: int) -> list[LevelSystem]:
@@ -209,12 +220,27 @@ def extrapolate_branch(br: Branch, systems: list[LevelSystem], tangents: list,
             lv_levels.append(lev)
             lb.folds.append(Fold(lev.value, lev.d, lev.energy, f.after, f.n_negative))
         energy, d, err, _ = estimate(fine, *(lv_levels + [None, None])[:2])
+        if err.method == "romberg-3":  # d is a flat coordinate at a fold: see _fold_d_bar
+            err = replace(err, d=_fold_d_bar(fine, lv_levels))
         folds.append(Fold(best_value(fine, err), d, energy, f.after, f.n_negative, error=err,
                           value_mesh=f.value, d_mesh=f.d, energy_mesh=f.energy,
                           min_eig=f.min_eig))
     br.points, br.folds = points, folds
     br.levels = level_branches if ok and all(len(lb.folds) == len(br.folds) for lb in level_branches) else []
     return br
+
+
+def _fold_d_bar(fine: Level, levels: list[Level]) -> float:
+    """The error bar of a fold's extrapolated d: |R2 - R2'|, the difference of the
+    two-level values of (n, n/2) and (n/2, n/4), which bounds the error of the coarser
+    one, instead of |R3 - R2|.  At a fold k(d) is flat, so d is ill-conditioned there and
+    the three-level value need not be better than the two-level ones: against the
+    Euler-Lagrange folds of the Volvox S-curves at w = 0.8, n = 400, |R3 - R2| was 8.5
+    times too small for the large-bending lower fold (1.4e-8 against 1.7e-9), |R2 - R2'|
+    (15 times |R3 - R2|) covers all four."""
+    from ..solvers.extrapolation import richardson
+
+    return abs(richardson(fine.d, levels[0].d) - richardson(levels[0].d, levels[1].d))
 
 
 def _extrapolated_point(pt: BranchPoint, fine: Level, levels: list[Level]) -> BranchPoint:
