@@ -16,9 +16,9 @@ All in one process and one run (ratios are measured within it):
    and as whole processes (python -c ...);
 5. ``casshell solve volvox --json`` as a whole process (warm caches), median of 5;
 6. accuracy: the trace's extrapolated equilibria at k = 2, 4, 6, 8 (w = 0.5, both
-   models; ``casshell.equilibria_at``) against solve_bvp at tol 1e-10; and, where
-   casshell.verify has the d-continuation (``el_fold``, ``el_equilibria_at``), the
-   three classical equilibria at w = 0.8, k = 5 and the folds of w = 0.8 against it.
+   models; ``casshell.equilibria_at``) against solve_bvp at tol 1e-10; and the
+   three classical equilibria at w = 0.8, k = 5 and the folds of w = 0.8 (both models)
+   against the Euler-Lagrange equations continued in d (tol 1e-8).
 
 Run:  python benchmarks/traces.py [--quick] [--out FILE]
 Writes benchmarks/results/traces.json.
@@ -143,24 +143,28 @@ def accuracy(quick):
             out["w0.5"].append({"model": model, "k": k, "d": eq.d, "error_bar_d": eq.error.d,
                                 "d_el": ref.d, "error_d": abs(eq.d - ref.d),
                                 "within_1e-6": abs(eq.d - ref.d) <= 1e-6})
-    try:
-        from casshell.verify import el_equilibria_at, el_fold
-    except ImportError:
-        out["w0.8"] = "casshell.verify has no d-continuation here: not measured"
-        return out
+    from casshell.verify import el_equilibria_at, el_fold
+
+    P = {"t": 0.15, "w": 0.8}
     br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=400, w=0.8, progress=False)
     eqs = sorted(casshell.equilibria_at(br, 5.0), key=lambda e: e.d)
-    refs = el_equilibria_at("volvox", "classical", {"w": 0.8}, 5.0, [e.d for e in eqs])
+    refs = el_equilibria_at("volvox", "classical", P, 5.0, [e.d for e in eqs], k0=3.0, tol=1e-8,
+                            error=False)
     out["w0.8_k5"] = [{"d": e.d, "error_bar_d": e.error.d, "d_el": r.d, "error_d": abs(e.d - r.d),
                        "n_negative": e.n_negative, "within_1e-6": abs(e.d - r.d) <= 1e-6}
                       for e, r in zip(eqs, refs)]
     out["w0.8_folds"] = []
-    for f in br.folds:
-        ref = el_fold("volvox", "classical", {"w": 0.8}, d_guess=f.d)
-        out["w0.8_folds"].append({
-            "k": f.value, "error_bar_k": f.error.value, "k_el": ref["k"],
-            "d": f.d, "error_bar_d": f.error.d, "d_el": ref["d"],
-            "within_bars": abs(f.value - ref["k"]) <= f.error.value and abs(f.d - ref["d"]) <= f.error.d})
+    brackets = {"classical": ((0.70, 0.82), (1.45, 1.56)),
+                "large-bending": ((0.85, 0.97), (1.38, 1.49))}
+    for model in MODELS:
+        br = casshell.trace("volvox", model, "k", 0.0, 12.0, n=400, w=0.8, progress=False)
+        for f, bracket in zip(br.folds, brackets[model]):
+            ref = el_fold("volvox", model, P, bracket, k0=3.0, tol=1e-8, error=False)
+            out["w0.8_folds"].append({
+                "model": model, "k": f.value, "error_bar_k": f.error.value, "k_el": ref.value,
+                "d": f.d, "error_bar_d": f.error.d, "d_el": ref.d,
+                "within_bars": (abs(f.value - ref.value) <= f.error.value
+                                and abs(f.d - ref.d) <= f.error.d)})
     return out
 
 
