@@ -79,14 +79,15 @@ class _Solver:
         return out
 
     def solve(self, seg: int, mu: float):
+        """(branch point, nodal tangent angles) of the equilibrium of segment ``seg`` at
+        mu, by Newton from the nearest traced state; None if Newton fails."""
         i, j = self.segments[seg]
         idx = i + int(np.argmin(np.abs(self.values[i:j + 1] - mu)))
         st = self.cont.fixed(self.state(idx), mu)
         if st is None:
             return None
         pt, (x, _) = self.system.point(st, None, eigenvalues=False)
-        pt.psit = self.system.disc.split(x).psit
-        return pt
+        return pt, self.system.disc.split(x).psit
 
 
 def _solvers(br: Branch) -> list[_Solver]:
@@ -97,10 +98,11 @@ def _solvers(br: Branch) -> list[_Solver]:
 def _levels(solvers, seg: int, mu: float) -> list[Level]:
     out = []
     for s in solvers:
-        pt = s.solve(seg, mu)
-        if pt is None:
+        found = s.solve(seg, mu)
+        if found is None:
             break
-        out.append((pt, Level(s.br.n, pt.energy, pt.d, pt.psit)))
+        pt, psit = found
+        out.append((pt, Level(s.br.n, pt.energy, pt.d, psit)))
     return out
 
 
@@ -185,9 +187,10 @@ def _maxwell_on(br: Branch, tol: float) -> list[Maxwell]:
         sa, sb = a["segment"], b["segment"]
 
         def diff(mu):
-            pa, pb = solver.solve(sa, mu), solver.solve(sb, mu)
-            if pa is None or pb is None:
+            fa, fb = solver.solve(sa, mu), solver.solve(sb, mu)
+            if fa is None or fb is None:
                 return None
+            pa, pb = fa[0], fb[0]
             return pa.energy - pb.energy, pa, pb
 
         x0, x1 = a["value"], b["value"]

@@ -167,15 +167,20 @@ class Continuer:
 
         try:
             fac = self.system.factor(P)
-            for refinements in (1, 3):  # one refinement; three where a fold is near
-                w = fac.solve_bordered(P.Fmu, row, rhs, refinements)
-                if not np.any(row[:-1]):  # fixed parameter: one backward-stable LU solve
-                    return w
-                r = np.append(P.J @ w[:-1] + P.Fmu * w[-1], row @ w) - rhs
+            w = fac.solve_bordered(P.Fmu, row, rhs, 1)
+            if not np.any(row[:-1]):  # fixed parameter: one backward-stable LU solve
+                return w
+            for refined in range(3):  # up to two more refinements where a fold is near,
+                r = rhs - np.append(P.J @ w[:-1] + P.Fmu * w[-1], row @ w)  # until rounding
                 scale = np.append(P.abs_J @ abs(w[:-1]) + abs(P.Fmu) * abs(w[-1]),
                                   abs(row) @ abs(w)) + abs(rhs)
-                if np.all(np.abs(r) <= BORDERED_TOL * scale + 1e-300):
-                    return w
+                error = float(np.max(np.abs(r) / (scale + 1e-300)))
+                enough = BORDERED_TOL if refined == 0 else 1e-12
+                if error <= enough or refined == 2:
+                    break
+                w = w + fac.solve_bordered(P.Fmu, row, r, 0)
+            if error <= BORDERED_TOL:
+                return w
         except (np.linalg.LinAlgError, RuntimeError):
             pass
         return spla.splu(self.system.bordered(P, row)).solve(rhs)

@@ -304,18 +304,16 @@ class Factored:
 
     def solve_bordered(self, Fmu: np.ndarray, row: np.ndarray, rhs: np.ndarray,
                        refinements: int = 1) -> np.ndarray:
-        """Solve [[J, Fmu], [row]] w = rhs by block elimination with iterative refinement
-        on the bordered residual (which repairs the elimination's loss of accuracy as J
-        becomes singular at a fold): ``refinements`` steps at most, fewer if the
-        residual reaches rounding level.  LinAlgError if singular."""
+        """Solve [[J, Fmu], [row]] w = rhs by block elimination and ``refinements`` steps
+        of iterative refinement on the bordered residual (which repair the elimination's
+        loss of accuracy as J becomes singular at a fold).  LinAlgError if singular."""
         if not np.any(row[:-1]) and row[-1] != 0:  # the parameter is fixed: one solve
             wm = rhs[-1] / row[-1]
             if Fmu is None:  # not computed: a step at a fixed parameter (wm at rounding)
                 return np.append(self.solve(rhs[:-1]), wm)
             return np.append(self.solve(rhs[:-1] - Fmu * wm), wm)
 
-        P = self.P
-        J = P.J
+        J = self.P.J
 
         def eliminate(r):
             y = self.solve(np.stack([r[:-1], Fmu], axis=1))
@@ -326,14 +324,8 @@ class Factored:
             return np.append(y[:, 0] - y[:, 1] * wm, wm)
 
         w = eliminate(rhs)
-        w = w + eliminate(rhs - np.append(J @ w[:-1] + Fmu * w[-1], row @ w))
-        for _ in range(refinements - 1):
-            r = rhs - np.append(J @ w[:-1] + Fmu * w[-1], row @ w)
-            scale = np.append(P.abs_J @ np.abs(w[:-1]) + np.abs(Fmu) * abs(w[-1]),
-                              np.abs(row) @ np.abs(w)) + np.abs(rhs)
-            if np.all(np.abs(r) <= 1e-12 * scale + 1e-300):
-                break
-            w = w + eliminate(r)
+        for _ in range(refinements):
+            w = w + eliminate(rhs - np.append(J @ w[:-1] + Fmu * w[-1], row @ w))
         return w
 
 
