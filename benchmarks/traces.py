@@ -42,18 +42,28 @@ from accuracy import machine_info, write_results  # noqa: E402
 RESULTS = Path(__file__).resolve().parent / "results"
 MODELS = ("classical", "large-bending")
 WIDTHS = (0.3, 0.5, 0.6, 0.7, 0.8, 0.9)
+REPEATS = 5  # timing repeats: the smallest median of them is reported (all are saved)
 
 
-def per_point(model, w, stop, levels, n=400):
+def per_point(model, w, stop, levels, n=400, repeats=REPEATS):
+    """Median cost per point of the trace, in each of ``repeats`` runs after a warm-up;
+    the headline is the smallest of those medians (the machine is shared: a run slowed
+    by a neighbour measures the neighbour), all of them are kept."""
     casshell.trace("volvox", model, "k", 0.0, stop, n=n, w=w, levels=levels, progress=False)
-    t = time.perf_counter()
-    br = casshell.trace("volvox", model, "k", 0.0, stop, n=n, w=w, levels=levels, progress=False)
-    total = time.perf_counter() - t
-    sec = [p.seconds for p in br.points]
+    medians, totals = [], []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        br = casshell.trace("volvox", model, "k", 0.0, stop, n=n, w=w, levels=levels,
+                            progress=False)
+        totals.append(time.perf_counter() - t)
+        sec = [p.seconds for p in br.points]
+        medians.append(1e3 * statistics.median(sec[1:]))
+    best = int(np.argmin(medians))
     return {"model": model, "w": w, "levels": levels, "points": len(br.points),
-            "folds": len(br.folds), "median_ms_per_point": 1e3 * statistics.median(sec[1:]),
-            "mean_ms_per_point": 1e3 * total / len(br.points), "start_ms": 1e3 * sec[0],
-            "total_seconds": total}
+            "folds": len(br.folds), "median_ms_per_point": medians[best],
+            "medians_ms_per_point": medians,
+            "mean_ms_per_point": 1e3 * totals[best] / len(br.points), "start_ms": 1e3 * sec[0],
+            "total_seconds": totals[best]}
 
 
 def fig5g(n=400):

@@ -12,6 +12,7 @@ deformed midline: nearer points are neighbours round a bend, never a contact.
 from __future__ import annotations
 
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 
@@ -37,9 +38,21 @@ def _pairs_cross(a: np.ndarray, d: np.ndarray, i: np.ndarray, j: np.ndarray) -> 
 def _segments_cross(p: np.ndarray, gap: int = 2) -> bool:
     """Whether any two non-adjacent segments of the polyline through points p cross.
 
-    Broad phase: only pairs whose z-ranges overlap (segments sorted by their lower z)
+    Compiled (geometry.c): blocks of segments and their bounding boxes.  Without a
+    compiler, broad phase: only pairs whose z-ranges overlap (segments sorted by their lower z)
     and whose r-ranges overlap are tested exactly, so a meridian that is monotone in z
     costs O(n log n) rather than O(n^2)."""
+    lib = _library() if gap == 2 else None
+    if lib is not None:
+        x, z = np.ascontiguousarray(p[:, 0], dtype=float), np.ascontiguousarray(p[:, 1], dtype=float)
+        box = np.empty(4 * (-(-len(x) // 16) + 1))
+        return bool(lib.casshell_segments_cross(x.ctypes.data, z.ctypes.data, len(x),
+                                                box.ctypes.data))
+    return _segments_cross_numpy(p, gap)
+
+
+def _segments_cross_numpy(p: np.ndarray, gap: int = 2) -> bool:
+    """The broad phase of :func:`_segments_cross` in numpy."""
     a, d = p[:-1], np.diff(p, axis=0)
     n = len(a)
     if n < 3:
@@ -82,47 +95,30 @@ def _gaps(P, A, H, i, j) -> np.ndarray:
     return np.where(far, gap, np.inf)
 
 
-_GAPS_C = r"""
-#include <math.h>
-void casshell_far_gaps(const double *x, const double *z, const double *A, const double *H,
-                       int m, double *G) {
-  for (int i = 0; i < m; ++i)
-    for (int j = 0; j < m; ++j) {
-      double h = H[i] > H[j] ? H[i] : H[j], dx = x[i] - x[j], dz = z[i] - z[j];
-      G[i * m + j] = fabs(A[i] - A[j]) <= M_PI * h ? INFINITY
-                   : sqrt(dx * dx + dz * dz) - 0.5 * (H[i] + H[j]);
-    }
-}
-"""
+_SOURCE = (Path(__file__).with_name("geometry.c")).read_text()
 
 
 @lru_cache(maxsize=1)
-def _gaps_library():
-    """The compiled gap matrix (casshell.jit), or None without a compiler."""
+def _library():
+    """The compiled exact searches of geometry.c (casshell.jit), or None without a
+    compiler (then the numpy versions here are used)."""
     import ctypes
 
     from .jit import c_library
 
-    vp = ctypes.c_void_p
-    return c_library("casshell_gaps", _GAPS_C,
-                     {"casshell_far_gaps": ([vp, vp, vp, vp, ctypes.c_int, vp], None)})
+    vp, ci = ctypes.c_void_p, ctypes.c_int
+    return c_library("casshell_geometry", _SOURCE,
+                     {"casshell_segments_cross": ([vp, vp, ci, vp], ci),
+                      "casshell_min_far_gap": ([vp, vp, vp, vp, ci, vp, vp], ctypes.c_double),
+                      "casshell_contact": ([vp, vp, vp, ci, ci, ci, vp, vp], None)},
+                     ("-O2", "-fPIC", "-shared"))
 
 
 def _gap_matrix(P: np.ndarray, A: np.ndarray, H: np.ndarray) -> np.ndarray:
-    """Gaps of all pairs of the points (inf for pairs not far apart along the sheet),
-    in C when a compiler is available (numpy broadcasting otherwise)."""
-    lib = _gaps_library()
-    m = len(P)
-    if lib is None:
-        G = np.hypot(P[:, None, 0] - P[None, :, 0], P[:, None, 1] - P[None, :, 1])
-        G -= 0.5 * (H[:, None] + H[None, :])
-        G[np.abs(A[:, None] - A[None, :]) <= np.pi * np.maximum(H[:, None], H[None, :])] = np.inf
-        return G
-    x, z = np.ascontiguousarray(P[:, 0]), np.ascontiguousarray(P[:, 1])
-    A, H = np.ascontiguousarray(A, dtype=float), np.ascontiguousarray(H, dtype=float)
-    G = np.empty((m, m))
-    lib.casshell_far_gaps(x.ctypes.data, z.ctypes.data, A.ctypes.data, H.ctypes.data, m,
-                          G.ctypes.data)
+    """Gaps of all pairs of the points (inf for pairs not far apart along the sheet)."""
+    G = np.hypot(P[:, None, 0] - P[None, :, 0], P[:, None, 1] - P[None, :, 1])
+    G -= 0.5 * (H[:, None] + H[None, :])
+    G[np.abs(A[:, None] - A[None, :]) <= np.pi * np.maximum(H[:, None], H[None, :])] = np.inf
     return G
 
 
@@ -130,10 +126,20 @@ def _min_far_gap(P: np.ndarray, A: np.ndarray, H: np.ndarray, sample: int = 150)
     """min over pairs far apart along the sheet of their distance minus their half
     thicknesses; inf if there is no such pair.
 
-    All pairs of a subsample of at most ``sample`` points, then every pair of points
-    within one subsample stride of each near-minimal subsample pair: exact when the
+    Compiled (geometry.c): exact, by blocks of points and their bounding boxes.
+    Without a compiler: all pairs of a subsample of at most ``sample`` points, then
+    every pair of points within one subsample stride of each near-minimal subsample pair: exact when the
     closest approach lies within a stride of a pair that is near-minimal in the
     subsample, as it does for a smooth midline.  Cost O(sample^2), whatever the mesh."""
+    lib = _library()
+    if lib is not None:
+        x, z = np.ascontiguousarray(P[:, 0]), np.ascontiguousarray(P[:, 1])
+        A, H = np.ascontiguousarray(A, dtype=float), np.ascontiguousarray(H, dtype=float)
+        nb = -(-len(x) // 16) + 1
+        box, hmax = np.empty(4 * nb), np.empty(4 * nb)
+        return float(lib.casshell_min_far_gap(x.ctypes.data, z.ctypes.data, A.ctypes.data,
+                                              H.ctypes.data, len(x), box.ctypes.data,
+                                              hmax.ctypes.data))
     n = len(P)
     stride = max(1, -(-n // sample))
     idx = np.arange(0, n, stride)
@@ -163,7 +169,22 @@ def contact_check(rt: np.ndarray, zt: np.ndarray, thickness: np.ndarray,
     ``{"self_intersects", "interpenetrates", "min_gap"}`` with ``min_gap`` the smallest
     distance between far-apart parts minus their half thicknesses (negative: overlap).
     """
-    rt, zt, h = (np.asarray(a, dtype=float) for a in (rt, zt, thickness))
+    rt, zt, h = (np.ascontiguousarray(a, dtype=float) for a in (rt, zt, thickness))
+    lib = _library()
+    if lib is not None and rt.ndim == 1 and rt.shape == zt.shape == h.shape:
+        m = len(rt)
+        work, out = np.empty(10 * (m // 16 + 2) + m), np.empty(2)
+        lib.casshell_contact(rt.ctypes.data, zt.ctypes.data, h.ctypes.data, m,
+                             int(pole_ends[0]), int(pole_ends[1]), work.ctypes.data,
+                             out.ctypes.data)
+        min_gap = float(out[0])
+        return {"self_intersects": bool(out[1]), "interpenetrates": bool(min_gap < 0),
+                "min_gap": min_gap}
+    return _contact_check_numpy(rt, zt, h, pole_ends)
+
+
+def _contact_check_numpy(rt, zt, h, pole_ends) -> dict:
+    """:func:`contact_check` in numpy (no compiler, and the reference of the tests)."""
     pts = np.column_stack([rt, zt])
     crosses = _segments_cross(pts)
     inner = slice(1 if pole_ends[0] else 0, len(rt) - 1 if pole_ends[1] else len(rt))

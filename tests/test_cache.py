@@ -140,7 +140,7 @@ def test_damaged_libraries_are_rebuilt(damage, reference, cache):
     shutil.copytree(reference["cache"], cache)
     libs = _libraries(cache)
     names = {lib.name.rsplit("-", 1)[0] for lib in libs}
-    assert {"casshell_banded", "casshell_gaps", "kkt_cells"} <= names  # ctypes and CasADi
+    assert {"casshell_banded", "casshell_geometry", "kkt_cells"} <= names  # ctypes and CasADi
     for lib in libs:
         DAMAGE[damage](lib, lib.read_bytes())
     _check(_solve(cache), reference)
@@ -151,7 +151,7 @@ def test_damaged_libraries_are_rebuilt(damage, reference, cache):
 @needs_compiler
 def test_damaged_casadi_libraries_are_rebuilt_not_bypassed(reference, cache):
     shutil.copytree(reference["cache"], cache)
-    ctypes_loaded = ("casshell_banded-", "casshell_gaps-")
+    ctypes_loaded = ("casshell_banded-", "casshell_geometry-")
     libs = [lib for lib in _libraries(cache) if not lib.name.startswith(ctypes_loaded)]
     assert any(lib.name.startswith("kkt_cells-") for lib in libs)
     for lib in libs:  # loaded by ca.external: a failure would quietly run interpreted

@@ -32,6 +32,8 @@ from ..solvers.newton import Acceptance, newton
 __all__ = ["Continuer", "State", "ContinuationSystem", "SmallSystem", "FoldState", "Followed"]
 
 BORDERED_TOL = 1e-7  # componentwise backward error accepted of a bordered solve
+CLEAN_TOL = 1e-12  # a backward error no refinement needs to improve (an elimination far
+#                    from a fold: about 1e-15)
 NATURAL_SHARE = 0.5  # a step whose tangent lies this much along the parameter is taken
 #                      at a fixed parameter value (secant tangents, no bordered solves)
 
@@ -48,6 +50,9 @@ class State:
     iterations: int
     seconds: float
     jac: KKTPoint | None = None
+    # the factorisation of the Jacobian at the Newton iterate before w (a bordered
+    # corrector's), kept only until w's tangent is computed with it (Continuer.tangent)
+    near: object | None = field(default=None, repr=False)
 
     @property
     def has_jacobian(self) -> bool:
@@ -71,8 +76,19 @@ class ContinuationSystem(Protocol):
     def bordered(self, P: KKTPoint, row: np.ndarray) -> sps.spmatrix:
         """The matrix [[J, F_mu], [row]] (for the sparse fallback solve)."""
 
-    def check(self, w: np.ndarray, P: KKTPoint) -> Acceptance:
-        """Whether the corrected point w (KKT data P) is accepted."""
+    def check(self, w: np.ndarray, P: KKTPoint, floor: bool = True) -> Acceptance:
+        """Whether the corrected point w (KKT data P) is accepted (``floor=False``: by
+        the tolerances alone, without measuring a rounding floor)."""
+
+
+def _apply_abs(J, x):
+    """(J x, |J| |x|): compiled for the banded path's CSC matrices, scipy otherwise."""
+    if sps.isspmatrix_csc(J) or getattr(J, "format", None) == "csc":
+        from ..linalg.banded import apply_abs
+
+        return apply_abs(J, x)
+    J = sps.csc_matrix(J)
+    return J @ x, abs(J) @ abs(x)
 
 
 def bordered_matrix(P: KKTPoint, row: np.ndarray) -> sps.csc_matrix:
@@ -114,7 +130,7 @@ class SmallSystem:
     def bordered(self, P, row):
         return bordered_matrix(P, row)
 
-    def check(self, w, P):
+    def check(self, w, P, floor=True):
         res = float(np.max(np.abs(P.F)))
         return Acceptance(res <= self.tol, res, 0.0)
 
@@ -149,34 +165,49 @@ class Continuer:
         self.system = system
         self.W = np.array(system.W, dtype=float)
         self.W[-1] /= mu_scale**2  # arclength in the parameter relative to mu_scale
+        self._last_factor = None  # the factorisation of the corrector's last iterate
+        self._confirmed = None  # the KKT point Newton's stop was confirmed at
 
     def unit_mu(self) -> np.ndarray:
         e = np.zeros_like(self.W)
         e[-1] = 1.0
         return e
 
-    def _solve_bordered(self, P: KKTPoint, row: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    def _solve_bordered(self, P: KKTPoint, row: np.ndarray, rhs: np.ndarray,
+                        near=None) -> np.ndarray:
         """[[J, F_mu], [row]]^-1 rhs: block elimination with the system's factorisation
         of J and iterative refinement, checked by its componentwise backward error;
         SuperLU on the bordered matrix if that fails or J itself is singular (exactly at
         a fold).  Near folds the refined elimination stagnates at backward errors of
         1e-9 to 3e-8, where SuperLU reaches no better (2e-9 to 4e-8, the solutions
         agreeing to 1e-9: measured on the Volvox S-curves), so a backward error up to
-        BORDERED_TOL is accepted."""
+        BORDERED_TOL is accepted.
+
+        ``near``: a factorisation of a nearby J (the last Newton iterate's, 1e-6 away or
+        less) tried first instead of factorising P.J: its elimination is refined on P's
+        own residual, and the result is kept only if its backward error reaches
+        CLEAN_TOL within three refinements (else P.J is factorised as above)."""
         import scipy.sparse.linalg as spla
 
         try:
+            if near is not None and np.any(row[:-1]):
+                w = near.solve_bordered(near.P.Fmu, row, rhs, 0)
+                for _ in range(4):
+                    error, r = self._backward_error(P, row, rhs, w)
+                    if error <= CLEAN_TOL:
+                        return w
+                    w = w + near.solve_bordered(near.P.Fmu, row, r, 0)
+        except (np.linalg.LinAlgError, RuntimeError):
+            pass
+        try:
             fac = self.system.factor(P)
-            w = fac.solve_bordered(P.Fmu, row, rhs, 1)
+            self._last_factor = fac
+            w = fac.solve_bordered(P.Fmu, row, rhs, 0)
             if not np.any(row[:-1]):  # fixed parameter: one backward-stable LU solve
                 return w
-            for refined in range(3):  # up to two more refinements where a fold is near,
-                r = rhs - np.append(P.J @ w[:-1] + P.Fmu * w[-1], row @ w)  # until rounding
-                scale = np.append(P.abs_J @ abs(w[:-1]) + abs(P.Fmu) * abs(w[-1]),
-                                  abs(row) @ abs(w)) + abs(rhs)
-                error = float(np.max(np.abs(r) / (scale + 1e-300)))
-                enough = BORDERED_TOL if refined == 0 else 1e-12
-                if error <= enough or refined == 2:
+            for refined in range(4):  # refined where a fold is near, until rounding
+                error, r = self._backward_error(P, row, rhs, w)
+                if error <= CLEAN_TOL or (refined == 1 and error <= BORDERED_TOL) or refined == 3:
                     break
                 w = w + fac.solve_bordered(P.Fmu, row, r, 0)
             if error <= BORDERED_TOL:
@@ -185,6 +216,16 @@ class Continuer:
             pass
         return spla.splu(self.system.bordered(P, row)).solve(rhs)
 
+    @staticmethod
+    def _backward_error(P: KKTPoint, row: np.ndarray, rhs: np.ndarray,
+                        w: np.ndarray) -> tuple[float, np.ndarray]:
+        """Componentwise backward error of w as a solution of [[J, F_mu], [row]] w = rhs,
+        and the residual."""
+        Jw, scale_J = _apply_abs(P.J, w[:-1])
+        r = rhs - np.append(Jw + P.Fmu * w[-1], row @ w)
+        scale = np.append(scale_J + abs(P.Fmu) * abs(w[-1]), abs(row) @ abs(w)) + abs(rhs)
+        return float(np.max(np.abs(r) / (scale + 1e-300))), r
+
     def correct(self, w0: np.ndarray, wp: np.ndarray, tau: np.ndarray, ds: float,
                 max_iter: int = 10, derivative: bool = True) -> State | None:
         """Newton on [F; <W tau, w - wp> - ds] from w0; None if it does not converge or
@@ -192,28 +233,46 @@ class Continuer:
         t0 = time.perf_counter()
         row = self.W * tau
         system = self.system
+        memo = _Memo(lambda w: system.evaluate(w, derivative))
 
         def linearise(w):
-            P = system.evaluate(w, derivative)
+            P = memo(w)
             G = np.append(P.F, row @ (w - wp) - ds)
             return G, lambda rhs: self._solve_bordered(P, row, rhs)
 
-        out = newton(w0, linearise, max_iter)
+        def confirm(w):  # the acceptance by the tolerances, and the arclength row
+            return abs(row @ (w - wp) - ds) <= 1e-12 * (1 + abs(ds)) and self._confirm(w, memo(w))
+
+        self._last_factor = None
+        out = newton(w0, linearise, max_iter, confirm=confirm)
         if out is None:
             return None
         w, it = out
-        return self._accepted(w, system.evaluate(w, derivative), it, t0)
+        st = self._accepted(w, memo(w), it, t0)
+        if st is not None and derivative:
+            st.near = self._last_factor
+        self._last_factor = None
+        return st
 
     def _accepted(self, w: np.ndarray, P: KKTPoint, iterations: int, t0: float) -> State | None:
-        if self.system.check(w, P).ok:
+        if self._confirmed is P or self.system.check(w, P).ok:
             return State(w, P, iterations, time.perf_counter() - t0)
         return None
+
+    def _confirm(self, w: np.ndarray, P: KKTPoint) -> bool:
+        """Whether Newton may stop at w on a predicted convergence: the acceptance rule
+        by its tolerances alone (no rounding floor is measured for a point that may
+        simply need one more iteration); remembered for :meth:`_accepted`."""
+        ok = self.system.check(w, P, floor=False).ok
+        self._confirmed = P if ok else None
+        return ok
 
     def tangent(self, st: State, tau_prev: np.ndarray) -> np.ndarray:
         """Unit tangent (W-norm) at a state, oriented along tau_prev."""
         rhs = np.zeros(len(st.w))
         rhs[-1] = 1.0
-        tau = self._solve_bordered(st.kkt, self.W * tau_prev, rhs)
+        near, st.near = st.near, None
+        tau = self._solve_bordered(st.kkt, self.W * tau_prev, rhs, near=near)
         return tau / math.sqrt(float(tau @ (self.W * tau)))
 
     def solve_constrained(self, w0: np.ndarray, constraint, max_iter: int = 10) -> State | None:
@@ -246,17 +305,22 @@ class Continuer:
         mu = float(w0[-1])
         system = self.system
         last = []
+        checked = _Memo(system.residual)
 
         def linearise(z):
             P = system.evaluate(np.append(z, mu), derivative=False)
             last[:] = [P]
             return P.F, lambda rhs: system.factor(P).solve(rhs)
 
-        out = newton(w0[:-1], linearise, max_iter)
+        def confirm(z):
+            w = np.append(z, mu)
+            return self._confirm(w, checked(w))
+
+        out = newton(w0[:-1], linearise, max_iter, confirm=confirm)
         if out is None:
             return None
         w = np.append(out[0], mu)
-        st = self._accepted(w, system.residual(w), out[1], t0)
+        st = self._accepted(w, checked(w), out[1], t0)
         if st is not None:
             st.jac = last[0]
         return st
@@ -283,6 +347,8 @@ class Continuer:
                            derivative=derivative)
         if new is not None and abs(new.w[-1] - mu) > 1e-9 * max(1.0, abs(mu)):
             return None
+        if new is not None:
+            new.near = None  # kept by callers that may never ask for its tangent
         return new
 
     def locate_fold(self, st: State, tau: np.ndarray, ds: float, tau_end: np.ndarray,
@@ -331,6 +397,7 @@ class Continuer:
         ds = step
         root_w = math.sqrt(self.W[-1])
         reach = 0.0  # the farthest the branch has got from start towards stop
+        curvature, exact = None, True  # d tau / ds of the last step; whether tau is exact
         while True:
             if len(out.states) >= max_points:
                 out.reason = f"stopped after max_points={max_points} points"
@@ -350,7 +417,10 @@ class Continuer:
                             new, natural = None, False
             if not natural:
                 self.full(st)
-                new = self.correct(st.w + ds * tau, st.w, tau, ds)
+                guess = st.w + ds * tau
+                if curvature is not None:  # second order: error O(ds^3), not O(ds^2)
+                    guess += 0.5 * ds * ds * curvature
+                new = self.correct(guess, st.w, tau, ds)
                 tau_new = self.tangent(new, tau) if new is not None else None
             if new is None or float(tau_new @ (self.W * tau)) < cos_min:
                 ds *= 0.5
@@ -388,12 +458,29 @@ class Continuer:
             if (mu_new - start) * direction < -0.05 * min(span, reach):  # it wander back
                 out.reason = f"branch turned back and left the interval at parameter {mu_new:.6g}"
                 break
+            # the curve's curvature from two exact tangents one step apart (the
+            # tangent of a natural step is a secant: no curvature from it)
+            curvature = (tau_new - tau) / ds if not natural and exact else None
+            exact = not natural
             st, tau = new, tau_new
             if new.iterations <= 3:
                 ds = min(ds * 1.5, max_step)
             elif new.iterations >= 6:
                 ds *= 0.7
         return out
+
+
+class _Memo:
+    """The last evaluation of ``f`` at a point, reused when asked at the same point
+    again (Newton's confirmation and its next linearisation, or the final check)."""
+
+    def __init__(self, f):
+        self.f, self.w, self.value = f, None, None
+
+    def __call__(self, w: np.ndarray):
+        if self.w is None or not np.array_equal(self.w, w):
+            self.w, self.value = np.array(w, copy=True), self.f(w)
+        return self.value
 
 
 def _extrapolate(states: list[State], mu: float) -> np.ndarray:

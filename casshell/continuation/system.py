@@ -83,9 +83,10 @@ class ShellSystem:
     def bordered(self, P: KKTPoint, row: np.ndarray):
         return self.kkt.bordered(P, row)
 
-    def check(self, w: np.ndarray, P: KKTPoint) -> Acceptance:
-        """casshell's acceptance rule at w (the rounding floor measured if needed)."""
-        return accept(*self.kkt.stationarity(P), floor=lambda: self.floor(w),
+    def check(self, w: np.ndarray, P: KKTPoint, floor: bool = True) -> Acceptance:
+        """casshell's acceptance rule at w (the rounding floor measured if needed;
+        ``floor=False``: not measured, the tolerances alone)."""
+        return accept(*self.kkt.stationarity(P), floor=(lambda: self.floor(w)) if floor else None,
                       turn=turning(self.disc.split(self.kkt.x_from(w[:-1], self.xfix)).psit))
 
     def floor(self, w: np.ndarray) -> float:

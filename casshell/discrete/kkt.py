@@ -79,14 +79,6 @@ class KKTPoint:
             self._J = sps.csc_matrix((self._data, ind, ptr), shape=shape)
         return self._J
 
-    @property
-    def abs_J(self) -> sps.csc_matrix:
-        """|J| entrywise (for the backward-error check of a bordered solve)."""
-        if "_abs_J" not in self.__dict__:
-            J = self.J
-            self._abs_J = sps.csc_matrix((np.abs(J.data), J.indices, J.indptr), shape=J.shape)
-        return self._abs_J
-
 
 def _assembly(rows, cols, nr, nc):
     """(matrix mapping triplet values to CSC data, indices, indptr, shape) of a pattern."""
@@ -297,6 +289,7 @@ class Factored:
     def __init__(self, system: KKTSystem, P: KKTPoint):
         self.P = P
         self.lu = system._band.factor(P.data)
+        self._y_mu = None  # (Fmu, J^-1 Fmu) of the bordered solves
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         """J^-1 b for b of shape (N,) or (N, k)."""
@@ -316,12 +309,18 @@ class Factored:
         J = self.P.J
 
         def eliminate(r):
-            y = self.solve(np.stack([r[:-1], Fmu], axis=1))
-            denom = row[-1] - row[:-1] @ y[:, 1]
+            if self._y_mu is not None and self._y_mu[0] is Fmu:  # J^-1 Fmu: solved once
+                y1 = self._y_mu[1]
+                y0 = self.solve(r[:-1]) if np.any(r[:-1]) else np.zeros_like(y1)
+            else:
+                y = self.solve(np.stack([r[:-1], Fmu], axis=1))
+                y0, y1 = y[:, 0], y[:, 1]
+                self._y_mu = (Fmu, y1)
+            denom = row[-1] - row[:-1] @ y1
             if denom == 0 or not np.isfinite(denom):
                 raise np.linalg.LinAlgError("singular bordered matrix")
-            wm = (r[-1] - row[:-1] @ y[:, 0]) / denom
-            return np.append(y[:, 0] - y[:, 1] * wm, wm)
+            wm = (r[-1] - row[:-1] @ y0) / denom
+            return np.append(y0 - y1 * wm, wm)
 
         w = eliminate(rhs)
         for _ in range(refinements):

@@ -85,3 +85,17 @@ int casshell_band_inertia(const double *ab, int n, int kl, int ku, double tol, d
   }
   return neg;
 }
+
+/* y = A x and s = |A| |x| in one pass over a CSC matrix (the residual and the scale
+   of a componentwise backward error). */
+void casshell_csc_apply_abs(int ncol, const int *indptr, const int *indices,
+                            const double *data, const double *x, double *y, double *s) {
+  for (int j = 0; j < ncol; ++j) {
+    double xj = x[j], ax = fabs(xj);
+    for (int k = indptr[j]; k < indptr[j + 1]; ++k) {
+      int i = indices[k];
+      y[i] += data[k] * xj;
+      s[i] += fabs(data[k]) * ax;
+    }
+  }
+}

@@ -19,7 +19,8 @@ import scipy.linalg.lapack as lapack
 
 from ..jit import c_library
 
-__all__ = ["band_factor", "band_solve", "compiled_available", "BandLayout", "BandedLU"]
+__all__ = ["band_factor", "band_solve", "compiled_available", "BandLayout", "BandedLU",
+           "apply_abs"]
 
 # Row-major band storage: A[i][j] at ab[i*W + (j - i + kl)], W = 2 kl + ku + 1, so
 # that row i holds columns i - kl ... i + ku + kl (the extra kl for pivoting fill);
@@ -33,7 +34,8 @@ def _library():
     return c_library("casshell_banded", _SOURCE,
                      {"casshell_band_factor": ([vp, ci, ci, ci, vp], ci),
                       "casshell_band_solve": ([vp, ci, ci, ci, vp, vp, ci], None),
-                      "casshell_band_inertia": ([vp, ci, ci, ci, ctypes.c_double, vp], ci)},
+                      "casshell_band_inertia": ([vp, ci, ci, ci, ctypes.c_double, vp], ci),
+                      "casshell_csc_apply_abs": ([ci, vp, vp, vp, vp, vp, vp], None)},
                      ("-O3", "-fPIC", "-shared"))
 
 
@@ -139,3 +141,17 @@ class BandedLU:
         out = np.empty_like(x)
         out[L.order] = x
         return out
+
+
+def apply_abs(J, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(J x, |J| |x|) for a CSC matrix J, in one pass (compiled; scipy without a
+    compiler): the residual and the scale of a componentwise backward error."""
+    lib = _library()
+    x = np.ascontiguousarray(x, dtype=float)
+    if lib is None or J.format != "csc" or J.indices.dtype != np.intc:
+        return J @ x, abs(J) @ abs(x)
+    y, s = np.zeros(J.shape[0]), np.zeros(J.shape[0])
+    data = np.ascontiguousarray(J.data, dtype=float)
+    lib.casshell_csc_apply_abs(J.shape[1], J.indptr.ctypes.data, J.indices.ctypes.data,
+                               data.ctypes.data, x.ctypes.data, y.ctypes.data, s.ctypes.data)
+    return y, s

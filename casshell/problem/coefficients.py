@@ -357,7 +357,8 @@ def _stacked_function() -> ca.Function:
     eta = ca.SX.sym("eta")
     allc = _all_sx(eta)
     return compiled(ca.Function("casshell_coefficients_stacked", [eta],
-                                [ca.densify(ca.vertcat(*[allc[n] for n in _ALL_NAMES]))]))
+                                [ca.densify(ca.vertcat(*[allc[n] for n in _ALL_NAMES]))]),
+                    fma=False)
 
 
 @functools.lru_cache(maxsize=16)

@@ -14,6 +14,7 @@ them never rebuilds anything) and the numeric post-processing.
 from __future__ import annotations
 
 import difflib
+import functools
 import math
 import re
 from dataclasses import dataclass, field
@@ -179,7 +180,7 @@ class Scene:
                              f"inside [0, L], near s = {s[i + (1 if self.ends[0] == POLE else 0)]:.4g}")
 
     # ------------------------------------------------------------------ parameters
-    @property
+    @functools.cached_property
     def names(self) -> tuple[str, ...]:
         return tuple(p.name for p in self.params)
 

@@ -4,7 +4,9 @@ Every Newton iteration in casshell (a solve at fixed parameters, the homotopy fr
 undeformed shape, continuation's corrector with or without the arclength row) is
 :func:`newton`, given a function that linearises the equations at the current point.
 The iteration stops when an update is at rounding level, or small and a hundredth of
-the previous one (:func:`converged_step`); it gives up when the residual is not finite
+the previous one (:func:`converged_step`), or where quadratic convergence predicts a
+next update below ``PREDICTED_TOL`` and the caller's check confirms the point
+(:func:`predicted_converged`); it gives up when the residual is not finite
 or grows by more than ``GROWTH`` (the corrector left the basin).
 
 A converged point is *accepted* by one rule (:func:`accept`): relative stationarity
@@ -30,7 +32,8 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
-__all__ = ["newton", "converged_step", "accept", "Acceptance", "rounding_floor", "turning",
+__all__ = ["newton", "converged_step", "predicted_converged", "accept", "Acceptance",
+           "rounding_floor", "turning",
            "FixedProblem", "NewtonResult", "STATIONARITY_TOL", "RESIDUAL_TOL", "FLOOR_FACTOR",
            "MAX_FLOOR", "MAX_TURN"]
 
@@ -41,6 +44,8 @@ FLOOR_FACTOR = 10.0  # a stationarity above STATIONARITY_TOL is accepted within 
 GROWTH = 1e3  # a residual that grows by more than this (over max(last, 1e-3)) fails
 MAX_FLOOR = 1e-3  # the largest rounding floor at which the floor rule applies (the
 #                   stiffest accepted cases of benchmarks/extreme_cases.py: 2.2e-4)
+PREDICTED_TOL = 1e-12  # relative size of the next update (predicted from quadratic
+#                       convergence) at which Newton's iteration stops
 MAX_TURN = 1.0  # rad: the largest turn of the tangent angle within one interval of an
 #                 accepted state (a smooth midline resolved by its mesh turns far less)
 
@@ -54,14 +59,31 @@ def converged_step(dw: np.ndarray, w: np.ndarray, last_step: float) -> bool:
     return step <= 1e-11 * size or (step <= 1e-7 * size and step <= 1e-2 * last_step)
 
 
+def predicted_converged(dw: np.ndarray, w: np.ndarray, last_step: float) -> bool:
+    """Whether quadratic convergence predicts that w is converged: the iteration is
+    visibly in its quadratic phase (the previous update already small, 1e-2 relative,
+    and this one at most 1e-2 of it) and the next update it predicts, K step^2 with
+    K = step / last_step^2, is below ``PREDICTED_TOL`` relative.  Only a prediction:
+    :func:`newton` stops on it only if the caller's check confirms the point (a large
+    first update says nothing of K, and a system may accept more strictly)."""
+    step = float(np.max(np.abs(dw)))
+    size = 1 + float(np.max(np.abs(w)))
+    return (last_step <= 1e-2 * size and step <= 1e-2 * last_step
+            and step**3 <= PREDICTED_TOL * size * last_step**2)
+
+
 def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
-           loose_tol: float | None = None) -> tuple[np.ndarray, int] | None:
+           loose_tol: float | None = None,
+           confirm: Callable[[np.ndarray], bool] | None = None) -> tuple[np.ndarray, int] | None:
     """Newton's method from w0: ``(w, iterations)``, or None if it fails.
 
     ``linearise(w)`` returns ``(G, solve)``: the residual at w and a function solving the
     linearised equations, ``solve(-G)`` being the update (it may raise LinAlgError).
     ``loose_tol``: stop as soon as an update is below ``loose_tol`` relative to w (a
-    loose solve on the way of a homotopy), instead of :func:`converged_step`."""
+    loose solve on the way of a homotopy), instead of :func:`converged_step`.
+    ``confirm(w)``: the caller's acceptance of a point; given, the iteration also stops
+    where :func:`predicted_converged` says so and ``confirm`` accepts (one iteration
+    fewer than :func:`converged_step` needs, typically), and goes on where it does not."""
     w = np.array(w0, dtype=float)
     last_res, last_step = np.inf, np.inf
     for it in range(1, max_iter + 1):
@@ -81,6 +103,8 @@ def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
             if np.max(np.abs(dw)) <= loose_tol * (1 + np.max(np.abs(w))):
                 return w, it
         elif converged_step(dw, w, last_step):
+            return w, it
+        elif confirm is not None and predicted_converged(dw, w, last_step) and confirm(w):
             return w, it
         last_step = float(np.max(np.abs(dw)))
     return None
