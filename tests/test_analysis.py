@@ -75,3 +75,26 @@ def test_critical_widths_large_bending_exceeds_classical():
     assert lb.w > cl.w
     # at w* the minimum slope vanishes
     assert abs(min_slope("volvox", "classical", cl.w, n=200)[0]) < 1e-3
+
+
+def test_local_minimum_slope_is_the_global_one():
+    """The local way (Newton at fixed d from a nearby width's minimum, k'(d) from the
+    d-parametrised tangent) and the global way (the whole branch, a march around its
+    minimum) give the same g(w) and the same critical width."""
+    from casshell.continuation.critical import _global_min_slope, _local_min_slope
+    from casshell.problem.models import get_model
+    from casshell.problem.scenes import get_scene
+
+    sc, md = get_scene("volvox"), get_model("classical")
+    seed = _global_min_slope(sc, md, 0.6, 200, 12.0, None)
+    for w in (0.59, 0.58, 0.57):
+        loc = _local_min_slope(sc, md, w, 200, None, seed)
+        glo = _global_min_slope(sc, md, w, 200, 12.0, None)
+        assert loc is not None and loc.local
+        assert abs(loc.g - glo.g) < 2e-6 and abs(loc.k - glo.k) < 1e-3
+        seed = loc
+    a = critical_width("volvox", "classical", n=200, bracket=(0.55, 0.62),
+                       error_estimate=False, progress=False)
+    b = critical_width("volvox", "classical", n=200, bracket=(0.55, 0.62),
+                       error_estimate=False, progress=False, local=False)
+    assert abs(a.w - b.w) < 1e-7 and abs(a.k - b.k) < 1e-5

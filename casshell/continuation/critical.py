@@ -8,13 +8,27 @@ that smallest slope is a smooth function of w crossing zero at w*.  So
     g(w) = min over the branch of tau_k / |(tau_k, grad d . tau_x)|
 
 (the sine of the curve's angle in the (d, k) plane, = dk/dd near the cusp; tau the unit
-tangent of the pseudo-arclength continuation, exact derivatives) is
-computed for each trial width, the minimum refined by a march in small arclength
-steps around it (vertex of a parabola), and w* is the root of g by Brent's method.
-The cusp's k and d are those of
-the minimum-slope point at w*.  The error estimate is Richardson's, from the same
-computation on the nested coarse mesh, which runs first: its root narrows the fine
-mesh's bracket to +-NARROW (the whole bracket again if the fine root is not there).
+tangent, exact derivatives) is computed for each trial width and w* is the root of g by
+Brent's method.  The cusp's k and d are those of the minimum-slope point at w*.
+
+Two ways to g(w), the same minimum:
+
+* **global** (:func:`min_slope`): the whole branch from k = 0 by pseudo-arclength
+  continuation, the minimum over its points, refined by a march in small arclength
+  steps around it (vertex of a parabola).  Used at the ends of the bracket (they
+  prove the sign change over the whole branch) and wherever the local search fails.
+* **local** (default inside the search): the branch parametrised by d near the
+  minimum-slope point of the nearest width already done (its state interpolated to
+  this width's mesh, Newton at fixed d with k free), k'(d) exact from the tangent of
+  that parametrisation ([J, F_k; grad d, 0] tau = e), and the minimum of k'(d) by
+  three rounds of parabola vertices through d - delta, d, d + delta (delta = 0.02,
+  0.004, 0.0008), the last vertex solved again exactly.  A dozen Newton solves instead
+  of a whole trace; the tests check both give the same g and w*.
+
+The error estimate is Richardson's, from the same computation on the nested coarse
+mesh, which runs first: its root narrows the fine mesh's bracket to +-NARROW (the whole
+bracket again if the fine root is not there), and its minimum-slope state seeds the fine
+mesh's local searches.
 """
 from __future__ import annotations
 
@@ -31,7 +45,8 @@ from ..problem.models import get_model
 from ..problem.scenes import get_scene
 from ..solvers.cascade import DEFAULT_N, check_n
 from ..solvers.extrapolation import ORDER
-from .core import Continuer
+from .core import Continuer, State
+from .levels import LevelSystem
 from .system import ShellSystem
 from .trace import constriction_value
 
@@ -73,18 +88,44 @@ def _slope(system: ShellSystem, st, tau) -> float:
     return dk / math.hypot(dk, dd)
 
 
+@dataclass
+class _Probe:
+    """g(w) and where it is attained: k, d and the state (x, lam on ``system``'s mesh),
+    the seed of a local search at a nearby width."""
+
+    w: float
+    g: float
+    k: float
+    d: float
+    system: ShellSystem | None = None
+    x: np.ndarray | None = None
+    lam: np.ndarray | None = None
+    local: bool = False
+
+
+def _system_at(sc, md, w, n, params, derived) -> ShellSystem:
+    """The continuation system in k at width w, based at k = 0 like the global way's,
+    so that its multipliers have the same scaling (the stiffness at its base point)."""
+    p = sc.resolve(params or {}, w=w, k=0.0)
+    return ShellSystem(sc, md, "k", p, n, derived=derived)
+
+
 def min_slope(scene, model, w: float, n: int = DEFAULT_N, k_stop: float = 12.0,
               params: dict | None = None) -> tuple[float, float, float]:
     """(g, k, d): the smallest slope measure along the branch from k = 0 for bend width
-    w (module docstring) and where it is attained."""
-    sc, md = get_scene(scene), get_model(model)
+    w (module docstring, the global way) and where it is attained."""
+    pr = _global_min_slope(get_scene(scene), get_model(model), w, n, k_stop, params)
+    return pr.g, pr.k, pr.d
+
+
+def _global_min_slope(sc, md, w: float, n: int, k_stop: float, params) -> _Probe:
     p = sc.resolve(params or {}, w=w, k=0.0)
     derived = sc.derived([*(params or {}), "w", "k"])
     stop = k_stop
     if md.eta_limit is not None:
         lim = constriction_value(sc, p, "k", 0.0, k_stop, md.eta_limit - 1e-3, derived)
         stop = lim if lim is not None else k_stop
-    system = ShellSystem(sc, md, "k", p, n, derived=derived)
+    system = _system_at(sc, md, w, n, params, derived)
     cont = Continuer(system, mu_scale=stop)
     st0 = system.start(cont, 0.0)
     fol = cont.follow(st0, 1.0, 0.0, stop, step=0.01, max_step=0.03, min_step=1e-9,
@@ -94,9 +135,14 @@ def min_slope(scene, model, w: float, n: int = DEFAULT_N, k_stop: float = 12.0,
     states, taus = fol.states, fol.tangents
     slopes = np.array([_slope(system, s, t) for s, t in zip(states, taus)])
     i = int(np.argmin(slopes))
-    if i == 0 or i == len(states) - 1:  # monotone up to the end of the range: no cusp inside
-        pt, _ = system.point(states[i], None, eigenvalues=False)
-        return float(slopes[i]), pt.value, pt.d
+
+    def probe(g, st):
+        pt, (x, lam) = system.point(st, None, eigenvalues=False)
+        return _Probe(w, float(g), pt.value, pt.d, system, x, lam)
+
+    if i == 0 or i == len(states) - 1:  # monotone up to the end of the range: no cusp
+        pt, _ = system.point(states[i], None, eigenvalues=False)  # inside, and no seed
+        return _Probe(w, float(slopes[i]), pt.value, pt.d)
     # refine: march from state i-1 past state i+1 in small arclength steps, then take
     # the vertex of the parabola through the three smallest slopes (error O(step^3))
     W = cont.W
@@ -124,21 +170,83 @@ def min_slope(scene, model, w: float, n: int = DEFAULT_N, k_stop: float = 12.0,
     y3 = np.array([march[j + q][1] for q in (-1, 0, 1)])
     c2, c1, c0 = np.polyfit(x3 - x3[1], y3, 2)
     gmin = c0 - c1**2 / (4 * c2) if c2 > 0 else float(y3.min())
-    pt, _ = system.point(march[j][2], None, eigenvalues=False)
-    return float(gmin), pt.value, pt.d
+    return probe(gmin, march[j][2])
 
 
-def _root(scene, model, n, bracket, k_stop, params, xtol, log, bar):
+_LOCAL_DELTAS = (0.02, 0.004, 0.0008)  # half-widths in d of the local vertex rounds
+_LOCAL_REACH = 0.2  # farthest in d a local search may move from its seed
+
+
+def _local_min_slope(sc, md, w: float, n: int, params, seed: _Probe) -> _Probe | None:
+    """g(w) by the local way (module docstring) from the seed of a nearby width; None
+    if a solve fails or the minimum is not where the seed says (then the global way)."""
+    derived = sc.derived([*(params or {}), "w", "k"])
+    system = _system_at(sc, md, w, n, params, derived)
+    lv = LevelSystem(system, fine=seed.system)
+    w0 = lv.restrict(seed.x, seed.lam)
+    zero = np.zeros(system.m + 1)
+    e = np.zeros(len(w0))
+    e[-1] = 1.0
+    cache: dict[float, tuple] = {}
+
+    def at(d, start):
+        if d not in cache:
+            st = lv.at_d(start.w if isinstance(start, State) else start, seed.k, d)
+            if st is None:
+                return None
+            x = system.x_of(st)
+            grad = system.disc.layout.d_gradient(system.nodes, x)[system.kkt.free_idx]
+            dk = lv.cont._solve_bordered(st.kkt, np.concatenate([grad, zero]), e)[-1]
+            cache[d] = (float(dk / math.hypot(1.0, dk)), st)  # sine of the angle
+        return cache[d]
+
+    d0, start = seed.d, w0
+    for delta in _LOCAL_DELTAS:
+        vals = [at(d, start) for d in (d0 - delta, d0, d0 + delta)]
+        if any(v is None for v in vals):
+            return None
+        gm, g0, gp = (v[0] for v in vals)
+        curv = gm - 2 * g0 + gp
+        if not curv > 0:  # not a minimum of the slope
+            return None
+        d0 = d0 - delta * (gp - gm) / (2 * curv)
+        if abs(d0 - seed.d) > _LOCAL_REACH:
+            return None
+        start = vals[1][1]
+    best = at(d0, start)
+    if best is None:
+        return None
+    g, st = best
+    pt, (x, lam) = system.point(st, None, eigenvalues=False)
+    return _Probe(w, g, pt.value, pt.d, system, x, lam, local=True)
+
+
+def _root(scene, model, n, bracket, k_stop, params, xtol, log, bar, seed=None,
+          local=True):
+    """w* on [lo, hi] by Brent's method on g (module docstring): the global way at the
+    ends (unless ``seed``, a probe near the bracket, starts the local searches) and
+    the local way inside, seeded by the nearest width done so far (the next nearest
+    where that fails)."""
     from scipy.optimize import brentq
 
-    cache: dict[float, tuple] = {}
+    cache: dict[float, _Probe] = {}
+    seeds = [seed] if seed is not None else []
 
     def g(w):
         if w not in cache:
-            cache[w] = min_slope(scene, model, w, n, k_stop, params)
-            log.append((w, *cache[w]))
-            bar.update(len(log), f"w = {w:.6f}, min slope = {cache[w][0]:.3e}")
-        return cache[w][0]
+            pr = None
+            for near in sorted(seeds, key=lambda q: abs(q.w - w)) if local else ():
+                pr = _stepped(scene, model, w, n, params, near, seeds)
+                if pr is not None:
+                    break
+            if pr is None:
+                pr = _global_min_slope(scene, model, w, n, k_stop, params)
+            cache[w] = pr
+            if pr.system is not None:
+                seeds.append(pr)
+            log.append((w, pr.g, pr.k, pr.d))
+            bar.update(len(log), f"w = {w:.6f}, min slope = {pr.g:.3e}")
+        return cache[w].g
 
     lo, hi = bracket
     glo, ghi = g(lo), g(hi)
@@ -148,8 +256,24 @@ def _root(scene, model, n, bracket, k_stop, params, xtol, log, bar):
                           f"bracketed; give another bracket")
     w_star = brentq(g, lo, hi, xtol=xtol)
     g(w_star)
-    _, k, d = cache[w_star]
-    return w_star, k, d
+    return cache[w_star]
+
+
+_STEP_DEPTH = 2  # halvings of the distance in w a local search may take from its seed
+
+
+def _stepped(sc, md, w, n, params, seed: _Probe, seeds: list, depth: int = _STEP_DEPTH):
+    """The local way at w from seed, or through the middle width first (recursively, up
+    to ``depth`` halvings of the distance) where the direct search fails; the probes
+    of the middle widths join ``seeds``.  None if that fails too."""
+    pr = _local_min_slope(sc, md, w, n, params, seed)
+    if pr is not None or depth == 0:
+        return pr
+    mid = _stepped(sc, md, 0.5 * (seed.w + w), n, params, seed, seeds, depth - 1)
+    if mid is None:
+        return None
+    seeds.append(mid)
+    return _stepped(sc, md, w, n, params, mid, seeds, depth - 1)
 
 
 def _check_before_searching(sc, n, bracket, params, error_estimate) -> None:
@@ -177,9 +301,11 @@ def _check_before_searching(sc, n, bracket, params, error_estimate) -> None:
 def critical_width(scene="volvox", model="classical", *, n: int = DEFAULT_N,
                    bracket: tuple[float, float] = (0.4, 0.8), k_stop: float = 12.0,
                    params: dict | None = None, xtol: float = 1e-5,
-                   error_estimate: bool = True, progress: bool | None = None) -> CriticalWidth:
+                   error_estimate: bool = True, progress: bool | None = None,
+                   local: bool = True) -> CriticalWidth:
     """The bend width at which the (k, d) curve first becomes multivalued (the cusp),
-    with its k and d; see the module docstring for the method and the error estimate."""
+    with its k and d; see the module docstring for the method and the error estimate
+    (``local=False``: every trial width by the global way, whole traces)."""
     n = check_n(n)
     sc, md = get_scene(scene), get_model(model)
     if "w" not in sc.names or "k" not in sc.names:
@@ -197,17 +323,22 @@ def critical_width(scene="volvox", model="classical", *, n: int = DEFAULT_N,
         err = {"method": "richardson-nested", "order": ORDER}
         if error_estimate:
             # the nested coarse mesh first (cheaper): its root narrows the fine search
-            wc, kc, dc = _root(sc, md, n // 2, bracket, k_stop, params, xtol, [], bar)
+            # and its minimum-slope state seeds it
+            rc = _root(sc, md, n // 2, bracket, k_stop, params, xtol, [], bar, local=local)
+            wc, kc, dc = rc.w, rc.k, rc.d
             near = (max(lo, wc - NARROW), min(hi, wc + NARROW))
             try:
-                w_star, k, d = _root(sc, md, n, near, k_stop, params, xtol, log, bar)
+                rf = _root(sc, md, n, near, k_stop, params, xtol, log, bar,
+                           seed=rc if local else None, local=local)
             except SolverError:  # the fine root is not that near: search the whole bracket
-                w_star, k, d = _root(sc, md, n, bracket, k_stop, params, xtol, log, bar)
+                rf = _root(sc, md, n, bracket, k_stop, params, xtol, log, bar, local=local)
+            w_star, k, d = rf.w, rf.k, rf.d
             f = 2**ORDER - 1
             err.update(w=abs(w_star - wc) / f, k=abs(k - kc) / f, d=abs(d - dc) / f,
                        coarse={"w": wc, "k": kc, "d": dc})
         else:
-            w_star, k, d = _root(sc, md, n, bracket, k_stop, params, xtol, log, bar)
+            rf = _root(sc, md, n, bracket, k_stop, params, xtol, log, bar, local=local)
+            w_star, k, d = rf.w, rf.k, rf.d
     return CriticalWidth(scene=sc, model=md, w=w_star, k=k, d=d, n=n,
                          error_estimate=err, evaluations=[tuple(e) for e in log],
                          seconds=time.perf_counter() - t0)
