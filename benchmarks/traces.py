@@ -42,42 +42,64 @@ from accuracy import machine_info, write_results  # noqa: E402
 RESULTS = Path(__file__).resolve().parent / "results"
 MODELS = ("classical", "large-bending")
 WIDTHS = (0.3, 0.5, 0.6, 0.7, 0.8, 0.9)
-REPEATS = 5  # timing repeats: the smallest median of them is reported (all are saved)
+REPEATS = 7  # timing rounds: the smallest median of them is reported (all are saved)
 
 
-def per_point(model, w, stop, levels, n=400, repeats=REPEATS):
-    """Median cost per point of the trace, in each of ``repeats`` runs after a warm-up;
-    the headline is the smallest of those medians (the machine is shared: a run slowed
-    by a neighbour measures the neighbour), all of them are kept."""
-    casshell.trace("volvox", model, "k", 0.0, stop, n=n, w=w, levels=levels, progress=False)
-    medians, totals = [], []
+PER_POINT = [(m, w, stop, lv) for m in MODELS for (w, stop) in ((0.5, 8.0), (0.8, 12.0))
+             for lv in (3, 1)]
+
+
+def per_point(configs=PER_POINT, n=400, repeats=REPEATS):
+    """Median cost per point of each trace configuration, in each of ``repeats`` rounds
+    (after a warm-up round), the configurations interleaved within a round; the headline
+    is the smallest of a configuration's medians (the machine is shared and its speed
+    changes for tens of seconds at a time: a round slowed by a neighbour measures the
+    neighbour), all of them are kept."""
+    for m, w, stop, lv in configs:
+        casshell.trace("volvox", m, "k", 0.0, stop, n=n, w=w, levels=lv, progress=False)
+    runs = {c: [] for c in configs}
     for _ in range(repeats):
-        t = time.perf_counter()
-        br = casshell.trace("volvox", model, "k", 0.0, stop, n=n, w=w, levels=levels,
-                            progress=False)
-        totals.append(time.perf_counter() - t)
-        sec = [p.seconds for p in br.points]
-        medians.append(1e3 * statistics.median(sec[1:]))
-    best = int(np.argmin(medians))
-    return {"model": model, "w": w, "levels": levels, "points": len(br.points),
-            "folds": len(br.folds), "median_ms_per_point": medians[best],
-            "medians_ms_per_point": medians,
-            "mean_ms_per_point": 1e3 * totals[best] / len(br.points), "start_ms": 1e3 * sec[0],
-            "total_seconds": totals[best]}
-
-
-def fig5g(n=400):
-    t = time.perf_counter()
+        for c in configs:
+            m, w, stop, lv = c
+            t = time.perf_counter()
+            br = casshell.trace("volvox", m, "k", 0.0, stop, n=n, w=w, levels=lv, progress=False)
+            total = time.perf_counter() - t
+            sec = [p.seconds for p in br.points]
+            runs[c].append((1e3 * statistics.median(sec[1:]), total, br, 1e3 * sec[0]))
     out = []
-    for model in MODELS:
-        for w in WIDTHS:
-            br = casshell.trace("volvox", model, "k", 0.0, 12.0, n=n, w=w, progress=False)
-            out.append({"model": model, "w": w, "points": len(br.points), "folds": len(br.folds),
-                        "complete": br.complete, "stopped": br.stopped,
-                        "extrapolated": all(p.error.method != "none" for p in br.points),
-                        "stability_everywhere": all(p.n_negative >= 0 for p in br.points),
-                        "seconds": br.seconds})
-    return {"total_seconds": time.perf_counter() - t, "branches": out}
+    for (m, w, stop, lv), rs in runs.items():
+        best = min(rs, key=lambda r: r[0])
+        med, total, br, start = best
+        out.append({"model": m, "w": w, "levels": lv, "points": len(br.points),
+                    "folds": len(br.folds), "median_ms_per_point": med,
+                    "medians_ms_per_point": [r[0] for r in rs],
+                    "mean_ms_per_point": 1e3 * total / len(br.points), "start_ms": start,
+                    "total_seconds": total,
+                    "target_ms": 3.0 if lv == 3 else 1.5, "within_target": med <= (3.0 if lv == 3 else 1.5)})
+    return out
+
+
+def fig5g(n=400, rounds=2):
+    """The 12 branches, each round all of them in a row; the fastest round is reported."""
+    best, totals = None, []
+    for _ in range(rounds):
+        t = time.perf_counter()
+        out = []
+        for model in MODELS:
+            for w in WIDTHS:
+                br = casshell.trace("volvox", model, "k", 0.0, 12.0, n=n, w=w, progress=False)
+                out.append({"model": model, "w": w, "points": len(br.points),
+                            "folds": len(br.folds), "complete": br.complete,
+                            "stopped": br.stopped,
+                            "extrapolated": all(p.error.method != "none" for p in br.points),
+                            "stability_everywhere": all(p.n_negative >= 0 for p in br.points),
+                            "seconds": br.seconds})
+        total = time.perf_counter() - t
+        totals.append(total)
+        if best is None or total < best["total_seconds"]:
+            best = {"total_seconds": total, "branches": out}
+    best["rounds_seconds"] = totals
+    return best
 
 
 def critical(n=400):
@@ -86,9 +108,17 @@ def critical(n=400):
         t = time.perf_counter()
         cw = casshell.critical_width("volvox", model, n=n, progress=False,
                                      bracket=(0.5, 0.65) if model == "classical" else (0.55, 0.7))
+        sec = time.perf_counter() - t
+        t = time.perf_counter()
+        gl = casshell.critical_width("volvox", model, n=n, progress=False, local=False,
+                                     bracket=(0.5, 0.65) if model == "classical" else (0.55, 0.7))
         out[model] = {"w": cw.w, "error_w": cw.error_estimate.get("w"), "k": cw.k, "d": cw.d,
-                      "seconds": time.perf_counter() - t}
-    out["total_seconds"] = sum(v["seconds"] for v in out.values())
+                      "error_k": cw.error_estimate.get("k"), "error_d": cw.error_estimate.get("d"),
+                      "seconds": sec, "evaluations": len(cw.evaluations),
+                      "global_way": {"w": gl.w, "k": gl.k, "d": gl.d,
+                                     "seconds": time.perf_counter() - t,
+                                     "w_difference": abs(cw.w - gl.w)}}
+    out["total_seconds"] = sum(out[m]["seconds"] for m in MODELS)
     return out
 
 
@@ -108,26 +138,45 @@ def _process(code):
 
 
 def against_bvp(quick, tol=1e-4):
+    """The branch w = 0.5, k = 0..8 by casshell.trace and by the paper's route, both as
+    calls in this process (each the fastest of its repeats, interleaved: casshell 5,
+    the BVP 2) and as whole processes (casshell the fastest of 3, the BVP one); beside
+    them the bare interpreter's start (``python -c pass``, fastest of 5), which bounds
+    any whole-process ratio by bvp_process / bare."""
     from trace_vs_bvp import trace_bvp
 
     dk = 0.2 if quick else 0.1
     ks = np.round(np.arange(0.0, 8.0 + 1e-9, dk), 10)
     out = {}
     bench = str(Path(__file__).resolve().parent)
+    bare = min(_bare_process() for _ in range(5))
     for model in MODELS:
         casshell.trace("volvox", model, "k", 0.0, 8.0, n=400, w=0.5, progress=False)
-        t = time.perf_counter()
-        br = casshell.trace("volvox", model, "k", 0.0, 8.0, n=400, w=0.5, progress=False)
-        cas = time.perf_counter() - t
-        bvp, _ = trace_bvp(model, ks, 0.5, tol)
-        cas_proc, cas_in = _process(_TRACE_PROCESS.format(m=model))
+        cas, bvp_t = [], []
+        for rep in range(5):
+            t = time.perf_counter()
+            br = casshell.trace("volvox", model, "k", 0.0, 8.0, n=400, w=0.5, progress=False)
+            cas.append(time.perf_counter() - t)
+            if rep < (1 if quick else 2):
+                bvp, _ = trace_bvp(model, ks, 0.5, tol)
+                bvp_t.append(bvp["total_seconds"])
+        cas_proc = min(_process(_TRACE_PROCESS.format(m=model))[0] for _ in range(3))
         bvp_proc, bvp_in = _process(_BVP_PROCESS.format(bench=bench, m=model, dk=dk, tol=tol))
-        out[model] = {"casshell_seconds": cas, "casshell_points": len(br.points),
-                      "bvp_seconds": bvp["total_seconds"], "bvp_points": len(ks), "bvp_tol": tol,
-                      "ratio_calls": bvp["total_seconds"] / cas,
+        out[model] = {"casshell_seconds": min(cas), "casshell_seconds_all": cas,
+                      "casshell_points": len(br.points),
+                      "bvp_seconds": min(bvp_t), "bvp_seconds_all": bvp_t, "bvp_points": len(ks),
+                      "bvp_tol": tol, "ratio_calls": min(bvp_t) / min(cas),
                       "casshell_process_seconds": cas_proc, "bvp_process_seconds": bvp_proc,
-                      "ratio_processes": bvp_proc / cas_proc}
+                      "ratio_processes": bvp_proc / cas_proc,
+                      "bare_python_process_seconds": bare,
+                      "largest_possible_ratio_processes": bvp_proc / bare}
     return out
+
+
+def _bare_process():
+    t = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "pass"], check=True)
+    return time.perf_counter() - t
 
 
 def cli_process(repeats=5):
@@ -185,8 +234,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     res = {"machine": machine_info(), "quick": args.quick}
-    res["per_point"] = [per_point(m, w, stop, lv) for m in MODELS
-                        for (w, stop) in ((0.5, 8.0), (0.8, 12.0)) for lv in (3, 1)]
+    res["per_point"] = per_point(repeats=3 if args.quick else REPEATS)
     for q in res["per_point"]:
         print(f"per point  {q['model']:<14} w={q['w']} levels={q['levels']}: median "
               f"{q['median_ms_per_point']:.2f} ms, mean {q['mean_ms_per_point']:.2f} ms, "
@@ -200,7 +248,9 @@ def main(argv=None):
     for m, q in res["against_bvp"].items():
         print(f"vs BVP {m:<14}: calls {q['casshell_seconds']:.3f} s vs {q['bvp_seconds']:.2f} s "
               f"({q['ratio_calls']:.1f}x); processes {q['casshell_process_seconds']:.2f} s vs "
-              f"{q['bvp_process_seconds']:.2f} s ({q['ratio_processes']:.1f}x)")
+              f"{q['bvp_process_seconds']:.2f} s ({q['ratio_processes']:.1f}x; a bare interpreter "
+              f"starts in {q['bare_python_process_seconds']:.2f} s: at most "
+              f"{q['largest_possible_ratio_processes']:.0f}x)")
     res["cli_solve_process"] = cli_process()
     print(f"casshell solve volvox --json: {res['cli_solve_process']['median_seconds']:.3f} s (whole process)")
     res["accuracy"] = accuracy(args.quick)

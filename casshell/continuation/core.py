@@ -34,6 +34,8 @@ __all__ = ["Continuer", "State", "ContinuationSystem", "SmallSystem", "FoldState
 BORDERED_TOL = 1e-7  # componentwise backward error accepted of a bordered solve
 CLEAN_TOL = 1e-12  # a backward error no refinement needs to improve (an elimination far
 #                    from a fold: about 1e-15)
+NEWTON_SOLVE_TOL = 1e-8  # enough for a corrector's update (unrefined eliminations give
+#                          1e-10 to 1e-8 away from folds)
 NATURAL_SHARE = 0.5  # a step whose tangent lies this much along the parameter is taken
 #                      at a fixed parameter value (secant tangents, no bordered solves)
 
@@ -174,7 +176,7 @@ class Continuer:
         return e
 
     def _solve_bordered(self, P: KKTPoint, row: np.ndarray, rhs: np.ndarray,
-                        near=None) -> np.ndarray:
+                        near=None, enough: float = CLEAN_TOL) -> np.ndarray:
         """[[J, F_mu], [row]]^-1 rhs: block elimination with the system's factorisation
         of J and iterative refinement, checked by its componentwise backward error;
         SuperLU on the bordered matrix if that fails or J itself is singular (exactly at
@@ -186,7 +188,10 @@ class Continuer:
         ``near``: a factorisation of a nearby J (the last Newton iterate's, 1e-6 away or
         less) tried first instead of factorising P.J: its elimination is refined on P's
         own residual, and the result is kept only if its backward error reaches
-        CLEAN_TOL within three refinements (else P.J is factorised as above)."""
+        CLEAN_TOL within three refinements (else P.J is factorised as above).
+        ``enough``: the backward error that ends the refinement early (a Newton
+        corrector's update needs NEWTON_SOLVE_TOL, not rounding: the point it reaches is
+        checked on its own; tangents are solved to CLEAN_TOL)."""
         import scipy.sparse.linalg as spla
 
         try:
@@ -207,7 +212,7 @@ class Continuer:
                 return w
             for refined in range(4):  # refined where a fold is near, until rounding
                 error, r = self._backward_error(P, row, rhs, w)
-                if error <= CLEAN_TOL or (refined == 1 and error <= BORDERED_TOL) or refined == 3:
+                if error <= enough or (refined == 1 and error <= BORDERED_TOL) or refined == 3:
                     break
                 w = w + fac.solve_bordered(P.Fmu, row, r, 0)
             if error <= BORDERED_TOL:
@@ -238,7 +243,7 @@ class Continuer:
         def linearise(w):
             P = memo(w)
             G = np.append(P.F, row @ (w - wp) - ds)
-            return G, lambda rhs: self._solve_bordered(P, row, rhs)
+            return G, lambda rhs: self._solve_bordered(P, row, rhs, enough=NEWTON_SOLVE_TOL)
 
         def confirm(w):  # the acceptance by the tolerances, and the arclength row
             return abs(row @ (w - wp) - ds) <= 1e-12 * (1 + abs(ds)) and self._confirm(w, memo(w))
