@@ -11,6 +11,7 @@ applied in order (LAPACK's convention), so the two give the same factors.
 from __future__ import annotations
 
 import ctypes
+import threading
 from functools import lru_cache
 from pathlib import Path
 
@@ -101,6 +102,7 @@ class BandLayout:
         self.width = 2 * self.kl + self.ku + 1
         self.flat = band_index(pr, pc, N, self.kl, self.ku)
         self.order, self.pos, self.N = order, pos, N
+        self._scratch = threading.local()  # (band, work) arrays of negative_pivots
 
     def band(self, data: np.ndarray) -> np.ndarray:
         """The band array of the matrix with nonzeros ``data`` (CSC order)."""
@@ -122,8 +124,13 @@ class BandLayout:
         lib = _library()
         if lib is None:
             return -1
-        ab = self.band(data)
-        work = np.empty(self.N * (self.kl + 1))
+        scratch = getattr(self._scratch, "arrays", None)  # reused (per thread): fresh
+        if scratch is None:  # arrays of this size cost page faults
+            scratch = (np.zeros((self.N, self.width)), np.empty(self.N * (self.kl + 1)))
+            self._scratch.arrays = scratch
+        ab, work = scratch
+        ab.fill(0.0)
+        ab.ravel()[self.flat] = data
         return int(lib.casshell_band_inertia(ab.ctypes.data, self.N, self.kl, self.ku, tol,
                                              work.ctypes.data))
 
