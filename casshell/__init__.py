@@ -28,6 +28,7 @@ _LAZY = {
     ".problem.scenes": ("SCENES", "get_scene"),
     ".results": ("ErrorEstimate", "Reason", "Result", "Solution", "Solver", "Status"),
     ".solvers.cascade": ("DEFAULT_N", "solve"),
+    ".sweeps.runner": ("Sweep", "load_sweep", "sweep"),
 }
 _WHERE = {name: module for module, names in _LAZY.items() for name in names}
 
@@ -35,6 +36,7 @@ __all__ = [
     "__version__",
     # computing
     "solve", "trace", "equilibria_at", "lowest_path", "maxwell_points", "critical_width",
+    "sweep", "load_sweep", "Sweep",
     # problems
     "Scene", "Param", "POLE", "FREE", "SCENES", "get_scene",
     "EnergyModel", "MODELS", "get_model", "register",

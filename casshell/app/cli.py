@@ -1,5 +1,5 @@
-"""Command line: ``casshell reproduce``, ``solve``, ``trace``, ``critical-width``, ``bench``,
-``scenes``.
+"""Command line: ``casshell reproduce``, ``solve``, ``trace``, ``critical-width``,
+``sweep``, ``phase``, ``bench``, ``scenes``.
 
 Every user mistake (unknown parameter, bad value, constriction, ...) prints one line
 ``casshell: error: ...`` and exits with status 2; ``--debug`` shows the traceback.
@@ -188,6 +188,61 @@ def _cmd_critical_width(args) -> int:
     return 0
 
 
+def _cmd_sweep(args) -> int:
+    from ..sweeps.grid import parse_range
+    from ..sweeps.runner import sweep
+
+    over = {}
+    for item in args.over:
+        name, values = parse_range(item, "--over")
+        if name in over:
+            raise InputError(f"--over {name} is given twice")
+        over[name] = values
+    if not over:
+        raise InputError("give at least one --over NAME=START:STOP:STEP")
+    param, spec = args.trace.split("=", 1) if "=" in args.trace else (None, None)
+    parts = spec.split(":") if spec else []
+    if not param or len(parts) not in (2, 3):
+        raise InputError(f"--trace {args.trace!r} must look like k=0:12 or k=0:12:0.25")
+    try:
+        start, stop = float(parts[0]), float(parts[1])
+        step = float(parts[2]) if len(parts) == 3 else None
+    except ValueError:
+        raise InputError(f"--trace {args.trace!r}: start, stop and step must be numbers") from None
+    params = {k: float(v) for k, v in _parse_set(args.set).items()}
+    sw = sweep(args.scene, args.model, param.strip(), start, stop, over=over, step=step,
+               params=params, n=args.n, out=args.out, store=args.store,
+               scheduler=args.scheduler, workers=args.workers, progress=True,
+               retry_failed=args.retry_failed,
+               trace_options={} if args.levels is None else {"levels": args.levels})
+    q = sw.summary
+    print(f"sweep: {q['tasks']} traces: {q['done']} done, {q['resumed']} resumed from "
+          f"{q['store']}, {q['failed']} failed in this run ({q['failed_total']} stored as "
+          f"failed), {q['seconds']:.1f} s")
+    if q["failed_total"]:
+        ds = sw.dataset
+        bad = [str(v) for v in ds["status"].values.ravel() if str(v).startswith("failed")]
+        for reason in sorted(set(bad))[:5]:
+            print(f"  {reason}")
+    print(f"  wrote {args.out}")
+    if args.plot:
+        from ..viz.phase import plot_phase
+
+        plot_phase(sw.dataset, path=args.plot)
+        print(f"  wrote {args.plot}")
+    return 1 if q["failed_total"] else 0
+
+
+def _cmd_phase(args) -> int:
+    from ..sweeps.runner import load_sweep
+    from ..viz.phase import plot_phase
+
+    sw = load_sweep(args.file)
+    plot_phase(sw.dataset, x=args.x, path=args.out)
+    print(f"wrote {args.out}")
+    return 0
+
+
 def _cmd_reproduce(args) -> int:
     from .reproduce import reproduce
 
@@ -331,6 +386,35 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-error-estimate", action="store_true",
                    help="skip the coarse-mesh repetition that gives the error estimate")
     p.set_defaults(func=_cmd_critical_width)
+
+    p = sub.add_parser("sweep", help="trace over a grid of parameters on Dask (resumable; netCDF out)")
+    p.add_argument("scene", help="scene name (see 'casshell scenes')")
+    p.add_argument("--model", default="classical", choices=models + ("both",),
+                   help="energy model, or both")
+    p.add_argument("--over", action="append", default=[], metavar="NAME=START:STOP:STEP",
+                   help="a swept parameter (inclusive grid, or NAME=V1,V2,...); repeatable")
+    p.add_argument("--trace", default="k=0:12", metavar="NAME=START:STOP[:STEP]",
+                   help="the traced parameter, its range and output step (default 0.25)")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="fix a scene parameter (repeatable)")
+    p.add_argument("--n", type=int, default=400, help="mesh intervals of each trace")
+    p.add_argument("--levels", type=int, default=None, choices=(1, 2, 3),
+                   help="nested meshes of each trace (default 3: extrapolated)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="an existing Dask scheduler (tcp://host:port); default a local cluster")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local cluster: worker processes (default: the cores)")
+    p.add_argument("--out", required=True, help="the netCDF file to write")
+    p.add_argument("--store", help="checkpoint store folder (default OUT.tasks)")
+    p.add_argument("--retry-failed", action="store_true", help="run failed tasks again")
+    p.add_argument("--plot", help="also write the phase diagram to this image file")
+    p.set_defaults(func=_cmd_sweep)
+
+    p = sub.add_parser("phase", help="phase diagram of a sweep file (coexisting equilibria, folds, Maxwell points)")
+    p.add_argument("file", help="a netCDF file written by casshell sweep")
+    p.add_argument("--x", default=None, help="the swept parameter on the horizontal axis")
+    p.add_argument("--out", required=True, help="image file (.png, .pdf, .svg)")
+    p.set_defaults(func=_cmd_phase)
 
     p = sub.add_parser("reproduce", help="rebuild the paper's Volvox results (section IV, Fig. 3) and a report")
     p.add_argument("--out", default="casshell-out", help="output folder")

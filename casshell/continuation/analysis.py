@@ -26,7 +26,7 @@ from .branch import Branch, Maxwell
 from .core import Continuer, State
 from .system import ShellSystem
 
-__all__ = ["Equilibrium", "equilibria_at", "lowest_path", "maxwell_points",
+__all__ = ["Equilibrium", "equilibria_at", "equilibria_on_grid", "lowest_path", "maxwell_points",
            "lowest_d_has_lowest_energy"]
 
 
@@ -45,6 +45,10 @@ class Equilibrium:
     error: ErrorEstimate = ErrorEstimate()  # error bars of d and energy
     d_mesh: float = float("nan")  # the values on the finest mesh
     energy_mesh: float = float("nan")
+    energy_split_mesh: dict | None = None  # stretch, couple, bend on the finest mesh
+    self_intersects: bool = False  # the finest mesh's shape check
+    interpenetrates: bool = False
+    min_gap: float = float("nan")
 
     @property
     def stable(self) -> bool:
@@ -111,9 +115,19 @@ def equilibria_at(branches: Branch | list[Branch], value: float) -> list[Equilib
     stability (extrapolated, with error bars, for branches traced on nested meshes);
     the one of least energy is flagged ``lowest``."""
     branches = [branches] if isinstance(branches, Branch) else list(branches)
+    return _equilibria([_solvers(br) for br in branches], value)
+
+
+def equilibria_on_grid(branches: Branch | list[Branch], values) -> list[list[Equilibrium]]:
+    """:func:`equilibria_at` at each of ``values`` (the solvers built once)."""
+    branches = [branches] if isinstance(branches, Branch) else list(branches)
+    solvers = [_solvers(br) for br in branches]
+    return [_equilibria(solvers, float(v)) for v in values]
+
+
+def _equilibria(solvers_of: list, value: float) -> list[Equilibrium]:
     out = []
-    for b, br in enumerate(branches):
-        solvers = _solvers(br)
+    for b, solvers in enumerate(solvers_of):
         for seg in solvers[0].spanning(value):
             found = _levels(solvers, seg, value)
             if not found:
@@ -122,7 +136,11 @@ def equilibria_at(branches: Branch | list[Branch], value: float) -> list[Equilib
             levels = [lv for _, lv in found]
             energy, d, err, _ = estimate(*(levels + [None, None])[:3])
             out.append(Equilibrium(value, b, seg, d, energy, pt.n_negative, error=err,
-                                   d_mesh=pt.d, energy_mesh=pt.energy))
+                                   d_mesh=pt.d, energy_mesh=pt.energy,
+                                   energy_split_mesh=dict(pt.energy_split_mesh or {}),
+                                   self_intersects=bool(pt.self_intersects),
+                                   interpenetrates=bool(pt.interpenetrates),
+                                   min_gap=float(pt.min_gap)))
     if out:
         min(out, key=lambda e: e.energy).lowest = True
     return out

@@ -1,0 +1,283 @@
+"""Parameter sweeps on Dask: one trace per (model, grid point), resumable, labelled.
+
+:func:`sweep` runs every task of the grid (:mod:`casshell.sweeps.grid`) on a Dask
+cluster: a local one on this machine's cores by default (``workers`` processes, one
+thread each), or an existing one given by its scheduler's address (``scheduler=
+"tcp://host:8786"``): the same code either way.  Results come back to the caller as the
+tasks finish and each is written at once to the checkpoint store
+(:mod:`casshell.sweeps.store`), so a killed run loses only the tasks in flight and a
+rerun of the same sweep skips what is stored.  At the end the records become one
+xarray Dataset (:mod:`casshell.sweeps.dataset`), written as netCDF if ``out`` is given.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from ..app.progress import Progress
+from ..errors import InputError
+from .dataset import build_dataset, open_sweep, write_netcdf
+from .grid import MODELS_BOTH, grid_tasks, output_values
+from .store import CheckpointStore
+from .task import run_task
+
+__all__ = ["sweep", "load_sweep", "Sweep"]
+
+
+@dataclass
+class Sweep:
+    """A sweep's Dataset (``dataset``), its checkpoint store, and what the run did
+    (``summary``: tasks done in this run, resumed from the store, failed; seconds)."""
+
+    dataset: object
+    store: CheckpointStore | None
+    summary: dict = field(default_factory=dict)
+
+    def record(self, model: str | None = None, **point) -> dict:
+        """The stored record of one grid point (``model`` may be omitted if there is one)."""
+        ds = self.dataset
+        models = list(ds["model"].values)
+        if model is None:
+            if len(models) != 1:
+                raise InputError(f"say which model: this sweep has {models}")
+            model = models[0]
+        if model not in models:
+            raise InputError(f"model {model!r} is not in this sweep ({models})")
+        swept = _swept(ds)
+        if set(point) != set(swept):
+            raise InputError(f"give a value for each swept parameter {swept}, not {sorted(point)}")
+        sel = {"model": model}
+        for k, v in point.items():
+            grid = np.asarray(ds[k].values, dtype=float)
+            i = int(np.argmin(np.abs(grid - float(v))))
+            if not math.isclose(grid[i], float(v), rel_tol=1e-9, abs_tol=1e-12):
+                raise InputError(f"{k}={v!r} is not on the sweep's grid ({grid.tolist()})")
+            sel[k] = grid[i]
+        key = str(ds["task_key"].sel(sel).values)
+        if self.store is None:
+            raise InputError("this sweep has no checkpoint store to read branches from")
+        rec = self.store.get(key)
+        if rec is None:
+            raise InputError(f"the record of {sel} is not in the store {self.store.path}")
+        return rec
+
+    def branch(self, model: str | None = None, **point):
+        """The traced :class:`~casshell.continuation.branch.Branch` of one grid point."""
+        from ..continuation.branch import Branch
+
+        rec = self.record(model, **point)
+        if rec.get("status") != "done":
+            raise InputError(f"that task failed: {rec.get('reason')}")
+        return Branch.from_data(rec["branch"], source=str(self.store.file(rec["key"])))
+
+
+def _swept(ds) -> list[str]:
+    import json
+
+    return list(json.loads(ds.attrs["swept"]))
+
+
+def _models(model) -> tuple[str, ...]:
+    from ..problem.models import get_model
+
+    if isinstance(model, str):
+        names = MODELS_BOTH if model == "both" else (model,)
+    else:
+        names = tuple(model)
+    if not names:
+        raise InputError("no model to sweep")
+    for m in names:
+        if not isinstance(m, str):
+            raise InputError("a sweep takes models by name ('classical', 'large-bending', 'both')")
+        get_model(m)  # InputError for an unknown one
+    if len(set(names)) != len(names):
+        raise InputError(f"repeated models {names}")
+    return tuple(names)
+
+
+def _client(scheduler: str | None, workers: int | None):
+    """(client, cluster or None): a client of the given scheduler, or of a new local
+    cluster of ``workers`` processes (default: the machine's cores) with one thread each."""
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise InputError("sweeps run on Dask: pip install 'casshell[sweep]' "
+                         "(dask[distributed] and xarray)") from None
+    if scheduler:
+        try:
+            return Client(scheduler, timeout="20s"), None
+        except (OSError, TimeoutError) as exc:
+            raise InputError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+    n = workers or os.cpu_count() or 1
+    if not (isinstance(n, int) and n >= 1):
+        raise InputError(f"workers must be a positive integer, not {workers!r}")
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+def sweep(scene: str = "volvox", model="classical", trace: str = "k", start: float = 0.0,
+          stop: float = 12.0, *, over: Mapping[str, Sequence[float]], step: float | None = None,
+          params: Mapping[str, float] | None = None, n: int = 400, out: str | Path | None = None,
+          store: str | Path | None = None, scheduler: str | None = None,
+          workers: int | None = None, progress: bool | None = None,
+          retry_failed: bool = False, keep_states: bool = False,
+          trace_options: Mapping | None = None) -> Sweep:
+    """Trace ``trace`` from ``start`` to ``stop`` at every point of the grid ``over``
+    (parameter -> values), for ``model`` (a name, a list of names, or ``"both"``), on Dask.
+
+    Parameters
+    ----------
+    over : mapping
+        The swept scene parameters and their values (the grid is their product).
+    step : float, optional
+        Output grid of the traced parameter (default 0.25): the equilibria at each of
+        start, start + step, ..., stop are the Dataset's values along it.
+    params : mapping, optional
+        The other scene parameters, fixed.
+    n : int
+        Mesh intervals of each trace (three nested meshes: extrapolated values).
+    out : path, optional
+        The netCDF file written at the end.
+    store : path, optional
+        The checkpoint store (default ``<out>.tasks``, or ``casshell-sweep.tasks``).
+    scheduler : str, optional
+        Address of an existing Dask scheduler; default: a local cluster of ``workers``
+        processes (default: the machine's cores).
+    retry_failed : bool
+        Run again the tasks stored as failed (default: keep their reasons).
+    keep_states : bool
+        Store each branch's unknowns too (large; needed to re-solve its equilibria).
+    trace_options : mapping, optional
+        :class:`~casshell.continuation.trace.TraceOptions` fields for every trace.
+
+    Returns
+    -------
+    Sweep
+        The Dataset (dimensions: model, the swept parameters, the traced one,
+        equilibrium, fold, maxwell), the store, and the run's summary.
+    """
+    from .. import __version__
+    from ..continuation.trace import TraceOptions
+    from ..problem.scenes import get_scene
+    from ..results import versions
+
+    if not isinstance(scene, str):
+        raise InputError("a sweep takes a built-in scene by name (its tasks run on other "
+                         "processes)")
+    sc = get_scene(scene)
+    models = _models(model)
+    if trace not in sc.names:
+        raise InputError(f"scene {sc.name!r} has no parameter {trace!r} to trace "
+                         f"({', '.join(sc.names)})")
+    if not isinstance(over, Mapping) or not over:
+        raise InputError("over must map at least one scene parameter to its values")
+    over = {str(k): [float(v) for v in vs] for k, vs in over.items()}
+    fixed = {str(k): float(v) for k, v in (params or {}).items()}
+    for k, vs in over.items():
+        if k not in sc.names:
+            raise InputError(f"scene {sc.name!r} has no parameter {k!r} to sweep")
+        if k == trace or k in fixed:
+            raise InputError(f"parameter {k!r} is both swept and traced or fixed")
+        if not vs or len(set(vs)) != len(vs) or not all(map(math.isfinite, vs)):
+            raise InputError(f"the values of {k!r} must be distinct finite numbers")
+    if trace in fixed:
+        raise InputError(f"parameter {trace!r} is traced; do not fix it")
+    for k in fixed:
+        if k not in sc.names and k not in sc.aliases:
+            raise InputError(f"scene {sc.name!r} has no parameter {k!r}")
+    if not (math.isfinite(start) and math.isfinite(stop)) or start == stop:
+        raise InputError("the traced range needs finite start != stop")
+    opts = dict(trace_options or {})
+    try:
+        TraceOptions(**opts)
+    except TypeError as exc:
+        raise InputError(f"trace_options: {exc}") from None
+    values = output_values(start, stop, step)
+    specs = grid_tasks(sc.name, models, trace, start, stop, values, over, fixed, n, opts,
+                       __version__)
+    if store is None:
+        store = Path(f"{out}.tasks") if out is not None else Path("casshell-sweep.tasks")
+    st = CheckpointStore(store)
+    if out is not None:
+        from ..files import check_writable
+
+        check_writable(out)
+
+    t0 = time.perf_counter()
+    records, todo = {}, []
+    for spec in specs:
+        rec = st.get(spec.key())
+        if rec is not None and (rec.get("status") == "done" or not retry_failed):
+            records[spec.key()] = rec
+        else:
+            todo.append(spec)
+    resumed = len(records)
+    done = failed = 0
+    if todo:
+        client, cluster = _client(scheduler, workers)
+        try:
+            from distributed import as_completed
+
+            futures = {client.submit(run_task, spec, keep_states, key=f"casshell-task-{spec.key()}",
+                                     pure=False): spec for spec in todo}
+            with Progress(f"sweep ({len(specs)} traces)", 0, len(specs), progress) as bar:
+                bar.update(resumed, f"{resumed} resumed")
+                for fut in as_completed(futures):
+                    spec = futures[fut]
+                    try:
+                        rec = fut.result()
+                    except Exception as exc:  # the worker died, or the task could not run
+                        rec = {"format": "casshell.sweep-task", "version": 1,
+                               "key": spec.key(), "label": spec.label(), "status": "failed",
+                               "reason": f"{type(exc).__name__}: {exc}", "seconds": math.nan}
+                    st.put(rec)
+                    records[spec.key()] = rec
+                    if rec["status"] == "done":
+                        done += 1
+                    else:
+                        failed += 1
+                    bar.update(resumed + done + failed,
+                               f"{done} done, {resumed} resumed, {failed} failed; "
+                               f"last {rec['label']}")
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    attrs = {"scene": sc.name, "trace_start": float(start), "trace_stop": float(stop),
+             "n": int(n), "fixed_params": fixed, "trace_options": opts,
+             "versions": versions(), "store": str(Path(store).resolve()),
+             "casshell_version": __version__}
+    ds = build_dataset(specs, records, models, over, attrs)
+    shape = [len(models)] + [len(over[k]) for k in over]
+    keys = np.empty(shape, dtype=object)
+    for spec in specs:
+        at = (models.index(spec.model),) + tuple(over[k].index(v) for k, v in spec.point)
+        keys[at] = spec.key()
+    ds["task_key"] = (["model"] + list(over), keys.astype(str))
+    stored_failed = sum(1 for r in records.values() if r.get("status") != "done")
+    summary = {"tasks": len(specs), "done": done, "resumed": resumed, "failed": failed,
+               "failed_total": stored_failed, "seconds": time.perf_counter() - t0,
+               "store": str(st.path), "out": None if out is None else str(out)}
+    ds.attrs["last_run"] = __import__("json").dumps(summary)
+    if out is not None:
+        write_netcdf(ds, out)
+    return Sweep(ds, st, summary)
+
+
+def load_sweep(path: str | Path, store: str | Path | None = None) -> Sweep:
+    """A sweep written by :func:`sweep` (its netCDF file), with its checkpoint store
+    (the one it names, or ``store``) for :meth:`Sweep.branch`."""
+    ds = open_sweep(path)
+    where = store if store is not None else ds.attrs.get("store")
+    st = CheckpointStore(where) if where and Path(where).is_dir() else None
+    import json
+
+    return Sweep(ds, st, json.loads(ds.attrs.get("last_run", "{}")))

@@ -1,0 +1,67 @@
+"""One task of a sweep, as a worker runs it: trace, then the equilibria on the output
+grid, the folds and the Maxwell points; the record the checkpoint store keeps.
+
+:func:`run_task` never raises for a failed trace: the record says ``"failed"`` with the
+reason, so that one bad grid point does not stop the others.  Its compiled kernels come
+from the disk cache (:mod:`casshell.jit`), like any casshell call on that machine.
+"""
+from __future__ import annotations
+
+import math
+import os
+import socket
+import time
+import traceback
+
+import numpy as np
+
+__all__ = ["run_task", "RECORD_FORMAT"]
+
+RECORD_FORMAT = "casshell.sweep-task"
+
+
+def _eq_record(e) -> dict:
+    split = e.energy_split_mesh or {}
+    return {"d": e.d, "d_error": e.error.d, "energy": e.energy, "energy_error": e.error.energy,
+            "d_mesh": e.d_mesh, "energy_mesh": e.energy_mesh,
+            "energy_stretch": split.get("stretch", math.nan),
+            "energy_couple": split.get("couple", math.nan),
+            "energy_bend": split.get("bend", math.nan),
+            "n_negative": e.n_negative, "lowest": e.lowest,
+            "self_intersects": e.self_intersects, "interpenetrates": e.interpenetrates,
+            "min_gap": e.min_gap, "method": e.error.method}
+
+
+def run_task(spec, keep_states: bool = False) -> dict:
+    """The record of one task (module docstring); ``spec`` a
+    :class:`~casshell.sweeps.grid.TaskSpec`."""
+    from ..continuation.analysis import equilibria_on_grid, maxwell_points
+    from ..continuation.trace import trace
+    from ..errors import CasshellError
+
+    t0 = time.perf_counter()
+    record = {"format": RECORD_FORMAT, "version": 1, "key": spec.key(),
+              "label": spec.label(), "version_casshell": spec.version,
+              "worker": f"{socket.gethostname()}:{os.getpid()}", "status": "failed",
+              "reason": "", "seconds": 0.0}
+    try:
+        br = trace(spec.scene, spec.model, spec.param, spec.start, spec.stop, n=spec.n,
+                   params=spec.params, progress=False, **dict(spec.trace_options))
+        grid = equilibria_on_grid(br, spec.values)
+        mx = maxwell_points(br)
+        record.update(
+            status="done", stopped=br.stopped, complete=br.complete,
+            branch=br.to_data(states=keep_states),
+            equilibria=[sorted((_eq_record(e) for e in eqs), key=lambda r: r["d"])
+                        for eqs in grid],
+            maxwell=[{"value": m.value, "value_error": m.error.value, "energy": m.energy,
+                      "energy_error": m.error.energy, "d_from": m.d_from, "d_to": m.d_to}
+                     for m in mx])
+    except (CasshellError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        record["reason"] = f"{type(exc).__name__}: {exc}"
+    except Exception as exc:  # a bug: recorded with its traceback, the sweep goes on
+        record["reason"] = f"{type(exc).__name__}: {exc}"
+        record["traceback"] = traceback.format_exc(limit=8)
+    record["seconds"] = time.perf_counter() - t0
+    record["finished"] = time.time()
+    return record

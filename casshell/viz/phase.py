@@ -1,0 +1,78 @@
+"""The phase diagram of a sweep: how many equilibria coexist in the plane of a swept
+parameter and the traced one (the Volvox (w, k) plane), with the folds that bound the
+multistable region and the Maxwell points inside it, every model of the sweep overlaid.
+
+One panel per model (shaded by the number of coexisting equilibria on the sweep's grid),
+and a last panel with the fold and Maxwell points of all models together (large-bending
+filled, classical open).  Other swept parameters are held at their first value unless
+``select`` picks others.
+"""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+__all__ = ["plot_phase"]
+
+_MARK = {"classical": ("o", "none"), "large-bending": ("o", "full")}
+
+
+def plot_phase(ds, x: str | None = None, select: dict | None = None, path=None):
+    """The phase diagram of the sweep Dataset ``ds`` with the swept parameter ``x``
+    (default the first) horizontal and the traced one vertical; saved to ``path`` if
+    given.  Returns the Figure."""
+    import matplotlib.pyplot as plt
+
+    from ..errors import InputError
+    from .branches import save
+
+    swept = json.loads(ds.attrs["swept"])
+    traced = ds.attrs["traced"]
+    x = x or swept[0]
+    if x not in swept:
+        raise InputError(f"{x!r} is not a swept parameter of this sweep ({swept})")
+    sel = {k: (select or {}).get(k, ds[k].values[0]) for k in swept if k != x}
+    sub = ds.sel(sel) if sel else ds
+    models = [str(m) for m in sub["model"].values]
+    fig, axes = plt.subplots(1, len(models) + 1, figsize=(4.2 * (len(models) + 1), 3.8),
+                             squeeze=False, constrained_layout=True)
+    xs, ks = sub[x].values, sub[traced].values
+    top = int(np.nanmax(sub["n_equilibria"].values)) if np.isfinite(
+        np.nanmax(sub["n_equilibria"].values)) else 1
+    cmap = plt.get_cmap("Blues", max(top, 1) + 1)
+    for ax, m in zip(axes[0], models):
+        count = sub["n_equilibria"].sel(model=m).transpose(traced, x).values
+        im = ax.pcolormesh(xs, ks, count, shading="nearest", cmap=cmap, vmin=-0.5,
+                           vmax=top + 0.5)
+        _points(ax, sub.sel(model=m), x, traced, m)
+        ax.set_title(f"{m}: coexisting equilibria")
+        ax.set_xlabel(x)
+        ax.set_ylabel(traced)
+        fig.colorbar(im, ax=ax, ticks=range(top + 1), shrink=0.8)
+    ax = axes[0][-1]
+    for m in models:
+        _points(ax, sub.sel(model=m), x, traced, m, label=True)
+    ax.set_title("folds and Maxwell points")
+    ax.set_xlabel(x)
+    ax.set_ylabel(traced)
+    ax.set_ylim(ks.min(), ks.max())
+    ax.legend(fontsize=7, loc="best")
+    if sel:
+        fig.suptitle(", ".join(f"{k} = {v:g}" for k, v in sel.items()), fontsize=9)
+    if path is not None:
+        save(fig, path)
+    return fig
+
+
+def _points(ax, sub, x, traced, model, label=False):
+    marker, fill = _MARK.get(model, ("s", "full"))
+    xs = sub[x].values
+    fk = sub[f"fold_{traced}"].transpose(x, "fold").values
+    mk = sub[f"maxwell_{traced}"].transpose(x, "maxwell").values
+    xf = np.repeat(xs[:, None], fk.shape[1], axis=1)
+    xm = np.repeat(xs[:, None], mk.shape[1], axis=1)
+    ax.plot(xf.ravel(), fk.ravel(), marker, fillstyle=fill, color="C3", ms=4, ls="none",
+            label=f"folds ({model})" if label else None)
+    ax.plot(xm.ravel(), mk.ravel(), "x" if fill == "full" else "+", color="k", ms=5,
+            ls="none", label=f"Maxwell points ({model})" if label else None)
