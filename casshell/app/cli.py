@@ -424,7 +424,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="run a benchmark script of the source checkout (benchmarks/)")
     p.add_argument("which", choices=("accuracy", "traces", "trace_vs_bvp", "extreme_cases",
                                      "setup_cost", "memory", "fuzz_campaign", "el_agreement",
-                                     "solve_trace_timing"),
+                                     "solve_trace_timing", "sweep_scaling"),
                    help="which benchmark")
     p.add_argument("rest", nargs=argparse.REMAINDER,
                    help="the benchmark's own options (see 'casshell bench NAME --help')")
