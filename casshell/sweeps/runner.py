@@ -252,7 +252,8 @@ def sweep(scene: str = "volvox", model="classical", trace: str = "k", start: flo
             if cluster is not None:
                 cluster.close()
     attrs = {"scene": sc.name, "trace_start": float(start), "trace_stop": float(stop),
-             "n": int(n), "fixed_params": fixed, "trace_options": opts,
+             "n": int(n), "mesh": dict(vars(TraceOptions(**opts).mesh)),
+             "fixed_params": fixed, "trace_options": opts,
              "versions": versions(), "store": str(Path(store).resolve()),
              "casshell_version": __version__}
     ds = build_dataset(specs, records, models, over, attrs)
