@@ -21,6 +21,7 @@ _LAZY = {
     ".continuation.analysis": ("Equilibrium", "equilibria_at", "lowest_path", "maxwell_points"),
     ".continuation.branch": ("Branch", "BranchPoint", "Fold", "Maxwell"),
     ".continuation.critical": ("CriticalWidth", "critical_width"),
+    ".continuation.foldcurve": ("FoldCurve", "FoldCurvePoint", "Cusp", "fold_curve"),
     ".continuation.trace": ("TraceOptions", "trace"),
     ".discrete.mesh": ("MeshSpec",),
     ".problem.models": ("MODELS", "EnergyModel", "get_model", "register"),
@@ -36,14 +37,14 @@ __all__ = [
     "__version__",
     # computing
     "solve", "trace", "equilibria_at", "lowest_path", "maxwell_points", "critical_width",
-    "sweep", "load_sweep", "Sweep",
+    "sweep", "load_sweep", "Sweep", "fold_curve",
     # problems
     "Scene", "Param", "POLE", "FREE", "SCENES", "get_scene",
     "EnergyModel", "MODELS", "get_model", "register",
     # options and results
     "MeshSpec", "TraceOptions", "DEFAULT_N", "Result", "Solution", "ErrorEstimate",
     "Status", "Solver", "Reason", "Branch", "BranchPoint", "Fold", "Maxwell", "Equilibrium",
-    "CriticalWidth",
+    "CriticalWidth", "FoldCurve", "FoldCurvePoint", "Cusp",
     # errors
     "CasshellError", "CasshellWarning", "InputError", "ConstrictionError", "SolverError",
 ]

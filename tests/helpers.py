@@ -98,3 +98,75 @@ def stable_gap(br, value, h=1e-3):
     ap, bp = pair(value + h)
     slope = ((ap.energy - bp.energy) - (am.energy - bm.energy)) / (2 * h)
     return a.energy - b.energy, a.error.energy + b.error.energy, slope
+
+
+class ToyCusp(SmallSystem):
+    """Two unknowns (x, y), one constraint y - x = 0, energy E = y^4/4 - a x^2/2 - b x:
+    on the constraint x^3 - a x - b = 0, the cusp catastrophe.  Traced in b at fixed a;
+    the observable d is x.  Folds where 3x^2 = a: the fold curve a_f(d) = 3 d^2,
+    b_f(d) = -2 d^3, its cusp at (d, a, b) = (0, 0, 0).  Unknowns w = (x, y, lam, b)."""
+
+    nf, m = 2, 1
+    W = (0.5, 0.5, 0.0, 1.0)
+    tol = 1e-13
+
+    def __init__(self, a: float):
+        self.a = a
+
+    def evaluate(self, w, derivative=True):
+        import numpy as np
+        import scipy.sparse as sps
+
+        from casshell.discrete.kkt import KKTPoint
+
+        x, y, lam, b = w
+        F = np.array([-self.a * x - b - lam, y**3 + lam, y - x])
+        J = np.array([[-self.a, 0.0, -1.0], [0.0, 3 * y**2, 1.0], [-1.0, 1.0, 0.0]])
+        return KKTPoint(F, sps.csc_matrix(J), np.array([-1.0, 0.0, 0.0]) if derivative else None)
+
+
+class ToyCuspFamily:
+    """The fold-curve family protocol (casshell.continuation.foldcurve) for ToyCusp."""
+
+    def __init__(self):
+        self._cache = {}
+
+    def context(self, a):
+        from casshell.continuation.core import Continuer
+
+        if a not in self._cache:
+            sys_ = ToyCusp(a)
+            self._cache[a] = (sys_, Continuer(sys_))
+        return self._cache[a]
+
+    def probe(self, a, seed, d):
+        import numpy as np
+
+        from casshell.continuation.foldcurve import Probe
+
+        sys_, cont = self.context(a)
+        w0 = seed.state.w.copy()
+        row = np.array([1.0, 0.0, 0.0, 0.0])
+        st = cont.solve_constrained(w0, lambda w: (w[0] - d, row))
+        if st is None:
+            return None
+        e = np.array([0.0, 0.0, 0.0, 1.0])
+        slope = float(cont._solve_bordered(st.kkt, row, e)[-1])
+        x, y, _, b = st.w
+        return Probe(a, float(x), float(b), slope, y**4 / 4 - a * x**2 / 2 - b * x,
+                     (sys_, cont), st)
+
+    def first_folds(self, a):
+        import math
+
+        import numpy as np
+
+        from casshell.continuation.core import State
+        from casshell.continuation.foldcurve import Probe
+
+        sys_, _ = self.context(a)
+        out = []
+        for x in (-math.sqrt(a / 3), math.sqrt(a / 3)):
+            w = np.array([x, x, -x**3, x**3 - a * x])
+            out.append(Probe(a, x, w[-1], 0.0, 0.0, self.context(a), State(w, sys_.evaluate(w), 0, 0.0)))
+        return out

@@ -1,5 +1,5 @@
 """Command line: ``casshell reproduce``, ``solve``, ``trace``, ``critical-width``,
-``sweep``, ``phase``, ``bench``, ``scenes``.
+``folds``, ``sweep``, ``phase``, ``bench``, ``scenes``.
 
 Every user mistake (unknown parameter, bad value, constriction, ...) prints one line
 ``casshell: error: ...`` and exits with status 2; ``--debug`` shows the traceback.
@@ -185,6 +185,39 @@ def _cmd_critical_width(args) -> int:
     print(f"critical width ({data['model']}, n = {cw.n}): w = {_fmt(cw.w, e.get('w'))}")
     print(f"  cusp at k = {_fmt(cw.k, e.get('k'))}, d = {_fmt(cw.d, e.get('d'))}")
     print(f"  {len(cw.evaluations)} traces, {cw.seconds:.1f} s")
+    return 0
+
+
+def _cmd_folds(args) -> int:
+    from ..continuation.foldcurve import fold_curve
+    from ..results import to_json
+
+    params = {k: float(v) for k, v in _parse_set(args.set).items()}
+    fc = fold_curve(args.scene, args.model, args.param, args.param2, through=args.through,
+                    lo=args.lo, hi=args.hi, step=args.step, n=args.n, levels=args.levels,
+                    params=params)
+    data = fc.summary()
+    if args.out:
+        from ..results import write_json
+
+        write_json(args.out, data)
+    if args.json:
+        print(to_json(data))
+        return 0
+    c = fc.cusp
+    print(f"fold curve ({fc.model.name}, {args.param} over {args.param2}, n = {fc.n}, "
+          f"{fc.levels} meshes): {len(fc.points)} points, {fc.seconds:.1f} s")
+    if c is not None:
+        e = c.error
+        print(f"  cusp at {args.param2} = {_fmt(c.value2, e.get('value2'))}, {args.param} = "
+              f"{_fmt(c.value, e.get('value'))}, d = {_fmt(c.d, e.get('d'))}")
+    else:
+        print("  no cusp in the range")
+    for p in fc.points:
+        print(f"  d = {p.d:.6f}  {args.param} = {_fmt(p.value, p.error.get('value'))}  "
+              f"{args.param2} = {_fmt(p.value2, p.error.get('value2'))}")
+    if args.out:
+        print(f"  wrote {args.out}")
     return 0
 
 
@@ -386,6 +419,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-error-estimate", action="store_true",
                    help="skip the coarse-mesh repetition that gives the error estimate")
     p.set_defaults(func=_cmd_critical_width)
+
+    p = sub.add_parser("folds", help="the fold curve in two parameters and its cusp")
+    _common(p, models)
+    p.set_defaults(model="classical")
+    p.add_argument("--param", default="k", help="the parameter the branches are traced in")
+    p.add_argument("--param2", default="w", help="the second parameter")
+    p.add_argument("--through", type=float, default=0.8,
+                   help="start at the two folds of the branch at this value of param2")
+    p.add_argument("--lo", type=float, default=None, help="lowest param2 to follow")
+    p.add_argument("--hi", type=float, default=0.9, help="highest param2 to follow")
+    p.add_argument("--step", type=float, default=0.05, help="largest step along the curve")
+    p.add_argument("--levels", type=int, default=3, choices=(1, 2, 3),
+                   help="nested meshes (3: extrapolated with error bars)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", help="write the fold curve as JSON to this file")
+    p.set_defaults(func=_cmd_folds)
 
     p = sub.add_parser("sweep", help="trace over a grid of parameters on Dask (resumable; netCDF out)")
     p.add_argument("scene", help="scene name (see 'casshell scenes')")
