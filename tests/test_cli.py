@@ -39,6 +39,13 @@ def test_solve_summary_is_readable(capsys, tmp_path):
     (["solve", "volvox", "--n", "7"], "mesh size"),
     (["solve", "volvox", "--n", "x"], "invalid int"),
     (["frobnicate"], "invalid choice"),
+    (["sweep", "volvox", "--over", "w=0.2:0.9", "--out", "x.nc"], "--over 'w=0.2:0.9'"),
+    (["sweep", "volvox", "--over", "q=1,2", "--out", "x.nc"], "no parameter 'q' to sweep"),
+    (["sweep", "volvox", "--over", "w=0.5", "--trace", "k=0", "--out", "x.nc"], "--trace"),
+    (["sweep", "volvox", "--over", "w=0.5", "--out", "x.nc", "--set", "k=3"], "is traced"),
+    (["phase", "no-such-file.nc", "--out", "x.png"], "no sweep file"),
+    (["folds", "volvox", "--param2", "q"], "no parameter 'q'"),
+    (["folds", "volvox", "--set", "w=0.5"], "do not set it"),
 ])
 def test_errors_are_one_line_with_status_2(capsys, argv, words):
     assert main(argv) == 2
@@ -85,3 +92,12 @@ def test_bench_cli_rejects_bad_arguments(capsys):
     assert main(["bench", "accuracy", "--repeats", "0"]) == 2
     assert "repeats" in capsys.readouterr().err
     assert main(["bench", "nonsense"]) == 2
+
+
+def test_folds_json(capsys):
+    assert main(["folds", "volvox", "--model", "classical", "--n", "100", "--levels", "1",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["format"] == "casshell.foldcurve" and out["model"] == "classical"
+    assert 0.55 < out["cusp"]["w"] < 0.61 and len(out["points"]) > 10
+    assert {"d", "k", "w", "energy", "error"} <= set(out["points"][0])
