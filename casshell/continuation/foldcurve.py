@@ -162,7 +162,10 @@ class ShellFamily:
         return self._cache[v2]
 
     def probe(self, v2: float, seed: Probe, d: float) -> Probe | None:
-        lv = self.context(v2)
+        try:
+            lv = self.context(v2)
+        except InputError:  # param2 out of the scene's range, or a mesh that does not
+            return None     # resolve the scene there
         if seed.ctx is lv:
             w0 = seed.state.w.copy()
         else:
@@ -333,8 +336,9 @@ def _point(levels: list[Probe], cls=FoldCurvePoint) -> FoldCurvePoint:
     k, ek, method = extrapolate([p.k for p in levels])
     w, ew, _ = extrapolate([p.v2 for p in levels])
     e, ee, _ = extrapolate([p.energy for p in levels])
-    return cls(d=fine.d, value=k, value2=w, energy=e,
-               error={"value": ek, "value2": ew, "energy": ee, "method": method},
+    d, ed, _ = extrapolate([p.d for p in levels])  # the same d, except at the cusp
+    return cls(d=d, value=k, value2=w, energy=e,
+               error={"value": ek, "value2": ew, "energy": ee, "d": ed, "method": method},
                value_mesh=fine.k, value2_mesh=fine.v2)
 
 
@@ -381,10 +385,6 @@ def fold_curve(scene="volvox", model="classical", param: str = "k", param2: str 
                 cusps.append(cc)
     points = [_point(chain) for chain in per_point]
     cusp = _point(cusps, Cusp) if cusps else None
-    if cusp is not None:  # d at a cusp: extrapolated like the others (it is not flat there)
-        d_best, d_err, _ = extrapolate([c.d for c in cusps])
-        cusp.d = d_best
-        cusp.error["d"] = d_err
     out = FoldCurve(sc, md, param, param2, params, n, points, cusp,
                     time.perf_counter() - t0, levels)
     out._fine, out._family = fine, fams[0]
