@@ -56,3 +56,13 @@ def test_fold_curve_refuses_bad_input():
         casshell.fold_curve("volvox", "classical", "k", "k")
     with pytest.raises(casshell.InputError, match="do not set"):
         casshell.fold_curve("volvox", "classical", params={"w": 0.5})
+
+
+def test_extrapolated_cusp_and_critical_width_agree_within_the_error_bar():
+    """Both extrapolated from the nested meshes (n = 200: two levels each)."""
+    cw = casshell.critical_width("volvox", "classical", n=200, bracket=(0.55, 0.62),
+                                 progress=False)
+    fc = casshell.fold_curve("volvox", "classical", n=200, levels=3, hi=0.8)
+    assert cw.error_estimate["mesh"]["w"] != cw.w  # the best estimate is extrapolated
+    assert abs(cw.w - fc.cusp.value2) <= cw.error_estimate["w"]
+    assert abs(cw.w - fc.cusp.value2) <= fc.cusp.error["value2"]

@@ -25,8 +25,9 @@ Two ways to g(w), the same minimum:
   0.004, 0.0008), the last vertex solved again exactly.  A dozen Newton solves instead
   of a whole trace; the tests check both give the same g and w*.
 
-The error estimate is Richardson's, from the same computation on the nested coarse
-mesh, which runs first: its root narrows the fine mesh's bracket to +-NARROW (the whole
+The reported w*, k and d are Richardson's extrapolations from the same computation on
+the nested coarse mesh (the n-mesh values in ``error_estimate["mesh"]``), with error
+bars |fine - coarse| / 3; the coarse mesh runs first: its root narrows the fine mesh's bracket to +-NARROW (the whole
 bracket again if the fine root is not there), and its minimum-slope state seeds the fine
 mesh's local searches.
 """
@@ -44,7 +45,7 @@ from ..errors import InputError, SolverError
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
 from ..solvers.cascade import DEFAULT_N, check_n
-from ..solvers.extrapolation import ORDER
+from ..solvers.extrapolation import ORDER, richardson
 from .core import Continuer, State
 from .levels import LevelSystem
 from .system import ShellSystem
@@ -332,10 +333,13 @@ def critical_width(scene="volvox", model="classical", *, n: int = DEFAULT_N,
                            seed=rc if local else None, local=local)
             except SolverError:  # the fine root is not that near: search the whole bracket
                 rf = _root(sc, md, n, bracket, k_stop, params, xtol, log, bar, local=local)
-            w_star, k, d = rf.w, rf.k, rf.d
             f = 2**ORDER - 1
-            err.update(w=abs(w_star - wc) / f, k=abs(k - kc) / f, d=abs(d - dc) / f,
-                       coarse={"w": wc, "k": kc, "d": dc})
+            # the best estimates are the Richardson values (error bars |fine - coarse|/3,
+            # as extrapolate() gives for two levels); the n-mesh values are kept
+            err.update(w=abs(rf.w - wc) / f, k=abs(rf.k - kc) / f, d=abs(rf.d - dc) / f,
+                       coarse={"w": wc, "k": kc, "d": dc},
+                       mesh={"w": rf.w, "k": rf.k, "d": rf.d})
+            w_star, k, d = (richardson(a, b) for a, b in ((rf.w, wc), (rf.k, kc), (rf.d, dc)))
         else:
             rf = _root(sc, md, n, bracket, k_stop, params, xtol, log, bar, local=local)
             w_star, k, d = rf.w, rf.k, rf.d
