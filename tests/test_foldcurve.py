@@ -59,10 +59,21 @@ def test_fold_curve_refuses_bad_input():
 
 
 def test_extrapolated_cusp_and_critical_width_agree_within_the_error_bar():
-    """Both extrapolated from the nested meshes (n = 200: two levels each)."""
+    """Both extrapolated from two nested meshes (n = 200 and 100)."""
     cw = casshell.critical_width("volvox", "classical", n=200, bracket=(0.55, 0.62),
                                  progress=False)
-    fc = casshell.fold_curve("volvox", "classical", n=200, levels=3, hi=0.8)
+    fc = casshell.fold_curve("volvox", "classical", n=200, levels=2, hi=0.8)
     assert cw.error_estimate["mesh"]["w"] != cw.w  # the best estimate is extrapolated
     assert abs(cw.w - fc.cusp.value2) <= cw.error_estimate["w"]
     assert abs(cw.w - fc.cusp.value2) <= fc.cusp.error["value2"]
+
+
+@pytest.mark.parametrize("kw, words", [
+    ({"step": 0.0}, "step must be > 0"), ({"step": float("nan")}, "step must be > 0"),
+    ({"lo": 0.85}, "lo < through <= hi"), ({"hi": 0.75}, "lo < through <= hi"),
+    ({"n": 200}, "does not resolve"),
+    ({"n": 402}, "divisible by 4"),
+])
+def test_fold_curve_refuses_bad_ranges(kw, words):
+    with pytest.raises(casshell.InputError, match=words):
+        casshell.fold_curve("volvox", "classical", **kw)

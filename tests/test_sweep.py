@@ -130,3 +130,39 @@ def test_bad_sweep_input_is_refused_before_any_work(tmp_path):
         casshell.sweep("volvox", over={"k": [1.0]}, store=tmp_path / "s")
     with pytest.raises(casshell.InputError, match="--over"):
         casshell.sweeps.parse_range("w=0.2:0.9", "--over")
+
+
+def test_bad_sweep_options_are_refused_before_any_work(tmp_path):
+    from casshell.sweeps import parse_range
+
+    for text, words in (("w=0.9:0.2:0.1", "stop is below start"), ("w=0:1:0", "step > 0"),
+                        ("w=0:1:-0.1", "step > 0"), ("w=0:1e9:1e-6", "at most 100000")):
+        with pytest.raises(casshell.InputError, match=words):
+            parse_range(text, "--over")
+    kw = dict(over={"w": [0.5]}, store=tmp_path / "s")
+    with pytest.raises(casshell.InputError, match="mesh size"):
+        casshell.sweep("volvox", n=101, **kw)
+    with pytest.raises(casshell.InputError, match="is traced"):
+        casshell.sweep("volvox", params={"kb": -2.0}, **kw)  # an alias of the traced k
+    with pytest.raises(casshell.InputError, match="the sweep's to set"):
+        casshell.sweep("volvox", trace_options={"progress": True}, **kw)
+    with pytest.raises(casshell.InputError, match="output step"):
+        casshell.sweep("volvox", step=float("nan"), **kw)
+    with pytest.raises(casshell.InputError, match="workers"):
+        casshell.sweep("volvox", workers=0, **kw)
+    with pytest.raises(casshell.InputError, match="scheduler"):
+        casshell.sweep("volvox", scheduler="nonsense", **kw)
+
+
+def test_values_beyond_the_branch_are_missing_not_zero(tmp_path):
+    """A large-bending branch ends at the constriction limit (k ~ 8.5 at w = 0.5): the
+    equilibria beyond are not computed, so their count is NaN, not 0."""
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=None) as cluster:
+        sw = casshell.sweep("volvox", "large-bending", "k", 0.0, 12.0, over={"w": [0.5]},
+                            n=100, step=1.0, store=tmp_path / "s",
+                            scheduler=cluster.scheduler_address, progress=False)
+    count = sw.dataset["n_equilibria"].sel(model="large-bending", w=0.5)
+    assert (count.sel(k=slice(0, 8)) == 1).all()
+    assert np.isnan(count.sel(k=slice(9, 12))).all()

@@ -188,11 +188,21 @@ def _cmd_critical_width(args) -> int:
     return 0
 
 
+def _numbers(items: dict[str, str]) -> dict[str, float]:
+    out = {}
+    for k, v in items.items():
+        try:
+            out[k] = float(v)
+        except ValueError:
+            raise InputError(f"--set {k}={v}: not a number") from None
+    return out
+
+
 def _cmd_folds(args) -> int:
     from ..continuation.foldcurve import fold_curve
     from ..results import to_json
 
-    params = {k: float(v) for k, v in _parse_set(args.set).items()}
+    params = _numbers(_parse_set(args.set))
     fc = fold_curve(args.scene, args.model, args.param, args.param2, through=args.through,
                     lo=args.lo, hi=args.hi, step=args.step, n=args.n, levels=args.levels,
                     params=params)
@@ -242,7 +252,7 @@ def _cmd_sweep(args) -> int:
         step = float(parts[2]) if len(parts) == 3 else None
     except ValueError:
         raise InputError(f"--trace {args.trace!r}: start, stop and step must be numbers") from None
-    params = {k: float(v) for k, v in _parse_set(args.set).items()}
+    params = _numbers(_parse_set(args.set))
     sw = sweep(args.scene, args.model, param.strip(), start, stop, over=over, step=step,
                params=params, n=args.n, out=args.out, store=args.store,
                scheduler=args.scheduler, workers=args.workers, progress=True,
@@ -252,6 +262,9 @@ def _cmd_sweep(args) -> int:
     print(f"sweep: {q['tasks']} traces: {q['done']} done, {q['resumed']} resumed from "
           f"{q['store']}, {q['failed']} failed in this run ({q['failed_total']} stored as "
           f"failed), {q['seconds']:.1f} s")
+    if q["lost"]:
+        print(f"  {q['lost']} traces lost (not stored; rerun to run them): "
+              f"{q['lost_reasons'][0]}")
     if q["failed_total"]:
         ds = sw.dataset
         bad = [str(v) for v in ds["status"].values.ravel() if str(v).startswith("failed")]
@@ -263,7 +276,7 @@ def _cmd_sweep(args) -> int:
 
         plot_phase(sw.dataset, path=args.plot)
         print(f"  wrote {args.plot}")
-    return 1 if q["failed_total"] else 0
+    return 1 if q["failed_total"] or q["lost"] else 0
 
 
 def _cmd_phase(args) -> int:

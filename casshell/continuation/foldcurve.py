@@ -25,12 +25,13 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..discrete.mesh import MeshSpec, check_resolution, make_mesh
-from ..errors import InputError, SolverError
+from ..discrete.mesh import MeshSpec, check_resolution, coarsen, make_mesh
+from ..errors import CasshellWarning, InputError, SolverError
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
 from ..solvers.cascade import DEFAULT_N, check_n
@@ -152,7 +153,9 @@ class ShellFamily:
     def context(self, v2: float) -> LevelSystem:
         if v2 not in self._cache:
             p = self.scene.resolve(self.params, **{self.param2: v2, self.param: 0.0})
-            nodes = make_mesh(self.scene, p, self.n, self.mesh)[:: 2**self.level]
+            nodes = make_mesh(self.scene, p, self.n, self.mesh)
+            for _ in range(self.level):  # nested: every other node of the finer mesh
+                nodes = coarsen(nodes)
             check_resolution(self.scene, p, nodes)
             system = ShellSystem(self.scene, self.model, self.param, p, len(nodes) - 1,
                                  nodes=nodes, derived=self.derived)
@@ -275,8 +278,8 @@ def _march(fam, seeds: list[Probe], lo: float, hi: float, step: float,
                     break
                 continue
             pts.append(new)
-            if not lo <= new.v2 <= hi:
-                break
+            if target is None and not lo <= new.v2 <= hi:  # the first point past the
+                break                                      # range ends the curve
             ds = min(ds * 1.5, step)
         return pts
 
@@ -349,7 +352,8 @@ def fold_curve(scene="volvox", model="classical", param: str = "k", param2: str 
     """The fold curve of the branches in ``param`` over ``param2`` (module docstring),
     started at the folds of the branch at ``param2 = through``, computed while param2
     stays in [lo, hi] (lo default 0), every ``step`` in d (finer where needed), on
-    ``levels`` nested meshes (3: extrapolated with error bars), with its cusp."""
+    ``levels`` nested meshes (3: extrapolated with error bars), with its cusp.  Each side
+    ends with its first point past [lo, hi] (so that the range's ends are bracketed)."""
     t0 = time.perf_counter()
     n = check_n(n)
     sc, md = get_scene(scene), get_model(model)
@@ -365,6 +369,24 @@ def fold_curve(scene="volvox", model="classical", param: str = "k", param2: str 
     if levels not in (1, 2, 3):
         raise InputError("levels must be 1, 2 or 3")
     lo = 0.0 if lo is None else float(lo)
+    through, hi, step = float(through), float(hi), float(step)
+    if not all(math.isfinite(v) for v in (lo, hi, through)) or not lo < through <= hi:
+        raise InputError(f"need finite lo < through <= hi, not lo={lo:g}, through="
+                         f"{through:g}, hi={hi:g}")
+    if not (math.isfinite(step) and step > 0):
+        raise InputError(f"step must be > 0, not {step!r}")
+    p0 = sc.resolve(params, **{param2: through, param: 0.0})
+    nodes = make_mesh(sc, p0, n)
+    for j in range(1, levels):  # the coarse meshes must exist and resolve the scene
+        if (len(nodes) - 1) % 2 or (len(nodes) - 1) // 2 < 16:
+            raise InputError(f"{levels} nested meshes need n divisible by {2**(levels - 1)} "
+                             f"with n/{2**(levels - 1)} >= 16 (n = {n}); or fewer levels")
+        nodes = coarsen(nodes)
+        try:
+            check_resolution(sc, p0, nodes)
+        except InputError as exc:
+            raise InputError(f"level {j + 1} of {levels} (n/{2**j}) does not resolve the "
+                             f"scene: {exc}; use a larger n or fewer levels") from None
     fams = [ShellFamily(sc, md, param, param2, params, n, j) for j in range(levels)]
     seeds = fams[0].first_folds(float(through), stop)
     fine, between = _march(fams[0], seeds, lo, float(hi), float(step))
@@ -385,6 +407,12 @@ def fold_curve(scene="volvox", model="classical", param: str = "k", param2: str 
                 cusps.append(cc)
     points = [_point(chain) for chain in per_point]
     cusp = _point(cusps, Cusp) if cusps else None
+    short = sum(len(chain) < levels for chain in per_point)
+    if short or (cusp is not None and len(cusps) < levels):
+        warnings.warn(f"fold curve: {short} of {len(points)} points"
+                      f"{' and the cusp' if cusp is not None and len(cusps) < levels else ''}"
+                      f" solved on fewer than {levels} meshes (their error bars come from "
+                      f"fewer levels)", CasshellWarning, stacklevel=2)
     out = FoldCurve(sc, md, param, param2, params, n, points, cusp,
                     time.perf_counter() - t0, levels)
     out._fine, out._family = fine, fams[0]

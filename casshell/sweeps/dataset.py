@@ -11,7 +11,8 @@ estimates: three-level extrapolations) and their error bars ``d_error``,
 ``energy_couple``, ``energy_bend``); ``n_negative`` (negative eigenvalues of the reduced
 Hessian), ``stable``, ``lowest`` (least energy of those coexisting),
 ``self_intersects``, ``interpenetrates``, ``min_gap``.  Over (model, swept..., traced):
-``n_equilibria``.  Per branch (model, swept...): ``converged`` (the task ran and its
+``n_equilibria`` (NaN beyond where the branch reached, e.g. past the constriction
+limit).  Per branch (model, swept...): ``converged`` (the task ran and its
 branch reached its stop value or the constriction limit), ``seconds``, ``status``
 (``done`` or the reason it failed), ``stopped``.  Folds: ``fold_<param>``, ``fold_d``,
 ``fold_energy`` with ``*_error``; Maxwell points: ``maxwell_<param>``,
@@ -70,7 +71,8 @@ def build_dataset(specs: Sequence, records: dict, models: Sequence[str],
         return (index[spec.model],) + tuple(pos[k][float(v)] for k, v in spec.point)
 
     recs = {spec: records.get(spec.key()) for spec in specs}
-    n_eq = max([1] + [max((len(e) for e in r.get("equilibria", [])), default=0)
+    n_eq = max([1] + [max((len(e) for e in r.get("equilibria", []) if e is not None),
+                          default=0)
                       for r in recs.values() if r and r.get("status") == "done"])
     n_fold = max([1] + [len(r["branch"].get("folds", [])) for r in recs.values()
                         if r and r.get("status") == "done"])
@@ -102,6 +104,8 @@ def build_dataset(specs: Sequence, records: dict, models: Sequence[str],
         folds = r["branch"].get("folds", [])
         per["n_folds"][at] = len(folds)
         for j, eqs in enumerate(r["equilibria"]):
+            if eqs is None:  # beyond where the branch reached: NaN, not 0
+                continue
             count[at + (j,)] = len(eqs)
             for q, e in enumerate(eqs):
                 for f in POINT_FIELDS:

@@ -50,6 +50,8 @@ def parse_range(text: str, what: str = "range") -> tuple[str, list[float]]:
             values = [round(a + i * step, 12) for i in range(count)]
         else:
             values = [float(v) for v in spec.split(",") if v.strip()]
+    except InputError:
+        raise
     except ValueError:
         raise InputError(f"{what} {text!r}: values must be numbers") from None
     if not values or not all(math.isfinite(v) for v in values):
@@ -76,6 +78,7 @@ class TaskSpec:
     n: int = 400
     trace_options: tuple = ()  # ((name, value), ...) TraceOptions fields
     version: str = ""
+    keep_states: bool = False
     extra: dict = field(default_factory=dict, compare=False, hash=False)
 
     @property
@@ -97,7 +100,7 @@ class TaskSpec:
 def grid_tasks(scene: str, models: Sequence[str], param: str, start: float, stop: float,
                values: Sequence[float], over: Mapping[str, Sequence[float]],
                fixed: Mapping[str, float], n: int, trace_options: Mapping,
-               version: str) -> list[TaskSpec]:
+               version: str, keep_states: bool = False) -> list[TaskSpec]:
     """Every (model, grid point) of the sweep, models outermost, the last swept
     parameter fastest."""
     names = list(over)
@@ -109,13 +112,18 @@ def grid_tasks(scene: str, models: Sequence[str], param: str, start: float, stop
                                 point=tuple(zip(names, (float(v) for v in combo))),
                                 fixed=tuple(sorted((k, float(v)) for k, v in fixed.items())),
                                 n=int(n), trace_options=tuple(sorted(trace_options.items())),
-                                version=version))
+                                version=version, keep_states=bool(keep_states)))
     return out
 
 
 def output_values(start: float, stop: float, step: float | None) -> np.ndarray:
     """The output grid of the traced parameter, start to stop inclusive."""
-    step = abs(step) if step else 0.25
+    step = 0.25 if step is None else float(step)
+    if not (math.isfinite(step) and step > 0):
+        raise InputError(f"the output step of the traced parameter must be > 0, not {step!r}")
     count = int(math.floor(abs(stop - start) / step + 1e-9)) + 1
+    if count > 100000:
+        raise InputError(f"the output grid of the traced parameter has {count} values "
+                         f"(at most 100000): use a larger step")
     sign = 1.0 if stop >= start else -1.0
     return np.round(start + sign * step * np.arange(count), 12)

@@ -113,14 +113,23 @@ def _client(scheduler: str | None, workers: int | None):
     if scheduler:
         try:
             return Client(scheduler, timeout="20s"), None
-        except (OSError, TimeoutError) as exc:
-            raise InputError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
-    n = workers or os.cpu_count() or 1
-    if not (isinstance(n, int) and n >= 1):
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise InputError(f"cannot reach the Dask scheduler at {scheduler!r}: {exc}") from None
+    n = (os.cpu_count() or 1) if workers is None else workers
+    if isinstance(n, bool) or not (isinstance(n, int) and n >= 1):
         raise InputError(f"workers must be a positive integer, not {workers!r}")
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
-    return Client(cluster), cluster
+    try:
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.ERROR)
+    except RuntimeError as exc:
+        raise InputError(f"the local Dask cluster did not start ({exc}); a script that "
+                         f"calls casshell.sweep must do so under "
+                         f"'if __name__ == \"__main__\":'") from None
+    try:
+        return Client(cluster), cluster
+    except Exception:
+        cluster.close()
+        raise
 
 
 def sweep(scene: str = "volvox", model="classical", trace: str = "k", start: float = 0.0,
@@ -179,8 +188,15 @@ def sweep(scene: str = "volvox", model="classical", trace: str = "k", start: flo
                          f"({', '.join(sc.names)})")
     if not isinstance(over, Mapping) or not over:
         raise InputError("over must map at least one scene parameter to its values")
-    over = {str(k): [float(v) for v in vs] for k, vs in over.items()}
-    fixed = {str(k): float(v) for k, v in (params or {}).items()}
+    try:
+        over = {str(k): [float(v) for v in vs] for k, vs in over.items()}
+        fixed = {str(k): float(v) for k, v in (params or {}).items()}
+    except (TypeError, ValueError):
+        raise InputError("over maps parameters to lists of numbers, params to numbers") from None
+    from ..solvers.cascade import check_n
+
+    n = check_n(n)
+    canonical = {k: sc.aliases.get(k, (k,))[0] for k in fixed}
     for k, vs in over.items():
         if k not in sc.names:
             raise InputError(f"scene {sc.name!r} has no parameter {k!r} to sweep")
@@ -188,21 +204,27 @@ def sweep(scene: str = "volvox", model="classical", trace: str = "k", start: flo
             raise InputError(f"parameter {k!r} is both swept and traced or fixed")
         if not vs or len(set(vs)) != len(vs) or not all(map(math.isfinite, vs)):
             raise InputError(f"the values of {k!r} must be distinct finite numbers")
-    if trace in fixed:
+    if trace in canonical.values():
         raise InputError(f"parameter {trace!r} is traced; do not fix it")
+    if set(over) & set(canonical.values()):
+        raise InputError(f"parameters {sorted(set(over) & set(canonical.values()))} are "
+                         f"both swept and fixed")
     for k in fixed:
         if k not in sc.names and k not in sc.aliases:
             raise InputError(f"scene {sc.name!r} has no parameter {k!r}")
     if not (math.isfinite(start) and math.isfinite(stop)) or start == stop:
         raise InputError("the traced range needs finite start != stop")
     opts = dict(trace_options or {})
+    for name in ("progress", "shapes"):
+        if name in opts:
+            raise InputError(f"trace_options: {name!r} is the sweep's to set")
     try:
-        TraceOptions(**opts)
+        topts = TraceOptions(**opts)
     except TypeError as exc:
         raise InputError(f"trace_options: {exc}") from None
     values = output_values(start, stop, step)
     specs = grid_tasks(sc.name, models, trace, start, stop, values, over, fixed, n, opts,
-                       __version__)
+                       __version__, keep_states)
     if store is None:
         store = Path(f"{out}.tasks") if out is not None else Path("casshell-sweep.tasks")
     st = CheckpointStore(store)
@@ -221,6 +243,7 @@ def sweep(scene: str = "volvox", model="classical", trace: str = "k", start: flo
             todo.append(spec)
     resumed = len(records)
     done = failed = 0
+    lost: list[str] = []
     if todo:
         client, cluster = _client(scheduler, workers)
         try:
@@ -234,10 +257,9 @@ def sweep(scene: str = "volvox", model="classical", trace: str = "k", start: flo
                     spec = futures[fut]
                     try:
                         rec = fut.result()
-                    except Exception as exc:  # the worker died, or the task could not run
-                        rec = {"format": "casshell.sweep-task", "version": 1,
-                               "key": spec.key(), "label": spec.label(), "status": "failed",
-                               "reason": f"{type(exc).__name__}: {exc}", "seconds": math.nan}
+                    except Exception as exc:  # the worker died, the connection dropped,
+                        lost.append(f"{spec.label()}: {type(exc).__name__}: {exc}")  # ...:
+                        continue  # not stored, so that a rerun runs it again
                     st.put(rec)
                     records[spec.key()] = rec
                     if rec["status"] == "done":
@@ -252,8 +274,8 @@ def sweep(scene: str = "volvox", model="classical", trace: str = "k", start: flo
             if cluster is not None:
                 cluster.close()
     attrs = {"scene": sc.name, "trace_start": float(start), "trace_stop": float(stop),
-             "n": int(n), "mesh": dict(vars(TraceOptions(**opts).mesh)),
-             "fixed_params": fixed, "trace_options": opts,
+             "n": int(n), "mesh": dict(vars(topts.mesh)),
+             "fixed_params": fixed, "trace_options": _json_ready(opts),
              "versions": versions(), "store": str(Path(store).resolve()),
              "casshell_version": __version__}
     ds = build_dataset(specs, records, models, over, attrs)
@@ -265,7 +287,8 @@ def sweep(scene: str = "volvox", model="classical", trace: str = "k", start: flo
     ds["task_key"] = (["model"] + list(over), keys.astype(str))
     stored_failed = sum(1 for r in records.values() if r.get("status") != "done")
     summary = {"tasks": len(specs), "done": done, "resumed": resumed, "failed": failed,
-               "failed_total": stored_failed, "seconds": time.perf_counter() - t0,
+               "failed_total": stored_failed, "lost": len(lost), "lost_reasons": lost[:20],
+               "seconds": time.perf_counter() - t0,
                "store": str(st.path), "out": None if out is None else str(out)}
     ds.attrs["last_run"] = __import__("json").dumps(summary)
     if out is not None:
@@ -273,12 +296,23 @@ def sweep(scene: str = "volvox", model="classical", trace: str = "k", start: flo
     return Sweep(ds, st, summary)
 
 
+def _json_ready(opts: dict) -> dict:
+    """Trace options as JSON-ready values (a MeshSpec as its fields)."""
+    return {k: (dict(vars(v)) if hasattr(v, "__dataclass_fields__") else v)
+            for k, v in opts.items()}
+
+
 def load_sweep(path: str | Path, store: str | Path | None = None) -> Sweep:
     """A sweep written by :func:`sweep` (its netCDF file), with its checkpoint store
-    (the one it names, or ``store``) for :meth:`Sweep.branch`."""
+    (``store``, else the one it names, else ``<path>.tasks`` beside it) for
+    :meth:`Sweep.branch`."""
     ds = open_sweep(path)
-    where = store if store is not None else ds.attrs.get("store")
-    st = CheckpointStore(where) if where and Path(where).is_dir() else None
+    where = None
+    for cand in (store, ds.attrs.get("store"), f"{path}.tasks"):
+        if cand and Path(cand).is_dir():
+            where = cand
+            break
+    st = CheckpointStore(where) if where else None
     import json
 
     return Sweep(ds, st, json.loads(ds.attrs.get("last_run", "{}")))

@@ -39,6 +39,11 @@ def run_task(spec, keep_states: bool = False) -> dict:
     from ..continuation.trace import trace
     from ..errors import CasshellError
 
+    from .. import __version__
+
+    if spec.version and spec.version != __version__:  # not stored: the sweep says why
+        raise RuntimeError(f"this worker runs casshell {__version__}, the sweep "
+                           f"{spec.version}: install the same version on every worker")
     t0 = time.perf_counter()
     record = {"format": RECORD_FORMAT, "version": 1, "key": spec.key(),
               "label": spec.label(), "version_casshell": spec.version,
@@ -46,14 +51,20 @@ def run_task(spec, keep_states: bool = False) -> dict:
               "reason": "", "seconds": 0.0}
     try:
         br = trace(spec.scene, spec.model, spec.param, spec.start, spec.stop, n=spec.n,
-                   params=spec.params, progress=False, **dict(spec.trace_options))
+                   params=spec.params, **{**dict(spec.trace_options), "progress": False,
+                                          "shapes": True})
         grid = equilibria_on_grid(br, spec.values)
+        vals = br.values()
+        lo, hi = (float(vals.min()), float(vals.max())) if len(vals) else (math.inf, -math.inf)
         mx = maxwell_points(br)
         record.update(
             status="done", stopped=br.stopped, complete=br.complete,
-            branch=br.to_data(states=keep_states),
+            branch=br.to_data(states=keep_states or spec.keep_states),
+            # None where the branch did not reach the value (not "no equilibrium")
             equilibria=[sorted((_eq_record(e) for e in eqs), key=lambda r: r["d"])
-                        for eqs in grid],
+                        if lo - 1e-12 <= v <= hi + 1e-12 else None
+                        for v, eqs in zip(spec.values, grid)],
+            reached=[lo, hi],
             maxwell=[{"value": m.value, "value_error": m.error.value, "energy": m.energy,
                       "energy_error": m.error.energy, "d_from": m.d_from, "d_to": m.d_to}
                      for m in mx])

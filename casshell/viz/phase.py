@@ -43,8 +43,8 @@ def plot_phase(ds, x: str | None = None, select: dict | None = None, path=None):
     cmap = plt.get_cmap("Blues", max(top, 1) + 1)
     for ax, m in zip(axes[0], models):
         count = sub["n_equilibria"].sel(model=m).transpose(traced, x).values
-        im = ax.pcolormesh(xs, ks, count, shading="nearest", cmap=cmap, vmin=-0.5,
-                           vmax=top + 0.5)
+        im = ax.pcolormesh(_edges(xs), _edges(ks), count, shading="flat", cmap=cmap,
+                           vmin=-0.5, vmax=top + 0.5)
         _points(ax, sub.sel(model=m), x, traced, m)
         ax.set_title(f"{m}: coexisting equilibria")
         ax.set_xlabel(x)
@@ -63,6 +63,16 @@ def plot_phase(ds, x: str | None = None, select: dict | None = None, path=None):
     if path is not None:
         save(fig, path)
     return fig
+
+
+def _edges(v: np.ndarray) -> np.ndarray:
+    """Cell edges around grid values (midpoints; a single value gets a cell of 5 %)."""
+    v = np.asarray(v, dtype=float)
+    if len(v) == 1:
+        h = 0.05 * max(1.0, abs(v[0]))
+        return np.array([v[0] - h, v[0] + h])
+    mid = 0.5 * (v[1:] + v[:-1])
+    return np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]])
 
 
 def _points(ax, sub, x, traced, model, label=False):
