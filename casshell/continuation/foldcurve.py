@@ -283,8 +283,11 @@ def _march(fam, seeds: list[Probe], lo: float, hi: float, step: float,
             ds = min(ds * 1.5, step)
         return pts
 
-    a0 = _fold_at(fam, a.d, a.v2, a.v2 + 1e-4, a) or a
-    b0 = _fold_at(fam, b.d, b.v2, b.v2 + 1e-4, b) or b
+    a0 = _fold_at(fam, a.d, a.v2, a.v2 + 1e-4, a)
+    b0 = _fold_at(fam, b.d, b.v2, b.v2 + 1e-4, b)
+    if a0 is None or b0 is None:
+        raise SolverError("the folds of the starting branch could not be solved on the "
+                          "fold curve's system")
     inner = walk(a0, (1.0, 0.0), target=b0)
     if inner[-1] is not b0:
         raise SolverError("the fold curve between the two folds could not be followed")
@@ -331,6 +334,8 @@ def _extremum(fam, pts: list[Probe], tol: float = 1e-7,
         trio = trio[j - 1: j + 2]
         if moved < tol:
             return new
+    warnings.warn(f"fold curve: the cusp's d did not settle to {tol:g} in 12 vertex steps "
+                  f"(last at d = {trio[1].d:.8g})", CasshellWarning, stacklevel=3)
     return trio[1]
 
 

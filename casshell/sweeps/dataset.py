@@ -74,6 +74,9 @@ def build_dataset(specs: Sequence, records: dict, models: Sequence[str],
     n_eq = max([1] + [max((len(e) for e in r.get("equilibria", []) if e is not None),
                           default=0)
                       for r in recs.values() if r and r.get("status") == "done"])
+    for spec, r in list(recs.items()):  # a "done" record without its data: not usable
+        if r and r.get("status") == "done" and not ("branch" in r and "equilibria" in r):
+            recs[spec] = None
     n_fold = max([1] + [len(r["branch"].get("folds", [])) for r in recs.values()
                         if r and r.get("status") == "done"])
     n_mx = max([1] + [len(r.get("maxwell", [])) for r in recs.values()

@@ -33,7 +33,10 @@ def plot_phase(ds, x: str | None = None, select: dict | None = None, path=None):
     if x not in swept:
         raise InputError(f"{x!r} is not a swept parameter of this sweep ({swept})")
     sel = {k: (select or {}).get(k, ds[k].values[0]) for k in swept if k != x}
-    sub = ds.sel(sel) if sel else ds
+    try:
+        sub = ds.sel(sel) if sel else ds
+    except KeyError as exc:
+        raise InputError(f"select {sel} is not on the sweep's grid: {exc}") from None
     models = [str(m) for m in sub["model"].values]
     fig, axes = plt.subplots(1, len(models) + 1, figsize=(4.2 * (len(models) + 1), 3.8),
                              squeeze=False, constrained_layout=True)
