@@ -280,6 +280,10 @@ def _march(fam, seeds: list[Probe], lo: float, hi: float, step: float,
             pts.append(new)
             if target is None and not lo <= new.v2 <= hi:  # the first point past the
                 break                                      # range ends the curve
+            if target is None and len(pts) >= 3 and \
+                    (new.v2 - last.v2) * (pts[1].v2 - pts[0].v2) < 0:
+                break  # param2 turns back away from the cusp: another cusp, beyond which
+                #        the folds need not be those of the branch from the start
             ds = min(ds * 1.5, step)
         return pts
 
@@ -358,7 +362,8 @@ def fold_curve(scene="volvox", model="classical", param: str = "k", param2: str 
     started at the folds of the branch at ``param2 = through``, computed while param2
     stays in [lo, hi] (lo default 0), every ``step`` in d (finer where needed), on
     ``levels`` nested meshes (3: extrapolated with error bars), with its cusp.  Each side
-    ends with its first point past [lo, hi] (so that the range's ends are bracketed)."""
+    ends with its first point past [lo, hi] (so that the range's ends are bracketed), or
+    where param2 turns back towards the cusp (a second cusp)."""
     t0 = time.perf_counter()
     n = check_n(n)
     sc, md = get_scene(scene), get_model(model)
