@@ -18,11 +18,12 @@ def out(tmp_path_factory):
 
 def test_every_file_is_written(out):
     for name in ("fig3_coefficients.png", "fig5_shapes_strains.png", "fig5g_bifurcation.png",
-                 "fig5g_energy.png", "report.md", "report.html", "results.json"):
+                 "fig5g_energy.png", "phase_diagram.png", "report.md", "report.html",
+                 "results.json"):
         assert (out / name).stat().st_size > 1000, name
     assert len(list((out / "branches").glob("*.json"))) == 12
     html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == 4
+    assert html.count("data:image/png;base64,") == 5
     md = (out / "report.md").read_text()
     for fig in ("fig3_coefficients.png", "fig5_shapes_strains.png", "fig5g_bifurcation.png"):
         assert fig in md
@@ -64,6 +65,10 @@ def test_numbers_finite_and_consistent_with_direct_solves(out):
     crit = res["critical_widths"]
     assert crit["large-bending"]["w"] > crit["classical"]["w"]
     assert _finite(crit)
+    cusps = {m: res["fold_curves"]["models"][m]["cusp"] for m in ("classical", "large-bending")}
+    assert cusps["large-bending"]["w"] > cusps["classical"]["w"]  # w* > w0* from the cusps
+    for m, c in cusps.items():  # the one-mesh cusp is the one-mesh critical width
+        assert abs(c["w"] - crit[m]["w"]) < 1e-3
     assert len(res["statements"]) == 11
     assert all(s["numbers"] for s in res["statements"])
     for model in ("classical", "large-bending"):
