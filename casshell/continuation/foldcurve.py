@@ -15,7 +15,7 @@ width w* is the minimum of w_f(d)).  So the fold curve is computed at a sequence
   (param2 = 0.8 by default), crosses the cusp between them and goes outwards on both
   sides until param2 leaves ``[lo, hi]``;
 * the cusp is the extremum of param2_f(d): parabola vertices through the three
-  extreme points, each vertex solved again, until d moves by less than 1e-7.
+  extreme points, each vertex solved again, until d moves by less than 1e-6.
 
 Every point and the cusp are computed on the nested meshes n, n/2, n/4 at the same d
 (the coarse meshes every other node of the finer, at each level's own param2) and
@@ -300,11 +300,13 @@ def _march(fam, seeds: list[Probe], lo: float, hi: float, step: float,
     return left[::-1][:-1] + inner + right[1:], (a0.d, b0.d)
 
 
-def _extremum(fam, pts: list[Probe], tol: float = 1e-7,
+def _extremum(fam, pts: list[Probe], tol: float = 1e-6,
               between: tuple[float, float] | None = None) -> Probe | None:
     """The extremum of param2 over d (the cusp) near the extreme computed point between
     the two folds it joins (``between``: their d): parabola vertices, each solved
-    again, until d moves by less than tol."""
+    again, until d moves by less than tol (param2 is quadratic in d there: a d off by
+    1e-6 moves it by about 1e-12, and d itself is determined to about the square root of
+    param2's accuracy)."""
     if between is not None:
         pts = sorted((p for p in pts if between[0] - 1e-12 <= p.d <= between[1] + 1e-12),
                      key=lambda p: p.d)
