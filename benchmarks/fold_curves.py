@@ -6,7 +6,6 @@ Run:  python benchmarks/fold_curves.py [--out FILE]
 Writes benchmarks/results/fold_curves.json.
 """
 import argparse
-import math
 import sys
 import time
 from pathlib import Path

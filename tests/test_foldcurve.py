@@ -1,6 +1,5 @@
 """Fold curves in two parameters and their cusps: an analytic cusp, then Volvox against
 one-parameter folds and the critical width."""
-import numpy as np
 import pytest
 
 import casshell

@@ -36,6 +36,7 @@ from ..files import check_folder
 from ..problem.scenes import get_scene
 from ..results import _num, versions, write_json
 from ..solvers.cascade import solve
+from ..viz.phase import fold_curve_diagram
 from .report import Document
 
 __all__ = ["Settings", "FULL", "QUICK", "reproduce"]
@@ -173,11 +174,6 @@ def _phase(out: Path, st: Settings, fig5g: dict) -> dict:
     """The fold curves of both models in (w, k), their cusps, the Maxwell points of the
     Fig. 5g branches and the constriction limit: the phase diagram of the bistable
     region."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
     res, curves = {}, {}
     levels = 3 if st.critical_error else 1
     for model in MODELS:
@@ -186,29 +182,10 @@ def _phase(out: Path, st: Settings, fig5g: dict) -> dict:
         c = fc.cusp
         res[model] = {"points": [p.to_dict("k", "w") for p in fc.points], "seconds": fc.seconds,
                       "cusp": None if c is None else c.to_dict("k", "w")}
-    fig, ax = plt.subplots(figsize=(6.4, 4.6), constrained_layout=True)
-    style = {"classical": dict(color="C0", alpha=0.6, lw=1.2),
-             "large-bending": dict(color="C3", lw=1.8)}
-    for model, fc in curves.items():
-        ax.plot(fc.column("value2"), fc.column("value"), **style[model],
-                label=f"folds ({model})")
-        if fc.cusp is not None:
-            c = fc.cusp
-            ax.errorbar([c.value2], [c.value], xerr=[c.error.get("value2") or 0],
-                        yerr=[c.error.get("value") or 0], fmt="o", ms=6,
-                        color=style[model]["color"], label=f"cusp ({model}): w = {c.value2:.5f}")
-        mw = [(float(w), m["k"]) for w, r in fig5g["branches"][model].items() for m in r["maxwell"]]
-        if mw:
-            ax.plot(*zip(*mw), "x", color=style[model]["color"], ms=7,
-                    label=f"Maxwell points ({model})")
-    ax.axhline(fig5g["constriction_k"], color="0.4", ls=":", lw=1,
-               label=r"constriction $|\eta| = 1$ at $w = 0.6$")
-    ax.set_xlabel(r"bend-region width $w$")
-    ax.set_ylabel(r"$k = -\kappa_\mathrm{b}$")
-    ax.set_xlim(0.55, 0.92)
-    ax.set_ylim(0, 12)
-    ax.legend(fontsize=7, loc="lower left")
-    ax.set_title("bistable region: between the fold curves of each model")
+    maxwell = {m: [(float(w), q["k"]) for w, r in fig5g["branches"][m].items()
+                   for q in r["maxwell"]] for m in MODELS}
+    fig = fold_curve_diagram(curves, maxwell, (fig5g["constriction_k"],
+                                               r"constriction $|\eta| = 1$ at $w = 0.6$"))
     path = plots.save(fig, out / "phase_diagram.png")
     a, b = res["large-bending"]["cusp"], res["classical"]["cusp"]
     diff = None

@@ -84,13 +84,11 @@ class ContinuationSystem(Protocol):
 
 
 def _apply_abs(J, x):
-    """(J x, |J| |x|): compiled for the banded path's CSC matrices, scipy otherwise."""
-    if sps.isspmatrix_csc(J) or getattr(J, "format", None) == "csc":
-        from ..linalg.banded import apply_abs
+    """(J x, |J| |x|) of any matrix J (:func:`casshell.linalg.banded.apply_abs` on its
+    CSC form)."""
+    from ..linalg.banded import apply_abs
 
-        return apply_abs(J, x)
-    J = sps.csc_matrix(J)
-    return J @ x, abs(J) @ abs(x)
+    return apply_abs(J if getattr(J, "format", None) == "csc" else sps.csc_matrix(J), x)
 
 
 def bordered_matrix(P: KKTPoint, row: np.ndarray) -> sps.csc_matrix:

@@ -185,9 +185,6 @@ def _local_min_slope(sc, md, w: float, n: int, params, seed: _Probe) -> _Probe |
     system = _system_at(sc, md, w, n, params, derived)
     lv = LevelSystem(system, fine=seed.system)
     w0 = lv.restrict(seed.x, seed.lam)
-    zero = np.zeros(system.m + 1)
-    e = np.zeros(len(w0))
-    e[-1] = 1.0
     cache: dict[float, tuple] = {}
 
     def at(d, start):
@@ -195,10 +192,8 @@ def _local_min_slope(sc, md, w: float, n: int, params, seed: _Probe) -> _Probe |
             st = lv.at_d(start.w if isinstance(start, State) else start, seed.k, d)
             if st is None:
                 return None
-            x = system.x_of(st)
-            grad = system.disc.layout.d_gradient(system.nodes, x)[system.kkt.free_idx]
-            dk = lv.cont._solve_bordered(st.kkt, np.concatenate([grad, zero]), e)[-1]
-            cache[d] = (float(dk / math.hypot(1.0, dk)), st)  # sine of the angle
+            dk = lv.d_slope(st)
+            cache[d] = (dk / math.hypot(1.0, dk), st)  # sine of the angle
         return cache[d]
 
     d0, start = seed.d, w0

@@ -36,7 +36,6 @@ from ..problem.models import get_model
 from ..problem.scenes import get_scene
 from ..solvers.cascade import DEFAULT_N, check_n
 from ..solvers.extrapolation import extrapolate
-from .core import Continuer, State
 from .levels import LevelSystem
 from .system import ShellSystem
 
@@ -179,14 +178,8 @@ class ShellFamily:
         st = lv.at_d(w0, seed.k, d)
         if st is None:
             return None
-        s = lv.system
-        x = s.x_of(st)
-        grad = s.disc.layout.d_gradient(s.nodes, x)[s.kkt.free_idx]
-        e = np.zeros(len(st.w))
-        e[-1] = 1.0
         try:
-            dk = float(lv.cont._solve_bordered(st.kkt, np.concatenate([grad, np.zeros(s.m + 1)]),
-                                               e)[-1])
+            dk = lv.d_slope(st)
         except (np.linalg.LinAlgError, RuntimeError):
             return None
         lev = lv.level(st)

@@ -80,6 +80,14 @@ class LevelSystem:
 
         return constraint
 
+    def d_slope(self, st: State) -> float:
+        """d(mu)/dd along the branch at st parametrised by d: the parameter component of
+        the tangent from [J, F_mu; grad d, 0] tau = e (exact; st needs F_mu)."""
+        _, row = self.d_constraint(0.0)(st.w)
+        e = np.zeros(len(st.w))
+        e[-1] = 1.0
+        return float(self.cont._solve_bordered(st.kkt, row, e)[-1])
+
     def at_value(self, w0: np.ndarray, mu: float) -> State | None:
         w0 = w0.copy()
         w0[-1] = mu

@@ -104,9 +104,14 @@ class BandLayout:
         self.order, self.pos, self.N = order, pos, N
         self._scratch = threading.local()  # (band, work) arrays of negative_pivots
 
-    def band(self, data: np.ndarray) -> np.ndarray:
-        """The band array of the matrix with nonzeros ``data`` (CSC order)."""
-        ab = np.zeros((self.N, self.width))
+    def band(self, data: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """The band array of the matrix with nonzeros ``data`` (CSC order), in ``out``
+        if given (overwritten)."""
+        if out is None:
+            ab = np.zeros((self.N, self.width))
+        else:
+            ab = out
+            ab.fill(0.0)
         ab.ravel()[self.flat] = data
         return ab
 
@@ -129,8 +134,7 @@ class BandLayout:
             scratch = (np.zeros((self.N, self.width)), np.empty(self.N * (self.kl + 1)))
             self._scratch.arrays = scratch
         ab, work = scratch
-        ab.fill(0.0)
-        ab.ravel()[self.flat] = data
+        self.band(data, out=ab)
         return int(lib.casshell_band_inertia(ab.ctypes.data, self.N, self.kl, self.ku, tol,
                                              work.ctypes.data))
 

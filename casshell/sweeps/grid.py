@@ -13,7 +13,7 @@ import hashlib
 import itertools
 import json
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -79,7 +79,6 @@ class TaskSpec:
     trace_options: tuple = ()  # ((name, value), ...) TraceOptions fields
     version: str = ""
     keep_states: bool = False
-    extra: dict = field(default_factory=dict, compare=False, hash=False)
 
     @property
     def params(self) -> dict:
@@ -88,7 +87,6 @@ class TaskSpec:
     def key(self) -> str:
         """The task's identity: a hash of its inputs and the casshell version."""
         data = asdict(self)
-        data.pop("extra")
         text = json.dumps(data, sort_keys=True, default=float)
         return hashlib.sha256(text.encode()).hexdigest()[:32]
 

@@ -11,6 +11,7 @@ xarray Dataset (:mod:`casshell.sweeps.dataset`), written as netCDF if ``out`` is
 """
 from __future__ import annotations
 
+import json
 import logging
 import math
 import os
@@ -79,8 +80,6 @@ class Sweep:
 
 
 def _swept(ds) -> list[str]:
-    import json
-
     return list(json.loads(ds.attrs["swept"]))
 
 
@@ -249,7 +248,7 @@ def sweep(scene: str = "volvox", model="classical", trace: str = "k", start: flo
         try:
             from distributed import as_completed
 
-            futures = {client.submit(run_task, spec, keep_states, key=f"casshell-task-{spec.key()}",
+            futures = {client.submit(run_task, spec, key=f"casshell-task-{spec.key()}",
                                      pure=False): spec for spec in todo}
             with Progress(f"sweep ({len(specs)} traces)", 0, len(specs), progress) as bar:
                 bar.update(resumed, f"{resumed} resumed")
@@ -290,7 +289,7 @@ def sweep(scene: str = "volvox", model="classical", trace: str = "k", start: flo
                "failed_total": stored_failed, "lost": len(lost), "lost_reasons": lost[:20],
                "seconds": time.perf_counter() - t0,
                "store": str(st.path), "out": None if out is None else str(out)}
-    ds.attrs["last_run"] = __import__("json").dumps(summary)
+    ds.attrs["last_run"] = json.dumps(summary)
     if out is not None:
         write_netcdf(ds, out)
     return Sweep(ds, st, summary)
@@ -313,6 +312,4 @@ def load_sweep(path: str | Path, store: str | Path | None = None) -> Sweep:
             where = cand
             break
     st = CheckpointStore(where) if where else None
-    import json
-
     return Sweep(ds, st, json.loads(ds.attrs.get("last_run", "{}")))

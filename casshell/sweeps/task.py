@@ -32,7 +32,7 @@ def _eq_record(e) -> dict:
             "min_gap": e.min_gap, "method": e.error.method}
 
 
-def run_task(spec, keep_states: bool = False) -> dict:
+def run_task(spec) -> dict:
     """The record of one task (module docstring); ``spec`` a
     :class:`~casshell.sweeps.grid.TaskSpec`."""
     from ..continuation.analysis import equilibria_on_grid, maxwell_points
@@ -59,7 +59,7 @@ def run_task(spec, keep_states: bool = False) -> dict:
         mx = maxwell_points(br)
         record.update(
             status="done", stopped=br.stopped, complete=br.complete,
-            branch=br.to_data(states=keep_states or spec.keep_states),
+            branch=br.to_data(states=spec.keep_states),
             # None where the branch did not reach the value (not "no equilibrium")
             equilibria=[sorted((_eq_record(e) for e in eqs), key=lambda r: r["d"])
                         if lo - 1e-12 <= v <= hi + 1e-12 else None

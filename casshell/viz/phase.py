@@ -1,4 +1,7 @@
-"""The phase diagram of a sweep: how many equilibria coexist in the plane of a swept
+"""Phase diagrams: of a sweep (:func:`plot_phase`), and of fold curves
+(:func:`fold_curve_diagram`).
+
+The phase diagram of a sweep: how many equilibria coexist in the plane of a swept
 parameter and the traced one (the Volvox (w, k) plane), with the folds that bound the
 multistable region and the Maxwell points inside it, every model of the sweep overlaid.
 
@@ -13,7 +16,7 @@ import json
 
 import numpy as np
 
-__all__ = ["plot_phase"]
+__all__ = ["plot_phase", "fold_curve_diagram"]
 
 _MARK = {"classical": ("o", "none"), "large-bending": ("o", "full")}
 
@@ -89,3 +92,45 @@ def _points(ax, sub, x, traced, model, label=False):
             label=f"folds ({model})" if label else None)
     ax.plot(xm.ravel(), mk.ravel(), "x" if fill == "full" else "+", color="k", ms=5,
             ls="none", label=f"Maxwell points ({model})" if label else None)
+
+
+_CURVE_STYLE = {"classical": dict(color="C0", alpha=0.6, lw=1.2),
+                "large-bending": dict(color="C3", lw=1.8)}
+
+
+def fold_curve_diagram(curves: dict, maxwell: dict | None = None,
+                       constriction: tuple[float, str] | None = None,
+                       xlim=(0.55, 0.92), ylim=(0, 12), path=None):
+    """The fold curves (model -> :class:`~casshell.continuation.foldcurve.FoldCurve`)
+    in the (param2, param) plane with their cusps and error bars, the Maxwell points
+    (model -> [(param2, param), ...]) and a constriction limit (value, label) as a
+    horizontal line; saved to ``path`` if given.  Returns the Figure."""
+    import matplotlib.pyplot as plt
+
+    from .branches import save
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.6), constrained_layout=True)
+    for model, fc in curves.items():
+        style = _CURVE_STYLE.get(model, dict(color="k", lw=1.2))
+        ax.plot(fc.column("value2"), fc.column("value"), **style, label=f"folds ({model})")
+        if fc.cusp is not None:
+            c = fc.cusp
+            ax.errorbar([c.value2], [c.value], xerr=[c.error.get("value2") or 0],
+                        yerr=[c.error.get("value") or 0], fmt="o", ms=6, color=style["color"],
+                        label=f"cusp ({model}): {fc.param2} = {c.value2:.5f}")
+        mw = (maxwell or {}).get(model)
+        if mw:
+            ax.plot(*zip(*mw), "x", color=style["color"], ms=7,
+                    label=f"Maxwell points ({model})")
+    if constriction is not None:
+        ax.axhline(constriction[0], color="0.4", ls=":", lw=1, label=constriction[1])
+    fc = next(iter(curves.values()))
+    ax.set_xlabel(r"bend-region width $w$" if fc.param2 == "w" else fc.param2)
+    ax.set_ylabel(r"$k = -\kappa_\mathrm{b}$" if fc.param == "k" else fc.param)
+    ax.set_xlim(*xlim)
+    ax.set_ylim(*ylim)
+    ax.legend(fontsize=7, loc="lower left")
+    ax.set_title("bistable region: between the fold curves of each model")
+    if path is not None:
+        save(fig, path)
+    return fig
