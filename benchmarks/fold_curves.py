@@ -1,6 +1,8 @@
 """Fold curves of the Volvox scene in (k, w), both models, n = 400: their cost, their cusps
 against casshell.critical_width, w* - w0* with its error bar, and their folds against
-the folds of one-parameter traces at w = 0.7, 0.8, 0.9 on the same mesh.
+the folds of one-parameter traces at w = 0.7, 0.8, 0.9 on the same mesh; the Maxwell
+curves (cost, and against the Maxwell points of those traces); the cusps as the
+thickness t varies from 0.05 to 0.25 (cost, and against cusps located afresh).
 
 Run:  python benchmarks/fold_curves.py [--out FILE]
 Writes benchmarks/results/fold_curves.json.
@@ -37,7 +39,7 @@ def main(argv=None):
             sec = time.perf_counter() - t
             c = fc.cusp
             out[f"levels_{levels}"] = {
-                "seconds": sec, "points": len(fc.points),
+                "seconds": sec, "points": len(fc.points), "pieces": fc.pieces, "ends": fc.ends,
                 "w_range": [min(fc.column("value2")), max(fc.column("value2"))],
                 "cusp": {"w": c.value2, "error_w": c.error.get("value2"), "k": c.value,
                          "error_k": c.error.get("value"), "d": c.d, "error_d": c.error.get("d"),
@@ -60,6 +62,47 @@ def main(argv=None):
         out["critical_width"] = {"w": cw.w, "error_w": cw.error_estimate["w"],
                                  "difference_to_cusp": abs(cw.w - c.value2),
                                  "within_its_error_bar": abs(cw.w - c.value2) <= cw.error_estimate["w"]}
+        t = time.perf_counter()
+        mc = casshell.maxwell_curve("volvox", model, levels=3, lo=0.5, hi=0.9)
+        sec = time.perf_counter() - t
+        agree = []
+        for w in (0.7, 0.8, 0.9):
+            p = min(mc.points, key=lambda q: abs(q.value2 - w))
+            br = casshell.trace("volvox", model, "k", 0.0, 12.0, w=p.value2, levels=1,
+                                progress=False)
+            m = casshell.maxwell_points(br)[0]
+            agree.append({"w": p.value2, "k_curve_mesh": p.value_mesh, "k_trace": m.value,
+                          "difference_k": abs(p.value_mesh - m.value), "k": p.value,
+                          "error_k": p.error.get("value")})
+        out["maxwell_curve"] = {"seconds": sec, "points": len(mc.points), "ends": mc.ends,
+                                "lowest": mc.points[0].to_dict("k", "w"),
+                                "against_traces": agree}
+        print(f"   Maxwell curve {sec:.2f} s, {len(mc.points)} points, ends {mc.ends}")
+        for a in agree:
+            print(f"   w = {a['w']:.2f}: Maxwell k {a['k_curve_mesh']:.10f} vs trace "
+                  f"{a['k_trace']:.10f} (difference {a['difference_k']:.1e}); extrapolated "
+                  f"{a['k']:.8f} +- {a['error_k']:.1e}")
+        t = time.perf_counter()
+        cc = casshell.cusp_curve("volvox", model, levels=3)
+        sec = time.perf_counter() - t
+        checks = []
+        for tv in (0.1, 0.25):
+            if tv in cc.values and cc.cusps[cc.values.index(tv)] is not None:
+                fresh = casshell.fold_curve("volvox", model, levels=3, hi=0.8, params={"t": tv},
+                                            others=False).cusp
+                got = cc.cusps[cc.values.index(tv)]
+                checks.append({"t": tv, "w_continued": got.value2, "w_fresh": fresh.value2,
+                               "difference": abs(got.value2 - fresh.value2),
+                               "error_w": got.error.get("value2")})
+        out["cusp_in_t"] = {"seconds": sec, **{k: v for k, v in cc.summary().items()
+                                               if k in ("cusps", "ends")}, "against_fresh": checks}
+        print(f"   cusp in t: {sec:.2f} s; ends {cc.ends}")
+        for v, q in zip(cc.values, cc.cusps):
+            print(f"     t = {v:g}: " + ("-" if q is None else
+                  f"w = {q.value2:.7f} +- {q.error.get('value2'):.1e}, k = {q.value:.5f}"))
+        for q in checks:
+            print(f"     t = {q['t']}: continued {q['w_continued']:.9f} vs fresh "
+                  f"{q['w_fresh']:.9f} ({q['difference']:.1e})")
         res["models"][model] = out
         print(f"{model}: fold curve {out['levels_3']['seconds']:.2f} s (3 meshes, "
               f"{out['levels_3']['points']} points, w {out['levels_3']['w_range']}), "
@@ -74,6 +117,13 @@ def main(argv=None):
     bar = a.error.get("value2") + b.error.get("value2")
     res["w_star_minus_w0_star"] = {"value": diff, "error": bar}
     print(f"w* - w0* = {diff:.8f} +- {bar:.1e}")
+    lb = {q["t"]: q for q in res["models"]["large-bending"]["cusp_in_t"]["cusps"] if "w" in q}
+    cl = {q["t"]: q for q in res["models"]["classical"]["cusp_in_t"]["cusps"] if "w" in q}
+    res["difference_in_t"] = [{"t": tv, "w_star_minus_w0_star": lb[tv]["w"] - cl[tv]["w"],
+                               "error": (lb[tv]["error"]["w"] or 0) + (cl[tv]["error"]["w"] or 0)}
+                              for tv in sorted(set(lb) & set(cl))]
+    for q in res["difference_in_t"]:
+        print(f"   t = {q['t']:g}: w* - w0* = {q['w_star_minus_w0_star']:.7f} +- {q['error']:.1e}")
     path = write_results(res, args.out, t0)
     print(f"wrote {path}")
     return res

@@ -21,7 +21,9 @@ _LAZY = {
     ".continuation.analysis": ("Equilibrium", "equilibria_at", "lowest_path", "maxwell_points"),
     ".continuation.branch": ("Branch", "BranchPoint", "Fold", "Maxwell"),
     ".continuation.critical": ("CriticalWidth", "critical_width"),
-    ".continuation.foldcurve": ("FoldCurve", "FoldCurvePoint", "Cusp", "fold_curve"),
+    ".continuation.foldcurve": ("FoldCurve", "FoldCurvePoint", "Cusp", "CuspCurve", "fold_curve",
+                                "cusp_curve"),
+    ".continuation.maxwell": ("MaxwellCurve", "MaxwellCurvePoint", "maxwell_curve"),
     ".continuation.trace": ("TraceOptions", "trace"),
     ".discrete.mesh": ("MeshSpec",),
     ".problem.models": ("MODELS", "EnergyModel", "get_model", "register"),
@@ -37,14 +39,15 @@ __all__ = [
     "__version__",
     # computing
     "solve", "trace", "equilibria_at", "lowest_path", "maxwell_points", "critical_width",
-    "sweep", "load_sweep", "Sweep", "fold_curve",
+    "sweep", "load_sweep", "Sweep", "fold_curve", "maxwell_curve", "cusp_curve",
     # problems
     "Scene", "Param", "POLE", "FREE", "SCENES", "get_scene",
     "EnergyModel", "MODELS", "get_model", "register",
     # options and results
     "MeshSpec", "TraceOptions", "DEFAULT_N", "Result", "Solution", "ErrorEstimate",
     "Status", "Solver", "Reason", "Branch", "BranchPoint", "Fold", "Maxwell", "Equilibrium",
-    "CriticalWidth", "FoldCurve", "FoldCurvePoint", "Cusp",
+    "CriticalWidth", "FoldCurve", "FoldCurvePoint", "Cusp", "CuspCurve", "MaxwellCurve",
+    "MaxwellCurvePoint",
     # errors
     "CasshellError", "CasshellWarning", "InputError", "ConstrictionError", "SolverError",
 ]

@@ -139,7 +139,7 @@ class ToyCuspFamily:
             self._cache[a] = (sys_, Continuer(sys_))
         return self._cache[a]
 
-    def probe(self, a, seed, d):
+    def probe(self, a, seed, d, coord="d"):
         import numpy as np
 
         from casshell.continuation.foldcurve import Probe

@@ -1,5 +1,6 @@
 """Fold curves in two parameters and their cusps: an analytic cusp, then Volvox against
 one-parameter folds and the critical width."""
+import numpy as np
 import pytest
 
 import casshell
@@ -12,7 +13,8 @@ def test_analytic_cusp_fold_curve_and_cusp_to_1e8():
     """x^3 - a x - b = 0 traced in b: folds on a = 3 d^2, b = -2 d^3, cusp at 0."""
     fam = ToyCuspFamily()
     seeds = fam.first_folds(0.3)
-    pts, between = _march(fam, seeds, -1.0, 0.6, 0.05)
+    pts, between, ends = _march(fam, seeds, -1.0, 0.6, 0.05)
+    assert [e["reason"] for e in ends] == ["range", "range"]
     assert len(pts) > 20 and min(p.d for p in pts) < -0.4 and max(p.d for p in pts) > 0.4
     for p in pts:
         assert abs(p.v2 - 3 * p.d**2) < 1e-8 and abs(p.k + 2 * p.d**3) < 1e-8
@@ -26,17 +28,21 @@ def classical_curve():
 
 
 def test_fold_curve_meets_the_one_parameter_folds(classical_curve):
-    """Same mesh: the curve's folds at w = 0.7, 0.8 (both) and 0.9 (the lower one; the
-    upper side of the curve ends where d stops parametrising the branch, near
-    w = 0.806) are the folds of the traces there, to 1e-8 in k."""
+    """Same mesh: every fold of the traces at w = 0.7, 0.8, 0.9 is on the fold curves, to
+    1e-8 in k.  Piece 0 runs through the cusp and its upper side ends at a branch point
+    near w = 0.806; the upper fold of w = 0.9 is on piece 1, which at w = 0.7 and 0.8
+    has folds on a part of the solution set the traces from k = 0 do not reach."""
     fc = classical_curve
-    for w, count in ((0.7, 2), (0.8, 2), (0.9, 1)):
+    assert fc.pieces == 2
+    assert [e["reason"] for e in fc.ends if e["piece"] == 0] == ["range", "singular"]
+    assert 0.80 < [e["value2"] for e in fc.ends if e["reason"] == "singular"][0] < 0.81
+    for w in (0.7, 0.8, 0.9):
         br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=200, w=w, levels=1,
                             progress=False)
         on_curve = fc.folds_at(w)
-        assert len(on_curve) == count
-        for d, k in on_curve:
-            f = min(br.folds, key=lambda f: abs(f.d - d))
+        assert len(br.folds) == 2 and len(on_curve) == 3 - (w == 0.9)
+        for f in br.folds:
+            d, k = min(on_curve, key=lambda q: abs(q[0] - f.d))
             assert abs(f.value - k) < 1e-8 and abs(f.d - d) < 1e-5
 
 
@@ -76,3 +82,42 @@ def test_extrapolated_cusp_and_critical_width_agree_within_the_error_bar():
 def test_fold_curve_refuses_bad_ranges(kw, words):
     with pytest.raises(casshell.InputError, match=words):
         casshell.fold_curve("volvox", "classical", **kw)
+
+
+def test_maxwell_curve_meets_the_one_parameter_maxwell_points():
+    """Same mesh: the Maxwell curve's points at w = 0.7 and 0.9 are the Maxwell points
+    of the traces there (to 1e-8 in k), its energies are equal by construction, and it
+    runs down to the cusp, its two states merging there."""
+    mc = casshell.maxwell_curve("volvox", "classical", n=200, levels=1, lo=0.5, hi=0.9)
+    assert mc.ends[0]["reason"] in ("merged", "failed") and mc.ends[1]["reason"] == "range"
+    fc = casshell.fold_curve("volvox", "classical", n=200, levels=1, hi=0.8, others=False)
+    low = mc.points[0]
+    assert abs(low.value2 - fc.cusp.value2) < 1e-3 and abs(low.value - fc.cusp.value) < 2e-2
+    assert low.d_high - low.d_low < 0.1
+    for w in (0.7, 0.9):
+        p = min(mc.points, key=lambda q: abs(q.value2 - w))
+        assert abs(p.value2 - w) < 1e-12
+        br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=200, w=p.value2,
+                            levels=1, progress=False)
+        (m,) = casshell.maxwell_points(br)
+        assert abs(m.value - p.value) < 1e-8
+        assert abs(m.d_from - p.d_low) < 1e-6 and abs(m.d_to - p.d_high) < 1e-6
+    # between the folds of each width
+    for p in mc.points[1:]:
+        ks = sorted(k for _, k in fc.folds_at(p.value2)) if p.value2 <= 0.8 else None
+        if ks and len(ks) == 2:
+            assert ks[0] < p.value < ks[1]
+
+
+def test_cusp_curve_continues_the_cusp_in_thickness():
+    """The cusp continued in t equals the cusp located afresh at that t (n = 200)."""
+    cc = casshell.cusp_curve("volvox", "classical", values=(0.125, 0.15, 0.175), n=200,
+                             levels=1)
+    assert [e["reason"] for e in cc.ends] == ["range", "range"]
+    for t in (0.125, 0.175):
+        fresh = casshell.fold_curve("volvox", "classical", n=200, levels=1, hi=0.8,
+                                    params={"t": t}, others=False).cusp
+        got = cc.cusps[cc.values.index(t)]
+        assert abs(got.value2 - fresh.value2) < 1e-8 and abs(got.value - fresh.value) < 1e-4
+    w = cc.column("value2")
+    assert np.all(np.diff(w) > 0)  # thicker shells need wider bends to bistability

@@ -64,11 +64,22 @@ def test_numbers_finite_and_consistent_with_direct_solves(out):
         assert direct.d == pytest.approx(s["d"], rel=1e-12)
     crit = res["critical_widths"]
     assert crit["large-bending"]["w"] > crit["classical"]["w"]
-    assert _finite(crit)
+    # quick: one mesh, so no error bars (None); every value finite
+    assert _finite({m: {k: v for k, v in c.items() if k != "error_estimate"} for m, c in crit.items()})
     cusps = {m: res["fold_curves"]["models"][m]["cusp"] for m in ("classical", "large-bending")}
     assert cusps["large-bending"]["w"] > cusps["classical"]["w"]  # w* > w0* from the cusps
-    for m, c in cusps.items():  # the one-mesh cusp is the one-mesh critical width
-        assert abs(c["w"] - crit[m]["w"]) < 1e-3
+    brackets = {"classical": (0.5, 0.65), "large-bending": (0.55, 0.7)}
+    for m, c in cusps.items():  # the cusp is the critical width by the minimum slope
+        assert crit[m]["w"] == c["w"] and crit[m]["method"] == "fold-curve cusp"
+        cw = casshell.critical_width("volvox", m, n=res["settings"]["n_critical"],
+                                     bracket=brackets[m], error_estimate=False,
+                                     progress=False, xtol=1e-7)
+        assert abs(c["w"] - cw.w) < 1e-6
+    for m in cusps:  # the Maxwell curve lies between the fold curves' cusp and beyond
+        mc = res["fold_curves"]["models"][m]["maxwell_curve"]
+        assert mc["points"] and min(p["w"] for p in mc["points"]) < cusps[m]["w"] + 0.01
+        tw = [q["w"] for q in res["fold_curves"]["models"][m]["cusp_in_t"]["cusps"] if "w" in q]
+        assert len(tw) >= 5 and all(b > a for a, b in zip(tw[:-1], tw[1:]))
     assert len(res["statements"]) == 11
     assert all(s["numbers"] for s in res["statements"])
     for model in ("classical", "large-bending"):

@@ -29,8 +29,9 @@ import numpy as np
 from ..continuation import analysis
 from .. import viz as plots
 from ..problem.coefficients import classical_coefficients, coefficients, k_bend
-from ..continuation.critical import critical_width
-from ..continuation.foldcurve import fold_curve
+from ..continuation.foldcurve import cusp_curve, fold_curve
+from ..continuation.maxwell import maxwell_curve
+from ..errors import SolverError
 from ..continuation.trace import constriction_value, trace
 from ..files import check_folder
 from ..problem.scenes import get_scene
@@ -52,17 +53,16 @@ class Settings:
     n_critical: int
     widths: tuple
     critical_error: bool
-    critical_xtol: float
     quick: bool
     trace_max_step: float = 0.04
 
 
 FULL = Settings(n_solve=400, n_trace=400, n_critical=400,
                 widths=(0.3, 0.5, 0.6, 0.7, 0.8, 0.9), critical_error=True,
-                critical_xtol=1e-5, quick=False)
+                quick=False)
 QUICK = Settings(n_solve=200, n_trace=100, n_critical=100,
                  widths=(0.3, 0.5, 0.6, 0.7, 0.8, 0.9), critical_error=False,
-                 critical_xtol=1e-3, quick=True, trace_max_step=0.08)
+                 quick=True, trace_max_step=0.08)
 
 
 class _Stage:
@@ -159,33 +159,27 @@ def _fig5g(out: Path, st: Settings, progress) -> dict:
             "branches": res, "constriction_k": k_c}
 
 
-def _critical(st: Settings, progress) -> dict:
-    out = {}
-    brackets = {"classical": (0.5, 0.65), "large-bending": (0.55, 0.7)}
-    for model in MODELS:
-        cw = critical_width("volvox", model, n=st.n_critical, bracket=brackets[model],
-                            xtol=st.critical_xtol, error_estimate=st.critical_error,
-                            progress=progress)
-        out[model] = {k: v for k, v in cw.summary().items() if k != "evaluations"}
-    return out
+THICKNESSES = (0.05, 0.075, 0.1, 0.125, 0.15, 0.175, 0.2, 0.225, 0.25)
 
 
 def _phase(out: Path, st: Settings, fig5g: dict) -> dict:
-    """The fold curves of both models in (w, k), their cusps, the Maxwell points of the
-    Fig. 5g branches and the constriction limit: the phase diagram of the bistable
-    region."""
-    res, curves = {}, {}
+    """The fold curves of both models in (w, k), their cusps (the critical widths), the
+    Maxwell curves, the constriction limit and the cusps as the thickness t varies: the
+    phase diagram of the bistable region."""
+    res, curves, maxwell, cusps_t = {}, {}, {}, {}
     levels = 3 if st.critical_error else 1
     for model in MODELS:
         fc = fold_curve("volvox", model, n=st.n_critical, levels=levels, lo=0.5, hi=0.92)
-        curves[model] = fc
+        mc = maxwell_curve("volvox", model, n=st.n_critical, levels=levels, lo=0.5, hi=0.92)
+        cc = cusp_curve("volvox", model, values=THICKNESSES, n=st.n_critical, levels=levels)
+        curves[model], maxwell[model], cusps_t[model] = fc, mc, cc
         c = fc.cusp
         res[model] = {"points": [p.to_dict("k", "w") for p in fc.points], "seconds": fc.seconds,
-                      "cusp": None if c is None else c.to_dict("k", "w")}
-    maxwell = {m: [(float(w), q["k"]) for w, r in fig5g["branches"][m].items()
-                   for q in r["maxwell"]] for m in MODELS}
+                      "ends": fc.ends, "cusp": None if c is None else c.to_dict("k", "w"),
+                      "maxwell_curve": mc.summary(), "cusp_in_t": cc.summary()}
     fig = fold_curve_diagram(curves, maxwell, (fig5g["constriction_k"],
-                                               r"constriction $|\eta| = 1$ at $w = 0.6$"))
+                                               r"constriction $|\eta| = 1$ at $w = 0.6$"),
+                             cusps_in=cusps_t)
     path = plots.save(fig, out / "phase_diagram.png")
     a, b = res["large-bending"]["cusp"], res["classical"]["cusp"]
     diff = None
@@ -193,6 +187,19 @@ def _phase(out: Path, st: Settings, fig5g: dict) -> dict:
         diff = {"value": a["w"] - b["w"],
                 "error": _num(a["error"]["w"]) + _num(b["error"]["w"])}
     return {"figure": str(path), "models": res, "w_star_minus_w0_star": diff}
+
+
+def _critical(phase: dict) -> dict:
+    """The critical widths: the cusps of the fold curves."""
+    out = {}
+    for model, r in phase["models"].items():
+        c = r["cusp"]
+        if c is None:
+            raise SolverError(f"the {model} fold curve has no cusp")
+        out[model] = {"w": c["w"], "k": c["k"], "d": c["d"], "method": "fold-curve cusp",
+                      "error_estimate": {"w": c["error"]["w"], "k": c["error"]["k"]},
+                      "seconds": r["seconds"]}
+    return out
 
 
 def _ok(flag) -> str:
@@ -370,30 +377,49 @@ def _write_report(out: Path, st: Settings, fig3, fig5, fig5g, crit, statements, 
     doc.table(["model", "w", "single-valued", "folds", "Maxwell points",
                "self-intersecting points"], rows)
     doc.heading("Critical widths")
-    rows = [[m, f"{c['w']:.6f} ± {_num(c['error_estimate'].get('w')):.1e}",
-             f"{c['k']:.5f}", f"{c['d']:.5f}", f"{c['seconds']:.0f}"] for m, c in crit.items()]
-    doc.table(["model", "critical width", "cusp k", "cusp d", "s"], rows)
+    rows = [[m, f"{c['w']:.7f} ± {_num(c['error_estimate'].get('w')):.1e}",
+             f"{c['k']:.5f}", f"{c['d']:.5f}", f"{c['seconds']:.1f}"] for m, c in crit.items()]
+    doc.table(["model", "critical width (cusp of the fold curve)", "cusp k", "cusp d",
+               "s (fold curve)"], rows)
     if phase is not None:
-        doc.heading("Phase diagram: fold curves and cusps")
-        doc.figure(phase["figure"], "The folds of the (k, d) branches as w varies (fold "
-                   "curves, one per model), their cusps (the critical widths, with error bars), "
-                   "the Maxwell points of the traced widths and the constriction limit. Each "
-                   "model is bistable between its two fold curves, above its cusp.")
+        doc.heading("Phase diagram: fold curves, cusps, Maxwell curves")
+        doc.figure(phase["figure"], "Left: the folds of the (k, d) branches as w varies "
+                   "(fold curves; dashed: a second piece, folds of the branch at w = 0.92 not "
+                   "on the curve through the cusp), their cusps (the critical widths, with "
+                   "error bars), the Maxwell curves (equal energies of the two stable "
+                   "equilibria; from the cusp) and the constriction limit. Each model is "
+                   "bistable between its fold curves, above its cusp. Right: the cusp w as the "
+                   "thickness t varies, both models.")
         rows = []
         for m, r in phase["models"].items():
-            c = r["cusp"]
-            if c is None:
-                rows.append([m, "-", "-", "-", f"{r['seconds']:.1f}"])
-                continue
-            rows.append([m, f"{c['w']:.7f} ± {_num(c['error']['w']):.1e}",
-                         f"{c['k']:.5f} ± {_num(c['error']['k']):.1e}", f"{c['d']:.5f}",
-                         f"{r['seconds']:.1f}"])
-        doc.table(["model", "cusp w (fold curve)", "cusp k", "cusp d", "s"], rows)
+            mc = r["maxwell_curve"]
+            at = {round(p["w"], 6): p for p in mc["points"]}
+            cells = []
+            for w in (0.6, 0.7, 0.8, 0.9):
+                p = at.get(w)
+                cells.append("-" if p is None else f"{p['k']:.6f} ± {_num(p['error']['k']):.1e}")
+            rows.append([m] + cells + [", ".join(f"{e['reason']} at w = {e['value2']:.4f}"
+                                                 for e in r["ends"] if e["piece"] == 0)])
+        doc.table(["model", "Maxwell k at w = 0.6", "0.7", "0.8", "0.9",
+                   "fold curve through the cusp ends"], rows)
+        rows = []
+        for m, r in phase["models"].items():
+            for q in r["cusp_in_t"]["cusps"]:
+                if "w" in q:
+                    rows.append([m, f"{q['t']:g}", f"{q['w']:.7f} ± {_num(q['error']['w']):.1e}",
+                                 f"{q['k']:.5f}"])
+                else:
+                    rows.append([m, f"{q['t']:g}", "no cusp found (see ends)", "-"])
+        doc.table(["model", "t", "cusp w", "cusp k"], rows)
+        for m, r in phase["models"].items():
+            doc.para(f"{m}: the cusp continued in t ends " + "; ".join(
+                f"{e['side']}: {e['reason']}" for e in r["cusp_in_t"]["ends"]) + ".")
         if phase["w_star_minus_w0_star"]:
             q = phase["w_star_minus_w0_star"]
             doc.para(f"w* - w0* = {q['value']:.7f} ± {q['error']:.1e} (large-bending minus "
-                     f"classical cusp). The fold curves follow the upper folds only while d "
-                     f"parametrises the branch there (docs/model.md, section 7).")
+                     f"classical cusp). The fold curve through the cusp ends on its upper side "
+                     f"at a branch point of the one-parameter branches near w = 0.81; the "
+                     f"upper folds beyond it lie on a second piece (docs/model.md, section 7).")
     doc.heading("Run time")
     doc.table(["stage", "seconds"], [[k, f"{v:.1f}"] for k, v in timing.items()])
     doc.para("Numbers: results.json beside this report; every solution and branch is saved as "
@@ -415,10 +441,9 @@ def reproduce(out: str | Path = "casshell-out", quick: bool = False,
         fig5 = _fig5(out, st, progress)
     with _Stage("Fig. 5g branches", timing, progress):
         fig5g = _fig5g(out, st, progress)
-    with _Stage("critical widths", timing, progress):
-        crit = _critical(st, progress)
-    with _Stage("fold curves", timing, progress):
+    with _Stage("fold and Maxwell curves, cusps", timing, progress):
         phase = _phase(out, st, fig5g)
+        crit = _critical(phase)
     with _Stage("statements", timing, progress):
         statements = _statements(fig3, fig5, fig5g, crit)
     with _Stage("report", timing, progress):

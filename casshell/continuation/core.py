@@ -281,20 +281,33 @@ class Continuer:
     def solve_constrained(self, w0: np.ndarray, constraint, max_iter: int = 10) -> State | None:
         """Newton on [F(z; mu); c(w)] = 0 from w0, for a scalar constraint ``constraint(w)
         -> (c, dc/dw)`` that replaces the arclength row (e.g. d(z) = d*, which
-        parametrises a branch by d where it folds in mu)."""
+        parametrises a branch by d where it folds in mu).  Like :meth:`correct`: it
+        stops on a confirmed predicted convergence, and the state keeps the last
+        factorisation (``near``) for a tangent solved next."""
         t0 = time.perf_counter()
         system = self.system
+        memo = _Memo(lambda w: system.evaluate(w, True))
 
         def linearise(w):
-            P = system.evaluate(w, True)
+            P = memo(w)
             c, row = constraint(w)
-            return np.append(P.F, c), lambda rhs: self._solve_bordered(P, row, rhs)
+            return np.append(P.F, c), lambda rhs: self._solve_bordered(
+                P, row, rhs, enough=NEWTON_SOLVE_TOL)
 
-        out = newton(w0, linearise, max_iter)
+        def confirm(w):
+            c, _ = constraint(w)
+            return abs(c) <= 1e-12 and self._confirm(w, memo(w))
+
+        self._last_factor = None
+        out = newton(w0, linearise, max_iter, confirm=confirm)
         if out is None:
             return None
         w, it = out
-        return self._accepted(w, system.evaluate(w, True), it, t0)
+        st = self._accepted(w, memo(w), it, t0)
+        if st is not None:
+            st.near = self._last_factor
+        self._last_factor = None
+        return st
 
     def solve_at(self, w0: np.ndarray, max_iter: int = 10) -> State | None:
         """Newton at the fixed parameter w0[-1] from w0 (no predictor)."""

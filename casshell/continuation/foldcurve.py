@@ -39,15 +39,20 @@ from ..solvers.extrapolation import extrapolate
 from .levels import LevelSystem
 from .system import ShellSystem
 
-__all__ = ["FoldCurve", "FoldCurvePoint", "Cusp", "fold_curve", "cusp_of", "ShellFamily"]
+__all__ = ["FoldCurve", "FoldCurvePoint", "Cusp", "CuspCurve", "fold_curve", "cusp_of",
+           "cusp_curve", "ShellFamily"]
 
-_SECANT_TOL = 1e-12  # relative change of param2 that ends the secant iteration
+_SECANT_TOL = 1e-12  # estimated relative error of param2 that ends the secant iteration
+_COARSE_TOL = 1e-10  # the same on the coarse meshes: their values enter the extrapolation
+#                      only through differences of 1e-7 and more (the error bars)
 _SECANT_ITER = 30
 
 
 @dataclass
 class Probe:
-    """One solve at (param2, d): k, k'(d), the energy, and the state to start from."""
+    """One solve at (param2, c) for the branch coordinate c = ``coord`` (d or r): k,
+    k'(c), the energy, d and r, d(other coordinate)/dc along the branch (``cross``), and
+    the state to start from."""
 
     v2: float
     d: float
@@ -56,6 +61,14 @@ class Probe:
     energy: float
     ctx: object = None
     state: object = None
+    rate: float = math.nan  # d slope / d sigma of the secant search that found it
+    coord: str = "d"
+    r: float = math.nan
+    cross: float = 0.0
+
+    def at(self, coord: str) -> float:
+        """The value of a branch coordinate."""
+        return self.d if coord == "d" else self.r
 
 
 @dataclass
@@ -71,12 +84,14 @@ class FoldCurvePoint:
     error: dict = field(default_factory=dict)
     value_mesh: float = math.nan
     value2_mesh: float = math.nan
+    piece: int = 0
 
     def to_dict(self, param: str, param2: str) -> dict:
         return {"d": self.d, param: self.value, param2: self.value2, "energy": self.energy,
                 "error": {param: self.error.get("value"), param2: self.error.get("value2"),
                           "energy": self.error.get("energy")},
-                f"{param}_mesh": self.value_mesh, f"{param2}_mesh": self.value2_mesh}
+                f"{param}_mesh": self.value_mesh, f"{param2}_mesh": self.value2_mesh,
+                "piece": self.piece}
 
 
 @dataclass
@@ -86,8 +101,11 @@ class Cusp(FoldCurvePoint):
 
 @dataclass
 class FoldCurve:
-    """The fold curve of ``scene``/``model`` in (param, param2), its points ordered by d
-    and its cusp (None if the curve has no extremum inside its range)."""
+    """The fold curves of ``scene``/``model`` in (param, param2): ``points`` by piece
+    (``FoldCurvePoint.piece``; piece 0 runs through the cusp) and by arclength, the cusp
+    (None if piece 0 has no extremum inside its range), and ``ends``: how each piece's
+    two ends ended (dicts of piece, reason, d, value, value2; reasons of
+    :func:`_walk`)."""
 
     scene: object
     model: object
@@ -99,9 +117,16 @@ class FoldCurve:
     cusp: Cusp | None
     seconds: float = 0.0
     levels: int = 1
+    ends: list = field(default_factory=list)
 
-    def column(self, name: str) -> np.ndarray:
-        return np.array([getattr(p, name) for p in self.points], dtype=float)
+    def column(self, name: str, piece: int | None = None) -> np.ndarray:
+        """A field of the points (of one piece if given)."""
+        return np.array([getattr(p, name) for p in self.points
+                         if piece is None or p.piece == piece], dtype=float)
+
+    @property
+    def pieces(self) -> int:
+        return 1 + max((p.piece for p in self.points), default=-1)
 
     def folds_at(self, v2: float) -> list[tuple[float, float]]:
         """(d, param) of the folds at param2 = v2 on the finest mesh, solved exactly on
@@ -111,22 +136,25 @@ class FoldCurve:
         if fine is None:
             raise InputError("exact folds need the fold curve computed in this process")
         out = []
-        for a, b in zip(fine[:-1], fine[1:]):
-            if (a.v2 - v2) * (b.v2 - v2) > 0 or a.v2 == b.v2:
-                continue
-            pa, pb = a, b
-            for _ in range(_SECANT_ITER):
-                if pb.v2 == pa.v2:
-                    break
-                d = pb.d - (pb.v2 - v2) * (pb.d - pa.d) / (pb.v2 - pa.v2)
-                pc = _fold_at(fam, d, pb.v2, pb.v2 + 1e-5, pb)
-                if pc is None:
-                    break
-                pa, pb = pb, pc
-                if abs(pb.v2 - v2) <= 1e-13 or abs(pb.d - pa.d) <= 1e-14:
-                    break
-            if abs(pb.v2 - v2) <= 1e-10:
-                out.append((pb.d, pb.k))
+        for piece in fine:
+            for a, b in zip(piece[:-1], piece[1:]):
+                if (a.v2 - v2) * (b.v2 - v2) > 0 or a.v2 == b.v2:
+                    continue
+                coord = a.coord if a.coord == b.coord else "d"
+                pa, pb = a, b
+                for _ in range(_SECANT_ITER):
+                    if pb.v2 == pa.v2:
+                        break
+                    c = pb.at(coord) - (pb.v2 - v2) * (pb.at(coord) - pa.at(coord)) / (pb.v2 - pa.v2)
+                    pc = _fold_at(fam, c, pb.v2, pb.v2 + 1e-5, pb, coord=coord)
+                    if pc is None:
+                        break
+                    pa, pb = pb, pc
+                    if abs(pb.v2 - v2) <= 1e-13 or abs(pb.at(coord) - pa.at(coord)) <= 1e-14:
+                        break
+                if abs(pb.v2 - v2) <= 1e-10 and not any(
+                        abs(pb.d - d) < 1e-9 and abs(pb.k - k) < 1e-9 for d, k in out):
+                    out.append((pb.d, pb.k))
         return out
 
     def summary(self) -> dict:
@@ -135,7 +163,7 @@ class FoldCurve:
                 "params": dict(self.params), "n": self.n, "levels": self.levels,
                 "points": [p.to_dict(self.param, self.param2) for p in self.points],
                 "cusp": None if self.cusp is None else self.cusp.to_dict(self.param, self.param2),
-                "seconds": self.seconds}
+                "ends": [dict(e) for e in self.ends], "seconds": self.seconds}
 
 
 class ShellFamily:
@@ -148,6 +176,7 @@ class ShellFamily:
         self.params, self.n, self.level, self.mesh = dict(params), n, level, mesh
         self.derived = scene.derived([*params, param, param2])
         self._cache: dict[float, LevelSystem] = {}
+        self.probes = 0  # solves made, for the cost report
 
     def context(self, v2: float) -> LevelSystem:
         if v2 not in self._cache:
@@ -163,7 +192,8 @@ class ShellFamily:
             self._cache[v2] = LevelSystem(system)
         return self._cache[v2]
 
-    def probe(self, v2: float, seed: Probe, d: float) -> Probe | None:
+    def probe(self, v2: float, seed: Probe, c: float, coord: str = "d") -> Probe | None:
+        self.probes += 1
         try:
             lv = self.context(v2)
         except InputError:  # param2 out of the scene's range, or a mesh that does not
@@ -175,28 +205,40 @@ class ShellFamily:
                 seed.ctx.system.x_of(seed.state),
                 seed.ctx.system.kkt.z.multipliers(seed.state.w[:-1]))
             w0 = LevelSystem(lv.system, fine=seed.ctx.system).restrict(x, lam)
-        st = lv.at_d(w0, seed.k, d)
+        st = lv.at_coordinate(w0, seed.k, coord, c)
         if st is None:
             return None
         try:
-            dk = lv.d_slope(st)
+            tau = lv.tangent_in(st, coord)
         except (np.linalg.LinAlgError, RuntimeError):
             return None
         lev = lv.level(st)
-        return Probe(v2, lev.d, float(st.w[-1]), dk, lev.energy, lv, st)
+        s = lv.system
+        x = s.x_of(st)
+        r, _ = lv.coordinate("r", x)
+        _, grad = lv.coordinate("r" if coord == "d" else "d", x)
+        cross = float(grad[s.kkt.free_idx] @ tau[:s.nf])
+        return Probe(v2, lev.d, float(st.w[-1]), float(tau[-1]), lev.energy, lv, st,
+                     coord=coord, r=r, cross=cross)
 
     def first_folds(self, through: float, stop: float) -> list[Probe]:
-        """Probes at the folds of the one-parameter trace at param2 = through."""
+        """Probes at the first two folds of the one-parameter trace at param2 = through."""
+        out = self.folds_of(through, stop)
+        if len(out) < 2:
+            raise SolverError(f"the branch at {self.param2} = {through:g} has "
+                              f"{len(out)} fold(s): start the fold curve where it has two")
+        return out[:2]
+
+    def folds_of(self, through: float, stop: float) -> list[Probe]:
+        """Probes at the folds of the one-parameter trace at param2 = through (from 0 to
+        ``stop`` in param), on this family's mesh."""
         from .trace import trace
 
         br = trace(self.scene, self.model, self.param, 0.0, stop, n=self.n,
                    params={**self.params, self.param2: through}, levels=1, progress=False)
-        if len(br.folds) < 2:
-            raise SolverError(f"the branch at {self.param2} = {through:g} has "
-                              f"{len(br.folds)} fold(s): start the fold curve where it has two")
         lv = self.context(through)
         out = []
-        for f in br.folds[:2]:
+        for f in br.folds:
             i = int(np.argmin([abs(p.d - f.d) + abs(p.value - f.value) for p in br.points]))
             x, lam = br.states[i]
             st = lv.at_d(np.append(lv.system.kkt.z_from(x, lam), 0.0), br.points[i].value, f.d)
@@ -207,90 +249,168 @@ class ShellFamily:
 
 
 def _secant(fam, g_at, seed: Probe, a: float = 0.0, b: float = 1e-4,
-            reach: float = 0.2) -> Probe | None:
-    """The root of the fold condition k'(d) = 0 along a line of (d, param2) points
-    ``g_at(sigma) -> (d, param2)`` by the secant method in sigma (solves from seed)."""
+            reach: float = 0.2, rate: float = math.nan, coord: str = "d",
+            tol: float = _SECANT_TOL) -> Probe | None:
+    """The root of the fold condition k'(c) = 0 along a line of (c, param2) points
+    ``g_at(sigma) -> (c, param2)`` (c: the branch coordinate ``coord``) by the secant
+    method in sigma (solves from seed).
+    The second point is b, or the Newton step from a if ``rate`` (an estimate of
+    d slope / d sigma, from a neighbouring search) is given."""
     da, va = g_at(a)
-    pa = fam.probe(va, seed, da)
+    pa = fam.probe(va, seed, da, coord)
     if pa is None:
         return None
+    if math.isfinite(rate) and rate != 0:
+        step = -pa.slope / rate
+        if 0 < abs(step) <= reach:
+            b = a + step
+        if pa.slope == 0:
+            pa.rate = rate
+            return pa
     db, vb = g_at(b)
-    pb = fam.probe(vb, pa, db)
+    pb = fam.probe(vb, pa, db, coord)
     if pb is None:
         return None
     sa, sb = a, b
-    for _ in range(_SECANT_ITER):
+    found = math.nan  # the rate of the last pair whose slopes differ well beyond their
+    for _ in range(_SECANT_ITER):  # rounding (1e-9): the closest pairs give only noise
         if pb.slope == pa.slope:
             return None
+        if abs(pb.slope - pa.slope) >= 1e-6:
+            found = (pb.slope - pa.slope) / (sb - sa)
         sc = sb - pb.slope * (sb - sa) / (pb.slope - pa.slope)
         if not math.isfinite(sc) or abs(sc) > reach:
             return None
         dc, vc = g_at(sc)
-        pc = fam.probe(vc, pb, dc)
+        pc = fam.probe(vc, pb, dc, coord)
         if pc is None:
             return None
+        step, prev = abs(sc - sb), abs(sb - sa)
         sa, pa, sb, pb = sb, pb, sc, pc
-        if abs(sb - sa) <= _SECANT_TOL * (1 + abs(vc)) or pb.slope == 0:
+        # the secant method's error after a step is about step^2 / previous step (its
+        # order is 1.6): sc is accepted once that, not the step itself, is below tol
+        if step * min(1.0, step / prev if prev else 1.0) <= tol * (1 + abs(vc)) \
+                or pb.slope == 0:
+            pb.rate = found if math.isfinite(found) else rate
             return pb
     return None
 
 
-def _fold_at(fam, d: float, v2a: float, v2b: float, seed: Probe) -> Probe | None:
-    """The fold at this d: the root in param2 of k'(d; param2), from v2a and v2b."""
-    return _secant(fam, lambda sg: (d, v2a + sg), seed, 0.0, v2b - v2a)
+def _fold_at(fam, d: float, v2a: float, v2b: float, seed: Probe,
+             rate: float = math.nan, coord: str = "d", tol: float = _SECANT_TOL) -> Probe | None:
+    """The fold at coordinate ``coord`` = d: the root in param2 of k'(d; param2), from
+    v2a and v2b (or from v2a with the slope's rate of change in param2, ``rate``)."""
+    return _secant(fam, lambda sg: (d, v2a + sg), seed, 0.0, v2b - v2a, rate=rate,
+                   coord=coord, tol=tol)
+
+
+_SWITCH = 1.0  # |d(other coordinate)/d(coordinate)| along the branch that switches
+_SINGULAR, _GROWTH = 1e3, 1.8  # |d slope/d sigma| above _SINGULAR, grown by _GROWTH
+#                                at each of four points in a row, ends a side
+
+
+def _walk(fam, start: Probe, direction: tuple, lo: float, hi: float, step: float,
+          target: Probe | None = None, max_points: int = 400) -> tuple[list[Probe], str]:
+    """One side of a fold curve by pseudo-arclength in the (c, param2) plane from
+    ``start`` (to ``target`` if given), c the branch coordinate: d, or the mean radius r
+    where d is nearly stationary along the branch (|dr/dd| > 1 switches to r,
+    |dd/dr| > 1 back); each step a secant search along the normal of the secant
+    direction.  Returns the points and why the side ended: ``"range"`` (the first point
+    past [lo, hi]), ``"turn"`` (param2 turns back towards where it came from: another
+    cusp, beyond which the folds need not be those of the starting branch),
+    ``"singular"`` (the solves at fixed (c, param2) become singular: the rate of change
+    of k'(c) along the search grows geometrically, by 1.8 or more per point at four
+    points in a row, beyond 1e3, as where the fold curve meets a branch point of the
+    one-parameter branches and turns back in param2 at nearly fixed c while k still
+    moves), ``"target"``, or ``"failed"`` (the step fell below 1e-3 of
+    ``step``)."""
+    pts, ds = [start], step
+    coord = start.coord
+    t = np.array(direction, dtype=float)
+    rate0 = math.nan
+    if math.isfinite(start.rate):  # the curve's tangent at the start, normal to the
+        eps = 1e-4                 # gradient of k'(c): its w part is the start's rate
+        side = fam.probe(start.v2, start, start.at(coord) + eps, coord)  # (a fold search
+        if side is not None:                                             # in param2)
+            grad = np.array([(side.slope - start.slope) / eps, start.rate])
+            if np.all(np.isfinite(grad)) and np.any(grad):
+                tan = np.array([grad[1], -grad[0]]) / np.hypot(*grad)
+                t = tan if tan @ t >= 0 else -tan
+                rate0 = float(np.hypot(*grad))  # along the first search's direction
+    while len(pts) < max_points:
+        last = pts[-1]
+        if abs(last.cross) > _SWITCH and len(pts) >= 2:  # the other coordinate moves
+            coord = "r" if coord == "d" else "d"          # faster: switch to it
+            redo = _fold_at(fam, last.at(coord), last.v2, last.v2 + 1e-6, last, coord=coord)
+            if redo is None:
+                return pts, "failed"
+            pts[-1] = last = redo
+        if len(pts) >= 2:
+            chord = np.array([last.at(coord) - pts[-2].at(coord), last.v2 - pts[-2].v2])
+            t = chord / np.hypot(*chord)
+        if target is not None and coord == "d":
+            gap = np.array([target.d - last.d, target.v2 - last.v2])
+            if np.hypot(*gap) < 1.5 * ds:
+                pts.append(target)
+                return pts, "target"
+        base = np.array([last.at(coord), last.v2]) + ds * t
+        nrm = np.array([-t[1], t[0]])
+        new = _secant(fam, lambda sg: tuple(base + sg * nrm), last, 0.0, 1e-4,
+                      reach=0.2 if len(pts) < 2 else 2 * ds,
+                      rate=(rate0 if len(pts) == 1 else last.rate) if last.coord == coord
+                      else math.nan, coord=coord)
+        if new is None:
+            ds *= 0.5
+            if ds < step * 1e-3:
+                return pts, "failed"
+            continue
+        pts.append(new)
+        if target is None and not lo <= new.v2 <= hi:
+            return pts, "range"
+        if target is None and len(pts) >= 3 and (new.v2 - last.v2) * (pts[1].v2 - pts[0].v2) < 0:
+            return pts, "turn"
+        rates = [abs(p.rate) for p in pts[-5:]]
+        if len(rates) == 5 and rates[-1] > _SINGULAR and \
+                all(b >= _GROWTH * a for a, b in zip(rates[:-1], rates[1:])):
+            return pts, "singular"
+        ds = min(ds * 1.5, step)
+    return pts, "failed"
+
+
+def _end(p: Probe, reason: str) -> dict:
+    return {"reason": reason, "d": p.d, "value": p.k, "value2": p.v2}
 
 
 def _march(fam, seeds: list[Probe], lo: float, hi: float, step: float,
-           max_points: int = 400) -> tuple[list[Probe], tuple[float, float]]:
-    """The fold curve on one mesh by pseudo-arclength in the (d, param2) plane: from the
-    two seed folds towards each other (through the cusp) and outwards from each until
-    param2 leaves [lo, hi]; each step a secant search along the normal of the secant
-    direction.  Returns the points by arclength, and the d range between the seeds."""
+           max_points: int = 400) -> tuple[list[Probe], tuple[float, float], list[dict]]:
+    """The fold curve through the cusp on one mesh: from the two seed folds towards each
+    other (through the cusp) and outwards from each (:func:`_walk`).  Returns the
+    points by arclength, the d range between the seeds, and how its two ends ended."""
     a, b = sorted(seeds, key=lambda p: p.d)
-
-    def walk(start: Probe, direction: tuple, target: Probe | None = None) -> list[Probe]:
-        pts, ds = [start], step
-        t = np.array(direction, dtype=float)
-        while len(pts) < max_points:
-            last = pts[-1]
-            if len(pts) >= 2:
-                chord = np.array([last.d - pts[-2].d, last.v2 - pts[-2].v2])
-                t = chord / np.hypot(*chord)
-            if target is not None:
-                gap = np.array([target.d - last.d, target.v2 - last.v2])
-                if np.hypot(*gap) < 1.5 * ds:
-                    pts.append(target)
-                    break
-            base = np.array([last.d, last.v2]) + ds * t
-            nrm = np.array([-t[1], t[0]])
-            new = _secant(fam, lambda sg: tuple(base + sg * nrm), last, 0.0, 1e-4,
-                          reach=0.2 if len(pts) < 2 else 2 * ds)
-            if new is None:
-                ds *= 0.5
-                if ds < step * 1e-3:
-                    break
-                continue
-            pts.append(new)
-            if target is None and not lo <= new.v2 <= hi:  # the first point past the
-                break                                      # range ends the curve
-            if target is None and len(pts) >= 3 and \
-                    (new.v2 - last.v2) * (pts[1].v2 - pts[0].v2) < 0:
-                break  # param2 turns back away from the cusp: another cusp, beyond which
-                #        the folds need not be those of the branch from the start
-            ds = min(ds * 1.5, step)
-        return pts
-
     a0 = _fold_at(fam, a.d, a.v2, a.v2 + 1e-4, a)
     b0 = _fold_at(fam, b.d, b.v2, b.v2 + 1e-4, b)
     if a0 is None or b0 is None:
         raise SolverError("the folds of the starting branch could not be solved on the "
                           "fold curve's system")
-    inner = walk(a0, (1.0, 0.0), target=b0)
+    inner, _ = _walk(fam, a0, (1.0, 0.0), lo, hi, step, target=b0, max_points=max_points)
     if inner[-1] is not b0:
         raise SolverError("the fold curve between the two folds could not be followed")
-    left = walk(a0, (-1.0, 0.0))
-    right = walk(b0, (1.0, 0.0))
-    return left[::-1][:-1] + inner + right[1:], (a0.d, b0.d)
+    left, why_l = _walk(fam, a0, (-1.0, 0.0), lo, hi, step, max_points=max_points)
+    right, why_r = _walk(fam, b0, (1.0, 0.0), lo, hi, step, max_points=max_points)
+    return (left[::-1][:-1] + inner + right[1:], (a0.d, b0.d),
+            [_end(left[-1], why_l), _end(right[-1], why_r)])
+
+
+def _piece(fam, seed: Probe, lo: float, hi: float, step: float,
+           max_points: int = 400) -> tuple[list[Probe], list[dict]]:
+    """A fold curve without a cusp between its seeds, from one fold both ways."""
+    p0 = _fold_at(fam, seed.d, seed.v2, seed.v2 + 1e-4, seed)
+    if p0 is None:
+        raise SolverError(f"the fold at d = {seed.d:.6g} could not be solved on the fold "
+                          "curve's system")
+    left, why_l = _walk(fam, p0, (-1.0, 0.0), lo, hi, step, max_points=max_points)
+    right, why_r = _walk(fam, p0, (1.0, 0.0), lo, hi, step, max_points=max_points)
+    return left[::-1][:-1] + right, [_end(left[-1], why_l), _end(right[-1], why_r)]
 
 
 def _extremum(fam, pts: list[Probe], tol: float = 1e-6,
@@ -301,8 +421,8 @@ def _extremum(fam, pts: list[Probe], tol: float = 1e-6,
     1e-6 moves it by about 1e-12, and d itself is determined to about the square root of
     param2's accuracy)."""
     if between is not None:
-        pts = sorted((p for p in pts if between[0] - 1e-12 <= p.d <= between[1] + 1e-12),
-                     key=lambda p: p.d)
+        pts = sorted((p for p in pts if between[0] - 1e-12 <= p.d <= between[1] + 1e-12
+                      and p.coord == "d"), key=lambda p: p.d)
     if len(pts) < 3:
         return None
     w = np.array([p.v2 for p in pts])
@@ -312,7 +432,7 @@ def _extremum(fam, pts: list[Probe], tol: float = 1e-6,
         i = 1 + int(np.argmax(interior)) if np.max(interior) > max(w[0], w[-1]) else None
     if i is None:
         return None
-    trio = [pts[i - 1], pts[i], pts[i + 1]]
+    trio, last = [pts[i - 1], pts[i], pts[i + 1]], pts[i]
     for _ in range(12):
         d = np.array([p.d for p in trio])
         v = np.array([p.v2 for p in trio])
@@ -322,20 +442,19 @@ def _extremum(fam, pts: list[Probe], tol: float = 1e-6,
         dv = d[1] - c1 / (2 * c2)
         if not min(d) - (max(d) - min(d)) <= dv <= max(d) + (max(d) - min(d)):
             return None
-        mid = trio[1]
-        new = _fold_at(fam, dv, mid.v2, mid.v2 + 1e-5, mid)
+        new = _fold_at(fam, dv, last.v2, last.v2 + 1e-5, last)
         if new is None:
             return None
-        moved = abs(dv - mid.d)
-        trio = sorted(trio + [new], key=lambda p: p.d)
-        j = int(np.argmin([abs(p.d - dv) for p in trio]))
-        j = min(max(j, 1), len(trio) - 2)
-        trio = trio[j - 1: j + 2]
+        moved = abs(dv - last.d)
+        # the next parabola through the three points nearest the vertex (superlinear;
+        # a window kept around it by d held on to the far points, converging linearly)
+        trio = sorted(sorted(trio + [new], key=lambda p: abs(p.d - dv))[:3], key=lambda p: p.d)
+        last = new
         if moved < tol:
             return new
     warnings.warn(f"fold curve: the cusp's d did not settle to {tol:g} in 12 vertex steps "
-                  f"(last at d = {trio[1].d:.8g})", CasshellWarning, stacklevel=3)
-    return trio[1]
+                  f"(last at d = {last.d:.8g})", CasshellWarning, stacklevel=3)
+    return last
 
 
 def _point(levels: list[Probe], cls=FoldCurvePoint) -> FoldCurvePoint:
@@ -351,14 +470,20 @@ def _point(levels: list[Probe], cls=FoldCurvePoint) -> FoldCurvePoint:
 
 def fold_curve(scene="volvox", model="classical", param: str = "k", param2: str = "w", *,
                through: float = 0.8, lo: float | None = None, hi: float = 0.9,
-               step: float = 0.05, n: int = DEFAULT_N, levels: int = 3,
-               params: dict | None = None, stop: float = 12.0) -> FoldCurve:
-    """The fold curve of the branches in ``param`` over ``param2`` (module docstring),
-    started at the folds of the branch at ``param2 = through``, computed while param2
-    stays in [lo, hi] (lo default 0), every ``step`` in d (finer where needed), on
-    ``levels`` nested meshes (3: extrapolated with error bars), with its cusp.  Each side
-    ends with its first point past [lo, hi] (so that the range's ends are bracketed), or
-    where param2 turns back towards the cusp (a second cusp)."""
+               step: float = 0.1, n: int = DEFAULT_N, levels: int = 3,
+               params: dict | None = None, stop: float = 12.0,
+               others: bool = True) -> FoldCurve:
+    """The fold curves of the branches in ``param`` over ``param2`` (module docstring),
+    computed while param2 stays in [lo, hi] (lo default 0), every ``step`` in the branch
+    coordinate (finer where needed), on ``levels`` nested meshes (3: extrapolated with
+    error bars).  Piece 0 starts at the first two folds of the branch at
+    ``param2 = through`` and runs through the cusp between them; with ``others``, every
+    fold of the branch at ``param2 = hi`` not on piece 0 starts a further piece (a fold
+    curve that reaches the branch from a part of the solution set not connected to it
+    at ``through``).  Each side ends with its first point past [lo, hi] (so that the
+    range's ends are bracketed), where param2 turns back (a second cusp), where the
+    solves become singular (a branch point), or where it cannot be followed: ``ends``
+    says which."""
     t0 = time.perf_counter()
     n = check_n(n)
     sc, md = get_scene(scene), get_model(model)
@@ -394,23 +519,55 @@ def fold_curve(scene="volvox", model="classical", param: str = "k", param2: str 
                              f"scene: {exc}; use a larger n or fewer levels") from None
     fams = [ShellFamily(sc, md, param, param2, params, n, j) for j in range(levels)]
     seeds = fams[0].first_folds(float(through), stop)
-    fine, between = _march(fams[0], seeds, lo, float(hi), float(step))
-    cusp_fine = _extremum(fams[0], fine, between=between)
-    per_point = [[p] for p in fine]
+    main, between, main_ends = _march(fams[0], seeds, lo, float(hi), float(step))
+    pieces, ends = [main], [dict(e, piece=0) for e in main_ends]
+    if others and hi > through:
+        for f in fams[0].folds_of(hi, stop):
+            if any(_on_piece(piece, f) for piece in pieces):
+                continue
+            pts, why = _piece(fams[0], f, lo, float(hi), float(step))
+            ends += [dict(e, piece=len(pieces)) for e in why]
+            pieces.append(pts)
+    cusp_fine = _extremum(fams[0], main, between=between)
+    if cusp_fine is not None:  # a point of the curve too: brackets on either side of it
+        for i, (a, b) in enumerate(zip(main[:-1], main[1:])):
+            if a.coord == b.coord == "d" and min(a.d, b.d) < cusp_fine.d < max(a.d, b.d):
+                main.insert(i + 1, cusp_fine)
+                break
+        pieces[0] = main
+    per_point = [[p] for p in main]
+    where = [0] * len(main) + [i for i, pc in enumerate(pieces[1:], 1) for _ in pc]
+    per_point += [[p] for pc in pieces[1:] for p in pc]
     cusps = [cusp_fine] if cusp_fine is not None else []
-    for j, fam in enumerate(fams[1:], start=1):  # coarser meshes at the same d, each
-        for chain in per_point:                 # from the finer mesh's point
+    for j, fam in enumerate(fams[1:], start=1):  # coarser meshes at the same c, each
+        shifts, rate = [], math.nan             # from the finer mesh's point, param2
+        for i, chain in enumerate(per_point):   # moved by the mesh shift extrapolated
+            if i and where[i] != where[i - 1]:  # from the last two points
+                shifts, rate = [], math.nan
             if len(chain) == j:
                 prev = chain[-1]
-                q = _fold_at(fam, prev.d, prev.v2, prev.v2 + 1e-4, prev)
+                c = prev.at(prev.coord)
+                shift = 2 * shifts[-1] - shifts[-2] if len(shifts) >= 2 else \
+                    (shifts[-1] if shifts else 0.0)
+                q = _fold_at(fam, c, prev.v2 + shift, prev.v2 + shift + 1e-6, prev, rate,
+                             prev.coord, tol=_COARSE_TOL)
+                if q is None and shift:
+                    q = _fold_at(fam, c, prev.v2, prev.v2 + 1e-4, prev, coord=prev.coord,
+                                 tol=_COARSE_TOL)
                 if q is not None:
                     chain.append(q)
+                    shifts.append(q.v2 - prev.v2)
+                    rate = q.rate
+            else:
+                shifts, rate = [], math.nan
         if len(cusps) == j:
-            pts_c = [c[j] for c in per_point if len(c) > j]
+            pts_c = [c[j] for c, i in zip(per_point, where) if len(c) > j and i == 0]
             cc = _extremum(fam, pts_c, between=between) if len(pts_c) >= 3 else None
             if cc is not None:
                 cusps.append(cc)
     points = [_point(chain) for chain in per_point]
+    for p, i in zip(points, where):
+        p.piece = i
     cusp = _point(cusps, Cusp) if cusps else None
     short = sum(len(chain) < levels for chain in per_point)
     if short or (cusp is not None and len(cusps) < levels):
@@ -419,17 +576,165 @@ def fold_curve(scene="volvox", model="classical", param: str = "k", param2: str 
                       f" solved on fewer than {levels} meshes (their error bars come from "
                       f"fewer levels)", CasshellWarning, stacklevel=2)
     out = FoldCurve(sc, md, param, param2, params, n, points, cusp,
-                    time.perf_counter() - t0, levels)
-    out._fine, out._family = fine, fams[0]
+                    time.perf_counter() - t0, levels, ends)
+    out._fine, out._family, out._cusps = pieces, fams[0], cusps
     return out
+
+
+def _on_piece(piece: list[Probe], f: Probe, tol: float = 0.02) -> bool:
+    """Whether the fold f (at param2 = f.v2) lies on a computed piece: between two of its
+    consecutive points that bracket f.v2, within tol in d and in param."""
+    for a, b in zip(piece[:-1], piece[1:]):
+        if (a.v2 - f.v2) * (b.v2 - f.v2) > 0 or a.v2 == b.v2:
+            continue
+        s = (f.v2 - a.v2) / (b.v2 - a.v2)
+        if abs(a.d + s * (b.d - a.d) - f.d) < tol and abs(a.k + s * (b.k - a.k) - f.k) < 10 * tol:
+            return True
+    return False
 
 
 def cusp_of(scene="volvox", model="classical", param: str = "k", param2: str = "w", *,
             through: float = 0.8, n: int = DEFAULT_N, levels: int = 3,
-            params: dict | None = None, step: float = 0.05) -> Cusp:
+            params: dict | None = None, step: float = 0.1) -> Cusp:
     """The cusp of the fold curve alone (its march stops once past the cusp)."""
     fc = fold_curve(scene, model, param, param2, through=through, hi=through, n=n,
-                    levels=levels, params=params, step=step)
+                    levels=levels, params=params, step=step, others=False)
     if fc.cusp is None:
         raise SolverError("the fold curve has no cusp in its range")
     return fc.cusp
+
+
+@dataclass
+class CuspCurve:
+    """The cusp of the fold curves in (param, param2) as a third parameter ``param3``
+    varies: ``values`` of param3 and their :class:`Cusp` (None where it was not found;
+    ``ends`` says why the continuation stopped on each side)."""
+
+    scene: object
+    model: object
+    param: str
+    param2: str
+    param3: str
+    params: dict
+    n: int
+    values: list
+    cusps: list
+    levels: int = 1
+    seconds: float = 0.0
+    ends: list = field(default_factory=list)
+
+    def column(self, name: str) -> np.ndarray:
+        return np.array([math.nan if c is None else getattr(c, name) for c in self.cusps])
+
+    def summary(self) -> dict:
+        return {"format": "casshell.cuspcurve", "scene": self.scene.name,
+                "model": self.model.name, "param": self.param, "param2": self.param2,
+                "param3": self.param3, "params": dict(self.params), "n": self.n,
+                "levels": self.levels, "seconds": self.seconds, "ends": list(self.ends),
+                "cusps": [{self.param3: v, **({} if c is None else c.to_dict(self.param, self.param2))}
+                          for v, c in zip(self.values, self.cusps)]}
+
+
+def _cusp_near(fam, seed: Probe, d0: float, v20: float, delta: float) -> Probe | None:
+    """The cusp of this family's fold curve near (d0, param2 = v20): folds at d0 and
+    d0 +- delta (more outwards until the extreme one is inside), then parabola
+    vertices (:func:`_extremum`)."""
+    pts, last = [], seed
+    for d in (d0 - delta, d0, d0 + delta):
+        q = _fold_at(fam, d, last.v2 if pts else v20, (last.v2 if pts else v20) + 1e-4, last)
+        if q is None:
+            return None
+        pts.append(q)
+        last = q
+    for _ in range(8):
+        w = [p.v2 for p in pts]
+        lowest = int(np.argmin(w)) if w[1] < w[0] or w[-2] < w[-1] else None
+        i = int(np.argmin(w)) if lowest is not None else int(np.argmax(w))
+        if 0 < i < len(pts) - 1:
+            return _extremum(fam, pts)
+        edge = pts[i]
+        d = edge.d + (delta if i else -delta)
+        q = _fold_at(fam, d, edge.v2, edge.v2 + 1e-4, edge)
+        if q is None:
+            return None
+        pts = pts + [q] if i else [q] + pts
+    return None
+
+
+def cusp_curve(scene="volvox", model="classical", param: str = "k", param2: str = "w",
+               param3: str = "t", values=(0.05, 0.075, 0.1, 0.125, 0.15, 0.175, 0.2, 0.225, 0.25),
+               *, through: float = 0.8, n: int = DEFAULT_N, levels: int = 3,
+               params: dict | None = None, delta: float = 0.03) -> CuspCurve:
+    """The cusp (the critical param2, w*) as ``param3`` (t) takes ``values``: located by
+    :func:`cusp_of` at the scene's param3 (or ``params[param3]``), then continued to
+    each value in turn, up and down, on each of ``levels`` nested meshes from the last
+    cusp there (folds near the cusp's d predicted from the last two, their parabola
+    vertex), and extrapolated.  A step that fails is halved (down to 1/16); where it
+    still fails that side ends."""
+    t0 = time.perf_counter()
+    sc, md = get_scene(scene), get_model(model)
+    if param3 not in sc.names or param3 in (param, param2):
+        raise InputError(f"param3 must be another parameter of scene {sc.name!r}, not {param3!r}")
+    params = dict(params or {})
+    start = float(params.pop(param3, sc.resolve({}, **{param: 0.0})[param3]))
+    values = sorted({float(v) for v in values})
+    if not values or not all(math.isfinite(v) for v in values):
+        raise InputError("cusp_curve needs finite values of param3")
+    for v in values:  # each value is a valid scene (range checks) before any work
+        sc.resolve({**params, param3: v}, **{param: 0.0, param2: through})
+    fc = fold_curve(sc, md, param, param2, through=through, hi=through, n=n, levels=levels,
+                    params={**params, param3: start}, others=False)
+    if fc.cusp is None or len(fc._cusps) < levels:
+        raise SolverError(f"no cusp at {param3} = {start:g} to start from")
+    found = {start: (fc.cusp, fc._cusps)}
+    ends = []
+    for side in ([v for v in values if v > start], [v for v in reversed(values) if v < start]):
+        hist = [(start, fc._cusps)]
+        why = "range"
+        for target in side:
+            v_prev = hist[-1][0]
+            sub, ok = 1, False
+            while sub <= 16 and not ok:
+                steps = [v_prev + (target - v_prev) * (i + 1) / sub for i in range(sub)]
+                trial = list(hist)
+                for v3 in steps:
+                    nxt = _cusp_step(sc, md, param, param2, param3, params, n, levels, v3,
+                                     trial, delta)
+                    if nxt is None:
+                        break
+                    trial.append((v3, nxt))
+                else:
+                    ok = True
+                sub *= 2
+            if not ok:
+                why = f"failed before {param3} = {target:g}"
+                break
+            hist = trial[-2:]
+            found[target] = (_point(hist[-1][1], Cusp), hist[-1][1])
+        ends.append({"side": "up" if side and side[0] > start else "down", "reason": why})
+    vals = [v for v in values]
+    if start not in vals:
+        vals = sorted(vals + [start])
+    out = CuspCurve(sc, md, param, param2, param3, params, n, vals,
+                    [found[v][0] if v in found else None for v in vals], levels,
+                    time.perf_counter() - t0, ends)
+    return out
+
+
+def _cusp_step(sc, md, param, param2, param3, params, n, levels, v3, hist, delta):
+    """The cusps on each mesh at param3 = v3, from the last (two) of ``hist``."""
+    (va, ca), prev = hist[-1], (hist[-2] if len(hist) >= 2 else None)
+    out = []
+    for j in range(levels):
+        fam = ShellFamily(sc, md, param, param2, {**params, param3: v3}, n, j)
+        seed = ca[j]
+        d0, w0 = seed.d, seed.v2
+        if prev is not None and prev[0] != va:  # linear prediction in param3
+            f = (v3 - va) / (va - prev[0])
+            d0 += f * (seed.d - prev[1][j].d)
+            w0 += f * (seed.v2 - prev[1][j].v2)
+        c = _cusp_near(fam, seed, d0, w0, delta)
+        if c is None:
+            return None
+        out.append(c)
+    return out

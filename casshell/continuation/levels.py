@@ -41,7 +41,9 @@ from .branch import Branch, BranchPoint, Fold
 from .core import Continuer, State
 from .system import ShellSystem
 
-__all__ = ["LevelSystem", "nested_systems", "extrapolate_branch", "D_PARAMETRISED"]
+__all__ = ["LevelSystem", "nested_systems", "extrapolate_branch", "D_PARAMETRISED", "COORDINATES"]
+
+COORDINATES = ("d", "r")  # branch coordinates of LevelSystem.coordinate
 
 D_PARAMETRISED = 0.3  # |sin| of the (value, d) tangent's angle below which d is the coordinate
 _VERTEX_STEPS = (1e-3, 1e-4)  # half-widths in d of the vertex fits near a coarse fold
@@ -68,25 +70,52 @@ class LevelSystem:
         lc = f.disc.layout.resample_multipliers(lam, f.nodes, s.nodes)
         return np.append(s.kkt.z_from(xc, lc), 0.0)
 
-    def d_constraint(self, target: float):
-        """The constraint d(z) = target, as (value, gradient over w)."""
+    def coordinate(self, name: str, x: np.ndarray) -> tuple[float, np.ndarray]:
+        """A branch coordinate of :data:`COORDINATES` at unknowns x: its value and its
+        gradient over x.  ``"d"``: the posterior displacement; ``"r"``: the mean
+        radius (1/L) integral of rt ds (trapezoidal), a second physical coordinate for
+        where d is stationary along a branch."""
+        s = self.system
+        if name == "d":
+            return s.disc.d(s.nodes, x), s.disc.layout.d_gradient(s.nodes, x)
+        if name == "r":
+            h = np.diff(s.nodes)
+            wts = np.zeros(len(s.nodes))
+            wts[:-1] += 0.5 * h
+            wts[1:] += 0.5 * h
+            wts /= s.nodes[-1] - s.nodes[0]
+            u = self.layout.split(x)
+            return float(wts @ u.rt), self.layout.join(wts, np.zeros_like(wts), np.zeros(len(h)))
+        raise InputError(f"unknown branch coordinate {name!r} (one of {COORDINATES})")
+
+    def constraint(self, name: str, target: float):
+        """The constraint coordinate(z) = target, as (value, gradient over w)."""
         s = self.system
         zero = np.zeros(s.m + 1)
 
         def constraint(w):
-            x = s.x_of_w(w)
-            grad = s.disc.layout.d_gradient(s.nodes, x)[s.kkt.free_idx]
-            return s.disc.d(s.nodes, x) - target, np.concatenate([grad, zero])
+            value, grad = self.coordinate(name, s.x_of_w(w))
+            return value - target, np.concatenate([grad[s.kkt.free_idx], zero])
 
         return constraint
+
+    def d_constraint(self, target: float):
+        """The constraint d(z) = target, as (value, gradient over w)."""
+        return self.constraint("d", target)
+
+    def tangent_in(self, st: State, name: str = "d") -> np.ndarray:
+        """dw/dc along the branch at st parametrised by the coordinate c = ``name``:
+        [J, F_mu; grad c, 0] tau = e (exact; st needs F_mu)."""
+        _, row = self.constraint(name, 0.0)(st.w)
+        e = np.zeros(len(st.w))
+        e[-1] = 1.0
+        near, st.near = st.near, None
+        return self.cont._solve_bordered(st.kkt, row, e, near=near)
 
     def d_slope(self, st: State) -> float:
         """d(mu)/dd along the branch at st parametrised by d: the parameter component of
         the tangent from [J, F_mu; grad d, 0] tau = e (exact; st needs F_mu)."""
-        _, row = self.d_constraint(0.0)(st.w)
-        e = np.zeros(len(st.w))
-        e[-1] = 1.0
-        return float(self.cont._solve_bordered(st.kkt, row, e)[-1])
+        return float(self.tangent_in(st, "d")[-1])
 
     def at_value(self, w0: np.ndarray, mu: float) -> State | None:
         w0 = w0.copy()
@@ -94,9 +123,13 @@ class LevelSystem:
         return self.cont.solve_at(w0)
 
     def at_d(self, w0: np.ndarray, mu0: float, d: float) -> State | None:
+        return self.at_coordinate(w0, mu0, "d", d)
+
+    def at_coordinate(self, w0: np.ndarray, mu0: float, name: str, c: float) -> State | None:
+        """The equilibrium with coordinate ``name`` = c (mu free), by Newton from w0."""
         w0 = w0.copy()
         w0[-1] = mu0
-        return self.cont.solve_constrained(w0, self.d_constraint(d))
+        return self.cont.solve_constrained(w0, self.constraint(name, c))
 
     def level(self, st: State) -> Level:
         """Energy, d, tangent angles and parameter value of a state on this mesh."""

@@ -96,29 +96,57 @@ def _mesh(L: float, feats: tuple, poles: tuple, n: int, spec: MeshSpec) -> np.nd
     c = spec.feature_spread
     mass = sum(2.0 * c * wd for _, wd in feats)  # integral of the sech^2 bumps
     A = spec.feature_fraction / (1.0 - spec.feature_fraction) * L / mass if feats else 0.0
-    grid = [np.linspace(0.0, L, 20001)]
-    for pos, wd in feats:
-        grid.append(np.clip(pos + c * wd * np.linspace(-10, 10, 2001), 0.0, L))
-    if graded:  # resolve the graded ends: geometric points down to 1e-14 L
-        tiny = L * np.logspace(-14, -3, 200)
-        grid += [tiny, L - tiny]
-    s = np.unique(np.concatenate(grid))
-    M = np.ones_like(s)
-    for pos, wd in feats:
-        M += A * _sech2((s - pos) / (c * wd))
-    cum = np.concatenate([[0.0], np.cumsum(0.5 * (M[1:] + M[:-1]) * np.diff(s))])
-    if graded:
+    # the nodes equidistribute M: cum(s_i) = i cum(L) / n for the exact integral cum of
+    # M (tanh terms), inverted by interpolation on a grid that resolves each feature and
+    # the graded ends, then polished by Newton's method (cum' = M > 0)
+    npole = sum(poles)
+    base = L + sum(A * c * wd * (math.tanh((L - pos) / (c * wd)) + math.tanh(pos / (c * wd)))
+                   for pos, wd in feats)  # the features' part of cum(L)
+    C = spec.pole_fraction / (1.0 - npole * spec.pole_fraction) * base / (L * q) if graded else 0.0
+
+    def cum(s):
+        out = s.copy()
+        for pos, wd in feats:
+            out += A * c * wd * (np.tanh((s - pos) / (c * wd)) + math.tanh(pos / (c * wd)))
         # pole grading: monitor terms C (s/L)^(1/q - 1) at each pole end, integrated
         # exactly (C L q (s/L)^(1/q)); near a pole the nodes go like s ~ xi^q in the
         # computational coordinate, with the map analytic in xi, so a weak singularity
         # rt ~ s^lambda becomes xi^(q lambda) and its error term moves to higher order
-        npole = sum(poles)
-        C = spec.pole_fraction / (1.0 - npole * spec.pole_fraction) * cum[-1] / (L * q)
-        if poles[0]:
-            cum = cum + C * L * q * (s / L) ** (1.0 / q)
-        if poles[1]:
-            cum = cum + C * L * q * (1.0 - np.clip((L - s) / L, 0.0, None) ** (1.0 / q))
-    nodes = np.interp(np.linspace(0.0, cum[-1], n + 1), cum, s)
+        if graded and poles[0]:
+            out += C * L * q * (s / L) ** (1.0 / q)
+        if graded and poles[1]:
+            out += C * L * q * (1.0 - np.clip((L - s) / L, 0.0, None) ** (1.0 / q))
+        return out
+
+    def monitor(s):
+        out = np.ones_like(s)
+        for pos, wd in feats:
+            out += A * _sech2((s - pos) / (c * wd))
+        with np.errstate(divide="ignore"):
+            if graded and poles[0]:
+                out += C * (s / L) ** (1.0 / q - 1.0)
+            if graded and poles[1]:
+                out += C * (np.clip((L - s) / L, 0.0, None)) ** (1.0 / q - 1.0)
+        return out
+
+    grid = [np.linspace(0.0, L, 2001)]
+    for pos, wd in feats:
+        grid.append(np.clip(pos + c * wd * np.linspace(-10, 10, 401), 0.0, L))
+    if graded:  # resolve the graded ends: geometric points down to 1e-14 L
+        tiny = L * np.logspace(-14, -3, 60)
+        grid += [tiny, L - tiny]
+    s = np.unique(np.concatenate(grid))
+    cs = cum(s)
+    target = np.linspace(cs[0], cs[-1], n + 1)
+    nodes = np.interp(target, cs, s)
+    inner = slice(1, n)
+    for _ in range(8):
+        x = nodes[inner]
+        step = (cum(x) - target[inner]) / monitor(x)
+        new = np.clip(x - step, 0.5 * x, L - 0.5 * (L - x))  # stays inside (0, L)
+        nodes[inner] = new
+        if np.max(np.abs(step)) <= 1e-15 * L:
+            break
     nodes[0], nodes[-1] = 0.0, L
     return nodes
 

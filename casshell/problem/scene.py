@@ -470,8 +470,13 @@ class ParameterPath:
                 x = ca.SX.sym("mu")
                 new = self.scene.derive({**self.p, self.param: x})
                 expr = ca.vertcat(*[ca.SX(new[k]) for k in self.derived])
-                f = ca.Function("derived_slope", [x], [ca.densify(ca.jacobian(expr, x))])
-                self._slopes = lambda m: np.asarray(f(m), dtype=float).ravel()
+                jac = ca.densify(ca.jacobian(expr, x))
+                f = ca.Function("derived_slope", [x], [jac])
+                if ca.depends_on(jac, x):
+                    self._slopes = lambda m: np.asarray(f(m), dtype=float).ravel()
+                else:  # derived parameters linear in mu (or not depending on it)
+                    const = np.asarray(f(0.0), dtype=float).ravel()
+                    self._slopes = lambda m: const
             except Exception:  # a derive written for numbers only: central differences
                 def fd(m):
                     h = 1e-6 * max(1.0, abs(m))

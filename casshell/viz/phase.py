@@ -100,26 +100,41 @@ _CURVE_STYLE = {"classical": dict(color="C0", alpha=0.6, lw=1.2),
 
 def fold_curve_diagram(curves: dict, maxwell: dict | None = None,
                        constriction: tuple[float, str] | None = None,
-                       xlim=(0.55, 0.92), ylim=(0, 12), path=None):
+                       xlim=(0.55, 0.92), ylim=(0, 12), path=None, cusps_in: dict | None = None):
     """The fold curves (model -> :class:`~casshell.continuation.foldcurve.FoldCurve`)
-    in the (param2, param) plane with their cusps and error bars, the Maxwell points
-    (model -> [(param2, param), ...]) and a constriction limit (value, label) as a
-    horizontal line; saved to ``path`` if given.  Returns the Figure."""
+    in the (param2, param) plane, each piece a line (the second and later dashed), with
+    their cusps and error bars, the Maxwell curves (model ->
+    :class:`~casshell.continuation.maxwell.MaxwellCurve`, or a list of (param2, param)
+    points) and a constriction limit (value, label) as a horizontal line; with
+    ``cusps_in`` (model -> :class:`~casshell.continuation.foldcurve.CuspCurve`) a second
+    panel of the cusp's param2 over the third parameter.  Saved to ``path`` if given.
+    Returns the Figure."""
     import matplotlib.pyplot as plt
 
     from .branches import save
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.6), constrained_layout=True)
+    if cusps_in:
+        fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10.5, 4.6), constrained_layout=True,
+                                      gridspec_kw={"width_ratios": [1.6, 1]})
+    else:
+        fig, ax = plt.subplots(figsize=(6.4, 4.6), constrained_layout=True)
     for model, fc in curves.items():
         style = _CURVE_STYLE.get(model, dict(color="k", lw=1.2))
-        ax.plot(fc.column("value2"), fc.column("value"), **style, label=f"folds ({model})")
+        for piece in range(fc.pieces):
+            ax.plot(fc.column("value2", piece), fc.column("value", piece), **style,
+                    ls="-" if piece == 0 else "--",
+                    label=f"folds ({model})" if piece == 0 else None)
         if fc.cusp is not None:
             c = fc.cusp
             ax.errorbar([c.value2], [c.value], xerr=[c.error.get("value2") or 0],
                         yerr=[c.error.get("value") or 0], fmt="o", ms=6, color=style["color"],
                         label=f"cusp ({model}): {fc.param2} = {c.value2:.5f}")
         mw = (maxwell or {}).get(model)
-        if mw:
+        if mw is not None and hasattr(mw, "points"):
+            if mw.points:
+                ax.plot(mw.column("value2"), mw.column("value"), ":", color=style["color"],
+                        lw=1.6, label=f"Maxwell curve ({model})")
+        elif mw:
             ax.plot(*zip(*mw), "x", color=style["color"], ms=7,
                     label=f"Maxwell points ({model})")
     if constriction is not None:
@@ -131,6 +146,20 @@ def fold_curve_diagram(curves: dict, maxwell: dict | None = None,
     ax.set_ylim(*ylim)
     ax.legend(fontsize=7, loc="lower left")
     ax.set_title("bistable region: between the fold curves of each model")
+    if cusps_in:
+        for model, cc in cusps_in.items():
+            style = _CURVE_STYLE.get(model, dict(color="k", lw=1.2))
+            v = np.array(cc.values, dtype=float)
+            w = cc.column("value2")
+            err = np.array([np.nan if c is None else (c.error.get("value2") or 0.0)
+                            for c in cc.cusps])
+            ok = np.isfinite(w)
+            ax2.errorbar(v[ok], w[ok], yerr=err[ok], fmt="o-", ms=4, color=style["color"],
+                         lw=style.get("lw", 1.2), label=f"cusp ({model})")
+        ax2.set_xlabel(f"thickness {cc.param3}" if cc.param3 == "t" else cc.param3)
+        ax2.set_ylabel(f"critical {cc.param2} (the cusp)")
+        ax2.legend(fontsize=7, loc="lower right")
+        ax2.set_title("critical width against the third parameter")
     if path is not None:
         save(fig, path)
     return fig
