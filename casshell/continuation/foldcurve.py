@@ -468,6 +468,33 @@ def _point(levels: list[Probe], cls=FoldCurvePoint) -> FoldCurvePoint:
                value_mesh=fine.k, value2_mesh=fine.v2)
 
 
+def checked_curve_input(what, scene, model, param, param2, n, levels, params, lo, through,
+                        hi, step):
+    """The validated input of a curve in two parameters (fold or Maxwell curve):
+    (n, scene, model, params, lo, through, hi, step), or InputError naming the problem."""
+    n = check_n(n)
+    sc, md = get_scene(scene), get_model(model)
+    for name in (param, param2):
+        if name not in sc.names:
+            raise InputError(f"scene {sc.name!r} has no parameter {name!r}")
+    if param == param2:
+        raise InputError(f"the two parameters of a {what} must differ")
+    params = dict(params or {})
+    for name in (param, param2):
+        if name in params:
+            raise InputError(f"parameter {name!r} is varied by the {what}; do not set it")
+    if levels not in (1, 2, 3):
+        raise InputError("levels must be 1, 2 or 3")
+    lo = 0.0 if lo is None else float(lo)
+    through, hi, step = float(through), float(hi), float(step)
+    if not all(math.isfinite(v) for v in (lo, hi, through)) or not lo < through <= hi:
+        raise InputError(f"need finite lo < through <= hi, not lo={lo:g}, through="
+                         f"{through:g}, hi={hi:g}")
+    if not (math.isfinite(step) and step > 0):
+        raise InputError(f"step must be > 0, not {step!r}")
+    return n, sc, md, params, lo, through, hi, step
+
+
 def fold_curve(scene="volvox", model="classical", param: str = "k", param2: str = "w", *,
                through: float = 0.8, lo: float | None = None, hi: float = 0.9,
                step: float = 0.1, n: int = DEFAULT_N, levels: int = 3,
@@ -485,26 +512,8 @@ def fold_curve(scene="volvox", model="classical", param: str = "k", param2: str 
     solves become singular (a branch point), or where it cannot be followed: ``ends``
     says which."""
     t0 = time.perf_counter()
-    n = check_n(n)
-    sc, md = get_scene(scene), get_model(model)
-    for name in (param, param2):
-        if name not in sc.names:
-            raise InputError(f"scene {sc.name!r} has no parameter {name!r}")
-    if param == param2:
-        raise InputError("the two parameters of a fold curve must differ")
-    params = dict(params or {})
-    for name in (param, param2):
-        if name in params:
-            raise InputError(f"parameter {name!r} is varied by the fold curve; do not set it")
-    if levels not in (1, 2, 3):
-        raise InputError("levels must be 1, 2 or 3")
-    lo = 0.0 if lo is None else float(lo)
-    through, hi, step = float(through), float(hi), float(step)
-    if not all(math.isfinite(v) for v in (lo, hi, through)) or not lo < through <= hi:
-        raise InputError(f"need finite lo < through <= hi, not lo={lo:g}, through="
-                         f"{through:g}, hi={hi:g}")
-    if not (math.isfinite(step) and step > 0):
-        raise InputError(f"step must be > 0, not {step!r}")
+    n, sc, md, params, lo, through, hi, step = checked_curve_input(
+        "fold curve", scene, model, param, param2, n, levels, params, lo, through, hi, step)
     p0 = sc.resolve(params, **{param2: through, param: 0.0})
     nodes = make_mesh(sc, p0, n)
     for j in range(1, levels):  # the coarse meshes must exist and resolve the scene

@@ -28,11 +28,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError, SolverError
-from ..problem.models import get_model
-from ..problem.scenes import get_scene
-from ..solvers.cascade import DEFAULT_N, check_n
+from ..solvers.cascade import DEFAULT_N
 from ..solvers.extrapolation import extrapolate
-from .foldcurve import ShellFamily
+from .foldcurve import ShellFamily, checked_curve_input
 from .levels import LevelSystem
 
 __all__ = ["MaxwellCurve", "MaxwellCurvePoint", "maxwell_curve"]
@@ -212,26 +210,10 @@ def maxwell_curve(scene="volvox", model="classical", param: str = "k", param2: s
     from .trace import trace
 
     t0 = time.perf_counter()
-    n = check_n(n)
-    sc, md = get_scene(scene), get_model(model)
-    for name in (param, param2):
-        if name not in sc.names:
-            raise InputError(f"scene {sc.name!r} has no parameter {name!r}")
-    if param == param2:
-        raise InputError("the two parameters of a Maxwell curve must differ")
-    params = dict(params or {})
-    for name in (param, param2):
-        if name in params:
-            raise InputError(f"parameter {name!r} is varied by the Maxwell curve; do not set it")
-    if levels not in (1, 2, 3):
-        raise InputError("levels must be 1, 2 or 3")
-    lo = 0.0 if lo is None else float(lo)
-    through, hi, step = float(through), float(hi), float(step)
-    if not all(math.isfinite(v) for v in (lo, hi, through)) or not lo < through <= hi:
-        raise InputError(f"need finite lo < through <= hi, not lo={lo:g}, through="
-                         f"{through:g}, hi={hi:g}")
-    if not (math.isfinite(step) and step > 0) or not (math.isfinite(merge) and merge > 0):
-        raise InputError("step and merge must be > 0")
+    n, sc, md, params, lo, through, hi, step = checked_curve_input(
+        "Maxwell curve", scene, model, param, param2, n, levels, params, lo, through, hi, step)
+    if not (math.isfinite(merge) and merge > 0):
+        raise InputError(f"merge must be > 0, not {merge!r}")
     fams = [ShellFamily(sc, md, param, param2, params, n, j) for j in range(levels)]
     br = trace(sc, md, param, 0.0, stop, n=n, params={**params, param2: through},
                levels=1, progress=False)
