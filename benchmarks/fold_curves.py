@@ -49,10 +49,12 @@ def main(argv=None):
                 for w in (0.7, 0.8, 0.9):
                     br = casshell.trace("volvox", model, "k", 0.0, 12.0, w=w, levels=1,
                                         progress=False)
-                    for d, k in fc.folds_at(w):
-                        f = min(br.folds, key=lambda f: abs(f.d - d))
+                    on_curve = fc.folds_at(w)  # every fold of the trace is on a curve
+                    for f in br.folds:
+                        d, k = min(on_curve, key=lambda q: abs(q[0] - f.d))
                         agree.append({"w": w, "k_curve": k, "k_trace": f.value,
-                                      "difference_k": abs(k - f.value), "d": d})
+                                      "difference_k": abs(k - f.value), "d": d,
+                                      "curve_folds_at_w": len(on_curve)})
                 out["one_parameter_folds"] = agree
             else:
                 cusps[model] = c
