@@ -233,18 +233,28 @@ class Continuer:
                 max_iter: int = 10, derivative: bool = True) -> State | None:
         """Newton on [F; <W tau, w - wp> - ds] from w0; None if it does not converge or
         its end point is not accepted."""
-        t0 = time.perf_counter()
         row = self.W * tau
+        return self._bordered_newton(w0, lambda w: (row @ (w - wp) - ds, row), max_iter,
+                                     derivative, 1e-12 * (1 + abs(ds)))
+
+    def _bordered_newton(self, w0: np.ndarray, constraint, max_iter: int, derivative: bool,
+                         tol: float) -> State | None:
+        """Newton on [F(z; mu); c(w)] = 0 from w0 for ``constraint(w) -> (c, dc/dw)``:
+        it stops on a predicted convergence that the acceptance rule confirms with
+        |c| <= tol, and the accepted state keeps the last factorisation (``near``, with
+        ``derivative``) for a tangent solved next."""
+        t0 = time.perf_counter()
         system = self.system
         memo = _Memo(lambda w: system.evaluate(w, derivative))
 
         def linearise(w):
             P = memo(w)
-            G = np.append(P.F, row @ (w - wp) - ds)
-            return G, lambda rhs: self._solve_bordered(P, row, rhs, enough=NEWTON_SOLVE_TOL)
+            c, row = constraint(w)
+            return np.append(P.F, c), lambda rhs: self._solve_bordered(
+                P, row, rhs, enough=NEWTON_SOLVE_TOL)
 
-        def confirm(w):  # the acceptance by the tolerances, and the arclength row
-            return abs(row @ (w - wp) - ds) <= 1e-12 * (1 + abs(ds)) and self._confirm(w, memo(w))
+        def confirm(w):
+            return abs(constraint(w)[0]) <= tol and self._confirm(w, memo(w))
 
         self._last_factor = None
         out = newton(w0, linearise, max_iter, confirm=confirm)
@@ -281,33 +291,9 @@ class Continuer:
     def solve_constrained(self, w0: np.ndarray, constraint, max_iter: int = 10) -> State | None:
         """Newton on [F(z; mu); c(w)] = 0 from w0, for a scalar constraint ``constraint(w)
         -> (c, dc/dw)`` that replaces the arclength row (e.g. d(z) = d*, which
-        parametrises a branch by d where it folds in mu).  Like :meth:`correct`: it
-        stops on a confirmed predicted convergence, and the state keeps the last
-        factorisation (``near``) for a tangent solved next."""
-        t0 = time.perf_counter()
-        system = self.system
-        memo = _Memo(lambda w: system.evaluate(w, True))
-
-        def linearise(w):
-            P = memo(w)
-            c, row = constraint(w)
-            return np.append(P.F, c), lambda rhs: self._solve_bordered(
-                P, row, rhs, enough=NEWTON_SOLVE_TOL)
-
-        def confirm(w):
-            c, _ = constraint(w)
-            return abs(c) <= 1e-12 and self._confirm(w, memo(w))
-
-        self._last_factor = None
-        out = newton(w0, linearise, max_iter, confirm=confirm)
-        if out is None:
-            return None
-        w, it = out
-        st = self._accepted(w, memo(w), it, t0)
-        if st is not None:
-            st.near = self._last_factor
-        self._last_factor = None
-        return st
+        parametrises a branch by d where it folds in mu); like :meth:`correct`, the
+        state keeps the last factorisation for a tangent solved next."""
+        return self._bordered_newton(w0, constraint, max_iter, True, 1e-12)
 
     def solve_at(self, w0: np.ndarray, max_iter: int = 10) -> State | None:
         """Newton at the fixed parameter w0[-1] from w0 (no predictor)."""

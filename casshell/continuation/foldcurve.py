@@ -166,6 +166,14 @@ class FoldCurve:
                 "ends": [dict(e) for e in self.ends], "seconds": self.seconds}
 
 
+def start_on(lv: LevelSystem, ctx: LevelSystem, st) -> np.ndarray:
+    """w on lv from a state st of ctx: the same w, or interpolated to lv's mesh."""
+    if ctx is lv:
+        return st.w.copy()
+    s = ctx.system
+    return LevelSystem(lv.system, fine=s).restrict(s.x_of(st), s.kkt.z.multipliers(st.w[:-1]))
+
+
 class ShellFamily:
     """The scene's continuation systems in ``param`` at values of ``param2``, on the
     mesh ``level`` (0: n intervals, 1: n/2, 2: n/4; nested at each param2)."""
@@ -198,14 +206,7 @@ class ShellFamily:
             lv = self.context(v2)
         except InputError:  # param2 out of the scene's range, or a mesh that does not
             return None     # resolve the scene there
-        if seed.ctx is lv:
-            w0 = seed.state.w.copy()
-        else:
-            x, lam = seed.state if isinstance(seed.state, tuple) else (
-                seed.ctx.system.x_of(seed.state),
-                seed.ctx.system.kkt.z.multipliers(seed.state.w[:-1]))
-            w0 = LevelSystem(lv.system, fine=seed.ctx.system).restrict(x, lam)
-        st = lv.at_coordinate(w0, seed.k, coord, c)
+        st = lv.at_coordinate(start_on(lv, seed.ctx, seed.state), seed.k, coord, c)
         if st is None:
             return None
         try:
@@ -543,7 +544,6 @@ def fold_curve(scene="volvox", model="classical", param: str = "k", param2: str 
             if a.coord == b.coord == "d" and min(a.d, b.d) < cusp_fine.d < max(a.d, b.d):
                 main.insert(i + 1, cusp_fine)
                 break
-        pieces[0] = main
     per_point = [[p] for p in main]
     where = [0] * len(main) + [i for i, pc in enumerate(pieces[1:], 1) for _ in pc]
     per_point += [[p] for pc in pieces[1:] for p in pc]
@@ -657,8 +657,8 @@ def _cusp_near(fam, seed: Probe, d0: float, v20: float, delta: float) -> Probe |
         last = q
     for _ in range(8):
         w = [p.v2 for p in pts]
-        lowest = int(np.argmin(w)) if w[1] < w[0] or w[-2] < w[-1] else None
-        i = int(np.argmin(w)) if lowest is not None else int(np.argmax(w))
+        minimum = w[1] < w[0] or w[-2] < w[-1]
+        i = int(np.argmin(w) if minimum else np.argmax(w))
         if 0 < i < len(pts) - 1:
             return _extremum(fam, pts)
         edge = pts[i]
@@ -721,9 +721,7 @@ def cusp_curve(scene="volvox", model="classical", param: str = "k", param2: str 
             hist = trial[-2:]
             found[target] = (_point(hist[-1][1], Cusp), hist[-1][1])
         ends.append({"side": "up" if side and side[0] > start else "down", "reason": why})
-    vals = [v for v in values]
-    if start not in vals:
-        vals = sorted(vals + [start])
+    vals = values if start in values else sorted(values + [start])
     out = CuspCurve(sc, md, param, param2, param3, params, n, vals,
                     [found[v][0] if v in found else None for v in vals], levels,
                     time.perf_counter() - t0, ends)

@@ -99,10 +99,6 @@ class LevelSystem:
 
         return constraint
 
-    def d_constraint(self, target: float):
-        """The constraint d(z) = target, as (value, gradient over w)."""
-        return self.constraint("d", target)
-
     def tangent_in(self, st: State, name: str = "d") -> np.ndarray:
         """dw/dc along the branch at st parametrised by the coordinate c = ``name``:
         [J, F_mu; grad c, 0] tau = e (exact; st needs F_mu)."""

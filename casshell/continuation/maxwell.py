@@ -30,7 +30,7 @@ import numpy as np
 from ..errors import InputError, SolverError
 from ..solvers.cascade import DEFAULT_N
 from ..solvers.extrapolation import extrapolate
-from .foldcurve import ShellFamily, checked_curve_input
+from .foldcurve import ShellFamily, checked_curve_input, start_on
 from .levels import LevelSystem
 
 __all__ = ["MaxwellCurve", "MaxwellCurvePoint", "maxwell_curve"]
@@ -100,15 +100,6 @@ class MaxwellCurve:
                 "ends": [dict(e) for e in self.ends], "seconds": self.seconds}
 
 
-def _start(lv: LevelSystem, ctx: LevelSystem, st) -> np.ndarray:
-    """w on lv from a state on ctx (the same, or interpolated to lv's mesh)."""
-    if ctx is lv:
-        return st.w.copy()
-    s = ctx.system
-    x, lam = s.x_of(st), s.kkt.z.multipliers(st.w[:-1])
-    return LevelSystem(lv.system, fine=s).restrict(x, lam)
-
-
 def _pair_at(fam: ShellFamily, v2: float, seed: _Pair, k0: float, k1: float,
              tol: float = _K_TOL) -> _Pair | None:
     """The Maxwell point at param2 = v2: the root of E_a(k) - E_b(k) by the secant
@@ -117,7 +108,7 @@ def _pair_at(fam: ShellFamily, v2: float, seed: _Pair, k0: float, k1: float,
         lv = fam.context(v2)
     except InputError:
         return None
-    starts = [_start(lv, seed.ctx, st) for st in seed.states]
+    starts = [start_on(lv, seed.ctx, st) for st in seed.states]
 
     def both(k):
         out = []
