@@ -139,13 +139,13 @@ class ToyCuspFamily:
             self._cache[a] = (sys_, Continuer(sys_))
         return self._cache[a]
 
-    def probe(self, a, seed, d, coord="d"):
+    def probe(self, a, seed, d, coord="d", start=None):
         import numpy as np
 
         from casshell.continuation.foldcurve import Probe
 
         sys_, cont = self.context(a)
-        w0 = seed.state.w.copy()
+        w0 = (seed.state.w if start is None else start).copy()
         row = np.array([1.0, 0.0, 0.0, 0.0])
         st = cont.solve_constrained(w0, lambda w: (w[0] - d, row))
         if st is None:

@@ -46,6 +46,21 @@ def test_fold_curve_meets_the_one_parameter_folds(classical_curve):
             assert abs(f.value - k) < 1e-8 and abs(f.d - d) < 1e-5
 
 
+def test_fold_curve_ends_at_the_range_and_keeps_its_folds_there():
+    """A piece ends with a fold at param2 = hi exactly; the folds at hi (a start of
+    piece 1 and the end of piece 0) are those of the trace at hi."""
+    fc = casshell.fold_curve("volvox", "classical", n=200, levels=1, hi=0.9)
+    at_hi = [e for e in fc.ends if e["reason"] == "range" and e["value2"] > 0.85]
+    assert len(at_hi) == 2 and all(abs(e["value2"] - 0.9) < 1e-10 for e in at_hi)
+    br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=200, w=0.9, levels=1,
+                        progress=False)
+    on_curve = fc.folds_at(0.9)
+    assert len(on_curve) == 2
+    for f in br.folds:
+        d, k = min(on_curve, key=lambda q: abs(q[0] - f.d))
+        assert abs(f.value - k) < 1e-8
+
+
 def test_cusp_is_the_critical_width(classical_curve):
     cw = casshell.critical_width("volvox", "classical", n=200, bracket=(0.55, 0.62),
                                  error_estimate=False, progress=False, xtol=1e-10)

@@ -42,8 +42,8 @@ from .system import ShellSystem
 __all__ = ["FoldCurve", "FoldCurvePoint", "Cusp", "CuspCurve", "fold_curve", "cusp_of",
            "cusp_curve", "ShellFamily"]
 
-_SECANT_TOL = 1e-12  # estimated relative error of param2 that ends the secant iteration
-_COARSE_TOL = 1e-10  # the same on the coarse meshes: their values enter the extrapolation
+_SECANT_TOL = 1e-11  # estimated relative error of param2 that ends the secant iteration
+_COARSE_TOL = 1e-9  # the same on the coarse meshes: their values enter the extrapolation
 #                      only through differences of 1e-7 and more (the error bars)
 _SECANT_ITER = 30
 
@@ -62,6 +62,7 @@ class Probe:
     ctx: object = None
     state: object = None
     rate: float = math.nan  # d slope / d sigma of the secant search that found it
+    rate_v2: float = math.nan  # d slope / d param2 at fixed c, estimated from rate
     coord: str = "d"
     r: float = math.nan
     cross: float = 0.0
@@ -136,9 +137,20 @@ class FoldCurve:
         if fine is None:
             raise InputError("exact folds need the fold curve computed in this process")
         out = []
+
+        def on(p):  # a computed point at v2 (a piece's end at lo or hi)
+            return abs(p.v2 - v2) <= 1e-10 * (1 + abs(v2))
+
+        def add(p):
+            if not any(abs(p.d - d) < 1e-9 and abs(p.k - k) < 1e-9 for d, k in out):
+                out.append((p.d, p.k))
+
         for piece in fine:
+            for p in piece:
+                if on(p):
+                    add(p)
             for a, b in zip(piece[:-1], piece[1:]):
-                if (a.v2 - v2) * (b.v2 - v2) > 0 or a.v2 == b.v2:
+                if (a.v2 - v2) * (b.v2 - v2) > 0 or a.v2 == b.v2 or on(a) or on(b):
                     continue
                 coord = a.coord if a.coord == b.coord else "d"
                 pa, pb = a, b
@@ -152,9 +164,8 @@ class FoldCurve:
                     pa, pb = pb, pc
                     if abs(pb.v2 - v2) <= 1e-13 or abs(pb.at(coord) - pa.at(coord)) <= 1e-14:
                         break
-                if abs(pb.v2 - v2) <= 1e-10 and not any(
-                        abs(pb.d - d) < 1e-9 and abs(pb.k - k) < 1e-9 for d, k in out):
-                    out.append((pb.d, pb.k))
+                if on(pb):
+                    add(pb)
         return out
 
     def summary(self) -> dict:
@@ -200,13 +211,19 @@ class ShellFamily:
             self._cache[v2] = LevelSystem(system)
         return self._cache[v2]
 
-    def probe(self, v2: float, seed: Probe, c: float, coord: str = "d") -> Probe | None:
+    def probe(self, v2: float, seed: Probe, c: float, coord: str = "d",
+              start: np.ndarray | None = None) -> Probe | None:
+        """The solve at (param2 = v2, coord = c) from the state of ``seed``, or from
+        ``start`` (w on this family's mesh, e.g. extrapolated from two probes)."""
         self.probes += 1
         try:
             lv = self.context(v2)
         except InputError:  # param2 out of the scene's range, or a mesh that does not
             return None     # resolve the scene there
-        st = lv.at_coordinate(start_on(lv, seed.ctx, seed.state), seed.k, coord, c)
+        if start is None:
+            st = lv.at_coordinate(start_on(lv, seed.ctx, seed.state), seed.k, coord, c)
+        else:
+            st = lv.at_coordinate(start, float(start[-1]), coord, c)
         if st is None:
             return None
         try:
@@ -224,19 +241,21 @@ class ShellFamily:
 
     def first_folds(self, through: float, stop: float) -> list[Probe]:
         """Probes at the first two folds of the one-parameter trace at param2 = through."""
-        out = self.folds_of(through, stop)
+        out = self.folds_of(through, stop, count=2)
         if len(out) < 2:
             raise SolverError(f"the branch at {self.param2} = {through:g} has "
                               f"{len(out)} fold(s): start the fold curve where it has two")
         return out[:2]
 
-    def folds_of(self, through: float, stop: float) -> list[Probe]:
+    def folds_of(self, through: float, stop: float, count: int | None = None) -> list[Probe]:
         """Probes at the folds of the one-parameter trace at param2 = through (from 0 to
-        ``stop`` in param), on this family's mesh."""
+        ``stop`` in param, or to its ``count``-th fold), on this family's mesh."""
+        from .events import after_folds
         from .trace import trace
 
         br = trace(self.scene, self.model, self.param, 0.0, stop, n=self.n,
-                   params={**self.params, self.param2: through}, levels=1, progress=False)
+                   params={**self.params, self.param2: through}, levels=1, progress=False,
+                   stop_when=[after_folds(count)] if count else ())
         lv = self.context(through)
         out = []
         for f in br.folds:
@@ -258,6 +277,16 @@ def _secant(fam, g_at, seed: Probe, a: float = 0.0, b: float = 1e-4,
     The second point is b, or the Newton step from a if ``rate`` (an estimate of
     d slope / d sigma, from a neighbouring search) is given."""
     da, va = g_at(a)
+    # the search's param2 component per unit sigma: with the search along the gradient
+    # of k'(c) (a fold search in param2, or a walk's search normal to the curve) the
+    # rate in param2 at fixed c is rate times it
+    nw = g_at(a + 1.0)[1] - va
+
+    def found_at(p, r):
+        p.rate = r
+        p.rate_v2 = r * nw if nw else math.nan
+        return p
+
     pa = fam.probe(va, seed, da, coord)
     if pa is None:
         return None
@@ -266,8 +295,7 @@ def _secant(fam, g_at, seed: Probe, a: float = 0.0, b: float = 1e-4,
         if 0 < abs(step) <= reach:
             b = a + step
         if pa.slope == 0:
-            pa.rate = rate
-            return pa
+            return found_at(pa, rate)
     db, vb = g_at(b)
     pb = fam.probe(vb, pa, db, coord)
     if pb is None:
@@ -283,7 +311,16 @@ def _secant(fam, g_at, seed: Probe, a: float = 0.0, b: float = 1e-4,
         if not math.isfinite(sc) or abs(sc) > reach:
             return None
         dc, vc = g_at(sc)
-        pc = fam.probe(vc, pb, dc, coord)
+        if abs(vc - g_at(sb)[1]) + abs(dc - g_at(sb)[0]) <= tol * (1 + abs(vc)):
+            # the next step, pb's error, is below tol
+            return found_at(pb, found if math.isfinite(found) else rate)
+        # the start: the states of a and b extrapolated linearly in sigma to sc (on one
+        # mesh size, node by node: the nodes move smoothly with param2)
+        wa, wb = pa.state.w, pb.state.w
+        start = wb + (wb - wa) * ((sc - sb) / (sb - sa)) if len(wa) == len(wb) else None
+        pc = fam.probe(vc, pb, dc, coord, start=start)
+        if pc is None and start is not None:  # the extrapolation overshot: from b
+            pc = fam.probe(vc, pb, dc, coord)
         if pc is None:
             return None
         step, prev = abs(sc - sb), abs(sb - sa)
@@ -292,8 +329,7 @@ def _secant(fam, g_at, seed: Probe, a: float = 0.0, b: float = 1e-4,
         # order is 1.6): sc is accepted once that, not the step itself, is below tol
         if step * min(1.0, step / prev if prev else 1.0) <= tol * (1 + abs(vc)) \
                 or pb.slope == 0:
-            pb.rate = found if math.isfinite(found) else rate
-            return pb
+            return found_at(pb, found if math.isfinite(found) else rate)
     return None
 
 
@@ -316,8 +352,8 @@ def _walk(fam, start: Probe, direction: tuple, lo: float, hi: float, step: float
     ``start`` (to ``target`` if given), c the branch coordinate: d, or the mean radius r
     where d is nearly stationary along the branch (|dr/dd| > 1 switches to r,
     |dd/dr| > 1 back); each step a secant search along the normal of the secant
-    direction.  Returns the points and why the side ended: ``"range"`` (the first point
-    past [lo, hi]), ``"turn"`` (param2 turns back towards where it came from: another
+    direction.  Returns the points and why the side ended: ``"range"`` (a last point
+    at param2 = lo or hi, found by a search in c at that value), ``"turn"`` (param2 turns back towards where it came from: another
     cusp, beyond which the folds need not be those of the starting branch),
     ``"singular"`` (the solves at fixed (c, param2) become singular: the rate of change
     of k'(c) along the search grows geometrically, by 1.8 or more per point at four
@@ -365,9 +401,16 @@ def _walk(fam, start: Probe, direction: tuple, lo: float, hi: float, step: float
             if ds < step * 1e-3:
                 return pts, "failed"
             continue
-        pts.append(new)
-        if target is None and not lo <= new.v2 <= hi:
+        if target is None and not lo <= new.v2 <= hi:  # the end at param2 = lo or hi:
+            bound = hi if new.v2 > hi else lo               # a search in c at fixed param2
+            u = (bound - last.v2) / (new.v2 - last.v2)
+            c0 = last.at(coord) + u * (new.at(coord) - last.at(coord))
+            if abs(last.v2 - bound) > 1e-9 * (1 + abs(bound)):  # (not already there)
+                end = _secant(fam, lambda sg: (c0 + sg, bound), new if u > 0.5 else last,
+                              0.0, 1e-4, reach=ds, coord=coord)
+                pts.append(end if end is not None else new)
             return pts, "range"
+        pts.append(new)
         if target is None and len(pts) >= 3 and (new.v2 - last.v2) * (pts[1].v2 - pts[0].v2) < 0:
             return pts, "turn"
         rates = [abs(p.rate) for p in pts[-5:]]
@@ -508,8 +551,8 @@ def fold_curve(scene="volvox", model="classical", param: str = "k", param2: str 
     ``param2 = through`` and runs through the cusp between them; with ``others``, every
     fold of the branch at ``param2 = hi`` not on piece 0 starts a further piece (a fold
     curve that reaches the branch from a part of the solution set not connected to it
-    at ``through``).  Each side ends with its first point past [lo, hi] (so that the
-    range's ends are bracketed), where param2 turns back (a second cusp), where the
+    at ``through``).  Each side ends at param2 = lo or hi (a last fold found at that
+    value), where param2 turns back (a second cusp), where the
     solves become singular (a branch point), or where it cannot be followed: ``ends``
     says which."""
     t0 = time.perf_counter()
@@ -558,6 +601,8 @@ def fold_curve(scene="volvox", model="classical", param: str = "k", param2: str 
                 c = prev.at(prev.coord)
                 shift = 2 * shifts[-1] - shifts[-2] if len(shifts) >= 2 else \
                     (shifts[-1] if shifts else 0.0)
+                if math.isfinite(prev.rate_v2):  # the finer mesh's, at the same point
+                    rate = prev.rate_v2
                 q = _fold_at(fam, c, prev.v2 + shift, prev.v2 + shift + 1e-6, prev, rate,
                              prev.coord, tol=_COARSE_TOL)
                 if q is None and shift:
