@@ -257,7 +257,8 @@ class Continuer:
             return abs(constraint(w)[0]) <= tol and self._confirm(w, memo(w))
 
         self._last_factor = None
-        out = newton(w0, linearise, max_iter, confirm=confirm)
+        out = newton(w0, linearise, max_iter, confirm=confirm,
+                     scale=getattr(system, "step_scale", None))
         if out is None:
             return None
         w, it = out
@@ -318,7 +319,9 @@ class Continuer:
             w = np.append(z, mu)
             return self._confirm(w, checked(w))
 
-        out = newton(w0[:-1], linearise, max_iter, confirm=confirm)
+        scale = getattr(system, "step_scale", None)
+        out = newton(w0[:-1], linearise, max_iter, confirm=confirm,
+                     scale=None if scale is None else scale[:-1])
         if out is None:
             return None
         w = np.append(out[0], mu)
@@ -388,13 +391,15 @@ class Continuer:
 
     def follow(self, st: State, direction: float, start: float, stop: float, *,
                step: float, max_step: float, min_step: float, max_points: int,
-               max_angle: float, on_point=None) -> Followed:
+               max_angle: float, on_point=None, orient: np.ndarray | None = None) -> Followed:
         """Pseudo-arclength continuation from st towards ``stop``.  ``on_point(state,
         tangent, followed)`` is called at every accepted point (not the first, nor the
-        end point at ``stop``); a true return value (a reason) stops the curve there."""
+        end point at ``stop``); a true return value (a reason) stops the curve there.
+        ``orient``: the direction the first tangent is oriented along (default the
+        parameter's ``direction``; a curve continued past a fold needs its own)."""
         span = abs(stop - start)
         cos_min = math.cos(math.radians(max_angle))
-        tau = self.tangent(self.full(st), direction * self.unit_mu())
+        tau = self.tangent(self.full(st), direction * self.unit_mu() if orient is None else orient)
         out = Followed([st], [tau])
         ds = step
         root_w = math.sqrt(self.W[-1])

@@ -25,6 +25,7 @@ import numpy as np
 from ..app.progress import Progress
 from ..discrete.mesh import MeshSpec, check_resolution
 from ..errors import CasshellWarning, InputError, SolverError
+from ..problem.contact import contact_spec
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
 from ..results import versions
@@ -158,7 +159,7 @@ def constriction_value(scene, p: Mapping[str, float], param: str, start: float,
 def trace(scene=None, model=None, param: str = "k", start: float | None = None,
           stop: float = 12.0, *, n: int | None = None, params: Mapping | None = None,
           options: TraceOptions | None = None, start_from=None, index: int = -1,
-          stop_when: Sequence = (), **kw) -> Branch:
+          stop_when: Sequence = (), contact=None, **kw) -> Branch:
     """Follow equilibria of ``scene`` as ``param`` goes from ``start`` to ``stop``.
 
     Parameters
@@ -245,6 +246,18 @@ def trace(scene=None, model=None, param: str = "k", start: float | None = None,
         if lim is not None:
             stop = lim
             limit_msg = f"stopped at the constriction limit: max|eta| = {level:g} at {param} = {lim:.6g}"
+    spec = contact_spec(contact)
+    if spec is not None:
+        if options.method != "arclength" or origin is not None:
+            raise InputError("a trace with contact needs method='arclength' and starts from "
+                             "the undeformed shape (no start_from)")
+        if options.levels not in (None, 1):
+            raise InputError("a trace with contact runs on one mesh (levels=1): its points "
+                             "have no error bar yet")
+        from .contacttrace import trace_contact
+
+        return trace_contact(sc, md, param, p0, float(start), float(stop), n, options, spec,
+                             limit_msg, derived, tuple(stop_when))
     if options.method == "natural":
         if origin is not None or stop_when:
             raise InputError("start_from and stop_when need method='arclength'")

@@ -155,6 +155,20 @@ class KKTSystem:
                       for kind, b in CELL_ROWS.items()}
         self._to_Fmu = _selection(cz[keep], full.flat("dgrad", n)[keep], (N, full.size * n))
 
+    def cell_hessian_data(self, hess: np.ndarray) -> np.ndarray:
+        """J's nonzeros (in the order of :attr:`KKTPoint.data`) of extra per-cell terms
+        of the Hessian of the Lagrangian, ``hess`` of shape (5, 5, n) in the cells'
+        local order :data:`LOCAL` (a contact constraint's curvature)."""
+        full = CELL_ROWS["full"]
+        out = np.zeros((full["dg"].stop, self.disc.n))
+        out[full["hess"]] = np.asarray(hess).transpose(1, 0, 2).reshape(NL * NL, -1)
+        return self._to_J @ out.ravel()
+
+    def units(self, P: KKTPoint) -> np.ndarray:
+        """Per free unknown: the unit of its entry of F in the relative stationarity
+        measure (the magnitudes of the terms that cancel in it)."""
+        return self._units(P)
+
     def factor(self, P: KKTPoint) -> "Factored":
         """P.J ready to solve with (see :class:`Factored`)."""
         return Factored(self, P)

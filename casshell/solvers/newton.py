@@ -74,7 +74,8 @@ def predicted_converged(dw: np.ndarray, w: np.ndarray, last_step: float) -> bool
 
 def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
            loose_tol: float | None = None,
-           confirm: Callable[[np.ndarray], bool] | None = None) -> tuple[np.ndarray, int] | None:
+           confirm: Callable[[np.ndarray], bool] | None = None,
+           scale: np.ndarray | None = None) -> tuple[np.ndarray, int] | None:
     """Newton's method from w0: ``(w, iterations)``, or None if it fails.
 
     ``linearise(w)`` returns ``(G, solve)``: the residual at w and a function solving the
@@ -83,7 +84,10 @@ def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
     loose solve on the way of a homotopy), instead of :func:`converged_step`.
     ``confirm(w)``: the caller's acceptance of a point; given, the iteration also stops
     where :func:`predicted_converged` says so and ``confirm`` accepts (one iteration
-    fewer than :func:`converged_step` needs, typically), and goes on where it does not."""
+    fewer than :func:`converged_step` needs, typically), and goes on where it does not.
+    ``scale``: weights of the unknowns in the step tests (0: an unknown whose update
+    does not decide convergence, such as contact forces that the rounding leaves
+    undetermined along a spurious mode: the residual, checked by the caller, does)."""
     w = np.array(w0, dtype=float)
     last_res, last_step = np.inf, np.inf
     for it in range(1, max_iter + 1):
@@ -99,14 +103,16 @@ def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
         w = w + dw
         if not np.all(np.isfinite(w)):
             return None
+        dm, wm = (dw, w) if scale is None else (dw * scale, w * scale)
         if loose_tol is not None:
-            if np.max(np.abs(dw)) <= loose_tol * (1 + np.max(np.abs(w))):
+            if np.max(np.abs(dm)) <= loose_tol * (1 + np.max(np.abs(wm))):
                 return w, it
-        elif converged_step(dw, w, last_step):
+        elif converged_step(dm, wm, last_step):
+            if confirm is None or confirm(w):  # (else the residual is not there yet:
+                return w, it                   # unknowns left out of the step test)
+        elif confirm is not None and predicted_converged(dm, wm, last_step) and confirm(w):
             return w, it
-        elif confirm is not None and predicted_converged(dw, w, last_step) and confirm(w):
-            return w, it
-        last_step = float(np.max(np.abs(dw)))
+        last_step = float(np.max(np.abs(dm)))
     return None
 
 

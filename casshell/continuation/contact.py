@@ -1,0 +1,454 @@
+"""The KKT equations with contact: a :class:`ContactSystem` for the continuation core.
+
+For an active set of gaps (:mod:`casshell.discrete.contact`) the equilibrium solves
+
+    min  c E(x)   subject to   g(x) = 0 (compatibility),   gamma_a(X) = 0 (a active),
+
+with the points' coordinates ``X`` as auxiliary unknowns tied to the midline by
+``X = p(x) + u zeta`` (rt at a node is an unknown; zt is the sum of the cell terms
+after it; ``zeta`` the translation along the axis, an unknown only while a wall is
+touched).  With multipliers ``lam`` (compatibility), ``pi`` (the coordinates) and
+``nu`` (the gaps, the contact forces) the Lagrangian is
+
+    L = c E + lam.g + pi.(p(x) + u zeta - X) - nu.gamma(X),
+
+and the unknowns of Newton's method are ``(z, X, pi, nu, zeta)`` with the scene
+parameter ``mu`` last.  Its Jacobian is sparse: the banded KKT matrix of the shell
+(plus the cell terms of the curvature of zt weighted by pi) and a border of as many
+rows as the contact has coordinates.  Solves eliminate the border with the banded
+factorisation and a small dense Schur complement (:class:`ContactFactor`), whose
+inertia with the banded one's gives the stability by Haynsworth's additivity; the
+sparse matrix itself is there for the continuation core's refinements and fallbacks.
+The multipliers ``nu`` are the contact forces: a gap of positive ``nu`` pushes, and
+``(2 pi t / c) nu`` is the force of the ring of that node (virtual work), so that the
+pressure on the deformed midsurface is that over the node's share of its area
+(:meth:`ContactSystem.pressure`).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sps
+
+from ..discrete.contact import GAP_POINTS, ContactGeometry, Gap
+from ..discrete.kkt import KKTPoint
+from ..solvers.newton import Acceptance, STATIONARITY_TOL, accept, turning
+
+__all__ = ["ContactSystem", "ContactPoint", "ContactFactor"]
+
+
+class ContactPoint(KKTPoint):
+    """A :class:`KKTPoint` of a ContactSystem, with the parts its factorisation needs."""
+
+    def __init__(self, F, J, Fmu, base: KKTPoint, hb: KKTPoint, D, S, Gp, gaps, units):
+        super().__init__(F, J, Fmu, cells=base.cells, energies=base.energies)
+        self.base, self.hb, self.D, self.S, self.Gp = base, hb, D, S, Gp
+        self.gap_values = gaps
+        self.units = units
+
+
+class ContactSystem:
+    """The shell's KKT equations (``base``, a :class:`ShellSystem`) with the active gaps
+    ``gaps`` as equality constraints (module docstring); ``zeta``: the translation
+    along the axis (held at this value unless a wall gap is active)."""
+
+    def __init__(self, base, geometry: ContactGeometry, gaps, zeta: float = 0.0,
+                 smoothing: float | None = None):
+        self.base, self.geometry = base, geometry
+        self.gaps = list(gaps)
+        self.smoothing = smoothing
+        self.zeta = float(zeta)
+        self.free_zeta = any(g.kind == "wall" for g in self.gaps)
+        pts = sorted({p for g in self.gaps for p in g.points})
+        self.pnodes = np.array(pts, dtype=int)
+        self._where = {p: a for a, p in enumerate(pts)}
+        K = base.kkt
+        self.N, self.nf, self.m = K.z.N, base.nf, base.m
+        self.k, self.mc, self.o = 2 * len(pts), len(self.gaps), int(self.free_zeta)
+        N, k, mc, o = self.N, self.k, self.mc, self.o
+        self.sP, self.sPi = slice(N, N + k), slice(N + k, N + 2 * k)
+        self.sNu = slice(N + 2 * k, N + 2 * k + mc)
+        self.sZ = slice(N + 2 * k + mc, N + 2 * k + mc + o)
+        self.size = N + 2 * k + mc + o
+        W = np.zeros(self.size + 1)
+        W[:N] = base.W[:N]
+        W[-1] = base.W[-1]
+        if o:
+            W[self.sZ] = 1.0 / self.nf
+        self.W = W
+        # Newton's step tests leave out the coordinates' and the gaps' multipliers: node
+        # forces against a smooth wall or sheet have a spurious alternating mode that
+        # the rounding leaves undetermined at about 1e-6 relative on fine meshes
+        # (the residual, which the acceptance checks, is at rounding level)
+        self.step_scale = np.ones(self.size + 1)
+        self.step_scale[self.sPi] = 0.0
+        self.step_scale[self.sNu] = 0.0
+        self.uz = np.zeros(k)
+        self.uz[1::2] = 1.0
+        self._structure()
+        self._coords = [np.array([[2 * self._where[p], 2 * self._where[p] + 1] for p in g.points]).ravel()
+                        for g in self.gaps]
+        self.by_kind = {kind: [a for a, g in enumerate(self.gaps) if g.kind == kind]
+                        for kind in GAP_POINTS}
+
+    # ------------------------------------------------------------ structure
+    def _structure(self):
+        """Where the coordinates' gradients go: rt of a node is its unknown, zt of a
+        node depends on every cell after it (psit at both ends, fs)."""
+        lay, K = self.base.disc.layout, self.base.kkt
+        zmap = -np.ones(lay.nx, dtype=int)
+        zmap[K.free_idx] = np.arange(self.nf)
+        f = lay.fields
+        n = self.base.disc.n
+        rows, cols, comp, cell, sign = [], [], [], [], []
+        for a, p in enumerate(self.pnodes):
+            jr = zmap[f["rt"].start + p]
+            if jr >= 0:
+                rows.append(2 * a), cols.append(jr), comp.append(-1), cell.append(0), sign.append(1.0)
+            for l in range(p, n):
+                for c, xi in enumerate((f["psit"].start + l, f["psit"].start + l + 1,
+                                        f["fs"].start + l)):
+                    j = zmap[xi]
+                    if j >= 0:
+                        rows.append(2 * a + 1), cols.append(j), comp.append(c), cell.append(l)
+                        sign.append(-1.0)
+        self._D_rows = np.array(rows, dtype=int)
+        self._D_cols = np.array(cols, dtype=int)
+        self._D_comp = np.array(comp, dtype=int)
+        self._D_cell = np.array(cell, dtype=int)
+        self._D_sign = np.array(sign)
+        # the first node of each z coordinate: C_l = sum of pi_z over nodes <= l
+        self._zfirst = self.pnodes
+
+    # ------------------------------------------------------------ conversions
+    def extend(self, w_base: np.ndarray, nu: np.ndarray | None = None,
+               zeta: float | None = None) -> np.ndarray:
+        """w of this system from a state of the base system (and contact forces)."""
+        x = self.base.x_of_w(w_base)
+        zeta = self.zeta if zeta is None else zeta
+        rt, zt = self.geometry.positions(x, zeta)
+        P = np.empty(self.k)
+        P[0::2], P[1::2] = rt[self.pnodes], zt[self.pnodes]
+        nu = np.zeros(self.mc) if nu is None else np.asarray(nu, dtype=float)
+        w = np.zeros(self.size + 1)
+        w[:self.N] = w_base[:-1]
+        w[-1] = w_base[-1]
+        w[self.sP] = P
+        w[self.sNu] = nu
+        if self.o:
+            w[self.sZ] = zeta
+        if self.mc:  # pi from the coordinates' stationarity: pi = -Gp^T nu
+            h, _ = self.geometry.thickness(self.base.pvec(float(w[-1])))
+            _, Gp, _ = self._gaps(P, h, None, 2)
+            w[self.sPi] = -(Gp.T @ nu)
+        return w
+
+    def base_w(self, w: np.ndarray) -> np.ndarray:
+        return np.append(w[:self.N], w[-1])
+
+    def zeta_of(self, w: np.ndarray) -> float:
+        return float(w[self.sZ][0]) if self.o else self.zeta
+
+    def x_of_w(self, w: np.ndarray) -> np.ndarray:
+        return self.base.x_of_w(self.base_w(w))
+
+    def nu_of(self, w: np.ndarray) -> np.ndarray:
+        return w[self.sNu].copy()
+
+    def positions(self, w: np.ndarray):
+        return self.geometry.positions(self.x_of_w(w), self.zeta_of(w))
+
+    # ------------------------------------------------------------ gaps
+    def _gaps(self, P, h, dh, outputs):
+        """Values (mc), gradients (mc x k) and (outputs >= 3) the weighted Hessian
+        pieces of the active gaps at coordinates P."""
+        k, mc = self.k, self.mc
+        G = np.zeros(mc)
+        Gp = np.zeros((mc, k))
+        hess, dG, dgrad = [None] * mc, np.zeros(mc), [None] * mc
+        rt = np.zeros(len(self.geometry.nodes))
+        zt = np.zeros(len(self.geometry.nodes))
+        rt[self.pnodes], zt[self.pnodes] = P[0::2], P[1::2]
+        for kind, idx in self.by_kind.items():
+            if not idx:
+                continue
+            out = self.geometry.evaluate_kind(kind, [self.gaps[a] for a in idx], rt, zt, h,
+                                              outputs=5 if outputs >= 3 else 2)
+            npt = GAP_POINTS[kind]
+            for col, a in enumerate(idx):
+                c = self._coords[a]
+                G[a] = out[0][0, col] if out[0].ndim == 2 else out[0][col]
+                Gp[a, c] = out[1][:, col]
+                if outputs >= 3:
+                    hess[a] = out[2][:, col * 2 * npt:(col + 1) * 2 * npt]
+                    if dh is not None:
+                        pts = list(self.gaps[a].points)
+                        dG[a] = float(out[3][:, col] @ dh[pts])
+                        dgrad[a] = out[4][:, col * npt:(col + 1) * npt] @ dh[pts]
+        return G, Gp, (hess, dG, dgrad)
+
+    # ------------------------------------------------------------ protocol
+    def evaluate(self, w: np.ndarray, derivative: bool = True) -> ContactPoint:
+        base = self.base
+        wb = self.base_w(w)
+        Pb = base.evaluate(wb, derivative)
+        x = base.x_of_w(wb)
+        N, k, mc, nf = self.N, self.k, self.mc, self.nf
+        P, pi, nu = w[self.sP], w[self.sPi], w[self.sNu]
+        zeta = self.zeta_of(w)
+        mu = float(w[-1])
+        direction = base.path.direction(mu) if derivative else None
+        h, dh = self.geometry.thickness(base.pvec(mu), direction)
+        # coordinates of the midline and their gradient D (k x N, zero on lam)
+        grad_a, hess_a = self.geometry.cell_terms(x)
+        vals = np.where(self._D_comp < 0, 1.0,
+                        self._D_sign * grad_a[np.maximum(self._D_comp, 0), self._D_cell])
+        D = sps.csr_matrix((vals, (self._D_rows, self._D_cols)), shape=(k, N))
+        rt, zt = self.geometry.positions(x)  # p(x): the translation is added below
+        px = np.empty(k)
+        px[0::2], px[1::2] = rt[self.pnodes], zt[self.pnodes]
+        G, Gp, (hess, dG, dgrad) = self._gaps(P, h, dh if derivative else None, 3)
+        # curvature of zt weighted by pi_z: -C_l times the cell Hessian of a_l
+        n = base.disc.n
+        C = np.zeros(n)
+        if k:  # (zt of the last node is fixed: no cell after it)
+            inner = self.pnodes < n
+            np.add.at(C, self.pnodes[inner], pi[1::2][inner])
+            C = np.cumsum(C)
+        cell_h = np.zeros((5, 5, n))
+        loc = (2, 3, 4)  # psit0, psit1, fs in the cells' LOCAL order
+        for a in range(3):
+            for b in range(3):
+                cell_h[loc[a], loc[b]] = -C * hess_a[a, b]
+        hb_data = Pb.data + base.kkt.cell_hessian_data(cell_h)
+        hb = KKTPoint(Pb.F, None, Pb.Fmu, data=hb_data, pattern=Pb._pattern)
+        S = np.zeros((k, k))
+        for a in range(mc):
+            c = self._coords[a]
+            S[np.ix_(c, c)] -= nu[a] * hess[a]
+        # residuals
+        Dt_pi = D.T @ pi
+        F = np.empty(self.size)
+        F[:N] = Pb.F
+        F[:N] += Dt_pi
+        F[self.sP] = -pi - Gp.T @ nu
+        F[self.sPi] = px + self.uz * zeta - P
+        hn = h[[g.node for g in self.gaps]] if mc else np.zeros(0)
+        if self.smoothing is None:
+            F[self.sNu] = -G
+            rowG, diag = -np.ones(mc), None
+        else:  # smoothed Fischer-Burmeister: gap/h + nu - sqrt((gap/h)^2 + nu^2 + 2 s^2)
+            gh = G / hn
+            r = np.sqrt(gh**2 + nu**2 + 2 * self.smoothing**2)
+            F[self.sNu] = gh + nu - r
+            rowG, diag = (1 - gh / r) / hn, 1 - nu / r
+        if self.o:
+            F[self.sZ] = self.uz @ pi
+        Fmu = None
+        if derivative:
+            Fmu = np.zeros(self.size)
+            Fmu[:N] = Pb.Fmu
+            fP = np.zeros(k)
+            for a in range(mc):
+                if dgrad[a] is not None:
+                    fP[self._coords[a]] -= nu[a] * dgrad[a]
+            Fmu[self.sP] = fP
+            if self.smoothing is None:
+                Fmu[self.sNu] = -dG
+            else:  # d(gap/h)/dmu, the thickness moving with mu too
+                dhn = dh[[g.node for g in self.gaps]] if mc else np.zeros(0)
+                Fmu[self.sNu] = rowG * (dG - G * dhn / hn)
+        # the Jacobian: [[Hb, ., D^T, ., .], [., S, -I, -Gp^T, .], [D, -I, ., ., u],
+        #                [., -Gp, ., ., .], [., ., u^T, ., .]]
+        Ik = sps.identity(k, format="csr")
+        Gs = sps.csr_matrix(Gp)
+        Gr = sps.csr_matrix(-Gp if self.smoothing is None else rowG[:, None] * Gp)
+        Dn = None if diag is None else sps.diags(diag, format="csr")
+        u = sps.csr_matrix(self.uz[:, None]) if self.o else None
+        blocks = [[hb.J, None, D.T, None], [None, sps.csr_matrix(S), -Ik, -Gs.T],
+                  [D, -Ik, None, None], [None, Gr, None, Dn]]
+        if self.o:
+            for row in blocks:
+                row.append(None)
+            blocks[2][4] = u
+            blocks.append([None, None, u.T, None, None])
+        if mc == 0 and k == 0:
+            J = hb.J.tocsc() if not self.o else sps.bmat([[hb.J, None], [None, sps.csr_matrix((1, 1))]],
+                                                          format="csc")
+        else:
+            J = sps.bmat(blocks, format="csc")
+        units = base.kkt.units(Pb)
+        if k:
+            units = units + np.asarray(abs(D.T) @ np.abs(pi))[:nf]
+        out = ContactPoint(F, J, Fmu, Pb, hb, D, S, Gp, G, units)
+        out.row_gap = np.asarray(Gr.todense()) if mc else np.zeros((0, k))
+        out.diag = np.zeros(mc) if diag is None else diag
+        return out
+
+    def residual(self, w: np.ndarray) -> ContactPoint:
+        return self.evaluate(w, derivative=False)
+
+    def factor(self, P: ContactPoint) -> "ContactFactor":
+        return ContactFactor(self, P)
+
+    def bordered(self, P: ContactPoint, row: np.ndarray):
+        from .core import bordered_matrix
+
+        return bordered_matrix(P, row)
+
+    def check(self, w: np.ndarray, P: ContactPoint, floor: bool = True) -> Acceptance:
+        """casshell's acceptance rule on the shell's stationarity (with the contact
+        forces among the terms that balance) and the contact equations: the
+        coordinates' stationarity relative to its terms, the coordinates' and the gaps'
+        residuals absolutely (lengths per unit length, as the compatibility residual)."""
+        nf, N = self.nf, self.N
+        rel = float(np.max(np.abs(P.F[:nf]) / P.units)) if nf else 0.0
+        res = float(np.max(np.abs(P.F[nf:N]))) if N > nf else 0.0
+        if self.k:
+            pi, nu = w[self.sPi], w[self.sNu]
+            scale = np.abs(pi) + np.abs(P.Gp.T) @ np.abs(nu) + 1e-300
+            rel = max(rel, float(np.max(np.abs(P.F[self.sP]) / np.maximum(scale, 1e-8 * max(1.0, scale.max())))))
+            res = max(res, float(np.max(np.abs(P.F[self.sPi]))))
+        if self.mc:
+            res = max(res, float(np.max(np.abs(P.F[self.sNu]))))
+        if self.o:
+            zs = float(np.sum(np.abs(w[self.sPi][1::2]))) + 1e-300
+            rel = max(rel, abs(float(P.F[self.sZ][0])) / max(zs, 1e-8))
+        turn = turning(self.base.disc.split(self.x_of_w(w)).psit)
+        return accept(rel, res, floor=None, tol=STATIONARITY_TOL, turn=turn)
+
+    # ------------------------------------------------------------ results
+    def strong(self, w: np.ndarray) -> list[int]:
+        """The gaps in contact: force above the scaled gap (all of them without
+        smoothing)."""
+        if self.smoothing is None or not self.mc:
+            return list(range(self.mc))
+        P = self.evaluate(w, derivative=False)
+        hn = np.array([self.geometry_thickness(w)[g.node] for g in self.gaps])
+        return [a for a in range(self.mc) if w[self.sNu][a] > P.gap_values[a] / hn[a]]
+
+    def geometry_thickness(self, w: np.ndarray) -> np.ndarray:
+        return self.geometry.thickness(self.base.pvec(float(w[-1])))[0]
+
+    def n_negative(self, P: ContactPoint, w: np.ndarray | None = None) -> int:
+        """Negative eigenvalues of the Hessian reduced to the tangent space of every
+        active constraint, those in contact with smoothing (-1 if undetermined)."""
+        try:
+            if self.smoothing is not None and w is not None:
+                idx = self.strong(w)
+                hard = ContactSystem(self.base, self.geometry, [self.gaps[a] for a in idx],
+                                     self.zeta_of(w) if self.o else self.zeta)
+                wh = hard.extend(self.base_w(w), nu=w[self.sNu][idx],
+                                 zeta=self.zeta_of(w))
+                return hard.n_negative(hard.evaluate(wh))
+            return self.factor(P).negative() - self.m - self.k - self.mc
+        except (np.linalg.LinAlgError, RuntimeError, ValueError):
+            return -1
+
+    def forces(self, w: np.ndarray) -> np.ndarray:
+        """The ring force of each active gap, (2 pi t / c) nu (C = 1 units)."""
+        t = float(self.base.pvec(float(w[-1]))[self.base.scene.names.index("t")])
+        return 2 * math.pi * t / self.base.c * w[self.sNu]
+
+    def pressure(self, w: np.ndarray) -> np.ndarray:
+        """The contact pressure at the nodes (force per unit area of the deformed
+        midsurface, the nodes' shares of the conical bands between them): the ring
+        forces of the active gaps at their nodes (a self-contact force on its node,
+        the part pressed against the segment)."""
+        rt, zt = self.positions(w)
+        ell = np.hypot(np.diff(rt), np.diff(zt))
+        band = np.pi * ell * (rt[1:] + rt[:-1])  # area of each conical band
+        area = np.zeros(len(rt))
+        area[:-1] += 0.5 * band
+        area[1:] += 0.5 * band
+        out = np.zeros(len(rt))
+        F = self.forces(w)
+        for a, g in enumerate(self.gaps):
+            out[g.node] += F[a]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(area > 0, out / area, 0.0)
+
+
+class ContactFactor:
+    """A ContactPoint's Jacobian ready to solve with: the banded LU of the shell's block
+    and the dense LU of the Schur complement of the contact border (module
+    docstring); SuperLU on the whole sparse matrix if either is singular."""
+
+    def __init__(self, system: ContactSystem, P: ContactPoint):
+        self.system, self.P = system, P
+        self._y_mu = None
+        s = system
+        k, mc, o = s.k, s.mc, s.o
+        self.sparse = None
+        try:
+            self.hb = s.base.kkt.factor(P.hb)
+            if k:
+                Dt = P.D.T.toarray()
+                self.Z = self.hb.solve(Dt)
+                T = P.D @ self.Z
+            else:
+                self.Z, T = np.zeros((s.N, 0)), np.zeros((0, 0))
+            m = 2 * k + mc + o
+            A = np.zeros((m, m))
+            I = np.eye(k)
+            A[:k, :k] = P.S
+            A[:k, k:2 * k] = -I
+            A[:k, 2 * k:2 * k + mc] = -P.Gp.T
+            A[k:2 * k, :k] = -I
+            A[k:2 * k, k:2 * k] = -T
+            A[2 * k:2 * k + mc, :k] = P.row_gap
+            A[2 * k:2 * k + mc, 2 * k:2 * k + mc] = np.diag(P.diag)
+            if o:
+                A[k:2 * k, -1] = s.uz
+                A[-1, k:2 * k] = s.uz
+            self.A = A
+            self.small = sla.lu_factor(A, check_finite=True) if m else None
+            if m and np.min(np.abs(np.diag(self.small[0]))) <= 1e-13 * max(1.0, np.max(np.abs(A))):
+                raise np.linalg.LinAlgError("singular contact border")
+        except (np.linalg.LinAlgError, RuntimeError, ValueError):
+            import scipy.sparse.linalg as spla
+
+            self.sparse = spla.splu(sps.csc_matrix(P.J))
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        if self.sparse is not None:
+            return self.sparse.solve(b)
+        s = self.system
+        N, k = s.N, s.k
+        one = b.ndim == 1
+        B = b[:, None] if one else b
+        bz = B[:N]
+        y0 = self.hb.solve(bz)
+        if self.small is None:
+            return y0[:, 0] if one else y0
+        rhs = B[N:].copy()
+        rhs[k:2 * k] -= self.system_D_apply(y0)
+        sol = sla.lu_solve(self.small, rhs)
+        dpi = sol[k:2 * k]
+        dz = y0 - self.Z @ dpi
+        out = np.vstack([dz, sol])
+        return out[:, 0] if one else out
+
+    def system_D_apply(self, y: np.ndarray) -> np.ndarray:
+        return self.P.D @ y
+
+    def solve_bordered(self, Fmu, row, rhs, refinements: int = 1):
+        from ..discrete.kkt import Factored
+
+        return Factored.solve_bordered(self, Fmu, row, rhs, refinements)
+
+    def negative(self) -> int:
+        """Negative eigenvalues of the Jacobian: the banded block's and the Schur
+        complement's (Haynsworth)."""
+        if self.sparse is not None:
+            raise np.linalg.LinAlgError("no inertia from the sparse fallback")
+        K = self.system.base.kkt
+        neg = K.negative_curvature(self.P.hb)
+        if neg < 0:
+            raise np.linalg.LinAlgError("undetermined inertia of the shell block")
+        neg += self.system.m
+        if self.A.size:
+            neg += int(np.sum(np.linalg.eigvalsh(self.A) < 0))
+        return neg

@@ -1,0 +1,344 @@
+"""Tracing with contact: pseudo-arclength continuation through contact and release.
+
+Every candidate gap (:meth:`ContactGeometry.candidates`: below a margin of the local
+thickness) is in the equations with its force ``nu`` and the smoothed complementarity
+condition of Fischer and Burmeister,
+
+    gap/h + nu - sqrt((gap/h)^2 + nu^2 + 2 s^2) = 0,      s = ``SMOOTHING``,
+
+which holds exactly where ``gap > 0``, ``nu > 0`` and ``(gap/h) nu = s^2``: the sheet
+never penetrates, a force is never adhesive, and an untouched candidate carries the
+force ``s^2 h / gap`` (1e-8 h / gap here), a touching one leaves the gap ``s^2 h / nu``.
+The branch through contact and release is then smooth, and Newton's method on the
+KKT equations follows it like any other (:class:`ContactSystem` with ``smoothing``):
+no active-set switching, no inequality, no IPOPT.  (A hard active set, switched at
+located events, was tried first: bending-dominated sheets in contact conform over a
+zone whose inner nodes carry almost no force, the degenerate case where gap and force
+vanish together, and the switches cycled there.)
+
+The candidates are searched again at every accepted point; when the set changes (a
+part comes within the margin, or leaves twice the margin; a sliding node reaches the
+next segment), the equations are rebuilt with the forces carried over and the state
+solved again at the same parameter.  **Contact events** are where a gap's force
+overtakes its scaled gap (contact starts) or falls below it (release), located
+between the points by linear interpolation: they are points of the branch
+(``Branch.contact["events"]``).  Stability is the inertia of the equations with the
+gaps in contact held as equalities.  Every point's shape also goes through the
+independent geometric check :func:`casshell.geometry.contact_check` (``min_gap``,
+``self_intersects``).
+"""
+from __future__ import annotations
+
+import math
+import time
+import warnings
+
+import numpy as np
+
+from ..discrete.contact import ContactGeometry
+from ..discrete.quantities import evaluate_state
+from ..errors import CasshellWarning, SolverError
+from ..geometry import contact_check
+from ..results import ErrorEstimate
+from .branch import BranchPoint, Fold
+from .contact import ContactSystem
+from .core import Continuer, State
+
+__all__ = ["trace_contact", "SMOOTHING"]
+
+SMOOTHING = 1e-4  # s of the smoothed complementarity: gap * nu = s^2 h
+
+
+class _Piece:
+    """One candidate set's system and its continuer."""
+
+    def __init__(self, base, geometry, gaps, zeta, span):
+        self.system = ContactSystem(base, geometry, gaps, zeta, smoothing=SMOOTHING)
+        self.cont = Continuer(self.system, mu_scale=span)
+
+
+def trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg="",
+                  derived=(), stop_when=()):
+    """A one-mesh trace of ``param`` from start to stop with the contact conditions of
+    ``spec`` (module docstring)."""
+    from .system import ShellSystem
+    from .trace import _new_branch, _start_state
+
+    t_start = time.perf_counter()
+    span = abs(stop - start)
+    direction = 1.0 if stop > start else -1.0
+    o = options
+    base = ShellSystem(sc, md, param, p0, n, o.mesh, derived=derived)
+    geom = ContactGeometry(base.disc, base.nodes, spec)
+    br = _new_branch(sc, md, param, p0, n, o, base)
+    st0 = _start_state(base, Continuer(base, mu_scale=span), None, start)
+    rt, zt = geom.positions(base.x_of(st0))
+    h, _ = geom.thickness(base.pvec(start))
+    cands = geom.candidates(rt, zt, h)
+    vals = geom.gap_values(cands, rt, zt, h)
+    hn = np.array([h[g.node] for g in cands])
+    if np.any(vals <= 0):
+        g = cands[int(np.argmin(vals / hn))]
+        raise SolverError(f"the starting shape at {param} = {start:g} violates a contact "
+                          f"condition ({g.kind} at node {g.node}, gap {float(np.min(vals)):.3g}): "
+                          f"start from a shape without contact")
+    piece = _Piece(base, geom, cands, 0.0, span)
+    st = _polish(piece, piece.system.extend(st0.w, nu=_nu0(vals / hn)), float(start))
+    if st is None:
+        raise SolverError(f"could not solve the start at {param} = {start:g} with its "
+                          f"contact candidates")
+    info: list[dict] = []
+    states: list[tuple] = []
+    orient = None
+    rebuilds, reason = 0, ""
+    while True:
+        sysm = piece.system
+
+        def on_point(state, tau, fol, sysm=sysm):
+            return "candidates" if _changed(sysm, geom, state.w) else None
+
+        fol = piece.cont.follow(
+            st, direction, start, stop, step=o.step if o.step is not None else 0.01,
+            max_step=o.max_step if o.max_step is not None else 0.02, min_step=o.min_step,
+            max_points=max(2, o.max_points - len(br.points)), max_angle=o.max_angle,
+            on_point=on_point, orient=orient)
+        first = 1 if br.points else 0
+        b0 = len(br.points) - first
+        # a point where the candidates changed was solved without the new ones: kept if
+        # none of them is closed there, else solved again from the point before it
+        keep = len(fol.states)
+        if fol.reason == "candidates" and len(fol.states) > 1 and _closed(sysm, geom, fol.states[-1].w):
+            keep -= 1
+        for s, tau in zip(fol.states[first:keep], fol.tangents[first:keep]):
+            _add_point(br, sysm, geom, s, tau, info, states)
+        for fs in fol.folds:
+            i = b0 + fs.after
+            if first <= fs.after < keep:
+                pt = _point(sysm, geom, fs.state, fs.tangent)[0]
+                br.folds.append(Fold(value=pt.value, d=pt.d, energy=pt.energy, after=i,
+                                     n_negative=(br.points[i - 1].n_negative, br.points[i].n_negative)))
+        stop_now = next((r for r in (ev(br.points[-1], br) for ev in stop_when) if r), None)
+        if stop_now:
+            reason = str(stop_now)
+            break
+        if fol.reason != "candidates":
+            reason = fol.reason
+            break
+        rebuilds += 1
+        if rebuilds > 50 * n or len(br.points) >= o.max_points:
+            reason = f"stopped after {len(br.points)} points and {rebuilds} changes of the contact candidates"
+            break
+        at, tau_at = fol.states[keep - 1], fol.tangents[keep - 1]
+        new = _union(sysm, geom, fol.states[-1].w, at.w)
+        if [g.key() for g in new] == [g.key() for g in sysm.gaps]:
+            reason = f"the contact candidates do not settle at {param} = {at.w[-1]:.8g}"
+            break
+        rt, zt = sysm.positions(at.w)
+        h, _ = geom.thickness(base.pvec(float(at.w[-1])))
+        nu = _carry(sysm, at.w, new, _line_gaps(geom, new, rt, zt, h) / h[[g.node for g in new]])
+        zeta = sysm.zeta_of(at.w)
+        piece = _Piece(base, geom, new, zeta, span)
+        st = _polish(piece, piece.system.extend(sysm.base_w(at.w), nu=nu, zeta=zeta),
+                     float(at.w[-1]))
+        if st is None and keep >= 2 + first:  # from the point before, with the same set
+            at, tau_at = fol.states[keep - 2], fol.tangents[keep - 2]
+            rt, zt = sysm.positions(at.w)
+            h, _ = geom.thickness(base.pvec(float(at.w[-1])))
+            new = _union(sysm, geom, fol.states[-1].w, at.w)
+            nu = _carry(sysm, at.w, new, _line_gaps(geom, new, rt, zt, h) / h[[g.node for g in new]])
+            piece = _Piece(base, geom, new, sysm.zeta_of(at.w), span)
+            st = _polish(piece, piece.system.extend(sysm.base_w(at.w), nu=nu,
+                                                    zeta=sysm.zeta_of(at.w)), float(at.w[-1]))
+            if st is not None:  # the points after it are solved again
+                del br.points[-1], info[-1], states[-1]
+        if st is None:
+            reason = (f"no solution after the contact candidates changed at {param} = "
+                      f"{at.w[-1]:.8g}")
+            break
+        orient = np.zeros(piece.system.size + 1)
+        orient[:piece.system.N] = tau_at[:sysm.N]
+        orient[-1] = tau_at[-1]
+    reached = reason == "reached"
+    br.stopped = (limit_msg or f"reached {param} = {stop:g}") if reached else reason
+    br.complete = reached
+    br.contact = {"spec": _spec_dict(spec), "smoothing": SMOOTHING,
+                  "events": _events(br, info), "points": info}
+    br.states = states if o.shapes else []
+    br.seconds = time.perf_counter() - t_start
+    tol = spec.tol
+    bad = [i for i, p in enumerate(br.points) if p.min_gap < -tol or p.self_intersects]
+    if bad:
+        warnings.warn(f"trace with contact: {len(bad)} of {len(br.points)} points fail the "
+                      f"independent geometric check (first at {param} = "
+                      f"{br.points[bad[0]].value:.6g}, min gap {br.points[bad[0]].min_gap:.3g})",
+                      CasshellWarning, stacklevel=3)
+    return br
+
+
+def _line_gaps(geom, gaps, rt, zt, h) -> np.ndarray:
+    """The gaps as the equations measure them (a self gap to its segment's line)."""
+    out = np.empty(len(gaps))
+    for kind in ("self", "node", "axis", "wall"):
+        idx = [a for a, g in enumerate(gaps) if g.kind == kind]
+        if idx:
+            out[idx] = np.ravel(geom.evaluate_kind(kind, [gaps[a] for a in idx], rt, zt, h)[0])
+    return out
+
+
+def _closed(sysm: ContactSystem, geom, w: np.ndarray) -> bool:
+    """Whether a candidate at w that the system does not hold is closed (gap <= 0)."""
+    rt, zt = sysm.positions(w)
+    h, _ = geom.thickness(sysm.base.pvec(float(w[-1])))
+    have = {g.key() for g in sysm.gaps}
+    new = [g for g in geom.candidates(rt, zt, h, previous=sysm.gaps) if g.key() not in have]
+    return bool(new) and bool(np.any(geom.gap_values(new, rt, zt, h) <= 0))
+
+
+def _union(sysm: ContactSystem, geom, w_new: np.ndarray, w_at: np.ndarray) -> list:
+    """The candidates at w_new and at w_at, and the system's own that are still within
+    twice the margin and in their segment's region if near contact, that are open at
+    w_at (where the equations are rebuilt)."""
+    out, keys = [], set()
+    rt, zt = sysm.positions(w_at)
+    h, _ = geom.thickness(sysm.base.pvec(float(w_at[-1])))
+    for w in ((w_new, w_at) if w_new is not w_at else (w_at,)):
+        r, z = sysm.positions(w)
+        hh, _ = geom.thickness(sysm.base.pvec(float(w[-1])))
+        for g in geom.candidates(r, z, hh, previous=sysm.gaps):
+            if g.key() not in keys:
+                out.append(g)
+                keys.add(g.key())
+    if sysm.gaps:
+        vals = geom.gap_values(sysm.gaps, rt, zt, h)
+        for g, v in zip(sysm.gaps, vals):
+            if g.key() not in keys and (v >= 0.1 * h[g.node] or _in_region(g, rt, zt)):
+                out.append(g)
+                keys.add(g.key())
+    if not out:
+        return out
+    gl = _line_gaps(geom, out, rt, zt, h)
+    hn = h[[g.node for g in out]]
+    return [g for g, v, hh in zip(out, gl, hn) if 0 < v < 2 * geom.spec.margin * hh]
+
+
+def _in_region(g, rt, zt) -> bool:
+    """Whether a self gap's node still projects onto its segment (the other kinds:
+    always)."""
+    if g.kind != "self":
+        return True
+    X, A, B = (np.array([rt[p], zt[p]]) for p in g.points)
+    t = B - A
+    u = float((X - A) @ t / (t @ t))
+    return -1e-9 <= u <= 1 + 1e-9
+
+
+def _nu0(gh: np.ndarray) -> np.ndarray:
+    """The force the smoothed condition gives a candidate of scaled gap gh > 0."""
+    return SMOOTHING**2 / np.maximum(gh, 1e-300)
+
+
+def _spec_dict(spec) -> dict:
+    return {"self_contact": spec.self_contact, "axis": spec.axis, "wall": spec.wall,
+            "wall_centre": spec.wall_centre, "margin": spec.margin, "tol": spec.tol}
+
+
+def _polish(piece: _Piece, w: np.ndarray, mu: float) -> State | None:
+    st = piece.cont.solve_at(w)
+    return None if st is None else piece.cont.fixed(st, mu)
+
+
+def _changed(sysm: ContactSystem, geom: ContactGeometry, w: np.ndarray) -> bool:
+    """Whether the equations should be rebuilt at w: a new candidate within the margin,
+    or a gap near contact (below a tenth of the thickness) whose node has slid past
+    its segment's end (far ones keep their segment's line: a conservative measure
+    carrying a negligible force)."""
+    rt, zt = sysm.positions(w)
+    h, _ = geom.thickness(sysm.base.pvec(float(w[-1])))
+    new = geom.candidates(rt, zt, h, previous=sysm.gaps)
+    have = {g.key() for g in sysm.gaps}
+    if any(g.key() not in have for g in new):
+        return True
+    if not sysm.gaps:
+        return False
+    vals = geom.gap_values(sysm.gaps, rt, zt, h)
+    return any(v < 0.1 * h[g.node] and not _in_region(g, rt, zt)
+               for g, v in zip(sysm.gaps, vals))
+
+
+def _carry(sysm: ContactSystem, w: np.ndarray, new, gh: np.ndarray) -> np.ndarray:
+    """Forces for the new candidates: the old gap's; a node's gap that is gone passes its
+    force to the node's new gap in contact (a sliding node); else the smoothed force of
+    its gap."""
+    nu = dict(zip([g.key() for g in sysm.gaps], sysm.nu_of(w)))
+    by_node = {}  # the forces of the gaps that are gone, by node
+    kept = {g.key() for g in new}
+    for g, v in zip(sysm.gaps, sysm.nu_of(w)):
+        if g.kind in ("self", "node") and g.key() not in kept:
+            by_node[g.node] = max(by_node.get(g.node, 0.0), float(v))
+    out = []
+    for g, x in zip(new, gh):
+        if g.key() in nu:
+            out.append(nu[g.key()])
+        elif g.kind in ("self", "node") and g.node in by_node and x < 1e-3:
+            out.append(by_node[g.node])
+        else:
+            out.append(float(_nu0(np.array([max(x, 1e-12)]))[0]))
+    return np.array(out)
+
+
+def _point(sysm: ContactSystem, geom, st: State, tau):
+    base = sysm.base
+    x = sysm.x_of_w(st.w)
+    mu = float(st.w[-1])
+    rt, zt = sysm.positions(st.w)
+    h, _ = geom.thickness(base.pvec(mu))
+    q = evaluate_state(base.disc, base.nodes, base.pvec(mu), x, contact=False)
+    chk = contact_check(rt, zt, h, geom.poles)
+    P = st.kkt
+    acc = sysm.check(st.w, P)
+    pt = BranchPoint(value=mu, value_mesh=mu, energy=q.energy, d=q.d, error=ErrorEstimate(),
+                     energy_mesh=q.energy, d_mesh=q.d, energy_split_mesh=q.split,
+                     converged=acc.ok, iterations=st.iterations, seconds=st.seconds,
+                     n_negative=sysm.n_negative(P, st.w),
+                     dvalue=math.nan if tau is None else float(tau[-1]),
+                     residual=float(np.max(np.abs(P.F))), stationarity=acc.stationarity,
+                     self_intersects=chk["self_intersects"],
+                     interpenetrates=chk["interpenetrates"], min_gap=chk["min_gap"])
+    return pt, x, rt, zt, h
+
+
+def _add_point(br, sysm: ContactSystem, geom, st, tau, info, states):
+    pt, x, rt, zt, h = _point(sysm, geom, st, tau)
+    br.points.append(pt)
+    nu = sysm.nu_of(st.w)
+    gh = np.asarray(st.kkt.gap_values) / (h[[g.node for g in sysm.gaps]] if sysm.gaps else 1.0)
+    strong = [a for a in range(len(nu)) if nu[a] > gh[a]]
+    forces = sysm.forces(st.w)
+    info.append({"in_contact": len(strong), "candidates": len(nu),
+                 "force": float(np.sum(forces[strong])) if strong else 0.0,
+                 "max_pressure": float(np.max(sysm.pressure(st.w))) if strong else 0.0,
+                 "gaps": {g.key(): (float(gh[a]), float(nu[a])) for a, g in enumerate(sysm.gaps)}})
+    lam = sysm.base.kkt.z.multipliers(st.w[:sysm.N]).copy()
+    states.append((x, lam, sysm.gaps, nu.copy(), sysm.zeta_of(st.w)))
+
+
+def _events(br, info) -> list[dict]:
+    """Where a gap's force overtakes its scaled gap (contact) or falls below it
+    (release), between consecutive points (linear interpolation in the branch's
+    parameter and d)."""
+    out = []
+    for i in range(1, len(info)):
+        a, b = info[i - 1]["gaps"], info[i]["gaps"]
+        for key in set(a) & set(b):
+            fa = a[key][1] - a[key][0]
+            fb = b[key][1] - b[key][0]
+            if (fa > 0) != (fb > 0):
+                u = fa / (fa - fb)
+                pa, pb = br.points[i - 1], br.points[i]
+                out.append({"kind": "contact" if fb > 0 else "release", "gap": list(key),
+                            "value": pa.value + u * (pb.value - pa.value),
+                            "d": pa.d + u * (pb.d - pa.d), "after": i})
+    out.sort(key=lambda e: (e["after"], e["value"]))
+    for p in info:  # the per-gap detail is what the events came from: not kept
+        p.pop("gaps", None)
+    return out

@@ -1,0 +1,271 @@
+"""Contact gaps of the box scheme: positions, thickness, candidates and gap functions.
+
+The deformed midline's points are ``X_i = (rt_i, zt_i + zeta)``: ``rt_i`` an unknown,
+``zt_i = z_end - sum_{l >= i} h_l fs_l sin(psit_m,l)`` (eq:drz, the midpoint rule of
+:meth:`casshell.discrete.layout.Layout.deformed_z`) and ``zeta`` the shell's
+translation along the axis (an unknown only against a wall).  A gap is a smooth
+function of the coordinates of one to three points (:data:`GAP_POINTS`) and of the
+thicknesses there, ``h0 = t / (f0s f0phi)`` at the nodes:
+
+* ``"axis"`` at node i: ``rt_i - h_i / 2``;
+* ``"wall"`` at node i: ``R - |X_i - c| - h_i / 2`` (a spherical wall of radius R
+  centred at ``c`` on the axis);
+* ``"node"``, node i against node j where i lies in the corner region of the vertex
+  j (beyond both of its segments): ``|X_i - X_j| - (h_i + h_j) / 2``;
+* ``"self"``, node i against the segment (j, j+1) onto which it projects: the signed distance of X_i from the
+  segment's line, ``side`` fixing the normal that faces the node, minus
+  ``(h_i + max(h_j, h_j+1)) / 2`` (the larger end thickness: then node i also keeps
+  the sum of the half thicknesses from both ends of the segment, what the geometric
+  check of a shape measures).
+
+A gap that is far from zero plays no part; :func:`candidates` lists the ones below a
+margin (a spatial search over all pairs far apart along the sheet, one-sided for
+self-contact: each node against the segments after it onto whose lines it projects),
+which the solvers hold at every point.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from ..problem.scene import POLE
+
+__all__ = ["Gap", "GAP_POINTS", "gap_functions", "thickness_function", "ContactGeometry"]
+
+#: the points a gap of each kind depends on
+GAP_POINTS = {"axis": 1, "wall": 1, "self": 3, "node": 2}
+
+
+@dataclass(frozen=True)
+class Gap:
+    """One non-penetration condition: its kind, its node, and for self-contact the
+    segment (``segment``, ``segment + 1``) and the side of it the node is on."""
+
+    kind: str
+    node: int
+    segment: int = -1
+    side: float = 1.0
+
+    @property
+    def points(self) -> tuple[int, ...]:
+        if self.kind == "self":
+            return (self.node, self.segment, self.segment + 1)
+        if self.kind == "node":  # (segment holds the other node, a vertex)
+            return (self.node, self.segment)
+        return (self.node,)
+
+    def key(self) -> tuple:
+        return (self.kind, self.node, self.segment)
+
+
+@lru_cache(maxsize=4)
+def gap_functions(kind: str) -> ca.Function:
+    """SX function of one gap: inputs the points' coordinates ``P = (r, z, ...)``, their
+    thicknesses ``h`` and ``par`` (self: [side, 0]; wall: [R, c]); outputs the gap,
+    its gradient and Hessian in P, its derivative in h and the derivative of its
+    gradient in h."""
+    npt = GAP_POINTS[kind]
+    P = ca.SX.sym("P", 2 * npt)
+    h = ca.SX.sym("h", npt)
+    par = ca.SX.sym("par", 2)
+    if kind == "axis":
+        G = P[0] - 0.5 * h[0]
+    elif kind == "wall":
+        G = par[0] - ca.sqrt(P[0] ** 2 + (P[1] - par[1]) ** 2) - 0.5 * h[0]
+    elif kind == "node":
+        G = ca.sqrt((P[0] - P[2]) ** 2 + (P[1] - P[3]) ** 2) - 0.5 * (h[0] + h[1])
+    elif kind == "self":
+        xi, xj, xk = P[0:2], P[2:4], P[4:6]
+        t = xk - xj
+        L2 = ca.dot(t, t)
+        normal = par[0] * ca.vertcat(-t[1], t[0]) / ca.sqrt(L2)
+        G = ca.dot(xi - xj, normal) - 0.5 * (h[0] + ca.fmax(h[1], h[2]))
+    else:
+        raise ValueError(f"unknown gap kind {kind!r}")
+    grad = ca.gradient(G, P)
+    return ca.Function(f"gap_{kind}", [P, h, par],
+                       [G, grad, ca.densify(ca.hessian(G, P)[0]), ca.densify(ca.gradient(G, h)),
+                        ca.densify(ca.jacobian(grad, h))])
+
+
+@lru_cache(maxsize=16)
+def thickness_function(scene) -> ca.Function:
+    """SX function (s, p, dp) -> (h0, dh0 along dp): the deformed thickness
+    t / (f0s f0phi) at arclength s and its derivative along a direction of the scene
+    parameters."""
+    s = ca.SX.sym("s")
+    pv = ca.SX.sym("p", len(scene.names))
+    dp = ca.SX.sym("dp", len(scene.names))
+    p = {n: pv[i] for i, n in enumerate(scene.names)}
+    f0s, f0phi, _, _ = scene.intrinsic(s, p)
+    h = p["t"] / (f0s * f0phi)
+    return ca.Function("thickness", [s, pv, dp], [h, ca.jtimes(h, pv, dp)])
+
+
+class ContactGeometry:
+    """Positions, thicknesses and gaps of one discretisation on fixed nodes."""
+
+    def __init__(self, disc, nodes: np.ndarray, spec):
+        self.disc, self.nodes, self.spec = disc, np.asarray(nodes, dtype=float), spec
+        self.layout = disc.layout
+        self.n = disc.n
+        self.z_end = float(disc.scene.midline(float(self.nodes[-1]))[1])
+        self.poles = tuple(end == POLE for end in disc.scene.ends)
+        self._h = thickness_function(disc.scene).map(len(self.nodes))
+        self.hcell = np.diff(self.nodes)
+
+    # ---------------------------------------------------------------- thickness
+    def thickness(self, pvec: np.ndarray, direction: np.ndarray | None = None):
+        """h0 at the nodes (and its derivative along ``direction`` of the parameters)."""
+        dp = np.zeros(len(pvec)) if direction is None else direction
+        h, dh = self._h(self.nodes[None, :], pvec, dp)
+        return np.asarray(h).ravel(), np.asarray(dh).ravel()
+
+    # ---------------------------------------------------------------- positions
+    def positions(self, x: np.ndarray, zeta: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        u = self.layout.split(x)
+        return u.rt.copy(), self.layout.deformed_z(self.nodes, x, self.z_end) + zeta
+
+    def cell_terms(self, x: np.ndarray):
+        """Per cell l: a_l = h_l fs_l sin(pm_l) (zt_i = z_end - sum_{l >= i} a_l), its
+        gradient in the cell's (psit_l, psit_l+1, fs_l) and its Hessian there."""
+        u = self.layout.split(x)
+        h = self.hcell
+        pm = 0.5 * (u.psit[1:] + u.psit[:-1])
+        s, c = np.sin(pm), np.cos(pm)
+        grad = np.stack([0.5 * h * u.fs * c, 0.5 * h * u.fs * c, h * s])
+        hpp = -0.25 * h * u.fs * s
+        hpf = 0.5 * h * c
+        hess = np.zeros((3, 3, self.n))
+        hess[0, 0] = hess[0, 1] = hess[1, 0] = hess[1, 1] = hpp
+        hess[0, 2] = hess[2, 0] = hess[1, 2] = hess[2, 1] = hpf
+        return grad, hess
+
+    def arclength(self, rt: np.ndarray, zt: np.ndarray) -> np.ndarray:
+        return np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(rt), np.diff(zt)))])
+
+    # ---------------------------------------------------------------- gaps
+    def gap_values(self, gaps, rt, zt, h) -> np.ndarray:
+        """The gaps' values at positions (rt, zt) and node thicknesses h.  A self gap is
+        measured to its segment (the foot of the node clamped to the segment's ends, the
+        distance signed by the side), which is the active constraint's value while the
+        node's projection lies on the segment and no smaller than the truth beyond."""
+        if not gaps:
+            return np.zeros(0)
+        out = np.empty(len(gaps))
+        for kind in GAP_POINTS:
+            idx = [a for a, g in enumerate(gaps) if g.kind == kind]
+            if not idx:
+                continue
+            if kind == "self":
+                gs = [gaps[a] for a in idx]
+                i = np.array([g.node for g in gs])
+                j = np.array([g.segment for g in gs])
+                side = np.array([g.side for g in gs])
+                X = np.column_stack([rt[i], zt[i]])
+                A = np.column_stack([rt[j], zt[j]])
+                t = np.column_stack([rt[j + 1], zt[j + 1]]) - A
+                u = np.clip(np.einsum("ij,ij->i", X - A, t) / np.einsum("ij,ij->i", t, t), 0, 1)
+                foot = A + u[:, None] * t
+                dist = np.hypot(*(X - foot).T)
+                sgn = np.sign(side * ((X - A)[:, 1] * t[:, 0] - (X - A)[:, 0] * t[:, 1]))
+                hs = np.maximum(h[j], h[j + 1])
+                out[idx] = np.where(sgn == 0, 1.0, sgn) * dist - 0.5 * (h[i] + hs)
+            else:
+                out[idx] = self.evaluate_kind(kind, [gaps[a] for a in idx], rt, zt, h)[0]
+        return out
+
+    def evaluate_kind(self, kind: str, gaps, rt, zt, h, outputs: int = 1):
+        """The first ``outputs`` outputs of :func:`gap_functions` for gaps of one kind,
+        stacked (one column per gap)."""
+        pts = np.array([g.points for g in gaps])
+        P = np.empty((2 * pts.shape[1], len(gaps)))
+        P[0::2] = rt[pts].T
+        P[1::2] = zt[pts].T
+        H = h[pts].T
+        par = np.zeros((2, len(gaps)))
+        if kind == "self":
+            par[0] = [g.side for g in gaps]
+        elif kind == "wall":
+            par[0], par[1] = self.spec.wall, self.spec.wall_centre
+        f = _mapped(kind, len(gaps))
+        res = f(P, H, par)
+        return [np.asarray(r) for r in res[:outputs]]
+
+    def candidates(self, rt, zt, h, previous=()) -> list[Gap]:
+        """The gaps below ``spec.margin`` times the local thickness at (rt, zt): a
+        search over every node (axis, wall) and every pair far apart along the sheet
+        (self); a self pair keeps the side of ``previous`` for the same node and a
+        neighbouring segment (the side it came from), else the side it is on."""
+        spec = self.spec
+        out: list[Gap] = []
+        A = self.arclength(rt, zt)
+        n1 = len(rt)
+        if spec.axis:
+            keep = np.ones(n1, dtype=bool)
+            if self.poles[0]:
+                keep &= A > np.pi * h
+            if self.poles[1]:
+                keep &= A < A[-1] - np.pi * h
+            gap = rt - 0.5 * h
+            out += [Gap("axis", int(i)) for i in np.flatnonzero(keep & (gap < spec.margin * h))]
+        if spec.wall is not None:
+            gap = spec.wall - np.hypot(rt, zt - spec.wall_centre) - 0.5 * h
+            out += [Gap("wall", int(i)) for i in np.flatnonzero(gap < spec.margin * h)]
+        if spec.self_contact:
+            out += self._self_candidates(rt, zt, h, A, previous)
+        return out
+
+    def _self_candidates(self, rt, zt, h, A, previous, per_node: int = 3) -> list[Gap]:
+        """Node i against the part of the midline after it that is far apart along the
+        sheet, by the region its nearest points lie in: a segment onto which it
+        projects (its signed distance to the segment's line), or a vertex beyond both
+        of that vertex's segments (its distance to the vertex); the ``per_node``
+        nearest of those, where their gap is below the margin."""
+        spec = self.spec
+        X = np.column_stack([rt, zt])
+        n = len(rt) - 1
+        a = X[:-1]
+        t = X[1:] - a
+        L2 = np.einsum("ij,ij->i", t, t)
+        Am = 0.5 * (A[1:] + A[:-1])
+        hs = np.maximum(h[:-1], h[1:])
+        sides = {}
+        for g in previous:
+            if g.kind == "self":
+                sides[(g.node, g.segment)] = g.side
+        d = X[:, None, :] - a[None, :, :]  # (node, segment, 2)
+        u = np.einsum("ijk,jk->ij", d, t) / L2[None, :]
+        cross = (d[..., 1] * t[None, :, 0] - d[..., 0] * t[None, :, 1]) / np.sqrt(L2)[None, :]
+        gap_s = np.abs(cross) - 0.5 * (h[:, None] + hs[None, :])
+        nodes = np.arange(n + 1)
+        far_s = np.abs(A[:, None] - Am[None, :]) > np.pi * np.maximum(h[:, None], hs[None, :])
+        ok_s = far_s & (np.arange(n)[None, :] > nodes[:, None]) & (u >= 0) & (u <= 1)
+        # vertices: beyond the segment before (u > 1) and before the segment after (u < 0)
+        before = np.concatenate([np.ones((n + 1, 1), bool), u > 1], axis=1)
+        after_ = np.concatenate([u < 0, np.ones((n + 1, 1), bool)], axis=1)
+        dist_v = np.hypot(X[:, None, 0] - X[None, :, 0], X[:, None, 1] - X[None, :, 1])
+        gap_v = dist_v - 0.5 * (h[:, None] + h[None, :])
+        far_v = np.abs(A[:, None] - A[None, :]) > np.pi * np.maximum(h[:, None], h[None, :])
+        ok_v = far_v & (nodes[None, :] > nodes[:, None]) & before & after_
+        ok_s &= gap_s < spec.margin * h[:, None]
+        ok_v &= gap_v < spec.margin * h[:, None]
+        out = []
+        for i in np.flatnonzero(ok_s.any(axis=1) | ok_v.any(axis=1)):
+            cand = [(gap_s[i, j], "self", int(j)) for j in np.flatnonzero(ok_s[i])]
+            cand += [(gap_v[i, j], "node", int(j)) for j in np.flatnonzero(ok_v[i])]
+            for _, kind, j in sorted(cand)[:per_node]:
+                if kind == "self":
+                    side = sides.get((int(i), j), float(np.sign(cross[i, j])) or 1.0)
+                    out.append(Gap("self", int(i), j, side))
+                else:
+                    out.append(Gap("node", int(i), j))
+        return out
+
+
+@lru_cache(maxsize=256)
+def _mapped(kind: str, count: int) -> ca.Function:
+    return gap_functions(kind).map(count)
