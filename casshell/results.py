@@ -301,6 +301,16 @@ class Result:
                 "error": {"energy": self.error.energy, "d": self.error.d}}
 
 
+def _nodal_or_none(data: dict, key: str, n: int, source: str):
+    """An optional nodal array of a saved solution (n + 1 values), or None."""
+    if data.get(key) is None:
+        return None
+    out = np.asarray([_num(v) for v in data[key]], dtype=float)
+    if out.shape != (n + 1,):
+        raise InputError(f"{source}: {key} has {out.size} values, the mesh n = {n} needs {n + 1}")
+    return out
+
+
 def _scene_of(name: str, scene):
     from .problem.scenes import SCENES
 
@@ -354,6 +364,11 @@ class Solution(Result):
     versions: dict = field(default_factory=dict)
     message: str = ""
     other_equilibria: tuple = ()
+    #: with contact: the deformed thickness h0 at the nodes, and ``contact``: the spec,
+    #: the contact pressure at the nodes (force per unit area of the deformed
+    #: midsurface), the gaps in contact with their ring forces, the total force
+    thickness: np.ndarray | None = None
+    contact: dict | None = None
 
     @property
     def scene_name(self) -> str:
@@ -379,6 +394,8 @@ class Solution(Result):
             "self_intersects": self.self_intersects, "interpenetrates": self.interpenetrates,
             "min_gap": self.min_gap, "message": self.message, "options": dict(self.options),
             "versions": dict(self.versions),
+            **({} if self.contact is None else {"contact": {
+                k: v for k, v in self.contact.items() if k != "pressure"}}),
         })
 
     def to_dict(self) -> dict:
@@ -386,6 +403,10 @@ class Solution(Result):
         out = {"format": "casshell.solution", "version": FORMAT_VERSION, **out}
         for k in _NODAL + _MIDPOINT:
             out[k] = _clean(np.asarray(getattr(self, k)))
+        if self.thickness is not None:
+            out["thickness"] = _clean(np.asarray(self.thickness))
+        if self.contact is not None:
+            out["contact_pressure"] = _clean(np.asarray(self.contact["pressure"]))
         return out
 
     @classmethod
@@ -427,7 +448,11 @@ class Solution(Result):
                 other_equilibria=tuple(_other(o) for o in data.get("other_equilibria", ())),
                 mesh=MeshSpec(**mesh) if isinstance(mesh, dict) else MeshSpec(),
                 options=dict(data.get("options", {})), versions=dict(data.get("versions", {})),
-                message=str(data.get("message", "")))
+                message=str(data.get("message", "")),
+                thickness=_nodal_or_none(data, "thickness", n, source),
+                contact=None if data.get("contact") is None else {
+                    **dict(data["contact"]),
+                    "pressure": _nodal_or_none(data, "contact_pressure", n, source)})
 
     def save(self, path: str | Path) -> Path:
         """Write the whole solution as strict JSON (full float precision), atomically."""

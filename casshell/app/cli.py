@@ -65,6 +65,12 @@ def _print_solution(sol) -> None:
     print("  stability      " + ("stable (a minimum)" if nneg == 0 else "undetermined" if nneg < 0
                                  else f"unstable ({nneg} negative eigenvalues of the reduced Hessian)"))
     print(f"  max |eta|      {s['max_abs_eta']:.6g}")
+    if sol.contact is not None:
+        c = sol.contact
+        print(f"  contact        {c['in_contact']} node(s) in contact, total ring force "
+              f"{c['force']:.6g}, largest pressure {float(max(c['pressure'], default=0.0)):.6g}")
+        print(f"  min gap        {s['min_gap']:.3g} (the shape's own check; self-intersects: "
+              f"{s['self_intersects']})")
     print(f"  solve time     {s['seconds'] * 1e3:.1f} ms")
     if s["message"]:
         print(f"  note: {s['message']}")
@@ -76,7 +82,8 @@ def _cmd_solve(args) -> int:
 
     check_writable(args.out)
     sol = solve(args.scene, model=args.model, n=args.n, params=_parse_set(args.set),
-                error_estimate=not args.no_error_estimate, solver=args.solver)
+                error_estimate=not args.no_error_estimate, solver=args.solver,
+                contact=True if args.contact else None)
     if args.out:
         sol.save(args.out)
     if args.json:
@@ -124,7 +131,8 @@ def _cmd_trace(args) -> int:
         scene, model = args.scene, args.model or "large-bending"
     br = trace(scene, model, args.param, args.start, args.stop, n=args.n,
                params=params or None, method=args.method, progress=not args.json,
-               levels=args.levels, stop_when=stop_when, **origin)
+               levels=1 if args.contact and args.levels is None else args.levels,
+               stop_when=stop_when, contact=True if args.contact else None, **origin)
     maxwell = maxwell_points(br) if br.folds else []
     lowest = lowest_path(br)
     key = br.param
@@ -432,6 +440,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="save the whole solution as JSON to this file")
     p.add_argument("--no-error-estimate", action="store_true",
                    help="one mesh only: plain second-order values, no error bars")
+    p.add_argument("--contact", action="store_true",
+                   help="the sheet may not pass through itself or the axis (continuation "
+                        "in k from 0 with contact, one mesh); the file holds the thickness "
+                        "and the contact pressure")
     p.set_defaults(func=_cmd_solve)
 
     p = sub.add_parser("trace", help="follow equilibria in one parameter: folds, stability, Maxwell points")
@@ -452,6 +464,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="stop at the first shape that passes through itself")
     p.add_argument("--stop-at-eta", type=float, default=None, metavar="E",
                    help="stop where max|eta| reaches E")
+    p.add_argument("--contact", action="store_true",
+                   help="the sheet may not pass through itself or the axis (one mesh)")
     p.add_argument("--stop", type=float, default=12.0, help="last value of the parameter")
     p.add_argument("--method", default="arclength", choices=("arclength", "natural"),
                    help="pseudo-arclength continuation (round folds) or IPOPT re-solves")

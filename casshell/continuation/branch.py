@@ -157,6 +157,9 @@ class Branch:
     levels: list = field(default_factory=list)  # the same branch on the coarser meshes
     complete: bool = True  # reached its stop value (or the model's constriction limit)
     derived: tuple = ()  # parameters re-derived from param along the branch (Volvox: sf)
+    # with contact (casshell.continuation.contacttrace): the spec, the events, per point
+    # the gaps in contact, the total force and the largest pressure; None without
+    contact: dict | None = None
 
     # ------------------------------------------------------------- access
     def values(self) -> np.ndarray:
@@ -198,13 +201,17 @@ class Branch:
             "points": [p.to_dict(key) for p in self.points],
             "folds": [f.to_dict(key) for f in self.folds], "stopped": self.stopped,
             "seconds": self.seconds, "versions": dict(self.versions), "options": opts,
-            "nodes": None if self.nodes is None else np.asarray(self.nodes)})
+            "nodes": None if self.nodes is None else np.asarray(self.nodes),
+            **({} if self.contact is None else {"contact": {
+                k: v for k, v in self.contact.items() if k != "states"}})})
 
     def to_data(self, states: bool = False) -> dict:
         """The JSON-ready content of :meth:`save` (levels included)."""
         data = self.summary()
         if states:
             data["states"] = [[np.asarray(x), np.asarray(lam)] for x, lam in self.states]
+            if self.contact is not None and "states" in self.contact:
+                data["contact"] = dict(data["contact"], states=self.contact["states"])
         data["levels"] = [lv.to_data(states) for lv in self.levels]
         return _clean(data)
 
@@ -257,7 +264,7 @@ class Branch:
                        complete=bool(data.get("complete", True)),
                        states=states, nodes=nodes, versions=dict(data.get("versions", {})),
                        options=TraceOptions.from_dict(data.get("options") or {}),
-                       derived=derived,
+                       derived=derived, contact=data.get("contact"),
                        levels=[cls.from_data(lv, sc, md, source) for lv in data.get("levels", [])])
 
 

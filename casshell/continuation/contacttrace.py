@@ -44,7 +44,7 @@ from .branch import BranchPoint, Fold
 from .contact import ContactSystem
 from .core import Continuer, State
 
-__all__ = ["trace_contact", "SMOOTHING"]
+__all__ = ["trace_contact", "contact_solution", "SMOOTHING"]
 
 SMOOTHING = 1e-4  # s of the smoothed complementarity: gap * nu = s^2 h
 
@@ -161,8 +161,9 @@ def trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg=""
     reached = reason == "reached"
     br.stopped = (limit_msg or f"reached {param} = {stop:g}") if reached else reason
     br.complete = reached
+    detail = [p.pop("state") for p in info]
     br.contact = {"spec": _spec_dict(spec), "smoothing": SMOOTHING,
-                  "events": _events(br, info), "points": info}
+                  "events": _events(br, info), "points": info, "states": detail}
     br.states = states if o.shapes else []
     br.seconds = time.perf_counter() - t_start
     tol = spec.tol
@@ -319,7 +320,11 @@ def _add_point(br, sysm: ContactSystem, geom, st, tau, info, states):
                  "max_pressure": float(np.max(sysm.pressure(st.w))) if strong else 0.0,
                  "gaps": {g.key(): (float(gh[a]), float(nu[a])) for a, g in enumerate(sysm.gaps)}})
     lam = sysm.base.kkt.z.multipliers(st.w[:sysm.N]).copy()
-    states.append((x, lam, sysm.gaps, nu.copy(), sysm.zeta_of(st.w)))
+    states.append((x, lam))
+    info[-1]["state"] = {"thickness": h, "pressure": sysm.pressure(st.w),
+                         "gaps": [[g.kind, g.node, g.segment, float(f)]
+                                  for a, (g, f) in enumerate(zip(sysm.gaps, forces)) if a in strong],
+                         "zeta": sysm.zeta_of(st.w)}
 
 
 def _events(br, info) -> list[dict]:
@@ -342,3 +347,44 @@ def _events(br, info) -> list[dict]:
     for p in info:  # the per-gap detail is what the events came from: not kept
         p.pop("gaps", None)
     return out
+
+
+def contact_solution(br, index: int = -1):
+    """The :class:`~casshell.results.Solution` of point ``index`` of a branch traced with
+    contact (one mesh: mesh values, no error bar), with its thickness and contact
+    pressure."""
+    from ..discrete.boxscheme import get_discretisation
+    from ..results import Solution, versions
+
+    pt = br.points[index]
+    x, _ = br.states[index]
+    detail = br.contact["states"][index]
+    sc, md = br.scene, br.model
+    p = {**br.params, br.param: pt.value}
+    if br.derived:
+        p = sc.path(br.params, br.param, br.derived).values(pt.value)
+    disc = get_discretisation(sc, md, br.n)
+    q = evaluate_state(disc, br.nodes, sc.vector(p), x)
+    u = disc.split(x)
+    data = q.data
+    forces = [g[3] for g in detail["gaps"]]
+    contact = {"spec": br.contact["spec"], "smoothing": br.contact["smoothing"],
+               "gaps": detail["gaps"], "force": float(sum(forces)),
+               "in_contact": len(forces), "zeta": detail["zeta"],
+               "events": [e for e in br.contact["events"]
+                          if e["after"] <= (index % len(br.points))],
+               "pressure": np.asarray(detail["pressure"])}
+    message = ("solved with contact by continuation in "
+               f"{br.param} from {br.points[0].value:g} on one mesh (n = {br.n}): mesh values, "
+               f"no error bar")
+    return Solution(scene=sc, model=md, params=dict(p), n=br.n, s=np.asarray(br.nodes),
+                    rt=u.rt.copy(), zt=q.zt, psit=u.psit.copy(), sm=data["sm"], fs=u.fs.copy(),
+                    es=data["es"], ephi=data["ephi"], Ks=data["Ks"], Kphi=data["Kphi"],
+                    eta=data["eta"], energy=pt.energy, d=pt.d, error=ErrorEstimate(),
+                    energy_mesh=pt.energy, d_mesh=pt.d, energy_split_mesh=q.split,
+                    converged=pt.converged, iterations=pt.iterations, seconds=br.seconds,
+                    stationarity=pt.stationarity, n_negative=pt.n_negative,
+                    self_intersects=pt.self_intersects, interpenetrates=pt.interpenetrates,
+                    min_gap=pt.min_gap, versions=versions(), message=message,
+                    options={"contact": True, "trace": br.param},
+                    thickness=np.asarray(detail["thickness"]), contact=contact)

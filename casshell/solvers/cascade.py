@@ -16,6 +16,7 @@ O(h^1.82) term; the default mesh is graded at the poles
 """
 from __future__ import annotations
 
+import math
 import time
 import warnings
 from dataclasses import dataclass
@@ -246,7 +247,8 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
           n: int = DEFAULT_N, *, params: Mapping[str, float] | None = None,
           mesh: MeshSpec = MeshSpec(), error_estimate: bool = True,
           guess: Solution | None = None, solver: str = "newton",
-          ipopt: Mapping | None = None, throw: bool = False, **kw) -> Solution:
+          ipopt: Mapping | None = None, throw: bool = False, contact=None,
+          contact_param: str = "k", contact_start: float = 0.0, **kw) -> Solution:
     """Equilibrium of ``scene`` under ``model`` on ``n`` intervals.
 
     Parameters
@@ -277,6 +279,13 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
     throw : bool
         Raise :class:`~casshell.errors.SolverError` if the solve did not converge
         (default: return it with ``converged=False`` and the reason in ``message``).
+    contact : bool or ContactSpec, optional
+        The sheet may not pass through itself or the axis (True), or the conditions of a
+        :class:`~casshell.problem.contact.ContactSpec`.  The equilibrium is then
+        reached by continuation with contact (:func:`casshell.trace`) in
+        ``contact_param`` from ``contact_start`` (default k from 0, the undeformed
+        shape) on one mesh: mesh values, no error bar yet; the solution holds the
+        thickness and the contact pressure.
 
     Returns
     -------
@@ -300,6 +309,12 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
         raise InputError(f"guess must be a casshell.Solution, not {type(guess).__name__}")
     sc.check_intrinsic(p)
     md.check(sc, p)
+    from ..problem.contact import contact_spec
+
+    spec = contact_spec(contact)
+    if spec is not None:
+        return _solve_with_contact(sc, md, p, n, mesh, spec, contact_param, contact_start,
+                                   {**(params or {}), **kw}, throw)
     nodes = make_mesh(sc, p, n, mesh)
     coarse = coarsen(nodes) if error_estimate else None
     factor = 2 if error_estimate else 1  # the checked mesh is n/2 with the estimate
@@ -328,6 +343,37 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
     return _solution(sc, md, p, n, mesh, rf, rc, total, throw,
                      {"solver": solver, "ipopt": dict(ipopt or {}),
                       "error_estimate": error_estimate, "guess": guess is not None})
+
+
+def _solve_with_contact(sc, md, p, n, mesh, spec, param, start, given, throw) -> Solution:
+    """solve(contact=...): the end of a trace with contact in ``param`` from ``start``."""
+    from ..continuation.contacttrace import contact_solution
+    from ..continuation.trace import trace
+
+    if param not in sc.names:
+        raise InputError(f"contact_param {param!r} is not a parameter of scene {sc.name!r}")
+    if isinstance(start, bool) or not (isinstance(start, (int, float)) and math.isfinite(start)):
+        raise InputError(f"contact_start={start!r} must be a finite number")
+    target = float(p[param])
+    others = {k: v for k, v in given.items() if k != param}
+    t0 = time.perf_counter()
+    if target == start:
+        br = trace(sc, md, param, float(start), float(start) + 1e-9, n=n, params=others,
+                   levels=1, contact=spec, progress=False, mesh=mesh)
+        index = 0
+    else:
+        br = trace(sc, md, param, float(start), target, n=n, params=others, levels=1,
+                   contact=spec, progress=False, mesh=mesh)
+        index = -1
+    if index == -1 and not (br.complete and abs(br.points[-1].value - target) <= 1e-9 * max(1.0, abs(target))):
+        msg = (f"{sc.name}/{md.name}: the continuation with contact from {param} = {start:g} "
+               f"did not reach {param} = {target:g}: {br.stopped}")
+        raise SolverError(msg)
+    sol = contact_solution(br, index)
+    sol.seconds = time.perf_counter() - t0
+    if throw and not sol.converged:
+        raise SolverError(f"{sc.name}/{md.name}: {sol.message}")
+    return sol
 
 
 def _solution(sc, md, p, n, mesh, rf: Run, rc: Run | None, total, throw, options) -> Solution:

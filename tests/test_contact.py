@@ -1,0 +1,167 @@
+"""Contact: the equations against finite differences, a closed-form pressure, and traces
+whose every shape passes the independent geometric check."""
+import casadi as ca
+import numpy as np
+import pytest
+
+import casshell
+from casshell.continuation.contact import ContactSystem
+from casshell.continuation.core import Continuer, State
+from casshell.continuation.system import ShellSystem
+from casshell.discrete.contact import ContactGeometry, Gap
+from casshell.discrete.layout import Layout
+from casshell.geometry import contact_check, deformed_thickness
+from casshell.problem.contact import ContactSpec
+from casshell.problem.models import get_model
+from casshell.problem.scenes import get_scene
+
+SPHERE = get_scene("sphere")
+
+
+def _system(gaps, smoothing=None, model="classical", n=16):
+    p = SPHERE.resolve({}, t=0.1, f=1.05, k0=1.0)
+    base = ShellSystem(SPHERE, get_model(model), "f", p, n, nodes=np.linspace(0, np.pi, n + 1))
+    geom = ContactGeometry(base.disc, base.nodes, ContactSpec(wall=1.05))
+    return base, ContactSystem(base, geom, gaps, smoothing=smoothing)
+
+
+@pytest.mark.parametrize("gaps", [
+    [Gap("wall", i) for i in range(1, 16)],
+    [Gap("axis", 3), Gap("axis", 5)],
+    [Gap("self", 2, 12, 1.0), Gap("self", 3, 11, -1.0), Gap("node", 4, 13)]])
+@pytest.mark.parametrize("smoothing", [None, 0.01])
+def test_contact_equations_match_finite_differences(gaps, smoothing):
+    """J and dF/dmu of the equations with contact against central differences at a
+    random state (nonzero forces, multipliers and translation)."""
+    base, cs = _system(gaps, smoothing)
+    rng = np.random.default_rng(1)
+    x0 = base.disc.initial_guess(base.nodes) * (1 + 0.01 * rng.standard_normal(base.disc.nx))
+    w = cs.extend(np.append(base.kkt.z_from(x0, 0.1 * rng.standard_normal(base.m)), 1.05),
+                  nu=rng.uniform(0.5, 1.5, len(gaps)), zeta=0.01)
+    w[cs.sPi] += 0.1 * rng.standard_normal(cs.k)
+    w[cs.sP] += 1e-3 * rng.standard_normal(cs.k)
+    P = cs.evaluate(w)
+    J, eps = P.J.toarray(), 1e-6
+    Jfd = np.empty_like(J)
+    for j in range(cs.size):
+        e = np.zeros(cs.size + 1)
+        e[j] = eps
+        Jfd[:, j] = (cs.evaluate(w + e, False).F - cs.evaluate(w - e, False).F) / (2 * eps)
+    e = np.zeros(cs.size + 1)
+    e[-1] = eps
+    Fmu = (cs.evaluate(w + e).F - cs.evaluate(w - e).F) / (2 * eps)
+    assert np.max(np.abs(J - Jfd)) < 1e-6 * np.max(np.abs(J))
+    assert np.max(np.abs(P.Fmu - Fmu)) < 1e-6 * max(1.0, np.max(np.abs(P.Fmu)))
+    fac = cs.factor(P)  # the banded-plus-border solve against the sparse matrix
+    b = rng.standard_normal(cs.size)
+    assert np.max(np.abs(P.J @ fac.solve(b) - b)) < 1e-10
+    if smoothing is None:  # symmetric: the inertia by Haynsworth equals the eigenvalues'
+        assert np.max(np.abs(J - J.T)) < 1e-12
+        assert fac.negative() == int(np.sum(np.linalg.eigvalsh(J) < 0))
+
+
+def _closed_form_pressure(md, t, f, k0, wall):
+    """The pressure on a sphere of intrinsic stretch f and curvature k0 held in a rigid
+    spherical wall: E(R) = 4 pi e2d(R/f - 1, R/f - 1, K, K) with R = wall - h0/2 and
+    K = (1 - f k0)/f^3 independent of R, so p = -E'(R) / (4 pi R^2)."""
+    R = wall - t / (2 * f**2)
+    es, ep = ca.SX.sym("es"), ca.SX.sym("ep")
+    K = (1 - f * k0) / f**3
+    parts = md.parts(es, ep, K, K, t, {})
+    g = ca.Function("g", [es, ep], [ca.gradient(sum(parts), ca.vertcat(es, ep))])
+    d = np.asarray(g(R / f - 1, R / f - 1)).ravel()
+    return -(d[0] + d[1]) / (f * R**2)
+
+
+def test_sphere_in_a_rigid_wall_has_the_closed_form_pressure():
+    """A uniformly grown sphere (f = 1.1) held by the wall its undeformed outer face
+    touches: it lies on the wall (every gap zero, none of the poles' outside it), it is
+    stable, and its contact pressure converges to the closed form at second order."""
+    md, t, f = get_model("classical"), 0.1, 1.1
+    wall = 1 + t / 2
+    exact = _closed_form_pressure(md, t, f, 1.0, wall)
+    errors = []
+    for n in (50, 100, 200):
+        p = SPHERE.resolve({}, t=t, f=1.0, k0=1.0)
+        base = ShellSystem(SPHERE, md, "f", p, n)
+        geom = ContactGeometry(base.disc, base.nodes, ContactSpec(self_contact=False, axis=False,
+                                                                  wall=wall))
+        cs = ContactSystem(base, geom, [Gap("wall", i) for i in range(1, n)])
+        x0 = base.disc.initial_guess(base.nodes)
+        w = cs.extend(np.append(base.kkt.z_from(x0, np.zeros(base.m)), 1.0))
+        st = Continuer(cs, mu_scale=0.2).fixed(State(w, cs.evaluate(w), 0, 0.0), f)
+        assert st is not None and cs.check(st.w, st.kkt).ok
+        rt, zt = cs.positions(st.w)
+        h, _ = geom.thickness(base.pvec(f))
+        all_nodes = [Gap("wall", i) for i in range(n + 1)]
+        assert np.max(np.abs(geom.gap_values(all_nodes, rt, zt, h))) < 1e-12
+        assert np.all(cs.nu_of(st.w) > 0)
+        assert cs.n_negative(cs.evaluate(st.w)) == 0
+        pr = cs.pressure(st.w)
+        i = int(np.argmin(np.abs(base.nodes - np.pi / 2)))
+        errors.append(abs(pr[i] / exact - 1))
+    assert errors[-1] < 5e-4
+    for a, b in zip(errors[:-1], errors[1:]):
+        assert 3.5 < a / b < 4.5  # second order
+
+
+@pytest.fixture(scope="module")
+def contact_branch():
+    return casshell.trace("volvox", "classical", "k", 0.0, 12.0, w=0.8, n=100, levels=1,
+                          contact=True, progress=False)
+
+
+def test_trace_with_contact_never_passes_through_itself(contact_branch):
+    """Classical w = 0.8, k = 0..12 (n = 100): the contact-free branch passes through
+    itself after the jump; with contact no point does, by the independent geometric
+    check on every stored shape; contact starts where the branch turns back in k, and
+    the branch in contact is stable."""
+    br = contact_branch
+    assert br.complete and br.points[-1].value == pytest.approx(12.0)
+    free = casshell.trace("volvox", "classical", "k", 0.0, 12.0, w=0.8, n=100, levels=1,
+                          progress=False)
+    assert any(p.self_intersects for p in free.points)
+    sc, lay = br.scene, Layout(br.n)
+    z_end = float(sc.midline(float(br.nodes[-1]))[1])
+    for pt, (x, *_rest) in zip(br.points, br.states):
+        p = sc.resolve({}, w=0.8, k=pt.value)
+        g = sc.evaluate(br.nodes, p)
+        h = deformed_thickness(p["t"], g["f0s"], g["f0phi"])
+        chk = contact_check(lay.split(x).rt, lay.deformed_z(br.nodes, x, z_end), h)
+        assert not chk["self_intersects"] and chk["min_gap"] > -1e-9
+    first = br.contact["events"][0]
+    assert first["kind"] == "contact" and 5.0 < first["value"] < 5.1
+    assert any(abs(f.value - first["value"]) < 1e-3 for f in br.folds)  # it turns back
+    after = [p for p in br.points if p.value > 6 and p.d > 1.1]
+    assert after and all(p.n_negative == 0 for p in after)
+
+
+def test_contact_refuses_bad_input():
+    with pytest.raises(casshell.InputError, match="wall radius"):
+        ContactSpec(wall=-1.0)
+    with pytest.raises(casshell.InputError, match="at least one"):
+        ContactSpec(self_contact=False, axis=False)
+    with pytest.raises(casshell.InputError, match="contact must be"):
+        casshell.trace("volvox", "classical", "k", 0.0, 1.0, n=64, levels=1, contact="yes",
+                       progress=False)
+    with pytest.raises(casshell.InputError, match="one mesh"):
+        casshell.trace("volvox", "classical", "k", 0.0, 1.0, n=64, levels=3, contact=True,
+                       progress=False)
+
+
+def test_solve_with_contact_saves_the_thickness_and_the_pressure(tmp_path):
+    """`casshell solve ... --contact --out`: a shape without crossing whose file holds
+    s, rt, zt, the thickness and the contact pressure, read back by Solution.load."""
+    from casshell.app.cli import main
+
+    out = tmp_path / "sol.json"
+    assert main(["solve", "volvox", "--model", "classical", "--set", "w=0.8", "--set", "k=8",
+                 "--n", "100", "--contact", "--out", str(out)]) == 0
+    sol = casshell.Solution.load(out)
+    assert sol.converged and not sol.self_intersects and sol.min_gap > 0
+    assert sol.contact["in_contact"] >= 1 and sol.contact["force"] > 0
+    for a in (sol.s, sol.rt, sol.zt, sol.thickness, sol.contact["pressure"]):
+        assert len(a) == 101
+    assert np.all(sol.contact["pressure"] >= 0) and np.max(sol.contact["pressure"]) > 0
+    again = casshell.solve("volvox", "classical", n=100, w=0.8, k=8, contact=True)
+    assert again.d == pytest.approx(sol.d, abs=1e-12)
