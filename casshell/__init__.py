@@ -26,6 +26,7 @@ _LAZY = {
     ".continuation.maxwell": ("MaxwellCurve", "MaxwellCurvePoint", "maxwell_curve"),
     ".continuation.trace": ("TraceOptions", "trace"),
     ".discrete.mesh": ("MeshSpec",),
+    ".problem.contact": ("ContactSpec",),
     ".problem.models": ("MODELS", "EnergyModel", "get_model", "register"),
     ".problem.scene": ("FREE", "POLE", "Param", "Scene"),
     ".problem.scenes": ("SCENES", "get_scene"),
@@ -44,7 +45,7 @@ __all__ = [
     "Scene", "Param", "POLE", "FREE", "SCENES", "get_scene",
     "EnergyModel", "MODELS", "get_model", "register",
     # options and results
-    "MeshSpec", "TraceOptions", "DEFAULT_N", "Result", "Solution", "ErrorEstimate",
+    "MeshSpec", "TraceOptions", "ContactSpec", "DEFAULT_N", "Result", "Solution", "ErrorEstimate",
     "Status", "Solver", "Reason", "Branch", "BranchPoint", "Fold", "Maxwell", "Equilibrium",
     "CriticalWidth", "FoldCurve", "FoldCurvePoint", "Cusp", "CuspCurve", "MaxwellCurve",
     "MaxwellCurvePoint",
