@@ -18,12 +18,12 @@ def out(tmp_path_factory):
 
 def test_every_file_is_written(out):
     for name in ("fig3_coefficients.png", "fig5_shapes_strains.png", "fig5g_bifurcation.png",
-                 "fig5g_energy.png", "phase_diagram.png", "report.md", "report.html",
-                 "results.json"):
+                 "fig5g_energy.png", "phase_diagram.png", "fig5g_contact.png", "report.md",
+                 "report.html", "results.json"):
         assert (out / name).stat().st_size > 1000, name
-    assert len(list((out / "branches").glob("*.json"))) == 12
+    assert len(list((out / "branches").glob("branch_*.json"))) == 12 + 4  # 4 with contact
     html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == 5
+    assert html.count("data:image/png;base64,") == 6
     md = (out / "report.md").read_text()
     for fig in ("fig3_coefficients.png", "fig5_shapes_strains.png", "fig5g_bifurcation.png"):
         assert fig in md
@@ -85,3 +85,18 @@ def test_numbers_finite_and_consistent_with_direct_solves(out):
     for model in ("classical", "large-bending"):
         for w, b in res["fig5g"]["branches"][model].items():
             assert _finite(b["folds"]) and _finite(b["maxwell"])
+
+
+def test_contact_consequences_come_from_the_traces(out):
+    """The contact stage: every traced point passes the geometric check, contact starts
+    above the cusps in d, and the verdicts are the traced numbers'."""
+    res = json.loads((out / "results.json").read_text())["contact"]
+    verdicts = {v["statement"].split(" (")[0]: v for v in res["verdicts"]}
+    rows = [r for rs in res["branches"].values() for r in rs.values()]
+    assert all(r["self_intersecting_points"] == 0 and r["min_gap"] > 0 for r in rows)
+    assert verdicts["no shape traced with contact passes through itself"]["verdict"] == "yes"
+    crit = json.loads((out / "results.json").read_text())["critical_widths"]
+    firsts = [r["first_contact"]["d"] for r in rows if r["first_contact"]]
+    assert firsts and min(firsts) > max(c["d"] for c in crit.values())
+    br = casshell.Branch.load(out / "branches" / "branch_contact_classical_w0.8.json")
+    assert br.contact["events"] and br.contact["events"][0]["kind"] == "contact"

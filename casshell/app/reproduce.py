@@ -55,6 +55,8 @@ class Settings:
     critical_error: bool
     quick: bool
     trace_max_step: float = 0.04
+    n_contact: int = 200
+    contact_widths: tuple = (0.5, 0.6, 0.7, 0.8, 0.9)
 
 
 FULL = Settings(n_solve=400, n_trace=400, n_critical=400,
@@ -62,7 +64,7 @@ FULL = Settings(n_solve=400, n_trace=400, n_critical=400,
                 quick=False)
 QUICK = Settings(n_solve=200, n_trace=100, n_critical=100,
                  widths=(0.3, 0.5, 0.6, 0.7, 0.8, 0.9), critical_error=False,
-                 quick=True, trace_max_step=0.08)
+                 quick=True, trace_max_step=0.08, n_contact=100, contact_widths=(0.8, 0.9))
 
 
 class _Stage:
@@ -156,7 +158,48 @@ def _fig5g(out: Path, st: Settings, progress) -> dict:
         fig = plots.energy_diagram(coexisting, maxwell=maxwell, relative_to="lowest")
         epath = plots.save(fig, out / "fig5g_energy.png")
     return {"figure": str(path), "energy_figure": str(epath) if epath else None,
-            "branches": res, "constriction_k": k_c}
+            "branches": res, "constriction_k": k_c, "_objects": branches}
+
+
+def _contact(out: Path, st: Settings, progress, fig5g: dict, free: list) -> dict:
+    """Fig. 5g with contact: the branches of both models traced with contact (one mesh,
+    n_contact), against the contact-free ones: their folds (do the jumps survive?),
+    where contact starts and the range of d in contact, every point's geometric check,
+    and whether the least invaginated of coexisting equilibria has the lowest energy."""
+    res, branches = {}, []
+    for model in MODELS:
+        res[model] = {}
+        for w in st.contact_widths:
+            br = trace("volvox", model, "k", 0.0, 12.0, n=st.n_contact, w=w, levels=1,
+                       contact=True, progress=progress)
+            checks = analysis.lowest_d_has_lowest_energy(br)
+            fails = [c["value"] for c in checks if not c["holds"]]
+            touching = [p for p, c in zip(br.points, br.contact["points"]) if c["in_contact"]]
+            first = next((e for e in br.contact["events"] if e["kind"] == "contact"), None)
+            path = analysis.lowest_path(br)  # where the lowest energy changes segment
+            switch = [b["value"] for a, b in zip(path[:-1], path[1:])   # (to the traced
+                      if a["segment"] != b["segment"]]                     # points)
+            res[model][f"{w:g}"] = {
+                "folds": [{"k": f.value, "d": f.d} for f in br.folds],
+                "multivalued": len(br.folds) >= 2,
+                "first_contact": None if first is None else {"k": first["value"], "d": first["d"]},
+                "events": len(br.contact["events"]),
+                "d_in_contact": [min(p.d for p in touching), max(p.d for p in touching)]
+                if touching else None,
+                "min_gap": min(p.min_gap for p in br.points),
+                "self_intersecting_points": int(sum(p.self_intersects for p in br.points)),
+                "lowest_d_lowest_energy": {"coexisting_values": len(checks),
+                                           "holds": len(checks) - len(fails),
+                                           "fails_for_k_in": [min(fails), max(fails)] if fails else None},
+                "lowest_path_switch_k": switch,
+                "points": len(br.points), "stopped": br.stopped, "seconds": br.seconds}
+            br.save(out / "branches" / f"branch_contact_{model}_w{w:g}.json")
+            branches.append(br)
+    from ..viz.contact import contact_diagram
+
+    fig = contact_diagram(free, branches, MODELS)
+    path = plots.save(fig, out / "fig5g_contact.png")
+    return {"figure": str(path), "n": st.n_contact, "branches": res}
 
 
 THICKNESSES = (0.05, 0.075, 0.1, 0.125, 0.15, 0.175, 0.2, 0.225, 0.25)
@@ -331,8 +374,45 @@ def _statements(fig3, fig5, fig5g, crit) -> list[dict]:
     return out
 
 
+def _contact_verdicts(contact: dict, crit: dict) -> list[dict]:
+    """The consequences of contact, from the traced numbers: do the jumps survive, do the
+    cusps (w* > w0*) lie where the sheet is free, does the least invaginated coexisting
+    equilibrium have the lowest energy, does any point pass through itself?"""
+    rows = [r for rs in contact["branches"].values() for r in rs.values()]
+    multi = [(m, w) for m, rs in contact["branches"].items() for w, r in rs.items() if r["multivalued"]]
+    total = sum(len(rs) for rs in contact["branches"].values())
+    firsts = [r["first_contact"]["d"] for r in rows if r["first_contact"]]
+    cusp_d = max(c["d"] for c in crit.values())
+    holds = sum(r["lowest_d_lowest_energy"]["holds"] for r in rows)
+    values = sum(r["lowest_d_lowest_energy"]["coexisting_values"] for r in rows)
+    crossing = sum(r["self_intersecting_points"] for r in rows)
+    min_gap = min(r["min_gap"] for r in rows)
+    out = [
+        {"statement": "the jumps in d survive contact (the branches with contact are still "
+                      "multivalued)",
+         "verdict": "yes" if len(multi) == total else f"at {len(multi)} of {total} widths",
+         "numbers": ", ".join(f"{m} w={w}" for m, w in multi) or "none"},
+        {"statement": "contact starts above the cusps in d, so the critical widths (w* > w0*) "
+                      "are those without contact",
+         "verdict": "yes" if firsts and min(firsts) > cusp_d else "no",
+         "numbers": f"first contact at d >= {min(firsts):.4f}; cusps at d <= {cusp_d:.4f}"
+         if firsts else "no contact"},
+        {"statement": "with contact the least invaginated coexisting equilibrium has the "
+                      "lowest energy",
+         "verdict": "yes" if holds == values else f"at {holds} of {values} coexisting values",
+         "numbers": "; ".join(f"{m} w={w}: k in {r['lowest_d_lowest_energy']['fails_for_k_in']}"
+                              for m, rs in contact["branches"].items() for w, r in rs.items()
+                              if r["lowest_d_lowest_energy"]["fails_for_k_in"]) or "-"},
+        {"statement": "no shape traced with contact passes through itself (independent check "
+                      "of every point)",
+         "verdict": "yes" if crossing == 0 and min_gap > 0 else "no",
+         "numbers": f"{crossing} crossing points; smallest gap {min_gap:.3g}"},
+    ]
+    return out
+
+
 def _write_report(out: Path, st: Settings, fig3, fig5, fig5g, crit, statements, timing,
-                  phase=None):
+                  phase=None, contact=None):
     doc = Document("casshell: Volvox invagination (Haas & Goldstein 2021, section IV)")
     doc.para(f"Generated by casshell {versions()['casshell']} (CasADi {versions()['casadi']}, "
              f"IPOPT {versions()['ipopt']}) in {sum(timing.values()):.0f} s"
@@ -420,6 +500,26 @@ def _write_report(out: Path, st: Settings, fig3, fig5, fig5g, crit, statements, 
                      f"classical cusp). The fold curve through the cusp ends on its upper side "
                      f"at a branch point of the one-parameter branches near w = 0.81; the "
                      f"upper folds beyond it lie on a second piece (docs/model.md, section 7).")
+    if contact is not None:
+        doc.heading("Fig. 5g with contact")
+        doc.figure(contact["figure"], "The (k, d) branches traced with contact (the sheet "
+                   "keeps its thickness from itself and from the axis; one mesh, n = "
+                   f"{contact['n']}), coloured by w, over the contact-free ones (grey; crosses: "
+                   "shapes that pass through themselves); triangles: where contact starts.")
+        doc.table(["consequence", "verdict", "numbers"],
+                  [[v["statement"], v["verdict"], v["numbers"]] for v in contact["verdicts"]])
+        rows = []
+        for model, rs in contact["branches"].items():
+            for w, r in rs.items():
+                fc = r["first_contact"]
+                rows.append([model, w, "; ".join(f"k={f['k']:.4f}, d={f['d']:.4f}" for f in r["folds"]) or "-",
+                             "-" if fc is None else f"k={fc['k']:.4f}, d={fc['d']:.4f}",
+                             "-" if r["d_in_contact"] is None else
+                             f"{r['d_in_contact'][0]:.4f} to {r['d_in_contact'][1]:.4f}",
+                             str(r["events"]), f"{r['min_gap']:.2e}",
+                             f"{r['lowest_d_lowest_energy']['holds']}/{r['lowest_d_lowest_energy']['coexisting_values']}"])
+        doc.table(["model", "w", "folds with contact", "contact starts", "d in contact",
+                   "contact events", "min gap", "lowest d lowest E"], rows)
     doc.heading("Run time")
     doc.table(["stage", "seconds"], [[k, f"{v:.1f}"] for k, v in timing.items()])
     doc.para("Numbers: results.json beside this report; every solution and branch is saved as "
@@ -444,13 +544,18 @@ def reproduce(out: str | Path = "casshell-out", quick: bool = False,
     with _Stage("fold and Maxwell curves, cusps", timing, progress):
         phase = _phase(out, st, fig5g)
         crit = _critical(phase)
+    with _Stage("Fig. 5g with contact", timing, progress):
+        contact = _contact(out, st, progress, fig5g, fig5g.pop("_objects"))
+        contact["verdicts"] = _contact_verdicts(contact, crit)
     with _Stage("statements", timing, progress):
         statements = _statements(fig3, fig5, fig5g, crit)
     with _Stage("report", timing, progress):
-        md, ht = _write_report(out, st, fig3, fig5, fig5g, crit, statements, timing, phase)
+        md, ht = _write_report(out, st, fig3, fig5, fig5g, crit, statements, timing, phase,
+                               contact)
     results = {"settings": asdict(st), "versions": versions(), "platform": platform.platform(),
                "fig3": fig3, "fig5": {k: v for k, v in fig5.items() if k != "_objects"},
                "fig5g": fig5g, "critical_widths": crit, "fold_curves": phase,
+               "contact": contact,
                "statements": statements,
                "timing_seconds": timing, "report": [str(md), str(ht)]}
     write_json(out / "results.json", results)

@@ -1,0 +1,162 @@
+"""Contact: traces with contact checked point by point, the closed-form pressure of a
+sphere held by a rigid wall, and the command-line solve of the issue.
+
+* Traces with contact, n = 400, one mesh: classical w = 0.8 (k = 0..12) and
+  large-bending w = 0.9 (k up to the constriction limit): every point's shape through
+  the independent geometric check (casshell.geometry.contact_check, on the stored
+  unknowns), the folds, the contact events, the cost; the contact-free branch of the
+  same width for comparison (its points that pass through themselves).
+* The sphere (classical, t = 0.1, f = 1.1) held by the wall its undeformed outer face
+  touches: contact pressure against the closed form at n = 50 ... 400, observed order.
+* `casshell solve volvox --model classical --set w=0.8 --set k=8 --contact --out FILE`.
+
+Run:  python benchmarks/contact.py [--out FILE]
+Writes benchmarks/results/contact.json.
+"""
+import argparse
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+for _p in (Path(__file__).resolve().parents[1], Path(__file__).resolve().parent):
+    if str(_p) not in sys.path:
+        sys.path.insert(0, str(_p))
+
+import casadi as ca  # noqa: E402
+import numpy as np  # noqa: E402
+
+import casshell  # noqa: E402
+from accuracy import machine_info, write_results  # noqa: E402
+from casshell.continuation.contact import ContactSystem  # noqa: E402
+from casshell.continuation.core import Continuer, State  # noqa: E402
+from casshell.continuation.system import ShellSystem  # noqa: E402
+from casshell.discrete.contact import ContactGeometry, Gap  # noqa: E402
+from casshell.discrete.layout import Layout  # noqa: E402
+from casshell.geometry import contact_check, deformed_thickness  # noqa: E402
+from casshell.problem.contact import ContactSpec  # noqa: E402
+from casshell.problem.models import get_model  # noqa: E402
+from casshell.problem.scenes import get_scene  # noqa: E402
+
+RESULTS = Path(__file__).resolve().parent / "results"
+CASES = (("classical", 0.8), ("large-bending", 0.9))
+
+
+def checked(br) -> dict:
+    """The independent geometric check of every stored shape of a branch."""
+    sc, lay = br.scene, Layout(br.n)
+    z_end = float(sc.midline(float(br.nodes[-1]))[1])
+    gaps, crossing = [], 0
+    for pt, (x, _lam) in zip(br.points, br.states):
+        p = sc.resolve({}, w=float(br.params["w"]), k=pt.value)
+        g = sc.evaluate(br.nodes, p)
+        h = deformed_thickness(p["t"], g["f0s"], g["f0phi"])
+        chk = contact_check(lay.split(x).rt, lay.deformed_z(br.nodes, x, z_end), h)
+        gaps.append(chk["min_gap"])
+        crossing += chk["self_intersects"]
+    return {"points": len(br.points), "min_gap": float(min(gaps)), "crossing_points": crossing,
+            "points_below_zero": int(sum(v < 0 for v in gaps))}
+
+
+def traces(n: int) -> dict:
+    out = {}
+    for model, w in CASES:
+        t = time.perf_counter()
+        br = casshell.trace("volvox", model, "k", 0.0, 12.0, w=w, n=n, levels=1, contact=True,
+                            progress=False)
+        sec = time.perf_counter() - t
+        free = casshell.trace("volvox", model, "k", 0.0, 12.0, w=w, n=n, levels=1,
+                              progress=False)
+        ev = br.contact["events"]
+        out[f"{model} w={w:g}"] = {
+            "seconds": sec, "stopped": br.stopped, "check": checked(br),
+            "folds": [{"k": f.value, "d": f.d} for f in br.folds],
+            "events": len(ev), "first_contact": next(({"k": e["value"], "d": e["d"]}
+                                                      for e in ev if e["kind"] == "contact"), None),
+            "largest_in_contact": max(c["in_contact"] for c in br.contact["points"]),
+            "stable_in_contact": all(p.n_negative == 0 for p, c in zip(br.points, br.contact["points"])
+                                     if c["in_contact"] and p.d > 1.15),
+            "without_contact": {"crossing_points": int(sum(p.self_intersects for p in free.points)),
+                                "points": len(free.points),
+                                "folds": [{"k": f.value, "d": f.d} for f in free.folds]}}
+        r = out[f"{model} w={w:g}"]
+        print(f"{model} w={w:g}: {sec:.1f} s, {r['check']['points']} points, min gap "
+              f"{r['check']['min_gap']:.3g}, {r['check']['crossing_points']} crossing "
+              f"(without contact: {r['without_contact']['crossing_points']} of "
+              f"{r['without_contact']['points']}); folds {r['folds']}; first contact "
+              f"{r['first_contact']}; {br.stopped}")
+    return out
+
+
+def closed_form(md, t, f, k0, wall):
+    R = wall - t / (2 * f**2)
+    es, ep = ca.SX.sym("es"), ca.SX.sym("ep")
+    K = (1 - f * k0) / f**3
+    parts = md.parts(es, ep, K, K, t, {})
+    g = ca.Function("g", [es, ep], [ca.gradient(sum(parts), ca.vertcat(es, ep))])
+    d = np.asarray(g(R / f - 1, R / f - 1)).ravel()
+    return -(d[0] + d[1]) / (f * R**2)
+
+
+def sphere() -> dict:
+    sc, md, t, f = get_scene("sphere"), get_model("classical"), 0.1, 1.1
+    wall = 1 + t / 2
+    exact = closed_form(md, t, f, 1.0, wall)
+    rows = []
+    for n in (50, 100, 200, 400):
+        base = ShellSystem(sc, md, "f", sc.resolve({}, t=t, f=1.0, k0=1.0), n)
+        geom = ContactGeometry(base.disc, base.nodes, ContactSpec(self_contact=False, axis=False,
+                                                                  wall=wall))
+        cs = ContactSystem(base, geom, [Gap("wall", i) for i in range(1, n)])
+        w = cs.extend(np.append(base.kkt.z_from(base.disc.initial_guess(base.nodes),
+                                                np.zeros(base.m)), 1.0))
+        t0 = time.perf_counter()
+        st = Continuer(cs, mu_scale=0.2).fixed(State(w, cs.evaluate(w), 0, 0.0), f)
+        sec = time.perf_counter() - t0
+        pr = cs.pressure(st.w)
+        i = int(np.argmin(np.abs(base.nodes - np.pi / 2)))
+        rows.append({"n": n, "pressure_equator": float(pr[i]), "closed_form": exact,
+                     "relative_error": abs(pr[i] / exact - 1), "seconds": sec})
+    for a, b in zip(rows[:-1], rows[1:]):
+        b["observed_order"] = float(np.log2(a["relative_error"] / b["relative_error"]))
+    for r in rows:
+        print(f"sphere in a wall n={r['n']}: p = {r['pressure_equator']:.10f} vs "
+              f"{r['closed_form']:.10f} (relative error {r['relative_error']:.2e}"
+              + (f", order {r['observed_order']:.2f}" if "observed_order" in r else "") + ")")
+    return {"rows": rows}
+
+
+def cli() -> dict:
+    with tempfile.TemporaryDirectory() as d:
+        out = Path(d) / "sol.json"
+        t = time.perf_counter()
+        res = subprocess.run([sys.executable, "-m", "casshell.app.cli", "solve", "volvox",
+                              "--model", "classical", "--set", "w=0.8", "--set", "k=8",
+                              "--contact", "--out", str(out)], capture_output=True, text=True)
+        sec = time.perf_counter() - t
+        sol = casshell.Solution.load(out)
+    r = {"exit": res.returncode, "seconds": sec, "converged": sol.converged,
+         "self_intersects": sol.self_intersects, "min_gap": sol.min_gap, "d": sol.d,
+         "energy": sol.energy, "in_contact": sol.contact["in_contact"],
+         "force": sol.contact["force"], "max_pressure": float(np.max(sol.contact["pressure"])),
+         "file_arrays": {k: len(v) for k, v in (("s", sol.s), ("rt", sol.rt), ("zt", sol.zt),
+                                                ("thickness", sol.thickness),
+                                                ("pressure", sol.contact["pressure"]))}}
+    print(f"casshell solve --contact: exit {r['exit']}, {sec:.1f} s, d = {r['d']:.6f}, "
+          f"E = {r['energy']:.6f}, {r['in_contact']} nodes in contact, min gap {r['min_gap']:.3g}")
+    return r
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=str(RESULTS / "contact.json"))
+    ap.add_argument("--n", type=int, default=400)
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    res = {"machine": machine_info(), "traces": traces(args.n), "sphere": sphere(), "cli": cli()}
+    print("wrote", write_results(res, args.out, t0))
+
+
+if __name__ == "__main__":
+    main()
