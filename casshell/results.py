@@ -216,7 +216,9 @@ class ErrorEstimate:
     ``method``: ``"romberg-3"`` (three nested meshes: the h^2 and h^4 terms removed; the
     error bar is the difference from the two-level value, an upper estimate),
     ``"richardson-2"`` (two meshes; the error bar is the Richardson correction, an upper
-    estimate of the extrapolated value's error) or ``"none"`` (one mesh, or nested
+    estimate of the extrapolated value's error), ``"contact-2"`` (a solve with contact:
+    the value on n, its error bar the difference from n/2, no order assumed) or
+    ``"none"`` (one mesh, or nested
     solves on different equilibria: no error bar, NaN).  ``energy_mesh``, ``d_mesh``:
     the estimated errors of the plain second-order values on the finest mesh,
     ``|X_n - X_{n/2}| / 3``.  ``levels``: ``(n, energy, d)`` of each nested solve,

@@ -31,7 +31,7 @@ from ..errors import CasshellWarning, InputError, SolverError
 from ..problem.models import EnergyModel, get_model
 from ..problem.scene import Scene
 from ..problem.scenes import get_scene
-from ..results import Reason, Solution, Solver, Status, versions
+from ..results import ErrorEstimate, Reason, Solution, Solver, Status, versions
 from .extrapolation import SAME_BRANCH_TOL, Level, estimate
 from .homotopy import homotopy
 from .newton import (FLOOR_FACTOR, MAX_TURN, RESIDUAL_TOL, STATIONARITY_TOL, Acceptance,
@@ -314,7 +314,7 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
     spec = contact_spec(contact)
     if spec is not None:
         return _solve_with_contact(sc, md, p, n, mesh, spec, contact_param, contact_start,
-                                   {**(params or {}), **kw}, throw)
+                                   {**(params or {}), **kw}, throw, error_estimate)
     nodes = make_mesh(sc, p, n, mesh)
     coarse = coarsen(nodes) if error_estimate else None
     factor = 2 if error_estimate else 1  # the checked mesh is n/2 with the estimate
@@ -345,8 +345,28 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
                       "error_estimate": error_estimate, "guess": guess is not None})
 
 
-def _solve_with_contact(sc, md, p, n, mesh, spec, param, start, given, throw) -> Solution:
-    """solve(contact=...): the end of a trace with contact in ``param`` from ``start``."""
+def _solve_with_contact(sc, md, p, n, mesh, spec, param, start, given, throw,
+                        error_estimate: bool = True) -> Solution:
+    """solve(contact=...): the end of a trace with contact in ``param`` from ``start``;
+    with ``error_estimate`` the same on n/2 intervals, whose difference is the error
+    bar (method ``"contact-2"``: no order of convergence assumed, the contact sets of the
+    two meshes need not match node for node)."""
+    t0 = time.perf_counter()
+    sol = _contact_run(sc, md, p, n, mesh, spec, param, start, given)
+    if error_estimate and (n // 2) % 2 == 0 and n // 2 >= 16:
+        coarse = _contact_run(sc, md, p, n // 2, mesh, spec, param, start, given)
+        dE, dd = abs(sol.energy - coarse.energy), abs(sol.d - coarse.d)
+        sol.error = ErrorEstimate(method="contact-2", energy=dE, d=dd, energy_mesh=dE,
+                                  d_mesh=dd, levels=((n, sol.energy, sol.d),
+                                                     (n // 2, coarse.energy, coarse.d)))
+        sol.message = sol.message.replace("no error bar", f"error bar: the difference from n = {n // 2}")
+    sol.seconds = time.perf_counter() - t0
+    if throw and not sol.converged:
+        raise SolverError(f"{sc.name}/{md.name}: {sol.message}")
+    return sol
+
+
+def _contact_run(sc, md, p, n, mesh, spec, param, start, given) -> Solution:
     from ..continuation.contacttrace import contact_solution
     from ..continuation.trace import trace
 
@@ -371,8 +391,6 @@ def _solve_with_contact(sc, md, p, n, mesh, spec, param, start, given, throw) ->
         raise SolverError(msg)
     sol = contact_solution(br, index)
     sol.seconds = time.perf_counter() - t0
-    if throw and not sol.converged:
-        raise SolverError(f"{sc.name}/{md.name}: {sol.message}")
     return sol
 
 
