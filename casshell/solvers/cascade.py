@@ -353,8 +353,13 @@ def _solve_with_contact(sc, md, p, n, mesh, spec, param, start, given, throw,
     two meshes need not match node for node)."""
     t0 = time.perf_counter()
     sol = _contact_run(sc, md, p, n, mesh, spec, param, start, given)
+    coarse = None
     if error_estimate and (n // 2) % 2 == 0 and n // 2 >= 16:
-        coarse = _contact_run(sc, md, p, n // 2, mesh, spec, param, start, given)
+        try:
+            coarse = _contact_run(sc, md, p, n // 2, mesh, spec, param, start, given)
+        except InputError as exc:  # n/2 does not resolve the scene
+            sol.message += f"; the n = {n // 2} mesh for the error bar: {exc}"
+    if coarse is not None:
         dE, dd = abs(sol.energy - coarse.energy), abs(sol.d - coarse.d)
         sol.error = ErrorEstimate(method="contact-2", energy=dE, d=dd, energy_mesh=dE,
                                   d_mesh=dd, levels=((n, sol.energy, sol.d),
