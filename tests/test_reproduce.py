@@ -18,12 +18,13 @@ def out(tmp_path_factory):
 
 def test_every_file_is_written(out):
     for name in ("fig3_coefficients.png", "fig5_shapes_strains.png", "fig5g_bifurcation.png",
-                 "fig5g_energy.png", "phase_diagram.png", "fig5g_contact.png", "report.md",
+                 "fig5g_energy.png", "phase_diagram.png", "fig5g_contact.png",
+                 "fig5g_contact_shape.png", "report.md",
                  "report.html", "results.json"):
         assert (out / name).stat().st_size > 1000, name
     assert len(list((out / "branches").glob("branch_*.json"))) == 12 + 4  # 4 with contact
     html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == 6
+    assert html.count("data:image/png;base64,") == 7
     md = (out / "report.md").read_text()
     for fig in ("fig3_coefficients.png", "fig5_shapes_strains.png", "fig5g_bifurcation.png"):
         assert fig in md

@@ -81,11 +81,22 @@ def _cmd_solve(args) -> int:
     from ..solvers.cascade import solve
 
     check_writable(args.out)
+    check_writable(args.plot)
+    if args.plot:
+        from ..viz.branches import check_image_path
+
+        check_image_path(args.plot)
     sol = solve(args.scene, model=args.model, n=args.n, params=_parse_set(args.set),
                 error_estimate=not args.no_error_estimate, solver=args.solver,
                 contact=True if args.contact else None)
     if args.out:
         sol.save(args.out)
+    if args.plot:
+        from ..viz import save
+        from ..viz.contact import contact_figure
+        from ..viz.shapes import shape_figure
+
+        save(contact_figure(sol) if sol.contact is not None else shape_figure(sol), args.plot)
     if args.json:
         print(to_json(sol.summary()))
     else:
@@ -442,8 +453,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="one mesh only: plain second-order values, no error bars")
     p.add_argument("--contact", action="store_true",
                    help="the sheet may not pass through itself or the axis (continuation "
-                        "in k from 0 with contact, one mesh); the file holds the thickness "
-                        "and the contact pressure")
+                        "in k from 0 with contact; error bar from n/2); the file holds the "
+                        "thickness and the contact pressure")
+    p.add_argument("--plot", help="draw the shape (and with --contact the contact pressure) "
+                                  "to this image file (.png, .pdf, .svg)")
     p.set_defaults(func=_cmd_solve)
 
     p = sub.add_parser("trace", help="follow equilibria in one parameter: folds, stability, Maxwell points")

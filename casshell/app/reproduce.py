@@ -195,11 +195,19 @@ def _contact(out: Path, st: Settings, progress, fig5g: dict, free: list) -> dict
                 "points": len(br.points), "stopped": br.stopped, "seconds": br.seconds}
             br.save(out / "branches" / f"branch_contact_{model}_w{w:g}.json")
             branches.append(br)
-    from ..viz.contact import contact_diagram
+    from ..continuation.contacttrace import contact_solution
+    from ..viz.contact import contact_diagram, contact_figure
 
     fig = contact_diagram(free, branches, MODELS)
     path = plots.save(fig, out / "fig5g_contact.png")
-    return {"figure": str(path), "n": st.n_contact, "branches": res}
+    last = [b for b in branches if b.model.name == "classical"][-1]
+    sol = contact_solution(last, -1)
+    sol.save(out / f"solution_contact_classical_w{float(last.params['w']):g}_k{sol.params['k']:g}.json")
+    spath = plots.save(contact_figure(sol), out / "fig5g_contact_shape.png")
+    return {"figure": str(path), "shape_figure": str(spath), "n": st.n_contact, "branches": res,
+            "shape": {"w": float(last.params["w"]), "k": sol.params["k"], "d": sol.d,
+                      "energy": sol.energy, "in_contact": sol.contact["in_contact"],
+                      "force": sol.contact["force"]}}
 
 
 THICKNESSES = (0.05, 0.075, 0.1, 0.125, 0.15, 0.175, 0.2, 0.225, 0.25)
@@ -508,6 +516,12 @@ def _write_report(out: Path, st: Settings, fig3, fig5, fig5g, crit, statements, 
                    "shapes that pass through themselves); triangles: where contact starts.")
         doc.table(["consequence", "verdict", "numbers"],
                   [[v["statement"], v["verdict"], v["numbers"]] for v in contact["verdicts"]])
+        sh = contact["shape"]
+        doc.figure(contact["shape_figure"], f"The classical shape in contact at w = {sh['w']:g}, "
+                   f"k = {sh['k']:g} (the end of its branch): d = {sh['d']:.5f}, "
+                   f"{sh['in_contact']} node(s) in contact, total ring force {sh['force']:.4g}; "
+                   "the contact pressure along s (concentrated: a bending-dominated sheet "
+                   "touches along lines).")
         rows = []
         for model, rs in contact["branches"].items():
             for w, r in rs.items():

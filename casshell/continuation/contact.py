@@ -352,11 +352,11 @@ class ContactSystem:
         t = float(self.base.pvec(float(w[-1]))[self.base.scene.names.index("t")])
         return 2 * math.pi * t / self.base.c * w[self.sNu]
 
-    def pressure(self, w: np.ndarray) -> np.ndarray:
+    def pressure(self, w: np.ndarray, which=None) -> np.ndarray:
         """The contact pressure at the nodes (force per unit area of the deformed
         midsurface, the nodes' shares of the conical bands between them): the ring
-        forces of the active gaps at their nodes (a self-contact force on its node,
-        the part pressed against the segment)."""
+        forces of the active gaps (or of those in ``which``) at their nodes (a
+        self-contact force on its node, the part pressed against the segment)."""
         rt, zt = self.positions(w)
         ell = np.hypot(np.diff(rt), np.diff(zt))
         band = np.pi * ell * (rt[1:] + rt[:-1])  # area of each conical band
@@ -366,7 +366,8 @@ class ContactSystem:
         out = np.zeros(len(rt))
         F = self.forces(w)
         for a, g in enumerate(self.gaps):
-            out[g.node] += F[a]
+            if which is None or a in which:
+                out[g.node] += F[a]
         with np.errstate(divide="ignore", invalid="ignore"):
             return np.where(area > 0, out / area, 0.0)
 

@@ -317,11 +317,11 @@ def _add_point(br, sysm: ContactSystem, geom, st, tau, info, states):
     forces = sysm.forces(st.w)
     info.append({"in_contact": len(strong), "candidates": len(nu),
                  "force": float(np.sum(forces[strong])) if strong else 0.0,
-                 "max_pressure": float(np.max(sysm.pressure(st.w))) if strong else 0.0,
+                 "max_pressure": float(np.max(sysm.pressure(st.w, strong))) if strong else 0.0,
                  "gaps": {g.key(): (float(gh[a]), float(nu[a])) for a, g in enumerate(sysm.gaps)}})
     lam = sysm.base.kkt.z.multipliers(st.w[:sysm.N]).copy()
     states.append((x, lam))
-    info[-1]["state"] = {"thickness": h, "pressure": sysm.pressure(st.w),
+    info[-1]["state"] = {"thickness": h, "pressure": sysm.pressure(st.w, strong),
                          "gaps": [[g.kind, g.node, g.segment, float(f)]
                                   for a, (g, f) in enumerate(zip(sysm.gaps, forces)) if a in strong],
                          "zeta": sysm.zeta_of(st.w)}

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from .branches import _colours, bifurcation_diagram
 
-__all__ = ["contact_diagram"]
+__all__ = ["contact_diagram", "contact_figure"]
 
 
 def contact_diagram(free, contact, models=("large-bending", "classical")):
@@ -38,3 +38,36 @@ def contact_diagram(free, contact, models=("large-bending", "classical")):
     fig.tight_layout()
     return fig
 
+
+
+def contact_figure(sol):
+    """A solution with contact: its shape (the meridional section with the shell's
+    thickness) with the nodes in contact marked by their pressure, and the contact
+    pressure against the undeformed arclength s.  Returns the Figure."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from .shapes import _draw_shape
+
+    if getattr(sol, "contact", None) is None:
+        raise ValueError("the solution has no contact data: solve it with contact=True")
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11.5, 5.0),
+                               gridspec_kw={"width_ratios": [1.0, 1.2]})
+    _draw_shape(a, [sol])
+    pr = np.asarray(sol.contact["pressure"], dtype=float)
+    on = pr > 0
+    if np.any(on):
+        size = 12 + 60 * pr[on] / pr[on].max()
+        for sgn in (1, -1):
+            a.scatter(sgn * np.asarray(sol.rt)[on], np.asarray(sol.zt)[on], s=size, color="crimson",
+                      zorder=8, edgecolor="white", lw=0.4)
+    a.set_title(f"{sol.model.name}: {sol.contact['in_contact']} node(s) in contact "
+                f"(red: size by pressure)", fontsize="small")
+    b.plot(sol.s, pr, color="crimson", lw=1.4)
+    b.set_xlabel("undeformed arclength $s$")
+    b.set_ylabel("contact pressure $p$ (per unit deformed area, $C = 1$)")
+    b.grid(True, color="0.92", lw=0.6)
+    b.set_title(f"total ring force {sol.contact['force']:.4g}; min gap {sol.min_gap:.2e}",
+                fontsize="small")
+    fig.tight_layout()
+    return fig
