@@ -96,8 +96,8 @@ def test_contact_consequences_come_from_the_traces(out):
     rows = [r for rs in res["branches"].values() for r in rs.values()]
     assert all(r["self_intersecting_points"] == 0 and r["min_gap"] > 0 for r in rows)
     assert verdicts["no shape traced with contact passes through itself"]["verdict"] == "yes"
-    crit = json.loads((out / "results.json").read_text())["critical_widths"]
-    firsts = [r["first_contact"]["d"] for r in rows if r["first_contact"]]
-    assert firsts and min(firsts) > max(c["d"] for c in crit.values())
+    gaps = [q["min_gap"] for q in res["cusp_states"].values()]
+    cusp_verdict = verdicts["the critical widths (w* > w0*) are states clear of contact"]
+    assert len(gaps) == 2 and (cusp_verdict["verdict"] == "yes") == all(g > 0 for g in gaps)
     br = casshell.Branch.load(out / "branches" / "branch_contact_classical_w0.8.json")
     assert br.contact["events"] and br.contact["events"][0]["kind"] == "contact"

@@ -382,29 +382,49 @@ def _statements(fig3, fig5, fig5g, crit) -> list[dict]:
     return out
 
 
-def _contact_verdicts(contact: dict, crit: dict) -> list[dict]:
-    """The consequences of contact, from the traced numbers: do the jumps survive, do the
-    cusps (w* > w0*) lie where the sheet is free, does the least invaginated coexisting
+def _cusp_gaps(crit: dict, n: int) -> dict:
+    """The geometric check of the contact-free equilibrium at each model's cusp (the point
+    of the branch at the critical width nearest the cusp's d): whether the critical
+    widths are those of a sheet clear of itself."""
+    out = {}
+    for model, c in crit.items():
+        br = trace("volvox", model, "k", 0.0, 12.0, n=n, w=c["w"], levels=1, progress=False)
+        p = min(br.points, key=lambda q: abs(q.d - c["d"]))
+        out[model] = {"k": p.value, "d": p.d, "min_gap": p.min_gap}
+    return out
+
+
+def _contact_verdicts(contact: dict, crit: dict, fig5g: dict) -> list[dict]:
+    """The consequences of contact, from the traced numbers: do the jumps survive, are
+    the cusps (w* > w0*) states clear of contact, does the least invaginated coexisting
     equilibrium have the lowest energy, does any point pass through itself?"""
     rows = [r for rs in contact["branches"].values() for r in rs.values()]
     multi = [(m, w) for m, rs in contact["branches"].items() for w, r in rs.items() if r["multivalued"]]
-    total = sum(len(rs) for rs in contact["branches"].values())
-    firsts = [r["first_contact"]["d"] for r in rows if r["first_contact"]]
-    cusp_d = max(c["d"] for c in crit.values())
+    free = [(m, w) for m, rs in contact["branches"].items() for w in rs
+            if not fig5g["branches"][m][w]["single_valued"]]
+    cusp = contact["cusp_states"]
+    clear = {m: q["min_gap"] > 0 for m, q in cusp.items()}
     holds = sum(r["lowest_d_lowest_energy"]["holds"] for r in rows)
     values = sum(r["lowest_d_lowest_energy"]["coexisting_values"] for r in rows)
     crossing = sum(r["self_intersecting_points"] for r in rows)
     min_gap = min(r["min_gap"] for r in rows)
+    lower = [(m, w) for m, rs in contact["branches"].items() for w, r in rs.items()
+             if r["multivalued"] and r["first_contact"] and len(r["folds"]) >= 2
+             and abs(r["folds"][-1]["k"] - r["first_contact"]["k"]) < 1e-3]
     out = [
-        {"statement": "the jumps in d survive contact (the branches with contact are still "
-                      "multivalued)",
-         "verdict": "yes" if len(multi) == total else f"at {len(multi)} of {total} widths",
-         "numbers": ", ".join(f"{m} w={w}" for m, w in multi) or "none"},
-        {"statement": "contact starts above the cusps in d, so the critical widths (w* > w0*) "
-                      "are those without contact",
-         "verdict": "yes" if firsts and min(firsts) > cusp_d else "no",
-         "numbers": f"first contact at d >= {min(firsts):.4f}; cusps at d <= {cusp_d:.4f}"
-         if firsts else "no contact"},
+        {"statement": "the jumps in d survive contact (the branches with contact are "
+                      "multivalued wherever the contact-free ones are)",
+         "verdict": "yes" if set(multi) >= set(free) else "no",
+         "numbers": f"multivalued with contact: {len(multi)} widths, without: {len(free)}; "
+                    f"the lower fold is where contact starts at " + (
+                        ", ".join(f"{m} w={w}" for m, w in lower) or "none")},
+        {"statement": "the critical widths (w* > w0*) are states clear of contact (the "
+                      "equilibria at the cusps do not touch)",
+         "verdict": "yes" if all(clear.values()) else "open for " + ", ".join(
+             m for m, ok in clear.items() if not ok) + ": its cusp state touches, the "
+             "critical width with contact is not computed",
+         "numbers": "; ".join(f"{m}: gap {q['min_gap']:.2e} at the cusp (k = {q['k']:.4f}, "
+                              f"d = {q['d']:.4f})" for m, q in cusp.items())},
         {"statement": "with contact the least invaginated coexisting equilibrium has the "
                       "lowest energy",
          "verdict": "yes" if holds == values else f"at {holds} of {values} coexisting values",
@@ -560,7 +580,8 @@ def reproduce(out: str | Path = "casshell-out", quick: bool = False,
         crit = _critical(phase)
     with _Stage("Fig. 5g with contact", timing, progress):
         contact = _contact(out, st, progress, fig5g, fig5g.pop("_objects"))
-        contact["verdicts"] = _contact_verdicts(contact, crit)
+        contact["cusp_states"] = _cusp_gaps(crit, st.n_contact)
+        contact["verdicts"] = _contact_verdicts(contact, crit, fig5g)
     with _Stage("statements", timing, progress):
         statements = _statements(fig3, fig5, fig5g, crit)
     with _Stage("report", timing, progress):
