@@ -92,12 +92,14 @@ def test_contact_consequences_come_from_the_traces(out):
     """The contact stage: every traced point passes the geometric check, contact starts
     above the cusps in d, and the verdicts are the traced numbers'."""
     res = json.loads((out / "results.json").read_text())["contact"]
-    verdicts = {v["statement"].split(" (")[0]: v for v in res["verdicts"]}
+    def verdict(start):
+        return next(v for v in res["verdicts"] if v["statement"].startswith(start))
+
     rows = [r for rs in res["branches"].values() for r in rs.values()]
     assert all(r["self_intersecting_points"] == 0 and r["min_gap"] > 0 for r in rows)
-    assert verdicts["no shape traced with contact passes through itself"]["verdict"] == "yes"
+    assert verdict("no shape traced with contact passes through itself")["verdict"] == "yes"
     gaps = [q["min_gap"] for q in res["cusp_states"].values()]
-    cusp_verdict = verdicts["the critical widths (w* > w0*) are states clear of contact"]
+    cusp_verdict = verdict("the critical widths (w* > w0*) are states clear of contact")
     assert len(gaps) == 2 and (cusp_verdict["verdict"] == "yes") == all(g > 0 for g in gaps)
     br = casshell.Branch.load(out / "branches" / "branch_contact_classical_w0.8.json")
     assert br.contact["events"] and br.contact["events"][0]["kind"] == "contact"
