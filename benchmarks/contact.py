@@ -24,7 +24,6 @@ for _p in (Path(__file__).resolve().parents[1], Path(__file__).resolve().parent)
     if str(_p) not in sys.path:
         sys.path.insert(0, str(_p))
 
-import casadi as ca  # noqa: E402
 import numpy as np  # noqa: E402
 
 import casshell  # noqa: E402
@@ -38,6 +37,7 @@ from casshell.geometry import contact_check, deformed_thickness  # noqa: E402
 from casshell.problem.contact import ContactSpec  # noqa: E402
 from casshell.problem.models import get_model  # noqa: E402
 from casshell.problem.scenes import get_scene  # noqa: E402
+from casshell.problem.scenes.sphere import sphere_in_wall_pressure  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 CASES = (("classical", 0.8), ("large-bending", 0.9))
@@ -89,20 +89,10 @@ def traces(n: int) -> dict:
     return out
 
 
-def closed_form(md, t, f, k0, wall):
-    R = wall - t / (2 * f**2)
-    es, ep = ca.SX.sym("es"), ca.SX.sym("ep")
-    K = (1 - f * k0) / f**3
-    parts = md.parts(es, ep, K, K, t, {})
-    g = ca.Function("g", [es, ep], [ca.gradient(sum(parts), ca.vertcat(es, ep))])
-    d = np.asarray(g(R / f - 1, R / f - 1)).ravel()
-    return -(d[0] + d[1]) / (f * R**2)
-
-
 def sphere() -> dict:
     sc, md, t, f = get_scene("sphere"), get_model("classical"), 0.1, 1.1
     wall = 1 + t / 2
-    exact = closed_form(md, t, f, 1.0, wall)
+    exact = sphere_in_wall_pressure("classical", t, f, 1.0, wall)
     rows = []
     for n in (50, 100, 200, 400):
         base = ShellSystem(sc, md, "f", sc.resolve({}, t=t, f=1.0, k0=1.0), n)

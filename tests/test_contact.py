@@ -1,6 +1,5 @@
 """Contact: the equations against finite differences, a closed-form pressure, and traces
 whose every shape passes the independent geometric check."""
-import casadi as ca
 import numpy as np
 import pytest
 
@@ -14,6 +13,7 @@ from casshell.geometry import contact_check, deformed_thickness
 from casshell.problem.contact import ContactSpec
 from casshell.problem.models import get_model
 from casshell.problem.scenes import get_scene
+from casshell.problem.scenes.sphere import sphere_in_wall_pressure
 
 SPHERE = get_scene("sphere")
 
@@ -60,26 +60,13 @@ def test_contact_equations_match_finite_differences(gaps, smoothing):
         assert fac.negative() == int(np.sum(np.linalg.eigvalsh(J) < 0))
 
 
-def _closed_form_pressure(md, t, f, k0, wall):
-    """The pressure on a sphere of intrinsic stretch f and curvature k0 held in a rigid
-    spherical wall: E(R) = 4 pi e2d(R/f - 1, R/f - 1, K, K) with R = wall - h0/2 and
-    K = (1 - f k0)/f^3 independent of R, so p = -E'(R) / (4 pi R^2)."""
-    R = wall - t / (2 * f**2)
-    es, ep = ca.SX.sym("es"), ca.SX.sym("ep")
-    K = (1 - f * k0) / f**3
-    parts = md.parts(es, ep, K, K, t, {})
-    g = ca.Function("g", [es, ep], [ca.gradient(sum(parts), ca.vertcat(es, ep))])
-    d = np.asarray(g(R / f - 1, R / f - 1)).ravel()
-    return -(d[0] + d[1]) / (f * R**2)
-
-
 def test_sphere_in_a_rigid_wall_has_the_closed_form_pressure():
     """A uniformly grown sphere (f = 1.1) held by the wall its undeformed outer face
     touches: it lies on the wall (every gap zero, none of the poles' outside it), it is
     stable, and its contact pressure converges to the closed form at second order."""
     md, t, f = get_model("classical"), 0.1, 1.1
     wall = 1 + t / 2
-    exact = _closed_form_pressure(md, t, f, 1.0, wall)
+    exact = sphere_in_wall_pressure("classical", t, f, 1.0, wall)
     errors = []
     for n in (50, 100, 200):
         p = SPHERE.resolve({}, t=t, f=1.0, k0=1.0)

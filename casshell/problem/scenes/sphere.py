@@ -13,7 +13,7 @@ import casadi as ca
 from ...errors import InputError
 from ..scene import POLE, Param, Scene
 
-__all__ = ["sphere", "sphere_exact"]
+__all__ = ["sphere", "sphere_exact", "sphere_in_wall_pressure"]
 
 
 def _midline(s):
@@ -64,3 +64,26 @@ def sphere_exact(model: str, t: float, f: float, k0: float) -> dict[str, float]:
                              "only for k0 = 1/f")
         return {"radius": f, "energy": 0.0}
     raise InputError(f"unknown model {model!r}")
+
+
+def sphere_in_wall_pressure(model, t: float, f: float, k0: float, wall: float) -> float:
+    """The contact pressure on the sphere scene held by a rigid spherical wall of radius
+    ``wall`` (centred at the undeformed centre) that it presses against (f large enough):
+    the shell is the sphere of midline radius R = wall - h0/2 (h0 = t/f^2, its outer
+    face on the wall), with ``es = ephi = R/f - 1`` and ``Ks = Kphi = K = (1 - f k0)/f^3``
+    (psit' = 1 on any sphere), so ``E(R) = 4 pi e2d`` and the pressure on the deformed
+    midsurface is ``p = -E'(R) / (4 pi R^2) = -(de2d/des + de2d/dephi) / (f R^2)``.
+    Classical model only: in the large-bending model a pressed uniform sphere is not an
+    equilibrium (its energy is anisotropic between s and phi where eta != 0)."""
+    from ..models import get_model
+
+    md = get_model(model)
+    if md.name != "classical":
+        raise InputError("the pressed sphere is an equilibrium of the classical model only")
+    R = wall - t / (2 * f**2)
+    es, ep = ca.SX.sym("es"), ca.SX.sym("ep")
+    K = (1 - f * k0) / f**3
+    parts = md.parts(es, ep, K, K, t, {})
+    g = ca.Function("g", [es, ep], [ca.gradient(parts[0] + parts[1] + parts[2], ca.vertcat(es, ep))])
+    d = [float(v) for v in g(R / f - 1, R / f - 1).full().ravel()]
+    return -(d[0] + d[1]) / (f * R**2)
