@@ -152,3 +152,28 @@ def test_solve_with_contact_saves_the_thickness_and_the_pressure(tmp_path):
     assert np.all(sol.contact["pressure"] >= 0) and np.max(sol.contact["pressure"]) > 0
     again = casshell.solve("volvox", "classical", n=100, w=0.8, k=8, contact=True)
     assert again.d == pytest.approx(sol.d, abs=1e-12)
+
+
+def test_trace_into_a_wall_meets_it_where_the_free_sphere_does():
+    """The sphere (classical, k0 = 1) grown in f inside a wall of radius 1.06: free, its
+    midline radius is f, so its outer face reaches the wall where f + t/(2 f^2) = 1.06;
+    the trace with contact meets the wall there, stays stable, and its pressure at
+    f = 1.1 is the closed form's to the discretisation error."""
+    from scipy.optimize import brentq
+
+    from casshell.continuation.contacttrace import contact_solution
+
+    t, wall = 0.1, 1.06
+    br = casshell.trace("sphere", "classical", "f", 1.0, 1.1, n=50, t=t, k0=1.0, levels=1,
+                        progress=False, contact=ContactSpec(self_contact=False, axis=False,
+                                                            wall=wall))
+    assert br.complete
+    onset = brentq(lambda f: f + t / (2 * f**2) - wall, 1.0, 1.1)
+    first = br.contact["events"][0]
+    assert first["kind"] == "contact" and abs(first["value"] - onset) < 1e-3
+    assert all(p.n_negative == 0 for p in br.points)
+    sol = contact_solution(br, -1)
+    assert sol.contact["in_contact"] == 49  # every node off the axis
+    i = int(np.argmin(np.abs(sol.s - np.pi / 2)))
+    exact = sphere_in_wall_pressure("classical", t, 1.1, 1.0, wall)
+    assert abs(sol.contact["pressure"][i] / exact - 1) < 1e-2

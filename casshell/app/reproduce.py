@@ -181,7 +181,7 @@ def _contact(out: Path, st: Settings, progress, fig5g: dict, free: list) -> dict
                       if a["segment"] != b["segment"]]                     # points)
             res[model][f"{w:g}"] = {
                 "folds": [{"k": f.value, "d": f.d} for f in br.folds],
-                "multivalued": len(br.folds) >= 2,
+                "multivalued": bool(br.folds),  # as the contact-free single_valued
                 "first_contact": None if first is None else {"k": first["value"], "d": first["d"]},
                 "events": len(br.contact["events"]),
                 "d_in_contact": [min(p.d for p in touching), max(p.d for p in touching)]

@@ -119,8 +119,6 @@ class ContactSystem:
         self._D_comp = np.array(comp, dtype=int)
         self._D_cell = np.array(cell, dtype=int)
         self._D_sign = np.array(sign)
-        # the first node of each z coordinate: C_l = sum of pi_z over nodes <= l
-        self._zfirst = self.pnodes
 
     # ------------------------------------------------------------ conversions
     def extend(self, w_base: np.ndarray, nu: np.ndarray | None = None,
@@ -241,9 +239,13 @@ class ContactSystem:
             rowG, diag = -np.ones(mc), None
         else:  # smoothed Fischer-Burmeister: gap/h + nu - sqrt((gap/h)^2 + nu^2 + 2 s^2)
             gh = G / hn
-            r = np.sqrt(gh**2 + nu**2 + 2 * self.smoothing**2)
-            F[self.sNu] = gh + nu - r
-            rowG, diag = (1 - gh / r) / hn, 1 - nu / r
+            s2 = 2 * self.smoothing**2
+            r = np.sqrt(gh**2 + nu**2 + s2)
+            # without cancellation: r - nu = (gh^2 + s2)/(r + nu), r - gh likewise
+            r_nu = np.where(nu > 0, (gh**2 + s2) / (r + np.maximum(nu, 0)), r - nu)
+            r_gh = np.where(gh > 0, (nu**2 + s2) / (r + np.maximum(gh, 0)), r - gh)
+            F[self.sNu] = gh - r_nu
+            rowG, diag = (r_gh / r) / hn, r_nu / r
         if self.o:
             F[self.sZ] = self.uz @ pi
         Fmu = None
@@ -343,6 +345,8 @@ class ContactSystem:
                 wh = hard.extend(self.base_w(w), nu=w[self.sNu][idx],
                                  zeta=self.zeta_of(w))
                 return hard.n_negative(hard.evaluate(wh))
+            if self.smoothing is not None:  # (its equations are not symmetric)
+                raise ValueError("the stability with smoothing needs the state w")
             return self.factor(P).negative() - self.m - self.k - self.mc
         except (np.linalg.LinAlgError, RuntimeError, ValueError):
             return -1
@@ -425,15 +429,12 @@ class ContactFactor:
         if self.small is None:
             return y0[:, 0] if one else y0
         rhs = B[N:].copy()
-        rhs[k:2 * k] -= self.system_D_apply(y0)
+        rhs[k:2 * k] -= self.P.D @ y0
         sol = sla.lu_solve(self.small, rhs)
         dpi = sol[k:2 * k]
         dz = y0 - self.Z @ dpi
         out = np.vstack([dz, sol])
         return out[:, 0] if one else out
-
-    def system_D_apply(self, y: np.ndarray) -> np.ndarray:
-        return self.P.D @ y
 
     def solve_bordered(self, Fmu, row, rhs, refinements: int = 1):
         from ..discrete.kkt import Factored

@@ -17,9 +17,9 @@ zone whose inner nodes carry almost no force, the degenerate case where gap and 
 vanish together, and the switches cycled there.)
 
 The candidates are searched again at every accepted point; when the set changes (a
-part comes within the margin, or leaves twice the margin; a sliding node reaches the
-next segment), the equations are rebuilt with the forces carried over and the state
-solved again at the same parameter.  **Contact events** are where a gap's force
+part comes within the margin, or a sliding node passes the end of its segment), the
+equations are rebuilt with the forces carried over (those beyond twice the margin
+dropped) and the state solved again at the same parameter; the end point too.  **Contact events** are where a gap's force
 overtakes its scaled gap (contact starts) or falls below it (release), located
 between the points by linear interpolation: they are points of the branch
 (``Branch.contact["events"]``).  Stability is the inertia of the equations with the
@@ -37,7 +37,7 @@ import numpy as np
 
 from ..discrete.contact import ContactGeometry
 from ..discrete.quantities import evaluate_state
-from ..errors import CasshellWarning, SolverError
+from ..errors import CasshellWarning, InputError, SolverError
 from ..geometry import contact_check
 from ..results import ErrorEstimate
 from .branch import BranchPoint, Fold
@@ -90,7 +90,7 @@ def trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg=""
     info: list[dict] = []
     states: list[tuple] = []
     orient = None
-    rebuilds, reason = 0, ""
+    rebuilds, reason, idle, last_count = 0, "", 0, -1
     while True:
         sysm = piece.system
 
@@ -125,6 +125,12 @@ def trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg=""
             reason = fol.reason
             break
         rebuilds += 1
+        idle = idle + 1 if len(br.points) == last_count else 0
+        last_count = len(br.points)
+        if idle > 20:
+            reason = (f"the contact candidates changed 20 times without a new point at "
+                      f"{param} = {fol.states[-1].w[-1]:.8g}")
+            break
         if rebuilds > 50 * n or len(br.points) >= o.max_points:
             reason = f"stopped after {len(br.points)} points and {rebuilds} changes of the contact candidates"
             break
@@ -151,6 +157,7 @@ def trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg=""
                                                     zeta=sysm.zeta_of(at.w)), float(at.w[-1]))
             if st is not None:  # the points after it are solved again
                 del br.points[-1], info[-1], states[-1]
+                br.folds = [f for f in br.folds if f.after < len(br.points)]
         if st is None:
             reason = (f"no solution after the contact candidates changed at {param} = "
                       f"{at.w[-1]:.8g}")
@@ -158,6 +165,21 @@ def trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg=""
         orient = np.zeros(piece.system.size + 1)
         orient[:piece.system.N] = tau_at[:sysm.N]
         orient[-1] = tau_at[-1]
+    st_end = fol.states[-1]
+    if reason == "reached" and _changed(piece.system, geom, st_end.w):
+        sysm = piece.system  # the end point was not seen by on_point: with its new
+        new = _union(sysm, geom, st_end.w, st_end.w)  # candidates it is solved again
+        rt, zt = sysm.positions(st_end.w)
+        h, _ = geom.thickness(base.pvec(float(st_end.w[-1])))
+        nu = _carry(sysm, st_end.w, new, _line_gaps(geom, new, rt, zt, h) / h[[g.node for g in new]])
+        piece = _Piece(base, geom, new, sysm.zeta_of(st_end.w), span)
+        again = _polish(piece, piece.system.extend(sysm.base_w(st_end.w), nu=nu,
+                                                   zeta=sysm.zeta_of(st_end.w)), float(stop))
+        if again is None:
+            reason = f"no solution at {param} = {stop:g} with the contact candidates of the end"
+        else:
+            del br.points[-1], info[-1], states[-1]
+            _add_point(br, piece.system, geom, again, None, info, states)
     reached = reason == "reached"
     br.stopped = (limit_msg or f"reached {param} = {stop:g}") if reached else reason
     br.complete = reached
@@ -166,7 +188,7 @@ def trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg=""
                   "events": _events(br, info), "points": info, "states": detail}
     br.states = states if o.shapes else []
     br.seconds = time.perf_counter() - t_start
-    tol = spec.tol
+    tol = spec.tol * float(np.min(geom.thickness(base.pvec(float(stop)))[0]))
     bad = [i for i, p in enumerate(br.points) if p.min_gap < -tol or p.self_intersects]
     if bad:
         warnings.warn(f"trace with contact: {len(bad)} of {len(br.points)} points fail the "
@@ -197,8 +219,8 @@ def _closed(sysm: ContactSystem, geom, w: np.ndarray) -> bool:
 
 def _union(sysm: ContactSystem, geom, w_new: np.ndarray, w_at: np.ndarray) -> list:
     """The candidates at w_new and at w_at, and the system's own that are still within
-    twice the margin and in their segment's region if near contact, that are open at
-    w_at (where the equations are rebuilt)."""
+    twice the margin, that are open at w_at (where the equations are rebuilt) and, for
+    self gaps, whose node projects onto their segment there."""
     out, keys = [], set()
     rt, zt = sysm.positions(w_at)
     h, _ = geom.thickness(sysm.base.pvec(float(w_at[-1])))
@@ -209,17 +231,18 @@ def _union(sysm: ContactSystem, geom, w_new: np.ndarray, w_at: np.ndarray) -> li
             if g.key() not in keys:
                 out.append(g)
                 keys.add(g.key())
-    if sysm.gaps:
-        vals = geom.gap_values(sysm.gaps, rt, zt, h)
-        for g, v in zip(sysm.gaps, vals):
-            if g.key() not in keys and (v >= 0.1 * h[g.node] or _in_region(g, rt, zt)):
-                out.append(g)
-                keys.add(g.key())
+    fresh = set(keys)  # found by the search: kept however far they moved
+    for g in sysm.gaps:
+        if g.key() not in keys:
+            out.append(g)
+            keys.add(g.key())
+    out = [g for g in out if _in_region(g, rt, zt)]
     if not out:
         return out
     gl = _line_gaps(geom, out, rt, zt, h)
     hn = h[[g.node for g in out]]
-    return [g for g, v, hh in zip(out, gl, hn) if 0 < v < 2 * geom.spec.margin * hh]
+    return [g for g, v, hh in zip(out, gl, hn)
+            if v > 0 and (g.key() in fresh or v < 2 * geom.spec.margin * hh)]
 
 
 def _in_region(g, rt, zt) -> bool:
@@ -250,9 +273,8 @@ def _polish(piece: _Piece, w: np.ndarray, mu: float) -> State | None:
 
 def _changed(sysm: ContactSystem, geom: ContactGeometry, w: np.ndarray) -> bool:
     """Whether the equations should be rebuilt at w: a new candidate within the margin,
-    or a gap near contact (below a tenth of the thickness) whose node has slid past
-    its segment's end (far ones keep their segment's line: a conservative measure
-    carrying a negligible force)."""
+    or a self gap within the margin whose node has slid past its segment's end (beyond
+    it the segment's line is not the sheet)."""
     rt, zt = sysm.positions(w)
     h, _ = geom.thickness(sysm.base.pvec(float(w[-1])))
     new = geom.candidates(rt, zt, h, previous=sysm.gaps)
@@ -261,8 +283,8 @@ def _changed(sysm: ContactSystem, geom: ContactGeometry, w: np.ndarray) -> bool:
         return True
     if not sysm.gaps:
         return False
-    vals = geom.gap_values(sysm.gaps, rt, zt, h)
-    return any(v < 0.1 * h[g.node] and not _in_region(g, rt, zt)
+    vals = _line_gaps(geom, sysm.gaps, rt, zt, h)
+    return any(v < geom.spec.margin * h[g.node] and not _in_region(g, rt, zt)
                for g, v in zip(sysm.gaps, vals))
 
 
@@ -356,6 +378,9 @@ def contact_solution(br, index: int = -1):
     from ..discrete.boxscheme import get_discretisation
     from ..results import Solution, versions
 
+    if not br.states or not br.contact or "states" not in br.contact:
+        raise InputError("the branch has no states with contact: trace it with contact=True "
+                         "and shapes=True (or load it saved with its states)")
     pt = br.points[index]
     x, _ = br.states[index]
     detail = br.contact["states"][index]

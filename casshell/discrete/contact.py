@@ -197,9 +197,9 @@ class ContactGeometry:
 
     def candidates(self, rt, zt, h, previous=()) -> list[Gap]:
         """The gaps below ``spec.margin`` times the local thickness at (rt, zt): a
-        search over every node (axis, wall) and every pair far apart along the sheet
-        (self); a self pair keeps the side of ``previous`` for the same node and a
-        neighbouring segment (the side it came from), else the side it is on."""
+        search over every node (axis, wall: not at a pole) and every pair far apart along
+        the sheet (self); a self pair keeps the side of ``previous`` for the same node and
+        segment (the side it came from), else the side it is on."""
         spec = self.spec
         out: list[Gap] = []
         A = self.arclength(rt, zt)
@@ -212,9 +212,13 @@ class ContactGeometry:
                 keep &= A < A[-1] - np.pi * h
             gap = rt - 0.5 * h
             out += [Gap("axis", int(i)) for i in np.flatnonzero(keep & (gap < spec.margin * h))]
-        if spec.wall is not None:
+        if spec.wall is not None:  # (not at a pole: the node on the axis next to its
+            # neighbour makes nearly the same condition, and the forces indeterminate)
             gap = spec.wall - np.hypot(rt, zt - spec.wall_centre) - 0.5 * h
-            out += [Gap("wall", int(i)) for i in np.flatnonzero(gap < spec.margin * h)]
+            off = np.ones(n1, dtype=bool)
+            off[0] &= not self.poles[0]
+            off[-1] &= not self.poles[1]
+            out += [Gap("wall", int(i)) for i in np.flatnonzero(off & (gap < spec.margin * h))]
         if spec.self_contact:
             out += self._self_candidates(rt, zt, h, A, previous)
         return out

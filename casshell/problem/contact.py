@@ -32,8 +32,9 @@ class ContactSpec:
         farther than ``pi h0`` along the deformed midline from a pole.
     wall : float or None
         The radius of a rigid spherical wall round the shell, centred on the axis at
-        ``z = wall_centre``: the outer face stays inside it.  The shell's translation
-        along the axis is then an unknown while it touches the wall.
+        ``z = wall_centre``: the outer face stays inside it (at the nodes off the
+        axis).  The shell's translation along the axis is then an unknown while a
+        node is a candidate for the wall.
     wall_centre : float
         Where the wall's centre is on the axis (the undeformed frame).
     margin : float
@@ -64,11 +65,6 @@ class ContactSpec:
         if not (self.self_contact or self.axis or self.wall is not None):
             raise InputError("a ContactSpec needs at least one condition (self_contact, "
                              "axis or wall)")
-
-    @property
-    def kinds(self) -> tuple[str, ...]:
-        return tuple(k for k, on in (("self", self.self_contact), ("axis", self.axis),
-                                      ("wall", self.wall is not None)) if on)
 
 
 def contact_spec(contact) -> ContactSpec | None:

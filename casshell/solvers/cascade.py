@@ -284,8 +284,9 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
         :class:`~casshell.problem.contact.ContactSpec`.  The equilibrium is then
         reached by continuation with contact (:func:`casshell.trace`) in
         ``contact_param`` from ``contact_start`` (default k from 0, the undeformed
-        shape) on one mesh: mesh values, no error bar yet; the solution holds the
-        thickness and the contact pressure.
+        shape): the value on n, its error bar the difference from the same on n/2
+        (``"contact-2"``); the solution holds the thickness and the contact pressure.
+        A continuation that does not reach the asked value raises SolverError.
 
     Returns
     -------
@@ -357,8 +358,8 @@ def _solve_with_contact(sc, md, p, n, mesh, spec, param, start, given, throw,
     if error_estimate and (n // 2) % 2 == 0 and n // 2 >= 16:
         try:
             coarse = _contact_run(sc, md, p, n // 2, mesh, spec, param, start, given)
-        except InputError as exc:  # n/2 does not resolve the scene
-            sol.message += f"; the n = {n // 2} mesh for the error bar: {exc}"
+        except (InputError, SolverError) as exc:  # n/2 does not resolve the scene, or
+            sol.message += f"; the n = {n // 2} mesh for the error bar: {exc}"  # fails
     if coarse is not None:
         dE, dd = abs(sol.energy - coarse.energy), abs(sol.d - coarse.d)
         sol.error = ErrorEstimate(method="contact-2", energy=dE, d=dd, energy_mesh=dE,
