@@ -177,3 +177,14 @@ def test_trace_into_a_wall_meets_it_where_the_free_sphere_does():
     i = int(np.argmin(np.abs(sol.s - np.pi / 2)))
     exact = sphere_in_wall_pressure("classical", t, 1.1, 1.0, wall)
     assert abs(sol.contact["pressure"][i] / exact - 1) < 1e-2
+
+
+def test_trace_with_contact_stops_on_events():
+    """stop_when is checked at every point of a trace with contact, as without."""
+    from casshell.continuation import events
+
+    br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, w=0.8, n=100, levels=1,
+                        contact=True, progress=False, stop_when=[events.d_reaches(1.15)])
+    assert not br.complete and br.stopped.startswith("d reached 1.15")
+    assert br.points[-2].d < 1.15 <= br.points[-1].d
+    assert len(br.points) == len(br.states) == len(br.contact["points"])

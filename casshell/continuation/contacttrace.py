@@ -60,7 +60,7 @@ class _Piece:
 def trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg="",
                   derived=(), stop_when=()):
     """A one-mesh trace of ``param`` from start to stop with the contact conditions of
-    ``spec`` (module docstring)."""
+    ``spec`` (module docstring); ``stop_when`` events are checked at every point."""
     from .system import ShellSystem
     from .trace import _new_branch, _start_state
 
@@ -91,11 +91,24 @@ def trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg=""
     states: list[tuple] = []
     orient = None
     rebuilds, reason, idle, last_count = 0, "", 0, -1
+    made: dict = {}  # points already built for the stop events, by state
     while True:
         sysm = piece.system
 
         def on_point(state, tau, fol, sysm=sysm):
-            return "candidates" if _changed(sysm, geom, state.w) else None
+            if _changed(sysm, geom, state.w):
+                return "candidates"
+            if stop_when:  # the events see the point as the branch's last
+                pt = _point(sysm, geom, state, tau)[0]
+                made[id(state)] = pt
+                br.points.append(pt)
+                try:
+                    why = next((r for r in (ev(pt, br) for ev in stop_when) if r), None)
+                finally:
+                    br.points.pop()
+                if why:
+                    return "stop: " + str(why)
+            return None
 
         fol = piece.cont.follow(
             st, direction, start, stop, step=o.step if o.step is not None else 0.01,
@@ -110,13 +123,16 @@ def trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg=""
         if fol.reason == "candidates" and len(fol.states) > 1 and _closed(sysm, geom, fol.states[-1].w):
             keep -= 1
         for s, tau in zip(fol.states[first:keep], fol.tangents[first:keep]):
-            _add_point(br, sysm, geom, s, tau, info, states)
+            _add_point(br, sysm, geom, s, tau, info, states, made.pop(id(s), None))
         for fs in fol.folds:
             i = b0 + fs.after
             if first <= fs.after < keep:
                 pt = _point(sysm, geom, fs.state, fs.tangent)[0]
                 br.folds.append(Fold(value=pt.value, d=pt.d, energy=pt.energy, after=i,
                                      n_negative=(br.points[i - 1].n_negative, br.points[i].n_negative)))
+        if fol.reason.startswith("stop: "):
+            reason = fol.reason[len("stop: "):]
+            break
         stop_now = next((r for r in (ev(br.points[-1], br) for ev in stop_when) if r), None)
         if stop_now:
             reason = str(stop_now)
@@ -309,12 +325,16 @@ def _carry(sysm: ContactSystem, w: np.ndarray, new, gh: np.ndarray) -> np.ndarra
     return np.array(out)
 
 
-def _point(sysm: ContactSystem, geom, st: State, tau):
+def _point(sysm: ContactSystem, geom, st: State, tau, quantities: bool = True):
+    """The branch point of a state (None without ``quantities``), its unknowns,
+    positions and node thicknesses."""
     base = sysm.base
     x = sysm.x_of_w(st.w)
     mu = float(st.w[-1])
     rt, zt = sysm.positions(st.w)
     h, _ = geom.thickness(base.pvec(mu))
+    if not quantities:
+        return None, x, rt, zt, h
     q = evaluate_state(base.disc, base.nodes, base.pvec(mu), x, contact=False)
     chk = contact_check(rt, zt, h, geom.poles)
     P = st.kkt
@@ -330,9 +350,9 @@ def _point(sysm: ContactSystem, geom, st: State, tau):
     return pt, x, rt, zt, h
 
 
-def _add_point(br, sysm: ContactSystem, geom, st, tau, info, states):
-    pt, x, rt, zt, h = _point(sysm, geom, st, tau)
-    br.points.append(pt)
+def _add_point(br, sysm: ContactSystem, geom, st, tau, info, states, pt=None):
+    made, x, rt, zt, h = _point(sysm, geom, st, tau, quantities=pt is None)
+    br.points.append(pt if pt is not None else made)
     nu = sysm.nu_of(st.w)
     gh = np.asarray(st.kkt.gap_values) / (h[[g.node for g in sysm.gaps]] if sysm.gaps else 1.0)
     strong = [a for a in range(len(nu)) if nu[a] > gh[a]]
