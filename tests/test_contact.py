@@ -121,6 +121,11 @@ def test_trace_with_contact_never_passes_through_itself(contact_branch):
     assert any(abs(f.value - first["value"]) < 1e-3 for f in br.folds)  # it turns back
     after = [p for p in br.points if p.value > 6 and p.d > 1.1]
     assert after and all(p.n_negative == 0 for p in after)
+    # the lowest energy switches to the state in contact between the two folds (the
+    # branch's own interpolated energies: no contact-free re-solve)
+    mx = casshell.maxwell_points(br)
+    assert len(mx) == 1 and first["value"] < mx[0].value < br.folds[0].value
+    assert mx[0].d_from < 0.8 and mx[0].d_to > 1.1 and mx[0].error.method == "interpolated"
 
 
 def test_contact_refuses_bad_input():

@@ -176,7 +176,11 @@ def maxwell_points(br: Branch, tol: float = 1e-10) -> list[Maxwell]:
     """Values where the lowest-energy equilibrium switches segment, located by the
     secant method on the exact energy difference of the two equilibria; for a branch
     traced on nested meshes, located on each mesh and extrapolated (error bars of the
-    value and the energy in ``error``)."""
+    value and the energy in ``error``).  A branch traced with contact: where the
+    energies interpolated along the two segments cross (its equilibria are not
+    re-solved without contact), ``error.method`` ``"interpolated"``."""
+    if getattr(br, "contact", None) is not None:
+        return _maxwell_interpolated(br)
     found = [_maxwell_on(b, tol) for b in [br] + list(br.levels)]
     if len(found) == 1 or any(len(f) != len(found[0]) for f in found):
         return found[0]
@@ -188,6 +192,36 @@ def maxwell_points(br: Branch, tol: float = 1e-10) -> list[Maxwell]:
         d_to = extrapolate([m.d_to for m in pts])[0]
         out.append(Maxwell(value, energy, d_from, d_to,
                            error=ErrorEstimate(method=method, value=ev, energy=ee)))
+    return out
+
+
+def _maxwell_interpolated(br: Branch) -> list[Maxwell]:
+    """Maxwell points from the traced points alone: the crossing of the energies
+    interpolated (linearly) along the two segments between which the lowest path
+    switches."""
+    curves = {k: (v, e, dd) for k, v, e, dd in _segment_curves(br)}
+    path = lowest_path(br)
+    out = []
+    for a, b in zip(path[:-1], path[1:]):
+        if a["segment"] == b["segment"]:
+            continue
+        (va, ea, da), (vb, eb, db) = curves[a["segment"]], curves[b["segment"]]
+        lo, hi = max(a["value"], va[0], vb[0]), min(b["value"], va[-1], vb[-1])
+
+        def gap(mu):
+            return float(np.interp(mu, va, ea) - np.interp(mu, vb, eb))
+
+        if not lo < hi or gap(lo) * gap(hi) > 0:
+            continue
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if gap(lo) * gap(mid) <= 0:
+                hi = mid
+            else:
+                lo = mid
+        mu = 0.5 * (lo + hi)
+        out.append(Maxwell(mu, float(np.interp(mu, va, ea)), float(np.interp(mu, va, da)),
+                           float(np.interp(mu, vb, db)), error=ErrorEstimate(method="interpolated")))
     return out
 
 

@@ -35,6 +35,7 @@ import warnings
 
 import numpy as np
 
+from ..app.progress import Progress
 from ..discrete.contact import ContactGeometry
 from ..discrete.quantities import evaluate_state
 from ..errors import CasshellWarning, InputError, SolverError
@@ -92,95 +93,97 @@ def trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg=""
     orient = None
     rebuilds, reason, idle, last_count = 0, "", 0, -1
     made: dict = {}  # points already built for the stop events, by state
-    while True:
-        sysm = piece.system
+    with Progress(f"trace {param} with contact", start, stop, o.progress) as bar:
+        while True:
+            sysm = piece.system
 
-        def on_point(state, tau, fol, sysm=sysm):
-            if _changed(sysm, geom, state.w):
-                return "candidates"
-            if stop_when:  # the events see the point as the branch's last
-                pt = _point(sysm, geom, state, tau)[0]
-                made[id(state)] = pt
-                br.points.append(pt)
-                try:
-                    why = next((r for r in (ev(pt, br) for ev in stop_when) if r), None)
-                finally:
-                    br.points.pop()
-                if why:
-                    return "stop: " + str(why)
-            return None
+            def on_point(state, tau, fol, sysm=sysm):
+                bar.update(float(state.w[-1]), f"{len(br.points)} points")
+                if _changed(sysm, geom, state.w):
+                    return "candidates"
+                if stop_when:  # the events see the point as the branch's last
+                    pt = _point(sysm, geom, state, tau)[0]
+                    made[id(state)] = pt
+                    br.points.append(pt)
+                    try:
+                        why = next((r for r in (ev(pt, br) for ev in stop_when) if r), None)
+                    finally:
+                        br.points.pop()
+                    if why:
+                        return "stop: " + str(why)
+                return None
 
-        fol = piece.cont.follow(
-            st, direction, start, stop, step=o.step if o.step is not None else 0.01,
-            max_step=o.max_step if o.max_step is not None else 0.02, min_step=o.min_step,
-            max_points=max(2, o.max_points - len(br.points)), max_angle=o.max_angle,
-            on_point=on_point, orient=orient)
-        first = 1 if br.points else 0
-        b0 = len(br.points) - first
-        # a point where the candidates changed was solved without the new ones: kept if
-        # none of them is closed there, else solved again from the point before it
-        keep = len(fol.states)
-        if fol.reason == "candidates" and len(fol.states) > 1 and _closed(sysm, geom, fol.states[-1].w):
-            keep -= 1
-        for s, tau in zip(fol.states[first:keep], fol.tangents[first:keep]):
-            _add_point(br, sysm, geom, s, tau, info, states, made.pop(id(s), None))
-        for fs in fol.folds:
-            i = b0 + fs.after
-            if first <= fs.after < keep:
-                pt = _point(sysm, geom, fs.state, fs.tangent)[0]
-                br.folds.append(Fold(value=pt.value, d=pt.d, energy=pt.energy, after=i,
-                                     n_negative=(br.points[i - 1].n_negative, br.points[i].n_negative)))
-        if fol.reason.startswith("stop: "):
-            reason = fol.reason[len("stop: "):]
-            break
-        stop_now = next((r for r in (ev(br.points[-1], br) for ev in stop_when) if r), None)
-        if stop_now:
-            reason = str(stop_now)
-            break
-        if fol.reason != "candidates":
-            reason = fol.reason
-            break
-        rebuilds += 1
-        idle = idle + 1 if len(br.points) == last_count else 0
-        last_count = len(br.points)
-        if idle > 20:
-            reason = (f"the contact candidates changed 20 times without a new point at "
-                      f"{param} = {fol.states[-1].w[-1]:.8g}")
-            break
-        if rebuilds > 50 * n or len(br.points) >= o.max_points:
-            reason = f"stopped after {len(br.points)} points and {rebuilds} changes of the contact candidates"
-            break
-        at, tau_at = fol.states[keep - 1], fol.tangents[keep - 1]
-        new = _union(sysm, geom, fol.states[-1].w, at.w)
-        if [g.key() for g in new] == [g.key() for g in sysm.gaps]:
-            reason = f"the contact candidates do not settle at {param} = {at.w[-1]:.8g}"
-            break
-        rt, zt = sysm.positions(at.w)
-        h, _ = geom.thickness(base.pvec(float(at.w[-1])))
-        nu = _carry(sysm, at.w, new, _line_gaps(geom, new, rt, zt, h) / h[[g.node for g in new]])
-        zeta = sysm.zeta_of(at.w)
-        piece = _Piece(base, geom, new, zeta, span)
-        st = _polish(piece, piece.system.extend(sysm.base_w(at.w), nu=nu, zeta=zeta),
-                     float(at.w[-1]))
-        if st is None and keep >= 2 + first:  # from the point before, with the same set
-            at, tau_at = fol.states[keep - 2], fol.tangents[keep - 2]
+            fol = piece.cont.follow(
+                st, direction, start, stop, step=o.step if o.step is not None else 0.01,
+                max_step=o.max_step if o.max_step is not None else 0.02, min_step=o.min_step,
+                max_points=max(2, o.max_points - len(br.points)), max_angle=o.max_angle,
+                on_point=on_point, orient=orient)
+            first = 1 if br.points else 0
+            b0 = len(br.points) - first
+            # a point where the candidates changed was solved without the new ones: kept if
+            # none of them is closed there, else solved again from the point before it
+            keep = len(fol.states)
+            if fol.reason == "candidates" and len(fol.states) > 1 and _closed(sysm, geom, fol.states[-1].w):
+                keep -= 1
+            for s, tau in zip(fol.states[first:keep], fol.tangents[first:keep]):
+                _add_point(br, sysm, geom, s, tau, info, states, made.pop(id(s), None))
+            for fs in fol.folds:
+                i = b0 + fs.after
+                if first <= fs.after < keep:
+                    pt = _point(sysm, geom, fs.state, fs.tangent)[0]
+                    br.folds.append(Fold(value=pt.value, d=pt.d, energy=pt.energy, after=i,
+                                         n_negative=(br.points[i - 1].n_negative, br.points[i].n_negative)))
+            if fol.reason.startswith("stop: "):
+                reason = fol.reason[len("stop: "):]
+                break
+            stop_now = next((r for r in (ev(br.points[-1], br) for ev in stop_when) if r), None)
+            if stop_now:
+                reason = str(stop_now)
+                break
+            if fol.reason != "candidates":
+                reason = fol.reason
+                break
+            rebuilds += 1
+            idle = idle + 1 if len(br.points) == last_count else 0
+            last_count = len(br.points)
+            if idle > 20:
+                reason = (f"the contact candidates changed 20 times without a new point at "
+                          f"{param} = {fol.states[-1].w[-1]:.8g}")
+                break
+            if rebuilds > 50 * n or len(br.points) >= o.max_points:
+                reason = f"stopped after {len(br.points)} points and {rebuilds} changes of the contact candidates"
+                break
+            at, tau_at = fol.states[keep - 1], fol.tangents[keep - 1]
+            new = _union(sysm, geom, fol.states[-1].w, at.w)
+            if [g.key() for g in new] == [g.key() for g in sysm.gaps]:
+                reason = f"the contact candidates do not settle at {param} = {at.w[-1]:.8g}"
+                break
             rt, zt = sysm.positions(at.w)
             h, _ = geom.thickness(base.pvec(float(at.w[-1])))
-            new = _union(sysm, geom, fol.states[-1].w, at.w)
             nu = _carry(sysm, at.w, new, _line_gaps(geom, new, rt, zt, h) / h[[g.node for g in new]])
-            piece = _Piece(base, geom, new, sysm.zeta_of(at.w), span)
-            st = _polish(piece, piece.system.extend(sysm.base_w(at.w), nu=nu,
-                                                    zeta=sysm.zeta_of(at.w)), float(at.w[-1]))
-            if st is not None:  # the points after it are solved again
-                del br.points[-1], info[-1], states[-1]
-                br.folds = [f for f in br.folds if f.after < len(br.points)]
-        if st is None:
-            reason = (f"no solution after the contact candidates changed at {param} = "
-                      f"{at.w[-1]:.8g}")
-            break
-        orient = np.zeros(piece.system.size + 1)
-        orient[:piece.system.N] = tau_at[:sysm.N]
-        orient[-1] = tau_at[-1]
+            zeta = sysm.zeta_of(at.w)
+            piece = _Piece(base, geom, new, zeta, span)
+            st = _polish(piece, piece.system.extend(sysm.base_w(at.w), nu=nu, zeta=zeta),
+                         float(at.w[-1]))
+            if st is None and keep >= 2 + first:  # from the point before, with the same set
+                at, tau_at = fol.states[keep - 2], fol.tangents[keep - 2]
+                rt, zt = sysm.positions(at.w)
+                h, _ = geom.thickness(base.pvec(float(at.w[-1])))
+                new = _union(sysm, geom, fol.states[-1].w, at.w)
+                nu = _carry(sysm, at.w, new, _line_gaps(geom, new, rt, zt, h) / h[[g.node for g in new]])
+                piece = _Piece(base, geom, new, sysm.zeta_of(at.w), span)
+                st = _polish(piece, piece.system.extend(sysm.base_w(at.w), nu=nu,
+                                                        zeta=sysm.zeta_of(at.w)), float(at.w[-1]))
+                if st is not None:  # the points after it are solved again
+                    del br.points[-1], info[-1], states[-1]
+                    br.folds = [f for f in br.folds if f.after < len(br.points)]
+            if st is None:
+                reason = (f"no solution after the contact candidates changed at {param} = "
+                          f"{at.w[-1]:.8g}")
+                break
+            orient = np.zeros(piece.system.size + 1)
+            orient[:piece.system.N] = tau_at[:sysm.N]
+            orient[-1] = tau_at[-1]
     st_end = fol.states[-1]
     if reason == "reached" and _changed(piece.system, geom, st_end.w):
         sysm = piece.system  # the end point was not seen by on_point: with its new
