@@ -176,9 +176,8 @@ def _contact(out: Path, st: Settings, progress, fig5g: dict, free: list) -> dict
             fails = [c["value"] for c in checks if not c["holds"]]
             touching = [p for p, c in zip(br.points, br.contact["points"]) if c["in_contact"]]
             first = next((e for e in br.contact["events"] if e["kind"] == "contact"), None)
-            path = analysis.lowest_path(br)  # where the lowest energy changes segment
-            switch = [b["value"] for a, b in zip(path[:-1], path[1:])   # (to the traced
-                      if a["segment"] != b["segment"]]                     # points)
+            switch = [{"k": m.value, "d_from": m.d_from, "d_to": m.d_to}
+                      for m in analysis.maxwell_points(br)]  # (interpolated)
             res[model][f"{w:g}"] = {
                 "folds": [{"k": f.value, "d": f.d} for f in br.folds],
                 "multivalued": bool(br.folds),  # as the contact-free single_valued
@@ -191,7 +190,7 @@ def _contact(out: Path, st: Settings, progress, fig5g: dict, free: list) -> dict
                 "lowest_d_lowest_energy": {"coexisting_values": len(checks),
                                            "holds": len(checks) - len(fails),
                                            "fails_for_k_in": [min(fails), max(fails)] if fails else None},
-                "lowest_path_switch_k": switch,
+                "maxwell": switch,
                 "points": len(br.points), "stopped": br.stopped, "seconds": br.seconds}
             br.save(out / "branches" / f"branch_contact_{model}_w{w:g}.json")
             branches.append(br)
@@ -550,10 +549,11 @@ def _write_report(out: Path, st: Settings, fig3, fig5, fig5g, crit, statements, 
                              "-" if fc is None else f"k={fc['k']:.4f}, d={fc['d']:.4f}",
                              "-" if r["d_in_contact"] is None else
                              f"{r['d_in_contact'][0]:.4f} to {r['d_in_contact'][1]:.4f}",
+                             "; ".join(f"k={m['k']:.4f}" for m in r["maxwell"]) or "-",
                              str(r["events"]), f"{r['min_gap']:.2e}",
                              f"{r['lowest_d_lowest_energy']['holds']}/{r['lowest_d_lowest_energy']['coexisting_values']}"])
         doc.table(["model", "w", "folds with contact", "contact starts", "d in contact",
-                   "contact events", "min gap", "lowest d lowest E"], rows)
+                   "Maxwell points", "contact events", "min gap", "lowest d lowest E"], rows)
     doc.heading("Run time")
     doc.table(["stage", "seconds"], [[k, f"{v:.1f}"] for k, v in timing.items()])
     doc.para("Numbers: results.json beside this report; every solution and branch is saved as "
