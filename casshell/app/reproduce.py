@@ -381,6 +381,11 @@ def _statements(fig3, fig5, fig5g, crit) -> list[dict]:
     return out
 
 
+_NEAR_CONTACT = 1.5e-3  # a gap below 1 % of the thickness (0.15) is contact within the
+#                        discretisation (the classical cusp's: +2.8e-4 at n = 200,
+#                        -7.4e-4 at n = 400)
+
+
 def _cusp_gaps(crit: dict, n: int) -> dict:
     """The geometric check of the contact-free equilibrium at each model's cusp (the point
     of the branch at the critical width nearest the cusp's d): whether the critical
@@ -393,6 +398,41 @@ def _cusp_gaps(crit: dict, n: int) -> dict:
     return out
 
 
+def _contact_critical(model: str, w_cusp: float, n: int, tol: float = 1e-6) -> dict:
+    """The critical width with contact where the contact-free cusp touches: the width
+    above which contact starts only after the first fold (the d of the first contact
+    above that of the first fold of the contact-free branch), by bisection from the
+    contact-free cusp (one mesh, n)."""
+    from ..continuation.events import d_reaches
+
+    def side(w):
+        free = trace("volvox", model, "k", 0.0, 12.0, n=n, w=w, levels=1, progress=False,
+                     stop_when=[d_reaches(1.3)])
+        if not free.folds:
+            return False, None, None
+        d1 = free.folds[0].d
+        br = trace("volvox", model, "k", 0.0, 12.0, n=n, w=w, levels=1, contact=True,
+                   progress=False, stop_when=[d_reaches(d1 + 0.05)])
+        first = next((e["d"] for e in br.contact["events"] if e["kind"] == "contact"), None)
+        return first is not None and first > d1, d1, first
+
+    lo, hi = w_cusp, w_cusp + 0.005
+    for _ in range(6):  # a width above it, where the branch with contact folds first
+        if side(hi)[0]:
+            break
+        lo, hi = hi, hi + 0.005
+    else:
+        return {"w": None, "note": "no width with contact after the first fold found"}
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if side(mid)[0]:
+            hi = mid
+        else:
+            lo = mid
+    _, d1, first = side(hi)
+    return {"w": 0.5 * (lo + hi), "bracket": [lo, hi], "d_fold": d1, "d_contact": first, "n": n}
+
+
 def _contact_verdicts(contact: dict, crit: dict, fig5g: dict) -> list[dict]:
     """The consequences of contact, from the traced numbers: do the jumps survive, are
     the cusps (w* > w0*) states clear of contact, does the least invaginated coexisting
@@ -402,7 +442,9 @@ def _contact_verdicts(contact: dict, crit: dict, fig5g: dict) -> list[dict]:
     free = [(m, w) for m, rs in contact["branches"].items() for w in rs
             if not fig5g["branches"][m][w]["single_valued"]]
     cusp = contact["cusp_states"]
-    clear = {m: q["min_gap"] > 0 for m, q in cusp.items()}
+    clear = {m: q["min_gap"] >= _NEAR_CONTACT for m, q in cusp.items()}
+    wc = {m: (crit[m]["w"] if clear[m] else contact["critical_with_contact"].get(m, {}).get("w"))
+          for m in crit}
     holds = sum(r["lowest_d_lowest_energy"]["holds"] for r in rows)
     values = sum(r["lowest_d_lowest_energy"]["coexisting_values"] for r in rows)
     crossing = sum(r["self_intersecting_points"] for r in rows)
@@ -417,13 +459,15 @@ def _contact_verdicts(contact: dict, crit: dict, fig5g: dict) -> list[dict]:
          "numbers": f"multivalued with contact: {len(multi)} widths, without: {len(free)}; "
                     f"the lower fold is where contact starts at " + (
                         ", ".join(f"{m} w={w}" for m, w in lower) or "none")},
-        {"statement": "the critical widths (w* > w0*) are states clear of contact (the "
-                      "equilibria at the cusps do not touch)",
-         "verdict": "yes" if all(clear.values()) else "open for " + ", ".join(
-             m for m, ok in clear.items() if not ok) + ": its cusp state touches, the "
-             "critical width with contact is not computed",
-         "numbers": "; ".join(f"{m}: gap {q['min_gap']:.2e} at the cusp (k = {q['k']:.4f}, "
-                              f"d = {q['d']:.4f})" for m, q in cusp.items())},
+        {"statement": "w* > w0* with contact (a cusp whose state touches moves: the "
+                      "critical width with contact is where contact starts at the first fold)",
+         "verdict": ("yes" if wc["large-bending"] > wc["classical"] else "no")
+         if None not in wc.values() else "open",
+         "numbers": "; ".join(
+             f"{m}: gap {q['min_gap']:.2e} at the contact-free cusp, critical width with contact "
+             + ("the same" if clear[m] else "n/a" if wc[m] is None else
+                f"{wc[m]:.6f} (n = {contact['critical_with_contact'][m]['n']}, one mesh)")
+             for m, q in cusp.items())},
         {"statement": "with contact the least invaginated coexisting equilibrium has the "
                       "lowest energy",
          "verdict": "yes" if holds == values else f"at {holds} of {values} coexisting values",
@@ -581,6 +625,9 @@ def reproduce(out: str | Path = "casshell-out", quick: bool = False,
     with _Stage("Fig. 5g with contact", timing, progress):
         contact = _contact(out, st, progress, fig5g, fig5g.pop("_objects"))
         contact["cusp_states"] = _cusp_gaps(crit, st.n_contact)
+        contact["critical_with_contact"] = {
+            m: _contact_critical(m, crit[m]["w"], st.n_contact, 1e-6 if not st.quick else 1e-4)
+            for m, q in contact["cusp_states"].items() if q["min_gap"] < _NEAR_CONTACT}
         contact["verdicts"] = _contact_verdicts(contact, crit, fig5g)
     with _Stage("statements", timing, progress):
         statements = _statements(fig3, fig5, fig5g, crit)
