@@ -141,6 +141,39 @@ def test_contact_refuses_bad_input():
                        progress=False)
 
 
+@pytest.fixture(scope="module")
+def two_meshes():
+    return casshell.trace("volvox", "classical", "k", 0.0, 12.0, w=0.8, n=128, levels=2,
+                          contact=True, progress=False)
+
+
+def test_trace_with_contact_on_two_meshes_has_error_bars(two_meshes):
+    """levels=2: the folds, the first contact and the Maxwell point of the branch with
+    contact get the difference from n/2 as their error bar, small against their values."""
+    br = two_meshes
+    assert len(br.levels) == 1 and br.levels[0].n == 64 and len(br.folds) == 2
+    for f in br.folds:
+        assert f.error.method == "contact-2" and 0 < f.error.value < 0.1
+    first = next(e for e in br.contact["events"] if e["kind"] == "contact")
+    assert 0 < first["error"]["value"] < 0.1
+    (m,) = casshell.maxwell_points(br)
+    assert 0 < m.error.value < 0.1
+
+
+@pytest.mark.slow
+def test_two_mesh_error_bars_cover_a_finer_trace(two_meshes):
+    """The error bars of the folds and of the first contact at n = 128 cover the
+    difference from the same trace at n = 256."""
+    fine = casshell.trace("volvox", "classical", "k", 0.0, 12.0, w=0.8, n=256, levels=1,
+                          contact=True, progress=False)
+    assert len(fine.folds) == 2
+    for f, g in zip(two_meshes.folds, fine.folds):
+        assert abs(f.value - g.value) <= f.error.value
+    first = next(e for e in two_meshes.contact["events"] if e["kind"] == "contact")
+    other = next(e for e in fine.contact["events"] if e["kind"] == "contact")
+    assert abs(first["value"] - other["value"]) <= first["error"]["value"]
+
+
 def test_solve_with_contact_saves_the_thickness_and_the_pressure(tmp_path):
     """`casshell solve ... --contact --out`: a shape without crossing whose file holds
     s, rt, zt, the thickness and the contact pressure, read back by Solution.load."""

@@ -180,7 +180,15 @@ def maxwell_points(br: Branch, tol: float = 1e-10) -> list[Maxwell]:
     energies interpolated along the two segments cross (its equilibria are not
     re-solved without contact), ``error.method`` ``"interpolated"``."""
     if getattr(br, "contact", None) is not None:
-        return _maxwell_interpolated(br)
+        out = _maxwell_interpolated(br)
+        for lv in br.levels:  # (a coarser trace with contact: the difference as error bar)
+            other = _maxwell_interpolated(lv)
+            if len(other) == len(out):
+                for m, q in zip(out, other):
+                    m.error = ErrorEstimate(method="interpolated, contact-2",
+                                            value=abs(m.value - q.value),
+                                            energy=abs(m.energy - q.energy))
+        return out
     found = [_maxwell_on(b, tol) for b in [br] + list(br.levels)]
     if len(found) == 1 or any(len(f) != len(found[0]) for f in found):
         return found[0]

@@ -45,7 +45,7 @@ from .branch import BranchPoint, Fold
 from .contact import ContactSystem
 from .core import Continuer, State
 
-__all__ = ["trace_contact", "contact_solution", "SMOOTHING"]
+__all__ = ["trace_contact", "contact_solution", "with_coarse", "SMOOTHING"]
 
 SMOOTHING = 1e-4  # s of the smoothed complementarity: gap * nu = s^2 h
 
@@ -436,3 +436,33 @@ def contact_solution(br, index: int = -1):
                     min_gap=pt.min_gap, versions=versions(), message=message,
                     options={"contact": True, "trace": br.param},
                     thickness=np.asarray(detail["thickness"]), contact=contact)
+
+
+def with_coarse(br, coarse) -> None:
+    """Error bars of a branch with contact from the same trace on a coarser mesh: its
+    folds and contact events, matched in order (kind and count), get the difference as
+    their error bar (method ``"contact-2"``: no order assumed); ``coarse`` is kept in
+    ``br.levels``.  Folds that differ in number are not matched; events that do are
+    matched at the first contact only."""
+    from ..results import ErrorEstimate
+
+    br.levels = [coarse]
+    if len(br.folds) == len(coarse.folds):
+        for f, g in zip(br.folds, coarse.folds):
+            f.error = ErrorEstimate(method="contact-2", value=abs(f.value - g.value),
+                                    d=abs(f.d - g.d), energy=abs(f.energy - g.energy))
+    ev, ec = br.contact["events"], coarse.contact["events"]
+    kinds = [e["kind"] for e in ev]
+    if kinds == [e["kind"] for e in ec]:
+        for e, c in zip(ev, ec):
+            e["error"] = {"value": abs(e["value"] - c["value"]), "d": abs(e["d"] - c["d"]),
+                          "method": "contact-2"}
+    else:  # node by node the meshes differ: the first contact is still the same event
+        br.contact["events_note"] = (f"the n = {coarse.n} trace has other events "
+                                     f"({len(ec)} against {len(ev)}): an error bar for the "
+                                     f"first contact only")
+        e = next((q for q in ev if q["kind"] == "contact"), None)
+        c = next((q for q in ec if q["kind"] == "contact"), None)
+        if e is not None and c is not None:
+            e["error"] = {"value": abs(e["value"] - c["value"]), "d": abs(e["d"] - c["d"]),
+                          "method": "contact-2"}

@@ -251,13 +251,19 @@ def trace(scene=None, model=None, param: str = "k", start: float | None = None,
         if options.method != "arclength" or origin is not None:
             raise InputError("a trace with contact needs method='arclength' and starts from "
                              "the undeformed shape (no start_from)")
-        if options.levels not in (None, 1):
-            raise InputError("a trace with contact runs on one mesh (levels=1): its points "
-                             "have no error bar yet")
-        from .contacttrace import trace_contact
+        if options.levels not in (None, 1, 2):
+            raise InputError("a trace with contact runs on one mesh (levels=1) or on two "
+                             "(levels=2: n and n/2, error bars of its folds, events and "
+                             "Maxwell points; its points have none)")
+        from .contacttrace import trace_contact, with_coarse
 
-        return trace_contact(sc, md, param, p0, float(start), float(stop), n, options, spec,
-                             limit_msg, derived, tuple(stop_when))
+        br = trace_contact(sc, md, param, p0, float(start), float(stop), n, options, spec,
+                           limit_msg, derived, tuple(stop_when))
+        if options.levels == 2:
+            coarse = trace_contact(sc, md, param, p0, float(start), float(stop), n // 2,
+                                   options, spec, limit_msg, derived, tuple(stop_when))
+            with_coarse(br, coarse)
+        return br
     if options.method == "natural":
         if origin is not None or stop_when:
             raise InputError("start_from and stop_when need method='arclength'")
