@@ -227,16 +227,16 @@ def _phase(out: Path, st: Settings, fig5g: dict) -> dict:
         res[model] = {"points": [p.to_dict("k", "w") for p in fc.points], "seconds": fc.seconds,
                       "ends": fc.ends, "cusp": None if c is None else c.to_dict("k", "w"),
                       "maxwell_curve": mc.summary(), "cusp_in_t": cc.summary()}
-    fig = fold_curve_diagram(curves, maxwell, (fig5g["constriction_k"],
-                                               r"constriction $|\eta| = 1$ at $w = 0.6$"),
-                             cusps_in=cusps_t)
-    path = plots.save(fig, out / "phase_diagram.png")
+    path = out / "phase_diagram.png"
+    draw = (curves, maxwell, (fig5g["constriction_k"], r"constriction $|\eta| = 1$ at $w = 0.6$"),
+            cusps_t)
+    plots.save(fold_curve_diagram(draw[0], draw[1], draw[2], cusps_in=draw[3]), path)
     a, b = res["large-bending"]["cusp"], res["classical"]["cusp"]
     diff = None
     if a and b:
         diff = {"value": a["w"] - b["w"],
                 "error": _num(a["error"]["w"]) + _num(b["error"]["w"])}
-    return {"figure": str(path), "models": res, "w_star_minus_w0_star": diff}
+    return {"figure": str(path), "models": res, "w_star_minus_w0_star": diff, "_draw": draw}
 
 
 def _critical(phase: dict) -> dict:
@@ -535,6 +535,7 @@ def _write_report(out: Path, st: Settings, fig3, fig5, fig5g, crit, statements, 
     if phase is not None:
         doc.heading("Phase diagram: fold curves, cusps, Maxwell curves")
         doc.figure(phase["figure"], "Left: the folds of the (k, d) branches as w varies "
+                   "(triangles: where the branches traced with contact first touch) "
                    "(fold curves; dashed: a second piece, folds of the branch at w = 0.92 not "
                    "on the curve through the cusp), their cusps (the critical widths, with "
                    "error bars), the Maxwell curves (equal energies of the two stable "
@@ -629,6 +630,11 @@ def reproduce(out: str | Path = "casshell-out", quick: bool = False,
             m: _contact_critical(m, crit[m]["w"], st.n_contact, 1e-6 if not st.quick else 1e-4)
             for m, q in contact["cusp_states"].items() if q["min_gap"] < _NEAR_CONTACT}
         contact["verdicts"] = _contact_verdicts(contact, crit, fig5g)
+        curves, maxwell, constriction, cusps_t = phase.pop("_draw")  # with where contact starts
+        starts = {m: [(float(w), r["first_contact"]["k"]) for w, r in rs.items() if r["first_contact"]]
+                  for m, rs in contact["branches"].items()}
+        plots.save(fold_curve_diagram(curves, maxwell, constriction, cusps_in=cusps_t,
+                                      contact_starts=starts), phase["figure"])
     with _Stage("statements", timing, progress):
         statements = _statements(fig3, fig5, fig5g, crit)
     with _Stage("report", timing, progress):

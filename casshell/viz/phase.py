@@ -100,15 +100,17 @@ _CURVE_STYLE = {"classical": dict(color="C0", alpha=0.6, lw=1.2),
 
 def fold_curve_diagram(curves: dict, maxwell: dict | None = None,
                        constriction: tuple[float, str] | None = None,
-                       xlim=(0.55, 0.92), ylim=(0, 12), path=None, cusps_in: dict | None = None):
+                       xlim=(0.55, 0.92), ylim=(0, 12), path=None, cusps_in: dict | None = None,
+                       contact_starts: dict | None = None):
     """The fold curves (model -> :class:`~casshell.continuation.foldcurve.FoldCurve`)
     in the (param2, param) plane, each piece a line (the second and later dashed), with
     their cusps and error bars, the Maxwell curves (model ->
     :class:`~casshell.continuation.maxwell.MaxwellCurve`, or a list of (param2, param)
     points) and a constriction limit (value, label) as a horizontal line; with
     ``cusps_in`` (model -> :class:`~casshell.continuation.foldcurve.CuspCurve`) a second
-    panel of the cusp's param2 over the third parameter.  Saved to ``path`` if given.
-    Returns the Figure."""
+    panel of the cusp's param2 over the third parameter; ``contact_starts`` (model ->
+    [(param2, param)]) marks where the branches traced with contact first touch.  Saved
+    to ``path`` if given.  Returns the Figure."""
     import matplotlib.pyplot as plt
 
     from .branches import save
@@ -118,6 +120,11 @@ def fold_curve_diagram(curves: dict, maxwell: dict | None = None,
                                       gridspec_kw={"width_ratios": [1.6, 1]})
     else:
         fig, ax = plt.subplots(figsize=(6.4, 4.6), constrained_layout=True)
+    for model, pts in (contact_starts or {}).items():
+        if pts:
+            style = _CURVE_STYLE.get(model, dict(color="k", lw=1.2))
+            ax.plot(*zip(*pts), ls="none", marker="^", ms=6, color=style["color"],
+                    markerfacecolor="white", zorder=6, label=f"contact starts ({model})")
     for model, fc in curves.items():
         style = _CURVE_STYLE.get(model, dict(color="k", lw=1.2))
         for piece in range(fc.pieces):
