@@ -10,7 +10,7 @@ sphere held by a rigid wall, and the command-line solve of the issue.
   touches: contact pressure against the closed form at n = 50 ... 400, observed order.
 * `casshell solve volvox --model classical --set w=0.8 --set k=8 --contact --out FILE`.
 
-Run:  python benchmarks/contact.py [--out FILE]
+Run:  python benchmarks/contact.py [--n N] [--all-widths] [--out FILE]
 Writes benchmarks/results/contact.json.
 """
 import argparse
@@ -59,9 +59,9 @@ def checked(br) -> dict:
             "points_below_zero": int(sum(v < 0 for v in gaps))}
 
 
-def traces(n: int) -> dict:
+def traces(n: int, cases=CASES) -> dict:
     out = {}
-    for model, w in CASES:
+    for model, w in cases:
         t = time.perf_counter()
         br = casshell.trace("volvox", model, "k", 0.0, 12.0, w=w, n=n, levels=1, contact=True,
                             progress=False)
@@ -142,9 +142,14 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(RESULTS / "contact.json"))
     ap.add_argument("--n", type=int, default=400)
+    ap.add_argument("--all-widths", action="store_true",
+                    help="trace both models at w = 0.5 ... 0.9 (a reliability run, minutes)")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    res = {"machine": machine_info(), "traces": traces(args.n), "sphere": sphere(), "cli": cli()}
+    cases = tuple((m, w) for m in ("classical", "large-bending") for w in (0.5, 0.6, 0.7, 0.8, 0.9)) \
+        if args.all_widths else CASES
+    res = {"machine": machine_info(), "traces": traces(args.n, cases), "sphere": sphere(),
+           "cli": cli()}
     print("wrote", write_results(res, args.out, t0))
 
 
