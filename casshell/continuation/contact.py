@@ -322,24 +322,21 @@ class ContactSystem:
         return accept(rel, res, floor=None, tol=STATIONARITY_TOL, turn=turn)
 
     # ------------------------------------------------------------ results
-    def strong(self, w: np.ndarray) -> list[int]:
-        """The gaps in contact: force above the scaled gap (all of them without
-        smoothing)."""
+    def strong(self, w: np.ndarray, P: ContactPoint) -> list[int]:
+        """The gaps in contact at w (P its evaluation): force above the scaled gap (all
+        of them without smoothing)."""
         if self.smoothing is None or not self.mc:
             return list(range(self.mc))
-        P = self.evaluate(w, derivative=False)
-        hn = np.array([self.geometry_thickness(w)[g.node] for g in self.gaps])
-        return [a for a in range(self.mc) if w[self.sNu][a] > P.gap_values[a] / hn[a]]
-
-    def geometry_thickness(self, w: np.ndarray) -> np.ndarray:
-        return self.geometry.thickness(self.base.pvec(float(w[-1])))[0]
+        h = self.geometry.thickness(self.base.pvec(float(w[-1])))[0]
+        nu = w[self.sNu]
+        return [a for a, g in enumerate(self.gaps) if nu[a] > P.gap_values[a] / h[g.node]]
 
     def n_negative(self, P: ContactPoint, w: np.ndarray | None = None) -> int:
         """Negative eigenvalues of the Hessian reduced to the tangent space of every
         active constraint, those in contact with smoothing (-1 if undetermined)."""
         try:
             if self.smoothing is not None and w is not None:
-                idx = self.strong(w)
+                idx = self.strong(w, P)
                 hard = ContactSystem(self.base, self.geometry, [self.gaps[a] for a in idx],
                                      self.zeta_of(w) if self.o else self.zeta)
                 wh = hard.extend(self.base_w(w), nu=w[self.sNu][idx],

@@ -32,6 +32,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
+from dataclasses import asdict
 
 import numpy as np
 
@@ -158,22 +159,11 @@ def trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg=""
             if [g.key() for g in new] == [g.key() for g in sysm.gaps]:
                 reason = f"the contact candidates do not settle at {param} = {at.w[-1]:.8g}"
                 break
-            rt, zt = sysm.positions(at.w)
-            h, _ = geom.thickness(base.pvec(float(at.w[-1])))
-            nu = _carry(sysm, at.w, new, _line_gaps(geom, new, rt, zt, h) / h[[g.node for g in new]])
-            zeta = sysm.zeta_of(at.w)
-            piece = _Piece(base, geom, new, zeta, span)
-            st = _polish(piece, piece.system.extend(sysm.base_w(at.w), nu=nu, zeta=zeta),
-                         float(at.w[-1]))
+            piece, st = _rebuild(sysm, geom, new, at.w, float(at.w[-1]), span)
             if st is None and keep >= 2 + first:  # from the point before, with the same set
                 at, tau_at = fol.states[keep - 2], fol.tangents[keep - 2]
-                rt, zt = sysm.positions(at.w)
-                h, _ = geom.thickness(base.pvec(float(at.w[-1])))
-                new = _union(sysm, geom, fol.states[-1].w, at.w)
-                nu = _carry(sysm, at.w, new, _line_gaps(geom, new, rt, zt, h) / h[[g.node for g in new]])
-                piece = _Piece(base, geom, new, sysm.zeta_of(at.w), span)
-                st = _polish(piece, piece.system.extend(sysm.base_w(at.w), nu=nu,
-                                                        zeta=sysm.zeta_of(at.w)), float(at.w[-1]))
+                piece, st = _rebuild(sysm, geom, _union(sysm, geom, fol.states[-1].w, at.w),
+                                     at.w, float(at.w[-1]), span)
                 if st is not None:  # the points after it are solved again
                     del br.points[-1], info[-1], states[-1]
                     br.folds = [f for f in br.folds if f.after < len(br.points)]
@@ -187,13 +177,8 @@ def trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg=""
     st_end = fol.states[-1]
     if reason == "reached" and _changed(piece.system, geom, st_end.w):
         sysm = piece.system  # the end point was not seen by on_point: with its new
-        new = _union(sysm, geom, st_end.w, st_end.w)  # candidates it is solved again
-        rt, zt = sysm.positions(st_end.w)
-        h, _ = geom.thickness(base.pvec(float(st_end.w[-1])))
-        nu = _carry(sysm, st_end.w, new, _line_gaps(geom, new, rt, zt, h) / h[[g.node for g in new]])
-        piece = _Piece(base, geom, new, sysm.zeta_of(st_end.w), span)
-        again = _polish(piece, piece.system.extend(sysm.base_w(st_end.w), nu=nu,
-                                                   zeta=sysm.zeta_of(st_end.w)), float(stop))
+        piece, again = _rebuild(sysm, geom, _union(sysm, geom, st_end.w, st_end.w),  # ones
+                                st_end.w, float(stop), span)           # it is solved again
         if again is None:
             reason = f"no solution at {param} = {stop:g} with the contact candidates of the end"
         else:
@@ -203,7 +188,7 @@ def trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg=""
     br.stopped = (limit_msg or f"reached {param} = {stop:g}") if reached else reason
     br.complete = reached
     detail = [p.pop("state") for p in info]
-    br.contact = {"spec": _spec_dict(spec), "smoothing": SMOOTHING,
+    br.contact = {"spec": asdict(spec), "smoothing": SMOOTHING,
                   "events": _events(br, info), "points": info, "states": detail}
     br.states = states if o.shapes else []
     br.seconds = time.perf_counter() - t_start
@@ -215,16 +200,6 @@ def trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg=""
                       f"{br.points[bad[0]].value:.6g}, min gap {br.points[bad[0]].min_gap:.3g})",
                       CasshellWarning, stacklevel=3)
     return br
-
-
-def _line_gaps(geom, gaps, rt, zt, h) -> np.ndarray:
-    """The gaps as the equations measure them (a self gap to its segment's line)."""
-    out = np.empty(len(gaps))
-    for kind in ("self", "node", "axis", "wall"):
-        idx = [a for a, g in enumerate(gaps) if g.kind == kind]
-        if idx:
-            out[idx] = np.ravel(geom.evaluate_kind(kind, [gaps[a] for a in idx], rt, zt, h)[0])
-    return out
 
 
 def _closed(sysm: ContactSystem, geom, w: np.ndarray) -> bool:
@@ -258,7 +233,7 @@ def _union(sysm: ContactSystem, geom, w_new: np.ndarray, w_at: np.ndarray) -> li
     out = [g for g in out if _in_region(g, rt, zt)]
     if not out:
         return out
-    gl = _line_gaps(geom, out, rt, zt, h)
+    gl = geom.line_gaps(out, rt, zt, h)
     hn = h[[g.node for g in out]]
     return [g for g, v, hh in zip(out, gl, hn)
             if v > 0 and (g.key() in fresh or v < 2 * geom.spec.margin * hh)]
@@ -280,14 +255,20 @@ def _nu0(gh: np.ndarray) -> np.ndarray:
     return SMOOTHING**2 / np.maximum(gh, 1e-300)
 
 
-def _spec_dict(spec) -> dict:
-    return {"self_contact": spec.self_contact, "axis": spec.axis, "wall": spec.wall,
-            "wall_centre": spec.wall_centre, "margin": spec.margin, "tol": spec.tol}
-
-
 def _polish(piece: _Piece, w: np.ndarray, mu: float) -> State | None:
     st = piece.cont.solve_at(w)
     return None if st is None else piece.cont.fixed(st, mu)
+
+
+def _rebuild(sysm: ContactSystem, geom, new, w: np.ndarray, mu: float, span: float):
+    """The equations with the candidates ``new`` at the state w of ``sysm`` (the forces
+    carried over) and their solution at mu (None if Newton fails)."""
+    rt, zt = sysm.positions(w)
+    h, _ = geom.thickness(sysm.base.pvec(float(w[-1])))
+    nu = _carry(sysm, w, new, geom.line_gaps(new, rt, zt, h) / h[[g.node for g in new]])
+    zeta = sysm.zeta_of(w)
+    piece = _Piece(sysm.base, geom, new, zeta, span)
+    return piece, _polish(piece, piece.system.extend(sysm.base_w(w), nu=nu, zeta=zeta), mu)
 
 
 def _changed(sysm: ContactSystem, geom: ContactGeometry, w: np.ndarray) -> bool:
@@ -302,7 +283,7 @@ def _changed(sysm: ContactSystem, geom: ContactGeometry, w: np.ndarray) -> bool:
         return True
     if not sysm.gaps:
         return False
-    vals = _line_gaps(geom, sysm.gaps, rt, zt, h)
+    vals = geom.line_gaps(sysm.gaps, rt, zt, h)
     return any(v < geom.spec.margin * h[g.node] and not _in_region(g, rt, zt)
                for g, v in zip(sysm.gaps, vals))
 
@@ -358,15 +339,16 @@ def _add_point(br, sysm: ContactSystem, geom, st, tau, info, states, pt=None):
     br.points.append(pt if pt is not None else made)
     nu = sysm.nu_of(st.w)
     gh = np.asarray(st.kkt.gap_values) / (h[[g.node for g in sysm.gaps]] if sysm.gaps else 1.0)
-    strong = [a for a in range(len(nu)) if nu[a] > gh[a]]
+    strong = sysm.strong(st.w, st.kkt)
     forces = sysm.forces(st.w)
+    pressure = sysm.pressure(st.w, strong)
     info.append({"in_contact": len(strong), "candidates": len(nu),
                  "force": float(np.sum(forces[strong])) if strong else 0.0,
-                 "max_pressure": float(np.max(sysm.pressure(st.w, strong))) if strong else 0.0,
+                 "max_pressure": float(np.max(pressure)) if strong else 0.0,
                  "gaps": {g.key(): (float(gh[a]), float(nu[a])) for a, g in enumerate(sysm.gaps)}})
     lam = sysm.base.kkt.z.multipliers(st.w[:sysm.N]).copy()
     states.append((x, lam))
-    info[-1]["state"] = {"thickness": h, "pressure": sysm.pressure(st.w, strong),
+    info[-1]["state"] = {"thickness": h, "pressure": pressure,
                          "gaps": [[g.kind, g.node, g.segment, float(f)]
                                   for a, (g, f) in enumerate(zip(sysm.gaps, forces)) if a in strong],
                          "zeta": sysm.zeta_of(st.w)}

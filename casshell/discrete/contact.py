@@ -175,7 +175,17 @@ class ContactGeometry:
                 hs = np.maximum(h[j], h[j + 1])
                 out[idx] = np.where(sgn == 0, 1.0, sgn) * dist - 0.5 * (h[i] + hs)
             else:
-                out[idx] = self.evaluate_kind(kind, [gaps[a] for a in idx], rt, zt, h)[0]
+                out[idx] = self.line_gaps([gaps[a] for a in idx], rt, zt, h)
+        return out
+
+    def line_gaps(self, gaps, rt, zt, h) -> np.ndarray:
+        """The gaps as the equations measure them (a self gap to its segment's line,
+        beyond the segment's ends too)."""
+        out = np.empty(len(gaps))
+        for kind in GAP_POINTS:
+            idx = [a for a, g in enumerate(gaps) if g.kind == kind]
+            if idx:
+                out[idx] = np.ravel(self.evaluate_kind(kind, [gaps[a] for a in idx], rt, zt, h)[0])
         return out
 
     def evaluate_kind(self, kind: str, gaps, rt, zt, h, outputs: int = 1):
