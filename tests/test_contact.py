@@ -226,3 +226,82 @@ def test_trace_with_contact_stops_on_events():
     assert not br.complete and br.stopped.startswith("d reached 1.15")
     assert br.points[-2].d < 1.15 <= br.points[-1].d
     assert len(br.points) == len(br.states) == len(br.contact["points"])
+
+
+def _two_cap_scene():
+    """The unit sphere with a Volvox-like invagination at both poles, mirror-symmetric
+    about the equator: contracted caps s < s0 and s > pi - s0, each with a bend band of
+    width w and curvature -k next to it.  Both caps invaginate and, past k = 5.3, their
+    folds press on each other in the plane of the equator."""
+    import math
+
+    import casadi as ca
+
+    from casshell.problem.scene import POLE, Param, Scene
+    from casshell.problem.scenes.volvox import smooth_step
+
+    def intrinsic(s, p):
+        H = lambda x: smooth_step(x, p["delta"])  # noqa: E731
+        a, w, L = p["s0"], p["w"], math.pi
+        band = H(s - (a - w)) - H(s - a) + H(s - (L - a)) - H(s - (L - a + w))
+        cap = 1 - H(s - a) + H(s - (L - a))
+        f0 = 1 + (p["fp"] - 1) * cap
+        return f0, f0, 1 + (-p["k"] - 1) * band, 0 * s + 1
+
+    return Scene(
+        name="two-cap", length=math.pi, midline=lambda s: (ca.sin(s), -ca.cos(s), s),
+        intrinsic=intrinsic, ends=(POLE, POLE),
+        params=(Param("t", 0.15, "thickness", lower=0), Param("k", 0.0, "bend curvature"),
+                Param("fp", 0.8, "cap stretch", lower=0), Param("s0", 1.2, "cap end"),
+                Param("w", 0.6, "band width", lower=0), Param("delta", 0.02, "smoothing", lower=0)),
+        features=lambda p: [(x, p["delta"]) for x in (p["s0"] - p["w"], p["s0"],
+                                                      math.pi - p["s0"], math.pi - p["s0"] + p["w"])])
+
+
+def _equator_balance(sol, scene, model):
+    """The axial force across the equator from the constitutive law: the equator's
+    tangent is axial (mirror symmetry), so moving the half beyond it by dz along the
+    axis stretches the equator's meridian alone (rt' = fs cos psit = 0 there, K_s and
+    e_phi do not depend on fs): F = 2 pi r (d e2d / d e_s) / f0s, taken at the two
+    midpoints beside the equator node (their mean is second-order accurate)."""
+    import math
+
+    import casadi as ca
+
+    es = ca.SX.sym("es")
+    c, out = len(sol.s) // 2, []
+    for i in (c - 1, c):
+        f0s = float(scene.intrinsic(sol.sm[i], sol.params)[0])
+        dens = model.density(es, sol.ephi[i], sol.Ks[i], sol.Kphi[i], sol.params["t"], sol.eta[i])
+        de = float(ca.Function("de", [es], [ca.gradient(dens, es)])(sol.es[i]))
+        out.append(2 * math.pi * math.sin(sol.sm[i]) * de / f0s)
+    return float(np.mean(out))
+
+
+def test_symmetric_self_contact_force_balances_the_equator_tension():
+    """Two mirror-image folds pressed on each other: the shape stays mirror-symmetric
+    (although each gap is one-sided, node against the part after it), the contact is
+    one ring at mirror-image nodes with an axial force, and that force equals the
+    tension the equator carries (the balance of the half beyond it), to the
+    discretisation error, which falls at second order."""
+    from casshell.continuation.contacttrace import contact_solution
+
+    scene, model = _two_cap_scene(), get_model("classical")
+    rel = []
+    for n in (120, 240):
+        br = casshell.trace(scene, model, "k", start=0.0, stop=8.0, n=n, contact=True)
+        assert br.complete, br.stopped
+        assert [e["kind"] for e in br.contact["events"]][:1] == ["contact"]
+        assert 5.2 < br.contact["events"][0]["value"] < 5.4
+        assert all(p.min_gap > -1e-8 and not p.self_intersects for p in br.points)
+        sol = contact_solution(br, -1)
+        c = n // 2
+        assert np.max(np.abs(sol.rt - sol.rt[::-1])) < 1e-7
+        assert np.max(np.abs(sol.zt + sol.zt[::-1] - 2 * sol.zt[c])) < 1e-7
+        (kind, i, j, force), = [g for g in sol.contact["gaps"] if g[3] > 1e-4]
+        assert i + j == n and i < c  # the fold of one half pressed on the other's
+        X = np.array([sol.rt[i] - sol.rt[j], sol.zt[i] - sol.zt[j]])
+        assert abs(X[0]) < 1e-6 * abs(X[1])  # the force is along the axis
+        assert sol.n_negative == 0
+        rel.append(abs(force - _equator_balance(sol, scene, model)) / force)
+    assert rel[1] < 4e-3 and rel[0] / rel[1] > 3.0, rel

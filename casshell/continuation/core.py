@@ -430,6 +430,13 @@ class Continuer:
                 new = self.correct(guess, st.w, tau, ds)
                 tau_new = self.tangent(new, tau) if new is not None else None
             if new is None or float(tau_new @ (self.W * tau)) < cos_min:
+                if not exact and new is not None:
+                    # tau is the secant of the last natural step, which may span a
+                    # sharp turn (contact starting): measure the turn from the exact
+                    # tangent at st instead, at the same step
+                    tau = self.tangent(self.full(st), tau)
+                    exact, curvature = True, None
+                    continue
                 ds *= 0.5
                 if ds < min_step:
                     out.reason = (f"step size collapsed at parameter {st.w[-1]:.8g}: the Newton "
