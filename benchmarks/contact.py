@@ -9,8 +9,12 @@ sphere held by a rigid wall, and the command-line solve of the issue.
 * The sphere (classical, t = 0.1, f = 1.1) held by the wall its undeformed outer face
   touches: contact pressure against the closed form at n = 50 ... 400, observed order.
 * `casshell solve volvox --model classical --set w=0.8 --set k=8 --contact --out FILE`.
+* With and without contact, w = 0.6 and 0.8, both models, k = 0..8 (``--compare``):
+  the folds and Maxwell points with error bars (contact: two meshes, n and n/2; without:
+  the default three), d and E at k = 8, and the cost per point of one-mesh traces at
+  n (the contact-free one the fastest of three).
 
-Run:  python benchmarks/contact.py [--n N] [--all-widths] [--out FILE]
+Run:  python benchmarks/contact.py [--n N] [--all-widths] [--compare] [--out FILE]
 Writes benchmarks/results/contact.json.
 """
 import argparse
@@ -89,6 +93,71 @@ def traces(n: int, cases=CASES) -> dict:
     return out
 
 
+def _bar(value, err) -> list:
+    return [float(value), float(err)]
+
+
+def _summary(br, k_end: float) -> dict:
+    """Folds, Maxwell points and the equilibria at k_end of a branch, with error bars."""
+    from casshell.continuation.analysis import equilibria_at, maxwell_points
+
+    folds = [{"k": _bar(f.value, f.error.value), "d": _bar(f.d, f.error.d)} for f in br.folds]
+    maxw = [{"k": _bar(m.value, m.error.value), "energy": _bar(m.energy, m.error.energy),
+             "d_from": m.d_from, "d_to": m.d_to} for m in maxwell_points(br)]
+    if br.contact is None:
+        at = [{"d": _bar(e.d, e.error.d), "energy": _bar(e.energy, e.error.energy),
+               "n_negative": e.n_negative, "self_intersects": e.self_intersects,
+               "min_gap": e.min_gap} for e in equilibria_at(br, k_end)]
+    else:  # the trace ends at k_end; its coarse level too: the difference as error bar
+        pt, lv = br.points[-1], (br.levels[0].points[-1] if br.levels else None)
+        at = [{"d": _bar(pt.d, abs(pt.d - lv.d) if lv else float("nan")),
+               "energy": _bar(pt.energy, abs(pt.energy - lv.energy) if lv else float("nan")),
+               "n_negative": pt.n_negative, "self_intersects": pt.self_intersects,
+               "min_gap": pt.min_gap, "in_contact": br.contact["points"][-1]["in_contact"]}]
+        crossings = int(np.sum(np.diff(np.sign(br.values() - k_end)) != 0))
+        at[0]["other_crossings_of_k_end"] = crossings
+    return {"folds": folds, "maxwell": maxw, "at_k": at, "stopped": br.stopped}
+
+
+def compare(n: int, widths=(0.6, 0.8), k_end: float = 8.0) -> dict:
+    """With and without contact: folds, Maxwell points, d and E at k_end, cost per
+    point (module docstring)."""
+    out = {}
+    for model in ("classical", "large-bending"):
+        for w in widths:
+            kw = dict(w=w, n=n, progress=False)
+            free = casshell.trace("volvox", model, "k", 0.0, k_end, **kw)
+            withc = casshell.trace("volvox", model, "k", 0.0, k_end, levels=2, contact=True, **kw)
+            free_times = []
+            for _ in range(3):
+                t = time.perf_counter()
+                one = casshell.trace("volvox", model, "k", 0.0, k_end, levels=1, **kw)
+                free_times.append((time.perf_counter() - t) / len(one.points))
+            t = time.perf_counter()
+            onec = casshell.trace("volvox", model, "k", 0.0, k_end, levels=1, contact=True, **kw)
+            per_c = (time.perf_counter() - t) / len(onec.points)
+            r = {"without": _summary(free, k_end), "with": _summary(withc, k_end),
+                 "cost_per_point_ms": {"without": 1e3 * min(free_times), "with": 1e3 * per_c,
+                                       "ratio": per_c / min(free_times),
+                                       "points": {"without": len(one.points),
+                                                  "with": len(onec.points)}}}
+            out[f"{model} w={w:g}"] = r
+            print(f"{model} w={w:g}:")
+            for key in ("without", "with"):
+                q = r[key]
+                print(f"  {key:8s} folds " + ", ".join(
+                    f"k={f['k'][0]:.4f}±{f['k'][1]:.1e} d={f['d'][0]:.4f}" for f in q["folds"])
+                    + "; Maxwell " + ", ".join(f"k={m['k'][0]:.4f}±{m['k'][1]:.1e}" for m in q["maxwell"])
+                    + f"; at k={k_end:g}: " + ", ".join(
+                        f"d={e['d'][0]:.6f}±{e['d'][1]:.1e} E={e['energy'][0]:.6f}±{e['energy'][1]:.1e}"
+                        + f" gap {e['min_gap']:.2g}" + (" crossing" if e["self_intersects"] else "")
+                        for e in q["at_k"]))
+            c = r["cost_per_point_ms"]
+            print(f"  cost per point {c['without']:.2f} ms without, {c['with']:.1f} ms with "
+                  f"contact ({c['ratio']:.0f}x)")
+    return out
+
+
 def sphere() -> dict:
     sc, md, t, f = get_scene("sphere"), get_model("classical"), 0.1, 1.1
     wall = 1 + t / 2
@@ -142,12 +211,19 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(RESULTS / "contact.json"))
     ap.add_argument("--n", type=int, default=400)
+    ap.add_argument("--compare", action="store_true",
+                    help="only the comparison with and without contact (w = 0.6, 0.8)")
     ap.add_argument("--all-widths", action="store_true",
                     help="trace both models at w = 0.5 ... 0.9 (a reliability run, minutes)")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     cases = tuple((m, w) for m in ("classical", "large-bending") for w in (0.5, 0.6, 0.7, 0.8, 0.9)) \
         if args.all_widths else CASES
+    if args.compare:
+        out = args.out if args.out != str(RESULTS / "contact.json") else str(RESULTS / "contact_compare.json")
+        print("wrote", write_results({"machine": machine_info(), "n": args.n,
+                                      "compare": compare(args.n)}, out, t0))
+        return
     res = {"machine": machine_info(), "traces": traces(args.n, cases), "sphere": sphere(),
            "cli": cli()}
     print("wrote", write_results(res, args.out, t0))

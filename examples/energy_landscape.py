@@ -22,7 +22,10 @@ def main(argv=None):
     ap.add_argument("--out", default="energy_landscape.png")
     args = ap.parse_args(argv)
     n = 100 if args.quick else args.n
-    br = trace("volvox", args.model, "k", 0.0, 12.0, n=n, w=args.w, progress=not args.quick)
+    # contact-free, as in the paper (the default, contact=None, would trace the branch again
+    # with contact where its shapes pass through themselves)
+    br = trace("volvox", args.model, "k", 0.0, 12.0, n=n, w=args.w, progress=not args.quick,
+               contact=False)
     print(f"{args.model}, w = {args.w}: {len(br.points)} points, folds at k = "
           + ", ".join(f"{f.value:.5f}" for f in br.folds))
     if len(br.folds) >= 2:

@@ -106,7 +106,7 @@ def test_trace_with_contact_never_passes_through_itself(contact_branch):
     br = contact_branch
     assert br.complete and br.points[-1].value == pytest.approx(12.0)
     free = casshell.trace("volvox", "classical", "k", 0.0, 12.0, w=0.8, n=100, levels=1,
-                          progress=False)
+                          progress=False, contact=False)
     assert any(p.self_intersects for p in free.points)
     sc, lay = br.scene, Layout(br.n)
     z_end = float(sc.midline(float(br.nodes[-1]))[1])
@@ -305,3 +305,41 @@ def test_symmetric_self_contact_force_balances_the_equator_tension():
         assert sol.n_negative == 0
         rel.append(abs(force - _equator_balance(sol, scene, model)) / force)
     assert rel[1] < 4e-3 and rel[0] / rel[1] > 3.0, rel
+
+
+def test_equilibria_on_a_branch_with_contact_are_interpolated(two_meshes):
+    """Between the folds of the branch with contact (k = 5.06 ... 5.76) three equilibria
+    coexist: interpolated along its own segments (never re-solved without contact),
+    stable, unstable, stable in d order, with the n/2 difference as error bar; the one
+    in contact agrees with a solve with contact at that k within its bar."""
+    br = two_meshes
+    k = 0.5 * (br.folds[0].value + br.folds[1].value)
+    eqs = sorted(casshell.equilibria_at(br, k), key=lambda e: e.d)
+    assert [e.n_negative for e in eqs] == [0, 1, 0]
+    assert all(e.error.method == "interpolated, contact-2" and 0 < e.error.d < 0.05 for e in eqs)
+    assert not any(e.self_intersects for e in eqs) and sum(e.lowest for e in eqs) == 1
+    solved = casshell.solve("volvox", "classical", n=128, w=0.8, k=k, contact=True,
+                            error_estimate=False)
+    first = eqs[0]  # the continuation from k = 0 reaches k first on the upper branch
+    assert abs(solved.d - first.d) < 1e-3 and abs(solved.energy - first.energy) < 1e-4
+
+
+def test_closed_shells_get_contact_where_the_contact_free_result_crosses():
+    """The default (contact=None) for a closed shell: a trace that stays clear of contact
+    is the contact-free one, unchanged; one whose contact-free shapes cross is traced
+    again with contact (two meshes), and says why; a solve likewise; contact=False
+    keeps the crossing result."""
+    kw = dict(n=128, w=0.8, progress=False)
+    clear = casshell.trace("volvox", "classical", "k", 0.0, 3.0, levels=1, **kw)
+    free = casshell.trace("volvox", "classical", "k", 0.0, 3.0, levels=1, contact=False, **kw)
+    assert clear.contact is None and np.array_equal(clear.column("d"), free.column("d"))
+    br = casshell.trace("volvox", "classical", "k", 0.0, 8.0, **kw)
+    assert br.contact is not None and "pass through" in br.contact["auto"]
+    assert len(br.levels) == 1 and br.levels[0].n == 64
+    assert br.complete and not any(p.self_intersects or p.interpenetrates for p in br.points)
+    sol = casshell.solve("volvox", "classical", n=128, w=0.8, k=8.0)
+    assert sol.contact is not None and "solved with contact" in sol.message
+    assert not sol.self_intersects and sol.error.method == "contact-2"
+    bare = casshell.solve("volvox", "classical", n=128, w=0.8, k=8.0, contact=False)
+    assert bare.contact is None and (bare.self_intersects or bare.interpenetrates)
+    assert abs(sol.d - br.points[-1].d) < 1e-9  # the same continuation, the same end

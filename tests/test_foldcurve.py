@@ -38,7 +38,7 @@ def test_fold_curve_meets_the_one_parameter_folds(classical_curve):
     assert 0.80 < [e["value2"] for e in fc.ends if e["reason"] == "singular"][0] < 0.81
     for w in (0.7, 0.8, 0.9):
         br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=200, w=w, levels=1,
-                            progress=False)
+                            progress=False, contact=False)
         on_curve = fc.folds_at(w)
         assert len(br.folds) == 2 and len(on_curve) == 3 - (w == 0.9)
         for f in br.folds:
@@ -53,7 +53,7 @@ def test_fold_curve_ends_at_the_range_and_keeps_its_folds_there():
     at_hi = [e for e in fc.ends if e["reason"] == "range" and e["value2"] > 0.85]
     assert len(at_hi) == 2 and all(abs(e["value2"] - 0.9) < 1e-10 for e in at_hi)
     br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=200, w=0.9, levels=1,
-                        progress=False)
+                        progress=False, contact=False)
     on_curve = fc.folds_at(0.9)
     assert len(on_curve) == 2
     for f in br.folds:
@@ -113,7 +113,7 @@ def test_maxwell_curve_meets_the_one_parameter_maxwell_points():
         p = min(mc.points, key=lambda q: abs(q.value2 - w))
         assert abs(p.value2 - w) < 1e-12
         br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=200, w=p.value2,
-                            levels=1, progress=False)
+                            levels=1, progress=False, contact=False)
         (m,) = casshell.maxwell_points(br)
         assert abs(m.value - p.value) < 1e-8
         assert abs(m.d_from - p.d_low) < 1e-6 and abs(m.d_to - p.d_high) < 1e-6

@@ -18,7 +18,7 @@ CONSTRICTION = 2 * 0.8**2 / 0.15  # k where |eta| = 1 at the posterior end of th
 
 @pytest.fixture(scope="module")
 def branches(s_curve):
-    kw = dict(n=200, progress=False)
+    kw = dict(n=200, progress=False, contact=False)
     return {
         "classical-0.7": s_curve,
         "lb-0.5": trace("volvox", "large-bending", "k", 0.0, 12.0, w=0.5, **kw),

@@ -45,23 +45,23 @@ def test_trace_in_s0_moves_sf_with_it(method):
     """sf defaults to s0: a trace in s0 must re-derive sf at every value, so its end is
     ``solve --set s0=1.7`` (not ``--set s0=1.7 --set sf=1.5``) on the same mesh."""
     br = casshell.trace("volvox", "classical", "s0", 1.5, 1.7, n=400, mesh=UNIFORM,
-                        method=method, progress=False)
+                        method=method, progress=False, contact=False)
     end = br.points[-1]
     assert end.value == 1.7 and br.derived == ("sf",)
     sol = casshell.solve("volvox", "classical", n=400, s0=1.7, mesh=UNIFORM,
-                         error_estimate=False)
+                         error_estimate=False, contact=False)
     assert end.energy == pytest.approx(sol.energy, rel=1e-9)
     assert end.d == pytest.approx(sol.d, rel=1e-9)
     frozen = casshell.solve("volvox", "classical", n=400, s0=1.7, sf=1.5, mesh=UNIFORM,
-                            error_estimate=False)
+                            error_estimate=False, contact=False)
     assert abs(end.energy - frozen.energy) > 1e-3  # the old, frozen-sf answer
 
 
 def test_given_sf_stays_fixed_along_an_s0_trace():
     br = casshell.trace("volvox", "classical", "s0", 1.5, 1.7, n=400, sf=1.5, mesh=UNIFORM,
-                        progress=False)
+                        progress=False, contact=False)
     sol = casshell.solve("volvox", "classical", n=400, s0=1.7, sf=1.5, mesh=UNIFORM,
-                         error_estimate=False)
+                         error_estimate=False, contact=False)
     assert br.derived == () and br.points[-1].energy == pytest.approx(sol.energy, rel=1e-9)
 
 
@@ -86,26 +86,26 @@ def test_derivative_along_s0_includes_sf():
 
 def test_derived_parameters_follow_in_analysis_and_saved_branches(tmp_path):
     br = casshell.trace("volvox", "classical", "s0", 1.5, 1.7, n=400, mesh=UNIFORM,
-                        progress=False)
+                        progress=False, contact=False)
     back = casshell.Branch.load(br.save(tmp_path / "b.json", states=True))
     assert back.derived == ("sf",)
     eq = casshell.equilibria_at(back, 1.6)
     sol = casshell.solve("volvox", "classical", n=400, s0=1.6, mesh=UNIFORM,
-                         error_estimate=False)
+                         error_estimate=False, contact=False)
     assert len(eq) == 1 and eq[0].energy == pytest.approx(sol.energy, rel=1e-9)
 
 
 def test_the_traced_parameter_is_not_also_in_params():
     with pytest.raises(casshell.InputError, match="continued parameter"):
-        casshell.trace("volvox", "classical", "k", 0, 1, n=100, params={"k": 3})
+        casshell.trace("volvox", "classical", "k", 0, 1, n=100, params={"k": 3}, contact=False)
     with pytest.raises(casshell.InputError, match="continued parameter"):
-        casshell.trace("volvox", "classical", "k", 0, 1, n=100, kb=-3)
+        casshell.trace("volvox", "classical", "k", 0, 1, n=100, kb=-3, contact=False)
 
 
 # ------------------------------------------------------------------ 11. conflicting values
 def test_a_value_given_twice_must_agree():
     with pytest.raises(casshell.InputError, match="given twice"):
-        casshell.solve("volvox", "classical", n=100, params={"k": 3}, k=4)
+        casshell.solve("volvox", "classical", n=100, params={"k": 3}, k=4, contact=False)
     with pytest.raises(casshell.InputError, match="given twice"):
         casshell.get_scene("volvox").resolve({"w": 0.3}, w=0.4)
     assert casshell.get_scene("volvox").resolve({"k": 3}, k=3.0)["k"] == 3.0  # the same value
@@ -116,7 +116,7 @@ def test_a_value_given_twice_must_agree():
 @pytest.mark.parametrize("value", [True, False, np.bool_(True)])
 def test_booleans_are_not_numbers(value):
     with pytest.raises(casshell.InputError, match="not a number"):
-        casshell.solve("volvox", "classical", n=100, k=value)
+        casshell.solve("volvox", "classical", n=100, k=value, contact=False)
 
 
 def test_cli_repeated_set_is_refused(capsys):
@@ -128,7 +128,7 @@ def test_cli_repeated_set_is_refused(capsys):
 @pytest.mark.parametrize("t", [1e-300, 1e-7, 5e-324])
 def test_too_thin_shells_are_refused(t):
     with pytest.raises(casshell.InputError, match="thinnest shell"):
-        casshell.solve("volvox", n=100, t=t)
+        casshell.solve("volvox", n=100, t=t, contact=False)
 
 
 def test_cli_too_thin_shell_exits_2():
@@ -143,9 +143,9 @@ def test_meshes_beyond_the_limit_are_refused_before_anything_is_allocated(n):
     from casshell.discrete.mesh import MAX_N
 
     with pytest.raises(casshell.InputError, match=f"n <= {MAX_N}"):
-        casshell.solve("volvox", n=n)
+        casshell.solve("volvox", n=n, contact=False)
     with pytest.raises(casshell.InputError, match="largest"):
-        casshell.trace("volvox", "classical", n=n)
+        casshell.trace("volvox", "classical", n=n, contact=False)
     with pytest.raises(casshell.InputError, match="largest"):
         casshell.critical_width("volvox", n=n)
 
@@ -169,7 +169,7 @@ def test_advice_names_the_n_to_ask_for(capsys):
     the n to ask for (n = 84 needs 112, not the 56 intervals of its n/2 mesh)."""
     assert main(["solve", "volvox", "--n", "84"]) == 2
     assert "use n >= 112" in capsys.readouterr().err
-    assert casshell.solve("volvox", n=112).converged
+    assert casshell.solve("volvox", n=112, contact=False).converged
 
 
 @pytest.mark.parametrize("kw", [dict(n=84), dict(n=40, error_estimate=False),
@@ -195,7 +195,7 @@ def test_tiny_smoothing_width_one_short_line_no_numpy_warning(delta):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         with pytest.raises(casshell.InputError, match="no mesh up to the largest") as exc:
-            casshell.solve("volvox", delta=delta)
+            casshell.solve("volvox", delta=delta, contact=False)
     assert len(str(exc.value)) < 300
 
 
@@ -233,7 +233,7 @@ def test_a_kinked_equilibrium_is_not_accepted():
     (d = 1.4695, single-valued at k = 12); now every mesh gives the same equilibrium."""
     ds = []
     for n in (400, 800):
-        sol = casshell.solve("volvox", "classical", n=n, k=12, w=0.6)
+        sol = casshell.solve("volvox", "classical", n=n, k=12, w=0.6, contact=False)
         assert sol.converged and np.max(np.abs(np.diff(sol.psit))) < 1.0
         ds.append(sol.d)
     assert ds[0] == pytest.approx(1.46952, abs=1e-3) and ds[1] == pytest.approx(ds[0], abs=1e-4)
@@ -241,7 +241,7 @@ def test_a_kinked_equilibrium_is_not_accepted():
 
 # ------------------------------------------------------------------ 12. which equilibrium?
 def test_a_solve_reports_its_stability(tmp_path):
-    sol = casshell.solve("volvox", "classical", n=200, k=3)
+    sol = casshell.solve("volvox", "classical", n=200, k=3, contact=False)
     assert sol.n_negative == 0 and sol.stable and sol.other_equilibria == ()
     s = sol.summary()
     assert s["n_negative"] == 0 and s["stable"] is True and s["other_equilibria"] == []
@@ -269,7 +269,7 @@ def test_nested_meshes_on_different_equilibria_say_so():
     a cold solve finds another equilibrium: a warning and a message say that there are
     several, which one this is (its stability) and what the other one was."""
     with pytest.warns(casshell.CasshellWarning, match="several equilibria"):
-        sol = casshell.solve("volvox", "classical", n=400, k=7.325, w=0.6)
+        sol = casshell.solve("volvox", "classical", n=400, k=7.325, w=0.6, contact=False)
     assert sol.converged and sol.n_negative == 0
     assert "several equilibria" in sol.message and "trace()" in sol.message
     assert len(sol.other_equilibria) == 1
@@ -285,7 +285,7 @@ def test_an_unstable_equilibrium_says_so():
 
     from casshell.discrete.boxscheme import get_discretisation
 
-    br = casshell.trace("volvox", "classical", "k", 7.2, 7.4, n=400, w=0.6, progress=False)
+    br = casshell.trace("volvox", "classical", "k", 7.2, 7.4, n=400, w=0.6, progress=False, contact=False)
     middle = [i for i, p in enumerate(br.points) if p.n_negative == 1]
     i = middle[len(middle) // 2]
     u = get_discretisation(br.scene, br.model, br.n).split(br.states[i][0])
@@ -293,7 +293,7 @@ def test_an_unstable_equilibrium_says_so():
                                   sm=0.5 * (br.nodes[1:] + br.nodes[:-1]))
     with pytest.warns(casshell.CasshellWarning, match="unstable"):
         sol = casshell.solve("volvox", "classical", n=400, w=0.6, k=br.points[i].value_mesh,
-                             guess=guess, error_estimate=False)
+                             guess=guess, error_estimate=False, contact=False)
     assert sol.converged and sol.n_negative == 1 and not sol.stable
     assert sol.d == pytest.approx(br.points[i].d_mesh, rel=1e-8)  # one mesh: mesh values
 
@@ -303,7 +303,7 @@ def test_a_huge_range_finds_the_folds_of_the_interval():
     """k from 0 to 1e6: the branch turns back below k = 0 after its folds, as it does from
     0 to 40; it may not wander back and forth for 5 % of 1e6 collecting folds (109 for
     k < 40, against 9)."""
-    kw = dict(n=200, max_points=1500, eigenvalues=False, progress=False)
+    kw = dict(n=200, max_points=1500, eigenvalues=False, progress=False, contact=False)
     small = casshell.trace("volvox", "classical", "k", 0, 40, **kw)
     huge = casshell.trace("volvox", "classical", "k", 0, 1e6, **kw)
     folds = [f.value for f in small.folds]
@@ -330,7 +330,7 @@ def test_trace_options_step_bounds():
         casshell.TraceOptions(step=1e-9, min_step=1e-7)
     with pytest.raises(casshell.InputError, match="exceeds max_step"):
         casshell.TraceOptions(step=0.5, max_step=0.1)
-    br = casshell.trace("volvox", "classical", "k", 0, 1, n=100, step=0.05, progress=False)
+    br = casshell.trace("volvox", "classical", "k", 0, 1, n=100, step=0.05, progress=False, contact=False)
     assert br.stopped.startswith("reached") and len(br.points) < 100
 
 
@@ -389,7 +389,7 @@ def test_writes_are_atomic(tmp_path, monkeypatch):
 
     target = tmp_path / "sol.json"
     target.write_text("previous")
-    sol = casshell.solve("volvox", "classical", n=100, error_estimate=False)
+    sol = casshell.solve("volvox", "classical", n=100, error_estimate=False, contact=False)
 
     def fail(src, dst):
         raise OSError(28, "No space left on device")
@@ -397,7 +397,7 @@ def test_writes_are_atomic(tmp_path, monkeypatch):
     monkeypatch.setattr(files.os, "replace", fail)
     with pytest.raises(casshell.InputError, match="No space left"):
         sol.save(target)
-    br = casshell.trace("volvox", "classical", "k", 0, 0.5, n=100, progress=False)
+    br = casshell.trace("volvox", "classical", "k", 0, 0.5, n=100, progress=False, contact=False)
     with pytest.raises(casshell.InputError, match="No space left"):
         viz.save(viz.bifurcation_diagram([br]), tmp_path / "b.png")
     from casshell.app.report import Document

@@ -69,9 +69,9 @@ def test_constriction_refused_with_position_and_parameter_value():
     assert "s = 1." in msg  # inside the bend region (1.0, 1.5)
     # and the solve refuses before solving
     with pytest.raises(ConstrictionError):
-        casshell.solve("volvox", "large-bending", k=8.6, w=0.5)
+        casshell.solve("volvox", "large-bending", k=8.6, w=0.5, contact=False)
     # the classical model has no such limit
-    assert casshell.solve("volvox", "classical", n=200, k=8.6, w=0.5).converged
+    assert casshell.solve("volvox", "classical", n=200, k=8.6, w=0.5, contact=False).converged
 
 
 def test_constriction_limit_value_sf_option():
@@ -90,7 +90,7 @@ def test_custom_scene_in_a_few_lines():
         intrinsic=lambda s, p: (1 + 0 * s, 1 + 0 * s, p["k0"] + 0 * s, p["k0"] + 0 * s),
         params=(casshell.Param("t", 0.1, "thickness", lower=0), casshell.Param("k0", 1.5, "curvature")),
         ends=(casshell.POLE, casshell.FREE))
-    sol = casshell.solve(cap, "classical", n=100)
+    sol = casshell.solve(cap, "classical", n=100, contact=False)
     assert sol.converged and sol.energy_mesh > 0
 
 
@@ -111,7 +111,7 @@ def test_nonpositive_intrinsic_stretch_refused():
         intrinsic=lambda s, p: (1 - 2 * s / math.pi, 1 + 0 * s, 1 + 0 * s, 1 + 0 * s),
         params=(casshell.Param("t", 0.1, "thickness", lower=0),))
     with pytest.raises(InputError, match="f0s"):
-        casshell.solve(sc, "classical", n=100)
+        casshell.solve(sc, "classical", n=100, contact=False)
 
 
 def test_midline_must_be_arclength_parametrised_with_its_tangent_angle():
@@ -138,4 +138,4 @@ def test_thickness_must_be_positive_even_without_a_declared_bound():
                         ends=(casshell.POLE, casshell.FREE))
     for t in (-0.1, 0.0):
         with pytest.raises(InputError, match="thickness must be > 0"):
-            casshell.solve(sc, "classical", n=64, t=t)
+            casshell.solve(sc, "classical", n=64, t=t, contact=False)

@@ -98,7 +98,7 @@ def test_sweep_values_are_the_branch_values(uninterrupted):
     assert int(np.isfinite(ds["fold_k"]).sum()) == len(br.folds) == 2
     assert sorted(ds["fold_k"].values) == pytest.approx(sorted(f.value for f in br.folds),
                                                          rel=1e-12)
-    again = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=100, w=0.8, progress=False)
+    again = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=100, w=0.8, progress=False, contact=False)
     (eq,) = casshell.equilibria_at(again, 2.0)
     assert float(ds["d"].sel(k=2.0, equilibrium=0)) == pytest.approx(eq.d, rel=1e-12)
     assert float(ds["energy"].sel(k=2.0, equilibrium=0)) == pytest.approx(eq.energy, rel=1e-12)

@@ -76,6 +76,17 @@ def _print_solution(sol) -> None:
         print(f"  note: {s['message']}")
 
 
+def _contact_options(p, help_on: str) -> None:
+    """--contact / --no-contact; neither: the default of closed shells (contact only where
+    the contact-free result passes through itself or the axis)."""
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--contact", dest="contact", action="store_const", const=True, default=None,
+                   help=help_on + " (default for closed shells: only where the contact-free "
+                                  "result passes through itself or the axis)")
+    g.add_argument("--no-contact", dest="contact", action="store_const", const=False,
+                   help="no contact conditions, even where the sheet passes through itself")
+
+
 def _cmd_solve(args) -> int:
     from ..results import to_json
     from ..solvers.cascade import solve
@@ -88,7 +99,7 @@ def _cmd_solve(args) -> int:
         check_image_path(args.plot)
     sol = solve(args.scene, model=args.model, n=args.n, params=_parse_set(args.set),
                 error_estimate=not args.no_error_estimate, solver=args.solver,
-                contact=True if args.contact else None)
+                contact=args.contact)
     if args.out:
         sol.save(args.out)
     if args.plot:
@@ -143,7 +154,8 @@ def _cmd_trace(args) -> int:
     br = trace(scene, model, args.param, args.start, args.stop, n=args.n,
                params=params or None, method=args.method, progress=not args.json,
                levels=1 if args.contact and args.levels is None else args.levels,
-               stop_when=stop_when, contact=True if args.contact else None, **origin)
+               stop_when=stop_when, contact=False if args.stop_on_contact else args.contact,
+               **origin)
     maxwell = maxwell_points(br) if br.folds else []
     lowest = lowest_path(br)
     key = br.param
@@ -451,8 +463,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="save the whole solution as JSON to this file")
     p.add_argument("--no-error-estimate", action="store_true",
                    help="one mesh only: plain second-order values, no error bars")
-    p.add_argument("--contact", action="store_true",
-                   help="the sheet may not pass through itself or the axis (continuation "
+    _contact_options(p, "the sheet may not pass through itself or the axis (continuation "
                         "in k from 0 with contact; error bar from n/2); the file holds the "
                         "thickness and the contact pressure")
     p.add_argument("--plot", help="draw the shape (and with --contact the contact pressure) "
@@ -474,11 +485,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="stop where d reaches D")
     p.add_argument("--max-folds", type=int, default=None, metavar="N", help="stop after N folds")
     p.add_argument("--stop-on-contact", action="store_true",
-                   help="stop at the first shape that passes through itself")
+                   help="stop at the first shape that passes through itself (no contact)")
     p.add_argument("--stop-at-eta", type=float, default=None, metavar="E",
                    help="stop where max|eta| reaches E")
-    p.add_argument("--contact", action="store_true",
-                   help="the sheet may not pass through itself or the axis (one mesh)")
+    _contact_options(p, "the sheet may not pass through itself or the axis (one mesh, or "
+                        "two with --levels 2)")
     p.add_argument("--stop", type=float, default=12.0, help="last value of the parameter")
     p.add_argument("--method", default="arclength", choices=("arclength", "natural"),
                    help="pseudo-arclength continuation (round folds) or IPOPT re-solves")

@@ -112,7 +112,7 @@ def _fig5(out: Path, st: Settings, progress) -> dict:
     for kb, w in FIG5_POINTS:
         sols = []
         for model in MODELS:
-            sol = solve("volvox", model, n=st.n_solve, kb=kb, w=w)
+            sol = solve("volvox", model, n=st.n_solve, kb=kb, w=w, contact=False)
             sols.append(sol)
             sol.save(out / f"solution_{model}_kb{kb:g}_w{w:g}.json")
             res[f"{model} kb={kb:g} w={w:g}"] = sol.summary()
@@ -128,7 +128,7 @@ def _fig5g(out: Path, st: Settings, progress) -> dict:
         res[model] = {}
         for w in st.widths:
             br = trace("volvox", model, "k", 0.0, 12.0, n=st.n_trace, w=w, progress=progress,
-                       max_step=st.trace_max_step)
+                       max_step=st.trace_max_step, contact=False)
             mx = analysis.maxwell_points(br) if br.folds else []
             checks = analysis.lowest_d_has_lowest_energy(br)
             fails = [c["value"] for c in checks if not c["holds"]]
@@ -392,7 +392,8 @@ def _cusp_gaps(crit: dict, n: int) -> dict:
     widths are those of a sheet clear of itself."""
     out = {}
     for model, c in crit.items():
-        br = trace("volvox", model, "k", 0.0, 12.0, n=n, w=c["w"], levels=1, progress=False)
+        br = trace("volvox", model, "k", 0.0, 12.0, n=n, w=c["w"], levels=1, progress=False,
+                   contact=False)
         p = min(br.points, key=lambda q: abs(q.d - c["d"]))
         out[model] = {"k": p.value, "d": p.d, "min_gap": p.min_gap}
     return out
@@ -407,7 +408,7 @@ def _contact_critical(model: str, w_cusp: float, n: int, tol: float = 1e-6) -> d
 
     def side(w):
         free = trace("volvox", model, "k", 0.0, 12.0, n=n, w=w, levels=1, progress=False,
-                     stop_when=[d_reaches(1.3)])
+                     contact=False, stop_when=[d_reaches(1.3)])
         if not free.folds:
             return False, None, None
         d1 = free.folds[0].d

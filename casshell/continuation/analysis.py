@@ -113,21 +113,75 @@ def _levels(solvers, seg: int, mu: float) -> list[Level]:
 def equilibria_at(branches: Branch | list[Branch], value: float) -> list[Equilibrium]:
     """Every equilibrium known on the branches at parameter ``value``, with energy and
     stability (extrapolated, with error bars, for branches traced on nested meshes);
-    the one of least energy is flagged ``lowest``."""
+    the one of least energy is flagged ``lowest``.  On a branch traced with contact
+    they are interpolated along its segments (:func:`_interpolated_equilibria`)."""
     branches = [branches] if isinstance(branches, Branch) else list(branches)
-    return _equilibria([_solvers(br) for br in branches], value)
+    return _equilibria([_solvers_of(br) for br in branches], value)
 
 
 def equilibria_on_grid(branches: Branch | list[Branch], values) -> list[list[Equilibrium]]:
     """:func:`equilibria_at` at each of ``values`` (the solvers built once)."""
     branches = [branches] if isinstance(branches, Branch) else list(branches)
-    solvers = [_solvers(br) for br in branches]
+    solvers = [_solvers_of(br) for br in branches]
     return [_equilibria(solvers, float(v)) for v in values]
+
+
+def _solvers_of(br: Branch):
+    """The Newton solvers of a branch's meshes, or the branch itself if it was traced
+    with contact (its equilibria are interpolated, never re-solved without contact)."""
+    return br if getattr(br, "contact", None) is not None else _solvers(br)
+
+
+def _interpolated_equilibria(br: Branch, value: float) -> list[Equilibrium]:
+    """The equilibria of a branch traced with contact at ``value``: d and E interpolated
+    linearly between the traced points on either side along each segment that spans
+    it; stability and the shape check those of both points (n_negative -1 where they
+    differ); with a coarser level (``levels=2``) the error bar is the difference from
+    the same interpolation on it, segment by segment when both have the same number of
+    segments (method ``"interpolated, contact-2"``), else none (``"interpolated"``)."""
+    def on(b: Branch):
+        vals, E, d = b.values(), b.column("energy"), b.column("d")
+        out = []
+        for k, (i, j) in enumerate(b.segments()):
+            v = vals[i:j + 1]
+            lo, hi = sorted((v[0], v[-1]))
+            if not lo <= value <= hi:
+                continue
+            a = i + int(np.nonzero((v[:-1] - value) * (v[1:] - value) <= 0)[0][0])
+            u = 0.0 if vals[a + 1] == vals[a] else (value - vals[a]) / (vals[a + 1] - vals[a])
+            out.append((k, a, float(d[a] + u * (d[a + 1] - d[a])),
+                        float(E[a] + u * (E[a + 1] - E[a]))))
+        return out
+
+    fine = on(br)
+    coarse = on(br.levels[0]) if br.levels else []
+    matched = bool(coarse) and len(br.segments()) == len(br.levels[0].segments())
+    by_seg = {k: (dd, ee) for k, _, dd, ee in coarse}
+    out = []
+    for k, a, dd, ee in fine:
+        p, q = br.points[a], br.points[a + 1]
+        if matched and k in by_seg:
+            err = ErrorEstimate(method="interpolated, contact-2", d=abs(dd - by_seg[k][0]),
+                                energy=abs(ee - by_seg[k][1]))
+        else:
+            err = ErrorEstimate(method="interpolated")
+        out.append(Equilibrium(value, 0, k, dd, ee,
+                               p.n_negative if p.n_negative == q.n_negative else -1, error=err,
+                               d_mesh=dd, energy_mesh=ee,
+                               self_intersects=bool(p.self_intersects or q.self_intersects),
+                               interpenetrates=bool(p.interpenetrates or q.interpenetrates),
+                               min_gap=float(min(p.min_gap, q.min_gap))))
+    return out
 
 
 def _equilibria(solvers_of: list, value: float) -> list[Equilibrium]:
     out = []
     for b, solvers in enumerate(solvers_of):
+        if isinstance(solvers, Branch):  # traced with contact
+            for e in _interpolated_equilibria(solvers, value):
+                e.branch = b
+                out.append(e)
+            continue
         for seg in solvers[0].spanning(value):
             found = _levels(solvers, seg, value)
             if not found:

@@ -255,7 +255,7 @@ class ShellFamily:
 
         br = trace(self.scene, self.model, self.param, 0.0, stop, n=self.n,
                    params={**self.params, self.param2: through}, levels=1, progress=False,
-                   stop_when=[after_folds(count)] if count else ())
+                   contact=False, stop_when=[after_folds(count)] if count else ())
         lv = self.context(through)
         out = []
         for f in br.folds:

@@ -207,7 +207,7 @@ def maxwell_curve(scene="volvox", model="classical", param: str = "k", param2: s
         raise InputError(f"merge must be > 0, not {merge!r}")
     fams = [ShellFamily(sc, md, param, param2, params, n, j) for j in range(levels)]
     br = trace(sc, md, param, 0.0, stop, n=n, params={**params, param2: through},
-               levels=1, progress=False)
+               levels=1, progress=False, contact=False)
     mx = maxwell_points(br) if br.folds else []
     if not mx:
         raise SolverError(f"the branch at {param2} = {through:g} has no Maxwell point: "

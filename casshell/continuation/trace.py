@@ -27,6 +27,7 @@ from ..discrete.mesh import MeshSpec, check_resolution
 from ..errors import CasshellWarning, InputError, SolverError
 from ..problem.contact import contact_spec
 from ..problem.models import get_model
+from ..problem.scene import POLE
 from ..problem.scenes import get_scene
 from ..results import versions
 from ..solvers.cascade import DEFAULT_N, check_n
@@ -188,6 +189,14 @@ def trace(scene=None, model=None, param: str = "k", start: float | None = None,
     stop_when : sequence of callables
         Events (:mod:`casshell.continuation.events`): ``event(point, branch)``
         returns a reason to stop, or None.
+    contact : None, bool or ContactSpec
+        True (or a :class:`~casshell.problem.contact.ContactSpec`): the sheet may not pass
+        through itself or the axis (docs/model.md, "Contact"; one mesh, or two with
+        ``levels=2``).  False: no contact conditions.  None (default): for a closed
+        shell (poles at both ends) the contact-free trace is returned if none of its
+        shapes passes through itself or the axis, else the trace is run again with
+        contact (on n and n/2 unless ``levels=1``), and ``branch.contact["auto"]``
+        says why; for other shells, no contact.
 
     Returns
     -------
@@ -255,22 +264,68 @@ def trace(scene=None, model=None, param: str = "k", start: float | None = None,
             raise InputError("a trace with contact runs on one mesh (levels=1) or on two "
                              "(levels=2: n and n/2, error bars of its folds, events and "
                              "Maxwell points; its points have none)")
-        from .contacttrace import trace_contact, with_coarse
-
-        br = trace_contact(sc, md, param, p0, float(start), float(stop), n, options, spec,
-                           limit_msg, derived, tuple(stop_when))
-        if options.levels == 2:
-            coarse = trace_contact(sc, md, param, p0, float(start), float(stop), n // 2,
-                                   options, spec, limit_msg, derived, tuple(stop_when))
-            with_coarse(br, coarse)
-        return br
+        return _trace_with_contact(sc, md, param, p0, float(start), float(stop), n, options,
+                                   spec, limit_msg, derived, tuple(stop_when))
     if options.method == "natural":
         if origin is not None or stop_when:
             raise InputError("start_from and stop_when need method='arclength'")
-        return _trace_natural(sc, md, param, p0, float(start), float(stop), n, options,
-                              limit_msg, derived)
-    return _trace_arclength(sc, md, param, p0, float(start), float(stop), n, options,
-                            limit_msg, derived, origin, tuple(stop_when))
+        br = _trace_natural(sc, md, param, p0, float(start), float(stop), n, options,
+                            limit_msg, derived)
+    else:
+        br = _trace_arclength(sc, md, param, p0, float(start), float(stop), n, options,
+                              limit_msg, derived, origin, tuple(stop_when))
+    if contact is None and all(end == POLE for end in sc.ends):
+        br = _contact_if_crossing(br, p0, float(start), float(stop), options, limit_msg,
+                                  derived, tuple(stop_when), origin)
+    return br
+
+
+def _trace_with_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg,
+                        derived, stop_when, coarse_optional: bool = False) -> Branch:
+    """A trace with contact on n, and with ``levels=2`` on n/2 too (the error bars of its
+    folds, events and Maxwell points); ``coarse_optional``: a mesh n/2 too coarse for
+    the scene leaves the trace on one mesh."""
+    from .contacttrace import trace_contact, with_coarse
+
+    br = trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, derived,
+                       stop_when)
+    if options.levels == 2:
+        try:
+            coarse = trace_contact(sc, md, param, p0, start, stop, n // 2, options, spec,
+                                   limit_msg, derived, stop_when)
+        except InputError:
+            if not coarse_optional:
+                raise
+        else:
+            with_coarse(br, coarse)
+    return br
+
+
+def _contact_if_crossing(br: Branch, p0, start, stop, options, limit_msg, derived,
+                         stop_when, origin) -> Branch:
+    """The default for closed shells (``contact=None``): the contact-free trace if none
+    of its shapes passes through itself or the axis (no contact condition is then
+    active anywhere), else the trace again with contact (two meshes unless
+    ``levels=1``), which records why in ``branch.contact["auto"]``."""
+    bad = [p for p in br.points if p.self_intersects or p.interpenetrates]
+    if not bad:
+        return br
+    why = (f"without contact {len(bad)} of {len(br.points)} points pass through the sheet "
+           f"itself or the axis (the first at {br.param} = {bad[0].value:.6g})")
+    if options.method != "arclength" or origin is not None:
+        warnings.warn(f"{why}: a trace with contact starts from the undeformed shape with "
+                      f"method='arclength' (contact=False: no contact, and no warning)",
+                      CasshellWarning, stacklevel=3)
+        return br
+    o = replace(options, levels=1 if options.levels == 1 else 2)
+    out = _trace_with_contact(br.scene, br.model, br.param, p0, start, stop, br.n, o,
+                              contact_spec(True), limit_msg, derived, stop_when,
+                              coarse_optional=True)
+    out.contact["auto"] = why + ": traced with contact" + (
+        f" (on one mesh: n/2 = {br.n // 2} is too coarse for the scene, so no error bars)"
+        if o.levels == 2 and not out.levels else "")
+    out.seconds += br.seconds  # the run time is the whole call's
+    return out
 
 
 def _given_of(sc, p: Mapping[str, float], param: str) -> dict:

@@ -29,7 +29,7 @@ from ..discrete.mesh import MAX_N, MeshSpec, check_resolution, coarsen, make_mes
 from ..discrete.quantities import State, evaluate_state, light_state
 from ..errors import CasshellWarning, InputError, SolverError
 from ..problem.models import EnergyModel, get_model
-from ..problem.scene import Scene
+from ..problem.scene import POLE, Scene
 from ..problem.scenes import get_scene
 from ..results import ErrorEstimate, Reason, Solution, Solver, Status, versions
 from .extrapolation import SAME_BRANCH_TOL, Level, estimate
@@ -287,6 +287,11 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
         shape): the value on n, its error bar the difference from the same on n/2
         (``"contact-2"``); the solution holds the thickness and the contact pressure.
         A continuation that does not reach the asked value raises SolverError.
+        False: no contact conditions.  None (default): for a closed shell (poles at both
+        ends) the contact-free equilibrium is returned if it does not pass through
+        itself or the axis, else the solve with contact (the message says why); if
+        that cannot run, the contact-free one with a warning.  Other shells: no
+        contact.
 
     Returns
     -------
@@ -341,9 +346,38 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
         start = _guess_on(disc, nodes, guess)
     rf = run_level(sc, md, p, nodes, start, lam0, solver=solver, ipopt=ipopt, cold_newton=cold)
     total = time.perf_counter() - t0
-    return _solution(sc, md, p, n, mesh, rf, rc, total, throw,
-                     {"solver": solver, "ipopt": dict(ipopt or {}),
-                      "error_estimate": error_estimate, "guess": guess is not None})
+    sol = _solution(sc, md, p, n, mesh, rf, rc, total, throw,
+                    {"solver": solver, "ipopt": dict(ipopt or {}),
+                     "error_estimate": error_estimate, "guess": guess is not None})
+    if contact is None and all(end == POLE for end in sc.ends) and sol.converged \
+            and (sol.self_intersects or sol.interpenetrates):
+        sol = _contact_instead(sc, md, p, n, mesh, sol, contact_param, contact_start,
+                               {**(params or {}), **kw}, throw, error_estimate)
+    return sol
+
+
+def _contact_instead(sc, md, p, n, mesh, free: Solution, param, start, given, throw,
+                     error_estimate) -> Solution:
+    """The default for closed shells (``contact=None``) when the contact-free equilibrium
+    passes through itself or the axis: the solve with contact, its message saying why;
+    if that cannot run (no parameter ``param`` to continue in, or the continuation
+    fails), the contact-free solution with a warning."""
+    from ..problem.contact import contact_spec
+
+    why = (f"the contact-free equilibrium passes through the sheet itself or the axis "
+           f"(min gap {free.min_gap:.3g})")
+    try:
+        sol = _solve_with_contact(sc, md, p, n, mesh, contact_spec(True), param, start, given,
+                                  throw, error_estimate)
+    except (InputError, SolverError) as exc:
+        warnings.warn(f"{sc.name}/{md.name}: {why}, and the solve with contact failed: {exc} "
+                      f"(contact=False: no contact, and no warning)", CasshellWarning,
+                      stacklevel=3)
+        free.message = (free.message + "; " if free.message else "") + why
+        return free
+    sol.message = f"{why}: solved with contact; " + sol.message
+    sol.seconds += free.seconds
+    return sol
 
 
 def _solve_with_contact(sc, md, p, n, mesh, spec, param, start, given, throw,

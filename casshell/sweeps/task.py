@@ -51,8 +51,8 @@ def run_task(spec) -> dict:
               "reason": "", "seconds": 0.0}
     try:
         br = trace(spec.scene, spec.model, spec.param, spec.start, spec.stop, n=spec.n,
-                   params=spec.params, **{**dict(spec.trace_options), "progress": False,
-                                          "shapes": True})
+                   params=spec.params, contact=False,
+                   **{**dict(spec.trace_options), "progress": False, "shapes": True})
         grid = equilibria_on_grid(br, spec.values)
         vals = br.values()
         lo, hi = (float(vals.min()), float(vals.max())) if len(vals) else (math.inf, -math.inf)
