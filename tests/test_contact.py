@@ -158,12 +158,15 @@ def test_trace_with_contact_on_two_meshes_has_error_bars(two_meshes):
     assert 0 < first["error"]["value"] < 0.1
     (m,) = casshell.maxwell_points(br)
     assert 0 < m.error.value < 0.1
+    bars = np.array([p.error.d for p in br.points])  # the points', interpolated from n/2
+    assert np.mean(np.isfinite(bars)) > 0.75 and np.nanmax(bars) < 0.1
+    assert all(p.error.method == "contact-2" for p in br.points if np.isfinite(p.error.d))
 
 
 @pytest.mark.slow
 def test_two_mesh_error_bars_cover_a_finer_trace(two_meshes):
-    """The error bars of the folds and of the first contact at n = 128 cover the
-    difference from the same trace at n = 256."""
+    """The error bars of the folds, of the first contact and of the points at n = 128
+    cover the difference from the same trace at n = 256."""
     fine = casshell.trace("volvox", "classical", "k", 0.0, 12.0, w=0.8, n=256, levels=1,
                           contact=True, progress=False)
     assert len(fine.folds) == 2
@@ -172,6 +175,16 @@ def test_two_mesh_error_bars_cover_a_finer_trace(two_meshes):
     first = next(e for e in two_meshes.contact["events"] if e["kind"] == "contact")
     other = next(e for e in fine.contact["events"] if e["kind"] == "contact")
     assert abs(first["value"] - other["value"]) <= first["error"]["value"]
+    from casshell.continuation.analysis import along_segments
+
+    compared = 0  # the points' bars too (the n = 256 branch interpolated at their k)
+    for k, (i, j) in enumerate(two_meshes.segments()):
+        for p in two_meshes.points[i:j + 1]:
+            hit = [c for c in along_segments(fine, p.value) if c[0] == k]
+            if hit and np.isfinite(p.error.d):
+                assert abs(p.d - hit[0][2]) <= p.error.d
+                compared += 1
+    assert compared > 0.7 * len(two_meshes.points)
 
 
 def test_solve_with_contact_saves_the_thickness_and_the_pressure(tmp_path):

@@ -132,6 +132,23 @@ def _solvers_of(br: Branch):
     return br if getattr(br, "contact", None) is not None else _solvers(br)
 
 
+def along_segments(b: Branch, value: float) -> list[tuple[int, int, float, float]]:
+    """Where each segment of a branch (between its folds) passes ``value``: (segment,
+    the point before, d, E), d and E interpolated linearly between the two points."""
+    vals, E, d = b.values(), b.column("energy"), b.column("d")
+    out = []
+    for k, (i, j) in enumerate(b.segments()):
+        v = vals[i:j + 1]
+        lo, hi = sorted((v[0], v[-1]))
+        if not lo <= value <= hi or j == i:
+            continue
+        a = i + int(np.nonzero((v[:-1] - value) * (v[1:] - value) <= 0)[0][0])
+        u = 0.0 if vals[a + 1] == vals[a] else (value - vals[a]) / (vals[a + 1] - vals[a])
+        out.append((k, a, float(d[a] + u * (d[a + 1] - d[a])),
+                    float(E[a] + u * (E[a + 1] - E[a]))))
+    return out
+
+
 def _interpolated_equilibria(br: Branch, value: float) -> list[Equilibrium]:
     """The equilibria of a branch traced with contact at ``value``: d and E interpolated
     linearly between the traced points on either side along each segment that spans
@@ -139,22 +156,8 @@ def _interpolated_equilibria(br: Branch, value: float) -> list[Equilibrium]:
     differ); with a coarser level (``levels=2``) the error bar is the difference from
     the same interpolation on it, segment by segment when both have the same number of
     segments (method ``"interpolated, contact-2"``), else none (``"interpolated"``)."""
-    def on(b: Branch):
-        vals, E, d = b.values(), b.column("energy"), b.column("d")
-        out = []
-        for k, (i, j) in enumerate(b.segments()):
-            v = vals[i:j + 1]
-            lo, hi = sorted((v[0], v[-1]))
-            if not lo <= value <= hi:
-                continue
-            a = i + int(np.nonzero((v[:-1] - value) * (v[1:] - value) <= 0)[0][0])
-            u = 0.0 if vals[a + 1] == vals[a] else (value - vals[a]) / (vals[a + 1] - vals[a])
-            out.append((k, a, float(d[a] + u * (d[a + 1] - d[a])),
-                        float(E[a] + u * (E[a + 1] - E[a]))))
-        return out
-
-    fine = on(br)
-    coarse = on(br.levels[0]) if br.levels else []
+    fine = along_segments(br, value)
+    coarse = along_segments(br.levels[0], value) if br.levels else []
     matched = bool(coarse) and len(br.segments()) == len(br.levels[0].segments())
     by_seg = {k: (dd, ee) for k, _, dd, ee in coarse}
     out = []

@@ -425,14 +425,23 @@ def with_coarse(br, coarse) -> None:
     folds and contact events, matched in order (kind and count), get the difference as
     their error bar (method ``"contact-2"``: no order assumed); ``coarse`` is kept in
     ``br.levels``.  Folds that differ in number are not matched; events that do are
-    matched at the first contact only."""
+    matched at the first contact only.  With the same number of folds every point gets
+    the difference from the coarse trace interpolated at its value on the same segment
+    (none where that segment does not reach it, beside a fold that moved)."""
     from ..results import ErrorEstimate
+    from .analysis import along_segments
 
     br.levels = [coarse]
     if len(br.folds) == len(coarse.folds):
         for f, g in zip(br.folds, coarse.folds):
             f.error = ErrorEstimate(method="contact-2", value=abs(f.value - g.value),
                                     d=abs(f.d - g.d), energy=abs(f.energy - g.energy))
+        for k, (i, j) in enumerate(br.segments()):
+            for pt in br.points[i:j + 1]:
+                hit = [c for c in along_segments(coarse, pt.value) if c[0] == k]
+                if hit:
+                    pt.error = ErrorEstimate(method="contact-2", d=abs(pt.d - hit[0][2]),
+                                             energy=abs(pt.energy - hit[0][3]))
     ev, ec = br.contact["events"], coarse.contact["events"]
     kinds = [e["kind"] for e in ev]
     if kinds == [e["kind"] for e in ec]:

@@ -263,7 +263,7 @@ def trace(scene=None, model=None, param: str = "k", start: float | None = None,
         if options.levels not in (None, 1, 2):
             raise InputError("a trace with contact runs on one mesh (levels=1) or on two "
                              "(levels=2: n and n/2, error bars of its folds, events and "
-                             "Maxwell points; its points have none)")
+                             "Maxwell points and points)")
         return _trace_with_contact(sc, md, param, p0, float(start), float(stop), n, options,
                                    spec, limit_msg, derived, tuple(stop_when))
     if options.method == "natural":
