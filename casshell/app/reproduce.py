@@ -18,6 +18,7 @@ numbers are then rougher, and the report says so.
 """
 from __future__ import annotations
 
+import math
 import platform
 import sys
 import time
@@ -31,7 +32,7 @@ from .. import viz as plots
 from ..problem.coefficients import classical_coefficients, coefficients, k_bend
 from ..continuation.foldcurve import cusp_curve, fold_curve
 from ..continuation.maxwell import maxwell_curve
-from ..errors import SolverError
+from ..errors import InputError, SolverError
 from ..continuation.trace import constriction_value, trace
 from ..files import check_folder
 from ..problem.scenes import get_scene
@@ -434,6 +435,33 @@ def _contact_critical(model: str, w_cusp: float, n: int, tol: float = 1e-6) -> d
     return {"w": 0.5 * (lo + hi), "bracket": [lo, hi], "d_fold": d1, "d_contact": first, "n": n}
 
 
+def _contact_critical_bar(model: str, w_cusp: float, n: int, tol: float) -> dict:
+    """:func:`_contact_critical` on n, with the difference from the same on n/2 (plus
+    the bisection's brackets) as its error bar; none if n/2 is too coarse for the
+    scene."""
+    out = _contact_critical(model, w_cusp, n, tol)
+    try:
+        half = _contact_critical(model, w_cusp, n // 2, tol) if out["w"] is not None else None
+    except InputError as exc:
+        out.update(error=math.nan, note=f"no error bar: n = {n // 2}: {exc}")
+        return out
+    if half is None or half["w"] is None:
+        out.update(error=math.nan, note=f"no error bar: the n = {n // 2} bisection found no width")
+    else:
+        out.update(error=abs(out["w"] - half["w"]) + tol, w_half=half["w"])
+    return out
+
+
+def _nan0(x) -> float:
+    return 0.0 if x is None or not math.isfinite(x) else float(x)
+
+
+def _with_bar(w: float, row: dict) -> str:
+    err = row.get("error", math.nan)
+    return (f"{w:.6f} ± {err:.1e} (n = {row['n']}, error bar from n/2)" if math.isfinite(err)
+            else f"{w:.6f} (n = {row['n']}, {row.get('note', 'one mesh')})")
+
+
 def _contact_verdicts(contact: dict, crit: dict, fig5g: dict) -> list[dict]:
     """The consequences of contact, from the traced numbers: do the jumps survive, are
     the cusps (w* > w0*) states clear of contact, does the least invaginated coexisting
@@ -462,12 +490,14 @@ def _contact_verdicts(contact: dict, crit: dict, fig5g: dict) -> list[dict]:
                         ", ".join(f"{m} w={w}" for m, w in lower) or "none")},
         {"statement": "w* > w0* with contact (a cusp whose state touches moves: the "
                       "critical width with contact is where contact starts at the first fold)",
-         "verdict": ("yes" if wc["large-bending"] > wc["classical"] else "no")
+         "verdict": ("yes" if wc["large-bending"] - wc["classical"] > sum(
+             _nan0(contact["critical_with_contact"].get(m, {}).get("error")) for m in wc)
+                     else "no")
          if None not in wc.values() else "open",
          "numbers": "; ".join(
              f"{m}: gap {q['min_gap']:.2e} at the contact-free cusp, critical width with contact "
              + ("the same" if clear[m] else "n/a" if wc[m] is None else
-                f"{wc[m]:.6f} (n = {contact['critical_with_contact'][m]['n']}, one mesh)")
+                _with_bar(wc[m], contact["critical_with_contact"][m]))
              for m, q in cusp.items())},
         {"statement": "with contact the least invaginated coexisting equilibrium has the "
                       "lowest energy",
@@ -603,8 +633,10 @@ def _write_report(out: Path, st: Settings, fig3, fig5, fig5g, crit, statements, 
     doc.heading("Run time")
     doc.table(["stage", "seconds"], [[k, f"{v:.1f}"] for k, v in timing.items()])
     doc.para("Numbers: results.json beside this report; every solution and branch is saved as "
-             "JSON in this folder. Past the jumps in d, equilibria can self-intersect (the model "
-             "has no contact; docs/model.md); the table above counts them.")
+             "JSON in this folder. The paper's figures are reproduced without contact, as the "
+             "paper computed them: past the jumps in d those equilibria can pass through "
+             "themselves (their tables count them); the section \"Fig. 5g with contact\" has "
+             "the branches that cannot (docs/model.md, section 7b).")
     return doc.write(out)
 
 
@@ -628,7 +660,7 @@ def reproduce(out: str | Path = "casshell-out", quick: bool = False,
         contact = _contact(out, st, progress, fig5g, fig5g.pop("_objects"))
         contact["cusp_states"] = _cusp_gaps(crit, st.n_contact)
         contact["critical_with_contact"] = {
-            m: _contact_critical(m, crit[m]["w"], st.n_contact, 1e-6 if not st.quick else 1e-4)
+            m: _contact_critical_bar(m, crit[m]["w"], st.n_contact, 1e-6 if not st.quick else 1e-4)
             for m, q in contact["cusp_states"].items() if q["min_gap"] < _NEAR_CONTACT}
         contact["verdicts"] = _contact_verdicts(contact, crit, fig5g)
         curves, maxwell, constriction, cusps_t = phase.pop("_draw")  # with where contact starts

@@ -477,8 +477,8 @@ def _solution(sc, md, p, n, mesh, rf: Run, rc: Run | None, total, throw, options
     if contact["self_intersects"] or contact["interpenetrates"]:
         what = "self-intersects" if contact["self_intersects"] else "interpenetrates"
         message = _join(message, (
-            f"the shape {what} (min gap {contact['min_gap']:.3g}): the model has no contact, "
-            f"so this equilibrium is not physical"))
+            f"the shape {what} (min gap {contact['min_gap']:.3g}): solved without contact, "
+            f"so this equilibrium is not physical (contact=True keeps the sheet off itself)"))
     u = disc.split(rf.x)
     sol = Solution(
         scene=sc, model=md, params=dict(p), n=n, s=rf.nodes, rt=u.rt.copy(), zt=state.zt,
