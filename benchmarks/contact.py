@@ -71,7 +71,7 @@ def traces(n: int, cases=CASES) -> dict:
                             progress=False)
         sec = time.perf_counter() - t
         free = casshell.trace("volvox", model, "k", 0.0, 12.0, w=w, n=n, levels=1,
-                              progress=False)
+                              progress=False, contact=False)
         ev = br.contact["events"]
         out[f"{model} w={w:g}"] = {
             "seconds": sec, "stopped": br.stopped, "check": checked(br),
@@ -126,12 +126,12 @@ def compare(n: int, widths=(0.6, 0.8), k_end: float = 8.0) -> dict:
     for model in ("classical", "large-bending"):
         for w in widths:
             kw = dict(w=w, n=n, progress=False)
-            free = casshell.trace("volvox", model, "k", 0.0, k_end, **kw)
+            free = casshell.trace("volvox", model, "k", 0.0, k_end, contact=False, **kw)
             withc = casshell.trace("volvox", model, "k", 0.0, k_end, levels=2, contact=True, **kw)
             free_times = []
             for _ in range(3):
                 t = time.perf_counter()
-                one = casshell.trace("volvox", model, "k", 0.0, k_end, levels=1, **kw)
+                one = casshell.trace("volvox", model, "k", 0.0, k_end, levels=1, contact=False, **kw)
                 free_times.append((time.perf_counter() - t) / len(one.points))
             t = time.perf_counter()
             onec = casshell.trace("volvox", model, "k", 0.0, k_end, levels=1, contact=True, **kw)

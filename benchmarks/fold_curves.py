@@ -48,7 +48,7 @@ def main(argv=None):
                 agree = []
                 for w in (0.7, 0.8, 0.9):
                     br = casshell.trace("volvox", model, "k", 0.0, 12.0, w=w, levels=1,
-                                        progress=False)
+                                        progress=False, contact=False)
                     on_curve = fc.folds_at(w)  # every fold of the trace is on a curve
                     for f in br.folds:
                         d, k = min(on_curve, key=lambda q: abs(q[0] - f.d))
@@ -71,7 +71,7 @@ def main(argv=None):
         for w in (0.7, 0.8, 0.9):
             p = min(mc.points, key=lambda q: abs(q.value2 - w))
             br = casshell.trace("volvox", model, "k", 0.0, 12.0, w=p.value2, levels=1,
-                                progress=False)
+                                progress=False, contact=False)
             m = casshell.maxwell_points(br)[0]
             agree.append({"w": p.value2, "k_curve_mesh": p.value_mesh, "k_trace": m.value,
                           "difference_k": abs(p.value_mesh - m.value), "k": p.value,

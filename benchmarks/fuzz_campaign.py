@@ -345,7 +345,7 @@ def run_case(case: Case) -> dict:
         with warnings.catch_warnings():  # they repeat sol.message, which is recorded
             warnings.simplefilter("ignore", _WARNING)
             sol = casshell.solve(case.scene, case.model, n=case.n, params=case.params,
-                                 error_estimate=case.error_estimate)
+                                 error_estimate=case.error_estimate, contact=False)
     except InputError as exc:
         out.update(category="input_error", message=str(exc), error_type=type(exc).__name__)
     except CasshellError as exc:
@@ -548,9 +548,9 @@ def loader_files(folder: Path) -> dict[str, dict]:
     --out`` writes it (with states and the extra keys of the command line)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", _WARNING)
-        sol = casshell.solve("sphere", "classical", n=32, k0=1.5)
+        sol = casshell.solve("sphere", "classical", n=32, k0=1.5, contact=False)
         br = casshell.trace("sphere", "classical", "k0", 1.0, 1.3, n=32, progress=False,
-                            max_step=0.2)
+                            max_step=0.2, contact=False)
     sol.save(folder / "solution.json")
     br.save(folder / "branch.json", states=True,
             extra={"maxwell": [], "lowest": [{"k0": 1.0, "d": 0.0, "energy": 0.0}]})
@@ -660,7 +660,7 @@ def environment_case(faults, draw, work: Path, references: dict, index: int,
         k, w = ENV_REFERENCE
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", _WARNING)
-        ref = casshell.solve("volvox", model, n=n, k=k, w=w)
+        ref = casshell.solve("volvox", model, n=n, k=k, w=w, contact=False)
     cache = work / f"cache{index}"
     extra, prelude, damaged = {}, "", []
     if kind in faults.DAMAGE or kind == "missing checksum":

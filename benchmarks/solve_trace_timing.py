@@ -47,14 +47,14 @@ def main(argv=None):
            "trace": {}}
     for name, p in POINTS.items():
         for model in MODELS:
-            t = median_time(lambda: casshell.solve("volvox", model, n=400, **p), args.repeats)
+            t = median_time(lambda: casshell.solve("volvox", model, n=400, contact=False, **p), args.repeats)
             res["solve_ms"][f"{name}/{model}"] = 1e3 * t
             print(f"solve {name:<10} {model:<14} {1e3 * t:7.2f} ms")
     for model in MODELS:
         holder = {}
 
         def run():
-            holder["br"] = trace("volvox", model, "k", 0.0, 8.0, n=400, w=0.5, progress=False)
+            holder["br"] = trace("volvox", model, "k", 0.0, 8.0, n=400, w=0.5, progress=False, contact=False)
 
         t = median_time(run, 3)
         npts = len(holder["br"].points)
