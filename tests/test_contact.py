@@ -356,3 +356,14 @@ def test_closed_shells_get_contact_where_the_contact_free_result_crosses():
     bare = casshell.solve("volvox", "classical", n=128, w=0.8, k=8.0, contact=False)
     assert bare.contact is None and (bare.self_intersects or bare.interpenetrates)
     assert abs(sol.d - br.points[-1].d) < 1e-9  # the same continuation, the same end
+    # a trace that starts from a crossing shape cannot be redone with contact: contact-free,
+    # with a warning; one that asks where it first crosses stops there, contact-free
+    with pytest.warns(casshell.CasshellWarning, match="clear of contact"):
+        late = casshell.trace("volvox", "classical", "k", 10.0, 12.0, n=64, w=0.8, levels=1,
+                              progress=False)
+    assert late.contact is None and late.points[0].self_intersects
+    from casshell.continuation import events
+
+    touch = casshell.trace("volvox", "classical", "k", 0.0, 12.0, levels=1,
+                           stop_when=[events.self_intersects()], **kw)
+    assert touch.contact is None and "passes through itself" in touch.stopped

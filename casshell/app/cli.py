@@ -139,6 +139,9 @@ def _cmd_trace(args) -> int:
     if args.max_folds is not None:
         stop_when.append(events.after_folds(args.max_folds))
     if args.stop_on_contact:
+        if args.contact:
+            raise InputError("--stop-on-contact stops a contact-free trace where it first "
+                             "passes through itself; with --contact nothing does")
         stop_when.append(events.self_intersects())
     if args.stop_at_eta is not None:
         stop_when.append(events.eta_reaches(args.stop_at_eta))

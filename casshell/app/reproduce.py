@@ -440,16 +440,24 @@ def _contact_critical_bar(model: str, w_cusp: float, n: int, tol: float) -> dict
     the bisection's brackets) as its error bar; none if n/2 is too coarse for the
     scene."""
     out = _contact_critical(model, w_cusp, n, tol)
+    if out["w"] is None:
+        return out
     try:
-        half = _contact_critical(model, w_cusp, n // 2, tol) if out["w"] is not None else None
-    except InputError as exc:
+        half = _contact_critical(model, w_cusp, n // 2, tol)
+    except (InputError, SolverError) as exc:
         out.update(error=math.nan, note=f"no error bar: n = {n // 2}: {exc}")
         return out
-    if half is None or half["w"] is None:
-        out.update(error=math.nan, note=f"no error bar: the n = {n // 2} bisection found no width")
+    if half["w"] is None or half["w"] - w_cusp < 2 * tol:  # (none, or at the search's end)
+        out.update(error=math.nan, note=f"no error bar: the n = {n // 2} bisection found no "
+                                        f"width above the contact-free cusp")
     else:
         out.update(error=abs(out["w"] - half["w"]) + tol, w_half=half["w"])
     return out
+
+
+def _ordered(diff: float, bar: float) -> str:
+    """yes / no / open: whether diff > 0 beyond its error bar."""
+    return "yes" if diff > bar else "no" if diff < -bar else "open"
 
 
 def _nan0(x) -> float:
@@ -490,9 +498,8 @@ def _contact_verdicts(contact: dict, crit: dict, fig5g: dict) -> list[dict]:
                         ", ".join(f"{m} w={w}" for m, w in lower) or "none")},
         {"statement": "w* > w0* with contact (a cusp whose state touches moves: the "
                       "critical width with contact is where contact starts at the first fold)",
-         "verdict": ("yes" if wc["large-bending"] - wc["classical"] > sum(
-             _nan0(contact["critical_with_contact"].get(m, {}).get("error")) for m in wc)
-                     else "no")
+         "verdict": _ordered(wc["large-bending"] - wc["classical"], sum(
+             _nan0(contact["critical_with_contact"].get(m, {}).get("error")) for m in wc))
          if None not in wc.values() else "open",
          "numbers": "; ".join(
              f"{m}: gap {q['min_gap']:.2e} at the contact-free cusp, critical width with contact "

@@ -114,7 +114,7 @@ def equilibria_at(branches: Branch | list[Branch], value: float) -> list[Equilib
     """Every equilibrium known on the branches at parameter ``value``, with energy and
     stability (extrapolated, with error bars, for branches traced on nested meshes);
     the one of least energy is flagged ``lowest``.  On a branch traced with contact
-    they are interpolated along its segments (:func:`_interpolated_equilibria`)."""
+    they are interpolated along its pieces between folds (docs/model.md, 7b)."""
     branches = [branches] if isinstance(branches, Branch) else list(branches)
     return _equilibria([_solvers_of(br) for br in branches], value)
 
@@ -132,12 +132,21 @@ def _solvers_of(br: Branch):
     return br if getattr(br, "contact", None) is not None else _solvers(br)
 
 
+def pieces(b: Branch) -> list[tuple[int, int, int]]:
+    """The pieces of a branch between its folds as (k, first point, last point), ``k``
+    counting every piece, also those of one point (which :meth:`Branch.segments`
+    leaves out): the same k is the same piece on two meshes with the same folds."""
+    cuts = [0] + [f.after for f in b.folds] + [len(b.points)]
+    return [(k, a, c - 1) for k, (a, c) in enumerate(zip(cuts[:-1], cuts[1:])) if c - 1 >= a]
+
+
 def along_segments(b: Branch, value: float) -> list[tuple[int, int, float, float]]:
-    """Where each segment of a branch (between its folds) passes ``value``: (segment,
-    the point before, d, E), d and E interpolated linearly between the two points."""
+    """Where each piece of a branch between its folds (:func:`pieces`) passes ``value``:
+    (piece, the point before, d, E), d and E interpolated linearly between the two
+    points."""
     vals, E, d = b.values(), b.column("energy"), b.column("d")
     out = []
-    for k, (i, j) in enumerate(b.segments()):
+    for k, i, j in pieces(b):
         v = vals[i:j + 1]
         lo, hi = sorted((v[0], v[-1]))
         if not lo <= value <= hi or j == i:
@@ -151,14 +160,15 @@ def along_segments(b: Branch, value: float) -> list[tuple[int, int, float, float
 
 def _interpolated_equilibria(br: Branch, value: float) -> list[Equilibrium]:
     """The equilibria of a branch traced with contact at ``value``: d and E interpolated
-    linearly between the traced points on either side along each segment that spans
-    it; stability and the shape check those of both points (n_negative -1 where they
-    differ); with a coarser level (``levels=2``) the error bar is the difference from
-    the same interpolation on it, segment by segment when both have the same number of
-    segments (method ``"interpolated, contact-2"``), else none (``"interpolated"``)."""
+    linearly between the traced points on either side along each piece between folds
+    that spans it (not between a piece's last point and its fold); stability and the
+    shape check those of both points (n_negative -1 where they differ); with a coarser
+    level (``levels=2``) the error bar is the difference from the same interpolation on
+    it, piece by piece when both have the same folds (method
+    ``"interpolated, contact-2"``), else none (``"interpolated"``)."""
     fine = along_segments(br, value)
     coarse = along_segments(br.levels[0], value) if br.levels else []
-    matched = bool(coarse) and len(br.segments()) == len(br.levels[0].segments())
+    matched = bool(coarse) and len(br.folds) == len(br.levels[0].folds)
     by_seg = {k: (dd, ee) for k, _, dd, ee in coarse}
     out = []
     for k, a, dd, ee in fine:

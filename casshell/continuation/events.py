@@ -49,6 +49,7 @@ def self_intersects():
                     f"{point.value_mesh:.8g} (min gap {point.min_gap:.3g})")
         return None
 
+    event.contact_free = True  # it asks where the contact-free branch first crosses
     return event
 
 

@@ -196,7 +196,11 @@ def trace(scene=None, model=None, param: str = "k", start: float | None = None,
         shell (poles at both ends) the contact-free trace is returned if none of its
         shapes passes through itself or the axis, else the trace is run again with
         contact (on n and n/2 unless ``levels=1``), and ``branch.contact["auto"]``
-        says why; for other shells, no contact.
+        says why.  Not redone with contact, so contact-free: a trace from an
+        equilibrium (``start_from``), from a shape that already crosses, with
+        ``method="natural"`` or whose contact trace fails (with a warning), and one that
+        stops at the first crossing (``events.self_intersects()``).  Other shells: no
+        contact.
 
     Returns
     -------
@@ -274,7 +278,8 @@ def trace(scene=None, model=None, param: str = "k", start: float | None = None,
     else:
         br = _trace_arclength(sc, md, param, p0, float(start), float(stop), n, options,
                               limit_msg, derived, origin, tuple(stop_when))
-    if contact is None and all(end == POLE for end in sc.ends):
+    if contact is None and all(end == POLE for end in sc.ends) \
+            and not any(getattr(ev, "contact_free", False) for ev in stop_when):
         br = _contact_if_crossing(br, p0, float(start), float(stop), options, limit_msg,
                                   derived, tuple(stop_when), origin)
     return br
@@ -293,11 +298,13 @@ def _trace_with_contact(sc, md, param, p0, start, stop, n, options, spec, limit_
         try:
             coarse = trace_contact(sc, md, param, p0, start, stop, n // 2, options, spec,
                                    limit_msg, derived, stop_when)
-        except InputError:
+        except (InputError, SolverError) as exc:
             if not coarse_optional:
                 raise
+            br.contact["levels_note"] = f"no n = {n // 2} trace for error bars: {exc}"
         else:
             with_coarse(br, coarse)
+            br.seconds += coarse.seconds  # the run time is the whole call's
     return br
 
 
@@ -312,19 +319,26 @@ def _contact_if_crossing(br: Branch, p0, start, stop, options, limit_msg, derive
         return br
     why = (f"without contact {len(bad)} of {len(br.points)} points pass through the sheet "
            f"itself or the axis (the first at {br.param} = {bad[0].value:.6g})")
-    if options.method != "arclength" or origin is not None:
-        warnings.warn(f"{why}: a trace with contact starts from the undeformed shape with "
-                      f"method='arclength' (contact=False: no contact, and no warning)",
+    if options.method != "arclength" or origin is not None or bad[0] is br.points[0]:
+        warnings.warn(f"{why}: a trace with contact starts from a shape clear of contact, "
+                      f"the undeformed one, with method='arclength', so this one is "
+                      f"contact-free (contact=False: no contact, and no warning)",
                       CasshellWarning, stacklevel=3)
         return br
     o = replace(options, levels=1 if options.levels == 1 else 2)
-    out = _trace_with_contact(br.scene, br.model, br.param, p0, start, stop, br.n, o,
-                              contact_spec(True), limit_msg, derived, stop_when,
-                              coarse_optional=True)
+    try:
+        out = _trace_with_contact(br.scene, br.model, br.param, p0, start, stop, br.n, o,
+                                  contact_spec(True), limit_msg, derived, stop_when,
+                                  coarse_optional=True)
+    except (InputError, SolverError) as exc:
+        warnings.warn(f"{why}, and the trace with contact failed: {exc}; this one is "
+                      f"contact-free (contact=False: no contact, and no warning)",
+                      CasshellWarning, stacklevel=3)
+        return br
     out.contact["auto"] = why + ": traced with contact" + (
         f" (on one mesh: n/2 = {br.n // 2} is too coarse for the scene, so no error bars)"
         if o.levels == 2 and not out.levels else "")
-    out.seconds += br.seconds  # the run time is the whole call's
+    out.seconds += br.seconds  # the contact-free trace's time too
     return out
 
 

@@ -289,7 +289,9 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
         A continuation that does not reach the asked value raises SolverError.
         False: no contact conditions.  None (default): for a closed shell (poles at both
         ends) the contact-free equilibrium is returned if it does not pass through
-        itself or the axis, else the solve with contact (the message says why); if
+        itself or the axis, else the solve with contact (the message says why: it
+        continues in ``contact_param`` from ``contact_start``, whatever ``guess`` and
+        ``solver`` chose, so it may be another equilibrium than the crossing one); if
         that cannot run, the contact-free one with a warning.  Other shells: no
         contact.
 
@@ -415,7 +417,7 @@ def _contact_run(sc, md, p, n, mesh, spec, param, start, given) -> Solution:
     if isinstance(start, bool) or not (isinstance(start, (int, float)) and math.isfinite(start)):
         raise InputError(f"contact_start={start!r} must be a finite number")
     target = float(p[param])
-    others = {k: v for k, v in given.items() if k != param}
+    others = {k: v for k, v in given.items() if sc.aliases.get(k, (k,))[0] != param}
     t0 = time.perf_counter()
     if target == start:
         br = trace(sc, md, param, float(start), float(start) + 1e-9, n=n, params=others,
