@@ -21,6 +21,7 @@ _LAZY = {
     ".continuation.analysis": ("Equilibrium", "equilibria_at", "lowest_path", "maxwell_points"),
     ".continuation.branch": ("Branch", "BranchPoint", "Fold", "Maxwell"),
     ".continuation.critical": ("CriticalWidth", "critical_width"),
+    ".continuation.deflation": ("Equilibria", "FoundEquilibrium", "equilibria"),
     ".continuation.foldcurve": ("FoldCurve", "FoldCurvePoint", "Cusp", "CuspCurve", "fold_curve",
                                 "cusp_curve"),
     ".continuation.maxwell": ("MaxwellCurve", "MaxwellCurvePoint", "maxwell_curve"),
@@ -39,7 +40,7 @@ _WHERE = {name: module for module, names in _LAZY.items() for name in names}
 __all__ = [
     "__version__",
     # computing
-    "solve", "trace", "equilibria_at", "lowest_path", "maxwell_points", "critical_width",
+    "solve", "trace", "equilibria", "equilibria_at", "lowest_path", "maxwell_points", "critical_width",
     "sweep", "load_sweep", "Sweep", "fold_curve", "maxwell_curve", "cusp_curve",
     # problems
     "Scene", "Param", "POLE", "FREE", "SCENES", "get_scene",
@@ -47,7 +48,7 @@ __all__ = [
     # options and results
     "MeshSpec", "TraceOptions", "ContactSpec", "DEFAULT_N", "Result", "Solution", "ErrorEstimate",
     "Status", "Solver", "Reason", "Branch", "BranchPoint", "Fold", "Maxwell", "Equilibrium",
-    "CriticalWidth", "FoldCurve", "FoldCurvePoint", "Cusp", "CuspCurve", "MaxwellCurve",
+    "CriticalWidth", "Equilibria", "FoundEquilibrium", "FoldCurve", "FoldCurvePoint", "Cusp", "CuspCurve", "MaxwellCurve",
     "MaxwellCurvePoint",
     # errors
     "CasshellError", "CasshellWarning", "InputError", "ConstrictionError", "SolverError",

@@ -117,6 +117,27 @@ def _cmd_solve(args) -> int:
     return 0 if sol.converged else 1
 
 
+def _cmd_equilibria(args) -> int:
+    from ..continuation.deflation import equilibria
+    from ..results import to_json
+
+    res = equilibria(args.scene, model=args.model, n=args.n, params=_parse_set(args.set),
+                     levels=args.levels)
+    if args.json:
+        print(to_json(res.to_dict()))
+        return 0
+    print(f"{res.scene.name}, {res.model.name}, n = {res.n} ({res.levels} meshes): "
+          f"{len(res)} equilibria found by deflation ({res.starts} starts, {res.solves} "
+          f"deflated Newton runs, {res.iterations} iterations, {res.seconds:.2f} s)")
+    for e in res:
+        flags = ("stable" if e.stable else f"unstable ({e.n_negative} negative)") + (
+            "  <- lowest energy" if e.lowest else "") + (
+            "  passes through itself" if e.self_intersects or e.interpenetrates else "")
+        print(f"  d = {e.d:.8f} ± {e.error.d:.1e}  E = {e.energy:.10f} ± {e.error.energy:.1e}"
+              f"  {flags}")
+    return 0
+
+
 def _cmd_trace(args) -> int:
     from ..continuation.analysis import lowest_path, maxwell_points
     from ..continuation.trace import trace
@@ -500,6 +521,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="write the branch (JSON, readable by Branch.load) to this file")
     p.add_argument("--plot", help="write the (parameter, d) diagram to this image file (.png, .pdf, .svg)")
     p.set_defaults(func=_cmd_trace)
+
+    p = sub.add_parser("equilibria", help="all the equilibria at given parameters (deflation), "
+                                          "with stability and error bars")
+    _common(p, models)
+    p.add_argument("--levels", type=int, default=3, choices=(1, 2, 3),
+                   help="nested meshes n, n/2, n/4 extrapolated (default 3; 1: one mesh)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_equilibria)
 
     p = sub.add_parser("critical-width", help="bend width where the (k, d) curve becomes multivalued")
     _common(p, models)

@@ -1,0 +1,288 @@
+"""All the equilibria at fixed parameters that deflation reaches from the undeformed shape.
+
+Deflation (Farrell, Birkisson and Funke, SIAM J. Sci. Comput. 37, A2026, 2015): once a
+solution ``r`` of the KKT equations F(z) = 0 is known, Newton's method is run on the
+deflated equations
+
+    G(z) = M(z) F(z),     M(z) = prod_r ( ||x - x_r||_W^-p + sigma ),
+
+which have the same solutions except the known ones (where M is infinite), so that it
+converges to another one or fails.  ``x`` is the shape part of ``z`` (the multipliers
+left out) and ``||.||_W`` the arclength metric of the traces (the L2 norm of the
+midline in the undeformed surface measure), so the deflation does not depend on the
+mesh; p = 1 and sigma = 1 (:data:`POWER`, :data:`SHIFT`).  A deflated Newton step is the
+plain one scaled (Sherman-Morrison on J_G = M J + F grad(M)^T):
+
+    dz_G = dz / (1 - grad(log M) . dz),     dz = -J^-1 F,
+
+so each iteration costs one banded factorisation of the plain KKT matrix, as in every
+other Newton iteration of casshell; the step is damped by backtracking on ||G||_2.
+
+The starts: the undeformed shape first, again and again while it leads to new
+solutions; then, for every solution found, the points a fraction :data:`BETWEEN` of
+the way to each solution found before it (where a saddle between two minima lies), and
+the solution moved by ``eps (z0 - r)`` towards (eps > 0) or away from the undeformed
+shape ``z0`` for each eps of :data:`PERTURBATIONS`.  Every
+converged deflated iterate is polished by plain Newton (casshell's acceptance rule),
+kept if it is not a solution already found, solved again on the nested meshes n/2 and
+n/4 from its restriction, extrapolated like :func:`casshell.solve` with error bars,
+and classified by the inertia of the reduced Hessian (``n_negative``).  Deflation finds
+solutions that continuation from the undeformed shape can miss (branches not connected
+to it), but it is a search: a solution it does not find is not proved absent.
+Contact is not imposed: every shape carries the geometric check.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError
+from ..problem.models import get_model
+from ..problem.scenes import get_scene
+from ..results import ErrorEstimate, versions
+from ..solvers.cascade import DEFAULT_N, check_n
+from ..solvers.extrapolation import estimate
+from .levels import nested_systems
+from .system import ShellSystem
+
+__all__ = ["equilibria", "Equilibria", "FoundEquilibrium", "POWER", "SHIFT", "PERTURBATIONS"]
+
+POWER = 1.0  # p of the deflation operator
+SHIFT = 1.0  # sigma: M -> 1 far from the known solutions
+PERTURBATIONS = (0.05, -0.05, 0.2, -0.2, 0.3, -0.3, 0.5, 1.5)
+BETWEEN = (0.5, 0.25, 0.75)  # starts on the way between two solutions found
+MAX_STALLS = 10  # steps a deflated run may take without decreasing its merit
+SAME_SOLUTION = 1e-6  # W-distance below which a polished solution is a known one
+
+
+@dataclass
+class FoundEquilibrium:
+    """One equilibrium found by deflation: ``d`` and ``energy`` the best estimates
+    (extrapolated over the nested meshes) with error bars in ``error``, the values on
+    the n mesh in ``d_mesh``, ``energy_mesh``; ``n_negative`` the number of negative
+    eigenvalues of the reduced Hessian (0: stable); the shape check of the n mesh;
+    which start reached it and in how many deflated Newton iterations."""
+
+    d: float
+    energy: float
+    n_negative: int
+    error: ErrorEstimate = field(default_factory=ErrorEstimate)
+    d_mesh: float = math.nan
+    energy_mesh: float = math.nan
+    self_intersects: bool = False
+    interpenetrates: bool = False
+    min_gap: float = math.nan
+    lowest: bool = False
+    start: str = ""
+    iterations: int = 0
+
+    @property
+    def stable(self) -> bool:
+        return self.n_negative == 0
+
+    def to_dict(self) -> dict:
+        return {"d": self.d, "energy": self.energy,
+                "error": {"d": self.error.d, "energy": self.error.energy,
+                          "method": self.error.method},
+                "d_mesh": self.d_mesh, "energy_mesh": self.energy_mesh,
+                "n_negative": self.n_negative, "stable": self.stable, "lowest": self.lowest,
+                "self_intersects": self.self_intersects,
+                "interpenetrates": self.interpenetrates, "min_gap": self.min_gap,
+                "start": self.start, "iterations": self.iterations}
+
+
+@dataclass
+class Equilibria:
+    """The equilibria deflation found at one set of parameters, in order of d, with the
+    search's cost: ``starts`` (initial guesses tried), ``solves`` (deflated Newton
+    runs), ``iterations`` (their Newton iterations in all) and ``seconds``."""
+
+    scene: object
+    model: object
+    params: dict
+    n: int
+    equilibria: list
+    starts: int
+    solves: int
+    iterations: int
+    seconds: float
+    levels: int = 1
+    versions: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.equilibria)
+
+    def __iter__(self):
+        return iter(self.equilibria)
+
+    def to_dict(self) -> dict:
+        return {"scene": self.scene.name, "model": self.model.name, "params": self.params,
+                "n": self.n, "levels": self.levels,
+                "equilibria": [e.to_dict() for e in self.equilibria],
+                "starts": self.starts, "solves": self.solves, "iterations": self.iterations,
+                "seconds": self.seconds, "versions": self.versions}
+
+
+class _Deflated:
+    """Deflated Newton on one mesh's KKT equations at a fixed parameter (module
+    docstring)."""
+
+    def __init__(self, system: ShellSystem, mu: float):
+        self.system, self.mu = system, float(mu)
+        self.Wx = np.asarray(system.W[:-1], dtype=float)  # (zero on the multipliers)
+        self.known: list[np.ndarray] = []
+
+    def distance2(self, z: np.ndarray, r: np.ndarray) -> float:
+        d = z - r
+        return float(d @ (self.Wx * d))
+
+    def operator(self, z: np.ndarray) -> tuple[float, np.ndarray]:
+        """M(z) and grad log M(z)."""
+        M, g = 1.0, np.zeros_like(z)
+        for r in self.known:
+            d = z - r
+            n2 = max(float(d @ (self.Wx * d)), 1e-300)
+            m = n2 ** (-0.5 * POWER) + SHIFT
+            M *= m
+            g -= POWER * n2 ** (-0.5 * POWER - 1) * (self.Wx * d) / m
+        return M, g
+
+    def residual(self, z: np.ndarray):
+        P = self.system.evaluate(np.append(z, self.mu), derivative=False)
+        return P, P.F
+
+    def newton(self, z: np.ndarray, max_iter: int) -> tuple[np.ndarray | None, int]:
+        """Deflated, damped Newton from z: (the converged iterate or None, iterations)."""
+        P, F = self.residual(z)
+        stalls = 0
+        for it in range(1, max_iter + 1):
+            try:
+                dz = self.system.factor(P).solve(-F)
+            except (np.linalg.LinAlgError, RuntimeError):
+                return None, it
+            M, g = self.operator(z)
+            denom = 1.0 - float(g @ dz)
+            step = dz / denom if self.known and abs(denom) > 1e-12 else dz
+            merit = M * float(np.linalg.norm(F))
+            lam, best = 1.0, None
+            while True:
+                zt = z + lam * step
+                Pt, Ft = self.residual(zt)
+                Mt, _ = self.operator(zt)
+                value = Mt * float(np.linalg.norm(Ft)) if np.all(np.isfinite(Ft)) else math.inf
+                if value < (1 - 1e-4 * lam) * merit:
+                    break
+                if best is None or value < best[0]:
+                    best = (value, lam, zt, Pt, Ft)
+                lam *= 0.5
+                if lam < 1e-4:  # no decrease: the trial of least merit (a bounded
+                    stalls += 1  # number of times: the merit has local minima that
+                    if stalls > MAX_STALLS or not math.isfinite(best[0]):  # are not
+                        return None, it                          # solutions)
+                    _, lam, zt, Pt, Ft = best
+                    break
+            z, P, F = zt, Pt, Ft
+            if np.max(np.abs(lam * step)) <= 1e-10 * (1 + np.max(np.abs(z))):
+                return z, it
+        return None, max_iter
+
+
+def equilibria(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
+               params=None, levels: int = 3, max_iter: int = 200, max_solves: int = 60,
+               **kw) -> Equilibria:
+    """Every equilibrium at the given parameters that deflation reaches from the
+    undeformed shape (module docstring), contact-free, with error bars.
+
+    Parameters
+    ----------
+    scene, model, n, params, **kw
+        As for :func:`casshell.solve`.
+    levels : int
+        Nested meshes n, n/2, n/4 solved and extrapolated (3, the default), or fewer.
+    max_iter : int
+        Newton iterations of one deflated run.
+    max_solves : int
+        Most deflated runs in all.
+
+    Returns
+    -------
+    Equilibria
+        The equilibria in order of d (the lowest-energy one flagged ``lowest``) and the
+        number of starts, runs and iterations the search needed.
+    """
+    t0 = time.perf_counter()
+    sc, md = get_scene(scene), get_model(model)
+    n = check_n(n)
+    p = sc.resolve(params, **kw)
+    sc.check_intrinsic(p)
+    md.check(sc, p)
+    for name, v in (("levels", levels), ("max_iter", max_iter), ("max_solves", max_solves)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise InputError(f"{name} must be a positive integer, not {v!r}")
+    if levels > 3:
+        raise InputError("levels must be 1, 2 or 3 (nested meshes n, n/2, n/4)")
+    fine = ShellSystem(sc, md, "t", p, n)
+    systems = nested_systems(fine, levels)
+    mu = float(p["t"])
+    defl = _Deflated(fine, mu)
+    z0 = fine.kkt.z_from(fine.disc.initial_guess(fine.nodes), np.zeros(fine.m))
+    queue = [("undeformed", z0)]
+    found: list[FoundEquilibrium] = []
+    solutions: list[np.ndarray] = []  # their z, as found
+    starts = solves = iterations = 0
+    while queue and solves < max_solves:
+        tag, start = queue.pop(0)
+        starts += 1
+        while solves < max_solves:
+            solves += 1
+            z, its = defl.newton(start.copy(), max_iter)
+            iterations += its
+            if z is None:
+                break
+            st = systems[0].at_value(np.append(z, mu), mu)  # polished without deflation
+            if st is None:
+                break
+            zs = st.w[:-1]
+            if any(defl.distance2(zs, r) <= SAME_SOLUTION**2 for r in defl.known):
+                defl.known.append(z)  # the deflated iterate itself, so as not to return
+                continue
+            defl.known.append(zs)
+            found.append(_classified(systems, st, mu, f"{tag}", its))
+            solutions.append(zs)
+            k = len(found)
+            for j, r in enumerate(solutions[:-1]):  # between it and each earlier one
+                for u in BETWEEN:
+                    queue.append((f"{u:g} of the way from solution {k} to {j + 1}",
+                                  zs + u * (r - zs)))
+            for eps in PERTURBATIONS:
+                queue.append((f"solution {k} moved {eps:+g} towards the undeformed shape",
+                              zs + eps * (z0 - zs)))
+    found.sort(key=lambda e: e.d)
+    if found:
+        min(found, key=lambda e: e.energy).lowest = True
+    return Equilibria(scene=sc, model=md, params=dict(p), n=n, equilibria=found,
+                      starts=starts, solves=solves, iterations=iterations,
+                      seconds=time.perf_counter() - t0, levels=len(systems),
+                      versions=versions())
+
+
+def _classified(systems, st, mu: float, start: str, its: int) -> FoundEquilibrium:
+    """The found equilibrium on the finest mesh, solved again on the coarser ones from
+    its restriction, extrapolated, with its stability and shape check."""
+    fine = systems[0]
+    pt, (x, lam) = fine.system.point(st, None, eigenvalues=False)
+    levels = [fine.level(st)]
+    for lv in systems[1:]:
+        sc = lv.at_value(lv.restrict(x, lam), mu)
+        if sc is None:
+            break
+        levels.append(lv.level(sc))
+    energy, d, err, _ = estimate(*(levels + [None, None])[:3])
+    return FoundEquilibrium(d=d, energy=energy, n_negative=pt.n_negative, error=err,
+                            d_mesh=pt.d, energy_mesh=pt.energy,
+                            self_intersects=bool(pt.self_intersects),
+                            interpenetrates=bool(pt.interpenetrates),
+                            min_gap=float(pt.min_gap), start=start, iterations=its)

@@ -1,0 +1,63 @@
+"""Deflation: all the equilibria at given parameters from the undeformed shape alone,
+against the equilibria of the branch traced from it."""
+import json
+
+import numpy as np
+import pytest
+
+import casshell
+from casshell.app.cli import main
+
+CASES = [("classical", 0.8, 5.0), ("classical", 0.9, 3.0),
+         ("large-bending", 0.8, 5.0), ("large-bending", 0.9, 3.0)]
+
+
+@pytest.mark.parametrize("model,w,k", CASES)
+def test_deflation_finds_every_equilibrium_of_the_traced_branch(model, w, k):
+    """On the same mesh (n = 100, one level): every equilibrium equilibria_at finds on
+    the branch traced from k = 0 is found by deflation from the undeformed shape, with
+    d and E equal to 1e-8 and the same stability, and nothing else is found."""
+    found = casshell.equilibria("volvox", model, 100, levels=1, w=w, k=k)
+    br = casshell.trace("volvox", model, "k", 0.0, 12.0, n=100, w=w, levels=1, contact=False,
+                        progress=False)
+    traced = sorted(casshell.equilibria_at(br, k), key=lambda e: e.d)
+    assert len(traced) == 3 and len(found) == 3
+    for f, e in zip(found, traced):
+        assert abs(f.d_mesh - e.d_mesh) < 1e-8 and abs(f.energy_mesh - e.energy_mesh) < 1e-8
+        assert f.n_negative == e.n_negative
+    assert [f.n_negative for f in found] == [0, 1, 0]
+    assert [f.lowest for f in found] == [e.lowest for e in traced]
+    assert found.starts >= 1 and found.solves >= found.starts and found.iterations > 0
+
+
+def test_deflation_extrapolates_like_the_traces():
+    """With nested meshes (n = 200, 100) the found equilibria are extrapolated with error
+    bars, equal to those of equilibria_at on the traced branch."""
+    found = casshell.equilibria("volvox", "classical", 200, levels=2, w=0.8, k=5.0)
+    br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=200, w=0.8, levels=2,
+                        contact=False, progress=False)
+    traced = sorted(casshell.equilibria_at(br, 5.0), key=lambda e: e.d)
+    assert found.levels == 2 and len(found) == len(traced) == 3
+    for f, e in zip(found, traced):
+        assert abs(f.d - e.d) < 1e-8 and abs(f.energy - e.energy) < 1e-8
+        assert f.error.method == e.error.method and np.isclose(f.error.d, e.error.d, rtol=1e-6)
+
+
+def test_equilibria_command_line_json(capsys):
+    assert main(["equilibria", "volvox", "--model", "classical", "--set", "w=0.8",
+                 "--set", "k=5", "--n", "100", "--levels", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    eqs = out["equilibria"]
+    assert len(eqs) == 3 and [e["n_negative"] for e in eqs] == [0, 1, 0]
+    for e in eqs:
+        assert {"d", "energy", "error", "n_negative", "self_intersects", "stable"} <= set(e)
+    assert out["starts"] >= 1 and out["solves"] >= 1
+
+
+def test_equilibria_refuses_bad_input():
+    with pytest.raises(casshell.InputError, match="levels"):
+        casshell.equilibria("volvox", "classical", 100, levels=4, w=0.8, k=5.0)
+    with pytest.raises(casshell.InputError):
+        casshell.equilibria("volvox", "classical", 100, wdith=0.8)
+    with pytest.raises(casshell.InputError, match="max_solves"):
+        casshell.equilibria("volvox", "classical", 100, max_solves=0)
