@@ -18,7 +18,9 @@ from .errors import CasshellError, CasshellWarning, ConstrictionError, InputErro
 # the command line's start do not load CasADi, SciPy and NumPy before they are needed
 # (and an interrupt while they load is the command line's to report, not a traceback).
 _LAZY = {
-    ".continuation.analysis": ("Equilibrium", "equilibria_at", "lowest_path", "maxwell_points"),
+    ".continuation.analysis": ("Equilibrium", "equilibria_at", "lowest_path", "maxwell_points",
+                               "barriers_along"),
+    ".continuation.profile": ("EnergyProfile", "energy_profile"),
     ".continuation.branch": ("Branch", "BranchPoint", "Fold", "Maxwell"),
     ".continuation.critical": ("CriticalWidth", "critical_width"),
     ".continuation.deflation": ("Equilibria", "FoundEquilibrium", "equilibria"),
@@ -40,7 +42,8 @@ _WHERE = {name: module for module, names in _LAZY.items() for name in names}
 __all__ = [
     "__version__",
     # computing
-    "solve", "trace", "equilibria", "equilibria_at", "lowest_path", "maxwell_points", "critical_width",
+    "solve", "trace", "equilibria", "equilibria_at", "energy_profile", "barriers_along",
+    "lowest_path", "maxwell_points", "critical_width",
     "sweep", "load_sweep", "Sweep", "fold_curve", "maxwell_curve", "cusp_curve",
     # problems
     "Scene", "Param", "POLE", "FREE", "SCENES", "get_scene",
@@ -48,7 +51,8 @@ __all__ = [
     # options and results
     "MeshSpec", "TraceOptions", "ContactSpec", "DEFAULT_N", "Result", "Solution", "ErrorEstimate",
     "Status", "Solver", "Reason", "Branch", "BranchPoint", "Fold", "Maxwell", "Equilibrium",
-    "CriticalWidth", "Equilibria", "FoundEquilibrium", "FoldCurve", "FoldCurvePoint", "Cusp", "CuspCurve", "MaxwellCurve",
+    "CriticalWidth", "Equilibria", "FoundEquilibrium", "EnergyProfile",
+    "FoldCurve", "FoldCurvePoint", "Cusp", "CuspCurve", "MaxwellCurve",
     "MaxwellCurvePoint",
     # errors
     "CasshellError", "CasshellWarning", "InputError", "ConstrictionError", "SolverError",

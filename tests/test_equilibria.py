@@ -61,3 +61,44 @@ def test_equilibria_refuses_bad_input():
         casshell.equilibria("volvox", "classical", 100, wdith=0.8)
     with pytest.raises(casshell.InputError, match="max_solves"):
         casshell.equilibria("volvox", "classical", 100, max_solves=0)
+
+
+@pytest.fixture(scope="module")
+def s_curve_n100():
+    return casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=100, w=0.8, levels=1,
+                          contact=False, progress=False)
+
+
+def test_energy_profile_is_stationary_at_the_equilibria():
+    """The family of stationary points of E at prescribed d, followed in the force
+    conjugate to d, passes through all three equilibria (located where the force
+    vanishes: equal to deflation's to 1e-8), and E along it obeys the envelope identity
+    dE/dd = -force (integrated along the curve, to the trapezoidal rule's error)."""
+    pr = casshell.energy_profile("volvox", "classical", 100, w=0.8, k=5.0)
+    found = pr.equilibria
+    assert len(pr.stationary) == len(found) == 3
+    for q, e in zip(pr.stationary, found):
+        assert abs(q["d"] - e.d_mesh) < 1e-8 and abs(q["energy"] - e.energy_mesh) < 1e-10
+    for c in pr.curves:
+        f = 0.5 * (c["force"][1:] + c["force"][:-1])
+        integral = np.concatenate([[0.0], np.cumsum(-f * np.diff(c["d"]))])
+        variation = np.ptp(c["energy"])
+        assert variation > 0.01
+        assert np.max(np.abs(integral - (c["energy"] - c["energy"][0]))) < 1e-3 * variation
+
+
+def test_barriers_equal_the_branch_energies_and_vanish_at_the_folds(s_curve_n100):
+    """The barriers between the found equilibria are E(saddle) - E(minimum) of the
+    branch's equilibria; along the branch they fall to zero at the folds."""
+    br = s_curve_n100
+    found = casshell.equilibria("volvox", "classical", 100, levels=1, w=0.8, k=5.0)
+    traced = sorted(casshell.equilibria_at(br, 5.0), key=lambda e: e.d)
+    bars = {b["side"]: b["barrier"] for b in found.barriers()}
+    assert set(bars) == {"below", "above"}
+    assert abs(bars["below"] - (traced[1].energy_mesh - traced[0].energy_mesh)) < 1e-8
+    assert abs(bars["above"] - (traced[1].energy_mesh - traced[2].energy_mesh)) < 1e-8
+    lo, hi = sorted(f.value for f in br.folds)
+    rows = casshell.barriers_along(br, [lo + 1e-4, 0.5 * (lo + hi), hi - 1e-4])
+    assert rows[0]["above"] < 1e-5 and rows[2]["below"] < 1e-5  # the minimum meets the saddle
+    assert rows[1]["below"] > 1e-3 and rows[1]["above"] > 1e-4
+    assert all(r["below"] >= 0 and r["above"] >= 0 for r in rows)

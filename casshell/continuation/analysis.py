@@ -15,6 +15,7 @@ extrapolated, with error bars, as :func:`casshell.solve` does.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -69,28 +70,35 @@ class _Solver:
         self.cont = Continuer(self.system)
         self.segments = br.segments()
         self.values = br.mesh_values()
+        # each segment reaches the folds at its ends, beyond its last traced points
+        fold_at = {f.after: (f.value_mesh if math.isfinite(f.value_mesh) else f.value)
+                   for f in br.folds}
+        self.ranges = []
+        for i, j in self.segments:
+            ends = [self.values[i], self.values[j]] + [fold_at[a] for a in (i, j + 1) if a in fold_at]
+            self.ranges.append((min(ends), max(ends)))
 
     def state(self, i: int) -> State:
         x, lam = self.br.states[i]
         return self.system.state_at(x, lam, self.values[i])
 
     def spanning(self, mu: float) -> list[int]:
-        out = []
-        for k, (i, j) in enumerate(self.segments):
-            lo, hi = sorted((self.values[i], self.values[j]))
-            if lo <= mu <= hi:
-                out.append(k)
-        return out
+        return [k for k, (lo, hi) in enumerate(self.ranges) if lo <= mu <= hi]
 
     def solve(self, seg: int, mu: float):
         """(branch point, nodal tangent angles) of the equilibrium of segment ``seg`` at
-        mu, by Newton from the nearest traced state; None if Newton fails."""
+        mu, by Newton from the nearest traced state; None if Newton fails or, between
+        the last traced point and a fold, reaches the other side of the fold (another
+        stability than the segment's)."""
         i, j = self.segments[seg]
         idx = i + int(np.argmin(np.abs(self.values[i:j + 1] - mu)))
         st = self.cont.fixed(self.state(idx), mu)
         if st is None:
             return None
         pt, (x, _) = self.system.point(st, None, eigenvalues=False)
+        lo, hi = sorted((self.values[i], self.values[j]))
+        if not lo <= mu <= hi and pt.n_negative != self.br.points[idx].n_negative:
+            return None
         return pt, self.system.disc.split(x).psit
 
 
@@ -210,6 +218,42 @@ def _equilibria(solvers_of: list, value: float) -> list[Equilibrium]:
                                    min_gap=float(pt.min_gap)))
     if out:
         min(out, key=lambda e: e.energy).lowest = True
+    return out
+
+
+def barriers_between(eqs) -> list[dict]:
+    """The energy barriers between coexisting equilibria (anything with ``d``,
+    ``energy``, ``n_negative`` and ``error``): for every index-1 saddle whose
+    neighbours in d are stable, the rise from each of them to it, with the sum of the
+    energies' error bars (NaN where one has none): [{"saddle_d", "from_d", "barrier",
+    "error", "side"}], ``side`` "below" or "above" the saddle in d."""
+    eqs = sorted(eqs, key=lambda e: e.d)
+    out = []
+    for i in range(1, len(eqs) - 1):
+        s = eqs[i]
+        if s.n_negative != 1:
+            continue
+        for side, m in (("below", eqs[i - 1]), ("above", eqs[i + 1])):
+            if m.n_negative == 0:
+                out.append({"saddle_d": s.d, "from_d": m.d, "barrier": s.energy - m.energy,
+                            "error": float(s.error.energy + m.error.energy), "side": side})
+    return out
+
+
+def barriers_along(br: Branch, values) -> list[dict]:
+    """The barriers of :func:`barriers_between` at each of ``values`` of a branch's
+    parameter, from its coexisting equilibria (:func:`equilibria_on_grid`): [{"value",
+    "below", "above", "error_below", "error_above"}] (the rise from the less and from
+    the more invaginated minimum; NaN where there is no such saddle).  They vanish at
+    the folds, where the saddle meets a minimum."""
+    out = []
+    for v, eqs in zip(values, equilibria_on_grid(br, values)):
+        row = {"value": float(v), "below": math.nan, "above": math.nan,
+               "error_below": math.nan, "error_above": math.nan}
+        for b in barriers_between(eqs):
+            row[b["side"]] = b["barrier"]
+            row["error_" + b["side"]] = b["error"]
+        out.append(row)
     return out
 
 

@@ -18,14 +18,16 @@ plain one scaled (Sherman-Morrison on J_G = M J + F grad(M)^T):
 so each iteration costs one banded factorisation of the plain KKT matrix, as in every
 other Newton iteration of casshell; the step is damped by backtracking on ||G||_2.
 
-The starts: the undeformed shape first, again and again while it leads to new
+The search runs on the coarsest of the nested meshes (n/4 with three levels: cheaper,
+and its basins are those of the continuum's solutions), and each solution it finds is
+solved on n by Newton from its interpolation.  The starts: the undeformed shape first, again and again while it leads to new
 solutions; then, for every solution found, the points a fraction :data:`BETWEEN` of
 the way to each solution found before it (where a saddle between two minima lies), and
 the solution moved by ``eps (z0 - r)`` towards (eps > 0) or away from the undeformed
 shape ``z0`` for each eps of :data:`PERTURBATIONS`.  Every
 converged deflated iterate is polished by plain Newton (casshell's acceptance rule),
-kept if it is not a solution already found, solved again on the nested meshes n/2 and
-n/4 from its restriction, extrapolated like :func:`casshell.solve` with error bars,
+kept if it is not a solution already found, solved on n from its interpolation and
+again on the nested meshes n/2 and n/4 from the restriction of that, extrapolated like :func:`casshell.solve` with error bars,
 and classified by the inertia of the reduced Hessian (``n_negative``).  Deflation finds
 solutions that continuation from the undeformed shape can miss (branches not connected
 to it), but it is a search: a solution it does not find is not proved absent.
@@ -111,6 +113,7 @@ class Equilibria:
     seconds: float
     levels: int = 1
     versions: dict = field(default_factory=dict)
+    states: list = field(default_factory=list, repr=False)  # (x, lam) on n, in order
 
     def __len__(self) -> int:
         return len(self.equilibria)
@@ -118,10 +121,19 @@ class Equilibria:
     def __iter__(self):
         return iter(self.equilibria)
 
+    def barriers(self) -> list[dict]:
+        """The energy barriers between the found equilibria
+        (:func:`casshell.continuation.analysis.barriers_between`): from each stable
+        neighbour in d to each index-1 saddle, with error bars."""
+        from .analysis import barriers_between
+
+        return barriers_between(self.equilibria)
+
     def to_dict(self) -> dict:
         return {"scene": self.scene.name, "model": self.model.name, "params": self.params,
                 "n": self.n, "levels": self.levels,
                 "equilibria": [e.to_dict() for e in self.equilibria],
+                "barriers": self.barriers(),
                 "starts": self.starts, "solves": self.solves, "iterations": self.iterations,
                 "seconds": self.seconds, "versions": self.versions}
 
@@ -227,11 +239,15 @@ def equilibria(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
     fine = ShellSystem(sc, md, "t", p, n)
     systems = nested_systems(fine, levels)
     mu = float(p["t"])
-    defl = _Deflated(fine, mu)
-    z0 = fine.kkt.z_from(fine.disc.initial_guess(fine.nodes), np.zeros(fine.m))
+    search = systems[-1]  # the search runs on the coarsest mesh, its finds go up to n
+    srch = search.system
+    defl = _Deflated(srch, mu)
+    z0 = srch.kkt.z_from(srch.disc.initial_guess(srch.nodes), np.zeros(srch.m))
     queue = [("undeformed", z0)]
     found: list[FoundEquilibrium] = []
-    solutions: list[np.ndarray] = []  # their z, as found
+    solutions: list[np.ndarray] = []  # their z on the search mesh, as found
+    known_fine: list[np.ndarray] = []
+    fine_defl = _Deflated(fine, mu)  # (its metric, to tell solutions on n apart)
     starts = solves = iterations = 0
     while queue and solves < max_solves:
         tag, start = queue.pop(0)
@@ -242,7 +258,7 @@ def equilibria(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
             iterations += its
             if z is None:
                 break
-            st = systems[0].at_value(np.append(z, mu), mu)  # polished without deflation
+            st = search.at_value(np.append(z, mu), mu)  # polished without deflation
             if st is None:
                 break
             zs = st.w[:-1]
@@ -250,9 +266,8 @@ def equilibria(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
                 defl.known.append(z)  # the deflated iterate itself, so as not to return
                 continue
             defl.known.append(zs)
-            found.append(_classified(systems, st, mu, f"{tag}", its))
             solutions.append(zs)
-            k = len(found)
+            k = len(solutions)
             for j, r in enumerate(solutions[:-1]):  # between it and each earlier one
                 for u in BETWEEN:
                     queue.append((f"{u:g} of the way from solution {k} to {j + 1}",
@@ -260,13 +275,35 @@ def equilibria(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
             for eps in PERTURBATIONS:
                 queue.append((f"solution {k} moved {eps:+g} towards the undeformed shape",
                               zs + eps * (z0 - zs)))
+            st_n = st if search is systems[0] else _prolonged(search, fine, st, mu)
+            if st_n is None:  # no solution on n from it (a solution of the coarse mesh only)
+                continue
+            zn = st_n.w[:-1]
+            if any(fine_defl.distance2(zn, r) <= SAME_SOLUTION**2 for r in known_fine):
+                continue
+            known_fine.append(zn)
+            found.append(_classified(systems, st_n, mu, f"{tag}", its))
+            found[-1]._state = (fine.x_of(st_n), fine.kkt.z.multipliers(zn).copy())
     found.sort(key=lambda e: e.d)
     if found:
         min(found, key=lambda e: e.energy).lowest = True
+    states = [e.__dict__.pop("_state") for e in found]
     return Equilibria(scene=sc, model=md, params=dict(p), n=n, equilibria=found,
                       starts=starts, solves=solves, iterations=iterations,
                       seconds=time.perf_counter() - t0, levels=len(systems),
-                      versions=versions())
+                      versions=versions(), states=states)
+
+
+def _prolonged(search, fine: ShellSystem, st, mu: float):
+    """The solution on the finest mesh by Newton from a search-mesh solution st,
+    interpolated (None if Newton fails)."""
+    s = search.system
+    x, lam = s.x_of(st), s.kkt.z.multipliers(st.w[:-1])
+    xf = s.disc.layout.resample(x, s.nodes, fine.disc.layout, fine.nodes)
+    lf = s.disc.layout.resample_multipliers(lam, s.nodes, fine.nodes)
+    from .levels import LevelSystem
+
+    return LevelSystem(fine).at_value(np.append(fine.kkt.z_from(xf, lf), mu), mu)
 
 
 def _classified(systems, st, mu: float, start: str, its: int) -> FoundEquilibrium:

@@ -1,0 +1,204 @@
+"""The energy along d at fixed parameters: the stationary points of E at prescribed d.
+
+At prescribed d a stationary point of the energy satisfies the KKT equations with one
+more multiplier, the force ``nu`` conjugate to d:
+
+    F(z) + nu grad d(z) = 0,      d(z) = d*,
+
+(F the KKT equations of the shell, ``grad d`` the gradient of the posterior
+displacement over the unknowns, scaled like the objective).  :class:`ProfileSystem` is
+that family with ``nu`` as its parameter (its Jacobian the banded KKT matrix plus
+``nu H_d``, the Hessian of d cell by cell), so the continuation core follows it by
+pseudo-arclength in nu through its folds in d.  By the envelope theorem
+dE/dd = -(2 pi t / c) nu along it (the objective is c / (2 pi t) times E, ``c`` its
+scale): E is stationary along d exactly
+where nu = 0, at the equilibria, which are located there by Newton at zero force.
+
+d is not a reaction coordinate of every landscape: on the Volvox S-curves
+(classical w = 0.8, k = 5) the family through the lowest minimum rises in E with d to a
+fold in d and comes back through the index-1 saddle, where E along the family has a
+minimum (at fixed d the saddle is itself a saddle), so the barrier between two minima
+is not the maximum of a single-valued E(d): it is E(saddle) - E(minimum), from the
+equilibria themselves (:meth:`casshell.Equilibria.barriers`).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sps
+
+from ..discrete.kkt import KKTPoint
+from ..discrete.quantities import evaluate_state
+from ..errors import InputError, SolverError
+from ..problem.models import get_model
+from ..problem.scenes import get_scene
+from ..results import versions
+from ..solvers.cascade import DEFAULT_N, check_n
+from ..solvers.newton import accept, turning
+from .core import Continuer
+from .system import ShellSystem
+
+__all__ = ["energy_profile", "EnergyProfile", "ProfileSystem"]
+
+
+class ProfileSystem:
+    """F(z) + nu grad d(z) = 0 at the fixed scene parameters of ``base``, with nu the
+    continuation parameter (module docstring): the system protocol of
+    :class:`~casshell.continuation.core.Continuer`."""
+
+    def __init__(self, base: ShellSystem, mu: float):
+        self.base, self.mu = base, float(mu)
+        self.kkt, self.disc, self.nodes = base.kkt, base.disc, base.nodes
+        self.nf, self.m = base.nf, base.m
+        self.W = np.array(base.W, dtype=float)
+        self.W[-1] = 1.0
+        h = np.diff(self.nodes)
+        self._h = h
+
+    def _d_terms(self, z: np.ndarray):
+        x = self.kkt.x_from(z, self.base.xfix)
+        g = self.disc.layout.d_gradient(self.nodes, x)
+        gz = np.concatenate([g[self.kkt.free_idx], np.zeros(self.m)])
+        u = self.disc.layout.split(x)
+        pm = 0.5 * (u.psit[1:] + u.psit[:-1])
+        H = np.zeros((5, 5, len(pm)))  # d = const - sum h fs sin(pm), per cell
+        a = 0.25 * self._h * u.fs * np.sin(pm)  # in LOCAL order (rt0, rt1, psit0, psit1, fs)
+        b = -0.5 * self._h * np.cos(pm)
+        for i in (2, 3):
+            for j in (2, 3):
+                H[i, j] = a
+            H[i, 4] = H[4, i] = b
+        return gz, H
+
+    def evaluate(self, w: np.ndarray, derivative: bool = True) -> KKTPoint:
+        z, nu = w[:-1], float(w[-1])
+        P = self.base.evaluate(np.append(z, self.mu), derivative=False)
+        gz, H = self._d_terms(z)
+        return KKTPoint(P.F + nu * gz, None, gz, None, P.cells,
+                        data=P.data + nu * self.kkt.cell_hessian_data(H),
+                        pattern=P._pattern, energies=P.energies)
+
+    def residual(self, w: np.ndarray) -> KKTPoint:
+        return self.evaluate(w, False)
+
+    def factor(self, P: KKTPoint):
+        return self.kkt.factor(P)
+
+    def bordered(self, P: KKTPoint, row: np.ndarray):
+        return sps.bmat([[P.J, P.Fmu[:, None]], [row[None, :]]], format="csc")
+
+    def check(self, w: np.ndarray, P: KKTPoint, floor: bool = True):
+        nf = self.nf
+        units = self.kkt.units(P) + abs(float(w[-1])) * np.abs(P.Fmu[:nf])
+        rel = float(np.max(np.abs(P.F[:nf]) / units))
+        psit = self.disc.split(self.kkt.x_from(w[:-1], self.base.xfix)).psit
+        return accept(rel, float(np.max(np.abs(P.F[nf:]))), turn=turning(psit))
+
+
+@dataclass
+class EnergyProfile:
+    """The energy along d at fixed parameters (one mesh, n): ``curves``, each the family
+    of stationary points of E at prescribed d through some of the equilibria, followed by
+    pseudo-arclength continuation in the force (it may fold in d: E is then not a
+    single-valued function of d), as {"d", "energy", "force"} arrays (force = -dE/dd,
+    C = 1 units); ``stationary`` the points where the force vanishes, located by Newton
+    at zero force from the curve (the equilibria, by a method independent of the
+    search that found them): [{"d", "energy", "curve"}]; ``equilibria`` the deflation
+    result the curves started from."""
+
+    scene: object
+    model: object
+    params: dict
+    n: int
+    curves: list
+    stationary: list
+    equilibria: object
+    seconds: float
+    versions: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return {"scene": self.scene.name, "model": self.model.name, "params": self.params,
+                "n": self.n, "curves": [{k: np.asarray(v).tolist() for k, v in c.items()}
+                                        for c in self.curves],
+                "stationary": self.stationary, "seconds": self.seconds,
+                "versions": self.versions}
+
+
+def energy_profile(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
+                   params=None, margin: float = 0.3, max_points: int = 600,
+                   **kw) -> EnergyProfile:
+    """The energy along d at fixed parameters (module docstring): from every equilibrium
+    that :func:`casshell.equilibria` finds (one mesh) not already on a curve, the family
+    of constrained stationary points followed both ways until d leaves the range of the
+    equilibria widened by ``margin``.  Contact-free; one mesh."""
+    from .deflation import equilibria
+
+    t0 = time.perf_counter()
+    sc, md = get_scene(scene), get_model(model)
+    n = check_n(n)
+    p = sc.resolve(params, **kw)
+    if not (isinstance(margin, (int, float)) and math.isfinite(margin) and margin > 0):
+        raise InputError(f"margin must be a positive number, not {margin!r}")
+    found = equilibria(sc, md, n, levels=1, params=p)
+    if not len(found):
+        raise SolverError("no equilibrium found to start the energy profile from")
+    base = ShellSystem(sc, md, "t", p, n)
+    mu = float(p["t"])
+    pv = sc.vector(p)
+    ds = [e.d_mesh for e in found]
+    lo, hi = min(ds) - margin, max(ds) + margin
+    span = 50.0  # force range in the objective's scaling (a hundred times Volvox's)
+    prof = ProfileSystem(base, mu)
+    cont = Continuer(prof, mu_scale=span)
+
+    def state_d(w):
+        return base.disc.d(base.nodes, base.x_of_w(np.append(w[:-1], mu)))
+
+    def energy_of(w):
+        return evaluate_state(base.disc, base.nodes, pv, base.x_of_w(np.append(w[:-1], mu)),
+                              contact=False).energy
+
+    unit = 2 * math.pi * mu / base.c  # nu to C = 1 units: E = (2 pi t / c) objective
+    curves, stationary, covered = [], [], set()
+    for i, (e, (x, lam)) in enumerate(zip(found, found.states)):
+        if i in covered:
+            continue
+        st = cont.solve_at(np.append(base.kkt.z_from(x, lam), 0.0))
+        if st is None:
+            continue
+        halves = []
+        for direction in (1.0, -1.0):
+            def on_point(state, tau, fol):
+                return "d left the range" if not lo <= state_d(state.w) <= hi else None
+
+            fol = cont.follow(st, direction, -direction * span, direction * span, step=0.002,
+                              max_step=0.005, min_step=1e-8, max_points=max_points,
+                              max_angle=20.0, on_point=on_point)
+            halves.append(fol.states)
+        states = halves[1][::-1] + halves[0][1:]
+        w_all = [s.w for s in states]
+        curve = {"d": np.array([state_d(w) for w in w_all]),
+                 "energy": np.array([energy_of(w) for w in w_all]),
+                 "force": np.array([w[-1] for w in w_all]) * unit}
+        k = len(curves)
+        curves.append(curve)
+        nu = np.array([w[-1] for w in w_all])
+        for j in range(len(w_all) - 1):
+            if nu[j] == 0.0 or nu[j] * nu[j + 1] < 0:
+                w0 = w_all[j] if abs(nu[j]) <= abs(nu[j + 1]) else w_all[j + 1]
+                root = cont.solve_at(np.append(w0[:-1], 0.0))  # zero force: an equilibrium
+                if root is None:
+                    continue
+                d = state_d(root.w)
+                if any(abs(d - q["d"]) < 1e-9 for q in stationary):
+                    continue
+                stationary.append({"d": d, "energy": energy_of(root.w), "curve": k})
+                covered.update(m for m, f in enumerate(found) if abs(f.d_mesh - d) < 1e-6)
+        covered.add(i)
+    stationary.sort(key=lambda q: q["d"])
+    return EnergyProfile(scene=sc, model=md, params=dict(p), n=n, curves=curves,
+                         stationary=stationary, equilibria=found,
+                         seconds=time.perf_counter() - t0, versions=versions())
