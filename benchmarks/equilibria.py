@@ -4,8 +4,8 @@ At (w, k) = (0.8, 5) and (0.9, 3), both models, n = 400 with three nested meshes
 ``casshell.equilibria`` (deflation from the undeformed shape alone) against
 ``equilibria_at`` on the branch traced from k = 0 (same meshes: the mesh values and the
 extrapolated ones) and against the independent Euler-Lagrange solutions of Appendix B
-(``casshell.verify.el_equilibria_at``: solve_bvp, followed along the branch in d from
-k0 = min(3, k - 1), started from casshell's shape there, tol 1e-9), with the starts, deflated runs, Newton iterations and seconds the search
+(``casshell.verify.solve_el``: solve_bvp on the Appendix-B equations at the same k,
+from each found shape as initial guess, tol 1e-9), with the starts, deflated runs, Newton iterations and seconds the search
 needed.
 
 Run:  python benchmarks/equilibria.py [--n N] [--no-el] [--out FILE]
@@ -35,13 +35,23 @@ def case(model: str, w: float, k: float, n: int, el: bool) -> dict:
     traced = sorted(casshell.equilibria_at(br, k), key=lambda e: e.d)
     trace_seconds = time.perf_counter() - t
     refs = []
-    if el:
-        from casshell.verify import el_equilibria_at
+    if el:  # each equilibrium by solve_bvp at k, from deflation's shape (a guess only)
+        from casshell.discrete.boxscheme import get_discretisation
+        from casshell.verify import solve_el
 
-        k0 = min(3.0, k - 1.0)  # the EL branch starts from casshell's shape there
-        guess = casshell.solve("volvox", model, n, w=w, k=k0, contact=False)
-        refs = el_equilibria_at("volvox", model, {"t": 0.15, "w": w}, k, [e.d for e in found],
-                                k0=k0, guess=guess, tol=1e-9, error=False)
+        lay = get_discretisation(found.scene, found.model, n).layout
+        nodes = casshell.continuation.system.ShellSystem(found.scene, found.model, "t",
+                                                         found.params, n).nodes
+        for x, _ in found.states:
+            u = lay.split(x)
+            guess = {"s": nodes, "rt": u.rt, "psit": u.psit, "fs": u.fs,
+                     "sm": 0.5 * (nodes[1:] + nodes[:-1])}
+            try:
+                refs.append(solve_el("volvox", model, {"t": 0.15, "w": w, "k": k}, guess=guess,
+                                     tol=1e-9))
+            except casshell.SolverError as exc:
+                print("  EL failed:", exc)
+                refs.append(None)
     rows = []
     for i, f in enumerate(found):
         e = next((q for q in traced if abs(q.d_mesh - f.d_mesh) < 1e-6), None)

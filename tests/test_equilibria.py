@@ -102,3 +102,12 @@ def test_barriers_equal_the_branch_energies_and_vanish_at_the_folds(s_curve_n100
     assert rows[0]["above"] < 1e-5 and rows[2]["below"] < 1e-5  # the minimum meets the saddle
     assert rows[1]["below"] > 1e-3 and rows[1]["above"] > 1e-4
     assert all(r["below"] >= 0 and r["above"] >= 0 for r in rows)
+
+
+def test_equilibria_command_line_draws_the_landscape(tmp_path, capsys):
+    out = tmp_path / "landscape.png"
+    assert main(["equilibria", "volvox", "--model", "classical", "--set", "w=0.8",
+                 "--set", "k=5", "--n", "100", "--levels", "1", "--profile", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert out.stat().st_size > 10000 and text.count("barrier from") == 2
+    assert main(["equilibria", "volvox", "--set", "k=5", "--profile", str(tmp_path / "x.txt")]) == 2

@@ -121,8 +121,20 @@ def _cmd_equilibria(args) -> int:
     from ..continuation.deflation import equilibria
     from ..results import to_json
 
+    if args.profile:
+        from ..viz.branches import check_image_path
+
+        check_writable(args.profile)
+        check_image_path(args.profile)
     res = equilibria(args.scene, model=args.model, n=args.n, params=_parse_set(args.set),
                      levels=args.levels)
+    if args.profile:
+        from ..continuation.profile import energy_profile
+        from ..viz import save
+        from ..viz.landscape import landscape_figure
+
+        save(landscape_figure(energy_profile(args.scene, args.model, args.n,
+                                             params=_parse_set(args.set))), args.profile)
     if args.json:
         print(to_json(res.to_dict()))
         return 0
@@ -135,6 +147,11 @@ def _cmd_equilibria(args) -> int:
             "  passes through itself" if e.self_intersects or e.interpenetrates else "")
         print(f"  d = {e.d:.8f} ± {e.error.d:.1e}  E = {e.energy:.10f} ± {e.error.energy:.1e}"
               f"  {flags}")
+    for b in res.barriers():
+        print(f"  barrier from d = {b['from_d']:.6f} to the saddle at d = {b['saddle_d']:.6f}: "
+              f"{b['barrier']:.6e} ± {b['error']:.1e}")
+    if args.profile:
+        print(f"  energy profile: {args.profile}")
     return 0
 
 
@@ -528,6 +545,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--levels", type=int, default=3, choices=(1, 2, 3),
                    help="nested meshes n, n/2, n/4 extrapolated (default 3; 1: one mesh)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--profile", metavar="IMAGE",
+                   help="draw the energy along d through the equilibria, with the barriers "
+                        "(.png, .pdf, .svg)")
     p.set_defaults(func=_cmd_equilibria)
 
     p = sub.add_parser("critical-width", help="bend width where the (k, d) curve becomes multivalued")
