@@ -44,9 +44,10 @@ import numpy as np
 from ..errors import InputError
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
-from ..results import ErrorEstimate, versions
+from ..results import versions
 from ..solvers.cascade import DEFAULT_N, check_n
 from ..solvers.extrapolation import estimate
+from .analysis import Equilibrium
 from .levels import nested_systems
 from .system import ShellSystem
 
@@ -61,29 +62,16 @@ SAME_SOLUTION = 1e-6  # W-distance below which a polished solution is a known on
 
 
 @dataclass
-class FoundEquilibrium:
-    """One equilibrium found by deflation: ``d`` and ``energy`` the best estimates
-    (extrapolated over the nested meshes) with error bars in ``error``, the values on
-    the n mesh in ``d_mesh``, ``energy_mesh``; ``n_negative`` the number of negative
-    eigenvalues of the reduced Hessian (0: stable); the shape check of the n mesh;
-    which start reached it and in how many deflated Newton iterations."""
+class FoundEquilibrium(Equilibrium):
+    """One equilibrium found by deflation (an :class:`~casshell.Equilibrium` of no
+    branch: ``value``, ``branch`` and ``segment`` unset): ``d`` and ``energy`` the best
+    estimates (extrapolated over the nested meshes) with error bars in ``error``, the
+    values on the n mesh in ``d_mesh``, ``energy_mesh``; ``n_negative`` the number of
+    negative eigenvalues of the reduced Hessian (0: stable); the shape check of the n
+    mesh; which start reached it and in how many deflated Newton iterations."""
 
-    d: float
-    energy: float
-    n_negative: int
-    error: ErrorEstimate = field(default_factory=ErrorEstimate)
-    d_mesh: float = math.nan
-    energy_mesh: float = math.nan
-    self_intersects: bool = False
-    interpenetrates: bool = False
-    min_gap: float = math.nan
-    lowest: bool = False
     start: str = ""
     iterations: int = 0
-
-    @property
-    def stable(self) -> bool:
-        return self.n_negative == 0
 
     def to_dict(self) -> dict:
         return {"d": self.d, "energy": self.energy,
@@ -318,7 +306,8 @@ def _classified(systems, st, mu: float, start: str, its: int) -> FoundEquilibriu
             break
         levels.append(lv.level(sc))
     energy, d, err, _ = estimate(*(levels + [None, None])[:3])
-    return FoundEquilibrium(d=d, energy=energy, n_negative=pt.n_negative, error=err,
+    return FoundEquilibrium(value=math.nan, branch=-1, segment=-1, d=d, energy=energy,
+                            n_negative=pt.n_negative, error=err,
                             d_mesh=pt.d, energy_mesh=pt.energy,
                             self_intersects=bool(pt.self_intersects),
                             interpenetrates=bool(pt.interpenetrates),
