@@ -19,12 +19,12 @@ def out(tmp_path_factory):
 def test_every_file_is_written(out):
     for name in ("fig3_coefficients.png", "fig5_shapes_strains.png", "fig5g_bifurcation.png",
                  "fig5g_energy.png", "phase_diagram.png", "fig5g_contact.png",
-                 "fig5g_contact_shape.png", "report.md",
+                 "fig5g_contact_shape.png", "landscape.png", "report.md",
                  "report.html", "results.json"):
         assert (out / name).stat().st_size > 1000, name
     assert len(list((out / "branches").glob("branch_*.json"))) == 12 + 4  # 4 with contact
     html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == 7
+    assert html.count("data:image/png;base64,") == 8
     md = (out / "report.md").read_text()
     for fig in ("fig3_coefficients.png", "fig5_shapes_strains.png", "fig5g_bifurcation.png"):
         assert fig in md
@@ -105,3 +105,21 @@ def test_contact_consequences_come_from_the_traces(out):
     assert verdict("w* > w0* with contact")["verdict"] in ("yes", "no", "open")
     br = casshell.Branch.load(out / "branches" / "branch_contact_classical_w0.8.json")
     assert br.contact["events"] and br.contact["events"][0]["kind"] == "contact"
+
+
+def test_landscape_section_holds_every_equilibrium_and_its_barriers(out):
+    """Both models at w = 0.8, k = 5: deflation's three equilibria (stable, saddle,
+    stable, with error bars), the two barriers from the saddle, and the energy along d
+    stationary at each of them."""
+    import json
+
+    res = json.loads((out / "results.json").read_text())["landscape"]
+    for model, r in res["models"].items():
+        eqs = r["equilibria"]
+        assert [e["n_negative"] for e in eqs] == [0, 1, 0], model
+        assert all(e["error"]["d"] is not None and e["error"]["d"] > 0 for e in eqs)
+        assert {b["side"] for b in r["barriers"]} == {"below", "above"}
+        assert all(b["barrier"] > 0 for b in r["barriers"])
+        assert r["profile_max_d_difference"] < 1e-8
+    md = (out / "report.md").read_text()
+    assert "energy landscape" in md and "landscape.png" in md

@@ -134,7 +134,8 @@ def _cmd_equilibria(args) -> int:
         from ..viz.landscape import landscape_figure
 
         save(landscape_figure(energy_profile(args.scene, args.model, args.n,
-                                             params=_parse_set(args.set))), args.profile)
+                                             params=_parse_set(args.set), found=res)),
+             args.profile)
     if args.json:
         print(to_json(res.to_dict()))
         return 0

@@ -129,11 +129,12 @@ class EnergyProfile:
 
 def energy_profile(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
                    params=None, margin: float = 0.3, max_points: int = 600,
-                   **kw) -> EnergyProfile:
+                   found=None, **kw) -> EnergyProfile:
     """The energy along d at fixed parameters (module docstring): from every equilibrium
-    that :func:`casshell.equilibria` finds (one mesh) not already on a curve, the family
-    of constrained stationary points followed both ways until d leaves the range of the
-    equilibria widened by ``margin``.  Contact-free; one mesh."""
+    that :func:`casshell.equilibria` finds (or of ``found``, its result for the same
+    problem and n) not already on a curve, the family of constrained stationary points
+    followed both ways until d leaves the range of the equilibria widened by ``margin``.
+    Contact-free; one mesh."""
     from .deflation import equilibria
 
     t0 = time.perf_counter()
@@ -142,7 +143,12 @@ def energy_profile(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
     p = sc.resolve(params, **kw)
     if not (isinstance(margin, (int, float)) and math.isfinite(margin) and margin > 0):
         raise InputError(f"margin must be a positive number, not {margin!r}")
-    found = equilibria(sc, md, n, levels=1, params=p)
+    if found is None:
+        found = equilibria(sc, md, n, params=p)
+    elif not (found.scene.name == sc.name and found.model.name == md.name and found.n == n
+              and found.params == p):
+        raise InputError("found must be the equilibria of the same scene, model, n and "
+                         "parameters")
     if not len(found):
         raise SolverError("no equilibrium found to start the energy profile from")
     base = ShellSystem(sc, md, "t", p, n)
