@@ -61,6 +61,18 @@ def test_equilibria_refuses_bad_input():
         casshell.equilibria("volvox", "classical", 100, wdith=0.8)
     with pytest.raises(casshell.InputError, match="max_solves"):
         casshell.equilibria("volvox", "classical", 100, max_solves=0)
+    with pytest.raises(casshell.InputError, match="max_points"):
+        casshell.energy_profile("volvox", "classical", 100, max_points=0, w=0.8, k=5.0)
+
+
+def test_a_search_cut_short_says_so():
+    """A budget of two deflated runs at the bistable point: the search stops with starts
+    left, warns, and records it (unexplored > 0)."""
+    with pytest.warns(casshell.CasshellWarning, match="not complete"):
+        res = casshell.equilibria("volvox", "classical", 100, levels=1, max_solves=2,
+                                  w=0.8, k=5.0)
+    assert res.unexplored > 0 and res.to_dict()["unexplored"] == res.unexplored
+    assert res.options["max_solves"] == 2
 
 
 @pytest.fixture(scope="module")

@@ -138,12 +138,14 @@ def _cmd_equilibria(args) -> int:
              args.profile)
     if args.json:
         print(to_json(res.to_dict()))
-        return 0
-    print(f"{res.scene.name}, {res.model.name}, n = {res.n} ({res.levels} meshes): "
+        return 0 if len(res) else 1
+    print(f"{res.scene.name}, {res.model.name}, n = {res.n} ({res.levels} "
+          f"{'mesh' if res.levels == 1 else 'meshes'}): "
           f"{len(res)} equilibria found by deflation ({res.starts} starts, {res.solves} "
           f"deflated Newton runs, {res.iterations} iterations, {res.seconds:.2f} s)")
     for e in res:
-        flags = ("stable" if e.stable else f"unstable ({e.n_negative} negative)") + (
+        flags = ("stable" if e.stable else "stability undetermined" if e.n_negative < 0
+                 else f"unstable ({e.n_negative} negative)") + (
             "  <- lowest energy" if e.lowest else "") + (
             "  passes through itself" if e.self_intersects or e.interpenetrates else "")
         print(f"  d = {e.d:.8f} ± {e.error.d:.1e}  E = {e.energy:.10f} ± {e.error.energy:.1e}"
@@ -153,7 +155,9 @@ def _cmd_equilibria(args) -> int:
               f"{b['barrier']:.6e} ± {b['error']:.1e}")
     if args.profile:
         print(f"  energy profile: {args.profile}")
-    return 0
+    if res.unexplored:
+        print(f"  the search stopped with {res.unexplored} starts left (not complete)")
+    return 0 if len(res) else 1
 
 
 def _cmd_trace(args) -> int:

@@ -71,12 +71,14 @@ class _Solver:
         self.segments = br.segments()
         self.values = br.mesh_values()
         # each segment reaches the folds at its ends, beyond its last traced points
-        fold_at = {f.after: (f.value_mesh if math.isfinite(f.value_mesh) else f.value)
-                   for f in br.folds}
-        self.ranges = []
+        fold_at = {f.after: f for f in br.folds}
+        self.ranges, self.fold_ends = [], []
         for i, j in self.segments:
-            ends = [self.values[i], self.values[j]] + [fold_at[a] for a in (i, j + 1) if a in fold_at]
+            folds = [(fold_at[a], end) for a, end in ((i, i), (j + 1, j)) if a in fold_at]
+            ends = [self.values[i], self.values[j]] + [
+                f.value_mesh if math.isfinite(f.value_mesh) else f.value for f, _ in folds]
             self.ranges.append((min(ends), max(ends)))
+            self.fold_ends.append(folds)  # (fold, the segment's traced point beside it)
 
     def state(self, i: int) -> State:
         x, lam = self.br.states[i]
@@ -97,8 +99,14 @@ class _Solver:
             return None
         pt, (x, _) = self.system.point(st, None, eigenvalues=False)
         lo, hi = sorted((self.values[i], self.values[j]))
-        if not lo <= mu <= hi and pt.n_negative != self.br.points[idx].n_negative:
-            return None
+        if not lo <= mu <= hi:  # between the last traced point and a fold: the segment's
+            end = self.br.points[idx]  # side of it (stability and d), else another one
+            if pt.n_negative < 0 or pt.n_negative != end.n_negative:
+                return None
+            for f, k in self.fold_ends[seg]:
+                fd = f.d_mesh if math.isfinite(f.d_mesh) else f.d
+                if k == idx and (pt.d - fd) * (self.br.points[k].d - fd) < 0:
+                    return None
         return pt, self.system.disc.split(x).psit
 
 

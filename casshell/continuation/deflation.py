@@ -8,9 +8,8 @@ deflated equations
 
 which have the same solutions except the known ones (where M is infinite), so that it
 converges to another one or fails.  ``x`` is the shape part of ``z`` (the multipliers
-left out) and ``||.||_W`` the arclength metric of the traces (the L2 norm of the
-midline in the undeformed surface measure), so the deflation does not depend on the
-mesh; p = 1 and sigma = 1 (:data:`POWER`, :data:`SHIFT`).  A deflated Newton step is the
+left out) and ``||.||_W`` the metric of the traces' arclength, the root mean square of
+the shape unknowns (rt, psit, fs); p = 1 and sigma = 1 (:data:`POWER`, :data:`SHIFT`).  A deflated Newton step is the
 plain one scaled (Sherman-Morrison on J_G = M J + F grad(M)^T):
 
     dz_G = dz / (1 - grad(log M) . dz),     dz = -J^-1 F,
@@ -37,11 +36,12 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import CasshellWarning, InputError
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
 from ..results import versions
@@ -102,6 +102,8 @@ class Equilibria:
     levels: int = 1
     versions: dict = field(default_factory=dict)
     states: list = field(default_factory=list, repr=False)  # (x, lam) on n, in order
+    unexplored: int = 0  # starts left when the budget ran out (0: the search is complete)
+    options: dict = field(default_factory=dict)  # max_iter, max_solves, levels asked
 
     def __len__(self) -> int:
         return len(self.equilibria)
@@ -123,6 +125,7 @@ class Equilibria:
                 "equilibria": [e.to_dict() for e in self.equilibria],
                 "barriers": self.barriers(),
                 "starts": self.starts, "solves": self.solves, "iterations": self.iterations,
+                "unexplored": self.unexplored, "options": self.options,
                 "seconds": self.seconds, "versions": self.versions}
 
 
@@ -144,7 +147,7 @@ class _Deflated:
         M, g = 1.0, np.zeros_like(z)
         for r in self.known:
             d = z - r
-            n2 = max(float(d @ (self.Wx * d)), 1e-300)
+            n2 = max(float(d @ (self.Wx * d)), 1e-100)  # (no overflow on a known point)
             m = n2 ** (-0.5 * POWER) + SHIFT
             M *= m
             g -= POWER * n2 ** (-0.5 * POWER - 1) * (self.Wx * d) / m
@@ -276,10 +279,16 @@ def equilibria(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
     if found:
         min(found, key=lambda e: e.energy).lowest = True
     states = [e.__dict__.pop("_state") for e in found]
+    if queue:
+        warnings.warn(f"equilibria: the budget of {max_solves} deflated runs ran out with "
+                      f"{len(queue)} starts left: the search is not complete (max_solves)",
+                      CasshellWarning, stacklevel=2)
     return Equilibria(scene=sc, model=md, params=dict(p), n=n, equilibria=found,
                       starts=starts, solves=solves, iterations=iterations,
                       seconds=time.perf_counter() - t0, levels=len(systems),
-                      versions=versions(), states=states)
+                      versions=versions(), states=states, unexplored=len(queue),
+                      options={"levels": levels, "max_iter": max_iter,
+                               "max_solves": max_solves})
 
 
 def _prolonged(search, fine: ShellSystem, st, mu: float):

@@ -16,8 +16,9 @@ where nu = 0, at the equilibria, which are located there by Newton at zero force
 
 d is not a reaction coordinate of every landscape: on the Volvox S-curves
 (classical w = 0.8, k = 5) the family through the lowest minimum rises in E with d to a
-fold in d and comes back through the index-1 saddle, where E along the family has a
-minimum (at fixed d the saddle is itself a saddle), so the barrier between two minima
+fold in d, turns back at a second fold right beside the index-1 saddle (a cusp of the
+curve in the (d, E) plane) and passes the saddle, where E along the family is stationary
+(at fixed d the saddle is itself a saddle), so the barrier between two minima
 is not the maximum of a single-valued E(d): it is E(saddle) - E(minimum), from the
 equilibria themselves (:meth:`casshell.Equilibria.barriers`).
 """
@@ -141,8 +142,11 @@ def energy_profile(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
     sc, md = get_scene(scene), get_model(model)
     n = check_n(n)
     p = sc.resolve(params, **kw)
-    if not (isinstance(margin, (int, float)) and math.isfinite(margin) and margin > 0):
+    if isinstance(margin, bool) or not (isinstance(margin, (int, float)) and math.isfinite(margin)
+                                        and margin > 0):
         raise InputError(f"margin must be a positive number, not {margin!r}")
+    if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 2:
+        raise InputError(f"max_points must be an integer >= 2, not {max_points!r}")
     if found is None:
         found = equilibria(sc, md, n, params=p)
     elif not (found.scene.name == sc.name and found.model.name == md.name and found.n == n
