@@ -24,6 +24,7 @@ _LAZY = {
     ".continuation.branch": ("Branch", "BranchPoint", "Fold", "Maxwell"),
     ".continuation.critical": ("CriticalWidth", "critical_width"),
     ".continuation.deflation": ("Equilibria", "FoundEquilibrium", "equilibria"),
+    ".continuation.defcon": ("DeflatedBranches", "deflated_continuation"),
     ".continuation.foldcurve": ("FoldCurve", "FoldCurvePoint", "Cusp", "CuspCurve", "fold_curve",
                                 "cusp_curve"),
     ".continuation.maxwell": ("MaxwellCurve", "MaxwellCurvePoint", "maxwell_curve"),
@@ -43,6 +44,7 @@ __all__ = [
     "__version__",
     # computing
     "solve", "trace", "equilibria", "equilibria_at", "energy_profile", "barriers_along",
+    "deflated_continuation",
     "lowest_path", "maxwell_points", "critical_width",
     "sweep", "load_sweep", "Sweep", "fold_curve", "maxwell_curve", "cusp_curve",
     # problems
@@ -52,6 +54,7 @@ __all__ = [
     "MeshSpec", "TraceOptions", "ContactSpec", "DEFAULT_N", "Result", "Solution", "ErrorEstimate",
     "Status", "Solver", "Reason", "Branch", "BranchPoint", "Fold", "Maxwell", "Equilibrium",
     "CriticalWidth", "Equilibria", "FoundEquilibrium", "EnergyProfile",
+    "DeflatedBranches",
     "FoldCurve", "FoldCurvePoint", "Cusp", "CuspCurve", "MaxwellCurve",
     "MaxwellCurvePoint",
     # errors

@@ -193,6 +193,46 @@ class _Deflated:
         return None, max_iter
 
 
+def deflated_search(defl: _Deflated, starts, polish, reference: np.ndarray, *,
+                    max_iter: int, max_solves: int):
+    """Deflated Newton runs from ``starts`` [(tag, z)] and from the points the solutions
+    found suggest (module docstring: between them, and moved towards or away from
+    ``reference``), each converged iterate polished by ``polish(z) -> z or None`` and
+    deflated: ([(tag, iterations, z)] of the new solutions, starts tried, runs, Newton
+    iterations, starts left unexplored when the budget of ``max_solves`` runs ran out)."""
+    queue = list(starts)
+    solutions: list[np.ndarray] = []
+    hits = []
+    tried = solves = iterations = 0
+    while queue and solves < max_solves:
+        tag, start = queue.pop(0)
+        tried += 1
+        while solves < max_solves:
+            solves += 1
+            z, its = defl.newton(np.array(start, dtype=float), max_iter)
+            iterations += its
+            if z is None:
+                break
+            zs = polish(z)
+            if zs is None:
+                break
+            if any(defl.distance2(zs, r) <= SAME_SOLUTION**2 for r in defl.known):
+                defl.known.append(z)  # the deflated iterate itself, so as not to return
+                continue
+            defl.known.append(zs)
+            hits.append((tag, its, zs))
+            k = len(solutions) + 1
+            for j, r in enumerate(solutions):  # between it and each earlier one
+                for u in BETWEEN:
+                    queue.append((f"{u:g} of the way from solution {k} to {j + 1}",
+                                  zs + u * (r - zs)))
+            solutions.append(zs)
+            for eps in PERTURBATIONS:
+                queue.append((f"solution {k} moved {eps:+g} towards the undeformed shape",
+                              zs + eps * (reference - zs)))
+    return hits, tried, solves, iterations, len(queue)
+
+
 def equilibria(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
                params=None, levels: int = 3, max_iter: int = 200, max_solves: int = 60,
                **kw) -> Equilibria:
@@ -234,59 +274,39 @@ def equilibria(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
     srch = search.system
     defl = _Deflated(srch, mu)
     z0 = srch.kkt.z_from(srch.disc.initial_guess(srch.nodes), np.zeros(srch.m))
-    queue = [("undeformed", z0)]
     found: list[FoundEquilibrium] = []
-    solutions: list[np.ndarray] = []  # their z on the search mesh, as found
     known_fine: list[np.ndarray] = []
     fine_defl = _Deflated(fine, mu)  # (its metric, to tell solutions on n apart)
-    starts = solves = iterations = 0
-    while queue and solves < max_solves:
-        tag, start = queue.pop(0)
-        starts += 1
-        while solves < max_solves:
-            solves += 1
-            z, its = defl.newton(start.copy(), max_iter)
-            iterations += its
-            if z is None:
-                break
-            st = search.at_value(np.append(z, mu), mu)  # polished without deflation
-            if st is None:
-                break
-            zs = st.w[:-1]
-            if any(defl.distance2(zs, r) <= SAME_SOLUTION**2 for r in defl.known):
-                defl.known.append(z)  # the deflated iterate itself, so as not to return
-                continue
-            defl.known.append(zs)
-            solutions.append(zs)
-            k = len(solutions)
-            for j, r in enumerate(solutions[:-1]):  # between it and each earlier one
-                for u in BETWEEN:
-                    queue.append((f"{u:g} of the way from solution {k} to {j + 1}",
-                                  zs + u * (r - zs)))
-            for eps in PERTURBATIONS:
-                queue.append((f"solution {k} moved {eps:+g} towards the undeformed shape",
-                              zs + eps * (z0 - zs)))
-            st_n = st if search is systems[0] else _prolonged(search, fine, st, mu)
-            if st_n is None:  # no solution on n from it (a solution of the coarse mesh only)
-                continue
-            zn = st_n.w[:-1]
-            if any(fine_defl.distance2(zn, r) <= SAME_SOLUTION**2 for r in known_fine):
-                continue
-            known_fine.append(zn)
-            found.append(_classified(systems, st_n, mu, f"{tag}", its))
-            found[-1]._state = (fine.x_of(st_n), fine.kkt.z.multipliers(zn).copy())
+
+    def polish(z):
+        st = search.at_value(np.append(z, mu), mu)  # plain Newton, the acceptance rule
+        return None if st is None else st.w[:-1]
+
+    hits, starts, solves, iterations, unexplored = deflated_search(
+        defl, [("undeformed", z0)], polish, z0, max_iter=max_iter, max_solves=max_solves)
+    for tag, its, zs in hits:
+        st = srch.state_at(srch.x_of_w(np.append(zs, mu)), srch.kkt.z.multipliers(zs), mu)
+        st_n = st if search is systems[0] else _prolonged(search, fine, st, mu)
+        if st_n is None:  # no solution on n from it (a solution of the coarse mesh only)
+            continue
+        zn = st_n.w[:-1]
+        if any(fine_defl.distance2(zn, r) <= SAME_SOLUTION**2 for r in known_fine):
+            continue
+        known_fine.append(zn)
+        found.append(_classified(systems, st_n, mu, tag, its))
+        found[-1]._state = (fine.x_of(st_n), fine.kkt.z.multipliers(zn).copy())
     found.sort(key=lambda e: e.d)
     if found:
         min(found, key=lambda e: e.energy).lowest = True
     states = [e.__dict__.pop("_state") for e in found]
-    if queue:
+    if unexplored:
         warnings.warn(f"equilibria: the budget of {max_solves} deflated runs ran out with "
-                      f"{len(queue)} starts left: the search is not complete (max_solves)",
+                      f"{unexplored} starts left: the search is not complete (max_solves)",
                       CasshellWarning, stacklevel=2)
     return Equilibria(scene=sc, model=md, params=dict(p), n=n, equilibria=found,
                       starts=starts, solves=solves, iterations=iterations,
                       seconds=time.perf_counter() - t0, levels=len(systems),
-                      versions=versions(), states=states, unexplored=len(queue),
+                      versions=versions(), states=states, unexplored=unexplored,
                       options={"levels": levels, "max_iter": max_iter,
                                "max_solves": max_solves})
 
