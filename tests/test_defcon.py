@@ -79,3 +79,29 @@ def test_deflated_continuation_of_the_volvox_s_curve_has_its_three_branches():
                  for i in np.nonzero(np.abs(b["value"] - k) < 1e-12)[0]]
         for e in casshell.equilibria_at(br, float(k)):
             assert any(abs(d - e.d_mesh) < 1e-8 and nn == e.n_negative for d, nn in found), (k, e.d)
+
+
+class Pitchfork(Isola):
+    """F(x; mu) = x^3 - mu x (the gradient of x^4/4 - mu x^2/2): the branch x = 0, and
+    from the pitchfork at mu = 0 the branches x = +-sqrt(mu)."""
+
+    def evaluate(self, w, derivative=True):
+        x, mu = float(w[0]), float(w[-1])
+        return _Point(np.array([x**3 - mu * x]), sps.csc_matrix([[3 * x * x - mu]]))
+
+
+def test_deflated_continuation_switches_branches_at_a_pitchfork():
+    """From x = 0 at mu = -1: past the pitchfork the deflated runs from the trivial
+    branch's solutions land on both bifurcated branches, which are then followed."""
+    values = np.linspace(-1.05, 1.0, 21)  # (not on the pitchfork itself, where J = 0)
+    branches = deflated_branches(Pitchfork(), values, [np.array([0.0])])
+    first = branches[0]
+    assert len(first) == len(values) and all(abs(z[0]) < 1e-12 for _, z in first)
+    others = branches[1:]
+    assert len(others) == 2
+    for br in others:
+        sign = np.sign(br[-1][1][0])
+        assert 0 < br[0][0] <= 0.11  # found right after the pitchfork
+        assert all(abs(z[0] - sign * np.sqrt(mu)) < 1e-9 for mu, z in br)
+        assert br[-1][0] == values[-1]  # and followed to the end
+    assert {np.sign(br[-1][1][0]) for br in others} == {-1.0, 1.0}
