@@ -673,8 +673,8 @@ def _write_report(out: Path, st: Settings, fig3, fig5, fig5g, crit, statements, 
                    "of the energy at prescribed d, followed in the force conjugate to d "
                    "(docs/model.md, section 7c); dots: the equilibria found by deflation from the "
                    "undeformed shape (filled: stable, open: the index-1 saddle); arrows: the "
-                   "barriers. d is not a reaction coordinate: the curve folds in d and passes "
-                   "the saddle at a cusp, so the barrier is E(saddle) - E(minimum), not the "
+                   "barriers. d is not a reaction coordinate: the curve folds in d and turns "
+                   "back beside the saddle, so the barrier is E(saddle) - E(minimum), not the "
                    "maximum of a single-valued E(d).")
         rows = []
         for model, r in landscape["models"].items():
