@@ -123,3 +123,20 @@ def test_equilibria_command_line_draws_the_landscape(tmp_path, capsys):
     text = capsys.readouterr().out
     assert out.stat().st_size > 10000 and text.count("barrier from") == 2
     assert main(["equilibria", "volvox", "--set", "k=5", "--profile", str(tmp_path / "x.txt")]) == 2
+
+
+def test_a_branch_ending_at_the_constriction_limit_keeps_its_coarse_levels():
+    """Large-bending w = 0.9 (n = 400) ends at the constriction limit, which the coarse
+    meshes reach first: its last points have no coarse match, yet the coarse levels are
+    kept for the rest, so the equilibria at k = 3 are extrapolated with error bars, and
+    they equal deflation's (the same three meshes) to 1e-8."""
+    br = casshell.trace("volvox", "large-bending", "k", 0.0, 12.0, n=400, w=0.9,
+                        contact=False, progress=False)
+    assert [lv.n for lv in br.levels] == [200, 100]
+    assert br.points[-1].error.method == "none" and br.points[0].error.method == "romberg-3"
+    traced = sorted(casshell.equilibria_at(br, 3.0), key=lambda e: e.d)
+    found = casshell.equilibria("volvox", "large-bending", 400, w=0.9, k=3.0)
+    assert len(traced) == len(found) == 3
+    for f, e in zip(found, traced):
+        assert e.error.method == "romberg-3" and 0 < e.error.d < 1e-5
+        assert abs(f.d - e.d) < 1e-8 and abs(f.energy - e.energy) < 1e-8

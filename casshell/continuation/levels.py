@@ -221,6 +221,7 @@ def extrapolate_branch(br: Branch, systems: list[LevelSystem], tangents: list,
                               levels=[]) for lv in coarse]
     points = []
     prev = [None] * len(coarse)
+    matched: list[list[int]] = [[] for _ in coarse]  # the points each level has
     for i, (pt, (x, lam)) in enumerate(zip(br.points, br.states)):
         t0 = time.perf_counter()
         fine = Level(br.n, pt.energy_mesh, pt.d_mesh, fine_sys.disc.split(x).psit, pt.value)
@@ -241,9 +242,15 @@ def extrapolate_branch(br: Branch, systems: list[LevelSystem], tangents: list,
                                      energy_mesh=lev.energy, d_mesh=lev.d, value_mesh=lev.value,
                                      error=ErrorEstimate(), energy_split_mesh={}))
             lb.states.append((lv.system.x_of(st), lv.system.kkt.z.multipliers(st.w[:-1]).copy()))
+            matched[j].append(i)
         points.append(_extrapolated_point(pt, fine, lv_levels))
         points[-1].seconds += time.perf_counter() - t0  # the coarse levels' share
-    ok = all(len(lb.points) == len(br.points) for lb in level_branches)
+    # a coarse level is kept if it has every point, or every point but a tail after the
+    # last fold (a trace ending at the constriction limit, which the coarse meshes reach
+    # first): its pieces between folds are then the finest's, the last one shorter
+    last_fold = max((f.after for f in br.folds), default=0)
+    ok = all(m == list(range(len(m))) and (len(m) == len(br.points) or len(m) > last_fold + 1)
+             for m in matched)
     folds = []
     for f, (fst, _ftau) in zip(br.folds, fold_states):
         x, lam = fine_sys.x_of(fst), fine_sys.kkt.z.multipliers(fst.w[:-1])
