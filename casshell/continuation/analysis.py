@@ -148,21 +148,13 @@ def _solvers_of(br: Branch):
     return br if getattr(br, "contact", None) is not None else _solvers(br)
 
 
-def pieces(b: Branch) -> list[tuple[int, int, int]]:
-    """The pieces of a branch between its folds as (k, first point, last point), ``k``
-    counting every piece, also those of one point (which :meth:`Branch.segments`
-    leaves out): the same k is the same piece on two meshes with the same folds."""
-    cuts = [0] + [f.after for f in b.folds] + [len(b.points)]
-    return [(k, a, c - 1) for k, (a, c) in enumerate(zip(cuts[:-1], cuts[1:])) if c - 1 >= a]
-
-
 def along_segments(b: Branch, value: float) -> list[tuple[int, int, float, float]]:
-    """Where each piece of a branch between its folds (:func:`pieces`) passes ``value``:
+    """Where each piece of a branch between its folds (:meth:`Branch.pieces`) passes ``value``:
     (piece, the point before, d, E), d and E interpolated linearly between the two
     points."""
     vals, E, d = b.values(), b.column("energy"), b.column("d")
     out = []
-    for k, i, j in pieces(b):
+    for k, i, j in b.pieces():
         v = vals[i:j + 1]
         lo, hi = sorted((v[0], v[-1]))
         if not lo <= value <= hi or j == i:

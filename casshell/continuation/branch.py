@@ -173,10 +173,17 @@ class Branch:
     def column(self, name: str) -> np.ndarray:
         return np.array([getattr(p, name) for p in self.points], dtype=float)
 
-    def segments(self) -> list[tuple[int, int]]:
-        """Index ranges [i, j] of the pieces between folds (monotone in the parameter)."""
+    def pieces(self) -> list[tuple[int, int, int]]:
+        """The pieces between folds as (k, first point, last point), ``k`` counting every
+        piece, also those of one point: the same k is the same piece on two meshes with
+        the same folds."""
         cuts = [0] + [f.after for f in self.folds] + [len(self.points)]
-        return [(a, b - 1) for a, b in zip(cuts[:-1], cuts[1:]) if b - 1 > a]
+        return [(k, a, c - 1) for k, (a, c) in enumerate(zip(cuts[:-1], cuts[1:])) if c - 1 >= a]
+
+    def segments(self) -> list[tuple[int, int]]:
+        """Index ranges [i, j] of the pieces between folds (monotone in the parameter)
+        that have two points or more."""
+        return [(i, j) for _, i, j in self.pieces() if j > i]
 
     def is_multivalued(self) -> bool:
         return len(self.folds) > 0

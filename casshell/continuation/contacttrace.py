@@ -429,14 +429,14 @@ def with_coarse(br, coarse) -> None:
     the difference from the coarse trace interpolated at its value on the same segment
     (none where that segment does not reach it, beside a fold that moved)."""
     from ..results import ErrorEstimate
-    from .analysis import along_segments, pieces
+    from .analysis import along_segments
 
     br.levels = [coarse]
     if len(br.folds) == len(coarse.folds):
         for f, g in zip(br.folds, coarse.folds):
             f.error = ErrorEstimate(method="contact-2", value=abs(f.value - g.value),
                                     d=abs(f.d - g.d), energy=abs(f.energy - g.energy))
-        for k, i, j in pieces(br):
+        for k, i, j in br.pieces():
             for pt in br.points[i:j + 1]:
                 hit = [c for c in along_segments(coarse, pt.value) if c[0] == k]
                 if hit:

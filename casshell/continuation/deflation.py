@@ -129,6 +129,12 @@ class Equilibria:
                 "seconds": self.seconds, "versions": self.versions}
 
 
+def _distance2(Wx: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """||a - b||_W^2 in the metric of the traces' arclength (weights Wx)."""
+    d = a - b
+    return float(d @ (Wx * d))
+
+
 class _Deflated:
     """Deflated Newton on one mesh's KKT equations at a fixed parameter (module
     docstring)."""
@@ -139,8 +145,7 @@ class _Deflated:
         self.known: list[np.ndarray] = []
 
     def distance2(self, z: np.ndarray, r: np.ndarray) -> float:
-        d = z - r
-        return float(d @ (self.Wx * d))
+        return _distance2(self.Wx, z, r)
 
     def operator(self, z: np.ndarray) -> tuple[float, np.ndarray]:
         """M(z) and grad log M(z)."""
@@ -276,7 +281,7 @@ def equilibria(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
     z0 = srch.kkt.z_from(srch.disc.initial_guess(srch.nodes), np.zeros(srch.m))
     found: list[FoundEquilibrium] = []
     known_fine: list[np.ndarray] = []
-    fine_defl = _Deflated(fine, mu)  # (its metric, to tell solutions on n apart)
+    Wn = np.asarray(fine.W[:-1], dtype=float)  # the metric on n, to tell solutions apart
 
     def polish(z):
         st = search.at_value(np.append(z, mu), mu)  # plain Newton, the acceptance rule
@@ -286,11 +291,11 @@ def equilibria(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
         defl, [("undeformed", z0)], polish, z0, max_iter=max_iter, max_solves=max_solves)
     for tag, its, zs in hits:
         st = srch.state_at(srch.x_of_w(np.append(zs, mu)), srch.kkt.z.multipliers(zs), mu)
-        st_n = st if search is systems[0] else _prolonged(search, fine, st, mu)
+        st_n = st if search is systems[0] else _prolonged(search, systems[0], st, mu)
         if st_n is None:  # no solution on n from it (a solution of the coarse mesh only)
             continue
         zn = st_n.w[:-1]
-        if any(fine_defl.distance2(zn, r) <= SAME_SOLUTION**2 for r in known_fine):
+        if any(_distance2(Wn, zn, r) <= SAME_SOLUTION**2 for r in known_fine):
             continue
         known_fine.append(zn)
         found.append(_classified(systems, st_n, mu, tag, its))
@@ -311,16 +316,14 @@ def equilibria(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
                                "max_solves": max_solves})
 
 
-def _prolonged(search, fine: ShellSystem, st, mu: float):
-    """The solution on the finest mesh by Newton from a search-mesh solution st,
-    interpolated (None if Newton fails)."""
-    s = search.system
+def _prolonged(search, finest, st, mu: float):
+    """The solution on the finest mesh (its LevelSystem ``finest``) by Newton from a
+    search-mesh solution st, interpolated (None if Newton fails)."""
+    s, fine = search.system, finest.system
     x, lam = s.x_of(st), s.kkt.z.multipliers(st.w[:-1])
     xf = s.disc.layout.resample(x, s.nodes, fine.disc.layout, fine.nodes)
     lf = s.disc.layout.resample_multipliers(lam, s.nodes, fine.nodes)
-    from .levels import LevelSystem
-
-    return LevelSystem(fine).at_value(np.append(fine.kkt.z_from(xf, lf), mu), mu)
+    return finest.at_value(np.append(fine.kkt.z_from(xf, lf), mu), mu)
 
 
 def _classified(systems, st, mu: float, start: str, its: int) -> FoundEquilibrium:

@@ -32,7 +32,7 @@ import numpy as np
 import scipy.sparse as sps
 
 from ..discrete.kkt import KKTPoint
-from ..discrete.quantities import evaluate_state
+from ..discrete.quantities import light_state
 from ..errors import InputError, SolverError
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
@@ -56,8 +56,7 @@ class ProfileSystem:
         self.nf, self.m = base.nf, base.m
         self.W = np.array(base.W, dtype=float)
         self.W[-1] = 1.0
-        h = np.diff(self.nodes)
-        self._h = h
+        self._h = np.diff(self.nodes)
 
     def _d_terms(self, z: np.ndarray):
         x = self.kkt.x_from(z, self.base.xfix)
@@ -167,9 +166,10 @@ def energy_profile(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
     def state_d(w):
         return base.disc.d(base.nodes, base.x_of_w(np.append(w[:-1], mu)))
 
-    def energy_of(w):
-        return evaluate_state(base.disc, base.nodes, pv, base.x_of_w(np.append(w[:-1], mu)),
-                              contact=False).energy
+    def measured(st):  # (d, E) from the cell energies of the point's own evaluation
+        q = light_state(base.disc, base.nodes, pv, base.x_of_w(np.append(st.w[:-1], mu)),
+                        st.kkt.energies)
+        return q.d, q.energy
 
     unit = 2 * math.pi * mu / base.c  # nu to C = 1 units: E = (2 pi t / c) objective
     curves, stationary, covered = [], [], set()
@@ -189,23 +189,20 @@ def energy_profile(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
                               max_angle=20.0, on_point=on_point)
             halves.append(fol.states)
         states = halves[1][::-1] + halves[0][1:]
-        w_all = [s.w for s in states]
-        curve = {"d": np.array([state_d(w) for w in w_all]),
-                 "energy": np.array([energy_of(w) for w in w_all]),
-                 "force": np.array([w[-1] for w in w_all]) * unit}
+        dE = np.array([measured(q) for q in states])
+        nu = np.array([q.w[-1] for q in states])
         k = len(curves)
-        curves.append(curve)
-        nu = np.array([w[-1] for w in w_all])
-        for j in range(len(w_all) - 1):
+        curves.append({"d": dE[:, 0], "energy": dE[:, 1], "force": nu * unit})
+        for j in range(len(states) - 1):
             if nu[j] == 0.0 or nu[j] * nu[j + 1] < 0:
-                w0 = w_all[j] if abs(nu[j]) <= abs(nu[j + 1]) else w_all[j + 1]
+                w0 = states[j].w if abs(nu[j]) <= abs(nu[j + 1]) else states[j + 1].w
                 root = cont.solve_at(np.append(w0[:-1], 0.0))  # zero force: an equilibrium
                 if root is None:
                     continue
-                d = state_d(root.w)
+                d, energy = measured(root)
                 if any(abs(d - q["d"]) < 1e-9 for q in stationary):
                     continue
-                stationary.append({"d": d, "energy": energy_of(root.w), "curve": k})
+                stationary.append({"d": d, "energy": energy, "curve": k})
                 covered.update(m for m, f in enumerate(found) if abs(f.d_mesh - d) < 1e-6)
         covered.add(i)
     stationary.sort(key=lambda q: q["d"])

@@ -27,7 +27,6 @@ from ..discrete.mesh import MeshSpec, check_resolution
 from ..errors import CasshellWarning, InputError, SolverError
 from ..problem.contact import contact_spec
 from ..problem.models import get_model
-from ..problem.scene import POLE
 from ..problem.scenes import get_scene
 from ..results import versions
 from ..solvers.cascade import DEFAULT_N, check_n
@@ -278,7 +277,7 @@ def trace(scene=None, model=None, param: str = "k", start: float | None = None,
     else:
         br = _trace_arclength(sc, md, param, p0, float(start), float(stop), n, options,
                               limit_msg, derived, origin, tuple(stop_when))
-    if contact is None and all(end == POLE for end in sc.ends) \
+    if contact is None and sc.closed \
             and not any(getattr(ev, "contact_free", False) for ev in stop_when):
         br = _contact_if_crossing(br, p0, float(start), float(stop), options, limit_msg,
                                   derived, tuple(stop_when), origin)

@@ -179,6 +179,11 @@ class Scene:
             raise InputError(f"scene {self.name!r}: the midline reaches the axis (r <= 0) "
                              f"inside [0, L], near s = {s[i + (1 if self.ends[0] == POLE else 0)]:.4g}")
 
+    @property
+    def closed(self) -> bool:
+        """A closed shell: poles at both ends (the shells contact is on by default for)."""
+        return all(end == POLE for end in self.ends)
+
     # ------------------------------------------------------------------ parameters
     @functools.cached_property
     def names(self) -> tuple[str, ...]:

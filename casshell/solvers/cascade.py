@@ -29,7 +29,7 @@ from ..discrete.mesh import MAX_N, MeshSpec, check_resolution, coarsen, make_mes
 from ..discrete.quantities import State, evaluate_state, light_state
 from ..errors import CasshellWarning, InputError, SolverError
 from ..problem.models import EnergyModel, get_model
-from ..problem.scene import POLE, Scene
+from ..problem.scene import Scene
 from ..problem.scenes import get_scene
 from ..results import ErrorEstimate, Reason, Solution, Solver, Status, versions
 from .extrapolation import SAME_BRANCH_TOL, Level, estimate
@@ -351,7 +351,7 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
     sol = _solution(sc, md, p, n, mesh, rf, rc, total, throw,
                     {"solver": solver, "ipopt": dict(ipopt or {}),
                      "error_estimate": error_estimate, "guess": guess is not None})
-    if contact is None and all(end == POLE for end in sc.ends) and sol.converged \
+    if contact is None and sc.closed and sol.converged \
             and (sol.self_intersects or sol.interpenetrates):
         sol = _contact_instead(sc, md, p, n, mesh, sol, contact_param, contact_start,
                                {**(params or {}), **kw}, throw, error_estimate)
