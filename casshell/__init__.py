@@ -21,7 +21,7 @@ _LAZY = {
     ".continuation.analysis": ("Equilibrium", "equilibria_at", "lowest_path", "maxwell_points",
                                "barriers_along"),
     ".continuation.profile": ("EnergyProfile", "energy_profile"),
-    ".continuation.branch": ("Branch", "BranchPoint", "Fold", "Maxwell"),
+    ".continuation.branch": ("Branch", "BranchPoint", "Fold", "Bifurcation", "Maxwell"),
     ".continuation.critical": ("CriticalWidth", "critical_width"),
     ".continuation.deflation": ("Equilibria", "FoundEquilibrium", "equilibria"),
     ".continuation.defcon": ("DeflatedBranches", "deflated_continuation"),
@@ -29,6 +29,7 @@ _LAZY = {
                                 "cusp_curve"),
     ".continuation.maxwell": ("MaxwellCurve", "MaxwellCurvePoint", "maxwell_curve"),
     ".continuation.trace": ("TraceOptions", "trace"),
+    ".continuation.switching": ("switch_branch",),
     ".discrete.mesh": ("MeshSpec",),
     ".problem.contact": ("ContactSpec",),
     ".problem.models": ("MODELS", "EnergyModel", "get_model", "register"),
@@ -44,7 +45,7 @@ __all__ = [
     "__version__",
     # computing
     "solve", "trace", "equilibria", "equilibria_at", "energy_profile", "barriers_along",
-    "deflated_continuation",
+    "deflated_continuation", "switch_branch",
     "lowest_path", "maxwell_points", "critical_width",
     "sweep", "load_sweep", "Sweep", "fold_curve", "maxwell_curve", "cusp_curve",
     # problems
@@ -52,7 +53,8 @@ __all__ = [
     "EnergyModel", "MODELS", "get_model", "register",
     # options and results
     "MeshSpec", "TraceOptions", "ContactSpec", "DEFAULT_N", "Result", "Solution", "ErrorEstimate",
-    "Status", "Solver", "Reason", "Branch", "BranchPoint", "Fold", "Maxwell", "Equilibrium",
+    "Status", "Solver", "Reason", "Branch", "BranchPoint", "Fold", "Bifurcation", "Maxwell",
+    "Equilibrium",
     "CriticalWidth", "Equilibria", "FoundEquilibrium", "EnergyProfile",
     "DeflatedBranches",
     "FoldCurve", "FoldCurvePoint", "Cusp", "CuspCurve", "MaxwellCurve",

@@ -243,32 +243,9 @@ def test_trace_with_contact_stops_on_events():
 
 def _two_cap_scene():
     """The unit sphere with a Volvox-like invagination at both poles, mirror-symmetric
-    about the equator: contracted caps s < s0 and s > pi - s0, each with a bend band of
-    width w and curvature -k next to it.  Both caps invaginate and, past k = 5.3, their
-    folds press on each other in the plane of the equator."""
-    import math
-
-    import casadi as ca
-
-    from casshell.problem.scene import POLE, Param, Scene
-    from casshell.problem.scenes.volvox import smooth_step
-
-    def intrinsic(s, p):
-        H = lambda x: smooth_step(x, p["delta"])  # noqa: E731
-        a, w, L = p["s0"], p["w"], math.pi
-        band = H(s - (a - w)) - H(s - a) + H(s - (L - a)) - H(s - (L - a + w))
-        cap = 1 - H(s - a) + H(s - (L - a))
-        f0 = 1 + (p["fp"] - 1) * cap
-        return f0, f0, 1 + (-p["k"] - 1) * band, 0 * s + 1
-
-    return Scene(
-        name="two-cap", length=math.pi, midline=lambda s: (ca.sin(s), -ca.cos(s), s),
-        intrinsic=intrinsic, ends=(POLE, POLE),
-        params=(Param("t", 0.15, "thickness", lower=0), Param("k", 0.0, "bend curvature"),
-                Param("fp", 0.8, "cap stretch", lower=0), Param("s0", 1.2, "cap end"),
-                Param("w", 0.6, "band width", lower=0), Param("delta", 0.02, "smoothing", lower=0)),
-        features=lambda p: [(x, p["delta"]) for x in (p["s0"] - p["w"], p["s0"],
-                                                      math.pi - p["s0"], math.pi - p["s0"] + p["w"])])
+    about the equator (the built-in scene "two-cap"): both caps invaginate and, past
+    k = 5.3, their folds press on each other in the plane of the equator."""
+    return casshell.get_scene("two-cap")
 
 
 def _equator_balance(sol, scene, model):

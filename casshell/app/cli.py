@@ -230,6 +230,10 @@ def _cmd_trace(args) -> int:
     for f in br.folds:
         print(f"  fold     {key} = {_fmt(f.value, f.error.value)}  d = {_fmt(f.d, f.error.d)}"
               f"  E = {f.energy:.8g}")
+    for b in br.bifurcations:
+        kind = "meets a crossing branch" if b.turns else "a branch crosses"
+        print(f"  bifurcation {key} = {_fmt(b.value, b.error.value)}  d = {_fmt(b.d, b.error.d)}"
+              f"  n_neg {b.n_negative[0]} -> {b.n_negative[1]}: {kind} (casshell.switch_branch)")
     for m in maxwell:
         print(f"  maxwell  {key} = {_fmt(m.value, m.error.value)}  E = {m.energy:.8g}  "
               f"d: {m.d_from:.5f} -> {m.d_to:.5f}")

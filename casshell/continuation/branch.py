@@ -1,4 +1,4 @@
-"""Solution branches: points, folds, Maxwell points, saved and reloaded.
+"""Solution branches: points, folds, bifurcations, Maxwell points, saved and reloaded.
 
 A :class:`Branch` is what a trace returns: every point of a solution curve in
 (parameter, state) space with its energy, ``d``, stability and cost, the folds located
@@ -20,7 +20,7 @@ from ..errors import InputError
 from ..results import (FORMAT_VERSION, ErrorEstimate, Result, _clean, _int, _model_of, _num,
                        _params, _scene_of, loading, read_json, write_json)
 
-__all__ = ["BranchPoint", "Fold", "Branch", "Maxwell"]
+__all__ = ["BranchPoint", "Fold", "Bifurcation", "Branch", "Maxwell"]
 
 
 @dataclass(kw_only=True)
@@ -115,6 +115,28 @@ class Fold:
 
 
 @dataclass
+class Bifurcation(Fold):
+    """A bifurcation point located on a branch: another branch crosses it here (the
+    inertia changes without a fold, a symmetry-breaking or transcritical point; or,
+    with ``turns``, the branch folds without an inertia change: it meets its parent
+    branch at a pitchfork).  ``after``, ``n_negative``, the values and error bars as
+    for a :class:`Fold`; ``simple`` False: the inertia changed by two at once between
+    the points (not located: the values are those of the point after it)."""
+
+    turns: bool = False
+    simple: bool = True
+
+    def to_dict(self, key: str) -> dict:
+        return {**super().to_dict(key), "turns": self.turns, "simple": self.simple}
+
+    @classmethod
+    def from_dict(cls, data: dict, key: str) -> "Bifurcation":
+        f = Fold.from_dict(data, key)
+        return cls(**{**vars(f), "turns": bool(data.get("turns", False)),
+                      "simple": bool(data.get("simple", True))})
+
+
+@dataclass
 class Maxwell:
     """Parameter value where the lowest-energy equilibrium switches between branches."""
 
@@ -150,6 +172,7 @@ class Branch:
     folds: list = field(default_factory=list)
     stopped: str = ""
     seconds: float = 0.0
+    bifurcations: list = field(default_factory=list)  # Bifurcation points located on it
     states: list = field(default_factory=list)
     nodes: np.ndarray | None = None
     versions: dict = field(default_factory=dict)
@@ -160,6 +183,9 @@ class Branch:
     # with contact (casshell.continuation.contacttrace): the spec, the events, per point
     # the gaps in contact, the total force and the largest pressure; None without
     contact: dict | None = None
+    # a branch traced from a bifurcation of another (casshell.switch_branch): where it
+    # crosses its parent ("from": the parameter, "value", "which", "side"); None else
+    switched: dict | None = None
 
     # ------------------------------------------------------------- access
     def values(self) -> np.ndarray:
@@ -176,8 +202,10 @@ class Branch:
     def pieces(self) -> list[tuple[int, int, int]]:
         """The pieces between folds as (k, first point, last point), ``k`` counting every
         piece, also those of one point: the same k is the same piece on two meshes with
-        the same folds."""
-        cuts = [0] + [f.after for f in self.folds] + [len(self.points)]
+        the same folds.  A bifurcation where the branch turns back in the parameter
+        (``turns``) cuts it like a fold."""
+        cuts = [0] + sorted([f.after for f in self.folds]
+                            + [b.after for b in self.bifurcations if b.turns]) + [len(self.points)]
         return [(k, a, c - 1) for k, (a, c) in enumerate(zip(cuts[:-1], cuts[1:])) if c - 1 >= a]
 
     def segments(self) -> list[tuple[int, int]]:
@@ -191,8 +219,9 @@ class Branch:
     def __repr__(self) -> str:
         v = self.values()
         span = f"{v.min():.4g}..{v.max():.4g}" if len(v) else "no points"
+        bif = f", {len(self.bifurcations)} bifurcations" if self.bifurcations else ""
         return (f"Branch({self.scene.name}, {self.model.name}, {self.param} {span}, "
-                f"n={self.n}, {len(self.points)} points, {len(self.folds)} folds, "
+                f"n={self.n}, {len(self.points)} points, {len(self.folds)} folds{bif}, "
                 f"{self.seconds:.2f} s: {self.stopped})")
 
     # ------------------------------------------------------------- output
@@ -207,8 +236,10 @@ class Branch:
             "method": self.method, "complete": self.complete,
             "points": [p.to_dict(key) for p in self.points],
             "folds": [f.to_dict(key) for f in self.folds], "stopped": self.stopped,
+            "bifurcations": [b.to_dict(key) for b in self.bifurcations],
             "seconds": self.seconds, "versions": dict(self.versions), "options": opts,
             "nodes": None if self.nodes is None else np.asarray(self.nodes),
+            **({} if self.switched is None else {"switched": dict(self.switched)}),
             **({} if self.contact is None else {"contact": {
                 k: v for k, v in self.contact.items() if k != "states"}})})
 
@@ -260,18 +291,22 @@ class Branch:
             folds = [Fold.from_dict(f, key) for f in data.get("folds", [])]
             if any(not 0 < f.after < len(points) for f in folds):
                 raise ValueError("a fold's 'after' is not the index of a point")
+            bifs = [Bifurcation.from_dict(b, key) for b in data.get("bifurcations", [])]
+            if any(not 0 < b.after < len(points) for b in bifs):
+                raise ValueError("a bifurcation's 'after' is not the index of a point")
             derived = tuple(data.get("derived", ()))
             if any(k not in sc.names for k in derived):
                 raise ValueError(f"derived {list(derived)} are not parameters of {sc.name!r}")
             md = _model_of(data["model"], model)
             return cls(scene=sc, model=md, param=key, params=_params(data["params"], sc), n=n,
                        method=str(data.get("method", "arclength")), points=points,
-                       folds=folds, stopped=str(data.get("stopped", "")),
+                       folds=folds, bifurcations=bifs, stopped=str(data.get("stopped", "")),
                        seconds=_num(data.get("seconds", 0.0)),
                        complete=bool(data.get("complete", True)),
                        states=states, nodes=nodes, versions=dict(data.get("versions", {})),
                        options=TraceOptions.from_dict(data.get("options") or {}),
                        derived=derived, contact=data.get("contact"),
+                       switched=data.get("switched"),
                        levels=[cls.from_data(lv, sc, md, source) for lv in data.get("levels", [])])
 
 

@@ -15,6 +15,20 @@ or a turn of the tangent by more than ``max_angle`` (the guard against jumping t
 another branch).  Folds are where the parameter component of the tangent changes sign;
 each is located by the Illinois variant of regula falsi on the arclength, with a
 corrector solve per trial, to ~1e-10 in mu.
+
+Bifurcations (``follow(..., bifurcations=True)``, for systems that give the inertia,
+``negative(state)``, and the eigenvalue of smallest magnitude, ``smallest(state)``, of
+their reduced Hessian): the determinant of the bordered matrix [[J, F_mu], [tau^T]]
+is det J / tau_mu, so it changes sign where the parity of the inertia changes without
+a fold, or where the curve folds without an inertia change (a bifurcated branch
+meeting its parent at a pitchfork).  Both are simple bifurcation points, where a
+second curve crosses.  The first kind is located by regula falsi on the signed
+eigenvalue (-1)^(inertia) |lambda_min|, the second like a fold.  The crossing curve
+leaves along the null vector of the bordered matrix there (:meth:`Continuer.kernel`,
+by inverse iteration), the direction in the null space of [J, F_mu] orthogonal to the
+followed curve; :meth:`Continuer.branch_off` takes the first step along it.  A change
+of the inertia by two at once without a fold (a double eigenvalue) is recorded
+between its points, not located.
 """
 from __future__ import annotations
 
@@ -29,7 +43,8 @@ import scipy.sparse as sps
 from ..discrete.kkt import KKTPoint
 from ..solvers.newton import Acceptance, newton
 
-__all__ = ["Continuer", "State", "ContinuationSystem", "SmallSystem", "FoldState", "Followed"]
+__all__ = ["Continuer", "State", "ContinuationSystem", "SmallSystem", "FoldState",
+           "BifurcationState", "Followed"]
 
 BORDERED_TOL = 1e-7  # componentwise backward error accepted of a bordered solve
 CLEAN_TOL = 1e-12  # a backward error no refinement needs to improve (an elimination far
@@ -52,6 +67,7 @@ class State:
     iterations: int
     seconds: float
     jac: KKTPoint | None = None
+    negative: int | None = None  # the inertia of its reduced Hessian, once computed
     # the factorisation of the Jacobian at the Newton iterate before w (a bordered
     # corrector's), kept only until w's tangent is computed with it (Continuer.tangent)
     near: object | None = field(default=None, repr=False)
@@ -117,9 +133,18 @@ class _SparseFactor:
 
 class SmallSystem:
     """Defaults of the protocol for small systems that provide ``evaluate`` alone: sparse
-    LU, the assembled bordered matrix, acceptance at ``max|F| <= tol``."""
+    LU, the assembled bordered matrix, acceptance at ``max|F| <= tol``; for a symmetric
+    J (a gradient system, F = grad E), its inertia and its eigenvalue of smallest
+    magnitude by a dense eigensolver."""
 
     tol = 1e-10
+
+    def negative(self, st):
+        return int(np.sum(np.linalg.eigvalsh(sps.csc_matrix(st.kkt.J).toarray()) < 0))
+
+    def smallest(self, st):
+        ev = np.linalg.eigvalsh(sps.csc_matrix(st.kkt.J).toarray())
+        return float(ev[np.argmin(np.abs(ev))])
 
     def residual(self, w):
         return self.evaluate(w, derivative=False)
@@ -146,14 +171,32 @@ class FoldState:
 
 
 @dataclass
+class BifurcationState:
+    """A bifurcation located between two points of a followed curve: the index of the
+    state just after it, its state and the followed curve's tangent there (at the
+    point before it: the tangent is ill-determined at the bifurcation itself);
+    ``turns``: the followed curve folds there (it is the crossing one's parent);
+    ``simple``: False for an inertia change by two, which is not located (``state`` is
+    then the point after it)."""
+
+    after: int
+    state: State
+    tangent: np.ndarray
+    turns: bool = False
+    simple: bool = True
+
+
+@dataclass
 class Followed:
-    """The states of a followed curve, their tangents, the folds and why it ended
-    (``"reached"`` if at the stop value)."""
+    """The states of a followed curve, their tangents, the folds, the bifurcations
+    (with ``bifurcations=True``) and why it ended (``"reached"`` if at the stop
+    value)."""
 
     states: list = field(default_factory=list)
     tangents: list = field(default_factory=list)
     folds: list = field(default_factory=list)
     reason: str = ""
+    bifurcations: list = field(default_factory=list)
 
 
 class Continuer:
@@ -389,27 +432,139 @@ class Continuer:
                 side = 1
         return best
 
+    def negative(self, st: State) -> int:
+        """The inertia of st's reduced Hessian (the system's ``negative``), kept on st."""
+        if st.negative is None:
+            st.negative = int(self.system.negative(st))
+        return st.negative
+
+    def locate_bifurcation(self, st: State, tau: np.ndarray, ds: float,
+                           tol: float = 1e-10) -> State | None:
+        """The bifurcation between st (arclength 0) and the accepted point at ds where
+        the parity of the inertia differs: the zero of (-1)^(inertia - inertia(st))
+        |lambda_min| (continuous, lambda_min crossing zero there), by the Illinois
+        variant of regula falsi; the corrected trial of smallest |lambda_min|.  The
+        bordered systems are singular at the bifurcation itself, so the bracket stops
+        at ``tol`` (relative to ds) or when a corrector fails."""
+        n0 = self.negative(st)
+
+        def test(c, nudge=0.0):
+            sc = self.correct(st.w + c * tau, st.w, tau, c)
+            if sc is None and nudge:  # on the bifurcation itself (singular): just beside it
+                return test(c + nudge)
+            if sc is None:
+                return None, math.nan
+            sign = 1.0 if (self.negative(sc) - n0) % 2 == 0 else -1.0
+            return sc, sign * abs(float(self.system.smallest(sc)))
+
+        a, fa = 0.0, abs(float(self.system.smallest(self.full(st))))
+        b = ds
+        sb, fb = test(b)
+        if sb is None or not fb < 0:
+            return None
+        best, fbest = sb, abs(fb)
+        ends = {1.0: (st, fa), -1.0: (sb, fb)}  # the latest trial on either side
+        side = 0
+        for _ in range(60):
+            c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
+            if not (min(a, b) < c < max(a, b)):
+                c = 0.5 * (a + b)
+            sc, fc = test(c, 1e-6 * (b - a))
+            if sc is None:  # inside the singular neighbourhood: interpolate the bracket
+                return self._between(ends, best)
+            ends[1.0 if fc > 0 else -1.0] = (sc, fc)
+            if abs(fc) < fbest:
+                best, fbest = sc, abs(fc)
+            if fc == 0.0 or abs(b - a) < tol * max(1.0, abs(ds)):
+                break
+            if (fc > 0) == (fb > 0):
+                b, fb = c, fc
+                if side == -1:
+                    fa *= 0.5
+                side = -1
+            else:
+                a, fa = c, fc
+                if side == 1:
+                    fb *= 0.5
+                side = 1
+        return best
+
+    def _between(self, ends: dict, best: State) -> State:
+        """The zero of the test function interpolated linearly between the last
+        trials either side of it, where the corrector cannot converge nearer (its
+        residual is second order in their distance); ``best`` if that point is not
+        accepted."""
+        (sp, fp), (sn, fn) = ends[1.0], ends[-1.0]
+        t = fp / (fp - fn)
+        w = sp.w + t * (sn.w - sp.w)
+        P = self.system.evaluate(w, True)
+        if not self.system.check(w, P, floor=False).ok:
+            return best
+        return State(w, P, 0, 0.0)
+
+    def kernel(self, st: State, tau: np.ndarray, iterations: int = 4) -> tuple[np.ndarray, float]:
+        """The direction a crossing curve leaves a bifurcation st along: the null vector
+        of the bordered matrix [[J, F_mu], [W tau]] (tau the followed curve's tangent),
+        by inverse iteration with a sparse LU, W-orthogonal to tau and of unit W-norm;
+        and its residual |B phi|_inf / |B|_1 (small at a bifurcation)."""
+        import scipy.sparse.linalg as spla
+
+        P = self.full(st).kkt
+        B = sps.csc_matrix(self.system.bordered(P, self.W * tau))
+        lu = spla.splu(B)
+        v = np.random.default_rng(0).standard_normal(B.shape[0])
+        for _ in range(iterations):
+            v = lu.solve(v / np.linalg.norm(v))
+        v = v - float(v @ (self.W * tau)) * tau
+        v /= math.sqrt(float(v @ (self.W * v)))
+        norm = float(abs(B).sum(axis=0).max())
+        return v, float(np.max(np.abs(B @ v)) / (norm * np.max(np.abs(v))))
+
+    def branch_off(self, st: State, phi: np.ndarray, ds: float) -> State | None:
+        """The first point of the curve crossing at the bifurcation st in direction phi
+        (:meth:`kernel`): the corrector on the hyperplane <W phi, w - w_st> = ds from
+        the predictor w_st + ds phi; None if it fails or lands farther from the
+        predictor than 10 ds (a crossing curve at more than 84 degrees to phi: another
+        curve)."""
+        new = self.correct(st.w + ds * phi, st.w, phi, ds)
+        if new is None:
+            return None
+        off = new.w - (st.w + ds * phi)
+        if math.sqrt(float(off @ (self.W * off))) > 10 * abs(ds):
+            return None
+        return new
+
     def follow(self, st: State, direction: float, start: float, stop: float, *,
                step: float, max_step: float, min_step: float, max_points: int,
-               max_angle: float, on_point=None, orient: np.ndarray | None = None) -> Followed:
+               max_angle: float, on_point=None, orient: np.ndarray | None = None,
+               bifurcations: bool = False, before: tuple | None = None,
+               natural: bool = True) -> Followed:
         """Pseudo-arclength continuation from st towards ``stop``.  ``on_point(state,
         tangent, followed)`` is called at every accepted point (not the first, nor the
         end point at ``stop``); a true return value (a reason) stops the curve there.
         ``orient``: the direction the first tangent is oriented along (default the
-        parameter's ``direction``; a curve continued past a fold needs its own)."""
+        parameter's ``direction``; a curve continued past a fold needs its own).
+        ``bifurcations``: detect and locate bifurcations (module docstring; the system
+        gives ``negative`` and ``smallest``).  ``before``: (state, tangent) of a point
+        that precedes st on the curve (the bifurcation a crossing curve starts at), the
+        first of the followed states.  ``natural=False``: every step by arclength (a
+        branch born at a pitchfork that ends at another is steep in the parameter
+        there, and a step at a fixed parameter past its end lands on the parent)."""
         span = abs(stop - start)
         cos_min = math.cos(math.radians(max_angle))
         tau = self.tangent(self.full(st), direction * self.unit_mu() if orient is None else orient)
-        out = Followed([st], [tau])
+        out = Followed([st], [tau]) if before is None else Followed([before[0], st], [before[1], tau])
         ds = step
         root_w = math.sqrt(self.W[-1])
         reach = 0.0  # the farthest the branch has got from start towards stop
         curvature, exact = None, True  # d tau / ds of the last step; whether tau is exact
+        natural_steps = natural
         while True:
             if len(out.states) >= max_points:
                 out.reason = f"stopped after max_points={max_points} points"
                 break
-            natural = abs(tau[-1]) * root_w > NATURAL_SHARE and len(out.states) >= 2
+            natural = (natural_steps and abs(tau[-1]) * root_w > NATURAL_SHARE
+                       and len(out.states) >= 2)
             if natural:  # steep in the parameter: a step at the next value, no bordering
                 mu = float(st.w[-1] + ds * tau[-1])
                 if (mu - stop) * direction >= 0:
@@ -457,10 +612,13 @@ class Continuer:
                     out.reason = f"could not converge at the end value {stop:g}"
                     break
                 continue
-            if tau[-1] != 0 and np.sign(tau_new[-1]) != np.sign(tau[-1]):
+            folded = tau[-1] != 0 and np.sign(tau_new[-1]) != np.sign(tau[-1])
+            if folded:
                 found = self.locate_fold(st, tau, ds, tau_new)
                 if found is not None:
                     out.folds.append(FoldState(len(out.states), found[0], found[1]))
+            if bifurcations:
+                self._bifurcation(st, tau, ds, new, tau_new, folded, out)
             out.states.append(new)
             out.tangents.append(tau_new)
             if on_point is not None:
@@ -482,6 +640,28 @@ class Continuer:
             elif new.iterations >= 6:
                 ds *= 0.7
         return out
+
+
+    def _bifurcation(self, st: State, tau: np.ndarray, ds: float, new: State,
+                     tau_new: np.ndarray, folded: bool, out: Followed) -> None:
+        """Record a bifurcation between st and new (module docstring): the parity of
+        the inertia changes without a fold, or a fold leaves the inertia unchanged (that
+        fold is then this bifurcation, not a fold)."""
+        before, after = self.negative(st), self.negative(new)
+        if before < 0 or after < 0:  # undetermined inertia: no verdict
+            return
+        odd = (after - before) % 2 == 1
+        here = len(out.states)
+        if folded and not odd:
+            if out.folds and out.folds[-1].after == here:
+                fs = out.folds.pop()
+                out.bifurcations.append(BifurcationState(here, fs.state, tau, turns=True))
+        elif odd and not folded:
+            found = self.locate_bifurcation(st, tau, ds)
+            if found is not None:
+                out.bifurcations.append(BifurcationState(here, found, tau))
+        elif after != before and not folded:  # by two at once: recorded, not located
+            out.bifurcations.append(BifurcationState(here, new, tau, simple=False))
 
 
 class _Memo:

@@ -23,7 +23,12 @@ solved on n by Newton from its interpolation.  The starts: the undeformed shape 
 solutions; then, for every solution found, the points a fraction :data:`BETWEEN` of
 the way to each solution found before it (where a saddle between two minima lies), and
 the solution moved by ``eps (z0 - r)`` towards (eps > 0) or away from the undeformed
-shape ``z0`` for each eps of :data:`PERTURBATIONS`.  Every
+shape ``z0`` for each eps of :data:`PERTURBATIONS`; and, first, an unstable solution
+moved either way along the unstable mode of an index-1 saddle (by :data:`MODE_STEPS`
+in the metric: down both sides of it, towards the minima it separates, which also
+breaks a symmetry that every other start shares: Newton's method keeps a symmetric
+start symmetric, and the mirror-image pair of a broken symmetry is reached only from
+the symmetric saddle's antisymmetric unstable mode).  Every
 converged deflated iterate is polished by plain Newton (casshell's acceptance rule),
 kept if it is not a solution already found, solved on n from its interpolation and
 again on the nested meshes n/2 and n/4 from the restriction of that, extrapolated like :func:`casshell.solve` with error bars,
@@ -57,6 +62,7 @@ POWER = 1.0  # p of the deflation operator
 SHIFT = 1.0  # sigma: M -> 1 far from the known solutions
 PERTURBATIONS = (0.05, -0.05, 0.2, -0.2, 0.3, -0.3, 0.5, 1.5)
 BETWEEN = (0.5, 0.25, 0.75)  # starts on the way between two solutions found
+MODE_STEPS = (0.05, -0.05)  # starts along an unstable solution's unstable modes (W-norm)
 MAX_STALLS = 10  # steps a deflated run may take without decreasing its merit
 SAME_SOLUTION = 1e-6  # W-distance below which a polished solution is a known one
 
@@ -199,10 +205,11 @@ class _Deflated:
 
 
 def deflated_search(defl: _Deflated, starts, polish, reference: np.ndarray, *,
-                    max_iter: int, max_solves: int):
+                    max_iter: int, max_solves: int, modes=None):
     """Deflated Newton runs from ``starts`` [(tag, z)] and from the points the solutions
-    found suggest (module docstring: between them, and moved towards or away from
-    ``reference``), each converged iterate polished by ``polish(z) -> z or None`` and
+    found suggest (module docstring: between them, moved towards or away from
+    ``reference``, and, with ``modes(z) -> [v, ...]``, along the unstable modes of an
+    unstable one), each converged iterate polished by ``polish(z) -> z or None`` and
     deflated: ([(tag, iterations, z)] of the new solutions, starts tried, runs, Newton
     iterations, starts left unexplored when the budget of ``max_solves`` runs ran out)."""
     queue = list(starts)
@@ -232,6 +239,10 @@ def deflated_search(defl: _Deflated, starts, polish, reference: np.ndarray, *,
                     queue.append((f"{u:g} of the way from solution {k} to {j + 1}",
                                   zs + u * (r - zs)))
             solutions.append(zs)
+            for i, v in enumerate(modes(zs) if modes is not None else ()):
+                for eps in MODE_STEPS:  # down either side of a saddle's unstable mode
+                    queue.insert(0, (f"solution {k} moved {eps:+g} along its unstable mode "
+                                     f"{i + 1}", zs + eps * v))
             for eps in PERTURBATIONS:
                 queue.append((f"solution {k} moved {eps:+g} towards the undeformed shape",
                               zs + eps * (reference - zs)))
@@ -288,7 +299,8 @@ def equilibria(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
         return None if st is None else st.w[:-1]
 
     hits, starts, solves, iterations, unexplored = deflated_search(
-        defl, [("undeformed", z0)], polish, z0, max_iter=max_iter, max_solves=max_solves)
+        defl, [("undeformed", z0)], polish, z0, max_iter=max_iter, max_solves=max_solves,
+        modes=lambda z: _unstable_modes(srch, z, mu))
     for tag, its, zs in hits:
         st = srch.state_at(srch.x_of_w(np.append(zs, mu)), srch.kkt.z.multipliers(zs), mu)
         st_n = st if search is systems[0] else _prolonged(search, systems[0], st, mu)
@@ -314,6 +326,25 @@ def equilibria(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
                       versions=versions(), states=states, unexplored=unexplored,
                       options={"levels": levels, "max_iter": max_iter,
                                "max_solves": max_solves})
+
+
+def _unstable_modes(system: ShellSystem, z: np.ndarray, mu: float) -> list[np.ndarray]:
+    """The unstable mode of the solution z if it is an index-1 saddle (the eigenvector of
+    the negative eigenvalue of its reduced Hessian,
+    :func:`casshell.linalg.inertia.negative_modes`), as a direction in z (multipliers
+    unchanged) of unit W-norm, the metric of the search; none otherwise."""
+    from ..linalg.inertia import negative_modes
+
+    P = system.evaluate(np.append(z, mu), derivative=False)
+    out = []
+    modes = negative_modes(P.J, system.nf, system.mass())
+    for v in modes if len(modes) == 1 else ():  # an index-1 saddle's
+        dz = np.zeros_like(z)
+        dz[:system.nf] = v
+        norm = math.sqrt(float(dz @ (system.W[:-1] * dz)))
+        if norm > 0:
+            out.append(dz / norm)
+    return out
 
 
 def _prolonged(search, finest, st, mu: float):

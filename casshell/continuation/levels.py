@@ -171,6 +171,32 @@ class LevelSystem:
         return found[0], self.level(found[0])
 
 
+    def bifurcation(self, w0: np.ndarray, mu0: float, d0: float, turns: bool) -> tuple[State, Level] | None:
+        """The bifurcation of this mesh near (mu0, d0) from the restricted state w0: one
+        where the branch folds (``turns``) as a fold (:meth:`fold`); else between two
+        solves at values mu0 -+ delta (delta growing from 1e-4 to 3e-2 times
+        max(1, |mu0|) until the parity of their inertia differs), located as on the
+        finest mesh (:meth:`Continuer.locate_bifurcation`)."""
+        if turns:
+            return self.fold(w0, mu0, d0)
+        cont = self.cont
+        for delta in (1e-4, 1e-3, 1e-2, 3e-2):
+            h = delta * max(1.0, abs(mu0))
+            a, b = self.at_value(w0, mu0 - h), self.at_value(w0, mu0 + h)
+            if a is None or b is None:
+                return None
+            if (cont.negative(a) - cont.negative(b)) % 2 == 1:
+                break
+        else:
+            return None
+        chord = b.w - a.w
+        ta = cont.tangent(cont.full(a), chord)
+        found = cont.locate_bifurcation(a, ta, math.sqrt(float(chord @ (cont.W * chord))))
+        if found is None:
+            return None
+        return found, self.level(found)
+
+
 def nested_systems(fine: ShellSystem, levels: int) -> list[LevelSystem]:
     """The level systems of the meshes n, n/2, ... (up to ``levels``), stopping at a mesh
     that does not resolve the scene's steps (no extrapolation level there)."""
@@ -211,14 +237,14 @@ def _match(lv: LevelSystem, restricted: np.ndarray, fine: Level, by_d: bool, pre
 
 
 def extrapolate_branch(br: Branch, systems: list[LevelSystem], tangents: list,
-                       fold_states: list, span: float) -> Branch:
-    """Re-solve the finest branch's points and folds on the coarse levels, keep those as
-    one-mesh branches in ``br.levels``, and replace the branch's values by the
-    extrapolated ones (the finest mesh's in ``*_mesh``)."""
+                       fold_states: list, span: float, bifurcation_states: list = ()) -> Branch:
+    """Re-solve the finest branch's points, folds and bifurcations on the coarse levels,
+    keep those as one-mesh branches in ``br.levels``, and replace the branch's values
+    by the extrapolated ones (the finest mesh's in ``*_mesh``)."""
     fine_sys = systems[0].system
     coarse = systems[1:]
     level_branches = [replace(br, n=lv.n, nodes=lv.system.nodes, points=[], folds=[], states=[],
-                              levels=[]) for lv in coarse]
+                              levels=[], bifurcations=[]) for lv in coarse]
     points = []
     prev = [None] * len(coarse)
     matched: list[list[int]] = [[] for _ in coarse]  # the points each level has
@@ -269,8 +295,29 @@ def extrapolate_branch(br: Branch, systems: list[LevelSystem], tangents: list,
         folds.append(Fold(best_value(fine, err), d, energy, f.after, f.n_negative, error=err,
                           value_mesh=f.value, d_mesh=f.d, energy_mesh=f.energy,
                           min_eig=f.min_eig))
-    br.points, br.folds = points, folds
-    br.levels = level_branches if ok and all(len(lb.folds) == len(br.folds) for lb in level_branches) else []
+    bifurcations = []
+    for b, bst in zip(br.bifurcations, bifurcation_states):
+        x, lam = fine_sys.x_of(bst), fine_sys.kkt.z.multipliers(bst.w[:-1])
+        fine = Level(br.n, b.energy, b.d, fine_sys.disc.split(x).psit, b.value)
+        lv_levels = []
+        for lv, lb in zip(coarse, level_branches) if b.simple else ():
+            found = lv.bifurcation(lv.restrict(x, lam), b.value, b.d, b.turns)
+            if found is None:
+                break
+            lev = found[1]
+            lv_levels.append(lev)
+            lb.bifurcations.append(replace(b, value=lev.value, d=lev.d, energy=lev.energy,
+                                           value_mesh=lev.value, d_mesh=lev.d,
+                                           energy_mesh=lev.energy, error=ErrorEstimate()))
+        energy, d, err, _ = estimate(fine, *(lv_levels + [None, None])[:2])
+        if err.method == "romberg-3" and b.turns:
+            err = replace(err, d=_fold_d_bar(fine, lv_levels))
+        bifurcations.append(replace(b, value=best_value(fine, err), d=d, energy=energy, error=err,
+                                    value_mesh=b.value, d_mesh=b.d, energy_mesh=b.energy))
+    br.points, br.folds, br.bifurcations = points, folds, bifurcations
+    br.levels = level_branches if ok and all(
+        len(lb.folds) == len(br.folds) and len(lb.bifurcations) == len(br.bifurcations)
+        for lb in level_branches) else []
     return br
 
 

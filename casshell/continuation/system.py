@@ -160,6 +160,16 @@ class ShellSystem:
         fixed parameter)."""
         return st.jac if st.jac is not None else st.kkt
 
+    def negative(self, st: State) -> int:
+        """The number of negative eigenvalues of the reduced Hessian at st (-1:
+        undetermined)."""
+        return self.kkt.negative_curvature(self.jacobian_point(st))
+
+    def smallest(self, st: State) -> float:
+        """The eigenvalue of smallest magnitude of the reduced Hessian at st (the
+        continuation core's bifurcation test, :meth:`min_eig`)."""
+        return self.min_eig(st)
+
     def min_eig(self, st: State) -> float:
         """The smallest eigenvalue of the reduced Hessian at st, in the mass metric."""
         P = self.jacobian_point(st)
@@ -175,7 +185,7 @@ class ShellSystem:
         no error bar) and its (x, lam)."""
         x = self.x_of(st)
         q = evaluate_state(self.disc, self.nodes, self.pvec(st.w[-1]), x)
-        nneg = self.kkt.negative_curvature(self.jacobian_point(st))
+        nneg = self.negative(st) if st.negative is None else st.negative
         mineig = self.min_eig(st) if eigenvalues else math.nan
         stationarity = self.kkt.stationarity(st.kkt)[0] if st.kkt.cells is not None else math.nan
         pt = BranchPoint(value=float(st.w[-1]), value_mesh=float(st.w[-1]), energy=q.energy,

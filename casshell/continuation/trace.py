@@ -31,7 +31,7 @@ from ..problem.scenes import get_scene
 from ..results import versions
 from ..solvers.cascade import DEFAULT_N, check_n
 from ..solvers.newton import accept, turning
-from .branch import Branch, Fold
+from .branch import Bifurcation, Branch, Fold
 from .core import Continuer, Followed
 from .levels import extrapolate_branch, nested_systems
 from .system import ShellSystem
@@ -423,15 +423,27 @@ def _start_state(system: ShellSystem, cont: Continuer, origin: _Origin | None, s
 
 
 def _trace_arclength(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_msg,
-                     derived=(), origin=None, stop_when=()):
+                     derived=(), origin=None, stop_when=(), crossing=None, nodes=None):
+    """Pseudo-arclength trace from the undeformed shape, from ``origin``, or along the
+    branch crossing at a bifurcation: ``crossing`` = (bifurcation state, the direction
+    phi it leaves along, its first state) on the mesh ``nodes``
+    (:mod:`casshell.continuation.switching`; the trace then starts at the bifurcation,
+    at ``start``, and stops at its next one)."""
     t_start = time.perf_counter()
     span = abs(stop - start)
     direction = 1.0 if stop > start else -1.0
-    nodes = origin.nodes if origin is not None and len(origin.nodes) == n + 1 else None
+    if nodes is None and origin is not None and len(origin.nodes) == n + 1:
+        nodes = origin.nodes
     system = ShellSystem(sc, md, param, p0, n, o.mesh, nodes=nodes, derived=derived)
     cont = Continuer(system, mu_scale=span)
     br = _new_branch(sc, md, param, p0, n, o, system)
-    st = _start_state(system, cont, origin, start)
+    orient = before = None
+    if crossing is None:
+        st = _start_state(system, cont, origin, start)
+    else:
+        bp, phi, st = crossing
+        before, orient = (bp, phi), st.w - bp.w
+    stop_at_bifurcation = crossing is not None
     start_seconds = time.perf_counter() - t_start
     near_fold = set()
     clock = [time.perf_counter()]
@@ -452,10 +464,23 @@ def _trace_arclength(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_m
                                              br.points[fs.after].n_negative),
                                  min_eig=fp.min_eig))
             near_fold.update((fs.after - 1, fs.after))
+        for bs in fol.bifurcations[len(br.bifurcations):]:
+            if bs.after >= len(br.points):
+                break
+            bp, _ = system.point(bs.state, bs.tangent, eigenvalues=True)
+            br.bifurcations.append(Bifurcation(
+                value=bp.value, d=bp.d, energy=bp.energy, after=bs.after,
+                n_negative=(br.points[bs.after - 1].n_negative, br.points[bs.after].n_negative),
+                min_eig=bp.min_eig, turns=bs.turns, simple=bs.simple))
+            if stop_at_bifurcation:
+                return f"reached a bifurcation at {param} = {bp.value:.8g}"
+        return None
 
     with Progress(f"trace {param}", start, stop, o.progress) as bar:
         def on_point(state, tau, fol):
-            add_points(fol)
+            reason = add_points(fol)
+            if reason:
+                return reason
             bar.update(float(state.w[-1]), f"{len(br.points)} points, {len(br.folds)} folds")
             for ev in stop_when:
                 reason = ev(br.points[-1], br)
@@ -466,14 +491,16 @@ def _trace_arclength(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_m
         fol = cont.follow(
             st, direction, start, stop, step=o.step if o.step is not None else 0.01,
             max_step=o.max_step if o.max_step is not None else 0.04, min_step=o.min_step,
-            max_points=o.max_points, max_angle=o.max_angle, on_point=on_point)
+            max_points=o.max_points, max_angle=o.max_angle, on_point=on_point,
+            bifurcations=True, orient=orient, before=before, natural=crossing is None)
         add_points(fol)
         if not o.eigenvalues:  # the smallest eigenvalue where it tells most: beside folds
             for i in sorted(near_fold):
                 br.points[i].min_eig = system.min_eig(fol.states[i])
         if o.nested_levels > 1:
             extrapolate_branch(br, nested_systems(system, o.nested_levels), fol.tangents,
-                               [(fs.state, fs.tangent) for fs in fol.folds[:len(br.folds)]], span)
+                               [(fs.state, fs.tangent) for fs in fol.folds[:len(br.folds)]], span,
+                               [bs.state for bs in fol.bifurcations[:len(br.bifurcations)]])
         if not o.shapes:
             br.states = []
             for lv in br.levels:

@@ -11,7 +11,7 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sps
 
-__all__ = ["Inertia", "reduced_inertia", "smallest_reduced_eigenvalue"]
+__all__ = ["Inertia", "reduced_inertia", "smallest_reduced_eigenvalue", "negative_modes"]
 
 
 class Inertia:
@@ -78,3 +78,28 @@ def smallest_reduced_eigenvalue(J: sps.spmatrix, nf: int, lu=None, iterations: i
             break
         lam_old = lam
     return lam
+
+
+def negative_modes(J: sps.spmatrix, nf: int, mass: np.ndarray | None = None) -> list[np.ndarray]:
+    """The eigenvectors of the negative eigenvalues of the reduced Hessian of the KKT
+    matrix J = [[H, A^T], [A, 0]] (first nf unknowns) in the metric ``mass``, as
+    vectors of the nf unknowns, most negative first, of unit mass norm: dense, with an
+    orthonormal null-space basis Z of A from its SVD (for the moderate sizes of a
+    deflated search's mesh)."""
+    import scipy.linalg as sla
+
+    Jd = sps.csr_matrix(J)
+    H = Jd[:nf, :nf].toarray()
+    A = Jd[nf:, :nf].toarray()
+    M = np.ones(nf) if mass is None else np.asarray(mass, dtype=float)
+    Z = sla.null_space(A) if A.shape[0] else np.eye(nf)
+    if Z.shape[1] == 0:
+        return []
+    Hr = Z.T @ H @ Z
+    Mr = Z.T @ (M[:, None] * Z)
+    lam, Y = sla.eigh(0.5 * (Hr + Hr.T), Mr)
+    out = []
+    for i in np.nonzero(lam < 0)[0]:
+        v = Z @ Y[:, i]
+        out.append(v / np.sqrt(v @ (M * v)))
+    return out

@@ -4,11 +4,12 @@ from __future__ import annotations
 from ...errors import InputError
 from ..scene import Scene
 from .sphere import sphere, sphere_exact
+from .twocap import two_cap
 from .volvox import volvox
 
-__all__ = ["SCENES", "get_scene", "sphere", "sphere_exact", "volvox"]
+__all__ = ["SCENES", "get_scene", "sphere", "sphere_exact", "two_cap", "volvox"]
 
-SCENES: dict[str, Scene] = {sc.name: sc for sc in (sphere, volvox)}
+SCENES: dict[str, Scene] = {sc.name: sc for sc in (sphere, volvox, two_cap)}
 
 
 def get_scene(scene: str | Scene) -> Scene:
