@@ -122,10 +122,9 @@ def test_the_symmetric_branch_of_the_two_cap_shell_has_two_pitchforks(symmetric)
         assert abs(bif.min_eig) < 1e-8
         assert bif.error.method.startswith("richardson") and 0 < bif.error.value < 1e-2
     assert all(p.n_negative == (1 if a.after <= i < b.after else 0) for i, p in enumerate(br.points))
-    x, _ = br.states[a.after]  # the symmetric branch is mirror-symmetric
-    rt = casshell.Solution  # noqa: F841 (the layout's split below)
     from casshell.discrete.layout import Layout
 
+    x, _ = br.states[a.after]  # the symmetric branch is mirror-symmetric
     u = Layout(br.n).split(x)
     assert np.max(np.abs(u.rt - u.rt[::-1])) < 1e-9
 
