@@ -64,12 +64,12 @@ def test_a_bifurcation_on_a_known_branch_is_located_and_the_crossing_branch_foll
     cont, fol = _follow(system, [0.0, -1.0], -1.0, 1.0)
     assert fol.reason == "reached" and not fol.folds
     (b,) = fol.bifurcations
-    assert b.simple and not b.turns
+    assert b.located and not b.turns
     assert abs(b.state.w[1]) < 1e-9 and abs(b.state.w[0]) < 1e-12  # at mu = 0
     phi, residual = cont.kernel(b.state, b.tangent)
     assert residual < 1e-9 and abs(phi[1]) < 1e-9 and abs(abs(phi[0]) - 1) < 1e-9
     ends = set()
-    for side in (1.0, -1.0):
+    for side in (phi[0], -phi[0]):  # towards x > 0, then x < 0
         first = cont.branch_off(b.state, side * phi, 0.05)
         assert first is not None and abs(first.w[0]) > 0.01  # off the parent
         stop = 1.0 if first.w[1] > b.state.w[1] else -1.0
@@ -101,14 +101,23 @@ def test_a_fold_is_a_fold_and_a_pitchfork_met_from_its_bifurcated_branch_is_a_bi
     assert b.turns and abs(b.state.w[1]) < 1e-6 and abs(b.state.w[0]) < 1e-3
 
 
+def test_a_bifurcation_in_the_last_step_to_the_stop_value_is_recorded():
+    _, fol = _follow(Pitchfork(), [0.0, -1.0], -1.0, 0.02)
+    assert fol.reason == "reached"
+    (b,) = fol.bifurcations
+    assert abs(b.state.w[1]) < 1e-9
+
+
 @pytest.fixture(scope="module")
 def symmetric():
     """The two-cap shell's symmetric branch, classical, w = 1 (n = 240, two levels), in
     the contact-free model: a test of the numerics of a broken symmetry (its shapes
     there overlap across the thickness, min_gap -0.2, and past the second pitchfork the
     midline crosses itself, so contact would change the physics)."""
-    return casshell.trace("two-cap", "classical", "k", 0.0, 6.0, n=240, w=1.0, contact=False,
-                          progress=False)
+    # (steps of at most 0.005 of the span, 0.025 in k: the unstable window is 0.08 wide,
+    # and bifurcations in one step would cancel)
+    return casshell.trace("two-cap", "classical", "k", 0.0, 5.0, n=240, w=1.0, contact=False,
+                          progress=False, max_step=0.005)
 
 
 def test_the_symmetric_branch_of_the_two_cap_shell_has_two_pitchforks(symmetric):
@@ -116,7 +125,7 @@ def test_the_symmetric_branch_of_the_two_cap_shell_has_two_pitchforks(symmetric)
     assert br.complete and not br.folds
     a, b = br.bifurcations
     assert a.n_negative == (0, 1) and b.n_negative == (1, 0)
-    assert not a.turns and not b.turns and a.simple and b.simple
+    assert not a.turns and not b.turns and a.located and b.located
     assert 3.9 < a.value < b.value < 4.1
     for bif in (a, b):  # the reduced Hessian is singular there
         assert abs(bif.min_eig) < 1e-8
@@ -132,8 +141,10 @@ def test_the_symmetric_branch_of_the_two_cap_shell_has_two_pitchforks(symmetric)
 def test_switching_at_the_first_pitchfork_follows_the_asymmetric_branch_to_the_second(symmetric):
     """The branch born at the first pitchfork is asymmetric and stable, its two sides are
     mirror images of each other, and it meets the symmetric branch again at the second
-    pitchfork (located there as its turning bifurcation, at the parent's k to 1e-7); the
-    deflated search at a k between them finds the same three equilibria."""
+    pitchfork (located there as its turning bifurcation, at the parent's k to 2e-7:
+    measured 9e-8, the location of a turn at a pitchfork stopping short of it, as on the
+    test problem); its first point has the parent's extrapolated values; the deflated
+    search at a k between them finds the same three equilibria."""
     from casshell.discrete.layout import Layout
 
     br = symmetric
@@ -144,8 +155,9 @@ def test_switching_at_the_first_pitchfork_follows_the_asymmetric_branch_to_the_s
         assert s.switched["value"] == a.value and s.switched["null_residual"] < 1e-10
         (end,) = s.bifurcations
         assert end.turns and end.n_negative == (0, 0)
-        assert abs(end.value_mesh - b.value_mesh) < 1e-7
+        assert abs(end.value_mesh - b.value_mesh) < 2e-7
         assert abs(s.points[0].value_mesh - a.value_mesh) < 1e-9
+        assert s.points[0].value == a.value and s.points[0].error.value == a.error.value
         inner = s.points[1:end.after]
         assert inner and all(p.n_negative == 0 for p in inner)
     u, v = (Layout(s.n).split(s.states[len(s.points) // 2][0]) for s in sides)
@@ -175,3 +187,10 @@ def test_switch_branch_refuses_what_it_cannot_do(symmetric):
         casshell.switch_branch(symmetric, 0, side=0)
     with pytest.raises(InputError, match="unknown argument"):
         casshell.switch_branch(symmetric, 0, w=0.5)
+    with pytest.raises(InputError, match="TraceOptions"):
+        casshell.switch_branch(symmetric, 0, options={"step": 0.01})
+    with pytest.raises(InputError, match="not beyond"):
+        casshell.switch_branch(symmetric, np.int64(0), stop=3.0)
+    child = casshell.switch_branch(symmetric, 0, 1, levels=1)
+    with pytest.raises(InputError, match="turns back"):
+        casshell.switch_branch(child, 0)

@@ -120,20 +120,21 @@ class Bifurcation(Fold):
     inertia changes without a fold, a symmetry-breaking or transcritical point; or,
     with ``turns``, the branch folds without an inertia change: it meets its parent
     branch at a pitchfork).  ``after``, ``n_negative``, the values and error bars as
-    for a :class:`Fold`; ``simple`` False: the inertia changed by two at once between
-    the points (not located: the values are those of the point after it)."""
+    for a :class:`Fold`; ``located`` False: only known to lie between the points (the
+    inertia changed by two at once, or its location failed): the values are those of
+    the point after it."""
 
     turns: bool = False
-    simple: bool = True
+    located: bool = True
 
     def to_dict(self, key: str) -> dict:
-        return {**super().to_dict(key), "turns": self.turns, "simple": self.simple}
+        return {**super().to_dict(key), "turns": self.turns, "located": self.located}
 
     @classmethod
     def from_dict(cls, data: dict, key: str) -> "Bifurcation":
         f = Fold.from_dict(data, key)
         return cls(**{**vars(f), "turns": bool(data.get("turns", False)),
-                      "simple": bool(data.get("simple", True))})
+                      "located": bool(data.get("located", True))})
 
 
 @dataclass

@@ -21,7 +21,9 @@ Bifurcations (``follow(..., bifurcations=True)``, for systems that give the iner
 their reduced Hessian): the determinant of the bordered matrix [[J, F_mu], [tau^T]]
 is det J / tau_mu, so it changes sign where the parity of the inertia changes without
 a fold, or where the curve folds without an inertia change (a bifurcated branch
-meeting its parent at a pitchfork).  Both are simple bifurcation points, where a
+meeting its parent at a pitchfork).  Only the ends of each step are compared: two
+bifurcations within one step cancel and are not seen (``max_step`` bounds the
+window that can hide them).  Both are simple bifurcation points, where a
 second curve crosses.  The first kind is located by regula falsi on the signed
 eigenvalue (-1)^(inertia) |lambda_min|, the second like a fold.  The crossing curve
 leaves along the null vector of the bordered matrix there (:meth:`Continuer.kernel`,
@@ -176,14 +178,15 @@ class BifurcationState:
     state just after it, its state and the followed curve's tangent there (at the
     point before it: the tangent is ill-determined at the bifurcation itself);
     ``turns``: the followed curve folds there (it is the crossing one's parent);
-    ``simple``: False for an inertia change by two, which is not located (``state`` is
-    then the point after it)."""
+    ``located``: False where it is only known to lie between the two points (an
+    inertia change by two at once, or a location that failed; ``state`` is then the
+    point after it)."""
 
     after: int
     state: State
     tangent: np.ndarray
     turns: bool = False
-    simple: bool = True
+    located: bool = True
 
 
 @dataclass
@@ -603,8 +606,13 @@ class Continuer:
             if (mu_new - stop) * direction >= 0:  # past the end: finish exactly at stop
                 end = self.fixed(st, stop)
                 if end is not None:
+                    tau_end = self.tangent(end, tau)
+                    if bifurcations:
+                        dw = end.w - st.w
+                        self._bifurcation(st, tau, math.sqrt(float(dw @ (self.W * dw))), end,
+                                          tau_end, bool(tau[-1] * tau_end[-1] < 0), out)
                     out.states.append(end)
-                    out.tangents.append(self.tangent(end, tau))
+                    out.tangents.append(tau_end)
                     out.reason = "reached"
                     break
                 ds *= 0.5
@@ -658,10 +666,10 @@ class Continuer:
                 out.bifurcations.append(BifurcationState(here, fs.state, tau, turns=True))
         elif odd and not folded:
             found = self.locate_bifurcation(st, tau, ds)
-            if found is not None:
-                out.bifurcations.append(BifurcationState(here, found, tau))
+            out.bifurcations.append(BifurcationState(here, found, tau) if found is not None
+                                    else BifurcationState(here, new, tau, located=False))
         elif after != before and not folded:  # by two at once: recorded, not located
-            out.bifurcations.append(BifurcationState(here, new, tau, simple=False))
+            out.bifurcations.append(BifurcationState(here, new, tau, located=False))
 
 
 class _Memo:

@@ -336,6 +336,8 @@ def _unstable_modes(system: ShellSystem, z: np.ndarray, mu: float) -> list[np.nd
     from ..linalg.inertia import negative_modes
 
     P = system.evaluate(np.append(z, mu), derivative=False)
+    if system.kkt.negative_curvature(P) != 1:  # (the sparse inertia first: cheap)
+        return []
     out = []
     modes = negative_modes(P.J, system.nf, system.mass())
     for v in modes if len(modes) == 1 else ():  # an index-1 saddle's

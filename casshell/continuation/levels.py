@@ -171,15 +171,29 @@ class LevelSystem:
         return found[0], self.level(found[0])
 
 
-    def bifurcation(self, w0: np.ndarray, mu0: float, d0: float, turns: bool) -> tuple[State, Level] | None:
-        """The bifurcation of this mesh near (mu0, d0) from the restricted state w0: one
-        where the branch folds (``turns``) as a fold (:meth:`fold`); else between two
-        solves at values mu0 -+ delta (delta growing from 1e-4 to 3e-2 times
+    def bifurcation(self, w0: np.ndarray, mu0: float, ends=None) -> tuple[State, Level] | None:
+        """The bifurcation of this mesh near mu0: one where the branch folds, between
+        ``ends`` (this level's states (x, lam, mu) of the points either side of it), as
+        a fold between them (:meth:`Continuer.locate_fold`: solves at fixed d would
+        land on the other branch through it); else, from the restricted state w0,
+        between two solves at values mu0 -+ delta (delta growing from 1e-4 to 3e-2 times
         max(1, |mu0|) until the parity of their inertia differs), located as on the
         finest mesh (:meth:`Continuer.locate_bifurcation`)."""
-        if turns:
-            return self.fold(w0, mu0, d0)
         cont = self.cont
+        if ends is not None:
+            sts = []
+            for x, lam, mu in ends:
+                st = self.at_value(np.append(self.system.kkt.z_from(x, lam), mu), mu)
+                if st is None:
+                    return None
+                sts.append(cont.full(st))
+            a, c = sts
+            chord = c.w - a.w
+            ta, tc = cont.tangent(a, chord), cont.tangent(c, chord)
+            if not ta[-1] * tc[-1] < 0:
+                return None
+            found = cont.locate_fold(a, ta, math.sqrt(float(chord @ (cont.W * chord))), tc)
+            return None if found is None else (found[0], self.level(found[0]))
         for delta in (1e-4, 1e-3, 1e-2, 3e-2):
             h = delta * max(1.0, abs(mu0))
             a, b = self.at_value(w0, mu0 - h), self.at_value(w0, mu0 + h)
@@ -300,8 +314,15 @@ def extrapolate_branch(br: Branch, systems: list[LevelSystem], tangents: list,
         x, lam = fine_sys.x_of(bst), fine_sys.kkt.z.multipliers(bst.w[:-1])
         fine = Level(br.n, b.energy, b.d, fine_sys.disc.split(x).psit, b.value)
         lv_levels = []
-        for lv, lb in zip(coarse, level_branches) if b.simple else ():
-            found = lv.bifurcation(lv.restrict(x, lam), b.value, b.d, b.turns)
+        for j, (lv, lb) in enumerate(zip(coarse, level_branches)) if b.located else ():
+            if b.after >= len(lb.points):  # beyond a coarse level that misses a tail
+                break
+            ends = None
+            if b.turns:
+                if matched[j][b.after - 1:b.after + 1] != [b.after - 1, b.after]:
+                    break
+                ends = [(*lb.states[i], lb.points[i].value_mesh) for i in (b.after - 1, b.after)]
+            found = lv.bifurcation(lv.restrict(x, lam), b.value, ends)
             if found is None:
                 break
             lev = found[1]
@@ -310,13 +331,16 @@ def extrapolate_branch(br: Branch, systems: list[LevelSystem], tangents: list,
                                            value_mesh=lev.value, d_mesh=lev.d,
                                            energy_mesh=lev.energy, error=ErrorEstimate()))
         energy, d, err, _ = estimate(fine, *(lv_levels + [None, None])[:2])
-        if err.method == "romberg-3" and b.turns:
+        if err.method == "romberg-3" and b.turns:  # d is flat there, as at a fold
             err = replace(err, d=_fold_d_bar(fine, lv_levels))
         bifurcations.append(replace(b, value=best_value(fine, err), d=d, energy=energy, error=err,
                                     value_mesh=b.value, d_mesh=b.d, energy_mesh=b.energy))
     br.points, br.folds, br.bifurcations = points, folds, bifurcations
+    # the pieces must be the same on every level: its folds and the bifurcations where
+    # the branch turns
+    turns = [b.after for b in br.bifurcations if b.turns]
     br.levels = level_branches if ok and all(
-        len(lb.folds) == len(br.folds) and len(lb.bifurcations) == len(br.bifurcations)
+        len(lb.folds) == len(br.folds) and [b.after for b in lb.bifurcations if b.turns] == turns
         for lb in level_branches) else []
     return br
 

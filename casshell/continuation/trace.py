@@ -432,7 +432,7 @@ def _trace_arclength(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_m
     t_start = time.perf_counter()
     span = abs(stop - start)
     direction = 1.0 if stop > start else -1.0
-    if nodes is None and origin is not None and len(origin.nodes) == n + 1:
+    if nodes is None and origin is not None and len(origin.nodes) - 1 == n:
         nodes = origin.nodes
     system = ShellSystem(sc, md, param, p0, n, o.mesh, nodes=nodes, derived=derived)
     cont = Continuer(system, mu_scale=span)
@@ -471,7 +471,7 @@ def _trace_arclength(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_m
             br.bifurcations.append(Bifurcation(
                 value=bp.value, d=bp.d, energy=bp.energy, after=bs.after,
                 n_negative=(br.points[bs.after - 1].n_negative, br.points[bs.after].n_negative),
-                min_eig=bp.min_eig, turns=bs.turns, simple=bs.simple))
+                min_eig=bp.min_eig, turns=bs.turns, located=bs.located))
             if stop_at_bifurcation:
                 return f"reached a bifurcation at {param} = {bp.value:.8g}"
         return None
