@@ -29,6 +29,7 @@ _LAZY = {
                                 "cusp_curve"),
     ".continuation.maxwell": ("MaxwellCurve", "MaxwellCurvePoint", "maxwell_curve"),
     ".continuation.trace": ("TraceOptions", "trace"),
+    ".azimuthal.modes": ("Stability", "ModeSpectrum", "stability"),
     ".continuation.switching": ("switch_branch",),
     ".discrete.mesh": ("MeshSpec",),
     ".problem.contact": ("ContactSpec",),
@@ -45,7 +46,7 @@ __all__ = [
     "__version__",
     # computing
     "solve", "trace", "equilibria", "equilibria_at", "energy_profile", "barriers_along",
-    "deflated_continuation", "switch_branch",
+    "deflated_continuation", "switch_branch", "stability",
     "lowest_path", "maxwell_points", "critical_width",
     "sweep", "load_sweep", "Sweep", "fold_curve", "maxwell_curve", "cusp_curve",
     # problems
@@ -56,7 +57,7 @@ __all__ = [
     "Status", "Solver", "Reason", "Branch", "BranchPoint", "Fold", "Bifurcation", "Maxwell",
     "Equilibrium",
     "CriticalWidth", "Equilibria", "FoundEquilibrium", "EnergyProfile",
-    "DeflatedBranches",
+    "DeflatedBranches", "Stability", "ModeSpectrum",
     "FoldCurve", "FoldCurvePoint", "Cusp", "CuspCurve", "MaxwellCurve",
     "MaxwellCurvePoint",
     # errors

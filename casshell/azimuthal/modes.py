@@ -1,0 +1,499 @@
+"""Non-axisymmetric stability: the second variation of the general shell energy in
+azimuthal modes m = 0, 1, 2, ...
+
+An axisymmetric equilibrium X0(s, phi) = (r(s) cos phi, r(s) sin phi, z(s)) is perturbed
+by displacements u(s) cos(m phi) (radial), v(s) sin(m phi) (azimuthal) and w(s) cos(m phi)
+(axial); for m = 0 the three fields do not depend on phi (v: torsion).  The Hessian of
+the general (non-axisymmetric) energy in the nodal amplitudes is formed exactly by
+CasADi, node by node, and integrated exactly in phi (the trapezoidal rule on 2m + 4
+points integrates the trigonometric polynomials of degree 2m of a second variation
+exactly).  For m >= 1 the other parity (u sin, v cos, w sin) has the same spectrum.
+
+The energy (docs/model.md, section 7e) is the classical one in tensorial form,
+t [tr E^2 + (tr E)^2] + t^3/12 [tr K^2 + (tr K)^2] per unit undeformed area, with the
+strains written so that they reduce exactly to casshell's axisymmetric strains: in the
+frame orthonormal for the intrinsic metric abar = diag(f0s^2, f0phi^2 r^2),
+C = abar^-1/2 a abar^-1/2 (a the deformed metric), U = C^1/2, E = U - I, and
+K = (U^-1/2 B U^-1/2 - B0) / (f0s f0phi) with B = abar^-1/2 b abar^-1/2 (b the deformed
+second fundamental form) and B0 = diag(k0s, k0phi).
+
+Discretisation in s: the displacements at the nodes of the equilibrium's mesh; X_s and
+X_ss by the three-point differences of the (non-uniform) mesh, the density at the
+interior nodes and the trapezoidal rule (the poles carry no area).  The equilibrium is
+first solved again on this discretisation (Newton on the axisymmetric energy from the
+given shape), so that rigid rotations are exact zero modes.  Regularity at a pole: m = 0,
+u = v = 0 (w free); m = 1, w = 0 and v = -u (a uniform transverse displacement); m >= 2,
+u = v = w = 0.  Eigenvalues are in the L2 metric of the displacements over the
+undeformed surface (mesh independent).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sps
+
+__all__ = ["stability", "Stability", "ModeSpectrum", "ModeSystem", "mode_spectrum",
+           "rigid_motions", "system_of", "classical_density"]
+
+
+def _sqrtm2(C):
+    """The square root of a symmetric positive definite 2 x 2 matrix (closed form,
+    smooth also where its eigenvalues coincide)."""
+    sd = ca.sqrt(C[0, 0] * C[1, 1] - C[0, 1] * C[1, 0])
+    return (C + sd * ca.SX.eye(2)) / ca.sqrt(C[0, 0] + C[1, 1] + 2 * sd)
+
+
+def _inv2(A):
+    det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+    return ca.vertcat(ca.horzcat(A[1, 1], -A[0, 1]), ca.horzcat(-A[1, 0], A[0, 0])) / det
+
+
+def classical_density(a, b, f0s, f0p, k0s, k0p, r, t):
+    """The classical energy density per unit undeformed area for a deformed metric a
+    and second fundamental form b (2 x 2, coordinates (s, phi) of the undeformed
+    surface, r its radius) and the intrinsic geometry (module docstring)."""
+    D = ca.diag(ca.vertcat(1 / f0s, 1 / (f0p * r)))
+    C = D @ a @ D
+    B = D @ b @ D
+    U = _sqrtm2(C)
+    E = U - ca.SX.eye(2)
+    Vi = _inv2(_sqrtm2(U))
+    K = (Vi @ B @ Vi - ca.diag(ca.vertcat(k0s, k0p))) / (f0s * f0p)
+    tr = lambda A: A[0, 0] + A[1, 1]  # noqa: E731
+    return t * (tr(E @ E) + tr(E) ** 2) + t**3 / 12 * (tr(K @ K) + tr(K) ** 2)
+
+
+def _node_function(density=classical_density) -> ca.Function:
+    """density(q; base, sk, c2, intrinsic, r, t, phi, m, torsion) at one interior node,
+    with its gradient and Hessian in q: q the (u, v, w) amplitudes at the nodes i-1, i,
+    i+1, base their (r, z), sk their arclengths, c2 the second-difference weights."""
+    q = ca.SX.sym("q", 9)
+    base = ca.SX.sym("base", 6)
+    sk = ca.SX.sym("sk", 3)
+    c2 = ca.SX.sym("c2", 3)
+    intr = ca.SX.sym("intr", 4)
+    r = ca.SX.sym("r")
+    t = ca.SX.sym("t")
+    phi = ca.SX.sym("phi")
+    m = ca.SX.sym("m")
+    torsion = ca.SX.sym("torsion")  # 1: v is uniform in phi (m = 0), 0: v sin(m phi)
+    cu = ca.cos(m * phi)
+    cv = torsion + (1 - torsion) * ca.sin(m * phi)
+    X, Xp, Xpp = [], [], []
+    for k in range(3):
+        R = base[2 * k] + q[3 * k] * cu
+        V = q[3 * k + 1] * cv
+        Z = base[2 * k + 1] + q[3 * k + 2] * cu
+        Xk = ca.vertcat(R * ca.cos(phi) - V * ca.sin(phi), R * ca.sin(phi) + V * ca.cos(phi), Z)
+        Xpk = ca.jacobian(Xk, phi)
+        X.append(Xk)
+        Xp.append(Xpk)
+        Xpp.append(ca.jacobian(Xpk, phi))
+    Xss = sum(c2[k] * X[k] for k in range(3))
+    Xph, Xphph = Xp[1], Xpp[1]
+    dens = 0
+    for lo, hi in ((0, 1), (1, 2)):  # the one-sided differences either side, averaged
+        inv = 1.0 / (sk[hi] - sk[lo])
+        Xs = (X[hi] - X[lo]) * inv
+        Xsp = (Xp[hi] - Xp[lo]) * inv
+        nrm = ca.cross(Xs, Xph)
+        n = nrm / ca.norm_2(nrm)
+        a = ca.vertcat(ca.horzcat(ca.dot(Xs, Xs), ca.dot(Xs, Xph)),
+                       ca.horzcat(ca.dot(Xs, Xph), ca.dot(Xph, Xph)))
+        b = ca.vertcat(ca.horzcat(ca.dot(Xss, n), ca.dot(Xsp, n)),
+                       ca.horzcat(ca.dot(Xsp, n), ca.dot(Xphph, n)))
+        dens = dens + 0.5 * density(a, b, intr[0], intr[1], intr[2], intr[3], r, t)
+    args = [q, base, sk, c2, intr, r, t, phi, m, torsion]
+    names = ["q", "base", "sk", "c2", "intr", "r", "t", "phi", "m", "torsion"]
+    H, g = ca.hessian(dens, q)
+    return ca.Function("node", args, [dens, g, H], names, ["e", "g", "H"])
+
+
+_NODE = None
+
+
+def _node():
+    global _NODE
+    if _NODE is None:
+        _NODE = _node_function()
+    return _NODE
+
+
+def _second_difference(s: np.ndarray) -> np.ndarray:
+    """Three-point second-derivative weights at the interior nodes of a non-uniform
+    mesh."""
+    h1 = s[1:-1] - s[:-2]
+    h2 = s[2:] - s[1:-1]
+    return np.stack([2 / (h1 * (h1 + h2)), -2 / (h1 * h2), 2 / (h2 * (h1 + h2))], 1)
+
+
+class ModeSystem:
+    """The discretised second variation about an axisymmetric shape (module docstring):
+    nodes ``s``, undeformed radius ``r0``, intrinsic geometry per node ``intr``
+    (f0s, f0phi, k0s, k0phi), thickness ``t``, deformed (r, z) in ``base``."""
+
+    def __init__(self, s, r0, intr, t, base_r, base_z):
+        self.s = np.asarray(s, float)
+        self.r0 = np.asarray(r0, float)
+        self.intr = np.asarray(intr, float)
+        self.t = float(t)
+        self.r = np.asarray(base_r, float).copy()
+        self.z = np.asarray(base_z, float).copy()
+        self.N = len(self.s)
+        self.c2 = _second_difference(self.s)
+        self.sk = np.stack([self.s[:-2], self.s[1:-1], self.s[2:]], 1)  # stencil arclengths
+        w = np.zeros(self.N)
+        w[1:-1] = 0.5 * (self.s[2:] - self.s[:-2])
+        self.quad = w * self.r0  # area weights / (2 pi or pi): the poles carry none
+
+    def _args(self, phi: float, m: float, torsion: float, q: np.ndarray | None = None):
+        i = np.arange(1, self.N - 1)
+        base = np.stack([self.r[i - 1], self.z[i - 1], self.r[i], self.z[i],
+                         self.r[i + 1], self.z[i + 1]], 0)
+        qq = np.zeros((9, len(i))) if q is None else q
+        return [qq, base, self.sk.T, self.c2.T, self.intr[i].T, self.r0[i][None, :],
+                np.full((1, len(i)), self.t), np.full((1, len(i)), phi),
+                np.full((1, len(i)), m), np.full((1, len(i)), torsion)]
+
+    def _local(self, m: int):
+        """The local gradients and Hessians at every interior node, integrated over phi
+        (weight 2 pi / N_phi per sample)."""
+        f = _node().map(self.N - 2)
+        nphi = 2 * m + 4
+        e = 0.0
+        g = np.zeros((9, self.N - 2))
+        H = np.zeros((81, self.N - 2))
+        torsion = 1.0 if m == 0 else 0.0
+        for j in range(nphi):
+            phi = 2 * math.pi * j / nphi
+            out = f(*self._args(phi, m, torsion))
+            e = e + np.asarray(out[0]).ravel()
+            g += np.asarray(out[1])
+            # (the mapped Hessians come side by side, 9 x 9(N-2): one column per node)
+            H += np.asarray(out[2]).reshape(81, -1, order="F")
+        wphi = 2 * math.pi / nphi
+        return e * wphi, g * wphi, H * wphi
+
+    def energy(self) -> float:
+        e, _, _ = self._local(0)
+        return float(np.sum(e * self.quad[1:-1]))
+
+    def assemble(self, m: int):
+        """(H, g): the Hessian and gradient of the energy in the 3N nodal amplitudes
+        (u, v, w per node) for mode m."""
+        _, g, H = self._local(m)
+        N = self.N
+        i = np.arange(1, N - 1)
+        idx = 3 * (i[:, None] - 1) + np.arange(9)[None, :]  # (N-2, 9): the stencil's dofs
+        wq = self.quad[1:-1]
+        Hi = H.T.reshape(-1, 9, 9) * wq[:, None, None]
+        rows = np.repeat(idx, 9, axis=1).ravel()
+        cols = np.tile(idx, (1, 9)).ravel()
+        Hs = sps.csr_matrix((Hi.reshape(len(i), 81).ravel(), (rows, cols)), shape=(3 * N, 3 * N))
+        gg = np.zeros(3 * N)
+        np.add.at(gg, idx.ravel(), (g * wq[None, :]).T.ravel())
+        return Hs, gg
+
+    def mass(self, m: int) -> np.ndarray:
+        """The L2 mass of the amplitudes (u, v, w) per node: r ds (trapezoidal; at a pole
+        the half cell's integral of r = s, h^2/8) times the integral of the pattern
+        squared over phi (2 pi for m = 0, pi else)."""
+        wt = self.quad.copy()
+        wt[0] = 0.125 * (self.s[1] - self.s[0]) ** 2
+        wt[-1] = 0.125 * (self.s[-1] - self.s[-2]) ** 2
+        return np.repeat(wt, 3) * (2 * math.pi if m == 0 else math.pi)
+
+    def reduction(self, m: int) -> sps.csr_matrix:
+        """T with q = T q_free: the pole conditions of mode m."""
+        N = self.N
+        cols = []
+        T = sps.lil_matrix((3 * N, 3 * N))
+        c = 0
+        for i in range(N):
+            pole = i in (0, N - 1)
+            for comp in range(3):
+                j = 3 * i + comp
+                if not pole:
+                    T[j, c] = 1.0
+                    c += 1
+                elif m == 0 and comp == 2:
+                    T[j, c] = 1.0
+                    c += 1
+                elif m == 1 and comp == 0:
+                    T[j, c] = 1.0
+                    T[j + 1, c] = -1.0  # v = -u
+                    c += 1
+            cols.append(c)
+        return sps.csr_matrix(T[:, :c])
+
+    def equilibrate(self, tol: float = 1e-12, max_iter: int = 30, intrinsic_at=None,
+                    value: float | None = None) -> float | None:
+        """Newton on the axisymmetric energy of this discretisation (u, w of m = 0) from
+        the current shape, the last node's axial position held (d's convention).  At the
+        current intrinsic geometry; or, with ``intrinsic_at(mu) -> intr`` and the
+        current parameter ``value``, at the current d = z of the first node with the
+        parameter free (near a fold the discretisation's equilibrium at the same
+        parameter may not exist).  Returns the parameter value (None at fixed
+        intrinsic geometry); raises RuntimeError if Newton does not converge."""
+        import scipy.sparse.linalg as spla
+
+        N = self.N
+        free_d = intrinsic_at is not None
+        keep = [3 * i for i in range(1, N - 1)] + [3 * i + 2 for i in range(1 if free_d else 0, N - 1)]
+        rows = [3 * i for i in range(1, N - 1)] + [3 * i + 2 for i in range(0, N - 1)]
+        keep, rows = np.array(sorted(keep)), np.array(sorted(rows))
+        mu = value
+        last = math.inf
+        for it in range(1, max_iter + 1):
+            H, g = self.assemble(0)
+            A = H[rows][:, keep].tocsc()
+            if free_d:  # the parameter's column: dg/dmu by central differences
+                eps = 1e-6 * max(1.0, abs(mu))
+                base = self.intr
+                self.intr = intrinsic_at(mu + eps)
+                gp = self.assemble(0)[1]
+                self.intr = intrinsic_at(mu - eps)
+                gm = self.assemble(0)[1]
+                self.intr = base
+                A = sps.hstack([A, sps.csc_matrix(((gp - gm)[rows] / (2 * eps))[:, None])]).tocsc()
+            sol = spla.spsolve(A, -g[rows])
+            dq = np.zeros(3 * N)
+            dq[keep] = sol[:len(keep)]
+            self.r += dq[0::3]
+            self.z += dq[2::3]
+            step = float(np.max(np.abs(sol)))
+            if free_d:
+                mu += float(sol[-1])
+                self.intr = intrinsic_at(mu)
+            if step < tol or (step < 1e-8 and it > 1 and step > 0.3 * last):  # at rounding
+                return mu
+            last = step
+        raise RuntimeError(f"the axisymmetric equilibrium did not converge in {max_iter} iterations")
+
+
+def rigid_motions(ms: ModeSystem, m: int) -> dict[str, np.ndarray]:
+    """The rigid motions in mode m as 3N amplitudes: m = 0, the translation along the
+    axis (w = 1) and the rotation about it (v = r); m = 1, the translation across it
+    (u = 1, v = -1) and the tilt (u = z, v = -z, w = -r)."""
+    N = ms.N
+    out = {}
+    if m == 0:
+        q = np.zeros(3 * N)
+        q[2::3] = 1.0
+        out["axial translation"] = q
+        q = np.zeros(3 * N)
+        q[1::3] = ms.r
+        out["rotation about the axis"] = q
+    elif m == 1:
+        q = np.zeros(3 * N)
+        q[0::3], q[1::3] = 1.0, -1.0
+        out["transverse translation"] = q
+        q = np.zeros(3 * N)
+        q[0::3], q[1::3], q[2::3] = ms.z, -ms.z, -ms.r
+        out["tilt"] = q
+    return out
+
+
+@dataclass
+class ModeSpectrum:
+    """The smallest eigenvalues of one mode m in the L2 metric (``eigenvalues``, rigid
+    motions included), ``n_negative`` (eigenvalues below -``tol``: the rigid motions,
+    zero to rounding, are not counted), the Rayleigh quotients of the rigid motions
+    and the smallest elastic eigenvalue (the first above ``tol``)."""
+
+    m: int
+    eigenvalues: np.ndarray
+    n_negative: int
+    rigid: dict
+    smallest_elastic: float
+    tol: float
+
+    def to_dict(self) -> dict:
+        return {"m": self.m, "eigenvalues": [float(v) for v in self.eigenvalues],
+                "n_negative": self.n_negative, "rigid": dict(self.rigid),
+                "smallest_elastic": self.smallest_elastic, "tol": self.tol}
+
+
+def mode_spectrum(ms: ModeSystem, m: int, k: int = 8, tol: float | None = None) -> ModeSpectrum:
+    """The k smallest eigenvalues of mode m (module docstring): approximated by a dense
+    generalised eigensolver, then refined by shift-invert Lanczos just below the
+    smallest (the dense values of the near-zero ones carry the conditioning of the
+    mass at the poles); ``n_negative`` from the inertia of H + tol M (sparse LDL^T), tol
+    default 1e-6 times the largest |eigenvalue| found."""
+    import scipy.sparse.linalg as spla
+
+    from ..linalg.inertia import reduced_inertia
+
+    H, _ = ms.assemble(m)
+    T = ms.reduction(m)
+    M = sps.diags(ms.mass(m))
+    Hr = (T.T @ H @ T).tocsc()
+    Hr = 0.5 * (Hr + Hr.T)
+    Mr = (T.T @ M @ T).tocsc()
+    kk = min(k, Hr.shape[0] - 2)
+    lam0 = sla.eigh(Hr.toarray(), Mr.toarray(), eigvals_only=True, subset_by_index=[0, kk - 1])
+    span = float(np.max(np.abs(lam0))) or 1.0
+    sigma = float(lam0[0]) - 1e-2 * span
+    try:
+        lam = np.sort(spla.eigsh(Hr, kk, Mr, sigma=sigma, which="LM", return_eigenvectors=False))
+    except (RuntimeError, spla.ArpackError):
+        lam = lam0
+    tol = 1e-6 * span if tol is None else float(tol)
+    n_neg = reduced_inertia((Hr + tol * Mr).tocsc(), 0)
+    rigid = {}
+    for name, q in rigid_motions(ms, m).items():
+        rigid[name] = float(q @ (H @ q)) / float(q @ (M @ q))
+    elastic = lam[lam > tol]
+    return ModeSpectrum(m, lam, int(n_neg), rigid, float(elastic[0]) if len(elastic) else math.nan, tol)
+
+
+def system_of(scene, params: dict, s_solution, rt, zt, n: int | None = None,
+              param: str | None = None, derived=()) -> tuple[ModeSystem, float | None]:
+    """The mode system about an axisymmetric equilibrium (nodes ``s_solution``, deformed
+    ``rt``, ``zt``) of ``scene`` at ``params``: on the scene's mesh of n intervals
+    (default as many as the solution's) adapted to its steps but not graded at the
+    poles (tiny pole cells would carry the mass matrix's conditioning into the
+    spectrum), the shape interpolated by cubic splines and solved again there: at the
+    same parameters, or, if that fails and ``param`` is given, at the same d with
+    ``param`` free (beside a fold).  Returns the system and the value of ``param`` it
+    was solved at (None: the given parameters)."""
+    from scipy.interpolate import CubicSpline
+
+    from ..discrete.mesh import MeshSpec, make_mesh
+
+    n = len(s_solution) - 1 if n is None else int(n)
+    s = make_mesh(scene, params, n, MeshSpec(pole_grading=1))
+    r0 = np.abs(np.asarray(scene.midline(s)[0], dtype=float).ravel())
+
+    def intrinsic(p):
+        return np.stack([np.asarray(v, dtype=float).ravel() * np.ones_like(s)
+                         for v in scene.intrinsic(s, p)], 1)
+
+    def fresh():
+        ms = ModeSystem(s, r0, intrinsic(params), params["t"], CubicSpline(s_solution, rt)(s),
+                        CubicSpline(s_solution, zt)(s))
+        ms.r[0] = ms.r[-1] = 0.0
+        return ms
+
+    ms = fresh()
+    try:
+        ms.equilibrate()
+        return ms, None
+    except (RuntimeError, np.linalg.LinAlgError):
+        if param is None:
+            raise
+    path = scene.path(params, param, derived)
+    ms = fresh()
+    mu = ms.equilibrate(intrinsic_at=lambda v: intrinsic(path.values(v)), value=params[param])
+    ms.intr = intrinsic(path.values(mu))
+    return ms, mu
+
+
+@dataclass
+class Stability:
+    """The spectra of the modes m of an axisymmetric equilibrium (``modes``: one
+    :class:`ModeSpectrum` per m), with its scene, model, parameters and mesh:
+    ``stable`` if no mode has a negative eigenvalue; ``critical_m`` the mode with the
+    smallest eigenvalue among those that have a negative one (None if stable);
+    ``energy`` the energy of the equilibrium solved again on the modes' discretisation
+    (``energy_solution``: the solution's own, on its mesh)."""
+
+    scene: object
+    model: object
+    params: dict
+    n: int
+    modes: list
+    energy: float
+    energy_solution: float
+    n_negative_axisymmetric: int
+    seconds: float
+    versions: dict = field(default_factory=dict)
+
+    @property
+    def stable(self) -> bool:
+        return all(sp.n_negative == 0 for sp in self.modes)
+
+    @property
+    def critical_m(self) -> int | None:
+        bad = [sp for sp in self.modes if sp.n_negative > 0]
+        return min(bad, key=lambda sp: sp.eigenvalues[0]).m if bad else None
+
+    def to_dict(self) -> dict:
+        return {"scene": self.scene.name, "model": self.model.name, "params": dict(self.params),
+                "n": self.n, "stable": self.stable, "critical_m": self.critical_m,
+                "modes": [sp.to_dict() for sp in self.modes], "energy": self.energy,
+                "energy_solution": self.energy_solution,
+                "n_negative_axisymmetric": self.n_negative_axisymmetric,
+                "seconds": self.seconds, "versions": dict(self.versions)}
+
+
+def stability(equilibrium, modes=range(0, 4), *, index: int = -1, n: int | None = None,
+              eigenvalues: int = 8) -> Stability:
+    """The stability of an axisymmetric equilibrium against perturbations of azimuthal
+    wavenumber m for each m of ``modes`` (module docstring): the ``eigenvalues``
+    smallest eigenvalues per m in the L2 metric, their number of negative ones and the
+    rigid motions' Rayleigh quotients.  ``equilibrium``: a :class:`casshell.Solution`
+    or a :class:`casshell.Branch` (its point ``index``, with states), contact-free, of
+    a closed shell; ``n``: intervals of the modes' mesh (default the equilibrium's)."""
+    from ..continuation.branch import Branch
+    from ..discrete.boxscheme import get_discretisation
+    from ..errors import InputError
+    from ..results import Solution, versions
+
+    t0 = time.perf_counter()
+    if isinstance(equilibrium, Solution):
+        sc, md, p = equilibrium.scene, equilibrium.model, dict(equilibrium.params)
+        s, rt, zt = np.asarray(equilibrium.s), equilibrium.rt, equilibrium.zt
+        energy, nneg = equilibrium.energy_mesh, equilibrium.n_negative
+        contact = bool(getattr(equilibrium, "contact", None))
+        param = "k" if "k" in sc.names else None
+        derived = sc.derived(()) if param else ()
+    elif isinstance(equilibrium, Branch):
+        br = equilibrium
+        if not br.states:
+            raise InputError("the branch has no states: trace it with shapes=True")
+        try:
+            pt, (x, _) = br.points[index], br.states[index]
+        except (IndexError, TypeError):
+            raise InputError(f"index {index!r} is not one of the branch's "
+                             f"{len(br.points)} points") from None
+        sc, md = br.scene, br.model
+        p = br.scene.path(br.params, br.param, br.derived).values(
+            pt.value_mesh if math.isfinite(pt.value_mesh) else pt.value)
+        disc = get_discretisation(sc, md, br.n)
+        s = np.asarray(br.nodes)
+        rt = disc.split(x).rt
+        zt = disc.deformed_z(s, x)[0]
+        energy, nneg = pt.energy_mesh, pt.n_negative
+        contact = br.contact is not None
+        param, derived = br.param, br.derived
+    else:
+        raise InputError(f"stability takes a casshell.Solution or Branch, not "
+                         f"{type(equilibrium).__name__}")
+    if md.name != "classical":
+        raise InputError(f"the non-axisymmetric energy of the {md.name!r} model is not "
+                         f"implemented: stability covers the classical model")
+    if not sc.closed:
+        raise InputError("stability needs a closed shell (poles at both ends)")
+    if contact:
+        raise InputError("stability covers contact-free equilibria (contact=False)")
+    try:
+        ms_list = sorted({int(m) for m in modes})
+    except (TypeError, ValueError):
+        raise InputError(f"modes must be non-negative integers, not {modes!r}") from None
+    if not ms_list or ms_list[0] < 0:
+        raise InputError(f"modes must be non-negative integers, not {modes!r}")
+    if isinstance(eigenvalues, bool) or not isinstance(eigenvalues, int) or eigenvalues < 1:
+        raise InputError(f"eigenvalues must be a positive integer, not {eigenvalues!r}")
+    ms, mu = system_of(sc, p, s, rt, zt, n, param, derived)
+    if mu is not None:
+        p = dict(sc.path(p, param, derived).values(mu))
+    spectra = [mode_spectrum(ms, m, eigenvalues) for m in ms_list]
+    return Stability(scene=sc, model=md, params=p, n=ms.N - 1, modes=spectra,
+                     energy=ms.energy(), energy_solution=energy, n_negative_axisymmetric=nneg,
+                     seconds=time.perf_counter() - t0, versions=versions())

@@ -1,0 +1,84 @@
+"""Non-axisymmetric stability (modes m): rigid motions, the symmetry of the sphere and
+the axisymmetric inertia as checks that need no closed form."""
+import numpy as np
+import pytest
+
+import casshell
+from casshell.errors import InputError
+from casshell.azimuthal.modes import stability
+
+
+@pytest.fixture(scope="module")
+def spheres():
+    """The stress-free uniform sphere (f = 1, k0 = 1), modes 0 ... 4, on two meshes."""
+    out = {}
+    for n in (100, 200):
+        sol = casshell.solve("sphere", "classical", n=n, f=1.0, k0=1.0, error_estimate=False)
+        out[n] = stability(sol, range(0, 5), eigenvalues=10)
+    return out
+
+
+def test_the_stress_free_sphere_is_stable_with_its_rigid_motions_at_zero(spheres):
+    for st in spheres.values():
+        assert st.stable and st.critical_m is None
+        for sp in st.modes:
+            assert sp.n_negative == 0
+            lam = sp.eigenvalues
+            rigid = {0: 2, 1: 2}.get(sp.m, 0)  # translation and rotation (m = 0, 1)
+            assert np.all(np.abs(lam[:rigid]) < 1e-8 * sp.smallest_elastic)
+            assert lam[rigid] > 0.1  # then the elastic ones
+            assert len(sp.rigid) == rigid
+            assert all(abs(v) < 1e-8 * sp.smallest_elastic for v in sp.rigid.values())
+
+
+def test_each_block_of_the_sphere_contains_the_next_one_at_second_order(spheres):
+    """Each spherical-harmonic degree l appears in every block m <= l: the spectrum of
+    block m + 1 lies in that of block m (m >= 1), to a discretisation error that falls
+    with n: the largest discrepancy of the first four eigenvalues of blocks 2 ... 4 is
+    7.4e-4, 2.6e-4 and 8.6e-5 at n = 100, 200, 400 (order 1.5 to 1.6, single pairs 1.4
+    to 2.0)."""
+    worst = {}
+    for n, st in spheres.items():
+        err = 0.0
+        for lo, hi in zip(st.modes[1:], st.modes[2:]):
+            lam_lo = lo.eigenvalues[lo.eigenvalues > 1e-6]
+            for lam in hi.eigenvalues[:4]:
+                if lam < lam_lo[-1]:
+                    err = max(err, float(np.min(np.abs(lam_lo - lam)) / lam))
+        worst[n] = err
+    assert worst[200] < 2e-3, worst
+    assert worst[100] / worst[200] > 2.5, worst  # (measured 2.99)
+
+
+def test_mode_zero_has_the_axisymmetric_inertia_along_the_volvox_s_curve():
+    """Classical w = 0.8 (n = 200): at points on all three parts of the S-curve, the
+    number of negative eigenvalues of mode 0 is the axisymmetric inertia of the trace.
+    The rigid motions are zero to the rounding floor of the assembled Hessian, eps |H|
+    with |H| ~ 1e7 at the bend region's finest cells: 5e-11 to 1.4e-9 absolute, below
+    2e-8 of the smallest elastic eigenvalue where that is not small (it goes to zero at
+    the folds)."""
+    br = casshell.trace("volvox", "classical", "k", 0.0, 8.0, n=200, w=0.8, levels=1,
+                        contact=False, progress=False)
+    picks = [i for i, p in enumerate(br.points) if 3.0 < p.value < 7.5][::5]
+    assert {br.points[i].n_negative for i in picks} == {0, 1}
+    for i in picks:
+        st = stability(br, range(0, 3), index=i, eigenvalues=4)
+        m0 = st.modes[0]
+        assert m0.n_negative == br.points[i].n_negative, (i, br.points[i].value)
+        for sp in st.modes[:2]:
+            assert all(abs(v) < 2e-9 for v in sp.rigid.values()), sp.rigid
+            if sp.smallest_elastic > 0.1:
+                assert all(abs(v) < 2e-8 * sp.smallest_elastic for v in sp.rigid.values())
+        assert abs(st.energy - br.points[i].energy_mesh) < 2e-2 * st.energy
+
+
+def test_stability_refuses_what_it_does_not_cover():
+    sol = casshell.solve("volvox", "large-bending", n=100, k=2.0, w=0.5, error_estimate=False,
+                         contact=False)
+    with pytest.raises(InputError, match="classical"):
+        stability(sol)
+    with pytest.raises(InputError, match="Solution or Branch"):
+        stability("volvox")
+    sol = casshell.solve("sphere", "classical", n=100, error_estimate=False)
+    with pytest.raises(InputError, match="modes"):
+        stability(sol, modes=[-1])
