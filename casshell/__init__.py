@@ -29,7 +29,8 @@ _LAZY = {
                                 "cusp_curve"),
     ".continuation.maxwell": ("MaxwellCurve", "MaxwellCurvePoint", "maxwell_curve"),
     ".continuation.trace": ("TraceOptions", "trace"),
-    ".azimuthal.modes": ("Stability", "ModeSpectrum", "stability"),
+    ".azimuthal.modes": ("Stability", "BranchStability", "ModeSpectrum", "stability",
+                         "stability_along"),
     ".continuation.switching": ("switch_branch",),
     ".discrete.mesh": ("MeshSpec",),
     ".problem.contact": ("ContactSpec",),
@@ -46,7 +47,7 @@ __all__ = [
     "__version__",
     # computing
     "solve", "trace", "equilibria", "equilibria_at", "energy_profile", "barriers_along",
-    "deflated_continuation", "switch_branch", "stability",
+    "deflated_continuation", "switch_branch", "stability", "stability_along",
     "lowest_path", "maxwell_points", "critical_width",
     "sweep", "load_sweep", "Sweep", "fold_curve", "maxwell_curve", "cusp_curve",
     # problems
@@ -57,7 +58,7 @@ __all__ = [
     "Status", "Solver", "Reason", "Branch", "BranchPoint", "Fold", "Bifurcation", "Maxwell",
     "Equilibrium",
     "CriticalWidth", "Equilibria", "FoundEquilibrium", "EnergyProfile",
-    "DeflatedBranches", "Stability", "ModeSpectrum",
+    "DeflatedBranches", "Stability", "BranchStability", "ModeSpectrum",
     "FoldCurve", "FoldCurvePoint", "Cusp", "CuspCurve", "MaxwellCurve",
     "MaxwellCurvePoint",
     # errors

@@ -1,5 +1,5 @@
-"""Command line: ``casshell reproduce``, ``solve``, ``trace``, ``critical-width``,
-``folds``, ``sweep``, ``phase``, ``bench``, ``scenes``.
+"""Command line: ``casshell reproduce``, ``solve``, ``trace``, ``equilibria``,
+``stability``, ``critical-width``, ``folds``, ``sweep``, ``phase``, ``bench``, ``scenes``.
 
 Every user mistake (unknown parameter, bad value, constriction, ...) prints one line
 ``casshell: error: ...`` and exits with status 2; ``--debug`` shows the traceback.
@@ -158,6 +158,56 @@ def _cmd_equilibria(args) -> int:
     if res.unexplored:
         print(f"  the search stopped with {res.unexplored} starts left (not complete)")
     return 0 if len(res) else 1
+
+
+def _cmd_stability(args) -> int:
+    from ..azimuthal.modes import stability, stability_along
+    from ..results import to_json
+
+    modes = range(0, args.modes + 1)
+    params = _parse_set(args.set)
+    if args.trace is not None:
+        from ..continuation.trace import trace
+
+        k0, k1 = args.trace
+        br = trace(args.scene, args.model, "k", k0, k1, n=args.n, params=params, levels=1,
+                   contact=False)
+        res = stability_along(br, modes)
+        if args.json:
+            print(to_json(res.to_dict()))
+            return 0
+        print(f"{br.scene.name}, {br.model.name}, k = {k0:g} ... {k1:g}, n = {br.n}: modes "
+              f"m = 0 ... {args.modes} at {len(res.points)} points ({res.seconds:.1f} s); "
+              f"mode 0 has the axisymmetric inertia everywhere: {res.m0_matches}")
+        print(f"  {'k':>9} {'d':>9} {'axisym':>6}  " + " ".join(f"{'m=' + str(m):>10}" for m in res.modes))
+        step = max(1, len(res.points) // 30)
+        for i, r in enumerate(res.points):
+            if i % step == 0 or i == len(res.points) - 1:
+                print(f"  {r['value']:9.5f} {r['d']:9.5f} {r['n_negative']:6d}  " + " ".join(
+                    f"{r['lowest'][m]:+10.4f}" + ("*" if r["negative"][m] else " ") for m in res.modes))
+        f = res.first
+        print("  (* : negative eigenvalues)")
+        print("  no mode m >= 1 goes unstable" if f is None else
+              f"  first unstable mode m >= 1: m = {f['m']} at k = {f.get('value', f['value_point']):.6g}"
+              f", d = {f.get('d', f['d_point']):.6g}")
+        return 0
+    from ..solvers.cascade import solve
+
+    sol = solve(args.scene, args.model, n=args.n, params=params, contact=False)
+    st = stability(sol, modes)
+    if args.json:
+        print(to_json(st.to_dict()))
+        return 0 if sol.converged else 1
+    print(f"{st.scene.name}, {st.model.name}, n = {st.n}: axisymmetric inertia "
+          f"{st.n_negative_axisymmetric}; modes m = 0 ... {args.modes} ({st.seconds:.1f} s)")
+    for sp in st.modes:
+        rigid = "  rigid motions " + ", ".join(f"{k} {v:.1e}" for k, v in sp.rigid.items()) \
+            if sp.rigid else ""
+        print(f"  m = {sp.m}: {sp.n_negative} negative; smallest eigenvalues "
+              + " ".join(f"{v:+.6f}" for v in sp.eigenvalues[:5]) + rigid)
+    print("  stable against every mode examined" if st.stable else
+          f"  unstable; critical mode m = {st.critical_m}")
+    return 0 if sol.converged else 1
 
 
 def _cmd_trace(args) -> int:
@@ -558,6 +608,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="draw the energy along d through the equilibria, with the barriers "
                         "(.png, .pdf, .svg)")
     p.set_defaults(func=_cmd_equilibria)
+
+    p = sub.add_parser("stability", help="stability against non-axisymmetric modes m of an "
+                                         "equilibrium, or along a branch in k (--trace)")
+    _common(p, models)
+    p.add_argument("--modes", type=int, default=5, metavar="M", help="modes m = 0 ... M (default 5)")
+    p.add_argument("--trace", type=float, nargs=2, metavar=("K0", "K1"),
+                   help="trace the branch from k = K0 to K1 (one mesh) and examine every point")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_stability)
 
     p = sub.add_parser("critical-width", help="bend width where the (k, d) curve becomes multivalued")
     _common(p, models)

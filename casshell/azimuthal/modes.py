@@ -37,7 +37,8 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sps
 
-__all__ = ["stability", "Stability", "ModeSpectrum", "ModeSystem", "mode_spectrum",
+__all__ = ["stability", "stability_along", "Stability", "BranchStability", "ModeSpectrum",
+           "ModeSystem", "mode_spectrum",
            "rigid_motions", "system_of", "classical_density"]
 
 
@@ -68,7 +69,78 @@ def classical_density(a, b, f0s, f0p, k0s, k0p, r, t):
     return t * (tr(E @ E) + tr(E) ** 2) + t**3 / 12 * (tr(K @ K) + tr(K) ** 2)
 
 
-def _node_function(density=classical_density) -> ca.Function:
+_GAUSS_POINTS = 16  # Gauss-Legendre points across the thickness (large-bending model):
+#                     with the logarithmic map, 4.5e-13 relative to eq:edensk up to |eta| = 0.9995
+
+
+def _frame_strains(a, b, f0s, f0p, k0s, k0p, r):
+    """E = U - I and K = (U^-1/2 B U^-1/2 - B0) / (f0s f0phi) in the frame orthonormal
+    for the intrinsic metric (module docstring)."""
+    D = ca.diag(ca.vertcat(1 / f0s, 1 / (f0p * r)))
+    C = D @ a @ D
+    B = D @ b @ D
+    U = _sqrtm2(C)
+    E = U - ca.SX.eye(2)
+    Vi = _inv2(_sqrtm2(U))
+    K = (Vi @ B @ Vi - ca.diag(ca.vertcat(k0s, k0p))) / (f0s * f0p)
+    return E, K
+
+
+def large_bending_density(a, b, f0s, f0p, k0s, k0p, r, t, points: int = _GAUSS_POINTS):
+    """The large-bending energy density per unit undeformed area (eq:eA, eq:I1A2,
+    eq:eZ0A with C = 1): the integral over the intrinsic thickness coordinate z in
+    [-t/2, t/2] of (tr Ehat)^2 + tr Ehat^2 with the measure 1 + 2 H z + K z^2, Ehat the
+    effective strain of eq:eA, by Gauss-Legendre quadrature, with eq:eA's curvature
+    strain tensor K + <E, Lambda> (the anticommutator; K as in the classical density,
+    eq:KsKphi's for axisymmetric shapes).  The intrinsic curvature
+    tensor is Lambda = diag(k0s / (f0s f0phi), 0): as in the axisymmetric theory
+    (eq:curvscalings) only the meridional intrinsic curvature is large, so the density
+    reduces exactly to the axisymmetric one (eq:edensk) for axisymmetric shapes; its
+    mean and Gaussian curvatures are H = Lambda_s / 2, K = 0, and t is the intrinsic
+    thickness in z (eq:H0 with K = 0)."""
+    E, Kx = _frame_strains(a, b, f0s, f0p, k0s, k0p, r)
+    I2 = ca.SX.eye(2)
+    lam_s = k0s / (f0s * f0p)
+    L = ca.diag(ca.vertcat(lam_s, 0))
+    adjL = ca.diag(ca.vertcat(0, lam_s))
+    Hm, Kg = lam_s / 2, 0
+
+    def anti(A, Bm):
+        return 0.5 * (A @ Bm + Bm @ A)
+
+    # eq:eA's curvature strain (eq:curvtens) is not the one of eq:KsKphi: K = K' + <E,
+    # Lambda> (eq:Kmat with eq:Ls; for axisymmetric shapes K^s_s = K_s + E_s lambda_s)
+    Kc = Kx + anti(E, L)
+    tr = lambda A: A[0, 0] + A[1, 1]  # noqa: E731
+    trE, trK = tr(E), tr(Kc)
+    trEL, trKL = tr(anti(E, L)), tr(anti(Kc, L))
+    EL, KadjL = anti(E, L), anti(Kc, adjL)
+    x, wts = np.polynomial.legendre.leggauss(points)
+    eta = lam_s * t / 2
+    # the integrand is rational in y = 1 - lambda_s z, with poles at y = 0, which the
+    # faces approach as |eta| -> 1 (y = 1 -+ eta): there the nodes go in u = log y, where
+    # it is smooth (exponentials); for |eta| < 0.3 in z itself
+    logmap = ca.fabs(eta) >= 0.3
+    lam_safe = ca.if_else(logmap, lam_s, 1.0)
+    eta_safe = ca.if_else(logmap, eta, 0.5)
+    u_lo, u_hi = ca.log(1 - eta_safe), ca.log(1 + eta_safe)
+    total = 0
+    for xi, wi in zip(x, wts):
+        u = 0.5 * (u_lo + u_hi) + 0.5 * (u_hi - u_lo) * xi
+        z_log = (1 - ca.exp(u)) / lam_safe
+        jac_log = ca.exp(u) / lam_safe * 0.5 * (u_hi - u_lo)  # |dz/du| du/dxi
+        z = ca.if_else(logmap, z_log, 0.5 * t * xi)
+        jac = ca.if_else(logmap, jac_log, 0.5 * t)
+        den = 1 - 2 * Hm * z + Kg * z * z
+        first = ((1 - 2 * Hm * z - Kg * z * z) * E - z * Kc + 2 * z * EL + z * z * KadjL) / den
+        Sc = (z * (1 - Hm * z - Kg * z * z / 3) * trE - 0.5 * z * z * (1 - 4 * Hm * z / 3) * trK
+              + z * z * trEL - z**3 * trKL / 3)
+        Eh = first + Sc / den**2 * (L - Kg * z * I2)
+        total = total + jac * wi * (tr(Eh) ** 2 + tr(Eh @ Eh)) * (1 - 2 * Hm * z + Kg * z * z)
+    return total
+
+
+def _node_function(density=classical_density, name: str = "classical") -> ca.Function:
     """density(q; base, sk, c2, intrinsic, r, t, phi, m, torsion) at one interior node,
     with its gradient and Hessian in q: q the (u, v, w) amplitudes at the nodes i-1, i,
     i+1, base their (r, z), sk their arclengths, c2 the second-difference weights."""
@@ -111,17 +183,22 @@ def _node_function(density=classical_density) -> ca.Function:
     args = [q, base, sk, c2, intr, r, t, phi, m, torsion]
     names = ["q", "base", "sk", "c2", "intr", "r", "t", "phi", "m", "torsion"]
     H, g = ca.hessian(dens, q)
-    return ca.Function("node", args, [dens, g, H], names, ["e", "g", "H"])
+    return ca.Function(f"azimuthal_node_{name}", args, [dens, g, H], names, ["e", "g", "H"])
 
 
-_NODE = None
+DENSITIES = {"classical": classical_density, "large-bending": large_bending_density}
+_NODES: dict = {}
 
 
-def _node():
-    global _NODE
-    if _NODE is None:
-        _NODE = _node_function()
-    return _NODE
+def _node(model: str = "classical") -> ca.Function:
+    """The node function of a model's general density: built once per process and
+    compiled once per machine (:func:`casshell.jit.compiled`; interpreted without a
+    compiler)."""
+    if model not in _NODES:
+        from ..jit import compiled
+
+        _NODES[model] = compiled(_node_function(DENSITIES[model], model.replace("-", "_")))
+    return _NODES[model]
 
 
 def _second_difference(s: np.ndarray) -> np.ndarray:
@@ -137,7 +214,7 @@ class ModeSystem:
     nodes ``s``, undeformed radius ``r0``, intrinsic geometry per node ``intr``
     (f0s, f0phi, k0s, k0phi), thickness ``t``, deformed (r, z) in ``base``."""
 
-    def __init__(self, s, r0, intr, t, base_r, base_z):
+    def __init__(self, s, r0, intr, t, base_r, base_z, model: str = "classical"):
         self.s = np.asarray(s, float)
         self.r0 = np.asarray(r0, float)
         self.intr = np.asarray(intr, float)
@@ -145,6 +222,7 @@ class ModeSystem:
         self.r = np.asarray(base_r, float).copy()
         self.z = np.asarray(base_z, float).copy()
         self.N = len(self.s)
+        self.model = model
         self.c2 = _second_difference(self.s)
         self.sk = np.stack([self.s[:-2], self.s[1:-1], self.s[2:]], 1)  # stencil arclengths
         w = np.zeros(self.N)
@@ -163,7 +241,7 @@ class ModeSystem:
     def _local(self, m: int):
         """The local gradients and Hessians at every interior node, integrated over phi
         (weight 2 pi / N_phi per sample)."""
-        f = _node().map(self.N - 2)
+        f = _node(self.model).map(self.N - 2)
         nphi = 2 * m + 4
         e = 0.0
         g = np.zeros((9, self.N - 2))
@@ -353,7 +431,8 @@ def mode_spectrum(ms: ModeSystem, m: int, k: int = 8, tol: float | None = None) 
 
 
 def system_of(scene, params: dict, s_solution, rt, zt, n: int | None = None,
-              param: str | None = None, derived=()) -> tuple[ModeSystem, float | None]:
+              param: str | None = None, derived=(),
+              model: str = "classical") -> tuple[ModeSystem, float | None]:
     """The mode system about an axisymmetric equilibrium (nodes ``s_solution``, deformed
     ``rt``, ``zt``) of ``scene`` at ``params``: on the scene's mesh of n intervals
     (default as many as the solution's) adapted to its steps but not graded at the
@@ -376,7 +455,7 @@ def system_of(scene, params: dict, s_solution, rt, zt, n: int | None = None,
 
     def fresh():
         ms = ModeSystem(s, r0, intrinsic(params), params["t"], CubicSpline(s_solution, rt)(s),
-                        CubicSpline(s_solution, zt)(s))
+                        CubicSpline(s_solution, zt)(s), model)
         ms.r[0] = ms.r[-1] = 0.0
         return ms
 
@@ -475,9 +554,9 @@ def stability(equilibrium, modes=range(0, 4), *, index: int = -1, n: int | None 
     else:
         raise InputError(f"stability takes a casshell.Solution or Branch, not "
                          f"{type(equilibrium).__name__}")
-    if md.name != "classical":
-        raise InputError(f"the non-axisymmetric energy of the {md.name!r} model is not "
-                         f"implemented: stability covers the classical model")
+    if md.name not in DENSITIES:
+        raise InputError(f"no non-axisymmetric energy for the model {md.name!r}: stability "
+                         f"covers {', '.join(DENSITIES)}")
     if not sc.closed:
         raise InputError("stability needs a closed shell (poles at both ends)")
     if contact:
@@ -490,10 +569,68 @@ def stability(equilibrium, modes=range(0, 4), *, index: int = -1, n: int | None 
         raise InputError(f"modes must be non-negative integers, not {modes!r}")
     if isinstance(eigenvalues, bool) or not isinstance(eigenvalues, int) or eigenvalues < 1:
         raise InputError(f"eigenvalues must be a positive integer, not {eigenvalues!r}")
-    ms, mu = system_of(sc, p, s, rt, zt, n, param, derived)
+    ms, mu = system_of(sc, p, s, rt, zt, n, param, derived, md.name)
     if mu is not None:
         p = dict(sc.path(p, param, derived).values(mu))
     spectra = [mode_spectrum(ms, m, eigenvalues) for m in ms_list]
     return Stability(scene=sc, model=md, params=p, n=ms.N - 1, modes=spectra,
                      energy=ms.energy(), energy_solution=energy, n_negative_axisymmetric=nneg,
                      seconds=time.perf_counter() - t0, versions=versions())
+
+
+@dataclass
+class BranchStability:
+    """The modes of every point of a branch (:func:`stability_along`): per point its
+    parameter value, d, axisymmetric inertia, and per m the smallest elastic eigenvalue
+    (the rigid motions left out) and the number of negative eigenvalues; ``first``: the
+    first point where a mode m >= 1 has a negative eigenvalue, with m and the k and d
+    where that mode's smallest eigenvalue crosses zero (linear interpolation from the
+    point before), or None."""
+
+    branch: object
+    modes: list
+    points: list
+    first: dict | None
+    m0_matches: bool
+    seconds: float
+
+    def to_dict(self) -> dict:
+        return {"scene": self.branch.scene.name, "model": self.branch.model.name,
+                "param": self.branch.param, "params": dict(self.branch.params),
+                "n": self.branch.n, "modes": list(self.modes), "points": self.points,
+                "first": self.first, "m0_matches": self.m0_matches, "seconds": self.seconds}
+
+
+def stability_along(branch, modes=range(0, 6), *, progress: bool | None = None) -> BranchStability:
+    """:func:`stability` at every point of a branch (module docstring), and where along
+    it a mode m >= 1 first goes unstable."""
+    from ..app.progress import Progress
+
+    t0 = time.perf_counter()
+    ms_list = sorted({int(m) for m in modes})
+    rows = []
+    with Progress("modes", 0, len(branch.points), progress) as bar:
+        for i, p in enumerate(branch.points):
+            st = stability(branch, ms_list, index=i, eigenvalues=4)
+            rows.append({"value": p.value_mesh if math.isfinite(p.value_mesh) else p.value,
+                         "d": p.d_mesh, "n_negative": p.n_negative,
+                         "lowest": {sp.m: sp.smallest_elastic if sp.n_negative == 0
+                                    else float(sp.eigenvalues[0]) for sp in st.modes},
+                         "negative": {sp.m: sp.n_negative for sp in st.modes}})
+            bar.update(i + 1, f"point {i + 1} of {len(branch.points)}")
+    first = None
+    for i, r in enumerate(rows):
+        bad = [m for m, c in r["negative"].items() if m >= 1 and c > 0]
+        if bad:
+            m = min(bad, key=lambda q: r["lowest"][q])
+            first = {"index": i, "m": m, "value_point": r["value"], "d_point": r["d"]}
+            if i > 0:
+                a, b = rows[i - 1]["lowest"][m], r["lowest"][m]
+                u = a / (a - b) if a != b else 0.0
+                first["value"] = rows[i - 1]["value"] + u * (r["value"] - rows[i - 1]["value"])
+                first["d"] = rows[i - 1]["d"] + u * (r["d"] - rows[i - 1]["d"])
+            break
+    m0 = all(r["negative"].get(0, r["n_negative"]) == r["n_negative"] for r in rows) \
+        if 0 in ms_list else None
+    return BranchStability(branch=branch, modes=ms_list, points=rows, first=first,
+                           m0_matches=m0, seconds=time.perf_counter() - t0)
