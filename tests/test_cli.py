@@ -101,3 +101,16 @@ def test_folds_json(capsys):
     assert out["format"] == "casshell.foldcurve" and out["model"] == "classical"
     assert 0.55 < out["cusp"]["w"] < 0.61 and len(out["points"]) > 10
     assert {"d", "k", "w", "energy", "error"} <= set(out["points"][0])
+
+
+def test_stability_command_prints_modes_and_json(capsys):
+    assert main(["stability", "volvox", "--model", "classical", "--set", "k=5", "--set", "w=0.8",
+                 "--n", "120", "--modes", "2", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert [m["m"] for m in data["modes"]] == [0, 1, 2]
+    assert data["stable"] and data["n_negative_axisymmetric"] == 0
+    assert main(["stability", "volvox", "--model", "classical", "--set", "w=0.8", "--n", "120",
+                 "--modes", "1", "--trace", "4.9", "5.0"]) == 0
+    out = capsys.readouterr().out
+    assert "mode 0 has the axisymmetric inertia everywhere: True" in out
+    assert main(["stability", "volvox", "--n", "120", "--modes", "-1"]) == 2
