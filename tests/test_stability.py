@@ -104,3 +104,15 @@ def test_stability_refuses_what_it_does_not_cover():
     sol = casshell.solve("sphere", "classical", n=100, error_estimate=False)
     with pytest.raises(InputError, match="modes"):
         stability(sol, modes=[-1])
+
+
+def test_the_trace_option_examines_every_point_and_is_saved(tmp_path):
+    br = casshell.trace("volvox", "classical", "k", 4.8, 5.0, n=120, w=0.8, levels=1,
+                        contact=False, progress=False, modes=1)
+    az = br.azimuthal
+    assert az["examined"] and az["m0_matches"] and az["modes"] == [0, 1]
+    assert len(az["points"]) == len(br.points) and az["first"] is None
+    back = casshell.Branch.load(br.save(tmp_path / "b.json"))
+    assert back.azimuthal["m0_matches"] and len(back.azimuthal["points"]) == len(br.points)
+    with pytest.raises(InputError, match="modes"):
+        casshell.TraceOptions(modes=-1)

@@ -187,6 +187,9 @@ class Branch:
     # a branch traced from a bifurcation of another (casshell.switch_branch): where it
     # crosses its parent ("from": the parameter, "value", "which", "side"); None else
     switched: dict | None = None
+    # the non-axisymmetric modes at every point (trace option modes,
+    # casshell.stability_along), or why not; None without
+    azimuthal: dict | None = None
 
     # ------------------------------------------------------------- access
     def values(self) -> np.ndarray:
@@ -241,6 +244,7 @@ class Branch:
             "seconds": self.seconds, "versions": dict(self.versions), "options": opts,
             "nodes": None if self.nodes is None else np.asarray(self.nodes),
             **({} if self.switched is None else {"switched": dict(self.switched)}),
+            **({} if self.azimuthal is None else {"azimuthal": dict(self.azimuthal)}),
             **({} if self.contact is None else {"contact": {
                 k: v for k, v in self.contact.items() if k != "states"}})})
 
@@ -307,7 +311,7 @@ class Branch:
                        states=states, nodes=nodes, versions=dict(data.get("versions", {})),
                        options=TraceOptions.from_dict(data.get("options") or {}),
                        derived=derived, contact=data.get("contact"),
-                       switched=data.get("switched"),
+                       switched=data.get("switched"), azimuthal=data.get("azimuthal"),
                        levels=[cls.from_data(lv, sc, md, source) for lv in data.get("levels", [])])
 
 

@@ -74,6 +74,10 @@ class TraceOptions:
         Large-bending traces stop where max|eta| reaches ``1 - constriction_margin``.
     mesh : MeshSpec
         Where the nodes go.
+    modes : int or None
+        Also examine every point's stability against non-axisymmetric modes
+        m = 0 ... ``modes`` (:func:`casshell.stability_along`; contact-free branches of
+        closed shells): ``branch.azimuthal`` holds the result.  None (default): not.
     levels : int or None
         Nested meshes n, n/2, n/4 (3, the default of ``"arclength"``): every point and
         fold is re-solved on the coarser meshes and extrapolated, with error bars, as
@@ -93,6 +97,7 @@ class TraceOptions:
     constriction_margin: float = 1e-3
     mesh: MeshSpec = MeshSpec()
     levels: int | None = None
+    modes: int | None = None
 
     def __post_init__(self):
         if self.method not in METHODS:
@@ -118,6 +123,9 @@ class TraceOptions:
             raise InputError("mesh must be a casshell.MeshSpec")
         if self.levels is not None and (isinstance(self.levels, bool) or self.levels not in (1, 2, 3)):
             raise InputError(f"levels={self.levels!r} must be 1 (one mesh), 2 or 3 (nested meshes)")
+        if self.modes is not None and (isinstance(self.modes, bool) or not isinstance(self.modes, int)
+                                       or self.modes < 0):
+            raise InputError(f"modes={self.modes!r} must be a non-negative integer (the largest m)")
         if self.nested_levels > 1 and self.method != "arclength":
             raise InputError("nested levels need method='arclength' (use levels=1 with 'natural')")
 
@@ -281,7 +289,25 @@ def trace(scene=None, model=None, param: str = "k", start: float | None = None,
             and not any(getattr(ev, "contact_free", False) for ev in stop_when):
         br = _contact_if_crossing(br, p0, float(start), float(stop), options, limit_msg,
                                   derived, tuple(stop_when), origin)
+    if options.modes is not None:
+        _examine_modes(br, options)
     return br
+
+
+def _examine_modes(br: Branch, options: TraceOptions) -> None:
+    """``branch.azimuthal``: the non-axisymmetric modes at every point (option ``modes``),
+    or why they were not examined."""
+    from ..azimuthal.modes import stability_along
+
+    if br.contact is not None or not br.scene.closed or not br.states:
+        why = ("the branch was traced with contact" if br.contact is not None else
+               "the shell is not closed" if not br.scene.closed else "the branch has no states")
+        warnings.warn(f"modes not examined: {why}", CasshellWarning, stacklevel=3)
+        br.azimuthal = {"examined": False, "why": why}
+        return
+    res = stability_along(br, range(0, options.modes + 1), progress=options.progress)
+    br.azimuthal = {"examined": True, **res.to_dict()}
+    br.seconds += res.seconds
 
 
 def _trace_with_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg,
