@@ -40,9 +40,9 @@ def branch_study(model: str, w: float, n: int, modes: int, k_stop: float) -> dic
         first = {**first, "crossing_shape": bool(p.self_intersects or p.interpenetrates)}
     return {"model": model, "w": w, "n": n, "points": len(res.points), "stopped": br.stopped,
             "folds": [f.value for f in br.folds], "m0_matches": res.m0_matches,
-            "m0_mismatches": [(r["value"], r["n_negative"], r["negative"][0])
-                              for r in res.points if r["negative"][0] != r["n_negative"]],
-            "first_unstable_m_ge_1": first, "rows": res.points,
+            "m0_mismatches": res.m0_mismatches,
+            "first_unstable_m_ge_1": first, "first_on_axisymmetrically_stable": res.first_on_stable,
+            "unexamined": res.unexamined, "rows": res.points,
             "seconds": time.perf_counter() - t0}
 
 
@@ -61,10 +61,13 @@ def main(argv=None) -> int:
         out["studies"].append(r)
         f = r["first_unstable_m_ge_1"]
         print(f"{model} w={w:g} n={n}: {r['points']} points, folds {np.round(r['folds'], 4).tolist()}, "
-              f"mode 0 = axisymmetric inertia: {r['m0_matches']} {r['m0_mismatches'][:3]}; "
+              f"mode 0 = axisymmetric inertia: {r['m0_matches']} ({len(r['m0_mismatches'])} beside folds); "
               + (f"first m >= 1 unstable: m = {f['m']} at k = {f.get('value', f['value_point']):.4f}, "
                  f"d = {f.get('d', f['d_point']):.4f}" if f else "no mode m >= 1 unstable")
-              + f"  ({r['seconds']:.0f} s)", flush=True)
+              + ("" if not r["first_on_axisymmetrically_stable"] else
+                 f"; on an axisymmetrically stable point: m = {r['first_on_axisymmetrically_stable']['m']} "
+                 f"at k = {r['first_on_axisymmetrically_stable'].get('value', r['first_on_axisymmetrically_stable']['value_point']):.4f}")
+              + f", {r['unexamined']} not examined  ({r['seconds']:.0f} s)", flush=True)
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         Path(args.out).write_text(json.dumps(out, indent=1))  # (after each study)
     print("wrote", args.out)

@@ -19,12 +19,12 @@ def out(tmp_path_factory):
 def test_every_file_is_written(out):
     for name in ("fig3_coefficients.png", "fig5_shapes_strains.png", "fig5g_bifurcation.png",
                  "fig5g_energy.png", "phase_diagram.png", "fig5g_contact.png",
-                 "fig5g_contact_shape.png", "landscape.png", "report.md",
+                 "fig5g_contact_shape.png", "landscape.png", "fig5g_modes.png", "report.md",
                  "report.html", "results.json"):
         assert (out / name).stat().st_size > 1000, name
     assert len(list((out / "branches").glob("branch_*.json"))) == 12 + 4  # 4 with contact
     html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == 8
+    assert html.count("data:image/png;base64,") == 9
     md = (out / "report.md").read_text()
     for fig in ("fig3_coefficients.png", "fig5_shapes_strains.png", "fig5g_bifurcation.png"):
         assert fig in md
@@ -123,3 +123,14 @@ def test_landscape_section_holds_every_equilibrium_and_its_barriers(out):
         assert r["profile_max_d_difference"] < 1e-8
     md = (out / "report.md").read_text()
     assert "energy landscape" in md and "landscape.png" in md
+
+
+def test_modes_section_has_every_branch_and_a_verdict(out):
+    res = json.loads((out / "results.json").read_text())["modes"]
+    md = (out / "report.md").read_text()
+    assert "Stability against non-axisymmetric modes" in md and "Verdict:" in md
+    for model in ("classical", "large-bending"):
+        r = res["branches"][model]["0.8"]
+        assert r["m0_matches"], r["m0_mismatches"]
+        assert r["unexamined"] < r["points"] and r["folds"]
+        assert r["first_on_stable"] is None or r["first_on_stable"]["m"] >= 1

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -339,7 +340,14 @@ class ModeSystem:
                 gm = self.assemble(0)[1]
                 self.intr = base
                 A = sps.hstack([A, sps.csc_matrix(((gp - gm)[rows] / (2 * eps))[:, None])]).tocsc()
-            sol = spla.spsolve(A, -g[rows])
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", spla.MatrixRankWarning)
+                try:
+                    sol = spla.spsolve(A, -g[rows])
+                except spla.MatrixRankWarning:
+                    raise RuntimeError("singular Newton matrix") from None
+            if not np.all(np.isfinite(sol)):
+                raise RuntimeError("non-finite Newton step")
             dq = np.zeros(3 * N)
             dq[keep] = sol[:len(keep)]
             self.r += dq[0::3]
@@ -350,6 +358,8 @@ class ModeSystem:
                 self.intr = intrinsic_at(mu)
             if step < tol or (step < 1e-8 and it > 1 and step > 0.3 * last):  # at rounding
                 return mu
+            if step > 1.0 or (it >= 3 and step > 4 * last):  # (lengths are O(1))
+                raise RuntimeError(f"Newton diverges (step {step:.2g} at iteration {it})")
             last = step
         raise RuntimeError(f"the axisymmetric equilibrium did not converge in {max_iter} iterations")
 
@@ -430,6 +440,11 @@ def mode_spectrum(ms: ModeSystem, m: int, k: int = 8, tol: float | None = None) 
     return ModeSpectrum(m, lam, int(n_neg), rigid, float(elastic[0]) if len(elastic) else math.nan, tol)
 
 
+MOVE_LIMIT = 5e-3  # the largest change of the parameter (times max(1, |value|)) that a
+#                   solve at fixed d may make: beside a fold the discretisations' folds
+#                   differ by O(h^2); more means another equilibrium, not this one
+
+
 def system_of(scene, params: dict, s_solution, rt, zt, n: int | None = None,
               param: str | None = None, derived=(),
               model: str = "classical") -> tuple[ModeSystem, float | None]:
@@ -439,38 +454,56 @@ def system_of(scene, params: dict, s_solution, rt, zt, n: int | None = None,
     poles (tiny pole cells would carry the mass matrix's conditioning into the
     spectrum), the shape interpolated by cubic splines and solved again there: at the
     same parameters, or, if that fails and ``param`` is given, at the same d with
-    ``param`` free (beside a fold).  Returns the system and the value of ``param`` it
-    was solved at (None: the given parameters)."""
+    ``param`` free (beside a fold; the parameter may move by :data:`MOVE_LIMIT`), on n
+    and then on 2n intervals.  Returns the system and the value of ``param`` it was
+    solved at (None: the given parameters); raises SolverError if none of these
+    converges."""
     from scipy.interpolate import CubicSpline
 
     from ..discrete.mesh import MeshSpec, make_mesh
+    from ..errors import SolverError
 
     n = len(s_solution) - 1 if n is None else int(n)
-    s = make_mesh(scene, params, n, MeshSpec(pole_grading=1))
-    r0 = np.abs(np.asarray(scene.midline(s)[0], dtype=float).ravel())
+    tried = []
+    for nn in (n, 2 * n):
+        s = make_mesh(scene, params, nn, MeshSpec(pole_grading=1))
+        r0 = np.abs(np.asarray(scene.midline(s)[0], dtype=float).ravel())
 
-    def intrinsic(p):
-        return np.stack([np.asarray(v, dtype=float).ravel() * np.ones_like(s)
-                         for v in scene.intrinsic(s, p)], 1)
+        def intrinsic(p, s=s):
+            return np.stack([np.asarray(v, dtype=float).ravel() * np.ones_like(s)
+                             for v in scene.intrinsic(s, p)], 1)
 
-    def fresh():
-        ms = ModeSystem(s, r0, intrinsic(params), params["t"], CubicSpline(s_solution, rt)(s),
-                        CubicSpline(s_solution, zt)(s), model)
-        ms.r[0] = ms.r[-1] = 0.0
-        return ms
+        def fresh(s=s, r0=r0, intrinsic=intrinsic):
+            ms = ModeSystem(s, r0, intrinsic(params), params["t"], CubicSpline(s_solution, rt)(s),
+                            CubicSpline(s_solution, zt)(s), model)
+            ms.r[0] = ms.r[-1] = 0.0
+            return ms
 
-    ms = fresh()
-    try:
-        ms.equilibrate()
-        return ms, None
-    except (RuntimeError, np.linalg.LinAlgError):
+        ms = fresh()
+        try:
+            ms.equilibrate()
+            return ms, None
+        except (RuntimeError, np.linalg.LinAlgError, ValueError) as exc:
+            tried.append(f"n = {nn} at fixed {param or 'parameters'}: {exc}")
         if param is None:
-            raise
-    path = scene.path(params, param, derived)
-    ms = fresh()
-    mu = ms.equilibrate(intrinsic_at=lambda v: intrinsic(path.values(v)), value=params[param])
-    ms.intr = intrinsic(path.values(mu))
-    return ms, mu
+            continue
+        path = scene.path(params, param, derived)
+        ms = fresh()
+        try:
+            mu = ms.equilibrate(intrinsic_at=lambda v, intrinsic=intrinsic: intrinsic(path.values(v)),
+                                value=params[param])
+        except (RuntimeError, np.linalg.LinAlgError, ValueError) as exc:
+            tried.append(f"n = {nn} at fixed d: {exc}")
+            continue
+        if abs(mu - params[param]) > MOVE_LIMIT * max(1.0, abs(params[param])):
+            tried.append(f"n = {nn} at fixed d: {param} moved from {params[param]:.6g} to "
+                         f"{mu:.6g}, another equilibrium")
+            continue
+        ms.intr = intrinsic(path.values(mu))
+        return ms, mu
+    raise SolverError("the modes' discretisation has no equilibrium beside this one (near a "
+                      "fold or the constriction limit, its equilibrium need not exist at "
+                      "the same parameters): " + "; ".join(tried))
 
 
 @dataclass
@@ -585,52 +618,97 @@ class BranchStability:
     (the rigid motions left out) and the number of negative eigenvalues; ``first``: the
     first point where a mode m >= 1 has a negative eigenvalue, with m and the k and d
     where that mode's smallest eigenvalue crosses zero (linear interpolation from the
-    point before), or None."""
+    point before), or None.  A point where the modes' discretisation has no equilibrium
+    nearby (:func:`system_of`) is not examined: its ``lowest`` and ``negative`` are None
+    and ``why`` says why; ``unexamined`` counts them."""
 
     branch: object
     modes: list
     points: list
     first: dict | None
-    m0_matches: bool
+    first_on_stable: dict | None  # the same among the axisymmetrically stable points
+    m0_matches: bool  # mode 0's inertia is the axisymmetric one wherever it is examined,
+    #                   except beside a fold (within MOVE_LIMIT of its parameter value)
+    m0_mismatches: list
+    unexamined: int  # points where the modes' discretisation has no equilibrium nearby
     seconds: float
 
     def to_dict(self) -> dict:
         return {"scene": self.branch.scene.name, "model": self.branch.model.name,
                 "param": self.branch.param, "params": dict(self.branch.params),
                 "n": self.branch.n, "modes": list(self.modes), "points": self.points,
-                "first": self.first, "m0_matches": self.m0_matches, "seconds": self.seconds}
+                "first": self.first, "first_on_stable": self.first_on_stable,
+                "m0_matches": self.m0_matches,
+                "m0_mismatches": self.m0_mismatches,
+                "unexamined": self.unexamined, "seconds": self.seconds}
 
 
-def stability_along(branch, modes=range(0, 6), *, progress: bool | None = None) -> BranchStability:
-    """:func:`stability` at every point of a branch (module docstring), and where along
-    it a mode m >= 1 first goes unstable."""
+def _first_unstable(rows: list, done: list, where) -> dict | None:
+    """The first examined point satisfying ``where`` at which a mode m >= 1 has a
+    negative eigenvalue: its index, m (the most negative such mode), its value and d, and
+    where that mode's smallest eigenvalue crosses zero (linear interpolation from the
+    examined point before it, if that is the point before)."""
+    for j, i in enumerate(done):
+        r = rows[i]
+        if not where(r):
+            continue
+        bad = [m for m, c in r["negative"].items() if m >= 1 and c > 0]
+        if not bad:
+            continue
+        m = min(bad, key=lambda q: r["lowest"][q])
+        out = {"index": r["index"], "m": m, "value_point": r["value"], "d_point": r["d"]}
+        if j > 0 and done[j - 1] == i - 1:  # (the examined point before it)
+            q = rows[i - 1]
+            a, b = q["lowest"][m], r["lowest"][m]
+            u = a / (a - b) if a != b else 0.0
+            out["value"] = q["value"] + u * (r["value"] - q["value"])
+            out["d"] = q["d"] + u * (r["d"] - q["d"])
+        return out
+    return None
+
+
+def stability_along(branch, modes=range(0, 6), *, every: int = 1,
+                    progress: bool | None = None) -> BranchStability:
+    """:func:`stability` at every point of a branch (every ``every``-th, and the last;
+    module docstring), and where along it a mode m >= 1 first goes unstable."""
     from ..app.progress import Progress
+    from ..errors import InputError, SolverError
 
     t0 = time.perf_counter()
     ms_list = sorted({int(m) for m in modes})
+    if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+        raise InputError(f"every must be a positive integer, not {every!r}")
+    picks = sorted(set(range(0, len(branch.points), every)) | {len(branch.points) - 1})
     rows = []
-    with Progress("modes", 0, len(branch.points), progress) as bar:
-        for i, p in enumerate(branch.points):
-            st = stability(branch, ms_list, index=i, eigenvalues=4)
-            rows.append({"value": p.value_mesh if math.isfinite(p.value_mesh) else p.value,
-                         "d": p.d_mesh, "n_negative": p.n_negative,
-                         "lowest": {sp.m: sp.smallest_elastic if sp.n_negative == 0
-                                    else float(sp.eigenvalues[0]) for sp in st.modes},
+    with Progress("modes", 0, len(picks), progress) as bar:
+        for i in picks:
+            p = branch.points[i]
+            row = {"index": i, "value": p.value_mesh if math.isfinite(p.value_mesh) else p.value,
+                   "d": p.d_mesh, "n_negative": p.n_negative}
+            try:
+                st = stability(branch, ms_list, index=i, eigenvalues=4)
+            except SolverError as exc:  # recorded: not examined there
+                rows.append({**row, "lowest": None, "negative": None, "why": str(exc)})
+                continue
+            rows.append({**row, "lowest": {sp.m: sp.smallest_elastic if sp.n_negative == 0
+                                           else float(sp.eigenvalues[0]) for sp in st.modes},
                          "negative": {sp.m: sp.n_negative for sp in st.modes}})
-            bar.update(i + 1, f"point {i + 1} of {len(branch.points)}")
-    first = None
-    for i, r in enumerate(rows):
-        bad = [m for m, c in r["negative"].items() if m >= 1 and c > 0]
-        if bad:
-            m = min(bad, key=lambda q: r["lowest"][q])
-            first = {"index": i, "m": m, "value_point": r["value"], "d_point": r["d"]}
-            if i > 0:
-                a, b = rows[i - 1]["lowest"][m], r["lowest"][m]
-                u = a / (a - b) if a != b else 0.0
-                first["value"] = rows[i - 1]["value"] + u * (r["value"] - rows[i - 1]["value"])
-                first["d"] = rows[i - 1]["d"] + u * (r["d"] - rows[i - 1]["d"])
-            break
-    m0 = all(r["negative"].get(0, r["n_negative"]) == r["n_negative"] for r in rows) \
-        if 0 in ms_list else None
+            bar.update(len(rows), f"point {i + 1} of {len(branch.points)}")
+    done = [i for i, r in enumerate(rows) if r["negative"] is not None]
+    first = _first_unstable(rows, done, lambda r: True)
+    first_stable = _first_unstable(rows, done, lambda r: r["n_negative"] == 0)
+    mismatches = []
+    if 0 in ms_list:  # mode 0 against the axisymmetric inertia; beside a fold the two
+        folds = [f.value for f in branch.folds]  # discretisations' folds differ slightly
+        for i in done:
+            r = rows[i]
+            if r["negative"][0] != r["n_negative"]:
+                gap = min((abs(r["value"] - f) for f in folds), default=math.inf)
+                mismatches.append({"index": r["index"], "value": r["value"],
+                                   "axisymmetric": r["n_negative"],
+                                   "m0": r["negative"][0], "from_fold": gap,
+                                   "beside_fold": gap <= MOVE_LIMIT * max(1.0, abs(r["value"]))})
+    m0 = all(q["beside_fold"] for q in mismatches) if 0 in ms_list else None
     return BranchStability(branch=branch, modes=ms_list, points=rows, first=first,
-                           m0_matches=m0, seconds=time.perf_counter() - t0)
+                           first_on_stable=first_stable, m0_matches=m0, m0_mismatches=mismatches,
+                           unexamined=len(rows) - len(done), seconds=time.perf_counter() - t0)
