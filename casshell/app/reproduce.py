@@ -66,11 +66,11 @@ class Settings:
 
 FULL = Settings(n_solve=400, n_trace=400, n_critical=400,
                 widths=(0.3, 0.5, 0.6, 0.7, 0.8, 0.9), critical_error=True,
-                quick=False)
+                quick=False, modes_every=2)
 QUICK = Settings(n_solve=200, n_trace=100, n_critical=100,
                  widths=(0.3, 0.5, 0.6, 0.7, 0.8, 0.9), critical_error=False,
                  quick=True, trace_max_step=0.08, n_contact=100, contact_widths=(0.8, 0.9),
-                 n_modes=200, modes=1, modes_widths=(0.8,), modes_every=3)
+                 n_modes=200, modes=1, modes_widths=(0.8,), modes_every=4)
 
 
 class _Stage:

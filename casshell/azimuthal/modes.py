@@ -55,25 +55,6 @@ def _inv2(A):
     return ca.vertcat(ca.horzcat(A[1, 1], -A[0, 1]), ca.horzcat(-A[1, 0], A[0, 0])) / det
 
 
-def classical_density(a, b, f0s, f0p, k0s, k0p, r, t):
-    """The classical energy density per unit undeformed area for a deformed metric a
-    and second fundamental form b (2 x 2, coordinates (s, phi) of the undeformed
-    surface, r its radius) and the intrinsic geometry (module docstring)."""
-    D = ca.diag(ca.vertcat(1 / f0s, 1 / (f0p * r)))
-    C = D @ a @ D
-    B = D @ b @ D
-    U = _sqrtm2(C)
-    E = U - ca.SX.eye(2)
-    Vi = _inv2(_sqrtm2(U))
-    K = (Vi @ B @ Vi - ca.diag(ca.vertcat(k0s, k0p))) / (f0s * f0p)
-    tr = lambda A: A[0, 0] + A[1, 1]  # noqa: E731
-    return t * (tr(E @ E) + tr(E) ** 2) + t**3 / 12 * (tr(K @ K) + tr(K) ** 2)
-
-
-_GAUSS_POINTS = 16  # Gauss-Legendre points across the thickness (large-bending model):
-#                     with the logarithmic map, 4.5e-13 relative to eq:edensk up to |eta| = 0.9995
-
-
 def _frame_strains(a, b, f0s, f0p, k0s, k0p, r):
     """E = U - I and K = (U^-1/2 B U^-1/2 - B0) / (f0s f0phi) in the frame orthonormal
     for the intrinsic metric (module docstring)."""
@@ -85,6 +66,19 @@ def _frame_strains(a, b, f0s, f0p, k0s, k0p, r):
     Vi = _inv2(_sqrtm2(U))
     K = (Vi @ B @ Vi - ca.diag(ca.vertcat(k0s, k0p))) / (f0s * f0p)
     return E, K
+
+
+def classical_density(a, b, f0s, f0p, k0s, k0p, r, t):
+    """The classical energy density per unit undeformed area for a deformed metric a
+    and second fundamental form b (2 x 2, coordinates (s, phi) of the undeformed
+    surface, r its radius) and the intrinsic geometry (module docstring)."""
+    E, K = _frame_strains(a, b, f0s, f0p, k0s, k0p, r)
+    tr = lambda A: A[0, 0] + A[1, 1]  # noqa: E731
+    return t * (tr(E @ E) + tr(E) ** 2) + t**3 / 12 * (tr(K @ K) + tr(K) ** 2)
+
+
+_GAUSS_POINTS = 16  # Gauss-Legendre points across the thickness (large-bending model):
+#                     with the logarithmic map, 4.5e-13 relative to eq:edensk up to |eta| = 0.9995
 
 
 def large_bending_density(a, b, f0s, f0p, k0s, k0p, r, t, points: int = _GAUSS_POINTS):

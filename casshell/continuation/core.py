@@ -423,16 +423,7 @@ class Continuer:
             best = (sc, tc)
             if fc == 0.0 or abs(b - a) < tol * max(1.0, abs(ds)):
                 break
-            if (fc > 0) == (fb > 0):
-                b, fb = c, fc
-                if side == -1:
-                    fa *= 0.5
-                side = -1
-            else:
-                a, fa = c, fc
-                if side == 1:
-                    fb *= 0.5
-                side = 1
+            a, fa, b, fb, side = _illinois(a, fa, b, fb, c, fc, side)
         return best
 
     def negative(self, st: State) -> int:
@@ -480,16 +471,7 @@ class Continuer:
                 best, fbest = sc, abs(fc)
             if fc == 0.0 or abs(b - a) < tol * max(1.0, abs(ds)):
                 break
-            if (fc > 0) == (fb > 0):
-                b, fb = c, fc
-                if side == -1:
-                    fa *= 0.5
-                side = -1
-            else:
-                a, fa = c, fc
-                if side == 1:
-                    fb *= 0.5
-                side = 1
+            a, fa, b, fb, side = _illinois(a, fa, b, fb, c, fc, side)
         return best
 
     def _between(self, ends: dict, best: State) -> State:
@@ -670,6 +652,19 @@ class Continuer:
                                     else BifurcationState(here, new, tau, located=False))
         elif after != before and not folded:  # by two at once: recorded, not located
             out.bifurcations.append(BifurcationState(here, new, tau, located=False))
+
+
+def _illinois(a, fa, b, fb, c, fc, side):
+    """One update of the Illinois variant of regula falsi: the trial c (value fc)
+    replaces the end of the bracket [a, b] with the same sign, and the other end's
+    value is halved when the same end is replaced twice in a row."""
+    if (fc > 0) == (fb > 0):
+        if side == -1:
+            fa *= 0.5
+        return a, fa, c, fc, -1
+    if side == 1:
+        fb *= 0.5
+    return c, fc, b, fb, 1
 
 
 class _Memo:
