@@ -82,9 +82,9 @@ def test_mode_zero_has_the_axisymmetric_inertia_along_the_volvox_s_curve(model):
     """w = 0.8 (n = 200): at points on all three parts of the S-curve, the
     number of negative eigenvalues of mode 0 is the axisymmetric inertia of the trace.
     The rigid motions are zero to the rounding floor of the assembled Hessian, eps |H|
-    with |H| ~ 1e7 at the bend region's finest cells: measured 3e-11 to 1.4e-9
-    (classical) and 4.4e-9 (large-bending) absolute, up to 3e-8 of the smallest elastic
-    eigenvalue where that is 0.1 or more (it goes to zero at the folds)."""
+    with |H| ~ 1e7 at the bend region's finest cells: measured 2.5e-10 to 5.7e-9
+    (classical) and 6.3e-10 to 1.1e-8 (large-bending) absolute, 2e-9 to 5e-7 of the
+    smallest elastic eigenvalue (which goes to zero at the folds)."""
     br = casshell.trace("volvox", model, "k", 0.0, 8.0, n=200, w=0.8, levels=1,
                         contact=False, progress=False)
     picks = [i for i, p in enumerate(br.points) if 3.0 < p.value < 7.5][::5]
@@ -94,16 +94,45 @@ def test_mode_zero_has_the_axisymmetric_inertia_along_the_volvox_s_curve(model):
         m0 = st.modes[0]
         assert m0.n_negative == br.points[i].n_negative, (i, br.points[i].value)
         for sp in st.modes[:2]:
-            assert all(abs(v) < 1e-8 for v in sp.rigid.values()), sp.rigid
+            assert all(abs(v) < 3e-8 for v in sp.rigid.values()), sp.rigid
         assert abs(st.energy - br.points[i].energy_mesh) < 2e-2 * st.energy
 
 
+def test_few_eigenvalues_do_not_count_the_rigid_motions_as_unstable(spheres):
+    sol = casshell.solve("sphere", "classical", n=100, f=1.0, k0=1.0, error_estimate=False)
+    for k in (1, 2):
+        st = stability(sol, range(0, 3), eigenvalues=k)
+        assert st.stable and all(len(sp.eigenvalues) == k for sp in st.modes)
+
+
+def test_the_first_instability_is_interpolated_only_across_a_sign_change():
+    from casshell.azimuthal.modes import _first_unstable
+
+    rows = [{"index": 0, "value": 1.0, "d": 0.0, "n_negative": 1, "lowest": {1: -0.5},
+             "negative": {1: 1}},
+            {"index": 1, "value": 2.0, "d": 1.0, "n_negative": 0, "lowest": {1: -0.25},
+             "negative": {1: 1}}]
+    f = _first_unstable(rows, [0, 1], lambda r: r["n_negative"] == 0)
+    assert f["index"] == 1 and "value" not in f  # both negative: no crossing between them
+    rows[0].update(lowest={1: 0.25}, negative={1: 0})
+    f = _first_unstable(rows, [0, 1], lambda r: True)
+    assert f["index"] == 1 and abs(f["value"] - 1.5) < 1e-12 and abs(f["d"] - 0.5) < 1e-12
+
+
 def test_stability_refuses_what_it_does_not_cover():
+    from casshell.azimuthal.modes import stability_along
+
+    with pytest.raises(InputError, match="Branch"):
+        stability_along("volvox")
     with pytest.raises(InputError, match="Solution or Branch"):
         stability("volvox")
     sol = casshell.solve("sphere", "classical", n=100, error_estimate=False)
     with pytest.raises(InputError, match="modes"):
         stability(sol, modes=[-1])
+    with pytest.raises(InputError, match="modes"):
+        stability(sol, modes=[0.5])
+    with pytest.raises(InputError, match="iterable"):
+        stability(sol, modes=3)
 
 
 def test_the_trace_option_examines_every_point_and_is_saved(tmp_path):

@@ -183,10 +183,13 @@ def _cmd_stability(args) -> int:
         step = max(1, len(res.points) // 30)
         for i, r in enumerate(res.points):
             if i % step == 0 or i == len(res.points) - 1:
-                print(f"  {r['value']:9.5f} {r['d']:9.5f} {r['n_negative']:6d}  " + " ".join(
-                    f"{r['lowest'][m]:+10.4f}" + ("*" if r["negative"][m] else " ") for m in res.modes))
+                cells = (" ".join(f"{r['lowest'][m]:+10.4f}" + ("*" if r["negative"][m] else " ")
+                                  for m in res.modes) if r["negative"] is not None
+                         else "not examined (no equilibrium of the modes' discretisation nearby)")
+                print(f"  {r['value']:9.5f} {r['d']:9.5f} {r['n_negative']:6d}  {cells}")
         f = res.first
-        print("  (* : negative eigenvalues)")
+        print(f"  (* : negative eigenvalues; {res.unexamined} of {len(res.points)} points not "
+              f"examined)")
         print("  no mode m >= 1 goes unstable" if f is None else
               f"  first unstable mode m >= 1: m = {f['m']} at k = {f.get('value', f['value_point']):.6g}"
               f", d = {f.get('d', f['d_point']):.6g}")
@@ -206,7 +209,8 @@ def _cmd_stability(args) -> int:
         print(f"  m = {sp.m}: {sp.n_negative} negative; smallest eigenvalues "
               + " ".join(f"{v:+.6f}" for v in sp.eigenvalues[:5]) + rigid)
     print("  stable against every mode examined" if st.stable else
-          f"  unstable; critical mode m = {st.critical_m}")
+          f"  unstable; critical mode m = {st.critical_m}" if st.critical_m is not None else
+          "  stability undetermined (an inertia could not be computed)")
     return 0 if sol.converged else 1
 
 

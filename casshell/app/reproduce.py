@@ -460,6 +460,7 @@ def _modes(out: Path, st: Settings, progress) -> dict:
                 "n": br.n, "points": len(br.points), "modes": sa.modes,
                 "m0_matches": sa.m0_matches, "folds": [q.value for q in br.folds],
                 "unexamined": sa.unexamined, "m0_mismatches": sa.m0_mismatches,
+                "examined_points": len(sa.points),
                 "first_unstable_m_ge_1": sa.first, "first_on_stable": f,
                 "first_on_stable_crosses": crossing, "jump_k": upper,
                 "before_jump": None if f is None or upper is None else bool(
@@ -755,7 +756,7 @@ def _write_report(out: Path, st: Settings, fig3, fig5, fig5g, crit, statements, 
                              ("yes" if r["m0_matches"] else "NO") + (
                                  f" ({len(r['m0_mismatches'])} beside a fold)"
                                  if r["m0_mismatches"] and r["m0_matches"] else ""),
-                             f"{r['unexamined']} of {r['points']}"])
+                             f"{r['unexamined']} of {r['examined_points']}"])
                 if f is not None:
                     found.append((model, w))
                     if not r["first_on_stable_crosses"]:

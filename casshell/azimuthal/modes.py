@@ -308,7 +308,7 @@ class ModeSystem:
                     value: float | None = None) -> float | None:
         """Newton on the axisymmetric energy of this discretisation (u, w of m = 0) from
         the current shape, the last node's axial position held (d's convention).  At the
-        current intrinsic geometry; or, with ``intrinsic_at(mu) -> intr`` and the
+        current intrinsic geometry; or, with ``intrinsic_at(mu) -> (intr, t)`` and the
         current parameter ``value``, at the current d = z of the first node with the
         parameter free (near a fold the discretisation's equilibrium at the same
         parameter may not exist).  Returns the parameter value (None at fixed
@@ -327,12 +327,12 @@ class ModeSystem:
             A = H[rows][:, keep].tocsc()
             if free_d:  # the parameter's column: dg/dmu by central differences
                 eps = 1e-6 * max(1.0, abs(mu))
-                base = self.intr
-                self.intr = intrinsic_at(mu + eps)
+                base = (self.intr, self.t)
+                self.intr, self.t = intrinsic_at(mu + eps)
                 gp = self.assemble(0)[1]
-                self.intr = intrinsic_at(mu - eps)
+                self.intr, self.t = intrinsic_at(mu - eps)
                 gm = self.assemble(0)[1]
-                self.intr = base
+                self.intr, self.t = base
                 A = sps.hstack([A, sps.csc_matrix(((gp - gm)[rows] / (2 * eps))[:, None])]).tocsc()
             with warnings.catch_warnings():
                 warnings.simplefilter("error", spla.MatrixRankWarning)
@@ -349,7 +349,7 @@ class ModeSystem:
             step = float(np.max(np.abs(sol)))
             if free_d:
                 mu += float(sol[-1])
-                self.intr = intrinsic_at(mu)
+                self.intr, self.t = intrinsic_at(mu)
             if step < tol or (step < 1e-8 and it > 1 and step > 0.3 * last):  # at rounding
                 return mu
             if step > 1.0 or (it >= 3 and step > 4 * last):  # (lengths are O(1))
@@ -417,7 +417,7 @@ def mode_spectrum(ms: ModeSystem, m: int, k: int = 8, tol: float | None = None) 
     Hr = (T.T @ H @ T).tocsc()
     Hr = 0.5 * (Hr + Hr.T)
     Mr = (T.T @ M @ T).tocsc()
-    kk = min(k, Hr.shape[0] - 2)
+    kk = min(max(k, 4), Hr.shape[0] - 2)  # (at least 4: past the rigid motions, for tol)
     lam0 = sla.eigh(Hr.toarray(), Mr.toarray(), eigvals_only=True, subset_by_index=[0, kk - 1])
     span = float(np.max(np.abs(lam0))) or 1.0
     sigma = float(lam0[0]) - 1e-2 * span
@@ -431,9 +431,12 @@ def mode_spectrum(ms: ModeSystem, m: int, k: int = 8, tol: float | None = None) 
     for name, q in rigid_motions(ms, m).items():
         rigid[name] = float(q @ (H @ q)) / float(q @ (M @ q))
     elastic = lam[lam > tol]
-    return ModeSpectrum(m, lam, int(n_neg), rigid, float(elastic[0]) if len(elastic) else math.nan, tol)
+    return ModeSpectrum(m, lam[:k], int(n_neg), rigid, float(elastic[0]) if len(elastic) else math.nan,
+                        tol)
 
 
+SHAPE_LIMIT = 0.02  # the largest nodal change of (r, z) a solve at the same parameters may
+#                    make from the interpolated shape (more: another equilibrium)
 MOVE_LIMIT = 5e-3  # the largest change of the parameter (times max(1, |value|)) that a
 #                   solve at fixed d may make: beside a fold the discretisations' folds
 #                   differ by O(h^2); more means another equilibrium, not this one
@@ -447,7 +450,8 @@ def system_of(scene, params: dict, s_solution, rt, zt, n: int | None = None,
     (default as many as the solution's) adapted to its steps but not graded at the
     poles (tiny pole cells would carry the mass matrix's conditioning into the
     spectrum), the shape interpolated by cubic splines and solved again there: at the
-    same parameters, or, if that fails and ``param`` is given, at the same d with
+    same parameters (the shape may move by :data:`SHAPE_LIMIT`), or, if that fails and
+    ``param`` is given, at the same d with
     ``param`` free (beside a fold; the parameter may move by :data:`MOVE_LIMIT`), on n
     and then on 2n intervals.  Returns the system and the value of ``param`` it was
     solved at (None: the given parameters); raises SolverError if none of these
@@ -474,9 +478,14 @@ def system_of(scene, params: dict, s_solution, rt, zt, n: int | None = None,
             return ms
 
         ms = fresh()
+        start = (ms.r.copy(), ms.z.copy())
         try:
             ms.equilibrate()
-            return ms, None
+            moved = max(float(np.max(np.abs(ms.r - start[0]))), float(np.max(np.abs(ms.z - start[1]))))
+            if moved <= SHAPE_LIMIT:
+                return ms, None
+            tried.append(f"n = {nn} at fixed {param or 'parameters'}: the shape moved by "
+                         f"{moved:.2g}, another equilibrium")
         except (RuntimeError, np.linalg.LinAlgError, ValueError) as exc:
             tried.append(f"n = {nn} at fixed {param or 'parameters'}: {exc}")
         if param is None:
@@ -484,8 +493,11 @@ def system_of(scene, params: dict, s_solution, rt, zt, n: int | None = None,
         path = scene.path(params, param, derived)
         ms = fresh()
         try:
-            mu = ms.equilibrate(intrinsic_at=lambda v, intrinsic=intrinsic: intrinsic(path.values(v)),
-                                value=params[param])
+            def at(v, intrinsic=intrinsic):
+                q = path.values(v)
+                return intrinsic(q), q["t"]
+
+            mu = ms.equilibrate(intrinsic_at=at, value=params[param])
         except (RuntimeError, np.linalg.LinAlgError, ValueError) as exc:
             tried.append(f"n = {nn} at fixed d: {exc}")
             continue
@@ -493,7 +505,7 @@ def system_of(scene, params: dict, s_solution, rt, zt, n: int | None = None,
             tried.append(f"n = {nn} at fixed d: {param} moved from {params[param]:.6g} to "
                          f"{mu:.6g}, another equilibrium")
             continue
-        ms.intr = intrinsic(path.values(mu))
+        ms.intr, ms.t = intrinsic(path.values(mu)), path.values(mu)["t"]
         return ms, mu
     raise SolverError("the modes' discretisation has no equilibrium beside this one (near a "
                       "fold or the constriction limit, its equilibrium need not exist at "
@@ -538,6 +550,21 @@ class Stability:
                 "seconds": self.seconds, "versions": dict(self.versions)}
 
 
+def _modes_of(modes) -> list[int]:
+    """The sorted distinct m of ``modes`` (an iterable of non-negative integers)."""
+    from ..errors import InputError
+
+    try:
+        items = list(modes)
+    except TypeError:
+        raise InputError(f"modes must be an iterable of non-negative integers (such as "
+                         f"range(0, 4)), not {modes!r}") from None
+    if not items or any(isinstance(m, (bool, np.bool_)) or not isinstance(m, (int, np.integer))
+                        or m < 0 for m in items):
+        raise InputError(f"modes must be non-negative integers, not {modes!r}")
+    return sorted({int(m) for m in items})
+
+
 def stability(equilibrium, modes=range(0, 4), *, index: int = -1, n: int | None = None,
               eigenvalues: int = 8) -> Stability:
     """The stability of an axisymmetric equilibrium against perturbations of azimuthal
@@ -553,12 +580,16 @@ def stability(equilibrium, modes=range(0, 4), *, index: int = -1, n: int | None 
 
     t0 = time.perf_counter()
     if isinstance(equilibrium, Solution):
+        if not equilibrium.converged or not (np.all(np.isfinite(equilibrium.rt))
+                                             and np.all(np.isfinite(equilibrium.zt))):
+            raise InputError("stability needs a converged solution")
         sc, md, p = equilibrium.scene, equilibrium.model, dict(equilibrium.params)
         s, rt, zt = np.asarray(equilibrium.s), equilibrium.rt, equilibrium.zt
         energy, nneg = equilibrium.energy_mesh, equilibrium.n_negative
         contact = bool(getattr(equilibrium, "contact", None))
         param = "k" if "k" in sc.names else None
-        derived = sc.derived(()) if param else ()
+        derived = tuple(q for q in sc.derived(()) if q != param  # those at their derived values
+                        and sc.resolve({kk: v for kk, v in p.items() if kk != q})[q] == p[q])
     elif isinstance(equilibrium, Branch):
         br = equilibrium
         if not br.states:
@@ -588,12 +619,11 @@ def stability(equilibrium, modes=range(0, 4), *, index: int = -1, n: int | None 
         raise InputError("stability needs a closed shell (poles at both ends)")
     if contact:
         raise InputError("stability covers contact-free equilibria (contact=False)")
-    try:
-        ms_list = sorted({int(m) for m in modes})
-    except (TypeError, ValueError):
-        raise InputError(f"modes must be non-negative integers, not {modes!r}") from None
-    if not ms_list or ms_list[0] < 0:
-        raise InputError(f"modes must be non-negative integers, not {modes!r}")
+    ms_list = _modes_of(modes)
+    if n is not None:
+        from ..solvers.cascade import check_n
+
+        n = check_n(n)
     if isinstance(eigenvalues, bool) or not isinstance(eigenvalues, int) or eigenvalues < 1:
         raise InputError(f"eigenvalues must be a positive integer, not {eigenvalues!r}")
     ms, mu = system_of(sc, p, s, rt, zt, n, param, derived, md.name)
@@ -641,7 +671,7 @@ def _first_unstable(rows: list, done: list, where) -> dict | None:
     """The first examined point satisfying ``where`` at which a mode m >= 1 has a
     negative eigenvalue: its index, m (the most negative such mode), its value and d, and
     where that mode's smallest eigenvalue crosses zero (linear interpolation from the
-    examined point before it, if that is the point before)."""
+    examined point before it, where that mode is stable)."""
     for j, i in enumerate(done):
         r = rows[i]
         if not where(r):
@@ -651,12 +681,13 @@ def _first_unstable(rows: list, done: list, where) -> dict | None:
             continue
         m = min(bad, key=lambda q: r["lowest"][q])
         out = {"index": r["index"], "m": m, "value_point": r["value"], "d_point": r["d"]}
-        if j > 0 and done[j - 1] == i - 1:  # (the examined point before it)
-            q = rows[i - 1]
+        if j > 0:  # the examined point before it, if mode m is stable there
+            q = rows[done[j - 1]]
             a, b = q["lowest"][m], r["lowest"][m]
-            u = a / (a - b) if a != b else 0.0
-            out["value"] = q["value"] + u * (r["value"] - q["value"])
-            out["d"] = q["d"] + u * (r["d"] - q["d"])
+            if q["negative"][m] == 0 and a > 0 > b:
+                u = a / (a - b)
+                out["value"] = q["value"] + u * (r["value"] - q["value"])
+                out["d"] = q["d"] + u * (r["d"] - q["d"])
         return out
     return None
 
@@ -668,8 +699,14 @@ def stability_along(branch, modes=range(0, 6), *, every: int = 1,
     from ..app.progress import Progress
     from ..errors import InputError, SolverError
 
+    from ..continuation.branch import Branch
+
     t0 = time.perf_counter()
-    ms_list = sorted({int(m) for m in modes})
+    if not isinstance(branch, Branch):
+        raise InputError(f"stability_along takes a casshell.Branch, not {type(branch).__name__}")
+    if not branch.points or not branch.states:
+        raise InputError("the branch has no points with states (trace it with shapes=True)")
+    ms_list = _modes_of(modes)
     if isinstance(every, bool) or not isinstance(every, int) or every < 1:
         raise InputError(f"every must be a positive integer, not {every!r}")
     picks = sorted(set(range(0, len(branch.points), every)) | {len(branch.points) - 1})

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..app.progress import Progress
 from ..discrete.mesh import MeshSpec, check_resolution
-from ..errors import CasshellWarning, InputError, SolverError
+from ..errors import CasshellError, CasshellWarning, InputError, SolverError
 from ..problem.contact import contact_spec
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
@@ -305,7 +305,12 @@ def _examine_modes(br: Branch, options: TraceOptions) -> None:
         warnings.warn(f"modes not examined: {why}", CasshellWarning, stacklevel=3)
         br.azimuthal = {"examined": False, "why": why}
         return
-    res = stability_along(br, range(0, options.modes + 1), progress=options.progress)
+    try:
+        res = stability_along(br, range(0, options.modes + 1), progress=options.progress)
+    except CasshellError as exc:  # the branch itself is kept
+        warnings.warn(f"modes not examined: {exc}", CasshellWarning, stacklevel=3)
+        br.azimuthal = {"examined": False, "why": str(exc)}
+        return
     br.azimuthal = {"examined": True, **res.to_dict()}
     br.seconds += res.seconds
 
