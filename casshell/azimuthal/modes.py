@@ -223,20 +223,23 @@ class ModeSystem:
         w = np.zeros(self.N)
         w[1:-1] = 0.5 * (self.s[2:] - self.s[:-2])
         self.quad = w * self.r0  # area weights / (2 pi or pi): the poles carry none
+        self._mapped = None  # the node function mapped over the interior nodes
 
-    def _args(self, phi: float, m: float, torsion: float, q: np.ndarray | None = None):
+    def _args(self, phi: float, m: float, torsion: float):
+        """The mapped node function's arguments at zero displacement and one phi."""
         i = np.arange(1, self.N - 1)
         base = np.stack([self.r[i - 1], self.z[i - 1], self.r[i], self.z[i],
                          self.r[i + 1], self.z[i + 1]], 0)
-        qq = np.zeros((9, len(i))) if q is None else q
-        return [qq, base, self.sk.T, self.c2.T, self.intr[i].T, self.r0[i][None, :],
+        return [np.zeros((9, len(i))), base, self.sk.T, self.c2.T, self.intr[i].T, self.r0[i][None, :],
                 np.full((1, len(i)), self.t), np.full((1, len(i)), phi),
                 np.full((1, len(i)), m), np.full((1, len(i)), torsion)]
 
     def _local(self, m: int):
         """The local gradients and Hessians at every interior node, integrated over phi
         (weight 2 pi / N_phi per sample)."""
-        f = _node(self.model).map(self.N - 2)
+        if self._mapped is None:  # (built once per system: every assembly uses it)
+            self._mapped = _node(self.model).map(self.N - 2)
+        f = self._mapped
         nphi = 2 * m + 4
         e = 0.0
         g = np.zeros((9, self.N - 2))
@@ -284,7 +287,6 @@ class ModeSystem:
     def reduction(self, m: int) -> sps.csr_matrix:
         """T with q = T q_free: the pole conditions of mode m."""
         N = self.N
-        cols = []
         T = sps.lil_matrix((3 * N, 3 * N))
         c = 0
         for i in range(N):
@@ -301,7 +303,6 @@ class ModeSystem:
                     T[j, c] = 1.0
                     T[j + 1, c] = -1.0  # v = -u
                     c += 1
-            cols.append(c)
         return sps.csr_matrix(T[:, :c])
 
     def equilibrate(self, tol: float = 1e-12, max_iter: int = 30, intrinsic_at=None,

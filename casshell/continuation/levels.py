@@ -143,7 +143,6 @@ class LevelSystem:
         from solves at fixed d (refined once), then exactly, as on the finest mesh: the
         zero of the tangent's parameter component (:meth:`Continuer.locate_fold`)
         between two solves at fixed d either side of the vertex."""
-        cont = self.cont
         w, d, mu = w0, d0, mu0
         for delta in _VERTEX_STEPS:
             sts = [self.at_d(w, mu, dd) for dd in (d - delta, d, d + delta)]
@@ -161,6 +160,13 @@ class LevelSystem:
         a, b = self.at_d(w, mu, d - delta), self.at_d(w, mu, d + delta)
         if a is None or b is None:
             return None
+        return self._fold_between(a, b)
+
+    def _fold_between(self, a: State, b: State) -> tuple[State, Level] | None:
+        """The fold between the states a and b (with F_mu) where the parameter component
+        of the tangent changes sign (:meth:`Continuer.locate_fold`); None if it does
+        not change sign between them or the location fails."""
+        cont = self.cont
         chord = b.w - a.w
         ta, tb = cont.tangent(a, chord), cont.tangent(b, chord)
         if not ta[-1] * tb[-1] < 0:
@@ -187,13 +193,7 @@ class LevelSystem:
                 if st is None:
                     return None
                 sts.append(cont.full(st))
-            a, c = sts
-            chord = c.w - a.w
-            ta, tc = cont.tangent(a, chord), cont.tangent(c, chord)
-            if not ta[-1] * tc[-1] < 0:
-                return None
-            found = cont.locate_fold(a, ta, math.sqrt(float(chord @ (cont.W * chord))), tc)
-            return None if found is None else (found[0], self.level(found[0]))
+            return self._fold_between(*sts)
         for delta in (1e-4, 1e-3, 1e-2, 3e-2):
             h = delta * max(1.0, abs(mu0))
             a, b = self.at_value(w0, mu0 - h), self.at_value(w0, mu0 + h)
