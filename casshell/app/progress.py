@@ -11,9 +11,10 @@ from __future__ import annotations
 import sys
 import time
 
-__all__ = ["Progress"]
+__all__ = ["Progress", "REFRESH"]
 
 _STEPS = 1000  # resolution of the bar
+REFRESH = 0.1  # seconds between redraws (the first update is drawn at once)
 
 
 def _interactive() -> bool:
@@ -33,6 +34,7 @@ class Progress:
         self.note = ""
         self._bar = None
         self._t0 = time.perf_counter()
+        self._drawn = -1.0  # perf_counter() of the last redraw (tqdm's clock is another)
 
     def __enter__(self):
         if self.enabled:
@@ -51,7 +53,9 @@ class Progress:
         self.note = note
         self._bar.n = int(round(_STEPS * frac))
         self._bar.set_postfix_str(f"{value:.6g} of {self.stop:.6g}; {note}", refresh=False)
-        if time.perf_counter() - self._bar.last_print_t > 0.1:
+        now = time.perf_counter()
+        if now - self._drawn >= REFRESH:
+            self._drawn = now
             self._bar.refresh()
 
     def __exit__(self, exc_type, *exc):

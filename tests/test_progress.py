@@ -1,0 +1,43 @@
+"""Progress bars advance while the work runs (not only when it ends)."""
+import io
+
+from casshell.app import progress as progress_mod
+from casshell.app.progress import Progress
+
+
+class _Clock:
+    """A clock that advances by ``dt`` each time it is read."""
+
+    def __init__(self, dt):
+        self.t, self.dt = 1000.0, dt
+
+    def __call__(self):
+        self.t += self.dt
+        return self.t
+
+
+def _drive(monkeypatch, dt, count=10):
+    monkeypatch.setattr(progress_mod.time, "perf_counter", _Clock(dt))
+    out = io.StringIO()
+    seen = []
+    with Progress("fake loop", 0, count, enabled=True, stream=out) as bar:
+        for i in range(1, count + 1):
+            bar.update(i, f"point {i} of {count}")
+            seen.append(out.getvalue())
+    return seen, out.getvalue()
+
+
+def test_bar_redraws_during_a_slow_loop(monkeypatch):
+    # one second between updates: every update is drawn before the loop ends
+    seen, final = _drive(monkeypatch, 1.0)
+    for i in (1, 5, 9):
+        assert f"point {i} of 10" in seen[i - 1]
+    assert "done in" in final and "point 10 of 10" in final
+
+
+def test_bar_throttles_fast_updates(monkeypatch):
+    # updates every millisecond: drawn about once per REFRESH seconds, not every time
+    seen, final = _drive(monkeypatch, 1e-3, count=400)
+    drawn = [i for i in range(1, 401) if f"point {i} of 400" in seen[-1]]
+    assert 2 <= len(drawn) < 100
+    assert "done in" in final
