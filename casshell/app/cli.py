@@ -545,7 +545,7 @@ def _cmd_reproduce(args) -> int:
 
     res = reproduce(args.out, quick=args.quick, progress=True)
     print(f"wrote {res['report'][0]} and {res['report'][1]} "
-          f"({sum(res['timing_seconds'].values()):.0f} s)")
+          f"({res['wall_seconds']:.0f} s)")
     for s in res["statements"]:
         print(f"  [{s['verdict']}] {s['statement']}")
     return 0

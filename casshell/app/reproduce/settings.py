@@ -1,0 +1,67 @@
+"""The settings of ``casshell reproduce``: meshes, widths and the stages' sizes (full and
+``--quick``), and the constants its verdicts use."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["Settings", "FULL", "QUICK", "MODELS", "FIG5_POINTS", "THICKNESSES"]
+
+
+FIG5_POINTS = ((-2.0, 0.2), (-8.5, 0.5))
+MODELS = ("large-bending", "classical")
+
+
+@dataclass(frozen=True)
+class Settings:
+    n_solve: int
+    n_trace: int
+    n_critical: int
+    widths: tuple
+    critical_error: bool
+    quick: bool
+    trace_max_step: float = 0.04
+    n_contact: int = 200
+    contact_widths: tuple = (0.5, 0.6, 0.7, 0.8, 0.9)
+    n_modes: int = 200
+    modes: int = 4
+    modes_widths: tuple = (0.5, 0.7, 0.9)
+    modes_every: int = 1
+    solid_mesh: tuple = (256, 8)  # the 3D check's elements along x across
+    solid_ks: tuple = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0)  # t = 0.15, w = 0.2
+    solid_ts: tuple = (0.15, 0.075, 0.0375)  # with k = 0.3 / t (eta fixed), w = 0.2
+    solid_trace: tuple = ((0.5, 2.0, 5.0), (0.7, 2.0, 7.0))  # (w, k0, k1), step 0.25
+    # the stages' seconds measured on this settings' run (benchmarks/results/reproduce*),
+    # for the progress line's estimate of the time left
+    expected: tuple = ()
+
+    @property
+    def expected_seconds(self) -> dict:
+        return dict(self.expected)
+
+
+FULL = Settings(n_solve=400, n_trace=400, n_critical=400,
+                widths=(0.3, 0.5, 0.6, 0.7, 0.8, 0.9), critical_error=True,
+                quick=False, modes_every=2,
+                expected=(("Fig. 3 coefficients", 2), ("Fig. 5a-f solves", 5),
+                          ("Fig. 5g branches", 10), ("fold and Maxwell curves, cusps", 30),
+                          ("Fig. 5g with contact", 200), ("energy landscape", 10),
+                          ("non-axisymmetric modes", 900), ("3D check of the shell theories", 180),
+                          ("statements", 1), ("report", 1)))
+QUICK = Settings(n_solve=200, n_trace=100, n_critical=100,
+                 widths=(0.3, 0.5, 0.6, 0.7, 0.8, 0.9), critical_error=False,
+                 quick=True, trace_max_step=0.08, n_contact=100, contact_widths=(0.8, 0.9),
+                 n_modes=200, modes=1, modes_widths=(0.8,), modes_every=4,
+                 solid_mesh=(64, 4), solid_ks=(2.0, 7.0), solid_ts=(0.15, 0.075),
+                 solid_trace=((0.5, 3.0, 5.0),),
+                 expected=(("Fig. 3 coefficients", 2), ("Fig. 5a-f solves", 4),
+                           ("Fig. 5g branches", 4), ("fold and Maxwell curves, cusps", 6),
+                           ("Fig. 5g with contact", 15), ("energy landscape", 8),
+                           ("non-axisymmetric modes", 48), ("3D check of the shell theories", 8),
+                           ("statements", 1), ("report", 1)))
+
+
+THICKNESSES = (0.05, 0.075, 0.1, 0.125, 0.15, 0.175, 0.2, 0.225, 0.25)
+
+_NEAR_CONTACT = 1.5e-3  # a gap below 1 % of the thickness (0.15) is contact within the
+#                        discretisation (the classical cusp's: +2.8e-4 at n = 200,
+#                        -7.4e-4 at n = 400)
