@@ -148,3 +148,9 @@ def test_solid_section_compares_both_theories_with_3d(out):
             assert abs(r[m]["d_error"]) < 2e-2 and abs(r[m]["energy_error_rel"]) < 0.1
     tr = res["along_k"][0]["traces"][0]
     assert tr["points"] and all(p["face_stretch"] < 1 for p in tr["points"])
+
+
+def test_report_tables_keep_their_columns(out):
+    from test_report import table_rows_consistent
+
+    assert table_rows_consistent((out / "report.md").read_text())

@@ -17,6 +17,12 @@ from ..files import atomic_write
 __all__ = ["Document"]
 
 
+def _cell(text: str) -> str:
+    """A Markdown table cell: its pipes escaped (``max |Ks|`` would end the cell) and
+    its line breaks turned into spaces."""
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
 @dataclass
 class Document:
     title: str
@@ -48,9 +54,9 @@ class Document:
             elif b[0] == "ul":
                 out += [f"- {item}" for item in b[1]] + [""]
             elif b[0] == "table":
-                out.append("| " + " | ".join(b[1]) + " |")
+                out.append("| " + " | ".join(map(_cell, b[1])) + " |")
                 out.append("|" + "---|" * len(b[1]))
-                out += ["| " + " | ".join(r) + " |" for r in b[2]]
+                out += ["| " + " | ".join(map(_cell, r)) + " |" for r in b[2]]
                 out.append("")
             elif b[0] == "fig":
                 rel = os.path.relpath(b[1], base)
