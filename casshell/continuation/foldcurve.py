@@ -761,7 +761,7 @@ def cusp_curve(scene="volvox", model="classical", param: str = "k", param2: str 
                     ok = True
                 sub *= 2
             if not ok:
-                why = f"failed before {param3} = {target:g}"
+                why = _why_cusp_ends(sc, md, param, param2, param3, params, hist, target)
                 break
             hist = trial[-2:]
             found[target] = (_point(hist[-1][1], Cusp), hist[-1][1])
@@ -771,6 +771,26 @@ def cusp_curve(scene="volvox", model="classical", param: str = "k", param2: str 
                     [found[v][0] if v in found else None for v in vals], levels,
                     time.perf_counter() - t0, ends)
     return out
+
+
+def _why_cusp_ends(sc, md, param, param2, param3, params, hist, target) -> str:
+    """Why the cusp could not be continued to param3 = ``target``: it reaches the
+    model's constriction limit (|eta| = eta_limit at a param below the cusp's, predicted
+    linearly from the last two cusps), or no cusp was found there by the solver."""
+    (va, ca), prev = hist[-1], (hist[-2] if len(hist) >= 2 else None)
+    k_pred = ca[0].k
+    if prev is not None and prev[0] != va:
+        k_pred += (ca[0].k - prev[1][0].k) * (target - va) / (va - prev[0])
+    if md.eta_limit is not None:
+        p = sc.resolve({**params, param3: target, param2: ca[0].v2}, **{param: 0.0})
+        k_c = sc.parameter_at_eta(param, p, 0.0, max(4.0 * abs(k_pred), 1.0), md.eta_limit)
+        if k_c is not None and k_c <= 1.02 * k_pred:
+            return (f"the cusp reaches the constriction limit before {param3} = {target:g}: "
+                    f"there |eta| = {md.eta_limit:g} at {param} = {k_c:.4f}, below the cusp's "
+                    f"{param} = {k_pred:.4f} extrapolated from the last cusps (the "
+                    f"{md.name} energy is defined only for |eta| < {md.eta_limit:g})")
+    return (f"no cusp found at {param3} = {target:g} (the step from {param3} = {va:g} "
+            f"halved 4 times; the folds near the predicted cusp did not converge)")
 
 
 def _cusp_step(sc, md, param, param2, param3, params, n, levels, v3, hist, delta):

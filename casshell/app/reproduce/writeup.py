@@ -7,9 +7,18 @@ from pathlib import Path
 from ...results import _num, versions
 from ..report import Document
 from .extensions import closer
-from .settings import Settings
+from .settings import FULL, Settings
 
 __all__ = ["write_report"]
+
+
+def pm(value: float, error, fmt: str = ".6f") -> str:
+    """``value ± error``, or the value with "(one mesh: no error bar)" where the error
+    is not a finite number (a --quick run computes some values on one mesh)."""
+    e = _num(error)
+    if e is None or e != e or e in (float("inf"), float("-inf")):
+        return f"{value:{fmt}} (one mesh: no error bar)"
+    return f"{value:{fmt}} ± {e:.1e}"
 
 
 def solid_report(doc, solid: dict) -> None:
@@ -40,6 +49,11 @@ def solid_report(doc, solid: dict) -> None:
     for key, what in (("energy_error_rel", "E"), ("d_error", "d")):
         better = [closer(r, key) == "large-bending" for r in eta]
         tail = next((i for i in range(len(eta)) if all(better[i:])), None)
+        if all(closer(r, key).startswith("neither") for r in eta):
+            doc.para(f"At t = 0.15 (w = 0.2), in {what}: these meshes cannot tell which theory "
+                     f"is closer to 3D (at every |eta| computed the difference is within the "
+                     f"error bars; the full run decides it).")
+            continue
         doc.para(f"At t = 0.15 (w = 0.2), in {what}: " + (
             "the large-bending theory is closer to 3D than the classical one from "
             f"|eta| = {eta[tail]['max_abs_eta']:.3f} on (k = {eta[tail]['k']:g})"
@@ -71,6 +85,20 @@ def solid_report(doc, solid: dict) -> None:
                         else "after the jumps" if all(not f or c["value"] > f[0] for f in folds.values())
                         else "between the two theories' jumps"))
                  + ".")
+
+
+def _modes_scope(st: Settings, modes: dict) -> str:
+    """What a run that examines fewer widths, modes or points than the full one cannot
+    decide (empty for the full run's scope)."""
+    widths = sorted({float(w) for rs in modes["branches"].values() for w in rs})
+    full = sorted(FULL.modes_widths)
+    if widths == full and modes["modes"] >= FULL.modes and modes["every"] <= FULL.modes_every:
+        return ""
+    return (f" This run examines w = {', '.join(f'{w:g}' for w in widths)}, m <= "
+            f"{modes['modes']}, one point in {modes['every']} (the full run: w = "
+            f"{', '.join(f'{w:g}' for w in full)}, m <= {FULL.modes}, one point in "
+            f"{FULL.modes_every}): it cannot decide the verdict on the widths and modes it "
+            f"does not examine.")
 
 
 def write_report(out: Path, st: Settings, fig3, fig5, fig5g, crit, statements, timing, wall,
@@ -119,7 +147,7 @@ def write_report(out: Path, st: Settings, fig3, fig5, fig5g, crit, statements, t
     doc.table(["model", "w", "single-valued", "folds", "Maxwell points",
                "self-intersecting points"], rows)
     doc.heading("Critical widths")
-    rows = [[m, f"{c['w']:.7f} ± {_num(c['error_estimate'].get('w')):.1e}",
+    rows = [[m, pm(c['w'], c['error_estimate'].get('w'), '.7f'),
              f"{c['k']:.5f}", f"{c['d']:.5f}", f"{c['seconds']:.1f}"] for m, c in crit.items()]
     doc.table(["model", "critical width (cusp of the fold curve)", "cusp k", "cusp d",
                "s (fold curve)"], rows)
@@ -140,7 +168,7 @@ def write_report(out: Path, st: Settings, fig3, fig5, fig5g, crit, statements, t
             cells = []
             for w in (0.6, 0.7, 0.8, 0.9):
                 p = at.get(w)
-                cells.append("-" if p is None else f"{p['k']:.6f} ± {_num(p['error']['k']):.1e}")
+                cells.append("-" if p is None else pm(p['k'], p['error']['k']))
             rows.append([m] + cells + [", ".join(f"{e['reason']} at w = {e['value2']:.4f}"
                                                  for e in r["ends"] if e["piece"] == 0)])
         doc.table(["model", "Maxwell k at w = 0.6", "0.7", "0.8", "0.9",
@@ -149,17 +177,18 @@ def write_report(out: Path, st: Settings, fig3, fig5, fig5g, crit, statements, t
         for m, r in phase["models"].items():
             for q in r["cusp_in_t"]["cusps"]:
                 if "w" in q:
-                    rows.append([m, f"{q['t']:g}", f"{q['w']:.7f} ± {_num(q['error']['w']):.1e}",
+                    rows.append([m, f"{q['t']:g}", pm(q['w'], q['error']['w'], '.7f'),
                                  f"{q['k']:.5f}"])
                 else:
-                    rows.append([m, f"{q['t']:g}", "no cusp found (see ends)", "-"])
+                    rows.append([m, f"{q['t']:g}", "none: the continuation in t ended (below)", "-"])
         doc.table(["model", "t", "cusp w", "cusp k"], rows)
         for m, r in phase["models"].items():
             doc.para(f"{m}: the cusp continued in t ends " + "; ".join(
-                f"{e['side']}: {e['reason']}" for e in r["cusp_in_t"]["ends"]) + ".")
+                f"{e['side']}: " + ("at the last value asked for" if e["reason"] == "range"
+                                       else e["reason"]) for e in r["cusp_in_t"]["ends"]) + ".")
         if phase["w_star_minus_w0_star"]:
             q = phase["w_star_minus_w0_star"]
-            doc.para(f"w* - w0* = {q['value']:.7f} ± {q['error']:.1e} (large-bending minus "
+            doc.para(f"w* - w0* = {pm(q['value'], q['error'], '.7f')} (large-bending minus "
                      f"classical cusp). The fold curve through the cusp ends on its upper side "
                      f"at a branch point of the one-parameter branches near w = 0.81; the "
                      f"upper folds beyond it lie on a second piece (docs/model.md, section 7).")
@@ -262,7 +291,7 @@ def write_report(out: Path, st: Settings, fig3, fig5, fig5g, crit, statements, t
             + ("" if physical else "; and every such shape passes through itself, so the "
                "instability concerns contact-free artefacts only"))
             + " (contact-free, the modes examined, one mesh; benchmarks/azimuthal.py checks "
-              "two meshes).")
+              "two meshes)." + _modes_scope(st, modes))
     if solid is not None:
         solid_report(doc, solid)
     doc.heading("Run time")
