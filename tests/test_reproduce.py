@@ -154,3 +154,11 @@ def test_report_tables_keep_their_columns(out):
     from test_report import table_rows_consistent
 
     assert table_rows_consistent((out / "report.md").read_text())
+
+
+def test_quick_report_says_what_it_cannot_decide(out):
+    md = (out / "report.md").read_text()
+    assert "± nan" not in md and "nan ±" not in md
+    assert "failed before" not in md  # the cusp continued in t says why it ends
+    # the quick run examines fewer modes and widths than the full run, and says so
+    assert "it cannot decide the verdict on the widths and modes it does not examine" in md
