@@ -71,16 +71,35 @@ def write_json(path: str | Path, obj: Any) -> Path:
     return atomic_write(path, to_json(obj))
 
 
+def _no_constant(token: str):
+    raise ValueError(f"non-finite number {token} (casshell writes null for a missing number)")
+
+
+def _finite_float(token: str) -> float:
+    x = float(token)
+    if not math.isfinite(x):
+        raise ValueError(f"number {token} overflows a double")
+    return x
+
+
+def strict_loads(text: str) -> Any:
+    """JSON as casshell writes it: ``NaN``, ``Infinity`` and numbers that overflow a
+    double (``1e999``) are refused (ValueError), not read as non-finite floats."""
+    return json.loads(text, parse_constant=_no_constant, parse_float=_finite_float)
+
+
 def read_json(path: str | Path, kind: str | tuple) -> dict:
     """A casshell JSON file of ``kind`` (``"solution"``, ``"branch"``, or a tuple of
     kinds accepted), checked."""
     path = Path(path)
     try:
-        data = json.loads(path.read_text())
+        data = strict_loads(path.read_text())
     except OSError as exc:
         raise InputError(f"cannot read {path}: {exc.strerror or exc}") from None
-    except (ValueError, UnicodeDecodeError) as exc:
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise InputError(f"{path} is not a JSON file (or is truncated): {exc}") from None
+    except ValueError as exc:  # (strict_loads: a non-finite number)
+        raise InputError(f"{path}: {exc}") from None
     kinds = (kind,) if isinstance(kind, str) else tuple(kind)
     if not isinstance(data, dict) or data.get("format") not in [f"casshell.{k}" for k in kinds]:
         raise InputError(f"{path} is not a casshell {' or '.join(kinds)} file (no \"format\": "

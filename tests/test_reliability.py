@@ -486,6 +486,23 @@ def test_the_message_names_the_problem(loader_files, tmp_path, change, words):
     assert words in str(exc.value)
 
 
+@pytest.mark.parametrize("what", ["solution", "branch"])
+@pytest.mark.parametrize("token", ["NaN", "Infinity", "-Infinity", "1e999"])
+def test_non_finite_numbers_are_refused(loader_files, tmp_path, what, token):
+    """casshell writes null for a missing number: NaN, Infinity or an overflowing number
+    in a file is refused, naming the file and the token."""
+    _, _, files = loader_files
+    text = json.dumps(files[what])
+    i = text.index('"d": ') + len('"d": ')
+    j = min(k for k in (text.find(",", i), text.find("}", i)) if k > 0)
+    path = tmp_path / "x.json"
+    path.write_text(text[:i] + token + text[j:])
+    load = casshell.Solution.load if what == "solution" else casshell.Branch.load
+    with pytest.raises(casshell.InputError, match="x.json") as exc:
+        load(path)
+    assert token.lstrip("-") in str(exc.value)
+
+
 # ------------------------------------------------------------------ 9. critical width
 @pytest.mark.parametrize("kw, words", [
     (dict(n=100), "use n >= 112"), (dict(n=20), "n/2 = 10"),

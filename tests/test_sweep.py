@@ -166,3 +166,40 @@ def test_values_beyond_the_branch_are_missing_not_zero(tmp_path):
     count = sw.dataset["n_equilibria"].sel(model="large-bending", w=0.5)
     assert (count.sel(k=slice(0, 8)) == 1).all()
     assert np.isnan(count.sel(k=slice(9, 12))).all()
+
+
+def test_records_of_the_wrong_version_or_type_are_run_again(tmp_path, uninterrupted):
+    """A record that is valid JSON but claims another version, holds a field of the
+    wrong type or a non-finite number is not reused as resumed (it is recomputed)."""
+    import shutil
+
+    from casshell.sweeps.store import CheckpointStore
+
+    src = Path(f"{uninterrupted}.tasks")
+    store = tmp_path / "s.nc.tasks"
+    shutil.copytree(src, store)
+    files = sorted(store.glob("task-*.json"))
+    done = [f for f in files if json.loads(f.read_text())["status"] == "done"]
+    assert len(done) >= 3
+    bad = {done[0]: lambda r: {**r, "version": 99},
+           done[1]: lambda r: {**r, "equilibria": "none"},
+           done[2]: lambda r: {**r, "seconds": "soon"}}
+    for f, change in bad.items():
+        f.write_text(json.dumps(change(json.loads(f.read_text()))))
+    nan = files[-1] if files[-1] not in bad else files[-2]
+    nan.write_text(nan.read_text().replace('"seconds": ', '"seconds": NaN, "x": ', 1))
+    cs = CheckpointStore(store)
+    for f in list(bad) + [nan]:
+        key = f.stem[len("task-"):]
+        with pytest.warns(casshell.CasshellWarning) if f in bad else _no_warning():
+            assert cs.get(key) is None
+    good = [f for f in files if f not in bad and f != nan]
+    assert all(cs.get(f.stem[len("task-"):]) is not None for f in good)
+
+
+class _no_warning:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False

@@ -4,17 +4,18 @@ Each record is written atomically (a temporary file in the same folder, then ren
 as soon as its task has finished, so a run killed at any moment leaves only complete
 records; rerunning the sweep skips every task whose record is there (a failed task too:
 its reason is kept; ``retry_failed=True`` runs those again).  A record that cannot be
-read (a file damaged outside casshell) counts as missing and is recomputed.
+read (a file damaged outside casshell), or whose version or fields are not those this
+casshell writes, counts as missing and is recomputed, with a warning.
 """
 from __future__ import annotations
 
-import json
+import warnings
 from pathlib import Path
 
-from ..errors import InputError
+from ..errors import CasshellWarning, InputError
 from ..files import check_folder
-from ..results import write_json
-from .task import RECORD_FORMAT
+from ..results import strict_loads, write_json
+from .task import RECORD_FORMAT, record_problem
 
 __all__ = ["CheckpointStore"]
 
@@ -35,10 +36,15 @@ class CheckpointStore:
     def get(self, key: str) -> dict | None:
         """The record of a task, or None if it is not there (or unreadable)."""
         try:
-            data = json.loads(self.file(key).read_text())
+            data = strict_loads(self.file(key).read_text())
         except (OSError, ValueError, UnicodeDecodeError):
             return None
         if not isinstance(data, dict) or data.get("format") != RECORD_FORMAT or data.get("key") != key:
+            return None
+        why = record_problem(data)
+        if why:
+            warnings.warn(f"checkpoint record {self.file(key)} is not usable ({why}): the task "
+                          f"is run again", CasshellWarning, stacklevel=2)
             return None
         return data
 

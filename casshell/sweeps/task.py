@@ -15,9 +15,40 @@ import traceback
 
 import numpy as np
 
-__all__ = ["run_task", "RECORD_FORMAT"]
+__all__ = ["run_task", "RECORD_FORMAT", "RECORD_VERSION", "record_problem"]
 
 RECORD_FORMAT = "casshell.sweep-task"
+RECORD_VERSION = 1
+
+
+def _number(x) -> bool:
+    return x is None or (isinstance(x, (int, float)) and not isinstance(x, bool))
+
+
+def record_problem(r: dict) -> str:
+    """What makes a task record unusable by this casshell ("" if nothing): its version,
+    its status, or a field of the wrong type."""
+    if r.get("version") != RECORD_VERSION or isinstance(r.get("version"), bool):
+        return f"record version {r.get('version')!r}, this casshell writes {RECORD_VERSION}"
+    if r.get("status") not in ("done", "failed"):
+        return f"status {r.get('status')!r}"
+    if not _number(r.get("seconds")) or not isinstance(r.get("reason", ""), str):
+        return "seconds or reason of the wrong type"
+    if r["status"] == "failed":
+        return ""
+    if not isinstance(r.get("branch"), dict) or not isinstance(r["branch"].get("folds", []), list):
+        return "no branch"
+    eqs = r.get("equilibria")
+    if not isinstance(eqs, list) or not all(
+            q is None or (isinstance(q, list) and all(isinstance(e, dict) for e in q)) for q in eqs):
+        return "equilibria of the wrong type"
+    if not isinstance(r.get("maxwell", []), list) or not all(
+            isinstance(m, dict) and all(_number(m.get(k)) for k in ("value", "energy"))
+            for m in r.get("maxwell", [])):
+        return "Maxwell points of the wrong type"
+    if not all(isinstance(f, dict) for f in r["branch"].get("folds", [])):
+        return "folds of the wrong type"
+    return ""
 
 
 def _eq_record(e) -> dict:
@@ -45,7 +76,7 @@ def run_task(spec) -> dict:
         raise RuntimeError(f"this worker runs casshell {__version__}, the sweep "
                            f"{spec.version}: install the same version on every worker")
     t0 = time.perf_counter()
-    record = {"format": RECORD_FORMAT, "version": 1, "key": spec.key(),
+    record = {"format": RECORD_FORMAT, "version": RECORD_VERSION, "key": spec.key(),
               "label": spec.label(), "version_casshell": spec.version,
               "worker": f"{socket.gethostname()}:{os.getpid()}", "status": "failed",
               "reason": "", "seconds": 0.0}
