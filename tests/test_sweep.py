@@ -203,3 +203,32 @@ class _no_warning:
 
     def __exit__(self, *exc):
         return False
+
+
+def test_a_server_that_never_answers_is_refused_in_bounded_time(monkeypatch):
+    """A port that accepts connections and never answers as a Dask scheduler (no hang)."""
+    import socket
+    import threading
+
+    from casshell.sweeps import runner
+
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(8)
+    held = []
+    threading.Thread(target=lambda: [held.append(srv.accept()) for _ in range(8)],
+                     daemon=True).start()
+    monkeypatch.setattr(runner, "CONNECT_SECONDS", 1.0)
+    try:
+        with pytest.raises(casshell.InputError, match="did not answer as a Dask scheduler"):
+            runner._client(f"tcp://127.0.0.1:{srv.getsockname()[1]}", None)
+    finally:
+        srv.close()
+
+
+def test_local_workers_are_bounded_by_the_cores(monkeypatch):
+    from casshell.sweeps import runner
+
+    monkeypatch.setattr(runner.os, "cpu_count", lambda: 2)
+    with pytest.raises(casshell.InputError, match="at most 8 local worker processes"):
+        runner._client(None, 16)

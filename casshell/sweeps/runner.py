@@ -15,7 +15,9 @@ import json
 import logging
 import math
 import os
+import threading
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -23,7 +25,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..app.progress import Progress
-from ..errors import InputError
+from ..errors import CasshellWarning, InputError
 from .dataset import build_dataset, open_sweep, write_netcdf
 from .grid import MODELS_BOTH, grid_tasks, output_values
 from .store import CheckpointStore
@@ -101,6 +103,36 @@ def _models(model) -> tuple[str, ...]:
     return tuple(names)
 
 
+CONNECT_SECONDS = 20.0  # to reach a scheduler and hear it answer
+MAX_WORKERS_PER_CORE = 4  # local worker processes at most per core
+
+
+def _connect(Client, scheduler: str):
+    """A client of the scheduler at ``scheduler``, or an InputError within about
+    CONNECT_SECONDS: nothing listening, or a server that accepts the connection and never
+    answers as a Dask scheduler does (Dask's own timeout covers only the former)."""
+    box: dict = {}
+
+    def connect():
+        try:
+            box["client"] = Client(scheduler, timeout=f"{CONNECT_SECONDS:g}s")
+        except BaseException as exc:  # (handed to the caller's thread)
+            box["error"] = exc
+
+    th = threading.Thread(target=connect, name="casshell-dask-connect", daemon=True)
+    th.start()
+    th.join(CONNECT_SECONDS + 5.0)
+    if th.is_alive():
+        raise InputError(f"the server at {scheduler!r} accepted the connection but did not "
+                         f"answer as a Dask scheduler in {CONNECT_SECONDS + 5:g} s")
+    exc = box.get("error")
+    if isinstance(exc, (OSError, TimeoutError, ValueError)):
+        raise InputError(f"cannot reach the Dask scheduler at {scheduler!r}: {exc}") from None
+    if exc is not None:
+        raise exc
+    return box["client"]
+
+
 def _client(scheduler: str | None, workers: int | None):
     """(client, cluster or None): a client of the given scheduler, or of a new local
     cluster of ``workers`` processes (default: the machine's cores) with one thread each."""
@@ -110,13 +142,18 @@ def _client(scheduler: str | None, workers: int | None):
         raise InputError("sweeps run on Dask: pip install 'casshell[sweep]' "
                          "(dask[distributed] and xarray)") from None
     if scheduler:
-        try:
-            return Client(scheduler, timeout="20s"), None
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise InputError(f"cannot reach the Dask scheduler at {scheduler!r}: {exc}") from None
+        return _connect(Client, scheduler), None
     n = (os.cpu_count() or 1) if workers is None else workers
     if isinstance(n, bool) or not (isinstance(n, int) and n >= 1):
         raise InputError(f"workers must be a positive integer, not {workers!r}")
+    cores = os.cpu_count() or 1
+    if n > MAX_WORKERS_PER_CORE * cores:
+        raise InputError(f"workers={n} on a machine of {cores} cores: at most "
+                         f"{MAX_WORKERS_PER_CORE * cores} local worker processes (each trace "
+                         f"uses one core; more only compete for them)")
+    if n > cores:
+        warnings.warn(f"{n} local workers on {cores} cores: they compete for the cores "
+                      f"(each trace uses one)", CasshellWarning, stacklevel=3)
     try:
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                dashboard_address=None, silence_logs=logging.ERROR)
