@@ -1,0 +1,155 @@
+"""What each analysis costs against the core operation it extends, measured in one run.
+
+Every ratio is measured interleaved (the analysis, then its core operation, repeated),
+in one process where both are calls, so that the machine's load affects both alike;
+the medians are compared.
+
+* stability, m = 0..5, n = 400, one state (classical k = 5, w = 0.8, the stable lower
+  equilibrium) against one extrapolated ``casshell.solve`` at the same point;
+* a trace with contact against the contact-free trace of the same branch (classical,
+  k = 0..8, w = 0.8 and 0.9, default levels);
+* a 3D point with its error bar (``solve3d``, 256 x 8 with its halved meshes, Volvox
+  k = 2, w = 0.2) against an extrapolated shell solve at the same parameters;
+* the process ``casshell solve volvox --json`` against ``python -c "import numpy,
+  casadi"``;
+* with ``--reproduce``: ``casshell reproduce --quick`` and ``casshell reproduce`` (fresh
+  output folders), wall clock; with ``--tests``: the README's test command.
+
+Run:  python benchmarks/analysis_cost.py [--quick] [--reproduce] [--tests]
+Writes benchmarks/results/analysis_cost.json (--out to change).
+"""
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+for _p in (ROOT, Path(__file__).resolve().parent):
+    if str(_p) not in sys.path:  # this checkout's casshell; accuracy.py's helpers
+        sys.path.insert(0, str(_p))
+
+import casshell  # noqa: E402
+from accuracy import machine_info, write_results  # noqa: E402
+
+RESULTS = Path(__file__).resolve().parent / "results"
+TARGETS = {"stability_over_solve": 10.0, "contact_over_free_w0.8": 3.0,
+           "contact_over_free_w0.9": 3.0, "solid3d_over_solve": 100.0,
+           "solve_process_over_import": 2.5, "reproduce_quick_seconds": 30.0,
+           "reproduce_full_seconds": 120.0, "tests_seconds": 300.0}
+
+
+def _timed(fn):
+    t0 = time.perf_counter()
+    out = fn()
+    return time.perf_counter() - t0, out
+
+
+def interleaved(a, b, repeat: int) -> dict:
+    """Medians of ``a()`` and ``b()`` called alternately ``repeat`` times (after one
+    warm-up call of each), and their ratio."""
+    _timed(a), _timed(b)
+    ta, tb = [], []
+    for _ in range(repeat):
+        ta.append(_timed(a)[0])
+        tb.append(_timed(b)[0])
+    ma, mb = statistics.median(ta), statistics.median(tb)
+    return {"analysis_seconds": ta, "core_seconds": tb, "analysis_median": ma,
+            "core_median": mb, "ratio": ma / mb}
+
+
+def stability_cost(repeat: int) -> dict:
+    kw = dict(n=400, k=5.0, w=0.8, contact=False)
+    sol = casshell.solve("volvox", "classical", **kw)
+    out = interleaved(lambda: casshell.stability(sol, modes=range(0, 6), progress=False),
+                      lambda: casshell.solve("volvox", "classical", **kw), repeat)
+    out.update(case={"model": "classical", **kw, "modes": [0, 5]}, d=sol.d)
+    return out
+
+
+def contact_cost(w: float, repeat: int) -> dict:
+    kw = dict(w=w, progress=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", casshell.CasshellWarning)
+        out = interleaved(
+            lambda: casshell.trace("volvox", "classical", "k", 0.0, 8.0, contact=True, **kw),
+            lambda: casshell.trace("volvox", "classical", "k", 0.0, 8.0, contact=False, **kw),
+            repeat)
+        br = casshell.trace("volvox", "classical", "k", 0.0, 8.0, contact=True, **kw)
+    out.update(case={"model": "classical", "k": [0.0, 8.0], "w": w},
+               points=len(br.points), folds=[f.value for f in br.folds])
+    return out
+
+
+def solid_cost(repeat: int) -> dict:
+    out = interleaved(lambda: casshell.solve3d("volvox", k=2.0, w=0.2),
+                      lambda: casshell.solve("volvox", "classical", k=2.0, w=0.2,
+                                             contact=False), repeat)
+    out.update(case={"k": 2.0, "w": 0.2, "ns": 256, "nz": 8})
+    return out
+
+
+def process_cost(repeat: int) -> dict:
+    solve = [sys.executable, "-m", "casshell", "solve", "volvox", "--json"]
+    bare = [sys.executable, "-c", "import numpy, casadi"]
+    run = lambda cmd: subprocess.run(cmd, check=True, capture_output=True, cwd=ROOT)  # noqa: E731
+    out = interleaved(lambda: run(solve), lambda: run(bare), repeat)
+    out.update(case={"analysis": " ".join(solve[1:]), "core": " ".join(bare[1:])})
+    return out
+
+
+def wall(cmd: list[str]) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return time.perf_counter() - t0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="fewer repetitions")
+    ap.add_argument("--reproduce", action="store_true", help="also time casshell reproduce")
+    ap.add_argument("--tests", action="store_true", help="also time the README's test command")
+    ap.add_argument("--out", default=str(RESULTS / "analysis_cost.json"))
+    args = ap.parse_args(argv)
+    t_start = time.perf_counter()
+    r = 2 if args.quick else 5
+    res = {"benchmark": "analysis_cost", "machine": machine_info(), "targets": TARGETS,
+           "quick": args.quick}
+    res["stability"] = stability_cost(r)
+    print(f"stability m=0..5 / solve: {res['stability']['ratio']:.1f}x", flush=True)
+    for w in (0.8, 0.9):
+        res[f"contact_w{w:g}"] = contact_cost(w, max(1, r // 2))
+        print(f"contact trace / contact-free, w = {w:g}: {res[f'contact_w{w:g}']['ratio']:.1f}x",
+              flush=True)
+    res["solid3d"] = solid_cost(max(1, r // 2))
+    print(f"3D point / solve: {res['solid3d']['ratio']:.0f}x", flush=True)
+    res["process"] = process_cost(2 * r + 1)
+    print(f"solve process / import: {res['process']['ratio']:.2f}x", flush=True)
+    ratios = {"stability_over_solve": res["stability"]["ratio"],
+              "contact_over_free_w0.8": res["contact_w0.8"]["ratio"],
+              "contact_over_free_w0.9": res["contact_w0.9"]["ratio"],
+              "solid3d_over_solve": res["solid3d"]["ratio"],
+              "solve_process_over_import": res["process"]["ratio"]}
+    if args.reproduce:
+        with tempfile.TemporaryDirectory() as tmp:
+            ratios["reproduce_quick_seconds"] = wall(
+                [sys.executable, "-m", "casshell", "reproduce", "--quick", "--out", f"{tmp}/q"])
+            print(f"reproduce --quick: {ratios['reproduce_quick_seconds']:.0f} s", flush=True)
+            ratios["reproduce_full_seconds"] = wall(
+                [sys.executable, "-m", "casshell", "reproduce", "--out", f"{tmp}/f"])
+            print(f"reproduce: {ratios['reproduce_full_seconds']:.0f} s", flush=True)
+    if args.tests:
+        ratios["tests_seconds"] = wall([sys.executable, "-m", "pytest", "-q", "-m", "not slow"])
+        print(f"tests: {ratios['tests_seconds']:.0f} s", flush=True)
+    res["ratios"] = ratios
+    res["met"] = {k: v <= TARGETS[k] for k, v in ratios.items()}
+    path = write_results(res, args.out, t_start)
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
