@@ -503,6 +503,15 @@ def test_non_finite_numbers_are_refused(loader_files, tmp_path, what, token):
     assert token.lstrip("-") in str(exc.value)
 
 
+def test_a_trace_without_error_bars_says_so_before_tracing():
+    """levels=3 on a mesh whose n/2 does not resolve the scene: a warning with the n to
+    use, before any work, instead of points whose error bars are silently missing."""
+    with pytest.warns(casshell.CasshellWarning, match=r"no error bars .*use n >= 112"):
+        br = casshell.trace("volvox", "classical", "k", 0, 0.2, n=100, w=0.8, progress=False,
+                            contact=False)
+    assert all(p.error.method == "none" for p in br.points)
+
+
 # ------------------------------------------------------------------ 9. critical width
 @pytest.mark.parametrize("kw, words", [
     (dict(n=100), "use n >= 112"), (dict(n=20), "n/2 = 10"),

@@ -23,7 +23,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..app.progress import Progress
-from ..discrete.mesh import MeshSpec, check_resolution
+from ..discrete.mesh import MeshSpec, check_resolution, coarsen, make_mesh
 from ..errors import CasshellError, CasshellWarning, InputError, SolverError
 from ..problem.contact import contact_spec
 from ..problem.models import get_model
@@ -267,6 +267,16 @@ def trace(scene=None, model=None, param: str = "k", start: float | None = None,
             stop = lim
             limit_msg = f"stopped at the constriction limit: max|eta| = {level:g} at {param} = {lim:.6g}"
     spec = contact_spec(contact)
+    if options.nested_levels > 1 and spec is None:  # error bars need an n/2 level that
+        # resolves the scene (solve() refuses without one; a trace warns, before any work)
+        try:
+            check_resolution(sc, p0, coarsen(make_mesh(sc, p0, n, options.mesh)), factor=2,
+                             remesh=lambda m: make_mesh(sc, p0, m, options.mesh)[::2])
+        except InputError as exc:
+            warnings.warn(f"levels={options.nested_levels}, but the mesh n/2 = {n // 2} does "
+                          f"not resolve the scene, so this trace has no error bars ({exc}; "
+                          f"levels=1 for a one-mesh trace without this warning)",
+                          CasshellWarning, stacklevel=2)
     if spec is not None:
         if options.method != "arclength" or origin is not None:
             raise InputError("a trace with contact needs method='arclength' and starts from "
@@ -453,6 +463,16 @@ def _start_state(system: ShellSystem, cont: Continuer, origin: _Origin | None, s
     return st
 
 
+def check_resolution_ok(sc, p, nodes) -> bool:
+    """Whether the n/2 mesh of ``nodes`` resolves the scene at ``p`` (where it does not,
+    :func:`trace` has already warned before the trace)."""
+    try:
+        check_resolution(sc, p, coarsen(nodes))
+    except InputError:
+        return False
+    return True
+
+
 def _trace_arclength(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_msg,
                      derived=(), origin=None, stop_when=(), crossing=None, nodes=None):
     """Pseudo-arclength trace from the undeformed shape, from ``origin``, or along the
@@ -529,7 +549,14 @@ def _trace_arclength(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_m
             for i in sorted(near_fold):
                 br.points[i].min_eig = system.min_eig(fol.states[i])
         if o.nested_levels > 1:
-            extrapolate_branch(br, nested_systems(system, o.nested_levels), fol.tangents,
+            levels = nested_systems(system, o.nested_levels)
+            if len(levels) == 1 and check_resolution_ok(sc, p0, system.nodes):
+                warnings.warn(
+                    f"levels={o.nested_levels} asked, but the mesh n/{2 ** len(levels)} = "
+                    f"{n // 2 ** len(levels)} does not resolve the scene: the error bars come "
+                    f"from {len(levels)} level{'s' if len(levels) > 1 else ''}"
+                    + ("" if len(levels) > 1 else " (none)"), CasshellWarning, stacklevel=3)
+            extrapolate_branch(br, levels, fol.tangents,
                                [(fs.state, fs.tangent) for fs in fol.folds[:len(br.folds)]], span,
                                [bs.state for bs in fol.bifurcations[:len(br.bifurcations)]])
         if not o.shapes:

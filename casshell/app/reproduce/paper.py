@@ -66,7 +66,7 @@ def fig5g(out: Path, st: Settings, progress) -> dict:
         res[model] = {}
         for w in st.widths:
             br = trace("volvox", model, "k", 0.0, 12.0, n=st.n_trace, w=w, progress=progress,
-                       max_step=st.trace_max_step, contact=False)
+                       max_step=st.trace_max_step, contact=False, levels=st.trace_levels)
             mx = analysis.maxwell_points(br) if br.folds else []
             checks = analysis.lowest_d_has_lowest_energy(br)
             fails = [c["value"] for c in checks if not c["holds"]]

@@ -20,6 +20,7 @@ class Settings:
     critical_error: bool
     quick: bool
     trace_max_step: float = 0.04
+    trace_levels: int = 3  # nested meshes of the Fig. 5g traces (1: no error bars)
     n_contact: int = 200
     contact_widths: tuple = (0.5, 0.6, 0.7, 0.8, 0.9)
     n_modes: int = 200
@@ -49,7 +50,7 @@ FULL = Settings(n_solve=400, n_trace=400, n_critical=400,
                           ("statements", 1), ("report", 1)))
 QUICK = Settings(n_solve=200, n_trace=100, n_critical=100,
                  widths=(0.3, 0.5, 0.6, 0.7, 0.8, 0.9), critical_error=False,
-                 quick=True, trace_max_step=0.08, n_contact=100, contact_widths=(0.8, 0.9),
+                 quick=True, trace_max_step=0.08, trace_levels=1, n_contact=100, contact_widths=(0.8, 0.9),
                  n_modes=200, modes=1, modes_widths=(0.8,), modes_every=4,
                  solid_mesh=(64, 4), solid_ks=(2.0, 7.0), solid_ts=(0.15, 0.075),
                  solid_trace=((0.5, 3.0, 5.0),),
