@@ -512,6 +512,22 @@ def test_a_trace_without_error_bars_says_so_before_tracing():
     assert all(p.error.method == "none" for p in br.points)
 
 
+def test_a_restart_on_another_mesh_keeps_its_branch():
+    """A point just past a fold, restarted on a finer mesh (whose fold lies at a slightly
+    smaller k): the trace starts on the same branch, at the same d, and says so (it
+    jumped to the upper branch, d = 1.59, silently)."""
+    br = casshell.trace("volvox", "classical", "k", 0, 8, n=200, w=0.8, progress=False,
+                        contact=False, levels=1)
+    i = br.folds[0].after
+    p = br.points[i]
+    assert p.n_negative == 1 and abs(p.value - br.folds[0].value) < 1e-3
+    with pytest.warns(casshell.CasshellWarning, match="no counterpart"):
+        again = casshell.trace(start_from=br, index=i, stop=8.0, n=400, progress=False,
+                               contact=False, levels=1)
+    q = again.points[0]
+    assert abs(q.d - p.d) < 1e-3 and q.n_negative == 1 and abs(q.value - p.value) < 1e-2
+
+
 # ------------------------------------------------------------------ 9. critical width
 @pytest.mark.parametrize("kw, words", [
     (dict(n=100), "use n >= 112"), (dict(n=20), "n/2 = 10"),

@@ -30,10 +30,11 @@ from ..problem.models import get_model
 from ..problem.scenes import get_scene
 from ..results import versions
 from ..solvers.cascade import DEFAULT_N, check_n
+from ..solvers.extrapolation import SAME_BRANCH_TOL
 from ..solvers.newton import accept, turning
 from .branch import Bifurcation, Branch, Fold
 from .core import Continuer, Followed
-from .levels import extrapolate_branch, nested_systems
+from .levels import LevelSystem, extrapolate_branch, nested_systems
 from .system import ShellSystem
 
 __all__ = ["trace", "TraceOptions", "constriction_value", "METHODS"]
@@ -459,8 +460,34 @@ def _start_state(system: ShellSystem, cont: Continuer, origin: _Origin | None, s
     if st is not None:
         st = cont.fixed(st, start)  # with dF/dmu, for the tangent
     if st is None:
-        return system.start(cont, start, x0=x)
-    return st
+        st = system.start(cont, start, x0=x)
+    if same or _angle_gap(system, st, x) <= SAME_BRANCH_TOL:
+        return st
+    # the origin's equilibrium has no counterpart at the same value on this mesh (beside
+    # a fold, the meshes' folds differ by O(h^2)): the one at the origin's d, if near
+    d0 = system.disc.d(system.nodes, x)
+    near = LevelSystem(system).at_d(w0, start, d0)
+    if near is not None:
+        near = cont.fixed(near, float(near.w[-1]))
+    if near is None or _angle_gap(system, near, x) > SAME_BRANCH_TOL:
+        raise InputError(
+            f"the starting equilibrium (n = {len(origin.nodes) - 1}) has no counterpart on "
+            f"the n = {len(system.nodes) - 1} mesh near it (Newton from it reached another "
+            f"equilibrium, whose tangent angles differ by {_angle_gap(system, st, x):.2g} "
+            f"rad): start on the origin's mesh, or from a point away from a fold")
+    warnings.warn(f"the starting equilibrium has no counterpart at {system.param} = "
+                  f"{start:.8g} on the n = {len(system.nodes) - 1} mesh (beside a fold the "
+                  f"meshes' folds differ): the trace starts from the equilibrium of the same "
+                  f"d = {d0:.6g}, at {system.param} = {float(near.w[-1]):.8g}",
+                  CasshellWarning, stacklevel=4)
+    return near
+
+
+def _angle_gap(system: ShellSystem, st, x: np.ndarray) -> float:
+    """The largest tangent-angle difference between a state and unknowns x on the same
+    mesh (above SAME_BRANCH_TOL: two equilibria, as for nested solves)."""
+    lay = system.disc.layout
+    return float(np.max(np.abs(lay.split(system.x_of(st)).psit - lay.split(x).psit)))
 
 
 def check_resolution_ok(sc, p, nodes) -> bool:
