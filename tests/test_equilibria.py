@@ -1,6 +1,7 @@
 """Deflation: all the equilibria at given parameters from the undeformed shape alone,
 against the equilibria of the branch traced from it."""
 import json
+import warnings
 
 import numpy as np
 import pytest
@@ -140,3 +141,23 @@ def test_a_branch_ending_at_the_constriction_limit_keeps_its_coarse_levels():
     for f, e in zip(found, traced):
         assert e.error.method == "romberg-3" and 0 < e.error.d < 1e-5
         assert abs(f.d - e.d) < 1e-8 and abs(f.energy - e.energy) < 1e-8
+
+
+def test_where_newton_from_the_undeformed_shape_fails_the_homotopy_starts_the_search():
+    """Classical k = 12, w = 0.6: deflated Newton from the undeformed shape diverges; the
+    search starts from the minimum solve() reaches (it returned nothing, silently)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", casshell.CasshellWarning)  # (past constriction; budget)
+        eq = casshell.equilibria("volvox", "classical", 200, k=12.0, w=0.6, levels=1,
+                                 max_solves=6)
+        sol = casshell.solve("volvox", "classical", n=200, k=12.0, w=0.6, contact=False,
+                             error_estimate=False)
+    assert eq.equilibria, "nothing found"
+    best = min(eq, key=lambda e: abs(e.d - sol.d_mesh))
+    assert abs(best.d - sol.d_mesh) < 1e-8 and best.n_negative == 0
+
+
+def test_equilibria_that_pass_through_themselves_are_flagged_with_a_warning():
+    with pytest.warns(casshell.CasshellWarning, match="pass through the sheet itself"):
+        eq = casshell.equilibria("volvox", "classical", 200, k=5.0, w=0.8, levels=1)
+    assert any(e.interpenetrates or e.self_intersects for e in eq)

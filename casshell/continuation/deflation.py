@@ -46,7 +46,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import CasshellWarning, InputError
+from ..errors import CasshellWarning, InputError, SolverError
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
 from ..results import versions
@@ -301,6 +301,27 @@ def equilibria(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
     hits, starts, solves, iterations, unexplored = deflated_search(
         defl, [("undeformed", z0)], polish, z0, max_iter=max_iter, max_solves=max_solves,
         modes=lambda z: _unstable_modes(srch, z, mu))
+    homotopy_state = None
+    if not hits:  # Newton from the undeformed shape diverges (large k): the minimum that
+        # solve() reaches, by its homotopy from the undeformed shape, starts the search
+        try:
+            top = systems[0]
+            st_h = top.system.start(top.cont, mu)
+            zh = (st_h.w[:-1] if search is top else
+                  search.restrict(top.system.x_of(st_h), top.system.kkt.z.multipliers(st_h.w[:-1]))[:-1])
+        except SolverError as exc:
+            warnings.warn(f"equilibria: neither deflated Newton nor the homotopy from the "
+                          f"undeformed shape converged ({exc}): nothing found",
+                          CasshellWarning, stacklevel=2)
+        else:
+            more = deflated_search(defl, [("homotopy", zh)], polish, z0, max_iter=max_iter,
+                                   max_solves=max(max_solves - solves, 1),
+                                   modes=lambda z: _unstable_modes(srch, z, mu))
+            hits = more[0]
+            starts, solves, iterations, unexplored = (starts + more[1], solves + more[2],
+                                                      iterations + more[3], more[4])
+            if not hits:  # no counterpart on the search's mesh: the solution on n itself
+                homotopy_state = st_h
     for tag, its, zs in hits:
         st = srch.state_at(srch.x_of_w(np.append(zs, mu)), srch.kkt.z.multipliers(zs), mu)
         st_n = st if search is systems[0] else _prolonged(search, systems[0], st, mu)
@@ -312,10 +333,22 @@ def equilibria(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
         known_fine.append(zn)
         found.append(_classified(systems, st_n, mu, tag, its))
         found[-1]._state = (fine.x_of(st_n), fine.kkt.z.multipliers(zn).copy())
+    if homotopy_state is not None:
+        zn = homotopy_state.w[:-1]
+        found.append(_classified(systems, homotopy_state, mu, "homotopy", 0))
+        found[-1]._state = (fine.x_of(homotopy_state), fine.kkt.z.multipliers(zn).copy())
     found.sort(key=lambda e: e.d)
     if found:
         min(found, key=lambda e: e.energy).lowest = True
     states = [e.__dict__.pop("_state") for e in found]
+    crossing = [e for e in found if e.self_intersects or e.interpenetrates]
+    if crossing:
+        warnings.warn(f"equilibria: {len(crossing)} of the {len(found)} equilibria pass "
+                      f"through the sheet itself or the axis (d = "
+                      f"{', '.join(f'{e.d:.4f}' for e in crossing)}; smallest gap "
+                      f"{min(e.min_gap for e in crossing):.3g}): deflation is contact-free, "
+                      f"as the paper's equilibria; solve or trace with contact=True keeps the "
+                      f"sheet off itself", CasshellWarning, stacklevel=2)
     if unexplored:
         warnings.warn(f"equilibria: the budget of {max_solves} deflated runs ran out with "
                       f"{unexplored} starts left: the search is not complete (max_solves)",
