@@ -153,3 +153,23 @@ def test_import_does_not_import_matplotlib():
                           "import casshell.viz, sys; print('matplotlib' in sys.modules)"],
                          capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def _line_colour(fig, w):
+    """The colour of the legend entry of width w."""
+    ax = fig.axes[0]
+    for h in ax.get_legend().legend_handles:
+        if h.get_label().startswith(f"w = {w:g}"):
+            return tuple(h.get_color())
+    raise AssertionError(f"no legend entry for w = {w:g}")
+
+
+def test_a_width_has_one_colour_in_every_figure(branches):
+    """w = 0.7 in a figure of all widths and in one of a subset: the same colour."""
+    every = [branches["classical-0.7"], branches["lb-0.5"], branches["lb-0.3"]]
+    a = plots.bifurcation_diagram(every)
+    b = plots.energy_diagram([branches["classical-0.7"]])
+    c = plots.bifurcation_diagram([branches["lb-0.5"], branches["classical-0.7"]])
+    assert _line_colour(a, 0.7) == _line_colour(b, 0.7) == _line_colour(c, 0.7)
+    assert _line_colour(a, 0.5) == _line_colour(c, 0.5) != _line_colour(a, 0.7)
+    plt.close("all")

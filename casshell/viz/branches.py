@@ -125,17 +125,28 @@ def _w(branch):
     return branch.params.get("w") if getattr(branch, "params", None) else None
 
 
-def _colours(branches, cmap="viridis") -> list:
-    """One colour per width w (per branch when w is absent), from a colormap."""
+W_RANGE = (0.2, 1.0)  # the widths w that the colour scale spans, in every figure
+
+
+def width_colour(w: float, cmap: str = "viridis"):
+    """The colour of width w: the same in every figure (a fixed scale over W_RANGE, away
+    from viridis' pale yellow end, which is hard to see on white)."""
     import matplotlib
 
-    keys = [(0, float(_w(b))) if _w(b) is not None else (1, i) for i, b in enumerate(branches)]
-    uniq = sorted(set(keys))
+    lo, hi = W_RANGE
+    return matplotlib.colormaps[cmap](0.85 * min(max((float(w) - lo) / (hi - lo), 0.0), 1.0))
+
+
+def _colours(branches, cmap="viridis") -> list:
+    """One colour per width w (:func:`width_colour`, the same in every figure), or per
+    branch where w is absent (spread over the colormap)."""
+    import matplotlib
+
+    others = [i for i, b in enumerate(branches) if _w(b) is None]
     cm = matplotlib.colormaps[cmap]
-    n = len(uniq)
-    # stay away from viridis' pale yellow end, which is hard to see on white
-    pos = {k: (0.0 if n == 1 else 0.85 * j / (n - 1)) for j, k in enumerate(uniq)}
-    return [cm(pos[k]) for k in keys]
+    pos = {i: (0.0 if len(others) == 1 else 0.85 * j / (len(others) - 1))
+           for j, i in enumerate(others)}
+    return [cm(pos[i]) if i in pos else width_colour(_w(b), cmap) for i, b in enumerate(branches)]
 
 
 def _is_highlighted(branch, highlight) -> bool:
