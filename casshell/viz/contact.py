@@ -47,23 +47,27 @@ def contact_figure(sol):
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from .shapes import _draw_shape
+    from .shapes import _draw_shape, _pair_legend
 
     if getattr(sol, "contact", None) is None:
         raise ValueError("the solution has no contact data: solve it with contact=True")
     fig, (a, b) = plt.subplots(1, 2, figsize=(11.5, 5.0),
                                gridspec_kw={"width_ratios": [1.0, 1.2]})
-    _draw_shape(a, [sol])
+    handles = _draw_shape(a, [sol])
     pr = np.asarray(sol.contact["pressure"], dtype=float)
     on = pr > 0
     if np.any(on):
         size = 12 + 60 * pr[on] / pr[on].max()
         for sgn in (1, -1):
-            a.scatter(sgn * np.asarray(sol.rt)[on], np.asarray(sol.zt)[on], s=size, color="crimson",
-                      zorder=8, edgecolor="white", lw=0.4)
+            dots = a.scatter(sgn * np.asarray(sol.rt)[on], np.asarray(sol.zt)[on], s=size,
+                             color="crimson", zorder=8, edgecolor="white", lw=0.4)
+        handles.append((dots, "nodes in contact (size: pressure)"))
+    _pair_legend(a, handles, outside=False)
     a.set_title(f"{sol.model.name}: {sol.contact['in_contact']} node(s) in contact "
                 f"(red: size by pressure)", fontsize="small")
-    b.plot(sol.s, pr, color="crimson", lw=1.4)
+    b.plot(sol.s, pr, color="crimson", lw=1.4, marker=".", ms=3,
+           label="contact pressure at the nodes")
+    b.legend(fontsize="x-small", loc="upper left")
     b.set_xlabel("undeformed arclength $s$")
     b.set_ylabel("contact pressure $p$ (per unit deformed area, $C = 1$)")
     b.grid(True, color="0.92", lw=0.6)

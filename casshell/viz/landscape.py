@@ -27,14 +27,16 @@ def landscape_figure(profile, ax=None):
         m = next(e for e in eqs if abs(e.d - b["from_d"]) < 1e-12)
         ax.annotate("", xy=(m.d_mesh, s.energy_mesh - ref), xytext=(m.d_mesh, m.energy_mesh - ref),
                     arrowprops=dict(arrowstyle="<->", color="0.4", lw=0.8))
-        ax.text(m.d_mesh, 0.5 * (s.energy_mesh + m.energy_mesh) - ref, f" {b['barrier']:.2e}",
-                fontsize="x-small", color="0.3", va="center")
+        ax.annotate(f"barrier {b['barrier']:.2e}",  # beside the arrow, clear of the markers
+                    xy=(m.d_mesh, 0.5 * (s.energy_mesh + m.energy_mesh) - ref),
+                    xytext=(9, 0), textcoords="offset points", fontsize="x-small",
+                    color="0.3", va="center", ha="left")
     ax.plot([], [], ls="none", marker="o", color="C3", label="stable equilibrium")
     ax.plot([], [], ls="none", marker="o", color="C3", mfc="white", label="unstable (saddle)")
     p = profile.params
     ax.set_title(f"{profile.model.name}, " + ", ".join(f"{k} = {p[k]:g}" for k in ("k", "w") if k in p)
                  + f", n = {profile.n}", fontsize="small")
-    ax.set_xlabel("d")
+    ax.set_xlabel(r"posterior displacement $d$ (units of $R$)")
     ax.set_ylabel(r"$E - E_\mathrm{lowest}$")
     ax.legend(fontsize="x-small")
     fig.tight_layout()

@@ -116,10 +116,10 @@ def fold_curve_diagram(curves: dict, maxwell: dict | None = None,
     from .branches import save
 
     if cusps_in:
-        fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10.5, 4.6), constrained_layout=True,
+        fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13.5, 4.8), constrained_layout=True,
                                       gridspec_kw={"width_ratios": [1.6, 1]})
     else:
-        fig, ax = plt.subplots(figsize=(6.4, 4.6), constrained_layout=True)
+        fig, ax = plt.subplots(figsize=(9.0, 4.8), constrained_layout=True)
     for model, pts in (contact_starts or {}).items():
         if pts:
             style = _CURVE_STYLE.get(model, dict(color="k", lw=1.2))
@@ -130,7 +130,8 @@ def fold_curve_diagram(curves: dict, maxwell: dict | None = None,
         for piece in range(fc.pieces):
             ax.plot(fc.column("value2", piece), fc.column("value", piece), **style,
                     ls="-" if piece == 0 else "--",
-                    label=f"folds ({model})" if piece == 0 else None)
+                    label=(f"folds ({model})" if piece == 0 else
+                           f"folds ({model}), another piece" if piece == 1 else None))
         if fc.cusp is not None:
             c = fc.cusp
             ax.errorbar([c.value2], [c.value], xerr=[c.error.get("value2") or 0],
@@ -151,7 +152,8 @@ def fold_curve_diagram(curves: dict, maxwell: dict | None = None,
     ax.set_ylabel(r"$k = -\kappa_\mathrm{b}$" if fc.param == "k" else fc.param)
     ax.set_xlim(*xlim)
     ax.set_ylim(*ylim)
-    ax.legend(fontsize=7, loc="lower left")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
+              frameon=False)  # (outside: inside it covered the curves)
     ax.set_title("bistable region: between the fold curves of each model")
     if cusps_in:
         for model, cc in cusps_in.items():

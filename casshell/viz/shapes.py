@@ -176,7 +176,10 @@ def coefficient_figure(eta=None):
                   fontsize="small", frameon=False, handlelength=2.6)
     fig.suptitle(r"Coefficients of the large-bending energy density, scaled by "
                  r"$\bar\alpha_{ss}$ (which diverges as $|\eta| \to 1$)", fontsize="medium")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    fig.text(0.5, 0.012, "A bar marks the coefficients that eq:coeffs2 redefines for the "
+             "curvature strains K (the paper's notation, eq:edensk); the others are those of "
+             "eq:coeffs.", ha="center", fontsize="small", color="0.3")
     return fig
 
 
