@@ -15,8 +15,10 @@ inertia theorem).  ``dF/dmu`` is exact: the intrinsic geometry and the moduli ar
 differentiated with respect to the scene parameter by CasADi.
 
 Everything is evaluated cell by cell (one small SX function mapped over the intervals,
-never expanded into one large graph) and assembled into scipy sparse matrices, so that
-building costs milliseconds and an evaluation well under one.  Newton's method on F
+never expanded into one large graph) and assembled by fixed index sums (:class:`Gather`)
+into the nonzeros of J's fixed pattern, so that building costs milliseconds and an
+evaluation well under one; a scipy sparse matrix is made only where one is asked for
+(:attr:`KKTPoint.J`, :meth:`KKTSystem.bordered`: scipy is not loaded by a solve).  Newton's method on F
 follows unstable equilibria as readily as stable ones, which is what continuation
 needs; IPOPT, a minimiser, finds the starting points.
 """
@@ -27,7 +29,6 @@ from functools import lru_cache
 
 import casadi as ca
 import numpy as np
-import scipy.sparse as sps
 
 from ..errors import InputError
 from ..jit import compiled
@@ -37,7 +38,7 @@ from ..linalg.inertia import Inertia
 from .boxscheme import Discretisation, cell_functions, geometry_function, stationarity_units
 from .layout import LOCAL, Blocks, KKTLayout
 
-__all__ = ["KKTSystem", "get_kkt", "KKTPoint", "Factored", "CELL_ROWS"]
+__all__ = ["KKTSystem", "get_kkt", "KKTPoint", "Factored", "Gather", "CELL_ROWS"]
 
 NL = len(LOCAL)
 #: rows of the per-cell KKT kernels: Lagrangian gradient, constraint, Hessian (column
@@ -57,7 +58,7 @@ class KKTPoint:
     the per-cell (Lagrangian gradient, constraint gradient, multiplier) of the
     stationarity measure, ``energies`` the cell energies where computed."""
 
-    def __init__(self, F: np.ndarray, J: sps.csc_matrix | None = None,
+    def __init__(self, F: np.ndarray, J: "scipy.sparse.csc_matrix | None" = None,
                  Fmu: np.ndarray | None = None, vals: np.ndarray | None = None,
                  cells: tuple | None = None, data: np.ndarray | None = None, pattern=None,
                  energies: np.ndarray | None = None):
@@ -73,28 +74,69 @@ class KKTPoint:
         return self._data if self._data is not None else self._J.data
 
     @property
-    def J(self) -> sps.csc_matrix:
+    def J(self) -> "scipy.sparse.csc_matrix":
         if self._J is None:
+            import scipy.sparse as sps  # deferred (casshell._layers.DEFERRED)
+
             ind, ptr, shape = self._pattern
             self._J = sps.csc_matrix((self._data, ind, ptr), shape=shape)
         return self._J
 
 
+class Gather:
+    """A fixed 0/1 linear map: ``(G @ x)[i]`` is the sum of ``x[cols[j]]`` over the j
+    with ``rows[j] == i`` (``cols`` None: x itself), added in the order of j (as a CSR
+    product would).  What the assembly of F, J and dF/dmu from the cell outputs needs,
+    without a sparse matrix library: the terms are grouped by their rank among the
+    terms of their entry (the first term of each entry, the second, ...), one indexed
+    copy or addition per group."""
+
+    def __init__(self, rows: np.ndarray, cols: np.ndarray | None, size: int):
+        rows = np.asarray(rows, dtype=np.intp)
+        cols = np.arange(len(rows)) if cols is None else np.asarray(cols, dtype=np.intp)
+        self.rows, self.cols, self.size = rows, cols, int(size)
+        order = np.argsort(rows, kind="stable")
+        sorted_rows = rows[order]
+        first = np.searchsorted(sorted_rows, sorted_rows)  # where each entry's run starts
+        rank = np.empty(len(rows), dtype=np.intp)
+        rank[order] = np.arange(len(rows)) - first
+        groups = []
+        for r in range(int(rank.max()) + 1 if len(rows) else 0):
+            sel = np.flatnonzero(rank == r)
+            sel = sel[np.argsort(rows[sel])]  # each group's entries in increasing order
+            groups.append((rows[sel], cols[sel]))
+        self._groups = groups
+        # every entry has a first term: the first group is a plain gather
+        self._dense = bool(groups) and len(groups[0][0]) == self.size
+
+    def __matmul__(self, x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        groups = self._groups
+        if self._dense:
+            out = x[groups[0][1]]
+        else:
+            out = np.zeros(self.size)
+            if groups:
+                out[groups[0][0]] = x[groups[0][1]]
+        for rows, cols in groups[1:]:
+            out[rows] += x[cols]
+        return out
+
+    def then(self, cols: np.ndarray) -> "Gather":
+        """The map x -> self @ x[cols] (a selection first)."""
+        return Gather(self.rows, np.asarray(cols, dtype=np.intp)[self.cols], self.size)
+
+
 def _assembly(rows, cols, nr, nc):
-    """(matrix mapping triplet values to CSC data, indices, indptr, shape) of a pattern."""
+    """(map from triplet values to CSC data, indices, indptr, shape) of a pattern."""
     key = cols.astype(np.int64) * nr + rows
     order_keys = np.unique(key)
     slot = np.searchsorted(order_keys, key)
-    A = sps.csr_matrix((np.ones(len(rows)), (slot, np.arange(len(rows)))),
-                       shape=(len(order_keys), len(rows)))
+    A = Gather(slot, None, len(order_keys))
     indices = (order_keys % nr).astype(np.int32)
     cols_sorted = order_keys // nr
     indptr = np.searchsorted(cols_sorted, np.arange(nc + 1)).astype(np.int32)
     return A, indices, indptr, (nr, nc)
-
-
-def _selection(rows: np.ndarray, cols: np.ndarray, shape) -> sps.csr_matrix:
-    return sps.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=shape)
 
 
 @dataclass(eq=False)
@@ -146,14 +188,12 @@ class KKTSystem:
         A = self._J_asm[0]
         self._head = full["dg"].stop * n  # Hessian and constraint gradient: the same
         #                                   rows of the full and the fixed kernels
-        self._to_J = (A @ _selection(np.arange(len(self._vals_idx)), self._vals_idx,
-                                     (A.shape[1], self._head))).tocsr()
+        self._to_J = A.then(self._vals_idx)
         rows_f = np.concatenate([cz[keep], zl.lam_idx])
-        self._to_F = {kind: _selection(rows_f, np.concatenate([b.flat("grad", n)[keep],
-                                                               b.flat("g", n)[0]]),
-                                       (N, b.size * n))
+        self._to_F = {kind: Gather(rows_f, np.concatenate([b.flat("grad", n)[keep],
+                                                           b.flat("g", n)[0]]), N)
                       for kind, b in CELL_ROWS.items()}
-        self._to_Fmu = _selection(cz[keep], full.flat("dgrad", n)[keep], (N, full.size * n))
+        self._to_Fmu = Gather(cz[keep], full.flat("dgrad", n)[keep], N)
 
     def cell_hessian_data(self, hess: np.ndarray) -> np.ndarray:
         """J's nonzeros (in the order of :attr:`KKTPoint.data`) of extra per-cell terms
@@ -267,8 +307,10 @@ class KKTSystem:
         rel = float(np.max(np.abs(P.F[: self.nf]) / self._units(P)))
         return rel, float(np.max(np.abs(P.F[self.nf:])))
 
-    def bordered(self, P: KKTPoint, row: np.ndarray) -> sps.csc_matrix:
+    def bordered(self, P: KKTPoint, row: np.ndarray) -> "scipy.sparse.csc_matrix":
         """[[J, F_mu], [row]] of pseudo-arclength continuation, on a fixed pattern."""
+        import scipy.sparse as sps  # deferred (casshell._layers.DEFERRED)
+
         A, ind, ptr, shape = self._bordered_assembly()
         return sps.csc_matrix((A @ np.concatenate([P.vals, P.Fmu, row]), ind, ptr), shape=shape)
 

@@ -16,7 +16,6 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
-import scipy.linalg.lapack as lapack
 
 from ..jit import c_library
 
@@ -59,6 +58,8 @@ def band_factor(ab: np.ndarray, n: int, kl: int, ku: int):
     place; returns the pivot array.  Raises LinAlgError if the matrix is singular."""
     lib = _library()
     if lib is None:
+        from scipy.linalg import lapack  # deferred: only without a compiler
+
         lu, piv, info = lapack.dgbtrf(ab.T, kl, ku)
         if info != 0 or not np.all(np.isfinite(lu)):
             raise np.linalg.LinAlgError("singular matrix")
@@ -79,6 +80,8 @@ def band_solve(ab: np.ndarray, piv: np.ndarray, n: int, kl: int, ku: int,
     lib = _library()
     B = np.asarray(b, dtype=float).reshape(n, -1)
     if lib is None:
+        from scipy.linalg import lapack  # deferred: only without a compiler
+
         x, _ = lapack.dgbtrs(ab.T, kl, ku, B, piv)
         return x.reshape(np.shape(b))
     X = np.array(B.T, order="C")  # one right-hand side per row (a copy: solved in place)

@@ -3,13 +3,14 @@
 For a KKT matrix ``J = [[H, A^T], [A, 0]]`` with ``m`` independent constraints, the
 number of negative eigenvalues of the Hessian reduced to the null space of ``A`` is
 ``neig(J) - m`` (Gould's inertia theorem): 0 at a stable equilibrium (a minimum), 1 at
-an index-1 saddle.  The inertia comes from a sparse LDL^T factorisation.
+an index-1 saddle.  The inertia comes from a sparse LDL^T factorisation (CasADi's).
+scipy is loaded by the functions that take a scipy matrix, not by :class:`Inertia`
+(a solve does not load it).
 """
 from __future__ import annotations
 
 import casadi as ca
 import numpy as np
-import scipy.sparse as sps
 
 __all__ = ["Inertia", "reduced_inertia", "smallest_reduced_eigenvalue", "negative_modes"]
 
@@ -33,9 +34,11 @@ class Inertia:
             return -1
 
 
-def reduced_inertia(J: sps.spmatrix, m: int) -> int:
+def reduced_inertia(J: "scipy.sparse.spmatrix", m: int) -> int:
     """Number of negative eigenvalues of the reduced Hessian of the KKT matrix J
     (m constraints): neig(J) - m; -1 if undetermined."""
+    import scipy.sparse as sps  # deferred (casshell._layers.DEFERRED)
+
     Jc = sps.csc_matrix(J)
     Jc.sort_indices()
     try:
@@ -45,7 +48,7 @@ def reduced_inertia(J: sps.spmatrix, m: int) -> int:
     return inertia.negative(Jc.data, m)
 
 
-def smallest_reduced_eigenvalue(J: sps.spmatrix, nf: int, lu=None, iterations: int = 50,
+def smallest_reduced_eigenvalue(J: "scipy.sparse.spmatrix", nf: int, lu=None, iterations: int = 50,
                                 rtol: float = 1e-10, mass: np.ndarray | None = None) -> float:
     """Eigenvalue of smallest magnitude of the reduced Hessian in the metric ``mass``
     (a positive diagonal over the first nf unknowns of J = [[H, A^T], [A, 0]]; None: the
@@ -55,6 +58,8 @@ def smallest_reduced_eigenvalue(J: sps.spmatrix, nf: int, lu=None, iterations: i
     v.H v / v.M v.  With M the discrete L2 mass of the unknowns the eigenvalue converges
     as the mesh is refined and goes to zero at a fold.  ``lu``: a factorisation of J
     with ``solve``, else SuperLU's.  Returns 0 if J is singular."""
+    import scipy.sparse as sps  # deferred (casshell._layers.DEFERRED)
+
     if lu is None:
         import scipy.sparse.linalg as spla
 
@@ -80,13 +85,14 @@ def smallest_reduced_eigenvalue(J: sps.spmatrix, nf: int, lu=None, iterations: i
     return lam
 
 
-def negative_modes(J: sps.spmatrix, nf: int, mass: np.ndarray | None = None) -> list[np.ndarray]:
+def negative_modes(J: "scipy.sparse.spmatrix", nf: int, mass: np.ndarray | None = None) -> list[np.ndarray]:
     """The eigenvectors of the negative eigenvalues of the reduced Hessian of the KKT
     matrix J = [[H, A^T], [A, 0]] (first nf unknowns) in the metric ``mass``, as
     vectors of the nf unknowns, most negative first, of unit mass norm: dense, with an
     orthonormal null-space basis Z of A from its SVD (for the moderate sizes of a
     deflated search's mesh)."""
-    import scipy.linalg as sla
+    import scipy.linalg as sla  # deferred (casshell._layers.DEFERRED)
+    import scipy.sparse as sps
 
     Jd = sps.csr_matrix(J)
     H = Jd[:nf, :nf].toarray()
