@@ -4,10 +4,12 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from casshell.app.cli import DESCRIPTION, build_parser
 from casshell.app.commands import COMMANDS
+from casshell.arrays import unique_sorted
 
 
 def _subparser(parser, name):
@@ -36,7 +38,7 @@ _PROBE = """
 import json, sys
 from casshell.app.cli import main
 code = main({argv!r})
-heavy = ("scipy", "matplotlib", "tqdm", "xarray", "dask", "casadi", "numpy")
+heavy = ("scipy", "matplotlib", "tqdm", "xarray", "dask", "casadi", "numpy", "numpy.ma")
 print(json.dumps({{"code": code, "loaded": [m for m in heavy if m in sys.modules]}}))
 """
 
@@ -58,3 +60,15 @@ def test_listing_commands_and_scenes_loads_little():
     assert _loaded(["--version"])["loaded"] == []
     out = _loaded(["cache", "info", "--json"])
     assert out["code"] == 0 and "scipy" not in out["loaded"]
+
+
+def test_unique_sorted_is_numpys_unique():
+    rng = np.random.default_rng(7)
+    cases = [rng.integers(-20, 20, 500), rng.standard_normal(200).round(1),
+             np.array([2.0, np.nan, -0.0, 0.0, np.nan, 2.0]), np.array([], dtype=float),
+             rng.integers(0, 3, (4, 5))]
+    for a in cases:
+        u, v = np.unique(a), unique_sorted(a)
+        assert u.dtype == v.dtype
+        assert np.array_equal(u, v, equal_nan=True)
+        assert np.array_equal(np.signbit(u), np.signbit(v))

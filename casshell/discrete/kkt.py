@@ -30,6 +30,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from ..arrays import unique_sorted
 from ..errors import InputError
 from ..jit import compiled
 from ..kernels import HotMap
@@ -130,7 +131,7 @@ class Gather:
 def _assembly(rows, cols, nr, nc):
     """(map from triplet values to CSC data, indices, indptr, shape) of a pattern."""
     key = cols.astype(np.int64) * nr + rows
-    order_keys = np.unique(key)
+    order_keys = unique_sorted(key)
     slot = np.searchsorted(order_keys, key)
     A = Gather(slot, None, len(order_keys))
     indices = (order_keys % nr).astype(np.int32)

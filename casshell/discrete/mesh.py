@@ -17,6 +17,7 @@ from typing import Mapping
 
 import numpy as np
 
+from ..arrays import unique_sorted
 from ..errors import InputError
 from ..problem.scene import Scene
 
@@ -135,7 +136,7 @@ def _mesh(L: float, feats: tuple, poles: tuple, n: int, spec: MeshSpec) -> np.nd
     if graded:  # resolve the graded ends: geometric points down to 1e-14 L
         tiny = L * np.logspace(-14, -3, 60)
         grid += [tiny, L - tiny]
-    s = np.unique(np.concatenate(grid))
+    s = unique_sorted(np.concatenate(grid))
     cs = cum(s)
     target = np.linspace(cs[0], cs[-1], n + 1)
     nodes = np.interp(target, cs, s)

@@ -24,6 +24,7 @@ from typing import Callable, Mapping
 import casadi as ca
 import numpy as np
 
+from ..arrays import unique_sorted
 from ..errors import ConstrictionError, InputError
 from ..kernels import HotMap
 
@@ -346,7 +347,7 @@ class Scene:
             s = [np.linspace(0.0, self.length, n)]
             for pos, width in key[1]:
                 s.append(np.clip(pos + width * np.linspace(-12, 12, 241), 0.0, self.length))
-            memo[key] = np.unique(np.concatenate(s))
+            memo[key] = unique_sorted(np.concatenate(s))
             memo[key].setflags(write=False)
         return memo[key]
 
