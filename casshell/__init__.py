@@ -8,10 +8,9 @@ The model and its conventions: docs/model.md.
 """
 from __future__ import annotations
 
-__version__ = "0.2.0"
-
 import importlib as _importlib
 
+from ._version import __version__
 from .errors import CasshellError, CasshellWarning, ConstrictionError, InputError, SolverError
 
 # The rest of the public API is imported on first use (PEP 562): ``import casshell`` and
@@ -28,7 +27,8 @@ _LAZY = {
     ".continuation.foldcurve": ("FoldCurve", "FoldCurvePoint", "Cusp", "CuspCurve", "fold_curve",
                                 "cusp_curve"),
     ".continuation.maxwell": ("MaxwellCurve", "MaxwellCurvePoint", "maxwell_curve"),
-    ".continuation.trace": ("TraceOptions", "trace"),
+    ".continuation.trace": ("TraceOptions",),
+    ".api": ("solve", "trace"),
     ".azimuthal.modes": ("Stability", "BranchStability", "ModeSpectrum", "stability",
                          "stability_along"),
     ".continuation.switching": ("switch_branch",),
@@ -39,7 +39,7 @@ _LAZY = {
     ".problem.scene": ("FREE", "POLE", "Param", "Scene"),
     ".problem.scenes": ("SCENES", "get_scene"),
     ".results": ("ErrorEstimate", "Reason", "Result", "Solution", "Solver", "Status"),
-    ".solvers.cascade": ("DEFAULT_N", "solve"),
+    ".solvers.cascade": ("DEFAULT_N",),
     ".sweeps.runner": ("Sweep", "load_sweep", "sweep"),
 }
 _WHERE = {name: module for module, names in _LAZY.items() for name in names}

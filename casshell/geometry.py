@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .jit import c_library
+
 __all__ = ["deformed_thickness", "contact_check"]
 
 
@@ -103,8 +105,6 @@ def _library():
     """The compiled exact searches of geometry.c (casshell.jit), or None without a
     compiler (then the numpy versions here are used)."""
     import ctypes
-
-    from .jit import c_library
 
     vp, ci = ctypes.c_void_p, ctypes.c_int
     return c_library("casshell_geometry", _SOURCE,

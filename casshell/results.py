@@ -25,9 +25,15 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+import casadi
 import numpy as np
 
+from ._version import __version__
+from .discrete.mesh import MeshSpec
 from .errors import InputError
+from .files import atomic_write
+from .problem.models import get_model
+from .problem.scenes import SCENES
 
 __all__ = ["Result", "Solution", "ErrorEstimate", "Status", "Solver", "Reason", "versions",
            "FORMAT_VERSION", "to_json", "write_json", "read_json"]
@@ -66,8 +72,6 @@ def to_json(obj: Any) -> str:
 
 def write_json(path: str | Path, obj: Any) -> Path:
     """Write strict JSON atomically (a temporary file in the same folder, then renamed)."""
-    from .files import atomic_write
-
     return atomic_write(path, to_json(obj))
 
 
@@ -148,18 +152,12 @@ def versions() -> dict[str, str]:
 
 @functools.lru_cache(maxsize=1)
 def _versions() -> tuple:
-    import casadi
-
-    from . import __version__
-
     return tuple({"casshell": __version__, "casadi": casadi.__version__,
                   "ipopt": _ipopt_version(), "numpy": np.__version__}.items())
 
 
 def _ipopt_version() -> str:
     """IPOPT's version, read from the shared library CasADi ships (libipopt.so.X.Y.Z)."""
-    import casadi
-
     for lib in sorted(Path(casadi.__file__).parent.glob("libipopt*.so.*.*.*")):
         return lib.name.split(".so.")[-1]
     for lib in sorted(Path(casadi.__file__).parent.glob("libipopt*.dylib")):
@@ -314,8 +312,6 @@ def _nodal_or_none(data: dict, key: str, n: int, source: str):
 
 
 def _scene_of(name: str, scene):
-    from .problem.scenes import SCENES
-
     if scene is not None:
         if getattr(scene, "name", None) != name:
             raise InputError(f"the file holds scene {name!r}, not {getattr(scene, 'name', scene)!r}")
@@ -326,8 +322,6 @@ def _scene_of(name: str, scene):
 
 
 def _model_of(name: str, model):
-    from .problem.models import get_model
-
     return get_model(model if model is not None else name)
 
 
@@ -413,8 +407,6 @@ class Solution(Result):
 
     @classmethod
     def from_dict(cls, data: dict, scene=None, model=None, source: str = "data") -> "Solution":
-        from .discrete.mesh import MeshSpec
-
         with loading(source, "solution"):
             if not isinstance(data, dict):
                 raise TypeError(f"a solution is an object, not {type(data).__name__}")

@@ -9,7 +9,7 @@ import pytest
 
 from casshell.app.cli import DESCRIPTION, build_parser
 from casshell.app.commands import COMMANDS
-from casshell.arrays import unique_sorted
+from casshell.numerics import unique_sorted
 
 
 def _subparser(parser, name):

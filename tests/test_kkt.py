@@ -8,6 +8,7 @@ from casshell.linalg import banded
 from casshell.discrete.boxscheme import get_discretisation
 from casshell.discrete.kkt import get_kkt
 from casshell.discrete.mesh import make_mesh
+from casshell.discrete.nlp import ipopt_nlp
 from casshell.problem.models import get_model
 from casshell.problem.scenes import get_scene
 from casshell.solvers.homotopy import homotopy as _homotopy
@@ -78,7 +79,7 @@ def test_newton_kkt_check_equals_the_discretisation_check(model):
     xp[K.fix_idx] = xfix
     lp = lam * (1 + 1e-6 * rng.standard_normal(len(lam)))
     mine = K.stationarity(K.evaluate(K.z_from(xp, lp), geo, None, c, xfix))
-    theirs = disc.nlp.stationarity(sol.s, pvec, xp, lp)
+    theirs = ipopt_nlp(disc).stationarity(sol.s, pvec, xp, lp)
     assert mine[0] > 1e-6
     assert mine[0] == pytest.approx(theirs[0], rel=1e-6)
     assert mine[1] == pytest.approx(theirs[1], rel=1e-6)

@@ -17,7 +17,7 @@ import argparse
 import importlib
 import sys
 
-from .. import __version__
+from .._version import __version__
 from ..errors import CasshellError, InputError
 from .commands import COMMANDS, module_name
 

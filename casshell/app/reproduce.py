@@ -27,17 +27,17 @@ from pathlib import Path
 
 import numpy as np
 
-from ..continuation import analysis
 from .. import viz as plots
-from ..problem.coefficients import classical_coefficients, coefficients, k_bend
+from ..api import solve
+from ..continuation import analysis
 from ..continuation.foldcurve import cusp_curve, fold_curve
 from ..continuation.maxwell import maxwell_curve
-from ..errors import InputError, SolverError
 from ..continuation.trace import constriction_value, trace
+from ..errors import InputError, SolverError
 from ..files import check_folder
+from ..problem.coefficients import classical_coefficients, coefficients, k_bend
 from ..problem.scenes import get_scene
 from ..results import _num, versions, write_json
-from ..solvers.cascade import solve
 from ..viz.phase import fold_curve_diagram
 from .report import Document
 

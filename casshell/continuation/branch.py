@@ -19,6 +19,7 @@ from ..discrete.layout import Layout
 from ..errors import InputError
 from ..results import (FORMAT_VERSION, ErrorEstimate, Result, _clean, _int, _model_of, _num,
                        _params, _scene_of, loading, read_json, write_json)
+from .options import TraceOptions
 
 __all__ = ["BranchPoint", "Fold", "Bifurcation", "Branch", "Maxwell"]
 
@@ -272,8 +273,6 @@ class Branch:
 
     @classmethod
     def from_data(cls, data: dict, scene=None, model=None, source: str = "data") -> "Branch":
-        from .trace import TraceOptions
-
         with loading(source, "branch"):
             sc = _scene_of(data["scene"], scene)
             key = data["param"]

@@ -43,6 +43,7 @@ import numpy as np
 import scipy.sparse as sps
 
 from ..discrete.kkt import KKTPoint
+from ..linalg.banded import apply_abs
 from ..solvers.newton import Acceptance, newton
 
 __all__ = ["Continuer", "State", "ContinuationSystem", "SmallSystem", "FoldState",
@@ -104,8 +105,6 @@ class ContinuationSystem(Protocol):
 def _apply_abs(J, x):
     """(J x, |J| |x|) of any matrix J (:func:`casshell.linalg.banded.apply_abs` on its
     CSC form)."""
-    from ..linalg.banded import apply_abs
-
     return apply_abs(J if getattr(J, "format", None) == "csc" else sps.csc_matrix(J), x)
 
 

@@ -39,11 +39,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..app.progress import Progress
 from ..discrete.mesh import check_resolution, make_mesh
 from ..errors import InputError, SolverError
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
+from ..progress import Progress
 from ..solvers.cascade import DEFAULT_N, check_n
 from ..solvers.extrapolation import ORDER, richardson
 from .core import Continuer, State

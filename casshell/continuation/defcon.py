@@ -26,6 +26,7 @@ from ..results import versions
 from ..solvers.cascade import DEFAULT_N, check_n
 from .core import Continuer
 from .deflation import SAME_SOLUTION, _Deflated, deflated_search
+from .system import ShellSystem
 
 __all__ = ["deflated_continuation", "deflated_branches", "DeflatedBranches"]
 
@@ -118,8 +119,6 @@ def deflated_continuation(scene="volvox", model="large-bending", param: str = "k
     """Deflated continuation of a scene in ``param`` over the grid ``values`` (module
     docstring), from the undeformed shape at ``values[0]``; contact-free, one mesh.
     Each branch's points carry d, E and the number of negative eigenvalues."""
-    from .system import ShellSystem
-
     t0 = time.perf_counter()
     sc, md = get_scene(scene), get_model(model)
     n = check_n(n)

@@ -47,12 +47,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import CasshellWarning, InputError
+from ..linalg.inertia import negative_modes
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
 from ..results import versions
 from ..solvers.cascade import DEFAULT_N, check_n
 from ..solvers.extrapolation import estimate
 from .analysis import Equilibrium
+from .analysis import barriers_between
 from .levels import nested_systems
 from .system import ShellSystem
 
@@ -121,8 +123,6 @@ class Equilibria:
         """The energy barriers between the found equilibria
         (:func:`casshell.continuation.analysis.barriers_between`): from each stable
         neighbour in d to each index-1 saddle, with error bars."""
-        from .analysis import barriers_between
-
         return barriers_between(self.equilibria)
 
     def to_dict(self) -> dict:
@@ -333,8 +333,6 @@ def _unstable_modes(system: ShellSystem, z: np.ndarray, mu: float) -> list[np.nd
     the negative eigenvalue of its reduced Hessian,
     :func:`casshell.linalg.inertia.negative_modes`), as a direction in z (multipliers
     unchanged) of unit W-norm, the metric of the search; none otherwise."""
-    from ..linalg.inertia import negative_modes
-
     P = system.evaluate(np.append(z, mu), derivative=False)
     if system.kkt.negative_curvature(P) != 1:  # (the sparse inertia first: cheap)
         return []

@@ -36,8 +36,10 @@ from ..problem.models import get_model
 from ..problem.scenes import get_scene
 from ..solvers.cascade import DEFAULT_N, check_n
 from ..solvers.extrapolation import extrapolate
+from .events import after_folds
 from .levels import LevelSystem
 from .system import ShellSystem
+from .trace import trace
 
 __all__ = ["FoldCurve", "FoldCurvePoint", "Cusp", "CuspCurve", "fold_curve", "cusp_of",
            "cusp_curve", "ShellFamily"]
@@ -250,9 +252,6 @@ class ShellFamily:
     def folds_of(self, through: float, stop: float, count: int | None = None) -> list[Probe]:
         """Probes at the folds of the one-parameter trace at param2 = through (from 0 to
         ``stop`` in param, or to its ``count``-th fold), on this family's mesh."""
-        from .events import after_folds
-        from .trace import trace
-
         br = trace(self.scene, self.model, self.param, 0.0, stop, n=self.n,
                    params={**self.params, self.param2: through}, levels=1, progress=False,
                    contact=False, stop_when=[after_folds(count)] if count else ())

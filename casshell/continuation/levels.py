@@ -37,6 +37,7 @@ from ..discrete.quantities import evaluate_state, light_state
 from ..errors import InputError
 from ..results import ErrorEstimate
 from ..solvers.extrapolation import Level, best_value, estimate
+from ..solvers.extrapolation import richardson
 from .branch import Branch, BranchPoint, Fold
 from .core import Continuer, State
 from .system import ShellSystem
@@ -353,8 +354,6 @@ def _fold_d_bar(fine: Level, levels: list[Level]) -> float:
     Euler-Lagrange folds of the Volvox S-curves at w = 0.8, n = 400, |R3 - R2| was 8.5
     times too small for the large-bending lower fold (1.4e-8 against 1.7e-9), |R2 - R2'|
     (15 times |R3 - R2|) covers all four."""
-    from ..solvers.extrapolation import richardson
-
     return abs(richardson(fine.d, levels[0].d) - richardson(levels[0].d, levels[1].d))
 
 

@@ -30,8 +30,10 @@ import numpy as np
 from ..errors import InputError, SolverError
 from ..solvers.cascade import DEFAULT_N
 from ..solvers.extrapolation import extrapolate
+from .analysis import maxwell_points
 from .foldcurve import ShellFamily, checked_curve_input, start_on
 from .levels import LevelSystem
+from .trace import trace
 
 __all__ = ["MaxwellCurve", "MaxwellCurvePoint", "maxwell_curve"]
 
@@ -197,9 +199,6 @@ def maxwell_curve(scene="volvox", model="classical", param: str = "k", param2: s
     started at the (first) Maxwell point of the branch at ``param2 = through``, followed
     up to ``hi`` and down to ``lo`` or until its two equilibria come within ``merge`` in
     d (near the cusp), every ``step`` in param2 at most, on ``levels`` nested meshes."""
-    from .analysis import maxwell_points
-    from .trace import trace
-
     t0 = time.perf_counter()
     n, sc, md, params, lo, through, hi, step = checked_curve_input(
         "Maxwell curve", scene, model, param, param2, n, levels, params, lo, through, hi, step)

@@ -40,6 +40,7 @@ from ..results import versions
 from ..solvers.cascade import DEFAULT_N, check_n
 from ..solvers.newton import accept, turning
 from .core import Continuer
+from .deflation import equilibria
 from .system import ShellSystem
 
 __all__ = ["energy_profile", "EnergyProfile", "ProfileSystem"]
@@ -135,8 +136,6 @@ def energy_profile(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
     problem and n) not already on a curve, the family of constrained stationary points
     followed both ways until d leaves the range of the equilibria widened by ``margin``.
     Contact-free; one mesh."""
-    from .deflation import equilibria
-
     t0 = time.perf_counter()
     sc, md = get_scene(scene), get_model(model)
     n = check_n(n)

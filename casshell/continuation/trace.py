@@ -16,141 +16,30 @@ from __future__ import annotations
 import math
 import time
 import warnings
-from dataclasses import asdict, dataclass, fields, replace
-from pathlib import Path
+from dataclasses import replace
 from typing import Mapping, Sequence
 
 import numpy as np
 
-from ..app.progress import Progress
-from ..discrete.mesh import MeshSpec, check_resolution
-from ..errors import CasshellError, CasshellWarning, InputError, SolverError
+from ..discrete.mesh import check_resolution
+from ..discrete.nlp import ipopt_nlp
+from ..errors import CasshellWarning, InputError, SolverError
 from ..problem.contact import contact_spec
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
-from ..results import versions
+from ..progress import Progress
 from ..solvers.cascade import DEFAULT_N, check_n
 from ..solvers.newton import accept, turning
 from .branch import Bifurcation, Branch, Fold
+from .contacttrace import trace_contact, with_coarse
 from .core import Continuer, Followed
 from .levels import extrapolate_branch, nested_systems
+from .options import _OPTION_NAMES, METHODS, TraceOptions
+from .start import _given_of, _new_branch, _origin, _start_state
 from .system import ShellSystem
 
 __all__ = ["trace", "TraceOptions", "constriction_value", "METHODS"]
 
-METHODS = ("arclength", "natural")
-
-
-@dataclass(frozen=True)
-class TraceOptions:
-    """How a trace runs (checked on construction).
-
-    Attributes
-    ----------
-    method : {"arclength", "natural"}
-        Pseudo-arclength continuation of the KKT equations (default), or IPOPT re-solves
-        stepping the parameter (stops at a fold).
-    step, max_step : float or None
-        First and largest step: normalised arclength for ``"arclength"`` (parameter
-        change over |stop - start| combined with the RMS change of the shape; defaults
-        0.01 and 0.04), the parameter for ``"natural"`` (defaults 2 % and 10 % of the
-        span).
-    min_step : float
-        The step below which a trace gives up.
-    max_points : int
-        Most points of a trace.
-    max_angle : float
-        Largest turn of the tangent per step, degrees (guards against branch jumping).
-    eigenvalues : bool
-        Compute every point's smallest eigenvalue of the reduced Hessian in the L2
-        metric of the surface (``min_eig``; it converges with the mesh and goes to zero
-        at folds).  By default it is computed only at the folds and the points beside
-        them; stability (``n_negative``, from the inertia) is computed everywhere.
-    shapes : bool
-        Keep each point's unknowns (needed to analyse the branch).
-    progress : bool or None
-        Show a progress line (None: when stderr is a terminal).
-    constriction_margin : float
-        Large-bending traces stop where max|eta| reaches ``1 - constriction_margin``.
-    mesh : MeshSpec
-        Where the nodes go.
-    modes : int or None
-        Also examine every point's stability against non-axisymmetric modes
-        m = 0 ... ``modes`` (:func:`casshell.stability_along`; contact-free branches of
-        closed shells): ``branch.azimuthal`` holds the result.  None (default): not.
-    levels : int or None
-        Nested meshes n, n/2, n/4 (3, the default of ``"arclength"``): every point and
-        fold is re-solved on the coarser meshes and extrapolated, with error bars, as
-        :func:`casshell.solve` does (:mod:`casshell.continuation.levels`); 1: the plain
-        one-mesh trace (the only choice, and the default, for ``"natural"``).
-    """
-
-    method: str = "arclength"
-    step: float | None = None
-    min_step: float = 1e-7
-    max_step: float | None = None
-    max_points: int = 5000
-    max_angle: float = 20.0
-    eigenvalues: bool = False
-    shapes: bool = True
-    progress: bool | None = None
-    constriction_margin: float = 1e-3
-    mesh: MeshSpec = MeshSpec()
-    levels: int | None = None
-    modes: int | None = None
-
-    def __post_init__(self):
-        if self.method not in METHODS:
-            raise InputError(f"method must be one of {', '.join(METHODS)}, not {self.method!r}")
-        for name in ("step", "max_step", "min_step"):
-            v = getattr(self, name)
-            if v is None and name != "min_step":
-                continue
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
-                raise InputError(f"trace option {name}={v!r} must be a positive finite number")
-        if self.step is not None and self.step < self.min_step:
-            raise InputError(f"step={self.step:g} is below min_step={self.min_step:g}")
-        if self.step is not None and self.max_step is not None and self.step > self.max_step:
-            raise InputError(f"step={self.step:g} exceeds max_step={self.max_step:g}")
-        if isinstance(self.max_points, bool) or not isinstance(self.max_points, int) or self.max_points < 2:
-            raise InputError(f"max_points={self.max_points!r} must be an integer >= 2")
-        if not (isinstance(self.max_angle, (int, float)) and 0 < self.max_angle < 90):
-            raise InputError(f"max_angle={self.max_angle!r} must lie in (0, 90) degrees")
-        if not (isinstance(self.constriction_margin, (int, float))
-                and 0 < self.constriction_margin < 0.5):
-            raise InputError("constriction_margin must lie in (0, 0.5)")
-        if not isinstance(self.mesh, MeshSpec):
-            raise InputError("mesh must be a casshell.MeshSpec")
-        if self.levels is not None and (isinstance(self.levels, bool) or self.levels not in (1, 2, 3)):
-            raise InputError(f"levels={self.levels!r} must be 1 (one mesh), 2 or 3 (nested meshes)")
-        if self.modes is not None and (isinstance(self.modes, bool) or not isinstance(self.modes, int)
-                                       or self.modes < 0):
-            raise InputError(f"modes={self.modes!r} must be a non-negative integer (the largest m)")
-        if self.nested_levels > 1 and self.method != "arclength":
-            raise InputError("nested levels need method='arclength' (use levels=1 with 'natural')")
-
-    @property
-    def nested_levels(self) -> int:
-        """The number of nested meshes (``levels`` resolved)."""
-        if self.levels is None:
-            return 3 if self.method == "arclength" else 1
-        return self.levels
-
-    def to_dict(self) -> dict:
-        out = asdict(self)
-        out["mesh"] = dict(vars(self.mesh))
-        return out
-
-    @classmethod
-    def from_dict(cls, data: Mapping) -> "TraceOptions":
-        known = {f.name for f in fields(cls)}
-        kw = {k: v for k, v in data.items() if k in known}
-        if isinstance(kw.get("mesh"), Mapping):
-            kw["mesh"] = MeshSpec(**kw["mesh"])
-        return cls(**kw)
-
-
-_OPTION_NAMES = {f.name for f in fields(TraceOptions)}
 
 
 def constriction_value(scene, p: Mapping[str, float], param: str, start: float,
@@ -167,7 +56,7 @@ def constriction_value(scene, p: Mapping[str, float], param: str, start: float,
 def trace(scene=None, model=None, param: str = "k", start: float | None = None,
           stop: float = 12.0, *, n: int | None = None, params: Mapping | None = None,
           options: TraceOptions | None = None, start_from=None, index: int = -1,
-          stop_when: Sequence = (), contact=None, **kw) -> Branch:
+          stop_when: Sequence = (), contact=None, _examine=None, **kw) -> Branch:
     """Follow equilibria of ``scene`` as ``param`` goes from ``start`` to ``stop``.
 
     Parameters
@@ -221,6 +110,9 @@ def trace(scene=None, model=None, param: str = "k", start: float | None = None,
     options = replace(options or TraceOptions(), **opt_kw) if opt_kw else (options or TraceOptions())
     if not isinstance(options, TraceOptions):
         raise InputError("options must be a casshell.TraceOptions")
+    if options.modes is not None and _examine is None:  # an analysis of a higher layer
+        raise InputError("modes: the non-axisymmetric modes of a trace are examined by "
+                         "casshell.trace (this core of the continuation layer cannot)")
     origin = _origin(start_from, index, scene, model) if start_from is not None else None
     sc = get_scene(origin.scene if origin and scene is None else (scene or "volvox"))
     md = get_model(origin.model if origin and model is None else (model or "large-bending"))
@@ -290,29 +182,8 @@ def trace(scene=None, model=None, param: str = "k", start: float | None = None,
         br = _contact_if_crossing(br, p0, float(start), float(stop), options, limit_msg,
                                   derived, tuple(stop_when), origin)
     if options.modes is not None:
-        _examine_modes(br, options)
+        _examine(br, options)
     return br
-
-
-def _examine_modes(br: Branch, options: TraceOptions) -> None:
-    """``branch.azimuthal``: the non-axisymmetric modes at every point (option ``modes``),
-    or why they were not examined."""
-    from ..azimuthal.modes import stability_along
-
-    if br.contact is not None or not br.scene.closed or not br.states:
-        why = ("the branch was traced with contact" if br.contact is not None else
-               "the shell is not closed" if not br.scene.closed else "the branch has no states")
-        warnings.warn(f"modes not examined: {why}", CasshellWarning, stacklevel=3)
-        br.azimuthal = {"examined": False, "why": why}
-        return
-    try:
-        res = stability_along(br, range(0, options.modes + 1), progress=options.progress)
-    except CasshellError as exc:  # the branch itself is kept
-        warnings.warn(f"modes not examined: {exc}", CasshellWarning, stacklevel=3)
-        br.azimuthal = {"examined": False, "why": str(exc)}
-        return
-    br.azimuthal = {"examined": True, **res.to_dict()}
-    br.seconds += res.seconds
 
 
 def _trace_with_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg,
@@ -320,8 +191,6 @@ def _trace_with_contact(sc, md, param, p0, start, stop, n, options, spec, limit_
     """A trace with contact on n, and with ``levels=2`` on n/2 too (the error bars of its
     folds, events and Maxwell points); ``coarse_optional``: a mesh n/2 too coarse for
     the scene leaves the trace on one mesh."""
-    from .contacttrace import trace_contact, with_coarse
-
     br = trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, derived,
                        stop_when)
     if options.levels == 2:
@@ -370,87 +239,6 @@ def _contact_if_crossing(br: Branch, p0, start, stop, options, limit_msg, derive
         if o.levels == 2 and not out.levels else "")
     out.seconds += br.seconds  # the contact-free trace's time too
     return out
-
-
-def _given_of(sc, p: Mapping[str, float], param: str) -> dict:
-    """The parameters of a resolved set ``p`` to give a trace in ``param``: all but
-    ``param`` and the derived defaults that have their derived values (those follow
-    the traced parameter)."""
-    derivable = set(sc.derived(()))
-    base = {k: v for k, v in p.items() if k != param and k not in derivable}
-    again = sc.resolve({**base, param: p[param]})
-    return {**base, **{k: p[k] for k in derivable if k != param and again[k] != p[k]}}
-
-
-@dataclass
-class _Origin:
-    """The equilibrium a trace starts from: its problem, mesh and unknowns."""
-
-    scene: object
-    model: object
-    params: dict
-    n: int
-    nodes: np.ndarray
-    x: np.ndarray
-    lam: np.ndarray | None
-
-
-def _origin(obj, index: int, scene, model) -> _Origin:
-    """A starting equilibrium from a Solution, a Branch (point ``index``) or a file."""
-    from ..discrete.layout import Layout
-    from ..results import Solution, read_json
-
-    if isinstance(obj, (str, Path)):
-        data = read_json(obj, ("branch", "solution"))
-        scene_obj = scene if scene is not None and not isinstance(scene, str) else None
-        obj = (Branch.from_data(data, scene_obj, model, str(obj)) if data["format"] == "casshell.branch"
-               else Solution.from_dict(data, scene_obj, model, str(obj)))
-    if isinstance(obj, Solution):
-        x = Layout(obj.n).join(obj.rt, obj.psit, obj.fs)
-        return _Origin(obj.scene, obj.model, dict(obj.params), obj.n, np.asarray(obj.s), x, None)
-    if isinstance(obj, Branch):
-        if not obj.states:
-            raise InputError("the branch has no states to start from: trace it with shapes=True "
-                             "or save it with states=True")
-        try:
-            pt, (x, lam) = obj.points[index], obj.states[index]
-        except IndexError:
-            raise InputError(f"index {index} is outside the branch's {len(obj.points)} points") from None
-        params = {**obj.params, obj.param: float(pt.value_mesh if math.isfinite(pt.value_mesh)
-                                                 else pt.value)}
-        return _Origin(obj.scene, obj.model, params, obj.n, np.asarray(obj.nodes), x, lam)
-    raise InputError(f"start_from takes a Solution, a Branch or a file, not {type(obj).__name__}")
-
-
-def _new_branch(sc, md, param, p0, n, options, system) -> Branch:
-    return Branch(scene=sc, model=md, param=param, params=dict(p0), n=n,
-                  method=options.method, nodes=system.nodes, versions=versions(),
-                  options=options, derived=system.path.derived)
-
-
-def _start_state(system: ShellSystem, cont: Continuer, origin: _Origin | None, start: float):
-    """The first state of a trace: from the undeformed shape, or from the origin
-    (interpolated to the trace's mesh if it has another, polished by Newton)."""
-    if origin is None:
-        return system.start(cont, start)
-    lay = system.disc.layout
-    same = len(origin.nodes) == len(system.nodes) and np.array_equal(origin.nodes, system.nodes)
-    if same:
-        x, lam = origin.x, origin.lam
-    else:
-        from ..discrete.layout import Layout
-
-        src = Layout(len(origin.nodes) - 1)
-        x = src.resample(origin.x, origin.nodes, lay, system.nodes)
-        lam = (None if origin.lam is None
-               else src.resample_multipliers(origin.lam, origin.nodes, system.nodes))
-    w0 = np.append(system.kkt.z_from(x, np.zeros(lay.m) if lam is None else lam), start)
-    st = cont.solve_at(w0)
-    if st is not None:
-        st = cont.fixed(st, start)  # with dF/dmu, for the tangent
-    if st is None:
-        return system.start(cont, start, x0=x)
-    return st
 
 
 def _trace_arclength(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_msg,
@@ -592,11 +380,11 @@ def _trace_natural(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_msg
         while len(br.points) < o.max_points:
             t0 = time.perf_counter()
             pv = tr.pvec(mu)
-            x1, _, lam1, stats, _ = disc.nlp.solve(tr.nodes, pv, x0=x, lam_g0=lam,
+            x1, _, lam1, stats, _ = ipopt_nlp(disc).solve(tr.nodes, pv, x0=x, lam_g0=lam,
                                                    options=_WARM if x is not None else None)
             ok = stats.get("return_status") in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
             if ok:
-                ok = accept(*disc.nlp.stationarity(tr.nodes, pv, x1, lam1),
+                ok = accept(*ipopt_nlp(disc).stationarity(tr.nodes, pv, x1, lam1),
                             turn=turning(disc.split(x1).psit)).ok
             shape = x1[disc.layout.nodal] if ok else None
             jump = ok and _jumped(history, mu, shape)

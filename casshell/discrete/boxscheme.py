@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from functools import cached_property, lru_cache
+from functools import lru_cache
 
 import casadi as ca
 import numpy as np
@@ -127,13 +127,6 @@ class Discretisation:
         self.scale = n / self.scene.length  # per unit length: gradients O(1), not O(h)
         self.post = HotMap(cell_functions(self.model)[1], n, _compiled_post(self.model))
         self.build_seconds = time.perf_counter() - t0
-
-    @cached_property
-    def nlp(self):
-        """The IPOPT NLP of this discretisation (built on first use)."""
-        from .nlp import IpoptNLP
-
-        return IpoptNLP(self)
 
     @property
     def nx(self) -> int:

@@ -18,24 +18,28 @@ Everything is evaluated cell by cell (one small SX function mapped over the inte
 never expanded into one large graph) and assembled by fixed index sums (:class:`Gather`)
 into the nonzeros of J's fixed pattern, so that building costs milliseconds and an
 evaluation well under one; a scipy sparse matrix is made only where one is asked for
-(:attr:`KKTPoint.J`, :meth:`KKTSystem.bordered`: scipy is not loaded by a solve).  Newton's method on F
-follows unstable equilibria as readily as stable ones, which is what continuation
-needs; IPOPT, a minimiser, finds the starting points.
+(:attr:`KKTPoint.J`, :meth:`KKTSystem.bordered`: scipy is not loaded by a solve).
+Newton's method on F follows unstable equilibria as readily as stable ones, which is
+what continuation needs; IPOPT, a minimiser, finds the starting points.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
-from ..arrays import unique_sorted
+if TYPE_CHECKING:  # annotations only: a solve does not load scipy
+    import scipy.sparse
+
 from ..errors import InputError
 from ..jit import compiled
 from ..kernels import HotMap
 from ..linalg.banded import BandLayout
 from ..linalg.inertia import Inertia
+from ..numerics import rounding_floor, unique_sorted
 from .boxscheme import Discretisation, cell_functions, geometry_function, stationarity_units
 from .layout import LOCAL, Blocks, KKTLayout
 
@@ -59,7 +63,7 @@ class KKTPoint:
     the per-cell (Lagrangian gradient, constraint gradient, multiplier) of the
     stationarity measure, ``energies`` the cell energies where computed."""
 
-    def __init__(self, F: np.ndarray, J: "scipy.sparse.csc_matrix | None" = None,
+    def __init__(self, F: np.ndarray, J: scipy.sparse.csc_matrix | None = None,
                  Fmu: np.ndarray | None = None, vals: np.ndarray | None = None,
                  cells: tuple | None = None, data: np.ndarray | None = None, pattern=None,
                  energies: np.ndarray | None = None):
@@ -75,7 +79,7 @@ class KKTPoint:
         return self._data if self._data is not None else self._J.data
 
     @property
-    def J(self) -> "scipy.sparse.csc_matrix":
+    def J(self) -> scipy.sparse.csc_matrix:
         if self._J is None:
             import scipy.sparse as sps  # deferred (casshell._layers.DEFERRED)
 
@@ -292,9 +296,7 @@ class KKTSystem:
 
     def stationarity_floor(self, z, geo, scale: float, xfix) -> float:
         """The rounding floor of :meth:`stationarity` at z: how much the measure moves
-        when z is perturbed by a few ulps (:func:`casshell.solvers.newton.rounding_floor`)."""
-        from ..solvers.newton import rounding_floor
-
+        when z is perturbed by a few ulps (:func:`casshell.numerics.rounding_floor`)."""
         P0 = self.evaluate(z, geo, None, scale, xfix)
         units, nf = self._units(P0), self.nf
         return rounding_floor(lambda zp: np.max(np.abs(
@@ -308,7 +310,7 @@ class KKTSystem:
         rel = float(np.max(np.abs(P.F[: self.nf]) / self._units(P)))
         return rel, float(np.max(np.abs(P.F[self.nf:])))
 
-    def bordered(self, P: KKTPoint, row: np.ndarray) -> "scipy.sparse.csc_matrix":
+    def bordered(self, P: KKTPoint, row: np.ndarray) -> scipy.sparse.csc_matrix:
         """[[J, F_mu], [row]] of pseudo-arclength continuation, on a fixed pattern."""
         import scipy.sparse as sps  # deferred (casshell._layers.DEFERRED)
 

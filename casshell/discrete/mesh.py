@@ -17,8 +17,8 @@ from typing import Mapping
 
 import numpy as np
 
-from ..arrays import unique_sorted
 from ..errors import InputError
+from ..numerics import unique_sorted
 from ..problem.scene import Scene
 
 __all__ = ["MeshSpec", "make_mesh", "coarsen", "check_resolution", "MAX_N"]

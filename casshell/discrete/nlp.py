@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import time
 from functools import cached_property
+import weakref
 from typing import Mapping
 
 import casadi as ca
@@ -25,7 +26,7 @@ from ..problem.scene import casadi_name
 from .boxscheme import Discretisation, cell_functions, stationarity_units
 from .layout import LOCAL
 
-__all__ = ["IpoptNLP", "DEFAULT_IPOPT"]
+__all__ = ["IpoptNLP", "DEFAULT_IPOPT", "ipopt_nlp"]
 
 DEFAULT_IPOPT = {
     "tol": 1e-12,
@@ -145,3 +146,14 @@ class IpoptNLP:
         free = lbx != ubx
         rel = float(np.max(np.abs(grad[free]) / stationarity_units(mag[free])))
         return rel, float(np.max(np.abs(res)))
+
+
+_NLPS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # Discretisation -> IpoptNLP
+
+
+def ipopt_nlp(disc: Discretisation) -> IpoptNLP:
+    """The IPOPT NLP of ``disc``, built on first use and kept while ``disc`` lives."""
+    nlp = _NLPS.get(disc)
+    if nlp is None:
+        nlp = _NLPS[disc] = IpoptNLP(disc)
+    return nlp

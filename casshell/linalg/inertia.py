@@ -9,8 +9,13 @@ scipy is loaded by the functions that take a scipy matrix, not by :class:`Inerti
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import casadi as ca
 import numpy as np
+
+if TYPE_CHECKING:  # annotations only: a solve does not load scipy
+    import scipy.sparse
 
 __all__ = ["Inertia", "reduced_inertia", "smallest_reduced_eigenvalue", "negative_modes"]
 
@@ -34,7 +39,7 @@ class Inertia:
             return -1
 
 
-def reduced_inertia(J: "scipy.sparse.spmatrix", m: int) -> int:
+def reduced_inertia(J: scipy.sparse.spmatrix, m: int) -> int:
     """Number of negative eigenvalues of the reduced Hessian of the KKT matrix J
     (m constraints): neig(J) - m; -1 if undetermined."""
     import scipy.sparse as sps  # deferred (casshell._layers.DEFERRED)
@@ -48,7 +53,7 @@ def reduced_inertia(J: "scipy.sparse.spmatrix", m: int) -> int:
     return inertia.negative(Jc.data, m)
 
 
-def smallest_reduced_eigenvalue(J: "scipy.sparse.spmatrix", nf: int, lu=None, iterations: int = 50,
+def smallest_reduced_eigenvalue(J: scipy.sparse.spmatrix, nf: int, lu=None, iterations: int = 50,
                                 rtol: float = 1e-10, mass: np.ndarray | None = None) -> float:
     """Eigenvalue of smallest magnitude of the reduced Hessian in the metric ``mass``
     (a positive diagonal over the first nf unknowns of J = [[H, A^T], [A, 0]]; None: the
@@ -85,7 +90,7 @@ def smallest_reduced_eigenvalue(J: "scipy.sparse.spmatrix", nf: int, lu=None, it
     return lam
 
 
-def negative_modes(J: "scipy.sparse.spmatrix", nf: int, mass: np.ndarray | None = None) -> list[np.ndarray]:
+def negative_modes(J: scipy.sparse.spmatrix, nf: int, mass: np.ndarray | None = None) -> list[np.ndarray]:
     """The eigenvectors of the negative eigenvalues of the reduced Hessian of the KKT
     matrix J = [[H, A^T], [A, 0]] (first nf unknowns) in the metric ``mass``, as
     vectors of the nf unknowns, most negative first, of unit mass norm: dense, with an

@@ -46,6 +46,9 @@ from typing import Dict, Mapping
 import casadi as ca
 import numpy as np
 
+from ..jit import cache_directory, compiled
+from ..kernels import BufferedFunction
+
 __all__ = [
     "ENERGY_COEFFS",
     "RAW_COEFFS",
@@ -245,8 +248,6 @@ def _scalar_function() -> ca.Function:
     import hashlib
     from pathlib import Path
 
-    from ..jit import cache_directory
-
     key = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:24]
     path = cache_directory() / f"coefficients-{key}.casadi"
     if path.exists():
@@ -352,8 +353,6 @@ _BLOCK = 1024
 @functools.lru_cache(maxsize=1)
 def _stacked_function() -> ca.Function:
     """All coefficients as one dense column, compiled (see casshell.jit)."""
-    from ..jit import compiled
-
     eta = ca.SX.sym("eta")
     allc = _all_sx(eta)
     return compiled(ca.Function("casshell_coefficients_stacked", [eta],
@@ -363,8 +362,6 @@ def _stacked_function() -> ca.Function:
 
 @functools.lru_cache(maxsize=16)
 def _mapped_function(size: int):
-    from ..kernels import BufferedFunction
-
     return BufferedFunction(_stacked_function().map(size))
 
 

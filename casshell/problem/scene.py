@@ -24,9 +24,9 @@ from typing import Callable, Mapping
 import casadi as ca
 import numpy as np
 
-from ..arrays import unique_sorted
 from ..errors import ConstrictionError, InputError
 from ..kernels import HotMap
+from ..numerics import unique_sorted
 
 __all__ = ["Param", "Scene", "ParameterPath", "POLE", "FREE", "T_MIN", "casadi_name"]
 

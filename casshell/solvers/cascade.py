@@ -16,7 +16,6 @@ O(h^1.82) term; the default mesh is graded at the poles
 """
 from __future__ import annotations
 
-import math
 import time
 import warnings
 from dataclasses import dataclass
@@ -26,12 +25,14 @@ import numpy as np
 
 from ..discrete.boxscheme import get_discretisation
 from ..discrete.mesh import MAX_N, MeshSpec, check_resolution, coarsen, make_mesh
+from ..discrete.nlp import ipopt_nlp
 from ..discrete.quantities import State, evaluate_state, light_state
 from ..errors import CasshellWarning, InputError, SolverError
+from ..problem.contact import contact_spec
 from ..problem.models import EnergyModel, get_model
 from ..problem.scene import Scene
 from ..problem.scenes import get_scene
-from ..results import ErrorEstimate, Reason, Solution, Solver, Status, versions
+from ..results import Reason, Solution, Solver, Status, versions
 from .extrapolation import SAME_BRANCH_TOL, Level, estimate
 from .homotopy import homotopy
 from .newton import (FLOOR_FACTOR, MAX_TURN, RESIDUAL_TOL, STATIONARITY_TOL, Acceptance,
@@ -124,7 +125,7 @@ def run_level(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: n
         status = Status(Solver.NEWTON, _reason(acc))
         iterations, seconds = refined.iterations, refined.seconds
     else:  # no Newton step, or its result fails the stationarity check: IPOPT
-        x, _, lam, stats, seconds = disc.nlp.solve(nodes, pvec, x0=x0, options=ipopt)
+        x, _, lam, stats, seconds = ipopt_nlp(disc).solve(nodes, pvec, x0=x0, options=ipopt)
         if refined is not None:
             seconds += refined.seconds
         detail = str(stats.get("return_status", "unknown"))
@@ -139,7 +140,7 @@ def run_level(scene: Scene, model: EnergyModel, p: Mapping[str, float], nodes: n
                 prob = FixedProblem(disc, nodes, pvec)
                 return prob.floor(prob.z_from(x, lam))
 
-            acc = accept(*disc.nlp.stationarity(nodes, pvec, x, lam), floor=floor if done else None,
+            acc = accept(*ipopt_nlp(disc).stationarity(nodes, pvec, x, lam), floor=floor if done else None,
                          turn=turning(disc.split(x).psit))
             if not done:
                 acc = Acceptance(False, acc.stationarity, acc.residual, turning=acc.turning)
@@ -248,7 +249,8 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
           mesh: MeshSpec = MeshSpec(), error_estimate: bool = True,
           guess: Solution | None = None, solver: str = "newton",
           ipopt: Mapping | None = None, throw: bool = False, contact=None,
-          contact_param: str = "k", contact_start: float = 0.0, **kw) -> Solution:
+          contact_param: str = "k", contact_start: float = 0.0, _with_contact=None,
+          **kw) -> Solution:
     """Equilibrium of ``scene`` under ``model`` on ``n`` intervals.
 
     Parameters
@@ -317,12 +319,13 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
         raise InputError(f"guess must be a casshell.Solution, not {type(guess).__name__}")
     sc.check_intrinsic(p)
     md.check(sc, p)
-    from ..problem.contact import contact_spec
-
     spec = contact_spec(contact)
     if spec is not None:
-        return _solve_with_contact(sc, md, p, n, mesh, spec, contact_param, contact_start,
-                                   {**(params or {}), **kw}, throw, error_estimate)
+        if _with_contact is None:
+            raise InputError("a solve with contact is a continuation: casshell.solve runs it "
+                             "(this contact-free core cannot)")
+        return _with_contact(sc, md, p, n, mesh, spec, contact_param, contact_start,
+                             {**(params or {}), **kw}, throw, error_estimate)
     nodes = make_mesh(sc, p, n, mesh)
     coarse = coarsen(nodes) if error_estimate else None
     factor = 2 if error_estimate else 1  # the checked mesh is n/2 with the estimate
@@ -354,23 +357,24 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
     if contact is None and sc.closed and sol.converged \
             and (sol.self_intersects or sol.interpenetrates):
         sol = _contact_instead(sc, md, p, n, mesh, sol, contact_param, contact_start,
-                               {**(params or {}), **kw}, throw, error_estimate)
+                               {**(params or {}), **kw}, throw, error_estimate, _with_contact)
     return sol
 
 
 def _contact_instead(sc, md, p, n, mesh, free: Solution, param, start, given, throw,
-                     error_estimate) -> Solution:
+                     error_estimate, with_contact) -> Solution:
     """The default for closed shells (``contact=None``) when the contact-free equilibrium
-    passes through itself or the axis: the solve with contact, its message saying why;
-    if that cannot run (no parameter ``param`` to continue in, or the continuation
-    fails), the contact-free solution with a warning."""
-    from ..problem.contact import contact_spec
-
+    passes through itself or the axis: the solve with contact (``with_contact``, the
+    continuation layer's, given by :func:`casshell.solve`), its message saying why; if
+    that cannot run (no parameter ``param`` to continue in, the continuation fails, or
+    no solve with contact was given), the contact-free solution with a warning."""
     why = (f"the contact-free equilibrium passes through the sheet itself or the axis "
            f"(min gap {free.min_gap:.3g})")
     try:
-        sol = _solve_with_contact(sc, md, p, n, mesh, contact_spec(True), param, start, given,
-                                  throw, error_estimate)
+        if with_contact is None:
+            raise InputError("no solve with contact here (casshell.solve has it)")
+        sol = with_contact(sc, md, p, n, mesh, contact_spec(True), param, start, given,
+                           throw, error_estimate)
     except (InputError, SolverError) as exc:
         warnings.warn(f"{sc.name}/{md.name}: {why}, and the solve with contact failed: {exc} "
                       f"(contact=False: no contact, and no warning)", CasshellWarning,
@@ -379,60 +383,6 @@ def _contact_instead(sc, md, p, n, mesh, free: Solution, param, start, given, th
         return free
     sol.message = f"{why}: solved with contact; " + sol.message
     sol.seconds += free.seconds
-    return sol
-
-
-def _solve_with_contact(sc, md, p, n, mesh, spec, param, start, given, throw,
-                        error_estimate: bool = True) -> Solution:
-    """solve(contact=...): the end of a trace with contact in ``param`` from ``start``;
-    with ``error_estimate`` the same on n/2 intervals, whose difference is the error
-    bar (method ``"contact-2"``: no order of convergence assumed, the contact sets of the
-    two meshes need not match node for node)."""
-    t0 = time.perf_counter()
-    sol = _contact_run(sc, md, p, n, mesh, spec, param, start, given)
-    coarse = None
-    if error_estimate and (n // 2) % 2 == 0 and n // 2 >= 16:
-        try:
-            coarse = _contact_run(sc, md, p, n // 2, mesh, spec, param, start, given)
-        except (InputError, SolverError) as exc:  # n/2 does not resolve the scene, or
-            sol.message += f"; the n = {n // 2} mesh for the error bar: {exc}"  # fails
-    if coarse is not None:
-        dE, dd = abs(sol.energy - coarse.energy), abs(sol.d - coarse.d)
-        sol.error = ErrorEstimate(method="contact-2", energy=dE, d=dd, energy_mesh=dE,
-                                  d_mesh=dd, levels=((n, sol.energy, sol.d),
-                                                     (n // 2, coarse.energy, coarse.d)))
-        sol.message = sol.message.replace("no error bar", f"error bar: the difference from n = {n // 2}")
-    sol.seconds = time.perf_counter() - t0
-    if throw and not sol.converged:
-        raise SolverError(f"{sc.name}/{md.name}: {sol.message}")
-    return sol
-
-
-def _contact_run(sc, md, p, n, mesh, spec, param, start, given) -> Solution:
-    from ..continuation.contacttrace import contact_solution
-    from ..continuation.trace import trace
-
-    if param not in sc.names:
-        raise InputError(f"contact_param {param!r} is not a parameter of scene {sc.name!r}")
-    if isinstance(start, bool) or not (isinstance(start, (int, float)) and math.isfinite(start)):
-        raise InputError(f"contact_start={start!r} must be a finite number")
-    target = float(p[param])
-    others = {k: v for k, v in given.items() if sc.aliases.get(k, (k,))[0] != param}
-    t0 = time.perf_counter()
-    if target == start:
-        br = trace(sc, md, param, float(start), float(start) + 1e-9, n=n, params=others,
-                   levels=1, contact=spec, progress=False, mesh=mesh)
-        index = 0
-    else:
-        br = trace(sc, md, param, float(start), target, n=n, params=others, levels=1,
-                   contact=spec, progress=False, mesh=mesh)
-        index = -1
-    if index == -1 and not (br.complete and abs(br.points[-1].value - target) <= 1e-9 * max(1.0, abs(target))):
-        msg = (f"{sc.name}/{md.name}: the continuation with contact from {param} = {start:g} "
-               f"did not reach {param} = {target:g}: {br.stopped}")
-        raise SolverError(msg)
-    sol = contact_solution(br, index)
-    sol.seconds = time.perf_counter() - t0
     return sol
 
 

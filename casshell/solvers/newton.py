@@ -32,6 +32,9 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
+from ..discrete.kkt import get_kkt
+from ..numerics import rounding_floor
+
 __all__ = ["newton", "converged_step", "predicted_converged", "accept", "Acceptance",
            "rounding_floor", "turning",
            "FixedProblem", "NewtonResult", "STATIONARITY_TOL", "RESIDUAL_TOL", "FLOOR_FACTOR",
@@ -164,22 +167,6 @@ def accept(stationarity: float, residual: float, floor: Callable[[], float] | No
     return Acceptance(False, stationarity, residual, turning=turn)
 
 
-def rounding_floor(change: Callable[[np.ndarray], float], z: np.ndarray, trials: int = 3,
-                   ulps: float = 4.0, keep: np.ndarray | None = None, seed: int = 0) -> float:
-    """The rounding level of a measure at z: the median over ``trials`` of
-    ``change(z')``, the measure's change when z is perturbed relatively by ``ulps`` ulps
-    with random signs (entries ``keep`` left exact)."""
-    rng = np.random.default_rng(seed)
-    eps = ulps * np.finfo(float).eps
-    out = []
-    for _ in range(trials):
-        zp = z * (1 + eps * rng.choice((-1.0, 1.0), size=len(z)))
-        if keep is not None:
-            zp[keep] = z[keep]
-        out.append(float(change(zp)))
-    return float(np.median(out))
-
-
 class NewtonResult(NamedTuple):
     """A converged Newton solve: unknowns, multipliers, cost, the acceptance of its KKT
     check and the cell energies."""
@@ -198,8 +185,6 @@ class FixedProblem:
     objective's scale, the values of the fixed unknowns)."""
 
     def __init__(self, disc, nodes: np.ndarray, pvec: np.ndarray):
-        from ..discrete.kkt import get_kkt
-
         self.disc, self.nodes, self.pvec = disc, nodes, pvec
         self.K = K = get_kkt(disc, None, nodes)
         lbx, _ = disc.bounds(nodes)

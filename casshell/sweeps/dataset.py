@@ -34,6 +34,7 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import InputError
+from ..files import atomic_path
 
 __all__ = ["build_dataset", "write_netcdf", "open_sweep", "POINT_FIELDS"]
 
@@ -152,8 +153,6 @@ def build_dataset(specs: Sequence, records: dict, models: Sequence[str],
 
 def write_netcdf(ds, path: str | Path) -> Path:
     """Write the Dataset as netCDF-3 atomically (a temporary file, then renamed)."""
-    from ..files import atomic_path
-
     path = Path(path)
     with atomic_path(path) as tmp:
         ds.to_netcdf(tmp, engine="scipy", format="NETCDF3_64BIT")

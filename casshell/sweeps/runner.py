@@ -22,8 +22,16 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from ..app.progress import Progress
+from .._version import __version__
+from ..continuation.branch import Branch
+from ..continuation.trace import TraceOptions
 from ..errors import InputError
+from ..files import check_writable
+from ..problem.models import get_model
+from ..problem.scenes import get_scene
+from ..progress import Progress
+from ..results import versions
+from ..solvers.cascade import check_n
 from .dataset import build_dataset, open_sweep, write_netcdf
 from .grid import MODELS_BOTH, grid_tasks, output_values
 from .store import CheckpointStore
@@ -71,8 +79,6 @@ class Sweep:
 
     def branch(self, model: str | None = None, **point):
         """The traced :class:`~casshell.continuation.branch.Branch` of one grid point."""
-        from ..continuation.branch import Branch
-
         rec = self.record(model, **point)
         if rec.get("status") != "done":
             raise InputError(f"that task failed: {rec.get('reason')}")
@@ -84,8 +90,6 @@ def _swept(ds) -> list[str]:
 
 
 def _models(model) -> tuple[str, ...]:
-    from ..problem.models import get_model
-
     if isinstance(model, str):
         names = MODELS_BOTH if model == "both" else (model,)
     else:
@@ -172,11 +176,6 @@ def sweep(scene: str = "volvox", model="classical", trace: str = "k", start: flo
         The Dataset (dimensions: model, the swept parameters, the traced one,
         equilibrium, fold, maxwell), the store, and the run's summary.
     """
-    from .. import __version__
-    from ..continuation.trace import TraceOptions
-    from ..problem.scenes import get_scene
-    from ..results import versions
-
     if not isinstance(scene, str):
         raise InputError("a sweep takes a built-in scene by name (its tasks run on other "
                          "processes)")
@@ -192,7 +191,6 @@ def sweep(scene: str = "volvox", model="classical", trace: str = "k", start: flo
         fixed = {str(k): float(v) for k, v in (params or {}).items()}
     except (TypeError, ValueError):
         raise InputError("over maps parameters to lists of numbers, params to numbers") from None
-    from ..solvers.cascade import check_n
 
     n = check_n(n)
     canonical = {k: sc.aliases.get(k, (k,))[0] for k in fixed}
@@ -228,8 +226,6 @@ def sweep(scene: str = "volvox", model="classical", trace: str = "k", start: flo
         store = Path(f"{out}.tasks") if out is not None else Path("casshell-sweep.tasks")
     st = CheckpointStore(store)
     if out is not None:
-        from ..files import check_writable
-
         check_writable(out)
 
     t0 = time.perf_counter()

@@ -15,6 +15,11 @@ import traceback
 
 import numpy as np
 
+from .._version import __version__
+from ..continuation.analysis import equilibria_on_grid, maxwell_points
+from ..continuation.trace import trace
+from ..errors import CasshellError
+
 __all__ = ["run_task", "RECORD_FORMAT"]
 
 RECORD_FORMAT = "casshell.sweep-task"
@@ -35,12 +40,6 @@ def _eq_record(e) -> dict:
 def run_task(spec) -> dict:
     """The record of one task (module docstring); ``spec`` a
     :class:`~casshell.sweeps.grid.TaskSpec`."""
-    from ..continuation.analysis import equilibria_on_grid, maxwell_points
-    from ..continuation.trace import trace
-    from ..errors import CasshellError
-
-    from .. import __version__
-
     if spec.version and spec.version != __version__:  # not stored: the sweep says why
         raise RuntimeError(f"this worker runs casshell {__version__}, the sweep "
                            f"{spec.version}: install the same version on every worker")

@@ -118,6 +118,7 @@ from scipy.integrate import solve_bvp
 from ..errors import InputError, SolverError
 from ..problem.models import get_model
 from ..problem.scene import FREE, POLE, Scene
+from ..problem.scenes import get_scene
 from .el_system import (_MASKS, NY, PoleAnalysis, _LocalSolution, _ParamProblem, _Problem,
                         _from_local, _to_local,
                         pole_analysis, resultants, shell_resultants, stiffness_matrix)
@@ -406,8 +407,6 @@ def solve_el(scene: Scene, model, params: Mapping[str, float] | None = None, *,
         Raise :class:`~casshell.errors.SolverError` if solve_bvp fails (otherwise return
         the result with ``success=False``).
     """
-    from ..problem.scenes import get_scene
-
     t0 = time.perf_counter()
     scene = get_scene(scene)
     model = get_model(model)
@@ -562,8 +561,6 @@ def continue_el(scene, model, params: Mapping[str, float] | None = None, *, name
     other keywords of :func:`solve_el`).  Returns the final :class:`ELResult` (and the list
     of the intermediate results if ``return_path``).
     """
-    from ..problem.scenes import get_scene
-
     scene = get_scene(scene)
     solve_kw = {k: kw.pop(k) for k in list(kw) if k in (
         "tol", "max_nodes", "pole_offset", "pole_method", "verbose")}
@@ -611,8 +608,6 @@ def extrapolate_regular(scene, model, params: Mapping[str, float] | None = None,
     ``max_powers`` and ``len(sigmas) - 2``).  Returns a dict with the extrapolated
     ``energy`` and ``d``, the raw values, the powers used and the per-sigma results.
     """
-    from ..problem.scenes import get_scene
-
     scene = get_scene(scene)
     solve_kw = {k: kw.pop(k) for k in list(kw) if k in ("tol", "max_nodes", "verbose")}
     p = scene.resolve(dict(params or {}), **kw)
@@ -846,8 +841,6 @@ def _d_setup(scene, model, params, name, k0, guess, pole_offset, pole_method, st
              step_max_nodes, kw):
     """Resolve the scene and parameters, build the context and the start of the path (a
     solve_el result at k0, or the given ELResult)."""
-    from ..problem.scenes import get_scene
-
     scene = get_scene(scene)
     model = get_model(model)
     p = scene.resolve(dict(params or {}), **kw)

@@ -9,6 +9,7 @@ import math
 from dataclasses import dataclass
 from typing import Mapping
 
+import casadi as ca
 import numpy as np
 from scipy.linalg import schur
 
@@ -271,8 +272,6 @@ class _Problem:
     stored relative to the undeformed midline to keep it small near both poles (round-off)."""
 
     def __init__(self, scene: Scene, model: EnergyModel, p: Mapping[str, float]):
-        import casadi as ca
-
         self.scene, self.model, self.p = scene, model, dict(p)
         self.t = t = float(p["t"])
         self.scale = np.array([1.0, 1.0, t, t**3])

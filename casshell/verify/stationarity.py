@@ -95,6 +95,8 @@ import numpy as np
 
 from ..problem.models import get_model
 from ..problem.scene import POLE, Scene
+from ..problem.scenes import get_scene
+from ..solvers.newton import accept, rounding_floor as floor_rule
 
 __all__ = ["THRESHOLD", "BoxProblem", "projected_gradient", "passes"]
 
@@ -311,8 +313,6 @@ def projected_gradient(sol, scene: Scene | None = None, method: str = "sparse") 
     * ``lam``: the multipliers.  Locations are ``(block, index, s)`` with block one of
       ``"rt", "psit", "fs"``.
     """
-    from ..problem.scenes import get_scene
-
     sc = get_scene(sol.scene if scene is None else scene)
     prob = BoxProblem.from_scene(sc, sol.model, sol.s, sol.params)
     n = prob.n
@@ -376,8 +376,6 @@ def passes(check: dict, threshold: float = THRESHOLD, constraint_tol: float = 1e
     own tolerances: relative residual at most ``threshold`` (or, given the measured
     rounding ``floor``, within FLOOR_FACTOR of it), constraint at most ``constraint_tol``,
     and the pole values exact."""
-    from ..solvers.newton import accept
-
     return check["boundary"] <= 1e-12 and accept(
         check["relative"], check["constraint"], None if floor is None else (lambda: floor),
         tol=threshold, residual_tol=constraint_tol).ok
@@ -395,8 +393,6 @@ def rounding_floor(sol, scene: Scene | None = None, trials: int = 3, ulps: float
     the perturbed residual itself, so an unconverged point does not raise its own
     floor.)"""
     import dataclasses
-
-    from ..solvers.newton import rounding_floor as floor_rule
 
     base = projected_gradient(sol, scene)
     if base.get("residual_free") is None:

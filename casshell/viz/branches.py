@@ -23,6 +23,9 @@ from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
+from ..errors import InputError
+from ..files import atomic_path
+
 __all__ = ["bifurcation_diagram", "energy_diagram", "save"]
 
 #: line style per stability class (0 unstable, 1 stable, -1 undetermined)
@@ -453,8 +456,6 @@ IMAGE_FORMATS = ("png", "pdf", "svg", "eps", "ps", "jpg", "jpeg", "tif", "tiff",
 def check_image_path(path) -> Path:
     """Refuse (InputError) a figure path whose suffix names no image format matplotlib
     writes, before anything is computed."""
-    from ..errors import InputError
-
     path = Path(path)
     suffix = path.suffix.lower().lstrip(".")
     if suffix not in IMAGE_FORMATS:
@@ -468,9 +469,6 @@ def save(fig, path) -> Path:
     directories, then close it so that figures made in a loop do not accumulate.
     Returns the path; InputError if it cannot be written."""
     import matplotlib.pyplot as plt
-
-    from ..errors import InputError
-    from ..files import atomic_path
 
     path = check_image_path(path)
     try:

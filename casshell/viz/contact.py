@@ -1,7 +1,10 @@
 """The (k, d) diagrams with and without contact, side by side per model."""
 from __future__ import annotations
 
+import numpy as np
+
 from .branches import _colours, bifurcation_diagram
+from .shapes import _draw_shape
 
 __all__ = ["contact_diagram", "contact_figure"]
 
@@ -45,9 +48,6 @@ def contact_figure(sol):
     thickness) with the nodes in contact marked by their pressure, and the contact
     pressure against the undeformed arclength s.  Returns the Figure."""
     import matplotlib.pyplot as plt
-    import numpy as np
-
-    from .shapes import _draw_shape
 
     if getattr(sol, "contact", None) is None:
         raise ValueError("the solution has no contact data: solve it with contact=True")

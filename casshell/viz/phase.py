@@ -16,6 +16,9 @@ import json
 
 import numpy as np
 
+from ..errors import InputError
+from .branches import save
+
 __all__ = ["plot_phase", "fold_curve_diagram"]
 
 _MARK = {"classical": ("o", "none"), "large-bending": ("o", "full")}
@@ -26,9 +29,6 @@ def plot_phase(ds, x: str | None = None, select: dict | None = None, path=None):
     (default the first) horizontal and the traced one vertical; saved to ``path`` if
     given.  Returns the Figure."""
     import matplotlib.pyplot as plt
-
-    from ..errors import InputError
-    from .branches import save
 
     swept = json.loads(ds.attrs["swept"])
     traced = ds.attrs["traced"]
@@ -112,8 +112,6 @@ def fold_curve_diagram(curves: dict, maxwell: dict | None = None,
     [(param2, param)]) marks where the branches traced with contact first touch.  Saved
     to ``path`` if given.  Returns the Figure."""
     import matplotlib.pyplot as plt
-
-    from .branches import save
 
     if cusps_in:
         fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10.5, 4.6), constrained_layout=True,

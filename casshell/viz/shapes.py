@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..geometry import deformed_thickness
+from ..problem.coefficients import coefficients
 from .branches import _axes, save  # noqa: F401  (save re-exported)
 
 __all__ = ["coefficient_figure", "shape_figure", "profile_figure", "figure5", "save"]
@@ -85,8 +87,6 @@ def _surfaces(sol):
     h0 = t / (f0s f0phi) the leading-order deformed thickness and
     n = (-sin psit, cos psit) the normal of the deformed midline.  Returns
     ``(mid, upper, lower, h0)``, each point array of shape (N, 2) in (r, z)."""
-    from ..geometry import deformed_thickness
-
     g = sol.scene.evaluate(sol.s, sol.params)
     h0 = deformed_thickness(sol.params["t"], g["f0s"], g["f0phi"])
     mid = np.column_stack([np.asarray(sol.rt, float), np.asarray(sol.zt, float)])
@@ -126,8 +126,6 @@ def coefficient_figure(eta=None):
     coefficients g_ss, g_sphi = g_phis, g_phiphi.  ``eta``: the abscissae (default 2001
     points in [-0.999, 0.999]).  Returns the Figure."""
     import matplotlib.pyplot as plt
-
-    from ..problem.coefficients import coefficients
 
     eta = np.linspace(-0.999, 0.999, 2001) if eta is None else np.asarray(eta, float)
     c = coefficients(eta)

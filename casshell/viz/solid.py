@@ -1,6 +1,8 @@
 """Figures of the 3D check of the shell theories (docs/model.md, section 7f)."""
 from __future__ import annotations
 
+from ..solid.api import BIOT_STRETCH, CREASE_STRETCH
+
 __all__ = ["shell_errors_figure"]
 
 _MARK = {"classical": "o", "large-bending": "s"}
@@ -15,8 +17,6 @@ def shell_errors_figure(eta_rows, thickness, along_k):
     creasing threshold.  The rows as written by benchmarks/solid3d.py and casshell
     reproduce."""
     import matplotlib.pyplot as plt
-
-    from ..solid.api import BIOT_STRETCH, CREASE_STRETCH
 
     fig, ax = plt.subplots(2, 3, figsize=(15, 8.2))
     for row, (key, label) in enumerate((("d_error", "|d(shell) - d(3D)|"),

@@ -1,7 +1,7 @@
 """``casshell critical-width``: bend width where the (k, d) curve becomes multivalued."""
 from __future__ import annotations
 
-from ...continuation.critical import critical_width
+from ...continuation import critical
 from ...errors import InputError
 from ...results import to_json
 from .common import fmt, parse_set, shell_options
@@ -23,8 +23,8 @@ def run(args) -> int:
             raise InputError(f"--set {name}=... conflicts with the critical-width search, which "
                              f"varies {name}")
     lo, hi = args.bracket
-    cw = critical_width(args.scene, args.model, n=args.n, bracket=(lo, hi), params=params,
-                        progress=not args.json, error_estimate=not args.no_error_estimate)
+    cw = critical.critical_width(args.scene, args.model, n=args.n, bracket=(lo, hi), params=params,
+                                 progress=not args.json, error_estimate=not args.no_error_estimate)
     data = cw.summary()
     if args.json:
         print(to_json({k: data[k] for k in ("model", "w", "k", "d", "n", "error_estimate",

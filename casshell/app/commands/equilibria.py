@@ -1,4 +1,5 @@
-"""``casshell equilibria``: all the equilibria at given parameters (deflation), with stability and error bars."""
+"""``casshell equilibria``: all the equilibria at given parameters (deflation), with
+stability and error bars."""
 from __future__ import annotations
 
 from ...continuation.deflation import equilibria

@@ -1,4 +1,5 @@
-"""``casshell phase``: phase diagram of a sweep file (coexisting equilibria, folds, Maxwell points)."""
+"""``casshell phase``: phase diagram of a sweep file (coexisting equilibria, folds, Maxwell
+points)."""
 from __future__ import annotations
 
 from ...sweeps.runner import load_sweep

@@ -1,4 +1,5 @@
-"""``casshell reproduce``: rebuild the paper's Volvox results (section IV, Fig. 3) and a report."""
+"""``casshell reproduce``: rebuild the paper's Volvox results (section IV, Fig. 3) and a
+report."""
 from __future__ import annotations
 
 from ..reproduce import reproduce

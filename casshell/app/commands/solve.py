@@ -1,9 +1,9 @@
 """``casshell solve``: one equilibrium: extrapolated energy and d with error bars."""
 from __future__ import annotations
 
+from ...solvers import cascade
 from ...files import check_writable
 from ...results import to_json
-from ...solvers.cascade import solve
 from .common import contact_options, fmt, parse_set, shell_options
 
 
@@ -22,6 +22,14 @@ def arguments(p) -> None:
                                   "to this image file (.png, .pdf, .svg)")
 
 
+def _with_contact(*args):
+    """The solve with contact (casshell.solve's), loaded only when one is needed: a
+    continuation, which loads scipy; a contact-free solve does not."""
+    from ...continuation.solvecontact import solve_with_contact
+
+    return solve_with_contact(*args)
+
+
 def run(args) -> int:
     check_writable(args.out)
     check_writable(args.plot)
@@ -29,9 +37,9 @@ def run(args) -> int:
         from ...viz.branches import check_image_path
 
         check_image_path(args.plot)
-    sol = solve(args.scene, model=args.model, n=args.n, params=parse_set(args.set),
-                error_estimate=not args.no_error_estimate, solver=args.solver,
-                contact=args.contact)
+    sol = cascade.solve(args.scene, model=args.model, n=args.n, params=parse_set(args.set),
+                        error_estimate=not args.no_error_estimate, solver=args.solver,
+                        contact=args.contact, _with_contact=_with_contact)
     if args.out:
         sol.save(args.out)
     if args.plot:

@@ -1,4 +1,5 @@
-"""``casshell solve3d``: the 3D incompressible neo-Hookean body: d and energy with error bars and stability, against the shell theories."""
+"""``casshell solve3d``: the 3D incompressible neo-Hookean body: d and energy with error
+bars and stability, against the shell theories."""
 from __future__ import annotations
 
 from pathlib import Path

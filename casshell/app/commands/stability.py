@@ -1,10 +1,11 @@
-"""``casshell stability``: stability against non-axisymmetric modes m of an equilibrium, or along a branch in k (--trace)."""
+"""``casshell stability``: stability against non-axisymmetric modes m of an equilibrium, or
+along a branch in k (--trace)."""
 from __future__ import annotations
 
 from ...azimuthal.modes import stability, stability_along
-from ...continuation.trace import trace
+from ...continuation import trace as tracing
 from ...results import to_json
-from ...solvers.cascade import solve
+from ...solvers import cascade
 from .common import parse_set, shell_options
 
 
@@ -21,8 +22,8 @@ def run(args) -> int:
     params = parse_set(args.set)
     if args.trace is not None:
         k0, k1 = args.trace
-        br = trace(args.scene, args.model, "k", k0, k1, n=args.n, params=params, levels=1,
-                   contact=False)
+        br = tracing.trace(args.scene, args.model, "k", k0, k1, n=args.n, params=params, levels=1,
+                           contact=False)
         res = stability_along(br, modes)
         if args.json:
             print(to_json(res.to_dict()))
@@ -45,7 +46,7 @@ def run(args) -> int:
               f"  first unstable mode m >= 1: m = {f['m']} at k = {f.get('value', f['value_point']):.6g}"
               f", d = {f.get('d', f['d_point']):.6g}")
         return 0
-    sol = solve(args.scene, args.model, n=args.n, params=params, contact=False)
+    sol = cascade.solve(args.scene, args.model, n=args.n, params=params, contact=False)
     st = stability(sol, modes)
     if args.json:
         print(to_json(st.to_dict()))

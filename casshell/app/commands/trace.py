@@ -1,11 +1,12 @@
-"""``casshell trace``: follow equilibria in one parameter: folds, stability, Maxwell points."""
+"""``casshell trace``: follow equilibria in one parameter: folds, stability, Maxwell
+points."""
 from __future__ import annotations
 
 import sys
 
 from ...continuation import events
+from ...continuation import trace as tracing
 from ...continuation.analysis import lowest_path, maxwell_points
-from ...continuation.trace import trace
 from ...errors import InputError
 from ...files import check_writable
 from ...results import to_json
@@ -71,11 +72,11 @@ def run(args) -> int:
         if args.scene == "-":
             raise InputError("give a scene name, or --from FILE")
         scene, model = args.scene, args.model or "large-bending"
-    br = trace(scene, model, args.param, args.start, args.stop, n=args.n,
-               params=params or None, method=args.method, progress=not args.json,
-               levels=1 if args.contact and args.levels is None else args.levels,
-               stop_when=stop_when, contact=False if args.stop_on_contact else args.contact,
-               **origin)
+    br = tracing.trace(scene, model, args.param, args.start, args.stop, n=args.n,
+                       params=params or None, method=args.method, progress=not args.json,
+                       levels=1 if args.contact and args.levels is None else args.levels,
+                       stop_when=stop_when, contact=False if args.stop_on_contact else args.contact,
+                       **origin)
     maxwell = maxwell_points(br) if br.folds else []
     lowest = lowest_path(br)
     key = br.param

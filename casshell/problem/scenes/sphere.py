@@ -11,6 +11,7 @@ import math
 import casadi as ca
 
 from ...errors import InputError
+from ..models import get_model
 from ..scene import POLE, Param, Scene
 
 __all__ = ["sphere", "sphere_exact", "sphere_in_wall_pressure"]
@@ -75,8 +76,6 @@ def sphere_in_wall_pressure(model, t: float, f: float, k0: float, wall: float) -
     midsurface is ``p = -E'(R) / (4 pi R^2) = -(de2d/des + de2d/dephi) / (f R^2)``.
     Classical model only: in the large-bending model a pressed uniform sphere is not an
     equilibrium (its energy is anisotropic between s and phi where eta != 0)."""
-    from ..models import get_model
-
     md = get_model(model)
     if md.name != "classical":
         raise InputError("the pressed sphere is an equilibrium of the classical model only")

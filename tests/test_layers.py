@@ -1,0 +1,226 @@
+"""The layers of casshell._layers, checked on the import graph of the source (``ast``:
+every import, inside functions too): no module imports a layer above its own, no two
+modules import each other (directly or around a longer cycle), and imports inside
+functions are only of the standard library, of declared deferred dependencies, or in
+the app layer."""
+import ast
+import sys
+from pathlib import Path
+
+import pytest
+
+from casshell._layers import DEFERRED, LAYERS, layer_of, rank_of
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / "casshell"
+
+# Known exceptions, each to be removed when its module is next edited: these modules are
+# being changed on other branches at the time of writing.  (source, target): why.
+ALLOWED_EDGES = {
+    # the progress protocol moved to casshell.progress; casshell.app.progress re-exports it
+    ("casshell.azimuthal.modes", "casshell.app.progress"): "import casshell.progress instead",
+    ("casshell.solid.api", "casshell.app.progress"): "import casshell.progress instead",
+    ("casshell.continuation.contacttrace", "casshell.app.progress"):
+        "import casshell.progress instead",
+    # a cycle with casshell.continuation.trace, which calls trace_contact: trace_contact
+    # imports _new_branch and _start_state from .trace; they are in .start now
+    ("casshell.continuation.contacttrace", "casshell.continuation.trace"):
+        "import _new_branch, _start_state from casshell.continuation.start instead",
+}
+
+# Imports inside functions of casshell modules outside the app layer, in modules being
+# changed on other branches (source, target): to be moved to the top of their modules
+# (none of them is needed for a cycle any more, but for contacttrace -> trace above).
+ALLOWED_NESTED = {
+    # casshell.azimuthal.modes
+    ("casshell.azimuthal.modes", "casshell.app.progress"),
+    ("casshell.azimuthal.modes", "casshell.continuation.branch"),
+    ("casshell.azimuthal.modes", "casshell.discrete.boxscheme"),
+    ("casshell.azimuthal.modes", "casshell.discrete.mesh"),
+    ("casshell.azimuthal.modes", "casshell.errors"),
+    ("casshell.azimuthal.modes", "casshell.jit"),
+    ("casshell.azimuthal.modes", "casshell.linalg.inertia"),
+    ("casshell.azimuthal.modes", "casshell.results"),
+    ("casshell.azimuthal.modes", "casshell.solvers.cascade"),
+    # casshell.continuation.contact
+    ("casshell.continuation.contact", "casshell.continuation.core"),
+    ("casshell.continuation.contact", "casshell.discrete.kkt"),
+    # casshell.continuation.contacttrace
+    ("casshell.continuation.contacttrace", "casshell.continuation.analysis"),
+    ("casshell.continuation.contacttrace", "casshell.continuation.system"),
+    ("casshell.continuation.contacttrace", "casshell.continuation.trace"),
+    ("casshell.continuation.contacttrace", "casshell.discrete.boxscheme"),
+    ("casshell.continuation.contacttrace", "casshell.results"),
+    # casshell.solid.api
+    ("casshell.solid.api", "casshell.app.progress"),
+    ("casshell.solid.api", "casshell.continuation.trace"),
+    ("casshell.solid.api", "casshell.discrete.mesh"),
+    ("casshell.solid.api", "casshell.problem.scene"),
+    ("casshell.solid.api", "casshell.problem.scenes"),
+    ("casshell.solid.api", "casshell.results"),
+    ("casshell.solid.api", "casshell.solid.solve"),
+    ("casshell.solid.api", "casshell.solid.system"),
+    ("casshell.solid.api", "casshell.solvers.cascade"),
+    # casshell.solid.solve
+    ("casshell.solid.solve", "casshell.solid.system"),
+    ("casshell.solid.solve", "casshell.solvers.newton"),
+    # casshell.solid.system
+    ("casshell.solid.system", "casshell.errors"),
+    ("casshell.solid.system", "casshell.jit"),
+    ("casshell.solid.system", "casshell.linalg.banded"),
+}
+
+
+def _modules() -> dict[str, tuple[Path, bool]]:
+    out = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        parts = list(path.relative_to(ROOT).with_suffix("").parts)
+        package = parts[-1] == "__init__"
+        if package:
+            parts = parts[:-1]
+        out[".".join(parts)] = (path, package)
+    return out
+
+
+MODULES = _modules()
+
+
+def _imports(module: str) -> list[tuple[str, int, bool]]:
+    """(imported module, line, inside a function) of every import statement of a module
+    (casshell modules resolved; ``from X import name`` is X.name if that is a module)."""
+    path, package = MODULES[module]
+    tree = ast.parse(path.read_text(), str(path))
+    out = []
+
+    def visit(node, nested):
+        for child in ast.iter_child_nodes(node):
+            inner = nested or isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef,
+                                                 ast.Lambda))
+            if isinstance(child, ast.Import):
+                out.extend((a.name, child.lineno, nested) for a in child.names)
+            elif isinstance(child, ast.ImportFrom):
+                if child.level:
+                    base = module.split(".") if package else module.split(".")[:-1]
+                    base = base[: len(base) - child.level + 1]
+                    target = ".".join(base + ([child.module] if child.module else []))
+                else:
+                    target = child.module
+                for a in child.names:
+                    full = f"{target}.{a.name}"
+                    out.append((full if full in MODULES else target, child.lineno, nested))
+            visit(child, inner)
+
+    visit(tree, False)
+    return out
+
+
+GRAPH = {m: _imports(m) for m in MODULES}
+
+
+def _internal(target: str) -> bool:
+    return target == "casshell" or target.startswith("casshell.")
+
+
+def test_every_module_has_a_layer():
+    for m in MODULES:
+        layer_of(m)  # KeyError if not
+    assert [name for name, _ in LAYERS][0] == "foundation" and LAYERS[-1][0] == "app"
+
+
+def test_no_module_imports_a_higher_layer():
+    bad = []
+    for m, imports in GRAPH.items():
+        for target, line, _ in imports:
+            if _internal(target) and rank_of(target) > rank_of(m) \
+                    and (m, target) not in ALLOWED_EDGES:
+                bad.append(f"{m}:{line} ({layer_of(m)}) imports {target} ({layer_of(target)})")
+    assert not bad, "imports of higher layers:\n" + "\n".join(sorted(set(bad)))
+
+
+def _cycles(edges: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components with more than one module (Tarjan)."""
+    index, low, stack, on, out = {}, {}, [], set(), []
+    counter = [0]
+    sys.setrecursionlimit(max(sys.getrecursionlimit(), 10000))
+
+    def strong(v):
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on.add(v)
+        for w in edges.get(v, ()):
+            if w not in index:
+                strong(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in edges:
+        if v not in index:
+            strong(v)
+    return out
+
+
+def test_no_import_cycles():
+    edges = {m: {t for t, _, _ in imports if _internal(t) and t in MODULES and t != m
+                 and (m, t) not in ALLOWED_EDGES}
+             for m, imports in GRAPH.items()}
+    # a package's __init__ that re-exports its modules is imported with them: not a cycle
+    for m, (_, package) in MODULES.items():
+        if package:
+            edges[m] = {t for t in edges[m] if not t.startswith(m + ".")}
+    cycles = _cycles(edges)
+    assert not cycles, "import cycles:\n" + "\n".join(" <-> ".join(c) for c in cycles)
+
+
+def test_imports_inside_functions_are_declared():
+    stdlib = set(sys.stdlib_module_names) | {"__future__"}
+    bad = []
+    for m, imports in GRAPH.items():
+        for target, line, nested in imports:
+            if not nested:
+                continue
+            top = target.split(".")[0]
+            if _internal(target):
+                if layer_of(m) == "app" or (m, target) in ALLOWED_NESTED:
+                    continue
+                bad.append(f"{m}:{line} imports {target} inside a function")
+            elif top not in stdlib and top not in DEFERRED:
+                bad.append(f"{m}:{line} imports {target} inside a function (not in "
+                           f"casshell._layers.DEFERRED)")
+    assert not bad, "\n".join(sorted(set(bad)))
+
+
+def test_allow_lists_name_real_edges():
+    """An exception that no longer occurs is removed from the lists."""
+    for source, target in list(ALLOWED_EDGES) + list(ALLOWED_NESTED):
+        assert source in MODULES, source
+        assert any(t == target for t, _, _ in GRAPH[source]), (source, target)
+    for source, target in ALLOWED_NESTED:
+        assert any(t == target and nested for t, _, nested in GRAPH[source]), (source, target)
+
+
+@pytest.mark.parametrize("module, layer", [
+    ("casshell", "foundation"), ("casshell.discrete.kkt", "discrete"),
+    ("casshell.solvers.cascade", "solvers"), ("casshell.app.commands.solve", "app"),
+    ("casshell.api", "api"), ("casshell.linalg.banded", "linalg"),
+])
+def test_layer_of(module, layer):
+    assert layer_of(module) == layer
+
+
+def test_layer_of_refuses_modules_outside_the_package():
+    with pytest.raises(KeyError):
+        layer_of("numpy")
+    with pytest.raises(KeyError):
+        layer_of("casshellx")
