@@ -24,32 +24,26 @@ from .continuation.branch import Branch
 from .continuation.options import TraceOptions
 from .continuation.solvecontact import solve_with_contact
 from .errors import CasshellError, CasshellWarning
-from .results import Solution
 from .solvers import cascade
 
 __all__ = ["solve", "trace", "examine_modes"]
 
 
-def _public(wrapper, wrapped):
-    """``wrapper`` with the name, documentation and signature of ``wrapped``, less its
-    private (underscore) parameters: the callables the layers above supply."""
-    functools.update_wrapper(wrapper, wrapped)
-    sig = inspect.signature(wrapped)
-    wrapper.__signature__ = sig.replace(parameters=[
+def _public(core, **parts):
+    """``core`` with the higher layers' ``parts`` bound, under the name, documentation
+    and signature of ``core`` less its private (underscore) parameters.  A partial, not
+    a wrapper function: no frame between the caller and ``core``, so that the warnings
+    of ``core`` point at the caller's line."""
+    entry = functools.partial(core, **parts)
+    functools.update_wrapper(entry, core)
+    sig = inspect.signature(core)
+    entry.__signature__ = sig.replace(parameters=[
         q for q in sig.parameters.values() if not q.name.startswith("_")])
-    return wrapper
+    return entry
 
 
-def solve(*args, **kw) -> Solution:
-    return cascade.solve(*args, _with_contact=solve_with_contact, **kw)
-
-
-def trace(*args, **kw) -> Branch:
-    return _tracing.trace(*args, _examine=examine_modes, **kw)
-
-
-_public(solve, cascade.solve)
-_public(trace, _tracing.trace)
+#: :func:`casshell.solvers.cascade.solve`, with the solve with contact
+solve = _public(cascade.solve, _with_contact=solve_with_contact)
 
 
 def examine_modes(br: Branch, options: TraceOptions) -> None:
@@ -58,14 +52,18 @@ def examine_modes(br: Branch, options: TraceOptions) -> None:
     if br.contact is not None or not br.scene.closed or not br.states:
         why = ("the branch was traced with contact" if br.contact is not None else
                "the shell is not closed" if not br.scene.closed else "the branch has no states")
-        warnings.warn(f"modes not examined: {why}", CasshellWarning, stacklevel=4)
+        warnings.warn(f"modes not examined: {why}", CasshellWarning, stacklevel=3)
         br.azimuthal = {"examined": False, "why": why}
         return
     try:
         res = stability_along(br, range(0, options.modes + 1), progress=options.progress)
     except CasshellError as exc:  # the branch itself is kept
-        warnings.warn(f"modes not examined: {exc}", CasshellWarning, stacklevel=4)
+        warnings.warn(f"modes not examined: {exc}", CasshellWarning, stacklevel=3)
         br.azimuthal = {"examined": False, "why": str(exc)}
         return
     br.azimuthal = {"examined": True, **res.to_dict()}
     br.seconds += res.seconds
+
+
+#: :func:`casshell.continuation.trace.trace`, with the examination of the modes
+trace = _public(_tracing.trace, _examine=examine_modes)

@@ -224,3 +224,58 @@ def test_layer_of_refuses_modules_outside_the_package():
         layer_of("numpy")
     with pytest.raises(KeyError):
         layer_of("casshellx")
+
+
+# ---------------------------------------------------------------- the callbacks across layers
+def test_progress_reaches_the_continuation_as_a_callable():
+    """A trace reports to a callable progress(value, note) instead of a bar."""
+    import casshell
+
+    calls = []
+    br = casshell.trace("volvox", "classical", "k", 0.0, 2.0, n=100, levels=1, contact=False,
+                        progress=lambda value, note: calls.append((value, note)))
+    assert len(calls) >= 3
+    values = [v for v, _ in calls]
+    assert values == sorted(values) and 1.5 < values[-1] <= 2.0
+    assert all(min(abs(v - q.value) for q in br.points) < 1e-12 for v in values)  # its points
+    assert all(isinstance(note, str) and "points" in note for _, note in calls)
+
+
+def test_progress_protocol_without_a_bar():
+    from casshell.progress import Progress
+
+    seen = []
+    with Progress("work", 0, 10, lambda v, n: seen.append((v, n))) as bar:
+        bar.update(3.0, "three")
+        bar.update(10.0, "ten")
+    assert seen == [(3.0, "three"), (10.0, "ten")] and not bar.enabled
+    with Progress("quiet", 0, 1, False) as bar:
+        bar.update(0.5, "half")  # no bar, no error
+    assert bar.note == ""
+
+
+def test_lower_layers_refuse_what_only_a_higher_one_can_do():
+    """The contact-free solve and the continuation's trace say which function does what
+    they cannot (a solve with contact, the modes of a trace), instead of importing it."""
+    from casshell.continuation.trace import trace as core_trace
+    from casshell.errors import InputError
+    from casshell.solvers.cascade import solve as core_solve
+
+    with pytest.raises(InputError, match="casshell.solve"):
+        core_solve("volvox", n=100, contact=True)
+    with pytest.raises(InputError, match="casshell.trace"):
+        core_trace("volvox", "classical", "k", 0.0, 1.0, n=100, levels=1, modes=1)
+
+
+def test_public_solve_and_trace_keep_the_documented_signatures():
+    import inspect
+
+    import casshell
+    from casshell.continuation.trace import trace as core_trace
+    from casshell.solvers.cascade import solve as core_solve
+
+    for public, core in ((casshell.solve, core_solve), (casshell.trace, core_trace)):
+        mine = inspect.signature(public).parameters
+        theirs = {k: v for k, v in inspect.signature(core).parameters.items()
+                  if not k.startswith("_")}
+        assert list(mine) == list(theirs) and public.__doc__ == core.__doc__
