@@ -10,6 +10,9 @@ smallest step) and reports the jump, since a minimiser cannot follow the unstabl
 Every point carries its stability (the inertia of the KKT matrix: the number of
 negative eigenvalues of the reduced Hessian) and, if asked, its eigenvalue of smallest
 magnitude.  All options are one :class:`TraceOptions`, checked on construction.
+The non-axisymmetric modes along a branch (option ``modes``) are an analysis of a layer
+above: :func:`trace` examines them through its ``_examine`` callable, which
+:func:`casshell.trace` supplies (:func:`casshell.api.examine_modes`).
 """
 from __future__ import annotations
 

@@ -13,6 +13,11 @@ energy and d, with the plain second-order values on n kept as ``energy_mesh`` an
 s^lambda, lambda = 0.908 at the posterior pole) would leave an O(h^(2 lambda)) ~
 O(h^1.82) term; the default mesh is graded at the poles
 (:class:`casshell.discrete.mesh.MeshSpec`) so that it does not (benchmarks/accuracy.py).
+
+A solve with contact is a continuation (a trace with contact from the undeformed
+shape), a layer above this one: :func:`solve` runs it through its ``_with_contact``
+callable, which :func:`casshell.solve` supplies
+(:func:`casshell.continuation.solvecontact.solve_with_contact`; casshell._layers).
 """
 from __future__ import annotations
 
