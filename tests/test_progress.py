@@ -1,8 +1,8 @@
 """Progress bars advance while the work runs (not only when it ends)."""
 import io
 
-from casshell.app import progress as progress_mod
-from casshell.app.progress import Progress
+from casshell import progress as progress_mod
+from casshell.progress import Progress
 
 
 class _Clock:
