@@ -19,10 +19,26 @@ callback of the command line or a notebook) is the caller's choice.
 """
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import sys
 import time
 
-__all__ = ["Progress", "REFRESH"]
+__all__ = ["Progress", "REFRESH", "context"]
+
+_CONTEXT: contextvars.ContextVar[str] = contextvars.ContextVar("casshell_progress", default="")
+
+
+@contextlib.contextmanager
+def context(text: str):
+    """``with context("classical, w = 0.8"): ...``: the bars started inside say what they
+    work on (their label gets the text in brackets); contexts nest."""
+    outer = _CONTEXT.get()
+    token = _CONTEXT.set(f"{outer}; {text}" if outer and text else (text or outer))
+    try:
+        yield
+    finally:
+        _CONTEXT.reset(token)
 
 _STEPS = 1000  # resolution of the bar
 REFRESH = 0.1  # seconds between redraws (the first update is drawn at once)
@@ -39,7 +55,9 @@ class Progress:
     None, or a callable ``(value, note)`` that receives every update instead of a bar."""
 
     def __init__(self, label: str, start: float, stop: float, enabled=None, stream=None):
-        self.label, self.start, self.stop = label, float(start), float(stop)
+        where = _CONTEXT.get()
+        self.label = f"{label} ({where})" if where else label
+        self.start, self.stop = float(start), float(stop)
         self.callback = enabled if callable(enabled) else None
         self.enabled = (False if self.callback is not None else
                         _interactive() if enabled is None else bool(enabled))

@@ -41,3 +41,22 @@ def test_bar_throttles_fast_updates(monkeypatch):
     drawn = [i for i in range(1, 401) if f"point {i} of 400" in seen[-1]]
     assert 2 <= len(drawn) < 100
     assert "done in" in final
+
+
+def test_a_trace_bar_says_which_model_and_parameters(capsys):
+    import casshell
+
+    casshell.trace("volvox", "classical", "k", 0.0, 0.3, n=120, w=0.8, levels=1,
+                   contact=False, progress=True)
+    err = capsys.readouterr().err
+    assert "trace k (classical, volvox, w = 0.8)" in err and "done in" in err
+
+
+def test_context_names_what_nested_bars_work_on(monkeypatch):
+    from casshell.progress import context
+
+    out = io.StringIO()
+    with context("large-bending, w = 0.9"):
+        with Progress("modes", 0, 3, enabled=True, stream=out) as bar:
+            bar.update(1, "point 1 of 3")
+    assert "modes (large-bending, w = 0.9)" in out.getvalue()

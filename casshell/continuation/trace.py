@@ -254,6 +254,14 @@ def _contact_if_crossing(br: Branch, p0, start, stop, options, limit_msg, derive
     return out
 
 
+def bar_label(sc, md, param: str, p: Mapping[str, float], what: str = "trace") -> str:
+    """A progress bar's label: what runs, in which parameter, for which model and the
+    parameters that differ from the scene's defaults ("trace k (classical, w = 0.8)")."""
+    base = sc.resolve({}, **{param: p[param]})
+    given = [f"{k} = {v:g}" for k, v in p.items() if k != param and base.get(k) != v]
+    return f"{what} {param} ({', '.join([md.name, sc.name] + given)})"
+
+
 def check_resolution_ok(sc, p, nodes) -> bool:
     """Whether the n/2 mesh of ``nodes`` resolves the scene at ``p`` (where it does not,
     :func:`trace` has already warned before the trace)."""
@@ -318,7 +326,7 @@ def _trace_arclength(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_m
                 return f"reached a bifurcation at {param} = {bp.value:.8g}"
         return None
 
-    with Progress(f"trace {param}", start, stop, o.progress) as bar:
+    with Progress(bar_label(sc, md, param, p0), start, stop, o.progress) as bar:
         def on_point(state, tau, fol):
             reason = add_points(fol)
             if reason:
@@ -405,7 +413,7 @@ def _trace_natural(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_msg
     mu = start
     disc = tr.disc
     history: list[tuple[float, np.ndarray]] = []  # last accepted (mu, shape)
-    with Progress(f"trace {param}", start, stop, o.progress) as bar:
+    with Progress(bar_label(sc, md, param, p0), start, stop, o.progress) as bar:
         while len(br.points) < o.max_points:
             t0 = time.perf_counter()
             pv = tr.pvec(mu)
