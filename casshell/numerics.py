@@ -1,11 +1,29 @@
 """Small numerical helpers of every layer."""
 from __future__ import annotations
 
+import math
+import re
 from typing import Callable
 
 import numpy as np
 
-__all__ = ["unique_sorted", "rounding_floor"]
+__all__ = ["unique_sorted", "rounding_floor", "DECIMAL", "parse_decimal"]
+
+DECIMAL = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?")  # 2, -0.5, 1e-3
+
+
+def parse_decimal(text: str) -> float:
+    """A number written as a person writes one (``2``, ``-0.5``, ``1e-3``), finite as a
+    double: ValueError for Python's wider float syntax (``1_000``, ``inf``, ``nan``,
+    ``0x10``) and for numbers beyond a double (``1e400``); its message leaves the text
+    out (the caller names it)."""
+    t = text.strip()
+    if not DECIMAL.fullmatch(t):
+        raise ValueError("not a number (a decimal number such as 2, -0.5 or 1e-3)")
+    x = float(t)
+    if not math.isfinite(x):
+        raise ValueError("too large for a double")
+    return x
 
 
 def unique_sorted(a) -> np.ndarray:

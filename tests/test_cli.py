@@ -46,6 +46,13 @@ def test_solve_summary_is_readable(capsys, tmp_path):
     (["phase", "no-such-file.nc", "--out", "x.png"], "no sweep file"),
     (["folds", "volvox", "--param2", "q"], "no parameter 'q'"),
     (["folds", "volvox", "--set", "w=0.5"], "do not set it"),
+    (["solve", "volvox", "--set", "k=1_000"], "not a number"),
+    (["solve", "volvox", "--set", "k=nan"], "not a number"),
+    (["solve", "volvox", "--set", "k=1e400"], "too large for a double"),
+    (["solve", "volvox", "--set", "k=1" + "0" * 400], "too large for a double"),
+    (["trace", "volvox", "--start", "1_000"], "invalid decimal value"),
+    (["trace", "volvox", "--stop", "inf"], "invalid decimal value"),
+    (["sweep", "volvox", "--over", "w=0.5", "--trace", "k=0:1_2", "--out", "x.nc"], "--trace stop"),
 ])
 def test_errors_are_one_line_with_status_2(capsys, argv, words):
     assert main(argv) == 2

@@ -26,7 +26,13 @@ import numpy as np
 
 from ..errors import ConstrictionError, InputError
 from ..kernels import HotMap
-from ..numerics import unique_sorted
+from ..numerics import parse_decimal, unique_sorted
+
+def _short(x, width: int = 40) -> str:
+    """A value for a message, its middle cut when long (a 400-digit integer)."""
+    t = str(x)
+    return t if len(t) <= width else f"{t[:16]}...{t[-8:]} ({len(t)} characters)"
+
 
 __all__ = ["Param", "Scene", "ParameterPath", "POLE", "FREE", "T_MIN", "casadi_name"]
 
@@ -217,12 +223,21 @@ class Scene:
                 target, factor = self.aliases[key]
             else:
                 raise InputError(self._unknown(key))
-            try:
-                if isinstance(raw, (bool, np.bool_)):  # float(True) would be 1.0
-                    raise TypeError
-                value = float(raw)
-            except (TypeError, ValueError):
-                raise InputError(f"parameter {key}={raw!r} is not a number") from None
+            if isinstance(raw, str):  # as typed: 2, -0.5, 1e-3 (not 1_000, inf or nan)
+                try:
+                    value = parse_decimal(raw)
+                except ValueError as exc:
+                    raise InputError(f"parameter {key}={_short(raw)}: {exc}") from None
+            else:
+                try:
+                    if isinstance(raw, (bool, np.bool_)):  # float(True) would be 1.0
+                        raise TypeError
+                    value = float(raw)
+                except OverflowError:  # (an integer beyond a double: 10**400)
+                    raise InputError(f"parameter {key}={_short(raw)} is too large for a "
+                                     f"double") from None
+                except (TypeError, ValueError):
+                    raise InputError(f"parameter {key}={raw!r} is not a number") from None
             if not math.isfinite(value):
                 raise InputError(f"parameter {key}={raw!r} is not finite")
             value = factor * value

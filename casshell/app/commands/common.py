@@ -6,10 +6,11 @@ import math
 import sys
 
 from ...errors import InputError
+from ...numerics import parse_decimal
 from ...problem.models import MODELS
 from ...solvers.cascade import DEFAULT_N
 
-__all__ = ["parse_set", "numbers", "fmt", "shell_options", "contact_options"]
+__all__ = ["parse_set", "number", "decimal", "numbers", "fmt", "shell_options", "contact_options"]
 
 
 def parse_set(items: list[str]) -> dict[str, str]:
@@ -26,15 +27,26 @@ def parse_set(items: list[str]) -> dict[str, str]:
     return out
 
 
+def number(text: str, what: str) -> float:
+    """:func:`casshell.numerics.parse_decimal`, with an InputError naming ``what``."""
+    try:
+        return parse_decimal(text)
+    except ValueError as exc:
+        raise InputError(f"{what}={text if len(text) <= 40 else text[:16] + '...'}: {exc}") from None
+
+
+def decimal(text: str) -> float:
+    """An argparse ``type`` for numbers: :func:`number` (argparse reports a bad value as
+    "invalid decimal value" and exits with status 2)."""
+    try:
+        return number(text, "value")
+    except InputError as exc:
+        raise ValueError(str(exc)) from None
+
+
 def numbers(items: dict[str, str]) -> dict[str, float]:
     """The values of :func:`parse_set` as numbers (InputError if one is not)."""
-    out = {}
-    for k, v in items.items():
-        try:
-            out[k] = float(v)
-        except ValueError:
-            raise InputError(f"--set {k}={v}: not a number") from None
-    return out
+    return {k: number(v, f"--set {k}") for k, v in items.items()}
 
 
 def _plus_minus() -> str:

@@ -4,12 +4,12 @@ from __future__ import annotations
 from ...continuation import critical
 from ...errors import InputError
 from ...results import to_json
-from .common import fmt, parse_set, shell_options
+from .common import decimal, fmt, parse_set, shell_options
 
 
 def arguments(p) -> None:
     shell_options(p)
-    p.add_argument("--bracket", type=float, nargs=2, default=(0.4, 0.8), metavar=("LO", "HI"),
+    p.add_argument("--bracket", type=decimal, nargs=2, default=(0.4, 0.8), metavar=("LO", "HI"),
                    help="widths bracketing the critical one")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--no-error-estimate", action="store_true",

@@ -6,7 +6,7 @@ from ...continuation.maxwell import maxwell_curve
 from ...errors import InputError
 from ...results import to_json, write_json
 from ...sweeps.grid import parse_range
-from .common import fmt, numbers, parse_set, shell_options
+from .common import decimal, fmt, numbers, parse_set, shell_options
 
 
 def arguments(p) -> None:
@@ -14,11 +14,11 @@ def arguments(p) -> None:
     p.set_defaults(model="classical")
     p.add_argument("--param", default="k", help="the parameter the branches are traced in")
     p.add_argument("--param2", default="w", help="the second parameter")
-    p.add_argument("--through", type=float, default=0.8,
+    p.add_argument("--through", type=decimal, default=0.8,
                    help="start at the two folds of the branch at this value of param2")
-    p.add_argument("--lo", type=float, default=None, help="lowest param2 to follow")
-    p.add_argument("--hi", type=float, default=0.9, help="highest param2 to follow")
-    p.add_argument("--step", type=float, default=0.1, help="largest step along the curve")
+    p.add_argument("--lo", type=decimal, default=None, help="lowest param2 to follow")
+    p.add_argument("--hi", type=decimal, default=0.9, help="highest param2 to follow")
+    p.add_argument("--step", type=decimal, default=0.1, help="largest step along the curve")
     p.add_argument("--levels", type=int, default=3, choices=(1, 2, 3),
                    help="nested meshes (3: extrapolated with error bars)")
     p.add_argument("--maxwell", action="store_true",

@@ -8,7 +8,7 @@ from ...errors import InputError
 from ...files import check_writable
 from ...results import to_json
 from ...solid import compare_shells, solve3d, trace3d
-from .common import parse_set
+from .common import decimal, parse_set
 
 
 def arguments(p) -> None:
@@ -25,7 +25,7 @@ def arguments(p) -> None:
                    help="one mesh only, no error bars")
     p.add_argument("--compare", action="store_true",
                    help="also solve both shell theories and give their differences")
-    p.add_argument("--trace", type=float, nargs=3, metavar=("K0", "K1", "STEP"),
+    p.add_argument("--trace", type=decimal, nargs=3, metavar=("K0", "K1", "STEP"),
                    help="follow k from K0 to K1 on one mesh: stability onset and creasing")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", help="save the result as JSON to this file")

@@ -6,13 +6,13 @@ from ...azimuthal.modes import stability, stability_along
 from ...continuation import trace as tracing
 from ...results import to_json
 from ...solvers import cascade
-from .common import parse_set, shell_options
+from .common import decimal, parse_set, shell_options
 
 
 def arguments(p) -> None:
     shell_options(p)
     p.add_argument("--modes", type=int, default=5, metavar="M", help="modes m = 0 ... M (default 5)")
-    p.add_argument("--trace", type=float, nargs=2, metavar=("K0", "K1"),
+    p.add_argument("--trace", type=decimal, nargs=2, metavar=("K0", "K1"),
                    help="trace the branch from k = K0 to K1 (one mesh) and examine every point")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 

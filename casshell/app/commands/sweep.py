@@ -5,7 +5,7 @@ from ...errors import InputError
 from ...problem.models import MODELS
 from ...sweeps.grid import parse_range
 from ...sweeps.runner import sweep
-from .common import numbers, parse_set
+from .common import number, numbers, parse_set
 
 
 def arguments(p) -> None:
@@ -44,11 +44,8 @@ def run(args) -> int:
     parts = spec.split(":") if spec else []
     if not param or len(parts) not in (2, 3):
         raise InputError(f"--trace {args.trace!r} must look like k=0:12 or k=0:12:0.25")
-    try:
-        start, stop = float(parts[0]), float(parts[1])
-        step = float(parts[2]) if len(parts) == 3 else None
-    except ValueError:
-        raise InputError(f"--trace {args.trace!r}: start, stop and step must be numbers") from None
+    start, stop = number(parts[0], "--trace start"), number(parts[1], "--trace stop")
+    step = number(parts[2], "--trace step") if len(parts) == 3 else None
     params = numbers(parse_set(args.set))
     sw = sweep(args.scene, args.model, param.strip(), start, stop, over=over, step=step,
                params=params, n=args.n, out=args.out, store=args.store,

@@ -10,30 +10,30 @@ from ...continuation.analysis import lowest_path, maxwell_points
 from ...errors import InputError
 from ...files import check_writable
 from ...results import to_json
-from .common import contact_options, fmt, parse_set, shell_options
+from .common import contact_options, decimal, fmt, parse_set, shell_options
 
 
 def arguments(p) -> None:
     shell_options(p, scene_help="scene name (see 'casshell scenes'), or - with --from")
     p.set_defaults(model=None, n=None)  # default: large-bending, 400, or those of --from
     p.add_argument("--param", default="k", help="continuation parameter")
-    p.add_argument("--start", type=float, default=None,
+    p.add_argument("--start", type=decimal, default=None,
                    help="first value of the parameter (default 0, or that of --from)")
     p.add_argument("--from", dest="start_from", metavar="FILE",
                    help="start from a saved solution or branch (casshell solve/trace --out)")
     p.add_argument("--index", type=int, default=-1, help="with a branch --from: which point")
     p.add_argument("--levels", type=int, default=None, choices=(1, 2, 3),
                    help="nested meshes n, n/2, n/4 extrapolated (default 3; 1: one mesh)")
-    p.add_argument("--stop-at-d", type=float, default=None, metavar="D",
+    p.add_argument("--stop-at-d", type=decimal, default=None, metavar="D",
                    help="stop where d reaches D")
     p.add_argument("--max-folds", type=int, default=None, metavar="N", help="stop after N folds")
     p.add_argument("--stop-on-contact", action="store_true",
                    help="stop at the first shape that passes through itself (no contact)")
-    p.add_argument("--stop-at-eta", type=float, default=None, metavar="E",
+    p.add_argument("--stop-at-eta", type=decimal, default=None, metavar="E",
                    help="stop where max|eta| reaches E")
     contact_options(p, "the sheet may not pass through itself or the axis (one mesh, or "
                        "two with --levels 2)")
-    p.add_argument("--stop", type=float, default=12.0, help="last value of the parameter")
+    p.add_argument("--stop", type=decimal, default=12.0, help="last value of the parameter")
     p.add_argument("--method", default="arclength", choices=("arclength", "natural"),
                    help="pseudo-arclength continuation (round folds) or IPOPT re-solves")
     p.add_argument("--json", action="store_true", help="print one JSON object")
