@@ -121,3 +121,19 @@ def test_stability_command_prints_modes_and_json(capsys):
     out = capsys.readouterr().out
     assert "mode 0 has the axisymmetric inertia everywhere: True" in out
     assert main(["stability", "volvox", "--n", "120", "--modes", "-1"]) == 2
+
+
+def test_redirected_stderr_gets_no_progress_bar(tmp_path):
+    """Progress bars are for terminals and notebooks: stderr sent to a file gets no
+    carriage returns (the bars' redraws)."""
+    import subprocess
+    import sys
+
+    err = tmp_path / "err.txt"
+    with open(err, "w") as f:
+        r = subprocess.run([sys.executable, "-m", "casshell", "trace", "volvox", "--model",
+                            "classical", "--set", "w=0.3", "--stop", "0.5", "--n", "120",
+                            "--levels", "1", "--no-contact"], stdout=subprocess.DEVNULL,
+                           stderr=f)
+    assert r.returncode == 0
+    assert "\r" not in err.read_text()

@@ -24,7 +24,7 @@ def run(args) -> int:
                              f"varies {name}")
     lo, hi = args.bracket
     cw = critical.critical_width(args.scene, args.model, n=args.n, bracket=(lo, hi), params=params,
-                                 progress=not args.json, error_estimate=not args.no_error_estimate)
+                                 progress=None if not args.json else False, error_estimate=not args.no_error_estimate)
     data = cw.summary()
     if args.json:
         print(to_json({k: data[k] for k in ("model", "w", "k", "d", "n", "error_estimate",

@@ -15,7 +15,7 @@ def arguments(p) -> None:
 
 
 def run(args) -> int:
-    res = reproduce(args.out, quick=args.quick, progress=True, jobs=args.jobs)
+    res = reproduce(args.out, quick=args.quick, progress=None, jobs=args.jobs)
     print(f"wrote {res['report'][0]} and {res['report'][1]} ({res['wall_seconds']:.0f} s)")
     for s in res["statements"]:
         print(f"  [{s['verdict']}] {s['statement']}")

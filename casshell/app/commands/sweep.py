@@ -49,7 +49,7 @@ def run(args) -> int:
     params = numbers(parse_set(args.set))
     sw = sweep(args.scene, args.model, param.strip(), start, stop, over=over, step=step,
                params=params, n=args.n, out=args.out, store=args.store,
-               scheduler=args.scheduler, workers=args.workers, progress=True,
+               scheduler=args.scheduler, workers=args.workers, progress=None,
                retry_failed=args.retry_failed,
                trace_options={} if args.levels is None else {"levels": args.levels})
     q = sw.summary

@@ -73,7 +73,7 @@ def run(args) -> int:
             raise InputError("give a scene name, or --from FILE")
         scene, model = args.scene, args.model or "large-bending"
     br = tracing.trace(scene, model, args.param, args.start, args.stop, n=args.n,
-                       params=params or None, method=args.method, progress=not args.json,
+                       params=params or None, method=args.method, progress=None if not args.json else False,
                        levels=1 if args.contact and args.levels is None else args.levels,
                        stop_when=stop_when, contact=False if args.stop_on_contact else args.contact,
                        **origin)

@@ -50,14 +50,17 @@ _SIDE = (("energy landscape", extensions.landscape),
 
 
 def reproduce(out: str | Path = "casshell-out", quick: bool = False,
-              progress: bool = True, jobs: int | None = None) -> dict:
+              progress: bool | None = True, jobs: int | None = None) -> dict:
     """Run every stage into ``out``; returns the results written to results.json.
-    ``jobs``: processes (None: two where the machine has two cores, else one)."""
+    ``progress``: the stage lines and the stages' bars (None: the lines, and bars only
+    on a terminal or in a notebook; False: nothing); ``jobs``: processes (None: two
+    where the machine has two cores, else one)."""
     st = QUICK if quick else FULL
     out = check_folder(out)  # before any computation: the folders exist and take files
     check_folder(out / "branches")
     t0 = time.perf_counter()
-    lanes = Lanes(list(STAGES), st.expected_seconds, _SIDE, (out, st, False), progress, jobs)
+    lanes = Lanes(list(STAGES), st.expected_seconds, _SIDE, (out, st, False),
+                  progress is not False, jobs)
     try:
         lanes.start_side()
         with lanes.stage("Fig. 3 coefficients"):
