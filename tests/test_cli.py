@@ -53,6 +53,7 @@ def test_solve_summary_is_readable(capsys, tmp_path):
     (["trace", "volvox", "--start", "1_000"], "invalid decimal value"),
     (["trace", "volvox", "--stop", "inf"], "invalid decimal value"),
     (["sweep", "volvox", "--over", "w=0.5", "--trace", "k=0:1_2", "--out", "x.nc"], "--trace stop"),
+    (["folds", "volvox", "--model", "classical", "--n", "100"], "use n >= 224 (not 100)"),
 ])
 def test_errors_are_one_line_with_status_2(capsys, argv, words):
     assert main(argv) == 2
@@ -137,3 +138,11 @@ def test_redirected_stderr_gets_no_progress_bar(tmp_path):
                            stderr=f)
     assert r.returncode == 0
     assert "\r" not in err.read_text()
+
+
+def test_phase_of_a_json_file_is_one_line(capsys, tmp_path):
+    f = tmp_path / "br.json"
+    f.write_text('{"format": "casshell.branch"}')
+    assert main(["phase", str(f), "--out", str(tmp_path / "x.png")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not a netCDF file" in err and "casshell sweep" in err

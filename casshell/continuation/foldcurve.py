@@ -559,16 +559,20 @@ def fold_curve(scene="volvox", model="classical", param: str = "k", param2: str 
         "fold curve", scene, model, param, param2, n, levels, params, lo, through, hi, step)
     p0 = sc.resolve(params, **{param2: through, param: 0.0})
     nodes = make_mesh(sc, p0, n)
+    coarse = []
     for j in range(1, levels):  # the coarse meshes must exist and resolve the scene
         if (len(nodes) - 1) % 2 or (len(nodes) - 1) // 2 < 16:
             raise InputError(f"{levels} nested meshes need n divisible by {2**(levels - 1)} "
                              f"with n/{2**(levels - 1)} >= 16 (n = {n}); or fewer levels")
         nodes = coarsen(nodes)
-        try:
-            check_resolution(sc, p0, nodes)
+        coarse.append((j, nodes))
+    for j, nodes_j in reversed(coarse):  # the coarsest first: its advice is the binding one
+        try:  # (the advice names the n to ask for: factor 2**j)
+            check_resolution(sc, p0, nodes_j, factor=2**j,
+                             remesh=lambda m, f=2**j: make_mesh(sc, p0, m)[::f])
         except InputError as exc:
             raise InputError(f"level {j + 1} of {levels} (n/{2**j}) does not resolve the "
-                             f"scene: {exc}; use a larger n or fewer levels") from None
+                             f"scene: {exc}; or fewer levels") from None
     fams = [ShellFamily(sc, md, param, param2, params, n, j) for j in range(levels)]
     seeds = fams[0].first_folds(float(through), stop)
     main, between, main_ends = _march(fams[0], seeds, lo, float(hi), float(step))

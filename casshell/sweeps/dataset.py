@@ -170,7 +170,10 @@ def open_sweep(path: str | Path):
         with xr.open_dataset(path, engine="scipy") as ds:
             out = ds.load()
     except (OSError, ValueError, TypeError) as exc:
-        raise InputError(f"{path} is not a netCDF file casshell can read: {exc}") from None
+        first = " ".join(str(exc).split("\n")[0].split()).removeprefix("Error: ")
+        hint = (" (a casshell JSON file: casshell phase reads the .nc file that casshell "
+                "sweep writes)" if path.read_bytes()[:1] in (b"{", b"[") else "")
+        raise InputError(f"{path} is not a netCDF file casshell can read ({first}){hint}") from None
     if "traced" not in out.attrs or "swept" not in out.attrs:
         raise InputError(f"{path} is not a casshell sweep (no 'traced'/'swept' attributes)")
     return out
