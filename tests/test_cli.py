@@ -146,3 +146,28 @@ def test_phase_of_a_json_file_is_one_line(capsys, tmp_path):
     assert main(["phase", str(f), "--out", str(tmp_path / "x.png")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "not a netCDF file" in err and "casshell sweep" in err
+
+
+def test_a_failed_computation_exits_1_not_2(capsys, monkeypatch):
+    """A SolverError is the computation's failure, not the user's input: status 1."""
+    import casshell.app.commands.solve as cmd
+    from casshell.errors import SolverError
+
+    def fail(*a, **k):
+        raise SolverError("the contact candidates do not settle at k = 15.6")
+
+    monkeypatch.setattr(cmd.cascade, "solve", fail)
+    assert main(["solve", "volvox", "--set", "k=3"]) == 1
+    err = capsys.readouterr().err
+    assert "do not settle" in err and err.count("\n") == 1
+
+
+def test_output_to_a_full_device_is_one_line_exit_1():
+    import subprocess
+    import sys
+
+    with open("/dev/full", "w") as full:
+        r = subprocess.run([sys.executable, "-m", "casshell", "scenes"], stdout=full,
+                           stderr=subprocess.PIPE, text=True)
+    assert r.returncode == 1 and "cannot write the output" in r.stderr
+    assert "Traceback" not in r.stderr and r.stderr.count("\n") == 1

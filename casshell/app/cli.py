@@ -4,7 +4,8 @@
 
 Every user mistake (unknown parameter, bad value, constriction, ...) prints one line
 ``casshell: error: ...`` and exits with status 2; ``--debug`` shows the traceback.
-A solve that did not converge exits with status 1; an interrupt (Ctrl-C) with 130, a
+A solve that did not converge, or a computation that failed (a SolverError), exits with
+status 1, and so does an output that cannot be written (a full disk or device); an interrupt (Ctrl-C) with 130, a
 closed output pipe (``casshell ... | head``) quietly with 141.
 
 The parser is built for the command being run: its module alone is imported and adds
@@ -14,11 +15,12 @@ it uses and nothing else.
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import sys
 
 from .._version import __version__
-from ..errors import CasshellError, InputError
+from ..errors import CasshellError, InputError, SolverError
 from .commands import COMMANDS, module_name
 
 __all__ = ["main", "build_parser", "DESCRIPTION"]
@@ -83,6 +85,7 @@ def _one_line_warnings() -> None:
 
 
 BROKEN_PIPE = 141  # the exit status of a process ended by SIGPIPE (128 + 13)
+_FULL = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO}  # an output that cannot be written
 
 
 def _tolerant_streams() -> None:
@@ -118,11 +121,22 @@ def main(argv: list[str] | None = None) -> int:
         code = args.func(args)
         sys.stdout.flush()  # a reader that went away shows here, not at exit
         return code
+    except SolverError as exc:  # the computation failed: not the user's input
+        if debug:
+            raise
+        print(f"casshell: error: {exc}", file=sys.stderr)
+        return 1
     except CasshellError as exc:
         if debug:
             raise
         print(f"casshell: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:
+        if debug or exc.errno not in _FULL:
+            raise
+        _drop_stdout()  # (so that the flush at exit does not fail again)
+        print(f"casshell: error: cannot write the output: {exc.strerror}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("casshell: interrupted", file=sys.stderr)
         return 130

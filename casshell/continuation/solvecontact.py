@@ -6,6 +6,8 @@ from __future__ import annotations
 import math
 import time
 
+import numpy as np
+
 from ..errors import InputError, SolverError
 from ..results import ErrorEstimate, Solution
 from . import trace as _tracing
@@ -48,13 +50,17 @@ def _contact_run(sc, md, p, n, mesh, spec, param, start, given) -> Solution:
     target = float(p[param])
     others = {k: v for k, v in given.items() if sc.aliases.get(k, (k,))[0] != param}
     t0 = time.perf_counter()
+    margin = 1e-3  # (the traces' default) but short of an admissible target's |eta|
+    if md.eta_limit is not None:
+        eta = float(np.max(np.abs(sc.eta(sc.sample(p), p))))
+        margin = min(margin, 0.5 * (md.eta_limit - eta))
     if target == start:
         br = _tracing.trace(sc, md, param, float(start), float(start) + 1e-9, n=n, params=others,
-                   levels=1, contact=spec, progress=False, mesh=mesh)
+                   levels=1, contact=spec, progress=False, mesh=mesh, constriction_margin=margin)
         index = 0
     else:
         br = _tracing.trace(sc, md, param, float(start), target, n=n, params=others, levels=1,
-                   contact=spec, progress=False, mesh=mesh)
+                   contact=spec, progress=False, mesh=mesh, constriction_margin=margin)
         index = -1
     if index == -1 and not (br.complete and abs(br.points[-1].value - target) <= 1e-9 * max(1.0, abs(target))):
         msg = (f"{sc.name}/{md.name}: the continuation with contact from {param} = {start:g} "
