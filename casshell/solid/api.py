@@ -109,7 +109,9 @@ class Solid3D:
     values, ``error`` their error bars (estimates: the changes when the mesh is halved
     along and across the shell, added; ``error_parts`` each); ``n_negative`` the number
     of negative eigenvalues of the reduced Hessian on the finest mesh (the discrete
-    inertia; ``stable``), ``levels`` every mesh's values; ``midline`` the
+    inertia; ``stable``), ``levels`` every mesh's values (a halved mesh's
+    ``n_negative`` is None where not computed: only where the finest mesh is not
+    stable); ``midline`` the
     image (s, R, Z) of the undeformed midsurface, ``section`` the deformed node grid
     (R, Z), ``smallest_stretch`` the smallest principal stretch at a Gauss point."""
 
@@ -185,8 +187,10 @@ def solve3d(scene="volvox", params: dict | None = None, *, ns: int = DEFAULT_NS,
     ``"intrinsic"`` (zeta0 = +-h0/2, the paper's) or ``"undeformed"`` (zeta = +-t/2);
     ``pressure``: ``"P1disc"`` (Q2/P1, default) or ``"Q1"`` (Taylor-Hood).  ``guess``:
     a :class:`casshell.Solution` or :class:`Solid3D` to start from (default: the shell
-    equilibrium at the same parameters).  Each mesh starts from ``guess``.  Raises
-    SolverError if Newton does not converge on a mesh."""
+    equilibrium at the same parameters).  The mesh halved across starts from
+    ``guess``, the finest from its solution, the one halved along from the finest's
+    (each from ``guess`` if that fails).  Raises SolverError if Newton does not
+    converge on a mesh."""
     from ..results import versions
     from .solve import equilibrium
 
@@ -197,16 +201,36 @@ def solve3d(scene="volvox", params: dict | None = None, *, ns: int = DEFAULT_NS,
     if guess is None:
         guess = _shell_guess(sc, p)
     meshes = [(ns, nz)] + ([(ns // 2, nz), (ns, nz // 2)] if error_estimate else [])
-    levels, states = [], []
-    for a, b in meshes:
+    # solved coarse across first (from the guess), then the finest mesh from it, then
+    # the mesh halved along from the finest; the inertia on the finest mesh, and on the
+    # others only where the finest is not stable (a verdict to check on other meshes)
+    order = [2, 0, 1] if error_estimate else [0]
+    states, seconds, prev = [None] * len(meshes), [0.0] * len(meshes), None
+    for i in order:
         t1 = time.perf_counter()
-        sy = _system(sc, p, a, b, faces, pressure)
-        st = equilibrium(sy, _start(sy, guess))
-        states.append(st)
-        levels.append({"ns": a, "nz": b, "d": st.d, "energy": st.energy,
-                       "n_negative": st.n_negative, "smallest_stretch": st.stretch,
-                       "iterations": st.iterations, "residual": st.residual,
-                       "seconds": time.perf_counter() - t1})
+        sy = _system(sc, p, *meshes[i], faces, pressure)
+        st = None
+        if prev is not None:
+            try:
+                st = equilibrium(sy, *prev.transfer(sy), inertia=False)
+            except SolverError:
+                st = None
+        if st is None:
+            st = equilibrium(sy, _start(sy, guess), inertia=False)
+        states[i], seconds[i], prev = st, time.perf_counter() - t1, st
+    fine = states[0]
+    t1 = time.perf_counter()
+    fine.n_negative = fine.system.inertia(fine.K)
+    seconds[0] += time.perf_counter() - t1
+    for i in order[1:] if fine.n_negative != 0 else []:
+        t1 = time.perf_counter()
+        states[i].n_negative = states[i].system.inertia(states[i].K)
+        seconds[i] += time.perf_counter() - t1
+    levels = [{"ns": a, "nz": b, "d": st.d, "energy": st.energy,
+               "n_negative": st.n_negative,
+               "smallest_stretch": st.stretch, "iterations": st.iterations,
+               "residual": st.residual, "seconds": sec}
+              for (a, b), st, sec in zip(meshes, states, seconds)]
     fine = states[0]
     parts, err = {}, {"d": math.nan, "energy": math.nan}
     if error_estimate:

@@ -21,7 +21,8 @@ class State3D:
     """A converged state of a :class:`SolidSystem`: unknowns ``w`` (free positions,
     multipliers), the fixed values ``xfix``, energy, residual, the number of negative
     eigenvalues of the reduced Hessian (``n_negative``, -1 if undetermined), the smallest
-    principal stretch, and Newton's iterations."""
+    principal stretch, and Newton's iterations (``n_negative`` None where not computed:
+    ``equilibrium(..., inertia=False)``; ``K`` the KKT matrix at w)."""
 
     def __init__(self, system, w, xfix, energy, residual, n_negative, stretch, iterations,
                  seconds):
@@ -45,16 +46,15 @@ class State3D:
         intrinsic faces)."""
         R, Z = self.grid()
         sy = self.system
-        Rm, Zm = np.empty(sy.nI), np.empty(sy.nI)
-        for i in range(sy.nI):
-            x0 = sy.xi_mid[i]
-            e = min(int((x0 + 0.5) * sy.nz), sy.nz - 1)  # the element across containing it
-            j = 2 * e
-            a, b = sy.xi[j], sy.xi[j + 2]
-            t = 2 * (x0 - a) / (b - a) - 1
-            w = (0.5 * t * (t - 1), 1 - t * t, 0.5 * t * (t + 1))
-            Rm[i] = sum(w[q] * R[i, j + q] for q in range(3))
-            Zm[i] = sum(w[q] * Z[i, j + q] for q in range(3))
+        x0 = sy.xi_mid  # per node column
+        e = np.minimum(((x0 + 0.5) * sy.nz).astype(int), sy.nz - 1)  # the element across
+        j = 2 * e
+        a, b = sy.xi[j], sy.xi[j + 2]
+        t = 2 * (x0 - a) / (b - a) - 1
+        wts = (0.5 * t * (t - 1), 1 - t * t, 0.5 * t * (t + 1))
+        cols = np.arange(sy.nI)
+        Rm = sum(wts[q] * R[cols, j + q] for q in range(3))
+        Zm = sum(wts[q] * Z[cols, j + q] for q in range(3))
         sc = sy.scene  # (held with the anterior pole's midline point at its place)
         return sy.s, Rm, Zm + (float(sc.midline(sc.length)[1]) - Zm[-1])
 
@@ -66,6 +66,55 @@ class State3D:
         _, _, Z = self.midline()
         sc = self.system.scene
         return float((Z[0] - Z[-1]) - (float(sc.midline(0.0)[1]) - float(sc.midline(sc.length)[1])))
+
+    def pressure_at(self, s: np.ndarray, xi: np.ndarray) -> np.ndarray:
+        """The multipliers' field p (the Lagrangian's term is int (J - 1) p dV0) at
+        points (s, xi): linear in each element's (sigma, tau) (P1disc) or the bilinear
+        interpolant of the corner values (Q1)."""
+        sy = self.system
+        s, xi = np.asarray(s, float), np.asarray(xi, float)
+        a = np.clip(np.searchsorted(sy.s_nodes, s, side="right") - 1, 0, sy.ns - 1)
+        b = np.clip(((xi + 0.5) * sy.nz).astype(int), 0, sy.nz - 1)
+        sig = 2 * (s - sy.s_nodes[a]) / (sy.s_nodes[a + 1] - sy.s_nodes[a]) - 1
+        tau = 2 * (xi - sy.xi[2 * b]) / (sy.xi[2 * b + 2] - sy.xi[2 * b]) - 1
+        c = self.multipliers / sy.cscale
+        if sy.pressure == "Q1":
+            return sum(0.25 * (1 + i * sig) * (1 + j * tau)
+                       * c[(a + (i > 0)) + (sy.ns + 1) * (b + (j > 0))]
+                       for j in (-1, 1) for i in (-1, 1))
+        e = a * sy.nz + b
+        return c[3 * e] + c[3 * e + 1] * sig + c[3 * e + 2] * tau
+
+    def transfer(self, other) -> tuple[np.ndarray, np.ndarray]:
+        """This state carried onto another system of the same body (another mesh, its
+        parameters set): all positions by cubic interpolation over the (s, xi) node
+        grid, and multipliers representing this state's pressure field (Q1: at the
+        corner nodes; P1disc: its value at each element's centre and its differences
+        across the element's halves).  A start for Newton on ``other``."""
+        from scipy.interpolate import RegularGridInterpolator
+
+        sy = self.system
+        R, Z = self.grid()
+        x = np.empty(2 * other.n_nodes)
+        pts = np.stack(np.meshgrid(other.s, other.xi, indexing="ij"), -1).reshape(-1, 2)
+        method = "cubic" if sy.nJ >= 4 else "linear"
+        for comp, F in ((0, R), (1, Z)):
+            f = RegularGridInterpolator((sy.s, sy.xi), F, method=method)
+            x[comp::2] = f(pts).reshape(other.nI, other.nJ).T.ravel()
+        x[0::2].reshape(other.nJ, other.nI)[:, [0, -1]] = 0.0
+        if other.pressure == "Q1":
+            sg, xg = np.meshgrid(other.s_nodes, other.xi[0::2], indexing="ij")
+            c = self.pressure_at(sg.T.ravel(), xg.T.ravel())  # row a + (ns + 1) b
+        else:
+            ea, eb = np.divmod(np.arange(other.n_el), other.nz)
+            s0, s1 = other.s_nodes[ea], other.s_nodes[ea + 1]
+            x0, x1 = other.xi[2 * eb], other.xi[2 * eb + 2]
+            sm, xm = 0.5 * (s0 + s1), 0.5 * (x0 + x1)
+
+            def p(u, v):
+                return self.pressure_at(sm + 0.5 * u * (s1 - s0), xm + 0.5 * v * (x1 - x0))
+            c = np.stack([p(0, 0), p(0.5, 0) - p(-0.5, 0), p(0, 0.5) - p(0, -0.5)], 1).ravel()
+        return x, c * other.cscale
 
     @property
     def multipliers(self) -> np.ndarray:
@@ -95,8 +144,9 @@ def shell_start(system, s, rt, zt, psit) -> np.ndarray:
 def equilibrium(system, x0: np.ndarray, lam0: np.ndarray | None = None, max_iter: int = 40,
                 inertia: bool = True) -> State3D:
     """Newton on the KKT equations of ``system`` (parameters set) from positions x0
-    (all nodes; the fixed ones are taken from it) and multipliers lam0 (default zero).
-    Raises SolverError if it does not converge."""
+    (all nodes; the fixed ones are taken from it) and multipliers lam0 (default zero);
+    the inertia at the solution with ``inertia``.  Raises SolverError if it does not
+    converge."""
     from ..solvers.newton import newton
 
     t0 = time.perf_counter()
@@ -109,13 +159,7 @@ def equilibrium(system, x0: np.ndarray, lam0: np.ndarray | None = None, max_iter
 
     def linearise(w):
         _, G, K, _ = sy.evaluate(w, xfix)
-
-        def solve(rhs):
-            out = spla.splu(K.tocsc()).solve(rhs)
-            if not np.all(np.isfinite(out)):
-                raise np.linalg.LinAlgError("singular KKT matrix")
-            return out
-        return G, solve
+        return G, lambda rhs: kkt_solve(sy, K, rhs)
 
     def confirm(w):
         confirmed.update(w=w, out=sy.evaluate(w, xfix))
@@ -129,8 +173,33 @@ def equilibrium(system, x0: np.ndarray, lam0: np.ndarray | None = None, max_iter
     res = float(np.max(np.abs(G)))
     if res > RESIDUAL_TOL:
         raise SolverError(f"the 3D KKT residual stays at {res:.2g}")
-    nneg = sy.inertia(K) if inertia else -1
-    return State3D(sy, w, xfix, e, res, nneg, float(np.min(st)), it, time.perf_counter() - t0)
+    nneg = sy.inertia(K) if inertia else None  # (the factorisation at w itself)
+    out = State3D(sy, w, xfix, e, res, nneg, float(np.min(st)), it, time.perf_counter() - t0)
+    out.K = K  # the KKT matrix at w (for an inertia asked later)
+    return out
+
+
+SOLVE_TOL = 1e-8  # the componentwise backward error accepted of a Newton step's solve
+
+
+def kkt_solve(system, K, rhs: np.ndarray) -> np.ndarray:
+    """K^-1 rhs by the system's banded LDL^T (:meth:`SolidSystem.factor`), checked by
+    its componentwise backward error; SuperLU where that exceeds SOLVE_TOL.  Raises
+    LinAlgError if K is singular."""
+    from ..linalg.banded import apply_abs
+
+    fac = system.factor(K)
+    out = fac.solve(rhs)
+    Kx, scale = apply_abs(K, out)
+    if not (np.all(np.isfinite(out))
+            and np.max(np.abs(Kx - rhs) / (scale + np.abs(rhs) + 1e-300)) <= SOLVE_TOL):
+        try:
+            out = spla.splu(K.tocsc()).solve(rhs)
+        except RuntimeError as exc:
+            raise np.linalg.LinAlgError(str(exc)) from None
+    if not np.all(np.isfinite(out)):
+        raise np.linalg.LinAlgError("singular KKT matrix")
+    return out
 
 
 def sphere_reference(t: float, f: float, k0: float, points: int = 200) -> dict:

@@ -219,7 +219,9 @@ class SolidSystem:
         self._where[self.free] = np.arange(self.n_free)
         self.geo = None
         self.params = None
-        self._mapped = _element(pressure).map(self.n_el)
+        from ..kernels import BufferedFunction
+
+        self._mapped = BufferedFunction(_element(pressure).map(self.n_el))
         self._assembly()
 
     # ------------------------------------------------------------------ geometry
@@ -277,9 +279,13 @@ class SolidSystem:
 
     def _geometry(self, s: np.ndarray, p: dict) -> np.ndarray:
         """(f0s, f0phi, k0s, k0phi, r, h0, h0', psi, psi') at arclengths s."""
-        s = np.asarray(s, float)
-        return np.asarray(self._geometry_function().map(s.size)(s[None, :],
-                                                                self.scene.vector(p)))
+        from ..kernels import BufferedFunction
+
+        s = np.asarray(s, float).ravel()
+        maps = self.__dict__.setdefault("_geomaps", {})
+        if s.size not in maps:
+            maps[s.size] = BufferedFunction(self._geometry_function().map(s.size))
+        return maps[s.size](s[None, :], np.asarray(self.scene.vector(p), float).reshape(-1, 1))
 
     def face_map(self, s: np.ndarray, p: dict, vals: np.ndarray | None = None):
         """(c, c', h, h') with zeta0 = c + xi h the map of xi in [-1/2, 1/2] onto the
@@ -323,7 +329,9 @@ class SolidSystem:
 
     # ------------------------------------------------------------------ assembly
     def _assembly(self):
-        """Index arrays of the KKT matrix [[H, Jc^T], [Jc, 0]] over the free unknowns."""
+        """Index arrays of the KKT matrix [[H, Jc^T], [Jc, 0]] over the free unknowns:
+        where each element contribution goes among the nonzeros of the matrix's fixed
+        CSC pattern (sorted indices), and of the gradient."""
         loc = self._where[self.el_dofs]  # (ne, 18), -1 for fixed
         hr = np.repeat(loc, 18, axis=1)
         hc = np.tile(loc, (1, 18))
@@ -332,8 +340,20 @@ class SolidSystem:
         jr = np.repeat(crow, 18, axis=1)  # (ne, 18 nq): constraint q, dof k -> q * 18 + k
         jc = np.tile(loc, (1, self.nq))
         keep_j = jc >= 0
-        self._h = (hr[keep_h], hc[keep_h], keep_h)
-        self._j = (jr[keep_j], jc[keep_j], keep_j)
+        self._keep = (keep_h, keep_j)
+        N = self.n_free + self.m
+        diag = np.arange(self.n_free, N)  # (the multipliers' zero diagonal, stored: the
+        #                                    LDL^T needs it in the pattern)
+        rows = np.concatenate([hr[keep_h], jr[keep_j], jc[keep_j], diag]).astype(np.int64)
+        cols = np.concatenate([hc[keep_h], jc[keep_j], jr[keep_j], diag]).astype(np.int64)
+        key = cols * N + rows
+        uniq, slot = np.unique(key, return_inverse=True)
+        self._slot, self._nnz = slot.ravel(), len(uniq)
+        self._indices = (uniq % N).astype(np.int32)
+        self._indptr = np.searchsorted(uniq // N, np.arange(N + 1)).astype(np.int32)
+        ok = loc >= 0
+        self._gslot = (loc[ok], ok)
+        self._band = None
 
     def banded_order(self) -> np.ndarray:
         """A permutation of the KKT unknowns along s: the free positions of each node
@@ -362,65 +382,81 @@ class SolidSystem:
         nq = self.nq
         scaled = w[self.n_free:] / self.cscale
         lam = scaled[self.el_rows].T  # (nq, ne): each element's share of the multipliers
-        out = self._mapped(x[self.el_dofs].T, self.box, self.geo, lam)
-        e, g, c, Jc, H, stretch = (np.asarray(o) for o in out)
+        e, g, c, Jc, H, stretch = self._mapped(x[self.el_dofs].T, self.box, self.geo, lam)
         N = self.n_free + self.m
-        G = np.zeros(N)
-        loc = self._where[self.el_dofs]
-        ok = loc >= 0
-        np.add.at(G, loc[ok], g.T[ok])
+        gl, ok = self._gslot
         Jr = Jc.reshape(nq, self.n_el, 18)  # (nq, ne, 18): row q of element e
         contrib = (Jr * lam.reshape(nq, self.n_el, 1)).sum(0)  # stationarity: g + Jc^T lam
-        np.add.at(G, loc[ok], contrib[ok])
+        G = np.zeros(N)
+        G[:self.n_free] = np.bincount(gl, weights=(g.T + contrib)[ok], minlength=self.n_free)
         Jr = Jr / self.cscale[self.el_rows].T[:, :, None]
         jdata = Jr.transpose(1, 0, 2).reshape(self.n_el, 18 * nq)
-        cc = np.zeros(self.m)
-        np.add.at(cc, self.el_rows.ravel(), c.reshape(nq, self.n_el).T.ravel())
+        cc = np.bincount(self.el_rows.ravel(), weights=c.reshape(nq, self.n_el).T.ravel(),
+                         minlength=self.m)
         G[self.n_free:] = cc / self.cscale
         Hd = H.reshape(18, self.n_el, 18).transpose(1, 0, 2).reshape(self.n_el, 324)
-        hr, hc, kh = self._h
-        jr, jc, kj = self._j
-        diag = np.arange(self.n_free, N)  # (the multipliers' zero diagonal, stored: the
-        #                                    LDL^T needs it in the pattern)
-        data = np.concatenate([Hd[kh], jdata[kj], jdata[kj], np.zeros(self.m)])
-        rows = np.concatenate([hr, jr, jc, diag])
-        cols = np.concatenate([hc, jc, jr, diag])
-        K = sps.csc_matrix((data, (rows, cols)), shape=(N, N))
+        kh, kj = self._keep
+        jv = jdata[kj]
+        vals = np.concatenate([Hd[kh], jv, jv, np.zeros(self.m)])
+        data = np.bincount(self._slot, weights=vals, minlength=self._nnz)
+        K = sps.csc_matrix((data, self._indices, self._indptr), shape=(N, N))
+        K.has_sorted_indices = True
         return float(np.sum(e)), G, K, np.asarray(stretch).ravel()
 
-    def inertia(self, K) -> int:
+    def band(self):
+        """The banded LDL^T layout (:class:`casshell.linalg.ldlt.SymmetricBand`) of the
+        KKT matrix's pattern in :meth:`banded_order`, built once per system."""
+        if self._band is None:
+            from ..linalg.ldlt import SymmetricBand
+
+            N = self.n_free + self.m
+            keys = np.empty(N)
+            keys[self.banded_order()] = np.arange(N)
+            self._band = SymmetricBand(self._indices, self._indptr, keys, N)
+        return self._band
+
+    def factor(self, K):
+        """A factorisation of the KKT matrix K for solves (``solve``), with its
+        ``negative`` pivots: the banded LDL^T, or SuperLU where a pivot is too small
+        (``negative`` None then)."""
+        from ..linalg.ldlt import SmallPivot
+
+        try:
+            return self.band().factor(K.data)
+        except SmallPivot:
+            return _SuperLU(K)
+
+    def inertia(self, K, factor=None) -> int:
         """The number of negative eigenvalues of the Hessian reduced to the constraints'
         null space: the negative pivots of a banded LDL^T of the KKT matrix in
         :meth:`banded_order` less the number of constraints (Gould's inertia theorem);
         where a pivot is too close to zero for a factorisation without pivoting, a
-        dense Bunch-Kaufman LDL^T decides.  -1 if undetermined."""
-        from ..linalg.banded import BandLayout
+        dense Bunch-Kaufman LDL^T decides (up to DENSE_INERTIA unknowns).  -1 if
+        undetermined.  ``factor``: a factorisation of K from :meth:`factor` (reused)."""
+        from ..linalg.ldlt import dense_negative
 
-        K = sps.csc_matrix(K)
-        K.sort_indices()
-        lay = getattr(self, "_band", None)
-        if lay is None or lay[0] != (K.nnz, K.shape):
-            keys = np.empty(K.shape[0])
-            keys[self.banded_order()] = np.arange(K.shape[0])
-            lay = ((K.nnz, K.shape), BandLayout(K.indices, K.indptr, keys, K.shape[0]))
-            self._band = lay
-        neg = lay[1].negative_pivots(K.data)
+        neg = getattr(factor, "negative", None)
+        if neg is None:
+            neg = self.band().negative(K.data)
         if neg >= 0:
             return neg - self.m
-        if K.shape[0] > 12000:
+        if K.shape[0] > DENSE_INERTIA:
             return -1
-        import scipy.linalg as sla
-
-        _, D, _ = sla.ldl(K.toarray())
-        ev = np.concatenate([np.linalg.eigvalsh(D[i:i + 2, i:i + 2]) if i + 1 < len(D)
-                             and D[i + 1, i] != 0 else [D[i, i]] for i in _blocks(D)])
-        return int(np.sum(ev < 0)) - self.m
+        return dense_negative(K) - self.m
 
 
-def _blocks(D):
-    """The starting indices of the 1 x 1 and 2 x 2 blocks of a Bunch-Kaufman D."""
-    i, out = 0, []
-    while i < len(D):
-        out.append(i)
-        i += 2 if i + 1 < len(D) and D[i + 1, i] != 0 else 1
-    return out
+DENSE_INERTIA = 12000  # the largest KKT matrix whose inertia a dense LDL^T decides
+
+
+class _SuperLU:
+    """SuperLU of a KKT matrix (the fallback of :meth:`SolidSystem.factor`)."""
+
+    negative = None
+
+    def __init__(self, K):
+        import scipy.sparse.linalg as spla
+
+        self.lu = spla.splu(sps.csc_matrix(K))
+
+    def solve(self, b):
+        return self.lu.solve(b)
