@@ -13,18 +13,43 @@ import numpy as np
 from ..errors import InputError, SolverError
 
 __all__ = ["solve3d", "Solid3D", "trace3d", "Trace3D", "compare_shells", "error_row",
-           "shell_curves", "DEFAULT_NS", "DEFAULT_NZ"]
+           "shell_curves", "DEFAULT_NS", "DEFAULT_NZ", "mesh_memory", "MAX_MESH_GB",
+           "MAX_TRACE_POINTS", "SOLID3D_VERSION"]
 
 DEFAULT_NS = 256  # elements along the midline (the comparison's resolution)
 DEFAULT_NZ = 8  # elements across the thickness
 
 
+MAX_MESH_GB = 4.0  # the largest estimated memory of one mesh's system and solve
+MAX_TRACE_POINTS = 2000  # the most parameter values of one trace3d
+
+
+def mesh_memory(ns: int, nz: int) -> float:
+    """The estimated peak memory (bytes) of one ns x nz mesh's system and Newton solve:
+    about 60 kB per element (the element function's outputs, the assembly's index
+    arrays, the KKT matrix) and the banded LDL^T, 8 N (16 nz + 3) bytes for N about
+    11 ns nz unknowns (measured 133 MB at 256 x 8, 459 MB at 1024 x 8, 735 MB at
+    256 x 32)."""
+    ns, nz = float(ns), float(nz)
+    N = 11 * ns * nz + 8 * ns
+    return 60e3 * ns * nz + 8 * N * (16 * nz + 3)
+
+
 def _check_mesh(ns, nz, levels: bool):
+    """ns, nz: integers at least 16 and 2 (even, for the halved meshes of the error
+    bar) or 4 and 1, whose estimated memory (:func:`mesh_memory`) is at most
+    MAX_MESH_GB."""
     for name, v, low in (("ns", ns, 16 if levels else 4), ("nz", nz, 2 if levels else 1)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
             raise InputError(f"{name} must be an integer >= {low}, not {v!r}")
         if levels and v % 2:
             raise InputError(f"{name} must be even (the error bar halves it), not {v}")
+    gb = mesh_memory(ns, nz) / 1e9
+    if gb > MAX_MESH_GB:
+        raise InputError(f"the {ns} x {nz} mesh would need about {gb:.3g} GB of memory; the "
+                         f"limit is {MAX_MESH_GB:g} GB (about 60 kB per element plus the "
+                         f"banded factorisation: e.g. 256 x 8 needs 0.14 GB, 4096 x 8 about "
+                         f"{mesh_memory(4096, 8) / 1e9:.1f} GB)")
 
 
 def _check_options(faces, pressure):
@@ -166,16 +191,46 @@ class Solid3D:
                 "midline": {k: np.asarray(v).tolist() for k, v in self.midline.items()},
                 "seconds": self.seconds, "versions": dict(self.versions)}
 
-    def save(self, path):
-        from pathlib import Path
+    def save(self, path) -> "Path":
+        """Write the result with its section as strict JSON (format ``casshell.solid3d``,
+        version SOLID3D_VERSION), atomically: a temporary file renamed into place, so
+        a failed write leaves no truncated file."""
+        from ..results import write_json
 
-        from ..results import to_json
-
-        path = Path(path)
-        data = self.to_dict()
+        data = {"format": "casshell.solid3d", "version": SOLID3D_VERSION, **self.to_dict()}
         data["section"] = {k: np.asarray(v).tolist() for k, v in self.section.items()}
-        path.write_text(to_json(data))
-        return path
+        return write_json(path, data)
+
+    @classmethod
+    def load(cls, path, scene=None) -> "Solid3D":
+        """Read a result written by :meth:`save` (``scene``: the Scene object of a custom
+        scene).  Raises InputError for a file that is not one."""
+        from ..results import _int, _num, _params, _scene_of, loading, read_json
+
+        data = read_json(path, "solid3d")
+        with loading(path, "solid3d result"):
+            if data["version"] > SOLID3D_VERSION:
+                raise InputError(f"unsupported solid3d file version {data['version']} (this "
+                                 f"casshell reads versions up to {SOLID3D_VERSION})")
+            sc = _scene_of(data["scene"], scene)
+            arrays = {k: {q: np.asarray(v, dtype=float) for q, v in data[k].items()}
+                      for k in ("midline", "section")}
+
+            def pair(e):
+                return {q: _num(e[q]) for q in ("d", "energy")}
+            return cls(scene=sc, params=_params(data["params"], sc),
+                       ns=_int(data["ns"], "ns", 1), nz=_int(data["nz"], "nz", 1),
+                       faces=str(data["faces"]), pressure=str(data["pressure"]),
+                       d=_num(data["d"]), energy=_num(data["energy"]),
+                       error=pair(data["error"]),
+                       error_parts={k: pair(v) for k, v in data["error_parts"].items()},
+                       n_negative=_int(data["n_negative"], "n_negative", -1),
+                       smallest_stretch=_num(data["smallest_stretch"]),
+                       levels=[dict(lev) for lev in data["levels"]], **arrays,
+                       seconds=_num(data["seconds"]), versions=dict(data.get("versions", {})))
+
+
+SOLID3D_VERSION = 1  # of the files Solid3D.save writes
 
 
 def solve3d(scene="volvox", params: dict | None = None, *, ns: int = DEFAULT_NS,
@@ -371,6 +426,9 @@ def trace3d(scene="volvox", params: dict | None = None, param: str = "k", start:
             raise InputError(f"{name} must be a finite number, not {v!r}")
     if not (step > 0 and tol > 0) or not (stop > start):
         raise InputError("trace3d needs stop > start, a positive step and a positive tol")
+    if (stop - start) / step > MAX_TRACE_POINTS:
+        raise InputError(f"(stop - start) / step = {(stop - start) / step:.3g}: trace3d takes at "
+                         f"most {MAX_TRACE_POINTS} steps (each a 3D solve of the mesh's size)")
     given = [*(params or {})] + [*kw]
     sc, p = _scene_and_params(scene, params, {**kw, param: start})
     if param not in sc.names:
