@@ -199,3 +199,79 @@ def test_both_shell_theories_tend_to_3d_as_the_shell_thins_at_small_strain():
     for m, e in errs.items():
         for q, v in e.items():
             assert v[0] / v[1] > 1.8 and v[1] / v[2] > 1.8, (m, q, v)
+
+
+def test_mesh_sizes_and_trace_lengths_are_bounded_up_front():
+    """Meshes whose estimated memory exceeds the limit and traces of too many values are
+    refused before anything is built, with the limit in the message; the CLI exits 2."""
+    from casshell.app.cli import main
+    from casshell.solid.api import MAX_MESH_GB, MAX_TRACE_POINTS, mesh_memory
+
+    assert mesh_memory(256, 8) < 0.2e9 < mesh_memory(1024, 8) < 1e9  # measured 0.13, 0.46 GB
+    for ns, nz in ((256, 10000), (100000, 8), (1000000000, 8)):
+        assert mesh_memory(ns, nz) > MAX_MESH_GB * 1e9
+        with pytest.raises(InputError, match=f"limit is {MAX_MESH_GB:g} GB"):
+            solve3d("volvox", k=2.0, ns=ns, nz=nz)
+        assert main(["solve3d", "volvox", "--ns", str(ns), "--nz", str(nz)]) == 2
+    with pytest.raises(InputError, match=f"at most {MAX_TRACE_POINTS}"):
+        trace3d("volvox", None, "k", 2.0, 1e6, 1e-6)
+    assert main(["solve3d", "volvox", "--trace", "2", "1e6", "1e-6"]) == 2
+
+
+def test_a_saved_result_loads_back_equal(tmp_path, monkeypatch):
+    from casshell.results import to_json
+    from casshell.solid import Solid3D
+
+    r = solve3d("volvox", k=2.0, w=0.2, ns=32, nz=2)
+    path = r.save(tmp_path / "r.json")
+    back = Solid3D.load(path)
+    assert to_json(back.to_dict()) == to_json(r.to_dict())
+    assert back.scene is r.scene and back.params == r.params
+    for k in ("s", "xi", "R", "Z"):
+        assert np.array_equal(back.section[k], r.section[k])
+    data = json.loads(path.read_text())
+    assert data["format"] == "casshell.solid3d" and data["version"] == 1
+    assert not [p for p in tmp_path.iterdir() if p.name != "r.json"]  # no temporary left
+    bad = tmp_path / "bad.json"
+    bad.write_text(path.read_text()[:1000])  # truncated
+    with pytest.raises(InputError, match="truncated"):
+        Solid3D.load(bad)
+    bad.write_text(json.dumps({**data, "version": 99}))
+    with pytest.raises(InputError, match="version"):
+        Solid3D.load(bad)
+    # a disk filling up during the write leaves the old file whole and no temporary
+    from pathlib import Path
+
+    real = Path.write_bytes
+
+    def full(self, data):
+        real(self, data[:len(data) // 2])
+        raise OSError(28, "No space left on device")
+    monkeypatch.setattr(Path, "write_bytes", full)
+    with pytest.raises(InputError, match="No space left"):
+        r.save(path)
+    monkeypatch.undo()
+    bad.unlink()
+    assert to_json(Solid3D.load(path).to_dict()) == to_json(r.to_dict())
+    assert [p.name for p in tmp_path.iterdir()] == ["r.json"]
+
+
+def test_trace3d_rounds_the_fold_where_the_smooth_states_end():
+    """w = 0.7 on 64 x 2 elements: the smooth lower branch ends at a fold (k = 3.977
+    on this mesh), where the inner face at the step folds ever more sharply; the
+    arclength continuation rounds it and comes back on an unstable branch with a
+    more compressed face.  At k = 3.75 the trace has a state on each branch: two
+    distinct equilibria whose inertias differ by one, as at a saddle-node."""
+    tr = trace3d("volvox", {"w": 0.7}, "k", 3.5, 4.5, 0.25, ns=64, nz=2, max_folds=1)
+    assert len(tr.folds) == 1 and "fold" in tr.stopped
+    f = tr.folds[0]
+    assert 3.75 < f["value"] < 4.0
+    signs = [p["dvalue"] > 0 for p in tr.path if p["dvalue"] is not None]
+    assert signs[0] and not signs[-1] and signs.count(True) + signs.count(False) == len(signs)
+    assert max(p["value"] for p in tr.path) == pytest.approx(f["value"], abs=1e-6)
+    at = [p for p in tr.points if p["value"] == 3.75]
+    assert len(at) == 2
+    lower, upper = at
+    assert upper["n_negative"] == lower["n_negative"] + 1
+    assert upper["smallest_stretch"] < f["smallest_stretch"] < lower["smallest_stretch"]
+    assert abs(upper["d"] - lower["d"]) > 1e-3 and upper["energy"] > lower["energy"]

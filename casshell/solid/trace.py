@@ -57,7 +57,7 @@ def trace3d(scene="volvox", params: dict | None = None, param: str = "k", start:
             stop: float = 1.0, step: float = 0.25, *, ns: int | None = None,
             nz: int | None = None, faces: str = "intrinsic", pressure: str = "P1disc",
             tol: float = 1e-3, stop_at_onset: bool = False, progress: bool | None = False,
-            max_angle: float = 20.0, **kw) -> Trace3D:
+            max_angle: float = 20.0, max_folds: int | None = None, **kw) -> Trace3D:
     """3D equilibria from ``param`` = start towards stop on one mesh (default
     DEFAULT_NS x DEFAULT_NZ) by pseudo-arclength continuation (steps of at most
     ``step`` in the parameter; round folds), with a point at each of start,
@@ -65,8 +65,10 @@ def trace3d(scene="volvox", params: dict | None = None, param: str = "k", start:
     the curve ends before the first value outside the scene's range), the inertia at
     each point, and the first change from stable to unstable located by bisection to
     ``tol`` (or at the fold where it happens).  Ends at ``stop``, at the onset if
-    ``stop_at_onset``, or where the continuation fails (``stopped``).  At most
-    MAX_TRACE_POINTS values."""
+    ``stop_at_onset``, or where the continuation fails (``stopped``), or, with
+    ``max_folds``, one ``step`` in the parameter past the last fold allowed (a branch
+    turning back is otherwise followed until it leaves the interval).  At most MAX_TRACE_POINTS
+    values."""
     from ..app.progress import Progress
     from ..continuation.core import Continuer
     from .api import (DEFAULT_NS, DEFAULT_NZ, MAX_TRACE_POINTS, _check_mesh, _check_options,
@@ -86,6 +88,9 @@ def trace3d(scene="volvox", params: dict | None = None, param: str = "k", start:
             raise InputError(f"{name} must be a finite number, not {v!r}")
     if not (step > 0 and tol > 0) or not (stop > start):
         raise InputError("trace3d needs stop > start, a positive step and a positive tol")
+    if max_folds is not None and (isinstance(max_folds, bool) or not isinstance(max_folds, int)
+                                  or max_folds < 1):
+        raise InputError(f"max_folds must be a positive integer or None, not {max_folds!r}")
     if not 0 < max_angle < 90:
         raise InputError(f"max_angle={max_angle!r} must lie in (0, 90) degrees")
     if (stop - start) / step > MAX_TRACE_POINTS:
@@ -120,7 +125,7 @@ def trace3d(scene="volvox", params: dict | None = None, param: str = "k", start:
     first = system.state(np.append(st0.w, start), iterations=st0.iterations,
                          seconds=st0.seconds)
     first.negative = st0.n_negative
-    rec = _Recorder(system, cont, path, param, values, tol, stop_at_onset)
+    rec = _Recorder(system, cont, path, param, values, tol, stop_at_onset, max_folds)
     with Progress(f"3D {sc.name} {param}", start, end, progress or None) as bar:
         rec.bar = bar
         rec.add(first, None, 0)
@@ -128,7 +133,7 @@ def trace3d(scene="volvox", params: dict | None = None, param: str = "k", start:
         if end > start and not rec.done:
             ds = step / span
             fol = cont.follow(first, 1.0, start, end, step=ds, max_step=ds,
-                              min_step=1e-4 * ds, max_points=4 * len(values) + 40,
+                              min_step=MIN_STEP, max_points=4 * len(values) + 40,
                               max_angle=max_angle, on_point=rec.on_point)
             if fol.reason == "reached" and len(fol.states) >= 2:
                 rec.segment(fol.states[-2], fol.states[-1], len(fol.folds))
@@ -148,14 +153,20 @@ def trace3d(scene="volvox", params: dict | None = None, param: str = "k", start:
                    seconds=time.perf_counter() - t0, folds=folds, path=rec.path)
 
 
+MIN_STEP = 1e-9  # the smallest arclength step: the folds of the 3D body are sharp in the
+#                 continuation's metric (a local change of the face, d nearly constant),
+#                 rounded at steps of 1e-6 to 1e-8 (Volvox, w = 0.7)
+
+
 class _Recorder:
     """What :func:`trace3d` keeps of the followed curve: the points at the requested
     values crossed by each step (solved at the value from the step's ends), the
     continuation states, the onset."""
 
-    def __init__(self, system, cont, spath, param, values, tol, stop_at_onset):
+    def __init__(self, system, cont, spath, param, values, tol, stop_at_onset, max_folds):
         self.system, self.cont, self.spath, self.values = system, cont, spath, values
-        self.param = param
+        self.param, self.max_folds = param, max_folds
+        self.step = values[1] - values[0] if len(values) > 1 else math.inf
         self.fold_values = []  # the parameter values of the folds passed so far
         self.tol, self.stop_at_onset = tol, stop_at_onset
         self.points, self.path, self.onset, self.reason = [], [], None, ""
@@ -179,6 +190,10 @@ class _Recorder:
         self.fold_values = [float(f.state.w[-1]) for f in out.folds]
         self.segment(out.states[-2], new, len(out.folds))
         self.path_state(new, tau)
+        if (self.max_folds is not None and len(out.folds) >= self.max_folds
+                and abs(float(new.w[-1]) - self.fold_values[self.max_folds - 1]) >= self.step
+                and not self.reason):
+            self.reason = f"{len(out.folds)} fold(s) passed (max_folds)"
         return self.reason or None
 
     def segment(self, a, b, folds: int) -> None:
@@ -198,6 +213,9 @@ class _Recorder:
                 guess = a.w + u * (b.w - a.w)
                 guess[-1] = v
                 st = self.cont.solve_at(guess)
+                if st is None:  # from the nearer end's state instead
+                    near = a if abs(v - ma) <= abs(v - mb) else b
+                    st = self.cont.fixed(near, v, derivative=False)
                 if st is None:
                     self.reason = f"Newton did not converge at {self.param} = {v:.6g}"
                     self.done = True
