@@ -239,6 +239,9 @@ def _cmd_solve3d(args) -> int:
         for q in tr.points:
             print(f"  {q['value']:8.4f} {q['d']:10.6f} {q['energy']:12.8f} {q['n_negative']:8d} "
                   f"{q['face_stretch']:12.4f}  {q['face']} face, s = {q['face_s']:.3f}")
+        for f in tr.folds:
+            print(f"  fold at k = {f['value']:.5f}, d = {f['d']:.5f} (smallest stretch "
+                  f"{f['smallest_stretch']:.4f})")
         o, c = tr.onset, tr.crease
         neg = [q["n_negative"] for q in tr.points]
         if o is not None:

@@ -245,9 +245,11 @@ class _Recorder:
                 self.system.forget()
             else:
                 fold = self.fold_values[-1] if len(self.fold_values) > last[2] else None
-                self.onset = {"value": fold, "at_fold": True, "located": fold is not None,
+                self.onset = {"value": 0.5 * (last[0] + v) if fold is None else fold,
+                              "at_fold": True, "located": fold is not None,
                               "bracket": [float(last[0]), float(v)], "d": None,
-                              "smallest_stretch": s3.stretch, "mode": None}
+                              "smallest_stretch": s3.stretch,
+                              "mode": {"eigenvalue": None, "s": None, "xi": None}}
             if self.stop_at_onset:
                 self.reason, self.done = "onset", True
 
