@@ -52,12 +52,18 @@ def run(code: Path, spec: dict) -> dict:
 
 
 def compare(old: Path, spec: dict) -> dict:
-    a, b = run(old, spec), run(ROOT, spec)
-    out = {"spec": spec, "old": a, "new": b}
+    return summarise({"spec": spec, "old": run(old, spec), "new": run(ROOT, spec)})
+
+
+def summarise(out: dict) -> dict:
+    """The old and the new trace at their common values, the new one's before its first
+    fold (the old one stops there)."""
+    a, b = out["old"], out["new"]
     if "error" in a or "error" in b:
         return out
     pa = {round(p["value"], 9): p for p in a["points"]}
-    common = [p for p in b["points"] if round(p["value"], 9) in pa]
+    first = b["points"][:b["folds"][0]["after"]] if b.get("folds") else b["points"]
+    common = [p for p in first if round(p["value"], 9) in pa]
     keys = ("d", "energy", "smallest_stretch", "face_stretch")
     out["common_values"] = [p["value"] for p in common]
     out["largest_change"] = {k: max(abs(p[k] - pa[round(p["value"], 9)][k]) for p in common)
@@ -67,6 +73,8 @@ def compare(old: Path, spec: dict) -> dict:
     out["onset"] = {"old": a["onset"] and a["onset"]["value"], "new": b["onset"] and b["onset"]["value"]}
     out["crease"] = {"old": a["crease"] and a["crease"]["value"],
                      "new": b["crease"] and b["crease"]["value"]}
+    out["stopped"] = {"old": a["stopped"], "new": b["stopped"]}
+    out["new_folds"] = [f["value"] for f in b.get("folds", [])]
     out["seconds"] = {"old": a["seconds"], "new": b["seconds"]}
     return out
 
@@ -102,7 +110,8 @@ def main(argv=None) -> int:
     ap.add_argument("--old", default="/work/main")
     ap.add_argument("--mesh", type=int, nargs=2, default=(256, 8))
     ap.add_argument("--compare-mesh", type=int, nargs=2, default=(128, 4))
-    ap.add_argument("--parts", nargs="+", default=("compare", "study"))
+    ap.add_argument("--parts", nargs="+", default=("compare", "study"),
+                    help="compare, study; summarise: redo the comparison from the saved traces")
     args = ap.parse_args(argv)
     if args.worker:
         print(json.dumps(worker(json.loads(args.worker))))
@@ -116,11 +125,14 @@ def main(argv=None) -> int:
         out["compare"] = [compare(Path(args.old), {"w": w, "k0": k0, "k1": k1, "step": 0.25,
                                                     "ns": ns, "nz": nz, "tol": 1e-2})
                           for w, k0, k1 in ((0.5, 3.0, 5.0), (0.7, 2.0, 4.5))]
-        for c in out["compare"]:
+    if "summarise" in args.parts:
+        out["compare"] = [summarise(c) for c in out.get("compare", [])]
+    if "compare" in args.parts or "summarise" in args.parts:
+        for c in out.get("compare", []):
             print(f"compare {c['spec']}: values {c.get('common_values')}, largest change "
                   f"{c.get('largest_change')}, inertia equal {c.get('inertia_equal')}, onset "
-                  f"{c.get('onset')}, crease {c.get('crease')}, seconds {c.get('seconds')}",
-                  flush=True)
+                  f"{c.get('onset')}, crease {c.get('crease')}, new folds {c.get('new_folds')}, "
+                  f"stopped {c.get('stopped')}, seconds {c.get('seconds')}", flush=True)
     if "study" in args.parts:
         out["study"] = study(tuple(args.mesh))
         out["study_mesh"] = list(args.mesh)

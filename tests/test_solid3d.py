@@ -275,3 +275,48 @@ def test_trace3d_rounds_the_fold_where_the_smooth_states_end():
     assert upper["n_negative"] == lower["n_negative"] + 1
     assert upper["smallest_stretch"] < f["smallest_stretch"] < lower["smallest_stretch"]
     assert abs(upper["d"] - lower["d"]) > 1e-3 and upper["energy"] > lower["energy"]
+
+
+def test_the_banded_ldlt_against_dense_linear_algebra():
+    """casshell.linalg.ldlt on seeded random symmetric indefinite banded matrices and a
+    KKT matrix: the negative pivots are the negative eigenvalues, the solve is
+    np.linalg.solve's; a multiplier ordered before what it constrains gives a zero
+    pivot (SmallPivot), where the dense Bunch-Kaufman count still decides."""
+    import scipy.sparse as sps
+
+    from casshell.linalg.ldlt import SmallPivot, SymmetricBand, dense_negative
+
+    rng = np.random.default_rng(3)
+    n, kl = 300, 7
+    A = np.zeros((n, n))
+    for k in range(kl + 1):
+        v = rng.standard_normal(n - k)
+        A += np.diag(v, -k) + (np.diag(v, k) if k else 0)
+    A += np.diag(rng.uniform(-4, 4, n))
+    perm = rng.permutation(n)  # stored in a scrambled order, banded in keys
+    Ap = A[np.ix_(perm, perm)]
+    keys = perm.astype(float)  # unknown i of Ap is unknown perm[i] of A
+    S = sps.csc_matrix(Ap)
+    S.sort_indices()
+    band = SymmetricBand(S.indices, S.indptr, keys, n)
+    assert band.kl == kl
+    f = band.factor(S.data)
+    assert f.negative == int(np.sum(np.linalg.eigvalsh(A) < 0)) == dense_negative(Ap)
+    b = rng.standard_normal((n, 2))
+    assert np.allclose(f.solve(b), np.linalg.solve(Ap, b), rtol=1e-9, atol=1e-9)
+    # a KKT matrix: H positive definite (tridiagonal), one constraint on unknowns 0, 1
+    H = np.diag(np.full(6, 2.0)) - np.diag(np.ones(5), 1) - np.diag(np.ones(5), -1)
+    K = np.zeros((7, 7))
+    K[:6, :6] = H
+    K[6, :2] = K[:2, 6] = 1.0
+    K[6, 6] = 1.0  # (the multiplier's zero diagonal stored: set to zero below)
+    Ks = sps.csc_matrix(K)
+    Ks.data[(Ks.indices == 6) & (np.repeat(np.arange(7), np.diff(Ks.indptr)) == 6)] = 0.0
+    K[6, 6] = 0.0
+    Ks.sort_indices()
+    ok = SymmetricBand(Ks.indices, Ks.indptr, np.array([0, 1, 3, 4, 5, 6, 2.0]), 7)
+    assert ok.factor(Ks.data).negative == 1  # Gould: neig - m = 0 (a minimum)
+    bad = SymmetricBand(Ks.indices, Ks.indptr, np.array([1, 2, 3, 4, 5, 6, 0.0]), 7)
+    with pytest.raises(SmallPivot):
+        bad.factor(Ks.data)
+    assert bad.negative(Ks.data) == -1 and dense_negative(K) == 1
