@@ -67,8 +67,8 @@ def trace3d(scene="volvox", params: dict | None = None, param: str = "k", start:
     ``tol`` (or at the fold where it happens).  Ends at ``stop``, at the onset if
     ``stop_at_onset``, or where the continuation fails (``stopped``), or, with
     ``max_folds``, one ``step`` in the parameter past the last fold allowed (a branch
-    turning back is otherwise followed until it leaves the interval).  At most MAX_TRACE_POINTS
-    values."""
+    turning back is otherwise followed until it leaves the interval).  At most
+    MAX_TRACE_POINTS values."""
     from ..app.progress import Progress
     from ..continuation.core import Continuer
     from .api import (DEFAULT_NS, DEFAULT_NZ, MAX_TRACE_POINTS, _check_mesh, _check_options,
@@ -133,7 +133,7 @@ def trace3d(scene="volvox", params: dict | None = None, param: str = "k", start:
         if end > start and not rec.done:
             ds = step / span
             fol = cont.follow(first, 1.0, start, end, step=ds, max_step=ds,
-                              min_step=MIN_STEP, max_points=4 * len(values) + 40,
+                              min_step=MIN_STEP, max_points=4 * len(values) + 200,
                               max_angle=max_angle, on_point=rec.on_point)
             if fol.reason == "reached" and len(fol.states) >= 2:
                 rec.segment(fol.states[-2], fol.states[-1], len(fol.folds))
