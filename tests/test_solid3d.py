@@ -275,6 +275,8 @@ def test_trace3d_rounds_the_fold_where_the_smooth_states_end():
     assert upper["n_negative"] == lower["n_negative"] + 1
     assert upper["smallest_stretch"] < f["smallest_stretch"] < lower["smallest_stretch"]
     assert abs(upper["d"] - lower["d"]) > 1e-3 and upper["energy"] > lower["energy"]
+    o = tr.onset  # the inertia changes at the fold itself
+    assert o["at_fold"] and o["value"] == f["value"] and o["d"] == f["d"]
 
 
 def test_the_banded_ldlt_against_dense_linear_algebra():

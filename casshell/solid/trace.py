@@ -167,7 +167,7 @@ class _Recorder:
         self.system, self.cont, self.spath, self.values = system, cont, spath, values
         self.param, self.max_folds = param, max_folds
         self.step = values[1] - values[0] if len(values) > 1 else math.inf
-        self.fold_values = []  # the parameter values of the folds passed so far
+        self.fold_states, self.fold_values = [], []  # the folds passed so far
         self.tol, self.stop_at_onset = tol, stop_at_onset
         self.points, self.path, self.onset, self.reason = [], [], None, ""
         self.done = False
@@ -187,7 +187,8 @@ class _Recorder:
         self._n_states += 1
 
     def on_point(self, new, tau, out):
-        self.fold_values = [float(f.state.w[-1]) for f in out.folds]
+        self.fold_states = [f.state for f in out.folds]
+        self.fold_values = [float(f.w[-1]) for f in self.fold_states]
         self.segment(out.states[-2], new, len(out.folds))
         self.path_state(new, tau)
         if (self.max_folds is not None and len(out.folds) >= self.max_folds
@@ -244,10 +245,12 @@ class _Recorder:
                                      self.tol)
                 self.system.forget()
             else:
-                fold = self.fold_values[-1] if len(self.fold_values) > last[2] else None
-                self.onset = {"value": 0.5 * (last[0] + v) if fold is None else fold,
+                fold = self.fold_states[-1] if len(self.fold_states) > last[2] else None
+                fd = None if fold is None else self.system.state3d(fold).d
+                self.onset = {"value": 0.5 * (last[0] + v) if fold is None else float(fold.w[-1]),
                               "at_fold": True, "located": fold is not None,
-                              "bracket": [float(last[0]), float(v)], "d": None,
+                              "bracket": [float(last[0]), float(v)],
+                              "d": 0.5 * (last[1].d + s3.d) if fd is None else fd,
                               "smallest_stretch": s3.stretch,
                               "mode": {"eigenvalue": None, "s": None, "xi": None}}
             if self.stop_at_onset:
