@@ -19,7 +19,6 @@ PACKAGE = ROOT / "casshell"
 ALLOWED_EDGES = {
     # the progress protocol moved to casshell.progress; casshell.app.progress re-exports it
     ("casshell.azimuthal.modes", "casshell.app.progress"): "import casshell.progress instead",
-    ("casshell.solid.api", "casshell.app.progress"): "import casshell.progress instead",
     ("casshell.continuation.contacttrace", "casshell.app.progress"):
         "import casshell.progress instead",
     # a cycle with casshell.continuation.trace, which calls trace_contact: trace_contact
@@ -51,23 +50,6 @@ ALLOWED_NESTED = {
     ("casshell.continuation.contacttrace", "casshell.continuation.trace"),
     ("casshell.continuation.contacttrace", "casshell.discrete.boxscheme"),
     ("casshell.continuation.contacttrace", "casshell.results"),
-    # casshell.solid.api
-    ("casshell.solid.api", "casshell.app.progress"),
-    ("casshell.solid.api", "casshell.continuation.trace"),
-    ("casshell.solid.api", "casshell.discrete.mesh"),
-    ("casshell.solid.api", "casshell.problem.scene"),
-    ("casshell.solid.api", "casshell.problem.scenes"),
-    ("casshell.solid.api", "casshell.results"),
-    ("casshell.solid.api", "casshell.solid.solve"),
-    ("casshell.solid.api", "casshell.solid.system"),
-    ("casshell.solid.api", "casshell.solvers.cascade"),
-    # casshell.solid.solve
-    ("casshell.solid.solve", "casshell.solid.system"),
-    ("casshell.solid.solve", "casshell.solvers.newton"),
-    # casshell.solid.system
-    ("casshell.solid.system", "casshell.errors"),
-    ("casshell.solid.system", "casshell.jit"),
-    ("casshell.solid.system", "casshell.linalg.banded"),
 }
 
 

@@ -199,3 +199,126 @@ def test_both_shell_theories_tend_to_3d_as_the_shell_thins_at_small_strain():
     for m, e in errs.items():
         for q, v in e.items():
             assert v[0] / v[1] > 1.8 and v[1] / v[2] > 1.8, (m, q, v)
+
+
+def test_mesh_sizes_and_trace_lengths_are_bounded_up_front():
+    """Meshes whose estimated memory exceeds the limit and traces of too many values are
+    refused before anything is built, with the limit in the message; the CLI exits 2."""
+    from casshell.app.cli import main
+    from casshell.solid.api import MAX_MESH_GB, MAX_TRACE_POINTS, mesh_memory
+
+    assert mesh_memory(256, 8) < 0.2e9 < mesh_memory(1024, 8) < 1e9  # measured 0.13, 0.46 GB
+    for ns, nz in ((256, 10000), (100000, 8), (1000000000, 8)):
+        assert mesh_memory(ns, nz) > MAX_MESH_GB * 1e9
+        with pytest.raises(InputError, match=f"limit is {MAX_MESH_GB:g} GB"):
+            solve3d("volvox", k=2.0, ns=ns, nz=nz)
+        assert main(["solve3d", "volvox", "--ns", str(ns), "--nz", str(nz)]) == 2
+    with pytest.raises(InputError, match=f"at most {MAX_TRACE_POINTS}"):
+        trace3d("volvox", None, "k", 2.0, 1e6, 1e-6)
+    assert main(["solve3d", "volvox", "--trace", "2", "1e6", "1e-6"]) == 2
+
+
+def test_a_saved_result_loads_back_equal(tmp_path, monkeypatch):
+    from casshell.results import to_json
+    from casshell.solid import Solid3D
+
+    r = solve3d("volvox", k=2.0, w=0.2, ns=32, nz=2)
+    path = r.save(tmp_path / "r.json")
+    back = Solid3D.load(path)
+    assert to_json(back.to_dict()) == to_json(r.to_dict())
+    assert back.scene is r.scene and back.params == r.params
+    for k in ("s", "xi", "R", "Z"):
+        assert np.array_equal(back.section[k], r.section[k])
+    data = json.loads(path.read_text())
+    assert data["format"] == "casshell.solid3d" and data["version"] == 1
+    assert not [p for p in tmp_path.iterdir() if p.name != "r.json"]  # no temporary left
+    bad = tmp_path / "bad.json"
+    bad.write_text(path.read_text()[:1000])  # truncated
+    with pytest.raises(InputError, match="truncated"):
+        Solid3D.load(bad)
+    bad.write_text(json.dumps({**data, "version": 99}))
+    with pytest.raises(InputError, match="version"):
+        Solid3D.load(bad)
+    # a disk filling up during the write leaves the old file whole and no temporary
+    from pathlib import Path
+
+    real = Path.write_bytes
+
+    def full(self, data):
+        real(self, data[:len(data) // 2])
+        raise OSError(28, "No space left on device")
+    monkeypatch.setattr(Path, "write_bytes", full)
+    with pytest.raises(InputError, match="No space left"):
+        r.save(path)
+    monkeypatch.undo()
+    bad.unlink()
+    assert to_json(Solid3D.load(path).to_dict()) == to_json(r.to_dict())
+    assert [p.name for p in tmp_path.iterdir()] == ["r.json"]
+
+
+def test_trace3d_rounds_the_fold_where_the_smooth_states_end():
+    """w = 0.7 on 64 x 2 elements: the smooth lower branch ends at a fold (k = 3.977
+    on this mesh), where the inner face at the step folds ever more sharply; the
+    arclength continuation rounds it and comes back on an unstable branch with a
+    more compressed face.  At k = 3.75 the trace has a state on each branch: two
+    distinct equilibria whose inertias differ by one, as at a saddle-node."""
+    tr = trace3d("volvox", {"w": 0.7}, "k", 3.5, 4.5, 0.25, ns=64, nz=2, max_folds=1)
+    assert len(tr.folds) == 1 and "fold" in tr.stopped
+    f = tr.folds[0]
+    assert 3.75 < f["value"] < 4.0
+    signs = [p["dvalue"] > 0 for p in tr.path if p["dvalue"] is not None]
+    assert signs[0] and not signs[-1] and signs.count(True) + signs.count(False) == len(signs)
+    assert max(p["value"] for p in tr.path) == pytest.approx(f["value"], abs=1e-6)
+    at = [p for p in tr.points if p["value"] == 3.75]
+    assert len(at) == 2
+    lower, upper = at
+    assert upper["n_negative"] == lower["n_negative"] + 1
+    assert upper["smallest_stretch"] < f["smallest_stretch"] < lower["smallest_stretch"]
+    assert abs(upper["d"] - lower["d"]) > 1e-3 and upper["energy"] > lower["energy"]
+    o = tr.onset  # the inertia changes at the fold itself
+    assert o["at_fold"] and o["value"] == f["value"] and o["d"] == f["d"]
+
+
+def test_the_banded_ldlt_against_dense_linear_algebra():
+    """casshell.linalg.ldlt on seeded random symmetric indefinite banded matrices and a
+    KKT matrix: the negative pivots are the negative eigenvalues, the solve is
+    np.linalg.solve's; a multiplier ordered before what it constrains gives a zero
+    pivot (SmallPivot), where the dense Bunch-Kaufman count still decides."""
+    import scipy.sparse as sps
+
+    from casshell.linalg.ldlt import SmallPivot, SymmetricBand, dense_negative
+
+    rng = np.random.default_rng(3)
+    n, kl = 300, 7
+    A = np.zeros((n, n))
+    for k in range(kl + 1):
+        v = rng.standard_normal(n - k)
+        A += np.diag(v, -k) + (np.diag(v, k) if k else 0)
+    A += np.diag(rng.uniform(-4, 4, n))
+    perm = rng.permutation(n)  # stored in a scrambled order, banded in keys
+    Ap = A[np.ix_(perm, perm)]
+    keys = perm.astype(float)  # unknown i of Ap is unknown perm[i] of A
+    S = sps.csc_matrix(Ap)
+    S.sort_indices()
+    band = SymmetricBand(S.indices, S.indptr, keys, n)
+    assert band.kl == kl
+    f = band.factor(S.data)
+    assert f.negative == int(np.sum(np.linalg.eigvalsh(A) < 0)) == dense_negative(Ap)
+    b = rng.standard_normal((n, 2))
+    assert np.allclose(f.solve(b), np.linalg.solve(Ap, b), rtol=1e-9, atol=1e-9)
+    # a KKT matrix: H positive definite (tridiagonal), one constraint on unknowns 0, 1
+    H = np.diag(np.full(6, 2.0)) - np.diag(np.ones(5), 1) - np.diag(np.ones(5), -1)
+    K = np.zeros((7, 7))
+    K[:6, :6] = H
+    K[6, :2] = K[:2, 6] = 1.0
+    K[6, 6] = 1.0  # (the multiplier's zero diagonal stored: set to zero below)
+    Ks = sps.csc_matrix(K)
+    Ks.data[(Ks.indices == 6) & (np.repeat(np.arange(7), np.diff(Ks.indptr)) == 6)] = 0.0
+    K[6, 6] = 0.0
+    Ks.sort_indices()
+    ok = SymmetricBand(Ks.indices, Ks.indptr, np.array([0, 1, 3, 4, 5, 6, 2.0]), 7)
+    assert ok.factor(Ks.data).negative == 1  # Gould: neig - m = 0 (a minimum)
+    bad = SymmetricBand(Ks.indices, Ks.indptr, np.array([1, 2, 3, 4, 5, 6, 0.0]), 7)
+    with pytest.raises(SmallPivot):
+        bad.factor(Ks.data)
+    assert bad.negative(Ks.data) == -1 and dense_negative(K) == 1
