@@ -6,6 +6,19 @@ from ..solid.api import BIOT_STRETCH, CREASE_STRETCH
 __all__ = ["shell_errors_figure"]
 
 _MARK = {"classical": "o", "large-bending": "s"}
+_BAR = {"d_error": "d_bar", "energy_error_rel": "energy_bar_rel"}  # each error's error bar
+
+
+def _with_bars(ax, x, rows, model, key, bar, label):
+    """|error| against x with its error bar (the shell's and the 3D body's bars added;
+    the lower end kept above zero on the log scale)."""
+    import numpy as np
+
+    y = np.array([abs(r[model][key]) for r in rows])
+    e = np.array([r[model].get(bar, np.nan) for r in rows], dtype=float)
+    e = np.where(np.isfinite(e), e, 0.0)
+    ax.errorbar(x, y, yerr=[np.minimum(e, 0.9 * y), e], fmt=_MARK[model] + "-", capsize=3,
+                label=label)
 
 
 def shell_errors_figure(eta_rows, thickness, along_k):
@@ -21,17 +34,19 @@ def shell_errors_figure(eta_rows, thickness, along_k):
     fig, ax = plt.subplots(2, 3, figsize=(15, 8.2))
     for row, (key, label) in enumerate((("d_error", "|d(shell) - d(3D)|"),
                                         ("energy_error_rel", "|E(shell) - E(3D)| / E(3D)"))):
+        bar = _BAR[key]
         for w, rows in thickness.items():
             ts = [r["t"] for r in rows]
             for m in _MARK:
-                ax[row, 0].loglog(ts, [abs(r[m][key]) for r in rows], _MARK[m] + "-",
-                                  label=f"{m}, w = {w}")
+                _with_bars(ax[row, 0], ts, rows, m, key, bar, f"{m}, w = {w}")
+        ax[row, 0].set_xscale("log")
+        ax[row, 0].set_yscale("log")
         ax[row, 0].set_xlabel("t (eta fixed: k t = 0.3)")
         ax[row, 0].set_ylabel(label)
         ax[row, 0].legend(fontsize=7)
         for m in _MARK:
-            ax[row, 1].semilogy([r["max_abs_eta"] for r in eta_rows],
-                                [abs(r[m][key]) for r in eta_rows], _MARK[m] + "-", label=m)
+            _with_bars(ax[row, 1], [r["max_abs_eta"] for r in eta_rows], eta_rows, m, key, bar, m)
+        ax[row, 1].set_yscale("log")
         ax[row, 1].set_xlabel("max |eta| (t = 0.15, w = 0.2)")
         ax[row, 1].set_ylabel(label)
         ax[row, 1].legend(fontsize=7)
