@@ -26,7 +26,12 @@ pressure on the deformed midsurface is that over the node's share of its area
 """
 from __future__ import annotations
 
+import ctypes
+import glob
 import math
+import os
+from contextlib import contextmanager
+from functools import lru_cache
 
 import numpy as np
 import scipy.linalg as sla
@@ -36,7 +41,49 @@ from ..discrete.contact import GAP_POINTS, ContactGeometry
 from ..discrete.kkt import KKTPoint
 from ..solvers.newton import Acceptance, STATIONARITY_TOL, accept, turning
 
-__all__ = ["ContactSystem", "ContactPoint", "ContactFactor"]
+__all__ = ["ContactSystem", "ContactPoint", "ContactFactor", "one_blas_thread"]
+
+
+@lru_cache(maxsize=1)
+def _openblas_threads() -> tuple:
+    """(get, set) of the thread count of each OpenBLAS that numpy and scipy bundle
+    (none found: an empty tuple)."""
+    import scipy
+
+    out = []
+    for mod in (np, scipy):
+        top = os.path.dirname(os.path.dirname(os.path.abspath(mod.__file__)))
+        pkg = mod.__name__
+        for path in glob.glob(os.path.join(top, f"{pkg}.libs", "*openblas*")):
+            try:
+                lib = ctypes.CDLL(path)
+            except OSError:
+                continue
+            for suffix in ("64_", ""):
+                get = getattr(lib, f"scipy_openblas_get_num_threads{suffix}", None)
+                put = getattr(lib, f"scipy_openblas_set_num_threads{suffix}", None)
+                if get is not None and put is not None:
+                    get.restype, put.argtypes = ctypes.c_int, [ctypes.c_int]
+                    out.append((get, put))
+                    break
+    return tuple(out)
+
+
+@contextmanager
+def one_blas_thread():
+    """OpenBLAS on one thread inside: the dense matrices of the contact border are
+    small (a few hundred rows), where threads gain nothing and, on a loaded machine,
+    contend (a 230 x 230 LU measured at 41 ms with the default threads against 1 ms on
+    one).  Without a bundled OpenBLAS: nothing changes."""
+    libs = _openblas_threads()
+    saved = [get() for get, _ in libs]
+    for _, put in libs:
+        put(1)
+    try:
+        yield
+    finally:
+        for (_, put), n in zip(libs, saved):
+            put(n)
 
 
 class ContactPoint(KKTPoint):
@@ -47,6 +94,13 @@ class ContactPoint(KKTPoint):
         self.base, self.hb, self.D, self.S, self.Gp = base, hb, D, S, Gp
         self.gap_values = gaps
         self.units = units
+        self._assemble = None  # the system's assembly of J, on first use
+
+    @property
+    def J(self) -> sps.csc_matrix:
+        if self._J is None:
+            self._J = self._assemble(self)
+        return self._J
 
 
 class ContactSystem:
@@ -92,33 +146,53 @@ class ContactSystem:
                         for g in self.gaps]
         self.by_kind = {kind: [a for a, g in enumerate(self.gaps) if g.kind == kind]
                         for kind in GAP_POINTS}
+        # per kind: the gaps' indices, their coordinates' positions in P (one row per
+        # gap), their points and the S entries their Hessians go to
+        self._kinds = []
+        for kind, idx in self.by_kind.items():
+            if idx:
+                C = np.array([self._coords[a] for a in idx], dtype=int)
+                pts = np.array([self.gaps[a].points for a in idx], dtype=int)
+                self._kinds.append((kind, np.array(idx, dtype=int), C, pts))
+        self._hnode = np.array([g.node for g in self.gaps], dtype=int)
+        self._h_cache = (None, None)
 
     # ------------------------------------------------------------ structure
     def _structure(self):
         """Where the coordinates' gradients go: rt of a node is its unknown, zt of a
-        node depends on every cell after it (psit at both ends, fs)."""
+        node depends on every cell after it (psit at both ends, fs); the summation of
+        those triplets into D's CSR nonzeros, and the gaps' coordinates by kind."""
         lay, K = self.base.disc.layout, self.base.kkt
         zmap = -np.ones(lay.nx, dtype=int)
         zmap[K.free_idx] = np.arange(self.nf)
         f = lay.fields
         n = self.base.disc.n
-        rows, cols, comp, cell, sign = [], [], [], [], []
+        rows, cols, comp, cell = [], [], [], []
         for a, p in enumerate(self.pnodes):
             jr = zmap[f["rt"].start + p]
             if jr >= 0:
-                rows.append(2 * a), cols.append(jr), comp.append(-1), cell.append(0), sign.append(1.0)
-            for l in range(p, n):
-                for c, xi in enumerate((f["psit"].start + l, f["psit"].start + l + 1,
-                                        f["fs"].start + l)):
-                    j = zmap[xi]
-                    if j >= 0:
-                        rows.append(2 * a + 1), cols.append(j), comp.append(c), cell.append(l)
-                        sign.append(-1.0)
-        self._D_rows = np.array(rows, dtype=int)
-        self._D_cols = np.array(cols, dtype=int)
-        self._D_comp = np.array(comp, dtype=int)
-        self._D_cell = np.array(cell, dtype=int)
-        self._D_sign = np.array(sign)
+                rows.append([2 * a]), cols.append([jr]), comp.append([-1]), cell.append([0])
+            ls = np.arange(p, n)
+            xi = np.stack([f["psit"].start + ls, f["psit"].start + ls + 1, f["fs"].start + ls],
+                          axis=1).ravel()  # (cell, component) in the order of the cells
+            j = zmap[xi]
+            keep = j >= 0
+            rows.append(np.full(int(keep.sum()), 2 * a + 1)), cols.append(j[keep])
+            comp.append(np.tile(np.arange(3), len(ls))[keep])
+            cell.append(np.repeat(ls, 3)[keep])
+        cat = (lambda v: np.concatenate(v).astype(int)) if rows else (lambda v: np.zeros(0, int))
+        self._D_rows, self._D_cols = cat(rows), cat(cols)
+        self._D_comp, self._D_cell = cat(comp), cat(cell)
+        self._D_sign = np.where(self._D_comp < 0, 1.0, -1.0)
+        # CSR of D (k x N): triplets summed into their slots (psit_l+1 of cell l and
+        # psit_l+1 of cell l+1 share one)
+        key = self._D_rows.astype(np.int64) * max(self.N, 1) + self._D_cols
+        slots, inv = np.unique(key, return_inverse=True)
+        self._D_sum = sps.csr_matrix((np.ones(len(key)), (inv.ravel(), np.arange(len(key)))),
+                                     shape=(len(slots), len(key)))
+        counts = np.bincount(slots // max(self.N, 1), minlength=self.k) if len(slots) else np.zeros(self.k, int)
+        self._D_indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
+        self._D_indices = (slots % max(self.N, 1)).astype(np.int32)
 
     # ------------------------------------------------------------ conversions
     def extend(self, w_base: np.ndarray, nu: np.ndarray | None = None,
@@ -161,31 +235,42 @@ class ContactSystem:
     # ------------------------------------------------------------ gaps
     def _gaps(self, P, h, dh, outputs):
         """Values (mc), gradients (mc x k) and (outputs >= 3) the weighted Hessian
-        pieces of the active gaps at coordinates P."""
+        pieces of the active gaps at coordinates P: per kind the Hessians (m, 2 npt,
+        2 npt), the derivatives of the values along dh (mc) and of the gradients
+        (m, 2 npt)."""
         k, mc = self.k, self.mc
         G = np.zeros(mc)
         Gp = np.zeros((mc, k))
-        hess, dG, dgrad = [None] * mc, np.zeros(mc), [None] * mc
+        dG = np.zeros(mc)
+        pieces = []
         rt = np.zeros(len(self.geometry.nodes))
         zt = np.zeros(len(self.geometry.nodes))
         rt[self.pnodes], zt[self.pnodes] = P[0::2], P[1::2]
-        for kind, idx in self.by_kind.items():
-            if not idx:
-                continue
+        for kind, idx, C, pts in self._kinds:
             out = self.geometry.evaluate_kind(kind, [self.gaps[a] for a in idx], rt, zt, h,
                                               outputs=5 if outputs >= 3 else 2)
-            npt = GAP_POINTS[kind]
-            for col, a in enumerate(idx):
-                c = self._coords[a]
-                G[a] = out[0][0, col] if out[0].ndim == 2 else out[0][col]
-                Gp[a, c] = out[1][:, col]
-                if outputs >= 3:
-                    hess[a] = out[2][:, col * 2 * npt:(col + 1) * 2 * npt]
-                    if dh is not None:
-                        pts = list(self.gaps[a].points)
-                        dG[a] = float(out[3][:, col] @ dh[pts])
-                        dgrad[a] = out[4][:, col * npt:(col + 1) * npt] @ dh[pts]
-        return G, Gp, (hess, dG, dgrad)
+            npt, m = GAP_POINTS[kind], len(idx)
+            G[idx] = np.ravel(out[0])
+            Gp[idx[:, None], C] = out[1].T
+            if outputs >= 3:
+                hess = out[2].reshape(2 * npt, m, 2 * npt).transpose(1, 0, 2)
+                dgrad = None
+                if dh is not None:
+                    dhp = dh[pts]  # (m, npt)
+                    dG[idx] = np.einsum("pm,mp->m", out[3], dhp)
+                    dgrad = np.einsum("rmp,mp->mr", out[4].reshape(2 * npt, m, npt), dhp)
+                pieces.append((idx, C, hess, dgrad))
+        return G, Gp, (pieces, dG)
+
+    def _thickness(self, mu: float, direction):
+        """h0 at the nodes and its derivative along ``direction`` at mu (the last
+        evaluation's reused at the same mu)."""
+        key, val = self._h_cache
+        if key is not None and key[0] == mu and (direction is None or key[1] is not None):
+            return val
+        val = self.geometry.thickness(self.base.pvec(mu), direction)
+        self._h_cache = ((mu, direction), val)
+        return val
 
     # ------------------------------------------------------------ protocol
     def evaluate(self, w: np.ndarray, derivative: bool = True) -> ContactPoint:
@@ -198,16 +283,16 @@ class ContactSystem:
         zeta = self.zeta_of(w)
         mu = float(w[-1])
         direction = base.path.direction(mu) if derivative else None
-        h, dh = self.geometry.thickness(base.pvec(mu), direction)
+        h, dh = self._thickness(mu, direction)
         # coordinates of the midline and their gradient D (k x N, zero on lam)
         grad_a, hess_a = self.geometry.cell_terms(x)
         vals = np.where(self._D_comp < 0, 1.0,
                         self._D_sign * grad_a[np.maximum(self._D_comp, 0), self._D_cell])
-        D = sps.csr_matrix((vals, (self._D_rows, self._D_cols)), shape=(k, N))
+        D = sps.csr_matrix((self._D_sum @ vals, self._D_indices, self._D_indptr), shape=(k, N))
         rt, zt = self.geometry.positions(x)  # p(x): the translation is added below
         px = np.empty(k)
         px[0::2], px[1::2] = rt[self.pnodes], zt[self.pnodes]
-        G, Gp, (hess, dG, dgrad) = self._gaps(P, h, dh if derivative else None, 3)
+        G, Gp, (pieces, dG) = self._gaps(P, h, dh if derivative else None, 3)
         # curvature of zt weighted by pi_z: -C_l times the cell Hessian of a_l
         n = base.disc.n
         C = np.zeros(n)
@@ -223,9 +308,8 @@ class ContactSystem:
         hb_data = Pb.data + base.kkt.cell_hessian_data(cell_h)
         hb = KKTPoint(Pb.F, None, Pb.Fmu, data=hb_data, pattern=Pb._pattern)
         S = np.zeros((k, k))
-        for a in range(mc):
-            c = self._coords[a]
-            S[np.ix_(c, c)] -= nu[a] * hess[a]
+        for idx, C, hess, _ in pieces:
+            np.add.at(S, (C[:, :, None], C[:, None, :]), -nu[idx, None, None] * hess)
         # residuals
         Dt_pi = D.T @ pi
         F = np.empty(self.size)
@@ -233,7 +317,7 @@ class ContactSystem:
         F[:N] += Dt_pi
         F[self.sP] = -pi - Gp.T @ nu
         F[self.sPi] = px + self.uz * zeta - P
-        hn = h[[g.node for g in self.gaps]] if mc else np.zeros(0)
+        hn = h[self._hnode]
         if self.smoothing is None:
             F[self.sNu] = -G
             rowG, diag = -np.ones(mc), None
@@ -253,41 +337,60 @@ class ContactSystem:
             Fmu = np.zeros(self.size)
             Fmu[:N] = Pb.Fmu
             fP = np.zeros(k)
-            for a in range(mc):
-                if dgrad[a] is not None:
-                    fP[self._coords[a]] -= nu[a] * dgrad[a]
+            for idx, C, _, dgrad in pieces:
+                if dgrad is not None:
+                    np.add.at(fP, C, -nu[idx, None] * dgrad)
             Fmu[self.sP] = fP
             if self.smoothing is None:
                 Fmu[self.sNu] = -dG
             else:  # d(gap/h)/dmu, the thickness moving with mu too
-                dhn = dh[[g.node for g in self.gaps]] if mc else np.zeros(0)
+                dhn = dh[self._hnode]
                 Fmu[self.sNu] = rowG * (dG - G * dhn / hn)
-        # the Jacobian: [[Hb, ., D^T, ., .], [., S, -I, -Gp^T, .], [D, -I, ., ., u],
-        #                [., -Gp, ., ., .], [., ., u^T, ., .]]
-        Ik = sps.identity(k, format="csr")
-        Gs = sps.csr_matrix(Gp)
-        Gr = sps.csr_matrix(-Gp if self.smoothing is None else rowG[:, None] * Gp)
-        Dn = None if diag is None else sps.diags(diag, format="csr")
-        u = sps.csr_matrix(self.uz[:, None]) if self.o else None
-        blocks = [[hb.J, None, D.T, None], [None, sps.csr_matrix(S), -Ik, -Gs.T],
-                  [D, -Ik, None, None], [None, Gr, None, Dn]]
-        if self.o:
-            for row in blocks:
-                row.append(None)
-            blocks[2][4] = u
-            blocks.append([None, None, u.T, None, None])
-        if mc == 0 and k == 0:
-            J = hb.J.tocsc() if not self.o else sps.bmat([[hb.J, None], [None, sps.csr_matrix((1, 1))]],
-                                                          format="csc")
-        else:
-            J = sps.bmat(blocks, format="csc")
+        rowg = -Gp if self.smoothing is None else rowG[:, None] * Gp
         units = base.kkt.units(Pb)
         if k:
             units = units + np.asarray(abs(D.T) @ np.abs(pi))[:nf]
-        out = ContactPoint(F, J, Fmu, Pb, hb, D, S, Gp, G, units)
-        out.row_gap = np.asarray(Gr.todense()) if mc else np.zeros((0, k))
+        out = ContactPoint(F, None, Fmu, Pb, hb, D, S, Gp, G, units)
+        out.row_gap = rowg if mc else np.zeros((0, k))
         out.diag = np.zeros(mc) if diag is None else diag
+        out._assemble = self._jacobian
         return out
+
+    def _jacobian(self, P: "ContactPoint") -> sps.csc_matrix:
+        """The sparse Jacobian of an evaluation, assembled when asked for (the banded
+        solves need its parts alone):
+
+            [[Hb, ., D^T, ., .], [., S, -I, -Gp^T, .], [D, -I, ., ., u],
+             [., Gr, ., Dn, .], [., ., u^T, ., .]]
+
+        (the unknowns z, P, pi, nu, zeta; Gr the gaps' rows, Dn their diagonal)."""
+        N, k, mc, o = self.N, self.k, self.mc, self.o
+        hb, D = P.hb, P.D
+        if mc == 0 and k == 0:
+            return hb.J.tocsc()
+        ind, ptr, _ = hb._pattern
+        sP, sPi, sNu = N, N + k, N + 2 * k
+        Dr = np.repeat(np.arange(k), np.diff(D.indptr))
+        Dc = D.indices
+        ar = np.arange(k)
+        iS, jS = np.nonzero(P.S)
+        aG, cG = np.nonzero(P.Gp)
+        aR, cR = np.nonzero(P.row_gap)
+        am = np.arange(mc)
+        rows = [ind, Dc, sP + iS, sP + ar, sP + cG, sPi + Dr, sPi + ar, sNu + aR]
+        cols = [np.repeat(np.arange(N), np.diff(ptr)), sPi + Dr, sP + jS, sPi + ar, sNu + aG,
+                Dc, sP + ar, sP + cR]
+        vals = [hb.data, D.data, P.S[iS, jS], -np.ones(k), -P.Gp[aG, cG], D.data,
+                -np.ones(k), P.row_gap[aR, cR]]
+        if self.smoothing is not None:
+            rows.append(sNu + am), cols.append(sNu + am), vals.append(P.diag)
+        if o:
+            iu = np.flatnonzero(self.uz)
+            rows += [sPi + iu, np.full(len(iu), self.size - 1)]
+            cols += [np.full(len(iu), self.size - 1), sPi + iu]
+            vals += [self.uz[iu], self.uz[iu]]
+        return sps.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                              shape=(self.size, self.size))
 
     def residual(self, w: np.ndarray) -> ContactPoint:
         return self.evaluate(w, derivative=False)

@@ -43,7 +43,7 @@ from ..errors import CasshellWarning, InputError, SolverError
 from ..geometry import contact_check
 from ..results import ErrorEstimate
 from .branch import BranchPoint, Fold
-from .contact import ContactSystem
+from .contact import ContactSystem, one_blas_thread
 from .core import Continuer, State
 
 __all__ = ["trace_contact", "contact_solution", "with_coarse", "SMOOTHING"]
@@ -63,6 +63,13 @@ def trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg=""
                   derived=(), stop_when=()):
     """A one-mesh trace of ``param`` from start to stop with the contact conditions of
     ``spec`` (module docstring); ``stop_when`` events are checked at every point."""
+    with one_blas_thread():  # the border's dense algebra is small (one_blas_thread)
+        return _trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg,
+                              derived, stop_when)
+
+
+def _trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, derived,
+                   stop_when):
     from .system import ShellSystem
     from .trace import _new_branch, _start_state
 

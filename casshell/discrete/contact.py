@@ -19,8 +19,9 @@ thicknesses there, ``h0 = t / (f0s f0phi)`` at the nodes:
   check of a shape measures).
 
 A gap that is far from zero plays no part; :func:`candidates` lists the ones below a
-margin (a spatial search over all pairs far apart along the sheet, one-sided for
-self-contact: each node against the segments after it onto whose lines it projects),
+margin (for self-contact a spatial search, by a k-d tree, among the pairs far apart
+along the sheet, one-sided: each node against the segments after it onto whose lines
+it projects),
 which the solvers hold at every point.
 """
 from __future__ import annotations
@@ -30,6 +31,7 @@ from functools import lru_cache
 
 import casadi as ca
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..problem.scene import POLE
 
@@ -238,46 +240,89 @@ class ContactGeometry:
         sheet, by the region its nearest points lie in: a segment onto which it
         projects (its signed distance to the segment's line), or a vertex beyond both
         of that vertex's segments (its distance to the vertex); the ``per_node``
-        nearest of those, where their gap is below the margin."""
+        nearest of those, where their gap is below the margin.
+
+        The pairs are found by a spatial search (:class:`scipy.spatial.cKDTree`): a
+        gap below the margin has its node within ``r`` of the vertex or of an end of
+        the segment, ``r`` the largest such gap's distance plus half the longest
+        segment, so only the pairs of nodes within ``r`` are measured (with the same
+        measures, and the same result, as a search over all pairs)."""
         spec = self.spec
         X = np.column_stack([rt, zt])
         n = len(rt) - 1
-        a = X[:-1]
-        t = X[1:] - a
+        if n < 1:
+            return []
+        t = X[1:] - X[:-1]
         L2 = np.einsum("ij,ij->i", t, t)
-        Am = 0.5 * (A[1:] + A[:-1])
-        hs = np.maximum(h[:-1], h[1:])
-        sides = {}
-        for g in previous:
-            if g.kind == "self":
-                sides[(g.node, g.segment)] = g.side
-        d = X[:, None, :] - a[None, :, :]  # (node, segment, 2)
-        u = np.einsum("ijk,jk->ij", d, t) / L2[None, :]
-        cross = (d[..., 1] * t[None, :, 0] - d[..., 0] * t[None, :, 1]) / np.sqrt(L2)[None, :]
-        gap_s = np.abs(cross) - 0.5 * (h[:, None] + hs[None, :])
-        nodes = np.arange(n + 1)
-        far_s = np.abs(A[:, None] - Am[None, :]) > np.pi * np.maximum(h[:, None], hs[None, :])
-        ok_s = far_s & (np.arange(n)[None, :] > nodes[:, None]) & (u >= 0) & (u <= 1)
-        # vertices: beyond the segment before (u > 1) and before the segment after (u < 0)
-        before = np.concatenate([np.ones((n + 1, 1), bool), u > 1], axis=1)
-        after_ = np.concatenate([u < 0, np.ones((n + 1, 1), bool)], axis=1)
-        dist_v = np.hypot(X[:, None, 0] - X[None, :, 0], X[:, None, 1] - X[None, :, 1])
-        gap_v = dist_v - 0.5 * (h[:, None] + h[None, :])
-        far_v = np.abs(A[:, None] - A[None, :]) > np.pi * np.maximum(h[:, None], h[None, :])
-        ok_v = far_v & (nodes[None, :] > nodes[:, None]) & before & after_
-        ok_s &= gap_s < spec.margin * h[:, None]
-        ok_v &= gap_v < spec.margin * h[:, None]
-        out = []
-        for i in np.flatnonzero(ok_s.any(axis=1) | ok_v.any(axis=1)):
-            cand = [(gap_s[i, j], "self", int(j)) for j in np.flatnonzero(ok_s[i])]
-            cand += [(gap_v[i, j], "node", int(j)) for j in np.flatnonzero(ok_v[i])]
-            for _, kind, j in sorted(cand)[:per_node]:
-                if kind == "self":
-                    side = sides.get((int(i), j), float(np.sign(cross[i, j])) or 1.0)
-                    out.append(Gap("self", int(i), j, side))
-                else:
-                    out.append(Gap("node", int(i), j))
-        return out
+        reach = float(np.max(spec.margin * h + 0.5 * h) + 0.5 * np.max(h))
+        r = (reach + 0.5 * float(np.sqrt(np.max(L2)))) * (1 + 1e-9) + 1e-300
+        pairs = cKDTree(X).query_pairs(r, output_type="ndarray")  # i < j
+        if not len(pairs):
+            return []
+        # only pairs far apart along the sheet can pass (a segment's middle lies within
+        # half the longest segment of its ends)
+        far = np.abs(A[pairs[:, 0]] - A[pairs[:, 1]]) > (np.pi * float(np.min(h))
+                                                          - float(np.sqrt(np.max(L2)))) * (1 - 1e-9)
+        pi, pj = pairs[far, 0], pairs[far, 1]
+        if not len(pi):
+            return []
+        # segments j - 1 and j of each pair (those after i), and vertices j
+        si = np.concatenate([pi, pi])
+        sj = np.concatenate([pj - 1, pj])
+        keep = (sj > si) & (sj < n)
+        seg = np.unique(si[keep].astype(np.int64) * n + sj[keep])
+        si, sj = seg // n, seg % n
+        return _self_from_pairs(spec, X, h, A, previous, per_node, si, sj, pi, pj)
+
+def _self_from_pairs(spec, X, h, A, previous, per_node, si, sj, vi, vj) -> list[Gap]:
+    """The self candidates among node-segment pairs (si, sj) and node-vertex pairs (vi,
+    vj), by the measures of :meth:`ContactGeometry._self_candidates`."""
+    n = len(X) - 1
+    a = X[:-1]
+    t = X[1:] - a
+    L2 = np.einsum("ij,ij->i", t, t)
+    Am = 0.5 * (A[1:] + A[:-1])
+    hs = np.maximum(h[:-1], h[1:])
+    sides = {}
+    for g in previous:
+        if g.kind == "self":
+            sides[(g.node, g.segment)] = g.side
+
+    def measure(i, j):  # (u, cross) of nodes i against segments j
+        d = X[i] - a[j]
+        u = np.einsum("ij,ij->i", d, t[j]) / L2[j]
+        cross = (d[:, 1] * t[j, 0] - d[:, 0] * t[j, 1]) / np.sqrt(L2)[j]
+        return u, cross
+
+    u, cross = measure(si, sj)
+    gap_s = np.abs(cross) - 0.5 * (h[si] + hs[sj])
+    far_s = np.abs(A[si] - Am[sj]) > np.pi * np.maximum(h[si], hs[sj])
+    ok_s = far_s & (sj > si) & (u >= 0) & (u <= 1) & (gap_s < spec.margin * h[si])
+    # vertices: beyond the segment before (u > 1) and before the segment after (u < 0)
+    before = np.ones(len(vi), dtype=bool)
+    m = vj > 0
+    before[m] = measure(vi[m], vj[m] - 1)[0] > 1
+    after_ = np.ones(len(vi), dtype=bool)
+    m = vj < n
+    after_[m] = measure(vi[m], vj[m])[0] < 0
+    dist_v = np.hypot(X[vi, 0] - X[vj, 0], X[vi, 1] - X[vj, 1])
+    gap_v = dist_v - 0.5 * (h[vi] + h[vj])
+    far_v = np.abs(A[vi] - A[vj]) > np.pi * np.maximum(h[vi], h[vj])
+    ok_v = far_v & (vj > vi) & before & after_ & (gap_v < spec.margin * h[vi])
+    by_node: dict[int, list] = {}
+    for k in np.flatnonzero(ok_s):
+        by_node.setdefault(int(si[k]), []).append((gap_s[k], "self", int(sj[k]), float(cross[k])))
+    for k in np.flatnonzero(ok_v):
+        by_node.setdefault(int(vi[k]), []).append((gap_v[k], "node", int(vj[k]), 0.0))
+    out = []
+    for i in sorted(by_node):
+        for _, kind, j, c in sorted(by_node[i], key=lambda q: q[:3])[:per_node]:
+            if kind == "self":
+                side = sides.get((i, j), float(np.sign(c)) or 1.0)
+                out.append(Gap("self", i, j, side))
+            else:
+                out.append(Gap("node", i, j))
+    return out
 
 
 @lru_cache(maxsize=256)
