@@ -155,7 +155,6 @@ class ContactSystem:
                 pts = np.array([self.gaps[a].points for a in idx], dtype=int)
                 self._kinds.append((kind, np.array(idx, dtype=int), C, pts))
         self._hnode = np.array([g.node for g in self.gaps], dtype=int)
-        self._h_cache = (None, None)
 
     # ------------------------------------------------------------ structure
     def _structure(self):
@@ -262,16 +261,6 @@ class ContactSystem:
                 pieces.append((idx, C, hess, dgrad))
         return G, Gp, (pieces, dG)
 
-    def _thickness(self, mu: float, direction):
-        """h0 at the nodes and its derivative along ``direction`` at mu (the last
-        evaluation's reused at the same mu)."""
-        key, val = self._h_cache
-        if key is not None and key[0] == mu and (direction is None or key[1] is not None):
-            return val
-        val = self.geometry.thickness(self.base.pvec(mu), direction)
-        self._h_cache = ((mu, direction), val)
-        return val
-
     # ------------------------------------------------------------ protocol
     def evaluate(self, w: np.ndarray, derivative: bool = True) -> ContactPoint:
         base = self.base
@@ -283,7 +272,7 @@ class ContactSystem:
         zeta = self.zeta_of(w)
         mu = float(w[-1])
         direction = base.path.direction(mu) if derivative else None
-        h, dh = self._thickness(mu, direction)
+        h, dh = self.geometry.thickness(base.pvec(mu), direction)
         # coordinates of the midline and their gradient D (k x N, zero on lam)
         grad_a, hess_a = self.geometry.cell_terms(x)
         vals = np.where(self._D_comp < 0, 1.0,

@@ -118,13 +118,27 @@ class ContactGeometry:
         self.poles = tuple(end == POLE for end in disc.scene.ends)
         self._h = thickness_function(disc.scene).map(len(self.nodes))
         self.hcell = np.diff(self.nodes)
+        self._h_cache: dict = {}
 
     # ---------------------------------------------------------------- thickness
     def thickness(self, pvec: np.ndarray, direction: np.ndarray | None = None):
-        """h0 at the nodes (and its derivative along ``direction`` of the parameters)."""
-        dp = np.zeros(len(pvec)) if direction is None else direction
+        """h0 at the nodes (and its derivative along ``direction`` of the parameters);
+        the last few are kept (read-only arrays): a trace asks at the same parameters
+        for every check of a point."""
+        pvec = np.asarray(pvec, dtype=float)
+        dp = np.zeros(len(pvec)) if direction is None else np.asarray(direction, dtype=float)
+        key = (pvec.tobytes(), dp.tobytes())
+        hit = self._h_cache.get(key)
+        if hit is not None:
+            return hit
         h, dh = self._h(self.nodes[None, :], pvec, dp)
-        return np.asarray(h).ravel(), np.asarray(dh).ravel()
+        out = (np.asarray(h).ravel(), np.asarray(dh).ravel())
+        for a in out:
+            a.setflags(write=False)
+        if len(self._h_cache) >= 8:
+            self._h_cache.pop(next(iter(self._h_cache)))
+        self._h_cache[key] = out
+        return out
 
     # ---------------------------------------------------------------- positions
     def positions(self, x: np.ndarray, zeta: float = 0.0) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,209 @@
+"""The cost of contact: traces with contact against the contact-free trace of the same
+branch, and the results of this code against those of another (the old) code.
+
+Volvox, k = 0 .. 8 at w = 0.8 and 0.9 (default n = 400 and levels), classical model (and
+large-bending with --models), three traces measured in one process, interleaved over
+--repeat rounds: contact=False, contact=True (one mesh) and the default (contact=None:
+the contact-free trace, redone with contact on n and n/2 where it passes through the
+sheet).  The ratios to the contact-free trace of the same round are the measure (the
+machine is shared: absolute times are not).
+
+With --old PATH (a source tree of casshell, default /work/main when it exists) the same
+worker runs on that code in a subprocess too, alternating with this code's, and the
+results are compared: fold locations (k and d), the first contact (k and d) and d at
+the common values of k (each piece of the branch between folds interpolated by a cubic
+spline in k), each change relative to its error bar (the n against n/2 difference of
+the default trace).
+
+Saves benchmarks/results/contact_cost.json.  Run from the repository root:
+
+    python benchmarks/contact_cost.py [--repeat 1] [--models classical,large-bending]
+        [--old /work/main | --no-old] [--widths 0.8,0.9]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+import warnings
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+OUT = os.path.join(HERE, "results", "contact_cost.json")
+MODES = {"free": False, "contact": True, "default": None}
+
+
+def _summary(br) -> dict:
+    out = {"points": [[p.value, p.d, p.energy, p.n_negative, p.error.d] for p in br.points],
+           "folds": [[f.value, f.d, f.error.value, f.error.d, f.after] for f in br.folds],
+           "stopped": br.stopped, "n": br.n, "seconds": br.seconds}
+    if br.contact is not None:
+        out["events"] = [[e["kind"], e["value"], e["d"], (e.get("error") or {}).get("value"),
+                          (e.get("error") or {}).get("d")] for e in br.contact.get("events", [])]
+        out["auto"] = br.contact.get("auto")
+    return out
+
+
+def worker(models, widths, repeat) -> dict:
+    """Times and summaries of the three traces per branch, interleaved (run in the
+    process of the code measured)."""
+    import casshell
+
+    warnings.simplefilter("ignore")
+    casshell.trace("volvox", "classical", "k", 0, 1, w=0.8, n=100, contact=False,
+                   progress=False)  # compiled kernels loaded before any timing
+    res = {"casshell": os.path.dirname(casshell.__file__), "rounds": []}
+    for r in range(repeat):
+        row = {}
+        for model in models:
+            for w in widths:
+                for mode, contact in MODES.items():
+                    t = time.perf_counter()
+                    br = casshell.trace("volvox", model, "k", 0, 8, w=w, contact=contact,
+                                        progress=False)
+                    s = _summary(br)
+                    s["wall"] = time.perf_counter() - t
+                    row[f"{model}/{w}/{mode}"] = s
+                    print(f"  {model} w={w} {mode}: {s['wall']:.2f} s, {len(br.points)} points",
+                          file=sys.stderr, flush=True)
+        res["rounds"].append(row)
+    return res
+
+
+def _run(tree, models, widths, repeat) -> dict:
+    env = dict(os.environ, PYTHONPATH=tree)
+    cmd = [sys.executable, os.path.abspath(__file__), "--worker", "--models", ",".join(models),
+           "--widths", ",".join(map(str, widths)), "--repeat", str(repeat)]
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True, cwd="/")
+    sys.stderr.write(out.stderr)
+    return json.loads(out.stdout)
+
+
+def _pieces(s):
+    """The points of a summary split at its folds: lists of (k, d)."""
+    pts = np.array([[p[0], p[1]] for p in s["points"]])
+    cuts = [0] + [f[4] for f in s["folds"]] + [len(pts)]
+    return [pts[a:b] for a, b in zip(cuts[:-1], cuts[1:])]
+
+
+def _d_at_common_k(new, old, errs):
+    """(k, d_new - d_old, error bar) at the new points lying inside the same piece of
+    the old branch (a cubic spline in k of the old piece); ``errs``: the new points'
+    error bars of d."""
+    from scipy.interpolate import CubicSpline
+
+    out = []
+    pn, po = _pieces(new), _pieces(old)
+    i0 = 0
+    for a, b in zip(pn, po):
+        if len(b) >= 4:
+            order = np.argsort(b[:, 0])
+            kb, db = b[order, 0], b[order, 1]
+            keep = np.concatenate([[True], np.diff(kb) > 1e-12])
+            if keep.sum() >= 4:
+                f = CubicSpline(kb[keep], db[keep])
+                for j, (k, d) in enumerate(a):
+                    if kb[0] <= k <= kb[-1]:
+                        out.append((float(k), float(d - f(k)), errs[i0 + j]))
+        i0 += len(a)
+    return out
+
+
+def compare(new: dict, old: dict, bars: dict) -> dict:
+    """Changes of the new results from the old, with the error bars of ``bars`` (the new
+    code's default-mode summary: its folds' and first contact's errors, its points')."""
+    out = {}
+    fn, fo = new["folds"], old["folds"]
+    out["folds"] = len(fn) == len(fo)
+    if len(fn) == len(fo):
+        rel = []
+        for a, b, e in zip(fn, fo, bars["folds"]):
+            rel.append({"dk": abs(a[0] - b[0]), "dd": abs(a[1] - b[1]), "bar_k": e[2], "bar_d": e[3]})
+        out["fold_changes"] = rel
+    cn = next((e for e in new.get("events", []) if e[0] == "contact"), None)
+    co = next((e for e in old.get("events", []) if e[0] == "contact"), None)
+    cb = next((e for e in bars.get("events", []) if e[0] == "contact"), None)
+    if cn and co:
+        out["first_contact"] = {"dk": abs(cn[1] - co[1]), "dd": abs(cn[2] - co[2]),
+                                "bar_k": cb[3] if cb else None, "bar_d": cb[4] if cb else None}
+    out["events"] = [len(new.get("events", [])), len(old.get("events", []))]
+    same = len(bars["points"]) == len(new["points"])  # (the default's n trace is new's)
+    errs = [(q if same else p)[4] for p, q in zip(new["points"], bars["points"] if same else new["points"])]
+    common = _d_at_common_k(new, old, errs)
+    if common:
+        dd = np.array([abs(c[1]) for c in common])
+        out["d_common"] = {"points": len(common), "max_dd": float(dd.max()),
+                           "at_k": common[int(np.argmax(dd))][0]}
+        ratio = [abs(c[1]) / c[2] for c in common if c[2] and np.isfinite(c[2]) and c[2] > 0]
+        if ratio:
+            out["d_common"]["max_dd_over_bar"] = float(max(ratio))
+    out["points"] = [len(new["points"]), len(old["points"])]
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--worker", action="store_true")
+    ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--models", default="classical")
+    ap.add_argument("--widths", default="0.8,0.9")
+    ap.add_argument("--old", default="/work/main" if os.path.isdir("/work/main") else None)
+    ap.add_argument("--no-old", action="store_true")
+    ap.add_argument("--old-json", help="compare with this saved old run instead of running it")
+    a = ap.parse_args()
+    models = a.models.split(",")
+    widths = [float(w) for w in a.widths.split(",")]
+    if a.worker:
+        print(json.dumps(worker(models, widths, a.repeat)))
+        return
+    old_tree = None if a.no_old else a.old
+    runs = {"new": [], "old": []}
+    for r in range(a.repeat):  # alternate the codes round by round
+        print(f"round {r + 1}: this code ({ROOT})", file=sys.stderr)
+        runs["new"].append(_run(ROOT, models, widths, 1)["rounds"][0])
+        if a.old_json:
+            with open(a.old_json) as fh:
+                runs["old"].append(json.load(fh)["rounds"][r % 1])
+        elif old_tree:
+            print(f"round {r + 1}: old code ({old_tree})", file=sys.stderr)
+            runs["old"].append(_run(old_tree, models, widths, 1)["rounds"][0])
+    table = {}
+    for code, rounds in runs.items():
+        for key in (rounds[0] if rounds else {}):
+            model, w, mode = key.split("/")
+            if mode == "free":
+                continue
+            ratios = [rd[key]["wall"] / rd[f"{model}/{w}/free"]["wall"] for rd in rounds]
+            table.setdefault(f"{model}/{w}", {})[f"{code}/{mode}"] = {
+                "seconds": [rd[key]["wall"] for rd in rounds],
+                "free_seconds": [rd[f"{model}/{w}/free"]["wall"] for rd in rounds],
+                "ratio_to_free": ratios, "ratio_median": float(np.median(ratios)),
+                "points": len(rounds[0][key]["points"])}
+    comparison = {}
+    if runs["old"]:
+        for key in runs["new"][0]:
+            model, w, mode = key.split("/")
+            if mode == "free":
+                continue
+            comparison[key] = compare(runs["new"][0][key], runs["old"][0][key],
+                                      runs["new"][0][f"{model}/{w}/default"])
+    result = {"what": "volvox k = 0..8, default n and levels: contact traces against the "
+                      "contact-free trace of the same branch, in one process, interleaved",
+              "timings": table, "comparison_new_vs_old": comparison,
+              "old_tree": old_tree, "repeat": a.repeat,
+              "summaries": {c: r[0] for c, r in runs.items() if r}}
+    os.makedirs(os.path.dirname(OUT), exist_ok=True)
+    with open(OUT, "w") as fh:
+        json.dump(result, fh, indent=1)
+    for k, v in table.items():
+        print(k, {m: round(x["ratio_median"], 1) for m, x in v.items()})
+    print(json.dumps(comparison, indent=1))
+
+
+if __name__ == "__main__":
+    main()
