@@ -85,10 +85,13 @@ def _run(tree, models, widths, repeat) -> dict:
 
 
 def _pieces(s):
-    """The points of a summary split at its folds: lists of (k, d)."""
+    """The points of a summary split where k turns back (at its folds): (index of the
+    first point, array of (k, d)), consecutive pieces sharing their end point."""
     pts = np.array([[p[0], p[1]] for p in s["points"]])
-    cuts = [0] + [f[4] for f in s["folds"]] + [len(pts)]
-    return [pts[a:b] for a, b in zip(cuts[:-1], cuts[1:])]
+    dk = np.sign(np.diff(pts[:, 0]))
+    cuts = [0] + [i + 1 for i in range(1, len(dk)) if dk[i] != 0 and dk[i] != dk[i - 1]
+                  and dk[i - 1] != 0] + [len(pts)]
+    return [(max(a - 1, 0), pts[max(a - 1, 0):b]) for a, b in zip(cuts[:-1], cuts[1:])]
 
 
 def _d_at_common_k(new, old, errs):
@@ -99,8 +102,9 @@ def _d_at_common_k(new, old, errs):
 
     out = []
     pn, po = _pieces(new), _pieces(old)
-    i0 = 0
-    for a, b in zip(pn, po):
+    if len(pn) != len(po):
+        return out
+    for (i0, a), (_, b) in zip(pn, po):
         if len(b) >= 4:
             order = np.argsort(b[:, 0])
             kb, db = b[order, 0], b[order, 1]
@@ -110,7 +114,6 @@ def _d_at_common_k(new, old, errs):
                 for j, (k, d) in enumerate(a):
                     if kb[0] <= k <= kb[-1]:
                         out.append((float(k), float(d - f(k)), errs[i0 + j]))
-        i0 += len(a)
     return out
 
 
@@ -176,8 +179,8 @@ def main():
     for code, rounds in runs.items():
         for key in (rounds[0] if rounds else {}):
             model, w, mode = key.split("/")
-            if mode == "free":
-                continue
+            if mode == "free" or f"{model}/{w}/free" not in rounds[0]:
+                continue  # (a saved run without its contact-free trace: no ratio)
             ratios = [rd[key]["wall"] / rd[f"{model}/{w}/free"]["wall"] for rd in rounds]
             table.setdefault(f"{model}/{w}", {})[f"{code}/{mode}"] = {
                 "seconds": [rd[key]["wall"] for rd in rounds],
@@ -188,7 +191,7 @@ def main():
     if runs["old"]:
         for key in runs["new"][0]:
             model, w, mode = key.split("/")
-            if mode == "free":
+            if mode == "free" or key not in runs["old"][0]:
                 continue
             comparison[key] = compare(runs["new"][0][key], runs["old"][0][key],
                                       runs["new"][0][f"{model}/{w}/default"])

@@ -69,6 +69,73 @@ def _openblas_threads() -> tuple:
     return tuple(out)
 
 
+_MANY_SOURCE = r"""
+/* Solve with a banded LU of casshell.linalg.banded (row-major band storage, L
+   unpermuted, row interchanges in order) for m right-hand sides stored row by row:
+   x[i * m + c] is unknown i of right-hand side c.  Each right-hand side sees the same
+   operations in the same order as casshell_band_solve's, the loops over the
+   right-hand sides innermost (contiguous). */
+void casshell_band_solve_rows(const double *ab, int n, int kl, int ku, const int *piv,
+                              double *x, int m) {
+  int W = 2 * kl + ku + 1, k, i, j, c;
+  for (k = 0; k < n; ++k) {
+    int last = k + kl < n - 1 ? k + kl : n - 1;
+    double *xk = x + (long)k * m;
+    if (piv[k] != k) {
+      double *xp = x + (long)piv[k] * m;
+      for (c = 0; c < m; ++c) { double t = xk[c]; xk[c] = xp[c]; xp[c] = t; }
+    }
+    for (i = k + 1; i <= last; ++i) {
+      double l = ab[i * W + (k - i + kl)];
+      double *xi = x + (long)i * m;
+      for (c = 0; c < m; ++c) xi[c] -= l * xk[c];
+    }
+  }
+  for (i = n - 1; i >= 0; --i) {
+    int right = i + ku + kl < n - 1 ? i + ku + kl : n - 1;
+    const double *row = ab + i * W + (kl - i);
+    double *xi = x + (long)i * m;
+    for (j = i + 1; j <= right; ++j) {
+      double r = row[j];
+      const double *xj = x + (long)j * m;
+      for (c = 0; c < m; ++c) xi[c] -= r * xj[c];
+    }
+    for (c = 0; c < m; ++c) xi[c] /= row[i];
+  }
+}
+"""
+
+
+@lru_cache(maxsize=1)
+def _many_library():
+    from ..jit import c_library
+    from ..linalg.banded import compiled_available
+
+    if not compiled_available():  # (LAPACK's band layout: its own solve)
+        return None
+    vp, ci = ctypes.c_void_p, ctypes.c_int
+    return c_library("casshell_band_rows", _MANY_SOURCE,
+                     {"casshell_band_solve_rows": ([vp, ci, ci, ci, vp, vp, ci], None)},
+                     ("-O3", "-fPIC", "-shared"))
+
+
+def solve_many(factored, B: np.ndarray) -> np.ndarray:
+    """``factored.solve(B)`` (a :class:`casshell.discrete.kkt.Factored`) for a block B
+    of many right-hand sides, with them stored row by row (the same results, a few
+    times faster than one right-hand side after the other)."""
+    lib = _many_library()
+    lu = getattr(factored, "lu", None)
+    if lib is None or B.ndim != 2 or not hasattr(lu, "piv"):
+        return factored.solve(B)
+    L = lu.layout
+    X = np.ascontiguousarray(B[L.order], dtype=float)
+    lib.casshell_band_solve_rows(lu.lu.ctypes.data, L.N, L.kl, L.ku, lu.piv.ctypes.data,
+                                 X.ctypes.data, X.shape[1])
+    out = np.empty_like(X)
+    out[L.order] = X
+    return out
+
+
 @contextmanager
 def one_blas_thread():
     """OpenBLAS on one thread inside: the dense matrices of the contact border are
@@ -480,7 +547,7 @@ class ContactFactor:
             self.hb = s.base.kkt.factor(P.hb)
             if k:
                 Dt = P.D.T.toarray()
-                self.Z = self.hb.solve(Dt)
+                self.Z = solve_many(self.hb, Dt)
                 T = P.D @ self.Z
             else:
                 self.Z, T = np.zeros((s.N, 0)), np.zeros((0, 0))

@@ -281,8 +281,17 @@ def _last_step(fol, W: np.ndarray, at: State, min_step: float, max_step: float,
 
 
 def _polish(piece: _Piece, w: np.ndarray, mu: float) -> State | None:
-    st = piece.cont.solve_at(w)
-    return None if st is None else piece.cont.fixed(st, mu)
+    """The solution at mu from w: Newton at the fixed parameter, then one corrector of
+    the bordered equations there (dF/dmu at the point, and the factorisation that the
+    first tangent of the curve starts from)."""
+    cont = piece.cont
+    st = cont.solve_at(w)
+    if st is None:
+        return None
+    new = cont.correct(st.w, st.w, cont.unit_mu(), 0.0)
+    if new is not None and abs(new.w[-1] - mu) > 1e-9 * max(1.0, abs(mu)):
+        return None
+    return new
 
 
 def _rebuild(sysm: ContactSystem, geom, new, w: np.ndarray, mu: float, span: float):

@@ -119,6 +119,7 @@ class ContactGeometry:
         self._h = thickness_function(disc.scene).map(len(self.nodes))
         self.hcell = np.diff(self.nodes)
         self._h_cache: dict = {}
+        self._last_search = None  # (key, candidates) of the last search
 
     # ---------------------------------------------------------------- thickness
     def thickness(self, pvec: np.ndarray, direction: np.ndarray | None = None):
@@ -225,7 +226,18 @@ class ContactGeometry:
         """The gaps below ``spec.margin`` times the local thickness at (rt, zt): a
         search over every node (axis, wall: not at a pole) and every pair far apart along
         the sheet (self); a self pair keeps the side of ``previous`` for the same node and
-        segment (the side it came from), else the side it is on."""
+        segment (the side it came from), else the side it is on.  The last search is
+        kept: a trace asks again at the same point."""
+        rt, zt, h = (np.asarray(a, dtype=float) for a in (rt, zt, h))
+        key = (rt.tobytes(), zt.tobytes(), h.tobytes(),
+               tuple((g.node, g.segment, g.side) for g in previous if g.kind == "self"))
+        if self._last_search is not None and self._last_search[0] == key:
+            return list(self._last_search[1])
+        out = self._candidates(rt, zt, h, previous)
+        self._last_search = (key, tuple(out))
+        return out
+
+    def _candidates(self, rt, zt, h, previous) -> list[Gap]:
         spec = self.spec
         out: list[Gap] = []
         A = self.arclength(rt, zt)
