@@ -26,6 +26,7 @@ which the solvers hold at every point.
 """
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -33,6 +34,7 @@ import casadi as ca
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..kernels import BufferedFunction
 from ..problem.scene import POLE
 
 __all__ = ["Gap", "GAP_POINTS", "gap_functions", "thickness_function", "ContactGeometry"]
@@ -116,7 +118,7 @@ class ContactGeometry:
         self.n = disc.n
         self.z_end = float(disc.scene.midline(float(self.nodes[-1]))[1])
         self.poles = tuple(end == POLE for end in disc.scene.ends)
-        self._h = thickness_function(disc.scene).map(len(self.nodes))
+        self._h = BufferedFunction(thickness_function(disc.scene).map(len(self.nodes)))
         self.hcell = np.diff(self.nodes)
         self._h_cache: dict = {}
         self._last_search = None  # (key, candidates) of the last search
@@ -351,6 +353,17 @@ def _self_from_pairs(spec, X, h, A, previous, per_node, si, sj, vi, vj) -> list[
     return out
 
 
-@lru_cache(maxsize=256)
-def _mapped(kind: str, count: int) -> ca.Function:
-    return gap_functions(kind).map(count)
+_LOCAL = threading.local()  # the buffered maps, per thread (their buffers are shared)
+
+
+def _mapped(kind: str, count: int) -> BufferedFunction:
+    """The gap function of ``kind`` mapped over ``count`` gaps, called through buffers."""
+    maps = getattr(_LOCAL, "maps", None)
+    if maps is None:
+        maps = _LOCAL.maps = {}
+    f = maps.get((kind, count))
+    if f is None:
+        if len(maps) >= 256:
+            maps.pop(next(iter(maps)))
+        f = maps[(kind, count)] = BufferedFunction(gap_functions(kind).map(count))
+    return f
