@@ -164,7 +164,6 @@ def _trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, 
                 reason = f"stopped after {len(br.points)} points and {rebuilds} changes of the contact candidates"
                 break
             at, tau_at = fol.states[keep - 1], fol.tangents[keep - 1]
-            metric = piece.cont.W
             new = _union(sysm, geom, fol.states[-1].w, at.w)
             if [g.key() for g in new] == [g.key() for g in sysm.gaps]:
                 reason = f"the contact candidates do not settle at {param} = {at.w[-1]:.8g}"
@@ -184,9 +183,6 @@ def _trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, 
             orient = np.zeros(piece.system.size + 1)
             orient[:piece.system.N] = tau_at[:sysm.N]
             orient[-1] = tau_at[-1]
-            # the curve goes on from there at the length of the step that reached it
-            # (not from the first step again: the set changes every few points)
-            step = _last_step(fol, metric, at, o.min_step, max_step, step)
     st_end = fol.states[-1]
     if reason == "reached" and _changed(piece.system, geom, st_end.w):
         sysm = piece.system  # the end point was not seen by on_point: with its new
@@ -266,18 +262,6 @@ def _in_region(g, rt, zt) -> bool:
 def _nu0(gh: np.ndarray) -> np.ndarray:
     """The force the smoothed condition gives a candidate of scaled gap gh > 0."""
     return SMOOTHING**2 / np.maximum(gh, 1e-300)
-
-
-def _last_step(fol, W: np.ndarray, at: State, min_step: float, max_step: float,
-               default: float) -> float:
-    """The arclength of the step that reached the state ``at`` of a followed curve
-    (the chord in its continuer's metric W, within [min_step, max_step]); ``default``
-    if ``at`` is its first state."""
-    i = next((j for j, s in enumerate(fol.states) if s is at), 0)
-    if i == 0:
-        return default
-    dw = fol.states[i].w - fol.states[i - 1].w
-    return float(min(max(math.sqrt(float(dw @ (W * dw))), min_step), max_step))
 
 
 def _polish(piece: _Piece, w: np.ndarray, mu: float) -> State | None:
