@@ -18,7 +18,11 @@ the default trace).
 Saves benchmarks/results/contact_cost.json.  Run from the repository root:
 
     python benchmarks/contact_cost.py [--repeat 1] [--models classical,large-bending]
-        [--old /work/main | --no-old] [--widths 0.8,0.9]
+        [--old /work/main | --no-old] [--widths 0.8,0.9] [--old-widths 0.8]
+        [--old-json saved_old_worker_run.json]
+
+(a worker run alone: ``PYTHONPATH=tree python benchmarks/contact_cost.py --worker ...``
+prints its JSON).
 """
 from __future__ import annotations
 
@@ -157,7 +161,9 @@ def main():
     ap.add_argument("--widths", default="0.8,0.9")
     ap.add_argument("--old", default="/work/main" if os.path.isdir("/work/main") else None)
     ap.add_argument("--no-old", action="store_true")
-    ap.add_argument("--old-json", help="compare with this saved old run instead of running it")
+    ap.add_argument("--old-json", help="a saved worker run of the old code, for the branches "
+                                       "not run with --old")
+    ap.add_argument("--old-widths", help="the widths the old code is run at (default all)")
     a = ap.parse_args()
     models = a.models.split(",")
     widths = [float(w) for w in a.widths.split(",")]
@@ -165,16 +171,21 @@ def main():
         print(json.dumps(worker(models, widths, a.repeat)))
         return
     old_tree = None if a.no_old else a.old
+    old_widths = [float(w) for w in a.old_widths.split(",")] if a.old_widths else widths
     runs = {"new": [], "old": []}
     for r in range(a.repeat):  # alternate the codes round by round
         print(f"round {r + 1}: this code ({ROOT})", file=sys.stderr)
         runs["new"].append(_run(ROOT, models, widths, 1)["rounds"][0])
-        if a.old_json:
-            with open(a.old_json) as fh:
-                runs["old"].append(json.load(fh)["rounds"][r % 1])
-        elif old_tree:
+        row = {}
+        if old_tree:
             print(f"round {r + 1}: old code ({old_tree})", file=sys.stderr)
-            runs["old"].append(_run(old_tree, models, widths, 1)["rounds"][0])
+            row = _run(old_tree, models, old_widths, 1)["rounds"][0]
+        if a.old_json:  # a saved run of the old code for the branches not run here
+            with open(a.old_json) as fh:
+                saved = json.load(fh)["rounds"][0]
+            row = {**{k: v for k, v in saved.items() if k not in row}, **row}
+        if row:
+            runs["old"].append(row)
     table = {}
     for code, rounds in runs.items():
         for key in (rounds[0] if rounds else {}):
