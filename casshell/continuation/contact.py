@@ -233,27 +233,30 @@ class ContactSystem:
         zmap[K.free_idx] = np.arange(self.nf)
         f = lay.fields
         n = self.base.disc.n
-        rows, cols, comp, cell = [], [], [], []
-        for a, p in enumerate(self.pnodes):
-            jr = zmap[f["rt"].start + p]
-            if jr >= 0:
-                rows.append([2 * a]), cols.append([jr]), comp.append([-1]), cell.append([0])
-            ls = np.arange(p, n)
-            xi = np.stack([f["psit"].start + ls, f["psit"].start + ls + 1, f["fs"].start + ls],
-                          axis=1).ravel()  # (cell, component) in the order of the cells
-            j = zmap[xi]
-            keep = j >= 0
-            rows.append(np.full(int(keep.sum()), 2 * a + 1)), cols.append(j[keep])
-            comp.append(np.tile(np.arange(3), len(ls))[keep])
-            cell.append(np.repeat(ls, 3)[keep])
-        cat = (lambda v: np.concatenate(v).astype(int)) if rows else (lambda v: np.zeros(0, int))
-        self._D_rows, self._D_cols = cat(rows), cat(cols)
-        self._D_comp, self._D_cell = cat(comp), cat(cell)
+        P = self.pnodes
+        jr = zmap[f["rt"].start + P]
+        has = jr >= 0
+        counts = n - P  # the cells after each node
+        a_of = np.repeat(np.arange(len(P)), counts)
+        ls = (np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
+              + np.repeat(P, counts))
+        xi = np.stack([f["psit"].start + ls, f["psit"].start + ls + 1, f["fs"].start + ls],
+                      axis=1).ravel()  # (cell, component) in the order of the cells
+        j = zmap[xi]
+        keep = j >= 0
+        self._D_rows = np.concatenate([2 * np.flatnonzero(has), np.repeat(2 * a_of + 1, 3)[keep]])
+        self._D_cols = np.concatenate([jr[has], j[keep]])
+        self._D_comp = np.concatenate([np.full(int(has.sum()), -1), np.tile(np.arange(3), len(ls))[keep]])
+        self._D_cell = np.concatenate([np.zeros(int(has.sum()), int), np.repeat(ls, 3)[keep]])
         self._D_sign = np.where(self._D_comp < 0, 1.0, -1.0)
         # CSR of D (k x N): triplets summed into their slots (psit_l+1 of cell l and
         # psit_l+1 of cell l+1 share one)
         key = self._D_rows.astype(np.int64) * max(self.N, 1) + self._D_cols
-        slots, inv = np.unique(key, return_inverse=True)
+        order = np.argsort(key, kind="stable")
+        first = np.concatenate([[True], np.diff(key[order]) != 0]) if len(key) else np.zeros(0, bool)
+        slots = key[order][first]
+        inv = np.empty(len(key), dtype=np.int64)
+        inv[order] = np.cumsum(first) - 1
         self._D_sum = sps.csr_matrix((np.ones(len(key)), (inv.ravel(), np.arange(len(key)))),
                                      shape=(len(slots), len(key)))
         counts = np.bincount(slots // max(self.N, 1), minlength=self.k) if len(slots) else np.zeros(self.k, int)
