@@ -7,7 +7,8 @@ import pytest
 import scipy.sparse as sps
 
 import casshell
-from casshell.continuation.contact import ContactSystem, _openblas_threads, one_blas_thread
+from casshell.continuation.contact import ContactSystem
+from casshell.continuation.contactfactor import _openblas_threads, one_blas_thread, solve_many
 from casshell.continuation.system import ShellSystem
 from casshell.discrete.contact import ContactGeometry, Gap
 from casshell.problem.contact import ContactSpec
@@ -188,3 +189,20 @@ def test_points_before_any_candidate_lie_on_the_contact_free_branch():
         assert np.max(np.abs(system.x_of(st) - x)) < 1e-8 * (1 + np.max(np.abs(x)))
     assert all(p.min_gap > -1e-6 and not p.self_intersects for p in br.points)
     assert br.contact["events"] and br.contact["events"][0]["kind"] == "contact"
+
+
+def test_many_right_hand_sides_solved_row_by_row_as_one_by_one():
+    """solve_many gives the banded solve's results to the last bit (the same operations
+    per right-hand side), and solves the system."""
+    volvox = get_scene("volvox")
+    p = volvox.resolve({}, w=0.8, k=3.0)
+    base = ShellSystem(volvox, get_model("classical"), "k", p, 80)
+    rng = np.random.default_rng(5)
+    x0 = base.disc.initial_guess(base.nodes) * (1 + 0.01 * rng.standard_normal(base.disc.nx))
+    w = np.append(base.kkt.z_from(x0, 0.1 * rng.standard_normal(base.m)), 3.0)
+    P = base.evaluate(w)
+    fac = base.kkt.factor(P)
+    B = rng.standard_normal((len(P.F), 37))
+    X = solve_many(fac, B)
+    assert np.array_equal(X, fac.solve(B))
+    assert np.max(np.abs(P.J @ X - B)) < 1e-9 * np.max(np.abs(B))
