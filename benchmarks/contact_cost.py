@@ -164,6 +164,7 @@ def main():
     ap.add_argument("--old-json", help="a saved worker run of the old code, for the branches "
                                        "not run with --old")
     ap.add_argument("--old-widths", help="the widths the old code is run at (default all)")
+    ap.add_argument("--out", default=OUT, help="where the results go")
     a = ap.parse_args()
     models = a.models.split(",")
     widths = [float(w) for w in a.widths.split(",")]
@@ -211,8 +212,8 @@ def main():
               "timings": table, "comparison_new_vs_old": comparison,
               "old_tree": old_tree, "repeat": a.repeat,
               "summaries": {c: r[0] for c, r in runs.items() if r}}
-    os.makedirs(os.path.dirname(OUT), exist_ok=True)
-    with open(OUT, "w") as fh:
+    os.makedirs(os.path.dirname(os.path.abspath(a.out)), exist_ok=True)
+    with open(a.out, "w") as fh:
         json.dump(result, fh, indent=1)
     for k, v in table.items():
         print(k, {m: round(x["ratio_median"], 1) for m, x in v.items()})

@@ -18,7 +18,8 @@ parameter ``mu`` last.  Its Jacobian is sparse: the banded KKT matrix of the she
 rows as the contact has coordinates.  Solves eliminate the border with the banded
 factorisation and a small dense Schur complement (:class:`ContactFactor`), whose
 inertia with the banded one's gives the stability by Haynsworth's additivity; the
-sparse matrix itself is there for the continuation core's refinements and fallbacks.
+sparse matrix itself, for the continuation core's refinements and fallbacks, is
+assembled from the parts only when asked for (:attr:`ContactPoint.J`).
 The multipliers ``nu`` are the contact forces: a gap of positive ``nu`` pushes, and
 ``(2 pi t / c) nu`` is the force of the ring of that node (virtual work), so that the
 pressure on the deformed midsurface is that over the node's share of its area
