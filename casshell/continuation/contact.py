@@ -18,7 +18,8 @@ parameter ``mu`` last.  Its Jacobian is sparse: the banded KKT matrix of the she
 rows as the contact has coordinates.  Solves eliminate the border with the banded
 factorisation and a small dense Schur complement (:class:`ContactFactor`), whose
 inertia with the banded one's gives the stability by Haynsworth's additivity; the
-sparse matrix itself is there for the continuation core's refinements and fallbacks.
+sparse matrix itself, for the continuation core's refinements and fallbacks, is
+assembled from the parts only when asked for (:attr:`ContactPoint.J`).
 The multipliers ``nu`` are the contact forces: a gap of positive ``nu`` pushes, and
 ``(2 pi t / c) nu`` is the force of the ring of that node (virtual work), so that the
 pressure on the deformed midsurface is that over the node's share of its area
@@ -29,14 +30,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sps
 
 from ..discrete.contact import GAP_POINTS, ContactGeometry
 from ..discrete.kkt import KKTPoint
 from ..solvers.newton import Acceptance, STATIONARITY_TOL, accept, turning
+from .contactfactor import ContactFactor, one_blas_thread, solve_many
 
-__all__ = ["ContactSystem", "ContactPoint", "ContactFactor"]
+__all__ = ["ContactSystem", "ContactPoint", "ContactFactor", "one_blas_thread", "solve_many"]
 
 
 class ContactPoint(KKTPoint):
@@ -47,6 +48,13 @@ class ContactPoint(KKTPoint):
         self.base, self.hb, self.D, self.S, self.Gp = base, hb, D, S, Gp
         self.gap_values = gaps
         self.units = units
+        self._assemble = None  # the system's assembly of J, on first use
+
+    @property
+    def J(self) -> sps.csc_matrix:
+        if self._J is None:
+            self._J = self._assemble(self)
+        return self._J
 
 
 class ContactSystem:
@@ -92,33 +100,55 @@ class ContactSystem:
                         for g in self.gaps]
         self.by_kind = {kind: [a for a, g in enumerate(self.gaps) if g.kind == kind]
                         for kind in GAP_POINTS}
+        # per kind: the gaps' indices, their coordinates' positions in P (one row per
+        # gap), their points and the S entries their Hessians go to
+        self._kinds = []
+        for kind, idx in self.by_kind.items():
+            if idx:
+                C = np.array([self._coords[a] for a in idx], dtype=int)
+                pts = np.array([self.gaps[a].points for a in idx], dtype=int)
+                self._kinds.append((kind, np.array(idx, dtype=int), C, pts))
+        self._hnode = np.array([g.node for g in self.gaps], dtype=int)
 
     # ------------------------------------------------------------ structure
     def _structure(self):
         """Where the coordinates' gradients go: rt of a node is its unknown, zt of a
-        node depends on every cell after it (psit at both ends, fs)."""
+        node depends on every cell after it (psit at both ends, fs); the summation of
+        those triplets into D's CSR nonzeros, and the gaps' coordinates by kind."""
         lay, K = self.base.disc.layout, self.base.kkt
         zmap = -np.ones(lay.nx, dtype=int)
         zmap[K.free_idx] = np.arange(self.nf)
         f = lay.fields
         n = self.base.disc.n
-        rows, cols, comp, cell, sign = [], [], [], [], []
-        for a, p in enumerate(self.pnodes):
-            jr = zmap[f["rt"].start + p]
-            if jr >= 0:
-                rows.append(2 * a), cols.append(jr), comp.append(-1), cell.append(0), sign.append(1.0)
-            for l in range(p, n):
-                for c, xi in enumerate((f["psit"].start + l, f["psit"].start + l + 1,
-                                        f["fs"].start + l)):
-                    j = zmap[xi]
-                    if j >= 0:
-                        rows.append(2 * a + 1), cols.append(j), comp.append(c), cell.append(l)
-                        sign.append(-1.0)
-        self._D_rows = np.array(rows, dtype=int)
-        self._D_cols = np.array(cols, dtype=int)
-        self._D_comp = np.array(comp, dtype=int)
-        self._D_cell = np.array(cell, dtype=int)
-        self._D_sign = np.array(sign)
+        P = self.pnodes
+        jr = zmap[f["rt"].start + P]
+        has = jr >= 0
+        counts = n - P  # the cells after each node
+        a_of = np.repeat(np.arange(len(P)), counts)
+        ls = (np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
+              + np.repeat(P, counts))
+        xi = np.stack([f["psit"].start + ls, f["psit"].start + ls + 1, f["fs"].start + ls],
+                      axis=1).ravel()  # (cell, component) in the order of the cells
+        j = zmap[xi]
+        keep = j >= 0
+        self._D_rows = np.concatenate([2 * np.flatnonzero(has), np.repeat(2 * a_of + 1, 3)[keep]])
+        self._D_cols = np.concatenate([jr[has], j[keep]])
+        self._D_comp = np.concatenate([np.full(int(has.sum()), -1), np.tile(np.arange(3), len(ls))[keep]])
+        self._D_cell = np.concatenate([np.zeros(int(has.sum()), int), np.repeat(ls, 3)[keep]])
+        self._D_sign = np.where(self._D_comp < 0, 1.0, -1.0)
+        # CSR of D (k x N): triplets summed into their slots (psit_l+1 of cell l and
+        # psit_l+1 of cell l+1 share one)
+        key = self._D_rows.astype(np.int64) * max(self.N, 1) + self._D_cols
+        order = np.argsort(key, kind="stable")
+        first = np.concatenate([[True], np.diff(key[order]) != 0]) if len(key) else np.zeros(0, bool)
+        slots = key[order][first]
+        inv = np.empty(len(key), dtype=np.int64)
+        inv[order] = np.cumsum(first) - 1
+        self._D_sum = sps.csr_matrix((np.ones(len(key)), (inv.ravel(), np.arange(len(key)))),
+                                     shape=(len(slots), len(key)))
+        counts = np.bincount(slots // max(self.N, 1), minlength=self.k) if len(slots) else np.zeros(self.k, int)
+        self._D_indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
+        self._D_indices = (slots % max(self.N, 1)).astype(np.int32)
 
     # ------------------------------------------------------------ conversions
     def extend(self, w_base: np.ndarray, nu: np.ndarray | None = None,
@@ -161,31 +191,32 @@ class ContactSystem:
     # ------------------------------------------------------------ gaps
     def _gaps(self, P, h, dh, outputs):
         """Values (mc), gradients (mc x k) and (outputs >= 3) the weighted Hessian
-        pieces of the active gaps at coordinates P."""
+        pieces of the active gaps at coordinates P: per kind the Hessians (m, 2 npt,
+        2 npt), the derivatives of the values along dh (mc) and of the gradients
+        (m, 2 npt)."""
         k, mc = self.k, self.mc
         G = np.zeros(mc)
         Gp = np.zeros((mc, k))
-        hess, dG, dgrad = [None] * mc, np.zeros(mc), [None] * mc
+        dG = np.zeros(mc)
+        pieces = []
         rt = np.zeros(len(self.geometry.nodes))
         zt = np.zeros(len(self.geometry.nodes))
         rt[self.pnodes], zt[self.pnodes] = P[0::2], P[1::2]
-        for kind, idx in self.by_kind.items():
-            if not idx:
-                continue
+        for kind, idx, C, pts in self._kinds:
             out = self.geometry.evaluate_kind(kind, [self.gaps[a] for a in idx], rt, zt, h,
                                               outputs=5 if outputs >= 3 else 2)
-            npt = GAP_POINTS[kind]
-            for col, a in enumerate(idx):
-                c = self._coords[a]
-                G[a] = out[0][0, col] if out[0].ndim == 2 else out[0][col]
-                Gp[a, c] = out[1][:, col]
-                if outputs >= 3:
-                    hess[a] = out[2][:, col * 2 * npt:(col + 1) * 2 * npt]
-                    if dh is not None:
-                        pts = list(self.gaps[a].points)
-                        dG[a] = float(out[3][:, col] @ dh[pts])
-                        dgrad[a] = out[4][:, col * npt:(col + 1) * npt] @ dh[pts]
-        return G, Gp, (hess, dG, dgrad)
+            npt, m = GAP_POINTS[kind], len(idx)
+            G[idx] = np.ravel(out[0])
+            Gp[idx[:, None], C] = out[1].T
+            if outputs >= 3:
+                hess = out[2].reshape(2 * npt, m, 2 * npt).transpose(1, 0, 2)
+                dgrad = None
+                if dh is not None:
+                    dhp = dh[pts]  # (m, npt)
+                    dG[idx] = np.einsum("pm,mp->m", out[3], dhp)
+                    dgrad = np.einsum("rmp,mp->mr", out[4].reshape(2 * npt, m, npt), dhp)
+                pieces.append((idx, C, hess, dgrad))
+        return G, Gp, (pieces, dG)
 
     # ------------------------------------------------------------ protocol
     def evaluate(self, w: np.ndarray, derivative: bool = True) -> ContactPoint:
@@ -203,11 +234,11 @@ class ContactSystem:
         grad_a, hess_a = self.geometry.cell_terms(x)
         vals = np.where(self._D_comp < 0, 1.0,
                         self._D_sign * grad_a[np.maximum(self._D_comp, 0), self._D_cell])
-        D = sps.csr_matrix((vals, (self._D_rows, self._D_cols)), shape=(k, N))
+        D = sps.csr_matrix((self._D_sum @ vals, self._D_indices, self._D_indptr), shape=(k, N))
         rt, zt = self.geometry.positions(x)  # p(x): the translation is added below
         px = np.empty(k)
         px[0::2], px[1::2] = rt[self.pnodes], zt[self.pnodes]
-        G, Gp, (hess, dG, dgrad) = self._gaps(P, h, dh if derivative else None, 3)
+        G, Gp, (pieces, dG) = self._gaps(P, h, dh if derivative else None, 3)
         # curvature of zt weighted by pi_z: -C_l times the cell Hessian of a_l
         n = base.disc.n
         C = np.zeros(n)
@@ -223,9 +254,8 @@ class ContactSystem:
         hb_data = Pb.data + base.kkt.cell_hessian_data(cell_h)
         hb = KKTPoint(Pb.F, None, Pb.Fmu, data=hb_data, pattern=Pb._pattern)
         S = np.zeros((k, k))
-        for a in range(mc):
-            c = self._coords[a]
-            S[np.ix_(c, c)] -= nu[a] * hess[a]
+        for idx, C, hess, _ in pieces:
+            np.add.at(S, (C[:, :, None], C[:, None, :]), -nu[idx, None, None] * hess)
         # residuals
         Dt_pi = D.T @ pi
         F = np.empty(self.size)
@@ -233,7 +263,7 @@ class ContactSystem:
         F[:N] += Dt_pi
         F[self.sP] = -pi - Gp.T @ nu
         F[self.sPi] = px + self.uz * zeta - P
-        hn = h[[g.node for g in self.gaps]] if mc else np.zeros(0)
+        hn = h[self._hnode]
         if self.smoothing is None:
             F[self.sNu] = -G
             rowG, diag = -np.ones(mc), None
@@ -253,41 +283,60 @@ class ContactSystem:
             Fmu = np.zeros(self.size)
             Fmu[:N] = Pb.Fmu
             fP = np.zeros(k)
-            for a in range(mc):
-                if dgrad[a] is not None:
-                    fP[self._coords[a]] -= nu[a] * dgrad[a]
+            for idx, C, _, dgrad in pieces:
+                if dgrad is not None:
+                    np.add.at(fP, C, -nu[idx, None] * dgrad)
             Fmu[self.sP] = fP
             if self.smoothing is None:
                 Fmu[self.sNu] = -dG
             else:  # d(gap/h)/dmu, the thickness moving with mu too
-                dhn = dh[[g.node for g in self.gaps]] if mc else np.zeros(0)
+                dhn = dh[self._hnode]
                 Fmu[self.sNu] = rowG * (dG - G * dhn / hn)
-        # the Jacobian: [[Hb, ., D^T, ., .], [., S, -I, -Gp^T, .], [D, -I, ., ., u],
-        #                [., -Gp, ., ., .], [., ., u^T, ., .]]
-        Ik = sps.identity(k, format="csr")
-        Gs = sps.csr_matrix(Gp)
-        Gr = sps.csr_matrix(-Gp if self.smoothing is None else rowG[:, None] * Gp)
-        Dn = None if diag is None else sps.diags(diag, format="csr")
-        u = sps.csr_matrix(self.uz[:, None]) if self.o else None
-        blocks = [[hb.J, None, D.T, None], [None, sps.csr_matrix(S), -Ik, -Gs.T],
-                  [D, -Ik, None, None], [None, Gr, None, Dn]]
-        if self.o:
-            for row in blocks:
-                row.append(None)
-            blocks[2][4] = u
-            blocks.append([None, None, u.T, None, None])
-        if mc == 0 and k == 0:
-            J = hb.J.tocsc() if not self.o else sps.bmat([[hb.J, None], [None, sps.csr_matrix((1, 1))]],
-                                                          format="csc")
-        else:
-            J = sps.bmat(blocks, format="csc")
+        rowg = -Gp if self.smoothing is None else rowG[:, None] * Gp
         units = base.kkt.units(Pb)
         if k:
             units = units + np.asarray(abs(D.T) @ np.abs(pi))[:nf]
-        out = ContactPoint(F, J, Fmu, Pb, hb, D, S, Gp, G, units)
-        out.row_gap = np.asarray(Gr.todense()) if mc else np.zeros((0, k))
+        out = ContactPoint(F, None, Fmu, Pb, hb, D, S, Gp, G, units)
+        out.row_gap = rowg if mc else np.zeros((0, k))
         out.diag = np.zeros(mc) if diag is None else diag
+        out._assemble = self._jacobian
         return out
+
+    def _jacobian(self, P: "ContactPoint") -> sps.csc_matrix:
+        """The sparse Jacobian of an evaluation, assembled when asked for (the banded
+        solves need its parts alone):
+
+            [[Hb, ., D^T, ., .], [., S, -I, -Gp^T, .], [D, -I, ., ., u],
+             [., Gr, ., Dn, .], [., ., u^T, ., .]]
+
+        (the unknowns z, P, pi, nu, zeta; Gr the gaps' rows, Dn their diagonal)."""
+        N, k, mc, o = self.N, self.k, self.mc, self.o
+        hb, D = P.hb, P.D
+        if mc == 0 and k == 0:
+            return hb.J.tocsc()
+        ind, ptr, _ = hb._pattern
+        sP, sPi, sNu = N, N + k, N + 2 * k
+        Dr = np.repeat(np.arange(k), np.diff(D.indptr))
+        Dc = D.indices
+        ar = np.arange(k)
+        iS, jS = np.nonzero(P.S)
+        aG, cG = np.nonzero(P.Gp)
+        aR, cR = np.nonzero(P.row_gap)
+        am = np.arange(mc)
+        rows = [ind, Dc, sP + iS, sP + ar, sP + cG, sPi + Dr, sPi + ar, sNu + aR]
+        cols = [np.repeat(np.arange(N), np.diff(ptr)), sPi + Dr, sP + jS, sPi + ar, sNu + aG,
+                Dc, sP + ar, sP + cR]
+        vals = [hb.data, D.data, P.S[iS, jS], -np.ones(k), -P.Gp[aG, cG], D.data,
+                -np.ones(k), P.row_gap[aR, cR]]
+        if self.smoothing is not None:
+            rows.append(sNu + am), cols.append(sNu + am), vals.append(P.diag)
+        if o:
+            iu = np.flatnonzero(self.uz)
+            rows += [sPi + iu, np.full(len(iu), self.size - 1)]
+            cols += [np.full(len(iu), self.size - 1), sPi + iu]
+            vals += [self.uz[iu], self.uz[iu]]
+        return sps.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                              shape=(self.size, self.size))
 
     def residual(self, w: np.ndarray) -> ContactPoint:
         return self.evaluate(w, derivative=False)
@@ -371,83 +420,3 @@ class ContactSystem:
                 out[g.node] += F[a]
         with np.errstate(divide="ignore", invalid="ignore"):
             return np.where(area > 0, out / area, 0.0)
-
-
-class ContactFactor:
-    """A ContactPoint's Jacobian ready to solve with: the banded LU of the shell's block
-    and the dense LU of the Schur complement of the contact border (module
-    docstring); SuperLU on the whole sparse matrix if either is singular."""
-
-    def __init__(self, system: ContactSystem, P: ContactPoint):
-        self.system, self.P = system, P
-        self._y_mu = None
-        s = system
-        k, mc, o = s.k, s.mc, s.o
-        self.sparse = None
-        try:
-            self.hb = s.base.kkt.factor(P.hb)
-            if k:
-                Dt = P.D.T.toarray()
-                self.Z = self.hb.solve(Dt)
-                T = P.D @ self.Z
-            else:
-                self.Z, T = np.zeros((s.N, 0)), np.zeros((0, 0))
-            m = 2 * k + mc + o
-            A = np.zeros((m, m))
-            I = np.eye(k)
-            A[:k, :k] = P.S
-            A[:k, k:2 * k] = -I
-            A[:k, 2 * k:2 * k + mc] = -P.Gp.T
-            A[k:2 * k, :k] = -I
-            A[k:2 * k, k:2 * k] = -T
-            A[2 * k:2 * k + mc, :k] = P.row_gap
-            A[2 * k:2 * k + mc, 2 * k:2 * k + mc] = np.diag(P.diag)
-            if o:
-                A[k:2 * k, -1] = s.uz
-                A[-1, k:2 * k] = s.uz
-            self.A = A
-            self.small = sla.lu_factor(A, check_finite=True) if m else None
-            if m and np.min(np.abs(np.diag(self.small[0]))) <= 1e-13 * max(1.0, np.max(np.abs(A))):
-                raise np.linalg.LinAlgError("singular contact border")
-        except (np.linalg.LinAlgError, RuntimeError, ValueError):
-            import scipy.sparse.linalg as spla
-
-            self.sparse = spla.splu(sps.csc_matrix(P.J))
-
-    def solve(self, b: np.ndarray) -> np.ndarray:
-        if self.sparse is not None:
-            return self.sparse.solve(b)
-        s = self.system
-        N, k = s.N, s.k
-        one = b.ndim == 1
-        B = b[:, None] if one else b
-        bz = B[:N]
-        y0 = self.hb.solve(bz)
-        if self.small is None:
-            return y0[:, 0] if one else y0
-        rhs = B[N:].copy()
-        rhs[k:2 * k] -= self.P.D @ y0
-        sol = sla.lu_solve(self.small, rhs)
-        dpi = sol[k:2 * k]
-        dz = y0 - self.Z @ dpi
-        out = np.vstack([dz, sol])
-        return out[:, 0] if one else out
-
-    def solve_bordered(self, Fmu, row, rhs, refinements: int = 1):
-        from ..discrete.kkt import Factored
-
-        return Factored.solve_bordered(self, Fmu, row, rhs, refinements)
-
-    def negative(self) -> int:
-        """Negative eigenvalues of the Jacobian: the banded block's and the Schur
-        complement's (Haynsworth)."""
-        if self.sparse is not None:
-            raise np.linalg.LinAlgError("no inertia from the sparse fallback")
-        K = self.system.base.kkt
-        neg = K.negative_curvature(self.P.hb)
-        if neg < 0:
-            raise np.linalg.LinAlgError("undetermined inertia of the shell block")
-        neg += self.system.m
-        if self.A.size:
-            neg += int(np.sum(np.linalg.eigvalsh(self.A) < 0))
-        return neg

@@ -43,7 +43,7 @@ from ..errors import CasshellWarning, InputError, SolverError
 from ..geometry import contact_check
 from ..results import ErrorEstimate
 from .branch import BranchPoint, Fold
-from .contact import ContactSystem
+from .contact import ContactSystem, one_blas_thread
 from .core import Continuer, State
 
 __all__ = ["trace_contact", "contact_solution", "with_coarse", "SMOOTHING"]
@@ -63,6 +63,13 @@ def trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg=""
                   derived=(), stop_when=()):
     """A one-mesh trace of ``param`` from start to stop with the contact conditions of
     ``spec`` (module docstring); ``stop_when`` events are checked at every point."""
+    with one_blas_thread():  # the border's dense algebra is small (one_blas_thread)
+        return _trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg,
+                              derived, stop_when)
+
+
+def _trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, derived,
+                   stop_when):
     from .system import ShellSystem
     from .trace import _new_branch, _start_state
 
@@ -94,6 +101,8 @@ def trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg=""
     orient = None
     rebuilds, reason, idle, last_count = 0, "", 0, -1
     made: dict = {}  # points already built for the stop events, by state
+    step = o.step if o.step is not None else 0.01
+    max_step = o.max_step if o.max_step is not None else 0.02
     with Progress(f"trace {param} with contact", start, stop, o.progress) as bar:
         while True:
             sysm = piece.system
@@ -115,8 +124,8 @@ def trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg=""
                 return None
 
             fol = piece.cont.follow(
-                st, direction, start, stop, step=o.step if o.step is not None else 0.01,
-                max_step=o.max_step if o.max_step is not None else 0.02, min_step=o.min_step,
+                st, direction, start, stop, step=step,
+                max_step=max_step, min_step=o.min_step,
                 max_points=max(2, o.max_points - len(br.points)), max_angle=o.max_angle,
                 on_point=on_point, orient=orient)
             first = 1 if br.points else 0
@@ -256,8 +265,17 @@ def _nu0(gh: np.ndarray) -> np.ndarray:
 
 
 def _polish(piece: _Piece, w: np.ndarray, mu: float) -> State | None:
-    st = piece.cont.solve_at(w)
-    return None if st is None else piece.cont.fixed(st, mu)
+    """The solution at mu from w: Newton at the fixed parameter, then one corrector of
+    the bordered equations there (dF/dmu at the point, and the factorisation that the
+    first tangent of the curve starts from)."""
+    cont = piece.cont
+    st = cont.solve_at(w)
+    if st is None:
+        return None
+    new = cont.correct(st.w, st.w, cont.unit_mu(), 0.0)
+    if new is not None and abs(new.w[-1] - mu) > 1e-9 * max(1.0, abs(mu)):
+        return None
+    return new
 
 
 def _rebuild(sysm: ContactSystem, geom, new, w: np.ndarray, mu: float, span: float):
