@@ -19,12 +19,6 @@ PACKAGE = ROOT / "casshell"
 ALLOWED_EDGES = {
     # the progress protocol moved to casshell.progress; casshell.app.progress re-exports it
     ("casshell.azimuthal.modes", "casshell.app.progress"): "import casshell.progress instead",
-    ("casshell.continuation.contacttrace", "casshell.app.progress"):
-        "import casshell.progress instead",
-    # a cycle with casshell.continuation.trace, which calls trace_contact: trace_contact
-    # imports _new_branch and _start_state from .trace; they are in .start now
-    ("casshell.continuation.contacttrace", "casshell.continuation.trace"):
-        "import _new_branch, _start_state from casshell.continuation.start instead",
 }
 
 # Imports inside functions of casshell modules outside the app layer, in modules being
@@ -41,15 +35,6 @@ ALLOWED_NESTED = {
     ("casshell.azimuthal.modes", "casshell.linalg.inertia"),
     ("casshell.azimuthal.modes", "casshell.results"),
     ("casshell.azimuthal.modes", "casshell.solvers.cascade"),
-    # casshell.continuation.contact
-    ("casshell.continuation.contact", "casshell.continuation.core"),
-    ("casshell.continuation.contact", "casshell.discrete.kkt"),
-    # casshell.continuation.contacttrace
-    ("casshell.continuation.contacttrace", "casshell.continuation.analysis"),
-    ("casshell.continuation.contacttrace", "casshell.continuation.system"),
-    ("casshell.continuation.contacttrace", "casshell.continuation.trace"),
-    ("casshell.continuation.contacttrace", "casshell.discrete.boxscheme"),
-    ("casshell.continuation.contacttrace", "casshell.results"),
 }
 
 

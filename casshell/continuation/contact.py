@@ -36,6 +36,7 @@ from ..discrete.contact import GAP_POINTS, ContactGeometry
 from ..discrete.kkt import KKTPoint
 from ..solvers.newton import Acceptance, STATIONARITY_TOL, accept, turning
 from .contactfactor import ContactFactor, one_blas_thread, solve_many
+from .core import bordered_matrix
 
 __all__ = ["ContactSystem", "ContactPoint", "ContactFactor", "one_blas_thread", "solve_many"]
 
@@ -345,8 +346,6 @@ class ContactSystem:
         return ContactFactor(self, P)
 
     def bordered(self, P: ContactPoint, row: np.ndarray):
-        from .core import bordered_matrix
-
         return bordered_matrix(P, row)
 
     def check(self, w: np.ndarray, P: ContactPoint, floor: bool = True) -> Acceptance:

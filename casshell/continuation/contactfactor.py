@@ -14,6 +14,9 @@ from functools import lru_cache
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sps
+from ..discrete.kkt import Factored
+from ..jit import c_library
+from ..linalg.banded import compiled_available
 
 __all__ = ["ContactFactor", "one_blas_thread", "solve_many"]
 
@@ -82,8 +85,6 @@ void casshell_band_solve_rows(const double *ab, int n, int kl, int ku, const int
 
 @lru_cache(maxsize=1)
 def _many_library():
-    from ..jit import c_library
-    from ..linalg.banded import compiled_available
 
     if not compiled_available():  # (LAPACK's band layout: its own solve)
         return None
@@ -189,8 +190,6 @@ class ContactFactor:
         return out[:, 0] if one else out
 
     def solve_bordered(self, Fmu, row, rhs, refinements: int = 1):
-        from ..discrete.kkt import Factored
-
         return Factored.solve_bordered(self, Fmu, row, rhs, refinements)
 
     def negative(self) -> int:

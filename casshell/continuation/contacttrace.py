@@ -36,15 +36,19 @@ from dataclasses import asdict
 
 import numpy as np
 
-from ..app.progress import Progress
+from ..discrete.boxscheme import get_discretisation
 from ..discrete.contact import ContactGeometry
 from ..discrete.quantities import evaluate_state
 from ..errors import CasshellWarning, InputError, SolverError
 from ..geometry import contact_check
-from ..results import ErrorEstimate
+from ..progress import Progress
+from ..results import ErrorEstimate, Solution, versions
+from .analysis import along_segments
 from .branch import BranchPoint, Fold
 from .contact import ContactSystem, one_blas_thread
 from .core import Continuer, State
+from .start import _new_branch, _start_state
+from .system import ShellSystem
 
 __all__ = ["trace_contact", "contact_solution", "with_coarse", "SMOOTHING"]
 
@@ -70,8 +74,6 @@ def trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg=""
 
 def _trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, derived,
                    stop_when):
-    from .system import ShellSystem
-    from .trace import _new_branch, _start_state
 
     t_start = time.perf_counter()
     span = abs(stop - start)
@@ -398,8 +400,6 @@ def contact_solution(br, index: int = -1):
     """The :class:`~casshell.results.Solution` of point ``index`` of a branch traced with
     contact (one mesh: mesh values, no error bar), with its thickness and contact
     pressure."""
-    from ..discrete.boxscheme import get_discretisation
-    from ..results import Solution, versions
 
     if not br.states or not br.contact or "states" not in br.contact:
         raise InputError("the branch has no states with contact: trace it with contact=True "
@@ -446,8 +446,6 @@ def with_coarse(br, coarse) -> None:
     matched at the first contact only.  With the same number of folds every point gets
     the difference from the coarse trace interpolated at its value on the same segment
     (none where that segment does not reach it, beside a fold that moved)."""
-    from ..results import ErrorEstimate
-    from .analysis import along_segments
 
     br.levels = [coarse]
     if len(br.folds) == len(coarse.folds):

@@ -1,6 +1,8 @@
 """Figures of the 3D check of the shell theories (docs/model.md, section 7f)."""
 from __future__ import annotations
 
+import numpy as np
+
 from ..solid.api import BIOT_STRETCH, CREASE_STRETCH
 
 __all__ = ["shell_errors_figure"]
@@ -12,8 +14,6 @@ _BAR = {"d_error": "d_bar", "energy_error_rel": "energy_bar_rel"}  # each error'
 def _with_bars(ax, x, rows, model, key, bar, label):
     """|error| against x with its error bar (the shell's and the 3D body's bars added;
     the lower end kept above zero on the log scale)."""
-    import numpy as np
-
     y = np.array([abs(r[model][key]) for r in rows])
     e = np.array([r[model].get(bar, np.nan) for r in rows], dtype=float)
     e = np.where(np.isfinite(e), e, 0.0)
