@@ -386,15 +386,43 @@ def _jumped(history, mu, shape, rel: float = 0.5, first: float = 0.05) -> bool:
 
 
 def _check_final_mesh(sc, br, system):
-    """The mesh was built for the starting parameters: warn if it no longer resolves the
-    scene at the end of the branch."""
+    """The mesh was built for the starting parameters (its nodes at the steps): where it
+    no longer resolves the scene (a trace in a step's position s0 or width w), the
+    second order of the nested meshes is not assured, so the error bars of those points
+    become at least the plain difference of the two finest meshes, which bounds the
+    error of the finest value for any order >= 1; and a warning says so."""
     if not br.points:
         return
-    try:
-        check_resolution(sc, system.path.values(br.points[-1].value), system.nodes)
-    except InputError as exc:
-        warnings.warn(f"trace of {br.param} ended at {br.points[-1].value:.6g} on a mesh that "
-                      f"no longer resolves the scene: {exc}", CasshellWarning, stacklevel=4)
+    unresolved, why = [], ""
+    for i, pt in enumerate(br.points):
+        try:
+            check_resolution(sc, system.path.values(pt.value), system.nodes)
+        except InputError as exc:
+            unresolved.append(i)
+            why = why or str(exc)
+    widened = 0
+    for i in unresolved:
+        pt = br.points[i]
+        lv = pt.error.levels
+        if len(lv) < 2:
+            continue
+        plain_e, plain_d = abs(lv[0][1] - lv[1][1]), abs(lv[0][2] - lv[1][2])
+        if not (pt.error.energy >= plain_e and pt.error.d >= plain_d):
+            pt.error = replace(pt.error, energy=max(_nan0(pt.error.energy), plain_e),
+                               d=max(_nan0(pt.error.d), plain_d),
+                               method=f"{pt.error.method} (unresolved: plain difference)")
+            widened += 1
+    if unresolved:
+        first = br.points[unresolved[0]].value
+        warnings.warn(f"trace of {br.param}: from {br.param} = {first:.6g} on, the mesh (made "
+                      f"for the start) no longer resolves the scene ({why}); the error bars "
+                      f"of those {len(unresolved)} points are at least the difference of the "
+                      f"two finest meshes ({widened} widened); a solve there re-meshes",
+                      CasshellWarning, stacklevel=4)
+
+
+def _nan0(x: float) -> float:
+    return 0.0 if not math.isfinite(x) else float(x)
 
 
 _WARM = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-12,
