@@ -1,0 +1,234 @@
+"""The smallest eigenvalues of a sparse symmetric pencil on the complement of a few
+directions, without a dense eigensolver.
+
+For a symmetric ``H``, a symmetric positive definite ``M`` (n x n) and ``B`` (n x p, full
+column rank), the problem is H v = lambda M v restricted to the vectors with B^T v = 0:
+Z^T H Z y = lambda Z^T M Z y for a basis Z of the null space of B^T.  With B = M R this
+is the M-orthogonal complement of the columns of R (the rigid motions of a shell, say).
+Nothing is projected explicitly: everything goes through the bordered matrix
+
+    K(sigma) = [[H - sigma M, B], [B^T, 0]],
+
+which is as sparse as H when p is small.
+
+* Inertia (Sylvester's law with Gould's theorem): the number of eigenvalues of the
+  restricted pencil below sigma is neig(K(sigma)) - p, from one sparse LDL^T
+  factorisation (:class:`casshell.linalg.inertia.Inertia`); at sigma = 0 it counts the
+  negative eigenvalues with no threshold.
+* Eigenvalues: shift-invert Lanczos (ARPACK through ``scipy.sparse.linalg.eigsh``) with
+  the operator x -> the first n entries of K(sigma)^-1 [x; 0] = Z (Z^T (H - sigma M) Z)^-1
+  Z^T x, whose eigenvalues are 1 / (lambda - sigma) on the complement and 0 on the
+  directions left out.  The k eigenvalues nearest the shift are the k smallest when no
+  eigenvalue lies below it, which the inertia decides.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sps
+import scipy.sparse.linalg as spla
+
+from .inertia import Inertia
+
+__all__ = ["bordered_matrix", "bordered_inertia", "smallest_eigenvalues"]
+
+
+def _border(B, n: int) -> sps.csc_matrix:
+    if B is None:
+        return sps.csc_matrix((n, 0))
+    B = sps.csc_matrix(B) if sps.issparse(B) else sps.csc_matrix(np.asarray(B, float).reshape(n, -1))
+    return B
+
+
+def bordered_matrix(H, B=None, sigma: float = 0.0, M=None) -> sps.csc_matrix:
+    """The bordered matrix [[H - sigma M, B], [B^T, 0]] (CSC, indices sorted).
+
+    Parameters
+    ----------
+    H : sparse matrix (n, n)
+        Symmetric.
+    B : array or sparse matrix (n, p), optional
+        The border (None: no border, the matrix is H - sigma M).
+    sigma : float
+        The shift.
+    M : sparse matrix or 1-D array (n,), optional
+        The metric (a diagonal as an array); None: the identity.
+
+    Returns
+    -------
+    scipy.sparse.csc_matrix (n + p, n + p)
+    """
+    H = sps.csc_matrix(H)
+    n = H.shape[0]
+    A = H
+    if sigma != 0.0:
+        Mm = sps.identity(n, format="csc") if M is None else (
+            sps.diags(np.asarray(M, float)) if not sps.issparse(M) else sps.csc_matrix(M))
+        A = (H - sigma * Mm).tocsc()
+    Bs = _border(B, n)
+    if Bs.shape[1] == 0:
+        K = A.tocsc()
+    else:
+        K = sps.bmat([[A, Bs], [Bs.T, None]], format="csc")
+    K.sort_indices()
+    return K
+
+
+def bordered_inertia(H, B=None, sigma: float = 0.0, M=None) -> int:
+    """The number of eigenvalues below ``sigma`` of H v = lambda M v on the null space of
+    B^T: the number of negative eigenvalues of the bordered matrix
+    (:func:`bordered_matrix`) less the number p of columns of B (B of full column rank).
+
+    Parameters
+    ----------
+    H, B, sigma, M
+        As for :func:`bordered_matrix`.
+
+    Returns
+    -------
+    int
+        The count; -1 if the factorisation fails (a zero pivot: sigma is an eigenvalue
+        to rounding, or B is rank deficient).
+    """
+    K = bordered_matrix(H, B, sigma, M)
+    p = K.shape[0] - sps.csc_matrix(H).shape[0]
+    inertia = _inertia(K)
+    return -1 if inertia is None else inertia.negative(K.data, p)
+
+
+_PATTERNS: dict = {}  # (shape, pattern digest) -> Inertia: the symbolic factorisation
+
+
+def _inertia(K: sps.csc_matrix) -> Inertia | None:
+    """The LDL^T of K's pattern, its symbolic factorisation done once per pattern (the
+    few most recent kept); None if it fails."""
+    import hashlib
+
+    key = (K.shape, hashlib.sha1(K.indptr.tobytes() + K.indices.tobytes()).hexdigest())
+    if key not in _PATTERNS:
+        try:
+            inertia = Inertia(K.indices, K.indptr, K.shape)
+        except RuntimeError:
+            return None
+        if len(_PATTERNS) >= 32:
+            _PATTERNS.pop(next(iter(_PATTERNS)))
+        _PATTERNS[key] = inertia
+    return _PATTERNS[key]
+
+
+def _solver(H, B, sigma: float, M, ordering: str = "COLAMD"):
+    """x -> (K(sigma)^-1 [x; 0])[:n] with K(sigma) factorised once (SuperLU, its column
+    ``ordering``); None if K(sigma) is singular."""
+    n = H.shape[0]
+    K = bordered_matrix(H, B, sigma, M)
+    p = K.shape[0] - n
+    try:
+        lu = spla.splu(K, permc_spec=ordering)
+    except RuntimeError:
+        return None
+    pad = np.zeros(p)
+    return lambda x: lu.solve(np.concatenate([np.ravel(x), pad]))[:n]
+
+
+def _diagonal(M) -> np.ndarray | None:
+    """M's diagonal if M is diagonal (an array, or a sparse matrix without off-diagonal
+    entries), else None."""
+    if not sps.issparse(M):
+        return np.asarray(M, float)
+    C = sps.coo_matrix(M)
+    if np.any((C.row != C.col) & (C.data != 0)):
+        return None
+    return np.asarray(C.diagonal(), float)
+
+
+def _nearest(H, M, solve, k: int, sigma: float, ncv: int | None) -> np.ndarray:
+    """The k eigenvalues nearest sigma by Lanczos on the shift-inverted operator: for a
+    diagonal M in the standard form D^1/2 K(sigma)^-1 D^1/2 (its eigenvalues
+    1 / (lambda - sigma)), else in ARPACK's generalised shift-invert mode."""
+    n = H.shape[0]
+    d = _diagonal(M)
+    if d is not None:
+        sq = np.sqrt(d)
+        op = spla.LinearOperator((n, n), matvec=lambda y: sq * solve(sq * np.ravel(y)),
+                                 dtype=float)
+        theta = spla.eigsh(op, k, which="LM", ncv=ncv, return_eigenvectors=False)
+        return np.sort(sigma + 1.0 / theta)
+    op = spla.LinearOperator((n, n), matvec=solve, dtype=float)
+    return np.sort(spla.eigsh(H, k, sps.csc_matrix(M), sigma=sigma, which="LM", OPinv=op,
+                              ncv=ncv, return_eigenvectors=False))
+
+
+def smallest_eigenvalues(H, M=None, B=None, k: int = 6, *, negative: int | None = None,
+                         sigma: float = 0.0, banded: bool = False) -> np.ndarray:
+    """The ``k`` smallest eigenvalues of H v = lambda M v on the null space of B^T, by
+    shift-invert Lanczos on the bordered matrix (module docstring), ascending.
+
+    The first shift is ``sigma`` (default 0).  If the eigenvalues found there include
+    every eigenvalue below it (their number is the inertia of the bordered matrix at
+    ``sigma``, :func:`bordered_inertia`), they are the k smallest; otherwise the shift
+    moves below the whole spectrum, by doubling its distance until the inertia counts
+    no eigenvalue below it, and the Lanczos iteration runs once more there.
+
+    Parameters
+    ----------
+    H : sparse matrix (n, n)
+        Symmetric.
+    M : sparse matrix or 1-D array (n,), optional
+        Symmetric positive definite (an array: a diagonal); None: the identity.
+    B : array or sparse matrix (n, p), optional
+        Full column rank; None: no constraint.
+    k : int
+        How many eigenvalues, 1 <= k < n - p.
+    negative : int, optional
+        The inertia at ``sigma`` if already known (:func:`bordered_inertia`).
+    sigma : float
+        The first shift.
+    banded : bool
+        H is banded in its given order (then the factorisation keeps that order, with
+        the border last, instead of SuperLU's fill-reducing one).
+
+    Returns
+    -------
+    numpy.ndarray (k,)
+
+    Raises
+    ------
+    ValueError
+        For k out of range, or if no shift gives a nonsingular bordered matrix.
+    scipy.sparse.linalg.ArpackError
+        If the Lanczos iteration does not converge (also with a larger subspace).
+    """
+    H = sps.csc_matrix(H)
+    n = H.shape[0]
+    p = _border(B, n).shape[1]
+    if not 1 <= k < n - p:
+        raise ValueError(f"k = {k} eigenvalues of a pencil of size {n} with {p} constraints")
+    Mm = sps.identity(n, format="csc") if M is None else (
+        sps.diags(np.asarray(M, float)).tocsc() if not sps.issparse(M) else sps.csc_matrix(M))
+
+    def run(shift):
+        solve = _solver(H, B, shift, Mm, "NATURAL" if banded else "COLAMD")
+        if solve is None:
+            return None
+        try:
+            return _nearest(H, Mm, solve, k, shift, None)
+        except spla.ArpackNoConvergence:
+            return _nearest(H, Mm, solve, k, shift, min(n, max(4 * k + 20, 40)))
+
+    lam = run(sigma)
+    below = bordered_inertia(H, B, sigma, Mm) if negative is None else int(negative)
+    if lam is not None and below >= 0 and int(np.sum(lam < sigma)) == below:
+        return lam
+    # some eigenvalue below sigma was not found (or sigma is one): go below the spectrum
+    found = lam if lam is not None else np.zeros(0)
+    scale = max(float(np.max(np.abs(found - sigma))) if found.size else 0.0,
+                1e-8 * float(abs(H).sum()) / max(float(abs(Mm).sum()), 1e-300), 1e-300)
+    dist = 2.0 * scale
+    for _ in range(200):
+        shift = sigma - dist
+        count = bordered_inertia(H, B, shift, Mm)
+        if count == 0:
+            lam = run(shift)
+            if lam is not None:
+                return lam
+        dist *= 4.0
+    raise ValueError("no shift below the spectrum gives a nonsingular bordered matrix")
