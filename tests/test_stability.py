@@ -82,8 +82,6 @@ def test_the_general_densities_reduce_to_the_axisymmetric_ones(model):
     quadrature against the closed-form moduli)."""
     import casadi as ca
 
-    from casshell.azimuthal.modes import DENSITIES
-
     md = casshell.get_model(model)
     rng = np.random.default_rng(3)
     for eta in (0.0, 1e-3, 0.2, -0.299, 0.3, 0.6, -0.95, 0.99, 0.999, -0.9995):
@@ -98,7 +96,7 @@ def test_the_general_densities_reduce_to_the_axisymmetric_ones(model):
         Ks = (fs * ks - f0s * k0s) / (f0s**2 * f0p)
         Kp = (fp * kp - f0p * k0p) / (f0s * f0p**2)
         ref = float(md.density(es, ephi, Ks, Kp, t, eta))
-        got = float(ca.evalf(DENSITIES[model](a, b, f0s, f0p, k0s, k0p, r, t)))
+        got = float(ca.evalf(md.general_density(a, b, f0s, f0p, k0s, k0p, r, t)))
         assert abs(got - ref) < 2e-12 * abs(ref), (eta, got, ref)
 
 
@@ -164,6 +162,10 @@ def test_stability_refuses_what_it_does_not_cover():
         stability(sol, modes=[0.5])
     with pytest.raises(InputError, match="iterable"):
         stability(sol, modes=3)
+    for huge in ([100000], [10**20], range(0, 10**20), [0, 51]):  # m <= n / 2 = 50
+        with pytest.raises(InputError, match="at most m = 50"):
+            stability(sol, modes=huge)
+    assert [sp.m for sp in stability(sol, modes=[50], eigenvalues=1).modes] == [50]
 
 
 def test_the_trace_option_examines_every_point_and_is_saved(tmp_path):
@@ -176,3 +178,61 @@ def test_the_trace_option_examines_every_point_and_is_saved(tmp_path):
     assert back.azimuthal["m0_matches"] and len(back.azimuthal["points"]) == len(br.points)
     with pytest.raises(InputError, match="modes"):
         casshell.TraceOptions(modes=-1)
+
+
+def test_the_spectra_are_those_of_the_direct_route():
+    """The jet's closed-form phi-integral and the bordered Lanczos against the direct
+    route (the Hessian in the amplitudes sampled in phi on 2m + 4 points, a dense
+    generalised eigensolver on a basis of the rigid motions' complement, refined by
+    shift-invert Lanczos; the inertia from the dense eigenvalues): the sphere and a
+    Volvox state on the S-curve's lower part, both models; measured agreement 3e-9 at
+    worst (the direct route's own rounding: its eigenvalues change by up to 7e-8 at
+    n = 400 when the phi samples move)."""
+    from casshell.azimuthal.spectrum import _dense_reference
+
+    cases = [("sphere", "classical", 100, dict(f=1.0, k0=1.0)),
+             ("sphere", "large-bending", 100, dict(f=1.1, k0=1.0)),
+             ("volvox", "classical", 120, dict(k=5.0, w=0.8)),
+             ("volvox", "large-bending", 120, dict(k=4.0, w=0.8))]
+    for scene, model, n, kw in cases:
+        sol = casshell.solve(scene, model, n=n, error_estimate=False, **kw)
+        st = stability(sol, range(0, 4), eigenvalues=6)
+        for sp in st.modes:
+            lam, neg = _dense_reference(st.system, sp.m, 6)
+            assert sp.n_negative == neg, (scene, model, sp.m)
+            assert np.allclose(sp.eigenvalues, lam, rtol=1e-8, atol=0), (scene, model, sp.m,
+                                                                        sp.eigenvalues, lam)
+
+
+def test_a_registered_model_gets_stability_from_its_general_density(monkeypatch):
+    """A model registered with casshell.register() is examined if it defines
+    general_density (here the classical energy under another name: the same spectra),
+    and refused with a clear error if it does not.  (Interpreted: no compilation of the
+    renamed model's node functions.)"""
+    from casshell.errors import InputError
+    from casshell.problem.models import Classical, EnergyModel, MODELS
+
+    class Renamed(Classical):
+        name = "classical-renamed-for-stability"
+
+    class Flat(EnergyModel):
+        name = "no-general-density-for-stability"
+        equation = "none"
+
+        def parts(self, es, ephi, Ks, Kphi, t, moduli):
+            return Classical().parts(es, ephi, Ks, Kphi, t, moduli)
+
+    for md in (Renamed(), Flat()):
+        if md.name not in MODELS:
+            casshell.register(md)
+    monkeypatch.setenv("CASSHELL_JIT", "0")
+    ref = stability(casshell.solve("sphere", "classical", n=100, f=1.1, k0=1.0,
+                                   error_estimate=False), range(0, 3), eigenvalues=3)
+    got = stability(casshell.solve("sphere", "classical-renamed-for-stability", n=100, f=1.1,
+                                   k0=1.0, error_estimate=False), range(0, 3), eigenvalues=3)
+    for a, b in zip(ref.modes, got.modes):
+        assert np.allclose(a.eigenvalues, b.eigenvalues, rtol=1e-12)
+    sol = casshell.solve("sphere", "no-general-density-for-stability", n=100, f=1.1, k0=1.0,
+                         error_estimate=False)
+    with pytest.raises(InputError, match="defines no non-axisymmetric density"):
+        stability(sol, range(0, 2))

@@ -1,8 +1,9 @@
 """The general (non-axisymmetric) energy densities and the node functions of the modes'
 second variation.
 
-The densities are the classical and large-bending energies in tensorial form
-(:mod:`casshell.azimuthal.modes`, docs/model.md section 7e).  The node function is the
+The densities are the energy models' own (:meth:`casshell.EnergyModel.general_density`:
+the classical and large-bending energies in tensorial form, docs/model.md section 7e);
+a registered model that defines one is covered.  The node function is the
 density at one interior node of the discretisation as a function of the node's *jet*:
 the cylindrical components (R, V, Z) of the deformed position at the nodes i-1, i, i+1
 and their first and second derivatives in phi, all taken at one phi.  The energy is
@@ -21,105 +22,10 @@ import math
 import casadi as ca
 import numpy as np
 
-__all__ = ["classical_density", "large_bending_density", "frame_strains", "jet_maps",
-           "node_function", "form_function", "axisymmetric_function", "node", "form",
+__all__ = ["jet_maps", "node_function", "form_function", "axisymmetric_function", "node", "form",
            "axisymmetric", "general_density", "JET", "AXISYMMETRIC"]
 
 JET = 27  # per node k = 0, 1, 2 (i-1, i, i+1): (R, V, Z, R', V', Z', R'', V'', Z'')
-
-
-def _sqrtm2(C):
-    """The square root of a symmetric positive definite 2 x 2 matrix (closed form,
-    smooth also where its eigenvalues coincide)."""
-    sd = ca.sqrt(C[0, 0] * C[1, 1] - C[0, 1] * C[1, 0])
-    return (C + sd * ca.SX.eye(2)) / ca.sqrt(C[0, 0] + C[1, 1] + 2 * sd)
-
-
-def _inv2(A):
-    det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
-    return ca.vertcat(ca.horzcat(A[1, 1], -A[0, 1]), ca.horzcat(-A[1, 0], A[0, 0])) / det
-
-
-def frame_strains(a, b, f0s, f0p, k0s, k0p, r):
-    """E = U - I and K = (U^-1/2 B U^-1/2 - B0) / (f0s f0phi) in the frame orthonormal
-    for the intrinsic metric (module docstring)."""
-    D = ca.diag(ca.vertcat(1 / f0s, 1 / (f0p * r)))
-    C = D @ a @ D
-    B = D @ b @ D
-    U = _sqrtm2(C)
-    E = U - ca.SX.eye(2)
-    Vi = _inv2(_sqrtm2(U))
-    K = (Vi @ B @ Vi - ca.diag(ca.vertcat(k0s, k0p))) / (f0s * f0p)
-    return E, K
-
-
-def classical_density(a, b, f0s, f0p, k0s, k0p, r, t):
-    """The classical energy density per unit undeformed area for a deformed metric a
-    and second fundamental form b (2 x 2, coordinates (s, phi) of the undeformed
-    surface, r its radius) and the intrinsic geometry (module docstring)."""
-    E, K = frame_strains(a, b, f0s, f0p, k0s, k0p, r)
-    tr = lambda A: A[0, 0] + A[1, 1]  # noqa: E731
-    return t * (tr(E @ E) + tr(E) ** 2) + t**3 / 12 * (tr(K @ K) + tr(K) ** 2)
-
-
-_GAUSS_POINTS = 16  # Gauss-Legendre points across the thickness (large-bending model):
-#                     with the logarithmic map, 4.5e-13 relative to eq:edensk up to |eta| = 0.9995
-
-
-def large_bending_density(a, b, f0s, f0p, k0s, k0p, r, t, points: int = _GAUSS_POINTS):
-    """The large-bending energy density per unit undeformed area (eq:eA, eq:I1A2,
-    eq:eZ0A with C = 1): the integral over the intrinsic thickness coordinate z in
-    [-t/2, t/2] of (tr Ehat)^2 + tr Ehat^2 with the measure 1 + 2 H z + K z^2, Ehat the
-    effective strain of eq:eA, by Gauss-Legendre quadrature, with eq:eA's curvature
-    strain tensor K + <E, Lambda> (the anticommutator; K as in the classical density,
-    eq:KsKphi's for axisymmetric shapes).  The intrinsic curvature
-    tensor is Lambda = diag(k0s / (f0s f0phi), 0): as in the axisymmetric theory
-    (eq:curvscalings) only the meridional intrinsic curvature is large, so the density
-    reduces exactly to the axisymmetric one (eq:edensk) for axisymmetric shapes; its
-    mean and Gaussian curvatures are H = Lambda_s / 2, K = 0, and t is the intrinsic
-    thickness in z (eq:H0 with K = 0)."""
-    E, Kx = frame_strains(a, b, f0s, f0p, k0s, k0p, r)
-    I2 = ca.SX.eye(2)
-    lam_s = k0s / (f0s * f0p)
-    L = ca.diag(ca.vertcat(lam_s, 0))
-    adjL = ca.diag(ca.vertcat(0, lam_s))
-    Hm, Kg = lam_s / 2, 0
-
-    def anti(A, Bm):
-        return 0.5 * (A @ Bm + Bm @ A)
-
-    # eq:eA's curvature strain (eq:curvtens) is not the one of eq:KsKphi: K = K' + <E,
-    # Lambda> (eq:Kmat with eq:Ls; for axisymmetric shapes K^s_s = K_s + E_s lambda_s)
-    Kc = Kx + anti(E, L)
-    tr = lambda A: A[0, 0] + A[1, 1]  # noqa: E731
-    trE, trK = tr(E), tr(Kc)
-    trEL, trKL = tr(anti(E, L)), tr(anti(Kc, L))
-    EL, KadjL = anti(E, L), anti(Kc, adjL)
-    x, wts = np.polynomial.legendre.leggauss(points)
-    eta = lam_s * t / 2
-    # the integrand is rational in y = 1 - lambda_s z, with poles at y = 0, which the
-    # faces approach as |eta| -> 1 (y = 1 -+ eta): there the nodes go in u = log y, where
-    # it is smooth (exponentials); for |eta| < 0.3 in z itself
-    logmap = ca.fabs(eta) >= 0.3
-    lam_safe = ca.if_else(logmap, lam_s, 1.0)
-    eta_safe = ca.if_else(logmap, eta, 0.5)
-    u_lo, u_hi = ca.log(1 - eta_safe), ca.log(1 + eta_safe)
-    total = 0
-    for xi, wi in zip(x, wts):
-        u = 0.5 * (u_lo + u_hi) + 0.5 * (u_hi - u_lo) * xi
-        z_log = (1 - ca.exp(u)) / lam_safe
-        jac_log = ca.exp(u) / lam_safe * 0.5 * (u_hi - u_lo)  # |dz/du| du/dxi
-        z = ca.if_else(logmap, z_log, 0.5 * t * xi)
-        jac = ca.if_else(logmap, jac_log, 0.5 * t)
-        den = 1 - 2 * Hm * z + Kg * z * z
-        first = ((1 - 2 * Hm * z - Kg * z * z) * E - z * Kc + 2 * z * EL + z * z * KadjL) / den
-        Sc = (z * (1 - Hm * z - Kg * z * z / 3) * trE - 0.5 * z * z * (1 - 4 * Hm * z / 3) * trK
-              + z * z * trEL - z**3 * trKL / 3)
-        Eh = first + Sc / den**2 * (L - Kg * z * I2)
-        total = total + jac * wi * (tr(Eh) ** 2 + tr(Eh @ Eh)) * (1 - 2 * Hm * z + Kg * z * z)
-    return total
-
-
 
 
 def _density_at_node(density, X, Xp, Xpp, sk, c2, intr, r, t):
@@ -261,20 +167,19 @@ def reference_node_function(density, name: str) -> ca.Function:
                        [dens, g, H])
 
 
-_DENSITIES = {"classical": classical_density, "large-bending": large_bending_density}
 _FUNCTIONS: dict = {}  # (kind, model, size) -> the compiled map, called through buffers
 
 
 def general_density(model):
-    """The general density of an energy model (a callable of a, b, f0s, f0phi, k0s,
-    k0phi, r, t); raises InputError for a model without one."""
+    """A model's general density (:meth:`casshell.EnergyModel.general_density`); raises
+    InputError for a model without one."""
     from ..errors import InputError
 
-    try:
-        return _DENSITIES[model.name]
-    except KeyError:
-        raise InputError(f"model {model.name!r} defines no non-axisymmetric density: "
-                         f"stability covers {', '.join(_DENSITIES)}") from None
+    if not model.has_general_density:
+        raise InputError(f"model {model.name!r} defines no non-axisymmetric density "
+                         f"(EnergyModel.general_density): its stability against azimuthal "
+                         f"modes cannot be examined")
+    return model.general_density
 
 
 def _mapped(kind: str, model, size: int):

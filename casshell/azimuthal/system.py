@@ -50,6 +50,10 @@ def _contract(G: np.ndarray, C: np.ndarray) -> np.ndarray:
     return out
 
 
+_SCATTERS: dict = {}  # (N, m) -> ModeSystem._scatter (the few most recent)
+_REDUCTIONS: dict = {}  # (N, m) -> ModeSystem.reduction
+
+
 class ModeSystem:
     """The discretised second variation about an axisymmetric shape (module docstring):
     nodes ``s``, undeformed radius ``r0``, intrinsic geometry per node ``intr``
@@ -79,8 +83,7 @@ class ModeSystem:
         self._jet_key = None  # the state the cached jet Hessians belong to
         self._jet_cache = None
         self._forms: dict = {}  # the form function mapped over nodes x phi samples
-        self._reductions: dict = {}  # m -> the pole conditions' reduction
-        self._scatters: dict = {}  # m -> the local Hessians' scatter into the reduced one
+        self._masses: dict = {}  # m -> the reduced mass diagonal
 
     # ------------------------------------------------------------ the node jets
     def _fixed_args(self) -> list:
@@ -175,25 +178,40 @@ class ModeSystem:
         assembled from (those of :meth:`assemble`)."""
         _, _, H = self._local(m)
         Hl = 0.5 * (H + H.transpose(0, 2, 1)) * self.quad[1:-1][:, None, None]
-        if m not in self._scatters:
-            T = self.reduction(m).tocsr()
-            nf = T.shape[1]
-            has = np.diff(T.indptr) > 0  # (each amplitude enters at most one free one)
-            col = np.full(3 * self.N, -1)
-            coef = np.zeros(3 * self.N)
-            col[has], coef[has] = T.indices[T.indptr[:-1][has]], T.data[T.indptr[:-1][has]]
-            rr, cc = col[self._rows], col[self._cols]
-            ok = (rr >= 0) & (cc >= 0)
-            key = cc[ok].astype(np.int64) * nf + rr[ok]
-            uniq, inv = np.unique(key, return_inverse=True)
-            P = sps.csr_matrix(((coef[self._rows] * coef[self._cols])[ok],
-                                (inv, np.flatnonzero(ok))), shape=(len(uniq), len(self._rows)))
-            indptr = np.concatenate([[0], np.cumsum(np.bincount(uniq // nf, minlength=nf))])
-            mr = np.bincount(col[has], coef[has] ** 2 * self.mass(m)[has], minlength=nf)
-            self._scatters[m] = (P, (uniq % nf).astype(np.int32), indptr.astype(np.int32), nf, mr)
-        P, indices, indptr, nf, mr = self._scatters[m]
+        key = (self.N, m)
+        if key not in _SCATTERS:
+            if len(_SCATTERS) >= 64:
+                _SCATTERS.pop(next(iter(_SCATTERS)))
+            _SCATTERS[key] = self._scatter(m)
+        if m not in self._masses:
+            _, _, _, nf, col, coef = _SCATTERS[key]
+            has = col >= 0
+            self._masses[m] = np.bincount(col[has], coef[has] ** 2 * self.mass(m)[has],
+                                          minlength=nf)
+        P, indices, indptr, nf, _, _ = _SCATTERS[key]
+        mr = self._masses[m]
         Hr = sps.csc_matrix((P @ Hl.ravel(), indices, indptr), shape=(nf, nf))
         return Hr, mr, Hl
+
+    def _scatter(self, m: int):
+        """(P, indices, indptr, nf, col, coef): the reduced Hessian's CSC pattern and the
+        matrix P taking the local Hessians' entries to its nonzeros; the free amplitude
+        ``col`` each amplitude enters (-1: none) with its coefficient ``coef``.  It
+        depends on N and m only."""
+        T = self.reduction(m).tocsr()
+        nf = T.shape[1]
+        has = np.diff(T.indptr) > 0  # (each amplitude enters at most one free one)
+        col = np.full(3 * self.N, -1)
+        coef = np.zeros(3 * self.N)
+        col[has], coef[has] = T.indices[T.indptr[:-1][has]], T.data[T.indptr[:-1][has]]
+        rr, cc = col[self._rows], col[self._cols]
+        ok = (rr >= 0) & (cc >= 0)
+        key = cc[ok].astype(np.int64) * nf + rr[ok]
+        uniq, inv = np.unique(key, return_inverse=True)
+        P = sps.csr_matrix(((coef[self._rows] * coef[self._cols])[ok],
+                            (inv, np.flatnonzero(ok))), shape=(len(uniq), len(self._rows)))
+        indptr = np.concatenate([[0], np.cumsum(np.bincount(uniq // nf, minlength=nf))])
+        return P, (uniq % nf).astype(np.int32), indptr.astype(np.int32), nf, col, coef
 
     def assemble(self, m: int):
         """(H, g): the Hessian and gradient of the energy in the 3N nodal amplitudes
@@ -218,9 +236,12 @@ class ModeSystem:
 
     def reduction(self, m: int) -> sps.csr_matrix:
         """T with q = T q_free: the pole conditions of mode m."""
-        if m not in self._reductions:
-            self._reductions[m] = self._reduction_matrix(m)
-        return self._reductions[m]
+        key = (self.N, m)  # (it depends on N and m only)
+        if key not in _REDUCTIONS:
+            if len(_REDUCTIONS) >= 64:
+                _REDUCTIONS.pop(next(iter(_REDUCTIONS)))
+            _REDUCTIONS[key] = self._reduction_matrix(m)
+        return _REDUCTIONS[key]
 
     def _reduction_matrix(self, m: int) -> sps.csr_matrix:
         N = self.N

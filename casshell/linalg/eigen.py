@@ -115,18 +115,69 @@ def _inertia(K: sps.csc_matrix) -> Inertia | None:
     return _PATTERNS[key]
 
 
-def _solver(H, B, sigma: float, M, ordering: str = "COLAMD"):
-    """x -> (K(sigma)^-1 [x; 0])[:n] with K(sigma) factorised once (SuperLU, its column
-    ``ordering``); None if K(sigma) is singular."""
+def _solver(H, B, sigma: float, M):
+    """x -> (K(sigma)^-1 [x; 0])[:n] with K(sigma) factorised once (SuperLU); None if
+    K(sigma) is singular."""
     n = H.shape[0]
     K = bordered_matrix(H, B, sigma, M)
     p = K.shape[0] - n
     try:
-        lu = spla.splu(K, permc_spec=ordering)
+        lu = spla.splu(K)
     except RuntimeError:
         return None
     pad = np.zeros(p)
     return lambda x: lu.solve(np.concatenate([np.ravel(x), pad]))[:n]
+
+
+def _banded_solver(H, B, sigma: float, M):
+    """The same operator as :func:`_solver` for an H banded in its given order, without
+    factorising the bordered matrix: the constraint B^T x = 0 eliminates p pivot
+    unknowns P (QR with column pivoting of B^T), x_P = -G x_F, so that the operator is
+    Z (Z^T A Z)^-1 Z^T with Z = [I; -G] and A = H - sigma M, and Z^T A Z = A_FF + U C U^T
+    with U = [G^T, A_FP] and C = [[A_PP, -I], [-I, 0]] is a rank-2p change of the banded
+    A_FF (nonsingular where the pivots fix the directions left out): one banded LU
+    (:class:`casshell.linalg.banded.BandLayout`) and the Woodbury formula.  None if
+    A_FF is singular."""
+    import scipy.linalg as sla
+
+    from .banded import BandLayout
+
+    A = bordered_matrix(H, None, sigma, M)
+    n = A.shape[0]
+    Bd = _border(B, n).toarray()
+    p = Bd.shape[1]
+    if p:
+        piv = sla.qr(Bd.T, mode="r", pivoting=True)[1]
+        P = np.sort(piv[:p])
+    else:
+        P = np.zeros(0, dtype=int)
+    F = np.setdiff1d(np.arange(n), P)
+    AFF = A[F][:, F].tocsc()
+    AFF.sort_indices()
+    try:
+        lu = BandLayout(AFF.indices, AFF.indptr, np.arange(len(F)), len(F)).factor(AFF.data)
+    except np.linalg.LinAlgError:
+        return None
+    if not p:
+        return lu.solve
+    G = np.linalg.solve(Bd[P].T, Bd[F].T)  # (p, nF)
+    U = np.hstack([G.T, A[F][:, P].toarray()])  # (nF, 2p)
+    W = lu.solve(U)
+    Cinv = np.block([[np.zeros((p, p)), -np.eye(p)], [-np.eye(p), -A[P][:, P].toarray()]])
+    Si = np.linalg.inv(Cinv + U.T @ W)
+    Wt = W @ Si  # (nF, 2p)
+    if not np.all(np.isfinite(Wt)):
+        return None
+
+    def solve(b):
+        b = np.ravel(b)
+        y = lu.solve(b[F] - G.T @ b[P])
+        y -= Wt @ (U.T @ y)
+        x = np.empty(n)
+        x[F], x[P] = y, -G @ y
+        return x
+
+    return solve
 
 
 def _diagonal(M) -> np.ndarray | None:
@@ -183,8 +234,8 @@ def smallest_eigenvalues(H, M=None, B=None, k: int = 6, *, negative: int | None 
     sigma : float
         The first shift.
     banded : bool
-        H is banded in its given order (then the factorisation keeps that order, with
-        the border last, instead of SuperLU's fill-reducing one).
+        H and M are banded in their given order: then the solves are banded ones
+        (:func:`_banded_solver`) instead of SuperLU's of the bordered matrix.
 
     Returns
     -------
@@ -206,7 +257,9 @@ def smallest_eigenvalues(H, M=None, B=None, k: int = 6, *, negative: int | None 
         sps.diags(np.asarray(M, float)).tocsc() if not sps.issparse(M) else sps.csc_matrix(M))
 
     def run(shift):
-        solve = _solver(H, B, shift, Mm, "NATURAL" if banded else "COLAMD")
+        solve = _banded_solver(H, B, shift, Mm) if banded else None
+        if solve is None:
+            solve = _solver(H, B, shift, Mm)
         if solve is None:
             return None
         try:

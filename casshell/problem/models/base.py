@@ -90,6 +90,24 @@ class EnergyModel:
         material gets (default 1)."""
         return 1.0
 
+    def general_density(self, a, b, f0s, f0phi, k0s, k0phi, r, t):
+        """The energy density per unit undeformed area of a general (non-axisymmetric)
+        deformation, for the stability against azimuthal modes
+        (:func:`casshell.stability`): CasADi expressions of the deformed metric ``a``
+        and second fundamental form ``b`` (2 x 2, coordinates (s, phi) of the undeformed
+        surface, ``r`` its radius), the intrinsic geometry and the thickness, which for
+        axisymmetric shapes must reduce to :meth:`density` (the strains of
+        :func:`casshell.problem.models.tensorial.frame_strains` do).  The default has
+        none: such a model's equilibria are not examined for stability."""
+        raise InputError(f"model {self.name!r} defines no non-axisymmetric density "
+                         f"(EnergyModel.general_density): its stability against azimuthal "
+                         f"modes cannot be examined")
+
+    @property
+    def has_general_density(self) -> bool:
+        """Whether the model defines :meth:`general_density`."""
+        return type(self).general_density is not EnergyModel.general_density
+
     def density(self, es, ephi, Ks, Kphi, t, eta=None):
         """Total 2D energy density e2d."""
         return sum(self.parts(es, ephi, Ks, Kphi, t, self.moduli_of(0 * es if eta is None else eta)))
