@@ -41,13 +41,14 @@ def _case(seed, n=60, p=2, rigid=False, shift=0.0):
 
 @pytest.mark.parametrize("seed", range(4))
 @pytest.mark.parametrize("p", [0, 1, 2])
-def test_the_inertia_counts_the_complements_eigenvalues_below_the_shift(seed, p):
+@pytest.mark.parametrize("banded", [False, True])
+def test_the_inertia_counts_the_complements_eigenvalues_below_the_shift(seed, p, banded):
     H, mass, B = _case(seed, p=p)
     lam = _complement(H, np.diag(mass), B)
     Hs = sps.csc_matrix(H)
     j = len(lam) // 2  # (shifts away from the eigenvalues)
     for sigma in (0.0, -1.0, 0.7, 0.5 * float(lam[j] + lam[j + 1]), float(lam[0]) - 0.1):
-        assert bordered_inertia(Hs, B, sigma, mass) == int(np.sum(lam < sigma)), sigma
+        assert bordered_inertia(Hs, B, sigma, mass, banded) == int(np.sum(lam < sigma)), sigma
     K = bordered_matrix(Hs, B, 0.3, mass).toarray()
     assert K.shape == (60 + p,) * 2 and np.allclose(K, K.T)
     assert np.allclose(K[:60, :60], H - 0.3 * np.diag(mass))
@@ -77,7 +78,7 @@ def test_rigid_null_spaces_are_removed_exactly(banded):
         lam = _complement(H, np.diag(mass), B)
         assert np.sum(lam < 0) >= 1
         Hs = sps.csc_matrix(H)
-        neg = bordered_inertia(Hs, B, 0.0, mass)
+        neg = bordered_inertia(Hs, B, 0.0, mass, banded)
         assert neg == int(np.sum(lam < 0))
         got = smallest_eigenvalues(Hs, mass, B, 5, negative=neg, banded=banded)
         assert np.allclose(got, lam[:5], rtol=1e-9, atol=1e-11), (got, lam[:5])
@@ -102,3 +103,15 @@ def test_bad_sizes_are_refused():
         smallest_eigenvalues(H, None, np.ones((10, 2)), 8)
     with pytest.raises(ValueError, match="eigenvalues"):
         smallest_eigenvalues(H, None, None, 0)
+
+
+def test_the_banded_inertia_decides_where_its_pivots_do():
+    """The banded route's count (LDL^T of the banded block, Haynsworth's formula for
+    the border) is its own, not the sparse LDL^T's: both agree with the dense count on
+    an indefinite pencil with a border."""
+    from casshell.linalg.eigen import _banded
+
+    H, mass, B = _case(11, p=2, shift=0.5)
+    lam = _complement(H, np.diag(mass), B)
+    fac = _banded(sps.csc_matrix(H), B, 0.2, mass)
+    assert fac is not None and fac.negative() == int(np.sum(lam < 0.2))

@@ -76,10 +76,10 @@ def jet_expression(density):
     return dens, [J] + rest, ["J", "sk", "c2", "intr", "r", "t"]
 
 
-def node_function(density, name: str) -> ca.Function:
-    """The node's density (:func:`jet_expression`) with its gradient and (dense)
-    Hessian in the jet."""
-    dens, args, names = jet_expression(density)
+def node_function(density, name: str, expression=None) -> ca.Function:
+    """The node's density (:func:`jet_expression`, or ``expression`` if already built)
+    with its gradient and (dense) Hessian in the jet."""
+    dens, args, names = expression or jet_expression(density)
     H, g = ca.hessian(dens, args[0])
     return ca.Function(f"azimuthal_jet_{name}", args, [dens, g, ca.densify(H)], names,
                        ["e", "g", "H"])
@@ -88,11 +88,11 @@ def node_function(density, name: str) -> ca.Function:
 AXISYMMETRIC = [9 * k + c for k in range(3) for c in (0, 2)]  # R, Z of the 3 nodes in the jet
 
 
-def axisymmetric_function(density, name: str) -> ca.Function:
+def axisymmetric_function(density, name: str, expression=None) -> ca.Function:
     """The node's density with its gradient and Hessian in the six jet entries R, Z of
     the nodes i-1, i, i+1 only (:data:`AXISYMMETRIC`), the rest of the jet zero: what
     Newton on the axisymmetric energy needs, at a fraction of the full Hessian's cost."""
-    dens, args, names = jet_expression(density)
+    dens, args, names = expression or jet_expression(density)
     y = ca.SX.sym("y", len(AXISYMMETRIC))
     J = ca.SX.zeros(JET)
     for j, pos in enumerate(AXISYMMETRIC):
@@ -103,14 +103,14 @@ def axisymmetric_function(density, name: str) -> ca.Function:
                        ["y"] + names[1:], ["e", "g", "H"])
 
 
-def form_function(density, name: str) -> ca.Function:
+def form_function(density, name: str, expression=None) -> ca.Function:
     """The node's second derivative d^2/de^2 density(J + e dJ) at e = 0 in one direction
     dJ of the jet, by forward over forward differentiation, without forming the
     Hessian: for a rigid motion the perturbations of the strains cancel in each
     difference before they are squared, so this quadratic form measures the discrete
     energy's invariance rather than the rounding of the Hessian (which carries
     eps |H| |dJ|^2)."""
-    dens, args, names = jet_expression(density)
+    dens, args, names = expression or jet_expression(density)
     dJ = ca.SX.sym("dJ", JET)
     form = ca.jtimes(ca.jtimes(dens, args[0], dJ), args[0], dJ)
     return ca.Function(f"azimuthal_jet_form_{name}", [dJ] + args, [form], ["dJ"] + names,
@@ -193,7 +193,10 @@ def _mapped(kind: str, model, size: int):
             build = {"node": node_function, "form": form_function,
                      "axisymmetric": axisymmetric_function}[kind]
             name = "".join(ch if ch.isalnum() else "_" for ch in model.name)
-            _FUNCTIONS[base] = compiled(build(general_density(model), name))
+            expr = ("expression", model.name, id(model))  # (built once for the three)
+            if expr not in _FUNCTIONS:
+                _FUNCTIONS[expr] = jet_expression(general_density(model))
+            _FUNCTIONS[base] = compiled(build(None, name, _FUNCTIONS[expr]))
         _FUNCTIONS[key] = BufferedFunction(_FUNCTIONS[base].map(size))
     return _FUNCTIONS[key]
 

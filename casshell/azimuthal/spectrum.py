@@ -81,9 +81,12 @@ def mode_spectrum(ms: ModeSystem, m: int, k: int = 8) -> ModeSpectrum:
         rigid_assembled[name] = float(np.einsum("na,nab,nb->", dq, Hl, dq)) / mq
     nf, nr = Hr.shape[0], B.shape[1]
     kk = min(max(k, 2), nf - nr - 2)
-    n_neg = bordered_inertia(Hr, B, 0.0, Mr)
+    n_neg = bordered_inertia(Hr, B, 0.0, Mr, banded=True)
     lam = smallest_eigenvalues(Hr, Mr, B, kk, negative=n_neg, banded=True)
     return ModeSpectrum(m, lam[:k], int(n_neg), rigid, rigid_assembled, float(lam[0]))
+
+
+_REFERENCES: dict = {}  # model -> its reference node function (tests only)
 
 
 def _dense_reference(ms: ModeSystem, m: int, k: int = 8) -> tuple[np.ndarray, int]:
@@ -99,7 +102,10 @@ def _dense_reference(ms: ModeSystem, m: int, k: int = 8) -> tuple[np.ndarray, in
 
     from .density import general_density, reference_node_function
 
-    f = reference_node_function(general_density(ms.model), "reference").map(ms.N - 2)
+    key = (ms.model.name, id(ms.model))
+    if key not in _REFERENCES:
+        _REFERENCES[key] = reference_node_function(general_density(ms.model), "reference")
+    f = _REFERENCES[key].map(ms.N - 2)
     i = np.arange(1, ms.N - 1)
     base = np.stack([ms.r[i - 1], ms.z[i - 1], ms.r[i], ms.z[i], ms.r[i + 1], ms.z[i + 1]], 0)
     nphi = 2 * m + 4

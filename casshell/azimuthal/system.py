@@ -131,10 +131,11 @@ class ModeSystem:
     def form(self, m: int, q: np.ndarray) -> float:
         """q^T H q for 3N amplitudes q in mode m, node by node by forward-over-forward
         differentiation of the density in the jet (:func:`density.form_function`) at the
-        2m + 4 values of phi that integrate it exactly (trapezoidal rule)."""
+        2m + 1 values of phi that integrate it exactly (the trapezoidal rule: the second
+        variation is a trigonometric polynomial of degree 2m in phi)."""
         from .density import form
 
-        nphi = 2 * m + 4
+        nphi = 2 * m + 1
         n = self.N - 2
         if nphi not in self._forms:
             self._forms[nphi] = form(self.model, n * nphi)

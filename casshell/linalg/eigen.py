@@ -73,7 +73,7 @@ def bordered_matrix(H, B=None, sigma: float = 0.0, M=None) -> sps.csc_matrix:
     return K
 
 
-def bordered_inertia(H, B=None, sigma: float = 0.0, M=None) -> int:
+def bordered_inertia(H, B=None, sigma: float = 0.0, M=None, banded: bool = False) -> int:
     """The number of eigenvalues below ``sigma`` of H v = lambda M v on the null space of
     B^T: the number of negative eigenvalues of the bordered matrix
     (:func:`bordered_matrix`) less the number p of columns of B (B of full column rank).
@@ -82,6 +82,10 @@ def bordered_inertia(H, B=None, sigma: float = 0.0, M=None) -> int:
     ----------
     H, B, sigma, M
         As for :func:`bordered_matrix`.
+    banded : bool
+        H and M are banded in their given order: the count comes from a banded LDL^T
+        and the Haynsworth formula (:class:`_BandedBordered`) where its pivots decide,
+        else from the sparse LDL^T of the bordered matrix.
 
     Returns
     -------
@@ -89,6 +93,11 @@ def bordered_inertia(H, B=None, sigma: float = 0.0, M=None) -> int:
         The count; -1 if the factorisation fails (a zero pivot: sigma is an eigenvalue
         to rounding, or B is rank deficient).
     """
+    if banded:
+        fac = _banded(H, B, sigma, M)
+        neg = -1 if fac is None else fac.negative()
+        if neg >= 0:
+            return neg
     K = bordered_matrix(H, B, sigma, M)
     p = K.shape[0] - sps.csc_matrix(H).shape[0]
     inertia = _inertia(K)
@@ -129,55 +138,73 @@ def _solver(H, B, sigma: float, M):
     return lambda x: lu.solve(np.concatenate([np.ravel(x), pad]))[:n]
 
 
-def _banded_solver(H, B, sigma: float, M):
-    """The same operator as :func:`_solver` for an H banded in its given order, without
-    factorising the bordered matrix: the constraint B^T x = 0 eliminates p pivot
-    unknowns P (QR with column pivoting of B^T), x_P = -G x_F, so that the operator is
-    Z (Z^T A Z)^-1 Z^T with Z = [I; -G] and A = H - sigma M, and Z^T A Z = A_FF + U C U^T
-    with U = [G^T, A_FP] and C = [[A_PP, -I], [-I, 0]] is a rank-2p change of the banded
-    A_FF (nonsingular where the pivots fix the directions left out): one banded LU
-    (:class:`casshell.linalg.banded.BandLayout`) and the Woodbury formula.  None if
-    A_FF is singular."""
-    import scipy.linalg as sla
+class _BandedBordered:
+    """K(sigma) for an H (and M) banded in their given order, without factorising the
+    bordered matrix: the constraint B^T x = 0 eliminates p pivot unknowns P (QR with
+    column pivoting of B^T), x_P = -G x_F with G = B_P^-T B_F^T, so that
+    Z = [I; -G] spans the null space of B^T and, with A = H - sigma M,
+    Z^T A Z = A_FF + U C U^T, U = [G^T, A_FP], C = [[A_PP, -I], [-I, 0]]: a rank-2p change
+    of the banded A_FF (nonsingular where the pivots fix the directions left out).
 
-    from .banded import BandLayout
+    * ``solve``: (K^-1 [b; 0])[:n] = Z (Z^T A Z)^-1 Z^T b by one banded LU of A_FF
+      (:class:`casshell.linalg.banded.BandLayout`) and the Woodbury formula.
+    * ``negative``: the inertia of Z^T A Z by Haynsworth's formula on
+      [[A_FF, U], [U^T, -C^-1]]: neig(A_FF) + neig(-S) - p with S = C^-1 + U^T A_FF^-1 U
+      (2p x 2p; -C^-1 = [[0, I], [I, A_PP]] has p negative eigenvalues), neig(A_FF) from
+      the banded LDL^T without pivoting (-1 if a pivot is too small to decide).
 
-    A = bordered_matrix(H, None, sigma, M)
-    n = A.shape[0]
-    Bd = _border(B, n).toarray()
-    p = Bd.shape[1]
-    if p:
-        piv = sla.qr(Bd.T, mode="r", pivoting=True)[1]
-        P = np.sort(piv[:p])
-    else:
-        P = np.zeros(0, dtype=int)
-    F = np.setdiff1d(np.arange(n), P)
-    AFF = A[F][:, F].tocsc()
-    AFF.sort_indices()
-    try:
-        lu = BandLayout(AFF.indices, AFF.indptr, np.arange(len(F)), len(F)).factor(AFF.data)
-    except np.linalg.LinAlgError:
-        return None
-    if not p:
-        return lu.solve
-    G = np.linalg.solve(Bd[P].T, Bd[F].T)  # (p, nF)
-    U = np.hstack([G.T, A[F][:, P].toarray()])  # (nF, 2p)
-    W = lu.solve(U)
-    Cinv = np.block([[np.zeros((p, p)), -np.eye(p)], [-np.eye(p), -A[P][:, P].toarray()]])
-    Si = np.linalg.inv(Cinv + U.T @ W)
-    Wt = W @ Si  # (nF, 2p)
-    if not np.all(np.isfinite(Wt)):
-        return None
+    Raises LinAlgError if A_FF is singular."""
 
-    def solve(b):
+    def __init__(self, H, B, sigma: float, M):
+        import scipy.linalg as sla
+
+        from .banded import BandLayout
+
+        A = bordered_matrix(H, None, sigma, M)
+        n = A.shape[0]
+        Bd = _border(B, n).toarray()
+        p = Bd.shape[1]
+        P = np.sort(sla.qr(Bd.T, mode="r", pivoting=True)[1][:p]) if p else np.zeros(0, int)
+        F = np.setdiff1d(np.arange(n), P)
+        AFF = A[F][:, F].tocsc()
+        AFF.sort_indices()
+        self.layout = BandLayout(AFF.indices, AFF.indptr, np.arange(len(F)), len(F))
+        self.AFF, self.lu = AFF, self.layout.factor(AFF.data)
+        self.n, self.p, self.F, self.P = n, p, F, P
+        if p:
+            self.G = np.linalg.solve(Bd[P].T, Bd[F].T)  # (p, nF)
+            self.U = np.hstack([self.G.T, A[F][:, P].toarray()])  # (nF, 2p)
+            W = self.lu.solve(self.U)
+            Cinv = np.block([[np.zeros((p, p)), -np.eye(p)],
+                             [-np.eye(p), -A[P][:, P].toarray()]])
+            self.S = Cinv + self.U.T @ W
+            self.Wt = W @ np.linalg.inv(self.S)  # (nF, 2p)
+            if not np.all(np.isfinite(self.Wt)):
+                raise np.linalg.LinAlgError("singular reduced matrix")
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
         b = np.ravel(b)
-        y = lu.solve(b[F] - G.T @ b[P])
-        y -= Wt @ (U.T @ y)
-        x = np.empty(n)
-        x[F], x[P] = y, -G @ y
+        if not self.p:
+            return self.lu.solve(b)
+        y = self.lu.solve(b[self.F] - self.G.T @ b[self.P])
+        y -= self.Wt @ (self.U.T @ y)
+        x = np.empty(self.n)
+        x[self.F], x[self.P] = y, -self.G @ y
         return x
 
-    return solve
+    def negative(self) -> int:
+        neg = self.layout.negative_pivots(self.AFF.data)
+        if neg < 0 or not self.p:
+            return neg
+        S = 0.5 * (self.S + self.S.T)
+        return neg + int(np.sum(np.linalg.eigvalsh(-S) < 0)) - self.p
+
+
+def _banded(H, B, sigma: float, M) -> _BandedBordered | None:
+    try:
+        return _BandedBordered(H, B, sigma, M)
+    except np.linalg.LinAlgError:
+        return None
 
 
 def _diagonal(M) -> np.ndarray | None:
@@ -235,7 +262,7 @@ def smallest_eigenvalues(H, M=None, B=None, k: int = 6, *, negative: int | None 
         The first shift.
     banded : bool
         H and M are banded in their given order: then the solves are banded ones
-        (:func:`_banded_solver`) instead of SuperLU's of the bordered matrix.
+        (:class:`_BandedBordered`) instead of SuperLU's of the bordered matrix.
 
     Returns
     -------
@@ -257,9 +284,8 @@ def smallest_eigenvalues(H, M=None, B=None, k: int = 6, *, negative: int | None 
         sps.diags(np.asarray(M, float)).tocsc() if not sps.issparse(M) else sps.csc_matrix(M))
 
     def run(shift):
-        solve = _banded_solver(H, B, shift, Mm) if banded else None
-        if solve is None:
-            solve = _solver(H, B, shift, Mm)
+        fac = _banded(H, B, shift, Mm) if banded else None
+        solve = _solver(H, B, shift, Mm) if fac is None else fac.solve
         if solve is None:
             return None
         try:
@@ -268,7 +294,7 @@ def smallest_eigenvalues(H, M=None, B=None, k: int = 6, *, negative: int | None 
             return _nearest(H, Mm, solve, k, shift, min(n, max(4 * k + 20, 40)))
 
     lam = run(sigma)
-    below = bordered_inertia(H, B, sigma, Mm) if negative is None else int(negative)
+    below = bordered_inertia(H, B, sigma, Mm, banded) if negative is None else int(negative)
     if lam is not None and below >= 0 and int(np.sum(lam < sigma)) == below:
         return lam
     # some eigenvalue below sigma was not found (or sigma is one): go below the spectrum
@@ -278,7 +304,7 @@ def smallest_eigenvalues(H, M=None, B=None, k: int = 6, *, negative: int | None 
     dist = 2.0 * scale
     for _ in range(200):
         shift = sigma - dist
-        count = bordered_inertia(H, B, shift, Mm)
+        count = bordered_inertia(H, B, shift, Mm, banded)
         if count == 0:
             lam = run(shift)
             if lam is not None:

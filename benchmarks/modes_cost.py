@@ -1,0 +1,118 @@
+"""The cost of non-axisymmetric stability against the core operation it examines.
+
+One state (Volvox, classical, k = 5, w = 0.8, n = 400 by default): ``casshell.stability``
+with modes m = 0 ... 5 (8 eigenvalues each) against one extrapolated ``casshell.solve`` at
+the same point, measured in one process, interleaved, several repetitions (the machine
+is shared: ratios within one run, medians).  With ``--old REV`` the stability of the
+git revision REV's ``casshell/azimuthal/modes.py`` (the dense route) is timed too,
+interleaved with the others, and the largest relative change of any eigenvalue and of
+``n_negative`` between the two is reported.
+
+Run:  python benchmarks/modes_cost.py [--n 400] [--repeat 5] [--old main] [--old-repeat 2]
+Writes benchmarks/results/modes_cost.json.
+"""
+import argparse
+import importlib.util
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+for _p in (Path(__file__).resolve().parents[1], Path(__file__).resolve().parent):
+    if str(_p) not in sys.path:
+        sys.path.insert(0, str(_p))
+
+import numpy as np  # noqa: E402
+
+import casshell  # noqa: E402
+from accuracy import machine_info  # noqa: E402
+
+RESULTS = Path(__file__).resolve().parent / "results"
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def old_stability(rev: str):
+    """``stability`` of revision ``rev``'s single-module implementation (imported as a
+    module of the package, so that its relative imports resolve)."""
+    src = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:casshell/azimuthal/modes.py"],
+                         capture_output=True, text=True, check=True).stdout
+    path = Path(tempfile.mkdtemp()) / "old_modes.py"
+    path.write_text(src)
+    spec = importlib.util.spec_from_file_location("casshell.azimuthal._old_modes", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod.stability
+
+
+def timed(f):
+    t = time.perf_counter()
+    out = f()
+    return time.perf_counter() - t, out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=400)
+    ap.add_argument("--k", type=float, default=5.0)
+    ap.add_argument("--w", type=float, default=0.8)
+    ap.add_argument("--model", default="classical")
+    ap.add_argument("--modes", type=int, default=5)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--old", default=None, help="git revision of the previous implementation")
+    ap.add_argument("--old-repeat", type=int, default=2)
+    ap.add_argument("--out", default=str(RESULTS / "modes_cost.json"))
+    args = ap.parse_args(argv)
+    point = dict(k=args.k, w=args.w)
+    modes = range(0, args.modes + 1)
+
+    def solve():
+        return casshell.solve("volvox", args.model, n=args.n, **point)
+
+    sol = solve()
+    st = casshell.stability(sol, modes)  # (warm: the compiled node functions loaded)
+    old = old_stability(args.old) if args.old else None
+    if old is not None:
+        st_old = old(sol, modes)
+    rows = []
+    for rep in range(args.repeat):
+        row = {"solve": timed(solve)[0], "stability": timed(lambda: casshell.stability(sol, modes))[0]}
+        if old is not None and rep < args.old_repeat:
+            row["stability_old"] = timed(lambda: old(sol, modes))[0]
+            row["solve_after_old"] = timed(solve)[0]
+        rows.append(row)
+        print(" ".join(f"{k} {v:.4f}s" for k, v in row.items()), flush=True)
+    solves = [r["solve"] for r in rows] + [r["solve_after_old"] for r in rows if "solve_after_old" in r]
+    med = {"solve": statistics.median(solves),
+           "stability": statistics.median(r["stability"] for r in rows)}
+    out = {"machine": machine_info(), "scene": "volvox", "model": args.model, "params": point,
+           "n": args.n, "modes": list(modes), "eigenvalues": 8, "repetitions": rows,
+           "median_seconds": med, "ratio_stability_to_solve": med["stability"] / med["solve"],
+           "ratios_per_repetition": [r["stability"] / r["solve"] for r in rows]}
+    print(f"median: solve {med['solve']:.4f} s, stability m = 0..{args.modes} "
+          f"{med['stability']:.4f} s, ratio {out['ratio_stability_to_solve']:.1f}")
+    if old is not None:
+        olds = [r["stability_old"] for r in rows if "stability_old" in r]
+        med["stability_old"] = statistics.median(olds)
+        out["old_revision"] = args.old
+        out["ratio_old_stability_to_solve"] = med["stability_old"] / med["solve"]
+        out["speedup"] = med["stability_old"] / med["stability"]
+        change = max(float(np.max(np.abs(a.eigenvalues - b.eigenvalues) / np.abs(a.eigenvalues)))
+                     for a, b in zip(st_old.modes, st.modes))
+        out["largest_relative_eigenvalue_change"] = change
+        out["n_negative_equal"] = all(a.n_negative == b.n_negative
+                                      for a, b in zip(st_old.modes, st.modes))
+        print(f"old: stability {med['stability_old']:.3f} s, ratio "
+              f"{out['ratio_old_stability_to_solve']:.0f}; speed-up {out['speedup']:.0f}; "
+              f"largest eigenvalue change {change:.1e}, n_negative equal {out['n_negative_equal']}")
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(out, indent=1))
+    print("wrote", args.out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
