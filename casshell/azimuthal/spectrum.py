@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sps
 
-from ..linalg.eigen import bordered_inertia, smallest_eigenvalues
+from ..linalg.eigen import smallest_eigenvalues
 from .system import ModeSystem, rigid_motions
 
 __all__ = ["ModeSpectrum", "mode_spectrum"]
@@ -81,8 +81,7 @@ def mode_spectrum(ms: ModeSystem, m: int, k: int = 8) -> ModeSpectrum:
         rigid_assembled[name] = float(np.einsum("na,nab,nb->", dq, Hl, dq)) / mq
     nf, nr = Hr.shape[0], B.shape[1]
     kk = min(max(k, 2), nf - nr - 2)
-    n_neg = bordered_inertia(Hr, B, 0.0, Mr, banded=True)
-    lam = smallest_eigenvalues(Hr, Mr, B, kk, negative=n_neg, banded=True)
+    lam, n_neg = smallest_eigenvalues(Hr, Mr, B, kk, banded=True, inertia=True)
     return ModeSpectrum(m, lam[:k], int(n_neg), rigid, rigid_assembled, float(lam[0]))
 
 

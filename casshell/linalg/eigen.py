@@ -160,23 +160,31 @@ class _BandedBordered:
 
         from .banded import BandLayout
 
-        A = bordered_matrix(H, None, sigma, M)
+        A = bordered_matrix(H, None, sigma, M).tocoo()
         n = A.shape[0]
         Bd = _border(B, n).toarray()
         p = Bd.shape[1]
         P = np.sort(sla.qr(Bd.T, mode="r", pivoting=True)[1][:p]) if p else np.zeros(0, int)
         F = np.setdiff1d(np.arange(n), P)
-        AFF = A[F][:, F].tocsc()
+        where = np.full(n, -1)  # position among F (or, as -2 - j, as the j-th pivot)
+        where[F], where[P] = np.arange(len(F)), -2 - np.arange(p)
+        r, c = where[A.row], where[A.col]
+        ff = (r >= 0) & (c >= 0)
+        AFF = sps.csc_matrix((A.data[ff], (r[ff], c[ff])), shape=(len(F),) * 2)
         AFF.sort_indices()
+        AFP, APP = np.zeros((len(F), p)), np.zeros((p, p))
+        fp, pp = (r >= 0) & (c < 0), (r < 0) & (c < 0)
+        np.add.at(AFP, (r[fp], -2 - c[fp]), A.data[fp])
+        np.add.at(APP, (-2 - r[pp], -2 - c[pp]), A.data[pp])
         self.layout = BandLayout(AFF.indices, AFF.indptr, np.arange(len(F)), len(F))
         self.AFF, self.lu = AFF, self.layout.factor(AFF.data)
         self.n, self.p, self.F, self.P = n, p, F, P
         if p:
             self.G = np.linalg.solve(Bd[P].T, Bd[F].T)  # (p, nF)
-            self.U = np.hstack([self.G.T, A[F][:, P].toarray()])  # (nF, 2p)
+            self.U = np.hstack([self.G.T, AFP])  # (nF, 2p)
             W = self.lu.solve(self.U)
             Cinv = np.block([[np.zeros((p, p)), -np.eye(p)],
-                             [-np.eye(p), -A[P][:, P].toarray()]])
+                             [-np.eye(p), -APP]])
             self.S = Cinv + self.U.T @ W
             self.Wt = W @ np.linalg.inv(self.S)  # (nF, 2p)
             if not np.all(np.isfinite(self.Wt)):
@@ -236,7 +244,7 @@ def _nearest(H, M, solve, k: int, sigma: float, ncv: int | None) -> np.ndarray:
 
 
 def smallest_eigenvalues(H, M=None, B=None, k: int = 6, *, negative: int | None = None,
-                         sigma: float = 0.0, banded: bool = False) -> np.ndarray:
+                         sigma: float = 0.0, banded: bool = False, inertia: bool = False):
     """The ``k`` smallest eigenvalues of H v = lambda M v on the null space of B^T, by
     shift-invert Lanczos on the bordered matrix (module docstring), ascending.
 
@@ -263,10 +271,14 @@ def smallest_eigenvalues(H, M=None, B=None, k: int = 6, *, negative: int | None 
     banded : bool
         H and M are banded in their given order: then the solves are banded ones
         (:class:`_BandedBordered`) instead of SuperLU's of the bordered matrix.
+    inertia : bool
+        Also return the inertia at ``sigma`` (:func:`bordered_inertia`), from the same
+        factorisation where it decides.
 
     Returns
     -------
     numpy.ndarray (k,)
+        The eigenvalues; with ``inertia``, the tuple (eigenvalues, count).
 
     Raises
     ------
@@ -283,8 +295,8 @@ def smallest_eigenvalues(H, M=None, B=None, k: int = 6, *, negative: int | None 
     Mm = sps.identity(n, format="csc") if M is None else (
         sps.diags(np.asarray(M, float)).tocsc() if not sps.issparse(M) else sps.csc_matrix(M))
 
-    def run(shift):
-        fac = _banded(H, B, shift, Mm) if banded else None
+    def run(shift, fac=None):
+        fac = (_banded(H, B, shift, Mm) if banded else None) if fac is None else fac
         solve = _solver(H, B, shift, Mm) if fac is None else fac.solve
         if solve is None:
             return None
@@ -293,10 +305,15 @@ def smallest_eigenvalues(H, M=None, B=None, k: int = 6, *, negative: int | None 
         except spla.ArpackNoConvergence:
             return _nearest(H, Mm, solve, k, shift, min(n, max(4 * k + 20, 40)))
 
-    lam = run(sigma)
-    below = bordered_inertia(H, B, sigma, Mm, banded) if negative is None else int(negative)
+    first = _banded(H, B, sigma, Mm) if banded else None
+    below = -1 if negative is None else int(negative)
+    if negative is None and first is not None:
+        below = first.negative()
+    if negative is None and below < 0:
+        below = bordered_inertia(H, B, sigma, Mm)
+    lam = run(sigma, first)
     if lam is not None and below >= 0 and int(np.sum(lam < sigma)) == below:
-        return lam
+        return (lam, below) if inertia else lam
     # some eigenvalue below sigma was not found (or sigma is one): go below the spectrum
     found = lam if lam is not None else np.zeros(0)
     scale = max(float(np.max(np.abs(found - sigma))) if found.size else 0.0,
@@ -308,6 +325,6 @@ def smallest_eigenvalues(H, M=None, B=None, k: int = 6, *, negative: int | None 
         if count == 0:
             lam = run(shift)
             if lam is not None:
-                return lam
+                return (lam, below) if inertia else lam
         dist *= 4.0
     raise ValueError("no shift below the spectrum gives a nonsingular bordered matrix")
