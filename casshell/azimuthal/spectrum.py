@@ -81,7 +81,7 @@ def mode_spectrum(ms: ModeSystem, m: int, k: int = 8) -> ModeSpectrum:
         rigid_assembled[name] = float(np.einsum("na,nab,nb->", dq, Hl, dq)) / mq
     nf, nr = Hr.shape[0], B.shape[1]
     kk = min(max(k, 2), nf - nr - 2)
-    lam, n_neg = smallest_eigenvalues(Hr, Mr, B, kk, banded=True, inertia=True)
+    lam, n_neg = smallest_eigenvalues(Hr, Mr.diagonal(), B, kk, banded=True, inertia=True)
     return ModeSpectrum(m, lam[:k], int(n_neg), rigid, rigid_assembled, float(lam[0]))
 
 

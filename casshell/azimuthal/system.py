@@ -32,24 +32,6 @@ def _second_difference(s: np.ndarray) -> np.ndarray:
     return np.stack([2 / (h1 * (h1 + h2)), -2 / (h1 * h2), 2 / (h2 * (h1 + h2))], 1)
 
 
-def _contract(G: np.ndarray, C: np.ndarray) -> np.ndarray:
-    """C^T G_n C for every node n (G: (nodes, JET, JET), C: (JET, 9) with at most a few
-    nonzeros per column), as sums of gathered entries of G."""
-    nz = [np.flatnonzero(C[:, a]) for a in range(C.shape[1])]
-    width = max(1, max(len(z) for z in nz))
-    idx = np.zeros((C.shape[1], width), dtype=int)
-    coef = np.zeros((C.shape[1], width))
-    for a, z in enumerate(nz):
-        idx[a, :len(z)], coef[a, :len(z)] = z, C[z, a]
-    out = np.zeros((G.shape[0], C.shape[1], C.shape[1]))
-    for p in range(width):
-        for q in range(width):
-            w = coef[:, p][:, None] * coef[:, q][None, :]
-            if np.any(w):
-                out += w * G[:, idx[:, p][:, None], idx[:, q][None, :]]
-    return out
-
-
 _SCATTERS: dict = {}  # (N, m) -> ModeSystem._scatter (the few most recent)
 _REDUCTIONS: dict = {}  # (N, m) -> ModeSystem.reduction
 
@@ -101,9 +83,11 @@ class ModeSystem:
         return J
 
     def jets(self):
-        """(e, g, G) at every interior node: the density, its gradient (JET, N-2) and
-        its Hessian (N-2, JET, JET) in the jet, evaluated once per state (shape,
-        intrinsic geometry and thickness) for every m."""
+        """(e, g, G, Gp) at every interior node: the density, its gradient (JET, N-2) and
+        its Hessian (N-2, JET, JET) in the jet, and that Hessian by amplitude and
+        derivative order (N-2, 81, 9) (amplitude pairs, derivative-order pairs),
+        evaluated once per state (shape, intrinsic geometry and thickness) for every
+        m."""
         key = (self.r.tobytes(), self.z.tobytes(), self.intr.tobytes(), self.t)
         if key != self._jet_key:
             from .density import node
@@ -111,18 +95,26 @@ class ModeSystem:
             e, g, H = node(self.model, self.N - 2)(self.base_jet(), *self._fixed_args())
             # (the mapped Hessians come side by side, JET x JET (N-2))
             G = np.asarray(H).reshape(JET, self.N - 2, JET).transpose(1, 0, 2)
-            self._jet_cache = (np.asarray(e).ravel(), np.asarray(g), G)
+            # G[n, j(a, d), j(b, e)] as Gp[n, (a, b), (d, e)]: amplitude a = 3 k + c of
+            # node k and component c, its phi-derivative d, jet entry j(a, d) = 9 k + 3 d + c
+            Gp = G.reshape(-1, 3, 3, 3, 3, 3, 3).transpose(0, 1, 3, 4, 6, 2, 5)
+            self._jet_cache = (np.asarray(e).ravel(), np.asarray(g), G,
+                               np.ascontiguousarray(Gp).reshape(-1, 81, 9))
             self._jet_key = key
         return self._jet_cache
 
     def _local(self, m: int):
         """The local energies, gradients (9, N-2) and Hessians (N-2, 9, 9) at every
         interior node for mode m, integrated over phi (in closed form, :func:`jet_maps`)."""
-        e, g, G = self.jets()
+        e, g, _, Gp = self.jets()
         C, S, wphi = jet_maps(m)
-        H = _contract(G, C)
+        # C^T G C + S^T G S: each amplitude enters one jet entry per derivative order
+        a = np.arange(9)
+        j = 9 * (a // 3)[:, None] + 3 * np.arange(3)[None, :] + (a % 3)[:, None]  # j(a, d)
+        Cp, Sp = C[j, a[:, None]], S[j, a[:, None]]  # (9, 3)
+        W = np.einsum("ad,be->abde", Cp, Cp) + np.einsum("ad,be->abde", Sp, Sp)
+        H = np.einsum("nkl,kl->nk", Gp, W.reshape(81, 9)).reshape(-1, 9, 9)
         if m > 0:
-            H += _contract(G, S)
             gq = np.zeros((9, self.N - 2))  # (the first variation integrates to zero)
         else:
             gq = C.T @ g
@@ -155,10 +147,11 @@ class ModeSystem:
         e, _, _ = self._local(0)
         return float(np.sum(e * self.quad[1:-1]))
 
-    def _axisymmetric(self):
+    def _axisymmetric(self, rows=None, cols=None):
         """(H, g): the Hessian and gradient of the energy in the 3N amplitudes of mode 0
         restricted to u and w (the v rows and columns zero), from the node function of
-        the jet's R and Z alone (:func:`density.axisymmetric_function`)."""
+        the jet's R and Z alone (:func:`density.axisymmetric_function`); with index
+        arrays ``rows`` and ``cols``, H[rows][:, cols] (CSC) instead."""
         from .density import AXISYMMETRIC, axisymmetric
 
         y = self.base_jet()[AXISYMMETRIC]
@@ -166,11 +159,16 @@ class ModeSystem:
         w = 2 * math.pi * self.quad[1:-1]
         idx = self._idx[:, [0, 2, 3, 5, 6, 8]]  # (N-2, 6): u, w of the three nodes
         Hl = np.asarray(H).reshape(6, self.N - 2, 6).transpose(1, 0, 2) * w[:, None, None]
-        Hs = sps.csr_matrix((Hl.ravel(), (np.repeat(idx, 6, axis=1).ravel(),
-                                          np.tile(idx, (1, 6)).ravel())), shape=(3 * self.N,) * 2)
         gg = np.zeros(3 * self.N)
         np.add.at(gg, idx.ravel(), (np.asarray(g) * w[None, :]).T.ravel())
-        return Hs, gg
+        I, J = np.repeat(idx, 6, axis=1).ravel(), np.tile(idx, (1, 6)).ravel()
+        if rows is None:
+            return sps.csr_matrix((Hl.ravel(), (I, J)), shape=(3 * self.N,) * 2), gg
+        rmap, cmap = np.full(3 * self.N, -1), np.full(3 * self.N, -1)
+        rmap[rows], cmap[cols] = np.arange(len(rows)), np.arange(len(cols))
+        r, c = rmap[I], cmap[J]
+        ok = (r >= 0) & (c >= 0)
+        return sps.csc_matrix((Hl.ravel()[ok], (r[ok], c[ok])), shape=(len(rows), len(cols))), gg
 
     def pencil(self, m: int):
         """(Hr, mr, local): mode m's Hessian on the free amplitudes (the pole conditions
@@ -282,8 +280,7 @@ class ModeSystem:
         mu = value
         last = math.inf
         for it in range(1, max_iter + 1):
-            H, g = self._axisymmetric()
-            A = H[rows][:, keep].tocsc()
+            A, g = self._axisymmetric(rows, keep)
             if free_d:  # the parameter's column: dg/dmu by central differences
                 eps = 1e-6 * max(1.0, abs(mu))
                 base = (self.intr, self.t)

@@ -158,25 +158,29 @@ class _BandedBordered:
     def __init__(self, H, B, sigma: float, M):
         import scipy.linalg as sla
 
-        from .banded import BandLayout
-
-        A = bordered_matrix(H, None, sigma, M).tocoo()
+        A = bordered_matrix(H, None, sigma, M)
         n = A.shape[0]
         Bd = _border(B, n).toarray()
         p = Bd.shape[1]
-        P = np.sort(sla.qr(Bd.T, mode="r", pivoting=True)[1][:p]) if p else np.zeros(0, int)
-        F = np.setdiff1d(np.arange(n), P)
-        where = np.full(n, -1)  # position among F (or, as -2 - j, as the j-th pivot)
-        where[F], where[P] = np.arange(len(F)), -2 - np.arange(p)
-        r, c = where[A.row], where[A.col]
-        ff = (r >= 0) & (c >= 0)
-        AFF = sps.csc_matrix((A.data[ff], (r[ff], c[ff])), shape=(len(F),) * 2)
-        AFF.sort_indices()
-        AFP, APP = np.zeros((len(F), p)), np.zeros((p, p))
-        fp, pp = (r >= 0) & (c < 0), (r < 0) & (c < 0)
-        np.add.at(AFP, (r[fp], -2 - c[fp]), A.data[fp])
-        np.add.at(APP, (-2 - r[pp], -2 - c[pp]), A.data[pp])
-        self.layout = BandLayout(AFF.indices, AFF.indptr, np.arange(len(F)), len(F))
+        if p:
+            P = np.sort(sla.qr(Bd.T, mode="r", pivoting=True)[1][:p])
+            keep = np.ones(n, bool)
+            keep[P] = False
+            F = np.flatnonzero(keep)
+            where = np.full(n, -1)  # position among F (or, as -2 - j, as the j-th pivot)
+            where[F], where[P] = np.arange(len(F)), -2 - np.arange(p)
+            Ac = A.tocoo()
+            r, c = where[Ac.row], where[Ac.col]
+            ff = (r >= 0) & (c >= 0)
+            AFF = sps.csc_matrix((Ac.data[ff], (r[ff], c[ff])), shape=(len(F),) * 2)
+            AFF.sort_indices()
+            AFP, APP = np.zeros((len(F), p)), np.zeros((p, p))
+            fp, pp = (r >= 0) & (c < 0), (r < 0) & (c < 0)
+            np.add.at(AFP, (r[fp], -2 - c[fp]), Ac.data[fp])
+            np.add.at(APP, (-2 - r[pp], -2 - c[pp]), Ac.data[pp])
+        else:
+            P, F, AFF = np.zeros(0, int), np.arange(n), A
+        self.layout = _layout(AFF)
         self.AFF, self.lu = AFF, self.layout.factor(AFF.data)
         self.n, self.p, self.F, self.P = n, p, F, P
         if p:
@@ -190,11 +194,19 @@ class _BandedBordered:
             if not np.all(np.isfinite(self.Wt)):
                 raise np.linalg.LinAlgError("singular reduced matrix")
 
+    def _band_solve(self, b: np.ndarray) -> np.ndarray:
+        from .banded import band_solve
+
+        L = self.layout  # (in the given order: no permutation)
+        return band_solve(self.lu.lu, self.lu.piv, L.N, L.kl, L.ku, b)
+
     def solve(self, b: np.ndarray) -> np.ndarray:
         b = np.ravel(b)
         if not self.p:
-            return self.lu.solve(b)
-        y = self.lu.solve(b[self.F] - self.G.T @ b[self.P])
+            return self._band_solve(b)
+        c = np.delete(b, self.P)
+        c -= self.G.T @ b[self.P]
+        y = self._band_solve(c)
         y -= self.Wt @ (self.U.T @ y)
         x = np.empty(self.n)
         x[self.F], x[self.P] = y, -self.G @ y
@@ -206,6 +218,23 @@ class _BandedBordered:
             return neg
         S = 0.5 * (self.S + self.S.T)
         return neg + int(np.sum(np.linalg.eigvalsh(-S) < 0)) - self.p
+
+
+_LAYOUTS: dict = {}  # (shape, pattern digest) -> BandLayout (the few most recent)
+
+
+def _layout(A: sps.csc_matrix):
+    """The band layout of A's pattern in its given order, made once per pattern."""
+    import hashlib
+
+    from .banded import BandLayout
+
+    key = (A.shape, hashlib.sha1(A.indptr.tobytes() + A.indices.tobytes()).hexdigest())
+    if key not in _LAYOUTS:
+        if len(_LAYOUTS) >= 32:
+            _LAYOUTS.pop(next(iter(_LAYOUTS)))
+        _LAYOUTS[key] = BandLayout(A.indices, A.indptr, np.arange(A.shape[0]), A.shape[0])
+    return _LAYOUTS[key]
 
 
 def _banded(H, B, sigma: float, M) -> _BandedBordered | None:
@@ -226,21 +255,28 @@ def _diagonal(M) -> np.ndarray | None:
     return np.asarray(C.diagonal(), float)
 
 
+TOL = 1e-10  # ARPACK's bound on the Ritz vectors' residuals relative to their Ritz values:
+#             the Ritz values of a symmetric operator are exact to its square (over the gap)
+
+
 def _nearest(H, M, solve, k: int, sigma: float, ncv: int | None) -> np.ndarray:
     """The k eigenvalues nearest sigma by Lanczos on the shift-inverted operator: for a
     diagonal M in the standard form D^1/2 K(sigma)^-1 D^1/2 (its eigenvalues
-    1 / (lambda - sigma)), else in ARPACK's generalised shift-invert mode."""
+    1 / (lambda - sigma)), else in ARPACK's generalised shift-invert mode; from a fixed
+    starting vector (reproducible results)."""
     n = H.shape[0]
-    d = _diagonal(M)
+    v0 = np.random.default_rng(0).standard_normal(n)
+    d = _diagonal(M)  # (M: a sparse matrix or a diagonal as an array)
     if d is not None:
         sq = np.sqrt(d)
         op = spla.LinearOperator((n, n), matvec=lambda y: sq * solve(sq * np.ravel(y)),
                                  dtype=float)
-        theta = spla.eigsh(op, k, which="LM", ncv=ncv, return_eigenvectors=False)
+        theta = spla.eigsh(op, k, which="LM", ncv=ncv, tol=TOL, v0=v0,
+                           return_eigenvectors=False)
         return np.sort(sigma + 1.0 / theta)
     op = spla.LinearOperator((n, n), matvec=solve, dtype=float)
     return np.sort(spla.eigsh(H, k, sps.csc_matrix(M), sigma=sigma, which="LM", OPinv=op,
-                              ncv=ncv, return_eigenvectors=False))
+                              ncv=ncv, tol=TOL, v0=v0, return_eigenvectors=False))
 
 
 def smallest_eigenvalues(H, M=None, B=None, k: int = 6, *, negative: int | None = None,
@@ -292,8 +328,7 @@ def smallest_eigenvalues(H, M=None, B=None, k: int = 6, *, negative: int | None 
     p = _border(B, n).shape[1]
     if not 1 <= k < n - p:
         raise ValueError(f"k = {k} eigenvalues of a pencil of size {n} with {p} constraints")
-    Mm = sps.identity(n, format="csc") if M is None else (
-        sps.diags(np.asarray(M, float)).tocsc() if not sps.issparse(M) else sps.csc_matrix(M))
+    Mm = np.ones(n) if M is None else (M if sps.issparse(M) else np.asarray(M, float))
 
     def run(shift, fac=None):
         fac = (_banded(H, B, shift, Mm) if banded else None) if fac is None else fac
@@ -318,6 +353,7 @@ def smallest_eigenvalues(H, M=None, B=None, k: int = 6, *, negative: int | None 
     found = lam if lam is not None else np.zeros(0)
     scale = max(float(np.max(np.abs(found - sigma))) if found.size else 0.0,
                 1e-8 * float(abs(H).sum()) / max(float(abs(Mm).sum()), 1e-300), 1e-300)
+    #         (a relative floor: H's entries over M's)
     dist = 2.0 * scale
     for _ in range(200):
         shift = sigma - dist
