@@ -22,7 +22,7 @@ def _complement(H, M, B):
     return sla.eigh(Z.T @ H @ Z, Z.T @ M @ Z, eigvals_only=True)
 
 
-def _case(seed, n=60, p=2, rigid=False, shift=0.0):
+def _case(seed, n=60, p=2, rigid=False, shift=0.0, low=-0.5):
     """(H, M diagonal, B): a random banded H; with ``rigid`` H = D^T K D with D the
     second difference and K a random diagonal of either sign (banded, indefinite, its
     null space exactly R = (1, x) for integer x), and B = M R, as for a shell's rigid
@@ -31,7 +31,7 @@ def _case(seed, n=60, p=2, rigid=False, shift=0.0):
     mass = rng.uniform(0.5, 2.0, n)
     if rigid:
         D = np.diff(np.eye(n), 2, axis=0)
-        H = D.T @ np.diag(rng.uniform(-0.5, 2.0, n - 2) + shift) @ D
+        H = D.T @ np.diag(rng.uniform(low, 2.0, n - 2) + shift) @ D
         R = np.stack([np.ones(n), np.arange(n, dtype=float)][:p], 1)
         return H, mass, mass[:, None] * R
     H = _banded(rng, n, 4, shift)
@@ -115,3 +115,16 @@ def test_the_banded_inertia_decides_where_its_pivots_do():
     lam = _complement(H, np.diag(mass), B)
     fac = _banded(sps.csc_matrix(H), B, 0.2, mass)
     assert fac is not None and fac.negative() == int(np.sum(lam < 0.2))
+
+
+@pytest.mark.parametrize("banded", [False, True])
+def test_a_positive_semidefinite_pencil_with_its_null_space_bordered(banded):
+    """H = D^T K D with K > 0: positive definite on the complement of its null space
+    (the banded route's Cholesky factorisation), no negative eigenvalue."""
+    for seed in range(3):
+        H, mass, B = _case(seed, p=2, rigid=True, low=0.5)
+        lam = _complement(H, np.diag(mass), B)
+        assert lam[0] > 0
+        got, neg = smallest_eigenvalues(sps.csc_matrix(H), mass, B, 5, banded=banded,
+                                        inertia=True)
+        assert neg == 0 and np.allclose(got, lam[:5], rtol=1e-9), (got, lam[:5])

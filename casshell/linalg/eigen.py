@@ -146,12 +146,14 @@ class _BandedBordered:
     Z^T A Z = A_FF + U C U^T, U = [G^T, A_FP], C = [[A_PP, -I], [-I, 0]]: a rank-2p change
     of the banded A_FF (nonsingular where the pivots fix the directions left out).
 
-    * ``solve``: (K^-1 [b; 0])[:n] = Z (Z^T A Z)^-1 Z^T b by one banded LU of A_FF
-      (:class:`casshell.linalg.banded.BandLayout`) and the Woodbury formula.
+    * ``solve``: (K^-1 [b; 0])[:n] = Z (Z^T A Z)^-1 Z^T b by one banded factorisation
+      of A_FF (LAPACK's Cholesky where it is positive definite, else the LU of
+      :class:`casshell.linalg.banded.BandLayout`) and the Woodbury formula.
     * ``negative``: the inertia of Z^T A Z by Haynsworth's formula on
       [[A_FF, U], [U^T, -C^-1]]: neig(A_FF) + neig(-S) - p with S = C^-1 + U^T A_FF^-1 U
-      (2p x 2p; -C^-1 = [[0, I], [I, A_PP]] has p negative eigenvalues), neig(A_FF) from
-      the banded LDL^T without pivoting (-1 if a pivot is too small to decide).
+      (2p x 2p; -C^-1 = [[0, I], [I, A_PP]] has p negative eigenvalues), neig(A_FF) zero
+      where the Cholesky factorisation exists, else from the banded LDL^T without
+      pivoting (-1 if a pivot is too small to decide).
 
     Raises LinAlgError if A_FF is singular."""
 
@@ -181,12 +183,14 @@ class _BandedBordered:
         else:
             P, F, AFF = np.zeros(0, int), np.arange(n), A
         self.layout = _layout(AFF)
-        self.AFF, self.lu = AFF, self.layout.factor(AFF.data)
+        self.AFF, self.chol, self.lu = AFF, self._cholesky(AFF), None
+        if self.chol is None:  # indefinite: LU with partial pivoting
+            self.lu = self.layout.factor(AFF.data)
         self.n, self.p, self.F, self.P = n, p, F, P
         if p:
             self.G = np.linalg.solve(Bd[P].T, Bd[F].T)  # (p, nF)
             self.U = np.hstack([self.G.T, AFP])  # (nF, 2p)
-            W = self.lu.solve(self.U)
+            W = self._band_solve(self.U)
             Cinv = np.block([[np.zeros((p, p)), -np.eye(p)],
                              [-np.eye(p), -APP]])
             self.S = Cinv + self.U.T @ W
@@ -194,9 +198,26 @@ class _BandedBordered:
             if not np.all(np.isfinite(self.Wt)):
                 raise np.linalg.LinAlgError("singular reduced matrix")
 
+    def _cholesky(self, A: sps.csc_matrix):
+        """LAPACK's banded Cholesky factor of A (upper band storage), None unless A is
+        positive definite."""
+        from scipy.linalg import lapack
+
+        kd = self.layout.kl
+        C = A.tocoo()
+        up = C.row <= C.col
+        ab = np.zeros((kd + 1, A.shape[0]))
+        ab[kd + C.row[up] - C.col[up], C.col[up]] = C.data[up]
+        c, info = lapack.dpbtrf(ab, lower=0)
+        return c if info == 0 and np.all(np.isfinite(c)) else None
+
     def _band_solve(self, b: np.ndarray) -> np.ndarray:
+        from scipy.linalg import lapack
+
         from .banded import band_solve
 
+        if self.chol is not None:
+            return lapack.dpbtrs(self.chol, b, lower=0)[0]
         L = self.layout  # (in the given order: no permutation)
         return band_solve(self.lu.lu, self.lu.piv, L.N, L.kl, L.ku, b)
 
@@ -213,7 +234,7 @@ class _BandedBordered:
         return x
 
     def negative(self) -> int:
-        neg = self.layout.negative_pivots(self.AFF.data)
+        neg = 0 if self.chol is not None else self.layout.negative_pivots(self.AFF.data)
         if neg < 0 or not self.p:
             return neg
         S = 0.5 * (self.S + self.S.T)
