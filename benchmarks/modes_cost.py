@@ -3,7 +3,8 @@
 One state (Volvox, classical, k = 5, w = 0.8, n = 400 by default): ``casshell.stability``
 with modes m = 0 ... 5 (8 eigenvalues each) against one extrapolated ``casshell.solve`` at
 the same point, measured in one process, interleaved, several repetitions (the machine
-is shared: ratios within one run, medians).  With ``--old REV`` the stability of the
+is shared: ratios within one run, medians, of wall time and of the process's CPU time,
+which contention inflates less).  With ``--old REV`` the stability of the
 git revision REV's ``casshell/azimuthal/modes.py`` (the dense route) is timed too,
 interleaved with the others, and the largest relative change of any eigenvalue and of
 ``n_negative`` between the two is reported.
@@ -49,9 +50,10 @@ def old_stability(rev: str):
 
 
 def timed(f):
-    t = time.perf_counter()
+    """(wall seconds, CPU seconds of this process, result)."""
+    t, c = time.perf_counter(), time.process_time()
     out = f()
-    return time.perf_counter() - t, out
+    return time.perf_counter() - t, time.process_time() - c, out
 
 
 def main(argv=None) -> int:
@@ -79,34 +81,45 @@ def main(argv=None) -> int:
         st_old = old(sol, modes)
     rows = []
     for rep in range(args.repeat):
-        row = {"solve": timed(solve)[0], "stability": timed(lambda: casshell.stability(sol, modes))[0]}
+        row = {}
+        for name, f in (("solve", solve), ("stability", lambda: casshell.stability(sol, modes))):
+            row[name], row[name + "_cpu"], _ = timed(f)
         if old is not None and rep < args.old_repeat:
-            row["stability_old"] = timed(lambda: old(sol, modes))[0]
-            row["solve_after_old"] = timed(solve)[0]
+            row["stability_old"], row["stability_old_cpu"], _ = timed(lambda: old(sol, modes))
         rows.append(row)
-        print(" ".join(f"{k} {v:.4f}s" for k, v in row.items()), flush=True)
-    solves = [r["solve"] for r in rows] + [r["solve_after_old"] for r in rows if "solve_after_old" in r]
-    med = {"solve": statistics.median(solves),
-           "stability": statistics.median(r["stability"] for r in rows)}
+        print(" ".join(f"{k} {v:.4f}s" for k, v in row.items() if not k.endswith("_cpu")),
+              flush=True)
+    med = {k: statistics.median(r[k] for r in rows)
+           for k in ("solve", "stability", "solve_cpu", "stability_cpu")}
     out = {"machine": machine_info(), "scene": "volvox", "model": args.model, "params": point,
            "n": args.n, "modes": list(modes), "eigenvalues": 8, "repetitions": rows,
            "median_seconds": med, "ratio_stability_to_solve": med["stability"] / med["solve"],
+           "ratio_cpu_stability_to_solve": med["stability_cpu"] / med["solve_cpu"],
+           "ratio_of_minima": min(r["stability"] for r in rows) / min(r["solve"] for r in rows),
            "ratios_per_repetition": [r["stability"] / r["solve"] for r in rows]}
     print(f"median: solve {med['solve']:.4f} s, stability m = 0..{args.modes} "
-          f"{med['stability']:.4f} s, ratio {out['ratio_stability_to_solve']:.1f}")
+          f"{med['stability']:.4f} s, ratio {out['ratio_stability_to_solve']:.1f} (wall); "
+          f"CPU {med['solve_cpu']:.4f} s and {med['stability_cpu']:.4f} s, ratio "
+          f"{out['ratio_cpu_stability_to_solve']:.1f}; ratio of the minima "
+          f"{out['ratio_of_minima']:.1f}")
     if old is not None:
-        olds = [r["stability_old"] for r in rows if "stability_old" in r]
-        med["stability_old"] = statistics.median(olds)
+        olds = [r for r in rows if "stability_old" in r]
+        med["stability_old"] = statistics.median(r["stability_old"] for r in olds)
+        med["stability_old_cpu"] = statistics.median(r["stability_old_cpu"] for r in olds)
         out["old_revision"] = args.old
         out["ratio_old_stability_to_solve"] = med["stability_old"] / med["solve"]
+        out["ratio_cpu_old_stability_to_solve"] = med["stability_old_cpu"] / med["solve_cpu"]
         out["speedup"] = med["stability_old"] / med["stability"]
+        out["speedup_cpu"] = med["stability_old_cpu"] / med["stability_cpu"]
         change = max(float(np.max(np.abs(a.eigenvalues - b.eigenvalues) / np.abs(a.eigenvalues)))
                      for a, b in zip(st_old.modes, st.modes))
         out["largest_relative_eigenvalue_change"] = change
         out["n_negative_equal"] = all(a.n_negative == b.n_negative
                                       for a, b in zip(st_old.modes, st.modes))
-        print(f"old: stability {med['stability_old']:.3f} s, ratio "
-              f"{out['ratio_old_stability_to_solve']:.0f}; speed-up {out['speedup']:.0f}; "
+        print(f"old: stability {med['stability_old']:.3f} s (CPU {med['stability_old_cpu']:.3f} s), "
+              f"ratio {out['ratio_old_stability_to_solve']:.0f} (CPU "
+              f"{out['ratio_cpu_old_stability_to_solve']:.0f}); speed-up {out['speedup']:.0f} "
+              f"(CPU {out['speedup_cpu']:.0f}); "
               f"largest eigenvalue change {change:.1e}, n_negative equal {out['n_negative_equal']}")
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(out, indent=1))

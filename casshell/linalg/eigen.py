@@ -187,6 +187,8 @@ class _BandedBordered:
         if self.chol is None:  # indefinite: LU with partial pivoting
             self.lu = self.layout.factor(AFF.data)
         self.n, self.p, self.F, self.P = n, p, F, P
+        ends = np.concatenate([[-1], P, [n]])  # F as runs between the pivots
+        self.segments = [(int(a) + 1, int(b)) for a, b in zip(ends[:-1], ends[1:]) if b > a + 1]
         if p:
             self.G = np.linalg.solve(Bd[P].T, Bd[F].T)  # (p, nF)
             self.U = np.hstack([self.G.T, AFP])  # (nF, 2p)
@@ -225,12 +227,17 @@ class _BandedBordered:
         b = np.ravel(b)
         if not self.p:
             return self._band_solve(b)
-        c = np.delete(b, self.P)
-        c -= self.G.T @ b[self.P]
+        bP = b[self.P]
+        c = np.concatenate([b[lo:hi] for lo, hi in self.segments])  # b[F]
+        c -= self.G.T @ bP
         y = self._band_solve(c)
         y -= self.Wt @ (self.U.T @ y)
         x = np.empty(self.n)
-        x[self.F], x[self.P] = y, -self.G @ y
+        at = 0
+        for lo, hi in self.segments:  # x[F] = y
+            x[lo:hi] = y[at:at + hi - lo]
+            at += hi - lo
+        x[self.P] = -self.G @ y
         return x
 
     def negative(self) -> int:
