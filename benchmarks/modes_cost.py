@@ -9,7 +9,11 @@ git revision REV's ``casshell/azimuthal/modes.py`` (the dense route) is timed to
 interleaved with the others, and the largest relative change of any eigenvalue and of
 ``n_negative`` between the two is reported.
 
+With ``--branch-every E`` (and ``--old``) also ``stability_along`` on the classical w = 0.9
+branch (n = 200) at every E-th point by both, and the largest change of any result.
+
 Run:  python benchmarks/modes_cost.py [--n 400] [--repeat 5] [--old main] [--old-repeat 2]
+                                      [--branch-every 5]
 Writes benchmarks/results/modes_cost.json.
 """
 import argparse
@@ -49,6 +53,38 @@ def old_stability(rev: str):
     return mod.stability
 
 
+def old_module(rev: str):
+    """Revision ``rev``'s single-module implementation (see :func:`old_stability`)."""
+    old_stability(rev)
+    return sys.modules["casshell.azimuthal._old_modes"]
+
+
+def branch_change(rev: str, w: float, n: int, every: int, modes) -> dict:
+    """``stability_along`` on the classical Volvox branch from k = 0 (width w, n
+    intervals), every ``every``-th point, by revision ``rev`` and by this code: the
+    largest change of any mode's smallest eigenvalue (absolute and relative) and of
+    n_negative, and the first instability of each."""
+    br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=n, w=w, levels=1,
+                        contact=False, progress=False)
+    t_old, old = timed(lambda: old_module(rev).stability_along(br, modes, every=every,
+                                                               progress=False))[::2]
+    t_new, new = timed(lambda: casshell.stability_along(br, modes, every=every,
+                                                        progress=False))[::2]
+    rel = ab = 0.0
+    neg = 0
+    for a, b in zip(old.points, new.points):
+        if a["lowest"] is None or b["lowest"] is None:
+            continue
+        for m in a["lowest"]:
+            d = abs(a["lowest"][m] - b["lowest"][m])
+            ab, rel = max(ab, d), max(rel, d / abs(a["lowest"][m]))
+            neg += a["negative"][m] != b["negative"][m]
+    return {"w": w, "n": n, "every": every, "points": len(new.points),
+            "largest_absolute_change": ab, "largest_relative_change": rel,
+            "n_negative_differences": neg, "first_old": old.first, "first_new": new.first,
+            "seconds_old": t_old, "seconds_new": t_new}
+
+
 def timed(f):
     """(wall seconds, CPU seconds of this process, result)."""
     t, c = time.perf_counter(), time.process_time()
@@ -66,6 +102,9 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--old", default=None, help="git revision of the previous implementation")
     ap.add_argument("--old-repeat", type=int, default=2)
+    ap.add_argument("--branch-every", type=int, default=0,
+                    help="with --old: also compare stability_along on the classical w = 0.9 "
+                         "branch (n = 200) at every this-many points")
     ap.add_argument("--out", default=str(RESULTS / "modes_cost.json"))
     args = ap.parse_args(argv)
     point = dict(k=args.k, w=args.w)
@@ -116,11 +155,19 @@ def main(argv=None) -> int:
         out["largest_relative_eigenvalue_change"] = change
         out["n_negative_equal"] = all(a.n_negative == b.n_negative
                                       for a, b in zip(st_old.modes, st.modes))
-        print(f"old: stability {med['stability_old']:.3f} s (CPU {med['stability_old_cpu']:.3f} s), "
+        print(f"old: stability {med['stability_old']:.3f} s "
+              f"(CPU {med['stability_old_cpu']:.3f} s), "
               f"ratio {out['ratio_old_stability_to_solve']:.0f} (CPU "
               f"{out['ratio_cpu_old_stability_to_solve']:.0f}); speed-up {out['speedup']:.0f} "
               f"(CPU {out['speedup_cpu']:.0f}); "
               f"largest eigenvalue change {change:.1e}, n_negative equal {out['n_negative_equal']}")
+    if old is not None and args.branch_every:
+        out["branch"] = branch_change(args.old, 0.9, 200, args.branch_every, modes)
+        b = out["branch"]
+        print(f"branch w = 0.9, n = 200, {b['points']} points: largest change of a smallest "
+              f"eigenvalue {b['largest_absolute_change']:.1e} ({b['largest_relative_change']:.1e} "
+              f"relative), n_negative differences {b['n_negative_differences']}; "
+              f"{b['seconds_old']:.0f} s -> {b['seconds_new']:.1f} s")
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(out, indent=1))
     print("wrote", args.out)

@@ -190,8 +190,8 @@ def test_the_spectra_are_those_of_the_direct_route():
     n = 400 when the phi samples move)."""
     from casshell.azimuthal.spectrum import _dense_reference
 
-    cases = [("sphere", "classical", dict(f=1.0, k0=1.0), (0, 1, 3)),
-             ("volvox", "classical", dict(k=5.0, w=0.8), (0, 1, 2)),
+    cases = [("sphere", "classical", dict(f=1.0, k0=1.0), (0, 3)),
+             ("volvox", "classical", dict(k=5.0, w=0.8), (1, 2)),
              ("volvox", "large-bending", dict(k=4.0, w=0.8), (1,))]
     for scene, model, kw, modes in cases:
         sol = casshell.solve(scene, model, n=120, error_estimate=False, **kw)

@@ -12,4 +12,4 @@ from .system import MOVE_LIMIT, SHAPE_LIMIT, ModeSystem, rigid_motions, system_o
 
 __all__ = ["stability", "stability_along", "Stability", "BranchStability", "ModeSpectrum",
            "ModeSystem", "mode_spectrum", "rigid_motions", "system_of", "max_mode",
-           "MODES_PER_INTERVAL", "SHAPE_LIMIT", "MOVE_LIMIT", "_first_unstable"]
+           "MODES_PER_INTERVAL", "SHAPE_LIMIT", "MOVE_LIMIT"]

@@ -20,6 +20,11 @@ which is as sparse as H when p is small.
   Z^T x, whose eigenvalues are 1 / (lambda - sigma) on the complement and 0 on the
   directions left out.  The k eigenvalues nearest the shift are the k smallest when no
   eigenvalue lies below it, which the inertia decides.
+* Banded pencils (``banded=True``, a shell's meridional ordering): the constraint
+  eliminates p pivot unknowns, and one banded factorisation of the rest serves both the
+  solves (the Woodbury formula for the rank-2p remainder) and the inertia (Haynsworth's
+  formula), instead of a sparse factorisation of the bordered matrix
+  (:class:`_BandedBordered`).
 """
 from __future__ import annotations
 
@@ -35,8 +40,9 @@ __all__ = ["bordered_matrix", "bordered_inertia", "smallest_eigenvalues"]
 def _border(B, n: int) -> sps.csc_matrix:
     if B is None:
         return sps.csc_matrix((n, 0))
-    B = sps.csc_matrix(B) if sps.issparse(B) else sps.csc_matrix(np.asarray(B, float).reshape(n, -1))
-    return B
+    if sps.issparse(B):
+        return sps.csc_matrix(B)
+    return sps.csc_matrix(np.asarray(B, float).reshape(n, -1))
 
 
 def bordered_matrix(H, B=None, sigma: float = 0.0, M=None) -> sps.csc_matrix:
