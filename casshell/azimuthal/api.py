@@ -4,12 +4,14 @@ azimuthal modes m = 0, 1, 2, ...
 An axisymmetric equilibrium X0(s, phi) = (r(s) cos phi, r(s) sin phi, z(s)) is perturbed
 by displacements u(s) cos(m phi) (radial), v(s) sin(m phi) (azimuthal) and w(s) cos(m phi)
 (axial); for m = 0 the three fields do not depend on phi (v: torsion).  The Hessian of
-the general (non-axisymmetric) energy in the nodal amplitudes is formed exactly by
-CasADi, node by node, and integrated exactly in phi (the trapezoidal rule on 2m + 4
-points integrates the trigonometric polynomials of degree 2m of a second variation
-exactly).  For m >= 1 the other parity (u sin, v cos, w sin) has the same spectrum.
+the general (non-axisymmetric) energy is formed exactly by CasADi, node by node, in the
+node's jet once per state for every m, and integrated exactly in phi in closed form
+(:mod:`casshell.azimuthal.density`).  For m >= 1 the other parity (u sin, v cos, w sin)
+has the same spectrum.  The spectra come from :mod:`casshell.azimuthal.spectrum` (no
+dense eigensolver), the discretisation from :mod:`casshell.azimuthal.system`.
 
-The energy (docs/model.md, section 7e) is the classical one in tensorial form,
+The energy is the model's own (:meth:`casshell.EnergyModel.general_density`; docs/model.md,
+section 7e); the classical one is, in tensorial form,
 t [tr E^2 + (tr E)^2] + t^3/12 [tr K^2 + (tr K)^2] per unit undeformed area, with the
 strains written so that they reduce exactly to casshell's axisymmetric strains: in the
 frame orthonormal for the intrinsic metric abar = diag(f0s^2, f0phi^2 r^2),
@@ -136,7 +138,9 @@ def stability(equilibrium, modes=range(0, 4), *, index: int = -1, n: int | None 
     smallest eigenvalues per m in the L2 metric, their number of negative ones and the
     rigid motions' Rayleigh quotients.  ``equilibrium``: a :class:`casshell.Solution`
     or a :class:`casshell.Branch` (its point ``index``, with states), contact-free, of
-    a closed shell; ``n``: intervals of the modes' mesh (default the equilibrium's)."""
+    a closed shell; ``n``: intervals of the modes' mesh (default the equilibrium's);
+    ``modes`` at most :func:`max_mode` (n / 2), ``eigenvalues`` fewer than the free
+    amplitudes."""
     from ..continuation.branch import Branch
     from ..discrete.boxscheme import get_discretisation
     from ..errors import InputError

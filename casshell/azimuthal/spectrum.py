@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sps
+import scipy.sparse.linalg as spla
 
 from ..linalg.eigen import smallest_eigenvalues
 from .system import ModeSystem, rigid_motions
@@ -81,7 +82,13 @@ def mode_spectrum(ms: ModeSystem, m: int, k: int = 8) -> ModeSpectrum:
         rigid_assembled[name] = float(np.einsum("na,nab,nb->", dq, Hl, dq)) / mq
     nf, nr = Hr.shape[0], B.shape[1]
     kk = min(max(k, 2), nf - nr - 2)
-    lam, n_neg = smallest_eigenvalues(Hr, Mr.diagonal(), B, kk, banded=True, inertia=True)
+    try:
+        lam, n_neg = smallest_eigenvalues(Hr, Mr.diagonal(), B, kk, banded=True, inertia=True)
+    except (spla.ArpackError, ValueError) as exc:
+        from ..errors import SolverError
+
+        raise SolverError(f"mode m = {m}: its smallest eigenvalues were not found "
+                          f"({' '.join(str(exc).split())[:200]})") from None
     return ModeSpectrum(m, lam[:k], int(n_neg), rigid, rigid_assembled, float(lam[0]))
 
 
