@@ -144,7 +144,7 @@ class ModeSystem:
         return float(np.sum(total * self.quad[1:-1]) * 2 * math.pi / nphi)
 
     def energy(self) -> float:
-        e, _, _ = self._local(0)
+        e = self.jets()[0] * 2 * math.pi
         return float(np.sum(e * self.quad[1:-1]))
 
     def _axisymmetric(self, rows=None, cols=None):

@@ -37,6 +37,12 @@ from .inertia import Inertia
 __all__ = ["bordered_matrix", "bordered_inertia", "smallest_eigenvalues"]
 
 
+def _dense_border(B, n: int) -> np.ndarray:
+    if B is None:
+        return np.zeros((n, 0))
+    return B.toarray() if sps.issparse(B) else np.asarray(B, float).reshape(n, -1)
+
+
 def _border(B, n: int) -> sps.csc_matrix:
     if B is None:
         return sps.csc_matrix((n, 0))
@@ -168,7 +174,7 @@ class _BandedBordered:
 
         A = bordered_matrix(H, None, sigma, M)
         n = A.shape[0]
-        Bd = _border(B, n).toarray()
+        Bd = _dense_border(B, n)
         p = Bd.shape[1]
         if p:
             P = np.sort(sla.qr(Bd.T, mode="r", pivoting=True)[1][:p])
@@ -188,7 +194,7 @@ class _BandedBordered:
             np.add.at(APP, (-2 - r[pp], -2 - c[pp]), Ac.data[pp])
         else:
             P, F, AFF = np.zeros(0, int), np.arange(n), A
-        self.layout = _layout(AFF)
+        self.layout, self.upper = _layout(AFF)
         self.AFF, self.chol, self.lu = AFF, self._cholesky(AFF), None
         if self.chol is None:  # indefinite: LU with partial pivoting
             self.lu = self.layout.factor(AFF.data)
@@ -211,11 +217,9 @@ class _BandedBordered:
         positive definite."""
         from scipy.linalg import lapack
 
-        kd = self.layout.kl
-        C = A.tocoo()
-        up = C.row <= C.col
+        kd, where = self.layout.kl, self.upper
         ab = np.zeros((kd + 1, A.shape[0]))
-        ab[kd + C.row[up] - C.col[up], C.col[up]] = C.data[up]
+        ab.ravel()[where[1]] = A.data[where[0]]
         c, info = lapack.dpbtrf(ab, lower=0)
         return c if info == 0 and np.all(np.isfinite(c)) else None
 
@@ -254,11 +258,13 @@ class _BandedBordered:
         return neg + int(np.sum(np.linalg.eigvalsh(-S) < 0)) - self.p
 
 
-_LAYOUTS: dict = {}  # (shape, pattern digest) -> BandLayout (the few most recent)
+_LAYOUTS: dict = {}  # (shape, pattern digest) -> _layout's (the few most recent)
 
 
 def _layout(A: sps.csc_matrix):
-    """The band layout of A's pattern in its given order, made once per pattern."""
+    """(layout, upper): the band layout of A's pattern in its given order and where its
+    upper triangle goes in LAPACK's upper band storage (kl + 1, n), made once per
+    pattern."""
     import hashlib
 
     from .banded import BandLayout
@@ -267,7 +273,11 @@ def _layout(A: sps.csc_matrix):
     if key not in _LAYOUTS:
         if len(_LAYOUTS) >= 32:
             _LAYOUTS.pop(next(iter(_LAYOUTS)))
-        _LAYOUTS[key] = BandLayout(A.indices, A.indptr, np.arange(A.shape[0]), A.shape[0])
+        layout = BandLayout(A.indices, A.indptr, np.arange(A.shape[0]), A.shape[0])
+        n, kd = A.shape[0], layout.kl
+        cols = np.repeat(np.arange(n), np.diff(A.indptr))
+        up = A.indices <= cols
+        _LAYOUTS[key] = (layout, (up, (kd + A.indices[up] - cols[up]) * n + cols[up]))
     return _LAYOUTS[key]
 
 
@@ -359,7 +369,7 @@ def smallest_eigenvalues(H, M=None, B=None, k: int = 6, *, negative: int | None 
     """
     H = sps.csc_matrix(H)
     n = H.shape[0]
-    p = _border(B, n).shape[1]
+    p = _dense_border(B, n).shape[1] if not sps.issparse(B) else B.shape[1]
     if not 1 <= k < n - p:
         raise ValueError(f"k = {k} eigenvalues of a pencil of size {n} with {p} constraints")
     Mm = np.ones(n) if M is None else (M if sps.issparse(M) else np.asarray(M, float))
