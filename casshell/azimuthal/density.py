@@ -193,10 +193,10 @@ def _mapped(kind: str, model, size: int):
             build = {"node": node_function, "form": form_function,
                      "axisymmetric": axisymmetric_function}[kind]
             name = "".join(ch if ch.isalnum() else "_" for ch in model.name)
-            expr = ("expression", model.name, id(model))  # (built once for the three)
-            if expr not in _FUNCTIONS:
-                _FUNCTIONS[expr] = jet_expression(general_density(model))
-            _FUNCTIONS[base] = compiled(build(None, name, _FUNCTIONS[expr]))
+            expr = ("expression", model.name, id(model))  # (built once for the three;
+            if expr not in _FUNCTIONS:  # the model kept with it, so that its id stays its)
+                _FUNCTIONS[expr] = (model, jet_expression(general_density(model)))
+            _FUNCTIONS[base] = compiled(build(None, name, _FUNCTIONS[expr][1]))
         _FUNCTIONS[key] = BufferedFunction(_FUNCTIONS[base].map(size))
     return _FUNCTIONS[key]
 

@@ -110,8 +110,8 @@ def _dense_reference(ms: ModeSystem, m: int, k: int = 8) -> tuple[np.ndarray, in
 
     key = (ms.model.name, id(ms.model))
     if key not in _REFERENCES:
-        _REFERENCES[key] = reference_node_function(general_density(ms.model), "reference")
-    f = _REFERENCES[key].map(ms.N - 2)
+        _REFERENCES[key] = (ms.model, reference_node_function(general_density(ms.model), "ref"))
+    f = _REFERENCES[key][1].map(ms.N - 2)
     i = np.arange(1, ms.N - 1)
     base = np.stack([ms.r[i - 1], ms.z[i - 1], ms.r[i], ms.z[i], ms.r[i + 1], ms.z[i + 1]], 0)
     nphi = 2 * m + 4
