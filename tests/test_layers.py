@@ -16,26 +16,12 @@ PACKAGE = ROOT / "casshell"
 
 # Known exceptions, each to be removed when its module is next edited: these modules are
 # being changed on other branches at the time of writing.  (source, target): why.
-ALLOWED_EDGES = {
-    # the progress protocol moved to casshell.progress; casshell.app.progress re-exports it
-    ("casshell.azimuthal.modes", "casshell.app.progress"): "import casshell.progress instead",
-}
+ALLOWED_EDGES: dict = {}
 
 # Imports inside functions of casshell modules outside the app layer, in modules being
 # changed on other branches (source, target): to be moved to the top of their modules
 # (none of them is needed for a cycle any more, but for contacttrace -> trace above).
-ALLOWED_NESTED = {
-    # casshell.azimuthal.modes
-    ("casshell.azimuthal.modes", "casshell.app.progress"),
-    ("casshell.azimuthal.modes", "casshell.continuation.branch"),
-    ("casshell.azimuthal.modes", "casshell.discrete.boxscheme"),
-    ("casshell.azimuthal.modes", "casshell.discrete.mesh"),
-    ("casshell.azimuthal.modes", "casshell.errors"),
-    ("casshell.azimuthal.modes", "casshell.jit"),
-    ("casshell.azimuthal.modes", "casshell.linalg.inertia"),
-    ("casshell.azimuthal.modes", "casshell.results"),
-    ("casshell.azimuthal.modes", "casshell.solvers.cascade"),
-}
+ALLOWED_NESTED: set = set()
 
 
 def _modules() -> dict[str, tuple[Path, bool]]:

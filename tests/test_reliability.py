@@ -602,7 +602,7 @@ def test_import_casshell_is_light():
 def test_progress_says_interrupted_not_done(capsys, monkeypatch):
     import io
 
-    from casshell.app.progress import Progress
+    from casshell.progress import Progress
     from casshell.continuation.core import Continuer
 
     for exc, word in ((KeyboardInterrupt, "interrupted"), (RuntimeError, "stopped")):

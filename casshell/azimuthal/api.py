@@ -41,6 +41,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..continuation.branch import Branch
+from ..discrete.boxscheme import get_discretisation
+from ..errors import InputError, SolverError
+from ..progress import Progress
+from ..results import Solution, versions
+from ..solvers.cascade import check_n
 from .density import general_density
 from .spectrum import ModeSpectrum, mode_spectrum
 from .system import MOVE_LIMIT, ModeSystem, system_of
@@ -106,7 +112,6 @@ def _modes_of(modes, n: int) -> list[int]:
     beyond :func:`max_mode` of the modes' mesh of n intervals)."""
     import itertools
 
-    from ..errors import InputError
 
     limit = max_mode(n)
     if isinstance(modes, range):  # (a huge range is judged by its ends, not listed)
@@ -141,10 +146,6 @@ def stability(equilibrium, modes=range(0, 4), *, index: int = -1, n: int | None 
     a closed shell; ``n``: intervals of the modes' mesh (default the equilibrium's);
     ``modes`` at most :func:`max_mode` (n / 2), ``eigenvalues`` fewer than the free
     amplitudes."""
-    from ..continuation.branch import Branch
-    from ..discrete.boxscheme import get_discretisation
-    from ..errors import InputError
-    from ..results import Solution, versions
 
     t0 = time.perf_counter()
     if isinstance(equilibrium, Solution):
@@ -186,7 +187,6 @@ def stability(equilibrium, modes=range(0, 4), *, index: int = -1, n: int | None 
     if contact:
         raise InputError("stability covers contact-free equilibria (contact=False)")
     if n is not None:
-        from ..solvers.cascade import check_n
 
         n = check_n(n)
     ms_list = _modes_of(modes, len(s) - 1 if n is None else n)
@@ -262,10 +262,7 @@ def stability_along(branch, modes=range(0, 6), *, every: int = 1,
                     progress: bool | None = None) -> BranchStability:
     """:func:`stability` at every point of a branch (every ``every``-th, and the last;
     module docstring), and where along it a mode m >= 1 first goes unstable."""
-    from ..app.progress import Progress
-    from ..errors import InputError, SolverError
 
-    from ..continuation.branch import Branch
 
     t0 = time.perf_counter()
     if not isinstance(branch, Branch):

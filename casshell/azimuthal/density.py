@@ -22,6 +22,10 @@ import math
 import casadi as ca
 import numpy as np
 
+from ..errors import InputError
+from ..jit import compiled
+from ..kernels import BufferedFunction
+
 __all__ = ["jet_maps", "node_function", "form_function", "axisymmetric_function", "node", "form",
            "axisymmetric", "general_density", "JET", "AXISYMMETRIC"]
 
@@ -173,8 +177,6 @@ _FUNCTIONS: dict = {}  # (kind, model, size) -> the compiled map, called through
 def general_density(model):
     """A model's general density (:meth:`casshell.EnergyModel.general_density`); raises
     InputError for a model without one."""
-    from ..errors import InputError
-
     if not model.has_general_density:
         raise InputError(f"model {model.name!r} defines no non-axisymmetric density "
                          f"(EnergyModel.general_density): its stability against azimuthal "
@@ -185,8 +187,6 @@ def general_density(model):
 def _mapped(kind: str, model, size: int):
     key = (kind, model.name, id(model), size)
     if key not in _FUNCTIONS:
-        from ..jit import compiled
-        from ..kernels import BufferedFunction
 
         base = (kind, model.name, id(model))
         if base not in _FUNCTIONS:  # the node function, compiled once per machine

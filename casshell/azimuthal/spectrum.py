@@ -16,7 +16,9 @@ import numpy as np
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
+from ..errors import SolverError
 from ..linalg.eigen import smallest_eigenvalues
+from .density import general_density, reference_node_function
 from .system import ModeSystem, rigid_motions
 
 __all__ = ["ModeSpectrum", "mode_spectrum"]
@@ -85,7 +87,6 @@ def mode_spectrum(ms: ModeSystem, m: int, k: int = 8) -> ModeSpectrum:
     try:
         lam, n_neg = smallest_eigenvalues(Hr, Mr.diagonal(), B, kk, banded=True, inertia=True)
     except (spla.ArpackError, ValueError) as exc:
-        from ..errors import SolverError
 
         raise SolverError(f"mode m = {m}: its smallest eigenvalues were not found "
                           f"({' '.join(str(exc).split())[:200]})") from None
@@ -106,7 +107,6 @@ def _dense_reference(ms: ModeSystem, m: int, k: int = 8) -> tuple[np.ndarray, in
     import scipy.linalg as sla
     import scipy.sparse.linalg as spla
 
-    from .density import general_density, reference_node_function
 
     key = (ms.model.name, id(ms.model))
     if key not in _REFERENCES:

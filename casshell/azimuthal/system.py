@@ -15,11 +15,13 @@ from __future__ import annotations
 import math
 import warnings
 
-import casadi as ca
 import numpy as np
 import scipy.sparse as sps
 
-from .density import JET, jet_maps
+from ..discrete.mesh import MeshSpec, make_mesh
+from ..errors import SolverError
+from ..problem.models import get_model
+from .density import AXISYMMETRIC, JET, axisymmetric, form, jet_maps, node
 
 __all__ = ["ModeSystem", "rigid_motions", "system_of", "SHAPE_LIMIT", "MOVE_LIMIT"]
 
@@ -43,8 +45,6 @@ class ModeSystem:
     the energy model (its general density, :mod:`casshell.azimuthal.density`)."""
 
     def __init__(self, s, r0, intr, t, base_r, base_z, model="classical"):
-        from ..problem.models import get_model
-
         self.s = np.asarray(s, float)
         self.r0 = np.asarray(r0, float)
         self.intr = np.asarray(intr, float)
@@ -90,7 +90,6 @@ class ModeSystem:
         m."""
         key = (self.r.tobytes(), self.z.tobytes(), self.intr.tobytes(), self.t)
         if key != self._jet_key:
-            from .density import node
 
             e, g, H = node(self.model, self.N - 2)(self.base_jet(), *self._fixed_args())
             # (the mapped Hessians come side by side, JET x JET (N-2))
@@ -125,8 +124,6 @@ class ModeSystem:
         differentiation of the density in the jet (:func:`density.form_function`) at the
         2m + 1 values of phi that integrate it exactly (the trapezoidal rule: the second
         variation is a trigonometric polynomial of degree 2m in phi)."""
-        from .density import form
-
         nphi = 2 * m + 1
         n = self.N - 2
         if nphi not in self._forms:
@@ -152,8 +149,6 @@ class ModeSystem:
         restricted to u and w (the v rows and columns zero), from the node function of
         the jet's R and Z alone (:func:`density.axisymmetric_function`); with index
         arrays ``rows`` and ``cols``, H[rows][:, cols] (CSC) instead."""
-        from .density import AXISYMMETRIC, axisymmetric
-
         y = self.base_jet()[AXISYMMETRIC]
         _, g, H = axisymmetric(self.model, self.N - 2)(y, *self._fixed_args())
         w = 2 * math.pi * self.quad[1:-1]
@@ -362,8 +357,6 @@ def system_of(scene, params: dict, s_solution, rt, zt, n: int | None = None,
     converges."""
     from scipy.interpolate import CubicSpline
 
-    from ..discrete.mesh import MeshSpec, make_mesh
-    from ..errors import SolverError
 
     n = len(s_solution) - 1 if n is None else int(n)
     tried = []

@@ -32,6 +32,7 @@ import numpy as np
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
+from .banded import BandLayout, band_solve
 from .inertia import Inertia
 
 __all__ = ["bordered_matrix", "bordered_inertia", "smallest_eigenvalues"]
@@ -226,7 +227,6 @@ class _BandedBordered:
     def _band_solve(self, b: np.ndarray) -> np.ndarray:
         from scipy.linalg import lapack
 
-        from .banded import band_solve
 
         if self.chol is not None:
             return lapack.dpbtrs(self.chol, b, lower=0)[0]
@@ -267,7 +267,6 @@ def _layout(A: sps.csc_matrix):
     pattern."""
     import hashlib
 
-    from .banded import BandLayout
 
     key = (A.shape, hashlib.sha1(A.indptr.tobytes() + A.indices.tobytes()).hexdigest())
     if key not in _LAYOUTS:
