@@ -117,6 +117,12 @@ def test_stability_command_prints_modes_and_json(capsys):
     data = json.loads(capsys.readouterr().out)
     assert [m["m"] for m in data["modes"]] == [0, 1, 2]
     assert data["stable"] and data["n_negative_axisymmetric"] == 0
+    eq = data["equilibrium"]  # which equilibrium was examined
+    assert eq["n_negative"] == 0 and eq["converged"] and 0.3 < eq["d"] < 0.6
+    assert main(["stability", "volvox", "--model", "classical", "--set", "k=5", "--set", "w=0.8",
+                 "--n", "120", "--modes", "1"]) == 0
+    out = capsys.readouterr().out
+    assert f"d = {eq['d']:.10g}" in out and "axisymmetrically stable" in out
     assert main(["stability", "volvox", "--model", "classical", "--set", "w=0.8", "--n", "120",
                  "--modes", "1", "--trace", "4.9", "5.0"]) == 0
     out = capsys.readouterr().out

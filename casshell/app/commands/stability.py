@@ -6,7 +6,7 @@ from ...azimuthal.modes import stability, stability_along
 from ...continuation import trace as tracing
 from ...results import to_json
 from ...solvers import cascade
-from .common import decimal, parse_set, shell_options
+from .common import decimal, fmt, parse_set, shell_options
 
 
 def arguments(p) -> None:
@@ -48,11 +48,24 @@ def run(args) -> int:
         return 0
     sol = cascade.solve(args.scene, args.model, n=args.n, params=params, contact=False)
     st = stability(sol, modes)
+    examined = {"d": sol.d, "energy": sol.energy,
+                "error": {"d": sol.error.d, "energy": sol.error.energy},
+                "n_negative": sol.n_negative, "converged": sol.converged,
+                "other_equilibria": [dict(o) for o in sol.other_equilibria]}
     if args.json:
-        print(to_json(st.to_dict()))
+        print(to_json({"equilibrium": examined, **st.to_dict()}))
         return 0 if sol.converged else 1
-    print(f"{st.scene.name}, {st.model.name}, n = {st.n}: axisymmetric inertia "
-          f"{st.n_negative_axisymmetric}; modes m = 0 ... {args.modes} ({st.seconds:.1f} s)")
+    axi = ("stable" if sol.n_negative == 0 else "undetermined" if sol.n_negative < 0
+           else f"{sol.n_negative} negative eigenvalue(s)")
+    print(f"{st.scene.name}, {st.model.name}, n = {st.n}: the equilibrium that solve() reaches "
+          f"from the undeformed shape: d = {fmt(sol.d, sol.error.d)}, E = "
+          f"{fmt(sol.energy, sol.error.energy)}, axisymmetrically {axi}")
+    if sol.other_equilibria:
+        print("  (other equilibria exist at these parameters: d = "
+              + ", ".join(f"{o['d']:.5f}" for o in sol.other_equilibria)
+              + "; 'casshell equilibria' finds them all)")
+    print(f"  axisymmetric inertia {st.n_negative_axisymmetric}; modes m = 0 ... {args.modes} "
+          f"({st.seconds:.1f} s)")
     for sp in st.modes:
         rigid = "  rigid motions " + ", ".join(f"{k} {v:.1e}" for k, v in sp.rigid.items()) \
             if sp.rigid else ""
