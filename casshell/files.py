@@ -39,8 +39,10 @@ def _probe(folder: Path, what: str) -> None:
 def check_writable(path: str | Path | None) -> None:
     """Refuse, before computing, a file path that cannot be written: a folder, a file in
     a folder that does not exist, or one where no file can be created."""
-    if not path:
+    if path is None:
         return
+    if not str(path).strip():
+        raise InputError("an output file needs a name (an empty one was given)")
     p = Path(path)
     if p.is_dir():
         raise InputError(f"cannot write {path}: it is a directory")

@@ -54,6 +54,14 @@ def test_solve_summary_is_readable(capsys, tmp_path):
     (["trace", "volvox", "--stop", "inf"], "invalid decimal value"),
     (["sweep", "volvox", "--over", "w=0.5", "--trace", "k=0:1_2", "--out", "x.nc"], "--trace stop"),
     (["folds", "volvox", "--model", "classical", "--n", "100"], "use n >= 224 (not 100)"),
+    (["folds", "volvox", "--model", "classical", "--out", "/proc/x.json"], "cannot write"),
+    (["solve", "volvox", "--out", ""], "needs a name"),
+    (["sweep", "volvox", "--over", "w=0.5", "--trace", "k=0:1", "--store", "/proc/store",
+      "--out", "x.nc"], "cannot create the folder /proc/store"),
+    (["sweep", "volvox", "--over", "w=0.5", "--trace", "k=0:1", "--out", "/sys/x.nc"],
+     "cannot write /sys/x.nc"),
+    (["sweep", "volvox", "--over", "w=0.5", "--trace", "k=0:1", "--out", "x.nc", "--plot",
+      "x.xyz"], "cannot write a figure to x.xyz"),
 ])
 def test_errors_are_one_line_with_status_2(capsys, argv, words):
     assert main(argv) == 2
@@ -177,3 +185,32 @@ def test_output_to_a_full_device_is_one_line_exit_1():
                            stderr=subprocess.PIPE, text=True)
     assert r.returncode == 1 and "cannot write the output" in r.stderr
     assert "Traceback" not in r.stderr and r.stderr.count("\n") == 1
+
+
+def test_a_refused_sweep_leaves_no_store(capsys, tmp_path):
+    d = tmp_path / "adir"
+    d.mkdir()
+    assert main(["sweep", "volvox", "--over", "w=0.5", "--trace", "k=0:1", "--out", str(d)]) == 2
+    assert not (tmp_path / "adir.tasks").exists()
+
+
+def test_sigterm_ends_like_an_exit_and_cleans_up(tmp_path):
+    """SIGTERM: status 143 and the exit handlers run (the private folder of compiled
+    code, used where the cache cannot be written, is removed)."""
+    import glob
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    env = {**os.environ, "CASSHELL_CACHE": "/proc/no-cache-here", "TMPDIR": str(tmp_path)}
+    p = subprocess.Popen([sys.executable, "-m", "casshell", "solve", "volvox", "--json"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    t0 = time.time()
+    while not glob.glob(str(tmp_path / "casshell-jit-*")) and time.time() - t0 < 60:
+        time.sleep(0.05)
+    assert glob.glob(str(tmp_path / "casshell-jit-*")), "no private folder was made"
+    p.send_signal(signal.SIGTERM)
+    assert p.wait(timeout=60) == 143
+    assert not glob.glob(str(tmp_path / "casshell-jit-*"))

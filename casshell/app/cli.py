@@ -17,7 +17,9 @@ from __future__ import annotations
 import argparse
 import errno
 import importlib
+import signal
 import sys
+import threading
 
 from .._version import __version__
 from ..errors import CasshellError, InputError, SolverError
@@ -108,9 +110,17 @@ def _drop_stdout() -> None:
         pass
 
 
+def _terminated(signum, frame):
+    """SIGTERM ends the command as an exit does (the exit handlers run: the temporary
+    folders of compiled code are removed), with status 128 + 15."""
+    raise SystemExit(128 + signum)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     debug = "--debug" in argv
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _terminated)
     _tolerant_streams()
     _one_line_warnings()
     try:

@@ -259,11 +259,11 @@ def sweep(scene: str = "volvox", model="classical", trace: str = "k", start: flo
     values = output_values(start, stop, step)
     specs = grid_tasks(sc.name, models, trace, start, stop, values, over, fixed, n, opts,
                        __version__, keep_states)
+    if out is not None:  # (before the store is made beside it)
+        check_writable(out)
     if store is None:
         store = Path(f"{out}.tasks") if out is not None else Path("casshell-sweep.tasks")
     st = CheckpointStore(store)
-    if out is not None:
-        check_writable(out)
 
     t0 = time.perf_counter()
     records, todo = {}, []

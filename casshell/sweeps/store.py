@@ -27,8 +27,7 @@ class CheckpointStore:
         self.path = Path(path)
         if self.path.exists() and not self.path.is_dir():
             raise InputError(f"checkpoint store {self.path} exists and is not a folder")
-        self.path.mkdir(parents=True, exist_ok=True)
-        check_folder(self.path)
+        check_folder(self.path)  # (created; InputError where it cannot be)
 
     def file(self, key: str) -> Path:
         return self.path / f"task-{key}.json"

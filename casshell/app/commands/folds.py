@@ -4,6 +4,7 @@ from __future__ import annotations
 from ...continuation.foldcurve import cusp_curve, fold_curve
 from ...continuation.maxwell import maxwell_curve
 from ...errors import InputError
+from ...files import check_writable
 from ...results import to_json, write_json
 from ...sweeps.grid import parse_range
 from .common import decimal, fmt, numbers, parse_set, shell_options
@@ -31,6 +32,11 @@ def arguments(p) -> None:
 
 def run(args) -> int:
     params = numbers(parse_set(args.set))
+    check_writable(args.out)  # (before any computing, as the values below)
+    if args.param3:
+        if not args.values:
+            raise InputError("--param3 needs --values START:STOP:STEP or V1,V2,...")
+        _, values = parse_range(f"{args.param3}={args.values}", "--values")
     fc = fold_curve(args.scene, args.model, args.param, args.param2, through=args.through,
                     lo=args.lo, hi=args.hi, step=args.step, n=args.n, levels=args.levels,
                     params=params)
@@ -42,14 +48,11 @@ def run(args) -> int:
                            levels=args.levels, params=params)
         data["maxwell"] = mc.summary()
     if args.param3:
-        if not args.values:
-            raise InputError("--param3 needs --values START:STOP:STEP or V1,V2,...")
-        _, values = parse_range(f"{args.param3}={args.values}", "--values")
         cc = cusp_curve(args.scene, args.model, args.param, args.param2, args.param3,
                         values, through=args.through, n=args.n, levels=args.levels,
                         params=params)
         data["cusps"] = cc.summary()
-    if args.out:
+    if args.out is not None:
         write_json(args.out, data)
     if args.json:
         print(to_json(data))

@@ -2,7 +2,9 @@
 points)."""
 from __future__ import annotations
 
+from ...files import check_writable
 from ...sweeps.runner import load_sweep
+from ...viz.branches import check_image_path
 from ...viz.phase import plot_phase
 
 
@@ -13,6 +15,8 @@ def arguments(p) -> None:
 
 
 def run(args) -> int:
+    check_image_path(args.out)
+    check_writable(args.out)
     sw = load_sweep(args.file)
     plot_phase(sw.dataset, x=args.x, path=args.out)
     print(f"wrote {args.out}")

@@ -2,9 +2,11 @@
 from __future__ import annotations
 
 from ...errors import InputError
+from ...files import check_writable
 from ...problem.models import MODELS
 from ...sweeps.grid import parse_range
 from ...sweeps.runner import sweep
+from ...viz.branches import check_image_path
 from .common import number, numbers, parse_set
 
 
@@ -32,6 +34,9 @@ def arguments(p) -> None:
 
 
 def run(args) -> int:
+    if args.plot is not None:  # (before the sweep, which may take hours)
+        check_image_path(args.plot)
+        check_writable(args.plot)
     over = {}
     for item in args.over:
         name, values = parse_range(item, "--over")
