@@ -187,7 +187,6 @@ def stability(equilibrium, modes=range(0, 4), *, index: int = -1, n: int | None 
     if contact:
         raise InputError("stability covers contact-free equilibria (contact=False)")
     if n is not None:
-
         n = check_n(n)
     ms_list = _modes_of(modes, len(s) - 1 if n is None else n)
     if isinstance(eigenvalues, bool) or not isinstance(eigenvalues, int) or eigenvalues < 1:

@@ -187,7 +187,6 @@ def general_density(model):
 def _mapped(kind: str, model, size: int):
     key = (kind, model.name, id(model), size)
     if key not in _FUNCTIONS:
-
         base = (kind, model.name, id(model))
         if base not in _FUNCTIONS:  # the node function, compiled once per machine
             build = {"node": node_function, "form": form_function,

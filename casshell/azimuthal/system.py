@@ -90,7 +90,6 @@ class ModeSystem:
         m."""
         key = (self.r.tobytes(), self.z.tobytes(), self.intr.tobytes(), self.t)
         if key != self._jet_key:
-
             e, g, H = node(self.model, self.N - 2)(self.base_jet(), *self._fixed_args())
             # (the mapped Hessians come side by side, JET x JET (N-2))
             G = np.asarray(H).reshape(JET, self.N - 2, JET).transpose(1, 0, 2)

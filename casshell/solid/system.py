@@ -406,7 +406,6 @@ class SolidSystem:
         """The banded LDL^T layout (:class:`casshell.linalg.ldlt.SymmetricBand`) of the
         KKT matrix's pattern in :meth:`banded_order`, built once per system."""
         if self._band is None:
-
             N = self.n_free + self.m
             keys = np.empty(N)
             keys[self.banded_order()] = np.arange(N)
