@@ -11,16 +11,53 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from ..discrete.layout import Layout
 from ..errors import InputError
-from ..results import (FORMAT_VERSION, ErrorEstimate, Result, _clean, _int, _model_of, _num,
-                       _params, _scene_of, loading, read_json, write_json)
+from ..results import (FORMAT_VERSION, ErrorEstimate, Result, ResultBase, _clean, _int, _num,
+                       _params, loading, model_of, scene_of, write_json)
+from ..results.base import _source_key
 
-__all__ = ["BranchPoint", "Fold", "Bifurcation", "Branch", "Maxwell"]
+__all__ = ["BranchPoint", "Fold", "Bifurcation", "Branch", "Maxwell", "EXTRAS", "declare_extra"]
+
+#: the per-analysis data a branch may carry (``Branch.extras``), each declared by the
+#: analysis that adds it: name -> what it holds.  Saved under its name at the top level
+#: of the branch's file.
+EXTRAS: dict[str, str] = {}
+
+
+def declare_extra(name: str, doc: str) -> str:
+    """Declare a key of ``Branch.extras`` (module-level, by the analysis that fills it)."""
+    if EXTRAS.setdefault(name, doc) != doc:
+        raise ValueError(f"branch extra {name!r} is already declared: {EXTRAS[name]}")
+    return name
+
+
+declare_extra("contact", "with contact (casshell.continuation.contacttrace): the spec, the "
+              "events, per point the gaps in contact, the total force and the largest "
+              "pressure (and, saved with states, the contact states)")
+declare_extra("switched", "a branch traced from a bifurcation of another "
+              "(casshell.switch_branch): where it crosses its parent (from, value, which, side)")
+declare_extra("azimuthal", "the non-axisymmetric modes at every point (trace option modes, "
+              "casshell.stability_along), or why not (examined, why)")
+
+
+def _error_dict(err: ErrorEstimate, key: str) -> dict:
+    """A point's or fold's error bars in a file: the parameter's under its name."""
+    out = err.to_dict()
+    return {key: out.pop("value"), "d": out.pop("d"), "energy": out.pop("energy"), **out}
+
+
+def _error_of(err: dict | None, key: str) -> ErrorEstimate:
+    """The error bars read back (older files hold the parameter's, d's and energy's bars
+    and the method only: the rest stays unset)."""
+    err = dict(err or {})
+    value = err.pop(key, None)
+    err.pop("value", None)
+    return ErrorEstimate.from_dict({**err, "value": value})
 
 
 @dataclass(kw_only=True)
@@ -39,8 +76,7 @@ class BranchPoint(Result):
 
     def to_dict(self, key: str) -> dict:
         return {key: self.value, "d": self.d, "energy": self.energy,
-                "error": {key: self.error.value, "d": self.error.d, "energy": self.error.energy,
-                          "method": self.error.method},
+                "error": _error_dict(self.error, key),
                 f"{key}_mesh": self.value_mesh, "d_mesh": self.d_mesh,
                 "energy_mesh": self.energy_mesh,
                 "energy_split_mesh": dict(self.energy_split_mesh), "stable": self.stable,
@@ -52,11 +88,8 @@ class BranchPoint(Result):
 
     @classmethod
     def from_dict(cls, data: dict, key: str) -> "BranchPoint":
-        err = data.get("error") or {}
         return cls(value=_num(data[key]), d=_num(data["d"]), energy=_num(data["energy"]),
-                   error=ErrorEstimate(method=str(err.get("method", "none")),
-                                       energy=_num(err.get("energy")), d=_num(err.get("d")),
-                                       value=_num(err.get(key))),
+                   error=_error_of(data.get("error"), key),
                    value_mesh=_num(data.get(f"{key}_mesh", data[key])),
                    d_mesh=_num(data.get("d_mesh", data["d"])),
                    energy_mesh=_num(data.get("energy_mesh", data["energy"])),
@@ -99,17 +132,14 @@ class Fold:
         return {key: self.value, "d": self.d, "energy": self.energy, "after": self.after,
                 "n_negative": list(self.n_negative), f"{key}_mesh": self.value_mesh,
                 "d_mesh": self.d_mesh, "energy_mesh": self.energy_mesh, "min_eig": self.min_eig,
-                "error": {key: self.error.value, "d": self.error.d, "energy": self.error.energy,
-                          "method": self.error.method}}
+                "error": _error_dict(self.error, key)}
 
     @classmethod
     def from_dict(cls, data: dict, key: str) -> "Fold":
-        err = data.get("error") or {}
         return cls(_num(data[key]), _num(data["d"]), _num(data["energy"]),
                    _int(data["after"], "after"),
                    tuple(_int(v, "n_negative", -1) for v in data.get("n_negative", (-1, -1))),
-                   ErrorEstimate(method=str(err.get("method", "none")), value=_num(err.get(key)),
-                                 d=_num(err.get("d")), energy=_num(err.get("energy"))),
+                   _error_of(data.get("error"), key),
                    _num(data.get(f"{key}_mesh")), _num(data.get("d_mesh")),
                    _num(data.get("energy_mesh")), _num(data.get("min_eig")))
 
@@ -153,15 +183,19 @@ class Maxwell:
                           "method": self.error.method}}
 
 
-@dataclass(repr=False)
-class Branch:
+@dataclass(repr=False, eq=False)
+class Branch(ResultBase):
     """A traced solution curve (see module docstring).  ``scene`` and ``model`` are the
     objects traced, ``nodes`` the (finest) mesh, ``options`` the
     :class:`~casshell.continuation.trace.TraceOptions`; ``states`` holds (x, lam) per
     point when traced with shapes.  An extrapolated trace (``levels`` > 1) also holds
     the same branch on the coarser nested meshes in ``levels`` (one-mesh branches with
     their own nodes, states and folds), from which its points' and folds' values and
-    error bars come."""
+    error bars come.  ``extras``: the data analyses add (keys declared in
+    :data:`EXTRAS`; ``contact``, ``switched`` and ``azimuthal`` are also attributes)."""
+
+    kind: ClassVar[str] = "branch"
+    version: ClassVar[int] = FORMAT_VERSION
 
     scene: Any
     model: Any
@@ -181,15 +215,30 @@ class Branch:
     levels: list = field(default_factory=list)  # the same branch on the coarser meshes
     complete: bool = True  # reached its stop value (or the model's constriction limit)
     derived: tuple = ()  # parameters re-derived from param along the branch (Volvox: sf)
-    # with contact (casshell.continuation.contacttrace): the spec, the events, per point
-    # the gaps in contact, the total force and the largest pressure; None without
-    contact: dict | None = None
-    # a branch traced from a bifurcation of another (casshell.switch_branch): where it
-    # crosses its parent ("from": the parameter, "value", "which", "side"); None else
-    switched: dict | None = None
-    # the non-axisymmetric modes at every point (trace option modes,
-    # casshell.stability_along), or why not; None without
-    azimuthal: dict | None = None
+    extras: dict = field(default_factory=dict)  # per-analysis data (EXTRAS)
+
+    def __post_init__(self):
+        self.extras = dict(self.extras)  # (a copied branch gets its own)
+        unknown = sorted(set(self.extras) - set(EXTRAS))
+        if unknown:
+            raise ValueError(f"undeclared branch extras {unknown} (declare_extra)")
+
+    def _extra(name: str):
+        def get(self):
+            return self.extras.get(name)
+
+        def put(self, value):
+            if value is None:
+                self.extras.pop(name, None)
+            else:
+                self.extras[name] = value
+
+        return property(get, put, doc=EXTRAS[name] + "; None without")
+
+    contact = _extra("contact")
+    switched = _extra("switched")
+    azimuthal = _extra("azimuthal")
+    del _extra
 
     # ------------------------------------------------------------- access
     def values(self) -> np.ndarray:
@@ -235,7 +284,8 @@ class Branch:
         opts = self.options.to_dict() if hasattr(self.options, "to_dict") else dict(self.options or {})
         return _clean({"levels_n": [self.n] + [lv.n for lv in self.levels],
             "format": "casshell.branch", "version": FORMAT_VERSION,
-            "scene": self.scene.name, "model": self.model.name, "param": key,
+            "scene": self.scene.name, **_source_key(self.scene), "model": self.model.name,
+            "param": key,
             "params": dict(self.params), "derived": list(self.derived), "n": self.n,
             "method": self.method, "complete": self.complete,
             "points": [p.to_dict(key) for p in self.points],
@@ -243,10 +293,8 @@ class Branch:
             "bifurcations": [b.to_dict(key) for b in self.bifurcations],
             "seconds": self.seconds, "versions": dict(self.versions), "options": opts,
             "nodes": None if self.nodes is None else np.asarray(self.nodes),
-            **({} if self.switched is None else {"switched": dict(self.switched)}),
-            **({} if self.azimuthal is None else {"azimuthal": dict(self.azimuthal)}),
-            **({} if self.contact is None else {"contact": {
-                k: v for k, v in self.contact.items() if k != "states"}})})
+            **{k: (dict(v) if k != "contact" else {q: u for q, u in v.items() if q != "states"})
+               for k, v in self.extras.items()}})
 
     def to_data(self, states: bool = False) -> dict:
         """The JSON-ready content of :meth:`save` (levels included)."""
@@ -265,17 +313,20 @@ class Branch:
         data.update(_clean(extra or {}))
         return write_json(path, data)
 
+    def to_dict(self) -> dict:
+        """The content of :meth:`save` without states."""
+        return self.to_data(False)
+
     @classmethod
-    def load(cls, path: str | Path, scene=None, model=None) -> "Branch":
-        """Read a saved branch (``scene`` needed for a custom scene)."""
-        return cls.from_data(read_json(path, "branch"), scene, model, str(path))
+    def from_dict(cls, data: dict, scene=None, model=None, source: str = "data") -> "Branch":
+        return cls.from_data(data, scene, model, source)
 
     @classmethod
     def from_data(cls, data: dict, scene=None, model=None, source: str = "data") -> "Branch":
         from .trace import TraceOptions
 
         with loading(source, "branch"):
-            sc = _scene_of(data["scene"], scene)
+            sc = scene_of(data["scene"], scene, data.get("scene_source"))
             key = data["param"]
             if key not in sc.names:
                 raise ValueError(f"param {key!r} is not a parameter of scene {sc.name!r}")
@@ -302,7 +353,7 @@ class Branch:
             derived = tuple(data.get("derived", ()))
             if any(k not in sc.names for k in derived):
                 raise ValueError(f"derived {list(derived)} are not parameters of {sc.name!r}")
-            md = _model_of(data["model"], model)
+            md = model_of(data["model"], model)
             return cls(scene=sc, model=md, param=key, params=_params(data["params"], sc), n=n,
                        method=str(data.get("method", "arclength")), points=points,
                        folds=folds, bifurcations=bifs, stopped=str(data.get("stopped", "")),
@@ -310,8 +361,8 @@ class Branch:
                        complete=bool(data.get("complete", True)),
                        states=states, nodes=nodes, versions=dict(data.get("versions", {})),
                        options=TraceOptions.from_dict(data.get("options") or {}),
-                       derived=derived, contact=data.get("contact"),
-                       switched=data.get("switched"), azimuthal=data.get("azimuthal"),
+                       derived=derived,
+                       extras={k: data[k] for k in EXTRAS if data.get(k) is not None},
                        levels=[cls.from_data(lv, sc, md, source) for lv in data.get("levels", [])])
 
 

@@ -1,0 +1,310 @@
+"""One base for every result: provenance, strict versioned files, one loader.
+
+A result type is a dataclass that derives from :class:`ResultBase` and declares
+
+* ``kind`` (its file's ``"format": "casshell.<kind>"``) and ``version`` (the newest
+  version of that file this casshell writes and reads; older ones are read too, newer
+  ones refused);
+* the provenance fields (:data:`PROVENANCE`): ``scene`` and ``model`` (the objects),
+  ``params``, the mesh ``n``, ``options`` (what the computation was asked), ``versions``
+  (:func:`~casshell.results.jsonio.versions`) and ``seconds``;
+* every estimated number with its error bar in an
+  :class:`~casshell.results.records.ErrorEstimate`;
+* ``to_dict()`` (JSON-ready, with ``format`` and ``version``; :meth:`provenance` gives
+  the provenance keys) and the classmethod ``from_dict(data, scene, model, source)``,
+  which checks every field (:func:`~casshell.results.jsonio.loading` turns the errors
+  into :class:`~casshell.errors.InputError` naming the file).
+
+The base gives :meth:`ResultBase.save` (strict JSON, atomically), the classmethod
+:meth:`ResultBase.load` and equality (:func:`equal`: arrays and floats exactly, NaN
+equal to NaN).  Every kind is registered in :data:`KINDS`, so that :func:`load` returns
+the right type for any casshell file.
+
+A scene is stored by name when it is a built-in one; a custom scene by name and, where
+it can be found, the importable ``"module:qualname"`` of its object or factory
+(``scene_source``: found in the module that defines its midline, or declared with
+:func:`define_scene_source`).  Loading imports it (a factory is called without
+arguments); when it cannot be imported, or is not the scene named, loading says so
+(InputError) and asks for ``scene=``.  Importing it runs that module's code: load only
+files you trust.  A model is stored by name (a custom one must be registered,
+:func:`casshell.register`).
+"""
+from __future__ import annotations
+
+import dataclasses
+import enum
+import importlib
+import math
+import numbers
+import re
+import sys
+import weakref
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..errors import InputError
+from .jsonio import _int, _num, check_version, read_json, write_json
+
+__all__ = ["ResultBase", "KINDS", "PROVENANCE", "load", "equal", "define_scene_source",
+           "scene_source"]
+
+#: the provenance fields of every result
+PROVENANCE = ("scene", "model", "params", "n", "options", "versions", "seconds")
+
+#: kind -> "module:qualname" of its type (imported on first use by :func:`load`)
+KINDS: dict[str, str] = {
+    "solution": "casshell.results.solution:Solution",
+    "branch": "casshell.continuation.branch:Branch",
+    "foldcurve": "casshell.continuation.foldcurve:FoldCurve",
+    "cuspcurve": "casshell.continuation.foldcurve:CuspCurve",
+    "maxwellcurve": "casshell.continuation.maxwell:MaxwellCurve",
+    "criticalwidth": "casshell.continuation.critical:CriticalWidth",
+    "equilibria": "casshell.continuation.deflation:Equilibria",
+    "energyprofile": "casshell.continuation.profile:EnergyProfile",
+    "deflatedbranches": "casshell.continuation.defcon:DeflatedBranches",
+}
+_CLASSES: dict[str, type] = {}
+
+
+class ResultBase:
+    """The base of every result (module docstring)."""
+
+    kind: ClassVar[str] = ""
+    version: ClassVar[int] = 1
+
+    def __init_subclass__(cls, **kw):
+        super().__init_subclass__(**kw)
+        kind = cls.__dict__.get("kind")
+        if kind:
+            ref = f"{cls.__module__}:{cls.__qualname__}"
+            if KINDS.setdefault(kind, ref) != ref:
+                raise TypeError(f"result kind {kind!r} is already {KINDS[kind]}, not {ref}")
+            _CLASSES[kind] = cls
+
+    # ------------------------------------------------------------- the protocol
+    def to_dict(self) -> dict:  # pragma: no cover - every kind defines it
+        raise NotImplementedError
+
+    @classmethod
+    def from_dict(cls, data: dict, scene=None, model=None, source: str = "data"):
+        raise NotImplementedError  # pragma: no cover
+
+    def header(self) -> dict:
+        """``format`` and ``version`` of this result's file."""
+        return {"format": f"casshell.{self.kind}", "version": self.version}
+
+    def provenance(self) -> dict:
+        """The provenance keys of a file (module docstring)."""
+        opts = self.options
+        opts = opts.to_dict() if hasattr(opts, "to_dict") else dict(opts or {})
+        return {"scene": self.scene.name, **_source_key(self.scene), "model": self.model.name,
+                "params": dict(self.params), "n": self.n, "options": opts,
+                "versions": dict(self.versions), "seconds": self.seconds}
+
+    # ------------------------------------------------------------- files
+    def save(self, path: str | Path) -> Path:
+        """Write the result as strict JSON (full float precision), atomically."""
+        return write_json(path, self.to_dict())
+
+    @classmethod
+    def load(cls, path: str | Path, scene=None, model=None):
+        """Read a saved result of this kind; ``scene`` (and ``model``) are needed for a
+        custom one that the file cannot name importably."""
+        return cls.from_dict(read_json(path, cls.kind, cls.version), scene, model,
+                             source=str(path))
+
+    def __eq__(self, other) -> bool:
+        return equal(self, other)
+
+    __hash__ = None
+
+
+def kind_class(kind: str) -> type:
+    """The result type of ``kind`` (its module imported)."""
+    if kind not in _CLASSES:
+        module, _, qual = KINDS[kind].partition(":")
+        importlib.import_module(module)
+    return _CLASSES[kind]
+
+
+def load(path: str | Path, scene=None, model=None):
+    """Any saved casshell result, as its type (a ``.nc`` file: a sweep,
+    :func:`casshell.load_sweep`)."""
+    if Path(path).suffix == ".nc":
+        from ..sweeps.runner import load_sweep
+
+        return load_sweep(path)
+    data = read_json(path, tuple(KINDS), lambda kind: kind_class(kind).version)
+    cls = kind_class(data["format"].split(".", 1)[1])
+    return cls.from_dict(data, scene, model, source=str(path))
+
+
+# ---------------------------------------------------------------- provenance
+def checked_header(cls, data, source) -> int:
+    """The version of a ``cls.kind`` file's data (its format and version checked)."""
+    if not isinstance(data, dict):
+        raise TypeError(f"a {cls.kind} is an object, not {type(data).__name__}")
+    if data.get("format") != f"casshell.{cls.kind}":
+        raise InputError(f"{source} is not a casshell {cls.kind} (format "
+                         f"{data.get('format')!r})")
+    return check_version(data.get("version"), cls.kind, cls.version, source)
+
+
+def read_provenance(data: dict, scene=None, model=None, source: str = "data") -> dict:
+    """The provenance fields of a file's data as constructor keywords (checked)."""
+    sc = scene_of(data["scene"], scene, data.get("scene_source"))
+    params = data["params"]
+    if not isinstance(params, dict):
+        raise TypeError(f"params must be an object, not {type(params).__name__}")
+    known = set(sc.names) | set(getattr(sc, "aliases", {}))
+    unknown = sorted(set(params) - known)
+    if unknown:
+        raise ValueError(f"params {', '.join(unknown)} are not parameters of scene {sc.name!r}")
+    opts, vers = data.get("options") or {}, data.get("versions") or {}
+    if not isinstance(opts, dict) or not isinstance(vers, dict):
+        raise TypeError("options and versions must be objects")
+    return {"scene": sc, "model": model_of(data["model"], model),
+            "params": {k: _num(v) for k, v in params.items()}, "n": _int(data["n"], "n", 1),
+            "options": dict(opts), "versions": {str(k): str(v) for k, v in vers.items()},
+            "seconds": _num(data.get("seconds", 0.0))}
+
+
+_SOURCES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_REF = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_][\w.]*$")
+
+
+def define_scene_source(scene, ref: str) -> None:
+    """Declare where a custom scene is defined: ``"module:qualname"`` of the Scene
+    object or of a factory that returns it when called without arguments (for scenes
+    made by a factory, which :func:`scene_source` cannot find by itself)."""
+    if not isinstance(ref, str) or not _REF.match(ref):
+        raise InputError(f"a scene source is 'module:qualname', not {ref!r}")
+    _SOURCES[scene] = ref
+
+
+def scene_source(scene) -> str | None:
+    """``"module:qualname"`` of a custom scene (module docstring); None for a built-in
+    scene, or where none is known (then loading needs ``scene=``)."""
+    from ..problem.scenes import SCENES
+
+    if SCENES.get(scene.name) is scene:
+        return None
+    try:
+        if scene in _SOURCES:
+            return _SOURCES[scene]
+    except TypeError:  # not weak-referenceable
+        pass
+    for fn in (getattr(scene, "midline", None), getattr(scene, "intrinsic", None)):
+        mod = getattr(fn, "__module__", None)
+        if not mod or mod == "__main__" or mod not in sys.modules:
+            continue
+        for name, value in vars(sys.modules[mod]).items():
+            if value is scene:
+                return f"{mod}:{name}"
+    return None
+
+
+def _source_key(scene) -> dict:
+    ref = scene_source(scene)
+    return {} if ref is None else {"scene_source": ref}
+
+
+def _import_scene(ref: str, name: str):
+    from ..problem.scene import Scene
+
+    why = None
+    if not isinstance(ref, str) or not _REF.match(ref):
+        why = f"{ref!r} is not 'module:qualname'"
+    else:
+        module, _, qual = ref.partition(":")
+        try:
+            obj = importlib.import_module(module)
+            for part in qual.split("."):
+                obj = getattr(obj, part)
+            if not isinstance(obj, Scene) and callable(obj):
+                obj = obj()
+        except Exception as exc:  # noqa: BLE001 - any failure of user code to import
+            why = f"it cannot be imported ({type(exc).__name__}: {exc})"
+        else:
+            if not isinstance(obj, Scene):
+                why = f"it is a {type(obj).__name__}, not a Scene"
+            elif obj.name != name:
+                why = f"it is the scene {obj.name!r}"
+    if why is not None:
+        raise InputError(f"the file holds the custom scene {name!r} defined at {ref!r}, but "
+                         f"{why}: pass scene=<the Scene object>")
+    return obj
+
+
+def scene_of(name: str, scene=None, ref: str | None = None):
+    """The scene a file names: ``scene`` if given (it must have that name), else the
+    built-in one, else the one its source ``ref`` imports (module docstring)."""
+    from ..problem.scenes import SCENES
+
+    if scene is not None:
+        if getattr(scene, "name", None) != name:
+            raise InputError(f"the file holds scene {name!r}, not {getattr(scene, 'name', scene)!r}")
+        return scene
+    if ref is not None:
+        return _import_scene(ref, name)
+    if name not in SCENES:
+        raise InputError(f"the file holds the custom scene {name!r}: pass scene=<the Scene object>")
+    return SCENES[name]
+
+
+def model_of(name: str, model=None):
+    """The energy model a file names (``model`` if given)."""
+    from ..problem.models import get_model
+
+    return get_model(model if model is not None else name)
+
+
+# ---------------------------------------------------------------- equality
+def _named(x) -> bool:
+    from ..problem.models import EnergyModel
+    from ..problem.scene import Scene
+
+    return isinstance(x, (Scene, EnergyModel))
+
+
+def _number(x) -> bool:
+    return x is None or (isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_)))
+
+
+def equal(a: Any, b: Any) -> bool:
+    """Whether two results (or their parts) are the same: dataclasses field by field
+    (same type), arrays by shape and values exactly, floats exactly with NaN equal to
+    NaN (and to None, JSON's missing number), lists and tuples alike, scenes and models
+    by name."""
+    if a is b:
+        return True
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        if isinstance(a, (list, tuple)) or isinstance(b, (list, tuple)) or \
+                isinstance(a, np.ndarray) and isinstance(b, np.ndarray):
+            x, y = np.asarray(a), np.asarray(b)
+            if x.shape != y.shape:
+                return False
+            if x.dtype.kind in "fc" and y.dtype.kind in "fc":
+                return bool(np.array_equal(x, y, equal_nan=True))
+            return all(equal(p, q) for p, q in zip(x.tolist(), y.tolist()))
+        return False
+    if _named(a) or _named(b):
+        return type(a) is type(b) and a.name == b.name
+    if dataclasses.is_dataclass(a) and not isinstance(a, type):
+        return type(a) is type(b) and all(equal(getattr(a, f.name), getattr(b, f.name))
+                                          for f in dataclasses.fields(a))
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(equal(a[k], b[k]) for k in a)
+    if isinstance(a, (list, tuple)):
+        return isinstance(b, (list, tuple)) and len(a) == len(b) and all(
+            equal(p, q) for p, q in zip(a, b))
+    if isinstance(a, enum.Enum) or isinstance(b, enum.Enum):
+        return a == b
+    if _number(a) and _number(b):
+        x = math.nan if a is None else float(a)
+        y = math.nan if b is None else float(b)
+        return x == y or (math.isnan(x) and math.isnan(y))
+    return bool(a == b)
+
