@@ -38,7 +38,8 @@ _LAZY = {
     ".problem.models": ("MODELS", "EnergyModel", "get_model", "register"),
     ".problem.scene": ("FREE", "POLE", "Param", "Scene"),
     ".problem.scenes": ("SCENES", "get_scene"),
-    ".results": ("ErrorEstimate", "Reason", "Result", "Solution", "Solver", "Status"),
+    ".results": ("ErrorEstimate", "Reason", "Result", "ResultBase", "Solution", "Solver",
+                 "Status", "load", "equal", "define_scene_source"),
     ".solvers.cascade": ("DEFAULT_N", "solve"),
     ".sweeps.runner": ("Sweep", "load_sweep", "sweep"),
 }
@@ -52,11 +53,14 @@ __all__ = [
     "solve3d", "trace3d", "compare_shells",
     "lowest_path", "maxwell_points", "critical_width",
     "sweep", "load_sweep", "Sweep", "fold_curve", "maxwell_curve", "cusp_curve",
+    # files
+    "load", "equal", "define_scene_source",
     # problems
     "Scene", "Param", "POLE", "FREE", "SCENES", "get_scene",
     "EnergyModel", "MODELS", "get_model", "register",
     # options and results
-    "MeshSpec", "TraceOptions", "ContactSpec", "DEFAULT_N", "Result", "Solution", "ErrorEstimate",
+    "MeshSpec", "TraceOptions", "ContactSpec", "DEFAULT_N", "Result", "ResultBase", "Solution",
+    "ErrorEstimate",
     "Status", "Solver", "Reason", "Branch", "BranchPoint", "Fold", "Bifurcation", "Maxwell",
     "Equilibrium",
     "CriticalWidth", "Equilibria", "FoundEquilibrium", "EnergyProfile",

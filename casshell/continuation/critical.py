@@ -26,8 +26,9 @@ Two ways to g(w), the same minimum:
   of a whole trace; the tests check both give the same g and w*.
 
 The reported w*, k and d are Richardson's extrapolations from the same computation on
-the nested coarse mesh (the n-mesh values in ``error_estimate["mesh"]``), with error
-bars |fine - coarse| / 3; the coarse mesh runs first: its root narrows the fine mesh's bracket to +-NARROW (the whole
+the nested coarse mesh (the n-mesh values in ``w_mesh``, ``k_mesh``, ``d_mesh``, the
+coarse mesh's in ``coarse``), with error bars |fine - coarse| / 3 (``error``: ``value2``
+that of w, ``value`` of k, ``d`` of d); the coarse mesh runs first: its root narrows the fine mesh's bracket to +-NARROW (the whole
 bracket again if the fine root is not there), and its minimum-slope state seeds the fine
 mesh's local searches.
 """
@@ -44,6 +45,9 @@ from ..discrete.mesh import check_resolution, make_mesh
 from ..errors import InputError, SolverError
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
+from ..results import (ErrorEstimate, ResultBase, _int, _num, loading, read_provenance,
+                       versions)
+from ..results.base import checked_header
 from ..solvers.cascade import DEFAULT_N, check_n
 from ..solvers.extrapolation import ORDER, richardson
 from .core import Continuer, State
@@ -56,10 +60,17 @@ __all__ = ["CriticalWidth", "critical_width", "min_slope"]
 NARROW = 5e-3  # half-width of the fine mesh's bracket around the coarse mesh's root
 
 
-@dataclass
-class CriticalWidth:
-    """The critical width ``w`` with the cusp's ``k`` and ``d`` and their errors
-    (``scene`` and ``model``: the objects searched)."""
+@dataclass(eq=False)
+class CriticalWidth(ResultBase):
+    """The critical width ``w`` with the cusp's ``k`` and ``d`` (best estimates; module
+    docstring) and their error bars in ``error`` (``value2``: w's, ``value``: k's,
+    ``d``: d's; method ``"richardson-2"``, or ``"none"`` without the estimate); the
+    n mesh's values in ``*_mesh`` and the coarse mesh's in ``coarse`` (w, k, d);
+    ``evaluations``: the (w, min slope, k, d) tried on n; ``options``: the call's
+    (bracket, k_stop, xtol, error_estimate, local)."""
+
+    kind = "criticalwidth"
+    version = 1
 
     scene: object
     model: object
@@ -67,14 +78,58 @@ class CriticalWidth:
     k: float
     d: float
     n: int
-    error_estimate: dict = field(default_factory=dict)
-    evaluations: list = field(default_factory=list)  # (w, min slope) pairs tried
+    error: ErrorEstimate = field(default_factory=ErrorEstimate)
+    evaluations: list = field(default_factory=list)  # (w, min slope, k, d) tried
     seconds: float = 0.0
+    w_mesh: float = math.nan
+    k_mesh: float = math.nan
+    d_mesh: float = math.nan
+    coarse: dict = field(default_factory=dict)  # the coarse mesh's w, k, d
+    params: dict = field(default_factory=dict)
+    versions: dict = field(default_factory=dict)
+    options: dict = field(default_factory=dict)
 
-    def summary(self) -> dict:
-        return {"scene": self.scene.name, "model": self.model.name, "w": self.w, "k": self.k,
-                "d": self.d, "n": self.n, "error_estimate": dict(self.error_estimate),
-                "evaluations": [list(e) for e in self.evaluations], "seconds": self.seconds}
+    @property
+    def error_estimate(self) -> dict:
+        """The error bars as a dict (method, order; with the estimate w, k, d, coarse and
+        mesh: the values of each mesh)."""
+        out = {"method": "richardson-nested", "order": self.error.order}
+        if self.error.method != "none":
+            out.update(w=self.error.value2, k=self.error.value, d=self.error.d,
+                       coarse=dict(self.coarse),
+                       mesh={"w": self.w_mesh, "k": self.k_mesh, "d": self.d_mesh})
+        return out
+
+    def to_dict(self) -> dict:
+        e = self.error
+        return {**self.header(), **self.provenance(), "w": self.w, "k": self.k, "d": self.d,
+                "error": {"w": e.value2, "k": e.value, "d": e.d, "method": e.method,
+                          "order": e.order},
+                "error_estimate": self.error_estimate, "w_mesh": self.w_mesh,
+                "k_mesh": self.k_mesh, "d_mesh": self.d_mesh, "coarse": dict(self.coarse),
+                "evaluations": [list(e) for e in self.evaluations]}
+
+    summary = to_dict
+
+    @classmethod
+    def from_dict(cls, data: dict, scene=None, model=None, source: str = "data") -> "CriticalWidth":
+        with loading(source, cls.kind):
+            checked_header(cls, data, source)
+            prov = read_provenance(data, scene, model, source)
+            e = data.get("error") or {}
+            coarse = data.get("coarse") or {}
+            if not isinstance(coarse, dict) or not isinstance(data.get("evaluations", []), list):
+                raise TypeError("coarse must be an object and evaluations a list")
+            return cls(**prov, w=_num(data["w"]), k=_num(data["k"]), d=_num(data["d"]),
+                       error=ErrorEstimate(method=str(e.get("method", "none")),
+                                           value2=_num(e.get("w")), value=_num(e.get("k")),
+                                           d=_num(e.get("d")),
+                                           order=_int(e.get("order", ORDER), "order")),
+                       w_mesh=_num(data.get("w_mesh")), k_mesh=_num(data.get("k_mesh")),
+                       d_mesh=_num(data.get("d_mesh")),
+                       coarse={str(k): _num(v) for k, v in coarse.items()},
+                       evaluations=[tuple(_num(v) for v in row)
+                                    for row in data.get("evaluations", [])])
 
 
 def _slope(system: ShellSystem, st, tau) -> float:
@@ -316,7 +371,8 @@ def critical_width(scene="volvox", model="classical", *, n: int = DEFAULT_N,
     t0 = time.perf_counter()
     log: list = []
     with Progress(f"critical width ({md.name})", 0, 30, progress) as bar:
-        err = {"method": "richardson-nested", "order": ORDER}
+        err = ErrorEstimate(order=ORDER)
+        fine_values = {}
         if error_estimate:
             # the nested coarse mesh first (cheaper): its root narrows the fine search
             # and its minimum-slope state seeds it
@@ -331,13 +387,19 @@ def critical_width(scene="volvox", model="classical", *, n: int = DEFAULT_N,
             f = 2**ORDER - 1
             # the best estimates are the Richardson values (error bars |fine - coarse|/3,
             # as extrapolate() gives for two levels); the n-mesh values are kept
-            err.update(w=abs(rf.w - wc) / f, k=abs(rf.k - kc) / f, d=abs(rf.d - dc) / f,
-                       coarse={"w": wc, "k": kc, "d": dc},
-                       mesh={"w": rf.w, "k": rf.k, "d": rf.d})
+            err = ErrorEstimate(method="richardson-2", order=ORDER, value2=abs(rf.w - wc) / f,
+                                value=abs(rf.k - kc) / f, d=abs(rf.d - dc) / f)
+            fine_values = {"w_mesh": rf.w, "k_mesh": rf.k, "d_mesh": rf.d,
+                           "coarse": {"w": wc, "k": kc, "d": dc}}
             w_star, k, d = (richardson(a, b) for a, b in ((rf.w, wc), (rf.k, kc), (rf.d, dc)))
         else:
             rf = _root(sc, md, n, bracket, k_stop, params, xtol, log, bar, local=local)
             w_star, k, d = rf.w, rf.k, rf.d
-    return CriticalWidth(scene=sc, model=md, w=w_star, k=k, d=d, n=n,
-                         error_estimate=err, evaluations=[tuple(e) for e in log],
-                         seconds=time.perf_counter() - t0)
+            fine_values = {"w_mesh": rf.w, "k_mesh": rf.k, "d_mesh": rf.d}
+    return CriticalWidth(scene=sc, model=md, w=w_star, k=k, d=d, n=n, error=err,
+                         evaluations=[tuple(e) for e in log],
+                         seconds=time.perf_counter() - t0, **fine_values,
+                         params=dict(params or {}), versions=versions(),
+                         options={"bracket": [lo, hi], "k_stop": float(k_stop),
+                                  "xtol": float(xtol), "error_estimate": bool(error_estimate),
+                                  "local": bool(local)})

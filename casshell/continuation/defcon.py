@@ -22,7 +22,8 @@ import numpy as np
 from ..errors import InputError
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
-from ..results import versions
+from ..results import ResultBase, _flag, _int, _num, loading, read_provenance, versions
+from ..results.base import checked_header
 from ..solvers.cascade import DEFAULT_N, check_n
 from .core import Continuer
 from .deflation import SAME_SOLUTION, _Deflated, deflated_search
@@ -88,12 +89,16 @@ def deflated_branches(system, values, starts, *, max_iter: int = 100, max_solves
     return branches
 
 
-@dataclass
-class DeflatedBranches:
+@dataclass(eq=False)
+class DeflatedBranches(ResultBase):
     """The branches that deflated continuation found: one dict per branch with arrays
     ``value``, ``d``, ``energy``, ``n_negative`` and ``crossing`` (the shape passes
     through itself; one mesh, n: mesh values), and where it was found (``found_at``:
-    the first value, the start's or later)."""
+    the first value, the start's or later); ``options``: the call's (values,
+    max_iter)."""
+
+    kind = "deflatedbranches"
+    version = 1
 
     scene: object
     model: object
@@ -103,13 +108,44 @@ class DeflatedBranches:
     branches: list
     seconds: float
     versions: dict = field(default_factory=dict)
+    options: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        return {"scene": self.scene.name, "model": self.model.name, "param": self.param,
-                "params": self.params, "n": self.n,
+        return {**self.header(), **self.provenance(), "param": self.param,
                 "branches": [{k: np.asarray(v).tolist() if isinstance(v, np.ndarray) else v
-                              for k, v in b.items()} for b in self.branches],
-                "seconds": self.seconds, "versions": self.versions}
+                              for k, v in b.items()} for b in self.branches]}
+
+    @classmethod
+    def from_dict(cls, data: dict, scene=None, model=None,
+                  source: str = "data") -> "DeflatedBranches":
+        with loading(source, cls.kind):
+            checked_header(cls, data, source)
+            prov = read_provenance(data, scene, model, source)
+            param = data["param"]
+            if param not in prov["scene"].names:
+                raise ValueError(f"param {param!r} is not a parameter of the scene")
+            return cls(**prov, param=param, branches=[_branch(b) for b in data["branches"]])
+
+
+_COLUMNS = {"value": float, "d": float, "energy": float, "n_negative": int, "crossing": bool}
+
+
+def _branch(b: dict) -> dict:
+    """One saved branch of deflated continuation, its columns checked."""
+    if set(b) != {*_COLUMNS, "found_at"}:
+        raise ValueError(f"a branch holds {', '.join(_COLUMNS)} and found_at")
+    out = {}
+    for k, kind in _COLUMNS.items():
+        if kind is float:
+            out[k] = np.asarray([_num(v) for v in b[k]], dtype=float)
+        elif kind is int:
+            out[k] = np.asarray([_int(v, k, -1) for v in b[k]], dtype=int)
+        else:
+            out[k] = np.asarray([_flag(v, k) for v in b[k]], dtype=bool)
+    if len({a.shape for a in out.values()}) != 1:
+        raise ValueError("a branch's columns differ in length")
+    out["found_at"] = _num(b["found_at"])
+    return out
 
 
 def deflated_continuation(scene="volvox", model="large-bending", param: str = "k",
@@ -156,4 +192,5 @@ def deflated_continuation(scene="volvox", model="large-bending", param: str = "k
                         "found_at": float(a[0, 0])})
     return DeflatedBranches(scene=sc, model=md, param=param, params=dict(p0), n=n,
                             branches=out, seconds=time.perf_counter() - t0,
-                            versions=versions())
+                            versions=versions(),
+                            options={"values": values, "max_iter": max_iter})

@@ -49,7 +49,9 @@ import numpy as np
 from ..errors import CasshellWarning, InputError
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
-from ..results import versions
+from ..results import (ErrorEstimate, ResultBase, _flag, _int, _num, loading, read_provenance,
+                       versions)
+from ..results.base import checked_header
 from ..solvers.cascade import DEFAULT_N, check_n
 from ..solvers.extrapolation import estimate
 from .analysis import Equilibrium
@@ -80,21 +82,43 @@ class FoundEquilibrium(Equilibrium):
     iterations: int = 0
 
     def to_dict(self) -> dict:
-        return {"d": self.d, "energy": self.energy,
-                "error": {"d": self.error.d, "energy": self.error.energy,
-                          "method": self.error.method},
+        return {"d": self.d, "energy": self.energy, "error": self.error.to_dict(),
                 "d_mesh": self.d_mesh, "energy_mesh": self.energy_mesh,
                 "n_negative": self.n_negative, "stable": self.stable, "lowest": self.lowest,
                 "self_intersects": self.self_intersects,
                 "interpenetrates": self.interpenetrates, "min_gap": self.min_gap,
-                "start": self.start, "iterations": self.iterations}
+                "start": self.start, "iterations": self.iterations, "value": self.value,
+                "branch": self.branch, "segment": self.segment,
+                "energy_split_mesh": None if self.energy_split_mesh is None
+                else dict(self.energy_split_mesh)}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "FoundEquilibrium":
+        split = data.get("energy_split_mesh")
+        return cls(value=_num(data.get("value")), branch=_int(data.get("branch", -1), "branch", -1),
+                   segment=_int(data.get("segment", -1), "segment", -1), d=_num(data["d"]),
+                   energy=_num(data["energy"]),
+                   n_negative=_int(data["n_negative"], "n_negative", -1),
+                   lowest=_flag(data.get("lowest", False), "lowest"),
+                   error=ErrorEstimate.from_dict(data.get("error")),
+                   d_mesh=_num(data.get("d_mesh")), energy_mesh=_num(data.get("energy_mesh")),
+                   energy_split_mesh=None if split is None else {
+                       str(k): _num(v) for k, v in split.items()},
+                   self_intersects=_flag(data.get("self_intersects", False), "self_intersects"),
+                   interpenetrates=_flag(data.get("interpenetrates", False), "interpenetrates"),
+                   min_gap=_num(data.get("min_gap")), start=str(data.get("start", "")),
+                   iterations=_int(data.get("iterations", 0), "iterations", 0))
 
 
-@dataclass
-class Equilibria:
+@dataclass(eq=False)
+class Equilibria(ResultBase):
     """The equilibria deflation found at one set of parameters, in order of d, with the
     search's cost: ``starts`` (initial guesses tried), ``solves`` (deflated Newton
-    runs), ``iterations`` (their Newton iterations in all) and ``seconds``."""
+    runs), ``iterations`` (their Newton iterations in all) and ``seconds``; ``states``
+    their (x, lam) on n (saved in its file too)."""
+
+    kind = "equilibria"
+    version = 1
 
     scene: object
     model: object
@@ -126,13 +150,29 @@ class Equilibria:
         return barriers_between(self.equilibria)
 
     def to_dict(self) -> dict:
-        return {"scene": self.scene.name, "model": self.model.name, "params": self.params,
-                "n": self.n, "levels": self.levels,
+        """The file's content (``barriers`` derived, not read back)."""
+        return {**self.header(), **self.provenance(), "levels": self.levels,
                 "equilibria": [e.to_dict() for e in self.equilibria],
                 "barriers": self.barriers(),
                 "starts": self.starts, "solves": self.solves, "iterations": self.iterations,
-                "unexplored": self.unexplored, "options": self.options,
-                "seconds": self.seconds, "versions": self.versions}
+                "unexplored": self.unexplored,
+                "states": [[np.asarray(x), np.asarray(lam)] for x, lam in self.states]}
+
+    @classmethod
+    def from_dict(cls, data: dict, scene=None, model=None, source: str = "data") -> "Equilibria":
+        from .branch import _state
+
+        with loading(source, cls.kind):
+            checked_header(cls, data, source)
+            prov = read_provenance(data, scene, model, source)
+            found = [FoundEquilibrium.from_dict(e) for e in data["equilibria"]]
+            states = [_state(st, prov["n"]) for st in data.get("states", [])]
+            if states and len(states) != len(found):
+                raise ValueError(f"{len(states)} states for {len(found)} equilibria")
+            return cls(**prov, equilibria=found, states=states,
+                       levels=_int(data.get("levels", 1), "levels", 1),
+                       **{k: _int(data[k], k, 0) for k in ("starts", "solves", "iterations")},
+                       unexplored=_int(data.get("unexplored", 0), "unexplored", 0))
 
 
 def _distance2(Wx: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:

@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -34,8 +34,10 @@ from ..discrete.mesh import MeshSpec, check_resolution, coarsen, make_mesh
 from ..errors import CasshellWarning, InputError, SolverError
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
+from ..results import ErrorEstimate, versions
 from ..solvers.cascade import DEFAULT_N, check_n
 from ..solvers.extrapolation import extrapolate
+from .curves import Cusp, CuspCurve, FoldCurve, FoldCurvePoint
 from .levels import LevelSystem
 from .system import ShellSystem
 
@@ -70,111 +72,6 @@ class Probe:
     def at(self, coord: str) -> float:
         """The value of a branch coordinate."""
         return self.d if coord == "d" else self.r
-
-
-@dataclass
-class FoldCurvePoint:
-    """A point of a fold curve: ``d`` (the parametrisation), ``value`` (param, k),
-    ``value2`` (param2, w), ``energy``: best estimates, errors in ``error`` (keys
-    value, value2, energy), the finest mesh's in ``*_mesh``."""
-
-    d: float
-    value: float
-    value2: float
-    energy: float
-    error: dict = field(default_factory=dict)
-    value_mesh: float = math.nan
-    value2_mesh: float = math.nan
-    piece: int = 0
-
-    def to_dict(self, param: str, param2: str) -> dict:
-        return {"d": self.d, param: self.value, param2: self.value2, "energy": self.energy,
-                "error": {param: self.error.get("value"), param2: self.error.get("value2"),
-                          "energy": self.error.get("energy")},
-                f"{param}_mesh": self.value_mesh, f"{param2}_mesh": self.value2_mesh,
-                "piece": self.piece}
-
-
-@dataclass
-class Cusp(FoldCurvePoint):
-    """The cusp of a fold curve (where its two folds meet): the extremum of param2."""
-
-
-@dataclass
-class FoldCurve:
-    """The fold curves of ``scene``/``model`` in (param, param2): ``points`` by piece
-    (``FoldCurvePoint.piece``; piece 0 runs through the cusp) and by arclength, the cusp
-    (None if piece 0 has no extremum inside its range), and ``ends``: how each piece's
-    two ends ended (dicts of piece, reason, d, value, value2; reasons of
-    :func:`_walk`)."""
-
-    scene: object
-    model: object
-    param: str
-    param2: str
-    params: dict
-    n: int
-    points: list
-    cusp: Cusp | None
-    seconds: float = 0.0
-    levels: int = 1
-    ends: list = field(default_factory=list)
-
-    def column(self, name: str, piece: int | None = None) -> np.ndarray:
-        """A field of the points (of one piece if given)."""
-        return np.array([getattr(p, name) for p in self.points
-                         if piece is None or p.piece == piece], dtype=float)
-
-    @property
-    def pieces(self) -> int:
-        return 1 + max((p.piece for p in self.points), default=-1)
-
-    def folds_at(self, v2: float) -> list[tuple[float, float]]:
-        """(d, param) of the folds at param2 = v2 on the finest mesh, solved exactly on
-        the curve (the secant method in d between the computed points that bracket v2;
-        only for a curve computed in this process)."""
-        fine, fam = getattr(self, "_fine", None), getattr(self, "_family", None)
-        if fine is None:
-            raise InputError("exact folds need the fold curve computed in this process")
-        out = []
-
-        def on(p):  # a computed point at v2 (a piece's end at lo or hi)
-            return abs(p.v2 - v2) <= 1e-10 * (1 + abs(v2))
-
-        def add(p):
-            if not any(abs(p.d - d) < 1e-9 and abs(p.k - k) < 1e-9 for d, k in out):
-                out.append((p.d, p.k))
-
-        for piece in fine:
-            for p in piece:
-                if on(p):
-                    add(p)
-            for a, b in zip(piece[:-1], piece[1:]):
-                if (a.v2 - v2) * (b.v2 - v2) > 0 or a.v2 == b.v2 or on(a) or on(b):
-                    continue
-                coord = a.coord if a.coord == b.coord else "d"
-                pa, pb = a, b
-                for _ in range(_SECANT_ITER):
-                    if pb.v2 == pa.v2:
-                        break
-                    c = pb.at(coord) - (pb.v2 - v2) * (pb.at(coord) - pa.at(coord)) / (pb.v2 - pa.v2)
-                    pc = _fold_at(fam, c, pb.v2, pb.v2 + 1e-5, pb, coord=coord)
-                    if pc is None:
-                        break
-                    pa, pb = pb, pc
-                    if abs(pb.v2 - v2) <= 1e-13 or abs(pb.at(coord) - pa.at(coord)) <= 1e-14:
-                        break
-                if on(pb):
-                    add(pb)
-        return out
-
-    def summary(self) -> dict:
-        return {"format": "casshell.foldcurve", "scene": self.scene.name,
-                "model": self.model.name, "param": self.param, "param2": self.param2,
-                "params": dict(self.params), "n": self.n, "levels": self.levels,
-                "points": [p.to_dict(self.param, self.param2) for p in self.points],
-                "cusp": None if self.cusp is None else self.cusp.to_dict(self.param, self.param2),
-                "ends": [dict(e) for e in self.ends], "seconds": self.seconds}
 
 
 def start_on(lv: LevelSystem, ctx: LevelSystem, st) -> np.ndarray:
@@ -508,7 +405,7 @@ def _point(levels: list[Probe], cls=FoldCurvePoint) -> FoldCurvePoint:
     e, ee, _ = extrapolate([p.energy for p in levels])
     d, ed, _ = extrapolate([p.d for p in levels])  # the same d, except at the cusp
     return cls(d=d, value=k, value2=w, energy=e,
-               error={"value": ek, "value2": ew, "energy": ee, "d": ed, "method": method},
+               error=ErrorEstimate.bars(method, value=ek, value2=ew, energy=ee, d=ed),
                value_mesh=fine.k, value2_mesh=fine.v2)
 
 
@@ -630,7 +527,9 @@ def fold_curve(scene="volvox", model="classical", param: str = "k", param2: str 
                       f" solved on fewer than {levels} meshes (their error bars come from "
                       f"fewer levels)", CasshellWarning, stacklevel=2)
     out = FoldCurve(sc, md, param, param2, params, n, points, cusp,
-                    time.perf_counter() - t0, levels, ends)
+                    time.perf_counter() - t0, levels, ends, versions(),
+                    {"through": through, "lo": lo, "hi": hi, "step": step, "stop": float(stop),
+                     "others": bool(others)})
     out._fine, out._family, out._cusps = pieces, fams[0], cusps
     return out
 
@@ -656,37 +555,6 @@ def cusp_of(scene="volvox", model="classical", param: str = "k", param2: str = "
     if fc.cusp is None:
         raise SolverError("the fold curve has no cusp in its range")
     return fc.cusp
-
-
-@dataclass
-class CuspCurve:
-    """The cusp of the fold curves in (param, param2) as a third parameter ``param3``
-    varies: ``values`` of param3 and their :class:`Cusp` (None where it was not found;
-    ``ends`` says why the continuation stopped on each side)."""
-
-    scene: object
-    model: object
-    param: str
-    param2: str
-    param3: str
-    params: dict
-    n: int
-    values: list
-    cusps: list
-    levels: int = 1
-    seconds: float = 0.0
-    ends: list = field(default_factory=list)
-
-    def column(self, name: str) -> np.ndarray:
-        return np.array([math.nan if c is None else getattr(c, name) for c in self.cusps])
-
-    def summary(self) -> dict:
-        return {"format": "casshell.cuspcurve", "scene": self.scene.name,
-                "model": self.model.name, "param": self.param, "param2": self.param2,
-                "param3": self.param3, "params": dict(self.params), "n": self.n,
-                "levels": self.levels, "seconds": self.seconds, "ends": list(self.ends),
-                "cusps": [{self.param3: v, **({} if c is None else c.to_dict(self.param, self.param2))}
-                          for v, c in zip(self.values, self.cusps)]}
 
 
 def _cusp_near(fam, seed: Probe, d0: float, v20: float, delta: float) -> Probe | None:
@@ -769,7 +637,8 @@ def cusp_curve(scene="volvox", model="classical", param: str = "k", param2: str 
     vals = values if start in values else sorted(values + [start])
     out = CuspCurve(sc, md, param, param2, param3, params, n, vals,
                     [found[v][0] if v in found else None for v in vals], levels,
-                    time.perf_counter() - t0, ends)
+                    time.perf_counter() - t0, ends, versions(),
+                    {"through": float(through), "delta": float(delta)})
     return out
 
 

@@ -23,13 +23,15 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import InputError, SolverError
+from ..results import ErrorEstimate, versions
 from ..solvers.cascade import DEFAULT_N
 from ..solvers.extrapolation import extrapolate
+from .curves import MaxwellCurve, MaxwellCurvePoint
 from .foldcurve import ShellFamily, checked_curve_input, start_on
 from .levels import LevelSystem
 
@@ -49,55 +51,6 @@ class _Pair:
     d: tuple
     states: tuple
     ctx: LevelSystem
-
-
-@dataclass
-class MaxwellCurvePoint:
-    """A point of a Maxwell curve: ``value`` (param, k) at ``value2`` (param2, w), the
-    common ``energy``, the d of the two equilibria (``d_low`` < ``d_high``): best
-    estimates, errors in ``error`` (keys value, energy), the finest mesh's value in
-    ``value_mesh``."""
-
-    value: float
-    value2: float
-    energy: float
-    d_low: float
-    d_high: float
-    error: dict = field(default_factory=dict)
-    value_mesh: float = math.nan
-
-    def to_dict(self, param: str, param2: str) -> dict:
-        return {param: self.value, param2: self.value2, "energy": self.energy,
-                "d_low": self.d_low, "d_high": self.d_high,
-                "error": {param: self.error.get("value"), "energy": self.error.get("energy")},
-                f"{param}_mesh": self.value_mesh}
-
-
-@dataclass
-class MaxwellCurve:
-    """The Maxwell curve of ``scene``/``model`` in (param, param2), its points ordered by
-    param2, and how its two ends ended (``ends``: dicts of side, reason, value2)."""
-
-    scene: object
-    model: object
-    param: str
-    param2: str
-    params: dict
-    n: int
-    points: list
-    levels: int = 1
-    seconds: float = 0.0
-    ends: list = field(default_factory=list)
-
-    def column(self, name: str) -> np.ndarray:
-        return np.array([getattr(p, name) for p in self.points], dtype=float)
-
-    def summary(self) -> dict:
-        return {"format": "casshell.maxwellcurve", "scene": self.scene.name,
-                "model": self.model.name, "param": self.param, "param2": self.param2,
-                "params": dict(self.params), "n": self.n, "levels": self.levels,
-                "points": [p.to_dict(self.param, self.param2) for p in self.points],
-                "ends": [dict(e) for e in self.ends], "seconds": self.seconds}
 
 
 def _pair_at(fam: ShellFamily, v2: float, seed: _Pair, k0: float, k1: float,
@@ -251,9 +204,11 @@ def maxwell_curve(scene="volvox", model="classical", param: str = "k", param2: s
         d0 = extrapolate([p.d[0] for p in chain])[0]
         d1 = extrapolate([p.d[1] for p in chain])[0]
         points.append(MaxwellCurvePoint(k, chain[0].v2, e, d0, d1,
-                                        {"value": _bar(ek), "energy": _bar(ee),
-                                         "method": method}, chain[0].k))
+                                        ErrorEstimate.bars(method, value=_bar(ek),
+                                                           energy=_bar(ee)), chain[0].k))
     ends = [{"side": "down", "reason": why_down, param2: down[-1].v2},
             {"side": "up", "reason": why_up, param2: up[-1].v2}]
     return MaxwellCurve(sc, md, param, param2, params, n, points, levels,
-                        time.perf_counter() - t0, ends)
+                        time.perf_counter() - t0, ends, versions(),
+                        {"through": through, "lo": lo, "hi": hi, "step": step,
+                         "stop": float(stop), "merge": float(merge)})

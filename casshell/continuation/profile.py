@@ -36,7 +36,8 @@ from ..discrete.quantities import light_state
 from ..errors import InputError, SolverError
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
-from ..results import versions
+from ..results import ResultBase, _int, _num, loading, read_provenance, versions
+from ..results.base import checked_header
 from ..solvers.cascade import DEFAULT_N, check_n
 from ..solvers.newton import accept, turning
 from .core import Continuer
@@ -98,8 +99,8 @@ class ProfileSystem:
         return accept(rel, float(np.max(np.abs(P.F[nf:]))), turn=turning(psit))
 
 
-@dataclass
-class EnergyProfile:
+@dataclass(eq=False)
+class EnergyProfile(ResultBase):
     """The energy along d at fixed parameters (one mesh, n): ``curves``, each the family
     of stationary points of E at prescribed d through some of the equilibria, followed by
     pseudo-arclength continuation in the force (it may fold in d: E is then not a
@@ -107,7 +108,11 @@ class EnergyProfile:
     C = 1 units); ``stationary`` the points where the force vanishes, located by Newton
     at zero force from the curve (the equilibria, by a method independent of the
     search that found them): [{"d", "energy", "curve"}]; ``equilibria`` the deflation
-    result the curves started from."""
+    result the curves started from (saved inside its file); ``options``: the call's
+    (margin, max_points)."""
+
+    kind = "energyprofile"
+    version = 1
 
     scene: object
     model: object
@@ -118,13 +123,36 @@ class EnergyProfile:
     equilibria: object
     seconds: float
     versions: dict = field(default_factory=dict)
+    options: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        return {"scene": self.scene.name, "model": self.model.name, "params": self.params,
-                "n": self.n, "curves": [{k: np.asarray(v).tolist() for k, v in c.items()}
-                                        for c in self.curves],
-                "stationary": self.stationary, "seconds": self.seconds,
-                "versions": self.versions}
+        return {**self.header(), **self.provenance(),
+                "curves": [{k: np.asarray(v).tolist() for k, v in c.items()}
+                           for c in self.curves],
+                "stationary": self.stationary, "equilibria": self.equilibria.to_dict()}
+
+    @classmethod
+    def from_dict(cls, data: dict, scene=None, model=None, source: str = "data") -> "EnergyProfile":
+        from .deflation import Equilibria
+
+        with loading(source, cls.kind):
+            checked_header(cls, data, source)
+            prov = read_provenance(data, scene, model, source)
+            curves = []
+            for c in data["curves"]:
+                if set(c) != {"d", "energy", "force"}:
+                    raise ValueError("a curve holds d, energy and force")
+                arr = {k: np.asarray([_num(v) for v in c[k]], dtype=float) for k in c}
+                if len({a.shape for a in arr.values()}) != 1:
+                    raise ValueError("a curve's d, energy and force differ in length")
+                curves.append({k: arr[k] for k in ("d", "energy", "force")})
+            stationary = [{"d": _num(q["d"]), "energy": _num(q["energy"]),
+                           "curve": _int(q["curve"], "curve", 0)} for q in data["stationary"]]
+            if any(q["curve"] >= len(curves) for q in stationary):
+                raise ValueError("a stationary point's curve is not one of the curves")
+            found = Equilibria.from_dict(data["equilibria"], prov["scene"], prov["model"],
+                                         source)
+            return cls(**prov, curves=curves, stationary=stationary, equilibria=found)
 
 
 def energy_profile(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
@@ -208,4 +236,5 @@ def energy_profile(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
     stationary.sort(key=lambda q: q["d"])
     return EnergyProfile(scene=sc, model=md, params=dict(p), n=n, curves=curves,
                          stationary=stationary, equilibria=found,
-                         seconds=time.perf_counter() - t0, versions=versions())
+                         seconds=time.perf_counter() - t0, versions=versions(),
+                         options={"margin": float(margin), "max_points": max_points})

@@ -57,9 +57,9 @@ PROVENANCE = ("scene", "model", "params", "n", "options", "versions", "seconds")
 KINDS: dict[str, str] = {
     "solution": "casshell.results.solution:Solution",
     "branch": "casshell.continuation.branch:Branch",
-    "foldcurve": "casshell.continuation.foldcurve:FoldCurve",
-    "cuspcurve": "casshell.continuation.foldcurve:CuspCurve",
-    "maxwellcurve": "casshell.continuation.maxwell:MaxwellCurve",
+    "foldcurve": "casshell.continuation.curves:FoldCurve",
+    "cuspcurve": "casshell.continuation.curves:CuspCurve",
+    "maxwellcurve": "casshell.continuation.curves:MaxwellCurve",
     "criticalwidth": "casshell.continuation.critical:CriticalWidth",
     "equilibria": "casshell.continuation.deflation:Equilibria",
     "energyprofile": "casshell.continuation.profile:EnergyProfile",
@@ -223,11 +223,15 @@ def _import_scene(ref: str, name: str):
             obj = importlib.import_module(module)
             for part in qual.split("."):
                 obj = getattr(obj, part)
-            if not isinstance(obj, Scene) and callable(obj):
-                obj = obj()
         except Exception as exc:  # noqa: BLE001 - any failure of user code to import
             why = f"it cannot be imported ({type(exc).__name__}: {exc})"
         else:
+            if not isinstance(obj, Scene) and callable(obj):
+                try:
+                    obj = obj()
+                except Exception as exc:  # noqa: BLE001 - any failure of a user factory
+                    why = f"calling it failed ({type(exc).__name__}: {exc})"
+        if why is None:
             if not isinstance(obj, Scene):
                 why = f"it is a {type(obj).__name__}, not a Scene"
             elif obj.name != name:

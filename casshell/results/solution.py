@@ -125,7 +125,7 @@ class Solution(Result, ResultBase):
 
     @classmethod
     def from_dict(cls, data: dict, scene=None, model=None, source: str = "data") -> "Solution":
-        from .discrete.mesh import MeshSpec
+        from ..discrete.mesh import MeshSpec
 
         with loading(source, "solution"):
             if not isinstance(data, dict):

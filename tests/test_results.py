@@ -1,0 +1,237 @@
+"""One result base: every result type saved, loaded by casshell.load as its own type and
+equal to the original (arrays and floats exactly); custom scenes by their importable
+source; files of a newer version, or of another kind, refused."""
+import dataclasses
+import json
+import math
+import sys
+import textwrap
+import warnings
+
+import numpy as np
+import pytest
+
+import casshell
+from casshell.results import KINDS, PROVENANCE, ErrorEstimate, ResultBase, equal
+
+
+def _roundtrip(obj, tmp_path, name: str, **save_kw):
+    """obj saved, loaded by casshell.load and by its own type: both equal to it."""
+    path = obj.save(tmp_path / f"{name}.json", **save_kw)
+    data = json.loads(path.read_text())
+    assert data["format"] == f"casshell.{obj.kind}" and data["version"] == obj.version
+    back = casshell.load(path)
+    assert type(back) is type(obj)
+    for f in dataclasses.fields(obj):  # field by field: a failure names the field
+        assert equal(getattr(back, f.name), getattr(obj, f.name)), f.name
+    assert back == obj and type(obj).load(path) == obj
+    return path, back
+
+
+def _newer_refused(path, kind):
+    data = json.loads(path.read_text())
+    data["version"] += 1
+    path.write_text(json.dumps(data))
+    with pytest.raises(casshell.InputError, match=f"unsupported {kind} file version"):
+        casshell.load(path)
+
+
+# ------------------------------------------------------------------ the base
+def test_every_kind_declares_the_provenance_fields():
+    for kind in KINDS:
+        cls = casshell.results.kind_class(kind)
+        assert issubclass(cls, ResultBase) and cls.kind == kind
+        names = {f.name for f in dataclasses.fields(cls)}
+        assert set(PROVENANCE) - {"options", "versions"} <= names, kind
+        if kind not in ("branch",):  # (a branch's options are its TraceOptions)
+            assert set(PROVENANCE) <= names, kind
+
+
+def test_equal_compares_exactly_with_nan_equal_to_nan():
+    a = ErrorEstimate(method="richardson-2", energy=1e-9)
+    assert equal(a, ErrorEstimate(method="richardson-2", energy=1e-9))  # the NaN fields
+    assert not equal(a, dataclasses.replace(a, energy=1e-9 * (1 + 2**-50)))
+    assert equal(np.array([1.0, math.nan]), np.array([1.0, math.nan]))
+    assert not equal(np.array([1.0, 2.0]), np.array([1.0, 2.0 + 1e-15]))
+    assert not equal(np.zeros(2), np.zeros(3))
+    assert equal({"a": [1.0, None]}, {"a": (1.0, math.nan)})  # JSON null: a missing number
+    assert not equal({"a": 1.0}, {"b": 1.0})
+
+
+def test_error_estimate_reads_like_the_dicts_it_replaces():
+    e = ErrorEstimate.bars("richardson-2", value=1e-4, value2=None)
+    assert e.get("value") == 1e-4 and e.get("value2") is None and e.get("nope") is None
+    assert math.isnan(e.value2) and e.get("value2", 0.0) == 0.0
+
+
+# ------------------------------------------------------------------ the result types
+def test_solution_and_branch_round_trip(tmp_path):
+    sol = casshell.solve("volvox", "classical", n=200, k=3.0, contact=False)
+    _, back = _roundtrip(sol, tmp_path, "solution")
+    assert back.summary() == sol.summary()
+    br = casshell.trace("volvox", "classical", "k", 0.0, 4.0, n=100, w=0.8, levels=1,
+                        progress=False, contact=False)
+    br.switched = {"from": "k", "value": 1.0, "which": 0, "side": 1}  # a declared extra
+    assert br.extras["switched"]["value"] == 1.0
+    path, back = _roundtrip(br, tmp_path, "branch", states=True)
+    assert back.switched == br.switched and back.contact is None
+    lean = casshell.load(br.save(tmp_path / "lean.json"))  # without states
+    assert lean.states == [] and equal(lean.points, br.points)
+    _newer_refused(path, "branch")
+
+
+def test_branch_extras_are_declared():
+    br = casshell.trace("volvox", "classical", "k", 0.0, 1.0, n=100, levels=1,
+                        progress=False, contact=False)
+    with pytest.raises(ValueError, match="undeclared"):
+        dataclasses.replace(br, extras={"mine": 1})
+    br.azimuthal = {"examined": False, "why": "test"}
+    copy = dataclasses.replace(br)  # its own extras: setting one leaves the other alone
+    copy.azimuthal = None
+    assert br.azimuthal == {"examined": False, "why": "test"} and "azimuthal" not in copy.extras
+
+
+def test_an_older_branch_file_still_loads(tmp_path):
+    """Version 2 files written before the error records were complete: the points' and
+    folds' error dicts held the parameter's, d's and energy's bars and the method."""
+    br = casshell.trace("volvox", "classical", "k", 0.0, 3.0, n=200, w=0.8, levels=2,
+                        progress=False, contact=False)
+    data = br.to_dict()
+    for p in data["points"] + data["folds"]:
+        p["error"] = {k: p["error"][k] for k in ("k", "d", "energy", "method")}
+    path = tmp_path / "old.json"
+    path.write_text(json.dumps(data))
+    back = casshell.Branch.load(path)
+    assert np.array_equal(back.values(), br.values())
+    bars = [(p.error.value, p.error.d, p.error.energy, p.error.method) for p in br.points]
+    assert [(p.error.value, p.error.d, p.error.energy, p.error.method)
+            for p in back.points] == bars
+    assert br.points[-1].error.method == "richardson-2" and br.points[-1].error.d > 0
+    assert math.isnan(back.points[-1].error.richardson_d)  # (not in the old file)
+
+
+def test_curves_and_critical_width_round_trip(tmp_path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", casshell.CasshellWarning)
+        fc = casshell.fold_curve("volvox", "classical", n=128, levels=2, hi=0.8, others=False)
+    assert fc.cusp is not None and math.isfinite(fc.cusp.error.value2)
+    path, _ = _roundtrip(fc, tmp_path, "foldcurve")
+    _newer_refused(path, "foldcurve")
+    mc = casshell.maxwell_curve("volvox", "classical", n=100, levels=1, lo=0.7, hi=0.8)
+    assert len(mc.points) >= 2
+    _roundtrip(mc, tmp_path, "maxwellcurve")
+    cw = casshell.critical_width("volvox", "classical", n=128, bracket=(0.55, 0.62),
+                                 progress=False)
+    assert cw.error.method == "richardson-2" and cw.error_estimate["w"] == cw.error.value2
+    assert cw.error_estimate["mesh"]["w"] == cw.w_mesh
+    path, _ = _roundtrip(cw, tmp_path, "criticalwidth")
+    _newer_refused(path, "criticalwidth")
+
+
+def test_cusp_curve_round_trip(tmp_path):
+    cc = casshell.cusp_curve("volvox", "classical", values=(0.15, 0.16), n=100, levels=1)
+    assert sum(c is not None for c in cc.cusps) >= 2
+    path, _ = _roundtrip(cc, tmp_path, "cuspcurve")
+    _newer_refused(path, "cuspcurve")
+
+
+def test_deflation_profile_and_deflated_continuation_round_trip(tmp_path):
+    found = casshell.equilibria("volvox", "classical", 100, levels=1, w=0.8, k=5.0)
+    assert len(found) == 3 and len(found.states) == 3
+    path, back = _roundtrip(found, tmp_path, "equilibria")
+    assert [b["barrier"] for b in back.barriers()] == [b["barrier"] for b in found.barriers()]
+    _newer_refused(path, "equilibria")
+    pr = casshell.energy_profile("volvox", "classical", 100, w=0.8, k=5.0, found=found,
+                                 max_points=40)
+    _roundtrip(pr, tmp_path, "energyprofile")
+    dc = casshell.deflated_continuation("volvox", "classical", "k", [4.5, 5.0], n=100, w=0.8)
+    assert dc.branches
+    path, _ = _roundtrip(dc, tmp_path, "deflatedbranches")
+    _newer_refused(path, "deflatedbranches")
+
+
+def test_a_file_of_another_kind_or_damaged_is_refused(tmp_path):
+    sol = casshell.solve("volvox", "classical", n=100, k=1.0, error_estimate=False,
+                         contact=False)
+    path = sol.save(tmp_path / "s.json")
+    with pytest.raises(casshell.InputError, match="not a casshell equilibria file"):
+        casshell.Equilibria.load(path)
+    data = json.loads(path.read_text())
+    data["format"] = "casshell.foldcurve"
+    path.write_text(json.dumps({**data, "version": 1}))
+    with pytest.raises(casshell.InputError, match="not a valid casshell foldcurve"):
+        casshell.load(path)
+
+
+# ------------------------------------------------------------------ custom scenes
+_SCENE_MODULE = '''
+import math
+import casadi as ca
+import casshell
+
+
+def midline(s):
+    return ca.sin(s), -ca.cos(s), s
+
+
+def intrinsic(s, p):
+    return 1 + 0 * s, 1 + 0 * s, p["k0"] + 0 * s, 1 + 0 * s
+
+
+def make():
+    return casshell.Scene(name="{name}", length=math.pi / 2, midline=midline,
+                          intrinsic=intrinsic,
+                          params=(casshell.Param("t", 0.1, "thickness", lower=0),
+                                  casshell.Param("k0", 1.5, "curvature")),
+                          ends=(casshell.POLE, casshell.FREE))
+
+
+{name} = make()
+'''
+
+
+def _scene_module(tmp_path, monkeypatch, name: str):
+    (tmp_path / f"{name}_mod.py").write_text(textwrap.dedent(_SCENE_MODULE.format(name=name)))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    __import__(f"{name}_mod")
+    monkeypatch.setitem(sys.modules, f"{name}_mod", sys.modules[f"{name}_mod"])
+    return sys.modules[f"{name}_mod"]
+
+
+def test_custom_scene_round_trip_by_its_source(tmp_path, monkeypatch):
+    mod = _scene_module(tmp_path, monkeypatch, "rtcap")
+    sol = casshell.solve(mod.rtcap, "classical", n=100, error_estimate=False, contact=False)
+    path = sol.save(tmp_path / "cap.json")
+    assert json.loads(path.read_text())["scene_source"] == "rtcap_mod:rtcap"
+    back = casshell.load(path)
+    assert back.scene is mod.rtcap and back == sol
+    del sys.modules["rtcap_mod"]  # a new process: the module imported again
+    again = casshell.load(path)
+    assert again.scene is not mod.rtcap and again.scene.name == "rtcap" and again == sol
+    # a scene made by a factory: declared
+    other = mod.make()
+    casshell.define_scene_source(other, "rtcap_mod:make")
+    sol2 = dataclasses.replace(sol, scene=other)
+    assert casshell.load(sol2.save(tmp_path / "cap2.json")).scene.name == "rtcap"
+
+
+def test_custom_scene_that_cannot_be_imported_is_a_clear_error(tmp_path, monkeypatch):
+    mod = _scene_module(tmp_path, monkeypatch, "gonecap")
+    sol = casshell.solve(mod.gonecap, "classical", n=100, error_estimate=False, contact=False)
+    path = sol.save(tmp_path / "cap.json")
+    data = json.loads(path.read_text())
+    for ref, words in (("no_such_module_casshell:gonecap", "cannot be imported"),
+                       ("gonecap_mod:midline", "calling it failed"),
+                       ("math:pi", "not a Scene")):
+        path.write_text(json.dumps({**data, "scene_source": ref}))
+        with pytest.raises(casshell.InputError, match=words) as exc:
+            casshell.load(path)
+        assert "scene=" in str(exc.value) and str(path) in str(exc.value)
+    assert casshell.load(path, scene=mod.gonecap).scene is mod.gonecap  # given: no import
+    orphan = mod.make()  # at no module's top level: stored by name only
+    path = dataclasses.replace(sol, scene=orphan).save(tmp_path / "orphan.json")
+    assert "scene_source" not in json.loads(path.read_text())
+    with pytest.raises(casshell.InputError, match="custom scene 'gonecap': pass scene="):
+        casshell.load(path)
+    with pytest.raises(casshell.InputError, match="module:qualname"):
+        casshell.define_scene_source(orphan, "not a reference")
