@@ -85,7 +85,7 @@ def test_extrapolated_cusp_and_critical_width_agree_within_the_error_bar():
     fc = casshell.fold_curve("volvox", "classical", n=200, levels=2, hi=0.8)
     assert cw.error_estimate["mesh"]["w"] != cw.w  # the best estimate is extrapolated
     assert abs(cw.w - fc.cusp.value2) <= cw.error_estimate["w"]
-    assert abs(cw.w - fc.cusp.value2) <= fc.cusp.error["value2"]
+    assert abs(cw.w - fc.cusp.value2) <= fc.cusp.error.value2
 
 
 @pytest.mark.parametrize("kw, words", [

@@ -62,6 +62,9 @@ def test_error_estimate_reads_like_the_dicts_it_replaces():
     e = ErrorEstimate.bars("richardson-2", value=1e-4, value2=None)
     assert e.get("value") == 1e-4 and e.get("value2") is None and e.get("nope") is None
     assert math.isnan(e.value2) and e.get("value2", 0.0) == 0.0
+    assert e["value"] == 1e-4 and math.isnan(e["value2"])
+    with pytest.raises(KeyError):
+        e["w"]
 
 
 # ------------------------------------------------------------------ the result types

@@ -94,6 +94,12 @@ class ErrorEstimate:
             return default
         return default if v is None else v
 
+    def __getitem__(self, key: str):
+        """An error bar by name, as an older dict of error bars held it (NaN: none)."""
+        if key not in _NAMES:
+            raise KeyError(key)
+        return getattr(self, key)
+
     @classmethod
     def bars(cls, method: str = "none", **values) -> "ErrorEstimate":
         """Error bars from numbers that may be None (none: NaN)."""
