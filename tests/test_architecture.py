@@ -1,5 +1,6 @@
 """The architecture's promises: a new energy model is one file; a custom scene can be
 traced and analysed on any mesh; no index into the unknowns outside the layout."""
+import json
 import math
 import re
 import sys
@@ -98,6 +99,9 @@ def test_custom_scene_branch_keeps_scene_and_mesh(cap_branches, tmp_path):
     assert br.scene is cap and other.scene is cap
     assert len(other.nodes) == 241 and not np.allclose(other.nodes[::2][:100], br.nodes[:100])
     path = br.save(tmp_path / "cap.json", states=True)
+    assert casshell.Branch.load(path).scene is cap  # by its source, custom_scene:cap
+    data = json.loads(path.read_text())
+    path.write_text(json.dumps({k: v for k, v in data.items() if k != "scene_source"}))
     with pytest.raises(casshell.InputError, match="custom scene 'cap'"):
         casshell.Branch.load(path)
     again = casshell.Branch.load(path, scene=cap)

@@ -85,10 +85,14 @@ class ResultBase:
 
     # ------------------------------------------------------------- the protocol
     def to_dict(self) -> dict:  # pragma: no cover - every kind defines it
+        """The file's content: JSON-ready, with ``format``, ``version`` and the
+        provenance keys."""
         raise NotImplementedError
 
     @classmethod
     def from_dict(cls, data: dict, scene=None, model=None, source: str = "data"):
+        """The result from a file's content, every field checked (InputError naming
+        ``source``); ``scene``, ``model``: the objects to use instead of the named ones."""
         raise NotImplementedError  # pragma: no cover
 
     def header(self) -> dict:
