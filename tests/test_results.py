@@ -42,9 +42,7 @@ def test_every_kind_declares_the_provenance_fields():
         cls = casshell.results.kind_class(kind)
         assert issubclass(cls, ResultBase) and cls.kind == kind
         names = {f.name for f in dataclasses.fields(cls)}
-        assert set(PROVENANCE) - {"options", "versions"} <= names, kind
-        if kind not in ("branch",):  # (a branch's options are its TraceOptions)
-            assert set(PROVENANCE) <= names, kind
+        assert set(PROVENANCE) <= names, kind
 
 
 def test_equal_compares_exactly_with_nan_equal_to_nan():
@@ -139,9 +137,14 @@ def test_cusp_curve_round_trip(tmp_path):
 
 
 def test_deflation_profile_and_deflated_continuation_round_trip(tmp_path):
-    found = casshell.equilibria("volvox", "classical", 100, levels=1, w=0.8, k=5.0)
-    assert len(found) == 3 and len(found.states) == 3
+    with pytest.warns(casshell.CasshellWarning, match="not complete"):  # (a short search)
+        found = casshell.equilibria("volvox", "classical", 100, levels=1, w=0.8, k=5.0,
+                                    max_solves=12)
+    assert len(found) == 3 and len(found.states) == 3 and found.unexplored > 0
     path, back = _roundtrip(found, tmp_path, "equilibria")
+    assert "states" not in found.to_dict()  # (the command line's JSON: without them)
+    lean = casshell.load(found.save(tmp_path / "lean.json", states=False))
+    assert lean.states == [] and equal(lean.equilibria, found.equilibria)
     assert [b["barrier"] for b in back.barriers()] == [b["barrier"] for b in found.barriers()]
     _newer_refused(path, "equilibria")
     pr = casshell.energy_profile("volvox", "classical", 100, w=0.8, k=5.0, found=found,

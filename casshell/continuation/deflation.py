@@ -149,14 +149,24 @@ class Equilibria(ResultBase):
 
         return barriers_between(self.equilibria)
 
-    def to_dict(self) -> dict:
-        """The file's content (``barriers`` derived, not read back)."""
+    def to_dict(self, states: bool = False) -> dict:
+        """JSON-ready content (``barriers`` derived, not read back); with ``states`` also
+        the equilibria's unknowns (as :meth:`save` writes them)."""
         return {**self.header(), **self.provenance(), "levels": self.levels,
                 "equilibria": [e.to_dict() for e in self.equilibria],
                 "barriers": self.barriers(),
                 "starts": self.starts, "solves": self.solves, "iterations": self.iterations,
                 "unexplored": self.unexplored,
-                "states": [[np.asarray(x), np.asarray(lam)] for x, lam in self.states]}
+                **({"states": [[np.asarray(x), np.asarray(lam)] for x, lam in self.states]}
+                   if states else {})}
+
+    def save(self, path, states: bool = True):
+        """Write the equilibria as strict JSON, atomically (with their states unless
+        ``states`` is False: then :func:`casshell.energy_profile` cannot start from
+        the loaded result)."""
+        from ..results import write_json
+
+        return write_json(path, self.to_dict(states))
 
     @classmethod
     def from_dict(cls, data: dict, scene=None, model=None, source: str = "data") -> "Equilibria":

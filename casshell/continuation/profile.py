@@ -129,7 +129,7 @@ class EnergyProfile(ResultBase):
         return {**self.header(), **self.provenance(),
                 "curves": [{k: np.asarray(v).tolist() for k, v in c.items()}
                            for c in self.curves],
-                "stationary": self.stationary, "equilibria": self.equilibria.to_dict()}
+                "stationary": self.stationary, "equilibria": self.equilibria.to_dict(states=True)}
 
     @classmethod
     def from_dict(cls, data: dict, scene=None, model=None, source: str = "data") -> "EnergyProfile":
