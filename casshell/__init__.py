@@ -39,7 +39,7 @@ _LAZY = {
     ".problem.scene": ("FREE", "POLE", "Param", "Scene"),
     ".problem.scenes": ("SCENES", "get_scene"),
     ".results": ("ErrorEstimate", "Reason", "Result", "ResultBase", "Solution", "Solver",
-                 "Status", "load", "equal", "define_scene_source"),
+                 "Status", "load", "equal", "define_source"),
     ".solvers.cascade": ("DEFAULT_N", "solve"),
     ".sweeps.runner": ("Sweep", "load_sweep", "sweep"),
 }
@@ -54,7 +54,7 @@ __all__ = [
     "lowest_path", "maxwell_points", "critical_width",
     "sweep", "load_sweep", "Sweep", "fold_curve", "maxwell_curve", "cusp_curve",
     # files
-    "load", "equal", "define_scene_source",
+    "load", "equal", "define_source",
     # problems
     "Scene", "Param", "POLE", "FREE", "SCENES", "get_scene",
     "EnergyModel", "MODELS", "get_model", "register",

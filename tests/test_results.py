@@ -216,7 +216,7 @@ def test_custom_scene_round_trip_by_its_source(tmp_path, monkeypatch):
     assert again.scene is not mod.rtcap and again.scene.name == "rtcap" and again == sol
     # a scene made by a factory: declared
     other = mod.make()
-    casshell.define_scene_source(other, "rtcap_mod:make")
+    casshell.define_source(other, "rtcap_mod:make")
     sol2 = dataclasses.replace(sol, scene=other)
     assert casshell.load(sol2.save(tmp_path / "cap2.json")).scene.name == "rtcap"
 
@@ -240,4 +240,23 @@ def test_custom_scene_that_cannot_be_imported_is_a_clear_error(tmp_path, monkeyp
     with pytest.raises(casshell.InputError, match="custom scene 'gonecap': pass scene="):
         casshell.load(path)
     with pytest.raises(casshell.InputError, match="module:qualname"):
-        casshell.define_scene_source(orphan, "not a reference")
+        casshell.define_source(orphan, "not a reference")
+
+
+def test_an_unregistered_model_is_stored_by_its_source(tmp_path, monkeypatch):
+    from poisson_model import PoissonClassical
+
+    mod = _scene_module(tmp_path, monkeypatch, "modelcap")
+    mod.half = PoissonClassical(0.25)  # a model of no registry, at a module's top level
+    assert "classical-nu0.25" not in casshell.MODELS
+    sol = casshell.solve("volvox", mod.half, n=100, k=1.0, error_estimate=False,
+                         contact=False)
+    path = sol.save(tmp_path / "half.json")
+    assert "model_source" not in json.loads(path.read_text())  # (its class's module: not it)
+    with pytest.raises(casshell.InputError, match="unknown model 'classical-nu0.25'"):
+        casshell.load(path)
+    casshell.define_source(mod.half, "modelcap_mod:half")
+    path = sol.save(tmp_path / "half.json")
+    assert json.loads(path.read_text())["model_source"] == "modelcap_mod:half"
+    back = casshell.load(path)
+    assert back.model is mod.half and back == sol

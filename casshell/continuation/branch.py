@@ -284,7 +284,7 @@ class Branch(ResultBase):
         opts = self.options.to_dict() if hasattr(self.options, "to_dict") else dict(self.options or {})
         return _clean({"levels_n": [self.n] + [lv.n for lv in self.levels],
             "format": "casshell.branch", "version": FORMAT_VERSION,
-            "scene": self.scene.name, **_source_key(self.scene), "model": self.model.name,
+            "scene": self.scene.name, **_source_key(self.scene, self.model), "model": self.model.name,
             "param": key,
             "params": dict(self.params), "derived": list(self.derived), "n": self.n,
             "method": self.method, "complete": self.complete,
@@ -353,7 +353,7 @@ class Branch(ResultBase):
             derived = tuple(data.get("derived", ()))
             if any(k not in sc.names for k in derived):
                 raise ValueError(f"derived {list(derived)} are not parameters of {sc.name!r}")
-            md = model_of(data["model"], model)
+            md = model_of(data["model"], model, data.get("model_source"))
             return cls(scene=sc, model=md, param=key, params=_params(data["params"], sc), n=n,
                        method=str(data.get("method", "arclength")), points=points,
                        folds=folds, bifurcations=bifs, stopped=str(data.get("stopped", "")),

@@ -16,8 +16,8 @@ claims a newer version or whose arrays do not fit its mesh is refused with an
 """
 from __future__ import annotations
 
-from .base import (KINDS, PROVENANCE, ResultBase, define_scene_source, equal, kind_class, load,
-                   model_of, read_provenance, scene_of, scene_source)
+from .base import (KINDS, PROVENANCE, ResultBase, define_source, equal, kind_class, load,
+                   model_of, model_source, read_provenance, scene_of, scene_source)
 from .jsonio import (FORMAT_VERSION, _clean, _flag, _int, _ipopt_version, _num, _params,
                      _versions, check_version, loading, read_json, strict_loads, to_json,
                      versions, write_json)
@@ -29,4 +29,4 @@ _scene_of, _model_of = scene_of, model_of
 
 __all__ = ["Result", "ResultBase", "Solution", "ErrorEstimate", "Status", "Solver", "Reason",
            "versions", "FORMAT_VERSION", "to_json", "write_json", "read_json", "load", "equal",
-           "KINDS", "PROVENANCE", "define_scene_source", "scene_source"]
+           "KINDS", "PROVENANCE", "define_source", "scene_source", "model_source"]

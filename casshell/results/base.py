@@ -23,11 +23,12 @@ the right type for any casshell file.
 A scene is stored by name when it is a built-in one; a custom scene by name and, where
 it can be found, the importable ``"module:qualname"`` of its object or factory
 (``scene_source``: found in the module that defines its midline, or declared with
-:func:`define_scene_source`).  Loading imports it (a factory is called without
+:func:`define_source`).  Loading imports it (a factory is called without
 arguments); when it cannot be imported, or is not the scene named, loading says so
 (InputError) and asks for ``scene=``.  Importing it runs that module's code: load only
-files you trust.  A model is stored by name (a custom one must be registered,
-:func:`casshell.register`).
+files you trust.  A model is stored by name; one not registered under its name
+(:func:`casshell.register`) also by its source (``model_source``), found in the module
+of its class or declared alike.
 """
 from __future__ import annotations
 
@@ -47,8 +48,8 @@ import numpy as np
 from ..errors import InputError
 from .jsonio import _int, _num, check_version, read_json, write_json
 
-__all__ = ["ResultBase", "KINDS", "PROVENANCE", "load", "equal", "define_scene_source",
-           "scene_source"]
+__all__ = ["ResultBase", "KINDS", "PROVENANCE", "load", "equal", "define_source",
+           "scene_source", "model_source"]
 
 #: the provenance fields of every result
 PROVENANCE = ("scene", "model", "params", "n", "options", "versions", "seconds")
@@ -103,7 +104,8 @@ class ResultBase:
         """The provenance keys of a file (module docstring)."""
         opts = self.options
         opts = opts.to_dict() if hasattr(opts, "to_dict") else dict(opts or {})
-        return {"scene": self.scene.name, **_source_key(self.scene), "model": self.model.name,
+        return {"scene": self.scene.name, **_source_key(self.scene, self.model),
+                "model": self.model.name,
                 "params": dict(self.params), "n": self.n, "options": opts,
                 "versions": dict(self.versions), "seconds": self.seconds}
 
@@ -169,7 +171,7 @@ def read_provenance(data: dict, scene=None, model=None, source: str = "data") ->
     opts, vers = data.get("options") or {}, data.get("versions") or {}
     if not isinstance(opts, dict) or not isinstance(vers, dict):
         raise TypeError("options and versions must be objects")
-    return {"scene": sc, "model": model_of(data["model"], model),
+    return {"scene": sc, "model": model_of(data["model"], model, data.get("model_source")),
             "params": {k: _num(v) for k, v in params.items()}, "n": _int(data["n"], "n", 1),
             "options": dict(opts), "versions": {str(k): str(v) for k, v in vers.items()},
             "seconds": _num(data.get("seconds", 0.0))}
@@ -179,45 +181,65 @@ _SOURCES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 _REF = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_][\w.]*$")
 
 
-def define_scene_source(scene, ref: str) -> None:
-    """Declare where a custom scene is defined: ``"module:qualname"`` of the Scene
-    object or of a factory that returns it when called without arguments (for scenes
-    made by a factory, which :func:`scene_source` cannot find by itself)."""
+def define_source(obj, ref: str) -> None:
+    """Declare where a custom scene (or energy model) is defined: ``"module:qualname"``
+    of the object or of a factory that returns it when called without arguments (for
+    objects made by a factory, which :func:`scene_source` cannot find by itself)."""
     if not isinstance(ref, str) or not _REF.match(ref):
-        raise InputError(f"a scene source is 'module:qualname', not {ref!r}")
-    _SOURCES[scene] = ref
+        raise InputError(f"a source is 'module:qualname', not {ref!r}")
+    _SOURCES[obj] = ref
 
 
-def scene_source(scene) -> str | None:
-    """``"module:qualname"`` of a custom scene (module docstring); None for a built-in
-    scene, or where none is known (then loading needs ``scene=``)."""
-    from ..problem.scenes import SCENES
-
-    if SCENES.get(scene.name) is scene:
+def _source(obj, builtin: dict, modules) -> str | None:
+    """Where a custom object is defined: None if it is the built-in (registered) one of
+    its name; declared; or a top-level name of one of ``modules`` bound to it."""
+    if builtin.get(obj.name) is obj:
         return None
     try:
-        if scene in _SOURCES:
-            return _SOURCES[scene]
+        if obj in _SOURCES:
+            return _SOURCES[obj]
     except TypeError:  # not weak-referenceable
         pass
-    for fn in (getattr(scene, "midline", None), getattr(scene, "intrinsic", None)):
-        mod = getattr(fn, "__module__", None)
+    for mod in dict.fromkeys(modules):
         if not mod or mod == "__main__" or mod not in sys.modules:
             continue
         for name, value in vars(sys.modules[mod]).items():
-            if value is scene:
+            if value is obj:
                 return f"{mod}:{name}"
     return None
 
 
-def _source_key(scene) -> dict:
+def scene_source(scene) -> str | None:
+    """``"module:qualname"`` of a custom scene (module docstring): declared, or found in
+    the module of its midline or intrinsic functions; None for a built-in scene, or where
+    none is known (then loading needs ``scene=``)."""
+    from ..problem.scenes import SCENES
+
+    return _source(scene, SCENES, [getattr(getattr(scene, f, None), "__module__", None)
+                                   for f in ("midline", "intrinsic")])
+
+
+def model_source(model) -> str | None:
+    """``"module:qualname"`` of an energy model that is not registered under its name
+    (declared, or found in the module of its class); None otherwise."""
+    from ..problem.models import MODELS
+
+    return _source(model, MODELS, [type(model).__module__])
+
+
+def _source_key(scene, model=None) -> dict:
+    out = {}
     ref = scene_source(scene)
-    return {} if ref is None else {"scene_source": ref}
+    if ref is not None:
+        out["scene_source"] = ref
+    ref = None if model is None else model_source(model)
+    if ref is not None:
+        out["model_source"] = ref
+    return out
 
 
-def _import_scene(ref: str, name: str):
-    from ..problem.scene import Scene
-
+def _import(ref: str, name: str, cls: type, what: str):
+    """The object of class ``cls`` named ``name`` that ``ref`` imports (InputError)."""
     why = None
     if not isinstance(ref, str) or not _REF.match(ref):
         why = f"{ref!r} is not 'module:qualname'"
@@ -230,25 +252,26 @@ def _import_scene(ref: str, name: str):
         except Exception as exc:  # noqa: BLE001 - any failure of user code to import
             why = f"it cannot be imported ({type(exc).__name__}: {exc})"
         else:
-            if not isinstance(obj, Scene) and callable(obj):
+            if not isinstance(obj, cls) and callable(obj):
                 try:
                     obj = obj()
                 except Exception as exc:  # noqa: BLE001 - any failure of a user factory
                     why = f"calling it failed ({type(exc).__name__}: {exc})"
         if why is None:
-            if not isinstance(obj, Scene):
-                why = f"it is a {type(obj).__name__}, not a Scene"
+            if not isinstance(obj, cls):
+                why = f"it is a {type(obj).__name__}, not a {cls.__name__}"
             elif obj.name != name:
-                why = f"it is the scene {obj.name!r}"
+                why = f"it is the {what} {obj.name!r}"
     if why is not None:
-        raise InputError(f"the file holds the custom scene {name!r} defined at {ref!r}, but "
-                         f"{why}: pass scene=<the Scene object>")
+        raise InputError(f"the file holds the custom {what} {name!r} defined at {ref!r}, but "
+                         f"{why}: pass {what.split()[-1]}=<the {cls.__name__} object>")
     return obj
 
 
 def scene_of(name: str, scene=None, ref: str | None = None):
     """The scene a file names: ``scene`` if given (it must have that name), else the
     built-in one, else the one its source ``ref`` imports (module docstring)."""
+    from ..problem.scene import Scene
     from ..problem.scenes import SCENES
 
     if scene is not None:
@@ -256,16 +279,19 @@ def scene_of(name: str, scene=None, ref: str | None = None):
             raise InputError(f"the file holds scene {name!r}, not {getattr(scene, 'name', scene)!r}")
         return scene
     if ref is not None:
-        return _import_scene(ref, name)
+        return _import(ref, name, Scene, "scene")
     if name not in SCENES:
         raise InputError(f"the file holds the custom scene {name!r}: pass scene=<the Scene object>")
     return SCENES[name]
 
 
-def model_of(name: str, model=None):
-    """The energy model a file names (``model`` if given)."""
-    from ..problem.models import get_model
+def model_of(name: str, model=None, ref: str | None = None):
+    """The energy model a file names: ``model`` if given, else the one registered under
+    its name, else the one its source ``ref`` imports."""
+    from ..problem.models import MODELS, EnergyModel, get_model
 
+    if model is None and ref is not None and name not in MODELS:
+        return _import(ref, name, EnergyModel, "energy model")
     return get_model(model if model is not None else name)
 
 

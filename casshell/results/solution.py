@@ -98,7 +98,8 @@ class Solution(Result, ResultBase):
             "energy": self.energy, "d": self.d, "error": self.error.to_dict(),
             "energy_mesh": self.energy_mesh, "d_mesh": self.d_mesh,
             "energy_split_mesh": dict(self.energy_split_mesh),
-            "scene": self.scene.name, **_source_key(self.scene), "model": self.model.name, "params": dict(self.params),
+            "scene": self.scene.name, **_source_key(self.scene, self.model),
+            "model": self.model.name, "params": dict(self.params),
             "n": self.n, "mesh": _mesh_dict(self.mesh),
             "converged": self.converged, "status": self.status.to_dict(),
             "iterations": self.iterations, "seconds": self.seconds,
@@ -144,7 +145,7 @@ class Solution(Result, ResultBase):
             mesh = data.get("mesh")
             sc = scene_of(data["scene"], scene, data.get("scene_source"))
             return cls(
-                scene=sc, model=model_of(data["model"], model),
+                scene=sc, model=model_of(data["model"], model, data.get("model_source")),
                 params=_params(data["params"], sc), n=n, **arrays,
                 energy=_num(data["energy"]), d=_num(data["d"]),
                 error=ErrorEstimate.from_dict(data.get("error")),
