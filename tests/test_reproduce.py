@@ -53,7 +53,7 @@ def test_numbers_finite_and_consistent_with_direct_solves(out):
         assert err["method"] in ("romberg-3", "richardson-2")
         if err["method"] == "richardson-2":  # no n/4 level: no quarter_shape_gap (null)
             err.pop("quarter_shape_gap")
-        for name in ("value", "best_value"):  # a solve has no continued parameter (null)
+        for name in ("value", "best_value", "value2"):  # a solve has no continued parameter
             assert err.pop(name) is None
         assert _finite({**{k: s[k] for k in ("energy", "d", "energy_mesh", "d_mesh",
                                              "energy_split_mesh")}, "error": err})
