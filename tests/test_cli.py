@@ -46,6 +46,14 @@ def test_solve_summary_is_readable(capsys, tmp_path):
     (["phase", "no-such-file.nc", "--out", "x.png"], "no sweep file"),
     (["folds", "volvox", "--param2", "q"], "no parameter 'q'"),
     (["folds", "volvox", "--set", "w=0.5"], "do not set it"),
+    (["solve", "volvox", "--set", "k=1_000"], "not a number"),
+    (["solve", "volvox", "--set", "k=nan"], "not a number"),
+    (["solve", "volvox", "--set", "k=1e400"], "too large for a double"),
+    (["solve", "volvox", "--set", "k=1" + "0" * 400], "too large for a double"),
+    (["trace", "volvox", "--start", "1_000"], "invalid decimal value"),
+    (["trace", "volvox", "--stop", "inf"], "invalid decimal value"),
+    (["sweep", "volvox", "--over", "w=0.5", "--trace", "k=0:1_2", "--out", "x.nc"], "--trace stop"),
+    (["folds", "volvox", "--model", "classical", "--n", "100"], "use n >= 224 (not 100)"),
 ])
 def test_errors_are_one_line_with_status_2(capsys, argv, words):
     assert main(argv) == 2
@@ -114,3 +122,52 @@ def test_stability_command_prints_modes_and_json(capsys):
     out = capsys.readouterr().out
     assert "mode 0 has the axisymmetric inertia everywhere: True" in out
     assert main(["stability", "volvox", "--n", "120", "--modes", "-1"]) == 2
+
+
+def test_redirected_stderr_gets_no_progress_bar(tmp_path):
+    """Progress bars are for terminals and notebooks: stderr sent to a file gets no
+    carriage returns (the bars' redraws)."""
+    import subprocess
+    import sys
+
+    err = tmp_path / "err.txt"
+    with open(err, "w") as f:
+        r = subprocess.run([sys.executable, "-m", "casshell", "trace", "volvox", "--model",
+                            "classical", "--set", "w=0.3", "--stop", "0.5", "--n", "120",
+                            "--levels", "1", "--no-contact"], stdout=subprocess.DEVNULL,
+                           stderr=f)
+    assert r.returncode == 0
+    assert "\r" not in err.read_text()
+
+
+def test_phase_of_a_json_file_is_one_line(capsys, tmp_path):
+    f = tmp_path / "br.json"
+    f.write_text('{"format": "casshell.branch"}')
+    assert main(["phase", str(f), "--out", str(tmp_path / "x.png")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not a netCDF file" in err and "casshell sweep" in err
+
+
+def test_a_failed_computation_exits_1_not_2(capsys, monkeypatch):
+    """A SolverError is the computation's failure, not the user's input: status 1."""
+    import casshell.app.commands.solve as cmd
+    from casshell.errors import SolverError
+
+    def fail(*a, **k):
+        raise SolverError("the contact candidates do not settle at k = 15.6")
+
+    monkeypatch.setattr(cmd.cascade, "solve", fail)
+    assert main(["solve", "volvox", "--set", "k=3"]) == 1
+    err = capsys.readouterr().err
+    assert "do not settle" in err and err.count("\n") == 1
+
+
+def test_output_to_a_full_device_is_one_line_exit_1():
+    import subprocess
+    import sys
+
+    with open("/dev/full", "w") as full:
+        r = subprocess.run([sys.executable, "-m", "casshell", "scenes"], stdout=full,
+                           stderr=subprocess.PIPE, text=True)
+    assert r.returncode == 1 and "cannot write the output" in r.stderr
+    assert "Traceback" not in r.stderr and r.stderr.count("\n") == 1

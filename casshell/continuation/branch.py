@@ -20,6 +20,7 @@ from ..errors import InputError
 from ..results import (FORMAT_VERSION, ErrorEstimate, Result, ResultBase, _clean, _int, _num,
                        _params, loading, model_of, scene_of, write_json)
 from ..results.base import _source_key
+from .options import TraceOptions
 
 __all__ = ["BranchPoint", "Fold", "Bifurcation", "Branch", "Maxwell", "EXTRAS", "declare_extra"]
 
@@ -323,8 +324,6 @@ class Branch(ResultBase):
 
     @classmethod
     def from_data(cls, data: dict, scene=None, model=None, source: str = "data") -> "Branch":
-        from .trace import TraceOptions
-
         with loading(source, "branch"):
             sc = scene_of(data["scene"], scene, data.get("scene_source"))
             key = data["param"]

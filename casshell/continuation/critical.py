@@ -40,11 +40,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..app.progress import Progress
 from ..discrete.mesh import check_resolution, make_mesh
 from ..errors import InputError, SolverError
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
+from ..progress import Progress
 from ..results import (ErrorEstimate, ResultBase, _int, _num, loading, read_provenance,
                        versions)
 from ..results.base import checked_header

@@ -17,6 +17,8 @@ from ..errors import InputError
 from ..results import ErrorEstimate, ResultBase, _int, _num, loading, read_provenance
 from ..results.base import checked_header
 
+_SECANT_ITER = 30  # most secant steps of a search
+
 __all__ = ["FoldCurvePoint", "Cusp", "FoldCurve", "CuspCurve", "MaxwellCurvePoint",
            "MaxwellCurve"]
 
@@ -100,10 +102,9 @@ class FoldCurve(ResultBase):
         """(d, param) of the folds at param2 = v2 on the finest mesh, solved exactly on
         the curve (the secant method in d between the computed points that bracket v2;
         only for a curve computed in this process)."""
-        from .foldcurve import _SECANT_ITER, _fold_at
-
         fine, fam = getattr(self, "_fine", None), getattr(self, "_family", None)
-        if fine is None:
+        _fold_at = getattr(self, "_fold_at", None)  # (fold_curve's solver, set with them)
+        if fine is None or _fold_at is None:
             raise InputError("exact folds need the fold curve computed in this process")
         out = []
 

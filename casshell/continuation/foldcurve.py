@@ -37,9 +37,11 @@ from ..problem.scenes import get_scene
 from ..results import ErrorEstimate, versions
 from ..solvers.cascade import DEFAULT_N, check_n
 from ..solvers.extrapolation import extrapolate
-from .curves import Cusp, CuspCurve, FoldCurve, FoldCurvePoint
+from .curves import _SECANT_ITER, Cusp, CuspCurve, FoldCurve, FoldCurvePoint
+from .events import after_folds
 from .levels import LevelSystem
 from .system import ShellSystem
+from .trace import trace
 
 __all__ = ["FoldCurve", "FoldCurvePoint", "Cusp", "CuspCurve", "fold_curve", "cusp_of",
            "cusp_curve", "ShellFamily"]
@@ -47,7 +49,6 @@ __all__ = ["FoldCurve", "FoldCurvePoint", "Cusp", "CuspCurve", "fold_curve", "cu
 _SECANT_TOL = 1e-11  # estimated relative error of param2 that ends the secant iteration
 _COARSE_TOL = 1e-9  # the same on the coarse meshes: their values enter the extrapolation
 #                      only through differences of 1e-7 and more (the error bars)
-_SECANT_ITER = 30
 
 
 @dataclass
@@ -147,9 +148,6 @@ class ShellFamily:
     def folds_of(self, through: float, stop: float, count: int | None = None) -> list[Probe]:
         """Probes at the folds of the one-parameter trace at param2 = through (from 0 to
         ``stop`` in param, or to its ``count``-th fold), on this family's mesh."""
-        from .events import after_folds
-        from .trace import trace
-
         br = trace(self.scene, self.model, self.param, 0.0, stop, n=self.n,
                    params={**self.params, self.param2: through}, levels=1, progress=False,
                    contact=False, stop_when=[after_folds(count)] if count else ())
@@ -457,16 +455,20 @@ def fold_curve(scene="volvox", model="classical", param: str = "k", param2: str 
         "fold curve", scene, model, param, param2, n, levels, params, lo, through, hi, step)
     p0 = sc.resolve(params, **{param2: through, param: 0.0})
     nodes = make_mesh(sc, p0, n)
+    coarse = []
     for j in range(1, levels):  # the coarse meshes must exist and resolve the scene
         if (len(nodes) - 1) % 2 or (len(nodes) - 1) // 2 < 16:
             raise InputError(f"{levels} nested meshes need n divisible by {2**(levels - 1)} "
                              f"with n/{2**(levels - 1)} >= 16 (n = {n}); or fewer levels")
         nodes = coarsen(nodes)
-        try:
-            check_resolution(sc, p0, nodes)
+        coarse.append((j, nodes))
+    for j, nodes_j in reversed(coarse):  # the coarsest first: its advice is the binding one
+        try:  # (the advice names the n to ask for: factor 2**j)
+            check_resolution(sc, p0, nodes_j, factor=2**j,
+                             remesh=lambda m, f=2**j: make_mesh(sc, p0, m)[::f])
         except InputError as exc:
             raise InputError(f"level {j + 1} of {levels} (n/{2**j}) does not resolve the "
-                             f"scene: {exc}; use a larger n or fewer levels") from None
+                             f"scene: {exc}; or fewer levels") from None
     fams = [ShellFamily(sc, md, param, param2, params, n, j) for j in range(levels)]
     seeds = fams[0].first_folds(float(through), stop)
     main, between, main_ends = _march(fams[0], seeds, lo, float(hi), float(step))
@@ -530,7 +532,7 @@ def fold_curve(scene="volvox", model="classical", param: str = "k", param2: str 
                     time.perf_counter() - t0, levels, ends, versions(),
                     {"through": through, "lo": lo, "hi": hi, "step": step, "stop": float(stop),
                      "others": bool(others)})
-    out._fine, out._family, out._cusps = pieces, fams[0], cusps
+    out._fine, out._family, out._cusps, out._fold_at = pieces, fams[0], cusps, _fold_at
     return out
 
 

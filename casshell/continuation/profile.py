@@ -41,6 +41,7 @@ from ..results.base import checked_header
 from ..solvers.cascade import DEFAULT_N, check_n
 from ..solvers.newton import accept, turning
 from .core import Continuer
+from .deflation import Equilibria, equilibria
 from .system import ShellSystem
 
 __all__ = ["energy_profile", "EnergyProfile", "ProfileSystem"]
@@ -133,8 +134,6 @@ class EnergyProfile(ResultBase):
 
     @classmethod
     def from_dict(cls, data: dict, scene=None, model=None, source: str = "data") -> "EnergyProfile":
-        from .deflation import Equilibria
-
         with loading(source, cls.kind):
             checked_header(cls, data, source)
             prov = read_provenance(data, scene, model, source)
@@ -163,8 +162,6 @@ def energy_profile(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
     problem and n) not already on a curve, the family of constrained stationary points
     followed both ways until d leaves the range of the equilibria widened by ``margin``.
     Contact-free; one mesh."""
-    from .deflation import equilibria
-
     t0 = time.perf_counter()
     sc, md = get_scene(scene), get_model(model)
     n = check_n(n)

@@ -46,6 +46,9 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..errors import InputError
+from ..problem.models import MODELS, EnergyModel, get_model
+from ..problem.scene import Scene
+from ..problem.scenes import SCENES
 from .jsonio import _int, _num, check_version, read_json, write_json
 
 __all__ = ["ResultBase", "KINDS", "PROVENANCE", "load", "equal", "define_source",
@@ -127,11 +130,23 @@ class ResultBase:
     __hash__ = None
 
 
+_SWEEP_LOADER = "casshell.sweeps.runner:load_sweep"
+
+
+def _resolve(ref: str):
+    """The object ``"module:qualname"`` names (its module imported by name, as the
+    package root loads its public names: a registry, not an import of a higher layer)."""
+    module, _, qual = ref.partition(":")
+    obj = importlib.import_module(module)
+    for part in qual.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
 def kind_class(kind: str) -> type:
-    """The result type of ``kind`` (its module imported)."""
+    """The result type of ``kind`` (its module imported by name, :data:`KINDS`)."""
     if kind not in _CLASSES:
-        module, _, qual = KINDS[kind].partition(":")
-        importlib.import_module(module)
+        _resolve(KINDS[kind])
     return _CLASSES[kind]
 
 
@@ -139,9 +154,7 @@ def load(path: str | Path, scene=None, model=None):
     """Any saved casshell result, as its type (a ``.nc`` file: a sweep,
     :func:`casshell.load_sweep`)."""
     if Path(path).suffix == ".nc":
-        from ..sweeps.runner import load_sweep
-
-        return load_sweep(path)
+        return _resolve(_SWEEP_LOADER)(path)
     data = read_json(path, tuple(KINDS), lambda kind: kind_class(kind).version)
     cls = kind_class(data["format"].split(".", 1)[1])
     return cls.from_dict(data, scene, model, source=str(path))
@@ -213,8 +226,6 @@ def scene_source(scene) -> str | None:
     """``"module:qualname"`` of a custom scene (module docstring): declared, or found in
     the module of its midline or intrinsic functions; None for a built-in scene, or where
     none is known (then loading needs ``scene=``)."""
-    from ..problem.scenes import SCENES
-
     return _source(scene, SCENES, [getattr(getattr(scene, f, None), "__module__", None)
                                    for f in ("midline", "intrinsic")])
 
@@ -222,8 +233,6 @@ def scene_source(scene) -> str | None:
 def model_source(model) -> str | None:
     """``"module:qualname"`` of an energy model that is not registered under its name
     (declared, or found in the module of its class); None otherwise."""
-    from ..problem.models import MODELS
-
     return _source(model, MODELS, [type(model).__module__])
 
 
@@ -271,9 +280,6 @@ def _import(ref: str, name: str, cls: type, what: str):
 def scene_of(name: str, scene=None, ref: str | None = None):
     """The scene a file names: ``scene`` if given (it must have that name), else the
     built-in one, else the one its source ``ref`` imports (module docstring)."""
-    from ..problem.scene import Scene
-    from ..problem.scenes import SCENES
-
     if scene is not None:
         if getattr(scene, "name", None) != name:
             raise InputError(f"the file holds scene {name!r}, not {getattr(scene, 'name', scene)!r}")
@@ -288,8 +294,6 @@ def scene_of(name: str, scene=None, ref: str | None = None):
 def model_of(name: str, model=None, ref: str | None = None):
     """The energy model a file names: ``model`` if given, else the one registered under
     its name, else the one its source ``ref`` imports."""
-    from ..problem.models import MODELS, EnergyModel, get_model
-
     if model is None and ref is not None and name not in MODELS:
         return _import(ref, name, EnergyModel, "energy model")
     return get_model(model if model is not None else name)
@@ -297,9 +301,6 @@ def model_of(name: str, model=None, ref: str | None = None):
 
 # ---------------------------------------------------------------- equality
 def _named(x) -> bool:
-    from ..problem.models import EnergyModel
-    from ..problem.scene import Scene
-
     return isinstance(x, (Scene, EnergyModel))
 
 

@@ -16,9 +16,12 @@ import math
 from pathlib import Path
 from typing import Any
 
+import casadi
 import numpy as np
 
+from .._version import __version__
 from ..errors import InputError
+from ..files import atomic_write
 
 FORMAT_VERSION = 2  # of solution and branch files
 
@@ -51,8 +54,6 @@ def to_json(obj: Any) -> str:
 
 def write_json(path: str | Path, obj: Any) -> Path:
     """Write strict JSON atomically (a temporary file in the same folder, then renamed)."""
-    from ..files import atomic_write
-
     return atomic_write(path, to_json(obj))
 
 
@@ -162,18 +163,12 @@ def versions() -> dict[str, str]:
 
 @functools.lru_cache(maxsize=1)
 def _versions() -> tuple:
-    import casadi
-
-    from .. import __version__
-
     return tuple({"casshell": __version__, "casadi": casadi.__version__,
                   "ipopt": _ipopt_version(), "numpy": np.__version__}.items())
 
 
 def _ipopt_version() -> str:
     """IPOPT's version, read from the shared library CasADi ships (libipopt.so.X.Y.Z)."""
-    import casadi
-
     for lib in sorted(Path(casadi.__file__).parent.glob("libipopt*.so.*.*.*")):
         return lib.name.split(".so.")[-1]
     for lib in sorted(Path(casadi.__file__).parent.glob("libipopt*.dylib")):

@@ -21,6 +21,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from ..discrete.mesh import MeshSpec
 from ..errors import InputError
 from .jsonio import FORMAT_VERSION, _clean, _flag, _int, _num, _params, loading
 from .base import ResultBase, _source_key, model_of, scene_of
@@ -126,8 +127,6 @@ class Solution(Result, ResultBase):
 
     @classmethod
     def from_dict(cls, data: dict, scene=None, model=None, source: str = "data") -> "Solution":
-        from ..discrete.mesh import MeshSpec
-
         with loading(source, "solution"):
             if not isinstance(data, dict):
                 raise TypeError(f"a solution is an object, not {type(data).__name__}")

@@ -34,6 +34,7 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import InputError
+from ..files import atomic_path
 
 __all__ = ["build_dataset", "write_netcdf", "open_sweep", "POINT_FIELDS"]
 
@@ -152,8 +153,6 @@ def build_dataset(specs: Sequence, records: dict, models: Sequence[str],
 
 def write_netcdf(ds, path: str | Path) -> Path:
     """Write the Dataset as netCDF-3 atomically (a temporary file, then renamed)."""
-    from ..files import atomic_path
-
     path = Path(path)
     with atomic_path(path) as tmp:
         ds.to_netcdf(tmp, engine="scipy", format="NETCDF3_64BIT")
@@ -171,7 +170,10 @@ def open_sweep(path: str | Path):
         with xr.open_dataset(path, engine="scipy") as ds:
             out = ds.load()
     except (OSError, ValueError, TypeError) as exc:
-        raise InputError(f"{path} is not a netCDF file casshell can read: {exc}") from None
+        first = " ".join(str(exc).split("\n")[0].split()).removeprefix("Error: ")
+        hint = (" (a casshell JSON file: casshell phase reads the .nc file that casshell "
+                "sweep writes)" if path.read_bytes()[:1] in (b"{", b"[") else "")
+        raise InputError(f"{path} is not a netCDF file casshell can read ({first}){hint}") from None
     if "traced" not in out.attrs or "swept" not in out.attrs:
         raise InputError(f"{path} is not a casshell sweep (no 'traced'/'swept' attributes)")
     return out

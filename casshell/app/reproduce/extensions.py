@@ -12,7 +12,7 @@ from ... import viz as plots
 from ...azimuthal.modes import stability_along
 from ...continuation.deflation import equilibria
 from ...continuation.profile import energy_profile
-from ...continuation.trace import trace
+from ...api import trace
 from ...solid.api import error_row, shell_curves, solve3d, trace3d
 from ...viz.azimuthal import modes_diagram
 from ...viz.landscape import landscape_figure

@@ -11,12 +11,13 @@ from ... import viz as plots
 from ...continuation import analysis
 from ...continuation.foldcurve import cusp_curve, fold_curve
 from ...continuation.maxwell import maxwell_curve
-from ...continuation.trace import constriction_value, trace
+from ...api import trace
+from ...continuation.trace import constriction_value
 from ...errors import SolverError
 from ...problem.coefficients import classical_coefficients, coefficients, k_bend
 from ...problem.scenes import get_scene
 from ...results import _num
-from ...solvers.cascade import solve
+from ...api import solve
 from ...viz.phase import fold_curve_diagram
 from .settings import FIG5_POINTS, MODELS, THICKNESSES, Settings
 
@@ -66,7 +67,7 @@ def fig5g(out: Path, st: Settings, progress) -> dict:
         res[model] = {}
         for w in st.widths:
             br = trace("volvox", model, "k", 0.0, 12.0, n=st.n_trace, w=w, progress=progress,
-                       max_step=st.trace_max_step, contact=False)
+                       max_step=st.trace_max_step, contact=False, levels=st.trace_levels)
             mx = analysis.maxwell_points(br) if br.folds else []
             checks = analysis.lowest_d_has_lowest_energy(br)
             fails = [c["value"] for c in checks if not c["holds"]]

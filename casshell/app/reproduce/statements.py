@@ -7,7 +7,7 @@ import numpy as np
 from ...discrete.boxscheme import get_discretisation
 from ...problem.models import get_model
 from ...problem.scenes import sphere as sphere_scene
-from ...solvers.cascade import solve
+from ...api import solve
 
 __all__ = ["paper_statements"]
 
