@@ -342,12 +342,12 @@ def _never(*a, **k):
 @pytest.fixture
 def no_computing(monkeypatch):
     """The CLI's computations replaced by a failure: a refusal must come first."""
-    from casshell.app import reproduce
+    from casshell.app.reproduce import paper
     from casshell.continuation import critical, trace
     from casshell.solvers import cascade
 
     for module, name in ((cascade, "solve"), (trace, "trace"), (critical, "critical_width"),
-                         (reproduce, "_fig3")):
+                         (paper, "fig3")):
         monkeypatch.setattr(module, name, _never)
 
 
