@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..continuation.branch import Branch
+from ..continuation.equilibrium import as_solution
 from ..discrete.boxscheme import get_discretisation
 from ..errors import InputError, SolverError
 from ..progress import Progress
@@ -142,12 +143,16 @@ def stability(equilibrium, modes=range(0, 4), *, index: int = -1, n: int | None 
     wavenumber m for each m of ``modes`` (module docstring): the ``eigenvalues``
     smallest eigenvalues per m in the L2 metric, their number of negative ones and the
     rigid motions' Rayleigh quotients.  ``equilibrium``: a :class:`casshell.Solution`
-    or a :class:`casshell.Branch` (its point ``index``, with states), contact-free, of
+    or a :class:`casshell.Branch` (its point ``index``, with states), or any other
+    equilibrium the package returns (an equilibrium of :func:`casshell.equilibria`, a
+    saved file: :func:`casshell.continuation.equilibrium.as_solution`), contact-free, of
     a closed shell; ``n``: intervals of the modes' mesh (default the equilibrium's);
     ``modes`` at most :func:`max_mode` (n / 2), ``eigenvalues`` fewer than the free
     amplitudes."""
 
     t0 = time.perf_counter()
+    if not isinstance(equilibrium, (Solution, Branch)):  # any equilibrium of the package
+        equilibrium = as_solution(equilibrium, index)
     if isinstance(equilibrium, Solution):
         if not equilibrium.converged or not (np.all(np.isfinite(equilibrium.rt))
                                              and np.all(np.isfinite(equilibrium.zt))):

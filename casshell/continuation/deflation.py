@@ -138,6 +138,10 @@ class Equilibria(ResultBase):
     unexplored: int = 0  # starts left when the budget ran out (0: the search is complete)
     options: dict = field(default_factory=dict)  # max_iter, max_solves, levels asked
 
+    def __post_init__(self):
+        for i, e in enumerate(self.equilibria):  # (each knows where its state is)
+            e.__dict__["_home"] = (self, i)
+
     def __len__(self) -> int:
         return len(self.equilibria)
 

@@ -20,6 +20,7 @@ import math
 import time
 import warnings
 from dataclasses import replace
+from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -31,11 +32,13 @@ from ..problem.contact import contact_spec
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
 from ..progress import Progress
+from ..results import Solution
 from ..solvers.cascade import DEFAULT_N, check_n
 from ..solvers.newton import accept, turning
 from .branch import Bifurcation, Branch, Fold
 from .contacttrace import trace_contact, with_coarse
 from .core import Continuer, Followed
+from .equilibrium import as_solution
 from .levels import extrapolate_branch, nested_systems
 from .options import _OPTION_NAMES, METHODS, TraceOptions
 from .start import _given_of, _new_branch, _origin, _start_state
@@ -80,7 +83,7 @@ def trace(scene=None, model=None, param: str = "k", start: float | None = None,
     options : TraceOptions, optional
         How to trace; any :class:`TraceOptions` field can also be given as a keyword
         (``step=0.02``), overriding ``options``.
-    start_from : Solution, Branch or path, optional
+    start_from : Solution, Branch, an equilibrium of casshell.equilibria, or path, optional
         Start from this equilibrium instead of the undeformed shape: a
         :class:`~casshell.results.Solution`, a :class:`Branch` (its point ``index``,
         default the last) or a saved file of either.  Any continuable parameter, either
@@ -116,6 +119,8 @@ def trace(scene=None, model=None, param: str = "k", start: float | None = None,
     if options.modes is not None and _examine is None:  # an analysis of a higher layer
         raise InputError("modes: the non-axisymmetric modes of a trace are examined by "
                          "casshell.trace (this core of the continuation layer cannot)")
+    if start_from is not None and not isinstance(start_from, (Solution, Branch, str, Path)):
+        start_from, index = as_solution(start_from, index), -1  # (an equilibrium of deflation)
     origin = _origin(start_from, index, scene, model) if start_from is not None else None
     sc = get_scene(origin.scene if origin and scene is None else (scene or "volvox"))
     md = get_model(origin.model if origin and model is None else (model or "large-bending"))

@@ -128,8 +128,10 @@ def solve3d(scene="volvox", params: dict | None = None, *, ns: int = DEFAULT_NS,
     error bars of meshes halved in each direction (``error_estimate``).  ``faces``:
     ``"intrinsic"`` (zeta0 = +-h0/2, the paper's) or ``"undeformed"`` (zeta = +-t/2);
     ``pressure``: ``"P1disc"`` (Q2/P1, default) or ``"Q1"`` (Taylor-Hood).  ``guess``:
-    a :class:`casshell.Solution` or :class:`Solid3D` to start from (default: the shell
-    equilibrium at the same parameters).  The mesh halved across starts from
+    a :class:`Solid3D` or any shell equilibrium the package returns (a Solution, a
+    branch point, an equilibrium of :func:`casshell.equilibria`, a saved file:
+    :func:`casshell.continuation.equilibrium.as_solution`) to start from (default: the
+    shell equilibrium at the same parameters).  The mesh halved across starts from
     ``guess``, the finest from its solution, the one halved along from the finest's
     (each from ``guess`` if that fails).  Raises SolverError if Newton does not
     converge on a mesh."""
@@ -193,7 +195,6 @@ def compare_shells(result: Solid3D, n: int = 400, models=("classical", "large-be
     and the largest distance between the midlines (the shell's midline against the
     image of zeta = 0)."""
     from scipy.interpolate import CubicSpline
-
 
     out = {"d3": result.d, "d3_error": result.error["d"], "energy3": result.energy,
            "energy3_error": result.error["energy"]}

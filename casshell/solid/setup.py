@@ -7,11 +7,11 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from ..continuation.equilibrium import as_solution
 from ..discrete.mesh import MeshSpec, make_mesh
 from ..errors import InputError, SolverError
 from ..problem.scene import Scene
 from ..problem.scenes import get_scene
-from ..results import Solution
 from ..solvers.cascade import solve
 from .solve import shell_start
 from .system import PRESSURES, SolidSystem
@@ -109,7 +109,5 @@ def _shell_guess(sc, p):
 def _start(sy, guess):
     if hasattr(guess, "_positions_on"):  # a Solid3D
         return guess._positions_on(sy)
-    if isinstance(guess, Solution):
-        return shell_start(sy, np.asarray(guess.s), guess.rt, guess.zt, guess.psit)
-    raise InputError(f"guess must be a casshell.Solution or a Solid3D, not "
-                     f"{type(guess).__name__}")
+    sol = as_solution(guess)  # (any equilibrium the package returns; InputError else)
+    return shell_start(sy, np.asarray(sol.s), sol.rt, sol.zt, sol.psit)
