@@ -4,15 +4,17 @@ against the 3D body.  They need nothing from the other stages, so they may run i
 process of their own beside them."""
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import matplotlib.pyplot as plt
 
 from ... import viz as plots
+from ...api import trace
 from ...azimuthal.modes import stability_along
 from ...continuation.deflation import equilibria
 from ...continuation.profile import energy_profile
-from ...api import trace
+from ...errors import CasshellWarning
 from ...solid.api import error_row, shell_curves, solve3d, trace3d
 from ...viz.azimuthal import modes_diagram
 from ...viz.landscape import landscape_figure
@@ -30,7 +32,9 @@ def landscape(out: Path, st: Settings, progress=False) -> dict:
     fig, axes = plt.subplots(1, 2, figsize=(12.4, 4.4))
     res = {}
     for ax, model in zip(axes, ("classical", "large-bending")):
-        eq = equilibria("volvox", model, n, w=0.8, k=5.0)
+        with warnings.catch_warnings():  # (contact-free by design: the table says which
+            warnings.filterwarnings("ignore", "equilibria: .* pass through", CasshellWarning)
+            eq = equilibria("volvox", model, n, w=0.8, k=5.0)  # pass through themselves)
         pr = energy_profile("volvox", model, n, w=0.8, k=5.0, found=eq)
         landscape_figure(pr, ax=ax)
         res[model] = {"n": n, "levels": eq.levels, "equilibria": [e.to_dict() for e in eq],

@@ -8,16 +8,16 @@ from pathlib import Path
 import numpy as np
 
 from ... import viz as plots
+from ...api import solve
+from ...api import trace
 from ...continuation import analysis
 from ...continuation.foldcurve import cusp_curve, fold_curve
 from ...continuation.maxwell import maxwell_curve
-from ...api import trace
 from ...continuation.trace import constriction_value
 from ...errors import SolverError
 from ...problem.coefficients import classical_coefficients, coefficients, k_bend
 from ...problem.scenes import get_scene
 from ...results import _num
-from ...api import solve
 from ...viz.phase import fold_curve_diagram
 from .settings import FIG5_POINTS, MODELS, THICKNESSES, Settings
 

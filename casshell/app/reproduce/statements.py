@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...api import solve
 from ...discrete.boxscheme import get_discretisation
 from ...problem.models import get_model
 from ...problem.scenes import sphere as sphere_scene
-from ...api import solve
 
 __all__ = ["paper_statements"]
 

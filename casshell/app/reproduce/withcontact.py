@@ -7,10 +7,10 @@ import math
 from pathlib import Path
 
 from ... import viz as plots
+from ...api import trace
 from ...continuation import analysis
 from ...continuation.contacttrace import contact_solution
 from ...continuation.events import d_reaches
-from ...api import trace
 from ...errors import InputError, SolverError
 from ...viz.contact import contact_diagram, contact_figure
 from .settings import _NEAR_CONTACT, MODELS, Settings
