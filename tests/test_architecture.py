@@ -4,6 +4,7 @@ import json
 import math
 import re
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -216,3 +217,32 @@ def test_no_model_flags_outside_the_models():
             if pat in text:
                 bad.append(f"{path.relative_to(ROOT)}: {pat}")
     assert not bad, "\n".join(bad)
+
+
+@pytest.mark.slow
+def test_poisson_model_gets_fold_curves_deflation_and_stability():
+    """The model of one file gets every analysis: its fold curve (with a cusp), deflation
+    (the three equilibria of the S-curve, as the trace finds them) and the stability in m
+    of each (mode 0: the axisymmetric inertia); at nu = 1/2 its modes are the classical
+    model's."""
+    fc = casshell.fold_curve("volvox", POISSON, "k", "w", n=200, levels=1, lo=0.55, hi=0.9)
+    assert fc.cusp is not None and 0.4 < fc.cusp.value2 < 0.8
+    br = casshell.trace("volvox", POISSON, "k", 0.0, 12.0, n=200, w=0.8, levels=1,
+                        contact=False)
+    lo, hi = sorted(f.value for f in br.folds[:2])
+    mid = 0.5 * (lo + hi)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", casshell.CasshellWarning)
+        eq = casshell.equilibria("volvox", POISSON, 200, k=mid, w=0.8, levels=1)
+    traced = sorted(e.d_mesh for e in casshell.equilibria_at(br, mid))
+    assert len(eq) == 3
+    assert max(abs(a - b) for a, b in zip(sorted(e.d_mesh for e in eq), traced)) < 1e-6
+    for e in eq:
+        st = casshell.stability(e, modes=range(0, 3))
+        assert st.modes[0].n_negative == e.n_negative == st.n_negative_axisymmetric
+    half = casshell.register(PoissonClassical(0.5))
+    a = casshell.solve("volvox", half, n=200, k=3.0, w=0.5, contact=False)
+    b = casshell.solve("volvox", "classical", n=200, k=3.0, w=0.5, contact=False)
+    sa, sb = (casshell.stability(x, modes=range(0, 3)) for x in (a, b))
+    for ma, mb in zip(sa.modes, sb.modes):
+        np.testing.assert_allclose(ma.eigenvalues, mb.eigenvalues, rtol=1e-8)
