@@ -622,6 +622,9 @@ def test_progress_says_interrupted_not_done(capsys, monkeypatch):
 
     real = Continuer.correct
     monkeypatch.setattr(Continuer, "correct", correct)
+    import casshell.progress as progress_mod
+
+    monkeypatch.setattr(progress_mod, "_interactive", lambda: True)  # (as on a terminal)
     assert main(["trace", "volvox", "--model", "classical", "--n", "100", "--stop", "5"]) == 130
     err = capsys.readouterr().err
     assert "interrupted after" in err and "done" not in err

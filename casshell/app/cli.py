@@ -141,18 +141,18 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"casshell: error: {exc}", file=sys.stderr)
         return 2
-    except OSError as exc:
-        if debug or exc.errno not in _FULL:
-            raise
-        _drop_stdout()  # (so that the flush at exit does not fail again)
-        print(f"casshell: error: cannot write the output: {exc.strerror}", file=sys.stderr)
-        return 1
     except KeyboardInterrupt:
         print("casshell: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # casshell ... | head: the reader has all it wanted
         _drop_stdout()
         return BROKEN_PIPE
+    except OSError as exc:
+        if debug or exc.errno not in _FULL:
+            raise
+        _drop_stdout()  # (so that the flush at exit does not fail again)
+        print(f"casshell: error: cannot write the output: {exc.strerror}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover
