@@ -6,6 +6,9 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
+from scipy.optimize import brentq
+
 from ... import viz as plots
 from ...api import trace
 from ...continuation import analysis
@@ -67,34 +70,44 @@ def branches_with_contact(out: Path, st: Settings, progress, fig5g: dict, free: 
 def critical_with_contact(model: str, w_cusp: float, n: int, tol: float = 1e-6) -> dict:
     """The critical width with contact where the contact-free cusp touches: the width
     above which contact starts only after the first fold (the d of the first contact
-    above that of the first fold of the contact-free branch), by bisection from the
-    contact-free cusp (one mesh, n)."""
+    above that of the first fold of the contact-free branch), from the contact-free cusp
+    (one mesh, n): the root of the gap between the two d (continuous in w; Brent's method
+    to ``tol``, where the bisection on its sign took twice the traces)."""
+    memo: dict = {}
+
     def side(w):
-        free = trace("volvox", model, "k", 0.0, 12.0, n=n, w=w, levels=1, progress=False,
-                     contact=False, stop_when=[d_reaches(1.3)])
-        if not free.folds:
-            return False, None, None
-        d1 = free.folds[0].d
-        br = trace("volvox", model, "k", 0.0, 12.0, n=n, w=w, levels=1, contact=True,
-                   progress=False, stop_when=[d_reaches(d1 + 0.05)])
-        first = next((e["d"] for e in br.contact["events"] if e["kind"] == "contact"), None)
-        return first is not None and first > d1, d1, first
+        if w not in memo:
+            free = trace("volvox", model, "k", 0.0, 12.0, n=n, w=w, levels=1, progress=False,
+                         contact=False, stop_when=[d_reaches(1.3)])
+            if not free.folds:
+                memo[w] = (-_SATURATED, None, None)
+            else:
+                d1 = free.folds[0].d
+                br = trace("volvox", model, "k", 0.0, 12.0, n=n, w=w, levels=1, contact=True,
+                           progress=False, stop_when=[d_reaches(d1 + _SATURATED)])
+                first = next((e["d"] for e in br.contact["events"] if e["kind"] == "contact"),
+                             None)
+                # no contact before the trace's end: not after the fold (as before)
+                memo[w] = (-_SATURATED if first is None else first - d1, d1, first)
+        return memo[w]
 
     lo, hi = w_cusp, w_cusp + 0.005
     for _ in range(6):  # a width above it, where the branch with contact folds first
-        if side(hi)[0]:
+        if side(hi)[0] > 0:
             break
         lo, hi = hi, hi + 0.005
     else:
         return {"w": None, "note": "no width with contact after the first fold found"}
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        if side(mid)[0]:
-            hi = mid
-        else:
-            lo = mid
-    _, d1, first = side(hi)
-    return {"w": 0.5 * (lo + hi), "bracket": [lo, hi], "d_fold": d1, "d_contact": first, "n": n}
+    if side(lo)[0] > 0:  # (contact after the fold already at the cusp)
+        root = lo
+    else:
+        root = brentq(lambda w: side(w)[0], lo, hi, xtol=tol, rtol=4 * np.finfo(float).eps)
+    _, d1, first = side(root)
+    return {"w": root, "bracket": [max(lo, root - tol), min(hi, root + tol)], "d_fold": d1,
+            "d_contact": first, "n": n, "traces": 2 * len(memo)}
+
+
+_SATURATED = 0.05  # how far in d past the fold a trace with contact looks for contact
 
 
 def critical_bar(model: str, w_cusp: float, n: int, tol: float) -> dict:

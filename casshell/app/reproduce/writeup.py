@@ -78,6 +78,10 @@ def solid_report(doc, solid: dict) -> None:
                     "measures how this onset moves with the mesh: it is the elements' "
                     "spurious mesh-scale mode, not the body's instability)" if o else
                     "; the discrete 3D inertia stays zero")
+                 + ("".join(f"; the 3D states fold at k = {f['value']:.3f} (d = {f['d']:.4f}, "
+                            f"smallest face stretch {f['smallest_stretch']:.3f}): the inner face "
+                            f"collapses within an element there, so the smooth states end (on "
+                            f"this mesh; docs/model.md 7f)" for f in tr.get("folds", [])[:1]))
                  + f". The shell theories: {jumps}"
                  + ("" if not c or not any(folds.values()) else
                     "; the 3D body reaches the creasing stretch " + (
