@@ -160,5 +160,5 @@ def test_quick_report_says_what_it_cannot_decide(out):
     md = (out / "report.md").read_text()
     assert "± nan" not in md and "nan ±" not in md
     assert "failed before" not in md  # the cusp continued in t says why it ends
-    # the quick run examines fewer modes and widths than the full run, and says so
-    assert "it cannot decide the verdict on the widths and modes it does not examine" in md
+    # the quick run examines the full run's modes and widths on a coarser mesh, and says so
+    assert "on a coarser mesh" in md

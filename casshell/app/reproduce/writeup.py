@@ -97,6 +97,10 @@ def _modes_scope(st: Settings, modes: dict) -> str:
     widths = sorted({float(w) for rs in modes["branches"].values() for w in rs})
     full = sorted(FULL.modes_widths)
     if widths == full and modes["modes"] >= FULL.modes and modes["every"] <= FULL.modes_every:
+        if modes["n"] < FULL.n_modes:
+            return (f" This run examines the full run's widths and modes on a coarser mesh "
+                    f"(n = {modes['n']}, the full run's {FULL.n_modes}): the k of a first "
+                    f"instability moves with the mesh.")
         return ""
     return (f" This run examines w = {', '.join(f'{w:g}' for w in widths)}, m <= "
             f"{modes['modes']}, one point in {modes['every']} (the full run: w = "
