@@ -60,3 +60,32 @@ def test_context_names_what_nested_bars_work_on(monkeypatch):
         with Progress("modes", 0, 3, enabled=True, stream=out) as bar:
             bar.update(1, "point 1 of 3")
     assert "modes (large-bending, w = 0.9)" in out.getvalue()
+
+
+def test_a_bar_advances_in_a_notebook(tmp_path):
+    """In a notebook executed by nbclient the bar is tqdm's widget, and it advances: the
+    cell's output holds the widget, and its updates reach the kernel before the end."""
+    nbformat = __import__("pytest").importorskip("nbformat")
+    nbclient = __import__("pytest").importorskip("nbclient")
+    __import__("pytest").importorskip("ipywidgets")
+    code = "\n".join([
+        "import time",
+        "from casshell.progress import Progress",
+        "seen = []",
+        "with Progress('fake loop', 0, 5, enabled=None) as bar:",
+        "    assert bar.enabled and hasattr(bar._bar, 'container')  # (tqdm's notebook widget)",
+        "    for i in range(1, 6):",
+        "        bar.update(i, f'point {i} of 5')",
+        "        seen.append(bar._bar.n)",
+        "        time.sleep(0.12)",
+        "print('advanced', seen)",
+    ])
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(code)])
+    nbclient.NotebookClient(nb, timeout=120, kernel_name="python3",
+                            resources={"metadata": {"path": str(tmp_path)}}).execute()
+    outs = nb.cells[0].outputs
+    widgets = [o for o in outs if "application/vnd.jupyter.widget-view+json"
+               in o.get("data", {})]
+    assert widgets, outs
+    text = "".join(o.get("text", "") for o in outs if o.get("output_type") == "stream")
+    assert "advanced [200, 400, 600, 800, 1000]" in text
