@@ -1,10 +1,19 @@
 """Shared test problems, traced once per session."""
+import os
 import sys
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+# Property tests are seeded: the same examples on every run and machine (no example
+# database, no deadline on a shared 2-core machine); HYPOTHESIS_PROFILE=explore draws
+# fresh examples for a search by hand.
+settings.register_profile("seeded", derandomize=True, database=None, deadline=None)
+settings.register_profile("explore", database=None, deadline=None)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "seeded"))
 
 
 @pytest.fixture(scope="session")
