@@ -35,7 +35,8 @@ import scipy.sparse as sps
 from ..discrete.contact import GAP_POINTS, ContactGeometry
 from ..discrete.kkt import KKTPoint
 from ..solvers.newton import Acceptance, STATIONARITY_TOL, accept, turning
-from .contactfactor import ContactFactor, one_blas_thread, solve_many
+from .contactfactor import (ContactFactor, full_from_local, one_blas_thread, solve_many,
+                            summation, up_transpose)
 from .core import bordered_matrix
 
 __all__ = ["ContactSystem", "ContactPoint", "ContactFactor", "one_blas_thread", "solve_many"]
@@ -44,12 +45,22 @@ __all__ = ["ContactSystem", "ContactPoint", "ContactFactor", "one_blas_thread", 
 class ContactPoint(KKTPoint):
     """A :class:`KKTPoint` of a ContactSystem, with the parts its factorisation needs."""
 
-    def __init__(self, F, J, Fmu, base: KKTPoint, hb: KKTPoint, D, S, Gp, gaps, units):
+    def __init__(self, F, J, Fmu, base: KKTPoint, hb: KKTPoint, Dl, S, Gp, gaps, units):
         super().__init__(F, J, Fmu, cells=base.cells, energies=base.energies)
-        self.base, self.hb, self.D, self.S, self.Gp = base, hb, D, S, Gp
+        self.base, self.hb, self.Dl, self.S, self.Gp = base, hb, Dl, S, Gp
         self.gap_values = gaps
         self.units = units
         self._assemble = None  # the system's assembly of J, on first use
+        self.Ddata, self._D_pattern, self._D = None, None, None
+
+    @property
+    def D(self) -> sps.csr_matrix:
+        """The coordinates' gradient (k x N), assembled on first use (the solves use
+        its local part Dl: :func:`coordinate_products`)."""
+        if self._D is None:
+            ind, ptr, shape = self._D_pattern
+            self._D = sps.csr_matrix((self.Ddata, ind, ptr), shape=shape)
+        return self._D
 
     @property
     def J(self) -> sps.csc_matrix:
@@ -132,24 +143,26 @@ class ContactSystem:
                       axis=1).ravel()  # (cell, component) in the order of the cells
         j = zmap[xi]
         keep = j >= 0
-        self._D_rows = np.concatenate([2 * np.flatnonzero(has), np.repeat(2 * a_of + 1, 3)[keep]])
-        self._D_cols = np.concatenate([jr[has], j[keep]])
-        self._D_comp = np.concatenate([np.full(int(has.sum()), -1), np.tile(np.arange(3), len(ls))[keep]])
-        self._D_cell = np.concatenate([np.zeros(int(has.sum()), int), np.repeat(ls, 3)[keep]])
-        self._D_sign = np.where(self._D_comp < 0, 1.0, -1.0)
-        # CSR of D (k x N): triplets summed into their slots (psit_l+1 of cell l and
-        # psit_l+1 of cell l+1 share one)
-        key = self._D_rows.astype(np.int64) * max(self.N, 1) + self._D_cols
-        order = np.argsort(key, kind="stable")
-        first = np.concatenate([[True], np.diff(key[order]) != 0]) if len(key) else np.zeros(0, bool)
-        slots = key[order][first]
-        inv = np.empty(len(key), dtype=np.int64)
-        inv[order] = np.cumsum(first) - 1
-        self._D_sum = sps.csr_matrix((np.ones(len(key)), (inv.ravel(), np.arange(len(key)))),
-                                     shape=(len(slots), len(key)))
-        counts = np.bincount(slots // max(self.N, 1), minlength=self.k) if len(slots) else np.zeros(self.k, int)
-        self._D_indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
-        self._D_indices = (slots % max(self.N, 1)).astype(np.int32)
+        rows = np.concatenate([2 * np.flatnonzero(has), np.repeat(2 * a_of + 1, 3)[keep]])
+        cols = np.concatenate([jr[has], j[keep]])
+        comp = np.concatenate([np.full(int(has.sum()), -1), np.tile(np.arange(3), len(ls))[keep]])
+        cell = np.concatenate([np.zeros(int(has.sum()), int), np.repeat(ls, 3)[keep]])
+        # D = U Dl: Dl holds of each zt row the cells up to the next point only (each
+        # cell once) and U sums the zt rows of the points after (coordinate_products)
+        nxt = np.append(P[1:], n) if len(P) else np.zeros(0, int)
+        own = np.concatenate([np.ones(int(has.sum()), bool),
+                              np.repeat(ls < np.repeat(nxt, counts), 3)[keep]])
+        self._Dl_rows, self._Dl_cols = rows[own], cols[own]
+        self._Dl_comp, self._Dl_cell = comp[own], cell[own]
+        self._Dl_sign = np.where(self._Dl_comp < 0, 1.0, -1.0)
+        self._Dl_sum, self._Dl_indptr, self._Dl_indices = summation(
+            self._Dl_rows, self._Dl_cols, self.k, self.N)
+        # D's nonzeros (CSR order) as sums of Dl's: a slot of zt row a sums the Dl
+        # entries of its column in the rows of the points from a on (two at most)
+        _, self._D_indptr, self._D_indices = summation(rows, cols, self.k, self.N)
+        self._D_rows = np.repeat(np.arange(self.k), np.diff(self._D_indptr))
+        self._D_from = full_from_local(self._D_rows, self._D_indices, self._Dl_indptr,
+                                       self._Dl_indices, self.k)
 
     # ------------------------------------------------------------ conversions
     def extend(self, w_base: np.ndarray, nu: np.ndarray | None = None,
@@ -233,9 +246,11 @@ class ContactSystem:
         h, dh = self.geometry.thickness(base.pvec(mu), direction)
         # coordinates of the midline and their gradient D (k x N, zero on lam)
         grad_a, hess_a = self.geometry.cell_terms(x)
-        vals = np.where(self._D_comp < 0, 1.0,
-                        self._D_sign * grad_a[np.maximum(self._D_comp, 0), self._D_cell])
-        D = sps.csr_matrix((self._D_sum @ vals, self._D_indices, self._D_indptr), shape=(k, N))
+        lvals = np.where(self._Dl_comp < 0, 1.0,
+                         self._Dl_sign * grad_a[np.maximum(self._Dl_comp, 0), self._Dl_cell])
+        Dl = sps.csr_matrix((self._Dl_sum @ lvals, self._Dl_indices, self._Dl_indptr),
+                            shape=(k, N))
+        Ddata = self._D_from @ Dl.data
         rt, zt = self.geometry.positions(x)  # p(x): the translation is added below
         px = np.empty(k)
         px[0::2], px[1::2] = rt[self.pnodes], zt[self.pnodes]
@@ -258,7 +273,7 @@ class ContactSystem:
         for idx, C, hess, _ in pieces:
             np.add.at(S, (C[:, :, None], C[:, None, :]), -nu[idx, None, None] * hess)
         # residuals
-        Dt_pi = D.T @ pi
+        Dt_pi = Dl.T @ up_transpose(pi)
         F = np.empty(self.size)
         F[:N] = Pb.F
         F[:N] += Dt_pi
@@ -296,8 +311,10 @@ class ContactSystem:
         rowg = -Gp if self.smoothing is None else rowG[:, None] * Gp
         units = base.kkt.units(Pb)
         if k:
-            units = units + np.asarray(abs(D.T) @ np.abs(pi))[:nf]
-        out = ContactPoint(F, None, Fmu, Pb, hb, D, S, Gp, G, units)
+            units = units + np.bincount(self._D_indices, np.abs(Ddata) * np.abs(pi)[self._D_rows],
+                                        minlength=N)[:nf]
+        out = ContactPoint(F, None, Fmu, Pb, hb, Dl, S, Gp, G, units)
+        out.Ddata, out._D_pattern = Ddata, (self._D_indices, self._D_indptr, (k, N))
         out.row_gap = rowg if mc else np.zeros((0, k))
         out.diag = np.zeros(mc) if diag is None else diag
         out._assemble = self._jacobian
@@ -312,13 +329,12 @@ class ContactSystem:
 
         (the unknowns z, P, pi, nu, zeta; Gr the gaps' rows, Dn their diagonal)."""
         N, k, mc, o = self.N, self.k, self.mc, self.o
-        hb, D = P.hb, P.D
+        hb = P.hb
         if mc == 0 and k == 0:
             return hb.J.tocsc()
         ind, ptr, _ = hb._pattern
         sP, sPi, sNu = N, N + k, N + 2 * k
-        Dr = np.repeat(np.arange(k), np.diff(D.indptr))
-        Dc = D.indices
+        Dr, Dc = self._D_rows, self._D_indices
         ar = np.arange(k)
         iS, jS = np.nonzero(P.S)
         aG, cG = np.nonzero(P.Gp)
@@ -327,7 +343,7 @@ class ContactSystem:
         rows = [ind, Dc, sP + iS, sP + ar, sP + cG, sPi + Dr, sPi + ar, sNu + aR]
         cols = [np.repeat(np.arange(N), np.diff(ptr)), sPi + Dr, sP + jS, sPi + ar, sNu + aG,
                 Dc, sP + ar, sP + cR]
-        vals = [hb.data, D.data, P.S[iS, jS], -np.ones(k), -P.Gp[aG, cG], D.data,
+        vals = [hb.data, P.Ddata, P.S[iS, jS], -np.ones(k), -P.Gp[aG, cG], P.Ddata,
                 -np.ones(k), P.row_gap[aR, cR]]
         if self.smoothing is not None:
             rows.append(sNu + am), cols.append(sNu + am), vals.append(P.diag)

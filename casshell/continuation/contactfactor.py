@@ -18,7 +18,8 @@ from ..discrete.kkt import Factored
 from ..jit import c_library
 from ..linalg.banded import compiled_available
 
-__all__ = ["ContactFactor", "one_blas_thread", "solve_many"]
+__all__ = ["ContactFactor", "one_blas_thread", "solve_many", "summation", "full_from_local",
+           "up", "up_transpose"]
 
 
 @lru_cache(maxsize=1)
@@ -111,6 +112,63 @@ def solve_many(factored, B: np.ndarray) -> np.ndarray:
     return out
 
 
+def summation(rows: np.ndarray, cols: np.ndarray, nr: int, nc: int):
+    """(S, indptr, indices) of triplets (rows, cols) of an nr x nc matrix: S maps the
+    triplets' values to the CSR nonzeros (duplicates summed) of that pattern."""
+    key = rows.astype(np.int64) * max(nc, 1) + cols
+    order = np.argsort(key, kind="stable")
+    first = np.concatenate([[True], np.diff(key[order]) != 0]) if len(key) else np.zeros(0, bool)
+    slots = key[order][first]
+    inv = np.empty(len(key), dtype=np.int64)
+    inv[order] = np.cumsum(first) - 1
+    S = sps.csr_matrix((np.ones(len(key)), (inv, np.arange(len(key)))), shape=(len(slots), len(key)))
+    counts = np.bincount(slots // max(nc, 1), minlength=nr) if len(slots) else np.zeros(nr, int)
+    indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
+    return S, indptr, (slots % max(nc, 1)).astype(np.int32)
+
+
+def full_from_local(rows, cols, lptr, lind, k: int) -> sps.csr_matrix:
+    """The map from the nonzeros of the local part Dl (CSR lptr, lind) of the
+    coordinates' gradient to those (rows, cols) of D = U Dl (:func:`up`): an rt row's
+    entry is Dl's, a zt row's the sum of Dl's in its column on its row and the zt
+    rows after it."""
+    lr = np.repeat(np.arange(k), np.diff(lptr))
+    odd = lr % 2 == 1
+    # Dl's entries by (column, row parity, row); D's entries look up their column
+    order = np.lexsort((lr, odd, lind))
+    lo_r, lo_c, lo_odd = lr[order], lind[order], odd[order]
+    grp = lo_c.astype(np.int64) * 2 + lo_odd
+    grp_r = cols.astype(np.int64) * 2 + (rows % 2 == 1)
+    start = np.searchsorted(grp, grp_r, side="left")
+    stop = np.searchsorted(grp, grp_r, side="right")
+    out_r, out_c = [], []
+    for off in range(int(np.max(stop - start)) if len(rows) else 0):
+        i = start + off
+        ok = i < stop
+        ii = np.minimum(i, len(order) - 1)
+        ok &= np.where(rows % 2 == 1, lo_r[ii] >= rows, lo_r[ii] == rows)
+        out_r.append(np.flatnonzero(ok))
+        out_c.append(order[ii[ok]])
+    r = np.concatenate(out_r) if out_r else np.zeros(0, int)
+    c = np.concatenate(out_c) if out_c else np.zeros(0, int)
+    return sps.csr_matrix((np.ones(len(r)), (r, c)), shape=(len(rows), len(lind)))
+
+
+def up(Y: np.ndarray) -> np.ndarray:
+    """U Y: rows 1, 3, ... (the zt coordinates, points in ascending node order) summed
+    over the points from each one on; the others unchanged (a new array)."""
+    Y = np.array(Y, dtype=float)
+    Y[1::2] = np.cumsum(Y[1::2][::-1], axis=0)[::-1]
+    return Y
+
+
+def up_transpose(y: np.ndarray) -> np.ndarray:
+    """U^T y (:func:`up`): the zt entries summed over the points up to each one."""
+    y = np.array(y, dtype=float)
+    y[1::2] = np.cumsum(y[1::2], axis=0)
+    return y
+
+
 @contextmanager
 def one_blas_thread():
     """OpenBLAS on one thread inside: the dense matrices of the contact border are
@@ -140,14 +198,46 @@ class ContactFactor:
         s = system
         k, mc, o = s.k, s.mc, s.o
         self.sparse = None
+        self._A = None
         try:
             self.hb = s.base.kkt.factor(P.hb)
             if k:
-                Dt = P.D.T.toarray()
+                Dt = np.zeros((s.N, k))
+                Dt[s._D_indices, s._D_rows] = P.Ddata
                 self.Z = solve_many(self.hb, Dt)
-                T = P.D @ self.Z
+                self.T = up(P.Dl @ self.Z)
             else:
-                self.Z, T = np.zeros((s.N, 0)), np.zeros((0, 0))
+                self.Z, self.T = np.zeros((s.N, 0)), np.zeros((0, 0))
+            # the border [[S, -I, -Gp^T, .], [-I, -T, ., u], [Gr, ., Dn, .], [., u^T, ., .]]
+            # with dpi = S dP - Gp^T dnu - r1 eliminated (its block of -I: no pivot):
+            # [[-(I + T S), T Gp^T, u], [Gr, Dn, .], [u^T S, -u^T Gp^T, .]] in (dP, dnu, dzeta)
+            m = k + mc + o
+            R = np.zeros((m, m))
+            T, S, GpT = self.T, P.S, P.Gp.T
+            R[:k, :k] = -(T @ S)
+            R[:k, :k][np.diag_indices(k)] -= 1.0
+            R[:k, k:k + mc] = T @ GpT
+            R[k:k + mc, :k] = P.row_gap
+            R[k:k + mc, k:k + mc] = np.diag(P.diag)
+            if o:
+                R[:k, -1] = s.uz
+                R[-1, :k] = s.uz @ S
+                R[-1, k:k + mc] = -(s.uz @ GpT)
+            self.small = sla.lu_factor(R, check_finite=True) if m else None
+            if m and np.min(np.abs(np.diag(self.small[0]))) <= 1e-13 * max(1.0, np.max(np.abs(R))):
+                raise np.linalg.LinAlgError("singular contact border")
+        except (np.linalg.LinAlgError, RuntimeError, ValueError):
+            import scipy.sparse.linalg as spla
+
+            self.sparse = spla.splu(sps.csc_matrix(P.J))
+
+    @property
+    def A(self) -> np.ndarray:
+        """The Schur complement of the shell's block (2k + mc + o square, symmetric
+        without smoothing)."""
+        if self._A is None:
+            s, P = self.system, self.P
+            k, mc, o = s.k, s.mc, s.o
             m = 2 * k + mc + o
             A = np.zeros((m, m))
             I = np.eye(k)
@@ -155,38 +245,38 @@ class ContactFactor:
             A[:k, k:2 * k] = -I
             A[:k, 2 * k:2 * k + mc] = -P.Gp.T
             A[k:2 * k, :k] = -I
-            A[k:2 * k, k:2 * k] = -T
+            A[k:2 * k, k:2 * k] = -self.T
             A[2 * k:2 * k + mc, :k] = P.row_gap
             A[2 * k:2 * k + mc, 2 * k:2 * k + mc] = np.diag(P.diag)
             if o:
                 A[k:2 * k, -1] = s.uz
                 A[-1, k:2 * k] = s.uz
-            self.A = A
-            self.small = sla.lu_factor(A, check_finite=True) if m else None
-            if m and np.min(np.abs(np.diag(self.small[0]))) <= 1e-13 * max(1.0, np.max(np.abs(A))):
-                raise np.linalg.LinAlgError("singular contact border")
-        except (np.linalg.LinAlgError, RuntimeError, ValueError):
-            import scipy.sparse.linalg as spla
-
-            self.sparse = spla.splu(sps.csc_matrix(P.J))
+            self._A = A
+        return self._A
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         if self.sparse is not None:
             return self.sparse.solve(b)
         s = self.system
-        N, k = s.N, s.k
+        N, k, mc = s.N, s.k, s.mc
         one = b.ndim == 1
         B = b[:, None] if one else b
         bz = B[:N]
         y0 = self.hb.solve(bz)
         if self.small is None:
             return y0[:, 0] if one else y0
-        rhs = B[N:].copy()
-        rhs[k:2 * k] -= self.P.D @ y0
-        sol = sla.lu_solve(self.small, rhs)
-        dpi = sol[k:2 * k]
+        r = B[N:]
+        r1, r2 = r[:k], r[k:2 * k] - up(self.P.Dl @ y0)
+        rhs = np.empty((k + mc + s.o, B.shape[1]))
+        rhs[:k] = r2 - self.T @ r1
+        rhs[k:k + mc] = r[2 * k:2 * k + mc]
+        if s.o:
+            rhs[-1] = r[-1] + s.uz @ r1
+        red = sla.lu_solve(self.small, rhs)
+        dP, dnu = red[:k], red[k:k + mc]
+        dpi = self.P.S @ dP - self.P.Gp.T @ dnu - r1
         dz = y0 - self.Z @ dpi
-        out = np.vstack([dz, sol])
+        out = np.vstack([dz, dP, dpi, red[k:]])
         return out[:, 0] if one else out
 
     def solve_bordered(self, Fmu, row, rhs, refinements: int = 1):
