@@ -108,7 +108,7 @@ def _system(gaps, smoothing, n=16):
 @pytest.mark.parametrize("smoothing", [None, 0.01])
 def test_jacobian_from_its_parts_is_the_block_matrix(gaps, smoothing):
     """J assembled from the evaluation's parts equals the block matrix of the same
-    parts, entry for entry and with the same pattern."""
+    parts, entry for entry and with the same nonzeros."""
     base, cs = _system(gaps, smoothing)
     rng = np.random.default_rng(3)
     x0 = base.disc.initial_guess(base.nodes) * (1 + 0.01 * rng.standard_normal(base.disc.nx))
@@ -131,8 +131,11 @@ def test_jacobian_from_its_parts_is_the_block_matrix(gaps, smoothing):
             blocks.append([None, None, u.T, None, None])
         ref = sps.bmat(blocks, format="csc")
     J = P.J
-    assert J.shape == ref.shape and J.nnz == ref.nnz
-    assert abs(J - ref).max() == 0.0
+    assert J.shape == ref.shape and abs(J - ref).max() == 0.0
+    J, ref = J.copy(), ref.copy()  # (J's structure holds every entry the gaps can fill:
+    J.eliminate_zeros()            # compared without explicit zeros, on copies, the
+    ref.eliminate_zeros()          # shell block's pattern being shared)
+    assert J.nnz == ref.nnz and abs(abs(J) > 0).sum() == ref.nnz
 
 
 def test_thickness_kept_is_a_fresh_evaluation():

@@ -108,6 +108,7 @@ class ContactSystem:
         self.uz = np.zeros(k)
         self.uz[1::2] = 1.0
         self._structure()
+        self._jpattern = None  # the Jacobian's structure (_jacobian_pattern), on first use
         self._coords = [np.array([[2 * self._where[p], 2 * self._where[p] + 1] for p in g.points]).ravel()
                         for g in self.gaps]
         self.by_kind = {kind: [a for a, g in enumerate(self.gaps) if g.kind == kind]
@@ -332,28 +333,60 @@ class ContactSystem:
         hb = P.hb
         if mc == 0 and k == 0:
             return hb.J.tocsc()
+        ind = hb._pattern[0]
+        if self._jpattern is None or self._jpattern[0] is not ind:
+            self._jpattern = (ind,) + self._jacobian_pattern(hb)
+        _, perm, indices, indptr, (iS, jS), (aG, cG) = self._jpattern
+        vals = [hb.data, P.Ddata, P.S[iS, jS], -np.ones(k), -P.Gp[aG, cG], P.Ddata,
+                -np.ones(k), P.row_gap[aG, cG]]
+        if self.smoothing is not None:
+            vals.append(P.diag)
+        if o:
+            iu = np.flatnonzero(self.uz)
+            vals += [self.uz[iu], self.uz[iu]]
+        return sps.csc_matrix((np.concatenate(vals)[perm], indices, indptr),
+                              shape=(self.size, self.size))
+
+    def _jacobian_pattern(self, hb):
+        """The structure of J (:meth:`_jacobian`) for the shell block's pattern: the
+        order of the parts' values in its CSC data, its indices and indptr, and the
+        positions taken from S and from Gp (and the gaps' rows): every entry the
+        structure of the gaps can fill, zero or not."""
+        N, k, mc, o = self.N, self.k, self.mc, self.o
         ind, ptr, _ = hb._pattern
         sP, sPi, sNu = N, N + k, N + 2 * k
         Dr, Dc = self._D_rows, self._D_indices
         ar = np.arange(k)
-        iS, jS = np.nonzero(P.S)
-        aG, cG = np.nonzero(P.Gp)
-        aR, cR = np.nonzero(P.row_gap)
+        iS, jS, aG, cG = [np.zeros(0, int)] * 4
+        if self._kinds:
+            C_all = [C for _, _, C, _ in self._kinds]
+            iS = np.concatenate([np.broadcast_to(C[:, :, None], C.shape + C.shape[1:]).ravel()
+                                 for C in C_all])
+            jS = np.concatenate([np.broadcast_to(C[:, None, :], C.shape + C.shape[1:]).ravel()
+                                 for C in C_all])
+            key = np.unique(iS.astype(np.int64) * max(k, 1) + jS)
+            iS, jS = key // max(k, 1), key % max(k, 1)
+            aG = np.concatenate([np.broadcast_to(idx[:, None], C.shape).ravel()
+                                 for _, idx, C, _ in self._kinds])
+            cG = np.concatenate([C.ravel() for C in C_all])
         am = np.arange(mc)
-        rows = [ind, Dc, sP + iS, sP + ar, sP + cG, sPi + Dr, sPi + ar, sNu + aR]
+        rows = [ind, Dc, sP + iS, sP + ar, sP + cG, sPi + Dr, sPi + ar, sNu + aG]
         cols = [np.repeat(np.arange(N), np.diff(ptr)), sPi + Dr, sP + jS, sPi + ar, sNu + aG,
-                Dc, sP + ar, sP + cR]
-        vals = [hb.data, P.Ddata, P.S[iS, jS], -np.ones(k), -P.Gp[aG, cG], P.Ddata,
-                -np.ones(k), P.row_gap[aR, cR]]
+                Dc, sP + ar, sP + cG]
         if self.smoothing is not None:
-            rows.append(sNu + am), cols.append(sNu + am), vals.append(P.diag)
+            rows.append(sNu + am), cols.append(sNu + am)
         if o:
             iu = np.flatnonzero(self.uz)
             rows += [sPi + iu, np.full(len(iu), self.size - 1)]
             cols += [np.full(len(iu), self.size - 1), sPi + iu]
-            vals += [self.uz[iu], self.uz[iu]]
-        return sps.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                              shape=(self.size, self.size))
+        rows, cols = np.concatenate(rows), np.concatenate(cols)
+        key = cols.astype(np.int64) * self.size + rows
+        perm = np.argsort(key, kind="stable")
+        if np.any(np.diff(key[perm]) == 0):
+            raise RuntimeError("the contact Jacobian's parts overlap")
+        counts = np.bincount(cols, minlength=self.size)
+        indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
+        return perm, rows[perm].astype(np.int32), indptr, (iS, jS), (aG, cG)
 
     def residual(self, w: np.ndarray) -> ContactPoint:
         return self.evaluate(w, derivative=False)
