@@ -35,8 +35,8 @@ import scipy.sparse as sps
 from ..discrete.contact import GAP_POINTS, ContactGeometry
 from ..discrete.kkt import KKTPoint
 from ..solvers.newton import Acceptance, STATIONARITY_TOL, accept, turning
-from .contactfactor import (ContactFactor, full_from_local, one_blas_thread, solve_many,
-                            summation, up_transpose)
+from .contactfactor import (ContactFactor, LocalGradient, full_from_local, one_blas_thread,
+                            solve_many, summation, up_transpose)
 from .core import bordered_matrix
 
 __all__ = ["ContactSystem", "ContactPoint", "ContactFactor", "one_blas_thread", "solve_many"]
@@ -156,14 +156,17 @@ class ContactSystem:
         self._Dl_rows, self._Dl_cols = rows[own], cols[own]
         self._Dl_comp, self._Dl_cell = comp[own], cell[own]
         self._Dl_sign = np.where(self._Dl_comp < 0, 1.0, -1.0)
-        self._Dl_sum, self._Dl_indptr, self._Dl_indices = summation(
+        self._Dl_inv, self._Dl_nnz, indptr, indices = summation(
             self._Dl_rows, self._Dl_cols, self.k, self.N)
+        lrows = np.repeat(np.arange(self.k), np.diff(indptr))
+        R = sps.csr_matrix((np.ones(len(lrows)), np.arange(len(lrows)), indptr),
+                           shape=(self.k, len(lrows)))
+        self._Dl_pattern = (lrows, indices, R, (self.k, self.N))
         # D's nonzeros (CSR order) as sums of Dl's: a slot of zt row a sums the Dl
         # entries of its column in the rows of the points from a on (two at most)
-        _, self._D_indptr, self._D_indices = summation(rows, cols, self.k, self.N)
+        _, _, self._D_indptr, self._D_indices = summation(rows, cols, self.k, self.N)
         self._D_rows = np.repeat(np.arange(self.k), np.diff(self._D_indptr))
-        self._D_from = full_from_local(self._D_rows, self._D_indices, self._Dl_indptr,
-                                       self._Dl_indices, self.k)
+        self._D_from = full_from_local(self._D_rows, self._D_indices, indptr, indices, self.k)
 
     # ------------------------------------------------------------ conversions
     def extend(self, w_base: np.ndarray, nu: np.ndarray | None = None,
@@ -249,9 +252,12 @@ class ContactSystem:
         grad_a, hess_a = self.geometry.cell_terms(x)
         lvals = np.where(self._Dl_comp < 0, 1.0,
                          self._Dl_sign * grad_a[np.maximum(self._Dl_comp, 0), self._Dl_cell])
-        Dl = sps.csr_matrix((self._Dl_sum @ lvals, self._Dl_indices, self._Dl_indptr),
-                            shape=(k, N))
-        Ddata = self._D_from @ Dl.data
+        Dl = LocalGradient(np.bincount(self._Dl_inv, lvals, minlength=self._Dl_nnz),
+                           self._Dl_pattern)
+        pad = np.append(Dl.data, 0.0)
+        Ddata = pad[self._D_from[0]] if self._D_from else np.zeros(0)
+        for f in self._D_from[1:]:
+            Ddata = Ddata + pad[f]
         rt, zt = self.geometry.positions(x)  # p(x): the translation is added below
         px = np.empty(k)
         px[0::2], px[1::2] = rt[self.pnodes], zt[self.pnodes]
@@ -274,7 +280,7 @@ class ContactSystem:
         for idx, C, hess, _ in pieces:
             np.add.at(S, (C[:, :, None], C[:, None, :]), -nu[idx, None, None] * hess)
         # residuals
-        Dt_pi = Dl.T @ up_transpose(pi)
+        Dt_pi = Dl.rmatvec(up_transpose(pi))
         F = np.empty(self.size)
         F[:N] = Pb.F
         F[:N] += Dt_pi

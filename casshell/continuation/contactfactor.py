@@ -19,6 +19,7 @@ from ..jit import c_library
 from ..linalg.banded import compiled_available
 
 __all__ = ["ContactFactor", "one_blas_thread", "solve_many", "summation", "full_from_local",
+           "LocalGradient",
            "up", "up_transpose"]
 
 
@@ -113,25 +114,25 @@ def solve_many(factored, B: np.ndarray) -> np.ndarray:
 
 
 def summation(rows: np.ndarray, cols: np.ndarray, nr: int, nc: int):
-    """(S, indptr, indices) of triplets (rows, cols) of an nr x nc matrix: S maps the
-    triplets' values to the CSR nonzeros (duplicates summed) of that pattern."""
+    """(inv, slots, indptr, indices) of triplets (rows, cols) of an nr x nc matrix:
+    ``np.bincount(inv, values, minlength=slots)`` are the CSR nonzeros (duplicates
+    summed in the triplets' order) of that pattern."""
     key = rows.astype(np.int64) * max(nc, 1) + cols
     order = np.argsort(key, kind="stable")
     first = np.concatenate([[True], np.diff(key[order]) != 0]) if len(key) else np.zeros(0, bool)
     slots = key[order][first]
     inv = np.empty(len(key), dtype=np.int64)
     inv[order] = np.cumsum(first) - 1
-    S = sps.csr_matrix((np.ones(len(key)), (inv, np.arange(len(key)))), shape=(len(slots), len(key)))
     counts = np.bincount(slots // max(nc, 1), minlength=nr) if len(slots) else np.zeros(nr, int)
     indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
-    return S, indptr, (slots % max(nc, 1)).astype(np.int32)
+    return inv, len(slots), indptr, (slots % max(nc, 1)).astype(np.int32)
 
 
-def full_from_local(rows, cols, lptr, lind, k: int) -> sps.csr_matrix:
-    """The map from the nonzeros of the local part Dl (CSR lptr, lind) of the
-    coordinates' gradient to those (rows, cols) of D = U Dl (:func:`up`): an rt row's
-    entry is Dl's, a zt row's the sum of Dl's in its column on its row and the zt
-    rows after it."""
+def full_from_local(rows, cols, lptr, lind, k: int) -> list:
+    """Index arrays into the nonzeros of the local part Dl (CSR lptr, lind) of the
+    coordinates' gradient, with a zero appended, whose sum gives those (rows, cols) of
+    D = U Dl (:func:`up`): an rt row's entry is Dl's, a zt row's the sum of Dl's in its
+    column on its row and the zt rows after it (two at most)."""
     lr = np.repeat(np.arange(k), np.diff(lptr))
     odd = lr % 2 == 1
     # Dl's entries by (column, row parity, row); D's entries look up their column
@@ -141,17 +142,36 @@ def full_from_local(rows, cols, lptr, lind, k: int) -> sps.csr_matrix:
     grp_r = cols.astype(np.int64) * 2 + (rows % 2 == 1)
     start = np.searchsorted(grp, grp_r, side="left")
     stop = np.searchsorted(grp, grp_r, side="right")
-    out_r, out_c = [], []
+    out = []
     for off in range(int(np.max(stop - start)) if len(rows) else 0):
         i = start + off
         ok = i < stop
         ii = np.minimum(i, len(order) - 1)
         ok &= np.where(rows % 2 == 1, lo_r[ii] >= rows, lo_r[ii] == rows)
-        out_r.append(np.flatnonzero(ok))
-        out_c.append(order[ii[ok]])
-    r = np.concatenate(out_r) if out_r else np.zeros(0, int)
-    c = np.concatenate(out_c) if out_c else np.zeros(0, int)
-    return sps.csr_matrix((np.ones(len(r)), (r, c)), shape=(len(rows), len(lind)))
+        out.append(np.where(ok, order[ii], len(lind)))
+    return out
+
+
+class LocalGradient:
+    """The local part Dl of the coordinates' gradient (k x N, :mod:`.contact`) of one
+    evaluation: its nonzeros ``data`` on the system's pattern ``(rows, cols, R, shape)``
+    (CSR order; R sums a block of nonzero products by rows)."""
+
+    __slots__ = ("data", "pattern")
+
+    def __init__(self, data: np.ndarray, pattern: tuple):
+        self.data, self.pattern = data, pattern
+
+    def __matmul__(self, Y: np.ndarray) -> np.ndarray:
+        rows, cols, R, (k, _) = self.pattern
+        if Y.ndim == 1:
+            return np.bincount(rows, self.data * Y[cols], minlength=k)
+        return R @ (self.data[:, None] * Y[cols])
+
+    def rmatvec(self, v: np.ndarray) -> np.ndarray:
+        """Dl^T v."""
+        rows, cols, _, (_, N) = self.pattern
+        return np.bincount(cols, self.data * v[rows], minlength=N)
 
 
 def up(Y: np.ndarray) -> np.ndarray:
