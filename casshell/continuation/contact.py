@@ -109,6 +109,7 @@ class ContactSystem:
         self.uz[1::2] = 1.0
         self._structure()
         self._jpattern = None  # the Jacobian's structure (_jacobian_pattern), on first use
+        self._hard = {}  # the systems of the gaps in contact (n_negative), by their indices
         self._coords = [np.array([[2 * self._where[p], 2 * self._where[p] + 1] for p in g.points]).ravel()
                         for g in self.gaps]
         self.by_kind = {kind: [a for a, g in enumerate(self.gaps) if g.kind == kind]
@@ -440,8 +441,11 @@ class ContactSystem:
         try:
             if self.smoothing is not None and w is not None:
                 idx = self.strong(w, P)
-                hard = ContactSystem(self.base, self.geometry, [self.gaps[a] for a in idx],
-                                     self.zeta_of(w) if self.o else self.zeta)
+                hard = self._hard.get(tuple(idx))  # (its structure: built once per set)
+                if hard is None:
+                    hard = ContactSystem(self.base, self.geometry, [self.gaps[a] for a in idx])
+                    self._hard[tuple(idx)] = hard
+                hard.zeta = self.zeta_of(w) if self.o else self.zeta
                 wh = hard.extend(self.base_w(w), nu=w[self.sNu][idx],
                                  zeta=self.zeta_of(w))
                 return hard.n_negative(hard.evaluate(wh))
