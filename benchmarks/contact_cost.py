@@ -6,7 +6,8 @@ large-bending with --models), three traces measured in one process, interleaved 
 --repeat rounds: contact=False, contact=True (one mesh) and the default (contact=None:
 the contact-free trace, redone with contact on n and n/2 where it passes through the
 sheet).  The ratios to the contact-free trace of the same round are the measure (the
-machine is shared: absolute times are not).
+machine is shared: absolute times are not), of the wall times and of the process's CPU
+times (``cpu_ratio_*``: less disturbed by other processes on a shared machine).
 
 With --old PATH (a source tree of casshell, default /work/main when it exists) the same
 worker runs on that code in a subprocess too, alternating with this code's, and the
@@ -67,11 +68,12 @@ def worker(models, widths, repeat) -> dict:
         for model in models:
             for w in widths:
                 for mode, contact in MODES.items():
-                    t = time.perf_counter()
+                    t, c = time.perf_counter(), time.process_time()
                     br = casshell.trace("volvox", model, "k", 0, 8, w=w, contact=contact,
                                         progress=False)
                     s = _summary(br)
                     s["wall"] = time.perf_counter() - t
+                    s["cpu"] = time.process_time() - c
                     row[f"{model}/{w}/{mode}"] = s
                     print(f"  {model} w={w} {mode}: {s['wall']:.2f} s, {len(br.points)} points",
                           file=sys.stderr, flush=True)
@@ -194,10 +196,14 @@ def main():
             if mode == "free" or f"{model}/{w}/free" not in rounds[0]:
                 continue  # (a saved run without its contact-free trace: no ratio)
             ratios = [rd[key]["wall"] / rd[f"{model}/{w}/free"]["wall"] for rd in rounds]
+            cpu = [rd[key]["cpu"] / rd[f"{model}/{w}/free"]["cpu"] for rd in rounds
+                   if "cpu" in rd[key]]  # (the process's CPU time: less noisy when shared)
             table.setdefault(f"{model}/{w}", {})[f"{code}/{mode}"] = {
                 "seconds": [rd[key]["wall"] for rd in rounds],
                 "free_seconds": [rd[f"{model}/{w}/free"]["wall"] for rd in rounds],
                 "ratio_to_free": ratios, "ratio_median": float(np.median(ratios)),
+                "cpu_ratio_to_free": cpu,
+                "cpu_ratio_median": float(np.median(cpu)) if cpu else None,
                 "points": len(rounds[0][key]["points"])}
     comparison = {}
     if runs["old"]:
@@ -216,7 +222,9 @@ def main():
     with open(a.out, "w") as fh:
         json.dump(result, fh, indent=1)
     for k, v in table.items():
-        print(k, {m: round(x["ratio_median"], 1) for m, x in v.items()})
+        print(k, {m: round(x["ratio_median"], 1) for m, x in v.items()},
+              "cpu:", {m: x["cpu_ratio_median"] and round(x["cpu_ratio_median"], 1)
+                       for m, x in v.items()})
     print(json.dumps(comparison, indent=1))
 
 

@@ -209,3 +209,40 @@ def test_many_right_hand_sides_solved_row_by_row_as_one_by_one():
     X = solve_many(fac, B)
     assert np.array_equal(X, fac.solve(B))
     assert np.max(np.abs(P.J @ X - B)) < 1e-9 * np.max(np.abs(B))
+
+
+@pytest.mark.parametrize("gaps", [
+    [Gap("wall", i) for i in range(1, 16)],
+    [Gap("self", 2, 12, 1.0), Gap("self", 3, 11, -1.0), Gap("node", 4, 13), Gap("wall", 8)]])
+@pytest.mark.parametrize("smoothing", [None, 0.01])
+def test_border_solve_and_local_gradient_match_dense_algebra(gaps, smoothing):
+    """The solve through the banded block and the reduced border (the coordinates'
+    multipliers eliminated) equals a dense solve of J, for one and for many right-hand
+    sides; the local gradient's products with the sums over the points after are those
+    of the coordinates' gradient D; without smoothing the inertia from the border is
+    that of the dense J's eigenvalues."""
+    from casshell.continuation.contactfactor import up, up_transpose
+
+    base, cs = _system(gaps, smoothing)
+    rng = np.random.default_rng(5)
+    x0 = base.disc.initial_guess(base.nodes) * (1 + 0.01 * rng.standard_normal(base.disc.nx))
+    w = cs.extend(np.append(base.kkt.z_from(x0, 0.1 * rng.standard_normal(base.m)), 1.05),
+                  nu=rng.uniform(0.5, 1.5, len(gaps)), zeta=0.01)
+    P = cs.evaluate(w)
+    D = P.D.toarray()
+    Y = rng.standard_normal((cs.N, 3))
+    v = rng.standard_normal(cs.k)
+    assert np.allclose(up(P.Dl @ Y), D @ Y, rtol=0, atol=1e-12 * np.abs(D).sum())
+    assert np.allclose(P.Dl.rmatvec(up_transpose(v)), D.T @ v, rtol=0,
+                       atol=1e-12 * np.abs(D).sum())
+    J = P.J.toarray()
+    B = rng.standard_normal((cs.size, 4))
+    fac = cs.factor(P)
+    assert fac.sparse is None  # (the banded path, not the fallback)
+    ref = np.linalg.solve(J, B)
+    got = fac.solve(B)
+    assert np.max(np.abs(got - ref)) < 1e-9 * np.max(np.abs(ref))
+    assert np.max(np.abs(fac.solve(B[:, 0]) - ref[:, 0])) < 1e-9 * np.max(np.abs(ref))
+    if smoothing is None:
+        eig = np.linalg.eigvalsh(0.5 * (J + J.T))
+        assert fac.negative() == int(np.sum(eig < 0))

@@ -16,8 +16,12 @@ and the unknowns of Newton's method are ``(z, X, pi, nu, zeta)`` with the scene
 parameter ``mu`` last.  Its Jacobian is sparse: the banded KKT matrix of the shell
 (plus the cell terms of the curvature of zt weighted by pi) and a border of as many
 rows as the contact has coordinates.  Solves eliminate the border with the banded
-factorisation and a small dense Schur complement (:class:`ContactFactor`), whose
-inertia with the banded one's gives the stability by Haynsworth's additivity; the
+factorisation and a small dense Schur complement (:class:`ContactFactor`; the
+coordinates' multipliers eliminated from it in closed form), whose inertia with the
+banded one's gives the stability by Haynsworth's additivity.  The coordinates'
+gradient is ``D = U Dl``: its local part ``Dl`` holds each cell once (zt of a point
+only the cells up to the next point) and ``U`` sums the zt rows of the points after,
+so that its products cost the cells, not the cells times the points; the
 sparse matrix itself, for the continuation core's refinements and fallbacks, is
 assembled from the parts only when asked for (:attr:`ContactPoint.J`).
 The multipliers ``nu`` are the contact forces: a gap of positive ``nu`` pushes, and

@@ -209,8 +209,11 @@ def one_blas_thread():
 class ContactFactor:
     """A ContactPoint's Jacobian ready to solve with: the banded LU of the shell's block
     and the dense LU of the Schur complement of the contact border
-    (:mod:`casshell.continuation.contact`); SuperLU on the whole sparse matrix if either
-    is singular."""
+    (:mod:`casshell.continuation.contact`) with the coordinates' multipliers eliminated
+    (k + mc + o unknowns: dP, dnu, dzeta; dpi follows from the coordinates'
+    stationarity rows, whose block in dpi is -I), the complement itself (:attr:`A`)
+    formed only for the inertia; SuperLU on the whole sparse matrix if either is
+    singular."""
 
     def __init__(self, system, P):
         self.system, self.P = system, P
