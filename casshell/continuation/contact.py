@@ -340,7 +340,7 @@ class ContactSystem:
              [., Gr, ., Dn, .], [., ., u^T, ., .]]
 
         (the unknowns z, P, pi, nu, zeta; Gr the gaps' rows, Dn their diagonal)."""
-        N, k, mc, o = self.N, self.k, self.mc, self.o
+        k, mc, o = self.k, self.mc, self.o
         hb = P.hb
         if mc == 0 and k == 0:
             return hb.J.tocsc()
