@@ -2,6 +2,8 @@
 and as one compiled C function per mesh size for the maps in repeated use."""
 from __future__ import annotations
 
+import threading
+
 import casadi as ca
 import numpy as np
 
@@ -17,6 +19,12 @@ class BufferedFunction:
     which dominates the evaluation of the small mapped functions of continuation.  The
     buffer interface reads and writes the arrays in place (CasADi stores matrices column
     by column, i.e. as the C-ordered transpose).  Outputs are returned as fresh arrays.
+
+    Each thread calls through its own buffer: a CasADi FunctionBuffer is evaluated
+    without the GIL, on its own work vectors and memory object, so two threads
+    evaluating one buffer at once exchange inputs and results and corrupt the heap (a
+    crash later, at a free or at exit).  The buffers of the creating thread are made at
+    once, those of another thread at its first call.
     """
 
     def __init__(self, f: ca.Function):
@@ -24,16 +32,28 @@ class BufferedFunction:
             if not f.sparsity_out(i).is_dense():
                 raise ValueError(f"output {i} of {f.name()} is sparse; densify it")
         self.f = f
-        self._buf, self._eval = f.buffer()
-        self._ins = [np.zeros((f.size2_in(i), f.size1_in(i))) for i in range(f.n_in())]
-        self._outs = [np.zeros((f.size2_out(i), f.size1_out(i))) for i in range(f.n_out())]
-        for i, a in enumerate(self._ins):
-            self._buf.set_arg(i, memoryview(a))
-        for i, a in enumerate(self._outs):
-            self._buf.set_res(i, memoryview(a))
+        self._local = threading.local()
+        self._buffers()
+
+    def _buffers(self) -> tuple:
+        """This thread's (inputs, outputs, FunctionBuffer, its evaluation).  The buffer
+        holds raw pointers into the arrays: it is kept with them and, the tuple being
+        released from its last item, released before them (its evaluation first)."""
+        f = self.f
+        buf, evaluate = f.buffer()
+        ins = [np.zeros((f.size2_in(i), f.size1_in(i))) for i in range(f.n_in())]
+        outs = [np.zeros((f.size2_out(i), f.size1_out(i))) for i in range(f.n_out())]
+        for i, a in enumerate(ins):
+            buf.set_arg(i, memoryview(a))
+        for i, a in enumerate(outs):
+            buf.set_res(i, memoryview(a))
+        self._local.buffers = slot = (ins, outs, buf, evaluate)
+        return slot
 
     def __call__(self, *args):
-        for dst, src in zip(self._ins, args):
+        slot = getattr(self._local, "buffers", None)
+        ins, outs, _, evaluate = self._buffers() if slot is None else slot
+        for dst, src in zip(ins, args):
             cols, rows = dst.shape
             a = np.asarray(src, dtype=float)
             if a.shape == (rows, cols):
@@ -42,8 +62,8 @@ class BufferedFunction:
                 dst[...] = a.reshape(1, rows)
             else:
                 dst[...] = np.broadcast_to(a.reshape(rows, -1), (rows, cols)).T
-        self._eval()
-        out = [a.T.copy() for a in self._outs]
+        evaluate()
+        out = [a.T.copy() for a in outs]
         return out[0] if len(out) == 1 else out
 
 
