@@ -1,5 +1,5 @@
 """Cost of BufferedFunction's per-thread buffers: the call of a mapped kernel through
-the previous single buffer (kernels.py at main) against the per-thread one, interleaved
+the previous single buffer (kernels.py at commit 0ba40c5) against the per-thread one, interleaved
 in one process, on the KKT cell kernel mapped over n = 200 and a small map.  Prints the
 medians and saves benchmarks/results/buffered_threads.json."""
 import json
@@ -13,7 +13,7 @@ import numpy as np
 from casshell.kernels import BufferedFunction
 
 ROOT = Path(__file__).resolve().parents[1]
-old_source = subprocess.run(["git", "show", "main:casshell/kernels.py"], cwd=ROOT,
+old_source = subprocess.run(["git", "show", "0ba40c5:casshell/kernels.py"], cwd=ROOT,
                             capture_output=True, text=True, check=True).stdout
 old_ns: dict = {"__name__": "old_kernels"}
 exec(compile(old_source.replace("from .jit import", "from casshell.jit import"),
