@@ -71,7 +71,10 @@ class Progress:
         if self.enabled:
             from tqdm.auto import tqdm
 
-            self._bar = tqdm(total=_STEPS, desc=self.label, file=self.stream or sys.stderr,
+            # (the bar is redrawn by update(): no monitor thread, which tqdm leaves
+            # running at the interpreter's exit)
+            bar = type("CasshellBar", (tqdm,), {"monitor_interval": 0})
+            self._bar = bar(total=_STEPS, desc=self.label, file=self.stream or sys.stderr,
                              bar_format="{desc} {bar} {postfix} [{elapsed}]", leave=True,
                              mininterval=0.1)
         return self

@@ -43,11 +43,13 @@ class Settings:
 FULL = Settings(n_solve=400, n_trace=400, n_critical=400,
                 widths=(0.3, 0.5, 0.6, 0.7, 0.8, 0.9), critical_error=True,
                 quick=False, modes_every=2,
-                expected=(("Fig. 3 coefficients", 2), ("Fig. 5a-f solves", 5),
-                          ("Fig. 5g branches", 10), ("fold and Maxwell curves, cusps", 30),
-                          ("Fig. 5g with contact", 200), ("energy landscape", 10),
-                          ("non-axisymmetric modes", 900), ("3D check of the shell theories", 180),
+                expected=(("Fig. 3 coefficients", 3), ("Fig. 5a-f solves", 6),
+                          ("Fig. 5g branches", 35), ("fold and Maxwell curves, cusps", 55),
+                          ("Fig. 5g with contact", 60), ("energy landscape", 40),
+                          ("non-axisymmetric modes", 40), ("3D check of the shell theories", 300),
                           ("statements", 1), ("report", 1)))
+
+
 QUICK = Settings(n_solve=200, n_trace=100, n_critical=100,
                  widths=(0.3, 0.5, 0.6, 0.7, 0.8, 0.9), critical_error=False,
                  quick=True, trace_max_step=0.08, trace_levels=1, n_contact=100, contact_widths=(0.8, 0.9),
