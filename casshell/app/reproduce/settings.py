@@ -56,15 +56,8 @@ QUICK = Settings(n_solve=200, n_trace=100, n_critical=100,
                  n_modes=120, modes=4, modes_widths=(0.5, 0.7, 0.9), modes_every=2,
                  solid_mesh=(128, 4), solid_ks=(1.0, 3.0, 5.0, 7.0, 8.0), solid_ts=(0.15, 0.075),
                  solid_trace=((0.5, 3.0, 5.0),),
-                 expected=(("Fig. 3 coefficients", 2), ("Fig. 5a-f solves", 4),
-                           ("Fig. 5g branches", 4), ("fold and Maxwell curves, cusps", 6),
-                           ("Fig. 5g with contact", 15), ("energy landscape", 8),
-                           ("non-axisymmetric modes", 48), ("3D check of the shell theories", 8),
-                           ("statements", 1), ("report", 1)))
-
-
-THICKNESSES = (0.05, 0.075, 0.1, 0.125, 0.15, 0.175, 0.2, 0.225, 0.25)
-
-_NEAR_CONTACT = 1.5e-3  # a gap below 1 % of the thickness (0.15) is contact within the
-#                        discretisation (the classical cusp's: +2.8e-4 at n = 200,
-#                        -7.4e-4 at n = 400)
+                 expected=(("Fig. 3 coefficients", 1.4), ("Fig. 5a-f solves", 3.8),
+                           ("Fig. 5g branches", 6), ("fold and Maxwell curves, cusps", 12),
+                           ("Fig. 5g with contact", 8), ("energy landscape", 18),
+                           ("non-axisymmetric modes", 12), ("3D check of the shell theories", 8),
+                           ("statements", 0.1), ("report", 0.1)))
