@@ -61,3 +61,10 @@ QUICK = Settings(n_solve=200, n_trace=100, n_critical=100,
                            ("Fig. 5g with contact", 8), ("energy landscape", 18),
                            ("non-axisymmetric modes", 12), ("3D check of the shell theories", 8),
                            ("statements", 0.1), ("report", 0.1)))
+
+
+THICKNESSES = (0.05, 0.075, 0.1, 0.125, 0.15, 0.175, 0.2, 0.225, 0.25)
+
+_NEAR_CONTACT = 1.5e-3  # a gap below 1 % of the thickness (0.15) is contact within the
+#                        discretisation (the classical cusp's: +2.8e-4 at n = 200,
+#                        -7.4e-4 at n = 400)
