@@ -1,6 +1,6 @@
 """``python -m casshell``: the command line (:mod:`casshell.app.cli`)."""
 import sys
 
-from .app.cli import main
+from .app.cli import run
 
-sys.exit(main())
+sys.exit(run())

@@ -153,7 +153,7 @@ def test_stability_refuses_what_it_does_not_cover():
 
     with pytest.raises(InputError, match="Branch"):
         stability_along("volvox")
-    with pytest.raises(InputError, match="Solution or Branch"):
+    with pytest.raises(InputError, match="an equilibrium is .* not 'volvox' .no such file"):
         stability("volvox")
     sol = casshell.solve("sphere", "classical", n=100, error_estimate=False)
     with pytest.raises(InputError, match="modes"):

@@ -116,11 +116,18 @@ def _terminated(signum, frame):
     raise SystemExit(128 + signum)
 
 
+def run() -> int:
+    """The ``casshell`` program (the console script and ``python -m casshell``): SIGTERM
+    ends it as an exit does, then :func:`main`.  (``main`` itself, called from Python,
+    leaves the caller's signal handlers alone.)"""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _terminated)
+    return main()
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     debug = "--debug" in argv
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, _terminated)
     _tolerant_streams()
     _one_line_warnings()
     try:
@@ -156,4 +163,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    sys.exit(run())

@@ -55,6 +55,8 @@ def as_solution(obj, index: int = -1) -> Solution:
     if isinstance(obj, Solution):
         return obj
     if isinstance(obj, (str, Path)):
+        if not Path(obj).is_file():
+            raise InputError(f"an equilibrium is {_TAKES}, not {str(obj)!r} (no such file)")
         return as_solution(load(obj), index)
     if isinstance(obj, FoundEquilibrium):
         home = getattr(obj, "_home", None)

@@ -109,5 +109,8 @@ def _shell_guess(sc, p):
 def _start(sy, guess):
     if hasattr(guess, "_positions_on"):  # a Solid3D
         return guess._positions_on(sy)
-    sol = as_solution(guess)  # (any equilibrium the package returns; InputError else)
+    try:  # (any equilibrium the package returns)
+        sol = as_solution(guess)
+    except InputError as exc:
+        raise InputError(f"guess: {exc}") from None
     return shell_start(sy, np.asarray(sol.s), sol.rt, sol.zt, sol.psit)
