@@ -205,7 +205,9 @@ def test_sigterm_ends_like_an_exit_and_cleans_up(tmp_path):
     import time
 
     env = {**os.environ, "CASSHELL_CACHE": "/proc/no-cache-here", "TMPDIR": str(tmp_path)}
-    p = subprocess.Popen([sys.executable, "-m", "casshell", "solve", "volvox", "--json"],
+    # (a long trace: the signal comes while it runs)
+    p = subprocess.Popen([sys.executable, "-m", "casshell", "trace", "volvox", "--model",
+                          "classical", "--stop", "1000", "--no-contact", "--n", "400"],
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
     t0 = time.time()
     while not glob.glob(str(tmp_path / "casshell-jit-*")) and time.time() - t0 < 60:

@@ -131,10 +131,12 @@ def test_modes_section_has_every_branch_and_a_verdict(out):
     md = (out / "report.md").read_text()
     assert "Stability against non-axisymmetric modes" in md and "Verdict:" in md
     for model in ("classical", "large-bending"):
-        r = res["branches"][model]["0.8"]
-        assert r["m0_matches"], r["m0_mismatches"]
-        assert r["unexamined"] < r["points"] and r["folds"]
-        assert r["first_on_stable"] is None or r["first_on_stable"]["m"] >= 1
+        assert sorted(res["branches"][model]) == ["0.5", "0.7", "0.9"]  # the full run's widths
+        for w, r in res["branches"][model].items():
+            assert r["m0_matches"], r["m0_mismatches"]
+            assert r["unexamined"] < r["points"] and bool(r["folds"]) == (w != "0.5")
+            assert r["first_on_stable"] is None or r["first_on_stable"]["m"] >= 1
+    assert res["branches"]["classical"]["0.9"]["first_on_stable"] is not None  # (full run's)
 
 
 def test_solid_section_compares_both_theories_with_3d(out):

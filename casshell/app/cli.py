@@ -116,13 +116,13 @@ def _terminated(signum, frame):
     raise SystemExit(128 + signum)
 
 
-def run() -> int:
+def run(argv: list[str] | None = None) -> int:
     """The ``casshell`` program (the console script and ``python -m casshell``): SIGTERM
     ends it as an exit does, then :func:`main`.  (``main`` itself, called from Python,
     leaves the caller's signal handlers alone.)"""
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _terminated)
-    return main()
+    return main(argv)
 
 
 def main(argv: list[str] | None = None) -> int:
