@@ -64,7 +64,7 @@ def interleaved(a, b, repeat: int) -> dict:
 def stability_cost(repeat: int) -> dict:
     kw = dict(n=400, k=5.0, w=0.8, contact=False)
     sol = casshell.solve("volvox", "classical", **kw)
-    out = interleaved(lambda: casshell.stability(sol, modes=range(0, 6), progress=False),
+    out = interleaved(lambda: casshell.stability(sol, modes=range(0, 6)),
                       lambda: casshell.solve("volvox", "classical", **kw), repeat)
     out.update(case={"model": "classical", **kw, "modes": [0, 5]}, d=sol.d)
     return out
