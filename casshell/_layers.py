@@ -48,8 +48,8 @@ __all__ = ["LAYERS", "DEFERRED", "layer_of", "rank_of"]
 #: (layer, module prefixes), bottom to top
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("foundation", ("casshell", "casshell._layers", "casshell._version", "casshell.errors",
-                    "casshell.files", "casshell.jit", "casshell.kernels", "casshell.geometry",
-                    "casshell.numerics", "casshell.progress")),
+                    "casshell.files", "casshell.jit", "casshell.jitcache", "casshell.kernels",
+                    "casshell.geometry", "casshell.numerics", "casshell.progress")),
     ("linalg", ("casshell.linalg",)),
     ("problem", ("casshell.problem",)),
     ("discrete", ("casshell.discrete",)),
