@@ -322,3 +322,44 @@ def test_the_banded_ldlt_against_dense_linear_algebra():
     with pytest.raises(SmallPivot):
         bad.factor(Ks.data)
     assert bad.negative(Ks.data) == -1 and dense_negative(K) == 1
+
+
+def test_the_most_negative_mode_is_the_dense_one(monkeypatch):
+    """The onset's mode (:func:`most_negative_mode`: the eigenvalue bracketed by
+    inertias of the shifted KKT matrix, then shift-invert Lanczos) against the dense
+    generalized eigenproblem of the reduced Hessian in the nodal-mass metric on a small
+    mesh; a stable state has none; ``past_fold=0`` ends a trace at its fold."""
+    import scipy.linalg as sla
+
+    from casshell.solid import trace as trace_module
+    from casshell.solid.solve import most_negative_mode, nodal_mass
+
+    seen = []
+    peak = trace_module._mode_peak
+
+    def keep(st):
+        seen.append(st)
+        return peak(st)
+
+    monkeypatch.setattr(trace_module, "_mode_peak", keep)
+    tr = trace3d("volvox", {"w": 0.5}, "k", 3.0, 3.5, 0.5, ns=32, nz=4, tol=5e-2)
+    assert tr.onset is not None and len(seen) == 1  # (seen: the bracket's unstable end)
+    st = seen[0]
+    sy = st.system
+    _, _, K, _ = sy.evaluate(st.w, st.xfix)
+    K = K.toarray()
+    nf = sy.n_free
+    Z = sla.null_space(K[nf:, :nf])  # the constraints' null space
+    M = np.diag(nodal_mass(sy))
+    ev = sla.eigh(Z.T @ K[:nf, :nf] @ Z, Z.T @ M @ Z, eigvals_only=True)
+    assert ev[0] < 0 and np.sum(ev < 0) == st.n_negative
+    lam, V = most_negative_mode(st)
+    assert lam[0] == pytest.approx(ev[0], rel=1e-8)
+    assert tr.onset["mode"]["eigenvalue"] == pytest.approx(ev[0], rel=1e-8)
+    assert most_negative_mode(_sphere_state(1.1, 0.0, 16, 2)[0]) is None  # a stable sphere
+    f = trace3d("volvox", {"w": 0.7}, "k", 3.5, 4.5, 0.25, ns=64, nz=2, max_folds=1,
+                past_fold=0.0)
+    assert len(f.folds) == 1 and "fold" in f.stopped
+    assert max(p["value"] for p in f.path) == pytest.approx(f.folds[0]["value"], abs=1e-6)
+    assert len([p for p in f.points if p["value"] == 3.75]) == 1  # not back on the upper
+    #                                                                branch (default: it is)

@@ -288,6 +288,55 @@ def lowest_modes(state: State3D, k: int = 4, sigma: float = -1e-3):
     return lam[order], full
 
 
+def most_negative_mode(state: State3D, rel: float = 0.02):
+    """The most negative eigenvalue of the reduced Hessian at ``state`` in the metric of
+    :func:`nodal_mass` and its eigenvector, as :func:`lowest_modes` gives them (k = 1);
+    None where the reduced Hessian has no negative eigenvalue or an inertia cannot be
+    decided.  The eigenvalue is first bracketed by the inertia of K - sigma M (Sylvester:
+    the count of eigenvalues below sigma, from the banded LDL^T of the KKT matrix
+    shifted on its diagonal), by factors of 4 in sigma and then bisection to ``rel``;
+    shift-invert Lanczos at the bracket's lower end then converges in a few steps (at a
+    shift far below the spectrum, as in ``lowest_modes(state, k=1, sigma=-1e6)``, the
+    shifted eigenvalues cluster and Lanczos needs thousands of solves)."""
+    sy = state.system
+    _, _, K, _ = sy.evaluate(state.w, state.xfix)
+    K = K.tocsc()
+    K.sort_indices()
+    nf = sy.n_free
+    M = np.concatenate([nodal_mass(sy), np.zeros(sy.m)])
+    cols = np.repeat(np.arange(K.shape[1]), np.diff(K.indptr))
+    diag = np.flatnonzero(K.indices == cols)  # every diagonal entry is in the pattern
+    dm = np.zeros_like(K.data)
+    dm[diag] = M[K.indices[diag]]
+    band = sy.band()
+
+    def below(sigma: float) -> int:  # eigenvalues below sigma (-1: undetermined)
+        neg = band.negative(K.data - sigma * dm)
+        return -1 if neg < 0 else neg - sy.m
+
+    n0 = below(0.0)
+    if n0 <= 0:
+        return None
+    hi, lo = 0.0, -1.0
+    while True:
+        c = below(lo)
+        if c < 0:
+            return None
+        if c == 0:
+            break
+        hi, lo = lo, 4.0 * lo
+        if lo < -1e15:
+            return None
+    while hi - lo > rel * abs(lo):  # bisection: lo has none below, hi at least one
+        mid = 0.5 * (lo + hi)
+        c = below(mid)
+        if c < 0:
+            break
+        lo, hi = (mid, hi) if c == 0 else (lo, mid)
+    lam, V = lowest_modes(state, k=1, sigma=lo - rel * abs(lo))
+    return lam, V
+
+
 def face_stretches(state: State3D) -> dict:
     """The principal stretches on both faces at every node column: the stretch along
     the face (in the meridional plane), the hoop stretch and the normal one (their

@@ -17,7 +17,7 @@ from ..progress import Progress
 from .continuation import SolidPath
 from .setup import (DEFAULT_NS, DEFAULT_NZ, MAX_TRACE_POINTS, _check_mesh, _check_options,
                     _scene_and_params, _shell_guess, _start, _system)
-from .solve import equilibrium, face_stretches, lowest_modes
+from .solve import equilibrium, face_stretches, most_negative_mode
 
 __all__ = ["trace3d", "Trace3D", "CREASE_STRETCH", "BIOT_STRETCH"]
 
@@ -63,7 +63,8 @@ def trace3d(scene="volvox", params: dict | None = None, param: str = "k", start:
             stop: float = 1.0, step: float = 0.25, *, ns: int | None = None,
             nz: int | None = None, faces: str = "intrinsic", pressure: str = "P1disc",
             tol: float = 1e-3, stop_at_onset: bool = False, progress: bool | None = False,
-            max_angle: float = 20.0, max_folds: int | None = None, **kw) -> Trace3D:
+            max_angle: float = 20.0, max_folds: int | None = None,
+            past_fold: float | None = None, **kw) -> Trace3D:
     """3D equilibria from ``param`` = start towards stop on one mesh (default
     DEFAULT_NS x DEFAULT_NZ) by pseudo-arclength continuation (steps of at most
     ``step`` in the parameter; round folds), with a point at each of start,
@@ -72,8 +73,9 @@ def trace3d(scene="volvox", params: dict | None = None, param: str = "k", start:
     each point, and the first change from stable to unstable located by bisection to
     ``tol`` (or at the fold where it happens).  Ends at ``stop``, at the onset if
     ``stop_at_onset``, or where the continuation fails (``stopped``), or, with
-    ``max_folds``, one ``step`` in the parameter past the last fold allowed (a branch
-    turning back is otherwise followed until it leaves the interval).  At most
+    ``max_folds``, ``past_fold`` in the parameter (default one ``step``; 0: at the fold)
+    past the last fold allowed (a branch turning back is otherwise followed until it
+    leaves the interval).  At most
     MAX_TRACE_POINTS values."""
     t0 = time.perf_counter()
     ns = DEFAULT_NS if ns is None else ns
@@ -90,6 +92,10 @@ def trace3d(scene="volvox", params: dict | None = None, param: str = "k", start:
     if max_folds is not None and (isinstance(max_folds, bool) or not isinstance(max_folds, int)
                                   or max_folds < 1):
         raise InputError(f"max_folds must be a positive integer or None, not {max_folds!r}")
+    if past_fold is not None and (isinstance(past_fold, bool) or not isinstance(
+            past_fold, (int, float, np.floating, np.integer)) or not past_fold >= 0
+            or not math.isfinite(past_fold)):
+        raise InputError(f"past_fold must be a finite number >= 0 or None, not {past_fold!r}")
     if not 0 < max_angle < 90:
         raise InputError(f"max_angle={max_angle!r} must lie in (0, 90) degrees")
     if (stop - start) / step > MAX_TRACE_POINTS:
@@ -124,7 +130,8 @@ def trace3d(scene="volvox", params: dict | None = None, param: str = "k", start:
     first = system.state(np.append(st0.w, start), iterations=st0.iterations,
                          seconds=st0.seconds)
     first.negative = st0.n_negative
-    rec = _Recorder(system, cont, path, param, values, tol, stop_at_onset, max_folds)
+    rec = _Recorder(system, cont, path, param, values, tol, stop_at_onset, max_folds,
+                    past_fold)
     with Progress(f"3D {sc.name} {param}", start, end, progress or None) as bar:
         rec.bar = bar
         rec.add(first, None, 0)
@@ -162,10 +169,12 @@ class _Recorder:
     values crossed by each step (solved at the value from the step's ends), the
     continuation states, the onset."""
 
-    def __init__(self, system, cont, spath, param, values, tol, stop_at_onset, max_folds):
+    def __init__(self, system, cont, spath, param, values, tol, stop_at_onset, max_folds,
+                 past_fold=None):
         self.system, self.cont, self.spath, self.values = system, cont, spath, values
         self.param, self.max_folds = param, max_folds
         self.step = values[1] - values[0] if len(values) > 1 else math.inf
+        self.past = self.step if past_fold is None else float(past_fold)
         self.fold_states, self.fold_values = [], []  # the folds passed so far
         self.tol, self.stop_at_onset = tol, stop_at_onset
         self.points, self.path, self.onset, self.reason = [], [], None, ""
@@ -191,7 +200,7 @@ class _Recorder:
         self.segment(out.states[-2], new, len(out.folds))
         self.path_state(new, tau)
         if (self.max_folds is not None and len(out.folds) >= self.max_folds
-                and abs(float(new.w[-1]) - self.fold_values[self.max_folds - 1]) >= self.step
+                and abs(float(new.w[-1]) - self.fold_values[self.max_folds - 1]) >= self.past
                 and not self.reason):
             self.reason = f"{len(out.folds)} fold(s) passed (max_folds)"
         return self.reason or None
@@ -258,7 +267,11 @@ class _Recorder:
 
 def _mode_peak(st) -> dict:
     """Where the most negative eigenvector of the reduced Hessian at ``st`` peaks."""
-    lam, V = lowest_modes(st, k=1, sigma=-1e6)
+    found = most_negative_mode(st)
+    if found is None:
+        return {"eigenvalue": None, "s": None, "xi": None,
+                "why": "no negative eigenvalue, or the inertia undetermined"}
+    lam, V = found
     sy = st.system
     amp = np.hypot(V[0::2, 0], V[1::2, 0]).reshape(sy.nJ, sy.nI).T
     i, j = np.unravel_index(int(np.argmax(amp)), amp.shape)

@@ -99,7 +99,8 @@ def solid(out: Path, st: Settings, progress) -> dict:
     ns, nz = st.solid_mesh
     for w, k0, k1 in st.solid_trace:
         tr = trace3d("volvox", {"w": w}, "k", k0, k1, 0.25, ns=ns, nz=nz, tol=2e-3,
-                     progress=progress, max_folds=1)  # (past its fold elements invert)
+                     progress=progress, max_folds=1, past_fold=0.0)  # (past its fold the
+        #                                                       inner face's elements collapse)
         shells = shell_curves("volvox", {"w": w}, k1, n=st.n_trace, models=MODELS,
                               progress=progress, max_step=st.trace_max_step)
         along.append({"w": w, "traces": [{"ns": ns, "nz": nz, **tr.to_dict()}], "shells": shells})
