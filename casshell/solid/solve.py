@@ -302,7 +302,6 @@ def most_negative_mode(state: State3D, rel: float = 0.02):
     _, _, K, _ = sy.evaluate(state.w, state.xfix)
     K = K.tocsc()
     K.sort_indices()
-    nf = sy.n_free
     M = np.concatenate([nodal_mass(sy), np.zeros(sy.m)])
     cols = np.repeat(np.arange(K.shape[1]), np.diff(K.indptr))
     diag = np.flatnonzero(K.indices == cols)  # every diagonal entry is in the pattern
