@@ -45,9 +45,8 @@ from ..errors import InputError, SolverError
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
 from ..progress import Progress
-from ..results import (ErrorEstimate, ResultBase, _int, _num, loading, read_provenance,
-                       versions)
-from ..results.base import checked_header
+from ..results import ErrorEstimate, ResultBase, _int, _num, versions
+from ..results.fields import Codec, numbers
 from ..solvers.cascade import DEFAULT_N, check_n
 from ..solvers.extrapolation import ORDER, richardson
 from .core import Continuer, State
@@ -71,6 +70,16 @@ class CriticalWidth(ResultBase):
 
     kind = "criticalwidth"
     version = 1
+    codecs = {"error": Codec(lambda e, r: {"w": e.value2, "k": e.value, "d": e.d,
+                                           "method": e.method, "order": e.order},
+                             lambda e, kw, name: ErrorEstimate(
+                                 method=str(e.get("method", "none")), value2=_num(e.get("w")),
+                                 value=_num(e.get("k")), d=_num(e.get("d")),
+                                 order=_int(e.get("order", ORDER), "order"))),
+              "coarse": numbers(),
+              "evaluations": Codec(lambda v, r: [list(e) for e in v],
+                                   lambda v, kw, name: [tuple(_num(x) for x in row) for row in v])}
+    derived = ("error_estimate",)
 
     scene: object
     model: object
@@ -100,36 +109,7 @@ class CriticalWidth(ResultBase):
                        mesh={"w": self.w_mesh, "k": self.k_mesh, "d": self.d_mesh})
         return out
 
-    def to_dict(self) -> dict:
-        e = self.error
-        return {**self.header(), **self.provenance(), "w": self.w, "k": self.k, "d": self.d,
-                "error": {"w": e.value2, "k": e.value, "d": e.d, "method": e.method,
-                          "order": e.order},
-                "error_estimate": self.error_estimate, "w_mesh": self.w_mesh,
-                "k_mesh": self.k_mesh, "d_mesh": self.d_mesh, "coarse": dict(self.coarse),
-                "evaluations": [list(e) for e in self.evaluations]}
-
-    summary = to_dict
-
-    @classmethod
-    def from_dict(cls, data: dict, scene=None, model=None, source: str = "data") -> "CriticalWidth":
-        with loading(source, cls.kind):
-            checked_header(cls, data, source)
-            prov = read_provenance(data, scene, model, source)
-            e = data.get("error") or {}
-            coarse = data.get("coarse") or {}
-            if not isinstance(coarse, dict) or not isinstance(data.get("evaluations", []), list):
-                raise TypeError("coarse must be an object and evaluations a list")
-            return cls(**prov, w=_num(data["w"]), k=_num(data["k"]), d=_num(data["d"]),
-                       error=ErrorEstimate(method=str(e.get("method", "none")),
-                                           value2=_num(e.get("w")), value=_num(e.get("k")),
-                                           d=_num(e.get("d")),
-                                           order=_int(e.get("order", ORDER), "order")),
-                       w_mesh=_num(data.get("w_mesh")), k_mesh=_num(data.get("k_mesh")),
-                       d_mesh=_num(data.get("d_mesh")),
-                       coarse={str(k): _num(v) for k, v in coarse.items()},
-                       evaluations=[tuple(_num(v) for v in row)
-                                    for row in data.get("evaluations", [])])
+    summary = ResultBase.to_dict
 
 
 def _slope(system: ShellSystem, st, tau) -> float:

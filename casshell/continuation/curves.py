@@ -14,13 +14,25 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
-from ..results import ErrorEstimate, ResultBase, _int, _num, loading, read_provenance
-from ..results.base import checked_header
+from ..results import ErrorEstimate, ResultBase, _int, _num
+from ..results.fields import Codec, integer, optional, parameter, record, records
 
 _SECANT_ITER = 30  # most secant steps of a search
 
 __all__ = ["FoldCurvePoint", "Cusp", "FoldCurve", "CuspCurve", "MaxwellCurvePoint",
            "MaxwellCurve"]
+
+
+def _dicts(v, kw, name) -> list[dict]:
+    if not isinstance(v, list) or not all(isinstance(e, dict) for e in v):
+        raise TypeError(f"{name} must be a list of objects")
+    return [dict(e) for e in v]
+
+
+#: the codecs the curves share: the varied parameters, the levels, how the ends ended
+_ENDS = Codec(lambda v, r: [dict(e) for e in v], _dicts)
+_CURVE = {"param": parameter(), "param2": parameter(), "param3": parameter(),
+          "levels": integer(1), "ends": _ENDS}
 
 
 @dataclass
@@ -74,6 +86,8 @@ class FoldCurve(ResultBase):
 
     kind = "foldcurve"
     version = 1
+    codecs = {**_CURVE, "points": records(FoldCurvePoint, "param", "param2"),
+              "cusp": optional(record(Cusp, "param", "param2"))}
 
     scene: object
     model: object
@@ -138,42 +152,16 @@ class FoldCurve(ResultBase):
                     add(pb)
         return out
 
-    def to_dict(self) -> dict:
-        return {**self.header(), **self.provenance(), "param": self.param,
-                "param2": self.param2, "levels": self.levels,
-                "points": [p.to_dict(self.param, self.param2) for p in self.points],
-                "cusp": None if self.cusp is None else self.cusp.to_dict(self.param, self.param2),
-                "ends": [dict(e) for e in self.ends]}
-
-    summary = to_dict
-
-    @classmethod
-    def from_dict(cls, data: dict, scene=None, model=None, source: str = "data") -> "FoldCurve":
-        with loading(source, cls.kind):
-            checked_header(cls, data, source)
-            prov = read_provenance(data, scene, model, source)
-            param, param2 = _params_of(data, prov["scene"], ("param", "param2"))
-            cusp = data.get("cusp")
-            return cls(**prov, param=param, param2=param2,
-                       points=[FoldCurvePoint.from_dict(p, param, param2) for p in data["points"]],
-                       cusp=None if cusp is None else Cusp.from_dict(cusp, param, param2),
-                       levels=_int(data.get("levels", 1), "levels", 1),
-                       ends=_dicts(data.get("ends", [])))
+    summary = ResultBase.to_dict
 
 
-def _params_of(data: dict, scene, keys) -> tuple[str, ...]:
-    """The names of a curve's varied parameters, each a parameter of the scene."""
-    out = tuple(data[k] for k in keys)
-    for k, v in zip(keys, out):
-        if v not in scene.names:
-            raise ValueError(f"{k} {v!r} is not a parameter of scene {scene.name!r}")
-    return out
-
-
-def _dicts(items) -> list[dict]:
-    if not isinstance(items, list) or not all(isinstance(e, dict) for e in items):
-        raise TypeError("ends must be a list of objects")
-    return [dict(e) for e in items]
+#: a cusp curve's file holds the values of param3 in its rows of cusps
+_VALUES = Codec(None, lambda v, kw, name: [_num(r[kw["param3"]]) for r in _dicts(v, kw, name)],
+                key="cusps")
+_CUSPS = Codec(lambda v, r: [{r.param3: x, **({} if c is None else c.to_dict(r.param, r.param2))}
+                             for x, c in zip(r.values, v)],
+               lambda v, kw, name: [Cusp.from_dict(row, kw["param"], kw["param2"]) if "d" in row
+                                    else None for row in _dicts(v, kw, name)])
 
 
 @dataclass(eq=False)
@@ -185,6 +173,7 @@ class CuspCurve(ResultBase):
 
     kind = "cuspcurve"
     version = 1
+    codecs = {**_CURVE, "values": _VALUES, "cusps": _CUSPS}
 
     scene: object
     model: object
@@ -204,32 +193,7 @@ class CuspCurve(ResultBase):
     def column(self, name: str) -> np.ndarray:
         return np.array([math.nan if c is None else getattr(c, name) for c in self.cusps])
 
-    def to_dict(self) -> dict:
-        return {**self.header(), **self.provenance(), "param": self.param,
-                "param2": self.param2, "param3": self.param3, "levels": self.levels,
-                "ends": [dict(e) for e in self.ends],
-                "cusps": [{self.param3: v, **({} if c is None else c.to_dict(self.param, self.param2))}
-                          for v, c in zip(self.values, self.cusps)]}
-
-    summary = to_dict
-
-    @classmethod
-    def from_dict(cls, data: dict, scene=None, model=None, source: str = "data") -> "CuspCurve":
-        with loading(source, cls.kind):
-            checked_header(cls, data, source)
-            prov = read_provenance(data, scene, model, source)
-            param, param2, param3 = _params_of(data, prov["scene"], ("param", "param2", "param3"))
-            rows = data["cusps"]
-            if not isinstance(rows, list):
-                raise TypeError("cusps must be a list")
-            return cls(**prov, param=param, param2=param2, param3=param3,
-                       values=[_num(r[param3]) for r in rows],
-                       cusps=[Cusp.from_dict(r, param, param2) if "d" in r else None
-                              for r in rows],
-                       levels=_int(data.get("levels", 1), "levels", 1),
-                       ends=_dicts(data.get("ends", [])))
-
-
+    summary = ResultBase.to_dict
 
 
 @dataclass
@@ -272,6 +236,7 @@ class MaxwellCurve(ResultBase):
 
     kind = "maxwellcurve"
     version = 1
+    codecs = {**_CURVE, "points": records(MaxwellCurvePoint, "param", "param2")}
 
     scene: object
     model: object
@@ -289,22 +254,4 @@ class MaxwellCurve(ResultBase):
     def column(self, name: str) -> np.ndarray:
         return np.array([getattr(p, name) for p in self.points], dtype=float)
 
-    def to_dict(self) -> dict:
-        return {**self.header(), **self.provenance(), "param": self.param,
-                "param2": self.param2, "levels": self.levels,
-                "points": [p.to_dict(self.param, self.param2) for p in self.points],
-                "ends": [dict(e) for e in self.ends]}
-
-    summary = to_dict
-
-    @classmethod
-    def from_dict(cls, data: dict, scene=None, model=None, source: str = "data") -> "MaxwellCurve":
-        with loading(source, cls.kind):
-            checked_header(cls, data, source)
-            prov = read_provenance(data, scene, model, source)
-            param, param2 = _params_of(data, prov["scene"], ("param", "param2"))
-            return cls(**prov, param=param, param2=param2,
-                       points=[MaxwellCurvePoint.from_dict(p, param, param2)
-                               for p in data["points"]],
-                       levels=_int(data.get("levels", 1), "levels", 1),
-                       ends=_dicts(data.get("ends", [])))
+    summary = ResultBase.to_dict

@@ -10,12 +10,17 @@ A result type is a dataclass that derives from :class:`ResultBase` and declares
   (:func:`~casshell.results.jsonio.versions`) and ``seconds``;
 * every estimated number with its error bar in an
   :class:`~casshell.results.records.ErrorEstimate`;
-* ``to_dict()`` (JSON-ready, with ``format`` and ``version``; :meth:`provenance` gives
-  the provenance keys) and the classmethod ``from_dict(data, scene, model, source)``,
-  which checks every field (:func:`~casshell.results.jsonio.loading` turns the errors
-  into :class:`~casshell.errors.InputError` naming the file).
+* its other fields, each with the :class:`~casshell.results.fields.Codec` that writes
+  and reads it (inferred from its annotation, or given in ``codecs``;
+  :mod:`casshell.results.fields`).
 
-The base gives :meth:`ResultBase.save` (strict JSON, atomically), the classmethod
+The base gives ``to_dict()`` (JSON-ready: ``format``, ``version``, the provenance keys
+from :meth:`ResultBase.provenance`, then the declared fields) and the classmethod
+``from_dict(data, scene, model, source)``, which checks every field
+(:func:`~casshell.results.jsonio.loading` turns the errors into
+:class:`~casshell.errors.InputError` naming the file; an older version's content is
+first brought up to date by ``upgrade``); a kind whose file is not one key per field
+defines them itself.  It gives :meth:`ResultBase.save` (strict JSON, atomically), the classmethod
 :meth:`ResultBase.load` and equality (:func:`equal`: arrays and floats exactly, NaN
 equal to NaN).  Every kind is registered in :data:`KINDS`, so that :func:`load` returns
 the right type for any casshell file.
@@ -49,7 +54,8 @@ from ..errors import InputError
 from ..problem.models import MODELS, EnergyModel, get_model
 from ..problem.scene import Scene
 from ..problem.scenes import SCENES
-from .jsonio import _int, _num, check_version, read_json, write_json
+from .fields import codec_of
+from .jsonio import _clean, _int, _num, check_version, loading, read_json, write_json
 
 __all__ = ["ResultBase", "KINDS", "PROVENANCE", "load", "equal", "define_source",
            "scene_source", "model_source"]
@@ -88,16 +94,63 @@ class ResultBase:
             _CLASSES[kind] = cls
 
     # ------------------------------------------------------------- the protocol
-    def to_dict(self) -> dict:  # pragma: no cover - every kind defines it
-        """The file's content: JSON-ready, with ``format``, ``version`` and the
-        provenance keys."""
-        raise NotImplementedError
+    #: field name -> its :class:`~casshell.results.fields.Codec`, where the annotation
+    #: does not say (:mod:`casshell.results.fields`)
+    codecs: ClassVar[dict] = {}
+    #: properties also written to the file, for its readers (not read back)
+    derived: ClassVar[tuple] = ()
+
+    @classmethod
+    def layout(cls) -> list:
+        """(name, codec, field) of every field written after the provenance, in
+        declaration order (the fields declared ``compare=False`` left out)."""
+        if "_layout" not in cls.__dict__:
+            cls._layout = [(f.name, codec_of(cls, f), f) for f in dataclasses.fields(cls)
+                           if f.name not in PROVENANCE and f.compare]
+        return cls._layout
+
+    def to_dict(self) -> dict:
+        """The file's content: JSON-ready, with ``format``, ``version``, the provenance
+        keys, then every declared field (:mod:`casshell.results.fields`) and the
+        :attr:`derived` properties."""
+        out = {**self.header(), **self.provenance()}
+        for name, codec, _ in self.layout():
+            if codec.write is not None:
+                out[codec.key or name] = _clean(codec.write(getattr(self, name), self))
+        for name in self.derived:
+            value = getattr(self, name)
+            out[name] = _clean(value.to_dict() if hasattr(value, "to_dict") else value)
+        return out
+
+    @classmethod
+    def upgrade(cls, data: dict, version: int) -> dict:
+        """The content of an older version's file as the current version's (none older
+        unless a kind says)."""
+        return data
 
     @classmethod
     def from_dict(cls, data: dict, scene=None, model=None, source: str = "data"):
         """The result from a file's content, every field checked (InputError naming
         ``source``); ``scene``, ``model``: the objects to use instead of the named ones."""
-        raise NotImplementedError  # pragma: no cover
+        with loading(source, cls.kind):
+            version = checked_header(cls, data, source)
+            if version < cls.version:
+                data = cls.upgrade(dict(data), version)
+            known = read_provenance(data, scene, model, source)
+            init = {f.name for f in dataclasses.fields(cls) if f.init}
+            kw = {k: v for k, v in known.items() if k in init}
+            for name, codec, f in cls.layout():
+                key = codec.key or name
+                if key in data:
+                    value = codec.read(data[key], known, name)
+                elif f.default is not dataclasses.MISSING:
+                    value = f.default
+                elif f.default_factory is not dataclasses.MISSING:
+                    value = f.default_factory()
+                else:
+                    raise KeyError(key)
+                known[name] = kw[name] = value
+            return cls(**kw)
 
     def header(self) -> dict:
         """``format`` and ``version`` of this result's file."""
@@ -107,8 +160,9 @@ class ResultBase:
         """The provenance keys of a file (module docstring)."""
         opts = self.options
         opts = opts.to_dict() if hasattr(opts, "to_dict") else dict(opts or {})
-        return {"scene": self.scene.name, **_source_key(self.scene, self.model),
-                "model": self.model.name,
+        model = getattr(self, "model", None)  # (None: a result of no shell model, the 3D body)
+        return {"scene": self.scene.name, **_source_key(self.scene, model),
+                "model": None if model is None else model.name,
                 "params": dict(self.params), "n": self.n, "options": opts,
                 "versions": dict(self.versions), "seconds": self.seconds}
 
@@ -184,7 +238,9 @@ def read_provenance(data: dict, scene=None, model=None, source: str = "data") ->
     opts, vers = data.get("options") or {}, data.get("versions") or {}
     if not isinstance(opts, dict) or not isinstance(vers, dict):
         raise TypeError("options and versions must be objects")
-    return {"scene": sc, "model": model_of(data["model"], model, data.get("model_source")),
+    named = data["model"]
+    return {"scene": sc, "model": None if named is None else model_of(named, model,
+                                                                     data.get("model_source")),
             "params": {k: _num(v) for k, v in params.items()}, "n": _int(data["n"], "n", 1),
             "options": dict(opts), "versions": {str(k): str(v) for k, v in vers.items()},
             "seconds": _num(data.get("seconds", 0.0))}
@@ -329,7 +385,7 @@ def equal(a: Any, b: Any) -> bool:
         return type(a) is type(b) and a.name == b.name
     if dataclasses.is_dataclass(a) and not isinstance(a, type):
         return type(a) is type(b) and all(equal(getattr(a, f.name), getattr(b, f.name))
-                                          for f in dataclasses.fields(a))
+                                          for f in dataclasses.fields(a) if f.compare)
     if isinstance(a, dict):
         return isinstance(b, dict) and a.keys() == b.keys() and all(equal(a[k], b[k]) for k in a)
     if isinstance(a, (list, tuple)):
