@@ -7,7 +7,7 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["unique_sorted", "rounding_floor", "DECIMAL", "parse_decimal"]
+__all__ = ["unique_sorted", "rounding_floor", "DECIMAL", "parse_decimal", "finite_or_zero"]
 
 DECIMAL = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?")  # 2, -0.5, 1e-3
 
@@ -24,6 +24,12 @@ def parse_decimal(text: str) -> float:
     if not math.isfinite(x):
         raise ValueError("too large for a double")
     return x
+
+
+def finite_or_zero(x) -> float:
+    """``x`` as a float, or 0.0 where it is missing (None) or not finite (an error bar
+    that is not there adds nothing)."""
+    return 0.0 if x is None or not math.isfinite(x) else float(x)
 
 
 def unique_sorted(a) -> np.ndarray:

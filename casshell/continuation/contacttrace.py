@@ -36,17 +36,17 @@ from dataclasses import asdict
 
 import numpy as np
 
-from ..discrete.boxscheme import get_discretisation
 from ..discrete.contact import ContactGeometry
 from ..discrete.quantities import evaluate_state
 from ..errors import CasshellWarning, InputError, SolverError
 from ..geometry import contact_check
 from ..progress import Progress
-from ..results import ErrorEstimate, Solution, versions
+from ..results import ErrorEstimate
 from .analysis import along_segments
 from .branch import BranchPoint, Fold
 from .contact import ContactSystem, one_blas_thread
 from .core import Continuer, State
+from .solutions import state_solution
 from .start import _new_branch, _start_state
 from .system import ShellSystem
 
@@ -411,10 +411,6 @@ def contact_solution(br, index: int = -1):
     p = {**br.params, br.param: pt.value}
     if br.derived:
         p = sc.path(br.params, br.param, br.derived).values(pt.value)
-    disc = get_discretisation(sc, md, br.n)
-    q = evaluate_state(disc, br.nodes, sc.vector(p), x)
-    u = disc.split(x)
-    data = q.data
     forces = [g[3] for g in detail["gaps"]]
     contact = {"spec": br.contact["spec"], "smoothing": br.contact["smoothing"],
                "gaps": detail["gaps"], "force": float(sum(forces)),
@@ -425,17 +421,12 @@ def contact_solution(br, index: int = -1):
     message = ("solved with contact by continuation in "
                f"{br.param} from {br.points[0].value:g} on one mesh (n = {br.n}): mesh values, "
                f"no error bar")
-    return Solution(scene=sc, model=md, params=dict(p), n=br.n, s=np.asarray(br.nodes),
-                    rt=u.rt.copy(), zt=q.zt, psit=u.psit.copy(), sm=data["sm"], fs=u.fs.copy(),
-                    es=data["es"], ephi=data["ephi"], Ks=data["Ks"], Kphi=data["Kphi"],
-                    eta=data["eta"], energy=pt.energy, d=pt.d, error=ErrorEstimate(),
-                    energy_mesh=pt.energy, d_mesh=pt.d, energy_split_mesh=q.split,
-                    converged=pt.converged, iterations=pt.iterations, seconds=br.seconds,
-                    stationarity=pt.stationarity, n_negative=pt.n_negative,
-                    self_intersects=pt.self_intersects, interpenetrates=pt.interpenetrates,
-                    min_gap=pt.min_gap, versions=versions(), message=message,
-                    options={"contact": True, "trace": br.param},
-                    thickness=np.asarray(detail["thickness"]), contact=contact)
+    return state_solution(sc, md, p, br.n, br.nodes, x, pt, message,
+                          {"contact": True, "trace": br.param}, error=ErrorEstimate(),
+                          energy_mesh=pt.energy, d_mesh=pt.d, converged=pt.converged,
+                          iterations=pt.iterations, seconds=br.seconds,
+                          stationarity=pt.stationarity,
+                          thickness=np.asarray(detail["thickness"]), contact=contact)
 
 
 def with_coarse(br, coarse) -> None:

@@ -14,37 +14,18 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import numpy as np
-
-from ..discrete.boxscheme import get_discretisation
 from ..discrete.mesh import make_mesh
-from ..discrete.quantities import evaluate_state
 from ..errors import InputError
-from ..results import Solution, load, versions
+from ..results import Solution, load
 from .branch import Branch
 from .contacttrace import contact_solution
 from .deflation import Equilibria, FoundEquilibrium
+from .solutions import state_solution
 
 __all__ = ["as_solution"]
 
 _TAKES = ("a casshell.Solution, a Branch (and index), the result of casshell.equilibria "
           "(and index) or one of its equilibria, or the path of a saved file of one")
-
-
-def _from_state(sc, md, p, n, nodes, x, rec, message: str, options: dict) -> Solution:
-    """The Solution of unknowns x on ``nodes`` with the headline numbers of ``rec`` (an
-    equilibrium or branch point: d, energy, error, n_negative, the shape check)."""
-    disc = get_discretisation(sc, md, n)
-    q = evaluate_state(disc, np.asarray(nodes), sc.vector(p), np.asarray(x))
-    u, data = disc.split(x), q.data
-    return Solution(scene=sc, model=md, params=dict(p), n=n, s=np.asarray(nodes),
-                    rt=u.rt.copy(), zt=q.zt, psit=u.psit.copy(), sm=data["sm"], fs=u.fs.copy(),
-                    es=data["es"], ephi=data["ephi"], Ks=data["Ks"], Kphi=data["Kphi"],
-                    eta=data["eta"], energy=rec.energy, d=rec.d, error=rec.error,
-                    energy_mesh=rec.energy_mesh, d_mesh=rec.d_mesh, energy_split_mesh=q.split,
-                    converged=True, n_negative=rec.n_negative,
-                    self_intersects=rec.self_intersects, interpenetrates=rec.interpenetrates,
-                    min_gap=rec.min_gap, versions=versions(), message=message, options=options)
 
 
 def as_solution(obj, index: int = -1) -> Solution:
@@ -72,7 +53,7 @@ def as_solution(obj, index: int = -1) -> Solution:
                              f"equilibria, with states") from None
         sc, md, p = obj.scene, obj.model, dict(obj.params)
         nodes = make_mesh(sc, p, obj.n)
-        return _from_state(sc, md, p, obj.n, nodes, state[0], e,
+        return state_solution(sc, md, p, obj.n, nodes, state[0], e,
                            f"equilibrium {index % len(obj.equilibria) + 1} of "
                            f"{len(obj.equilibria)} found by deflation (start: {e.start})",
                            {"equilibria": dict(obj.options or {})})
@@ -89,7 +70,7 @@ def as_solution(obj, index: int = -1) -> Solution:
                              f"{len(obj.points)} points") from None
         value = pt.value_mesh if math.isfinite(pt.value_mesh) else pt.value
         p = dict(obj.scene.path(obj.params, obj.param, obj.derived).values(value))
-        return _from_state(obj.scene, obj.model, p, obj.n, obj.nodes, x, pt,
+        return state_solution(obj.scene, obj.model, p, obj.n, obj.nodes, x, pt,
                            f"point {index % len(obj.points)} of a branch in {obj.param}",
                            {"trace": obj.param})
     raise InputError(f"an equilibrium is {_TAKES}, not {type(obj).__name__}")

@@ -28,6 +28,7 @@ import numpy as np
 from ..discrete.mesh import check_resolution, coarsen, make_mesh
 from ..discrete.nlp import ipopt_nlp
 from ..errors import CasshellWarning, InputError, SolverError
+from ..numerics import finite_or_zero
 from ..problem.contact import contact_spec
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
@@ -413,8 +414,8 @@ def _check_final_mesh(sc, br, system):
             continue
         plain_e, plain_d = abs(lv[0][1] - lv[1][1]), abs(lv[0][2] - lv[1][2])
         if not (pt.error.energy >= plain_e and pt.error.d >= plain_d):
-            pt.error = replace(pt.error, energy=max(_nan0(pt.error.energy), plain_e),
-                               d=max(_nan0(pt.error.d), plain_d),
+            pt.error = replace(pt.error, energy=max(finite_or_zero(pt.error.energy), plain_e),
+                               d=max(finite_or_zero(pt.error.d), plain_d),
                                method=f"{pt.error.method} (unresolved: plain difference)")
             widened += 1
     if unresolved:
@@ -424,10 +425,6 @@ def _check_final_mesh(sc, br, system):
                       f"of those {len(unresolved)} points are at least the difference of the "
                       f"two finest meshes ({widened} widened); a solve there re-meshes",
                       CasshellWarning, stacklevel=4)
-
-
-def _nan0(x: float) -> float:
-    return 0.0 if not math.isfinite(x) else float(x)
 
 
 _WARM = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-12,

@@ -48,12 +48,8 @@ def run(args) -> int:
         return 0
     sol = cascade.solve(args.scene, args.model, n=args.n, params=params, contact=False)
     st = stability(sol, modes)
-    examined = {"d": sol.d, "energy": sol.energy,
-                "error": {"d": sol.error.d, "energy": sol.error.energy},
-                "n_negative": sol.n_negative, "converged": sol.converged,
-                "other_equilibria": [dict(o) for o in sol.other_equilibria]}
-    if args.json:
-        print(to_json({"equilibrium": examined, **st.to_dict()}))
+    if args.json:  # with the equilibrium examined (its scalar results)
+        print(to_json({"equilibrium": sol.summary(), **st.to_dict()}))
         return 0 if sol.converged else 1
     axi = ("stable" if sol.n_negative == 0 else "undetermined" if sol.n_negative < 0
            else f"{sol.n_negative} negative eigenvalue(s)")

@@ -15,6 +15,7 @@ from ...continuation import analysis
 from ...continuation.contacttrace import contact_solution
 from ...continuation.events import d_reaches
 from ...errors import InputError, SolverError
+from ...numerics import finite_or_zero
 from ...viz.contact import contact_diagram, contact_figure
 from .settings import _NEAR_CONTACT, MODELS, Settings
 
@@ -135,10 +136,6 @@ def _ordered(diff: float, bar: float) -> str:
     return "yes" if diff > bar else "no" if diff < -bar else "open"
 
 
-def _nan0(x) -> float:
-    return 0.0 if x is None or not math.isfinite(x) else float(x)
-
-
 def _with_bar(w: float, row: dict) -> str:
     err = row.get("error", math.nan)
     return (f"{w:.6f} ± {err:.1e} (n = {row['n']}, error bar from n/2)" if math.isfinite(err)
@@ -174,7 +171,7 @@ def verdicts(contact: dict, crit: dict, fig5g: dict) -> list[dict]:
         {"statement": "w* > w0* with contact (a cusp whose state touches moves: the "
                       "critical width with contact is where contact starts at the first fold)",
          "verdict": _ordered(wc["large-bending"] - wc["classical"], sum(
-             _nan0(contact["critical_with_contact"].get(m, {}).get("error")) for m in wc))
+             finite_or_zero(contact["critical_with_contact"].get(m, {}).get("error")) for m in wc))
          if None not in wc.values() else "open",
          "numbers": "; ".join(
              f"{m}: gap {q['min_gap']:.2e} at the contact-free cusp, critical width with contact "
