@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -46,54 +45,15 @@ from ..continuation.equilibrium import as_solution
 from ..discrete.boxscheme import get_discretisation
 from ..errors import InputError, SolverError
 from ..progress import Progress
-from ..results import Solution, versions
+from ..results import ErrorEstimate, Solution, versions
 from ..solvers.cascade import check_n
 from .density import general_density
+from .results import BranchStability, Stability
 from .spectrum import ModeSpectrum, mode_spectrum
 from .system import MOVE_LIMIT, ModeSystem, system_of
 
 __all__ = ["stability", "stability_along", "Stability", "BranchStability", "ModeSpectrum",
            "ModeSystem", "mode_spectrum", "system_of", "max_mode", "MODES_PER_INTERVAL"]
-
-
-@dataclass
-class Stability:
-    """The spectra of the modes m of an axisymmetric equilibrium (``modes``: one
-    :class:`ModeSpectrum` per m), with its scene, model, parameters and mesh:
-    ``stable`` if no mode has a negative eigenvalue; ``critical_m`` the mode with the
-    smallest eigenvalue among those that have a negative one (None if stable);
-    ``energy`` the energy of the equilibrium solved again on the modes' discretisation
-    (``energy_solution``: the solution's own, on its mesh); ``system`` the
-    :class:`ModeSystem` examined."""
-
-    scene: object
-    model: object
-    params: dict
-    n: int
-    modes: list
-    energy: float
-    energy_solution: float
-    n_negative_axisymmetric: int
-    seconds: float
-    versions: dict = field(default_factory=dict)
-    system: ModeSystem | None = field(default=None, repr=False, compare=False)
-
-    @property
-    def stable(self) -> bool:
-        return all(sp.n_negative == 0 for sp in self.modes)
-
-    @property
-    def critical_m(self) -> int | None:
-        bad = [sp for sp in self.modes if sp.n_negative > 0]
-        return min(bad, key=lambda sp: sp.eigenvalues[0]).m if bad else None
-
-    def to_dict(self) -> dict:
-        return {"scene": self.scene.name, "model": self.model.name, "params": dict(self.params),
-                "n": self.n, "stable": self.stable, "critical_m": self.critical_m,
-                "modes": [sp.to_dict() for sp in self.modes], "energy": self.energy,
-                "energy_solution": self.energy_solution,
-                "n_negative_axisymmetric": self.n_negative_axisymmetric,
-                "seconds": self.seconds, "versions": dict(self.versions)}
 
 
 MODES_PER_INTERVAL = 0.5  # the largest m examined on a mesh of n intervals is n / 2: an
@@ -160,6 +120,7 @@ def stability(equilibrium, modes=range(0, 4), *, index: int = -1, n: int | None 
         sc, md, p = equilibrium.scene, equilibrium.model, dict(equilibrium.params)
         s, rt, zt = np.asarray(equilibrium.s), equilibrium.rt, equilibrium.zt
         energy, nneg = equilibrium.energy_mesh, equilibrium.n_negative
+        best = (equilibrium.energy, equilibrium.error.energy)  # (extrapolated, its bar)
         contact = bool(getattr(equilibrium, "contact", None))
         param = "k" if "k" in sc.names else None
         derived = tuple(q for q in sc.derived(()) if q != param  # those at their derived values
@@ -181,6 +142,7 @@ def stability(equilibrium, modes=range(0, 4), *, index: int = -1, n: int | None 
         rt = disc.split(x).rt
         zt = disc.deformed_z(s, x)[0]
         energy, nneg = pt.energy_mesh, pt.n_negative
+        best = (pt.energy, pt.error.energy)
         contact = br.contact is not None
         param, derived = br.param, br.derived
     else:
@@ -197,44 +159,18 @@ def stability(equilibrium, modes=range(0, 4), *, index: int = -1, n: int | None 
     if isinstance(eigenvalues, bool) or not isinstance(eigenvalues, int) or eigenvalues < 1:
         raise InputError(f"eigenvalues must be a positive integer, not {eigenvalues!r}")
     ms, mu = system_of(sc, p, s, rt, zt, n, param, derived, md)
-    if mu is not None:
+    if mu is not None:  # (solved again at another parameter value: no best estimate there)
         p = dict(sc.path(p, param, derived).values(mu))
+        best = (math.nan, math.nan)
     spectra = [mode_spectrum(ms, m, eigenvalues) for m in ms_list]
+    e_modes = ms.energy()
+    bar = abs(e_modes - best[0]) + best[1]  # against the equilibrium's best estimate
     return Stability(scene=sc, model=md, params=p, n=ms.N - 1, modes=spectra,
-                     energy=ms.energy(), energy_solution=energy, n_negative_axisymmetric=nneg,
-                     seconds=time.perf_counter() - t0, versions=versions(), system=ms)
-
-
-@dataclass
-class BranchStability:
-    """The modes of every point of a branch (:func:`stability_along`): per point its
-    parameter value, d, axisymmetric inertia, and per m the smallest elastic eigenvalue
-    (the rigid motions left out) and the number of negative eigenvalues; ``first``: the
-    first point where a mode m >= 1 has a negative eigenvalue, with m and the k and d
-    where that mode's smallest eigenvalue crosses zero (linear interpolation from the
-    point before), or None.  A point where the modes' discretisation has no equilibrium
-    nearby (:func:`system_of`) is not examined: its ``lowest`` and ``negative`` are None
-    and ``why`` says why; ``unexamined`` counts them."""
-
-    branch: object
-    modes: list
-    points: list
-    first: dict | None
-    first_on_stable: dict | None  # the same among the axisymmetrically stable points
-    m0_matches: bool  # mode 0's inertia is the axisymmetric one wherever it is examined,
-    #                   except beside a fold (within MOVE_LIMIT of its parameter value)
-    m0_mismatches: list
-    unexamined: int  # points where the modes' discretisation has no equilibrium nearby
-    seconds: float
-
-    def to_dict(self) -> dict:
-        return {"scene": self.branch.scene.name, "model": self.branch.model.name,
-                "param": self.branch.param, "params": dict(self.branch.params),
-                "n": self.branch.n, "modes": list(self.modes), "points": self.points,
-                "first": self.first, "first_on_stable": self.first_on_stable,
-                "m0_matches": self.m0_matches,
-                "m0_mismatches": self.m0_mismatches,
-                "unexamined": self.unexamined, "seconds": self.seconds}
+                     energy=e_modes, energy_solution=energy, n_negative_axisymmetric=nneg,
+                     error=ErrorEstimate.bars("against-best" if math.isfinite(bar) else "none",
+                                              energy=bar),
+                     seconds=time.perf_counter() - t0, versions=versions(), system=ms,
+                     options={"modes": ms_list, "eigenvalues": eigenvalues, "n": n})
 
 
 def _first_unstable(rows: list, done: list, where) -> dict | None:
@@ -258,6 +194,8 @@ def _first_unstable(rows: list, done: list, where) -> dict | None:
                 u = a / (a - b)
                 out["value"] = q["value"] + u * (r["value"] - q["value"])
                 out["d"] = q["d"] + u * (r["d"] - q["d"])
+                out["error"] = ErrorEstimate(method="bracket", value=abs(r["value"] - q["value"]),
+                                             d=abs(r["d"] - q["d"]))
         return out
     return None
 
@@ -308,6 +246,9 @@ def stability_along(branch, modes=range(0, 6), *, every: int = 1,
                                    "m0": r["negative"][0], "from_fold": gap,
                                    "beside_fold": gap <= MOVE_LIMIT * max(1.0, abs(r["value"]))})
     m0 = all(q["beside_fold"] for q in mismatches) if 0 in ms_list else None
-    return BranchStability(branch=branch, modes=ms_list, points=rows, first=first,
-                           first_on_stable=first_stable, m0_matches=m0, m0_mismatches=mismatches,
-                           unexamined=len(rows) - len(done), seconds=time.perf_counter() - t0)
+    return BranchStability(scene=branch.scene, model=branch.model, params=dict(branch.params),
+                           n=branch.n, param=branch.param, branch=branch, modes=ms_list,
+                           points=rows, first=first, first_on_stable=first_stable,
+                           m0_matches=m0, m0_mismatches=mismatches,
+                           unexamined=len(rows) - len(done), seconds=time.perf_counter() - t0,
+                           options={"modes": ms_list, "every": every}, versions=versions())

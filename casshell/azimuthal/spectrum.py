@@ -18,6 +18,7 @@ import scipy.sparse.linalg as spla
 
 from ..errors import SolverError
 from ..linalg.eigen import smallest_eigenvalues
+from ..results.jsonio import _int, _num
 from .density import general_density, reference_node_function
 from .system import ModeSystem, rigid_motions
 
@@ -47,6 +48,19 @@ class ModeSpectrum:
                 "n_negative": self.n_negative, "rigid": dict(self.rigid),
                 "rigid_assembled": dict(self.rigid_assembled),
                 "smallest_elastic": self.smallest_elastic}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "ModeSpectrum":
+        """A spectrum written by :meth:`to_dict`, every field checked."""
+        def bars(d):
+            if not isinstance(d, dict):
+                raise TypeError(f"rigid must be an object, not {type(d).__name__}")
+            return {str(k): _num(v) for k, v in d.items()}
+        return cls(m=_int(data["m"], "m", 0),
+                   eigenvalues=np.asarray([_num(v) for v in data["eigenvalues"]], dtype=float),
+                   n_negative=_int(data["n_negative"], "n_negative", -1),
+                   rigid=bars(data["rigid"]), rigid_assembled=bars(data["rigid_assembled"]),
+                   smallest_elastic=_num(data["smallest_elastic"]))
 
 
 def _pencil(ms: ModeSystem, m: int):

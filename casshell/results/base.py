@@ -74,6 +74,11 @@ KINDS: dict[str, str] = {
     "equilibria": "casshell.continuation.deflation:Equilibria",
     "energyprofile": "casshell.continuation.profile:EnergyProfile",
     "deflatedbranches": "casshell.continuation.defcon:DeflatedBranches",
+    "stability": "casshell.azimuthal.results:Stability",
+    "branchstability": "casshell.azimuthal.results:BranchStability",
+    "solid3d": "casshell.solid.api:Solid3D",
+    "trace3d": "casshell.solid.trace:Trace3D",
+    "shellcomparison": "casshell.solid.compare:ShellComparison",
 }
 _CLASSES: dict[str, type] = {}
 

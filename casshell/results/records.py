@@ -61,7 +61,13 @@ class ErrorEstimate:
     estimate of the extrapolated value's error), ``"contact-2"`` (a solve with contact:
     the value on n, its error bar the difference from n/2, no order assumed) or
     ``"none"`` (one mesh, or nested
-    solves on different equilibria: no error bar, NaN).  ``energy_mesh``, ``d_mesh``:
+    solves on different equilibria: no error bar, NaN).  Of the analyses:
+    ``"against-best"`` (an energy on another discretisation: its difference from the
+    best estimate plus that estimate's bar), ``"bracket"`` (a crossing interpolated
+    between two computed points: the bracket's width), ``"bisection"`` (a value located
+    by bisection: half the final bracket), ``"halving"`` (the 3D body: the changes when
+    its mesh is halved along and across the shell, added; an estimate) and ``"sum"``
+    (a difference of two results: their error bars added).  ``energy_mesh``, ``d_mesh``:
     the estimated errors of the plain second-order values on the finest mesh,
     ``|X_n - X_{n/2}| / 3``.  ``levels``: ``(n, energy, d)`` of each nested solve,
     finest first.  ``shape_gap``: the largest tangent-angle difference between the
