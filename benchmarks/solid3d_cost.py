@@ -47,7 +47,7 @@ def measure(reps: int) -> dict:
             "solid_first_call_seconds": first_seconds,
             "ratio_of_medians": statistics.median(solid) / statistics.median(shell),
             "ratios": [a / b for a, b in zip(solid, shell)],
-            "d": r.d, "energy": r.energy, "error": r.error, "n_negative": r.n_negative,
+            "d": r.d, "energy": r.energy, "error": {q: r.error[q] for q in ("d", "energy")}, "n_negative": r.n_negative,
             "levels": [{k: v for k, v in lev.items() if k != "seconds"} for lev in r.levels],
             "first_d": first.d, "shell_d": s.d, "shell_energy": s.energy}
 

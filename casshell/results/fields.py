@@ -13,13 +13,12 @@ has none.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
 
-from .jsonio import _clean, _flag, _int, _num
+from .jsonio import _flag, _int, _num
 from .records import ErrorEstimate
 
 __all__ = ["Codec", "NUMBER", "TEXT", "FLAG", "OBJECT", "LIST", "ARRAY", "ESTIMATE",
@@ -102,11 +101,20 @@ def record(cls, *keys: str) -> Codec:
                  lambda v, kw, name: cls.from_dict(_object(v, kw, name), *(kw[k] for k in keys)))
 
 
+def _floats(v, kw, name) -> np.ndarray:
+    """An array of floats of any shape from nested lists of numbers (null: NaN)."""
+    a = np.asarray(v, dtype=object)
+    if not all(x is None or (isinstance(x, (int, float)) and not isinstance(x, bool))
+               for x in a.ravel()):
+        raise TypeError(f"{name} must hold numbers (nested lists of equal lengths)")
+    return a.astype(float)
+
+
 def arrays() -> Codec:
-    """A dict of name to array of floats."""
+    """A dict of name to array of floats (of any shape)."""
     return Codec(lambda v, r: {k: np.asarray(a).tolist() for k, a in v.items()},
-                 lambda v, kw, name: {str(k): np.asarray(a, dtype=float) if not isinstance(a, list)
-                                      else _array(a, kw, name) for k, a in _object(v, kw, name).items()})
+                 lambda v, kw, name: {str(k): _floats(a, kw, f"{name}.{k}")
+                                      for k, a in _object(v, kw, name).items()})
 
 
 def numbers() -> Codec:
@@ -148,13 +156,3 @@ def codec_of(cls, f: dataclasses.Field) -> Codec:
         return _BY_TYPE[kind]
     raise TypeError(f"{cls.__name__}.{f.name}: no codec for a field of type {f.type!r} "
                     f"(declare it in {cls.__name__}.codecs)")
-
-
-def is_missing(v) -> bool:
-    """Whether a number read back stands for a missing one (NaN, JSON null)."""
-    return v is None or (isinstance(v, float) and math.isnan(v))
-
-
-def write_field(codec: Codec, value, result):
-    """The JSON-ready value of a field."""
-    return _clean(codec.write(value, result))

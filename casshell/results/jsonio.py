@@ -28,7 +28,8 @@ FORMAT_VERSION = 2  # of solution and branch files
 
 # ---------------------------------------------------------------- JSON helpers
 def _clean(obj: Any) -> Any:
-    """A JSON-ready copy: numpy to Python, NaN and infinities to None."""
+    """A JSON-ready copy: numpy to Python, NaN and infinities to None, records (objects
+    with ``to_dict()``) to their dicts."""
     if isinstance(obj, dict):
         return {str(k): _clean(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -44,6 +45,8 @@ def _clean(obj: Any) -> Any:
     if isinstance(obj, (float, np.floating)):
         v = float(obj)
         return v if math.isfinite(v) else None
+    if hasattr(obj, "to_dict") and not isinstance(obj, type):  # a record (ErrorEstimate, ...)
+        return _clean(obj.to_dict())
     return obj
 
 

@@ -10,7 +10,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import InputError, SolverError
+from ..errors import SolverError
+from ..results import ErrorEstimate, ResultBase, _num
+from ..results.fields import arrays, estimates, integer
 from .setup import (DEFAULT_NS, DEFAULT_NZ, MAX_MESH_GB, MAX_TRACE_POINTS, _check_mesh,
                     _check_options, _scene_and_params, _shell_guess, _start, _system,
                     mesh_memory)
@@ -19,17 +21,29 @@ __all__ = ["solve3d", "Solid3D", "trace3d", "Trace3D", "compare_shells", "error_
            "shell_curves", "DEFAULT_NS", "DEFAULT_NZ", "mesh_memory", "MAX_MESH_GB",
            "MAX_TRACE_POINTS", "SOLID3D_VERSION", "CREASE_STRETCH", "BIOT_STRETCH"]
 
-@dataclass
-class Solid3D:
+SOLID3D_VERSION = 2  # of the files Solid3D.save writes (1: before the result base)
+
+@dataclass(kw_only=True, eq=False)
+class Solid3D(ResultBase):
     """A 3D equilibrium (:func:`solve3d`): ``d`` and ``energy`` are the finest mesh's
-    values, ``error`` their error bars (estimates: the changes when the mesh is halved
-    along and across the shell, added; ``error_parts`` each); ``n_negative`` the number
-    of negative eigenvalues of the reduced Hessian on the finest mesh (the discrete
-    inertia; ``stable``), ``levels`` every mesh's values (a halved mesh's
-    ``n_negative`` is None where not computed: only where the finest mesh is not
-    stable); ``midline`` the
-    image (s, R, Z) of the undeformed midsurface, ``section`` the deformed node grid
-    (R, Z), ``smallest_stretch`` the smallest principal stretch at a Gauss point."""
+    values, ``error`` their error bars (an :class:`~casshell.results.ErrorEstimate` of
+    method ``"halving"``: the changes when the mesh is halved along and across the
+    shell, added; ``error_parts`` each; ``"none"`` without the estimate);
+    ``n_negative`` the number of negative eigenvalues of the reduced Hessian on the
+    finest mesh (the discrete inertia; ``stable``), ``levels`` every mesh's values (a
+    halved mesh's ``n_negative`` is None where not computed: only where the finest
+    mesh is not stable); ``midline`` the image (s, R, Z) of the undeformed midsurface,
+    ``section`` the deformed node grid (R, Z), ``smallest_stretch`` the smallest
+    principal stretch at a Gauss point.  Its provenance: ``n`` is ``ns`` and ``model``
+    None (the body is incompressible neo-Hookean, no shell model); ``options``: the
+    call's (error_estimate)."""
+
+    kind = "solid3d"
+    version = SOLID3D_VERSION
+    codecs = {"ns": integer(1), "nz": integer(1), "n_negative": integer(-1),
+              "error_parts": estimates(), "midline": arrays(), "section": arrays()}
+    derived = ("stable",)
+    model = None  # (the provenance's model: none)
 
     scene: object
     params: dict
@@ -39,7 +53,7 @@ class Solid3D:
     pressure: str
     d: float
     energy: float
-    error: dict
+    error: ErrorEstimate
     error_parts: dict
     n_negative: int
     smallest_stretch: float
@@ -48,6 +62,11 @@ class Solid3D:
     section: dict
     seconds: float
     versions: dict = field(default_factory=dict)
+    options: dict = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        return self.ns
 
     @property
     def stable(self) -> bool | None:
@@ -72,52 +91,15 @@ class Solid3D:
         x[0::2].reshape(sy.nJ, sy.nI)[:, [0, -1]] = 0.0
         return x
 
-    def to_dict(self) -> dict:
-        return {"scene": self.scene.name, "params": dict(self.params), "ns": self.ns,
-                "nz": self.nz, "faces": self.faces, "pressure": self.pressure,
-                "d": self.d, "energy": self.energy, "error": dict(self.error),
-                "error_parts": self.error_parts, "stable": self.stable,
-                "n_negative": self.n_negative, "smallest_stretch": self.smallest_stretch,
-                "levels": self.levels,
-                "midline": {k: np.asarray(v).tolist() for k, v in self.midline.items()},
-                "seconds": self.seconds, "versions": dict(self.versions)}
-
-    def save(self, path):
-        """Write the result with its section as strict JSON (format ``casshell.solid3d``,
-        version SOLID3D_VERSION), atomically: a temporary file renamed into place, so
-        a failed write leaves no truncated file."""
-        data = {"format": "casshell.solid3d", "version": SOLID3D_VERSION, **self.to_dict()}
-        data["section"] = {k: np.asarray(v).tolist() for k, v in self.section.items()}
-        return write_json(path, data)
-
     @classmethod
-    def load(cls, path, scene=None) -> "Solid3D":
-        """Read a result written by :meth:`save` (``scene``: the Scene object of a custom
-        scene).  Raises InputError for a file that is not one."""
-        data = read_json(path, "solid3d")
-        with loading(path, "solid3d result"):
-            if data["version"] > SOLID3D_VERSION:
-                raise InputError(f"unsupported solid3d file version {data['version']} (this "
-                                 f"casshell reads versions up to {SOLID3D_VERSION})")
-            sc = _scene_of(data["scene"], scene)
-            arrays = {k: {q: np.asarray(v, dtype=float) for q, v in data[k].items()}
-                      for k in ("midline", "section")}
-
-            def pair(e):
-                return {q: _num(e[q]) for q in ("d", "energy")}
-            return cls(scene=sc, params=_params(data["params"], sc),
-                       ns=_int(data["ns"], "ns", 1), nz=_int(data["nz"], "nz", 1),
-                       faces=str(data["faces"]), pressure=str(data["pressure"]),
-                       d=_num(data["d"]), energy=_num(data["energy"]),
-                       error=pair(data["error"]),
-                       error_parts={k: pair(v) for k, v in data["error_parts"].items()},
-                       n_negative=_int(data["n_negative"], "n_negative", -1),
-                       smallest_stretch=_num(data["smallest_stretch"]),
-                       levels=[dict(lev) for lev in data["levels"]], **arrays,
-                       seconds=_num(data["seconds"]), versions=dict(data.get("versions", {})))
-
-
-SOLID3D_VERSION = 1  # of the files Solid3D.save writes
+    def upgrade(cls, data: dict, version: int) -> dict:
+        """A version 1 file (before the result base): no model, n or options, its error
+        bars plain pairs of d and energy."""
+        def bars(e):
+            e = {q: _num(e[q]) for q in ("d", "energy")}
+            return {"method": "halving" if math.isfinite(e["d"]) else "none", **e}
+        return {**data, "model": None, "n": data["ns"], "error": bars(data["error"]),
+                "error_parts": {k: bars(v) for k, v in data["error_parts"].items()}}
 
 
 def solve3d(scene="volvox", params: dict | None = None, *, ns: int = DEFAULT_NS,
@@ -174,11 +156,13 @@ def solve3d(scene="volvox", params: dict | None = None, *, ns: int = DEFAULT_NS,
                "residual": st.residual, "seconds": sec}
               for (a, b), st, sec in zip(meshes, states, seconds)]
     fine = states[0]
-    parts, err = {}, {"d": math.nan, "energy": math.nan}
+    parts, err = {}, ErrorEstimate()
     if error_estimate:
         for name, lev in (("along", levels[1]), ("across", levels[2])):
-            parts[name] = {"d": abs(lev["d"] - fine.d), "energy": abs(lev["energy"] - fine.energy)}
-        err = {q: parts["along"][q] + parts["across"][q] for q in ("d", "energy")}
+            parts[name] = ErrorEstimate(method="halving", d=abs(lev["d"] - fine.d),
+                                        energy=abs(lev["energy"] - fine.energy))
+        err = ErrorEstimate(method="halving", d=parts["along"].d + parts["across"].d,
+                            energy=parts["along"].energy + parts["across"].energy)
     s, R, Z = fine.midline()
     Rg, Zg = fine.grid()
     return Solid3D(scene=sc, params=p, ns=ns, nz=nz, faces=faces, pressure=pressure,
@@ -186,7 +170,8 @@ def solve3d(scene="volvox", params: dict | None = None, *, ns: int = DEFAULT_NS,
                    n_negative=fine.n_negative, smallest_stretch=fine.stretch, levels=levels,
                    midline={"s": s, "R": R, "Z": Z},
                    section={"s": fine.system.s, "xi": fine.system.xi, "R": Rg, "Z": Zg},
-                   seconds=time.perf_counter() - t0, versions=versions())
+                   seconds=time.perf_counter() - t0, versions=versions(),
+                   options={"error_estimate": bool(error_estimate)})
 
 
 def compare_shells(result: Solid3D, n: int = 400, models=("classical", "large-bending")) -> dict:
@@ -251,6 +236,6 @@ def shell_curves(scene, params: dict, stop: float, n: int = 400,
 
 from .trace import BIOT_STRETCH, CREASE_STRETCH, Trace3D, trace3d  # noqa: E402
 from ..continuation.trace import trace
-from ..results import _int, _num, _params, _scene_of, loading, read_json, versions, write_json
+from ..results import versions
 from ..solvers.cascade import solve
 from .solve import equilibrium
