@@ -13,6 +13,7 @@ import numpy as np
 from ..errors import SolverError
 from ..results import ErrorEstimate, ResultBase, _num
 from ..results.fields import arrays, estimates, integer
+from .compare import ShellComparison, ShellRow
 from .setup import (DEFAULT_NS, DEFAULT_NZ, MAX_MESH_GB, MAX_TRACE_POINTS, _check_mesh,
                     _check_options, _scene_and_params, _shell_guess, _start, _system,
                     mesh_memory)
@@ -175,28 +176,34 @@ def solve3d(scene="volvox", params: dict | None = None, *, ns: int = DEFAULT_NS,
 
 
 def compare_shells(result: Solid3D, n: int = 400, models=("classical", "large-bending")) -> dict:
-    """The shell theories against a 3D result at its parameters: per model d and E with
-    their error bars, their differences from the 3D values (with the error bars added),
-    and the largest distance between the midlines (the shell's midline against the
-    image of zeta = 0)."""
+    """The shell theories against a 3D result at its parameters: a
+    :class:`~casshell.solid.compare.ShellComparison`, per model d and E with their error
+    bars, their differences from the 3D values (with the error bars added), and the
+    largest distance between the midlines (the shell's midline against the image of
+    zeta = 0)."""
     from scipy.interpolate import CubicSpline
 
-    out = {"d3": result.d, "d3_error": result.error["d"], "energy3": result.energy,
-           "energy3_error": result.error["energy"]}
+    t0 = time.perf_counter()
     s3, R3, Z3 = (np.asarray(result.midline[k]) for k in ("s", "R", "Z"))
+    rows = {}
     for model in models:
         sol = solve(result.scene, model, n=n, params=result.params, contact=False)
         rt = CubicSpline(np.asarray(sol.s), sol.rt)(s3)
         zt = CubicSpline(np.asarray(sol.s), sol.zt)(s3)
-        out[model] = {"d": sol.d, "d_error": sol.error.d, "energy": sol.energy,
-                      "energy_error": sol.error.energy,
-                      "d_minus_3d": sol.d - result.d,
-                      "d_bar": sol.error.d + result.error["d"],
-                      "energy_minus_3d": sol.energy - result.energy,
-                      "energy_bar": sol.error.energy + result.error["energy"],
-                      "midline_distance": float(np.max(np.hypot(rt - R3, zt - Z3))),
-                      "converged": bool(sol.converged)}
-    return out
+        name = model if isinstance(model, str) else sol.model.name
+        rows[name] = ShellRow(
+            model=name, d=sol.d, energy=sol.energy, error=sol.error,
+            d_minus_3d=sol.d - result.d, energy_minus_3d=sol.energy - result.energy,
+            difference=ErrorEstimate(method="sum", d=sol.error.d + result.error.d,
+                                     energy=sol.error.energy + result.error.energy),
+            midline_distance=float(np.max(np.hypot(rt - R3, zt - Z3))),
+            converged=bool(sol.converged))
+    return ShellComparison(scene=result.scene, params=dict(result.params), n=n,
+                           d3=result.d, energy3=result.energy, error3=result.error,
+                           mesh3={"ns": result.ns, "nz": result.nz, "faces": result.faces,
+                                  "pressure": result.pressure},
+                           shells=rows, seconds=time.perf_counter() - t0,
+                           options={"models": list(rows)}, versions=versions())
 
 
 def error_row(result: Solid3D, n: int = 400, models=("classical", "large-bending")) -> dict:

@@ -14,6 +14,8 @@ import numpy as np
 from ..continuation.core import Continuer
 from ..errors import InputError, SolverError
 from ..progress import Progress
+from ..results import ErrorEstimate, ResultBase, versions
+from ..results.fields import integer, parameter
 from .continuation import SolidPath
 from .setup import (DEFAULT_NS, DEFAULT_NZ, MAX_TRACE_POINTS, _check_mesh, _check_options,
                     _scene_and_params, _shell_guess, _start, _system)
@@ -22,8 +24,8 @@ from .solve import equilibrium, face_stretches, lowest_modes
 __all__ = ["trace3d", "Trace3D", "CREASE_STRETCH", "BIOT_STRETCH"]
 
 
-@dataclass
-class Trace3D:
+@dataclass(kw_only=True, eq=False)
+class Trace3D(ResultBase):
     """3D equilibria along a parameter on one mesh (:func:`trace3d`): ``points`` at the
     requested values (value, d, energy, n_negative, smallest stretch at a Gauss point,
     smallest stretch along a face with where it is; a value met on several parts of a
@@ -34,7 +36,16 @@ class Trace3D:
     :data:`CREASE_STRETCH`, ``folds`` the folds passed (value, d, energy, smallest
     stretch; ``after``: the number of points before it), ``path`` every continuation
     state (value, d, energy, smallest stretch, the tangent's parameter component
-    ``dvalue``), ``stopped`` why it ended."""
+    ``dvalue``), ``stopped`` why it ended; ``error``: the onset's error bar (an
+    :class:`~casshell.results.ErrorEstimate`, ``value``: half its final bracket, method
+    ``"bisection"``; ``"none"`` without an onset or at a fold).  Its provenance: ``n`` is
+    ``ns`` and ``model`` None (no shell model); ``options``: the call's (start, stop,
+    step, tol, stop_at_onset, max_angle, max_folds)."""
+
+    kind = "trace3d"
+    version = 1
+    codecs = {"ns": integer(1), "nz": integer(1), "param": parameter()}
+    model = None  # (the provenance's model: none)
 
     scene: object
     params: dict
@@ -48,15 +59,23 @@ class Trace3D:
     crease: dict | None
     stopped: str
     seconds: float
+    error: ErrorEstimate = field(default_factory=ErrorEstimate)
     folds: list = field(default_factory=list)
     path: list = field(default_factory=list)
+    options: dict = field(default_factory=dict)
+    versions: dict = field(default_factory=dict)
 
-    def to_dict(self) -> dict:
-        return {"scene": self.scene.name, "params": dict(self.params), "param": self.param,
-                "ns": self.ns, "nz": self.nz, "faces": self.faces, "pressure": self.pressure,
-                "points": self.points, "onset": self.onset, "crease": self.crease,
-                "folds": self.folds, "path": self.path, "stopped": self.stopped,
-                "seconds": self.seconds}
+    @property
+    def n(self) -> int:
+        return self.ns
+
+
+def _onset_error(onset: dict | None) -> ErrorEstimate:
+    """The error bar of an onset's value: half its bracket where it was bisected."""
+    if onset is None or onset.get("at_fold"):
+        return ErrorEstimate()
+    a, b = onset["bracket"]
+    return ErrorEstimate(method="bisection", value=0.5 * (b - a))
 
 
 def trace3d(scene="volvox", params: dict | None = None, param: str = "k", start: float = 0.0,
@@ -148,8 +167,11 @@ def trace3d(scene="volvox", params: dict | None = None, param: str = "k", start:
                       "smallest_stretch": s3.stretch, "after": rec.points_before(f.after)})
     return Trace3D(scene=sc, params=p, param=param, ns=ns, nz=nz, faces=faces,
                    pressure=pressure, points=rec.points, onset=rec.onset,
-                   crease=_crease(rec.points), stopped=stopped,
-                   seconds=time.perf_counter() - t0, folds=folds, path=rec.path)
+                   crease=_crease(rec.points), stopped=stopped, error=_onset_error(rec.onset),
+                   seconds=time.perf_counter() - t0, folds=folds, path=rec.path,
+                   options={"start": start, "stop": stop, "step": step, "tol": tol,
+                            "stop_at_onset": stop_at_onset, "max_angle": max_angle,
+                            "max_folds": max_folds}, versions=versions())
 
 
 MIN_STEP = 1e-9  # the smallest arclength step: the folds of the 3D body are sharp in the
