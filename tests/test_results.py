@@ -2,6 +2,7 @@
 equal to the original (arrays and floats exactly); custom scenes by their importable
 source; files of a newer version, or of another kind, refused."""
 import dataclasses
+import functools
 import json
 import math
 import sys
@@ -23,7 +24,8 @@ def _roundtrip(obj, tmp_path, name: str, **save_kw):
     back = casshell.load(path)
     assert type(back) is type(obj)
     for f in dataclasses.fields(obj):  # field by field: a failure names the field
-        assert equal(getattr(back, f.name), getattr(obj, f.name)), f.name
+        if f.compare:  # (not a live object, which is not saved)
+            assert equal(getattr(back, f.name), getattr(obj, f.name)), f.name
     assert back == obj and type(obj).load(path) == obj
     return path, back
 
@@ -41,8 +43,8 @@ def test_every_kind_declares_the_provenance_fields():
     for kind in KINDS:
         cls = casshell.results.kind_class(kind)
         assert issubclass(cls, ResultBase) and cls.kind == kind
-        names = {f.name for f in dataclasses.fields(cls)}
-        assert set(PROVENANCE) <= names, kind
+        names = {f.name for f in dataclasses.fields(cls)}  # (or a property, a constant:
+        assert all(p in names or hasattr(cls, p) for p in PROVENANCE), kind  # n, model)
 
 
 def test_equal_compares_exactly_with_nan_equal_to_nan():
@@ -66,9 +68,92 @@ def test_error_estimate_reads_like_the_dicts_it_replaces():
 
 
 # ------------------------------------------------------------------ the result types
+def _quiet(make):
+    """``make()`` with casshell's warnings recorded (:data:`_WARNED`), not raised."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", casshell.CasshellWarning)
+        obj = make()
+    _WARNED[obj.kind] = [str(w.message) for w in caught]
+    return obj
+
+
+_WARNED: dict = {}
+
+#: one small, fast instance of every kind of result (built once, by :func:`built`)
+_BUILDERS = {
+    "solution": lambda: casshell.solve("volvox", "classical", n=200, k=3.0, contact=False),
+    "branch": lambda: casshell.trace("volvox", "classical", "k", 0.0, 4.0, n=100, w=0.8,
+                                     levels=1, progress=False, contact=False),
+    "foldcurve": lambda: _quiet(lambda: casshell.fold_curve(
+        "volvox", "classical", n=128, levels=2, hi=0.8, others=False)),
+    "maxwellcurve": lambda: casshell.maxwell_curve("volvox", "classical", n=100, levels=1,
+                                                   lo=0.7, hi=0.8),
+    "criticalwidth": lambda: casshell.critical_width("volvox", "classical", n=128,
+                                                     bracket=(0.55, 0.62), progress=False),
+    "cuspcurve": lambda: casshell.cusp_curve("volvox", "classical", values=(0.15, 0.16),
+                                             n=100, levels=1),
+    "equilibria": lambda: _quiet(lambda: casshell.equilibria(
+        "volvox", "classical", 100, levels=1, w=0.8, k=5.0, max_solves=12)),
+    "energyprofile": lambda: casshell.energy_profile("volvox", "classical", 100, w=0.8, k=5.0,
+                                                     found=built("equilibria"), max_points=40),
+    "deflatedbranches": lambda: casshell.deflated_continuation("volvox", "classical", "k",
+                                                               [4.5, 5.0], n=100, w=0.8),
+    "stability": lambda: casshell.stability(built("solution"), range(0, 3)),
+    "branchstability": lambda: casshell.stability_along(casshell.trace(
+        "volvox", "classical", "k", 4.9, 5.0, n=120, w=0.8, levels=1, progress=False,
+        contact=False), range(0, 2)),
+    "solid3d": lambda: casshell.solve3d("volvox", k=2.0, w=0.2, ns=32, nz=2),
+    "trace3d": lambda: casshell.trace3d("volvox", {"w": 0.5}, "k", 3.5, 4.5, 0.5, ns=64, nz=2,
+                                        tol=1e-2),
+    "shellcomparison": lambda: casshell.compare_shells(built("solid3d"), n=200),
+}
+_SAVE = {"branch": {"states": True}}  # (a lean branch file is a lean branch)
+
+
+@functools.cache
+def built(kind: str):
+    """The instance of ``kind`` of :data:`_BUILDERS` (not to be changed by a test)."""
+    return _BUILDERS[kind]()
+
+
+def test_every_kind_is_built_here():
+    assert set(_BUILDERS) == set(KINDS)
+
+
+@pytest.mark.parametrize("kind", sorted(KINDS))
+def test_every_kind_round_trips_equal(kind, tmp_path):
+    """Saved, loaded by casshell.load and by its type as its type, equal to the original
+    field by field; a file of the next version is refused."""
+    obj = built(kind)
+    assert type(obj) is casshell.results.kind_class(kind)
+    path, back = _roundtrip(obj, tmp_path, kind, **_SAVE.get(kind, {}))
+    assert json.loads(path.read_text())["scene"] == obj.scene.name
+    assert not [p for p in tmp_path.iterdir() if p != path]  # (atomic: no temporary left)
+    _newer_refused(path, kind)
+
+
+def test_loaded_stability_and_solid3d_carry_error_estimates(tmp_path):
+    st = casshell.load(built("stability").save(tmp_path / "st.json"))
+    assert isinstance(st.error, ErrorEstimate) and st.error.method == "against-best"
+    assert 0 < st.error.energy < 1e-3 and st.system is None
+    # the bar of the modes' energy on a coarser mesh holds the finer mesh's energy
+    coarse = casshell.stability(built("solution"), range(0, 1), n=120)
+    assert abs(coarse.energy - st.energy) <= coarse.error.energy
+    r = casshell.load(built("solid3d").save(tmp_path / "r.json"))
+    assert isinstance(r.error, ErrorEstimate) and r.error.method == "halving"
+    assert all(isinstance(e, ErrorEstimate) for e in r.error_parts.values())
+    fine, along, across = r.levels  # the bars from the levels' values, independently
+    for q in ("d", "energy"):
+        assert r.error[q] == abs(along[q] - fine[q]) + abs(across[q] - fine[q]) > 0
+    c = casshell.load(built("shellcomparison").save(tmp_path / "c.json"))
+    row = c["classical"]
+    assert isinstance(row.error, ErrorEstimate) and isinstance(row.difference, ErrorEstimate)
+    assert row["d_bar"] == row.error.d + r.error.d and c["d3_error"] == r.error.d
+
+
 def test_solution_and_branch_round_trip(tmp_path):
-    sol = casshell.solve("volvox", "classical", n=200, k=3.0, contact=False)
-    _, back = _roundtrip(sol, tmp_path, "solution")
+    sol = built("solution")
+    back = casshell.load(sol.save(tmp_path / "solution.json"))
     assert back.summary() == sol.summary()
     br = casshell.trace("volvox", "classical", "k", 0.0, 4.0, n=100, w=0.8, levels=1,
                         progress=False, contact=False)
@@ -78,18 +163,16 @@ def test_solution_and_branch_round_trip(tmp_path):
     assert back.switched == br.switched and back.contact is None
     lean = casshell.load(br.save(tmp_path / "lean.json"))  # without states
     assert lean.states == [] and equal(lean.points, br.points)
-    _newer_refused(path, "branch")
 
 
 def test_branch_extras_are_declared():
-    br = casshell.trace("volvox", "classical", "k", 0.0, 1.0, n=100, levels=1,
-                        progress=False, contact=False)
+    br = built("branch")
     with pytest.raises(ValueError, match="undeclared"):
         dataclasses.replace(br, extras={"mine": 1})
-    br.azimuthal = {"examined": False, "why": "test"}
-    copy = dataclasses.replace(br)  # its own extras: setting one leaves the other alone
-    copy.azimuthal = None
-    assert br.azimuthal == {"examined": False, "why": "test"} and "azimuthal" not in copy.extras
+    copy = dataclasses.replace(br, extras={"azimuthal": {"examined": False, "why": "test"}})
+    again = dataclasses.replace(copy)  # its own extras: setting one leaves the other alone
+    again.azimuthal = None
+    assert copy.azimuthal == {"examined": False, "why": "test"} and "azimuthal" not in again.extras
 
 
 def test_an_older_branch_file_still_loads(tmp_path):
@@ -111,49 +194,26 @@ def test_an_older_branch_file_still_loads(tmp_path):
     assert math.isnan(back.points[-1].error.richardson_d)  # (not in the old file)
 
 
-def test_curves_and_critical_width_round_trip(tmp_path):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", casshell.CasshellWarning)
-        fc = casshell.fold_curve("volvox", "classical", n=128, levels=2, hi=0.8, others=False)
+def test_curves_and_critical_width_carry_their_error_bars():
+    fc = built("foldcurve")
     assert fc.cusp is not None and math.isfinite(fc.cusp.error.value2)
-    path, _ = _roundtrip(fc, tmp_path, "foldcurve")
-    _newer_refused(path, "foldcurve")
-    mc = casshell.maxwell_curve("volvox", "classical", n=100, levels=1, lo=0.7, hi=0.8)
-    assert len(mc.points) >= 2
-    _roundtrip(mc, tmp_path, "maxwellcurve")
-    cw = casshell.critical_width("volvox", "classical", n=128, bracket=(0.55, 0.62),
-                                 progress=False)
+    assert len(built("maxwellcurve").points) >= 2
+    cw = built("criticalwidth")
     assert cw.error.method == "richardson-2" and cw.error_estimate["w"] == cw.error.value2
     assert cw.error_estimate["mesh"]["w"] == cw.w_mesh
-    path, _ = _roundtrip(cw, tmp_path, "criticalwidth")
-    _newer_refused(path, "criticalwidth")
+    assert sum(c is not None for c in built("cuspcurve").cusps) >= 2
 
 
-def test_cusp_curve_round_trip(tmp_path):
-    cc = casshell.cusp_curve("volvox", "classical", values=(0.15, 0.16), n=100, levels=1)
-    assert sum(c is not None for c in cc.cusps) >= 2
-    path, _ = _roundtrip(cc, tmp_path, "cuspcurve")
-    _newer_refused(path, "cuspcurve")
-
-
-def test_deflation_profile_and_deflated_continuation_round_trip(tmp_path):
-    with pytest.warns(casshell.CasshellWarning, match="not complete"):  # (a short search)
-        found = casshell.equilibria("volvox", "classical", 100, levels=1, w=0.8, k=5.0,
-                                    max_solves=12)
+def test_deflation_profile_and_deflated_continuation(tmp_path):
+    found = built("equilibria")
+    assert any("not complete" in w for w in _WARNED["equilibria"])  # (a short search)
     assert len(found) == 3 and len(found.states) == 3 and found.unexplored > 0
-    path, back = _roundtrip(found, tmp_path, "equilibria")
     assert "states" not in found.to_dict()  # (the command line's JSON: without them)
     lean = casshell.load(found.save(tmp_path / "lean.json", states=False))
     assert lean.states == [] and equal(lean.equilibria, found.equilibria)
+    back = casshell.load(found.save(tmp_path / "full.json"))
     assert [b["barrier"] for b in back.barriers()] == [b["barrier"] for b in found.barriers()]
-    _newer_refused(path, "equilibria")
-    pr = casshell.energy_profile("volvox", "classical", 100, w=0.8, k=5.0, found=found,
-                                 max_points=40)
-    _roundtrip(pr, tmp_path, "energyprofile")
-    dc = casshell.deflated_continuation("volvox", "classical", "k", [4.5, 5.0], n=100, w=0.8)
-    assert dc.branches
-    path, _ = _roundtrip(dc, tmp_path, "deflatedbranches")
-    _newer_refused(path, "deflatedbranches")
+    assert built("deflatedbranches").branches
 
 
 def test_a_file_of_another_kind_or_damaged_is_refused(tmp_path):
