@@ -1,6 +1,7 @@
 """The 3D incompressible neo-Hookean body: the spherically symmetric solution by
 quadrature, a compatible geometry at zero energy, mesh convergence in both directions,
 the KKT matrix and its inertia, and the comparison with the shell theories."""
+import dataclasses
 import json
 import math
 
@@ -230,7 +231,18 @@ def test_a_saved_result_loads_back_equal(tmp_path, monkeypatch):
     for k in ("s", "xi", "R", "Z"):
         assert np.array_equal(back.section[k], r.section[k])
     data = json.loads(path.read_text())
-    assert data["format"] == "casshell.solid3d" and data["version"] == 1
+    assert data["format"] == "casshell.solid3d" and data["version"] == 2
+    # a version 1 file (before the result base: no model, n or options; its error bars
+    # plain pairs of d and energy) loads with the same numbers
+    v1 = {k: v for k, v in data.items() if k not in ("model", "n", "options")}
+    v1.update(version=1, error={"d": r.error.d, "energy": r.error.energy},
+              error_parts={k: {"d": e.d, "energy": e.energy} for k, e in r.error_parts.items()})
+    old = tmp_path / "v1.json"
+    old.write_text(json.dumps(v1))
+    back = casshell.load(old)
+    assert back == dataclasses.replace(r, options={})
+    assert back.error.method == "halving" and back.error_parts["along"].d == r.error_parts["along"].d
+    old.unlink()
     assert not [p for p in tmp_path.iterdir() if p.name != "r.json"]  # no temporary left
     bad = tmp_path / "bad.json"
     bad.write_text(path.read_text()[:1000])  # truncated

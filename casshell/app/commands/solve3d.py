@@ -2,8 +2,6 @@
 bars and stability, against the shell theories."""
 from __future__ import annotations
 
-from pathlib import Path
-
 from ...errors import InputError
 from ...files import check_writable
 from ...results import to_json
@@ -42,7 +40,7 @@ def run(args) -> int:
         tr = trace3d(args.scene, params, "k", k0, k1, step, ns=args.ns, nz=args.nz,
                      faces=args.faces, pressure=args.pressure, progress=None)
         if args.out:
-            Path(args.out).write_text(to_json(tr.to_dict()))
+            tr.save(args.out)
         if args.json:
             print(to_json(tr.to_dict()))
             return 0
