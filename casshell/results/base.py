@@ -55,7 +55,7 @@ from ..problem.models import MODELS, EnergyModel, get_model
 from ..problem.scene import Scene
 from ..problem.scenes import SCENES
 from .fields import codec_of
-from .jsonio import _clean, _int, _num, check_version, loading, read_json, write_json
+from .jsonio import _int, _num, check_version, loading, read_json, write_json
 
 __all__ = ["ResultBase", "KINDS", "PROVENANCE", "load", "equal", "define_source",
            "scene_source", "model_source"]
@@ -115,16 +115,16 @@ class ResultBase:
         return cls._layout
 
     def to_dict(self) -> dict:
-        """The file's content: JSON-ready, with ``format``, ``version``, the provenance
-        keys, then every declared field (:mod:`casshell.results.fields`) and the
-        :attr:`derived` properties."""
+        """The file's content: ``format``, ``version``, the provenance keys, then every
+        declared field (:mod:`casshell.results.fields`) and the :attr:`derived`
+        properties (JSON as :func:`~casshell.results.jsonio.to_json` writes it: NaN as
+        null, records by their ``to_dict``)."""
         out = {**self.header(), **self.provenance()}
         for name, codec, _ in self.layout():
             if codec.write is not None:
-                out[codec.key or name] = _clean(codec.write(getattr(self, name), self))
+                out[codec.key or name] = codec.write(getattr(self, name), self)
         for name in self.derived:
-            value = getattr(self, name)
-            out[name] = _clean(value.to_dict() if hasattr(value, "to_dict") else value)
+            out[name] = getattr(self, name)
         return out
 
     @classmethod

@@ -43,10 +43,14 @@ def _same(v, result):
     return v
 
 
-def _object(v, kw, name) -> dict:
+def _checked(v, name) -> dict:
     if not isinstance(v, dict):
         raise TypeError(f"{name} must be an object, not {type(v).__name__}")
-    return dict(v)
+    return v
+
+
+def _object(v, kw, name) -> dict:
+    return dict(_checked(v, name))
 
 
 def _list(v, kw, name) -> list:
@@ -91,14 +95,14 @@ def records(cls, *keys: str) -> Codec:
     """A list of records of ``cls`` (each with ``to_dict(*args)`` and the classmethod
     ``from_dict(data, *args)``), ``args`` the result's fields ``keys``."""
     return Codec(lambda v, r: [p.to_dict(*(getattr(r, k) for k in keys)) for p in v],
-                 lambda v, kw, name: [cls.from_dict(_object(p, kw, name), *(kw[k] for k in keys))
+                 lambda v, kw, name: [cls.from_dict(_checked(p, name), *(kw[k] for k in keys))
                                       for p in _list(v, kw, name)])
 
 
 def record(cls, *keys: str) -> Codec:
     """One record of ``cls`` (as :func:`records`)."""
     return Codec(lambda v, r: v.to_dict(*(getattr(r, k) for k in keys)),
-                 lambda v, kw, name: cls.from_dict(_object(v, kw, name), *(kw[k] for k in keys)))
+                 lambda v, kw, name: cls.from_dict(_checked(v, name), *(kw[k] for k in keys)))
 
 
 def _floats(v, kw, name) -> np.ndarray:
