@@ -131,7 +131,7 @@ def test_solve3d_on_volvox_is_close_to_the_shell_theories_with_error_bars(tmp_pa
     assert back["d"] == r.d and back["stable"] and len(back["section"]["R"]) == 129
 
 
-def test_trace3d_locates_the_onset_and_the_creasing_stretch():
+def test_trace3d_locates_the_onset_and_the_creasing_stretch(tmp_path):
     """w = 0.5 on 128 x 4 elements: the discrete onset at k = 4.19 (a mesh-scale mode
     on the inner face of the anterior fold), the creasing stretch reached at k = 3.97
     at the contraction step's inner face."""
@@ -148,6 +148,10 @@ def test_trace3d_locates_the_onset_and_the_creasing_stretch():
     assert all(a > b for a, b in zip(stretches, stretches[1:]))  # compression grows with k
     assert c is not None and 3.5 < c["value"] < 4.0 and c["face"] == "inner"
     assert 1.5 < c["face_s"] < 1.55 and not c.get("at_start")  # just past s0 = sf = 1.5
+    e = tr.error  # the onset's error bar: half its bisection bracket
+    assert e.method == "bisection" and e.value == 0.5 * (o["bracket"][1] - o["bracket"][0])
+    back = casshell.load(tr.save(tmp_path / "tr.json"))
+    assert back == tr and back.onset["mode"]["s"] == o["mode"]["s"] and back.error == e
 
 
 def test_bad_input_is_refused():
