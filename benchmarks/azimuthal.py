@@ -75,7 +75,7 @@ def main(argv=None) -> int:
               f"{r['rigid_relative_max_at_stable_points'] or 0:.1e} of the smallest elastic "
               f"eigenvalue at stable points  ({r['seconds']:.0f} s)", flush=True)
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(json.dumps(out, indent=1))  # (after each study)
+        Path(args.out).write_text(json.dumps(out, indent=1, default=lambda o: o.to_dict()))  # (records: their dicts)
     print("wrote", args.out)
     return 0
 

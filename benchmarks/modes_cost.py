@@ -169,7 +169,7 @@ def main(argv=None) -> int:
               f"relative), n_negative differences {b['n_negative_differences']}; "
               f"{b['seconds_old']:.0f} s -> {b['seconds_new']:.1f} s")
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(out, indent=1))
+    Path(args.out).write_text(json.dumps(out, indent=1, default=lambda o: o.to_dict()))
     print("wrote", args.out)
     return 0
 
