@@ -100,8 +100,8 @@ _BUILDERS = {
                                                                [4.5, 5.0], n=100, w=0.8),
     "stability": lambda: casshell.stability(built("solution"), range(0, 3)),
     "branchstability": lambda: casshell.stability_along(casshell.trace(
-        "volvox", "classical", "k", 4.9, 5.0, n=120, w=0.8, levels=1, progress=False,
-        contact=False), range(0, 2)),
+        "volvox", "classical", "k", 0.0, 12.0, n=120, w=0.9, levels=1, progress=False,
+        contact=False), range(0, 3), every=4),
     "solid3d": lambda: casshell.solve3d("volvox", k=2.0, w=0.2, ns=32, nz=2),
     "trace3d": lambda: casshell.trace3d("volvox", {"w": 0.5}, "k", 3.5, 4.5, 0.5, ns=64, nz=2,
                                         tol=1e-2),
@@ -145,6 +145,12 @@ def test_loaded_stability_and_solid3d_carry_error_estimates(tmp_path):
     fine, along, across = r.levels  # the bars from the levels' values, independently
     for q in ("d", "energy"):
         assert r.error[q] == abs(along[q] - fine[q]) + abs(across[q] - fine[q]) > 0
+    bs = casshell.load(built("branchstability").save(tmp_path / "bs.json"))
+    for f in (bs.first, bs.first_on_stable):  # the crossing inside its bracket
+        e = f["error"]
+        assert isinstance(e, ErrorEstimate) and e.method == "bracket"
+        assert abs(f["value"] - f["value_point"]) <= e.value and abs(f["d"] - f["d_point"]) <= e.d
+    assert bs.branch is None and bs.points[0]["negative"].keys() == {0, 1, 2}
     c = casshell.load(built("shellcomparison").save(tmp_path / "c.json"))
     row = c["classical"]
     assert isinstance(row.error, ErrorEstimate) and isinstance(row.difference, ErrorEstimate)
