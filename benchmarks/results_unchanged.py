@@ -1,6 +1,8 @@
 """The result containers' refactor changes no number: the same computations with an
 older casshell (``--old PATH``, a source checkout) and with this one, compared value by
-value (exactly), and the time of save + load next to that of the computation.
+value (exactly), and the time of save + load next to that of the computation: the
+two-parameter curves, deflation, the modes of one equilibrium and along a branch, the 3D
+body at a point and along k, and its comparison with the shell theories.
 
 Run:  python benchmarks/results_unchanged.py --old /path/to/old/checkout
 Writes benchmarks/results/results_unchanged.json.
@@ -45,14 +47,40 @@ out["energy_profile"] = [[q["d"], q["energy"]] for q in pr.stationary] + [
 dc = casshell.deflated_continuation("volvox", "classical", "k", [4.5, 5.0], n=100, w=0.8)
 out["deflated_continuation"] = [[float(v) for v in b["d"]] + [float(v) for v in b["energy"]]
                                 for b in dc.branches]
+sol = casshell.solve("volvox", "classical", n=200, k=3.0, contact=False)
+st = casshell.stability(sol, range(0, 3))
+out["stability"] = [st.energy, st.energy_solution, st.n_negative_axisymmetric] + [
+    [sp.m, sp.n_negative, sp.smallest_elastic] + [float(v) for v in sp.eigenvalues]
+    for sp in st.modes]
+br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=120, w=0.9, levels=1,
+                    progress=False, contact=False)
+bs = casshell.stability_along(br, range(0, 3), every=4)
+out["branch_stability"] = [[num(r["value"]), num(r["d"])] + [
+    num(r["lowest"][m]) if r["lowest"] else None for m in (0, 1, 2)] for r in bs.points] + [[num(f[k]) for k in ("value", "d", "value_point")]
+                                                  for f in (bs.first, bs.first_on_stable)]
+r3 = casshell.solve3d("volvox", k=2.0, w=0.2, ns=32, nz=2)
+out["solid3d"] = [r3.d, r3.energy, r3.error["d"], r3.error["energy"], r3.n_negative,
+                  r3.smallest_stretch] + [r3.error_parts[k][q] for k in ("along", "across")
+                                          for q in ("d", "energy")]
+tr = casshell.trace3d("volvox", {"w": 0.5}, "k", 3.5, 4.5, 0.5, ns=64, nz=2, tol=1e-2)
+out["trace3d"] = [[q["value"], q["d"], q["energy"], q["n_negative"], q["face_stretch"]]
+                  for q in tr.points]
+c = casshell.compare_shells(r3, n=200)
+out["compare_shells"] = [c["d3"], c["d3_error"], c["energy3"], c["energy3_error"]] + [
+    [c[m][k] for k in ("d", "d_error", "energy", "energy_error", "d_minus_3d", "d_bar",
+                       "energy_minus_3d", "energy_bar", "midline_distance")]
+    for m in ("classical", "large-bending")]
 out["_seconds"] = time.perf_counter() - t
-results = [cw, fc, mc, found, pr, dc]
+results = [cw, fc, mc, found, pr, dc, st, bs, r3, tr, c]
+kinds = getattr(getattr(casshell, "results", None), "KINDS", {})
+results = [r for r in results if getattr(r, "kind", None) in kinds]  # (on the result base)
 if hasattr(casshell, "load"):
     import tempfile, os
     d = tempfile.mkdtemp()
     t = time.perf_counter()
     ok = all(casshell.load(r.save(os.path.join(d, f"{i}.json"))) == r
              for i, r in enumerate(results))
+    out["_kinds_round_tripped"] = sorted(r.kind for r in results)
     out["_save_load_seconds"] = time.perf_counter() - t
     out["_round_trips_equal"] = ok
 print(json.dumps(out))
@@ -86,7 +114,8 @@ def main() -> None:
     new = run(str(HERE.parent))
     report = {"largest_relative_change": {}, "seconds_old": old["_seconds"],
               "seconds_new": new["_seconds"], "save_load_seconds": new.get("_save_load_seconds"),
-              "round_trips_equal": new.get("_round_trips_equal")}
+              "round_trips_equal": new.get("_round_trips_equal"),
+              "kinds_round_tripped": new.get("_kinds_round_tripped")}
     for key in old:
         if not key.startswith("_"):
             report["largest_relative_change"][key] = largest_change(new[key], old[key])
