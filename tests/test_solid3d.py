@@ -1,6 +1,7 @@
 """The 3D incompressible neo-Hookean body: the spherically symmetric solution by
 quadrature, a compatible geometry at zero energy, mesh convergence in both directions,
 the KKT matrix and its inertia, and the comparison with the shell theories."""
+import dataclasses
 import json
 import math
 
@@ -130,7 +131,7 @@ def test_solve3d_on_volvox_is_close_to_the_shell_theories_with_error_bars(tmp_pa
     assert back["d"] == r.d and back["stable"] and len(back["section"]["R"]) == 129
 
 
-def test_trace3d_locates_the_onset_and_the_creasing_stretch():
+def test_trace3d_locates_the_onset_and_the_creasing_stretch(tmp_path):
     """w = 0.5 on 128 x 4 elements: the discrete onset at k = 4.19 (a mesh-scale mode
     on the inner face of the anterior fold), the creasing stretch reached at k = 3.97
     at the contraction step's inner face."""
@@ -147,6 +148,10 @@ def test_trace3d_locates_the_onset_and_the_creasing_stretch():
     assert all(a > b for a, b in zip(stretches, stretches[1:]))  # compression grows with k
     assert c is not None and 3.5 < c["value"] < 4.0 and c["face"] == "inner"
     assert 1.5 < c["face_s"] < 1.55 and not c.get("at_start")  # just past s0 = sf = 1.5
+    e = tr.error  # the onset's error bar: half its bisection bracket
+    assert e.method == "bisection" and e.value == 0.5 * (o["bracket"][1] - o["bracket"][0])
+    back = casshell.load(tr.save(tmp_path / "tr.json"))
+    assert back == tr and back.onset["mode"]["s"] == o["mode"]["s"] and back.error == e
 
 
 def test_bad_input_is_refused():
@@ -230,7 +235,18 @@ def test_a_saved_result_loads_back_equal(tmp_path, monkeypatch):
     for k in ("s", "xi", "R", "Z"):
         assert np.array_equal(back.section[k], r.section[k])
     data = json.loads(path.read_text())
-    assert data["format"] == "casshell.solid3d" and data["version"] == 1
+    assert data["format"] == "casshell.solid3d" and data["version"] == 2
+    # a version 1 file (before the result base: no model, n or options; its error bars
+    # plain pairs of d and energy) loads with the same numbers
+    v1 = {k: v for k, v in data.items() if k not in ("model", "n", "options")}
+    v1.update(version=1, error={"d": r.error.d, "energy": r.error.energy},
+              error_parts={k: {"d": e.d, "energy": e.energy} for k, e in r.error_parts.items()})
+    old = tmp_path / "v1.json"
+    old.write_text(json.dumps(v1))
+    back = casshell.load(old)
+    assert back == dataclasses.replace(r, options={})
+    assert back.error.method == "halving" and back.error_parts["along"].d == r.error_parts["along"].d
+    old.unlink()
     assert not [p for p in tmp_path.iterdir() if p.name != "r.json"]  # no temporary left
     bad = tmp_path / "bad.json"
     bad.write_text(path.read_text()[:1000])  # truncated
