@@ -44,9 +44,11 @@ from ..continuation.branch import Branch
 from ..continuation.equilibrium import as_solution
 from ..discrete.boxscheme import get_discretisation
 from ..errors import InputError, SolverError
+from ..problem.arguments import DEFAULT_MODEL, modes_list
 from ..progress import Progress
 from ..results import ErrorEstimate, Solution, versions
 from ..solvers.cascade import check_n
+from .arguments import stability_input
 from .density import general_density
 from .results import BranchStability, Stability
 from .spectrum import ModeSpectrum, mode_spectrum
@@ -97,19 +99,28 @@ def _modes_of(modes, n: int) -> list[int]:
     return sorted({int(m) for m in items})
 
 
-def stability(equilibrium, modes=range(0, 4), *, index: int = -1, n: int | None = None,
-              eigenvalues: int = 8) -> Stability:
+def stability(scene, model=DEFAULT_MODEL, *, n: int | None = None, params=None, options=None,
+              modes: int = 3, index: int = -1, eigenvalues: int = 8) -> Stability:
     """The stability of an axisymmetric equilibrium against perturbations of azimuthal
-    wavenumber m for each m of ``modes`` (module docstring): the ``eigenvalues``
+    wavenumber m = 0 ... ``modes`` (module docstring): the ``eigenvalues``
     smallest eigenvalues per m in the L2 metric, their number of negative ones and the
-    rigid motions' Rayleigh quotients.  ``equilibrium``: a :class:`casshell.Solution`
-    or a :class:`casshell.Branch` (its point ``index``, with states), or any other
-    equilibrium the package returns (an equilibrium of :func:`casshell.equilibria`, a
-    saved file: :func:`casshell.continuation.equilibrium.as_solution`), contact-free, of
-    a closed shell; ``n``: intervals of the modes' mesh (default the equilibrium's);
-    ``modes`` at most :func:`max_mode` (n / 2), ``eigenvalues`` fewer than the free
-    amplitudes."""
+    rigid motions' Rayleigh quotients.
 
+    ``scene``: a scene (a name or a :class:`casshell.Scene`), whose contact-free
+    equilibrium under ``model`` (default ``"large-bending"``, as every analysis) at
+    ``params`` on ``n`` intervals (default 400) is solved first; or the equilibrium
+    itself: a :class:`casshell.Solution` or a :class:`casshell.Branch` (its point
+    ``index``, with states), or any other equilibrium the package returns (an
+    equilibrium of :func:`casshell.equilibria`, a saved file:
+    :func:`casshell.continuation.equilibrium.as_solution`), contact-free, of a closed
+    shell, whose own model is used (``model`` left at its default, or naming it) and
+    ``n`` the intervals of the modes' mesh (default the equilibrium's).  ``modes``: the
+    largest m (an int; a range or a sequence of m is converted), at most
+    :func:`max_mode` (n / 2); ``eigenvalues`` fewer than the free amplitudes;
+    ``options``: ``modes``, ``index``, ``eigenvalues`` as one mapping."""
+
+    equilibrium, modes, index, n, eigenvalues = stability_input(
+        scene, model, n, params, options, modes, index, eigenvalues)
     t0 = time.perf_counter()
     if not isinstance(equilibrium, (Solution, Branch)):  # any equilibrium of the package
         equilibrium = as_solution(equilibrium, index)
@@ -200,10 +211,12 @@ def _first_unstable(rows: list, done: list, where) -> dict | None:
     return None
 
 
-def stability_along(branch, modes=range(0, 6), *, every: int = 1,
+def stability_along(branch, modes: int = 5, *, every: int = 1,
                     progress: bool | None = None) -> BranchStability:
     """:func:`stability` at every point of a branch (every ``every``-th, and the last;
-    module docstring), and where along it a mode m >= 1 first goes unstable."""
+    module docstring), and where along it a mode m >= 1 first goes unstable; ``modes``:
+    the largest m (m = 0 ... modes; a range or a sequence of m is converted)."""
+    modes = modes_list(modes)
 
 
     t0 = time.perf_counter()
@@ -222,7 +235,7 @@ def stability_along(branch, modes=range(0, 6), *, every: int = 1,
             row = {"index": i, "value": p.value_mesh if math.isfinite(p.value_mesh) else p.value,
                    "d": p.d_mesh, "n_negative": p.n_negative}
             try:
-                st = stability(branch, ms_list, index=i, eigenvalues=2)
+                st = stability(branch, modes=ms_list, index=i, eigenvalues=2)
             except SolverError as exc:  # recorded: not examined there
                 rows.append({**row, "lowest": None, "negative": None, "why": str(exc)})
                 continue

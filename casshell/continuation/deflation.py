@@ -48,6 +48,7 @@ import numpy as np
 
 from ..errors import CasshellWarning, InputError, SolverError
 from ..linalg.inertia import negative_modes
+from ..problem.arguments import DEFAULT_MODEL, merged_options, split_keywords, with_params
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
 from ..results import (ErrorEstimate, ResultBase, _flag, _int, _num, loading, read_provenance,
@@ -300,16 +301,20 @@ def deflated_search(defl: _Deflated, starts, polish, reference: np.ndarray, *,
     return hits, tried, solves, iterations, len(queue)
 
 
-def equilibria(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
-               params=None, levels: int = 3, max_iter: int = 200, max_solves: int = 60,
+def equilibria(scene="volvox", model=DEFAULT_MODEL, *, n: int = DEFAULT_N, params=None,
+               options=None, levels: int = 3, max_iter: int = 200, max_solves: int = 60,
                **kw) -> Equilibria:
     """Every equilibrium at the given parameters that deflation reaches from the
-    undeformed shape (module docstring), contact-free, with error bars.
+    undeformed shape (module docstring), contact-free (no ``contact`` choice: deflation
+    has no contact conditions), with error bars.
 
     Parameters
     ----------
-    scene, model, n, params, **kw
-        As for :func:`casshell.solve`.
+    scene, model, n, params
+        As for :func:`casshell.solve` (default model ``"large-bending"``); scene
+        parameters as keywords still work but are deprecated.
+    options : mapping, optional
+        The option keywords below as one mapping (``{"levels": 2}``).
     levels : int
         Nested meshes n, n/2, n/4 solved and extrapolated (3, the default), or fewer.
     max_iter : int
@@ -325,8 +330,14 @@ def equilibria(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
     """
     t0 = time.perf_counter()
     sc, md = get_scene(scene), get_model(model)
+    scene_kw, _ = split_keywords("equilibria", sc, kw)
+    params = with_params("equilibria", params, scene_kw)
+    levels, max_iter, max_solves = merged_options(
+        "equilibria", options, {"levels": levels, "max_iter": max_iter,
+                                "max_solves": max_solves},
+        {"levels": 3, "max_iter": 200, "max_solves": 60}).values()
     n = check_n(n)
-    p = sc.resolve(params, **kw)
+    p = sc.resolve(params)
     sc.check_intrinsic(p)
     md.check(sc, p)
     for name, v in (("levels", levels), ("max_iter", max_iter), ("max_solves", max_solves)):

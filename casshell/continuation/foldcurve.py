@@ -32,6 +32,7 @@ import numpy as np
 
 from ..discrete.mesh import MeshSpec, check_resolution, coarsen, make_mesh
 from ..errors import CasshellWarning, InputError, SolverError
+from ..problem.arguments import DEFAULT_MODEL, merged_options
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
 from ..results import ErrorEstimate, versions
@@ -434,10 +435,10 @@ def checked_curve_input(what, scene, model, param, param2, n, levels, params, lo
     return n, sc, md, params, lo, through, hi, step
 
 
-def fold_curve(scene="volvox", model="classical", param: str = "k", param2: str = "w", *,
+def fold_curve(scene="volvox", model=DEFAULT_MODEL, param: str = "k", param2: str = "w", *,
+               n: int = DEFAULT_N, params: dict | None = None, options=None,
                through: float = 0.8, lo: float | None = None, hi: float = 0.9,
-               step: float = 0.1, n: int = DEFAULT_N, levels: int = 3,
-               params: dict | None = None, stop: float = 12.0,
+               step: float = 0.1, levels: int = 3, stop: float = 12.0,
                others: bool = True) -> FoldCurve:
     """The fold curves of the branches in ``param`` over ``param2`` (module docstring),
     computed while param2 stays in [lo, hi] (lo default 0), every ``step`` in the branch
@@ -449,7 +450,12 @@ def fold_curve(scene="volvox", model="classical", param: str = "k", param2: str 
     at ``through``).  Each side ends at param2 = lo or hi (a last fold found at that
     value), where param2 turns back (a second cusp), where the
     solves become singular (a branch point), or where it cannot be followed: ``ends``
-    says which."""
+    says which.  ``model`` defaults to ``"large-bending"`` (as every analysis);
+    ``params``: the other scene parameters; ``options``: the keywords from ``through``
+    on as one mapping.  Contact-free."""
+    through, lo, hi, step, levels, stop, others = merged_options("fold_curve", options, dict(
+        through=through, lo=lo, hi=hi, step=step, levels=levels, stop=stop, others=others),
+        dict(through=0.8, lo=None, hi=0.9, step=0.1, levels=3, stop=12.0, others=True)).values()
     t0 = time.perf_counter()
     n, sc, md, params, lo, through, hi, step = checked_curve_input(
         "fold curve", scene, model, param, param2, n, levels, params, lo, through, hi, step)
@@ -585,16 +591,20 @@ def _cusp_near(fam, seed: Probe, d0: float, v20: float, delta: float) -> Probe |
     return None
 
 
-def cusp_curve(scene="volvox", model="classical", param: str = "k", param2: str = "w",
+def cusp_curve(scene="volvox", model=DEFAULT_MODEL, param: str = "k", param2: str = "w",
                param3: str = "t", values=(0.05, 0.075, 0.1, 0.125, 0.15, 0.175, 0.2, 0.225, 0.25),
-               *, through: float = 0.8, n: int = DEFAULT_N, levels: int = 3,
-               params: dict | None = None, delta: float = 0.03) -> CuspCurve:
+               *, n: int = DEFAULT_N, params: dict | None = None, options=None,
+               through: float = 0.8, levels: int = 3, delta: float = 0.03) -> CuspCurve:
     """The cusp (the critical param2, w*) as ``param3`` (t) takes ``values``: located by
     :func:`cusp_of` at the scene's param3 (or ``params[param3]``), then continued to
     each value in turn, up and down, on each of ``levels`` nested meshes from the last
     cusp there (folds near the cusp's d predicted from the last two, their parabola
     vertex), and extrapolated.  A step that fails is halved (down to 1/16); where it
-    still fails that side ends."""
+    still fails that side ends.  ``model`` defaults to ``"large-bending"`` (as every
+    analysis); ``options``: the keywords from ``through`` on as one mapping."""
+    through, levels, delta = merged_options("cusp_curve", options, dict(
+        through=through, levels=levels, delta=delta),
+        dict(through=0.8, levels=3, delta=0.03)).values()
     t0 = time.perf_counter()
     sc, md = get_scene(scene), get_model(model)
     if param3 not in sc.names or param3 in (param, param2):

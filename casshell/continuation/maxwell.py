@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError, SolverError
+from ..problem.arguments import DEFAULT_MODEL, merged_options
 from ..results import ErrorEstimate, versions
 from ..solvers.cascade import DEFAULT_N
 from ..solvers.extrapolation import extrapolate
@@ -143,15 +144,20 @@ def _bar(e) -> float | None:
     return None if e is None or not math.isfinite(e) else float(e)
 
 
-def maxwell_curve(scene="volvox", model="classical", param: str = "k", param2: str = "w",
-                  *, through: float = 0.8, lo: float | None = None, hi: float = 0.9,
-                  step: float = 0.02, n: int = DEFAULT_N, levels: int = 3,
-                  params: dict | None = None, stop: float = 12.0,
+def maxwell_curve(scene="volvox", model=DEFAULT_MODEL, param: str = "k", param2: str = "w",
+                  *, n: int = DEFAULT_N, params: dict | None = None, options=None,
+                  through: float = 0.8, lo: float | None = None, hi: float = 0.9,
+                  step: float = 0.02, levels: int = 3, stop: float = 12.0,
                   merge: float = 0.02) -> MaxwellCurve:
     """The Maxwell curve of the branches in ``param`` over ``param2`` (module docstring):
     started at the (first) Maxwell point of the branch at ``param2 = through``, followed
     up to ``hi`` and down to ``lo`` or until its two equilibria come within ``merge`` in
-    d (near the cusp), every ``step`` in param2 at most, on ``levels`` nested meshes."""
+    d (near the cusp), every ``step`` in param2 at most, on ``levels`` nested meshes.
+    ``model`` defaults to ``"large-bending"`` (as every analysis); ``options``: the
+    keywords from ``through`` on as one mapping.  Contact-free."""
+    through, lo, hi, step, levels, stop, merge = merged_options("maxwell_curve", options, dict(
+        through=through, lo=lo, hi=hi, step=step, levels=levels, stop=stop, merge=merge),
+        dict(through=0.8, lo=None, hi=0.9, step=0.02, levels=3, stop=12.0, merge=0.02)).values()
     t0 = time.perf_counter()
     n, sc, md, params, lo, through, hi, step = checked_curve_input(
         "Maxwell curve", scene, model, param, param2, n, levels, params, lo, through, hi, step)

@@ -3,13 +3,14 @@ traces (:mod:`casshell.continuation.trace`) and the branches that record them.""
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from typing import Mapping
 
 from ..discrete.mesh import MeshSpec
 from ..errors import InputError
+from ..problem.arguments import largest_mode
 
-__all__ = ["TraceOptions", "METHODS"]
+__all__ = ["TraceOptions", "METHODS", "trace_options"]
 
 METHODS = ("arclength", "natural")
 
@@ -50,7 +51,8 @@ class TraceOptions:
         Where the nodes go.
     modes : int or None
         Also examine every point's stability against non-axisymmetric modes
-        m = 0 ... ``modes`` (:func:`casshell.stability_along`; contact-free branches of
+        m = 0 ... ``modes`` (an int, the largest m; ``range(0, M + 1)`` is converted to
+        M) (:func:`casshell.stability_along`; contact-free branches of
         closed shells): ``branch.azimuthal`` holds the result.  None (default): not.
     levels : int or None
         Nested meshes n, n/2, n/4 (3, the default of ``"arclength"``): every point and
@@ -97,9 +99,8 @@ class TraceOptions:
             raise InputError("mesh must be a casshell.MeshSpec")
         if self.levels is not None and (isinstance(self.levels, bool) or self.levels not in (1, 2, 3)):
             raise InputError(f"levels={self.levels!r} must be 1 (one mesh), 2 or 3 (nested meshes)")
-        if self.modes is not None and (isinstance(self.modes, bool) or not isinstance(self.modes, int)
-                                       or self.modes < 0):
-            raise InputError(f"modes={self.modes!r} must be a non-negative integer (the largest m)")
+        if self.modes is not None:  # (0, 1, ..., M as a range or list: converted to M)
+            object.__setattr__(self, "modes", largest_mode(self.modes))
         if self.nested_levels > 1 and self.method != "arclength":
             raise InputError("nested levels need method='arclength' (use levels=1 with 'natural')")
 
@@ -125,3 +126,22 @@ class TraceOptions:
 
 
 _OPTION_NAMES = {f.name for f in fields(TraceOptions)}
+
+
+def trace_options(options, kw: dict) -> TraceOptions:
+    """The options of a trace: ``options`` (a :class:`TraceOptions`, a mapping of its
+    fields, or None) with the TraceOptions fields of ``kw`` (taken out of it) overriding;
+    an unknown field is refused with an InputError naming it."""
+    if options is None:
+        options = TraceOptions()
+    elif isinstance(options, Mapping):
+        unknown = sorted(set(options) - _OPTION_NAMES)
+        if unknown:
+            raise InputError(f"options: unknown trace option(s) {', '.join(map(repr, unknown))} "
+                             f"(TraceOptions fields: {', '.join(sorted(_OPTION_NAMES))})")
+        options = TraceOptions.from_dict(options)
+    elif not isinstance(options, TraceOptions):
+        raise InputError(f"options must be a casshell.TraceOptions or a mapping of its "
+                         f"fields, not {type(options).__name__}")
+    given = {k: kw.pop(k) for k in list(kw) if k in _OPTION_NAMES}
+    return replace(options, **given) if given else options

@@ -29,6 +29,7 @@ from ..discrete.mesh import check_resolution, coarsen, make_mesh
 from ..discrete.nlp import ipopt_nlp
 from ..errors import CasshellWarning, InputError, SolverError
 from ..numerics import finite_or_zero
+from ..problem.arguments import DEFAULT_MODEL, split_keywords
 from ..problem.contact import contact_spec
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
@@ -41,7 +42,7 @@ from .contacttrace import trace_contact, with_coarse
 from .core import Continuer, Followed
 from .equilibrium import as_solution
 from .levels import extrapolate_branch, nested_systems
-from .options import _OPTION_NAMES, METHODS, TraceOptions
+from .options import _OPTION_NAMES, METHODS, TraceOptions, trace_options
 from .start import _given_of, _new_branch, _origin, _start_state
 from .system import ShellSystem
 
@@ -62,7 +63,7 @@ def constriction_value(scene, p: Mapping[str, float], param: str, start: float,
 
 def trace(scene=None, model=None, param: str = "k", start: float | None = None,
           stop: float = 12.0, *, n: int | None = None, params: Mapping | None = None,
-          options: TraceOptions | None = None, start_from=None, index: int = -1,
+          options: TraceOptions | Mapping | None = None, start_from=None, index: int = -1,
           stop_when: Sequence = (), contact=None, _examine=None, **kw) -> Branch:
     """Follow equilibria of ``scene`` as ``param`` goes from ``start`` to ``stop``.
 
@@ -70,7 +71,8 @@ def trace(scene=None, model=None, param: str = "k", start: float | None = None,
     ----------
     scene, model
         As for :func:`casshell.solve` (names or objects); default ``"volvox"`` and
-        ``"large-bending"``, or those of ``start_from``.
+        ``"large-bending"`` (:data:`~casshell.problem.arguments.DEFAULT_MODEL`), or
+        those of ``start_from``.
     param : str
         The continued scene parameter.
     start, stop : float
@@ -79,11 +81,13 @@ def trace(scene=None, model=None, param: str = "k", start: float | None = None,
     n : int
         Mesh intervals (default 400, or the mesh of ``start_from``).
     params : mapping, optional
-        The other scene parameters (also accepted as keywords); with ``start_from``
-        they default to its parameters.
-    options : TraceOptions, optional
+        The other scene parameters (``params={"w": 0.7}``); with ``start_from`` they
+        default to its parameters.  (As keywords, ``w=0.7``, they still work but are
+        deprecated.)
+    options : TraceOptions or mapping, optional
         How to trace; any :class:`TraceOptions` field can also be given as a keyword
-        (``step=0.02``), overriding ``options``.
+        (``step=0.02``), overriding ``options``.  Any other keyword raises
+        :class:`~casshell.errors.InputError` naming it.
     start_from : Solution, Branch, an equilibrium of casshell.equilibria, or path, optional
         Start from this equilibrium instead of the undeformed shape: a
         :class:`~casshell.results.Solution`, a :class:`Branch` (its point ``index``,
@@ -113,10 +117,7 @@ def trace(scene=None, model=None, param: str = "k", start: float | None = None,
         if it stopped before ``stop`` for any reason but the model's constriction
         limit), with its scene, model, mesh and options.
     """
-    opt_kw = {k: kw.pop(k) for k in list(kw) if k in _OPTION_NAMES}
-    options = replace(options or TraceOptions(), **opt_kw) if opt_kw else (options or TraceOptions())
-    if not isinstance(options, TraceOptions):
-        raise InputError("options must be a casshell.TraceOptions")
+    options = trace_options(options, kw)
     if options.modes is not None and _examine is None:  # an analysis of a higher layer
         raise InputError("modes: the non-axisymmetric modes of a trace are examined by "
                          "casshell.trace (this core of the continuation layer cannot)")
@@ -124,7 +125,8 @@ def trace(scene=None, model=None, param: str = "k", start: float | None = None,
         start_from, index = as_solution(start_from, index), -1  # (an equilibrium of deflation)
     origin = _origin(start_from, index, scene, model) if start_from is not None else None
     sc = get_scene(origin.scene if origin and scene is None else (scene or "volvox"))
-    md = get_model(origin.model if origin and model is None else (model or "large-bending"))
+    md = get_model(origin.model if origin and model is None else (model or DEFAULT_MODEL))
+    kw, _ = split_keywords("trace", sc, kw, _OPTION_NAMES)  # (deprecated: scene parameters)
     if n is None:
         n = origin.n if origin else DEFAULT_N
     n = check_n(n)

@@ -11,11 +11,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import SolverError
+from ..problem.arguments import DEFAULT_MODEL
 from ..results import ErrorEstimate, ResultBase, _num
 from ..results.fields import arrays, estimates, integer
+from .arguments import guess_models, solve3d_input
 from .compare import ShellComparison, ShellRow
 from .setup import (DEFAULT_NS, DEFAULT_NZ, MAX_MESH_GB, MAX_TRACE_POINTS, _check_mesh,
-                    _check_options, _scene_and_params, _shell_guess, _start, _system,
+                    _check_options, _shell_guess, _start, _system,
                     mesh_memory)
 
 __all__ = ["solve3d", "Solid3D", "trace3d", "Trace3D", "compare_shells", "error_row",
@@ -103,12 +105,18 @@ class Solid3D(ResultBase):
                 "error_parts": {k: bars(v) for k, v in data["error_parts"].items()}}
 
 
-def solve3d(scene="volvox", params: dict | None = None, *, ns: int = DEFAULT_NS,
-            nz: int = DEFAULT_NZ, faces: str = "intrinsic", pressure: str = "P1disc",
-            guess=None, error_estimate: bool = True, **kw) -> Solid3D:
+def solve3d(scene="volvox", model=DEFAULT_MODEL, *, n: int | None = None,
+            params: dict | None = None, options=None, nz: int = DEFAULT_NZ,
+            faces: str = "intrinsic", pressure: str = "P1disc", guess=None,
+            error_estimate: bool = True, **kw) -> Solid3D:
     """The axisymmetric 3D incompressible neo-Hookean equilibrium of ``scene`` at
-    ``params`` (or keywords), on ``ns`` x ``nz`` Q2 elements (along x across), with the
-    error bars of meshes halved in each direction (``error_estimate``).  ``faces``:
+    ``params``, on ``n`` x ``nz`` Q2 elements (along x across; n default DEFAULT_NS), with
+    the error bars of meshes halved in each direction (``error_estimate``).  ``model``:
+    the shell model (default ``"large-bending"``, as every analysis) whose equilibrium
+    at the same parameters is the default start (the other built-in model's where it
+    has none); the 3D body is the same whatever it is.  ``options``: ``nz``, ``faces``,
+    ``pressure``, ``error_estimate`` as one mapping.  (``ns=`` for ``n``, the parameters
+    as the second argument or as keywords: deprecated.)  ``faces``:
     ``"intrinsic"`` (zeta0 = +-h0/2, the paper's) or ``"undeformed"`` (zeta = +-t/2);
     ``pressure``: ``"P1disc"`` (Q2/P1, default) or ``"Q1"`` (Taylor-Hood).  ``guess``:
     a :class:`Solid3D` or any shell equilibrium the package returns (a Solution, a
@@ -119,12 +127,14 @@ def solve3d(scene="volvox", params: dict | None = None, *, ns: int = DEFAULT_NS,
     (each from ``guess`` if that fails).  Raises SolverError if Newton does not
     converge on a mesh."""
 
+    sc, p, md, ns, nz, faces, pressure, error_estimate = solve3d_input(
+        scene, model, n, params, options, dict(nz=nz, faces=faces, pressure=pressure,
+                                               error_estimate=error_estimate), kw)
     t0 = time.perf_counter()
     _check_mesh(ns, nz, error_estimate)
     _check_options(faces, pressure)
-    sc, p = _scene_and_params(scene, params, kw)
     if guess is None:
-        guess = _shell_guess(sc, p)
+        guess = _shell_guess(sc, p, guess_models(md))
     meshes = [(ns, nz)] + ([(ns // 2, nz), (ns, nz // 2)] if error_estimate else [])
     # solved coarse across first (from the guess), then the finest mesh from it, then
     # the mesh halved along from the finest; the inertia on the finest mesh, and on the

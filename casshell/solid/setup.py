@@ -92,10 +92,10 @@ def _system(sc, p, ns, nz, faces, pressure):
 _SYSTEMS: dict = {}
 
 
-def _shell_guess(sc, p):
-    """A shell equilibrium at p to start from: large-bending, else classical."""
+def _shell_guess(sc, p, models=("large-bending", "classical")):
+    """A shell equilibrium at p to start from: of the first of ``models`` that has one."""
     last = None
-    for model in ("large-bending", "classical"):
+    for model in models:
         try:
             sol = solve(sc, model, n=200, params=p, error_estimate=False, contact=False)
         except Exception as exc:  # (the other model may still work)

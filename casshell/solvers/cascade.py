@@ -33,6 +33,7 @@ from ..discrete.mesh import MAX_N, MeshSpec, check_resolution, coarsen, make_mes
 from ..discrete.nlp import ipopt_nlp
 from ..discrete.quantities import State, evaluate_state, light_state
 from ..errors import CasshellWarning, InputError, SolverError
+from ..problem.arguments import DEFAULT_MODEL, merged_options, split_keywords, with_params
 from ..problem.contact import contact_spec
 from ..problem.models import EnergyModel, get_model
 from ..problem.scene import Scene
@@ -46,6 +47,10 @@ from .newton import (FLOOR_FACTOR, MAX_TURN, RESIDUAL_TOL, STATIONARITY_TOL, Acc
 __all__ = ["solve", "DEFAULT_N", "MAX_N", "SOLVERS", "check_n", "run_level", "Run"]
 
 DEFAULT_N = 400
+
+#: the option keywords of :func:`solve` (``options=`` takes them as a mapping) and defaults
+_SOLVE_OPTIONS = {"mesh": MeshSpec(), "error_estimate": True, "solver": "newton", "ipopt": None,
+                  "throw": False, "contact_param": "k", "contact_start": 0.0}
 SOLVERS = ("newton", "ipopt")
 _IPOPT_DONE = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
@@ -249,10 +254,10 @@ def _join(*parts: str) -> str:
     return "; ".join(p for p in parts if p)
 
 
-def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bending",
-          n: int = DEFAULT_N, *, params: Mapping[str, float] | None = None,
-          mesh: MeshSpec = MeshSpec(), error_estimate: bool = True,
-          guess: Solution | None = None, solver: str = "newton",
+def solve(scene: str | Scene = "volvox", model: str | EnergyModel = DEFAULT_MODEL, *,
+          n: int = DEFAULT_N, params: Mapping[str, float] | None = None,
+          options: Mapping | None = None, mesh: MeshSpec = MeshSpec(),
+          error_estimate: bool = True, guess: Solution | None = None, solver: str = "newton",
           ipopt: Mapping | None = None, throw: bool = False, contact=None,
           contact_param: str = "k", contact_start: float = 0.0, _with_contact=None,
           **kw) -> Solution:
@@ -263,12 +268,17 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
     scene : str or Scene
         A built-in scene's name or a :class:`~casshell.problem.scene.Scene`.
     model : str or EnergyModel
-        ``"classical"`` (eq:edens2), ``"large-bending"`` (eq:edensk) or another model.
+        ``"large-bending"`` (eq:edensk; the default of every analysis), ``"classical"``
+        (eq:edens2) or another model.
     n : int
         Intervals of the finest mesh (even, >= 16; with the error estimate the nested
         meshes n/2 and n/4 are solved too).
     params : mapping, optional
-        Scene parameters; they can also be given as keywords (``k=8.5, w=0.5``).
+        Scene parameters (``params={"k": 8.5, "w": 0.5}``; as keywords, ``k=8.5``, they
+        still work but are deprecated).
+    options : mapping, optional
+        The option keywords below as one mapping (``{"solver": "ipopt"}``); a keyword
+        given both ways with two values is refused.
     mesh : MeshSpec
         Where the nodes go (default: concentrated at the steps, graded at the poles).
     error_estimate : bool
@@ -315,7 +325,14 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
     """
     sc = get_scene(scene)
     md = get_model(model)
-    p = sc.resolve(params, **kw)
+    scene_kw, _ = split_keywords("solve", sc, kw)
+    params = with_params("solve", params, scene_kw)
+    opts = merged_options("solve", options, dict(
+        mesh=mesh, error_estimate=error_estimate, solver=solver, ipopt=ipopt, throw=throw,
+        contact_param=contact_param, contact_start=contact_start), _SOLVE_OPTIONS)
+    mesh, error_estimate, solver, ipopt, throw, contact_param, contact_start = (
+        opts[k] for k in _SOLVE_OPTIONS)
+    p = sc.resolve(params)
     n = check_n(n)
     check_solver(solver)
     if not isinstance(mesh, MeshSpec):
@@ -330,7 +347,7 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
             raise InputError("a solve with contact is a continuation: casshell.solve runs it "
                              "(this contact-free core cannot)")
         return _with_contact(sc, md, p, n, mesh, spec, contact_param, contact_start,
-                             {**(params or {}), **kw}, throw, error_estimate)
+                             dict(params or {}), throw, error_estimate)
     nodes = make_mesh(sc, p, n, mesh)
     coarse = coarsen(nodes) if error_estimate else None
     factor = 2 if error_estimate else 1  # the checked mesh is n/2 with the estimate
@@ -362,7 +379,7 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = "large-bendi
     if contact is None and sc.closed and sol.converged \
             and (sol.self_intersects or sol.interpenetrates):
         sol = _contact_instead(sc, md, p, n, mesh, sol, contact_param, contact_start,
-                               {**(params or {}), **kw}, throw, error_estimate, _with_contact)
+                               dict(params or {}), throw, error_estimate, _with_contact)
     return sol
 
 

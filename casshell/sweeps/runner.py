@@ -18,7 +18,7 @@ import os
 import threading
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Mapping, Sequence
 
@@ -26,9 +26,10 @@ import numpy as np
 
 from .._version import __version__
 from ..continuation.branch import Branch
-from ..continuation.trace import TraceOptions
+from ..continuation.options import TraceOptions, trace_options
 from ..errors import CasshellWarning, InputError
 from ..files import check_writable
+from ..problem.arguments import DEFAULT_MODEL
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
 from ..progress import Progress
@@ -172,27 +173,44 @@ def _client(scheduler: str | None, workers: int | None):
         raise
 
 
-def sweep(scene: str = "volvox", model="classical", trace: str = "k", start: float = 0.0,
-          stop: float = 12.0, *, over: Mapping[str, Sequence[float]], step: float | None = None,
-          params: Mapping[str, float] | None = None, n: int = 400, out: str | Path | None = None,
+def sweep(scene: str = "volvox", model=DEFAULT_MODEL, param: str = "k", start: float = 0.0,
+          stop: float = 12.0, *, n: int = 400, params: Mapping[str, float] | None = None,
+          options: TraceOptions | Mapping | None = None,
+          over: Mapping[str, Sequence[float]] | None = None, step: float | None = None,
+          contact: bool = False, out: str | Path | None = None,
           store: str | Path | None = None, scheduler: str | None = None,
           workers: int | None = None, progress: bool | None = None,
-          retry_failed: bool = False, keep_states: bool = False,
-          trace_options: Mapping | None = None) -> Sweep:
-    """Trace ``trace`` from ``start`` to ``stop`` at every point of the grid ``over``
+          retry_failed: bool = False, keep_states: bool = False, **deprecated) -> Sweep:
+    """Trace ``param`` from ``start`` to ``stop`` at every point of the grid ``over``
     (parameter -> values), for ``model`` (a name, a list of names, or ``"both"``), on Dask.
 
     Parameters
     ----------
+    scene : str
+        A built-in scene's name (the tasks run in other processes).
+    model : str or sequence of str
+        ``"large-bending"`` (the default of every analysis), ``"classical"``, a list of
+        names, or ``"both"``.
+    param : str
+        The traced scene parameter (``trace=`` before: still accepted, deprecated).
+    n : int
+        Mesh intervals of each trace (three nested meshes: extrapolated values).
+    params : mapping, optional
+        The other scene parameters, fixed.
+    options : TraceOptions or mapping, optional
+        :class:`~casshell.continuation.trace.TraceOptions` fields for every trace
+        (``trace_options=`` before: still accepted, deprecated).
     over : mapping
         The swept scene parameters and their values (the grid is their product).
     step : float, optional
         Output grid of the traced parameter (default 0.25): the equilibria at each of
         start, start + step, ..., stop are the Dataset's values along it.
-    params : mapping, optional
-        The other scene parameters, fixed.
-    n : int
-        Mesh intervals of each trace (three nested meshes: extrapolated values).
+    contact : False
+        A sweep's traces are contact-free (``contact=False``, unlike
+        :func:`casshell.trace`, whose default ``None`` re-traces a closed shell with
+        contact where it passes through itself): the Dataset's equilibria, folds and
+        Maxwell points are those of the contact-free branches.  Other values are
+        refused.
     out : path, optional
         The netCDF file written at the end.
     store : path, optional
@@ -204,8 +222,6 @@ def sweep(scene: str = "volvox", model="classical", trace: str = "k", start: flo
         Run again the tasks stored as failed (default: keep their reasons).
     keep_states : bool
         Store each branch's unknowns too (large; needed to re-solve its equilibria).
-    trace_options : mapping, optional
-        :class:`~casshell.continuation.trace.TraceOptions` fields for every trace.
 
     Returns
     -------
@@ -213,15 +229,19 @@ def sweep(scene: str = "volvox", model="classical", trace: str = "k", start: flo
         The Dataset (dimensions: model, the swept parameters, the traced one,
         equilibrium, fold, maxwell), the store, and the run's summary.
     """
+    param, opts = _renamed(param, options, deprecated)
+    if contact is not False:
+        raise InputError(f"contact={contact!r}: a sweep's traces are contact-free "
+                         f"(contact=False); trace a grid point with casshell.trace for contact")
     if not isinstance(scene, str):
         raise InputError("a sweep takes a built-in scene by name (its tasks run on other "
                          "processes)")
     sc = get_scene(scene)
     models = _models(model)
-    if trace not in sc.names:
-        raise InputError(f"scene {sc.name!r} has no parameter {trace!r} to trace "
+    if param not in sc.names:
+        raise InputError(f"scene {sc.name!r} has no parameter {param!r} to trace "
                          f"({', '.join(sc.names)})")
-    if not isinstance(over, Mapping) or not over:
+    if not isinstance(over, Mapping) or not over:  # (None: not given)
         raise InputError("over must map at least one scene parameter to its values")
     try:
         over = {str(k): [float(v) for v in vs] for k, vs in over.items()}
@@ -234,12 +254,12 @@ def sweep(scene: str = "volvox", model="classical", trace: str = "k", start: flo
     for k, vs in over.items():
         if k not in sc.names:
             raise InputError(f"scene {sc.name!r} has no parameter {k!r} to sweep")
-        if k == trace or k in fixed:
+        if k == param or k in fixed:
             raise InputError(f"parameter {k!r} is both swept and traced or fixed")
         if not vs or len(set(vs)) != len(vs) or not all(map(math.isfinite, vs)):
             raise InputError(f"the values of {k!r} must be distinct finite numbers")
-    if trace in canonical.values():
-        raise InputError(f"parameter {trace!r} is traced; do not fix it")
+    if param in canonical.values():
+        raise InputError(f"parameter {param!r} is traced; do not fix it")
     if set(over) & set(canonical.values()):
         raise InputError(f"parameters {sorted(set(over) & set(canonical.values()))} are "
                          f"both swept and fixed")
@@ -248,16 +268,12 @@ def sweep(scene: str = "volvox", model="classical", trace: str = "k", start: flo
             raise InputError(f"scene {sc.name!r} has no parameter {k!r}")
     if not (math.isfinite(start) and math.isfinite(stop)) or start == stop:
         raise InputError("the traced range needs finite start != stop")
-    opts = dict(trace_options or {})
     for name in ("progress", "shapes"):
         if name in opts:
-            raise InputError(f"trace_options: {name!r} is the sweep's to set")
-    try:
-        topts = TraceOptions(**opts)
-    except TypeError as exc:
-        raise InputError(f"trace_options: {exc}") from None
+            raise InputError(f"options: {name!r} is the sweep's to set")
+    topts = trace_options(opts, {})  # (InputError naming an unknown field)
     values = output_values(start, stop, step)
-    specs = grid_tasks(sc.name, models, trace, start, stop, values, over, fixed, n, opts,
+    specs = grid_tasks(sc.name, models, param, start, stop, values, over, fixed, n, opts,
                        __version__, keep_states)
     if out is not None:  # (before the store is made beside it)
         check_writable(out)
@@ -326,6 +342,34 @@ def sweep(scene: str = "volvox", model="classical", trace: str = "k", start: flo
     if out is not None:
         write_netcdf(ds, out)
     return Sweep(ds, st, summary)
+
+
+def _renamed(param, options, deprecated: dict) -> tuple[str, dict]:
+    """(the traced parameter, the trace options as a dict of the fields given) from the
+    arguments of :func:`sweep` and its deprecated keywords ``trace`` and ``trace_options``."""
+    unknown = sorted(set(deprecated) - {"trace", "trace_options"})
+    if unknown:
+        raise InputError(f"sweep: unknown keyword(s) {', '.join(map(repr, unknown))}")
+    if "trace" in deprecated:
+        warnings.warn("sweep(trace=...) is deprecated: the traced parameter is param=",
+                      DeprecationWarning, stacklevel=3)
+        if param != "k" and param != deprecated["trace"]:
+            raise InputError(f"sweep: param={param!r} and trace={deprecated['trace']!r}")
+        param = deprecated["trace"]
+    if "trace_options" in deprecated:
+        warnings.warn("sweep(trace_options=...) is deprecated: use options=",
+                      DeprecationWarning, stacklevel=3)
+        if options is not None:
+            raise InputError("sweep: options and trace_options given; options= alone")
+        options = deprecated["trace_options"]
+    if isinstance(options, TraceOptions):  # the fields not at their defaults, as a mapping
+        default = TraceOptions()
+        return param, {f.name: getattr(options, f.name) for f in fields(TraceOptions)
+                       if getattr(options, f.name) != getattr(default, f.name)}
+    if options is not None and not isinstance(options, Mapping):
+        raise InputError(f"sweep: options must be a TraceOptions or a mapping of its "
+                         f"fields, not {type(options).__name__}")
+    return param, dict(options or {})
 
 
 def _json_ready(opts: dict) -> dict:

@@ -1,0 +1,55 @@
+"""The arguments of :func:`casshell.solve3d` in the shape of every analysis,
+``solve3d(scene, model, *, n=, params=, options=, ...)``: ``model`` the shell model
+whose equilibrium starts the 3D solve (the 3D body is incompressible neo-Hookean
+whatever it is), ``n`` the elements along the midline (``ns=`` before)."""
+from __future__ import annotations
+
+import warnings
+from typing import Mapping
+
+from ..errors import InputError
+from ..problem.arguments import DEFAULT_MODEL, merged_options, split_keywords, with_params
+from ..problem.models import get_model
+from ..problem.scene import Scene
+from ..problem.scenes import get_scene
+from .setup import DEFAULT_NS, DEFAULT_NZ, _scene_and_params
+
+__all__ = ["solve3d_input", "SOLVE3D_OPTIONS", "guess_models"]
+
+#: the option keywords of :func:`casshell.solve3d` and their defaults
+SOLVE3D_OPTIONS = {"nz": DEFAULT_NZ, "faces": "intrinsic", "pressure": "P1disc",
+                   "error_estimate": True}
+
+
+def guess_models(md) -> tuple[str, ...]:
+    """The shell models tried, in order, for the default start: ``md``, then the other
+    built-in one (where ``md`` has no equilibrium there)."""
+    return (md.name,) + tuple(m for m in ("large-bending", "classical") if m != md.name)
+
+
+def solve3d_input(scene, model, n, params, options, named: dict, kw: dict):
+    """(scene, params, model, ns, nz, faces, pressure, error_estimate) of a call of
+    :func:`casshell.solve3d`; the old second positional argument (the parameters) and
+    ``ns=`` are taken with a DeprecationWarning, scene parameters as keywords too."""
+    if isinstance(model, Mapping):  # solve3d(scene, params)
+        if params is not None:
+            raise InputError("solve3d: params given twice (second argument and params=)")
+        warnings.warn("solve3d(scene, params): the second argument is the model; pass "
+                      "params={...}", DeprecationWarning, stacklevel=3)
+        model, params = DEFAULT_MODEL, model
+    md = get_model(model)
+    if not isinstance(scene, (str, Scene)):
+        raise InputError(f"scene must be a scene name or a Scene, not {type(scene).__name__}")
+    sc = get_scene(scene) if isinstance(scene, str) else scene
+    scene_kw, old = split_keywords("solve3d", sc, kw, ("ns",), stacklevel=4)
+    if "ns" in old:
+        warnings.warn("solve3d(ns=...) is deprecated: the elements along are n=",
+                      DeprecationWarning, stacklevel=3)
+        if n is not None and n != old["ns"]:
+            raise InputError(f"solve3d: n={n!r} and ns={old['ns']!r}")
+        n = old["ns"]
+    params = with_params("solve3d", params, scene_kw)
+    o = merged_options("solve3d", options, named, SOLVE3D_OPTIONS)
+    sc, p = _scene_and_params(sc, params, {})
+    return (sc, p, md, DEFAULT_NS if n is None else n, o["nz"], o["faces"], o["pressure"],
+            o["error_estimate"])
