@@ -64,7 +64,7 @@ def interleaved(a, b, repeat: int) -> dict:
 def stability_cost(repeat: int) -> dict:
     kw = dict(n=400, k=5.0, w=0.8, contact=False)
     sol = casshell.solve("volvox", "classical", **kw)
-    out = interleaved(lambda: casshell.stability(sol, modes=range(0, 6)),
+    out = interleaved(lambda: casshell.stability(sol, modes=5),
                       lambda: casshell.solve("volvox", "classical", **kw), repeat)
     out.update(case={"model": "classical", **kw, "modes": [0, 5]}, d=sol.d)
     return out
@@ -85,8 +85,8 @@ def contact_cost(w: float, repeat: int) -> dict:
 
 
 def solid_cost(repeat: int) -> dict:
-    out = interleaved(lambda: casshell.solve3d("volvox", k=2.0, w=0.2),
-                      lambda: casshell.solve("volvox", "classical", k=2.0, w=0.2,
+    out = interleaved(lambda: casshell.solve3d("volvox", params={"k": 2.0, "w": 0.2}),
+                      lambda: casshell.solve("volvox", "classical", params={"k": 2.0, "w": 0.2},
                                              contact=False), repeat)
     out.update(case={"k": 2.0, "w": 0.2, "ns": 256, "nz": 8})
     return out

@@ -31,7 +31,7 @@ RESULTS = Path(__file__).resolve().parent / "results"
 
 def branch_study(model: str, w: float, n: int, modes: int, k_stop: float) -> dict:
     t0 = time.perf_counter()
-    br = casshell.trace("volvox", model, "k", 0.0, k_stop, n=n, w=w, levels=1,
+    br = casshell.trace("volvox", model, "k", 0.0, k_stop, n=n, params={"w": w}, levels=1,
                         contact=False, progress=False)
     res = casshell.stability_along(br, range(0, modes + 1), progress=False)
     first = res.first

@@ -62,8 +62,10 @@ def main(argv=None) -> int:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", casshell.CasshellWarning)
             try:
-                a = casshell.solve("volvox", model, n=args.n, k=k, w=w, contact=False)
-                b = casshell.solve("volvox", model, n=4 * args.n, k=k, w=w, contact=False)
+                a = casshell.solve("volvox", model, n=args.n,
+                                   params={"k": k, "w": w}, contact=False)
+                b = casshell.solve("volvox", model, n=4 * args.n,
+                                   params={"k": k, "w": w}, contact=False)
             except casshell.InputError:  # (past the constriction limit: draw again)
                 continue
         if not (a.converged and b.converged) or a.error.method != "romberg-3" \

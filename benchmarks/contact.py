@@ -67,10 +67,11 @@ def traces(n: int, cases=CASES) -> dict:
     out = {}
     for model, w in cases:
         t = time.perf_counter()
-        br = casshell.trace("volvox", model, "k", 0.0, 12.0, w=w, n=n, levels=1, contact=True,
+        br = casshell.trace("volvox", model, "k", 0.0, 12.0,
+                            params={"w": w}, n=n, levels=1, contact=True,
                             progress=False)
         sec = time.perf_counter() - t
-        free = casshell.trace("volvox", model, "k", 0.0, 12.0, w=w, n=n, levels=1,
+        free = casshell.trace("volvox", model, "k", 0.0, 12.0, params={"w": w}, n=n, levels=1,
                               progress=False, contact=False)
         ev = br.contact["events"]
         out[f"{model} w={w:g}"] = {

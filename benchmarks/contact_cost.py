@@ -60,7 +60,7 @@ def worker(models, widths, repeat) -> dict:
     import casshell
 
     warnings.simplefilter("ignore")
-    casshell.trace("volvox", "classical", "k", 0, 1, w=0.8, n=100, contact=False,
+    casshell.trace("volvox", "classical", "k", 0, 1, params={"w": 0.8}, n=100, contact=False,
                    progress=False)  # compiled kernels loaded before any timing
     res = {"casshell": os.path.dirname(casshell.__file__), "rounds": []}
     for r in range(repeat):
@@ -69,7 +69,8 @@ def worker(models, widths, repeat) -> dict:
             for w in widths:
                 for mode, contact in MODES.items():
                     t, c = time.perf_counter(), time.process_time()
-                    br = casshell.trace("volvox", model, "k", 0, 8, w=w, contact=contact,
+                    br = casshell.trace("volvox", model, "k", 0, 8,
+                                        params={"w": w}, contact=contact,
                                         progress=False)
                     s = _summary(br)
                     s["wall"] = time.perf_counter() - t

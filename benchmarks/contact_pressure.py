@@ -31,7 +31,8 @@ def profile(n, w, k):
 
     warnings.simplefilter("ignore")
     t = time.perf_counter()
-    br = casshell.trace("volvox", "classical", "k", 0, k, w=w, n=n, levels=1, contact=True,
+    br = casshell.trace("volvox", "classical", "k", 0, k,
+                        params={"w": w}, n=n, levels=1, contact=True,
                         progress=False)
     sol = contact_solution(br, -1)
     p = np.asarray(sol.contact["pressure"], dtype=float)

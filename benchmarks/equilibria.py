@@ -29,9 +29,10 @@ CASES = (("classical", 0.8, 5.0), ("classical", 0.9, 3.0),
 
 
 def case(model: str, w: float, k: float, n: int, el: bool) -> dict:
-    found = casshell.equilibria("volvox", model, n, w=w, k=k)
+    found = casshell.equilibria("volvox", model, n=n, params={"w": w, "k": k})
     t = time.perf_counter()
-    br = casshell.trace("volvox", model, "k", 0.0, 12.0, n=n, w=w, contact=False, progress=False)
+    br = casshell.trace("volvox", model, "k", 0.0, 12.0, n=n,
+                        params={"w": w}, contact=False, progress=False)
     traced = sorted(casshell.equilibria_at(br, k), key=lambda e: e.d)
     trace_seconds = time.perf_counter() - t
     refs = []

@@ -47,7 +47,7 @@ def main(argv=None):
             if levels == 1:
                 agree = []
                 for w in (0.7, 0.8, 0.9):
-                    br = casshell.trace("volvox", model, "k", 0.0, 12.0, w=w, levels=1,
+                    br = casshell.trace("volvox", model, "k", 0.0, 12.0, params={"w": w}, levels=1,
                                         progress=False, contact=False)
                     on_curve = fc.folds_at(w)  # every fold of the trace is on a curve
                     for f in br.folds:
@@ -70,7 +70,7 @@ def main(argv=None):
         agree = []
         for w in (0.7, 0.8, 0.9):
             p = min(mc.points, key=lambda q: abs(q.value2 - w))
-            br = casshell.trace("volvox", model, "k", 0.0, 12.0, w=p.value2, levels=1,
+            br = casshell.trace("volvox", model, "k", 0.0, 12.0, params={"w": p.value2}, levels=1,
                                 progress=False, contact=False)
             m = casshell.maxwell_points(br)[0]
             agree.append({"w": p.value2, "k_curve_mesh": p.value_mesh, "k_trace": m.value,

@@ -548,7 +548,7 @@ def loader_files(folder: Path) -> dict[str, dict]:
     --out`` writes it (with states and the extra keys of the command line)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", _WARNING)
-        sol = casshell.solve("sphere", "classical", n=32, k0=1.5, contact=False)
+        sol = casshell.solve("sphere", "classical", n=32, params={"k0": 1.5}, contact=False)
         br = casshell.trace("sphere", "classical", "k0", 1.0, 1.3, n=32, progress=False,
                             max_step=0.2, contact=False)
     sol.save(folder / "solution.json")
@@ -660,7 +660,7 @@ def environment_case(faults, draw, work: Path, references: dict, index: int,
         k, w = ENV_REFERENCE
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", _WARNING)
-        ref = casshell.solve("volvox", model, n=n, k=k, w=w, contact=False)
+        ref = casshell.solve("volvox", model, n=n, params={"k": k, "w": w}, contact=False)
     cache = work / f"cache{index}"
     extra, prelude, damaged = {}, "", []
     if kind in faults.DAMAGE or kind == "missing checksum":

@@ -59,7 +59,7 @@ def worker(n: int, model: str, k: float, w: float, mode: str):
             get_discretisation(sc, md, m)
         out["build_seconds"] = time.perf_counter() - t0
         out["build_mib"] = _maxrss_mib()
-        sol = casshell.solve("volvox", model, n=n, k=k, w=w, contact=False)
+        sol = casshell.solve("volvox", model, n=n, params={"k": k, "w": w}, contact=False)
         out.update(converged=sol.converged, solve_seconds=sol.solve_seconds, d=sol.d)
     else:
         nlp = IpoptNLP(Discretisation(sc, md, n), expand=(mode == "sx"))

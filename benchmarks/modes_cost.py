@@ -64,7 +64,7 @@ def branch_change(rev: str, w: float, n: int, every: int, modes) -> dict:
     intervals), every ``every``-th point, by revision ``rev`` and by this code: the
     largest change of any mode's smallest eigenvalue (absolute and relative) and of
     n_negative, and the first instability of each."""
-    br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=n, w=w, levels=1,
+    br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=n, params={"w": w}, levels=1,
                         contact=False, progress=False)
     t_old, old = timed(lambda: old_module(rev).stability_along(br, modes, every=every,
                                                                progress=False))[::2]
@@ -114,14 +114,15 @@ def main(argv=None) -> int:
         return casshell.solve("volvox", args.model, n=args.n, **point)
 
     sol = solve()
-    st = casshell.stability(sol, modes)  # (warm: the compiled node functions loaded)
+    st = casshell.stability(sol, modes=modes)  # (warm: the compiled node functions loaded)
     old = old_stability(args.old) if args.old else None
     if old is not None:
         st_old = old(sol, modes)
     rows = []
     for rep in range(args.repeat):
         row = {}
-        for name, f in (("solve", solve), ("stability", lambda: casshell.stability(sol, modes))):
+        for name, f in (("solve", solve),
+                        ("stability", lambda: casshell.stability(sol, modes=modes))):
             row[name], row[name + "_cpu"], _ = timed(f)
         if old is not None and rep < args.old_repeat:
             row["stability_old"], row["stability_old_cpu"], _ = timed(lambda: old(sol, modes))

@@ -71,8 +71,10 @@ def sphere_convergence(along=(16, 32, 64, 128), across=(1, 2, 4, 8)):
 
 
 def volvox_convergence(along=(64, 128, 256, 512), across=(2, 4, 8, 16)):
-    rows_a = [solve3d("volvox", k=2.0, w=0.2, ns=ns, nz=8, error_estimate=False) for ns in along]
-    rows_b = [solve3d("volvox", k=2.0, w=0.2, ns=256, nz=nz, error_estimate=False) for nz in across]
+    rows_a = [solve3d("volvox", params={"k": 2.0, "w": 0.2}, n=ns, nz=8, error_estimate=False)
+              for ns in along]
+    rows_b = [solve3d("volvox", params={"k": 2.0, "w": 0.2}, n=256, nz=nz, error_estimate=False)
+              for nz in across]
 
     def table(rows):
         best = rows[-1]
@@ -91,10 +93,10 @@ def volvox_convergence(along=(64, 128, 256, 512), across=(2, 4, 8, 16)):
 
 
 def comparison(k, w, t=0.15, faces=True, **extra):
-    r = solve3d("volvox", k=k, w=w, t=t, **extra)
+    r = solve3d("volvox", params={"k": k, "w": w, "t": t}, **extra)
     out = {"k": k, "w": w, **error_row(r)}
     if faces:
-        u = solve3d("volvox", k=k, w=w, t=t, faces="undeformed")
+        u = solve3d("volvox", params={"k": k, "w": w, "t": t}, faces="undeformed")
         out["undeformed_faces"] = {"d": u.d, "d_error": u.error["d"], "energy": u.energy,
                                    "d_change": u.d - r.d}
     return out
@@ -164,7 +166,7 @@ def main(argv=None) -> int:
     for w in (() if args.quick else (0.7, 0.9)):
         out["along_k"].append(along_k(w, ((256, 8),), 1.0, 6.5, 0.25))
     t1 = time.perf_counter()
-    r = solve3d("volvox", k=2.0, w=0.2)
+    r = solve3d("volvox", params={"k": 2.0, "w": 0.2})
     out["one_point_seconds"] = time.perf_counter() - t1
     out["total_seconds"] = time.perf_counter() - t0
     print(f"one point at {r.ns} x {r.nz} with error bars: {out['one_point_seconds']:.1f} s", flush=True)

@@ -31,13 +31,13 @@ def measure(reps: int) -> dict:
     from casshell.solid import solve3d
 
     t = time.perf_counter()
-    first = solve3d("volvox", ns=256, nz=8, **POINT)
+    first = solve3d("volvox", n=256, nz=8, **POINT)
     first_seconds = time.perf_counter() - t
     casshell.solve("volvox", "large-bending", **POINT)
     solid, shell = [], []
     for _ in range(reps):
         t = time.perf_counter()
-        r = solve3d("volvox", ns=256, nz=8, **POINT)
+        r = solve3d("volvox", n=256, nz=8, **POINT)
         solid.append(time.perf_counter() - t)
         t = time.perf_counter()
         s = casshell.solve("volvox", "large-bending", **POINT)

@@ -54,7 +54,8 @@ def main(argv=None):
         holder = {}
 
         def run():
-            holder["br"] = trace("volvox", model, "k", 0.0, 8.0, n=400, w=0.5, progress=False, contact=False)
+            holder["br"] = trace("volvox", model, "k", 0.0, 8.0, n=400,
+                                 params={"w": 0.5}, progress=False, contact=False)
 
         t = median_time(run, 3)
         npts = len(holder["br"].points)

@@ -56,13 +56,15 @@ def per_point(configs=PER_POINT, n=400, repeats=REPEATS):
     changes for tens of seconds at a time: a round slowed by a neighbour measures the
     neighbour), all of them are kept."""
     for m, w, stop, lv in configs:
-        casshell.trace("volvox", m, "k", 0.0, stop, n=n, w=w, levels=lv, progress=False, contact=False)
+        casshell.trace("volvox", m, "k", 0.0, stop, n=n,
+                       params={"w": w}, levels=lv, progress=False, contact=False)
     runs = {c: [] for c in configs}
     for _ in range(repeats):
         for c in configs:
             m, w, stop, lv = c
             t = time.perf_counter()
-            br = casshell.trace("volvox", m, "k", 0.0, stop, n=n, w=w, levels=lv, progress=False, contact=False)
+            br = casshell.trace("volvox", m, "k", 0.0, stop, n=n,
+                                params={"w": w}, levels=lv, progress=False, contact=False)
             total = time.perf_counter() - t
             sec = [p.seconds for p in br.points]
             runs[c].append((1e3 * statistics.median(sec[1:]), total, br, 1e3 * sec[0]))
@@ -87,7 +89,8 @@ def fig5g(n=400, rounds=2):
         out = []
         for model in MODELS:
             for w in WIDTHS:
-                br = casshell.trace("volvox", model, "k", 0.0, 12.0, n=n, w=w, progress=False, contact=False)
+                br = casshell.trace("volvox", model, "k", 0.0, 12.0, n=n,
+                                    params={"w": w}, progress=False, contact=False)
                 out.append({"model": model, "w": w, "points": len(br.points),
                             "folds": len(br.folds), "complete": br.complete,
                             "stopped": br.stopped,
@@ -151,11 +154,13 @@ def against_bvp(quick, tol=1e-4):
     bench = str(Path(__file__).resolve().parent)
     bare = min(_bare_process() for _ in range(5))
     for model in MODELS:
-        casshell.trace("volvox", model, "k", 0.0, 8.0, n=400, w=0.5, progress=False, contact=False)
+        casshell.trace("volvox", model, "k", 0.0, 8.0, n=400,
+                       params={"w": 0.5}, progress=False, contact=False)
         cas, bvp_t = [], []
         for rep in range(5):
             t = time.perf_counter()
-            br = casshell.trace("volvox", model, "k", 0.0, 8.0, n=400, w=0.5, progress=False, contact=False)
+            br = casshell.trace("volvox", model, "k", 0.0, 8.0, n=400,
+                                params={"w": 0.5}, progress=False, contact=False)
             cas.append(time.perf_counter() - t)
             if rep < (1 if quick else 2):
                 bvp, _ = trace_bvp(model, ks, 0.5, tol)
@@ -195,7 +200,8 @@ def accuracy(quick):
 
     out = {"w0.5": []}
     for model in MODELS:
-        br = casshell.trace("volvox", model, "k", 0.0, 8.0, n=400, w=0.5, progress=False, contact=False)
+        br = casshell.trace("volvox", model, "k", 0.0, 8.0, n=400,
+                            params={"w": 0.5}, progress=False, contact=False)
         for k in ((8.0,) if quick else (2.0, 4.0, 6.0, 8.0)):
             (eq,) = casshell.equilibria_at(br, k)
             ref = continue_el("volvox", model, {"k": k, "w": 0.5}, tol=1e-10)
@@ -205,7 +211,8 @@ def accuracy(quick):
     from casshell.verify import el_equilibria_at, el_fold
 
     P = {"t": 0.15, "w": 0.8}
-    br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=400, w=0.8, progress=False, contact=False)
+    br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=400,
+                        params={"w": 0.8}, progress=False, contact=False)
     eqs = sorted(casshell.equilibria_at(br, 5.0), key=lambda e: e.d)
     refs = el_equilibria_at("volvox", "classical", P, 5.0, [e.d for e in eqs], k0=3.0, tol=1e-8,
                             error=False)
@@ -216,7 +223,8 @@ def accuracy(quick):
     brackets = {"classical": ((0.70, 0.82), (1.45, 1.56)),
                 "large-bending": ((0.85, 0.97), (1.38, 1.49))}
     for model in MODELS:
-        br = casshell.trace("volvox", model, "k", 0.0, 12.0, n=400, w=0.8, progress=False, contact=False)
+        br = casshell.trace("volvox", model, "k", 0.0, 12.0, n=400,
+                            params={"w": 0.8}, progress=False, contact=False)
         for f, bracket in zip(br.folds, brackets[model]):
             ref = el_fold("volvox", model, P, bracket, k0=3.0, tol=1e-8, error=False)
             out["w0.8_folds"].append({

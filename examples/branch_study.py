@@ -28,7 +28,7 @@ def study(n: int, widths=WIDTHS, models=MODELS, progress=True):
         out[model] = {}
         for w in widths:
             t0 = time.perf_counter()
-            br = trace("volvox", model, "k", 0.0, 12.0, n=n, w=w, progress=progress,
+            br = trace("volvox", model, "k", 0.0, 12.0, n=n, params={"w": w}, progress=progress,
                        contact=False)  # the paper's contact-free branches
             mx = analysis.maxwell_points(br) if br.folds else []
             checks = analysis.lowest_d_has_lowest_energy(br)

@@ -21,7 +21,7 @@ def main(argv=None):
     ap.add_argument("--out", default="compare_models.png")
     args = ap.parse_args(argv)
     n = 200 if args.quick else args.n
-    sols = [casshell.solve("volvox", m, n=n, kb=args.kb, w=args.w)
+    sols = [casshell.solve("volvox", m, n=n, params={"kb": args.kb, "w": args.w})
             for m in ("large-bending", "classical")]
     print(f"{'':14s} {'E':>14s} {'stretch':>12s} {'couple':>12s} {'bend':>12s} {'d':>10s}")
     for s in sols:

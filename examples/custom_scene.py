@@ -31,5 +31,5 @@ cap = casshell.Scene(
 
 if __name__ == "__main__":
     for model in ("classical", "large-bending"):
-        sol = casshell.solve(cap, model, n=400, kb=-3.0)
+        sol = casshell.solve(cap, model, n=400, params={"kb": -3.0})
         print(sol)

@@ -24,7 +24,8 @@ def main(argv=None):
     n = 100 if args.quick else args.n
     # contact-free, as in the paper (the default, contact=None, would trace the branch again
     # with contact where its shapes pass through themselves)
-    br = trace("volvox", args.model, "k", 0.0, 12.0, n=n, w=args.w, progress=not args.quick,
+    br = trace("volvox", args.model, "k", 0.0, 12.0, n=n,
+               params={"w": args.w}, progress=not args.quick,
                contact=False)
     print(f"{args.model}, w = {args.w}: {len(br.points)} points, folds at k = "
           + ", ".join(f"{f.value:.5f}" for f in br.folds))

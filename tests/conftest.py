@@ -22,7 +22,8 @@ def s_curve():
     n/4 = 50 does not resolve the steps, so two levels), k = 0 .. 12: two folds."""
     from casshell import trace
 
-    return trace("volvox", "classical", "k", 0.0, 12.0, n=200, w=0.7, progress=False, contact=False)
+    return trace("volvox", "classical", "k", 0.0, 12.0, n=200,
+                 params={"w": 0.7}, progress=False, contact=False)
 
 
 @pytest.fixture(scope="session")
@@ -30,4 +31,5 @@ def s_curve_plain():
     """The same branch on one mesh (levels=1): the mesh values alone."""
     from casshell import trace
 
-    return trace("volvox", "classical", "k", 0.0, 12.0, n=200, w=0.7, progress=False, levels=1, contact=False)
+    return trace("volvox", "classical", "k", 0.0, 12.0, n=200,
+                 params={"w": 0.7}, progress=False, levels=1, contact=False)

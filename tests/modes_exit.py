@@ -8,5 +8,5 @@ import casshell
 
 br = casshell.trace("volvox", "classical", "k", 0.0, 4.0, n=100, params={"w": 0.8},
                     levels=1, contact=False, progress=True)
-res = casshell.stability_along(br, range(0, 3), progress=True)
+res = casshell.stability_along(br, 2, progress=True)
 print(json.dumps({"points": len(res.points), "unexamined": res.unexamined}))

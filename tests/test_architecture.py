@@ -27,8 +27,8 @@ from custom_scene import cap  # noqa: E402
 def test_poisson_model_at_one_half_is_the_classical_model():
     """nu = 1/2 is eq:edens2: the same solve to rounding (same strains, same energy)."""
     half = PoissonClassical(0.5)
-    a = casshell.solve("volvox", half, n=200, k=4.0, w=0.3, contact=False)
-    b = casshell.solve("volvox", "classical", n=200, k=4.0, w=0.3, contact=False)
+    a = casshell.solve("volvox", half, n=200, params={"k": 4.0, "w": 0.3}, contact=False)
+    b = casshell.solve("volvox", "classical", n=200, params={"k": 4.0, "w": 0.3}, contact=False)
     assert a.converged and b.converged
     assert a.energy == pytest.approx(b.energy, rel=1e-11)
     assert a.d == pytest.approx(b.d, rel=1e-11)
@@ -40,7 +40,7 @@ def test_poisson_model_sphere_exact(f, k0):
     (1 - f k0)/f^3 is an equilibrium of any isotropic model without coupling, with
     E = 4 pi e2d = 4 pi t^3 Y K^2 / (12 (1 - nu))."""
     t, nu = 0.15, POISSON.nu
-    sol = casshell.solve("sphere", POISSON, n=400, t=t, f=f, k0=k0, contact=False)
+    sol = casshell.solve("sphere", POISSON, n=400, params={"t": t, "f": f, "k0": k0}, contact=False)
     assert sol.converged and sol.error.method == "romberg-3"
     K = (1 - f * k0) / f**3
     exact = 4 * math.pi * t**3 * POISSON.Y * K**2 / (12 * (1 - nu))
@@ -55,7 +55,8 @@ def test_poisson_model_solves_traces_and_analyses():
     """Registered by name: the API, the trace, the analysis and the CLI all take it; the
     branch's points are equilibria (a direct solve at a traced value agrees)."""
     assert casshell.get_model("classical-nu0.3") is POISSON
-    br = casshell.trace("volvox", "classical-nu0.3", "k", 0.0, 12.0, n=200, w=0.8, levels=1, contact=False)
+    br = casshell.trace("volvox", "classical-nu0.3", "k", 0.0, 12.0, n=200,
+                        params={"w": 0.8}, levels=1, contact=False)
     assert br.folds, "the nu = 0.3 S-curve has folds at w = 0.8"
     lo, hi = sorted(f.value for f in br.folds[:2])
     mid = 0.5 * (lo + hi)
@@ -68,10 +69,12 @@ def test_poisson_model_solves_traces_and_analyses():
     assert len(stable) == 2 and abs(stable[1] - stable[0]) < 1e-9 * stable[0]
     # a traced point against a direct solve (mesh values of one mesh)
     p = br.points[5]
-    sol = casshell.solve("volvox", POISSON, n=200, k=p.value, w=0.8, error_estimate=False, contact=False)
+    sol = casshell.solve("volvox", POISSON, n=200,
+                         params={"k": p.value, "w": 0.8}, error_estimate=False, contact=False)
     assert sol.d_mesh == pytest.approx(p.d_mesh, rel=1e-9)
     # the model differs from nu = 1/2: not a relabelled classical model
-    cl = casshell.solve("volvox", "classical", n=200, k=p.value, w=0.8, error_estimate=False, contact=False)
+    cl = casshell.solve("volvox", "classical", n=200,
+                        params={"k": p.value, "w": 0.8}, error_estimate=False, contact=False)
     assert abs(cl.d_mesh - sol.d_mesh) > 1e-4
 
 
@@ -89,8 +92,9 @@ def test_poisson_model_on_the_command_line(capsys):
 def cap_branches():
     """The cap of examples/custom_scene.py at t = 0.05: an S-curve in kb, traced on the
     default mesh and on another one (uniform, n = 240)."""
-    default = casshell.trace(cap, "classical", "kb", 0.0, -40.0, n=200, t=0.05, contact=False)
-    other = casshell.trace(cap, "classical", "kb", 0.0, -40.0, n=240, t=0.05,
+    default = casshell.trace(cap, "classical", "kb", 0.0, -40.0, n=200,
+                             params={"t": 0.05}, contact=False)
+    other = casshell.trace(cap, "classical", "kb", 0.0, -40.0, n=240, params={"t": 0.05},
                            mesh=casshell.MeshSpec(feature_fraction=0.3, pole_grading=2), contact=False)
     return default, other
 
@@ -144,7 +148,7 @@ def test_custom_scene_plots(cap_branches, tmp_path):
     mx = casshell.maxwell_points(br)
     p1 = viz.save(viz.bifurcation_diagram([br, other], maxwell=mx), tmp_path / "cap.png")
     p2 = viz.save(viz.energy_diagram([br], maxwell=mx, relative_to="lowest"), tmp_path / "e.png")
-    sol = casshell.solve(cap, "classical", n=200, t=0.05, kb=-10.0, contact=False)
+    sol = casshell.solve(cap, "classical", n=200, params={"t": 0.05, "kb": -10.0}, contact=False)
     p3 = viz.save(viz.shape_figure([sol]), tmp_path / "shape.png")
     p4 = viz.save(viz.profile_figure([sol], "Ks"), tmp_path / "ks.png")
     for p in (p1, p2, p3, p4):
@@ -173,7 +177,8 @@ def test_layout_round_trip_and_cells():
 
 
 def test_d_gradient_against_finite_differences():
-    sol = casshell.solve("volvox", "classical", n=100, k=3.0, error_estimate=False, contact=False)
+    sol = casshell.solve("volvox", "classical", n=100,
+                         params={"k": 3.0}, error_estimate=False, contact=False)
     lay = Layout(100)
     x = lay.join(sol.rt, sol.psit, sol.fs)
     z_end = float(sol.zt[-1])
@@ -227,22 +232,22 @@ def test_poisson_model_gets_fold_curves_deflation_and_stability():
     model's."""
     fc = casshell.fold_curve("volvox", POISSON, "k", "w", n=200, levels=1, lo=0.55, hi=0.9)
     assert fc.cusp is not None and 0.4 < fc.cusp.value2 < 0.8
-    br = casshell.trace("volvox", POISSON, "k", 0.0, 12.0, n=200, w=0.8, levels=1,
+    br = casshell.trace("volvox", POISSON, "k", 0.0, 12.0, n=200, params={"w": 0.8}, levels=1,
                         contact=False)
     lo, hi = sorted(f.value for f in br.folds[:2])
     mid = 0.5 * (lo + hi)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", casshell.CasshellWarning)
-        eq = casshell.equilibria("volvox", POISSON, 200, k=mid, w=0.8, levels=1)
+        eq = casshell.equilibria("volvox", POISSON, n=200, params={"k": mid, "w": 0.8}, levels=1)
     traced = sorted(e.d_mesh for e in casshell.equilibria_at(br, mid))
     assert len(eq) == 3
     assert max(abs(a - b) for a, b in zip(sorted(e.d_mesh for e in eq), traced)) < 1e-6
     for e in eq:
-        st = casshell.stability(e, modes=range(0, 3))
+        st = casshell.stability(e, modes=2)
         assert st.modes[0].n_negative == e.n_negative == st.n_negative_axisymmetric
     half = casshell.register(PoissonClassical(0.5))
-    a = casshell.solve("volvox", half, n=200, k=3.0, w=0.5, contact=False)
-    b = casshell.solve("volvox", "classical", n=200, k=3.0, w=0.5, contact=False)
-    sa, sb = (casshell.stability(x, modes=range(0, 3)) for x in (a, b))
+    a = casshell.solve("volvox", half, n=200, params={"k": 3.0, "w": 0.5}, contact=False)
+    b = casshell.solve("volvox", "classical", n=200, params={"k": 3.0, "w": 0.5}, contact=False)
+    sa, sb = (casshell.stability(x, modes=2) for x in (a, b))
     for ma, mb in zip(sa.modes, sb.modes):
         np.testing.assert_allclose(ma.eigenvalues, mb.eigenvalues, rtol=1e-8)

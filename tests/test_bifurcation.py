@@ -116,7 +116,8 @@ def symmetric():
     midline crosses itself, so contact would change the physics)."""
     # (steps of at most 0.005 of the span, 0.025 in k: the unstable window is 0.08 wide,
     # and bifurcations in one step would cancel)
-    return casshell.trace("two-cap", "classical", "k", 0.0, 5.0, n=240, w=1.0, contact=False,
+    return casshell.trace("two-cap", "classical", "k", 0.0, 5.0, n=240,
+                          params={"w": 1.0}, contact=False,
                           progress=False, max_step=0.005)
 
 
@@ -164,7 +165,7 @@ def test_switching_at_the_first_pitchfork_follows_the_asymmetric_branch_to_the_s
     assert np.max(np.abs(u.rt - u.rt[::-1])) > 1e-3  # asymmetric
     assert np.max(np.abs(u.rt - v.rt[::-1])) < 1e-6  # and the other side its mirror image
     k = 0.5 * (a.value_mesh + b.value_mesh)
-    found = casshell.equilibria("two-cap", "classical", n=240, levels=1, k=k, w=1.0)
+    found = casshell.equilibria("two-cap", "classical", n=240, levels=1, params={"k": k, "w": 1.0})
     clear = [e for e in found.equilibria if e.n_negative <= 1]  # (and crossing ones of
     assert sorted(e.n_negative for e in clear) == [0, 0, 1]     # index 2 and 3)
     assert {e.start.split(" moved")[-1] for e in clear if e.n_negative == 0} == {
@@ -180,7 +181,8 @@ def test_switching_at_the_first_pitchfork_follows_the_asymmetric_branch_to_the_s
 def test_switch_branch_refuses_what_it_cannot_do(symmetric):
     with pytest.raises(InputError, match="no bifurcations"):
         casshell.switch_branch(casshell.trace("two-cap", "classical", "k", 0.0, 2.0, n=120,
-                                              w=1.0, levels=1, contact=False, progress=False))
+                                              params={"w": 1.0}, levels=1, contact=False,
+                                              progress=False))
     with pytest.raises(InputError, match="which"):
         casshell.switch_branch(symmetric, 5)
     with pytest.raises(InputError, match="side"):

@@ -12,13 +12,14 @@ from casshell.continuation.equilibrium import as_solution
 def found():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", casshell.CasshellWarning)  # (contact-free crossings)
-        return casshell.equilibria("volvox", "classical", 200, k=5.0, w=0.8, levels=1)
+        return casshell.equilibria("volvox", "classical", n=200,
+                                   params={"k": 5.0, "w": 0.8}, levels=1)
 
 
 def test_stability_of_each_equilibrium_that_equilibria_returns(found):
     assert len(found) == 3
     for e in found:
-        st = casshell.stability(e, modes=range(0, 3))
+        st = casshell.stability(e, modes=2)
         assert st.n_negative_axisymmetric == e.n_negative
         assert st.modes[0].n_negative == e.n_negative  # mode 0: the axisymmetric inertia
 
@@ -44,10 +45,10 @@ def test_a_trace_starts_from_a_found_equilibrium(found):
 
 
 def test_a_3d_solve_starts_from_a_found_equilibrium():
-    eq = casshell.equilibria("volvox", "classical", 200, k=2.0, w=0.2, levels=1)
-    a = casshell.solve3d("volvox", k=2.0, w=0.2, ns=32, nz=2, guess=eq.equilibria[0],
+    eq = casshell.equilibria("volvox", "classical", n=200, params={"k": 2.0, "w": 0.2}, levels=1)
+    a = casshell.solve3d("volvox", params={"k": 2.0, "w": 0.2}, n=32, nz=2, guess=eq.equilibria[0],
                          error_estimate=False)
-    b = casshell.solve3d("volvox", k=2.0, w=0.2, ns=32, nz=2, error_estimate=False)
+    b = casshell.solve3d("volvox", params={"k": 2.0, "w": 0.2}, n=32, nz=2, error_estimate=False)
     assert abs(a.d - b.d) < 1e-9
 
 

@@ -94,7 +94,7 @@ def test_sphere_in_a_rigid_wall_has_the_closed_form_pressure():
 
 @pytest.fixture(scope="module")
 def contact_branch():
-    return casshell.trace("volvox", "classical", "k", 0.0, 12.0, w=0.8, n=100, levels=1,
+    return casshell.trace("volvox", "classical", "k", 0.0, 12.0, params={"w": 0.8}, n=100, levels=1,
                           contact=True, progress=False)
 
 
@@ -105,7 +105,7 @@ def test_trace_with_contact_never_passes_through_itself(contact_branch):
     the branch in contact is stable."""
     br = contact_branch
     assert br.complete and br.points[-1].value == pytest.approx(12.0)
-    free = casshell.trace("volvox", "classical", "k", 0.0, 12.0, w=0.8, n=100, levels=1,
+    free = casshell.trace("volvox", "classical", "k", 0.0, 12.0, params={"w": 0.8}, n=100, levels=1,
                           progress=False, contact=False)
     assert any(p.self_intersects for p in free.points)
     sc, lay = br.scene, Layout(br.n)
@@ -143,7 +143,7 @@ def test_contact_refuses_bad_input():
 
 @pytest.fixture(scope="module")
 def two_meshes():
-    return casshell.trace("volvox", "classical", "k", 0.0, 12.0, w=0.8, n=128, levels=2,
+    return casshell.trace("volvox", "classical", "k", 0.0, 12.0, params={"w": 0.8}, n=128, levels=2,
                           contact=True, progress=False)
 
 
@@ -167,7 +167,7 @@ def test_trace_with_contact_on_two_meshes_has_error_bars(two_meshes):
 def test_two_mesh_error_bars_cover_a_finer_trace(two_meshes):
     """The error bars of the folds, of the first contact and of the points at n = 128
     cover the difference from the same trace at n = 256."""
-    fine = casshell.trace("volvox", "classical", "k", 0.0, 12.0, w=0.8, n=256, levels=1,
+    fine = casshell.trace("volvox", "classical", "k", 0.0, 12.0, params={"w": 0.8}, n=256, levels=1,
                           contact=True, progress=False)
     assert len(fine.folds) == 2
     for f, g in zip(two_meshes.folds, fine.folds):
@@ -201,7 +201,7 @@ def test_solve_with_contact_saves_the_thickness_and_the_pressure(tmp_path):
     for a in (sol.s, sol.rt, sol.zt, sol.thickness, sol.contact["pressure"]):
         assert len(a) == 101
     assert np.all(sol.contact["pressure"] >= 0) and np.max(sol.contact["pressure"]) > 0
-    again = casshell.solve("volvox", "classical", n=100, w=0.8, k=8, contact=True)
+    again = casshell.solve("volvox", "classical", n=100, params={"w": 0.8, "k": 8}, contact=True)
     assert again.d == pytest.approx(sol.d, abs=1e-12)
 
 
@@ -215,7 +215,8 @@ def test_trace_into_a_wall_meets_it_where_the_free_sphere_does():
     from casshell.continuation.contacttrace import contact_solution
 
     t, wall = 0.1, 1.06
-    br = casshell.trace("sphere", "classical", "f", 1.0, 1.1, n=50, t=t, k0=1.0, levels=1,
+    br = casshell.trace("sphere", "classical", "f", 1.0, 1.1, n=50,
+                        params={"t": t, "k0": 1.0}, levels=1,
                         progress=False, contact=ContactSpec(self_contact=False, axis=False,
                                                             wall=wall))
     assert br.complete
@@ -234,7 +235,7 @@ def test_trace_with_contact_stops_on_events():
     """stop_when is checked at every point of a trace with contact, as without."""
     from casshell.continuation import events
 
-    br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, w=0.8, n=100, levels=1,
+    br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, params={"w": 0.8}, n=100, levels=1,
                         contact=True, progress=False, stop_when=[events.d_reaches(1.15)])
     assert not br.complete and br.stopped.startswith("d reached 1.15")
     assert br.points[-2].d < 1.15 <= br.points[-1].d
@@ -308,7 +309,7 @@ def test_equilibria_on_a_branch_with_contact_are_interpolated(two_meshes):
     assert [e.n_negative for e in eqs] == [0, 1, 0]
     assert all(e.error.method == "interpolated, contact-2" and 0 < e.error.d < 0.05 for e in eqs)
     assert not any(e.self_intersects for e in eqs) and sum(e.lowest for e in eqs) == 1
-    solved = casshell.solve("volvox", "classical", n=128, w=0.8, k=k, contact=True,
+    solved = casshell.solve("volvox", "classical", n=128, params={"w": 0.8, "k": k}, contact=True,
                             error_estimate=False)
     first = eqs[0]  # the continuation from k = 0 reaches k first on the upper branch
     assert abs(solved.d - first.d) < 1e-3 and abs(solved.energy - first.energy) < 1e-4
@@ -327,16 +328,17 @@ def test_closed_shells_get_contact_where_the_contact_free_result_crosses():
     assert br.contact is not None and "pass through" in br.contact["auto"]
     assert len(br.levels) == 1 and br.levels[0].n == 64
     assert br.complete and not any(p.self_intersects or p.interpenetrates for p in br.points)
-    sol = casshell.solve("volvox", "classical", n=128, w=0.8, k=8.0)
+    sol = casshell.solve("volvox", "classical", n=128, params={"w": 0.8, "k": 8.0})
     assert sol.contact is not None and "solved with contact" in sol.message
     assert not sol.self_intersects and sol.error.method == "contact-2"
-    bare = casshell.solve("volvox", "classical", n=128, w=0.8, k=8.0, contact=False)
+    bare = casshell.solve("volvox", "classical", n=128, params={"w": 0.8, "k": 8.0}, contact=False)
     assert bare.contact is None and (bare.self_intersects or bare.interpenetrates)
     assert abs(sol.d - br.points[-1].d) < 1e-9  # the same continuation, the same end
     # a trace that starts from a crossing shape cannot be redone with contact: contact-free,
     # with a warning; one that asks where it first crosses stops there, contact-free
     with pytest.warns(casshell.CasshellWarning, match="clear of contact"):
-        late = casshell.trace("volvox", "classical", "k", 10.0, 12.0, n=64, w=0.8, levels=1,
+        late = casshell.trace("volvox", "classical", "k", 10.0, 12.0, n=64,
+                              params={"w": 0.8}, levels=1,
                               progress=False)
     assert late.contact is None and late.points[0].self_intersects
     from casshell.continuation import events

@@ -174,7 +174,7 @@ def test_points_before_any_candidate_lie_on_the_contact_free_branch():
     candidate is held: each such point, solved again by Newton on the contact-free
     system at its k, moves by rounding only; and its points and folds pass the
     independent geometric check."""
-    br = casshell.trace("volvox", "classical", "k", 0.0, 8.0, w=0.8, n=100, levels=1,
+    br = casshell.trace("volvox", "classical", "k", 0.0, 8.0, params={"w": 0.8}, n=100, levels=1,
                         contact=True, progress=False)
     assert br.complete
     first = next(i for i, p in enumerate(br.contact["points"]) if p["candidates"])

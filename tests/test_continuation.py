@@ -80,7 +80,8 @@ def test_volvox_classical_s_curve_has_two_folds_and_an_unstable_middle(s_curve):
 
 
 def test_single_valued_trace_ends_exactly_at_stop_without_jump():
-    br = trace("volvox", "classical", "k", 0.0, 12.0, n=200, w=0.3, progress=False, contact=False)
+    br = trace("volvox", "classical", "k", 0.0, 12.0, n=200,
+               params={"w": 0.3}, progress=False, contact=False)
     assert not br.folds and br.points[-1].value == 12.0
     d = br.column("d")
     assert np.all(np.diff(d) > 0) and np.max(np.diff(d)) < 0.05
@@ -91,10 +92,11 @@ def test_volvox_fold_agrees_with_minimiser_limit(s_curve):
     exists; just above it, IPOPT warm-started from the lower branch lands on the upper
     one (a jump in d)."""
     f1 = s_curve.folds[0]
-    below = casshell.solve("volvox", "classical", n=200, w=0.7, k=f1.value_mesh - 1e-4,
+    below = casshell.solve("volvox", "classical", n=200,
+                           params={"w": 0.7, "k": f1.value_mesh - 1e-4},
                            error_estimate=False, contact=False)
     assert abs(below.d_mesh - f1.d_mesh) < 0.02
-    nat = trace("volvox", "classical", "k", 5.0, 7.0, n=200, w=0.7, method="natural",
+    nat = trace("volvox", "classical", "k", 5.0, 7.0, n=200, params={"w": 0.7}, method="natural",
                 progress=False, step=0.05, contact=False)
     assert "fold" in nat.stopped
     assert abs(nat.points[-1].value - f1.value_mesh) < 1e-4
@@ -117,7 +119,8 @@ def test_trace_input_errors():
 
 
 def test_large_bending_trace_stops_at_constriction():
-    br = trace("volvox", "large-bending", "k", 7.5, 12.0, n=200, w=0.5, progress=False, contact=False)
+    br = trace("volvox", "large-bending", "k", 7.5, 12.0, n=200,
+               params={"w": 0.5}, progress=False, contact=False)
     assert "constriction" in br.stopped
     k_c = 2 * 0.8**2 / 0.15
     assert abs(br.points[-1].value - k_c * (1 - 1e-3)) < 1e-6
@@ -154,7 +157,8 @@ def test_natural_steps_without_dF_dmu_reach_the_same_states(model):
 def test_trace_continued_from_its_own_point_reproduces_the_rest(tmp_path):
     """From a point before the first fold (in memory and from the saved file) the trace
     reproduces the rest of the branch: both folds and the end point to 1e-10."""
-    br = trace("volvox", "classical", "k", 0.0, 12.0, n=200, w=0.8, progress=False, contact=False)
+    br = trace("volvox", "classical", "k", 0.0, 12.0, n=200,
+               params={"w": 0.8}, progress=False, contact=False)
     i = br.folds[0].after // 2
     again = trace(start_from=br, index=i, param="k", stop=12.0, progress=False, contact=False)
     path = br.save(tmp_path / "b.json", states=True)
@@ -172,14 +176,16 @@ def test_backward_trace_and_another_parameter_from_a_solution():
     """Either direction, any parameter: from a solve at (k=5, w=0.8) back to k = 0
     and in the thickness down to t = 0.12 (where the direct solves agree: the trace runs
     on the solution's meshes, which these parameters do not move)."""
-    sol = casshell.solve("volvox", "classical", n=200, k=5.0, w=0.8, contact=False)
+    sol = casshell.solve("volvox", "classical", n=200, params={"k": 5.0, "w": 0.8}, contact=False)
     back = trace(start_from=sol, param="k", stop=0.0, progress=False, contact=False)
     assert back.complete and back.points[-1].value == 0.0 and back.points[0].value == 5.0
-    direct = casshell.solve("volvox", "classical", n=200, k=0.0, w=0.8, contact=False)
+    direct = casshell.solve("volvox", "classical", n=200,
+                            params={"k": 0.0, "w": 0.8}, contact=False)
     assert back.points[-1].d == pytest.approx(direct.d, rel=1e-10)
     in_t = trace(start_from=sol, param="t", stop=0.12, progress=False, contact=False)
     assert in_t.complete and in_t.param == "t" and in_t.points[-1].value == 0.12
-    direct = casshell.solve("volvox", "classical", n=200, k=5.0, w=0.8, t=0.12, contact=False)
+    direct = casshell.solve("volvox", "classical", n=200,
+                            params={"k": 5.0, "w": 0.8, "t": 0.12}, contact=False)
     assert in_t.points[-1].d == pytest.approx(direct.d, rel=1e-10)
 
 
@@ -195,7 +201,7 @@ def test_events_stop_a_trace_with_their_reason():
     touch = trace("volvox", "classical", "k", 0.0, 12.0, stop_when=[events.self_intersects()], **kw)
     assert touch.points[-1].self_intersects or touch.points[-1].interpenetrates
     assert not any(p.self_intersects or p.interpenetrates for p in touch.points[:-1])
-    eta = trace("volvox", "large-bending", "k", 0.0, 12.0, n=200, w=0.5, progress=False,
+    eta = trace("volvox", "large-bending", "k", 0.0, 12.0, n=200, params={"w": 0.5}, progress=False,
                 levels=1, stop_when=[events.eta_reaches(0.9)], contact=False)
     assert "max|eta|" in eta.stopped and not eta.complete
     sc = eta.scene
@@ -226,12 +232,13 @@ def test_smallest_eigenvalue_converges_with_n_and_vanishes_at_folds():
     to zero at the folds (computed beside them by default)."""
     vals = []
     for n in (100, 200, 400):
-        br = trace("volvox", "classical", "k", 0.0, 3.0, n=n, w=0.8, progress=False,
+        br = trace("volvox", "classical", "k", 0.0, 3.0, n=n, params={"w": 0.8}, progress=False,
                    levels=1, eigenvalues=True, step=0.05, contact=False)
         vals.append(br.points[-1].min_eig)
     e1, e2 = abs(vals[0] - vals[1]), abs(vals[1] - vals[2])
     assert 2.5 < e1 / e2 < 6 and abs(vals[2] - 0.3) < 0.1
-    br = trace("volvox", "classical", "k", 0.0, 12.0, n=200, w=0.8, progress=False, levels=1, contact=False)
+    br = trace("volvox", "classical", "k", 0.0, 12.0, n=200,
+               params={"w": 0.8}, progress=False, levels=1, contact=False)
     for f in br.folds:
         near = [br.points[f.after - 1].min_eig, br.points[f.after].min_eig]
         assert all(np.isfinite(near)) and max(abs(v) for v in near) < 0.1 * vals[1]

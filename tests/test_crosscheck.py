@@ -23,7 +23,7 @@ def case(request):
 def test_minimiser_agrees_with_bvp_after_refinement(case):
     model, kb, w, el = case
     assert el.success
-    fine = casshell.solve("volvox", model, n=1600, kb=kb, w=w, contact=False)
+    fine = casshell.solve("volvox", model, n=1600, params={"kb": kb, "w": w}, contact=False)
     assert fine.converged
     assert rel(fine.energy, el.energy) < 1e-6  # the extrapolated (best) values
     assert rel(fine.d, el.d) < 1e-6
@@ -31,7 +31,7 @@ def test_minimiser_agrees_with_bvp_after_refinement(case):
 
 def test_error_estimate_within_factor_three_of_error_against_bvp(case):
     model, kb, w, el = case
-    sol = casshell.solve("volvox", model, kb=kb, w=w, contact=False)  # default mesh
+    sol = casshell.solve("volvox", model, params={"kb": kb, "w": w}, contact=False)  # default mesh
     for key, ref in (("energy", el.energy), ("d", el.d)):
         true = abs(getattr(sol, key + "_mesh") - ref)
         est = getattr(sol.error, key + "_mesh")
@@ -43,7 +43,7 @@ def test_three_level_extrapolation_and_its_estimate(case):
     pole-graded mesh) at n = 800: within 1e-8 of the BVP in d (measured: <= 5e-9; the
     BVP's own tolerance here is 1e-9) and within their estimated error."""
     model, kb, w, el = case
-    sol = casshell.solve("volvox", model, n=800, kb=kb, w=w, contact=False)
+    sol = casshell.solve("volvox", model, n=800, params={"kb": kb, "w": w}, contact=False)
     e = sol.error
     assert e.method == "romberg-3"
     true = abs(sol.d - el.d)
@@ -57,8 +57,9 @@ def test_pole_grading_restores_the_extrapolation_order():
     leaves an O(h^1.8) error after extrapolation (measured 1.5e-7 at n = 400); the
     pole-graded default brings it below 1e-8."""
     el = solve_el(volvox, "large-bending", {"w": 0.2, "k": 2.0}, tol=1e-10)
-    graded = casshell.solve("volvox", "large-bending", n=400, kb=-2, w=0.2, contact=False)
-    plain = casshell.solve("volvox", "large-bending", n=400, kb=-2, w=0.2,
+    graded = casshell.solve("volvox", "large-bending", n=400,
+                            params={"kb": -2, "w": 0.2}, contact=False)
+    plain = casshell.solve("volvox", "large-bending", n=400, params={"kb": -2, "w": 0.2},
                            mesh=casshell.MeshSpec(pole_grading=1), contact=False)
     err = lambda s: abs(s.d - el.d)
     assert err(plain) > 5e-8

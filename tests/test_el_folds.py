@@ -34,7 +34,8 @@ K_FLOOR = 1e-6     # the k tolerance when casshell's bar is smaller than this
 
 
 def _trace(model, n):
-    return casshell.trace("volvox", model, "k", 0, 12, n=n, w=0.8, progress=False, contact=False)
+    return casshell.trace("volvox", model, "k", 0, 12, n=n,
+                          params={"w": 0.8}, progress=False, contact=False)
 
 
 @pytest.fixture(scope="module")

@@ -18,8 +18,9 @@ def test_deflation_finds_every_equilibrium_of_the_traced_branch(model, w, k):
     """On the same mesh (n = 100, one level): every equilibrium equilibria_at finds on
     the branch traced from k = 0 is found by deflation from the undeformed shape, with
     d and E equal to 1e-8 and the same stability, and nothing else is found."""
-    found = casshell.equilibria("volvox", model, 100, levels=1, w=w, k=k)
-    br = casshell.trace("volvox", model, "k", 0.0, 12.0, n=100, w=w, levels=1, contact=False,
+    found = casshell.equilibria("volvox", model, n=100, levels=1, params={"w": w, "k": k})
+    br = casshell.trace("volvox", model, "k", 0.0, 12.0, n=100,
+                        params={"w": w}, levels=1, contact=False,
                         progress=False)
     traced = sorted(casshell.equilibria_at(br, k), key=lambda e: e.d)
     assert len(traced) == 3 and len(found) == 3
@@ -34,8 +35,8 @@ def test_deflation_finds_every_equilibrium_of_the_traced_branch(model, w, k):
 def test_deflation_extrapolates_like_the_traces():
     """With nested meshes (n = 200, 100) the found equilibria are extrapolated with error
     bars, equal to those of equilibria_at on the traced branch."""
-    found = casshell.equilibria("volvox", "classical", 200, levels=2, w=0.8, k=5.0)
-    br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=200, w=0.8, levels=2,
+    found = casshell.equilibria("volvox", "classical", n=200, levels=2, params={"w": 0.8, "k": 5.0})
+    br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=200, params={"w": 0.8}, levels=2,
                         contact=False, progress=False)
     traced = sorted(casshell.equilibria_at(br, 5.0), key=lambda e: e.d)
     assert found.levels == 2 and len(found) == len(traced) == 3
@@ -57,11 +58,11 @@ def test_equilibria_command_line_json(capsys):
 
 def test_equilibria_refuses_bad_input():
     with pytest.raises(casshell.InputError, match="levels"):
-        casshell.equilibria("volvox", "classical", 100, levels=4, w=0.8, k=5.0)
+        casshell.equilibria("volvox", "classical", n=100, levels=4, params={"w": 0.8, "k": 5.0})
     with pytest.raises(casshell.InputError):
-        casshell.equilibria("volvox", "classical", 100, wdith=0.8)
+        casshell.equilibria("volvox", "classical", n=100, wdith=0.8)
     with pytest.raises(casshell.InputError, match="max_solves"):
-        casshell.equilibria("volvox", "classical", 100, max_solves=0)
+        casshell.equilibria("volvox", "classical", n=100, max_solves=0)
     with pytest.raises(casshell.InputError, match="max_points"):
         casshell.energy_profile("volvox", "classical", 100, max_points=0, w=0.8, k=5.0)
 
@@ -70,15 +71,15 @@ def test_a_search_cut_short_says_so():
     """A budget of two deflated runs at the bistable point: the search stops with starts
     left, warns, and records it (unexplored > 0)."""
     with pytest.warns(casshell.CasshellWarning, match="not complete"):
-        res = casshell.equilibria("volvox", "classical", 100, levels=1, max_solves=2,
-                                  w=0.8, k=5.0)
+        res = casshell.equilibria("volvox", "classical", n=100, levels=1, max_solves=2,
+                                  params={"w": 0.8, "k": 5.0})
     assert res.unexplored > 0 and res.to_dict()["unexplored"] == res.unexplored
     assert res.options["max_solves"] == 2
 
 
 @pytest.fixture(scope="module")
 def s_curve_n100():
-    return casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=100, w=0.8, levels=1,
+    return casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=100, params={"w": 0.8}, levels=1,
                           contact=False, progress=False)
 
 
@@ -104,7 +105,7 @@ def test_barriers_equal_the_branch_energies_and_vanish_at_the_folds(s_curve_n100
     """The barriers between the found equilibria are E(saddle) - E(minimum) of the
     branch's equilibria; along the branch they fall to zero at the folds."""
     br = s_curve_n100
-    found = casshell.equilibria("volvox", "classical", 100, levels=1, w=0.8, k=5.0)
+    found = casshell.equilibria("volvox", "classical", n=100, levels=1, params={"w": 0.8, "k": 5.0})
     traced = sorted(casshell.equilibria_at(br, 5.0), key=lambda e: e.d)
     bars = {b["side"]: b["barrier"] for b in found.barriers()}
     assert set(bars) == {"below", "above"}
@@ -131,12 +132,12 @@ def test_a_branch_ending_at_the_constriction_limit_keeps_its_coarse_levels():
     meshes reach first: its last points have no coarse match, yet the coarse levels are
     kept for the rest, so the equilibria at k = 3 are extrapolated with error bars, and
     they equal deflation's (the same three meshes) to 1e-8."""
-    br = casshell.trace("volvox", "large-bending", "k", 0.0, 12.0, n=400, w=0.9,
+    br = casshell.trace("volvox", "large-bending", "k", 0.0, 12.0, n=400, params={"w": 0.9},
                         contact=False, progress=False)
     assert [lv.n for lv in br.levels] == [200, 100]
     assert br.points[-1].error.method == "none" and br.points[0].error.method == "romberg-3"
     traced = sorted(casshell.equilibria_at(br, 3.0), key=lambda e: e.d)
-    found = casshell.equilibria("volvox", "large-bending", 400, w=0.9, k=3.0)
+    found = casshell.equilibria("volvox", "large-bending", n=400, params={"w": 0.9, "k": 3.0})
     assert len(traced) == len(found) == 3
     for f, e in zip(found, traced):
         assert e.error.method == "romberg-3" and 0 < e.error.d < 1e-5
@@ -148,9 +149,11 @@ def test_where_newton_from_the_undeformed_shape_fails_the_homotopy_starts_the_se
     search starts from the minimum solve() reaches (it returned nothing, silently)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", casshell.CasshellWarning)  # (past constriction; budget)
-        eq = casshell.equilibria("volvox", "classical", 200, k=12.0, w=0.6, levels=1,
+        eq = casshell.equilibria("volvox", "classical", n=200,
+                                 params={"k": 12.0, "w": 0.6}, levels=1,
                                  max_solves=6)
-        sol = casshell.solve("volvox", "classical", n=200, k=12.0, w=0.6, contact=False,
+        sol = casshell.solve("volvox", "classical", n=200,
+                             params={"k": 12.0, "w": 0.6}, contact=False,
                              error_estimate=False)
     assert eq.equilibria, "nothing found"
     best = min(eq, key=lambda e: abs(e.d - sol.d_mesh))
@@ -159,5 +162,6 @@ def test_where_newton_from_the_undeformed_shape_fails_the_homotopy_starts_the_se
 
 def test_equilibria_that_pass_through_themselves_are_flagged_with_a_warning():
     with pytest.warns(casshell.CasshellWarning, match="pass through the sheet itself"):
-        eq = casshell.equilibria("volvox", "classical", 200, k=5.0, w=0.8, levels=1)
+        eq = casshell.equilibria("volvox", "classical", n=200,
+                                 params={"k": 5.0, "w": 0.8}, levels=1)
     assert any(e.interpenetrates or e.self_intersects for e in eq)

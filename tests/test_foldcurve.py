@@ -37,7 +37,7 @@ def test_fold_curve_meets_the_one_parameter_folds(classical_curve):
     assert [e["reason"] for e in fc.ends if e["piece"] == 0] == ["range", "singular"]
     assert 0.80 < [e["value2"] for e in fc.ends if e["reason"] == "singular"][0] < 0.81
     for w in (0.7, 0.8, 0.9):
-        br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=200, w=w, levels=1,
+        br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=200, params={"w": w}, levels=1,
                             progress=False, contact=False)
         on_curve = fc.folds_at(w)
         assert len(br.folds) == 2 and len(on_curve) == 3 - (w == 0.9)
@@ -52,7 +52,7 @@ def test_fold_curve_ends_at_the_range_and_keeps_its_folds_there():
     fc = casshell.fold_curve("volvox", "classical", n=200, levels=1, hi=0.9)
     at_hi = [e for e in fc.ends if e["reason"] == "range" and e["value2"] > 0.85]
     assert len(at_hi) == 2 and all(abs(e["value2"] - 0.9) < 1e-10 for e in at_hi)
-    br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=200, w=0.9, levels=1,
+    br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=200, params={"w": 0.9}, levels=1,
                         progress=False, contact=False)
     on_curve = fc.folds_at(0.9)
     assert len(on_curve) == 2
@@ -112,7 +112,7 @@ def test_maxwell_curve_meets_the_one_parameter_maxwell_points():
     for w in (0.7, 0.9):
         p = min(mc.points, key=lambda q: abs(q.value2 - w))
         assert abs(p.value2 - w) < 1e-12
-        br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=200, w=p.value2,
+        br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=200, params={"w": p.value2},
                             levels=1, progress=False, contact=False)
         (m,) = casshell.maxwell_points(br)
         assert abs(m.value - p.value) < 1e-8

@@ -35,7 +35,8 @@ VOLVOX_CASES = [("classical", -2.0, 0.2), ("large-bending", -2.0, 0.2),
 
 @pytest.fixture(scope="module")
 def volvox_solutions():
-    return {(m, kb, w): casshell.solve("volvox", m, kb=kb, w=w, contact=False) for m, kb, w in VOLVOX_CASES}
+    return {(m, kb, w): casshell.solve("volvox", m, params={"kb": kb, "w": w}, contact=False)
+            for m, kb, w in VOLVOX_CASES}
 
 
 # ------------------------------------------------------------------ the numpy problem
@@ -168,13 +169,15 @@ def test_near_constriction_solution_is_stationary_everywhere():
     """|eta| = 0.99996 (moduli ~ 4e7 times the classical ones), n = 1600: the answer is
     stationary to the rounding floor of the problem by the independent check (measured:
     relative 3e-5, floor 9e-4), and Newton and IPOPT agree on it."""
-    sol = casshell.solve("volvox", "large-bending", n=1600, k=8.533, w=0.5, contact=False)
+    sol = casshell.solve("volvox", "large-bending", n=1600,
+                         params={"k": 8.533, "w": 0.5}, contact=False)
     assert sol.converged, sol.message  # the default solve must converge here
     chk = projected_gradient(sol)
     floor = stationarity.rounding_floor(sol)
     assert stationarity.passes(
         chk, threshold=max(THRESHOLD, 10 * floor)), (sol.stationarity, chk["relative"], floor)
-    other = casshell.solve("volvox", "large-bending", n=1600, k=8.533, w=0.5, solver="ipopt", contact=False)
+    other = casshell.solve("volvox", "large-bending", n=1600,
+                           params={"k": 8.533, "w": 0.5}, solver="ipopt", contact=False)
     assert other.converged, other.message  # measured: both converge (at the rounding floor)
     assert abs(sol.d_mesh - other.d_mesh) < 1e-8
 
@@ -281,7 +284,7 @@ def test_nonpositive_thickness_is_input_error_for_any_scene(t):
         intrinsic=lambda s, p: (1 + 0 * s, 1 + 0 * s, 2 + 0 * s, 2 + 0 * s),
         params=(casshell.Param("t", 0.1, "thickness"),), ends=("pole", "free"))
     with pytest.raises(casshell.InputError):
-        casshell.solve(sc, "classical", n=64, t=t, contact=False)
+        casshell.solve(sc, "classical", n=64, params={"t": t}, contact=False)
 
 
 @pytest.mark.parametrize("ipopt", [{"nonsense": 1}, {"tol": "abc"}])
@@ -327,11 +330,12 @@ def test_rounding_floor_of_the_independent_check():
     THRESHOLD at the default Volvox point, within two decades of it at |eta| = 0.999
     (moduli ~ 2.5e5 times the classical ones), where a converged solution sits within
     10 x that floor."""
-    default = casshell.solve("volvox", "large-bending", 400, kb=-8.5, w=0.5, contact=False)
+    default = casshell.solve("volvox", "large-bending", n=400,
+                             params={"kb": -8.5, "w": 0.5}, contact=False)
     assert stationarity.rounding_floor(default) < 1e-1 * THRESHOLD
     t = 0.15
-    stiff = casshell.solve("volvox", "large-bending", 1600, t=t, k=0.999 * 2 * 0.64 / t,
-                           delta=0.02, w=0.5, contact=False)
+    stiff = casshell.solve("volvox", "large-bending", n=1600, contact=False,
+                           params={"t": t, "k": 0.999 * 2 * 0.64 / t, "delta": 0.02, "w": 0.5})
     assert stiff.converged
     floor = stationarity.rounding_floor(stiff)
     assert floor > 1e-2 * THRESHOLD

@@ -56,7 +56,7 @@ def test_banded_lu_refuses_a_singular_matrix():
 def test_newton_kkt_check_equals_the_discretisation_check(model):
     """The stationarity measured from Newton's last evaluation is the one of
     Discretisation.stationarity (same definition, independent assembly)."""
-    sol = casshell.solve("volvox", model, 200, kb=-8.5, w=0.5, contact=False)
+    sol = casshell.solve("volvox", model, n=200, params={"kb": -8.5, "w": 0.5}, contact=False)
     assert sol.status.solver is casshell.Solver.NEWTON and sol.converged
     sc, md = get_scene("volvox"), get_model(model)
     disc = get_discretisation(sc, md, 200)
@@ -90,8 +90,9 @@ def test_newton_kkt_check_equals_the_discretisation_check(model):
 def test_newton_cascade_finds_the_ipopt_minimum(model, kb, w):
     """The default pipeline (Newton from the undeformed shape on n/4, then n/2, n) and
     IPOPT on every mesh reach the same minimum."""
-    a = casshell.solve("volvox", model, 400, kb=kb, w=w, contact=False)
-    b = casshell.solve("volvox", model, 400, kb=kb, w=w, solver="ipopt", contact=False)
+    a = casshell.solve("volvox", model, n=400, params={"kb": kb, "w": w}, contact=False)
+    b = casshell.solve("volvox", model, n=400,
+                       params={"kb": kb, "w": w}, solver="ipopt", contact=False)
     assert a.converged and b.converged
     assert a.status.solver is casshell.Solver.NEWTON and b.status.solver is casshell.Solver.IPOPT
     assert abs(a.energy_mesh - b.energy_mesh) <= 1e-10 * sum(
@@ -107,7 +108,7 @@ def test_homotopy_declines_a_branch_with_a_fold():
     nodes = make_mesh(sc, p, 100)
     disc = get_discretisation(sc, md, 100)
     assert _homotopy(disc, nodes, sc.vector(p)) is None
-    sol = casshell.solve("volvox", "classical", 400, k=8.0, w=0.7, contact=False)
+    sol = casshell.solve("volvox", "classical", n=400, params={"k": 8.0, "w": 0.7}, contact=False)
     assert sol.converged
 
 
@@ -120,8 +121,8 @@ def test_stiff_fine_mesh_converges_at_the_rounding_floor():
     from casshell.verify import stationarity
 
     t = 0.15
-    sol = casshell.solve("volvox", "large-bending", 6400, t=t, k=0.99 * 2 * 0.64 / t,
-                         delta=0.02, w=0.5, contact=False)
+    sol = casshell.solve("volvox", "large-bending", n=6400, contact=False,
+                         params={"t": t, "k": 0.99 * 2 * 0.64 / t, "delta": 0.02, "w": 0.5})
     assert sol.converged
     assert sol.stationarity > STATIONARITY_TOL and "rounding floor" in sol.message
     chk = stationarity.projected_gradient(sol)

@@ -16,13 +16,15 @@ MODELS = ("large-bending", "classical")
 @pytest.fixture(scope="module")
 def early():
     """Fig. 5a-c: kb = -2, w = 0.2, both models."""
-    return [casshell.solve("volvox", m, kb=-2.0, w=0.2, contact=False) for m in MODELS]
+    return [casshell.solve("volvox", m,
+                           params={"kb": -2.0, "w": 0.2}, contact=False) for m in MODELS]
 
 
 @pytest.fixture(scope="module")
 def late():
     """Fig. 5d-f: kb = -8.5, w = 0.5 (near the constriction limit), both models."""
-    return [casshell.solve("volvox", m, kb=-8.5, w=0.5, contact=False) for m in MODELS]
+    return [casshell.solve("volvox", m,
+                           params={"kb": -8.5, "w": 0.5}, contact=False) for m in MODELS]
 
 
 def _check_png(path):

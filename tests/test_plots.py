@@ -21,8 +21,8 @@ def branches(s_curve):
     kw = dict(n=200, progress=False, contact=False)
     return {
         "classical-0.7": s_curve,
-        "lb-0.5": trace("volvox", "large-bending", "k", 0.0, 12.0, w=0.5, **kw),
-        "lb-0.3": trace("volvox", "large-bending", "k", 0.0, 12.0, w=0.3, **kw),
+        "lb-0.5": trace("volvox", "large-bending", "k", 0.0, 12.0, params={"w": 0.5}, **kw),
+        "lb-0.3": trace("volvox", "large-bending", "k", 0.0, 12.0, params={"w": 0.3}, **kw),
     }
 
 

@@ -46,7 +46,7 @@ def test_bar_throttles_fast_updates(monkeypatch):
 def test_a_trace_bar_says_which_model_and_parameters(capsys):
     import casshell
 
-    casshell.trace("volvox", "classical", "k", 0.0, 0.3, n=120, w=0.8, levels=1,
+    casshell.trace("volvox", "classical", "k", 0.0, 0.3, n=120, params={"w": 0.8}, levels=1,
                    contact=False, progress=True)
     err = capsys.readouterr().err
     assert "trace k (classical, volvox, w = 0.8)" in err and "done in" in err

@@ -48,19 +48,21 @@ def test_trace_in_s0_moves_sf_with_it(method):
                         method=method, progress=False, contact=False)
     end = br.points[-1]
     assert end.value == 1.7 and br.derived == ("sf",)
-    sol = casshell.solve("volvox", "classical", n=400, s0=1.7, mesh=UNIFORM,
+    sol = casshell.solve("volvox", "classical", n=400, params={"s0": 1.7}, mesh=UNIFORM,
                          error_estimate=False, contact=False)
     assert end.energy == pytest.approx(sol.energy, rel=1e-9)
     assert end.d == pytest.approx(sol.d, rel=1e-9)
-    frozen = casshell.solve("volvox", "classical", n=400, s0=1.7, sf=1.5, mesh=UNIFORM,
+    frozen = casshell.solve("volvox", "classical", n=400,
+                            params={"s0": 1.7, "sf": 1.5}, mesh=UNIFORM,
                             error_estimate=False, contact=False)
     assert abs(end.energy - frozen.energy) > 1e-3  # the old, frozen-sf answer
 
 
 def test_given_sf_stays_fixed_along_an_s0_trace():
-    br = casshell.trace("volvox", "classical", "s0", 1.5, 1.7, n=400, sf=1.5, mesh=UNIFORM,
+    br = casshell.trace("volvox", "classical", "s0", 1.5, 1.7, n=400,
+                        params={"sf": 1.5}, mesh=UNIFORM,
                         progress=False, contact=False)
-    sol = casshell.solve("volvox", "classical", n=400, s0=1.7, sf=1.5, mesh=UNIFORM,
+    sol = casshell.solve("volvox", "classical", n=400, params={"s0": 1.7, "sf": 1.5}, mesh=UNIFORM,
                          error_estimate=False, contact=False)
     assert br.derived == () and br.points[-1].energy == pytest.approx(sol.energy, rel=1e-9)
 
@@ -90,7 +92,7 @@ def test_derived_parameters_follow_in_analysis_and_saved_branches(tmp_path):
     back = casshell.Branch.load(br.save(tmp_path / "b.json", states=True))
     assert back.derived == ("sf",)
     eq = casshell.equilibria_at(back, 1.6)
-    sol = casshell.solve("volvox", "classical", n=400, s0=1.6, mesh=UNIFORM,
+    sol = casshell.solve("volvox", "classical", n=400, params={"s0": 1.6}, mesh=UNIFORM,
                          error_estimate=False, contact=False)
     assert len(eq) == 1 and eq[0].energy == pytest.approx(sol.energy, rel=1e-9)
 
@@ -99,13 +101,14 @@ def test_the_traced_parameter_is_not_also_in_params():
     with pytest.raises(casshell.InputError, match="continued parameter"):
         casshell.trace("volvox", "classical", "k", 0, 1, n=100, params={"k": 3}, contact=False)
     with pytest.raises(casshell.InputError, match="continued parameter"):
-        casshell.trace("volvox", "classical", "k", 0, 1, n=100, kb=-3, contact=False)
+        casshell.trace("volvox", "classical", "k", 0, 1, n=100, params={"kb": -3}, contact=False)
 
 
 # ------------------------------------------------------------------ 11. conflicting values
 def test_a_value_given_twice_must_agree():
     with pytest.raises(casshell.InputError, match="given twice"):
-        casshell.solve("volvox", "classical", n=100, params={"k": 3}, k=4, contact=False)
+        with pytest.warns(DeprecationWarning, match="params="):
+            casshell.solve("volvox", "classical", n=100, params={"k": 3}, k=4, contact=False)
     with pytest.raises(casshell.InputError, match="given twice"):
         casshell.get_scene("volvox").resolve({"w": 0.3}, w=0.4)
     assert casshell.get_scene("volvox").resolve({"k": 3}, k=3.0)["k"] == 3.0  # the same value
@@ -116,7 +119,7 @@ def test_a_value_given_twice_must_agree():
 @pytest.mark.parametrize("value", [True, False, np.bool_(True)])
 def test_booleans_are_not_numbers(value):
     with pytest.raises(casshell.InputError, match="not a number"):
-        casshell.solve("volvox", "classical", n=100, k=value, contact=False)
+        casshell.solve("volvox", "classical", n=100, params={"k": value}, contact=False)
 
 
 def test_cli_repeated_set_is_refused(capsys):
@@ -128,7 +131,7 @@ def test_cli_repeated_set_is_refused(capsys):
 @pytest.mark.parametrize("t", [1e-300, 1e-7, 5e-324])
 def test_too_thin_shells_are_refused(t):
     with pytest.raises(casshell.InputError, match="thinnest shell"):
-        casshell.solve("volvox", n=100, t=t, contact=False)
+        casshell.solve("volvox", n=100, params={"t": t}, contact=False)
 
 
 def test_cli_too_thin_shell_exits_2():
@@ -195,7 +198,7 @@ def test_tiny_smoothing_width_one_short_line_no_numpy_warning(delta):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         with pytest.raises(casshell.InputError, match="no mesh up to the largest") as exc:
-            casshell.solve("volvox", delta=delta, contact=False)
+            casshell.solve("volvox", params={"delta": delta}, contact=False)
     assert len(str(exc.value)) < 300
 
 
@@ -233,7 +236,7 @@ def test_a_kinked_equilibrium_is_not_accepted():
     (d = 1.4695, single-valued at k = 12); now every mesh gives the same equilibrium."""
     ds = []
     for n in (400, 800):
-        sol = casshell.solve("volvox", "classical", n=n, k=12, w=0.6, contact=False)
+        sol = casshell.solve("volvox", "classical", n=n, params={"k": 12, "w": 0.6}, contact=False)
         assert sol.converged and np.max(np.abs(np.diff(sol.psit))) < 1.0
         ds.append(sol.d)
     assert ds[0] == pytest.approx(1.46952, abs=1e-3) and ds[1] == pytest.approx(ds[0], abs=1e-4)
@@ -241,7 +244,7 @@ def test_a_kinked_equilibrium_is_not_accepted():
 
 # ------------------------------------------------------------------ 12. which equilibrium?
 def test_a_solve_reports_its_stability(tmp_path):
-    sol = casshell.solve("volvox", "classical", n=200, k=3, contact=False)
+    sol = casshell.solve("volvox", "classical", n=200, params={"k": 3}, contact=False)
     assert sol.n_negative == 0 and sol.stable and sol.other_equilibria == ()
     s = sol.summary()
     assert s["n_negative"] == 0 and s["stable"] is True and s["other_equilibria"] == []
@@ -269,7 +272,8 @@ def test_nested_meshes_on_different_equilibria_say_so():
     a cold solve finds another equilibrium: a warning and a message say that there are
     several, which one this is (its stability) and what the other one was."""
     with pytest.warns(casshell.CasshellWarning, match="several equilibria"):
-        sol = casshell.solve("volvox", "classical", n=400, k=7.325, w=0.6, contact=False)
+        sol = casshell.solve("volvox", "classical", n=400,
+                             params={"k": 7.325, "w": 0.6}, contact=False)
     assert sol.converged and sol.n_negative == 0
     assert "several equilibria" in sol.message and "trace()" in sol.message
     assert len(sol.other_equilibria) == 1
@@ -285,14 +289,16 @@ def test_an_unstable_equilibrium_says_so():
 
     from casshell.discrete.boxscheme import get_discretisation
 
-    br = casshell.trace("volvox", "classical", "k", 7.2, 7.4, n=400, w=0.6, progress=False, contact=False)
+    br = casshell.trace("volvox", "classical", "k", 7.2, 7.4, n=400,
+                        params={"w": 0.6}, progress=False, contact=False)
     middle = [i for i, p in enumerate(br.points) if p.n_negative == 1]
     i = middle[len(middle) // 2]
     u = get_discretisation(br.scene, br.model, br.n).split(br.states[i][0])
     guess = types.SimpleNamespace(s=br.nodes, rt=u.rt, psit=u.psit, fs=u.fs,
                                   sm=0.5 * (br.nodes[1:] + br.nodes[:-1]))
     with pytest.warns(casshell.CasshellWarning, match="unstable"):
-        sol = casshell.solve("volvox", "classical", n=400, w=0.6, k=br.points[i].value_mesh,
+        sol = casshell.solve("volvox", "classical", n=400,
+                             params={"w": 0.6, "k": br.points[i].value_mesh},
                              guess=guess, error_estimate=False, contact=False)
     assert sol.converged and sol.n_negative == 1 and not sol.stable
     assert sol.d == pytest.approx(br.points[i].d_mesh, rel=1e-8)  # one mesh: mesh values
@@ -507,7 +513,8 @@ def test_a_trace_without_error_bars_says_so_before_tracing():
     """levels=3 on a mesh whose n/2 does not resolve the scene: a warning with the n to
     use, before any work, instead of points whose error bars are silently missing."""
     with pytest.warns(casshell.CasshellWarning, match=r"no error bars .*use n >= 112"):
-        br = casshell.trace("volvox", "classical", "k", 0, 0.2, n=100, w=0.8, progress=False,
+        br = casshell.trace("volvox", "classical", "k", 0, 0.2, n=100,
+                            params={"w": 0.8}, progress=False,
                             contact=False)
     assert all(p.error.method == "none" for p in br.points)
 
@@ -516,7 +523,7 @@ def test_a_restart_on_another_mesh_keeps_its_branch():
     """A point just past a fold, restarted on a finer mesh (whose fold lies at a slightly
     smaller k): the trace starts on the same branch, at the same d, and says so (it
     jumped to the upper branch, d = 1.59, silently)."""
-    br = casshell.trace("volvox", "classical", "k", 0, 8, n=200, w=0.8, progress=False,
+    br = casshell.trace("volvox", "classical", "k", 0, 8, n=200, params={"w": 0.8}, progress=False,
                         contact=False, levels=1)
     i = br.folds[0].after
     p = br.points[i]

@@ -59,7 +59,8 @@ def test_numbers_finite_and_consistent_with_direct_solves(out):
                                              "energy_split_mesh")}, "error": err})
         assert s["converged"]
         model, kb, w = key.split()
-        direct = casshell.solve("volvox", model, n=s["n"], kb=float(kb[3:]), w=float(w[2:]), contact=False)
+        direct = casshell.solve("volvox", model, n=s["n"],
+                                params={"kb": float(kb[3:]), "w": float(w[2:])}, contact=False)
         assert direct.energy_mesh == pytest.approx(s["energy_mesh"], rel=1e-12)
         assert direct.d_mesh == pytest.approx(s["d_mesh"], rel=1e-12)
         assert direct.energy == pytest.approx(s["energy"], rel=1e-12)

@@ -81,8 +81,9 @@ _WARNED: dict = {}
 
 #: one small, fast instance of every kind of result (built once, by :func:`built`)
 _BUILDERS = {
-    "solution": lambda: casshell.solve("volvox", "classical", n=200, k=3.0, contact=False),
-    "branch": lambda: casshell.trace("volvox", "classical", "k", 0.0, 4.0, n=100, w=0.8,
+    "solution": lambda: casshell.solve("volvox", "classical", n=200,
+                                       params={"k": 3.0}, contact=False),
+    "branch": lambda: casshell.trace("volvox", "classical", "k", 0.0, 4.0, n=100, params={"w": 0.8},
                                      levels=1, progress=False, contact=False),
     "foldcurve": lambda: _quiet(lambda: casshell.fold_curve(
         "volvox", "classical", n=128, levels=2, hi=0.8, others=False)),
@@ -93,16 +94,16 @@ _BUILDERS = {
     "cuspcurve": lambda: casshell.cusp_curve("volvox", "classical", values=(0.15, 0.16),
                                              n=100, levels=1),
     "equilibria": lambda: _quiet(lambda: casshell.equilibria(
-        "volvox", "classical", 100, levels=1, w=0.8, k=5.0, max_solves=12)),
+        "volvox", "classical", n=100, levels=1, params={"w": 0.8, "k": 5.0}, max_solves=12)),
     "energyprofile": lambda: casshell.energy_profile("volvox", "classical", 100, w=0.8, k=5.0,
                                                      found=built("equilibria"), max_points=40),
     "deflatedbranches": lambda: casshell.deflated_continuation("volvox", "classical", "k",
                                                                [4.5, 5.0], n=100, w=0.8),
-    "stability": lambda: casshell.stability(built("solution"), range(0, 3)),
+    "stability": lambda: casshell.stability(built("solution"), modes=2),
     "branchstability": lambda: casshell.stability_along(casshell.trace(
-        "volvox", "classical", "k", 0.0, 12.0, n=120, w=0.9, levels=1, progress=False,
-        contact=False), range(0, 3), every=4),
-    "solid3d": lambda: casshell.solve3d("volvox", k=2.0, w=0.2, ns=32, nz=2),
+        "volvox", "classical", "k", 0.0, 12.0, n=120, params={"w": 0.9}, levels=1, progress=False,
+        contact=False), 2, every=4),
+    "solid3d": lambda: casshell.solve3d("volvox", params={"k": 2.0, "w": 0.2}, n=32, nz=2),
     "trace3d": lambda: casshell.trace3d("volvox", {"w": 0.5}, "k", 3.5, 4.5, 0.5, ns=64, nz=2,
                                         tol=1e-2),
     "shellcomparison": lambda: casshell.compare_shells(built("solid3d"), n=200),
@@ -137,7 +138,7 @@ def test_loaded_stability_and_solid3d_carry_error_estimates(tmp_path):
     assert isinstance(st.error, ErrorEstimate) and st.error.method == "against-best"
     assert 0 < st.error.energy < 1e-3 and st.system is None
     # the bar of the modes' energy on a coarser mesh holds the finer mesh's energy
-    coarse = casshell.stability(built("solution"), range(0, 1), n=120)
+    coarse = casshell.stability(built("solution"), modes=0, n=120)
     assert abs(coarse.energy - st.energy) <= coarse.error.energy
     r = casshell.load(built("solid3d").save(tmp_path / "r.json"))
     assert isinstance(r.error, ErrorEstimate) and r.error.method == "halving"
@@ -161,7 +162,7 @@ def test_solution_and_branch_round_trip(tmp_path):
     sol = built("solution")
     back = casshell.load(sol.save(tmp_path / "solution.json"))
     assert back.summary() == sol.summary()
-    br = casshell.trace("volvox", "classical", "k", 0.0, 4.0, n=100, w=0.8, levels=1,
+    br = casshell.trace("volvox", "classical", "k", 0.0, 4.0, n=100, params={"w": 0.8}, levels=1,
                         progress=False, contact=False)
     br.switched = {"from": "k", "value": 1.0, "which": 0, "side": 1}  # a declared extra
     assert br.extras["switched"]["value"] == 1.0
@@ -184,7 +185,7 @@ def test_branch_extras_are_declared():
 def test_an_older_branch_file_still_loads(tmp_path):
     """Version 2 files written before the error records were complete: the points' and
     folds' error dicts held the parameter's, d's and energy's bars and the method."""
-    br = casshell.trace("volvox", "classical", "k", 0.0, 3.0, n=200, w=0.8, levels=2,
+    br = casshell.trace("volvox", "classical", "k", 0.0, 3.0, n=200, params={"w": 0.8}, levels=2,
                         progress=False, contact=False)
     data = br.to_dict()
     for p in data["points"] + data["folds"]:
@@ -223,7 +224,7 @@ def test_deflation_profile_and_deflated_continuation(tmp_path):
 
 
 def test_a_file_of_another_kind_or_damaged_is_refused(tmp_path):
-    sol = casshell.solve("volvox", "classical", n=100, k=1.0, error_estimate=False,
+    sol = casshell.solve("volvox", "classical", n=100, params={"k": 1.0}, error_estimate=False,
                          contact=False)
     path = sol.save(tmp_path / "s.json")
     with pytest.raises(casshell.InputError, match="not a casshell equilibria file"):
@@ -315,7 +316,7 @@ def test_an_unregistered_model_is_stored_by_its_source(tmp_path, monkeypatch):
     mod = _scene_module(tmp_path, monkeypatch, "modelcap")
     mod.half = PoissonClassical(0.25)  # a model of no registry, at a module's top level
     assert "classical-nu0.25" not in casshell.MODELS
-    sol = casshell.solve("volvox", mod.half, n=100, k=1.0, error_estimate=False,
+    sol = casshell.solve("volvox", mod.half, n=100, params={"k": 1.0}, error_estimate=False,
                          contact=False)
     path = sol.save(tmp_path / "half.json")
     assert "model_source" not in json.loads(path.read_text())  # (its class's module: not it)

@@ -69,9 +69,10 @@ def test_constriction_refused_with_position_and_parameter_value():
     assert "s = 1." in msg  # inside the bend region (1.0, 1.5)
     # and the solve refuses before solving
     with pytest.raises(ConstrictionError):
-        casshell.solve("volvox", "large-bending", k=8.6, w=0.5, contact=False)
+        casshell.solve("volvox", "large-bending", params={"k": 8.6, "w": 0.5}, contact=False)
     # the classical model has no such limit
-    assert casshell.solve("volvox", "classical", n=200, k=8.6, w=0.5, contact=False).converged
+    assert casshell.solve("volvox", "classical", n=200,
+                          params={"k": 8.6, "w": 0.5}, contact=False).converged
 
 
 def test_constriction_limit_value_sf_option():
@@ -138,4 +139,4 @@ def test_thickness_must_be_positive_even_without_a_declared_bound():
                         ends=(casshell.POLE, casshell.FREE))
     for t in (-0.1, 0.0):
         with pytest.raises(InputError, match="thickness must be > 0"):
-            casshell.solve(sc, "classical", n=64, t=t, contact=False)
+            casshell.solve(sc, "classical", n=64, params={"t": t}, contact=False)

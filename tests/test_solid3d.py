@@ -118,14 +118,15 @@ def test_trace3d_stops_at_the_constriction_limit_and_refuses_bad_steps():
 
 
 def test_solve3d_on_volvox_is_close_to_the_shell_theories_with_error_bars(tmp_path):
-    r = solve3d("volvox", k=2.0, w=0.2, ns=64, nz=2)
+    r = solve3d("volvox", params={"k": 2.0, "w": 0.2}, n=64, nz=2)
     assert r.stable and len(r.levels) == 3
     assert 0 < r.error["d"] < 1e-3 and 0 < r.error["energy"] < 1e-4
-    lb = casshell.solve("volvox", "large-bending", n=200, k=2.0, w=0.2, error_estimate=False)
+    lb = casshell.solve("volvox", "large-bending", n=200,
+                        params={"k": 2.0, "w": 0.2}, error_estimate=False)
     assert abs(r.d - lb.d) < 6e-3 and abs(r.energy - lb.energy) < 3e-3 * r.energy
     s, R, Z = (r.midline[k] for k in ("s", "R", "Z"))
     assert R[0] == 0 and R[-1] == 0 and abs(Z[-1] - 1.0) < 1e-14  # anterior pole held
-    other = solve3d("volvox", k=2.0, w=0.2, ns=64, nz=2, faces="undeformed")
+    other = solve3d("volvox", params={"k": 2.0, "w": 0.2}, n=64, nz=2, faces="undeformed")
     assert 2e-4 < abs(other.d - r.d) < 2e-3  # a different body (measured 5.6e-4 at 256 x 8)
     back = json.loads(r.save(tmp_path / "r.json").read_text())
     assert back["d"] == r.d and back["stable"] and len(back["section"]["R"]) == 129
@@ -156,7 +157,7 @@ def test_trace3d_locates_the_onset_and_the_creasing_stretch(tmp_path):
 
 def test_bad_input_is_refused():
     with pytest.raises(InputError, match="ns"):
-        solve3d("volvox", ns=7)
+        solve3d("volvox", n=7)
     with pytest.raises(InputError, match="nz"):
         solve3d("volvox", nz=3)
     with pytest.raises(InputError, match="pressure"):
@@ -164,13 +165,13 @@ def test_bad_input_is_refused():
     with pytest.raises(InputError, match="faces"):
         solve3d("volvox", faces="middle")
     with pytest.raises(casshell.errors.ConstrictionError):
-        solve3d("volvox", k=9.0, w=0.5)
+        solve3d("volvox", params={"k": 9.0, "w": 0.5})
     with pytest.raises(InputError, match="stop"):
         trace3d("volvox", None, "k", 2.0, 1.0)
     with pytest.raises(InputError, match="mapping"):
         solve3d("volvox", [("k", 2.0)])
     with pytest.raises(InputError, match="guess"):
-        solve3d("volvox", k=2.0, ns=32, nz=2, guess={"d": 0.2})
+        solve3d("volvox", params={"k": 2.0}, n=32, nz=2, guess={"d": 0.2})
     with pytest.raises(InputError, match="constricted"):
         sphere_reference(0.15, 1.0, 20.0)
     with pytest.raises(InputError):
@@ -196,7 +197,7 @@ def test_both_shell_theories_tend_to_3d_as_the_shell_thins_at_small_strain():
 
     errs = {m: {"d": [], "E": []} for m in ("classical", "large-bending")}
     for t in (0.15, 0.075, 0.0375):
-        r = solve3d("volvox", k=1.5, w=0.2, t=t, fp=0.97)
+        r = solve3d("volvox", params={"k": 1.5, "w": 0.2, "t": t, "fp": 0.97})
         c = compare_shells(r)
         for m in errs:
             errs[m]["d"].append(abs(c[m]["d_minus_3d"]))
@@ -216,7 +217,7 @@ def test_mesh_sizes_and_trace_lengths_are_bounded_up_front():
     for ns, nz in ((256, 10000), (100000, 8), (1000000000, 8)):
         assert mesh_memory(ns, nz) > MAX_MESH_GB * 1e9
         with pytest.raises(InputError, match=f"limit is {MAX_MESH_GB:g} GB"):
-            solve3d("volvox", k=2.0, ns=ns, nz=nz)
+            solve3d("volvox", params={"k": 2.0}, n=ns, nz=nz)
         assert main(["solve3d", "volvox", "--ns", str(ns), "--nz", str(nz)]) == 2
     with pytest.raises(InputError, match=f"at most {MAX_TRACE_POINTS}"):
         trace3d("volvox", None, "k", 2.0, 1e6, 1e-6)
@@ -227,7 +228,7 @@ def test_a_saved_result_loads_back_equal(tmp_path, monkeypatch):
     from casshell.results import to_json
     from casshell.solid import Solid3D
 
-    r = solve3d("volvox", k=2.0, w=0.2, ns=32, nz=2)
+    r = solve3d("volvox", params={"k": 2.0, "w": 0.2}, n=32, nz=2)
     path = r.save(tmp_path / "r.json")
     back = Solid3D.load(path)
     assert to_json(back.to_dict()) == to_json(r.to_dict())

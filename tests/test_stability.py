@@ -13,8 +13,9 @@ def spheres():
     """The stress-free uniform sphere (f = 1, k0 = 1), modes 0 ... 4, on two meshes."""
     out = {}
     for n in (100, 200):
-        sol = casshell.solve("sphere", "classical", n=n, f=1.0, k0=1.0, error_estimate=False)
-        out[n] = stability(sol, range(0, 5), eigenvalues=10)
+        sol = casshell.solve("sphere", "classical", n=n,
+                             params={"f": 1.0, "k0": 1.0}, error_estimate=False)
+        out[n] = stability(sol, modes=4, eigenvalues=10)
     return out
 
 
@@ -109,12 +110,12 @@ def test_mode_zero_has_the_axisymmetric_inertia_along_the_volvox_s_curve(model):
     folds); those of the assembled Hessian only to its rounding, eps |H| with |H| ~ 1e7
     at the bend region's finest cells (up to 6e-7 relative).  The complement's spectrum
     is that of the whole pencil past its rigid motions."""
-    br = casshell.trace("volvox", model, "k", 0.0, 8.0, n=200, w=0.8, levels=1,
+    br = casshell.trace("volvox", model, "k", 0.0, 8.0, n=200, params={"w": 0.8}, levels=1,
                         contact=False, progress=False)
     picks = [i for i, p in enumerate(br.points) if 3.0 < p.value < 7.5][::5]
     assert {br.points[i].n_negative for i in picks} == {0, 1}
     for i in picks:
-        st = stability(br, range(0, 3), index=i, eigenvalues=4)
+        st = stability(br, modes=2, index=i, eigenvalues=4)
         m0 = st.modes[0]
         assert m0.n_negative == br.points[i].n_negative, (i, br.points[i].value)
         for sp in st.modes[:2]:
@@ -128,9 +129,10 @@ def test_mode_zero_has_the_axisymmetric_inertia_along_the_volvox_s_curve(model):
 
 
 def test_few_eigenvalues_do_not_count_the_rigid_motions_as_unstable(spheres):
-    sol = casshell.solve("sphere", "classical", n=100, f=1.0, k0=1.0, error_estimate=False)
+    sol = casshell.solve("sphere", "classical", n=100,
+                         params={"f": 1.0, "k0": 1.0}, error_estimate=False)
     for k in (1, 2):
-        st = stability(sol, range(0, 3), eigenvalues=k)
+        st = stability(sol, modes=2, eigenvalues=k)
         assert st.stable and all(len(sp.eigenvalues) == k for sp in st.modes)
 
 
@@ -169,7 +171,7 @@ def test_stability_refuses_what_it_does_not_cover():
 
 
 def test_the_trace_option_examines_every_point_and_is_saved(tmp_path):
-    br = casshell.trace("volvox", "classical", "k", 4.8, 5.0, n=120, w=0.8, levels=1,
+    br = casshell.trace("volvox", "classical", "k", 4.8, 5.0, n=120, params={"w": 0.8}, levels=1,
                         contact=False, progress=False, modes=1)
     az = br.azimuthal
     assert az["examined"] and az["m0_matches"] and az["modes"] == [0, 1]
@@ -195,7 +197,7 @@ def test_the_spectra_are_those_of_the_direct_route():
              ("volvox", "large-bending", dict(k=4.0, w=0.8), (1,))]
     for scene, model, kw, modes in cases:
         sol = casshell.solve(scene, model, n=120, error_estimate=False, **kw)
-        st = stability(sol, modes, eigenvalues=6)
+        st = stability(sol, modes=modes, eigenvalues=6)
         for sp in st.modes:
             lam, neg = _dense_reference(st.system, sp.m, 6)
             assert sp.n_negative == neg, (scene, model, sp.m)
@@ -225,13 +227,15 @@ def test_a_registered_model_gets_stability_from_its_general_density(monkeypatch)
         if md.name not in MODELS:
             casshell.register(md)
     monkeypatch.setenv("CASSHELL_JIT", "0")
-    ref = stability(casshell.solve("sphere", "classical", n=100, f=1.1, k0=1.0,
-                                   error_estimate=False), range(0, 3), eigenvalues=3)
-    got = stability(casshell.solve("sphere", "classical-renamed-for-stability", n=100, f=1.1,
-                                   k0=1.0, error_estimate=False), range(0, 3), eigenvalues=3)
+    ref = stability(casshell.solve("sphere", "classical", n=100, params={"f": 1.1, "k0": 1.0},
+                                   error_estimate=False), modes=2, eigenvalues=3)
+    got = stability(casshell.solve("sphere", "classical-renamed-for-stability", n=100,
+                                   params={"f": 1.1, "k0": 1.0}, error_estimate=False),
+                    modes=2, eigenvalues=3)
     for a, b in zip(ref.modes, got.modes):
         assert np.allclose(a.eigenvalues, b.eigenvalues, rtol=1e-12)
-    sol = casshell.solve("sphere", "no-general-density-for-stability", n=100, f=1.1, k0=1.0,
+    sol = casshell.solve("sphere", "no-general-density-for-stability", n=100,
+                         params={"f": 1.1, "k0": 1.0},
                          error_estimate=False)
     with pytest.raises(InputError, match="defines no non-axisymmetric density"):
-        stability(sol, range(0, 2))
+        stability(sol, modes=1)

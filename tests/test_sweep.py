@@ -98,7 +98,8 @@ def test_sweep_values_are_the_branch_values(uninterrupted):
     assert int(np.isfinite(ds["fold_k"]).sum()) == len(br.folds) == 2
     assert sorted(ds["fold_k"].values) == pytest.approx(sorted(f.value for f in br.folds),
                                                          rel=1e-12)
-    again = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=100, w=0.8, progress=False, contact=False)
+    again = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=100,
+                           params={"w": 0.8}, progress=False, contact=False)
     (eq,) = casshell.equilibria_at(again, 2.0)
     assert float(ds["d"].sel(k=2.0, equilibrium=0)) == pytest.approx(eq.d, rel=1e-12)
     assert float(ds["energy"].sel(k=2.0, equilibrium=0)) == pytest.approx(eq.energy, rel=1e-12)
@@ -145,7 +146,7 @@ def test_bad_sweep_options_are_refused_before_any_work(tmp_path):
     with pytest.raises(casshell.InputError, match="is traced"):
         casshell.sweep("volvox", params={"kb": -2.0}, **kw)  # an alias of the traced k
     with pytest.raises(casshell.InputError, match="the sweep's to set"):
-        casshell.sweep("volvox", trace_options={"progress": True}, **kw)
+        casshell.sweep("volvox", options={"progress": True}, **kw)
     with pytest.raises(casshell.InputError, match="output step"):
         casshell.sweep("volvox", step=float("nan"), **kw)
     with pytest.raises(casshell.InputError, match="workers"):

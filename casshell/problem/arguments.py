@@ -65,8 +65,8 @@ def with_params(what: str, params, scene_kw: Mapping) -> dict | None:
     both = sorted(k for k in set(params or {}) & set(scene_kw)
                   if not _same(params[k], scene_kw[k]))
     if both:
-        raise InputError(f"{what}: {', '.join(map(repr, both))} given both in params and as "
-                         f"a keyword")
+        raise InputError(f"{what}: {', '.join(map(repr, both))} given twice, in params and "
+                         f"as a keyword, with different values")
     return {**(params or {}), **scene_kw}
 
 

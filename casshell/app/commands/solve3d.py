@@ -74,7 +74,7 @@ def run(args) -> int:
               f"  a face reaches the creasing stretch {c['threshold']:g} at k = {c['value']:.4f}, "
               f"d = {c['d']:.4f} ({c['face']} face, s = {c['face_s']:.3f})")
         return 0
-    res = solve3d(args.scene, params, ns=args.ns, nz=args.nz, faces=args.faces,
+    res = solve3d(args.scene, params=params, n=args.ns, nz=args.nz, faces=args.faces,
                   pressure=args.pressure, error_estimate=not args.no_error_estimate)
     cmp = compare_shells(res) if args.compare else None
     if args.out:

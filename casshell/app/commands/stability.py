@@ -18,7 +18,7 @@ def arguments(p) -> None:
 
 
 def run(args) -> int:
-    modes = range(0, args.modes + 1)
+    modes = args.modes  # (m = 0 ... M)
     params = parse_set(args.set)
     if args.trace is not None:
         k0, k1 = args.trace
@@ -47,7 +47,7 @@ def run(args) -> int:
               f", d = {f.get('d', f['d_point']):.6g}")
         return 0
     sol = cascade.solve(args.scene, args.model, n=args.n, params=params, contact=False)
-    st = stability(sol, modes)
+    st = stability(sol, modes=modes)
     if args.json:  # with the equilibrium examined (its scalar results)
         print(to_json({"equilibrium": sol.summary(), **st.to_dict()}))
         return 0 if sol.converged else 1

@@ -56,7 +56,7 @@ def run(args) -> int:
                params=params, n=args.n, out=args.out, store=args.store,
                scheduler=args.scheduler, workers=args.workers, progress=None,
                retry_failed=args.retry_failed,
-               trace_options={} if args.levels is None else {"levels": args.levels})
+               options={} if args.levels is None else {"levels": args.levels})
     q = sw.summary
     print(f"sweep: {q['tasks']} traces: {q['done']} done, {q['resumed']} resumed from "
           f"{q['store']}, {q['failed']} failed in this run ({q['failed_total']} stored as "

@@ -34,7 +34,8 @@ def landscape(out: Path, st: Settings, progress=False) -> dict:
     for ax, model in zip(axes, ("classical", "large-bending")):
         with warnings.catch_warnings():  # (contact-free by design: the table says which
             warnings.filterwarnings("ignore", "equilibria: .* pass through", CasshellWarning)
-            eq = equilibria("volvox", model, n, w=0.8, k=5.0)  # pass through themselves)
+            eq = equilibria("volvox", model, n=n,
+                            params={"w": 0.8, "k": 5.0})  # pass through themselves)
         pr = energy_profile("volvox", model, n, w=0.8, k=5.0, found=eq)
         landscape_figure(pr, ax=ax)
         res[model] = {"n": n, "levels": eq.levels, "equilibria": [e.to_dict() for e in eq],
@@ -58,7 +59,8 @@ def modes(out: Path, st: Settings, progress) -> dict:
     for model in MODELS:
         res[model] = {}
         for w in st.modes_widths:
-            br = trace("volvox", model, "k", 0.0, 12.0, n=st.n_modes, w=w, progress=progress,
+            br = trace("volvox", model, "k", 0.0, 12.0, n=st.n_modes,
+                       params={"w": w}, progress=progress,
                        max_step=st.trace_max_step, contact=False, levels=1)
             sa = stability_along(br, range(0, st.modes + 1), every=st.modes_every,
                                  progress=progress)
@@ -86,7 +88,8 @@ def modes(out: Path, st: Settings, progress) -> dict:
 def solid_row(k: float, w: float, t: float, st: Settings) -> dict:
     """3D against both shell theories at one point (docs/model.md, section 7f)."""
     ns, nz = st.solid_mesh
-    return {"k": k, "w": w, **error_row(solve3d("volvox", k=k, w=w, t=t, ns=ns, nz=nz),
+    return {"k": k, "w": w, **error_row(solve3d("volvox",
+                                                params={"k": k, "w": w, "t": t}, n=ns, nz=nz),
                                         n=st.n_solve, models=MODELS)}
 
 

@@ -51,7 +51,7 @@ def fig5(out: Path, st: Settings, progress) -> dict:
     for kb, w in FIG5_POINTS:
         sols = []
         for model in MODELS:
-            sol = solve("volvox", model, n=st.n_solve, kb=kb, w=w, contact=False)
+            sol = solve("volvox", model, n=st.n_solve, params={"kb": kb, "w": w}, contact=False)
             sols.append(sol)
             sol.save(out / f"solution_{model}_kb{kb:g}_w{w:g}.json")
             res[f"{model} kb={kb:g} w={w:g}"] = sol.summary()
@@ -66,7 +66,8 @@ def fig5g(out: Path, st: Settings, progress) -> dict:
     for model in MODELS:
         res[model] = {}
         for w in st.widths:
-            br = trace("volvox", model, "k", 0.0, 12.0, n=st.n_trace, w=w, progress=progress,
+            br = trace("volvox", model, "k", 0.0, 12.0, n=st.n_trace,
+                       params={"w": w}, progress=progress,
                        max_step=st.trace_max_step, contact=False, levels=st.trace_levels)
             mx = analysis.maxwell_points(br) if br.folds else []
             checks = analysis.lowest_d_has_lowest_energy(br)
@@ -146,7 +147,8 @@ def cusp_gaps(crit: dict, n: int) -> dict:
     widths are those of a sheet clear of itself."""
     out = {}
     for model, c in crit.items():
-        br = trace("volvox", model, "k", 0.0, 12.0, n=n, w=c["w"], levels=1, progress=False,
+        br = trace("volvox", model, "k", 0.0, 12.0, n=n,
+                   params={"w": c["w"]}, levels=1, progress=False,
                    contact=False)
         p = min(br.points, key=lambda q: abs(q.d - c["d"]))
         out[model] = {"k": p.value, "d": p.d, "min_gap": p.min_gap}

@@ -126,7 +126,8 @@ def paper_statements(fig3, fig5, fig5g, crit) -> list[dict]:
     Ks_exact = float(np.max(np.abs(data["Ks"])))
     Kphi_exact = float(np.max(np.abs(data["Kphi"])))
     Ls = (1 / f - 1.0)  # the alternative strain L_s = ks - k0s (eq:Ls) does not vanish
-    sph = [solve("sphere", "large-bending", n=n, t=0.15, f=f, k0=1 / f) for n in (200, 400)]
+    sph = [solve("sphere", "large-bending", n=n,
+                 params={"t": 0.15, "f": f, "k0": 1 / f}) for n in (200, 400)]
     ratio = np.max(np.abs(sph[0].Ks)) / np.max(np.abs(sph[1].Ks))
     out.append({"statement": "sphere inflation: a pure stretch has Ks = Kphi = 0 (but Ls != 0)",
                 "verdict": _ok(Ks_exact < 1e-13 and Kphi_exact < 1e-13 and abs(Ls) > 0.1

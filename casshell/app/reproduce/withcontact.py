@@ -31,7 +31,7 @@ def branches_with_contact(out: Path, st: Settings, progress, fig5g: dict, free: 
     for model in MODELS:
         res[model] = {}
         for w in st.contact_widths:
-            br = trace("volvox", model, "k", 0.0, 12.0, n=st.n_contact, w=w, levels=1,
+            br = trace("volvox", model, "k", 0.0, 12.0, n=st.n_contact, params={"w": w}, levels=1,
                        contact=True, progress=progress)
             checks = analysis.lowest_d_has_lowest_energy(br)
             fails = [c["value"] for c in checks if not c["holds"]]
@@ -78,13 +78,15 @@ def critical_with_contact(model: str, w_cusp: float, n: int, tol: float = 1e-6) 
 
     def side(w):
         if w not in memo:
-            free = trace("volvox", model, "k", 0.0, 12.0, n=n, w=w, levels=1, progress=False,
+            free = trace("volvox", model, "k", 0.0, 12.0, n=n,
+                         params={"w": w}, levels=1, progress=False,
                          contact=False, stop_when=[d_reaches(1.3)])
             if not free.folds:
                 memo[w] = (-_SATURATED, None, None)
             else:
                 d1 = free.folds[0].d
-                br = trace("volvox", model, "k", 0.0, 12.0, n=n, w=w, levels=1, contact=True,
+                br = trace("volvox", model, "k", 0.0, 12.0, n=n,
+                           params={"w": w}, levels=1, contact=True,
                            progress=False, stop_when=[d_reaches(d1 + _SATURATED)])
                 first = next((e["d"] for e in br.contact["events"] if e["kind"] == "contact"),
                              None)
