@@ -499,14 +499,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=3, help="timed solves per point (median)")
     ap.add_argument("--ns", type=int, nargs="+", default=None, metavar="N",
                     help="mesh sizes (even, >= 16; default: 100 ... 3200, --quick: to 800)")
+    ap.add_argument("--points", nargs="+", default=None, metavar="LABEL",
+                    help=f"points to run (default all: {' '.join(POINTS)})")
+    ap.add_argument("--models", nargs="+", default=list(MODELS), choices=MODELS,
+                    help="energy models (default both)")
+    ap.add_argument("--bvp-tol", type=float, default=1e-10,
+                    help="tolerance of the BVP reference (default 1e-10)")
     ap.add_argument("--json", action="store_true", help="print the result as strict JSON")
     args = ap.parse_args(argv)
+    if args.points is not None and not set(args.points) <= set(POINTS):
+        ap.error(f"--points takes labels of {' '.join(POINTS)}, not {' '.join(args.points)}")
     if args.repeats < 1:
         ap.error(f"--repeats must be >= 1, not {args.repeats}")
     if args.ns is not None and any(n < 16 or n % 2 for n in args.ns):
         ap.error(f"--ns takes even mesh sizes >= 16, not {' '.join(map(str, args.ns))}")
-    res = accuracy(ns=args.ns, out_dir=args.out, quick=args.quick, repeats=args.repeats,
-                   reference=args.reference, verbose=not args.json)
+    res = accuracy(points=POINTS if args.points is None else args.points, models=args.models,
+                   ns=args.ns, out_dir=args.out, quick=args.quick, repeats=args.repeats,
+                   reference=args.reference, bvp_tol=args.bvp_tol, verbose=not args.json)
     if args.json:
         print(json.dumps(json_clean(res), allow_nan=False))
     else:

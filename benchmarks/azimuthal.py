@@ -33,7 +33,7 @@ def branch_study(model: str, w: float, n: int, modes: int, k_stop: float) -> dic
     t0 = time.perf_counter()
     br = casshell.trace("volvox", model, "k", 0.0, k_stop, n=n, params={"w": w}, levels=1,
                         contact=False, progress=False)
-    res = casshell.stability_along(br, range(0, modes + 1), progress=False)
+    res = casshell.stability_along(br, modes, progress=False)
     first = res.first
     if first is not None:
         p = br.points[first["index"]]

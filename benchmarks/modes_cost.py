@@ -108,7 +108,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(RESULTS / "modes_cost.json"))
     args = ap.parse_args(argv)
     point = dict(k=args.k, w=args.w)
-    modes = range(0, args.modes + 1)
+    modes = args.modes  # (m = 0 ... M)
 
     def solve():
         return casshell.solve("volvox", args.model, n=args.n, **point)

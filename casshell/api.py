@@ -56,7 +56,7 @@ def examine_modes(br: Branch, options: TraceOptions) -> None:
         br.azimuthal = {"examined": False, "why": why}
         return
     try:
-        res = stability_along(br, range(0, options.modes + 1), progress=options.progress)
+        res = stability_along(br, options.modes, progress=options.progress)
     except CasshellError as exc:  # the branch itself is kept
         warnings.warn(f"modes not examined: {exc}", CasshellWarning, stacklevel=3)
         br.azimuthal = {"examined": False, "why": str(exc)}

@@ -1,10 +1,7 @@
 """Shared test problems and helpers."""
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import casshell
 from casshell.continuation.core import SmallSystem
@@ -16,19 +13,6 @@ VOLVOX_POINTS = [
     ("classical", -8.5, 0.5),
     ("large-bending", -8.0, 0.5),
 ]
-
-
-def benchmark(name: str):
-    """A script of the source checkout's benchmarks/ folder, imported as a module (once;
-    registered under its own name, as its dataclasses need)."""
-    if name in sys.modules:
-        return sys.modules[name]
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py"
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
 
 
 def richardson(fine: float, coarse: float, order: int = 2) -> float:

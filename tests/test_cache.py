@@ -24,10 +24,8 @@ from pathlib import Path
 import casadi as ca
 import pytest
 
+import env_faults as faults
 from casshell import jit
-from helpers import benchmark
-
-faults = benchmark("env_faults")
 DAMAGE = faults.DAMAGE
 _libraries, _verified = faults.libraries, faults.verified
 _simulate, _simulation_prelude = faults.simulate, faults.simulation_prelude

@@ -6,7 +6,6 @@ import sys
 import pytest
 
 from casshell.app.cli import main
-from helpers import benchmark
 
 
 def test_solve_json_has_the_documented_keys(capsys):
@@ -86,13 +85,16 @@ def test_bench_accuracy_small(tmp_path):
     """The accuracy benchmark's API on one point and model: every route timed, errors
     against the BVP, the extrapolated d far more accurate than the plain one, JSON and
     plot written."""
-    import json
+    from pathlib import Path
 
-    bench = benchmark("accuracy")
-    ROUTES, accuracy = bench.ROUTES, bench.accuracy
-
-    res = accuracy(points=["kb-2_w0.2"], models=["classical"], ns=[200, 400], repeats=1,
-                   out_dir=tmp_path, bvp_tol=1e-8, verbose=False)
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "accuracy.py"
+    run = subprocess.run([sys.executable, str(script), "--points", "kb-2_w0.2", "--models",
+                          "classical", "--ns", "200", "400", "--repeats", "1", "--out",
+                          str(tmp_path), "--bvp-tol", "1e-8", "--json"],
+                         capture_output=True, text=True, timeout=900)
+    assert run.returncode == 0, run.stderr[-2000:]
+    res = json.loads(run.stdout)
+    ROUTES = ("plain", "richardson", "extrapolated", "ungraded")  # the benchmark's routes
     data = json.loads((tmp_path / "accuracy.json").read_text())
     runs = data["points"]["kb-2_w0.2"]["models"]["classical"]["runs"]
     assert [r["n"] for r in runs] == [200, 400]

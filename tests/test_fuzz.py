@@ -8,7 +8,8 @@
   ``casshell.solve`` either returns a converged solution that passes the independent
   check, or returns ``converged=False`` with a message, or raises a CasshellError
   (InputError for bad input) with a message; never another exception.  The generator
-  and the classification are those of ``benchmarks/fuzz_campaign.py`` (shared code).
+  and the classification are those of the fuzz campaign (tests/fuzzing.py, shared with
+  ``benchmarks/fuzz_campaign.py``).
 """
 from __future__ import annotations
 
@@ -25,9 +26,8 @@ import casshell
 from casshell.problem.scenes import volvox
 from casshell.verify import stationarity
 from casshell.verify.stationarity import THRESHOLD, BoxProblem, projected_gradient
-from helpers import benchmark
-
-fc = benchmark("fuzz_campaign")
+import fuzzing as fc
+import fuzzing_env
 
 VOLVOX_CASES = [("classical", -2.0, 0.2), ("large-bending", -2.0, 0.2),
                 ("classical", -8.5, 0.5), ("large-bending", -8.5, 0.5)]
@@ -312,9 +312,16 @@ def test_wrong_typed_arguments_are_input_errors(what):
 
 def test_campaign_script_smoke(tmp_path):
     out = tmp_path / "fc.json"
-    code = fc.main(["--cases", "4", "--seed", "3", "--n-min", "40", "--n-max", "60",
-                    "--loader-cases", "30", "--environment", "0", "--out", str(out)])
     import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "fuzz_campaign.py"
+    code = subprocess.run([sys.executable, str(script), "--cases", "4", "--seed", "3",
+                           "--n-min", "40", "--n-max", "60", "--loader-cases", "30",
+                           "--environment", "0", "--out", str(out)],
+                          capture_output=True, text=True, timeout=600).returncode
 
     res = json.loads(out.read_text())
     assert sum(res["counts"].values()) == 4
@@ -347,6 +354,6 @@ def test_campaign_environment_cases():
     """Two faults of the compiled-kernel cache in fresh processes (the campaign's first
     kinds: truncated and half-written libraries): the same numbers, one line at most, a
     healed cache."""
-    res = fc.environment_campaign(2, seed=5, progress=False)
+    res = fuzzing_env.environment_campaign(2, seed=5, progress=False)
     assert res["counts"]["ok"] == 2, res["failures"]
-    assert set(res["by_fault"]) == set(fc.ENV_FAULTS[:2])
+    assert set(res["by_fault"]) == set(fuzzing_env.ENV_FAULTS[:2])

@@ -422,9 +422,7 @@ def test_writes_are_atomic(tmp_path, monkeypatch):
 # ------------------------------------------------------------------ 8. loaders
 @pytest.fixture(scope="module")
 def loader_files(tmp_path_factory):
-    from helpers import benchmark
-
-    fc = benchmark("fuzz_campaign")
+    import fuzzing_files as fc
     folder = tmp_path_factory.mktemp("files")
     return fc, folder, fc.loader_files(folder)
 
@@ -449,9 +447,7 @@ def _damaged(fc, folder, files, what, kind, seed=0):
 
 
 def _every_case():
-    from helpers import benchmark
-
-    fc = benchmark("fuzz_campaign")
+    import fuzzing_files as fc
     return ([("solution", k) for k in fc.LOADER_KINDS + fc.SOLUTION_KINDS]
             + [("branch", k) for k in fc.LOADER_KINDS + fc.BRANCH_KINDS])
 

@@ -155,15 +155,17 @@ def test_stability_refuses_what_it_does_not_cover():
 
     with pytest.raises(InputError, match="Branch"):
         stability_along("volvox")
-    with pytest.raises(InputError, match="an equilibrium is .* not 'volvox' .no such file"):
-        stability("volvox")
+    with pytest.raises(InputError, match="an equilibrium is .* not 'nothing.json' .no such file"):
+        stability("nothing.json")
     sol = casshell.solve("sphere", "classical", n=100, error_estimate=False)
     with pytest.raises(InputError, match="modes"):
         stability(sol, modes=[-1])
     with pytest.raises(InputError, match="modes"):
         stability(sol, modes=[0.5])
-    with pytest.raises(InputError, match="iterable"):
-        stability(sol, modes=3)
+    for bad in (0.5, -1, True, None, "3", {0: 1}):
+        with pytest.raises(InputError, match="modes"):
+            stability(sol, modes=bad)
+    assert [sp.m for sp in stability(sol, modes=3, eigenvalues=1).modes] == [0, 1, 2, 3]
     for huge in ([100000], [10**20], range(0, 10**20), [0, 51]):  # m <= n / 2 = 50
         with pytest.raises(InputError, match="at most m = 50"):
             stability(sol, modes=huge)

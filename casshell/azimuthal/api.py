@@ -44,7 +44,7 @@ from ..continuation.branch import Branch
 from ..continuation.equilibrium import as_solution
 from ..discrete.boxscheme import get_discretisation
 from ..errors import InputError, SolverError
-from ..problem.arguments import DEFAULT_MODEL, modes_list
+from ..problem.arguments import modes_list
 from ..progress import Progress
 from ..results import ErrorEstimate, Solution, versions
 from ..solvers.cascade import check_n
@@ -99,7 +99,7 @@ def _modes_of(modes, n: int) -> list[int]:
     return sorted({int(m) for m in items})
 
 
-def stability(scene, model=DEFAULT_MODEL, *, n: int | None = None, params=None, options=None,
+def stability(scene, model=None, *, n: int | None = None, params=None, options=None,
               modes: int = 3, index: int = -1, eigenvalues: int = 8) -> Stability:
     """The stability of an axisymmetric equilibrium against perturbations of azimuthal
     wavenumber m = 0 ... ``modes`` (module docstring): the ``eigenvalues``
@@ -107,13 +107,13 @@ def stability(scene, model=DEFAULT_MODEL, *, n: int | None = None, params=None, 
     rigid motions' Rayleigh quotients.
 
     ``scene``: a scene (a name or a :class:`casshell.Scene`), whose contact-free
-    equilibrium under ``model`` (default ``"large-bending"``, as every analysis) at
-    ``params`` on ``n`` intervals (default 400) is solved first; or the equilibrium
+    equilibrium under ``model`` (None: ``"large-bending"``, the default of every
+    analysis) at ``params`` on ``n`` intervals (default 400) is solved first; or the equilibrium
     itself: a :class:`casshell.Solution` or a :class:`casshell.Branch` (its point
     ``index``, with states), or any other equilibrium the package returns (an
     equilibrium of :func:`casshell.equilibria`, a saved file:
     :func:`casshell.continuation.equilibrium.as_solution`), contact-free, of a closed
-    shell, whose own model is used (``model`` left at its default, or naming it) and
+    shell, whose own model is used (``model`` None, or naming it) and
     ``n`` the intervals of the modes' mesh (default the equilibrium's).  ``modes``: the
     largest m (an int; a range or a sequence of m is converted), at most
     :func:`max_mode` (n / 2); ``eigenvalues`` fewer than the free amplitudes;

@@ -52,8 +52,7 @@ def stability_input(scene, model, n, params, options, modes, index, eigenvalues)
     if params is not None:
         raise InputError("stability: params are the equilibrium's own when an equilibrium "
                          "is given (give a scene to solve at params)")
-    if model is not None and model != DEFAULT_MODEL:  # (the equilibrium's own model is
-        # used; another one than the default, named, is refused)
+    if model is not None:  # (the equilibrium's own model is used; another one is refused)
         own = getattr(scene, "model", None)
         if own is not None and get_model(model).name != own.name:
             raise InputError(f"stability: model {get_model(model).name!r}, but the equilibrium "

@@ -11,6 +11,7 @@ given both ways, unknown keywords and the azimuthal modes, each refused with an
 """
 from __future__ import annotations
 
+import difflib
 import numbers
 import warnings
 from typing import Iterable, Mapping
@@ -43,10 +44,13 @@ def split_keywords(what: str, sc, kw: Mapping, allowed: Iterable[str] = (),
         elif key in names:
             scene_kw[key] = value
         else:
-            opts = f" options: {', '.join(sorted(allowed))};" if allowed else ""
-            raise InputError(f"{what}: unknown keyword {key!r} (not an option nor a parameter "
-                             f"of scene {sc.name!r};{opts} scene parameters, given in "
-                             f"params={{...}}: {', '.join(_names(sc))})")
+            known = [*allowed, *names]
+            close = difflib.get_close_matches(key, known, n=1, cutoff=0.4)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            opts = f"options: {', '.join(sorted(allowed))}; " if allowed else ""
+            raise InputError(f"{what}: unknown keyword {key!r}{hint} (not an option nor a "
+                             f"parameter of scene {sc.name!r}; {opts}scene parameters, given "
+                             f"in params={{...}}: {', '.join(_names(sc))})")
     if scene_kw:
         shown = ", ".join(f"{k!r}: {v!r}" for k, v in scene_kw.items())
         warnings.warn(f"{what}: scene parameters as keywords are deprecated; pass "
@@ -110,7 +114,7 @@ def modes_list(modes, what: str = "modes") -> list[int] | range:
             raise InputError(f"{what}={modes!r} must be a non-negative integer (the largest m)")
         return range(0, int(modes) + 1)
     if isinstance(modes, range):
-        if len(modes) == 0 or min(modes[0], modes[-1]) < 0:
+        if not modes or min(modes[0], modes[-1]) < 0:  # (len() overflows on huge ones)
             raise InputError(f"{what}={modes!r}: an empty range or one with negative m; "
                              f"give the largest m (an int M: m = 0 ... M)")
         return modes  # (a huge one is judged by its ends where it is used)

@@ -62,7 +62,7 @@ def modes(out: Path, st: Settings, progress) -> dict:
             br = trace("volvox", model, "k", 0.0, 12.0, n=st.n_modes,
                        params={"w": w}, progress=progress,
                        max_step=st.trace_max_step, contact=False, levels=1)
-            sa = stability_along(br, range(0, st.modes + 1), every=st.modes_every,
+            sa = stability_along(br, st.modes, every=st.modes_every,
                                  progress=progress)
             studies.append((model, w, sa))
             upper = max((f.value for f in br.folds[:1]), default=None)  # the jump up in d
