@@ -11,8 +11,7 @@ from .common import decimal, fmt, numbers, parse_set, shell_options
 
 
 def arguments(p) -> None:
-    shell_options(p)
-    p.set_defaults(model="classical")
+    shell_options(p)  # (--model: large-bending by default, as every analysis)
     p.add_argument("--param", default="k", help="the parameter the branches are traced in")
     p.add_argument("--param2", default="w", help="the second parameter")
     p.add_argument("--through", type=decimal, default=0.8,

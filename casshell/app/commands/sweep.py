@@ -12,8 +12,8 @@ from .common import number, numbers, parse_set
 
 def arguments(p) -> None:
     p.add_argument("scene", help="scene name (see 'casshell scenes')")
-    p.add_argument("--model", default="classical", choices=tuple(MODELS) + ("both",),
-                   help="energy model, or both")
+    p.add_argument("--model", default="large-bending", choices=tuple(MODELS) + ("both",),
+                   help="energy model, or both (default large-bending)")
     p.add_argument("--over", action="append", default=[], metavar="NAME=START:STOP:STEP",
                    help="a swept parameter (inclusive grid, or NAME=V1,V2,...); repeatable")
     p.add_argument("--trace", default="k=0:12", metavar="NAME=START:STOP[:STEP]",
