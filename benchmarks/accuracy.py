@@ -160,7 +160,8 @@ def _time_route(scene, model, n, params, route, repeats):
     mesh = MeshSpec(pole_grading=1) if route == "ungraded" else MeshSpec()
     t0 = time.perf_counter()
     try:
-        solve(scene, model, n=n, error_estimate=ee, mesh=mesh, contact=False, **params)
+        solve(scene, model, n=n, error_estimate=ee, mesh=mesh, contact=False,
+              params=params)
     except InputError as exc:
         return {"available": False, "reason": str(exc)}
     first_wall = time.perf_counter() - t0
@@ -169,7 +170,8 @@ def _time_route(scene, model, n, params, route, repeats):
     sols, walls = [], []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        sols.append(solve(scene, model, n=n, error_estimate=ee, mesh=mesh, contact=False, **params))
+        sols.append(solve(scene, model, n=n, error_estimate=ee, mesh=mesh, contact=False,
+                          params=params))
         walls.append(time.perf_counter() - t0)
     s = sols[-1]
     contact = _contact_seconds(s, sc)  # coarse solves skip the contact check

@@ -62,16 +62,17 @@ def interleaved(a, b, repeat: int) -> dict:
 
 
 def stability_cost(repeat: int) -> dict:
-    kw = dict(n=400, k=5.0, w=0.8, contact=False)
+    kw = dict(n=400, params={"k": 5.0, "w": 0.8}, contact=False)
     sol = casshell.solve("volvox", "classical", **kw)
     out = interleaved(lambda: casshell.stability(sol, modes=5),
                       lambda: casshell.solve("volvox", "classical", **kw), repeat)
-    out.update(case={"model": "classical", **kw, "modes": [0, 5]}, d=sol.d)
+    out.update(case={"model": "classical", "n": 400, "k": 5.0, "w": 0.8, "contact": False,
+                     "modes": [0, 5]}, d=sol.d)
     return out
 
 
 def contact_cost(w: float, repeat: int) -> dict:
-    kw = dict(w=w, progress=False)
+    kw = dict(params={"w": w}, progress=False)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", casshell.CasshellWarning)
         out = interleaved(

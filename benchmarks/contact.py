@@ -126,7 +126,7 @@ def compare(n: int, widths=(0.6, 0.8), k_end: float = 8.0) -> dict:
     out = {}
     for model in ("classical", "large-bending"):
         for w in widths:
-            kw = dict(w=w, n=n, progress=False)
+            kw = dict(params={"w": w}, n=n, progress=False)
             free = casshell.trace("volvox", model, "k", 0.0, k_end, contact=False, **kw)
             withc = casshell.trace("volvox", model, "k", 0.0, k_end, levels=2, contact=True, **kw)
             free_times = []

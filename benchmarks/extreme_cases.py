@@ -60,7 +60,7 @@ def run(case):
     try:
         with warnings.catch_warnings():  # they repeat sol.message, which is recorded
             warnings.simplefilter("ignore", getattr(casshell, "CasshellWarning", UserWarning))
-            sol = casshell.solve("volvox", case["model"], n=case["n"], contact=False, **kw)
+            sol = casshell.solve("volvox", case["model"], n=case["n"], contact=False, params=kw)
     except CasshellError as exc:
         return {**case, "outcome": type(exc).__name__, "message": str(exc),
                 "seconds": time.perf_counter() - t0}

@@ -108,10 +108,10 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(RESULTS / "modes_cost.json"))
     args = ap.parse_args(argv)
     point = dict(k=args.k, w=args.w)
-    modes = args.modes  # (m = 0 ... M)
+    modes = range(0, args.modes + 1)  # (a form the older revisions take too)
 
     def solve():
-        return casshell.solve("volvox", args.model, n=args.n, **point)
+        return casshell.solve("volvox", args.model, n=args.n, params=point)
 
     sol = solve()
     st = casshell.stability(sol, modes=modes)  # (warm: the compiled node functions loaded)

@@ -109,12 +109,12 @@ def end_to_end(model, n, params, repeats):
     get_discretisation.cache_clear()
     _release()
     t0 = time.perf_counter()
-    s1 = casshell.solve("volvox", model, n=n, contact=False, **params)
+    s1 = casshell.solve("volvox", model, n=n, contact=False, params=params)
     first = time.perf_counter() - t0
     walls, solves = [], []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        s = casshell.solve("volvox", model, n=n, contact=False, **params)
+        s = casshell.solve("volvox", model, n=n, contact=False, params=params)
         walls.append(time.perf_counter() - t0)
         solves.append(s.solve_seconds)
     sc, md = get_scene("volvox"), get_model(model)
@@ -149,7 +149,7 @@ def main(argv=None):
     print(f"  compiling the KKT kernels into an empty cache: {res['compile_seconds']:.2f}s",
           flush=True)
     t_all = time.perf_counter()
-    casshell.solve("volvox", args.model, n=200, contact=False, **params)  # warm the imports and kernels
+    casshell.solve("volvox", args.model, n=200, contact=False, params=params)  # warm up
     get_discretisation.cache_clear()
     _release()
     for n in ns:

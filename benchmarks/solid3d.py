@@ -93,7 +93,7 @@ def volvox_convergence(along=(64, 128, 256, 512), across=(2, 4, 8, 16)):
 
 
 def comparison(k, w, t=0.15, faces=True, **extra):
-    r = solve3d("volvox", params={"k": k, "w": w, "t": t}, **extra)
+    r = solve3d("volvox", params={"k": k, "w": w, "t": t, **extra})
     out = {"k": k, "w": w, **error_row(r)}
     if faces:
         u = solve3d("volvox", params={"k": k, "w": w, "t": t}, faces="undeformed")

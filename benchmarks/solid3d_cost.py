@@ -31,16 +31,16 @@ def measure(reps: int) -> dict:
     from casshell.solid import solve3d
 
     t = time.perf_counter()
-    first = solve3d("volvox", n=256, nz=8, **POINT)
+    first = solve3d("volvox", n=256, nz=8, params=POINT)
     first_seconds = time.perf_counter() - t
-    casshell.solve("volvox", "large-bending", **POINT)
+    casshell.solve("volvox", "large-bending", params=POINT)
     solid, shell = [], []
     for _ in range(reps):
         t = time.perf_counter()
-        r = solve3d("volvox", n=256, nz=8, **POINT)
+        r = solve3d("volvox", n=256, nz=8, params=POINT)
         solid.append(time.perf_counter() - t)
         t = time.perf_counter()
-        s = casshell.solve("volvox", "large-bending", **POINT)
+        s = casshell.solve("volvox", "large-bending", params=POINT)
         shell.append(time.perf_counter() - t)
     return {"code": str(Path(casshell.__file__).resolve().parents[1]),
             "solid_seconds": solid, "shell_seconds": shell,

@@ -47,7 +47,7 @@ def main(argv=None):
            "trace": {}}
     for name, p in POINTS.items():
         for model in MODELS:
-            t = median_time(lambda: casshell.solve("volvox", model, n=400, contact=False, **p), args.repeats)
+            t = median_time(lambda: casshell.solve("volvox", model, n=400, contact=False, params=p), args.repeats)
             res["solve_ms"][f"{name}/{model}"] = 1e3 * t
             print(f"solve {name:<10} {model:<14} {1e3 * t:7.2f} ms")
     for model in MODELS:

@@ -320,7 +320,7 @@ def test_closed_shells_get_contact_where_the_contact_free_result_crosses():
     is the contact-free one, unchanged; one whose contact-free shapes cross is traced
     again with contact (two meshes), and says why; a solve likewise; contact=False
     keeps the crossing result."""
-    kw = dict(n=128, w=0.8, progress=False)
+    kw = dict(n=128, params={"w": 0.8}, progress=False)
     clear = casshell.trace("volvox", "classical", "k", 0.0, 3.0, levels=1, **kw)
     free = casshell.trace("volvox", "classical", "k", 0.0, 3.0, levels=1, contact=False, **kw)
     assert clear.contact is None and np.array_equal(clear.column("d"), free.column("d"))

@@ -192,7 +192,7 @@ def test_backward_trace_and_another_parameter_from_a_solution():
 def test_events_stop_a_trace_with_their_reason():
     from casshell.continuation import events
 
-    kw = dict(n=200, w=0.8, progress=False, levels=1, contact=False)
+    kw = dict(n=200, params={"w": 0.8}, progress=False, levels=1, contact=False)
     at_d = trace("volvox", "classical", "k", 0.0, 12.0, stop_when=[events.d_reaches(1.0)], **kw)
     assert not at_d.complete and "d reached 1" in at_d.stopped
     assert (at_d.points[-2].d - 1.0) * (at_d.points[-1].d - 1.0) <= 0

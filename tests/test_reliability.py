@@ -177,7 +177,7 @@ def test_advice_names_the_n_to_ask_for(capsys):
 
 @pytest.mark.parametrize("kw", [dict(n=84), dict(n=40, error_estimate=False),
                                 dict(n=100, w=0.5, delta=0.01),
-                                dict(n=40, delta=0.01, w=0.5, error_estimate=False),
+                                dict(n=40, params={"delta": 0.01, "w": 0.5}, error_estimate=False),
                                 dict(n=200, mesh=UNIFORM),
                                 dict(n=100, mesh=UNIFORM, error_estimate=False)])
 def test_the_advised_n_is_enough(kw):

@@ -198,7 +198,7 @@ def test_the_spectra_are_those_of_the_direct_route():
              ("volvox", "classical", dict(k=5.0, w=0.8), (1, 2)),
              ("volvox", "large-bending", dict(k=4.0, w=0.8), (1,))]
     for scene, model, kw, modes in cases:
-        sol = casshell.solve(scene, model, n=120, error_estimate=False, **kw)
+        sol = casshell.solve(scene, model, n=120, error_estimate=False, params=kw)
         st = stability(sol, modes=modes, eigenvalues=6)
         for sp in st.modes:
             lam, neg = _dense_reference(st.system, sp.m, 6)
