@@ -172,7 +172,7 @@ def energy_profile(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
     if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 2:
         raise InputError(f"max_points must be an integer >= 2, not {max_points!r}")
     if found is None:
-        found = equilibria(sc, md, n, params=p)
+        found = equilibria(sc, md, n=n, params=p)
     elif not (found.scene.name == sc.name and found.model.name == md.name and found.n == n
               and found.params == p):
         raise InputError("found must be the equilibria of the same scene, model, n and "

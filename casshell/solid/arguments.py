@@ -9,7 +9,7 @@ from typing import Mapping
 
 from ..errors import InputError
 from ..problem.arguments import DEFAULT_MODEL, merged_options, split_keywords, with_params
-from ..problem.models import get_model
+from ..problem.models import EnergyModel, get_model
 from ..problem.scene import Scene
 from ..problem.scenes import get_scene
 from .setup import DEFAULT_NS, DEFAULT_NZ, _scene_and_params
@@ -37,6 +37,10 @@ def solve3d_input(scene, model, n, params, options, named: dict, kw: dict):
         warnings.warn("solve3d(scene, params): the second argument is the model; pass "
                       "params={...}", DeprecationWarning, stacklevel=3)
         model, params = DEFAULT_MODEL, model
+    if not isinstance(model, (str, EnergyModel)):
+        raise InputError(f"solve3d: model must be a model's name or an EnergyModel (the scene "
+                         f"parameters go in params={{...}}, a mapping), not "
+                         f"{type(model).__name__}")
     md = get_model(model)
     if not isinstance(scene, (str, Scene)):
         raise InputError(f"scene must be a scene name or a Scene, not {type(scene).__name__}")
