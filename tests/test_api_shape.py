@@ -165,7 +165,8 @@ def test_solve3d_takes_the_old_forms_with_a_warning():
         with pytest.raises(casshell.InputError, match="unknown parameter 'q'"):
             casshell.solve3d("volvox", {"q": 1.0}, ns=8)
     assert sum(issubclass(w.category, DeprecationWarning) for w in rec) == 2
-    with pytest.raises(casshell.InputError, match="n=8 and ns=16"):
+    with pytest.warns(DeprecationWarning), \
+            pytest.raises(casshell.InputError, match="n=8 and ns=16"):
         casshell.solve3d("volvox", n=8, ns=16)
 
 

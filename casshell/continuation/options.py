@@ -139,7 +139,7 @@ def trace_options(options, kw: dict) -> TraceOptions:
         if unknown:
             raise InputError(f"options: unknown trace option(s) {', '.join(map(repr, unknown))} "
                              f"(TraceOptions fields: {', '.join(sorted(_OPTION_NAMES))})")
-        options = TraceOptions.from_dict(options)
+        options = TraceOptions(**options)
     elif not isinstance(options, TraceOptions):
         raise InputError(f"options must be a casshell.TraceOptions or a mapping of its "
                          f"fields, not {type(options).__name__}")
