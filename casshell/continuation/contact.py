@@ -79,7 +79,7 @@ class ContactSystem:
     along the axis (held at this value unless a wall gap is active)."""
 
     def __init__(self, base, geometry: ContactGeometry, gaps, zeta: float = 0.0,
-                 smoothing: float | None = None):
+                 smoothing: float | None = None, hard: dict | None = None):
         self.base, self.geometry = base, geometry
         self.gaps = list(gaps)
         self.smoothing = smoothing
@@ -113,7 +113,9 @@ class ContactSystem:
         self.uz[1::2] = 1.0
         self._structure()
         self._jpattern = None  # the Jacobian's structure (_jacobian_pattern), on first use
-        self._hard = {}  # the systems of the gaps in contact (n_negative), by their indices
+        # the systems of the gaps in contact (n_negative), by those gaps: ``hard``, a
+        # dict shared by the systems of one trace (their base and geometry the same)
+        self._hard = {} if hard is None else hard
         self._coords = [np.array([[2 * self._where[p], 2 * self._where[p] + 1] for p in g.points]).ravel()
                         for g in self.gaps]
         self.by_kind = {kind: [a for a, g in enumerate(self.gaps) if g.kind == kind]
@@ -163,6 +165,7 @@ class ContactSystem:
         self._Dl_sign = np.where(self._Dl_comp < 0, 1.0, -1.0)
         self._Dl_inv, self._Dl_nnz, indptr, indices = summation(
             self._Dl_rows, self._Dl_cols, self.k, self.N)
+        self._Dl_csr = (indptr, indices)
         lrows = np.repeat(np.arange(self.k), np.diff(indptr))
         R = sps.csr_matrix((np.ones(len(lrows)), np.arange(len(lrows)), indptr),
                            shape=(self.k, len(lrows)))
@@ -445,10 +448,11 @@ class ContactSystem:
         try:
             if self.smoothing is not None and w is not None:
                 idx = self.strong(w, P)
-                hard = self._hard.get(tuple(idx))  # (its structure: built once per set)
+                key = tuple(self.gaps[a] for a in idx)  # (its structure: built once per set)
+                hard = self._hard.get(key)
                 if hard is None:
-                    hard = ContactSystem(self.base, self.geometry, [self.gaps[a] for a in idx])
-                    self._hard[tuple(idx)] = hard
+                    hard = ContactSystem(self.base, self.geometry, list(key))
+                    self._hard[key] = hard
                 hard.zeta = self.zeta_of(w) if self.o else self.zeta
                 wh = hard.extend(self.base_w(w), nu=w[self.sNu][idx],
                                  zeta=self.zeta_of(w))

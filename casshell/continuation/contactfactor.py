@@ -17,6 +17,7 @@ import scipy.sparse as sps
 from ..discrete.kkt import Factored
 from ..jit import c_library
 from ..linalg.banded import compiled_available
+from ..linalg.border import BorderPattern, border_schur
 
 __all__ = ["ContactFactor", "one_blas_thread", "solve_many", "summation", "full_from_local",
            "LocalGradient",
@@ -206,6 +207,17 @@ def one_blas_thread():
             put(n)
 
 
+def border_pattern(system) -> BorderPattern:
+    """The local gradient's pattern in the band order of the shell's block (kept on the
+    system: :func:`casshell.linalg.border.border_schur`)."""
+    pat = getattr(system, "_border_pattern", None)
+    if pat is None:
+        indptr, indices = system._Dl_csr
+        pat = system._border_pattern = BorderPattern(indptr, indices,
+                                                     system.base.kkt._band.pos)
+    return pat
+
+
 class ContactFactor:
     """A ContactPoint's Jacobian ready to solve with: the banded LU of the shell's block
     and the dense LU of the Schur complement of the contact border
@@ -224,11 +236,16 @@ class ContactFactor:
         self._A = None
         try:
             self.hb = s.base.kkt.factor(P.hb)
+            self.Z = None  # A^-1 D^T, formed only without the compiled border routine
             if k:
-                Dt = np.zeros((s.N, k))
-                Dt[s._D_indices, s._D_rows] = P.Ddata
-                self.Z = solve_many(self.hb, Dt)
-                self.T = up(P.Dl @ self.Z)
+                Tl = border_schur(self.hb.lu, border_pattern(s), P.Dl.data)
+                if Tl is not None:  # T = U (Dl Hb^-1 Dl^T) U^T, Hb symmetric
+                    self.T = up(up(Tl).T).T
+                else:
+                    Dt = np.zeros((s.N, k))
+                    Dt[s._D_indices, s._D_rows] = P.Ddata
+                    self.Z = solve_many(self.hb, Dt)
+                    self.T = up(P.Dl @ self.Z)
             else:
                 self.Z, self.T = np.zeros((s.N, 0)), np.zeros((0, 0))
             # the border [[S, -I, -Gp^T, .], [-I, -T, ., u], [Gr, ., Dn, .], [., u^T, ., .]]
@@ -298,7 +315,14 @@ class ContactFactor:
         red = sla.lu_solve(self.small, rhs)
         dP, dnu = red[:k], red[k:k + mc]
         dpi = self.P.S @ dP - self.P.Gp.T @ dnu - r1
-        dz = y0 - self.Z @ dpi
+        if self.Z is not None:
+            dz = y0 - self.Z @ dpi
+        else:  # y0 - Hb^-1 D^T dpi, D^T = Dl^T U^T
+            dpu = up_transpose(dpi)
+            Dl = self.P.Dl
+            Dtp = (Dl.rmatvec(dpu) if dpu.ndim == 1 else
+                   np.column_stack([Dl.rmatvec(dpu[:, c]) for c in range(dpu.shape[1])]))
+            dz = y0 - self.hb.solve(Dtp)
         out = np.vstack([dz, dP, dpi, red[k:]])
         return out[:, 0] if one else out
 

@@ -58,8 +58,8 @@ SMOOTHING = 1e-4  # s of the smoothed complementarity: gap * nu = s^2 h
 class _Piece:
     """One candidate set's system and its continuer."""
 
-    def __init__(self, base, geometry, gaps, zeta, span):
-        self.system = ContactSystem(base, geometry, gaps, zeta, smoothing=SMOOTHING)
+    def __init__(self, base, geometry, gaps, zeta, span, hard=None):
+        self.system = ContactSystem(base, geometry, gaps, zeta, smoothing=SMOOTHING, hard=hard)
         self.cont = Continuer(self.system, mu_scale=span)
 
 
@@ -267,14 +267,19 @@ def _nu0(gh: np.ndarray) -> np.ndarray:
 
 
 def _polish(piece: _Piece, w: np.ndarray, mu: float) -> State | None:
-    """The solution at mu from w: Newton at the fixed parameter, then one corrector of
-    the bordered equations there (dF/dmu at the point, and the factorisation that the
-    first tangent of the curve starts from)."""
+    """The solution at mu from w: the corrector of the bordered equations with the
+    parameter held at mu (its state has dF/dmu and the factorisation that the first
+    tangent of the curve starts from); where it fails, Newton at the fixed parameter
+    first and the corrector from there."""
     cont = piece.cont
-    st = cont.solve_at(w)
-    if st is None:
-        return None
-    new = cont.correct(st.w, st.w, cont.unit_mu(), 0.0)
+    w = np.array(w, dtype=float)
+    w[-1] = mu
+    new = cont.correct(w, w, cont.unit_mu(), 0.0)  # (the same equations at mu)
+    if new is None:  # from farther: Newton at the fixed parameter first
+        st = cont.solve_at(w)
+        if st is None:
+            return None
+        new = cont.correct(st.w, st.w, cont.unit_mu(), 0.0)
     if new is not None and abs(new.w[-1] - mu) > 1e-9 * max(1.0, abs(mu)):
         return None
     return new
@@ -287,7 +292,7 @@ def _rebuild(sysm: ContactSystem, geom, new, w: np.ndarray, mu: float, span: flo
     h, _ = geom.thickness(sysm.base.pvec(float(w[-1])))
     nu = _carry(sysm, w, new, geom.line_gaps(new, rt, zt, h) / h[[g.node for g in new]])
     zeta = sysm.zeta_of(w)
-    piece = _Piece(sysm.base, geom, new, zeta, span)
+    piece = _Piece(sysm.base, geom, new, zeta, span, hard=sysm._hard)
     return piece, _polish(piece, piece.system.extend(sysm.base_w(w), nu=nu, zeta=zeta), mu)
 
 
