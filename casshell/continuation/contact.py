@@ -129,6 +129,17 @@ class ContactSystem:
                 pts = np.array([self.gaps[a].points for a in idx], dtype=int)
                 self._kinds.append((kind, np.array(idx, dtype=int), C, pts))
         self._hnode = np.array([g.node for g in self.gaps], dtype=int)
+        # per kind the gap functions' parameters; the flat positions in S (k x k) of the
+        # kinds' Hessian entries and in P of their gradients' (bincount in the order
+        # of the kinds' gaps and entries, the order np.add.at would sum them in)
+        self._kind_par = [geometry.gap_parameters(kind, [self.gaps[a] for a in idx])
+                          for kind, idx, _, _ in self._kinds]
+        kk = max(self.k, 1)
+        self._S_flat = np.concatenate(
+            [(C[:, :, None] * kk + C[:, None, :]).ravel() for _, _, C, _ in self._kinds]
+            or [np.zeros(0, int)])
+        self._P_flat = np.concatenate([C.ravel() for _, _, C, _ in self._kinds]
+                                      or [np.zeros(0, int)])
 
     # ------------------------------------------------------------ structure
     def _structure(self):
@@ -225,12 +236,9 @@ class ContactSystem:
         Gp = np.zeros((mc, k))
         dG = np.zeros(mc)
         pieces = []
-        rt = np.zeros(len(self.geometry.nodes))
-        zt = np.zeros(len(self.geometry.nodes))
-        rt[self.pnodes], zt[self.pnodes] = P[0::2], P[1::2]
-        for kind, idx, C, pts in self._kinds:
-            out = self.geometry.evaluate_kind(kind, [self.gaps[a] for a in idx], rt, zt, h,
-                                              outputs=5 if outputs >= 3 else 2)
+        for (kind, idx, C, pts), par in zip(self._kinds, self._kind_par):
+            # (the points' coordinates P[C], one row per gap: evaluate_kind's inputs)
+            out = self.geometry.kind_function(kind, len(idx))(P[C].T, h[pts].T, par)
             npt, m = GAP_POINTS[kind], len(idx)
             G[idx] = np.ravel(out[0])
             Gp[idx[:, None], C] = out[1].T
@@ -284,9 +292,12 @@ class ContactSystem:
                 cell_h[loc[a], loc[b]] = -C * hess_a[a, b]
         hb_data = Pb.data + base.kkt.cell_hessian_data(cell_h)
         hb = KKTPoint(Pb.F, None, Pb.Fmu, data=hb_data, pattern=Pb._pattern)
-        S = np.zeros((k, k))
-        for idx, C, hess, _ in pieces:
-            np.add.at(S, (C[:, :, None], C[:, None, :]), -nu[idx, None, None] * hess)
+        if pieces:
+            wS = np.concatenate([(-nu[idx, None, None] * hess).ravel()
+                                 for idx, _, hess, _ in pieces])
+            S = np.bincount(self._S_flat, wS, minlength=k * k).reshape(k, k)
+        else:
+            S = np.zeros((k, k))
         # residuals
         Dt_pi = Dl.rmatvec(up_transpose(pi))
         F = np.empty(self.size)
@@ -314,9 +325,10 @@ class ContactSystem:
             Fmu = np.zeros(self.size)
             Fmu[:N] = Pb.Fmu
             fP = np.zeros(k)
-            for idx, C, _, dgrad in pieces:
-                if dgrad is not None:
-                    np.add.at(fP, C, -nu[idx, None] * dgrad)
+            if pieces and pieces[0][3] is not None:
+                wP = np.concatenate([(-nu[idx, None] * dgrad).ravel()
+                                     for idx, _, _, dgrad in pieces])
+                fP = np.bincount(self._P_flat, wP, minlength=k)
             Fmu[self.sP] = fP
             if self.smoothing is None:
                 Fmu[self.sNu] = -dG

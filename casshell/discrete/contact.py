@@ -215,14 +215,25 @@ class ContactGeometry:
         P[0::2] = rt[pts].T
         P[1::2] = zt[pts].T
         H = h[pts].T
+        res = self.kind_function(kind, len(gaps))(P, H, self.gap_parameters(kind, gaps))
+        return [np.asarray(r) for r in res[:outputs]]
+
+    def gap_parameters(self, kind: str, gaps) -> np.ndarray:
+        """The ``par`` input (2 x count) of :func:`gap_functions` for gaps of one kind."""
         par = np.zeros((2, len(gaps)))
         if kind == "self":
             par[0] = [g.side for g in gaps]
         elif kind == "wall":
             par[0], par[1] = self.spec.wall, self.spec.wall_centre
-        f = _mapped(kind, len(gaps))
-        res = f(P, H, par)
-        return [np.asarray(r) for r in res[:outputs]]
+        return par
+
+    @staticmethod
+    def kind_function(kind: str, count: int):
+        """The gap function of ``kind`` mapped over ``count`` gaps (inputs: the points'
+        coordinates (2 npt x count, r and z of each point in turn), their thicknesses
+        (npt x count) and :meth:`gap_parameters`; the outputs of :func:`gap_functions`,
+        one column per gap)."""
+        return _mapped(kind, count)
 
     def candidates(self, rt, zt, h, previous=()) -> list[Gap]:
         """The gaps below ``spec.margin`` times the local thickness at (rt, zt): a

@@ -1,0 +1,106 @@
+"""The Schur complement of the contact border by the compiled banded routine
+(casshell.linalg.border) against dense algebra, and the contact factorisation through
+it against the plain one (every column solved over the whole band)."""
+import numpy as np
+import pytest
+import scipy.sparse as sps
+
+from casshell.continuation import contactfactor
+from casshell.continuation.contact import ContactSystem
+from casshell.continuation.system import ShellSystem
+from casshell.discrete.contact import ContactGeometry, Gap
+from casshell.linalg import border
+from casshell.linalg.banded import BandLayout
+from casshell.problem.contact import ContactSpec
+from casshell.problem.models import get_model
+from casshell.problem.scenes import get_scene
+
+pytestmark = pytest.mark.skipif(not border.available(), reason="no C compiler")
+
+
+def _banded_symmetric(rng, N, bw):
+    """A random symmetric indefinite matrix of half-bandwidth bw in a shuffled order of
+    its unknowns (keys: the band order), CSC with both triangles."""
+    keys = rng.permutation(N)
+    rows, cols = [], []
+    for i in range(N):
+        for j in range(max(0, i - bw), min(N, i + bw + 1)):
+            rows.append(i)
+            cols.append(j)
+    rows, cols = np.array(rows), np.array(cols)
+    vals = rng.standard_normal(len(rows))
+    A = sps.coo_matrix((vals, (rows, cols)), shape=(N, N)).toarray()
+    A = A + A.T + np.diag(rng.choice([-1.0, 1.0], N) * 3.0)
+    inv = np.argsort(keys)  # band position -> unknown
+    Ao = A[np.ix_(np.argsort(inv), np.argsort(inv))]  # unknown i at band position keys[i]
+    M = sps.csc_matrix(Ao)
+    M.sort_indices()
+    return M, keys
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_border_schur_is_the_dense_complement(seed):
+    """C A^-1 C^T from the compiled routine equals the dense computation for rows of C
+    reaching different parts of the band (unsorted, one empty), A symmetric and
+    indefinite, its LU with row interchanges."""
+    rng = np.random.default_rng(seed)
+    N, bw, k = 120, 4, 9
+    M, keys = _banded_symmetric(rng, N, bw)
+    layout = BandLayout(M.indices, M.indptr, keys, N)
+    lu = layout.factor(M.data)
+    pos = layout.pos  # unknown -> band position
+    unk = np.argsort(pos)  # band position -> unknown
+    Cd = np.zeros((k, N))
+    for r in range(k):
+        if r == 3:
+            continue  # an empty row
+        lo = int(rng.integers(0, N - 10))
+        width = int(rng.integers(1, 15))
+        cells = rng.choice(np.arange(lo, min(N, lo + width)), size=min(4, width), replace=False)
+        Cd[r, unk[cells]] = rng.standard_normal(len(cells))
+    C = sps.csr_matrix(Cd)
+    C.sort_indices()
+    pattern = border.BorderPattern(C.indptr, C.indices, pos)
+    T = border.border_schur(lu, pattern, C.data)
+    ref = Cd @ np.linalg.solve(M.toarray(), Cd.T)
+    assert T.shape == (k, k)
+    assert np.max(np.abs(T - ref)) < 1e-11 * max(1.0, np.max(np.abs(ref)))
+    assert np.array_equal(T, T.T)
+    assert np.all(T[3] == 0) and np.all(T[:, 3] == 0)
+
+
+def _system(gaps, smoothing, n=24):
+    sphere = get_scene("sphere")
+    p = sphere.resolve({}, t=0.1, f=1.05, k0=1.0)
+    base = ShellSystem(sphere, get_model("classical"), "f", p, n,
+                       nodes=np.linspace(0, np.pi, n + 1))
+    geom = ContactGeometry(base.disc, base.nodes, ContactSpec(wall=1.05))
+    return base, ContactSystem(base, geom, gaps, smoothing=smoothing)
+
+
+@pytest.mark.parametrize("smoothing", [None, 1e-4])
+def test_contact_factor_through_the_border_routine_matches_the_plain_one(smoothing, monkeypatch):
+    """The factorisation with the border's complement from the compiled routine (no
+    N x k block kept) gives the plain path's complement, solves (one and many
+    right-hand sides) and inertia, to rounding."""
+    gaps = [Gap("self", 2, 12, 1.0), Gap("self", 3, 11, -1.0), Gap("node", 4, 13),
+            Gap("wall", 8), Gap("wall", 20)]
+    base, cs = _system(gaps, smoothing)
+    rng = np.random.default_rng(3)
+    x0 = base.disc.initial_guess(base.nodes) * (1 + 0.01 * rng.standard_normal(base.disc.nx))
+    w = cs.extend(np.append(base.kkt.z_from(x0, 0.1 * rng.standard_normal(base.m)), 1.05),
+                  nu=rng.uniform(0.5, 1.5, len(gaps)), zeta=0.01)
+    P = cs.evaluate(w)
+    fast = cs.factor(P)
+    assert fast.sparse is None and fast.Z is None  # (the compiled border path)
+    monkeypatch.setattr(contactfactor, "border_schur", lambda *a: None)
+    plain = cs.factor(P)
+    assert plain.Z is not None
+    scale = np.max(np.abs(plain.T))
+    assert np.max(np.abs(fast.T - plain.T)) < 1e-12 * scale
+    B = rng.standard_normal((cs.size, 3))
+    ref = plain.solve(B)
+    assert np.max(np.abs(fast.solve(B) - ref)) < 1e-10 * np.max(np.abs(ref))
+    assert np.max(np.abs(fast.solve(B[:, 1]) - ref[:, 1])) < 1e-10 * np.max(np.abs(ref))
+    if smoothing is None:
+        assert fast.negative() == plain.negative()
