@@ -31,6 +31,7 @@ pressure on the deformed midsurface is that over the node's share of its area
 """
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -253,10 +254,14 @@ class ContactSystem:
         return G, Gp, (pieces, dG)
 
     # ------------------------------------------------------------ protocol
-    def evaluate(self, w: np.ndarray, derivative: bool = True) -> ContactPoint:
+    def evaluate(self, w: np.ndarray, derivative: bool = True,
+                 base_point: KKTPoint | None = None) -> ContactPoint:
+        """F, J (its parts) and with ``derivative`` dF/dmu at w; ``base_point``: the
+        shell's evaluation at w's shell unknowns, if already done (it must carry dF/dmu
+        for ``derivative``)."""
         base = self.base
         wb = self.base_w(w)
-        Pb = base.evaluate(wb, derivative)
+        Pb = base.evaluate(wb, derivative) if base_point is None else base_point
         x = base.x_of_w(wb)
         N, k, mc, nf = self.N, self.k, self.mc, self.nf
         P, pi, nu = w[self.sP], w[self.sPi], w[self.sNu]
@@ -264,33 +269,36 @@ class ContactSystem:
         mu = float(w[-1])
         direction = base.path.direction(mu) if derivative else None
         h, dh = self.geometry.thickness(base.pvec(mu), direction)
-        # coordinates of the midline and their gradient D (k x N, zero on lam)
-        grad_a, hess_a = self.geometry.cell_terms(x)
-        lvals = np.where(self._Dl_comp < 0, 1.0,
-                         self._Dl_sign * grad_a[np.maximum(self._Dl_comp, 0), self._Dl_cell])
-        Dl = LocalGradient(np.bincount(self._Dl_inv, lvals, minlength=self._Dl_nnz),
-                           self._Dl_pattern)
-        pad = np.append(Dl.data, 0.0)
-        Ddata = pad[self._D_from[0]] if self._D_from else np.zeros(0)
-        for f in self._D_from[1:]:
-            Ddata = Ddata + pad[f]
-        rt, zt = self.geometry.positions(x)  # p(x): the translation is added below
-        px = np.empty(k)
-        px[0::2], px[1::2] = rt[self.pnodes], zt[self.pnodes]
         G, Gp, (pieces, dG) = self._gaps(P, h, dh if derivative else None, 3)
-        # curvature of zt weighted by pi_z: -C_l times the cell Hessian of a_l
-        n = base.disc.n
-        C = np.zeros(n)
-        if k:  # (zt of the last node is fixed: no cell after it)
-            inner = self.pnodes < n
+        if k:
+            # coordinates of the midline and their gradient D (k x N, zero on lam)
+            grad_a, hess_a = self.geometry.cell_terms(x)
+            lvals = np.where(self._Dl_comp < 0, 1.0,
+                             self._Dl_sign * grad_a[np.maximum(self._Dl_comp, 0), self._Dl_cell])
+            Dl = LocalGradient(np.bincount(self._Dl_inv, lvals, minlength=self._Dl_nnz),
+                               self._Dl_pattern)
+            pad = np.append(Dl.data, 0.0)
+            Ddata = pad[self._D_from[0]] if self._D_from else np.zeros(0)
+            for f in self._D_from[1:]:
+                Ddata = Ddata + pad[f]
+            rt, zt = self.geometry.positions(x)  # p(x): the translation is added below
+            px = np.empty(k)
+            px[0::2], px[1::2] = rt[self.pnodes], zt[self.pnodes]
+            # curvature of zt weighted by pi_z: -C_l times the cell Hessian of a_l
+            n = base.disc.n
+            C = np.zeros(n)
+            inner = self.pnodes < n  # (zt of the last node is fixed: no cell after it)
             np.add.at(C, self.pnodes[inner], pi[1::2][inner])
             C = np.cumsum(C)
-        cell_h = np.zeros((5, 5, n))
-        loc = (2, 3, 4)  # psit0, psit1, fs in the cells' LOCAL order
-        for a in range(3):
-            for b in range(3):
-                cell_h[loc[a], loc[b]] = -C * hess_a[a, b]
-        hb_data = Pb.data + base.kkt.cell_hessian_data(cell_h)
+            cell_h = np.zeros((5, 5, n))
+            loc = (2, 3, 4)  # psit0, psit1, fs in the cells' LOCAL order
+            for a in range(3):
+                for b in range(3):
+                    cell_h[loc[a], loc[b]] = -C * hess_a[a, b]
+            hb_data = Pb.data + base.kkt.cell_hessian_data(cell_h)
+        else:  # no gaps: the shell's own equations
+            Dl = LocalGradient(np.zeros(0), self._Dl_pattern)
+            Ddata, px, hb_data = np.zeros(0), np.zeros(0), Pb.data
         hb = KKTPoint(Pb.F, None, Pb.Fmu, data=hb_data, pattern=Pb._pattern)
         if pieces:
             wS = np.concatenate([(-nu[idx, None, None] * hess).ravel()
@@ -362,6 +370,10 @@ class ContactSystem:
         ind = hb._pattern[0]
         if self._jpattern is None or self._jpattern[0] is not ind:
             self._jpattern = (ind,) + self._jacobian_pattern(hb)
+            _, _, indices, indptr, _, _ = self._jpattern
+            self._jtemplate = sps.csc_matrix((np.zeros(len(indices)), indices, indptr),
+                                             shape=(self.size, self.size))
+            self._jtemplate.has_sorted_indices  # (checked once: kept on every copy)
         _, perm, indices, indptr, (iS, jS), (aG, cG) = self._jpattern
         vals = [hb.data, P.Ddata, P.S[iS, jS], -np.ones(k), -P.Gp[aG, cG], P.Ddata,
                 -np.ones(k), P.row_gap[aG, cG]]
@@ -370,8 +382,11 @@ class ContactSystem:
         if o:
             iu = np.flatnonzero(self.uz)
             vals += [self.uz[iu], self.uz[iu]]
-        return sps.csc_matrix((np.concatenate(vals)[perm], indices, indptr),
-                              shape=(self.size, self.size))
+        # a shallow copy of the pattern's matrix with these values (its structure checked
+        # once, when the pattern was made)
+        J = copy.copy(self._jtemplate)
+        J.data = np.concatenate(vals)[perm]
+        return J
 
     def _jacobian_pattern(self, hb):
         """The structure of J (:meth:`_jacobian`) for the shell block's pattern: the
@@ -460,6 +475,11 @@ class ContactSystem:
         try:
             if self.smoothing is not None and w is not None:
                 idx = self.strong(w, P)
+                if not idx:  # none in contact: the shell's own inertia
+                    neg = self.base.kkt.negative_curvature(P.base)
+                    if neg < 0:
+                        raise np.linalg.LinAlgError("undetermined inertia of the shell block")
+                    return neg
                 key = tuple(self.gaps[a] for a in idx)  # (its structure: built once per set)
                 hard = self._hard.get(key)
                 if hard is None:
@@ -468,7 +488,8 @@ class ContactSystem:
                 hard.zeta = self.zeta_of(w) if self.o else self.zeta
                 wh = hard.extend(self.base_w(w), nu=w[self.sNu][idx],
                                  zeta=self.zeta_of(w))
-                return hard.n_negative(hard.evaluate(wh))
+                # (the shell's evaluation at the same unknowns is the point's own)
+                return hard.n_negative(hard.evaluate(wh, derivative=False, base_point=P.base))
             if self.smoothing is not None:  # (its equations are not symmetric)
                 raise ValueError("the stability with smoothing needs the state w")
             return self.factor(P).negative() - self.m - self.k - self.mc
