@@ -20,10 +20,12 @@ Saves benchmarks/results/contact_cost.json.  Run from the repository root:
 
     python benchmarks/contact_cost.py [--repeat 1] [--models classical,large-bending]
         [--old /work/main | --no-old] [--widths 0.8,0.9] [--old-widths 0.8]
-        [--old-json saved_old_worker_run.json]
+        [--old-json saved_old_worker_run.json] [--profile 0.8]
 
 (a worker run alone: ``PYTHONPATH=tree python benchmarks/contact_cost.py --worker ...``
-prints its JSON).
+prints its JSON).  ``--profile W``: instead, the profile (CPU time) of one trace with
+contact (one mesh, the first model, width W) on this code and on the old one, each in
+its own process, the top functions by their own time and by their cumulative time.
 """
 from __future__ import annotations
 
@@ -79,6 +81,32 @@ def worker(models, widths, repeat) -> dict:
                           file=sys.stderr, flush=True)
         res["rounds"].append(row)
     return res
+
+
+def profile(model: str, w: float, top: int = 25) -> str:
+    """The cProfile (process CPU time) of one trace with contact after a warm-up one,
+    as text: the top functions by own time and by cumulative time."""
+    import cProfile
+    import io
+    import pstats
+
+    import casshell
+
+    warnings.simplefilter("ignore")
+    run = lambda: casshell.trace("volvox", model, "k", 0, 8, w=w, contact=True,  # noqa: E731
+                                 progress=False)
+    run()
+    pr = cProfile.Profile(time.process_time)
+    pr.enable()
+    br = run()
+    pr.disable()
+    out = io.StringIO()
+    out.write(f"{os.path.dirname(casshell.__file__)}: {model} w = {w:g}, "
+              f"{len(br.points)} points\n")
+    st = pstats.Stats(pr, stream=out)
+    st.sort_stats("tottime").print_stats(top)
+    st.sort_stats("cumulative").print_stats(top)
+    return out.getvalue()
 
 
 def _run(tree, models, widths, repeat) -> dict:
@@ -167,13 +195,24 @@ def main():
                                        "not run with --old")
     ap.add_argument("--old-widths", help="the widths the old code is run at (default all)")
     ap.add_argument("--out", default=OUT, help="where the results go")
+    ap.add_argument("--profile", type=float, help="profile one trace with contact at this w")
     a = ap.parse_args()
     models = a.models.split(",")
     widths = [float(w) for w in a.widths.split(",")]
+    old_tree = None if a.no_old else a.old
+    if a.profile is not None and a.worker:
+        print(profile(models[0], a.profile))
+        return
+    if a.profile is not None:
+        for tree in [ROOT] + ([old_tree] if old_tree else []):
+            cmd = [sys.executable, os.path.abspath(__file__), "--worker", "--models",
+                   models[0], "--profile", str(a.profile)]
+            print(subprocess.run(cmd, env=dict(os.environ, PYTHONPATH=tree), check=True,
+                                 capture_output=True, text=True, cwd="/").stdout)
+        return
     if a.worker:
         print(json.dumps(worker(models, widths, a.repeat)))
         return
-    old_tree = None if a.no_old else a.old
     old_widths = [float(w) for w in a.old_widths.split(",")] if a.old_widths else widths
     runs = {"new": [], "old": []}
     for r in range(a.repeat):  # alternate the codes round by round

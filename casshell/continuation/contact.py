@@ -33,18 +33,40 @@ from __future__ import annotations
 
 import copy
 import math
+import weakref
 
 import numpy as np
 import scipy.sparse as sps
 
 from ..discrete.contact import GAP_POINTS, ContactGeometry
-from ..discrete.kkt import KKTPoint
+from ..discrete.kkt import CELL_ROWS, NL, Gather, KKTPoint
 from ..solvers.newton import Acceptance, STATIONARITY_TOL, accept, turning
 from .contactfactor import (ContactFactor, LocalGradient, full_from_local, one_blas_thread,
                             solve_many, summation, up_transpose)
 from .core import bordered_matrix
 
 __all__ = ["ContactSystem", "ContactPoint", "ContactFactor", "one_blas_thread", "solve_many"]
+
+
+_CELL_GATHERS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def _cell_gather(kkt, n: int) -> Gather:
+    """The part of ``kkt.cell_hessian_data`` that the curvature of zt fills: from the
+    two per-cell arrays (psit, psit) and (psit, fs) of a cell Hessian (the (fs, fs) entry
+    is zero) to J's nonzeros, the terms in the order that method sums them in (the
+    others add zeros there), so that the values are the same (kept per KKT system)."""
+    g = _CELL_GATHERS.get(kkt)
+    if g is None:
+        full = kkt._to_J
+        row, cell = np.divmod(full.cols, n)
+        q = row - CELL_ROWS["full"]["hess"].start
+        i, j = np.divmod(q, NL)  # its Hessian row i + NL j ... of the cell's LOCAL order
+        keep = ((q >= 0) & (q < NL * NL) & (i >= NL - 3) & (j >= NL - 3)
+                & ~((i == NL - 1) & (j == NL - 1)))
+        which = np.where((i < NL - 1) & (j < NL - 1), 0, 1)  # (psit, psit) or (psit, fs)
+        g = _CELL_GATHERS[kkt] = Gather(full.rows[keep], (which * n + cell)[keep], full.size)
+    return g
 
 
 class ContactPoint(KKTPoint):
@@ -272,7 +294,7 @@ class ContactSystem:
         G, Gp, (pieces, dG) = self._gaps(P, h, dh if derivative else None, 3)
         if k:
             # coordinates of the midline and their gradient D (k x N, zero on lam)
-            grad_a, hess_a = self.geometry.cell_terms(x)
+            grad_a, hpp, hpf = self.geometry.cell_coefficients(x)
             lvals = np.where(self._Dl_comp < 0, 1.0,
                              self._Dl_sign * grad_a[np.maximum(self._Dl_comp, 0), self._Dl_cell])
             Dl = LocalGradient(np.bincount(self._Dl_inv, lvals, minlength=self._Dl_nnz),
@@ -290,12 +312,9 @@ class ContactSystem:
             inner = self.pnodes < n  # (zt of the last node is fixed: no cell after it)
             np.add.at(C, self.pnodes[inner], pi[1::2][inner])
             C = np.cumsum(C)
-            cell_h = np.zeros((5, 5, n))
-            loc = (2, 3, 4)  # psit0, psit1, fs in the cells' LOCAL order
-            for a in range(3):
-                for b in range(3):
-                    cell_h[loc[a], loc[b]] = -C * hess_a[a, b]
-            hb_data = Pb.data + base.kkt.cell_hessian_data(cell_h)
+            negC = -C  # (KKTSystem.cell_hessian_data of these terms, its nonzero part)
+            hb_data = Pb.data + _cell_gather(base.kkt, n) @ np.concatenate([negC * hpp,
+                                                                            negC * hpf])
         else:  # no gaps: the shell's own equations
             Dl = LocalGradient(np.zeros(0), self._Dl_pattern)
             Ddata, px, hb_data = np.zeros(0), np.zeros(0), Pb.data

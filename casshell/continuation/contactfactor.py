@@ -207,6 +207,9 @@ def one_blas_thread():
             put(n)
 
 
+_GETRS = sla.get_lapack_funcs("getrs", (np.zeros(1),))
+
+
 def border_pattern(system) -> BorderPattern:
     """The local gradient's pattern in the band order of the shell's block (kept on the
     system: :func:`casshell.linalg.border.border_schur`)."""
@@ -312,7 +315,7 @@ class ContactFactor:
         rhs[k:k + mc] = r[2 * k:2 * k + mc]
         if s.o:
             rhs[-1] = r[-1] + s.uz @ r1
-        red = sla.lu_solve(self.small, rhs)
+        red, _ = _GETRS(*self.small, rhs)  # (sla.lu_solve's LAPACK call, without its checks)
         dP, dnu = red[:k], red[k:k + mc]
         dpi = self.P.S @ dP - self.P.Gp.T @ dnu - r1
         if self.Z is not None:

@@ -163,6 +163,17 @@ class ContactGeometry:
         hess[0, 2] = hess[2, 0] = hess[1, 2] = hess[2, 1] = hpf
         return grad, hess
 
+    def cell_coefficients(self, x: np.ndarray):
+        """:meth:`cell_terms` with the Hessian by its two distinct entries: the gradient
+        (3, n), d2a/dpsit2 (every (psit, psit) entry) and d2a/dpsit dfs (the (fs, fs)
+        entry is zero)."""
+        u = self.layout.split(x)
+        h = self.hcell
+        pm = 0.5 * (u.psit[1:] + u.psit[:-1])
+        s, c = np.sin(pm), np.cos(pm)
+        grad = np.stack([0.5 * h * u.fs * c, 0.5 * h * u.fs * c, h * s])
+        return grad, -0.25 * h * u.fs * s, 0.5 * h * c
+
     def arclength(self, rt: np.ndarray, zt: np.ndarray) -> np.ndarray:
         return np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(rt), np.diff(zt)))])
 
