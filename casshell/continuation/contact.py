@@ -33,40 +33,19 @@ from __future__ import annotations
 
 import copy
 import math
-import weakref
 
 import numpy as np
 import scipy.sparse as sps
 
 from ..discrete.contact import GAP_POINTS, ContactGeometry
-from ..discrete.kkt import CELL_ROWS, NL, Gather, KKTPoint
+from ..discrete.kkt import KKTPoint
 from ..solvers.newton import Acceptance, STATIONARITY_TOL, accept, turning
-from .contactfactor import (ContactFactor, LocalGradient, full_from_local, one_blas_thread,
-                            solve_many, summation, up_transpose)
+from .contactfactor import (ContactFactor, LocalGradient, cell_gather, full_from_local,
+                            jacobian_pattern, one_blas_thread, solve_many, summation,
+                            up_transpose)
 from .core import bordered_matrix
 
 __all__ = ["ContactSystem", "ContactPoint", "ContactFactor", "one_blas_thread", "solve_many"]
-
-
-_CELL_GATHERS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
-
-
-def _cell_gather(kkt, n: int) -> Gather:
-    """The part of ``kkt.cell_hessian_data`` that the curvature of zt fills: from the
-    two per-cell arrays (psit, psit) and (psit, fs) of a cell Hessian (the (fs, fs) entry
-    is zero) to J's nonzeros, the terms in the order that method sums them in (the
-    others add zeros there), so that the values are the same (kept per KKT system)."""
-    g = _CELL_GATHERS.get(kkt)
-    if g is None:
-        full = kkt._to_J
-        row, cell = np.divmod(full.cols, n)
-        q = row - CELL_ROWS["full"]["hess"].start
-        i, j = np.divmod(q, NL)  # its Hessian row i + NL j ... of the cell's LOCAL order
-        keep = ((q >= 0) & (q < NL * NL) & (i >= NL - 3) & (j >= NL - 3)
-                & ~((i == NL - 1) & (j == NL - 1)))
-        which = np.where((i < NL - 1) & (j < NL - 1), 0, 1)  # (psit, psit) or (psit, fs)
-        g = _CELL_GATHERS[kkt] = Gather(full.rows[keep], (which * n + cell)[keep], full.size)
-    return g
 
 
 class ContactPoint(KKTPoint):
@@ -313,7 +292,7 @@ class ContactSystem:
             np.add.at(C, self.pnodes[inner], pi[1::2][inner])
             C = np.cumsum(C)
             negC = -C  # (KKTSystem.cell_hessian_data of these terms, its nonzero part)
-            hb_data = Pb.data + _cell_gather(base.kkt, n) @ np.concatenate([negC * hpp,
+            hb_data = Pb.data + cell_gather(base.kkt, n) @ np.concatenate([negC * hpp,
                                                                             negC * hpf])
         else:  # no gaps: the shell's own equations
             Dl = LocalGradient(np.zeros(0), self._Dl_pattern)
@@ -388,7 +367,7 @@ class ContactSystem:
             return hb.J.tocsc()
         ind = hb._pattern[0]
         if self._jpattern is None or self._jpattern[0] is not ind:
-            self._jpattern = (ind,) + self._jacobian_pattern(hb)
+            self._jpattern = (ind,) + jacobian_pattern(self, hb)
             _, _, indices, indptr, _, _ = self._jpattern
             self._jtemplate = sps.csc_matrix((np.zeros(len(indices)), indices, indptr),
                                              shape=(self.size, self.size))
@@ -406,47 +385,6 @@ class ContactSystem:
         J = copy.copy(self._jtemplate)
         J.data = np.concatenate(vals)[perm]
         return J
-
-    def _jacobian_pattern(self, hb):
-        """The structure of J (:meth:`_jacobian`) for the shell block's pattern: the
-        order of the parts' values in its CSC data, its indices and indptr, and the
-        positions taken from S and from Gp (and the gaps' rows): every entry the
-        structure of the gaps can fill, zero or not."""
-        N, k, mc, o = self.N, self.k, self.mc, self.o
-        ind, ptr, _ = hb._pattern
-        sP, sPi, sNu = N, N + k, N + 2 * k
-        Dr, Dc = self._D_rows, self._D_indices
-        ar = np.arange(k)
-        iS, jS, aG, cG = [np.zeros(0, int)] * 4
-        if self._kinds:
-            C_all = [C for _, _, C, _ in self._kinds]
-            iS = np.concatenate([np.broadcast_to(C[:, :, None], C.shape + C.shape[1:]).ravel()
-                                 for C in C_all])
-            jS = np.concatenate([np.broadcast_to(C[:, None, :], C.shape + C.shape[1:]).ravel()
-                                 for C in C_all])
-            key = np.unique(iS.astype(np.int64) * max(k, 1) + jS)
-            iS, jS = key // max(k, 1), key % max(k, 1)
-            aG = np.concatenate([np.broadcast_to(idx[:, None], C.shape).ravel()
-                                 for _, idx, C, _ in self._kinds])
-            cG = np.concatenate([C.ravel() for C in C_all])
-        am = np.arange(mc)
-        rows = [ind, Dc, sP + iS, sP + ar, sP + cG, sPi + Dr, sPi + ar, sNu + aG]
-        cols = [np.repeat(np.arange(N), np.diff(ptr)), sPi + Dr, sP + jS, sPi + ar, sNu + aG,
-                Dc, sP + ar, sP + cG]
-        if self.smoothing is not None:
-            rows.append(sNu + am), cols.append(sNu + am)
-        if o:
-            iu = np.flatnonzero(self.uz)
-            rows += [sPi + iu, np.full(len(iu), self.size - 1)]
-            cols += [np.full(len(iu), self.size - 1), sPi + iu]
-        rows, cols = np.concatenate(rows), np.concatenate(cols)
-        key = cols.astype(np.int64) * self.size + rows
-        perm = np.argsort(key, kind="stable")
-        if np.any(np.diff(key[perm]) == 0):
-            raise RuntimeError("the contact Jacobian's parts overlap")
-        counts = np.bincount(cols, minlength=self.size)
-        indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
-        return perm, rows[perm].astype(np.int32), indptr, (iS, jS), (aG, cG)
 
     def residual(self, w: np.ndarray) -> ContactPoint:
         return self.evaluate(w, derivative=False)

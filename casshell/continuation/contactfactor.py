@@ -1,27 +1,30 @@
-"""Solving with the Jacobian of the contact equations (:mod:`casshell.continuation.contact`):
-the banded LU of the shell's block, the dense LU of the Schur complement of the contact
-border (:class:`ContactFactor`), the block of right-hand sides of that complement solved
-row by row (:func:`solve_many`), and the border's small dense algebra on one BLAS thread
-(:func:`one_blas_thread`)."""
+"""Solving with the Jacobian of the contact equations (:mod:`casshell.continuation.contact`),
+and the structure of its parts: the banded LU of the shell's block, the dense LU of the
+Schur complement of the contact border (:class:`ContactFactor`; the complement of the
+coordinates by :func:`casshell.linalg.border.border_schur`, or plainly from a block of
+right-hand sides solved row by row, :func:`solve_many`), the border's small dense
+algebra on one BLAS thread (:func:`one_blas_thread`), the Jacobian's sparse pattern
+(:func:`jacobian_pattern`) and the gather of the coordinates' curvature into the shell's
+block (:func:`cell_gather`)."""
 from __future__ import annotations
 
 import ctypes
 import glob
 import os
+import weakref
 from contextlib import contextmanager
 from functools import lru_cache
 
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sps
-from ..discrete.kkt import Factored
+from ..discrete.kkt import CELL_ROWS, NL, Factored, Gather
 from ..jit import c_library
 from ..linalg.banded import compiled_available
 from ..linalg.border import BorderPattern, border_schur
 
 __all__ = ["ContactFactor", "one_blas_thread", "solve_many", "summation", "full_from_local",
-           "LocalGradient",
-           "up", "up_transpose"]
+           "LocalGradient", "up", "up_transpose", "cell_gather", "jacobian_pattern"]
 
 
 @lru_cache(maxsize=1)
@@ -151,6 +154,72 @@ def full_from_local(rows, cols, lptr, lind, k: int) -> list:
         ok &= np.where(rows % 2 == 1, lo_r[ii] >= rows, lo_r[ii] == rows)
         out.append(np.where(ok, order[ii], len(lind)))
     return out
+
+
+_CELL_GATHERS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def cell_gather(kkt, n: int) -> Gather:
+    """The part of ``kkt.cell_hessian_data`` that the curvature of zt fills: from the
+    two per-cell arrays (psit, psit) and (psit, fs) of a cell Hessian (the (fs, fs) entry
+    is zero) to J's nonzeros, the terms in the order that method sums them in (the
+    others add zeros there), so that the values are the same (kept per KKT system)."""
+    g = _CELL_GATHERS.get(kkt)
+    if g is None:
+        full = kkt._to_J
+        row, cell = np.divmod(full.cols, n)
+        q = row - CELL_ROWS["full"]["hess"].start
+        i, j = np.divmod(q, NL)  # (entry i, j of the cell Hessian, in the LOCAL order)
+        keep = ((q >= 0) & (q < NL * NL) & (i >= NL - 3) & (j >= NL - 3)
+                & ~((i == NL - 1) & (j == NL - 1)))
+        which = np.where((i < NL - 1) & (j < NL - 1), 0, 1)  # (psit, psit) or (psit, fs)
+        g = _CELL_GATHERS[kkt] = Gather(full.rows[keep], (which * n + cell)[keep], full.size)
+    return g
+
+
+
+def jacobian_pattern(self, hb):
+    """The structure of a ContactSystem's J (``ContactSystem._jacobian``) for the
+shell block's pattern: the
+    order of the parts' values in its CSC data, its indices and indptr, and the
+    positions taken from S and from Gp (and the gaps' rows): every entry the
+    structure of the gaps can fill, zero or not."""
+    N, k, mc, o = self.N, self.k, self.mc, self.o
+    ind, ptr, _ = hb._pattern
+    sP, sPi, sNu = N, N + k, N + 2 * k
+    Dr, Dc = self._D_rows, self._D_indices
+    ar = np.arange(k)
+    iS, jS, aG, cG = [np.zeros(0, int)] * 4
+    if self._kinds:
+        C_all = [C for _, _, C, _ in self._kinds]
+        iS = np.concatenate([np.broadcast_to(C[:, :, None], C.shape + C.shape[1:]).ravel()
+                             for C in C_all])
+        jS = np.concatenate([np.broadcast_to(C[:, None, :], C.shape + C.shape[1:]).ravel()
+                             for C in C_all])
+        key = np.unique(iS.astype(np.int64) * max(k, 1) + jS)
+        iS, jS = key // max(k, 1), key % max(k, 1)
+        aG = np.concatenate([np.broadcast_to(idx[:, None], C.shape).ravel()
+                             for _, idx, C, _ in self._kinds])
+        cG = np.concatenate([C.ravel() for C in C_all])
+    am = np.arange(mc)
+    rows = [ind, Dc, sP + iS, sP + ar, sP + cG, sPi + Dr, sPi + ar, sNu + aG]
+    cols = [np.repeat(np.arange(N), np.diff(ptr)), sPi + Dr, sP + jS, sPi + ar, sNu + aG,
+            Dc, sP + ar, sP + cG]
+    if self.smoothing is not None:
+        rows.append(sNu + am), cols.append(sNu + am)
+    if o:
+        iu = np.flatnonzero(self.uz)
+        rows += [sPi + iu, np.full(len(iu), self.size - 1)]
+        cols += [np.full(len(iu), self.size - 1), sPi + iu]
+    rows, cols = np.concatenate(rows), np.concatenate(cols)
+    key = cols.astype(np.int64) * self.size + rows
+    perm = np.argsort(key, kind="stable")
+    if np.any(np.diff(key[perm]) == 0):
+        raise RuntimeError("the contact Jacobian's parts overlap")
+    counts = np.bincount(cols, minlength=self.size)
+    indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
+    return perm, rows[perm].astype(np.int32), indptr, (iS, jS), (aG, cG)
+
 
 
 class LocalGradient:
