@@ -22,6 +22,7 @@ from ..discrete.kkt import CELL_ROWS, NL, Factored, Gather
 from ..jit import c_library
 from ..linalg.banded import compiled_available
 from ..linalg.border import BorderPattern, border_schur
+from ..numerics import unique_sorted
 
 __all__ = ["ContactFactor", "one_blas_thread", "solve_many", "summation", "full_from_local",
            "LocalGradient", "up", "up_transpose", "cell_gather", "jacobian_pattern"]
@@ -196,7 +197,7 @@ shell block's pattern: the
                              for C in C_all])
         jS = np.concatenate([np.broadcast_to(C[:, None, :], C.shape + C.shape[1:]).ravel()
                              for C in C_all])
-        key = np.unique(iS.astype(np.int64) * max(k, 1) + jS)
+        key = unique_sorted(iS.astype(np.int64) * max(k, 1) + jS)
         iS, jS = key // max(k, 1), key % max(k, 1)
         aG = np.concatenate([np.broadcast_to(idx[:, None], C.shape).ravel()
                              for _, idx, C, _ in self._kinds])

@@ -35,6 +35,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..kernels import BufferedFunction
+from ..numerics import unique_sorted
 from ..problem.scene import POLE
 
 __all__ = ["Gap", "GAP_POINTS", "gap_functions", "thickness_function", "ContactGeometry"]
@@ -320,7 +321,7 @@ class ContactGeometry:
         si = np.concatenate([pi, pi])
         sj = np.concatenate([pj - 1, pj])
         keep = (sj > si) & (sj < n)
-        seg = np.unique(si[keep].astype(np.int64) * n + sj[keep])
+        seg = unique_sorted(si[keep].astype(np.int64) * n + sj[keep])  # (np.unique's, faster)
         si, sj = seg // n, seg % n
         return _self_from_pairs(spec, X, h, A, previous, per_node, si, sj, pi, pj)
 
