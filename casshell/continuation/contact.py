@@ -213,7 +213,7 @@ class ContactSystem:
         return w
 
     def base_w(self, w: np.ndarray) -> np.ndarray:
-        return np.append(w[:self.N], w[-1])
+        return np.concatenate((w[:self.N], w[-1:]))
 
     def zeta_of(self, w: np.ndarray) -> float:
         return float(w[self.sZ][0]) if self.o else self.zeta
