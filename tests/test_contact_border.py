@@ -1,6 +1,8 @@
-"""The Schur complement of the contact border by the compiled banded routine
-(casshell.linalg.border) against dense algebra, and the contact factorisation through
-it against the plain one (every column solved over the whole band)."""
+"""The fast paths of the contact equations against what they replace: the Schur
+complement of the contact border by the compiled banded routine (casshell.linalg.border)
+against dense algebra, the contact factorisation through it against the plain one
+(every column solved over the whole band), and the stability from the shell's own
+inertia or a shared hard system against a fresh hard system."""
 import numpy as np
 import pytest
 import scipy.sparse as sps
@@ -15,7 +17,7 @@ from casshell.problem.contact import ContactSpec
 from casshell.problem.models import get_model
 from casshell.problem.scenes import get_scene
 
-pytestmark = pytest.mark.skipif(not border.available(), reason="no C compiler")
+compiled = pytest.mark.skipif(not border.available(), reason="no C compiler")
 
 
 def _banded_symmetric(rng, N, bw):
@@ -38,6 +40,7 @@ def _banded_symmetric(rng, N, bw):
     return M, keys
 
 
+@compiled
 @pytest.mark.parametrize("seed", range(4))
 def test_border_schur_is_the_dense_complement(seed):
     """C A^-1 C^T from the compiled routine equals the dense computation for rows of C
@@ -78,6 +81,7 @@ def _system(gaps, smoothing, n=24):
     return base, ContactSystem(base, geom, gaps, smoothing=smoothing)
 
 
+@compiled
 @pytest.mark.parametrize("smoothing", [None, 1e-4])
 def test_contact_factor_through_the_border_routine_matches_the_plain_one(smoothing, monkeypatch):
     """The factorisation with the border's complement from the compiled routine (no
@@ -104,3 +108,32 @@ def test_contact_factor_through_the_border_routine_matches_the_plain_one(smoothi
     assert np.max(np.abs(fast.solve(B[:, 1]) - ref[:, 1])) < 1e-10 * np.max(np.abs(ref))
     if smoothing is None:
         assert fast.negative() == plain.negative()
+
+
+def test_stability_from_the_shell_and_the_hard_system_as_before():
+    """n_negative of a smoothed system: with no gap in contact the shell's own inertia,
+    with some the hard system evaluated on the point's shell evaluation; both equal to
+    the hard system of those gaps evaluated afresh (the earlier route), and the hard
+    systems are shared by systems given the same dict."""
+    gaps = [Gap("wall", i) for i in range(3, 12)]
+    base, cs = _system(gaps, 1e-4)
+    rng = np.random.default_rng(7)
+    x0 = base.disc.initial_guess(base.nodes) * (1 + 0.001 * rng.standard_normal(base.disc.nx))
+    z = np.append(base.kkt.z_from(x0, 0.01 * rng.standard_normal(base.m)), 1.05)
+    for strong in ([], [1, 4, 5]):
+        nu = np.full(len(gaps), 1e-9)
+        nu[strong] = 10.0
+        w = cs.extend(z, nu=nu)
+        P = cs.evaluate(w)
+        assert cs.strong(w, P) == strong
+        hard = ContactSystem(base, cs.geometry, [gaps[a] for a in strong])
+        ref = hard.n_negative(hard.evaluate(hard.extend(cs.base_w(w), nu=nu[strong])))
+        assert ref >= 0
+        assert cs.n_negative(P, w) == ref
+    shared = {}
+    a = ContactSystem(base, cs.geometry, gaps, smoothing=1e-4, hard=shared)
+    b = ContactSystem(base, cs.geometry, gaps[:6], smoothing=1e-4, hard=shared)
+    for s in (a, b):
+        s.n_negative(s.evaluate(s.extend(z, nu=np.where(np.arange(s.mc) == 4, 10.0, 1e-9))),
+                     s.extend(z, nu=np.where(np.arange(s.mc) == 4, 10.0, 1e-9)))
+    assert list(shared) == [(gaps[4],)]

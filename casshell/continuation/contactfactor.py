@@ -178,21 +178,19 @@ def cell_gather(kkt, n: int) -> Gather:
     return g
 
 
-
-def jacobian_pattern(self, hb):
-    """The structure of a ContactSystem's J (``ContactSystem._jacobian``) for the
-shell block's pattern: the
-    order of the parts' values in its CSC data, its indices and indptr, and the
-    positions taken from S and from Gp (and the gaps' rows): every entry the
-    structure of the gaps can fill, zero or not."""
-    N, k, mc, o = self.N, self.k, self.mc, self.o
+def jacobian_pattern(system, hb):
+    """The structure of a ContactSystem's J (``ContactSystem._jacobian``) for the shell
+    block's pattern: the order of the parts' values in its CSC data, its indices and
+    indptr, and the positions taken from S and from Gp (and the gaps' rows): every entry
+    the structure of the gaps can fill, zero or not."""
+    N, k, mc, o = system.N, system.k, system.mc, system.o
     ind, ptr, _ = hb._pattern
     sP, sPi, sNu = N, N + k, N + 2 * k
-    Dr, Dc = self._D_rows, self._D_indices
+    Dr, Dc = system._D_rows, system._D_indices
     ar = np.arange(k)
     iS, jS, aG, cG = [np.zeros(0, int)] * 4
-    if self._kinds:
-        C_all = [C for _, _, C, _ in self._kinds]
+    if system._kinds:
+        C_all = [C for _, _, C, _ in system._kinds]
         iS = np.concatenate([np.broadcast_to(C[:, :, None], C.shape + C.shape[1:]).ravel()
                              for C in C_all])
         jS = np.concatenate([np.broadcast_to(C[:, None, :], C.shape + C.shape[1:]).ravel()
@@ -200,27 +198,26 @@ shell block's pattern: the
         key = unique_sorted(iS.astype(np.int64) * max(k, 1) + jS)
         iS, jS = key // max(k, 1), key % max(k, 1)
         aG = np.concatenate([np.broadcast_to(idx[:, None], C.shape).ravel()
-                             for _, idx, C, _ in self._kinds])
+                             for _, idx, C, _ in system._kinds])
         cG = np.concatenate([C.ravel() for C in C_all])
     am = np.arange(mc)
     rows = [ind, Dc, sP + iS, sP + ar, sP + cG, sPi + Dr, sPi + ar, sNu + aG]
     cols = [np.repeat(np.arange(N), np.diff(ptr)), sPi + Dr, sP + jS, sPi + ar, sNu + aG,
             Dc, sP + ar, sP + cG]
-    if self.smoothing is not None:
+    if system.smoothing is not None:
         rows.append(sNu + am), cols.append(sNu + am)
     if o:
-        iu = np.flatnonzero(self.uz)
-        rows += [sPi + iu, np.full(len(iu), self.size - 1)]
-        cols += [np.full(len(iu), self.size - 1), sPi + iu]
+        iu = np.flatnonzero(system.uz)
+        rows += [sPi + iu, np.full(len(iu), system.size - 1)]
+        cols += [np.full(len(iu), system.size - 1), sPi + iu]
     rows, cols = np.concatenate(rows), np.concatenate(cols)
-    key = cols.astype(np.int64) * self.size + rows
+    key = cols.astype(np.int64) * system.size + rows
     perm = np.argsort(key, kind="stable")
     if np.any(np.diff(key[perm]) == 0):
         raise RuntimeError("the contact Jacobian's parts overlap")
-    counts = np.bincount(cols, minlength=self.size)
+    counts = np.bincount(cols, minlength=system.size)
     indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
     return perm, rows[perm].astype(np.int32), indptr, (iS, jS), (aG, cG)
-
 
 
 class LocalGradient:
@@ -298,7 +295,12 @@ class ContactFactor:
     (k + mc + o unknowns: dP, dnu, dzeta; dpi follows from the coordinates'
     stationarity rows, whose block in dpi is -I), the complement itself (:attr:`A`)
     formed only for the inertia; SuperLU on the whole sparse matrix if either is
-    singular."""
+    singular.  The coordinates' block T = D Hb^-1 D^T of the complement comes from
+    :func:`casshell.linalg.border.border_schur` (Hb symmetric; T = U Tl U^T with Tl of
+    the local part Dl, each column solved only over the band rows it reaches), so that
+    no N x k block is formed and a solve takes a second banded solve for the shell's
+    part instead (Hb^-1 D^T dpi); without the compiled routine, Z = Hb^-1 D^T is solved
+    and kept (:func:`solve_many`)."""
 
     def __init__(self, system, P):
         self.system, self.P = system, P
