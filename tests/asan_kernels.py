@@ -1,8 +1,8 @@
 """Drive casshell's C kernels compiled with AddressSanitizer (run by
 tests/test_kernels_asan.py in a subprocess with libasan preloaded).
 
-Every ctypes kernel (linalg/banded.c, linalg/ldlt.c, geometry.c and the row-by-row
-solve of continuation/contactfactor.py) is rebuilt with ``-fsanitize=address`` through
+Every ctypes kernel (linalg/banded.c, linalg/ldlt.c, linalg/border.c, geometry.c and the
+row-by-row solve of continuation/contactfactor.py) is rebuilt with ``-fsanitize=address`` through
 casshell.jit (the flags are part of a library's key: a separate cache entry) and called
 through casshell's own wrappers on small and edge-case sizes, its results checked
 against dense numpy.  An out-of-bounds read or write of any kernel aborts the process
@@ -18,7 +18,7 @@ import scipy.sparse as sps
 
 from casshell import geometry, jit
 from casshell.continuation import contactfactor
-from casshell.linalg import banded, ldlt
+from casshell.linalg import banded, border, ldlt
 
 ASAN = ("-fsanitize=address", "-fno-omit-frame-pointer", "-g")
 
@@ -30,9 +30,10 @@ def _sanitized(name, code, signatures, flags=jit.FLAGS):
     return lib
 
 
-for module in (banded, ldlt, geometry, contactfactor):
+for module in (banded, ldlt, border, geometry, contactfactor):
     module.c_library = _sanitized
-for cached in (banded._library, ldlt._library, geometry._library, contactfactor._many_library):
+for cached in (banded._library, ldlt._library, border._library, geometry._library,
+               contactfactor._many_library):
     cached.cache_clear()
 
 
@@ -59,6 +60,11 @@ def check_banded(rng, n, kl):
     sym = banded.BandLayout(S.indices, S.indptr, np.arange(n), n)
     neg = sym.negative_pivots(S.data)
     assert neg in (-1, int(np.sum(np.linalg.eigvalsh(S.toarray()) < 0))), (n, kl)
+    C = sps.csr_matrix(rng.standard_normal((3, n)) * (rng.random((3, n)) < 0.3))
+    C.sort_indices()  # the border's Schur complement of the symmetric S (border.c)
+    T = border.border_schur(sym.factor(S.data), border.BorderPattern(C.indptr, C.indices, sym.pos),
+                            C.data)
+    assert np.allclose(T, C @ np.linalg.solve(S.toarray(), C.toarray().T), atol=1e-8), (n, kl)
     x = rng.standard_normal(n)
     J = sps.csc_matrix(A)
     J.indices = J.indices.astype(np.intc)

@@ -114,7 +114,7 @@ class ContactSystem:
         self.uz = np.zeros(k)
         self.uz[1::2] = 1.0
         self._structure()
-        self._jpattern = None  # the Jacobian's structure (_jacobian_pattern), on first use
+        self._jpattern = None  # the Jacobian's structure (jacobian_pattern), on first use
         # the systems of the gaps in contact (n_negative), by those gaps: ``hard``, a
         # dict shared by the systems of one trace (their base and geometry the same)
         self._hard = {} if hard is None else hard
