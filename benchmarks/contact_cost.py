@@ -20,12 +20,16 @@ Saves benchmarks/results/contact_cost.json.  Run from the repository root:
 
     python benchmarks/contact_cost.py [--repeat 1] [--models classical,large-bending]
         [--old /work/main | --no-old] [--widths 0.8,0.9] [--old-widths 0.8]
-        [--old-json saved_old_worker_run.json] [--profile 0.8]
+        [--old-json saved_old_worker_run.json] [--profile 0.8] [--target 2]
 
 (a worker run alone: ``PYTHONPATH=tree python benchmarks/contact_cost.py --worker ...``
 prints its JSON).  ``--profile W``: instead, the profile (CPU time) of one trace with
 contact (one mesh, the first model, width W) on this code and on the old one, each in
 its own process, the top functions by their own time and by their cumulative time.
+``--target R``: analysis_cost.py's measure of the contact target (interleaved medians
+of R repetitions, contact=True against contact=False, classical) in a process of this
+code and one of the old, alternately for --repeat rounds (benchmarks/results/
+contact_target.json).
 """
 from __future__ import annotations
 
@@ -107,6 +111,36 @@ def profile(model: str, w: float, top: int = 25) -> str:
     st.sort_stats("tottime").print_stats(top)
     st.sort_stats("cumulative").print_stats(top)
     return out.getvalue()
+
+
+def target(widths, repeat: int) -> dict:
+    """analysis_cost.py's measure of the contact target (issue 28): per width, one
+    warm-up of each, then the trace with contact (``contact=True``, the package
+    default otherwise) and the contact-free trace of the same branch alternately
+    ``repeat`` times, the ratio of the medians; wall and process CPU times."""
+    import statistics
+
+    import casshell
+
+    warnings.simplefilter("ignore")
+
+    def timed(contact):
+        t, c = time.perf_counter(), time.process_time()
+        casshell.trace("volvox", "classical", "k", 0.0, 8.0, w=w, contact=contact,
+                       progress=False)
+        return time.perf_counter() - t, time.process_time() - c
+
+    out = {"casshell": os.path.dirname(casshell.__file__)}
+    for w in widths:
+        timed(True), timed(False)
+        a, b = [], []
+        for _ in range(repeat):
+            a.append(timed(True))
+            b.append(timed(False))
+        med = lambda xs, i: statistics.median(x[i] for x in xs)  # noqa: E731
+        out[f"{w:g}"] = {"contact": a, "free": b, "ratio": med(a, 0) / med(b, 0),
+                         "cpu_ratio": med(a, 1) / med(b, 1)}
+    return out
 
 
 def _run(tree, models, widths, repeat) -> dict:
@@ -196,10 +230,33 @@ def main():
     ap.add_argument("--old-widths", help="the widths the old code is run at (default all)")
     ap.add_argument("--out", default=OUT, help="where the results go")
     ap.add_argument("--profile", type=float, help="profile one trace with contact at this w")
+    ap.add_argument("--target", type=int, help="analysis_cost.py's contact measure with this "
+                                               "many repetitions, this code and the old")
     a = ap.parse_args()
     models = a.models.split(",")
     widths = [float(w) for w in a.widths.split(",")]
     old_tree = None if a.no_old else a.old
+    if a.target is not None and a.worker:
+        print(json.dumps(target(widths, a.target)))
+        return
+    if a.target is not None:  # this code and the old, alternately
+        rows = []
+        for r in range(a.repeat):
+            for tree in [ROOT] + ([old_tree] if old_tree else []):
+                cmd = [sys.executable, os.path.abspath(__file__), "--worker", "--widths",
+                       ",".join(map(str, widths)), "--target", str(a.target)]
+                res = subprocess.run(cmd, env=dict(os.environ, PYTHONPATH=tree), check=True,
+                                     capture_output=True, text=True, cwd="/")
+                rows.append({"round": r, "tree": tree, **json.loads(res.stdout)})
+                print(tree, {w: (round(rows[-1][f"{w:g}"]["ratio"], 2),
+                                 round(rows[-1][f"{w:g}"]["cpu_ratio"], 2)) for w in widths},
+                      flush=True)
+        path = a.out if a.out != OUT else os.path.join(HERE, "results", "contact_target.json")
+        with open(path, "w") as fh:
+            json.dump({"what": "contact=True against contact=False, classical k = 0..8, as "
+                               "analysis_cost.py measures it (interleaved medians), this "
+                               "code and the old alternately", "rows": rows}, fh, indent=1)
+        return
     if a.profile is not None and a.worker:
         print(profile(models[0], a.profile))
         return
