@@ -31,6 +31,7 @@ pressure on the deformed midsurface is that over the node's share of its area
 """
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -39,8 +40,9 @@ import scipy.sparse as sps
 from ..discrete.contact import GAP_POINTS, ContactGeometry
 from ..discrete.kkt import KKTPoint
 from ..solvers.newton import Acceptance, STATIONARITY_TOL, accept, turning
-from .contactfactor import (ContactFactor, LocalGradient, full_from_local, one_blas_thread,
-                            solve_many, summation, up_transpose)
+from .contactfactor import (ContactFactor, LocalGradient, cell_gather, full_from_local,
+                            jacobian_pattern, one_blas_thread, solve_many, summation,
+                            up_transpose)
 from .core import bordered_matrix
 
 __all__ = ["ContactSystem", "ContactPoint", "ContactFactor", "one_blas_thread", "solve_many"]
@@ -79,7 +81,7 @@ class ContactSystem:
     along the axis (held at this value unless a wall gap is active)."""
 
     def __init__(self, base, geometry: ContactGeometry, gaps, zeta: float = 0.0,
-                 smoothing: float | None = None):
+                 smoothing: float | None = None, hard: dict | None = None):
         self.base, self.geometry = base, geometry
         self.gaps = list(gaps)
         self.smoothing = smoothing
@@ -112,8 +114,10 @@ class ContactSystem:
         self.uz = np.zeros(k)
         self.uz[1::2] = 1.0
         self._structure()
-        self._jpattern = None  # the Jacobian's structure (_jacobian_pattern), on first use
-        self._hard = {}  # the systems of the gaps in contact (n_negative), by their indices
+        self._jpattern = None  # the Jacobian's structure (jacobian_pattern), on first use
+        # the systems of the gaps in contact (n_negative), by those gaps: ``hard``, a
+        # dict shared by the systems of one trace (their base and geometry the same)
+        self._hard = {} if hard is None else hard
         self._coords = [np.array([[2 * self._where[p], 2 * self._where[p] + 1] for p in g.points]).ravel()
                         for g in self.gaps]
         self.by_kind = {kind: [a for a, g in enumerate(self.gaps) if g.kind == kind]
@@ -127,6 +131,17 @@ class ContactSystem:
                 pts = np.array([self.gaps[a].points for a in idx], dtype=int)
                 self._kinds.append((kind, np.array(idx, dtype=int), C, pts))
         self._hnode = np.array([g.node for g in self.gaps], dtype=int)
+        # per kind the gap functions' parameters; the flat positions in S (k x k) of the
+        # kinds' Hessian entries and in P of their gradients' (bincount in the order
+        # of the kinds' gaps and entries, the order np.add.at would sum them in)
+        self._kind_par = [geometry.gap_parameters(kind, [self.gaps[a] for a in idx])
+                          for kind, idx, _, _ in self._kinds]
+        kk = max(self.k, 1)
+        self._S_flat = np.concatenate(
+            [(C[:, :, None] * kk + C[:, None, :]).ravel() for _, _, C, _ in self._kinds]
+            or [np.zeros(0, int)])
+        self._P_flat = np.concatenate([C.ravel() for _, _, C, _ in self._kinds]
+                                      or [np.zeros(0, int)])
 
     # ------------------------------------------------------------ structure
     def _structure(self):
@@ -163,6 +178,7 @@ class ContactSystem:
         self._Dl_sign = np.where(self._Dl_comp < 0, 1.0, -1.0)
         self._Dl_inv, self._Dl_nnz, indptr, indices = summation(
             self._Dl_rows, self._Dl_cols, self.k, self.N)
+        self._Dl_csr = (indptr, indices)
         lrows = np.repeat(np.arange(self.k), np.diff(indptr))
         R = sps.csr_matrix((np.ones(len(lrows)), np.arange(len(lrows)), indptr),
                            shape=(self.k, len(lrows)))
@@ -197,7 +213,7 @@ class ContactSystem:
         return w
 
     def base_w(self, w: np.ndarray) -> np.ndarray:
-        return np.append(w[:self.N], w[-1])
+        return np.concatenate((w[:self.N], w[-1:]))
 
     def zeta_of(self, w: np.ndarray) -> float:
         return float(w[self.sZ][0]) if self.o else self.zeta
@@ -222,12 +238,9 @@ class ContactSystem:
         Gp = np.zeros((mc, k))
         dG = np.zeros(mc)
         pieces = []
-        rt = np.zeros(len(self.geometry.nodes))
-        zt = np.zeros(len(self.geometry.nodes))
-        rt[self.pnodes], zt[self.pnodes] = P[0::2], P[1::2]
-        for kind, idx, C, pts in self._kinds:
-            out = self.geometry.evaluate_kind(kind, [self.gaps[a] for a in idx], rt, zt, h,
-                                              outputs=5 if outputs >= 3 else 2)
+        for (kind, idx, C, pts), par in zip(self._kinds, self._kind_par):
+            # (the points' coordinates P[C], one row per gap: evaluate_kind's inputs)
+            out = self.geometry.kind_function(kind, len(idx))(P[C].T, h[pts].T, par)
             npt, m = GAP_POINTS[kind], len(idx)
             G[idx] = np.ravel(out[0])
             Gp[idx[:, None], C] = out[1].T
@@ -242,10 +255,14 @@ class ContactSystem:
         return G, Gp, (pieces, dG)
 
     # ------------------------------------------------------------ protocol
-    def evaluate(self, w: np.ndarray, derivative: bool = True) -> ContactPoint:
+    def evaluate(self, w: np.ndarray, derivative: bool = True,
+                 base_point: KKTPoint | None = None) -> ContactPoint:
+        """F, J (its parts) and with ``derivative`` dF/dmu at w; ``base_point``: the
+        shell's evaluation at w's shell unknowns, if already done (it must carry dF/dmu
+        for ``derivative``)."""
         base = self.base
         wb = self.base_w(w)
-        Pb = base.evaluate(wb, derivative)
+        Pb = base.evaluate(wb, derivative) if base_point is None else base_point
         x = base.x_of_w(wb)
         N, k, mc, nf = self.N, self.k, self.mc, self.nf
         P, pi, nu = w[self.sP], w[self.sPi], w[self.sNu]
@@ -253,37 +270,40 @@ class ContactSystem:
         mu = float(w[-1])
         direction = base.path.direction(mu) if derivative else None
         h, dh = self.geometry.thickness(base.pvec(mu), direction)
-        # coordinates of the midline and their gradient D (k x N, zero on lam)
-        grad_a, hess_a = self.geometry.cell_terms(x)
-        lvals = np.where(self._Dl_comp < 0, 1.0,
-                         self._Dl_sign * grad_a[np.maximum(self._Dl_comp, 0), self._Dl_cell])
-        Dl = LocalGradient(np.bincount(self._Dl_inv, lvals, minlength=self._Dl_nnz),
-                           self._Dl_pattern)
-        pad = np.append(Dl.data, 0.0)
-        Ddata = pad[self._D_from[0]] if self._D_from else np.zeros(0)
-        for f in self._D_from[1:]:
-            Ddata = Ddata + pad[f]
-        rt, zt = self.geometry.positions(x)  # p(x): the translation is added below
-        px = np.empty(k)
-        px[0::2], px[1::2] = rt[self.pnodes], zt[self.pnodes]
         G, Gp, (pieces, dG) = self._gaps(P, h, dh if derivative else None, 3)
-        # curvature of zt weighted by pi_z: -C_l times the cell Hessian of a_l
-        n = base.disc.n
-        C = np.zeros(n)
-        if k:  # (zt of the last node is fixed: no cell after it)
-            inner = self.pnodes < n
+        if k:
+            # coordinates of the midline and their gradient D (k x N, zero on lam)
+            grad_a, hpp, hpf = self.geometry.cell_coefficients(x)
+            lvals = np.where(self._Dl_comp < 0, 1.0,
+                             self._Dl_sign * grad_a[np.maximum(self._Dl_comp, 0), self._Dl_cell])
+            Dl = LocalGradient(np.bincount(self._Dl_inv, lvals, minlength=self._Dl_nnz),
+                               self._Dl_pattern)
+            pad = np.append(Dl.data, 0.0)
+            Ddata = pad[self._D_from[0]] if self._D_from else np.zeros(0)
+            for f in self._D_from[1:]:
+                Ddata = Ddata + pad[f]
+            rt, zt = self.geometry.positions(x)  # p(x): the translation is added below
+            px = np.empty(k)
+            px[0::2], px[1::2] = rt[self.pnodes], zt[self.pnodes]
+            # curvature of zt weighted by pi_z: -C_l times the cell Hessian of a_l
+            n = base.disc.n
+            C = np.zeros(n)
+            inner = self.pnodes < n  # (zt of the last node is fixed: no cell after it)
             np.add.at(C, self.pnodes[inner], pi[1::2][inner])
             C = np.cumsum(C)
-        cell_h = np.zeros((5, 5, n))
-        loc = (2, 3, 4)  # psit0, psit1, fs in the cells' LOCAL order
-        for a in range(3):
-            for b in range(3):
-                cell_h[loc[a], loc[b]] = -C * hess_a[a, b]
-        hb_data = Pb.data + base.kkt.cell_hessian_data(cell_h)
+            negC = -C  # (KKTSystem.cell_hessian_data of these terms, its nonzero part)
+            hb_data = Pb.data + cell_gather(base.kkt, n) @ np.concatenate([negC * hpp,
+                                                                            negC * hpf])
+        else:  # no gaps: the shell's own equations
+            Dl = LocalGradient(np.zeros(0), self._Dl_pattern)
+            Ddata, px, hb_data = np.zeros(0), np.zeros(0), Pb.data
         hb = KKTPoint(Pb.F, None, Pb.Fmu, data=hb_data, pattern=Pb._pattern)
-        S = np.zeros((k, k))
-        for idx, C, hess, _ in pieces:
-            np.add.at(S, (C[:, :, None], C[:, None, :]), -nu[idx, None, None] * hess)
+        if pieces:
+            wS = np.concatenate([(-nu[idx, None, None] * hess).ravel()
+                                 for idx, _, hess, _ in pieces])
+            S = np.bincount(self._S_flat, wS, minlength=k * k).reshape(k, k)
+        else:
+            S = np.zeros((k, k))
         # residuals
         Dt_pi = Dl.rmatvec(up_transpose(pi))
         F = np.empty(self.size)
@@ -311,9 +331,10 @@ class ContactSystem:
             Fmu = np.zeros(self.size)
             Fmu[:N] = Pb.Fmu
             fP = np.zeros(k)
-            for idx, C, _, dgrad in pieces:
-                if dgrad is not None:
-                    np.add.at(fP, C, -nu[idx, None] * dgrad)
+            if pieces and pieces[0][3] is not None:
+                wP = np.concatenate([(-nu[idx, None] * dgrad).ravel()
+                                     for idx, _, _, dgrad in pieces])
+                fP = np.bincount(self._P_flat, wP, minlength=k)
             Fmu[self.sP] = fP
             if self.smoothing is None:
                 Fmu[self.sNu] = -dG
@@ -346,7 +367,11 @@ class ContactSystem:
             return hb.J.tocsc()
         ind = hb._pattern[0]
         if self._jpattern is None or self._jpattern[0] is not ind:
-            self._jpattern = (ind,) + self._jacobian_pattern(hb)
+            self._jpattern = (ind,) + jacobian_pattern(self, hb)
+            _, _, indices, indptr, _, _ = self._jpattern
+            self._jtemplate = sps.csc_matrix((np.zeros(len(indices)), indices, indptr),
+                                             shape=(self.size, self.size))
+            self._jtemplate.has_sorted_indices  # (checked once: kept on every copy)
         _, perm, indices, indptr, (iS, jS), (aG, cG) = self._jpattern
         vals = [hb.data, P.Ddata, P.S[iS, jS], -np.ones(k), -P.Gp[aG, cG], P.Ddata,
                 -np.ones(k), P.row_gap[aG, cG]]
@@ -355,49 +380,11 @@ class ContactSystem:
         if o:
             iu = np.flatnonzero(self.uz)
             vals += [self.uz[iu], self.uz[iu]]
-        return sps.csc_matrix((np.concatenate(vals)[perm], indices, indptr),
-                              shape=(self.size, self.size))
-
-    def _jacobian_pattern(self, hb):
-        """The structure of J (:meth:`_jacobian`) for the shell block's pattern: the
-        order of the parts' values in its CSC data, its indices and indptr, and the
-        positions taken from S and from Gp (and the gaps' rows): every entry the
-        structure of the gaps can fill, zero or not."""
-        N, k, mc, o = self.N, self.k, self.mc, self.o
-        ind, ptr, _ = hb._pattern
-        sP, sPi, sNu = N, N + k, N + 2 * k
-        Dr, Dc = self._D_rows, self._D_indices
-        ar = np.arange(k)
-        iS, jS, aG, cG = [np.zeros(0, int)] * 4
-        if self._kinds:
-            C_all = [C for _, _, C, _ in self._kinds]
-            iS = np.concatenate([np.broadcast_to(C[:, :, None], C.shape + C.shape[1:]).ravel()
-                                 for C in C_all])
-            jS = np.concatenate([np.broadcast_to(C[:, None, :], C.shape + C.shape[1:]).ravel()
-                                 for C in C_all])
-            key = np.unique(iS.astype(np.int64) * max(k, 1) + jS)
-            iS, jS = key // max(k, 1), key % max(k, 1)
-            aG = np.concatenate([np.broadcast_to(idx[:, None], C.shape).ravel()
-                                 for _, idx, C, _ in self._kinds])
-            cG = np.concatenate([C.ravel() for C in C_all])
-        am = np.arange(mc)
-        rows = [ind, Dc, sP + iS, sP + ar, sP + cG, sPi + Dr, sPi + ar, sNu + aG]
-        cols = [np.repeat(np.arange(N), np.diff(ptr)), sPi + Dr, sP + jS, sPi + ar, sNu + aG,
-                Dc, sP + ar, sP + cG]
-        if self.smoothing is not None:
-            rows.append(sNu + am), cols.append(sNu + am)
-        if o:
-            iu = np.flatnonzero(self.uz)
-            rows += [sPi + iu, np.full(len(iu), self.size - 1)]
-            cols += [np.full(len(iu), self.size - 1), sPi + iu]
-        rows, cols = np.concatenate(rows), np.concatenate(cols)
-        key = cols.astype(np.int64) * self.size + rows
-        perm = np.argsort(key, kind="stable")
-        if np.any(np.diff(key[perm]) == 0):
-            raise RuntimeError("the contact Jacobian's parts overlap")
-        counts = np.bincount(cols, minlength=self.size)
-        indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
-        return perm, rows[perm].astype(np.int32), indptr, (iS, jS), (aG, cG)
+        # a shallow copy of the pattern's matrix with these values (its structure checked
+        # once, when the pattern was made)
+        J = copy.copy(self._jtemplate)
+        J.data = np.concatenate(vals)[perm]
+        return J
 
     def residual(self, w: np.ndarray) -> ContactPoint:
         return self.evaluate(w, derivative=False)
@@ -445,14 +432,21 @@ class ContactSystem:
         try:
             if self.smoothing is not None and w is not None:
                 idx = self.strong(w, P)
-                hard = self._hard.get(tuple(idx))  # (its structure: built once per set)
+                if not idx:  # none in contact: the shell's own inertia
+                    neg = self.base.kkt.negative_curvature(P.base)
+                    if neg < 0:
+                        raise np.linalg.LinAlgError("undetermined inertia of the shell block")
+                    return neg
+                key = tuple(self.gaps[a] for a in idx)  # (its structure: built once per set)
+                hard = self._hard.get(key)
                 if hard is None:
-                    hard = ContactSystem(self.base, self.geometry, [self.gaps[a] for a in idx])
-                    self._hard[tuple(idx)] = hard
+                    hard = ContactSystem(self.base, self.geometry, list(key))
+                    self._hard[key] = hard
                 hard.zeta = self.zeta_of(w) if self.o else self.zeta
                 wh = hard.extend(self.base_w(w), nu=w[self.sNu][idx],
                                  zeta=self.zeta_of(w))
-                return hard.n_negative(hard.evaluate(wh))
+                # (the shell's evaluation at the same unknowns is the point's own)
+                return hard.n_negative(hard.evaluate(wh, derivative=False, base_point=P.base))
             if self.smoothing is not None:  # (its equations are not symmetric)
                 raise ValueError("the stability with smoothing needs the state w")
             return self.factor(P).negative() - self.m - self.k - self.mc

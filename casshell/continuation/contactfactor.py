@@ -1,26 +1,31 @@
-"""Solving with the Jacobian of the contact equations (:mod:`casshell.continuation.contact`):
-the banded LU of the shell's block, the dense LU of the Schur complement of the contact
-border (:class:`ContactFactor`), the block of right-hand sides of that complement solved
-row by row (:func:`solve_many`), and the border's small dense algebra on one BLAS thread
-(:func:`one_blas_thread`)."""
+"""Solving with the Jacobian of the contact equations (:mod:`casshell.continuation.contact`),
+and the structure of its parts: the banded LU of the shell's block, the dense LU of the
+Schur complement of the contact border (:class:`ContactFactor`; the complement of the
+coordinates by :func:`casshell.linalg.border.border_schur`, or plainly from a block of
+right-hand sides solved row by row, :func:`solve_many`), the border's small dense
+algebra on one BLAS thread (:func:`one_blas_thread`), the Jacobian's sparse pattern
+(:func:`jacobian_pattern`) and the gather of the coordinates' curvature into the shell's
+block (:func:`cell_gather`)."""
 from __future__ import annotations
 
 import ctypes
 import glob
 import os
+import weakref
 from contextlib import contextmanager
 from functools import lru_cache
 
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sps
-from ..discrete.kkt import Factored
+from ..discrete.kkt import CELL_ROWS, NL, Factored, Gather
 from ..jit import c_library
 from ..linalg.banded import compiled_available
+from ..linalg.border import BorderPattern, border_schur
+from ..numerics import unique_sorted
 
 __all__ = ["ContactFactor", "one_blas_thread", "solve_many", "summation", "full_from_local",
-           "LocalGradient",
-           "up", "up_transpose"]
+           "LocalGradient", "up", "up_transpose", "cell_gather", "jacobian_pattern"]
 
 
 @lru_cache(maxsize=1)
@@ -152,6 +157,69 @@ def full_from_local(rows, cols, lptr, lind, k: int) -> list:
     return out
 
 
+_CELL_GATHERS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def cell_gather(kkt, n: int) -> Gather:
+    """The part of ``kkt.cell_hessian_data`` that the curvature of zt fills: from the
+    two per-cell arrays (psit, psit) and (psit, fs) of a cell Hessian (the (fs, fs) entry
+    is zero) to J's nonzeros, the terms in the order that method sums them in (the
+    others add zeros there), so that the values are the same (kept per KKT system)."""
+    g = _CELL_GATHERS.get(kkt)
+    if g is None:
+        full = kkt._to_J
+        row, cell = np.divmod(full.cols, n)
+        q = row - CELL_ROWS["full"]["hess"].start
+        i, j = np.divmod(q, NL)  # (entry i, j of the cell Hessian, in the LOCAL order)
+        keep = ((q >= 0) & (q < NL * NL) & (i >= NL - 3) & (j >= NL - 3)
+                & ~((i == NL - 1) & (j == NL - 1)))
+        which = np.where((i < NL - 1) & (j < NL - 1), 0, 1)  # (psit, psit) or (psit, fs)
+        g = _CELL_GATHERS[kkt] = Gather(full.rows[keep], (which * n + cell)[keep], full.size)
+    return g
+
+
+def jacobian_pattern(system, hb):
+    """The structure of a ContactSystem's J (``ContactSystem._jacobian``) for the shell
+    block's pattern: the order of the parts' values in its CSC data, its indices and
+    indptr, and the positions taken from S and from Gp (and the gaps' rows): every entry
+    the structure of the gaps can fill, zero or not."""
+    N, k, mc, o = system.N, system.k, system.mc, system.o
+    ind, ptr, _ = hb._pattern
+    sP, sPi, sNu = N, N + k, N + 2 * k
+    Dr, Dc = system._D_rows, system._D_indices
+    ar = np.arange(k)
+    iS, jS, aG, cG = [np.zeros(0, int)] * 4
+    if system._kinds:
+        C_all = [C for _, _, C, _ in system._kinds]
+        iS = np.concatenate([np.broadcast_to(C[:, :, None], C.shape + C.shape[1:]).ravel()
+                             for C in C_all])
+        jS = np.concatenate([np.broadcast_to(C[:, None, :], C.shape + C.shape[1:]).ravel()
+                             for C in C_all])
+        key = unique_sorted(iS.astype(np.int64) * max(k, 1) + jS)
+        iS, jS = key // max(k, 1), key % max(k, 1)
+        aG = np.concatenate([np.broadcast_to(idx[:, None], C.shape).ravel()
+                             for _, idx, C, _ in system._kinds])
+        cG = np.concatenate([C.ravel() for C in C_all])
+    am = np.arange(mc)
+    rows = [ind, Dc, sP + iS, sP + ar, sP + cG, sPi + Dr, sPi + ar, sNu + aG]
+    cols = [np.repeat(np.arange(N), np.diff(ptr)), sPi + Dr, sP + jS, sPi + ar, sNu + aG,
+            Dc, sP + ar, sP + cG]
+    if system.smoothing is not None:
+        rows.append(sNu + am), cols.append(sNu + am)
+    if o:
+        iu = np.flatnonzero(system.uz)
+        rows += [sPi + iu, np.full(len(iu), system.size - 1)]
+        cols += [np.full(len(iu), system.size - 1), sPi + iu]
+    rows, cols = np.concatenate(rows), np.concatenate(cols)
+    key = cols.astype(np.int64) * system.size + rows
+    perm = np.argsort(key, kind="stable")
+    if np.any(np.diff(key[perm]) == 0):
+        raise RuntimeError("the contact Jacobian's parts overlap")
+    counts = np.bincount(cols, minlength=system.size)
+    indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
+    return perm, rows[perm].astype(np.int32), indptr, (iS, jS), (aG, cG)
+
+
 class LocalGradient:
     """The local part Dl of the coordinates' gradient (k x N, :mod:`.contact`) of one
     evaluation: its nonzeros ``data`` on the system's pattern ``(rows, cols, R, shape)``
@@ -206,6 +274,20 @@ def one_blas_thread():
             put(n)
 
 
+_GETRS = sla.get_lapack_funcs("getrs", (np.zeros(1),))
+
+
+def border_pattern(system) -> BorderPattern:
+    """The local gradient's pattern in the band order of the shell's block (kept on the
+    system: :func:`casshell.linalg.border.border_schur`)."""
+    pat = getattr(system, "_border_pattern", None)
+    if pat is None:
+        indptr, indices = system._Dl_csr
+        pat = system._border_pattern = BorderPattern(indptr, indices,
+                                                     system.base.kkt._band.pos)
+    return pat
+
+
 class ContactFactor:
     """A ContactPoint's Jacobian ready to solve with: the banded LU of the shell's block
     and the dense LU of the Schur complement of the contact border
@@ -213,7 +295,12 @@ class ContactFactor:
     (k + mc + o unknowns: dP, dnu, dzeta; dpi follows from the coordinates'
     stationarity rows, whose block in dpi is -I), the complement itself (:attr:`A`)
     formed only for the inertia; SuperLU on the whole sparse matrix if either is
-    singular."""
+    singular.  The coordinates' block T = D Hb^-1 D^T of the complement comes from
+    :func:`casshell.linalg.border.border_schur` (Hb symmetric; T = U Tl U^T with Tl of
+    the local part Dl, each column solved only over the band rows it reaches), so that
+    no N x k block is formed and a solve takes a second banded solve for the shell's
+    part instead (Hb^-1 D^T dpi); without the compiled routine, Z = Hb^-1 D^T is solved
+    and kept (:func:`solve_many`)."""
 
     def __init__(self, system, P):
         self.system, self.P = system, P
@@ -224,11 +311,16 @@ class ContactFactor:
         self._A = None
         try:
             self.hb = s.base.kkt.factor(P.hb)
+            self.Z = None  # A^-1 D^T, formed only without the compiled border routine
             if k:
-                Dt = np.zeros((s.N, k))
-                Dt[s._D_indices, s._D_rows] = P.Ddata
-                self.Z = solve_many(self.hb, Dt)
-                self.T = up(P.Dl @ self.Z)
+                Tl = border_schur(self.hb.lu, border_pattern(s), P.Dl.data)
+                if Tl is not None:  # T = U (Dl Hb^-1 Dl^T) U^T, Hb symmetric
+                    self.T = up(up(Tl).T).T
+                else:
+                    Dt = np.zeros((s.N, k))
+                    Dt[s._D_indices, s._D_rows] = P.Ddata
+                    self.Z = solve_many(self.hb, Dt)
+                    self.T = up(P.Dl @ self.Z)
             else:
                 self.Z, self.T = np.zeros((s.N, 0)), np.zeros((0, 0))
             # the border [[S, -I, -Gp^T, .], [-I, -T, ., u], [Gr, ., Dn, .], [., u^T, ., .]]
@@ -295,10 +387,17 @@ class ContactFactor:
         rhs[k:k + mc] = r[2 * k:2 * k + mc]
         if s.o:
             rhs[-1] = r[-1] + s.uz @ r1
-        red = sla.lu_solve(self.small, rhs)
+        red, _ = _GETRS(*self.small, rhs)  # (sla.lu_solve's LAPACK call, without its checks)
         dP, dnu = red[:k], red[k:k + mc]
         dpi = self.P.S @ dP - self.P.Gp.T @ dnu - r1
-        dz = y0 - self.Z @ dpi
+        if self.Z is not None:
+            dz = y0 - self.Z @ dpi
+        else:  # y0 - Hb^-1 D^T dpi, D^T = Dl^T U^T
+            dpu = up_transpose(dpi)
+            Dl = self.P.Dl
+            Dtp = (Dl.rmatvec(dpu) if dpu.ndim == 1 else
+                   np.column_stack([Dl.rmatvec(dpu[:, c]) for c in range(dpu.shape[1])]))
+            dz = y0 - self.hb.solve(Dtp)
         out = np.vstack([dz, dP, dpi, red[k:]])
         return out[:, 0] if one else out
 

@@ -35,6 +35,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..kernels import BufferedFunction
+from ..numerics import unique_sorted
 from ..problem.scene import POLE
 
 __all__ = ["Gap", "GAP_POINTS", "gap_functions", "thickness_function", "ContactGeometry"]
@@ -163,6 +164,17 @@ class ContactGeometry:
         hess[0, 2] = hess[2, 0] = hess[1, 2] = hess[2, 1] = hpf
         return grad, hess
 
+    def cell_coefficients(self, x: np.ndarray):
+        """:meth:`cell_terms` with the Hessian by its two distinct entries: the gradient
+        (3, n), d2a/dpsit2 (every (psit, psit) entry) and d2a/dpsit dfs (the (fs, fs)
+        entry is zero)."""
+        u = self.layout.split(x)
+        h = self.hcell
+        pm = 0.5 * (u.psit[1:] + u.psit[:-1])
+        s, c = np.sin(pm), np.cos(pm)
+        grad = np.stack([0.5 * h * u.fs * c, 0.5 * h * u.fs * c, h * s])
+        return grad, -0.25 * h * u.fs * s, 0.5 * h * c
+
     def arclength(self, rt: np.ndarray, zt: np.ndarray) -> np.ndarray:
         return np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(rt), np.diff(zt)))])
 
@@ -215,14 +227,25 @@ class ContactGeometry:
         P[0::2] = rt[pts].T
         P[1::2] = zt[pts].T
         H = h[pts].T
+        res = self.kind_function(kind, len(gaps))(P, H, self.gap_parameters(kind, gaps))
+        return [np.asarray(r) for r in res[:outputs]]
+
+    def gap_parameters(self, kind: str, gaps) -> np.ndarray:
+        """The ``par`` input (2 x count) of :func:`gap_functions` for gaps of one kind."""
         par = np.zeros((2, len(gaps)))
         if kind == "self":
             par[0] = [g.side for g in gaps]
         elif kind == "wall":
             par[0], par[1] = self.spec.wall, self.spec.wall_centre
-        f = _mapped(kind, len(gaps))
-        res = f(P, H, par)
-        return [np.asarray(r) for r in res[:outputs]]
+        return par
+
+    @staticmethod
+    def kind_function(kind: str, count: int):
+        """The gap function of ``kind`` mapped over ``count`` gaps (inputs: the points'
+        coordinates (2 npt x count, r and z of each point in turn), their thicknesses
+        (npt x count) and :meth:`gap_parameters`; the outputs of :func:`gap_functions`,
+        one column per gap)."""
+        return _mapped(kind, count)
 
     def candidates(self, rt, zt, h, previous=()) -> list[Gap]:
         """The gaps below ``spec.margin`` times the local thickness at (rt, zt): a
@@ -298,7 +321,7 @@ class ContactGeometry:
         si = np.concatenate([pi, pi])
         sj = np.concatenate([pj - 1, pj])
         keep = (sj > si) & (sj < n)
-        seg = np.unique(si[keep].astype(np.int64) * n + sj[keep])
+        seg = unique_sorted(si[keep].astype(np.int64) * n + sj[keep])  # (np.unique's, faster)
         si, sj = seg // n, seg % n
         return _self_from_pairs(spec, X, h, A, previous, per_node, si, sj, pi, pj)
 
