@@ -170,3 +170,56 @@ class ToyCuspFamily:
             w = np.array([x, x, -x**3, x**3 - a * x])
             out.append(Probe(a, x, w[-1], 0.0, 0.0, self.context(a), State(w, sys_.evaluate(w), 0, 0.0)))
         return out
+
+
+class ToyButterfly(ToyCusp):
+    """ToyCusp with the energy y^4/4 - y^6/30 - a x^2/2 - b x: on the constraint
+    x^3 - x^5/5 - a x - b = 0, folds where a = 3x^2 - x^4.  That fold curve turns in a
+    three times: at the cusp x = 0 (a = 0, a minimum) and at x = +-sqrt(3/2)
+    (a = 9/4, maxima, where the folds b_f = x^3 - x^5/5 - a x meet again)."""
+
+    def evaluate(self, w, derivative=True):
+        import numpy as np
+        import scipy.sparse as sps
+
+        from casshell.discrete.kkt import KKTPoint
+
+        x, y, lam, b = w
+        F = np.array([-self.a * x - b - lam, y**3 - y**5 / 5 + lam, y - x])
+        J = np.array([[-self.a, 0.0, -1.0], [0.0, 3 * y**2 - y**4, 1.0], [-1.0, 1.0, 0.0]])
+        return KKTPoint(F, sps.csc_matrix(J), np.array([-1.0, 0.0, 0.0]) if derivative else None)
+
+
+class ToyButterflyFamily(ToyCuspFamily):
+    """The fold-curve family protocol for ToyButterfly."""
+
+    def context(self, a):
+        from casshell.continuation.core import Continuer
+
+        if a not in self._cache:
+            sys_ = ToyButterfly(a)
+            self._cache[a] = (sys_, Continuer(sys_))
+        return self._cache[a]
+
+    def probe(self, a, seed, d, coord="d", start=None):
+        p = super().probe(a, seed, d, coord, start)
+        if p is not None:
+            x, y = p.state.w[:2]
+            p.energy = y**4 / 4 - y**6 / 30 - a * x**2 / 2 - p.k * x
+        return p
+
+    def first_folds(self, a):
+        import math
+
+        import numpy as np
+
+        from casshell.continuation.core import State
+        from casshell.continuation.foldcurve import Probe
+
+        sys_, _ = self.context(a)
+        out = []
+        r = math.sqrt((3 - math.sqrt(9 - 4 * a)) / 2)  # the inner folds, 3x^2 - x^4 = a
+        for x in (-r, r):
+            w = np.array([x, x, -(x**3 - x**5 / 5), x**3 - x**5 / 5 - a * x])
+            out.append(Probe(a, x, w[-1], 0.0, 0.0, self.context(a), State(w, sys_.evaluate(w), 0, 0.0)))
+        return out

@@ -6,7 +6,7 @@ import pytest
 import casshell
 from casshell.continuation.foldcurve import _extremum, _march
 
-from helpers import ToyCuspFamily
+from helpers import ToyButterflyFamily, ToyCuspFamily
 
 
 def test_analytic_cusp_fold_curve_and_cusp_to_1e8():
@@ -20,6 +20,46 @@ def test_analytic_cusp_fold_curve_and_cusp_to_1e8():
         assert abs(p.v2 - 3 * p.d**2) < 1e-8 and abs(p.k + 2 * p.d**3) < 1e-8
     c = _extremum(fam, pts, between=between)
     assert abs(c.d) < 1e-8 and abs(c.v2) < 1e-8 and abs(c.k) < 1e-8
+
+
+def test_fold_curve_passes_turning_points_in_the_second_parameter():
+    """x^3 - x^5/5 - a x - b = 0: the fold curve a = 3 d^2 - d^4 turns in a at the cusp
+    d = 0 and at d = +-sqrt(3/2) (a = 9/4).  Followed by the continuation core from the
+    folds at a = 0.3 it passes all three turns (locating each, the core's folds of the
+    curve) and ends at a = lo = -1 on both sides, every point on the curve to 1e-8."""
+    import math
+
+    fam = ToyButterflyFamily()
+    located = []
+    pts, between, ends = _march(fam, fam.first_folds(0.3), -1.0, 3.0, 0.05, cusps=located)
+    assert [e["reason"] for e in ends] == ["range", "range"]
+    d_end = math.sqrt((3 + math.sqrt(13)) / 2)  # where 3 d^2 - d^4 = -1
+    for e in ends:
+        assert abs(e["value2"] + 1.0) < 1e-12 and abs(abs(e["d"]) - d_end) < 1e-8
+    for p in pts:
+        a = 3 * p.d**2 - p.d**4
+        assert abs(p.v2 - a) < 1e-8 and abs(p.k - (p.d**3 - p.d**5 / 5 - a * p.d)) < 1e-8
+    turns = sorted(c.d for c in located)
+    assert len(turns) == 3
+    for d, exact in zip(turns, (-math.sqrt(1.5), 0.0, math.sqrt(1.5))):
+        assert abs(d - exact) < 1e-5
+    assert max(p.v2 for p in pts) > 2.25 - 1e-10  # over the top, not stopped before it
+    c = _extremum(fam, pts, between=between)
+    assert abs(c.d) < 1e-8 and abs(c.v2) < 1e-8
+
+
+def test_fold_curve_points_are_folds_of_one_parameter_traces():
+    """The points the continuation core chose (at no chosen width): the trace at each
+    one's w has a fold there, k to 1e-8 (n = 100, one mesh)."""
+    fc = casshell.fold_curve("volvox", "classical", n=100, levels=1, hi=0.92, others=False)
+    inner = [p for p in fc.points if p.piece == 0 and 0.6 < p.value2 < 0.9]
+    picks = [inner[0], inner[len(inner) // 2], inner[-1]]
+    assert len({p.value2 for p in picks}) == 3
+    for p in picks:
+        br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=100, w=p.value2,
+                            levels=1, progress=False, contact=False)
+        f = min(br.folds, key=lambda f: abs(f.d - p.d))
+        assert abs(f.value - p.value) < 1e-8 and abs(f.d - p.d) < 1e-5
 
 
 @pytest.fixture(scope="module")

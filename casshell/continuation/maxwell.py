@@ -26,14 +26,19 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sps
 
+from ..discrete.kkt import KKTPoint
 from ..errors import InputError, SolverError
 from ..results import ErrorEstimate, versions
 from ..solvers.cascade import DEFAULT_N
 from ..solvers.extrapolation import extrapolate
+from ..solvers.newton import Acceptance
 from .analysis import maxwell_points
+from .core import Continuer, SmallSystem, State
 from .curves import MaxwellCurve, MaxwellCurvePoint
-from .foldcurve import ShellFamily, checked_curve_input, start_on
+from .family import ShellFamily, checked_curve_input, start_on
+from .foldwalk import _Dense
 from .levels import LevelSystem
 from .trace import trace
 
@@ -53,6 +58,10 @@ class _Pair:
     d: tuple
     states: tuple
     ctx: LevelSystem
+    gap: float = math.nan  # E_a - E_b
+    dk: list | None = None  # d state / dk of each, where estimated
+    dw: list | None = None  # d state / d param2 of each, where estimated
+    rate: float = math.nan  # |grad (E_a - E_b)| in (k, param2), where estimated
 
 
 def _pair_at(fam: ShellFamily, v2: float, seed: _Pair, k0: float, k1: float,
@@ -96,8 +105,8 @@ def _pair_at(fam: ShellFamily, v2: float, seed: _Pair, k0: float, k1: float,
         step, prev = abs(kc - kb), abs(kb - ka)
         ka, ra, kb, rb = kb, rb, kc, rc
         if step * min(1.0, step / prev if prev else 1.0) <= tol * (1 + abs(kc)) or rc[0] == 0:
-            _, sts, lev = rc
-            return _Pair(v2, kc, lev[1].energy, (lev[0].d, lev[1].d), tuple(sts), lv)
+            gap, sts, lev = rc
+            return _Pair(v2, kc, lev[1].energy, (lev[0].d, lev[1].d), tuple(sts), lv, gap)
     return None
 
 
@@ -107,36 +116,163 @@ def _stable(pair: _Pair) -> bool:
     return all(s.min_eig(st) > 0 for st in pair.states)
 
 
+_H = 1e-6  # the finite-difference step (relative) of the derivatives of Delta E
+_MAX_ANGLE = 30.0  # degrees the curve's tangent may turn in one step
+_K_SCALE = 20.0  # the unit of k in the arclength, against param2's (k moves ~20 times
+#                  faster than w along the Volvox Maxwell curves)
+
+
+class MaxwellSystem(SmallSystem):
+    """The Maxwell condition as a continuation system of one unknown: F(z; mu) =
+    E_a(k) - E_b(k), the energy difference of the two equilibria at z = k and mu =
+    param2, each solved by Newton at fixed (k, param2) (:func:`_pair_at`'s solves).  Its
+    zero set is the Maxwell curve.  dF/dk and dF/dmu are forward differences of solves
+    a relative 1e-6 away.  A point is accepted where the distance |F| / |grad F| from
+    the curve it estimates is at most 1e-12 (1 + |k|), the secant search's tolerance.
+    Each pair starts from the nearest one solved, its states moved along their
+    derivatives in k and param2 where estimated."""
+
+    W = (1.0 / _K_SCALE**2, 1.0)
+
+    def __init__(self, fam: ShellFamily, seed: _Pair, tol: float = _K_TOL):
+        self.fam, self.tol = fam, tol
+        self._pairs: dict[tuple[float, float], _Pair] = {}
+        self._pinned = {(float(seed.k), float(seed.v2)): seed}
+
+    def pair(self, k: float, v2: float) -> _Pair | None:
+        """The two equilibria at (k, param2 = v2), solved once."""
+        key = (float(k), float(v2))
+        if key in self._pinned or key in self._pairs:
+            return self._pinned.get(key) or self._pairs[key]
+        base = min([*self._pairs.values(), *self._pinned.values()],
+                   key=lambda q: math.hypot((q.k - k) / _K_SCALE, q.v2 - v2))
+        try:
+            lv = self.fam.context(v2)
+        except InputError:
+            return None
+        out = []
+        for i, st in enumerate(base.states):
+            w0 = start_on(lv, base.ctx, st)
+            if base.dk is not None and len(w0) == len(st.w):
+                w0 = w0 + (k - base.k) * base.dk[i]
+                if base.dw is not None:
+                    w0 = w0 + (v2 - base.v2) * base.dw[i]
+            new = lv.at_value(w0, k)
+            if new is None and base.dk is not None:
+                new = lv.at_value(start_on(lv, base.ctx, st), k)
+            if new is None:
+                return None
+            out.append(new)
+        lev = [lv.level(st) for st in out]
+        p = _Pair(v2, k, lev[1].energy, (lev[0].d, lev[1].d), tuple(out), lv,
+                  lev[0].energy - lev[1].energy)
+        self._pairs[key] = p
+        if len(self._pairs) > 64:
+            self._pairs.pop(next(iter(self._pairs)))
+        return p
+
+    def pair_of(self, w) -> _Pair:
+        """The pair of an evaluated point w = (k, param2) of the curve, kept."""
+        key = (float(w[0]), float(w[1]))
+        if key not in self._pinned:
+            self._pinned[key] = self._pairs.get(key) or self.pair(*key)
+        return self._pinned[key]
+
+    def _difference(self, p: _Pair, axis: int):
+        x = (p.k, p.v2)[axis]
+        for h in (_H * (1 + abs(x)), -_H * (1 + abs(x))):
+            q = self.pair(p.k + h, p.v2) if axis == 0 else self.pair(p.k, p.v2 + h)
+            if q is not None:
+                same = all(len(a.w) == len(b.w) for a, b in zip(p.states, q.states))
+                rate = [(b.w - a.w) / h for a, b in zip(p.states, q.states)] if same else None
+                return (q.gap - p.gap) / h, rate
+        return None
+
+    def evaluate(self, w, derivative=True):
+        nan = np.array([math.nan])
+        p = self.pair(float(w[0]), float(w[1]))
+        dk = self._difference(p, 0) if p is not None else None
+        dv = self._difference(p, 1) if dk is not None and derivative else None
+        if dk is None or (derivative and dv is None):
+            return KKTPoint(nan, sps.csc_matrix(nan[:, None]), nan if derivative else None)
+        p.dk = dk[1]
+        if dv is not None:
+            p.dw, p.rate = dv[1], math.hypot(dk[0], dv[0])
+        return KKTPoint(np.array([p.gap]), sps.csc_matrix(np.array([[dk[0]]])),
+                        np.array([dv[0]]) if derivative else None)
+
+    def residual(self, w):
+        p = self.pair(float(w[0]), float(w[1]))
+        return KKTPoint(np.array([math.nan if p is None else p.gap]),
+                        sps.csc_matrix(np.array([[math.nan]])))
+
+    def factor(self, P):
+        return _Dense(P)
+
+    def check(self, w, P, floor=True):
+        res = abs(float(P.F[0]))
+        if P.Fmu is not None:
+            grad = math.hypot(float(P.J[0, 0]), float(P.Fmu[0]))
+        else:
+            near = [q for q in [*self._pairs.values(), *self._pinned.values()]
+                    if math.isfinite(q.rate)]
+            grad = min(near, key=lambda q: math.hypot((q.k - w[0]) / _K_SCALE, q.v2 - w[1])
+                       ).rate if near else 1.0
+        ok = math.isfinite(res) and res <= self.tol * (1 + abs(float(w[0]))) * grad
+        return Acceptance(ok, res, 0.0)
+
+
 def _walk(fam: ShellFamily, start: _Pair, end: float, step: float, merge: float,
           max_points: int = 200) -> tuple[list[_Pair], str]:
-    """Maxwell points from ``start`` towards param2 = end, every ``step`` at most (halved
-    where a solve fails or the states come close); returns them and why it ended."""
-    pts, h = [start], step
+    """Maxwell points from ``start`` towards param2 = end: the zero set of
+    :class:`MaxwellSystem` followed by :meth:`Continuer.follow` (pseudo-arclength in
+    (k / 20, param2), steps up to ``step``); it ends at ``end`` (``"range"``, the last
+    point solved there), where the two states come within ``merge`` in d of each
+    other (``"merged"``, near the cusp) or one stops being stable (``"unstable"``),
+    the end then located by bisection in param2 between the last point and the first
+    beyond it, to 1e-4 of ``step``, every point on the way kept; or ``"failed"``."""
+    system = MaxwellSystem(fam, start)
+    cont = Continuer(system)
     sign = 1.0 if end > start.v2 else -1.0
-    while len(pts) < max_points:
-        last = pts[-1]
-        if sign * (end - last.v2) <= 1e-14:
-            return pts, "range"
-        gap = abs(last.d[1] - last.d[0])
-        h_now = min(h, step * (gap / (4 * merge)) ** 2) if gap < 4 * merge else h
-        v2 = last.v2 + sign * min(h_now, sign * (end - last.v2))
-        if len(pts) >= 2:  # k predicted linearly in param2
-            a, b = pts[-2], pts[-1]
-            k0 = b.k + (v2 - b.v2) * (b.k - a.k) / (b.v2 - a.v2)
+    if sign * (end - start.v2) <= 1e-14:
+        return [start], "range"
+    w0 = np.array([start.k, start.v2])
+    st0 = State(w0, system.evaluate(w0), 0, 0.0)
+    if not np.all(np.isfinite(st0.kkt.F)):
+        return [start], "failed"
+
+    def verdict(p):
+        if abs(p.d[1] - p.d[0]) < merge:  # the states meet: the cusp
+            return "merged"
+        return None if _stable(p) else "unstable"
+
+    def on_point(st, tau, out):
+        return verdict(system.pair_of(st.w))
+
+    out = cont.follow(st0, sign, start.v2, end, step=step, max_step=step,
+                      min_step=1e-4 * step, max_points=max_points, max_angle=_MAX_ANGLE,
+                      on_point=on_point, orient=np.array([0.0, sign]))
+    pts = [system.pair_of(s.w) for s in out.states]
+    if out.reason == "reached" and len(pts) > 1 and verdict(pts[-1]) is not None:
+        out.reason = verdict(pts[-1])  # (the end point at param2 = end is beyond the end)
+    if out.reason == "reached":
+        return pts, "range"
+    if out.reason not in ("merged", "unstable"):
+        return pts, "failed"
+    why = out.reason
+    good, bad = out.states[-2], out.states[-1]
+    pts.pop()
+    while abs(bad.w[1] - good.w[1]) > 1e-4 * step:  # the end, by bisection in param2
+        trial = cont.fixed(good, 0.5 * (good.w[1] + bad.w[1]), bad)
+        if trial is not None and verdict(system.pair_of(trial.w)) is None:
+            good = trial
+            pts.append(system.pair_of(trial.w))
+        elif trial is not None:
+            bad, why = trial, verdict(system.pair_of(trial.w))
         else:
-            k0 = last.k
-        new = _pair_at(fam, v2, last, k0, k0 + 1e-5)
-        why = "failed" if new is None else (
-            "merged" if abs(new.d[1] - new.d[0]) < merge  # the states meet: the cusp
-            else (None if _stable(new) else "unstable"))
-        if why is not None:
-            h = 0.5 * min(h, abs(v2 - last.v2))
-            if h < step * 1e-4:
-                return pts, why
-            continue
-        pts.append(new)
-        h = min(1.5 * h, step)
-    return pts, "failed"
+            bad, why = State(np.array([bad.w[0], 0.5 * (good.w[1] + bad.w[1])]), bad.kkt,
+                             0, 0.0), "failed"
+    return pts, why
 
 
 def _bar(e) -> float | None:
