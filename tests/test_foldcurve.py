@@ -31,7 +31,7 @@ def test_fold_curve_passes_turning_points_in_the_second_parameter():
 
     fam = ToyButterflyFamily()
     located = []
-    pts, between, ends = _march(fam, fam.first_folds(0.3), -1.0, 3.0, 0.05, cusps=located)
+    pts, _, ends = _march(fam, fam.first_folds(0.3), -1.0, 3.0, 0.2, cusps=located)
     assert [e["reason"] for e in ends] == ["range", "range"]
     d_end = math.sqrt((3 + math.sqrt(13)) / 2)  # where 3 d^2 - d^4 = -1
     for e in ends:
@@ -39,13 +39,10 @@ def test_fold_curve_passes_turning_points_in_the_second_parameter():
     for p in pts:
         a = 3 * p.d**2 - p.d**4
         assert abs(p.v2 - a) < 1e-8 and abs(p.k - (p.d**3 - p.d**5 / 5 - a * p.d)) < 1e-8
-    turns = sorted(c.d for c in located)
+    turns = sorted(located, key=lambda c: c.d)
     assert len(turns) == 3
-    for d, exact in zip(turns, (-math.sqrt(1.5), 0.0, math.sqrt(1.5))):
-        assert abs(d - exact) < 1e-5
-    assert max(p.v2 for p in pts) > 2.25 - 1e-10  # over the top, not stopped before it
-    c = _extremum(fam, pts, between=between)
-    assert abs(c.d) < 1e-8 and abs(c.v2) < 1e-8
+    for c, exact in zip(turns, (-math.sqrt(1.5), 0.0, math.sqrt(1.5))):
+        assert abs(c.d - exact) < 1e-5 and abs(c.v2 - (3 * exact**2 - exact**4)) < 1e-9
 
 
 def test_fold_curve_points_are_folds_of_one_parameter_traces():

@@ -80,7 +80,10 @@ def fold_curve(scene="volvox", model="classical", param: str = "k", param2: str 
             pts, why = _piece(fams[0], f, lo, float(hi), float(step))
             ends += [dict(e, piece=len(pieces)) for e in why]
             pieces.append(pts)
-    cusp_fine = _extremum(fams[0], main + located, between=between)
+    inside = [c for c in located if between[0] < c.d < between[1]]
+    # the cusp: the continuation's fold of piece 0 in param2 between the seeds (else the
+    # extremum of the computed points, refined by parabola vertices)
+    cusp_fine = inside[0] if len(inside) == 1 else _extremum(fams[0], main, between=between)
     if cusp_fine is not None:  # a point of the curve too: brackets on either side of it
         for i, (a, b) in enumerate(zip(main[:-1], main[1:])):
             if a.coord == b.coord == "d" and min(a.d, b.d) < cusp_fine.d < max(a.d, b.d):

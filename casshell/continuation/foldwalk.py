@@ -227,17 +227,17 @@ class _Dense:
 
 
 class _FoldContinuer(Continuer):
-    """The continuer of a fold curve: its folds (the cusps) located to 1e-6 of the step
-    in arclength, which :func:`_extremum` then refines (param2 is stationary there:
-    its error is quadratic in that)."""
+    """The continuer of a fold curve: its folds (the cusps) located to 1e-8 of the step
+    in arclength (param2 is stationary there: its error is quadratic in that)."""
 
-    def locate_fold(self, st, tau, ds, tau_end, tol=1e-6):
+    def locate_fold(self, st, tau, ds, tau_end, tol=1e-8):
         return super().locate_fold(st, tau, ds, tau_end, tol)
 
 
 _SWITCH = 1.0  # |d(other coordinate)/d(coordinate)| along the branch that switches
 _SINGULAR, _GROWTH = 1e3, 1.8  # |grad k'(c)| above _SINGULAR, grown by _GROWTH at each
-#                                of four points in a row, ends a side
+#                                of the last two to four points, or past its peak there,
+#                                ends a side
 
 
 def _walk(fam, start: Probe, direction: tuple, lo: float, hi: float, step: float,
@@ -253,7 +253,8 @@ def _walk(fam, start: Probe, direction: tuple, lo: float, hi: float, step: float
     coordinate from the point solved again there).  Returns the points and why the
     side ended: ``"range"`` (a last point at param2 = lo or hi, solved at that value),
     ``"singular"`` (the solves at fixed (c, param2) become singular: |grad k'(c)|
-    grows geometrically, by 1.8 or more per point at four points in a row, beyond 1e3,
+    grows geometrically, by 1.8 or more per point at the last two to four points,
+    beyond 1e3, or has passed a peak above 1e3 (the point after the peak is dropped),
     as where the fold curve meets a branch point of the one-parameter branches and
     turns back in param2 at nearly fixed c while k still moves), ``"target"``, or
     ``"failed"`` (the step fell below 1e-3 of ``step``, or ``max_points``)."""
@@ -290,8 +291,11 @@ def _walk(fam, start: Probe, direction: tuple, lo: float, hi: float, step: float
             if abs(p.cross) > _SWITCH and len(pts) + len(out.states) > 2:
                 return "switch"
             rates = [abs(q.rate) for q in (pts[:-1] + [system.probe_of(s.w) for s in out.states])[-5:]]
-            if len(rates) == 5 and rates[-1] > _SINGULAR and \
+            if len(rates) >= 3 and rates[-1] > _SINGULAR and \
                     all(b >= _GROWTH * a for a, b in zip(rates[:-1], rates[1:])):
+                return "singular"
+            if rates[-2] > _SINGULAR and rates[-1] < rates[-2]:  # stepped past its peak
+                ended["passed"] = True
                 return "singular"
             return None
 

@@ -150,19 +150,11 @@ class MaxwellSystem(SmallSystem):
             lv = self.fam.context(v2)
         except InputError:
             return None
-        out = []
-        for i, st in enumerate(base.states):
-            w0 = start_on(lv, base.ctx, st)
-            if base.dk is not None and len(w0) == len(st.w):
-                w0 = w0 + (k - base.k) * base.dk[i]
-                if base.dw is not None:
-                    w0 = w0 + (v2 - base.v2) * base.dw[i]
-            new = lv.at_value(w0, k)
-            if new is None and base.dk is not None:
-                new = lv.at_value(start_on(lv, base.ctx, st), k)
-            if new is None:
-                return None
-            out.append(new)
+        out = self._solve(lv, base, k, v2, True) if base.dk is not None else None
+        if out is None:
+            out = self._solve(lv, base, k, v2, False)
+        if out is None:
+            return None
         lev = [lv.level(st) for st in out]
         p = _Pair(v2, k, lev[1].energy, (lev[0].d, lev[1].d), tuple(out), lv,
                   lev[0].energy - lev[1].energy)
@@ -170,6 +162,24 @@ class MaxwellSystem(SmallSystem):
         if len(self._pairs) > 64:
             self._pairs.pop(next(iter(self._pairs)))
         return p
+
+    def _solve(self, lv, base: _Pair, k: float, v2: float, predict: bool):
+        """The two equilibria at (k, v2) by Newton from the base pair's states (moved
+        along their derivatives with ``predict``); None if a solve fails or the two
+        land on one equilibrium (the trivial root of E_a - E_b, near the cusp)."""
+        out = []
+        for i, st in enumerate(base.states):
+            w0 = start_on(lv, base.ctx, st)
+            if predict and len(w0) == len(st.w):
+                w0 = w0 + (k - base.k) * base.dk[i]
+                if base.dw is not None:
+                    w0 = w0 + (v2 - base.v2) * base.dw[i]
+            new = lv.at_value(w0, k)
+            if new is None:
+                return None
+            out.append(new)
+        gap = np.max(np.abs(out[0].w - out[1].w)) if len(out[0].w) == len(out[1].w) else 1.0
+        return out if gap > 1e-6 * (1 + np.max(np.abs(out[0].w))) else None
 
     def pair_of(self, w) -> _Pair:
         """The pair of an evaluated point w = (k, param2) of the curve, kept."""
