@@ -137,9 +137,10 @@ def test_fold_curve_refuses_bad_ranges(kw, words):
 
 
 def test_maxwell_curve_meets_the_one_parameter_maxwell_points():
-    """Same mesh: the Maxwell curve's points at w = 0.7 and 0.9 are the Maxwell points
-    of the traces there (to 1e-8 in k), its energies are equal by construction, and it
-    runs down to the cusp, its two states merging there."""
+    """Same mesh: the Maxwell curve's points nearest w = 0.7 (within a step: the
+    continuation chooses where its points lie) and at its end w = 0.9 are the Maxwell
+    points of the traces at their w (to 1e-8 in k), its energies are equal by
+    construction, and it runs down to the cusp, its two states merging there."""
     mc = casshell.maxwell_curve("volvox", "classical", n=200, levels=1, lo=0.5, hi=0.9)
     assert mc.ends[0]["reason"] in ("merged", "failed") and mc.ends[1]["reason"] == "range"
     fc = casshell.fold_curve("volvox", "classical", n=200, levels=1, hi=0.8, others=False)
@@ -148,7 +149,7 @@ def test_maxwell_curve_meets_the_one_parameter_maxwell_points():
     assert low.d_high - low.d_low < 0.1
     for w in (0.7, 0.9):
         p = min(mc.points, key=lambda q: abs(q.value2 - w))
-        assert abs(p.value2 - w) < 1e-12
+        assert abs(p.value2 - w) < (1e-12 if w == 0.9 else 0.02)
         br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=200, w=p.value2,
                             levels=1, progress=False, contact=False)
         (m,) = casshell.maxwell_points(br)

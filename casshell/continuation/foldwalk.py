@@ -9,9 +9,11 @@ with k free, and one bordered solve [J, F_k; grad c, 0] tau = e for k'(c) = tau_
 whose derivatives are differences of probes.  :class:`~casshell.continuation.core.Continuer`
 follows it by pseudo-arclength with its own step control (:func:`_walk`), so the walk
 passes the turning points of the curve in param2 (the cusps), which the continuer's
-fold detection locates.  A single fold at a given c (a start, a coarse mesh's point,
-a vertex of the cusp's parabola) is the root in param2 of g by the secant method
-(:func:`_fold_at`); the cusp is the extremum of param2 over d (:func:`_extremum`).
+fold detection locates (the cusp between the two starting folds is one).  A single
+fold at a given c (a start, a coarse mesh's point, a vertex of a parabola) is the root
+in param2 of g by the secant method (:func:`_fold_at`); a cusp from computed points
+alone (a coarse mesh's, or where the continuation located none) is the extremum of
+param2 over d, refined by parabola vertices (:func:`_extremum`).
 """
 from __future__ import annotations
 

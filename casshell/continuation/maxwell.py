@@ -7,17 +7,19 @@ stable segments that coexist between the folds.  As param2 varies these points f
 the Maxwell curve: it lies between the two fold curves and ends at their cusp, where
 the two stable equilibria and the unstable one between them merge.
 
-The curve is computed at a sequence of param2 values: at each, k is the root of the
-energy difference Delta E(k) = E_a(k) - E_b(k) of the two equilibria by the secant
-method, each evaluation two Newton solves at fixed k (from the states of the previous
-param2, interpolated to this param2's mesh).  It starts at the Maxwell point of the
-one-parameter trace at ``through`` and goes both ways: up to ``hi``, and down towards
-the cusp, with steps that shrink as the two states approach each other (their
-distance in d goes like the square root of the distance to the cusp); it ends where
-they come within ``merge`` in d of each other, or where one of them stops being a
-stable equilibrium of its segment (checked by the smallest eigenvalue of the reduced
-Hessian).  Every point is solved on the nested meshes n, n/2, n/4 at the same param2
-and extrapolated, with error bars.
+The curve is the zero set of Delta E(k, param2) = E_a - E_b, the energy difference of
+the two equilibria, each a Newton solve at fixed (k, param2) (from the nearest pair
+already solved, interpolated to this param2's mesh): a continuation system of one
+unknown, z = k, mu = param2 (:class:`MaxwellSystem`, its derivatives differences of
+such solves), followed by :class:`~casshell.continuation.core.Continuer`
+(pseudo-arclength in (k / 20, param2), its step control).  It starts at the Maxwell
+point of the one-parameter trace at ``through`` (solved again by the secant method
+in k) and goes both ways: up to ``hi``, and down towards the cusp; it ends where the
+two states come within ``merge`` in d of each other, or where one of them stops being
+a stable equilibrium of its segment (checked by the smallest eigenvalue of the reduced
+Hessian), that end located by bisection in param2.  Every point is solved on the nested
+meshes n, n/2, n/4 at the same param2 (the secant method in k) and extrapolated, with
+error bars.
 """
 from __future__ import annotations
 
