@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 import time
 
-import numpy as np
 
 from ..errors import InputError, SolverError
 from ..problem.models import get_model
@@ -14,37 +13,11 @@ from ..problem.scenes import get_scene
 from ..results import versions
 from ..solvers.cascade import DEFAULT_N
 from .curves import Cusp, CuspCurve
-from .family import Probe, ShellFamily
+from .family import ShellFamily
 from .foldlevels import _point, fold_curve
-from .foldwalk import _extremum, _fold_at
+from .foldwalk import _cusp_near
 
 __all__ = ["cusp_curve"]
-
-
-def _cusp_near(fam, seed: Probe, d0: float, v20: float, delta: float) -> Probe | None:
-    """The cusp of this family's fold curve near (d0, param2 = v20): folds at d0 and
-    d0 +- delta (more outwards until the extreme one is inside), then parabola
-    vertices (:func:`_extremum`)."""
-    pts, last = [], seed
-    for d in (d0 - delta, d0, d0 + delta):
-        q = _fold_at(fam, d, last.v2 if pts else v20, (last.v2 if pts else v20) + 1e-4, last)
-        if q is None:
-            return None
-        pts.append(q)
-        last = q
-    for _ in range(8):
-        w = [p.v2 for p in pts]
-        minimum = w[1] < w[0] or w[-2] < w[-1]
-        i = int(np.argmin(w) if minimum else np.argmax(w))
-        if 0 < i < len(pts) - 1:
-            return _extremum(fam, pts)
-        edge = pts[i]
-        d = edge.d + (delta if i else -delta)
-        q = _fold_at(fam, d, edge.v2, edge.v2 + 1e-4, edge)
-        if q is None:
-            return None
-        pts = pts + [q] if i else [q] + pts
-    return None
 
 
 def cusp_curve(scene="volvox", model="classical", param: str = "k", param2: str = "w",

@@ -16,7 +16,7 @@ from ..solvers.cascade import DEFAULT_N
 from ..solvers.extrapolation import extrapolate
 from .curves import Cusp, FoldCurve, FoldCurvePoint
 from .family import Probe, ShellFamily, checked_curve_input
-from .foldwalk import _COARSE_TOL, _extremum, _fold_at, _march, _piece
+from .foldwalk import _COARSE_TOL, _cusp_near, _extremum, _fold_at, _march, _piece
 
 __all__ = ["fold_curve", "cusp_of"]
 
@@ -81,9 +81,13 @@ def fold_curve(scene="volvox", model="classical", param: str = "k", param2: str 
             ends += [dict(e, piece=len(pieces)) for e in why]
             pieces.append(pts)
     inside = [c for c in located if between[0] < c.d < between[1]]
-    # the cusp: the continuation's fold of piece 0 in param2 between the seeds (else the
-    # extremum of the computed points, refined by parabola vertices)
-    cusp_fine = inside[0] if len(inside) == 1 else _extremum(fams[0], main, between=between)
+    # the cusp: the continuation's fold of piece 0 in param2 between the seeds, refined
+    # by parabola vertices through folds 1e-3 either side in d (the located one's d is
+    # off by ~1e-6: J is a forward difference); else the extremum of the points
+    cusp_fine = _cusp_near(fams[0], inside[0], inside[0].d, inside[0].v2, 1e-3) \
+        if len(inside) == 1 else None
+    if cusp_fine is None:
+        cusp_fine = _extremum(fams[0], main, between=between)
     if cusp_fine is not None:  # a point of the curve too: brackets on either side of it
         for i, (a, b) in enumerate(zip(main[:-1], main[1:])):
             if a.coord == b.coord == "d" and min(a.d, b.d) < cusp_fine.d < max(a.d, b.d):

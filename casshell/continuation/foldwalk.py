@@ -419,3 +419,29 @@ def _extremum(fam, pts: list[Probe], tol: float = 1e-6,
     warnings.warn(f"fold curve: the cusp's d did not settle to {tol:g} in 12 vertex steps "
                   f"(last at d = {last.d:.8g})", CasshellWarning, stacklevel=3)
     return last
+
+
+def _cusp_near(fam, seed: Probe, d0: float, v20: float, delta: float) -> Probe | None:
+    """The cusp of this family's fold curve near (d0, param2 = v20): folds at d0 and
+    d0 +- delta (more outwards until the extreme one is inside), then parabola
+    vertices (:func:`_extremum`)."""
+    pts, last = [], seed
+    for d in (d0 - delta, d0, d0 + delta):
+        q = _fold_at(fam, d, last.v2 if pts else v20, (last.v2 if pts else v20) + 1e-4, last)
+        if q is None:
+            return None
+        pts.append(q)
+        last = q
+    for _ in range(8):
+        w = [p.v2 for p in pts]
+        minimum = w[1] < w[0] or w[-2] < w[-1]
+        i = int(np.argmin(w) if minimum else np.argmax(w))
+        if 0 < i < len(pts) - 1:
+            return _extremum(fam, pts)
+        edge = pts[i]
+        d = edge.d + (delta if i else -delta)
+        q = _fold_at(fam, d, edge.v2, edge.v2 + 1e-4, edge)
+        if q is None:
+            return None
+        pts = pts + [q] if i else [q] + pts
+    return None

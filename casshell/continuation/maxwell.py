@@ -241,8 +241,10 @@ def _walk(fam: ShellFamily, start: _Pair, end: float, step: float, merge: float,
     (k / 20, param2), steps up to ``step``); it ends at ``end`` (``"range"``, the last
     point solved there), where the two states come within ``merge`` in d of each
     other (``"merged"``, near the cusp) or one stops being stable (``"unstable"``),
-    the end then located by bisection in param2 between the last point and the first
-    beyond it, to 1e-4 of ``step``, every point on the way kept; or ``"failed"``."""
+    or where the continuation's step collapses (``"failed"``); from the last point,
+    steps at fixed param2 towards ``end`` then go on, halved where a solve fails or
+    lands beyond the end, down to 1e-4 of ``step``, every point on the way kept (the
+    reason that of the last refusal)."""
     system = MaxwellSystem(fam, start)
     cont = Continuer(system)
     sign = 1.0 if end > start.v2 else -1.0
@@ -269,21 +271,30 @@ def _walk(fam: ShellFamily, start: _Pair, end: float, step: float, merge: float,
         out.reason = verdict(pts[-1])  # (the end point at param2 = end is beyond the end)
     if out.reason == "reached":
         return pts, "range"
-    if out.reason not in ("merged", "unstable"):
-        return pts, "failed"
-    why = out.reason
-    good, bad = out.states[-2], out.states[-1]
-    pts.pop()
-    while abs(bad.w[1] - good.w[1]) > 1e-4 * step:  # the end, by bisection in param2
-        trial = cont.fixed(good, 0.5 * (good.w[1] + bad.w[1]), bad)
-        if trial is not None and verdict(system.pair_of(trial.w)) is None:
-            good = trial
+    # the end: steps at fixed param2 from the last point, halved where a solve fails or
+    # lands beyond the end (merged or unstable), down to 1e-4 of step
+    why = out.reason if out.reason in ("merged", "unstable") else "failed"
+    states = list(out.states)
+    if why != "failed":  # the last state is beyond the end
+        pts.pop()
+        h = 0.5 * abs(states[-1].w[1] - states[-2].w[1])
+        states.pop()
+    else:
+        h = 0.5 * abs(states[-1].w[1] - states[-2].w[1]) if len(states) > 1 else 0.1 * step
+    good, prev = states[-1], (states[-2] if len(states) > 1 else None)
+    for _ in range(60):
+        if h < 1e-4 * step or sign * (end - good.w[1]) <= 1e-14:
+            break
+        trial = cont.fixed(good, good.w[1] + sign * min(h, sign * (end - good.w[1])), prev,
+                           derivative=False)
+        v = "failed" if trial is None else verdict(system.pair_of(trial.w))
+        if v is None:
+            prev, good = good, trial
             pts.append(system.pair_of(trial.w))
-        elif trial is not None:
-            bad, why = trial, verdict(system.pair_of(trial.w))
         else:
-            bad, why = State(np.array([bad.w[0], 0.5 * (good.w[1] + bad.w[1])]), bad.kkt,
-                             0, 0.0), "failed"
+            why, h = v, 0.5 * h
+    if sign * (end - good.w[1]) <= 1e-14:
+        why = "range"
     return pts, why
 
 
