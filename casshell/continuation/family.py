@@ -48,6 +48,7 @@ class Probe:
     cross: float = 0.0
     tangent: np.ndarray | None = None  # d state / dc along the branch at fixed param2
     dw: np.ndarray | None = None  # d state / d param2 at fixed c, where estimated
+    rate_c: float = math.nan  # |d slope / dc| at fixed param2, where estimated
 
     def at(self, coord: str) -> float:
         """The value of a branch coordinate."""

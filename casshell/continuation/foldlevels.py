@@ -37,17 +37,18 @@ def fold_curve(scene="volvox", model="classical", param: str = "k", param2: str 
                step: float = 0.1, n: int = DEFAULT_N, levels: int = 3,
                params: dict | None = None, stop: float = 12.0,
                others: bool = True) -> FoldCurve:
-    """The fold curves of the branches in ``param`` over ``param2`` (module docstring),
-    computed while param2 stays in [lo, hi] (lo default 0), every ``step`` in the branch
-    coordinate (finer where needed), on ``levels`` nested meshes (3: extrapolated with
-    error bars).  Piece 0 starts at the first two folds of the branch at
-    ``param2 = through`` and runs through the cusp between them; with ``others``, every
-    fold of the branch at ``param2 = hi`` not on piece 0 starts a further piece (a fold
-    curve that reaches the branch from a part of the solution set not connected to it
-    at ``through``).  Each side ends at param2 = lo or hi (a last fold found at that
-    value), where param2 turns back (a second cusp), where the
-    solves become singular (a branch point), or where it cannot be followed: ``ends``
-    says which."""
+    """The fold curves of the branches in ``param`` over ``param2`` (the method: the
+    docstring of :mod:`casshell.continuation.foldcurve`), followed by the continuation
+    core while param2 stays in [lo, hi] (lo default 0), steps of at most ``step`` in
+    the (branch coordinate, param2) plane (finer where needed), on ``levels`` nested
+    meshes (3: extrapolated with error bars).  Piece 0 starts at the first two folds of
+    the branch at ``param2 = through`` and runs through the cusp between them; with
+    ``others``, every fold of the branch at ``param2 = hi`` not on piece 0 starts a
+    further piece (a fold curve that reaches the branch from a part of the solution set
+    not connected to it at ``through``).  A side passes the turning points of param2
+    and ends at param2 = lo or hi (a last fold found at that value), where the solves
+    become singular (a branch point), or where it cannot be followed: ``ends`` says
+    which."""
     t0 = time.perf_counter()
     n, sc, md, params, lo, through, hi, step = checked_curve_input(
         "fold curve", scene, model, param, param2, n, levels, params, lo, through, hi, step)

@@ -123,7 +123,8 @@ class FoldSystem(SmallSystem):
     relative 1e-6 away (their error, 1e-6 relative, slows Newton's convergence only
     in the sixth digit; the zero found is that of F itself).  A point is accepted
     where the distance |F| / |grad F| from the curve it estimates is at most ``tol``
-    (1 + |param2|), the old secant search's tolerance.  Each probe starts from the
+    (1 + |param2|), the secant search's tolerance (at a fixed param2: |F| / |dF/dc|,
+    the error in c).  Each probe starts from the
     nearest one made, moved along its branch tangent and its derivative in param2 (a
     start that fails is retried from that probe's state)."""
 
@@ -184,6 +185,7 @@ class FoldSystem(SmallSystem):
         dv = self._difference(p, c, v2, 1) if dc is not None and derivative else None
         if dc is None or (derivative and dv is None):
             return KKTPoint(nan, sps.csc_matrix(nan[:, None]), nan if derivative else None)
+        p.rate_c = abs(dc[0])
         if dv is not None:
             h = dv[1].v2 - v2
             if len(dv[1].state.w) == len(p.state.w):  # node by node: the nodes move
@@ -204,11 +206,11 @@ class FoldSystem(SmallSystem):
         res = abs(float(P.F[0]))
         if P.Fmu is not None:
             grad = math.hypot(float(P.J[0, 0]), float(P.Fmu[0]))
-        else:  # the gradient of the nearest probe that has one
-            near = [p for p in [*self._probes.values(), *self._pinned.values()]
-                    if math.isfinite(p.rate)]
+        else:  # at a fixed param2: |dF/dc| of the nearest probe that has it (the last
+            near = [p for p in [*self._probes.values(), *self._pinned.values()]  # iterate)
+                    if math.isfinite(p.rate_c)]
             grad = min(near, key=lambda p: math.hypot(p.at(self.coord) - w[0], p.v2 - w[1])
-                       ).rate if near else 1.0
+                       ).rate_c if near else 1.0
         ok = math.isfinite(res) and res <= self.tol * (1 + abs(float(w[1]))) * grad
         return Acceptance(ok, res, 0.0)
 

@@ -64,6 +64,7 @@ class _Pair:
     dk: list | None = None  # d state / dk of each, where estimated
     dw: list | None = None  # d state / d param2 of each, where estimated
     rate: float = math.nan  # |grad (E_a - E_b)| in (k, param2), where estimated
+    rate_k: float = math.nan  # |d(E_a - E_b)/dk| at fixed param2, where estimated
 
 
 def _pair_at(fam: ShellFamily, v2: float, seed: _Pair, k0: float, k1: float,
@@ -130,8 +131,8 @@ class MaxwellSystem(SmallSystem):
     param2, each solved by Newton at fixed (k, param2) (:func:`_pair_at`'s solves).  Its
     zero set is the Maxwell curve.  dF/dk and dF/dmu are forward differences of solves
     a relative 1e-6 away.  A point is accepted where the distance |F| / |grad F| from
-    the curve it estimates is at most 1e-12 (1 + |k|), the secant search's tolerance.
-    Each pair starts from the nearest one solved, its states moved along their
+    the curve it estimates is at most 1e-12 (1 + |k|), the secant search's tolerance
+    (at a fixed param2: |F| / |dF/dk|, the error in k).  Each pair starts from the nearest one solved, its states moved along their
     derivatives in k and param2 where estimated."""
 
     W = (1.0 / _K_SCALE**2, 1.0)
@@ -207,7 +208,7 @@ class MaxwellSystem(SmallSystem):
         dv = self._difference(p, 1) if dk is not None and derivative else None
         if dk is None or (derivative and dv is None):
             return KKTPoint(nan, sps.csc_matrix(nan[:, None]), nan if derivative else None)
-        p.dk = dk[1]
+        p.dk, p.rate_k = dk[1], abs(dk[0])
         if dv is not None:
             p.dw, p.rate = dv[1], math.hypot(dk[0], dv[0])
         return KKTPoint(np.array([p.gap]), sps.csc_matrix(np.array([[dk[0]]])),
@@ -225,11 +226,11 @@ class MaxwellSystem(SmallSystem):
         res = abs(float(P.F[0]))
         if P.Fmu is not None:
             grad = math.hypot(float(P.J[0, 0]), float(P.Fmu[0]))
-        else:
-            near = [q for q in [*self._pairs.values(), *self._pinned.values()]
-                    if math.isfinite(q.rate)]
+        else:  # at a fixed param2: |dF/dk| of the nearest pair that has it (the last
+            near = [q for q in [*self._pairs.values(), *self._pinned.values()]  # iterate)
+                    if math.isfinite(q.rate_k)]
             grad = min(near, key=lambda q: math.hypot((q.k - w[0]) / _K_SCALE, q.v2 - w[1])
-                       ).rate if near else 1.0
+                       ).rate_k if near else 1.0
         ok = math.isfinite(res) and res <= self.tol * (1 + abs(float(w[0]))) * grad
         return Acceptance(ok, res, 0.0)
 
