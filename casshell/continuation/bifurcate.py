@@ -1,4 +1,5 @@
-"""The location of bifurcations on a followed curve, part of :class:`~casshell.continuation.core.Continuer`.
+"""The location of bifurcations on a followed curve, a part of
+:class:`~casshell.continuation.core.Continuer`.
 
 Bifurcations (``follow(..., bifurcations=True)``, for systems that give the inertia,
 ``negative(state)``, and the eigenvalue of smallest magnitude, ``smallest(state)``, of

@@ -286,7 +286,8 @@ def _walk(fam, start: Probe, direction: tuple, lo: float, hi: float, step: float
             if target is not None and coord == "d":
                 gap = math.hypot(target.d - p.d, target.v2 - p.v2)
                 chord = math.hypot(p.d - prev.d, p.v2 - prev.v2)
-                ahead = (target.d - prev.d) * (p.d - prev.d) + (target.v2 - prev.v2) * (p.v2 - prev.v2)
+                ahead = ((target.d - prev.d) * (p.d - prev.d)
+                         + (target.v2 - prev.v2) * (p.v2 - prev.v2))
                 if 0 < ahead < chord**2 and gap < chord:  # passed it: the target instead
                     ended["passed"] = True
                     return "target"
@@ -294,7 +295,8 @@ def _walk(fam, start: Probe, direction: tuple, lo: float, hi: float, step: float
                     return "target"
             if abs(p.cross) > _SWITCH and len(pts) + len(out.states) > 2:
                 return "switch"
-            rates = [abs(q.rate) for q in (pts[:-1] + [system.probe_of(s.w) for s in out.states])[-5:]]
+            seen = pts[:-1] + [system.probe_of(s.w) for s in out.states]
+            rates = [abs(q.rate) for q in seen[-5:]]
             if len(rates) >= 3 and rates[-1] > _SINGULAR and \
                     all(b >= _GROWTH * a for a, b in zip(rates[:-1], rates[1:])):
                 return "singular"
@@ -304,8 +306,8 @@ def _walk(fam, start: Probe, direction: tuple, lo: float, hi: float, step: float
             return None
 
         out = cont.follow(st0, 1.0, lo, hi, step=step, max_step=step, min_step=1e-3 * step,
-                          max_points=max_points - len(pts) + 1, max_angle=_MAX_ANGLE, on_point=on_point,
-                          orient=orient)
+                          max_points=max_points - len(pts) + 1, max_angle=_MAX_ANGLE,
+                          on_point=on_point, orient=orient)
         if cusps is not None:
             cusps.extend(system.probe_of(f.state.w) for f in out.folds)
         states = out.states[1:]

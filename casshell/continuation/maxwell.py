@@ -132,7 +132,8 @@ class MaxwellSystem(SmallSystem):
     zero set is the Maxwell curve.  dF/dk and dF/dmu are forward differences of solves
     a relative 1e-6 away.  A point is accepted where the distance |F| / |grad F| from
     the curve it estimates is at most 1e-12 (1 + |k|), the secant search's tolerance
-    (at a fixed param2: |F| / |dF/dk|, the error in k).  Each pair starts from the nearest one solved, its states moved along their
+    (at a fixed param2: |F| / |dF/dk|, the error in k).  Each pair starts from the
+    nearest one solved, its states moved along their
     derivatives in k and param2 where estimated."""
 
     W = (1.0 / _K_SCALE**2, 1.0)
