@@ -7,17 +7,19 @@ stable segments that coexist between the folds.  As param2 varies these points f
 the Maxwell curve: it lies between the two fold curves and ends at their cusp, where
 the two stable equilibria and the unstable one between them merge.
 
-The curve is computed at a sequence of param2 values: at each, k is the root of the
-energy difference Delta E(k) = E_a(k) - E_b(k) of the two equilibria by the secant
-method, each evaluation two Newton solves at fixed k (from the states of the previous
-param2, interpolated to this param2's mesh).  It starts at the Maxwell point of the
-one-parameter trace at ``through`` and goes both ways: up to ``hi``, and down towards
-the cusp, with steps that shrink as the two states approach each other (their
-distance in d goes like the square root of the distance to the cusp); it ends where
-they come within ``merge`` in d of each other, or where one of them stops being a
-stable equilibrium of its segment (checked by the smallest eigenvalue of the reduced
-Hessian).  Every point is solved on the nested meshes n, n/2, n/4 at the same param2
-and extrapolated, with error bars.
+The curve is the zero set of Delta E(k, param2) = E_a - E_b, the energy difference of
+the two equilibria, each a Newton solve at fixed (k, param2) (from the nearest pair
+already solved, interpolated to this param2's mesh): a continuation system of one
+unknown, z = k, mu = param2 (:class:`MaxwellSystem`, its derivatives differences of
+such solves), followed by :class:`~casshell.continuation.core.Continuer`
+(pseudo-arclength in (k / 20, param2), its step control).  It starts at the Maxwell
+point of the one-parameter trace at ``through`` (solved again by the secant method
+in k) and goes both ways: up to ``hi``, and down towards the cusp; it ends where the
+two states come within ``merge`` in d of each other, or where one of them stops being
+a stable equilibrium of its segment (checked by the smallest eigenvalue of the reduced
+Hessian), that end located by bisection in param2.  Every point is solved on the nested
+meshes n, n/2, n/4 at the same param2 (the secant method in k) and extrapolated, with
+error bars.
 """
 from __future__ import annotations
 
@@ -26,15 +28,20 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sps
 
+from ..discrete.kkt import KKTPoint
 from ..errors import InputError, SolverError
 from ..problem.arguments import DEFAULT_MODEL, merged_options
 from ..results import ErrorEstimate, versions
 from ..solvers.cascade import DEFAULT_N
 from ..solvers.extrapolation import extrapolate
+from ..solvers.newton import Acceptance
 from .analysis import maxwell_points
+from .core import Continuer, SmallSystem, State
 from .curves import MaxwellCurve, MaxwellCurvePoint
-from .foldcurve import ShellFamily, checked_curve_input, start_on
+from .family import ShellFamily, checked_curve_input, start_on
+from .foldwalk import _Dense
 from .levels import LevelSystem
 from .trace import trace
 
@@ -54,6 +61,11 @@ class _Pair:
     d: tuple
     states: tuple
     ctx: LevelSystem
+    gap: float = math.nan  # E_a - E_b
+    dk: list | None = None  # d state / dk of each, where estimated
+    dw: list | None = None  # d state / d param2 of each, where estimated
+    rate: float = math.nan  # |grad (E_a - E_b)| in (k, param2), where estimated
+    rate_k: float = math.nan  # |d(E_a - E_b)/dk| at fixed param2, where estimated
 
 
 def _pair_at(fam: ShellFamily, v2: float, seed: _Pair, k0: float, k1: float,
@@ -97,8 +109,8 @@ def _pair_at(fam: ShellFamily, v2: float, seed: _Pair, k0: float, k1: float,
         step, prev = abs(kc - kb), abs(kb - ka)
         ka, ra, kb, rb = kb, rb, kc, rc
         if step * min(1.0, step / prev if prev else 1.0) <= tol * (1 + abs(kc)) or rc[0] == 0:
-            _, sts, lev = rc
-            return _Pair(v2, kc, lev[1].energy, (lev[0].d, lev[1].d), tuple(sts), lv)
+            gap, sts, lev = rc
+            return _Pair(v2, kc, lev[1].energy, (lev[0].d, lev[1].d), tuple(sts), lv, gap)
     return None
 
 
@@ -108,36 +120,185 @@ def _stable(pair: _Pair) -> bool:
     return all(s.min_eig(st) > 0 for st in pair.states)
 
 
+_H = 1e-6  # the finite-difference step (relative) of the derivatives of Delta E
+_MAX_ANGLE = 30.0  # degrees the curve's tangent may turn in one step
+_K_SCALE = 20.0  # the unit of k in the arclength, against param2's (k moves ~20 times
+#                  faster than w along the Volvox Maxwell curves)
+
+
+class MaxwellSystem(SmallSystem):
+    """The Maxwell condition as a continuation system of one unknown: F(z; mu) =
+    E_a(k) - E_b(k), the energy difference of the two equilibria at z = k and mu =
+    param2, each solved by Newton at fixed (k, param2) (:func:`_pair_at`'s solves).  Its
+    zero set is the Maxwell curve.  dF/dk and dF/dmu are forward differences of solves
+    a relative 1e-6 away.  A point is accepted where the distance |F| / |grad F| from
+    the curve it estimates is at most 1e-12 (1 + |k|), the secant search's tolerance
+    (at a fixed param2: |F| / |dF/dk|, the error in k).  Each pair starts from the
+    nearest one solved, its states moved along their
+    derivatives in k and param2 where estimated."""
+
+    W = (1.0 / _K_SCALE**2, 1.0)
+
+    def __init__(self, fam: ShellFamily, seed: _Pair, tol: float = _K_TOL):
+        self.fam, self.tol = fam, tol
+        self._pairs: dict[tuple[float, float], _Pair] = {}
+        self._pinned = {(float(seed.k), float(seed.v2)): seed}
+
+    def pair(self, k: float, v2: float) -> _Pair | None:
+        """The two equilibria at (k, param2 = v2), solved once."""
+        key = (float(k), float(v2))
+        if key in self._pinned or key in self._pairs:
+            return self._pinned.get(key) or self._pairs[key]
+        base = min([*self._pairs.values(), *self._pinned.values()],
+                   key=lambda q: math.hypot((q.k - k) / _K_SCALE, q.v2 - v2))
+        try:
+            lv = self.fam.context(v2)
+        except InputError:
+            return None
+        out = self._solve(lv, base, k, v2, True) if base.dk is not None else None
+        if out is None:
+            out = self._solve(lv, base, k, v2, False)
+        if out is None:
+            return None
+        lev = [lv.level(st) for st in out]
+        p = _Pair(v2, k, lev[1].energy, (lev[0].d, lev[1].d), tuple(out), lv,
+                  lev[0].energy - lev[1].energy)
+        self._pairs[key] = p
+        if len(self._pairs) > 64:
+            self._pairs.pop(next(iter(self._pairs)))
+        return p
+
+    def _solve(self, lv, base: _Pair, k: float, v2: float, predict: bool):
+        """The two equilibria at (k, v2) by Newton from the base pair's states (moved
+        along their derivatives with ``predict``); None if a solve fails or the two
+        land on one equilibrium (the trivial root of E_a - E_b, near the cusp)."""
+        out = []
+        for i, st in enumerate(base.states):
+            w0 = start_on(lv, base.ctx, st)
+            if predict and len(w0) == len(st.w):
+                w0 = w0 + (k - base.k) * base.dk[i]
+                if base.dw is not None:
+                    w0 = w0 + (v2 - base.v2) * base.dw[i]
+            new = lv.at_value(w0, k)
+            if new is None:
+                return None
+            out.append(new)
+        gap = np.max(np.abs(out[0].w - out[1].w)) if len(out[0].w) == len(out[1].w) else 1.0
+        return out if gap > 1e-6 * (1 + np.max(np.abs(out[0].w))) else None
+
+    def pair_of(self, w) -> _Pair:
+        """The pair of an evaluated point w = (k, param2) of the curve, kept."""
+        key = (float(w[0]), float(w[1]))
+        if key not in self._pinned:
+            self._pinned[key] = self._pairs.get(key) or self.pair(*key)
+        return self._pinned[key]
+
+    def _difference(self, p: _Pair, axis: int):
+        x = (p.k, p.v2)[axis]
+        for h in (_H * (1 + abs(x)), -_H * (1 + abs(x))):
+            q = self.pair(p.k + h, p.v2) if axis == 0 else self.pair(p.k, p.v2 + h)
+            if q is not None:
+                same = all(len(a.w) == len(b.w) for a, b in zip(p.states, q.states))
+                rate = [(b.w - a.w) / h for a, b in zip(p.states, q.states)] if same else None
+                return (q.gap - p.gap) / h, rate
+        return None
+
+    def evaluate(self, w, derivative=True):
+        nan = np.array([math.nan])
+        p = self.pair(float(w[0]), float(w[1]))
+        dk = self._difference(p, 0) if p is not None else None
+        dv = self._difference(p, 1) if dk is not None and derivative else None
+        if dk is None or (derivative and dv is None):
+            return KKTPoint(nan, sps.csc_matrix(nan[:, None]), nan if derivative else None)
+        p.dk, p.rate_k = dk[1], abs(dk[0])
+        if dv is not None:
+            p.dw, p.rate = dv[1], math.hypot(dk[0], dv[0])
+        return KKTPoint(np.array([p.gap]), sps.csc_matrix(np.array([[dk[0]]])),
+                        np.array([dv[0]]) if derivative else None)
+
+    def residual(self, w):
+        p = self.pair(float(w[0]), float(w[1]))
+        return KKTPoint(np.array([math.nan if p is None else p.gap]),
+                        sps.csc_matrix(np.array([[math.nan]])))
+
+    def factor(self, P):
+        return _Dense(P)
+
+    def check(self, w, P, floor=True):
+        res = abs(float(P.F[0]))
+        if P.Fmu is not None:
+            grad = math.hypot(float(P.J[0, 0]), float(P.Fmu[0]))
+        else:  # at a fixed param2: |dF/dk| of the nearest pair that has it (the last
+            near = [q for q in [*self._pairs.values(), *self._pinned.values()]  # iterate)
+                    if math.isfinite(q.rate_k)]
+            grad = min(near, key=lambda q: math.hypot((q.k - w[0]) / _K_SCALE, q.v2 - w[1])
+                       ).rate_k if near else 1.0
+        ok = math.isfinite(res) and res <= self.tol * (1 + abs(float(w[0]))) * grad
+        return Acceptance(ok, res, 0.0)
+
+
 def _walk(fam: ShellFamily, start: _Pair, end: float, step: float, merge: float,
           max_points: int = 200) -> tuple[list[_Pair], str]:
-    """Maxwell points from ``start`` towards param2 = end, every ``step`` at most (halved
-    where a solve fails or the states come close); returns them and why it ended."""
-    pts, h = [start], step
+    """Maxwell points from ``start`` towards param2 = end: the zero set of
+    :class:`MaxwellSystem` followed by :meth:`Continuer.follow` (pseudo-arclength in
+    (k / 20, param2), steps up to ``step``); it ends at ``end`` (``"range"``, the last
+    point solved there), where the two states come within ``merge`` in d of each
+    other (``"merged"``, near the cusp) or one stops being stable (``"unstable"``),
+    or where the continuation's step collapses (``"failed"``); from the last point,
+    steps at fixed param2 towards ``end`` then go on, halved where a solve fails or
+    lands beyond the end, down to 1e-4 of ``step``, every point on the way kept (the
+    reason that of the last refusal)."""
+    system = MaxwellSystem(fam, start)
+    cont = Continuer(system)
     sign = 1.0 if end > start.v2 else -1.0
-    while len(pts) < max_points:
-        last = pts[-1]
-        if sign * (end - last.v2) <= 1e-14:
-            return pts, "range"
-        gap = abs(last.d[1] - last.d[0])
-        h_now = min(h, step * (gap / (4 * merge)) ** 2) if gap < 4 * merge else h
-        v2 = last.v2 + sign * min(h_now, sign * (end - last.v2))
-        if len(pts) >= 2:  # k predicted linearly in param2
-            a, b = pts[-2], pts[-1]
-            k0 = b.k + (v2 - b.v2) * (b.k - a.k) / (b.v2 - a.v2)
+    if sign * (end - start.v2) <= 1e-14:
+        return [start], "range"
+    w0 = np.array([start.k, start.v2])
+    st0 = State(w0, system.evaluate(w0), 0, 0.0)
+    if not np.all(np.isfinite(st0.kkt.F)):
+        return [start], "failed"
+
+    def verdict(p):
+        if abs(p.d[1] - p.d[0]) < merge:  # the states meet: the cusp
+            return "merged"
+        return None if _stable(p) else "unstable"
+
+    def on_point(st, tau, out):
+        return verdict(system.pair_of(st.w))
+
+    out = cont.follow(st0, sign, start.v2, end, step=step, max_step=step,
+                      min_step=1e-4 * step, max_points=max_points, max_angle=_MAX_ANGLE,
+                      on_point=on_point, orient=np.array([0.0, sign]))
+    pts = [system.pair_of(s.w) for s in out.states]
+    if out.reason == "reached" and len(pts) > 1 and verdict(pts[-1]) is not None:
+        out.reason = verdict(pts[-1])  # (the end point at param2 = end is beyond the end)
+    if out.reason == "reached":
+        return pts, "range"
+    # the end: steps at fixed param2 from the last point, halved where a solve fails or
+    # lands beyond the end (merged or unstable), down to 1e-4 of step
+    why = out.reason if out.reason in ("merged", "unstable") else "failed"
+    states = list(out.states)
+    if why != "failed":  # the last state is beyond the end
+        pts.pop()
+        h = 0.5 * abs(states[-1].w[1] - states[-2].w[1])
+        states.pop()
+    else:
+        h = 0.5 * abs(states[-1].w[1] - states[-2].w[1]) if len(states) > 1 else 0.1 * step
+    good, prev = states[-1], (states[-2] if len(states) > 1 else None)
+    for _ in range(60):
+        if h < 1e-4 * step or sign * (end - good.w[1]) <= 1e-14:
+            break
+        trial = cont.fixed(good, good.w[1] + sign * min(h, sign * (end - good.w[1])), prev,
+                           derivative=False)
+        v = "failed" if trial is None else verdict(system.pair_of(trial.w))
+        if v is None:
+            prev, good = good, trial
+            pts.append(system.pair_of(trial.w))
         else:
-            k0 = last.k
-        new = _pair_at(fam, v2, last, k0, k0 + 1e-5)
-        why = "failed" if new is None else (
-            "merged" if abs(new.d[1] - new.d[0]) < merge  # the states meet: the cusp
-            else (None if _stable(new) else "unstable"))
-        if why is not None:
-            h = 0.5 * min(h, abs(v2 - last.v2))
-            if h < step * 1e-4:
-                return pts, why
-            continue
-        pts.append(new)
-        h = min(1.5 * h, step)
-    return pts, "failed"
+            why, h = v, 0.5 * h
+    if sign * (end - good.w[1]) <= 1e-14:
+        why = "range"
+    return pts, why
 
 
 def _bar(e) -> float | None:
