@@ -275,7 +275,7 @@ class Continuer(BifurcationLocator):
                step: float, max_step: float, min_step: float, max_points: int,
                max_angle: float, on_point=None, orient: np.ndarray | None = None,
                bifurcations: bool = False, before: tuple | None = None,
-               natural: bool = True) -> Followed:
+               natural: bool = True, arclength: bool = True) -> Followed:
         """Pseudo-arclength continuation from st towards ``stop``.  ``on_point(state,
         tangent, followed)`` is called at every accepted point (not the first, nor the
         end point at ``stop``); a true return value (a reason) stops the curve there.
@@ -286,7 +286,10 @@ class Continuer(BifurcationLocator):
         that precedes st on the curve (the bifurcation a crossing curve starts at), the
         first of the followed states.  ``natural=False``: every step by arclength (a
         branch born at a pitchfork that ends at another is steep in the parameter
-        there, and a step at a fixed parameter past its end lands on the parent)."""
+        there, and a step at a fixed parameter past its end lands on the parent).
+        ``arclength=False``: every step at a fixed parameter (natural-parameter
+        continuation: the parameter advances by ``step * |stop - start|``, with the same
+        step control; it cannot pass a fold: the step collapses before it)."""
         span = abs(stop - start)
         cos_min = math.cos(math.radians(max_angle))
         tau = self.tangent(self.full(st), direction * self.unit_mu() if orient is None else orient)
@@ -300,20 +303,20 @@ class Continuer(BifurcationLocator):
             if len(out.states) >= max_points:
                 out.reason = f"stopped after max_points={max_points} points"
                 break
-            natural = (natural_steps and abs(tau[-1]) * root_w > NATURAL_SHARE
-                       and len(out.states) >= 2)
+            natural = not arclength or (natural_steps and abs(tau[-1]) * root_w > NATURAL_SHARE
+                                        and len(out.states) >= 2)
             if natural:  # steep in the parameter: a step at the next value, no bordering
-                mu = float(st.w[-1] + ds * tau[-1])
+                mu = float(st.w[-1] + (ds * tau[-1] if arclength else direction * ds / root_w))
                 if (mu - stop) * direction >= 0:
-                    natural = False
-                else:
-                    new = self.fixed(st, mu, out.states[-3:-1], derivative=False)
+                    natural, mu = not arclength, stop
+                if natural:
+                    new = self.fixed(st, mu, out.states[-3:-1] or None, derivative=False)
                     tau_new = None
                     if new is not None:
                         dw = new.w - st.w
                         tau_new = dw / math.sqrt(float(dw @ (self.W * dw)))
                         if tau_new[-1] * tau[-1] <= 0:  # a fold passed: redo by arclength
-                            new, natural = None, False
+                            new, natural = None, not arclength
             if not natural:
                 self.full(st)
                 guess = st.w + ds * tau

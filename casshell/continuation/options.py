@@ -22,8 +22,9 @@ class TraceOptions:
     Attributes
     ----------
     method : {"arclength", "natural"}
-        Pseudo-arclength continuation of the KKT equations (default), or IPOPT re-solves
-        stepping the parameter (stops at a fold).
+        Pseudo-arclength continuation of the KKT equations (default), or
+        natural-parameter continuation by the same core (Newton at fixed parameter
+        values, one mesh; stops at a fold).
     step, max_step : float or None
         First and largest step: normalised arclength for ``"arclength"`` (parameter
         change over |stop - start| combined with the RMS change of the shape; defaults

@@ -26,7 +26,6 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..discrete.mesh import check_resolution, coarsen, make_mesh
-from ..discrete.nlp import ipopt_nlp
 from ..errors import CasshellWarning, InputError, SolverError
 from ..numerics import finite_or_zero
 from ..problem.arguments import DEFAULT_MODEL, split_keywords
@@ -36,7 +35,6 @@ from ..problem.scenes import get_scene
 from ..progress import Progress
 from ..results import Solution
 from ..solvers.cascade import DEFAULT_N, check_n
-from ..solvers.newton import accept, turning
 from .branch import Bifurcation, Branch, Fold
 from .contacttrace import trace_contact, with_coarse
 from .core import Continuer, Followed
@@ -379,20 +377,6 @@ def _trace_arclength(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_m
     return br
 
 
-def _jumped(history, mu, shape, rel: float = 0.5, first: float = 0.05) -> bool:
-    """Whether a natural-continuation step left the branch: the new shape departs from
-    the secant extrapolation of the last two by more than ``rel`` times the last step
-    (an O(dmu^2) quantity on a smooth branch), or by ``first`` (RMS) on the first step."""
-    if not history:
-        return False
-    if len(history) == 1:
-        return float(np.sqrt(np.mean((shape - history[0][1]) ** 2))) > first
-    (m0, s0), (m1, s1) = history
-    pred = s1 + (s1 - s0) * (mu - m1) / (m1 - m0)
-    step = float(np.sqrt(np.mean((s1 - s0) ** 2))) * abs((mu - m1) / (m1 - m0))
-    return float(np.sqrt(np.mean((shape - pred) ** 2))) > rel * step + 1e-9
-
-
 def _check_final_mesh(sc, br, system):
     """The mesh was built for the starting parameters (its nodes at the steps): where it
     no longer resolves the scene (a trace in a step's position s0 or width w), the
@@ -434,60 +418,54 @@ _WARM = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-12,
 
 
 def _trace_natural(sc, md, param, p0, start, stop, n, o: TraceOptions, limit_msg, derived):
+    """Natural-parameter continuation: the one continuation core
+    (:meth:`Continuer.follow` with ``arclength=False``) steps the parameter by
+    ``o.step`` (default 2 % of the span, at most ``o.max_step``, default 10 %) and
+    solves at each value by Newton from the polynomial predictor; a step that fails
+    or turns the shape by more than ``o.max_angle`` is halved, and the trace ends
+    where the step falls below ``o.min_step`` (in the parameter): at a fold, or where
+    the branch jumps.  One mesh, no error bars."""
     t_start = time.perf_counter()
     span = abs(stop - start)
     direction = 1.0 if stop > start else -1.0
-    tr = ShellSystem(sc, md, param, p0, n, o.mesh, derived=derived)
-    br = _new_branch(sc, md, param, p0, n, o, tr)
-    dmu = o.step if o.step is not None else 0.02 * span
-    dmu_max = o.max_step if o.max_step is not None else 0.1 * span
-    x, lam = None, None
-    mu = start
-    disc = tr.disc
-    history: list[tuple[float, np.ndarray]] = []  # last accepted (mu, shape)
+    system = ShellSystem(sc, md, param, p0, n, o.mesh, derived=derived)
+    cont = Continuer(system, mu_scale=span)
+    br = _new_branch(sc, md, param, p0, n, o, system)
+    st = _start_state(system, cont, None, start)
+    clock = [time.perf_counter()]
+
+    def add(state, tau):
+        pt, s = system.point(state, tau, o.eigenvalues)
+        now = time.perf_counter()
+        pt.seconds, clock[0] = now - clock[0], now
+        br.points.append(pt)
+        if o.shapes:
+            br.states.append(s)
+
     with Progress(bar_label(sc, md, param, p0), start, stop, o.progress) as bar:
-        while len(br.points) < o.max_points:
-            t0 = time.perf_counter()
-            pv = tr.pvec(mu)
-            x1, _, lam1, stats, _ = ipopt_nlp(disc).solve(tr.nodes, pv, x0=x, lam_g0=lam,
-                                                   options=_WARM if x is not None else None)
-            ok = stats.get("return_status") in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-            if ok:
-                ok = accept(*ipopt_nlp(disc).stationarity(tr.nodes, pv, x1, lam1),
-                            turn=turning(disc.split(x1).psit)).ok
-            shape = x1[disc.layout.nodal] if ok else None
-            jump = ok and _jumped(history, mu, shape)
-            if not ok or jump:
-                if x is None:
-                    raise SolverError(f"no converged starting solution at {param}={mu:g}")
-                mu -= direction * dmu
-                dmu *= 0.5
-                if dmu < o.min_step:
-                    br.stopped = (f"{'jump in shape (fold)' if jump else 'IPOPT failed'} at "
-                                  f"{param} = {mu:.8g}: the branch folds; use "
-                                  f"method='arclength' to follow it")
-                    break
-                mu += direction * dmu
-                continue
-            state = tr.state_from(x1, lam1, mu, int(stats.get("iter_count", -1)),
-                                  time.perf_counter() - t0)
-            pt, s = tr.point(state, None, o.eigenvalues)
-            br.points.append(pt)
-            if o.shapes:
-                br.states.append(s)
-            x, lam = x1, lam1
-            history = (history + [(mu, shape)])[-2:]
-            bar.update(mu, f"{len(br.points)} points")
-            if (mu - stop) * direction >= -1e-14:
-                br.stopped = limit_msg or f"reached {param} = {stop:g}"
-                break
-            if pt.iterations <= 4:
-                dmu = min(1.5 * dmu, dmu_max)
-            mu = mu + direction * dmu
-            if (mu - stop) * direction > 0:
-                mu = stop
-        else:
-            br.stopped = f"stopped after max_points={o.max_points} points"
-    br.complete = br.stopped == (limit_msg or f"reached {param} = {stop:g}")
+        add(st, None)
+
+        def on_point(state, tau, fol):
+            add(state, tau)
+            bar.update(float(state.w[-1]), f"{len(br.points)} points")
+            return None
+
+        ds = (o.step if o.step is not None else 0.02 * span) / span
+        fol = cont.follow(st, direction, start, stop, step=ds,
+                          max_step=(o.max_step if o.max_step is not None else 0.1 * span) / span,
+                          min_step=min(o.min_step / span, ds), max_points=o.max_points,
+                          max_angle=o.max_angle, on_point=on_point, arclength=False)
+        if fol.reason == "reached":
+            add(fol.states[-1], fol.tangents[-1])
+    reached = fol.reason == "reached"
+    if reached:
+        br.stopped = limit_msg or f"reached {param} = {stop:g}"
+    elif fol.reason.startswith("step size collapsed"):
+        br.stopped = (f"the branch folds (or jumps) at {param} = {br.points[-1].value:.8g}: "
+                      f"a step at a fixed {param} past it finds no nearby solution; use "
+                      f"method='arclength' to follow it")
+    else:
+        br.stopped = fol.reason
+    br.complete = reached
     br.seconds = time.perf_counter() - t_start
     return br

@@ -35,7 +35,7 @@ def arguments(p) -> None:
                        "two with --levels 2)")
     p.add_argument("--stop", type=decimal, default=12.0, help="last value of the parameter")
     p.add_argument("--method", default="arclength", choices=("arclength", "natural"),
-                   help="pseudo-arclength continuation (round folds) or IPOPT re-solves")
+                   help="pseudo-arclength continuation (round folds) or steps at fixed parameter values (stop at a fold)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", help="write the branch (JSON, readable by Branch.load) to this file")
     p.add_argument("--plot", help="write the (parameter, d) diagram to this image file (.png, .pdf, .svg)")
