@@ -105,7 +105,8 @@ def comparison(k, w, t=0.15, faces=True, **extra):
 def along_k(w, meshes, k0, k1, step):
     traces = []
     for ns, nz in meshes:
-        tr = trace3d("volvox", {"w": w}, "k", k0, k1, step, ns=ns, nz=nz, tol=2e-3)
+        tr = trace3d("volvox", "large-bending", "k", k0, k1, step, n=ns, params={"w": w}, nz=nz,
+                     tol=2e-3)
         traces.append({"ns": ns, "nz": nz, **tr.to_dict()})
         o, c = tr.onset, tr.crease
         print(f"  w = {w}, {ns} x {nz}: onset {o['value'] if o else None}, crease "

@@ -32,8 +32,9 @@ def worker(spec: dict) -> dict:
 
     t = time.perf_counter()
     try:
-        tr = trace3d("volvox", {"w": spec["w"]}, "k", spec["k0"], spec["k1"], spec["step"],
-                     ns=spec["ns"], nz=spec["nz"], tol=spec.get("tol", 1e-3),
+        tr = trace3d("volvox", "large-bending", "k", spec["k0"], spec["k1"], spec["step"],
+                     n=spec["ns"], params={"w": spec["w"]}, nz=spec["nz"],
+                     tol=spec.get("tol", 1e-3),
                      **({"max_folds": spec["max_folds"]} if "max_folds" in spec else {}))
     except Exception as exc:  # (reported, not raised: one failed mesh is a finding)
         return {"error": f"{type(exc).__name__}: {exc}", "seconds": time.perf_counter() - t}

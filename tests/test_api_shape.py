@@ -11,7 +11,7 @@ from casshell.problem.arguments import DEFAULT_MODEL, largest_mode, modes_list
 
 #: every public analysis of a scene (casshell.__all__)
 ANALYSES = ("solve", "trace", "equilibria", "fold_curve", "maxwell_curve", "cusp_curve",
-            "sweep", "stability", "solve3d")
+            "sweep", "stability", "solve3d", "trace3d")
 #: those that also take an equilibrium to start from or to examine: model None means
 #: DEFAULT_MODEL, or the equilibrium's own
 TAKES_EQUILIBRIUM = ("trace", "stability")
@@ -56,7 +56,7 @@ def test_n_is_keyword_only():
     ("equilibria", ("sphere", "classical")), ("fold_curve", ("volvox", "classical")),
     ("maxwell_curve", ("volvox", "classical")), ("cusp_curve", ("volvox", "classical")),
     ("sweep", ("volvox", "classical")), ("stability", ("sphere", "classical")),
-    ("solve3d", ("volvox",))])
+    ("solve3d", ("volvox",)), ("trace3d", ("volvox", "large-bending", "k", 2.0, 3.0))])
 def test_an_unknown_option_is_refused_by_name(name, args, tmp_path):
     extra = {"over": {"w": [0.5]}, "store": tmp_path / "s"} if name == "sweep" else {}
     with pytest.raises(casshell.InputError, match="'bogus'"):
@@ -66,7 +66,7 @@ def test_an_unknown_option_is_refused_by_name(name, args, tmp_path):
 @pytest.mark.parametrize("name, args", [
     ("solve", ("sphere", "classical")), ("trace", ("sphere", "classical", "k0", 1.0, 1.1)),
     ("equilibria", ("sphere", "classical")), ("solve3d", ("volvox",)),
-    ("sweep", ("volvox", "classical"))])
+    ("sweep", ("volvox", "classical")), ("trace3d", ("volvox", "large-bending", "k", 2.0, 3.0))])
 def test_an_unknown_keyword_is_refused_by_name(name, args, tmp_path):
     extra = {"over": {"w": [0.5]}, "store": tmp_path / "s"} if name == "sweep" else {}
     with pytest.raises(casshell.InputError, match="'wdith'"):
@@ -168,6 +168,19 @@ def test_solve3d_takes_the_old_forms_with_a_warning():
     with pytest.warns(DeprecationWarning), \
             pytest.raises(casshell.InputError, match="n=8 and ns=16"):
         casshell.solve3d("volvox", n=8, ns=16)
+
+
+def test_trace3d_takes_the_old_forms_with_a_warning():
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        with pytest.raises(casshell.InputError, match="unknown parameter 'q'"):
+            casshell.trace3d("volvox", {"q": 1.0}, "k", 2.0, 3.0, 0.5, ns=8)
+    assert sum(issubclass(w.category, DeprecationWarning) for w in rec) == 2
+    with pytest.warns(DeprecationWarning), \
+            pytest.raises(casshell.InputError, match="n=8 and ns=16"):
+        casshell.trace3d("volvox", "large-bending", "k", 2.0, 3.0, n=8, ns=16)
+    with pytest.raises(casshell.InputError, match="model must be"):
+        casshell.trace3d("volvox", 0.5, "k", 2.0, 3.0)
 
 
 def test_no_test_imports_a_benchmark():

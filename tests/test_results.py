@@ -104,7 +104,8 @@ _BUILDERS = {
         "volvox", "classical", "k", 0.0, 12.0, n=120, params={"w": 0.9}, levels=1, progress=False,
         contact=False), 2, every=4),
     "solid3d": lambda: casshell.solve3d("volvox", params={"k": 2.0, "w": 0.2}, n=32, nz=2),
-    "trace3d": lambda: casshell.trace3d("volvox", {"w": 0.5}, "k", 3.5, 4.5, 0.5, ns=64, nz=2,
+    "trace3d": lambda: casshell.trace3d("volvox", "large-bending", "k", 3.5, 4.5, 0.5, n=64,
+                                         params={"w": 0.5}, nz=2,
                                         tol=1e-2),
     "shellcomparison": lambda: casshell.compare_shells(built("solid3d"), n=200),
 }

@@ -108,13 +108,13 @@ def test_the_banded_inertia_is_the_dense_one(pressure):
 
 
 def test_trace3d_stops_at_the_constriction_limit_and_refuses_bad_steps():
-    tr = trace3d("volvox", {"w": 0.2}, "k", 8.0, 9.0, 0.5, ns=32, nz=2)
+    tr = trace3d("volvox", "large-bending", "k", 8.0, 9.0, 0.5, n=32, params={"w": 0.2}, nz=2)
     assert [p["value"] for p in tr.points] == [8.0, 8.5] and "constriction" in tr.stopped
-    tr = trace3d("volvox", {"w": 0.2}, "k", 1.0, 2.0, 0.6, ns=32, nz=2)
+    tr = trace3d("volvox", "large-bending", "k", 1.0, 2.0, 0.6, n=32, params={"w": 0.2}, nz=2)
     assert [p["value"] for p in tr.points] == pytest.approx([1.0, 1.6, 2.0])
     for bad in ({"tol": 0.0}, {"step": -1.0}, {"stop": math.inf}):
         with pytest.raises(InputError):
-            trace3d("volvox", None, "k", 1.0, **{"stop": 2.0, **bad})
+            trace3d("volvox", "large-bending", "k", 1.0, **{"stop": 2.0, **bad})
 
 
 def test_solve3d_on_volvox_is_close_to_the_shell_theories_with_error_bars(tmp_path):
@@ -136,7 +136,8 @@ def test_trace3d_locates_the_onset_and_the_creasing_stretch(tmp_path):
     """w = 0.5 on 128 x 4 elements: the discrete onset at k = 4.19 (a mesh-scale mode
     on the inner face of the anterior fold), the creasing stretch reached at k = 3.97
     at the contraction step's inner face."""
-    tr = trace3d("volvox", {"w": 0.5}, "k", 3.5, 4.5, 0.5, ns=128, nz=4, tol=1e-2)
+    tr = trace3d("volvox", "large-bending", "k", 3.5, 4.5, 0.5, n=128, params={"w": 0.5}, nz=4,
+                 tol=1e-2)
     assert [p["value"] for p in tr.points] == [3.5, 4.0, 4.5]
     neg = [p["n_negative"] for p in tr.points]
     assert neg[0] == 0 and neg[-1] > 0
@@ -167,7 +168,7 @@ def test_bad_input_is_refused():
     with pytest.raises(casshell.errors.ConstrictionError):
         solve3d("volvox", params={"k": 9.0, "w": 0.5})
     with pytest.raises(InputError, match="stop"):
-        trace3d("volvox", None, "k", 2.0, 1.0)
+        trace3d("volvox", "large-bending", "k", 2.0, 1.0)
     with pytest.raises(InputError, match="mapping"):
         solve3d("volvox", [("k", 2.0)])
     with pytest.raises(InputError, match="guess"):
@@ -220,7 +221,7 @@ def test_mesh_sizes_and_trace_lengths_are_bounded_up_front():
             solve3d("volvox", params={"k": 2.0}, n=ns, nz=nz)
         assert main(["solve3d", "volvox", "--ns", str(ns), "--nz", str(nz)]) == 2
     with pytest.raises(InputError, match=f"at most {MAX_TRACE_POINTS}"):
-        trace3d("volvox", None, "k", 2.0, 1e6, 1e-6)
+        trace3d("volvox", "large-bending", "k", 2.0, 1e6, 1e-6)
     assert main(["solve3d", "volvox", "--trace", "2", "1e6", "1e-6"]) == 2
 
 
@@ -279,7 +280,8 @@ def test_trace3d_rounds_the_fold_where_the_smooth_states_end():
     arclength continuation rounds it and comes back on an unstable branch with a
     more compressed face.  At k = 3.75 the trace has a state on each branch: two
     distinct equilibria whose inertias differ by one, as at a saddle-node."""
-    tr = trace3d("volvox", {"w": 0.7}, "k", 3.5, 4.5, 0.25, ns=64, nz=2, max_folds=1)
+    tr = trace3d("volvox", "large-bending", "k", 3.5, 4.5, 0.25, n=64, params={"w": 0.7}, nz=2,
+                 max_folds=1)
     assert len(tr.folds) == 1 and "fold" in tr.stopped
     f = tr.folds[0]
     assert 3.75 < f["value"] < 4.0
@@ -359,7 +361,8 @@ def test_the_most_negative_mode_is_the_dense_one(monkeypatch):
         return peak(st)
 
     monkeypatch.setattr(trace_module, "_mode_peak", keep)
-    tr = trace3d("volvox", {"w": 0.5}, "k", 3.0, 3.5, 0.5, ns=32, nz=4, tol=5e-2)
+    tr = trace3d("volvox", "large-bending", "k", 3.0, 3.5, 0.5, n=32, params={"w": 0.5}, nz=4,
+                 tol=5e-2)
     assert tr.onset is not None and len(seen) == 1  # (seen: the bracket's unstable end)
     st = seen[0]
     sy = st.system
@@ -374,7 +377,8 @@ def test_the_most_negative_mode_is_the_dense_one(monkeypatch):
     assert lam[0] == pytest.approx(ev[0], rel=1e-8)
     assert tr.onset["mode"]["eigenvalue"] == pytest.approx(ev[0], rel=1e-8)
     assert most_negative_mode(_sphere_state(1.1, 0.0, 16, 2)[0]) is None  # a stable sphere
-    f = trace3d("volvox", {"w": 0.7}, "k", 3.5, 4.5, 0.25, ns=64, nz=2, max_folds=1,
+    f = trace3d("volvox", "large-bending", "k", 3.5, 4.5, 0.25, n=64, params={"w": 0.7}, nz=2,
+                max_folds=1,
                 past_fold=0.0)
     assert len(f.folds) == 1 and "fold" in f.stopped
     assert max(p["value"] for p in f.path) == pytest.approx(f.folds[0]["value"], abs=1e-6)

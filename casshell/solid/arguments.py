@@ -14,7 +14,7 @@ from ..problem.scene import Scene
 from ..problem.scenes import get_scene
 from .setup import DEFAULT_NS, DEFAULT_NZ, _scene_and_params
 
-__all__ = ["solve3d_input", "SOLVE3D_OPTIONS", "guess_models"]
+__all__ = ["solve3d_input", "SOLVE3D_OPTIONS", "guess_models", "trace3d_input", "TRACE3D_OPTIONS"]
 
 #: the option keywords of :func:`casshell.solve3d` and their defaults
 SOLVE3D_OPTIONS = {"nz": DEFAULT_NZ, "faces": "intrinsic", "pressure": "P1disc",
@@ -57,3 +57,42 @@ def solve3d_input(scene, model, n, params, options, named: dict, kw: dict):
     sc, p = _scene_and_params(sc, params, {})
     return (sc, p, md, DEFAULT_NS if n is None else n, o["nz"], o["faces"], o["pressure"],
             o["error_estimate"])
+
+
+#: the option keywords of :func:`casshell.trace3d` and their defaults
+TRACE3D_OPTIONS = {"nz": None, "faces": "intrinsic", "pressure": "P1disc", "tol": 1e-3,
+                   "stop_at_onset": False, "max_angle": 20.0, "max_folds": None,
+                   "past_fold": None}
+
+
+def trace3d_input(scene, model, n, params, options, named: dict, kw: dict):
+    """(model, n, params, options, the scene's keyword parameters) of a call of
+    :func:`casshell.trace3d` in the shape of every analysis; the old second positional
+    argument (the parameters, a mapping or None) and ``ns=`` are taken with a
+    DeprecationWarning, scene parameters as keywords too (returned for the scene's
+    resolution)."""
+    if isinstance(model, Mapping):  # trace3d(scene, params, param, ...)
+        if params is not None:
+            raise InputError("trace3d: params given twice (second argument and params=)")
+        warnings.warn("trace3d(scene, params, ...): the second argument is the model; pass "
+                      "params={...}", DeprecationWarning, stacklevel=3)
+        model, params = DEFAULT_MODEL, model
+    if model is None:
+        model = DEFAULT_MODEL
+    if not isinstance(model, (str, EnergyModel)):
+        raise InputError(f"trace3d: model must be a model's name or an EnergyModel (the scene "
+                         f"parameters go in params={{...}}, a mapping), not "
+                         f"{type(model).__name__}")
+    md = get_model(model)
+    if not isinstance(scene, (str, Scene)):
+        raise InputError(f"scene must be a scene name or a Scene, not {type(scene).__name__}")
+    sc = get_scene(scene) if isinstance(scene, str) else scene
+    scene_kw, old = split_keywords("trace3d", sc, kw, ("ns",), stacklevel=4)
+    if "ns" in old:
+        warnings.warn("trace3d(ns=...) is deprecated: the elements along are n=",
+                      DeprecationWarning, stacklevel=3)
+        if n is not None and n != old["ns"]:
+            raise InputError(f"trace3d: n={n!r} and ns={old['ns']!r}")
+        n = old["ns"]
+    return md, n, with_params("trace3d", params, scene_kw), \
+        merged_options("trace3d", options, named, TRACE3D_OPTIONS)

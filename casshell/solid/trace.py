@@ -16,6 +16,8 @@ from ..errors import InputError, SolverError
 from ..progress import Progress
 from ..results import ErrorEstimate, ResultBase, versions
 from ..results.fields import integer, parameter
+from ..problem.arguments import DEFAULT_MODEL
+from .arguments import guess_models, trace3d_input
 from .continuation import SolidPath
 from .setup import (DEFAULT_NS, DEFAULT_NZ, MAX_TRACE_POINTS, _check_mesh, _check_options,
                     _scene_and_params, _shell_guess, _start, _system)
@@ -78,24 +80,36 @@ def _onset_error(onset: dict | None) -> ErrorEstimate:
     return ErrorEstimate(method="bisection", value=0.5 * (b - a))
 
 
-def trace3d(scene="volvox", params: dict | None = None, param: str = "k", start: float = 0.0,
-            stop: float = 1.0, step: float = 0.25, *, ns: int | None = None,
-            nz: int | None = None, faces: str = "intrinsic", pressure: str = "P1disc",
-            tol: float = 1e-3, stop_at_onset: bool = False, progress: bool | None = False,
+def trace3d(scene="volvox", model=DEFAULT_MODEL, param: str = "k", start: float = 0.0,
+            stop: float = 1.0, step: float = 0.25, *, n: int | None = None,
+            params: dict | None = None, options=None, nz: int | None = None,
+            faces: str = "intrinsic", pressure: str = "P1disc", tol: float = 1e-3,
+            stop_at_onset: bool = False, progress: bool | None = False,
             max_angle: float = 20.0, max_folds: int | None = None,
             past_fold: float | None = None, **kw) -> Trace3D:
-    """3D equilibria from ``param`` = start towards stop on one mesh (default
-    DEFAULT_NS x DEFAULT_NZ) by pseudo-arclength continuation (steps of at most
-    ``step`` in the parameter; round folds), with a point at each of start,
-    start + step, ... up to stop where the curve passes it (the scene's checks at each:
-    the curve ends before the first value outside the scene's range), the inertia at
-    each point, and the first change from stable to unstable located by bisection to
-    ``tol`` (or at the fold where it happens).  Ends at ``stop``, at the onset if
-    ``stop_at_onset``, or where the continuation fails (``stopped``), or, with
-    ``max_folds``, ``past_fold`` in the parameter (default one ``step``; 0: at the fold)
-    past the last fold allowed (a branch turning back is otherwise followed until it
-    leaves the interval).  At most
-    MAX_TRACE_POINTS values."""
+    """3D equilibria from ``param`` = start towards stop on one mesh of ``n`` x ``nz``
+    elements (default DEFAULT_NS x DEFAULT_NZ) by pseudo-arclength continuation (steps
+    of at most ``step`` in the parameter; round folds), at the scene parameters
+    ``params``, with a point at each of start, start + step, ... up to stop where the
+    curve passes it (the scene's checks at each: the curve ends before the first value
+    outside the scene's range), the inertia at each point, and the first change from
+    stable to unstable located by bisection to ``tol`` (or at the fold where it
+    happens).  Ends at ``stop``, at the onset if ``stop_at_onset``, or where the
+    continuation fails (``stopped``), or, with ``max_folds``, ``past_fold`` in the
+    parameter (default one ``step``; 0: at the fold) past the last fold allowed (a
+    branch turning back is otherwise followed until it leaves the interval).  At most
+    MAX_TRACE_POINTS values.  ``model``: the shell model (default ``"large-bending"``,
+    as every analysis) whose equilibrium starts the trace; the 3D body is the same
+    whatever it is.  ``options``: the option keywords from ``nz`` on (but
+    ``progress``) as one mapping.  (The parameters as the second argument or as
+    keywords, and ``ns=`` for ``n``: deprecated.)"""
+    md, ns, params, o = trace3d_input(scene, model, n, params, options, dict(
+        nz=nz, faces=faces, pressure=pressure, tol=tol, stop_at_onset=stop_at_onset,
+        max_angle=max_angle, max_folds=max_folds, past_fold=past_fold), kw)
+    nz, faces, pressure, tol = o["nz"], o["faces"], o["pressure"], o["tol"]
+    stop_at_onset, max_angle, max_folds, past_fold = (o["stop_at_onset"], o["max_angle"],
+                                                      o["max_folds"], o["past_fold"])
+    kw = {}
     t0 = time.perf_counter()
     ns = DEFAULT_NS if ns is None else ns
     nz = DEFAULT_NZ if nz is None else nz
@@ -141,7 +155,7 @@ def trace3d(scene="volvox", params: dict | None = None, param: str = "k", start:
             values = values[:i]
             break
     sy = _system(sc, p, ns, nz, faces, pressure)
-    st0 = equilibrium(sy, _start(sy, _shell_guess(sc, p)))
+    st0 = equilibrium(sy, _start(sy, _shell_guess(sc, p, guess_models(md))))
     system = SolidPath(sy, path, st0.xfix)
     end = values[-1]
     span = max(end - start, step)

@@ -37,8 +37,8 @@ def run(args) -> int:
         if "k" in params:
             raise InputError("--trace follows k: do not --set it too")
         k0, k1, step = args.trace
-        tr = trace3d(args.scene, params, "k", k0, k1, step, ns=args.ns, nz=args.nz,
-                     faces=args.faces, pressure=args.pressure, progress=None)
+        tr = trace3d(args.scene, "large-bending", "k", k0, k1, step, n=args.ns, params=params,
+                     nz=args.nz, faces=args.faces, pressure=args.pressure, progress=None)
         if args.out:
             tr.save(args.out)
         if args.json:

@@ -101,7 +101,7 @@ def solid(out: Path, st: Settings, progress) -> dict:
     along = []
     ns, nz = st.solid_mesh
     for w, k0, k1 in st.solid_trace:
-        tr = trace3d("volvox", {"w": w}, "k", k0, k1, 0.25, ns=ns, nz=nz, tol=2e-3,
+        tr = trace3d("volvox", "large-bending", "k", k0, k1, 0.25, n=ns, params={"w": w}, nz=nz, tol=2e-3,
                      progress=progress, max_folds=1, past_fold=0.0)  # (past its fold the
         #                                                       inner face's elements collapse)
         shells = shell_curves("volvox", {"w": w}, k1, n=st.n_trace, models=MODELS,
