@@ -128,3 +128,21 @@ def test_a_positive_semidefinite_pencil_with_its_null_space_bordered(banded):
         got, neg = smallest_eigenvalues(sps.csc_matrix(H), mass, B, 5, banded=banded,
                                         inertia=True)
         assert neg == 0 and np.allclose(got, lam[:5], rtol=1e-9), (got, lam[:5])
+
+
+def test_the_shared_fallbacks_against_dense_algebra():
+    """linalg.sparse: SuperLU solves and the small symmetric inertia, against numpy on a
+    random symmetric indefinite matrix (seeded)."""
+    import scipy.sparse as sps
+
+    from casshell.linalg.sparse import sparse_lu, symmetric_eigenvalues, symmetric_negative
+
+    rng = np.random.default_rng(7)
+    A = rng.normal(size=(40, 40))
+    A = A + A.T
+    b = rng.normal(size=40)
+    x = sparse_lu(sps.csr_matrix(A)).solve(b)
+    np.testing.assert_allclose(A @ x, b, rtol=0, atol=1e-10 * np.abs(b).max() * 40)
+    ev = np.linalg.eigvalsh(A)
+    np.testing.assert_allclose(symmetric_eigenvalues(sps.csc_matrix(A)), ev, atol=1e-12)
+    assert symmetric_negative(A) == int(np.sum(ev < 0)) and 0 < symmetric_negative(A) < 40

@@ -17,11 +17,11 @@ from functools import lru_cache
 
 import numpy as np
 import scipy.linalg as sla
-import scipy.sparse as sps
 from ..discrete.kkt import CELL_ROWS, NL, Factored, Gather
 from ..jit import c_library
 from ..linalg.banded import compiled_available
 from ..linalg.border import BorderPattern, border_schur
+from ..linalg.sparse import sparse_lu, symmetric_negative
 from ..numerics import unique_sorted
 
 __all__ = ["ContactFactor", "one_blas_thread", "solve_many", "summation", "full_from_local",
@@ -342,9 +342,7 @@ class ContactFactor:
             if m and np.min(np.abs(np.diag(self.small[0]))) <= 1e-13 * max(1.0, np.max(np.abs(R))):
                 raise np.linalg.LinAlgError("singular contact border")
         except (np.linalg.LinAlgError, RuntimeError, ValueError):
-            import scipy.sparse.linalg as spla
-
-            self.sparse = spla.splu(sps.csc_matrix(P.J))
+            self.sparse = sparse_lu(P.J)
 
     @property
     def A(self) -> np.ndarray:
@@ -415,5 +413,5 @@ class ContactFactor:
             raise np.linalg.LinAlgError("undetermined inertia of the shell block")
         neg += self.system.m
         if self.A.size:
-            neg += int(np.sum(np.linalg.eigvalsh(self.A) < 0))
+            neg += symmetric_negative(self.A)
         return neg

@@ -30,6 +30,7 @@ from typing import Sequence
 import numpy as np
 
 from ..discrete.kkt import KKTPoint
+from ..linalg.sparse import sparse_lu
 from ..solvers.newton import newton
 from .bifurcate import BifurcationLocator, illinois as _illinois
 from .protocol import (BifurcationState, ContinuationSystem, Followed, FoldState, SmallSystem,
@@ -81,8 +82,6 @@ class Continuer(BifurcationLocator):
         ``enough``: the backward error that ends the refinement early (a Newton
         corrector's update needs NEWTON_SOLVE_TOL, not rounding: the point it reaches is
         checked on its own; tangents are solved to CLEAN_TOL)."""
-        import scipy.sparse.linalg as spla
-
         try:
             if near is not None and np.any(row[:-1]):
                 w = near.solve_bordered(near.P.Fmu, row, rhs, 0)
@@ -108,7 +107,7 @@ class Continuer(BifurcationLocator):
                 return w
         except (np.linalg.LinAlgError, RuntimeError):
             pass
-        return spla.splu(self.system.bordered(P, row)).solve(rhs)
+        return sparse_lu(self.system.bordered(P, row)).solve(rhs)
 
     @staticmethod
     def _backward_error(P: KKTPoint, row: np.ndarray, rhs: np.ndarray,

@@ -14,6 +14,7 @@ import scipy.sparse as sps
 
 from ..discrete.kkt import KKTPoint
 from ..linalg.banded import apply_abs
+from ..linalg.sparse import sparse_lu, symmetric_eigenvalues, symmetric_negative
 from ..solvers.newton import Acceptance
 
 __all__ = ["State", "ContinuationSystem", "SmallSystem", "FoldState", "BifurcationState",
@@ -80,18 +81,14 @@ class _SparseFactor:
     """SuperLU of J, with the bordered solve through the assembled bordered matrix."""
 
     def __init__(self, P: KKTPoint):
-        import scipy.sparse.linalg as spla
-
         self.P = P
-        self.lu = spla.splu(sps.csc_matrix(P.J))
+        self.lu = sparse_lu(P.J)
 
     def solve(self, b):
         return self.lu.solve(b)
 
     def solve_bordered(self, Fmu, row, rhs, refinements: int = 1):
-        import scipy.sparse.linalg as spla
-
-        return spla.splu(bordered_matrix(self.P, row)).solve(rhs)
+        return sparse_lu(bordered_matrix(self.P, row)).solve(rhs)
 
 
 class SmallSystem:
@@ -103,10 +100,10 @@ class SmallSystem:
     tol = 1e-10
 
     def negative(self, st):
-        return int(np.sum(np.linalg.eigvalsh(sps.csc_matrix(st.kkt.J).toarray()) < 0))
+        return symmetric_negative(st.kkt.J)
 
     def smallest(self, st):
-        ev = np.linalg.eigvalsh(sps.csc_matrix(st.kkt.J).toarray())
+        ev = symmetric_eigenvalues(st.kkt.J)
         return float(ev[np.argmin(np.abs(ev))])
 
     def residual(self, w):

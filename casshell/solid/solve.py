@@ -11,6 +11,7 @@ import scipy.sparse.linalg as spla
 
 from ..errors import InputError, SolverError
 from ..linalg.banded import apply_abs
+from ..linalg.sparse import sparse_lu
 from ..solvers.newton import newton
 from .system import GAUSS, _lagrange
 
@@ -192,7 +193,7 @@ def kkt_solve(system, K, rhs: np.ndarray) -> np.ndarray:
     if not (np.all(np.isfinite(out))
             and np.max(np.abs(Kx - rhs) / (scale + np.abs(rhs) + 1e-300)) <= SOLVE_TOL):
         try:
-            out = spla.splu(K.tocsc()).solve(rhs)
+            out = sparse_lu(K).solve(rhs)
         except RuntimeError as exc:
             raise np.linalg.LinAlgError(str(exc)) from None
     if not np.all(np.isfinite(out)):
@@ -277,7 +278,7 @@ def lowest_modes(state: State3D, k: int = 4, sigma: float = -1e-3):
     M = nodal_mass(sy)
     nf = sy.n_free
     shift = sps.diags(np.concatenate([M, np.zeros(sy.m)]))
-    lu = spla.splu((K - sigma * shift).tocsc())
+    lu = sparse_lu(K - sigma * shift)
     H = K.tocsc()[:nf, :nf]
     op = spla.LinearOperator((nf, nf), dtype=float, matvec=lambda x: lu.solve(
         np.concatenate([np.ravel(x), np.zeros(sy.m)]))[:nf])

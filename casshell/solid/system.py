@@ -48,6 +48,7 @@ from ..errors import InputError
 from ..jit import compiled
 from ..kernels import BufferedFunction
 from ..linalg.ldlt import SmallPivot, SymmetricBand, dense_negative
+from ..linalg.sparse import sparse_lu
 
 __all__ = ["SolidSystem", "element_function", "deformation_gradient", "GAUSS"]
 
@@ -447,9 +448,7 @@ class _SuperLU:
     negative = None
 
     def __init__(self, K):
-        import scipy.sparse.linalg as spla
-
-        self.lu = spla.splu(sps.csc_matrix(K))
+        self.lu = sparse_lu(K)
 
     def solve(self, b):
         return self.lu.solve(b)
