@@ -24,6 +24,7 @@ import math
 import numpy as np
 import scipy.sparse as sps
 
+from ..linalg.sparse import sparse_lu
 from .protocol import BifurcationState, Followed, State
 
 __all__ = ["BifurcationLocator", "illinois"]
@@ -99,11 +100,9 @@ class BifurcationLocator:
         of the bordered matrix [[J, F_mu], [W tau]] (tau the followed curve's tangent),
         by inverse iteration with a sparse LU, W-orthogonal to tau and of unit W-norm;
         and its residual |B phi|_inf / |B|_1 (small at a bifurcation)."""
-        import scipy.sparse.linalg as spla
-
         P = self.full(st).kkt
         B = sps.csc_matrix(self.system.bordered(P, self.W * tau))
-        lu = spla.splu(B)
+        lu = sparse_lu(B)
         v = np.random.default_rng(0).standard_normal(B.shape[0])
         for _ in range(iterations):
             v = lu.solve(v / np.linalg.norm(v))
