@@ -352,27 +352,40 @@ class Continuer:
         t0 = time.perf_counter()
         mu = float(w0[-1])
         system = self.system
-        last = []
+        last = [None, False]  # the last linearisation's KKT point; whether a chord was used
         checked = _Memo(system.residual)
 
         def linearise(z):
             P = system.evaluate(np.append(z, mu), derivative=False)
-            last[:] = [P]
-            return P.F, lambda rhs: system.factor(P).solve(rhs)
+            last[0] = P
+            factored = []  # factorised once, for the Newton update and any chord updates
+
+            def solve(rhs):
+                if not factored:
+                    factored.append(system.factor(P))
+                return factored[0].solve(rhs)
+            return P.F, solve
 
         def confirm(z):
             w = np.append(z, mu)
             return self._confirm(w, checked(w))
 
+        def chord(z):  # the residual at z for a chord update (and z's check, if it stops)
+            last[1] = True
+            return checked(np.append(z, mu)).F
+
         scale = getattr(system, "step_scale", None)
         out = newton(w0[:-1], linearise, max_iter, confirm=confirm,
-                     scale=None if scale is None else scale[:-1])
+                     scale=None if scale is None else scale[:-1],
+                     residual=chord)
         if out is None:
             return None
         w = np.append(out[0], mu)
         st = self._accepted(w, checked(w), out[1], t0)
-        if st is not None:
-            st.jac = last[0]
+        if st is not None:  # the Jacobian at the iterate before w; after chord updates
+            #                 (solved with an older one), at w when first asked for
+            st.jac = KKTPoint.deferred(lambda: system.evaluate(w, derivative=False)) \
+                if last[1] else last[0]
         return st
 
     def full(self, st: State) -> State:

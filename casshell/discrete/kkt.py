@@ -73,6 +73,12 @@ class KKTPoint:
         self.energies = energies
         self._J, self._data, self._pattern = J, data, pattern
 
+    @staticmethod
+    def deferred(evaluate) -> "KKTPoint":
+        """The KKT point ``evaluate()`` returns, evaluated when first used (a Jacobian
+        kept for a stability that may never be asked for)."""
+        return _Deferred(evaluate)
+
     @property
     def data(self) -> np.ndarray:
         """J's nonzeros (CSC order of its pattern)."""
@@ -86,6 +92,22 @@ class KKTPoint:
             ind, ptr, shape = self._pattern
             self._J = sps.csc_matrix((self._data, ind, ptr), shape=shape)
         return self._J
+
+
+class _Deferred(KKTPoint):
+    """A :class:`KKTPoint` evaluated on first access to any of its data."""
+
+    def __init__(self, evaluate):  # no attributes yet: each first lookup lands below
+        self.__dict__["_evaluate"] = evaluate
+
+    def __getattr__(self, name):
+        evaluate = self.__dict__.get("_evaluate")
+        if evaluate is None or name.startswith("__"):
+            raise AttributeError(name)
+        point = evaluate()
+        del self.__dict__["_evaluate"]
+        self.__dict__.update(point.__dict__)
+        return getattr(self, name)
 
 
 class Gather:

@@ -7,7 +7,12 @@ The iteration stops when an update is at rounding level, or small and a hundredt
 the previous one (:func:`converged_step`), or where quadratic convergence predicts a
 next update below ``PREDICTED_TOL`` and the caller's check confirms the point
 (:func:`predicted_converged`); it gives up when the residual is not finite
-or grows by more than ``GROWTH`` (the corrector left the basin).
+or grows by more than ``GROWTH`` (the corrector left the basin).  Given the residual
+alone (``residual``), an update in the quadratic phase is followed by a chord update
+(the residual at the new point, solved with the last factorisation): it measures the
+new point's distance to the solution, which ends the iteration there when below
+``PREDICTED_TOL``, and otherwise takes the place of a Newton update while it contracts
+(:func:`chord_converged`), without a new Jacobian.
 
 A converged point is *accepted* by one rule (:func:`accept`): relative stationarity
 (:meth:`casshell.discrete.kkt.KKTSystem.stationarity`) at most ``STATIONARITY_TOL`` and
@@ -35,7 +40,8 @@ import numpy as np
 from ..discrete.kkt import get_kkt
 from ..numerics import rounding_floor
 
-__all__ = ["newton", "converged_step", "predicted_converged", "accept", "Acceptance",
+__all__ = ["newton", "converged_step", "predicted_converged", "chord_converged", "accept",
+           "Acceptance",
            "rounding_floor", "turning",
            "FixedProblem", "NewtonResult", "STATIONARITY_TOL", "RESIDUAL_TOL", "FLOOR_FACTOR",
            "MAX_FLOOR", "MAX_TURN"]
@@ -75,10 +81,24 @@ def predicted_converged(dw: np.ndarray, w: np.ndarray, last_step: float) -> bool
             and step**3 <= PREDICTED_TOL * size * last_step**2)
 
 
+def chord_converged(dw: np.ndarray, w: np.ndarray, last_step: float) -> bool:
+    """Whether a chord update dw (solved with the factorisation of an earlier point,
+    just applied to w) ends the iteration: it contracted by at least 1e-2 on the
+    previous update, and the next chord update, predicted from that contraction
+    (linear convergence: step^2 / last_step, above the quadratic prediction), is below
+    ``PREDICTED_TOL`` relative."""
+    step = float(np.max(np.abs(dw)))
+    size = 1 + float(np.max(np.abs(w)))
+    return (last_step <= 1e-2 * size and step <= 1e-2 * last_step
+            and step * step <= PREDICTED_TOL * size * last_step)
+
+
 def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
            loose_tol: float | None = None,
            confirm: Callable[[np.ndarray], bool] | None = None,
-           scale: np.ndarray | None = None) -> tuple[np.ndarray, int] | None:
+           scale: np.ndarray | None = None,
+           residual: Callable[[np.ndarray], np.ndarray] | None = None,
+           ) -> tuple[np.ndarray, int] | None:
     """Newton's method from w0: ``(w, iterations)``, or None if it fails.
 
     ``linearise(w)`` returns ``(G, solve)``: the residual at w and a function solving the
@@ -90,24 +110,51 @@ def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
     fewer than :func:`converged_step` needs, typically), and goes on where it does not.
     ``scale``: weights of the unknowns in the step tests (0: an unknown whose update
     does not decide convergence, such as contact forces that the rounding leaves
-    undetermined along a spurious mode: the residual, checked by the caller, does)."""
+    undetermined along a spurious mode: the residual, checked by the caller, does).
+    ``residual(w)``: G alone (cheaper than ``linearise``; with ``confirm``): after an
+    update of at most 1e-2 relative, the residual at the new point is solved with the
+    last factorisation (a chord update, within a factor 1 + O(last update) of Newton's
+    there).  A chord update that does not contract by 1e-2 on the last update is
+    dropped for a Newton update at the same point.  One that does stops the iteration
+    at that point if it is below ``PREDICTED_TOL`` relative (the point's distance to
+    the solution, measured rather than predicted) and ``confirm`` accepts; else it is
+    applied, stopping where :func:`chord_converged` says so and ``confirm`` accepts.
+    Every update applied counts as an iteration."""
     w = np.array(w0, dtype=float)
     last_res, last_step = np.inf, np.inf
-    for it in range(1, max_iter + 1):
-        G, solve = linearise(w)
+    chord = residual is not None and confirm is not None and loose_tol is None
+    G = None  # a residual at w still to be solved with the last factorisation
+    it = 0
+    while it < max_iter:
+        fresh = G is None
+        if fresh:
+            G, solve = linearise(w)
         res = float(np.max(np.abs(G)))
         if not np.isfinite(res) or res > GROWTH * max(last_res, 1e-3):
             return None
-        last_res = res
         try:
             dw = solve(-G)
         except (np.linalg.LinAlgError, RuntimeError):
             return None
+        G = None
+        dm = dw if scale is None else dw * scale
+        if not fresh:  # a chord update at w: w's distance to the solution
+            step = float(np.max(np.abs(dm))) if np.all(np.isfinite(dm)) else np.inf
+            if not step <= 1e-2 * last_step:  # not contracting: a Newton update at w
+                continue
+            wm = w if scale is None else w * scale
+            if step <= PREDICTED_TOL * (1 + float(np.max(np.abs(wm)))) and confirm(w):
+                return w, it
+        last_res = res
+        it += 1
         w = w + dw
         if not np.all(np.isfinite(w)):
             return None
-        dm, wm = (dw, w) if scale is None else (dw * scale, w * scale)
-        if loose_tol is not None:
+        wm = w if scale is None else w * scale
+        if not fresh:
+            if chord_converged(dm, wm, last_step) and confirm(w):
+                return w, it
+        elif loose_tol is not None:
             if np.max(np.abs(dm)) <= loose_tol * (1 + np.max(np.abs(wm))):
                 return w, it
         elif converged_step(dm, wm, last_step):
@@ -116,6 +163,8 @@ def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
         elif confirm is not None and predicted_converged(dm, wm, last_step) and confirm(w):
             return w, it
         last_step = float(np.max(np.abs(dm)))
+        if chord and last_step <= 1e-2 * (1 + float(np.max(np.abs(wm)))):
+            G = residual(w)  # the next update by the chord
     return None
 
 
