@@ -353,10 +353,21 @@ class Continuer:
         mu = float(w0[-1])
         system = self.system
         last = [None, False]  # the last linearisation's KKT point; whether a chord was used
-        checked = _Memo(system.residual)
+        checked = [None, None]  # the last residual evaluation: (z, F alone at (z, mu))
+
+        def at(z):
+            w = np.empty(len(z) + 1)
+            w[:-1] = z
+            w[-1] = mu
+            return w
+
+        def residual(z):  # F alone at (z, mu), remembered for the check at the same z
+            if checked[0] is None or not (checked[0] == z).all():
+                checked[:] = [z.copy(), system.residual(at(z))]
+            return checked[1]
 
         def linearise(z):
-            P = system.evaluate(np.append(z, mu), derivative=False)
+            P = system.evaluate(at(z), derivative=False)
             last[0] = P
             factored = []  # factorised once, for the Newton update and any chord updates
 
@@ -367,21 +378,19 @@ class Continuer:
             return P.F, solve
 
         def confirm(z):
-            w = np.append(z, mu)
-            return self._confirm(w, checked(w))
+            return self._confirm(at(z), residual(z))
 
         def chord(z):  # the residual at z for a chord update (and z's check, if it stops)
             last[1] = True
-            return checked(np.append(z, mu)).F
+            return residual(z).F
 
         scale = getattr(system, "step_scale", None)
         out = newton(w0[:-1], linearise, max_iter, confirm=confirm,
-                     scale=None if scale is None else scale[:-1],
-                     residual=chord)
+                     scale=None if scale is None else scale[:-1], residual=chord)
         if out is None:
             return None
-        w = np.append(out[0], mu)
-        st = self._accepted(w, checked(w), out[1], t0)
+        w = at(out[0])
+        st = self._accepted(w, residual(out[0]), out[1], t0)
         if st is not None:  # the Jacobian at the iterate before w; after chord updates
             #                 (solved with an older one), at w when first asked for
             st.jac = KKTPoint.deferred(lambda: system.evaluate(w, derivative=False)) \

@@ -86,8 +86,9 @@ class ShellSystem:
     def check(self, w: np.ndarray, P: KKTPoint, floor: bool = True) -> Acceptance:
         """casshell's acceptance rule at w (the rounding floor measured if needed;
         ``floor=False``: not measured, the tolerances alone)."""
+        psit = self.kkt.x_part(w[:-1], self.xfix, self.disc.layout.fields["psit"])
         return accept(*self.kkt.stationarity(P), floor=(lambda: self.floor(w)) if floor else None,
-                      turn=turning(self.disc.split(self.kkt.x_from(w[:-1], self.xfix)).psit))
+                      turn=turning(psit))
 
     def floor(self, w: np.ndarray) -> float:
         """Rounding floor of the stationarity measure at w (parameter held)."""

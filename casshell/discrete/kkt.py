@@ -203,6 +203,14 @@ class KKTSystem:
         rows = np.concatenate([rows_h[kh], cz[keep], lam_rows[keep]])
         cols = np.concatenate([cols_h[kh], lam_rows[keep], cz[keep]])
         self._keep = keep
+        self._keep_flat = np.flatnonzero(keep.ravel())
+        self._keep_z = cz.ravel()[self._keep_flat]
+        # z = (x_free, lam) and the fixed values side by side, zx = [z[:nf], xfix]: where
+        # each unknown of x is in zx, and each cell's local unknowns
+        self._x_in_zx = np.empty(disc.layout.nx, dtype=np.intp)
+        self._x_in_zx[self.free_idx] = np.arange(self.nf)
+        self._x_in_zx[self.fix_idx] = self.nf + np.arange(len(self.fix_idx))
+        self._cells_in_zx = self._x_in_zx[disc.layout.cell_dofs]
         N = zl.N
         self._J_asm = _assembly(rows, cols, N, N)
         self._band = BandLayout(self._J_asm[1], self._J_asm[2], zl.band_keys(), N)
@@ -270,7 +278,13 @@ class KKTSystem:
         return geo, out[ngeo:]
 
     def _local(self, z, xfix):
-        return self.disc.layout.cell_values(self.z.x_from(z, xfix)), self.z.multipliers(z)
+        nf = self.nf
+        zx = np.concatenate((z[:nf], xfix))
+        return zx[self._cells_in_zx], z[nf: self.z.N]
+
+    def x_part(self, z: np.ndarray, xfix: np.ndarray, where: slice) -> np.ndarray:
+        """``x_from(z, xfix)[where]`` without building x."""
+        return np.concatenate((z[: self.nf], xfix))[self._x_in_zx[where]]
 
     def evaluate(self, z, geo, dgeo, scale: float, xfix) -> KKTPoint:
         """F, J, dF/dmu at z for per-interval data geo (its mu-derivative dgeo; None:
@@ -311,8 +325,9 @@ class KKTSystem:
         and constraint terms of the cells."""
         grad, dg, lam = P.cells
         gg = dg * lam[None, :]
-        keep = self._keep
-        mag = np.bincount(self.z.cell_z[keep], weights=(np.abs(grad - gg) + np.abs(gg))[keep],
+        terms = np.abs(grad - gg)
+        terms += np.abs(gg)
+        mag = np.bincount(self._keep_z, weights=terms.ravel()[self._keep_flat],
                           minlength=self.z.N)[: self.nf]
         return stationarity_units(mag)
 
@@ -329,8 +344,9 @@ class KKTSystem:
         stationarity, max compatibility residual) from the cell terms of P: each
         entry of the Lagrangian gradient against the sum of the absolute values of the
         energy and constraint terms that cancel in it."""
-        rel = float(np.max(np.abs(P.F[: self.nf]) / self._units(P)))
-        return rel, float(np.max(np.abs(P.F[self.nf:])))
+        F, nf = P.F, self.nf
+        rel = float((np.abs(F[:nf]) / self._units(P)).max())
+        return rel, float(np.abs(F[nf:]).max())
 
     def bordered(self, P: KKTPoint, row: np.ndarray) -> scipy.sparse.csc_matrix:
         """[[J, F_mu], [row]] of pseudo-arclength continuation, on a fixed pattern."""

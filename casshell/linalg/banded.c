@@ -2,6 +2,7 @@
    Row-major band storage: A[i][j] at ab[i*W + (j - i + kl)], W = 2 kl + ku + 1, so that
    row i holds columns i - kl ... i + ku + kl (the extra kl for pivoting fill). */
 #include <math.h>
+#include <stdint.h>
 int casshell_band_factor(double *ab, int n, int kl, int ku, int *piv) {
   int W = 2 * kl + ku + 1, k, i, j, p;
   for (k = 0; k < n; ++k) {
@@ -23,36 +24,53 @@ int casshell_band_factor(double *ab, int n, int kl, int ku, int *piv) {
       }
     }
     double d = ab[k * W + kl];
+    /* rows k and i > k are disjoint: the update vectorises (each entry on its own,
+       so the factors are those of the plain loop to the bit) */
+    const double *restrict top = ab + k * W + (kl - k);
     for (i = k + 1; i <= last; ++i) {
-      double *row = ab + i * W + (kl - i);
+      double *restrict row = ab + i * W + (kl - i);
       double l = row[k] / d;
       row[k] = l;
-      if (l != 0.0) {
-        const double *top = ab + k * W + (kl - k);
+      if (l != 0.0)
         for (j = k + 1; j <= right; ++j) row[j] -= l * top[j];
-      }
     }
   }
   return 0;
 }
+
+/* One solve on x in place: forward with L and the interchanges, then back
+   substitution by columns of U (each x[i] final after one division, then subtracted
+   from the rows above: no chain of dependent sums). */
+static void band_solve_one(const double *ab, int n, int kl, int ku, const int *piv,
+                           double *x) {
+  int W = 2 * kl + ku + 1, k, i, j;
+  for (k = 0; k < n; ++k) {
+    int last = k + kl < n - 1 ? k + kl : n - 1;
+    if (piv[k] != k) { double t = x[k]; x[k] = x[piv[k]]; x[piv[k]] = t; }
+    double xk = x[k];
+    for (i = k + 1; i <= last; ++i) x[i] -= ab[i * W + (k - i + kl)] * xk;
+  }
+  for (i = n - 1; i >= 0; --i) {
+    double xi = x[i] / ab[i * W + kl];
+    x[i] = xi;
+    int first = i - ku - kl > 0 ? i - ku - kl : 0;
+    for (j = first; j < i; ++j) x[j] -= ab[j * W + (i - j + kl)] * xi;
+  }
+}
+
 void casshell_band_solve(const double *ab, int n, int kl, int ku, const int *piv,
                          double *b, int nrhs) {
-  int W = 2 * kl + ku + 1, k, i, j, c;
-  for (c = 0; c < nrhs; ++c) {
-    double *x = b + (long)c * n;
-    for (k = 0; k < n; ++k) {
-      int last = k + kl < n - 1 ? k + kl : n - 1;
-      if (piv[k] != k) { double t = x[k]; x[k] = x[piv[k]]; x[piv[k]] = t; }
-      for (i = k + 1; i <= last; ++i) x[i] -= ab[i * W + (k - i + kl)] * x[k];
-    }
-    for (i = n - 1; i >= 0; --i) {
-      int right = i + ku + kl < n - 1 ? i + ku + kl : n - 1;
-      const double *row = ab + i * W + (kl - i);
-      double s = x[i];
-      for (j = i + 1; j <= right; ++j) s -= row[j] * x[j];
-      x[i] = s / row[i];
-    }
-  }
+  for (int c = 0; c < nrhs; ++c) band_solve_one(ab, n, kl, ku, piv, b + (long)c * n);
+}
+
+/* out[order[i]] = (A^-1 b[order])[i]: one right-hand side in the original ordering of
+   a reordered matrix (work: n doubles). */
+void casshell_band_solve_ordered(const double *ab, int n, int kl, int ku, const int *piv,
+                                 const int64_t *order, const double *b, double *work,
+                                 double *out) {
+  for (int i = 0; i < n; ++i) work[i] = b[order[i]];
+  band_solve_one(ab, n, kl, ku, piv, work);
+  for (int i = 0; i < n; ++i) out[order[i]] = work[i];
 }
 
 /* Inertia of a symmetric banded matrix (the lower band of the same storage) by LDL^T

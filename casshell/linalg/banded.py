@@ -34,6 +34,7 @@ def _library():
     return c_library("casshell_banded", _SOURCE,
                      {"casshell_band_factor": ([vp, ci, ci, ci, vp], ci),
                       "casshell_band_solve": ([vp, ci, ci, ci, vp, vp, ci], None),
+                      "casshell_band_solve_ordered": ([vp, ci, ci, ci, vp, vp, vp, vp, vp], None),
                       "casshell_band_inertia": ([vp, ci, ci, ci, ctypes.c_double, vp], ci),
                       "casshell_csc_apply_abs": ([ci, vp, vp, vp, vp, vp, vp], None)},
                      ("-O3", "-fPIC", "-shared"))
@@ -106,6 +107,18 @@ class BandLayout:
         self.flat = band_index(pr, pc, N, self.kl, self.ku)
         self.order, self.pos, self.N = order, pos, N
         self._scratch = threading.local()  # (band, work) arrays of negative_pivots
+        self._order = np.ascontiguousarray(order, dtype=np.int64)  # for the compiled solve
+        self.order_address = self._order.ctypes.data
+
+    @property
+    def work_address(self) -> int:
+        """The address of this thread's work vector of N doubles (the compiled solve's
+        reordered right-hand side)."""
+        work = getattr(self._scratch, "solve", None)
+        if work is None:
+            a = np.empty(self.N)
+            work = self._scratch.solve = (a, a.ctypes.data)
+        return work[1]
 
     def band(self, data: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """The band array of the matrix with nonzeros ``data`` (CSC order), in ``out``
@@ -147,10 +160,20 @@ class BandedLU:
 
     def __init__(self, layout: BandLayout, lu, piv):
         self.layout, self.lu, self.piv = layout, lu, piv
+        if _library() is not None:  # the arrays' addresses, for the compiled solve
+            self._lu_address, self._piv_address = lu.ctypes.data, piv.ctypes.data
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         L = self.layout
         b = np.asarray(b, dtype=float)
+        lib = _library()
+        if lib is not None and b.shape == (L.N,):  # one right-hand side: reordered in C
+            b = np.ascontiguousarray(b)
+            out = np.empty(L.N)
+            lib.casshell_band_solve_ordered(self._lu_address, L.N, L.kl, L.ku,
+                                            self._piv_address, L.order_address,
+                                            b.ctypes.data, L.work_address, out.ctypes.data)
+            return out
         x = band_solve(self.lu, self.piv, L.N, L.kl, L.ku, b[L.order])
         out = np.empty_like(x)
         out[L.order] = x

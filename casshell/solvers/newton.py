@@ -59,13 +59,30 @@ MAX_TURN = 1.0  # rad: the largest turn of the tangent angle within one interval
 #                 accepted state (a smooth midline resolved by its mesh turns far less)
 
 
+def _norms(dw: np.ndarray, w: np.ndarray) -> tuple[float, float]:
+    """(max|dw|, 1 + max|w|): an update's size and the scale it is relative to."""
+    return float(np.abs(dw).max()), 1 + float(np.abs(w).max())
+
+
+def _converged(step: float, size: float, last_step: float) -> bool:
+    return step <= 1e-11 * size or (step <= 1e-7 * size and step <= 1e-2 * last_step)
+
+
+def _predicted(step: float, size: float, last_step: float) -> bool:
+    return (last_step <= 1e-2 * size and step <= 1e-2 * last_step
+            and step**3 <= PREDICTED_TOL * size * last_step**2)
+
+
+def _chord(step: float, size: float, last_step: float) -> bool:
+    return (last_step <= 1e-2 * size and step <= 1e-2 * last_step
+            and step * step <= PREDICTED_TOL * size * last_step)
+
+
 def converged_step(dw: np.ndarray, w: np.ndarray, last_step: float) -> bool:
     """Whether the Newton update dw (just applied to w) ends the iteration: it is at
     rounding level, or it is small (1e-7) and at most 1e-2 of the previous update, so
     that quadratic convergence leaves an error of order its square."""
-    step = float(np.max(np.abs(dw)))
-    size = 1 + float(np.max(np.abs(w)))
-    return step <= 1e-11 * size or (step <= 1e-7 * size and step <= 1e-2 * last_step)
+    return _converged(*_norms(dw, w), last_step)
 
 
 def predicted_converged(dw: np.ndarray, w: np.ndarray, last_step: float) -> bool:
@@ -75,10 +92,7 @@ def predicted_converged(dw: np.ndarray, w: np.ndarray, last_step: float) -> bool
     K = step / last_step^2, is below ``PREDICTED_TOL`` relative.  Only a prediction:
     :func:`newton` stops on it only if the caller's check confirms the point (a large
     first update says nothing of K, and a system may accept more strictly)."""
-    step = float(np.max(np.abs(dw)))
-    size = 1 + float(np.max(np.abs(w)))
-    return (last_step <= 1e-2 * size and step <= 1e-2 * last_step
-            and step**3 <= PREDICTED_TOL * size * last_step**2)
+    return _predicted(*_norms(dw, w), last_step)
 
 
 def chord_converged(dw: np.ndarray, w: np.ndarray, last_step: float) -> bool:
@@ -87,10 +101,7 @@ def chord_converged(dw: np.ndarray, w: np.ndarray, last_step: float) -> bool:
     previous update, and the next chord update, predicted from that contraction
     (linear convergence: step^2 / last_step, above the quadratic prediction), is below
     ``PREDICTED_TOL`` relative."""
-    step = float(np.max(np.abs(dw)))
-    size = 1 + float(np.max(np.abs(w)))
-    return (last_step <= 1e-2 * size and step <= 1e-2 * last_step
-            and step * step <= PREDICTED_TOL * size * last_step)
+    return _chord(*_norms(dw, w), last_step)
 
 
 def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
@@ -129,7 +140,7 @@ def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
         fresh = G is None
         if fresh:
             G, solve = linearise(w)
-        res = float(np.max(np.abs(G)))
+        res = float(np.abs(G).max())
         if not np.isfinite(res) or res > GROWTH * max(last_res, 1e-3):
             return None
         try:
@@ -138,32 +149,32 @@ def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
             return None
         G = None
         dm = dw if scale is None else dw * scale
+        step = float(np.abs(dm).max())  # nan if dw is not finite
         if not fresh:  # a chord update at w: w's distance to the solution
-            step = float(np.max(np.abs(dm))) if np.all(np.isfinite(dm)) else np.inf
             if not step <= 1e-2 * last_step:  # not contracting: a Newton update at w
                 continue
-            wm = w if scale is None else w * scale
-            if step <= PREDICTED_TOL * (1 + float(np.max(np.abs(wm)))) and confirm(w):
+            size = 1 + float(np.abs(w if scale is None else w * scale).max())
+            if step <= PREDICTED_TOL * size and confirm(w):
                 return w, it
         last_res = res
         it += 1
         w = w + dw
-        if not np.all(np.isfinite(w)):
+        if not np.isfinite(w).all():
             return None
-        wm = w if scale is None else w * scale
+        size = 1 + float(np.abs(w if scale is None else w * scale).max())
         if not fresh:
-            if chord_converged(dm, wm, last_step) and confirm(w):
+            if _chord(step, size, last_step) and confirm(w):
                 return w, it
         elif loose_tol is not None:
-            if np.max(np.abs(dm)) <= loose_tol * (1 + np.max(np.abs(wm))):
+            if step <= loose_tol * size:
                 return w, it
-        elif converged_step(dm, wm, last_step):
+        elif _converged(step, size, last_step):
             if confirm is None or confirm(w):  # (else the residual is not there yet:
                 return w, it                   # unknowns left out of the step test)
-        elif confirm is not None and predicted_converged(dm, wm, last_step) and confirm(w):
+        elif confirm is not None and _predicted(step, size, last_step) and confirm(w):
             return w, it
-        last_step = float(np.max(np.abs(dm)))
-        if chord and last_step <= 1e-2 * (1 + float(np.max(np.abs(wm)))):
+        last_step = step
+        if chord and step <= 1e-2 * size:
             G = residual(w)  # the next update by the chord
     return None
 
