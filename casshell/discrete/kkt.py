@@ -66,12 +66,15 @@ class KKTPoint:
     def __init__(self, F: np.ndarray, J: scipy.sparse.csc_matrix | None = None,
                  Fmu: np.ndarray | None = None, vals: np.ndarray | None = None,
                  cells: tuple | None = None, data: np.ndarray | None = None, pattern=None,
-                 energies: np.ndarray | None = None):
+                 energies: np.ndarray | None = None, source: tuple | None = None):
         self.F, self.Fmu = F, Fmu
         self.vals = vals  # the triplet values J was assembled from
         self.cells = cells
         self.energies = energies
         self._J, self._data, self._pattern = J, data, pattern
+        # (gather, x): J's nonzeros are gather @ x, summed when first asked for (a
+        # banded factorisation assembles its band from x directly)
+        self.source = source
 
     @staticmethod
     def deferred(evaluate) -> "KKTPoint":
@@ -82,6 +85,9 @@ class KKTPoint:
     @property
     def data(self) -> np.ndarray:
         """J's nonzeros (CSC order of its pattern)."""
+        if self._data is None and self._J is None and self.source is not None:
+            gather, x = self.source
+            self._data = gather @ x
         return self._data if self._data is not None else self._J.data
 
     @property
@@ -90,7 +96,7 @@ class KKTPoint:
             import scipy.sparse as sps  # deferred (casshell._layers.DEFERRED)
 
             ind, ptr, shape = self._pattern
-            self._J = sps.csc_matrix((self._data, ind, ptr), shape=shape)
+            self._J = sps.csc_matrix((self.data, ind, ptr), shape=shape)
         return self._J
 
 
@@ -224,6 +230,9 @@ class KKTSystem:
         self._head = full["dg"].stop * n  # Hessian and constraint gradient: the same
         #                                   rows of the full and the fixed kernels
         self._to_J = A.then(self._vals_idx)
+        # the same sums straight into the band of a factorisation (compiled only)
+        self._J_terms = self._band.terms(np.concatenate([r for r, _ in self._to_J._groups]),
+                                         np.concatenate([c for _, c in self._to_J._groups]))
         rows_f = np.concatenate([cz[keep], zl.lam_idx])
         self._to_F = {kind: Gather(rows_f, np.concatenate([b.flat("grad", n)[keep],
                                                            b.flat("g", n)[0]]), N)
@@ -306,8 +315,8 @@ class KKTSystem:
         _, ind, ptr, shape = self._J_asm
         return KKTPoint(self._to_F[kind] @ flat, None, Fmu, vals,
                         (out[rows["grad"]], out[rows["dg"]], lam),
-                        data=self._to_J @ flat[: self._head],
-                        pattern=(ind, ptr, shape), energies=energies)
+                        pattern=(ind, ptr, shape), energies=energies,
+                        source=(self._to_J, flat[: self._head]))
 
     def residual(self, z, geo, scale: float, xfix) -> KKTPoint:
         """F alone at z (no Jacobian: a Newton iteration's final check, enough for
@@ -385,7 +394,12 @@ class Factored:
 
     def __init__(self, system: KKTSystem, P: KKTPoint):
         self.P = P
-        self.lu = system._band.factor(P.data)
+        source = getattr(P, "source", None)
+        if system._J_terms is not None and source is not None and source[0] is system._to_J \
+                and P._data is None and P._J is None:
+            self.lu = system._band.factor_sum(system._J_terms, source[1])
+        else:
+            self.lu = system._band.factor(P.data)
         self._y_mu = None  # (Fmu, J^-1 Fmu) of the bordered solves
 
     def solve(self, b: np.ndarray) -> np.ndarray:

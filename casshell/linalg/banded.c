@@ -3,11 +3,19 @@
    row i holds columns i - kl ... i + ku + kl (the extra kl for pivoting fill). */
 #include <math.h>
 #include <stdint.h>
-int casshell_band_factor(double *ab, int n, int kl, int ku, int *piv) {
-  int W = 2 * kl + ku + 1, k, i, j, p;
+
+/* The loops are written once, inlined for the KKT systems' kl = ku = 5 (constant loop
+   bounds away from the last rows: unrolled and vectorised) and for any kl, ku; each
+   entry is updated by the same operations in the same order either way. */
+#define INLINE static inline __attribute__((always_inline))
+
+INLINE int factor_impl(double *ab, int n, int kl, int ku, int *piv) {
+  const int W = 2 * kl + ku + 1;
+  int k, i, j, p;
   for (k = 0; k < n; ++k) {
-    int last = k + kl < n - 1 ? k + kl : n - 1;
-    int right = k + ku + kl < n - 1 ? k + ku + kl : n - 1;
+    const int inner = k + ku + kl < n;  /* no row or column cut off by the end */
+    const int last = inner ? k + kl : (k + kl < n - 1 ? k + kl : n - 1);
+    const int right = inner ? k + ku + kl : (k + ku + kl < n - 1 ? k + ku + kl : n - 1);
     double big = fabs(ab[k * W + kl]);
     p = k;
     for (i = k + 1; i <= last; ++i) {
@@ -24,38 +32,67 @@ int casshell_band_factor(double *ab, int n, int kl, int ku, int *piv) {
       }
     }
     double d = ab[k * W + kl];
-    /* rows k and i > k are disjoint: the update vectorises (each entry on its own,
-       so the factors are those of the plain loop to the bit) */
-    const double *restrict top = ab + k * W + (kl - k);
+    /* rows k and i > k are disjoint */
+    const double *restrict top = ab + k * W + kl + 1;  /* columns k+1 ... right of row k */
     for (i = k + 1; i <= last; ++i) {
-      double *restrict row = ab + i * W + (kl - i);
-      double l = row[k] / d;
-      row[k] = l;
-      if (l != 0.0)
-        for (j = k + 1; j <= right; ++j) row[j] -= l * top[j];
+      double *restrict row = ab + i * W + (kl - i + k);  /* row i from column k */
+      double l = row[0] / d;
+      row[0] = l;
+      if (l != 0.0) {
+        if (inner)
+          for (j = 0; j < ku + kl; ++j) row[1 + j] -= l * top[j];
+        else
+          for (j = 0; j < right - k; ++j) row[1 + j] -= l * top[j];
+      }
     }
   }
   return 0;
 }
 
+int casshell_band_factor(double *ab, int n, int kl, int ku, int *piv) {
+  if (kl == 5 && ku == 5) return factor_impl(ab, n, 5, 5, piv);
+  return factor_impl(ab, n, kl, ku, piv);
+}
+
+/* The band array of a matrix whose stored entry at ab[slot[t]] is the sum of x[src[t]]
+   over its terms t (in the order given), then its factorisation. */
+int casshell_band_assemble_factor(double *ab, int n, int kl, int ku, int *piv,
+                                  int64_t nterms, const int64_t *slot, const int64_t *src,
+                                  const double *x) {
+  const int64_t size = (int64_t)n * (2 * kl + ku + 1);
+  for (int64_t t = 0; t < size; ++t) ab[t] = 0.0;
+  for (int64_t t = 0; t < nterms; ++t) ab[slot[t]] += x[src[t]];
+  return casshell_band_factor(ab, n, kl, ku, piv);
+}
+
 /* One solve on x in place: forward with L and the interchanges, then back
    substitution by columns of U (each x[i] final after one division, then subtracted
    from the rows above: no chain of dependent sums). */
-static void band_solve_one(const double *ab, int n, int kl, int ku, const int *piv,
-                           double *x) {
-  int W = 2 * kl + ku + 1, k, i, j;
+INLINE void solve_impl(const double *ab, int n, int kl, int ku, const int *piv, double *x) {
+  const int W = 2 * kl + ku + 1;
+  int k, i, j;
   for (k = 0; k < n; ++k) {
-    int last = k + kl < n - 1 ? k + kl : n - 1;
     if (piv[k] != k) { double t = x[k]; x[k] = x[piv[k]]; x[piv[k]] = t; }
-    double xk = x[k];
-    for (i = k + 1; i <= last; ++i) x[i] -= ab[i * W + (k - i + kl)] * xk;
+    const double xk = x[k];
+    if (k + kl < n)
+      for (i = 1; i <= kl; ++i) x[k + i] -= ab[(k + i) * W + (kl - i)] * xk;
+    else
+      for (i = 1; k + i < n; ++i) x[k + i] -= ab[(k + i) * W + (kl - i)] * xk;
   }
   for (i = n - 1; i >= 0; --i) {
-    double xi = x[i] / ab[i * W + kl];
+    const double xi = x[i] / ab[i * W + kl];
     x[i] = xi;
-    int first = i - ku - kl > 0 ? i - ku - kl : 0;
-    for (j = first; j < i; ++j) x[j] -= ab[j * W + (i - j + kl)] * xi;
+    if (i >= ku + kl)  /* x[j] -= U[j][i] xi for the rows j = i - ku - kl ... i - 1 */
+      for (j = ku + kl; j >= 1; --j) x[i - j] -= ab[(i - j) * W + (j + kl)] * xi;
+    else
+      for (j = i; j >= 1; --j) x[i - j] -= ab[(i - j) * W + (j + kl)] * xi;
   }
+}
+
+static void band_solve_one(const double *ab, int n, int kl, int ku, const int *piv,
+                           double *x) {
+  if (kl == 5 && ku == 5) solve_impl(ab, n, 5, 5, piv, x);
+  else solve_impl(ab, n, kl, ku, piv, x);
 }
 
 void casshell_band_solve(const double *ab, int n, int kl, int ku, const int *piv,

@@ -35,6 +35,8 @@ def _library():
                      {"casshell_band_factor": ([vp, ci, ci, ci, vp], ci),
                       "casshell_band_solve": ([vp, ci, ci, ci, vp, vp, ci], None),
                       "casshell_band_solve_ordered": ([vp, ci, ci, ci, vp, vp, vp, vp, vp], None),
+                      "casshell_band_assemble_factor": ([vp, ci, ci, ci, vp, ctypes.c_int64, vp,
+                                                         vp, vp], ci),
                       "casshell_band_inertia": ([vp, ci, ci, ci, ctypes.c_double, vp], ci),
                       "casshell_csc_apply_abs": ([ci, vp, vp, vp, vp, vp, vp], None)},
                      ("-O3", "-fPIC", "-shared"))
@@ -135,6 +137,30 @@ class BandLayout:
         """LU of the matrix with nonzeros ``data`` (CSC order); LinAlgError if singular."""
         ab = self.band(data)
         piv = band_factor(ab, self.N, self.kl, self.ku)
+        return BandedLU(self, ab, piv)
+
+    def terms(self, entries: np.ndarray, sources: np.ndarray) -> tuple | None:
+        """The assembly of :meth:`factor_sum` for a matrix whose stored entry ``e`` (CSC
+        order) is the sum of ``x[sources[t]]`` over the terms t with ``entries[t] == e``,
+        added in the order of t; None without a compiler."""
+        if not compiled_available():
+            return None
+        slot = np.ascontiguousarray(self.flat[np.asarray(entries)], dtype=np.int64)
+        src = np.ascontiguousarray(sources, dtype=np.int64)
+        return slot, src, len(slot), slot.ctypes.data, src.ctypes.data
+
+    def factor_sum(self, terms: tuple, x: np.ndarray) -> "BandedLU":
+        """LU of the matrix assembled from ``x`` by ``terms`` (:meth:`terms`) straight
+        into the band storage (the entries as :meth:`factor` of their sums would see
+        them); LinAlgError if singular."""
+        x = np.ascontiguousarray(x, dtype=float)
+        ab = np.empty((self.N, self.width))
+        piv = np.empty(self.N, dtype=np.intc)
+        info = _library().casshell_band_assemble_factor(
+            ab.ctypes.data, self.N, self.kl, self.ku, piv.ctypes.data, terms[2], terms[3],
+            terms[4], x.ctypes.data)
+        if info != 0:
+            raise np.linalg.LinAlgError("singular matrix")
         return BandedLU(self, ab, piv)
 
     def negative_pivots(self, data: np.ndarray, tol: float = 1e-9) -> int:
