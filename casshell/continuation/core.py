@@ -408,19 +408,31 @@ class Continuer:
               derivative: bool = True) -> State | None:
         """The equilibrium at parameter mu reached by Newton from state st, predicted by
         the polynomial through st and the earlier states ``prev`` (one: the secant; two:
-        a parabola).  ``derivative=False``: dF/dmu is not computed, since a step at a
-        fixed parameter does not need it; the state then carries F alone (its check),
-        not J, and cannot give a tangent or a stability."""
-        guess = _extrapolate([st] + ([prev] if isinstance(prev, State) else list(prev or ())), mu)
+        a parabola; two, where st was itself reached by this method from the two states
+        before it, ``prev``: the cubic through those four).  ``derivative=False``:
+        dF/dmu is not computed, since a step at a fixed parameter does not need it; the
+        state then carries F alone (its check), not J, and cannot give a tangent or a
+        stability."""
+        pts = [st] + ([prev] if isinstance(prev, State) else list(prev or ()))
+        # the points st was predicted from (their w), kept on it: where they are st and
+        # prev again, the one before them extends the predictor (a sequence of steps)
+        before = st.__dict__.get("_predicted_from")
+        if len(pts) == 3 and before is not None and len(before) == 3 \
+                and before[0] is pts[1].w and before[1] is pts[2].w:
+            pts.append(State(before[2], None, 0, 0.0))
+        guess = _extrapolate(pts, mu)
         guess[-1] = mu
         if not derivative:
-            return self._newton_fixed(guess)
-        new = self.correct(guess, st.w, self.unit_mu(), (mu - st.w[-1]) * self.W[-1],
-                           derivative=derivative)
-        if new is not None and abs(new.w[-1] - mu) > 1e-9 * max(1.0, abs(mu)):
-            return None
+            new = self._newton_fixed(guess)
+        else:
+            new = self.correct(guess, st.w, self.unit_mu(), (mu - st.w[-1]) * self.W[-1],
+                               derivative=derivative)
+            if new is not None and abs(new.w[-1] - mu) > 1e-9 * max(1.0, abs(mu)):
+                return None
+            if new is not None:
+                new.near = None  # kept by callers that may never ask for its tangent
         if new is not None:
-            new.near = None  # kept by callers that may never ask for its tangent
+            new.__dict__["_predicted_from"] = tuple(q.w for q in pts[:3])
         return new
 
     def locate_fold(self, st: State, tau: np.ndarray, ds: float, tau_end: np.ndarray,
