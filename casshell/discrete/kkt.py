@@ -100,8 +100,9 @@ class KKTPoint:
         return self._J
 
 
-class _Deferred(KKTPoint):
-    """A :class:`KKTPoint` evaluated on first access to any of its data."""
+class _Deferred:
+    """A :class:`KKTPoint` evaluated on first access to any of its attributes, which it
+    then becomes (its attributes and class: a system's own subclass of KKTPoint)."""
 
     def __init__(self, evaluate):  # no attributes yet: each first lookup lands below
         self.__dict__["_evaluate"] = evaluate
@@ -113,6 +114,7 @@ class _Deferred(KKTPoint):
         point = evaluate()
         del self.__dict__["_evaluate"]
         self.__dict__.update(point.__dict__)
+        self.__class__ = type(point)
         return getattr(self, name)
 
 
