@@ -353,7 +353,8 @@ class Continuer:
         mu = float(w0[-1])
         system = self.system
         last = [None, False]  # the last linearisation's KKT point; whether a chord was used
-        checked = [None, None]  # the last residual evaluation: (z, F alone at (z, mu))
+        checked = [None, None, None]  # the last residual evaluation: z (the array given,
+        #                               and a copy), F alone at (z, mu)
 
         def at(z):
             w = np.empty(len(z) + 1)
@@ -362,9 +363,9 @@ class Continuer:
             return w
 
         def residual(z):  # F alone at (z, mu), remembered for the check at the same z
-            if checked[0] is None or not (checked[0] == z).all():
-                checked[:] = [z.copy(), system.residual(at(z))]
-            return checked[1]
+            if checked[0] is not z and (checked[1] is None or not (checked[1] == z).all()):
+                checked[:] = [z, z.copy(), system.residual(at(z))]
+            return checked[2]
 
         def linearise(z):
             P = system.evaluate(at(z), derivative=False)

@@ -204,7 +204,7 @@ def turning(psit: np.ndarray) -> float:
     psit = np.asarray(psit, dtype=float)
     if len(psit) < 2:
         return 0.0
-    out = float(np.max(np.abs(np.diff(psit))))
+    out = float(np.abs(psit[1:] - psit[:-1]).max())
     return out if math.isfinite(out) else math.inf
 
 
