@@ -19,7 +19,9 @@ At check values of k both are compared with a BVP solution at tol 1e-10 (warm-st
 from the trace's BVP solution there) to confirm that both reach d error <= 1e-6.
 Times are wall-clock (time.perf_counter); casshell's setup (the KKT builds on the
 three meshes, compiled code loaded from the disk cache) is reported separately from
-its stepping, and the per-step time per mesh is reported too.
+its stepping, and the per-step time per mesh is reported too.  One thread each side:
+the BLAS/OpenMP thread counts are set to 1 before numpy is loaded (the BVP route's
+dense linear algebra would otherwise use every core).
 
 Run:  python benchmarks/trace_vs_bvp.py [--quick] [--n N] [--bvp-tol TOL]
 Writes benchmarks/results/trace_vs_bvp.json (--out to change).
@@ -27,12 +29,19 @@ Writes benchmarks/results/trace_vs_bvp.json (--out to change).
 import argparse
 import collections
 import json
+import os
 import statistics
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+                    "BLIS_NUM_THREADS", "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
+PINNED = "numpy" not in sys.modules  # effective only before numpy loads its BLAS
+for _v in THREAD_VARIABLES:
+    os.environ[_v] = "1"
+
+import numpy as np  # noqa: E402
 
 for _p in (Path(__file__).resolve().parents[1], Path(__file__).resolve().parent):
     if str(_p) not in sys.path:  # this checkout's casshell; accuracy.py's helpers
@@ -279,7 +288,10 @@ def main(argv=None):
         n, n_source = args.n, "--n"
     res = {"benchmark": "trace_vs_bvp", "scene": "volvox", "w": args.w, "k": ks, "n": n,
            "n_source": n_source, "bvp_tol": args.bvp_tol, "quick": args.quick,
-           "target_d": TARGET, "machine": machine_info(), "models": {}}
+           "target_d": TARGET, "machine": machine_info(),
+           "threads": {"pinned_before_numpy": PINNED,
+                       **{v: os.environ.get(v) for v in THREAD_VARIABLES}},
+           "models": {}}
     t_all = time.perf_counter()
     for model in args.models:
         print(f"[trace_vs_bvp] {model}: casshell n={n} (+{n // 2}, {n // 4}) ...", flush=True)
