@@ -348,7 +348,11 @@ class Continuer:
     def _newton_fixed(self, w0: np.ndarray, max_iter: int = 10) -> State | None:
         """Newton on F(z; mu) = 0 at the fixed parameter w0[-1], from w0: what
         :meth:`correct` does with a parameter row, without the bordering (and without
-        dF/dmu); the same loop and acceptance."""
+        dF/dmu); the same loop and acceptance, with chord updates once the Newton update
+        is small (:func:`~casshell.solvers.newton.newton`'s ``residual``: the residual
+        that a chord update solves is the check of the point it starts from).  The
+        state's ``jac`` is the last Newton Jacobian, or after chord updates (made with
+        an older one) the Jacobian at the state, evaluated when first asked for."""
         t0 = time.perf_counter()
         mu = float(w0[-1])
         system = self.system

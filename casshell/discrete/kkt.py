@@ -39,7 +39,8 @@ from ..jit import compiled
 from ..kernels import HotMap
 from ..linalg.banded import BandLayout
 from ..linalg.inertia import Inertia
-from ..numerics import rounding_floor, unique_sorted
+from ..numerics import rounding_floor
+from .assembly import Gather, csc_assembly
 from .boxscheme import Discretisation, cell_functions, geometry_function, stationarity_units
 from .layout import LOCAL, Blocks, KKTLayout
 
@@ -118,62 +119,6 @@ class _Deferred:
         return getattr(self, name)
 
 
-class Gather:
-    """A fixed 0/1 linear map: ``(G @ x)[i]`` is the sum of ``x[cols[j]]`` over the j
-    with ``rows[j] == i`` (``cols`` None: x itself), added in the order of j (as a CSR
-    product would).  What the assembly of F, J and dF/dmu from the cell outputs needs,
-    without a sparse matrix library: the terms are grouped by their rank among the
-    terms of their entry (the first term of each entry, the second, ...), one indexed
-    copy or addition per group."""
-
-    def __init__(self, rows: np.ndarray, cols: np.ndarray | None, size: int):
-        rows = np.asarray(rows, dtype=np.intp)
-        cols = np.arange(len(rows)) if cols is None else np.asarray(cols, dtype=np.intp)
-        self.rows, self.cols, self.size = rows, cols, int(size)
-        order = np.argsort(rows, kind="stable")
-        sorted_rows = rows[order]
-        first = np.searchsorted(sorted_rows, sorted_rows)  # where each entry's run starts
-        rank = np.empty(len(rows), dtype=np.intp)
-        rank[order] = np.arange(len(rows)) - first
-        groups = []
-        for r in range(int(rank.max()) + 1 if len(rows) else 0):
-            sel = np.flatnonzero(rank == r)
-            sel = sel[np.argsort(rows[sel])]  # each group's entries in increasing order
-            groups.append((rows[sel], cols[sel]))
-        self._groups = groups
-        # every entry has a first term: the first group is a plain gather
-        self._dense = bool(groups) and len(groups[0][0]) == self.size
-
-    def __matmul__(self, x: np.ndarray) -> np.ndarray:
-        x = np.asarray(x, dtype=float)
-        groups = self._groups
-        if self._dense:
-            out = x[groups[0][1]]
-        else:
-            out = np.zeros(self.size)
-            if groups:
-                out[groups[0][0]] = x[groups[0][1]]
-        for rows, cols in groups[1:]:
-            out[rows] += x[cols]
-        return out
-
-    def then(self, cols: np.ndarray) -> "Gather":
-        """The map x -> self @ x[cols] (a selection first)."""
-        return Gather(self.rows, np.asarray(cols, dtype=np.intp)[self.cols], self.size)
-
-
-def _assembly(rows, cols, nr, nc):
-    """(map from triplet values to CSC data, indices, indptr, shape) of a pattern."""
-    key = cols.astype(np.int64) * nr + rows
-    order_keys = unique_sorted(key)
-    slot = np.searchsorted(order_keys, key)
-    A = Gather(slot, None, len(order_keys))
-    indices = (order_keys % nr).astype(np.int32)
-    cols_sorted = order_keys // nr
-    indptr = np.searchsorted(cols_sorted, np.arange(nc + 1)).astype(np.int32)
-    return A, indices, indptr, (nr, nc)
-
-
 @dataclass(eq=False)
 class KKTSystem:
     """KKT equations of ``disc`` with scene parameter ``param`` as continuation unknown;
@@ -220,7 +165,7 @@ class KKTSystem:
         self._x_in_zx[self.fix_idx] = self.nf + np.arange(len(self.fix_idx))
         self._cells_in_zx = self._x_in_zx[disc.layout.cell_dofs]
         N = zl.N
-        self._J_asm = _assembly(rows, cols, N, N)
+        self._J_asm = csc_assembly(rows, cols, N, N)
         self._band = BandLayout(self._J_asm[1], self._J_asm[2], zl.band_keys(), N)
         self._triplets = (rows, cols)
         # from the cell outputs (flattened row by row) to F, the nonzeros of J and
@@ -374,7 +319,7 @@ class KKTSystem:
             N = self.z.N
             rb = np.concatenate([rows, np.arange(N), np.full(N + 1, N)])
             cb = np.concatenate([cols, np.full(N, N), np.arange(N + 1)])
-            self._B_asm = _assembly(rb, cb, N + 1, N + 1)
+            self._B_asm = csc_assembly(rb, cb, N + 1, N + 1)
         return self._B_asm
 
     # ----------------------------------------------------------- conversions
@@ -392,7 +337,9 @@ class Factored:
     """J of one KKT point, factorised once for all its solves: banded LU with partial
     pivoting in the midline ordering (half-bandwidth 5; :mod:`casshell.linalg.banded`),
     backward error at rounding level (CasADi's LDL^T and QR, tried, were not: residuals
-    1e-3 and 1e-6), a fraction of a millisecond at n = 400 against 1.3 ms for SuperLU."""
+    1e-3 and 1e-6), a fraction of a millisecond at n = 400 against 1.3 ms for SuperLU.
+    A point evaluated by its system has its band assembled from the cell outputs
+    directly (the same sums as its nonzeros, which are then not formed)."""
 
     def __init__(self, system: KKTSystem, P: KKTPoint):
         self.P = P
