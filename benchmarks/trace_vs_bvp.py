@@ -19,7 +19,9 @@ At check values of k both are compared with a BVP solution at tol 1e-10 (warm-st
 from the trace's BVP solution there) to confirm that both reach d error <= 1e-6.
 Times are wall-clock (time.perf_counter); casshell's setup (the KKT builds on the
 three meshes, compiled code loaded from the disk cache) is reported separately from
-its stepping, and the per-step time per mesh is reported too.  One thread each side:
+its stepping, and the per-step time per mesh is reported too; the CPU time of the
+thread (time.thread_time) of either route's total too, which a busy machine's waits
+for a core do not inflate.  One thread each side:
 the BLAS/OpenMP thread counts are set to 1 before numpy is loaded (the BVP route's
 dense linear algebra would otherwise use every core).
 
@@ -147,13 +149,13 @@ def trace_casshell(model, ks, n, w):
     sc, md = get_scene("volvox"), get_model(model)
     p = sc.resolve(None, k=ks[0], w=w)
     span = abs(ks[-1] - ks[0])
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     tracks = [Track(sc, md, p, m, span) for m in (n, n // 2, n // 4)]
-    setup = time.perf_counter() - t0
+    setup, cpu_setup = time.perf_counter() - t0, time.thread_time() - c0
     nested = max(float(np.max(np.abs(a.sys.nodes[::2] - b.sys.nodes)))
                  for a, b in zip(tracks, tracks[1:]))
     pts = []
-    t_run = time.perf_counter()
+    t_run, c_run = time.perf_counter(), time.thread_time()
     t_contact = 0.0
     for i, k in enumerate(ks):
         vals, secs, infos = [], [], []
@@ -163,15 +165,17 @@ def trace_casshell(model, ks, n, w):
             vals.append(tr.values())
             secs.append(time.perf_counter() - t)
         if i == 1:  # E from the check's cell energies equals the post-processed one
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.thread_time()
             for tr, (E, _) in zip(tracks, vals):
                 E2, _ = tr.values(cell_energies_off=True)
                 assert abs(E2 - E) <= 1e-12 * abs(E), (E, E2)
             t_run += time.perf_counter() - t
+            c_run += time.thread_time() - c
         if i == 0:  # the cheap E, d agree with evaluate_state's (timed apart, not counted)
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.thread_time()
             Ef2, df2 = tracks[0].values(full=True)
             t_contact = time.perf_counter() - t
+            c_run += time.thread_time() - c
             Ef, df = vals[0]
             assert abs(Ef2 - Ef) <= 1e-13 * abs(Ef) + 1e-16 and abs(df2 - df) <= 1e-13, (Ef, Ef2, df, df2)
             t_run += t_contact
@@ -185,12 +189,14 @@ def trace_casshell(model, ks, n, w):
                     "seconds": sum(secs), "seconds_fine": secs[0], "seconds_coarse": secs[1],
                     "seconds_quarter": secs[2],
                     "fine": infos[0], "coarse": infos[1], "quarter": infos[2]})
-    run = time.perf_counter() - t_run
+    run, cpu_run = time.perf_counter() - t_run, time.thread_time() - c_run
     steps = pts[1:]
     return {"n": n, "n_coarse": n // 2, "n_quarter": n // 4, "nested_mesh_mismatch": nested,
             "setup_seconds": setup, "start_seconds": pts[0]["seconds"],
             "stepping_seconds": run - pts[0]["seconds"], "run_seconds": run,
             "total_seconds": setup + run,
+            "cpu_setup_seconds": cpu_setup, "cpu_run_seconds": cpu_run,
+            "cpu_total_seconds": cpu_setup + cpu_run,
             "evaluate_state_seconds_fine_not_counted": t_contact,
             "median_step_seconds": statistics.median(q["seconds"] for q in steps),
             "median_step_seconds_by_mesh": {
@@ -212,7 +218,7 @@ def trace_bvp(model, ks, w, tol, keep=()):
     sc, md = get_scene("volvox"), get_model(model)
     pts, kept = [], {}
     g = None
-    t_run = time.perf_counter()
+    t_run, c_run = time.perf_counter(), time.thread_time()
     for i, k in enumerate(ks):
         t = time.perf_counter()
         how = "cold" if g is None else "warm"
@@ -241,8 +247,9 @@ def trace_bvp(model, ks, w, tol, keep=()):
                     "how": how})
         if any(abs(k - c) < 1e-12 for c in keep):
             kept[k] = g
-    run = time.perf_counter() - t_run
-    return {"tol": tol, "total_seconds": run, "start_seconds": pts[0]["seconds"],
+    run, cpu = time.perf_counter() - t_run, time.thread_time() - c_run
+    return {"tol": tol, "total_seconds": run, "cpu_total_seconds": cpu,
+            "start_seconds": pts[0]["seconds"],
             "stepping_seconds": run - pts[0]["seconds"],
             "median_step_seconds": statistics.median(q["seconds"] for q in pts[1:]),
             "max_nodes": max(q["nodes"] for q in pts),
@@ -308,7 +315,8 @@ def main(argv=None):
             "max_abs_d_diff_fine_vs_bvp": max(dd_fine),
             "ratio_bvp_over_casshell_total": bvp["total_seconds"] / cas["total_seconds"],
             "ratio_bvp_over_casshell_excluding_setup": bvp["total_seconds"] / cas["run_seconds"],
-            "ratio_median_step": bvp["median_step_seconds"] / cas["median_step_seconds"]}
+            "ratio_median_step": bvp["median_step_seconds"] / cas["median_step_seconds"],
+            "ratio_cpu_total": bvp["cpu_total_seconds"] / cas["cpu_total_seconds"]}
     out = write_results(res, args.out, t_all)
 
     print(f"\nvolvox w={args.w:g}, k = 0..{args.stop:g} step {step:g} ({len(ks)} points); "
@@ -329,6 +337,11 @@ def main(argv=None):
               f"{m['max_abs_d_diff']:8.1e} {m['argmax_k']:5.1f} {m['max_abs_d_diff_fine_vs_bvp']:13.1e}")
     print("(times in s; 'step' = median per-step time; ratios = BVP / casshell; "
           "'run' excludes casshell's NLP/KKT build)")
+    for model, m in res["models"].items():
+        print(f"  {model}: CPU time of the thread (not counting waits for a busy machine's "
+              f"cores): casshell {m['casshell']['cpu_total_seconds']:.3f} s, BVP "
+              f"{m['bvp']['cpu_total_seconds']:.2f} s, ratio {m['ratio_cpu_total']:.1f}; "
+              f"load average {res['machine'].get('loadavg')}")
     for model, m in res["models"].items():
         by = m["casshell"]["median_step_seconds_by_mesh"]
         print(f"  {model}: median casshell step per mesh (ms): "
