@@ -11,8 +11,8 @@ or grows by more than ``GROWTH`` (the corrector left the basin).  Given the resi
 alone (``residual``), an update in the quadratic phase is followed by a chord update
 (the residual at the new point, solved with the last factorisation): it measures the
 new point's distance to the solution, which ends the iteration there when below
-``PREDICTED_TOL``, and otherwise takes the place of a Newton update while it contracts
-(:func:`chord_converged`), without a new Jacobian.
+``PREDICTED_TOL``, or it ends the iteration itself where it is the last update needed
+(:func:`chord_converged`), without a new Jacobian; else a Newton update follows.
 
 A converged point is *accepted* by one rule (:func:`accept`): relative stationarity
 (:meth:`casshell.discrete.kkt.KKTSystem.stationarity`) at most ``STATIONARITY_TOL`` and
@@ -125,12 +125,13 @@ def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
     ``residual(w)``: G alone (cheaper than ``linearise``; with ``confirm``): after an
     update of at most 1e-2 relative, the residual at the new point is solved with the
     last factorisation (a chord update, within a factor 1 + O(last update) of Newton's
-    there).  A chord update that does not contract by 1e-2 on the last update is
-    dropped for a Newton update at the same point.  One that does stops the iteration
-    at that point if it is below ``PREDICTED_TOL`` relative (the point's distance to
-    the solution, measured rather than predicted) and ``confirm`` accepts; else it is
-    applied, stopping where :func:`chord_converged` says so and ``confirm`` accepts.
-    Every update applied counts as an iteration."""
+    there).  It only ends the iteration: at that point, if it contracted by 1e-2 on
+    the last update and is below ``PREDICTED_TOL`` relative (the point's distance to
+    the solution, measured rather than predicted) and ``confirm`` accepts; else applied,
+    where :func:`chord_converged` says so and ``confirm`` accepts the point it reaches.
+    Otherwise a Newton update follows, as without ``residual`` (the same iterations,
+    one fewer Jacobian and factorisation where a chord ends them).  Every update
+    applied counts as an iteration."""
     w = np.array(w0, dtype=float)
     last_res, last_step = np.inf, np.inf
     chord = residual is not None and confirm is not None and loose_tol is None
@@ -150,22 +151,31 @@ def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
         G = None
         dm = dw if scale is None else dw * scale
         step = float(np.abs(dm).max())  # nan if dw is not finite
-        if not fresh:  # a chord update at w: w's distance to the solution
-            if not step <= 1e-2 * last_step:  # not contracting: a Newton update at w
+        if not fresh:  # a chord update at w: w's distance to the solution, used only
+            #            to end the iteration (else a Newton update at w follows)
+            if not step <= 1e-2 * last_step:  # not contracting
                 continue
             size = 1 + float(np.abs(w if scale is None else w * scale).max())
             if step <= PREDICTED_TOL * size and confirm(w):
                 return w, it
+            w_next = w + dw
+            if not np.isfinite(w_next).all():
+                continue
+            size = 1 + float(np.abs(w_next if scale is None else w_next * scale).max())
+            if not _chord(step, size, last_step):
+                continue
+            last_res, last_step, w = res, step, w_next
+            it += 1
+            if confirm(w):
+                return w, it
+            continue  # (not accepted: a Newton update there)
         last_res = res
         it += 1
         w = w + dw
         if not np.isfinite(w).all():
             return None
         size = 1 + float(np.abs(w if scale is None else w * scale).max())
-        if not fresh:
-            if _chord(step, size, last_step) and confirm(w):
-                return w, it
-        elif loose_tol is not None:
+        if loose_tol is not None:
             if step <= loose_tol * size:
                 return w, it
         elif _converged(step, size, last_step):
