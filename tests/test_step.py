@@ -54,7 +54,8 @@ def test_chord_updates_reach_the_same_root_with_fewer_jacobians():
     assert plain is not None and chord is not None
     assert np.max(np.abs(chord[0] - w_ref)) <= 1e-12 * (1 + np.max(np.abs(w_ref)))
     assert np.max(np.abs(chord[0] - plain[0])) <= 1e-12 * (1 + np.max(np.abs(w_ref)))
-    assert counts["linearise"] == 1 < n_plain  # one Jacobian, then chord updates
+    assert counts["linearise"] == 1 < n_plain  # one Jacobian, then a chord update
+    assert chord[1] == plain[1]  # counted as Newton counts its iterations
     assert counts["residual"] >= 1
 
 

@@ -413,20 +413,11 @@ class Continuer:
               derivative: bool = True) -> State | None:
         """The equilibrium at parameter mu reached by Newton from state st, predicted by
         the polynomial through st and the earlier states ``prev`` (one: the secant; two:
-        a parabola; two, where st was itself reached by this method from them and one
-        more state: the cubic through those four).  ``derivative=False``:
+        a parabola).  ``derivative=False``:
         dF/dmu is not computed, since a step at a fixed parameter does not need it; the
         state then carries F alone (its check), not J, and cannot give a tangent or a
         stability."""
-        pts = [st] + ([prev] if isinstance(prev, State) else list(prev or ()))
-        # the points st was predicted from (their w), kept on it: where two of them are
-        # prev, the third extends the predictor (a sequence of steps at fixed parameters)
-        before = st.__dict__.get("_predicted_from")
-        if len(pts) == 3 and before is not None and len(before) == 3:
-            rest = [b for b in before if not any(b is q.w for q in pts[1:])]
-            if len(rest) == 1:
-                pts.append(State(rest[0], None, 0, 0.0))
-        guess = _extrapolate(pts, mu)
+        guess = _extrapolate([st] + ([prev] if isinstance(prev, State) else list(prev or ())), mu)
         guess[-1] = mu
         if not derivative:
             new = self._newton_fixed(guess)
@@ -437,8 +428,6 @@ class Continuer:
                 return None
             if new is not None:
                 new.near = None  # kept by callers that may never ask for its tangent
-        if new is not None:
-            new.__dict__["_predicted_from"] = tuple(q.w for q in pts[:3])
         return new
 
     def locate_fold(self, st: State, tau: np.ndarray, ds: float, tau_end: np.ndarray,

@@ -131,7 +131,9 @@ def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
     where :func:`chord_converged` says so and ``confirm`` accepts the point it reaches.
     Otherwise a Newton update follows, as without ``residual`` (the same iterations,
     one fewer Jacobian and factorisation where a chord ends them).  Every update
-    applied counts as an iteration."""
+    counts as an iteration, a chord update that ends the iteration without being
+    applied too: the counts are those of Newton's iteration without chords (which would
+    take that update, then stop), on which step-size control may depend."""
     w = np.array(w0, dtype=float)
     last_res, last_step = np.inf, np.inf
     chord = residual is not None and confirm is not None and loose_tol is None
@@ -157,7 +159,7 @@ def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
                 continue
             size = 1 + float(np.abs(w if scale is None else w * scale).max())
             if step <= PREDICTED_TOL * size and confirm(w):
-                return w, it
+                return w, it + 1  # (counted: the update Newton's own test would take)
             w_next = w + dw
             if not np.isfinite(w_next).all():
                 continue
