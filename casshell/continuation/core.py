@@ -413,21 +413,19 @@ class Continuer:
               derivative: bool = True) -> State | None:
         """The equilibrium at parameter mu reached by Newton from state st, predicted by
         the polynomial through st and the earlier states ``prev`` (one: the secant; two:
-        a parabola).  ``derivative=False``:
-        dF/dmu is not computed, since a step at a fixed parameter does not need it; the
-        state then carries F alone (its check), not J, and cannot give a tangent or a
-        stability."""
+        a parabola).  ``derivative=False``: dF/dmu is not computed, since a step at a
+        fixed parameter does not need it; the state then carries F alone (its check),
+        not J, and cannot give a tangent or a stability."""
         guess = _extrapolate([st] + ([prev] if isinstance(prev, State) else list(prev or ())), mu)
         guess[-1] = mu
         if not derivative:
-            new = self._newton_fixed(guess)
-        else:
-            new = self.correct(guess, st.w, self.unit_mu(), (mu - st.w[-1]) * self.W[-1],
-                               derivative=derivative)
-            if new is not None and abs(new.w[-1] - mu) > 1e-9 * max(1.0, abs(mu)):
-                return None
-            if new is not None:
-                new.near = None  # kept by callers that may never ask for its tangent
+            return self._newton_fixed(guess)
+        new = self.correct(guess, st.w, self.unit_mu(), (mu - st.w[-1]) * self.W[-1],
+                           derivative=derivative)
+        if new is not None and abs(new.w[-1] - mu) > 1e-9 * max(1.0, abs(mu)):
+            return None
+        if new is not None:
+            new.near = None  # kept by callers that may never ask for its tangent
         return new
 
     def locate_fold(self, st: State, tau: np.ndarray, ds: float, tau_end: np.ndarray,
