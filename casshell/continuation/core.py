@@ -345,14 +345,16 @@ class Continuer:
         """Newton at the fixed parameter w0[-1] from w0 (no predictor)."""
         return self._newton_fixed(np.asarray(w0, dtype=float), max_iter)
 
-    def _newton_fixed(self, w0: np.ndarray, max_iter: int = 10) -> State | None:
+    def _newton_fixed(self, w0: np.ndarray, max_iter: int = 10,
+                      chord: bool = False) -> State | None:
         """Newton on F(z; mu) = 0 at the fixed parameter w0[-1], from w0: what
         :meth:`correct` does with a parameter row, without the bordering (and without
-        dF/dmu); the same loop and acceptance, with chord updates once the Newton update
-        is small (:func:`~casshell.solvers.newton.newton`'s ``residual``: the residual
-        that a chord update solves is the check of the point it starts from).  The
-        state's ``jac`` is the last Newton Jacobian, or after chord updates (made with
-        an older one) the Jacobian at the state, evaluated when first asked for."""
+        dF/dmu); the same loop and acceptance.  ``chord``: a chord update after a small
+        first update (:func:`~casshell.solvers.newton.newton`'s ``residual``: the
+        residual it solves is the check of the point it starts from), for a step from a
+        close predictor.  The state's ``jac`` is the last Newton Jacobian, or after a
+        chord update (made with an older one) the Jacobian at the state, evaluated when
+        first asked for."""
         t0 = time.perf_counter()
         mu = float(w0[-1])
         system = self.system
@@ -385,13 +387,14 @@ class Continuer:
         def confirm(z):
             return self._confirm(at(z), residual(z))
 
-        def chord(z):  # the residual at z for a chord update (and z's check, if it stops)
+        def chord_residual(z):  # the residual at z for a chord update (and z's check)
             last[1] = True
             return residual(z).F
 
         scale = getattr(system, "step_scale", None)
         out = newton(w0[:-1], linearise, max_iter, confirm=confirm,
-                     scale=None if scale is None else scale[:-1], residual=chord)
+                     scale=None if scale is None else scale[:-1],
+                     residual=chord_residual if chord else None)
         if out is None:
             return None
         w = at(out[0])
@@ -419,7 +422,7 @@ class Continuer:
         guess = _extrapolate([st] + ([prev] if isinstance(prev, State) else list(prev or ())), mu)
         guess[-1] = mu
         if not derivative:
-            return self._newton_fixed(guess)
+            return self._newton_fixed(guess, chord=True)
         new = self.correct(guess, st.w, self.unit_mu(), (mu - st.w[-1]) * self.W[-1],
                            derivative=derivative)
         if new is not None and abs(new.w[-1] - mu) > 1e-9 * max(1.0, abs(mu)):

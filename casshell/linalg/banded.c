@@ -66,8 +66,7 @@ int casshell_band_assemble_factor(double *ab, int n, int kl, int ku, int *piv,
 }
 
 /* One solve on x in place: forward with L and the interchanges, then back
-   substitution by columns of U (each x[i] final after one division, then subtracted
-   from the rows above: no chain of dependent sums). */
+   substitution by rows of U (the sums in the order of LAPACK's dgbtrs). */
 INLINE void solve_impl(const double *ab, int n, int kl, int ku, const int *piv, double *x) {
   const int W = 2 * kl + ku + 1;
   int k, i, j;
@@ -79,13 +78,14 @@ INLINE void solve_impl(const double *ab, int n, int kl, int ku, const int *piv, 
     else
       for (i = 1; k + i < n; ++i) x[k + i] -= ab[(k + i) * W + (kl - i)] * xk;
   }
-  for (i = n - 1; i >= 0; --i) {
-    const double xi = x[i] / ab[i * W + kl];
-    x[i] = xi;
-    if (i >= ku + kl)  /* x[j] -= U[j][i] xi for the rows j = i - ku - kl ... i - 1 */
-      for (j = ku + kl; j >= 1; --j) x[i - j] -= ab[(i - j) * W + (j + kl)] * xi;
+  for (i = n - 1; i >= 0; --i) {  /* row i of U: columns i + 1 ... i + ku + kl */
+    const double *row = ab + i * W + kl;
+    double s = x[i];
+    if (i + ku + kl < n)
+      for (j = 1; j <= ku + kl; ++j) s -= row[j] * x[i + j];
     else
-      for (j = i; j >= 1; --j) x[i - j] -= ab[(i - j) * W + (j + kl)] * xi;
+      for (j = 1; i + j < n; ++j) s -= row[j] * x[i + j];
+    x[i] = s / row[0];
   }
 }
 

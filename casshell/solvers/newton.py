@@ -8,7 +8,7 @@ the previous one (:func:`converged_step`), or where quadratic convergence predic
 next update below ``PREDICTED_TOL`` and the caller's check confirms the point
 (:func:`predicted_converged`); it gives up when the residual is not finite
 or grows by more than ``GROWTH`` (the corrector left the basin).  Given the residual
-alone (``residual``), an update in the quadratic phase is followed by a chord update
+alone (``residual``), a small first update is followed by a chord update
 (the residual at the new point, solved with the last factorisation): it measures the
 new point's distance to the solution, which ends the iteration there when below
 ``PREDICTED_TOL``, or it ends the iteration itself where it is the last update needed
@@ -122,10 +122,10 @@ def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
     ``scale``: weights of the unknowns in the step tests (0: an unknown whose update
     does not decide convergence, such as contact forces that the rounding leaves
     undetermined along a spurious mode: the residual, checked by the caller, does).
-    ``residual(w)``: G alone (cheaper than ``linearise``; with ``confirm``): after an
-    update of at most 1e-2 relative, the residual at the new point is solved with the
-    last factorisation (a chord update, within a factor 1 + O(last update) of Newton's
-    there).  It only ends the iteration: at that point, if it contracted by 1e-2 on
+    ``residual(w)``: G alone (cheaper than ``linearise``; with ``confirm``): after a
+    first update of at most 1e-2 relative (a close start, as a continuation step's
+    predictor), the residual at the new point is solved with the first factorisation
+    (a chord update, within a factor 1 + O(first update) of Newton's there).  It only ends the iteration: at that point, if it contracted by 1e-2 on
     the last update and is below ``PREDICTED_TOL`` relative (the point's distance to
     the solution, measured rather than predicted) and ``confirm`` accepts; else applied,
     where :func:`chord_converged` says so and ``confirm`` accepts the point it reaches.
@@ -186,8 +186,8 @@ def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
         elif confirm is not None and _predicted(step, size, last_step) and confirm(w):
             return w, it
         last_step = step
-        if chord and step <= 1e-2 * size:
-            G = residual(w)  # the next update by the chord
+        if chord and it == 1 and step <= 1e-2 * size:
+            G = residual(w)  # the second update by the chord
     return None
 
 
