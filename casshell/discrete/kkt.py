@@ -39,7 +39,8 @@ from ..jit import compiled
 from ..kernels import HotMap
 from ..linalg.banded import BandLayout
 from ..linalg.inertia import Inertia
-from ..numerics import rounding_floor, unique_sorted
+from ..numerics import rounding_floor
+from .assembly import Gather, csc_assembly
 from .boxscheme import Discretisation, cell_functions, geometry_function, stationarity_units
 from .layout import LOCAL, Blocks, KKTLayout
 
@@ -66,16 +67,28 @@ class KKTPoint:
     def __init__(self, F: np.ndarray, J: scipy.sparse.csc_matrix | None = None,
                  Fmu: np.ndarray | None = None, vals: np.ndarray | None = None,
                  cells: tuple | None = None, data: np.ndarray | None = None, pattern=None,
-                 energies: np.ndarray | None = None):
+                 energies: np.ndarray | None = None, source: tuple | None = None):
         self.F, self.Fmu = F, Fmu
         self.vals = vals  # the triplet values J was assembled from
         self.cells = cells
         self.energies = energies
         self._J, self._data, self._pattern = J, data, pattern
+        # (gather, x): J's nonzeros are gather @ x, summed when first asked for (a
+        # banded factorisation assembles its band from x directly)
+        self.source = source
+
+    @staticmethod
+    def deferred(evaluate) -> "KKTPoint":
+        """The KKT point ``evaluate()`` returns, evaluated when first used (a Jacobian
+        kept for a stability that may never be asked for)."""
+        return _Deferred(evaluate)
 
     @property
     def data(self) -> np.ndarray:
         """J's nonzeros (CSC order of its pattern)."""
+        if self._data is None and self._J is None and self.source is not None:
+            gather, x = self.source
+            self._data = gather @ x
         return self._data if self._data is not None else self._J.data
 
     @property
@@ -84,64 +97,26 @@ class KKTPoint:
             import scipy.sparse as sps  # deferred (casshell._layers.DEFERRED)
 
             ind, ptr, shape = self._pattern
-            self._J = sps.csc_matrix((self._data, ind, ptr), shape=shape)
+            self._J = sps.csc_matrix((self.data, ind, ptr), shape=shape)
         return self._J
 
 
-class Gather:
-    """A fixed 0/1 linear map: ``(G @ x)[i]`` is the sum of ``x[cols[j]]`` over the j
-    with ``rows[j] == i`` (``cols`` None: x itself), added in the order of j (as a CSR
-    product would).  What the assembly of F, J and dF/dmu from the cell outputs needs,
-    without a sparse matrix library: the terms are grouped by their rank among the
-    terms of their entry (the first term of each entry, the second, ...), one indexed
-    copy or addition per group."""
+class _Deferred:
+    """A :class:`KKTPoint` evaluated on first access to any of its attributes, which it
+    then becomes (its attributes and class: a system's own subclass of KKTPoint)."""
 
-    def __init__(self, rows: np.ndarray, cols: np.ndarray | None, size: int):
-        rows = np.asarray(rows, dtype=np.intp)
-        cols = np.arange(len(rows)) if cols is None else np.asarray(cols, dtype=np.intp)
-        self.rows, self.cols, self.size = rows, cols, int(size)
-        order = np.argsort(rows, kind="stable")
-        sorted_rows = rows[order]
-        first = np.searchsorted(sorted_rows, sorted_rows)  # where each entry's run starts
-        rank = np.empty(len(rows), dtype=np.intp)
-        rank[order] = np.arange(len(rows)) - first
-        groups = []
-        for r in range(int(rank.max()) + 1 if len(rows) else 0):
-            sel = np.flatnonzero(rank == r)
-            sel = sel[np.argsort(rows[sel])]  # each group's entries in increasing order
-            groups.append((rows[sel], cols[sel]))
-        self._groups = groups
-        # every entry has a first term: the first group is a plain gather
-        self._dense = bool(groups) and len(groups[0][0]) == self.size
+    def __init__(self, evaluate):  # no attributes yet: each first lookup lands below
+        self.__dict__["_evaluate"] = evaluate
 
-    def __matmul__(self, x: np.ndarray) -> np.ndarray:
-        x = np.asarray(x, dtype=float)
-        groups = self._groups
-        if self._dense:
-            out = x[groups[0][1]]
-        else:
-            out = np.zeros(self.size)
-            if groups:
-                out[groups[0][0]] = x[groups[0][1]]
-        for rows, cols in groups[1:]:
-            out[rows] += x[cols]
-        return out
-
-    def then(self, cols: np.ndarray) -> "Gather":
-        """The map x -> self @ x[cols] (a selection first)."""
-        return Gather(self.rows, np.asarray(cols, dtype=np.intp)[self.cols], self.size)
-
-
-def _assembly(rows, cols, nr, nc):
-    """(map from triplet values to CSC data, indices, indptr, shape) of a pattern."""
-    key = cols.astype(np.int64) * nr + rows
-    order_keys = unique_sorted(key)
-    slot = np.searchsorted(order_keys, key)
-    A = Gather(slot, None, len(order_keys))
-    indices = (order_keys % nr).astype(np.int32)
-    cols_sorted = order_keys // nr
-    indptr = np.searchsorted(cols_sorted, np.arange(nc + 1)).astype(np.int32)
-    return A, indices, indptr, (nr, nc)
+    def __getattr__(self, name):
+        evaluate = self.__dict__.get("_evaluate")
+        if evaluate is None or name.startswith("__"):
+            raise AttributeError(name)
+        point = evaluate()
+        del self.__dict__["_evaluate"]
+        self.__dict__.update(point.__dict__)
+        self.__class__ = type(point)
+        return getattr(self, name)
 
 
 @dataclass(eq=False)
@@ -181,8 +156,16 @@ class KKTSystem:
         rows = np.concatenate([rows_h[kh], cz[keep], lam_rows[keep]])
         cols = np.concatenate([cols_h[kh], lam_rows[keep], cz[keep]])
         self._keep = keep
+        self._keep_flat = np.flatnonzero(keep.ravel())
+        self._keep_z = cz.ravel()[self._keep_flat]
+        # z = (x_free, lam) and the fixed values side by side, zx = [z[:nf], xfix]: where
+        # each unknown of x is in zx, and each cell's local unknowns
+        self._x_in_zx = np.empty(disc.layout.nx, dtype=np.intp)
+        self._x_in_zx[self.free_idx] = np.arange(self.nf)
+        self._x_in_zx[self.fix_idx] = self.nf + np.arange(len(self.fix_idx))
+        self._cells_in_zx = self._x_in_zx[disc.layout.cell_dofs]
         N = zl.N
-        self._J_asm = _assembly(rows, cols, N, N)
+        self._J_asm = csc_assembly(rows, cols, N, N)
         self._band = BandLayout(self._J_asm[1], self._J_asm[2], zl.band_keys(), N)
         self._triplets = (rows, cols)
         # from the cell outputs (flattened row by row) to F, the nonzeros of J and
@@ -194,6 +177,9 @@ class KKTSystem:
         self._head = full["dg"].stop * n  # Hessian and constraint gradient: the same
         #                                   rows of the full and the fixed kernels
         self._to_J = A.then(self._vals_idx)
+        # the same sums straight into the band of a factorisation (compiled only)
+        self._J_terms = self._band.terms(np.concatenate([r for r, _ in self._to_J._groups]),
+                                         np.concatenate([c for _, c in self._to_J._groups]))
         rows_f = np.concatenate([cz[keep], zl.lam_idx])
         self._to_F = {kind: Gather(rows_f, np.concatenate([b.flat("grad", n)[keep],
                                                            b.flat("g", n)[0]]), N)
@@ -248,7 +234,13 @@ class KKTSystem:
         return geo, out[ngeo:]
 
     def _local(self, z, xfix):
-        return self.disc.layout.cell_values(self.z.x_from(z, xfix)), self.z.multipliers(z)
+        nf = self.nf
+        zx = np.concatenate((z[:nf], xfix))
+        return zx[self._cells_in_zx], z[nf: self.z.N]
+
+    def x_part(self, z: np.ndarray, xfix: np.ndarray, where: slice) -> np.ndarray:
+        """``x_from(z, xfix)[where]`` without building x."""
+        return np.concatenate((z[: self.nf], xfix))[self._x_in_zx[where]]
 
     def evaluate(self, z, geo, dgeo, scale: float, xfix) -> KKTPoint:
         """F, J, dF/dmu at z for per-interval data geo (its mu-derivative dgeo; None:
@@ -270,8 +262,8 @@ class KKTSystem:
         _, ind, ptr, shape = self._J_asm
         return KKTPoint(self._to_F[kind] @ flat, None, Fmu, vals,
                         (out[rows["grad"]], out[rows["dg"]], lam),
-                        data=self._to_J @ flat[: self._head],
-                        pattern=(ind, ptr, shape), energies=energies)
+                        pattern=(ind, ptr, shape), energies=energies,
+                        source=(self._to_J, flat[: self._head]))
 
     def residual(self, z, geo, scale: float, xfix) -> KKTPoint:
         """F alone at z (no Jacobian: a Newton iteration's final check, enough for
@@ -289,8 +281,9 @@ class KKTSystem:
         and constraint terms of the cells."""
         grad, dg, lam = P.cells
         gg = dg * lam[None, :]
-        keep = self._keep
-        mag = np.bincount(self.z.cell_z[keep], weights=(np.abs(grad - gg) + np.abs(gg))[keep],
+        terms = np.abs(grad - gg)
+        terms += np.abs(gg)
+        mag = np.bincount(self._keep_z, weights=terms.ravel()[self._keep_flat],
                           minlength=self.z.N)[: self.nf]
         return stationarity_units(mag)
 
@@ -307,8 +300,9 @@ class KKTSystem:
         stationarity, max compatibility residual) from the cell terms of P: each
         entry of the Lagrangian gradient against the sum of the absolute values of the
         energy and constraint terms that cancel in it."""
-        rel = float(np.max(np.abs(P.F[: self.nf]) / self._units(P)))
-        return rel, float(np.max(np.abs(P.F[self.nf:])))
+        F, nf = P.F, self.nf
+        rel = float((np.abs(F[:nf]) / self._units(P)).max())
+        return rel, float(np.abs(F[nf:]).max())
 
     def bordered(self, P: KKTPoint, row: np.ndarray) -> scipy.sparse.csc_matrix:
         """[[J, F_mu], [row]] of pseudo-arclength continuation, on a fixed pattern."""
@@ -325,7 +319,7 @@ class KKTSystem:
             N = self.z.N
             rb = np.concatenate([rows, np.arange(N), np.full(N + 1, N)])
             cb = np.concatenate([cols, np.full(N, N), np.arange(N + 1)])
-            self._B_asm = _assembly(rb, cb, N + 1, N + 1)
+            self._B_asm = csc_assembly(rb, cb, N + 1, N + 1)
         return self._B_asm
 
     # ----------------------------------------------------------- conversions
@@ -343,11 +337,18 @@ class Factored:
     """J of one KKT point, factorised once for all its solves: banded LU with partial
     pivoting in the midline ordering (half-bandwidth 5; :mod:`casshell.linalg.banded`),
     backward error at rounding level (CasADi's LDL^T and QR, tried, were not: residuals
-    1e-3 and 1e-6), a fraction of a millisecond at n = 400 against 1.3 ms for SuperLU."""
+    1e-3 and 1e-6), a fraction of a millisecond at n = 400 against 1.3 ms for SuperLU.
+    A point evaluated by its system has its band assembled from the cell outputs
+    directly (the same sums as its nonzeros, which are then not formed)."""
 
     def __init__(self, system: KKTSystem, P: KKTPoint):
         self.P = P
-        self.lu = system._band.factor(P.data)
+        source = getattr(P, "source", None)
+        if system._J_terms is not None and source is not None and source[0] is system._to_J \
+                and P._data is None and P._J is None:
+            self.lu = system._band.factor_sum(system._J_terms, source[1])
+        else:
+            self.lu = system._band.factor(P.data)
         self._y_mu = None  # (Fmu, J^-1 Fmu) of the bordered solves
 
     def solve(self, b: np.ndarray) -> np.ndarray:
