@@ -143,7 +143,8 @@ def main(argv=None) -> int:
                 [sys.executable, "-m", "casshell", "reproduce", "--out", f"{tmp}/f"])
             print(f"reproduce: {ratios['reproduce_full_seconds']:.0f} s", flush=True)
     if args.tests:
-        ratios["tests_seconds"] = wall([sys.executable, "-m", "pytest", "-q", "-m", "not slow"])
+        ratios["tests_seconds"] = wall([sys.executable, "-m", "pytest", "-q", "-m", "not slow",
+                                        "-n", "auto", "--dist", "loadfile"])
         print(f"tests: {ratios['tests_seconds']:.0f} s", flush=True)
     res["ratios"] = ratios
     res["met"] = {k: v <= TARGETS[k] for k, v in ratios.items()}

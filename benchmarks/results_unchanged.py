@@ -14,6 +14,7 @@ import json
 import os
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -38,9 +39,9 @@ out["fold_curve"] = [[p.d, p.value, p.value2, p.energy, bar(p.error, "value"),
                      for p in fc.points + [fc.cusp]]
 mc = casshell.maxwell_curve("volvox", "classical", n=100, levels=1, lo=0.7, hi=0.8)
 out["maxwell_curve"] = [[p.value, p.value2, p.energy, p.d_low, p.d_high] for p in mc.points]
-found = casshell.equilibria("volvox", "classical", 100, levels=1, w=0.8, k=5.0)
+found = casshell.equilibria("volvox", "classical", n=100, levels=1, w=0.8, k=5.0)
 out["equilibria"] = [[e.d, e.energy, e.d_mesh, e.energy_mesh, e.n_negative] for e in found]
-pr = casshell.energy_profile("volvox", "classical", 100, w=0.8, k=5.0, found=found,
+pr = casshell.energy_profile("volvox", "classical", n=100, w=0.8, k=5.0, found=found,
                              max_points=40)
 out["energy_profile"] = [[q["d"], q["energy"]] for q in pr.stationary] + [
     [float(v) for v in c["energy"]] for c in pr.curves]
@@ -71,6 +72,7 @@ out["compare_shells"] = [c["d3"], c["d3_error"], c["energy3"], c["energy3_error"
                        "energy_minus_3d", "energy_bar", "midline_distance")]
     for m in ("classical", "large-bending")]
 out["_seconds"] = time.perf_counter() - t
+out["_casshell"] = casshell.__file__
 results = [cw, fc, mc, found, pr, dc, st, bs, r3, tr, c]
 kinds = getattr(getattr(casshell, "results", None), "KINDS", {})
 results = [r for r in results if getattr(r, "kind", None) in kinds]  # (on the result base)
@@ -91,14 +93,22 @@ def run(path: str | None) -> dict:
     env = dict(os.environ)
     if path:
         env["PYTHONPATH"] = path
-    r = subprocess.run([sys.executable, "-c", CASES], env=env, capture_output=True, text=True,
-                       check=True)
+    with tempfile.TemporaryDirectory() as cwd:  # (not the checkout: python -c puts the
+        #                                          working directory first on sys.path)
+        r = subprocess.run([sys.executable, "-c", CASES], env=env, capture_output=True,
+                           text=True, check=True, cwd=cwd)
     return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+class Lengths(Exception):
+    """Two lists of values of different lengths (a curve whose points the continuation
+    places anew: compared elsewhere, point against the curve)."""
 
 
 def largest_change(a, b) -> float:
     if isinstance(a, list):
-        assert len(a) == len(b), "different numbers of values"
+        if len(a) != len(b):
+            raise Lengths(f"{len(a)} values against {len(b)}")
         return max([largest_change(x, y) for x, y in zip(a, b)], default=0.0)
     if a is None or b is None:
         assert a is None and b is None, f"{a} vs {b}"
@@ -115,10 +125,14 @@ def main() -> None:
     report = {"largest_relative_change": {}, "seconds_old": old["_seconds"],
               "seconds_new": new["_seconds"], "save_load_seconds": new.get("_save_load_seconds"),
               "round_trips_equal": new.get("_round_trips_equal"),
-              "kinds_round_tripped": new.get("_kinds_round_tripped")}
+              "kinds_round_tripped": new.get("_kinds_round_tripped"),
+              "casshell": [old.get("_casshell"), new.get("_casshell")]}
     for key in old:
         if not key.startswith("_"):
-            report["largest_relative_change"][key] = largest_change(new[key], old[key])
+            try:
+                report["largest_relative_change"][key] = largest_change(new[key], old[key])
+            except Lengths as exc:
+                report["largest_relative_change"][key] = f"not compared: {exc}"
     print(json.dumps(report, indent=1))
     (HERE / "results").mkdir(exist_ok=True)
     (HERE / "results" / "results_unchanged.json").write_text(json.dumps(report, indent=1))

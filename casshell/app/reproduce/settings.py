@@ -43,11 +43,11 @@ class Settings:
 FULL = Settings(n_solve=400, n_trace=400, n_critical=400,
                 widths=(0.3, 0.5, 0.6, 0.7, 0.8, 0.9), critical_error=True,
                 quick=False, modes_every=2,
-                expected=(("Fig. 3 coefficients", 3), ("Fig. 5a-f solves", 6),
-                          ("Fig. 5g branches", 35), ("fold and Maxwell curves, cusps", 55),
-                          ("Fig. 5g with contact", 60), ("energy landscape", 40),
-                          ("non-axisymmetric modes", 40), ("3D check of the shell theories", 300),
-                          ("statements", 1), ("report", 1)))
+                expected=(("Fig. 3 coefficients", 1.1), ("Fig. 5a-f solves", 1.7),
+                          ("Fig. 5g branches", 5.8), ("fold and Maxwell curves, cusps", 22),
+                          ("Fig. 5g with contact", 25), ("energy landscape", 7.3),
+                          ("non-axisymmetric modes", 11), ("3D check of the shell theories", 40),
+                          ("statements", 0.1), ("report", 0.1)))  # (seconds of a measured run)
 
 
 QUICK = Settings(n_solve=200, n_trace=100, n_critical=100,
