@@ -11,7 +11,8 @@ from casshell.problem.arguments import DEFAULT_MODEL, largest_mode, modes_list
 
 #: every public analysis of a scene (casshell.__all__)
 ANALYSES = ("solve", "trace", "equilibria", "fold_curve", "maxwell_curve", "cusp_curve",
-            "sweep", "stability", "solve3d", "trace3d")
+            "sweep", "stability", "solve3d", "trace3d", "energy_profile",
+            "deflated_continuation", "critical_width")
 #: those that also take an equilibrium to start from or to examine: model None means
 #: DEFAULT_MODEL, or the equilibrium's own
 TAKES_EQUILIBRIUM = ("trace", "stability")

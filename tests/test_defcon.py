@@ -71,7 +71,7 @@ def test_deflated_continuation_of_the_volvox_s_curve_has_its_three_branches():
     from casshell.continuation.defcon import deflated_continuation
 
     grid = np.arange(4.5, 5.51, 0.25)
-    res = deflated_continuation("volvox", "classical", "k", grid, n=100, w=0.8)
+    res = deflated_continuation("volvox", "classical", "k", grid, n=100, params={"w": 0.8})
     br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, n=100, params={"w": 0.8}, levels=1,
                         contact=False, progress=False)
     for k in grid:

@@ -64,7 +64,8 @@ def test_equilibria_refuses_bad_input():
     with pytest.raises(casshell.InputError, match="max_solves"):
         casshell.equilibria("volvox", "classical", n=100, max_solves=0)
     with pytest.raises(casshell.InputError, match="max_points"):
-        casshell.energy_profile("volvox", "classical", 100, max_points=0, w=0.8, k=5.0)
+        casshell.energy_profile("volvox", "classical", n=100, max_points=0,
+                                params={"w": 0.8, "k": 5.0})
 
 
 def test_a_search_cut_short_says_so():
@@ -88,7 +89,7 @@ def test_energy_profile_is_stationary_at_the_equilibria():
     conjugate to d, passes through all three equilibria (located where the force
     vanishes: equal to deflation's to 1e-8), and E along it obeys the envelope identity
     dE/dd = -force (integrated along the curve, to the trapezoidal rule's error)."""
-    pr = casshell.energy_profile("volvox", "classical", 100, w=0.8, k=5.0)
+    pr = casshell.energy_profile("volvox", "classical", n=100, params={"w": 0.8, "k": 5.0})
     found = pr.equilibria
     assert len(pr.stationary) == len(found) == 3
     for q, e in zip(pr.stationary, found):

@@ -95,10 +95,11 @@ _BUILDERS = {
                                              n=100, levels=1),
     "equilibria": lambda: _quiet(lambda: casshell.equilibria(
         "volvox", "classical", n=100, levels=1, params={"w": 0.8, "k": 5.0}, max_solves=12)),
-    "energyprofile": lambda: casshell.energy_profile("volvox", "classical", 100, w=0.8, k=5.0,
-                                                     found=built("equilibria"), max_points=40),
-    "deflatedbranches": lambda: casshell.deflated_continuation("volvox", "classical", "k",
-                                                               [4.5, 5.0], n=100, w=0.8),
+    "energyprofile": lambda: casshell.energy_profile(
+        "volvox", "classical", n=100, params={"w": 0.8, "k": 5.0}, found=built("equilibria"),
+        max_points=40),
+    "deflatedbranches": lambda: casshell.deflated_continuation(
+        "volvox", "classical", "k", [4.5, 5.0], n=100, params={"w": 0.8}),
     "stability": lambda: casshell.stability(built("solution"), modes=2),
     "branchstability": lambda: casshell.stability_along(casshell.trace(
         "volvox", "classical", "k", 0.0, 12.0, n=120, params={"w": 0.9}, levels=1, progress=False,

@@ -42,6 +42,7 @@ import numpy as np
 
 from ..discrete.mesh import check_resolution, make_mesh
 from ..errors import InputError, SolverError
+from ..problem.arguments import DEFAULT_MODEL, merged_options
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
 from ..progress import Progress
@@ -329,14 +330,20 @@ def _check_before_searching(sc, n, bracket, params, error_estimate) -> None:
                              remesh=lambda q, p=p, f=factor: make_mesh(sc, p, q // f))
 
 
-def critical_width(scene="volvox", model="classical", *, n: int = DEFAULT_N,
+def critical_width(scene="volvox", model=DEFAULT_MODEL, *, n: int = DEFAULT_N,
+                   params: dict | None = None, options=None,
                    bracket: tuple[float, float] = (0.4, 0.8), k_stop: float = 12.0,
-                   params: dict | None = None, xtol: float = 1e-5,
-                   error_estimate: bool = True, progress: bool | None = None,
-                   local: bool = True) -> CriticalWidth:
+                   xtol: float = 1e-5, error_estimate: bool = True,
+                   progress: bool | None = None, local: bool = True) -> CriticalWidth:
     """The bend width at which the (k, d) curve first becomes multivalued (the cusp),
     with its k and d; see the module docstring for the method and the error estimate
-    (``local=False``: every trial width by the global way, whole traces)."""
+    (``local=False``: every trial width by the global way, whole traces).  ``model``
+    defaults to ``"large-bending"`` (as every analysis); ``options``: the keywords from
+    ``bracket`` on (but ``progress``) as one mapping."""
+    bracket, k_stop, xtol, error_estimate, local = merged_options("critical_width", options, {
+        "bracket": bracket, "k_stop": k_stop, "xtol": xtol, "error_estimate": error_estimate,
+        "local": local}, {"bracket": (0.4, 0.8), "k_stop": 12.0, "xtol": 1e-5,
+                          "error_estimate": True, "local": True}).values()
     n = check_n(n)
     sc, md = get_scene(scene), get_model(model)
     if "w" not in sc.names or "k" not in sc.names:

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
+from ..problem.arguments import DEFAULT_MODEL, merged_options, split_keywords, with_params
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
 from ..results import ResultBase, _flag, _int, _num, loading, read_provenance, versions
@@ -149,14 +150,21 @@ def _branch(b: dict) -> dict:
     return out
 
 
-def deflated_continuation(scene="volvox", model="large-bending", param: str = "k",
-                          values=None, n: int = DEFAULT_N, *, params=None,
+def deflated_continuation(scene="volvox", model=DEFAULT_MODEL, param: str = "k",
+                          values=None, *, n: int = DEFAULT_N, params=None, options=None,
                           max_iter: int = 100, **kw) -> DeflatedBranches:
     """Deflated continuation of a scene in ``param`` over the grid ``values`` (module
     docstring), from the undeformed shape at ``values[0]``; contact-free, one mesh.
-    Each branch's points carry d, E and the number of negative eigenvalues."""
+    Each branch's points carry d, E and the number of negative eigenvalues.  ``model``
+    defaults to ``"large-bending"`` (as every analysis); ``params``: the other scene
+    parameters (as keywords: deprecated); ``options``: ``max_iter`` as a mapping."""
     t0 = time.perf_counter()
     sc, md = get_scene(scene), get_model(model)
+    scene_kw, _ = split_keywords("deflated_continuation", sc, kw)
+    params = with_params("deflated_continuation", params, scene_kw)
+    kw = {}
+    (max_iter,) = merged_options("deflated_continuation", options, {"max_iter": max_iter},
+                                 {"max_iter": 100}).values()
     n = check_n(n)
     if values is None or len(values) < 2:
         raise InputError("values must be a grid of at least two values of the parameter")

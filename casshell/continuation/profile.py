@@ -34,6 +34,7 @@ import scipy.sparse as sps
 from ..discrete.kkt import KKTPoint
 from ..discrete.quantities import light_state
 from ..errors import InputError, SolverError
+from ..problem.arguments import DEFAULT_MODEL, merged_options, split_keywords, with_params
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
 from ..results import ResultBase, _int, _num, loading, read_provenance, versions
@@ -154,18 +155,24 @@ class EnergyProfile(ResultBase):
             return cls(**prov, curves=curves, stationary=stationary, equilibria=found)
 
 
-def energy_profile(scene="volvox", model="large-bending", n: int = DEFAULT_N, *,
-                   params=None, margin: float = 0.3, max_points: int = 600,
+def energy_profile(scene="volvox", model=DEFAULT_MODEL, *, n: int = DEFAULT_N,
+                   params=None, options=None, margin: float = 0.3, max_points: int = 600,
                    found=None, **kw) -> EnergyProfile:
     """The energy along d at fixed parameters (module docstring): from every equilibrium
     that :func:`casshell.equilibria` finds (or of ``found``, its result for the same
     problem and n) not already on a curve, the family of constrained stationary points
     followed both ways until d leaves the range of the equilibria widened by ``margin``.
-    Contact-free; one mesh."""
+    Contact-free; one mesh.  ``model`` defaults to ``"large-bending"`` (as every
+    analysis); ``params``: the scene parameters (as keywords: deprecated); ``options``:
+    ``margin`` and ``max_points`` as one mapping."""
     t0 = time.perf_counter()
     sc, md = get_scene(scene), get_model(model)
+    scene_kw, _ = split_keywords("energy_profile", sc, kw)
+    params = with_params("energy_profile", params, scene_kw)
+    margin, max_points = merged_options("energy_profile", options, {
+        "margin": margin, "max_points": max_points}, {"margin": 0.3, "max_points": 600}).values()
     n = check_n(n)
-    p = sc.resolve(params, **kw)
+    p = sc.resolve(params)
     if isinstance(margin, bool) or not (isinstance(margin, (int, float)) and math.isfinite(margin)
                                         and margin > 0):
         raise InputError(f"margin must be a positive number, not {margin!r}")

@@ -31,7 +31,7 @@ def run(args) -> int:
         from ...viz import save
         from ...viz.landscape import landscape_figure
 
-        save(landscape_figure(energy_profile(args.scene, args.model, args.n,
+        save(landscape_figure(energy_profile(args.scene, args.model, n=args.n,
                                              params=parse_set(args.set), found=res)),
              args.profile)
     if args.json:

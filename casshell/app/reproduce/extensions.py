@@ -36,7 +36,7 @@ def landscape(out: Path, st: Settings, progress=False) -> dict:
             warnings.filterwarnings("ignore", "equilibria: .* pass through", CasshellWarning)
             eq = equilibria("volvox", model, n=n,
                             params={"w": 0.8, "k": 5.0})  # pass through themselves)
-        pr = energy_profile("volvox", model, n, w=0.8, k=5.0, found=eq)
+        pr = energy_profile("volvox", model, n=n, params={"w": 0.8, "k": 5.0}, found=eq)
         landscape_figure(pr, ax=ax)
         res[model] = {"n": n, "levels": eq.levels, "equilibria": [e.to_dict() for e in eq],
                       "barriers": eq.barriers(), "starts": eq.starts, "solves": eq.solves,
