@@ -52,6 +52,22 @@ def test_a_3d_solve_starts_from_a_found_equilibrium():
     assert abs(a.d - b.d) < 1e-9
 
 
+def test_compare_shells_takes_a_shell_equilibrium_or_a_saved_3d_result(tmp_path):
+    """compare_shells of a found equilibrium solves its 3D counterpart from it (the same
+    numbers as the 3D result compared directly); a saved 3D file is read back."""
+    eq = casshell.equilibria("volvox", "classical", n=200, params={"k": 2.0, "w": 0.2}, levels=1)
+    via = casshell.compare_shells(eq.equilibria[0], n=200,
+                                  solid={"n": 32, "nz": 2, "error_estimate": False})
+    r3 = casshell.solve3d("volvox", params={"k": 2.0, "w": 0.2}, n=32, nz=2, error_estimate=False)
+    direct = casshell.compare_shells(r3, n=200)
+    assert via["d3"] == pytest.approx(direct["d3"], abs=1e-9)  # (from another start)
+    assert via["classical"]["d"] == direct["classical"]["d"]
+    saved = casshell.compare_shells(str(r3.save(tmp_path / "r3.json")), n=200)
+    assert saved["d3"] == direct["d3"] and saved["classical"]["d"] == direct["classical"]["d"]
+    with pytest.raises(casshell.InputError, match="apply to the 3D solve"):
+        casshell.compare_shells(r3, n=200, solid={"nz": 2})
+
+
 def test_anything_else_is_refused_clearly():
     with pytest.raises(casshell.InputError, match="an equilibrium is"):
         casshell.stability(42)

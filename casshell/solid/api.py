@@ -7,12 +7,14 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
-from ..errors import SolverError
+from ..continuation.equilibrium import as_solution
+from ..errors import InputError, SolverError
 from ..problem.arguments import DEFAULT_MODEL
-from ..results import ErrorEstimate, ResultBase, _num
+from ..results import ErrorEstimate, ResultBase, _num, load
 from ..results.fields import arrays, estimates, integer
 from .arguments import guess_models, solve3d_input
 from .compare import ShellComparison, ShellRow
@@ -185,15 +187,30 @@ def solve3d(scene="volvox", model=DEFAULT_MODEL, *, n: int | None = None,
                    options={"error_estimate": bool(error_estimate)})
 
 
-def compare_shells(result: Solid3D, n: int = 400, models=("classical", "large-bending")) -> dict:
+def compare_shells(result, n: int = 400, models=("classical", "large-bending"),
+                   solid: dict | None = None) -> ShellComparison:
     """The shell theories against a 3D result at its parameters: a
     :class:`~casshell.solid.compare.ShellComparison`, per model d and E with their error
     bars, their differences from the 3D values (with the error bars added), and the
     largest distance between the midlines (the shell's midline against the image of
-    zeta = 0)."""
+    zeta = 0).  ``result``: a :class:`Solid3D` (or its saved file), or any shell
+    equilibrium the package returns (a Solution, a branch point, an equilibrium of
+    :func:`casshell.equilibria`, a saved file: ``as_solution``), whose 3D counterpart
+    is solved first by :func:`solve3d` at its parameters, started from it (``solid``:
+    a mapping of solve3d's keywords, such as ``{"n": 64, "nz": 2}`` for its mesh); ``n``:
+    the shells' mesh."""
     from scipy.interpolate import CubicSpline
 
     t0 = time.perf_counter()
+    if isinstance(result, (str, Path)) and Path(result).is_file():
+        loaded = load(result)
+        result = loaded if isinstance(loaded, Solid3D) else result
+    if not isinstance(result, Solid3D):
+        sol = as_solution(result)
+        result = solve3d(sol.scene, sol.model, params=sol.params, guess=sol, **(solid or {}))
+    elif solid:
+        raise InputError(f"compare_shells: {', '.join(sorted(solid))} apply to the 3D solve "
+                         f"of a shell equilibrium, not to a given 3D result")
     s3, R3, Z3 = (np.asarray(result.midline[k]) for k in ("s", "R", "Z"))
     rows = {}
     for model in models:
