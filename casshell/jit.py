@@ -67,6 +67,11 @@ __all__ = ["compiled", "shared_library", "c_library", "jit_available", "cache_di
            "cache_info", "cache_clear", "CompilationWarning"]
 
 FLAGS = ("-O2", "-fPIC", "-shared")
+LARGE_SOURCE = 300_000  # characters of generated C above which a kernel is compiled at
+#   -O1: GCC's time at -O2 grows much faster than the source for these straight-line
+#   kernels (the modes' jet Hessian of the large-bending density: 1.6 MB of C, 39 s at
+#   -O2 and 6 s at -O1 on the project's machine, its calls as fast; the results agree
+#   to rounding, 1e-15 relative)
 
 # per-process state
 _DIR: Path | None = None  # where this process writes libraries (cache_directory())
@@ -348,6 +353,9 @@ def compiled(f: ca.Function, fma: bool = True) -> ca.Function:
         return f
     gen = ca.CodeGenerator(f.name(), {"with_header": False})
     gen.add(f)
-    ext = _obtain(f.name(), gen.dump(), kernel_flags() if fma else FLAGS,
-                  lambda path: ca.external(f.name(), str(path)))
+    code = gen.dump()
+    flags = kernel_flags() if fma else FLAGS
+    if len(code) > LARGE_SOURCE:
+        flags = tuple("-O1" if flag == "-O2" else flag for flag in flags)
+    ext = _obtain(f.name(), code, flags, lambda path: ca.external(f.name(), str(path)))
     return f if ext is None else ext
