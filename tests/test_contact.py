@@ -346,3 +346,18 @@ def test_closed_shells_get_contact_where_the_contact_free_result_crosses():
     touch = casshell.trace("volvox", "classical", "k", 0.0, 12.0, levels=1,
                            stop_when=[events.self_intersects()], **kw)
     assert touch.contact is None and "passes through itself" in touch.stopped
+
+
+def test_a_solve_with_contact_says_where_its_branch_folded():
+    """The solve with contact is the end of a continuation from k = 0: where that branch
+    folds on the way, the result says so (several equilibria coexist between the folds),
+    with the fold values of the trace; a branch without folds says nothing of them."""
+    sol = casshell.solve("volvox", "classical", n=100, params={"k": 8.0, "w": 0.8}, contact=True,
+                         error_estimate=False)
+    br = casshell.trace("volvox", "classical", "k", 0.0, 8.0, n=100, params={"w": 0.8},
+                        contact=True, levels=1, progress=False)
+    assert len(br.folds) == 2
+    assert "folds at k = " + ", ".join(f"{f.value:.6g}" for f in br.folds) in sol.message
+    low = casshell.solve("volvox", "classical", n=100, params={"k": 8.0, "w": 0.5},
+                         contact=True, error_estimate=False)
+    assert "folds at" not in low.message

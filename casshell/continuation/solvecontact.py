@@ -67,5 +67,12 @@ def _contact_run(sc, md, p, n, mesh, spec, param, start, given) -> Solution:
                f"did not reach {param} = {target:g}: {br.stopped}")
         raise SolverError(msg)
     sol = contact_solution(br, index)
+    if br.folds:  # what the continuation saw of other equilibria on the way
+        at = ", ".join(f"{f.value:.6g}" for f in br.folds)
+        sol.message += (f"; the branch with contact folds at {param} = {at} on the way: several "
+                        f"equilibria coexist between its folds, and this is the one the "
+                        f"continuation from {param} = {start:g} reaches first (the branch: "
+                        f"casshell.trace(..., contact=True); equilibria of other branches: "
+                        f"casshell.equilibria, contact-free)")
     sol.seconds = time.perf_counter() - t0
     return sol
