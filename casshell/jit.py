@@ -67,11 +67,6 @@ __all__ = ["compiled", "shared_library", "c_library", "jit_available", "cache_di
            "cache_info", "cache_clear", "CompilationWarning"]
 
 FLAGS = ("-O2", "-fPIC", "-shared")
-LARGE_SOURCE = 300_000  # characters of generated C above which a kernel is compiled at
-#   -O1: GCC's time at -O2 grows much faster than the source for these straight-line
-#   kernels (the modes' jet Hessian of the large-bending density: 1.6 MB of C, 39 s at
-#   -O2 and 6 s at -O1 on the project's machine, its calls as fast; the results agree
-#   to rounding, 1e-15 relative)
 
 # per-process state
 _DIR: Path | None = None  # where this process writes libraries (cache_directory())
@@ -344,18 +339,20 @@ def c_library(name: str, code: str, signatures: dict, flags: tuple = FLAGS):
     return _obtain(name, code, flags, load)
 
 
-def compiled(f: ca.Function, fma: bool = True) -> ca.Function:
+def compiled(f: ca.Function, fma: bool = True, optimise: str = "-O2") -> ca.Function:
     """A compiled copy of the SX function ``f`` (or ``f`` itself without a compiler, or
     if it cannot be compiled: one CompilationWarning).  ``fma=False``: without
     :func:`kernel_flags`' fused multiply-add, so that the results are those of CasADi's
-    own evaluation to the last bit (the numeric coefficients, which tests compare so)."""
+    own evaluation to the last bit (the numeric coefficients, which tests compare so).
+    ``optimise``: GCC's level (``"-O1"`` for the megabyte-size straight-line kernels
+    whose compile time at -O2 grows much faster than their source: the modes' jet
+    Hessians, 39 s at -O2 and 6 s at -O1 for the large-bending one on the project's
+    machine, its calls as fast, the results equal to rounding)."""
     if not jit_available():
         return f
     gen = ca.CodeGenerator(f.name(), {"with_header": False})
     gen.add(f)
-    code = gen.dump()
-    flags = kernel_flags() if fma else FLAGS
-    if len(code) > LARGE_SOURCE:
-        flags = tuple("-O1" if flag == "-O2" else flag for flag in flags)
-    ext = _obtain(f.name(), code, flags, lambda path: ca.external(f.name(), str(path)))
+    flags = tuple(optimise if flag == "-O2" else flag
+                  for flag in (kernel_flags() if fma else FLAGS))
+    ext = _obtain(f.name(), gen.dump(), flags, lambda path: ca.external(f.name(), str(path)))
     return f if ext is None else ext

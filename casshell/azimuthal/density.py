@@ -195,7 +195,8 @@ def _mapped(kind: str, model, size: int):
             expr = ("expression", model.name, id(model))  # (built once for the three;
             if expr not in _FUNCTIONS:  # the model kept with it, so that its id stays its)
                 _FUNCTIONS[expr] = (model, jet_expression(general_density(model)))
-            _FUNCTIONS[base] = compiled(build(None, name, _FUNCTIONS[expr][1]))
+            _FUNCTIONS[base] = compiled(build(None, name, _FUNCTIONS[expr][1]),
+                                        optimise="-O1")  # (megabytes of C: jit.compiled)
         _FUNCTIONS[key] = BufferedFunction(_FUNCTIONS[base].map(size))
     return _FUNCTIONS[key]
 
