@@ -266,8 +266,10 @@ class Continuer(BifurcationLocator):
         not J, and cannot give a tangent or a stability."""
         guess = _extrapolate([st] + ([prev] if isinstance(prev, State) else list(prev or ())), mu)
         guess[-1] = mu
-        if not derivative:
-            return self._newton_fixed(guess, chord=True)
+        if not derivative:  # (no chord updates: with them a trace's end at the rounding
+            #                  floor depended on which kernels' code paths ran before, an
+            #                  order-dependent result; ``_newton_fixed(chord=True)`` keeps them)
+            return self._newton_fixed(guess)
         new = self.correct(guess, st.w, self.unit_mu(), (mu - st.w[-1]) * self.W[-1],
                            derivative=derivative)
         if new is not None and abs(new.w[-1] - mu) > 1e-9 * max(1.0, abs(mu)):
