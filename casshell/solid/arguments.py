@@ -27,32 +27,41 @@ def guess_models(md) -> tuple[str, ...]:
     return (md.name,) + tuple(m for m in ("large-bending", "classical") if m != md.name)
 
 
-def solve3d_input(scene, model, n, params, options, named: dict, kw: dict):
-    """(scene, params, model, ns, nz, faces, pressure, error_estimate) of a call of
-    :func:`casshell.solve3d`; the old second positional argument (the parameters) and
-    ``ns=`` are taken with a DeprecationWarning, scene parameters as keywords too."""
-    if isinstance(model, Mapping):  # solve3d(scene, params)
+def _shell_start(what: str, scene, model, n, params, kw: dict, second: str):
+    """(scene, model, n, params) of a 3D call in the shape of every analysis: ``model``
+    the shell model of the start; the old second positional argument (the parameters,
+    a mapping: ``second`` names that old call) and ``ns=`` taken with a
+    DeprecationWarning (at the analysis' caller), scene parameters as keywords too."""
+    if isinstance(model, Mapping):
         if params is not None:
-            raise InputError("solve3d: params given twice (second argument and params=)")
-        warnings.warn("solve3d(scene, params): the second argument is the model; pass "
-                      "params={...}", DeprecationWarning, stacklevel=3)
+            raise InputError(f"{what}: params given twice (second argument and params=)")
+        warnings.warn(f"{second}: the second argument is the model; pass params={{...}}",
+                      DeprecationWarning, stacklevel=4)
         model, params = DEFAULT_MODEL, model
     if not isinstance(model, (str, EnergyModel)):
-        raise InputError(f"solve3d: model must be a model's name or an EnergyModel (the scene "
+        raise InputError(f"{what}: model must be a model's name or an EnergyModel (the scene "
                          f"parameters go in params={{...}}, a mapping), not "
                          f"{type(model).__name__}")
     md = get_model(model)
     if not isinstance(scene, (str, Scene)):
         raise InputError(f"scene must be a scene name or a Scene, not {type(scene).__name__}")
     sc = get_scene(scene) if isinstance(scene, str) else scene
-    scene_kw, old = split_keywords("solve3d", sc, kw, ("ns",), stacklevel=4)
+    scene_kw, old = split_keywords(what, sc, kw, ("ns",), stacklevel=5)
     if "ns" in old:
-        warnings.warn("solve3d(ns=...) is deprecated: the elements along are n=",
-                      DeprecationWarning, stacklevel=3)
+        warnings.warn(f"{what}(ns=...) is deprecated: the elements along are n=",
+                      DeprecationWarning, stacklevel=4)
         if n is not None and n != old["ns"]:
-            raise InputError(f"solve3d: n={n!r} and ns={old['ns']!r}")
+            raise InputError(f"{what}: n={n!r} and ns={old['ns']!r}")
         n = old["ns"]
-    params = with_params("solve3d", params, scene_kw)
+    return sc, md, n, with_params(what, params, scene_kw)
+
+
+def solve3d_input(scene, model, n, params, options, named: dict, kw: dict):
+    """(scene, params, model, ns, nz, faces, pressure, error_estimate) of a call of
+    :func:`casshell.solve3d`; the old second positional argument (the parameters) and
+    ``ns=`` are taken with a DeprecationWarning, scene parameters as keywords too."""
+    sc, md, n, params = _shell_start("solve3d", scene, model, n, params, kw,
+                                     "solve3d(scene, params)")
     o = merged_options("solve3d", options, named, SOLVE3D_OPTIONS)
     sc, p = _scene_and_params(sc, params, {})
     return (sc, p, md, DEFAULT_NS if n is None else n, o["nz"], o["faces"], o["pressure"],
@@ -66,33 +75,8 @@ TRACE3D_OPTIONS = {"nz": None, "faces": "intrinsic", "pressure": "P1disc", "tol"
 
 
 def trace3d_input(scene, model, n, params, options, named: dict, kw: dict):
-    """(model, n, params, options, the scene's keyword parameters) of a call of
-    :func:`casshell.trace3d` in the shape of every analysis; the old second positional
-    argument (the parameters, a mapping or None) and ``ns=`` are taken with a
-    DeprecationWarning, scene parameters as keywords too (returned for the scene's
-    resolution)."""
-    if isinstance(model, Mapping):  # trace3d(scene, params, param, ...)
-        if params is not None:
-            raise InputError("trace3d: params given twice (second argument and params=)")
-        warnings.warn("trace3d(scene, params, ...): the second argument is the model; pass "
-                      "params={...}", DeprecationWarning, stacklevel=3)
-        model, params = DEFAULT_MODEL, model
-    if model is None:
-        model = DEFAULT_MODEL
-    if not isinstance(model, (str, EnergyModel)):
-        raise InputError(f"trace3d: model must be a model's name or an EnergyModel (the scene "
-                         f"parameters go in params={{...}}, a mapping), not "
-                         f"{type(model).__name__}")
-    md = get_model(model)
-    if not isinstance(scene, (str, Scene)):
-        raise InputError(f"scene must be a scene name or a Scene, not {type(scene).__name__}")
-    sc = get_scene(scene) if isinstance(scene, str) else scene
-    scene_kw, old = split_keywords("trace3d", sc, kw, ("ns",), stacklevel=4)
-    if "ns" in old:
-        warnings.warn("trace3d(ns=...) is deprecated: the elements along are n=",
-                      DeprecationWarning, stacklevel=3)
-        if n is not None and n != old["ns"]:
-            raise InputError(f"trace3d: n={n!r} and ns={old['ns']!r}")
-        n = old["ns"]
-    return md, n, with_params("trace3d", params, scene_kw), \
-        merged_options("trace3d", options, named, TRACE3D_OPTIONS)
+    """(model, n, params, options) of a call of :func:`casshell.trace3d` in the shape
+    of every analysis (:func:`_shell_start`; a model of None is the default one)."""
+    _, md, n, params = _shell_start("trace3d", scene, DEFAULT_MODEL if model is None
+                                    else model, n, params, kw, "trace3d(scene, params, ...)")
+    return md, n, params, merged_options("trace3d", options, named, TRACE3D_OPTIONS)
