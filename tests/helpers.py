@@ -3,8 +3,16 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 import casshell
+from casshell.continuation.contact import ContactSystem
 from casshell.continuation.core import SmallSystem
+from casshell.continuation.system import ShellSystem
+from casshell.discrete.contact import ContactGeometry
+from casshell.problem.contact import ContactSpec
+from casshell.problem.models import get_model
+from casshell.problem.scenes import get_scene
 
 #: the Volvox points of the acceptance criteria: (model, kb, w)
 VOLVOX_POINTS = [
@@ -207,3 +215,21 @@ class ToyButterflyFamily(ToyCuspFamily):
             w = np.array([x, x, -(x**3 - x**5 / 5), x**3 - x**5 / 5 - a * x])
             out.append(Probe(a, x, w[-1], 0.0, 0.0, self.context(a), State(w, sys_.evaluate(w), 0, 0.0)))
         return out
+
+
+def sphere_contact_system(gaps, smoothing=None, model="classical", n=16):
+    """(base, contact system) on the sphere (t = 0.1, f = 1.05, k0 = 1, a wall at 1.05)
+    with the active ``gaps``, on n uniform intervals."""
+    sphere = get_scene("sphere")
+    p = sphere.resolve({}, t=0.1, f=1.05, k0=1.0)
+    base = ShellSystem(sphere, get_model(model), "f", p, n, nodes=np.linspace(0, np.pi, n + 1))
+    geom = ContactGeometry(base.disc, base.nodes, ContactSpec(wall=1.05))
+    return base, ContactSystem(base, geom, gaps, smoothing=smoothing)
+
+
+def random_contact_state(base, cs, rng):
+    """A state of ``cs`` near the undeformed shape at f = 1.05, from ``rng``: perturbed
+    positions, multipliers, nonzero contact forces and translation."""
+    x0 = base.disc.initial_guess(base.nodes) * (1 + 0.01 * rng.standard_normal(base.disc.nx))
+    return cs.extend(np.append(base.kkt.z_from(x0, 0.1 * rng.standard_normal(base.m)), 1.05),
+                     nu=rng.uniform(0.5, 1.5, len(cs.gaps)), zeta=0.01)

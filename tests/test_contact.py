@@ -15,14 +15,9 @@ from casshell.problem.models import get_model
 from casshell.problem.scenes import get_scene
 from casshell.problem.scenes.sphere import sphere_in_wall_pressure
 
+from helpers import random_contact_state, sphere_contact_system
+
 SPHERE = get_scene("sphere")
-
-
-def _system(gaps, smoothing=None, model="classical", n=16):
-    p = SPHERE.resolve({}, t=0.1, f=1.05, k0=1.0)
-    base = ShellSystem(SPHERE, get_model(model), "f", p, n, nodes=np.linspace(0, np.pi, n + 1))
-    geom = ContactGeometry(base.disc, base.nodes, ContactSpec(wall=1.05))
-    return base, ContactSystem(base, geom, gaps, smoothing=smoothing)
 
 
 @pytest.mark.parametrize("gaps", [
@@ -33,11 +28,9 @@ def _system(gaps, smoothing=None, model="classical", n=16):
 def test_contact_equations_match_finite_differences(gaps, smoothing):
     """J and dF/dmu of the equations with contact against central differences at a
     random state (nonzero forces, multipliers and translation)."""
-    base, cs = _system(gaps, smoothing)
+    base, cs = sphere_contact_system(gaps, smoothing)
     rng = np.random.default_rng(1)
-    x0 = base.disc.initial_guess(base.nodes) * (1 + 0.01 * rng.standard_normal(base.disc.nx))
-    w = cs.extend(np.append(base.kkt.z_from(x0, 0.1 * rng.standard_normal(base.m)), 1.05),
-                  nu=rng.uniform(0.5, 1.5, len(gaps)), zeta=0.01)
+    w = random_contact_state(base, cs, rng)
     w[cs.sPi] += 0.1 * rng.standard_normal(cs.k)
     w[cs.sP] += 1e-3 * rng.standard_normal(cs.k)
     P = cs.evaluate(w)

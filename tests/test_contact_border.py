@@ -9,13 +9,11 @@ import scipy.sparse as sps
 
 from casshell.continuation import contactfactor
 from casshell.continuation.contact import ContactSystem
-from casshell.continuation.system import ShellSystem
-from casshell.discrete.contact import ContactGeometry, Gap
+from casshell.discrete.contact import Gap
 from casshell.linalg import border
 from casshell.linalg.banded import BandLayout
-from casshell.problem.contact import ContactSpec
-from casshell.problem.models import get_model
-from casshell.problem.scenes import get_scene
+
+from helpers import random_contact_state, sphere_contact_system
 
 compiled = pytest.mark.skipif(not border.available(), reason="no C compiler")
 
@@ -72,15 +70,6 @@ def test_border_schur_is_the_dense_complement(seed):
     assert np.all(T[3] == 0) and np.all(T[:, 3] == 0)
 
 
-def _system(gaps, smoothing, n=24):
-    sphere = get_scene("sphere")
-    p = sphere.resolve({}, t=0.1, f=1.05, k0=1.0)
-    base = ShellSystem(sphere, get_model("classical"), "f", p, n,
-                       nodes=np.linspace(0, np.pi, n + 1))
-    geom = ContactGeometry(base.disc, base.nodes, ContactSpec(wall=1.05))
-    return base, ContactSystem(base, geom, gaps, smoothing=smoothing)
-
-
 @compiled
 @pytest.mark.parametrize("smoothing", [None, 1e-4])
 def test_contact_factor_through_the_border_routine_matches_the_plain_one(smoothing, monkeypatch):
@@ -89,11 +78,9 @@ def test_contact_factor_through_the_border_routine_matches_the_plain_one(smoothi
     right-hand sides) and inertia, to rounding."""
     gaps = [Gap("self", 2, 12, 1.0), Gap("self", 3, 11, -1.0), Gap("node", 4, 13),
             Gap("wall", 8), Gap("wall", 20)]
-    base, cs = _system(gaps, smoothing)
+    base, cs = sphere_contact_system(gaps, smoothing, n=24)
     rng = np.random.default_rng(3)
-    x0 = base.disc.initial_guess(base.nodes) * (1 + 0.01 * rng.standard_normal(base.disc.nx))
-    w = cs.extend(np.append(base.kkt.z_from(x0, 0.1 * rng.standard_normal(base.m)), 1.05),
-                  nu=rng.uniform(0.5, 1.5, len(gaps)), zeta=0.01)
+    w = random_contact_state(base, cs, rng)
     P = cs.evaluate(w)
     fast = cs.factor(P)
     assert fast.sparse is None and fast.Z is None  # (the compiled border path)
@@ -116,7 +103,7 @@ def test_stability_from_the_shell_and_the_hard_system_as_before():
     the hard system of those gaps evaluated afresh (the earlier route), and the hard
     systems are shared by systems given the same dict."""
     gaps = [Gap("wall", i) for i in range(3, 12)]
-    base, cs = _system(gaps, 1e-4)
+    base, cs = sphere_contact_system(gaps, 1e-4, n=24)
     rng = np.random.default_rng(7)
     x0 = base.disc.initial_guess(base.nodes) * (1 + 0.001 * rng.standard_normal(base.disc.nx))
     z = np.append(base.kkt.z_from(x0, 0.01 * rng.standard_normal(base.m)), 1.05)

@@ -7,13 +7,14 @@ import pytest
 import scipy.sparse as sps
 
 import casshell
-from casshell.continuation.contact import ContactSystem
 from casshell.continuation.contactfactor import _openblas_threads, one_blas_thread, solve_many
 from casshell.continuation.system import ShellSystem
 from casshell.discrete.contact import ContactGeometry, Gap
 from casshell.problem.contact import ContactSpec
 from casshell.problem.models import get_model
 from casshell.problem.scenes import get_scene
+
+from helpers import random_contact_state, sphere_contact_system
 
 
 def _all_pairs(rt, zt, h, A, previous, margin, per_node=3):
@@ -93,14 +94,6 @@ def test_self_candidates_by_kd_tree_match_all_pairs(seed):
     assert found > 0  # the shapes do come within the margin
 
 
-def _system(gaps, smoothing, n=16):
-    sphere = get_scene("sphere")
-    p = sphere.resolve({}, t=0.1, f=1.05, k0=1.0)
-    base = ShellSystem(sphere, get_model("classical"), "f", p, n, nodes=np.linspace(0, np.pi, n + 1))
-    geom = ContactGeometry(base.disc, base.nodes, ContactSpec(wall=1.05))
-    return base, ContactSystem(base, geom, gaps, smoothing=smoothing)
-
-
 @pytest.mark.parametrize("gaps", [
     [Gap("wall", i) for i in range(1, 16)],
     [Gap("axis", 3), Gap("axis", 5)],
@@ -109,11 +102,9 @@ def _system(gaps, smoothing, n=16):
 def test_jacobian_from_its_parts_is_the_block_matrix(gaps, smoothing):
     """J assembled from the evaluation's parts equals the block matrix of the same
     parts, entry for entry and with the same nonzeros."""
-    base, cs = _system(gaps, smoothing)
+    base, cs = sphere_contact_system(gaps, smoothing)
     rng = np.random.default_rng(3)
-    x0 = base.disc.initial_guess(base.nodes) * (1 + 0.01 * rng.standard_normal(base.disc.nx))
-    w = cs.extend(np.append(base.kkt.z_from(x0, 0.1 * rng.standard_normal(base.m)), 1.05),
-                  nu=rng.uniform(0.5, 1.5, len(gaps)), zeta=0.01)
+    w = random_contact_state(base, cs, rng)
     P = cs.evaluate(w)
     if not gaps:
         ref = P.hb.J.tocsc()
@@ -141,7 +132,7 @@ def test_jacobian_from_its_parts_is_the_block_matrix(gaps, smoothing):
 def test_thickness_kept_is_a_fresh_evaluation():
     """The thickness kept for a parameter vector is what a new geometry computes, for
     other vectors and directions too, and cannot be written to."""
-    base, cs = _system([], None)
+    base, cs = sphere_contact_system([], None)
     geom = cs.geometry
     for f in (1.0, 1.05, 1.0):
         p = base.pvec(f)
@@ -223,11 +214,9 @@ def test_border_solve_and_local_gradient_match_dense_algebra(gaps, smoothing):
     that of the dense J's eigenvalues."""
     from casshell.continuation.contactfactor import up, up_transpose
 
-    base, cs = _system(gaps, smoothing)
+    base, cs = sphere_contact_system(gaps, smoothing)
     rng = np.random.default_rng(5)
-    x0 = base.disc.initial_guess(base.nodes) * (1 + 0.01 * rng.standard_normal(base.disc.nx))
-    w = cs.extend(np.append(base.kkt.z_from(x0, 0.1 * rng.standard_normal(base.m)), 1.05),
-                  nu=rng.uniform(0.5, 1.5, len(gaps)), zeta=0.01)
+    w = random_contact_state(base, cs, rng)
     P = cs.evaluate(w)
     D = P.D.toarray()
     Y = rng.standard_normal((cs.N, 3))
