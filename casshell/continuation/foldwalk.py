@@ -203,16 +203,25 @@ class FoldSystem(SmallSystem):
                         sps.csc_matrix(np.array([[math.nan]])))
 
     def check(self, w, P, floor=True):
-        res = abs(float(P.F[0]))
-        if P.Fmu is not None:
-            grad = math.hypot(float(P.J[0, 0]), float(P.Fmu[0]))
-        else:  # at a fixed param2: |dF/dc| of the nearest probe that has it (the last
-            near = [p for p in [*self._probes.values(), *self._pinned.values()]  # iterate)
-                    if math.isfinite(p.rate_c)]
-            grad = min(near, key=lambda p: math.hypot(p.at(self.coord) - w[0], p.v2 - w[1])
-                       ).rate_c if near else 1.0
-        ok = math.isfinite(res) and res <= self.tol * (1 + abs(float(w[1]))) * grad
-        return Acceptance(ok, res, 0.0)
+        return curve_acceptance(
+            P, self.tol * (1 + abs(float(w[1]))),
+            [*self._probes.values(), *self._pinned.values()],
+            lambda p: math.hypot(p.at(self.coord) - w[0], p.v2 - w[1]), "rate_c")
+
+
+def curve_acceptance(P: KKTPoint, tol: float, made: list, distance, rate: str) -> Acceptance:
+    """The acceptance of a point of a one-unknown curve system (:class:`FoldSystem`,
+    the Maxwell curve's): the distance |F| / |grad F| from the curve it estimates at
+    most ``tol``; at a fixed param2 (no dF/dmu) the gradient is the derivative in the
+    unknown (attribute ``rate``) of the nearest by ``distance`` of the probes ``made``
+    that has it (the last iterate's)."""
+    res = abs(float(P.F[0]))
+    if P.Fmu is not None:
+        grad = math.hypot(float(P.J[0, 0]), float(P.Fmu[0]))
+    else:
+        near = [p for p in made if math.isfinite(getattr(p, rate))]
+        grad = getattr(min(near, key=distance), rate) if near else 1.0
+    return Acceptance(math.isfinite(res) and res <= tol * grad, res, 0.0)
 
 
 class _Dense:

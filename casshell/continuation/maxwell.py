@@ -36,12 +36,11 @@ from ..problem.arguments import DEFAULT_MODEL, merged_options
 from ..results import ErrorEstimate, versions
 from ..solvers.cascade import DEFAULT_N
 from ..solvers.extrapolation import extrapolate
-from ..solvers.newton import Acceptance
 from .analysis import maxwell_points
 from .core import Continuer, SmallSystem, State
 from .curves import MaxwellCurve, MaxwellCurvePoint
 from .family import ShellFamily, checked_curve_input, start_on
-from .foldwalk import _Dense
+from .foldwalk import _Dense, curve_acceptance
 from .levels import LevelSystem
 from .trace import trace
 
@@ -225,16 +224,9 @@ class MaxwellSystem(SmallSystem):
         return _Dense(P)
 
     def check(self, w, P, floor=True):
-        res = abs(float(P.F[0]))
-        if P.Fmu is not None:
-            grad = math.hypot(float(P.J[0, 0]), float(P.Fmu[0]))
-        else:  # at a fixed param2: |dF/dk| of the nearest pair that has it (the last
-            near = [q for q in [*self._pairs.values(), *self._pinned.values()]  # iterate)
-                    if math.isfinite(q.rate_k)]
-            grad = min(near, key=lambda q: math.hypot((q.k - w[0]) / _K_SCALE, q.v2 - w[1])
-                       ).rate_k if near else 1.0
-        ok = math.isfinite(res) and res <= self.tol * (1 + abs(float(w[0]))) * grad
-        return Acceptance(ok, res, 0.0)
+        return curve_acceptance(
+            P, self.tol * (1 + abs(float(w[0]))), [*self._pairs.values(), *self._pinned.values()],
+            lambda q: math.hypot((q.k - w[0]) / _K_SCALE, q.v2 - w[1]), "rate_k")
 
 
 def _walk(fam: ShellFamily, start: _Pair, end: float, step: float, merge: float,
