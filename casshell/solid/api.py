@@ -203,8 +203,7 @@ def compare_shells(result, n: int = 400, models=("classical", "large-bending"),
 
     t0 = time.perf_counter()
     if isinstance(result, (str, Path)) and Path(result).is_file():
-        loaded = load(result)
-        result = loaded if isinstance(loaded, Solid3D) else result
+        result = load(result)  # (read once: as_solution takes what it holds)
     if not isinstance(result, Solid3D):
         sol = as_solution(result)
         result = solve3d(sol.scene, sol.model, params=sol.params, guess=sol, **(solid or {}))
