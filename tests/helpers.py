@@ -233,3 +233,40 @@ def random_contact_state(base, cs, rng):
     x0 = base.disc.initial_guess(base.nodes) * (1 + 0.01 * rng.standard_normal(base.disc.nx))
     return cs.extend(np.append(base.kkt.z_from(x0, 0.1 * rng.standard_normal(base.m)), 1.05),
                      nu=rng.uniform(0.5, 1.5, len(cs.gaps)), zeta=0.01)
+
+
+class ToyCuspInT(ToyCusp):
+    """ToyCusp moved by a third parameter t: on the constraint y = x, the equilibria
+    (x - t)^3 - (a - t^2)(x - t) - b = 0.  Traced in b; d = x; folds where
+    3 (d - t)^2 = a - t^2; the cusp at d = t, a = t^2, b = 0: the cusp curve in t."""
+
+    def __init__(self, a: float, t: float):
+        self.a, self.t = a, t
+
+    def evaluate(self, w, derivative=True):
+        import numpy as np
+        import scipy.sparse as sps
+
+        from casshell.discrete.kkt import KKTPoint
+
+        x, y, lam, b = w
+        a, t = self.a - self.t**2, self.t
+        F = np.array([-a * (x - t) - b - lam, (y - t)**3 + lam, y - x])
+        J = np.array([[-a, 0.0, -1.0], [0.0, 3 * (y - t)**2, 1.0], [-1.0, 1.0, 0.0]])
+        return KKTPoint(F, sps.csc_matrix(J), np.array([-1.0, 0.0, 0.0]) if derivative else None)
+
+
+class ToyCuspInTFamily(ToyCuspFamily):
+    """ToyCuspFamily of :class:`ToyCuspInT` at one value of t."""
+
+    def __init__(self, t: float):
+        super().__init__()
+        self.t = t
+
+    def context(self, a):
+        from casshell.continuation.core import Continuer
+
+        if a not in self._cache:
+            sys_ = ToyCuspInT(a, self.t)
+            self._cache[a] = (sys_, Continuer(sys_))
+        return self._cache[a]

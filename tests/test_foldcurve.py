@@ -6,7 +6,7 @@ import pytest
 import casshell
 from casshell.continuation.foldcurve import _extremum, _march
 
-from helpers import ToyButterflyFamily, ToyCuspFamily
+from helpers import ToyButterflyFamily, ToyCuspFamily, ToyCuspInTFamily
 
 
 def test_analytic_cusp_fold_curve_and_cusp_to_1e8():
@@ -160,6 +160,32 @@ def test_maxwell_curve_meets_the_one_parameter_maxwell_points():
         ks = sorted(k for _, k in fc.folds_at(p.value2)) if p.value2 <= 0.8 else None
         if ks and len(ks) == 2:
             assert ks[0] < p.value < ks[1]
+
+
+def test_cusp_system_follows_an_analytic_cusp_curve_to_1e8():
+    """(x - t)^3 - (a - t^2)(x - t) - b = 0 traced in b: the cusp at d = t, a = t^2,
+    b = 0, followed by the continuation core in t both ways from t = 0 (CuspSystem),
+    every requested value reached and on the curve."""
+    from casshell.continuation.core import Continuer, State
+    from casshell.continuation.cusps import CuspSystem, _follow_through
+    from casshell.continuation.foldcurve import Probe
+
+    fam0 = ToyCuspInTFamily(0.0)
+    sys0, _ = fam0.context(0.0)
+    w = np.zeros(4)
+    seed = Probe(0.0, 0.0, 0.0, 0.0, 0.0, fam0.context(0.0), State(w, sys0.evaluate(w), 0, 0.0))
+    system = CuspSystem(ToyCuspInTFamily, seed, 0.0)
+    cont = Continuer(system)
+    st = cont.solve_at(np.array([0.05, 0.01, 0.0]))  # from off the cusp
+    assert st is not None and abs(st.w[0]) < 1e-8 and abs(st.w[1]) < 1e-10
+    for targets in ([0.1, 0.2, 0.35, 0.5], [-0.15, -0.3]):
+        got = _follow_through(cont, st, targets, 0.1)
+        assert [float(g.w[2]) for g in got] == targets
+        for g in got:
+            t = g.w[2]
+            assert abs(g.w[0] - t) < 1e-8 and abs(g.w[1] - t**2) < 1e-10
+            p = system.probe_of(g.w)
+            assert abs(p.k) < 1e-10 and abs(p.d - t) < 1e-8
 
 
 def test_cusp_curve_continues_the_cusp_in_thickness():
