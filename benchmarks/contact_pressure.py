@@ -1,10 +1,20 @@
-"""Does the contact pressure converge node by node?  The pressure profile at the end of
-a trace with contact (volvox, classical, w = 0.8, k = 0 .. 8, one mesh) on n = 100, 200,
-400 (and --fine: 800): the difference between n and 2n at their common nodes over the
-contact zone of either (max and RMS over those nodes), its observed order
-log2(e(n, 2n) / e(2n, 4n)), the same for the total contact force, and the profile's
-node-to-node oscillation (the mean |second difference| over the zone relative to the
-mean pressure there).
+"""Does the contact pressure converge?  The contact at the end of a trace with contact
+(volvox, classical, w = 0.8, k = 0 .. 8, one mesh) on n = 100, 200, 400, 800 (and
+--fine: 1600), compared between n and 2n:
+
+* node by node: the pressure (ring force over the node's area) at their common nodes
+  over the contact zone of either (max and RMS), and the profile's node-to-node
+  oscillation (the mean |second difference| over the zone relative to its mean);
+* as a measure: the ring forces of the active gaps at their nodes' s form a force
+  distribution along the sheet; its cumulative force C(s) compared by the largest
+  difference (Kolmogorov) and by the integral of |C_n - C_2n| over s (Wasserstein-1,
+  the norm dual to Lipschitz test functions), and the force-weighted mean s;
+* the total contact force.
+
+Each with its observed order log2(e(n, 2n) / e(2n, 4n)).  A Kirchhoff-Love shell
+pressed against a surface carries concentrated ring forces where the contact zone
+ends (the shear force jumps there), besides a distributed pressure: its contact force
+is a measure, which converges in the weak norms, not node by node.
 
 Saves benchmarks/results/contact_pressure.json.  Run from the repository root:
 
@@ -36,7 +46,9 @@ def profile(n, w, k):
                         progress=False)
     sol = contact_solution(br, -1)
     p = np.asarray(sol.contact["pressure"], dtype=float)
-    return {"n": n, "s": np.asarray(sol.s).tolist(), "pressure": p.tolist(),
+    s = np.asarray(sol.s)
+    gaps = [(float(s[g[1]]), float(g[3])) for g in sol.contact["gaps"]]  # (s of its node,
+    return {"n": n, "s": s.tolist(), "pressure": p.tolist(), "gaps": gaps,  # ring force)
             "force": float(sol.contact["force"]), "k": float(br.points[-1].value),
             "seconds": time.perf_counter() - t}
 
@@ -60,6 +72,37 @@ def difference(a, b):
             "force": abs(a["force"] - b["force"])}
 
 
+def cumulative(a):
+    """The force distribution along s as a step function: (breakpoints, C) with C the
+    ring force of the gaps at nodes s <= each breakpoint (sorted)."""
+    g = sorted(a["gaps"])
+    return np.array([x for x, _ in g]), np.cumsum([f for _, f in g])
+
+
+def weak_difference(a, b):
+    """Distances between the force distributions of a and b as measures along s: the
+    largest difference of their cumulative forces (Kolmogorov) and its integral over s
+    (Wasserstein-1, the norm dual to Lipschitz test functions: it converges where the
+    force is a measure, point forces at the zone's ends included), and the difference
+    of the force-weighted mean s (the centroid of the contact)."""
+    xa, ca = cumulative(a)
+    xb, cb = cumulative(b)
+    if not len(xa) or not len(xb):
+        return None
+    x = np.union1d(xa, xb)
+
+    def at(xs, cs, q):
+        i = np.searchsorted(xs, q, side="right") - 1
+        return np.where(i >= 0, cs[np.clip(i, 0, None)], 0.0)
+
+    da = at(xa, ca, x) - at(xb, cb, x)
+    w1 = float(np.sum(np.abs(da[:-1]) * np.diff(x)))
+    ma = sum(s * f for s, f in a["gaps"]) / sum(f for _, f in a["gaps"])
+    mb = sum(s * f for s, f in b["gaps"]) / sum(f for _, f in b["gaps"])
+    return {"kolmogorov": float(np.max(np.abs(da))), "wasserstein1": w1,
+            "centroid": abs(ma - mb), "zone": [float(min(xa[0], xb[0])), float(max(xa[-1], xb[-1]))]}
+
+
 def oscillation(a):
     p = np.asarray(a["pressure"])
     idx = np.flatnonzero(p > 0)
@@ -75,12 +118,14 @@ def main():
     ap.add_argument("--w", type=float, default=0.8)
     ap.add_argument("--k", type=float, default=8.0)
     a = ap.parse_args()
-    ns = [100, 200, 400] + ([800] if a.fine else [])
+    ns = [100, 200, 400, 800] + ([1600] if a.fine else [])
     prof = [profile(n, a.w, a.k) for n in ns]
     diffs = [difference(x, y) for x, y in zip(prof[:-1], prof[1:])]
+    for d, x, y in zip(diffs, prof[:-1], prof[1:]):
+        d.update(weak_difference(x, y) or {})
     orders = {}
-    for key in ("max", "rms", "force"):
-        orders[key] = [math.log2(d1[key] / d2[key]) if d1[key] > 0 and d2[key] > 0 else None
+    for key in ("max", "rms", "force", "kolmogorov", "wasserstein1", "centroid"):
+        orders[key] = [math.log2(d1[key] / d2[key]) if d1.get(key) and d2.get(key) else None
                        for d1, d2 in zip(diffs[:-1], diffs[1:])]
     out = {"what": f"contact pressure at the end of volvox classical w = {a.w}, k = 0..{a.k}, "
                    f"one mesh, n = {ns}",
