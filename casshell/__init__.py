@@ -42,6 +42,9 @@ _LAZY = {
                  "Status", "load", "equal", "define_source"),
     ".solvers.cascade": ("DEFAULT_N",),
     ".sweeps.runner": ("Sweep", "load_sweep", "sweep"),
+    ".fitting.api": ("fit", "fit_theories"),
+    ".fitting.result": ("FitResult", "FitOptimum", "FitComparison"),
+    ".fitting.target": ("read_target",),
 }
 _WHERE = {name: module for module, names in _LAZY.items() for name in names}
 
@@ -53,6 +56,7 @@ __all__ = [
     "solve3d", "trace3d", "compare_shells",
     "lowest_path", "maxwell_points", "critical_width",
     "sweep", "load_sweep", "Sweep", "fold_curve", "maxwell_curve", "cusp_curve",
+    "fit", "fit_theories", "read_target",
     # files
     "load", "equal", "define_source",
     # problems
@@ -66,7 +70,7 @@ __all__ = [
     "CriticalWidth", "Equilibria", "FoundEquilibrium", "EnergyProfile",
     "DeflatedBranches", "Stability", "BranchStability", "ModeSpectrum", "Solid3D", "Trace3D",
     "FoldCurve", "FoldCurvePoint", "Cusp", "CuspCurve", "MaxwellCurve",
-    "MaxwellCurvePoint",
+    "MaxwellCurvePoint", "FitResult", "FitOptimum", "FitComparison",
     # errors
     "CasshellError", "CasshellWarning", "InputError", "ConstrictionError", "SolverError",
 ]

@@ -25,7 +25,7 @@ Bottom to top:
     Branches, traces, folds, deflation, Maxwell points, critical widths, contact traces.
 ``analyses``
     What is computed on top of solves and traces: modes (azimuthal), the 3D body
-    (solid), sweeps, the independent verifications.
+    (solid), sweeps, fits to measured shapes (fitting), the independent verifications.
 ``api``
     :mod:`casshell.api`: ``casshell.solve`` and ``casshell.trace``, which give the lower
     layers' functions the higher layers' parts as callables (the solve with contact, a
@@ -57,7 +57,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("solvers", ("casshell.solvers",)),
     ("continuation", ("casshell.continuation",)),
     ("analyses", ("casshell.azimuthal", "casshell.solid", "casshell.sweeps",
-                  "casshell.verify")),
+                  "casshell.verify", "casshell.fitting")),
     ("api", ("casshell.api",)),
     ("viz", ("casshell.viz",)),
     ("app", ("casshell.app", "casshell.__main__")),

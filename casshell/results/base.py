@@ -78,6 +78,8 @@ KINDS: dict[str, str] = {
     "branchstability": "casshell.azimuthal.results:BranchStability",
     "solid3d": "casshell.solid.api:Solid3D",
     "trace3d": "casshell.solid.trace:Trace3D",
+    "fit": "casshell.fitting.result:FitResult",
+    "fitcomparison": "casshell.fitting.result:FitComparison",
     "shellcomparison": "casshell.solid.compare:ShellComparison",
 }
 _CLASSES: dict[str, type] = {}

@@ -1,0 +1,306 @@
+"""``casshell.fit``: which intrinsic geometry, in which theory, made a measured shape.
+
+For each start (the given free parameters' values, or the scene's; with ``branches``
+each equilibrium that deflation finds there, so that a target on another branch than
+the one reached from the undeformed shape is fitted on its own branch):
+
+1. the offset (and scale) alone, at the start's equilibrium;
+2. everything by Levenberg-Marquardt (:mod:`casshell.fitting.lm`) on the mesh made for
+   the start's parameters, then again on the mesh made for the optimum's, until the
+   mesh is that of the fitted parameters;
+3. the same from that optimum on the nested meshes n/2 and n/4 (its state
+   interpolated): the parameters, d and the energy extrapolated over the three, with
+   error bars (the discretisation's);
+4. the statistics at the finest mesh's optimum (:mod:`casshell.fitting.stats`) and the
+   equilibrium's stability; for the best optimum, whether it is the lowest-energy
+   equilibrium at the fitted parameters (deflation there, one mesh).
+
+Optima that coincide (parameters within 1e-6 relative) are kept once.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ..continuation.deflation import equilibria
+from ..errors import InputError, SolverError
+from ..problem.arguments import DEFAULT_MODEL, merged_options
+from ..problem.models import get_model
+from ..problem.scenes import get_scene
+from ..results import versions
+from ..solvers.cascade import DEFAULT_N, check_n
+from ..solvers.extrapolation import extrapolate
+from .lm import MisfitProblem, levenberg_marquardt
+from .result import FitComparison, FitOptimum, FitResult
+from .shape import ShapeModel, check_free
+from .stats import fit_statistics
+from .target import enough_points, finite_number, read_target
+
+__all__ = ["fit", "fit_theories"]
+
+_DEFAULTS = dict(scale=False, half="auto", branches=True, lowest=True, levels=3,
+                 max_iter=60, starts=None)
+_ROUNDS = 5  # meshes made for the optimum's parameters, at most
+_SAME = 1e-6  # optima whose parameters agree to this (relative) are one
+
+
+def _bounds(sc, free, bounds):
+    lo, hi = [], []
+    bounds = dict(bounds or {})
+    for name in free:
+        P = {q.name: q for q in sc.params}[name]
+        a = -math.inf if P.lower is None else P.lower
+        b = math.inf if P.upper is None else P.upper
+        if name in bounds:
+            ua, ub = bounds.pop(name)
+            a, b = max(a, finite_number(ua, f"bounds[{name}][0]")), \
+                min(b, finite_number(ub, f"bounds[{name}][1]"))
+        span = 1e-9 * max(1.0, abs(a) if math.isfinite(a) else 1.0, abs(b) if math.isfinite(b) else 1.0)
+        lo.append(a + span if math.isfinite(a) else a)
+        hi.append(b - span if math.isfinite(b) else b)
+        if not lo[-1] < hi[-1]:
+            raise InputError(f"bounds of {name}: empty range [{a:g}, {b:g}]")
+    if bounds:
+        raise InputError(f"bounds given for parameters not fitted: {', '.join(bounds)}")
+    return np.array(lo), np.array(hi)
+
+
+def _starts(sc, free, params, start, starts):
+    base = sc.resolve(params)
+    first = {k: float(base[k]) for k in free}
+    if start is not None:
+        unknown = set(start) - set(free)
+        if unknown:
+            raise InputError(f"start given for parameters not fitted: {', '.join(sorted(unknown))}")
+        first.update({k: finite_number(v, f"start[{k}]") for k, v in start.items()})
+    out = [first]
+    for s in starts or ():
+        extra = dict(first)
+        extra.update({k: finite_number(v, f"starts[{k}]") for k, v in dict(s).items()})
+        out.append(extra)
+    return out
+
+
+def _levels(sc, md, free, params, theta, n, levels):
+    fine = ShapeModel.for_values(sc, md, free, params, theta, n)
+    out = [fine]
+    for _ in range(levels - 1):
+        out.append(out[-1].coarse())
+    return out
+
+
+def _optimise(problem_of, model, q, state, max_iter):
+    """Steps 1-2 on ``model`` from q and the equilibrium ``state`` there: (misfit, the
+    final ShapeModel, iterations, refused, why it stopped)."""
+    prob = problem_of(model)
+    cur = prob.at(q, state)
+    cur, info = levenberg_marquardt(prob, cur, max_iter=max_iter, only_nuisance=True)
+    its, refused = info["iterations"], info["refused"]
+    last = None
+    for _ in range(_ROUNDS):
+        cur, info = levenberg_marquardt(prob, cur, max_iter=max_iter)
+        its, refused = its + info["iterations"], refused + info["refused"]
+        theta = cur.q[:prob.k]
+        if last is not None and np.all(np.abs(theta - last) <= 1e-9 * (1 + np.abs(theta))):
+            break  # (the mesh of the last round's optimum gives the same one)
+        last = theta.copy()
+        new = ShapeModel.for_values(model.scene, model.model, model.free, model.params, theta,
+                                    model.n)
+        if np.max(np.abs(new.nodes - model.nodes)) <= 1e-10:
+            break
+        new.solves = model.solves
+        moved = model.moved(cur.state, new)
+        new.solves += 1
+        model = new
+        prob = problem_of(model)
+        cur = prob.at(cur.q, moved)
+    return cur, model, its, refused, info["stopped"]
+
+
+def _one(sc, md, free, params, target, n, o, q0, state0, model0, label):
+    t0 = time.perf_counter()
+    lower, upper = o["_bounds"]
+
+    def problem_of(model):
+        return MisfitProblem(model, target.points, target.weights, o["scale"], lower, upper)
+
+    best, model, its, refused, why = _optimise(problem_of, model0, q0, state0, o["max_iter"])
+    solves = model.solves
+    fine = best
+    per_level = [(fine, model)]
+    cur_model, cur = model, fine
+    for _ in range(o["levels"] - 1):
+        coarse = cur_model.coarse()
+        st = cur_model.moved(cur.state, coarse)
+        prob = problem_of(coarse)
+        cur, info = levenberg_marquardt(prob, prob.at(cur.q, st), max_iter=o["max_iter"])
+        solves += coarse.solves
+        its += info["iterations"]
+        per_level.append((cur, coarse))
+        cur_model = coarse
+    k = len(free)
+    values, error = {}, {}
+    for j, name in enumerate(free):
+        v, e, _ = extrapolate([m.q[j] for m, _ in per_level])
+        values[name], error[name] = float(v), float(e)
+    points = [mod.system(m.q[:k]).point(m.state.state)[0] for m, mod in per_level]
+    d, d_err, _ = extrapolate([p.d for p in points])
+    energy, e_err, _ = extrapolate([p.energy for p in points])
+    prob = problem_of(model)
+    J = prob.jacobian(fine)
+    st = fit_statistics(J, fine.residual, fine.q, prob.names, target.weighted and o["absolute"])
+    _, z0, sigma = prob.split(fine.q)
+    nuisance = {"z0": {"value": z0, "std": st["std"]["z0"], "interval": st["intervals"]["z0"]}}
+    if o["scale"]:
+        nuisance["scale"] = {"value": sigma, "std": st["std"]["scale"],
+                             "interval": st["intervals"]["scale"]}
+    mid = prob.curve(fine.state, fine.q)
+    s_foot = model.nodes[fine.feet.j] + fine.feet.u * np.diff(model.nodes)[fine.feet.j]
+    return FitOptimum(
+        values=values, error=error, values_mesh={nm: float(fine.q[j]) for j, nm in enumerate(free)},
+        std={nm: st["std"][nm] for nm in free},
+        intervals={nm: st["intervals"][nm] for nm in free}, correlation=st["correlation"],
+        names=st["names"], singular_values=st["singular_values"],
+        undetermined=st["undetermined"], nuisance=nuisance, rms=st["rms"], noise=st["noise"],
+        rss=st["rss"], dof=st["dof"], aic=st["aic"], bic=st["bic"], d=float(d),
+        energy=float(energy), d_error=float(d_err), energy_error=float(e_err),
+        n_negative=int(points[0].n_negative), lowest=None, lower=[], start=label,
+        solves=int(solves), iterations=int(its), seconds=time.perf_counter() - t0,
+        stopped=why, curve={"r": mid.P[:, 0].tolist(), "z": mid.P[:, 1].tolist(),
+                            "s_nodes": model.nodes.tolist(),
+                            "distance": fine.feet.distance.tolist(), "s": s_foot.tolist()})
+
+
+def _distinct(optima):
+    out = []
+    for o in sorted(optima, key=lambda o: o.rss):
+        if not any(all(abs(o.values[k] - p.values[k]) <= _SAME * max(1.0, abs(p.values[k]))
+                       for k in o.values) for p in out):
+            out.append(o)
+    return out
+
+
+def fit(scene="volvox", model=DEFAULT_MODEL, target=None, free=("k", "w"), *,
+        start: dict | None = None, bounds: dict | None = None, sigma=None,
+        n: int = DEFAULT_N, params: dict | None = None, options=None,
+        scale: bool = False, half: str = "auto", branches: bool = True, lowest: bool = True,
+        levels: int = 3, max_iter: int = 60, starts=None) -> FitResult:
+    """Fit the equilibria of ``model`` to a measured midline (module docstring).
+
+    Parameters
+    ----------
+    scene, model, n, params
+        As for :func:`casshell.solve` (``params``: the parameters held).
+    target
+        The measured points (r, z) in units of the undeformed radius: an array, a CSV or
+        JSON file, a saved Solution (:func:`casshell.fitting.target.read_target`).
+    free
+        The scene parameters fitted.
+    start, starts
+        The free parameters' values to start from (default the scene's), and further
+        starts (a list of such mappings).
+    bounds
+        ``{name: (low, high)}`` within the scene's ranges.
+    sigma
+        The points' uncertainty: a number or one per point (absolute: the intervals then
+        use it, and the residual tests it); default: estimated from the residual.
+    scale
+        Fit a scale factor of the target's coordinates too.
+    half
+        ``"auto"`` (points with r < 0 mirrored), ``"right"`` or ``"left"``.
+    branches
+        Start from every equilibrium that deflation finds at each start (else from the
+        one reached from the undeformed shape).
+    lowest
+        Say whether the best optimum is the lowest-energy equilibrium at its parameters.
+    levels
+        Nested meshes for the parameters' discretisation error bars (1 to 3).
+
+    Returns
+    -------
+    FitResult
+        Every distinct local optimum, best first.
+    """
+    o = merged_options("fit", options, dict(scale=scale, half=half, branches=branches,
+                                            lowest=lowest, levels=levels, max_iter=max_iter,
+                                            starts=starts), _DEFAULTS)
+    t0 = time.perf_counter()
+    sc, md = get_scene(scene), get_model(model)
+    if target is None:
+        raise InputError("fit needs a target: the measured points (r, z)")
+    free = check_free(sc, free)
+    n = check_n(n)
+    if o["levels"] not in (1, 2, 3):
+        raise InputError("levels must be 1, 2 or 3")
+    if n % (2 ** (o["levels"] - 1)) or n // 2 ** (o["levels"] - 1) < 16:
+        raise InputError(f"n = {n} cannot be halved {o['levels'] - 1} time(s) to at least 16 "
+                         "intervals")
+    params = {k: v for k, v in dict(params or {}).items()}
+    clash = set(params) & set(free)
+    if clash:
+        raise InputError(f"parameters both fitted and held: {', '.join(sorted(clash))}")
+    weights = None
+    if sigma is not None:
+        sig = np.asarray(sigma, dtype=float)
+        if not np.all(np.isfinite(sig)) or np.any(sig <= 0):
+            raise InputError("sigma must be finite and > 0")
+        weights = np.broadcast_to(1.0 / sig, (len(read_target(target, o["half"])),)).copy() \
+            if sig.ndim == 0 else 1.0 / sig
+    tg = read_target(target, o["half"], weights)
+    unknowns = len(free) + 1 + (1 if o["scale"] else 0)
+    enough_points(tg, unknowns)
+    o["absolute"] = sigma is not None or tg.weighted
+    o["_bounds"] = _bounds(sc, free, bounds)
+    found, failures = [], []
+    for s in _starts(sc, free, params, start, o["starts"]):
+        theta0 = np.array([s[k] for k in free])
+        if np.any(theta0 <= o["_bounds"][0]) or np.any(theta0 >= o["_bounds"][1]):
+            raise InputError(f"start {s} outside the bounds")
+        fine = ShapeModel.for_values(sc, md, free, params, theta0, n)
+        starts_here = [("solve", None)]
+        if o["branches"]:
+            eq = equilibria(sc, md, n=n, params={**params, **s}, levels=1)
+            starts_here = [(f"equilibrium d = {e.d:.5g}", st) for e, st in zip(eq.equilibria,
+                                                                                 eq.states)]
+        for label, st in starts_here:
+            try:
+                state = fine.solve(theta0) if st is None else fine.at_state(theta0, *st)
+                q0 = np.concatenate([theta0, [0.0], [1.0] if o["scale"] else []])
+                found.append(_one(sc, md, free, params, tg, n, o, q0, state, fine,
+                                  {**s, "from": label}))
+            except SolverError as exc:
+                failures.append(f"from {s} ({label}): {exc}")
+            fine = ShapeModel.for_values(sc, md, free, params, theta0, n)
+    if not found:
+        raise SolverError("no fit converged: " + "; ".join(failures))
+    optima = _distinct(found)
+    best = optima[0]
+    if o["lowest"]:
+        held = {**params, **best.values}
+        try:
+            eq = equilibria(sc, md, n=n, params=held, levels=1)
+            tol = 1e-7 * max(1.0, abs(best.energy)) + best.energy_error
+            lower = [{"d": e.d, "energy": e.energy, "stable": e.stable} for e in eq.equilibria
+                     if e.energy < best.energy - tol]
+            best.lower, best.lowest = lower, not lower
+        except (SolverError, InputError):
+            best.lowest = None
+    opts = {k: v for k, v in o.items() if not k.startswith("_")}
+    opts["bounds"] = {k: [float(a), float(b)] for k, a, b in zip(free, *o["_bounds"])}
+    opts["failures"] = failures
+    return FitResult(scene=sc, model=md, params=params, n=n, free=free, target=tg.to_dict(),
+                     optima=optima, seconds=time.perf_counter() - t0, options=opts,
+                     versions=versions())
+
+
+def fit_theories(scene="volvox", models=("classical", "large-bending"), target=None,
+                 free=("k", "w"), **kw) -> FitComparison:
+    """:func:`fit` with each of ``models`` and their comparison (residual, AIC, BIC)."""
+    t0 = time.perf_counter()
+    fits = [fit(scene, m, target, free, **kw) for m in models]
+    return FitComparison(scene=fits[0].scene, model=fits[0].model, params=fits[0].params,
+                         n=fits[0].n, fits=fits, seconds=time.perf_counter() - t0,
+                         options={"models": list(models), **fits[0].options},
+                         versions=versions())
