@@ -24,7 +24,9 @@ import time
 
 import numpy as np
 
+from ..continuation.analysis import equilibria_at
 from ..continuation.deflation import equilibria
+from ..continuation.trace import trace
 from ..errors import InputError, SolverError
 from ..problem.arguments import DEFAULT_MODEL, merged_options
 from ..problem.models import get_model
@@ -40,7 +42,7 @@ from .target import enough_points, finite_number, read_target
 
 __all__ = ["fit", "fit_theories"]
 
-_DEFAULTS = dict(scale=False, half="auto", branches=True, lowest=True, levels=3,
+_DEFAULTS = dict(scale=False, half="auto", branches="trace", lowest=True, levels=3,
                  max_iter=60, starts=None)
 _ROUNDS = 5  # meshes made for the optimum's parameters, at most
 _SAME = 1e-6  # optima whose parameters agree to this (relative) are one
@@ -81,6 +83,59 @@ def _starts(sc, free, params, start, starts):
         extra.update({k: finite_number(v, f"starts[{k}]") for k, v in dict(s).items()})
         out.append(extra)
     return out
+
+
+_BRANCHES = ("trace", "deflation", "none")
+
+
+def _along(free) -> str:
+    """The parameter the branches are traced in: k where it is fitted (the paper's), else
+    the first free one."""
+    return "k" if "k" in free else free[0]
+
+
+def _trace_to(sc, md, free, params, values, n):
+    """The contact-free branch from the undeformed shape (parameter ``_along(free)`` from
+    0) through the value of ``values`` (a dict of the free parameters), one mesh."""
+    name = _along(free)
+    v = float(values[name])
+    held = {**params, **{k: x for k, x in values.items() if k != name}}
+    stop = v + max(4.0, abs(v)) if v >= 0 else v - max(4.0, abs(v))
+    return trace(sc, md, name, 0.0, stop, n=n, params=held, levels=1, contact=False,
+                 progress=False), name, v
+
+
+def _branch_starts(sc, md, free, params, s, n, how, fine: ShapeModel):
+    """(label, FitState at the start on ``fine``'s mesh) for every equilibrium at the
+    start ``s``: on the traced branch (each of its pieces between folds that passes the
+    start's value), or found by deflation."""
+    theta0 = np.array([s[k] for k in free])
+    if how == "none":
+        return [("the solve from the undeformed shape", fine.solve(theta0))]
+    if how == "deflation":
+        eq = equilibria(sc, md, n=n, params={**params, **s}, levels=1)
+        return [(f"the equilibrium d = {e.d:.5g} (deflation)", fine.at_state(theta0, *st))
+                for e, st in zip(eq.equilibria, eq.states)]
+    br, name, v = _trace_to(sc, md, free, params, s, n)
+    on = ShapeModel(sc, md, free, params, br.nodes)
+    j = free.index(name)
+    out = []
+    for piece, a, b in br.pieces():
+        vals = [br.points[i].value for i in range(a, b + 1)]
+        if not min(vals) <= v <= max(vals) or not br.states:
+            continue
+        i = a + int(np.argmin([abs(x - v) for x in vals]))
+        th = theta0.copy()
+        th[j] = br.points[i].value
+        try:
+            near = on.at_state(th, *br.states[i])
+            got = on.solve(theta0, near)
+            if np.max(np.abs(on.nodes - fine.nodes)) > 1e-12:
+                got = on.moved(got, fine)
+        except (SolverError, InputError):
+            continue
+        out.append((f"the traced branch's piece {piece} (d = {br.points[i].d:.5g})", got))
+    return out or [("the solve from the undeformed shape", fine.solve(theta0))]
 
 
 def _levels(sc, md, free, params, theta, n, levels):
@@ -132,8 +187,11 @@ def _one(sc, md, free, params, target, n, o, q0, state0, model0, label):
     per_level = [(fine, model)]
     cur_model, cur = model, fine
     for _ in range(o["levels"] - 1):
-        coarse = cur_model.coarse()
-        st = cur_model.moved(cur.state, coarse)
+        try:
+            coarse = cur_model.coarse()
+            st = cur_model.moved(cur.state, coarse)
+        except (InputError, SolverError):  # a mesh that does not resolve the scene: the
+            break                          # levels so far (the error bar says which)
         prob = problem_of(coarse)
         cur, info = levenberg_marquardt(prob, prob.at(cur.q, st), max_iter=o["max_iter"])
         solves += coarse.solves
@@ -161,11 +219,15 @@ def _one(sc, md, free, params, target, n, o, q0, state0, model0, label):
     return FitOptimum(
         values=values, error=error, values_mesh={nm: float(fine.q[j]) for j, nm in enumerate(free)},
         std={nm: st["std"][nm] for nm in free},
-        intervals={nm: st["intervals"][nm] for nm in free}, correlation=st["correlation"],
+        intervals={nm: None if st["intervals"][nm] is None else
+                   [values[nm] - st["t"] * st["std"][nm], values[nm] + st["t"] * st["std"][nm]]
+                   for nm in free}, correlation=st["correlation"],
         names=st["names"], singular_values=st["singular_values"],
         undetermined=st["undetermined"], nuisance=nuisance, rms=st["rms"], noise=st["noise"],
         rss=st["rss"], dof=st["dof"], aic=st["aic"], bic=st["bic"], d=float(d),
         energy=float(energy), d_error=float(d_err), energy_error=float(e_err),
+        d_mesh=float(points[0].d), energy_mesh=float(points[0].energy),
+        interpenetrates=bool(points[0].interpenetrates), min_gap=float(points[0].min_gap),
         n_negative=int(points[0].n_negative), lowest=None, lower=[], start=label,
         solves=int(solves), iterations=int(its), seconds=time.perf_counter() - t0,
         stopped=why, curve={"r": mid.P[:, 0].tolist(), "z": mid.P[:, 1].tolist(),
@@ -182,10 +244,23 @@ def _distinct(optima):
     return out
 
 
+def _lowest(sc, md, free, params, n, best: FitOptimum) -> None:
+    """Whether the best optimum's equilibrium is the lowest in energy among those on the
+    branch traced from the undeformed shape at the fitted parameters (one mesh; its
+    energy compared with the others' there, to the tolerance of the two meshes' values)."""
+    br, name, v = _trace_to(sc, md, free, params, best.values_mesh, n)
+    others = equilibria_at(br, v)
+    mine = best.energy_mesh
+    tol = 1e-7 * max(1.0, abs(mine)) + abs(best.energy - mine)
+    lower = [{"d": e.d, "energy": e.energy, "stable": e.stable} for e in others
+             if e.energy < mine - tol]
+    best.lower, best.lowest = lower, not lower
+
+
 def fit(scene="volvox", model=DEFAULT_MODEL, target=None, free=("k", "w"), *,
         start: dict | None = None, bounds: dict | None = None, sigma=None,
         n: int = DEFAULT_N, params: dict | None = None, options=None,
-        scale: bool = False, half: str = "auto", branches: bool = True, lowest: bool = True,
+        scale: bool = False, half: str = "auto", branches: str = "trace", lowest: bool = True,
         levels: int = 3, max_iter: int = 60, starts=None) -> FitResult:
     """Fit the equilibria of ``model`` to a measured midline (module docstring).
 
@@ -211,10 +286,14 @@ def fit(scene="volvox", model=DEFAULT_MODEL, target=None, free=("k", "w"), *,
     half
         ``"auto"`` (points with r < 0 mirrored), ``"right"`` or ``"left"``.
     branches
-        Start from every equilibrium that deflation finds at each start (else from the
-        one reached from the undeformed shape).
+        Which equilibria at each start the fit starts from: ``"trace"`` (default) every
+        one on the branch traced from the undeformed shape (in k, or the first free
+        parameter; contact-free, one mesh), ``"deflation"`` every one that deflation
+        finds (also on branches not connected to it; slower), ``"none"`` the one a solve
+        reaches from the undeformed shape.
     lowest
-        Say whether the best optimum is the lowest-energy equilibrium at its parameters.
+        Say whether the best optimum is the lowest-energy equilibrium at its parameters
+        (among those on the branch traced there).
     levels
         Nested meshes for the parameters' discretisation error bars (1 to 3).
 
@@ -252,6 +331,8 @@ def fit(scene="volvox", model=DEFAULT_MODEL, target=None, free=("k", "w"), *,
     unknowns = len(free) + 1 + (1 if o["scale"] else 0)
     enough_points(tg, unknowns)
     o["absolute"] = sigma is not None or tg.weighted
+    if o["branches"] not in _BRANCHES:
+        raise InputError(f"branches must be one of {', '.join(_BRANCHES)}, not {o['branches']!r}")
     o["_bounds"] = _bounds(sc, free, bounds)
     found, failures = [], []
     for s in _starts(sc, free, params, start, o["starts"]):
@@ -259,32 +340,26 @@ def fit(scene="volvox", model=DEFAULT_MODEL, target=None, free=("k", "w"), *,
         if np.any(theta0 <= o["_bounds"][0]) or np.any(theta0 >= o["_bounds"][1]):
             raise InputError(f"start {s} outside the bounds")
         fine = ShapeModel.for_values(sc, md, free, params, theta0, n)
-        starts_here = [("solve", None)]
-        if o["branches"]:
-            eq = equilibria(sc, md, n=n, params={**params, **s}, levels=1)
-            starts_here = [(f"equilibrium d = {e.d:.5g}", st) for e, st in zip(eq.equilibria,
-                                                                                 eq.states)]
-        for label, st in starts_here:
+        try:
+            starts_here = _branch_starts(sc, md, free, params, s, n, o["branches"], fine)
+        except (SolverError, InputError) as exc:
+            failures.append(f"no equilibrium at the start {s}: {exc}")
+            continue
+        for label, state in starts_here:
             try:
-                state = fine.solve(theta0) if st is None else fine.at_state(theta0, *st)
                 q0 = np.concatenate([theta0, [0.0], [1.0] if o["scale"] else []])
-                found.append(_one(sc, md, free, params, tg, n, o, q0, state, fine,
+                found.append(_one(sc, md, free, params, tg, n, o, q0, state,
+                                  ShapeModel.for_values(sc, md, free, params, theta0, n),
                                   {**s, "from": label}))
             except SolverError as exc:
                 failures.append(f"from {s} ({label}): {exc}")
-            fine = ShapeModel.for_values(sc, md, free, params, theta0, n)
     if not found:
         raise SolverError("no fit converged: " + "; ".join(failures))
     optima = _distinct(found)
     best = optima[0]
     if o["lowest"]:
-        held = {**params, **best.values}
         try:
-            eq = equilibria(sc, md, n=n, params=held, levels=1)
-            tol = 1e-7 * max(1.0, abs(best.energy)) + best.energy_error
-            lower = [{"d": e.d, "energy": e.energy, "stable": e.stable} for e in eq.equilibria
-                     if e.energy < best.energy - tol]
-            best.lower, best.lowest = lower, not lower
+            _lowest(sc, md, free, params, n, best)
         except (SolverError, InputError):
             best.lowest = None
     opts = {k: v for k, v in o.items() if not k.startswith("_")}

@@ -39,7 +39,9 @@ class FitOptimum:
     mesh's optimum; ``undetermined``: the combinations of unknowns the data cannot fix;
     ``nuisance``: the offset z0 (and scale) fitted; ``rms`` of the weighted residuals,
     ``noise`` estimated from them (None with absolute weights), ``aic``, ``bic``;
-    the equilibrium: ``d``, ``energy`` (best estimates) and their errors, ``n_negative``
+    the equilibrium: ``d``, ``energy`` (best estimates) and their errors, the finest
+    mesh's (``*_mesh``), whether it passes through the sheet itself (``interpenetrates``,
+    ``min_gap``: the fit is contact-free, as the paper's equilibria), ``n_negative``
     (0: stable), ``lowest`` (None: not examined; False: another equilibrium at the
     fitted parameters has a lower energy, listed in ``lower``); ``start``: where this
     fit started; the cost (``solves``, ``iterations``, ``seconds``); ``curve``: the
@@ -66,6 +68,10 @@ class FitOptimum:
     energy: float
     d_error: float
     energy_error: float
+    d_mesh: float
+    energy_mesh: float
+    interpenetrates: bool
+    min_gap: float
     n_negative: int
     lowest: bool | None
     lower: list
@@ -98,6 +104,8 @@ class FitOptimum:
                                 if self.intervals.get(k) else " (not determined)")
             for k, v in self.values.items())
         eq = ("stable" if self.stable else f"unstable ({self.n_negative} negative)")
+        if self.interpenetrates:
+            eq += f", passes through the sheet (gap {self.min_gap:.3g})"
         if self.lowest is False:
             eq += ", not the lowest in energy"
         elif self.lowest:

@@ -6,7 +6,8 @@ the fitted unknowns is ``s^2 (J^T J)^-1``, with ``s^2 = RSS / (m - p)`` (the noi
 estimated from the residual) unless the weights were absolute (1 / sigma of each
 point: then ``s = 1`` and RSS is chi^2).  95 % intervals are +- t(0.975, m - p) standard
 errors.  Identifiability: the singular values of J with each column scaled by its
-unknown's magnitude (relative sensitivities); a right singular vector whose relative
+unknown's magnitude (at least 0.1; the offset's at least 1, the undeformed radius:
+relative sensitivities); a right singular vector whose relative
 standard error ``s / sigma_i`` exceeds 1 (the data cannot fix that combination to
 within its own size), or whose singular value is below 1e-8 of the largest, is a
 combination the data do not determine: it is named, and the intervals of the unknowns
@@ -44,18 +45,19 @@ def fit_statistics(J: np.ndarray, r: np.ndarray, q: np.ndarray, names: tuple[str
     corr[~np.isfinite(corr)] = np.nan
     np.fill_diagonal(corr, 1.0)
     t = float(_st.t.ppf(0.975, dof)) if dof > 0 else math.inf
-    # relative sensitivities: identifiability independent of the unknowns' units
-    mag = np.maximum(np.abs(q), 1e-3)
+    # relative sensitivities: identifiability independent of the unknowns' units (an
+    # offset, z0, relative to the undeformed radius: its value may be anything near 0)
+    mag = np.maximum(np.abs(q), [1.0 if n == "z0" else 0.1 for n in names])
     Sr, Vr = np.linalg.svd(J * mag, full_matrices=False)[1:]
     undetermined, voided = [], np.zeros(p, dtype=bool)
     for i, s in enumerate(Sr):
         rel = math.sqrt(s2) / s if s > 0 else math.inf
         if rel > 1.0 or s < 1e-8 * Sr[0]:
             v = Vr[i] / np.abs(Vr[i]).max()
-            terms = " ".join(f"{'+' if c >= 0 else '-'} {abs(c):.3g} {n}/{g:.3g}"
+            terms = " ".join(f"{c:+.2f} ({n}/{g:.3g})"
                              for c, n, g in zip(v, names, mag) if abs(c) > 0.05)
-            undetermined.append({"combination": terms.lstrip("+ "),
-                                 "relative_error": rel, "singular_value": float(s),
+            undetermined.append({"combination": terms,
+                                 "relative_error": float(rel), "singular_value": abs(float(s)),
                                  "unknowns": [n for c, n in zip(v, names) if abs(c) > _LOAD]})
             voided |= np.abs(v) > _LOAD
     intervals = {n: (None if voided[j] or not math.isfinite(std[j])
