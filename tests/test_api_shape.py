@@ -12,7 +12,7 @@ from casshell.problem.arguments import DEFAULT_MODEL, largest_mode, modes_list
 #: every public analysis of a scene (casshell.__all__)
 ANALYSES = ("solve", "trace", "equilibria", "fold_curve", "maxwell_curve", "cusp_curve",
             "sweep", "stability", "solve3d", "trace3d", "energy_profile",
-            "deflated_continuation", "critical_width")
+            "deflated_continuation", "critical_width", "fit")
 #: those that also take an equilibrium to start from or to examine: model None means
 #: DEFAULT_MODEL, or the equilibrium's own
 TAKES_EQUILIBRIUM = ("trace", "stability")
@@ -57,7 +57,8 @@ def test_n_is_keyword_only():
     ("equilibria", ("sphere", "classical")), ("fold_curve", ("volvox", "classical")),
     ("maxwell_curve", ("volvox", "classical")), ("cusp_curve", ("volvox", "classical")),
     ("sweep", ("volvox", "classical")), ("stability", ("sphere", "classical")),
-    ("solve3d", ("volvox",)), ("trace3d", ("volvox", "large-bending", "k", 2.0, 3.0))])
+    ("solve3d", ("volvox",)), ("trace3d", ("volvox", "large-bending", "k", 2.0, 3.0)),
+    ("fit", ("volvox", "classical", [[0.1, 0.9], [0.9, 0.1], [0.5, -0.8], [0.2, 0.5]]))])
 def test_an_unknown_option_is_refused_by_name(name, args, tmp_path):
     extra = {"over": {"w": [0.5]}, "store": tmp_path / "s"} if name == "sweep" else {}
     with pytest.raises(casshell.InputError, match="'bogus'"):

@@ -22,6 +22,8 @@ COMMANDS: tuple[tuple[str, str], ...] = (
                 "stability, against the shell theories"),
     ("critical-width", "bend width where the (k, d) curve becomes multivalued"),
     ("folds", "the fold curve in two parameters and its cusp"),
+    ("fit", "which parameters (and which theory) give a measured midline: fitted values "
+            "with intervals, residual, identifiability"),
     ("sweep", "trace over a grid of parameters on Dask (resumable; netCDF out)"),
     ("phase", "phase diagram of a sweep file (coexisting equilibria, folds, Maxwell points)"),
     ("reproduce", "rebuild the paper's Volvox results (section IV, Fig. 3) and a report"),
