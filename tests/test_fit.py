@@ -94,16 +94,17 @@ def test_noise_is_estimated_and_intervals_hold_the_truth():
     assert np.all(np.abs(C) <= 1 + 1e-12) and np.allclose(np.diag(C), 1)
 
 
-def test_the_other_theory_fits_worse_and_the_better_is_named():
-    """A large-bending target (noise 1e-3) fitted by both models: large-bending's
-    residual at the noise and the lower AIC; the classical residual several times the
-    noise."""
-    P = _target("large-bending", ("k", "w"), (5.0, 0.6), 400, m=100, noise=1e-3, seed=4)
+@pytest.mark.parametrize("truth, other", [("large-bending", "classical"),
+                                          ("classical", "large-bending")])
+def test_the_other_theory_fits_worse_and_the_better_is_named(truth, other):
+    """A target of one theory (noise 1e-3) fitted by both: its own theory's residual at
+    the noise and the lower AIC; the other's residual several times the noise."""
+    P = _target(truth, ("k", "w"), (5.0, 0.6), 400, m=100, noise=1e-3, seed=4)
     cmp = casshell.fit_theories("volvox", target=P, free=("k", "w"), n=200,
                                 start={"k": 4.5, "w": 0.55}, branches="none", lowest=False)
     rows = {r["model"]: r for r in cmp.table}
-    assert cmp.better == "large-bending"
-    assert rows["large-bending"]["rms"] < 1.3e-3 < 3e-3 < rows["classical"]["rms"]
+    assert cmp.better == truth
+    assert rows[truth]["rms"] < 1.3e-3 < 3e-3 < rows[other]["rms"]
 
 
 def test_a_parameter_the_shape_does_not_depend_on_is_diagnosed():
@@ -170,6 +171,9 @@ def test_targets_read_from_csv_and_json_files(tmp_path):
     for name in ("h.csv", "n.csv", "o.json", "l.json"):
         t = casshell.read_target(tmp_path / name)
         assert np.allclose(t.points, np.abs(P) * [1, 0] + P * [0, 1])
+    sol = casshell.solve("volvox", "classical", n=128, params={"k": 2.0}, contact=False)
+    t = casshell.read_target(sol.save(tmp_path / "sol.json"))
+    assert np.allclose(t.points, np.column_stack([sol.rt, sol.zt]))
     (tmp_path / "bad.csv").write_text("r,z\nfoo,bar\n")
     with pytest.raises(InputError, match="not numbers"):
         casshell.read_target(tmp_path / "bad.csv")
@@ -184,7 +188,8 @@ def test_cli_fit_reports_and_saves_and_refuses_bad_input(tmp_path, capsys):
     out = tmp_path / "fit.json"
     assert main(["fit", "volvox", "--model", "classical", "--target", str(path), "--free", "k,w",
                  "--start", "k=4.5,w=0.55", "--n", "100", "--branches", "none",
-                 "--out", str(out), "--json"]) == 0
+                 "--out", str(out), "--plot", str(tmp_path / "fit.png"), "--json"]) == 0
+    assert (tmp_path / "fit.png").stat().st_size > 10_000
     data = json.loads(capsys.readouterr().out)
     k = data["optima"][0]["values"]["k"]
     assert math.isfinite(k) and casshell.load(out).best.values["k"] == k

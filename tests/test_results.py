@@ -109,18 +109,18 @@ _BUILDERS = {
                                          params={"w": 0.5}, nz=2,
                                         tol=1e-2),
     "shellcomparison": lambda: casshell.compare_shells(built("solid3d"), n=200),
-    "fit": lambda: casshell.fit("volvox", "classical", _fit_target(), ("k",), n=100,
+    "fit": lambda: casshell.fit("volvox", "classical", _fit_target(), ("k",), n=120,
                                 params={"w": 0.6}, start={"k": 4.5}, levels=2),
     "fitcomparison": lambda: casshell.fit_theories("volvox", target=_fit_target(), free=("k",),
-                                                   n=100, params={"w": 0.6}, start={"k": 4.5},
+                                                   n=120, params={"w": 0.6}, start={"k": 4.5},
                                                    levels=1, branches="none", lowest=False),
 }
 
 
 def _fit_target():
-    """Points of a classical midline (k = 5, w = 0.6, n = 100), offset, with noise 1e-3."""
+    """Points of a classical midline (k = 5, w = 0.6, n = 120), offset, with noise 1e-3."""
     rng = np.random.default_rng(5)
-    sol = casshell.solve("volvox", "classical", n=100, params={"k": 5.0, "w": 0.6},
+    sol = casshell.solve("volvox", "classical", n=120, params={"k": 5.0, "w": 0.6},
                          contact=False)
     P = np.column_stack([sol.rt, sol.zt + 0.2])[::2]
     return P + 1e-3 * rng.standard_normal(P.shape)

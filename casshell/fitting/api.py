@@ -363,7 +363,9 @@ def fit(scene="volvox", model=DEFAULT_MODEL, target=None, free=("k", "w"), *,
         except (SolverError, InputError):
             best.lowest = None
     opts = {k: v for k, v in o.items() if not k.startswith("_")}
-    opts["bounds"] = {k: [float(a), float(b)] for k, a, b in zip(free, *o["_bounds"])}
+    opts["bounds"] = {k: [float(a) if math.isfinite(a) else None,  # (None: unbounded)
+                          float(b) if math.isfinite(b) else None]
+                      for k, a, b in zip(free, *o["_bounds"])}
     opts["failures"] = failures
     return FitResult(scene=sc, model=md, params=params, n=n, free=free, target=tg.to_dict(),
                      optima=optima, seconds=time.perf_counter() - t0, options=opts,
