@@ -7,8 +7,8 @@ natural-parameter points for both routes), in one run:
   n/4 (n = the smallest mesh whose extrapolated d error is <= 1e-6 at kb=-8.5, w=0.5
   for both models in benchmarks/results/accuracy.json, else 800), started at k = 0 by
   Newton from the undeformed shape and stepped in k with ``Continuer.fixed`` (Newton on
-  the KKT equations from the secant predictor through the last two states; a failed
-  step is split, then re-solved by IPOPT).  d at each k is the three-level (Romberg)
+  the KKT equations from the polynomial predictor through the last up to nine states,
+  of the degree they support; a failed step is split, then re-solved by IPOPT).  d at each k is the three-level (Romberg)
   extrapolation from the three meshes, as ``solve()`` reports it
   (:func:`casshell.solvers.extrapolation.estimate` of the three levels, E and d of each
   as ``evaluate_state`` computes them, without its contact check).
@@ -62,6 +62,7 @@ from casshell.verify.bvp import solve_el  # noqa: E402
 RESULTS = Path(__file__).resolve().parent / "results"
 MODELS = ("classical", "large-bending")
 TARGET = 1e-6
+HISTORY = 8  # earlier states given to the predictor (with the current one: up to nine)
 
 
 def n_from_accuracy(path: Path, point="kb-8.5_w0.5", default=800):
@@ -100,7 +101,7 @@ class Track:
         st = self.state
         new = self.cont.fixed(st, k, self.history, derivative=False)
         if new is not None:
-            self.history, self.state = [st] + self.history[:1], new
+            self.history, self.state = [st] + self.history[:HISTORY - 1], new
             return {"how": "newton", "iterations": new.iterations}
         k0 = float(st.w[-1])
         for m in (2, 4, 8, 16):  # split the step

@@ -44,6 +44,7 @@ CLEAN_TOL = 1e-12  # a backward error no refinement needs to improve (an elimina
 #                    from a fold: about 1e-15)
 NEWTON_SOLVE_TOL = 1e-8  # enough for a corrector's update (unrefined eliminations give
 #                          1e-10 to 1e-8 away from folds)
+SIZE_STRIDE = 8  # the predictor's terms are compared on every 8th unknown (_extrapolate_adaptive)
 NATURAL_SHARE = 0.5  # a step whose tangent lies this much along the parameter is taken
 #                      at a fixed parameter value (secant tangents, no bordered solves)
 
@@ -432,11 +433,17 @@ class _Memo:
 
 
 def _extrapolate(states: list[State], mu: float) -> np.ndarray:
-    """Lagrange extrapolation of the states' w to parameter mu (distinct parameters)."""
-    pts = [states[0]]
-    for s in states[1:]:
-        if all(s.w[-1] != q.w[-1] for q in pts):
+    """Polynomial extrapolation of the states' w to parameter mu (distinct parameters):
+    through all of them for up to three (Lagrange), else of the degree the states
+    themselves support (:func:`_extrapolate_adaptive`)."""
+    pts, seen = [], set()
+    for s in states:
+        v = float(s.w[-1])
+        if v not in seen:
+            seen.add(v)
             pts.append(s)
+    if len(pts) > 3:
+        return _extrapolate_adaptive(pts, mu)
     out = np.zeros_like(states[0].w)
     for i, si in enumerate(pts):
         c = 1.0
@@ -445,3 +452,40 @@ def _extrapolate(states: list[State], mu: float) -> np.ndarray:
                 c *= (mu - sj.w[-1]) / (si.w[-1] - sj.w[-1])
         out += c * si.w
     return out
+
+
+def _extrapolate_adaptive(pts: list[State], mu: float) -> np.ndarray:
+    """Newton's form of the interpolating polynomial through the states, nearest mu
+    first: the terms through the three nearest (the parabola), then each further
+    term while its size (max norm) is below the last one's, i.e. while the series
+    still converges (a term that does not shrink is dominated by the curve's
+    higher derivatives or by the states' rounding, and only adds error; the sizes
+    are taken over every SIZE_STRIDE-th unknown, which decides the degree as well as
+    all of them do on the traces measured, at a fraction of the cost).  On a
+    smooth branch with steps 0.1 (Volvox, k = 0..8) the polynomial through nine
+    states predicts to 1e-11 relative (median), the parabola to 1e-6, so that one
+    Newton update converges."""
+    pts = sorted(pts, key=lambda s: abs(mu - float(s.w[-1])))
+    x = [float(s.w[-1]) for s in pts]
+    M = len(x)
+    # R[m, i]: the weight of state i in the Newton term of degree m,
+    # prod_{j<m} (mu - x_j) f[x_0..x_m], f[x_0..x_m] = sum_{i<=m} y_i / prod_{j<=m, j!=i} (x_i - x_j)
+    rows = []
+    inv = [1.0] * M  # 1 / prod_{j<=m, j!=i} (x_i - x_j), updated for each m
+    lead = 1.0  # prod_{j<m} (mu - x_j)
+    for m in range(M):
+        xm = x[m]
+        d = 1.0
+        for i in range(m):
+            inv[i] /= x[i] - xm
+            d *= xm - x[i]
+        inv[m] = 1.0 / d
+        rows.append([lead * v for v in inv[: m + 1]] + [0.0] * (M - 1 - m))
+        lead *= mu - xm
+    R = np.array(rows)
+    Y = np.stack([s.w for s in pts])
+    size = np.abs(R @ Y[:, ::SIZE_STRIDE]).max(axis=1)  # (sampled: only decides the degree)
+    m = 3
+    while m < M and size[m] < size[m - 1]:
+        m += 1
+    return R[:m].sum(axis=0) @ Y
