@@ -8,6 +8,7 @@ import pytest
 
 import casshell
 from casshell.app.cli import main
+from casshell.continuation.levels import LevelSystem
 
 CASES = [("classical", 0.8, 5.0), ("classical", 0.9, 3.0),
          ("large-bending", 0.8, 5.0), ("large-bending", 0.9, 3.0)]
@@ -128,21 +129,52 @@ def test_equilibria_command_line_draws_the_landscape(tmp_path, capsys):
     assert main(["equilibria", "volvox", "--set", "k=5", "--profile", str(tmp_path / "x.txt")]) == 2
 
 
-def test_a_branch_ending_at_the_constriction_limit_keeps_its_coarse_levels():
-    """Large-bending w = 0.9 (n = 400) ends at the constriction limit, which the coarse
-    meshes reach first: its last points have no coarse match, yet the coarse levels are
-    kept for the rest, so the equilibria at k = 3 are extrapolated with error bars, and
-    they equal deflation's (the same three meshes) to 1e-8."""
-    br = casshell.trace("volvox", "large-bending", "k", 0.0, 12.0, n=400, params={"w": 0.9},
+def _coarse_levels_refusing(monkeypatch, refused):
+    """Coarse levels that find no equilibrium at the values ``refused(value)`` (a
+    coarse mesh that cannot follow the finest one there, as where it reaches the
+    constriction limit first)."""
+    at_value, at_coordinate = LevelSystem.at_value, LevelSystem.at_coordinate
+    monkeypatch.setattr(LevelSystem, "at_value", lambda self, w0, mu: (
+        None if refused(mu) else at_value(self, w0, mu)))
+    monkeypatch.setattr(LevelSystem, "at_coordinate", lambda self, w0, mu0, name, c: (
+        None if refused(mu0) else at_coordinate(self, w0, mu0, name, c)))
+
+
+def test_a_branch_whose_coarse_levels_miss_a_tail_keeps_them(monkeypatch):
+    """Large-bending w = 0.9 (n = 400) folds twice, the second time at k = 1.01.  Coarse
+    levels that miss the points of its last piece beyond k = 7 (as a trace ending at
+    the constriction limit, which the coarse meshes reach first) are kept for the
+    rest: the tail has no error bars, the equilibria at k = 3 are extrapolated and
+    equal deflation's (the same three meshes) to 1e-8.  (The trace to the limit
+    itself, k = 8.5248, is no test case: there every mesh is on the rounding floor
+    of its stationarity, 1e-7 to 5e-5, and which coarse solve is accepted is chance.)"""
+    _coarse_levels_refusing(monkeypatch, lambda mu: mu > 7.0)
+    br = casshell.trace("volvox", "large-bending", "k", 0.0, 8.0, n=400, params={"w": 0.9},
                         contact=False, progress=False)
-    assert [lv.n for lv in br.levels] == [200, 100]
-    assert br.points[-1].error.method == "none" and br.points[0].error.method == "romberg-3"
+    assert [lv.n for lv in br.levels] == [200, 100] and len(br.folds) == 2
+    values = [p.value_mesh for p in br.points]
+    tail = [i for i, v in enumerate(values) if v > 7.0]
+    assert len(tail) >= 3 and tail == list(range(len(values) - len(tail), len(values)))
+    assert all(br.points[i].error.method == "none" for i in tail)
+    assert all(p.error.method == "romberg-3" for p in br.points[: tail[0]])
+    assert all(len(lv.points) == tail[0] for lv in br.levels)
     traced = sorted(casshell.equilibria_at(br, 3.0), key=lambda e: e.d)
     found = casshell.equilibria("volvox", "large-bending", n=400, params={"w": 0.9, "k": 3.0})
     assert len(traced) == len(found) == 3
     for f, e in zip(found, traced):
         assert e.error.method == "romberg-3" and 0 < e.error.d < 1e-5
         assert abs(f.d - e.d) < 1e-8 and abs(f.energy - e.energy) < 1e-8
+
+
+def test_a_branch_whose_coarse_levels_miss_a_point_before_its_last_fold_drops_them(
+        monkeypatch):
+    """The same branch (n = 200) with coarse levels that miss its points between k = 2
+    and 3 (on each of its three pieces, the first one before both folds): the pieces
+    between folds would differ between the meshes, so no coarse level is kept."""
+    _coarse_levels_refusing(monkeypatch, lambda mu: 2.0 < mu < 3.0)
+    br = casshell.trace("volvox", "large-bending", "k", 0.0, 8.0, n=200, params={"w": 0.9},
+                        contact=False, progress=False)
+    assert len(br.folds) == 2 and br.levels == []
 
 
 def test_where_newton_from_the_undeformed_shape_fails_the_homotopy_starts_the_search():

@@ -191,22 +191,18 @@ class Continuer(BifurcationLocator):
         """Newton at the fixed parameter w0[-1] from w0 (no predictor)."""
         return self._newton_fixed(np.asarray(w0, dtype=float), max_iter)
 
-    def _newton_fixed(self, w0: np.ndarray, max_iter: int = 10,
-                      chord: bool = False) -> State | None:
+    def _newton_fixed(self, w0: np.ndarray, max_iter: int = 10) -> State | None:
         """Newton on F(z; mu) = 0 at the fixed parameter w0[-1], from w0: what
         :meth:`correct` does with a parameter row, without the bordering (and without
-        dF/dmu); the same loop and acceptance.  ``chord``: a chord update after a small
-        first update (:func:`~casshell.solvers.newton.newton`'s ``residual``: the
-        residual it solves is the check of the point it starts from), for a step from a
-        close predictor.  The state's ``jac`` is the last Newton Jacobian, or after a
-        chord update (made with an older one) the Jacobian at the state, evaluated when
-        first asked for."""
+        dF/dmu); the same loop and acceptance.  The point Newton stops at is checked
+        from F alone there (:meth:`ContinuationSystem.residual`, evaluated once for
+        the confirmation and the acceptance); the state's ``jac`` is the last Newton
+        Jacobian (at the iterate before it)."""
         t0 = time.perf_counter()
         mu = float(w0[-1])
         system = self.system
-        last = [None, False]  # the last linearisation's KKT point; whether a chord was used
-        checked = [None, None, None]  # the last residual evaluation: z (the array given,
-        #                               and a copy), F alone at (z, mu)
+        last = [None]  # the last linearisation's KKT point
+        checked = [None, None]  # the last residual evaluation: (z, F alone at (z, mu))
 
         def at(z):
             w = np.empty(len(z) + 1)
@@ -214,41 +210,25 @@ class Continuer(BifurcationLocator):
             w[-1] = mu
             return w
 
-        def residual(z):  # F alone at (z, mu), remembered for the check at the same z
-            if checked[0] is not z and (checked[1] is None or not (checked[1] == z).all()):
-                checked[:] = [z, z.copy(), system.residual(at(z))]
-            return checked[2]
+        def residual(z):  # newton() confirms and returns the same array: evaluated once
+            if checked[0] is not z:
+                checked[:] = [z, system.residual(at(z))]
+            return checked[1]
 
         def linearise(z):
-            P = system.evaluate(at(z), derivative=False)
-            last[0] = P
-            factored = []  # factorised once, for the Newton update and any chord updates
-
-            def solve(rhs):
-                if not factored:
-                    factored.append(system.factor(P))
-                return factored[0].solve(rhs)
-            return P.F, solve
-
-        def confirm(z):
-            return self._confirm(at(z), residual(z))
-
-        def chord_residual(z):  # the residual at z for a chord update (and z's check)
-            last[1] = True
-            return residual(z).F
+            P = last[0] = system.evaluate(at(z), derivative=False)
+            return P.F, lambda rhs: system.factor(P).solve(rhs)
 
         scale = getattr(system, "step_scale", None)
-        out = newton(w0[:-1], linearise, max_iter, confirm=confirm,
-                     scale=None if scale is None else scale[:-1],
-                     residual=chord_residual if chord else None)
+        out = newton(w0[:-1], linearise, max_iter,
+                     confirm=lambda z: self._confirm(at(z), residual(z)),
+                     scale=None if scale is None else scale[:-1])
         if out is None:
             return None
         w = at(out[0])
         st = self._accepted(w, residual(out[0]), out[1], t0)
-        if st is not None:  # the Jacobian at the iterate before w; after chord updates
-            #                 (solved with an older one), at w when first asked for
-            st.jac = KKTPoint.deferred(lambda: system.evaluate(w, derivative=False)) \
-                if last[1] else last[0]
+        if st is not None:
+            st.jac = last[0]
         return st
 
     def full(self, st: State) -> State:
@@ -267,9 +247,7 @@ class Continuer(BifurcationLocator):
         not J, and cannot give a tangent or a stability."""
         guess = _extrapolate([st] + ([prev] if isinstance(prev, State) else list(prev or ())), mu)
         guess[-1] = mu
-        if not derivative:  # (no chord updates: with them a trace's end at the rounding
-            #                  floor depended on which kernels' code paths ran before, an
-            #                  order-dependent result; ``_newton_fixed(chord=True)`` keeps them)
+        if not derivative:
             return self._newton_fixed(guess)
         new = self.correct(guess, st.w, self.unit_mu(), (mu - st.w[-1]) * self.W[-1],
                            derivative=derivative)

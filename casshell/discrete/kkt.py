@@ -77,12 +77,6 @@ class KKTPoint:
         # banded factorisation assembles its band from x directly)
         self.source = source
 
-    @staticmethod
-    def deferred(evaluate) -> "KKTPoint":
-        """The KKT point ``evaluate()`` returns, evaluated when first used (a Jacobian
-        kept for a stability that may never be asked for)."""
-        return _Deferred(evaluate)
-
     @property
     def data(self) -> np.ndarray:
         """J's nonzeros (CSC order of its pattern)."""
@@ -99,24 +93,6 @@ class KKTPoint:
             ind, ptr, shape = self._pattern
             self._J = sps.csc_matrix((self.data, ind, ptr), shape=shape)
         return self._J
-
-
-class _Deferred:
-    """A :class:`KKTPoint` evaluated on first access to any of its attributes, which it
-    then becomes (its attributes and class: a system's own subclass of KKTPoint)."""
-
-    def __init__(self, evaluate):  # no attributes yet: each first lookup lands below
-        self.__dict__["_evaluate"] = evaluate
-
-    def __getattr__(self, name):
-        evaluate = self.__dict__.get("_evaluate")
-        if evaluate is None or name.startswith("__"):
-            raise AttributeError(name)
-        point = evaluate()
-        del self.__dict__["_evaluate"]
-        self.__dict__.update(point.__dict__)
-        self.__class__ = type(point)
-        return getattr(self, name)
 
 
 @dataclass(eq=False)

@@ -7,12 +7,7 @@ The iteration stops when an update is at rounding level, or small and a hundredt
 the previous one (:func:`converged_step`), or where quadratic convergence predicts a
 next update below ``PREDICTED_TOL`` and the caller's check confirms the point
 (:func:`predicted_converged`); it gives up when the residual is not finite
-or grows by more than ``GROWTH`` (the corrector left the basin).  Given the residual
-alone (``residual``), a small first update is followed by a chord update
-(the residual at the new point, solved with the last factorisation): it measures the
-new point's distance to the solution, which ends the iteration there when below
-``PREDICTED_TOL``, or it ends the iteration itself where it is the last update needed
-(:func:`chord_converged`), without a new Jacobian; else a Newton update follows.
+or grows by more than ``GROWTH`` (the corrector left the basin).
 
 A converged point is *accepted* by one rule (:func:`accept`): relative stationarity
 (:meth:`casshell.discrete.kkt.KKTSystem.stationarity`) at most ``STATIONARITY_TOL`` and
@@ -40,8 +35,7 @@ import numpy as np
 from ..discrete.kkt import get_kkt
 from ..numerics import rounding_floor
 
-__all__ = ["newton", "converged_step", "predicted_converged", "chord_converged", "accept",
-           "Acceptance",
+__all__ = ["newton", "converged_step", "predicted_converged", "accept", "Acceptance",
            "rounding_floor", "turning",
            "FixedProblem", "NewtonResult", "STATIONARITY_TOL", "RESIDUAL_TOL", "FLOOR_FACTOR",
            "MAX_FLOOR", "MAX_TURN"]
@@ -73,11 +67,6 @@ def _predicted(step: float, size: float, last_step: float) -> bool:
             and step**3 <= PREDICTED_TOL * size * last_step**2)
 
 
-def _chord(step: float, size: float, last_step: float) -> bool:
-    return (last_step <= 1e-2 * size and step <= 1e-2 * last_step
-            and step * step <= PREDICTED_TOL * size * last_step)
-
-
 def converged_step(dw: np.ndarray, w: np.ndarray, last_step: float) -> bool:
     """Whether the Newton update dw (just applied to w) ends the iteration: it is at
     rounding level, or it is small (1e-7) and at most 1e-2 of the previous update, so
@@ -95,21 +84,10 @@ def predicted_converged(dw: np.ndarray, w: np.ndarray, last_step: float) -> bool
     return _predicted(*_norms(dw, w), last_step)
 
 
-def chord_converged(dw: np.ndarray, w: np.ndarray, last_step: float) -> bool:
-    """Whether a chord update dw (solved with the factorisation of an earlier point,
-    just applied to w) ends the iteration: it contracted by at least 1e-2 on the
-    previous update, and the next chord update, predicted from that contraction
-    (linear convergence: step^2 / last_step, above the quadratic prediction), is below
-    ``PREDICTED_TOL`` relative."""
-    return _chord(*_norms(dw, w), last_step)
-
-
 def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
            loose_tol: float | None = None,
            confirm: Callable[[np.ndarray], bool] | None = None,
-           scale: np.ndarray | None = None,
-           residual: Callable[[np.ndarray], np.ndarray] | None = None,
-           ) -> tuple[np.ndarray, int] | None:
+           scale: np.ndarray | None = None) -> tuple[np.ndarray, int] | None:
     """Newton's method from w0: ``(w, iterations)``, or None if it fails.
 
     ``linearise(w)`` returns ``(G, solve)``: the residual at w and a function solving the
@@ -121,28 +99,11 @@ def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
     fewer than :func:`converged_step` needs, typically), and goes on where it does not.
     ``scale``: weights of the unknowns in the step tests (0: an unknown whose update
     does not decide convergence, such as contact forces that the rounding leaves
-    undetermined along a spurious mode: the residual, checked by the caller, does).
-    ``residual(w)``: G alone (cheaper than ``linearise``; with ``confirm``): after a
-    first update of at most 1e-2 relative (a close start, as a continuation step's
-    predictor), the residual at the new point is solved with the first factorisation
-    (a chord update, within a factor 1 + O(first update) of Newton's there).  It only ends the iteration: at that point, if it contracted by 1e-2 on
-    the last update and is below ``PREDICTED_TOL`` relative (the point's distance to
-    the solution, measured rather than predicted) and ``confirm`` accepts; else applied,
-    where :func:`chord_converged` says so and ``confirm`` accepts the point it reaches.
-    Otherwise a Newton update follows, as without ``residual`` (the same iterations,
-    one fewer Jacobian and factorisation where a chord ends them).  Every update
-    counts as an iteration, a chord update that ends the iteration without being
-    applied too: the counts are those of Newton's iteration without chords (which would
-    take that update, then stop), on which step-size control may depend."""
+    undetermined along a spurious mode: the residual, checked by the caller, does)."""
     w = np.array(w0, dtype=float)
     last_res, last_step = np.inf, np.inf
-    chord = residual is not None and confirm is not None and loose_tol is None
-    G = None  # a residual at w still to be solved with the last factorisation
-    it = 0
-    while it < max_iter:
-        fresh = G is None
-        if fresh:
-            G, solve = linearise(w)
+    for it in range(1, max_iter + 1):
+        G, solve = linearise(w)
         res = float(np.abs(G).max())
         if not np.isfinite(res) or res > GROWTH * max(last_res, 1e-3):
             return None
@@ -150,29 +111,8 @@ def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
             dw = solve(-G)
         except (np.linalg.LinAlgError, RuntimeError):
             return None
-        G = None
-        dm = dw if scale is None else dw * scale
-        step = float(np.abs(dm).max())  # nan if dw is not finite
-        if not fresh:  # a chord update at w: w's distance to the solution, used only
-            #            to end the iteration (else a Newton update at w follows)
-            if not step <= 1e-2 * last_step:  # not contracting
-                continue
-            size = 1 + float(np.abs(w if scale is None else w * scale).max())
-            if step <= PREDICTED_TOL * size and confirm(w):
-                return w, it + 1  # (counted: the update Newton's own test would take)
-            w_next = w + dw
-            if not np.isfinite(w_next).all():
-                continue
-            size = 1 + float(np.abs(w_next if scale is None else w_next * scale).max())
-            if not _chord(step, size, last_step):
-                continue
-            last_res, last_step, w = res, step, w_next
-            it += 1
-            if confirm(w):
-                return w, it
-            continue  # (not accepted: a Newton update there)
+        step = float(np.abs(dw if scale is None else dw * scale).max())  # nan if not finite
         last_res = res
-        it += 1
         w = w + dw
         if not np.isfinite(w).all():
             return None
@@ -186,8 +126,6 @@ def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
         elif confirm is not None and _predicted(step, size, last_step) and confirm(w):
             return w, it
         last_step = step
-        if chord and it == 1 and step <= 1e-2 * size:
-            G = residual(w)  # the second update by the chord
     return None
 
 
