@@ -70,9 +70,10 @@ class BufferedFunction:
 class HotMap:
     """``kernel`` (an SX function of one interval) mapped over ``n`` intervals and called
     through buffers, first as a map over ``scalar`` (the kernel compiled alone, or the
-    kernel itself), and after ``after`` calls as one compiled C function of the whole
-    map, the loop included: several times faster again, but compiled per ``n`` (once
-    per machine, cached on disk), so only for sizes in repeated use."""
+    kernel itself; made at the first call), and after ``after`` calls as one compiled
+    C function of the whole map, the loop included: several times faster again, but
+    compiled per ``n`` (once per machine, cached on disk), so only for sizes in
+    repeated use."""
 
     AFTER = 8
 
@@ -81,10 +82,13 @@ class HotMap:
         self.kernel, self.n = kernel, n
         self.after = self.AFTER if after is None else after
         self.calls = 0
-        self._f = BufferedFunction((kernel if scalar is None else scalar).map(n))
+        self._scalar = kernel if scalar is None else scalar
+        self._f = None  # made at the first call (some maps of a system are never called)
 
     def __call__(self, *args):
         self.calls += 1
         if self.calls == self.after and jit_available():
             self._f = BufferedFunction(compiled(self.kernel.map(self.n)))
+        elif self._f is None:
+            self._f = BufferedFunction(self._scalar.map(self.n))
         return self._f(*args)

@@ -203,14 +203,17 @@ class Continuer(BifurcationLocator):
         system = self.system
         last = [None]  # the last linearisation's KKT point
         checked = [None, None]  # the last residual evaluation: (z, F alone at (z, mu))
+        made = [None, None]  # the last (z, w = (z, mu)) made
 
-        def at(z):
-            w = np.empty(len(z) + 1)
-            w[:-1] = z
-            w[-1] = mu
-            return w
+        def at(z):  # newton() confirms and returns the same array: w made once
+            if made[0] is not z:
+                w = np.empty(len(z) + 1)
+                w[:-1] = z
+                w[-1] = mu
+                made[:] = [z, w]
+            return made[1]
 
-        def residual(z):  # newton() confirms and returns the same array: evaluated once
+        def residual(z):  # (and evaluated once)
             if checked[0] is not z:
                 checked[:] = [z, system.residual(at(z))]
             return checked[1]

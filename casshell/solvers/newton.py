@@ -114,9 +114,9 @@ def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
         step = float(np.abs(dw if scale is None else dw * scale).max())  # nan if not finite
         last_res = res
         w = w + dw
-        if not np.isfinite(w).all():
-            return None
         size = 1 + float(np.abs(w if scale is None else w * scale).max())
+        if not math.isfinite(size):  # (nan or inf anywhere in w: 0 * inf is nan too)
+            return None
         if loose_tol is not None:
             if step <= loose_tol * size:
                 return w, it
