@@ -245,7 +245,9 @@ class Continuer(BifurcationLocator):
               derivative: bool = True) -> State | None:
         """The equilibrium at parameter mu reached by Newton from state st, predicted by
         the polynomial through st and the earlier states ``prev`` (one: the secant; two:
-        a parabola).  ``derivative=False``: dF/dmu is not computed, since a step at a
+        a parabola; more: of the degree they support, :func:`_extrapolate_adaptive`: a
+        history of eight on a smooth branch leaves one Newton update per step instead
+        of two).  ``derivative=False``: dF/dmu is not computed, since a step at a
         fixed parameter does not need it; the state then carries F alone (its check),
         not J, and cannot give a tangent or a stability."""
         guess = _extrapolate([st] + ([prev] if isinstance(prev, State) else list(prev or ())), mu)
