@@ -44,6 +44,7 @@ CLEAN_TOL = 1e-12  # a backward error no refinement needs to improve (an elimina
 #                    from a fold: about 1e-15)
 NEWTON_SOLVE_TOL = 1e-8  # enough for a corrector's update (unrefined eliminations give
 #                          1e-10 to 1e-8 away from folds)
+SIZE_STRIDE = 8  # the predictor's terms are compared on every 8th unknown (_extrapolate_adaptive)
 NATURAL_SHARE = 0.5  # a step whose tangent lies this much along the parameter is taken
 #                      at a fixed parameter value (secant tangents, no bordered solves)
 
@@ -190,64 +191,47 @@ class Continuer(BifurcationLocator):
         """Newton at the fixed parameter w0[-1] from w0 (no predictor)."""
         return self._newton_fixed(np.asarray(w0, dtype=float), max_iter)
 
-    def _newton_fixed(self, w0: np.ndarray, max_iter: int = 10,
-                      chord: bool = False) -> State | None:
+    def _newton_fixed(self, w0: np.ndarray, max_iter: int = 10) -> State | None:
         """Newton on F(z; mu) = 0 at the fixed parameter w0[-1], from w0: what
         :meth:`correct` does with a parameter row, without the bordering (and without
-        dF/dmu); the same loop and acceptance.  ``chord``: a chord update after a small
-        first update (:func:`~casshell.solvers.newton.newton`'s ``residual``: the
-        residual it solves is the check of the point it starts from), for a step from a
-        close predictor.  The state's ``jac`` is the last Newton Jacobian, or after a
-        chord update (made with an older one) the Jacobian at the state, evaluated when
-        first asked for."""
+        dF/dmu); the same loop and acceptance.  The point Newton stops at is checked
+        from F alone there (:meth:`ContinuationSystem.residual`, evaluated once for
+        the confirmation and the acceptance); the state's ``jac`` is the last Newton
+        Jacobian (at the iterate before it)."""
         t0 = time.perf_counter()
         mu = float(w0[-1])
         system = self.system
-        last = [None, False]  # the last linearisation's KKT point; whether a chord was used
-        checked = [None, None, None]  # the last residual evaluation: z (the array given,
-        #                               and a copy), F alone at (z, mu)
+        last = [None]  # the last linearisation's KKT point
+        checked = [None, None]  # the last residual evaluation: (z, F alone at (z, mu))
+        made = [None, None]  # the last (z, w = (z, mu)) made
 
-        def at(z):
-            w = np.empty(len(z) + 1)
-            w[:-1] = z
-            w[-1] = mu
-            return w
+        def at(z):  # newton() confirms and returns the same array: w made once
+            if made[0] is not z:
+                w = np.empty(len(z) + 1)
+                w[:-1] = z
+                w[-1] = mu
+                made[:] = [z, w]
+            return made[1]
 
-        def residual(z):  # F alone at (z, mu), remembered for the check at the same z
-            if checked[0] is not z and (checked[1] is None or not (checked[1] == z).all()):
-                checked[:] = [z, z.copy(), system.residual(at(z))]
-            return checked[2]
+        def residual(z):  # (and evaluated once)
+            if checked[0] is not z:
+                checked[:] = [z, system.residual(at(z))]
+            return checked[1]
 
         def linearise(z):
-            P = system.evaluate(at(z), derivative=False)
-            last[0] = P
-            factored = []  # factorised once, for the Newton update and any chord updates
-
-            def solve(rhs):
-                if not factored:
-                    factored.append(system.factor(P))
-                return factored[0].solve(rhs)
-            return P.F, solve
-
-        def confirm(z):
-            return self._confirm(at(z), residual(z))
-
-        def chord_residual(z):  # the residual at z for a chord update (and z's check)
-            last[1] = True
-            return residual(z).F
+            P = last[0] = system.evaluate(at(z), derivative=False)
+            return P.F, lambda rhs: system.factor(P).solve(rhs)
 
         scale = getattr(system, "step_scale", None)
-        out = newton(w0[:-1], linearise, max_iter, confirm=confirm,
-                     scale=None if scale is None else scale[:-1],
-                     residual=chord_residual if chord else None)
+        out = newton(w0[:-1], linearise, max_iter,
+                     confirm=lambda z: self._confirm(at(z), residual(z)),
+                     scale=None if scale is None else scale[:-1])
         if out is None:
             return None
         w = at(out[0])
         st = self._accepted(w, residual(out[0]), out[1], t0)
-        if st is not None:  # the Jacobian at the iterate before w; after chord updates
-            #                 (solved with an older one), at w when first asked for
-            st.jac = KKTPoint.deferred(lambda: system.evaluate(w, derivative=False)) \
-                if last[1] else last[0]
+        if st is not None:
+            st.jac = last[0]
         return st
 
     def full(self, st: State) -> State:
@@ -261,14 +245,14 @@ class Continuer(BifurcationLocator):
               derivative: bool = True) -> State | None:
         """The equilibrium at parameter mu reached by Newton from state st, predicted by
         the polynomial through st and the earlier states ``prev`` (one: the secant; two:
-        a parabola).  ``derivative=False``: dF/dmu is not computed, since a step at a
+        a parabola; more: of the degree they support, :func:`_extrapolate_adaptive`: a
+        history of eight on a smooth branch leaves one Newton update per step instead
+        of two).  ``derivative=False``: dF/dmu is not computed, since a step at a
         fixed parameter does not need it; the state then carries F alone (its check),
         not J, and cannot give a tangent or a stability."""
         guess = _extrapolate([st] + ([prev] if isinstance(prev, State) else list(prev or ())), mu)
         guess[-1] = mu
-        if not derivative:  # (no chord updates: with them a trace's end at the rounding
-            #                  floor depended on which kernels' code paths ran before, an
-            #                  order-dependent result; ``_newton_fixed(chord=True)`` keeps them)
+        if not derivative:
             return self._newton_fixed(guess)
         new = self.correct(guess, st.w, self.unit_mu(), (mu - st.w[-1]) * self.W[-1],
                            derivative=derivative)
@@ -432,11 +416,17 @@ class _Memo:
 
 
 def _extrapolate(states: list[State], mu: float) -> np.ndarray:
-    """Lagrange extrapolation of the states' w to parameter mu (distinct parameters)."""
-    pts = [states[0]]
-    for s in states[1:]:
-        if all(s.w[-1] != q.w[-1] for q in pts):
+    """Polynomial extrapolation of the states' w to parameter mu (distinct parameters):
+    through all of them for up to three (Lagrange), else of the degree the states
+    themselves support (:func:`_extrapolate_adaptive`)."""
+    pts, seen = [], set()
+    for s in states:
+        v = float(s.w[-1])
+        if v not in seen:
+            seen.add(v)
             pts.append(s)
+    if len(pts) > 3:
+        return _extrapolate_adaptive(pts, mu)
     out = np.zeros_like(states[0].w)
     for i, si in enumerate(pts):
         c = 1.0
@@ -445,3 +435,40 @@ def _extrapolate(states: list[State], mu: float) -> np.ndarray:
                 c *= (mu - sj.w[-1]) / (si.w[-1] - sj.w[-1])
         out += c * si.w
     return out
+
+
+def _extrapolate_adaptive(pts: list[State], mu: float) -> np.ndarray:
+    """Newton's form of the interpolating polynomial through the states, nearest mu
+    first: the terms through the three nearest (the parabola), then each further
+    term while its size (max norm) is below the last one's, i.e. while the series
+    still converges (a term that does not shrink is dominated by the curve's
+    higher derivatives or by the states' rounding, and only adds error; the sizes
+    are taken over every SIZE_STRIDE-th unknown, which decides the degree as well as
+    all of them do on the traces measured, at a fraction of the cost).  On a
+    smooth branch with steps 0.1 (Volvox, k = 0..8) the polynomial through nine
+    states predicts to 1e-11 relative (median), the parabola to 1e-6, so that one
+    Newton update converges."""
+    pts = sorted(pts, key=lambda s: abs(mu - float(s.w[-1])))
+    x = [float(s.w[-1]) for s in pts]
+    M = len(x)
+    # R[m, i]: the weight of state i in the Newton term of degree m,
+    # prod_{j<m} (mu - x_j) f[x_0..x_m], f[x_0..x_m] = sum_{i<=m} y_i / prod_{j<=m, j!=i} (x_i - x_j)
+    rows = []
+    inv = [1.0] * M  # 1 / prod_{j<=m, j!=i} (x_i - x_j), updated for each m
+    lead = 1.0  # prod_{j<m} (mu - x_j)
+    for m in range(M):
+        xm = x[m]
+        d = 1.0
+        for i in range(m):
+            inv[i] /= x[i] - xm
+            d *= xm - x[i]
+        inv[m] = 1.0 / d
+        rows.append([lead * v for v in inv[: m + 1]] + [0.0] * (M - 1 - m))
+        lead *= mu - xm
+    R = np.array(rows)
+    Y = np.stack([s.w for s in pts])
+    size = np.abs(R @ Y[:, ::SIZE_STRIDE]).max(axis=1)  # (sampled: only decides the degree)
+    m = 3
+    while m < M and size[m] < size[m - 1]:
+        m += 1
+    return R[:m].sum(axis=0) @ Y
