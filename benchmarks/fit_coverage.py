@@ -104,8 +104,12 @@ def main(argv=None) -> int:
     ap.add_argument("--draws", type=int, default=50)
     ap.add_argument("--n", type=int, default=400)
     ap.add_argument("--quick", action="store_true", help="two cases, 10 draws")
+    ap.add_argument("--cases", help="comma-separated indices of CASES (default all)")
+    ap.add_argument("--out", default=str(HERE / "results" / "fit_coverage.json"))
     args = ap.parse_args(argv)
     cases = CASES[:2] if args.quick else CASES
+    if args.cases:
+        cases = [CASES[int(i)] for i in args.cases.split(",")]
     draws = 10 if args.quick else args.draws
     out = {"benchmark": "fit_coverage", "n": args.n, "draws": draws, "cases": [],
            "machine": {"cpus": os.cpu_count(), "loadavg": os.getloadavg()}}
@@ -177,7 +181,7 @@ def main(argv=None) -> int:
     print(f"pooled coverage {out['pooled']['coverage']:.3f} +- {out['pooled']['std']:.3f} "
           f"({out['pooled']['intervals']} intervals)")
     (HERE / "results").mkdir(exist_ok=True)
-    path = HERE / "results" / "fit_coverage.json"
+    path = Path(args.out)
     path.write_text(json.dumps(out, indent=1))
     print("wrote", path)
     return 0

@@ -160,6 +160,18 @@ def test_bad_targets_get_one_clear_error(bad, message):
         casshell.fit("volvox", "classical", bad, ("k", "w"), n=100)
 
 
+def test_a_target_no_shape_of_the_model_fits_is_refused():
+    """Points on a square of side 1.6: the best fit leaves them 0.1 radii away or more,
+    which no measurement error explains: an InputError that says so."""
+    t = np.linspace(0.0, 1.0, 40)
+    P = np.concatenate([np.column_stack([0.8 * t, np.full(40, -0.8)]),
+                        np.column_stack([np.full(40, 0.8), -0.8 + 1.6 * t]),
+                        np.column_stack([0.8 * (1 - t), np.full(40, 0.8)])])
+    with pytest.raises(InputError, match="off every classical shape"):
+        casshell.fit("volvox", "classical", P, ("k", "w"), n=100, branches="none",
+                     lowest=False)
+
+
 def test_targets_read_from_csv_and_json_files(tmp_path):
     """The same points from a CSV with a header, a CSV without, a JSON object and a list;
     points with r < 0 mirrored; a CSV without numbers refused."""

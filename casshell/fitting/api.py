@@ -46,6 +46,7 @@ _DEFAULTS = dict(scale=False, half="auto", branches="trace", lowest=True, levels
                  max_iter=60, starts=None)
 _ROUNDS = 5  # meshes made for the optimum's parameters, at most
 _SAME = 1e-6  # optima whose parameters agree to this (relative) are one
+_IMPLAUSIBLE = 0.1  # rms distance (undeformed radii) of a best fit that means no shape fits
 
 
 def _bounds(sc, free, bounds):
@@ -357,6 +358,14 @@ def fit(scene="volvox", model=DEFAULT_MODEL, target=None, free=("k", "w"), *,
         raise SolverError("no fit converged: " + "; ".join(failures))
     optima = _distinct(found)
     best = optima[0]
+    far = math.sqrt(float(np.mean(np.square(best.curve["distance"]))))
+    if far > _IMPLAUSIBLE:
+        raise InputError(
+            f"the target is off every {md.name} shape reached from the starts: the best fit "
+            f"({', '.join(f'{k} = {v:.4g}' for k, v in best.values.items())}) leaves an rms "
+            f"distance of {far:.3g} undeformed radii (more than {_IMPLAUSIBLE:g}); check that "
+            f"the points are (r, z) in units of the undeformed radius (or fit a scale), or "
+            f"give starts nearer the shape")
     if o["lowest"]:
         try:
             _lowest(sc, md, free, params, n, best)
