@@ -105,6 +105,13 @@ def test_the_other_theory_fits_worse_and_the_better_is_named(truth, other):
     rows = {r["model"]: r for r in cmp.table}
     assert cmp.better == truth
     assert rows[truth]["rms"] < 1.3e-3 < 3e-3 < rows[other]["rms"]
+    assert rows[other]["rms_over_noise"] > 3 and abs(rows[truth]["rms_over_noise"] - 1) < 0.05
+    # with the noise given, the chi^2 test refuses the other theory and not its own
+    own = casshell.fit("volvox", truth, P, ("k", "w"), n=200, sigma=1e-3,
+                       start={"k": 4.5, "w": 0.55}, branches="none", lowest=False).best
+    wrong = casshell.fit("volvox", other, P, ("k", "w"), n=200, sigma=1e-3,
+                         start={"k": 4.5, "w": 0.55}, branches="none", lowest=False).best
+    assert own.p_value > 1e-3 > 1e-10 > wrong.p_value and "beyond the given noise" in wrong.line()
 
 
 def test_a_parameter_the_shape_does_not_depend_on_is_diagnosed():

@@ -225,7 +225,7 @@ def _one(sc, md, free, params, target, n, o, q0, state0, model0, label):
                    for nm in free}, correlation=st["correlation"],
         names=st["names"], singular_values=st["singular_values"],
         undetermined=st["undetermined"], nuisance=nuisance, rms=st["rms"], noise=st["noise"],
-        rss=st["rss"], dof=st["dof"], aic=st["aic"], bic=st["bic"], d=float(d),
+        rss=st["rss"], p_value=st["p_value"], dof=st["dof"], aic=st["aic"], bic=st["bic"], d=float(d),
         energy=float(energy), d_error=float(d_err), energy_error=float(e_err),
         d_mesh=float(points[0].d), energy_mesh=float(points[0].energy),
         interpenetrates=bool(points[0].interpenetrates), min_gap=float(points[0].min_gap),

@@ -38,7 +38,8 @@ class FitOptimum:
     then ``z0`` and ``scale`` if fitted) from the Gauss-Newton covariance at the finest
     mesh's optimum; ``undetermined``: the combinations of unknowns the data cannot fix;
     ``nuisance``: the offset z0 (and scale) fitted; ``rms`` of the weighted residuals,
-    ``noise`` estimated from them (None with absolute weights), ``aic``, ``bic``;
+    ``noise`` estimated from them (None with absolute weights; with them ``p_value``,
+    the chi^2 test of the residual against the given noise), ``aic``, ``bic``;
     the equilibrium: ``d``, ``energy`` (best estimates) and their errors, the finest
     mesh's (``*_mesh``), whether it passes through the sheet itself (``interpenetrates``,
     ``min_gap``: the fit is contact-free, as the paper's equilibria), ``n_negative``
@@ -61,6 +62,7 @@ class FitOptimum:
     rms: float
     noise: float
     rss: float
+    p_value: float
     dof: int
     aic: float
     bic: float
@@ -104,6 +106,8 @@ class FitOptimum:
                                 if self.intervals.get(k) else " (not determined)")
             for k, v in self.values.items())
         eq = ("stable" if self.stable else f"unstable ({self.n_negative} negative)")
+        if math.isfinite(self.p_value) and self.p_value < 1e-3:
+            eq += f"; misfit beyond the given noise (chi^2 p = {self.p_value:.1e})"
         if self.interpenetrates:
             eq += f", passes through the sheet (gap {self.min_gap:.3g})"
         if self.lowest is False:
@@ -172,14 +176,22 @@ class FitComparison(ResultBase):
 
     @property
     def table(self) -> list[dict]:
+        """Per model: rms, AIC, BIC (and their differences from the lowest), the rms
+        over the noise of the best model (estimated from its residual, or the given
+        one: a value well above 1 is a residual above the noise), the chi^2 p-value
+        with a given noise, the parameters."""
         rows = []
         for f in self.fits:
             b = f.best
             rows.append({"model": f.model.name, "rms": b.rms, "aic": b.aic, "bic": b.bic,
-                         "unknowns": len(b.names), "values": b.values})
-        best_aic = min(r["aic"] for r in rows)
-        for r in rows:
-            r["delta_aic"] = r["aic"] - best_aic
+                         "unknowns": len(b.names), "values": b.values, "p_value": b.p_value})
+        best = min(rows, key=lambda r: r["aic"])
+        noise = next(f.best.noise for f in self.fits if f.model.name == best["model"])
+        noise = 1.0 if not math.isfinite(noise) else noise  # (absolute weights: rms is
+        for r in rows:                                     #  already in units of sigma)
+            r["delta_aic"] = r["aic"] - best["aic"]
+            r["delta_bic"] = r["bic"] - min(q["bic"] for q in rows)
+            r["rms_over_noise"] = r["rms"] / noise if noise > 0 else math.inf
         return rows
 
     @property

@@ -12,7 +12,8 @@ standard error ``s / sigma_i`` exceeds 1 (the data cannot fix that combination t
 within its own size), or whose singular value is below 1e-8 of the largest, is a
 combination the data do not determine: it is named, and the intervals of the unknowns
 it loads (|v_j| > 0.3) are not given.  AIC = m ln(RSS / m) + 2 p and BIC = m ln(RSS / m)
-+ p ln m (chi^2 + 2 p and chi^2 + p ln m with absolute weights).
++ p ln m (chi^2 + 2 p and chi^2 + p ln m with absolute weights, and then the chi^2
+test's p-value: a small one says the model does not fit to within the given noise).
 """
 from __future__ import annotations
 
@@ -68,7 +69,9 @@ def fit_statistics(J: np.ndarray, r: np.ndarray, q: np.ndarray, names: tuple[str
     else:
         base = m * math.log(max(rss, 1e-300) / m)
         aic, bic = base + 2 * p, base + p * math.log(m)
-    return {"points": m, "unknowns": p, "dof": dof, "rss": rss,
+    # with absolute weights the residual tests the model: chi^2 on m - p degrees of freedom
+    p_value = float(_st.chi2.sf(rss, dof)) if absolute and dof > 0 else math.nan
+    return {"points": m, "unknowns": p, "dof": dof, "rss": rss, "p_value": p_value,
             "rms": math.sqrt(rss / m), "noise": math.sqrt(s2) if not absolute else math.nan,
             "chi2": rss if absolute else math.nan,
             "std": {n: float(std[j]) for j, n in enumerate(names)},

@@ -81,8 +81,9 @@ def run(args) -> int:
     if args.model == "both":
         print("theory comparison (lower AIC/BIC is better):")
         for row in res.table:
-            print(f"  {row['model']:>14}: rms {row['rms']:.4g}, AIC {row['aic']:.2f} "
-                  f"(delta {row['delta_aic']:.2f}), BIC {row['bic']:.2f}")
+            print(f"  {row['model']:>14}: rms {row['rms']:.4g} ({row['rms_over_noise']:.3g} x "
+                  f"the noise), AIC {row['aic']:.2f} (delta {row['delta_aic']:.2f}), BIC "
+                  f"{row['bic']:.2f} (delta {row['delta_bic']:.2f})")
         print(f"  better: {res.better}")
     if args.out:
         print(f"saved {args.out}")
