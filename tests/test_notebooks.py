@@ -25,3 +25,24 @@ def test_notebook_runs_and_draws_its_figures(path, tmp_path):
     images = [o for c in nb.cells for o in c.get("outputs", [])
               if "image/png" in o.get("data", {})]
     assert len(images) >= FIGURES[path.stem], (path.stem, len(images))
+
+
+def test_a_long_call_shows_a_bar_in_a_notebook_unless_silenced(tmp_path):
+    """casshell.trace in a notebook kernel: tqdm's widget among the cell's outputs; with
+    progress=False none."""
+    nbformat = pytest.importorskip("nbformat")
+    nbclient = pytest.importorskip("nbclient")
+    pytest.importorskip("ipywidgets")
+    call = ('casshell.trace("volvox", "classical", "k", 0.0, 2.0, n=64, levels=1, '
+            'contact=False{})')
+    nb = nbformat.v4.new_notebook(cells=[
+        nbformat.v4.new_code_cell("import casshell\nbr = " + call.format("")),
+        nbformat.v4.new_code_cell("br = " + call.format(", progress=False"))])
+    nbclient.NotebookClient(nb, timeout=300, kernel_name="python3",
+                            resources={"metadata": {"path": str(tmp_path)}}).execute()
+
+    def widgets(cell):
+        return [o for o in cell.outputs
+                if "application/vnd.jupyter.widget-view+json" in o.get("data", {})]
+    assert widgets(nb.cells[0]), nb.cells[0].outputs
+    assert not widgets(nb.cells[1]), nb.cells[1].outputs
