@@ -45,6 +45,7 @@ from ..results import ErrorEstimate
 from .analysis import along_segments
 from .branch import BranchPoint, Fold
 from .contact import ContactSystem, one_blas_thread
+from .contactstep import ContactContinuer, next_step
 from .core import Continuer, State
 from .solutions import state_solution
 from .start import _new_branch, _start_state
@@ -60,7 +61,7 @@ class _Piece:
 
     def __init__(self, base, geometry, gaps, zeta, span, hard=None):
         self.system = ContactSystem(base, geometry, gaps, zeta, smoothing=SMOOTHING, hard=hard)
-        self.cont = Continuer(self.system, mu_scale=span)
+        self.cont = ContactContinuer(self.system, mu_scale=span)
 
 
 def trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg="",
@@ -166,6 +167,7 @@ def _trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, 
                 reason = f"stopped after {len(br.points)} points and {rebuilds} changes of the contact candidates"
                 break
             at, tau_at = fol.states[keep - 1], fol.tangents[keep - 1]
+            sysm_W = piece.cont.W
             new = _union(sysm, geom, fol.states[-1].w, at.w)
             if [g.key() for g in new] == [g.key() for g in sysm.gaps]:
                 reason = f"the contact candidates do not settle at {param} = {at.w[-1]:.8g}"
@@ -185,6 +187,9 @@ def _trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, 
             orient = np.zeros(piece.system.size + 1)
             orient[:piece.system.N] = tau_at[:sysm.N]
             orient[-1] = tau_at[-1]
+            # the curve goes on at the step it would have taken next (from the first
+            # step again, it failed on its way round the corner of a contact starting)
+            step = next_step(fol, sysm_W, at, o.min_step, max_step, step)
     st_end = fol.states[-1]
     if reason == "reached" and _changed(piece.system, geom, st_end.w):
         sysm = piece.system  # the end point was not seen by on_point: with its new
