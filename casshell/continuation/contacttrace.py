@@ -54,7 +54,6 @@ from .system import ShellSystem
 __all__ = ["trace_contact", "contact_solution", "with_coarse", "SMOOTHING"]
 
 SMOOTHING = 1e-4  # s of the smoothed complementarity: gap * nu = s^2 h
-FREE_MAX_STEP = 0.04  # the largest step without candidates (the contact-free trace's)
 
 
 class _Piece:
@@ -107,9 +106,6 @@ def _trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, 
     made: dict = {}  # points already built for the stop events, by state
     step = o.step if o.step is not None else 0.01
     max_step = o.max_step if o.max_step is not None else 0.02
-    # while no candidate is in the equations (they are the contact-free ones), the
-    # largest step of the contact-free trace
-    free_step = o.max_step if o.max_step is not None else FREE_MAX_STEP
     with Progress(f"trace {param} with contact", start, stop, o.progress) as bar:
         while True:
             sysm = piece.system
@@ -132,7 +128,7 @@ def _trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, 
 
             fol = piece.cont.follow(
                 st, direction, start, stop, step=step,
-                max_step=max_step if sysm.gaps else free_step, min_step=o.min_step,
+                max_step=max_step, min_step=o.min_step,
                 max_points=max(2, o.max_points - len(br.points)), max_angle=o.max_angle,
                 on_point=on_point, orient=orient)
             first = 1 if br.points else 0
