@@ -1,0 +1,121 @@
+"""The corrector and the step of traces with contact (casshell.continuation.contactstep):
+the safeguard of the forces against the smoothed condition computed on its own, the
+step after a change of candidates against the continuer's rule, and a trace with the
+safeguard against the same trace without it."""
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+import casshell
+from casshell.continuation import contactstep
+from casshell.continuation.contactstep import next_step, safeguard
+from casshell.discrete.contact import Gap
+
+from helpers import random_contact_state, sphere_contact_system
+
+S = 0.01  # a smoothing whose forces s^2 h / gap are far above rounding
+
+
+def _gaps_at(cs, w):
+    """The gaps of cs at the coordinates P of w, by the geometry's own gap measure on
+    positions (not the system's evaluation of P), and the nodes' thicknesses."""
+    rt, zt = cs.positions(w)
+    rt, zt = rt.copy(), zt.copy()
+    P = w[cs.sP]
+    rt[cs.pnodes], zt[cs.pnodes] = P[0::2], P[1::2]
+    h, _ = cs.geometry.thickness(cs.base.pvec(float(w[-1])))
+    return cs.geometry.line_gaps(cs.gaps, rt, zt, h), h[[g.node for g in cs.gaps]]
+
+
+@pytest.mark.parametrize("gaps", [
+    [Gap("wall", i) for i in range(1, 16)],
+    [Gap("self", 2, 12, 1.0), Gap("self", 3, 11, -1.0), Gap("node", 4, 13), Gap("axis", 5)]])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_safeguard_gives_negative_forces_the_smoothed_condition_s(gaps, seed):
+    """An update that would make forces negative: those forces become s^2 h / gap of
+    their gap at the updated coordinates (where it is open; the smoothed condition holds
+    there to rounding), or stay as they were (where it is closed); every other unknown
+    and force keeps its update; an update without such forces is returned as it is."""
+    base, cs = sphere_contact_system(gaps, S)
+    rng = np.random.default_rng(seed)
+    w = random_contact_state(base, cs, rng)
+    dw = 1e-3 * rng.standard_normal(len(w))
+    nu = w[cs.sNu]
+    turn = rng.random(cs.mc) < 0.5  # these forces overshoot below zero
+    dw[cs.sNu] = np.where(turn, -nu * rng.uniform(1.0, 3.0, cs.mc), 0.1 * nu * rng.standard_normal(cs.mc))
+    dw[cs.sP] *= 10  # (moves some gaps through zero)
+    out = safeguard(cs, w, dw)
+    rest = np.ones(len(w), bool)
+    rest[cs.sNu] = False
+    assert np.array_equal(out[rest], dw[rest])
+    assert np.array_equal(out[cs.sNu][~turn], dw[cs.sNu][~turn])
+    gap, h = _gaps_at(cs, w + out)
+    gh = gap / h
+    new = (w + out)[cs.sNu]
+    opened, closed = turn & (gh > 0), turn & (gh <= 0)
+    assert opened.any()
+    assert np.allclose(new[opened], S**2 / gh[opened], rtol=1e-10, atol=0)
+    fb = gh + new - np.sqrt(gh**2 + new**2 + 2 * S**2)
+    assert np.max(np.abs(fb[opened])) < 1e-12
+    assert np.array_equal(new[closed], nu[closed]) and np.all(new > 0)
+    calm = dw.copy()
+    calm[cs.sNu] = np.abs(calm[cs.sNu])
+    assert safeguard(cs, w, calm) is calm
+
+
+class _Stub(SimpleNamespace):
+    pass
+
+
+def test_next_step_is_the_continuer_s_next_step():
+    """The first step after a change of candidates: the W-chord of the step that reached
+    the state, times 1.5 after at most 3 iterations and 0.7 after 6 or more (the rule
+    of Continuer.follow), within [min_step, max_step]; the default from the curve's
+    first state."""
+    W = np.array([1.0, 4.0, 0.25])
+    a, b = np.array([0.0, 0.0, 0.0]), np.array([0.003, 0.001, 0.004])
+    chord = math.sqrt(0.003**2 + 4 * 0.001**2 + 0.25 * 0.004**2)
+    for its, factor in [(1, 1.5), (3, 1.5), (4, 1.0), (5, 1.0), (6, 0.7), (10, 0.7)]:
+        s0, s1 = _Stub(w=a, iterations=2), _Stub(w=b, iterations=its)
+        fol = _Stub(states=[s0, s1])
+        assert next_step(fol, W, s1, 1e-7, 1.0, 0.5) == pytest.approx(factor * chord, rel=1e-14)
+        assert next_step(fol, W, s1, 1e-7, 1e-3, 0.5) == 1e-3
+        assert next_step(fol, W, s1, 0.1, 1.0, 0.5) == 0.1
+        assert next_step(fol, W, s0, 1e-7, 1.0, 0.5) == 0.5
+
+
+def test_trace_with_the_safeguard_finds_the_branch_without_it(monkeypatch):
+    """A trace with contact (Volvox, n = 100) with the safeguard and without it: it
+    engages, and both find the same folds (to their
+    location's tolerance) and the same events in the same order, each event within the
+    spacing of the points that bracket it in the two traces."""
+    changed = []
+    real = contactstep.safeguard
+
+    def counted(system, w, dw):
+        out = real(system, w, dw)
+        changed.append(out is not dw)
+        return out
+
+    runs = {}
+    for name, guard in (("with", counted), ("without", lambda system, w, dw: dw)):
+        monkeypatch.setattr(contactstep, "safeguard", guard)
+        runs[name] = casshell.trace("volvox", "classical", "k", 0.0, 8.0, params={"w": 0.9},
+                                    n=100, levels=1, contact=True, progress=False)
+    a, b = runs["with"], runs["without"]
+    assert any(changed)
+    assert a.complete and b.complete and len(a.folds) == len(b.folds) == 2
+    for f, g in zip(a.folds, b.folds):
+        assert abs(f.value - g.value) < 1e-8 and abs(f.d - g.d) < 1e-7
+    ea, eb = a.contact["events"], b.contact["events"]
+    assert [e["kind"] for e in ea] == [e["kind"] for e in eb]
+
+    def spacing(br, e):
+        i = e["after"]
+        return abs(br.points[i].value - br.points[i - 1].value)
+
+    for e, g in zip(ea, eb):
+        assert abs(e["value"] - g["value"]) <= spacing(a, e) + spacing(b, g)
+    assert all(p.min_gap > -1e-6 and not p.self_intersects for p in a.points)
