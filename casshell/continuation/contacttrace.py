@@ -19,7 +19,10 @@ vanish together, and the switches cycled there.)
 The candidates are searched again at every accepted point; when the set changes (a
 part comes within the margin, or a sliding node passes the end of its segment), the
 equations are rebuilt with the forces carried over (those beyond twice the margin
-dropped) and the state solved again at the same parameter; the end point too.  **Contact events** are where a gap's force
+dropped) and the state solved again at the same parameter; the end point too.  The curve
+then goes on at the step it would have taken next (:func:`.contactstep.next_step`), and
+its corrector keeps the forces positive (:class:`.contactstep.ContactContinuer`).
+**Contact events** are where a gap's force
 overtakes its scaled gap (contact starts) or falls below it (release), located
 between the points by linear interpolation: they are points of the branch
 (``Branch.contact["events"]``).  Stability is the inertia of the equations with the
