@@ -19,10 +19,10 @@ vanish together, and the switches cycled there.)
 The candidates are searched again at every accepted point; when the set changes (a
 part comes within the margin, or a sliding node passes the end of its segment), the
 equations are rebuilt with the forces carried over (those beyond twice the margin
-dropped) and the state solved again at the same parameter; the end point too.  The curve
-then goes on at the step it would have taken next (:func:`.contactstep.next_step`), and
-its corrector keeps the forces positive (:class:`.contactstep.ContactContinuer`).
-**Contact events** are where a gap's force
+dropped) and the state solved again at the same parameter; the end point too.  The
+curve then goes on at the step it would have taken next, at most the first step
+(:func:`.contactstep.next_step`), and its corrector keeps the forces positive
+(:class:`.contactstep.ContactContinuer`).  **Contact events** are where a gap's force
 overtakes its scaled gap (contact starts) or falls below it (release), located
 between the points by linear interpolation: they are points of the branch
 (``Branch.contact["events"]``).  Stability is the inertia of the equations with the
@@ -107,7 +107,7 @@ def _trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, 
     orient = None
     rebuilds, reason, idle, last_count = 0, "", 0, -1
     made: dict = {}  # points already built for the stop events, by state
-    step = o.step if o.step is not None else 0.01
+    step = first_step = o.step if o.step is not None else 0.01
     max_step = o.max_step if o.max_step is not None else 0.02
     with Progress(f"trace {param} with contact", start, stop, o.progress) as bar:
         while True:
@@ -190,9 +190,12 @@ def _trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, 
             orient = np.zeros(piece.system.size + 1)
             orient[:piece.system.N] = tau_at[:sysm.N]
             orient[-1] = tau_at[-1]
-            # the curve goes on at the step it would have taken next (from the first
-            # step again, it failed on its way round the corner of a contact starting)
-            step = next_step(fol, sysm_W, at, o.min_step, max_step, step)
+            # the curve goes on at the step it would have taken next, up to the first
+            # step (from the first step again, it failed on its way round the corner
+            # of a contact starting; beyond it, in contact, where the candidates change
+            # at nearly every point, the points would lie farther apart than the linear
+            # interpolation of the branch's equilibria and error bars allows)
+            step = next_step(fol, sysm_W, at, o.min_step, first_step, step)
     st_end = fol.states[-1]
     if reason == "reached" and _changed(piece.system, geom, st_end.w):
         sysm = piece.system  # the end point was not seen by on_point: with its new
