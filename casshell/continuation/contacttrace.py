@@ -20,8 +20,8 @@ The candidates are searched again at every accepted point; when the set changes 
 part comes within the margin, or a sliding node passes the end of its segment), the
 equations are rebuilt with the forces carried over (those beyond twice the margin
 dropped) and the state solved again at the same parameter; the end point too.  The
-curve then goes on at the step it would have taken next, at most the first step
-(:func:`.contactstep.next_step`), and its corrector keeps the forces positive
+curve then goes on at the step it would have taken next, within half the first step and
+the first step (:func:`.contactstep.next_step`), and its corrector keeps the forces positive
 (:class:`.contactstep.ContactContinuer`).  **Contact events** are where a gap's force
 overtakes its scaled gap (contact starts) or falls below it (release), located
 between the points by linear interpolation: they are points of the branch
@@ -190,12 +190,15 @@ def _trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, 
             orient = np.zeros(piece.system.size + 1)
             orient[:piece.system.N] = tau_at[:sysm.N]
             orient[-1] = tau_at[-1]
-            # the curve goes on at the step it would have taken next, up to the first
-            # step (from the first step again, it failed on its way round the corner
-            # of a contact starting; beyond it, in contact, where the candidates change
-            # at nearly every point, the points would lie farther apart than the linear
-            # interpolation of the branch's equilibria and error bars allows)
-            step = next_step(fol, sysm_W, at, o.min_step, first_step, step)
+            # the curve goes on at the step it would have taken next, within half the
+            # first step and the first step (from the first step again, it failed on
+            # its way round the corner of a contact starting; beyond it, in contact,
+            # where the candidates change at nearly every point, the points would lie
+            # farther apart than the linear interpolation of the branch's equilibria
+            # and error bars allows; from far below it, growing back by 1.5 a point
+            # took more points than the failures it saved)
+            step = next_step(fol, sysm_W, at, max(o.min_step, 0.5 * first_step), first_step,
+                             step)
     st_end = fol.states[-1]
     if reason == "reached" and _changed(piece.system, geom, st_end.w):
         sysm = piece.system  # the end point was not seen by on_point: with its new
