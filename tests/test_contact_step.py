@@ -119,3 +119,57 @@ def test_trace_with_the_safeguard_finds_the_branch_without_it(monkeypatch):
     for e, g in zip(ea, eb):
         assert abs(e["value"] - g["value"]) <= spacing(a, e) + spacing(b, g)
     assert all(p.min_gap > -1e-6 and not p.self_intersects for p in a.points)
+
+
+def _cubic(count):
+    """Newton's linearisation of x^3 - 2 x + 2 (from 0 it cycles 0, 1, 0, ...),
+    counting its calls."""
+    def linearise(x):
+        count.append(1)
+        f, df = x**3 - 2 * x + 2, 3 * x**2 - 2
+        return f, lambda rhs: rhs / df
+    return linearise
+
+
+def test_newton_gives_up_on_a_cycle_and_only_there():
+    """newton(cycling=...) ends the 2-cycle of Newton's method on x^3 - 2x + 2 from 0 at
+    its third linearisation (the residual of the first again) instead of the iteration
+    limit, and leaves a converging iteration (from -2, to the real root) as it is."""
+    from casshell.solvers.newton import newton
+
+    for cycling, calls in ((None, 10), (0.01, 3)):
+        count = []
+        assert newton(np.array([0.0]), _cubic(count), 10, cycling=cycling) is None
+        assert len(count) == calls
+    out = [newton(np.array([-2.0]), _cubic([]), 10, cycling=c) for c in (None, 0.01)]
+    assert out[0] is not None and out[1] is not None
+    assert np.array_equal(out[0][0], out[1][0]) and out[0][1] == out[1][1]
+    assert abs(out[0][0][0] ** 3 - 2 * out[0][0][0] + 2) < 1e-12
+
+
+def test_trace_is_the_same_with_the_cycle_test(monkeypatch):
+    """The corrector's cycle test ends only runs that fail anyway: a trace with contact
+    (Volvox, n = 100) has the same points, folds and events to the last bit with it and
+    without it, in fewer linearisations with it (it ended a cycle)."""
+    out, count = [], []
+    real = contactstep.newton
+
+    def newton(w0, linearise, *a, **k):
+        def counted(w):
+            count[-1] += 1
+            return linearise(w)
+        return real(w0, counted, *a, **k)
+
+    monkeypatch.setattr(contactstep, "newton", newton)
+    for cycling in (contactstep.CYCLING, None):
+        monkeypatch.setattr(contactstep, "CYCLING", cycling)
+        count.append(0)
+        br = casshell.trace("volvox", "classical", "k", 0.0, 8.0, params={"w": 0.9}, n=100,
+                            levels=1, contact=True, progress=False)
+        out.append((np.array([[p.value, p.d, p.energy, p.n_negative] for p in br.points]),
+                    [(f.value, f.d) for f in br.folds],
+                    [(e["kind"], e["value"], e["d"]) for e in br.contact["events"]]))
+    (pa, fa, ea), (pb, fb, eb) = out
+    assert br.complete and pa.shape == pb.shape and np.array_equal(pa, pb)
+    assert fa == fb and ea == eb
+    assert count[0] < count[1]

@@ -11,7 +11,10 @@ sent the corrector bouncing between such states until its iteration limit.  Such
 force is set instead to the one the condition gives its gap at the updated
 coordinates, ``s^2 h / gap`` (where that gap is open; else the force is kept).  The
 equations and the acceptance of a converged point are the same: only the path of the
-iteration changes (the forces are left out of Newton's step tests anyway).
+iteration changes (the forces are left out of Newton's step tests anyway).  The
+corrector also gives up where it cycles (``newton(..., cycling=CYCLING)``: a residual
+that repeats the one two or three iterations before, to 1 %), instead of going round the
+cycle to its iteration limit: the same failure, found sooner.
 
 :func:`next_step` is the first step of the curve after a change of the candidates:
 the one the curve would have taken next.
@@ -26,7 +29,9 @@ import numpy as np
 from ..solvers.newton import newton
 from .core import NEWTON_SOLVE_TOL, Continuer, State, _Memo
 
-__all__ = ["ContactContinuer", "safeguard", "next_step"]
+__all__ = ["ContactContinuer", "safeguard", "next_step", "CYCLING"]
+
+CYCLING = 0.01  # a residual this close (relative) to one 2 or 3 iterations before: a cycle
 
 GROW, SHRINK = 1.5, 0.7  # Continuer.follow's step rule: after <= 3 and >= 6 iterations
 
@@ -52,13 +57,13 @@ def safeguard(system, w: np.ndarray, dw: np.ndarray) -> np.ndarray:
 
 
 class ContactContinuer(Continuer):
-    """:class:`~.core.Continuer` whose corrector keeps the contact forces positive
-    (module docstring)."""
+    """:class:`~.core.Continuer` whose corrector keeps the contact forces positive and
+    gives up where it cycles (module docstring)."""
 
     def _bordered_newton(self, w0: np.ndarray, constraint, max_iter: int, derivative: bool,
                          tol: float) -> State | None:
         """:meth:`Continuer._bordered_newton` with the updates through
-        :func:`safeguard`."""
+        :func:`safeguard`, and ``cycling=CYCLING``."""
         t0 = time.perf_counter()
         system = self.system
         memo = _Memo(lambda w: system.evaluate(w, derivative))
@@ -77,7 +82,7 @@ class ContactContinuer(Continuer):
 
         self._last_factor = None
         out = newton(w0, linearise, max_iter, confirm=confirm,
-                     scale=getattr(system, "step_scale", None))
+                     scale=getattr(system, "step_scale", None), cycling=CYCLING)
         if out is None:
             return None
         w, it = out

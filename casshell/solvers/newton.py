@@ -87,7 +87,8 @@ def predicted_converged(dw: np.ndarray, w: np.ndarray, last_step: float) -> bool
 def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
            loose_tol: float | None = None,
            confirm: Callable[[np.ndarray], bool] | None = None,
-           scale: np.ndarray | None = None) -> tuple[np.ndarray, int] | None:
+           scale: np.ndarray | None = None,
+           cycling: float | None = None) -> tuple[np.ndarray, int] | None:
     """Newton's method from w0: ``(w, iterations)``, or None if it fails.
 
     ``linearise(w)`` returns ``(G, solve)``: the residual at w and a function solving the
@@ -99,14 +100,23 @@ def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
     fewer than :func:`converged_step` needs, typically), and goes on where it does not.
     ``scale``: weights of the unknowns in the step tests (0: an unknown whose update
     does not decide convergence, such as contact forces that the rounding leaves
-    undetermined along a spurious mode: the residual, checked by the caller, does)."""
+    undetermined along a spurious mode: the residual, checked by the caller, does).
+    ``cycling``: give up (None) where the residual at a new linearisation equals, to
+    this relative tolerance, the one two or three linearisations before: the iteration
+    has fallen into a cycle (the same iterates again), which it does not leave before
+    ``max_iter``."""
     w = np.array(w0, dtype=float)
+    seen: list[float] = []  # the residuals at new linearisations (with ``cycling``)
     last_res, last_step = np.inf, np.inf
     for it in range(1, max_iter + 1):
         G, solve = linearise(w)
         res = float(np.abs(G).max())
         if not np.isfinite(res) or res > GROWTH * max(last_res, 1e-3):
             return None
+        if cycling is not None:
+            if any(abs(res - r) <= cycling * r for r in seen[-3:-1]):
+                return None
+            seen.append(res)
         try:
             dw = solve(-G)
         except (np.linalg.LinAlgError, RuntimeError):
