@@ -12,8 +12,10 @@ of the old code is measured by its distance to that curve in units of its error 
 
     min over the curve of  sqrt(((k - k_c) / bar_k)^2 + ((d - d_c) / bar_d)^2),
 
-bar_k the smallest error bar of the folds' k, bar_d the point's error bar of d (the
-smallest of the trace where it has none).  Classical Volvox, k = 0 .. 8, w = 0.8 and
+bar_k the smallest error bar of the folds' k, bar_d the point's error bar of d; points
+without an error bar (where the n/2 trace does not reach them, beside the corner of the
+first contact) are measured with the median bar of the trace and reported apart, with
+their distances in k and d.  Classical Volvox, k = 0 .. 8, w = 0.8 and
 0.9.  Saves benchmarks/results/contact_curve.json.  Run from the repository root:
 
     python benchmarks/contact_curve.py [--old /work/main] [--widths 0.8,0.9]
@@ -69,13 +71,13 @@ def distances(trace: dict, ref: dict, samples: int = 400000) -> list:
     K, D = CubicSpline(s, pts[:, 0])(u), CubicSpline(s, pts[:, 1])(u)
     bar_k = min(f[2] for f in trace["folds"])
     bars = [p[2] for p in trace["points"] if p[2] and np.isfinite(p[2]) and p[2] > 0]
-    out = []
+    out, apart = [], []
     for k, d, e in trace["points"]:
-        bd = e if (e and np.isfinite(e) and e > 0) else min(bars)
-        dist = np.hypot((K - k) / bar_k, (D - d) / bd)
+        own = bool(e and np.isfinite(e) and e > 0)
+        dist = np.hypot((K - k) / bar_k, (D - d) / (e if own else float(np.median(bars))))
         i = int(np.argmin(dist))
-        out.append((float(dist[i]), k, d, float(K[i] - k), float(D[i] - d)))
-    return sorted(out, reverse=True)
+        (out if own else apart).append((float(dist[i]), k, d, float(K[i] - k), float(D[i] - d)))
+    return sorted(out, reverse=True), sorted(apart, reverse=True)
 
 
 def main():
@@ -96,12 +98,18 @@ def main():
         row = {"reference_points": len(ref["points"])}
         for code, tree in (("new", ROOT), ("old", a.old)):
             tr = _run(tree, w, False)
-            dist = distances(tr, ref)
+            dist, apart = distances(tr, ref)
+            keys = ("bars", "k", "d", "dk", "dd")
             row[code] = {"points": len(tr["points"]), "folds": tr["folds"],
-                         "largest": [dict(zip(("bars", "k", "d", "dk", "dd"), x)) for x in dist[:5]]}
+                         "largest": [dict(zip(keys, x)) for x in dist[:5]],
+                         "without_bar": len(apart),
+                         "largest_without_bar": [dict(zip(keys, x)) for x in apart[:5]]}
+            far = max(apart, key=lambda x: max(abs(x[3]), abs(x[4])), default=None)
             print(f"w = {w:g} {code}: {len(tr['points'])} points, largest distance to the dense "
                   f"old curve {dist[0][0]:.3f} error bars (k = {dist[0][1]:.5f}, dk "
-                  f"{dist[0][3]:.1e}, dd {dist[0][4]:.1e})", flush=True)
+                  f"{dist[0][3]:.1e}, dd {dist[0][4]:.1e}); {len(apart)} points without a bar: "
+                  + (f"largest |dk| {max(abs(x[3]) for x in apart):.1e}, |dd| "
+                     f"{max(abs(x[4]) for x in apart):.1e}" if far else "none"), flush=True)
         result["widths"][f"{w:g}"] = row
     os.makedirs(os.path.dirname(os.path.abspath(a.out)), exist_ok=True)
     with open(a.out, "w") as fh:
