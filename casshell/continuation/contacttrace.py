@@ -19,7 +19,10 @@ vanish together, and the switches cycled there.)
 The candidates are searched again at every accepted point; when the set changes (a
 part comes within the margin, or a sliding node passes the end of its segment), the
 equations are rebuilt with the forces carried over (those beyond twice the margin
-dropped) and the state solved again at the same parameter; the end point too.  **Contact events** are where a gap's force
+dropped) and the state solved again at the same parameter; the end point too.  The
+curve then goes on at the step it would have taken next, within half the first step and
+the first step (:func:`.contactstep.next_step`), and its corrector keeps the forces positive
+(:class:`.contactstep.ContactContinuer`).  **Contact events** are where a gap's force
 overtakes its scaled gap (contact starts) or falls below it (release), located
 between the points by linear interpolation: they are points of the branch
 (``Branch.contact["events"]``).  Stability is the inertia of the equations with the
@@ -45,6 +48,7 @@ from ..results import ErrorEstimate
 from .analysis import along_segments
 from .branch import BranchPoint, Fold
 from .contact import ContactSystem, one_blas_thread
+from .contactstep import ContactContinuer, next_step
 from .core import Continuer, State
 from .solutions import state_solution
 from .start import _new_branch, _start_state
@@ -60,7 +64,7 @@ class _Piece:
 
     def __init__(self, base, geometry, gaps, zeta, span, hard=None):
         self.system = ContactSystem(base, geometry, gaps, zeta, smoothing=SMOOTHING, hard=hard)
-        self.cont = Continuer(self.system, mu_scale=span)
+        self.cont = ContactContinuer(self.system, mu_scale=span)
 
 
 def trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg="",
@@ -103,7 +107,7 @@ def _trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, 
     orient = None
     rebuilds, reason, idle, last_count = 0, "", 0, -1
     made: dict = {}  # points already built for the stop events, by state
-    step = o.step if o.step is not None else 0.01
+    step = first_step = o.step if o.step is not None else 0.01
     max_step = o.max_step if o.max_step is not None else 0.02
     with Progress(f"trace {param} with contact", start, stop, o.progress) as bar:
         while True:
@@ -166,6 +170,7 @@ def _trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, 
                 reason = f"stopped after {len(br.points)} points and {rebuilds} changes of the contact candidates"
                 break
             at, tau_at = fol.states[keep - 1], fol.tangents[keep - 1]
+            sysm_W = piece.cont.W
             new = _union(sysm, geom, fol.states[-1].w, at.w)
             if [g.key() for g in new] == [g.key() for g in sysm.gaps]:
                 reason = f"the contact candidates do not settle at {param} = {at.w[-1]:.8g}"
@@ -185,6 +190,15 @@ def _trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, 
             orient = np.zeros(piece.system.size + 1)
             orient[:piece.system.N] = tau_at[:sysm.N]
             orient[-1] = tau_at[-1]
+            # the curve goes on at the step it would have taken next, within half the
+            # first step and the first step (from the first step again, it failed on
+            # its way round the corner of a contact starting; beyond it, in contact,
+            # where the candidates change at nearly every point, the points would lie
+            # farther apart than the linear interpolation of the branch's equilibria
+            # and error bars allows; from far below it, growing back by 1.5 a point
+            # took more points than the failures it saved)
+            step = next_step(fol, sysm_W, at, max(o.min_step, 0.5 * first_step), first_step,
+                             step)
     st_end = fol.states[-1]
     if reason == "reached" and _changed(piece.system, geom, st_end.w):
         sysm = piece.system  # the end point was not seen by on_point: with its new
