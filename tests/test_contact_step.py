@@ -151,8 +151,10 @@ def test_trace_is_the_same_with_the_cycle_test(monkeypatch):
     """The corrector's cycle test ends only runs that fail anyway: a trace with contact
     (Volvox, n = 100) has the same points, folds and events to the last bit with it and
     without it, in fewer linearisations with it (it ended a cycle)."""
+    from casshell.continuation import core
+
     out, count = [], []
-    real = contactstep.newton
+    real = core.newton
 
     def newton(w0, linearise, *a, **k):
         def counted(w):
@@ -160,9 +162,9 @@ def test_trace_is_the_same_with_the_cycle_test(monkeypatch):
             return linearise(w)
         return real(w0, counted, *a, **k)
 
-    monkeypatch.setattr(contactstep, "newton", newton)
+    monkeypatch.setattr(core, "newton", newton)  # (the corrector's: the core's Newton)
     for cycling in (contactstep.CYCLING, None):
-        monkeypatch.setattr(contactstep, "CYCLING", cycling)
+        monkeypatch.setattr(contactstep.ContactContinuer, "cycling", cycling)
         count.append(0)
         br = casshell.trace("volvox", "classical", "k", 0.0, 8.0, params={"w": 0.9}, n=100,
                             levels=1, contact=True, progress=False)

@@ -22,12 +22,10 @@ the one the curve would have taken next.
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
-from ..solvers.newton import newton
-from .core import NEWTON_SOLVE_TOL, Continuer, State, _Memo
+from .core import Continuer, State
 
 __all__ = ["ContactContinuer", "safeguard", "next_step", "CYCLING"]
 
@@ -60,37 +58,10 @@ class ContactContinuer(Continuer):
     """:class:`~.core.Continuer` whose corrector keeps the contact forces positive and
     gives up where it cycles (module docstring)."""
 
-    def _bordered_newton(self, w0: np.ndarray, constraint, max_iter: int, derivative: bool,
-                         tol: float) -> State | None:
-        """:meth:`Continuer._bordered_newton` with the updates through
-        :func:`safeguard`, and ``cycling=CYCLING``."""
-        t0 = time.perf_counter()
-        system = self.system
-        memo = _Memo(lambda w: system.evaluate(w, derivative))
+    cycling = CYCLING
 
-        def linearise(w):
-            P = memo(w)
-            c, row = constraint(w)
-
-            def solve(rhs):
-                return safeguard(system, w, self._solve_bordered(P, row, rhs,
-                                                                  enough=NEWTON_SOLVE_TOL))
-            return np.append(P.F, c), solve
-
-        def confirm(w):
-            return abs(constraint(w)[0]) <= tol and self._confirm(w, memo(w))
-
-        self._last_factor = None
-        out = newton(w0, linearise, max_iter, confirm=confirm,
-                     scale=getattr(system, "step_scale", None), cycling=CYCLING)
-        if out is None:
-            return None
-        w, it = out
-        st = self._accepted(w, memo(w), it, t0)
-        if st is not None and derivative:
-            st.near = self._last_factor
-        self._last_factor = None
-        return st
+    def update(self, w: np.ndarray, dw: np.ndarray) -> np.ndarray:
+        return safeguard(self.system, w, dw)
 
 
 def next_step(fol, W: np.ndarray, at: State, min_step: float, max_step: float,

@@ -141,15 +141,15 @@ class Continuer(BifurcationLocator):
         def linearise(w):
             P = memo(w)
             c, row = constraint(w)
-            return np.append(P.F, c), lambda rhs: self._solve_bordered(
-                P, row, rhs, enough=NEWTON_SOLVE_TOL)
+            return np.append(P.F, c), lambda rhs: self.update(w, self._solve_bordered(
+                P, row, rhs, enough=NEWTON_SOLVE_TOL))
 
         def confirm(w):
             return abs(constraint(w)[0]) <= tol and self._confirm(w, memo(w))
 
         self._last_factor = None
         out = newton(w0, linearise, max_iter, confirm=confirm,
-                     scale=getattr(system, "step_scale", None))
+                     scale=getattr(system, "step_scale", None), cycling=self.cycling)
         if out is None:
             return None
         w, it = out
@@ -158,6 +158,16 @@ class Continuer(BifurcationLocator):
             st.near = self._last_factor
         self._last_factor = None
         return st
+
+    #: the corrector gives up where its residual repeats, to this fraction, one of two or
+    #: three iterations before (:func:`~casshell.solvers.newton.newton`'s ``cycling``;
+    #: None: never)
+    cycling: float | None = None
+
+    def update(self, w: np.ndarray, dw: np.ndarray) -> np.ndarray:
+        """The corrector's Newton update dw at w as applied (a subclass may keep it in
+        a domain, e.g. contact forces positive): dw itself."""
+        return dw
 
     def _accepted(self, w: np.ndarray, P: KKTPoint, iterations: int, t0: float) -> State | None:
         if self._confirmed is P or self.system.check(w, P).ok:
