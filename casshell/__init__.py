@@ -45,6 +45,7 @@ _LAZY = {
     ".fitting.api": ("fit", "fit_theories"),
     ".fitting.result": ("FitResult", "FitOptimum", "FitComparison"),
     ".fitting.target": ("read_target",),
+    ".viz.animate": ("animate",),
 }
 _WHERE = {name: module for module, names in _LAZY.items() for name in names}
 
@@ -57,6 +58,8 @@ __all__ = [
     "lowest_path", "maxwell_points", "critical_width",
     "sweep", "load_sweep", "Sweep", "fold_curve", "maxwell_curve", "cusp_curve",
     "fit", "fit_theories", "read_target",
+    # figures
+    "animate",
     # files
     "load", "equal", "define_source",
     # problems

@@ -20,6 +20,8 @@ COMMANDS: tuple[tuple[str, str], ...] = (
                   "branch in k (--trace)"),
     ("solve3d", "the 3D incompressible neo-Hookean body: d and energy with error bars and "
                 "stability, against the shell theories"),
+    ("animate", "the inversion as a movie (.gif, .mp4): shapes beside the (k, d) diagram, "
+                "along the lowest-energy or the quasistatic path"),
     ("critical-width", "bend width where the (k, d) curve becomes multivalued"),
     ("folds", "the fold curve in two parameters and its cusp"),
     ("fit", "which parameters (and which theory) give a measured midline: fitted values "
