@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import importlib as _importlib
 
+from . import display as _display
 from ._version import __version__
 from .errors import CasshellError, CasshellWarning, ConstrictionError, InputError, SolverError
 
@@ -47,6 +48,9 @@ _LAZY = {
     ".fitting.target": ("read_target",),
     ".viz.animate": ("animate",),
 }
+# The figures of the results' rich display (a notebook's ``_repr_png_``) are casshell.viz's,
+# registered with casshell.display when it is imported: on the first figure asked for.
+_display.add_loader(lambda: _importlib.import_module(".viz", __name__))
 _WHERE = {name: module for module, names in _LAZY.items() for name in names}
 
 __all__ = [

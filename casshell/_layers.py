@@ -9,6 +9,8 @@ Bottom to top:
     Errors, files, the compiled-kernel cache and kernels, the gap geometry, small
     numerical helpers, the progress protocol (:mod:`casshell.progress`: the computing
     layers report progress to a callable or a bar, never to the command line), the
+    rich display's registry (:mod:`casshell.display`: the results' notebook figures,
+    which :mod:`casshell.viz` registers), the
     version, and the package root (its public names are loaded on first use, PEP 562,
     not imported by it).
 ``linalg``
@@ -49,7 +51,7 @@ __all__ = ["LAYERS", "DEFERRED", "layer_of", "rank_of"]
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("foundation", ("casshell", "casshell._layers", "casshell._version", "casshell.errors",
                     "casshell.files", "casshell.jit", "casshell.jitcache", "casshell.kernels",
-                    "casshell.geometry", "casshell.numerics", "casshell.progress")),
+                    "casshell.geometry", "casshell.numerics", "casshell.progress", "casshell.display")),
     ("linalg", ("casshell.linalg",)),
     ("problem", ("casshell.problem",)),
     ("discrete", ("casshell.discrete",)),

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from ..display import params_text, pm
 from ..results import ErrorEstimate, ResultBase
 from ..results.fields import Codec, integer, records
 from .spectrum import ModeSpectrum
@@ -57,6 +58,33 @@ class Stability(ResultBase):
     def critical_m(self) -> int | None:
         bad = [sp for sp in self.modes if sp.n_negative > 0]
         return min(bad, key=lambda sp: sp.eigenvalues[0]).m if bad else None
+
+    def _verdict(self) -> str:
+        if self.stable:
+            return "stable"
+        bad = [sp.m for sp in self.modes if sp.n_negative > 0]
+        return f"unstable in m = {', '.join(map(str, bad))} (critical m = {self.critical_m})"
+
+    def __repr__(self) -> str:
+        ms = [sp.m for sp in self.modes]
+        low = ", ".join(f"m={sp.m}: {sp.smallest_elastic:.3g}" for sp in self.modes[:6])
+        return (f"Stability({self.scene.name}, {self.model.name}, "
+                f"{params_text(self.scene, self.params, '=')}, n={self.n}, "
+                f"E={pm(self.energy, self.error.energy, 10)}, {self._verdict()}, "
+                f"modes {min(ms, default=0)}..{max(ms, default=0)}, smallest eigenvalues "
+                f"{low}{', ...' if len(self.modes) > 6 else ''})")
+
+    def _display_rows(self) -> list[tuple[str, str]]:
+        rows = [("scene, model", f"{self.scene.name}, {self.model.name}"),
+                ("parameters", params_text(self.scene, self.params)),
+                ("energy E", pm(self.energy, self.error.energy, 10)),
+                ("verdict", self._verdict()),
+                ("axisymmetric", {0: "stable", -1: "not computed"}.get(
+                    self.n_negative_axisymmetric,
+                    f"{self.n_negative_axisymmetric} negative eigenvalue(s)"))]
+        rows += [(f"mode m = {sp.m}", f"smallest eigenvalue {sp.smallest_elastic:.4g}, "
+                                      f"{sp.n_negative} negative") for sp in self.modes]
+        return rows
 
 
 def _keyed(d):

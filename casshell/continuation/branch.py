@@ -16,6 +16,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..discrete.layout import Layout
+from ..display import params_text, pm
 from ..errors import InputError
 from ..results import (FORMAT_VERSION, ErrorEstimate, Result, ResultBase, _clean, _int, _num,
                        _params, loading, model_of, scene_of, write_json)
@@ -274,9 +275,32 @@ class Branch(ResultBase):
         v = self.values()
         span = f"{v.min():.4g}..{v.max():.4g}" if len(v) else "no points"
         bif = f", {len(self.bifurcations)} bifurcations" if self.bifurcations else ""
+        folds = "".join(f", fold at {self.param} = {pm(f.value, f.error.value)} "
+                        f"(d = {pm(f.d, f.error.d)})" for f in self.folds[:3])
+        more = f" (+{len(self.folds) - 3} more)" if len(self.folds) > 3 else ""
         return (f"Branch({self.scene.name}, {self.model.name}, {self.param} {span}, "
-                f"n={self.n}, {len(self.points)} points, {len(self.folds)} folds{bif}, "
-                f"{self.seconds:.2f} s: {self.stopped})")
+                f"n={self.n}, {len(self.points)} points, {len(self.folds)} folds{folds}{more}"
+                f"{bif}, {self.seconds:.2f} s: {self.stopped})")
+
+    def _display_rows(self) -> list[tuple[str, str]]:
+        v, key = self.values(), self.param
+        fixed = params_text(self.scene, {k: x for k, x in self.params.items() if k != key})
+        rows = [("scene, model", f"{self.scene.name}, {self.model.name}"),
+                ("parameters", fixed),
+                (f"traced in {key}", f"{v.min():.6g} to {v.max():.6g}" if len(v) else "no points"),
+                ("points", f"{len(self.points)} on n = {self.n} "
+                           f"({len(self.levels) + 1} nested meshes)")]
+        if self.points:
+            p = self.points[-1]
+            rows.append((f"last point ({key} = {p.value:.6g})",
+                         f"d = {pm(p.d, p.error.d)}, E = {pm(p.energy, p.error.energy)}"))
+        for i, f in enumerate(self.folds):
+            rows.append((f"fold {i + 1}", f"{key} = {pm(f.value, f.error.value)}, "
+                                          f"d = {pm(f.d, f.error.d)}"))
+        if self.contact is not None:
+            rows.append(("contact", f"{len(self.contact.get('events', []))} event(s)"))
+        rows.append(("stopped", self.stopped))
+        return rows
 
     # ------------------------------------------------------------- output
     def summary(self) -> dict:

@@ -46,6 +46,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..display import params_text, pm
 from ..errors import CasshellWarning, InputError, SolverError
 from ..linalg.inertia import negative_modes
 from ..problem.arguments import DEFAULT_MODEL, merged_options, split_keywords, with_params
@@ -145,6 +146,29 @@ class Equilibria(ResultBase):
 
     def __len__(self) -> int:
         return len(self.equilibria)
+
+    def _describe(self, e) -> str:
+        how = ("stable" if e.n_negative == 0 else "stability not computed" if e.n_negative < 0
+               else f"{e.n_negative} negative")
+        return (f"d = {pm(e.d, e.error.d)}, E = {pm(e.energy, e.error.energy, 10)} "
+                f"({how}{', lowest' if e.lowest else ''})")
+
+    def __repr__(self) -> str:
+        params = params_text(self.scene, self.params, "=")
+        found = "; ".join(self._describe(e) for e in self.equilibria[:4])
+        more = f"; +{len(self.equilibria) - 4} more" if len(self.equilibria) > 4 else ""
+        return (f"Equilibria({self.scene.name}, {self.model.name}, {params}, n={self.n}, "
+                f"{len(self.equilibria)} found: {found}{more}; {self.starts} starts, "
+                f"{self.seconds:.2f} s)")
+
+    def _display_rows(self) -> list[tuple[str, str]]:
+        rows = [("scene, model", f"{self.scene.name}, {self.model.name}"),
+                ("parameters", params_text(self.scene, self.params)),
+                ("search", f"{self.starts} starts, {self.solves} deflated solves, n = {self.n}"
+                           + (f", {self.unexplored} starts left" if self.unexplored else ""))]
+        rows += [(f"equilibrium {i + 1}", self._describe(e))
+                 for i, e in enumerate(self.equilibria)]
+        return rows
 
     def __iter__(self):
         return iter(self.equilibria)

@@ -50,6 +50,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from .. import display
 from ..errors import InputError
 from ..problem.models import MODELS, EnergyModel, get_model
 from ..problem.scene import Scene
@@ -90,6 +91,19 @@ class ResultBase:
 
     kind: ClassVar[str] = ""
     version: ClassVar[int] = 1
+
+    # ------------------------------------------------------------- rich display
+    def _display_rows(self) -> list[tuple[str, str]] | None:
+        """(name, value) rows of the HTML table a notebook shows (None: no table)."""
+        return None
+
+    def _repr_html_(self) -> str | None:
+        rows = self._display_rows()
+        return None if rows is None else display.table(type(self).__name__, rows)
+
+    def _repr_png_(self) -> bytes | None:
+        """A small figure (:mod:`casshell.display`), or None."""
+        return display.png(self)
 
     def __init_subclass__(cls, **kw):
         super().__init_subclass__(**kw)

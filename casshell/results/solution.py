@@ -22,6 +22,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..discrete.mesh import MeshSpec
+from ..display import params_text, pm
 from ..errors import InputError
 from .jsonio import FORMAT_VERSION, _clean, _flag, _int, _num, _params, loading
 from .base import ResultBase, _source_key, model_of, scene_of
@@ -173,6 +174,20 @@ class Solution(Result, ResultBase):
         return (f"Solution({self.scene.name}, {self.model.name}, n={self.n}, "
                 f"E={self.energy:.10g} ± {e.energy:.1e}, d={self.d:.10g} ± {e.d:.1e}, "
                 f"{self.status}, {self.seconds * 1e3:.1f} ms)")
+
+    def _display_rows(self) -> list[tuple[str, str]]:
+        e = self.error
+        stab = {0: "stable"}.get(self.n_negative, "not computed" if self.n_negative < 0
+                                 else f"unstable ({self.n_negative} negative eigenvalues)")
+        rows = [("scene, model", f"{self.scene.name}, {self.model.name}"),
+                ("parameters", params_text(self.scene, self.params)),
+                ("energy E", pm(self.energy, e.energy, 10)), ("d", pm(self.d, e.d, 10)),
+                ("stability", stab), ("mesh", f"n = {self.n} (error bars: {e.method})"),
+                ("status", str(self.status))]
+        if self.contact is not None:
+            rows.append(("contact", f"{self.contact.get('in_contact', 0)} node(s), force "
+                                    f"{self.contact.get('force', 0.0):.4g}"))
+        return rows
 
 
 def _other(o: dict) -> dict:
