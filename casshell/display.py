@@ -11,27 +11,25 @@ figure asked for, and matplotlib is imported only when a figure is drawn.
 :func:`png` is None where no renderer is registered, or matplotlib is not installed
 (the notebook then shows the HTML table, or the text).
 
-Standard library only: this module is imported with the package.
+Standard library only, and little of it: this module is imported with the package.
 """
 from __future__ import annotations
 
-import html
 import math
-from typing import Callable
 
 __all__ = ["RENDERERS", "register", "add_loader", "png", "table", "pm", "params_text"]
 
 #: kind -> renderer (result -> PNG bytes)
-RENDERERS: dict[str, Callable[[object], bytes]] = {}
-_LOADERS: list[Callable[[], object]] = []
+RENDERERS: dict = {}
+_LOADERS: list = []
 
 
-def register(kind: str, render: Callable[[object], bytes]) -> None:
+def register(kind: str, render) -> None:
     """Register the PNG renderer of results of ``kind``."""
     RENDERERS[kind] = render
 
 
-def add_loader(load: Callable[[], object]) -> None:
+def add_loader(load) -> None:
     """Add a function called once, on the first figure asked for, to register the
     renderers (the package root's: import :mod:`casshell.viz`)."""
     _LOADERS.append(load)
@@ -74,6 +72,8 @@ def params_text(scene, params, sep: str = " = ") -> str:
 
 def table(title: str, rows: list[tuple[str, str]]) -> str:
     """A short HTML table: a caption and (name, value) rows, escaped."""
+    import html  # (not at import: html loads its entities, and only a notebook needs it)
+
     body = "".join(f"<tr><th style='text-align:left'>{html.escape(str(k))}</th>"
                    f"<td style='text-align:left'>{html.escape(str(v))}</td></tr>"
                    for k, v in rows)
