@@ -51,7 +51,8 @@ __all__ = ["LAYERS", "DEFERRED", "layer_of", "rank_of"]
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("foundation", ("casshell", "casshell._layers", "casshell._version", "casshell.errors",
                     "casshell.files", "casshell.jit", "casshell.jitcache", "casshell.kernels",
-                    "casshell.geometry", "casshell.numerics", "casshell.progress", "casshell.display")),
+                    "casshell.geometry", "casshell.numerics", "casshell.progress",
+                    "casshell.display")),
     ("linalg", ("casshell.linalg",)),
     ("problem", ("casshell.problem",)),
     ("discrete", ("casshell.discrete",)),

@@ -141,8 +141,10 @@ def test_bad_input(free, tmp_path):
         casshell.animate(free, tmp_path / "a.gif", path_kind="upwards")
     with pytest.raises(casshell.InputError, match=r"\.gif or \.mp4"):
         casshell.animate(free, tmp_path / "a.avi")
-    with pytest.raises(casshell.InputError, match="at least 2"):
+    with pytest.raises(casshell.InputError, match="frames must be a whole number >= 2"):
         casshell.animate(free, tmp_path / "a.gif", frames=1)
+    with pytest.raises(casshell.InputError, match="fps"):
+        casshell.animate(free, tmp_path / "a.gif", fps=0)
     bare = copy.copy(free)
     bare.states = []
     with pytest.raises(casshell.InputError, match="no states"):

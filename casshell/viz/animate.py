@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import shutil
 from pathlib import Path
 
@@ -138,8 +139,8 @@ def _quasistatic(br: Branch) -> list:
         raise InputError("the branch has no stable part (or no stability: trace it with "
                          "its stability, the default) to follow quasistatically")
     fold_values = [f.value for f in br.folds]
-    first = next((r for r in runs if 0 in r[0].shape or 0 in r[-1].shape), None)
-    cur = first or min(runs, key=lambda r: r[0].value)
+    # from the smallest k (of the traced start's run where several begin there)
+    cur = min(runs, key=lambda r: (r[0].value, not (0 in r[0].shape or 0 in r[-1].shape)))
     parts, seen = [("run", cur)], {id(cur)}
     span = float(np.ptp(br.values())) or 1.0
     while True:
@@ -322,13 +323,14 @@ def animate(branch: Branch, path, *, path_kind: str = "lowest", frames: int | No
     if not branch.states:
         raise InputError("the branch has no states: trace it with shapes=True (the default), "
                          "or save it with states=True")
-    frames = DEFAULT_FRAMES if frames is None else int(frames)
-    if not (isinstance(jump_frames, int) and jump_frames >= 0):
-        raise InputError(f"jump_frames must be a whole number >= 0, not {jump_frames!r}")
-    if not (math.isfinite(fps) and fps > 0):
+    frames = DEFAULT_FRAMES if frames is None else frames
+    for name, value, least in (("frames", frames, 2), ("jump_frames", jump_frames, 0)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < least:
+            raise InputError(f"{name} must be a whole number >= {least}, not {value!r}")
+    if isinstance(fps, bool) or not isinstance(fps, numbers.Real) or not (
+            math.isfinite(fps) and fps > 0):
         raise InputError(f"fps must be a positive number, not {fps!r}")
-    if frames < 2:
-        raise InputError(f"frames must be at least 2, not {frames}")
+    frames, jump_frames = int(frames), int(jump_frames)
     parts = _quasistatic(branch) if path_kind == "quasistatic" else _lowest(branch)
     vals, ds = branch.values(), branch.column("d")
     scale = (float(np.ptp(vals)) or 1.0, float(np.ptp(ds)) or 1.0)
