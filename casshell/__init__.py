@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import importlib as _importlib
 
+from . import display as _display
 from ._version import __version__
 from .errors import CasshellError, CasshellWarning, ConstrictionError, InputError, SolverError
 
@@ -45,7 +46,11 @@ _LAZY = {
     ".fitting.api": ("fit", "fit_theories"),
     ".fitting.result": ("FitResult", "FitOptimum", "FitComparison"),
     ".fitting.target": ("read_target",),
+    ".viz.animate": ("animate",),
 }
+# The figures of the results' rich display (a notebook's ``_repr_png_``) are casshell.viz's,
+# registered with casshell.display when it is imported: on the first figure asked for.
+_display.add_loader(lambda: _importlib.import_module(".viz", __name__))
 _WHERE = {name: module for module, names in _LAZY.items() for name in names}
 
 __all__ = [
@@ -57,6 +62,8 @@ __all__ = [
     "lowest_path", "maxwell_points", "critical_width",
     "sweep", "load_sweep", "Sweep", "fold_curve", "maxwell_curve", "cusp_curve",
     "fit", "fit_theories", "read_target",
+    # figures
+    "animate",
     # files
     "load", "equal", "define_source",
     # problems
