@@ -11,9 +11,175 @@ import casshell
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_api_reference_is_up_to_date():
-    r = subprocess.run([sys.executable, str(ROOT / "docs" / "make_api.py"), "--check"])
-    assert r.returncode == 0, "docs/api.md is stale: run python docs/make_api.py"
+REFERENCE = ROOT / "docs" / "reference"
+#: public functions whose docstrings do not yet name every parameter: the parameters
+#: missing.  The list may only shrink (a test checks that each is still missing).
+UNDOCUMENTED_PARAMETERS = {
+    "barriers_along": {"br"}, "deflated_continuation": {"n"}, "stability_along": {"progress"},
+    "trace3d": {"faces", "pressure", "max_angle"}, "compare_shells": {"models"},
+    "lowest_path": {"br"}, "maxwell_points": {"br", "tol"},
+    "critical_width": {"scene", "n", "params", "k_stop", "xtol", "error_estimate"},
+    "sweep": {"progress"}, "fold_curve": {"n", "stop"},
+    "maxwell_curve": {"scene", "n", "params", "stop"}, "cusp_curve": {"param", "n"},
+    "fit": {"options", "max_iter"}, "fit_theories": {"scene", "target", "free"},
+    "read_target": {"half"}, "load": {"path", "scene", "model"}, "equal": {"a", "b"},
+    "define_source": {"obj", "ref"},
+}
+
+
+def _public_names() -> list[str]:
+    return [name for name in casshell.__all__ if not name.startswith("__")]
+
+
+def _reference_entries() -> list[tuple[str, str]]:
+    """(page, identifier) of every mkdocstrings directive ``::: identifier``."""
+    return [(page.name, ident) for page in sorted(REFERENCE.glob("*.md"))
+            for ident in re.findall(r"^::: (\S+)", page.read_text(), flags=re.M)]
+
+
+def _resolve(identifier: str):
+    """The object an identifier ``package.module.Name`` names, imported."""
+    import importlib
+
+    module, _, name = identifier.rpartition(".")
+    return getattr(importlib.import_module(module), name)
+
+
+def test_reference_pages_list_every_public_name_once_at_its_home():
+    """The API reference (mkdocstrings pages, rendered from the docstrings at build time)
+    lists every name of ``casshell.__all__`` once, by an identifier that resolves to the
+    public object itself (or, for an entry point with its higher layers bound, to the
+    function it wraps): the reference cannot miss or misplace a public name."""
+    entries = _reference_entries()
+    listed = [ident.rsplit(".", 1)[1] for _, ident in entries]
+    assert sorted(listed) == sorted(_public_names()), \
+        (set(_public_names()) - set(listed), [n for n in listed if listed.count(n) > 1])
+    for page, ident in entries:
+        public = getattr(casshell, ident.rsplit(".", 1)[1])
+        found = _resolve(ident)
+        assert found is public or found is getattr(public, "__wrapped__", None), (page, ident)
+
+
+def test_reference_index_names_every_reference_page():
+    index = (REFERENCE / "index.md").read_text()
+    for page in REFERENCE.glob("*.md"):
+        if page.name != "index.md":
+            assert f"]({page.name})" in index, page.name
+
+
+def test_public_functions_document_their_parameters():
+    """Every public function has a docstring naming each of its parameters (in a numpy
+    Parameters section or in its text); the known gaps are listed above and stay
+    exact, so that the list shrinks as they are filled."""
+    import inspect
+
+    gaps = {}
+    for name in _public_names():
+        obj = getattr(casshell, name)
+        if inspect.isclass(obj) or not callable(obj):
+            continue
+        doc = inspect.getdoc(obj)
+        assert doc and len(doc) > 40, f"{name} has no docstring"
+        params = [p.name for p in inspect.signature(obj).parameters.values()
+                  if p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)
+                  and not p.name.startswith("_")]
+        missing = {p for p in params if not re.search(rf"\b{re.escape(p)}\b", doc)}
+        if missing:
+            gaps[name] = missing
+    assert gaps == UNDOCUMENTED_PARAMETERS
+
+
+def test_public_classes_and_errors_have_docstrings():
+    import inspect
+
+    for name in _public_names():
+        obj = getattr(casshell, name)
+        if inspect.isclass(obj):
+            assert (obj.__doc__ or "").strip(), f"{name} has no docstring"
+
+
+def _hook():
+    """The site's build hook (docs/hooks/generated.py) as a module."""
+    import importlib.util
+
+    pytest.importorskip("mkdocs")
+    spec = importlib.util.spec_from_file_location("generated", ROOT / "docs" / "hooks" / "generated.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _nav_pages() -> list[str]:
+    """The pages mkdocs.yml's nav names (``- Title: path`` or ``- path``)."""
+    text = (ROOT / "mkdocs.yml").read_text().split("\nnav:\n", 1)[1]
+    return re.findall(r"^\s*- (?:[^:\n]+: )?(\S+\.(?:md|py))\s*$", text, flags=re.M)
+
+
+def test_every_page_of_the_site_is_in_the_nav_and_exists():
+    """The nav names every page under docs/ (hand-written, notebooks and the pages the
+    hook generates: one per section of docs/model.md, the command line) and nothing
+    else; the model pages together hold every line of docs/model.md."""
+    hook = _hook()
+    generated = hook.generated_pages()
+    written = {str(p.relative_to(ROOT / "docs")) for p in (ROOT / "docs").rglob("*.md")
+               if "hooks" not in p.parts} - {"model.md"}
+    notebooks = {f"notebooks/{p.name}" for p in (ROOT / "docs" / "notebooks").glob("*.py")}
+    nav = _nav_pages()
+    assert len(nav) == len(set(nav))
+    assert set(nav) == written | notebooks | set(generated)
+    sections = re.findall(r"^## (\d+[a-z]?)\. ", (ROOT / "docs" / "model.md").read_text(), flags=re.M)
+    model_pages = [name for name in generated if name.startswith("model/") and name != "model/index.md"]
+    assert [name.split("/")[1].split("-")[0] for name in model_pages] == sections
+    joined = "\n".join(generated[name] for name in generated if name.startswith("model/"))
+    for line in (ROOT / "docs" / "model.md").read_text().splitlines():
+        if line.strip() and not line.startswith("#"):
+            assert line in joined, line
+
+
+def test_command_line_page_gives_every_commands_help():
+    """The command line page has a section for every command of COMMANDS with every
+    option its parser takes."""
+    from casshell.app.cli import build_parser
+    from casshell.app.commands import COMMANDS
+
+    page = _hook().cli_page()
+    sub = next(a for a in build_parser(full=True)._actions if a.dest == "command")
+    for name, _ in COMMANDS:
+        assert f"\n## casshell {name}\n" in page, name
+        section = page.split(f"\n## casshell {name}\n", 1)[1].split("\n## ", 1)[0]
+        for action in sub.choices[name]._actions:
+            for option in action.option_strings:
+                assert option in section, (name, option)
+
+
+def test_documents_named_in_the_project_exist():
+    """Every ``docs/...`` file the README, the package, the tests and the benchmarks name
+    is in the repository (docs/model.md is the single-file model document)."""
+    paths = [ROOT / "README.md", *(ROOT / "casshell").rglob("*.py"), *(ROOT / "tests").glob("*.py"),
+             *(ROOT / "benchmarks").glob("*.py")]
+    named = {m for p in paths for m in re.findall(r"\bdocs/[\w/.-]+\.(?:md|py)\b", p.read_text())}
+    assert "docs/model.md" in named
+    for doc in named:
+        assert (ROOT / doc).is_file(), doc
+
+
+def _guide_python_blocks() -> list[str]:
+    return [block for page in sorted((ROOT / "docs").rglob("*.md"))
+            for block in re.findall(r"```python\n(.*?)```", page.read_text(), flags=re.S)]
+
+
+def test_guide_python_blocks_are_valid_and_name_real_functions():
+    """Every Python block of the site's pages compiles and every ``casshell.name`` it
+    uses exists (as the README's blocks, below)."""
+    import ast
+
+    blocks = _guide_python_blocks()
+    assert len(blocks) >= 9
+    for block in blocks:
+        for node in ast.walk(ast.parse(block)):
+            if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) \
+                    and node.value.id == "casshell":
+                assert hasattr(casshell, node.attr), f"casshell.{node.attr}"
 
 
 def test_model_document_is_in_the_project_and_referenced():
