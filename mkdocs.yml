@@ -3,6 +3,12 @@ site_name: casshell
 site_description: Equilibrium shapes of thin axisymmetric morphoelastic shells
 docs_dir: docs
 strict: true
+# every link, anchor and page checked (with --strict a problem stops the build)
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
 
 # docs/model.md is the source of the model pages (split by docs/hooks/generated.py);
 # the hooks are code, not pages

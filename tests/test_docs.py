@@ -118,7 +118,8 @@ def _nav_pages() -> list[str]:
 def test_every_page_of_the_site_is_in_the_nav_and_exists():
     """The nav names every page under docs/ (hand-written, notebooks and the pages the
     hook generates: one per section of docs/model.md, the command line) and nothing
-    else; the model pages together hold every line of docs/model.md."""
+    else; the model pages together hold every line of docs/model.md (display formulas
+    inside paragraphs as inline ones)."""
     hook = _hook()
     generated = hook.generated_pages()
     written = {str(p.relative_to(ROOT / "docs")) for p in (ROOT / "docs").rglob("*.md")
@@ -131,7 +132,7 @@ def test_every_page_of_the_site_is_in_the_nav_and_exists():
     model_pages = [name for name in generated if name.startswith("model/") and name != "model/index.md"]
     assert [name.split("/")[1].split("-")[0] for name in model_pages] == sections
     joined = "\n".join(generated[name] for name in generated if name.startswith("model/"))
-    for line in (ROOT / "docs" / "model.md").read_text().splitlines():
+    for line in hook.display_inline((ROOT / "docs" / "model.md").read_text()).splitlines():
         if line.strip() and not line.startswith("#"):
             assert line in joined, line
 

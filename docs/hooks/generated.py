@@ -21,10 +21,20 @@ DOCS = Path(__file__).resolve().parents[1]
 HELP_WIDTH = "88"
 
 
+#: a display formula on its own line inside a paragraph or list item (GitHub shows it as
+#: display maths; pymdownx.arithmatex takes $$ blocks only between blank lines)
+INLINE_DISPLAY = re.compile(r"(?<=[^\n]\n)([ \t]*)\$\$([^$\n]+)\$\$[ \t]*$", re.M)
+
+
+def display_inline(text: str) -> str:
+    """Display formulas inside paragraphs as inline ``\\displaystyle`` maths."""
+    return INLINE_DISPLAY.sub(r"\1$\\displaystyle \2$", text)
+
+
 def model_pages(text: str) -> list[tuple[str, str, str]]:
     """docs/model.md split at its level-2 headings ``## N. Title``: (file, title, Markdown)
     for the introduction (``model/index.md``) and each section, headings raised a level."""
-    parts = re.split(r"^(?=## )", text, flags=re.M)
+    parts = re.split(r"^(?=## )", display_inline(text), flags=re.M)
     intro, sections = parts[0], parts[1:]
     pages, listing = [], []
     for part in sections:
