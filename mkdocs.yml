@@ -56,6 +56,8 @@ plugins:
         python:
           paths: [.]
           options:
+            extensions:
+              - docs/hooks/private_parameters.py:PrivateParameters
             docstring_style: numpy
             show_root_heading: true
             show_root_full_path: false
