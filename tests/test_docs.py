@@ -221,12 +221,34 @@ def test_readme_python_blocks_are_valid_and_name_real_functions():
                 assert hasattr(casshell, node.attr), f"casshell.{node.attr}"
 
 
+#: a measured midline for the blocks that fit one (``shape.csv``): a large-bending
+#: equilibrium's nodes with seeded noise of 1e-3 undeformed radii
+_SHAPE = """import numpy as _np
+_sol = casshell.solve("volvox", "large-bending", params={"k": 5.5, "w": 0.55}, contact=False)
+_pts = _np.column_stack([_sol.rt, _sol.zt])[::8]
+_pts = _pts + _np.random.default_rng(31).normal(0.0, 1e-3, _pts.shape)
+_np.savetxt("shape.csv", _pts, delimiter=",", header="r,z", comments="")
+"""
+
+
+def _run_verbatim(blocks: list[str], cwd) -> subprocess.CompletedProcess:
+    code = "\n".join(["import casshell", "import warnings",
+                      "warnings.simplefilter('ignore', casshell.CasshellWarning)", _SHAPE]
+                     + [b for b in blocks if "casshell.sweep(" not in b])
+    return subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True,
+                          text=True, timeout=1800)
+
+
 @pytest.mark.slow
 def test_readme_python_blocks_run_verbatim(tmp_path):
-    """The README's API blocks run as written (the sweep block's Dask cluster aside)."""
-    code = "\n".join(["import casshell", "import warnings",
-                      "warnings.simplefilter('ignore', casshell.CasshellWarning)"]
-                     + [b for b in _readme_python_blocks() if "casshell.sweep(" not in b])
-    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
-                       text=True, timeout=1800)
+    """The README's API blocks run as written (the sweep block's Dask cluster aside; the
+    fit's target file made first)."""
+    r = _run_verbatim(_readme_python_blocks(), tmp_path)
+    assert r.returncode == 0, r.stderr[-3000:]
+
+
+@pytest.mark.slow
+def test_guide_python_blocks_run_verbatim(tmp_path):
+    """The site's Python blocks run as written, likewise."""
+    r = _run_verbatim(_guide_python_blocks(), tmp_path)
     assert r.returncode == 0, r.stderr[-3000:]
