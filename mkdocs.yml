@@ -113,6 +113,7 @@ nav:
       - Fitting: reference/fitting.md
       - Results: reference/results.md
       - Scenes and models: reference/scenes.md
+      - Figures and movies: reference/figures.md
       - Errors: reference/errors.md
   - Command line: cli.md
   - Changelog: changelog.md

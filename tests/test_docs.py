@@ -12,19 +12,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 REFERENCE = ROOT / "docs" / "reference"
-#: public functions whose docstrings do not yet name every parameter: the parameters
-#: missing.  The list may only shrink (a test checks that each is still missing).
-UNDOCUMENTED_PARAMETERS = {
-    "barriers_along": {"br"}, "deflated_continuation": {"n"}, "stability_along": {"progress"},
-    "trace3d": {"faces", "pressure", "max_angle"}, "compare_shells": {"models"},
-    "lowest_path": {"br"}, "maxwell_points": {"br", "tol"},
-    "critical_width": {"scene", "n", "params", "k_stop", "xtol", "error_estimate"},
-    "sweep": {"progress"}, "fold_curve": {"n", "stop"},
-    "maxwell_curve": {"scene", "n", "params", "stop"}, "cusp_curve": {"param", "n"},
-    "fit": {"options", "max_iter"}, "fit_theories": {"scene", "target", "free"},
-    "read_target": {"half"}, "load": {"path", "scene", "model"}, "equal": {"a", "b"},
-    "define_source": {"obj", "ref"},
-}
+#: public functions whose docstrings do not name every parameter, and the parameters
+#: missing: none (a test checks this exactly, so a new gap fails it).
+UNDOCUMENTED_PARAMETERS: dict[str, set] = {}
 
 
 def _public_names() -> list[str]:

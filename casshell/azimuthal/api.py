@@ -215,7 +215,9 @@ def stability_along(branch, modes: int = 5, *, every: int = 1,
                     progress: bool | None = None) -> BranchStability:
     """:func:`stability` at every point of a branch (every ``every``-th, and the last;
     module docstring), and where along it a mode m >= 1 first goes unstable; ``modes``:
-    the largest m (m = 0 ... modes; a range or a sequence of m is converted)."""
+    the largest m (m = 0 ... modes; a range or a sequence of m is converted);
+    ``progress``: a bar (None: in a terminal or notebook; False: none; a callable:
+    called with the progress)."""
     modes = modes_list(modes)
 
 

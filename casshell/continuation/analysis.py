@@ -245,7 +245,8 @@ def barriers_along(br: Branch, values) -> list[dict]:
     parameter, from its coexisting equilibria (:func:`equilibria_on_grid`): [{"value",
     "below", "above", "error_below", "error_above"}] (the rise from the less and from
     the more invaginated minimum; NaN where there is no such saddle).  They vanish at
-    the folds, where the saddle meets a minimum."""
+    the folds, where the saddle meets a minimum.  ``br``: the branch (a
+    :class:`~casshell.Branch`, with states); ``values``: its parameter's values."""
     out = []
     for v, eqs in zip(values, equilibria_on_grid(br, values)):
         row = {"value": float(v), "below": math.nan, "above": math.nan,
@@ -266,8 +267,9 @@ def _segment_curves(br: Branch):
 
 
 def lowest_path(br: Branch, grid: np.ndarray | None = None) -> list[dict]:
-    """The lowest-energy equilibrium at each value of ``grid`` (default: the traced
-    values), by interpolation along the segments: [{value, d, energy, segment}]."""
+    """The lowest-energy equilibrium of the branch ``br`` at each value of ``grid``
+    (default: the traced values), by interpolation along the segments: [{value, d,
+    energy, segment}]."""
     curves = list(_segment_curves(br))
     grid = np.unique(br.values()) if grid is None else np.asarray(grid, float)
     out = []
@@ -289,7 +291,8 @@ def maxwell_points(br: Branch, tol: float = 1e-10) -> list[Maxwell]:
     traced on nested meshes, located on each mesh and extrapolated (error bars of the
     value and the energy in ``error``).  A branch traced with contact: where the
     energies interpolated along the two segments cross (its equilibria are not
-    re-solved without contact), ``error.method`` ``"interpolated"``."""
+    re-solved without contact), ``error.method`` ``"interpolated"``.  ``br``: the
+    branch; ``tol``: the secant method's tolerance in the parameter."""
     if getattr(br, "contact", None) is not None:
         out = _maxwell_interpolated(br)
         for lv in br.levels:  # (a coarser trace with contact: the difference as error bar)

@@ -337,9 +337,13 @@ def critical_width(scene="volvox", model=DEFAULT_MODEL, *, n: int = DEFAULT_N,
                    progress: bool | None = None, local: bool = True) -> CriticalWidth:
     """The bend width at which the (k, d) curve first becomes multivalued (the cusp),
     with its k and d; see the module docstring for the method and the error estimate
-    (``local=False``: every trial width by the global way, whole traces).  ``model``
-    defaults to ``"large-bending"`` (as every analysis); ``options``: the keywords from
-    ``bracket`` on (but ``progress``) as one mapping."""
+    (``local=False``: every trial width by the global way, whole traces).  ``scene``,
+    ``n``, ``params``: as for :func:`casshell.solve`; ``model`` defaults to
+    ``"large-bending"`` (as every analysis); ``bracket``: the widths bracketing the
+    critical one; ``k_stop``: where the traces stop in k; ``xtol``: the tolerance in w;
+    ``error_estimate``: repeat on the coarser meshes for the error bars; ``progress``: a
+    bar (None: in a terminal or notebook); ``options``: the keywords from ``bracket``
+    on (but ``progress``) as one mapping."""
     bracket, k_stop, xtol, error_estimate, local = merged_options("critical_width", options, {
         "bracket": bracket, "k_stop": k_stop, "xtol": xtol, "error_estimate": error_estimate,
         "local": local}, {"bracket": (0.4, 0.8), "k_stop": 12.0, "xtol": 1e-5,

@@ -216,9 +216,10 @@ def cusp_curve(scene="volvox", model=DEFAULT_MODEL, param: str = "k", param2: st
     ``params[param3]``), then followed by the continuation core as the zero set of
     :class:`CuspSystem` (steps of at most ``step`` in arclength), up and down, to each
     value in turn, on each of ``levels`` nested meshes, and extrapolated.  A side ends
-    at the first value not reached on every mesh (``ends`` says why).  ``model``
-    defaults to ``"large-bending"`` (as every analysis); ``options``: the keywords from
-    ``through`` on as one mapping."""
+    at the first value not reached on every mesh (``ends`` says why).  ``param`` is the
+    branches' parameter (k) and ``param2`` the fold curve's second one (w); ``n``: the
+    finest mesh's intervals; ``model`` defaults to ``"large-bending"`` (as every
+    analysis); ``options``: the keywords from ``through`` on as one mapping."""
     through, levels, step = merged_options("cusp_curve", options, dict(
         through=through, levels=levels, step=step),
         dict(through=0.8, levels=3, step=_STEP)).values()

@@ -156,8 +156,9 @@ def deflated_continuation(scene="volvox", model=DEFAULT_MODEL, param: str = "k",
     """Deflated continuation of a scene in ``param`` over the grid ``values`` (module
     docstring), from the undeformed shape at ``values[0]``; contact-free, one mesh.
     Each branch's points carry d, E and the number of negative eigenvalues.  ``model``
-    defaults to ``"large-bending"`` (as every analysis); ``params``: the other scene
-    parameters (as keywords: deprecated); ``options``: ``max_iter`` as a mapping."""
+    defaults to ``"large-bending"`` (as every analysis); ``n``: the mesh's intervals;
+    ``params``: the other scene parameters (as keywords: deprecated); ``options``:
+    ``max_iter`` (the deflated Newton iterations of one solve, at most) as a mapping."""
     t0 = time.perf_counter()
     sc, md = get_scene(scene), get_model(model)
     scene_kw, _ = split_keywords("deflated_continuation", sc, kw)

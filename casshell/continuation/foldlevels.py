@@ -49,9 +49,10 @@ def fold_curve(scene="volvox", model=DEFAULT_MODEL, param: str = "k", param2: st
     not connected to it at ``through``).  A side passes the turning points of param2
     and ends at param2 = lo or hi (a last fold found at that value), where the solves
     become singular (a branch point), or where it cannot be followed: ``ends`` says
-    which.  ``model`` defaults to ``"large-bending"`` (as every analysis);
-    ``params``: the other scene parameters; ``options``: the keywords from ``through``
-    on as one mapping.  Contact-free."""
+    which.  ``model`` defaults to ``"large-bending"`` (as every analysis); ``n``: the
+    finest mesh's intervals; ``params``: the other scene parameters; ``stop``: where the
+    starting traces stop in ``param``; ``options``: the keywords from ``through`` on as
+    one mapping.  Contact-free."""
     through, lo, hi, step, levels, stop, others = merged_options("fold_curve", options, dict(
         through=through, lo=lo, hi=hi, step=step, levels=levels, stop=stop, others=others),
         dict(through=0.8, lo=None, hi=0.9, step=0.1, levels=3, stop=12.0, others=True)).values()

@@ -306,8 +306,10 @@ def maxwell_curve(scene="volvox", model=DEFAULT_MODEL, param: str = "k", param2:
     started at the (first) Maxwell point of the branch at ``param2 = through``, followed
     up to ``hi`` and down to ``lo`` or until its two equilibria come within ``merge`` in
     d (near the cusp), every ``step`` in param2 at most, on ``levels`` nested meshes.
-    ``model`` defaults to ``"large-bending"`` (as every analysis); ``options``: the
-    keywords from ``through`` on as one mapping.  Contact-free."""
+    ``scene``: the scene; ``model`` defaults to ``"large-bending"`` (as every analysis);
+    ``n``: the finest mesh's intervals; ``params``: the other scene parameters;
+    ``stop``: where the starting trace stops in ``param``; ``options``: the keywords
+    from ``through`` on as one mapping.  Contact-free."""
     through, lo, hi, step, levels, stop, merge = merged_options("maxwell_curve", options, dict(
         through=through, lo=lo, hi=hi, step=step, levels=levels, stop=stop, merge=merge),
         dict(through=0.8, lo=None, hi=0.9, step=0.02, levels=3, stop=12.0, merge=0.02)).values()

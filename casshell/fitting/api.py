@@ -297,6 +297,10 @@ def fit(scene="volvox", model=DEFAULT_MODEL, target=None, free=("k", "w"), *,
         (among those on the branch traced there).
     levels
         Nested meshes for the parameters' discretisation error bars (1 to 3).
+    max_iter
+        Levenberg-Marquardt iterations per stage, at most.
+    options
+        The keywords from ``scale`` on as one mapping.
 
     Returns
     -------
@@ -383,7 +387,9 @@ def fit(scene="volvox", model=DEFAULT_MODEL, target=None, free=("k", "w"), *,
 
 def fit_theories(scene="volvox", models=("classical", "large-bending"), target=None,
                  free=("k", "w"), **kw) -> FitComparison:
-    """:func:`fit` with each of ``models`` and their comparison (residual, AIC, BIC)."""
+    """:func:`fit` of ``target`` (the measured points) with each of ``models`` on the
+    scene ``scene``, the parameters ``free`` fitted (``kw``: :func:`fit`'s keywords), and
+    their comparison (residual, AIC, BIC: :attr:`FitComparison.table`)."""
     t0 = time.perf_counter()
     fits = [fit(scene, m, target, free, **kw) for m in models]
     return FitComparison(scene=fits[0].scene, model=fits[0].model, params=fits[0].params,

@@ -100,8 +100,8 @@ def _json(data, source: str) -> np.ndarray:
 
 
 def read_target(target, half: str = "auto", weights=None) -> Target:
-    """The :class:`Target` of ``target`` (module docstring); ``weights`` (m,) override
-    the file's."""
+    """The :class:`Target` of ``target`` (module docstring); ``half``: ``"auto"``,
+    ``"right"`` or ``"left"`` (module docstring); ``weights`` (m,) override the file's."""
     if half not in HALVES:
         raise InputError(f"half must be one of {', '.join(HALVES)}, not {half!r}")
     source = "array"

@@ -226,8 +226,9 @@ def kind_class(kind: str) -> type:
 
 
 def load(path: str | Path, scene=None, model=None):
-    """Any saved casshell result, as its type (a ``.nc`` file: a sweep,
-    :func:`casshell.load_sweep`)."""
+    """Any saved casshell result at ``path``, as its type (a ``.nc`` file: a sweep,
+    :func:`casshell.load_sweep`); ``scene``, ``model``: the objects to use where the
+    file's scene or model cannot be imported (a custom one)."""
     if Path(path).suffix == ".nc":
         return _resolve(_SWEEP_LOADER)(path)
     data = read_json(path, tuple(KINDS), lambda kind: kind_class(kind).version)
@@ -272,9 +273,10 @@ _REF = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_][\w.]*$")
 
 
 def define_source(obj, ref: str) -> None:
-    """Declare where a custom scene (or energy model) is defined: ``"module:qualname"``
-    of the object or of a factory that returns it when called without arguments (for
-    objects made by a factory, which :func:`scene_source` cannot find by itself)."""
+    """Declare where a custom scene (or energy model) ``obj`` is defined: ``ref`` is
+    ``"module:qualname"`` of the object or of a factory that returns it when called
+    without arguments (for objects made by a factory, which :func:`scene_source` cannot
+    find by itself)."""
     if not isinstance(ref, str) or not _REF.match(ref):
         raise InputError(f"a source is 'module:qualname', not {ref!r}")
     _SOURCES[obj] = ref
@@ -386,7 +388,7 @@ def _number(x) -> bool:
 
 
 def equal(a: Any, b: Any) -> bool:
-    """Whether two results (or their parts) are the same: dataclasses field by field
+    """Whether two results (or their parts) ``a`` and ``b`` are the same: dataclasses field by field
     (same type), arrays by shape and values exactly, floats exactly with NaN equal to
     NaN (and to None, JSON's missing number), lists and tuples alike, scenes and models
     by name."""

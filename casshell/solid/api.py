@@ -198,7 +198,7 @@ def compare_shells(result, n: int = 400, models=("classical", "large-bending"),
     :func:`casshell.equilibria`, a saved file: ``as_solution``), whose 3D counterpart
     is solved first by :func:`solve3d` at its parameters, started from it (``solid``:
     a mapping of solve3d's keywords, such as ``{"n": 64, "nz": 2}`` for its mesh); ``n``:
-    the shells' mesh."""
+    the shells' mesh; ``models``: the shell models compared."""
     from scipy.interpolate import CubicSpline
 
     t0 = time.perf_counter()

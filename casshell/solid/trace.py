@@ -100,7 +100,9 @@ def trace3d(scene="volvox", model=DEFAULT_MODEL, param: str = "k", start: float 
     branch turning back is otherwise followed until it leaves the interval).  At most
     MAX_TRACE_POINTS values.  ``model``: the shell model (default ``"large-bending"``,
     as every analysis) whose equilibrium starts the trace; the 3D body is the same
-    whatever it is.  ``options``: the option keywords from ``nz`` on (but
+    whatever it is.  ``faces``: the faces' convention and ``pressure``: the pressure
+    space, as for :func:`casshell.solve3d`; ``max_angle``: the largest turn (degrees)
+    of the tangent in one step.  ``options``: the option keywords from ``nz`` on (but
     ``progress``) as one mapping.  (The parameters as the second argument or as
     keywords, and ``ns=`` for ``n``: deprecated.)"""
     md, ns, params, o = trace3d_input(scene, model, n, params, options, dict(

@@ -218,6 +218,8 @@ def sweep(scene: str = "volvox", model=DEFAULT_MODEL, param: str = "k", start: f
     scheduler : str, optional
         Address of an existing Dask scheduler; default: a local cluster of ``workers``
         processes (default: the machine's cores).
+    progress : bool, optional
+        A bar of the finished tasks (None: in a terminal or notebook; False: none).
     retry_failed : bool
         Run again the tasks stored as failed (default: keep their reasons).
     keep_states : bool
