@@ -114,7 +114,9 @@ class FitOptimum:
             eq += ", not the lowest in energy"
         elif self.lowest:
             eq += ", the lowest in energy"
-        return f"{vals}; rms {self.rms:.3g}; d = {self.d:.6g}, {eq}"
+        rms = f"rms {self.rms:.3g}" if math.isfinite(self.noise) else \
+            f"rms {self.rms:.3g} sigma"  # (weighted by the given 1/sigma)
+        return f"{vals}; {rms}; d = {self.d:.6g}, {eq}"
 
 
 @dataclass(kw_only=True, eq=False)

@@ -23,18 +23,18 @@ def arguments(p) -> None:
     p.add_argument("--free", action="append", required=True, metavar="NAME[,NAME]",
                    help="scene parameters to fit (repeatable or comma-separated)")
     p.add_argument("--start", metavar="NAME=VALUE,...", help="starting values of the free "
-                   "parameters (default: the scene's)")
+                   "parameters (not given: the scene's)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="hold a scene parameter at a value (repeatable)")
     p.add_argument("--n", type=int, default=DEFAULT_N, help="mesh intervals (even, >= 16)")
-    p.add_argument("--sigma", type=float, help="the points' uncertainty (absolute); default: "
-                   "estimated from the residual")
+    p.add_argument("--sigma", type=float, help="the points' uncertainty (absolute; not "
+                   "given: estimated from the residual)")
     p.add_argument("--fit-scale", action="store_true", help="fit a scale factor too")
     p.add_argument("--half", default="auto", choices=("auto", "right", "left"),
                    help="which half of the section the points are on (auto: r < 0 mirrored)")
     p.add_argument("--branches", default="trace", choices=("trace", "deflation", "none"),
-                   help="start from every equilibrium at the start on the traced branch "
-                        "(default), by deflation, or only the solve's")
+                   help="start from every equilibrium at the start on the traced branch, "
+                        "found by deflation, or only from the solve's")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", help="save the result (casshell.fit / casshell.fitcomparison JSON)")
     p.add_argument("--plot", help="save a figure: target, fitted midlines, residuals")
@@ -60,7 +60,8 @@ def run(args) -> int:
         print(to_json(res.summary()))
         return 0
     for f in fits:
-        print(f"{f.model.name}: {len(f.optima)} optimum/optima, {f.seconds:.1f} s "
+        print(f"{f.model.name}: {len(f.optima)} local optim{'um' if len(f.optima) == 1 else 'a'}"
+              f", {f.seconds:.1f} s "
               f"(n = {f.n}; the fit is contact-free)")
         for i, o in enumerate(f.optima):
             print(f"  [{i}] {o.line()}")
