@@ -65,6 +65,24 @@ def test_sensitivities_are_the_derivatives_of_the_equilibrium():
         assert np.max(np.abs(fd - S[3][:, j])) < 1e-6 * (1 + np.max(np.abs(fd)))
 
 
+def test_sensitivities_follow_derived_parameters():
+    """s0 fitted with sf left to follow it (volvox's sf = s0), first and second of the
+    free parameters: the sensitivities move sf too, as the solves do (against central
+    differences, n = 100)."""
+    for free, theta, j in ((("s0", "k"), [1.5, 4.0], 0), (("k", "s0"), [4.0, 1.5], 1)):
+        sm = ShapeModel.for_values(SC, get_model("classical"), free, {"w": 0.5}, theta, 100)
+        assert "sf" in sm.derived
+        a = sm.solve(np.array(theta))
+        S = sm.sensitivities(a)
+        e = np.zeros(2)
+        e[j] = 1e-5
+        up = sm.midline_parts(sm.solve(np.array(theta) + e, a))
+        down = sm.midline_parts(sm.solve(np.array(theta) - e, a))
+        for q in range(3):
+            fd = (up[q] - down[q]) / 2e-5
+            assert np.max(np.abs(fd - S[q][:, j])) < 1e-5 * (1 + np.max(np.abs(fd)))
+
+
 @pytest.mark.parametrize("model", ["classical", "large-bending"])
 def test_a_noise_free_target_gives_its_parameters_back(model):
     """A target of the fit's own discretisation (n = 200), unevenly sampled and offset:

@@ -52,6 +52,9 @@ class ShapeModel:
         self.params = {k: v for k, v in params.items() if k not in self.free}
         self.nodes = np.asarray(nodes, dtype=float)
         self.n = len(self.nodes) - 1
+        # parameters with a derived default that nothing sets follow the fitted ones
+        # (volvox's sf = s0): in the solves (values) and in the sensitivities alike
+        self.derived = scene.derived([*self.params, *self.free])
         self.solves = 0  # Newton solves made (each from a close start)
 
     @classmethod
@@ -70,7 +73,7 @@ class ShapeModel:
 
     def system(self, theta) -> ShellSystem:
         return ShellSystem(self.scene, self.model, self.free[0], self.values(theta), self.n,
-                           nodes=self.nodes)
+                           nodes=self.nodes, derived=self.derived)
 
     def solve(self, theta, start: FitState | None = None) -> FitState:
         """The equilibrium at theta: Newton from ``start``'s state (its parameters'
@@ -160,7 +163,7 @@ class ShapeModel:
             if j == 0:
                 Fmu = P.Fmu
             else:
-                direction = self.scene.path(p, name).direction(float(p[name]))
+                direction = self.scene.path(p, name, self.derived).direction(float(p[name]))
                 _, dgeo = kkt.data(self.nodes, pvec, True, direction)
                 Fmu = kkt.evaluate(st.w[:-1], geo, dgeo, system.c, system.xfix).Fmu
             dz = fac.solve(-np.asarray(Fmu, dtype=float))
