@@ -322,7 +322,7 @@ def fit(scene="volvox", model=DEFAULT_MODEL, target=None, free=("k", "w"), *,
         raise InputError(f"n = {n} cannot be halved {o['levels'] - 1} time(s) to at least 16 "
                          "intervals")
     params = {k: v for k, v in dict(params or {}).items()}
-    clash = set(params) & set(free)
+    clash = {sc.aliases.get(k, (k,))[0] for k in params} & set(free)  # (kb is -k)
     if clash:
         raise InputError(f"parameters both fitted and held: {', '.join(sorted(clash))}")
     weights = None
