@@ -102,8 +102,11 @@ def test_noise_is_estimated_and_intervals_hold_the_truth():
     """Noise 1e-3 on 100 points: the estimated noise within 20 % of it, each interval
     holding the true value (seeded), correlations in [-1, 1]."""
     P = _target("classical", ("k", "w"), (5.0, 0.6), 200, m=100, noise=1e-3, seed=3)
+    seen = []
     b = casshell.fit("volvox", "classical", P, ("k", "w"), start={"k": 4.5, "w": 0.55}, n=200,
-                     branches="none", lowest=False).best
+                     branches="none", lowest=False, starts=[{"k": 5.5}],
+                     progress=lambda value, note: seen.append((value, note))).best
+    assert [v for v, _ in seen] == [1, 2] and "start 2 of 2" in seen[-1][1]
     assert 0.8e-3 < b.noise < 1.2e-3
     for k, v in (("k", 5.0), ("w", 0.6)):
         lo, hi = b.intervals[k]

@@ -31,6 +31,7 @@ from ..errors import InputError, SolverError
 from ..problem.arguments import DEFAULT_MODEL, merged_options
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
+from ..progress import Progress
 from ..results import versions
 from ..solvers.cascade import DEFAULT_N, check_n
 from ..solvers.extrapolation import extrapolate
@@ -245,6 +246,28 @@ def _distinct(optima):
     return out
 
 
+def _fit_start(sc, md, free, params, tg, n, o, s, found, failures) -> None:
+    """The fits from one start ``s``: from each of its equilibria (``o["branches"]``),
+    appended to ``found``; what failed to ``failures``."""
+    theta0 = np.array([s[k] for k in free])
+    if np.any(theta0 <= o["_bounds"][0]) or np.any(theta0 >= o["_bounds"][1]):
+        raise InputError(f"start {s} outside the bounds")
+    fine = ShapeModel.for_values(sc, md, free, params, theta0, n)
+    try:
+        starts_here = _branch_starts(sc, md, free, params, s, n, o["branches"], fine)
+    except (SolverError, InputError) as exc:
+        failures.append(f"no equilibrium at the start {s}: {exc}")
+        return
+    for label, state in starts_here:
+        try:
+            q0 = np.concatenate([theta0, [0.0], [1.0] if o["scale"] else []])
+            found.append(_one(sc, md, free, params, tg, n, o, q0, state,
+                              ShapeModel.for_values(sc, md, free, params, theta0, n),
+                              {**s, "from": label}))
+        except SolverError as exc:
+            failures.append(f"from {s} ({label}): {exc}")
+
+
 def _lowest(sc, md, free, params, n, best: FitOptimum) -> None:
     """Whether the best optimum's equilibrium is the lowest in energy among those on the
     branch traced from the undeformed shape at the fitted parameters (one mesh; its
@@ -262,7 +285,8 @@ def fit(scene="volvox", model=DEFAULT_MODEL, target=None, free=("k", "w"), *,
         start: dict | None = None, bounds: dict | None = None, sigma=None,
         n: int = DEFAULT_N, params: dict | None = None, options=None,
         scale: bool = False, half: str = "auto", branches: str = "trace", lowest: bool = True,
-        levels: int = 3, max_iter: int = 60, starts=None) -> FitResult:
+        levels: int = 3, max_iter: int = 60, starts=None,
+        progress: bool | None = None) -> FitResult:
     """Fit the equilibria of ``model`` to a measured midline (module docstring).
 
     Parameters
@@ -300,7 +324,10 @@ def fit(scene="volvox", model=DEFAULT_MODEL, target=None, free=("k", "w"), *,
     max_iter
         Levenberg-Marquardt iterations per stage, at most.
     options
-        The keywords from ``scale`` on as one mapping.
+        The keywords from ``scale`` on (but ``progress``) as one mapping.
+    progress
+        A bar over the starts (None: in a terminal or notebook; False: none; a callable:
+        called with the progress).
 
     Returns
     -------
@@ -340,24 +367,11 @@ def fit(scene="volvox", model=DEFAULT_MODEL, target=None, free=("k", "w"), *,
         raise InputError(f"branches must be one of {', '.join(_BRANCHES)}, not {o['branches']!r}")
     o["_bounds"] = _bounds(sc, free, bounds)
     found, failures = [], []
-    for s in _starts(sc, free, params, start, o["starts"]):
-        theta0 = np.array([s[k] for k in free])
-        if np.any(theta0 <= o["_bounds"][0]) or np.any(theta0 >= o["_bounds"][1]):
-            raise InputError(f"start {s} outside the bounds")
-        fine = ShapeModel.for_values(sc, md, free, params, theta0, n)
-        try:
-            starts_here = _branch_starts(sc, md, free, params, s, n, o["branches"], fine)
-        except (SolverError, InputError) as exc:
-            failures.append(f"no equilibrium at the start {s}: {exc}")
-            continue
-        for label, state in starts_here:
-            try:
-                q0 = np.concatenate([theta0, [0.0], [1.0] if o["scale"] else []])
-                found.append(_one(sc, md, free, params, tg, n, o, q0, state,
-                                  ShapeModel.for_values(sc, md, free, params, theta0, n),
-                                  {**s, "from": label}))
-            except SolverError as exc:
-                failures.append(f"from {s} ({label}): {exc}")
+    all_starts = _starts(sc, free, params, start, o["starts"])
+    with Progress(f"fit ({md.name}: {', '.join(free)})", 0, len(all_starts), progress) as bar:
+        for i, s in enumerate(all_starts):
+            _fit_start(sc, md, free, params, tg, n, o, s, found, failures)
+            bar.update(i + 1, f"start {i + 1} of {len(all_starts)}; {len(found)} fitted")
     if not found:
         raise SolverError("no fit converged: " + "; ".join(failures))
     optima = _distinct(found)

@@ -44,7 +44,8 @@ def run(args) -> int:
     free = tuple(name.strip() for item in args.free for name in item.split(",") if name.strip())
     start = _assignments(args.start)
     kw = dict(start=start or None, n=args.n, params=parse_set(args.set), sigma=args.sigma,
-              scale=args.fit_scale, half=args.half, branches=args.branches)
+              scale=args.fit_scale, half=args.half, branches=args.branches,
+              progress=False if args.json else None)
     if args.model == "both":
         res = fit_theories(args.scene, target=args.target, free=free, **kw)
         fits = res.fits
