@@ -1,6 +1,9 @@
 """Progress bars advance while the work runs (not only when it ends)."""
 import io
 
+import pytest
+
+import casshell
 from casshell import progress as progress_mod
 from casshell.progress import Progress
 
@@ -89,3 +92,35 @@ def test_a_bar_advances_in_a_notebook(tmp_path):
     assert widgets, outs
     text = "".join(o.get("text", "") for o in outs if o.get("output_type") == "stream")
     assert "advanced [200, 400, 600, 800, 1000]" in text
+
+
+_LONG_CALLS = {  # every long call of the API, on coarse meshes: its progress keyword
+    "equilibria": lambda pr: casshell.equilibria("volvox", "classical", n=64, levels=1,
+                                                 params={"k": 5.0, "w": 0.8}, max_solves=4,
+                                                 progress=pr),
+    "fold_curve": lambda pr: casshell.fold_curve("volvox", "classical", n=100, levels=1,
+                                                 hi=0.8, others=False, progress=pr),
+    "maxwell_curve": lambda pr: casshell.maxwell_curve("volvox", "classical", n=100, levels=1,
+                                                       lo=0.7, hi=0.8, progress=pr),
+    "cusp_curve": lambda pr: casshell.cusp_curve("volvox", "classical", values=(0.15, 0.16),
+                                                 n=100, levels=1, progress=pr),
+    "solve3d": lambda pr: casshell.solve3d("volvox", params={"k": 2.0, "w": 0.2}, n=32, nz=2,
+                                           progress=pr),
+    "deflated_continuation": lambda pr: casshell.deflated_continuation(
+        "volvox", "classical", "k", [4.5, 5.0], n=64, params={"w": 0.8}, progress=pr),
+    "energy_profile": lambda pr: casshell.energy_profile(
+        "volvox", "classical", n=64, params={"w": 0.8, "k": 5.0}, max_points=20, progress=pr),
+}
+
+
+@pytest.mark.parametrize("name", sorted(_LONG_CALLS))
+def test_every_long_call_reports_progress(name):
+    """Each long call takes ``progress`` (the bar of terminals and notebooks, or a
+    callable): a callable is called, the values rising to the end of its work."""
+    import warnings
+
+    seen = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", casshell.CasshellWarning)
+        _LONG_CALLS[name](lambda value, note: seen.append(value))
+    assert seen and seen == sorted(seen), seen

@@ -26,6 +26,7 @@ from ..errors import InputError, SolverError
 from ..problem.arguments import DEFAULT_MODEL, merged_options
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
+from ..progress import Progress
 from ..results import versions
 from ..solvers.cascade import DEFAULT_N
 from ..solvers.newton import Acceptance
@@ -210,7 +211,8 @@ _STEP = 0.1  # the largest step along the cusp curve (arclength in (c, param2, p
 def cusp_curve(scene="volvox", model=DEFAULT_MODEL, param: str = "k", param2: str = "w",
                param3: str = "t", values=(0.05, 0.075, 0.1, 0.125, 0.15, 0.175, 0.2, 0.225, 0.25),
                *, n: int = DEFAULT_N, params: dict | None = None, options=None,
-               through: float = 0.8, levels: int = 3, step: float = _STEP) -> CuspCurve:
+               through: float = 0.8, levels: int = 3, step: float = _STEP,
+               progress: bool | None = None) -> CuspCurve:
     """The cusp (the critical param2, w*) as ``param3`` (t) takes ``values``: located by
     :func:`~casshell.continuation.foldlevels.fold_curve` at the scene's param3 (or
     ``params[param3]``), then followed by the continuation core as the zero set of
@@ -219,7 +221,9 @@ def cusp_curve(scene="volvox", model=DEFAULT_MODEL, param: str = "k", param2: st
     at the first value not reached on every mesh (``ends`` says why).  ``param`` is the
     branches' parameter (k) and ``param2`` the fold curve's second one (w); ``n``: the
     finest mesh's intervals; ``model`` defaults to ``"large-bending"`` (as every
-    analysis); ``options``: the keywords from ``through`` on as one mapping."""
+    analysis); ``options``: the keywords from ``through`` on (but ``progress``) as one
+    mapping; ``progress``: a bar over the meshes and sides (None: in a terminal or
+    notebook; False: none; a callable)."""
     through, levels, step = merged_options("cusp_curve", options, dict(
         through=through, levels=levels, step=step),
         dict(through=0.8, levels=3, step=_STEP)).values()
@@ -236,36 +240,45 @@ def cusp_curve(scene="volvox", model=DEFAULT_MODEL, param: str = "k", param2: st
         raise InputError("cusp_curve needs finite values of param3")
     for v in values:  # each value is a valid scene (range checks) before any work
         sc.resolve({**params, param3: v}, **{param: 0.0, param2: through})
-    fc = fold_curve(sc, md, param, param2, through=through, hi=through, n=n, levels=levels,
-                    params={**params, param3: start}, others=False)
-    if fc.cusp is None or len(fc._cusps) < levels:
-        raise SolverError(f"no cusp at {param3} = {start:g} to start from")
+    with Progress(f"cusp curve ({md.name}, {param2}* over {param3})", 0, 1 + 2 * levels,
+                  progress) as bar:
+        fc = fold_curve(sc, md, param, param2, through=through, hi=through, n=n, levels=levels,
+                        params={**params, param3: start}, others=False, progress=False)
+        if fc.cusp is None or len(fc._cusps) < levels:
+            raise SolverError(f"no cusp at {param3} = {start:g} to start from")
 
-    def family(j):
-        return lambda v3: ShellFamily(sc, md, param, param2, {**params, param3: v3}, n, j)
+        def family(j):
+            return lambda v3: ShellFamily(sc, md, param, param2, {**params, param3: v3}, n, j)
 
-    tracks = []
-    for j, seed in enumerate(fc._cusps[:levels]):  # the cusp of each level, solved again
-        system = CuspSystem(family(j), seed, start, loose=j > 0)  # on its system
-        cont = Continuer(system)
-        st = cont.solve_at(np.array([seed.d, seed.v2, start]))
-        if st is None:
-            raise SolverError(f"the cusp at {param3} = {start:g} could not be solved on the "
-                              "cusp curve's system")
-        tracks.append((system, cont, st))
-    found = {start: _point([s.probe_of(st.w) for s, _, st in tracks], Cusp)}
-    ends = []
-    for side in ([v for v in values if v > start], [v for v in reversed(values) if v < start]):
-        per_level = [_follow_through(cont, st, side, step) for _, cont, st in tracks]
-        reached = min(len(got) for got in per_level)
-        hist = [(start, [s.probe_of(st.w) for s, _, st in tracks])]
-        for i, target in enumerate(side[:reached]):
-            cusps = [s.probe_of(got[i].w) for (s, _, _), got in zip(tracks, per_level)]
-            hist = (hist + [(target, cusps)])[-2:]
-            found[target] = _point(cusps, Cusp)
-        why = "range" if reached == len(side) else \
-            _why_cusp_ends(sc, md, param, param2, param3, params, hist, side[reached])
-        ends.append({"side": "up" if side and side[0] > start else "down", "reason": why})
+        tracks = []
+        for j, seed in enumerate(fc._cusps[:levels]):  # the cusp of each level, solved again
+            system = CuspSystem(family(j), seed, start, loose=j > 0)  # on its system
+            cont = Continuer(system)
+            st = cont.solve_at(np.array([seed.d, seed.v2, start]))
+            if st is None:
+                raise SolverError(f"the cusp at {param3} = {start:g} could not be solved on the "
+                                  "cusp curve's system")
+            tracks.append((system, cont, st))
+        done = 1
+        bar.update(done, f"the cusp at {param3} = {start:g}")
+        found = {start: _point([s.probe_of(st.w) for s, _, st in tracks], Cusp)}
+        ends = []
+        for side in ([v for v in values if v > start], [v for v in reversed(values) if v < start]):
+            per_level = []
+            for _, cont, st in tracks:
+                per_level.append(_follow_through(cont, st, side, step))
+                done += 1
+                bar.update(done, f"{len(per_level)} of {len(tracks)} meshes, "
+                                 f"{'up' if side and side[0] > start else 'down'}")
+            reached = min(len(got) for got in per_level)
+            hist = [(start, [s.probe_of(st.w) for s, _, st in tracks])]
+            for i, target in enumerate(side[:reached]):
+                cusps = [s.probe_of(got[i].w) for (s, _, _), got in zip(tracks, per_level)]
+                hist = (hist + [(target, cusps)])[-2:]
+                found[target] = _point(cusps, Cusp)
+            why = "range" if reached == len(side) else \
+                _why_cusp_ends(sc, md, param, param2, param3, params, hist, side[reached])
+            ends.append({"side": "up" if side and side[0] > start else "down", "reason": why})
     vals = values if start in values else sorted(values + [start])
     return CuspCurve(sc, md, param, param2, param3, params, n, vals,
                      [found.get(v) for v in vals], levels, time.perf_counter() - t0, ends,

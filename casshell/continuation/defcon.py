@@ -6,7 +6,7 @@ Newton from its last solution, the solutions already found at mu_i deflated (so 
 branches never land on one solution); then deflated Newton runs again from every
 solution of mu_{i-1}, with all the solutions of mu_i deflated: whatever it converges
 to is a new branch (an isola that appears, or a branch through a bifurcation).  The
-deflation is :class:`casshell.continuation.deflation._Deflated` (the deflation
+deflation is :class:`casshell.continuation.deflsearch._Deflated` (the deflation
 operator, its damped Newton iteration) on any system with the continuation core's
 protocol; every solution is polished by plain Newton and the acceptance rule.  A
 branch ends where its continuation fails (a fold: the grid is one-way in mu).
@@ -23,23 +23,26 @@ from ..errors import InputError
 from ..problem.arguments import DEFAULT_MODEL, merged_options, split_keywords, with_params
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
+from ..progress import Progress
 from ..results import ResultBase, _flag, _int, _num, loading, read_provenance, versions
 from ..results.base import checked_header
 from ..solvers.cascade import DEFAULT_N, check_n
 from .core import Continuer
-from .deflation import SAME_SOLUTION, _Deflated, deflated_search
+from .deflsearch import SAME_SOLUTION, _Deflated, deflated_search
 from .system import ShellSystem
 
 __all__ = ["deflated_continuation", "deflated_branches", "DeflatedBranches"]
 
 
 def deflated_branches(system, values, starts, *, max_iter: int = 100, max_solves: int = 60,
-                      continuer: Continuer | None = None) -> list[list[tuple[float, np.ndarray]]]:
+                      continuer: Continuer | None = None,
+                      on_value=None) -> list[list[tuple[float, np.ndarray]]]:
     """The branches of ``system`` (the continuation core's protocol, parameter last in
     w) over the increasing or decreasing grid ``values``, from the unknown vectors
     ``starts`` at ``values[0]`` (there the full search of :func:`casshell.equilibria`,
     at most ``max_solves`` deflated runs; module docstring): [[(mu, z), ...], ...], one
-    list per branch in order of discovery."""
+    list per branch in order of discovery; ``on_value(i, branches)`` is called after each
+    value (progress)."""
     values = [float(v) for v in values]
     cont = continuer or Continuer(system)
 
@@ -88,6 +91,8 @@ def deflated_branches(system, values, starts, *, max_iter: int = 100, max_solves
                 branches.append([(mu, z)])
                 still.append(len(branches) - 1)
         alive = still
+        if on_value is not None:
+            on_value(i, len(alive))
     return branches
 
 
@@ -152,13 +157,16 @@ def _branch(b: dict) -> dict:
 
 def deflated_continuation(scene="volvox", model=DEFAULT_MODEL, param: str = "k",
                           values=None, *, n: int = DEFAULT_N, params=None, options=None,
-                          max_iter: int = 100, **kw) -> DeflatedBranches:
+                          max_iter: int = 100, progress: bool | None = None,
+                          **kw) -> DeflatedBranches:
     """Deflated continuation of a scene in ``param`` over the grid ``values`` (module
     docstring), from the undeformed shape at ``values[0]``; contact-free, one mesh.
     Each branch's points carry d, E and the number of negative eigenvalues.  ``model``
     defaults to ``"large-bending"`` (as every analysis); ``n``: the mesh's intervals;
     ``params``: the other scene parameters (as keywords: deprecated); ``options``:
-    ``max_iter`` (the deflated Newton iterations of one solve, at most) as a mapping."""
+    ``max_iter`` (the deflated Newton iterations of one solve, at most) as a mapping;
+    ``progress``: a bar over the values (None: in a terminal or notebook; False: none;
+    a callable)."""
     t0 = time.perf_counter()
     sc, md = get_scene(scene), get_model(model)
     scene_kw, _ = split_keywords("deflated_continuation", sc, kw)
@@ -181,7 +189,11 @@ def deflated_continuation(scene="volvox", model=DEFAULT_MODEL, param: str = "k",
     md.check(sc, sc.resolve(params, **{**kw, param: values[-1]}))
     system = ShellSystem(sc, md, param, p0, n)
     z0 = system.kkt.z_from(system.disc.initial_guess(system.nodes), np.zeros(system.m))
-    raw = deflated_branches(system, values, [z0], max_iter=max_iter)
+    with Progress(f"deflated continuation ({md.name}, {param})", 0, len(values) - 1,
+                  progress) as bar:
+        raw = deflated_branches(system, values, [z0], max_iter=max_iter,
+                                on_value=lambda i, k: bar.update(i, f"{param} = {values[i]:g}: "
+                                                                    f"{k} branch(es)"))
     cont = Continuer(system)
     out = []
     for br in raw:

@@ -9,7 +9,7 @@ deflated equations
 which have the same solutions except the known ones (where M is infinite), so that it
 converges to another one or fails.  ``x`` is the shape part of ``z`` (the multipliers
 left out) and ``||.||_W`` the metric of the traces' arclength, the root mean square of
-the shape unknowns (rt, psit, fs); p = 1 and sigma = 1 (:data:`POWER`, :data:`SHIFT`).  A deflated Newton step is the
+the shape unknowns (rt, psit, fs); p = 1 and sigma = 1 (:data:`~casshell.continuation.deflsearch.POWER`, :data:`~casshell.continuation.deflsearch.SHIFT`).  A deflated Newton step is the
 plain one scaled (Sherman-Morrison on J_G = M J + F grad(M)^T):
 
     dz_G = dz / (1 - grad(log M) . dz),     dz = -J^-1 F,
@@ -52,26 +52,21 @@ from ..linalg.inertia import negative_modes
 from ..problem.arguments import DEFAULT_MODEL, merged_options, split_keywords, with_params
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
+from ..progress import Progress
 from ..results import (ErrorEstimate, ResultBase, _flag, _int, _num, loading, read_provenance,
                        versions, write_json)
 from ..results.base import checked_header
 from ..solvers.cascade import DEFAULT_N, check_n
 from ..solvers.extrapolation import estimate
-from .analysis import Equilibrium
+from .analysis import Equilibrium, barriers_between
 from .branch import _state
-from .analysis import barriers_between
 from .levels import nested_systems
+from .deflsearch import (PERTURBATIONS, POWER, SAME_SOLUTION, SHIFT, _Deflated, _distance2,
+                         deflated_search)
 from .system import ShellSystem
 
 __all__ = ["equilibria", "Equilibria", "FoundEquilibrium", "POWER", "SHIFT", "PERTURBATIONS"]
 
-POWER = 1.0  # p of the deflation operator
-SHIFT = 1.0  # sigma: M -> 1 far from the known solutions
-PERTURBATIONS = (0.05, -0.05, 0.2, -0.2, 0.3, -0.3, 0.5, 1.5)
-BETWEEN = (0.5, 0.25, 0.75)  # starts on the way between two solutions found
-MODE_STEPS = (0.05, -0.05)  # starts along an unstable solution's unstable modes (W-norm)
-MAX_STALLS = 10  # steps a deflated run may take without decreasing its merit
-SAME_SOLUTION = 1e-6  # W-distance below which a polished solution is a known one
 
 
 @dataclass
@@ -211,123 +206,9 @@ class Equilibria(ResultBase):
                        unexplored=_int(data.get("unexplored", 0), "unexplored", 0))
 
 
-def _distance2(Wx: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    """||a - b||_W^2 in the metric of the traces' arclength (weights Wx)."""
-    d = a - b
-    return float(d @ (Wx * d))
-
-
-class _Deflated:
-    """Deflated Newton on one mesh's KKT equations at a fixed parameter (module
-    docstring)."""
-
-    def __init__(self, system: ShellSystem, mu: float):
-        self.system, self.mu = system, float(mu)
-        self.Wx = np.asarray(system.W[:-1], dtype=float)  # (zero on the multipliers)
-        self.known: list[np.ndarray] = []
-
-    def distance2(self, z: np.ndarray, r: np.ndarray) -> float:
-        return _distance2(self.Wx, z, r)
-
-    def operator(self, z: np.ndarray) -> tuple[float, np.ndarray]:
-        """M(z) and grad log M(z)."""
-        M, g = 1.0, np.zeros_like(z)
-        for r in self.known:
-            d = z - r
-            n2 = max(float(d @ (self.Wx * d)), 1e-100)  # (no overflow on a known point)
-            m = n2 ** (-0.5 * POWER) + SHIFT
-            M *= m
-            g -= POWER * n2 ** (-0.5 * POWER - 1) * (self.Wx * d) / m
-        return M, g
-
-    def residual(self, z: np.ndarray):
-        P = self.system.evaluate(np.append(z, self.mu), derivative=False)
-        return P, P.F
-
-    def newton(self, z: np.ndarray, max_iter: int) -> tuple[np.ndarray | None, int]:
-        """Deflated, damped Newton from z: (the converged iterate or None, iterations)."""
-        P, F = self.residual(z)
-        stalls = 0
-        for it in range(1, max_iter + 1):
-            try:
-                dz = self.system.factor(P).solve(-F)
-            except (np.linalg.LinAlgError, RuntimeError):
-                return None, it
-            M, g = self.operator(z)
-            denom = 1.0 - float(g @ dz)
-            step = dz / denom if self.known and abs(denom) > 1e-12 else dz
-            merit = M * float(np.linalg.norm(F))
-            lam, best = 1.0, None
-            while True:
-                zt = z + lam * step
-                Pt, Ft = self.residual(zt)
-                Mt, _ = self.operator(zt)
-                value = Mt * float(np.linalg.norm(Ft)) if np.all(np.isfinite(Ft)) else math.inf
-                if value < (1 - 1e-4 * lam) * merit:
-                    break
-                if best is None or value < best[0]:
-                    best = (value, lam, zt, Pt, Ft)
-                lam *= 0.5
-                if lam < 1e-4:  # no decrease: the trial of least merit (a bounded
-                    stalls += 1  # number of times: the merit has local minima that
-                    if stalls > MAX_STALLS or not math.isfinite(best[0]):  # are not
-                        return None, it                          # solutions)
-                    _, lam, zt, Pt, Ft = best
-                    break
-            z, P, F = zt, Pt, Ft
-            if np.max(np.abs(lam * step)) <= 1e-10 * (1 + np.max(np.abs(z))):
-                return z, it
-        return None, max_iter
-
-
-def deflated_search(defl: _Deflated, starts, polish, reference: np.ndarray, *,
-                    max_iter: int, max_solves: int, modes=None):
-    """Deflated Newton runs from ``starts`` [(tag, z)] and from the points the solutions
-    found suggest (module docstring: between them, moved towards or away from
-    ``reference``, and, with ``modes(z) -> [v, ...]``, along the unstable modes of an
-    unstable one), each converged iterate polished by ``polish(z) -> z or None`` and
-    deflated: ([(tag, iterations, z)] of the new solutions, starts tried, runs, Newton
-    iterations, starts left unexplored when the budget of ``max_solves`` runs ran out)."""
-    queue = list(starts)
-    solutions: list[np.ndarray] = []
-    hits = []
-    tried = solves = iterations = 0
-    while queue and solves < max_solves:
-        tag, start = queue.pop(0)
-        tried += 1
-        while solves < max_solves:
-            solves += 1
-            z, its = defl.newton(np.array(start, dtype=float), max_iter)
-            iterations += its
-            if z is None:
-                break
-            zs = polish(z)
-            if zs is None:
-                break
-            if any(defl.distance2(zs, r) <= SAME_SOLUTION**2 for r in defl.known):
-                defl.known.append(z)  # the deflated iterate itself, so as not to return
-                continue
-            defl.known.append(zs)
-            hits.append((tag, its, zs))
-            k = len(solutions) + 1
-            for j, r in enumerate(solutions):  # between it and each earlier one
-                for u in BETWEEN:
-                    queue.append((f"{u:g} of the way from solution {k} to {j + 1}",
-                                  zs + u * (r - zs)))
-            solutions.append(zs)
-            for i, v in enumerate(modes(zs) if modes is not None else ()):
-                for eps in MODE_STEPS:  # down either side of a saddle's unstable mode
-                    queue.insert(0, (f"solution {k} moved {eps:+g} along its unstable mode "
-                                     f"{i + 1}", zs + eps * v))
-            for eps in PERTURBATIONS:
-                queue.append((f"solution {k} moved {eps:+g} towards the undeformed shape",
-                              zs + eps * (reference - zs)))
-    return hits, tried, solves, iterations, len(queue)
-
-
 def equilibria(scene="volvox", model=DEFAULT_MODEL, *, n: int = DEFAULT_N, params=None,
                options=None, levels: int = 3, max_iter: int = 200, max_solves: int = 60,
-               **kw) -> Equilibria:
+               progress: bool | None = None, **kw) -> Equilibria:
     """Every equilibrium at the given parameters that deflation reaches from the
     undeformed shape (module docstring), contact-free (no ``contact`` choice: deflation
     has no contact conditions), with error bars.
@@ -345,6 +226,9 @@ def equilibria(scene="volvox", model=DEFAULT_MODEL, *, n: int = DEFAULT_N, param
         Newton iterations of one deflated run.
     max_solves : int
         Most deflated runs in all.
+    progress : bool or callable, optional
+        A bar over the deflated runs (None: in a terminal or notebook; False: none; a
+        callable ``(runs, note)``: called instead).
 
     Returns
     -------
@@ -384,30 +268,34 @@ def equilibria(scene="volvox", model=DEFAULT_MODEL, *, n: int = DEFAULT_N, param
         st = search.at_value(np.append(z, mu), mu)  # plain Newton, the acceptance rule
         return None if st is None else st.w[:-1]
 
-    hits, starts, solves, iterations, unexplored = deflated_search(
-        defl, [("undeformed", z0)], polish, z0, max_iter=max_iter, max_solves=max_solves,
-        modes=lambda z: _unstable_modes(srch, z, mu))
-    homotopy_state = None
-    if not hits:  # Newton from the undeformed shape diverges (large k): the minimum that
-        # solve() reaches, by its homotopy from the undeformed shape, starts the search
-        try:
-            top = systems[0]
-            st_h = top.system.start(top.cont, mu)
-            zh = (st_h.w[:-1] if search is top else
-                  search.restrict(top.system.x_of(st_h), top.system.kkt.z.multipliers(st_h.w[:-1]))[:-1])
-        except SolverError as exc:
-            warnings.warn(f"equilibria: neither deflated Newton nor the homotopy from the "
-                          f"undeformed shape converged ({exc}): nothing found",
-                          CasshellWarning, stacklevel=2)
-        else:
-            more = deflated_search(defl, [("homotopy", zh)], polish, z0, max_iter=max_iter,
-                                   max_solves=max(max_solves - solves, 1),
-                                   modes=lambda z: _unstable_modes(srch, z, mu))
-            hits = more[0]
-            starts, solves, iterations, unexplored = (starts + more[1], solves + more[2],
-                                                      iterations + more[3], more[4])
-            if not hits:  # no counterpart on the search's mesh: the solution on n itself
-                homotopy_state = st_h
+    with Progress(f"equilibria ({md.name})", 0, max_solves, progress) as bar:
+        def on_run(runs, found_now):
+            bar.update(runs, f"{runs} deflated runs, {found_now} found")
+        hits, starts, solves, iterations, unexplored = deflated_search(
+            defl, [("undeformed", z0)], polish, z0, max_iter=max_iter, max_solves=max_solves,
+            modes=lambda z: _unstable_modes(srch, z, mu), on_run=on_run)
+        homotopy_state = None
+        if not hits:  # Newton from the undeformed shape diverges (large k): the minimum that
+            # solve() reaches, by its homotopy from the undeformed shape, starts the search
+            try:
+                top = systems[0]
+                st_h = top.system.start(top.cont, mu)
+                zh = (st_h.w[:-1] if search is top else
+                      search.restrict(top.system.x_of(st_h), top.system.kkt.z.multipliers(st_h.w[:-1]))[:-1])
+            except SolverError as exc:
+                warnings.warn(f"equilibria: neither deflated Newton nor the homotopy from the "
+                              f"undeformed shape converged ({exc}): nothing found",
+                              CasshellWarning, stacklevel=2)
+            else:
+                more = deflated_search(defl, [("homotopy", zh)], polish, z0, max_iter=max_iter,
+                                       max_solves=max(max_solves - solves, 1),
+                                       modes=lambda z: _unstable_modes(srch, z, mu),
+                                       on_run=lambda r, f: on_run(solves + r, f))
+                hits = more[0]
+                starts, solves, iterations, unexplored = (starts + more[1], solves + more[2],
+                                                          iterations + more[3], more[4])
+                if not hits:  # no counterpart on the search's mesh: the solution on n itself
+                    homotopy_state = st_h
     for tag, its, zs in hits:
         st = srch.state_at(srch.x_of_w(np.append(zs, mu)), srch.kkt.z.multipliers(zs), mu)
         st_n = st if search is systems[0] else _prolonged(search, systems[0], st, mu)

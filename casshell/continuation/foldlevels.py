@@ -12,6 +12,7 @@ import warnings
 from ..discrete.mesh import check_resolution, coarsen, make_mesh
 from ..errors import CasshellWarning, InputError, SolverError
 from ..problem.arguments import DEFAULT_MODEL, merged_options
+from ..progress import Progress
 from ..results import ErrorEstimate, versions
 from ..solvers.cascade import DEFAULT_N
 from ..solvers.extrapolation import extrapolate
@@ -37,7 +38,7 @@ def fold_curve(scene="volvox", model=DEFAULT_MODEL, param: str = "k", param2: st
                n: int = DEFAULT_N, params: dict | None = None, options=None,
                through: float = 0.8, lo: float | None = None, hi: float = 0.9,
                step: float = 0.1, levels: int = 3, stop: float = 12.0,
-               others: bool = True) -> FoldCurve:
+               others: bool = True, progress: bool | None = None) -> FoldCurve:
     """The fold curves of the branches in ``param`` over ``param2`` (the method: the
     docstring of :mod:`casshell.continuation.foldcurve`), followed by the continuation
     core while param2 stays in [lo, hi] (lo default 0), steps of at most ``step`` in
@@ -51,8 +52,9 @@ def fold_curve(scene="volvox", model=DEFAULT_MODEL, param: str = "k", param2: st
     become singular (a branch point), or where it cannot be followed: ``ends`` says
     which.  ``model`` defaults to ``"large-bending"`` (as every analysis); ``n``: the
     finest mesh's intervals; ``params``: the other scene parameters; ``stop``: where the
-    starting traces stop in ``param``; ``options``: the keywords from ``through`` on as
-    one mapping.  Contact-free."""
+    starting traces stop in ``param``; ``options``: the keywords from ``through`` on (but
+    ``progress``) as one mapping; ``progress``: a bar over the meshes (None: in a
+    terminal or notebook; False: none; a callable).  Contact-free."""
     through, lo, hi, step, levels, stop, others = merged_options("fold_curve", options, dict(
         through=through, lo=lo, hi=hi, step=step, levels=levels, stop=stop, others=others),
         dict(through=0.8, lo=None, hi=0.9, step=0.1, levels=3, stop=12.0, others=True)).values()
@@ -75,64 +77,68 @@ def fold_curve(scene="volvox", model=DEFAULT_MODEL, param: str = "k", param2: st
         except InputError as exc:
             raise InputError(f"level {j + 1} of {levels} (n/{2**j}) does not resolve the "
                              f"scene: {exc}; or fewer levels") from None
-    fams = [ShellFamily(sc, md, param, param2, params, n, j) for j in range(levels)]
-    seeds = fams[0].first_folds(float(through), stop)
-    located = []  # the cusps the continuation located on piece 0 (its folds in param2)
-    main, between, main_ends = _march(fams[0], seeds, lo, float(hi), float(step),
-                                      cusps=located)
-    pieces, ends = [main], [dict(e, piece=0) for e in main_ends]
-    if others and hi > through:
-        for f in fams[0].folds_of(hi, stop):
-            if any(_on_piece(piece, f) for piece in pieces):
-                continue
-            pts, why = _piece(fams[0], f, lo, float(hi), float(step))
-            ends += [dict(e, piece=len(pieces)) for e in why]
-            pieces.append(pts)
-    inside = [c for c in located if between[0] < c.d < between[1]]
-    # the cusp: the continuation's fold of piece 0 in param2 between the seeds, refined
-    # by parabola vertices through folds 1e-3 either side in d (the located one's d is
-    # off by ~1e-6: J is a forward difference); else the extremum of the points
-    cusp_fine = _cusp_near(fams[0], inside[0], inside[0].d, inside[0].v2, 1e-3) \
-        if len(inside) == 1 else None
-    if cusp_fine is None:
-        cusp_fine = _extremum(fams[0], main, between=between)
-    if cusp_fine is not None:  # a point of the curve too: brackets on either side of it
-        for i, (a, b) in enumerate(zip(main[:-1], main[1:])):
-            if a.coord == b.coord == "d" and min(a.d, b.d) < cusp_fine.d < max(a.d, b.d):
-                main.insert(i + 1, cusp_fine)
-                break
-    per_point = [[p] for p in main]
-    where = [0] * len(main) + [i for i, pc in enumerate(pieces[1:], 1) for _ in pc]
-    per_point += [[p] for pc in pieces[1:] for p in pc]
-    cusps = [cusp_fine] if cusp_fine is not None else []
-    for j, fam in enumerate(fams[1:], start=1):  # coarser meshes at the same c, each
-        shifts, rate = [], math.nan             # from the finer mesh's point, param2
-        for i, chain in enumerate(per_point):   # moved by the mesh shift extrapolated
-            if i and where[i] != where[i - 1]:  # from the last two points
-                shifts, rate = [], math.nan
-            if len(chain) == j:
-                prev = chain[-1]
-                c = prev.at(prev.coord)
-                shift = 2 * shifts[-1] - shifts[-2] if len(shifts) >= 2 else \
-                    (shifts[-1] if shifts else 0.0)
-                if math.isfinite(prev.rate_v2):  # the finer mesh's, at the same point
-                    rate = prev.rate_v2
-                q = _fold_at(fam, c, prev.v2 + shift, prev.v2 + shift + 1e-6, prev, rate,
-                             prev.coord, tol=_COARSE_TOL)
-                if q is None and shift:
-                    q = _fold_at(fam, c, prev.v2, prev.v2 + 1e-4, prev, coord=prev.coord,
-                                 tol=_COARSE_TOL)
-                if q is not None:
-                    chain.append(q)
-                    shifts.append(q.v2 - prev.v2)
-                    rate = q.rate
-            else:
-                shifts, rate = [], math.nan
-        if len(cusps) == j:
-            pts_c = [c[j] for c, i in zip(per_point, where) if len(c) > j and i == 0]
-            cc = _extremum(fam, pts_c, between=between) if len(pts_c) >= 3 else None
-            if cc is not None:
-                cusps.append(cc)
+    with Progress(f"fold curve ({md.name}, {param} over {param2})", 0, levels + 1, progress) as bar:
+        fams = [ShellFamily(sc, md, param, param2, params, n, j) for j in range(levels)]
+        seeds = fams[0].first_folds(float(through), stop)
+        located = []  # the cusps the continuation located on piece 0 (its folds in param2)
+        main, between, main_ends = _march(fams[0], seeds, lo, float(hi), float(step),
+                                          cusps=located)
+        pieces, ends = [main], [dict(e, piece=0) for e in main_ends]
+        bar.update(1, f"the curve through the cusp: {len(main)} points")
+        if others and hi > through:
+            for f in fams[0].folds_of(hi, stop):
+                if any(_on_piece(piece, f) for piece in pieces):
+                    continue
+                pts, why = _piece(fams[0], f, lo, float(hi), float(step))
+                ends += [dict(e, piece=len(pieces)) for e in why]
+                pieces.append(pts)
+        inside = [c for c in located if between[0] < c.d < between[1]]
+        # the cusp: the continuation's fold of piece 0 in param2 between the seeds, refined
+        # by parabola vertices through folds 1e-3 either side in d (the located one's d is
+        # off by ~1e-6: J is a forward difference); else the extremum of the points
+        cusp_fine = _cusp_near(fams[0], inside[0], inside[0].d, inside[0].v2, 1e-3) \
+            if len(inside) == 1 else None
+        if cusp_fine is None:
+            cusp_fine = _extremum(fams[0], main, between=between)
+        if cusp_fine is not None:  # a point of the curve too: brackets on either side of it
+            for i, (a, b) in enumerate(zip(main[:-1], main[1:])):
+                if a.coord == b.coord == "d" and min(a.d, b.d) < cusp_fine.d < max(a.d, b.d):
+                    main.insert(i + 1, cusp_fine)
+                    break
+        bar.update(2, f"{len(pieces)} piece(s) on the finest mesh")
+        per_point = [[p] for p in main]
+        where = [0] * len(main) + [i for i, pc in enumerate(pieces[1:], 1) for _ in pc]
+        per_point += [[p] for pc in pieces[1:] for p in pc]
+        cusps = [cusp_fine] if cusp_fine is not None else []
+        for j, fam in enumerate(fams[1:], start=1):  # coarser meshes at the same c, each
+            shifts, rate = [], math.nan             # from the finer mesh's point, param2
+            for i, chain in enumerate(per_point):   # moved by the mesh shift extrapolated
+                if i and where[i] != where[i - 1]:  # from the last two points
+                    shifts, rate = [], math.nan
+                if len(chain) == j:
+                    prev = chain[-1]
+                    c = prev.at(prev.coord)
+                    shift = 2 * shifts[-1] - shifts[-2] if len(shifts) >= 2 else \
+                        (shifts[-1] if shifts else 0.0)
+                    if math.isfinite(prev.rate_v2):  # the finer mesh's, at the same point
+                        rate = prev.rate_v2
+                    q = _fold_at(fam, c, prev.v2 + shift, prev.v2 + shift + 1e-6, prev, rate,
+                                 prev.coord, tol=_COARSE_TOL)
+                    if q is None and shift:
+                        q = _fold_at(fam, c, prev.v2, prev.v2 + 1e-4, prev, coord=prev.coord,
+                                     tol=_COARSE_TOL)
+                    if q is not None:
+                        chain.append(q)
+                        shifts.append(q.v2 - prev.v2)
+                        rate = q.rate
+                else:
+                    shifts, rate = [], math.nan
+            bar.update(2 + j, f"mesh {j + 1} of {levels}")
+            if len(cusps) == j:
+                pts_c = [c[j] for c, i in zip(per_point, where) if len(c) > j and i == 0]
+                cc = _extremum(fam, pts_c, between=between) if len(pts_c) >= 3 else None
+                if cc is not None:
+                    cusps.append(cc)
     points = [_point(chain) for chain in per_point]
     for p, i in zip(points, where):
         p.piece = i

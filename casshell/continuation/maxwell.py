@@ -33,6 +33,7 @@ import scipy.sparse as sps
 from ..discrete.kkt import KKTPoint
 from ..errors import InputError, SolverError
 from ..problem.arguments import DEFAULT_MODEL, merged_options
+from ..progress import Progress
 from ..results import ErrorEstimate, versions
 from ..solvers.cascade import DEFAULT_N
 from ..solvers.extrapolation import extrapolate
@@ -301,7 +302,7 @@ def maxwell_curve(scene="volvox", model=DEFAULT_MODEL, param: str = "k", param2:
                   *, n: int = DEFAULT_N, params: dict | None = None, options=None,
                   through: float = 0.8, lo: float | None = None, hi: float = 0.9,
                   step: float = 0.02, levels: int = 3, stop: float = 12.0,
-                  merge: float = 0.02) -> MaxwellCurve:
+                  merge: float = 0.02, progress: bool | None = None) -> MaxwellCurve:
     """The Maxwell curve of the branches in ``param`` over ``param2`` (module docstring):
     started at the (first) Maxwell point of the branch at ``param2 = through``, followed
     up to ``hi`` and down to ``lo`` or until its two equilibria come within ``merge`` in
@@ -309,7 +310,8 @@ def maxwell_curve(scene="volvox", model=DEFAULT_MODEL, param: str = "k", param2:
     ``scene``: the scene; ``model`` defaults to ``"large-bending"`` (as every analysis);
     ``n``: the finest mesh's intervals; ``params``: the other scene parameters;
     ``stop``: where the starting trace stops in ``param``; ``options``: the keywords
-    from ``through`` on as one mapping.  Contact-free."""
+    from ``through`` on (but ``progress``) as one mapping; ``progress``: a bar over the
+    meshes (None: in a terminal or notebook; False: none; a callable).  Contact-free."""
     through, lo, hi, step, levels, stop, merge = merged_options("maxwell_curve", options, dict(
         through=through, lo=lo, hi=hi, step=step, levels=levels, stop=stop, merge=merge),
         dict(through=0.8, lo=None, hi=0.9, step=0.02, levels=3, stop=12.0, merge=0.02)).values()
@@ -318,45 +320,49 @@ def maxwell_curve(scene="volvox", model=DEFAULT_MODEL, param: str = "k", param2:
         "Maxwell curve", scene, model, param, param2, n, levels, params, lo, through, hi, step)
     if not (math.isfinite(merge) and merge > 0):
         raise InputError(f"merge must be > 0, not {merge!r}")
-    fams = [ShellFamily(sc, md, param, param2, params, n, j) for j in range(levels)]
-    br = trace(sc, md, param, 0.0, stop, n=n, params={**params, param2: through},
-               levels=1, progress=False, contact=False)
-    mx = maxwell_points(br) if br.folds else []
-    if not mx:
-        raise SolverError(f"the branch at {param2} = {through:g} has no Maxwell point: "
-                          "start the Maxwell curve where it has one")
-    m = mx[0]
-    lv = fams[0].context(through)
-    sts = []
-    for d in (m.d_from, m.d_to):
-        i = int(np.argmin([abs(p.d - d) + abs(p.value - m.value) for p in br.points]))
-        x, lam = br.states[i]
-        st = lv.at_value(np.append(lv.system.kkt.z_from(x, lam), 0.0), m.value)
-        if st is None:
-            raise SolverError(f"could not solve the Maxwell state at d = {d:.6g}")
-        sts.append(st)
-    levs = [lv.level(st) for st in sts]
-    order = np.argsort([q.d for q in levs])
-    sts = [sts[i] for i in order]
-    first = _Pair(through, m.value, math.nan, tuple(levs[i].d for i in order), tuple(sts), lv)
-    first = _pair_at(fams[0], through, first, m.value, m.value + 1e-5)
-    if first is None:
-        raise SolverError("the Maxwell point of the starting branch could not be solved again")
-    down, why_down = _walk(fams[0], first, lo, step, merge)
-    up, why_up = _walk(fams[0], first, hi, step, merge)
-    fine = down[::-1] + up[1:]
-    chains = [[p] for p in fine]
-    for fam in fams[1:]:
-        shift = 0.0
-        for chain in chains:
-            if len(chain) < fam.level:
-                continue
-            prev = chain[-1]
-            q = _pair_at(fam, prev.v2, prev, prev.k + shift, prev.k + shift + 1e-5, 1e-10)
-            gap = abs(prev.d[1] - prev.d[0])
-            if q is not None and max(abs(a - b) for a, b in zip(q.d, prev.d)) < 0.1 * gap:
-                chain.append(q)  # the same two equilibria (not the coarse mesh's others)
-                shift = q.k - prev.k
+    with Progress(f"Maxwell curve ({md.name}, {param} over {param2})", 0, levels + 1,
+                  progress) as bar:
+        fams = [ShellFamily(sc, md, param, param2, params, n, j) for j in range(levels)]
+        br = trace(sc, md, param, 0.0, stop, n=n, params={**params, param2: through},
+                   levels=1, progress=False, contact=False)
+        mx = maxwell_points(br) if br.folds else []
+        if not mx:
+            raise SolverError(f"the branch at {param2} = {through:g} has no Maxwell point: "
+                              "start the Maxwell curve where it has one")
+        m = mx[0]
+        lv = fams[0].context(through)
+        sts = []
+        for d in (m.d_from, m.d_to):
+            i = int(np.argmin([abs(p.d - d) + abs(p.value - m.value) for p in br.points]))
+            x, lam = br.states[i]
+            st = lv.at_value(np.append(lv.system.kkt.z_from(x, lam), 0.0), m.value)
+            if st is None:
+                raise SolverError(f"could not solve the Maxwell state at d = {d:.6g}")
+            sts.append(st)
+        levs = [lv.level(st) for st in sts]
+        order = np.argsort([q.d for q in levs])
+        sts = [sts[i] for i in order]
+        first = _Pair(through, m.value, math.nan, tuple(levs[i].d for i in order), tuple(sts), lv)
+        first = _pair_at(fams[0], through, first, m.value, m.value + 1e-5)
+        if first is None:
+            raise SolverError("the Maxwell point of the starting branch could not be solved again")
+        down, why_down = _walk(fams[0], first, lo, step, merge)
+        up, why_up = _walk(fams[0], first, hi, step, merge)
+        fine = down[::-1] + up[1:]
+        chains = [[p] for p in fine]
+        bar.update(1, f"{len(fine)} points on the finest mesh")
+        for fam in fams[1:]:
+            shift = 0.0
+            for chain in chains:
+                if len(chain) < fam.level:
+                    continue
+                prev = chain[-1]
+                q = _pair_at(fam, prev.v2, prev, prev.k + shift, prev.k + shift + 1e-5, 1e-10)
+                gap = abs(prev.d[1] - prev.d[0])
+                if q is not None and max(abs(a - b) for a, b in zip(q.d, prev.d)) < 0.1 * gap:
+                    chain.append(q)  # the same two equilibria (not the coarse mesh's others)
+                    shift = q.k - prev.k
+            bar.update(1 + fam.level, f"mesh {fam.level + 1} of {levels}")
     points = []
     for chain in chains:
         k, ek, method = extrapolate([p.k for p in chain])

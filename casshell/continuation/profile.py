@@ -37,6 +37,7 @@ from ..errors import InputError, SolverError
 from ..problem.arguments import DEFAULT_MODEL, merged_options, split_keywords, with_params
 from ..problem.models import get_model
 from ..problem.scenes import get_scene
+from ..progress import Progress
 from ..results import ResultBase, _int, _num, loading, read_provenance, versions
 from ..results.base import checked_header
 from ..solvers.cascade import DEFAULT_N, check_n
@@ -157,14 +158,15 @@ class EnergyProfile(ResultBase):
 
 def energy_profile(scene="volvox", model=DEFAULT_MODEL, *, n: int = DEFAULT_N,
                    params=None, options=None, margin: float = 0.3, max_points: int = 600,
-                   found=None, **kw) -> EnergyProfile:
+                   found=None, progress: bool | None = None, **kw) -> EnergyProfile:
     """The energy along d at fixed parameters (module docstring): from every equilibrium
     that :func:`casshell.equilibria` finds (or of ``found``, its result for the same
     problem and n) not already on a curve, the family of constrained stationary points
     followed both ways until d leaves the range of the equilibria widened by ``margin``.
     Contact-free; one mesh.  ``model`` defaults to ``"large-bending"`` (as every
     analysis); ``params``: the scene parameters (as keywords: deprecated); ``options``:
-    ``margin`` and ``max_points`` as one mapping."""
+    ``margin`` and ``max_points`` as one mapping; ``progress``: a bar over the
+    equilibria started from (None: in a terminal or notebook; False: none; a callable)."""
     t0 = time.perf_counter()
     sc, md = get_scene(scene), get_model(model)
     scene_kw, _ = split_keywords("energy_profile", sc, kw)
@@ -179,7 +181,8 @@ def energy_profile(scene="volvox", model=DEFAULT_MODEL, *, n: int = DEFAULT_N,
     if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 2:
         raise InputError(f"max_points must be an integer >= 2, not {max_points!r}")
     if found is None:
-        found = equilibria(sc, md, n=n, params=p)
+        found = equilibria(sc, md, n=n, params=p,  # (its own bar; a callable gets the
+                           progress=False if callable(progress) else progress)  # profile's)
     elif not (found.scene.name == sc.name and found.model.name == md.name and found.n == n
               and found.params == p):
         raise InputError("found must be the equilibria of the same scene, model, n and "
@@ -205,38 +208,40 @@ def energy_profile(scene="volvox", model=DEFAULT_MODEL, *, n: int = DEFAULT_N,
 
     unit = 2 * math.pi * mu / base.c  # nu to C = 1 units: E = (2 pi t / c) objective
     curves, stationary, covered = [], [], set()
-    for i, (e, (x, lam)) in enumerate(zip(found, found.states)):
-        if i in covered:
-            continue
-        st = cont.solve_at(np.append(base.kkt.z_from(x, lam), 0.0))
-        if st is None:
-            continue
-        halves = []
-        for direction in (1.0, -1.0):
-            def on_point(state, tau, fol):
-                return "d left the range" if not lo <= state_d(state.w) <= hi else None
+    with Progress(f"energy profile ({md.name})", 0, len(found), progress) as bar:
+        for i, (e, (x, lam)) in enumerate(zip(found, found.states)):
+            if i in covered:
+                continue
+            st = cont.solve_at(np.append(base.kkt.z_from(x, lam), 0.0))
+            if st is None:
+                continue
+            halves = []
+            for direction in (1.0, -1.0):
+                def on_point(state, tau, fol):
+                    return "d left the range" if not lo <= state_d(state.w) <= hi else None
 
-            fol = cont.follow(st, direction, -direction * span, direction * span, step=0.002,
-                              max_step=0.005, min_step=1e-8, max_points=max_points,
-                              max_angle=20.0, on_point=on_point)
-            halves.append(fol.states)
-        states = halves[1][::-1] + halves[0][1:]
-        dE = np.array([measured(q) for q in states])
-        nu = np.array([q.w[-1] for q in states])
-        k = len(curves)
-        curves.append({"d": dE[:, 0], "energy": dE[:, 1], "force": nu * unit})
-        for j in range(len(states) - 1):
-            if nu[j] == 0.0 or nu[j] * nu[j + 1] < 0:
-                w0 = states[j].w if abs(nu[j]) <= abs(nu[j + 1]) else states[j + 1].w
-                root = cont.solve_at(np.append(w0[:-1], 0.0))  # zero force: an equilibrium
-                if root is None:
-                    continue
-                d, energy = measured(root)
-                if any(abs(d - q["d"]) < 1e-9 for q in stationary):
-                    continue
-                stationary.append({"d": d, "energy": energy, "curve": k})
-                covered.update(m for m, f in enumerate(found) if abs(f.d_mesh - d) < 1e-6)
-        covered.add(i)
+                fol = cont.follow(st, direction, -direction * span, direction * span, step=0.002,
+                                  max_step=0.005, min_step=1e-8, max_points=max_points,
+                                  max_angle=20.0, on_point=on_point)
+                halves.append(fol.states)
+            states = halves[1][::-1] + halves[0][1:]
+            dE = np.array([measured(q) for q in states])
+            nu = np.array([q.w[-1] for q in states])
+            k = len(curves)
+            curves.append({"d": dE[:, 0], "energy": dE[:, 1], "force": nu * unit})
+            for j in range(len(states) - 1):
+                if nu[j] == 0.0 or nu[j] * nu[j + 1] < 0:
+                    w0 = states[j].w if abs(nu[j]) <= abs(nu[j + 1]) else states[j + 1].w
+                    root = cont.solve_at(np.append(w0[:-1], 0.0))  # zero force: an equilibrium
+                    if root is None:
+                        continue
+                    d, energy = measured(root)
+                    if any(abs(d - q["d"]) < 1e-9 for q in stationary):
+                        continue
+                    stationary.append({"d": d, "energy": energy, "curve": k})
+                    covered.update(m for m, f in enumerate(found) if abs(f.d_mesh - d) < 1e-6)
+            covered.add(i)
+            bar.update(len(covered), f"{len(curves)} curve(s)")
     stationary.sort(key=lambda q: q["d"])
     return EnergyProfile(scene=sc, model=md, params=dict(p), n=n, curves=curves,
                          stationary=stationary, equilibria=found,

@@ -14,6 +14,7 @@ import numpy as np
 from ..continuation.equilibrium import as_solution
 from ..errors import InputError, SolverError
 from ..problem.arguments import DEFAULT_MODEL
+from ..progress import Progress
 from ..results import ErrorEstimate, ResultBase, _num, load
 from ..results.fields import arrays, estimates, integer
 from .arguments import guess_models, solve3d_input
@@ -110,7 +111,7 @@ class Solid3D(ResultBase):
 def solve3d(scene="volvox", model=DEFAULT_MODEL, *, n: int | None = None,
             params: dict | None = None, options=None, nz: int = DEFAULT_NZ,
             faces: str = "intrinsic", pressure: str = "P1disc", guess=None,
-            error_estimate: bool = True, **kw) -> Solid3D:
+            error_estimate: bool = True, progress: bool | None = None, **kw) -> Solid3D:
     """The axisymmetric 3D incompressible neo-Hookean equilibrium of ``scene`` at
     ``params``, on ``n`` x ``nz`` Q2 elements (along x across; n default DEFAULT_NS), with
     the error bars of meshes halved in each direction (``error_estimate``).  ``model``:
@@ -126,8 +127,9 @@ def solve3d(scene="volvox", model=DEFAULT_MODEL, *, n: int | None = None,
     :func:`casshell.continuation.equilibrium.as_solution`) to start from (default: the
     shell equilibrium at the same parameters).  The mesh halved across starts from
     ``guess``, the finest from its solution, the one halved along from the finest's
-    (each from ``guess`` if that fails).  Raises SolverError if Newton does not
-    converge on a mesh."""
+    (each from ``guess`` if that fails).  ``progress``: a bar over the meshes (None: in
+    a terminal or notebook; False: none; a callable).  Raises SolverError if Newton
+    does not converge on a mesh."""
 
     sc, p, md, ns, nz, faces, pressure, error_estimate = solve3d_input(
         scene, model, n, params, options, dict(nz=nz, faces=faces, pressure=pressure,
@@ -143,18 +145,20 @@ def solve3d(scene="volvox", model=DEFAULT_MODEL, *, n: int | None = None,
     # others only where the finest is not stable (a verdict to check on other meshes)
     order = [2, 0, 1] if error_estimate else [0]
     states, seconds, prev = [None] * len(meshes), [0.0] * len(meshes), None
-    for i in order:
-        t1 = time.perf_counter()
-        sy = _system(sc, p, *meshes[i], faces, pressure)
-        st = None
-        if prev is not None:
-            try:
-                st = equilibrium(sy, *prev.transfer(sy), inertia=False)
-            except SolverError:
-                st = None
-        if st is None:
-            st = equilibrium(sy, _start(sy, guess), inertia=False)
-        states[i], seconds[i], prev = st, time.perf_counter() - t1, st
+    with Progress(f"3D body ({sc.name}, {ns} x {nz})", 0, len(order), progress) as bar:
+        for i in order:
+            t1 = time.perf_counter()
+            sy = _system(sc, p, *meshes[i], faces, pressure)
+            st = None
+            if prev is not None:
+                try:
+                    st = equilibrium(sy, *prev.transfer(sy), inertia=False)
+                except SolverError:
+                    st = None
+            if st is None:
+                st = equilibrium(sy, _start(sy, guess), inertia=False)
+            states[i], seconds[i], prev = st, time.perf_counter() - t1, st
+            bar.update(order.index(i) + 1, f"mesh {meshes[i][0]} x {meshes[i][1]}")
     fine = states[0]
     t1 = time.perf_counter()
     fine.n_negative = fine.system.inertia(fine.K)
