@@ -176,6 +176,12 @@ class ContactSystem:
         self._Dl_rows, self._Dl_cols = rows[own], cols[own]
         self._Dl_comp, self._Dl_cell = comp[own], cell[own]
         self._Dl_sign = np.where(self._Dl_comp < 0, 1.0, -1.0)
+        # the flat positions in the (3, n) cell gradient of the entries of Dl (the rt
+        # entries, a one, at 0)
+        self._Dl_one = self._Dl_comp < 0
+        self._Dl_flat = np.maximum(self._Dl_comp, 0) * n + self._Dl_cell
+        self._inner = P < n
+        self._p_inner = P[self._inner]
         self._Dl_inv, self._Dl_nnz, indptr, indices = summation(
             self._Dl_rows, self._Dl_cols, self.k, self.N)
         self._Dl_csr = (indptr, indices)
@@ -274,8 +280,8 @@ class ContactSystem:
         if k:
             # coordinates of the midline and their gradient D (k x N, zero on lam)
             grad_a, hpp, hpf = self.geometry.cell_coefficients(x)
-            lvals = np.where(self._Dl_comp < 0, 1.0,
-                             self._Dl_sign * grad_a[np.maximum(self._Dl_comp, 0), self._Dl_cell])
+            lvals = np.where(self._Dl_one, 1.0,
+                             self._Dl_sign * grad_a.ravel()[self._Dl_flat])
             Dl = LocalGradient(np.bincount(self._Dl_inv, lvals, minlength=self._Dl_nnz),
                                self._Dl_pattern)
             pad = np.append(Dl.data, 0.0)
@@ -288,8 +294,8 @@ class ContactSystem:
             # curvature of zt weighted by pi_z: -C_l times the cell Hessian of a_l
             n = base.disc.n
             C = np.zeros(n)
-            inner = self.pnodes < n  # (zt of the last node is fixed: no cell after it)
-            np.add.at(C, self.pnodes[inner], pi[1::2][inner])
+            # (zt of the last node is fixed: no cell after it; the points are distinct)
+            C[self._p_inner] = pi[1::2][self._inner]
             C = np.cumsum(C)
             negC = -C  # (KKTSystem.cell_hessian_data of these terms, its nonzero part)
             hb_data = Pb.data + cell_gather(base.kkt, n) @ np.concatenate([negC * hpp,

@@ -275,6 +275,19 @@ def one_blas_thread():
 
 
 _GETRS = sla.get_lapack_funcs("getrs", (np.zeros(1),))
+_GETRF = sla.get_lapack_funcs("getrf", (np.zeros(1),))
+
+
+def _lu_factor(R: np.ndarray) -> tuple:
+    """``sla.lu_factor(R, check_finite=True)`` of a float64 square R: its
+    LAPACK call without the wrapper's layers (the same factors; ValueError if R is not
+    finite; an exactly singular R gives a zero pivot, which the caller tests)."""
+    if not np.isfinite(R).all():
+        raise ValueError("array must not contain infs or NaNs")
+    lu, piv, info = _GETRF(R, overwrite_a=False)
+    if info < 0:
+        raise ValueError(f"illegal value in argument {-info} of getrf")
+    return lu, piv
 
 
 def border_pattern(system) -> BorderPattern:
@@ -338,7 +351,7 @@ class ContactFactor:
                 R[:k, -1] = s.uz
                 R[-1, :k] = s.uz @ S
                 R[-1, k:k + mc] = -(s.uz @ GpT)
-            self.small = sla.lu_factor(R, check_finite=True) if m else None
+            self.small = _lu_factor(R) if m else None
             if m and np.min(np.abs(np.diag(self.small[0]))) <= 1e-13 * max(1.0, np.max(np.abs(R))):
                 raise np.linalg.LinAlgError("singular contact border")
         except (np.linalg.LinAlgError, RuntimeError, ValueError):

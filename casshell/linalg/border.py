@@ -13,6 +13,7 @@ in LAPACK's layout: None (the caller solves plainly).
 from __future__ import annotations
 
 import ctypes
+import threading
 from functools import lru_cache
 from pathlib import Path
 
@@ -69,6 +70,16 @@ class BorderPattern:
         self.start = np.ascontiguousarray(first[self.order], dtype=np.intc)
         self.inverse = np.empty(k, dtype=np.int64)
         self.inverse[self.order] = np.arange(k)
+        self._work = threading.local()  # the work array of border_schur, per thread
+
+    def work(self, size: int) -> np.ndarray:
+        """This thread's work array of ``size`` numbers for :func:`border_schur` (kept:
+        a fresh one of that size is a new mapping of memory at every call; the
+        compiled routine overwrites it)."""
+        X = getattr(self._work, "X", None)
+        if X is None or X.size != size:
+            X = self._work.X = np.empty(size)
+        return X
 
 
 def border_schur(lu, pattern: BorderPattern, data: np.ndarray) -> np.ndarray | None:
@@ -84,7 +95,7 @@ def border_schur(lu, pattern: BorderPattern, data: np.ndarray) -> np.ndarray | N
         return np.zeros((0, 0))
     val = np.ascontiguousarray(np.asarray(data, dtype=float)[pattern.take])
     k0 = max(int(pattern.start[0]) - L.kl, 0)
-    X = np.empty((L.N - k0) * k)
+    X = pattern.work((L.N - k0) * k)
     T = np.empty((k, k))
     lib.casshell_border_schur(lu.lu.ctypes.data, L.N, L.kl, L.ku, lu.piv.ctypes.data, k,
                               pattern.start.ctypes.data, pattern.ptr.ctypes.data,
