@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import copy
 import math
+import weakref
 
 import numpy as np
 import scipy.sparse as sps
@@ -46,6 +47,9 @@ from .contactfactor import (ContactFactor, LocalGradient, cell_gather, full_from
 from .core import bordered_matrix
 
 __all__ = ["ContactSystem", "ContactPoint", "ContactFactor", "one_blas_thread", "solve_many"]
+
+# the structures of the coordinates' gradients (ContactSystem._structure), per shell
+_STRUCTURES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
 class ContactPoint(KKTPoint):
@@ -131,6 +135,9 @@ class ContactSystem:
                 pts = np.array([self.gaps[a].points for a in idx], dtype=int)
                 self._kinds.append((kind, np.array(idx, dtype=int), C, pts))
         self._hnode = np.array([g.node for g in self.gaps], dtype=int)
+        # the nodes whose thickness the gaps read (their points, their nodes)
+        self._nh = len(geometry.nodes)
+        self._hidx = np.union1d(self.pnodes, self._hnode).astype(int)
         # per kind the gap functions' parameters; the flat positions in S (k x k) of the
         # kinds' Hessian entries and in P of their gradients' (bincount in the order
         # of the kinds' gaps and entries, the order np.add.at would sum them in)
@@ -147,7 +154,24 @@ class ContactSystem:
     def _structure(self):
         """Where the coordinates' gradients go: rt of a node is its unknown, zt of a
         node depends on every cell after it (psit at both ends, fs); the summation of
-        those triplets into D's CSR nonzeros, and the gaps' coordinates by kind."""
+        those triplets into D's CSR nonzeros.  It depends on the shell and the points
+        alone: kept per shell for the last sets of points (a trace rebuilds its
+        equations with the same points about every other time; the arrays are never
+        written to)."""
+        cache = _STRUCTURES.setdefault(self.base.kkt, {})
+        key = self.pnodes.tobytes()
+        hit = cache.get(key)
+        if hit is None:
+            before = set(vars(self))
+            self._build_structure()
+            hit = {name: v for name, v in vars(self).items() if name not in before}
+            if len(cache) >= 64:
+                cache.pop(next(iter(cache)))
+            cache[key] = hit
+        vars(self).update(hit)
+
+    def _build_structure(self):
+        """:meth:`_structure`, computed."""
         lay, K = self.base.disc.layout, self.base.kkt
         zmap = -np.ones(lay.nx, dtype=int)
         zmap[K.free_idx] = np.arange(self.nf)
@@ -185,6 +209,7 @@ class ContactSystem:
         self._Dl_inv, self._Dl_nnz, indptr, indices = summation(
             self._Dl_rows, self._Dl_cols, self.k, self.N)
         self._Dl_csr = (indptr, indices)
+        self._border = [None]  # (its BorderPattern, made on first use: border_pattern)
         lrows = np.repeat(np.arange(self.k), np.diff(indptr))
         R = sps.csr_matrix((np.ones(len(lrows)), np.arange(len(lrows)), indptr),
                            shape=(self.k, len(lrows)))
@@ -275,7 +300,10 @@ class ContactSystem:
         zeta = self.zeta_of(w)
         mu = float(w[-1])
         direction = base.path.direction(mu) if derivative else None
-        h, dh = self.geometry.thickness(base.pvec(mu), direction)
+        # the thickness at the gaps' points alone (the others are not read)
+        h, dh = np.empty(self._nh), np.empty(self._nh)
+        h[self._hidx], dh[self._hidx] = self.geometry.thickness_at(
+            self._hidx, base.pvec(mu), direction)
         G, Gp, (pieces, dG) = self._gaps(P, h, dh if derivative else None, 3)
         if k:
             # coordinates of the midline and their gradient D (k x N, zero on lam)

@@ -291,13 +291,13 @@ def _lu_factor(R: np.ndarray) -> tuple:
 
 
 def border_pattern(system) -> BorderPattern:
-    """The local gradient's pattern in the band order of the shell's block (kept on the
-    system: :func:`casshell.linalg.border.border_schur`)."""
-    pat = getattr(system, "_border_pattern", None)
+    """The local gradient's pattern in the band order of the shell's block (kept with the
+    system's structure, for every system of the same points:
+    :func:`casshell.linalg.border.border_schur`)."""
+    pat = system._border[0]
     if pat is None:
         indptr, indices = system._Dl_csr
-        pat = system._border_pattern = BorderPattern(indptr, indices,
-                                                     system.base.kkt._band.pos)
+        pat = system._border[0] = BorderPattern(indptr, indices, system.base.kkt._band.pos)
     return pat
 
 

@@ -119,7 +119,9 @@ class ContactGeometry:
         self.n = disc.n
         self.z_end = float(disc.scene.midline(float(self.nodes[-1]))[1])
         self.poles = tuple(end == POLE for end in disc.scene.ends)
-        self._h = BufferedFunction(thickness_function(disc.scene).map(len(self.nodes)))
+        self._hfun = thickness_function(disc.scene)
+        self._h = BufferedFunction(self._hfun.map(len(self.nodes)))
+        self._h_some: dict = {}  # the thickness mapped over fewer nodes, by count
         self.hcell = np.diff(self.nodes)
         self._h_cache: dict = {}
         self._last_search = None  # (key, candidates) of the last search
@@ -143,6 +145,27 @@ class ContactGeometry:
             self._h_cache.pop(next(iter(self._h_cache)))
         self._h_cache[key] = out
         return out
+
+    def thickness_at(self, idx: np.ndarray, pvec: np.ndarray,
+                     direction: np.ndarray | None = None):
+        """h0 and its derivative along ``direction`` at the nodes ``idx`` alone: the
+        values of :meth:`thickness` at those nodes (the same function at each node),
+        for the fraction of the cost (the nodes padded to a power of two, so that a few
+        mapped functions serve every count)."""
+        idx = np.asarray(idx, dtype=int)
+        m = max(8, 1 << max(len(idx) - 1, 0).bit_length())
+        if m >= len(self.nodes):
+            h, dh = self.thickness(pvec, direction)
+            return h[idx], dh[idx]
+        f = self._h_some.get(m)
+        if f is None:
+            f = self._h_some[m] = BufferedFunction(self._hfun.map(m))
+        s = np.full(m, self.nodes[idx[0]] if len(idx) else self.nodes[0])
+        s[:len(idx)] = self.nodes[idx]
+        pvec = np.asarray(pvec, dtype=float)
+        dp = np.zeros(len(pvec)) if direction is None else np.asarray(direction, dtype=float)
+        h, dh = f(s[None, :], pvec, dp)
+        return np.asarray(h).ravel()[:len(idx)], np.asarray(dh).ravel()[:len(idx)]
 
     # ---------------------------------------------------------------- positions
     def positions(self, x: np.ndarray, zeta: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
