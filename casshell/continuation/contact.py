@@ -59,7 +59,7 @@ class ContactPoint(KKTPoint):
         super().__init__(F, J, Fmu, cells=base.cells, energies=base.energies)
         self.base, self.hb, self.Dl, self.S, self.Gp = base, hb, Dl, S, Gp
         self.gap_values = gaps
-        self.units = units
+        self._units = units  # (the units, or a function making them on first use)
         self._assemble = None  # the system's assembly of J, on first use
         self.Ddata, self._D_pattern, self._D = None, None, None
 
@@ -71,6 +71,15 @@ class ContactPoint(KKTPoint):
             ind, ptr, shape = self._D_pattern
             self._D = sps.csr_matrix((self.Ddata, ind, ptr), shape=shape)
         return self._D
+
+    @property
+    def units(self) -> np.ndarray:
+        """Per free unknown of the shell: the unit of its entry of F in the relative
+        stationarity measure (made on first use: the acceptance check asks for it at
+        fewer points than are evaluated)."""
+        if callable(self._units):
+            self._units = self._units()
+        return self._units
 
     @property
     def J(self) -> sps.csc_matrix:
@@ -376,16 +385,24 @@ class ContactSystem:
                 dhn = dh[self._hnode]
                 Fmu[self.sNu] = rowG * (dG - G * dhn / hn)
         rowg = -Gp if self.smoothing is None else rowG[:, None] * Gp
-        units = base.kkt.units(Pb)
-        if k:
-            units = units + np.bincount(self._D_indices, np.abs(Ddata) * np.abs(pi)[self._D_rows],
-                                        minlength=N)[:nf]
-        out = ContactPoint(F, None, Fmu, Pb, hb, Dl, S, Gp, G, units)
+        out = ContactPoint(F, None, Fmu, Pb, hb, Dl, S, Gp, G,
+                           self._units_of(Pb, Ddata, np.abs(pi)))
         out.Ddata, out._D_pattern = Ddata, (self._D_indices, self._D_indptr, (k, N))
         out.row_gap = rowg if mc else np.zeros((0, k))
         out.diag = np.zeros(mc) if diag is None else diag
         out._assemble = self._jacobian
         return out
+
+    def _units_of(self, Pb: KKTPoint, Ddata: np.ndarray, abs_pi: np.ndarray):
+        """The units of :attr:`ContactPoint.units` (the shell's and the coordinates'
+        terms D^T pi) as a function, called on first use."""
+        def units():
+            out = self.base.kkt.units(Pb)
+            if self.k:
+                out = out + np.bincount(self._D_indices, np.abs(Ddata) * abs_pi[self._D_rows],
+                                        minlength=self.N)[:self.nf]
+            return out
+        return units
 
     def _jacobian(self, P: "ContactPoint") -> sps.csc_matrix:
         """The sparse Jacobian of an evaluation, assembled when asked for (the banded

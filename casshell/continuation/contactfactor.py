@@ -234,7 +234,13 @@ class LocalGradient:
         rows, cols, R, (k, _) = self.pattern
         if Y.ndim == 1:
             return np.bincount(rows, self.data * Y[cols], minlength=k)
-        return R @ (self.data[:, None] * Y[cols])
+        prod = self.data[:, None] * Y[cols]
+        if Y.shape[1] <= 4:  # (a few columns: summed as R would, without its overhead)
+            out = np.empty((k, Y.shape[1]))
+            for c in range(Y.shape[1]):
+                out[:, c] = np.bincount(rows, prod[:, c], minlength=k)
+            return out
+        return R @ prod
 
     def rmatvec(self, v: np.ndarray) -> np.ndarray:
         """Dl^T v."""
@@ -255,6 +261,14 @@ def up_transpose(y: np.ndarray) -> np.ndarray:
     y = np.array(y, dtype=float)
     y[1::2] = np.cumsum(y[1::2], axis=0)
     return y
+
+
+def _up_both(T: np.ndarray) -> np.ndarray:
+    """U T U^T (:func:`up` on the rows, then on the columns), in place of T: the same
+    sums as ``up(up(T).T).T``."""
+    T[1::2] = np.cumsum(T[1::2][::-1], axis=0)[::-1]
+    T[:, 1::2] = np.cumsum(T[:, 1::2][:, ::-1], axis=1)[:, ::-1]
+    return T
 
 
 @contextmanager
@@ -328,7 +342,7 @@ class ContactFactor:
             if k:
                 Tl = border_schur(self.hb.lu, border_pattern(s), P.Dl.data)
                 if Tl is not None:  # T = U (Dl Hb^-1 Dl^T) U^T, Hb symmetric
-                    self.T = up(up(Tl).T).T
+                    self.T = _up_both(Tl)
                 else:
                     Dt = np.zeros((s.N, k))
                     Dt[s._D_indices, s._D_rows] = P.Ddata
