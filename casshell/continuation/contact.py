@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import copy
 import math
-import weakref
 
 import numpy as np
 import scipy.sparse as sps
@@ -41,15 +40,12 @@ import scipy.sparse as sps
 from ..discrete.contact import GAP_POINTS, ContactGeometry
 from ..discrete.kkt import KKTPoint
 from ..solvers.newton import Acceptance, STATIONARITY_TOL, accept, turning
-from .contactfactor import (ContactFactor, LocalGradient, cell_gather, full_from_local,
-                            jacobian_pattern, one_blas_thread, solve_many, summation,
-                            up_transpose)
+from .contactfactor import (ContactFactor, LocalGradient, cell_gather, jacobian_pattern,
+                            one_blas_thread, solve_many, up_transpose)
+from .contactstructure import gradient_structure
 from .core import bordered_matrix
 
 __all__ = ["ContactSystem", "ContactPoint", "ContactFactor", "one_blas_thread", "solve_many"]
-
-# the structures of the coordinates' gradients (ContactSystem._structure), per shell
-_STRUCTURES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
 class ContactPoint(KKTPoint):
@@ -161,73 +157,9 @@ class ContactSystem:
 
     # ------------------------------------------------------------ structure
     def _structure(self):
-        """Where the coordinates' gradients go: rt of a node is its unknown, zt of a
-        node depends on every cell after it (psit at both ends, fs); the summation of
-        those triplets into D's CSR nonzeros.  It depends on the shell and the points
-        alone: kept per shell for the last sets of points (a trace rebuilds its
-        equations with the same points about every other time; the arrays are never
-        written to)."""
-        cache = _STRUCTURES.setdefault(self.base.kkt, {})
-        key = self.pnodes.tobytes()
-        hit = cache.get(key)
-        if hit is None:
-            before = set(vars(self))
-            self._build_structure()
-            hit = {name: v for name, v in vars(self).items() if name not in before}
-            if len(cache) >= 64:
-                cache.pop(next(iter(cache)))
-            cache[key] = hit
-        vars(self).update(hit)
-
-    def _build_structure(self):
-        """:meth:`_structure`, computed."""
-        lay, K = self.base.disc.layout, self.base.kkt
-        zmap = -np.ones(lay.nx, dtype=int)
-        zmap[K.free_idx] = np.arange(self.nf)
-        f = lay.fields
-        n = self.base.disc.n
-        P = self.pnodes
-        jr = zmap[f["rt"].start + P]
-        has = jr >= 0
-        counts = n - P  # the cells after each node
-        a_of = np.repeat(np.arange(len(P)), counts)
-        ls = (np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
-              + np.repeat(P, counts))
-        xi = np.stack([f["psit"].start + ls, f["psit"].start + ls + 1, f["fs"].start + ls],
-                      axis=1).ravel()  # (cell, component) in the order of the cells
-        j = zmap[xi]
-        keep = j >= 0
-        rows = np.concatenate([2 * np.flatnonzero(has), np.repeat(2 * a_of + 1, 3)[keep]])
-        cols = np.concatenate([jr[has], j[keep]])
-        comp = np.concatenate([np.full(int(has.sum()), -1), np.tile(np.arange(3), len(ls))[keep]])
-        cell = np.concatenate([np.zeros(int(has.sum()), int), np.repeat(ls, 3)[keep]])
-        # D = U Dl: Dl holds of each zt row the cells up to the next point only (each
-        # cell once) and U sums the zt rows of the points after (coordinate_products)
-        nxt = np.append(P[1:], n) if len(P) else np.zeros(0, int)
-        own = np.concatenate([np.ones(int(has.sum()), bool),
-                              np.repeat(ls < np.repeat(nxt, counts), 3)[keep]])
-        self._Dl_rows, self._Dl_cols = rows[own], cols[own]
-        self._Dl_comp, self._Dl_cell = comp[own], cell[own]
-        self._Dl_sign = np.where(self._Dl_comp < 0, 1.0, -1.0)
-        # the flat positions in the (3, n) cell gradient of the entries of Dl (the rt
-        # entries, a one, at 0)
-        self._Dl_one = self._Dl_comp < 0
-        self._Dl_flat = np.maximum(self._Dl_comp, 0) * n + self._Dl_cell
-        self._inner = P < n
-        self._p_inner = P[self._inner]
-        self._Dl_inv, self._Dl_nnz, indptr, indices = summation(
-            self._Dl_rows, self._Dl_cols, self.k, self.N)
-        self._Dl_csr = (indptr, indices)
-        self._border = [None]  # (its BorderPattern, made on first use: border_pattern)
-        lrows = np.repeat(np.arange(self.k), np.diff(indptr))
-        R = sps.csr_matrix((np.ones(len(lrows)), np.arange(len(lrows)), indptr),
-                           shape=(self.k, len(lrows)))
-        self._Dl_pattern = (lrows, indices, R, (self.k, self.N))
-        # D's nonzeros (CSR order) as sums of Dl's: a slot of zt row a sums the Dl
-        # entries of its column in the rows of the points from a on (two at most)
-        _, _, self._D_indptr, self._D_indices = summation(rows, cols, self.k, self.N)
-        self._D_rows = np.repeat(np.arange(self.k), np.diff(self._D_indptr))
-        self._D_from = full_from_local(self._D_rows, self._D_indices, indptr, indices, self.k)
+        """Where the coordinates' gradients go (:func:`.contactstructure.gradient_structure`:
+        shared by the systems of the same points)."""
+        vars(self).update(gradient_structure(self))
 
     # ------------------------------------------------------------ conversions
     def extend(self, w_base: np.ndarray, nu: np.ndarray | None = None,
@@ -304,7 +236,7 @@ class ContactSystem:
         wb = self.base_w(w)
         Pb = base.evaluate(wb, derivative) if base_point is None else base_point
         x = base.x_of_w(wb)
-        N, k, mc, nf = self.N, self.k, self.mc, self.nf
+        N, k, mc = self.N, self.k, self.mc
         P, pi, nu = w[self.sP], w[self.sPi], w[self.sNu]
         zeta = self.zeta_of(w)
         mu = float(w[-1])
