@@ -139,3 +139,41 @@ def test_local_gradient_few_columns_and_up_both():
     T = rng.standard_normal((k, k))
     assert np.array_equal(contactfactor._up_both(T.copy()),
                           contactfactor.up(contactfactor.up(T).T).T)
+
+
+def _hairpin(g: float, shift: float, n1: int = 65):
+    """A U of two legs 2 units long, g apart, joined by a half circle: nodes far apart
+    along the sheet and near each other in space (n1 nodes)."""
+    leg = (n1 - 5) // 2
+    z = np.linspace(2.0, 0.0, leg)
+    th = np.linspace(np.pi, 2 * np.pi, 7)[1:-1]
+    rt = np.concatenate([np.full(leg, 0.6 - g / 2), 0.6 + g / 2 * np.cos(th),
+                         np.full(leg, 0.6 + g / 2)])
+    zt = np.concatenate([z, g / 2 * np.sin(th), z[::-1]]) + shift
+    return rt, zt
+
+
+def test_self_search_from_kept_pairs_is_a_fresh_search():
+    """The self candidates of a closing hairpin, step by step (the pairs of an earlier
+    wider search reused while they must hold every pair that qualifies), equal those of
+    a fresh search at every step; most steps reuse, some search again, and the
+    candidates appear as the legs close."""
+    from casshell.discrete.contact import ContactGeometry
+    from casshell.problem.contact import ContactSpec
+
+    base, cs = sphere_contact_system(GAPS, n=64)
+    spec = ContactSpec(self_contact=True, axis=False)
+    kept = ContactGeometry(base.disc, base.nodes, spec)
+    h = np.full(65, 0.05)
+    rng = np.random.default_rng(8)
+    reused, found = 0, 0
+    for step, g in enumerate(np.linspace(0.2, 0.04, 80)):
+        rt, zt = _hairpin(g, 0.002 * step)
+        rt = rt + 1e-4 * rng.standard_normal(len(rt))
+        before = kept._pairs
+        got = kept.candidates(rt, zt, h)
+        reused += before is not None and kept._pairs is before
+        fresh = ContactGeometry(base.disc, base.nodes, spec).candidates(rt, zt, h)
+        assert got == fresh
+        found += len(got) > 0
+    assert 40 < reused < 79 and found >= 6

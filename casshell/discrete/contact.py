@@ -125,6 +125,7 @@ class ContactGeometry:
         self.hcell = np.diff(self.nodes)
         self._h_cache: dict = {}
         self._last_search = None  # (key, candidates) of the last search
+        self._pairs = None  # the node pairs of the last wider search (_far_pairs)
 
     # ---------------------------------------------------------------- thickness
     def thickness(self, pvec: np.ndarray, direction: np.ndarray | None = None):
@@ -330,14 +331,11 @@ class ContactGeometry:
         L2 = np.einsum("ij,ij->i", t, t)
         reach = float(np.max(spec.margin * h + 0.5 * h) + 0.5 * np.max(h))
         r = (reach + 0.5 * float(np.sqrt(np.max(L2)))) * (1 + 1e-9) + 1e-300
-        pairs = cKDTree(X).query_pairs(r, output_type="ndarray")  # i < j
-        if not len(pairs):
-            return []
         # only pairs far apart along the sheet can pass (a segment's middle lies within
         # half the longest segment of its ends)
-        far = np.abs(A[pairs[:, 0]] - A[pairs[:, 1]]) > (np.pi * float(np.min(h))
-                                                          - float(np.sqrt(np.max(L2)))) * (1 - 1e-9)
-        pi, pj = pairs[far, 0], pairs[far, 1]
+        thr = (np.pi * float(np.min(h)) - float(np.sqrt(np.max(L2)))) * (1 - 1e-9)
+        pairs = self._far_pairs(X, A, r, thr)  # i < j
+        pi, pj = pairs[:, 0], pairs[:, 1]
         if not len(pi):
             return []
         # segments j - 1 and j of each pair (those after i), and vertices j
@@ -347,6 +345,36 @@ class ContactGeometry:
         seg = unique_sorted(si[keep].astype(np.int64) * n + sj[keep])  # (np.unique's, faster)
         si, sj = seg // n, seg % n
         return _self_from_pairs(spec, X, h, A, previous, per_node, si, sj, pi, pj)
+
+    def _far_pairs(self, X, A, r, thr) -> np.ndarray:
+        """The pairs i < j (one per row) of nodes within ``r`` of each other whose
+        arclengths differ by more than ``thr`` (a pair at ``r`` to rounding either way:
+        the measures decide).  They are taken from the pairs of an earlier, wider search
+        (within R0 = 5/4 of its r, arclengths apart by more than T0 = its thr - r/4),
+        kept while every pair that qualifies now is among them: the nodes have moved by
+        at most delta, their arclengths by at most alpha, with r + 2 delta <= R0 and
+        thr - 2 alpha >= T0; else a new search (:class:`scipy.spatial.cKDTree`) is made
+        and kept.  A trace's points are close enough that most searches are reused."""
+        kept = self._pairs
+        if kept is not None:
+            X0, A0, R0, T0, cand = kept
+            ok = X0.shape == X.shape
+            if ok:
+                dX = X - X0
+                delta = float(np.sqrt(np.max(np.einsum("ij,ij->i", dX, dX))))
+                alpha = float(np.max(np.abs(A - A0)))
+                ok = r + 2 * delta <= R0 * (1 - 1e-12) and thr - 2 * alpha >= T0 + 1e-12 * r
+            if not ok:
+                kept = None
+        if kept is None:
+            R0, T0 = 1.25 * r, thr - 0.25 * r
+            cand = cKDTree(X).query_pairs(R0, output_type="ndarray")
+            cand = cand[np.abs(A[cand[:, 0]] - A[cand[:, 1]]) > T0]
+            self._pairs = (X.copy(), np.array(A, dtype=float), R0, T0, cand)
+        d = X[cand[:, 0]] - X[cand[:, 1]]
+        near = (np.einsum("ij,ij->i", d, d) <= r * r) & (np.abs(A[cand[:, 0]] - A[cand[:, 1]]) > thr)
+        return cand[near]
+
 
 def _self_from_pairs(spec, X, h, A, previous, per_node, si, sj, vi, vj) -> list[Gap]:
     """The self candidates among node-segment pairs (si, sj) and node-vertex pairs (vi,
