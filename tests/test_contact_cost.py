@@ -69,8 +69,11 @@ def _folded(rng, n, gap):
 
 
 class _Geom:
+    _far_pairs = ContactGeometry._far_pairs  # (the node pairs: no earlier search kept)
+
     def __init__(self, margin):
         self.spec = ContactSpec(margin=margin)
+        self._pairs = None
 
 
 @pytest.mark.parametrize("seed", range(6))
