@@ -40,9 +40,9 @@ import scipy.sparse as sps
 from ..discrete.contact import GAP_POINTS, ContactGeometry
 from ..discrete.kkt import KKTPoint
 from ..solvers.newton import Acceptance, STATIONARITY_TOL, accept, turning
-from .contactfactor import (ContactFactor, LocalGradient, cell_gather, full_from_local,
-                            jacobian_pattern, one_blas_thread, solve_many, summation,
-                            up_transpose)
+from .contactfactor import (ContactFactor, LocalGradient, cell_gather, jacobian_pattern,
+                            one_blas_thread, solve_many, up_transpose)
+from .contactstructure import gradient_structure
 from .core import bordered_matrix
 
 __all__ = ["ContactSystem", "ContactPoint", "ContactFactor", "one_blas_thread", "solve_many"]
@@ -55,7 +55,7 @@ class ContactPoint(KKTPoint):
         super().__init__(F, J, Fmu, cells=base.cells, energies=base.energies)
         self.base, self.hb, self.Dl, self.S, self.Gp = base, hb, Dl, S, Gp
         self.gap_values = gaps
-        self.units = units
+        self._units = units  # (the units, or a function making them on first use)
         self._assemble = None  # the system's assembly of J, on first use
         self.Ddata, self._D_pattern, self._D = None, None, None
 
@@ -67,6 +67,15 @@ class ContactPoint(KKTPoint):
             ind, ptr, shape = self._D_pattern
             self._D = sps.csr_matrix((self.Ddata, ind, ptr), shape=shape)
         return self._D
+
+    @property
+    def units(self) -> np.ndarray:
+        """Per free unknown of the shell: the unit of its entry of F in the relative
+        stationarity measure (made on first use: the acceptance check asks for it at
+        fewer points than are evaluated)."""
+        if callable(self._units):
+            self._units = self._units()
+        return self._units
 
     @property
     def J(self) -> sps.csc_matrix:
@@ -131,6 +140,9 @@ class ContactSystem:
                 pts = np.array([self.gaps[a].points for a in idx], dtype=int)
                 self._kinds.append((kind, np.array(idx, dtype=int), C, pts))
         self._hnode = np.array([g.node for g in self.gaps], dtype=int)
+        # the nodes whose thickness the gaps read (their points, their nodes)
+        self._nh = len(geometry.nodes)
+        self._hidx = np.union1d(self.pnodes, self._hnode).astype(int)
         # per kind the gap functions' parameters; the flat positions in S (k x k) of the
         # kinds' Hessian entries and in P of their gradients' (bincount in the order
         # of the kinds' gaps and entries, the order np.add.at would sum them in)
@@ -145,49 +157,9 @@ class ContactSystem:
 
     # ------------------------------------------------------------ structure
     def _structure(self):
-        """Where the coordinates' gradients go: rt of a node is its unknown, zt of a
-        node depends on every cell after it (psit at both ends, fs); the summation of
-        those triplets into D's CSR nonzeros, and the gaps' coordinates by kind."""
-        lay, K = self.base.disc.layout, self.base.kkt
-        zmap = -np.ones(lay.nx, dtype=int)
-        zmap[K.free_idx] = np.arange(self.nf)
-        f = lay.fields
-        n = self.base.disc.n
-        P = self.pnodes
-        jr = zmap[f["rt"].start + P]
-        has = jr >= 0
-        counts = n - P  # the cells after each node
-        a_of = np.repeat(np.arange(len(P)), counts)
-        ls = (np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
-              + np.repeat(P, counts))
-        xi = np.stack([f["psit"].start + ls, f["psit"].start + ls + 1, f["fs"].start + ls],
-                      axis=1).ravel()  # (cell, component) in the order of the cells
-        j = zmap[xi]
-        keep = j >= 0
-        rows = np.concatenate([2 * np.flatnonzero(has), np.repeat(2 * a_of + 1, 3)[keep]])
-        cols = np.concatenate([jr[has], j[keep]])
-        comp = np.concatenate([np.full(int(has.sum()), -1), np.tile(np.arange(3), len(ls))[keep]])
-        cell = np.concatenate([np.zeros(int(has.sum()), int), np.repeat(ls, 3)[keep]])
-        # D = U Dl: Dl holds of each zt row the cells up to the next point only (each
-        # cell once) and U sums the zt rows of the points after (coordinate_products)
-        nxt = np.append(P[1:], n) if len(P) else np.zeros(0, int)
-        own = np.concatenate([np.ones(int(has.sum()), bool),
-                              np.repeat(ls < np.repeat(nxt, counts), 3)[keep]])
-        self._Dl_rows, self._Dl_cols = rows[own], cols[own]
-        self._Dl_comp, self._Dl_cell = comp[own], cell[own]
-        self._Dl_sign = np.where(self._Dl_comp < 0, 1.0, -1.0)
-        self._Dl_inv, self._Dl_nnz, indptr, indices = summation(
-            self._Dl_rows, self._Dl_cols, self.k, self.N)
-        self._Dl_csr = (indptr, indices)
-        lrows = np.repeat(np.arange(self.k), np.diff(indptr))
-        R = sps.csr_matrix((np.ones(len(lrows)), np.arange(len(lrows)), indptr),
-                           shape=(self.k, len(lrows)))
-        self._Dl_pattern = (lrows, indices, R, (self.k, self.N))
-        # D's nonzeros (CSR order) as sums of Dl's: a slot of zt row a sums the Dl
-        # entries of its column in the rows of the points from a on (two at most)
-        _, _, self._D_indptr, self._D_indices = summation(rows, cols, self.k, self.N)
-        self._D_rows = np.repeat(np.arange(self.k), np.diff(self._D_indptr))
-        self._D_from = full_from_local(self._D_rows, self._D_indices, indptr, indices, self.k)
+        """Where the coordinates' gradients go (:func:`.contactstructure.gradient_structure`:
+        shared by the systems of the same points)."""
+        vars(self).update(gradient_structure(self))
 
     # ------------------------------------------------------------ conversions
     def extend(self, w_base: np.ndarray, nu: np.ndarray | None = None,
@@ -264,18 +236,21 @@ class ContactSystem:
         wb = self.base_w(w)
         Pb = base.evaluate(wb, derivative) if base_point is None else base_point
         x = base.x_of_w(wb)
-        N, k, mc, nf = self.N, self.k, self.mc, self.nf
+        N, k, mc = self.N, self.k, self.mc
         P, pi, nu = w[self.sP], w[self.sPi], w[self.sNu]
         zeta = self.zeta_of(w)
         mu = float(w[-1])
         direction = base.path.direction(mu) if derivative else None
-        h, dh = self.geometry.thickness(base.pvec(mu), direction)
+        # the thickness at the gaps' points alone (the others are not read)
+        h, dh = np.empty(self._nh), np.empty(self._nh)
+        h[self._hidx], dh[self._hidx] = self.geometry.thickness_at(
+            self._hidx, base.pvec(mu), direction)
         G, Gp, (pieces, dG) = self._gaps(P, h, dh if derivative else None, 3)
         if k:
             # coordinates of the midline and their gradient D (k x N, zero on lam)
             grad_a, hpp, hpf = self.geometry.cell_coefficients(x)
-            lvals = np.where(self._Dl_comp < 0, 1.0,
-                             self._Dl_sign * grad_a[np.maximum(self._Dl_comp, 0), self._Dl_cell])
+            lvals = np.where(self._Dl_one, 1.0,
+                             self._Dl_sign * grad_a.ravel()[self._Dl_flat])
             Dl = LocalGradient(np.bincount(self._Dl_inv, lvals, minlength=self._Dl_nnz),
                                self._Dl_pattern)
             pad = np.append(Dl.data, 0.0)
@@ -288,8 +263,8 @@ class ContactSystem:
             # curvature of zt weighted by pi_z: -C_l times the cell Hessian of a_l
             n = base.disc.n
             C = np.zeros(n)
-            inner = self.pnodes < n  # (zt of the last node is fixed: no cell after it)
-            np.add.at(C, self.pnodes[inner], pi[1::2][inner])
+            # (zt of the last node is fixed: no cell after it; the points are distinct)
+            C[self._p_inner] = pi[1::2][self._inner]
             C = np.cumsum(C)
             negC = -C  # (KKTSystem.cell_hessian_data of these terms, its nonzero part)
             hb_data = Pb.data + cell_gather(base.kkt, n) @ np.concatenate([negC * hpp,
@@ -342,16 +317,24 @@ class ContactSystem:
                 dhn = dh[self._hnode]
                 Fmu[self.sNu] = rowG * (dG - G * dhn / hn)
         rowg = -Gp if self.smoothing is None else rowG[:, None] * Gp
-        units = base.kkt.units(Pb)
-        if k:
-            units = units + np.bincount(self._D_indices, np.abs(Ddata) * np.abs(pi)[self._D_rows],
-                                        minlength=N)[:nf]
-        out = ContactPoint(F, None, Fmu, Pb, hb, Dl, S, Gp, G, units)
+        out = ContactPoint(F, None, Fmu, Pb, hb, Dl, S, Gp, G,
+                           self._units_of(Pb, Ddata, np.abs(pi)))
         out.Ddata, out._D_pattern = Ddata, (self._D_indices, self._D_indptr, (k, N))
         out.row_gap = rowg if mc else np.zeros((0, k))
         out.diag = np.zeros(mc) if diag is None else diag
         out._assemble = self._jacobian
         return out
+
+    def _units_of(self, Pb: KKTPoint, Ddata: np.ndarray, abs_pi: np.ndarray):
+        """The units of :attr:`ContactPoint.units` (the shell's and the coordinates'
+        terms D^T pi) as a function, called on first use."""
+        def units():
+            out = self.base.kkt.units(Pb)
+            if self.k:
+                out = out + np.bincount(self._D_indices, np.abs(Ddata) * abs_pi[self._D_rows],
+                                        minlength=self.N)[:self.nf]
+            return out
+        return units
 
     def _jacobian(self, P: "ContactPoint") -> sps.csc_matrix:
         """The sparse Jacobian of an evaluation, assembled when asked for (the banded

@@ -234,7 +234,13 @@ class LocalGradient:
         rows, cols, R, (k, _) = self.pattern
         if Y.ndim == 1:
             return np.bincount(rows, self.data * Y[cols], minlength=k)
-        return R @ (self.data[:, None] * Y[cols])
+        prod = self.data[:, None] * Y[cols]
+        if Y.shape[1] <= 4:  # (a few columns: summed as R would, without its overhead)
+            out = np.empty((k, Y.shape[1]))
+            for c in range(Y.shape[1]):
+                out[:, c] = np.bincount(rows, prod[:, c], minlength=k)
+            return out
+        return R @ prod
 
     def rmatvec(self, v: np.ndarray) -> np.ndarray:
         """Dl^T v."""
@@ -257,6 +263,14 @@ def up_transpose(y: np.ndarray) -> np.ndarray:
     return y
 
 
+def _up_both(T: np.ndarray) -> np.ndarray:
+    """U T U^T (:func:`up` on the rows, then on the columns), in place of T: the same
+    sums as ``up(up(T).T).T``."""
+    T[1::2] = np.cumsum(T[1::2][::-1], axis=0)[::-1]
+    T[:, 1::2] = np.cumsum(T[:, 1::2][:, ::-1], axis=1)[:, ::-1]
+    return T
+
+
 @contextmanager
 def one_blas_thread():
     """OpenBLAS on one thread inside: the dense matrices of the contact border are
@@ -275,16 +289,29 @@ def one_blas_thread():
 
 
 _GETRS = sla.get_lapack_funcs("getrs", (np.zeros(1),))
+_GETRF = sla.get_lapack_funcs("getrf", (np.zeros(1),))
+
+
+def _lu_factor(R: np.ndarray) -> tuple:
+    """``sla.lu_factor(R, check_finite=True)`` of a float64 square R: its
+    LAPACK call without the wrapper's layers (the same factors; ValueError if R is not
+    finite; an exactly singular R gives a zero pivot, which the caller tests)."""
+    if not np.isfinite(R).all():
+        raise ValueError("array must not contain infs or NaNs")
+    lu, piv, info = _GETRF(R, overwrite_a=False)
+    if info < 0:
+        raise ValueError(f"illegal value in argument {-info} of getrf")
+    return lu, piv
 
 
 def border_pattern(system) -> BorderPattern:
-    """The local gradient's pattern in the band order of the shell's block (kept on the
-    system: :func:`casshell.linalg.border.border_schur`)."""
-    pat = getattr(system, "_border_pattern", None)
+    """The local gradient's pattern in the band order of the shell's block (kept with the
+    system's structure, for every system of the same points:
+    :func:`casshell.linalg.border.border_schur`)."""
+    pat = system._border[0]
     if pat is None:
         indptr, indices = system._Dl_csr
-        pat = system._border_pattern = BorderPattern(indptr, indices,
-                                                     system.base.kkt._band.pos)
+        pat = system._border[0] = BorderPattern(indptr, indices, system.base.kkt._band.pos)
     return pat
 
 
@@ -315,7 +342,7 @@ class ContactFactor:
             if k:
                 Tl = border_schur(self.hb.lu, border_pattern(s), P.Dl.data)
                 if Tl is not None:  # T = U (Dl Hb^-1 Dl^T) U^T, Hb symmetric
-                    self.T = up(up(Tl).T).T
+                    self.T = _up_both(Tl)
                 else:
                     Dt = np.zeros((s.N, k))
                     Dt[s._D_indices, s._D_rows] = P.Ddata
@@ -338,7 +365,7 @@ class ContactFactor:
                 R[:k, -1] = s.uz
                 R[-1, :k] = s.uz @ S
                 R[-1, k:k + mc] = -(s.uz @ GpT)
-            self.small = sla.lu_factor(R, check_finite=True) if m else None
+            self.small = _lu_factor(R) if m else None
             if m and np.min(np.abs(np.diag(self.small[0]))) <= 1e-13 * max(1.0, np.max(np.abs(R))):
                 raise np.linalg.LinAlgError("singular contact border")
         except (np.linalg.LinAlgError, RuntimeError, ValueError):
