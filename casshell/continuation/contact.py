@@ -343,19 +343,6 @@ class ContactSystem:
             return out
         return units
 
-    def jacobian_structure(self, hb: KKTPoint) -> tuple:
-        """(shell pattern, perm, indices, indptr, (iS, jS), (aG, cG)) of
-        :func:`~.contactfactor.jacobian_pattern` for the shell block ``hb``'s pattern
-        (kept while that pattern is the same)."""
-        ind = hb._pattern[0]
-        if self._jpattern is None or self._jpattern[0] is not ind:
-            self._jpattern = (ind,) + jacobian_pattern(self, hb)
-            _, _, indices, indptr, _, _ = self._jpattern
-            self._jtemplate = sps.csc_matrix((np.zeros(len(indices)), indices, indptr),
-                                             shape=(self.size, self.size))
-            self._jtemplate.has_sorted_indices  # (checked once: kept on every copy)
-        return self._jpattern
-
     def _jacobian(self, P: "ContactPoint") -> sps.csc_matrix:
         """The sparse Jacobian of an evaluation, assembled when asked for (the banded
         solves need its parts alone):
@@ -368,7 +355,14 @@ class ContactSystem:
         hb = P.hb
         if mc == 0 and k == 0:
             return hb.J.tocsc()
-        _, perm, indices, indptr, (iS, jS), (aG, cG) = self.jacobian_structure(hb)
+        ind = hb._pattern[0]
+        if self._jpattern is None or self._jpattern[0] is not ind:
+            self._jpattern = (ind,) + jacobian_pattern(self, hb)
+            _, _, indices, indptr, _, _ = self._jpattern
+            self._jtemplate = sps.csc_matrix((np.zeros(len(indices)), indices, indptr),
+                                             shape=(self.size, self.size))
+            self._jtemplate.has_sorted_indices  # (checked once: kept on every copy)
+        _, perm, indices, indptr, (iS, jS), (aG, cG) = self._jpattern
         vals = [hb.data, P.Ddata, P.S[iS, jS], -np.ones(k), -P.Gp[aG, cG], P.Ddata,
                 -np.ones(k), P.row_gap[aG, cG]]
         if self.smoothing is not None:

@@ -17,7 +17,6 @@ from functools import lru_cache
 
 import numpy as np
 import scipy.linalg as sla
-import scipy.sparse as sps
 from ..discrete.kkt import CELL_ROWS, NL, Factored, Gather
 from ..jit import c_library
 from ..linalg.banded import apply_abs, compiled_available
@@ -225,9 +224,8 @@ def jacobian_pattern(system, hb):
 def apply_parts(system, P, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(J x, |J| |x|) of a ContactSystem's Jacobian (``ContactSystem._jacobian``) at
     its point P from the parts, without assembling it: the shell's block
-    on its CSC pattern, the coordinates' gradient D on its triplets, the small
-    blocks S, Gp, Gr on their entries in J and the diagonal ones (sums over the
-    nonzeros, no dense product: OpenBLAS's threads cost more than the sums here)."""
+    on its CSC pattern, the coordinates' gradient D on its triplets, the small dense
+    blocks S, Gp, Gr (zero off their patterns) and the diagonal ones."""
     N, k, mc = system.N, system.k, system.mc
     x = np.asarray(x, dtype=float)
     xz = x[:N]
@@ -237,23 +235,18 @@ def apply_parts(system, P, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     xP, xpi, xnu = x[system.sP], x[system.sPi], x[system.sNu]
     ax = np.abs(x)
     aP, api, anu = ax[system.sP], ax[system.sPi], ax[system.sNu]
-    # D (k x N) by its CSR arrays, which are those of D^T in CSC (compiled products)
-    DT = sps.csc_matrix((P.Ddata, system._D_indices, system._D_indptr), shape=(N, k))
+    Dr, Dc, Dd = system._D_rows, system._D_indices, P.Ddata
+    aD = np.abs(Dd)
     y, s = np.empty(system.size), np.empty(system.size)
-    dy, ds = apply_abs(DT, xpi)
-    y[:N], s[:N] = yz + dy, sz + ds
-    # S, Gp and Gr on their entries in J (zero elsewhere), summed by rows
-    _, _, _, _, (iS, jS), (aG, cG) = system.jacobian_structure(P.hb)
-    vS, vG, vR = P.S[iS, jS], P.Gp[aG, cG], P.row_gap[aG, cG]
-    y[system.sP] = (np.bincount(iS, vS * xP[jS], minlength=k) - xpi
-                    - np.bincount(cG, vG * xnu[aG], minlength=k))
-    s[system.sP] = (np.bincount(iS, np.abs(vS) * aP[jS], minlength=k) + api
-                    + np.bincount(cG, np.abs(vG) * anu[aG], minlength=k))
-    D = DT.T  # (CSR, the same arrays)
-    y[system.sPi] = D @ xz - xP
-    s[system.sPi] = abs(D) @ ax[:N] + aP
-    y[system.sNu] = np.bincount(aG, vR * xP[cG], minlength=mc)
-    s[system.sNu] = np.bincount(aG, np.abs(vR) * aP[cG], minlength=mc)
+    y[:N] = yz + np.bincount(Dc, Dd * xpi[Dr], minlength=N)
+    s[:N] = sz + np.bincount(Dc, aD * api[Dr], minlength=N)
+    Gp, S = P.Gp, P.S
+    y[system.sP] = S @ xP - xpi - Gp.T @ xnu
+    s[system.sP] = np.abs(S) @ aP + api + np.abs(Gp).T @ anu
+    y[system.sPi] = np.bincount(Dr, Dd * xz[Dc], minlength=k) - xP
+    s[system.sPi] = np.bincount(Dr, aD * ax[:N][Dc], minlength=k) + aP
+    y[system.sNu] = P.row_gap @ xP
+    s[system.sNu] = np.abs(P.row_gap) @ aP
     if system.smoothing is not None:
         y[system.sNu] += P.diag * xnu
         s[system.sNu] += np.abs(P.diag) * anu
