@@ -19,14 +19,13 @@ import numpy as np
 import scipy.linalg as sla
 from ..discrete.kkt import CELL_ROWS, NL, Factored, Gather
 from ..jit import c_library
-from ..linalg.banded import apply_abs, compiled_available
+from ..linalg.banded import compiled_available
 from ..linalg.border import BorderPattern, border_schur
 from ..linalg.sparse import sparse_lu, symmetric_negative
 from ..numerics import unique_sorted
 
 __all__ = ["ContactFactor", "one_blas_thread", "solve_many", "summation", "full_from_local",
-           "LocalGradient", "up", "up_transpose", "cell_gather", "jacobian_pattern",
-           "apply_parts"]
+           "LocalGradient", "up", "up_transpose", "cell_gather", "jacobian_pattern"]
 
 
 @lru_cache(maxsize=1)
@@ -219,44 +218,6 @@ def jacobian_pattern(system, hb):
     counts = np.bincount(cols, minlength=system.size)
     indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
     return perm, rows[perm].astype(np.int32), indptr, (iS, jS), (aG, cG)
-
-
-def apply_parts(system, P, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(J x, |J| |x|) of a ContactSystem's Jacobian (``ContactSystem._jacobian``) at
-    its point P from the parts, without assembling it: the shell's block
-    on its CSC pattern, the coordinates' gradient D on its triplets, the small dense
-    blocks S, Gp, Gr (zero off their patterns) and the diagonal ones."""
-    N, k, mc = system.N, system.k, system.mc
-    x = np.asarray(x, dtype=float)
-    xz = x[:N]
-    yz, sz = apply_abs(P.hb.J, xz)  # (the shell's block: a CSC matrix of its nonzeros)
-    if k == 0 and mc == 0:
-        return yz, sz
-    xP, xpi, xnu = x[system.sP], x[system.sPi], x[system.sNu]
-    ax = np.abs(x)
-    aP, api, anu = ax[system.sP], ax[system.sPi], ax[system.sNu]
-    Dr, Dc, Dd = system._D_rows, system._D_indices, P.Ddata
-    aD = np.abs(Dd)
-    y, s = np.empty(system.size), np.empty(system.size)
-    y[:N] = yz + np.bincount(Dc, Dd * xpi[Dr], minlength=N)
-    s[:N] = sz + np.bincount(Dc, aD * api[Dr], minlength=N)
-    Gp, S = P.Gp, P.S
-    y[system.sP] = S @ xP - xpi - Gp.T @ xnu
-    s[system.sP] = np.abs(S) @ aP + api + np.abs(Gp).T @ anu
-    y[system.sPi] = np.bincount(Dr, Dd * xz[Dc], minlength=k) - xP
-    s[system.sPi] = np.bincount(Dr, aD * ax[:N][Dc], minlength=k) + aP
-    y[system.sNu] = P.row_gap @ xP
-    s[system.sNu] = np.abs(P.row_gap) @ aP
-    if system.smoothing is not None:
-        y[system.sNu] += P.diag * xnu
-        s[system.sNu] += np.abs(P.diag) * anu
-    if system.o:
-        xo = x[system.sZ][0]
-        y[system.sPi] += system.uz * xo
-        s[system.sPi] += system.uz * abs(xo)
-        y[system.sZ] = system.uz @ xpi
-        s[system.sZ] = system.uz @ api
-    return y, s
 
 
 class LocalGradient:
