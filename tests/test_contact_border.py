@@ -124,38 +124,3 @@ def test_stability_from_the_shell_and_the_hard_system_as_before():
         s.n_negative(s.evaluate(s.extend(z, nu=np.where(np.arange(s.mc) == 4, 10.0, 1e-9))),
                      s.extend(z, nu=np.where(np.arange(s.mc) == 4, 10.0, 1e-9)))
     assert list(shared) == [(gaps[4],)]
-
-
-@pytest.mark.parametrize("smoothing", [None, 1e-3])
-@pytest.mark.parametrize("gaps", [[Gap("self", 2, 12, 1.0), Gap("self", 3, 11, -1.0),
-                                   Gap("node", 4, 13), Gap("wall", 8), Gap("wall", 20)],
-                                  [Gap("node", 4, 13)], []])
-def test_apply_abs_from_the_parts_is_that_of_the_assembled_jacobian(gaps, smoothing):
-    """ContactPoint.apply_abs (J x, |J| |x| without assembling J) equals the product with
-    the assembled sparse J and its absolute value (dense), to rounding, with and without
-    a wall (the translation an unknown), smoothing and gaps; and the continuation core's
-    backward error through it equals the one through J."""
-    from casshell.continuation.core import Continuer
-    from casshell.continuation.protocol import _apply_abs
-
-    base, cs = sphere_contact_system(gaps, smoothing, n=24)
-    rng = np.random.default_rng(11)
-    w = random_contact_state(base, cs, rng)
-    P = cs.evaluate(w)
-    x = rng.standard_normal(cs.size)
-    y, s = P.apply_abs(x)
-    Jd = P.J.toarray()
-    ref_y, ref_s = Jd @ x, np.abs(Jd) @ np.abs(x)
-    assert y.shape == ref_y.shape == (cs.size,)
-    assert np.max(np.abs(y - ref_y)) < 1e-13 * np.max(ref_s)
-    assert np.max(np.abs(s - ref_s) / ref_s) < 1e-13
-    # the core's backward error: through apply_abs and through the sparse J
-    row = rng.standard_normal(cs.size + 1)
-    wv = rng.standard_normal(cs.size + 1)
-    rhs = rng.standard_normal(cs.size + 1)
-    e_new, r_new = Continuer._backward_error(P, row, rhs, wv)
-    Jw, sJ = _apply_abs(P.J, wv[:-1])
-    r = rhs - np.append(Jw + P.Fmu * wv[-1], row @ wv)
-    sc = np.append(sJ + abs(P.Fmu) * abs(wv[-1]), abs(row) @ abs(wv)) + abs(rhs)
-    assert abs(e_new - np.max(np.abs(r) / sc)) < 1e-13 * e_new
-    assert np.max(np.abs(r_new - r)) < 1e-13 * np.max(sc)

@@ -39,7 +39,6 @@ import scipy.sparse as sps
 
 from ..discrete.contact import GAP_POINTS, ContactGeometry
 from ..discrete.kkt import KKTPoint
-from ..linalg.banded import apply_abs
 from ..solvers.newton import Acceptance, STATIONARITY_TOL, accept, turning
 from .contactfactor import (ContactFactor, LocalGradient, cell_gather, jacobian_pattern,
                             one_blas_thread, solve_many, up_transpose)
@@ -58,7 +57,6 @@ class ContactPoint(KKTPoint):
         self.gap_values = gaps
         self._units = units  # (the units, or a function making them on first use)
         self._assemble = None  # the system's assembly of J, on first use
-        self._apply = None  # the system's (J x, |J| |x|) from the parts
         self.Ddata, self._D_pattern, self._D = None, None, None
 
     @property
@@ -84,11 +82,6 @@ class ContactPoint(KKTPoint):
         if self._J is None:
             self._J = self._assemble(self)
         return self._J
-
-    def apply_abs(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(J x, |J| |x|) from the parts, without assembling J (the continuation core's
-        backward error; the same sums as on J's nonzeros up to their order)."""
-        return self._apply(self, x)
 
 
 class ContactSystem:
@@ -330,7 +323,6 @@ class ContactSystem:
         out.row_gap = rowg if mc else np.zeros((0, k))
         out.diag = np.zeros(mc) if diag is None else diag
         out._assemble = self._jacobian
-        out._apply = self._apply_abs
         return out
 
     def _units_of(self, Pb: KKTPoint, Ddata: np.ndarray, abs_pi: np.ndarray):
@@ -376,46 +368,6 @@ class ContactSystem:
         J = copy.copy(self._jtemplate)
         J.data = np.concatenate(vals)[perm]
         return J
-
-    def _apply_abs(self, P: "ContactPoint", x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(J x, |J| |x|) of :meth:`_jacobian`'s matrix from its parts: the shell's block
-        on its CSC pattern, the coordinates' gradient D on its triplets, the small dense
-        blocks S, Gp, Gr (zero off their patterns) and the diagonal ones."""
-        N, k, mc = self.N, self.k, self.mc
-        hb = P.hb
-        ind, ptr, shape = hb._pattern
-        x = np.asarray(x, dtype=float)
-        xz = x[:N]
-        Hb = sps.csc_matrix((hb.data, ind, ptr), shape=shape)
-        Hb.has_sorted_indices = True  # (the pattern's CSC order: no check of its own)
-        yz, sz = apply_abs(Hb, xz)
-        if k == 0 and mc == 0:
-            return yz, sz
-        xP, xpi, xnu = x[self.sP], x[self.sPi], x[self.sNu]
-        ax = np.abs(x)
-        aP, api, anu = ax[self.sP], ax[self.sPi], ax[self.sNu]
-        Dr, Dc, Dd = self._D_rows, self._D_indices, P.Ddata
-        aD = np.abs(Dd)
-        y, s = np.empty(self.size), np.empty(self.size)
-        y[:N] = yz + np.bincount(Dc, Dd * xpi[Dr], minlength=N)
-        s[:N] = sz + np.bincount(Dc, aD * api[Dr], minlength=N)
-        Gp, S = P.Gp, P.S
-        y[self.sP] = S @ xP - xpi - Gp.T @ xnu
-        s[self.sP] = np.abs(S) @ aP + api + np.abs(Gp).T @ anu
-        y[self.sPi] = np.bincount(Dr, Dd * xz[Dc], minlength=k) - xP
-        s[self.sPi] = np.bincount(Dr, aD * ax[:N][Dc], minlength=k) + aP
-        y[self.sNu] = P.row_gap @ xP
-        s[self.sNu] = np.abs(P.row_gap) @ aP
-        if self.smoothing is not None:
-            y[self.sNu] += P.diag * xnu
-            s[self.sNu] += np.abs(P.diag) * anu
-        if self.o:
-            xo = x[self.sZ][0]
-            y[self.sPi] += self.uz * xo
-            s[self.sPi] += self.uz * abs(xo)
-            y[self.sZ] = self.uz @ xpi
-            s[self.sZ] = self.uz @ api
-        return y, s
 
     def residual(self, w: np.ndarray) -> ContactPoint:
         return self.evaluate(w, derivative=False)

@@ -115,8 +115,7 @@ class Continuer(BifurcationLocator):
                         w: np.ndarray) -> tuple[float, np.ndarray]:
         """Componentwise backward error of w as a solution of [[J, F_mu], [row]] w = rhs,
         and the residual."""
-        own = getattr(P, "apply_abs", None)  # (J x, |J| |x|) from a point's own parts
-        Jw, scale_J = own(w[:-1]) if own is not None else _apply_abs(P.J, w[:-1])
+        Jw, scale_J = _apply_abs(P.J, w[:-1])
         r = rhs - np.append(Jw + P.Fmu * w[-1], row @ w)
         scale = np.append(scale_J + abs(P.Fmu) * abs(w[-1]), abs(row) @ abs(w)) + abs(rhs)
         return float(np.max(np.abs(r) / (scale + 1e-300))), r
