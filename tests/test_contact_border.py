@@ -124,3 +124,27 @@ def test_stability_from_the_shell_and_the_hard_system_as_before():
         s.n_negative(s.evaluate(s.extend(z, nu=np.where(np.arange(s.mc) == 4, 10.0, 1e-9))),
                      s.extend(z, nu=np.where(np.arange(s.mc) == 4, 10.0, 1e-9)))
     assert list(shared) == [(gaps[4],)]
+
+
+@pytest.mark.parametrize("smoothing", [None, 1e-3])
+def test_contact_solve_by_columns_is_the_block_solve(smoothing):
+    """ContactFactor's banded solves of a few right-hand sides, one column after the
+    other, give the block solve's values (the same operations: equal to rounding), and
+    the contact solve of two columns equals each column solved alone and, through the
+    assembled J, solves the system to rounding."""
+    gaps = [Gap("self", 2, 12, 1.0), Gap("node", 4, 13), Gap("wall", 8), Gap("wall", 20)]
+    base, cs = sphere_contact_system(gaps, smoothing, n=24)
+    rng = np.random.default_rng(5)
+    P = cs.evaluate(random_contact_state(base, cs, rng))
+    fac = cs.factor(P)
+    assert fac.sparse is None
+    X = rng.standard_normal((cs.N, 3))
+    block = fac.hb.solve(X)
+    cols = fac._band_solve(X)
+    assert np.max(np.abs(cols - block)) <= 1e-13 * np.max(np.abs(block))
+    B = rng.standard_normal((cs.size, 2))
+    W = fac.solve(B)
+    for c in range(2):
+        assert np.max(np.abs(W[:, c] - fac.solve(B[:, c]))) <= 1e-13 * np.max(np.abs(W))
+    J = P.J.toarray()
+    assert np.max(np.abs(J @ W - B)) < 1e-9 * np.max(np.abs(B))

@@ -402,7 +402,7 @@ class ContactFactor:
         one = b.ndim == 1
         B = b[:, None] if one else b
         bz = B[:N]
-        y0 = self.hb.solve(bz)
+        y0 = self._band_solve(bz)
         if self.small is None:
             return y0[:, 0] if one else y0
         r = B[N:]
@@ -422,9 +422,21 @@ class ContactFactor:
             Dl = self.P.Dl
             Dtp = (Dl.rmatvec(dpu) if dpu.ndim == 1 else
                    np.column_stack([Dl.rmatvec(dpu[:, c]) for c in range(dpu.shape[1])]))
-            dz = y0 - self.hb.solve(Dtp)
+            dz = y0 - self._band_solve(Dtp)
         out = np.vstack([dz, dP, dpi, red[k:]])
         return out[:, 0] if one else out
+
+    def _band_solve(self, X: np.ndarray) -> np.ndarray:
+        """Hb^-1 X: a few right-hand sides one after the other, each by the banded
+        factorisation's own one-column solve (reordered in C; the same values as the
+        block solve, whose copies and reorderings of the block cost more for two
+        columns than a second call)."""
+        if X.ndim == 2 and 1 < X.shape[1] <= 4:
+            out = np.empty(X.shape)
+            for c in range(X.shape[1]):
+                out[:, c] = self.hb.solve(np.ascontiguousarray(X[:, c]))
+            return out
+        return self.hb.solve(X)
 
     def solve_bordered(self, Fmu, row, rhs, refinements: int = 1):
         return Factored.solve_bordered(self, Fmu, row, rhs, refinements)
