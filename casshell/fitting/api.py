@@ -140,14 +140,6 @@ def _branch_starts(sc, md, free, params, s, n, how, fine: ShapeModel):
     return out or [("the solve from the undeformed shape", fine.solve(theta0))]
 
 
-def _levels(sc, md, free, params, theta, n, levels):
-    fine = ShapeModel.for_values(sc, md, free, params, theta, n)
-    out = [fine]
-    for _ in range(levels - 1):
-        out.append(out[-1].coarse())
-    return out
-
-
 def _optimise(problem_of, model, q, state, max_iter):
     """Steps 1-2 on ``model`` from q and the equilibrium ``state`` there: (misfit, the
     final ShapeModel, iterations, refused, why it stopped)."""
@@ -200,17 +192,16 @@ def _one(sc, md, free, params, target, n, o, q0, state0, model0, label):
         its += info["iterations"]
         per_level.append((cur, coarse))
         cur_model = coarse
-    k = len(free)
     values, error = {}, {}
     for j, name in enumerate(free):
         v, e, _ = extrapolate([m.q[j] for m, _ in per_level])
         values[name], error[name] = float(v), float(e)
-    points = [mod.system(m.q[:k]).point(m.state.state)[0] for m, mod in per_level]
+    points = [m.state.system.point(m.state.state)[0] for m, _ in per_level]
     d, d_err, _ = extrapolate([p.d for p in points])
     energy, e_err, _ = extrapolate([p.energy for p in points])
     prob = problem_of(model)
     J = prob.jacobian(fine)
-    st = fit_statistics(J, fine.residual, fine.q, prob.names, target.weighted and o["absolute"])
+    st = fit_statistics(J, fine.residual, fine.q, prob.names, target.weighted)
     _, z0, sigma = prob.split(fine.q)
     nuisance = {"z0": {"value": z0, "std": st["std"]["z0"], "interval": st["intervals"]["z0"]}}
     if o["scale"]:
@@ -352,17 +343,16 @@ def fit(scene="volvox", model=DEFAULT_MODEL, target=None, free=("k", "w"), *,
     clash = {sc.aliases.get(k, (k,))[0] for k in params} & set(free)  # (kb is -k)
     if clash:
         raise InputError(f"parameters both fitted and held: {', '.join(sorted(clash))}")
-    weights = None
-    if sigma is not None:
+    tg = read_target(target, o["half"])
+    if sigma is not None:  # (absolute weights: the target is then "weighted")
         sig = np.asarray(sigma, dtype=float)
         if not np.all(np.isfinite(sig)) or np.any(sig <= 0):
             raise InputError("sigma must be finite and > 0")
-        weights = np.broadcast_to(1.0 / sig, (len(read_target(target, o["half"])),)).copy() \
-            if sig.ndim == 0 else 1.0 / sig
-    tg = read_target(target, o["half"], weights)
+        tg = read_target(tg, "auto", np.broadcast_to(1.0 / sig, (len(tg),)).copy()  # (its
+                         if sig.ndim == 0 else 1.0 / sig)  # points already on their half)
     unknowns = len(free) + 1 + (1 if o["scale"] else 0)
     enough_points(tg, unknowns)
-    o["absolute"] = sigma is not None or tg.weighted
+    o["absolute"] = tg.weighted  # (recorded: the weights are 1 / sigma)
     if o["branches"] not in _BRANCHES:
         raise InputError(f"branches must be one of {', '.join(_BRANCHES)}, not {o['branches']!r}")
     o["_bounds"] = _bounds(sc, free, bounds)

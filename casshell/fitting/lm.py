@@ -77,13 +77,15 @@ class MisfitProblem:
         theta, _, _ = self.split(q)
         return self.at(q, self.model.solve(theta, start))
 
-    def jacobian(self, m: Misfit) -> np.ndarray:
-        """d residual / d q (m x len(q)), exact."""
+    def jacobian(self, m: Misfit, theta: bool = True) -> np.ndarray:
+        """d residual / d q (m x len(q)), exact; ``theta=False``: the nuisance columns
+        alone (the others zero: no sensitivities needed)."""
         _, z0, sigma = self.split(m.q)
-        dr, dz, dpsi, dL = self.model.sensitivities(m.state)
-        mid = self.curve(m.state, m.q)
-        J = np.empty((len(self.points), len(m.q)))
-        J[:, :self.k] = -mid.motion(m.feet, sigma * dr, sigma * dz, dpsi, sigma * dL)
+        J = np.zeros((len(self.points), len(m.q)))
+        if theta:
+            dr, dz, dpsi, dL = self.model.sensitivities(m.state)
+            mid = self.curve(m.state, m.q)
+            J[:, :self.k] = -mid.motion(m.feet, sigma * dr, sigma * dz, dpsi, sigma * dL)
         J[:, self.k] = -m.feet.normal[:, 1]
         if self.scale:
             C = (m.feet.C - np.array([0.0, z0])) / sigma
@@ -106,8 +108,9 @@ def levenberg_marquardt(problem: MisfitProblem, first: Misfit, max_iter: int = 6
     refused = 0
     why = f"max_iter={max_iter} iterations"
     it = 0
-    jac = (lambda m: _nuisance_jacobian(problem, m)) if only_nuisance else problem.jacobian
-    J = jac(cur)[:, active]
+    def jac(m):
+        return problem.jacobian(m, theta=not only_nuisance)[:, active]
+    J = jac(cur)
     while it < max_iter:
         it += 1
         g = J.T @ cur.residual
@@ -141,17 +144,6 @@ def levenberg_marquardt(problem: MisfitProblem, first: Misfit, max_iter: int = 6
             continue
         cur = new
         lam = max(lam / 10, 1e-12)
-        J = jac(cur)[:, active]
+        J = jac(cur)
     return cur, {"iterations": it, "refused": refused, "stopped": why}
 
-
-def _nuisance_jacobian(problem: MisfitProblem, m: Misfit) -> np.ndarray:
-    """The nuisance columns of the Jacobian (the others zero): no sensitivities."""
-    k = problem.k
-    _, z0, sigma = problem.split(m.q)
-    J = np.zeros((len(problem.points), len(m.q)))
-    J[:, k] = -m.feet.normal[:, 1]
-    if problem.scale:
-        C = (m.feet.C - np.array([0.0, z0])) / sigma
-        J[:, k + 1] = -np.sum(m.feet.normal * C, axis=1)
-    return problem.weights[:, None] * J

@@ -12,7 +12,6 @@ parameter.  The midline's positions follow: rt, psit and fs are unknowns, zt the
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -189,11 +188,6 @@ class ShapeModel:
             dL[:, j] = h * v.fs
         return dr, dz, dpsi, dL
 
-    def negative(self, fs: FitState) -> int:
-        """Negative eigenvalues of the reduced Hessian at fs (0: stable)."""
-        system = fs.system
-        return system.kkt.negative_curvature(system.evaluate(fs.state.w, derivative=False))
-
 
 def check_free(scene, free) -> tuple[str, ...]:
     """The free parameters, validated: scene parameters, distinct, at least one."""
@@ -208,6 +202,3 @@ def check_free(scene, free) -> tuple[str, ...]:
         raise InputError(f"free parameters repeated: {', '.join(free)}")
     return free
 
-
-def finite(theta) -> bool:
-    return all(math.isfinite(float(t)) for t in theta)
