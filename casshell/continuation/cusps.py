@@ -32,7 +32,7 @@ from ..solvers.cascade import DEFAULT_N
 from ..solvers.newton import Acceptance
 from .core import Continuer, SmallSystem
 from .curves import Cusp, CuspCurve
-from .family import Probe, ShellFamily
+from .family import Probe, ShellFamily, probe_near
 from .foldlevels import _point, fold_curve
 
 __all__ = ["cusp_curve", "CuspSystem"]
@@ -83,15 +83,7 @@ class CuspSystem(SmallSystem):
             return got
         made = [*self._probes.items(), *self._pinned.items()]
         (kv3, _, _), base = min(made, key=lambda kp: math.dist(kp[0], key))
-        start = None
-        if kv3 == key[0] and base.tangent is not None and len(base.tangent) == len(base.state.w):
-            start = base.state.w + (c - base.d) * base.tangent
-            if base.dw is not None:
-                start = start + (v2 - base.v2) * base.dw
-        fam = self._family(key[0])
-        p = fam.probe(v2, base, c, "d", start=start)
-        if p is None and start is not None:
-            p = fam.probe(v2, base, c, "d")
+        p = probe_near(self._family(key[0]), base, v2, c, "d", moved=kv3 == key[0])
         if p is not None:
             self._probes[key] = p
             if len(self._probes) > 96:

@@ -25,7 +25,7 @@ from .levels import LevelSystem
 from .system import ShellSystem
 from .trace import trace
 
-__all__ = ["Probe", "ShellFamily", "start_on", "checked_curve_input"]
+__all__ = ["Probe", "ShellFamily", "start_on", "probe_near", "checked_curve_input"]
 
 
 @dataclass
@@ -61,6 +61,23 @@ def start_on(lv: LevelSystem, ctx: LevelSystem, st) -> np.ndarray:
         return st.w.copy()
     s = ctx.system
     return LevelSystem(lv.system, fine=s).restrict(s.x_of(st), s.kkt.z.multipliers(st.w[:-1]))
+
+
+def probe_near(fam, base: Probe, v2: float, c: float, coord: str = "d",
+               moved: bool = True) -> Probe | None:
+    """``fam``'s probe at (param2 = v2, coord = c) from the probe ``base``: started from
+    base's state moved along its branch tangent and its derivative in param2 (where it
+    has them on the same mesh, and ``moved``), and again from base's state itself where
+    that start fails."""
+    start = None
+    if moved and base.tangent is not None and len(base.tangent) == len(base.state.w):
+        start = base.state.w + (c - base.at(coord)) * base.tangent
+        if base.dw is not None:
+            start = start + (v2 - base.v2) * base.dw
+    p = fam.probe(v2, base, c, coord, start=start)
+    if p is None and start is not None:
+        p = fam.probe(v2, base, c, coord)
+    return p
 
 
 class ShellFamily:

@@ -28,7 +28,7 @@ from ..errors import CasshellWarning, SolverError
 from ..solvers.newton import Acceptance
 from .core import Continuer, SmallSystem, State
 from .curves import _SECANT_ITER
-from .family import Probe
+from .family import Probe, probe_near
 
 __all__ = ["FoldSystem"]
 
@@ -148,14 +148,7 @@ class FoldSystem(SmallSystem):
             return self._pinned.get(key) or self._probes[key]
         base = min([*self._probes.values(), *self._pinned.values()],
                    key=lambda p: math.hypot(p.at(self.coord) - c, p.v2 - v2))
-        start = None
-        if base.tangent is not None and len(base.tangent) == len(base.state.w):
-            start = base.state.w + (c - base.at(self.coord)) * base.tangent
-            if base.dw is not None:
-                start = start + (v2 - base.v2) * base.dw
-        p = self.fam.probe(v2, base, c, self.coord, start=start)
-        if p is None and start is not None:
-            p = self.fam.probe(v2, base, c, self.coord)
+        p = probe_near(self.fam, base, v2, c, self.coord)
         if p is not None:
             self._keep(key, p)
         return p
