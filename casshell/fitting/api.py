@@ -252,8 +252,8 @@ def _fit_start(sc, md, free, params, tg, n, o, s, found, failures) -> None:
     for label, state in starts_here:
         try:
             q0 = np.concatenate([theta0, [0.0], [1.0] if o["scale"] else []])
-            found.append(_one(sc, md, free, params, tg, n, o, q0, state,
-                              ShapeModel.for_values(sc, md, free, params, theta0, n),
+            found.append(_one(sc, md, free, params, tg, n, o, q0, state,  # (its own count
+                              ShapeModel(sc, md, free, params, fine.nodes),  # of solves)
                               {**s, "from": label}))
         except SolverError as exc:
             failures.append(f"from {s} ({label}): {exc}")
