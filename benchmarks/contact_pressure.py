@@ -2,19 +2,26 @@
 (volvox, classical, w = 0.8, k = 0 .. 8, one mesh) on n = 100, 200, 400, 800 (and
 --fine: 1600), compared between n and 2n:
 
-* node by node: the pressure (ring force over the node's area) at their common nodes
-  over the contact zone of either (max and RMS), and the profile's node-to-node
-  oscillation (the mean |second difference| over the zone relative to its mean);
+* the pressure as casshell reports it (``Solution.contact["pressure"]``): the ring
+  forces smoothed by a Gaussian in s of width ``PRESSURE_WIDTH`` (0.02), and of widths
+  0.01 and 0.04 besides; at the common nodes over the contact zone (where either
+  exceeds 1e-3 of its largest value), the largest difference and the L2 norm of the
+  difference over the zone (the trapezoid rule on the coarser mesh), relative to the
+  largest pressure;
+* node by node: each node's ring force over its area (``nodal_pressure``) at their
+  common nodes (max and RMS), and the profile's node-to-node oscillation (the mean
+  |second difference| over the zone relative to its mean);
 * as a measure: the ring forces of the active gaps at their nodes' s form a force
   distribution along the sheet; its cumulative force C(s) compared by the largest
-  difference (Kolmogorov) and by the integral of |C_n - C_2n| over s (Wasserstein-1,
-  the norm dual to Lipschitz test functions), and the force-weighted mean s;
-* the total contact force.
+  difference (Kolmogorov) and by the integral of |C_n - C_2n| over s (Wasserstein-1),
+  and the force-weighted mean s;
+* the total contact force, d and E.
 
 Each with its observed order log2(e(n, 2n) / e(2n, 4n)).  A Kirchhoff-Love shell
-pressed against a surface carries concentrated ring forces where the contact zone
-ends (the shear force jumps there), besides a distributed pressure: its contact force
-is a measure, which converges in the weak norms, not node by node.
+pressed against another carries concentrated ring forces where the contact zone
+ends (the shear force jumps there), besides a small distributed pressure: its contact
+force is a measure, and the nodes collocation puts it on change with the mesh.  Tested
+against a fixed smooth kernel it converges; node by node it does not.
 
 Saves benchmarks/results/contact_pressure.json.  Run from the repository root:
 
@@ -35,6 +42,9 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 OUT = os.path.join(HERE, "results", "contact_pressure.json")
 
 
+WIDTHS = (0.01, 0.02, 0.04)
+
+
 def profile(n, w, k):
     import casshell
     from casshell.continuation.contacttrace import contact_solution
@@ -45,12 +55,43 @@ def profile(n, w, k):
                         params={"w": w}, n=n, levels=1, contact=True,
                         progress=False)
     sol = contact_solution(br, -1)
-    p = np.asarray(sol.contact["pressure"], dtype=float)
     s = np.asarray(sol.s)
     gaps = [(float(s[g[1]]), float(g[3])) for g in sol.contact["gaps"]]  # (s of its node,
-    return {"n": n, "s": s.tolist(), "pressure": p.tolist(), "gaps": gaps,  # ring force)
-            "force": float(sol.contact["force"]), "k": float(br.points[-1].value),
-            "seconds": time.perf_counter() - t}
+    return {"n": n, "s": s.tolist(), "rt": np.asarray(sol.rt).tolist(),  # ring force)
+            "zt": np.asarray(sol.zt).tolist(),
+            "pressure": np.asarray(sol.contact["nodal_pressure"], dtype=float).tolist(),
+            "smoothed": np.asarray(sol.contact["pressure"], dtype=float).tolist(),
+            "pressure_width": sol.contact["pressure_width"], "gaps": gaps,
+            "force": float(sol.contact["force"]), "d": float(sol.d), "energy": float(sol.energy),
+            "k": float(br.points[-1].value), "seconds": time.perf_counter() - t}
+
+
+def smoothed_difference(a, b, width):
+    """The smoothed pressures of a (n) and b (2n) at width ``width`` compared at the
+    common nodes over the contact zone: the largest difference and the L2 norm of the
+    difference over the zone (trapezoid rule on a's nodes), both relative to b's
+    largest pressure."""
+    from casshell.discrete.contact import smoothed_pressure
+
+    def p(x):
+        g = np.asarray(x["gaps"], dtype=float).reshape(-1, 2)
+        return smoothed_pressure(np.asarray(x["s"]), np.asarray(x["rt"]), np.asarray(x["zt"]),
+                                 g[:, 0], g[:, 1], width)
+
+    sa, sb = np.asarray(a["s"]), np.asarray(b["s"])
+    pa, pb = p(a), p(b)
+    j = np.clip(np.searchsorted(sb, sa), 0, len(sb) - 1)
+    common = np.abs(sb[j] - sa) <= 1e-12 * max(1.0, float(sb[-1]))
+    ia, ib = np.flatnonzero(common), j[common]
+    scale = float(np.max(pb))
+    zone = (pa[ia] > 1e-3 * scale) | (pb[ib] > 1e-3 * scale)
+    d = (pa[ia] - pb[ib])[zone]
+    sz = sa[ia][zone]
+    l2 = float(np.sqrt(np.trapezoid(d**2, sz))) if len(d) > 1 else 0.0
+    return {"width": width, "zone_nodes": int(zone.sum()),
+            "zone": [float(sz[0]), float(sz[-1])] if len(sz) else None,
+            "max_relative": float(np.max(np.abs(d))) / scale if len(d) else 0.0,
+            "l2_relative": l2 / scale, "largest": scale}
 
 
 def difference(a, b):
@@ -123,20 +164,47 @@ def main():
     diffs = [difference(x, y) for x, y in zip(prof[:-1], prof[1:])]
     for d, x, y in zip(diffs, prof[:-1], prof[1:]):
         d.update(weak_difference(x, y) or {})
-    orders = {}
-    for key in ("max", "rms", "force", "kolmogorov", "wasserstein1", "centroid"):
-        orders[key] = [math.log2(d1[key] / d2[key]) if d1.get(key) and d2.get(key) else None
-                       for d1, d2 in zip(diffs[:-1], diffs[1:])]
+        d["d"] = abs(x["d"] - y["d"])
+        d["energy"] = abs(x["energy"] - y["energy"])
+        d["smoothed"] = {str(wd): smoothed_difference(x, y, wd) for wd in WIDTHS}
+
+    def order(key, sub=None):
+        def get(d):
+            return d["smoothed"][str(sub[0])][sub[1]] if sub else d.get(key)
+        return [math.log2(get(d1) / get(d2)) if get(d1) and get(d2) else None
+                for d1, d2 in zip(diffs[:-1], diffs[1:])]
+
+    orders = {key: order(key) for key in ("max", "rms", "force", "kolmogorov", "wasserstein1",
+                                          "centroid", "d", "energy")}
+    for wd in WIDTHS:
+        for what in ("max_relative", "l2_relative"):
+            orders[f"smoothed {wd:g} {what}"] = order(None, (wd, what))
     out = {"what": f"contact pressure at the end of volvox classical w = {a.w}, k = 0..{a.k}, "
                    f"one mesh, n = {ns}",
            "differences": [{"n": x["n"], "2n": y["n"], **d} for x, y, d in zip(prof, prof[1:], diffs)],
            "orders": orders,
            "oscillation": {p["n"]: oscillation(p) for p in prof},
+           "seconds": {p["n"]: p["seconds"] for p in prof},
            "profiles": prof}
     os.makedirs(os.path.dirname(OUT), exist_ok=True)
     with open(OUT, "w") as fh:
         json.dump(out, fh, indent=1)
-    print(json.dumps({k: out[k] for k in ("differences", "orders", "oscillation")}, indent=1))
+    rows = [("smoothed p (0.02), max / largest", lambda d: d["smoothed"]["0.02"]["max_relative"]),
+            ("smoothed p (0.02), L2 / largest", lambda d: d["smoothed"]["0.02"]["l2_relative"]),
+            ("smoothed p (0.01), max / largest", lambda d: d["smoothed"]["0.01"]["max_relative"]),
+            ("smoothed p (0.04), max / largest", lambda d: d["smoothed"]["0.04"]["max_relative"]),
+            ("nodal p, max / largest", lambda d: d["max_relative"]),
+            ("Wasserstein-1", lambda d: d.get("wasserstein1")),
+            ("total force", lambda d: d["force"]), ("d", lambda d: d["d"]),
+            ("E", lambda d: d["energy"])]
+    print("n -> 2n:".ljust(36) + "".join(f"{x['n']}/{y['n']}".rjust(11) for x, y in zip(prof, prof[1:])))
+    for name, get in rows:
+        vals = [get(d) for d in diffs]
+        print(name.ljust(36) + "".join(("-" if v is None else f"{v:.2e}").rjust(11) for v in vals)
+              + "   orders " + " ".join("-" if (u is None or v is None or not u or not v)
+                                         else f"{math.log2(u / v):.2f}"
+                                         for u, v in zip(vals[:-1], vals[1:])))
+    print("seconds per trace: " + ", ".join(f"n = {p['n']}: {p['seconds']:.1f}" for p in prof))
 
 
 if __name__ == "__main__":

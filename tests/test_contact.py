@@ -354,3 +354,77 @@ def test_a_solve_with_contact_says_where_its_branch_folded():
     low = casshell.solve("volvox", "classical", n=100, params={"k": 8.0, "w": 0.5},
                          contact=True, error_estimate=False)
     assert "folds at" not in low.message
+
+
+def test_smoothed_pressure_keeps_every_force_and_is_the_nodal_one_on_coarse_meshes():
+    """smoothed_pressure spreads each ring force over the nodes by a Gaussian in s and
+    keeps it whole (its pressures times the nodes' areas sum to the forces, at the ends
+    too); on a mesh much coarser than the width each force stays on its node (the
+    nodal pressure); on a fine one the force per unit s is the Gaussian mollification
+    of the forces."""
+    from casshell.discrete.contact import node_areas, smoothed_pressure
+
+    s = np.linspace(0.0, np.pi, 801)
+    rt, zt = np.sin(s), -np.cos(s)
+    area = node_areas(rt, zt)
+    rng = np.random.default_rng(3)
+    idx = np.array([1, 300, 305, 420, 799])
+    F = rng.uniform(0.1, 1.0, len(idx))
+    for width in (1e-4, 0.02, 0.3):
+        p = smoothed_pressure(s, rt, zt, s[idx], F, width)
+        assert np.all(p >= 0)
+        assert np.sum(p * area) == pytest.approx(F.sum(), rel=1e-12)
+    coarse = smoothed_pressure(s, rt, zt, s[idx], F, 1e-4)
+    nodal = np.zeros(len(s))
+    nodal[idx] = F
+    assert np.allclose(coarse, nodal / area, rtol=1e-12, atol=0)
+    width = 0.02
+    fine = smoothed_pressure(s, rt, zt, s[idx], F, width)
+    inner = (s > 0.5) & (s < 2.5)
+    density = fine * area / np.gradient(s)  # the force per unit s at the nodes
+    gauss = np.exp(-0.5 * ((s[:, None] - s[idx][None, 1:4]) / width) ** 2) @ F[1:4]
+    gauss /= np.sqrt(2 * np.pi) * width
+    assert np.max(np.abs(density - gauss)[inner]) < 1e-6 * np.max(gauss)
+
+
+@pytest.fixture(scope="module")
+def volvox_contact_ends():
+    """The ends of traces with contact (volvox, classical, w = 0.8, k = 0 .. 8, one
+    mesh) on n = 200, 400 and 800."""
+    from casshell.continuation.contacttrace import contact_solution
+
+    out = {}
+    for n in (200, 400, 800):
+        br = casshell.trace("volvox", "classical", "k", 0.0, 8.0, params={"w": 0.8}, n=n,
+                            levels=1, contact=True, progress=False)
+        assert br.complete
+        out[n] = contact_solution(br, -1)
+    return out
+
+
+def test_contact_pressure_converges_with_the_mesh(volvox_contact_ends):
+    """Issue 29, item 6: the reported contact pressure (the ring forces smoothed in s,
+    the same on every mesh) converges between n and 2n on the contact zone at a
+    measured order above 1 (n = 200, 400, 800; the nodal one does not, and
+    benchmarks/contact_pressure.py measures both up to n = 1600), keeps the total
+    force, and lies between the nodal pressure's extremes."""
+    from casshell.discrete.contact import node_areas
+
+    sols = volvox_contact_ends
+
+    def diff(a, b):  # at a's nodes (the nested meshes' common nodes), over the zone
+        sa, sb = np.asarray(a.s), np.asarray(b.s)
+        j = np.searchsorted(sb, sa)
+        assert np.allclose(sb[j], sa, atol=1e-12)
+        pa, pb = a.contact["pressure"], b.contact["pressure"][j]
+        zone = (pa > 1e-3 * pb.max()) | (pb > 1e-3 * pb.max())
+        return np.max(np.abs(pa - pb)[zone]) / b.contact["pressure"].max()
+
+    e1, e2 = diff(sols[200], sols[400]), diff(sols[400], sols[800])
+    assert e2 < 0.15 and np.log2(e1 / e2) > 1.0, (e1, e2)
+    for sol in sols.values():
+        c = sol.contact
+        area = node_areas(np.asarray(sol.rt), np.asarray(sol.zt))
+        assert np.sum(c["pressure"] * area) == pytest.approx(c["force"], rel=1e-10)
+        assert c["pressure_width"] > 0
+        assert c["pressure"].max() <= c["nodal_pressure"].max()

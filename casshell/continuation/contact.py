@@ -37,7 +37,7 @@ import math
 import numpy as np
 import scipy.sparse as sps
 
-from ..discrete.contact import GAP_POINTS, ContactGeometry
+from ..discrete.contact import GAP_POINTS, ContactGeometry, node_areas, smoothed_pressure
 from ..discrete.kkt import KKTPoint
 from ..solvers.newton import Acceptance, STATIONARITY_TOL, accept, turning
 from .contactfactor import (ContactFactor, LocalGradient, cell_gather, jacobian_pattern,
@@ -447,11 +447,7 @@ class ContactSystem:
         forces of the active gaps (or of those in ``which``) at their nodes (a
         self-contact force on its node, the part pressed against the segment)."""
         rt, zt = self.positions(w)
-        ell = np.hypot(np.diff(rt), np.diff(zt))
-        band = np.pi * ell * (rt[1:] + rt[:-1])  # area of each conical band
-        area = np.zeros(len(rt))
-        area[:-1] += 0.5 * band
-        area[1:] += 0.5 * band
+        area = node_areas(rt, zt)
         out = np.zeros(len(rt))
         F = self.forces(w)
         for a, g in enumerate(self.gaps):
@@ -459,3 +455,15 @@ class ContactSystem:
                 out[g.node] += F[a]
         with np.errstate(divide="ignore", invalid="ignore"):
             return np.where(area > 0, out / area, 0.0)
+
+    def smoothed_pressure(self, w: np.ndarray, which=None) -> np.ndarray:
+        """The contact pressure at the nodes smoothed in s
+        (:func:`casshell.discrete.contact.smoothed_pressure`, the ring forces of the
+        active gaps or of those in ``which`` at their nodes' s): the profile that
+        converges with the mesh, which :meth:`pressure` does not."""
+        rt, zt = self.positions(w)
+        F = self.forces(w)
+        idx = [a for a in range(len(self.gaps)) if which is None or a in which]
+        nodes = self.geometry.nodes
+        return smoothed_pressure(nodes, rt, zt, nodes[[self.gaps[a].node for a in idx]],
+                                 F[idx])

@@ -39,7 +39,7 @@ from dataclasses import asdict
 
 import numpy as np
 
-from ..discrete.contact import ContactGeometry
+from ..discrete.contact import PRESSURE_WIDTH, ContactGeometry
 from ..discrete.quantities import evaluate_state
 from ..errors import CasshellWarning, InputError, SolverError
 from ..geometry import contact_check
@@ -380,14 +380,15 @@ def _add_point(br, sysm: ContactSystem, geom, st, tau, info, states, pt=None):
     gh = np.asarray(st.kkt.gap_values) / (h[[g.node for g in sysm.gaps]] if sysm.gaps else 1.0)
     strong = sysm.strong(st.w, st.kkt)
     forces = sysm.forces(st.w)
-    pressure = sysm.pressure(st.w, strong)
+    nodal = sysm.pressure(st.w, strong)
+    pressure = sysm.smoothed_pressure(st.w, strong)
     info.append({"in_contact": len(strong), "candidates": len(nu),
                  "force": float(np.sum(forces[strong])) if strong else 0.0,
                  "max_pressure": float(np.max(pressure)) if strong else 0.0,
                  "gaps": {g.key(): (float(gh[a]), float(nu[a])) for a, g in enumerate(sysm.gaps)}})
     lam = sysm.base.kkt.z.multipliers(st.w[:sysm.N]).copy()
     states.append((x, lam))
-    info[-1]["state"] = {"thickness": h, "pressure": pressure,
+    info[-1]["state"] = {"thickness": h, "pressure": pressure, "nodal_pressure": nodal,
                          "gaps": [[g.kind, g.node, g.segment, float(f)]
                                   for a, (g, f) in enumerate(zip(sysm.gaps, forces)) if a in strong],
                          "zeta": sysm.zeta_of(st.w)}
@@ -436,7 +437,9 @@ def contact_solution(br, index: int = -1):
                "in_contact": len(forces), "zeta": detail["zeta"],
                "events": [e for e in br.contact["events"]
                           if e["after"] <= (index % len(br.points))],
-               "pressure": np.asarray(detail["pressure"])}
+               "pressure": np.asarray(detail["pressure"]),
+               "nodal_pressure": np.asarray(detail.get("nodal_pressure", detail["pressure"])),
+               "pressure_width": PRESSURE_WIDTH}
     message = ("solved with contact by continuation in "
                f"{br.param} from {br.points[0].value:g} on one mesh (n = {br.n}): mesh values, "
                f"no error bar")

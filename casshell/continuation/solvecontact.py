@@ -19,23 +19,41 @@ __all__ = ["solve_with_contact"]
 def solve_with_contact(sc, md, p, n, mesh, spec, param, start, given, throw,
                        error_estimate: bool = True) -> Solution:
     """solve(contact=...): the end of a trace with contact in ``param`` from ``start``;
-    with ``error_estimate`` the same on n/2 intervals, whose difference is the error
-    bar (method ``"contact-2"``: no order of convergence assumed, the contact sets of the
-    two meshes need not match node for node)."""
+    with ``error_estimate`` the same on n/2 and n/4 intervals, and the error bar the
+    larger of the two differences, n against n/2 and n/2 against n/4 (method
+    ``"contact-3"``; ``"contact-2"``, the first alone, where n/4 is too coarse or fails).
+    No order of convergence is assumed: the nodes that carry the contact forces change
+    with the mesh, so the differences shrink irregularly (Volvox classical, w = 0.8,
+    k = 8: d on n = 200 lies within 4.5e-5 of n = 400's, both about 3e-4 from
+    n = 1600's), and one difference alone can be small by chance."""
     t0 = time.perf_counter()
     sol = _contact_run(sc, md, p, n, mesh, spec, param, start, given)
-    coarse = None
-    if error_estimate and (n // 2) % 2 == 0 and n // 2 >= 16:
-        try:
-            coarse = _contact_run(sc, md, p, n // 2, mesh, spec, param, start, given)
-        except (InputError, SolverError) as exc:  # n/2 does not resolve the scene, or
-            sol.message += f"; the n = {n // 2} mesh for the error bar: {exc}"  # fails
-    if coarse is not None:
-        dE, dd = abs(sol.energy - coarse.energy), abs(sol.d - coarse.d)
-        sol.error = ErrorEstimate(method="contact-2", energy=dE, d=dd, energy_mesh=dE,
-                                  d_mesh=dd, levels=((n, sol.energy, sol.d),
-                                                     (n // 2, coarse.energy, coarse.d)))
-        sol.message = sol.message.replace("no error bar", f"error bar: the difference from n = {n // 2}")
+    coarse = []
+    if error_estimate:
+        for m in (n // 2, n // 4):
+            if m % 2 or m < 16 or m * (n // m) != n:
+                break
+            try:
+                coarse.append(_contact_run(sc, md, p, m, mesh, spec, param, start, given))
+            except InputError:  # m does not resolve the scene
+                if coarse:
+                    sol.message += f"; n = {m} is too coarse for the scene: the bar from n = {n // 2} alone"
+                else:
+                    sol.message += f"; n = {m} is too coarse for the scene: no error bar"
+                break
+            except SolverError as exc:
+                sol.message += f"; the n = {m} mesh for the error bar: {exc}"
+                break
+    if coarse:
+        vals = [(n, sol.energy, sol.d)] + [(c.n, c.energy, c.d) for c in coarse]
+        dE = max(abs(a[1] - b[1]) for a, b in zip(vals, vals[1:]))
+        dd = max(abs(a[2] - b[2]) for a, b in zip(vals, vals[1:]))
+        sol.error = ErrorEstimate(method=f"contact-{len(vals)}", energy=dE, d=dd,
+                                  energy_mesh=dE, d_mesh=dd, levels=tuple(vals))
+        which = " and ".join(f"n = {v[0]}" for v in vals[1:])
+        sol.message = sol.message.replace(
+            "no error bar", "error bar: the larger difference between consecutive meshes of "
+            f"n = {n}, {which}" if len(vals) > 2 else f"error bar: the difference from {which}")
     sol.seconds = time.perf_counter() - t0
     if throw and not sol.converged:
         raise SolverError(f"{sc.name}/{md.name}: {sol.message}")

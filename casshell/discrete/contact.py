@@ -38,10 +38,15 @@ from ..kernels import BufferedFunction
 from ..numerics import unique_sorted
 from ..problem.scene import POLE
 
-__all__ = ["Gap", "GAP_POINTS", "gap_functions", "thickness_function", "ContactGeometry"]
+__all__ = ["Gap", "GAP_POINTS", "gap_functions", "thickness_function", "ContactGeometry",
+           "node_areas", "smoothed_pressure", "PRESSURE_WIDTH"]
 
 #: the points a gap of each kind depends on
 GAP_POINTS = {"axis": 1, "wall": 1, "self": 3, "node": 2}
+
+#: the standard deviation in s (undeformed arclength, the scene's length unit) of the
+#: Gaussian that smooths the contact force into a pressure (:func:`smoothed_pressure`)
+PRESSURE_WIDTH = 0.02
 
 
 @dataclass(frozen=True)
@@ -108,6 +113,51 @@ def thickness_function(scene) -> ca.Function:
     f0s, f0phi, _, _ = scene.intrinsic(s, p)
     h = p["t"] / (f0s * f0phi)
     return ca.Function("thickness", [s, pv, dp], [h, ca.jtimes(h, pv, dp)])
+
+
+def node_areas(rt: np.ndarray, zt: np.ndarray) -> np.ndarray:
+    """Each node's share of the deformed midsurface: half of each conical band between
+    it and its neighbours."""
+    ell = np.hypot(np.diff(rt), np.diff(zt))
+    band = np.pi * ell * (rt[1:] + rt[:-1])
+    area = np.zeros(len(rt))
+    area[:-1] += 0.5 * band
+    area[1:] += 0.5 * band
+    return area
+
+
+def smoothed_pressure(nodes, rt, zt, at, forces, width: float = PRESSURE_WIDTH):
+    """The contact pressure at the nodes, smoothed: each ring force of ``forces`` (at
+    the undeformed arclength ``at``, a node's) spread over the nodes i in proportion
+    to ``exp(-(s_i - at)^2 / (2 width^2)) ds_i`` (ds_i the node's share of s), which
+    keeps every force whole; the pressure at a node is the force it receives over its
+    share of the deformed area (:func:`node_areas`).  Where the mesh spacing is well
+    above ``width`` each force stays on its own node (each node's ring force over its
+    area, :meth:`casshell.continuation.contact.ContactSystem.pressure`); where it is
+    below, this is the force measure smoothed by a Gaussian of standard deviation
+    ``width`` in s, the same on every mesh.
+
+    The ring forces of the gaps are node-to-segment collocation's: a bending-dominated
+    sheet pressed on another carries concentrated ring forces where the contact zone
+    ends and a small distributed pressure between, and the nodes a force goes to
+    change with the mesh, so the forces converge as a measure (weakly), not node by
+    node.  Smoothed by the fixed kernel they converge (``benchmarks/contact_pressure.py``
+    measures the orders); as ``width`` goes to 0 the smoothing goes to the measure."""
+    s = np.asarray(nodes, dtype=float)
+    at = np.asarray(at, dtype=float)
+    forces = np.asarray(forces, dtype=float)
+    if not len(at) or len(s) < 2:
+        return np.zeros(len(s))
+    share = np.zeros(len(s))
+    ds = np.diff(s)
+    share[:-1] += 0.5 * ds
+    share[1:] += 0.5 * ds
+    u = (s[:, None] - at[None, :]) / width
+    K = np.exp(-0.5 * u * u) * share[:, None]
+    K /= K.sum(axis=0)  # (>= the force's own node's share: each force kept whole)
+    area = node_areas(np.asarray(rt, dtype=float), np.asarray(zt, dtype=float))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(area > 0, (K @ forces) / area, 0.0)
 
 
 class ContactGeometry:

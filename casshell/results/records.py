@@ -58,8 +58,10 @@ class ErrorEstimate:
     ``method``: ``"romberg-3"`` (three nested meshes: the h^2 and h^4 terms removed; the
     error bar is the difference from the two-level value, an upper estimate),
     ``"richardson-2"`` (two meshes; the error bar is the Richardson correction, an upper
-    estimate of the extrapolated value's error), ``"contact-2"`` (a solve with contact:
-    the value on n, its error bar the difference from n/2, no order assumed) or
+    estimate of the extrapolated value's error), ``"contact-3"`` (a solve with contact:
+    the value on n, its error bar the larger of the differences n against n/2 and n/2
+    against n/4, no order assumed), ``"contact-2"`` (the same from n/2 alone; a trace
+    with contact on two meshes) or
     ``"none"`` (one mesh, or nested
     solves on different equilibria: no error bar, NaN).  Of the analyses:
     ``"against-best"`` (an energy on another discretisation: its difference from the

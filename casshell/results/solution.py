@@ -32,6 +32,10 @@ _NODAL = ("s", "rt", "zt", "psit")
 _MIDPOINT = ("sm", "fs", "es", "ephi", "Ks", "Kphi", "eta")
 
 
+#: the nodal arrays of ``Solution.contact``, by the names they are saved under
+_CONTACT_NODAL = {"pressure": "contact_pressure", "nodal_pressure": "contact_nodal_pressure"}
+
+
 def _nodal_or_none(data: dict, key: str, n: int, source: str):
     """An optional nodal array of a saved solution (n + 1 values), or None."""
     if data.get(key) is None:
@@ -82,7 +86,9 @@ class Solution(Result, ResultBase):
     other_equilibria: tuple = ()
     #: with contact: the deformed thickness h0 at the nodes, and ``contact``: the spec,
     #: the contact pressure at the nodes (force per unit area of the deformed
-    #: midsurface), the gaps in contact with their ring forces, the total force
+    #: midsurface; ``pressure`` smoothed in s over ``pressure_width``, which converges
+    #: with the mesh, ``nodal_pressure`` each node's ring forces over its area, which
+    #: does not), the gaps in contact with their ring forces, the total force
     thickness: np.ndarray | None = None
     contact: dict | None = None
 
@@ -112,7 +118,7 @@ class Solution(Result, ResultBase):
             "min_gap": self.min_gap, "message": self.message, "options": dict(self.options),
             "versions": dict(self.versions),
             **({} if self.contact is None else {"contact": {
-                k: v for k, v in self.contact.items() if k != "pressure"}}),
+                k: v for k, v in self.contact.items() if k not in _CONTACT_NODAL}}),
         })
 
     def to_dict(self) -> dict:
@@ -123,7 +129,9 @@ class Solution(Result, ResultBase):
         if self.thickness is not None:
             out["thickness"] = _clean(np.asarray(self.thickness))
         if self.contact is not None:
-            out["contact_pressure"] = _clean(np.asarray(self.contact["pressure"]))
+            for key, name in _CONTACT_NODAL.items():
+                if self.contact.get(key) is not None:
+                    out[name] = _clean(np.asarray(self.contact[key]))
         return out
 
     @classmethod
@@ -167,7 +175,8 @@ class Solution(Result, ResultBase):
                 thickness=_nodal_or_none(data, "thickness", n, source),
                 contact=None if data.get("contact") is None else {
                     **dict(data["contact"]),
-                    "pressure": _nodal_or_none(data, "contact_pressure", n, source)})
+                    **{key: _nodal_or_none(data, name, n, source)
+                       for key, name in _CONTACT_NODAL.items()}})
 
     def __repr__(self) -> str:
         e = self.error

@@ -301,8 +301,9 @@ def solve(scene: str | Scene = "volvox", model: str | EnergyModel = DEFAULT_MODE
         :class:`~casshell.problem.contact.ContactSpec`.  The equilibrium is then
         reached by continuation with contact (:func:`casshell.trace`) in
         ``contact_param`` from ``contact_start`` (default k from 0, the undeformed
-        shape): the value on n, its error bar the difference from the same on n/2
-        (``"contact-2"``); the solution holds the thickness and the contact pressure.
+        shape): the value on n, its error bar the larger of the differences between
+        the same on n, n/2 and n/4 (``"contact-3"``); the solution holds the thickness
+        and the contact pressure.
         A continuation that does not reach the asked value raises SolverError.
         False: no contact conditions.  None (default): for a closed shell (poles at both
         ends) the contact-free equilibrium is returned if it does not pass through

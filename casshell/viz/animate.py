@@ -384,8 +384,9 @@ def _draw_frame(br, ax, shapes: _Shapes, node: _Node, label: str, limits) -> Non
     sol, near = shapes.at(node)
     _draw_shape(ax, [sol])
     contact = getattr(near, "contact", None)
-    if contact is not None and contact.get("pressure") is not None:
-        on = np.asarray(contact["pressure"], float) > 0
+    nodal = None if contact is None else contact.get("nodal_pressure", contact.get("pressure"))
+    if nodal is not None:
+        on = np.asarray(nodal, float) > 0
         if np.any(on):
             r, z = np.asarray(sol.rt)[on], np.asarray(sol.zt)[on]
             ax.scatter(np.concatenate([r, -r]), np.concatenate([z, z]), s=22, color="crimson",

@@ -45,8 +45,10 @@ def contact_diagram(free, contact, models=("large-bending", "classical")):
 
 def contact_figure(sol):
     """A solution with contact: its shape (the meridional section with the shell's
-    thickness) with the nodes in contact marked by their pressure, and the contact
-    pressure against the undeformed arclength s.  Returns the Figure."""
+    thickness) with the nodes in contact marked by their ring force, and the contact
+    pressure against the undeformed arclength s over the contact zone (the smoothed
+    pressure as a line, each node's ring force over its area as markers).  Returns the
+    Figure."""
     import matplotlib.pyplot as plt
 
     if getattr(sol, "contact", None) is None:
@@ -55,18 +57,28 @@ def contact_figure(sol):
                                gridspec_kw={"width_ratios": [1.0, 1.2]})
     handles = _draw_shape(a, [sol])
     pr = np.asarray(sol.contact["pressure"], dtype=float)
-    on = pr > 0
+    nodal = np.asarray(sol.contact.get("nodal_pressure", pr), dtype=float)
+    width = sol.contact.get("pressure_width")
+    on = nodal > 0
     if np.any(on):
-        size = 12 + 60 * pr[on] / pr[on].max()
+        size = 12 + 60 * nodal[on] / nodal[on].max()
         for sgn in (1, -1):
             dots = a.scatter(sgn * np.asarray(sol.rt)[on], np.asarray(sol.zt)[on], s=size,
                              color="crimson", zorder=8, edgecolor="white", lw=0.4)
-        handles.append((dots, "nodes in contact (size: pressure)"))
+        handles.append((dots, "nodes in contact (size: their ring force)"))
     _pair_legend(a, handles, outside=False)
-    a.set_title(f"{sol.model.name}: {sol.contact['in_contact']} node(s) in contact "
-                f"(red: size by pressure)", fontsize="small")
-    b.plot(sol.s, pr, color="crimson", lw=1.4, marker=".", ms=3,
-           label="contact pressure at the nodes")
+    a.set_title(f"{sol.model.name}: {sol.contact['in_contact']} node(s) in contact",
+                fontsize="small")
+    s = np.asarray(sol.s)
+    zone = np.flatnonzero(pr > 1e-3 * max(float(pr.max(initial=0.0)), 1e-300))
+    if width is not None:
+        b.plot(s, pr, color="crimson", lw=1.6,
+               label=f"contact pressure, smoothed over {width:g} in s (converges with n)")
+    b.plot(s[on], nodal[on], ls="none", marker="o", ms=3.5, mfc="none", color="0.35",
+           label="each node's ring force over its area (does not converge node by node)")
+    if len(zone):
+        pad = width or 0.0
+        b.set_xlim(s[zone[0]] - pad, s[zone[-1]] + pad)
     b.legend(fontsize="x-small", loc="upper left")
     b.set_xlabel("undeformed arclength $s$")
     b.set_ylabel("contact pressure $p$ (per unit deformed area, $C = 1$)")

@@ -75,8 +75,10 @@ def _print_solution(sol) -> None:
     print(f"  max |eta|      {s['max_abs_eta']:.6g}")
     if sol.contact is not None:
         c = sol.contact
+        width = c.get("pressure_width")
         print(f"  contact        {c['in_contact']} node(s) in contact, total ring force "
-              f"{c['force']:.6g}, largest pressure {float(max(c['pressure'], default=0.0)):.6g}")
+              f"{c['force']:.6g}, largest pressure {float(max(c['pressure'], default=0.0)):.6g}"
+              + ("" if width is None else f" (smoothed over {width:g} in s)"))
         print(f"  min gap        {s['min_gap']:.3g} (the shape's own check; self-intersects: "
               f"{s['self_intersects']})")
     print(f"  solve time     {s['seconds'] * 1e3:.1f} ms")

@@ -65,7 +65,8 @@ def branches_with_contact(out: Path, st: Settings, progress, fig5g: dict, free: 
     return {"figure": str(path), "shape_figure": str(spath), "n": st.n_contact, "branches": res,
             "shape": {"w": float(last.params["w"]), "k": sol.params["k"], "d": sol.d,
                       "energy": sol.energy, "in_contact": sol.contact["in_contact"],
-                      "force": sol.contact["force"]}}
+                      "force": sol.contact["force"],
+                      "pressure_width": sol.contact["pressure_width"]}}
 
 
 def critical_with_contact(model: str, w_cusp: float, n: int, tol: float = 1e-6) -> dict:

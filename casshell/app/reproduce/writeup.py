@@ -212,8 +212,11 @@ def write_report(out: Path, st: Settings, fig3, fig5, fig5g, crit, statements, t
         doc.figure(contact["shape_figure"], f"The classical shape in contact at w = {sh['w']:g}, "
                    f"k = {sh['k']:g} (the end of its branch): d = {sh['d']:.5f}, "
                    f"{sh['in_contact']} node(s) in contact, total ring force {sh['force']:.4g}; "
-                   "the contact pressure along s (concentrated: a bending-dominated sheet "
-                   "touches along lines).")
+                   "the contact pressure along s: the ring forces smoothed by a Gaussian "
+                   f"of width {sh.get('pressure_width', 0.02):g} in s (a line; it converges "
+                   "with the mesh), over each node's ring force per area (circles; "
+                   "concentrated where the zone ends, as for a bending-dominated sheet "
+                   "pressed on another, and not converging node by node).")
         rows = []
         for model, rs in contact["branches"].items():
             for w, r in rs.items():
