@@ -79,6 +79,11 @@ def contact_figure(sol):
     if len(zone):
         pad = width or 0.0
         b.set_xlim(s[zone[0]] - pad, s[zone[-1]] + pad)
+        spacing = float(np.max(np.diff(s[max(zone[0] - 1, 0):zone[-1] + 2])))
+        if width is not None and spacing > width:
+            b.text(0.98, 0.97, f"mesh spacing {spacing:.3g} > width {width:g}:\nthe forces stay "
+                   "on their nodes (a finer mesh resolves the profile)", ha="right", va="top",
+                   transform=b.transAxes, fontsize="x-small", color="0.3")
     b.legend(fontsize="x-small", loc="upper left")
     b.set_xlabel("undeformed arclength $s$")
     b.set_ylabel("contact pressure $p$ (per unit deformed area, $C = 1$)")

@@ -22,6 +22,10 @@ class Settings:
     trace_max_step: float = 0.04
     trace_levels: int = 3  # nested meshes of the Fig. 5g traces (1: no error bars)
     n_contact: int = 200
+    # the mesh of the shape in contact drawn with its pressure (one trace more; fine
+    # enough for the pressure's smoothing width, docs/model.md section 7b), 0: the
+    # branch's own
+    n_contact_shape: int = 400
     contact_widths: tuple = (0.5, 0.6, 0.7, 0.8, 0.9)
     n_modes: int = 200
     modes: int = 4
@@ -45,14 +49,15 @@ FULL = Settings(n_solve=400, n_trace=400, n_critical=400,
                 quick=False, modes_every=2,
                 expected=(("Fig. 3 coefficients", 1.1), ("Fig. 5a-f solves", 1.7),
                           ("Fig. 5g branches", 5.8), ("fold and Maxwell curves, cusps", 22),
-                          ("Fig. 5g with contact", 25), ("energy landscape", 7.3),
+                          ("Fig. 5g with contact", 33), ("energy landscape", 7.3),
                           ("non-axisymmetric modes", 11), ("3D check of the shell theories", 40),
                           ("statements", 0.1), ("report", 0.1)))  # (seconds of a measured run)
 
 
 QUICK = Settings(n_solve=200, n_trace=100, n_critical=100,
                  widths=(0.3, 0.5, 0.6, 0.7, 0.8, 0.9), critical_error=False,
-                 quick=True, trace_max_step=0.08, trace_levels=1, n_contact=100, contact_widths=(0.8, 0.9),
+                 quick=True, trace_max_step=0.08, trace_levels=1, n_contact=100, n_contact_shape=0,
+                 contact_widths=(0.8, 0.9),
                  n_modes=120, modes=4, modes_widths=(0.5, 0.7, 0.9), modes_every=2,
                  solid_mesh=(128, 4), solid_ks=(1.0, 3.0, 5.0, 7.0, 8.0), solid_ts=(0.15, 0.075),
                  solid_trace=((0.5, 3.0, 5.0),),

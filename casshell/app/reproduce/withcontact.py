@@ -59,6 +59,10 @@ def branches_with_contact(out: Path, st: Settings, progress, fig5g: dict, free: 
     fig = contact_diagram(free, branches, MODELS)
     path = plots.save(fig, out / "fig5g_contact.png")
     last = [b for b in branches if b.model.name == "classical"][-1]
+    if st.n_contact_shape and st.n_contact_shape != last.n:  # (fine enough for the
+        last = trace("volvox", "classical", "k", 0.0, 12.0, n=st.n_contact_shape,  # pressure)
+                     params={"w": float(last.params["w"])}, levels=1, contact=True,
+                     progress=progress)
     sol = contact_solution(last, -1)
     sol.save(out / f"solution_contact_classical_w{float(last.params['w']):g}_k{sol.params['k']:g}.json")
     spath = plots.save(contact_figure(sol), out / "fig5g_contact_shape.png")
@@ -66,7 +70,17 @@ def branches_with_contact(out: Path, st: Settings, progress, fig5g: dict, free: 
             "shape": {"w": float(last.params["w"]), "k": sol.params["k"], "d": sol.d,
                       "energy": sol.energy, "in_contact": sol.contact["in_contact"],
                       "force": sol.contact["force"],
-                      "pressure_width": sol.contact["pressure_width"]}}
+                      "pressure_width": sol.contact["pressure_width"], "n": sol.n,
+                      "spacing": _zone_spacing(sol)}}
+
+
+def _zone_spacing(sol) -> float:
+    """The largest spacing in s of the mesh over the contact zone of a solution."""
+    s = np.asarray(sol.s)
+    on = np.flatnonzero(np.asarray(sol.contact["nodal_pressure"]) > 0)
+    if not len(on):
+        return math.nan
+    return float(np.max(np.diff(s[max(on[0] - 1, 0):on[-1] + 2])))
 
 
 def critical_with_contact(model: str, w_cusp: float, n: int, tol: float = 1e-6) -> dict:

@@ -2,6 +2,7 @@
 figures, tables and verdicts."""
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from ...results import _num, versions
@@ -209,14 +210,21 @@ def write_report(out: Path, st: Settings, fig3, fig5, fig5g, crit, statements, t
         doc.table(["consequence", "verdict", "numbers"],
                   [[v["statement"], v["verdict"], v["numbers"]] for v in contact["verdicts"]])
         sh = contact["shape"]
+        width = sh.get("pressure_width", 0.02)
+        resolved = sh.get("spacing", 0.0) <= width
         doc.figure(contact["shape_figure"], f"The classical shape in contact at w = {sh['w']:g}, "
-                   f"k = {sh['k']:g} (the end of its branch): d = {sh['d']:.5f}, "
+                   f"k = {sh['k']:g} (the end of its branch, n = {sh.get('n', contact['n'])}): "
+                   f"d = {sh['d']:.5f}, "
                    f"{sh['in_contact']} node(s) in contact, total ring force {sh['force']:.4g}; "
                    "the contact pressure along s: the ring forces smoothed by a Gaussian "
-                   f"of width {sh.get('pressure_width', 0.02):g} in s (a line; it converges "
+                   f"of width {width:g} in s (a line; it converges "
                    "with the mesh), over each node's ring force per area (circles; "
                    "concentrated where the zone ends, as for a bending-dominated sheet "
-                   "pressed on another, and not converging node by node).")
+                   "pressed on another, and not converging node by node)"
+                   + ("." if resolved else
+                      f"; the mesh's spacing there ({sh.get('spacing', math.nan):.3g}) is "
+                      "above the width, so each force stays on its node and the line "
+                      "is not yet the converged profile."))
         rows = []
         for model, rs in contact["branches"].items():
             for w, r in rs.items():
