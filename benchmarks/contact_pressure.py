@@ -25,7 +25,8 @@ against a fixed smooth kernel it converges; node by node it does not.
 
 Saves benchmarks/results/contact_pressure.json.  Run from the repository root:
 
-    python benchmarks/contact_pressure.py [--fine] [--w 0.8] [--k 8]
+    python benchmarks/contact_pressure.py [--fine] [--w 0.8] [--k 8] [--model classical]
+        [--out benchmarks/results/contact_pressure.json]
 """
 from __future__ import annotations
 
@@ -45,13 +46,13 @@ OUT = os.path.join(HERE, "results", "contact_pressure.json")
 WIDTHS = (0.01, 0.02, 0.04)
 
 
-def profile(n, w, k):
+def profile(n, w, k, model="classical"):
     import casshell
     from casshell.continuation.contacttrace import contact_solution
 
     warnings.simplefilter("ignore")
     t = time.perf_counter()
-    br = casshell.trace("volvox", "classical", "k", 0, k,
+    br = casshell.trace("volvox", model, "k", 0, k,
                         params={"w": w}, n=n, levels=1, contact=True,
                         progress=False)
     sol = contact_solution(br, -1)
@@ -63,7 +64,8 @@ def profile(n, w, k):
             "smoothed": np.asarray(sol.contact["pressure"], dtype=float).tolist(),
             "pressure_width": sol.contact["pressure_width"], "gaps": gaps,
             "force": float(sol.contact["force"]), "d": float(sol.d), "energy": float(sol.energy),
-            "k": float(br.points[-1].value), "seconds": time.perf_counter() - t}
+            "k": float(br.points[-1].value), "complete": bool(br.complete),
+            "stopped": br.stopped, "seconds": time.perf_counter() - t}
 
 
 def smoothed_difference(a, b, width):
@@ -158,9 +160,15 @@ def main():
     ap.add_argument("--fine", action="store_true")
     ap.add_argument("--w", type=float, default=0.8)
     ap.add_argument("--k", type=float, default=8.0)
+    ap.add_argument("--model", default="classical")
+    ap.add_argument("--out", default=OUT)
     a = ap.parse_args()
     ns = [100, 200, 400, 800] + ([1600] if a.fine else [])
-    prof = [profile(n, a.w, a.k) for n in ns]
+    prof = [profile(n, a.w, a.k, a.model) for n in ns]
+    for p in prof:
+        if not p["complete"]:
+            print(f"n = {p['n']}: the trace stopped at k = {p['k']:.6g} ({p['stopped']}): "
+                  "its profile is not at the asked k")
     diffs = [difference(x, y) for x, y in zip(prof[:-1], prof[1:])]
     for d, x, y in zip(diffs, prof[:-1], prof[1:]):
         d.update(weak_difference(x, y) or {})
@@ -179,15 +187,15 @@ def main():
     for wd in WIDTHS:
         for what in ("max_relative", "l2_relative"):
             orders[f"smoothed {wd:g} {what}"] = order(None, (wd, what))
-    out = {"what": f"contact pressure at the end of volvox classical w = {a.w}, k = 0..{a.k}, "
+    out = {"what": f"contact pressure at the end of volvox {a.model} w = {a.w}, k = 0..{a.k}, "
                    f"one mesh, n = {ns}",
            "differences": [{"n": x["n"], "2n": y["n"], **d} for x, y, d in zip(prof, prof[1:], diffs)],
            "orders": orders,
            "oscillation": {p["n"]: oscillation(p) for p in prof},
            "seconds": {p["n"]: p["seconds"] for p in prof},
            "profiles": prof}
-    os.makedirs(os.path.dirname(OUT), exist_ok=True)
-    with open(OUT, "w") as fh:
+    os.makedirs(os.path.dirname(os.path.abspath(a.out)), exist_ok=True)
+    with open(a.out, "w") as fh:
         json.dump(out, fh, indent=1)
     rows = [("smoothed p (0.02), max / largest", lambda d: d["smoothed"]["0.02"]["max_relative"]),
             ("smoothed p (0.02), L2 / largest", lambda d: d["smoothed"]["0.02"]["l2_relative"]),

@@ -129,8 +129,8 @@ def test_contact_refuses_bad_input():
     with pytest.raises(casshell.InputError, match="contact must be"):
         casshell.trace("volvox", "classical", "k", 0.0, 1.0, n=64, levels=1, contact="yes",
                        progress=False)
-    with pytest.raises(casshell.InputError, match="one mesh"):
-        casshell.trace("volvox", "classical", "k", 0.0, 1.0, n=64, levels=3, contact=True,
+    with pytest.raises(casshell.InputError, match="must be 1"):
+        casshell.trace("volvox", "classical", "k", 0.0, 1.0, n=64, levels=4, contact=True,
                        progress=False)
 
 
@@ -428,3 +428,25 @@ def test_contact_pressure_converges_with_the_mesh(volvox_contact_ends):
         assert np.sum(c["pressure"] * area) == pytest.approx(c["force"], rel=1e-10)
         assert c["pressure_width"] > 0
         assert c["pressure"].max() <= c["nodal_pressure"].max()
+
+
+def test_a_trace_with_contact_on_three_meshes_takes_the_larger_difference():
+    """levels=3 with contact: n, n/2 and n/4; every fold, the first contact and the end
+    point get the larger of the differences between consecutive meshes (contact-3),
+    never less than the difference from n/2 alone (contact-2)."""
+    br = casshell.trace("volvox", "classical", "k", 0.0, 8.0, params={"w": 0.8}, n=256,
+                        levels=3, contact=True, progress=False)
+    assert br.complete and [lv.n for lv in br.levels] == [128, 64]
+    coarse, quarter = br.levels
+    assert len(br.folds) == len(coarse.folds) == len(quarter.folds) == 2
+    for f, g, q in zip(br.folds, coarse.folds, quarter.folds):
+        assert f.error.method == "contact-3"
+        assert f.error.value == pytest.approx(max(abs(f.value - g.value), abs(g.value - q.value)),
+                                              rel=1e-12)
+    end, c, q = br.points[-1], coarse.points[-1], quarter.points[-1]
+    assert end.value == c.value == q.value == 8.0
+    assert end.error.method == "contact-3"
+    assert end.error.d == pytest.approx(max(abs(end.d - c.d), abs(c.d - q.d)), rel=1e-9)
+    first = [next(e for e in b.contact["events"] if e["kind"] == "contact") for b in (br, coarse, quarter)]
+    assert first[0]["error"]["method"] == "contact-3"
+    assert first[0]["error"]["value"] >= abs(first[0]["value"] - first[1]["value"])

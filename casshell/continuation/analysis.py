@@ -166,24 +166,46 @@ def along_segments(b: Branch, value: float) -> list[tuple[int, int, float, float
     return out
 
 
+def contact_chain(br: Branch) -> list[Branch]:
+    """The coarser traces of a branch traced with contact (``br.levels``: n/2, then
+    n/4) that have as many folds as it, in order, up to the first that has not: the
+    meshes its error bars come from (``contact_bar``)."""
+    out = []
+    for lv in br.levels:
+        if len(lv.folds) != len(br.folds):
+            break
+        out.append(lv)
+    return out
+
+
+def contact_bar(values) -> float:
+    """The error bar of a value with contact from its values on n, n/2 (, n/4): the
+    largest difference between consecutive meshes (no order of convergence assumed: the
+    nodes that carry the contact forces change with the mesh, and one difference alone
+    can be small by chance)."""
+    v = [float(x) for x in values]
+    return max(abs(a - b) for a, b in zip(v, v[1:]))
+
+
 def _interpolated_equilibria(br: Branch, value: float) -> list[Equilibrium]:
     """The equilibria of a branch traced with contact at ``value``: d and E interpolated
     linearly between the traced points on either side along each piece between folds
     that spans it (not between a piece's last point and its fold); stability and the
-    shape check those of both points (n_negative -1 where they differ); with a coarser
-    level (``levels=2``) the error bar is the difference from the same interpolation on
-    it, piece by piece when both have the same folds (method
-    ``"interpolated, contact-2"``), else none (``"interpolated"``)."""
+    shape check those of both points (n_negative -1 where they differ); with coarser
+    levels (``levels=2``: n/2, 3: n/2 and n/4) the error bar is :func:`contact_bar` of
+    the same interpolation on each, piece by piece where they have the same folds
+    (method ``"interpolated, contact-2"`` or ``"-3"``), else none (``"interpolated"``)."""
     fine = along_segments(br, value)
-    coarse = along_segments(br.levels[0], value) if br.levels else []
-    matched = bool(coarse) and len(br.folds) == len(br.levels[0].folds)
-    by_seg = {k: (dd, ee) for k, _, dd, ee in coarse}
+    chain = contact_chain(br)
+    by_level = [{k: (dd, ee) for k, _, dd, ee in along_segments(lv, value)} for lv in chain]
     out = []
     for k, a, dd, ee in fine:
         p, q = br.points[a], br.points[a + 1]
-        if matched and k in by_seg:
-            err = ErrorEstimate(method="interpolated, contact-2", d=abs(dd - by_seg[k][0]),
-                                energy=abs(ee - by_seg[k][1]))
+        hits = [b[k] for b in by_level if k in b]
+        if chain and len(hits) == len(chain):
+            err = ErrorEstimate(method=f"interpolated, contact-{len(chain) + 1}",
+                                d=contact_bar([dd] + [h[0] for h in hits]),
+                                energy=contact_bar([ee] + [h[1] for h in hits]))
         else:
             err = ErrorEstimate(method="interpolated")
         out.append(Equilibrium(value, 0, k, dd, ee,
@@ -295,13 +317,17 @@ def maxwell_points(br: Branch, tol: float = 1e-10) -> list[Maxwell]:
     branch; ``tol``: the secant method's tolerance in the parameter."""
     if getattr(br, "contact", None) is not None:
         out = _maxwell_interpolated(br)
-        for lv in br.levels:  # (a coarser trace with contact: the difference as error bar)
+        others = []  # (coarser traces with contact: the error bars, contact_bar)
+        for lv in br.levels:
             other = _maxwell_interpolated(lv)
-            if len(other) == len(out):
-                for m, q in zip(out, other):
-                    m.error = ErrorEstimate(method="interpolated, contact-2",
-                                            value=abs(m.value - q.value),
-                                            energy=abs(m.energy - q.energy))
+            if len(other) != len(out):
+                break
+            others.append(other)
+        if others:
+            for m, *qs in zip(out, *others):
+                m.error = ErrorEstimate(method=f"interpolated, contact-{len(others) + 1}",
+                                        value=contact_bar([m.value] + [q.value for q in qs]),
+                                        energy=contact_bar([m.energy] + [q.energy for q in qs]))
         return out
     found = [_maxwell_on(b, tol) for b in [br] + list(br.levels)]
     if len(found) == 1 or any(len(f) != len(found[0]) for f in found):

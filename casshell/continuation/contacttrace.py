@@ -45,7 +45,7 @@ from ..errors import CasshellWarning, InputError, SolverError
 from ..geometry import contact_check
 from ..progress import Progress
 from ..results import ErrorEstimate
-from .analysis import along_segments
+from .analysis import along_segments, contact_bar, contact_chain
 from .branch import BranchPoint, Fold
 from .contact import ContactSystem, one_blas_thread
 from .contactstep import ContactContinuer, next_step
@@ -57,6 +57,7 @@ from .system import ShellSystem
 __all__ = ["trace_contact", "contact_solution", "with_coarse", "SMOOTHING"]
 
 SMOOTHING = 1e-4  # s of the smoothed complementarity: gap * nu = s^2 h
+CLOSED = 1e-3  # a candidate closed by less than this times the thickness is still taken in
 
 
 class _Piece:
@@ -238,8 +239,10 @@ def _closed(sysm: ContactSystem, geom, w: np.ndarray) -> bool:
 
 def _union(sysm: ContactSystem, geom, w_new: np.ndarray, w_at: np.ndarray) -> list:
     """The candidates at w_new and at w_at, and the system's own that are still within
-    twice the margin, that are open at w_at (where the equations are rebuilt) and, for
-    self gaps, whose node projects onto their segment there."""
+    twice the margin, that are open at w_at (where the equations are rebuilt), or
+    closed by less than CLOSED times the thickness (a pair the search missed while it
+    closed, behind a node's nearer ones: the solve opens it), and, for self gaps, whose
+    node projects onto their segment there."""
     out, keys = [], set()
     rt, zt = sysm.positions(w_at)
     h, _ = geom.thickness(sysm.base.pvec(float(w_at[-1])))
@@ -261,7 +264,7 @@ def _union(sysm: ContactSystem, geom, w_new: np.ndarray, w_at: np.ndarray) -> li
     gl = geom.line_gaps(out, rt, zt, h)
     hn = h[[g.node for g in out]]
     return [g for g, v, hh in zip(out, gl, hn)
-            if v > 0 and (g.key() in fresh or v < 2 * geom.spec.margin * hh)]
+            if v > -CLOSED * hh and (g.key() in fresh or v < 2 * geom.spec.margin * hh)]
 
 
 def _in_region(g, rt, zt) -> bool:
@@ -343,8 +346,10 @@ def _carry(sysm: ContactSystem, w: np.ndarray, new, gh: np.ndarray) -> np.ndarra
             out.append(nu[g.key()])
         elif g.kind in ("self", "node") and g.node in by_node and x < 1e-3:
             out.append(by_node[g.node])
-        else:
-            out.append(float(_nu0(np.array([max(x, 1e-12)]))[0]))
+        elif x > 0:
+            out.append(float(_nu0(np.array([x]))[0]))
+        else:  # (a candidate taken in closed, CLOSED: the force where gap and force cross)
+            out.append(SMOOTHING)
     return np.array(out)
 
 
@@ -451,38 +456,46 @@ def contact_solution(br, index: int = -1):
                           thickness=np.asarray(detail["thickness"]), contact=contact)
 
 
-def with_coarse(br, coarse) -> None:
-    """Error bars of a branch with contact from the same trace on a coarser mesh: its
-    folds and contact events, matched in order (kind and count), get the difference as
-    their error bar (method ``"contact-2"``: no order assumed); ``coarse`` is kept in
-    ``br.levels``.  Folds that differ in number are not matched; events that do are
-    matched at the first contact only.  With the same number of folds every point gets
-    the difference from the coarse trace interpolated at its value on the same segment
-    (none where that segment does not reach it, beside a fold that moved)."""
+def with_coarse(br, coarse, quarter=None) -> None:
+    """Error bars of a branch with contact from the same trace on coarser meshes
+    (``coarse`` on n/2, ``quarter`` on n/4 or None), kept in ``br.levels``: its folds,
+    contact events and points get :func:`~.analysis.contact_bar` of their values on
+    the meshes that have as many folds (:func:`~.analysis.contact_chain`; method
+    ``"contact-2"`` from n/2 alone, ``"contact-3"`` from both).  Events are matched in
+    order where their kinds agree, else at the first contact only; every point gets
+    the values of the coarser traces interpolated at its own on the same segment (none
+    where one does not reach it, beside a fold that moved)."""
 
-    br.levels = [coarse]
-    if len(br.folds) == len(coarse.folds):
-        for f, g in zip(br.folds, coarse.folds):
-            f.error = ErrorEstimate(method="contact-2", value=abs(f.value - g.value),
-                                    d=abs(f.d - g.d), energy=abs(f.energy - g.energy))
+    br.levels = [coarse] + ([quarter] if quarter is not None else [])
+    chain = contact_chain(br)
+    method = f"contact-{len(chain) + 1}"
+    if chain:
+        for fs in zip(br.folds, *(lv.folds for lv in chain)):
+            fs[0].error = ErrorEstimate(method=method, value=contact_bar([f.value for f in fs]),
+                                        d=contact_bar([f.d for f in fs]),
+                                        energy=contact_bar([f.energy for f in fs]))
         for k, i, j in br.pieces():
             for pt in br.points[i:j + 1]:
-                hit = [c for c in along_segments(coarse, pt.value) if c[0] == k]
-                if hit:
-                    pt.error = ErrorEstimate(method="contact-2", d=abs(pt.d - hit[0][2]),
-                                             energy=abs(pt.energy - hit[0][3]))
-    ev, ec = br.contact["events"], coarse.contact["events"]
+                hits = [[c for c in along_segments(lv, pt.value) if c[0] == k] for lv in chain]
+                if all(hits):
+                    pt.error = ErrorEstimate(
+                        method=method, d=contact_bar([pt.d] + [h[0][2] for h in hits]),
+                        energy=contact_bar([pt.energy] + [h[0][3] for h in hits]))
+    levels = chain or br.levels[:1]  # (events: matched on their own)
+    method = f"contact-{len(levels) + 1}"
+    ev = br.contact["events"]
+    others = [lv.contact["events"] for lv in levels]
     kinds = [e["kind"] for e in ev]
-    if kinds == [e["kind"] for e in ec]:
-        for e, c in zip(ev, ec):
-            e["error"] = {"value": abs(e["value"] - c["value"]), "d": abs(e["d"] - c["d"]),
-                          "method": "contact-2"}
+    if all(kinds == [e["kind"] for e in ec] for ec in others):
+        for e, *cs in zip(ev, *others):
+            e["error"] = {"value": contact_bar([e["value"]] + [c["value"] for c in cs]),
+                          "d": contact_bar([e["d"]] + [c["d"] for c in cs]), "method": method}
     else:  # node by node the meshes differ: the first contact is still the same event
-        br.contact["events_note"] = (f"the n = {coarse.n} trace has other events "
-                                     f"({len(ec)} against {len(ev)}): an error bar for the "
-                                     f"first contact only")
-        e = next((q for q in ev if q["kind"] == "contact"), None)
-        c = next((q for q in ec if q["kind"] == "contact"), None)
-        if e is not None and c is not None:
-            e["error"] = {"value": abs(e["value"] - c["value"]), "d": abs(e["d"] - c["d"]),
-                          "method": "contact-2"}
+        br.contact["events_note"] = (f"the coarser traces (n = "
+                                     f"{', '.join(str(lv.n) for lv in levels)}) have other "
+                                     f"events: an error bar for the first contact only")
+        first = [next((q for q in e_list if q["kind"] == "contact"), None)
+                 for e_list in [ev] + others]
+        if all(q is not None for q in first):
+            first[0]["error"] = {"value": contact_bar([q["value"] for q in first]),
+                                 "d": contact_bar([q["d"] for q in first]), "method": method}

@@ -96,13 +96,13 @@ def trace(scene=None, model=None, param: str = "k", start: float | None = None,
         returns a reason to stop, or None.
     contact : None, bool or ContactSpec
         True (or a :class:`~casshell.problem.contact.ContactSpec`): the sheet may not pass
-        through itself or the axis (docs/model.md, "Contact"; one mesh, or two with
-        ``levels=2``).  False: no contact conditions.  None (default): for a closed
-        shell (poles at both ends) the contact-free trace is returned if none of its
-        shapes passes through itself or the axis, else the trace is run again with
-        contact (on n and n/2 unless ``levels=1``), and ``branch.contact["auto"]``
-        says why.  Not redone with contact, so contact-free: a trace from an
-        equilibrium (``start_from``), from a shape that already crosses, with
+        through itself or the axis (docs/model.md, "Contact"; one mesh, or n and n/2
+        with ``levels=2``, n, n/2 and n/4 with ``levels=3`` for error bars).  False: no
+        contact conditions.  None (default): for a closed shell (poles at both ends)
+        the contact-free trace is returned if none of its shapes passes through itself
+        or the axis, else the trace is run again with contact (on n, n/2 and n/4 unless
+        ``levels=1`` or ``2``), and ``branch.contact["auto"]`` says why.  Not redone
+        with contact, so contact-free: a trace from an equilibrium (``start_from``), from a shape that already crosses, with
         ``method="natural"`` or whose contact trace fails (with a warning), and one that
         stops at the first crossing (``events.self_intersects()``).  Other shells: no
         contact.
@@ -182,10 +182,6 @@ def trace(scene=None, model=None, param: str = "k", start: float | None = None,
         if options.method != "arclength" or origin is not None:
             raise InputError("a trace with contact needs method='arclength' and starts from "
                              "the undeformed shape (no start_from)")
-        if options.levels not in (None, 1, 2):
-            raise InputError("a trace with contact runs on one mesh (levels=1) or on two "
-                             "(levels=2: n and n/2, error bars of its folds, events and "
-                             "Maxwell points and points)")
         return _trace_with_contact(sc, md, param, p0, float(start), float(stop), n, options,
                                    spec, limit_msg, derived, tuple(stop_when))
     if options.method == "natural":
@@ -207,22 +203,28 @@ def trace(scene=None, model=None, param: str = "k", start: float | None = None,
 
 def _trace_with_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg,
                         derived, stop_when, coarse_optional: bool = False) -> Branch:
-    """A trace with contact on n, and with ``levels=2`` on n/2 too (the error bars of its
-    folds, events and Maxwell points); ``coarse_optional``: a mesh n/2 too coarse for
-    the scene leaves the trace on one mesh."""
+    """A trace with contact on n, and with ``levels=2`` on n/2 too, with ``levels=3`` on
+    n/2 and n/4 (the error bars of its folds, events, Maxwell points and points:
+    :func:`~.contacttrace.with_coarse`); ``coarse_optional``: a coarser mesh too coarse
+    for the scene (or whose trace fails) leaves the trace on the meshes before it."""
     br = trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, derived,
                        stop_when)
-    if options.levels == 2:
+    coarser = []
+    for m in (n // 2, n // 4)[:max((options.levels or 1) - 1, 0)]:
         try:
-            coarse = trace_contact(sc, md, param, p0, start, stop, n // 2, options, spec,
-                                   limit_msg, derived, stop_when)
+            if m % 2 or m < 8:
+                raise InputError(f"n = {m} is no nested mesh of n = {n}")
+            lv = trace_contact(sc, md, param, p0, start, stop, m, options, spec, limit_msg,
+                               derived, stop_when)
         except (InputError, SolverError) as exc:
-            if not coarse_optional:
+            if not coarse_optional and not coarser:
                 raise
-            br.contact["levels_note"] = f"no n = {n // 2} trace for error bars: {exc}"
-        else:
-            with_coarse(br, coarse)
-            br.seconds += coarse.seconds  # the run time is the whole call's
+            br.contact["levels_note"] = f"no n = {m} trace for error bars: {exc}"
+            break
+        coarser.append(lv)
+        br.seconds += lv.seconds  # the run time is the whole call's
+    if coarser:
+        with_coarse(br, *coarser)
     return br
 
 
@@ -243,7 +245,7 @@ def _contact_if_crossing(br: Branch, p0, start, stop, options, limit_msg, derive
                       f"contact-free (contact=False: no contact, and no warning)",
                       CasshellWarning, stacklevel=3)
         return br
-    o = replace(options, levels=1 if options.levels == 1 else 2)
+    o = replace(options, levels=1 if options.levels == 1 else 2 if options.levels == 2 else 3)
     try:
         out = _trace_with_contact(br.scene, br.model, br.param, p0, start, stop, br.n, o,
                                   contact_spec(True), limit_msg, derived, stop_when,
@@ -255,7 +257,9 @@ def _contact_if_crossing(br: Branch, p0, start, stop, options, limit_msg, derive
         return br
     out.contact["auto"] = why + ": traced with contact" + (
         f" (on one mesh: n/2 = {br.n // 2} is too coarse for the scene, so no error bars)"
-        if o.levels == 2 and not out.levels else "")
+        if o.levels > 1 and not out.levels else
+        f" (on n and n/2: n/4 = {br.n // 4} is too coarse or failed, so the error bars "
+        f"are the differences from n/2 alone)" if o.levels == 3 and len(out.levels) == 1 else "")
     out.seconds += br.seconds  # the contact-free trace's time too
     return out
 
