@@ -450,3 +450,19 @@ def test_a_trace_with_contact_on_three_meshes_takes_the_larger_difference():
     first = [next(e for e in b.contact["events"] if e["kind"] == "contact") for b in (br, coarse, quarter)]
     assert first[0]["error"]["method"] == "contact-3"
     assert first[0]["error"]["value"] >= abs(first[0]["value"] - first[1]["value"])
+
+
+@pytest.mark.slow  # n = 800, about 30 s
+def test_a_fine_trace_with_contact_settles_where_a_pair_closed_behind_nearer_ones():
+    """Classical w = 0.9, k = 0 .. 12 on n = 800: a node-segment pair the candidate search
+    had left behind a node's nearer pairs closes (by about 2e-5 of the thickness) while
+    other nodes slide onto new segments; the rebuild takes it in, and the trace reaches
+    k = 12 (it stopped at k = 11.57, "the contact candidates do not settle"), clear of
+    itself at every point, with the energy of n = 400 to its error."""
+    br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, params={"w": 0.9}, n=800,
+                        levels=1, contact=True, progress=False)
+    assert br.complete, br.stopped
+    assert min(p.min_gap for p in br.points) > -1e-8 and not any(p.self_intersects for p in br.points)
+    coarse = casshell.trace("volvox", "classical", "k", 0.0, 12.0, params={"w": 0.9}, n=400,
+                            levels=1, contact=True, progress=False)
+    assert abs(br.points[-1].energy - coarse.points[-1].energy) < 1e-4

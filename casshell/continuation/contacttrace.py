@@ -346,10 +346,8 @@ def _carry(sysm: ContactSystem, w: np.ndarray, new, gh: np.ndarray) -> np.ndarra
             out.append(nu[g.key()])
         elif g.kind in ("self", "node") and g.node in by_node and x < 1e-3:
             out.append(by_node[g.node])
-        elif x > 0:
-            out.append(float(_nu0(np.array([x]))[0]))
-        else:  # (a candidate taken in closed, CLOSED: the force where gap and force cross)
-            out.append(SMOOTHING)
+        else:  # (a candidate taken in closed, CLOSED: a large force, which opens it)
+            out.append(float(_nu0(np.array([max(x, 1e-12)]))[0]))
     return np.array(out)
 
 
