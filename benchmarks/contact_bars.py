@@ -13,7 +13,7 @@ The n = 1600 values have errors of their own (about 16 times smaller for a secon
 quantity, irregular for d with contact), so an error/bar ratio near 1 is not decided.
 Saves benchmarks/results/contact_bars.json.  Run from the repository root:
 
-    python benchmarks/contact_bars.py [--quick]
+    python benchmarks/contact_bars.py [--quick] [--out FILE]
 """
 from __future__ import annotations
 
@@ -72,6 +72,7 @@ def ratios(r):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="the first two cases only")
+    ap.add_argument("--out", default=OUT)
     a = ap.parse_args()
     cases = CASES[:2] if a.quick else CASES
     res = []
@@ -89,11 +90,14 @@ def main():
                   f"E error {q['energy']['error']:.2e}, bars {q['energy']['bar_contact2']:.2e} / "
                   f"{q['energy']['bar_contact3']:.2e}"
                   + "".join(f"; fold k error {f['k_error']:.2e} bar {f['k_bar']:.2e}"
-                            for f in q.get("folds", [])), flush=True)
+                            for f in q.get("folds", []))
+                  + ("" if "first_contact" not in q else
+                     f"; first contact k error {q['first_contact']['k_error']:.2e} bar "
+                     f"{q['first_contact']['k_bar']:.2e}"), flush=True)
         else:
             print(f"{model} w={w:g} k={k:g}: not every mesh reached the end", flush=True)
-    os.makedirs(os.path.dirname(OUT), exist_ok=True)
-    with open(OUT, "w") as fh:
+    os.makedirs(os.path.dirname(os.path.abspath(a.out)), exist_ok=True)
+    with open(a.out, "w") as fh:
         json.dump({"what": "error / bar of results with contact at n = 400 against n = 1600",
                    "meshes": MESHES, "cases": res}, fh, indent=1)
 

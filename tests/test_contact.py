@@ -466,3 +466,41 @@ def test_a_fine_trace_with_contact_settles_where_a_pair_closed_behind_nearer_one
     coarse = casshell.trace("volvox", "classical", "k", 0.0, 12.0, params={"w": 0.9}, n=400,
                             levels=1, contact=True, progress=False)
     assert abs(br.points[-1].energy - coarse.points[-1].energy) < 1e-4
+
+
+def test_a_gap_taken_in_already_in_contact_makes_a_contact_event_and_a_sliding_node_none():
+    """Contact events where the candidates were rebuilt between two points: a gap that
+    is a candidate at the second point only and in contact there, its node touching
+    nowhere at the first, is a contact (at the second point, with the bracket); a node
+    that slides from one segment's gap to the next one's, in contact at both points,
+    makes no event; gaps at both points still cross by interpolation."""
+    from types import SimpleNamespace
+
+    from casshell.continuation.contacttrace import _events
+
+    pts = [SimpleNamespace(value=v, d=dv) for v, dv in ((1.0, 0.1), (1.1, 0.2), (1.2, 0.3))]
+    br = SimpleNamespace(points=pts)
+    info = [{"gaps": {("self", 5, 40): (1e-3, 1e-6), ("self", 9, 30): (1e-6, 1e-2)}},
+            {"gaps": {("self", 5, 40): (1e-3, 1e-6), ("self", 9, 31): (1e-6, 1e-2),
+                      ("self", 12, 20): (1e-6, 1e-2)}},
+            {"gaps": {("self", 5, 40): (1e-6, 1e-2), ("self", 9, 31): (1e-6, 1e-2),
+                      ("self", 12, 20): (1e-6, 1e-2)}}]
+    ev = _events(br, info)
+    assert [(e["kind"], e["gap"][1]) for e in ev] == [("contact", 12), ("contact", 5)]
+    assert ev[0]["value"] == 1.1 and ev[0]["bracket"] == [1.0, 1.1]
+    assert 1.1 < ev[1]["value"] < 1.2 and "bracket" not in ev[1]
+
+
+@pytest.mark.slow  # n = 1600, about 20 s
+def test_the_first_contact_does_not_depend_on_where_the_trace_ends():
+    """Classical w = 0.8 on n = 1600: the traces to k = 6 and to k = 8 find the first
+    contact at the lower fold alike (the trace to k = 6 put it at k = 5.0697, 0.02 away,
+    where the gap that first touched had entered the candidates already in contact)."""
+    firsts = []
+    for k in (6.0, 8.0):
+        br = casshell.trace("volvox", "classical", "k", 0.0, k, params={"w": 0.8}, n=1600,
+                            levels=1, contact=True, progress=False)
+        first = next(e for e in br.contact["events"] if e["kind"] == "contact")
+        assert abs(first["value"] - br.folds[-1].value) < 1e-3
+        firsts.append(first["value"])
+    assert abs(firsts[0] - firsts[1]) < 1e-4

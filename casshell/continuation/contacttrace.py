@@ -400,19 +400,31 @@ def _add_point(br, sysm: ContactSystem, geom, st, tau, info, states, pt=None):
 def _events(br, info) -> list[dict]:
     """Where a gap's force overtakes its scaled gap (contact) or falls below it
     (release), between consecutive points (linear interpolation in the branch's
-    parameter and d)."""
+    parameter and d).  A gap that is a candidate at one of the two points only (the
+    candidates were rebuilt between them) makes an event there if it is in contact and
+    its node has no gap in contact at the other point (a node that slides onto the
+    next segment, its old gap released and its new one in contact, makes none): at the
+    point where it is in contact, the bracket's end (``"bracket"``: the two values)."""
     out = []
     for i in range(1, len(info)):
         a, b = info[i - 1]["gaps"], info[i]["gaps"]
+        pa, pb = br.points[i - 1], br.points[i]
         for key in set(a) & set(b):
             fa = a[key][1] - a[key][0]
             fb = b[key][1] - b[key][0]
             if (fa > 0) != (fb > 0):
                 u = fa / (fa - fb)
-                pa, pb = br.points[i - 1], br.points[i]
                 out.append({"kind": "contact" if fb > 0 else "release", "gap": list(key),
                             "value": pa.value + u * (pb.value - pa.value),
                             "d": pa.d + u * (pb.d - pa.d), "after": i})
+        touching = [{key[1] for key, (gh, nu) in g.items() if nu > gh} for g in (a, b)]
+        for kind, here, there, at in (("contact", b, a, pb), ("release", a, b, pb)):
+            other = touching[0] if kind == "contact" else touching[1]
+            for key in set(here) - set(there):
+                gh, nu = here[key]
+                if nu > gh and key[1] not in other:
+                    out.append({"kind": kind, "gap": list(key), "value": at.value, "d": at.d,
+                                "after": i, "bracket": [pa.value, pb.value]})
     out.sort(key=lambda e: (e["after"], e["value"]))
     for p in info:  # the per-gap detail is what the events came from: not kept
         p.pop("gaps", None)
