@@ -36,7 +36,8 @@ from ..progress import Progress
 from ..results import Solution
 from ..solvers.cascade import DEFAULT_N, check_n
 from .branch import Bifurcation, Branch, Fold
-from .contacttrace import trace_contact, with_coarse
+from .contactlevels import with_coarse
+from .contacttrace import trace_contact
 from .core import Continuer, Followed
 from .equilibrium import as_solution
 from .levels import extrapolate_branch, nested_systems
@@ -205,7 +206,7 @@ def _trace_with_contact(sc, md, param, p0, start, stop, n, options, spec, limit_
                         derived, stop_when, coarse_optional: bool = False) -> Branch:
     """A trace with contact on n, and with ``levels=2`` on n/2 too, with ``levels=3`` on
     n/2 and n/4 (the error bars of its folds, events, Maxwell points and points:
-    :func:`~.contacttrace.with_coarse`); ``coarse_optional``: a coarser mesh too coarse
+    :func:`~.contactlevels.with_coarse`); ``coarse_optional``: a coarser mesh too coarse
     for the scene (or whose trace fails) leaves the trace on the meshes before it."""
     br = trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, derived,
                        stop_when)
