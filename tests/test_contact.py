@@ -504,3 +504,15 @@ def test_the_first_contact_does_not_depend_on_where_the_trace_ends():
         assert abs(first["value"] - br.folds[-1].value) < 1e-3
         firsts.append(first["value"])
     assert abs(firsts[0] - firsts[1]) < 1e-4
+
+
+@pytest.mark.slow  # n = 1600, about 6 min
+def test_a_trace_with_contact_on_n_1600_opens_a_closed_candidate_the_large_force_did_not():
+    """Classical w = 0.9, k = 0 .. 12 on n = 1600 (about 200 gaps): a candidate taken in
+    closed at a rebuild, which the polish from the large smoothed force did not open,
+    is opened from the largest force in contact (the trace stopped at k = 11.82, "no
+    solution after the contact candidates changed"); every point clear of itself."""
+    br = casshell.trace("volvox", "classical", "k", 0.0, 12.0, params={"w": 0.9}, n=1600,
+                        levels=1, contact=True, progress=False)
+    assert br.complete, br.stopped
+    assert min(p.min_gap for p in br.points) > -1e-8 and not any(p.self_intersects for p in br.points)

@@ -306,10 +306,23 @@ def _rebuild(sysm: ContactSystem, geom, new, w: np.ndarray, mu: float, span: flo
     carried over) and their solution at mu (None if Newton fails)."""
     rt, zt = sysm.positions(w)
     h, _ = geom.thickness(sysm.base.pvec(float(w[-1])))
-    nu = _carry(sysm, w, new, geom.line_gaps(new, rt, zt, h) / h[[g.node for g in new]])
+    gh = geom.line_gaps(new, rt, zt, h) / h[[g.node for g in new]]
+    nu = _carry(sysm, w, new, gh)
     zeta = sysm.zeta_of(w)
     piece = _Piece(sysm.base, geom, new, zeta, span, hard=sysm._hard)
-    return piece, _polish(piece, piece.system.extend(sysm.base_w(w), nu=nu, zeta=zeta), mu)
+    st = _polish(piece, piece.system.extend(sysm.base_w(w), nu=nu, zeta=zeta), mu)
+    have = {g.key() for g in sysm.gaps}
+    closed = np.array([x <= 0 and g.key() not in have for g, x in zip(new, gh)], dtype=bool)
+    if st is None and closed.any():  # a closed candidate that the large force did not
+        # open: from the largest force of the gaps in contact, then the crossing one
+        held = sysm.nu_of(w)
+        for start in ((float(np.max(held)),) if len(held) else ()) + (SMOOTHING,):
+            again = nu.copy()
+            again[closed] = start
+            st = _polish(piece, piece.system.extend(sysm.base_w(w), nu=again, zeta=zeta), mu)
+            if st is not None:
+                break
+    return piece, st
 
 
 def _changed(sysm: ContactSystem, geom: ContactGeometry, w: np.ndarray) -> bool:
