@@ -33,3 +33,14 @@ def s_curve_plain():
 
     return trace("volvox", "classical", "k", 0.0, 12.0, n=200,
                  params={"w": 0.7}, progress=False, levels=1, contact=False)
+
+
+@pytest.fixture(scope="session")
+def lb_branch_64():
+    """The large-bending Volvox branch at w = 0.8, k = 0 .. 8, on one mesh n = 64,
+    contact-free: two folds and a Maxwell point, cheap (the figures' and displays'
+    tests)."""
+    from casshell import trace
+
+    return trace("volvox", "large-bending", "k", 0.0, 8.0, n=64, params={"w": 0.8},
+                 levels=1, contact=False, progress=False)

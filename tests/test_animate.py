@@ -17,9 +17,8 @@ pytest.importorskip("matplotlib")
 
 
 @pytest.fixture(scope="module")
-def free():
-    return casshell.trace("volvox", "large-bending", "k", 0.0, 8.0, n=64, params={"w": 0.8},
-                          levels=1, contact=False, progress=False)
+def free(lb_branch_64):
+    return lb_branch_64
 
 
 @pytest.fixture(scope="module")

@@ -18,9 +18,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
-def branch():
-    return casshell.trace("volvox", "large-bending", "k", 0.0, 8.0, n=64, params={"w": 0.8},
-                          levels=1, contact=False, progress=False)
+def branch(lb_branch_64):
+    return lb_branch_64
 
 
 @pytest.fixture(scope="module")

@@ -446,24 +446,22 @@ class ContactSystem:
         midsurface, the nodes' shares of the conical bands between them): the ring
         forces of the active gaps (or of those in ``which``) at their nodes (a
         self-contact force on its node, the part pressed against the segment)."""
+        return self.pressures(w, which, smoothed=False)[0]
+
+    def pressures(self, w: np.ndarray, which=None, smoothed: bool = True):
+        """(:meth:`pressure`, the same smoothed in s or None without ``smoothed``): the
+        smoothed one (:func:`casshell.discrete.contact.smoothed_pressure`, the ring
+        forces at their nodes' s) is the profile that converges with the mesh, which
+        the nodal one does not."""
         rt, zt = self.positions(w)
         area = node_areas(rt, zt)
-        out = np.zeros(len(rt))
-        F = self.forces(w)
-        for a, g in enumerate(self.gaps):
-            if which is None or a in which:
-                out[g.node] += F[a]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(area > 0, out / area, 0.0)
-
-    def smoothed_pressure(self, w: np.ndarray, which=None) -> np.ndarray:
-        """The contact pressure at the nodes smoothed in s
-        (:func:`casshell.discrete.contact.smoothed_pressure`, the ring forces of the
-        active gaps or of those in ``which`` at their nodes' s): the profile that
-        converges with the mesh, which :meth:`pressure` does not."""
-        rt, zt = self.positions(w)
         F = self.forces(w)
         idx = [a for a in range(len(self.gaps)) if which is None or a in which]
+        at = np.array([self.gaps[a].node for a in idx], dtype=int)
+        out = np.bincount(at, F[idx], minlength=len(rt))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            nodal = np.where(area > 0, out / area, 0.0)
+        if not smoothed:
+            return nodal, None
         nodes = self.geometry.nodes
-        return smoothed_pressure(nodes, rt, zt, nodes[[self.gaps[a].node for a in idx]],
-                                 F[idx])
+        return nodal, smoothed_pressure(nodes, rt, zt, nodes[at], F[idx], area=area)

@@ -5,7 +5,21 @@ from __future__ import annotations
 from ..results import ErrorEstimate
 from .analysis import along_segments, contact_bar, contact_chain
 
-__all__ = ["with_coarse"]
+__all__ = ["with_coarse", "nested_meshes"]
+
+
+def nested_meshes(n: int, count: int) -> list[int]:
+    """Up to ``count`` coarser meshes of n for the error bars of a result with contact:
+    n/2, n/4, ..., each half of the one before, while that one is even and the half is
+    an even mesh of at least 16 intervals (as :func:`~casshell.solvers.cascade.check_n`
+    asks)."""
+    out, m = [], n
+    for _ in range(count):
+        if m % 2 or m // 2 < 16 or (m // 2) % 2:
+            break
+        m //= 2
+        out.append(m)
+    return out
 
 
 def with_coarse(br, coarse, quarter=None) -> None:

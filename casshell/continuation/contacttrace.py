@@ -395,8 +395,7 @@ def _add_point(br, sysm: ContactSystem, geom, st, tau, info, states, pt=None):
     gh = np.asarray(st.kkt.gap_values) / (h[[g.node for g in sysm.gaps]] if sysm.gaps else 1.0)
     strong = sysm.strong(st.w, st.kkt)
     forces = sysm.forces(st.w)
-    nodal = sysm.pressure(st.w, strong)
-    pressure = sysm.smoothed_pressure(st.w, strong)
+    nodal, pressure = sysm.pressures(st.w, strong)
     info.append({"in_contact": len(strong), "candidates": len(nu),
                  "force": float(np.sum(forces[strong])) if strong else 0.0,
                  "max_pressure": float(np.max(pressure)) if strong else 0.0,
@@ -429,13 +428,14 @@ def _events(br, info) -> list[dict]:
                 out.append({"kind": "contact" if fb > 0 else "release", "gap": list(key),
                             "value": pa.value + u * (pb.value - pa.value),
                             "d": pa.d + u * (pb.d - pa.d), "after": i})
-        touching = [{key[1] for key, (gh, nu) in g.items() if nu > gh} for g in (a, b)]
-        for kind, here, there, at in (("contact", b, a, pb), ("release", a, b, pb)):
-            other = touching[0] if kind == "contact" else touching[1]
+        touching_a, touching_b = ({key[1] for key, (gh, nu) in g.items() if nu > gh}
+                                  for g in (a, b))
+        for kind, here, there, other in (("contact", b, a, touching_a),
+                                         ("release", a, b, touching_b)):
             for key in set(here) - set(there):
                 gh, nu = here[key]
                 if nu > gh and key[1] not in other:
-                    out.append({"kind": kind, "gap": list(key), "value": at.value, "d": at.d,
+                    out.append({"kind": kind, "gap": list(key), "value": pb.value, "d": pb.d,
                                 "after": i, "bracket": [pa.value, pb.value]})
     out.sort(key=lambda e: (e["after"], e["value"]))
     for p in info:  # the per-gap detail is what the events came from: not kept

@@ -11,6 +11,8 @@ import numpy as np
 from ..errors import InputError, SolverError
 from ..results import ErrorEstimate, Solution
 from . import trace as _tracing
+from .analysis import contact_bar
+from .contactlevels import nested_meshes
 from .contacttrace import contact_solution
 
 __all__ = ["solve_with_contact"]
@@ -30,9 +32,7 @@ def solve_with_contact(sc, md, p, n, mesh, spec, param, start, given, throw,
     sol = _contact_run(sc, md, p, n, mesh, spec, param, start, given)
     coarse = []
     if error_estimate:
-        for m in (n // 2, n // 4):
-            if m % 2 or m < 16 or m * (n // m) != n:
-                break
+        for m in nested_meshes(n, 2):
             try:
                 coarse.append(_contact_run(sc, md, p, m, mesh, spec, param, start, given))
             except InputError:  # m does not resolve the scene
@@ -46,8 +46,7 @@ def solve_with_contact(sc, md, p, n, mesh, spec, param, start, given, throw,
                 break
     if coarse:
         vals = [(n, sol.energy, sol.d)] + [(c.n, c.energy, c.d) for c in coarse]
-        dE = max(abs(a[1] - b[1]) for a, b in zip(vals, vals[1:]))
-        dd = max(abs(a[2] - b[2]) for a, b in zip(vals, vals[1:]))
+        dE, dd = contact_bar([v[1] for v in vals]), contact_bar([v[2] for v in vals])
         sol.error = ErrorEstimate(method=f"contact-{len(vals)}", energy=dE, d=dd,
                                   energy_mesh=dE, d_mesh=dd, levels=tuple(vals))
         which = " and ".join(f"n = {v[0]}" for v in vals[1:])

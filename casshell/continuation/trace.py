@@ -36,7 +36,7 @@ from ..progress import Progress
 from ..results import Solution
 from ..solvers.cascade import DEFAULT_N, check_n
 from .branch import Bifurcation, Branch, Fold
-from .contactlevels import with_coarse
+from .contactlevels import nested_meshes, with_coarse
 from .contacttrace import trace_contact
 from .core import Continuer, Followed
 from .equilibrium import as_solution
@@ -211,10 +211,15 @@ def _trace_with_contact(sc, md, param, p0, start, stop, n, options, spec, limit_
     br = trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, derived,
                        stop_when)
     coarser = []
-    for m in (n // 2, n // 4)[:max((options.levels or 1) - 1, 0)]:
+    want = max((options.levels or 1) - 1, 0)
+    meshes = nested_meshes(n, want)
+    if len(meshes) < want:
+        why = f"n = {n >> (len(meshes) + 1)} is no nested mesh of n = {n} (an even n >= 16)"
+        if not coarse_optional and not meshes:
+            raise InputError(f"levels={options.levels} with contact: {why}")
+        br.contact["levels_note"] = f"no n = {n >> (len(meshes) + 1)} trace for error bars: {why}"
+    for m in meshes:
         try:
-            if m % 2 or m < 8:
-                raise InputError(f"n = {m} is no nested mesh of n = {n}")
             lv = trace_contact(sc, md, param, p0, start, stop, m, options, spec, limit_msg,
                                derived, stop_when)
         except (InputError, SolverError) as exc:
@@ -246,7 +251,7 @@ def _contact_if_crossing(br: Branch, p0, start, stop, options, limit_msg, derive
                       f"contact-free (contact=False: no contact, and no warning)",
                       CasshellWarning, stacklevel=3)
         return br
-    o = replace(options, levels=1 if options.levels == 1 else 2 if options.levels == 2 else 3)
+    o = replace(options, levels=options.levels or 3)
     try:
         out = _trace_with_contact(br.scene, br.model, br.param, p0, start, stop, br.n, o,
                                   contact_spec(True), limit_msg, derived, stop_when,

@@ -126,7 +126,8 @@ def node_areas(rt: np.ndarray, zt: np.ndarray) -> np.ndarray:
     return area
 
 
-def smoothed_pressure(nodes, rt, zt, at, forces, width: float = PRESSURE_WIDTH):
+def smoothed_pressure(nodes, rt, zt, at, forces, width: float = PRESSURE_WIDTH,
+                      area: np.ndarray | None = None):
     """The contact pressure at the nodes, smoothed: each ring force of ``forces`` (at
     the undeformed arclength ``at``, a node's) spread over the nodes i in proportion
     to ``exp(-(s_i - at)^2 / (2 width^2)) ds_i`` (ds_i the node's share of s), which
@@ -142,7 +143,8 @@ def smoothed_pressure(nodes, rt, zt, at, forces, width: float = PRESSURE_WIDTH):
     ends and a small distributed pressure between, and the nodes a force goes to
     change with the mesh, so the forces converge as a measure (weakly), not node by
     node.  Smoothed by the fixed kernel they converge (``benchmarks/contact_pressure.py``
-    measures the orders); as ``width`` goes to 0 the smoothing goes to the measure."""
+    measures the orders); as ``width`` goes to 0 the smoothing goes to the measure.
+    ``area``: the nodes' areas, if already at hand."""
     s = np.asarray(nodes, dtype=float)
     at = np.asarray(at, dtype=float)
     forces = np.asarray(forces, dtype=float)
@@ -155,7 +157,8 @@ def smoothed_pressure(nodes, rt, zt, at, forces, width: float = PRESSURE_WIDTH):
     u = (s[:, None] - at[None, :]) / width
     K = np.exp(-0.5 * u * u) * share[:, None]
     K /= K.sum(axis=0)  # (>= the force's own node's share: each force kept whole)
-    area = node_areas(np.asarray(rt, dtype=float), np.asarray(zt, dtype=float))
+    if area is None:
+        area = node_areas(np.asarray(rt, dtype=float), np.asarray(zt, dtype=float))
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(area > 0, (K @ forces) / area, 0.0)
 

@@ -6,7 +6,7 @@ import numpy as np
 from .branches import _colours, bifurcation_diagram
 from .shapes import _draw_shape, _pair_legend
 
-__all__ = ["contact_diagram", "contact_figure"]
+__all__ = ["contact_diagram", "contact_figure", "contact_zone_spacing"]
 
 
 def contact_diagram(free, contact, models=("large-bending", "classical")):
@@ -41,6 +41,17 @@ def contact_diagram(free, contact, models=("large-bending", "classical")):
     fig.tight_layout()
     return fig
 
+
+
+def contact_zone_spacing(sol) -> float:
+    """The largest spacing in s of a solution's mesh over its contact zone (the nodes
+    that carry a force, and one beyond either end; NaN without any): where it is above
+    ``pressure_width`` the smoothed pressure keeps each force on its node."""
+    s = np.asarray(sol.s)
+    on = np.flatnonzero(np.asarray(sol.contact.get("nodal_pressure", sol.contact["pressure"])) > 0)
+    if not len(on):
+        return float("nan")
+    return float(np.max(np.diff(s[max(on[0] - 1, 0):on[-1] + 2])))
 
 
 def contact_figure(sol):
@@ -79,7 +90,7 @@ def contact_figure(sol):
     if len(zone):
         pad = width or 0.0
         b.set_xlim(s[zone[0]] - pad, s[zone[-1]] + pad)
-        spacing = float(np.max(np.diff(s[max(zone[0] - 1, 0):zone[-1] + 2])))
+        spacing = contact_zone_spacing(sol)
         if width is not None and spacing > width:
             b.text(0.98, 0.97, f"mesh spacing {spacing:.3g} > width {width:g}:\nthe forces stay "
                    "on their nodes (a finer mesh resolves the profile)", ha="right", va="top",

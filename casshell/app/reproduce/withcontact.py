@@ -16,7 +16,7 @@ from ...continuation.contacttrace import contact_solution
 from ...continuation.events import d_reaches
 from ...errors import InputError, SolverError
 from ...numerics import finite_or_zero
-from ...viz.contact import contact_diagram, contact_figure
+from ...viz.contact import contact_diagram, contact_figure, contact_zone_spacing
 from .settings import _NEAR_CONTACT, MODELS, Settings
 
 __all__ = ["branches_with_contact", "critical_with_contact", "critical_bar", "verdicts"]
@@ -71,16 +71,7 @@ def branches_with_contact(out: Path, st: Settings, progress, fig5g: dict, free: 
                       "energy": sol.energy, "in_contact": sol.contact["in_contact"],
                       "force": sol.contact["force"],
                       "pressure_width": sol.contact["pressure_width"], "n": sol.n,
-                      "spacing": _zone_spacing(sol)}}
-
-
-def _zone_spacing(sol) -> float:
-    """The largest spacing in s of the mesh over the contact zone of a solution."""
-    s = np.asarray(sol.s)
-    on = np.flatnonzero(np.asarray(sol.contact["nodal_pressure"]) > 0)
-    if not len(on):
-        return math.nan
-    return float(np.max(np.diff(s[max(on[0] - 1, 0):on[-1] + 2])))
+                      "spacing": contact_zone_spacing(sol)}}
 
 
 def critical_with_contact(model: str, w_cusp: float, n: int, tol: float = 1e-6) -> dict:
