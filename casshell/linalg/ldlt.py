@@ -3,7 +3,8 @@
 For a symmetric matrix with a fixed sparsity pattern and an order of its unknowns
 that makes it banded (half-bandwidth ``kl``), :class:`SymmetricBand` maps the
 matrix's nonzeros into row-major storage of its lower band once, and
-:meth:`SymmetricBand.factor` computes L D L^T without pivoting (one C loop, compiled
+:meth:`SymmetricBand.factor` computes L D L^T without pivoting (C, blocked by panels of
+four pivots so that each pass over the band serves four multiply-adds; compiled
 once per machine through :mod:`casshell.jit`; about N kl^2 / 2 multiply-adds and
 N (kl + 1) doubles).  The number of negative pivots is the number of negative
 eigenvalues (Sylvester's law of inertia); for a KKT matrix [[H, A^T], [A, 0]] with m
@@ -61,7 +62,8 @@ def _flags() -> tuple:
 def _library():
     vp, ci, cd = ctypes.c_void_p, ctypes.c_int, ctypes.c_double
     return c_library("casshell_ldlt", _SOURCE,
-                     {"casshell_ldlt_factor": ([vp, ci, ci, cd, vp, vp, vp], ci),
+                     {"casshell_ldlt_factor": ([vp, ci, ci, cd, vp, vp], ci),
+                      "casshell_ldlt_work": ([ci], ci),
                       "casshell_ldlt_solve": ([vp, ci, ci, vp, ci], None),
                       "casshell_ldlt_rowmax": ([vp, ci, ci, vp], None)}, _flags())
 
@@ -113,11 +115,10 @@ class SymmetricBand:
         lib.casshell_ldlt_rowmax(ab.ctypes.data, self.N, self.kl, rmax.ctypes.data)
         work = getattr(self._scratch, "work", None)
         if work is None:
-            work = np.empty(2 * max(self.kl, 1))
+            work = np.empty(lib.casshell_ldlt_work(self.kl))
             self._scratch.work = work
         info = lib.casshell_ldlt_factor(ab.ctypes.data, self.N, self.kl, float(tol),
-                                        rmax.ctypes.data, work.ctypes.data,
-                                        work[max(self.kl, 1):].ctypes.data)
+                                        rmax.ctypes.data, work.ctypes.data)
         if info < 0:
             raise SmallPivot(f"pivot {-info - 1} of {self.N} is within {tol:g} of zero "
                              "relative to its row")
