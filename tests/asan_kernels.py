@@ -110,7 +110,7 @@ def main():
             if kl < n:
                 check_banded(rng, n, kl)
                 check_ldlt(rng, n, kl)
-    for n, kl in ((9, 8), (13, 4), (14, 7), (40, 9), (40, 39)):  # (ldlt's panels of 4)
+    for n, kl in ((9, 8), (16, 7), (17, 8), (23, 9), (40, 16), (40, 39)):  # (ldlt's panels of 8)
         check_ldlt(rng, n, kl)
     for m in (1, 2, 3, 4, 15, 16, 17, 31, 32, 33, 100, 257):
         check_geometry(rng, m)

@@ -1,7 +1,7 @@
 """The blocked banded LDL^T (casshell/linalg/ldlt.c, panels of pivots) against a plain
 dense L D L^T without pivoting (a Python loop over the pivots) on seeded random
-symmetric indefinite banded matrices: sizes below, at and not a multiple of the panel,
-bandwidths 0, 1, below, at and above the panel and up to the whole matrix; a pivot
+symmetric indefinite banded matrices: sizes below, at and not a multiple of the panel
+(8 pivots), bandwidths 0, 1, below, at and above the panel and up to the whole matrix; a pivot
 that vanishes stops both at the same place."""
 import numpy as np
 import pytest
@@ -51,8 +51,8 @@ def layout(A, rng):
     return ldlt.SymmetricBand(S.indices, S.indptr, perm.astype(float), n), S.data
 
 
-CASES = [(n, kl) for n in (1, 2, 3, 4, 5, 7, 8, 9, 13, 31, 64, 101)
-         for kl in (0, 1, 2, 3, 4, 5, 8, 17, 40, n - 1) if 0 <= kl < n]
+CASES = [(n, kl) for n in (1, 2, 3, 5, 7, 8, 9, 13, 16, 17, 31, 64, 101)
+         for kl in (0, 1, 2, 3, 7, 8, 9, 17, 40, n - 1) if 0 <= kl < n]
 
 
 @pytest.mark.parametrize("n,kl", sorted(set(CASES)))
@@ -75,8 +75,9 @@ def test_the_blocked_factor_is_the_plain_one(n, kl):
     assert np.allclose(f.solve(b[band.pos]), x[band.pos], rtol=1e-10, atol=1e-10)
 
 
-@pytest.mark.parametrize("n,kl,k", [(23, 6, 0), (23, 6, 4), (23, 6, 6), (23, 6, 11),
-                                    (23, 6, 22), (9, 2, 7), (40, 13, 17), (6, 0, 3)])
+@pytest.mark.parametrize("n,kl,k", [(23, 6, 0), (23, 6, 4), (23, 6, 7), (23, 6, 8),
+                                    (23, 6, 11), (23, 6, 22), (9, 2, 7), (40, 13, 17),
+                                    (40, 13, 31), (6, 0, 3), (20, 10, 16)])
 def test_a_vanishing_pivot_stops_the_blocked_factor_where_it_stops_the_plain_one(n, kl, k):
     """A = L D L^T with D[k] = 0 (L unit lower of half-bandwidth kl): pivot k vanishes
     (up to rounding), the first and only one that does."""

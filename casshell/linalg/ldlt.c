@@ -2,7 +2,7 @@
    (casshell.linalg.ldlt).  Row-major storage of the lower band: A[i][j] at
    a[i*V + (j - i + kl)] for i - kl <= j <= i, V = kl + 1.  The factorisation overwrites
    the strictly lower band with the unit lower factor L and the diagonal with D.  The
-   update of each pivot runs along rows (contiguous): it vectorises. */
+   updates run along rows (contiguous): they vectorise. */
 #include <math.h>
 
 /* Factorise in place, a panel of PANEL pivots at a time.  rowmax[k] is the largest
@@ -11,16 +11,17 @@
    Else returns the number of negative pivots.  w is a work array of
    casshell_ldlt_work(kl) doubles.
 
-   Within a panel (pivots k0 .. k0 + nb - 1) each column is gathered into a contiguous
-   vector, updated by the panel's earlier pivots (left-looking), its pivot tested and
-   its multipliers stored; then ONE update of the rows the panel reaches (rows k0 + nb
-   .. k0 + nb - 1 + kl, their columns from k0 + nb on) subtracts the PANEL rank-1 terms
-   together, so that each load and store of the band serves PANEL multiply-adds (the
-   right-looking update of one pivot at a time is bound by the band's loads and
-   stores).  The columns' vectors are zero beyond the band and the matrix's end, so
-   the inner loops need no tests. */
+   Within a panel (pivots k0 .. k0 + nb - 1) the columns are read into contiguous
+   vectors (row by row: a row's panel entries are contiguous), each updated by the
+   panel's earlier pivots (left-looking), its pivot tested and its multipliers formed,
+   and D and L written back row by row; then ONE update of the rows the panel reaches
+   (rows k0 + PANEL .. k0 + PANEL - 1 + kl, their columns from k0 + PANEL on) subtracts
+   the PANEL rank-1 terms together, so that each load and store of the band serves
+   PANEL multiply-adds (the right-looking update of one pivot at a time is bound by the
+   band's loads and stores).  The vectors are zero beyond the band and the matrix's
+   end, so the inner loops need no tests. */
 #ifndef PANEL
-#define PANEL 4
+#define PANEL 8
 #endif
 
 int casshell_ldlt_work(int kl) { return 2 * PANEL * (kl + PANEL); }
@@ -37,13 +38,20 @@ int casshell_ldlt_factor(double *a, int n, int kl, double tol, const double *row
   }
   for (k0 = 0; k0 < n; k0 += PANEL) {
     int nb = n - k0 < PANEL ? n - k0 : PANEL;
-    for (p = 0; p < PANEL; ++p) {
+    int last = (PANEL - 1 + kl < n - 1 - k0 ? PANEL - 1 + kl : n - 1 - k0); /* rows k0 + r */
+    double dd[PANEL];
+    for (q = 0; q < PANEL; ++q)
+      for (r = 0; r < L; ++r) cc[q][r] = ll[q][r] = 0.0;
+    /* the panel's columns, row by row (A[k0 + r][k0 + q], q = lo .. hq, contiguous) */
+    for (r = 0; r <= last; ++r) {
+      const double *row = a + (long)(k0 + r) * V + (kl - r); /* row[q] = A[k0 + r][k0 + q] */
+      int lo = r - kl > 0 ? r - kl : 0, hq = r < nb - 1 ? r : nb - 1;
+      for (q = lo; q <= hq; ++q) cc[q][r] = row[q];
+    }
+    for (p = 0; p < nb; ++p) {
       double *c = cc[p], *l = ll[p];
-      for (r = 0; r < L; ++r) c[r] = l[r] = 0.0;
-      if (p >= nb) continue; /* (a last panel of fewer pivots: zero columns) */
       long k = k0 + p;
-      int hi = (p + kl < n - 1 - k0 ? p + kl : n - 1 - k0); /* column k: rows k0 + p .. k0 + hi */
-      for (r = p; r <= hi; ++r) c[r] = a[(k0 + r) * V + (k - (k0 + r) + kl)];
+      int hi = (p + kl < last ? p + kl : last); /* column k: rows k0 + p .. k0 + hi */
       for (q = 0; q < p; ++q) { /* the panel's earlier pivots (L[k][k0 + q] = ll[q][p]) */
         double f = ll[q][p];
         const double *cq = cc[q];
@@ -54,12 +62,15 @@ int casshell_ldlt_factor(double *a, int n, int kl, double tol, const double *row
       if (!(fabs(d) > tol * rowmax[k]) || !isfinite(d)) return -(int)(k + 1);
       if (d < 0) ++neg;
       double inv = 1.0 / d;
-      a[k * V + kl] = d;
+      dd[p] = d;
       c[p] = 0.0;
-      for (r = p + 1; r <= hi; ++r) {
-        l[r] = c[r] * inv;
-        a[(k0 + r) * V + (k - (k0 + r) + kl)] = l[r];
-      }
+      for (r = p + 1; r <= hi; ++r) l[r] = c[r] * inv;
+    }
+    /* D and L into the band, row by row */
+    for (r = 0; r <= last; ++r) {
+      double *row = a + (long)(k0 + r) * V + (kl - r);
+      int lo = r - kl > 0 ? r - kl : 0, hq = r < nb - 1 ? r : nb - 1;
+      for (q = lo; q <= hq; ++q) row[q] = q == r ? dd[q] : ll[q][r];
     }
     /* the rows the panel reaches beyond it: i = k0 + PANEL + t, columns k0 + PANEL + s,
        s <= t (a last panel of fewer pivots reaches no rows beyond the matrix's end) */
@@ -74,12 +85,16 @@ int casshell_ldlt_factor(double *a, int n, int kl, double tol, const double *row
         any |= cf[q] != 0.0;
       }
       if (!any) continue;
-#if PANEL == 4
+#if PANEL == 8
       {
         const double *l0 = ll[0] + PANEL, *l1 = ll[1] + PANEL, *l2 = ll[2] + PANEL,
-                     *l3 = ll[3] + PANEL;
-        double c0 = cf[0], c1 = cf[1], c2 = cf[2], c3 = cf[3];
-        for (s = 0; s <= t; ++s) row[s] -= c0 * l0[s] + c1 * l1[s] + c2 * l2[s] + c3 * l3[s];
+                     *l3 = ll[3] + PANEL, *l4 = ll[4] + PANEL, *l5 = ll[5] + PANEL,
+                     *l6 = ll[6] + PANEL, *l7 = ll[7] + PANEL;
+        double c0 = cf[0], c1 = cf[1], c2 = cf[2], c3 = cf[3], c4 = cf[4], c5 = cf[5],
+               c6 = cf[6], c7 = cf[7];
+        for (s = 0; s <= t; ++s)
+          row[s] -= (c0 * l0[s] + c1 * l1[s] + c2 * l2[s] + c3 * l3[s])
+                    + (c4 * l4[s] + c5 * l5[s] + c6 * l6[s] + c7 * l7[s]);
       }
 #else
       for (s = 0; s <= t; ++s) {

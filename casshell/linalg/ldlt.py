@@ -4,7 +4,7 @@ For a symmetric matrix with a fixed sparsity pattern and an order of its unknown
 that makes it banded (half-bandwidth ``kl``), :class:`SymmetricBand` maps the
 matrix's nonzeros into row-major storage of its lower band once, and
 :meth:`SymmetricBand.factor` computes L D L^T without pivoting (C, blocked by panels of
-four pivots so that each pass over the band serves four multiply-adds; compiled
+eight pivots so that each pass over the band serves eight multiply-adds; compiled
 once per machine through :mod:`casshell.jit`; about N kl^2 / 2 multiply-adds and
 N (kl + 1) doubles).  The number of negative pivots is the number of negative
 eigenvalues (Sylvester's law of inertia); for a KKT matrix [[H, A^T], [A, 0]] with m
