@@ -384,3 +384,34 @@ def test_the_most_negative_mode_is_the_dense_one(monkeypatch):
     assert max(p["value"] for p in f.path) == pytest.approx(f.folds[0]["value"], abs=1e-6)
     assert len([p for p in f.points if p["value"] == 3.75]) == 1  # not back on the upper
     #                                                                branch (default: it is)
+
+
+@pytest.mark.parametrize("nz", [2, 4])
+def test_a_transfer_is_the_tensor_product_cubic_interpolant(monkeypatch, nz):
+    """State3D.transfer (one not-a-knot cubic spline along s, then one across) gives
+    the positions of scipy's tensor-product cubic (RegularGridInterpolator, its spline
+    coefficients by a direct solve) on the real states of a solve3d, the linear
+    interpolant from a mesh of fewer than four nodes across (nz = 1)."""
+    import scipy.sparse.linalg as ssl
+    from scipy.interpolate import RegularGridInterpolator
+
+    from casshell.solid.solve import State3D
+
+    transfer, seen = State3D.transfer, []
+
+    def check(self, other):
+        x, c = transfer(self, other)
+        sy, want = self.system, np.empty_like(x)
+        pts = np.stack(np.meshgrid(other.s, other.xi, indexing="ij"), -1).reshape(-1, 2)
+        kw = {"method": "cubic", "solver": ssl.spsolve} if sy.nJ >= 4 else {"method": "linear"}
+        for comp, F in zip((0, 1), self.grid()):
+            f = RegularGridInterpolator((sy.s, sy.xi), F, **kw)
+            want[comp::2] = f(pts).reshape(other.nI, other.nJ).T.ravel()
+        want[0::2].reshape(other.nJ, other.nI)[:, [0, -1]] = 0.0
+        seen.append((kw["method"], float(np.max(np.abs(x - want)) / np.max(np.abs(want)))))
+        return x, c
+
+    monkeypatch.setattr(State3D, "transfer", check)
+    solve3d("volvox", params={"k": 2.0, "w": 0.2}, n=32, nz=nz, progress=False)
+    assert len(seen) == 2 and ("cubic" in dict(seen)) and (("linear" in dict(seen)) == (nz == 2))
+    assert max(err for _, err in seen) < 1e-12, seen

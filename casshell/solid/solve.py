@@ -90,20 +90,24 @@ class State3D:
 
     def transfer(self, other) -> tuple[np.ndarray, np.ndarray]:
         """This state carried onto another system of the same body (another mesh, its
-        parameters set): all positions by cubic interpolation over the (s, xi) node
-        grid, and multipliers representing this state's pressure field (Q1: at the
-        corner nodes; P1disc: its value at each element's centre and its differences
-        across the element's halves).  A start for Newton on ``other``."""
-        from scipy.interpolate import RegularGridInterpolator
+        parameters set): all positions by the tensor-product not-a-knot cubic spline
+        interpolant over the (s, xi) node grid (linear where it has fewer than four
+        nodes across), and multipliers representing this state's pressure field (Q1:
+        at the corner nodes; P1disc: its value at each element's centre and its
+        differences across the element's halves).  A start for Newton on ``other``."""
+        from scipy.interpolate import CubicSpline, RegularGridInterpolator
 
         sy = self.system
         R, Z = self.grid()
         x = np.empty(2 * other.n_nodes)
-        pts = np.stack(np.meshgrid(other.s, other.xi, indexing="ij"), -1).reshape(-1, 2)
-        method = "cubic" if sy.nJ >= 4 else "linear"
         for comp, F in ((0, R), (1, Z)):
-            f = RegularGridInterpolator((sy.s, sy.xi), F, method=method)
-            x[comp::2] = f(pts).reshape(other.nI, other.nJ).T.ravel()
+            if sy.nJ >= 4:  # the tensor-product not-a-knot cubic: one direction at a time
+                G = CubicSpline(sy.s, F, axis=0)(other.s)
+                x[comp::2] = CubicSpline(sy.xi, G, axis=1)(other.xi).T.ravel()
+            else:
+                pts = np.stack(np.meshgrid(other.s, other.xi, indexing="ij"), -1).reshape(-1, 2)
+                f = RegularGridInterpolator((sy.s, sy.xi), F, method="linear")
+                x[comp::2] = f(pts).reshape(other.nI, other.nJ).T.ravel()
         x[0::2].reshape(other.nJ, other.nI)[:, [0, -1]] = 0.0
         if other.pressure == "Q1":
             sg, xg = np.meshgrid(other.s_nodes, other.xi[0::2], indexing="ij")
