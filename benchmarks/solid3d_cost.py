@@ -6,9 +6,12 @@ parameters, large-bending (default mesh and error estimate) and classical withou
 contact (the acceptance ratio of benchmarks/analysis_cost.py, ``solid_cost``): after
 one warm-up call of each (compilation, systems built), ``--reps`` repetitions
 alternating the three; the ratios of the medians.  Then the 3D points of POINTS (d,
-energy, error bars, each mesh's Newton iterations).  With ``--old PATH`` the same
-measurement runs in a subprocess on the code at PATH (e.g. /work/main, the code
-before), and the two codes' d, E and error bars are compared, at every point.
+energy, error bars, each mesh's Newton iterations).  With ``--old PATH`` the code at
+PATH (e.g. /work/main, the code before) runs in a subprocess that serves the same
+calls, alternating with this code's call by call (this code's solve3d, the old one's,
+this code's shell solves, the old one's): the speed-up of solve3d old / new from
+interleaved medians, each code's ratios to its shell solves, and the two codes' d, E
+and error bars compared at every point.
 
 Run:  python benchmarks/solid3d_cost.py [--reps 5] [--old /work/main]
 Writes benchmarks/results/solid3d_cost.json.
@@ -34,47 +37,101 @@ def _point(r) -> dict:
             "levels": [{k: v for k, v in lev.items() if k != "seconds"} for lev in r.levels]}
 
 
-def measure(reps: int) -> dict:
-    """Interleaved timings of solve3d and the shell solves in this process, then the
-    3D points of POINTS."""
-    import casshell
-    from casshell.solid import solve3d
+class Calls:
+    """The calls timed, in this process (the code imported here)."""
 
-    def classical():
-        return casshell.solve("volvox", "classical", params=POINT, contact=False)
+    def __init__(self):
+        import casshell
+        from casshell.solid import solve3d
 
-    t = time.perf_counter()
-    first = solve3d("volvox", n=256, nz=8, params=POINT)
-    first_seconds = time.perf_counter() - t
-    casshell.solve("volvox", "large-bending", params=POINT)
-    classical()
-    solid, shell, free = [], [], []
+        self.casshell, self.solve3d, self.last = casshell, solve3d, None
+
+    def code(self):
+        return str(Path(self.casshell.__file__).resolve().parents[1])
+
+    def solid(self):
+        t = time.perf_counter()
+        self.last = self.solve3d("volvox", n=256, nz=8, params=POINT, progress=False)
+        return time.perf_counter() - t
+
+    def large(self):
+        t = time.perf_counter()
+        self.shell = self.casshell.solve("volvox", "large-bending", params=POINT)
+        return time.perf_counter() - t
+
+    def free(self):
+        t = time.perf_counter()
+        self.casshell.solve("volvox", "classical", params=POINT, contact=False)
+        return time.perf_counter() - t
+
+    def result(self):
+        return {"code": self.code(), **_point(self.last), "shell_d": self.shell.d,
+                "shell_energy": self.shell.energy}
+
+    def points(self):
+        out = []
+        for p in POINTS:
+            try:
+                out.append({"params": p, **_point(self.solve3d("volvox", params=p,
+                                                               progress=False))})
+            except self.casshell.errors.CasshellError as exc:
+                out.append({"params": p, "error_message": str(exc)})
+        return out
+
+
+class Served:
+    """The same calls served by a subprocess on the code at ``path``."""
+
+    def __init__(self, path):
+        env = {**os.environ, "PYTHONPATH": str(Path(path).resolve())}
+        self.proc = subprocess.Popen([sys.executable, __file__, "--serve"], env=env, cwd="/",
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+
+    def __getattr__(self, name):
+        def call():
+            self.proc.stdin.write(name + "\n")
+            self.proc.stdin.flush()
+            return json.loads(self.proc.stdout.readline())
+        return call
+
+    def close(self):
+        self.proc.stdin.close()
+        self.proc.wait()
+
+
+def serve() -> int:
+    calls = Calls()
+    for line in sys.stdin:
+        print(json.dumps(getattr(calls, line.strip())()), flush=True)
+    return 0
+
+
+def measure(codes: dict, reps: int) -> dict:
+    """Interleaved timings of solve3d and the shell solves of each code, after one
+    warm-up call of each; then each code's results at POINT and POINTS."""
+    times = {name: {"solid_seconds": [], "shell_seconds": [], "classical_free_seconds": []}
+             for name in codes}
+    first = {name: c.solid() for name, c in codes.items()}
+    for c in codes.values():
+        c.large()
+        c.free()
     for _ in range(reps):
-        t = time.perf_counter()
-        r = solve3d("volvox", n=256, nz=8, params=POINT)
-        solid.append(time.perf_counter() - t)
-        t = time.perf_counter()
-        s = casshell.solve("volvox", "large-bending", params=POINT)
-        shell.append(time.perf_counter() - t)
-        t = time.perf_counter()
-        classical()
-        free.append(time.perf_counter() - t)
-    points = []
-    for p in POINTS:
-        try:
-            points.append({"params": p, **_point(solve3d("volvox", params=p, progress=False))})
-        except casshell.errors.CasshellError as exc:
-            points.append({"params": p, "error_message": str(exc)})
-    return {"code": str(Path(casshell.__file__).resolve().parents[1]),
-            "solid_seconds": solid, "shell_seconds": shell,
-            "classical_free_seconds": free,
-            "solid_first_call_seconds": first_seconds,
-            "ratio_of_medians": statistics.median(solid) / statistics.median(shell),
-            "ratios": [a / b for a, b in zip(solid, shell)],
-            "ratio_to_classical_free": statistics.median(solid) / statistics.median(free),
-            "ratios_to_classical_free": [a / b for a, b in zip(solid, free)],
-            **_point(r), "first_d": first.d, "shell_d": s.d, "shell_energy": s.energy,
-            "points": points}
+        for key, call in (("solid_seconds", "solid"), ("shell_seconds", "large"),
+                          ("classical_free_seconds", "free")):
+            for name, c in codes.items():
+                times[name][key].append(getattr(c, call)())
+    out = {}
+    for name, c in codes.items():
+        q = times[name]
+        solid = statistics.median(q["solid_seconds"])
+        out[name] = {**q, "solid_first_call_seconds": first[name],
+                     "ratio_of_medians": solid / statistics.median(q["shell_seconds"]),
+                     "ratios": [a / b for a, b in zip(q["solid_seconds"], q["shell_seconds"])],
+                     "ratio_to_classical_free": solid / statistics.median(q["classical_free_seconds"]),
+                     "ratios_to_classical_free": [a / b for a, b in zip(q["solid_seconds"],
+                                                                        q["classical_free_seconds"])],
+                     **c.result(), "points": c.points()}
+    return out
 
 
 def _changes(new: dict, old: dict) -> dict:
@@ -102,21 +159,23 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reps", type=int, default=5)
     ap.add_argument("--old", help="also measure the code at this path (a subprocess)")
-    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
-    if args.worker:
-        print(json.dumps(measure(args.reps)))
-        return 0
-    new = measure(args.reps)
-    out = {"point": {"scene": "volvox", **POINT, "ns": 256, "nz": 8}, "new": new}
+    if args.serve:
+        return serve()
+    codes = {"new": Calls()}
     if args.old:
-        env = {**os.environ, "PYTHONPATH": str(Path(args.old).resolve())}
-        run = subprocess.run([sys.executable, __file__, "--worker", "--reps", str(args.reps)],
-                             env=env, capture_output=True, text=True, check=True, cwd="/")
-        old = json.loads(run.stdout.strip().splitlines()[-1])
-        out["old"] = old
-        out["speedup_3d"] = statistics.median(old["solid_seconds"]) / statistics.median(new["solid_seconds"])
-        out["changes"] = _changes(new, old)
+        codes["old"] = Served(args.old)
+    try:
+        out = {"point": {"scene": "volvox", **POINT, "ns": 256, "nz": 8}, "reps": args.reps,
+               **measure(codes, args.reps)}
+    finally:
+        if args.old:
+            codes["old"].close()
+    if args.old:
+        out["speedup_3d"] = (statistics.median(out["old"]["solid_seconds"])
+                             / statistics.median(out["new"]["solid_seconds"]))
+        out["changes"] = _changes(out["new"], out["old"])
     RESULTS.mkdir(exist_ok=True)
     (RESULTS / "solid3d_cost.json").write_text(json.dumps(out, indent=1))
     for name in ("old", "new"):
