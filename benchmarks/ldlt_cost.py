@@ -7,9 +7,11 @@ each band size is then factorised by this code's ``casshell_ldlt_factor`` and by
 C source of ``--old`` (``git show REF:casshell/linalg/ldlt.c``, compiled under another
 library name with the same flags), ``--reps`` times alternating the two; the medians,
 their ratio, the multiply-add rate (N kl^2 / 2 per factorisation) and the largest
-relative difference of the two factors (L and D) and of their negative counts.  The
-new code is also compiled without AVX2/FMA (plain -O3) to check that it builds and
-gives the same factors.
+relative difference of the two factors (L and D, relative to the largest entry) and
+their negative counts, and each one's difference from the same factorisation in long
+double (the rounding errors: the KKT matrices amplify them to ~1e-10).  The new code
+is also compiled without AVX2/FMA (plain -O3) to check that it builds and gives the
+same factors.
 
 Run:  python benchmarks/ldlt_cost.py [--reps 15] [--old main]
 Writes benchmarks/results/ldlt_cost.json.
@@ -28,6 +30,35 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
 POINT = {"k": 2.0, "w": 0.2}
+# the right-looking factorisation of the code before in long double (x86: 80 bits), the
+# reference both codes' rounding errors are measured against
+LONG_DOUBLE = r"""
+#include <math.h>
+#include <stdlib.h>
+int casshell_ldlt_factor(double *a0, int n, int kl, double tol, const double *rowmax, double *c0, double *l0) {
+  long V = kl + 1; long N = (long)n * V;
+  long double *a = malloc(sizeof(long double) * N), *c = malloc(sizeof(long double) * (kl + 1)), *l = malloc(sizeof(long double) * (kl + 1));
+  for (long i = 0; i < N; ++i) a[i] = a0[i];
+  int k, t, s, neg = 0;
+  for (k = 0; k < n; ++k) {
+    long double d = a[k * V + kl];
+    int m = (k + kl < n - 1 ? k + kl : n - 1) - k;
+    if (!(fabsl(d) > tol * rowmax[k])) { neg = -(k + 1); break; }
+    if (d < 0) ++neg;
+    long double inv = 1.0L / d;
+    for (t = 0; t < m; ++t) { long i = k + 1 + t; c[t] = a[i * V + (k - i + kl)]; l[t] = c[t] * inv; }
+    for (t = 0; t < m; ++t) {
+      long i = k + 1 + t; long double ci = c[t];
+      long double *row = a + i * V + (kl - i) + k + 1;
+      for (s = 0; s <= t; ++s) row[s] -= ci * l[s];
+      row[-1] = l[t];
+    }
+  }
+  for (long i = 0; i < N; ++i) a0[i] = (double)a[i];
+  free(a); free(c); free(l);
+  return neg;
+}
+"""
 
 
 def record_matrices():
@@ -87,6 +118,21 @@ def new_library(flags=None):
     return run
 
 
+def long_double_library():
+    from casshell.jit import c_library
+
+    vp, ci, cd = ctypes.c_void_p, ctypes.c_int, ctypes.c_double
+    lib = c_library("casshell_ldlt_long_double", LONG_DOUBLE,
+                    {"casshell_ldlt_factor": ([vp, ci, ci, cd, vp, vp, vp], ci)},
+                    ("-O2", "-fPIC", "-shared"))
+
+    def run(ab, n, kl, tol, rmax):
+        work = np.empty(2 * max(kl, 1))
+        return lib.casshell_ldlt_factor(ab.ctypes.data, n, kl, tol, rmax.ctypes.data,
+                                        work.ctypes.data, work[max(kl, 1):].ctypes.data)
+    return run
+
+
 def rel_diff(a, b):
     return float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300))
 
@@ -101,6 +147,7 @@ def main(argv=None) -> int:
     old, _ = old_library(args.old)
     new = new_library()
     plain = new_library(("-O3", "-fPIC", "-shared"))
+    wide = long_double_library()
     mats = record_matrices()
     out = {"point": {"scene": "volvox", **POINT, "ns": 256, "nz": 8}, "old_ref": args.old,
            "flags": list(ldlt._flags()), "reps": args.reps, "bands": []}
@@ -110,7 +157,7 @@ def main(argv=None) -> int:
         rmax = np.empty(N)
         ldlt._library().casshell_ldlt_rowmax(ab0.ctypes.data, N, band.kl, rmax.ctypes.data)
         fac, info, times = {}, {}, {"old": [], "new": []}
-        for name, f in (("old", old), ("new", new), ("plain", plain)):
+        for name, f in (("old", old), ("new", new), ("plain", plain), ("long_double", wide)):
             ab = ab0.copy()
             info[name] = f(ab, N, band.kl, ldlt.PIVOT_TOL, rmax)
             fac[name] = ab
@@ -126,12 +173,15 @@ def main(argv=None) -> int:
                "old_median": mo, "new_median": mn, "speedup": mo / mn,
                "old_fma_per_second": flops / mo, "new_fma_per_second": flops / mn,
                "negative": info, "factor_rel_diff": rel_diff(fac["new"], fac["old"]),
-               "plain_rel_diff": rel_diff(fac["plain"], fac["old"])}
+               "plain_rel_diff": rel_diff(fac["plain"], fac["old"]),
+               "old_error": rel_diff(fac["old"], fac["long_double"]),
+               "new_error": rel_diff(fac["new"], fac["long_double"])}
         out["bands"].append(row)
         print(f"N = {N}, kl = {band.kl}: old {1e3 * mo:.1f} ms ({flops / mo / 1e9:.2f}e9 FMA/s), "
               f"new {1e3 * mn:.1f} ms ({flops / mn / 1e9:.2f}e9 FMA/s), speed-up {mo / mn:.2f}x; "
               f"negatives {info}; factors' relative difference {row['factor_rel_diff']:.1e} "
-              f"(plain -O3: {row['plain_rel_diff']:.1e})", flush=True)
+              f"(plain -O3: {row['plain_rel_diff']:.1e}); against long double: old "
+              f"{row['old_error']:.1e}, new {row['new_error']:.1e}", flush=True)
     RESULTS.mkdir(exist_ok=True)
     (RESULTS / "ldlt_cost.json").write_text(json.dumps(out, indent=1))
     return 0
