@@ -1,8 +1,8 @@
 """The blocked banded LDL^T (casshell/linalg/ldlt.c, panels of pivots) against a plain
 dense L D L^T without pivoting (a Python loop over the pivots) on seeded random
 symmetric indefinite banded matrices: sizes below, at and not a multiple of the panel
-(8 pivots), bandwidths 0, 1, below, at and above the panel and up to the whole matrix; a pivot
-that vanishes stops both at the same place."""
+(8 pivots), bandwidths 0, 1, below, at and above the panel and up to the whole matrix;
+a pivot that vanishes stops both at the same place."""
 import numpy as np
 import pytest
 import scipy.sparse as sps
@@ -12,16 +12,15 @@ from casshell.linalg import ldlt
 pytestmark = pytest.mark.skipif(not ldlt.available(), reason="needs a C compiler")
 
 
-def banded(rng, n, kl, dominant=True):
-    """A random symmetric matrix of half-bandwidth exactly kl (nonzero kl-th diagonal);
-    ``dominant``: diagonal entries of random sign and modulus above the row's other
-    entries (indefinite, every leading block well conditioned)."""
+def banded(rng, n, kl):
+    """A random symmetric matrix of half-bandwidth exactly kl (nonzero kl-th diagonal),
+    its diagonal entries of random sign and modulus above the row's other entries
+    (indefinite, every leading block well conditioned)."""
     A = np.zeros((n, n))
     for k in range(1, kl + 1):
         v = rng.uniform(0.5, 1.0, n - k) * rng.choice([-1.0, 1.0], n - k)
         A += np.diag(v, -k) + np.diag(v, k)
-    if dominant:
-        A += np.diag(rng.choice([-1.0, 1.0], n) * (2.0 * kl + rng.uniform(1.0, 2.0, n)))
+    A += np.diag(rng.choice([-1.0, 1.0], n) * (2.0 * kl + rng.uniform(1.0, 2.0, n)))
     return A
 
 
