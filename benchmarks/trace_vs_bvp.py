@@ -1,5 +1,12 @@
 """A branch traced two ways: casshell (Newton continuation) against solve_bvp (warm starts).
 
+This is the point-by-point comparison: both routes solve the same 81 values of k, so
+casshell here does the BVP route's work (three nested meshes stepped together at every
+value), not what ``casshell.trace`` does (pseudo-arclength with its own steps, about
+30 points on this branch, any other value by ``equilibria_at``).  The issue's ratio,
+``casshell.trace`` against the BVP route call against call, is measured by
+benchmarks/analysis_cost.py (``bvp_cost``).
+
 Volvox w = 0.5, classical and large-bending models, k = 0, 0.1, ..., 8 (the same
 natural-parameter points for both routes), in one run:
 
