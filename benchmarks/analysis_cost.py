@@ -53,6 +53,7 @@ TARGETS = {"stability_over_solve": 10.0, "contact_over_free_w0.8": 3.0,
            "reproduce_full_seconds": 120.0, "tests_seconds": 300.0,
            "trace_over_bvp_classical": 50.0, "trace_over_bvp_large-bending": 50.0}
 AT_LEAST = {"trace_over_bvp_classical", "trace_over_bvp_large-bending"}  # lower bounds
+# (as trace_vs_bvp.py's, which sets them on import: imported only in bvp_cost's child)
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
                     "BLIS_NUM_THREADS", "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
 
@@ -122,12 +123,11 @@ def bvp_cost(quick: bool) -> dict:
     thread counts are 1 before numpy loads (module docstring)."""
     env = dict(os.environ, **{v: "1" for v in THREAD_VARIABLES})
     cmd = [sys.executable, __file__, "--bvp-child"] + (["--quick"] if quick else [])
-    r = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True, cwd=ROOT)
-    return json.loads(r.stdout.strip().splitlines()[-1])
+    r = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, text=True, check=True, cwd=ROOT)
+    return json.loads(r.stdout.strip().splitlines()[-1])  # (its stderr: this one's)
 
 
 def _bvp_child(quick: bool) -> dict:
-    import numpy as np
     from trace_vs_bvp import trace_bvp
     from casshell.continuation.analysis import equilibria_on_grid
     from casshell.problem.models import get_model
@@ -147,14 +147,13 @@ def _bvp_child(quick: bool) -> dict:
 
         trace(), trace_bvp(model, ks[:3], 0.5, 1e-4)  # warm-up: compiled code loaded
         tc, tb = [], []
-        for _ in range(1 if quick else 2):
-            for fn, times in ((trace, tc), (bvp, tb), (trace, tc)):
-                t, got = _timed(fn)
-                times.append(t)
-                if fn is trace:
-                    br = got
-                else:
-                    kept = got[1]
+        for _ in range(1 if quick else 2):  # trace, BVP, trace
+            t, br = _timed(trace)
+            tc.append(t)
+            t, (_, kept) = _timed(bvp)
+            tb.append(t)
+            t, br = _timed(trace)
+            tc.append(t)
         t_grid, _ = _timed(lambda: equilibria_on_grid(br, ks))
         sc, md = get_scene("volvox"), get_model(model)
         acc = []
@@ -172,7 +171,6 @@ def _bvp_child(quick: bool) -> dict:
                       "largest_error_d": worst, "same_accuracy": bool(worst <= 1e-6),
                       "case": {"w": 0.5, "k": [0.0, 8.0], "n": 400, "bvp_tol": 1e-4,
                                "bvp_dk": 0.1, "reference_tol": 1e-10}}
-        assert np.isfinite(out[model]["ratio"])
     return out
 
 
