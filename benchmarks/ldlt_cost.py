@@ -13,7 +13,7 @@ double (the rounding errors: the KKT matrices amplify them to ~1e-10).  The new 
 is also compiled without AVX2/FMA (plain -O3) to check that it builds and gives the
 same factors.
 
-Run:  python benchmarks/ldlt_cost.py [--reps 15] [--old main]
+Run:  python benchmarks/ldlt_cost.py [--reps 15] [--old REF]  (REF default BEFORE)
 Writes benchmarks/results/ldlt_cost.json.
 """
 import argparse
@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
+BEFORE = "197c9c2"  # the last commit whose ldlt.c factorises one pivot at a time
 RESULTS = HERE / "results"
 POINT = {"k": 2.0, "w": 0.2}
 # the right-looking factorisation of the code before in long double (x86: 80 bits), the
@@ -140,7 +141,8 @@ def rel_diff(a, b):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reps", type=int, default=15)
-    ap.add_argument("--old", default="main", help="git ref of the code before")
+    ap.add_argument("--old", default=BEFORE, help="git ref of the code before (default: "
+                    "the last commit with the factorisation one pivot at a time)")
     args = ap.parse_args(argv)
     from casshell.linalg import ldlt
 
