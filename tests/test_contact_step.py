@@ -147,6 +147,32 @@ def test_newton_gives_up_on_a_cycle_and_only_there():
     assert abs(out[0][0][0] ** 3 - 2 * out[0][0][0] + 2) < 1e-12
 
 
+def _sequence(residuals, count):
+    """A linearisation whose residuals are ``residuals`` in turn (updates 1e-3 of it)."""
+    def linearise(x):
+        count.append(1)
+        r = residuals[min(len(count), len(residuals)) - 1]
+        return np.array([r]), lambda rhs: 1e-3 * rhs
+    return linearise
+
+
+def test_newton_gives_up_where_four_updates_gain_nothing():
+    """With ``cycling``, newton stops at the fifth linearisation where the residual has
+    not fallen below STALL times the first since (a wandering that repeats no residual
+    exactly), and goes on where it has, by a hair, and without ``cycling``."""
+    from casshell.solvers.newton import STALL, newton
+
+    first = 1e-3
+    wander = [first, 0.8 * first, 2 * first, 0.6 * first, 1.1 * STALL * first, 1e-12]
+    count = []
+    assert newton(np.array([1.0]), _sequence(wander, count), 10, cycling=0.01) is None
+    assert len(count) == 5
+    for cycling, seq in ((None, wander), (0.01, wander[:4] + [0.9 * STALL * first, 1e-12])):
+        count = []
+        newton(np.array([1.0]), _sequence(seq, count), 6, cycling=cycling)
+        assert len(count) == 6
+
+
 def test_trace_is_the_same_with_the_cycle_test(monkeypatch):
     """The corrector's cycle test ends only runs that fail anyway: a trace with contact
     (Volvox, n = 100) has the same points, folds and events to the last bit with it and

@@ -13,7 +13,7 @@ coordinates, ``s^2 h / gap`` (where that gap is open; else the force is kept).  
 equations and the acceptance of a converged point are the same: only the path of the
 iteration changes (the forces are left out of Newton's step tests anyway).  The
 corrector also gives up where it cycles (``newton(..., cycling=CYCLING)``: a residual
-that repeats the one two or three iterations before, to 1 %), instead of going round the
+that repeats the one two, three or four iterations before, to 1 %), instead of going round the
 cycle to its iteration limit: the same failure, found sooner.
 
 :func:`next_step` is the first step of the curve after a change of the candidates:
@@ -29,7 +29,7 @@ from .core import Continuer, State
 
 __all__ = ["ContactContinuer", "safeguard", "next_step", "CYCLING"]
 
-CYCLING = 0.01  # a residual this close (relative) to one 2 or 3 iterations before: a cycle
+CYCLING = 0.01  # a residual this close (relative) to one 2, 3 or 4 iterations before: a cycle
 
 GROW, SHRINK = 1.5, 0.7  # Continuer.follow's step rule: after <= 3 and >= 6 iterations
 

@@ -159,8 +159,8 @@ class Continuer(BifurcationLocator):
         self._last_factor = None
         return st
 
-    #: the corrector gives up where its residual repeats, to this fraction, one of two or
-    #: three iterations before (:func:`~casshell.solvers.newton.newton`'s ``cycling``;
+    #: the corrector gives up where its residual repeats, to this fraction, one of two,
+    #: three or four iterations before (:func:`~casshell.solvers.newton.newton`'s ``cycling``;
     #: None: never)
     cycling: float | None = None
 
@@ -235,7 +235,7 @@ class Continuer(BifurcationLocator):
         scale = getattr(system, "step_scale", None)
         out = newton(w0[:-1], linearise, max_iter,
                      confirm=lambda z: self._confirm(at(z), residual(z)),
-                     scale=None if scale is None else scale[:-1])
+                     scale=None if scale is None else scale[:-1], cycling=self.cycling)
         if out is None:
             return None
         w = at(out[0])

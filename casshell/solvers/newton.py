@@ -45,6 +45,8 @@ RESIDUAL_TOL = 1e-10  # compatibility residual per unit length
 FLOOR_FACTOR = 10.0  # a stationarity above STATIONARITY_TOL is accepted within this
 #                      factor of its rounding floor
 GROWTH = 1e3  # a residual that grows by more than this (over max(last, 1e-3)) fails
+STALL = 0.3  # with ``cycling``: a residual not below this times the first in four
+#               updates fails (newton)
 MAX_FLOOR = 1e-3  # the largest rounding floor at which the floor rule applies (the
 #                   stiffest accepted cases of benchmarks/extreme_cases.py: 2.2e-4)
 PREDICTED_TOL = 1e-12  # relative size of the next update (predicted from quadratic
@@ -102,9 +104,13 @@ def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
     does not decide convergence, such as contact forces that the rounding leaves
     undetermined along a spurious mode: the residual, checked by the caller, does).
     ``cycling``: give up (None) where the residual at a new linearisation equals, to
-    this relative tolerance, the one two or three linearisations before: the iteration
+    this relative tolerance, the one two, three or four linearisations before: the iteration
     has fallen into a cycle (the same iterates again), which it does not leave before
-    ``max_iter``."""
+    ``max_iter``; and where four updates have not brought the residual below
+    ``STALL`` times the first (a cycle that does not repeat exactly, or a wandering:
+    on the Volvox contact traces, w = 0.8 and 0.9 on n = 100, 200 and 400, the 67
+    correctors stopped so would all have failed, after up to ten iterations, and of
+    those that converged the slowest was at 0.12 of its first residual there)."""
     w = np.array(w0, dtype=float)
     seen: list[float] = []  # the residuals at new linearisations (with ``cycling``)
     last_res, last_step = np.inf, np.inf
@@ -114,9 +120,11 @@ def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
         if not np.isfinite(res) or res > GROWTH * max(last_res, 1e-3):
             return None
         if cycling is not None:
-            if any(abs(res - r) <= cycling * r for r in seen[-3:-1]):
+            if any(abs(res - r) <= cycling * r for r in seen[-4:-1]):
                 return None
             seen.append(res)
+            if len(seen) >= 5 and min(seen[1:]) > STALL * seen[0]:
+                return None
         try:
             dw = solve(-G)
         except (np.linalg.LinAlgError, RuntimeError):
