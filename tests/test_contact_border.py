@@ -148,3 +148,32 @@ def test_contact_solve_by_columns_is_the_block_solve(smoothing):
         assert np.max(np.abs(W[:, c] - fac.solve(B[:, c]))) <= 1e-13 * np.max(np.abs(W))
     J = P.J.toarray()
     assert np.max(np.abs(J @ W - B)) < 1e-9 * np.max(np.abs(B))
+
+
+@pytest.mark.parametrize("smoothing", [None, 1e-4])
+def test_product_from_the_parts_is_the_assembled_jacobians(smoothing):
+    """ContactPoint.apply_abs (the backward errors' J v and |J| |v|, J not assembled)
+    is the assembled sparse Jacobian's product, with every block present (self, node
+    and wall gaps, the translation free); its scale takes the coordinates' gradient
+    D = U Dl as |D| = U |Dl| (the factors the solves use), which bounds |U Dl| and
+    differs from it where a zt row's two terms of one cell cancel."""
+    gaps = [Gap("self", 2, 12, 1.0), Gap("self", 3, 11, -1.0), Gap("node", 4, 13),
+            Gap("wall", 8), Gap("wall", 20)]
+    base, cs = sphere_contact_system(gaps, smoothing, n=24)
+    rng = np.random.default_rng(5)
+    P = cs.evaluate(random_contact_state(base, cs, rng))
+    assert cs.o == 1
+    N, k = cs.N, cs.k
+    rows, cols, _, _ = P.Dl.pattern
+    Dl = np.zeros((k, N))
+    np.add.at(Dl, (rows, cols), P.Dl.data)
+    A = abs(P.J).toarray()
+    UDl = contactfactor.up(np.abs(Dl))
+    assert np.all(UDl >= np.abs(A[cs.sPi, :N]) - 1e-15) and not np.allclose(UDl, A[cs.sPi, :N])
+    A[cs.sPi, :N], A[:N, cs.sPi] = UDl, UDl.T
+    for _ in range(3):
+        v = rng.standard_normal(cs.size)
+        y, s = P.apply_abs(v)
+        ref_y, ref_s = P.J @ v, A @ np.abs(v)
+        assert np.max(np.abs(y - ref_y)) <= 1e-13 * np.max(ref_s)
+        assert np.max(np.abs(s - ref_s)) <= 1e-13 * np.max(ref_s)

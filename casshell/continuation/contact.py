@@ -39,9 +39,10 @@ import scipy.sparse as sps
 
 from ..discrete.contact import GAP_POINTS, ContactGeometry, node_areas, smoothed_pressure
 from ..discrete.kkt import KKTPoint
+from ..linalg.banded import apply_abs_csc
 from ..solvers.newton import Acceptance, STATIONARITY_TOL, accept, turning
 from .contactfactor import (ContactFactor, LocalGradient, cell_gather, jacobian_pattern,
-                            one_blas_thread, solve_many, up_transpose)
+                            one_blas_thread, solve_many, up, up_transpose)
 from .contactstructure import gradient_structure
 from .core import bordered_matrix
 
@@ -57,6 +58,7 @@ class ContactPoint(KKTPoint):
         self.gap_values = gaps
         self._units = units  # (the units, or a function making them on first use)
         self._assemble = None  # the system's assembly of J, on first use
+        self._apply = None  # the system's product with J from the parts
         self.Ddata, self._D_pattern, self._D = None, None, None
 
     @property
@@ -82,6 +84,11 @@ class ContactPoint(KKTPoint):
         if self._J is None:
             self._J = self._assemble(self)
         return self._J
+
+    def apply_abs(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(J v, |J| |v|) from the parts, J not assembled (the backward errors of the
+        continuation core's solves: :meth:`ContactSystem.apply_abs`)."""
+        return self._apply(self, v)
 
 
 class ContactSystem:
@@ -323,6 +330,7 @@ class ContactSystem:
         out.row_gap = rowg if mc else np.zeros((0, k))
         out.diag = np.zeros(mc) if diag is None else diag
         out._assemble = self._jacobian
+        out._apply = self._apply_abs
         return out
 
     def _units_of(self, Pb: KKTPoint, Ddata: np.ndarray, abs_pi: np.ndarray):
@@ -368,6 +376,40 @@ class ContactSystem:
         J = copy.copy(self._jtemplate)
         J.data = np.concatenate(vals)[perm]
         return J
+
+    def _apply_abs(self, P: "ContactPoint", v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(J v, |J| |v|) of an evaluation P from the blocks of :meth:`_jacobian` (the
+        same terms, summed in another order), with the coordinates' gradient as the
+        solves use it, D = U Dl, so |D| = U |Dl| (a bound on |U Dl|: the two terms a zt
+        row may have in one cell can cancel): the backward error with respect to the
+        entries of Dl."""
+        N, k, mc = self.N, self.k, self.mc
+        v = np.asarray(v, dtype=float)
+        av = np.abs(v)
+        z, Pv, piv, nuv = v[:N], v[self.sP], v[self.sPi], v[self.sNu]
+        ind, ptr, _ = P.hb._pattern
+        y, s = np.empty(self.size), np.empty(self.size)
+        y[:N], s[:N] = apply_abs_csc(P.hb.data, ind, ptr, N, z)
+        if k:
+            Dl = P.Dl
+            aDl = LocalGradient(np.abs(Dl.data), Dl.pattern)
+            aP, api, anu = av[self.sP], av[self.sPi], av[self.sNu]
+            y[:N] += Dl.rmatvec(up_transpose(piv))
+            s[:N] += aDl.rmatvec(up_transpose(api))
+            y[self.sP] = P.S @ Pv - piv - P.Gp.T @ nuv
+            s[self.sP] = np.abs(P.S) @ aP + api + np.abs(P.Gp.T) @ anu
+            y[self.sPi] = up(Dl @ z) - Pv
+            s[self.sPi] = up(aDl @ av[:N]) + aP
+            if mc:
+                y[self.sNu] = P.row_gap @ Pv + P.diag * nuv
+                s[self.sNu] = np.abs(P.row_gap) @ aP + np.abs(P.diag) * anu
+            if self.o:
+                zeta = v[self.sZ][0]
+                y[self.sPi] += self.uz * zeta
+                s[self.sPi] += self.uz * abs(zeta)
+                y[self.sZ] = self.uz @ piv
+                s[self.sZ] = self.uz @ api
+        return y, s
 
     def residual(self, w: np.ndarray) -> ContactPoint:
         return self.evaluate(w, derivative=False)

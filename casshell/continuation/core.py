@@ -115,7 +115,8 @@ class Continuer(BifurcationLocator):
                         w: np.ndarray) -> tuple[float, np.ndarray]:
         """Componentwise backward error of w as a solution of [[J, F_mu], [row]] w = rhs,
         and the residual."""
-        Jw, scale_J = _apply_abs(P.J, w[:-1])
+        parts = getattr(P, "apply_abs", None)  # (a point that J need not be made for)
+        Jw, scale_J = parts(w[:-1]) if parts is not None else _apply_abs(P.J, w[:-1])
         r = rhs - np.append(Jw + P.Fmu * w[-1], row @ w)
         scale = np.append(scale_J + abs(P.Fmu) * abs(w[-1]), abs(row) @ abs(w)) + abs(rhs)
         return float(np.max(np.abs(r) / (scale + 1e-300))), r

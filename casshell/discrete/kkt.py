@@ -342,8 +342,6 @@ class Factored:
                 return np.append(self.solve(rhs[:-1]), wm)
             return np.append(self.solve(rhs[:-1] - Fmu * wm), wm)
 
-        J = self.P.J
-
         def eliminate(r):
             if self._y_mu is not None and self._y_mu[0] is Fmu:  # J^-1 Fmu: solved once
                 y1 = self._y_mu[1]
@@ -360,6 +358,7 @@ class Factored:
 
         w = eliminate(rhs)
         for _ in range(refinements):
+            J = self.P.J
             w = w + eliminate(rhs - np.append(J @ w[:-1] + Fmu * w[-1], row @ w))
         return w
 

@@ -20,7 +20,7 @@ import numpy as np
 from ..jit import c_library
 
 __all__ = ["band_factor", "band_solve", "compiled_available", "BandLayout", "BandedLU",
-           "apply_abs"]
+           "apply_abs", "apply_abs_csc"]
 
 # Row-major band storage: A[i][j] at ab[i*W + (j - i + kl)], W = 2 kl + ku + 1, so
 # that row i holds columns i - kl ... i + ku + kl (the extra kl for pivoting fill);
@@ -209,12 +209,24 @@ class BandedLU:
 def apply_abs(J, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(J x, |J| |x|) for a CSC matrix J, in one pass (compiled; scipy without a
     compiler): the residual and the scale of a componentwise backward error."""
+    if J.format != "csc" or J.indices.dtype != np.intc or _library() is None:
+        x = np.asarray(x, dtype=float)
+        return J @ x, abs(J) @ abs(x)
+    return apply_abs_csc(J.data, J.indices, J.indptr, J.shape[0], x)
+
+
+def apply_abs_csc(data: np.ndarray, indices: np.ndarray, indptr: np.ndarray, nrow: int,
+                  x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`apply_abs` of the CSC matrix (data, indices, indptr) with nrow rows, without
+    making it (int32 indices)."""
     lib = _library()
     x = np.ascontiguousarray(x, dtype=float)
-    if lib is None or J.format != "csc" or J.indices.dtype != np.intc:
-        return J @ x, abs(J) @ abs(x)
-    y, s = np.zeros(J.shape[0]), np.zeros(J.shape[0])
-    data = np.ascontiguousarray(J.data, dtype=float)
-    lib.casshell_csc_apply_abs(J.shape[1], J.indptr.ctypes.data, J.indices.ctypes.data,
+    if lib is None or indices.dtype != np.intc or indptr.dtype != np.intc:
+        import scipy.sparse as sps
+
+        return apply_abs(sps.csc_matrix((data, indices, indptr), shape=(nrow, len(x))), x)
+    y, s = np.zeros(nrow), np.zeros(nrow)
+    data = np.ascontiguousarray(data, dtype=float)
+    lib.casshell_csc_apply_abs(len(indptr) - 1, indptr.ctypes.data, indices.ctypes.data,
                                data.ctypes.data, x.ctypes.data, y.ctypes.data, s.ctypes.data)
     return y, s
