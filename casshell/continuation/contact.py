@@ -59,7 +59,18 @@ class ContactPoint(KKTPoint):
         self._units = units  # (the units, or a function making them on first use)
         self._assemble = None  # the system's assembly of J, on first use
         self._apply = None  # the system's product with J from the parts
-        self.Ddata, self._D_pattern, self._D = None, None, None
+        self._Ddata, self._D_pattern, self._D = None, None, None
+
+    @property
+    def Ddata(self) -> np.ndarray:
+        """The nonzeros of :attr:`D` (CSR order), made on first use."""
+        if callable(self._Ddata):
+            self._Ddata = self._Ddata()
+        return self._Ddata
+
+    @Ddata.setter
+    def Ddata(self, value):
+        self._Ddata = value
 
     @property
     def D(self) -> sps.csr_matrix:
@@ -260,10 +271,7 @@ class ContactSystem:
                              self._Dl_sign * grad_a.ravel()[self._Dl_flat])
             Dl = LocalGradient(np.bincount(self._Dl_inv, lvals, minlength=self._Dl_nnz),
                                self._Dl_pattern)
-            pad = np.append(Dl.data, 0.0)
-            Ddata = pad[self._D_from[0]] if self._D_from else np.zeros(0)
-            for f in self._D_from[1:]:
-                Ddata = Ddata + pad[f]
+            Ddata = self._full_gradient(Dl)  # (made on first use)
             rt, zt = self.geometry.positions(x)  # p(x): the translation is added below
             px = np.empty(k)
             px[0::2], px[1::2] = rt[self.pnodes], zt[self.pnodes]
@@ -333,13 +341,30 @@ class ContactSystem:
         out._apply = self._apply_abs
         return out
 
-    def _units_of(self, Pb: KKTPoint, Ddata: np.ndarray, abs_pi: np.ndarray):
+    def _full_gradient(self, Dl: LocalGradient):
+        """The nonzeros of D = U Dl (CSR order of its pattern) as a function of no
+        arguments, computed on its first call (the solves need Dl alone)."""
+        made = []
+
+        def data():
+            if not made:
+                pad = np.append(Dl.data, 0.0)
+                out = pad[self._D_from[0]] if self._D_from else np.zeros(0)
+                for f in self._D_from[1:]:
+                    out = out + pad[f]
+                made.append(out)
+            return made[0]
+        return data
+
+    def _units_of(self, Pb: KKTPoint, Ddata, abs_pi: np.ndarray):
         """The units of :attr:`ContactPoint.units` (the shell's and the coordinates'
-        terms D^T pi) as a function, called on first use."""
+        terms D^T pi) as a function, called on first use (``Ddata``: D's nonzeros, or
+        a function making them)."""
         def units():
             out = self.base.kkt.units(Pb)
             if self.k:
-                out = out + np.bincount(self._D_indices, np.abs(Ddata) * abs_pi[self._D_rows],
+                D = Ddata() if callable(Ddata) else Ddata
+                out = out + np.bincount(self._D_indices, np.abs(D) * abs_pi[self._D_rows],
                                         minlength=self.N)[:self.nf]
             return out
         return units

@@ -19,9 +19,10 @@ vanish together, and the switches cycled there.)
 The candidates are searched again at every accepted point; when the set changes (a
 part comes within the margin, or a sliding node passes the end of its segment), the
 equations are rebuilt with the forces carried over (those beyond twice the margin
-dropped) and the state solved again at the same parameter; the end point too.  The
-curve then goes on at the step it would have taken next, within half the first step and
-the first step (:func:`.contactstep.next_step`), and its corrector keeps the forces positive
+dropped) and the state solved again at the same parameter (the state carried over
+where the new equations accept it as it is); the end point too.  The curve then goes
+on at the step it would have taken next, within half the first step and the largest
+step (:func:`.contactstep.next_step`), and its corrector keeps the forces positive
 (:class:`.contactstep.ContactContinuer`).  **Contact events** are where a gap's force
 overtakes its scaled gap (contact starts) or falls below it (release), located
 between the points by linear interpolation: they are points of the branch
@@ -191,13 +192,17 @@ def _trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, 
             orient[:piece.system.N] = tau_at[:sysm.N]
             orient[-1] = tau_at[-1]
             # the curve goes on at the step it would have taken next, within half the
-            # first step and the first step (from the first step again, it failed on
-            # its way round the corner of a contact starting; beyond it, in contact,
-            # where the candidates change at nearly every point, the points would lie
-            # farther apart than the linear interpolation of the branch's equilibria
-            # and error bars allows; from far below it, growing back by 1.5 a point
-            # took more points than the failures it saved)
-            step = next_step(fol, sysm_W, at, max(o.min_step, 0.5 * first_step), first_step,
+            # first step and the largest step (from the first step again, it failed on
+            # its way round the corner of a contact starting; from far below it,
+            # growing back by 1.5 a point took more points than the failures it saved).
+            # In contact d and E bend less than before it, so the largest step leaves
+            # the points there as accurate to interpolate linearly as those before
+            # contact, far inside the error bars: on the Volvox traces (w = 0.8, 0.9;
+            # the error from the second differences) a median 2.6e-5 / 4.4e-6 in d and
+            # 1.8e-5 / 6.0e-6 in E (at most 2.1e-5) in contact, against 8.2e-5 /
+            # 1.1e-4 in d and 1.4e-5 / 1.8e-5 in E (at most 2.9e-5) before it, and
+            # error bars of a median 4.7e-3 in d and 2.4e-4 in E in contact (w = 0.9)
+            step = next_step(fol, sysm_W, at, max(o.min_step, 0.5 * first_step), max_step,
                              step)
     st_end = fol.states[-1]
     if reason == "reached" and _changed(piece.system, geom, st_end.w):
@@ -283,13 +288,19 @@ def _nu0(gh: np.ndarray) -> np.ndarray:
 
 
 def _polish(piece: _Piece, w: np.ndarray, mu: float) -> State | None:
-    """The solution at mu from w: the corrector of the bordered equations with the
-    parameter held at mu (its state has dF/dmu and the factorisation that the first
-    tangent of the curve starts from); where it fails, Newton at the fixed parameter
-    first and the corrector from there."""
+    """The solution at mu from w: w itself where the system accepts it as it is (a
+    state carried over to new candidates whose forces change it by less than the
+    tolerances), else the corrector of the bordered equations with the parameter held
+    at mu (its state has dF/dmu and the factorisation that the first tangent of the
+    curve starts from); where that fails, Newton at the fixed parameter first and the
+    corrector from there."""
     cont = piece.cont
     w = np.array(w, dtype=float)
     w[-1] = mu
+    t0 = time.perf_counter()
+    P = piece.system.evaluate(w)
+    if piece.system.check(w, P).ok:
+        return State(w, P, 0, time.perf_counter() - t0)
     new = cont.correct(w, w, cont.unit_mu(), 0.0)  # (the same equations at mu)
     if new is None:  # from farther: Newton at the fixed parameter first
         st = cont.solve_at(w)
