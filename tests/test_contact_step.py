@@ -33,35 +33,44 @@ def _gaps_at(cs, w):
     [Gap("wall", i) for i in range(1, 16)],
     [Gap("self", 2, 12, 1.0), Gap("self", 3, 11, -1.0), Gap("node", 4, 13), Gap("axis", 5)]])
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_safeguard_gives_negative_forces_the_smoothed_condition_s(gaps, seed):
-    """An update that would make forces negative: those forces become s^2 h / gap of
-    their gap at the updated coordinates (where it is open; the smoothed condition holds
-    there to rounding), or stay as they were (where it is closed); every other unknown
-    and force keeps its update; an update without such forces is returned as it is."""
+def test_safeguard_gives_negative_and_corner_forces_the_smoothed_condition_s(gaps, seed):
+    """An update that would make forces negative, or leave them below CORNER times the
+    smoothing: those forces become s^2 h / gap of their gap at the updated coordinates
+    where it is open (the smoothed condition holds there to rounding); a negative one
+    at a closed gap stays as it was, a small positive one there keeps its update; every
+    other unknown and force keeps its update; an update without such forces is returned
+    as it is."""
     base, cs = sphere_contact_system(gaps, S)
     rng = np.random.default_rng(seed)
     w = random_contact_state(base, cs, rng)
     dw = 1e-3 * rng.standard_normal(len(w))
     nu = w[cs.sNu]
-    turn = rng.random(cs.mc) < 0.5  # these forces overshoot below zero
-    dw[cs.sNu] = np.where(turn, -nu * rng.uniform(1.0, 3.0, cs.mc), 0.1 * nu * rng.standard_normal(cs.mc))
+    corner = contactstep.CORNER * S
+    kind = rng.integers(0, 3, cs.mc)  # 0: overshoots below zero, 1: to a corner force
+    dw[cs.sNu] = np.where(kind == 0, -nu * rng.uniform(1.0, 3.0, cs.mc),
+                          corner * np.where(kind == 1, rng.uniform(0.1, 0.9, cs.mc),
+                                            rng.uniform(1.5, 3.0, cs.mc)) - nu)
+    kept = kind == 2
     dw[cs.sP] *= 10  # (moves some gaps through zero)
     out = safeguard(cs, w, dw)
     rest = np.ones(len(w), bool)
     rest[cs.sNu] = False
     assert np.array_equal(out[rest], dw[rest])
-    assert np.array_equal(out[cs.sNu][~turn], dw[cs.sNu][~turn])
     gap, h = _gaps_at(cs, w + out)
     gh = gap / h
     new = (w + out)[cs.sNu]
-    opened, closed = turn & (gh > 0), turn & (gh <= 0)
+    opened = ~kept & (gh > 0)
+    assert np.array_equal(out[cs.sNu][kept], dw[cs.sNu][kept])
     assert opened.any()
     assert np.allclose(new[opened], S**2 / gh[opened], rtol=1e-10, atol=0)
     fb = gh + new - np.sqrt(gh**2 + new**2 + 2 * S**2)
     assert np.max(np.abs(fb[opened])) < 1e-12
-    assert np.array_equal(new[closed], nu[closed]) and np.all(new > 0)
+    closed = gh <= 0
+    assert np.array_equal(new[closed & (kind == 0)], nu[closed & (kind == 0)])
+    assert np.array_equal(out[cs.sNu][closed & (kind == 1)], dw[cs.sNu][closed & (kind == 1)])
+    assert np.all(new > 0)
     calm = dw.copy()
-    calm[cs.sNu] = np.abs(calm[cs.sNu])
+    calm[cs.sNu] = 2 * corner - nu
     assert safeguard(cs, w, calm) is calm
 
 

@@ -9,7 +9,15 @@ change to its corrector (the bordered Newton iteration of
 model of it: Newton updates that made forces negative (adhesive, which no solution is)
 sent the corrector bouncing between such states until its iteration limit.  Such a
 force is set instead to the one the condition gives its gap at the updated
-coordinates, ``s^2 h / gap`` (where that gap is open; else the force is kept).  The
+coordinates, ``s^2 h / gap`` (where that gap is open; else the force is kept).  So is a
+force that an update leaves below ``CORNER`` times the smoothing (1e-2) at a gap open
+after it: near the corner of the condition, where ``gap/h`` and ``nu`` are both of the
+order of ``s``, Newton's method converges only linearly in such a force (its error
+falling by about 0.3 an iteration: the condition's curvature, of order 1/s, makes its
+quadratic phase start only within about ``s`` of the solution), while a force that
+small moves the sheet little and follows from its gap; on the Volvox contact traces this
+took the corrector's iterations from 256 / 408 to 246 / 296 and the points from 109 /
+132 to 109 / 113 (w = 0.8 / 0.9, n = 400).  The
 equations and the acceptance of a converged point are the same: only the path of the
 iteration changes (the forces are left out of Newton's step tests anyway).  The
 corrector also gives up where it cycles (``newton(..., cycling=CYCLING)``: a residual
@@ -27,30 +35,39 @@ import numpy as np
 
 from .core import Continuer, State
 
-__all__ = ["ContactContinuer", "safeguard", "next_step", "CYCLING"]
+__all__ = ["ContactContinuer", "safeguard", "next_step", "CYCLING", "CORNER"]
 
 CYCLING = 0.01  # a residual this close (relative) to one 2, 3 or 4 iterations before: a cycle
 
 GROW, SHRINK = 1.5, 0.7  # Continuer.follow's step rule: after <= 3 and >= 6 iterations
 
+CORNER = 100.0  # a force below this times the smoothing, at an open gap, is the corner's
+#                 (safeguard: set to its gap's smoothed force after each update)
+
 
 def safeguard(system, w: np.ndarray, dw: np.ndarray) -> np.ndarray:
     """The Newton update dw at w of a :class:`~.contact.ContactSystem` with smoothing, its
-    forces that w + dw would make negative or zero replaced by the smoothed condition's
-    force of their gap at the updated coordinates (module docstring); dw itself where
-    no force would become negative (a new array otherwise)."""
+    forces that w + dw would make negative or zero, or leave below ``CORNER`` times the
+    smoothing at a gap open there, replaced by the smoothed condition's force of their
+    gap at the updated coordinates (module docstring: a negative force at a closed gap
+    is kept as it was); dw itself where no force changes (a new array otherwise)."""
     s = system
     if not s.mc or s.smoothing is None:
         return dw
     nu = w[s.sNu]
-    bad = nu + dw[s.sNu] <= 0
-    if not bad.any():
+    new = nu + dw[s.sNu]
+    bad = new <= 0
+    small = new < CORNER * s.smoothing
+    if not small.any():
         return dw
     h, _ = s.geometry.thickness(s.base.pvec(float(w[-1] + dw[-1])))
     gh = s._gaps(w[s.sP] + dw[s.sP], h, None, 2)[0] / h[s._hnode]
-    fb = np.where(gh > 0, s.smoothing**2 / np.maximum(gh, 1e-300), nu)
+    fb = s.smoothing**2 / np.maximum(gh, 1e-300)
+    change = (small & (gh > 0)) | bad
+    if not change.any():
+        return dw
     out = np.array(dw, dtype=float)
-    out[s.sNu] = np.where(bad, fb - nu, dw[s.sNu])
+    out[s.sNu] = np.where(change, np.where(gh > 0, fb, nu) - nu, dw[s.sNu])
     return out
 
 
