@@ -60,7 +60,8 @@ def safeguard(system, w: np.ndarray, dw: np.ndarray) -> np.ndarray:
     small = new < CORNER * s.smoothing
     if not small.any():
         return dw
-    h, _ = s.geometry.thickness(s.base.pvec(float(w[-1] + dw[-1])))
+    h = np.empty(s._nh)  # (at the gaps' nodes alone, as the system's evaluation)
+    h[s._hidx] = s.geometry.thickness_at(s._hidx, s.base.pvec(float(w[-1] + dw[-1])))[0]
     gh = s._gaps(w[s.sP] + dw[s.sP], h, None, 2)[0] / h[s._hnode]
     fb = s.smoothing**2 / np.maximum(gh, 1e-300)
     change = (small & (gh > 0)) | bad
