@@ -197,6 +197,10 @@ def test_trace_is_the_same_with_the_cycle_test(monkeypatch):
             return linearise(w)
         return real(w0, counted, *a, **k)
 
+    # (a process's first trace evaluates its first points' energies through interpreted
+    # kernels, which round differently in the last bit from the compiled ones after)
+    casshell.trace("volvox", "classical", "k", 0.0, 1.0, params={"w": 0.9}, n=100,
+                   levels=1, contact=True, progress=False)
     monkeypatch.setattr(core, "newton", newton)  # (the corrector's: the core's Newton)
     for cycling in (contactstep.CYCLING, None):
         monkeypatch.setattr(contactstep.ContactContinuer, "cycling", cycling)

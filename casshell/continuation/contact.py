@@ -39,10 +39,9 @@ import scipy.sparse as sps
 
 from ..discrete.contact import GAP_POINTS, ContactGeometry, node_areas, smoothed_pressure
 from ..discrete.kkt import KKTPoint
-from ..linalg.banded import apply_abs_csc
 from ..solvers.newton import Acceptance, STATIONARITY_TOL, accept, turning
-from .contactfactor import (ContactFactor, LocalGradient, cell_gather, jacobian_pattern,
-                            one_blas_thread, solve_many, up, up_transpose)
+from .contactfactor import (ContactFactor, LocalGradient, apply_parts, cell_gather,
+                            jacobian_pattern, one_blas_thread, solve_many, up_transpose)
 from .contactstructure import gradient_structure
 from .core import bordered_matrix
 
@@ -64,13 +63,8 @@ class ContactPoint(KKTPoint):
     @property
     def Ddata(self) -> np.ndarray:
         """The nonzeros of :attr:`D` (CSR order), made on first use."""
-        if callable(self._Ddata):
-            self._Ddata = self._Ddata()
+        self._Ddata = self._Ddata() if callable(self._Ddata) else self._Ddata
         return self._Ddata
-
-    @Ddata.setter
-    def Ddata(self, value):
-        self._Ddata = value
 
     @property
     def D(self) -> sps.csr_matrix:
@@ -334,7 +328,7 @@ class ContactSystem:
         rowg = -Gp if self.smoothing is None else rowG[:, None] * Gp
         out = ContactPoint(F, None, Fmu, Pb, hb, Dl, S, Gp, G,
                            self._units_of(Pb, Ddata, np.abs(pi)))
-        out.Ddata, out._D_pattern = Ddata, (self._D_indices, self._D_indptr, (k, N))
+        out._Ddata, out._D_pattern = Ddata, (self._D_indices, self._D_indptr, (k, N))
         out.row_gap = rowg if mc else np.zeros((0, k))
         out.diag = np.zeros(mc) if diag is None else diag
         out._assemble = self._jacobian
@@ -403,38 +397,8 @@ class ContactSystem:
         return J
 
     def _apply_abs(self, P: "ContactPoint", v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(J v, |J| |v|) of an evaluation P from the blocks of :meth:`_jacobian` (the
-        same terms, summed in another order), with the coordinates' gradient as the
-        solves use it, D = U Dl, so |D| = U |Dl| (a bound on |U Dl|: the two terms a zt
-        row may have in one cell can cancel): the backward error with respect to the
-        entries of Dl."""
-        N, k, mc = self.N, self.k, self.mc
-        v = np.asarray(v, dtype=float)
-        av = np.abs(v)
-        z, Pv, piv, nuv = v[:N], v[self.sP], v[self.sPi], v[self.sNu]
-        ind, ptr, _ = P.hb._pattern
-        y, s = np.empty(self.size), np.empty(self.size)
-        y[:N], s[:N] = apply_abs_csc(P.hb.data, ind, ptr, N, z)
-        if k:
-            Dl = P.Dl
-            aDl = LocalGradient(np.abs(Dl.data), Dl.pattern)
-            aP, api, anu = av[self.sP], av[self.sPi], av[self.sNu]
-            y[:N] += Dl.rmatvec(up_transpose(piv))
-            s[:N] += aDl.rmatvec(up_transpose(api))
-            y[self.sP] = P.S @ Pv - piv - P.Gp.T @ nuv
-            s[self.sP] = np.abs(P.S) @ aP + api + np.abs(P.Gp.T) @ anu
-            y[self.sPi] = up(Dl @ z) - Pv
-            s[self.sPi] = up(aDl @ av[:N]) + aP
-            if mc:
-                y[self.sNu] = P.row_gap @ Pv + P.diag * nuv
-                s[self.sNu] = np.abs(P.row_gap) @ aP + np.abs(P.diag) * anu
-            if self.o:
-                zeta = v[self.sZ][0]
-                y[self.sPi] += self.uz * zeta
-                s[self.sPi] += self.uz * abs(zeta)
-                y[self.sZ] = self.uz @ piv
-                s[self.sZ] = self.uz @ api
-        return y, s
+        """(J v, |J| |v|) of an evaluation P from its parts (:func:`.contactfactor.apply_parts`)."""
+        return apply_parts(self, P, v)
 
     def residual(self, w: np.ndarray) -> ContactPoint:
         return self.evaluate(w, derivative=False)

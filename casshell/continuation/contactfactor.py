@@ -19,13 +19,14 @@ import numpy as np
 import scipy.linalg as sla
 from ..discrete.kkt import CELL_ROWS, NL, Factored, Gather
 from ..jit import c_library
-from ..linalg.banded import compiled_available
+from ..linalg.banded import apply_abs_csc, compiled_available
 from ..linalg.border import BorderPattern, border_schur
 from ..linalg.sparse import sparse_lu, symmetric_negative
 from ..numerics import unique_sorted
 
 __all__ = ["ContactFactor", "one_blas_thread", "solve_many", "summation", "full_from_local",
-           "LocalGradient", "up", "up_transpose", "cell_gather", "jacobian_pattern"]
+           "LocalGradient", "up", "up_transpose", "cell_gather", "jacobian_pattern",
+           "apply_parts"]
 
 
 @lru_cache(maxsize=1)
@@ -269,6 +270,41 @@ def _up_both(T: np.ndarray) -> np.ndarray:
     T[1::2] = np.cumsum(T[1::2][::-1], axis=0)[::-1]
     T[:, 1::2] = np.cumsum(T[:, 1::2][:, ::-1], axis=1)[:, ::-1]
     return T
+
+
+def apply_parts(system, P, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(J v, |J| |v|) of an evaluation P of a ContactSystem from the blocks of its
+    ``_jacobian`` (the same terms, summed in another order), with the coordinates'
+    gradient as the solves use it, D = U Dl, so |D| = U |Dl| (a bound on |U Dl|: the two
+    terms a zt row may have in one cell can cancel): the backward error with respect to
+    the entries of Dl."""
+    N, k, mc = system.N, system.k, system.mc
+    v = np.asarray(v, dtype=float)
+    av = np.abs(v)
+    z, Pv, piv, nuv = v[:N], v[system.sP], v[system.sPi], v[system.sNu]
+    ind, ptr, _ = P.hb._pattern
+    y, s = np.empty(system.size), np.empty(system.size)
+    y[:N], s[:N] = apply_abs_csc(P.hb.data, ind, ptr, N, z)
+    if k:
+        Dl = P.Dl
+        aDl = LocalGradient(np.abs(Dl.data), Dl.pattern)
+        aP, api, anu = av[system.sP], av[system.sPi], av[system.sNu]
+        y[:N] += Dl.rmatvec(up_transpose(piv))
+        s[:N] += aDl.rmatvec(up_transpose(api))
+        y[system.sP] = P.S @ Pv - piv - P.Gp.T @ nuv
+        s[system.sP] = np.abs(P.S) @ aP + api + np.abs(P.Gp.T) @ anu
+        y[system.sPi] = up(Dl @ z) - Pv
+        s[system.sPi] = up(aDl @ av[:N]) + aP
+        if mc:
+            y[system.sNu] = P.row_gap @ Pv + P.diag * nuv
+            s[system.sNu] = np.abs(P.row_gap) @ aP + np.abs(P.diag) * anu
+        if system.o:
+            zeta = v[system.sZ][0]
+            y[system.sPi] += system.uz * zeta
+            s[system.sPi] += system.uz * abs(zeta)
+            y[system.sZ] = system.uz @ piv
+            s[system.sZ] = system.uz @ api
+    return y, s
 
 
 @contextmanager
