@@ -495,15 +495,20 @@ def test_a_gap_taken_in_already_in_contact_makes_a_contact_event_and_a_sliding_n
 def test_the_first_contact_does_not_depend_on_where_the_trace_ends():
     """Classical w = 0.8 on n = 1600: the traces to k = 6 and to k = 8 find the first
     contact at the lower fold alike (the trace to k = 6 put it at k = 5.0697, 0.02 away,
-    where the gap that first touched had entered the candidates already in contact)."""
+    where the gap that first touched had entered the candidates already in contact):
+    within the spacing of the points that bracket each (an event is located between
+    two points; the traces' steps differ, being relative to their spans), and that
+    within 2e-3, ten times closer than the old error."""
     firsts = []
     for k in (6.0, 8.0):
         br = casshell.trace("volvox", "classical", "k", 0.0, k, params={"w": 0.8}, n=1600,
                             levels=1, contact=True, progress=False)
         first = next(e for e in br.contact["events"] if e["kind"] == "contact")
         assert abs(first["value"] - br.folds[-1].value) < 1e-3
-        firsts.append(first["value"])
-    assert abs(firsts[0] - firsts[1]) < 1e-4
+        i = first["after"]
+        firsts.append((first["value"], abs(br.points[i].value - br.points[i - 1].value)))
+    (a, da), (b, db) = firsts
+    assert abs(a - b) <= da + db and da + db < 2e-3
 
 
 @pytest.mark.slow  # n = 1600, about 6 min

@@ -174,8 +174,16 @@ def _trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, 
             sysm_W = piece.cont.W
             new = _union(sysm, geom, fol.states[-1].w, at.w)
             if [g.key() for g in new] == [g.key() for g in sysm.gaps]:
-                reason = f"the contact candidates do not settle at {param} = {at.w[-1]:.8g}"
-                break
+                # the step passed candidates that the point before it does not have yet
+                # (nodes that slid past more than a segment on a fine mesh): that
+                # step again, halved, from the point before (with ``idle``'s bound)
+                dw = fol.states[-1].w - at.w
+                half = 0.5 * math.sqrt(float(dw @ (sysm_W * dw)))
+                if fol.states[-1] is at or half < o.min_step:
+                    reason = f"the contact candidates do not settle at {param} = {at.w[-1]:.8g}"
+                    break
+                st, orient, step = at, tau_at, half
+                continue
             piece, st = _rebuild(sysm, geom, new, at.w, float(at.w[-1]), span)
             if st is None and keep >= 2 + first:  # from the point before, with the same set
                 at, tau_at = fol.states[keep - 2], fol.tangents[keep - 2]
