@@ -42,7 +42,7 @@ from ..discrete.kkt import KKTPoint
 from ..solvers.newton import Acceptance, STATIONARITY_TOL, accept, turning
 from .contactfactor import (ContactFactor, LocalGradient, apply_parts, cell_gather,
                             jacobian_pattern, one_blas_thread, solve_many, up_transpose)
-from .contactstructure import gradient_structure
+from .contactstructure import full_gradient, gradient_structure, units_of
 from .core import bordered_matrix
 
 __all__ = ["ContactSystem", "ContactPoint", "ContactFactor", "one_blas_thread", "solve_many"]
@@ -136,6 +136,7 @@ class ContactSystem:
         self.uz[1::2] = 1.0
         self._structure()
         self._jpattern = None  # the Jacobian's structure (jacobian_pattern), on first use
+        self._h_memo = self._gap_memo = None  # the last thickness and gap kernels
         # the systems of the gaps in contact (n_negative), by those gaps: ``hard``, a
         # dict shared by the systems of one trace (their base and geometry the same)
         self._hard = {} if hard is None else hard
@@ -222,9 +223,14 @@ class ContactSystem:
         Gp = np.zeros((mc, k))
         dG = np.zeros(mc)
         pieces = []
-        for (kind, idx, C, pts), par in zip(self._kinds, self._kind_par):
+        key = (P.tobytes(), h[self._hidx].tobytes())  # (the corrector's safeguard asks
+        memo = self._gap_memo                          # first at the next iterate)
+        outs = memo[1] if memo is not None and memo[0] == key else [
+            self.geometry.kind_function(kind, len(idx))(P[C].T, h[pts].T, par)
+            for (kind, idx, C, pts), par in zip(self._kinds, self._kind_par)]
+        self._gap_memo = (key, outs)
+        for (kind, idx, C, pts), out in zip(self._kinds, outs):
             # (the points' coordinates P[C], one row per gap: evaluate_kind's inputs)
-            out = self.geometry.kind_function(kind, len(idx))(P[C].T, h[pts].T, par)
             npt, m = GAP_POINTS[kind], len(idx)
             G[idx] = np.ravel(out[0])
             Gp[idx[:, None], C] = out[1].T
@@ -237,6 +243,18 @@ class ContactSystem:
                     dgrad = np.einsum("rmp,mp->mr", out[4].reshape(2 * npt, m, npt), dhp)
                 pieces.append((idx, C, hess, dgrad))
         return G, Gp, (pieces, dG)
+
+    def thickness_at_gaps(self, mu: float):
+        """The thickness and its derivative along the path at the nodes the gaps read
+        (arrays over every node, the others not set; the last parameter's kept)."""
+        memo = self._h_memo
+        if memo is None or memo[0] != mu:
+            h, dh = np.empty(self._nh), np.empty(self._nh)
+            h[self._hidx], dh[self._hidx] = self.geometry.thickness_at(
+                self._hidx, self.base.pvec(mu), self.base.path.direction(mu))
+            h.setflags(write=False), dh.setflags(write=False)
+            memo = self._h_memo = (mu, h, dh)
+        return memo[1], memo[2]
 
     # ------------------------------------------------------------ protocol
     def evaluate(self, w: np.ndarray, derivative: bool = True,
@@ -252,11 +270,7 @@ class ContactSystem:
         P, pi, nu = w[self.sP], w[self.sPi], w[self.sNu]
         zeta = self.zeta_of(w)
         mu = float(w[-1])
-        direction = base.path.direction(mu) if derivative else None
-        # the thickness at the gaps' points alone (the others are not read)
-        h, dh = np.empty(self._nh), np.empty(self._nh)
-        h[self._hidx], dh[self._hidx] = self.geometry.thickness_at(
-            self._hidx, base.pvec(mu), direction)
+        h, dh = self.thickness_at_gaps(mu)
         G, Gp, (pieces, dG) = self._gaps(P, h, dh if derivative else None, 3)
         if k:
             # coordinates of the midline and their gradient D (k x N, zero on lam)
@@ -265,7 +279,7 @@ class ContactSystem:
                              self._Dl_sign * grad_a.ravel()[self._Dl_flat])
             Dl = LocalGradient(np.bincount(self._Dl_inv, lvals, minlength=self._Dl_nnz),
                                self._Dl_pattern)
-            Ddata = self._full_gradient(Dl)  # (made on first use)
+            Ddata = full_gradient(self, Dl)  # (made on first use)
             rt, zt = self.geometry.positions(x)  # p(x): the translation is added below
             px = np.empty(k)
             px[0::2], px[1::2] = rt[self.pnodes], zt[self.pnodes]
@@ -327,41 +341,13 @@ class ContactSystem:
                 Fmu[self.sNu] = rowG * (dG - G * dhn / hn)
         rowg = -Gp if self.smoothing is None else rowG[:, None] * Gp
         out = ContactPoint(F, None, Fmu, Pb, hb, Dl, S, Gp, G,
-                           self._units_of(Pb, Ddata, np.abs(pi)))
+                           units_of(self, Pb, Ddata, np.abs(pi)))
         out._Ddata, out._D_pattern = Ddata, (self._D_indices, self._D_indptr, (k, N))
         out.row_gap = rowg if mc else np.zeros((0, k))
         out.diag = np.zeros(mc) if diag is None else diag
         out._assemble = self._jacobian
         out._apply = self._apply_abs
         return out
-
-    def _full_gradient(self, Dl: LocalGradient):
-        """The nonzeros of D = U Dl (CSR order of its pattern) as a function of no
-        arguments, computed on its first call (the solves need Dl alone)."""
-        made = []
-
-        def data():
-            if not made:
-                pad = np.append(Dl.data, 0.0)
-                out = pad[self._D_from[0]] if self._D_from else np.zeros(0)
-                for f in self._D_from[1:]:
-                    out = out + pad[f]
-                made.append(out)
-            return made[0]
-        return data
-
-    def _units_of(self, Pb: KKTPoint, Ddata, abs_pi: np.ndarray):
-        """The units of :attr:`ContactPoint.units` (the shell's and the coordinates'
-        terms D^T pi) as a function, called on first use (``Ddata``: D's nonzeros, or
-        a function making them)."""
-        def units():
-            out = self.base.kkt.units(Pb)
-            if self.k:
-                D = Ddata() if callable(Ddata) else Ddata
-                out = out + np.bincount(self._D_indices, np.abs(D) * abs_pi[self._D_rows],
-                                        minlength=self.N)[:self.nf]
-            return out
-        return units
 
     def _jacobian(self, P: "ContactPoint") -> sps.csc_matrix:
         """The sparse Jacobian of an evaluation, assembled when asked for (the banded

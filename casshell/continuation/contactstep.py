@@ -60,9 +60,8 @@ def safeguard(system, w: np.ndarray, dw: np.ndarray) -> np.ndarray:
     small = new < CORNER * s.smoothing
     if not small.any():
         return dw
-    h = np.empty(s._nh)  # (at the gaps' nodes alone, as the system's evaluation)
-    h[s._hidx] = s.geometry.thickness_at(s._hidx, s.base.pvec(float(w[-1] + dw[-1])))[0]
-    gh = s._gaps(w[s.sP] + dw[s.sP], h, None, 2)[0] / h[s._hnode]
+    h = s.thickness_at_gaps(float(w[-1] + dw[-1]))[0]  # (the system's next evaluation
+    gh = s._gaps(w[s.sP] + dw[s.sP], h, None, 2)[0] / h[s._hnode]  # reads them again)
     fb = s.smoothing**2 / np.maximum(gh, 1e-300)
     change = (small & (gh > 0)) | bad
     if not change.any():

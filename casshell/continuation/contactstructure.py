@@ -2,7 +2,9 @@
 (where its local part ``Dl`` and its whole ``D = U Dl`` have their nonzeros, and how the
 cell terms fill them: :func:`gradient_structure`), which depends on the shell and the
 contact's points alone, kept per shell for the last sets of points (a trace rebuilds
-its equations with the same points about every other time)."""
+its equations with the same points about every other time); D's values and the
+stationarity's units of an evaluation, made when asked for (:func:`full_gradient`,
+:func:`units_of`)."""
 from __future__ import annotations
 
 import weakref
@@ -13,7 +15,7 @@ import scipy.sparse as sps
 
 from .contactfactor import full_from_local, summation
 
-__all__ = ["gradient_structure"]
+__all__ = ["gradient_structure", "full_gradient", "units_of"]
 
 _STRUCTURES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 _KEEP = 64  # the sets of points kept per shell
@@ -87,3 +89,34 @@ def _build(system) -> SimpleNamespace:
     out._D_rows = np.repeat(np.arange(k), np.diff(out._D_indptr))
     out._D_from = full_from_local(out._D_rows, out._D_indices, indptr, indices, k)
     return out
+
+
+def full_gradient(system, Dl):
+    """The nonzeros of a ContactSystem's D = U Dl (CSR order of its pattern) for the
+    local part Dl of an evaluation, as a function of no arguments computed on its first
+    call (the solves need Dl alone)."""
+    made = []
+
+    def data():
+        if not made:
+            pad = np.append(Dl.data, 0.0)
+            out = pad[system._D_from[0]] if system._D_from else np.zeros(0)
+            for f in system._D_from[1:]:
+                out = out + pad[f]
+            made.append(out)
+        return made[0]
+    return data
+
+
+def units_of(system, Pb, Ddata, abs_pi: np.ndarray):
+    """The units of a ContactSystem's :attr:`ContactPoint.units` (the shell's and the
+    coordinates' terms D^T pi) as a function, called on first use (``Ddata``: D's
+    nonzeros, or a function making them)."""
+    def units():
+        out = system.base.kkt.units(Pb)
+        if system.k:
+            D = Ddata() if callable(Ddata) else Ddata
+            out = out + np.bincount(system._D_indices, np.abs(D) * abs_pi[system._D_rows],
+                                    minlength=system.N)[:system.nf]
+        return out
+    return units
