@@ -36,6 +36,7 @@ from scipy.spatial import cKDTree
 
 from ..kernels import BufferedFunction
 from ..numerics import unique_sorted
+from .selfgaps import self_candidates
 from ..problem.scene import POLE
 
 __all__ = ["Gap", "GAP_POINTS", "gap_functions", "thickness_function", "ContactGeometry",
@@ -438,10 +439,11 @@ def _self_from_pairs(spec, X, h, A, previous, per_node, si, sj, vi, vj) -> list[
     L2 = np.einsum("ij,ij->i", t, t)
     Am = 0.5 * (A[1:] + A[:-1])
     hs = np.maximum(h[:-1], h[1:])
-    sides = {}
-    for g in previous:
-        if g.kind == "self":
-            sides[(g.node, g.segment)] = g.side
+    sides = {(g.node, g.segment): g.side for g in previous if g.kind == "self"}
+    fast = self_candidates(X, h, A, spec.margin, per_node, si, sj, vi, vj)  # (compiled)
+    if fast is not None:
+        return [Gap("self", i, j, sides.get((i, j), float(np.sign(c)) or 1.0)) if kind
+                else Gap("node", i, j) for i, j, kind, c in zip(*(a.tolist() for a in fast))]
 
     def measure(i, j):  # (u, cross) of nodes i against segments j
         d = X[i] - a[j]
