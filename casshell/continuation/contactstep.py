@@ -76,6 +76,11 @@ class ContactContinuer(Continuer):
     gives up where it cycles (module docstring)."""
 
     cycling = CYCLING
+    #: the tangents, predictors of the next point, to 1e-10 rather than rounding: the
+    #: refinements from the last Newton iterate's factorisation are a tenth of a trace
+    #: with contact, and the points they lead to are solved to the tolerances anyway
+    #: (a fold's location still to rounding, Continuer.locate_fold)
+    tangent_tol = 1e-10
 
     def update(self, w: np.ndarray, dw: np.ndarray) -> np.ndarray:
         return safeguard(self.system, w, dw)

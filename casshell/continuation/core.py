@@ -79,16 +79,17 @@ class Continuer(BifurcationLocator):
         ``near``: a factorisation of a nearby J (the last Newton iterate's, 1e-6 away or
         less) tried first instead of factorising P.J: its elimination is refined on P's
         own residual, and the result is kept only if its backward error reaches
-        CLEAN_TOL within three refinements (else P.J is factorised as above).
+        ``enough`` within three refinements (else P.J is factorised as above).
         ``enough``: the backward error that ends the refinement early (a Newton
         corrector's update needs NEWTON_SOLVE_TOL, not rounding: the point it reaches is
-        checked on its own; tangents are solved to CLEAN_TOL)."""
+        checked on its own; tangents are solved to :attr:`tangent_tol`, CLEAN_TOL unless
+        a continuer says otherwise)."""
         try:
             if near is not None and np.any(row[:-1]):
                 w = near.solve_bordered(near.P.Fmu, row, rhs, 0)
                 for _ in range(4):
                     error, r = self._backward_error(P, row, rhs, w)
-                    if error <= CLEAN_TOL:
+                    if error <= enough:
                         return w
                     w = w + near.solve_bordered(near.P.Fmu, row, r, 0)
         except (np.linalg.LinAlgError, RuntimeError):
@@ -183,12 +184,18 @@ class Continuer(BifurcationLocator):
         self._confirmed = P if ok else None
         return ok
 
-    def tangent(self, st: State, tau_prev: np.ndarray) -> np.ndarray:
-        """Unit tangent (W-norm) at a state, oriented along tau_prev."""
+    #: the backward error to which a curve's tangents are solved (a fold's, located
+    #: from them, always to CLEAN_TOL)
+    tangent_tol: float = CLEAN_TOL
+
+    def tangent(self, st: State, tau_prev: np.ndarray, tol: float | None = None) -> np.ndarray:
+        """Unit tangent (W-norm) at a state, oriented along tau_prev, solved to the
+        backward error ``tol`` (default :attr:`tangent_tol`)."""
         rhs = np.zeros(len(st.w))
         rhs[-1] = 1.0
         near, st.near = st.near, None
-        tau = self._solve_bordered(st.kkt, self.W * tau_prev, rhs, near=near)
+        tau = self._solve_bordered(st.kkt, self.W * tau_prev, rhs, near=near,
+                                   enough=self.tangent_tol if tol is None else tol)
         return tau / math.sqrt(float(tau @ (self.W * tau)))
 
     def solve_constrained(self, w0: np.ndarray, constraint, max_iter: int = 10) -> State | None:
@@ -289,7 +296,7 @@ class Continuer(BifurcationLocator):
             sc = self.correct(st.w + c * tau, st.w, tau, c)
             if sc is None:
                 return best
-            tc = self.tangent(sc, tau)
+            tc = self.tangent(sc, tau, CLEAN_TOL)
             fc = float(tc[-1])
             best = (sc, tc)
             if fc == 0.0 or abs(b - a) < tol * max(1.0, abs(ds)):
