@@ -142,11 +142,12 @@ def _cubic(count):
 
 def test_newton_gives_up_on_a_cycle_and_only_there():
     """newton(cycling=...) ends the 2-cycle of Newton's method on x^3 - 2x + 2 from 0 at
-    its third linearisation (the residual of the first again) instead of the iteration
-    limit, and leaves a converging iteration (from -2, to the real root) as it is."""
+    its fourth linearisation (the residuals of the first two again) instead of the
+    iteration limit, and leaves a converging iteration (from -2, to the real root) as it
+    is."""
     from casshell.solvers.newton import newton
 
-    for cycling, calls in ((None, 10), (0.01, 3)):
+    for cycling, calls in ((None, 10), (0.01, 4)):
         count = []
         assert newton(np.array([0.0]), _cubic(count), 10, cycling=cycling) is None
         assert len(count) == calls

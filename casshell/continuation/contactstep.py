@@ -20,12 +20,14 @@ took the corrector's iterations from 256 / 408 to 246 / 296 and the points from 
 132 to 109 / 113 (w = 0.8 / 0.9, n = 400).  The
 equations and the acceptance of a converged point are the same: only the path of the
 iteration changes (the forces are left out of Newton's step tests anyway).  The
-corrector also gives up where it cycles (``newton(..., cycling=CYCLING)``: a residual
-that repeats the one two, three or four iterations before, to 1 %), instead of going round the
-cycle to its iteration limit: the same failure, found sooner.
+corrector also gives up where it cycles (``newton(..., cycling=CYCLING)``: two
+residuals in a row that repeat those two, three or four iterations before, to 1 %),
+instead of going round the cycle to its iteration limit: the same failure, found
+sooner.
 
 :func:`next_step` is the first step of the curve after a change of the candidates:
-the one the curve would have taken next.
+the one the curve would have taken next; :func:`carried_tangent` its first tangent where
+the state was carried over to the new equations as it was.
 """
 from __future__ import annotations
 
@@ -33,11 +35,12 @@ import math
 
 import numpy as np
 
+from .contactfactor import up
 from .core import Continuer, State
 
-__all__ = ["ContactContinuer", "safeguard", "next_step", "CYCLING", "CORNER"]
+__all__ = ["ContactContinuer", "safeguard", "next_step", "carried_tangent", "CYCLING", "CORNER"]
 
-CYCLING = 0.01  # a residual this close (relative) to one 2, 3 or 4 iterations before: a cycle
+CYCLING = 0.01  # two residuals this close (relative) to those 2, 3 or 4 iterations before: a cycle
 
 GROW, SHRINK = 1.5, 0.7  # Continuer.follow's step rule: after <= 3 and >= 6 iterations
 
@@ -103,3 +106,39 @@ def next_step(fol, W: np.ndarray, at: State, min_step: float, max_step: float,
     elif at.iterations >= 6:
         ds *= SHRINK
     return float(min(max(ds, min_step), max_step))
+
+
+def carry(new, old, v: np.ndarray) -> np.ndarray:
+    """A vector of the unknowns of the ContactSystem ``old`` (a state, a tangent; the
+    parameter last) in those of ``new``, a system of the same shell: the shell's, the
+    parameter, the points' coordinates and multipliers and the gaps' forces both have,
+    the translation if both have it; zero elsewhere."""
+    out = np.zeros(new.size + 1)
+    out[:new.N], out[-1] = v[:new.N], v[-1]
+    for p, a in new._where.items():
+        b = old._where.get(p)
+        if b is not None:
+            for s_new, s_old in ((new.sP, old.sP), (new.sPi, old.sPi)):
+                out[s_new.start + 2 * a:s_new.start + 2 * a + 2] = \
+                    v[s_old.start + 2 * b:s_old.start + 2 * b + 2]
+    theirs = {g.key(): b for b, g in enumerate(old.gaps)}
+    for a, g in enumerate(new.gaps):
+        if g.key() in theirs:
+            out[new.sNu.start + a] = v[old.sNu.start + theirs[g.key()]]
+    if new.o and old.o:
+        out[new.sZ] = v[old.sZ]
+    return out
+
+
+def carried_tangent(new, old, st: State, tau: np.ndarray) -> np.ndarray:
+    """The first tangent of the curve after a change of candidates at a state ``st``
+    that the new equations accepted as carried over (:func:`.contacttrace._polish`):
+    the tangent ``tau`` of the old equations there in the new unknowns
+    (:func:`carry`), the coordinates' from their gradient (dP = D dz + u dzeta), the new
+    candidates' forces, which change as s^2 over their gaps, not at all (its W-norm, of
+    the shell's unknowns and the parameter, stays 1): a predictor's direction, without
+    the factorisation and solves of a tangent (the next state's is solved again)."""
+    out = carry(new, old, tau)
+    if new.k:
+        out[new.sP] = up(st.kkt.Dl @ out[:new.N]) + new.uz * (out[new.sZ][0] if new.o else 0.0)
+    return out

@@ -48,7 +48,7 @@ from ..progress import Progress
 from ..results import ErrorEstimate
 from .branch import BranchPoint, Fold
 from .contact import ContactSystem, one_blas_thread
-from .contactstep import ContactContinuer, next_step
+from .contactstep import ContactContinuer, carried_tangent, next_step
 from .core import Continuer, State
 from .solutions import state_solution
 from .start import _new_branch, _start_state
@@ -107,6 +107,7 @@ def _trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, 
     states: list[tuple] = []
     orient = None
     rebuilds, reason, idle, last_count = 0, "", 0, -1
+    tau0 = None  # the first tangent of the curve after a change of candidates, if carried
     made: dict = {}  # points already built for the stop events, by state
     step = first_step = o.step if o.step is not None else 0.01
     max_step = o.max_step if o.max_step is not None else 0.02
@@ -134,7 +135,7 @@ def _trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, 
                 st, direction, start, stop, step=step,
                 max_step=max_step, min_step=o.min_step,
                 max_points=max(2, o.max_points - len(br.points)), max_angle=o.max_angle,
-                on_point=on_point, orient=orient)
+                on_point=on_point, orient=orient, tangent=tau0)
             first = 1 if br.points else 0
             b0 = len(br.points) - first
             # a point where the candidates changed was solved without the new ones: kept if
@@ -199,6 +200,8 @@ def _trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, 
             orient = np.zeros(piece.system.size + 1)
             orient[:piece.system.N] = tau_at[:sysm.N]
             orient[-1] = tau_at[-1]
+            # a state carried over as it is keeps the curve's tangent there (carried)
+            tau0 = carried_tangent(piece.system, sysm, st, tau_at) if st.iterations == 0 else None
             # the curve goes on at the step it would have taken next, within half the
             # first step and the largest step (from the first step again, it failed on
             # its way round the corner of a contact starting; from far below it,

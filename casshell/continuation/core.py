@@ -161,9 +161,9 @@ class Continuer(BifurcationLocator):
         self._last_factor = None
         return st
 
-    #: the corrector gives up where its residual repeats, to this fraction, one of two,
-    #: three or four iterations before (:func:`~casshell.solvers.newton.newton`'s ``cycling``;
-    #: None: never)
+    #: the corrector gives up where two residuals in a row repeat, to this fraction,
+    #: those two, three or four iterations before (:func:`~casshell.solvers.newton.newton`'s
+    #: ``cycling``; None: never)
     cycling: float | None = None
 
     def update(self, w: np.ndarray, dw: np.ndarray) -> np.ndarray:
@@ -308,7 +308,8 @@ class Continuer(BifurcationLocator):
                step: float, max_step: float, min_step: float, max_points: int,
                max_angle: float, on_point=None, orient: np.ndarray | None = None,
                bifurcations: bool = False, before: tuple | None = None,
-               natural: bool = True, arclength: bool = True) -> Followed:
+               natural: bool = True, arclength: bool = True,
+               tangent: np.ndarray | None = None) -> Followed:
         """Pseudo-arclength continuation from st towards ``stop``.  ``on_point(state,
         tangent, followed)`` is called at every accepted point (not the first, nor the
         end point at ``stop``); a true return value (a reason) stops the curve there.
@@ -322,10 +323,14 @@ class Continuer(BifurcationLocator):
         there, and a step at a fixed parameter past its end lands on the parent).
         ``arclength=False``: every step at a fixed parameter (natural-parameter
         continuation: the parameter advances by ``step * |stop - start|``, with the same
-        step control; it cannot pass a fold: the step collapses before it)."""
+        step control; it cannot pass a fold: the step collapses before it).
+        ``tangent``: the first tangent where it is known (W-unit and oriented: the same
+        curve's, carried over to other equations that st solves as they are), instead of
+        one solved at st."""
         span = abs(stop - start)
         cos_min = math.cos(math.radians(max_angle))
-        tau = self.tangent(self.full(st), direction * self.unit_mu() if orient is None else orient)
+        tau = (self.tangent(self.full(st), direction * self.unit_mu() if orient is None else orient)
+               if tangent is None else tangent)
         out = Followed([st], [tau]) if before is None else Followed([before[0], st], [before[1], tau])
         ds = step
         root_w = math.sqrt(self.W[-1])

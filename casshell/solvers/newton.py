@@ -103,14 +103,17 @@ def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
     ``scale``: weights of the unknowns in the step tests (0: an unknown whose update
     does not decide convergence, such as contact forces that the rounding leaves
     undetermined along a spurious mode: the residual, checked by the caller, does).
-    ``cycling``: give up (None) where the residual at a new linearisation equals, to
-    this relative tolerance, the one two, three or four linearisations before: the iteration
-    has fallen into a cycle (the same iterates again), which it does not leave before
+    ``cycling``: give up (None) where the residuals at a new linearisation and at the
+    one before equal, to this relative tolerance, those two, three or four
+    linearisations before them (one residual alone repeated that of a corrector that
+    then converged): the iteration has fallen into a cycle (the same iterates again),
+    which it does not leave before
     ``max_iter``; and where four updates have not brought the residual below
     ``STALL`` times the first (a cycle that does not repeat exactly, or a wandering:
-    on the Volvox contact traces, w = 0.8 and 0.9 on n = 100, 200 and 400, the 67
-    correctors stopped so would all have failed, after up to ten iterations, and of
-    those that converged the slowest was at 0.12 of its first residual there)."""
+    on the Volvox contact traces, w = 0.8 and 0.9 on n = 100, 200 and 400, the 88
+    correctors that these two tests stop would all have failed, after up to ten
+    iterations, and of those that converged the slowest was at 0.12 of its first
+    residual there)."""
     w = np.array(w0, dtype=float)
     seen: list[float] = []  # the residuals at new linearisations (with ``cycling``)
     last_res, last_step = np.inf, np.inf
@@ -120,7 +123,9 @@ def newton(w0: np.ndarray, linearise: Callable, max_iter: int = 8,
         if not np.isfinite(res) or res > GROWTH * max(last_res, 1e-3):
             return None
         if cycling is not None:
-            if any(abs(res - r) <= cycling * r for r in seen[-4:-1]):
+            if any(abs(res - seen[-p]) <= cycling * seen[-p]
+                   and abs(seen[-1] - seen[-1 - p]) <= cycling * seen[-1 - p]
+                   for p in (2, 3, 4) if len(seen) > p):
                 return None
             seen.append(res)
             if len(seen) >= 5 and min(seen[1:]) > STALL * seen[0]:
