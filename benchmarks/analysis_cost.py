@@ -147,13 +147,18 @@ def _bvp_child(quick: bool) -> dict:
 
         trace(), trace_bvp(model, ks[:3], 0.5, 1e-4)  # warm-up: compiled code loaded
         tc, tb = [], []
-        for _ in range(1 if quick else 2):  # trace, BVP, trace
-            t, br = _timed(trace)
-            tc.append(t)
+        # trace x 3, BVP, trace x 3 (the trace, 0.1 s against the BVP route's 5 to 20 s,
+        # timed often enough that two slow moments of the shared machine do not decide
+        # its median, as they did with one call on each side: 0.09 s twice, 0.14 s twice)
+        for _ in range(1 if quick else 2):
+            for _ in range(3):
+                t, br = _timed(trace)
+                tc.append(t)
             t, (_, kept) = _timed(bvp)
             tb.append(t)
-            t, br = _timed(trace)
-            tc.append(t)
+            for _ in range(3):
+                t, br = _timed(trace)
+                tc.append(t)
         t_grid, _ = _timed(lambda: equilibria_on_grid(br, ks))
         sc, md = get_scene("volvox"), get_model(model)
         acc = []
