@@ -183,7 +183,7 @@ def _trace_contact(sc, md, param, p0, start, stop, n, options, spec, limit_msg, 
                 if fol.states[-1] is at or half < o.min_step:
                     reason = f"the contact candidates do not settle at {param} = {at.w[-1]:.8g}"
                     break
-                st, orient, step = at, tau_at, half
+                st, orient, step, tau0 = at, tau_at, half, None
                 continue
             piece, st = _rebuild(sysm, geom, new, at.w, float(at.w[-1]), span)
             if st is None and keep >= 2 + first:  # from the point before, with the same set
