@@ -56,8 +56,7 @@ class ContactPoint(KKTPoint):
         self.base, self.hb, self.Dl, self.S, self.Gp = base, hb, Dl, S, Gp
         self.gap_values = gaps
         self._units = units  # (the units, or a function making them on first use)
-        self._assemble = None  # the system's assembly of J, on first use
-        self._apply = None  # the system's product with J from the parts
+        self._system = None  # the ContactSystem evaluated (its J assembled on first use)
         self._Ddata, self._D_pattern, self._D = None, None, None
 
     @property
@@ -87,13 +86,13 @@ class ContactPoint(KKTPoint):
     @property
     def J(self) -> sps.csc_matrix:
         if self._J is None:
-            self._J = self._assemble(self)
+            self._J = self._system._jacobian(self)
         return self._J
 
     def apply_abs(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(J v, |J| |v|) from the parts, J not assembled (the backward errors of the
-        continuation core's solves: :meth:`ContactSystem.apply_abs`)."""
-        return self._apply(self, v)
+        continuation core's solves: :func:`.contactfactor.apply_parts`)."""
+        return apply_parts(self._system, self, v)
 
 
 class ContactSystem:
@@ -345,8 +344,7 @@ class ContactSystem:
         out._Ddata, out._D_pattern = Ddata, (self._D_indices, self._D_indptr, (k, N))
         out.row_gap = rowg if mc else np.zeros((0, k))
         out.diag = np.zeros(mc) if diag is None else diag
-        out._assemble = self._jacobian
-        out._apply = self._apply_abs
+        out._system = self
         return out
 
     def _jacobian(self, P: "ContactPoint") -> sps.csc_matrix:
@@ -381,10 +379,6 @@ class ContactSystem:
         J = copy.copy(self._jtemplate)
         J.data = np.concatenate(vals)[perm]
         return J
-
-    def _apply_abs(self, P: "ContactPoint", v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(J v, |J| |v|) of an evaluation P from its parts (:func:`.contactfactor.apply_parts`)."""
-        return apply_parts(self, P, v)
 
     def residual(self, w: np.ndarray) -> ContactPoint:
         return self.evaluate(w, derivative=False)

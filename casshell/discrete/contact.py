@@ -36,8 +36,8 @@ from scipy.spatial import cKDTree
 
 from ..kernels import BufferedFunction
 from ..numerics import unique_sorted
-from .selfgaps import self_candidates
 from ..problem.scene import POLE
+from .selfgaps import self_candidates
 
 __all__ = ["Gap", "GAP_POINTS", "gap_functions", "thickness_function", "ContactGeometry",
            "node_areas", "smoothed_pressure", "PRESSURE_WIDTH"]

@@ -17,11 +17,12 @@ __all__ = ["self_candidates"]
 
 _SOURCE = r"""
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 
 /* One candidate: node i against segment or vertex j (kind 0: vertex, "node"; 1:
    segment, "self"), its gap and, for a segment, the signed distance (cross). */
-typedef struct { long i, j; int kind; double gap, cross; } cand;
+typedef struct { int64_t i, j; int kind; double gap, cross; } cand;
 
 static int order(const void *pa, const void *pb) {
   const cand *a = (const cand *)pa, *b = (const cand *)pb;
@@ -33,7 +34,7 @@ static int order(const void *pa, const void *pb) {
 }
 
 /* u of node i against segment j (the foot's parameter along it) */
-static double u_of(const double *X, long i, long j) {
+static double u_of(const double *X, int64_t i, int64_t j) {
   double t0 = X[2 * (j + 1)] - X[2 * j], t1 = X[2 * (j + 1) + 1] - X[2 * j + 1];
   double d0 = X[2 * i] - X[2 * j], d1 = X[2 * i + 1] - X[2 * j + 1];
   double L2 = t0 * t0 + t1 * t1;
@@ -42,16 +43,19 @@ static double u_of(const double *X, long i, long j) {
 
 /* X: (n + 1) x 2 positions, h, A: thickness and arclength at the nodes; the
    node-segment pairs (si, sj) and the node-vertex pairs (vi, vj); the candidates kept
-   (at most per_node per node, by gap, kind and j) written to out_* in the order of
-   their nodes; returns their count (work: room for ns + nv candidates). */
-long casshell_self_candidates(long n, const double *X, const double *h, const double *A,
-                              long ns, const long *si, const long *sj, long nv,
-                              const long *vi, const long *vj, double margin,
-                              long per_node, cand *work, long *out_i, long *out_j,
-                              int *out_kind, double *out_cross) {
-  long m = 0, k, q;
+   (at most per_node per node, by gap, kind and j) written to out_* (room for ns + nv)
+   in the order of their nodes; returns their count, or -1 if out of memory. */
+int64_t casshell_self_candidates(int64_t n, const double *X, const double *h,
+                                 const double *A, int64_t ns, const int64_t *si,
+                                 const int64_t *sj, int64_t nv, const int64_t *vi,
+                                 const int64_t *vj, double margin, int64_t per_node,
+                                 int64_t *out_i, int64_t *out_j, int *out_kind,
+                                 double *out_cross) {
+  int64_t m = 0, k, q;
+  cand *work = (cand *)malloc(sizeof(cand) * (size_t)(ns + nv > 0 ? ns + nv : 1));
+  if (!work) return -1;
   for (k = 0; k < ns; ++k) {
-    long i = si[k], j = sj[k];
+    int64_t i = si[k], j = sj[k];
     double t0 = X[2 * (j + 1)] - X[2 * j], t1 = X[2 * (j + 1) + 1] - X[2 * j + 1];
     double d0 = X[2 * i] - X[2 * j], d1 = X[2 * i + 1] - X[2 * j + 1];
     double L2 = t0 * t0 + t1 * t1;
@@ -67,7 +71,7 @@ long casshell_self_candidates(long n, const double *X, const double *h, const do
     }
   }
   for (k = 0; k < nv; ++k) {
-    long i = vi[k], j = vj[k];
+    int64_t i = vi[k], j = vj[k];
     int before = j > 0 ? u_of(X, i, j - 1) > 1 : 1;
     int after = j < n ? u_of(X, i, j) < 0 : 1;
     double dist = hypot(X[2 * i] - X[2 * j], X[2 * i + 1] - X[2 * j + 1]);
@@ -79,7 +83,7 @@ long casshell_self_candidates(long n, const double *X, const double *h, const do
     }
   }
   qsort(work, (size_t)m, sizeof(cand), order);
-  long out = 0, run = 0;
+  int64_t out = 0, run = 0;
   for (q = 0; q < m; ++q) {
     run = (q > 0 && work[q].i == work[q - 1].i) ? run + 1 : 0;
     if (run < per_node) {
@@ -87,20 +91,18 @@ long casshell_self_candidates(long n, const double *X, const double *h, const do
       out_cross[out] = work[q].cross; ++out;
     }
   }
+  free(work);
   return out;
 }
 """
 
-_CAND_BYTES = 40  # sizeof(cand): two longs, an int (padded), two doubles
-
-
 @lru_cache(maxsize=1)
 def _library():
-    vp, cl, cd = ctypes.c_void_p, ctypes.c_long, ctypes.c_double
+    vp, ci, cd = ctypes.c_void_p, ctypes.c_int64, ctypes.c_double
     flags = tuple(FLAGS) + ("-ffp-contract=off",)  # (numpy's rounding: no fused a * b + c)
     return c_library("casshell_selfgaps", _SOURCE,
-                     {"casshell_self_candidates": ([cl, vp, vp, vp, cl, vp, vp, cl, vp, vp, cd,
-                                                    cl, vp, vp, vp, vp, vp], cl)}, flags)
+                     {"casshell_self_candidates": ([ci, vp, vp, vp, ci, vp, vp, ci, vp, vp, cd,
+                                                    ci, vp, vp, vp, vp], ci)}, flags)
 
 
 def self_candidates(X, h, A, margin: float, per_node: int, si, sj, vi, vj):
@@ -113,15 +115,16 @@ def self_candidates(X, h, A, margin: float, per_node: int, si, sj, vi, vj):
     h = np.ascontiguousarray(h, dtype=float)
     A = np.ascontiguousarray(A, dtype=float)
     si, sj, vi, vj = (np.ascontiguousarray(a, dtype=np.int64) for a in (si, sj, vi, vj))
-    total = len(si) + len(vi)
-    work = np.empty(max(total, 1) * _CAND_BYTES, dtype=np.uint8)
-    oi, oj = np.empty(max(total, 1), np.int64), np.empty(max(total, 1), np.int64)
-    ok = np.empty(max(total, 1), np.intc)
-    oc = np.empty(max(total, 1))
+    total = max(len(si) + len(vi), 1)
+    oi, oj = np.empty(total, np.int64), np.empty(total, np.int64)
+    ok = np.empty(total, np.intc)
+    oc = np.empty(total)
     count = lib.casshell_self_candidates(len(X) - 1, X.ctypes.data, h.ctypes.data,
                                          A.ctypes.data, len(si), si.ctypes.data,
                                          sj.ctypes.data, len(vi), vi.ctypes.data,
                                          vj.ctypes.data, float(margin), int(per_node),
-                                         work.ctypes.data, oi.ctypes.data, oj.ctypes.data,
-                                         ok.ctypes.data, oc.ctypes.data)
+                                         oi.ctypes.data, oj.ctypes.data, ok.ctypes.data,
+                                         oc.ctypes.data)
+    if count < 0:
+        raise MemoryError("no memory for the self-contact candidates")
     return oi[:count], oj[:count], ok[:count], oc[:count]

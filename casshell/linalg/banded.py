@@ -224,7 +224,8 @@ def apply_abs_csc(data: np.ndarray, indices: np.ndarray, indptr: np.ndarray, nro
     if lib is None or indices.dtype != np.intc or indptr.dtype != np.intc:
         import scipy.sparse as sps
 
-        return apply_abs(sps.csc_matrix((data, indices, indptr), shape=(nrow, len(x))), x)
+        J = sps.csc_matrix((data, indices, indptr), shape=(nrow, len(x)))
+        return J @ x, abs(J) @ abs(x)
     y, s = np.zeros(nrow), np.zeros(nrow)
     data = np.ascontiguousarray(data, dtype=float)
     lib.casshell_csc_apply_abs(len(indptr) - 1, indptr.ctypes.data, indices.ctypes.data,
